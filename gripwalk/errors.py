@@ -1,0 +1,47 @@
+"""One exception hierarchy for everything gripwalk raises on purpose.
+
+Every error a user can cause derives from :class:`GripwalkError`, so a caller
+(and the command line) can catch them all in one place. Configuration errors
+are also ``ValueError`` so that generic code that expects one still works.
+"""
+
+from __future__ import annotations
+
+
+class GripwalkError(Exception):
+    """Base class of every error gripwalk raises on purpose."""
+
+
+class ConfigurationError(GripwalkError, ValueError):
+    """A parameter has a value that is not allowed (the message names it)."""
+
+
+class ModelError(GripwalkError):
+    """A robot description is missing, malformed or lacks what gripwalk needs."""
+
+
+class UnreachableTargetError(GripwalkError):
+    """Inverse kinematics was asked for a point outside a leg's reach."""
+
+
+class SimulationDivergedError(GripwalkError):
+    """The simulated state became non-finite or exploded.
+
+    Attributes:
+        result: the :class:`~gripwalk.results.SimulationResult` of what was
+            simulated before the divergence (may be ``None``).
+    """
+
+    def __init__(self, message: str, result: object | None = None) -> None:
+        super().__init__(message)
+        self.result = result
+
+
+class ResultFileError(GripwalkError):
+    """A result file is missing, truncated or not a gripwalk result."""
+
+
+def require(condition: bool, message: str) -> None:
+    """Raise :class:`ConfigurationError` with ``message`` unless ``condition``."""
+    if not condition:
+        raise ConfigurationError(message)

@@ -1,0 +1,346 @@
+"""Seeded fractal height fields: the uneven ground the robot walks on.
+
+A :class:`Terrain` is an immutable height field ``z = h(x, y)`` [m] on a regular
+grid in the world frame (z up), interpolated by a bicubic interpolating spline
+(``scipy.interpolate.RectBivariateSpline``, ``kx = ky = 3``, ``s = 0``): exact at
+the nodes, C2 inside the extent, with analytic gradients and normals.
+
+The paper's terrain is "based on the fractal surfaces theory" with a roughness of
+about one centimetre. :meth:`Terrain.fractal` builds one by spectral synthesis of
+fractional Brownian motion (fBm) with Hurst exponent ``H``:
+
+1. On a periodic grid **twice as large** as the requested one in each axis (same
+   node spacing), draw Fourier coefficients ``c(k) = (a + i b) |k|^-(H+1)`` with
+   ``a, b`` standard normal from ``numpy.random.default_rng(seed)`` (uniform
+   phases, Rayleigh amplitudes) and ``|k|`` the physical wavenumber [1/m]; the
+   2-D power spectrum is ``P(k) ∝ |k|^-(2H+2)``, and ``c(0) = 0``.
+2. Take the real part of the inverse FFT and crop the requested block from one
+   corner, so the terrain is not periodic (opposite edges are unrelated).
+3. Remove the mean and scale so that the RMS height about the mean over the grid
+   equals ``roughness`` exactly (up to rounding); ``roughness = 0`` gives z = 0.
+
+Parameters: ``seed`` (int >= 0), ``roughness`` (RMS height [m], >= 0), ``hurst``
+(``H`` in (0, 1), larger is smoother; 0.8 is typical of rock surfaces), ``size``
+(side lengths along x, y [m]), ``center`` (patch centre in the x-y plane [m]),
+``resolution`` (grid nodes per axis, >= 8). Randomness goes only through a
+:class:`numpy.random.Generator`, whose streams are platform independent: the same
+seed gives bit-identical heights for a given numpy installation.
+"""
+
+from __future__ import annotations
+
+import numbers
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.interpolate import RectBivariateSpline
+
+from gripwalk.errors import ConfigurationError, require
+
+__all__ = ["Terrain"]
+
+_MIN_NODES = 4  # a cubic interpolating spline needs at least 4 nodes per axis
+_MIN_FRACTAL_RESOLUTION = 8
+Pair = tuple[float, float]
+
+
+def _is_int(value: object) -> bool:
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
+
+
+def _require_int(name: str, value: object, minimum: int) -> int:
+    ok = _is_int(value) and value >= minimum  # type: ignore[operator]
+    require(ok, f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)  # type: ignore[call-overload]
+
+
+def _is_finite_real(value: object) -> bool:
+    if not isinstance(value, numbers.Real) or isinstance(value, bool):
+        return False
+    try:
+        return bool(np.isfinite(float(value)))
+    except OverflowError:
+        return False
+
+
+def _as_float_array(name: str, values: ArrayLike) -> NDArray[np.float64]:
+    try:
+        return np.array(values, dtype=float)  # a private copy
+    except (TypeError, ValueError) as error:
+        message = f"{name} must be an array of numbers, got {values!r:.80}"
+        raise ConfigurationError(message) from error
+
+
+def _check_pair(name: str, value: Sequence[float], positive: bool) -> Pair:
+    try:
+        pair = tuple(float(v) for v in value)
+    except (TypeError, ValueError, OverflowError):
+        pair = ()
+    allowed = "two finite numbers > 0 [m]" if positive else "two finite numbers [m]"
+    ok = len(pair) == 2 and all(np.isfinite(pair)) and (not positive or min(pair) > 0)
+    require(ok, f"{name} must be {allowed}, got {value!r}")
+    return pair  # type: ignore[return-value]
+
+
+def _check_grid(name: str, values: ArrayLike) -> NDArray[np.float64]:
+    grid = _as_float_array(name, values)
+    require(grid.ndim == 1, f"{name} must be a 1-D array, got shape {grid.shape}")
+    require(grid.size >= _MIN_NODES, f"{name} must have >= {_MIN_NODES} nodes, got {grid.size}")
+    require(bool(np.all(np.isfinite(grid))), f"{name} must be finite, got non-finite values")
+    steps = np.diff(grid)
+    span = f"got steps in [{steps.min():.6g}, {steps.max():.6g}]"
+    require(bool(np.all(steps > 0)), f"{name} must be strictly increasing, {span}")
+    step = (grid[-1] - grid[0]) / (grid.size - 1)
+    uniform = bool(np.all(np.abs(steps - step) <= 1e-6 * step))
+    require(uniform, f"{name} must be uniformly spaced (to 1e-6 relative), {span}")
+    grid.flags.writeable = False
+    return grid
+
+
+def _axes(size: Sequence[float], center: Sequence[float], nodes: int) -> list[NDArray]:
+    lengths = _check_pair("size", size, positive=True)
+    centre = _check_pair("center", center, positive=False)
+    return [
+        np.linspace(c - 0.5 * s, c + 0.5 * s, nodes) for c, s in zip(centre, lengths, strict=True)
+    ]
+
+
+class Terrain:
+    """An immutable height field on a regular grid, in the world frame [m].
+
+    Args:
+        x: node coordinates along world x [m], shape ``(nx,)``, strictly
+            increasing and uniformly spaced, ``nx >= 4``.
+        y: node coordinates along world y [m], shape ``(ny,)``, same rules.
+        heights: node heights [m], shape ``(nx, ny)``, ``heights[i, j]`` at
+            ``(x[i], y[j])``; finite.
+        seed: the seed the heights were generated from, or ``None``.
+
+    Raises:
+        ConfigurationError: if a grid or the heights break the rules above.
+    """
+
+    __slots__ = ("_x", "_y", "_heights", "_seed", "_spline", "_extent", "_rms")
+
+    def __init__(
+        self, x: ArrayLike, y: ArrayLike, heights: ArrayLike, *, seed: int | None = None
+    ) -> None:
+        self._x, self._y = _check_grid("x", x), _check_grid("y", y)
+        z = _as_float_array("heights", heights)
+        shape = (self._x.size, self._y.size)
+        require(
+            z.shape == shape, f"heights must have shape (len(x), len(y)) = {shape}, got {z.shape}"
+        )
+        require(bool(np.all(np.isfinite(z))), "heights must be finite, got non-finite values")
+        z.flags.writeable = False
+        self._heights = z
+        self._seed = None if seed is None else _require_int("seed", seed, 0)
+        self._spline = RectBivariateSpline(self._x, self._y, z, kx=3, ky=3, s=0)
+        self._extent = tuple(float(v) for v in (self._x[0], self._x[-1], self._y[0], self._y[-1]))
+        self._rms = float(np.sqrt(np.mean((z - z.mean()) ** 2)))
+
+    @classmethod
+    def fractal(
+        cls,
+        seed: int = 0,
+        roughness: float = 0.01,
+        hurst: float = 0.8,
+        size: Pair = (1.2, 1.2),
+        center: Pair = (0.1, 0.0),
+        resolution: int = 128,
+    ) -> Terrain:
+        """A seeded fBm terrain, synthesised as the module docstring describes.
+
+        Args:
+            seed: seed of ``numpy.random.default_rng``, integer >= 0.
+            roughness: RMS height about the mean over the grid [m], >= 0, finite.
+            hurst: Hurst exponent ``H`` in (0, 1); the power spectrum decays as
+                ``|k|^-(2H+2)``.
+            size: side lengths of the patch along world x and y [m], > 0.
+            center: centre of the patch in the world x-y plane [m].
+            resolution: number of grid nodes per axis, integer >= 8.
+
+        Raises:
+            ConfigurationError: if a parameter is out of range.
+        """
+        seed = _require_int("seed", seed, 0)
+        n = _require_int("resolution", resolution, _MIN_FRACTAL_RESOLUTION)
+        require(
+            _is_finite_real(roughness) and roughness >= 0,
+            f"roughness must be >= 0 [m] and finite, got {roughness!r}",
+        )
+        require(
+            _is_finite_real(hurst) and 0.0 < hurst < 1.0, f"hurst must be in (0, 1), got {hurst!r}"
+        )
+        x, y = _axes(size, center, n)
+        m = 2 * n  # synthesise on a periodic grid twice as large, then crop
+        kx = np.fft.fftfreq(m, d=x[1] - x[0])[:, None]
+        ky = np.fft.fftfreq(m, d=y[1] - y[0])[None, :]
+        k = np.hypot(kx, ky)
+        k[0, 0] = 1.0  # placeholder: the mean's amplitude is set to zero below
+        amplitude = k ** (-(float(hurst) + 1.0))
+        amplitude[0, 0] = 0.0
+        rng = np.random.default_rng(seed)
+        coefficients = rng.standard_normal((m, m)) + 1j * rng.standard_normal((m, m))
+        field = np.fft.ifft2(coefficients * amplitude).real[:n, :n]
+        field -= field.mean()
+        rms = float(np.sqrt(np.mean(field**2)))
+        scale = 0.0 if rms == 0.0 else float(roughness) / rms
+        return cls(x, y, field * scale, seed=seed)
+
+    @classmethod
+    def flat(
+        cls,
+        height: float = 0.0,
+        size: Pair = (1.2, 1.2),
+        center: Pair = (0.1, 0.0),
+        resolution: int = 8,
+    ) -> Terrain:
+        """A flat terrain at constant ``height`` [m] (finite).
+
+        ``size`` [m] (> 0) and ``center`` [m] as in :meth:`fractal`;
+        ``resolution`` is the number of nodes per axis, integer >= 4.
+
+        Raises:
+            ConfigurationError: if a parameter is out of range.
+        """
+        require(_is_finite_real(height), f"height must be a finite number [m], got {height!r}")
+        x, y = _axes(size, center, _require_int("resolution", resolution, _MIN_NODES))
+        return cls(x, y, np.full((x.size, y.size), float(height)))
+
+    @property
+    def x(self) -> NDArray[np.float64]:
+        """Node coordinates along world x [m], shape ``(nx,)``, read-only."""
+        return self._x
+
+    @property
+    def y(self) -> NDArray[np.float64]:
+        """Node coordinates along world y [m], shape ``(ny,)``, read-only."""
+        return self._y
+
+    @property
+    def heights(self) -> NDArray[np.float64]:
+        """Node heights [m], shape ``(nx, ny)``, read-only."""
+        return self._heights
+
+    @property
+    def extent(self) -> tuple[float, float, float, float]:
+        """``(x_min, x_max, y_min, y_max)`` [m]."""
+        return self._extent  # type: ignore[return-value]
+
+    @property
+    def roughness_rms(self) -> float:
+        """Measured RMS of the node heights about their mean [m]."""
+        return self._rms
+
+    @property
+    def seed(self) -> int | None:
+        """The seed the terrain was generated from, or ``None``."""
+        return self._seed
+
+    def contains(self, x: ArrayLike, y: ArrayLike) -> NDArray[np.bool_]:
+        """Whether points ``(x, y)`` [m] lie inside the extent (edges included)."""
+        xa, ya = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+        x0, x1, y0, y1 = self._extent
+        return (xa >= x0) & (xa <= x1) & (ya >= y0) & (ya <= y1)
+
+    def _points(self, x: ArrayLike, y: ArrayLike) -> tuple[NDArray, NDArray, bool]:
+        xa, ya = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+        inside = self.contains(xa, ya)
+        if not np.all(inside):
+            i = np.unravel_index(np.argmin(inside), inside.shape)
+            x0, x1, y0, y1 = self._extent
+            raise ConfigurationError(
+                f"point (x, y) = ({xa[i]:.6g}, {ya[i]:.6g}) lies outside the terrain extent "
+                f"x in [{x0:.6g}, {x1:.6g}], y in [{y0:.6g}, {y1:.6g}]; enlarge terrain size"
+            )
+        return xa, ya, xa.ndim == 0
+
+    def height(self, x: ArrayLike, y: ArrayLike) -> float | NDArray[np.float64]:
+        """Terrain height [m] at world points ``(x, y)`` [m].
+
+        Args:
+            x: world x [m], scalar or array, broadcast with ``y``.
+            y: world y [m], scalar or array.
+
+        Returns:
+            A float for scalar inputs, else an array of the broadcast shape.
+
+        Raises:
+            ConfigurationError: if a point lies outside :attr:`extent`.
+        """
+        xa, ya, scalar = self._points(x, y)
+        z = self._spline.ev(xa, ya)
+        return float(z) if scalar else z
+
+    def height_at_point(self, x: float, y: float) -> float:
+        """Fast scalar height [m] at ``(x, y)`` [m], for use once per simulation step.
+
+        Calls the spline directly (about 2 us), skipping the broadcasting and the
+        extent check of :meth:`height`: the caller guarantees that the point lies
+        inside :attr:`extent` (outside it the spline extrapolates silently).
+        """
+        return float(self._spline.ev(x, y))
+
+    def gradient(self, x: ArrayLike, y: ArrayLike) -> tuple[ArrayLike, ArrayLike]:
+        """Analytic slopes ``(dh/dx, dh/dy)`` [m/m] at ``(x, y)`` [m].
+
+        Returns floats for scalar inputs, else arrays of the broadcast shape.
+
+        Raises:
+            ConfigurationError: if a point lies outside :attr:`extent`.
+        """
+        xa, ya, scalar = self._points(x, y)
+        hx, hy = self._spline.ev(xa, ya, dx=1), self._spline.ev(xa, ya, dy=1)
+        return (float(hx), float(hy)) if scalar else (hx, hy)
+
+    def normal(self, x: ArrayLike, y: ArrayLike) -> NDArray[np.float64]:
+        """Unit upward surface normal ``(-hx, -hy, 1) / norm``, world frame.
+
+        Returns:
+            Array of shape ``(..., 3)`` (``(3,)`` for scalar inputs).
+
+        Raises:
+            ConfigurationError: if a point lies outside :attr:`extent`.
+        """
+        hx, hy = self.gradient(x, y)
+        n = np.stack(np.broadcast_arrays(-np.asarray(hx), -np.asarray(hy), 1.0), axis=-1)
+        return n / np.linalg.norm(n, axis=-1, keepdims=True)
+
+    def mesh(self, step: int = 1) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+        """Triangle mesh of the grid, for viewers.
+
+        Args:
+            step: keep every ``step``-th node along each axis, integer >= 1; the
+                last node is always kept so that the mesh covers the extent.
+
+        Returns:
+            ``(vertices, faces)``: vertices [m], shape ``(N, 3)``, kept node
+            ``(i, j)`` at row ``i * nj + j``; faces, shape ``(M, 3)``, two
+            triangles per cell, counter-clockwise seen from above (normals up).
+
+        Raises:
+            ConfigurationError: if ``step`` is not an integer >= 1.
+        """
+        step = _require_int("step", step, 1)
+
+        def kept(n: int) -> NDArray[np.int64]:
+            idx = np.arange(0, n, step)
+            return idx if idx[-1] == n - 1 else np.append(idx, n - 1)
+
+        ix, iy = kept(self._x.size), kept(self._y.size)
+        gx, gy = np.meshgrid(self._x[ix], self._y[iy], indexing="ij")
+        vertices = np.column_stack([gx.ravel(), gy.ravel(), self._heights[np.ix_(ix, iy)].ravel()])
+        nj = iy.size
+        a = (np.arange(ix.size - 1)[:, None] * nj + np.arange(nj - 1)[None, :]).ravel()
+        b, c, d = a + nj, a + nj + 1, a + 1  # nodes (i+1, j), (i+1, j+1), (i, j+1)
+        faces = np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
+        return vertices, faces.astype(np.int64)
+
+    def __repr__(self) -> str:
+        x0, x1, y0, y1 = self._extent
+        return (
+            f"Terrain({self._x.size}x{self._y.size} nodes, x in [{x0:.4g}, {x1:.4g}] m, "
+            f"y in [{y0:.4g}, {y1:.4g}] m, rms={self._rms:.4g} m, seed={self._seed})"
+        )

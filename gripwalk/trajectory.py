@@ -1,0 +1,436 @@
+"""Trajectories of the paper's Sec. 3.2: cubic splines (Eq. (3)-(4)) and linear paths.
+
+A :class:`Path` is piecewise in time: contiguous segments, each a polynomial of
+degree <= 3 in ``t - t0`` (Eq. (3)); a :class:`CubicSegment` holds the
+coefficients of Eq. (4), a :class:`LinearSegment` moves at constant velocity.
+Paths are evaluated for a whole array of times at once: every trajectory is
+planned for all time steps before the simulation loop.
+
+Positions are in [m], velocities in [m/s], accelerations in [m/s^2], times in [s].
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from gripwalk.errors import ConfigurationError, require
+
+TRAJECTORY_SHAPES: tuple[str, ...] = ("spline", "linear")
+"""Trajectory shapes: smooth cubic splines, or straight lines at constant velocity."""
+
+_E_Z = np.array([0.0, 0.0, 1.0])
+_TIME_TOLERANCE = 1e-9  # relative; segments closer than this in time are contiguous
+
+Array = NDArray[np.float64]
+Evaluation = tuple[Array, Array, Array]
+
+
+def _as_scalar(name: str, value: float, unit: str) -> float:
+    try:
+        scalar = float(value)
+    except (TypeError, ValueError):
+        raise ConfigurationError(f"{name} must be a real number {unit}, got {value!r}") from None
+    require(np.isfinite(scalar), f"{name} must be finite {unit}, got {scalar}")
+    return scalar
+
+
+def _check_times(t0: float, tf: float) -> tuple[float, float]:
+    t0, tf = _as_scalar("t0", t0, "[s]"), _as_scalar("tf", tf, "[s]")
+    require(tf > t0, f"tf must be greater than t0, got t0={t0}, tf={tf}")
+    return t0, tf
+
+
+def _as_array(name: str, value: ArrayLike) -> Array:
+    try:
+        array = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigurationError(f"{name} must be real numbers, got {value!r}") from None
+    require(bool(np.all(np.isfinite(array))), f"{name} must be finite, got {array.tolist()}")
+    return array
+
+
+def _as_points(x0: ArrayLike, xf: ArrayLike, size: int | None = None) -> tuple[Array, Array]:
+    """Validate two positions: 1-D (scalars become (1,)), equal shapes, ``size`` long if given."""
+    points = tuple(np.atleast_1d(_as_array(n, x)) for n, x in (("x0", x0), ("xf", xf)))
+    for name, point in zip(("x0", "xf"), points, strict=True):
+        wanted = f"a {size}-vector" if size else "a scalar or a 1-D vector"
+        ok = point.shape == (size,) if size else point.ndim == 1
+        require(ok, f"{name} must be {wanted}, got shape {point.shape}")
+    x0, xf = points
+    require(x0.shape == xf.shape, f"x0 and xf must have one shape, got {x0.shape}, {xf.shape}")
+    return x0, xf
+
+
+def _check_shape(shape: str) -> None:
+    allowed = ", ".join(repr(name) for name in TRAJECTORY_SHAPES)
+    require(shape in TRAJECTORY_SHAPES, f"trajectory must be one of {allowed}, got {shape!r}")
+
+
+def _contiguous(tf: float, t0: float) -> bool:
+    return abs(t0 - tf) <= _TIME_TOLERANCE * max(1.0, abs(tf), abs(t0))
+
+
+def _read_only(array: ArrayLike) -> Array:
+    array = np.array(array, dtype=float)
+    array.setflags(write=False)
+    return array
+
+
+def _evaluate_polynomial(coefficients: Array, dt: Array) -> Evaluation:
+    """Eq. (3) and its derivatives; ``coefficients[..., k, :]`` multiplies ``dt**k``."""
+    a0, a1, a2, a3 = (coefficients[..., k, :] for k in range(4))
+    h = dt[..., None]
+    position = a0 + h * (a1 + h * (a2 + h * a3))
+    velocity = a1 + h * (2.0 * a2 + 3.0 * h * a3)
+    acceleration = 2.0 * a2 + 6.0 * h * a3
+    return position, velocity, acceleration
+
+
+def cubic_coefficients(
+    x0: ArrayLike, xf: ArrayLike, v0: ArrayLike, vf: ArrayLike, t0: float, tf: float
+) -> tuple[Array, Array, Array, Array]:
+    """Coefficients ``(a0, a1, a2, a3)`` of the cubic of Eq. (3), by Eq. (4).
+
+    Positions and velocities broadcast against each other (scalars, 3-vectors, ...).
+
+    Args:
+        x0: position at ``t0`` [m].
+        xf: position at ``tf`` [m].
+        v0: velocity at ``t0`` [m/s].
+        vf: velocity at ``tf`` [m/s].
+        t0: initial time [s].
+        tf: final time [s], greater than ``t0``.
+
+    Returns:
+        Four arrays of the broadcast shape, in [m], [m/s], [m/s^2], [m/s^3].
+
+    Raises:
+        ConfigurationError: if ``tf <= t0``, or an input is not finite or does not broadcast.
+    """
+    t0, tf = _check_times(t0, tf)
+    arrays = [_as_array(n, x) for n, x in (("x0", x0), ("xf", xf), ("v0", v0), ("vf", vf))]
+    try:
+        x0, xf, v0, vf = np.broadcast_arrays(*arrays)
+    except ValueError:
+        shapes = ", ".join(str(array.shape) for array in arrays)
+        raise ConfigurationError(f"x0, xf, v0, vf must broadcast together, got {shapes}") from None
+    h = tf - t0
+    a2 = (-3.0 * (x0 - xf) - h * (2.0 * v0 + vf)) / h**2
+    a3 = (2.0 * (x0 - xf) + h * (v0 + vf)) / h**3
+    return np.array(x0), np.array(v0), a2, a3
+
+
+class Segment(ABC):
+    """A piece of a path on ``[t0, tf]`` [s]: a polynomial of degree <= 3 in ``t - t0``.
+
+    Subclasses provide ``t0``, ``tf`` and :meth:`polynomial`. :meth:`evaluate`
+    extrapolates outside ``[t0, tf]``; a :class:`Path` holds its ends instead.
+    """
+
+    t0: float
+    tf: float
+
+    @abstractmethod
+    def polynomial(self) -> Array:
+        """The (4, D) coefficients of Eq. (3): row k multiplies ``(t - t0)**k``."""
+
+    @property
+    def dimension(self) -> int:
+        """Number D of coordinates."""
+        return int(self.polynomial().shape[1])
+
+    @property
+    def start(self) -> Array:
+        """Position at ``t0``, shape (D,) [m]."""
+        return self.polynomial()[0].copy()
+
+    @property
+    def end(self) -> Array:
+        """Position at ``tf``, shape (D,) [m]."""
+        return self.evaluate(self.tf)[0]
+
+    def evaluate(self, t: ArrayLike) -> Evaluation:
+        """Position [m], velocity [m/s], acceleration [m/s^2] at times ``t`` [s] of shape S.
+
+        Returns three arrays of shape S + (D,), e.g. (N, D) for t of shape (N,).
+        """
+        return _evaluate_polynomial(self.polynomial(), np.asarray(t, dtype=float) - self.t0)
+
+
+@dataclass(frozen=True, eq=False)
+class CubicSegment(Segment):
+    """The cubic of Eq. (3) on ``[t0, tf]``.
+
+    Attributes:
+        t0: initial time [s].
+        tf: final time [s], greater than ``t0``.
+        coefficients: (4, D) array, row k is ``a_k`` of Eq. (3); a (4,) array means D = 1.
+    """
+
+    t0: float
+    tf: float
+    coefficients: Array
+
+    def __post_init__(self) -> None:
+        t0, tf = _check_times(self.t0, self.tf)
+        a = _as_array("coefficients", self.coefficients)
+        a = a.reshape(4, 1) if a.shape == (4,) else a
+        require(
+            a.ndim == 2 and a.shape[0] == 4 and a.shape[1] >= 1,
+            f"coefficients must have shape (4, D) with D >= 1, got shape {a.shape}",
+        )
+        object.__setattr__(self, "t0", t0)
+        object.__setattr__(self, "tf", tf)
+        object.__setattr__(self, "coefficients", _read_only(a))
+
+    @classmethod
+    def from_boundary(
+        cls, x0: ArrayLike, xf: ArrayLike, v0: ArrayLike, vf: ArrayLike, t0: float, tf: float
+    ) -> CubicSegment:
+        """The cubic from ``x0`` [m], ``v0`` [m/s] at ``t0`` [s] to ``xf``, ``vf`` at ``tf``.
+
+        Arguments as in :func:`cubic_coefficients`; they must broadcast to a vector.
+        """
+        a = cubic_coefficients(x0, xf, v0, vf, t0, tf)
+        require(a[0].ndim <= 1, f"x0, xf, v0, vf must broadcast to a vector, got {a[0].shape}")
+        return cls(t0, tf, np.stack([np.atleast_1d(ak) for ak in a]))
+
+    def polynomial(self) -> Array:
+        """The (4, D) coefficients of Eq. (3)."""
+        return self.coefficients
+
+
+@dataclass(frozen=True, eq=False)
+class LinearSegment(Segment):
+    """A straight segment from ``x0`` at ``t0`` to ``xf`` at ``tf``, at constant velocity.
+
+    Attributes:
+        t0: initial time [s].
+        tf: final time [s], greater than ``t0``.
+        x0: initial position [m], scalar or (D,).
+        xf: final position [m], same shape as ``x0``.
+    """
+
+    t0: float
+    tf: float
+    x0: Array
+    xf: Array
+
+    def __post_init__(self) -> None:
+        t0, tf = _check_times(self.t0, self.tf)
+        x0, xf = _as_points(self.x0, self.xf)
+        for name, value in (("t0", t0), ("tf", tf), ("x0", _read_only(x0)), ("xf", _read_only(xf))):
+            object.__setattr__(self, name, value)
+
+    @property
+    def velocity(self) -> Array:
+        """The constant velocity ``(xf - x0) / (tf - t0)``, shape (D,) [m/s]."""
+        return (self.xf - self.x0) / (self.tf - self.t0)
+
+    def polynomial(self) -> Array:
+        """The (4, D) coefficients: ``x0``, the velocity, zeros."""
+        zero = np.zeros_like(self.x0)
+        return np.stack([self.x0, self.velocity, zero, zero])
+
+
+class Path:
+    """A trajectory made of segments of a common dimension D, contiguous in time.
+
+    Before the first segment the path holds its start position, after the last its
+    end position, with zero velocity and acceleration. At a boundary between two
+    segments the later one is used.
+
+    Args:
+        segments: the segments in time order, each starting when the previous one ends.
+
+    Raises:
+        ConfigurationError: if there is no segment, or they differ in dimension or
+            are not contiguous in time.
+    """
+
+    def __init__(self, segments: Iterable[Segment]) -> None:
+        segments = tuple(segments)
+        require(len(segments) > 0, "segments must contain at least one segment, got 0")
+        for i, segment in enumerate(segments):
+            kind = type(segment).__name__
+            require(isinstance(segment, Segment), f"segments[{i}] must be a Segment, got {kind}")
+        for i in range(1, len(segments)):
+            before, segment = segments[i - 1], segments[i]
+            require(
+                segment.dimension == before.dimension,
+                f"segments must share one dimension, segment {i - 1} has {before.dimension} "
+                f"and segment {i} has {segment.dimension}",
+            )
+            require(
+                _contiguous(before.tf, segment.t0),
+                f"segments must be contiguous in time: segment {i} starts at t0={segment.t0} s "
+                f"but segment {i - 1} ends at tf={before.tf} s",
+            )
+        self._segments = segments
+        self._t0s = np.array([segment.t0 for segment in segments])
+        self._coefficients = np.stack([segment.polynomial() for segment in segments])
+        self._start = _read_only(segments[0].start)
+        self._end = _read_only(segments[-1].end)
+
+    def __len__(self) -> int:
+        return len(self._segments)
+
+    def __repr__(self) -> str:
+        return f"Path({len(self)} segments, D={self.dimension}, t0={self.t0}, tf={self.tf})"
+
+    @property
+    def segments(self) -> tuple[Segment, ...]:
+        """The segments in time order."""
+        return self._segments
+
+    @property
+    def dimension(self) -> int:
+        """Number D of coordinates."""
+        return int(self._coefficients.shape[2])
+
+    @property
+    def t0(self) -> float:
+        """Start time [s]."""
+        return self._segments[0].t0
+
+    @property
+    def tf(self) -> float:
+        """End time [s]."""
+        return self._segments[-1].tf
+
+    @property
+    def start(self) -> Array:
+        """Position at ``t0``, shape (D,) [m] (read-only)."""
+        return self._start
+
+    @property
+    def end(self) -> Array:
+        """Position at ``tf``, shape (D,) [m] (read-only)."""
+        return self._end
+
+    def evaluate(self, t: ArrayLike) -> Evaluation:
+        """Position [m], velocity [m/s], acceleration [m/s^2] at times ``t`` [s] of shape S.
+
+        ``t`` may be in any order. Returns three arrays of shape S + (D,), e.g.
+        (N, D) for t of shape (N,).
+        """
+        t = np.asarray(t, dtype=float)
+        index = np.clip(np.searchsorted(self._t0s, t, side="right") - 1, 0, len(self) - 1)
+        position, velocity, acceleration = _evaluate_polynomial(
+            self._coefficients[index], t - self._t0s[index]
+        )
+        before, after = (t < self.t0)[..., None], (t > self.tf)[..., None]
+        position = np.where(before, self._start, np.where(after, self._end, position))
+        velocity = np.where(before | after, 0.0, velocity)
+        acceleration = np.where(before | after, 0.0, acceleration)
+        return position, velocity, acceleration
+
+    def positions(self, t: ArrayLike) -> Array:
+        """Positions at times ``t`` [s], shape S + (D,) [m]."""
+        return self.evaluate(t)[0]
+
+    def velocities(self, t: ArrayLike) -> Array:
+        """Velocities at times ``t`` [s], shape S + (D,) [m/s]."""
+        return self.evaluate(t)[1]
+
+
+def swing_path(
+    x0: ArrayLike, xf: ArrayLike, t0: float, tf: float, step_height: float, shape: str = "spline"
+) -> Path:
+    """The swing of a gripper through the intermediary point (paper Fig. 5 and Fig. 8).
+
+    The path passes ``x0`` at ``t0``, the intermediary point
+    ``x_i = (x0 + xf) / 2 + step_height * e_z`` (``e_z`` the world z axis) at
+    ``t_i = (t0 + tf) / 2``, and ``xf`` at ``tf``.
+
+    ``shape="spline"``: two cubics of Eq. (4), with zero velocity at ``t0`` and
+    ``tf`` and, at ``x_i``, the average travelling velocity taken as the vector
+    ``(xf - x0) / (tf - t0)``; position and velocity are continuous.
+    ``shape="linear"``: two constant-velocity straight segments through the same
+    three points (the velocity jumps at ``t0``, ``t_i`` and ``tf``).
+
+    Args:
+        x0: start position, 3-vector in the world frame [m].
+        xf: end position, 3-vector in the world frame [m].
+        t0: start time of the swing [s].
+        tf: end time of the swing [s], greater than ``t0``.
+        step_height: height H of ``x_i`` above the midpoint of ``x0`` and ``xf`` [m], >= 0.
+        shape: one of :data:`TRAJECTORY_SHAPES`.
+
+    Raises:
+        ConfigurationError: on an unknown shape, ``tf <= t0``, a negative step height,
+            or points that are not finite 3-vectors.
+    """
+    _check_shape(shape)
+    t0, tf = _check_times(t0, tf)
+    x0, xf = _as_points(x0, xf, size=3)
+    height = _as_scalar("step_height", step_height, "[m]")
+    require(height >= 0.0, f"step_height must be >= 0 [m], got {height}")
+    ti = 0.5 * (t0 + tf)
+    xi = 0.5 * (x0 + xf) + height * _E_Z
+    if shape == "linear":
+        return Path([LinearSegment(t0, ti, x0, xi), LinearSegment(ti, tf, xi, xf)])
+    vi, rest = (xf - x0) / (tf - t0), np.zeros(3)
+    return Path(
+        [
+            CubicSegment.from_boundary(x0, xi, rest, vi, t0, ti),
+            CubicSegment.from_boundary(xi, xf, vi, rest, ti, tf),
+        ]
+    )
+
+
+def base_path(x0: ArrayLike, xf: ArrayLike, t0: float, tf: float, shape: str = "spline") -> Path:
+    """The base motion of one cycle, from ``x0`` at ``t0`` to ``xf`` at ``tf``.
+
+    ``shape="spline"``: one cubic of Eq. (4) with zero velocity at both ends;
+    ``shape="linear"``: one constant-velocity segment.
+
+    Args:
+        x0: start position [m], scalar or (D,).
+        xf: end position [m], same shape as ``x0``.
+        t0: start time [s].
+        tf: end time [s], greater than ``t0``.
+        shape: one of :data:`TRAJECTORY_SHAPES`.
+
+    Raises:
+        ConfigurationError: on an unknown shape, ``tf <= t0`` or bad positions.
+    """
+    _check_shape(shape)
+    t0, tf = _check_times(t0, tf)
+    x0, xf = _as_points(x0, xf)
+    if shape == "linear":
+        return Path([LinearSegment(t0, tf, x0, xf)])
+    rest = np.zeros_like(x0)
+    return Path([CubicSegment.from_boundary(x0, xf, rest, rest, t0, tf)])
+
+
+def concatenate(paths: Sequence[Path]) -> Path:
+    """Join consecutive paths into one, e.g. the base path of several cycles.
+
+    Args:
+        paths: paths in time order, each starting when the previous one ends.
+
+    Raises:
+        ConfigurationError: if ``paths`` is empty, or they are not contiguous in time
+            or differ in dimension.
+    """
+    paths = tuple(paths)
+    require(len(paths) > 0, "paths must contain at least one path, got 0")
+    for k in range(1, len(paths)):
+        before, path = paths[k - 1], paths[k]
+        require(
+            _contiguous(before.tf, path.t0),
+            f"paths must be contiguous in time: path {k} starts at t0={path.t0} s "
+            f"but path {k - 1} ends at tf={before.tf} s",
+        )
+        require(
+            path.dimension == before.dimension,
+            f"paths must share one dimension, path {k - 1} has {before.dimension} "
+            f"and path {k} has {path.dimension}",
+        )
+    return Path([segment for path in paths for segment in path.segments])

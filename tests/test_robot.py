@@ -1,0 +1,136 @@
+"""Loading the paper's quadruped: model, legs, Table 1 geometry, nominal stance."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import yourdfpy
+
+import gripwalk as gw
+from gripwalk.robot import default_urdf_path, load_robot
+
+TABLE_1_LINKS = (0.0296, 0.0572, 0.1260)  # [m], the paper's Table 1
+TABLE_1_BASE = 0.108  # [m] side of the square base
+TABLE_1_MASS = 1.6  # [kg]
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot()
+
+
+def test_free_flyer_model(robot):
+    assert robot.model.nq == 19
+    assert robot.model.nv == 18
+    assert robot.model.joints[1].shortname() == "JointModelFreeFlyer"
+    assert [leg.number for leg in robot.legs] == [1, 2, 3, 4]
+    assert [leg.gripper_frame for leg in robot.legs] == [f"gripper_{i}" for i in range(1, 5)]
+
+
+def test_total_mass(robot):
+    assert abs(robot.mass - TABLE_1_MASS) < 1e-9
+    data = robot.model.createData()
+    pin.crba(robot.model, data, pin.neutral(robot.model))
+    assert abs(data.M[0, 0] - TABLE_1_MASS) < 1e-9  # CRBA's translational block
+
+
+def test_link_lengths_from_frame_placements(robot):
+    data = robot.model.createData()
+    rng = np.random.default_rng(3)
+    q = pin.neutral(robot.model)
+    q[7:] = rng.uniform(-0.5, 0.5, 12)
+    pin.framesForwardKinematics(robot.model, data, q)
+    for leg in robot.legs:
+        j1, j2, j3 = leg.joint_ids
+        points = [data.oMi[j].translation for j in (j1, j2, j3)]
+        points.append(data.oMf[leg.gripper_frame_id].translation)
+        lengths = [np.linalg.norm(b - a) for a, b in zip(points[:-1], points[1:], strict=True)]
+        np.testing.assert_allclose(lengths, TABLE_1_LINKS, atol=1e-12, err_msg=f"leg {leg.number}")
+
+
+def test_legs_attach_at_base_corners(robot):
+    data = robot.model.createData()
+    pin.forwardKinematics(robot.model, data, pin.neutral(robot.model))
+    corners = np.array([data.oMi[leg.joint_ids[0]].translation for leg in robot.legs])
+    half = TABLE_1_BASE / 2
+    expected = np.array([[half, half, 0], [-half, half, 0], [-half, -half, 0], [half, -half, 0]])
+    np.testing.assert_allclose(corners, expected, atol=1e-12)
+
+
+def test_nominal_stance_geometry(robot):
+    stance = robot.stance()
+    com = pin.centerOfMass(robot.model, robot.model.createData(), stance.q)
+    grippers = robot.gripper_positions(stance.q)
+    np.testing.assert_allclose(grippers, stance.gripper_positions_world, atol=1e-10)
+    np.testing.assert_allclose(grippers[:, 2], 0.0, atol=1e-10)  # on flat ground
+    assert abs(stance.q[2] - 0.08) < 1e-12  # base 8 cm above the ground
+    distances = np.hypot(*(grippers[:, :2] - com[:2]).T)
+    np.testing.assert_allclose(distances, 0.19, atol=1e-9)
+    # diametrically opposed: 1 opposite 3, 2 opposite 4, through the CoM projection
+    np.testing.assert_allclose(grippers[0, :2] + grippers[2, :2], 2 * com[:2], atol=1e-9)
+    np.testing.assert_allclose(grippers[1, :2] + grippers[3, :2], 2 * com[:2], atol=1e-9)
+    lower = robot.model.lowerPositionLimit[7:]
+    upper = robot.model.upperPositionLimit[7:]
+    assert np.all(stance.q[7:] >= lower) and np.all(stance.q[7:] <= upper)
+
+
+def test_stance_on_uneven_ground(robot):
+    def ground(x, y):
+        return 0.01 * np.sin(7 * x) + 0.005 * y
+
+    stance = robot.stance(ground, base_xy=(0.02, -0.01))
+    grippers = robot.gripper_positions(stance.q)
+    for p in grippers:
+        assert abs(p[2] - ground(p[0], p[1])) < 1e-10
+    assert abs(stance.q[2] - (ground(0.02, -0.01) + 0.08)) < 1e-12
+
+
+def test_pinocchio_and_yourdfpy_agree(robot):
+    urdf = yourdfpy.URDF.load(str(default_urdf_path()))
+    masses = sum(link.inertial.mass for link in urdf.robot.links if link.inertial is not None)
+    assert abs(masses - robot.mass) < 1e-12
+    rng = np.random.default_rng(11)
+    data = robot.model.createData()
+    for _ in range(5):
+        q = pin.neutral(robot.model)
+        cfg = {}
+        for leg in robot.legs:
+            angles = rng.uniform(leg.ik.lower, leg.ik.upper)
+            q[leg.q_index] = angles
+            cfg.update(dict(zip(leg.joint_names, angles, strict=True)))
+        urdf.update_cfg(cfg)
+        pin.framesForwardKinematics(robot.model, data, q)
+        for leg in robot.legs:
+            transform = urdf.get_transform(leg.gripper_frame, "base")
+            np.testing.assert_allclose(
+                transform[:3, 3], data.oMf[leg.gripper_frame_id].translation, atol=1e-12
+            )
+
+
+def test_missing_file_raises_model_error(tmp_path):
+    missing = tmp_path / "nope.urdf"
+    with pytest.raises(gw.ModelError, match=r"nope\.urdf: no such file"):
+        load_robot(missing)
+
+
+def test_malformed_file_raises_model_error(tmp_path):
+    bad = tmp_path / "bad.urdf"
+    bad.write_text("<robot name='x'><link name='a'>")
+    with pytest.raises(gw.ModelError, match=r"bad\.urdf: not a valid URDF"):
+        load_robot(bad)
+
+
+def test_urdf_without_grippers_raises_model_error(tmp_path):
+    text = default_urdf_path().read_text().replace('"gripper_3"', '"claw_3"')
+    path = tmp_path / "no_gripper.urdf"
+    path.write_text(text)
+    with pytest.raises(gw.ModelError, match=r"no_gripper\.urdf: leg 3 .*missing frame gripper_3"):
+        load_robot(path)
+
+
+def test_load_robot_accepts_a_copy_elsewhere(tmp_path):
+    path = tmp_path / "copy.urdf"
+    path.write_text(default_urdf_path().read_text())
+    robot = load_robot(path)
+    assert robot.urdf_path == path and robot.model.nq == 19

@@ -1,0 +1,313 @@
+"""Tests of gripwalk.terrain: fractal synthesis, interpolation, queries, mesh, validation."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from gripwalk.errors import ConfigurationError
+from gripwalk.terrain import Terrain
+
+
+@pytest.fixture(scope="module")
+def rough() -> Terrain:
+    return Terrain.fractal(seed=3, roughness=0.01, hurst=0.8, resolution=64)
+
+
+def _interior_points(terrain: Terrain, count: int, seed: int = 0) -> tuple[np.ndarray, ...]:
+    """Random points strictly inside the extent, off the grid nodes."""
+    x0, x1, y0, y1 = terrain.extent
+    rng = np.random.default_rng(seed)
+    margin = 0.01 * (x1 - x0)
+    x = rng.uniform(x0 + margin, x1 - margin, count)
+    y = rng.uniform(y0 + margin, y1 - margin, count)
+    return x, y
+
+
+# ------------------------------------------------------------------ synthesis
+@pytest.mark.parametrize("seed", [0, 1, 42])
+@pytest.mark.parametrize("roughness", [0.001, 0.01, 0.05])
+def test_fractal_meets_requested_rms_roughness(seed: int, roughness: float) -> None:
+    terrain = Terrain.fractal(seed=seed, roughness=roughness, resolution=64)
+    measured = np.sqrt(np.mean((terrain.heights - terrain.heights.mean()) ** 2))
+    assert measured == pytest.approx(roughness, rel=0.05), f"seed={seed}, roughness={roughness}"
+    assert terrain.roughness_rms == pytest.approx(measured, rel=1e-12)
+    assert abs(terrain.heights.mean()) < 1e-12
+
+
+def test_flat_and_zero_roughness_give_constant_heights() -> None:
+    assert np.array_equal(Terrain.flat().heights, np.zeros((8, 8)))
+    assert np.array_equal(Terrain.flat(height=0.25).heights, np.full((8, 8), 0.25))
+    zero = Terrain.fractal(roughness=0.0, resolution=16)
+    assert np.array_equal(zero.heights, np.zeros((16, 16)))
+    assert zero.roughness_rms == 0.0
+    assert Terrain.flat(height=0.25).height(0.3, -0.2) == pytest.approx(0.25, abs=1e-14)
+
+
+def _radial_power_spectrum(heights: np.ndarray) -> np.ndarray:
+    """Radially averaged periodogram of a square field, indexed by integer wavenumber bin."""
+    n = heights.shape[0]
+    window = np.outer(np.hanning(n), np.hanning(n))
+    power = np.abs(np.fft.fft2((heights - heights.mean()) * window)) ** 2
+    freq = np.fft.fftfreq(n) * n
+    bins = np.rint(np.hypot(freq[:, None], freq[None, :])).astype(int).ravel()
+    return np.bincount(bins, power.ravel()) / np.bincount(bins)
+
+
+@pytest.mark.parametrize("hurst", [0.5, 0.8])
+def test_power_spectrum_slope_matches_hurst_exponent(hurst: float) -> None:
+    n = 256
+    spectra = [
+        _radial_power_spectrum(Terrain.fractal(seed=s, hurst=hurst, resolution=n).heights)
+        for s in range(6)
+    ]
+    power = np.mean(spectra, axis=0)
+    # Fit over the mid band: 4x the fundamental up to a quarter of Nyquist (bins 4..n/8).
+    band = np.arange(4, n // 8 + 1)
+    slope = np.polyfit(np.log(band), np.log(power[band]), 1)[0]
+    expected = -(2.0 * hurst + 2.0)
+    # Tolerance 0.15: the cropped (non-periodic) field is Hann-windowed against edge
+    # leakage; over 20 independent groups of 6 seeds the fitted slope had a mean within
+    # 0.02 of the expected value and a standard deviation of 0.05, so 0.15 is ~3 sigma,
+    # while a wrong exponent (e.g. amplitude |k|^-(2H+2)) is off by >= 1.
+    assert slope == pytest.approx(expected, abs=0.15), f"hurst={hurst}: slope {slope:.3f}"
+
+
+def test_same_seed_identical_different_seed_different() -> None:
+    a = Terrain.fractal(seed=7, resolution=32)
+    b = Terrain.fractal(seed=7, resolution=32)
+    c = Terrain.fractal(seed=8, resolution=32)
+    assert np.array_equal(a.heights, b.heights)
+    assert not np.array_equal(a.heights, c.heights)
+    assert (a.seed, c.seed, Terrain.flat().seed) == (7, 8, None)
+
+
+def test_grid_follows_size_center_and_resolution() -> None:
+    terrain = Terrain.fractal(size=(1.0, 0.5), center=(0.2, -0.1), resolution=20)
+    assert terrain.heights.shape == (20, 20)
+    assert terrain.extent == pytest.approx((-0.3, 0.7, -0.35, 0.15), abs=1e-15)
+    assert np.allclose(np.diff(terrain.x), 1.0 / 19) and np.allclose(np.diff(terrain.y), 0.5 / 19)
+
+
+def test_arrays_are_read_only(rough: Terrain) -> None:
+    for array in (rough.x, rough.y, rough.heights):
+        with pytest.raises(ValueError, match="read-only"):
+            array[0] = 1.0
+
+
+def test_constructor_copies_inputs() -> None:
+    x, y = np.linspace(0.0, 1.0, 5), np.linspace(0.0, 1.0, 6)
+    z = np.zeros((5, 6))
+    terrain = Terrain(x, y, z)
+    z[2, 2] = 1.0
+    assert terrain.heights[2, 2] == 0.0
+    assert "Terrain(5x6 nodes" in repr(terrain)
+
+
+# -------------------------------------------------------------- interpolation
+def test_interpolation_is_exact_at_grid_nodes(rough: Terrain) -> None:
+    gx, gy = np.meshgrid(rough.x, rough.y, indexing="ij")
+    np.testing.assert_allclose(rough.height(gx, gy), rough.heights, rtol=0, atol=1e-12)
+
+
+def test_height_between_nodes_is_finite_and_bounded(rough: Terrain) -> None:
+    x, y = _interior_points(rough, 2000)
+    z = rough.height(x, y)
+    assert z.shape == (2000,) and np.all(np.isfinite(z))
+    span = np.ptp(rough.heights)
+    assert np.all(z >= rough.heights.min() - 0.5 * span)
+    assert np.all(z <= rough.heights.max() + 0.5 * span)
+
+
+def test_height_scalar_and_broadcast_shapes(rough: Terrain) -> None:
+    assert isinstance(rough.height(0.1, 0.0), float)
+    assert rough.height(np.array([[0.1], [0.2]]), np.array([0.0, 0.1, 0.2])).shape == (2, 3)
+    hx, hy = rough.gradient(0.1, 0.0)
+    assert isinstance(hx, float) and isinstance(hy, float)
+    assert rough.normal(0.1, 0.0).shape == (3,)
+    assert rough.normal(np.zeros((4, 1)) + 0.1, np.zeros(5)).shape == (4, 5, 3)
+
+
+def test_gradient_matches_central_finite_differences(rough: Terrain) -> None:
+    x, y = _interior_points(rough, 200, seed=1)
+    h = 1e-6
+    fd_x = (rough.height(x + h, y) - rough.height(x - h, y)) / (2 * h)
+    fd_y = (rough.height(x, y + h) - rough.height(x, y - h)) / (2 * h)
+    hx, hy = rough.gradient(x, y)
+    scale = max(np.abs(fd_x).max(), np.abs(fd_y).max())
+    np.testing.assert_allclose(hx, fd_x, rtol=1e-5, atol=1e-5 * scale)
+    np.testing.assert_allclose(hy, fd_y, rtol=1e-5, atol=1e-5 * scale)
+
+
+def test_normal_is_unit_upward_and_matches_finite_differences(rough: Terrain) -> None:
+    x, y = _interior_points(rough, 200, seed=2)
+    h = 1e-6
+    fd_x = (rough.height(x + h, y) - rough.height(x - h, y)) / (2 * h)
+    fd_y = (rough.height(x, y + h) - rough.height(x, y - h)) / (2 * h)
+    expected = np.stack([-fd_x, -fd_y, np.ones_like(x)], axis=-1)
+    expected /= np.linalg.norm(expected, axis=-1, keepdims=True)
+    normal = rough.normal(x, y)
+    np.testing.assert_allclose(np.linalg.norm(normal, axis=-1), 1.0, rtol=1e-14)
+    assert np.all(normal[:, 2] > 0)
+    np.testing.assert_allclose(normal, expected, rtol=1e-5, atol=1e-6)
+    np.testing.assert_array_equal(Terrain.flat().normal(0.0, 0.0), [0.0, 0.0, 1.0])
+
+
+def test_height_at_point_equals_height(rough: Terrain) -> None:
+    x, y = _interior_points(rough, 50, seed=3)
+    for xi, yi in zip(x, y, strict=True):
+        value = rough.height_at_point(float(xi), float(yi))
+        assert isinstance(value, float)
+        assert value == rough.height(xi, yi)
+
+
+def test_contains(rough: Terrain) -> None:
+    x0, x1, y0, y1 = rough.extent
+    inside = rough.contains([x0, x1, 0.1, x1 + 1e-9, 0.1], [y0, y1, 0.0, 0.0, math.nan])
+    np.testing.assert_array_equal(inside, [True, True, True, False, False])
+
+
+@pytest.mark.parametrize("query", ["height", "gradient", "normal"])
+def test_point_outside_extent_raises(rough: Terrain, query: str) -> None:
+    with pytest.raises(
+        ConfigurationError,
+        match=r"point \(x, y\) = \(0\.8, 0\) lies outside the terrain extent "
+        r"x in \[-0\.5, 0\.7\], y in \[-0\.6, 0\.6\]; enlarge terrain size",
+    ):
+        getattr(rough, query)(np.array([0.1, 0.8]), 0.0)
+
+
+# ----------------------------------------------------------------------- mesh
+@pytest.mark.parametrize("step", [1, 2, 5])
+def test_mesh_counts_heights_and_upward_faces(rough: Terrain, step: int) -> None:
+    vertices, faces = rough.mesh(step=step)
+    kept = len(range(0, 64, step)) + (63 % step != 0)
+    assert vertices.shape == (kept * kept, 3)
+    assert faces.shape == (2 * (kept - 1) ** 2, 3) and faces.dtype.kind == "i"
+    assert faces.min() == 0 and faces.max() == kept * kept - 1
+    # Vertex z equals the node height at the vertex's grid coordinates.
+    ix = np.searchsorted(rough.x, vertices[:, 0])
+    iy = np.searchsorted(rough.y, vertices[:, 1])
+    np.testing.assert_array_equal(rough.x[ix], vertices[:, 0])
+    np.testing.assert_array_equal(vertices[:, 2], rough.heights[ix, iy])
+    # The mesh covers the whole extent.
+    x0, x1, y0, y1 = rough.extent
+    assert (vertices[:, 0].min(), vertices[:, 0].max()) == (x0, x1)
+    assert (vertices[:, 1].min(), vertices[:, 1].max()) == (y0, y1)
+    a, b, c = (vertices[faces[:, i]] for i in range(3))
+    assert np.all(np.cross(b - a, c - a)[:, 2] > 0), "faces must be counter-clockwise from above"
+
+
+# ----------------------------------------------------------------- validation
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"roughness": -0.01}, r"roughness must be >= 0 \[m\] and finite, got -0\.01"),
+        ({"roughness": math.inf}, r"roughness must be >= 0 \[m\] and finite, got inf"),
+        ({"roughness": math.nan}, r"roughness must be .* got nan"),
+        ({"hurst": 0.0}, r"hurst must be in \(0, 1\), got 0\.0"),
+        ({"hurst": 1.0}, r"hurst must be in \(0, 1\), got 1\.0"),
+        ({"resolution": 7}, r"resolution must be an integer >= 8, got 7"),
+        ({"resolution": 64.0}, r"resolution must be an integer >= 8, got 64\.0"),
+        ({"seed": -1}, r"seed must be an integer >= 0, got -1"),
+        ({"seed": 1.5}, r"seed must be an integer >= 0, got 1\.5"),
+        ({"size": (1.0, 0.0)}, r"size must be two finite numbers > 0 \[m\], got \(1\.0, 0\.0\)"),
+        ({"size": (1.0,)}, r"size must be two finite numbers > 0 \[m\]"),
+        ({"center": (0.0, math.nan)}, r"center must be two finite numbers \[m\], got \(0\.0, nan\)"),
+    ],
+)
+def test_fractal_invalid_parameter_raises(kwargs: dict, match: str) -> None:
+    with pytest.raises(ConfigurationError, match=match):
+        Terrain.fractal(**kwargs)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"height": math.nan}, r"height must be a finite number \[m\], got nan"),
+        ({"resolution": 3}, r"resolution must be an integer >= 4, got 3"),
+        ({"size": (-1.0, 1.0)}, r"size must be two finite numbers > 0 \[m\]"),
+    ],
+)
+def test_flat_invalid_parameter_raises(kwargs: dict, match: str) -> None:
+    with pytest.raises(ConfigurationError, match=match):
+        Terrain.flat(**kwargs)
+
+
+_X5 = np.linspace(0.0, 1.0, 5)
+
+
+@pytest.mark.parametrize(
+    ("x", "heights", "match"),
+    [
+        (np.linspace(0.0, 1.0, 3), np.zeros((3, 5)), r"x must have >= 4 nodes, got 3"),
+        (_X5[::-1], np.zeros((5, 5)), r"x must be strictly increasing"),
+        ([0.0, 0.1, 0.2, 0.3, 0.5], np.zeros((5, 5)), r"x must be uniformly spaced"),
+        (np.zeros((5, 2)), np.zeros((5, 5)), r"x must be a 1-D array, got shape \(5, 2\)"),
+        ([0.0, 0.25, math.nan, 0.75, 1.0], np.zeros((5, 5)), r"x must be finite"),
+        (_X5, np.zeros((5, 4)), r"heights must have shape \(len\(x\), len\(y\)\) = \(5, 5\)"),
+        (_X5, np.full((5, 5), math.inf), r"heights must be finite"),
+        (_X5, [[0.0, 1.0], [2.0]], r"heights must be an array of numbers"),
+    ],
+)
+def test_constructor_invalid_input_raises(x: object, heights: object, match: str) -> None:
+    with pytest.raises(ConfigurationError, match=match):
+        Terrain(x, _X5, heights)
+
+
+def test_mesh_invalid_step_raises(rough: Terrain) -> None:
+    with pytest.raises(ConfigurationError, match=r"step must be an integer >= 1, got 0"):
+        rough.mesh(step=0)
+
+
+# ------------------------------------------------------------------- property
+@settings(max_examples=40, deadline=None)
+@given(
+    seed=st.integers(min_value=0, max_value=2**63),
+    roughness=st.floats(min_value=1e-9, max_value=10.0),
+    hurst=st.floats(min_value=0.01, max_value=0.99),
+    resolution=st.integers(min_value=8, max_value=48),
+)
+def test_fractal_property_finite_with_exact_rms(
+    seed: int, roughness: float, hurst: float, resolution: int
+) -> None:
+    terrain = Terrain.fractal(seed=seed, roughness=roughness, hurst=hurst, resolution=resolution)
+    assert terrain.heights.shape == (resolution, resolution)
+    assert np.all(np.isfinite(terrain.heights))
+    assert terrain.roughness_rms == pytest.approx(roughness, rel=1e-9)
+
+
+_INVALID = st.one_of(
+    st.tuples(st.just("seed"), st.integers(max_value=-1) | st.floats() | st.booleans()),
+    st.tuples(
+        st.just("roughness"),
+        st.floats(max_value=-1e-300) | st.sampled_from([math.inf, math.nan, "0.01", None]),
+    ),
+    st.tuples(
+        st.just("hurst"),
+        st.floats(max_value=0.0) | st.floats(min_value=1.0) | st.just(math.nan),
+    ),
+    st.tuples(
+        st.just("resolution"),
+        st.integers(max_value=7) | st.floats(min_value=8, max_value=64) | st.just("64"),
+    ),
+    st.tuples(
+        st.just("size"),
+        st.tuples(st.floats(max_value=0.0), st.floats(min_value=0.1, max_value=2.0))
+        | st.just((1.0, 1.0, 1.0))
+        | st.just(1.0),
+    ),
+    st.tuples(st.just("center"), st.tuples(st.just(0.0), st.sampled_from([math.nan, math.inf]))),
+)
+
+
+@settings(max_examples=80, deadline=None)
+@given(invalid=_INVALID)
+def test_fractal_property_invalid_raises_configuration_error(invalid: tuple) -> None:
+    name, value = invalid
+    with pytest.raises(ConfigurationError, match=name):
+        Terrain.fractal(resolution=8, **{name: value})
