@@ -217,7 +217,10 @@ def test_mesh_counts_heights_and_upward_faces(rough: Terrain, step: int) -> None
         ({"seed": 1.5}, r"seed must be an integer >= 0, got 1\.5"),
         ({"size": (1.0, 0.0)}, r"size must be two finite numbers > 0 \[m\], got \(1\.0, 0\.0\)"),
         ({"size": (1.0,)}, r"size must be two finite numbers > 0 \[m\]"),
-        ({"center": (0.0, math.nan)}, r"center must be two finite numbers \[m\], got \(0\.0, nan\)"),
+        (
+            {"center": (0.0, math.nan)},
+            r"center must be two finite numbers \[m\], got \(0\.0, nan\)",
+        ),
     ],
 )
 def test_fractal_invalid_parameter_raises(kwargs: dict, match: str) -> None:
@@ -309,5 +312,6 @@ _INVALID = st.one_of(
 @given(invalid=_INVALID)
 def test_fractal_property_invalid_raises_configuration_error(invalid: tuple) -> None:
     name, value = invalid
+    kwargs = {"resolution": 8, name: value}  # small grid: fast when a check is missing
     with pytest.raises(ConfigurationError, match=name):
-        Terrain.fractal(resolution=8, **{name: value})
+        Terrain.fractal(**kwargs)

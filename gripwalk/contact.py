@@ -1,0 +1,105 @@
+"""Gripper contact: states, the spring-damper force of Eq. (2), detachment.
+
+A gripper that attaches is tied to its anchor ``x_c`` (where it is at the moment
+it attaches) by a spring-damper in x, y and z (paper Eq. (2), Fig. 3):
+
+    F_e = -K_s (x_e - x_c) - D_s xdot_e
+
+``F_e`` is the ground reaction force on the gripper, in the world frame. The
+gripper detaches when ``|F_e|`` exceeds the holding force (the paper's rule,
+``detachment="norm"``), or, with ``detachment="pulling"``, only when in addition
+the force pulls the gripper away from the surface: a gripper displaced away from
+the ground feels a reaction pointing into it, ``F_e . n < 0`` with ``n`` the
+terrain's upward normal. Pushing into the ground never detaches in that variant.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+
+from gripwalk.errors import require
+
+DETACHMENT_RULES = ("norm", "pulling")
+
+
+class GripperState(IntEnum):
+    """What a gripper is doing."""
+
+    SWING = 0
+    ATTACHED = 1
+    DETACHED = 2
+
+
+@dataclass(frozen=True)
+class ContactModel:
+    """Parameters of the gripper contact.
+
+    Attributes:
+        stiffness: K_s of Eq. (2) [N/m].
+        damping: D_s of Eq. (2) [N s/m].
+        holding_force: largest ground reaction force a gripper holds [N].
+        detachment: "norm" (the paper: |F| > holding force) or "pulling"
+            (|F| > holding force and F pulls away from the surface).
+        regrasp: when True, a detached gripper grasps again at its next planned
+            touch-down; when False (default), it never grasps again.
+    """
+
+    stiffness: float = 1000.0
+    damping: float = 1.0
+    holding_force: float = 5.9
+    detachment: str = "norm"
+    regrasp: bool = False
+
+    def __post_init__(self) -> None:
+        for name in ("stiffness", "damping", "holding_force"):
+            value = getattr(self, name)
+            require(
+                isinstance(value, (int, float)) and np.isfinite(value) and value >= 0,
+                f"{name} must be a finite number >= 0, got {value!r}",
+            )
+        require(
+            self.detachment in DETACHMENT_RULES,
+            f"detachment must be one of {', '.join(map(repr, DETACHMENT_RULES))}, "
+            f"got {self.detachment!r}",
+        )
+
+
+def spring_damper_force(
+    position_world: np.ndarray,
+    velocity_world: np.ndarray,
+    anchor_world: np.ndarray,
+    stiffness: float,
+    damping: float,
+) -> np.ndarray:
+    """Ground reaction force of Eq. (2) [N], world frame; broadcasts over grippers.
+
+    Args:
+        position_world: gripper positions x_e [m], (..., 3).
+        velocity_world: gripper velocities xdot_e [m/s], (..., 3).
+        anchor_world: anchors x_c [m], (..., 3).
+        stiffness: K_s [N/m].
+        damping: D_s [N s/m].
+    """
+    return -stiffness * (np.asarray(position_world) - anchor_world) - damping * np.asarray(
+        velocity_world
+    )
+
+
+def exceeds_holding(
+    force_world: np.ndarray, normal_world: np.ndarray, model: ContactModel
+) -> np.ndarray:
+    """Which forces (..., 3) break the grip under ``model``'s detachment rule.
+
+    Args:
+        force_world: ground reaction forces on the grippers [N].
+        normal_world: upward unit terrain normals at the anchors.
+        model: the contact model.
+    """
+    force = np.asarray(force_world)
+    over = np.linalg.norm(force, axis=-1) > model.holding_force
+    if model.detachment == "pulling":
+        over &= np.einsum("...i,...i->...", force, normal_world) < 0.0
+    return over

@@ -1,0 +1,52 @@
+"""The PD torque law of the paper's Eq. (5).
+
+    tau = k_p (phi_des - phi) + k_d (phidot_des - phidot)
+
+with optional symmetric torque limits.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gripwalk.errors import require
+
+
+@dataclass(frozen=True)
+class PDController:
+    """Joint-space PD control (Eq. 5).
+
+    Attributes:
+        kp: proportional gain [N m/rad] (paper: 3).
+        kd: derivative gain [N m s/rad] (paper: 0.02).
+        torque_limit: |tau| is clipped to this [N m]; no limit if None.
+    """
+
+    kp: float = 3.0
+    kd: float = 0.02
+    torque_limit: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("kp", "kd"):
+            value = getattr(self, name)
+            require(
+                isinstance(value, (int, float)) and np.isfinite(value) and value >= 0,
+                f"{name} must be a finite number >= 0, got {value!r}",
+            )
+        require(
+            self.torque_limit is None or (np.isfinite(self.torque_limit) and self.torque_limit > 0),
+            f"torque_limit must be a finite number > 0 [N m] or None, got {self.torque_limit!r}",
+        )
+
+    def torque(
+        self, angles_desired, angles, rates_desired, rates
+    ) -> np.ndarray:
+        """Joint torques [N m] for desired and actual angles [rad] and rates [rad/s]."""
+        tau = self.kp * (np.asarray(angles_desired) - angles) + self.kd * (
+            np.asarray(rates_desired) - rates
+        )
+        if self.torque_limit is not None:
+            np.clip(tau, -self.torque_limit, self.torque_limit, out=tau)
+        return tau

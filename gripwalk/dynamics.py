@@ -1,0 +1,204 @@
+"""Free-floating dynamics (paper Eq. (1)) on Pinocchio, and the integrators.
+
+Eq. (1), ``H(q) a + c(q, v) = tau + J^T F_e``, is solved for ``a`` with
+Pinocchio's ABA; the gripper forces ``F_e`` (world frame, applied at the gripper
+points) enter as external spatial forces ``fext`` on the grippers' parent joints,
+which is the same as adding ``J^T F_e`` with the grippers' frame Jacobians
+(tested). The base is a free flyer: ``F_b = 0`` in the paper's notation.
+
+Integrators (``dt`` a parameter): semi-implicit (symplectic) Euler, the default,
+as in Pinocchio's ``simulation-pendulum`` example, and a Runge-Kutta 4 for the
+Lie group of the configuration (Runge-Kutta-Munthe-Kaas, with the free flyer's
+``dexp^-1`` series to second order, so the scheme stays fourth order).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pinocchio as pin
+
+from gripwalk.errors import ConfigurationError
+
+#: Named gravity vectors [m/s^2], world frame (z up), with their sources.
+GRAVITY_PRESETS: dict[str, tuple[float, float, float]] = {
+    # The paper, Section 5.1: Earth's gravity divided by ten thousand.
+    "paper": (0.0, 0.0, -9.81e-4),
+    # Standard gravity, 9.80665 m/s^2 (CGPM 1901).
+    "earth": (0.0, 0.0, -9.80665),
+    # NASA Moon fact sheet: 1.62 m/s^2.
+    "moon": (0.0, 0.0, -1.62),
+    # NASA Mars fact sheet: 3.71 m/s^2.
+    "mars": (0.0, 0.0, -3.71),
+    # Ceres, Dawn mission (NASA fact sheet): about 0.28 m/s^2.
+    "ceres": (0.0, 0.0, -0.28),
+    # Ryugu, Watanabe et al., Science 2019 (the paper's ref. 4): about 1.1e-4 m/s^2
+    # at the equator, the order of 1/80,000 of Earth's.
+    "ryugu": (0.0, 0.0, -1.1e-4),
+    "zero": (0.0, 0.0, 0.0),
+}
+
+GRAVITY_SOURCES: dict[str, str] = {
+    "paper": "Ribeiro et al., Section 5.1: Earth's gravity / 10,000",
+    "earth": "standard gravity, CGPM 1901",
+    "moon": "NASA Moon fact sheet",
+    "mars": "NASA Mars fact sheet",
+    "ceres": "NASA fact sheet (Dawn)",
+    "ryugu": "Watanabe et al., Science 2019",
+    "zero": "no gravity",
+}
+
+INTEGRATORS = ("euler", "rk4")
+
+
+def gravity_vector(gravity: str | tuple[float, float, float] | np.ndarray) -> np.ndarray:
+    """A gravity vector [m/s^2] from a preset name or three numbers."""
+    if isinstance(gravity, str):
+        if gravity not in GRAVITY_PRESETS:
+            raise ConfigurationError(
+                f"gravity must be one of {', '.join(map(repr, GRAVITY_PRESETS))} or three "
+                f"numbers [m/s^2], got {gravity!r}"
+            )
+        return np.array(GRAVITY_PRESETS[gravity], dtype=float)
+    try:
+        vector = np.asarray(gravity, dtype=float)
+    except (TypeError, ValueError):
+        vector = np.array([np.nan])
+    if vector.shape != (3,) or not np.all(np.isfinite(vector)):
+        raise ConfigurationError(
+            f"gravity must be a preset name or three finite numbers [m/s^2], got {gravity!r}"
+        )
+    return vector
+
+
+class FloatingDynamics:
+    """Forward dynamics of a free-floating robot with point forces at its grippers.
+
+    Holds its own copy of the model (with the requested gravity) and a data.
+
+    Args:
+        model: a Pinocchio model with a free-flyer root.
+        gripper_frame_ids: frames at which the contact forces act.
+        gravity: gravity vector [m/s^2] or preset name.
+    """
+
+    def __init__(
+        self, model: pin.Model, gripper_frame_ids: list[int], gravity="paper"
+    ) -> None:
+        self.model = pin.Model(model)
+        self.model.gravity = pin.Motion(np.concatenate((gravity_vector(gravity), np.zeros(3))))
+        self.data = self.model.createData()
+        self.frame_ids = list(gripper_frame_ids)
+        self.parent_joints = [self.model.frames[f].parentJoint for f in self.frame_ids]
+        self._fext = pin.StdVec_Force()
+        for _ in range(self.model.njoints):
+            self._fext.append(pin.Force.Zero())
+
+    def gripper_kinematics(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Gripper positions [m] and linear velocities [m/s] in the world frame, (4, 3) each."""
+        model, data = self.model, self.data
+        pin.forwardKinematics(model, data, q, v)
+        positions = np.empty((len(self.frame_ids), 3))
+        velocities = np.empty((len(self.frame_ids), 3))
+        for k, frame_id in enumerate(self.frame_ids):
+            positions[k] = pin.updateFramePlacement(model, data, frame_id).translation
+            velocities[k] = pin.getFrameVelocity(
+                model, data, frame_id, pin.LOCAL_WORLD_ALIGNED
+            ).linear
+        return positions, velocities
+
+    def acceleration(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        tau: np.ndarray,
+        forces_world: np.ndarray,
+        positions_world: np.ndarray,
+    ) -> np.ndarray:
+        """Generalised acceleration a (nv,) from Eq. (1) by ABA.
+
+        Args:
+            q, v: configuration and velocity.
+            tau: generalised joint forces (nv,), zero on the free flyer.
+            forces_world: forces on the grippers (4, 3) [N], world frame.
+            positions_world: the grippers' positions (4, 3) [m] where they act.
+                ``self.data.oMi`` must hold the placements at ``q`` (call
+                :meth:`gripper_kinematics` first).
+        """
+        data = self.data
+        fext = self._fext
+        for joint in self.parent_joints:
+            fext[joint] = pin.Force.Zero()
+        for joint, force, point in zip(self.parent_joints, forces_world, positions_world, strict=True):
+            if force[0] == 0.0 and force[1] == 0.0 and force[2] == 0.0:
+                continue
+            spatial = pin.Force(force, np.cross(point, force))
+            fext[joint] = fext[joint] + data.oMi[joint].actInv(spatial)
+        return pin.aba(self.model, data, q, v, tau, fext)
+
+
+StateDerivative = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+def euler_step(
+    model: pin.Model, q: np.ndarray, v: np.ndarray, accel: StateDerivative, dt: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Semi-implicit Euler: v += a dt; q = integrate(q, v dt)."""
+    v_next = v + accel(q, v) * dt
+    return pin.integrate(model, q, v_next * dt), v_next
+
+
+def _dexpinv(model: pin.Model, u: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """The increment's rate u' for the group step q(t) = q0 exp(u(t)), to second order.
+
+    Pinocchio composes on the right (``integrate(q, u) = q exp(u)``) and ``v`` is
+    the body velocity, ``q' = q v``. Since ``d/dt exp(u) = exp(u) dexp_{-u}(u')``,
+    the increment obeys ``u' = dexp_{-u}^{-1}(v) = v + 1/2 [u, v] + 1/12 [u, [u, v]]
+    + O(u^4)`` (the series of ``dexp_u^{-1}`` evaluated at ``-u``). The truncation
+    after the double bracket keeps RKMK fourth order; the opposite sign of the
+    first bracket (the series for left composition, ``exp(u) q0``) drops it to
+    second order (tested).
+
+    Only the free flyer (the first six velocity entries, an SE(3) twist whose
+    bracket is Pinocchio's ``Motion.cross``) does not commute; the joints are
+    Euclidean.
+    """
+    if model.joints[1].shortname() != "JointModelFreeFlyer":
+        return w
+    mu = pin.Motion(u[:6])
+    mw = pin.Motion(w[:6])
+    first = mu.cross(mw)
+    second = mu.cross(first)
+    out = w.copy()
+    out[:6] = w[:6] + 0.5 * first.vector + (1.0 / 12.0) * second.vector
+    return out
+
+
+def rk4_step(
+    model: pin.Model, q: np.ndarray, v: np.ndarray, accel: StateDerivative, dt: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Runge-Kutta-Munthe-Kaas 4 on the configuration's Lie group.
+
+    The state is (q, v) with ``qdot = q * v`` (body velocity) and ``vdot = a(q, v)``.
+    """
+    a1 = accel(q, v)
+    k1q, k1v = v, a1
+    u2 = 0.5 * dt * k1q
+    v2 = v + 0.5 * dt * k1v
+    a2 = accel(pin.integrate(model, q, u2), v2)
+    k2q, k2v = _dexpinv(model, u2, v2), a2
+    u3 = 0.5 * dt * k2q
+    v3 = v + 0.5 * dt * k2v
+    a3 = accel(pin.integrate(model, q, u3), v3)
+    k3q, k3v = _dexpinv(model, u3, v3), a3
+    u4 = dt * k3q
+    v4 = v + dt * k3v
+    a4 = accel(pin.integrate(model, q, u4), v4)
+    k4q, k4v = _dexpinv(model, u4, v4), a4
+    u = dt / 6.0 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q)
+    v_next = v + dt / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+    return pin.integrate(model, q, u), v_next
+
+
+STEPPERS = {"euler": euler_step, "rk4": rk4_step}

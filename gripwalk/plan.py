@@ -1,0 +1,154 @@
+"""The walk plan: footholds on the terrain, base and swing paths, joint targets.
+
+Everything here is independent of the simulated state, so it is computed before
+the simulation loop and vectorised over blocks of time steps (paper Fig. 6:
+"gait determination" and "current step desired position" and "inverse
+kinematics").
+
+The base stays level; its path is one cubic (or linear segment) per cycle,
+from ``base_height`` above the ground under its centre at the start of the cycle
+to the same height above the ground under its centre one stride ahead. Each
+swing goes from a foothold to the next one, ``stride`` ahead, both on the
+terrain, through the intermediary point ``step_height`` above their midpoint.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gripwalk.gait import CrawlGait
+from gripwalk.robot import N_LEGS, Robot, Stance
+from gripwalk.terrain import Terrain
+from gripwalk.trajectory import Path, base_path, concatenate, swing_path
+
+
+@dataclass(frozen=True)
+class Swing:
+    """One planned swing of one leg."""
+
+    leg: int
+    cycle: int
+    t_start: float
+    t_end: float
+    path: Path
+
+
+@dataclass(frozen=True)
+class WalkPlan:
+    """The planned walk of a robot over a terrain.
+
+    Attributes:
+        gait: the crawl gait.
+        stance: the initial stance.
+        footholds_world: (cycles + 1, 4, 3) foothold of every leg before the walk
+            and after each of its swings [m].
+        base: the base position path (3-D) [m].
+        swings: every swing, in time order.
+        shape: "spline" or "linear".
+    """
+
+    gait: CrawlGait
+    stance: Stance
+    footholds_world: np.ndarray
+    base: Path
+    swings: tuple[Swing, ...]
+    shape: str
+
+    @property
+    def duration(self) -> float:
+        """Planned walking time [s]."""
+        return self.gait.duration
+
+    def base_targets(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Desired base position and velocity at times t, (N, 3) each [m], [m/s]."""
+        pos, vel, _ = self.base.evaluate(np.asarray(t, dtype=float))
+        return pos, vel
+
+    def gripper_targets(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Desired gripper positions and velocities at times t, (N, 4, 3) each."""
+        t = np.asarray(t, dtype=float)
+        pos = np.empty((t.size, N_LEGS, 3))
+        vel = np.zeros((t.size, N_LEGS, 3))
+        for leg in range(N_LEGS):
+            ends = np.array([s.t_end for s in self.swings if s.leg == leg + 1])
+            done = np.searchsorted(ends, t, side="right")
+            pos[:, leg] = self.footholds_world[done, leg]
+        if t.size == 0:
+            return pos, vel
+        t_lo, t_hi = t[0], t[-1]
+        for swing in self.swings:
+            if swing.t_end < t_lo or swing.t_start > t_hi:
+                continue
+            inside = (t >= swing.t_start) & (t < swing.t_end)
+            if np.any(inside):
+                p, v, _ = swing.path.evaluate(t[inside])
+                pos[inside, swing.leg - 1] = p
+                vel[inside, swing.leg - 1] = v
+        return pos, vel
+
+    def joint_targets(self, robot: Robot, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Desired joint angles and velocities (N, 12) by inverse kinematics.
+
+        Raises:
+            UnreachableTargetError: a target is out of a leg's reach (names the
+                leg, the time, the target and the reach).
+        """
+        t = np.asarray(t, dtype=float)
+        base_pos, base_vel = self.base_targets(t)
+        grip_pos, grip_vel = self.gripper_targets(t)
+        angles = np.empty((t.size, 3 * N_LEGS))
+        rates = np.empty((t.size, 3 * N_LEGS))
+        for k, leg in enumerate(robot.legs):
+            rel_pos = grip_pos[:, k] - base_pos  # level base: world axes = base axes
+            rel_vel = grip_vel[:, k] - base_vel
+            phi = leg.ik.inverse(rel_pos, times=t)
+            angles[:, 3 * k : 3 * k + 3] = phi
+            rates[:, 3 * k : 3 * k + 3] = leg.ik.joint_velocities(phi, rel_vel)
+        return angles, rates
+
+
+def make_plan(
+    robot: Robot,
+    terrain: Terrain,
+    gait: CrawlGait,
+    shape: str = "spline",
+    base_height: float = 0.08,
+    gripper_distance: float = 0.19,
+) -> WalkPlan:
+    """Plan a crawl walk of ``robot`` over ``terrain`` from its nominal stance at the origin."""
+    stance = robot.stance(
+        terrain.height, base_xy=(0.0, 0.0), base_height=base_height,
+        gripper_distance=gripper_distance,
+    )
+    initial_xy = stance.gripper_positions_world[:, :2]
+    footholds_xy = gait.footholds(initial_xy)
+    footholds = np.empty(footholds_xy.shape[:2] + (3,))
+    footholds[..., :2] = footholds_xy
+    footholds[..., 2] = terrain.height(footholds_xy[..., 0], footholds_xy[..., 1])
+    footholds[0] = stance.gripper_positions_world
+
+    base_xy = gait.base_targets(stance.base_position_world[:2])
+    base_points = np.empty((base_xy.shape[0], 3))
+    base_points[:, :2] = base_xy
+    base_points[:, 2] = terrain.height(base_xy[:, 0], base_xy[:, 1]) + base_height
+    base_points[0] = stance.base_position_world
+    base = concatenate(
+        [
+            base_path(base_points[c], base_points[c + 1], c * gait.period, (c + 1) * gait.period,
+                      shape=shape)
+            for c in range(gait.cycles)
+        ]
+    )
+    swings = []
+    for leg, cycle, t_start, t_end in gait.swing_intervals():
+        path = swing_path(
+            footholds[cycle, leg - 1], footholds[cycle + 1, leg - 1], t_start, t_end,
+            gait.step_height, shape=shape,
+        )
+        swings.append(Swing(leg, cycle, t_start, t_end, path))
+    return WalkPlan(
+        gait=gait, stance=stance, footholds_world=footholds, base=base,
+        swings=tuple(swings), shape=shape,
+    )

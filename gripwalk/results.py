@@ -1,0 +1,221 @@
+"""`SimulationResult`: time histories, events and the summary of one run; save and load.
+
+Arrays are logged every ``scenario.log_interval`` (every step when 0); the
+force statistics of the summary are accumulated at every step, so decimating
+the logs never changes them. Definitions used everywhere (report, CSV, tests):
+
+- mean force of a gripper: the time average of ``|F_e|`` over the whole run
+  (zero while it swings or after it detaches);
+- max force: the largest ``|F_e|`` at any step.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gripwalk.errors import ResultFileError
+
+FORMAT = "gripwalk-result"
+FORMAT_VERSION = 1
+
+ARRAY_FIELDS = (
+    "time", "q", "v", "q_desired", "v_desired", "gripper_position", "gripper_position_desired",
+    "gripper_force", "gripper_state", "torque", "base_position_desired",
+)
+
+
+@dataclass(frozen=True)
+class Event:
+    """Something that happened during a run.
+
+    Attributes:
+        time: when [s].
+        kind: "touchdown", "liftoff", "detach", "collision", "floating" or "goal".
+        gripper: gripper number (1..4) or None.
+        force: force norm at the event [N] or None.
+        detail: free text.
+    """
+
+    time: float
+    kind: str
+    gripper: int | None = None
+    force: float | None = None
+    detail: str = ""
+
+
+@dataclass
+class SimulationResult:
+    """Everything one simulation produced.
+
+    Attributes:
+        scenario: the scenario's fields (a dict, so a result loads without the code
+            that made it).
+        time: (N,) [s].
+        q, v: (N, nq), (N, nv) Pinocchio configuration and velocity.
+        q_desired, v_desired: (N, 12), (N, 12) desired joint angles [rad] and rates [rad/s].
+        gripper_position: (N, 4, 3) world frame [m].
+        gripper_position_desired: (N, 4, 3) world frame [m].
+        gripper_force: (N, 4, 3) ground reaction on each gripper, world frame [N].
+        gripper_state: (N, 4) :class:`~gripwalk.contact.GripperState` values.
+        torque: (N, 12) joint torques [N m].
+        base_position_desired: (N, 3) [m].
+        events: the event list.
+        stats: per-step statistics (mean_force, max_force, max_force_time, steps,
+            simulated_time, start_position, final_position, goal, ...).
+    """
+
+    scenario: dict[str, Any]
+    time: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    q_desired: np.ndarray
+    v_desired: np.ndarray
+    gripper_position: np.ndarray
+    gripper_position_desired: np.ndarray
+    gripper_force: np.ndarray
+    gripper_state: np.ndarray
+    torque: np.ndarray
+    base_position_desired: np.ndarray
+    events: list[Event] = field(default_factory=list)
+    stats: dict[str, Any] = field(default_factory=dict)
+
+    # --- derived views ------------------------------------------------------
+    @property
+    def gripper_force_norm(self) -> np.ndarray:
+        """(N, 4) norm of each gripper's ground reaction force [N]."""
+        return np.linalg.norm(self.gripper_force, axis=-1)
+
+    @property
+    def base_position(self) -> np.ndarray:
+        """(N, 3) base position, world frame [m]."""
+        return self.q[:, :3]
+
+    @property
+    def base_orientation(self) -> np.ndarray:
+        """(N, 4) base orientation quaternion (x, y, z, w)."""
+        return self.q[:, 3:7]
+
+    @property
+    def joint_angles(self) -> np.ndarray:
+        """(N, 12) joint angles [rad], leg by leg."""
+        return self.q[:, 7:]
+
+    def events_of(self, kind: str) -> list[Event]:
+        """The events of one kind."""
+        return [e for e in self.events if e.kind == kind]
+
+    def summary(self) -> dict[str, Any]:
+        """The run in a few numbers (forces in [N], times in [s], distance in [m]).
+
+        Keys: mean_force, max_force, max_force_time (4 floats each), detached (4
+        bools), detach_time (4 floats or None), goal_reached, floating (bools),
+        floating_time, distance, goal, simulated_time, collisions.
+        """
+        detach_time: list[float | None] = [None] * 4
+        for event in self.events_of("detach"):
+            if detach_time[event.gripper - 1] is None:
+                detach_time[event.gripper - 1] = event.time
+        floating = self.events_of("floating")
+        return {
+            "name": self.scenario.get("name", ""),
+            "mean_force": [float(x) for x in self.stats["mean_force"]],
+            "max_force": [float(x) for x in self.stats["max_force"]],
+            "max_force_time": [float(x) for x in self.stats["max_force_time"]],
+            "detached": [t is not None for t in detach_time],
+            "detach_time": detach_time,
+            "goal_reached": bool(self.stats["goal_reached"]),
+            "floating": bool(floating),
+            "floating_time": floating[0].time if floating else None,
+            "distance": float(self.stats["distance"]),
+            "goal": float(self.stats["goal"]),
+            "simulated_time": float(self.stats["simulated_time"]),
+            "collisions": len(self.events_of("collision")),
+        }
+
+    def format_summary(self) -> str:
+        """The summary as a small human-readable table."""
+        s = self.summary()
+        lines = [f"run {s['name']}: simulated {s['simulated_time']:.3f} s",
+                 "gripper   mean |F| [N]   max |F| [N]   at t [s]   detached"]
+        for k in range(4):
+            det = "no" if s["detach_time"][k] is None else f"at {s['detach_time'][k]:.4f} s"
+            lines.append(f"   {k + 1}      {s['mean_force'][k]:10.4f}   {s['max_force'][k]:11.4f}"
+                         f"   {s['max_force_time'][k]:8.4f}   {det}")
+        lines.append(f"distance {s['distance'] * 100:.2f} cm of goal {s['goal'] * 100:.2f} cm: "
+                     f"goal {'reached' if s['goal_reached'] else 'NOT reached'}; "
+                     + (f"FLOATING from t = {s['floating_time']:.4f} s" if s["floating"]
+                        else "robot held by its grippers"))
+        return "\n".join(lines)
+
+    # --- files ----------------------------------------------------------------
+    def save(self, path: str | Path) -> Path:
+        """Write the result to a ``.npz`` file atomically (temporary file, then rename)."""
+        target = Path(path)
+        meta = {
+            "format": FORMAT, "version": FORMAT_VERSION, "scenario": self.scenario,
+            "events": [e.__dict__ for e in self.events], "stats": _jsonable(self.stats),
+        }
+        arrays = {name: getattr(self, name) for name in ARRAY_FIELDS}
+        target.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+        try:
+            with os.fdopen(fd, "wb") as handle:
+                np.savez_compressed(handle, meta=np.array(json.dumps(meta)), **arrays)
+                handle.flush()
+                os.fsync(handle.fileno())
+            os.replace(tmp, target)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return target
+
+    @classmethod
+    def load(cls, path: str | Path) -> SimulationResult:
+        """Read a result written by :meth:`save`.
+
+        Raises:
+            ResultFileError: missing, truncated or foreign file.
+        """
+        source = Path(path)
+        if not source.is_file():
+            raise ResultFileError(f"result file {source}: no such file")
+        try:
+            with np.load(source, allow_pickle=False) as archive:
+                meta = json.loads(str(archive["meta"]))
+                if meta.get("format") != FORMAT:
+                    raise ResultFileError(f"result file {source}: not a gripwalk result")
+                arrays = {name: archive[name] for name in ARRAY_FIELDS}
+        except ResultFileError:
+            raise
+        except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError,
+                json.JSONDecodeError) as exc:
+            raise ResultFileError(
+                f"result file {source}: truncated or not a gripwalk result ({type(exc).__name__})"
+            ) from None
+        stats = meta["stats"]
+        for key in ("mean_force", "max_force", "max_force_time"):
+            stats[key] = np.asarray(stats[key], dtype=float)
+        return cls(
+            scenario=meta["scenario"], events=[Event(**e) for e in meta["events"]],
+            stats=stats, **arrays,
+        )
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
+        return value.item()
+    return value

@@ -1,0 +1,361 @@
+"""`Scenario`: every parameter of one simulation, in SI units, validated.
+
+A scenario is a frozen dataclass: build one from the paper's presets,
+change it with :meth:`Scenario.replace`, or read it from a TOML file whose keys
+are the field names::
+
+    period = 2.0          # [s]
+    trajectory = "spline"
+    gravity = [0.0, 0.0, -9.81e-4]
+
+Every bad value raises :class:`~gripwalk.errors.ConfigurationError` naming the
+parameter, the value and what is allowed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+from gripwalk.contact import DETACHMENT_RULES
+from gripwalk.dynamics import GRAVITY_PRESETS, INTEGRATORS, gravity_vector
+from gripwalk.errors import ConfigurationError, require
+from gripwalk.trajectory import TRAJECTORY_SHAPES
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+#: Largest time step [s] accepted. Semi-implicit Euler on this robot's stiffest
+#: modes (the PD-driven distal joint and the gripper springs, about 250 rad/s)
+#: loses stability near 8e-3 s; the bound keeps a factor of four below that.
+MAX_TIME_STEP = 2e-3
+
+
+def _finite(name: str, value: Any, unit: str, minimum: float | None = None,
+            strict: bool = False) -> None:
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    if ok and minimum is not None:
+        ok = value > minimum if strict else value >= minimum
+    if not ok:
+        if minimum is None:
+            allowed = "a finite number"
+        else:
+            allowed = f"a finite number {'>' if strict else '>='} {minimum:g}"
+        raise ConfigurationError(f"{name} must be {allowed} [{unit}], got {value!r}")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """All parameters of one simulation (SI units).
+
+    Attributes:
+        name: a label for tables and plots.
+        period: gait period T [s].
+        duty_ratio: duty ratio beta, in [0.75, 1) for a crawl.
+        stride: distance R travelled per cycle by the base and by each leg [m].
+        step_height: height H of the swing's intermediary point [m].
+        cycles: number of gait cycles.
+        sequence: swing order of the legs (a permutation of 1, 2, 3, 4).
+        trajectory: "spline" (the paper's cubic splines) or "linear".
+        goal_distance: distance to the goal along x [m]; cycles * stride if None.
+        goal_tolerance: how close to the goal counts as reaching it [m].
+        urdf: a URDF file; the paper's quadruped if None.
+        base_height: initial base height above the ground [m].
+        gripper_distance: initial horizontal gripper distance from the CoM projection [m].
+        kp, kd: PD gains of Eq. (5) [N m/rad], [N m s/rad].
+        torque_limit: joint torque limit [N m], or None for no limit.
+        stiffness, damping: K_s [N/m], D_s [N s/m] of Eq. (2).
+        holding_force: largest force a gripper holds [N].
+        detachment: "norm" (the paper) or "pulling".
+        regrasp: whether a detached gripper grasps again at its next touch-down.
+        gravity: gravity vector [m/s^2] (or a preset name when built in Python).
+        seed: terrain seed.
+        terrain_roughness: RMS height of the fractal terrain [m] (0 for flat).
+        terrain_hurst: Hurst exponent of the fractal terrain, in (0, 1).
+        terrain_size: terrain extent along x and y [m].
+        terrain_resolution: grid nodes per axis.
+        dt: time step [s].
+        integrator: "euler" (semi-implicit) or "rk4".
+        settle_time: time simulated after the last cycle [s].
+        stop_on_floating: end the run when the robot floats.
+        log_interval: time between logged samples [s]; every step if 0.
+    """
+
+    name: str = "custom"
+    period: float = 4.0
+    duty_ratio: float = 0.75
+    stride: float = 0.05
+    step_height: float = 0.03
+    cycles: int = 2
+    sequence: tuple[int, ...] = (1, 3, 4, 2)
+    trajectory: str = "spline"
+    goal_distance: float | None = None
+    goal_tolerance: float = 0.005
+    urdf: str | None = None
+    base_height: float = 0.08
+    gripper_distance: float = 0.19
+    kp: float = 3.0
+    kd: float = 0.02
+    torque_limit: float | None = None
+    stiffness: float = 1000.0
+    damping: float = 1.0
+    holding_force: float = 5.9
+    detachment: str = "norm"
+    regrasp: bool = False
+    gravity: tuple[float, float, float] = field(default=GRAVITY_PRESETS["paper"])
+    seed: int = 0
+    terrain_roughness: float = 0.01
+    terrain_hurst: float = 0.8
+    terrain_size: tuple[float, float] = (1.2, 1.2)
+    terrain_resolution: int = 128
+    dt: float = 2e-4
+    integrator: str = "euler"
+    settle_time: float = 0.25
+    stop_on_floating: bool = False
+    log_interval: float = 1e-3
+
+    def __post_init__(self) -> None:
+        require(isinstance(self.name, str), f"name must be a string, got {self.name!r}")
+        _finite("period", self.period, "s", 0.0, strict=True)
+        _finite("duty_ratio", self.duty_ratio, "-")
+        require(
+            0.75 <= self.duty_ratio < 1.0,
+            f"duty_ratio must be in [0.75, 1) for a crawl gait, got {self.duty_ratio!r}",
+        )
+        _finite("stride", self.stride, "m", 0.0)
+        _finite("step_height", self.step_height, "m", 0.0)
+        require(
+            isinstance(self.cycles, int) and not isinstance(self.cycles, bool)
+            and self.cycles >= 1,
+            f"cycles must be an integer >= 1, got {self.cycles!r}",
+        )
+        object.__setattr__(self, "sequence", _sequence(self.sequence))
+        require(
+            self.trajectory in TRAJECTORY_SHAPES,
+            f"trajectory must be one of {', '.join(map(repr, TRAJECTORY_SHAPES))}, "
+            f"got {self.trajectory!r}",
+        )
+        if self.goal_distance is not None:
+            _finite("goal_distance", self.goal_distance, "m", 0.0)
+        _finite("goal_tolerance", self.goal_tolerance, "m", 0.0, strict=True)
+        require(
+            self.urdf is None or isinstance(self.urdf, str),
+            f"urdf must be a file path or None, got {self.urdf!r}",
+        )
+        _finite("base_height", self.base_height, "m", 0.0, strict=True)
+        _finite("gripper_distance", self.gripper_distance, "m", 0.0, strict=True)
+        _finite("kp", self.kp, "N m/rad", 0.0)
+        _finite("kd", self.kd, "N m s/rad", 0.0)
+        if self.torque_limit is not None:
+            _finite("torque_limit", self.torque_limit, "N m", 0.0, strict=True)
+        _finite("stiffness", self.stiffness, "N/m", 0.0)
+        _finite("damping", self.damping, "N s/m", 0.0)
+        _finite("holding_force", self.holding_force, "N", 0.0)
+        require(
+            self.detachment in DETACHMENT_RULES,
+            f"detachment must be one of {', '.join(map(repr, DETACHMENT_RULES))}, "
+            f"got {self.detachment!r}",
+        )
+        require(isinstance(self.regrasp, bool), f"regrasp must be true or false, "
+                f"got {self.regrasp!r}")
+        object.__setattr__(self, "gravity", tuple(float(g) for g in gravity_vector(self.gravity)))
+        require(
+            isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0,
+            f"seed must be an integer >= 0, got {self.seed!r}",
+        )
+        _finite("terrain_roughness", self.terrain_roughness, "m", 0.0)
+        _finite("terrain_hurst", self.terrain_hurst, "-")
+        require(0.0 < self.terrain_hurst < 1.0,
+                f"terrain_hurst must be in (0, 1), got {self.terrain_hurst!r}")
+        size = _pair("terrain_size", self.terrain_size)
+        object.__setattr__(self, "terrain_size", size)
+        require(
+            isinstance(self.terrain_resolution, int) and self.terrain_resolution >= 8,
+            f"terrain_resolution must be an integer >= 8 (grid nodes per axis), "
+            f"got {self.terrain_resolution!r}",
+        )
+        _finite("dt", self.dt, "s", 0.0, strict=True)
+        require(
+            self.dt <= MAX_TIME_STEP,
+            f"dt must be in (0, {MAX_TIME_STEP:g}] s (above that the explicit integration "
+            f"of the stiff joint and contact modes is unstable), got {self.dt!r}",
+        )
+        require(
+            self.integrator in INTEGRATORS,
+            f"integrator must be one of {', '.join(map(repr, INTEGRATORS))}, "
+            f"got {self.integrator!r}",
+        )
+        _finite("settle_time", self.settle_time, "s", 0.0)
+        require(isinstance(self.stop_on_floating, bool),
+                f"stop_on_floating must be true or false, got {self.stop_on_floating!r}")
+        _finite("log_interval", self.log_interval, "s", 0.0)
+
+    # --- derived quantities -------------------------------------------------------
+    @property
+    def goal(self) -> float:
+        """Distance to the goal along x [m]."""
+        return self.cycles * self.stride if self.goal_distance is None else self.goal_distance
+
+    @property
+    def duration(self) -> float:
+        """Planned walking time, cycles * period [s]."""
+        return self.cycles * self.period
+
+    @property
+    def speed(self) -> float:
+        """Average walking speed R / T [m/s]."""
+        return self.stride / self.period
+
+    # --- construction ---------------------------------------------------------
+    def replace(self, **changes: Any) -> Scenario:
+        """A copy with some fields changed (validated again)."""
+        unknown = sorted(set(changes) - {f.name for f in fields(self)})
+        if unknown:
+            raise ConfigurationError(
+                f"unknown scenario parameter {unknown[0]!r}; known: "
+                + ", ".join(f.name for f in fields(self))
+            )
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields as plain Python values (lists for tuples), for files."""
+        out = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            out[f.name] = list(value) if isinstance(value, tuple) else value
+        return out
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any], source: str = "scenario") -> Scenario:
+        """Build a scenario from plain values, checking keys and types.
+
+        Raises:
+            ConfigurationError: unknown key or wrong type (the message names the
+                key and ``source``) or a value that is not allowed.
+        """
+        known = {f.name: f for f in fields(cls)}
+        kwargs: dict[str, Any] = {}
+        for key, value in values.items():
+            if key not in known:
+                raise ConfigurationError(
+                    f"{source}: unknown key {key!r}; known keys: " + ", ".join(known)
+                )
+            kwargs[key] = _coerce(key, value, cls.__dataclass_fields__[key].type, source)
+        try:
+            return cls(**kwargs)
+        except ConfigurationError as exc:
+            raise ConfigurationError(f"{source}: {exc}") from None
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> Scenario:
+        """Read a scenario from a TOML file (keys are the field names)."""
+        file = Path(path)
+        try:
+            values = tomllib.loads(file.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise ConfigurationError(f"scenario file {file}: no such file") from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ConfigurationError(f"scenario file {file}: cannot be read ({exc})") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigurationError(f"scenario file {file}: not valid TOML ({exc})") from None
+        return cls.from_dict(values, source=f"scenario file {file}")
+
+    def to_toml(self) -> str:
+        """The scenario as TOML text (None fields are left out)."""
+        lines = []
+        for key, value in self.to_dict().items():
+            if value is None:
+                continue
+            lines.append(f"{key} = {_toml_value(value)}")
+        return "\n".join(lines) + "\n"
+
+    # --- the paper's presets ------------------------------------------------------
+    @classmethod
+    def paper_comparison_1(cls, trajectory: str = "spline", **changes: Any) -> Scenario:
+        """Comparison I (paper Section 5.2): trajectory shape, T = 4 s, 2 cycles, goal 10 cm."""
+        base = cls(name=f"comparison_1_{trajectory}", period=4.0, cycles=2, goal_distance=0.10,
+                   trajectory=trajectory)
+        return base.replace(**changes) if changes else base
+
+    @classmethod
+    def paper_comparison_2(cls, period: float = 2.0, **changes: Any) -> Scenario:
+        """Comparison II (paper Section 5.3): spline, T = 2 s or 1 s, 4 cycles, goal 20 cm."""
+        base = cls(name=f"comparison_2_T{period:g}", period=period, cycles=4,
+                   goal_distance=0.20, trajectory="spline")
+        return base.replace(**changes) if changes else base
+
+
+def _sequence(value: Any) -> tuple[int, ...]:
+    try:
+        seq = tuple(int(v) for v in value)
+        ok = sorted(seq) == [1, 2, 3, 4] and all(float(v) == int(v) for v in value)
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise ConfigurationError(
+            f"sequence must be a permutation of the four legs (1, 2, 3, 4), got {value!r}"
+        )
+    return seq
+
+
+def _pair(name: str, value: Any) -> tuple[float, float]:
+    try:
+        pair = tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        pair = ()
+    if len(pair) != 2 or not all(math.isfinite(v) and v > 0 for v in pair):
+        raise ConfigurationError(f"{name} must be two finite numbers > 0 [m], got {value!r}")
+    return pair
+
+
+def _coerce(key: str, value: Any, annotation: str, source: str) -> Any:
+    """Check a value read from a file against the field's annotation."""
+    def wrong(expected: str) -> ConfigurationError:
+        return ConfigurationError(
+            f"{source}: key {key!r} must be {expected}, got {type(value).__name__} {value!r}"
+        )
+
+    text = str(annotation)
+    if text.startswith("tuple"):
+        if not isinstance(value, (list, tuple)) or isinstance(value, str):
+            raise wrong("an array")
+        if "int" in text and not all(isinstance(v, int) and not isinstance(v, bool)
+                                     for v in value):
+            raise wrong("an array of integers")
+        if "float" in text and not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                       for v in value):
+            raise wrong("an array of numbers")
+        return tuple(value)
+    if text.startswith("bool"):
+        if not isinstance(value, bool):
+            raise wrong("true or false")
+        return value
+    if text.startswith("int"):
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise wrong("an integer")
+        return value
+    if text.startswith("float"):
+        if not isinstance(value, (int, float)) or isinstance(value, bool):
+            raise wrong("a number")
+        return float(value)
+    if text.startswith("str"):
+        if not isinstance(value, str):
+            raise wrong("a string")
+        return value
+    return value
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    return repr(value)

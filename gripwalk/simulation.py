@@ -1,0 +1,340 @@
+"""The explicit integration loop of the paper's Fig. 6.
+
+Before the loop: the terrain, the gait, the footholds, the base and swing paths
+and, block by block, the joint targets by inverse kinematics (none of it depends
+on the simulated state). Each step of the loop then does only what must be done
+per step:
+
+    gripper kinematics -> touch-downs and lift-offs -> ground reaction forces (Eq. 2)
+    -> PD torques (Eq. 5) -> forward dynamics (Eq. 1, ABA) -> integrate
+    -> detachment check -> log -> flotation / time-out check
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+import pinocchio as pin
+
+from gripwalk.contact import ContactModel, GripperState
+from gripwalk.control import PDController
+from gripwalk.dynamics import STEPPERS, FloatingDynamics
+from gripwalk.errors import SimulationDivergedError
+from gripwalk.gait import CrawlGait
+from gripwalk.plan import WalkPlan, make_plan
+from gripwalk.results import Event, SimulationResult
+from gripwalk.robot import N_LEGS, Robot, load_robot
+from gripwalk.scenario import Scenario
+from gripwalk.terrain import Terrain
+
+#: Joint targets are planned this many steps at a time.
+PLAN_BLOCK = 4096
+#: A generalised velocity above this [m/s or rad/s] counts as a divergence.
+DIVERGENCE_SPEED = 1e3
+#: A swinging gripper this far below the ground [m] is a collision.
+COLLISION_DEPTH = 1e-4
+
+ATTACHED, SWING, DETACHED = GripperState.ATTACHED, GripperState.SWING, GripperState.DETACHED
+
+
+def make_terrain(scenario: Scenario) -> Terrain:
+    """The scenario's terrain: seeded fractal, or flat when the roughness is 0."""
+    if scenario.terrain_roughness == 0.0:
+        return Terrain.flat(size=scenario.terrain_size, resolution=8)
+    return Terrain.fractal(
+        seed=scenario.seed, roughness=scenario.terrain_roughness, hurst=scenario.terrain_hurst,
+        size=scenario.terrain_size, resolution=scenario.terrain_resolution,
+    )
+
+
+def make_gait(scenario: Scenario) -> CrawlGait:
+    """The scenario's crawl gait."""
+    return CrawlGait(
+        period=scenario.period, duty_ratio=scenario.duty_ratio, stride=scenario.stride,
+        step_height=scenario.step_height, cycles=scenario.cycles, sequence=scenario.sequence,
+    )
+
+
+def plan_walk(scenario: Scenario, robot: Robot, terrain: Terrain) -> WalkPlan:
+    """The scenario's walk plan on ``terrain``."""
+    return make_plan(
+        robot, terrain, make_gait(scenario), shape=scenario.trajectory,
+        base_height=scenario.base_height, gripper_distance=scenario.gripper_distance,
+    )
+
+
+def simulate(
+    scenario: Scenario,
+    robot: Robot | None = None,
+    terrain: Terrain | None = None,
+    callback: Callable[[float, np.ndarray, np.ndarray], None] | None = None,
+    callback_interval: float = 0.02,
+) -> SimulationResult:
+    """Simulate one walk.
+
+    Args:
+        scenario: all parameters.
+        robot: a loaded robot (loaded from ``scenario.urdf`` if None).
+        terrain: the terrain (made from the scenario if None).
+        callback: called as ``callback(t, q, gripper_force)`` every
+            ``callback_interval`` seconds of simulated time (a live viewer);
+            never inside the dynamics.
+        callback_interval: [s].
+
+    Raises:
+        SimulationDivergedError: the state became non-finite or exploded; its
+            ``result`` holds what was simulated until then.
+        UnreachableTargetError: the plan asks a leg for a point out of reach.
+    """
+    robot = robot if robot is not None else load_robot(scenario.urdf)
+    terrain = terrain if terrain is not None else make_terrain(scenario)
+    plan = plan_walk(scenario, robot, terrain)
+    return _Loop(scenario, robot, terrain, plan, callback, callback_interval).run()
+
+
+class _Loop:
+    """State of one run of the loop (kept out of the public API)."""
+
+    def __init__(self, scenario, robot, terrain, plan, callback, callback_interval) -> None:
+        self.sc = scenario
+        self.robot = robot
+        self.terrain = terrain
+        self.plan = plan
+        self.callback = callback
+        self.callback_every = max(1, round(callback_interval / scenario.dt))
+        self.dyn = FloatingDynamics(robot.model, robot.gripper_frame_ids, scenario.gravity)
+        self.pd = PDController(scenario.kp, scenario.kd, scenario.torque_limit)
+        self.contact = ContactModel(
+            scenario.stiffness, scenario.damping, scenario.holding_force, scenario.detachment,
+            scenario.regrasp,
+        )
+        self.step = STEPPERS[scenario.integrator]
+        self.dt = scenario.dt
+        self.n_steps = int(math.ceil((plan.duration + scenario.settle_time) / self.dt - 1e-9))
+        self.jq = robot.joint_q_index
+        self.jv = robot.joint_v_index
+        # touch-downs and lift-offs, keyed by step index
+        self.schedule: dict[int, list[tuple[int, GripperState]]] = {}
+        for swing in plan.swings:
+            for time, kind in ((swing.t_start, SWING), (swing.t_end, ATTACHED)):
+                self.schedule.setdefault(round(time / self.dt), []).append((swing.leg - 1, kind))
+        self.events: list[Event] = []
+
+    # --- the loop -----------------------------------------------------------------
+    def run(self) -> SimulationResult:
+        sc, dyn, dt, model = self.sc, self.dyn, self.dt, self.dyn.model
+        q = self.plan.stance.q.copy()
+        v = np.zeros(model.nv)
+        pos, _ = dyn.gripper_kinematics(q, v)
+        state = np.full(N_LEGS, ATTACHED, dtype=np.int8)
+        anchor = pos.copy()
+        normal = self.terrain.normal(anchor[:, 0], anchor[:, 1])
+        K, D = self.contact.stiffness, self.contact.damping
+        pulling = self.contact.detachment == "pulling"
+        holding = self.contact.holding_force
+        tau = np.zeros(model.nv)
+        forces = np.zeros((N_LEGS, 3))
+        jq, jv = self.jq, self.jv
+
+        log_every = max(1, round(sc.log_interval / dt)) if sc.log_interval > 0 else 1
+        n_log = self.n_steps // log_every + 2
+        self._alloc(n_log, model)
+        start_xy = q[:2].copy()
+        sum_force = np.zeros(N_LEGS)
+        max_force = np.zeros(N_LEGS)
+        max_time = np.zeros(N_LEGS)
+        collided = np.zeros(N_LEGS, dtype=bool)
+        floating = False
+        goal_reached_event = False
+        block_start, phi_des, rate_des = -1, None, None
+        self.k_log = 0
+        current = {}  # what the acceleration closure needs at this step
+
+        def accel(q_s: np.ndarray, v_s: np.ndarray) -> np.ndarray:
+            p_s, vel_s = dyn.gripper_kinematics(q_s, v_s)
+            f_s = current["zero"] if not current["any"] else _spring(
+                p_s, vel_s, anchor, K, D, current["mask"])
+            if current["first"]:
+                current["first"] = False
+                current["pos"], current["forces"] = p_s, f_s
+            tau[6:][:] = 0.0
+            tau[jv] = self.pd.torque(current["phi"], q_s[jq], current["rate"], v_s[jv])
+            current["tau"] = tau[jv].copy() if current["log"] else None
+            return dyn.acceleration(q_s, v_s, tau, f_s, p_s)
+
+        zero_forces = np.zeros((N_LEGS, 3))
+        k = 0
+        for k in range(self.n_steps):
+            t = k * dt
+            if k >= block_start + PLAN_BLOCK or phi_des is None:
+                block_start = k
+                times = (k + np.arange(min(PLAN_BLOCK, self.n_steps - k))) * dt
+                phi_des, rate_des = self.plan.joint_targets(self.robot, times)
+            row = k - block_start
+            changes = self.schedule.get(k)
+            if changes:
+                pos, _ = dyn.gripper_kinematics(q, v)
+                for leg, kind in changes:
+                    if kind == SWING and state[leg] == ATTACHED:
+                        state[leg] = SWING
+                        collided[leg] = False
+                        self.events.append(Event(t, "liftoff", leg + 1))
+                    elif kind == ATTACHED and (state[leg] == SWING or (
+                            state[leg] == DETACHED and sc.regrasp)):
+                        state[leg] = ATTACHED
+                        anchor[leg] = pos[leg]
+                        normal[leg] = self.terrain.normal(pos[leg, 0], pos[leg, 1])
+                        self.events.append(Event(t, "touchdown", leg + 1))
+            mask = state == ATTACHED
+            do_log = k % log_every == 0
+            current.update(first=True, any=bool(mask.any()), mask=mask, zero=zero_forces,
+                           phi=phi_des[row], rate=rate_des[row], log=do_log)
+            q_next, v_next = self.step(model, q, v, accel, dt)
+            pos, forces = current["pos"], current["forces"]
+            norms = np.sqrt(np.einsum("ij,ij->i", forces, forces))
+            if do_log:
+                self._log(t, q, v, phi_des[row], rate_des[row], pos, forces, state,
+                          current["tau"], self.plan, row, block_start)
+            # statistics over every step
+            sum_force += norms
+            over = norms > max_force
+            if over.any():
+                max_force[over] = norms[over]
+                max_time[over] = t
+            # detachment check (paper Fig. 6): the force of this step against the limit
+            if current["any"]:
+                broken = mask & (norms > holding)
+                if pulling and broken.any():
+                    broken &= np.einsum("ij,ij->i", forces, normal) < 0.0
+                for leg in np.flatnonzero(broken):
+                    state[leg] = DETACHED
+                    self.events.append(Event(t, "detach", int(leg) + 1, float(norms[leg]),
+                                             f"|F| = {norms[leg]:.3f} N > {holding:g} N"))
+            if not floating and not (state == ATTACHED).any():
+                floating = True
+                self.events.append(Event(t, "floating", None, None,
+                                         "no gripper holds the robot any more"))
+            # swinging grippers below the ground
+            swinging = state == SWING
+            if swinging.any():
+                for leg in np.flatnonzero(swinging & ~collided):
+                    ground = self.terrain.height_at_point(pos[leg, 0], pos[leg, 1])
+                    if pos[leg, 2] < ground - COLLISION_DEPTH:
+                        collided[leg] = True
+                        self.events.append(Event(
+                            t, "collision", int(leg) + 1, None,
+                            f"gripper {pos[leg, 2] - ground:.4f} m below the ground"))
+            q, v = q_next, v_next
+            if not np.isfinite(v).all() or np.abs(v).max() > DIVERGENCE_SPEED:
+                self._diverged(t + dt, q, v, sum_force, max_force, max_time, k + 1, start_xy,
+                               floating)
+            if not goal_reached_event and not floating and \
+                    q[0] - start_xy[0] >= self.sc.goal - self.sc.goal_tolerance:
+                goal_reached_event = True
+                self.events.append(Event(t + dt, "goal", None, None,
+                                         f"base {q[0] - start_xy[0]:.4f} m ahead"))
+            if self.callback is not None and k % self.callback_every == 0:
+                self.callback(t, q, forces)
+            if floating and sc.stop_on_floating:
+                k += 1
+                break
+        else:
+            k = self.n_steps
+        steps = k
+        # final sample
+        pos, _ = dyn.gripper_kinematics(q, v)
+        final_t = steps * dt
+        last = min(self.n_steps - 1, max(0, steps - 1)) - block_start
+        row = int(np.clip(last, 0, phi_des.shape[0] - 1))
+        self._log(final_t, q, v, phi_des[row], rate_des[row], pos, np.where(
+            (state == ATTACHED)[:, None], _spring(pos, np.zeros_like(pos), anchor, K, 0.0,
+                                                 state == ATTACHED), 0.0),
+                  state, np.zeros(len(jv)), self.plan, row, block_start, final=True)
+        return self._result(steps, sum_force, max_force, max_time, start_xy, q, floating)
+
+    # --- helpers ------------------------------------------------------------------
+    def _alloc(self, n: int, model: pin.Model) -> None:
+        self.log = {
+            "time": np.zeros(n), "q": np.zeros((n, model.nq)), "v": np.zeros((n, model.nv)),
+            "q_desired": np.zeros((n, 12)), "v_desired": np.zeros((n, 12)),
+            "gripper_position": np.zeros((n, N_LEGS, 3)),
+            "gripper_position_desired": np.zeros((n, N_LEGS, 3)),
+            "gripper_force": np.zeros((n, N_LEGS, 3)),
+            "gripper_state": np.zeros((n, N_LEGS), dtype=np.int8),
+            "torque": np.zeros((n, 12)), "base_position_desired": np.zeros((n, 3)),
+        }
+
+    def _log(self, t, q, v, phi, rate, pos, forces, state, tau, plan, row, block_start,
+             final=False) -> None:
+        i = self.k_log
+        if i >= self.log["time"].shape[0]:
+            return
+        log = self.log
+        log["time"][i] = t
+        log["q"][i] = q
+        log["v"][i] = v
+        log["q_desired"][i] = phi
+        log["v_desired"][i] = rate
+        log["gripper_position"][i] = pos
+        log["gripper_force"][i] = forces
+        log["gripper_state"][i] = state
+        if tau is not None:
+            log["torque"][i] = tau
+        self.k_log = i + 1
+
+    def _result(self, steps, sum_force, max_force, max_time, start_xy, q, floating):
+        n = self.k_log
+        arrays = {key: value[:n].copy() for key, value in self.log.items()}
+        times = arrays["time"]
+        base_des, _ = self.plan.base_targets(times)
+        grip_des, _ = self.plan.gripper_targets(times)
+        arrays["base_position_desired"] = base_des
+        arrays["gripper_position_desired"] = grip_des
+        simulated = steps * self.dt
+        distance = float(q[0] - start_xy[0])
+        stats = {
+            "mean_force": sum_force / max(steps, 1),
+            "max_force": max_force.copy(),
+            "max_force_time": max_time.copy(),
+            "steps": int(steps),
+            "simulated_time": simulated,
+            "distance": distance,
+            "goal": float(self.sc.goal),
+            "goal_reached": bool(
+                not floating and distance >= self.sc.goal - self.sc.goal_tolerance),
+            "dt": self.dt,
+        }
+        return SimulationResult(scenario=self.sc.to_dict(), events=list(self.events),
+                                stats=stats, **arrays)
+
+    def _diverged(self, t, q, v, sum_force, max_force, max_time, steps, start_xy, floating):
+        bad = ~np.isfinite(v)
+        index = int(np.flatnonzero(bad)[0]) if bad.any() else int(np.argmax(np.abs(v)))
+        where = _velocity_name(self.robot, index)
+        result = self._result(steps, sum_force, max_force, max_time, start_xy,
+                              np.nan_to_num(q), floating)
+        raise SimulationDivergedError(
+            f"simulation diverged at t = {t:.5f} s (step {steps}): velocity of {where} is "
+            f"{v[index]!r}; try a smaller time step than dt = {self.dt:g} s "
+            f"(or integrator 'rk4'); the result up to here is in the exception's .result",
+            result=result,
+        )
+
+
+def _spring(pos, vel, anchor, K, D, mask) -> np.ndarray:
+    """Eq. (2) for the attached grippers (mask), zero for the others."""
+    forces = -K * (pos - anchor) - D * vel
+    forces[~mask] = 0.0
+    return forces
+
+
+def _velocity_name(robot: Robot, index: int) -> str:
+    if index < 6:
+        return f"the base ({'linear' if index < 3 else 'angular'} {'xyz'[index % 3]})"
+    for leg in robot.legs:
+        for name, vi in zip(leg.joint_names, leg.v_index, strict=True):
+            if vi == index:
+                return f"joint {name} (leg {leg.number})"
+    return f"velocity index {index}"

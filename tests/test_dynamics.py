@@ -1,0 +1,349 @@
+"""Free-floating dynamics (paper Eq. (1)) and the integrators, against independent physics.
+
+Every reference is computed without ``gripwalk.dynamics``: the mass matrix and
+bias forces by Pinocchio's CRBA and RNEA, the gripper Jacobians by Pinocchio's
+frame Jacobians, the momenta by the centroidal momentum, the energy by the mass
+matrix, the group's ``dexp^-1`` by ``pin.Jlog6``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import gripwalk.dynamics as dynamics
+from gripwalk.contact import spring_damper_force
+from gripwalk.dynamics import (
+    GRAVITY_PRESETS,
+    FloatingDynamics,
+    euler_step,
+    gravity_vector,
+    rk4_step,
+)
+from gripwalk.errors import ConfigurationError
+from gripwalk.robot import load_robot
+
+EARTH_G = np.array([0.0, 0.0, -9.80665])  # [m/s^2], standard gravity (CGPM 1901)
+NO_FORCES = np.zeros((4, 3))
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot()
+
+
+def random_configuration(model: pin.Model, rng: np.random.Generator) -> np.ndarray:
+    """A base anywhere near the origin with a random attitude, joints within their limits."""
+    q = pin.neutral(model)
+    q[:3] = rng.uniform(-0.5, 0.5, 3)
+    quaternion = rng.normal(size=4)
+    q[3:7] = quaternion / np.linalg.norm(quaternion)
+    q[7:] = rng.uniform(model.lowerPositionLimit[7:], model.upperPositionLimit[7:])
+    return q
+
+
+def mass_matrix(model: pin.Model, data: pin.Data, q: np.ndarray) -> np.ndarray:
+    """H(q) from CRBA (Pinocchio fills the upper triangle only)."""
+    upper = np.triu(pin.crba(model, data, q))
+    return upper + np.triu(upper, 1).T
+
+
+def gripper_jacobians(model: pin.Model, data: pin.Data, q: np.ndarray, frame_ids) -> np.ndarray:
+    """The grippers' linear Jacobians (4, 3, nv), world-aligned, at the gripper points."""
+    return np.array(
+        [
+            pin.computeFrameJacobian(model, data, q, f, pin.LOCAL_WORLD_ALIGNED)[:3]
+            for f in frame_ids
+        ]
+    )
+
+
+def spinning_state(robot, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """The nominal stance with a tumbling, drifting base and moving joints."""
+    q = robot.stance().q.copy()
+    v = np.zeros(robot.model.nv)
+    v[:6] = [0.05, -0.02, 0.03, 0.8, -0.5, 1.2]  # base twist, body frame [m/s, rad/s]
+    v[6:] = rng.uniform(-1.0, 1.0, robot.model.nv - 6)
+    return q, v
+
+
+def free_accel(dyn: FloatingDynamics, nv: int):
+    """Acceleration callback with no torques and no gripper forces."""
+    tau = np.zeros(nv)
+
+    def accel(q, v):
+        positions, _ = dyn.gripper_kinematics(q, v)
+        return dyn.acceleration(q, v, tau, NO_FORCES, positions)
+
+    return accel
+
+
+# --- Eq. (1) ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("gravity", ["zero", "earth", "paper", "moon"])
+def test_acceleration_satisfies_eq1(robot, gravity):
+    model = robot.model
+    dyn = FloatingDynamics(model, robot.gripper_frame_ids, gravity=gravity)
+    reference = pin.Model(model)  # gravity set by hand, not through gripwalk
+    reference.gravity = pin.Motion(np.array(GRAVITY_PRESETS[gravity]), np.zeros(3))
+    data = reference.createData()
+    rng = np.random.default_rng(11)
+    for case in range(8):
+        q = random_configuration(model, rng)
+        v = rng.normal(scale=0.5, size=model.nv)
+        tau = np.zeros(model.nv)
+        tau[6:] = rng.normal(scale=0.2, size=model.nv - 6)  # [N m]; free flyer F_b = 0
+        forces = rng.normal(scale=2.0, size=(4, 3))  # [N], world frame
+
+        positions, velocities = dyn.gripper_kinematics(q, v)
+        a = dyn.acceleration(q, v, tau, forces, positions)
+
+        jacobians = gripper_jacobians(reference, data, q, robot.gripper_frame_ids)
+        pin.framesForwardKinematics(reference, data, q)
+        np.testing.assert_allclose(
+            positions,
+            [data.oMf[f].translation for f in robot.gripper_frame_ids],
+            atol=1e-12,
+            err_msg=f"gripper positions, case {case}",
+        )
+        np.testing.assert_allclose(
+            velocities, jacobians @ v, atol=1e-12, err_msg=f"gripper velocities, case {case}"
+        )
+        h = mass_matrix(reference, data, q)
+        c = pin.nonLinearEffects(reference, data, q, v)
+        lhs = h @ a + c
+        rhs = tau + np.einsum("kin,ki->n", jacobians, forces)
+        scale = np.linalg.norm(h @ a) + np.linalg.norm(c) + np.linalg.norm(rhs)
+        np.testing.assert_allclose(
+            lhs, rhs, rtol=0, atol=1e-9 * scale, err_msg=f"{gravity}, case {case}"
+        )
+        # The forces matter (a test of Eq. (1) with J^T F dropped would fail here).
+        a_without = dyn.acceleration(q, v, tau, NO_FORCES, positions)
+        assert np.linalg.norm(a - a_without) > 1e-3 * np.linalg.norm(a)
+
+
+def test_single_gripper_force_is_jacobian_transpose(robot):
+    """One gripper at a time, so a force applied to the wrong gripper cannot cancel out."""
+    model = robot.model
+    dyn = FloatingDynamics(model, robot.gripper_frame_ids, gravity="zero")
+    data = model.createData()
+    rng = np.random.default_rng(5)
+    q = random_configuration(model, rng)
+    v = np.zeros(model.nv)
+    tau = np.zeros(model.nv)
+    h = mass_matrix(model, data, q)
+    jacobians = gripper_jacobians(model, data, q, robot.gripper_frame_ids)
+    positions, _ = dyn.gripper_kinematics(q, v)
+    for k in range(4):
+        forces = np.zeros((4, 3))
+        forces[k] = [0.3, -1.1, 0.7]
+        a = dyn.acceleration(q, v, tau, forces, positions)
+        np.testing.assert_allclose(
+            h @ a, jacobians[k].T @ forces[k], atol=1e-12, err_msg=f"gripper {k + 1}"
+        )
+
+
+# --- conservation laws -------------------------------------------------------------------
+
+
+def momentum_about_origin(model, data, q, v) -> np.ndarray:
+    """Total linear momentum and angular momentum about the world origin (6,)."""
+    h_g = pin.computeCentroidalMomentum(model, data, q, v)  # about the CoM, world axes
+    com = data.com[0]
+    return np.concatenate((h_g.linear, h_g.angular + np.cross(com, h_g.linear)))
+
+
+def test_momentum_is_conserved_under_joint_torques(robot):
+    """Zero gravity, no gripper attached: joint torques are internal forces."""
+    model = robot.model
+    dyn = FloatingDynamics(model, robot.gripper_frame_ids, gravity="zero")
+    data = model.createData()
+    q, v = spinning_state(robot, np.random.default_rng(2))
+    q_nominal = q[7:].copy()
+    kp, kd = 3.0, 0.02  # [N m/rad], [N m s/rad], the paper's gains
+    amplitude, omega = 0.3, 2.0 * np.pi  # [rad], [rad/s]
+    phase = np.arange(12) * 0.7
+    dt, duration = 2e-3, 5.0  # [s]
+
+    h0 = momentum_about_origin(model, data, q, v)
+    com0 = pin.centerOfMass(model, data, q).copy()
+    com_velocity0 = h0[:3] / robot.mass
+    worst = 0.0
+    for n in range(int(round(duration / dt))):
+        t = n * dt
+        q_des = q_nominal + amplitude * np.sin(omega * t + phase)
+        v_des = amplitude * omega * np.cos(omega * t + phase)
+
+        def accel(q, v, q_des=q_des, v_des=v_des):
+            tau = np.zeros(model.nv)
+            tau[6:] = kp * (q_des - q[7:]) + kd * (v_des - v[6:])
+            positions, _ = dyn.gripper_kinematics(q, v)
+            return dyn.acceleration(q, v, tau, NO_FORCES, positions)
+
+        q, v = rk4_step(model, q, v, accel, dt)
+        worst = max(worst, np.linalg.norm(momentum_about_origin(model, data, q, v) - h0))
+    drift = worst / np.linalg.norm(h0)
+    assert drift < 1e-8, f"momentum drift {drift:.2e} relative over {duration} s"
+    # The CoM moves uniformly (linear momentum / total mass).
+    com = pin.centerOfMass(model, data, q)
+    np.testing.assert_allclose(com, com0 + duration * com_velocity0, atol=1e-8)
+    # The joints did move (internal motion was not trivially zero).
+    assert np.ptp(q[7:] - q_nominal) > 0.05
+
+
+def mechanical_energy(model, data, q, v, anchors, stiffness, dyn) -> float:
+    """0.5 v^T M v plus the attached springs' potential 0.5 K |x - x_c|^2 [J]."""
+    kinetic = 0.5 * v @ mass_matrix(model, data, q) @ v
+    pin.framesForwardKinematics(model, data, q)
+    potential = 0.0
+    for k, anchor in anchors.items():
+        x = data.oMf[dyn.frame_ids[k]].translation
+        potential += 0.5 * stiffness * np.sum((x - anchor) ** 2)
+    return kinetic + potential
+
+
+@pytest.mark.parametrize("attached", [(), (0, 2)], ids=["free", "two-springs"])
+def test_energy_is_conserved_without_damping(robot, attached):
+    model = robot.model
+    dyn = FloatingDynamics(model, robot.gripper_frame_ids, gravity="zero")
+    data = model.createData()
+    q, v = spinning_state(robot, np.random.default_rng(4))
+    stiffness = 1000.0  # [N/m], the paper's K_s; no damping
+    start = robot.gripper_positions(q)
+    offsets = np.array([[0.002, -0.001, 0.003], [0.0, 0.0, 0.0], [-0.001, 0.002, -0.002]])
+    anchors = {k: start[k] + offsets[k] for k in attached}  # springs start stretched
+    tau = np.zeros(model.nv)
+
+    def accel(q, v):
+        positions, velocities = dyn.gripper_kinematics(q, v)
+        forces = np.zeros((4, 3))
+        for k, anchor in anchors.items():
+            forces[k] = spring_damper_force(positions[k], velocities[k], anchor, stiffness, 0.0)
+        return dyn.acceleration(q, v, tau, forces, positions)
+
+    dt, duration = 5e-4, 2.0  # [s]
+    e0 = mechanical_energy(model, data, q, v, anchors, stiffness, dyn)
+    worst = 0.0
+    spring_energy = 0.0
+    for _ in range(int(round(duration / dt))):
+        q, v = rk4_step(model, q, v, accel, dt)
+        energy = mechanical_energy(model, data, q, v, anchors, stiffness, dyn)
+        worst = max(worst, abs(energy - e0))
+        spring_energy = max(
+            spring_energy, energy - mechanical_energy(model, data, q, v, {}, stiffness, dyn)
+        )
+    assert worst / e0 < 1e-6, f"energy drift {worst / e0:.2e} relative over {duration} s"
+    if anchors:
+        assert spring_energy > 0.1 * e0  # the springs did exchange energy
+
+
+# --- integrator order --------------------------------------------------------------------
+
+ORDER_HORIZON = 0.2  # [s]
+ORDER_STEPS = (20, 40, 80)
+REFERENCE_STEPS = 1600
+
+
+def observed_orders(robot, step, reference_step=rk4_step) -> list[float]:
+    """log2 of the error ratio when dt halves, against a very small step reference."""
+    model = robot.model
+    dyn = FloatingDynamics(model, robot.gripper_frame_ids, gravity="zero")
+    accel = free_accel(dyn, model.nv)
+    q0, v0 = spinning_state(robot, np.random.default_rng(0))
+
+    def run(stepper, n):
+        q, v = q0.copy(), v0.copy()
+        for _ in range(n):
+            q, v = stepper(model, q, v, accel, ORDER_HORIZON / n)
+        return q, v
+
+    q_ref, v_ref = run(reference_step, REFERENCE_STEPS)
+    errors = []
+    for n in ORDER_STEPS:
+        q, v = run(step, n)
+        errors.append(np.linalg.norm(np.concatenate((pin.difference(model, q_ref, q), v - v_ref))))
+    return [float(np.log2(a / b)) for a, b in zip(errors[:-1], errors[1:], strict=True)]
+
+
+def test_rk4_is_fourth_order(robot):
+    orders = observed_orders(robot, rk4_step)
+    assert min(orders) > 3.5, f"RK4 observed orders {orders}"
+
+
+def test_euler_is_first_order(robot):
+    orders = observed_orders(robot, euler_step)
+    assert all(0.8 < order < 1.3 for order in orders), f"Euler observed orders {orders}"
+
+
+def test_rk4_with_left_composition_dexpinv_is_only_second_order(robot, monkeypatch):
+    """The order test detects the wrong sign of the dexp^-1 series' first bracket."""
+    right = dynamics._dexpinv
+
+    def flipped(model, u, w):
+        out = right(model, u, w)
+        out[:6] -= pin.Motion(u[:6]).cross(pin.Motion(w[:6])).vector  # +1/2 -> -1/2
+        return out
+
+    monkeypatch.setattr(dynamics, "_dexpinv", flipped)
+    orders = observed_orders(robot, rk4_step)
+    assert max(orders) < 2.5, f"RK4 with the flipped series: observed orders {orders}"
+
+
+def test_dexpinv_matches_jlog6(robot):
+    """u' for q0 exp(u(t)) with body velocity w is Jlog6(exp(u)) w; the series is O(|u|^4)."""
+    model = robot.model
+    direction = np.array([0.3, -0.5, 0.2, 0.7, -0.4, 0.5])
+    w = np.concatenate(([0.4, 1.0, -0.6, 0.9, 0.2, -0.8], np.linspace(-1.0, 1.0, 12)))
+    errors = []
+    for scale in (0.2, 0.1):
+        u = np.concatenate((scale * direction, np.full(12, 0.3)))
+        exact = pin.Jlog6(pin.exp6(u[:6])) @ w[:6]
+        out = dynamics._dexpinv(model, u, w)
+        np.testing.assert_array_equal(out[6:], w[6:])  # Euclidean joints
+        errors.append(np.linalg.norm(out[:6] - exact))
+    assert errors[0] < 1e-4 * np.linalg.norm(w[:6])
+    assert errors[0] / errors[1] > 12.0, f"dexp^-1 series errors {errors} are not O(|u|^4)"
+
+
+# --- gravity -----------------------------------------------------------------------------
+
+
+def test_gravity_presets():
+    np.testing.assert_array_equal(gravity_vector("paper"), [0.0, 0.0, -9.81e-4])
+    np.testing.assert_array_equal(gravity_vector("earth"), EARTH_G)
+    np.testing.assert_array_equal(gravity_vector("zero"), np.zeros(3))
+    np.testing.assert_array_equal(gravity_vector((0.0, 0.1, -2.0)), [0.0, 0.1, -2.0])
+    for name, vector in GRAVITY_PRESETS.items():
+        g = gravity_vector(name)
+        assert g.shape == (3,) and np.all(np.isfinite(g)), name
+        np.testing.assert_array_equal(g, vector)
+
+
+@pytest.mark.parametrize(
+    "bad",
+    ["jupiter", "", (0.0, 0.0, np.nan), (0.0, np.inf, 0.0), (0.0, -9.8), "Paper", [[0, 0, 1]]],
+)
+def test_bad_gravity_raises(robot, bad):
+    with pytest.raises(ConfigurationError, match="gravity"):
+        gravity_vector(bad)
+    with pytest.raises(ConfigurationError, match="gravity"):
+        FloatingDynamics(robot.model, robot.gripper_frame_ids, gravity=bad)
+
+
+def test_free_fall_com_acceleration_is_g(robot):
+    model = robot.model
+    dyn = FloatingDynamics(model, robot.gripper_frame_ids, gravity="earth")
+    data = model.createData()
+    rng = np.random.default_rng(8)
+    for case in range(5):
+        q = random_configuration(model, rng)
+        v = rng.normal(scale=0.5, size=model.nv)
+        positions, _ = dyn.gripper_kinematics(q, v)
+        a = dyn.acceleration(q, v, np.zeros(model.nv), NO_FORCES, positions)
+        pin.centerOfMass(model, data, q, v, a)  # fills data.acom by kinematics
+        com_acceleration = data.acom[0]
+        np.testing.assert_allclose(
+            com_acceleration, EARTH_G, rtol=0, atol=1e-9, err_msg=f"case {case}"
+        )
