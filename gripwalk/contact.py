@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import IntEnum
+from numbers import Real
 
 import numpy as np
 
@@ -56,10 +57,18 @@ class ContactModel:
     def __post_init__(self) -> None:
         for name in ("stiffness", "damping", "holding_force"):
             value = getattr(self, name)
+            # Any real number (NumPy scalars included), but not a bool.
             require(
-                isinstance(value, (int, float)) and np.isfinite(value) and value >= 0,
+                isinstance(value, Real)
+                and not isinstance(value, (bool, np.bool_))
+                and np.isfinite(value)
+                and value >= 0,
                 f"{name} must be a finite number >= 0, got {value!r}",
             )
+        require(
+            isinstance(self.regrasp, (bool, np.bool_)),
+            f"regrasp must be true or false, got {self.regrasp!r}",
+        )
         require(
             self.detachment in DETACHMENT_RULES,
             f"detachment must be one of {', '.join(map(repr, DETACHMENT_RULES))}, "

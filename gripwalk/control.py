@@ -40,9 +40,7 @@ class PDController:
             f"torque_limit must be a finite number > 0 [N m] or None, got {self.torque_limit!r}",
         )
 
-    def torque(
-        self, angles_desired, angles, rates_desired, rates
-    ) -> np.ndarray:
+    def torque(self, angles_desired, angles, rates_desired, rates) -> np.ndarray:
         """Joint torques [N m] for desired and actual angles [rad] and rates [rad/s]."""
         tau = self.kp * (np.asarray(angles_desired) - angles) + self.kd * (
             np.asarray(rates_desired) - rates

@@ -83,9 +83,7 @@ class FloatingDynamics:
         gravity: gravity vector [m/s^2] or preset name.
     """
 
-    def __init__(
-        self, model: pin.Model, gripper_frame_ids: list[int], gravity="paper"
-    ) -> None:
+    def __init__(self, model: pin.Model, gripper_frame_ids: list[int], gravity="paper") -> None:
         self.model = pin.Model(model)
         self.model.gravity = pin.Motion(np.concatenate((gravity_vector(gravity), np.zeros(3))))
         self.data = self.model.createData()
@@ -130,7 +128,9 @@ class FloatingDynamics:
         fext = self._fext
         for joint in self.parent_joints:
             fext[joint] = pin.Force.Zero()
-        for joint, force, point in zip(self.parent_joints, forces_world, positions_world, strict=True):
+        for joint, force, point in zip(
+            self.parent_joints, forces_world, positions_world, strict=True
+        ):
             if force[0] == 0.0 and force[1] == 0.0 and force[2] == 0.0:
                 continue
             spatial = pin.Force(force, np.cross(point, force))

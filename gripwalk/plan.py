@@ -119,7 +119,9 @@ def make_plan(
 ) -> WalkPlan:
     """Plan a crawl walk of ``robot`` over ``terrain`` from its nominal stance at the origin."""
     stance = robot.stance(
-        terrain.height, base_xy=(0.0, 0.0), base_height=base_height,
+        terrain.height,
+        base_xy=(0.0, 0.0),
+        base_height=base_height,
         gripper_distance=gripper_distance,
     )
     initial_xy = stance.gripper_positions_world[:, :2]
@@ -136,19 +138,32 @@ def make_plan(
     base_points[0] = stance.base_position_world
     base = concatenate(
         [
-            base_path(base_points[c], base_points[c + 1], c * gait.period, (c + 1) * gait.period,
-                      shape=shape)
+            base_path(
+                base_points[c],
+                base_points[c + 1],
+                c * gait.period,
+                (c + 1) * gait.period,
+                shape=shape,
+            )
             for c in range(gait.cycles)
         ]
     )
     swings = []
     for leg, cycle, t_start, t_end in gait.swing_intervals():
         path = swing_path(
-            footholds[cycle, leg - 1], footholds[cycle + 1, leg - 1], t_start, t_end,
-            gait.step_height, shape=shape,
+            footholds[cycle, leg - 1],
+            footholds[cycle + 1, leg - 1],
+            t_start,
+            t_end,
+            gait.step_height,
+            shape=shape,
         )
         swings.append(Swing(leg, cycle, t_start, t_end, path))
     return WalkPlan(
-        gait=gait, stance=stance, footholds_world=footholds, base=base,
-        swings=tuple(swings), shape=shape,
+        gait=gait,
+        stance=stance,
+        footholds_world=footholds,
+        base=base,
+        swings=tuple(swings),
+        shape=shape,
     )

@@ -27,8 +27,17 @@ FORMAT = "gripwalk-result"
 FORMAT_VERSION = 1
 
 ARRAY_FIELDS = (
-    "time", "q", "v", "q_desired", "v_desired", "gripper_position", "gripper_position_desired",
-    "gripper_force", "gripper_state", "torque", "base_position_desired",
+    "time",
+    "q",
+    "v",
+    "q_desired",
+    "v_desired",
+    "gripper_position",
+    "gripper_position_desired",
+    "gripper_force",
+    "gripper_state",
+    "torque",
+    "base_position_desired",
 )
 
 
@@ -143,16 +152,25 @@ class SimulationResult:
     def format_summary(self) -> str:
         """The summary as a small human-readable table."""
         s = self.summary()
-        lines = [f"run {s['name']}: simulated {s['simulated_time']:.3f} s",
-                 "gripper   mean |F| [N]   max |F| [N]   at t [s]   detached"]
+        lines = [
+            f"run {s['name']}: simulated {s['simulated_time']:.3f} s",
+            "gripper   mean |F| [N]   max |F| [N]   at t [s]   detached",
+        ]
         for k in range(4):
             det = "no" if s["detach_time"][k] is None else f"at {s['detach_time'][k]:.4f} s"
-            lines.append(f"   {k + 1}      {s['mean_force'][k]:10.4f}   {s['max_force'][k]:11.4f}"
-                         f"   {s['max_force_time'][k]:8.4f}   {det}")
-        lines.append(f"distance {s['distance'] * 100:.2f} cm of goal {s['goal'] * 100:.2f} cm: "
-                     f"goal {'reached' if s['goal_reached'] else 'NOT reached'}; "
-                     + (f"FLOATING from t = {s['floating_time']:.4f} s" if s["floating"]
-                        else "robot held by its grippers"))
+            lines.append(
+                f"   {k + 1}      {s['mean_force'][k]:10.4f}   {s['max_force'][k]:11.4f}"
+                f"   {s['max_force_time'][k]:8.4f}   {det}"
+            )
+        lines.append(
+            f"distance {s['distance'] * 100:.2f} cm of goal {s['goal'] * 100:.2f} cm: "
+            f"goal {'reached' if s['goal_reached'] else 'NOT reached'}; "
+            + (
+                f"FLOATING from t = {s['floating_time']:.4f} s"
+                if s["floating"]
+                else "robot held by its grippers"
+            )
+        )
         return "\n".join(lines)
 
     # --- files ----------------------------------------------------------------
@@ -160,8 +178,11 @@ class SimulationResult:
         """Write the result to a ``.npz`` file atomically (temporary file, then rename)."""
         target = Path(path)
         meta = {
-            "format": FORMAT, "version": FORMAT_VERSION, "scenario": self.scenario,
-            "events": [e.__dict__ for e in self.events], "stats": _jsonable(self.stats),
+            "format": FORMAT,
+            "version": FORMAT_VERSION,
+            "scenario": self.scenario,
+            "events": [e.__dict__ for e in self.events],
+            "stats": _jsonable(self.stats),
         }
         arrays = {name: getattr(self, name) for name in ARRAY_FIELDS}
         target.parent.mkdir(parents=True, exist_ok=True)
@@ -195,8 +216,14 @@ class SimulationResult:
                 arrays = {name: archive[name] for name in ARRAY_FIELDS}
         except ResultFileError:
             raise
-        except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError,
-                json.JSONDecodeError) as exc:
+        except (
+            OSError,
+            ValueError,
+            KeyError,
+            zipfile.BadZipFile,
+            EOFError,
+            json.JSONDecodeError,
+        ) as exc:
             raise ResultFileError(
                 f"result file {source}: truncated or not a gripwalk result ({type(exc).__name__})"
             ) from None
@@ -204,8 +231,10 @@ class SimulationResult:
         for key in ("mean_force", "max_force", "max_force_time"):
             stats[key] = np.asarray(stats[key], dtype=float)
         return cls(
-            scenario=meta["scenario"], events=[Event(**e) for e in meta["events"]],
-            stats=stats, **arrays,
+            scenario=meta["scenario"],
+            events=[Event(**e) for e in meta["events"]],
+            stats=stats,
+            **arrays,
         )
 
 

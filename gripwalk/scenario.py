@@ -37,8 +37,9 @@ else:  # pragma: no cover
 MAX_TIME_STEP = 2e-3
 
 
-def _finite(name: str, value: Any, unit: str, minimum: float | None = None,
-            strict: bool = False) -> None:
+def _finite(
+    name: str, value: Any, unit: str, minimum: float | None = None, strict: bool = False
+) -> None:
     ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
     if ok and minimum is not None:
         ok = value > minimum if strict else value >= minimum
@@ -131,8 +132,7 @@ class Scenario:
         _finite("stride", self.stride, "m", 0.0)
         _finite("step_height", self.step_height, "m", 0.0)
         require(
-            isinstance(self.cycles, int) and not isinstance(self.cycles, bool)
-            and self.cycles >= 1,
+            isinstance(self.cycles, int) and not isinstance(self.cycles, bool) and self.cycles >= 1,
             f"cycles must be an integer >= 1, got {self.cycles!r}",
         )
         object.__setattr__(self, "sequence", _sequence(self.sequence))
@@ -162,8 +162,9 @@ class Scenario:
             f"detachment must be one of {', '.join(map(repr, DETACHMENT_RULES))}, "
             f"got {self.detachment!r}",
         )
-        require(isinstance(self.regrasp, bool), f"regrasp must be true or false, "
-                f"got {self.regrasp!r}")
+        require(
+            isinstance(self.regrasp, bool), f"regrasp must be true or false, got {self.regrasp!r}"
+        )
         object.__setattr__(self, "gravity", tuple(float(g) for g in gravity_vector(self.gravity)))
         require(
             isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0,
@@ -171,8 +172,10 @@ class Scenario:
         )
         _finite("terrain_roughness", self.terrain_roughness, "m", 0.0)
         _finite("terrain_hurst", self.terrain_hurst, "-")
-        require(0.0 < self.terrain_hurst < 1.0,
-                f"terrain_hurst must be in (0, 1), got {self.terrain_hurst!r}")
+        require(
+            0.0 < self.terrain_hurst < 1.0,
+            f"terrain_hurst must be in (0, 1), got {self.terrain_hurst!r}",
+        )
         size = _pair("terrain_size", self.terrain_size)
         object.__setattr__(self, "terrain_size", size)
         require(
@@ -192,8 +195,10 @@ class Scenario:
             f"got {self.integrator!r}",
         )
         _finite("settle_time", self.settle_time, "s", 0.0)
-        require(isinstance(self.stop_on_floating, bool),
-                f"stop_on_floating must be true or false, got {self.stop_on_floating!r}")
+        require(
+            isinstance(self.stop_on_floating, bool),
+            f"stop_on_floating must be true or false, got {self.stop_on_floating!r}",
+        )
         _finite("log_interval", self.log_interval, "s", 0.0)
 
     # --- derived quantities -------------------------------------------------------
@@ -278,16 +283,20 @@ class Scenario:
     # --- the paper's presets ------------------------------------------------------
     @classmethod
     def paper_comparison_1(cls, trajectory: str = "spline", **changes: Any) -> Scenario:
-        """Comparison I (paper Section 5.2): trajectory shape, T = 4 s, 2 cycles, goal 10 cm."""
-        base = cls(name=f"comparison_1_{trajectory}", period=4.0, cycles=2, goal_distance=0.10,
-                   trajectory=trajectory)
+        """Comparison I (paper Section 5.2): trajectory shape, T = 4 s, 2 cycles, goal 10 cm.
+
+        The goal is ``cycles * stride`` (10 cm) unless ``goal_distance`` is given.
+        """
+        base = cls(name=f"comparison_1_{trajectory}", period=4.0, cycles=2, trajectory=trajectory)
         return base.replace(**changes) if changes else base
 
     @classmethod
     def paper_comparison_2(cls, period: float = 2.0, **changes: Any) -> Scenario:
-        """Comparison II (paper Section 5.3): spline, T = 2 s or 1 s, 4 cycles, goal 20 cm."""
-        base = cls(name=f"comparison_2_T{period:g}", period=period, cycles=4,
-                   goal_distance=0.20, trajectory="spline")
+        """Comparison II (paper Section 5.3): spline, T = 2 s or 1 s, 4 cycles, goal 20 cm.
+
+        The goal is ``cycles * stride`` (20 cm) unless ``goal_distance`` is given.
+        """
+        base = cls(name=f"comparison_2_T{period:g}", period=period, cycles=4, trajectory="spline")
         return base.replace(**changes) if changes else base
 
 
@@ -316,6 +325,7 @@ def _pair(name: str, value: Any) -> tuple[float, float]:
 
 def _coerce(key: str, value: Any, annotation: str, source: str) -> Any:
     """Check a value read from a file against the field's annotation."""
+
     def wrong(expected: str) -> ConfigurationError:
         return ConfigurationError(
             f"{source}: key {key!r} must be {expected}, got {type(value).__name__} {value!r}"
@@ -325,11 +335,11 @@ def _coerce(key: str, value: Any, annotation: str, source: str) -> Any:
     if text.startswith("tuple"):
         if not isinstance(value, (list, tuple)) or isinstance(value, str):
             raise wrong("an array")
-        if "int" in text and not all(isinstance(v, int) and not isinstance(v, bool)
-                                     for v in value):
+        if "int" in text and not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
             raise wrong("an array of integers")
-        if "float" in text and not all(isinstance(v, (int, float)) and not isinstance(v, bool)
-                                       for v in value):
+        if "float" in text and not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
+        ):
             raise wrong("an array of numbers")
         return tuple(value)
     if text.startswith("bool"):

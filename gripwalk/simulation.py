@@ -44,24 +44,35 @@ def make_terrain(scenario: Scenario) -> Terrain:
     if scenario.terrain_roughness == 0.0:
         return Terrain.flat(size=scenario.terrain_size, resolution=8)
     return Terrain.fractal(
-        seed=scenario.seed, roughness=scenario.terrain_roughness, hurst=scenario.terrain_hurst,
-        size=scenario.terrain_size, resolution=scenario.terrain_resolution,
+        seed=scenario.seed,
+        roughness=scenario.terrain_roughness,
+        hurst=scenario.terrain_hurst,
+        size=scenario.terrain_size,
+        resolution=scenario.terrain_resolution,
     )
 
 
 def make_gait(scenario: Scenario) -> CrawlGait:
     """The scenario's crawl gait."""
     return CrawlGait(
-        period=scenario.period, duty_ratio=scenario.duty_ratio, stride=scenario.stride,
-        step_height=scenario.step_height, cycles=scenario.cycles, sequence=scenario.sequence,
+        period=scenario.period,
+        duty_ratio=scenario.duty_ratio,
+        stride=scenario.stride,
+        step_height=scenario.step_height,
+        cycles=scenario.cycles,
+        sequence=scenario.sequence,
     )
 
 
 def plan_walk(scenario: Scenario, robot: Robot, terrain: Terrain) -> WalkPlan:
     """The scenario's walk plan on ``terrain``."""
     return make_plan(
-        robot, terrain, make_gait(scenario), shape=scenario.trajectory,
-        base_height=scenario.base_height, gripper_distance=scenario.gripper_distance,
+        robot,
+        terrain,
+        make_gait(scenario),
+        shape=scenario.trajectory,
+        base_height=scenario.base_height,
+        gripper_distance=scenario.gripper_distance,
     )
 
 
@@ -107,7 +118,10 @@ class _Loop:
         self.dyn = FloatingDynamics(robot.model, robot.gripper_frame_ids, scenario.gravity)
         self.pd = PDController(scenario.kp, scenario.kd, scenario.torque_limit)
         self.contact = ContactModel(
-            scenario.stiffness, scenario.damping, scenario.holding_force, scenario.detachment,
+            scenario.stiffness,
+            scenario.damping,
+            scenario.holding_force,
+            scenario.detachment,
             scenario.regrasp,
         )
         self.step = STEPPERS[scenario.integrator]
@@ -154,8 +168,11 @@ class _Loop:
 
         def accel(q_s: np.ndarray, v_s: np.ndarray) -> np.ndarray:
             p_s, vel_s = dyn.gripper_kinematics(q_s, v_s)
-            f_s = current["zero"] if not current["any"] else _spring(
-                p_s, vel_s, anchor, K, D, current["mask"])
+            f_s = (
+                current["zero"]
+                if not current["any"]
+                else _spring(p_s, vel_s, anchor, K, D, current["mask"])
+            )
             if current["first"]:
                 current["first"] = False
                 current["pos"], current["forces"] = p_s, f_s
@@ -181,22 +198,42 @@ class _Loop:
                         state[leg] = SWING
                         collided[leg] = False
                         self.events.append(Event(t, "liftoff", leg + 1))
-                    elif kind == ATTACHED and (state[leg] == SWING or (
-                            state[leg] == DETACHED and sc.regrasp)):
+                    elif kind == ATTACHED and (
+                        state[leg] == SWING or (state[leg] == DETACHED and sc.regrasp)
+                    ):
                         state[leg] = ATTACHED
                         anchor[leg] = pos[leg]
                         normal[leg] = self.terrain.normal(pos[leg, 0], pos[leg, 1])
                         self.events.append(Event(t, "touchdown", leg + 1))
             mask = state == ATTACHED
             do_log = k % log_every == 0
-            current.update(first=True, any=bool(mask.any()), mask=mask, zero=zero_forces,
-                           phi=phi_des[row], rate=rate_des[row], log=do_log)
+            current.update(
+                first=True,
+                any=bool(mask.any()),
+                mask=mask,
+                zero=zero_forces,
+                phi=phi_des[row],
+                rate=rate_des[row],
+                log=do_log,
+            )
             q_next, v_next = self.step(model, q, v, accel, dt)
             pos, forces = current["pos"], current["forces"]
             norms = np.sqrt(np.einsum("ij,ij->i", forces, forces))
             if do_log:
-                self._log(t, q, v, phi_des[row], rate_des[row], pos, forces, state,
-                          current["tau"], self.plan, row, block_start)
+                self._log(
+                    t,
+                    q,
+                    v,
+                    phi_des[row],
+                    rate_des[row],
+                    pos,
+                    forces,
+                    state,
+                    current["tau"],
+                    self.plan,
+                    row,
+                    block_start,
+                )
             # statistics over every step
             sum_force += norms
             over = norms > max_force
@@ -210,12 +247,20 @@ class _Loop:
                     broken &= np.einsum("ij,ij->i", forces, normal) < 0.0
                 for leg in np.flatnonzero(broken):
                     state[leg] = DETACHED
-                    self.events.append(Event(t, "detach", int(leg) + 1, float(norms[leg]),
-                                             f"|F| = {norms[leg]:.3f} N > {holding:g} N"))
+                    self.events.append(
+                        Event(
+                            t,
+                            "detach",
+                            int(leg) + 1,
+                            float(norms[leg]),
+                            f"|F| = {norms[leg]:.3f} N > {holding:g} N",
+                        )
+                    )
             if not floating and not (state == ATTACHED).any():
                 floating = True
-                self.events.append(Event(t, "floating", None, None,
-                                         "no gripper holds the robot any more"))
+                self.events.append(
+                    Event(t, "floating", None, None, "no gripper holds the robot any more")
+                )
             # swinging grippers below the ground
             swinging = state == SWING
             if swinging.any():
@@ -223,18 +268,29 @@ class _Loop:
                     ground = self.terrain.height_at_point(pos[leg, 0], pos[leg, 1])
                     if pos[leg, 2] < ground - COLLISION_DEPTH:
                         collided[leg] = True
-                        self.events.append(Event(
-                            t, "collision", int(leg) + 1, None,
-                            f"gripper {pos[leg, 2] - ground:.4f} m below the ground"))
+                        self.events.append(
+                            Event(
+                                t,
+                                "collision",
+                                int(leg) + 1,
+                                None,
+                                f"gripper {pos[leg, 2] - ground:.4f} m below the ground",
+                            )
+                        )
             q, v = q_next, v_next
             if not np.isfinite(v).all() or np.abs(v).max() > DIVERGENCE_SPEED:
-                self._diverged(t + dt, q, v, sum_force, max_force, max_time, k + 1, start_xy,
-                               floating)
-            if not goal_reached_event and not floating and \
-                    q[0] - start_xy[0] >= self.sc.goal - self.sc.goal_tolerance:
+                self._diverged(
+                    t + dt, q, v, sum_force, max_force, max_time, k + 1, start_xy, floating
+                )
+            if (
+                not goal_reached_event
+                and not floating
+                and q[0] - start_xy[0] >= self.sc.goal - self.sc.goal_tolerance
+            ):
                 goal_reached_event = True
-                self.events.append(Event(t + dt, "goal", None, None,
-                                         f"base {q[0] - start_xy[0]:.4f} m ahead"))
+                self.events.append(
+                    Event(t + dt, "goal", None, None, f"base {q[0] - start_xy[0]:.4f} m ahead")
+                )
             if self.callback is not None and k % self.callback_every == 0:
                 self.callback(t, q, forces)
             if floating and sc.stop_on_floating:
@@ -248,26 +304,46 @@ class _Loop:
         final_t = steps * dt
         last = min(self.n_steps - 1, max(0, steps - 1)) - block_start
         row = int(np.clip(last, 0, phi_des.shape[0] - 1))
-        self._log(final_t, q, v, phi_des[row], rate_des[row], pos, np.where(
-            (state == ATTACHED)[:, None], _spring(pos, np.zeros_like(pos), anchor, K, 0.0,
-                                                 state == ATTACHED), 0.0),
-                  state, np.zeros(len(jv)), self.plan, row, block_start, final=True)
+        self._log(
+            final_t,
+            q,
+            v,
+            phi_des[row],
+            rate_des[row],
+            pos,
+            np.where(
+                (state == ATTACHED)[:, None],
+                _spring(pos, np.zeros_like(pos), anchor, K, 0.0, state == ATTACHED),
+                0.0,
+            ),
+            state,
+            np.zeros(len(jv)),
+            self.plan,
+            row,
+            block_start,
+            final=True,
+        )
         return self._result(steps, sum_force, max_force, max_time, start_xy, q, floating)
 
     # --- helpers ------------------------------------------------------------------
     def _alloc(self, n: int, model: pin.Model) -> None:
         self.log = {
-            "time": np.zeros(n), "q": np.zeros((n, model.nq)), "v": np.zeros((n, model.nv)),
-            "q_desired": np.zeros((n, 12)), "v_desired": np.zeros((n, 12)),
+            "time": np.zeros(n),
+            "q": np.zeros((n, model.nq)),
+            "v": np.zeros((n, model.nv)),
+            "q_desired": np.zeros((n, 12)),
+            "v_desired": np.zeros((n, 12)),
             "gripper_position": np.zeros((n, N_LEGS, 3)),
             "gripper_position_desired": np.zeros((n, N_LEGS, 3)),
             "gripper_force": np.zeros((n, N_LEGS, 3)),
             "gripper_state": np.zeros((n, N_LEGS), dtype=np.int8),
-            "torque": np.zeros((n, 12)), "base_position_desired": np.zeros((n, 3)),
+            "torque": np.zeros((n, 12)),
+            "base_position_desired": np.zeros((n, 3)),
         }
 
-    def _log(self, t, q, v, phi, rate, pos, forces, state, tau, plan, row, block_start,
-             final=False) -> None:
+    def _log(
+        self, t, q, v, phi, rate, pos, forces, state, tau, plan, row, block_start, final=False
+    ) -> None:
         i = self.k_log
         if i >= self.log["time"].shape[0]:
             return
@@ -303,18 +379,21 @@ class _Loop:
             "distance": distance,
             "goal": float(self.sc.goal),
             "goal_reached": bool(
-                not floating and distance >= self.sc.goal - self.sc.goal_tolerance),
+                not floating and distance >= self.sc.goal - self.sc.goal_tolerance
+            ),
             "dt": self.dt,
         }
-        return SimulationResult(scenario=self.sc.to_dict(), events=list(self.events),
-                                stats=stats, **arrays)
+        return SimulationResult(
+            scenario=self.sc.to_dict(), events=list(self.events), stats=stats, **arrays
+        )
 
     def _diverged(self, t, q, v, sum_force, max_force, max_time, steps, start_xy, floating):
         bad = ~np.isfinite(v)
         index = int(np.flatnonzero(bad)[0]) if bad.any() else int(np.argmax(np.abs(v)))
         where = _velocity_name(self.robot, index)
-        result = self._result(steps, sum_force, max_force, max_time, start_xy,
-                              np.nan_to_num(q), floating)
+        result = self._result(
+            steps, sum_force, max_force, max_time, start_xy, np.nan_to_num(q), floating
+        )
         raise SimulationDivergedError(
             f"simulation diverged at t = {t:.5f} s (step {steps}): velocity of {where} is "
             f"{v[index]!r}; try a smaller time step than dt = {self.dt:g} s "

@@ -194,8 +194,14 @@ def urdf_text(params: dict = PARAMETERS) -> str:
             lower, upper = (math.radians(a) for a in limits[jname])
             out.append(
                 _joint(
-                    f"{prefix}_{jname}", "revolute", parent_name, f"{prefix}_{link_key}",
-                    xyz, rpy, axis, (lower, upper, effort, velocity),
+                    f"{prefix}_{jname}",
+                    "revolute",
+                    parent_name,
+                    f"{prefix}_{link_key}",
+                    xyz,
+                    rpy,
+                    axis,
+                    (lower, upper, effort, velocity),
                 )
             )
             material = "link_orange" if index == 3 else "link_blue"
@@ -207,8 +213,12 @@ def urdf_text(params: dict = PARAMETERS) -> str:
         gripper = f"gripper_{leg}"
         out.append(
             _joint(
-                f"{gripper}_joint", "fixed", f"{prefix}_link3", gripper,
-                (links["link3"]["length"], 0, 0), (0, 0, 0),
+                f"{gripper}_joint",
+                "fixed",
+                f"{prefix}_link3",
+                gripper,
+                (links["link3"]["length"], 0, 0),
+                (0, 0, 0),
             )
         )
         sphere = f'<sphere radius="{_f(grip["radius"])}"/>'

@@ -1,0 +1,43 @@
+"""``gripwalk info``: the robot model and its nominal stance."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+NAME = "info"
+HELP = "summarise the robot model and its nominal stance"
+ORDER = 90
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--urdf", default=None, help="a URDF file (default: the paper's quadruped)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from gripwalk.robot import load_robot
+
+    robot = load_robot(args.urdf)
+    stance = robot.stance()
+    print(f"robot        {robot.name}  ({robot.urdf_path})")
+    print(
+        f"model        nq = {robot.model.nq}, nv = {robot.model.nv}, "
+        f"{robot.model.njoints - 2} leg joints, free-flyer root"
+    )
+    print(f"total mass   {robot.mass:.4f} kg")
+    for leg in robot.legs:
+        l1, l2, l3 = leg.ik.lengths
+        angles = np.degrees(stance.q[leg.q_index])
+        print(
+            f"leg {leg.number}        links {l1:.4f} {l2:.4f} {l3:.4f} m, gripper frame "
+            f"{leg.gripper_frame}, nominal angles " + " ".join(f"{a:7.2f}" for a in angles) + " deg"
+        )
+    base = stance.base_position_world
+    print(f"stance       base at z = {base[2]:.3f} m; grippers at")
+    for leg, p in zip(robot.legs, stance.gripper_positions_world, strict=True):
+        print(
+            f"             {leg.number}: ({p[0]: .4f}, {p[1]: .4f}, {p[2]: .4f}) m, "
+            f"{np.hypot(*(p[:2] - base[:2])):.4f} m from the base axis"
+        )
+    return 0

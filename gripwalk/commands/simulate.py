@@ -1,0 +1,132 @@
+"""``gripwalk simulate``: one walk, from flags or a TOML scenario file."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from pathlib import Path
+
+NAME = "simulate"
+HELP = "simulate one walk and write its result file"
+ORDER = 20
+
+#: Scenario fields offered as flags (``--period 2`` ...), with their types.
+_FLAGS = {
+    "period": float,
+    "duty_ratio": float,
+    "stride": float,
+    "step_height": float,
+    "cycles": int,
+    "trajectory": str,
+    "goal_distance": float,
+    "kp": float,
+    "kd": float,
+    "torque_limit": float,
+    "stiffness": float,
+    "damping": float,
+    "holding_force": float,
+    "detachment": str,
+    "seed": int,
+    "terrain_roughness": float,
+    "dt": float,
+    "integrator": str,
+    "settle_time": float,
+    "log_interval": float,
+}
+
+
+def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
+    """Flags shared by commands that take a scenario."""
+    parser.add_argument(
+        "scenario",
+        nargs="?",
+        default=None,
+        help="a TOML scenario file, or a preset: comparison-1-spline, "
+        "comparison-1-linear, comparison-2-T2, comparison-2-T1",
+    )
+    for name, kind in _FLAGS.items():
+        parser.add_argument(
+            f"--{name.replace('_', '-')}",
+            dest=name,
+            type=kind,
+            default=None,
+            metavar=kind.__name__.upper(),
+        )
+    parser.add_argument("--sequence", default=None, help="swing order, e.g. 1,3,4,2")
+    parser.add_argument(
+        "--gravity",
+        default=None,
+        help="a preset (paper, earth, moon, mars, ceres, ryugu, zero) or gx,gy,gz",
+    )
+    parser.add_argument("--urdf", default=None, help="a URDF file (default: the paper's robot)")
+
+
+def scenario_from_args(args: argparse.Namespace):
+    """Build the scenario a command line asks for."""
+    from gripwalk.errors import ConfigurationError
+    from gripwalk.scenario import Scenario
+
+    presets = {
+        "comparison-1-spline": lambda: Scenario.paper_comparison_1("spline"),
+        "comparison-1-linear": lambda: Scenario.paper_comparison_1("linear"),
+        "comparison-2-T2": lambda: Scenario.paper_comparison_2(2.0),
+        "comparison-2-T1": lambda: Scenario.paper_comparison_2(1.0),
+    }
+    if args.scenario is None:
+        scenario = Scenario.paper_comparison_1("spline")
+    elif args.scenario in presets:
+        scenario = presets[args.scenario]()
+    elif args.scenario.endswith(".toml") or Path(args.scenario).exists():
+        scenario = Scenario.from_toml(args.scenario)
+    else:
+        raise ConfigurationError(
+            f"scenario must be a TOML file or one of {', '.join(presets)}, got {args.scenario!r}"
+        )
+    changes = {name: getattr(args, name) for name in _FLAGS if getattr(args, name) is not None}
+    if args.sequence is not None:
+        changes["sequence"] = tuple(_ints("--sequence", args.sequence))
+    if args.gravity is not None:
+        changes["gravity"] = (
+            args.gravity if "," not in args.gravity else tuple(_floats("--gravity", args.gravity))
+        )
+    if args.urdf is not None:
+        changes["urdf"] = args.urdf
+    return dataclasses.replace(scenario, **changes) if changes else scenario
+
+
+def _ints(flag: str, text: str) -> list[int]:
+    from gripwalk.errors import ConfigurationError
+
+    try:
+        return [int(x) for x in text.split(",")]
+    except ValueError:
+        raise ConfigurationError(
+            f"{flag} must be integers separated by commas, got {text!r}"
+        ) from None
+
+
+def _floats(flag: str, text: str) -> list[float]:
+    from gripwalk.errors import ConfigurationError
+
+    try:
+        return [float(x) for x in text.split(",")]
+    except ValueError:
+        raise ConfigurationError(
+            f"{flag} must be numbers separated by commas, got {text!r}"
+        ) from None
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_scenario_arguments(parser)
+    parser.add_argument("--out", "-o", default="result.npz", help="result file (.npz)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from gripwalk.simulation import simulate
+
+    scenario = scenario_from_args(args)
+    result = simulate(scenario)
+    print(result.format_summary())
+    path = result.save(args.out)
+    print(f"result written to {path}")
+    return 0

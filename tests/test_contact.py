@@ -1,0 +1,224 @@
+"""Gripper contact: Eq. (2), detachment, validation, and contact forces in the dynamics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from gripwalk.contact import (
+    DETACHMENT_RULES,
+    ContactModel,
+    GripperState,
+    exceeds_holding,
+    spring_damper_force,
+)
+from gripwalk.dynamics import FloatingDynamics, rk4_step
+from gripwalk.errors import ConfigurationError
+from gripwalk.robot import load_robot
+
+UP = np.array([0.0, 0.0, 1.0])
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot()
+
+
+# --- Eq. (2) -----------------------------------------------------------------------------
+
+# (displacement x_e - x_c [m], velocity [m/s], K_s [N/m], D_s [N s/m], F_e by hand [N])
+EQ2_CASES = {
+    "brief": ((1e-3, 0.0, -2e-3), (0.0, 0.01, 0.0), 1000.0, 1.0, (-1.0, -0.01, 2.0)),
+    "at rest": ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 1000.0, 1.0, (0.0, 0.0, 0.0)),
+    "spring only": ((0.5e-3, -0.25e-3, 4e-3), (0.0, 0.0, 0.0), 200.0, 3.0, (-0.1, 0.05, -0.8)),
+    "damper only": ((0.0, 0.0, 0.0), (0.02, -0.04, 0.5), 1000.0, 2.0, (-0.04, 0.08, -1.0)),
+    "opposing": ((0.0, 0.0, 1e-3), (0.0, 0.0, -0.5), 1000.0, 1.0, (0.0, 0.0, -0.5)),
+}
+
+
+@pytest.mark.parametrize("case", EQ2_CASES)
+def test_spring_damper_force_is_eq2(case):
+    displacement, velocity, stiffness, damping, expected = EQ2_CASES[case]
+    anchor = np.array([0.12, -0.07, 0.013])  # x_c [m]; only the displacement matters
+    position = anchor + np.array(displacement)
+    force = spring_damper_force(position, np.array(velocity), anchor, stiffness, damping)
+    np.testing.assert_allclose(force, expected, rtol=1e-12, atol=1e-12, err_msg=case)
+
+
+def test_spring_damper_force_broadcasts_over_grippers():
+    anchors = np.zeros((4, 3))
+    positions = np.array([[1e-3, 0, 0], [0, 1e-3, 0], [0, 0, 1e-3], [0, 0, 0]])
+    velocities = np.array([[0, 0, 0], [0, 0, 0], [0, 0, 0.1], [0.1, 0, 0]])
+    forces = spring_damper_force(positions, velocities, anchors, 1000.0, 1.0)
+    expected = [[-1.0, 0, 0], [0, -1.0, 0], [0, 0, -1.1], [-0.1, 0, 0]]
+    np.testing.assert_allclose(forces, expected, atol=1e-12)
+
+
+# --- detachment --------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("rule", DETACHMENT_RULES)
+def test_detachment_over_a_ramp(rule):
+    """A pulling force ramping 0 -> 9.9 N by 0.1 N against the paper's 5.9 N holding force."""
+    model = ContactModel(holding_force=5.9, detachment=rule)
+    magnitudes = np.arange(100) / 10.0  # exact: magnitudes[59] == 5.9
+    assert magnitudes[59] == 5.9
+    forces = magnitudes[:, None] * -UP  # pulling the gripper off the ground, |F| exact
+    over = exceeds_holding(forces, UP, model)
+    assert over.shape == (100,)
+    assert not over[:60].any(), f"detached at or below the holding force: {np.flatnonzero(over)}"
+    assert over[60:].all()
+    assert int(np.argmax(over)) == 60
+    # One force at a time gives the same answers as the vectorised call.
+    assert [bool(exceeds_holding(f, UP, model)) for f in forces] == over.tolist()
+
+
+@pytest.mark.parametrize("rule", DETACHMENT_RULES)
+def test_exactly_at_holding_force_holds(rule):
+    model = ContactModel(holding_force=5.9, detachment=rule)
+    for force in ([0.0, 0.0, -5.9], [5.9, 0.0, 0.0], [0.0, -5.9, 0.0], [3.0, 0.0, -4.0]):
+        limit = float(np.linalg.norm(force))
+        model = ContactModel(holding_force=limit, detachment=rule)
+        assert not exceeds_holding(np.array(force), UP, model), force
+        # The next float above the limit does detach (when the force pulls).
+        model = ContactModel(holding_force=np.nextafter(limit, 0.0), detachment=rule)
+        assert exceeds_holding(np.array(force), UP, model) == (rule == "norm" or force[2] < 0)
+
+
+def test_pulling_rule_only_detaches_when_pulling():
+    normal = np.array([0.6, 0.0, 0.8])  # tilted terrain, upward unit normal
+    tangent = np.array([0.0, 1.0, 0.0])
+    pushing = 6.0 * normal + 2.0 * tangent  # |F| = 6.32 N > 5.9 N, F . n = 6 > 0
+    pulling = -pushing  # F . n = -6 < 0
+    assert np.linalg.norm(pushing) > 5.9
+    assert pushing @ normal > 0 > pulling @ normal
+    forces = np.array([pushing, pulling])
+    normals = np.array([normal, normal])
+
+    pull_rule = ContactModel(holding_force=5.9, detachment="pulling")
+    np.testing.assert_array_equal(exceeds_holding(forces, normals, pull_rule), [False, True])
+    norm_rule = ContactModel(holding_force=5.9, detachment="norm")
+    np.testing.assert_array_equal(exceeds_holding(forces, normals, norm_rule), [True, True])
+    # Under either rule a pulling force below the limit holds.
+    small = 0.5 * pulling  # |F| = 3.16 N
+    assert not exceeds_holding(small, normal, pull_rule)
+    assert not exceeds_holding(small, normal, norm_rule)
+
+
+def test_pulling_rule_uses_each_grippers_normal():
+    """Four grippers on differently tilted ground: the same force pulls on some, not others."""
+    force = np.tile([0.0, 0.0, -7.0], (4, 1))  # straight down, |F| = 7 N
+    normals = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, -1.0], [0.8, 0.0, 0.6], [0.0, -0.6, -0.8]])
+    model = ContactModel(holding_force=5.9, detachment="pulling")
+    np.testing.assert_array_equal(exceeds_holding(force, normals, model), [True, False, True, False])
+
+
+def test_gripper_states_are_distinct():
+    assert {s.name for s in GripperState} == {"SWING", "ATTACHED", "DETACHED"}
+    assert len({int(s) for s in GripperState}) == 3
+
+
+# --- validation --------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("name", "value", "shown"),
+    [
+        ("stiffness", -1.0, r"-1\.0"),
+        ("damping", -0.5, r"-0\.5"),
+        ("holding_force", -5.9, r"-5\.9"),
+        ("stiffness", float("nan"), "nan"),
+        ("damping", float("inf"), "inf"),
+        ("holding_force", float("-inf"), "-inf"),
+        ("holding_force", "5.9", "'5.9'"),
+        ("stiffness", None, "None"),
+        ("stiffness", True, "True"),
+    ],
+)
+def test_contact_model_rejects_bad_numbers(name, value, shown):
+    with pytest.raises(ConfigurationError, match=rf"^{name} must be .* got {shown}$"):
+        ContactModel(**{name: value})
+
+
+@pytest.mark.parametrize("rule", ["Norm", "pull", "", None])
+def test_contact_model_rejects_unknown_detachment_rule(rule):
+    with pytest.raises(ConfigurationError, match=rf"^detachment must be .*'norm'.*got {rule!r}$"):
+        ContactModel(detachment=rule)
+
+
+def test_contact_model_rejects_non_bool_regrasp():
+    with pytest.raises(ConfigurationError, match="^regrasp .* got 'yes'$"):
+        ContactModel(regrasp="yes")
+
+
+def test_contact_model_accepts_valid_numbers():
+    model = ContactModel(stiffness=np.float64(500.0), damping=0, holding_force=np.int64(3))
+    assert (model.stiffness, model.damping, model.holding_force) == (500.0, 0, 3)
+    assert ContactModel(np.float32(1000.0), 1.0, 5.9, "pulling", True).detachment == "pulling"
+    paper = ContactModel()
+    assert (paper.stiffness, paper.damping, paper.holding_force) == (1000.0, 1.0, 5.9)
+    assert paper.detachment == "norm" and paper.regrasp is False
+
+
+# --- contact forces in the dynamics ------------------------------------------------------
+
+
+def test_newton_second_law_with_four_attached_grippers(robot):
+    """Zero gravity, all four grippers on Eq. (2) springs, the base bobbing vertically.
+
+    The only external forces are the grippers' reactions, so at every step
+    M_total a_com = sum_k F_k and dL_com/dt = sum_k (x_k - c) x F_k, with a_com and
+    dL_com/dt computed by kinematics from the acceleration the dynamics returned.
+    """
+    model = robot.model
+    mass = robot.mass
+    dyn = FloatingDynamics(model, robot.gripper_frame_ids, gravity="zero")
+    data = model.createData()
+    contact = ContactModel()  # the paper's K_s = 1000 N/m, D_s = 1 N s/m
+    kp, kd = 3.0, 0.02  # [N m/rad], [N m s/rad]
+    stance = robot.stance()
+    q = stance.q.copy()
+    q_nominal = q[7:].copy()
+    anchors = robot.gripper_positions(q)  # x_c: where the grippers are at attachment
+    v = np.zeros(model.nv)
+    v[2] = 0.01  # [m/s] upwards (the base is level: body z is world z)
+
+    last = {}
+
+    def accel(q, v):
+        tau = np.zeros(model.nv)
+        tau[6:] = kp * (q_nominal - q[7:]) - kd * v[6:]
+        positions, velocities = dyn.gripper_kinematics(q, v)
+        forces = spring_damper_force(
+            positions, velocities, anchors, contact.stiffness, contact.damping
+        )
+        a = dyn.acceleration(q, v, tau, forces, positions)
+        last.update(forces=forces, positions=positions, a=a)
+        return a
+
+    dt, steps = 5e-4, 400  # 0.2 s, over a period of the ~50 rad/s bobbing
+    largest_fz = 0.0
+    for n in range(steps):
+        a = accel(q, v)
+        forces, positions = last["forces"], last["positions"]
+        total = forces.sum(axis=0)
+        pin.centerOfMass(model, data, q, v, a)
+        com, com_acceleration = data.com[0].copy(), data.acom[0].copy()
+        scale = np.abs(forces).sum()
+        np.testing.assert_allclose(
+            total[2], mass * com_acceleration[2], rtol=0, atol=1e-8 * scale, err_msg=f"step {n}"
+        )
+        np.testing.assert_allclose(
+            total, mass * com_acceleration, rtol=0, atol=1e-8 * scale, err_msg=f"step {n}"
+        )
+        pin.computeCentroidalMomentumTimeVariation(model, data, q, v, a)
+        torque = np.cross(positions - com, forces).sum(axis=0)
+        lever = np.linalg.norm(positions - com, axis=1).max()
+        np.testing.assert_allclose(
+            data.dhg.angular, torque, rtol=0, atol=1e-8 * scale * lever, err_msg=f"step {n}"
+        )
+        largest_fz = max(largest_fz, abs(total[2]))
+        q, v = rk4_step(model, q, v, accel, dt)
+    # The springs were loaded: the base's motion reached the grippers.
+    assert largest_fz > 0.05, f"total vertical force stayed at {largest_fz:.3g} N"
