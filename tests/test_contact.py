@@ -76,14 +76,14 @@ def test_detachment_over_a_ramp(rule):
 
 @pytest.mark.parametrize("rule", DETACHMENT_RULES)
 def test_exactly_at_holding_force_holds(rule):
-    model = ContactModel(holding_force=5.9, detachment=rule)
-    for force in ([0.0, 0.0, -5.9], [5.9, 0.0, 0.0], [0.0, -5.9, 0.0], [3.0, 0.0, -4.0]):
+    """Strict >: a force whose norm is the holding force holds; one ulp less detaches."""
+    for force in ([0.0, 0.0, -5.9], [3.0, 0.0, -4.0], [1.3, -2.2, -4.7], [-0.1, 0.2, -9.0]):
+        force = np.array(force)  # all pulling (F . n < 0), so both rules apply the norm
         limit = float(np.linalg.norm(force))
-        model = ContactModel(holding_force=limit, detachment=rule)
-        assert not exceeds_holding(np.array(force), UP, model), force
-        # The next float above the limit does detach (when the force pulls).
-        model = ContactModel(holding_force=np.nextafter(limit, 0.0), detachment=rule)
-        assert exceeds_holding(np.array(force), UP, model) == (rule == "norm" or force[2] < 0)
+        at_limit = ContactModel(holding_force=limit, detachment=rule)
+        assert not exceeds_holding(force, UP, at_limit), force
+        just_below = ContactModel(holding_force=float(np.nextafter(limit, 0.0)), detachment=rule)
+        assert exceeds_holding(force, UP, just_below), force
 
 
 def test_pulling_rule_only_detaches_when_pulling():
@@ -111,7 +111,9 @@ def test_pulling_rule_uses_each_grippers_normal():
     force = np.tile([0.0, 0.0, -7.0], (4, 1))  # straight down, |F| = 7 N
     normals = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, -1.0], [0.8, 0.0, 0.6], [0.0, -0.6, -0.8]])
     model = ContactModel(holding_force=5.9, detachment="pulling")
-    np.testing.assert_array_equal(exceeds_holding(force, normals, model), [True, False, True, False])
+    np.testing.assert_array_equal(
+        exceeds_holding(force, normals, model), [True, False, True, False]
+    )
 
 
 def test_gripper_states_are_distinct():
@@ -164,8 +166,17 @@ def test_contact_model_accepts_valid_numbers():
 # --- contact forces in the dynamics ------------------------------------------------------
 
 
-def test_newton_second_law_with_four_attached_grippers(robot):
-    """Zero gravity, all four grippers on Eq. (2) springs, the base bobbing vertically.
+# Initial base twists (body frame, [m/s] and [rad/s]); the base starts level.
+BASE_TWISTS = {
+    "vertical": (0.0, 0.0, 0.01, 0.0, 0.0, 0.0),
+    # Breaks the stance's symmetry, so that the moments of the forces do not cancel.
+    "tumbling": (0.003, -0.002, 0.01, 0.05, -0.03, 0.02),
+}
+
+
+@pytest.mark.parametrize("twist", BASE_TWISTS)
+def test_newton_second_law_with_four_attached_grippers(robot, twist):
+    """Zero gravity, all four grippers on Eq. (2) springs, the base set moving.
 
     The only external forces are the grippers' reactions, so at every step
     M_total a_com = sum_k F_k and dL_com/dt = sum_k (x_k - c) x F_k, with a_com and
@@ -182,7 +193,7 @@ def test_newton_second_law_with_four_attached_grippers(robot):
     q_nominal = q[7:].copy()
     anchors = robot.gripper_positions(q)  # x_c: where the grippers are at attachment
     v = np.zeros(model.nv)
-    v[2] = 0.01  # [m/s] upwards (the base is level: body z is world z)
+    v[:6] = BASE_TWISTS[twist]  # "vertical": 1 cm/s upwards (level base: body z is world z)
 
     last = {}
 
@@ -198,7 +209,7 @@ def test_newton_second_law_with_four_attached_grippers(robot):
         return a
 
     dt, steps = 5e-4, 400  # 0.2 s, over a period of the ~50 rad/s bobbing
-    largest_fz = 0.0
+    largest_fz = largest_torque = 0.0
     for n in range(steps):
         a = accel(q, v)
         forces, positions = last["forces"], last["positions"]
@@ -219,6 +230,9 @@ def test_newton_second_law_with_four_attached_grippers(robot):
             data.dhg.angular, torque, rtol=0, atol=1e-8 * scale * lever, err_msg=f"step {n}"
         )
         largest_fz = max(largest_fz, abs(total[2]))
+        largest_torque = max(largest_torque, np.linalg.norm(torque))
         q, v = rk4_step(model, q, v, accel, dt)
     # The springs were loaded: the base's motion reached the grippers.
     assert largest_fz > 0.05, f"total vertical force stayed at {largest_fz:.3g} N"
+    if twist == "tumbling":
+        assert largest_torque > 1e-3, f"total moment stayed at {largest_torque:.3g} N m"

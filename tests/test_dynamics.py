@@ -187,7 +187,6 @@ def test_momentum_is_conserved_under_joint_torques(robot):
         q, v = rk4_step(model, q, v, accel, dt)
         worst = max(worst, np.linalg.norm(momentum_about_origin(model, data, q, v) - h0))
     drift = worst / np.linalg.norm(h0)
-    print(f"momentum drift {drift:.2e}")
     assert drift < 1e-8, f"momentum drift {drift:.2e} relative over {duration} s"
     # The CoM moves uniformly (linear momentum / total mass).
     com = pin.centerOfMass(model, data, q)
@@ -243,7 +242,6 @@ def test_energy_is_conserved_without_damping(robot, attached, dt):
         spring_energy = max(
             spring_energy, energy - mechanical_energy(model, data, q, v, {}, stiffness, dyn)
         )
-    print(f"energy drift {worst / e0:.2e}")
     assert worst / e0 < 1e-6, f"energy drift {worst / e0:.2e} relative over {duration} s"
     if anchors:
         assert spring_energy > 0.1 * e0  # the springs did exchange energy
@@ -279,13 +277,11 @@ def observed_orders(robot, step, reference_step=rk4_step) -> list[float]:
 
 def test_rk4_is_fourth_order(robot):
     orders = observed_orders(robot, rk4_step)
-    print(f"RK4 orders {orders}")
     assert min(orders) > 3.5, f"RK4 observed orders {orders}"
 
 
 def test_euler_is_first_order(robot):
     orders = observed_orders(robot, euler_step)
-    print(f"Euler orders {orders}")
     assert all(0.8 < order < 1.3 for order in orders), f"Euler observed orders {orders}"
 
 
@@ -300,7 +296,6 @@ def test_rk4_with_left_composition_dexpinv_is_only_second_order(robot, monkeypat
 
     monkeypatch.setattr(dynamics, "_dexpinv", flipped)
     orders = observed_orders(robot, rk4_step)
-    print(f"flipped RK4 orders {orders}")
     assert max(orders) < 2.5, f"RK4 with the flipped series: observed orders {orders}"
 
 

@@ -1,0 +1,82 @@
+"""The command line: exit codes, one-line errors without traceback, result files."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+
+from gripwalk.cli import main
+from gripwalk.results import SimulationResult
+
+SHORT = ["--cycles", "1", "--period", "1", "--dt", "5e-4", "--settle-time", "0"]
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "gripwalk", *args], capture_output=True, text=True, timeout=600
+    )
+
+
+def test_help_lists_the_commands():
+    out = run_cli("--help")
+    assert out.returncode == 0
+    for command in ("simulate", "info"):
+        assert command in out.stdout
+
+
+def test_info_prints_the_robot():
+    out = run_cli("info")
+    assert out.returncode == 0
+    assert "total mass   1.6000 kg" in out.stdout
+
+
+def test_simulate_writes_a_result_that_matches_the_summary(tmp_path, capsys):
+    path = tmp_path / "run.npz"
+    assert main(["simulate", *SHORT, "--out", str(path)]) == 0
+    printed = capsys.readouterr().out
+    result = SimulationResult.load(path)
+    summary = result.summary()
+    assert f"{summary['max_force'][0]:11.4f}" in printed
+    assert result.scenario["period"] == 1.0 and result.scenario["cycles"] == 1
+    assert np.all(np.isfinite(result.q))
+
+
+def test_configuration_error_exits_2_with_one_line():
+    out = run_cli("simulate", "--duty-ratio", "0.5")
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1, out.stderr
+    assert "duty_ratio must be in [0.75, 1)" in lines[0]
+    assert "Traceback" not in out.stderr
+
+
+def test_unknown_scenario_file_exits_2(tmp_path):
+    out = run_cli("simulate", str(tmp_path / "missing.toml"))
+    assert out.returncode == 2
+    assert "missing.toml: no such file" in out.stderr
+    assert "Traceback" not in out.stderr
+
+
+def test_toml_scenario_with_unknown_key_exits_2(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text("period = 2.0\nspeeed = 3\n")
+    out = run_cli("simulate", str(path))
+    assert out.returncode == 2
+    assert "unknown key 'speeed'" in out.stderr and "bad.toml" in out.stderr
+
+
+def test_usage_error_exits_2():
+    out = run_cli("simulate", "--period", "fast")
+    assert out.returncode == 2
+    assert "invalid float value" in out.stderr
+
+
+def test_divergence_exits_1(tmp_path):
+    out = run_cli(
+        "simulate", *SHORT, "--kp", "1e5", "--dt", "2e-3", "--out", str(tmp_path / "x.npz")
+    )
+    assert out.returncode == 1, out.stderr
+    assert "diverged" in out.stderr and "smaller time step" in out.stderr
+    assert "Traceback" not in out.stderr
