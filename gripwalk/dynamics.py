@@ -2,9 +2,9 @@
 
 Eq. (1), ``H(q) a + c(q, v) = tau + J^T F_e``, is solved for ``a`` with
 Pinocchio's ABA; the gripper forces ``F_e`` (world frame, applied at the gripper
-points) enter as external spatial forces ``fext`` on the grippers' parent joints,
-which is the same as adding ``J^T F_e`` with the grippers' frame Jacobians
-(tested). The base is a free flyer: ``F_b = 0`` in the paper's notation.
+points) enter through the grippers' frame Jacobians as ``J^T F_e`` (tested
+against CRBA and the nonlinear effects, and against Newton's law for the whole
+robot). The base is a free flyer: ``F_b = 0`` in the paper's notation.
 
 Integrators (``dt`` a parameter): semi-implicit (symplectic) Euler, the default,
 as in Pinocchio's ``simulation-pendulum`` example, and a Runge-Kutta 4 for the
@@ -88,22 +88,17 @@ class FloatingDynamics:
         self.model.gravity = pin.Motion(np.concatenate((gravity_vector(gravity), np.zeros(3))))
         self.data = self.model.createData()
         self.frame_ids = list(gripper_frame_ids)
-        self.parent_joints = [self.model.frames[f].parentJoint for f in self.frame_ids]
-        self._fext = pin.StdVec_Force()
-        for _ in range(self.model.njoints):
-            self._fext.append(pin.Force.Zero())
 
     def gripper_kinematics(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Gripper positions [m] and linear velocities [m/s] in the world frame, (4, 3) each."""
+        """Gripper positions [m] and linear velocities [m/s] in the world frame, (4, 3) each.
+
+        Runs the forward kinematics at (q, v); :meth:`acceleration` relies on it.
+        """
         model, data = self.model, self.data
         pin.forwardKinematics(model, data, q, v)
-        positions = np.empty((len(self.frame_ids), 3))
-        velocities = np.empty((len(self.frame_ids), 3))
-        for k, frame_id in enumerate(self.frame_ids):
-            positions[k] = pin.updateFramePlacement(model, data, frame_id).translation
-            velocities[k] = pin.getFrameVelocity(
-                model, data, frame_id, pin.LOCAL_WORLD_ALIGNED
-            ).linear
+        update, velocity, lwa = pin.updateFramePlacement, pin.getFrameVelocity, _LWA
+        positions = np.array([update(model, data, f).translation for f in self.frame_ids])
+        velocities = np.array([velocity(model, data, f, lwa).linear for f in self.frame_ids])
         return positions, velocities
 
     def acceleration(
@@ -112,30 +107,35 @@ class FloatingDynamics:
         v: np.ndarray,
         tau: np.ndarray,
         forces_world: np.ndarray,
-        positions_world: np.ndarray,
     ) -> np.ndarray:
         """Generalised acceleration a (nv,) from Eq. (1) by ABA.
+
+        The gripper forces enter as ``J_k^T F_k`` with ``J_k`` the linear rows of
+        gripper k's frame Jacobian (LOCAL_WORLD_ALIGNED). Grippers with a zero
+        force are skipped.
 
         Args:
             q, v: configuration and velocity.
             tau: generalised joint forces (nv,), zero on the free flyer.
             forces_world: forces on the grippers (4, 3) [N], world frame.
-            positions_world: the grippers' positions (4, 3) [m] where they act.
-                ``self.data.oMi`` must hold the placements at ``q`` (call
+                ``self.data`` must hold the kinematics at ``q`` (call
                 :meth:`gripper_kinematics` first).
         """
-        data = self.data
-        fext = self._fext
-        for joint in self.parent_joints:
-            fext[joint] = pin.Force.Zero()
-        for joint, force, point in zip(
-            self.parent_joints, forces_world, positions_world, strict=True
-        ):
-            if force[0] == 0.0 and force[1] == 0.0 and force[2] == 0.0:
+        model, data = self.model, self.data
+        generalised = tau
+        jacobians_ready = False
+        for frame_id, force in zip(self.frame_ids, forces_world, strict=True):
+            if not (force[0] or force[1] or force[2]):
                 continue
-            spatial = pin.Force(force, np.cross(point, force))
-            fext[joint] = fext[joint] + data.oMi[joint].actInv(spatial)
-        return pin.aba(self.model, data, q, v, tau, fext)
+            if not jacobians_ready:
+                pin.computeJointJacobians(model, data)
+                generalised = np.array(tau, dtype=float)
+                jacobians_ready = True
+            generalised += pin.getFrameJacobian(model, data, frame_id, _LWA)[:3].T @ force
+        return pin.aba(model, data, q, v, generalised)
+
+
+_LWA = pin.LOCAL_WORLD_ALIGNED
 
 
 StateDerivative = Callable[[np.ndarray, np.ndarray], np.ndarray]

@@ -143,56 +143,57 @@ class _Loop:
         v = np.zeros(model.nv)
         pos, _ = dyn.gripper_kinematics(q, v)
         state = np.full(N_LEGS, ATTACHED, dtype=np.int8)
+        held = np.ones((N_LEGS, 1))  # 1.0 where the gripper is attached
         anchor = pos.copy()
         normal = self.terrain.normal(anchor[:, 0], anchor[:, 1])
         K, D = self.contact.stiffness, self.contact.damping
         pulling = self.contact.detachment == "pulling"
         holding = self.contact.holding_force
+        pd = self.pd
+        kp, kd, limit = pd.kp, pd.kd, pd.torque_limit
+        jq, jv = _as_slice(self.jq), _as_slice(self.jv)
         tau = np.zeros(model.nv)
-        forces = np.zeros((N_LEGS, 3))
-        jq, jv = self.jq, self.jv
+        stepper = self.step
+        gripper_kinematics, acceleration = dyn.gripper_kinematics, dyn.acceleration
 
         log_every = max(1, round(sc.log_interval / dt)) if sc.log_interval > 0 else 1
-        n_log = self.n_steps // log_every + 2
-        self._alloc(n_log, model)
-        start_xy = q[:2].copy()
+        self._alloc(self.n_steps // log_every + 2, model)
+        start_x = float(q[0])
+        goal_x = start_x + sc.goal - sc.goal_tolerance
         sum_force = np.zeros(N_LEGS)
         max_force = np.zeros(N_LEGS)
         max_time = np.zeros(N_LEGS)
         collided = np.zeros(N_LEGS, dtype=bool)
-        floating = False
-        goal_reached_event = False
-        block_start, phi_des, rate_des = -1, None, None
+        floating = goal_event = any_swing = False
+        any_held = True
+        divergence_sq = DIVERGENCE_SPEED**2
+        block_start, phi_des, rate_des = 0, None, None
         self.k_log = 0
-        current = {}  # what the acceleration closure needs at this step
+        step_out: list = [None, None]  # the first evaluation's gripper positions, forces
+        phi = rate = None
 
         def accel(q_s: np.ndarray, v_s: np.ndarray) -> np.ndarray:
-            p_s, vel_s = dyn.gripper_kinematics(q_s, v_s)
-            f_s = (
-                current["zero"]
-                if not current["any"]
-                else _spring(p_s, vel_s, anchor, K, D, current["mask"])
-            )
-            if current["first"]:
-                current["first"] = False
-                current["pos"], current["forces"] = p_s, f_s
-            tau[6:][:] = 0.0
-            tau[jv] = self.pd.torque(current["phi"], q_s[jq], current["rate"], v_s[jv])
-            current["tau"] = tau[jv].copy() if current["log"] else None
-            return dyn.acceleration(q_s, v_s, tau, f_s, p_s)
+            p_s, vel_s = gripper_kinematics(q_s, v_s)
+            f_s = (-K * (p_s - anchor) - D * vel_s) * held
+            if step_out[0] is None:
+                step_out[0], step_out[1] = p_s, f_s
+            t_s = kp * (phi - q_s[jq]) + kd * (rate - v_s[jv])
+            if limit is not None:
+                np.clip(t_s, -limit, limit, out=t_s)
+            tau[jv] = t_s
+            return acceleration(q_s, v_s, tau, f_s)
 
-        zero_forces = np.zeros((N_LEGS, 3))
-        k = 0
+        steps = self.n_steps
         for k in range(self.n_steps):
             t = k * dt
-            if k >= block_start + PLAN_BLOCK or phi_des is None:
-                block_start = k
+            row = k - block_start
+            if phi_des is None or row >= PLAN_BLOCK:
+                block_start, row = k, 0
                 times = (k + np.arange(min(PLAN_BLOCK, self.n_steps - k))) * dt
                 phi_des, rate_des = self.plan.joint_targets(self.robot, times)
-            row = k - block_start
             changes = self.schedule.get(k)
             if changes:
-                pos, _ = dyn.gripper_kinematics(q, v)
+                pos, _ = gripper_kinematics(q, v)
                 for leg, kind in changes:
                     if kind == SWING and state[leg] == ATTACHED:
                         state[leg] = SWING
@@ -205,45 +206,26 @@ class _Loop:
                         anchor[leg] = pos[leg]
                         normal[leg] = self.terrain.normal(pos[leg, 0], pos[leg, 1])
                         self.events.append(Event(t, "touchdown", leg + 1))
-            mask = state == ATTACHED
-            do_log = k % log_every == 0
-            current.update(
-                first=True,
-                any=bool(mask.any()),
-                mask=mask,
-                zero=zero_forces,
-                phi=phi_des[row],
-                rate=rate_des[row],
-                log=do_log,
-            )
-            q_next, v_next = self.step(model, q, v, accel, dt)
-            pos, forces = current["pos"], current["forces"]
+                held[:, 0] = state == ATTACHED
+                any_held = bool(held.any())
+                any_swing = bool((state == SWING).any())
+            phi, rate = phi_des[row], rate_des[row]
+            step_out[0] = None
+            q_next, v_next = stepper(model, q, v, accel, dt)
+            pos, forces = step_out
             norms = np.sqrt(np.einsum("ij,ij->i", forces, forces))
-            if do_log:
-                self._log(
-                    t,
-                    q,
-                    v,
-                    phi_des[row],
-                    rate_des[row],
-                    pos,
-                    forces,
-                    state,
-                    current["tau"],
-                    self.plan,
-                    row,
-                    block_start,
-                )
+            if k % log_every == 0:
+                self._log(t, q, v, phi, rate, pos, forces, state, tau[jv])
             # statistics over every step
             sum_force += norms
-            over = norms > max_force
-            if over.any():
+            if (norms > max_force).any():
+                over = norms > max_force
                 max_force[over] = norms[over]
                 max_time[over] = t
-            # detachment check (paper Fig. 6): the force of this step against the limit
-            if current["any"]:
-                broken = mask & (norms > holding)
-                if pulling and broken.any():
+            # detachment check (paper Fig. 6): this step's force against the limit
+            if any_held and (norms > holding).any():
+                broken = (held[:, 0] > 0) & (norms > holding)
+                if pulling:
                     broken &= np.einsum("ij,ij->i", forces, normal) < 0.0
                 for leg in np.flatnonzero(broken):
                     state[leg] = DETACHED
@@ -256,74 +238,51 @@ class _Loop:
                             f"|F| = {norms[leg]:.3f} N > {holding:g} N",
                         )
                     )
-            if not floating and not (state == ATTACHED).any():
+                held[:, 0] = state == ATTACHED
+                any_held = bool(held.any())
+            if not any_held and not floating:
                 floating = True
                 self.events.append(
                     Event(t, "floating", None, None, "no gripper holds the robot any more")
                 )
-            # swinging grippers below the ground
-            swinging = state == SWING
-            if swinging.any():
-                for leg in np.flatnonzero(swinging & ~collided):
-                    ground = self.terrain.height_at_point(pos[leg, 0], pos[leg, 1])
-                    if pos[leg, 2] < ground - COLLISION_DEPTH:
-                        collided[leg] = True
-                        self.events.append(
-                            Event(
-                                t,
-                                "collision",
-                                int(leg) + 1,
-                                None,
-                                f"gripper {pos[leg, 2] - ground:.4f} m below the ground",
-                            )
-                        )
+            if any_swing:
+                self._check_collisions(t, pos, state, collided)
             q, v = q_next, v_next
-            if not np.isfinite(v).all() or np.abs(v).max() > DIVERGENCE_SPEED:
+            if not v.dot(v) < divergence_sq:  # also catches NaN
                 self._diverged(
-                    t + dt, q, v, sum_force, max_force, max_time, k + 1, start_xy, floating
+                    t + dt, q, v, sum_force, max_force, max_time, k + 1, start_x, floating
                 )
-            if (
-                not goal_reached_event
-                and not floating
-                and q[0] - start_xy[0] >= self.sc.goal - self.sc.goal_tolerance
-            ):
-                goal_reached_event = True
+            if not goal_event and not floating and q[0] >= goal_x:
+                goal_event = True
                 self.events.append(
-                    Event(t + dt, "goal", None, None, f"base {q[0] - start_xy[0]:.4f} m ahead")
+                    Event(t + dt, "goal", None, None, f"base {q[0] - start_x:.4f} m ahead")
                 )
             if self.callback is not None and k % self.callback_every == 0:
                 self.callback(t, q, forces)
             if floating and sc.stop_on_floating:
-                k += 1
+                steps = k + 1
                 break
-        else:
-            k = self.n_steps
-        steps = k
-        # final sample
-        pos, _ = dyn.gripper_kinematics(q, v)
-        final_t = steps * dt
-        last = min(self.n_steps - 1, max(0, steps - 1)) - block_start
-        row = int(np.clip(last, 0, phi_des.shape[0] - 1))
-        self._log(
-            final_t,
-            q,
-            v,
-            phi_des[row],
-            rate_des[row],
-            pos,
-            np.where(
-                (state == ATTACHED)[:, None],
-                _spring(pos, np.zeros_like(pos), anchor, K, 0.0, state == ATTACHED),
-                0.0,
-            ),
-            state,
-            np.zeros(len(jv)),
-            self.plan,
-            row,
-            block_start,
-            final=True,
-        )
-        return self._result(steps, sum_force, max_force, max_time, start_xy, q, floating)
+        # final sample: the state after the last step
+        pos, vel = gripper_kinematics(q, v)
+        forces = (-K * (pos - anchor) - D * vel) * held
+        self._log(steps * dt, q, v, phi, rate, pos, forces, state, tau[jv])
+        return self._result(steps, sum_force, max_force, max_time, start_x, q, floating)
+
+    def _check_collisions(self, t, pos, state, collided) -> None:
+        """Collision events for swinging grippers below the ground (once per swing)."""
+        for leg in np.flatnonzero((state == SWING) & ~collided):
+            ground = self.terrain.height_at_point(pos[leg, 0], pos[leg, 1])
+            if pos[leg, 2] < ground - COLLISION_DEPTH:
+                collided[leg] = True
+                self.events.append(
+                    Event(
+                        t,
+                        "collision",
+                        int(leg) + 1,
+                        None,
+                        f"gripper {pos[leg, 2] - ground:.4f} m below the ground",
+                    )
+                )
 
     # --- helpers ------------------------------------------------------------------
     def _alloc(self, n: int, model: pin.Model) -> None:
@@ -341,9 +300,7 @@ class _Loop:
             "base_position_desired": np.zeros((n, 3)),
         }
 
-    def _log(
-        self, t, q, v, phi, rate, pos, forces, state, tau, plan, row, block_start, final=False
-    ) -> None:
+    def _log(self, t, q, v, phi, rate, pos, forces, state, tau) -> None:
         i = self.k_log
         if i >= self.log["time"].shape[0]:
             return
@@ -356,11 +313,10 @@ class _Loop:
         log["gripper_position"][i] = pos
         log["gripper_force"][i] = forces
         log["gripper_state"][i] = state
-        if tau is not None:
-            log["torque"][i] = tau
+        log["torque"][i] = tau
         self.k_log = i + 1
 
-    def _result(self, steps, sum_force, max_force, max_time, start_xy, q, floating):
+    def _result(self, steps, sum_force, max_force, max_time, start_x, q, floating):
         n = self.k_log
         arrays = {key: value[:n].copy() for key, value in self.log.items()}
         times = arrays["time"]
@@ -369,7 +325,7 @@ class _Loop:
         arrays["base_position_desired"] = base_des
         arrays["gripper_position_desired"] = grip_des
         simulated = steps * self.dt
-        distance = float(q[0] - start_xy[0])
+        distance = float(q[0] - start_x)
         stats = {
             "mean_force": sum_force / max(steps, 1),
             "max_force": max_force.copy(),
@@ -387,12 +343,12 @@ class _Loop:
             scenario=self.sc.to_dict(), events=list(self.events), stats=stats, **arrays
         )
 
-    def _diverged(self, t, q, v, sum_force, max_force, max_time, steps, start_xy, floating):
+    def _diverged(self, t, q, v, sum_force, max_force, max_time, steps, start_x, floating):
         bad = ~np.isfinite(v)
         index = int(np.flatnonzero(bad)[0]) if bad.any() else int(np.argmax(np.abs(v)))
         where = _velocity_name(self.robot, index)
         result = self._result(
-            steps, sum_force, max_force, max_time, start_xy, np.nan_to_num(q), floating
+            steps, sum_force, max_force, max_time, start_x, np.nan_to_num(q), floating
         )
         raise SimulationDivergedError(
             f"simulation diverged at t = {t:.5f} s (step {steps}): velocity of {where} is "
@@ -402,11 +358,12 @@ class _Loop:
         )
 
 
-def _spring(pos, vel, anchor, K, D, mask) -> np.ndarray:
-    """Eq. (2) for the attached grippers (mask), zero for the others."""
-    forces = -K * (pos - anchor) - D * vel
-    forces[~mask] = 0.0
-    return forces
+def _as_slice(index: np.ndarray) -> slice | np.ndarray:
+    """A slice for contiguous indices (cheaper to apply than fancy indexing)."""
+    index = np.asarray(index)
+    if index.size and np.array_equal(index, np.arange(index[0], index[0] + index.size)):
+        return slice(int(index[0]), int(index[0]) + index.size)
+    return index
 
 
 def _velocity_name(robot: Robot, index: int) -> str:

@@ -204,7 +204,7 @@ def test_newton_second_law_with_four_attached_grippers(robot, twist):
         forces = spring_damper_force(
             positions, velocities, anchors, contact.stiffness, contact.damping
         )
-        a = dyn.acceleration(q, v, tau, forces, positions)
+        a = dyn.acceleration(q, v, tau, forces)
         last.update(forces=forces, positions=positions, a=a)
         return a
 

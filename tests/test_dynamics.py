@@ -74,7 +74,7 @@ def free_accel(dyn: FloatingDynamics, nv: int):
 
     def accel(q, v):
         positions, _ = dyn.gripper_kinematics(q, v)
-        return dyn.acceleration(q, v, tau, NO_FORCES, positions)
+        return dyn.acceleration(q, v, tau, NO_FORCES)
 
     return accel
 
@@ -98,7 +98,7 @@ def test_acceleration_satisfies_eq1(robot, gravity):
         forces = rng.normal(scale=2.0, size=(4, 3))  # [N], world frame
 
         positions, velocities = dyn.gripper_kinematics(q, v)
-        a = dyn.acceleration(q, v, tau, forces, positions)
+        a = dyn.acceleration(q, v, tau, forces)
 
         jacobians = gripper_jacobians(reference, data, q, robot.gripper_frame_ids)
         pin.framesForwardKinematics(reference, data, q)
@@ -120,7 +120,7 @@ def test_acceleration_satisfies_eq1(robot, gravity):
             lhs, rhs, rtol=0, atol=1e-9 * scale, err_msg=f"{gravity}, case {case}"
         )
         # The forces matter (a test of Eq. (1) with J^T F dropped would fail here).
-        a_without = dyn.acceleration(q, v, tau, NO_FORCES, positions)
+        a_without = dyn.acceleration(q, v, tau, NO_FORCES)
         assert np.linalg.norm(a - a_without) > 1e-3 * np.linalg.norm(a)
 
 
@@ -139,7 +139,7 @@ def test_single_gripper_force_is_jacobian_transpose(robot):
     for k in range(4):
         forces = np.zeros((4, 3))
         forces[k] = [0.3, -1.1, 0.7]
-        a = dyn.acceleration(q, v, tau, forces, positions)
+        a = dyn.acceleration(q, v, tau, forces)
         np.testing.assert_allclose(
             h @ a, jacobians[k].T @ forces[k], atol=1e-12, err_msg=f"gripper {k + 1}"
         )
@@ -182,7 +182,7 @@ def test_momentum_is_conserved_under_joint_torques(robot):
             tau = np.zeros(model.nv)
             tau[6:] = kp * (q_des - q[7:]) + kd * (v_des - v[6:])
             positions, _ = dyn.gripper_kinematics(q, v)
-            return dyn.acceleration(q, v, tau, NO_FORCES, positions)
+            return dyn.acceleration(q, v, tau, NO_FORCES)
 
         q, v = rk4_step(model, q, v, accel, dt)
         worst = max(worst, np.linalg.norm(momentum_about_origin(model, data, q, v) - h0))
@@ -227,7 +227,7 @@ def test_energy_is_conserved_without_damping(robot, attached, dt):
         forces = np.zeros((4, 3))
         for k, anchor in anchors.items():
             forces[k] = spring_damper_force(positions[k], velocities[k], anchor, stiffness, 0.0)
-        return dyn.acceleration(q, v, tau, forces, positions)
+        return dyn.acceleration(q, v, tau, forces)
 
     duration = 2.0  # [s]
     e0 = mechanical_energy(model, data, q, v, anchors, stiffness, dyn)
@@ -349,7 +349,7 @@ def test_free_fall_com_acceleration_is_g(robot):
         q = random_configuration(model, rng)
         v = rng.normal(scale=0.5, size=model.nv)
         positions, _ = dyn.gripper_kinematics(q, v)
-        a = dyn.acceleration(q, v, np.zeros(model.nv), NO_FORCES, positions)
+        a = dyn.acceleration(q, v, np.zeros(model.nv), NO_FORCES)
         pin.centerOfMass(model, data, q, v, a)  # fills data.acom by kinematics
         com_acceleration = data.acom[0]
         np.testing.assert_allclose(
