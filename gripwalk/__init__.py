@@ -10,15 +10,27 @@ from gripwalk.errors import (
     SimulationDivergedError,
     UnreachableTargetError,
 )
+from gripwalk.results import Event, SimulationResult
+from gripwalk.robot import Robot, load_robot
+from gripwalk.scenario import Scenario
+from gripwalk.simulation import simulate
+from gripwalk.terrain import Terrain
 
 __version__ = "0.1.0"
 
 __all__ = [
     "ConfigurationError",
+    "Event",
+    "Robot",
+    "Scenario",
+    "SimulationResult",
+    "Terrain",
     "GripwalkError",
     "ModelError",
     "ResultFileError",
     "SimulationDivergedError",
     "UnreachableTargetError",
     "__version__",
+    "load_robot",
+    "simulate",
 ]

@@ -21,7 +21,7 @@ import pinocchio as pin
 from gripwalk.contact import ContactModel, GripperState
 from gripwalk.control import PDController
 from gripwalk.dynamics import STEPPERS, FloatingDynamics
-from gripwalk.errors import SimulationDivergedError
+from gripwalk.errors import ConfigurationError, SimulationDivergedError
 from gripwalk.gait import CrawlGait
 from gripwalk.plan import WalkPlan, make_plan
 from gripwalk.results import Event, SimulationResult
@@ -64,8 +64,32 @@ def make_gait(scenario: Scenario) -> CrawlGait:
     )
 
 
+#: Margin [m] kept between the walk's footprint and the terrain's edges.
+TERRAIN_MARGIN = 0.02
+
+
+def check_walk_fits(scenario: Scenario, terrain: Terrain) -> None:
+    """Raise a ConfigurationError unless the whole walk lies on the terrain.
+
+    The footprint is bounded by ``gripper_distance`` around the base, from the
+    start to ``cycles * stride`` ahead, plus :data:`TERRAIN_MARGIN`.
+    """
+    reach = scenario.gripper_distance + TERRAIN_MARGIN
+    need = (-reach, scenario.cycles * scenario.stride + reach, -reach, reach)
+    x_min, x_max, y_min, y_max = terrain.extent
+    if need[0] < x_min or need[1] > x_max or need[2] < y_min or need[3] > y_max:
+        raise ConfigurationError(
+            f"terrain_size {tuple(scenario.terrain_size)} m is too small for the walk: it needs "
+            f"x in [{need[0]:.3f}, {need[1]:.3f}] m and y in [{need[2]:.3f}, {need[3]:.3f}] m, "
+            f"the terrain covers x in [{x_min:.3f}, {x_max:.3f}] m, y in [{y_min:.3f}, "
+            f"{y_max:.3f}] m (the terrain is centred at x = 0.1 m); enlarge terrain_size or "
+            "walk fewer cycles"
+        )
+
+
 def plan_walk(scenario: Scenario, robot: Robot, terrain: Terrain) -> WalkPlan:
-    """The scenario's walk plan on ``terrain``."""
+    """The scenario's walk plan on ``terrain`` (checked to fit on it)."""
+    check_walk_fits(scenario, terrain)
     return make_plan(
         robot,
         terrain,
@@ -82,6 +106,7 @@ def simulate(
     terrain: Terrain | None = None,
     callback: Callable[[float, np.ndarray, np.ndarray], None] | None = None,
     callback_interval: float = 0.02,
+    initial_velocity: np.ndarray | None = None,
 ) -> SimulationResult:
     """Simulate one walk.
 
@@ -93,22 +118,34 @@ def simulate(
             ``callback_interval`` seconds of simulated time (a live viewer);
             never inside the dynamics.
         callback_interval: [s].
+        initial_velocity: generalised velocity (nv,) at t = 0 (at rest if None).
 
     Raises:
+        ConfigurationError: the walk does not fit on the terrain, or a bad
+            initial velocity.
         SimulationDivergedError: the state became non-finite or exploded; its
             ``result`` holds what was simulated until then.
         UnreachableTargetError: the plan asks a leg for a point out of reach.
     """
     robot = robot if robot is not None else load_robot(scenario.urdf)
     terrain = terrain if terrain is not None else make_terrain(scenario)
+    v0 = np.zeros(robot.model.nv)
+    if initial_velocity is not None:
+        v0 = np.array(initial_velocity, dtype=float)
+        if v0.shape != (robot.model.nv,) or not np.isfinite(v0).all():
+            raise ConfigurationError(
+                f"initial_velocity must be {robot.model.nv} finite numbers, got "
+                f"{np.array2string(np.asarray(initial_velocity), precision=4)}"
+            )
     plan = plan_walk(scenario, robot, terrain)
-    return _Loop(scenario, robot, terrain, plan, callback, callback_interval).run()
+    return _Loop(scenario, robot, terrain, plan, callback, callback_interval, v0).run()
 
 
 class _Loop:
     """State of one run of the loop (kept out of the public API)."""
 
-    def __init__(self, scenario, robot, terrain, plan, callback, callback_interval) -> None:
+    def __init__(self, scenario, robot, terrain, plan, callback, callback_interval, v0) -> None:
+        self.v0 = v0
         self.sc = scenario
         self.robot = robot
         self.terrain = terrain
@@ -140,7 +177,7 @@ class _Loop:
     def run(self) -> SimulationResult:
         sc, dyn, dt, model = self.sc, self.dyn, self.dt, self.dyn.model
         q = self.plan.stance.q.copy()
-        v = np.zeros(model.nv)
+        v = self.v0.copy()
         pos, _ = dyn.gripper_kinematics(q, v)
         state = np.full(N_LEGS, ATTACHED, dtype=np.int8)
         held = np.ones((N_LEGS, 1))  # 1.0 where the gripper is attached
