@@ -8,6 +8,7 @@ with optional symmetric torque limits.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from numbers import Real
 
 import numpy as np
 
@@ -32,12 +33,13 @@ class PDController:
         for name in ("kp", "kd"):
             value = getattr(self, name)
             require(
-                isinstance(value, (int, float)) and np.isfinite(value) and value >= 0,
+                _is_real(value) and np.isfinite(value) and value >= 0,
                 f"{name} must be a finite number >= 0, got {value!r}",
             )
+        limit = self.torque_limit
         require(
-            self.torque_limit is None or (np.isfinite(self.torque_limit) and self.torque_limit > 0),
-            f"torque_limit must be a finite number > 0 [N m] or None, got {self.torque_limit!r}",
+            limit is None or (_is_real(limit) and np.isfinite(limit) and limit > 0),
+            f"torque_limit must be a finite number > 0 [N m] or None, got {limit!r}",
         )
 
     def torque(self, angles_desired, angles, rates_desired, rates) -> np.ndarray:
@@ -46,5 +48,10 @@ class PDController:
             np.asarray(rates_desired) - rates
         )
         if self.torque_limit is not None:
-            np.clip(tau, -self.torque_limit, self.torque_limit, out=tau)
+            tau = np.clip(tau, -self.torque_limit, self.torque_limit)
         return tau
+
+
+def _is_real(value: object) -> bool:
+    """A real number (NumPy scalars included), but not a bool."""
+    return isinstance(value, Real) and not isinstance(value, (bool, np.bool_))

@@ -63,7 +63,7 @@ def gravity_vector(gravity: str | tuple[float, float, float] | np.ndarray) -> np
         return np.array(GRAVITY_PRESETS[gravity], dtype=float)
     try:
         vector = np.asarray(gravity, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         vector = np.array([np.nan])
     if vector.shape != (3,) or not np.all(np.isfinite(vector)):
         raise ConfigurationError(

@@ -7,6 +7,12 @@ kinematics is closed-form (:class:`AnalyticLegIK`), vectorised over many
 targets so that a whole walk is solved before the simulation loop. Desired
 joint velocities come from the analytic leg Jacobian, never from differences.
 
+Any other three-joint leg of a URDF gets :class:`NumericLegIK`: damped least
+squares on Pinocchio's frame Jacobian of the leg alone (the rest of the robot
+locked, the base at the identity), warm-started from the previous solution.
+Both solvers share one interface (:data:`LegIK`): ``inverse``, ``forward``,
+``jacobian``, ``joint_velocities``, ``lower``, ``upper``, ``reach``, ``lengths``.
+
 All positions here are in the base frame unless a name says otherwise.
 """
 
@@ -159,17 +165,260 @@ class AnalyticLegIK:
         ]
 
     def _raise_unreachable(self, targets, dist, bad, times, low, high) -> None:
-        index = tuple(np.argwhere(np.atleast_1d(bad))[0]) if np.ndim(bad) else ()
-        target = np.atleast_2d(targets)[index[0]] if index else targets
-        distance = np.atleast_1d(dist)[index[0]] if index else float(dist)
+        i = int(np.flatnonzero(np.ravel(bad))[0])
+        target = np.reshape(targets, (-1, 3))[i]
+        distance = float(np.ravel(dist)[i])
         when = ""
-        if times is not None and index:
-            when = f" at t = {float(np.atleast_1d(times)[index[0]]):.4f} s"
+        if times is not None:
+            time = np.ravel(np.broadcast_to(np.asarray(times, dtype=float), np.shape(bad)))[i]
+            when = f" at t = {float(time):.4f} s"
         raise UnreachableTargetError(
             f"leg {self.leg}{when}: target {np.round(target, 5).tolist()} m (base frame) is "
-            f"out of reach: distance from joint 2 is {float(distance):.4f} m, the leg reaches "
+            f"out of reach: distance from joint 2 is {distance:.4f} m, the leg reaches "
             f"[{low:.4f}, {high:.4f}] m"
         )
+
+
+@dataclass(frozen=True)
+class _LegChain:
+    """The leg alone as a 3-dof Pinocchio model, its frame and its q order."""
+
+    model: pin.Model
+    data: pin.Data
+    frame_id: int
+    joint_ids: tuple[int, int, int]  # leg joints 1, 2, 3 in the reduced model
+    q_order: np.ndarray  # their q indices
+    v_order: np.ndarray  # their v indices
+
+
+class NumericLegIK:
+    """Numeric inverse kinematics of any three-joint leg (damped least squares).
+
+    The leg is cut out of the robot's model (every other joint, the free flyer
+    included, locked at its neutral value, so the base sits at the identity and
+    positions are in the base frame). Each target is solved by damped least
+    squares (Levenberg-Marquardt with a damping that vanishes with the
+    residual, so the last iterations are Gauss-Newton) until the position
+    residual is below ``tolerance``. Like the analytic solver it does not
+    enforce the joint limits (the plan may graze them), but a warm-started
+    answer more than 0.05 rad beyond them is solved again from the seed. A
+    vectorised call solves the targets in order, each warm-started from the
+    previous solution (the first from ``initial``, else the seed), so a
+    trajectory stays on the seed's branch (knee up or down); the result depends
+    only on the arguments. Not thread-safe: each instance owns one Pinocchio data.
+
+    Args:
+        model: the robot's Pinocchio model.
+        leg: leg number (1..4), for messages.
+        joint_ids: the leg's three joint ids, from the body outwards.
+        gripper_frame_id: the gripper frame's id in ``model``.
+        seed: initial guess [rad] (3,), which picks the branch (knee up or down);
+            the middle of the joint limits (clipped to [-pi, pi]) if None.
+        tolerance: position residual at which a solve stops [m].
+        max_iterations: iterations per target before it counts as unreachable.
+
+    Attributes:
+        lower, upper: joint limits [rad] (3 each).
+        seed: the initial guess [rad].
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        leg: int,
+        joint_ids: tuple[int, int, int],
+        gripper_frame_id: int,
+        seed: np.ndarray | None = None,
+        tolerance: float = 1e-12,
+        max_iterations: int = 200,
+    ) -> None:
+        self.leg = int(leg)
+        self.tolerance = float(tolerance)
+        self.max_iterations = int(max_iterations)
+        ids = [int(j) for j in joint_ids]
+        idx = [model.joints[j].idx_q for j in ids]
+        self.lower = np.array(model.lowerPositionLimit[idx], dtype=float)
+        self.upper = np.array(model.upperPositionLimit[idx], dtype=float)
+        keep = set(ids)
+        lock = [j for j in range(1, model.njoints) if j not in keep]
+        reduced = pin.buildReducedModel(model, lock, pin.neutral(model))
+        frame = model.frames[gripper_frame_id]
+        if not reduced.existFrame(frame.name):
+            raise ModelError(f"leg {leg}: gripper frame {frame.name} lost in the leg's model")
+        names = [model.names[j] for j in ids]
+        reduced_ids = [reduced.getJointId(name) for name in names]
+        self._chain = _LegChain(
+            model=reduced,
+            data=reduced.createData(),
+            frame_id=int(reduced.getFrameId(frame.name)),
+            joint_ids=tuple(int(j) for j in reduced_ids),
+            q_order=np.array([reduced.joints[j].idx_q for j in reduced_ids]),
+            v_order=np.array([reduced.joints[j].idx_v for j in reduced_ids]),
+        )
+        if seed is None:
+            seed = 0.5 * (np.clip(self.lower, -np.pi, np.pi) + np.clip(self.upper, -np.pi, np.pi))
+        self.seed = np.asarray(seed, dtype=float).reshape(3).copy()
+        self._q = np.zeros(reduced.nq)
+        self._revolute = np.array([_joint_axis(model, j) is not None for j in ids], dtype=float)
+        self.lengths = self._segment_lengths()
+        self._reach = self._joint3_reach()
+
+    # --- kinematics -------------------------------------------------------------
+    @property
+    def reach(self) -> tuple[float, float]:
+        """Smallest and largest distance from joint 2 to the gripper over joint 3's range [m]."""
+        return self._reach
+
+    def forward(self, angles: np.ndarray) -> np.ndarray:
+        """Gripper position in the base frame [m] for joint angles (..., 3) [rad]."""
+        angles = np.asarray(angles, dtype=float)
+        flat = angles.reshape(-1, 3)
+        out = np.empty_like(flat)
+        chain = self._chain
+        for i, a in enumerate(flat):
+            self._set(a)
+            pin.forwardKinematics(chain.model, chain.data, self._q)
+            out[i] = pin.updateFramePlacement(chain.model, chain.data, chain.frame_id).translation
+        return out.reshape(angles.shape)
+
+    def jacobian(self, angles: np.ndarray) -> np.ndarray:
+        """d(gripper position in base frame)/d(angles), shape (..., 3, 3).
+
+        Pinocchio's frame Jacobian in LOCAL_WORLD_ALIGNED (base at the identity,
+        so world-aligned is base-aligned), linear rows, the leg's columns.
+        """
+        angles = np.asarray(angles, dtype=float)
+        flat = angles.reshape(-1, 3)
+        out = np.empty((flat.shape[0], 3, 3))
+        for i, a in enumerate(flat):
+            out[i] = self._position_and_jacobian(a)[1]
+        return out.reshape(angles.shape[:-1] + (3, 3))
+
+    def joint_velocities(self, angles: np.ndarray, velocities_base: np.ndarray) -> np.ndarray:
+        """Joint velocities (..., 3) [rad/s] for gripper velocities in the base frame [m/s]."""
+        return np.linalg.solve(self.jacobian(angles), np.asarray(velocities_base)[..., None])[
+            ..., 0
+        ]
+
+    def inverse(
+        self,
+        targets_base: np.ndarray,
+        times: np.ndarray | None = None,
+        initial: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Joint angles (..., 3) [rad] that put the gripper at ``targets_base`` (..., 3) [m].
+
+        Args:
+            targets_base: gripper positions in the base frame [m].
+            times: the targets' times [s], for error messages only.
+            initial: warm start of the first target [rad] (3,); the seed if None.
+
+        Raises:
+            UnreachableTargetError: a target is not reached to ``tolerance``
+                (out of reach, or at a singularity); the message names the leg, the time
+                (when ``times`` is given), the target and the residual.
+        """
+        targets = np.asarray(targets_base, dtype=float)
+        flat = targets.reshape(-1, 3)
+        out = np.empty_like(flat)
+        guess = self.seed if initial is None else np.asarray(initial, dtype=float).reshape(3)
+        for i, target in enumerate(flat):
+            angles, residual, ok = self._solve(target, guess)
+            if (not ok or self._violation(angles) > _LIMIT_SLACK) and guess is not self.seed:
+                # lost from the warm start, or wandered onto a branch beyond the
+                # limits: start again from the seed, keep the better answer
+                retry = self._solve(target, self.seed)
+                if retry[2] and (not ok or self._violation(retry[0]) < self._violation(angles)):
+                    angles, residual, ok = retry
+            if not ok:
+                self._raise_unreachable(target, residual, i, times)
+            out[i] = angles
+            guess = angles
+        return out.reshape(targets.shape)
+
+    # --- internals --------------------------------------------------------------
+    def _set(self, angles: np.ndarray) -> None:
+        self._q[self._chain.q_order] = angles
+
+    def _position_and_jacobian(self, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        chain = self._chain
+        self._set(angles)
+        jac = pin.computeFrameJacobian(
+            chain.model, chain.data, self._q, chain.frame_id, pin.LOCAL_WORLD_ALIGNED
+        )
+        position = chain.data.oMf[chain.frame_id].translation.copy()
+        return position, jac[:3][:, chain.v_order]
+
+    def _violation(self, angles: np.ndarray) -> float:
+        """How far [rad] the angles lie outside the joint limits (0 inside)."""
+        return float(np.max(np.maximum(self.lower - angles, angles - self.upper).clip(min=0.0)))
+
+    def _solve(self, target: np.ndarray, guess: np.ndarray) -> tuple[np.ndarray, float, bool]:
+        angles = np.array(guess, dtype=float)
+        residual = np.inf
+        for _ in range(self.max_iterations):
+            position, jac = self._position_and_jacobian(angles)
+            error = target - position
+            residual = float(np.sqrt(error @ error))
+            if residual < self.tolerance:
+                # a revolute joint's angle is defined modulo 2 pi: the turn nearest the guess
+                turns = np.round((angles - guess) / (2.0 * np.pi)) * self._revolute
+                return angles - 2.0 * np.pi * turns, residual, True
+            damping = residual**2 + _DAMPING_FLOOR
+            step = jac.T @ np.linalg.solve(jac @ jac.T + damping * np.eye(3), error)
+            norm = float(np.max(np.abs(step)))
+            if norm > _MAX_STEP:
+                step *= _MAX_STEP / norm
+            angles = angles + step
+        return angles, residual, False
+
+    def _segment_lengths(self) -> tuple[float, float, float]:
+        """Distances joint 1 to 2, 2 to 3, 3 to the gripper [m] (angle-independent)."""
+        chain = self._chain
+        self._set(self.seed)
+        pin.forwardKinematics(chain.model, chain.data, self._q)
+        tip = pin.updateFramePlacement(chain.model, chain.data, chain.frame_id).translation
+        points = [chain.data.oMi[j].translation.copy() for j in chain.joint_ids] + [tip.copy()]
+        a, b, c = (
+            float(np.linalg.norm(q - p)) for p, q in zip(points[:-1], points[1:], strict=True)
+        )
+        return a, b, c
+
+    def _joint3_reach(self) -> tuple[float, float]:
+        chain = self._chain
+        lo, hi = np.clip(self.lower[2], -np.pi, np.pi), np.clip(self.upper[2], -np.pi, np.pi)
+        distances = []
+        for t3 in np.linspace(lo, hi, 721):
+            self._set(np.array([self.seed[0], self.seed[1], t3]))
+            pin.forwardKinematics(chain.model, chain.data, self._q)
+            tip = pin.updateFramePlacement(chain.model, chain.data, chain.frame_id).translation
+            distances.append(
+                float(np.linalg.norm(tip - chain.data.oMi[chain.joint_ids[1]].translation))
+            )
+        return min(distances), max(distances)
+
+    def _raise_unreachable(self, target, residual, index, times) -> None:
+        when = ""
+        if times is not None:
+            when = f" at t = {float(np.ravel(times)[index]):.4f} s"
+        low, high = self.reach
+        raise UnreachableTargetError(
+            f"leg {self.leg}{when}: target {np.round(target, 5).tolist()} m (base frame) is "
+            f"out of reach: the numeric IK stops {residual:.3g} m away after "
+            f"{self.max_iterations} iterations (the distance from "
+            f"joint 2 reaches [{low:.4f}, {high:.4f}] m)"
+        )
+
+
+#: Either solver: what a :class:`~gripwalk.robot.Leg` holds as ``ik``.
+LegIK = AnalyticLegIK | NumericLegIK
+
+#: Levenberg-Marquardt damping floor [m^2] and largest step per iteration [rad].
+_DAMPING_FLOOR = 1e-10
+_MAX_STEP = 0.5
+#: A warm-started solution this far beyond the joint limits [rad] is solved again
+#: from the seed (the plan may graze the limits, as the analytic solver allows).
+_LIMIT_SLACK = 0.05
 
 
 def _joint_axis(model: pin.Model, joint_id: int) -> tuple[float, float, float] | None:

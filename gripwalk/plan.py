@@ -67,8 +67,11 @@ class WalkPlan:
         return pos, vel
 
     def gripper_targets(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Desired gripper positions and velocities at times t, (N, 4, 3) each."""
-        t = np.asarray(t, dtype=float)
+        """Desired gripper positions and velocities at times t (N,) [s], (N, 4, 3) each.
+
+        ``t`` may be in any order; a scalar counts as one time (N = 1).
+        """
+        t = np.atleast_1d(np.asarray(t, dtype=float))
         pos = np.empty((t.size, N_LEGS, 3))
         vel = np.zeros((t.size, N_LEGS, 3))
         for leg in range(N_LEGS):
@@ -77,7 +80,7 @@ class WalkPlan:
             pos[:, leg] = self.footholds_world[done, leg]
         if t.size == 0:
             return pos, vel
-        t_lo, t_hi = t[0], t[-1]
+        t_lo, t_hi = t.min(), t.max()
         for swing in self.swings:
             if swing.t_end < t_lo or swing.t_start > t_hi:
                 continue
@@ -95,7 +98,7 @@ class WalkPlan:
             UnreachableTargetError: a target is out of a leg's reach (names the
                 leg, the time, the target and the reach).
         """
-        t = np.asarray(t, dtype=float)
+        t = np.atleast_1d(np.asarray(t, dtype=float))
         base_pos, base_vel = self.base_targets(t)
         grip_pos, grip_vel = self.gripper_targets(t)
         angles = np.empty((t.size, 3 * N_LEGS))

@@ -15,6 +15,7 @@ import json
 import os
 import tempfile
 import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -192,6 +193,9 @@ class SimulationResult:
                 np.savez_compressed(handle, meta=np.array(json.dumps(meta)), **arrays)
                 handle.flush()
                 os.fsync(handle.fileno())
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file the usual mode
             os.replace(tmp, target)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
@@ -209,33 +213,38 @@ class SimulationResult:
         if not source.is_file():
             raise ResultFileError(f"result file {source}: no such file")
         try:
-            with np.load(source, allow_pickle=False) as archive:
+            archive = np.load(source, allow_pickle=False)
+            if not isinstance(archive, np.lib.npyio.NpzFile):  # a plain .npy array
+                raise ResultFileError(f"result file {source}: not a gripwalk result")
+            with archive:
                 meta = json.loads(str(archive["meta"]))
-                if meta.get("format") != FORMAT:
+                if not isinstance(meta, dict) or meta.get("format") != FORMAT:
                     raise ResultFileError(f"result file {source}: not a gripwalk result")
                 arrays = {name: archive[name] for name in ARRAY_FIELDS}
+            stats = meta["stats"]
+            for key in ("mean_force", "max_force", "max_force_time"):
+                stats[key] = np.asarray(stats[key], dtype=float)
+            return cls(
+                scenario=meta["scenario"],
+                events=[Event(**e) for e in meta["events"]],
+                stats=stats,
+                **arrays,
+            )
         except ResultFileError:
             raise
         except (
             OSError,
-            ValueError,
+            ValueError,  # json.JSONDecodeError included
             KeyError,
+            TypeError,
+            AttributeError,
             zipfile.BadZipFile,
+            zlib.error,
             EOFError,
-            json.JSONDecodeError,
         ) as exc:
             raise ResultFileError(
                 f"result file {source}: truncated or not a gripwalk result ({type(exc).__name__})"
             ) from None
-        stats = meta["stats"]
-        for key in ("mean_force", "max_force", "max_force_time"):
-            stats[key] = np.asarray(stats[key], dtype=float)
-        return cls(
-            scenario=meta["scenario"],
-            events=[Event(**e) for e in meta["events"]],
-            stats=stats,
-            **arrays,
-        )
 
 
 def _jsonable(value: Any) -> Any:

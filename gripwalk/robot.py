@@ -2,9 +2,14 @@
 
 The URDF is the single source of truth. :func:`load_robot` builds the Pinocchio
 model (root joint: free flyer, so ``nq == 7 + n_joints`` and ``nv == 6 + n_joints``),
-finds the four legs by naming convention (``leg{i}_joint{1,2,3}`` and the gripper
-frame ``gripper_{i}``, legs numbered as in the paper's Fig. 4) and computes the
-paper's nominal stance.
+finds the four legs from a leg mapping (:mod:`gripwalk.legs`: a TOML file beside
+the URDF, or the naming convention ``leg{i}_joint{1,2,3}`` / ``gripper_{i}``; legs
+numbered as in the paper's Fig. 4), gives each leg the analytic IK when its
+layout allows and the numeric one else, and computes the nominal stance (the
+paper's, or the one the mapping gives).
+
+Named robots: ``"paper"`` (the default, ``robot_description/``) and ``"solo12"``
+(example-robot-data's Solo12, feet as grippers).
 """
 
 from __future__ import annotations
@@ -17,7 +22,23 @@ import numpy as np
 import pinocchio as pin
 
 from gripwalk.errors import ModelError
-from gripwalk.kinematics import AnalyticLegIK
+from gripwalk.kinematics import AnalyticLegIK, LegIK, NumericLegIK
+from gripwalk.legs import (
+    IK_CHOICES,
+    LEG_LABELS,
+    PAPER_BASE_HEIGHT,
+    PAPER_GRIPPER_DIRECTIONS_DEG,
+    PAPER_GRIPPER_DISTANCE,
+    ROBOT_NAMES,
+    LegMapping,
+    LegSpec,
+    NominalStance,
+    convention_mapping,
+    find_legs_file,
+    read_legs_file,
+    solo12_mapping,
+    solo12_urdf_path,
+)
 
 N_LEGS = 4
 URDF_NAME = "gripwalk_quadruped.urdf"
@@ -25,9 +46,9 @@ URDF_NAME = "gripwalk_quadruped.urdf"
 #: Nominal stance of the paper (Section 5.1): base height above the ground [m]
 #: and horizontal distance of each gripper from the projection of the centre
 #: of mass [m]; grippers diametrically opposed along the legs' diagonals.
-NOMINAL_BASE_HEIGHT = 0.08
-NOMINAL_GRIPPER_DISTANCE = 0.19
-NOMINAL_GRIPPER_DIRECTIONS_DEG = (45.0, 135.0, 225.0, 315.0)
+NOMINAL_BASE_HEIGHT = PAPER_BASE_HEIGHT
+NOMINAL_GRIPPER_DISTANCE = PAPER_GRIPPER_DISTANCE
+NOMINAL_GRIPPER_DIRECTIONS_DEG = PAPER_GRIPPER_DIRECTIONS_DEG
 
 
 def description_dir() -> Path:
@@ -59,7 +80,7 @@ class Leg:
         v_index: indices of the leg's joint velocities in the velocity v.
         gripper_frame: name of the gripper frame.
         gripper_frame_id: its Pinocchio frame id.
-        ik: the leg's analytic inverse kinematics.
+        ik: the leg's inverse kinematics (analytic when the layout allows, else numeric).
     """
 
     number: int
@@ -69,7 +90,7 @@ class Leg:
     v_index: np.ndarray
     gripper_frame: str
     gripper_frame_id: int
-    ik: AnalyticLegIK
+    ik: LegIK
 
 
 @dataclass(frozen=True)
@@ -96,6 +117,9 @@ class Robot:
         data: a Pinocchio data for it.
         legs: the four legs, index 0 is leg 1.
         urdf_path: the URDF it was loaded from.
+        name: the model's name.
+        nominal: the nominal stance (the paper's unless the leg mapping gives one).
+        mapping: the leg mapping the legs were found with.
     """
 
     model: pin.Model
@@ -103,6 +127,8 @@ class Robot:
     legs: tuple[Leg, ...]
     urdf_path: Path
     name: str = field(default="")
+    nominal: NominalStance = field(default_factory=NominalStance)
+    mapping: LegMapping | None = None
 
     @property
     def mass(self) -> float:
@@ -146,35 +172,39 @@ class Robot:
         self,
         height_fn=None,
         base_xy: tuple[float, float] = (0.0, 0.0),
-        base_height: float = NOMINAL_BASE_HEIGHT,
-        gripper_distance: float = NOMINAL_GRIPPER_DISTANCE,
+        base_height: float | None = None,
+        gripper_distance: float | None = None,
         iterations: int = 4,
     ) -> Stance:
-        """The paper's nominal stance (Section 5.1) on a terrain.
+        """The nominal stance (the paper's Section 5.1, or the leg mapping's) on a terrain.
 
         The base is level, ``base_height`` above the ground below its centre; the
-        grippers lie on the ground, ``gripper_distance`` from the projection of the
-        whole robot's centre of mass, along the diagonals (diametrically opposed).
-        The centre of mass depends on the legs' posture, so the placement is
-        refined by fixed-point iteration.
+        grippers lie on the ground around the projection of the whole robot's
+        centre of mass: for the paper's robot ``gripper_distance`` from it along
+        the diagonals (diametrically opposed); for a mapping with per-leg foot
+        offsets, at those offsets (scaled so that their mean length is
+        ``gripper_distance``). The centre of mass depends on the legs' posture,
+        so the placement is refined by fixed-point iteration.
 
         Args:
             height_fn: ground height [m] as a function of (x, y) [m]; flat z = 0 if None.
             base_xy: horizontal position of the base centre [m].
-            base_height: base height above the ground [m].
-            gripper_distance: horizontal distance of each gripper from the CoM projection [m].
+            base_height: base height above the ground [m]; the nominal one if None.
+            gripper_distance: horizontal distance of the grippers from the CoM
+                projection [m]; the nominal one if None.
             iterations: fixed-point iterations for the CoM projection.
         """
+        if base_height is None:
+            base_height = self.nominal.base_height
+        offsets = self.nominal.gripper_offsets(gripper_distance)
         ground = height_fn if height_fn is not None else (lambda x, y: 0.0)
         base = np.array([base_xy[0], base_xy[1], 0.0])
         base[2] = float(ground(base[0], base[1])) + base_height
-        angles = np.radians(NOMINAL_GRIPPER_DIRECTIONS_DEG)
-        directions = np.stack((np.cos(angles), np.sin(angles)), axis=1)
         com_xy = base[:2].copy()
         data = self.model.createData()
         for _ in range(max(1, iterations)):
             grippers = np.zeros((N_LEGS, 3))
-            grippers[:, :2] = com_xy + gripper_distance * directions
+            grippers[:, :2] = com_xy + offsets
             grippers[:, 2] = [float(ground(x, y)) for x, y in grippers[:, :2]]
             q = self.configuration(base, grippers)
             com = pin.centerOfMass(self.model, data, q)
@@ -182,17 +212,34 @@ class Robot:
         return Stance(q=q, gripper_positions_world=grippers, base_position_world=base)
 
 
-def load_robot(path: str | Path | None = None) -> Robot:
+def load_robot(
+    path: str | Path | None = None,
+    legs: str | Path | LegMapping | None = None,
+    *,
+    robot: str | None = None,
+    ik: str | None = None,
+) -> Robot:
     """Load a quadruped URDF into Pinocchio with a free-flyer root.
 
     Args:
-        path: a URDF file; the paper's quadruped (``robot_description/``) if None.
+        path: a URDF file; the named ``robot``'s (the paper's quadruped by default) if None.
+        legs: the leg mapping: a TOML file (:mod:`gripwalk.legs`) or a
+            :class:`~gripwalk.legs.LegMapping`; if None, the named robot's, else
+            ``<urdf stem>.legs.toml`` or ``legs.toml`` beside the URDF, else the
+            naming convention ``leg{i}_joint{1,2,3}`` / ``gripper_{i}``.
+        robot: a robot name, one of :data:`ROBOT_NAMES` ("paper" if None).
+        ik: "auto" (analytic where the leg's layout allows, numeric else),
+            "analytic" or "numeric"; the mapping's choice if None.
 
     Raises:
         ModelError: the file is missing or malformed, or lacks the four legs and
-            gripper frames gripwalk needs. The message names the file.
+            gripper frames the mapping names (the message names the file, the
+            mapping and what is missing), or the robot name is unknown.
     """
-    urdf = Path(path) if path is not None else default_urdf_path()
+    urdf, mapping = _resolve(path, legs, robot)
+    ik = mapping.ik if ik is None else ik
+    if ik not in IK_CHOICES:
+        raise ModelError(f"ik must be one of {', '.join(map(repr, IK_CHOICES))}, got {ik!r}")
     if not urdf.is_file():
         raise ModelError(f"robot description {urdf}: no such file")
     try:
@@ -200,35 +247,95 @@ def load_robot(path: str | Path | None = None) -> Robot:
     except (RuntimeError, ValueError, OSError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise ModelError(f"robot description {urdf}: not a valid URDF ({first})") from None
-    legs = tuple(_find_leg(model, number, urdf) for number in range(1, N_LEGS + 1))
-    return Robot(model=model, data=model.createData(), legs=legs, urdf_path=urdf, name=model.name)
+    found = tuple(_find_leg(model, spec, urdf, mapping, ik) for spec in mapping.legs)
+    _check_no_other_joints(model, found, urdf, mapping)
+    return Robot(
+        model=model,
+        data=model.createData(),
+        legs=found,
+        urdf_path=urdf,
+        name=model.name,
+        nominal=mapping.stance,
+        mapping=mapping,
+    )
 
 
-def _find_leg(model: pin.Model, number: int, urdf: Path) -> Leg:
-    names = tuple(f"leg{number}_joint{k}" for k in (1, 2, 3))
+def _resolve(path, legs, robot) -> tuple[Path, LegMapping]:
+    """The URDF and the leg mapping that the arguments of :func:`load_robot` ask for."""
+    if robot is not None and robot not in ROBOT_NAMES:
+        raise ModelError(f"unknown robot {robot!r}; known robots: {', '.join(ROBOT_NAMES)}")
+    if robot == "solo12":
+        urdf = Path(path) if path is not None else solo12_urdf_path()
+        named = solo12_mapping()
+    else:
+        urdf = Path(path) if path is not None else default_urdf_path()
+        named = None
+    if isinstance(legs, LegMapping):
+        return urdf, legs
+    if legs is not None:
+        return urdf, read_legs_file(legs)
+    if named is not None:
+        return urdf, named
+    beside = find_legs_file(urdf) if urdf.is_file() else None
+    return urdf, read_legs_file(beside) if beside is not None else convention_mapping()
+
+
+def _find_leg(model: pin.Model, spec: LegSpec, urdf: Path, mapping: LegMapping, ik: str) -> Leg:
+    number, names, gripper = spec.number, spec.joints, spec.gripper
     missing = [name for name in names if not model.existJointName(name)]
-    gripper = f"gripper_{number}"
     if not model.existFrame(gripper):
         missing.append(f"frame {gripper}")
     if missing:
+        if mapping.is_convention:
+            where = f"leg {number}"
+            hint = " (gripwalk needs joints leg{i}_joint1..3 and frames gripper_1..gripper_4)"
+        else:
+            where = f"leg {number} ({LEG_LABELS[number - 1]})"
+            missing = [m if m.startswith("frame ") else f"joint {m}" for m in missing]
+            hint = f" (named in {mapping.source})"
         raise ModelError(
-            f"robot description {urdf}: leg {number} is incomplete, missing "
-            + ", ".join(missing)
-            + " (gripwalk needs joints leg{i}_joint1..3 and frames gripper_1..gripper_4)"
+            f"robot description {urdf}: {where} is incomplete, missing " + ", ".join(missing) + hint
         )
     joint_ids = tuple(int(model.getJointId(name)) for name in names)
     for name, jid in zip(names, joint_ids, strict=True):
-        if model.joints[jid].nq != 1:
+        if model.joints[jid].nq != 1 or model.joints[jid].nv != 1:
             raise ModelError(f"robot description {urdf}: joint {name} is not a 1-dof joint")
     frame_id = int(model.getFrameId(gripper))
-    ik = AnalyticLegIK.from_model(model, number, joint_ids, frame_id)
+    chain = list(model.supports[model.frames[frame_id].parentJoint])  # root ... frame's joint
+    depth = [chain.index(j) if j in chain else -1 for j in joint_ids]
+    if min(depth) < 0 or not depth[0] < depth[1] < depth[2]:
+        raise ModelError(
+            f"robot description {urdf}: leg {number}: joints {', '.join(names)} and frame "
+            f"{gripper} ({mapping.source}) are not one chain from the body out to the gripper"
+        )
+    leg_ik = _make_ik(model, spec, joint_ids, frame_id, urdf, ik)
     return Leg(
         number=number,
-        joint_names=names,
+        joint_names=tuple(names),
         joint_ids=joint_ids,
         q_index=np.array([model.joints[j].idx_q for j in joint_ids]),
         v_index=np.array([model.joints[j].idx_v for j in joint_ids]),
         gripper_frame=gripper,
         gripper_frame_id=frame_id,
-        ik=ik,
+        ik=leg_ik,
     )
+
+
+def _make_ik(model, spec: LegSpec, joint_ids, frame_id, urdf: Path, ik: str) -> LegIK:
+    if ik != "numeric":
+        try:
+            return AnalyticLegIK.from_model(model, spec.number, joint_ids, frame_id)
+        except ModelError as exc:
+            if ik == "analytic":
+                raise ModelError(f"robot description {urdf}: {exc}") from None
+    return NumericLegIK(model, spec.number, joint_ids, frame_id, seed=spec.seed)
+
+
+def _check_no_other_joints(model: pin.Model, legs, urdf: Path, mapping: LegMapping) -> None:
+    in_legs = {j for leg in legs for j in leg.joint_ids}
+    others = [model.names[j] for j in range(2, model.njoints) if j not in in_legs]
+    if others:
+        raise ModelError(
+            f"robot description {urdf}: joints {', '.join(others)} belong to no leg of "
+            f"{mapping.source}; gripwalk controls exactly the legs' 12 joints"
+        )

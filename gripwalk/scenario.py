@@ -24,6 +24,7 @@ from typing import Any
 from gripwalk.contact import DETACHMENT_RULES
 from gripwalk.dynamics import GRAVITY_PRESETS, INTEGRATORS, gravity_vector
 from gripwalk.errors import ConfigurationError, require
+from gripwalk.legs import ROBOT_NAMES
 from gripwalk.trajectory import TRAJECTORY_SHAPES
 
 if sys.version_info >= (3, 11):
@@ -40,7 +41,7 @@ MAX_TIME_STEP = 2e-3
 def _finite(
     name: str, value: Any, unit: str, minimum: float | None = None, strict: bool = False
 ) -> None:
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and _isfinite(value)
     if ok and minimum is not None:
         ok = value > minimum if strict else value >= minimum
     if not ok:
@@ -49,6 +50,13 @@ def _finite(
         else:
             allowed = f"a finite number {'>' if strict else '>='} {minimum:g}"
         raise ConfigurationError(f"{name} must be {allowed} [{unit}], got {value!r}")
+
+
+def _isfinite(value: float) -> bool:
+    try:
+        return math.isfinite(value)
+    except OverflowError:  # an integer too large for a float
+        return False
 
 
 @dataclass(frozen=True)
@@ -66,7 +74,10 @@ class Scenario:
         trajectory: "spline" (the paper's cubic splines) or "linear".
         goal_distance: distance to the goal along x [m]; cycles * stride if None.
         goal_tolerance: how close to the goal counts as reaching it [m].
-        urdf: a URDF file; the paper's quadruped if None.
+        urdf: a URDF file; the named ``robot``'s (the paper's quadruped) if None.
+        robot: a robot known by name ("paper", "solo12"); the paper's quadruped if None.
+        legs: a leg mapping TOML file (see :mod:`gripwalk.legs`); if None, the
+            named robot's, else the one beside the URDF, else the naming convention.
         base_height: initial base height above the ground [m].
         gripper_distance: initial horizontal gripper distance from the CoM projection [m].
         kp, kd: PD gains of Eq. (5) [N m/rad], [N m s/rad].
@@ -99,6 +110,8 @@ class Scenario:
     goal_distance: float | None = None
     goal_tolerance: float = 0.005
     urdf: str | None = None
+    robot: str | None = None
+    legs: str | None = None
     base_height: float = 0.08
     gripper_distance: float = 0.19
     kp: float = 3.0
@@ -148,6 +161,14 @@ class Scenario:
             self.urdf is None or isinstance(self.urdf, str),
             f"urdf must be a file path or None, got {self.urdf!r}",
         )
+        require(
+            self.robot is None or self.robot in ROBOT_NAMES,
+            f"robot must be one of {', '.join(map(repr, ROBOT_NAMES))} or None, got {self.robot!r}",
+        )
+        require(
+            self.legs is None or (isinstance(self.legs, str) and self.legs != ""),
+            f"legs must be a leg mapping file path or None, got {self.legs!r}",
+        )
         _finite("base_height", self.base_height, "m", 0.0, strict=True)
         _finite("gripper_distance", self.gripper_distance, "m", 0.0, strict=True)
         _finite("kp", self.kp, "N m/rad", 0.0)
@@ -165,7 +186,14 @@ class Scenario:
         require(
             isinstance(self.regrasp, bool), f"regrasp must be true or false, got {self.regrasp!r}"
         )
-        object.__setattr__(self, "gravity", tuple(float(g) for g in gravity_vector(self.gravity)))
+        try:
+            gravity = gravity_vector(self.gravity)
+        except OverflowError:
+            raise ConfigurationError(
+                f"gravity must be a preset name or three finite numbers [m/s^2], "
+                f"got {self.gravity!r}"
+            ) from None
+        object.__setattr__(self, "gravity", tuple(float(g) for g in gravity))
         require(
             isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0,
             f"seed must be an integer >= 0, got {self.seed!r}",
@@ -269,6 +297,9 @@ class Scenario:
             raise ConfigurationError(f"scenario file {file}: cannot be read ({exc})") from None
         except tomllib.TOMLDecodeError as exc:
             raise ConfigurationError(f"scenario file {file}: not valid TOML ({exc})") from None
+        except (ValueError, RecursionError) as exc:  # a huge integer, arrays nested too deep
+            reason = f"{type(exc).__name__}: {str(exc)[:80]}"
+            raise ConfigurationError(f"scenario file {file}: not valid TOML ({reason})") from None
         return cls.from_dict(values, source=f"scenario file {file}")
 
     def to_toml(self) -> str:
@@ -296,7 +327,8 @@ class Scenario:
 
         The goal is ``cycles * stride`` (20 cm) unless ``goal_distance`` is given.
         """
-        base = cls(name=f"comparison_2_T{period:g}", period=period, cycles=4, trajectory="spline")
+        label = f"{period:g}" if isinstance(period, (int, float)) else str(period)
+        base = cls(name=f"comparison_2_T{label}", period=period, cycles=4, trajectory="spline")
         return base.replace(**changes) if changes else base
 
 
@@ -304,7 +336,7 @@ def _sequence(value: Any) -> tuple[int, ...]:
     try:
         seq = tuple(int(v) for v in value)
         ok = sorted(seq) == [1, 2, 3, 4] and all(float(v) == int(v) for v in value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         ok = False
     if not ok:
         raise ConfigurationError(
@@ -316,7 +348,7 @@ def _sequence(value: Any) -> tuple[int, ...]:
 def _pair(name: str, value: Any) -> tuple[float, float]:
     try:
         pair = tuple(float(v) for v in value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         pair = ()
     if len(pair) != 2 or not all(math.isfinite(v) and v > 0 for v in pair):
         raise ConfigurationError(f"{name} must be two finite numbers > 0 [m], got {value!r}")
@@ -332,6 +364,8 @@ def _coerce(key: str, value: Any, annotation: str, source: str) -> Any:
         )
 
     text = str(annotation)
+    if value is None and "None" in text:  # an optional field left unset (to_dict writes None)
+        return None
     if text.startswith("tuple"):
         if not isinstance(value, (list, tuple)) or isinstance(value, str):
             raise wrong("an array")
@@ -353,6 +387,8 @@ def _coerce(key: str, value: Any, annotation: str, source: str) -> Any:
     if text.startswith("float"):
         if not isinstance(value, (int, float)) or isinstance(value, bool):
             raise wrong("a number")
+        if isinstance(value, int) and not _isfinite(value):
+            raise wrong("a number in the range of a float")
         return float(value)
     if text.startswith("str"):
         if not isinstance(value, str):
@@ -365,7 +401,31 @@ def _toml_value(value: Any) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        return '"' + "".join(_toml_char(c) for c in value) + '"'
     if isinstance(value, list):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, float):  # numpy floats too, whose repr is not TOML
+        return repr(float(value))
+    if isinstance(value, int):
+        return repr(int(value))
     return repr(value)
+
+
+_TOML_ESCAPES = {
+    '"': '\\"',
+    "\\": "\\\\",
+    "\b": "\\b",
+    "\t": "\\t",
+    "\n": "\\n",
+    "\f": "\\f",
+    "\r": "\\r",
+}
+
+
+def _toml_char(char: str) -> str:
+    """One character of a TOML basic string, escaped where TOML requires it."""
+    if char in _TOML_ESCAPES:
+        return _TOML_ESCAPES[char]
+    if ord(char) < 0x20 or ord(char) == 0x7F:
+        return f"\\u{ord(char):04X}"
+    return char

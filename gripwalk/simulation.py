@@ -127,7 +127,11 @@ def simulate(
             ``result`` holds what was simulated until then.
         UnreachableTargetError: the plan asks a leg for a point out of reach.
     """
-    robot = robot if robot is not None else load_robot(scenario.urdf)
+    robot = (
+        robot
+        if robot is not None
+        else load_robot(scenario.urdf, scenario.legs, robot=scenario.robot)
+    )
     terrain = terrain if terrain is not None else make_terrain(scenario)
     v0 = np.zeros(robot.model.nv)
     if initial_velocity is not None:
@@ -206,17 +210,18 @@ class _Loop:
         divergence_sq = DIVERGENCE_SPEED**2
         block_start, phi_des, rate_des = 0, None, None
         self.k_log = 0
-        step_out: list = [None, None]  # the first evaluation's gripper positions, forces
+        # the first evaluation's gripper positions, forces and joint torques (the state's own)
+        step_out: list = [None, None, None]
         phi = rate = None
 
         def accel(q_s: np.ndarray, v_s: np.ndarray) -> np.ndarray:
             p_s, vel_s = gripper_kinematics(q_s, v_s)
             f_s = (-K * (p_s - anchor) - D * vel_s) * held
-            if step_out[0] is None:
-                step_out[0], step_out[1] = p_s, f_s
             t_s = kp * (phi - q_s[jq]) + kd * (rate - v_s[jv])
             if limit is not None:
                 np.clip(t_s, -limit, limit, out=t_s)
+            if step_out[0] is None:
+                step_out[0], step_out[1], step_out[2] = p_s, f_s, t_s
             tau[jv] = t_s
             return acceleration(q_s, v_s, tau, f_s)
 
@@ -249,10 +254,10 @@ class _Loop:
             phi, rate = phi_des[row], rate_des[row]
             step_out[0] = None
             q_next, v_next = stepper(model, q, v, accel, dt)
-            pos, forces = step_out
+            pos, forces, torques = step_out
             norms = np.sqrt(np.einsum("ij,ij->i", forces, forces))
             if k % log_every == 0:
-                self._log(t, q, v, phi, rate, pos, forces, state, tau[jv])
+                self._log(t, q, v, phi, rate, pos, forces, state, torques)
             # statistics over every step
             sum_force += norms
             if (norms > max_force).any():

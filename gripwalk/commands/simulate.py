@@ -59,6 +59,19 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
         help="a preset (paper, earth, moon, mars, ceres, ryugu, zero) or gx,gy,gz",
     )
     parser.add_argument("--urdf", default=None, help="a URDF file (default: the paper's robot)")
+    parser.add_argument(
+        "--robot",
+        default=None,
+        metavar="NAME",
+        help="a robot known by name: paper (default), solo12 (example-robot-data)",
+    )
+    parser.add_argument(
+        "--legs",
+        default=None,
+        metavar="FILE",
+        help="the leg mapping TOML file of --urdf (default: <urdf>.legs.toml or legs.toml "
+        "beside it, else the leg{i}_joint1..3 / gripper_{i} naming convention)",
+    )
 
 
 def scenario_from_args(args: argparse.Namespace):
@@ -91,7 +104,32 @@ def scenario_from_args(args: argparse.Namespace):
         )
     if args.urdf is not None:
         changes["urdf"] = args.urdf
-    return dataclasses.replace(scenario, **changes) if changes else scenario
+    for name in ("robot", "legs"):
+        if getattr(args, name, None) is not None:
+            changes[name] = getattr(args, name)
+    scenario = dataclasses.replace(scenario, **changes) if changes else scenario
+    return _robot_stance(scenario)
+
+
+def _robot_stance(scenario):
+    """Another robot than the paper's stands at its own nominal stance.
+
+    The scenario's base height and gripper distance are the paper's by default;
+    when they are left at those defaults and the robot's leg mapping gives
+    another nominal stance, the robot's one is used.
+    """
+    if scenario.robot in (None, "paper") and scenario.legs is None and scenario.urdf is None:
+        return scenario
+    from gripwalk.robot import load_robot
+    from gripwalk.scenario import Scenario
+
+    nominal = load_robot(scenario.urdf, scenario.legs, robot=scenario.robot).nominal
+    changes = {}
+    if scenario.base_height == Scenario.base_height:
+        changes["base_height"] = nominal.base_height
+    if scenario.gripper_distance == Scenario.gripper_distance:
+        changes["gripper_distance"] = nominal.gripper_distance
+    return dataclasses.replace(scenario, **changes)
 
 
 def _ints(flag: str, text: str) -> list[int]:
@@ -117,15 +155,32 @@ def _floats(flag: str, text: str) -> list[float]:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from gripwalk.commands.view import add_viewer_arguments
+
     add_scenario_arguments(parser)
     parser.add_argument("--out", "-o", default="result.npz", help="result file (.npz)")
+    parser.add_argument(
+        "--viewer",
+        action="store_true",
+        help="stream the run live to a meshcat viewer on 127.0.0.1 (see `gripwalk view`)",
+    )
+    add_viewer_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
+    from gripwalk.robot import load_robot
     from gripwalk.simulation import simulate
 
     scenario = scenario_from_args(args)
-    result = simulate(scenario)
+    robot = load_robot(scenario.urdf, scenario.legs, robot=scenario.robot)
+    if args.viewer:
+        from gripwalk.viz.meshcat_viewer import Viewer, simulate_live
+
+        with Viewer(robot) as viewer:
+            print(f"meshcat viewer at {viewer.url}", flush=True)
+            result, _ = simulate_live(scenario, viewer=viewer, robot=robot, realtime=args.realtime)
+    else:
+        result = simulate(scenario, robot=robot)
     print(result.format_summary())
     path = result.save(args.out)
     print(f"result written to {path}")

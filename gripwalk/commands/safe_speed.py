@@ -1,0 +1,76 @@
+"""``gripwalk safe-speed``: the fastest gait whose grippers all stay attached.
+
+Example::
+
+    gripwalk safe-speed --preset comparison-2 --t-min 1 --t-max 2 --seeds 0,1,2 \\
+        --tolerance 0.05 --workers 2 --plot safe_speed.png
+
+Exit code 0 when a safe period was found in [t-min, t-max], 1 when even t-max is
+unsafe.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from gripwalk.commands.sweep import add_base_arguments, base_scenario
+
+NAME = "safe-speed"
+HELP = "find the shortest gait period (fastest walk) that keeps every gripper attached"
+ORDER = 45
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_base_arguments(parser)
+    parser.add_argument(
+        "--safety-factor",
+        type=float,
+        default=0.8,
+        help="allowed fraction of the holding force (default: 0.8)",
+    )
+    parser.add_argument(
+        "--seeds", default="0,1,2", help="terrain seeds, e.g. 0,1,2 or 0..4 (default: 0,1,2)"
+    )
+    parser.add_argument("--t-min", type=float, default=0.5, help="shortest period [s] (0.5)")
+    parser.add_argument("--t-max", type=float, default=4.0, help="longest period [s] (4)")
+    parser.add_argument(
+        "--tolerance", type=float, default=0.05, help="bracket width to stop at [s] (0.05)"
+    )
+    parser.add_argument(
+        "--results",
+        default=None,
+        help="a .csv or .parquet file for the runs (makes the search resumable)",
+    )
+    parser.add_argument("--plot", default=None, help="save the peak force plot to this PNG")
+
+
+def run(args: argparse.Namespace) -> int:
+    from gripwalk.commands.sweep import parse_grid
+    from gripwalk.errors import ConfigurationError
+    from gripwalk.studies.safe_speed import fastest_safe_period
+
+    scenario = base_scenario(args, default="comparison-2-T2")
+    try:
+        seeds = parse_grid([f"seed={args.seeds}"])["seed"]
+    except ConfigurationError:
+        raise ConfigurationError(
+            f"--seeds must be integers or ranges A..B separated by commas, got {args.seeds!r}"
+        ) from None
+    found = fastest_safe_period(
+        scenario,
+        safety_factor=args.safety_factor,
+        seeds=seeds,
+        t_min=args.t_min,
+        t_max=args.t_max,
+        tolerance=args.tolerance,
+        executor=args.executor,
+        workers=args.workers,
+        address=args.address,
+        results_path=args.results,
+        progress=args.progress,
+    )
+    print(found.format())
+    if args.plot:
+        found.plot(args.plot)
+        print(f"plot written to {args.plot}")
+    return 0 if found.period is not None else 1

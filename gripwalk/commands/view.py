@@ -1,0 +1,134 @@
+"""``gripwalk view``: the robot in the browser (meshcat), live or replayed, or as one HTML file.
+
+- ``gripwalk view [SCENARIO] [scenario flags]``: simulate and stream the run live
+  to the viewer, paced by ``--realtime`` (1: real time, 0: as fast as it runs).
+- ``gripwalk view result.npz``: replay a result file.
+- ``--html out.html``: write one standalone HTML file that plays the run's
+  animation offline (no server is started).
+
+The server listens on 127.0.0.1 only; open the printed URL in a browser on
+this machine (or forward the port, e.g. ``ssh -L 7000:127.0.0.1:7000``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+NAME = "view"
+HELP = "show a walk in the browser (meshcat): live, replayed, or as one HTML file"
+ORDER = 30
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from gripwalk.commands.simulate import add_scenario_arguments
+
+    add_scenario_arguments(parser)
+    for action in parser._actions:
+        if action.dest == "scenario":
+            action.help = "a result file (.npz) to replay, or a scenario as for `simulate`"
+    add_viewer_arguments(parser)
+    parser.add_argument(
+        "--html", default=None, metavar="FILE", help="write a standalone HTML file and exit"
+    )
+    parser.add_argument("--out", "-o", default=None, help="also save the simulated result (.npz)")
+    parser.add_argument("--fps", type=float, default=30.0, help="frames per simulated second")
+    parser.add_argument(
+        "--force-scale",
+        type=float,
+        default=0.1,
+        metavar="M_PER_N",
+        help="force arrow length per newton [m/N] (default 0.1: 10 cm per N)",
+    )
+    parser.add_argument("--open", action="store_true", help="open the page in a web browser")
+    parser.add_argument(
+        "--wait", action="store_true", help="wait for a browser to open the page before playing"
+    )
+    parser.add_argument(
+        "--hold",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="keep serving the page this long afterwards (default: until Ctrl-C; 0: exit)",
+    )
+
+
+def add_viewer_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--realtime``, shared with ``simulate --viewer``."""
+    parser.add_argument(
+        "--realtime",
+        type=float,
+        default=1.0,
+        metavar="FACTOR",
+        help="real-time factor of the live view (1: real time; 0: as fast as it runs)",
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    from gripwalk.viz import meshcat_viewer as mv
+
+    source = args.scenario
+    if source is not None and source.endswith(".npz"):
+        from gripwalk.results import SimulationResult
+
+        result = SimulationResult.load(source)
+        if args.html is not None:
+            path = mv.export_html(result, args.html, fps=args.fps, force_scale=args.force_scale)
+            print(f"standalone HTML written to {path}")
+            return 0
+        viewer = mv.Viewer(mv.load_result_robot(result), force_scale=args.force_scale)
+        _announce(viewer, args)
+        mv.replay(result, realtime=args.realtime, fps=args.fps, viewer=viewer)
+        print(f"replayed {Path(source).name}: {result.time[-1]:.3f} s simulated")
+        _hold(viewer, args.hold)
+        return 0
+
+    from gripwalk.commands.simulate import scenario_from_args
+
+    scenario = scenario_from_args(args)
+    if args.html is not None:
+        from gripwalk.simulation import simulate
+
+        robot = mv.load_scenario_robot(scenario)
+        result = simulate(scenario, robot=robot)
+        print(result.format_summary())
+        if args.out is not None:
+            print(f"result written to {result.save(args.out)}")
+        path = mv.export_html(
+            result, args.html, fps=args.fps, force_scale=args.force_scale, robot=robot
+        )
+        print(f"standalone HTML written to {path}")
+        return 0
+    viewer = mv.Viewer(mv.load_scenario_robot(scenario), force_scale=args.force_scale)
+    _announce(viewer, args)
+    result, _ = mv.simulate_live(scenario, viewer=viewer, realtime=args.realtime, fps=args.fps)
+    print(result.format_summary())
+    if args.out is not None:
+        print(f"result written to {result.save(args.out)}")
+    _hold(viewer, args.hold)
+    return 0
+
+
+def _announce(viewer, args: argparse.Namespace) -> None:
+    print(f"meshcat viewer at {viewer.url}")
+    if args.open:
+        viewer.open()
+    if args.wait:
+        print("waiting for a browser to open the page ...", flush=True)
+        viewer.wait()
+
+
+def _hold(viewer, seconds: float | None) -> None:
+    """Keep the server up for ``seconds`` (None: until Ctrl-C), then stop it."""
+    try:
+        if seconds is None:
+            print(f"serving {viewer.url}; Ctrl-C to stop", flush=True)
+            while viewer.server is not None and viewer.server.running():
+                time.sleep(0.5)
+        elif seconds > 0:
+            time.sleep(seconds)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        viewer.close()

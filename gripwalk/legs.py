@@ -1,0 +1,383 @@
+"""The leg mapping: which joints form each leg, which frame is its gripper, the stance.
+
+A URDF says nothing about legs. gripwalk reads them from a small mapping,
+either a TOML file beside the URDF (``--legs FILE``; found automatically as
+``<urdf stem>.legs.toml`` or ``legs.toml`` in the URDF's folder) or, when there is
+none, the naming convention of the paper's robot (joints ``leg{i}_joint{1,2,3}``,
+gripper frames ``gripper_{i}``). The paper's robot uses the same mechanism
+(``robot_description/legs.toml``). The file::
+
+    urdf = "gripwalk_quadruped.urdf"  # optional: the URDF it belongs to (file name)
+    ik = "auto"                       # "auto", "analytic" or "numeric"
+
+    [stance]                          # optional: the nominal stance
+    base_height = 0.08                # base height above the ground [m]
+    gripper_distance = 0.19           # gripper distance from the CoM projection [m]
+    gripper_directions_deg = [45, 135, 225, 315]
+    # or, instead of distance and directions, per-leg horizontal offsets of the
+    # grippers from the CoM projection, base axes [m]:
+    # foot_offsets = [[0.19, 0.15], [-0.19, 0.15], [-0.19, -0.15], [0.19, -0.15]]
+
+    [[leg]]                           # four tables, in gripwalk's order:
+    joints = ["leg1_joint1", "leg1_joint2", "leg1_joint3"]  # body outwards
+    gripper = "gripper_1"             # the gripper (contact point) frame
+    seed = [0.0, 0.75, -2.0]          # optional: numeric IK initial guess [rad]
+
+Legs are listed in gripwalk's numbering (the paper's Fig. 4): 1 left-front,
+2 left-rear, 3 right-rear, 4 right-front. Every mistake raises
+:class:`~gripwalk.errors.ModelError` naming the file and the key.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gripwalk.errors import ModelError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+N_LEGS = 4
+#: Names of gripwalk's legs 1 to 4 (the paper's Fig. 4).
+LEG_LABELS = ("left-front", "left-rear", "right-rear", "right-front")
+IK_CHOICES = ("auto", "analytic", "numeric")
+#: Robots known by name (``load_robot(robot=...)``, ``gripwalk simulate --robot``).
+ROBOT_NAMES = ("paper", "solo12")
+CONVENTION = "the naming convention leg{i}_joint1..3 / gripper_{i}"
+
+#: The paper's nominal stance (Section 5.1).
+PAPER_BASE_HEIGHT = 0.08
+PAPER_GRIPPER_DISTANCE = 0.19
+PAPER_GRIPPER_DIRECTIONS_DEG = (45.0, 135.0, 225.0, 315.0)
+
+
+@dataclass(frozen=True)
+class NominalStance:
+    """Where a robot stands: base height and the grippers around the CoM projection.
+
+    Either ``gripper_directions_deg`` (the grippers ``gripper_distance`` away
+    along these directions, the paper's diagonals) or ``foot_offsets`` (one
+    horizontal offset per leg) places the grippers.
+
+    Attributes:
+        base_height: base height above the ground [m].
+        gripper_distance: gripper distance from the CoM projection [m]; with
+            ``foot_offsets``, their mean length.
+        gripper_directions_deg: directions of the grippers, counter-clockwise
+            from the base's x axis [deg] (4), or None.
+        foot_offsets: (4, 2) horizontal gripper offsets from the CoM projection,
+            base axes [m], or None.
+    """
+
+    base_height: float = PAPER_BASE_HEIGHT
+    gripper_distance: float = PAPER_GRIPPER_DISTANCE
+    gripper_directions_deg: tuple[float, ...] | None = PAPER_GRIPPER_DIRECTIONS_DEG
+    foot_offsets: tuple[tuple[float, float], ...] | None = None
+
+    def gripper_offsets(self, gripper_distance: float | None = None) -> np.ndarray:
+        """Horizontal gripper offsets from the CoM projection (4, 2) [m].
+
+        Args:
+            gripper_distance: distance from the CoM projection [m]; with foot
+                offsets, the offsets are scaled so that their mean length is
+                this. The nominal distance if None.
+        """
+        distance = self.gripper_distance if gripper_distance is None else float(gripper_distance)
+        if self.foot_offsets is not None:
+            offsets = np.array(self.foot_offsets, dtype=float)
+            return offsets * (distance / self.gripper_distance)
+        angles = np.radians(np.asarray(self.gripper_directions_deg, dtype=float))
+        return distance * np.stack((np.cos(angles), np.sin(angles)), axis=1)
+
+
+@dataclass(frozen=True)
+class LegSpec:
+    """One leg of a mapping.
+
+    Attributes:
+        number: gripwalk's leg number (1 left-front ... 4 right-front).
+        joints: the leg's three joint names, from the body outwards.
+        gripper: the gripper frame's name.
+        seed: initial guess of the numeric IK [rad] (3), or None.
+    """
+
+    number: int
+    joints: tuple[str, str, str]
+    gripper: str
+    seed: tuple[float, float, float] | None = None
+
+
+@dataclass(frozen=True)
+class LegMapping:
+    """A robot's legs and nominal stance.
+
+    Attributes:
+        legs: the four legs, index 0 is leg 1.
+        stance: the nominal stance.
+        ik: "auto" (analytic where the leg's layout allows, numeric else),
+            "analytic" or "numeric".
+        source: where the mapping comes from (a file, or the naming convention).
+        urdf: the URDF file name the mapping is meant for, or None.
+    """
+
+    legs: tuple[LegSpec, ...]
+    stance: NominalStance = NominalStance()
+    ik: str = "auto"
+    source: str = CONVENTION
+    urdf: str | None = None
+
+    @property
+    def is_convention(self) -> bool:
+        """Whether the mapping is the naming convention (no file)."""
+        return self.source == CONVENTION
+
+
+def convention_mapping() -> LegMapping:
+    """The paper robot's naming convention: ``leg{i}_joint{1,2,3}`` and ``gripper_{i}``."""
+    legs = tuple(
+        LegSpec(i, (f"leg{i}_joint1", f"leg{i}_joint2", f"leg{i}_joint3"), f"gripper_{i}")
+        for i in range(1, N_LEGS + 1)
+    )
+    return LegMapping(legs=legs)
+
+
+def find_legs_file(urdf: str | Path) -> Path | None:
+    """The mapping file beside a URDF: ``<stem>.legs.toml``, or ``legs.toml`` meant for it.
+
+    A ``legs.toml`` whose ``urdf`` key names another file is not used.
+    """
+    urdf = Path(urdf)
+    own = urdf.with_name(urdf.stem + ".legs.toml")
+    if own.is_file():
+        return own
+    shared = urdf.with_name("legs.toml")
+    if shared.is_file():
+        try:
+            meant = tomllib.loads(shared.read_text(encoding="utf-8")).get("urdf")
+        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+            return shared  # read_legs_file reports the problem
+        if meant is None or meant == urdf.name:
+            return shared
+    return None
+
+
+def read_legs_file(path: str | Path) -> LegMapping:
+    """Read a leg mapping TOML file.
+
+    Raises:
+        ModelError: missing or unreadable file, bad TOML, or a bad key (the
+            message names the file and the key).
+    """
+    file = Path(path)
+    source = f"leg mapping {file}"
+    try:
+        text = file.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ModelError(f"{source}: no such file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ModelError(f"{source}: cannot be read ({exc})") from None
+    return parse_legs(text, source)
+
+
+def parse_legs(text: str, source: str = "leg mapping") -> LegMapping:
+    """Parse the text of a leg mapping file (``source`` names it in messages)."""
+    try:
+        values = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelError(f"{source}: not valid TOML ({exc})") from None
+    return mapping_from_dict(values, source)
+
+
+def mapping_from_dict(values: dict[str, Any], source: str = "leg mapping") -> LegMapping:
+    """Build a mapping from the plain values of a mapping file."""
+
+    def fail(message: str) -> ModelError:
+        return ModelError(f"{source}: {message}")
+
+    unknown = sorted(set(values) - {"urdf", "ik", "stance", "leg"})
+    if unknown:
+        raise fail(f"unknown key {unknown[0]!r}; known keys: urdf, ik, stance, leg")
+    urdf = values.get("urdf")
+    if urdf is not None and not isinstance(urdf, str):
+        raise fail(f"key 'urdf' must be a file name, got {urdf!r}")
+    ik = values.get("ik", "auto")
+    if ik not in IK_CHOICES:
+        raise fail(f"key 'ik' must be one of {', '.join(map(repr, IK_CHOICES))}, got {ik!r}")
+    tables = values.get("leg")
+    if not isinstance(tables, list) or len(tables) != N_LEGS:
+        count = len(tables) if isinstance(tables, list) else 0
+        raise fail(
+            f"needs exactly {N_LEGS} [[leg]] tables (legs 1 left-front, 2 left-rear, "
+            f"3 right-rear, 4 right-front), got {count}"
+        )
+    legs = tuple(_leg(table, number, fail) for number, table in enumerate(tables, start=1))
+    names = [name for leg in legs for name in leg.joints]
+    repeated = sorted({name for name in names if names.count(name) > 1})
+    if repeated:
+        raise fail(f"joint {repeated[0]!r} belongs to more than one leg")
+    grippers = [leg.gripper for leg in legs]
+    if len(set(grippers)) != N_LEGS:
+        raise fail(f"the four legs need four different gripper frames, got {grippers}")
+    stance = _stance(values.get("stance", {}), fail)
+    return LegMapping(legs=legs, stance=stance, ik=ik, source=source, urdf=urdf)
+
+
+def _leg(table: Any, number: int, fail) -> LegSpec:
+    where = f"leg {number} ({LEG_LABELS[number - 1]})"
+    if not isinstance(table, dict):
+        raise fail(f"{where} must be a table, got {table!r}")
+    unknown = sorted(set(table) - {"joints", "gripper", "seed", "name"})
+    if unknown:
+        raise fail(f"{where}: unknown key {unknown[0]!r}; known keys: joints, gripper, seed, name")
+    joints = table.get("joints")
+    if (
+        not isinstance(joints, list)
+        or len(joints) != 3
+        or not all(isinstance(j, str) and j for j in joints)
+    ):
+        raise fail(f"{where}: 'joints' must be three joint names, got {joints!r}")
+    gripper = table.get("gripper")
+    if not isinstance(gripper, str) or not gripper:
+        raise fail(f"{where}: 'gripper' must be a frame name, got {gripper!r}")
+    seed = table.get("seed")
+    if seed is not None:
+        if not _numbers(seed, 3):
+            raise fail(f"{where}: 'seed' must be three finite angles [rad], got {seed!r}")
+        seed = tuple(float(a) for a in seed)
+    return LegSpec(number=number, joints=tuple(joints), gripper=gripper, seed=seed)
+
+
+def _stance(table: Any, fail) -> NominalStance:
+    if not isinstance(table, dict):
+        raise fail(f"'stance' must be a table, got {table!r}")
+    known = {"base_height", "gripper_distance", "gripper_directions_deg", "foot_offsets"}
+    unknown = sorted(set(table) - known)
+    if unknown:
+        raise fail(f"stance: unknown key {unknown[0]!r}; known keys: " + ", ".join(sorted(known)))
+    height = table.get("base_height", PAPER_BASE_HEIGHT)
+    if not _positive(height):
+        raise fail(f"stance: 'base_height' must be a finite number > 0 [m], got {height!r}")
+    offsets = table.get("foot_offsets")
+    if offsets is not None:
+        for key in ("gripper_distance", "gripper_directions_deg"):
+            if key in table:
+                raise fail(f"stance: give either 'foot_offsets' or {key!r}, not both")
+        if (
+            not isinstance(offsets, list)
+            or len(offsets) != N_LEGS
+            or not all(_numbers(o, 2) for o in offsets)
+        ):
+            raise fail(f"stance: 'foot_offsets' must be {N_LEGS} pairs [x, y] [m], got {offsets!r}")
+        pairs = tuple((float(x), float(y)) for x, y in offsets)
+        mean = float(np.mean(np.hypot(*np.array(pairs).T)))
+        if not mean > 0.0:
+            raise fail("stance: 'foot_offsets' must not all be zero")
+        return NominalStance(
+            base_height=float(height),
+            gripper_distance=mean,
+            gripper_directions_deg=None,
+            foot_offsets=pairs,
+        )
+    distance = table.get("gripper_distance", PAPER_GRIPPER_DISTANCE)
+    if not _positive(distance):
+        raise fail(f"stance: 'gripper_distance' must be a finite number > 0 [m], got {distance!r}")
+    directions = table.get("gripper_directions_deg", list(PAPER_GRIPPER_DIRECTIONS_DEG))
+    if not _numbers(directions, N_LEGS):
+        raise fail(
+            f"stance: 'gripper_directions_deg' must be {N_LEGS} angles [deg], got {directions!r}"
+        )
+    return NominalStance(
+        base_height=float(height),
+        gripper_distance=float(distance),
+        gripper_directions_deg=tuple(float(d) for d in directions),
+    )
+
+
+def _numbers(value: Any, count: int) -> bool:
+    return (
+        isinstance(value, (list, tuple))
+        and len(value) == count
+        and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+            for v in value
+        )
+    )
+
+
+def _positive(value: Any) -> bool:
+    return _numbers([value], 1) and value > 0
+
+
+# --- Solo12 (example-robot-data) ---------------------------------------------------
+
+#: Solo12's mapping (example-robot-data's ``solo12.urdf``), the same format as a file.
+#: Feet under the hips (HAA at x = +-0.1946 m; feet at y = +-0.14745 m with the
+#: abduction joints at zero) and the base 0.22 m up: the knees bent by about 93 deg,
+#: the middle of the legs' workspace (the legs reach 0.32 m). Seeds: the knee
+#: branch of example-robot-data's standing posture ``q0``.
+SOLO12_LEGS_TOML = """\
+urdf = "solo12.urdf"
+ik = "auto"
+
+[stance]
+base_height = 0.22
+foot_offsets = [[0.1946, 0.14745], [-0.1946, 0.14745], [-0.1946, -0.14745], [0.1946, -0.14745]]
+
+[[leg]]
+name = "left-front"
+joints = ["FL_HAA", "FL_HFE", "FL_KFE"]
+gripper = "FL_FOOT"
+seed = [0.0, 0.8, -1.6]
+
+[[leg]]
+name = "left-rear"
+joints = ["HL_HAA", "HL_HFE", "HL_KFE"]
+gripper = "HL_FOOT"
+seed = [0.0, -0.8, 1.6]
+
+[[leg]]
+name = "right-rear"
+joints = ["HR_HAA", "HR_HFE", "HR_KFE"]
+gripper = "HR_FOOT"
+seed = [0.0, -0.8, 1.6]
+
+[[leg]]
+name = "right-front"
+joints = ["FR_HAA", "FR_HFE", "FR_KFE"]
+gripper = "FR_FOOT"
+seed = [0.0, 0.8, -1.6]
+"""
+
+
+def solo12_urdf_path() -> Path:
+    """Path of Solo12's URDF in example-robot-data.
+
+    Raises:
+        ModelError: example-robot-data is not installed or lacks the file.
+    """
+    try:
+        import example_robot_data as erd
+        from example_robot_data.robots_loader import Solo12Loader
+    except ImportError as exc:
+        raise ModelError(f"robot 'solo12' needs example-robot-data ({exc})") from None
+    subpath = f"{Solo12Loader.path}/{Solo12Loader.urdf_subpath}/{Solo12Loader.urdf_filename}"
+    try:
+        path = (Path(erd.getModelPath(subpath)) / subpath).resolve()
+    except OSError:
+        raise ModelError(f"robot 'solo12': example-robot-data has no {subpath}") from None
+    if not path.is_file():
+        raise ModelError(f"robot 'solo12': {path}: no such file")
+    return path
+
+
+def solo12_mapping() -> LegMapping:
+    """Solo12's leg mapping (gripwalk's legs 1..4 = FL, HL, HR, FR)."""
+    return parse_legs(SOLO12_LEGS_TOML, source="leg mapping solo12 (gripwalk.legs)")

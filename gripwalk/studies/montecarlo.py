@@ -1,0 +1,216 @@
+"""Monte Carlo over terrain seeds: detachment probability and force statistics.
+
+Each (trajectory shape, period) pair is simulated on many seeded fractal
+terrains; :func:`monte_carlo` returns one tidy row per pair::
+
+    from gripwalk.scenario import Scenario
+    from gripwalk.studies.montecarlo import monte_carlo, plot_monte_carlo
+
+    stats = monte_carlo(Scenario.paper_comparison_2(), periods=[1.0, 1.5, 2.0],
+                        trajectories=("spline", "linear"), seeds=range(20),
+                        results_path="montecarlo.csv")
+    plot_monte_carlo(stats, "montecarlo.png")
+
+The per-run table is the :func:`~gripwalk.studies.sweep.sweep` of the grid
+``{"trajectory": ..., "period": ..., "seed": ...}`` (what ``results_path``
+holds); :func:`detachment_statistics` turns such a table into the statistics.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from gripwalk.errors import ConfigurationError
+from gripwalk.scenario import Scenario
+from gripwalk.studies.sweep import RunFunction, sweep
+
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
+    from matplotlib.figure import Figure
+
+#: z of the two-sided 95 % interval used for the detachment probability.
+Z_95 = 1.959963984540054
+
+
+def monte_carlo(
+    scenario: Scenario,
+    periods: Sequence[float],
+    trajectories: Sequence[str] = ("spline", "linear"),
+    seeds: Iterable[int] = range(10),
+    *,
+    executor: Any = "processes",
+    workers: int | None = None,
+    address: str | None = None,
+    results_path: str | Path | None = None,
+    progress: bool | None = None,
+    run_fn: RunFunction | None = None,
+    on_result: Callable[[dict[str, Any]], None] | None = None,
+) -> pd.DataFrame:
+    """Detachment probability and force statistics against the period and trajectory shape.
+
+    Args:
+        scenario: the base scenario (its trajectory, period and seed are replaced).
+        periods: gait periods T [s].
+        trajectories: trajectory shapes ("spline", "linear").
+        seeds: terrain seeds (one run per seed per pair).
+        executor, workers, address, results_path, progress, run_fn, on_result:
+            as for :func:`~gripwalk.studies.sweep.sweep`.
+
+    Returns:
+        The :func:`detachment_statistics` of the runs: one row per trajectory and
+        period.
+    """
+    seeds = list(seeds)
+    if not seeds:
+        raise ConfigurationError("seeds must be a non-empty list of terrain seeds, got []")
+    runs = sweep(
+        scenario,
+        {"trajectory": list(trajectories), "period": list(periods), "seed": seeds},
+        executor=executor,
+        workers=workers,
+        address=address,
+        results_path=results_path,
+        progress=progress,
+        run_fn=run_fn,
+        on_result=on_result,
+    )
+    return detachment_statistics(runs, holding_force=scenario.holding_force, stride=scenario.stride)
+
+
+def detachment_statistics(
+    runs: pd.DataFrame,
+    holding_force: float,
+    stride: float | None = None,
+    by: Sequence[str] = ("trajectory", "period"),
+) -> pd.DataFrame:
+    """Per-group statistics of a sweep's runs (a tidy table, one row per group).
+
+    Args:
+        runs: a :func:`~gripwalk.studies.sweep.sweep` table with ``peak_force``,
+            ``any_detached``, ``detached_1..4``, ``floating``, ``goal_reached``,
+            ``mean_force_1..4`` and ``status``.
+        holding_force: the grippers' holding force [N] (a column, for plots).
+        stride: the stride R [m]; adds ``speed`` = R / T [m/s] when given.
+        by: the grouping columns.
+
+    Returns:
+        Columns: the ``by`` columns, ``speed`` [m/s], ``runs``, ``errors``,
+        ``detached_runs``, ``detach_probability`` with its 95 % Wilson interval
+        ``detach_ci_low`` / ``detach_ci_high``, ``detach_probability_1..4`` (per
+        gripper), ``floating_probability``, ``goal_probability``, the peak gripper
+        force ``peak_force_mean``, ``_std``, ``_min``, ``_median``, ``_max`` [N],
+        ``mean_force_mean`` [N] (over grippers and runs) and ``holding_force`` [N].
+        Probabilities and forces are over the runs that did not fail.
+    """
+    import numpy as np
+    import pandas as pd
+
+    by = list(by)
+    rows = []
+    for key, group in runs.groupby(by, sort=False):
+        key = key if isinstance(key, tuple) else (key,)
+        ok = group[group["status"] == "ok"]
+        n = len(ok)
+        row: dict[str, Any] = dict(zip(by, key, strict=True))
+        if stride is not None and "period" in row:
+            row["speed"] = stride / float(row["period"])
+        detached = ok["any_detached"].astype(bool) if n else pd.Series(dtype=bool)
+        k = int(detached.sum())
+        low, high = wilson_interval(k, n)
+        peaks = ok["peak_force"].to_numpy(dtype=float)
+        grip_means = ok[[c for c in ok.columns if c.startswith("mean_force_")]].to_numpy(float)
+        row.update(
+            runs=n,
+            errors=len(group) - n,
+            detached_runs=k,
+            detach_probability=k / n if n else math.nan,
+            detach_ci_low=low,
+            detach_ci_high=high,
+        )
+        for g in range(1, 5):
+            column = f"detached_{g}"
+            if column in ok:
+                row[f"detach_probability_{g}"] = (
+                    float(ok[column].astype(bool).mean()) if n else math.nan
+                )
+        row.update(
+            floating_probability=float(ok["floating"].astype(bool).mean()) if n else math.nan,
+            goal_probability=float(ok["goal_reached"].astype(bool).mean()) if n else math.nan,
+            peak_force_mean=float(np.mean(peaks)) if n else math.nan,
+            peak_force_std=float(np.std(peaks, ddof=1)) if n > 1 else math.nan,
+            peak_force_min=float(np.min(peaks)) if n else math.nan,
+            peak_force_median=float(np.median(peaks)) if n else math.nan,
+            peak_force_max=float(np.max(peaks)) if n else math.nan,
+            mean_force_mean=float(np.mean(grip_means)) if grip_means.size else math.nan,
+            holding_force=float(holding_force),
+        )
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def wilson_interval(successes: int, trials: int, z: float = Z_95) -> tuple[float, float]:
+    """The Wilson score interval of a binomial proportion ((NaN, NaN) for no trials)."""
+    if trials == 0:
+        return math.nan, math.nan
+    p = successes / trials
+    denominator = 1.0 + z * z / trials
+    centre = (p + z * z / (2 * trials)) / denominator
+    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denominator
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def plot_monte_carlo(stats: pd.DataFrame, path: str | Path | None = None) -> Figure:
+    """Detachment probability and peak force against the period, one line per trajectory.
+
+    Args:
+        stats: the table of :func:`monte_carlo` / :func:`detachment_statistics`.
+        path: a PNG file to save the figure to, if given.
+
+    Returns:
+        The matplotlib figure (made without pyplot, Agg canvas).
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(10.0, 4.0), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax_p, ax_f = fig.subplots(1, 2)
+    groups = stats.groupby("trajectory", sort=False) if "trajectory" in stats else [("", stats)]
+    for name, group in groups:
+        group = group.sort_values("period")
+        T = group["period"].to_numpy(float)
+        p = group["detach_probability"].to_numpy(float)
+        err = [p - group["detach_ci_low"].to_numpy(float), group["detach_ci_high"] - p]
+        ax_p.errorbar(T, p, yerr=err, marker="o", capsize=3, label=str(name))
+        mean = group["peak_force_mean"].to_numpy(float)
+        std = group["peak_force_std"].fillna(0.0).to_numpy(float)
+        (line,) = ax_f.plot(T, mean, marker="o", label=f"{name} mean")
+        ax_f.fill_between(T, mean - std, mean + std, color=line.get_color(), alpha=0.2)
+        ax_f.plot(
+            T,
+            group["peak_force_max"],
+            ls="--",
+            marker="^",
+            color=line.get_color(),
+            label=f"{name} max",
+        )
+    if "holding_force" in stats and len(stats):
+        ax_f.axhline(
+            float(stats["holding_force"].iloc[0]), color="tab:red", lw=1, label="holding force"
+        )
+    ax_p.set_xlabel("gait period T [s]")
+    ax_p.set_ylabel("detachment probability (95 % Wilson interval)")
+    ax_p.set_ylim(-0.05, 1.05)
+    ax_f.set_xlabel("gait period T [s]")
+    ax_f.set_ylabel("peak gripper force [N] (mean ± std, max)")
+    for ax in (ax_p, ax_f):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize="small")
+    runs = int(stats["runs"].max()) if "runs" in stats and len(stats) else 0
+    fig.suptitle(f"Monte Carlo over terrain seeds ({runs} runs per point)")
+    if path is not None:
+        fig.savefig(path, dpi=120)
+    return fig

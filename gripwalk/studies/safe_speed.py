@@ -1,0 +1,407 @@
+"""The fastest safe gait: the shortest period whose grippers all stay attached.
+
+The paper ends by asking for the optimal velocity. Walking faster (a shorter
+period T, speed R / T) makes the ground reaction forces larger, until a gripper
+lets go. :func:`fastest_safe_period` finds the shortest T whose *peak gripper
+force* (the largest ``max_force`` over the four grippers) stays below
+``safety_factor`` times the holding force on every terrain seed::
+
+    from gripwalk.scenario import Scenario
+    from gripwalk.studies.safe_speed import fastest_safe_period
+
+    found = fastest_safe_period(Scenario.paper_comparison_2(), t_min=1.0, t_max=2.0)
+    print(found.format())
+    found.plot("safe_speed.png")
+
+A period is *safe* when every seed's run ends without error, no gripper
+detached and its peak force is below the limit. A detached run's peak force is
+at least the holding force (a gripper detaches when ``|F|`` exceeds it), so it is
+never safe for a safety factor up to 1.
+
+The search evaluates both ends of ``[t_min, t_max]`` and then bisects the
+bracket (the longest unsafe period, the shortest safe one) until it is at most
+``tolerance`` wide: the true threshold lies in ``(lower.period, period]``. It
+assumes that safety is monotonic in T within the range (slower never less
+safe), which is what the physics suggests but not a theorem; the evaluated
+periods are all in the result to check it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from gripwalk.errors import ConfigurationError
+from gripwalk.scenario import Scenario
+from gripwalk.studies.sweep import ResultStore, RunFunction, Runner, execute
+
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
+    from matplotlib.figure import Figure
+
+#: The outcomes of a search.
+STATUSES = ("bracketed", "t_min_safe", "none_safe")
+
+
+@dataclass(frozen=True)
+class PeriodEvaluation:
+    """The runs of one period on every seed.
+
+    Attributes:
+        period: gait period T [s].
+        peak_force: the worst peak gripper force over the seeds [N] (NaN if a run
+            failed without a force history).
+        safe: every seed ran, held all its grippers and stayed below the limit.
+        seeds: the terrain seeds, in order.
+        peak_forces: the peak gripper force of each seed [N].
+        detached: whether a gripper detached, per seed.
+        errors: the error message of each seed ("" when it ran).
+        run_ids: the run id of each seed.
+    """
+
+    period: float
+    peak_force: float
+    safe: bool
+    seeds: tuple[int, ...]
+    peak_forces: tuple[float, ...]
+    detached: tuple[bool, ...]
+    errors: tuple[str, ...]
+    run_ids: tuple[str, ...]
+
+    @property
+    def worst_seed(self) -> int:
+        """The seed with the largest peak force (a failed run counts as the worst)."""
+        keyed = [(math.inf if math.isnan(f) else f) for f in self.peak_forces]
+        return self.seeds[max(range(len(keyed)), key=keyed.__getitem__)]
+
+
+@dataclass(frozen=True, eq=False)
+class SafePeriodResult:
+    """The outcome of :func:`fastest_safe_period`.
+
+    Attributes:
+        period: the shortest period found safe [s]; None when ``t_max`` is unsafe.
+        speed: the walking speed R / T at that period [m/s]; None likewise.
+        status: "bracketed" (an unsafe period lies within ``tolerance`` below
+            ``period``), "t_min_safe" (``t_min`` is already safe: the fastest safe
+            period may be shorter) or "none_safe" (``t_max`` is unsafe).
+        tolerance: the bracket width the search stopped at or below [s].
+        safety_factor: the fraction of the holding force allowed.
+        holding_force: the grippers' holding force [N].
+        force_limit: ``safety_factor * holding_force`` [N].
+        seeds: the terrain seeds.
+        evaluations: every evaluated period, in the order evaluated.
+        lower: the longest unsafe period evaluated below ``period`` (None if none).
+        upper: the evaluation at ``period`` (None when none is safe).
+        runs: every run, one row per period and seed (the :func:`~gripwalk.studies.
+            sweep.sweep` columns).
+        scenario: the base scenario.
+    """
+
+    period: float | None
+    speed: float | None
+    status: str
+    tolerance: float
+    safety_factor: float
+    holding_force: float
+    force_limit: float
+    seeds: tuple[int, ...]
+    evaluations: tuple[PeriodEvaluation, ...]
+    lower: PeriodEvaluation | None
+    upper: PeriodEvaluation | None
+    runs: pd.DataFrame = field(repr=False)
+    scenario: Scenario = field(repr=False)
+
+    @property
+    def monotonic(self) -> bool:
+        """Whether the worst peak force never rises with the period over the evaluations.
+
+        The bisection assumes safety is monotonic in T; a False here means the
+        force curve has bumps, and a safe period below an unsafe one may exist.
+        """
+        peaks = [e.peak_force for e in sorted(self.evaluations, key=lambda e: e.period)]
+        return all(b <= a for a, b in zip(peaks, peaks[1:], strict=False))
+
+    @property
+    def bracket_runs(self) -> pd.DataFrame:
+        """The runs at the bracket's ends (``lower`` and ``upper``), one row per seed."""
+        periods = [e.period for e in (self.lower, self.upper) if e is not None]
+        return self.runs[self.runs["period"].isin(periods)].reset_index(drop=True)
+
+    def table(self) -> pd.DataFrame:
+        """One row per evaluated period, by period: T, speed, worst peak force, safe."""
+        import pandas as pd
+
+        rows = [
+            {
+                "period": e.period,
+                "speed": self.scenario.stride / e.period,
+                "peak_force": e.peak_force,
+                "worst_seed": e.worst_seed,
+                "any_detached": any(e.detached),
+                "safe": e.safe,
+            }
+            for e in sorted(self.evaluations, key=lambda e: e.period)
+        ]
+        return pd.DataFrame(rows)
+
+    def format(self) -> str:
+        """The search as a small human-readable report."""
+        lines = [
+            f"fastest safe period of {self.scenario.name} on seeds "
+            f"{', '.join(map(str, self.seeds))}: peak gripper force below "
+            f"{self.safety_factor:g} x {self.holding_force:g} N = {self.force_limit:.3f} N",
+            "   T [s]   speed [mm/s]   worst peak |F| [N]   seed   safe",
+        ]
+        for e in sorted(self.evaluations, key=lambda e: e.period):
+            why = "yes" if e.safe else ("no, detached" if any(e.detached) else "no")
+            if any(e.errors):
+                why = "no, " + next(m for m in e.errors if m).split(":")[0]
+            lines.append(
+                f"  {e.period:6.4f}   {self.scenario.stride / e.period * 1e3:12.2f}"
+                f"   {e.peak_force:18.4f}   {e.worst_seed:4d}   {why}"
+            )
+        if not self.monotonic:
+            lines.append(
+                "note: the worst peak force is not monotonic in T over these periods; "
+                "the bisection assumes it is"
+            )
+        if self.status == "bracketed":
+            lines.append(
+                f"fastest safe period T = {self.period:.4f} s (speed "
+                f"{self.speed * 1e3:.2f} mm/s), within {self.tolerance:g} s: "
+                f"T = {self.lower.period:.4f} s is unsafe"
+            )
+        elif self.status == "t_min_safe":
+            lines.append(
+                f"already safe at t_min = {self.period:.4f} s (speed {self.speed * 1e3:.2f} "
+                "mm/s): the fastest safe period may be shorter; lower t_min to search further"
+            )
+        else:
+            lines.append(
+                f"no safe period up to t_max = {self.lower.period:.4f} s; raise t_max "
+                "or lower the force on the grippers"
+            )
+        return "\n".join(lines)
+
+    def plot(self, path: str | Path | None = None) -> Figure:
+        """Peak gripper force against T, with the holding force and the safety limit.
+
+        Args:
+            path: a PNG file to save the figure to, if given.
+
+        Returns:
+            The matplotlib figure (made without pyplot, Agg canvas).
+        """
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(6.4, 4.2), layout="constrained")
+        FigureCanvasAgg(fig)
+        ax = fig.add_subplot()
+        evals = sorted(self.evaluations, key=lambda e: e.period)
+        for e in evals:
+            ax.scatter([e.period] * len(e.peak_forces), e.peak_forces, s=12, color="0.6", zorder=2)
+        ax.plot(
+            [e.period for e in evals],
+            [e.peak_force for e in evals],
+            color="0.3",
+            lw=1,
+            zorder=1,
+            label="worst peak over seeds",
+        )
+        for safe, color, marker, label in (
+            (True, "tab:green", "o", "safe"),
+            (False, "tab:red", "x", "unsafe"),
+        ):
+            chosen = [e for e in evals if e.safe == safe]
+            if chosen:
+                ax.scatter(
+                    [e.period for e in chosen],
+                    [e.peak_force for e in chosen],
+                    color=color,
+                    marker=marker,
+                    s=40,
+                    zorder=3,
+                    label=label,
+                )
+        ax.axhline(self.holding_force, color="tab:red", ls="-", lw=1, label="holding force")
+        ax.axhline(
+            self.force_limit,
+            color="tab:orange",
+            ls="--",
+            lw=1,
+            label=f"safety limit ({self.safety_factor:g} x holding)",
+        )
+        if self.period is not None:
+            ax.axvline(
+                self.period, color="tab:green", ls=":", lw=1, label=f"T = {self.period:.3f} s"
+            )
+        ax.set_xlabel("gait period T [s]")
+        ax.set_ylabel("peak gripper force [N]")
+        ax.set_title(f"fastest safe gait: {self.scenario.name}, seeds {list(self.seeds)}")
+        ax.legend(fontsize="small")
+        ax.grid(alpha=0.3)
+        if path is not None:
+            fig.savefig(path, dpi=120)
+        return fig
+
+
+def fastest_safe_period(
+    scenario: Scenario,
+    safety_factor: float = 0.8,
+    seeds: Sequence[int] = (0, 1, 2),
+    t_min: float = 0.5,
+    t_max: float = 4.0,
+    tolerance: float = 0.05,
+    executor: Any = "processes",
+    *,
+    workers: int | None = None,
+    address: str | None = None,
+    results_path: str | Path | None = None,
+    progress: bool | None = None,
+    run_fn: RunFunction | None = None,
+    on_result: Callable[[dict[str, Any]], None] | None = None,
+) -> SafePeriodResult:
+    """The shortest gait period whose peak gripper force stays below the safety limit.
+
+    Args:
+        scenario: the base scenario (its period and seed are replaced).
+        safety_factor: the fraction of ``scenario.holding_force`` allowed, in (0, 1].
+        seeds: the terrain seeds every period must be safe on.
+        t_min, t_max: the period range searched [s], ``0 < t_min < t_max``.
+        tolerance: the search stops when the bracket is at most this wide [s].
+        executor, workers, address, results_path, progress, on_result: as for
+            :func:`~gripwalk.studies.sweep.sweep` (the workers are started once
+            for the whole search; a results file makes the search resumable).
+        run_fn: a function ``scenario -> summary dict`` used instead of the
+            simulation (tests inject cheap ones; it needs ``max_force`` and
+            ``detached``).
+
+    Returns:
+        A :class:`SafePeriodResult`.
+
+    Raises:
+        ConfigurationError: a bad safety factor, range, tolerance or seed list.
+    """
+    _check(safety_factor, seeds, t_min, t_max, tolerance)
+    seeds = tuple(seeds)
+    limit = safety_factor * scenario.holding_force
+    store = ResultStore(results_path)
+    frames = []
+    evaluations: list[PeriodEvaluation] = []
+
+    with Runner(executor, workers, address) as runner:
+
+        def evaluate(periods: Sequence[float]) -> list[PeriodEvaluation]:
+            scenarios = [scenario.replace(period=float(T), seed=s) for T in periods for s in seeds]
+            frame = execute(
+                scenarios,
+                runner,
+                store,
+                ["period", "seed"],
+                progress=progress,
+                run_fn=run_fn,
+                on_result=on_result,
+                description="T = " + ", ".join(f"{T:.4g}" for T in periods) + " s",
+            )
+            frames.append(frame)
+            out = [_evaluation(T, seeds, frame, limit) for T in periods]
+            evaluations.extend(out)
+            return out
+
+        lower, upper = evaluate([t_min, t_max])
+        if lower.safe:
+            status, lower, upper = "t_min_safe", None, lower
+        elif not upper.safe:
+            status, lower, upper = "none_safe", upper, None
+        else:
+            status = "bracketed"
+            while upper.period - lower.period > tolerance:
+                (middle,) = evaluate([0.5 * (lower.period + upper.period)])
+                if middle.safe:
+                    upper = middle
+                else:
+                    lower = middle
+
+    import pandas as pd
+
+    runs = pd.concat(frames, ignore_index=True).drop_duplicates("run_id", ignore_index=True)
+    runs = runs.sort_values(["period", "seed"], kind="stable", ignore_index=True)
+    period = upper.period if upper is not None else None
+    return SafePeriodResult(
+        period=period,
+        speed=scenario.stride / period if period is not None else None,
+        status=status,
+        tolerance=tolerance,
+        safety_factor=safety_factor,
+        holding_force=scenario.holding_force,
+        force_limit=limit,
+        seeds=seeds,
+        evaluations=tuple(evaluations),
+        lower=lower,
+        upper=upper,
+        runs=runs,
+        scenario=scenario,
+    )
+
+
+def run_is_safe(row: Any, force_limit: float) -> bool:
+    """Whether one run (a sweep row) is safe: it ran, held every gripper, stayed below the limit."""
+    peak = row.get("peak_force", math.nan)
+    return bool(
+        row.get("status") == "ok"
+        and not _flag(row.get("any_detached", True))
+        and peak == peak  # not NaN
+        and peak < force_limit
+    )
+
+
+def _evaluation(period, seeds, frame, limit) -> PeriodEvaluation:
+    rows = frame[frame["period"] == float(period)].set_index("seed")
+    picked = [rows.loc[s] for s in seeds]
+    peaks = tuple(float(r.get("peak_force", math.nan)) for r in picked)
+    return PeriodEvaluation(
+        period=float(period),
+        peak_force=max(peaks, key=lambda f: math.inf if math.isnan(f) else f),
+        safe=all(run_is_safe(r, limit) for r in picked),
+        seeds=tuple(seeds),
+        peak_forces=peaks,
+        detached=tuple(_flag(r.get("any_detached", False)) for r in picked),
+        errors=tuple(str(r.get("error", "")) for r in picked),
+        run_ids=tuple(str(r["run_id"]) for r in picked),
+    )
+
+
+def _flag(value: Any) -> bool:
+    """A boolean cell that may be missing (NaN) in a failed run's row."""
+    return bool(value) if not (isinstance(value, float) and math.isnan(value)) else False
+
+
+def _check(safety_factor, seeds, t_min, t_max, tolerance) -> None:
+    def number(value) -> bool:
+        return (
+            isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+        )
+
+    if not (number(safety_factor) and 0.0 < safety_factor <= 1.0):
+        raise ConfigurationError(f"safety_factor must be in (0, 1], got {safety_factor!r}")
+    if not (number(t_min) and t_min > 0.0):
+        raise ConfigurationError(f"t_min must be a finite number > 0 [s], got {t_min!r}")
+    if not (number(t_max) and t_max > t_min):
+        raise ConfigurationError(
+            f"t_max must be a finite number > t_min = {t_min!r} [s], got {t_max!r}"
+        )
+    if not (number(tolerance) and tolerance > 0.0):
+        raise ConfigurationError(f"tolerance must be a finite number > 0 [s], got {tolerance!r}")
+    try:
+        ok = len(seeds) > 0 and len(set(seeds)) == len(seeds)
+    except TypeError:
+        ok = False
+    if not ok or not all(isinstance(s, int) and not isinstance(s, bool) for s in seeds):
+        raise ConfigurationError(
+            f"seeds must be a non-empty list of distinct integers, got {seeds!r}"
+        )

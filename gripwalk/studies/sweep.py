@@ -1,0 +1,637 @@
+"""Sweeps: many simulations over a grid of scenarios, serially, on local processes or on Dask.
+
+A sweep turns scenarios into one table (a :class:`pandas.DataFrame`), one row per
+run, with the run's summary metrics flattened into columns (``max_force_1`` ..
+``max_force_4``, ``detached_1`` ..), the swept parameters, and a stable
+``run_id`` (a hash of the scenario's fields, :func:`run_id`)::
+
+    from gripwalk.scenario import Scenario
+    from gripwalk.studies.sweep import sweep
+
+    base = Scenario.paper_comparison_2()
+    frame = sweep(base, {"period": [1.0, 1.5, 2.0], "seed": [0, 1, 2]},
+                  executor="processes", workers=2, results_path="sweep.csv")
+
+Executors: ``"serial"`` (this process), ``"processes"`` (local worker processes,
+the default), ``"dask"`` (:mod:`dask.distributed`: a ``LocalCluster`` when no
+``address`` is given, else the scheduler at ``address="tcp://host:8786"``, so
+the same call runs on a cluster), or an existing
+:class:`concurrent.futures.Executor` or :class:`distributed.Client`.
+
+With ``results_path`` (``.csv`` or ``.parquet``) each finished run is written as
+soon as it finishes, and a later sweep with the same path skips the runs already
+there (by run id): an interrupted sweep loses only the runs that were in flight.
+The run id depends on the scenario only, not on the code: start a new results
+file after changing the model.
+
+Besides the summary keys of :meth:`~gripwalk.results.SimulationResult.summary`,
+each row has ``peak_force`` (the largest ``max_force`` over the grippers [N]),
+``any_detached``, ``status`` (``"ok"`` or ``"error"``) and ``error`` (the
+message of a :class:`~gripwalk.errors.GripwalkError` raised by the run, such as
+a divergence; the row then holds what was simulated until then, if anything).
+
+pandas is needed for the tables (``pip install gripwalk[dask]``); Dask only for
+the ``"dask"`` executor.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import csv
+import hashlib
+import itertools
+import json
+import math
+import multiprocessing
+import os
+import signal
+import sys
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import fields
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from gripwalk.errors import ConfigurationError, GripwalkError
+from gripwalk.scenario import Scenario
+
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
+
+#: The executors known by name.
+EXECUTORS = ("serial", "processes", "dask")
+#: Suffixes of the results files.
+RESULT_FORMATS = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet"}
+
+#: A run function: a scenario in, a summary dict out (see ``simulate(...).summary()``).
+RunFunction = Callable[[Scenario], Mapping[str, Any]]
+
+
+# --- identities and grids -------------------------------------------------------------
+
+
+def run_id(scenario: Scenario) -> str:
+    """A stable id of a scenario: 16 hex digits of the SHA-256 of its fields as JSON.
+
+    The same scenario gives the same id in every process and Python session.
+    """
+    text = json.dumps(scenario.to_dict(), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
+
+
+def grid_scenarios(
+    scenario: Scenario | Sequence[Scenario], grid: Mapping[str, Sequence[Any]] | None = None
+) -> list[Scenario]:
+    """The cartesian product of ``grid`` applied to each base scenario.
+
+    Args:
+        scenario: a base scenario or a list of them.
+        grid: scenario field -> the values it takes; the last field varies fastest.
+
+    Raises:
+        ConfigurationError: an unknown field, an empty list of values, or a value
+            the scenario does not allow (the message names the field).
+    """
+    bases = [scenario] if isinstance(scenario, Scenario) else list(scenario)
+    for base in bases:
+        if not isinstance(base, Scenario):
+            raise ConfigurationError(f"sweep scenarios must be Scenario objects, got {base!r}")
+    if not grid:
+        return bases
+    known = {f.name for f in fields(Scenario)}
+    for key, values in grid.items():
+        if key not in known:
+            raise ConfigurationError(
+                f"grid parameter {key!r} is not a scenario parameter; known: "
+                + ", ".join(sorted(known))
+            )
+        if isinstance(values, (str, bytes)) or not isinstance(values, Sequence) or not values:
+            raise ConfigurationError(
+                f"grid[{key!r}] must be a non-empty list of values, got {values!r}"
+            )
+    keys = list(grid)
+    return [
+        base.replace(**dict(zip(keys, combo, strict=True)))
+        for base in bases
+        for combo in itertools.product(*(grid[k] for k in keys))
+    ]
+
+
+def swept_parameters(
+    scenarios: Sequence[Scenario], grid: Mapping[str, Sequence[Any]] | None = None
+) -> list[str]:
+    """The parameter columns of a sweep: the grid's fields, then any other field that varies."""
+    names = list(grid or {})
+    if scenarios:
+        first = scenarios[0].to_dict()
+        for f in fields(Scenario):
+            if f.name not in names and any(
+                sc.to_dict()[f.name] != first[f.name] for sc in scenarios[1:]
+            ):
+                names.append(f.name)
+    return names
+
+
+# --- what runs in the workers ---------------------------------------------------------
+
+_ROBOTS: dict[str | None, Any] = {}
+
+
+def simulate_summary(scenario: Scenario) -> dict[str, Any]:
+    """The default run function: ``simulate(scenario).summary()``.
+
+    The robot is loaded once per process (per URDF) and reused.
+    """
+    from gripwalk.robot import load_robot
+    from gripwalk.simulation import simulate
+
+    if scenario.urdf not in _ROBOTS:
+        _ROBOTS[scenario.urdf] = load_robot(scenario.urdf)
+    return simulate(scenario, robot=_ROBOTS[scenario.urdf]).summary()
+
+
+def run_record(scenario: Scenario, run_fn: RunFunction | None = None) -> dict[str, Any]:
+    """Run one scenario and flatten its summary into a row (plain Python values).
+
+    A :class:`~gripwalk.errors.GripwalkError` raised by the run gives a row with
+    ``status = "error"`` and its message (plus the partial summary a
+    :class:`~gripwalk.errors.SimulationDivergedError` carries); any other
+    exception propagates. This is the top-level function that worker processes
+    and Dask workers import.
+    """
+    run_fn = run_fn or simulate_summary
+    try:
+        record = flatten_summary(run_fn(scenario))
+        record["status"], record["error"] = "ok", ""
+    except GripwalkError as exc:
+        record = {}
+        partial = getattr(exc, "result", None)
+        if partial is not None:
+            try:
+                record = flatten_summary(partial.summary())
+            except Exception:  # a partial result is a bonus, never required
+                record = {}
+        record["status"], record["error"] = "error", f"{type(exc).__name__}: {exc}"
+    return record
+
+
+def flatten_summary(summary: Mapping[str, Any]) -> dict[str, Any]:
+    """A summary dict as flat columns: lists become ``key_1 .. key_n``, None becomes NaN.
+
+    Adds ``peak_force`` (max over grippers of ``max_force`` [N]) and
+    ``any_detached`` when the summary has ``max_force`` and ``detached``.
+    """
+    out: dict[str, Any] = {}
+    for key, value in summary.items():
+        if isinstance(value, (list, tuple)):
+            for i, item in enumerate(value, start=1):
+                out[f"{key}_{i}"] = _scalar(item)
+        elif not isinstance(value, Mapping):
+            out[key] = _scalar(value)
+    if "max_force" in summary:
+        forces = [float(f) for f in summary["max_force"]]
+        out["peak_force"] = max(forces) if forces else math.nan
+    if "detached" in summary:
+        out["any_detached"] = bool(any(summary["detached"]))
+    return out
+
+
+def _scalar(value: Any) -> Any:
+    if value is None:
+        return math.nan
+    if hasattr(value, "item") and not isinstance(value, (str, bytes)):
+        return value.item()
+    return value
+
+
+def _parameter_value(value: Any) -> Any:
+    """A scenario field as a table cell: tuples as "a,b,c", None as NaN."""
+    if value is None:
+        return math.nan
+    if isinstance(value, (list, tuple)):
+        return ",".join(str(v) for v in value)
+    return value
+
+
+# --- executors ------------------------------------------------------------------------
+
+
+class Runner:
+    """Runs a function over items on one executor, yielding results as they finish.
+
+    A context manager that owns what it started (a process pool, a Dask client and
+    cluster) and keeps it for every :meth:`map_unordered` call, so a study with
+    many rounds (a bisection) starts its workers once.
+
+    Args:
+        executor: "serial", "processes", "dask", a :class:`concurrent.futures.Executor`
+            or a :class:`distributed.Client` (the last two are not closed).
+        workers: worker processes for "processes" and a Dask ``LocalCluster``
+            (default: the number of CPUs).
+        address: a Dask scheduler address (``"tcp://host:8786"``) for "dask";
+            a ``LocalCluster`` is started when None.
+    """
+
+    def __init__(self, executor: Any = "processes", workers: int | None = None, address=None):
+        if isinstance(executor, str) and executor not in EXECUTORS:
+            raise ConfigurationError(
+                f"executor must be one of {', '.join(map(repr, EXECUTORS))} (or an Executor "
+                f"or a dask Client), got {executor!r}"
+            )
+        if workers is not None and (
+            not isinstance(workers, int) or isinstance(workers, bool) or workers < 1
+        ):
+            raise ConfigurationError(f"workers must be an integer >= 1, got {workers!r}")
+        if address is not None and executor != "dask":
+            raise ConfigurationError(
+                f"address is for the 'dask' executor only, got address={address!r} "
+                f"with executor={executor!r}"
+            )
+        self.executor = executor
+        self.workers = workers or os.cpu_count() or 1
+        self.address = address
+        self._pool: Any = None
+        self._client: Any = None
+        self._owned: list[Any] = []
+
+    def __enter__(self) -> Runner:
+        return self
+
+    def __exit__(self, *exc_info: Any) -> None:
+        self.close()
+
+    @property
+    def kind(self) -> str:
+        """ "serial", "futures" or "dask"."""
+        if self.executor == "serial":
+            return "serial"
+        if self.executor == "processes" or isinstance(self.executor, concurrent.futures.Executor):
+            return "futures"
+        return "dask"
+
+    def close(self) -> None:
+        """Close what this runner started (pending work is cancelled)."""
+        while self._owned:
+            thing = self._owned.pop()
+            if isinstance(thing, concurrent.futures.Executor):
+                thing.shutdown(wait=True, cancel_futures=True)
+            else:
+                thing.close()
+        self._pool = self._client = None
+
+    def abort(self) -> None:
+        """Stop the worker processes this runner started now, runs in progress included.
+
+        For an interruption: the pool's pending calls fail (they are not waited for).
+        """
+        if self._pool is not None:
+            _terminate_workers(self._pool)
+            self._pool.shutdown(wait=True)  # the workers are gone: this returns at once
+            self._owned.remove(self._pool)
+            self._pool = None
+
+    def map_unordered(self, fn: Callable, items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+        """Yield ``(index, fn(item))`` as each call finishes (completion order).
+
+        Closing the iterator early (an exception in the loop that consumes it, a
+        ``KeyboardInterrupt``) cancels the calls not yet started.
+        """
+        if not items:
+            return
+        if self.kind == "serial" or (self.executor == "processes" and len(items) == 1):
+            for i, item in enumerate(items):
+                yield i, fn(item)
+        elif self.kind == "futures":
+            yield from self._map_futures(fn, items)
+        else:
+            yield from self._map_dask(fn, items)
+
+    def _map_futures(self, fn, items):
+        if isinstance(self.executor, concurrent.futures.Executor):
+            pool = self.executor
+        else:
+            if self._pool is None:
+                self._pool = concurrent.futures.ProcessPoolExecutor(
+                    max_workers=self.workers,
+                    mp_context=multiprocessing.get_context("spawn"),
+                    initializer=_ignore_interrupts,
+                )
+                self._owned.append(self._pool)
+            pool = self._pool
+        futures = {pool.submit(fn, item): i for i, item in enumerate(items)}
+        try:
+            for future in concurrent.futures.as_completed(futures):
+                yield futures[future], future.result()
+        finally:
+            for future in futures:
+                future.cancel()
+
+    def _map_dask(self, fn, items):
+        from distributed import as_completed
+
+        client = self._dask_client()
+        futures = [client.submit(fn, item, pure=False) for item in items]
+        index = {future.key: i for i, future in enumerate(futures)}
+        try:
+            for future in as_completed(futures):
+                yield index[future.key], future.result()
+        finally:
+            client.cancel([f for f in futures if not f.done()])
+
+    def _dask_client(self):
+        if self._client is not None:
+            return self._client
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError:  # pragma: no cover - depends on the environment
+            raise ConfigurationError(
+                "executor 'dask' needs dask.distributed: pip install gripwalk[dask]"
+            ) from None
+        if isinstance(self.executor, Client):
+            self._client = self.executor
+        elif self.address is not None:
+            self._client = Client(self.address)
+            self._owned.append(self._client)
+        else:
+            cluster = LocalCluster(
+                n_workers=self.workers,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+            )
+            self._owned.append(cluster)
+            self._client = Client(cluster)
+            self._owned.append(self._client)
+        return self._client
+
+
+def _ignore_interrupts() -> None:
+    """Worker processes leave Ctrl-C to the parent, which stops them (no tracebacks)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _terminate_workers(pool: concurrent.futures.ProcessPoolExecutor) -> None:
+    """Stop a process pool's workers now (Python 3.14 has a method for it)."""
+    terminate = getattr(pool, "terminate_workers", None)
+    if terminate is not None:  # pragma: no cover - Python >= 3.14
+        terminate()
+        return
+    for process in list((getattr(pool, "_processes", None) or {}).values()):
+        if process.is_alive():
+            process.terminate()
+
+
+# --- results files --------------------------------------------------------------------
+
+
+class ResultStore:
+    """The rows of a sweep by run id, mirrored to a CSV or Parquet file when given a path.
+
+    CSV rows are appended one line per finished run; a Parquet file is rewritten
+    (to a temporary file, then renamed) after each run. A last CSV line cut short
+    by an interruption is dropped when the file is opened again.
+    """
+
+    def __init__(self, path: str | Path | None = None) -> None:
+        self.path = Path(path) if path is not None else None
+        self.format = None
+        self.records: dict[str, dict[str, Any]] = {}
+        self.columns: list[str] = []
+        if self.path is not None:
+            self.format = RESULT_FORMATS.get(self.path.suffix.lower())
+            if self.format is None:
+                raise ConfigurationError(
+                    f"results_path must end in {', '.join(RESULT_FORMATS)}, got {str(path)!r}"
+                )
+            if self.path.exists():
+                self._load()
+
+    def __contains__(self, rid: str) -> bool:
+        return rid in self.records
+
+    def __len__(self) -> int:
+        return len(self.records)
+
+    def add(self, record: dict[str, Any]) -> None:
+        """Store one row (it must have a ``run_id``) and write it to the file."""
+        self.records[record["run_id"]] = record
+        new = [key for key in record if key not in self.columns]
+        if self.path is None:
+            self.columns += new
+            return
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        if self.format == "csv" and not new:
+            with self.path.open("a", newline="", encoding="utf-8") as handle:
+                handle.write(_csv_line([record.get(c) for c in self.columns]))
+                handle.flush()
+            return
+        self.columns += new
+        self._rewrite()
+
+    def _rewrite(self) -> None:
+        tmp = self.path.with_name(f".{self.path.name}.tmp")
+        if self.format == "csv":
+            with tmp.open("w", newline="", encoding="utf-8") as handle:
+                handle.write(_csv_line(self.columns))
+                for record in self.records.values():
+                    handle.write(_csv_line([record.get(c) for c in self.columns]))
+        else:
+            pd = _pandas()
+            frame = pd.DataFrame(list(self.records.values()), columns=self.columns)
+            frame.to_parquet(tmp, index=False)
+        os.replace(tmp, self.path)
+
+    def _load(self) -> None:
+        pd = _pandas()
+        if self.format == "csv":
+            data = self.path.read_bytes()
+            if data and not data.endswith(b"\n"):  # a line cut short by an interruption
+                data = data[: data.rfind(b"\n") + 1]
+                self.path.write_bytes(data)
+            if not data.strip():
+                return
+            # pandas 3 parses floats exactly by default (and deprecates the option)
+            exact = (
+                {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
+            )
+            frame = pd.read_csv(
+                self.path, dtype={"run_id": str, "status": str, "error": str}, **exact
+            )
+        else:
+            try:
+                frame = pd.read_parquet(self.path)
+            except Exception as exc:  # pyarrow raises many kinds
+                raise ConfigurationError(
+                    f"results file {self.path}: cannot be read as Parquet ({exc})"
+                ) from None
+        if "run_id" not in frame.columns:
+            raise ConfigurationError(f"results file {self.path}: no run_id column")
+        self.columns = list(frame.columns)
+        for record in frame.to_dict("records"):
+            record = {k: math.nan if v is None else v for k, v in record.items()}
+            if isinstance(record["run_id"], str) and record.get("status") in ("ok", "error"):
+                if not isinstance(record.get("error"), str):
+                    record["error"] = ""
+                self.records[record["run_id"]] = record
+
+
+def _csv_line(values: Sequence[Any]) -> str:
+    cells = []
+    for value in values:
+        if value is None or (isinstance(value, float) and math.isnan(value)):
+            cells.append("")
+        elif isinstance(value, float):
+            cells.append(repr(value))
+        else:
+            cells.append(str(value))
+    out = _LineBuffer()
+    csv.writer(out, lineterminator="\n").writerow(cells)
+    return out.text
+
+
+class _LineBuffer:
+    text = ""
+
+    def write(self, text: str) -> None:
+        self.text += text
+
+
+def _pandas():
+    try:
+        import pandas
+    except ImportError:  # pragma: no cover - depends on the environment
+        raise ConfigurationError("sweeps need pandas: pip install gripwalk[dask]") from None
+    return pandas
+
+
+# --- the sweep ------------------------------------------------------------------------
+
+
+def sweep(
+    scenario: Scenario | Sequence[Scenario],
+    grid: Mapping[str, Sequence[Any]] | None = None,
+    *,
+    executor: Any = "processes",
+    workers: int | None = None,
+    address: str | None = None,
+    results_path: str | Path | None = None,
+    progress: bool | None = None,
+    run_fn: RunFunction | None = None,
+    on_result: Callable[[dict[str, Any]], None] | None = None,
+) -> pd.DataFrame:
+    """Simulate every scenario of a grid (or a list) and tabulate the summaries.
+
+    Args:
+        scenario: a base scenario, or a list of scenarios.
+        grid: scenario field -> values; the cartesian product is applied to each
+            base scenario with :meth:`~gripwalk.scenario.Scenario.replace`.
+        executor: "serial", "processes" (default), "dask", a
+            :class:`concurrent.futures.Executor` or a :class:`distributed.Client`.
+        workers: processes for "processes" and a Dask ``LocalCluster`` (default:
+            the number of CPUs).
+        address: the Dask scheduler (``"tcp://host:8786"``); a ``LocalCluster``
+            on this machine when None.
+        results_path: a ``.csv`` or ``.parquet`` file; each finished run is written
+            at once, and runs already in the file are not run again.
+        progress: show a tqdm progress bar; None shows it on a terminal only.
+        run_fn: a top-level function ``scenario -> summary dict`` run instead of
+            the simulation (it must be importable by the workers).
+        on_result: called in this process with each newly computed row, after it
+            is written.
+
+    Returns:
+        One row per distinct scenario (in grid order): ``run_id``, the swept
+        parameters, the flattened summary, ``peak_force``, ``any_detached``,
+        ``status`` and ``error``.
+
+    Raises:
+        ConfigurationError: a bad grid, executor, worker count or results path.
+    """
+    scenarios = grid_scenarios(scenario, grid)
+    params = swept_parameters(scenarios, grid)
+    store = ResultStore(results_path)
+    with Runner(executor, workers, address) as runner:
+        return execute(
+            scenarios, runner, store, params, progress=progress, run_fn=run_fn, on_result=on_result
+        )
+
+
+def execute(
+    scenarios: Sequence[Scenario],
+    runner: Runner,
+    store: ResultStore,
+    params: Sequence[str],
+    *,
+    progress: bool | None = None,
+    run_fn: RunFunction | None = None,
+    on_result: Callable[[dict[str, Any]], None] | None = None,
+    description: str = "sweep",
+) -> pd.DataFrame:
+    """Run the scenarios not yet in ``store`` on ``runner``; the table of all of them.
+
+    The building block of :func:`sweep`, for studies that run several rounds on
+    the same workers and results file.
+    """
+    from functools import partial
+
+    from tqdm.auto import tqdm
+
+    ids = [run_id(sc) for sc in scenarios]
+    unique: dict[str, Scenario] = {}
+    for rid, sc in zip(ids, scenarios, strict=True):
+        unique.setdefault(rid, sc)
+    todo = [rid for rid in unique if rid not in store]
+    rows_params = {
+        rid: {name: _parameter_value(getattr(sc, name)) for name in params}
+        for rid, sc in unique.items()
+    }
+    bar = tqdm(
+        total=len(unique),
+        initial=len(unique) - len(todo),
+        desc=description,
+        unit="run",
+        disable=(not progress) if progress is not None else None,
+        file=sys.stderr,
+    )
+    try:
+        work = partial(run_record, run_fn=run_fn)
+        results = runner.map_unordered(work, [unique[rid] for rid in todo])
+        try:
+            for i, metrics in results:
+                rid = todo[i]
+                record = {"run_id": rid, **rows_params[rid], **metrics}
+                store.add(record)
+                bar.update(1)
+                if on_result is not None:
+                    on_result(record)
+        except KeyboardInterrupt:
+            runner.abort()  # do not wait for the runs in progress
+            raise
+        finally:
+            results.close()
+    finally:
+        bar.close()
+    return _frame(unique, store, rows_params, params)
+
+
+#: Columns of a stored row that are parameters, not metrics (the summary's "name" is a metric).
+_PARAMETER_COLUMNS = frozenset(f.name for f in fields(Scenario)) - {"name"}
+
+
+def _frame(unique, store, rows_params, params) -> pd.DataFrame:
+    pd = _pandas()
+    rows = []
+    for rid in unique:
+        stored = store.records[rid]
+        metrics = {
+            k: v
+            for k, v in stored.items()
+            if k != "run_id" and k not in params and k not in _PARAMETER_COLUMNS
+        }
+        rows.append({"run_id": rid, **rows_params[rid], **metrics})
+    columns = ["run_id", *params]
+    for row in rows:
+        columns += [k for k in row if k not in columns and k not in ("status", "error")]
+    columns += ["status", "error"]
+    frame = pd.DataFrame(rows, columns=columns)
+    frame["error"] = frame["error"].fillna("").astype(str)
+    return frame

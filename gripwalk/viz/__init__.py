@@ -1,0 +1,1 @@
+"""Viewers: the meshcat viewer (live, replay, standalone HTML) and figures."""

@@ -1,0 +1,969 @@
+"""The meshcat viewer: the robot live in the browser, replays and standalone HTML files.
+
+The scene, under meshcat's root ``/meshcat``:
+
+==================================  ==========================================================
+path                                what
+==================================  ==========================================================
+``robot/visuals/<geometry>``        the robot's URDF visuals (Pinocchio ``MeshcatVisualizer``)
+``terrain``                         the terrain mesh, vertex colours by height
+``grippers/<k>/<state>``            a sphere on gripper k (1..4), shown in its state's colour:
+                                    ``attached`` green, ``swing`` yellow, ``detached`` red
+``forces/<k>``                      gripper k's ground reaction force as an arrow (shaft and
+                                    head) from the gripper along the force, of length
+                                    ``force_scale * |F|`` (:data:`FORCE_SCALE`, 0.1 m per N)
+``plan/swings/<i>``                 the planned swing paths (lines)
+``plan/base``                       the planned base path (line)
+``trail/base``                      the base's actual path (line; replays only)
+``goal``                            the goal: a flag and a line across the terrain, at
+                                    ``goal_distance`` ahead of the start
+==================================  ==========================================================
+
+meshcat puts the object of ``set_object(path)`` at ``path/<object>`` and keeps
+``path`` a plain group; every moving part here is posed (``set_transform``) and
+shown or hidden (``visible``) at such a group. Animations bind to these groups,
+so they survive the order in which a page receives the scene.
+
+Live, the viewer is touched only in :class:`LiveCallback`, the ``callback`` of
+:func:`gripwalk.simulation.simulate`; a simulation without a viewer never sees
+it. The server is :mod:`gripwalk.viz.server` (loopback only).
+
+Every command the viewer sends is also kept in its :class:`SceneRecord`; the
+record gives the standalone HTML file (:meth:`Viewer.static_html`) with the
+meshcat page, the scene and the animation inlined, and works with no server
+(``Viewer(server=False)``).
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+import time
+import webbrowser
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import meshcat
+import meshcat.geometry as mg
+import meshcat.transformations as tf
+import numpy as np
+import pinocchio as pin
+import umsgpack
+from meshcat.animation import Animation
+from meshcat.commands import SetAnimation
+from pinocchio.visualize import MeshcatVisualizer
+
+from gripwalk.contact import GripperState
+from gripwalk.robot import N_LEGS, Robot
+from gripwalk.viz.server import ServerProcess, ViewerError, start_server
+
+__all__ = [
+    "BACKGROUND",
+    "FORCE_SCALE",
+    "STATE_COLORS",
+    "LiveCallback",
+    "SceneRecord",
+    "Viewer",
+    "ViewerError",
+    "export_html",
+    "replay",
+    "load_result_robot",
+    "load_scenario_robot",
+    "scene_for_scenario",
+    "simulate_live",
+]
+
+#: Length of a force arrow per newton of ground reaction force [m/N] (10 cm per N).
+FORCE_SCALE = 0.1
+#: Colour of a gripper's marker in each state (RGB in [0, 1]).
+STATE_COLORS: dict[GripperState, tuple[float, float, float]] = {
+    GripperState.ATTACHED: (0.10, 0.72, 0.22),
+    GripperState.SWING: (0.98, 0.84, 0.08),
+    GripperState.DETACHED: (0.90, 0.08, 0.08),
+}
+#: Uniform background colour of the page (RGB in [0, 1]).
+BACKGROUND = (0.96, 0.96, 0.97)
+#: Terrain colour ramp from the lowest to the highest point (regolith greys and browns).
+TERRAIN_RAMP = ((0.33, 0.29, 0.25), (0.58, 0.51, 0.43), (0.84, 0.77, 0.65))
+FORCE_COLOR = (0.80, 0.10, 0.65)
+SWING_PATH_COLOR = (0.80, 0.55, 0.00)
+BASE_PATH_COLOR = (0.00, 0.55, 0.70)
+TRAIL_COLOR = (0.10, 0.10, 0.10)
+GOAL_COLOR = (0.50, 0.20, 0.85)
+#: Radius of the gripper state markers [m] (the URDF's gripper sphere is 0.012 m).
+MARKER_RADIUS = 0.015
+#: Arrow dimensions [m]: shaft radius, head length, head radius.
+ARROW_SHAFT_RADIUS = 0.002
+ARROW_HEAD_LENGTH = 0.012
+ARROW_HEAD_RADIUS = 0.005
+#: Forces below this [N] draw no arrow.
+FORCE_EPSILON = 1e-9
+#: Default frame rate of animations and replays [frames/s].
+FPS = 30.0
+#: Seconds to wait for the server to answer one command.
+REPLY_TIMEOUT = 30.0
+
+_STATE_NAMES = {
+    GripperState.ATTACHED: "attached",
+    GripperState.SWING: "swing",
+    GripperState.DETACHED: "detached",
+}
+_VIEWER_JS = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
+
+
+def _hex(rgb: Iterable[float]) -> int:
+    r, g, b = (int(round(255 * min(max(c, 0.0), 1.0))) for c in rgb)
+    return (r << 16) + (g << 8) + b
+
+
+# --- the record of the scene -----------------------------------------------------------
+@dataclass
+class _Node:
+    object: bytes | None = None
+    transform: bytes | None = None
+    properties: dict[str, bytes] = field(default_factory=dict)
+
+
+class SceneRecord:
+    """The viewer's own copy of the meshcat scene, command by command.
+
+    It keeps, per path, the latest object, transform and value of each property,
+    and the latest animation: what a page that opens the scene needs.
+    """
+
+    def __init__(self) -> None:
+        self._nodes: dict[tuple[str, ...], _Node] = {}
+        self.animation: bytes | None = None
+        self.commands_sent = 0
+
+    def apply(self, lowered: dict, packed: bytes) -> None:
+        """Record one lowered meshcat command (``packed`` is its msgpack bytes)."""
+        self.commands_sent += 1
+        kind = lowered["type"]
+        if kind == "set_animation":
+            self.animation = packed
+            return
+        path = tuple(p for p in lowered.get("path", "").split("/") if p)
+        if kind == "delete":
+            for key in [k for k in self._nodes if k[: len(path)] == path]:
+                del self._nodes[key]
+            return
+        node = self._nodes.setdefault(path, _Node())
+        if kind == "set_object":
+            node.object = packed
+        elif kind == "set_transform":
+            node.transform = packed
+        elif kind == "set_property":
+            node.properties[lowered["property"]] = packed
+
+    @property
+    def object_paths(self) -> list[str]:
+        """Paths that hold an object (``/meshcat/terrain``, ...), in the order they were set."""
+        return ["/" + "/".join(k) for k, node in self._nodes.items() if node.object is not None]
+
+    @property
+    def paths(self) -> list[str]:
+        """Every path the scene has touched."""
+        return ["/" + "/".join(k) for k in self._nodes]
+
+    def has(self, prefix: str) -> bool:
+        """Whether an object lies at ``prefix`` or below it."""
+        prefix = prefix.rstrip("/")
+        return any(p == prefix or p.startswith(prefix + "/") for p in self.object_paths)
+
+    def commands(self) -> list[bytes]:
+        """The scene as msgpack commands: objects (parents first), properties,
+        transforms, then the animation."""
+        keys = sorted(self._nodes, key=len)  # stable: parents before children
+        out = [self._nodes[k].object for k in keys if self._nodes[k].object is not None]
+        for k in keys:
+            out.extend(self._nodes[k].properties.values())
+        out.extend(self._nodes[k].transform for k in keys if self._nodes[k].transform is not None)
+        if self.animation is not None:
+            out.append(self.animation)
+        return out
+
+    def static_html(self, title: str = "gripwalk", legend: str = "") -> str:
+        """One standalone HTML file: meshcat's page script, the scene and the animation."""
+        js = _VIEWER_JS.read_text(encoding="utf-8")
+        payload = json.dumps([base64.b64encode(c).decode("ascii") for c in self.commands()])
+        legend_html = (
+            f'<div id="gripwalk-legend">{html.escape(legend).replace(chr(10), "<br>")}</div>'
+            if legend
+            else ""
+        )
+        return _HTML_TEMPLATE.format(
+            title=html.escape(title), js=js, commands=payload, legend=legend_html
+        )
+
+
+_HTML_TEMPLATE = """<!DOCTYPE html>
+<html>
+<head>
+<meta charset="utf-8">
+<title>{title}</title>
+<style>
+body {{ margin: 0; }}
+#meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}
+#gripwalk-legend {{ position: absolute; left: 8px; bottom: 8px; padding: 4px 8px;
+  font: 12px sans-serif; color: #222; background: rgba(255, 255, 255, 0.75); }}
+</style>
+</head>
+<body>
+<div id="meshcat-pane"></div>
+{legend}
+<script>
+{js}
+</script>
+<script>
+var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
+var gripwalkCommands = {commands};
+gripwalkCommands.forEach(function (text) {{
+  var raw = atob(text);
+  var bytes = new Uint8Array(raw.length);
+  for (var i = 0; i < raw.length; i++) {{ bytes[i] = raw.charCodeAt(i); }}
+  viewer.handle_command_bytearray(bytes);
+}});
+// "page.html#t=1.5": show the animation paused at t = 1.5 s of simulated time
+var gripwalkSeek = /[#&]t=([0-9.eE+-]+)/.exec(window.location.hash);
+if (gripwalkSeek && viewer.animator.actions.length > 0) {{
+  viewer.animator.pause();
+  viewer.animator.seek(parseFloat(gripwalkSeek[1]));
+}}
+</script>
+</body>
+</html>
+"""
+
+
+class _Window:
+    """What ``meshcat.Visualizer`` needs of a window: every command goes to the
+    record and, when there is a server, to the server.
+
+    meshcat's own window waits for the server's reply after every command (a
+    ZeroMQ REQ socket). This one talks to the same REP socket through a DEALER
+    socket, so the commands of a frame go out back to back and their replies are
+    collected once, by :meth:`flush`.
+    """
+
+    #: Commands in flight before the window waits for their replies.
+    MAX_IN_FLIGHT = 256
+
+    def __init__(self, record: SceneRecord, server: ServerProcess | None) -> None:
+        self.record = record
+        self.server = server
+        self.web_url = server.web_url if server is not None else None
+        self.zmq_socket = None
+        self._in_flight = 0
+        if server is not None:
+            import zmq
+
+            self.zmq_socket = zmq.Context.instance().socket(zmq.DEALER)
+            self.zmq_socket.setsockopt(zmq.LINGER, 0)
+            self.zmq_socket.connect(server.zmq_url)
+
+    def _reply(self, timeout: float | None) -> bytes:
+        if timeout is not None and not self.zmq_socket.poll(int(timeout * 1000)):
+            raise ViewerError(f"the meshcat server at {self.server.zmq_url} did not answer")
+        frames = self.zmq_socket.recv_multipart()
+        return frames[-1]
+
+    def flush(self, timeout: float = REPLY_TIMEOUT) -> None:
+        """Wait for the replies to every command sent."""
+        while self._in_flight:
+            reply = self._reply(timeout)
+            self._in_flight -= 1
+            if reply != b"ok":
+                raise ViewerError(f"the meshcat server refused a command: {reply[:200]!r}")
+
+    def _request(self, frames: list[bytes], timeout: float | None = REPLY_TIMEOUT) -> bytes:
+        self.flush()
+        self.zmq_socket.send_multipart([b"", *frames])
+        return self._reply(timeout)
+
+    def send(self, command) -> None:
+        lowered = command.lower()
+        packed = umsgpack.packb(lowered)
+        self.record.apply(lowered, packed)
+        if self.zmq_socket is not None:
+            kind = lowered["type"].encode("utf-8")
+            path = lowered.get("path", "").encode("utf-8")
+            self.zmq_socket.send_multipart([b"", kind, path, packed])
+            self._in_flight += 1
+            if self._in_flight >= self.MAX_IN_FLIGHT:
+                self.flush()
+
+    def get_scene(self) -> str:
+        """The server's own static HTML of its scene (needs a server)."""
+        if self.zmq_socket is None:
+            raise ViewerError("no meshcat server: this viewer was made with server=False")
+        return self._request([b"get_scene"]).decode("utf-8")
+
+    def wait(self, timeout: float | None = None) -> str:
+        if self.zmq_socket is None:
+            raise ViewerError("no meshcat server: this viewer was made with server=False")
+        return self._request([b"wait"], timeout=timeout).decode("utf-8")
+
+    def open(self) -> None:
+        if self.web_url is not None:
+            webbrowser.open(self.web_url, new=2)
+
+    def close(self) -> None:
+        if self.zmq_socket is not None:
+            try:
+                self.flush(timeout=5.0)
+            except ViewerError:
+                pass
+            self.zmq_socket.close()
+            self.zmq_socket = None
+
+
+# --- the viewer ----------------------------------------------------------------------------
+class Viewer:
+    """The robot, its terrain, plan and forces in meshcat.
+
+    Args:
+        robot: the robot (its URDF gives the visuals); the paper's quadruped if None.
+        server: start a loopback meshcat server (:mod:`gripwalk.viz.server`) to
+            watch live in a browser; with False, the scene is only recorded (for
+            :meth:`static_html` and :meth:`export_html`).
+        open: open the page in the default web browser.
+        force_scale: force arrow length per newton [m/N].
+
+    Attributes:
+        robot: the robot.
+        record: the :class:`SceneRecord` of everything sent.
+        visualizer: the Pinocchio ``MeshcatVisualizer`` of the robot.
+        vis: the ``meshcat.Visualizer``.
+        model, collision_model, visual_model: the Pinocchio models built from the URDF
+            (``pin.buildModelsFromUrdf`` with a free-flyer root).
+    """
+
+    def __init__(
+        self,
+        robot: Robot | None = None,
+        *,
+        server: bool = True,
+        open: bool = False,
+        force_scale: float = FORCE_SCALE,
+    ) -> None:
+        from gripwalk.errors import require
+
+        require(
+            np.isfinite(force_scale) and force_scale > 0,
+            f"force_scale must be a number > 0 [m/N], got {force_scale!r}",
+        )
+        if robot is None:
+            from gripwalk.robot import load_robot
+
+            robot = load_robot()
+        self.robot = robot
+        self.force_scale = float(force_scale)
+        self.record = SceneRecord()
+        self._server = start_server() if server else None
+        self._window = _Window(self.record, self._server)
+        self.vis = meshcat.Visualizer(window=self._window)
+        urdf = Path(robot.urdf_path)
+        package_dirs = [str(p) for p in (urdf.parent, *list(urdf.parents)[1:3])]
+        self.model, self.collision_model, self.visual_model = pin.buildModelsFromUrdf(
+            str(urdf), package_dirs, pin.JointModelFreeFlyer()
+        )
+        self.data = self.model.createData()
+        self.visual_data = self.visual_model.createData()
+        self.visualizer = MeshcatVisualizer(
+            self.model, None, self.visual_model, data=self.data, visual_data=self.visual_data
+        )
+        self.visualizer.initViewer(viewer=self.vis)
+        self.visualizer.loadViewerModel(rootNodeName="robot")
+        self._gripper_frames = [self.model.getFrameId(leg.gripper_frame) for leg in robot.legs]
+        self._visual_paths = [
+            self.visualizer.getViewerNodeName(obj, pin.GeometryType.VISUAL)
+            for obj in self.visual_model.geometryObjects
+        ]
+        self._visual_scales = [
+            None if np.allclose(obj.meshScale, 1.0) else tuple(float(s) for s in obj.meshScale)
+            for obj in self.visual_model.geometryObjects
+        ]
+        self._sent: dict[tuple[str, str], object] = {}
+        self.title = "gripwalk"
+        self._setup_scene()
+        self.display(robot.stance().q)
+        if open:
+            self.open()
+
+    # --- lifetime ---------------------------------------------------------------------
+    @property
+    def url(self) -> str | None:
+        """The page to open (``http://127.0.0.1:PORT/static/``), None without a server."""
+        return self._window.web_url
+
+    @property
+    def server(self) -> ServerProcess | None:
+        """The loopback server process, if any."""
+        return self._server
+
+    def open(self) -> Viewer:
+        """Open the page in the default web browser."""
+        self._window.open()
+        return self
+
+    def wait(self, timeout: float | None = None) -> None:
+        """Block until a browser has the page open (needs a server)."""
+        self._window.wait(timeout)
+
+    def close(self) -> None:
+        """Disconnect and stop the server (idempotent)."""
+        self._window.close()
+        if self._server is not None:
+            self._server.close()
+
+    def __enter__(self) -> Viewer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        where = self.url if self.url is not None else "no server"
+        return f"Viewer({self.robot.name or 'robot'}, {where}, {len(self.record.paths)} paths)"
+
+    # --- the static scene ------------------------------------------------------------
+    def _setup_scene(self) -> None:
+        vis = self.vis
+        vis["/Background"].set_property("top_color", list(BACKGROUND))
+        vis["/Background"].set_property("bottom_color", list(BACKGROUND))
+        vis["/Grid"].set_property("visible", False)
+        vis["/Axes"].set_property("visible", False)
+        for k in range(N_LEGS):
+            marker = vis[f"grippers/{k + 1}"]
+            for state, name in _STATE_NAMES.items():
+                material = mg.MeshLambertMaterial(color=_hex(STATE_COLORS[state]))
+                marker[name].set_object(mg.Sphere(MARKER_RADIUS), material)
+            arrow = vis[f"forces/{k + 1}"]
+            material = mg.MeshLambertMaterial(color=_hex(FORCE_COLOR))
+            arrow["shaft"].set_object(mg.Cylinder(1.0, ARROW_SHAFT_RADIUS), material)
+            arrow["head"].set_object(
+                mg.Cylinder(ARROW_HEAD_LENGTH, radiusTop=0.0, radiusBottom=ARROW_HEAD_RADIUS),
+                material,
+            )
+        self.set_camera()
+
+    def set_camera(
+        self,
+        target: Iterable[float] = (0.0, 0.0, 0.0),
+        offset: Iterable[float] = (-0.32, -0.52, 0.34),
+    ) -> None:
+        """Point the camera at ``target`` from ``target + offset`` (world frame [m])."""
+        target = np.asarray(list(target), dtype=float)
+        dx, dy, dz = (float(c) for c in offset)
+        self.vis["/Cameras/default"].set_transform(tf.translation_matrix(target))
+        # the camera's parent is rotated (three.js is y-up): world (x, y, z) -> (x, z, -y)
+        self.vis["/Cameras/default/rotated/<object>"].set_property("position", [dx, dz, -dy])
+
+    def show_terrain(self, terrain, step: int = 1) -> None:
+        """The terrain as a mesh, coloured by height (:data:`TERRAIN_RAMP`)."""
+        vertices, faces = terrain.mesh(step)
+        z = vertices[:, 2]
+        span = float(z.max() - z.min())
+        u = (z - z.min()) / span if span > 0 else np.full_like(z, 0.5)
+        ramp = np.asarray(TERRAIN_RAMP)
+        knots = np.linspace(0.0, 1.0, len(ramp))
+        colors = np.column_stack([np.interp(u, knots, ramp[:, c]) for c in range(3)])
+        geometry = mg.TriangularMeshGeometry(vertices, faces, color=colors)
+        self.vis["terrain"].set_object(
+            geometry, mg.MeshLambertMaterial(color=0xFFFFFF, vertexColors=True)
+        )
+
+    def show_plan(self, plan, samples_per_swing: int = 40) -> None:
+        """The planned swing paths and base path (lines)."""
+        self.vis["plan"].delete()
+        for i, swing in enumerate(plan.swings):
+            t = np.linspace(swing.t_start, swing.t_end, samples_per_swing)
+            points = swing.path.evaluate(t)[0]
+            self._line(f"plan/swings/{i}", points, SWING_PATH_COLOR)
+        t = np.linspace(plan.base.t0, plan.base.tf, max(2, int(40 * plan.gait.cycles) + 1))
+        self._line("plan/base", plan.base.evaluate(t)[0], BASE_PATH_COLOR)
+
+    def show_goal(self, distance: float, start=(0.0, 0.0), terrain=None, width: float = 0.40):
+        """The goal marker: a flag and a line across the terrain at x = start_x + distance [m]."""
+        x = float(start[0]) + float(distance)
+        y0 = float(start[1])
+        ys = np.linspace(y0 - width / 2, y0 + width / 2, 41)
+        if terrain is not None:
+            zs = np.asarray(terrain.height(np.full_like(ys, x), ys), dtype=float) + 1e-3
+            ground = float(terrain.height_at_point(x, y0))
+        else:
+            zs = np.full_like(ys, 1e-3)
+            ground = 0.0
+        goal = self.vis["goal"]
+        goal.delete()
+        material = mg.MeshLambertMaterial(color=_hex(GOAL_COLOR))
+        post_height = 0.16
+        post = tf.translation_matrix([x, y0 + width / 2, ground + post_height / 2])
+        goal["post"].set_object(mg.Cylinder(post_height, 0.002), material)
+        goal["post"].set_transform(post @ tf.rotation_matrix(np.pi / 2, [1, 0, 0]))
+        goal["flag"].set_object(mg.Box([0.002, 0.05, 0.03]), material)
+        goal["flag"].set_transform(
+            tf.translation_matrix([x, y0 + width / 2 - 0.025, ground + post_height - 0.015])
+        )
+        self._line("goal/line", np.column_stack([np.full_like(ys, x), ys, zs]), GOAL_COLOR)
+
+    def show_trail(self, positions: np.ndarray, path: str = "trail/base") -> None:
+        """A line through ``positions`` (N, 3) [m] (the base's actual path)."""
+        self._line(path, np.asarray(positions, dtype=float), TRAIL_COLOR)
+
+    def _line(self, path: str, points: np.ndarray, color) -> None:
+        points = np.asarray(points, dtype=np.float32)
+        geometry = mg.PointsGeometry(np.ascontiguousarray(points.T))
+        self.vis[path].set_object(mg.Line(geometry, mg.LineBasicMaterial(color=_hex(color))))
+
+    def show_scenario(self, scenario, terrain=None, plan=None) -> tuple:
+        """Terrain, plan and goal of a scenario (made from it when not given).
+
+        Returns:
+            ``(terrain, plan)``.
+        """
+        if terrain is None or plan is None:
+            _, terrain, plan = scene_for_scenario(scenario, self.robot, terrain)
+        self.title = f"gripwalk: {scenario.name}"
+        self.show_terrain(terrain)
+        self.show_plan(plan)
+        start = plan.stance.base_position_world
+        self.show_goal(scenario.goal, start[:2], terrain)
+        self.set_camera(target=(start[0] + scenario.goal / 2, start[1], start[2] - 0.05))
+        self.display(plan.stance.q)
+        return terrain, plan
+
+    # --- one frame ---------------------------------------------------------------------
+    def frame_commands(
+        self,
+        q: np.ndarray,
+        gripper_force: np.ndarray | None = None,
+        gripper_state: Iterable[int] | None = None,
+    ) -> list[tuple]:
+        """What one frame changes: ``("pose", path, T (4, 4), scale or None)`` and
+        ``("visible", path, bool)`` items, paths relative to ``/meshcat``.
+
+        Args:
+            q: configuration (nq,).
+            gripper_force: (4, 3) ground reaction forces, world frame [N] (no arrows if None).
+            gripper_state: 4 :class:`~gripwalk.contact.GripperState` values (all
+                attached if None).
+        """
+        q = np.asarray(q, dtype=float)
+        pin.forwardKinematics(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+        pin.updateGeometryPlacements(self.model, self.data, self.visual_model, self.visual_data)
+        out: list[tuple] = []
+        for i, path in enumerate(self._visual_paths):
+            out.append(("pose", path, self.visual_data.oMg[i].homogeneous, self._visual_scales[i]))
+        states = (
+            [GripperState.ATTACHED] * N_LEGS
+            if gripper_state is None
+            else [GripperState(int(s)) for s in gripper_state]
+        )
+        forces = None if gripper_force is None else np.asarray(gripper_force, dtype=float)
+        for k, frame in enumerate(self._gripper_frames):
+            position = self.data.oMf[frame].translation.copy()
+            out.append(("pose", f"grippers/{k + 1}", tf.translation_matrix(position), None))
+            for state, name in _STATE_NAMES.items():
+                out.append(("visible", f"grippers/{k + 1}/{name}", states[k] == state))
+            out.extend(self._arrow(k, position, None if forces is None else forces[k]))
+        return out
+
+    def _arrow(self, k: int, position: np.ndarray, force: np.ndarray | None) -> list[tuple]:
+        path = f"forces/{k + 1}"
+        norm = 0.0 if force is None else float(np.linalg.norm(force))
+        if norm <= FORCE_EPSILON:
+            return [("visible", path, False)]
+        length = self.force_scale * norm
+        head = min(ARROW_HEAD_LENGTH, length)
+        shaft = max(length - head, 1e-6)
+        rotation = pin.Quaternion.FromTwoVectors(np.array([0.0, 1.0, 0.0]), force / norm)
+        placement = np.eye(4)
+        placement[:3, :3] = rotation.matrix()
+        placement[:3, 3] = position
+        head_scale = head / ARROW_HEAD_LENGTH
+        return [
+            ("visible", path, True),
+            ("pose", path, placement, None),
+            ("pose", f"{path}/shaft", tf.translation_matrix([0, shaft / 2, 0]), (1, shaft, 1)),
+            (
+                "pose",
+                f"{path}/head",
+                tf.translation_matrix([0, shaft + head / 2, 0]),
+                (head_scale, head_scale, head_scale),
+            ),
+        ]
+
+    def apply(self, commands: Iterable[tuple], force: bool = False) -> int:
+        """Send frame commands to the scene, skipping values already there.
+
+        Returns:
+            how many commands were sent.
+        """
+        sent = 0
+        for kind, path, *value in commands:
+            key = (kind, path)
+            if kind == "pose":
+                matrix, scale = value
+                if scale is not None:
+                    matrix = matrix @ np.diag([*scale, 1.0])
+                last = self._sent.get(key)
+                if not force and last is not None and np.array_equal(last, matrix):
+                    continue
+                self.vis[path].set_transform(matrix)
+                self._sent[key] = matrix
+            else:
+                (visible,) = value
+                if not force and self._sent.get(key) == bool(visible):
+                    continue
+                self.vis[path].set_property("visible", bool(visible))
+                self._sent[key] = bool(visible)
+            sent += 1
+        self._window.flush()
+        return sent
+
+    def display(self, q, gripper_force=None, gripper_state=None) -> None:
+        """Show the robot at ``q`` with its gripper forces (4, 3) [N] and states."""
+        self.apply(self.frame_commands(q, gripper_force, gripper_state))
+
+    def show_result_frame(self, result, index: int = -1) -> None:
+        """Show one logged sample of a :class:`~gripwalk.results.SimulationResult`."""
+        self.display(result.q[index], result.gripper_force[index], result.gripper_state[index])
+
+    # --- live and replay ---------------------------------------------------------------
+    def live_callback(self, plan=None, realtime: float = 1.0) -> LiveCallback:
+        """A ``callback(t, q, gripper_force)`` for :func:`gripwalk.simulation.simulate`."""
+        return LiveCallback(self, plan, realtime)
+
+    def show_result(self, result) -> None:
+        """Terrain, plan and goal of a result's scenario, its base path and last frame."""
+        from gripwalk.scenario import Scenario
+
+        scenario = Scenario.from_dict(dict(result.scenario), source="result scenario")
+        self.show_scenario(scenario)
+        self.show_trail(result.base_position)
+        self.show_result_frame(result, -1)
+
+    def play(self, result, realtime: float = 1.0, fps: float = FPS) -> int:
+        """Stream a result's frames to the viewer, paced at ``realtime`` x real time
+        (0: as fast as they go). Returns the number of frames shown."""
+        _check_realtime(realtime)
+        indices = _frame_indices(result.time, fps)
+        pace = _Pacer(realtime)
+        for i in indices:
+            self.show_result_frame(result, int(i))
+            pace(float(result.time[i]))
+        return len(indices)
+
+    def animation(self, result, fps: float = FPS) -> Animation:
+        """A meshcat animation of a result, one keyframe every 1 / fps s of simulated time."""
+        anim = Animation(default_framerate=fps)
+        indices = _frame_indices(result.time, fps)
+        for i in indices:
+            frame = int(round(float(result.time[i] - result.time[0]) * fps))
+            cmds = self.frame_commands(
+                result.q[i], result.gripper_force[i], result.gripper_state[i]
+            )
+            # arrows keep their last pose while hidden: key every track on every frame
+            at = anim.at_frame(self.vis, frame)
+            for kind, path, *value in _complete_arrows(cmds):
+                node = at[path]
+                if kind == "pose":
+                    matrix, scale = value
+                    node.set_transform(matrix)
+                    node.set_property("scale", "vector3", list(scale or (1.0, 1.0, 1.0)))
+                else:
+                    node.set_property("visible", "boolean", bool(value[0]))
+        return anim
+
+    def set_animation(self, result, fps: float = FPS, play: bool = True, repetitions: int = 1):
+        """Send a result's animation to the viewer (play, pause and scrub it in the page)."""
+        anim = self.animation(result, fps)
+        self._window.send(SetAnimation(anim, play=play, repetitions=repetitions))
+        return anim
+
+    # --- files and notebooks -------------------------------------------------------------
+    def legend(self) -> str:
+        """What the colours and arrows mean."""
+        return (
+            f"{self.title}\n"
+            f"grippers: green attached, yellow swing, red detached; "
+            f"arrows: ground reaction force, {self.force_scale * 100:g} cm per N\n"
+            "lines: planned swing paths (amber), planned base path (teal), "
+            "actual base path (black); goal: purple flag"
+        )
+
+    def static_html(self) -> str:
+        """The scene (and animation, if set) as one standalone HTML page (no server needed)."""
+        return self.record.static_html(title=self.title, legend=self.legend())
+
+    def export_html(self, path: str | Path) -> Path:
+        """Write :meth:`static_html` to a file."""
+        target = Path(path)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.write_text(self.static_html(), encoding="utf-8")
+        return target
+
+    def server_object_paths(self) -> list[str]:
+        """The object paths of the scene the server holds (it is asked, not the record)."""
+        import re
+
+        page = self._window.get_scene()
+        paths = []
+        for blob in re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", page):
+            command = umsgpack.unpackb(base64.b64decode(blob))
+            if command.get("type") == "set_object":
+                paths.append(command["path"])
+        return paths
+
+    def jupyter_cell(self, height: int = 420):
+        """Show the viewer in a notebook cell: the live page when there is a server,
+        else the standalone scene (``IPython.display.HTML``)."""
+        from IPython.display import HTML
+
+        if self.url is not None:
+            return self.vis.jupyter_cell(height=height)
+        srcdoc = html.escape(self.static_html(), quote=True)
+        return HTML(
+            f'<div style="height: {int(height)}px; width: 100%; resize: both; overflow: hidden">'
+            f'<iframe srcdoc="{srcdoc}" style="width: 100%; height: 100%; border: none">'
+            "</iframe></div>"
+        )
+
+    def _repr_html_(self) -> str:
+        return self.jupyter_cell().data
+
+
+def _complete_arrows(cmds: list[tuple]) -> list[tuple]:
+    """Give hidden arrows a pose too, so that every animation track has every key."""
+    out = []
+    posed = {c[1] for c in cmds if c[0] == "pose"}
+    for cmd in cmds:
+        out.append(cmd)
+        kind, path = cmd[0], cmd[1]
+        if kind == "visible" and path.startswith("forces/") and path not in posed:
+            position = None
+            for c in cmds:
+                if c[0] == "pose" and c[1] == "grippers/" + path.split("/")[1]:
+                    position = c[2]
+            placement = position if position is not None else np.eye(4)
+            out.append(("pose", path, placement, None))
+            out.append(("pose", f"{path}/shaft", np.eye(4), (1.0, 1e-6, 1.0)))
+            out.append(("pose", f"{path}/head", np.eye(4), (1e-6, 1e-6, 1e-6)))
+    return out
+
+
+def _frame_indices(times: np.ndarray, fps: float) -> np.ndarray:
+    """Indices of the logged samples nearest to a 1 / fps grid over the run."""
+    from gripwalk.errors import require
+
+    require(np.isfinite(fps) and fps > 0, f"fps must be a number > 0 [1/s], got {fps!r}")
+    times = np.asarray(times, dtype=float)
+    if times.size == 0:
+        return np.zeros(0, dtype=int)
+    grid = np.arange(times[0], times[-1] + 0.5 / fps, 1.0 / fps)
+    indices = np.clip(np.searchsorted(times, grid), 0, times.size - 1)
+    before = np.clip(indices - 1, 0, times.size - 1)
+    nearer = np.abs(times[before] - grid) < np.abs(times[indices] - grid)
+    indices = np.where(nearer, before, indices)
+    indices = np.unique(np.append(indices, times.size - 1))
+    return indices
+
+
+def _check_realtime(realtime: float) -> None:
+    from gripwalk.errors import require
+
+    require(
+        np.isfinite(realtime) and realtime >= 0,
+        f"realtime must be a number >= 0 (a real-time factor; 0 for as fast as it runs), "
+        f"got {realtime!r}",
+    )
+
+
+class _Pacer:
+    """Sleeps so that simulated time t is shown at wall time start + t / realtime."""
+
+    def __init__(self, realtime: float, clock: Callable[[], float] = time.perf_counter) -> None:
+        self.realtime = float(realtime)
+        self.clock = clock
+        self.origin: float | None = None
+
+    def __call__(self, t: float) -> float:
+        """Wait until simulated time t is due; returns the seconds slept."""
+        if self.realtime <= 0:
+            return 0.0
+        now = self.clock()
+        if self.origin is None:
+            self.origin = now - t / self.realtime
+            return 0.0
+        delay = self.origin + t / self.realtime - now
+        if delay > 0:
+            time.sleep(delay)
+            return delay
+        return 0.0
+
+
+class LiveCallback:
+    """The ``callback(t, q, gripper_force)`` that streams a simulation to a :class:`Viewer`.
+
+    The simulation's callback carries no gripper states; they are inferred: a
+    gripper inside one of the plan's swing windows swings, else it is attached,
+    or detached when its force is exactly zero (a detached gripper has none).
+
+    Args:
+        viewer: the viewer.
+        plan: the walk plan (for the states); all attached if None.
+        realtime: real-time factor (1: simulated seconds take wall-clock seconds;
+            0: as fast as the simulation runs).
+
+    Attributes:
+        frames: how many frames were shown.
+    """
+
+    def __init__(self, viewer: Viewer, plan=None, realtime: float = 1.0) -> None:
+        _check_realtime(realtime)
+        self.viewer = viewer
+        self.realtime = float(realtime)
+        self.frames = 0
+        self._pace = _Pacer(realtime)
+        self._windows = [[] for _ in range(N_LEGS)]
+        if plan is not None:
+            for swing in plan.swings:
+                self._windows[swing.leg - 1].append((swing.t_start, swing.t_end))
+
+    def states(self, t: float, gripper_force: np.ndarray) -> list[GripperState]:
+        """The inferred gripper states at time t [s]."""
+        norms = np.linalg.norm(np.asarray(gripper_force, dtype=float), axis=1)
+        out = []
+        for k in range(N_LEGS):
+            if any(t0 <= t < t1 for t0, t1 in self._windows[k]):
+                out.append(GripperState.SWING)
+            elif norms[k] == 0.0 and self._windows[k]:
+                out.append(GripperState.DETACHED)
+            else:
+                out.append(GripperState.ATTACHED)
+        return out
+
+    def __call__(self, t: float, q: np.ndarray, gripper_force: np.ndarray) -> None:
+        self.viewer.display(q, gripper_force, self.states(t, gripper_force))
+        self.frames += 1
+        self._pace(t)
+
+
+# --- module-level helpers ----------------------------------------------------------------------
+def load_scenario_robot(scenario) -> Robot:
+    """The robot a scenario names (its URDF, leg mapping and robot name)."""
+    from gripwalk.robot import load_robot
+
+    legs = getattr(scenario, "legs", None)
+    name = getattr(scenario, "robot", None)
+    return load_robot(scenario.urdf, legs, robot=name) if (legs or name) else load_robot(
+        scenario.urdf
+    )
+
+
+def scene_for_scenario(scenario, robot: Robot | None = None, terrain=None):
+    """The robot, terrain and walk plan a scenario simulates.
+
+    Returns:
+        ``(robot, terrain, plan)``.
+    """
+    from gripwalk.simulation import make_terrain, plan_walk
+
+    robot = robot if robot is not None else load_scenario_robot(scenario)
+    terrain = terrain if terrain is not None else make_terrain(scenario)
+    return robot, terrain, plan_walk(scenario, robot, terrain)
+
+
+def simulate_live(
+    scenario,
+    viewer: Viewer | None = None,
+    robot: Robot | None = None,
+    realtime: float = 1.0,
+    fps: float = FPS,
+    animation: bool = True,
+):
+    """Simulate a scenario with the run streamed to a live viewer.
+
+    The viewer shows the terrain, plan and goal first, then every ``1 / fps`` s
+    of simulated time the robot, its forces and gripper states, paced at
+    ``realtime`` x real time (0: as fast as the simulation runs). Afterwards it
+    shows the base's path and, with ``animation``, gets the run's animation to
+    scrub in the page.
+
+    Returns:
+        ``(result, viewer)``.
+
+    Raises:
+        SimulationDivergedError: as :func:`gripwalk.simulation.simulate` (the
+            viewer then shows what was simulated).
+    """
+    from gripwalk.errors import SimulationDivergedError
+    from gripwalk.simulation import simulate
+
+    _check_realtime(realtime)
+    if viewer is None:
+        viewer = Viewer(robot)
+    robot = robot if robot is not None else viewer.robot
+    _, terrain, plan = scene_for_scenario(scenario, robot)
+    viewer.show_scenario(scenario, terrain, plan)
+    callback = viewer.live_callback(plan, realtime)
+    try:
+        result = simulate(
+            scenario, robot=robot, terrain=terrain, callback=callback, callback_interval=1.0 / fps
+        )
+    except SimulationDivergedError as exc:
+        if exc.result is not None:
+            viewer.show_trail(exc.result.base_position)
+        raise
+    viewer.show_trail(result.base_position)
+    viewer.show_result_frame(result, -1)
+    if animation:
+        viewer.set_animation(result, fps=fps, play=False)
+    return result, viewer
+
+
+def load_result_robot(result) -> Robot:
+    from gripwalk.scenario import Scenario
+
+    scenario = Scenario.from_dict(dict(result.scenario), source="result scenario")
+    return load_scenario_robot(scenario)
+
+
+def export_html(
+    result,
+    path: str | Path,
+    fps: float = FPS,
+    force_scale: float = FORCE_SCALE,
+    robot: Robot | None = None,
+) -> Path:
+    """Write a result as one standalone HTML file that plays its animation offline.
+
+    No server is started. Returns the path written.
+    """
+    viewer = Viewer(robot or load_result_robot(result), server=False, force_scale=force_scale)
+    viewer.show_result(result)
+    viewer.set_animation(result, fps=fps)
+    return viewer.export_html(path)
+
+
+def replay(
+    result,
+    realtime: float = 1.0,
+    fps: float = FPS,
+    viewer: Viewer | None = None,
+    open: bool = False,
+    animation: bool = True,
+) -> Viewer:
+    """Play a result back in a live viewer (started if not given), paced at ``realtime``;
+    with ``animation``, the page also gets the animation to scrub afterwards."""
+    viewer = viewer if viewer is not None else Viewer(load_result_robot(result), open=open)
+    viewer.show_result(result)
+    viewer.play(result, realtime=realtime, fps=fps)
+    if animation:
+        viewer.set_animation(result, fps=fps, play=False)
+    return viewer

@@ -1,0 +1,398 @@
+"""Calibrate the quadruped's mass distribution against the paper's results.
+
+The paper (Ribeiro et al., Table 1) gives the base size, the three link lengths
+and the total mass, 1.6 kg, but neither the link masses, nor the centres of
+mass, nor the inertias. This script searches those free numbers, within
+physically plausible bounds (:data:`BOUNDS`, each with its reason), so that
+gripwalk's Comparison I and II come as close as they can to the paper's six
+numbers (:data:`TARGETS`) and five qualitative outcomes.
+
+What is searched and what is held:
+
+- searched: the gripper mass, the masses of links 1, 2 and 3, and the centres
+  of mass of links 2 and 3 along the link;
+- held: the link lengths (Table 1), the total mass (1.6 kg, Table 1: the base
+  mass is derived as the rest), the joint layout and limits, the base inertia
+  (HubRobo's, scaled by the derived base mass), every scenario parameter;
+- inertias: each link keeps the HubRobo principal inertia scaled by its mass
+  ratio (same radii of gyration), so positive definiteness and the triangle
+  inequality hold; the gripper is a solid sphere of its mass.
+
+Loss: the sum over the six numbers of ``ln(gripwalk / paper)^2`` plus 1 for
+each of the five qualitative outcomes not reproduced. Stage 1 is a Latin
+hypercube over the bounds (seeded, so the search is reproducible); stage 2 a
+Nelder-Mead refinement from the best sample, in the unit cube; stage 3 checks
+the best candidate at the scenario's default time step. Each candidate costs
+four full simulations; the search uses ``--dt`` (1e-3 s by default, converged
+to within 1 % for this robot, see README.md) to stay within minutes.
+
+Usage::
+
+    python robot_description/calibrate.py                # search, print the best
+    python robot_description/calibrate.py --samples 8 --refine 0   # a quick look
+    python robot_description/calibrate.py --evaluate     # the committed model only
+
+The result (best parameters, its table, the search history) is written to
+``--out`` (JSON). Copy the printed parameters into ``PARAMETERS`` in
+``generate.py`` and run ``python robot_description/generate.py``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import math
+import sys
+import tempfile
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+if str(HERE) not in sys.path:
+    sys.path.insert(0, str(HERE))
+
+import generate  # noqa: E402  (the parameter table beside this script)
+
+#: The paper's results (reference.md, from Sections 5.2 and 5.3): run, gripper,
+#: quantity, value [N].
+TARGETS: dict[str, tuple[str, int, str, float]] = {
+    "linear_mean": ("linear", 2, "mean", 0.084),
+    "spline_mean": ("spline", 2, "mean", 0.028),
+    "linear_max": ("linear", 2, "max", 1.25),
+    "spline_max": ("spline", 2, "max", 0.48),
+    "T2_max": ("T2", 3, "max", 2.89),
+    "T1_max": ("T1", 3, "max", 7.54),
+}
+
+#: Searched parameters: name, (lower, upper), and why these bounds.
+BOUNDS: dict[str, tuple[float, float, str]] = {
+    "gripper_mass": (
+        0.005,
+        0.150,
+        "a passive spine gripper, from a bare fingertip (5 g) to a multi-finger "
+        "gripper with its frame (150 g); the leg stays light next to the base",
+    ),
+    "link1_mass": (
+        0.030,
+        0.120,
+        "the hip segment carries the joint-2 servo: 30 g (micro servo) to 120 g "
+        "(HubRobo's 94.5 g with margin)",
+    ),
+    "link2_mass": (
+        0.030,
+        0.150,
+        "the thigh carries the joint-3 servo: 30 g to 150 g (HubRobo's 110.4 g with margin)",
+    ),
+    "link3_mass": (
+        0.005,
+        0.050,
+        "a thin 0.126 m shank: 5 g (carbon tube) to 50 g (aluminium with a fitting)",
+    ),
+    "link2_com": (
+        0.30,
+        0.70,
+        "centre of mass along link 2, as a fraction of its length (HubRobo: the middle)",
+    ),
+    "link3_com": (
+        0.35,
+        0.75,
+        "centre of mass along link 3, fraction of its length (HubRobo: 76/126 = 0.60)",
+    ),
+}
+
+#: The base keeps at least this mass [kg] (electronics, battery, structure).
+MIN_BASE_MASS = 0.60
+
+#: Reference (HubRobo) masses whose inertias are scaled by the mass ratio.
+_REFERENCE = copy.deepcopy(generate.PARAMETERS)
+_REFERENCE_LINKS = {
+    "link1": {"mass": 0.0945, "inertia": (4.29e-7, 1.687e-6, 1.687e-6)},
+    "link2": {"mass": 0.1104, "inertia": (2.162e-5, 4.271e-5, 4.271e-5)},
+    "link3": {"mass": 0.0088, "inertia": (1.61e-7, 4.37e-6, 4.37e-6)},
+}
+
+NAMES = tuple(BOUNDS)
+LOWER = np.array([BOUNDS[n][0] for n in NAMES])
+UPPER = np.array([BOUNDS[n][1] for n in NAMES])
+
+
+def parameters_for(values: dict[str, float], base: dict | None = None) -> dict:
+    """A copy of ``generate.PARAMETERS`` with the searched values put in."""
+    params = copy.deepcopy(base if base is not None else _REFERENCE)
+    links = params["links"]
+    for key in ("link1", "link2", "link3"):
+        mass = float(values[f"{key}_mass"])
+        ref = _REFERENCE_LINKS[key]
+        links[key]["mass"] = round(mass, 6)
+        links[key]["inertia"] = tuple(
+            float(f"{value * mass / ref['mass']:.4g}") for value in ref["inertia"]
+        )
+    for key in ("link2", "link3"):
+        fraction = float(values[f"{key}_com"])
+        com = list(links[key]["com"])
+        com[0] = round(fraction * links[key]["length"], 5)
+        links[key]["com"] = tuple(com)
+    params["gripper"]["mass"] = round(float(values["gripper_mass"]), 6)
+    return params
+
+
+def current_values(params: dict | None = None) -> dict[str, float]:
+    """The searched quantities as they are in a parameter table."""
+    p = params if params is not None else generate.PARAMETERS
+    links = p["links"]
+    return {
+        "gripper_mass": p["gripper"]["mass"],
+        "link1_mass": links["link1"]["mass"],
+        "link2_mass": links["link2"]["mass"],
+        "link3_mass": links["link3"]["mass"],
+        "link2_com": links["link2"]["com"][0] / links["link2"]["length"],
+        "link3_com": links["link3"]["com"][0] / links["link3"]["length"],
+    }
+
+
+# --- simulation of one candidate -------------------------------------------------------
+
+
+def _scenario(run: str):
+    from gripwalk.scenario import Scenario
+
+    if run in ("linear", "spline"):
+        return Scenario.paper_comparison_1(run)
+    return Scenario.paper_comparison_2(2.0 if run == "T2" else 1.0)
+
+
+RUNS = ("linear", "spline", "T2", "T1")
+
+
+def simulate_run(job: tuple[str, str, float | None, int]) -> dict:
+    """One of the four runs for one URDF: the numbers the loss needs."""
+    from gripwalk.errors import GripwalkError
+    from gripwalk.simulation import simulate
+
+    run, urdf, dt, seed = job
+    changes = {"urdf": urdf, "seed": seed}
+    if dt is not None:
+        changes["dt"] = dt
+    scenario = _scenario(run).replace(**changes)
+    try:
+        summary = simulate(scenario).summary()
+    except GripwalkError as exc:
+        return {"run": run, "error": str(exc).splitlines()[0]}
+    return {
+        "run": run,
+        "mean": summary["mean_force"],
+        "max": summary["max_force"],
+        "max_time": summary["max_force_time"],
+        "detached": summary["detached"],
+        "goal_reached": summary["goal_reached"],
+        "floating": summary["floating"],
+    }
+
+
+def outcomes(metrics: dict[str, dict]) -> dict[str, bool]:
+    """The paper's five qualitative outcomes, reproduced or not."""
+    lin, spl, t2, t1 = (metrics[r] for r in RUNS)
+    if any("error" in m for m in (lin, spl, t2, t1)):
+        return dict.fromkeys(
+            ("spline_lowers_mean", "spline_lowers_max", "both_reach_goal", "T2_holds", "T1_floats"),
+            False,
+        )
+    return {
+        "spline_lowers_mean": spl["mean"][1] < lin["mean"][1],
+        "spline_lowers_max": spl["max"][1] < lin["max"][1],
+        "both_reach_goal": lin["goal_reached"] and spl["goal_reached"],
+        "T2_holds": not any(t2["detached"]) and t2["goal_reached"] and not t2["floating"],
+        "T1_floats": any(t1["detached"]) and t1["floating"],
+    }
+
+
+def numbers(metrics: dict[str, dict]) -> dict[str, float]:
+    """gripwalk's values of the six target numbers [N] (NaN for a failed run)."""
+    out = {}
+    for key, (run, gripper, quantity, _) in TARGETS.items():
+        m = metrics[run]
+        out[key] = math.nan if "error" in m else float(m[quantity][gripper - 1])
+    return out
+
+
+def loss(metrics: dict[str, dict]) -> float:
+    """Sum of squared log ratios to the paper, plus 1 per outcome not reproduced."""
+    total = 0.0
+    for key, value in numbers(metrics).items():
+        if not value > 0:
+            return 100.0
+        total += math.log(value / TARGETS[key][3]) ** 2
+    return total + sum(not ok for ok in outcomes(metrics).values())
+
+
+class Evaluator:
+    """Runs the four simulations of candidates on a process pool."""
+
+    def __init__(self, workers: int, dt: float | None, seed: int, folder: Path) -> None:
+        self.pool = ProcessPoolExecutor(workers) if workers > 1 else None
+        self.dt, self.seed, self.folder = dt, seed, folder
+        self.history: list[dict] = []
+        self.count = 0
+
+    def _urdf(self, values: dict[str, float]) -> str:
+        self.count += 1
+        path = self.folder / f"candidate_{self.count:04d}.urdf"
+        path.write_text(generate.urdf_text(parameters_for(values)), encoding="utf-8")
+        return str(path)
+
+    def many(self, candidates: list[dict[str, float]]) -> list[float]:
+        """Loss of each candidate (infeasible ones: 100 without simulating)."""
+        jobs, owners = [], []
+        for index, values in enumerate(candidates):
+            if generate.base_mass(parameters_for(values)) < MIN_BASE_MASS:
+                continue
+            urdf = self._urdf(values)
+            for run in RUNS:
+                jobs.append((run, urdf, self.dt, self.seed))
+                owners.append(index)
+        mapper = self.pool.map if self.pool is not None else map
+        results: dict[int, dict[str, dict]] = {}
+        for index, out in zip(owners, mapper(simulate_run, jobs), strict=True):
+            results.setdefault(index, {})[out["run"]] = out
+        losses = []
+        for index, values in enumerate(candidates):
+            if index not in results:
+                losses.append(100.0)
+                continue
+            value = loss(results[index])
+            losses.append(value)
+            self.history.append(
+                {
+                    "values": values,
+                    "loss": value,
+                    "numbers": numbers(results[index]),
+                    "outcomes": outcomes(results[index]),
+                }
+            )
+        return losses
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.shutdown()
+
+
+def _values(unit: np.ndarray) -> dict[str, float]:
+    x = LOWER + np.clip(unit, 0.0, 1.0) * (UPPER - LOWER)
+    return dict(zip(NAMES, (float(v) for v in x), strict=True))
+
+
+def search(evaluator: Evaluator, samples: int, refine: int, seed: int) -> dict:
+    """Latin hypercube, then Nelder-Mead from the best sample; returns the best entry."""
+    from scipy.optimize import minimize
+    from scipy.stats import qmc
+
+    start = np.array(
+        [(current_values()[n] - LOWER[i]) / (UPPER[i] - LOWER[i]) for i, n in enumerate(NAMES)]
+    )
+    units = [np.clip(start, 0.0, 1.0)]
+    if samples > 0:
+        units += list(qmc.LatinHypercube(d=len(NAMES), seed=seed).random(samples))
+    t0 = time.perf_counter()
+    losses = evaluator.many([_values(u) for u in units])
+    best = int(np.argmin(losses))
+    print(
+        f"stage 1: {len(units)} candidates in {time.perf_counter() - t0:.0f} s, "
+        f"best loss {losses[best]:.4f}",
+        flush=True,
+    )
+    if refine > 0:
+        t0 = time.perf_counter()
+
+        def objective(unit: np.ndarray) -> float:
+            return evaluator.many([_values(unit)])[0]
+
+        minimize(
+            objective,
+            units[best],
+            method="Nelder-Mead",
+            options={"maxfev": refine, "initial_simplex": _simplex(units[best]), "xatol": 1e-3},
+        )
+        print(f"stage 2: {refine} evaluations in {time.perf_counter() - t0:.0f} s", flush=True)
+    return min(evaluator.history, key=lambda entry: entry["loss"])
+
+
+def _simplex(center: np.ndarray, step: float = 0.08) -> np.ndarray:
+    points = [center]
+    for i in range(center.size):
+        p = center.copy()
+        p[i] = p[i] + step if p[i] + step <= 1.0 else p[i] - step
+        points.append(p)
+    return np.array(points)
+
+
+def table(entry_numbers: dict[str, float]) -> str:
+    lines = ["quantity          paper [N]   gripwalk [N]   difference"]
+    for key, (_, _, _, paper) in TARGETS.items():
+        value = entry_numbers[key]
+        lines.append(f"{key:<16} {paper:10.3f} {value:14.3f} {100 * (value / paper - 1):+11.1f} %")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--samples", type=int, default=96, help="Latin hypercube samples")
+    parser.add_argument("--refine", type=int, default=40, help="Nelder-Mead evaluations")
+    parser.add_argument("--dt", type=float, default=1e-3, help="time step of the search [s]")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the Latin hypercube")
+    parser.add_argument("--terrain-seed", type=int, default=0, help="terrain seed")
+    parser.add_argument("--workers", type=int, default=2, help="processes")
+    parser.add_argument("--evaluate", action="store_true", help="only the committed model")
+    parser.add_argument("--out", default="calibration.json", help="JSON result file")
+    args = parser.parse_args(argv)
+
+    with tempfile.TemporaryDirectory(prefix="gripwalk-calibrate-") as folder:
+        evaluator = Evaluator(args.workers, args.dt, args.terrain_seed, Path(folder))
+        try:
+            if args.evaluate:
+                evaluator.many([current_values()])
+                best = evaluator.history[0]
+            else:
+                best = search(evaluator, args.samples, args.refine, args.seed)
+            print(f"\nbest loss {best['loss']:.4f} at dt = {args.dt:g} s")
+            for name in NAMES:
+                print(f"  {name:<13} {best['values'][name]:.5g}")
+            print(table(best["numbers"]))
+            print("outcomes:", ", ".join(f"{k} {'yes' if v else 'NO'}" for k, v in best["outcomes"].items()))
+            # stage 3: the best candidate at the scenario's default time step
+            check = Evaluator(args.workers, None, args.terrain_seed, Path(folder))
+            check.many([best["values"]])
+            check.close()
+            final = check.history[0] if check.history else None
+            if final is not None:
+                print(f"\nat the default time step: loss {final['loss']:.4f}")
+                print(table(final["numbers"]))
+            params = parameters_for(best["values"])
+            print(f"\nbase mass (derived): {generate.base_mass(params):.4f} kg")
+            print("links:", json.dumps(params["links"], indent=1))
+            print("gripper:", params["gripper"])
+        finally:
+            evaluator.close()
+    Path(args.out).write_text(
+        json.dumps(
+            {
+                "bounds": {n: BOUNDS[n][:2] for n in NAMES},
+                "targets": {k: v[3] for k, v in TARGETS.items()},
+                "dt": args.dt,
+                "best": best,
+                "default_dt_check": final,
+                "history": evaluator.history,
+            },
+            indent=1,
+        ),
+        encoding="utf-8",
+    )
+    print(f"written {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

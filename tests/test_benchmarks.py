@@ -1,0 +1,95 @@
+"""The benchmarks run (a tiny version of each) and report positive, finite costs.
+
+Benchmarks measure; these tests only check that they run and return sane
+numbers. No assertion depends on how fast the machine is.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+sys.path.insert(0, str(BENCHMARKS))
+
+from bench_scaling import cycles_scaling, memory_peak  # noqa: E402
+from bench_step import floor_cost, gripwalk_cost  # noqa: E402
+
+from gripwalk.scenario import Scenario  # noqa: E402
+
+#: About 500 steps: one 1 s cycle at the largest time step, no settling.
+TINY = Scenario.paper_comparison_1().replace(period=1.0, cycles=1, dt=2e-3, settle_time=0.0)
+
+
+def _positive_finite(value: float, what: str) -> None:
+    assert math.isfinite(value) and value > 0, f"{what}: {value!r} is not a positive finite cost"
+
+
+def test_gripwalk_cost_is_positive_and_finite():
+    out = gripwalk_cost(TINY, repeats=2)
+    assert out["steps"] == 500
+    assert len(out["runs"]) == 2
+    assert out["finite"]
+    for key in ("us_per_step", "wall_us_per_step", "wall_s", "setup_s"):
+        _positive_finite(out[key], key)
+
+
+def test_floor_cost_is_positive_and_finite():
+    out = floor_cost(n_steps=300, repeats=2, scenario=TINY)
+    assert out["steps"] == 300
+    assert out["finite"]
+    _positive_finite(out["us_per_step"], "floor us_per_step")
+
+
+def test_mujoco_cost_is_positive_and_finite():
+    pytest.importorskip("mujoco")
+    from bench_mujoco import mujoco_cost
+
+    out = mujoco_cost(TINY, n_steps=300, repeats=2)
+    assert out["steps"] == 300
+    assert out["finite"], "the MuJoCo model's state became non-finite"
+    assert (out["nbody"], out["ntendon"], out["nu"]) == (18, 4, 12)
+    _positive_finite(out["us_per_step"], "mujoco us_per_step")
+    _positive_finite(out["bulk_us"], "mujoco bulk_us")
+
+
+def test_mujoco_model_matches_the_urdf():
+    pytest.importorskip("mujoco")
+    import mujoco
+    import numpy as np
+    from bench_mujoco import build_model
+
+    from gripwalk.robot import load_robot
+
+    robot = load_robot()
+    q0 = robot.stance().q
+    model, data, joints = build_model(TINY, robot, q0)
+    assert model.opt.timestep == TINY.dt
+    np.testing.assert_allclose(model.opt.gravity, TINY.gravity)
+    assert sum(model.body_mass) == pytest.approx(robot.mass, rel=1e-9)
+    # the gripper sites start on their anchors: zero spring length, same positions
+    np.testing.assert_allclose(data.ten_length, 0.0, atol=1e-12)
+    sites = [data.site(f"gripper_{i}_site").xpos for i in range(1, 5)]
+    np.testing.assert_allclose(sites, robot.gripper_positions(q0), atol=1e-9)
+    assert joints == [name for leg in robot.legs for name in leg.joint_names]
+    assert model.actuator_gainprm[0, 0] == TINY.kp
+    mujoco.mj_step(model, data)
+    assert np.isfinite(data.qacc).all()
+
+
+def test_cycles_scaling_reports_each_point():
+    out = cycles_scaling(cycles=(1, 2), repeats=1, base=TINY)
+    assert set(out["by_cycles"]) == {1, 2}
+    for n, result in out["by_cycles"].items():
+        _positive_finite(result["us_per_step"], f"{n} cycles")
+    assert out["spread"] >= 0.0
+
+
+def test_memory_peak_of_a_short_run():
+    out = memory_peak(seconds=2.0, dt=2e-3, timeout=300)
+    assert out["steps"] > 0
+    _positive_finite(out["peak_mb"], "peak_mb")
+    assert out["peak_mb"] >= out["baseline_mb"] > 0

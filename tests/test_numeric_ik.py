@@ -1,0 +1,187 @@
+"""Numeric leg IK (damped least squares on Pinocchio) on Solo12 and on the paper's robot.
+
+References are computed without ``NumericLegIK.forward``: gripper positions by
+``pin.framesForwardKinematics`` on the whole robot model (base at the identity),
+Jacobians by ``pin.computeFrameJacobian`` on the whole model, and the paper
+robot's angles by the closed-form :class:`~gripwalk.kinematics.AnalyticLegIK`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import gripwalk as gw
+from gripwalk.kinematics import AnalyticLegIK, NumericLegIK
+from gripwalk.robot import load_robot
+from gripwalk.scenario import Scenario
+from gripwalk.simulation import make_terrain, plan_walk
+
+N_SAMPLES = 200
+POSITION_TOL = 1e-10  # [m]; the solver stops below 1e-12 m
+ANGLE_TOL = 1e-8  # [rad]
+JACOBIAN_TOL = 1e-12  # [m/rad]
+#: Solo12's sampled workspace [rad]: abduction, hip, knee (away from the straight knee).
+SOLO12_RANGES = {
+    "front": ((-0.6, 0.6), (-1.2, 1.6), (-2.6, -0.3)),
+    "hind": ((-0.6, 0.6), (-1.6, 1.2), (0.3, 2.6)),
+}
+#: The paper's leg, knee up, within the joint limits, away from the straight-leg
+#: singularity (joint 3 = 0).
+PAPER_RANGES = ((-1.0, 1.0), (-0.2, 1.5), (-2.3, -0.2))
+
+
+@pytest.fixture(scope="module")
+def solo12():
+    return load_robot(robot="solo12")
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return load_robot()
+
+
+@pytest.fixture(scope="module")
+def paper_numeric():
+    return load_robot(ik="numeric")
+
+
+def _sample(ranges, rng, n=N_SAMPLES):
+    low = np.array([r[0] for r in ranges])
+    high = np.array([r[1] for r in ranges])
+    return rng.uniform(low, high, (n, 3))
+
+
+def _pinocchio_positions(robot, leg, angles):
+    """Gripper positions in the base frame by FK of the whole model (base at identity)."""
+    data = robot.model.createData()
+    out = []
+    for a in angles:
+        q = pin.neutral(robot.model)
+        q[leg.q_index] = a
+        pin.framesForwardKinematics(robot.model, data, q)
+        out.append(data.oMf[leg.gripper_frame_id].translation.copy())
+    return np.array(out)
+
+
+def _solo12_ranges(leg):
+    return SOLO12_RANGES["front" if leg.joint_names[0].startswith("F") else "hind"]
+
+
+def test_load_robot_picks_the_solver(paper, solo12, paper_numeric):
+    assert all(isinstance(leg.ik, AnalyticLegIK) for leg in paper.legs)
+    assert all(isinstance(leg.ik, NumericLegIK) for leg in solo12.legs)
+    assert all(isinstance(leg.ik, NumericLegIK) for leg in paper_numeric.legs)
+
+
+def test_asking_solo12_for_the_analytic_ik_names_the_file(solo12):
+    with pytest.raises(gw.ModelError, match=r"solo12\.urdf: leg 1 does not have the insect layout"):
+        load_robot(robot="solo12", ik="analytic")
+
+
+@pytest.mark.parametrize("number", [1, 2, 3, 4])
+def test_solo12_numeric_ik_reaches_random_targets(solo12, number):
+    leg = solo12.legs[number - 1]
+    rng = np.random.default_rng(100 + number)
+    angles = _sample(_solo12_ranges(leg), rng)
+    targets = _pinocchio_positions(solo12, leg, angles)
+    solved = leg.ik.inverse(targets)  # vectorised: each sample warm-starts from the previous
+    reached = _pinocchio_positions(solo12, leg, solved)
+    error = np.abs(reached - targets).max()
+    assert error < POSITION_TOL, f"leg {number}: worst position error {error:.3g} m"
+    # one at a time, from the seed, the same points
+    for k in range(0, N_SAMPLES, 40):
+        single = leg.ik.inverse(targets[k])
+        assert single.shape == (3,)
+        np.testing.assert_allclose(leg.ik.forward(single), targets[k], atol=POSITION_TOL)
+
+
+@pytest.mark.parametrize("number", [1, 4])
+def test_solo12_jacobian_is_pinocchios_leg_columns(solo12, number):
+    leg = solo12.legs[number - 1]
+    angles = _sample(_solo12_ranges(leg), np.random.default_rng(7), 20)
+    data = solo12.model.createData()
+    for a, jac in zip(angles, leg.ik.jacobian(angles), strict=True):
+        q = pin.neutral(solo12.model)
+        q[leg.q_index] = a
+        full = pin.computeFrameJacobian(
+            solo12.model, data, q, leg.gripper_frame_id, pin.LOCAL_WORLD_ALIGNED
+        )
+        np.testing.assert_allclose(jac, full[:3, leg.v_index], atol=JACOBIAN_TOL)
+
+
+def test_solo12_joint_velocities_invert_the_jacobian(solo12):
+    leg = solo12.legs[2]
+    rng = np.random.default_rng(5)
+    angles = _sample(_solo12_ranges(leg), rng, 30)
+    rates = rng.normal(size=(30, 3))
+    velocities = np.einsum("nij,nj->ni", leg.ik.jacobian(angles), rates)
+    np.testing.assert_allclose(leg.ik.joint_velocities(angles, velocities), rates, atol=1e-9)
+
+
+@pytest.mark.parametrize("number", [1, 2, 3, 4])
+def test_numeric_agrees_with_analytic_on_the_paper_robot(paper, paper_numeric, number):
+    analytic, numeric = paper.legs[number - 1].ik, paper_numeric.legs[number - 1].ik
+    rng = np.random.default_rng(number)
+    angles = _sample(PAPER_RANGES, rng)
+    targets = analytic.forward(angles)
+    want = analytic.inverse(targets)
+    # the analytic solver's domain: it gives back the sampled angles (it does not
+    # handle a gripper behind joint 1's axis, where it answers with the other branch)
+    inside = np.abs(want - angles).max(axis=1) < 1e-9
+    assert inside.sum() > 0.9 * N_SAMPLES
+    angles, targets, want = angles[inside], targets[inside], want[inside]
+    got = numeric.inverse(targets)  # vectorised over scattered targets, warm-started
+    worst = np.abs(got - want).max()
+    assert worst < ANGLE_TOL, f"leg {number}: numeric and analytic differ by {worst:.3g} rad"
+    np.testing.assert_allclose(numeric.forward(got), targets, atol=POSITION_TOL)
+    np.testing.assert_allclose(numeric.jacobian(want), analytic.jacobian(want), atol=JACOBIAN_TOL)
+    velocities = rng.normal(scale=0.01, size=want.shape)
+    np.testing.assert_allclose(
+        numeric.joint_velocities(want, velocities),
+        analytic.joint_velocities(want, velocities),
+        rtol=1e-8,
+        atol=1e-9,
+    )
+    assert numeric.lengths == pytest.approx(analytic.lengths, abs=1e-12)
+    np.testing.assert_allclose(numeric.lower, analytic.lower)
+    np.testing.assert_allclose(numeric.upper, analytic.upper)
+
+
+def test_numeric_and_analytic_plan_the_same_walk(paper, paper_numeric):
+    scenario = Scenario.paper_comparison_1("spline")
+    terrain = make_terrain(scenario)
+    times = np.arange(0.0, scenario.duration, 5e-3)
+    want = plan_walk(scenario, paper, terrain).joint_targets(paper, times)
+    got = plan_walk(scenario, paper_numeric, terrain).joint_targets(paper_numeric, times)
+    np.testing.assert_allclose(got[0], want[0], atol=ANGLE_TOL, err_msg="joint angles")
+    np.testing.assert_allclose(got[1], want[1], atol=1e-7, err_msg="joint rates")
+
+
+def test_warm_start_is_explicit_and_calls_are_repeatable(solo12):
+    leg = solo12.legs[0]
+    targets = leg.ik.forward(_sample(_solo12_ranges(leg), np.random.default_rng(9), 10))
+    first = leg.ik.inverse(targets)
+    np.testing.assert_array_equal(leg.ik.inverse(targets), first)  # no hidden state
+    warm = leg.ik.inverse(targets[1:], initial=first[0])
+    np.testing.assert_allclose(leg.ik.forward(warm), targets[1:], atol=POSITION_TOL)
+
+
+def test_unreachable_target_names_the_leg_and_time(solo12):
+    leg = solo12.legs[1]
+    far = np.array([[-0.2, 0.15, -0.25], [-0.2, 0.15, -0.6]])  # the second is 0.6 m down
+    with pytest.raises(
+        gw.UnreachableTargetError, match=r"leg 2 at t = 0\.5000 s: target \[-0\.2, 0\.15, -0\.6\]"
+    ):
+        leg.ik.inverse(far, times=np.array([0.25, 0.5]))
+
+
+def test_solo12_reach_and_lengths(solo12):
+    leg = solo12.legs[0]
+    l1, l2, l3 = leg.ik.lengths
+    assert l1 == pytest.approx(0.014, abs=1e-12)  # HAA to HFE
+    assert l2 == pytest.approx(np.hypot(0.03745, 0.16), abs=1e-12)  # HFE to KFE
+    assert l3 == pytest.approx(np.hypot(0.008, 0.16), abs=1e-12)  # KFE to the foot
+    low, high = leg.ik.reach
+    assert 0.0 < low < high <= l2 + l3 + 1e-12

@@ -1,0 +1,226 @@
+"""`SimulationResult`: summary, save and load (atomic .npz), and bad files."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+import gripwalk as gw
+from gripwalk.results import ARRAY_FIELDS, Event, SimulationResult
+from gripwalk.scenario import Scenario
+
+N = 25  # logged samples
+
+
+def make_result(seed: int = 0) -> SimulationResult:
+    """A small synthetic result with every field filled (no simulation needed)."""
+    rng = np.random.default_rng(seed)
+    q = rng.normal(size=(N, 19))
+    q[:, 3:7] /= np.linalg.norm(q[:, 3:7], axis=1, keepdims=True)
+    events = [
+        Event(0.0, "liftoff", 1),
+        Event(1.0, "touchdown", 1),
+        Event(1.25, "detach", 3, 6.125, "|F| = 6.125 N > 5.9 N"),
+        Event(1.5, "detach", 3, 7.0, "a second detach of 3 is not its first"),
+        Event(2.0, "floating", None, None, "no gripper holds the robot any more"),
+    ]
+    stats = {
+        "mean_force": rng.uniform(0, 1, 4),
+        "max_force": rng.uniform(1, 2, 4),
+        "max_force_time": rng.uniform(0, 8, 4),
+        "steps": 12345,
+        "simulated_time": 2.469,
+        "distance": 0.0123,
+        "goal": 0.1,
+        "goal_reached": False,
+        "dt": 2e-4,
+    }
+    return SimulationResult(
+        scenario=Scenario.paper_comparison_1("linear").to_dict(),
+        time=np.linspace(0.0, 2.469, N),
+        q=q,
+        v=rng.normal(size=(N, 18)),
+        q_desired=rng.normal(size=(N, 12)),
+        v_desired=rng.normal(size=(N, 12)),
+        gripper_position=rng.normal(size=(N, 4, 3)),
+        gripper_position_desired=rng.normal(size=(N, 4, 3)),
+        gripper_force=rng.normal(size=(N, 4, 3)),
+        gripper_state=rng.integers(0, 3, size=(N, 4)).astype(np.int8),
+        torque=rng.normal(size=(N, 12)),
+        base_position_desired=rng.normal(size=(N, 3)),
+        events=events,
+        stats=stats,
+    )
+
+
+@pytest.fixture
+def result():
+    return make_result()
+
+
+@pytest.fixture
+def saved(tmp_path, result):
+    path = tmp_path / "run.npz"
+    result.save(path)
+    return path
+
+
+def test_summary_keys_and_values(result):
+    summary = result.summary()
+    assert summary["detached"] == [False, False, True, False]
+    assert summary["detach_time"] == [None, None, 1.25, None]  # the first detach of gripper 3
+    assert summary["floating"] is True
+    assert summary["floating_time"] == 2.0
+    assert summary["goal_reached"] is False
+    assert summary["distance"] == 0.0123
+    assert summary["mean_force"] == result.stats["mean_force"].tolist()
+    assert all(type(x) is float for x in summary["mean_force"] + summary["max_force"])
+    assert summary["name"] == "comparison_1_linear"
+    assert "gripper   mean |F| [N]" in result.format_summary()
+
+
+def test_derived_views(result):
+    np.testing.assert_array_equal(
+        result.gripper_force_norm, np.linalg.norm(result.gripper_force, axis=-1)
+    )
+    assert result.gripper_force_norm.shape == (N, 4)
+    np.testing.assert_array_equal(result.base_position, result.q[:, :3])
+    np.testing.assert_array_equal(result.joint_angles, result.q[:, 7:])
+    assert [e.kind for e in result.events_of("detach")] == ["detach", "detach"]
+
+
+def test_save_load_round_trip_preserves_everything(saved, result):
+    loaded = SimulationResult.load(saved)
+    for name in ARRAY_FIELDS:
+        original, back = getattr(result, name), getattr(loaded, name)
+        assert back.dtype == original.dtype, name
+        np.testing.assert_array_equal(back, original, err_msg=name)
+    assert loaded.summary() == result.summary()
+    assert loaded.events == result.events
+    assert loaded.scenario == result.scenario
+    assert Scenario.from_dict(loaded.scenario) == Scenario.paper_comparison_1("linear")
+    for key in ("mean_force", "max_force", "max_force_time"):
+        np.testing.assert_array_equal(loaded.stats[key], result.stats[key])
+    for key in ("steps", "simulated_time", "distance", "goal", "goal_reached", "dt"):
+        assert loaded.stats[key] == result.stats[key], key
+
+
+def test_save_returns_the_path_and_creates_folders(tmp_path, result):
+    path = tmp_path / "deep" / "er" / "run.npz"
+    assert result.save(path) == path
+    assert path.is_file()
+    assert sorted(os.listdir(path.parent)) == ["run.npz"]
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(gw.ResultFileError, match=r"nothing\.npz: no such file"):
+        SimulationResult.load(tmp_path / "nothing.npz")
+
+
+@pytest.mark.parametrize("fraction", [0.0, 0.1, 0.5, 0.9, 0.999])
+def test_truncated_file(tmp_path, saved, fraction):
+    data = saved.read_bytes()
+    cut = tmp_path / "cut.npz"
+    cut.write_bytes(data[: int(len(data) * fraction)])
+    with pytest.raises(gw.ResultFileError, match=r"cut\.npz: truncated or not a gripwalk result"):
+        SimulationResult.load(cut)
+
+
+def test_corrupted_file(tmp_path, saved):
+    data = bytearray(saved.read_bytes())
+    middle = len(data) // 2
+    data[middle : middle + 64] = bytes(64)
+    bad = tmp_path / "corrupt.npz"
+    bad.write_bytes(bytes(data))
+    with pytest.raises(gw.ResultFileError, match=r"corrupt\.npz"):
+        SimulationResult.load(bad)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_random_bytes(tmp_path, seed):
+    path = tmp_path / "random.npz"
+    path.write_bytes(np.random.default_rng(seed).bytes(2000))
+    with pytest.raises(
+        gw.ResultFileError, match=r"random\.npz: truncated or not a gripwalk result"
+    ):
+        SimulationResult.load(path)
+
+
+def test_plain_npz_without_meta(tmp_path, result):
+    path = tmp_path / "plain.npz"
+    np.savez(path, **{name: getattr(result, name) for name in ARRAY_FIELDS})
+    with pytest.raises(gw.ResultFileError, match=r"plain\.npz: truncated or not a gripwalk result"):
+        SimulationResult.load(path)
+
+
+def test_plain_npy_array(tmp_path):
+    path = tmp_path / "array.npy"
+    np.save(path, np.arange(10.0))
+    with pytest.raises(gw.ResultFileError, match=r"array\.npy: not a gripwalk result"):
+        SimulationResult.load(path)
+
+
+@pytest.mark.parametrize(
+    "meta",
+    [
+        {"format": "someone-else", "version": 1},
+        [1, 2, 3],
+        "just text",
+        {"format": "gripwalk-result", "version": 1},  # no stats, scenario, events
+        {"format": "gripwalk-result", "scenario": {}, "stats": {}, "events": []},
+        {
+            "format": "gripwalk-result",
+            "scenario": {},
+            "stats": {"mean_force": [0], "max_force": [0], "max_force_time": [0]},
+            "events": [{"when": 1.0}],
+        },
+    ],
+)
+def test_npz_with_foreign_meta(tmp_path, result, meta):
+    path = tmp_path / "foreign.npz"
+    arrays = {name: getattr(result, name) for name in ARRAY_FIELDS}
+    np.savez(path, meta=np.array(json.dumps(meta)), **arrays)
+    with pytest.raises(gw.ResultFileError, match=r"foreign\.npz: .*not a gripwalk result"):
+        SimulationResult.load(path)
+
+
+def test_save_is_atomic_when_the_write_fails(tmp_path, monkeypatch, saved):
+    before = saved.read_bytes()
+    other = make_result(seed=1)
+
+    def failing_savez(file, *args, **kwargs):
+        file.write(b"PK\x03\x04 half an archive")
+        raise OSError("disk full")
+
+    monkeypatch.setattr(np, "savez_compressed", failing_savez)
+    with pytest.raises(OSError, match="disk full"):
+        other.save(saved)
+    monkeypatch.undo()
+    assert saved.read_bytes() == before  # the previous file is intact
+    assert sorted(os.listdir(saved.parent)) == ["run.npz"]  # no temporary file left behind
+    np.testing.assert_array_equal(SimulationResult.load(saved).q, make_result().q)
+
+
+def test_save_is_atomic_when_interrupted(tmp_path, monkeypatch, saved):
+    before = saved.read_bytes()
+
+    def interrupted(file, *args, **kwargs):
+        file.write(b"PK\x03\x04")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(np, "savez_compressed", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        make_result(seed=2).save(saved)
+    monkeypatch.undo()
+    assert saved.read_bytes() == before
+    assert sorted(os.listdir(saved.parent)) == ["run.npz"]
+
+
+def test_save_replaces_an_existing_file(saved):
+    other = make_result(seed=3)
+    other.save(saved)
+    np.testing.assert_array_equal(SimulationResult.load(saved).q, other.q)
+    assert sorted(os.listdir(saved.parent)) == ["run.npz"]

@@ -1,0 +1,228 @@
+"""The fastest safe gait: bracketing and bisection on known force models, then the paper's case."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from gripwalk.cli import main
+from gripwalk.errors import ConfigurationError, SimulationDivergedError
+from gripwalk.scenario import Scenario
+from gripwalk.simulation import simulate
+from gripwalk.studies.safe_speed import fastest_safe_period
+
+BASE = Scenario.paper_comparison_2()
+LIMIT = 0.8 * BASE.holding_force  # 4.72 N
+
+
+def inverse_force(scenario):
+    """Peak force 3 / T + 0.1 seed [N]: the worst seed (2) is safe above T* = 3 / 4.52 s."""
+    peak = 3.0 / scenario.period + 0.1 * scenario.seed
+    return {
+        "max_force": [peak, peak / 2, peak / 3, peak / 4],
+        "detached": [peak > BASE.holding_force, False, False, False],
+    }
+
+
+T_STAR = 3.0 / (LIMIT - 0.2)
+
+
+def test_bisection_brackets_the_known_threshold_to_the_tolerance():
+    found = fastest_safe_period(
+        BASE, t_min=0.5, t_max=4.0, tolerance=0.05, executor="serial", run_fn=inverse_force
+    )
+    assert found.status == "bracketed"
+    assert found.lower.period < T_STAR < found.upper.period == found.period
+    assert found.period - found.lower.period <= 0.05
+    assert found.speed == BASE.stride / found.period
+    # two ends, then ceil(log2(3.5 / 0.05)) = 7 halvings, each on every seed
+    assert len(found.evaluations) == 2 + 7
+    assert len(found.runs) == 3 * 9 and set(found.runs["seed"]) == {0, 1, 2}
+    for e in found.evaluations:
+        assert e.safe == (e.period > T_STAR), e.period
+        assert e.peak_force == pytest.approx(3.0 / e.period + 0.2)
+        assert e.worst_seed == 2
+    periods = sorted(e.period for e in found.evaluations)
+    assert periods.index(found.period) == periods.index(found.lower.period) + 1
+    assert set(found.bracket_runs["period"]) == {found.lower.period, found.period}
+    assert found.monotonic
+
+
+def test_a_detached_gripper_is_unsafe_whatever_its_force():
+    def detaches_below_1_2(scenario):
+        return {"max_force": [1.0] * 4, "detached": [scenario.period < 1.2, False, False, False]}
+
+    found = fastest_safe_period(
+        BASE, t_min=1.0, t_max=2.0, tolerance=0.01, executor="serial", run_fn=detaches_below_1_2
+    )
+    assert found.status == "bracketed"
+    assert found.lower.period < 1.2 <= found.period <= found.lower.period + 0.01
+    assert all(e.peak_force == 1.0 for e in found.evaluations)
+
+
+def test_a_failed_run_is_unsafe():
+    def diverges_on_seed_1_below_1_5(scenario):
+        if scenario.seed == 1 and scenario.period < 1.5:
+            raise SimulationDivergedError("diverged (test)")
+        return {"max_force": [1.0] * 4, "detached": [False] * 4}
+
+    found = fastest_safe_period(
+        BASE,
+        t_min=1.0,
+        t_max=2.0,
+        tolerance=0.1,
+        executor="serial",
+        run_fn=diverges_on_seed_1_below_1_5,
+    )
+    assert found.lower.period < 1.5 <= found.period
+    assert math.isnan(found.lower.peak_force) and found.lower.worst_seed == 1
+    assert "SimulationDivergedError" in found.format()
+
+
+def test_safe_at_t_min_and_unsafe_at_t_max_are_reported():
+    fast = fastest_safe_period(BASE, t_min=1.0, t_max=2.0, executor="serial", run_fn=inverse_force)
+    assert (fast.status, fast.period, fast.lower) == ("t_min_safe", 1.0, None)
+    assert len(fast.evaluations) == 2
+    assert "may be shorter" in fast.format()
+    slow = fastest_safe_period(BASE, t_min=0.1, t_max=0.5, executor="serial", run_fn=inverse_force)
+    assert (slow.status, slow.period, slow.speed, slow.upper) == ("none_safe", None, None, None)
+    assert slow.lower.period == 0.5
+    assert "no safe period up to t_max = 0.5000 s" in slow.format()
+
+
+def test_a_search_with_a_results_file_resumes_without_rerunning(tmp_path):
+    path = tmp_path / "safe.csv"
+    first = fastest_safe_period(
+        BASE, t_min=0.5, t_max=4.0, executor="serial", run_fn=inverse_force, results_path=path
+    )
+    computed = []
+    again = fastest_safe_period(
+        BASE,
+        t_min=0.5,
+        t_max=4.0,
+        executor="serial",
+        run_fn=inverse_force,
+        results_path=path,
+        on_result=computed.append,
+    )
+    assert computed == [] and again.period == first.period
+
+
+def test_the_plot_is_written(tmp_path):
+    found = fastest_safe_period(
+        BASE, t_min=0.5, t_max=4.0, tolerance=0.2, executor="serial", run_fn=inverse_force
+    )
+    png = tmp_path / "safe.png"
+    fig = found.plot(png)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    labels = fig.axes[0].get_legend_handles_labels()[1]
+    assert "holding force" in labels and "safety limit (0.8 x holding)" in labels
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"safety_factor": 1.5}, "safety_factor must be in (0, 1], got 1.5"),
+        ({"t_min": 0.0}, "t_min must be a finite number > 0 [s], got 0.0"),
+        ({"t_min": 2.0, "t_max": 1.0}, "t_max must be a finite number > t_min = 2.0 [s], got 1.0"),
+        ({"tolerance": 0}, "tolerance must be a finite number > 0 [s], got 0"),
+        ({"seeds": ()}, "seeds must be a non-empty list of distinct integers, got ()"),
+        ({"seeds": (0, 0)}, "seeds must be a non-empty list of distinct integers, got (0, 0)"),
+    ],
+)
+def test_bad_arguments_raise_configuration_errors(kwargs, message):
+    with pytest.raises(ConfigurationError) as info:
+        fastest_safe_period(BASE, executor="serial", run_fn=inverse_force, **kwargs)
+    assert str(info.value) == message
+
+
+SHORT_FLAGS = [
+    "--cycles",
+    "1",
+    "--dt",
+    "1e-3",
+    "--settle-time",
+    "0",
+    "--seeds",
+    "0",
+    "--t-min",
+    "1",
+    "--t-max",
+    "2",
+    "--executor",
+    "serial",
+]
+
+
+def test_safe_speed_command(tmp_path, capsys):
+    png = tmp_path / "safe.png"
+    assert main(["safe-speed", *SHORT_FLAGS, "--holding-force", "100", "--plot", str(png)]) == 0
+    out = capsys.readouterr().out
+    assert "already safe at t_min = 1.0000 s (speed 50.00 mm/s)" in out
+    assert png.exists()
+    assert main(["safe-speed", *SHORT_FLAGS, "--holding-force", "0.01"]) == 1
+    assert "no safe period up to t_max = 2.0000 s" in capsys.readouterr().out
+    assert main(["safe-speed", "--seeds", "x"]) == 2
+    assert "--seeds must be integers" in capsys.readouterr().err
+
+
+# --- the paper's question ---------------------------------------------------------------
+
+
+def test_fastest_safe_period_of_the_paper_lies_between_1_and_2_s():
+    """Comparison II (spline, 4 cycles): T = 1 s detaches, T = 2 s holds (2.89 N in the paper).
+
+    dt = 5e-4 s instead of 2e-4 s: the peak forces agree to 0.1 % and it runs 2.5 times faster.
+    """
+    scenario = Scenario.paper_comparison_2(period=2.0).replace(dt=5e-4)
+    found = fastest_safe_period(
+        scenario, t_min=1.0, t_max=2.0, tolerance=0.05, executor="processes", workers=2
+    )
+    ends = {e.period: e.peak_force for e in found.evaluations[:2]}
+    assert found.status == "bracketed", (
+        f"the paper's T = 1 s must be unsafe and T = 2 s safe; worst peak forces {ends} N "
+        f"against the limit {found.force_limit:.2f} N"
+    )
+    assert 1.0 < found.period <= 2.0
+    assert found.period - found.lower.period <= 0.05
+    # the bracket's runs behave as claimed: just above is safe on every seed, just below not
+    limit = found.force_limit
+    above = found.runs[found.runs["period"] == found.period]
+    below = found.runs[found.runs["period"] == found.lower.period]
+    assert len(above) == 3 and (above["peak_force"] < limit).all()
+    assert not above["any_detached"].any()
+    assert ((below["peak_force"] >= limit) | below["any_detached"]).any()
+    # and an independent simulation of the worst seed on each side agrees
+    worst_below = simulate(scenario.replace(period=found.lower.period, seed=found.lower.worst_seed))
+    assert max(worst_below.summary()["max_force"]) >= limit
+    worst_above = simulate(scenario.replace(period=found.period, seed=found.upper.worst_seed))
+    assert max(worst_above.summary()["max_force"]) < limit
+    assert not any(worst_above.summary()["detached"])
+
+
+def test_search_on_the_real_simulation_brackets_a_limit_set_between_its_ends():
+    """The whole path on real (short) runs, whatever the model's calibration.
+
+    The holding force is put so that the limit lies halfway between the peak forces
+    of the two ends; a run that stays below the limit never detaches, so its peak
+    force does not depend on the holding force.
+    """
+    from gripwalk.studies.sweep import sweep
+
+    short = Scenario.paper_comparison_2(period=1.0).replace(cycles=1, dt=1e-3, settle_time=0.0)
+    ends = sweep(short, {"period": [1.0, 2.0]}, executor="serial")
+    peak_fast, peak_slow = ends["peak_force"]
+    assert peak_fast > peak_slow
+    holding = 0.5 * (peak_fast + peak_slow) / 0.8
+    scenario = short.replace(holding_force=holding)
+    found = fastest_safe_period(
+        scenario, seeds=(0,), t_min=1.0, t_max=2.0, tolerance=0.1, executor="serial"
+    )
+    assert found.status == "bracketed" and 1.0 < found.period <= 2.0
+    assert found.evaluations[1].peak_force == peak_slow
+    assert found.period - found.lower.period <= 0.1
+    above = simulate(scenario.replace(period=found.period)).summary()
+    below = simulate(scenario.replace(period=found.lower.period)).summary()
+    assert max(above["max_force"]) < found.force_limit and not any(above["detached"])
+    assert max(below["max_force"]) >= found.force_limit or any(below["detached"])

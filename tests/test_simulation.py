@@ -1,0 +1,211 @@
+"""End to end: the paper's Comparison I on its fractal terrain, stop conditions, integrators.
+
+Each scenario is simulated once per module (fixtures); a full Comparison I run
+is 8.25 s of simulated time at dt = 2e-4 s.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import gripwalk as gw
+from gripwalk.contact import GripperState
+from gripwalk.results import ARRAY_FIELDS, SimulationResult
+from gripwalk.scenario import MAX_TIME_STEP, Scenario
+from gripwalk.simulation import make_gait, simulate
+
+# max |base_position - base_position_desired| over a Comparison I run, as a 3-D
+# distance: measured 0.97 mm (spline) and 0.90 mm (linear); 3 mm leaves a margin.
+BASE_TRACKING_TOL = 3e-3  # [m]
+
+# A short walk (1 cycle, T = 1 s, 1.25 s simulated) on the same terrain: its peak
+# force is about 2.4 N, so no gripper detaches and both integrators follow the
+# same contact history. Measured euler vs rk4 (dt = 2e-4 s): base position
+# 2.1e-5 m, joint angles 8.9e-4 rad, per-gripper max force 3.9e-3 N.
+SHORT = Scenario.paper_comparison_1("spline").replace(name="short", period=1.0, cycles=1)
+RK4_BASE_TOL = 1e-4  # [m]
+RK4_JOINT_TOL = 5e-3  # [rad]
+RK4_MAX_FORCE_TOL = 2e-2  # [N]
+
+
+@pytest.fixture(scope="module")
+def comparison_1_both():
+    """Both Comparison I runs, simulated once for the module."""
+    return {shape: simulate(Scenario.paper_comparison_1(shape)) for shape in ("spline", "linear")}
+
+
+@pytest.fixture(params=["spline", "linear"])
+def comparison_1(request, comparison_1_both):
+    return Scenario.paper_comparison_1(request.param), comparison_1_both[request.param]
+
+
+@pytest.fixture(scope="module")
+def short_euler():
+    return simulate(SHORT)
+
+
+def test_comparison_1_reaches_the_goal_attached(comparison_1):
+    scenario, result = comparison_1
+    summary = result.summary()
+    assert summary["goal_reached"] is True
+    assert summary["floating"] is False
+    assert summary["detached"] == [False] * 4
+    assert result.events_of("detach") == []
+    assert result.events_of("floating") == []
+    assert len(result.events_of("goal")) == 1
+    assert summary["distance"] >= 0.10 - scenario.goal_tolerance
+    assert summary["distance"] == pytest.approx(0.10, abs=scenario.goal_tolerance)
+    assert np.all(result.gripper_state[-1] == GripperState.ATTACHED)
+    assert summary["simulated_time"] == pytest.approx(scenario.duration + scenario.settle_time)
+    assert np.isfinite(result.q).all() and np.isfinite(result.gripper_force).all()
+
+
+def test_comparison_1_base_follows_its_plan(comparison_1):
+    scenario, result = comparison_1
+    error = np.linalg.norm(result.base_position - result.base_position_desired, axis=1)
+    worst = int(np.argmax(error))
+    assert error[worst] < BASE_TRACKING_TOL, (
+        f"{scenario.trajectory}: base {error[worst] * 1e3:.2f} mm off its plan at "
+        f"t = {result.time[worst]:.3f} s"
+    )
+    # the base stays level (the plan's assumption): measured 0.28 deg (spline), 0.47 (linear)
+    tilt = 2 * np.arcsin(np.linalg.norm(result.base_orientation[:, :2], axis=1))
+    assert np.degrees(tilt).max() < 1.5
+
+
+def test_comparison_1_logs_are_consistent(comparison_1):
+    _, result = comparison_1
+    n = result.time.size
+    assert result.q.shape == (n, 19) and result.v.shape == (n, 18)
+    assert result.gripper_force.shape == (n, 4, 3)
+    assert result.gripper_force_norm.shape == (n, 4)
+    assert np.all(np.diff(result.time) > 0)
+    # logged forces never exceed the per-step maximum of the summary
+    assert np.all(result.gripper_force_norm.max(axis=0) <= result.stats["max_force"] + 1e-12)
+    # a swinging gripper feels no force
+    swinging = result.gripper_state == GripperState.SWING
+    assert np.all(result.gripper_force_norm[swinging] == 0.0)
+
+
+def test_spline_lowers_the_forces_on_gripper_2(comparison_1_both):
+    """Paper Sec. 5.2: mean 0.084 -> 0.028 N, max 1.25 -> 0.48 N on gripper 2.
+
+    Measured here: mean 0.070 -> 0.030 N, max 0.30 -> 0.12 N.
+    """
+    spline = comparison_1_both["spline"].summary()
+    linear = comparison_1_both["linear"].summary()
+    assert spline["mean_force"][1] < linear["mean_force"][1]
+    assert spline["max_force"][1] < linear["max_force"][1]
+    assert spline["mean_force"][1] < 0.7 * linear["mean_force"][1]
+    assert spline["max_force"][1] < 0.7 * linear["max_force"][1]
+
+
+def test_summary_keys_and_types(comparison_1):
+    summary = comparison_1[1].summary()
+    for key in ("mean_force", "max_force"):
+        assert len(summary[key]) == 4 and all(type(x) is float for x in summary[key]), key
+    assert len(summary["detached"]) == 4
+    assert all(type(x) is bool for x in summary["detached"])
+    assert len(summary["detach_time"]) == 4
+    assert all(x is None or type(x) is float for x in summary["detach_time"])
+    assert type(summary["goal_reached"]) is bool
+    assert type(summary["floating"]) is bool
+    assert type(summary["distance"]) is float
+
+
+def test_every_planned_swing_has_a_liftoff_and_a_touchdown(comparison_1):
+    scenario, result = comparison_1
+    swings = make_gait(scenario).swing_intervals()
+    assert len(swings) == 4 * scenario.cycles
+    liftoffs = [(e.gripper, e.time) for e in result.events_of("liftoff")]
+    touchdowns = [(e.gripper, e.time) for e in result.events_of("touchdown")]
+    assert len(liftoffs) == len(touchdowns) == len(swings)
+    half_step = scenario.dt / 2
+    for (leg, cycle, t_start, t_end), lift, touch in zip(swings, liftoffs, touchdowns, strict=True):
+        assert lift[0] == touch[0] == leg, f"leg {leg}, cycle {cycle}"
+        assert abs(lift[1] - t_start) < half_step, f"leg {leg}, cycle {cycle}"
+        assert abs(touch[1] - t_end) < half_step, f"leg {leg}, cycle {cycle}"
+    # and the logged states follow: each gripper swings exactly in its planned intervals
+    for leg, _, t_start, t_end in swings:
+        inside = (result.time > t_start + half_step) & (result.time < t_end - half_step)
+        assert np.all(result.gripper_state[inside, leg - 1] == GripperState.SWING)
+        others = [k for k in range(4) if k != leg - 1]
+        assert np.all(result.gripper_state[np.ix_(inside, others)] == GripperState.ATTACHED)
+
+
+def test_absurdly_low_holding_force_detaches_and_floats():
+    scenario = Scenario.paper_comparison_1("spline").replace(
+        holding_force=1e-3, stop_on_floating=True
+    )
+    result = simulate(scenario)
+    summary = result.summary()
+    assert summary["floating"] is True
+    assert summary["goal_reached"] is False
+    assert result.events[-1].kind == "floating"
+    assert summary["simulated_time"] < 0.1 < scenario.duration  # stopped at once
+    # gripper 1 swings from t = 0; every gripper that held detached
+    assert summary["detached"] == [False, True, True, True]
+    assert all(e.force > scenario.holding_force for e in result.events_of("detach"))
+    assert summary["floating_time"] == max(t for t in summary["detach_time"] if t is not None)
+    assert not np.any(result.gripper_state[-1] == GripperState.ATTACHED)
+
+
+def test_without_stop_all_four_grippers_detach():
+    """The swinging gripper 1 touches down at t = 0.25 s and breaks loose at once."""
+    result = simulate(SHORT.replace(holding_force=1e-3))
+    summary = result.summary()
+    assert summary["detached"] == [True, True, True, True]
+    assert summary["floating"] is True and summary["goal_reached"] is False
+    assert len(result.events_of("floating")) == 1
+    assert np.all(result.gripper_state[-1] == GripperState.DETACHED)
+
+
+def test_simulate_is_deterministic(short_euler):
+    again = simulate(SHORT)
+    for name in ARRAY_FIELDS:
+        first, second = getattr(short_euler, name), getattr(again, name)
+        assert first.dtype == second.dtype and first.shape == second.shape, name
+        assert first.tobytes() == second.tobytes(), f"{name} differs between two runs"
+    assert again.events == short_euler.events
+    assert again.summary() == short_euler.summary()
+
+
+def test_rk4_agrees_with_euler(short_euler):
+    rk4 = simulate(SHORT.replace(integrator="rk4"))
+    assert rk4.time.shape == short_euler.time.shape
+    np.testing.assert_array_equal(rk4.time, short_euler.time)
+    assert rk4.summary()["detached"] == short_euler.summary()["detached"] == [False] * 4
+    base = np.abs(rk4.base_position - short_euler.base_position).max()
+    joints = np.abs(rk4.joint_angles - short_euler.joint_angles).max()
+    forces = np.abs(np.subtract(rk4.summary()["max_force"], short_euler.summary()["max_force"]))
+    assert base < RK4_BASE_TOL, f"base differs by {base:.2e} m"
+    assert joints < RK4_JOINT_TOL, f"joints differ by {joints:.2e} rad"
+    assert forces.max() < RK4_MAX_FORCE_TOL, f"max forces differ by {forces.max():.2e} N"
+    assert base > 0.0, "the two integrators are not the same code path"
+
+
+@pytest.mark.parametrize(
+    ("kp", "dt"), [(1e4, MAX_TIME_STEP), (1e3, MAX_TIME_STEP), (1e4, MAX_TIME_STEP / 2)]
+)
+def test_divergence_raises_with_a_savable_result(tmp_path, kp, dt):
+    with pytest.raises(
+        gw.SimulationDivergedError,
+        match=rf"^simulation diverged at t = \d+\.\d+ s .*smaller time step than dt = {dt:g} s",
+    ) as caught:
+        simulate(SHORT.replace(kp=kp, dt=dt))
+    result = caught.value.result
+    assert isinstance(result, SimulationResult)
+    assert result.time.size >= 1
+    assert result.time[-1] < SHORT.duration
+    path = result.save(tmp_path / "diverged.npz")
+    loaded = SimulationResult.load(path)
+    np.testing.assert_array_equal(loaded.q, result.q)
+    assert loaded.summary() == result.summary()
+
+
+def test_paper_gains_are_stable_at_the_largest_time_step():
+    """The bound on dt is not itself what makes a run diverge (kp = 3)."""
+    result = simulate(SHORT.replace(dt=MAX_TIME_STEP, cycles=1, settle_time=0.0))
+    assert np.isfinite(result.q).all()
+    assert result.summary()["floating"] is False
