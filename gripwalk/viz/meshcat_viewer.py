@@ -11,10 +11,12 @@ path                                what
                                     ``attached`` green, ``swing`` yellow, ``detached`` red
 ``forces/<k>``                      gripper k's ground reaction force as an arrow (shaft and
                                     head) from the gripper along the force, of length
-                                    ``force_scale * |F|`` (:data:`FORCE_SCALE`, 0.1 m per N)
+                                    ``force_scale * |F|`` (:data:`FORCE_SCALE`, 0.1 m per N),
+                                    drawn over the scene (the force of a gripper that
+                                    holds on points into the ground)
 ``plan/swings/<i>``                 the planned swing paths (lines)
 ``plan/base``                       the planned base path (line)
-``trail/base``                      the base's actual path (line; replays only)
+``trail/base``                      the base's actual path (line; after a run and in replays)
 ``goal``                            the goal: a flag and a line across the terrain, at
                                     ``goal_distance`` ahead of the start
 ==================================  ==========================================================
@@ -31,33 +33,40 @@ it. The server is :mod:`gripwalk.viz.server` (loopback only).
 Every command the viewer sends is also kept in its :class:`SceneRecord`; the
 record gives the standalone HTML file (:meth:`Viewer.static_html`) with the
 meshcat page, the scene and the animation inlined, and works with no server
-(``Viewer(server=False)``).
+(``Viewer(server=False)``). The file plays the animation when opened; ``run.html#t=1.5``
+opens it paused at t = 1.5 s of simulated time.
 """
 
 from __future__ import annotations
 
 import base64
+import contextlib
 import html
 import json
 import time
+import warnings
 import webbrowser
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import meshcat
-import meshcat.geometry as mg
-import meshcat.transformations as tf
 import numpy as np
 import pinocchio as pin
 import umsgpack
-from meshcat.animation import Animation
-from meshcat.commands import SetAnimation
-from pinocchio.visualize import MeshcatVisualizer
 
 from gripwalk.contact import GripperState
 from gripwalk.robot import N_LEGS, Robot
 from gripwalk.viz.server import ServerProcess, ViewerError, start_server
+
+with warnings.catch_warnings():
+    # meshcat 0.3.2 imports zmq.eventloop.ioloop, deprecated since pyzmq 17
+    warnings.simplefilter("ignore", DeprecationWarning)
+    import meshcat
+    import meshcat.geometry as mg
+    import meshcat.transformations as tf
+    from meshcat.animation import Animation
+    from meshcat.commands import SetAnimation
+    from pinocchio.visualize import MeshcatVisualizer
 
 __all__ = [
     "BACKGROUND",
@@ -312,10 +321,8 @@ class _Window:
 
     def close(self) -> None:
         if self.zmq_socket is not None:
-            try:
+            with contextlib.suppress(ViewerError):
                 self.flush(timeout=5.0)
-            except ViewerError:
-                pass
             self.zmq_socket.close()
             self.zmq_socket = None
 
@@ -442,7 +449,10 @@ class Viewer:
                 material = mg.MeshLambertMaterial(color=_hex(STATE_COLORS[state]))
                 marker[name].set_object(mg.Sphere(MARKER_RADIUS), material)
             arrow = vis[f"forces/{k + 1}"]
-            material = mg.MeshLambertMaterial(color=_hex(FORCE_COLOR))
+            # drawn over everything: a gripper's force often points into the ground
+            material = mg.MeshLambertMaterial(
+                color=_hex(FORCE_COLOR), opacity=0.9, transparent=True, depthTest=False
+            )
             arrow["shaft"].set_object(mg.Cylinder(1.0, ARROW_SHAFT_RADIUS), material)
             arrow["head"].set_object(
                 mg.Cylinder(ARROW_HEAD_LENGTH, radiusTop=0.0, radiusBottom=ARROW_HEAD_RADIUS),
@@ -574,22 +584,28 @@ class Viewer:
         return out
 
     def _arrow(self, k: int, position: np.ndarray, force: np.ndarray | None) -> list[tuple]:
+        """Gripper k's force arrow: hidden (and shrunk) when there is no force."""
         path = f"forces/{k + 1}"
         norm = 0.0 if force is None else float(np.linalg.norm(force))
+        placement = tf.translation_matrix(position)
         if norm <= FORCE_EPSILON:
-            return [("visible", path, False)]
+            tiny = 1e-6
+            return [
+                ("visible", path, False),
+                ("pose", path, placement, None),
+                ("pose", f"{path}/shaft", np.eye(4), (1.0, tiny, 1.0)),
+                ("pose", f"{path}/head", np.eye(4), (tiny, tiny, tiny)),
+            ]
         length = self.force_scale * norm
         head = min(ARROW_HEAD_LENGTH, length)
         shaft = max(length - head, 1e-6)
         rotation = pin.Quaternion.FromTwoVectors(np.array([0.0, 1.0, 0.0]), force / norm)
-        placement = np.eye(4)
-        placement[:3, :3] = rotation.matrix()
-        placement[:3, 3] = position
+        placement[:3, :3] = rotation.matrix()  # the arrow's local y axis along the force
         head_scale = head / ARROW_HEAD_LENGTH
         return [
             ("visible", path, True),
             ("pose", path, placement, None),
-            ("pose", f"{path}/shaft", tf.translation_matrix([0, shaft / 2, 0]), (1, shaft, 1)),
+            ("pose", f"{path}/shaft", tf.translation_matrix([0, shaft / 2, 0]), (1.0, shaft, 1.0)),
             (
                 "pose",
                 f"{path}/head",
@@ -668,14 +684,14 @@ class Viewer:
             cmds = self.frame_commands(
                 result.q[i], result.gripper_force[i], result.gripper_state[i]
             )
-            # arrows keep their last pose while hidden: key every track on every frame
             at = anim.at_frame(self.vis, frame)
-            for kind, path, *value in _complete_arrows(cmds):
+            for kind, path, *value in cmds:  # every frame keys the same tracks
                 node = at[path]
                 if kind == "pose":
                     matrix, scale = value
                     node.set_transform(matrix)
-                    node.set_property("scale", "vector3", list(scale or (1.0, 1.0, 1.0)))
+                    if scale is not None:
+                        node.set_property("scale", "vector3", [float(c) for c in scale])
                 else:
                     node.set_property("visible", "boolean", bool(value[0]))
         return anim
@@ -736,25 +752,6 @@ class Viewer:
 
     def _repr_html_(self) -> str:
         return self.jupyter_cell().data
-
-
-def _complete_arrows(cmds: list[tuple]) -> list[tuple]:
-    """Give hidden arrows a pose too, so that every animation track has every key."""
-    out = []
-    posed = {c[1] for c in cmds if c[0] == "pose"}
-    for cmd in cmds:
-        out.append(cmd)
-        kind, path = cmd[0], cmd[1]
-        if kind == "visible" and path.startswith("forces/") and path not in posed:
-            position = None
-            for c in cmds:
-                if c[0] == "pose" and c[1] == "grippers/" + path.split("/")[1]:
-                    position = c[2]
-            placement = position if position is not None else np.eye(4)
-            out.append(("pose", path, placement, None))
-            out.append(("pose", f"{path}/shaft", np.eye(4), (1.0, 1e-6, 1.0)))
-            out.append(("pose", f"{path}/head", np.eye(4), (1e-6, 1e-6, 1e-6)))
-    return out
 
 
 def _frame_indices(times: np.ndarray, fps: float) -> np.ndarray:
@@ -859,10 +856,8 @@ def load_scenario_robot(scenario) -> Robot:
     """The robot a scenario names (its URDF, leg mapping and robot name)."""
     from gripwalk.robot import load_robot
 
-    legs = getattr(scenario, "legs", None)
-    name = getattr(scenario, "robot", None)
-    return load_robot(scenario.urdf, legs, robot=name) if (legs or name) else load_robot(
-        scenario.urdf
+    return load_robot(
+        scenario.urdf, getattr(scenario, "legs", None), robot=getattr(scenario, "robot", None)
     )
 
 

@@ -16,6 +16,7 @@ Run ``python -m gripwalk.viz.server`` to start one by hand; it prints
 from __future__ import annotations
 
 import atexit
+import contextlib
 import os
 import subprocess
 import sys
@@ -158,11 +159,9 @@ def start_server(timeout: float = START_TIMEOUT) -> ServerProcess:
 
 
 def _discard(stream) -> None:
-    try:
+    with contextlib.suppress(OSError, ValueError):
         for _ in stream:
             pass
-    except (OSError, ValueError):
-        pass
 
 
 def main() -> None:
@@ -170,10 +169,8 @@ def main() -> None:
     bridge = _bridge_class()()
     print(f"zmq_url={bridge.zmq_url}")
     print(f"web_url={bridge.web_url}")
-    try:
+    with contextlib.suppress(KeyboardInterrupt):
         bridge.run()
-    except KeyboardInterrupt:
-        pass
 
 
 if __name__ == "__main__":

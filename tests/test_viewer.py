@@ -1,0 +1,382 @@
+"""The meshcat viewer: loopback server, scene contents, live streaming, replay, standalone HTML.
+
+The tests marked ``browser`` open the live page and an exported file in headless
+Chromium and check the screenshots' pixels (see ``tests/browser.py``); with
+``CI=true`` they fail when Chromium is missing, elsewhere they skip.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import re
+import socket
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+import umsgpack
+from browser import classify, load_rgb, require_chromium, screenshot
+
+from gripwalk.cli import main
+from gripwalk.contact import GripperState
+from gripwalk.errors import ConfigurationError
+from gripwalk.robot import load_robot
+from gripwalk.scenario import Scenario
+from gripwalk.simulation import simulate
+from gripwalk.viz import meshcat_viewer as mv
+from gripwalk.viz.server import LOOPBACK
+
+ATTACHED, SWING, DETACHED = GripperState.ATTACHED, GripperState.SWING, GripperState.DETACHED
+SHORT = Scenario.paper_comparison_1("spline").replace(
+    cycles=1, period=1.0, dt=5e-4, settle_time=0.0, log_interval=0.02
+)
+#: Four seconds of the paper's first comparison, one cycle: leg 1 swings in [0, 1) s,
+#: leg 3 in [1, 2) s, leg 4 in [2, 3) s, leg 2 in [3, 4) s.
+ONE_CYCLE = Scenario.paper_comparison_1("spline").replace(cycles=1, log_interval=0.02)
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot()
+
+
+@pytest.fixture(scope="module")
+def scene(robot):
+    return mv.scene_for_scenario(ONE_CYCLE, robot)
+
+
+@pytest.fixture(scope="module")
+def result(robot, scene):
+    return simulate(ONE_CYCLE, robot=robot, terrain=scene[1])
+
+
+@pytest.fixture(scope="module")
+def result_file(result, tmp_path_factory):
+    return result.save(tmp_path_factory.mktemp("viewer") / "one_cycle.npz")
+
+
+@pytest.fixture(scope="module")
+def live(robot, scene):
+    """A viewer with a loopback server, showing the one-cycle scenario."""
+    viewer = mv.Viewer(robot)
+    viewer.show_scenario(ONE_CYCLE, scene[1], scene[2])
+    yield viewer
+    viewer.close()
+
+
+def expected_object_paths(viewer, plan) -> list[str]:
+    paths = [f"/meshcat/{p}" for p in viewer._visual_paths]
+    paths += ["/meshcat/terrain", "/meshcat/plan/base", "/meshcat/goal/line"]
+    paths += [f"/meshcat/plan/swings/{i}" for i in range(len(plan.swings))]
+    for k in range(1, 5):
+        paths += [f"/meshcat/grippers/{k}/{s}" for s in ("attached", "swing", "detached")]
+        paths += [f"/meshcat/forces/{k}/shaft", f"/meshcat/forces/{k}/head"]
+    return paths
+
+
+def embedded_commands(page: str) -> list[dict]:
+    match = re.search(r"var gripwalkCommands = (\[.*?\]);", page, re.S)
+    assert match, "the page embeds no scene commands"
+    return [umsgpack.unpackb(base64.b64decode(c)) for c in json.loads(match.group(1))]
+
+
+# --- the server --------------------------------------------------------------------------
+def _listening(port: int) -> dict[str, list[str]]:
+    """Local addresses of the LISTEN sockets on ``port``, from /proc/net/tcp{,6}."""
+    found: dict[str, list[str]] = {"tcp": [], "tcp6": []}
+    for table in found:
+        path = Path("/proc/net") / table
+        for line in path.read_text().splitlines()[1:]:
+            fields = line.split()
+            address, port_hex = fields[1].split(":")
+            if fields[3] == "0A" and int(port_hex, 16) == port:
+                if table == "tcp":
+                    found[table].append(socket.inet_ntoa(bytes.fromhex(address)[::-1]))
+                else:
+                    found[table].append(address)
+    return found
+
+
+@pytest.mark.skipif(not Path("/proc/net/tcp").exists(), reason="needs Linux /proc/net")
+def test_server_listens_on_loopback_only(live):
+    server = live.server
+    assert server.web_url.startswith(f"http://{LOOPBACK}:")
+    assert server.zmq_url.startswith(f"tcp://{LOOPBACK}:")
+    for port in (server.web_port, server.zmq_port):
+        sockets = _listening(port)
+        assert sockets["tcp"] == [LOOPBACK], f"port {port}: {sockets}"
+        assert sockets["tcp6"] == [], f"port {port} also listens on IPv6: {sockets}"
+    with urllib.request.urlopen(live.url, timeout=10) as page:
+        assert page.status == 200
+        assert "MeshCat" in page.read().decode("utf-8")
+
+
+def test_server_is_not_reachable_on_other_addresses(live):
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        probe.connect(("192.0.2.1", 9))  # no packet is sent: this only picks a route
+        address = probe.getsockname()[0]
+    except OSError:
+        pytest.skip("no network interface besides loopback")
+    finally:
+        probe.close()
+    if address.startswith("127."):
+        pytest.skip("no network interface besides loopback")
+    for port in (live.server.web_port, live.server.zmq_port):
+        with pytest.raises(OSError), socket.create_connection((address, port), timeout=2):
+            pass
+
+
+def test_the_server_holds_the_robot_and_the_terrain(live, scene):
+    held = set(live.server_object_paths())
+    missing = [p for p in expected_object_paths(live, scene[2]) if p not in held]
+    assert not missing, f"the server's scene lacks {missing[:5]}"
+
+
+# --- the scene -----------------------------------------------------------------------------
+def test_scene_holds_every_part(robot, scene):
+    viewer = mv.Viewer(robot, server=False)
+    viewer.show_scenario(ONE_CYCLE, scene[1], scene[2])
+    paths = viewer.record.object_paths
+    assert len(viewer._visual_paths) == len(viewer.visual_model.geometryObjects) == 29
+    missing = [p for p in expected_object_paths(viewer, scene[2]) if p not in paths]
+    assert not missing, missing
+    assert viewer.url is None and viewer.server is None
+
+
+def test_terrain_is_coloured_by_height(robot, scene):
+    viewer = mv.Viewer(robot, server=False)
+    viewer.show_terrain(scene[1])
+    node = viewer.record._nodes[("meshcat", "terrain")]
+    command = umsgpack.unpackb(node.object)
+    geometry = command["object"]["geometries"][0]["data"]["attributes"]
+    colors = np.frombuffer(geometry["color"]["array"].data, dtype=np.float32).reshape(-1, 3)
+    heights = np.frombuffer(geometry["position"]["array"].data, dtype=np.float32).reshape(-1, 3)
+    brightness = colors.sum(axis=1)
+    assert command["object"]["materials"][0]["vertexColors"]
+    assert brightness[np.argmax(heights[:, 2])] > brightness[np.argmin(heights[:, 2])] + 0.5
+    assert np.corrcoef(heights[:, 2], brightness)[0, 1] > 0.99
+
+
+def test_force_arrow_is_scaled_and_points_along_the_force(robot):
+    viewer = mv.Viewer(robot, server=False, force_scale=0.05)
+    q = robot.stance().q
+    forces = np.array([[0.0, 0.0, 2.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, -0.5, 0.0]])
+    commands = {(c[0], c[1]): c[2:] for c in viewer.frame_commands(q, forces)}
+    grippers = robot.gripper_positions(q)
+    for k, force in enumerate(forces):
+        path = f"forces/{k + 1}"
+        norm = np.linalg.norm(force)
+        assert commands[("visible", path)] == (norm > 0,), path
+        if norm == 0:
+            continue
+        placement = commands[("pose", path)][0]
+        np.testing.assert_allclose(placement[:3, 3], grippers[k], atol=1e-9)
+        np.testing.assert_allclose(placement[:3, 1], force / norm, atol=1e-9)  # local y
+        shaft_scale = commands[("pose", f"{path}/shaft")][1][1]
+        head_top = commands[("pose", f"{path}/head")][0][1, 3] + mv.ARROW_HEAD_LENGTH / 2
+        assert head_top == pytest.approx(0.05 * norm)  # 5 cm per N here
+        assert shaft_scale == pytest.approx(0.05 * norm - mv.ARROW_HEAD_LENGTH)
+
+
+def test_gripper_markers_show_the_state(robot):
+    viewer = mv.Viewer(robot, server=False)
+    states = [ATTACHED, SWING, DETACHED, ATTACHED]
+    commands = {(c[0], c[1]): c[2:] for c in viewer.frame_commands(robot.stance().q, None, states)}
+    for k, state in enumerate(states):
+        for other, name in ((ATTACHED, "attached"), (SWING, "swing"), (DETACHED, "detached")):
+            assert commands[("visible", f"grippers/{k + 1}/{name}")] == (state == other,)
+    assert mv.STATE_COLORS[ATTACHED][1] > 0.5 > mv.STATE_COLORS[ATTACHED][0]  # green
+    assert mv.STATE_COLORS[DETACHED][0] > 0.5 > mv.STATE_COLORS[DETACHED][1]  # red
+
+
+def test_goal_marker_is_at_the_goal_distance(robot, scene):
+    viewer = mv.Viewer(robot, server=False)
+    viewer.show_goal(0.1, (0.0, 0.0), scene[1])
+    line = umsgpack.unpackb(viewer.record._nodes[("meshcat", "goal", "line")].object)
+    points = line["object"]["geometries"][0]["data"]["attributes"]["position"]
+    xyz = np.frombuffer(points["array"].data, dtype=np.float32).reshape(-1, 3)
+    np.testing.assert_allclose(xyz[:, 0], 0.1, atol=1e-6)
+    assert np.ptp(xyz[:, 1]) == pytest.approx(0.4)
+    assert viewer.record.has("/meshcat/goal/flag")
+
+
+# --- live ------------------------------------------------------------------------------------
+def test_live_callback_infers_states_from_the_plan(robot):
+    _, _, plan = mv.scene_for_scenario(SHORT, robot)
+    callback = mv.LiveCallback(mv.Viewer(robot, server=False), plan, realtime=0)
+    swing = plan.swings[0]
+    mid = 0.5 * (swing.t_start + swing.t_end)
+    forces = np.full((4, 3), 0.1)
+    states = callback.states(mid, forces)
+    assert states[swing.leg - 1] == SWING
+    assert all(s == ATTACHED for k, s in enumerate(states) if k != swing.leg - 1)
+    forces[swing.leg % 4] = 0.0  # an attached gripper without force has let go
+    assert callback.states(mid, forces)[swing.leg % 4] == DETACHED
+
+
+def test_realtime_pacing(monkeypatch):
+    sleeps: list[float] = []
+    monkeypatch.setattr(mv.time, "sleep", sleeps.append)
+    now = [100.0]
+    pace = mv._Pacer(2.0, clock=lambda: now[0])
+    pace(0.0)  # the first frame sets the origin
+    now[0] = 100.1
+    pace(1.0)  # due at 100.5 (1 s of simulated time at twice real time)
+    assert sleeps == [pytest.approx(0.4)]
+    now[0] = 101.0
+    pace(1.2)  # late: no sleep
+    assert len(sleeps) == 1
+    fast = mv._Pacer(0.0, clock=lambda: now[0])
+    for t in (0.0, 1.0, 2.0):
+        fast(t)
+    assert len(sleeps) == 1
+
+
+def test_realtime_must_be_a_factor(robot):
+    viewer = mv.Viewer(robot, server=False)
+    with pytest.raises(ConfigurationError, match=r"realtime must be a number >= 0.*got -1"):
+        viewer.live_callback(None, realtime=-1)
+
+
+def test_streaming_does_not_change_the_run_and_no_viewer_is_not_touched(robot):
+    viewer = mv.Viewer(robot, server=False)
+    _, terrain, plan = mv.scene_for_scenario(SHORT, robot)
+    before = viewer.record.commands_sent
+    plain = simulate(SHORT, robot=robot, terrain=terrain)
+    assert viewer.record.commands_sent == before  # no callback: the viewer is never called
+    callback = viewer.live_callback(plan, realtime=0)
+    streamed = simulate(SHORT, robot=robot, terrain=terrain, callback=callback)
+    assert callback.frames >= SHORT.duration / 0.02
+    assert viewer.record.commands_sent > before
+    np.testing.assert_array_equal(streamed.q, plain.q)
+    np.testing.assert_array_equal(streamed.gripper_force, plain.gripper_force)
+
+
+def test_simulate_live_streams_to_the_server(robot):
+    with mv.Viewer(robot) as viewer:
+        result, _ = mv.simulate_live(SHORT, viewer=viewer, realtime=0)
+        held = set(viewer.server_object_paths())
+    assert result.summary()["simulated_time"] == pytest.approx(SHORT.duration)
+    assert "/meshcat/trail/base" in held and "/meshcat/terrain" in held
+    assert viewer.record.animation is not None
+    assert not viewer.server.running()
+
+
+# --- replay and files ------------------------------------------------------------------------
+def test_replay_of_a_loaded_result(robot, result_file):
+    from gripwalk.results import SimulationResult
+
+    loaded = SimulationResult.load(result_file)
+    viewer = mv.Viewer(robot, server=False)
+    viewer.show_result(loaded)
+    frames = viewer.play(loaded, realtime=0, fps=10)
+    assert frames == len(mv._frame_indices(loaded.time, 10)) >= 10 * loaded.time[-1]
+    assert viewer.record.has("/meshcat/trail/base")
+    animation = viewer.animation(loaded, fps=10).lower()
+    clips = {entry["path"]: entry["clip"] for entry in animation}
+    for path in [*viewer._visual_paths, "grippers/1/swing", "forces/3", "forces/3/shaft"]:
+        assert f"/meshcat/{path}" in clips, path
+    keys = clips["/meshcat/grippers/3/swing"]["tracks"][0]["keys"]
+    assert keys[-1]["time"] == round(loaded.time[-1] * 10)
+    # gripper 3 swings in [1, 2) s: its swing marker is shown then, hidden before
+    shown = {k["time"] / 10: k["value"] for k in keys}
+    assert shown[0.5] is False and shown[1.5] is True
+
+
+def test_export_html_is_standalone_with_the_animation(result_file, tmp_path):
+    from gripwalk.results import SimulationResult
+
+    path = mv.export_html(SimulationResult.load(result_file), tmp_path / "run.html")
+    page = path.read_text(encoding="utf-8")
+    commands = embedded_commands(page)
+    assert commands[-1]["type"] == "set_animation"
+    assert {c["path"] for c in commands if c["type"] == "set_object"} >= {
+        "/meshcat/terrain",
+        "/meshcat/robot/visuals/base_0",
+    }
+    assert "viewer.connect(" not in page and "<script src=" not in page
+    assert "MeshCat.Viewer" in page and "10 cm per N" in page
+
+
+def test_jupyter_cell(robot, live):
+    offline = mv.Viewer(robot, server=False)
+    assert "srcdoc=" in offline.jupyter_cell().data
+    assert live.url in live.jupyter_cell().data
+
+
+def test_cli_view_writes_html_from_a_result_file(result_file, tmp_path, capsys):
+    out = tmp_path / "view.html"
+    assert main(["view", str(result_file), "--html", str(out), "--fps", "10"]) == 0
+    assert out.is_file() and "standalone HTML written" in capsys.readouterr().out
+    assert embedded_commands(out.read_text(encoding="utf-8"))[-1]["type"] == "set_animation"
+
+
+def test_cli_view_replays_a_result_file(result_file, capsys):
+    assert main(["view", str(result_file), "--realtime", "0", "--fps", "10", "--hold", "0"]) == 0
+    out = capsys.readouterr().out
+    assert "meshcat viewer at http://127.0.0.1:" in out and "replayed one_cycle.npz" in out
+
+
+def test_cli_view_and_simulate_stream_live(tmp_path, capsys):
+    flags = ["--cycles", "1", "--period", "1", "--dt", "5e-4", "--settle-time", "0"]
+    out = tmp_path / "live.npz"
+    assert main(["view", *flags, "--realtime", "0", "--hold", "0", "--out", str(out)]) == 0
+    assert out.is_file()
+    assert "meshcat viewer at http://127.0.0.1:" in capsys.readouterr().out
+    out2 = tmp_path / "sim.npz"
+    assert main(["simulate", *flags, "--viewer", "--realtime", "0", "--out", str(out2)]) == 0
+    assert "meshcat viewer at http://127.0.0.1:" in capsys.readouterr().out
+    assert out2.is_file()
+
+
+def test_classifier_sees_a_blank_page_as_blank():
+    blank = np.zeros((60, 80, 3), dtype=int) + np.round(np.asarray(mv.BACKGROUND) * 255).astype(int)
+    pixels = classify(blank, mv.BACKGROUND)
+    assert pixels.not_background == pixels.terrain == pixels.robot_blue == 0
+
+
+# --- in a real browser -------------------------------------------------------------------------
+def assert_robot_on_terrain(pixels, where: str) -> None:
+    assert pixels.not_background_fraction > 0.2, f"{where}: almost blank ({pixels})"
+    assert pixels.terrain_fraction > 0.15, f"{where}: no terrain ({pixels})"
+    assert pixels.terrain_shades >= 5, f"{where}: terrain of one colour ({pixels})"
+    assert pixels.robot_blue > 300 and pixels.robot_orange > 300, f"{where}: no robot ({pixels})"
+
+
+@pytest.mark.browser
+def test_live_page_draws_robot_terrain_states_and_forces(live, robot, tmp_path):
+    chromium = require_chromium()
+    q = robot.stance().q
+    # gripper 4 holds on: its force points into the ground, and the arrow still shows
+    forces = np.array([[0.0, 0.0, 1.0], [0.3, 0.0, 0.8], [0.0, 0.0, 0.0], [0.0, 0.0, -1.2]])
+    live.display(q, forces, [ATTACHED, SWING, DETACHED, ATTACHED])
+    shot = screenshot(chromium, live.url, tmp_path / "live.png", budget_ms=3000)
+    pixels = classify(load_rgb(shot), mv.BACKGROUND)
+    print(f"screenshot {shot}: {pixels}")
+    assert_robot_on_terrain(pixels, "live page")
+    assert pixels.green > 30, f"no attached (green) gripper: {pixels}"
+    assert pixels.yellow > 30, f"no swinging (yellow) gripper: {pixels}"
+    assert pixels.red > 30, f"no detached (red) gripper: {pixels}"
+    assert pixels.magenta > 30, f"no force arrows: {pixels}"
+
+
+@pytest.mark.browser
+def test_exported_html_draws_and_plays_offline(result_file, tmp_path):
+    from gripwalk.results import SimulationResult
+
+    chromium = require_chromium()
+    page = mv.export_html(SimulationResult.load(result_file), tmp_path / "run.html")
+    seen = {}
+    for t in (1.5, 2.5):  # gripper 3 swings at 1.5 s, gripper 4 at 2.5 s
+        shot = screenshot(
+            chromium, f"{page.as_uri()}#t={t}", tmp_path / f"html_{t}.png", budget_ms=1500
+        )
+        seen[t] = classify(load_rgb(shot), mv.BACKGROUND)
+        print(f"screenshot {shot}: {seen[t]}")
+        assert_robot_on_terrain(seen[t], f"{page.name} at t = {t} s")
+        assert seen[t].yellow > 30, f"no swinging gripper at t = {t} s: {seen[t]}"
+    (x1, y1), (x2, y2) = seen[1.5].yellow_centroid, seen[2.5].yellow_centroid
+    assert np.hypot(x2 - x1, y2 - y1) > 20, "the animation did not move the swinging gripper"
