@@ -1,0 +1,292 @@
+"""gripwalk benchmarks (``make bench``): a step against MuJoCo and the Pinocchio floor.
+
+Prints one table from one run on one core:
+
+1. gripwalk: the cost per simulated step of ``simulate(Scenario.paper_comparison_1())``
+   and of a Comparison II run (T = 2 s), as a user calls it (default logging);
+2. the same robot in MuJoCo, compiled from the same URDF (``bench_mujoco.py``),
+   ``mj_step`` in a Python loop with the controls set every step;
+3. the floor: a bare Pinocchio loop of forward kinematics, four frame Jacobians,
+   ABA and integration on the same model (``bench_step.py``);
+4. the ratios gripwalk / MuJoCo and gripwalk / floor (medians of the repetitions);
+5. scaling (``bench_scaling.py``): 1, 2, 4 cycles; a 64^2 and a 1024^2 terrain; the
+   peak memory of a 60 s walk at dt = 1e-4 s in a subprocess;
+6. the speed-up of ``benchmarks/sweep_speedup.py`` when that file exists.
+
+Usage::
+
+    python benchmarks/run.py                 # everything (about 4-5 minutes)
+    python benchmarks/run.py --quick         # one repetition, no 60 s memory run
+    python benchmarks/run.py --json out.json # also save the numbers
+
+Benchmarks measure; they assert nothing (``tests/test_benchmarks.py`` runs a tiny
+version and checks the costs are positive and finite).
+"""
+
+from __future__ import annotations
+
+import os
+
+# One thread for every BLAS / OpenMP pool, before numpy is imported (the
+# platform's OPENBLAS_CORETYPE, if set, is left as it is).
+for _var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+    os.environ[_var] = "1"
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from contextlib import contextmanager  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+import numpy as np  # noqa: E402
+import pinocchio as pin  # noqa: E402
+from bench_scaling import cycles_scaling, memory_peak, terrain_scaling  # noqa: E402
+from bench_step import floor_cost, gripwalk_cost  # noqa: E402
+
+from gripwalk.scenario import Scenario  # noqa: E402
+
+#: The issue's target: a gripwalk step at most this many MuJoCo steps.
+TARGET_RATIO = 2.0
+#: Linear scaling: cost per step within this fraction across cycles and terrain sizes.
+SCALING_TOLERANCE = 0.10
+#: Peak memory limit of the 60 s run [MB].
+MEMORY_LIMIT_MB = 300.0
+
+
+@contextmanager
+def one_core():
+    """Pin this process to one CPU (Linux) while timing; restore the mask after."""
+    if not hasattr(os, "sched_getaffinity"):
+        yield None
+        return
+    before = os.sched_getaffinity(0)
+    cpu = min(before)
+    try:
+        os.sched_setaffinity(0, {cpu})
+        yield cpu
+    finally:
+        os.sched_setaffinity(0, before)
+
+
+def _runs(values) -> str:
+    return f"{min(values):.1f}..{max(values):.1f}" if len(values) > 1 else "-"
+
+
+def _row(name: str, steps, us: float, wall, runs: str = "-", note: str = "") -> str:
+    steps_text = f"{steps:>9,d}" if isinstance(steps, int) else f"{steps:>9}"
+    wall_text = f"{wall:>9.2f}" if wall is not None else f"{'-':>9}"
+    return f"  {name:<44} {steps_text} {us:>9.2f} {wall_text} {runs:>14}  {note}".rstrip()
+
+
+def _mujoco(n_steps, repeats):
+    try:
+        import mujoco  # noqa: F401
+    except ImportError:
+        return None
+    from bench_mujoco import mujoco_cost
+
+    return mujoco_cost(Scenario.paper_comparison_1(), n_steps=n_steps, repeats=repeats)
+
+
+def _sweep(n_runs: int):
+    try:
+        from sweep_speedup import sweep_speedup
+    except ImportError:
+        return None
+    try:
+        return sweep_speedup(n_runs=n_runs, workers=2)
+    except Exception as exc:  # report, do not lose the rest of the table
+        return {"error": f"{type(exc).__name__}: {exc}"}
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=5, help="repetitions of the main timings")
+    parser.add_argument(
+        "--scaling-repeats", type=int, default=3, help="repetitions of each scaling point"
+    )
+    parser.add_argument("--quick", action="store_true", help="one repetition, no memory run")
+    parser.add_argument("--no-memory", action="store_true", help="skip the 60 s memory run")
+    parser.add_argument(
+        "--sweep-runs", type=int, default=32, help="n_runs for sweep_speedup (if present)"
+    )
+    parser.add_argument("--json", type=Path, default=None, help="also write the numbers here")
+    args = parser.parse_args(argv)
+    repeats = 1 if args.quick else args.repeats
+    scaling_repeats = 1 if args.quick else args.scaling_repeats
+    t0 = time.perf_counter()
+    out: dict = {}
+
+    with one_core() as cpu:
+        sc1 = Scenario.paper_comparison_1()
+        sc2 = Scenario.paper_comparison_2(period=2.0)
+        out["comparison_1"] = gripwalk_cost(sc1, repeats)
+        out["comparison_2"] = gripwalk_cost(sc2, max(1, min(repeats, 3)))
+        out["mujoco"] = _mujoco(out["comparison_1"]["steps"], repeats)
+        out["floor"] = floor_cost(n_steps=20000, repeats=repeats)
+        out["cycles"] = cycles_scaling(repeats=scaling_repeats)
+        out["terrain"] = terrain_scaling(repeats=scaling_repeats)
+        if not (args.quick or args.no_memory):
+            out["memory"] = memory_peak()
+    out["sweep"] = _sweep(args.sweep_runs)
+    out["elapsed_s"] = time.perf_counter() - t0
+
+    # --- the table ---------------------------------------------------------------
+    g1, g2, fl, mj = out["comparison_1"], out["comparison_2"], out["floor"], out["mujoco"]
+    print()
+    print(
+        f"gripwalk step benchmark: one core (cpu {cpu}), OMP/MKL/OPENBLAS threads = 1, "
+        f"median of {repeats}; us/step = CPU time per step, wall = wall clock"
+    )
+    print(
+        f"  python {platform.python_version()}, numpy {np.__version__}, "
+        f"pinocchio {pin.__version__}, mujoco {mj['mujoco'] if mj else 'not installed'}, "
+        f"{platform.machine()} {platform.processor() or ''}".rstrip()
+    )
+    print()
+    print(f"  {'case':<44} {'steps':>9} {'us/step':>9} {'wall':>9} {'runs (us)':>14}")
+    print(
+        _row(
+            "gripwalk simulate(paper_comparison_1())",
+            g1["steps"],
+            g1["us_per_step"],
+            g1["wall_us_per_step"],
+            _runs(g1["runs"]),
+            f"setup {g1['setup_s']:.2f} s of {g1['wall_s']:.2f} s",
+        )
+    )
+    print(
+        _row(
+            "gripwalk simulate(paper_comparison_2(T=2))",
+            g2["steps"],
+            g2["us_per_step"],
+            g2["wall_us_per_step"],
+            _runs(g2["runs"]),
+            f"setup {g2['setup_s']:.2f} s of {g2['wall_s']:.2f} s",
+        )
+    )
+    if mj:
+        print(
+            _row(
+                "MuJoCo mj_step loop, ctrl set each step",
+                mj["steps"],
+                mj["us_per_step"],
+                mj["wall_us_per_step"],
+                _runs(mj["runs"]),
+            )
+        )
+        print(
+            _row(
+                "MuJoCo mj_step(nstep=N), constant ctrl",
+                mj["steps"],
+                mj["bulk_us"],
+                None,
+                "-",
+                "native, no Python",
+            )
+        )
+    else:
+        print("  MuJoCo: not installed (pip install -e '.[bench]')")
+    print(
+        _row(
+            "floor: Pinocchio FK + 4 J + ABA + integrate",
+            fl["steps"],
+            fl["us_per_step"],
+            fl["wall_us_per_step"],
+            _runs(fl["runs"]),
+        )
+    )
+    print()
+    ratios = {"gripwalk/floor": g1["us_per_step"] / fl["us_per_step"]}
+    if mj:
+        ratios["gripwalk/MuJoCo"] = g1["us_per_step"] / mj["us_per_step"]
+        ratios["floor/MuJoCo"] = fl["us_per_step"] / mj["us_per_step"]
+    out["ratios"] = ratios
+    for name, value in ratios.items():
+        note = ""
+        if name == "gripwalk/MuJoCo":
+            note = f"target <= {TARGET_RATIO:g}x: {'MET' if value <= TARGET_RATIO else 'NOT MET'}"
+        print(f"  ratio {name:<40} {value:>8.1f}x   {note}")
+    print()
+    cy, te = out["cycles"], out["terrain"]
+    print(f"  scaling (median of {scaling_repeats}, round-robin; limit +/-{SCALING_TOLERANCE:.0%})")
+    for n, r in cy["by_cycles"].items():
+        print(
+            _row(
+                f"  Comparison I, {n} cycle(s)",
+                r["steps"],
+                r["us_per_step"],
+                r["wall_us_per_step"],
+                _runs(r["runs"]),
+            )
+        )
+    ok = "OK" if cy["spread"] <= SCALING_TOLERANCE else "NOT OK"
+    print(f"    cost per step across cycles: spread {cy['spread']:.1%} [{ok}]")
+    for n, r in te["by_resolution"].items():
+        print(
+            _row(
+                f"  terrain {n}^2 (1 cycle, built beforehand)",
+                r["steps"],
+                r["us_per_step"],
+                r["wall_us_per_step"],
+                _runs(r["runs"]),
+                f"terrain built in {r['terrain_s']:.2f} s",
+            )
+        )
+    ok = "OK" if te["spread"] <= SCALING_TOLERANCE else "NOT OK"
+    print(f"    cost per step across terrain resolutions: spread {te['spread']:.1%} [{ok}]")
+    mem = out.get("memory")
+    if mem:
+        ok = "OK" if mem["peak_mb"] <= MEMORY_LIMIT_MB else "NOT OK"
+        print(
+            _row(
+                "  60 s walk, dt = 1e-4 s (30 cycles, subprocess)",
+                mem["steps"],
+                mem["us_per_step"],
+                mem["wall_us_per_step"],
+                "-",
+                f"{mem['samples']:,d} samples logged",
+            )
+        )
+        print(
+            f"    memory: peak {mem['peak_mb']:.0f} MB = {mem['baseline_mb']:.0f} MB after imports "
+            f"+ {mem['peak_mb'] - mem['baseline_mb']:.0f} MB for the run "
+            f"(limit {MEMORY_LIMIT_MB:g} MB) [{ok}]"
+        )
+    else:
+        print("    memory: skipped (--quick or --no-memory)")
+    sweep = out["sweep"]
+    if sweep is None:
+        print("  sweep speed-up: benchmarks/sweep_speedup.py not present")
+    elif "error" in sweep:
+        print(f"  sweep speed-up: failed ({sweep['error']})")
+    else:
+        value = sweep.get("speedup", sweep.get("speed_up"))
+        if isinstance(value, (int, float)) and "serial_s" in sweep:
+            text = (
+                f"{value:.2f}x (serial {sweep['serial_s']:.2f} s, parallel "
+                f"{sweep['parallel_s']:.2f} s on {sweep.get('cpu_count')} CPUs; target "
+                f"{sweep.get('target')}x: {'met' if sweep.get('meets_target') else 'NOT met'}; "
+                f"tables identical: {sweep.get('identical')})"
+            )
+        elif isinstance(value, (int, float)):
+            text = f"{value:.2f}x"
+        else:
+            text = json.dumps(sweep)
+        print(
+            f"  sweep speed-up (benchmarks/sweep_speedup.py, n_runs={args.sweep_runs}, "
+            f"workers=2): {text}"
+        )
+    print(f"\n  total {out['elapsed_s']:.0f} s")
+    if args.json:
+        args.json.write_text(json.dumps(out, indent=2, default=float))
+    return out
+
+
+if __name__ == "__main__":
+    main()
