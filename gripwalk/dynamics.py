@@ -88,18 +88,40 @@ class FloatingDynamics:
         self.model.gravity = pin.Motion(np.concatenate((gravity_vector(gravity), np.zeros(3))))
         self.data = self.model.createData()
         self.frame_ids = list(gripper_frame_ids)
+        n, nv = len(self.frame_ids), self.model.nv
+        #: Buffers filled by :meth:`update`: gripper positions (n, 3) [m], linear
+        #: velocities (n, 3) [m/s] and the stacked linear frame Jacobians (3 n, nv).
+        self.positions = np.zeros((n, 3))
+        self.velocities = np.zeros((n, 3))
+        self.jacobian = np.zeros((3 * n, nv))
+        self._rows = [
+            (f, self.jacobian[3 * k : 3 * k + 3], self.positions[k])
+            for k, f in enumerate(self.frame_ids)
+        ]
+        self._velocities_flat = self.velocities.reshape(-1)
+
+    def update(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Kinematics at (q, v) into :attr:`positions`, :attr:`velocities`, :attr:`jacobian`.
+
+        One pass: the joint Jacobians (which place the joints too), then each
+        gripper's frame placement and the linear rows of its LOCAL_WORLD_ALIGNED
+        Jacobian; the velocities are ``J v``. The buffers are overwritten by the next call.
+        """
+        model, data = self.model, self.data
+        pin.computeJointJacobians(model, data, q)
+        jacobian, placement = pin.getFrameJacobian, pin.updateFramePlacement
+        for frame_id, rows, position in self._rows:
+            rows[:] = jacobian(model, data, frame_id, _LWA)[:3]
+            position[:] = placement(model, data, frame_id).translation
+        np.dot(self.jacobian, v, out=self._velocities_flat)
 
     def gripper_kinematics(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Gripper positions [m] and linear velocities [m/s] in the world frame, (4, 3) each.
 
-        Runs the forward kinematics at (q, v); :meth:`acceleration` relies on it.
+        Copies of what :meth:`update` computes; :meth:`acceleration` relies on it.
         """
-        model, data = self.model, self.data
-        pin.forwardKinematics(model, data, q, v)
-        update, velocity, lwa = pin.updateFramePlacement, pin.getFrameVelocity, _LWA
-        positions = np.array([update(model, data, f).translation for f in self.frame_ids])
-        velocities = np.array([velocity(model, data, f, lwa).linear for f in self.frame_ids])
-        return positions, velocities
+        self.update(q, v)
+        return self.positions.copy(), self.velocities.copy()
 
     def acceleration(
         self,
@@ -110,29 +132,17 @@ class FloatingDynamics:
     ) -> np.ndarray:
         """Generalised acceleration a (nv,) from Eq. (1) by ABA.
 
-        The gripper forces enter as ``J_k^T F_k`` with ``J_k`` the linear rows of
-        gripper k's frame Jacobian (LOCAL_WORLD_ALIGNED). Grippers with a zero
-        force are skipped.
+        The gripper forces enter as ``J^T F`` with ``J`` the linear rows of the
+        grippers' frame Jacobians (LOCAL_WORLD_ALIGNED), as computed by the last
+        :meth:`update` (or :meth:`gripper_kinematics`), which must have been at ``q``.
 
         Args:
             q, v: configuration and velocity.
             tau: generalised joint forces (nv,), zero on the free flyer.
             forces_world: forces on the grippers (4, 3) [N], world frame.
-                ``self.data`` must hold the kinematics at ``q`` (call
-                :meth:`gripper_kinematics` first).
         """
-        model, data = self.model, self.data
-        generalised = tau
-        jacobians_ready = False
-        for frame_id, force in zip(self.frame_ids, forces_world, strict=True):
-            if not (force[0] or force[1] or force[2]):
-                continue
-            if not jacobians_ready:
-                pin.computeJointJacobians(model, data)
-                generalised = np.array(tau, dtype=float)
-                jacobians_ready = True
-            generalised += pin.getFrameJacobian(model, data, frame_id, _LWA)[:3].T @ force
-        return pin.aba(model, data, q, v, generalised)
+        generalised = tau + self.jacobian.T @ np.ravel(forces_world)
+        return pin.aba(self.model, self.data, q, v, generalised)
 
 
 _LWA = pin.LOCAL_WORLD_ALIGNED

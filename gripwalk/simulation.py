@@ -182,149 +182,201 @@ class _Loop:
         sc, dyn, dt, model = self.sc, self.dyn, self.dt, self.dyn.model
         q = self.plan.stance.q.copy()
         v = self.v0.copy()
-        pos, _ = dyn.gripper_kinematics(q, v)
-        state = np.full(N_LEGS, ATTACHED, dtype=np.int8)
+        dyn.update(q, v)
+        pos, vel = dyn.positions, dyn.velocities  # buffers, refreshed by dyn.update
+        # gripper states as plain ints in the loop (comparing with IntEnum is slow)
+        attached, swing, detached = int(ATTACHED), int(SWING), int(DETACHED)
+        state = [attached] * N_LEGS
         held = np.ones((N_LEGS, 1))  # 1.0 where the gripper is attached
         anchor = pos.copy()
         normal = self.terrain.normal(anchor[:, 0], anchor[:, 1])
         K, D = self.contact.stiffness, self.contact.damping
         pulling = self.contact.detachment == "pulling"
         holding = self.contact.holding_force
-        pd = self.pd
-        kp, kd, limit = pd.kp, pd.kd, pd.torque_limit
+        holding_sq = holding * holding
+        kp, kd, limit = self.pd.kp, self.pd.kd, self.pd.torque_limit
         jq, jv = _as_slice(self.jq), _as_slice(self.jv)
         tau = np.zeros(model.nv)
-        stepper = self.step
-        gripper_kinematics, acceleration = dyn.gripper_kinematics, dyn.acceleration
+        euler = sc.integrator == "euler"
+        stepper, update, acceleration = self.step, dyn.update, dyn.acceleration
+        jacobian_t = dyn.jacobian.T
+        aba, integrate = pin.aba, pin.integrate
+        forces = np.zeros((N_LEGS, 3))
+        forces_flat = forces.reshape(-1)
+        scratch = np.zeros((N_LEGS, 3))
 
         log_every = max(1, round(sc.log_interval / dt)) if sc.log_interval > 0 else 1
         self._alloc(self.n_steps // log_every + 2, model)
         start_x = float(q[0])
         goal_x = start_x + sc.goal - sc.goal_tolerance
-        sum_force = np.zeros(N_LEGS)
-        max_force = np.zeros(N_LEGS)
-        max_time = np.zeros(N_LEGS)
-        collided = np.zeros(N_LEGS, dtype=bool)
-        floating = goal_event = any_swing = False
+        stats = _Stats(dt)
+        block_forces = np.zeros((PLAN_BLOCK, N_LEGS, 3))
+        block_positions = np.zeros((PLAN_BLOCK, N_LEGS, 3))
+        block_swing = np.full((PLAN_BLOCK, N_LEGS), -1, dtype=np.int32)
+        swing_tag = np.full(N_LEGS, -1, dtype=np.int32)  # swing number while swinging
+        swings_started = [0] * N_LEGS
+        reported: set[tuple[int, int]] = set()
+        floating = goal_event = False
         any_held = True
         divergence_sq = DIVERGENCE_SPEED**2
         block_start, phi_des, rate_des = 0, None, None
         self.k_log = 0
-        # the first evaluation's gripper positions, forces and joint torques (the state's own)
-        step_out: list = [None, None, None]
+        first: list = [None, None, None]  # RK4: the first stage's positions, forces, torques
         phi = rate = None
 
         def accel(q_s: np.ndarray, v_s: np.ndarray) -> np.ndarray:
-            p_s, vel_s = gripper_kinematics(q_s, v_s)
-            f_s = (-K * (p_s - anchor) - D * vel_s) * held
+            update(q_s, v_s)
+            f_s = (-K * (dyn.positions - anchor) - D * dyn.velocities) * held
             t_s = kp * (phi - q_s[jq]) + kd * (rate - v_s[jv])
             if limit is not None:
                 np.clip(t_s, -limit, limit, out=t_s)
-            if step_out[0] is None:
-                step_out[0], step_out[1], step_out[2] = p_s, f_s, t_s
+            if first[0] is None:
+                first[0], first[1], first[2] = dyn.positions.copy(), f_s, t_s
             tau[jv] = t_s
             return acceleration(q_s, v_s, tau, f_s)
 
+        def close_block(rows: int) -> None:
+            stats.add(block_forces[:rows], block_start * dt)
+            self._collisions(block_positions[:rows], block_swing[:rows], block_start, reported)
+
         steps = self.n_steps
         for k in range(self.n_steps):
-            t = k * dt
             row = k - block_start
             if phi_des is None or row >= PLAN_BLOCK:
+                if phi_des is not None:
+                    close_block(row)
                 block_start, row = k, 0
                 times = (k + np.arange(min(PLAN_BLOCK, self.n_steps - k))) * dt
                 phi_des, rate_des = self.plan.joint_targets(self.robot, times)
             changes = self.schedule.get(k)
             if changes:
-                pos, _ = gripper_kinematics(q, v)
+                t = k * dt
+                if not euler:
+                    update(q, v)
                 for leg, kind in changes:
-                    if kind == SWING and state[leg] == ATTACHED:
-                        state[leg] = SWING
-                        collided[leg] = False
+                    if kind == SWING and state[leg] == attached:
+                        state[leg] = swing
+                        swing_tag[leg] = swings_started[leg]
+                        swings_started[leg] += 1
                         self.events.append(Event(t, "liftoff", leg + 1))
                     elif kind == ATTACHED and (
-                        state[leg] == SWING or (state[leg] == DETACHED and sc.regrasp)
+                        state[leg] == swing or (state[leg] == detached and sc.regrasp)
                     ):
-                        state[leg] = ATTACHED
-                        anchor[leg] = pos[leg]
-                        normal[leg] = self.terrain.normal(pos[leg, 0], pos[leg, 1])
+                        state[leg] = attached
+                        swing_tag[leg] = -1
+                        anchor[leg] = dyn.positions[leg]
+                        normal[leg] = self.terrain.normal(anchor[leg, 0], anchor[leg, 1])
                         self.events.append(Event(t, "touchdown", leg + 1))
-                held[:, 0] = state == ATTACHED
-                any_held = bool(held.any())
-                any_swing = bool((state == SWING).any())
+                held[:, 0] = [s == attached for s in state]
+                any_held = attached in state
             phi, rate = phi_des[row], rate_des[row]
-            step_out[0] = None
-            q_next, v_next = stepper(model, q, v, accel, dt)
-            pos, forces, torques = step_out
-            norms = np.sqrt(np.einsum("ij,ij->i", forces, forces))
+            if euler:
+                # Eq. (2) in place, Eq. (5), Eq. (1) by ABA, then semi-implicit Euler
+                np.subtract(pos, anchor, out=forces)
+                forces *= -K
+                np.multiply(vel, D, out=scratch)
+                forces -= scratch
+                forces *= held
+                torques = kp * (phi - q[jq]) + kd * (rate - v[jv])
+                if limit is not None:
+                    np.clip(torques, -limit, limit, out=torques)
+                tau[jv] = torques
+                a = aba(model, dyn.data, q, v, tau + jacobian_t @ forces_flat)
+                v_next = v + a * dt
+                q_next = integrate(model, q, v_next * dt)
+                block_positions[row] = pos
+            else:
+                first[0] = None
+                q_next, v_next = stepper(model, q, v, accel, dt)
+                block_positions[row], forces[:], torques = first
+            block_forces[row] = forces
+            block_swing[row] = swing_tag
             if k % log_every == 0:
-                self._log(t, q, v, phi, rate, pos, forces, state, torques)
-            # statistics over every step
-            sum_force += norms
-            if (norms > max_force).any():
-                over = norms > max_force
-                max_force[over] = norms[over]
-                max_time[over] = t
+                self._log(k * dt, q, v, phi, rate, block_positions[row], forces, state, torques)
             # detachment check (paper Fig. 6): this step's force against the limit
-            if any_held and (norms > holding).any():
-                broken = (held[:, 0] > 0) & (norms > holding)
-                if pulling:
-                    broken &= np.einsum("ij,ij->i", forces, normal) < 0.0
-                for leg in np.flatnonzero(broken):
-                    state[leg] = DETACHED
-                    self.events.append(
-                        Event(
-                            t,
-                            "detach",
-                            int(leg) + 1,
-                            float(norms[leg]),
-                            f"|F| = {norms[leg]:.3f} N > {holding:g} N",
-                        )
-                    )
-                held[:, 0] = state == ATTACHED
-                any_held = bool(held.any())
-            if not any_held and not floating:
-                floating = True
-                self.events.append(
-                    Event(t, "floating", None, None, "no gripper holds the robot any more")
+            if any_held and (forces * forces).sum(axis=1).max() > holding_sq:
+                any_held, floating = self._detach(
+                    k * dt, forces, normal, state, held, pulling, holding, floating
                 )
-            if any_swing:
-                self._check_collisions(t, pos, state, collided)
             q, v = q_next, v_next
+            if euler:
+                update(q, v)
             if not v.dot(v) < divergence_sq:  # also catches NaN
-                self._diverged(
-                    t + dt, q, v, sum_force, max_force, max_time, k + 1, start_x, floating
-                )
+                close_block(row + 1)
+                self._diverged((k + 1) * dt, q, v, stats, k + 1, start_x, floating)
             if not goal_event and not floating and q[0] >= goal_x:
                 goal_event = True
                 self.events.append(
-                    Event(t + dt, "goal", None, None, f"base {q[0] - start_x:.4f} m ahead")
+                    Event((k + 1) * dt, "goal", None, None, f"base {q[0] - start_x:.4f} m ahead")
                 )
             if self.callback is not None and k % self.callback_every == 0:
-                self.callback(t, q, forces)
+                self.callback(k * dt, q, forces)
             if floating and sc.stop_on_floating:
                 steps = k + 1
                 break
+        close_block(steps - block_start)
         # final sample: the state after the last step
-        pos, vel = gripper_kinematics(q, v)
-        forces = (-K * (pos - anchor) - D * vel) * held
-        self._log(steps * dt, q, v, phi, rate, pos, forces, state, tau[jv])
-        return self._result(steps, sum_force, max_force, max_time, start_x, q, floating)
+        update(q, v)
+        forces = (-K * (dyn.positions - anchor) - D * dyn.velocities) * held
+        self._log(steps * dt, q, v, phi, rate, dyn.positions, forces, state, tau[jv])
+        self.events.sort(key=lambda event: event.time)
+        return self._result(steps, stats, start_x, q, floating)
 
-    def _check_collisions(self, t, pos, state, collided) -> None:
-        """Collision events for swinging grippers below the ground (once per swing)."""
-        for leg in np.flatnonzero((state == SWING) & ~collided):
-            ground = self.terrain.height_at_point(pos[leg, 0], pos[leg, 1])
-            if pos[leg, 2] < ground - COLLISION_DEPTH:
-                collided[leg] = True
-                self.events.append(
-                    Event(
-                        t,
-                        "collision",
-                        int(leg) + 1,
-                        None,
-                        f"gripper {pos[leg, 2] - ground:.4f} m below the ground",
-                    )
+    def _detach(self, t, forces, normal, state, held, pulling, holding, floating):
+        """Detach the attached grippers whose force breaks the grip; returns
+        (any gripper still held, floating)."""
+        norms = np.sqrt(np.einsum("ij,ij->i", forces, forces))
+        broken = (held[:, 0] > 0) & (norms > holding)
+        if pulling:
+            broken &= np.einsum("ij,ij->i", forces, normal) < 0.0
+        for leg in np.flatnonzero(broken):
+            state[leg] = int(DETACHED)
+            self.events.append(
+                Event(
+                    t,
+                    "detach",
+                    int(leg) + 1,
+                    float(norms[leg]),
+                    f"|F| = {norms[leg]:.3f} N > {holding:g} N",
                 )
+            )
+        held[:, 0] = [s == int(ATTACHED) for s in state]
+        any_held = bool(held.any())
+        if not any_held and not floating:
+            floating = True
+            self.events.append(
+                Event(t, "floating", None, None, "no gripper holds the robot any more")
+            )
+        return any_held, floating
+
+    def _collisions(self, positions, swing_tags, block_start, reported) -> None:
+        """Collision events for swinging grippers below the ground, once per swing.
+
+        Checked once per block of steps, vectorised (collisions change no state).
+        """
+        rows, legs = np.nonzero(swing_tags >= 0)
+        if rows.size == 0:
+            return
+        points = positions[rows, legs]
+        inside = self.terrain.contains(points[:, 0], points[:, 1])
+        ground = np.full(rows.size, -np.inf)
+        ground[inside] = self.terrain.height(points[inside, 0], points[inside, 1])
+        below = points[:, 2] < ground - COLLISION_DEPTH
+        for i in np.flatnonzero(below):
+            key = (int(legs[i]), int(swing_tags[rows[i], legs[i]]))
+            if key in reported:
+                continue
+            reported.add(key)
+            depth = points[i, 2] - ground[i]
+            self.events.append(
+                Event(
+                    (block_start + int(rows[i])) * self.dt,
+                    "collision",
+                    key[0] + 1,
+                    None,
+                    f"gripper {depth:.4f} m below the ground",
+                )
+            )
 
     # --- helpers ------------------------------------------------------------------
     def _alloc(self, n: int, model: pin.Model) -> None:
@@ -335,11 +387,9 @@ class _Loop:
             "q_desired": np.zeros((n, 12)),
             "v_desired": np.zeros((n, 12)),
             "gripper_position": np.zeros((n, N_LEGS, 3)),
-            "gripper_position_desired": np.zeros((n, N_LEGS, 3)),
             "gripper_force": np.zeros((n, N_LEGS, 3)),
             "gripper_state": np.zeros((n, N_LEGS), dtype=np.int8),
             "torque": np.zeros((n, 12)),
-            "base_position_desired": np.zeros((n, 3)),
         }
 
     def _log(self, t, q, v, phi, rate, pos, forces, state, tau) -> None:
@@ -358,22 +408,20 @@ class _Loop:
         log["torque"][i] = tau
         self.k_log = i + 1
 
-    def _result(self, steps, sum_force, max_force, max_time, start_x, q, floating):
+    def _result(self, steps, stats, start_x, q, floating):
         n = self.k_log
-        arrays = {key: value[:n].copy() for key, value in self.log.items()}
+        # views of the log buffers (no copy: a long run's logs are the largest arrays)
+        arrays = {key: value[:n] for key, value in self.log.items()}
         times = arrays["time"]
-        base_des, _ = self.plan.base_targets(times)
-        grip_des, _ = self.plan.gripper_targets(times)
-        arrays["base_position_desired"] = base_des
-        arrays["gripper_position_desired"] = grip_des
-        simulated = steps * self.dt
+        arrays["base_position_desired"], _ = self.plan.base_targets(times)
+        arrays["gripper_position_desired"], _ = self.plan.gripper_targets(times)
         distance = float(q[0] - start_x)
-        stats = {
-            "mean_force": sum_force / max(steps, 1),
-            "max_force": max_force.copy(),
-            "max_force_time": max_time.copy(),
+        summary = {
+            "mean_force": stats.sum / max(steps, 1),
+            "max_force": stats.max.copy(),
+            "max_force_time": stats.max_time.copy(),
             "steps": int(steps),
-            "simulated_time": simulated,
+            "simulated_time": steps * self.dt,
             "distance": distance,
             "goal": float(self.sc.goal),
             "goal_reached": bool(
@@ -382,22 +430,43 @@ class _Loop:
             "dt": self.dt,
         }
         return SimulationResult(
-            scenario=self.sc.to_dict(), events=list(self.events), stats=stats, **arrays
+            scenario=self.sc.to_dict(), events=list(self.events), stats=summary, **arrays
         )
 
-    def _diverged(self, t, q, v, sum_force, max_force, max_time, steps, start_x, floating):
+    def _diverged(self, t, q, v, stats, steps, start_x, floating):
         bad = ~np.isfinite(v)
         index = int(np.flatnonzero(bad)[0]) if bad.any() else int(np.argmax(np.abs(v)))
         where = _velocity_name(self.robot, index)
-        result = self._result(
-            steps, sum_force, max_force, max_time, start_x, np.nan_to_num(q), floating
-        )
+        self.events.sort(key=lambda event: event.time)
+        result = self._result(steps, stats, start_x, np.nan_to_num(q), floating)
         raise SimulationDivergedError(
             f"simulation diverged at t = {t:.5f} s (step {steps}): velocity of {where} is "
             f"{v[index]!r}; try a smaller time step than dt = {self.dt:g} s "
             f"(or integrator 'rk4'); the result up to here is in the exception's .result",
             result=result,
         )
+
+
+class _Stats:
+    """Force statistics accumulated block by block over every step."""
+
+    def __init__(self, dt: float) -> None:
+        self.dt = dt
+        self.sum = np.zeros(N_LEGS)
+        self.max = np.zeros(N_LEGS)
+        self.max_time = np.zeros(N_LEGS)
+
+    def add(self, forces: np.ndarray, t0: float) -> None:
+        """Add a block of forces (n, 4, 3) whose first step is at time t0 [s]."""
+        if forces.shape[0] == 0:
+            return
+        norms = np.sqrt(np.einsum("kij,kij->ki", forces, forces))
+        self.sum += norms.sum(axis=0)
+        at = norms.argmax(axis=0)
+        peak = norms[at, np.arange(N_LEGS)]
+        over = peak > self.max
+        self.max[over] = peak[over]
+        self.max_time[over] = t0 + at[over] * self.dt
 
 
 def _as_slice(index: np.ndarray) -> slice | np.ndarray:

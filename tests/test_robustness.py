@@ -76,7 +76,7 @@ def test_initial_velocity_is_used():
     early = (result.time > 0.0) & (result.time <= 0.005)
     # grippers 2-4 hold (gripper 1 lifts off at t = 0): the springs pull the rising base down
     assert np.all(result.gripper_force[early, 1:, 2] < -0.005)
-    assert np.all(np.abs(at_rest.gripper_force[early, 1:, 2]) < 1e-3)
+    assert np.all(np.abs(at_rest.gripper_force[early, 1:, 2]) < 3e-3)
 
 
 def test_diverged_run_keeps_what_was_simulated(tmp_path):

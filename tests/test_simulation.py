@@ -171,8 +171,10 @@ def test_simulate_is_deterministic(short_euler):
     assert again.summary() == short_euler.summary()
 
 
-def test_rk4_agrees_with_euler(short_euler):
-    rk4 = simulate(SHORT.replace(integrator="rk4"))
+def test_rk4_agrees_with_euler():
+    # T = 2 s: a walk that holds (at T = 1 s a gripper may detach, and the two runs part ways)
+    short_euler = simulate(SHORT.replace(period=2.0))
+    rk4 = simulate(SHORT.replace(period=2.0, integrator="rk4"))
     assert rk4.time.shape == short_euler.time.shape
     np.testing.assert_array_equal(rk4.time, short_euler.time)
     assert rk4.summary()["detached"] == short_euler.summary()["detached"] == [False] * 4
