@@ -24,6 +24,7 @@ import numpy as np
 from gripwalk.errors import require
 
 DETACHMENT_RULES = ("norm", "pulling")
+ANCHOR_RULES = ("gripper", "foothold")
 
 
 class GripperState(IntEnum):
@@ -46,6 +47,12 @@ class ContactModel:
             (|F| > holding force and F pulls away from the surface).
         regrasp: when True, a detached gripper grasps again at its next planned
             touch-down; when False (default), it never grasps again.
+        anchor: where the spring's rest point x_c is put at a touch-down:
+            "gripper" (default): where the gripper is at that moment, the paper's
+            words ("the initial position x_c of the gripper when the attachment
+            occurs"); "foothold": the planned grasp point on the terrain (x_c as the
+            "contact point" of the paper's nomenclature), so that a gripper that
+            arrives off its foothold is pulled onto it.
     """
 
     stiffness: float = 1000.0
@@ -53,6 +60,7 @@ class ContactModel:
     holding_force: float = 5.9
     detachment: str = "norm"
     regrasp: bool = False
+    anchor: str = "gripper"
 
     def __post_init__(self) -> None:
         for name in ("stiffness", "damping", "holding_force"):
@@ -73,6 +81,10 @@ class ContactModel:
             self.detachment in DETACHMENT_RULES,
             f"detachment must be one of {', '.join(map(repr, DETACHMENT_RULES))}, "
             f"got {self.detachment!r}",
+        )
+        require(
+            self.anchor in ANCHOR_RULES,
+            f"anchor must be one of {', '.join(map(repr, ANCHOR_RULES))}, got {self.anchor!r}",
         )
 
 

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from gripwalk.contact import DETACHMENT_RULES
+from gripwalk.contact import ANCHOR_RULES, DETACHMENT_RULES
 from gripwalk.dynamics import GRAVITY_PRESETS, INTEGRATORS, gravity_vector
 from gripwalk.errors import ConfigurationError, require
 from gripwalk.legs import ROBOT_NAMES
@@ -31,6 +31,16 @@ if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
+
+#: The anchor rule of the paper's presets. The paper's text puts the rest point at
+#: "the initial position x_c of the gripper when the attachment occurs", while its
+#: nomenclature calls x_c the "contact point", and its Comparison II peak (7.54 N at
+#: t = 1.5 s, T = 1 s) falls exactly on a touch-down of gripper 3: a jump at
+#: touch-down that only an anchor at the planned contact point produces (with the
+#: anchor where the gripper is, the force starts from zero at every touch-down).
+#: The presets therefore grasp the planned foothold; ``anchor="gripper"`` is the
+#: library's default for other scenarios.
+PAPER_ANCHOR = "foothold"
 
 #: Largest time step [s] accepted. Semi-implicit Euler on this robot's stiffest
 #: modes (the PD-driven distal joint and the gripper springs, about 250 rad/s)
@@ -86,6 +96,9 @@ class Scenario:
         holding_force: largest force a gripper holds [N].
         detachment: "norm" (the paper) or "pulling".
         regrasp: whether a detached gripper grasps again at its next touch-down.
+        anchor: the spring's rest point at a touch-down: "gripper" (where the gripper
+            is) or "foothold" (the planned grasp point on the terrain); see
+            :class:`~gripwalk.contact.ContactModel`.
         gravity: gravity vector [m/s^2] (or a preset name when built in Python).
         seed: terrain seed.
         terrain_roughness: RMS height of the fractal terrain [m] (0 for flat).
@@ -122,6 +135,7 @@ class Scenario:
     holding_force: float = 5.9
     detachment: str = "norm"
     regrasp: bool = False
+    anchor: str = "gripper"
     gravity: tuple[float, float, float] = field(default=GRAVITY_PRESETS["paper"])
     seed: int = 0
     terrain_roughness: float = 0.01
@@ -185,6 +199,10 @@ class Scenario:
         )
         require(
             isinstance(self.regrasp, bool), f"regrasp must be true or false, got {self.regrasp!r}"
+        )
+        require(
+            self.anchor in ANCHOR_RULES,
+            f"anchor must be one of {', '.join(map(repr, ANCHOR_RULES))}, got {self.anchor!r}",
         )
         try:
             gravity = gravity_vector(self.gravity)
@@ -317,8 +335,16 @@ class Scenario:
         """Comparison I (paper Section 5.2): trajectory shape, T = 4 s, 2 cycles, goal 10 cm.
 
         The goal is ``cycles * stride`` (10 cm) unless ``goal_distance`` is given.
+        The grippers grasp their planned footholds (``anchor="foothold"``, see
+        :data:`PAPER_ANCHOR`).
         """
-        base = cls(name=f"comparison_1_{trajectory}", period=4.0, cycles=2, trajectory=trajectory)
+        base = cls(
+            name=f"comparison_1_{trajectory}",
+            period=4.0,
+            cycles=2,
+            trajectory=trajectory,
+            anchor=PAPER_ANCHOR,
+        )
         return base.replace(**changes) if changes else base
 
     @classmethod
@@ -326,9 +352,17 @@ class Scenario:
         """Comparison II (paper Section 5.3): spline, T = 2 s or 1 s, 4 cycles, goal 20 cm.
 
         The goal is ``cycles * stride`` (20 cm) unless ``goal_distance`` is given.
+        The grippers grasp their planned footholds (``anchor="foothold"``, see
+        :data:`PAPER_ANCHOR`).
         """
         label = f"{period:g}" if isinstance(period, (int, float)) else str(period)
-        base = cls(name=f"comparison_2_T{label}", period=period, cycles=4, trajectory="spline")
+        base = cls(
+            name=f"comparison_2_T{label}",
+            period=period,
+            cycles=4,
+            trajectory="spline",
+            anchor=PAPER_ANCHOR,
+        )
         return base.replace(**changes) if changes else base
 
 

@@ -164,6 +164,7 @@ class _Loop:
             scenario.holding_force,
             scenario.detachment,
             scenario.regrasp,
+            scenario.anchor,
         )
         self.step = STEPPERS[scenario.integrator]
         self.dt = scenario.dt
@@ -171,10 +172,13 @@ class _Loop:
         self.jq = robot.joint_q_index
         self.jv = robot.joint_v_index
         # touch-downs and lift-offs, keyed by step index
-        self.schedule: dict[int, list[tuple[int, GripperState]]] = {}
+        # (leg, what happens, the planned foothold of a touch-down)
+        self.schedule: dict[int, list[tuple[int, GripperState, np.ndarray]]] = {}
         for swing in plan.swings:
             for time, kind in ((swing.t_start, SWING), (swing.t_end, ATTACHED)):
-                self.schedule.setdefault(round(time / self.dt), []).append((swing.leg - 1, kind))
+                self.schedule.setdefault(round(time / self.dt), []).append(
+                    (swing.leg - 1, kind, swing.path.end)
+                )
         self.events: list[Event] = []
 
     # --- the loop -----------------------------------------------------------------
@@ -194,6 +198,7 @@ class _Loop:
         pulling = self.contact.detachment == "pulling"
         holding = self.contact.holding_force
         holding_sq = holding * holding
+        at_foothold = self.contact.anchor == "foothold"
         kp, kd, limit = self.pd.kp, self.pd.kd, self.pd.torque_limit
         jq, jv = _as_slice(self.jq), _as_slice(self.jv)
         tau = np.zeros(model.nv)
@@ -253,7 +258,7 @@ class _Loop:
                 t = k * dt
                 if not euler:
                     update(q, v)
-                for leg, kind in changes:
+                for leg, kind, foothold in changes:
                     if kind == SWING and state[leg] == attached:
                         state[leg] = swing
                         swing_tag[leg] = swings_started[leg]
@@ -264,7 +269,7 @@ class _Loop:
                     ):
                         state[leg] = attached
                         swing_tag[leg] = -1
-                        anchor[leg] = dyn.positions[leg]
+                        anchor[leg] = foothold if at_foothold else dyn.positions[leg]
                         normal[leg] = self.terrain.normal(anchor[leg, 0], anchor[leg, 1])
                         self.events.append(Event(t, "touchdown", leg + 1))
                 held[:, 0] = [s == attached for s in state]
