@@ -18,7 +18,7 @@ $(STAMP): $(BIN)/python pyproject.toml
 install: $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/gripwalk info
+	$(BIN)/gripwalk reproduce --out $(OUT)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
@@ -28,6 +28,7 @@ lint: $(STAMP)
 	$(BIN)/ruff format --check gripwalk tests robot_description benchmarks
 
 bench: $(STAMP)
+	$(BIN)/python -m pip install --quiet -e ".[bench]"
 	$(BIN)/python benchmarks/run.py
 
 clean:

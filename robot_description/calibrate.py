@@ -32,8 +32,8 @@ Usage::
     python robot_description/calibrate.py --samples 8 --refine 0   # a quick look
     python robot_description/calibrate.py --evaluate     # the committed model only
 
-The result (best parameters, its table, the search history) is written to
-``--out`` (JSON). Copy the printed parameters into ``PARAMETERS`` in
+With ``--out FILE`` the result (best parameters, its table, the search history)
+is also written as JSON. Copy the printed parameters into ``PARAMETERS`` in
 ``generate.py`` and run ``python robot_description/generate.py``.
 """
 
@@ -113,6 +113,17 @@ _REFERENCE_LINKS = {
     "link1": {"mass": 0.0945, "inertia": (4.29e-7, 1.687e-6, 1.687e-6)},
     "link2": {"mass": 0.1104, "inertia": (2.162e-5, 4.271e-5, 4.271e-5)},
     "link3": {"mass": 0.0088, "inertia": (1.61e-7, 4.37e-6, 4.37e-6)},
+}
+
+#: The search starts from the HubRobo-based model (reference.md) with a 10 g gripper,
+#: whatever the committed table holds, so that a rerun repeats the search exactly.
+START: dict[str, float] = {
+    "gripper_mass": 0.010,
+    "link1_mass": 0.0945,
+    "link2_mass": 0.1104,
+    "link3_mass": 0.0088,
+    "link2_com": 0.5,
+    "link3_com": 0.076 / 0.126,
 }
 
 NAMES = tuple(BOUNDS)
@@ -290,9 +301,7 @@ def search(evaluator: Evaluator, samples: int, refine: int, seed: int) -> dict:
     from scipy.optimize import minimize
     from scipy.stats import qmc
 
-    start = np.array(
-        [(current_values()[n] - LOWER[i]) / (UPPER[i] - LOWER[i]) for i, n in enumerate(NAMES)]
-    )
+    start = np.array([(START[n] - LOWER[i]) / (UPPER[i] - LOWER[i]) for i, n in enumerate(NAMES)])
     units = [np.clip(start, 0.0, 1.0)]
     if samples > 0:
         units += list(qmc.LatinHypercube(d=len(NAMES), seed=seed).random(samples))
@@ -337,6 +346,39 @@ def table(entry_numbers: dict[str, float]) -> str:
     return "\n".join(lines)
 
 
+#: Time steps of the convergence study [s], each half (or 2/5) of the one before.
+CONVERGENCE_STEPS = (1e-3, 5e-4, 2e-4, 1e-4, 5e-5)
+
+
+def convergence(workers: int, terrain_seed: int) -> int:
+    """The six numbers and the outcomes of the committed model at each time step."""
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="gripwalk-convergence-") as folder:
+        for dt in CONVERGENCE_STEPS:
+            t0 = time.perf_counter()
+            evaluator = Evaluator(workers, dt, terrain_seed, Path(folder))
+            evaluator.many([current_values()])
+            evaluator.close()
+            entry = evaluator.history[0]
+            rows.append((dt, entry))
+            print(f"dt = {dt:g} s done in {time.perf_counter() - t0:.0f} s", flush=True)
+    keys = list(TARGETS)
+    print("\n" + f"{'dt [s]':>8} " + " ".join(f"{k:>12}" for k in keys) + "  outcomes")
+    previous = None
+    for dt, entry in rows:
+        values = [entry["numbers"][k] for k in keys]
+        print(
+            f"{dt:8.0e} "
+            + " ".join(f"{v:12.4f}" for v in values)
+            + f"  {sum(entry['outcomes'].values())}/5"
+        )
+        if previous is not None:
+            change = [100 * (v / p - 1) for v, p in zip(values, previous, strict=True)]
+            print(f"{'change':>8} " + " ".join(f"{c:+11.2f}%" for c in change))
+        previous = values
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=96, help="Latin hypercube samples")
@@ -346,8 +388,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--terrain-seed", type=int, default=0, help="terrain seed")
     parser.add_argument("--workers", type=int, default=2, help="processes")
     parser.add_argument("--evaluate", action="store_true", help="only the committed model")
-    parser.add_argument("--out", default="calibration.json", help="JSON result file")
+    parser.add_argument("--out", default=None, help="a JSON file for the result and history")
+    parser.add_argument(
+        "--convergence",
+        action="store_true",
+        help="only the time-step study of the committed model (dt = 1e-3 ... 5e-5 s)",
+    )
     args = parser.parse_args(argv)
+    if args.convergence:
+        return convergence(args.workers, args.terrain_seed)
 
     with tempfile.TemporaryDirectory(prefix="gripwalk-calibrate-") as folder:
         evaluator = Evaluator(args.workers, args.dt, args.terrain_seed, Path(folder))
@@ -361,7 +410,10 @@ def main(argv: list[str] | None = None) -> int:
             for name in NAMES:
                 print(f"  {name:<13} {best['values'][name]:.5g}")
             print(table(best["numbers"]))
-            print("outcomes:", ", ".join(f"{k} {'yes' if v else 'NO'}" for k, v in best["outcomes"].items()))
+            print(
+                "outcomes:",
+                ", ".join(f"{k} {'yes' if v else 'NO'}" for k, v in best["outcomes"].items()),
+            )
             # stage 3: the best candidate at the scenario's default time step
             check = Evaluator(args.workers, None, args.terrain_seed, Path(folder))
             check.many([best["values"]])
@@ -376,6 +428,8 @@ def main(argv: list[str] | None = None) -> int:
             print("gripper:", params["gripper"])
         finally:
             evaluator.close()
+    if args.out is None:
+        return 0
     Path(args.out).write_text(
         json.dumps(
             {

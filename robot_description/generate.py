@@ -32,29 +32,31 @@ PARAMETERS: dict = {
     },
     "leg_yaw": (45.0, 135.0, 225.0, 315.0),
     "links": {
+        # Masses, centres of mass and the gripper mass: calibrated by calibrate.py
+        # (README.md); inertias: HubRobo's principal inertias scaled by the mass ratio.
         "link1": {
             "length": 0.0296,
-            "mass": 0.0945,
+            "mass": 0.055,
             "com": (0.0145, 0.0, 0.0085),
-            "inertia": (4.29e-7, 1.687e-6, 1.687e-6),
+            "inertia": (2.497e-7, 9.819e-7, 9.819e-7),
             "radius": 0.012,
         },
         "link2": {
             "length": 0.0572,
-            "mass": 0.1104,
-            "com": (0.0286, 0.0, 0.0),
-            "inertia": (2.162e-5, 4.271e-5, 4.271e-5),
+            "mass": 0.030,
+            "com": (0.0355, 0.0, 0.0),
+            "inertia": (5.875e-6, 1.161e-5, 1.161e-5),
             "radius": 0.010,
         },
         "link3": {
             "length": 0.1260,
-            "mass": 0.0088,
-            "com": (0.076, 0.0, 0.0),
-            "inertia": (1.61e-7, 4.37e-6, 4.37e-6),
+            "mass": 0.038,
+            "com": (0.0825, 0.0, 0.0),
+            "inertia": (6.952e-7, 1.887e-5, 1.887e-5),
             "radius": 0.006,
         },
     },
-    "gripper": {"mass": 0.010, "radius": 0.012},
+    "gripper": {"mass": 0.091, "radius": 0.012},
     "joint_limits": {
         "joint1": (-60.0, 60.0),
         "joint2": (-15.0, 90.0),

@@ -44,13 +44,18 @@ NOTES = (
     "its anchor), so the max force of a detaching gripper is the force of the step that "
     "broke its grip: a little above the holding force as the force rises continuously "
     "from zero at each touch-down in gripwalk's contact model.",
+    "The paper gives no link masses: the model is calibrated within Table 1 and physical "
+    "bounds; `robot_description/README.md` (section Calibration) gives the search, what it "
+    "reaches and why some numbers stay outside 25 % of the paper's.",
 )
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", "-o", default="out", help="output folder (default: out)")
     parser.add_argument("--seed", type=int, default=None, help="terrain seed (default: 0)")
-    parser.add_argument("--dt", type=float, default=None, help="time step [s] (default: 2e-4)")
+    parser.add_argument(
+        "--dt", type=float, default=None, help="time step [s] (default: the scenario's)"
+    )
     parser.add_argument("--urdf", default=None, help="a URDF file (default: the paper's robot)")
     parser.add_argument(
         "--workers", type=int, default=None, help="processes (default: one per CPU, up to 4)"

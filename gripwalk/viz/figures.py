@@ -146,8 +146,8 @@ def snapshot_figure(
     times = snapshot_times(result) if times is None else np.asarray(times, dtype=float)
     indices = [int(np.argmin(np.abs(result.time - t))) for t in times]
     base = result.q[:, :3]
-    x_lo, x_hi = float(base[:, 0].min()) - 0.2, float(base[:, 0].max()) + 0.2
-    y_lo, y_hi = float(base[:, 1].min()) - 0.2, float(base[:, 1].max()) + 0.2
+    x_lo, x_hi = float(base[:, 0].min()) - 0.17, float(base[:, 0].max()) + 0.17
+    y_lo, y_hi = float(base[:, 1].min()) - 0.17, float(base[:, 1].max()) + 0.17
     gx = np.linspace(x_lo, x_hi, 26)
     gy = np.linspace(y_lo, y_hi, 18)
     grid_x, grid_y = np.meshgrid(gx, gy)
@@ -158,7 +158,7 @@ def snapshot_figure(
     rows = int(np.ceil(len(indices) / columns))
     # A fixed layout: constrained layout costs seconds on 3-D axes.
     fig = plt.figure(figsize=(4.2 * columns, 3.6 * rows + 0.6))
-    fig.subplots_adjust(left=0.0, right=1.0, bottom=0.07, top=0.92, wspace=0.02, hspace=0.08)
+    fig.subplots_adjust(left=0.0, right=0.97, bottom=0.07, top=0.92, wspace=0.04, hspace=0.08)
     span = max(x_hi - x_lo, y_hi - y_lo)
     for panel, index in enumerate(indices, start=1):
         ax = fig.add_subplot(rows, columns, panel, projection="3d")
@@ -187,7 +187,7 @@ def snapshot_figure(
         ax.set_xlim(x_lo, x_lo + span)
         ax.set_ylim(y_lo, y_lo + span)
         ax.set_zlim(z_lo, z_hi)
-        ax.set_box_aspect((1.0, 1.0, max(0.25, (z_hi - z_lo) / span)))
+        ax.set_box_aspect((1.0, 1.0, max(0.25, (z_hi - z_lo) / span)), zoom=1.1)
         ax.view_init(elev=22.0, azim=-60.0)
         ax.set_xlabel("x [m]", fontsize=7)
         ax.set_ylabel("y [m]", fontsize=7)

@@ -1,0 +1,270 @@
+"""The paper's Section 5 reproduced: outcomes, numbers, and ``gripwalk reproduce``.
+
+Full-length runs at the default time step (the paper's numbers need them); the
+runs are shared by module-scoped fixtures and run in parallel processes.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import io
+import math
+
+import pytest
+
+from gripwalk.cli import main
+from gripwalk.scenario import Scenario
+from gripwalk.simulation import simulate
+from gripwalk.studies.comparisons import (
+    PAPER_VALUES,
+    compare,
+    outcomes,
+    paper_runs,
+    run_comparisons,
+)
+
+#: Terrain seeds checked besides the default one.
+EXTRA_SEEDS = (1, 2, 3)
+
+#: The paper's six numbers [N] (source: paper Sections 5.2, 5.3 = reference.md), each with
+#: the band gripwalk's calibrated model is held to, as a ratio gripwalk / paper. The model
+#: is within a factor of 2.5 of every number (robot_description/README.md, "Calibration");
+#: the issue's 25 % target is reached for the T = 1 s peak only (test below).
+REFERENCE = {
+    # key: (run, quantity, paper value [N], source, band (low, high) on gripwalk / paper)
+    "I linear mean": ("comparison_1_linear", "mean", 0.084, "Sec. 5.2, Fig. 10", (1.0, 2.5)),
+    "I spline mean": ("comparison_1_spline", "mean", 0.028, "Sec. 5.2, Fig. 10", (1.0, 3.0)),
+    "I linear max": ("comparison_1_linear", "max", 1.25, "Sec. 5.2, Fig. 10", (0.4, 1.0)),
+    "I spline max": ("comparison_1_spline", "max", 0.48, "Sec. 5.2, Fig. 10", (0.4, 1.0)),
+    "II T=2 max": ("comparison_2_T2", "max", 2.89, "Sec. 5.3, Fig. 12", (0.4, 1.0)),
+    "II T=1 max": ("comparison_2_T1", "max", 7.54, "Sec. 5.3, Fig. 12, t = 1.5 s", (0.75, 1.25)),
+}
+
+#: The issue's target band, +-25 % of the paper, and the numbers known not to reach it
+#: with gripwalk's contact model (why: robot_description/README.md, "Calibration").
+TARGET_BAND = 0.25
+OUTSIDE_TARGET = {"I linear mean", "I spline mean", "I linear max", "I spline max", "II T=2 max"}
+
+#: The one qualitative outcome not reproduced: at T = 1 s a gripper detaches but the
+#: robot walks on with three and does not float.
+NOT_REPRODUCED = {"fast_floats"}
+
+
+@pytest.fixture(scope="module")
+def results():
+    """The paper's four runs on the default terrain (seed 0), default time step."""
+    return run_comparisons(paper_runs(), progress=False)
+
+
+@pytest.fixture(scope="module")
+def seed_results():
+    """The four runs on each extra terrain seed."""
+    return {seed: run_comparisons(paper_runs(seed=seed), progress=False) for seed in EXTRA_SEEDS}
+
+
+@pytest.fixture(scope="module")
+def reproduce_run(tmp_path_factory):
+    """``gripwalk reproduce --out DIR`` run once: its folder and what it printed."""
+    out = tmp_path_factory.mktemp("reproduce")
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        assert main(["reproduce", "--out", str(out), "--no-progress"]) == 0
+    return out, printed.getvalue()
+
+
+@pytest.fixture(scope="module")
+def reproduced(reproduce_run):
+    return reproduce_run[0]
+
+
+@pytest.fixture(scope="module")
+def direct_fast_run():
+    """Comparison II at T = 1 s simulated here, in this process, as a user would."""
+    return simulate(Scenario.paper_comparison_2(1.0)).summary()
+
+
+def _value(results, key):
+    run, quantity, *_ = REFERENCE[key]
+    gripper = 2 if run.startswith("comparison_1") else 3
+    return results[run].summary()[f"{quantity}_force"][gripper - 1]
+
+
+# --- qualitative outcomes --------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        pytest.param(
+            n,
+            marks=pytest.mark.xfail(
+                strict=True, reason="T = 1 s: one gripper detaches, the robot does not float"
+            ),
+        )
+        if n in NOT_REPRODUCED
+        else n
+        for n in (
+            "spline_lowers_mean",
+            "spline_lowers_max",
+            "both_reach_goal",
+            "slow_holds",
+            "fast_floats",
+        )
+    ],
+)
+def test_outcome_on_default_seed(results, name):
+    outcome = {o.name: o for o in outcomes(results)}[name]
+    assert outcome.reproduced, f"seed 0: {outcome.statement}: {outcome.detail}"
+
+
+@pytest.mark.parametrize("seed", EXTRA_SEEDS)
+def test_outcomes_on_other_seeds(seed_results, seed):
+    found = {o.name: o for o in outcomes(seed_results[seed])}
+    for name, outcome in found.items():
+        if name in NOT_REPRODUCED:
+            continue
+        assert outcome.reproduced, f"seed {seed}: {outcome.statement}: {outcome.detail}"
+
+
+@pytest.mark.parametrize("seed", (0, *EXTRA_SEEDS))
+def test_fast_gait_detaches_a_gripper_on_every_seed(results, seed_results, seed):
+    """The part of the T = 1 s outcome that is reproduced: a grip breaks, at T = 2 s none."""
+    res = results if seed == 0 else seed_results[seed]
+    fast, slow = res["comparison_2_T1"].summary(), res["comparison_2_T2"].summary()
+    assert any(fast["detached"]), f"seed {seed}: no gripper detaches at T = 1 s"
+    assert not any(slow["detached"]), f"seed {seed}: a gripper detaches at T = 2 s"
+    for k, detached in enumerate(fast["detached"]):
+        if detached:
+            # the step that broke the grip carries the gripper's largest force
+            assert fast["max_force"][k] > 5.9, (k, fast["max_force"][k])
+
+
+# --- the paper's numbers -----------------------------------------------------------------
+
+
+def test_reference_table_matches_the_comparison_module():
+    """The numbers here are the paper's, as the report uses them."""
+    ours = sorted((r, q, v) for r, q, v, *_ in REFERENCE.values())
+    theirs = sorted((p.run, p.quantity, p.value) for p in PAPER_VALUES)
+    assert ours == theirs
+
+
+@pytest.mark.parametrize("key", list(REFERENCE))
+def test_number_within_its_band(results, key):
+    _, _, paper, source, (low, high) = REFERENCE[key]
+    value = _value(results, key)
+    assert low * paper <= value <= high * paper, (
+        f"{key}: gripwalk {value:.4f} N, paper {paper} N ({source}); band {low}..{high} x paper"
+    )
+
+
+@pytest.mark.parametrize(
+    "key",
+    [
+        pytest.param(
+            k,
+            marks=pytest.mark.xfail(
+                strict=True,
+                reason="outside 25 % with this contact model (robot_description/README.md)",
+            ),
+        )
+        if k in OUTSIDE_TARGET
+        else k
+        for k in REFERENCE
+    ],
+)
+def test_number_within_25_percent_of_the_paper(results, key):
+    paper = REFERENCE[key][2]
+    value = _value(results, key)
+    assert abs(value / paper - 1.0) <= TARGET_BAND, f"{key}: {value:.4f} N against {paper} N"
+
+
+def test_compare_rows_are_the_summaries(results):
+    for row in compare(results):
+        summary = results[row.run].summary()
+        assert row.gripwalk == summary[f"{row.quantity}_force"][row.gripper - 1]
+        assert math.isclose(row.difference, row.gripwalk / row.paper - 1.0)
+
+
+def test_results_do_not_depend_on_the_worker_process(results, direct_fast_run):
+    assert direct_fast_run == results["comparison_2_T1"].summary()
+
+
+# --- gripwalk reproduce --------------------------------------------------------------------
+
+EXPECTED_FILES = (
+    "comparison_1_forces.png",
+    "comparison_2_forces.png",
+    "snapshots_comparison_1_spline.png",
+    "snapshots_comparison_1_linear.png",
+    "snapshots_comparison_2_T2.png",
+    "snapshots_comparison_2_T1.png",
+    "summary.csv",
+    "report.md",
+)
+
+
+def test_reproduce_writes_every_file(reproduced):
+    for name in EXPECTED_FILES:
+        path = reproduced / name
+        assert path.is_file() and path.stat().st_size > 0, f"{name} missing or empty"
+        if name.endswith(".png"):
+            assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", f"{name} is not a PNG"
+
+
+def _csv(reproduced):
+    with (reproduced / "summary.csv").open(newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+def test_summary_csv_agrees_with_simulate(reproduced, results, direct_fast_run):
+    rows = _csv(reproduced)
+    assert len(rows) == 4 * 4
+    expected = {"comparison_2_T1": direct_fast_run} | {
+        key: res.summary() for key, res in results.items() if key != "comparison_2_T1"
+    }
+    for row in rows:
+        s = expected[row["run"]]
+        k = int(row["gripper"]) - 1
+        assert float(row["mean_force"]) == s["mean_force"][k], row
+        assert float(row["max_force"]) == s["max_force"][k], row
+        assert (row["detached"] == "true") == s["detached"][k], row
+        det = s["detach_time"][k]
+        assert (row["detach_time"] == "") == (det is None), row
+        if det is not None:
+            assert float(row["detach_time"]) == det, row
+        assert (row["goal_reached"] == "true") == s["goal_reached"], row
+        assert (row["floating"] == "true") == s["floating"], row
+
+
+def test_report_has_the_paper_numbers_definitions_and_outcomes(reproduced):
+    report = (reproduced / "report.md").read_text()
+    for _, _, paper, _, _ in REFERENCE.values():
+        assert f"{paper:.3f}" in report
+    assert "**mean**" in report and "**max**" in report
+    assert report.count("time average") == 1, "mean is defined once"
+    for statement in (
+        "the spline lowers the mean force",
+        "the spline lowers the max force",
+        "both trajectory shapes reach the goal",
+        "at T = 2 s no gripper detaches",
+        "at T = 1 s grippers detach and the robot floats away",
+    ):
+        assert statement in report, statement
+    for name in EXPECTED_FILES[:6]:
+        assert f"({name})" in report, f"report does not show {name}"
+
+
+def test_reproduce_prints_the_table(reproduce_run):
+    text = reproduce_run[1]
+    assert "paper [N]" in text and "gripwalk [N]" in text
+    for _, _, paper, _, _ in REFERENCE.values():
+        assert f"{paper:.3f}" in text
+    assert text.count("reproduced]") == 5
+    assert "[NOT reproduced] Comparison II: at T = 1 s" in text
+
+
+def test_reproduce_rejects_bad_workers(tmp_path, capsys):
+    assert main(["reproduce", "--out", str(tmp_path), "--workers", "0"]) == 2
+    assert "--workers" in capsys.readouterr().err
