@@ -1,11 +1,13 @@
 """Speed-up of a sweep on local worker processes against the same sweep run serially.
 
-Runs ``n_runs`` short real simulations (comparison II at T = 1 s, one cycle at
-the paper's dt = 2e-4 s, about half a second each, one terrain seed each) once
-with ``executor="serial"`` and once with ``executor="processes"`` on ``workers``
-processes, checks that both give the same table, and reports the wall-clock
-times. The parallel time includes starting the worker processes. Target: at
-least 1.7x on 2 workers, on an otherwise idle machine.
+Runs ``n_runs`` short real simulations (comparison II at T = 1 s, two of its
+four cycles at the paper's dt = 2e-4 s, about half a second each, one terrain
+seed each) once with ``executor="serial"`` and once with ``executor="processes"``
+on ``workers`` processes, checks that both give the same table, and reports the
+wall-clock times. The parallel time includes starting the worker processes
+(each imports gripwalk, Pinocchio and SciPy: about a second), which is why the
+runs are not shorter. Target: at least 1.7x on 2 workers, on an otherwise idle
+machine.
 
 Run standalone::
 
@@ -43,7 +45,7 @@ def sweep_speedup(n_runs: int = 32, workers: int = 2) -> dict:
     from gripwalk.scenario import Scenario
     from gripwalk.studies.sweep import simulate_summary, sweep
 
-    base = Scenario.paper_comparison_2(period=1.0).replace(cycles=1)
+    base = Scenario.paper_comparison_2(period=1.0).replace(cycles=2)
     grid = {"seed": list(range(n_runs))}
     simulate_summary(base.replace(seed=n_runs))  # warm this process (imports, first-run caches)
     load_before = os.getloadavg()[0]  # other work on the machine skews the speed-up

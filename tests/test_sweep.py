@@ -103,6 +103,9 @@ def test_serial_processes_and_dask_give_identical_tables(serial_frame):
     ) as cluster:
         dask = sweep(SHORT, GRID, executor="dask", address=cluster.scheduler_address)
     pd.testing.assert_frame_equal(dask, serial_frame)
+    # without an address the sweep starts (and closes) its own LocalCluster
+    own = sweep(SHORT, {"period": [1.5], "seed": [0, 1]}, executor="dask", workers=2)
+    pd.testing.assert_frame_equal(own, serial_frame.iloc[2:].reset_index(drop=True))
 
 
 # --- resuming -------------------------------------------------------------------------
@@ -326,6 +329,10 @@ def test_wilson_interval_matches_the_formula():
     low, high = wilson_interval(5, 10)
     assert (low, high) == pytest.approx((0.23659, 0.76341), abs=1e-5)
     assert all(math.isnan(x) for x in wilson_interval(0, 0))
+    for n in range(1, 40):  # the interval always holds the estimate (no negative error bars)
+        for k in range(n + 1):
+            low, high = wilson_interval(k, n)
+            assert 0.0 <= low <= k / n <= high <= 1.0, (k, n)
 
 
 def test_monte_carlo_runs_the_real_simulation(serial_frame):
@@ -341,3 +348,11 @@ def test_monte_carlo_runs_the_real_simulation(serial_frame):
     pd.testing.assert_frame_equal(
         detachment_statistics(runs, SHORT.holding_force, SHORT.stride), stats
     )
+
+
+def test_grid_values_may_be_numpy_arrays_and_ranges():
+    import numpy as np
+
+    scenarios = grid_scenarios(SHORT, {"period": np.array([1.0, 2.0]), "seed": range(2)})
+    assert [(sc.period, sc.seed) for sc in scenarios] == [(1.0, 0), (1.0, 1), (2.0, 0), (2.0, 1)]
+    assert all(type(sc.period) is float and type(sc.seed) is int for sc in scenarios)

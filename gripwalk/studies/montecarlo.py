@@ -159,7 +159,8 @@ def wilson_interval(successes: int, trials: int, z: float = Z_95) -> tuple[float
     denominator = 1.0 + z * z / trials
     centre = (p + z * z / (2 * trials)) / denominator
     half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denominator
-    return max(0.0, centre - half), min(1.0, centre + half)
+    # the interval holds p (rounding can put a bound a hair on the wrong side of it)
+    return min(p, max(0.0, centre - half)), max(p, min(1.0, centre + half))
 
 
 def plot_monte_carlo(stats: pd.DataFrame, path: str | Path | None = None) -> Figure:
@@ -172,6 +173,7 @@ def plot_monte_carlo(stats: pd.DataFrame, path: str | Path | None = None) -> Fig
     Returns:
         The matplotlib figure (made without pyplot, Agg canvas).
     """
+    import numpy as np
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -183,7 +185,8 @@ def plot_monte_carlo(stats: pd.DataFrame, path: str | Path | None = None) -> Fig
         group = group.sort_values("period")
         T = group["period"].to_numpy(float)
         p = group["detach_probability"].to_numpy(float)
-        err = [p - group["detach_ci_low"].to_numpy(float), group["detach_ci_high"] - p]
+        low, high = group["detach_ci_low"].to_numpy(float), group["detach_ci_high"].to_numpy(float)
+        err = np.clip([p - low, high - p], 0.0, None)
         ax_p.errorbar(T, p, yerr=err, marker="o", capsize=3, label=str(name))
         mean = group["peak_force_mean"].to_numpy(float)
         std = group["peak_force_std"].fillna(0.0).to_numpy(float)

@@ -39,6 +39,7 @@ from __future__ import annotations
 import concurrent.futures
 import csv
 import hashlib
+import io
 import itertools
 import json
 import math
@@ -46,7 +47,7 @@ import multiprocessing
 import os
 import signal
 import sys
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -98,22 +99,33 @@ def grid_scenarios(
     if not grid:
         return bases
     known = {f.name for f in fields(Scenario)}
-    for key, values in grid.items():
+    for key in grid:
         if key not in known:
             raise ConfigurationError(
                 f"grid parameter {key!r} is not a scenario parameter; known: "
                 + ", ".join(sorted(known))
             )
-        if isinstance(values, (str, bytes)) or not isinstance(values, Sequence) or not values:
-            raise ConfigurationError(
-                f"grid[{key!r}] must be a non-empty list of values, got {values!r}"
-            )
-    keys = list(grid)
+    values = {key: _grid_values(key, grid[key]) for key in grid}
+    keys = list(values)
     return [
         base.replace(**dict(zip(keys, combo, strict=True)))
         for base in bases
-        for combo in itertools.product(*(grid[k] for k in keys))
+        for combo in itertools.product(*(values[k] for k in keys))
     ]
+
+
+def _grid_values(key: str, values: Any) -> list[Any]:
+    """A grid's values as a list of plain Python values (numpy scalars unwrapped)."""
+    if isinstance(values, (str, bytes, Mapping)) or not isinstance(values, Iterable):
+        raise ConfigurationError(
+            f"grid[{key!r}] must be a non-empty list of values, got {values!r}"
+        )
+    out = [v.item() if hasattr(v, "item") and hasattr(v, "dtype") else v for v in values]
+    if not out:
+        raise ConfigurationError(
+            f"grid[{key!r}] must be a non-empty list of values, got {values!r}"
+        )
+    return out
 
 
 def swept_parameters(
@@ -122,31 +134,23 @@ def swept_parameters(
     """The parameter columns of a sweep: the grid's fields, then any other field that varies."""
     names = list(grid or {})
     if scenarios:
-        first = scenarios[0].to_dict()
-        for f in fields(Scenario):
-            if f.name not in names and any(
-                sc.to_dict()[f.name] != first[f.name] for sc in scenarios[1:]
-            ):
-                names.append(f.name)
+        first, *rest = (sc.to_dict() for sc in scenarios)
+        names += [
+            f.name
+            for f in fields(Scenario)
+            if f.name not in names and any(d[f.name] != first[f.name] for d in rest)
+        ]
     return names
 
 
 # --- what runs in the workers ---------------------------------------------------------
 
-_ROBOTS: dict[str | None, Any] = {}
-
 
 def simulate_summary(scenario: Scenario) -> dict[str, Any]:
-    """The default run function: ``simulate(scenario).summary()``.
-
-    The robot is loaded once per process (per URDF) and reused.
-    """
-    from gripwalk.robot import load_robot
+    """The default run function: ``simulate(scenario).summary()``."""
     from gripwalk.simulation import simulate
 
-    if scenario.urdf not in _ROBOTS:
-        _ROBOTS[scenario.urdf] = load_robot(scenario.urdf)
-    return simulate(scenario, robot=_ROBOTS[scenario.urdf]).summary()
+    return simulate(scenario).summary()
 
 
 def run_record(scenario: Scenario, run_fn: RunFunction | None = None) -> dict[str, Any]:
@@ -387,7 +391,8 @@ class ResultStore:
     """The rows of a sweep by run id, mirrored to a CSV or Parquet file when given a path.
 
     CSV rows are appended one line per finished run; a Parquet file is rewritten
-    (to a temporary file, then renamed) after each run. A last CSV line cut short
+    (to a temporary file, then renamed) after each run, which costs more as the
+    table grows: prefer CSV for sweeps of many thousand runs. A last CSV line cut short
     by an interruption is dropped when the file is opened again.
     """
 
@@ -483,16 +488,9 @@ def _csv_line(values: Sequence[Any]) -> str:
             cells.append(repr(value))
         else:
             cells.append(str(value))
-    out = _LineBuffer()
+    out = io.StringIO()
     csv.writer(out, lineterminator="\n").writerow(cells)
-    return out.text
-
-
-class _LineBuffer:
-    text = ""
-
-    def write(self, text: str) -> None:
-        self.text += text
+    return out.getvalue()
 
 
 def _pandas():
