@@ -43,7 +43,7 @@ def sweep_speedup(n_runs: int = 32, workers: int = 2) -> dict:
     import pandas as pd
 
     from gripwalk.scenario import Scenario
-    from gripwalk.studies.sweep import simulate_summary, sweep
+    from gripwalk.studies.sweeps import simulate_summary, sweep
 
     base = Scenario.paper_comparison_2(period=1.0).replace(cycles=2)
     grid = {"seed": list(range(n_runs))}

@@ -208,10 +208,11 @@ def test_search_on_the_real_simulation_brackets_a_limit_set_between_its_ends():
     of the two ends; a run that stays below the limit never detaches, so its peak
     force does not depend on the holding force.
     """
-    from gripwalk.studies.sweep import sweep
+    from gripwalk.studies.sweeps import sweep
 
     short = Scenario.paper_comparison_2(period=1.0).replace(cycles=1, dt=1e-3, settle_time=0.0)
-    ends = sweep(short, {"period": [1.0, 2.0]}, executor="serial")
+    # the ends' peak forces with grippers that never let go
+    ends = sweep(short.replace(holding_force=1e6), {"period": [1.0, 2.0]}, executor="serial")
     peak_fast, peak_slow = ends["peak_force"]
     assert peak_fast > peak_slow
     holding = 0.5 * (peak_fast + peak_slow) / 0.8

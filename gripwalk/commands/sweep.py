@@ -176,7 +176,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import sys
 
-    from gripwalk.studies.sweep import ResultStore, grid_scenarios, run_id, sweep
+    from gripwalk.studies.sweeps import ResultStore, grid_scenarios, run_id, sweep
 
     base = base_scenario(args)
     grid = parse_grid(args.grid)

@@ -1,1 +1,26 @@
-"""Studies built on many simulations: comparisons, sweeps, Monte Carlo, the fastest safe gait."""
+"""Studies built on many simulations: comparisons, sweeps, Monte Carlo, the fastest safe gait.
+
+- :func:`sweep`: a grid or a list of scenarios on serial, local processes or Dask,
+  resumable (:mod:`gripwalk.studies.sweeps`);
+- :func:`monte_carlo`, :func:`detachment_statistics`, :func:`plot_monte_carlo`:
+  detachment probability and force statistics over terrain seeds
+  (:mod:`gripwalk.studies.montecarlo`);
+- :func:`fastest_safe_period`: the shortest period whose peak gripper force stays
+  below a safe fraction of the holding force (:mod:`gripwalk.studies.safe_speed`);
+- :mod:`gripwalk.studies.comparisons`: the paper's Comparisons I and II.
+"""
+
+from gripwalk.studies.montecarlo import detachment_statistics, monte_carlo, plot_monte_carlo
+from gripwalk.studies.safe_speed import SafePeriodResult, fastest_safe_period
+from gripwalk.studies.sweeps import grid_scenarios, run_id, sweep
+
+__all__ = [
+    "SafePeriodResult",
+    "detachment_statistics",
+    "fastest_safe_period",
+    "grid_scenarios",
+    "monte_carlo",
+    "plot_monte_carlo",
+    "run_id",
+    "sweep",
+]

@@ -40,7 +40,7 @@ DEFINITIONS = {
 #: What each anchor rule (``Scenario.anchor``) means, as the report states it.
 ANCHOR_RULE_TEXT = {
     "foothold": "the spring's rest point x_c of Eq. (2) is the planned grasp point on the "
-    "terrain (the paper's \"contact point\"), so a gripper that touches down off its "
+    'terrain (the paper\'s "contact point"), so a gripper that touches down off its '
     "foothold (PD tracking lag) is pulled onto it with a jump of force at touch-down",
     "gripper": "the spring's rest point x_c of Eq. (2) is where the gripper is when it "
     "attaches, so its force rises from zero at each touch-down",
@@ -418,7 +418,7 @@ def report_markdown(
         f"- gravity {first.gravity[2]:g} m/s^2; K_s = {first.stiffness:g} N/m, "
         f"D_s = {first.damping:g} N s/m; holding force {first.holding_force:g} N "
         f"(rule: {first.detachment}); k_p = {first.kp:g}, k_d = {first.kd:g}",
-        f"- anchor rule: \"{first.anchor}\": "
+        f'- anchor rule: "{first.anchor}": '
         f"{ANCHOR_RULE_TEXT.get(first.anchor, 'see gripwalk.contact')}",
         f"- robot: {first.urdf or 'the calibrated quadruped of robot_description/'} "
         f"({robot_mass:.3f} kg)",

@@ -11,7 +11,7 @@ terrains; :func:`monte_carlo` returns one tidy row per pair::
                         results_path="montecarlo.csv")
     plot_monte_carlo(stats, "montecarlo.png")
 
-The per-run table is the :func:`~gripwalk.studies.sweep.sweep` of the grid
+The per-run table is the :func:`~gripwalk.studies.sweeps.sweep` of the grid
 ``{"trajectory": ..., "period": ..., "seed": ...}`` (what ``results_path``
 holds); :func:`detachment_statistics` turns such a table into the statistics.
 """
@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Any
 
 from gripwalk.errors import ConfigurationError
 from gripwalk.scenario import Scenario
-from gripwalk.studies.sweep import RunFunction, sweep
+from gripwalk.studies.sweeps import RunFunction, sweep
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
@@ -57,7 +57,7 @@ def monte_carlo(
         trajectories: trajectory shapes ("spline", "linear").
         seeds: terrain seeds (one run per seed per pair).
         executor, workers, address, results_path, progress, run_fn, on_result:
-            as for :func:`~gripwalk.studies.sweep.sweep`.
+            as for :func:`~gripwalk.studies.sweeps.sweep`.
 
     Returns:
         The :func:`detachment_statistics` of the runs: one row per trajectory and
@@ -89,7 +89,7 @@ def detachment_statistics(
     """Per-group statistics of a sweep's runs (a tidy table, one row per group).
 
     Args:
-        runs: a :func:`~gripwalk.studies.sweep.sweep` table with ``peak_force``,
+        runs: a :func:`~gripwalk.studies.sweeps.sweep` table with ``peak_force``,
             ``any_detached``, ``detached_1..4``, ``floating``, ``goal_reached``,
             ``mean_force_1..4`` and ``status``.
         holding_force: the grippers' holding force [N] (a column, for plots).

@@ -36,7 +36,7 @@ from typing import TYPE_CHECKING, Any
 
 from gripwalk.errors import ConfigurationError
 from gripwalk.scenario import Scenario
-from gripwalk.studies.sweep import ResultStore, RunFunction, Runner, execute
+from gripwalk.studies.sweeps import ResultStore, RunFunction, Runner, execute
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
@@ -275,7 +275,7 @@ def fastest_safe_period(
         t_min, t_max: the period range searched [s], ``0 < t_min < t_max``.
         tolerance: the search stops when the bracket is at most this wide [s].
         executor, workers, address, results_path, progress, on_result: as for
-            :func:`~gripwalk.studies.sweep.sweep` (the workers are started once
+            :func:`~gripwalk.studies.sweeps.sweep` (the workers are started once
             for the whole search; a results file makes the search resumable).
         run_fn: a function ``scenario -> summary dict`` used instead of the
             simulation (tests inject cheap ones; it needs ``max_force`` and

@@ -6,7 +6,7 @@ run, with the run's summary metrics flattened into columns (``max_force_1`` ..
 ``run_id`` (a hash of the scenario's fields, :func:`run_id`)::
 
     from gripwalk.scenario import Scenario
-    from gripwalk.studies.sweep import sweep
+    from gripwalk.studies.sweeps import sweep
 
     base = Scenario.paper_comparison_2()
     frame = sweep(base, {"period": [1.0, 1.5, 2.0], "seed": [0, 1, 2]},
