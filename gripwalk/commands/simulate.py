@@ -10,28 +10,29 @@ NAME = "simulate"
 HELP = "simulate one walk and write its result file"
 ORDER = 20
 
-#: Scenario fields offered as flags (``--period 2`` ...), with their types.
+#: Scenario fields offered as flags (``--period 2`` ...): type, metavar, help.
 _FLAGS = {
-    "period": float,
-    "duty_ratio": float,
-    "stride": float,
-    "step_height": float,
-    "cycles": int,
-    "trajectory": str,
-    "goal_distance": float,
-    "kp": float,
-    "kd": float,
-    "torque_limit": float,
-    "stiffness": float,
-    "damping": float,
-    "holding_force": float,
-    "detachment": str,
-    "seed": int,
-    "terrain_roughness": float,
-    "dt": float,
-    "integrator": str,
-    "settle_time": float,
-    "log_interval": float,
+    "period": (float, "T", "gait period [s]"),
+    "duty_ratio": (float, "BETA", "duty ratio, in [0.75, 1)"),
+    "stride": (float, "R", "distance per cycle [m]"),
+    "step_height": (float, "H", "swing height above the footholds' midpoint [m]"),
+    "cycles": (int, "N", "number of gait cycles"),
+    "trajectory": (str, "SHAPE", "spline or linear"),
+    "goal_distance": (float, "M", "goal distance [m] (default: cycles x stride)"),
+    "kp": (float, "KP", "proportional gain of Eq. (5) [N m/rad]"),
+    "kd": (float, "KD", "derivative gain of Eq. (5) [N m s/rad]"),
+    "torque_limit": (float, "NM", "joint torque limit [N m]"),
+    "stiffness": (float, "KS", "gripper spring stiffness K_s [N/m]"),
+    "damping": (float, "DS", "gripper damping D_s [N s/m]"),
+    "holding_force": (float, "N", "gripper holding force [N]"),
+    "detachment": (str, "RULE", "norm (the paper) or pulling"),
+    "anchor": (str, "RULE", "spring rest point at touch-down: gripper or foothold"),
+    "seed": (int, "SEED", "terrain seed"),
+    "terrain_roughness": (float, "M", "RMS terrain roughness [m] (0: flat)"),
+    "dt": (float, "S", "time step [s]"),
+    "integrator": (str, "NAME", "euler (semi-implicit) or rk4"),
+    "settle_time": (float, "S", "time simulated after the last cycle [s]"),
+    "log_interval": (float, "S", "time between logged samples [s] (0: every step)"),
 }
 
 
@@ -44,13 +45,14 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
         help="a TOML scenario file, or a preset: comparison-1-spline, "
         "comparison-1-linear, comparison-2-T2, comparison-2-T1",
     )
-    for name, kind in _FLAGS.items():
+    for name, (kind, metavar, text) in _FLAGS.items():
         parser.add_argument(
             f"--{name.replace('_', '-')}",
             dest=name,
             type=kind,
             default=None,
-            metavar=kind.__name__.upper(),
+            metavar=metavar,
+            help=text,
         )
     parser.add_argument("--sequence", default=None, help="swing order, e.g. 1,3,4,2")
     parser.add_argument(
