@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= out
 
-.PHONY: demo test lint bench install clean
+.PHONY: demo test lint bench install native clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -13,9 +13,15 @@ $(BIN)/python:
 
 $(STAMP): $(BIN)/python pyproject.toml
 	$(BIN)/python -m pip install --quiet -e ".[test,dev,dask]"
+	@# the compiled Euler step (1-2 minutes, cached); gripwalk runs without it
+	$(BIN)/python -m gripwalk.native build || echo "warning: the native kernel did not build; gripwalk will use its Python loop"
 	touch $(STAMP)
 
 install: $(STAMP)
+
+# rebuild the native kernel (after editing gripwalk/native/step.cpp)
+native: $(STAMP)
+	$(BIN)/python -m gripwalk.native build
 
 demo: $(STAMP)
 	$(BIN)/gripwalk reproduce --out $(OUT)

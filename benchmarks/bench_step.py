@@ -34,11 +34,13 @@ def gripwalk_cost(
     repeats: int = 5,
     robot: Robot | None = None,
     terrain=None,
+    backend: str = "auto",
 ) -> dict:
     """Cost per step [us] of ``simulate(scenario, robot, terrain)``, median of ``repeats``.
 
     With ``robot`` and ``terrain`` None this is the user's call ``simulate(scenario)``,
-    setup included; pass them to time the plan and the loop alone.
+    setup included; pass them to time the plan and the loop alone. ``backend`` is
+    simulate's ("auto": the native kernel when it is built, else the Python loop).
 
     Returns:
         dict with ``us_per_step`` (median CPU time), ``runs`` (each run's), ``steps``,
@@ -48,7 +50,7 @@ def gripwalk_cost(
     runs, wall_runs, walls, steps = [], [], [], 0
     for _ in range(repeats):
         start, cpu = time.perf_counter(), time.process_time()
-        result = simulate(scenario, robot=robot, terrain=terrain)
+        result = simulate(scenario, robot=robot, terrain=terrain, backend=backend)
         cpu = time.process_time() - cpu
         wall = time.perf_counter() - start
         steps = int(result.stats["steps"])
@@ -68,6 +70,7 @@ def gripwalk_cost(
         "wall_s": statistics.median(walls),
         "setup_s": setup,
         "finite": bool(np.isfinite(result.q).all()),
+        "backend": backend,
     }
 
 

@@ -3,7 +3,9 @@
 Prints one table from one run on one core:
 
 1. gripwalk: the cost per simulated step of ``simulate(Scenario.paper_comparison_1())``
-   and of a Comparison II run (T = 2 s), as a user calls it (default logging);
+   and of a Comparison II run (T = 2 s), as a user calls it (default logging), with
+   the Python loop (``backend="python"``) and with the compiled Euler step
+   (``backend="native"``, ``gripwalk.native``; "not built" when it is not);
 2. the same robot in MuJoCo, compiled from the same URDF (``bench_mujoco.py``),
    ``mj_step`` in a Python loop with the controls set every step;
 3. the floor: a bare Pinocchio loop of forward kinematics, four frame Jacobians,
@@ -48,6 +50,7 @@ import pinocchio as pin  # noqa: E402
 from bench_scaling import cycles_scaling, memory_peak, terrain_scaling  # noqa: E402
 from bench_step import floor_cost, gripwalk_cost  # noqa: E402
 
+from gripwalk import native  # noqa: E402
 from gripwalk.scenario import Scenario  # noqa: E402
 
 #: The issue's target: a gripwalk step at most this many MuJoCo steps.
@@ -80,7 +83,7 @@ def _runs(values) -> str:
 def _row(name: str, steps, us: float, wall, runs: str = "-", note: str = "") -> str:
     steps_text = f"{steps:>9,d}" if isinstance(steps, int) else f"{steps:>9}"
     wall_text = f"{wall:>9.2f}" if wall is not None else f"{'-':>9}"
-    return f"  {name:<44} {steps_text} {us:>9.2f} {wall_text} {runs:>14}  {note}".rstrip()
+    return f"  {name:<52} {steps_text} {us:>9.2f} {wall_text} {runs:>14}  {note}".rstrip()
 
 
 def _mujoco(n_steps, repeats):
@@ -125,8 +128,11 @@ def main(argv: list[str] | None = None) -> dict:
     with one_core() as cpu:
         sc1 = Scenario.paper_comparison_1()
         sc2 = Scenario.paper_comparison_2(period=2.0)
-        out["comparison_1"] = gripwalk_cost(sc1, repeats)
-        out["comparison_2"] = gripwalk_cost(sc2, max(1, min(repeats, 3)))
+        out["comparison_1"] = gripwalk_cost(sc1, repeats, backend="python")
+        out["comparison_2"] = gripwalk_cost(sc2, max(1, min(repeats, 3)), backend="python")
+        if native.available():
+            out["native_1"] = gripwalk_cost(sc1, repeats, backend="native")
+            out["native_2"] = gripwalk_cost(sc2, max(1, min(repeats, 3)), backend="native")
         out["mujoco"] = _mujoco(out["comparison_1"]["steps"], repeats)
         out["floor"] = floor_cost(n_steps=20000, repeats=repeats)
         out["cycles"] = cycles_scaling(repeats=scaling_repeats)
@@ -149,10 +155,10 @@ def main(argv: list[str] | None = None) -> dict:
         f"{platform.machine()} {platform.processor() or ''}".rstrip()
     )
     print()
-    print(f"  {'case':<44} {'steps':>9} {'us/step':>9} {'wall':>9} {'runs (us)':>14}")
+    print(f"  {'case':<52} {'steps':>9} {'us/step':>9} {'wall':>9} {'runs (us)':>14}")
     print(
         _row(
-            "gripwalk simulate(paper_comparison_1())",
+            "gripwalk simulate(paper_comparison_1()), python",
             g1["steps"],
             g1["us_per_step"],
             g1["wall_us_per_step"],
@@ -162,7 +168,7 @@ def main(argv: list[str] | None = None) -> dict:
     )
     print(
         _row(
-            "gripwalk simulate(paper_comparison_2(T=2))",
+            "gripwalk simulate(paper_comparison_2(T=2)), python",
             g2["steps"],
             g2["us_per_step"],
             g2["wall_us_per_step"],
@@ -170,6 +176,22 @@ def main(argv: list[str] | None = None) -> dict:
             f"setup {g2['setup_s']:.2f} s of {g2['wall_s']:.2f} s",
         )
     )
+    n1, n2 = out.get("native_1"), out.get("native_2")
+    for label, r in (("1()", n1), ("2(T=2)", n2)):
+        if r is None:
+            continue
+        print(
+            _row(
+                f"gripwalk simulate(paper_comparison_{label}), native",
+                r["steps"],
+                r["us_per_step"],
+                r["wall_us_per_step"],
+                _runs(r["runs"]),
+                f"setup {r['setup_s']:.2f} s of {r['wall_s']:.2f} s",
+            )
+        )
+    if n1 is None:
+        print(f"  gripwalk native backend: not built ({native.BUILD_COMMAND})")
     if mj:
         print(
             _row(
@@ -202,16 +224,22 @@ def main(argv: list[str] | None = None) -> dict:
         )
     )
     print()
-    ratios = {"gripwalk/floor": g1["us_per_step"] / fl["us_per_step"]}
+    ratios = {"gripwalk python/floor": g1["us_per_step"] / fl["us_per_step"]}
+    if n1:
+        ratios["gripwalk native/floor"] = n1["us_per_step"] / fl["us_per_step"]
+        ratios["gripwalk python/native"] = g1["us_per_step"] / n1["us_per_step"]
     if mj:
-        ratios["gripwalk/MuJoCo"] = g1["us_per_step"] / mj["us_per_step"]
+        ratios["gripwalk python/MuJoCo"] = g1["us_per_step"] / mj["us_per_step"]
+        if n1:
+            ratios["gripwalk native/MuJoCo"] = n1["us_per_step"] / mj["us_per_step"]
+            ratios["gripwalk native/MuJoCo(nstep=N)"] = n1["us_per_step"] / mj["bulk_us"]
         ratios["floor/MuJoCo"] = fl["us_per_step"] / mj["us_per_step"]
     out["ratios"] = ratios
     for name, value in ratios.items():
         note = ""
-        if name == "gripwalk/MuJoCo":
+        if name in ("gripwalk python/MuJoCo", "gripwalk native/MuJoCo"):
             note = f"target <= {TARGET_RATIO:g}x: {'MET' if value <= TARGET_RATIO else 'NOT MET'}"
-        print(f"  ratio {name:<40} {value:>8.1f}x   {note}")
+        print(f"  ratio {name:<48} {value:>8.1f}x   {note}")
     print()
     cy, te = out["cycles"], out["terrain"]
     print(f"  scaling (median of {scaling_repeats}, round-robin; limit +/-{SCALING_TOLERANCE:.0%})")

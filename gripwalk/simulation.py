@@ -20,7 +20,7 @@ import pinocchio as pin
 
 from gripwalk.contact import ContactModel, GripperState
 from gripwalk.control import PDController
-from gripwalk.dynamics import STEPPERS, FloatingDynamics
+from gripwalk.dynamics import STEPPERS, FloatingDynamics, gravity_vector
 from gripwalk.errors import ConfigurationError, SimulationDivergedError
 from gripwalk.gait import CrawlGait
 from gripwalk.plan import WalkPlan, make_plan
@@ -107,6 +107,7 @@ def simulate(
     callback: Callable[[float, np.ndarray, np.ndarray], None] | None = None,
     callback_interval: float = 0.02,
     initial_velocity: np.ndarray | None = None,
+    backend: str = "auto",
 ) -> SimulationResult:
     """Simulate one walk.
 
@@ -119,10 +120,15 @@ def simulate(
             never inside the dynamics.
         callback_interval: [s].
         initial_velocity: generalised velocity (nv,) at t = 0 (at rest if None).
+        backend: "python" (the loop below), "native" (the compiled Euler step of
+            :mod:`gripwalk.native`, built by ``python -m gripwalk.native build``) or
+            "auto": native when it is built, the integrator is "euler", there is no
+            callback and the robot's joints are supported; else python. Both give
+            the same result to rounding.
 
     Raises:
-        ConfigurationError: the walk does not fit on the terrain, or a bad
-            initial velocity.
+        ConfigurationError: the walk does not fit on the terrain, a bad
+            initial velocity or backend, or backend "native" when it cannot run.
         SimulationDivergedError: the state became non-finite or exploded; its
             ``result`` holds what was simulated until then.
         UnreachableTargetError: the plan asks a leg for a point out of reach.
@@ -141,8 +147,46 @@ def simulate(
                 f"initial_velocity must be {robot.model.nv} finite numbers, got "
                 f"{np.array2string(np.asarray(initial_velocity), precision=4)}"
             )
+    kernel = _native_kernel(backend, scenario, robot, callback)
     plan = plan_walk(scenario, robot, terrain)
-    return _Loop(scenario, robot, terrain, plan, callback, callback_interval, v0).run()
+    loop = _Loop(scenario, robot, terrain, plan, callback, callback_interval, v0)
+    if kernel is not None:
+        from gripwalk.native.loop import run as run_native
+
+        return run_native(loop, kernel)
+    return loop.run()
+
+
+BACKENDS = ("auto", "python", "native")
+
+
+def _native_kernel(backend: str, scenario: Scenario, robot: Robot, callback):
+    """The native kernel for this run (a ``NativeModel``), or None for the Python loop."""
+    if backend not in BACKENDS:
+        raise ConfigurationError(
+            f"backend must be one of {', '.join(map(repr, BACKENDS))}, got {backend!r}"
+        )
+    if backend == "python" or (backend == "auto" and callback is not None):
+        return None
+    from gripwalk import native
+
+    if scenario.integrator != "euler":
+        if backend == "auto":
+            return None
+        raise ConfigurationError(
+            f"backend 'native' runs the 'euler' integrator only, got integrator "
+            f"{scenario.integrator!r}; use backend 'python' or 'auto'"
+        )
+    if backend == "auto" and not native.available():
+        return None
+    try:
+        return native.NativeModel(
+            robot.model, robot.gripper_frame_ids, gravity_vector(scenario.gravity)
+        )
+    except native.NativeError as exc:
+        if backend == "auto":
+            return None
+        raise ConfigurationError(f"backend 'native' cannot run: {exc}") from exc
 
 
 class _Loop:

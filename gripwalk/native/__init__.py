@@ -1,0 +1,444 @@
+"""The compiled semi-implicit Euler step (issue 8): ``step.cpp`` through ctypes.
+
+The kernel is the Euler branch of :class:`gripwalk.simulation._Loop` in C++ on
+Pinocchio's headers (header-only, no Python headers, no pybind11): per step the
+gripper kinematics, Eq. (2) forces, PD torques, ABA and the integration. Python
+keeps everything else (schedule, detachment, logging, statistics, collisions).
+
+It is compiled once per source, Pinocchio version and compiler into a cache
+folder (``$GRIPWALK_NATIVE_CACHE``, else ``$XDG_CACHE_HOME/gripwalk`` or
+``~/.cache/gripwalk``) by :func:`build` or ``python -m gripwalk.native build``
+(``make install`` runs it). Nothing compiles implicitly: :func:`available` only
+says whether a built kernel loads.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import hashlib
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from gripwalk.errors import GripwalkError
+
+SOURCE = Path(__file__).with_name("step.cpp")
+#: Must match ``gw_abi_version`` in step.cpp.
+ABI_VERSION = 2
+#: The command that builds the kernel (named in error messages).
+BUILD_COMMAND = "python -m gripwalk.native build"
+
+#: Compiler flags. No -march=native (the kernel must match the Python loop
+#: bit for bit where it can, and run on any machine sharing the cache); no
+#: floating-point contraction (numpy does not fuse a * b + c); hidden symbols
+#: (only the C API is exported, so the header-only Pinocchio here and the
+#: libpinocchio of the Python bindings never bind to each other).
+CXXFLAGS = (
+    "-std=c++17",
+    "-O3",
+    "-DNDEBUG",
+    "-fPIC",
+    "-shared",
+    "-ffp-contract=off",
+    "-fvisibility=hidden",
+    "-fvisibility-inlines-hidden",
+    "-DBOOST_MPL_LIMIT_LIST_SIZE=30",
+    "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
+    "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS",
+)
+
+#: Pinocchio joint types the kernel knows, by ``shortname()``.
+JOINT_TYPES = {
+    "JointModelFreeFlyer": 0,
+    "JointModelRX": 1,
+    "JointModelRY": 2,
+    "JointModelRZ": 3,
+    "JointModelRevoluteUnaligned": 4,
+}
+
+
+class NativeError(GripwalkError):
+    """The native kernel cannot be built, loaded or used for this model."""
+
+
+@dataclass(frozen=True)
+class BuildInfo:
+    """What :func:`build` did."""
+
+    path: Path
+    compiled: bool
+    seconds: float
+    command: tuple[str, ...]
+
+
+# --- locating the toolchain ----------------------------------------------------------
+def cache_dir() -> Path:
+    """The folder holding built kernels."""
+    env = os.environ.get("GRIPWALK_NATIVE_CACHE")
+    if env:
+        return Path(env)
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg else Path.home() / ".cache") / "gripwalk"
+
+
+def _compiler() -> str | None:
+    for name in (os.environ.get("CXX"), "c++", "g++", "clang++"):
+        if name and shutil.which(name):
+            return name
+    return None
+
+
+@functools.lru_cache(maxsize=8)
+def _compiler_version(cxx: str) -> str:
+    try:
+        out = subprocess.run([cxx, "--version"], capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return out.stdout.splitlines()[0] if out.stdout else "unknown"
+
+
+def include_dirs() -> list[Path]:
+    """Pinocchio's and Eigen's header folders (the ``pin`` wheel's cmeel prefix and
+    ``cmeel-eigen``'s, else the system's Eigen)."""
+    found: list[Path] = []
+    roots: list[Path] = []
+    try:
+        import pinocchio
+
+        # .../cmeel.prefix/lib/pythonX.Y/site-packages/pinocchio/__init__.py
+        roots.append(Path(pinocchio.__file__).resolve().parents[4])
+    except ImportError:  # pragma: no cover
+        pass
+    roots += [Path(p) / "cmeel.prefix" for p in sys.path if p]
+    for root in roots:
+        inc = root / "include"
+        if (inc / "pinocchio" / "multibody.hpp").is_file() and inc not in found:
+            found.append(inc)
+            break
+    for root in [*roots, Path(sys.prefix), Path("/usr"), Path("/usr/local")]:
+        inc = root / "include" / "eigen3"
+        if (inc / "Eigen" / "Core").is_file():
+            found.append(inc)
+            break
+    return found
+
+
+def _pin_version() -> str:
+    import pinocchio
+
+    return pinocchio.__version__
+
+
+def _command(cxx: str, out: Path) -> list[str]:
+    incs = include_dirs()
+    return [cxx, *CXXFLAGS, *(f"-I{p}" for p in incs), str(SOURCE), "-o", str(out)]
+
+
+def library_path() -> Path | None:
+    """Where the kernel for this source, Pinocchio and compiler lives (None: no compiler)."""
+    cxx = _compiler()
+    if cxx is None:
+        return None
+    return cache_dir() / f"native-{_key(cxx, SOURCE.stat().st_mtime_ns)}.so"
+
+
+@functools.lru_cache(maxsize=8)
+def _key(cxx: str, _mtime: int) -> str:
+    """The kernel's cache key: source, Pinocchio version, compiler, flags, platform."""
+    key = hashlib.sha256()
+    key.update(SOURCE.read_bytes())
+    key.update(_pin_version().encode())
+    key.update(_compiler_version(cxx).encode())
+    key.update(" ".join(CXXFLAGS).encode())
+    key.update(sys.platform.encode())
+    return key.hexdigest()[:16]
+
+
+# --- build and load ----------------------------------------------------------------
+def build(force: bool = False, verbose: bool = False) -> BuildInfo:
+    """Compile the kernel into :func:`cache_dir` unless it is there already.
+
+    Raises:
+        NativeError: no C++ compiler, headers missing, or the compiler failed
+            (its output is in the message).
+    """
+    cxx = _compiler()
+    if cxx is None:
+        raise NativeError("no C++ compiler found (set CXX, or install g++)")
+    incs = include_dirs()
+    if not any((p / "pinocchio").is_dir() for p in incs):
+        raise NativeError("Pinocchio's headers were not found (is the 'pin' wheel installed?)")
+    if not any((p / "Eigen").is_dir() for p in incs):
+        raise NativeError("Eigen's headers were not found: pip install cmeel-eigen")
+    path = library_path()
+    assert path is not None
+    cmd = tuple(_command(cxx, path))
+    if path.is_file() and not force:
+        return BuildInfo(path, False, 0.0, cmd)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    # compile to a temporary name in the same folder, then rename (atomic)
+    fd, tmp_name = tempfile.mkstemp(prefix=path.stem + ".", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        full = _command(cxx, tmp)
+        if verbose:
+            print(" ".join(full), flush=True)
+        start = time.perf_counter()
+        proc = subprocess.run(full, capture_output=True, text=True)
+        seconds = time.perf_counter() - start
+        if proc.returncode != 0:
+            tail = "\n".join((proc.stderr or proc.stdout).splitlines()[-30:])
+            raise NativeError(
+                f"compiling {SOURCE.name} failed ({cxx}, exit status {proc.returncode}):\n{tail}"
+            )
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    _LIB.clear()
+    return BuildInfo(path, True, seconds, cmd)
+
+
+_LIB: dict[Path, ctypes.CDLL] = {}
+
+_D = ctypes.POINTER(ctypes.c_double)
+_I = ctypes.POINTER(ctypes.c_int)
+
+
+def _declare(lib: ctypes.CDLL) -> None:
+    lib.gw_abi_version.restype = ctypes.c_int
+    lib.gw_last_error.restype = ctypes.c_char_p
+    lib.gw_create.restype = ctypes.c_void_p
+    lib.gw_create.argtypes = [ctypes.c_int, _I, _I, _D, _D, _D, _D, _D, _D, _D]
+    lib.gw_create.argtypes += [ctypes.c_int, _I, _D, _D, _D]
+    lib.gw_destroy.argtypes = [ctypes.c_void_p]
+    lib.gw_nq.argtypes = lib.gw_nv.argtypes = [ctypes.c_void_p]
+    lib.gw_kinematics.restype = ctypes.c_int
+    lib.gw_kinematics.argtypes = [ctypes.c_void_p, _D, _D, _D, _D]
+    c_double, c_int = ctypes.c_double, ctypes.c_int
+    lib.gw_run.restype = c_int
+    lib.gw_run.argtypes = [ctypes.c_void_p, c_int, _D, _D, _D, _D, c_int, _I, _I, _D, _D]
+    lib.gw_run.argtypes += [c_double] * 8 + [_D, _D, _D, _D, _D, _I]
+
+
+def load() -> ctypes.CDLL:
+    """The built kernel (loaded once per process).
+
+    Raises:
+        NativeError: it is not built for this source, Pinocchio and compiler, or
+            does not load.
+    """
+    path = library_path()
+    if path is None or not path.is_file():
+        raise NativeError(f"the native kernel is not built; run `{BUILD_COMMAND}`")
+    if path not in _LIB:
+        try:
+            lib = ctypes.CDLL(str(path))
+            _declare(lib)
+        except (OSError, AttributeError) as exc:
+            raise NativeError(f"the native kernel {path} does not load: {exc}") from exc
+        if lib.gw_abi_version() != ABI_VERSION:
+            raise NativeError(f"the native kernel {path} is stale; run `{BUILD_COMMAND}`")
+        _LIB[path] = lib
+    return _LIB[path]
+
+
+def available() -> bool:
+    """True when the kernel is built and loads (never compiles)."""
+    try:
+        load()
+    except NativeError:
+        return False
+    return True
+
+
+# --- a model in the kernel ---------------------------------------------------------
+def _ptr(array: np.ndarray, kind=_D):
+    return array.ctypes.data_as(kind)
+
+
+def _doubles(values) -> np.ndarray:
+    return np.ascontiguousarray(values, dtype=np.float64)
+
+
+def _ints(values) -> np.ndarray:
+    return np.ascontiguousarray(values, dtype=np.intc)
+
+
+def check_model(model) -> None:
+    """Raise NativeError unless the kernel can represent ``model``."""
+    for j in range(1, model.njoints):
+        name = model.joints[j].shortname()
+        if name not in JOINT_TYPES:
+            raise NativeError(
+                f"the native kernel does not support joint {model.names[j]!r} ({name}); "
+                f"supported: {', '.join(JOINT_TYPES)}"
+            )
+    if model.joints[1].shortname() != "JointModelFreeFlyer":
+        raise NativeError("the native kernel needs a free-flyer root joint")
+
+
+class NativeModel:
+    """A Pinocchio model rebuilt in the kernel, with its gripper frames and gravity.
+
+    Args:
+        model: a pinocchio.Model whose joints are all in :data:`JOINT_TYPES`.
+        frame_ids: the gripper frames, in the order of the forces.
+        gravity: (3,) [m/s^2].
+
+    Raises:
+        NativeError: unsupported model, or the kernel's kinematics disagree with
+            Pinocchio's at the neutral configuration (a conversion error).
+    """
+
+    def __init__(self, model, frame_ids, gravity) -> None:
+        import pinocchio as pin
+
+        check_model(model)
+        lib = load()
+        n = model.njoints - 1
+        parents, types = _ints(np.zeros(n)), _ints(np.zeros(n))
+        axes, rot, trans = np.zeros((n, 3)), np.zeros((n, 3, 3)), np.zeros((n, 3))
+        mass, lever, inertia = np.zeros(n), np.zeros((n, 3)), np.zeros((n, 3, 3))
+        for i, j in enumerate(range(1, model.njoints)):
+            joint = model.joints[j]
+            parents[i] = model.parents[j]
+            types[i] = JOINT_TYPES[joint.shortname()]
+            if types[i] == 4:
+                axes[i] = joint.extract().axis
+            placement = model.jointPlacements[j]
+            rot[i], trans[i] = placement.rotation, placement.translation
+            body = model.inertias[j]
+            mass[i], lever[i], inertia[i] = body.mass, body.lever, body.inertia
+        frames = [model.frames[f] for f in frame_ids]
+        f_parents = _ints([f.parentJoint for f in frames])
+        f_rot = _doubles([f.placement.rotation for f in frames])
+        f_trans = _doubles([f.placement.translation for f in frames])
+        armature = _doubles(model.armature)
+        grav = _doubles(gravity)
+        keep = (parents, types, axes, rot, trans, mass, lever, inertia, armature)
+        keep += (f_parents, f_rot, f_trans, grav)
+        handle = lib.gw_create(
+            n,
+            _ptr(parents, _I),
+            _ptr(types, _I),
+            *(_ptr(a) for a in keep[2:9]),
+            len(frames),
+            _ptr(f_parents, _I),
+            _ptr(f_rot),
+            _ptr(f_trans),
+            _ptr(grav),
+        )
+        if not handle:
+            raise NativeError(f"the native kernel rejected the model: {lib.gw_last_error()!r}")
+        self._lib, self._handle = lib, ctypes.c_void_p(handle)
+        self.nq, self.nv = lib.gw_nq(self._handle), lib.gw_nv(self._handle)
+        self.n_frames = len(frames)
+        if (self.nq, self.nv) != (model.nq, model.nv):
+            raise NativeError(f"native model has nq, nv = {self.nq}, {self.nv}")
+        # the rebuilt model must place the grippers where Pinocchio does
+        data = model.createData()
+        q0 = pin.neutral(model)
+        rng = np.random.default_rng(0)
+        q0[7:] = rng.uniform(-1.0, 1.0, model.nq - 7)
+        v0 = rng.uniform(-1.0, 1.0, model.nv)
+        pos, vel = self.kinematics(q0, v0)
+        pin.computeJointJacobians(model, data, q0)
+        for k, f in enumerate(frame_ids):
+            ref = pin.updateFramePlacement(model, data, f).translation
+            jac = pin.getFrameJacobian(model, data, f, pin.LOCAL_WORLD_ALIGNED)[:3]
+            if not (np.allclose(pos[k], ref, atol=1e-12) and np.allclose(vel[k], jac @ v0)):
+                raise NativeError(f"native kinematics of gripper {k + 1} disagree with Pinocchio")
+
+    def __del__(self) -> None:
+        handle = getattr(self, "_handle", None)
+        if handle is not None and handle.value:
+            self._lib.gw_destroy(handle)
+            self._handle = None
+
+    def kinematics(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Gripper positions [m] and linear velocities [m/s], world frame, (n, 3) each."""
+        q, v = _doubles(q), _doubles(v)
+        pos, vel = np.zeros((self.n_frames, 3)), np.zeros((self.n_frames, 3))
+        if q.shape != (self.nq,) or v.shape != (self.nv,):
+            raise NativeError(f"q, v must have {self.nq}, {self.nv} entries")
+        if self._lib.gw_kinematics(self._handle, _ptr(q), _ptr(v), _ptr(pos), _ptr(vel)) != 0:
+            raise NativeError(f"native kinematics failed: {self._lib.gw_last_error()!r}")
+        return pos, vel
+
+    def run(self, n, q, v, phi, rate, jq, jv, anchor, held, gains, out) -> tuple[int, int]:
+        """Advance ``n`` Euler steps from (q, v) (float64 contiguous, updated in place).
+
+        Args:
+            n: steps at most.
+            q, v: the state, overwritten by the state after the last step done.
+            phi, rate: (>= n, n_act) joint targets per step, C-contiguous.
+            jq, jv: actuated joints' indices in q and v (intc arrays).
+            anchor: (n_frames, 3) rest points; held: (n_frames,) 1.0 or 0.0.
+            gains: (K, D, kp, kd, limit or 0, dt, holding_sq, divergence_sq).
+            out: (q_out, v_out, positions, forces, torques) arrays of >= n rows.
+
+        Returns:
+            (steps done, why it stopped: 0 all done, 1 force above the holding
+            force, 2 divergence).
+        """
+        n = int(n)
+        _check("q", q, (self.nq,))
+        _check("v", v, (self.nv,))
+        _check("jq", jq, (jv.size,), np.intc)
+        _check("jv", jv, (jq.size,), np.intc)
+        _check("anchor", anchor, (self.n_frames, 3))
+        _check("held", held, (self.n_frames,))
+        for name, array in (("phi", phi), ("rate", rate)):
+            _check(name, array, (jv.size,), rows=n)
+        shapes = ((self.nq,), (self.nv,), (self.n_frames, 3), (self.n_frames, 3), (jv.size,))
+        for name, array, shape in zip(
+            ("q_out", "v_out", "positions", "forces", "torques"), out, shapes, strict=True
+        ):
+            _check(name, array, shape, rows=n)
+        if not (np.all((jq >= 0) & (jq < self.nq)) and np.all((jv >= 0) & (jv < self.nv))):
+            raise NativeError("jq, jv must index q and v")
+        stop = ctypes.c_int(0)
+        done = self._lib.gw_run(
+            self._handle,
+            int(n),
+            _ptr(q),
+            _ptr(v),
+            _ptr(phi),
+            _ptr(rate),
+            int(jq.size),
+            _ptr(jq, _I),
+            _ptr(jv, _I),
+            _ptr(anchor),
+            _ptr(held),
+            *gains,
+            *(_ptr(a) for a in out),
+            ctypes.byref(stop),
+        )
+        if done < 0:
+            raise NativeError(f"the native step failed: {self._lib.gw_last_error()!r}")
+        return int(done), int(stop.value)
+
+
+def _check(name, array, shape, dtype=np.float64, rows=None) -> None:
+    """Raise NativeError unless ``array`` is C-contiguous ``dtype`` of this shape
+    (with at least ``rows`` leading rows when given)."""
+    ok = isinstance(array, np.ndarray) and array.dtype == dtype and array.flags.c_contiguous
+    if ok and rows is None:
+        ok = array.shape == shape
+    elif ok:
+        ok = array.ndim == len(shape) + 1 and array.shape[0] >= rows and array.shape[1:] == shape
+    if not ok:
+        want = shape if rows is None else (f">= {rows}", *shape)
+        got = getattr(array, "shape", type(array).__name__)
+        raise NativeError(
+            f"{name} must be a C-contiguous {np.dtype(dtype)} array {want}, got {got}"
+        )

@@ -1,0 +1,232 @@
+// gripwalk's semi-implicit Euler step, compiled (issue 8).
+//
+// One call advances a block of steps exactly as the Euler branch of
+// gripwalk.simulation._Loop.run does, per step:
+//   gripper positions and linear velocities (frame Jacobians, LOCAL_WORLD_ALIGNED rows)
+//   -> Eq. (2) forces masked by `held` -> PD torques (Eq. 5, optional clip)
+//   -> ABA with tau + J^T F -> v += a dt -> q = integrate(q, v dt).
+// It stops after the first step whose largest gripper force exceeds the holding
+// force, or whose new velocity leaves the divergence bound (or is NaN): Python
+// runs the detachment logic and everything else. Header-only Pinocchio; called
+// through ctypes (extern "C"), no Python headers.
+#include <pinocchio/multibody.hpp>
+#include <pinocchio/algorithm/joint-configuration.hpp>
+#include <pinocchio/algorithm/jacobian.hpp>
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/aba.hpp>
+
+#include <cmath>
+#include <exception>
+#include <string>
+#include <vector>
+
+namespace {
+
+using namespace pinocchio;
+using Vec3 = Eigen::Vector3d;
+using Mat3 = Eigen::Matrix3d;
+using RowMat3 = Eigen::Matrix<double, 3, 3, Eigen::RowMajor>;
+using Jac = Eigen::Matrix<double, 6, Eigen::Dynamic>;
+
+struct Kernel {
+  Model model;
+  Data data;
+  std::vector<FrameIndex> frames;
+  std::vector<Jac> jacobians;  // one 6 x nv per gripper (columns off its chain stay 0)
+  Eigen::VectorXd tau, gen, dq, q_next;
+
+  explicit Kernel(const Model& m, const std::vector<FrameIndex>& f)
+      : model(m), data(m), frames(f), tau(Eigen::VectorXd::Zero(m.nv)),
+        gen(Eigen::VectorXd::Zero(m.nv)), dq(Eigen::VectorXd::Zero(m.nv)),
+        q_next(Eigen::VectorXd::Zero(m.nq)) {
+    for (std::size_t i = 0; i < frames.size(); ++i) jacobians.emplace_back(Jac::Zero(6, m.nv));
+  }
+};
+
+thread_local std::string last_error;
+
+}  // namespace
+
+// Only the C API is exported: the header-only Pinocchio, Eigen and Boost code stays
+// private to this library (compiled with -fvisibility=hidden), so it never binds to,
+// or is bound by, the libpinocchio that the Python bindings load.
+#define GW_API extern "C" __attribute__((visibility("default")))
+
+// The message of the last failed call in this thread (empty if none).
+GW_API const char* gw_last_error() { return last_error.c_str(); }
+
+GW_API int gw_abi_version() { return 2; }
+
+// A model from its joints (in Pinocchio's order, the universe excluded) and its
+// gripper frames. Joint types: 0 free flyer, 1 RX, 2 RY, 3 RZ, 4 revolute about
+// `axes[3 j]` (unaligned). Placements: row-major rotations (9 per joint) and
+// translations (3); inertias: mass, lever (3), row-major rotational inertia (9).
+// Returns NULL on error (see gw_last_error).
+GW_API void* gw_create(int n_joints, const int* parents, const int* types, const double* axes,
+                const double* rotations, const double* translations, const double* masses,
+                const double* levers, const double* inertias, const double* armature,
+                int n_frames, const int* frame_parents, const double* frame_rotations,
+                const double* frame_translations, const double* gravity) {
+  try {
+    last_error.clear();
+    Model model;
+    for (int j = 0; j < n_joints; ++j) {
+      const Mat3 R = Eigen::Map<const RowMat3>(rotations + 9 * j);
+      const Vec3 p = Eigen::Map<const Vec3>(translations + 3 * j);
+      const SE3 M(R, p);
+      const std::string name = "joint_" + std::to_string(j + 1);
+      const JointIndex parent = static_cast<JointIndex>(parents[j]);
+      JointIndex id;
+      switch (types[j]) {
+        case 0: id = model.addJoint(parent, JointModelFreeFlyer(), M, name); break;
+        case 1: id = model.addJoint(parent, JointModelRX(), M, name); break;
+        case 2: id = model.addJoint(parent, JointModelRY(), M, name); break;
+        case 3: id = model.addJoint(parent, JointModelRZ(), M, name); break;
+        case 4: {
+          const Vec3 axis = Eigen::Map<const Vec3>(axes + 3 * j);
+          id = model.addJoint(parent, JointModelRevoluteUnaligned(axis), M, name);
+          break;
+        }
+        default:
+          last_error = "joint " + std::to_string(j + 1) + ": unknown type " +
+                       std::to_string(types[j]);
+          return nullptr;
+      }
+      const Mat3 I = Eigen::Map<const RowMat3>(inertias + 9 * j);
+      model.inertias[id] = Inertia(masses[j], Eigen::Map<const Vec3>(levers + 3 * j), I);
+    }
+    for (int i = 0; i < model.nv; ++i) model.armature[i] = armature[i];
+    std::vector<FrameIndex> frames;
+    for (int i = 0; i < n_frames; ++i) {
+      const Mat3 R = Eigen::Map<const RowMat3>(frame_rotations + 9 * i);
+      const Vec3 p = Eigen::Map<const Vec3>(frame_translations + 3 * i);
+      const JointIndex parent = static_cast<JointIndex>(frame_parents[i]);
+      frames.push_back(model.addFrame(
+          Frame("gripper_" + std::to_string(i + 1), parent, SE3(R, p), OP_FRAME)));
+    }
+    model.gravity.linear() = Eigen::Map<const Vec3>(gravity);
+    model.gravity.angular().setZero();
+    return new Kernel(model, frames);
+  } catch (const std::exception& e) {
+    last_error = e.what();
+    return nullptr;
+  }
+}
+
+GW_API void gw_destroy(void* handle) { delete static_cast<Kernel*>(handle); }
+
+GW_API int gw_nq(void* handle) { return static_cast<Kernel*>(handle)->model.nq; }
+GW_API int gw_nv(void* handle) { return static_cast<Kernel*>(handle)->model.nv; }
+
+// Gripper positions and linear velocities (world frame) at (q, v): (n_frames, 3) each.
+// Returns 0, or -1 if Pinocchio threw (see gw_last_error).
+GW_API int gw_kinematics(void* handle, const double* q_in, const double* v_in,
+                         double* positions, double* velocities) {
+  try {
+    Kernel& k = *static_cast<Kernel*>(handle);
+    const Model& model = k.model;
+    Data& data = k.data;
+    Eigen::Map<const Eigen::VectorXd> q(q_in, model.nq), v(v_in, model.nv);
+    computeJointJacobians(model, data, q);
+    for (std::size_t i = 0; i < k.frames.size(); ++i) {
+      getFrameJacobian(model, data, k.frames[i], LOCAL_WORLD_ALIGNED, k.jacobians[i]);
+      Eigen::Map<Vec3>(positions + 3 * i) =
+          updateFramePlacement(model, data, k.frames[i]).translation();
+      Eigen::Map<Vec3>(velocities + 3 * i).noalias() = k.jacobians[i].topRows<3>() * v;
+    }
+    return 0;
+  } catch (const std::exception& e) {
+    last_error = e.what();
+    return -1;
+  }
+}
+
+// Advance up to n steps of semi-implicit Euler from (q, v) (updated in place).
+//
+// Per step s (0-based), the state *before* the step goes to q_out[s], v_out[s];
+// that step's gripper positions, forces and joint torques to positions_out[s],
+// forces_out[s] ((n_frames, 3) each) and torques_out[s] (n_act). phi and rate
+// hold the joint targets of each step (n, n_act); jq, jv the actuated joints'
+// indices in q and v; anchor (n_frames, 3) the springs' rest points; held
+// (n_frames) 1.0 or 0.0. limit <= 0 means no torque limit.
+//
+// Returns the number of steps done; *stop is 0 (all n done), 1 (the last step's
+// largest force norm squared exceeded holding_sq) or 2 (the new v.v is not below
+// divergence_sq; q, v hold the diverged state). Both stops include the step.
+// Returns -1 if Pinocchio threw (see gw_last_error).
+GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double* phi,
+                  const double* rate, int n_act, const int* jq, const int* jv,
+                  const double* anchor, const double* held, double K, double D, double kp,
+                  double kd, double limit, double dt, double holding_sq, double divergence_sq,
+                  double* q_out, double* v_out, double* positions_out, double* forces_out,
+                  double* torques_out, int* stop) {
+  try {
+    Kernel& k = *static_cast<Kernel*>(handle);
+    const Model& model = k.model;
+    Data& data = k.data;
+    const int nq = model.nq, nv = model.nv;
+    const int nf = static_cast<int>(k.frames.size());
+    Eigen::Map<Eigen::VectorXd> q(q_io, nq), v(v_io, nv);
+    Eigen::VectorXd& tau = k.tau;
+    Eigen::VectorXd& gen = k.gen;
+    Eigen::VectorXd& dq = k.dq;
+    Eigen::VectorXd& q_next = k.q_next;
+    *stop = 0;
+    for (int s = 0; s < n; ++s) {
+      Eigen::Map<Eigen::VectorXd>(q_out + static_cast<std::ptrdiff_t>(s) * nq, nq) = q;
+      Eigen::Map<Eigen::VectorXd>(v_out + static_cast<std::ptrdiff_t>(s) * nv, nv) = v;
+      double* pos = positions_out + static_cast<std::ptrdiff_t>(s) * 3 * nf;
+      double* frc = forces_out + static_cast<std::ptrdiff_t>(s) * 3 * nf;
+      double* trq = torques_out + static_cast<std::ptrdiff_t>(s) * n_act;
+      // gripper kinematics (as FloatingDynamics.update)
+      computeJointJacobians(model, data, q);
+      double largest = 0.0;
+      gen.setZero();
+      for (int i = 0; i < nf; ++i) {
+        const Jac& J = k.jacobians[i];
+        getFrameJacobian(model, data, k.frames[i], LOCAL_WORLD_ALIGNED, k.jacobians[i]);
+        const Vec3 p = updateFramePlacement(model, data, k.frames[i]).translation();
+        const Vec3 vel = J.topRows<3>() * v;
+        // Eq. (2), in the Python loop's order of operations
+        Vec3 f = (p - Eigen::Map<const Vec3>(anchor + 3 * i)) * (-K);
+        f -= vel * D;
+        f *= held[i];
+        Eigen::Map<Vec3>(pos + 3 * i) = p;
+        Eigen::Map<Vec3>(frc + 3 * i) = f;
+        const double sq = f.squaredNorm();
+        if (sq > largest) largest = sq;
+        gen.noalias() += J.topRows<3>().transpose() * f;
+      }
+      // Eq. (5)
+      const double* phi_s = phi + static_cast<std::ptrdiff_t>(s) * n_act;
+      const double* rate_s = rate + static_cast<std::ptrdiff_t>(s) * n_act;
+      for (int j = 0; j < n_act; ++j) {
+        double t = kp * (phi_s[j] - q[jq[j]]) + kd * (rate_s[j] - v[jv[j]]);
+        if (limit > 0.0) t = t < -limit ? -limit : (t > limit ? limit : t);
+        trq[j] = t;
+        tau[jv[j]] = t;
+      }
+      gen += tau;
+      // Eq. (1) by ABA, then semi-implicit Euler
+      const Eigen::VectorXd& acc = aba(model, data, q, v, gen);
+      v += acc * dt;
+      dq = v * dt;
+      integrate(model, q, dq, q_next);
+      q = q_next;
+      const bool over = largest > holding_sq;
+      const double vv = v.dot(v);
+      if (!(vv < divergence_sq)) {
+        *stop = 2;
+        return s + 1;
+      }
+      if (over) {
+        *stop = 1;
+        return s + 1;
+      }
+    }
+    return n;
+  } catch (const std::exception& e) {
+    last_error = e.what();
+    return -1;
+  }
+}

@@ -1,0 +1,271 @@
+"""The compiled Euler step (gripwalk.native) against the Python loop.
+
+The kernel is built once for the module (about 1.5 minutes on 2 cores the first
+time, cached afterwards). Without a compiler the tests skip, except under
+``CI=true``, where a failed build fails them.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from gripwalk import native
+from gripwalk.errors import ConfigurationError, SimulationDivergedError
+from gripwalk.robot import load_robot
+from gripwalk.scenario import Scenario
+from gripwalk.simulation import make_terrain, simulate
+
+#: Tolerances of native against python (rounding differences only).
+Q_ATOL = 1e-10
+V_ATOL = 1e-8
+FORCE_RTOL = 1e-9
+FORCE_ATOL = 1e-8
+
+
+def _in_ci() -> bool:
+    return os.environ.get("CI", "").strip().lower() in ("1", "true", "yes")
+
+
+@pytest.fixture(scope="module")
+def kernel():
+    try:
+        info = native.build()
+    except native.NativeError as exc:
+        if _in_ci():
+            pytest.fail(f"CI=true: the native kernel must build: {exc}")
+        pytest.skip(f"the native kernel does not build here: {exc}")
+    assert native.available()
+    return info
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot()
+
+
+def _events(result, dt):
+    return [(e.kind, e.gripper, round(e.time / dt), e.detail) for e in result.events]
+
+
+def assert_same(case: str, python, nat, dt: float) -> None:
+    """The two backends' results agree to rounding (``case`` names the failure)."""
+    assert python.stats["steps"] == nat.stats["steps"], case
+    assert _events(python, dt) == _events(nat, dt), case
+    for a, b in zip(python.events, nat.events, strict=True):
+        assert a.time == b.time, (case, a, b)
+        if a.force is not None:
+            assert b.force == pytest.approx(a.force, rel=FORCE_RTOL), (case, a, b)
+    sp, sn = python.summary(), nat.summary()
+    for key in ("detached", "floating", "goal_reached"):
+        assert sp[key] == sn[key], (case, key)
+    np.testing.assert_allclose(sn["max_force"], sp["max_force"], rtol=FORCE_RTOL, err_msg=case)
+    np.testing.assert_allclose(sn["mean_force"], sp["mean_force"], rtol=FORCE_RTOL, err_msg=case)
+    np.testing.assert_array_equal(nat.stats["max_force_time"], python.stats["max_force_time"])
+    assert python.q.shape == nat.q.shape, case
+    np.testing.assert_array_equal(nat.time, python.time, err_msg=case)
+    np.testing.assert_array_equal(nat.gripper_state, python.gripper_state, err_msg=case)
+    np.testing.assert_array_equal(nat.q_desired, python.q_desired, err_msg=case)
+    np.testing.assert_allclose(nat.q, python.q, rtol=0, atol=Q_ATOL, err_msg=case)
+    np.testing.assert_allclose(nat.v, python.v, rtol=0, atol=V_ATOL, err_msg=case)
+    for key in ("gripper_force", "torque"):
+        np.testing.assert_allclose(
+            getattr(nat, key), getattr(python, key), rtol=0, atol=FORCE_ATOL, err_msg=case
+        )
+
+
+CASES = {
+    "comparison_1_spline": Scenario.paper_comparison_1(trajectory="spline"),
+    "comparison_1_linear": Scenario.paper_comparison_1(trajectory="linear"),
+    "comparison_2_T2": Scenario.paper_comparison_2(period=2.0),
+    "comparison_2_T1": Scenario.paper_comparison_2(period=1.0),
+    # torque clipping, regrasp, pulling detachment, anchor at the gripper, every step logged
+    "comparison_2_T1_variants": Scenario.paper_comparison_2(period=1.0).replace(
+        torque_limit=0.1,
+        holding_force=2.0,
+        regrasp=True,
+        detachment="pulling",
+        anchor="gripper",
+        log_interval=0.0,
+        cycles=2,
+    ),
+    "comparison_2_T1_stop_on_floating": Scenario.paper_comparison_2(period=1.0).replace(
+        stop_on_floating=True
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_native_matches_python(kernel, robot, case):
+    scenario = CASES[case]
+    terrain = make_terrain(scenario)
+    python = simulate(scenario, robot=robot, terrain=terrain, backend="python")
+    nat = simulate(scenario, robot=robot, terrain=terrain, backend="native")
+    assert_same(case, python, nat, scenario.dt)
+    if case == "comparison_2_T1_variants":  # clips the torques
+        assert np.abs(nat.torque).max() <= 0.1, case
+
+
+@pytest.mark.parametrize("anchor", ["foothold", "gripper"])
+def test_detachment_stops_the_kernel_early(kernel, robot, anchor):
+    """A weak grip: every touch-down or swing breaks some grip, the kernel stops at
+    each break and Python detaches the gripper, as in the Python loop."""
+    scenario = Scenario.paper_comparison_2(period=1.0).replace(
+        holding_force=0.5, cycles=1, anchor=anchor
+    )
+    terrain = make_terrain(scenario)
+    python = simulate(scenario, robot=robot, terrain=terrain, backend="python")
+    nat = simulate(scenario, robot=robot, terrain=terrain, backend="native")
+    assert_same(f"detachment, anchor {anchor}", python, nat, scenario.dt)
+    assert any(e.kind == "detach" for e in nat.events)
+
+
+def test_auto_uses_native_and_agrees(kernel, robot):
+    scenario = Scenario.paper_comparison_1().replace(cycles=1)
+    terrain = make_terrain(scenario)
+    auto = simulate(scenario, robot=robot, terrain=terrain)
+    python = simulate(scenario, robot=robot, terrain=terrain, backend="python")
+    assert_same("auto", python, auto, scenario.dt)
+
+
+def test_kernel_stops_at_the_first_step_over_the_holding_force(kernel, robot):
+    from gripwalk.dynamics import gravity_vector
+
+    scenario = Scenario.paper_comparison_1()
+    model = native.NativeModel(
+        robot.model, robot.gripper_frame_ids, gravity_vector(scenario.gravity)
+    )
+    q = np.array(robot.stance().q, dtype=float)
+    v = np.zeros(robot.model.nv)
+    pos, _ = model.kinematics(q, v)
+    anchor = pos.copy()
+    anchor[2] += [0.0, 0.0, 0.004]  # spring of gripper 3 stretched: |F| = 4 N at step 0
+    n, n_act = 50, len(robot.joint_v_index)
+    phi = np.tile(q[robot.joint_q_index], (n, 1))
+    rate = np.zeros((n, n_act))
+    jq = np.ascontiguousarray(robot.joint_q_index, dtype=np.intc)
+    jv = np.ascontiguousarray(robot.joint_v_index, dtype=np.intc)
+    held = np.ones(4)
+    out = (np.zeros((n, 19)), np.zeros((n, 18)), np.zeros((n, 4, 3)), np.zeros((n, 4, 3)))
+    out += (np.zeros((n, n_act)),)
+    K, D, dt = scenario.stiffness, scenario.damping, scenario.dt
+
+    def run(holding, divergence=1e6, held=held):
+        qq, vv = q.copy(), v.copy()
+        gains = (K, D, scenario.kp, scenario.kd, 0.0, dt, holding**2, divergence)
+        return (*model.run(n, qq, vv, phi, rate, jq, jv, anchor, held, gains, out), qq, vv)
+
+    done, why, q1, _ = run(holding=3.9)
+    assert (done, why) == (1, 1)
+    np.testing.assert_allclose(np.linalg.norm(out[3][0], axis=1)[2], 4.0, rtol=1e-6)
+    np.testing.assert_array_equal(out[0][0], q)  # the state before the step
+    assert not np.array_equal(q1, q)  # the step itself was done
+    done, why, *_ = run(holding=4.1)
+    assert (done, why) == (n, 0)
+    done, why, *_ = run(holding=3.9, held=np.array([1.0, 1.0, 0.0, 1.0]))  # masked by held
+    assert (done, why) == (n, 0)
+    assert np.all(out[3][:, 2] == 0.0)
+    done, why, _, v1 = run(holding=4.1, divergence=1e-12)
+    assert (done, why) == (1, 2) and v1.dot(v1) >= 1e-12
+
+
+def test_divergence_raises_the_same_error(kernel, robot):
+    scenario = Scenario.paper_comparison_1().replace(cycles=1)
+    terrain = make_terrain(scenario)
+    v0 = np.zeros(robot.model.nv)
+    v0[8] = 2e3  # above the bound: the first step diverges
+    errors = []
+    for backend in ("python", "native"):
+        with pytest.raises(SimulationDivergedError) as info:
+            simulate(scenario, robot, terrain, initial_velocity=v0, backend=backend)
+        errors.append(info.value)
+    assert str(errors[0]).split(": velocity")[0] == str(errors[1]).split(": velocity")[0]
+    assert errors[0].result.stats["steps"] == errors[1].result.stats["steps"]
+    np.testing.assert_allclose(errors[1].result.q, errors[0].result.q, atol=Q_ATOL)
+
+
+def test_callback_with_the_native_backend(kernel, robot):
+    scenario = Scenario.paper_comparison_2(period=1.0).replace(cycles=1)
+    terrain = make_terrain(scenario)
+    calls: dict[str, list] = {"python": [], "native": []}
+    results = {}
+    for backend, log in calls.items():
+        results[backend] = simulate(
+            scenario,
+            robot,
+            terrain,
+            callback=lambda t, q, f, log=log: log.append((t, q.copy(), f.copy())),
+            callback_interval=0.05,
+            backend=backend,
+        )
+    assert_same("callback", results["python"], results["native"], scenario.dt)
+    assert [c[0] for c in calls["python"]] == [c[0] for c in calls["native"]]
+    for a, b in zip(calls["python"], calls["native"], strict=True):
+        np.testing.assert_allclose(b[1], a[1], atol=Q_ATOL)
+        np.testing.assert_allclose(b[2], a[2], atol=FORCE_ATOL)
+
+
+def test_solo12_runs_native_and_agrees(kernel):
+    solo = load_robot(robot="solo12")
+    scenario = Scenario.paper_comparison_1("spline").replace(
+        robot="solo12",
+        base_height=solo.nominal.base_height,
+        gripper_distance=solo.nominal.gripper_distance,
+        dt=5e-4,
+        cycles=1,
+    )
+    terrain = make_terrain(scenario)
+    python = simulate(scenario, robot=solo, terrain=terrain, backend="python")
+    nat = simulate(scenario, robot=solo, terrain=terrain, backend="native")
+    assert_same("solo12", python, nat, scenario.dt)
+
+
+def test_backend_errors(kernel, robot, tmp_path, monkeypatch):
+    scenario = Scenario.paper_comparison_1().replace(cycles=1)
+    with pytest.raises(ConfigurationError, match="backend must be one of 'auto', 'python', "):
+        simulate(scenario, robot, backend="fortran")
+    with pytest.raises(ConfigurationError, match="runs the 'euler' integrator only"):
+        simulate(scenario.replace(integrator="rk4"), robot, backend="native")
+    monkeypatch.setenv("GRIPWALK_NATIVE_CACHE", str(tmp_path))  # nothing built there
+    assert not native.available()
+    with pytest.raises(ConfigurationError, match="python -m gripwalk.native build"):
+        simulate(scenario, robot, backend="native")
+
+
+def test_build_command_reports_the_cached_kernel(kernel):
+    out = subprocess.run(
+        [sys.executable, "-m", "gripwalk.native", "build"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert "already built" in out.stdout and str(kernel.path) in out.stdout
+
+
+def test_auto_falls_back_to_python_where_the_kernel_cannot_run(kernel, robot):
+    import types
+
+    import pinocchio as pin
+
+    from gripwalk.simulation import _native_kernel
+
+    scenario = Scenario.paper_comparison_1()
+    assert _native_kernel("auto", scenario, robot, None) is not None
+    assert _native_kernel("auto", scenario, robot, lambda t, q, f: None) is None
+    assert _native_kernel("auto", scenario.replace(integrator="rk4"), robot, None) is None
+    assert _native_kernel("python", scenario, robot, None) is None
+    model = pin.Model()
+    root = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "root")
+    slider = model.addJoint(root, pin.JointModelPX(), pin.SE3.Identity(), "slider")
+    model.appendBodyToJoint(slider, pin.Inertia.Random(), pin.SE3.Identity())
+    frame = model.addFrame(pin.Frame("tip", slider, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+    other = types.SimpleNamespace(model=model, gripper_frame_ids=[frame])
+    with pytest.raises(native.NativeError, match="'slider' \\(JointModelPX\\)"):
+        native.check_model(model)
+    assert _native_kernel("auto", scenario, other, None) is None
+    with pytest.raises(ConfigurationError, match="backend 'native' cannot run: .*'slider'"):
+        _native_kernel("native", scenario, other, None)
