@@ -122,9 +122,9 @@ def simulate(
         initial_velocity: generalised velocity (nv,) at t = 0 (at rest if None).
         backend: "python" (the loop below), "native" (the compiled Euler step of
             :mod:`gripwalk.native`, built by ``python -m gripwalk.native build``) or
-            "auto": native when it is built, the integrator is "euler", there is no
-            callback and the robot's joints are supported; else python. Both give
-            the same result to rounding.
+            "auto": native when it is built, the integrator is "euler" and the
+            robot's joints are supported; else python. Both give the same result to
+            rounding (1e-13), each bit for bit from run to run.
 
     Raises:
         ConfigurationError: the walk does not fit on the terrain, a bad
@@ -166,7 +166,7 @@ def _native_kernel(backend: str, scenario: Scenario, robot: Robot, callback):
         raise ConfigurationError(
             f"backend must be one of {', '.join(map(repr, BACKENDS))}, got {backend!r}"
         )
-    if backend == "python" or (backend == "auto" and callback is not None):
+    if backend == "python":
         return None
     from gripwalk import native
 
@@ -407,9 +407,11 @@ class _Loop:
         if rows.size == 0:
             return
         points = positions[rows, legs]
-        inside = self.terrain.contains(points[:, 0], points[:, 1])
+        # the exact height only where the cheap upper bound does not clear the point
+        near = points[:, 2] < self.terrain.ceiling(points[:, 0], points[:, 1]) - COLLISION_DEPTH
+        near &= self.terrain.contains(points[:, 0], points[:, 1])
         ground = np.full(rows.size, -np.inf)
-        ground[inside] = self.terrain.height(points[inside, 0], points[inside, 1])
+        ground[near] = self.terrain.height(points[near, 0], points[near, 1])
         below = points[:, 2] < ground - COLLISION_DEPTH
         for i in np.flatnonzero(below):
             key = (int(legs[i]), int(swing_tags[rows[i], legs[i]]))

@@ -83,6 +83,70 @@ def _check_pair(name: str, value: Sequence[float], positive: bool) -> Pair:
     return pair  # type: ignore[return-value]
 
 
+def _cubic_basis(knots: NDArray, x: NDArray, derivative: int = 0) -> tuple[NDArray, NDArray]:
+    """The first of the 4 coefficients acting at each x, and the 4 non-zero cubic
+    B-spline basis values there (or their first derivatives), by Cox-de Boor,
+    vectorised over x."""
+    n_coef = knots.size - 4
+    span = np.clip(np.searchsorted(knots, x, side="right") - 1, 3, n_coef - 1)
+    left = [x - knots[span + 1 - j] for j in range(4)]
+    right = [knots[span + j] - x for j in range(4)]
+    basis = [np.ones_like(x)] + [np.zeros_like(x) for _ in range(3)]
+    for j in range(1, 4):
+        if j == 3 and derivative == 1:
+            # d/dx of the cubic basis from the quadratic one (de Boor)
+            out = [np.zeros_like(x) for _ in range(4)]
+            for r in range(3):
+                temp = 3.0 * basis[r] / (right[r + 1] + left[3 - r])
+                out[r] -= temp
+                out[r + 1] += temp
+            return span - 3, np.stack(out, axis=-1)
+        saved = np.zeros_like(x)
+        for r in range(j):
+            temp = basis[r] / (right[r + 1] + left[j - r])
+            basis[r] = saved + right[r + 1] * temp
+            saved = left[j - r] * temp
+        basis[j] = saved
+    return span - 3, np.stack(basis, axis=-1)
+
+
+def _bicubic(tck, x: NDArray, y: NDArray, dx: int = 0, dy: int = 0) -> NDArray:
+    """The tensor-product cubic spline ``tck`` (or its first partial derivative) at
+    points (x, y), at a cost per point that does not grow with the grid (scipy's
+    evaluator slows down on large grids)."""
+    tx, ty, coef = tck
+    ix, bx = _cubic_basis(tx, x, dx)
+    iy, by = _cubic_basis(ty, y, dy)
+    out = np.zeros_like(x)
+    for a in range(4):
+        inner = np.zeros_like(x)
+        for b in range(4):
+            inner += by[:, b] * coef[ix + a, iy + b]
+        out += bx[:, a] * inner
+    return out
+
+
+#: Nodes per side of the blocks of :meth:`Terrain.ceiling`.
+CEILING_BLOCK = 8
+
+
+def _ceiling_grid(z: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Per block of CEILING_BLOCK cells: the max over it and its neighbours, plus margin."""
+    b = CEILING_BLOCK
+    nx, ny = -(-(z.shape[0] - 1) // b), -(-(z.shape[1] - 1) // b)
+    hi = np.full((nx, ny), -np.inf)
+    lo = np.full((nx, ny), np.inf)
+    for i in range(nx):
+        for j in range(ny):
+            block = z[i * b : (i + 1) * b + 1, j * b : (j + 1) * b + 1]
+            hi[i, j], lo[i, j] = block.max(), block.min()
+    pad_hi = np.pad(hi, 1, mode="edge")
+    pad_lo = np.pad(lo, 1, mode="edge")
+    near_hi = np.max([pad_hi[a : a + nx, c : c + ny] for a in range(3) for c in range(3)], axis=0)
+    near_lo = np.min([pad_lo[a : a + nx, c : c + ny] for a in range(3) for c in range(3)], axis=0)
+    return near_hi + 0.5 * (near_hi - near_lo)
+
+
 def _check_grid(name: str, values: ArrayLike) -> NDArray[np.float64]:
     grid = _as_float_array(name, values)
     require(grid.ndim == 1, f"{name} must be a 1-D array, got shape {grid.shape}")
@@ -121,7 +185,7 @@ class Terrain:
         ConfigurationError: if a grid or the heights break the rules above.
     """
 
-    __slots__ = ("_x", "_y", "_heights", "_seed", "_spline", "_extent", "_rms")
+    __slots__ = ("_x", "_y", "_heights", "_seed", "_spline", "_extent", "_rms", "_ceiling", "_tck")
 
     def __init__(
         self, x: ArrayLike, y: ArrayLike, heights: ArrayLike, *, seed: int | None = None
@@ -139,6 +203,9 @@ class Terrain:
         self._spline = RectBivariateSpline(self._x, self._y, z, kx=3, ky=3, s=0)
         self._extent = tuple(float(v) for v in (self._x[0], self._x[-1], self._y[0], self._y[-1]))
         self._rms = float(np.sqrt(np.mean((z - z.mean()) ** 2)))
+        self._ceiling = _ceiling_grid(z)
+        tx, ty, c = self._spline.tck
+        self._tck = (tx, ty, c.reshape(tx.size - 4, ty.size - 4))
 
     @classmethod
     def fractal(
@@ -271,17 +338,24 @@ class Terrain:
             ConfigurationError: if a point lies outside :attr:`extent`.
         """
         xa, ya, scalar = self._points(x, y)
-        z = self._spline.ev(xa, ya)
+        z = _bicubic(self._tck, xa.ravel(), ya.ravel()).reshape(xa.shape)
         return float(z) if scalar else z
 
-    def height_at_point(self, x: float, y: float) -> float:
-        """Fast scalar height [m] at ``(x, y)`` [m], for use once per simulation step.
+    def ceiling(self, x: ArrayLike, y: ArrayLike) -> NDArray[np.float64]:
+        """An upper bound [m] of the height near world points ``(x, y)`` [m], cheaply.
 
-        Calls the spline directly (about 2 us), skipping the broadcasting and the
-        extent check of :meth:`height`: the caller guarantees that the point lies
-        inside :attr:`extent` (outside it the spline extrapolates silently).
+        The largest node height over the block of :data:`CEILING_BLOCK` x
+        :data:`CEILING_BLOCK` cells around the point and its neighbour blocks, raised
+        by half the spread of heights there to cover the spline's overshoot between
+        nodes; points outside the extent get the bound of the nearest block. Its cost
+        does not depend on the resolution: it lets a caller skip the exact
+        :meth:`height` for points that are surely above the ground.
         """
-        return float(self._spline.ev(x, y))
+        xa, ya = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+        grid = self._ceiling
+        i = ((xa - self._x[0]) / (self._x[1] - self._x[0]) / CEILING_BLOCK).astype(np.intp)
+        j = ((ya - self._y[0]) / (self._y[1] - self._y[0]) / CEILING_BLOCK).astype(np.intp)
+        return grid[np.clip(i, 0, grid.shape[0] - 1), np.clip(j, 0, grid.shape[1] - 1)]
 
     def gradient(self, x: ArrayLike, y: ArrayLike) -> tuple[ArrayLike, ArrayLike]:
         """Analytic slopes ``(dh/dx, dh/dy)`` [m/m] at ``(x, y)`` [m].
@@ -292,7 +366,9 @@ class Terrain:
             ConfigurationError: if a point lies outside :attr:`extent`.
         """
         xa, ya, scalar = self._points(x, y)
-        hx, hy = self._spline.ev(xa, ya, dx=1), self._spline.ev(xa, ya, dy=1)
+        xs, ys = xa.ravel(), ya.ravel()
+        hx = _bicubic(self._tck, xs, ys, dx=1).reshape(xa.shape)
+        hy = _bicubic(self._tck, xs, ys, dy=1).reshape(xa.shape)
         return (float(hx), float(hy)) if scalar else (hx, hy)
 
     def normal(self, x: ArrayLike, y: ArrayLike) -> NDArray[np.float64]:

@@ -18,19 +18,28 @@ What is searched and what is held:
   ratio (same radii of gyration), so positive definiteness and the triangle
   inequality hold; the gripper is a solid sphere of its mass.
 
-Loss: the sum over the six numbers of ``ln(gripwalk / paper)^2`` plus 1 for
-each of the five qualitative outcomes not reproduced. Stage 1 is a Latin
-hypercube over the bounds (seeded, so the search is reproducible); stage 2 a
-Nelder-Mead refinement from the best sample, in the unit cube; stage 3 checks
-the best candidate at the scenario's default time step. Each candidate costs
-four full simulations; the search uses ``--dt`` (1e-3 s by default, converged
-to within 1 % for this robot, see README.md) to stay within minutes.
+The paper presets are run as they are, with ``anchor="foothold"`` (the spring's
+rest point is the planned grasp point; ``gripwalk.scenario.PAPER_ANCHOR``).
+
+Loss (:func:`loss`): for each number ``r = gripwalk / paper``, ``ln(r)^2`` plus a
+hinge ``10 max(0, |ln r| - ln 1.25)^2`` outside the 25 % band; plus 1 for each of
+the five qualitative outcomes not reproduced; plus 1 for each run that must hold
+every grip (Comparison I, T = 2 s) whose largest force exceeds 0.9 x 5.9 N
+(:func:`margin_penalty`). Stage 1 is a Latin hypercube over the bounds (seeded, so
+the search is reproducible) plus two starts (:data:`START`, :data:`START_FOOTHOLD`);
+stage 2 a Nelder-Mead refinement from the best sample, in the unit cube; stage 3
+reruns the best distinct candidates on terrain seeds 1-3 and at the scenario's
+default time step (:func:`robustness`); the chosen candidate is the first by
+(robust, numbers within 25 %, loss) (:func:`rank_key`), shown at the default time
+step. Each candidate costs four full simulations; the search uses ``--dt`` (1e-3 s
+by default, converged to within 1 % for this robot, see README.md).
 
 Usage::
 
     python robot_description/calibrate.py                # search, print the best
     python robot_description/calibrate.py --samples 8 --refine 0   # a quick look
     python robot_description/calibrate.py --evaluate     # the committed model only
+    python robot_description/calibrate.py --convergence  # its time-step study
 
 With ``--out FILE`` the result (best parameters, its table, the search history)
 is also written as JSON. Copy the printed parameters into ``PARAMETERS`` in
@@ -124,6 +133,17 @@ START: dict[str, float] = {
     "link3_mass": 0.0088,
     "link2_com": 0.5,
     "link3_com": 0.076 / 0.126,
+}
+
+#: A second start: the quick recalibration under anchor="foothold" that preceded
+#: this search (README.md), so the search can only improve on it.
+START_FOOTHOLD: dict[str, float] = {
+    "gripper_mass": 0.020,
+    "link1_mass": 0.071,
+    "link2_mass": 0.129,
+    "link3_mass": 0.026,
+    "link2_com": 0.48,
+    "link3_com": 0.62,
 }
 
 NAMES = tuple(BOUNDS)
@@ -230,14 +250,46 @@ def numbers(metrics: dict[str, dict]) -> dict[str, float]:
     return out
 
 
+#: The target band: within 25 % of the paper's value.
+TARGET_BAND = 0.25
+
+#: Weight of the hinge term that pushes a number into the 25 % band.
+BAND_WEIGHT = 10.0
+
+
 def loss(metrics: dict[str, dict]) -> float:
-    """Sum of squared log ratios to the paper, plus 1 per outcome not reproduced."""
+    """Squared log ratios to the paper, a hinge outside the 25 % band, 1 per outcome missed.
+
+    For each number ``r = gripwalk / paper``: ``ln(r)^2`` plus
+    ``BAND_WEIGHT * max(0, |ln r| - ln 1.25)^2`` (zero inside the band), so the
+    search prefers bringing one more number into the band to polishing one that is
+    already in it; plus 1 for each of the five qualitative outcomes not reproduced.
+    """
     total = 0.0
+    edge = math.log(1.0 + TARGET_BAND)
     for key, value in numbers(metrics).items():
         if not value > 0:
             return 100.0
-        total += math.log(value / TARGETS[key][3]) ** 2
-    return total + sum(not ok for ok in outcomes(metrics).values())
+        ratio = math.log(value / TARGETS[key][3])
+        total += ratio**2 + BAND_WEIGHT * max(0.0, abs(ratio) - edge) ** 2
+    return total + sum(not ok for ok in outcomes(metrics).values()) + margin_penalty(metrics)
+
+
+#: The runs that must hold every grip (Comparison I and T = 2 s) keep every gripper's
+#: largest force below this fraction of the 5.9 N holding force: a grip that holds by
+#: less is a knife edge that a smaller time step or another terrain breaks.
+HOLD_MARGIN = 0.9
+HOLDING_FORCE = 5.9
+
+
+def margin_penalty(metrics: dict[str, dict]) -> float:
+    """1 for each holding run whose largest force exceeds HOLD_MARGIN x holding force."""
+    return float(
+        sum(
+            "error" in metrics[run] or max(metrics[run]["max"]) > HOLD_MARGIN * HOLDING_FORCE
+            for run in ("linear", "spline", "T2")
+        )
+    )
 
 
 class Evaluator:
@@ -282,6 +334,7 @@ class Evaluator:
                     "loss": value,
                     "numbers": numbers(results[index]),
                     "outcomes": outcomes(results[index]),
+                    "margin_ok": margin_penalty(results[index]) == 0,
                 }
             )
         return losses
@@ -301,8 +354,14 @@ def search(evaluator: Evaluator, samples: int, refine: int, seed: int) -> dict:
     from scipy.optimize import minimize
     from scipy.stats import qmc
 
-    start = np.array([(START[n] - LOWER[i]) / (UPPER[i] - LOWER[i]) for i, n in enumerate(NAMES)])
-    units = [np.clip(start, 0.0, 1.0)]
+    units = [
+        np.clip(
+            np.array([(s[n] - LOWER[i]) / (UPPER[i] - LOWER[i]) for i, n in enumerate(NAMES)]),
+            0.0,
+            1.0,
+        )
+        for s in (START, START_FOOTHOLD)
+    ]
     if samples > 0:
         units += list(qmc.LatinHypercube(d=len(NAMES), seed=seed).random(samples))
     t0 = time.perf_counter()
@@ -329,6 +388,92 @@ def search(evaluator: Evaluator, samples: int, refine: int, seed: int) -> dict:
     return min(evaluator.history, key=lambda entry: entry["loss"])
 
 
+def within_band(entry_numbers: dict[str, float]) -> int:
+    """How many of the six numbers are within 25 % of the paper's."""
+    return sum(bool(abs(entry_numbers[k] / TARGETS[k][3] - 1.0) <= TARGET_BAND) for k in TARGETS)
+
+
+def rank_key(entry: dict) -> tuple:
+    """Order of preference: the outcomes on every seed checked, numbers in band, loss."""
+    robust = entry.get("robust", all(entry["outcomes"].values()) and entry["margin_ok"])
+    return (not robust, -within_band(entry["numbers"]), entry["loss"])
+
+
+#: Terrain seeds on which the robustness stage checks the five outcomes.
+ROBUST_SEEDS = (1, 2, 3)
+
+#: Candidates checked for robustness differ by at least this much in some parameter
+#: (as a fraction of its bounds' width).
+MIN_DISTANCE = 0.02
+
+#: Largest relative change of a number allowed between the search's time step and
+#: the scenario's default one (the convergence criterion of README.md).
+DT_TOLERANCE = 0.03
+
+
+def robustness(
+    history: list[dict],
+    count: int,
+    workers: int,
+    dt: float | None,
+    folder: Path,
+    search_seed: int = 0,
+) -> list[dict]:
+    """Stage 3: the ``count`` best distinct candidates with the five outcomes and the hold
+    margin on the search seed, ranked by numbers in band then loss, checked on
+    :data:`ROBUST_SEEDS` as well.
+
+    Each is also run on the search seed at the scenario's default time step. Returns
+    those candidates, each with ``seeds`` (the outcomes missed per extra seed),
+    ``default_dt_change`` (the largest change of a number at the default time step)
+    and ``robust``: the five outcomes hold on every seed and at the default time step,
+    and no number moves by more than :data:`DT_TOLERANCE`.
+    """
+    seen: list[np.ndarray] = []
+    chosen = []
+    for entry in sorted(history, key=rank_key):
+        if not all(entry["outcomes"].values()) or not entry["margin_ok"]:
+            continue
+        unit = (np.array([entry["values"][n] for n in NAMES]) - LOWER) / (UPPER - LOWER)
+        # distinct candidates only: the Nelder-Mead cluster would fill the list otherwise
+        if any(np.max(np.abs(unit - other)) < MIN_DISTANCE for other in seen):
+            continue
+        seen.append(unit)
+        chosen.append(dict(entry))
+        if len(chosen) == count:
+            break
+    if not chosen:
+        return []
+    for entry in chosen:
+        entry["seeds"] = {}
+    for terrain_seed in ROBUST_SEEDS:
+        evaluator = Evaluator(workers, dt, terrain_seed, folder)
+        evaluator.many([entry["values"] for entry in chosen])
+        evaluator.close()
+        for entry, checked in zip(chosen, evaluator.history, strict=True):
+            entry["seeds"][terrain_seed] = [
+                k for k, ok in checked["outcomes"].items() if not ok
+            ] + ([] if checked["margin_ok"] else ["hold_margin"])
+    # the search seed again at the scenario's default time step: the numbers must not
+    # move by more than DT_TOLERANCE (a grip that breaks at one step and not the other
+    # is a knife edge, not a model)
+    evaluator = Evaluator(workers, None, search_seed, folder)
+    evaluator.many([entry["values"] for entry in chosen])
+    evaluator.close()
+    for entry, checked in zip(chosen, evaluator.history, strict=True):
+        entry["default_dt_change"] = max(
+            abs(checked["numbers"][k] / entry["numbers"][k] - 1.0) for k in TARGETS
+        )
+        entry["default_dt_outcomes"] = all(checked["outcomes"].values()) and checked["margin_ok"]
+    for entry in chosen:
+        entry["robust"] = (
+            not any(entry["seeds"].values())
+            and entry["default_dt_outcomes"]
+            and entry["default_dt_change"] <= DT_TOLERANCE
+        )
+    return chosen
+
+
 def _simplex(center: np.ndarray, step: float = 0.08) -> np.ndarray:
     points = [center]
     for i in range(center.size):
@@ -346,8 +491,9 @@ def table(entry_numbers: dict[str, float]) -> str:
     return "\n".join(lines)
 
 
-#: Time steps of the convergence study [s], each half (or 2/5) of the one before.
-CONVERGENCE_STEPS = (1e-3, 5e-4, 2e-4, 1e-4, 5e-5)
+#: Time steps of the convergence study [s]: the halvings 1e-3 -> 5e-4 -> 2.5e-4 and
+#: the default 2e-4 -> 1e-4.
+CONVERGENCE_STEPS = (1e-3, 5e-4, 2.5e-4, 2e-4, 1e-4)
 
 
 def convergence(workers: int, terrain_seed: int) -> int:
@@ -368,7 +514,7 @@ def convergence(workers: int, terrain_seed: int) -> int:
     for dt, entry in rows:
         values = [entry["numbers"][k] for k in keys]
         print(
-            f"{dt:8.0e} "
+            f"{dt:8.2g} "
             + " ".join(f"{v:12.4f}" for v in values)
             + f"  {sum(entry['outcomes'].values())}/5"
         )
@@ -381,8 +527,11 @@ def convergence(workers: int, terrain_seed: int) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--samples", type=int, default=96, help="Latin hypercube samples")
-    parser.add_argument("--refine", type=int, default=40, help="Nelder-Mead evaluations")
+    parser.add_argument("--samples", type=int, default=200, help="Latin hypercube samples")
+    parser.add_argument("--refine", type=int, default=120, help="Nelder-Mead evaluations")
+    parser.add_argument(
+        "--robust", type=int, default=30, help="candidates checked on the other seeds"
+    )
     parser.add_argument("--dt", type=float, default=1e-3, help="time step of the search [s]")
     parser.add_argument("--seed", type=int, default=0, help="seed of the Latin hypercube")
     parser.add_argument("--terrain-seed", type=int, default=0, help="terrain seed")
@@ -392,7 +541,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--convergence",
         action="store_true",
-        help="only the time-step study of the committed model (dt = 1e-3 ... 5e-5 s)",
+        help="only the time-step study of the committed model (dt = 1e-3 ... 1e-4 s)",
     )
     args = parser.parse_args(argv)
     if args.convergence:
@@ -401,12 +550,34 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="gripwalk-calibrate-") as folder:
         evaluator = Evaluator(args.workers, args.dt, args.terrain_seed, Path(folder))
         try:
+            checked: list[dict] = []
             if args.evaluate:
                 evaluator.many([current_values()])
                 best = evaluator.history[0]
             else:
-                best = search(evaluator, args.samples, args.refine, args.seed)
-            print(f"\nbest loss {best['loss']:.4f} at dt = {args.dt:g} s")
+                search(evaluator, args.samples, args.refine, args.seed)
+                t0 = time.perf_counter()
+                checked = robustness(
+                    evaluator.history,
+                    args.robust,
+                    args.workers,
+                    args.dt,
+                    Path(folder),
+                    args.terrain_seed,
+                )
+                print(
+                    f"stage 3: {len(checked)} candidates checked on seeds "
+                    f"{', '.join(map(str, ROBUST_SEEDS))} in {time.perf_counter() - t0:.0f} s, "
+                    f"{sum(e['robust'] for e in checked)} robust (outcomes on all, dt-consistent)",
+                    flush=True,
+                )
+                best = min(checked or evaluator.history, key=rank_key)
+            print(
+                f"\nbest loss {best['loss']:.4f} at dt = {args.dt:g} s, "
+                f"{within_band(best['numbers'])} of 6 numbers within 25 %, "
+                f"outcomes missed on the other seeds: {best.get('seeds', 'not checked')}, "
+                f"change at the default dt: {100 * best.get('default_dt_change', math.nan):.1f} %"
+            )
             for name in NAMES:
                 print(f"  {name:<13} {best['values'][name]:.5g}")
             print(table(best["numbers"]))
@@ -414,7 +585,7 @@ def main(argv: list[str] | None = None) -> int:
                 "outcomes:",
                 ", ".join(f"{k} {'yes' if v else 'NO'}" for k, v in best["outcomes"].items()),
             )
-            # stage 3: the best candidate at the scenario's default time step
+            # stage 4: the best candidate at the scenario's default time step
             check = Evaluator(args.workers, None, args.terrain_seed, Path(folder))
             check.many([best["values"]])
             check.close()
@@ -438,6 +609,7 @@ def main(argv: list[str] | None = None) -> int:
                 "dt": args.dt,
                 "best": best,
                 "default_dt_check": final,
+                "robustness": checked,
                 "history": evaluator.history,
             },
             indent=1,

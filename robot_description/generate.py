@@ -32,31 +32,32 @@ PARAMETERS: dict = {
     },
     "leg_yaw": (45.0, 135.0, 225.0, 315.0),
     "links": {
-        # Masses, centres of mass and the gripper mass: calibrated by calibrate.py
-        # (README.md); inertias: HubRobo's principal inertias scaled by the mass ratio.
+        # Masses, centres of mass and the gripper mass: calibrated by calibrate.py under
+        # the paper presets' anchor="foothold" (README.md); inertias: HubRobo's
+        # principal inertias scaled by the mass ratio.
         "link1": {
             "length": 0.0296,
-            "mass": 0.055,
+            "mass": 0.07749,
             "com": (0.0145, 0.0, 0.0085),
-            "inertia": (2.497e-7, 9.819e-7, 9.819e-7),
+            "inertia": (3.518e-07, 1.383e-06, 1.383e-06),
             "radius": 0.012,
         },
         "link2": {
             "length": 0.0572,
-            "mass": 0.030,
-            "com": (0.0355, 0.0, 0.0),
-            "inertia": (5.875e-6, 1.161e-5, 1.161e-5),
+            "mass": 0.1013,
+            "com": (0.03212, 0.0, 0.0),
+            "inertia": (1.984e-05, 3.919e-05, 3.919e-05),
             "radius": 0.010,
         },
         "link3": {
             "length": 0.1260,
-            "mass": 0.038,
-            "com": (0.0825, 0.0, 0.0),
-            "inertia": (6.952e-7, 1.887e-5, 1.887e-5),
+            "mass": 0.00942,
+            "com": (0.08031, 0.0, 0.0),
+            "inertia": (1.723e-07, 4.678e-06, 4.678e-06),
             "radius": 0.006,
         },
     },
-    "gripper": {"mass": 0.091, "radius": 0.012},
+    "gripper": {"mass": 0.0243, "radius": 0.012},
     "joint_limits": {
         "joint1": (-60.0, 60.0),
         "joint2": (-15.0, 90.0),
@@ -105,7 +106,8 @@ def _inertial(mass: float, com, inertia) -> str:
         "    <inertial>\n"
         f'      <origin xyz="{_vec(com)}" rpy="0 0 0"/>\n'
         f'      <mass value="{_f(mass)}"/>\n'
-        f'      <inertia ixx="{_f(ixx)}" ixy="0" ixz="0" iyy="{_f(iyy)}" iyz="0" izz="{_f(izz)}"/>\n'
+        f'      <inertia ixx="{_f(ixx)}" ixy="0" ixz="0" '
+        f'iyy="{_f(iyy)}" iyz="0" izz="{_f(izz)}"/>\n'
         "    </inertial>\n"
     )
 

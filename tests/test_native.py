@@ -255,7 +255,7 @@ def test_auto_falls_back_to_python_where_the_kernel_cannot_run(kernel, robot):
 
     scenario = Scenario.paper_comparison_1()
     assert _native_kernel("auto", scenario, robot, None) is not None
-    assert _native_kernel("auto", scenario, robot, lambda t, q, f: None) is None
+    assert _native_kernel("auto", scenario, robot, lambda t, q, f: None) is not None
     assert _native_kernel("auto", scenario.replace(integrator="rk4"), robot, None) is None
     assert _native_kernel("python", scenario, robot, None) is None
     model = pin.Model()

@@ -157,12 +157,34 @@ def test_normal_is_unit_upward_and_matches_finite_differences(rough: Terrain) ->
     np.testing.assert_array_equal(Terrain.flat().normal(0.0, 0.0), [0.0, 0.0, 1.0])
 
 
-def test_height_at_point_equals_height(rough: Terrain) -> None:
-    x, y = _interior_points(rough, 50, seed=3)
-    for xi, yi in zip(x, y, strict=True):
-        value = rough.height_at_point(float(xi), float(yi))
-        assert isinstance(value, float)
-        assert value == rough.height(xi, yi)
+@pytest.mark.parametrize("resolution", [8, 64, 300])
+def test_evaluation_equals_scipys_spline(resolution: int) -> None:
+    """gripwalk evaluates the interpolating bicubic spline itself (its cost does not grow
+    with the grid): it must equal scipy's evaluation of the same spline."""
+    from scipy.interpolate import RectBivariateSpline
+
+    terrain = Terrain.fractal(seed=5, resolution=resolution)
+    reference = RectBivariateSpline(terrain.x, terrain.y, terrain.heights, kx=3, ky=3, s=0)
+    x0, x1, y0, y1 = terrain.extent
+    rng = np.random.default_rng(4)
+    x = np.concatenate(([x0, x1, terrain.x[3]], rng.uniform(x0, x1, 500)))
+    y = np.concatenate(([y0, y1, terrain.y[2]], rng.uniform(y0, y1, 500)))
+    np.testing.assert_allclose(terrain.height(x, y), reference.ev(x, y), rtol=0, atol=1e-13)
+    hx, hy = terrain.gradient(x, y)
+    np.testing.assert_allclose(hx, reference.ev(x, y, dx=1), rtol=0, atol=1e-11)
+    np.testing.assert_allclose(hy, reference.ev(x, y, dy=1), rtol=0, atol=1e-11)
+    assert isinstance(terrain.height(0.1, 0.0), float)
+
+
+def test_ceiling_bounds_the_height_from_above() -> None:
+    for seed, hurst, resolution in [(0, 0.8, 128), (1, 0.3, 64), (2, 0.5, 257)]:
+        terrain = Terrain.fractal(seed=seed, hurst=hurst, resolution=resolution)
+        x0, x1, y0, y1 = terrain.extent
+        rng = np.random.default_rng(seed)
+        x, y = rng.uniform(x0, x1, 20000), rng.uniform(y0, y1, 20000)
+        ceiling = terrain.ceiling(x, y)
+        assert np.all(ceiling >= terrain.height(x, y))
+        assert np.all(ceiling <= terrain.heights.max() + np.ptp(terrain.heights))
 
 
 def test_contains(rough: Terrain) -> None:

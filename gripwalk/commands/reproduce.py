@@ -42,8 +42,9 @@ NOTES = (
     "than in the table.",
     "A gripper's force drops to zero the step after it detaches (it is no longer tied to "
     "its anchor), so the max force of a detaching gripper is the force of the step that "
-    "broke its grip: a little above the holding force as the force rises continuously "
-    "from zero at each touch-down in gripwalk's contact model.",
+    "broke its grip. With the paper presets' anchor rule (the grippers grasp their planned "
+    "footholds) a gripper that arrives off its foothold is pulled onto it by a jump of "
+    "force at touch-down, which can exceed the holding force at once.",
     "The paper gives no link masses: the model is calibrated within Table 1 and physical "
     "bounds; `robot_description/README.md` (section Calibration) gives the search, what it "
     "reaches and why some numbers stay outside 25 % of the paper's.",

@@ -503,7 +503,7 @@ class Viewer:
         ys = np.linspace(y0 - width / 2, y0 + width / 2, 41)
         if terrain is not None:
             zs = np.asarray(terrain.height(np.full_like(ys, x), ys), dtype=float) + 1e-3
-            ground = float(terrain.height_at_point(x, y0))
+            ground = float(terrain.height(x, y0))
         else:
             zs = np.full_like(ys, 1e-3)
             ground = 0.0
