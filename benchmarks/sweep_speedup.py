@@ -1,13 +1,12 @@
 """Speed-up of a sweep on local worker processes against the same sweep run serially.
 
-Runs ``n_runs`` short real simulations (comparison II at T = 1 s, two of its
-four cycles at the paper's dt = 2e-4 s, about half a second each, one terrain
-seed each) once with ``executor="serial"`` and once with ``executor="processes"``
-on ``workers`` processes, checks that both give the same table, and reports the
-wall-clock times. The parallel time includes starting the worker processes
-(each imports gripwalk, Pinocchio and SciPy: about a second), which is why the
-runs are not shorter. Target: at least 1.7x on 2 workers, on an otherwise idle
-machine.
+Runs ``n_runs`` real simulations (the paper's Comparison I, spline, 8.25 s
+simulated at dt = 2e-4 s: about half a second each with the native backend, one
+terrain seed each) once with ``executor="serial"`` and once with
+``executor="processes"`` on ``workers`` processes, checks that both give the same
+table, and reports the wall-clock times. The parallel time includes starting the
+workers (forked from a server that imports gripwalk, Pinocchio and SciPy once:
+about a second). Target: at least 1.7x on 2 workers, on an otherwise idle machine.
 
 Run standalone::
 
@@ -19,7 +18,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import time
 
 #: The speed-up a 2-worker sweep should reach.
@@ -34,32 +32,25 @@ def sweep_speedup(n_runs: int = 32, workers: int = 2) -> dict:
         per_run_s (serial time per run [s]), speedup, efficiency (speedup / workers),
         target, meets_target, identical (the two tables are equal),
         load_average_before (the 1-minute load average when the timing started: a
-        load above ``cpu_count`` means other work shares the CPUs), serial_cpu_s and
-        worker_cpu_s (CPU time of the serial sweep and of all the workers, their
-        start-up included [s]) and cpu_speedup_estimate (serial_cpu_s over
-        worker_cpu_s / workers: the speed-up on idle CPUs with balanced workers, an
-        estimate that other work on the machine barely moves).
+        load above ``cpu_count`` means other work shares the CPUs).
     """
     import pandas as pd
 
     from gripwalk.scenario import Scenario
     from gripwalk.studies.sweeps import simulate_summary, sweep
 
-    base = Scenario.paper_comparison_2(period=1.0).replace(cycles=2)
+    base = Scenario.paper_comparison_1()
     grid = {"seed": list(range(n_runs))}
     simulate_summary(base.replace(seed=n_runs))  # warm this process (imports, first-run caches)
     load_before = os.getloadavg()[0]  # other work on the machine skews the speed-up
 
-    start, cpu = time.perf_counter(), time.process_time()
-    serial = sweep(base, grid, executor="serial", progress=False)
-    serial_s, serial_cpu = time.perf_counter() - start, time.process_time() - cpu
-
-    children = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
+    serial = sweep(base, grid, executor="serial", progress=False)
+    serial_s = time.perf_counter() - start
+
+    start = time.perf_counter()  # the workers' start-up counts
     parallel = sweep(base, grid, executor="processes", workers=workers, progress=False)
     parallel_s = time.perf_counter() - start
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)  # the workers, joined by now
-    worker_cpu = (after.ru_utime + after.ru_stime) - (children.ru_utime + children.ru_stime)
 
     try:
         pd.testing.assert_frame_equal(serial, parallel)
@@ -80,9 +71,6 @@ def sweep_speedup(n_runs: int = 32, workers: int = 2) -> dict:
         "meets_target": speedup >= TARGET_SPEEDUP,
         "identical": identical,
         "load_average_before": round(load_before, 2),
-        "serial_cpu_s": round(serial_cpu, 3),
-        "worker_cpu_s": round(worker_cpu, 3),
-        "cpu_speedup_estimate": round(serial_cpu / (worker_cpu / workers), 3),
     }
 
 
@@ -97,7 +85,7 @@ def main() -> None:
         f"{result['n_runs']} runs: serial {result['serial_s']:.2f} s, {result['workers']} "
         f"workers {result['parallel_s']:.2f} s -> speed-up {result['speedup']:.2f}x "
         f"(target {TARGET_SPEEDUP}x: {'met' if result['meets_target'] else 'NOT met'}); "
-        f"CPU-time estimate {result['cpu_speedup_estimate']:.2f}x, load average "
+        f"load average "
         f"{result['load_average_before']:.1f} on {result['cpu_count']} CPUs"
     )
 

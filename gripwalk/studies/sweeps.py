@@ -316,7 +316,7 @@ class Runner:
             if self._pool is None:
                 self._pool = concurrent.futures.ProcessPoolExecutor(
                     max_workers=self.workers,
-                    mp_context=multiprocessing.get_context("spawn"),
+                    mp_context=_worker_context(),
                     initializer=_ignore_interrupts,
                 )
                 self._owned.append(self._pool)
@@ -371,6 +371,17 @@ class Runner:
 def _ignore_interrupts() -> None:
     """Worker processes leave Ctrl-C to the parent, which stops them (no tracebacks)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _worker_context() -> multiprocessing.context.BaseContext:
+    """Workers forked from a server that has imported gripwalk once ("forkserver", so
+    a worker starts in milliseconds, not the second an import of Pinocchio and SciPy
+    takes); "spawn" where there is no forkserver."""
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload(["gripwalk.simulation", "gripwalk.studies.sweeps"])
+    return context
 
 
 def _terminate_workers(pool: concurrent.futures.ProcessPoolExecutor) -> None:
