@@ -48,7 +48,8 @@ class Event:
 
     Attributes:
         time: when [s].
-        kind: "touchdown", "liftoff", "detach", "collision", "floating" or "goal".
+        kind: "touchdown", "liftoff", "detach", "miss" (a touch-down too far from the
+            foothold to grasp), "collision", "floating" or "goal".
         gripper: gripper number (1..4) or None.
         force: force norm at the event [N] or None.
         detail: free text.
@@ -127,7 +128,8 @@ class SimulationResult:
 
         Keys: mean_force, max_force, max_force_time (4 floats each), detached (4
         bools), detach_time (4 floats or None), goal_reached, floating (bools),
-        floating_time, distance, goal, simulated_time, collisions.
+        floating_time, distance, goal, simulated_time, collisions, missed (4 bools:
+        a touch-down that found nothing to grasp).
         """
         detach_time: list[float | None] = [None] * 4
         for event in self.events_of("detach"):
@@ -148,6 +150,7 @@ class SimulationResult:
             "goal": float(self.stats["goal"]),
             "simulated_time": float(self.stats["simulated_time"]),
             "collisions": len(self.events_of("collision")),
+            "missed": [any(e.gripper == k + 1 for e in self.events_of("miss")) for k in range(4)],
         }
 
     def format_summary(self) -> str:

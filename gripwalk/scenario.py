@@ -99,6 +99,8 @@ class Scenario:
         anchor: the spring's rest point at a touch-down: "gripper" (where the gripper
             is) or "foothold" (the planned grasp point on the terrain); see
             :class:`~gripwalk.contact.ContactModel`.
+        grasp_tolerance: a touch-down grasps only with the gripper this close to its
+            planned foothold [m]; farther (a floating robot), it closes on nothing.
         gravity: gravity vector [m/s^2] (or a preset name when built in Python).
         seed: terrain seed.
         terrain_roughness: RMS height of the fractal terrain [m] (0 for flat).
@@ -136,6 +138,7 @@ class Scenario:
     detachment: str = "norm"
     regrasp: bool = False
     anchor: str = "gripper"
+    grasp_tolerance: float = 0.01
     gravity: tuple[float, float, float] = field(default=GRAVITY_PRESETS["paper"])
     seed: int = 0
     terrain_roughness: float = 0.01
@@ -200,6 +203,7 @@ class Scenario:
         require(
             isinstance(self.regrasp, bool), f"regrasp must be true or false, got {self.regrasp!r}"
         )
+        _finite("grasp_tolerance", self.grasp_tolerance, "m", 0.0, strict=True)
         require(
             self.anchor in ANCHOR_RULES,
             f"anchor must be one of {', '.join(map(repr, ANCHOR_RULES))}, got {self.anchor!r}",

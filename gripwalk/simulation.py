@@ -37,6 +37,8 @@ DIVERGENCE_SPEED = 1e3
 COLLISION_DEPTH = 1e-4
 
 ATTACHED, SWING, DETACHED = GripperState.ATTACHED, GripperState.SWING, GripperState.DETACHED
+# the same as plain ints, for the loops' state lists (comparing with IntEnum is slow)
+_ATTACHED, _SWING, _DETACHED = int(ATTACHED), int(SWING), int(DETACHED)
 
 
 def make_terrain(scenario: Scenario) -> Terrain:
@@ -232,8 +234,7 @@ class _Loop:
         v = self.v0.copy()
         dyn.update(q, v)
         pos, vel = dyn.positions, dyn.velocities  # buffers, refreshed by dyn.update
-        # gripper states as plain ints in the loop (comparing with IntEnum is slow)
-        attached, swing, detached = int(ATTACHED), int(SWING), int(DETACHED)
+        attached = _ATTACHED  # gripper states as plain ints in the loop
         state = [attached] * N_LEGS
         held = np.ones((N_LEGS, 1))  # 1.0 where the gripper is attached
         anchor = pos.copy()
@@ -242,7 +243,6 @@ class _Loop:
         pulling = self.contact.detachment == "pulling"
         holding = self.contact.holding_force
         holding_sq = holding * holding
-        at_foothold = self.contact.anchor == "foothold"
         kp, kd, limit = self.pd.kp, self.pd.kd, self.pd.torque_limit
         jq, jv = _as_slice(self.jq), _as_slice(self.jv)
         tau = np.zeros(model.nv)
@@ -302,22 +302,12 @@ class _Loop:
                 t = k * dt
                 if not euler:
                     update(q, v)
-                for leg, kind, foothold in changes:
-                    if kind == SWING and state[leg] == attached:
-                        state[leg] = swing
-                        swing_tag[leg] = swings_started[leg]
-                        swings_started[leg] += 1
-                        self.events.append(Event(t, "liftoff", leg + 1))
-                    elif kind == ATTACHED and (
-                        state[leg] == swing or (state[leg] == detached and sc.regrasp)
-                    ):
-                        state[leg] = attached
-                        swing_tag[leg] = -1
-                        anchor[leg] = foothold if at_foothold else dyn.positions[leg]
-                        normal[leg] = self.terrain.normal(anchor[leg, 0], anchor[leg, 1])
-                        self.events.append(Event(t, "touchdown", leg + 1))
+                self._apply_changes(
+                    t, changes, state, swing_tag, swings_started, anchor, normal, dyn.positions
+                )
                 held[:, 0] = [s == attached for s in state]
                 any_held = attached in state
+                floating = floating or self._check_floating(t, any_held)
             phi, rate = phi_des[row], rate_des[row]
             if euler:
                 # Eq. (2) in place, Eq. (5), Eq. (1) by ABA, then semi-implicit Euler
@@ -371,6 +361,46 @@ class _Loop:
         self.events.sort(key=lambda event: event.time)
         return self._result(steps, stats, start_x, q, floating)
 
+    def _apply_changes(
+        self, t, changes, state, swing_tag, swings_started, anchor, normal, positions
+    ) -> None:
+        """Lift-offs and touch-downs scheduled at time t (``state`` holds plain ints).
+
+        A touch-down grasps only when the gripper is within ``grasp_tolerance`` of its
+        planned foothold (a gripper far from it, e.g. on a floating robot, closes on
+        nothing: a "miss" event, and it counts as detached). The anchor is the
+        gripper's position or the planned foothold, as ``anchor`` asks.
+        """
+        sc = self.sc
+        for leg, kind, foothold in changes:
+            if kind == SWING and state[leg] == _ATTACHED:
+                state[leg] = _SWING
+                swing_tag[leg] = swings_started[leg]
+                swings_started[leg] += 1
+                self.events.append(Event(t, "liftoff", leg + 1))
+            elif kind == ATTACHED and (
+                state[leg] == _SWING or (state[leg] == _DETACHED and sc.regrasp)
+            ):
+                swing_tag[leg] = -1
+                miss = float(np.linalg.norm(positions[leg] - foothold))
+                if miss > sc.grasp_tolerance:
+                    state[leg] = _DETACHED
+                    self.events.append(
+                        Event(
+                            t,
+                            "miss",
+                            leg + 1,
+                            None,
+                            f"gripper {miss:.4f} m from its foothold > grasp_tolerance "
+                            f"{sc.grasp_tolerance:g} m: nothing to grasp",
+                        )
+                    )
+                    continue
+                state[leg] = _ATTACHED
+                anchor[leg] = foothold if sc.anchor == "foothold" else positions[leg]
+                normal[leg] = self.terrain.normal(anchor[leg, 0], anchor[leg, 1])
+                self.events.append(Event(t, "touchdown", leg + 1))
+
     def _detach(self, t, forces, normal, state, held, pulling, holding, floating):
         """Detach the attached grippers whose force breaks the grip; returns
         (any gripper still held, floating)."""
@@ -391,12 +421,15 @@ class _Loop:
             )
         held[:, 0] = [s == int(ATTACHED) for s in state]
         any_held = bool(held.any())
-        if not any_held and not floating:
-            floating = True
-            self.events.append(
-                Event(t, "floating", None, None, "no gripper holds the robot any more")
-            )
-        return any_held, floating
+        return any_held, floating or self._check_floating(t, any_held)
+
+    def _check_floating(self, t: float, any_held: bool) -> bool:
+        """True, with a "floating" event, when no gripper holds the robot any more
+        (called where that may change: detachments and the scheduled changes)."""
+        if any_held:
+            return False
+        self.events.append(Event(t, "floating", None, None, "no gripper holds the robot any more"))
+        return True
 
     def _collisions(self, positions, swing_tags, block_start, reported) -> None:
         """Collision events for swinging grippers below the ground, once per swing.

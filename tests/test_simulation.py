@@ -151,11 +151,13 @@ def test_absurdly_low_holding_force_detaches_and_floats():
     assert not np.any(result.gripper_state[-1] == GripperState.ATTACHED)
 
 
-def test_without_stop_all_four_grippers_detach():
-    """The swinging gripper 1 touches down at t = 0.25 s and breaks loose at once."""
+def test_without_stop_no_gripper_holds_at_the_end():
+    """Grippers 2-4 break loose at once; the swinging gripper 1 comes down at t = 0.25 s
+    on a robot that has drifted off: it finds nothing to grasp (a miss) or breaks loose."""
     result = simulate(SHORT.replace(holding_force=1e-3))
     summary = result.summary()
-    assert summary["detached"] == [True, True, True, True]
+    assert summary["detached"][1:] == [True, True, True]
+    assert summary["detached"][0] or summary["missed"][0]
     assert summary["floating"] is True and summary["goal_reached"] is False
     assert len(result.events_of("floating")) == 1
     assert np.all(result.gripper_state[-1] == GripperState.DETACHED)
@@ -211,3 +213,23 @@ def test_paper_gains_are_stable_at_the_largest_time_step():
     result = simulate(SHORT.replace(dt=MAX_TIME_STEP, cycles=1, settle_time=0.0))
     assert np.isfinite(result.q).all()
     assert result.summary()["floating"] is False
+
+
+def test_a_touchdown_far_from_its_foothold_grasps_nothing():
+    """grasp_tolerance: with a tolerance below the tracking error every touch-down misses."""
+    result = simulate(SHORT.replace(grasp_tolerance=1e-7))
+    misses = result.events_of("miss")
+    assert [e.gripper for e in misses] == [1, 3, 4, 2]  # the swing order 1-3-4-2
+    assert all("grasp_tolerance 1e-07 m: nothing to grasp" in e.detail for e in misses)
+    assert result.summary()["missed"] == [True] * 4
+    assert result.summary()["floating"] is True  # the last gripper that held lifts off
+    assert not result.events_of("touchdown")
+
+
+def test_grasp_tolerance_must_be_positive():
+    with pytest.raises(
+        gw.ConfigurationError,
+        match=r"grasp_tolerance must be a finite number "
+        r"> 0 \[m\], got 0\.0",
+    ):
+        SHORT.replace(grasp_tolerance=0.0)

@@ -29,8 +29,7 @@ def run(loop, kernel: NativeModel) -> SimulationResult:
     q = np.array(loop.plan.stance.q, dtype=np.float64)
     v = np.array(loop.v0, dtype=np.float64)
     dyn.update(q, v)
-    attached, swing = int(GripperState.ATTACHED), int(GripperState.SWING)
-    detached = int(GripperState.DETACHED)
+    attached = int(GripperState.ATTACHED)
     state = [attached] * N_LEGS
     held = np.ones((N_LEGS, 1))
     held_flat = np.ones(N_LEGS)  # the kernel's copy of held
@@ -41,7 +40,6 @@ def run(loop, kernel: NativeModel) -> SimulationResult:
     pulling = contact.detachment == "pulling"
     holding = contact.holding_force
     holding_sq = holding * holding
-    at_foothold = contact.anchor == "foothold"
     pd = loop.pd
     divergence_sq = DIVERGENCE_SPEED**2
     limit = 0.0 if pd.torque_limit is None else float(pd.torque_limit)
@@ -117,23 +115,13 @@ def run(loop, kernel: NativeModel) -> SimulationResult:
         changes = loop.schedule.get(k)
         if changes:
             t = k * dt
-            for leg, kind, foothold in changes:
-                if kind == swing and state[leg] == attached:
-                    state[leg] = swing
-                    swing_tag[leg] = swings_started[leg]
-                    swings_started[leg] += 1
-                    loop.events.append(Event(t, "liftoff", leg + 1))
-                elif kind == attached and (
-                    state[leg] == swing or (state[leg] == detached and sc.regrasp)
-                ):
-                    state[leg] = attached
-                    swing_tag[leg] = -1
-                    anchor[leg] = foothold if at_foothold else dyn.positions[leg]
-                    normal[leg] = loop.terrain.normal(anchor[leg, 0], anchor[leg, 1])
-                    loop.events.append(Event(t, "touchdown", leg + 1))
+            loop._apply_changes(
+                t, changes, state, swing_tag, swings_started, anchor, normal, dyn.positions
+            )
             held[:, 0] = [s == attached for s in state]
             held_flat[:] = held[:, 0]
             any_held = attached in state
+            floating = floating or loop._check_floating(t, any_held)
         # this segment: up to the next schedule step, the block's end, the next callback
         end = min(block_start + phi_des.shape[0], loop.n_steps)
         i = bisect.bisect_right(changes_at, k)
