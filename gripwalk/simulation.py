@@ -232,13 +232,15 @@ class _Loop:
         sc, dyn, dt, model = self.sc, self.dyn, self.dt, self.dyn.model
         q = self.plan.stance.q.copy()
         v = self.v0.copy()
-        dyn.update(q, v)
+        run = self.start(q, v)
         pos, vel = dyn.positions, dyn.velocities  # buffers, refreshed by dyn.update
-        attached = _ATTACHED  # gripper states as plain ints in the loop
-        state = [attached] * N_LEGS
-        held = np.ones((N_LEGS, 1))  # 1.0 where the gripper is attached
-        anchor = pos.copy()
-        normal = self.terrain.normal(anchor[:, 0], anchor[:, 1])
+        state, held, anchor, normal, stats = run.state, run.held, run.anchor, run.normal, run.stats
+        block_forces, block_positions, block_swing = (
+            run.block_forces,
+            run.block_positions,
+            run.block_swing,
+        )
+        swing_tag = run.swing_tag
         K, D = self.contact.stiffness, self.contact.damping
         pulling = self.contact.detachment == "pulling"
         holding = self.contact.holding_force
@@ -254,22 +256,11 @@ class _Loop:
         forces_flat = forces.reshape(-1)
         scratch = np.zeros((N_LEGS, 3))
 
-        log_every = max(1, round(sc.log_interval / dt)) if sc.log_interval > 0 else 1
-        self._alloc(self.n_steps // log_every + 2, model)
-        start_x = float(q[0])
-        goal_x = start_x + sc.goal - sc.goal_tolerance
-        stats = _Stats(dt)
-        block_forces = np.zeros((PLAN_BLOCK, N_LEGS, 3))
-        block_positions = np.zeros((PLAN_BLOCK, N_LEGS, 3))
-        block_swing = np.full((PLAN_BLOCK, N_LEGS), -1, dtype=np.int32)
-        swing_tag = np.full(N_LEGS, -1, dtype=np.int32)  # swing number while swinging
-        swings_started = [0] * N_LEGS
-        reported: set[tuple[int, int]] = set()
+        log_every, start_x, goal_x = run.log_every, run.start_x, run.goal_x
         floating = goal_event = False
         any_held = True
         divergence_sq = DIVERGENCE_SPEED**2
         block_start, phi_des, rate_des = 0, None, None
-        self.k_log = 0
         first: list = [None, None, None]  # RK4: the first stage's positions, forces, torques
         phi = rate = None
 
@@ -285,8 +276,7 @@ class _Loop:
             return acceleration(q_s, v_s, tau, f_s)
 
         def close_block(rows: int) -> None:
-            stats.add(block_forces[:rows], block_start * dt)
-            self._collisions(block_positions[:rows], block_swing[:rows], block_start, reported)
+            self.close_block(run, rows, block_start)
 
         steps = self.n_steps
         for k in range(self.n_steps):
@@ -302,11 +292,7 @@ class _Loop:
                 t = k * dt
                 if not euler:
                     update(q, v)
-                self._apply_changes(
-                    t, changes, state, swing_tag, swings_started, anchor, normal, dyn.positions
-                )
-                held[:, 0] = [s == attached for s in state]
-                any_held = attached in state
+                any_held = self.apply_changes(t, changes, run, dyn.positions)
                 floating = floating or self._check_floating(t, any_held)
             phi, rate = phi_des[row], rate_des[row]
             if euler:
@@ -361,10 +347,25 @@ class _Loop:
         self.events.sort(key=lambda event: event.time)
         return self._result(steps, stats, start_x, q, floating)
 
-    def _apply_changes(
-        self, t, changes, state, swing_tag, swings_started, anchor, normal, positions
-    ) -> None:
-        """Lift-offs and touch-downs scheduled at time t (``state`` holds plain ints).
+    def start(self, q: np.ndarray, v: np.ndarray) -> _Run:
+        """The per-run state both loops share, at the initial state (q, v): all four
+        grippers attached where they stand; the logs allocated."""
+        self.dyn.update(q, v)
+        self.k_log = 0
+        log_every = max(1, round(self.sc.log_interval / self.dt)) if self.sc.log_interval > 0 else 1
+        self._alloc(self.n_steps // log_every + 2, self.dyn.model)
+        return _Run(self, q, log_every)
+
+    def close_block(self, run: _Run, rows: int, block_start: int) -> None:
+        """Fold a block of steps into the statistics and check it for collisions."""
+        run.stats.add(run.block_forces[:rows], block_start * self.dt)
+        self._collisions(
+            run.block_positions[:rows], run.block_swing[:rows], block_start, run.reported
+        )
+
+    def apply_changes(self, t, changes, run: _Run, positions) -> bool:
+        """Lift-offs and touch-downs scheduled at time t; returns whether any gripper
+        holds afterwards.
 
         A touch-down grasps only when the gripper is within ``grasp_tolerance`` of its
         planned foothold (a gripper far from it, e.g. on a floating robot, closes on
@@ -372,6 +373,8 @@ class _Loop:
         gripper's position or the planned foothold, as ``anchor`` asks.
         """
         sc = self.sc
+        state, swing_tag, swings_started = run.state, run.swing_tag, run.swings_started
+        anchor, normal = run.anchor, run.normal
         for leg, kind, foothold in changes:
             if kind == SWING and state[leg] == _ATTACHED:
                 state[leg] = _SWING
@@ -400,6 +403,8 @@ class _Loop:
                 anchor[leg] = foothold if sc.anchor == "foothold" else positions[leg]
                 normal[leg] = self.terrain.normal(anchor[leg, 0], anchor[leg, 1])
                 self.events.append(Event(t, "touchdown", leg + 1))
+        run.held[:, 0] = [s == _ATTACHED for s in state]
+        return _ATTACHED in state
 
     def _detach(self, t, forces, normal, state, held, pulling, holding, floating):
         """Detach the attached grippers whose force breaks the grip; returns
@@ -529,6 +534,32 @@ class _Loop:
             f"(or integrator 'rk4'); the result up to here is in the exception's .result",
             result=result,
         )
+
+
+class _Run:
+    """The state of one run that both loops (Python and native) share.
+
+    Gripper states are plain ints (comparing with an IntEnum is slow); ``held`` is
+    1.0 where a gripper is attached; the block buffers collect every step's gripper
+    positions, forces and swing numbers until the block is closed.
+    """
+
+    def __init__(self, loop: _Loop, q: np.ndarray, log_every: int) -> None:
+        dyn = loop.dyn
+        self.state = [_ATTACHED] * N_LEGS
+        self.held = np.ones((N_LEGS, 1))
+        self.anchor = dyn.positions.copy()
+        self.normal = loop.terrain.normal(self.anchor[:, 0], self.anchor[:, 1])
+        self.stats = _Stats(loop.dt)
+        self.block_forces = np.zeros((PLAN_BLOCK, N_LEGS, 3))
+        self.block_positions = np.zeros((PLAN_BLOCK, N_LEGS, 3))
+        self.block_swing = np.full((PLAN_BLOCK, N_LEGS), -1, dtype=np.int32)
+        self.swing_tag = np.full(N_LEGS, -1, dtype=np.int32)  # swing number while swinging
+        self.swings_started = [0] * N_LEGS
+        self.reported: set[tuple[int, int]] = set()  # (leg, swing) with a collision event
+        self.log_every = log_every
+        self.start_x = float(q[0])
+        self.goal_x = self.start_x + loop.sc.goal - loop.sc.goal_tolerance
 
 
 class _Stats:

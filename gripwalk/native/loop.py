@@ -15,7 +15,6 @@ import bisect
 
 import numpy as np
 
-from gripwalk.contact import GripperState
 from gripwalk.native import NativeModel
 from gripwalk.results import Event, SimulationResult
 from gripwalk.robot import N_LEGS
@@ -23,18 +22,25 @@ from gripwalk.robot import N_LEGS
 
 def run(loop, kernel: NativeModel) -> SimulationResult:
     """Run ``loop`` (a ``gripwalk.simulation._Loop`` with the Euler integrator) on ``kernel``."""
-    from gripwalk.simulation import DIVERGENCE_SPEED, PLAN_BLOCK, _Stats
+    from gripwalk.simulation import DIVERGENCE_SPEED, PLAN_BLOCK
 
     sc, dyn, dt, model = loop.sc, loop.dyn, loop.dt, loop.dyn.model
     q = np.array(loop.plan.stance.q, dtype=np.float64)
     v = np.array(loop.v0, dtype=np.float64)
-    dyn.update(q, v)
-    attached = int(GripperState.ATTACHED)
-    state = [attached] * N_LEGS
-    held = np.ones((N_LEGS, 1))
+    run_state = loop.start(q, v)
+    state, held, anchor, normal = (
+        run_state.state,
+        run_state.held,
+        run_state.anchor,
+        run_state.normal,
+    )
     held_flat = np.ones(N_LEGS)  # the kernel's copy of held
-    anchor = np.ascontiguousarray(dyn.positions, dtype=np.float64).copy()
-    normal = loop.terrain.normal(anchor[:, 0], anchor[:, 1])
+    block_forces, block_positions, block_swing = (
+        run_state.block_forces,
+        run_state.block_positions,
+        run_state.block_swing,
+    )
+    swing_tag = run_state.swing_tag
     contact = loop.contact
     K, D = contact.stiffness, contact.damping
     pulling = contact.detachment == "pulling"
@@ -48,33 +54,22 @@ def run(loop, kernel: NativeModel) -> SimulationResult:
     jv = np.ascontiguousarray(loop.jv, dtype=np.intc)
     n_act = jv.size
 
-    log_every = max(1, round(sc.log_interval / dt)) if sc.log_interval > 0 else 1
-    loop._alloc(loop.n_steps // log_every + 2, model)
-    start_x = float(q[0])
-    goal_x = start_x + sc.goal - sc.goal_tolerance
-    stats = _Stats(dt)
-    block_forces = np.zeros((PLAN_BLOCK, N_LEGS, 3))
-    block_positions = np.zeros((PLAN_BLOCK, N_LEGS, 3))
-    block_swing = np.full((PLAN_BLOCK, N_LEGS), -1, dtype=np.int32)
+    log_every, start_x, goal_x = run_state.log_every, run_state.start_x, run_state.goal_x
+    stats = run_state.stats
     block_q = np.zeros((PLAN_BLOCK, model.nq))  # the state before each step
     block_v = np.zeros((PLAN_BLOCK, model.nv))
     block_torques = np.zeros((PLAN_BLOCK, n_act))
     out = (block_q, block_v, block_positions, block_forces, block_torques)
-    swing_tag = np.full(N_LEGS, -1, dtype=np.int32)
-    swings_started = [0] * N_LEGS
-    reported: set[tuple[int, int]] = set()
     floating = goal_event = False
     any_held = True
     block_start, phi_des, rate_des = 0, None, None
-    loop.k_log = 0
     changes_at = sorted(loop.schedule)
     callback, every = loop.callback, loop.callback_every
     phi = rate = None
     torques = np.zeros(n_act)
 
     def close_block(rows: int) -> None:
-        stats.add(block_forces[:rows], block_start * dt)
-        loop._collisions(block_positions[:rows], block_swing[:rows], block_start, reported)
+        loop.close_block(run_state, rows, block_start)
 
     def log_rows(first: int, last: int) -> None:
         """Log the steps first..last (inclusive) that fall on the log interval."""
@@ -115,12 +110,8 @@ def run(loop, kernel: NativeModel) -> SimulationResult:
         changes = loop.schedule.get(k)
         if changes:
             t = k * dt
-            loop._apply_changes(
-                t, changes, state, swing_tag, swings_started, anchor, normal, dyn.positions
-            )
-            held[:, 0] = [s == attached for s in state]
+            any_held = loop.apply_changes(t, changes, run_state, dyn.positions)
             held_flat[:] = held[:, 0]
-            any_held = attached in state
             floating = floating or loop._check_floating(t, any_held)
         # this segment: up to the next schedule step, the block's end, the next callback
         end = min(block_start + phi_des.shape[0], loop.n_steps)
