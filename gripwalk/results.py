@@ -127,9 +127,10 @@ class SimulationResult:
         """The run in a few numbers (forces in [N], times in [s], distance in [m]).
 
         Keys: mean_force, max_force, max_force_time (4 floats each), detached (4
-        bools), detach_time (4 floats or None), goal_reached, floating (bools),
-        floating_time, distance, goal, simulated_time, collisions, missed (4 bools:
-        a touch-down that found nothing to grasp).
+        bools), detach_time (4 floats or None, the first detachment), goal_reached,
+        floating (bools: floating means that at some time no gripper held the robot,
+        from floating_time on), floating_time, distance, goal, simulated_time,
+        collisions, missed (4 bools: a touch-down that found nothing to grasp).
         """
         detach_time: list[float | None] = [None] * 4
         for event in self.events_of("detach"):
@@ -160,8 +161,11 @@ class SimulationResult:
             f"run {s['name']}: simulated {s['simulated_time']:.3f} s",
             "gripper   mean |F| [N]   max |F| [N]   at t [s]   detached",
         ]
+        misses = {e.gripper: e.time for e in reversed(self.events_of("miss"))}
         for k in range(4):
             det = "no" if s["detach_time"][k] is None else f"at {s['detach_time'][k]:.4f} s"
+            if k + 1 in misses:
+                det += f"; missed its grasp at {misses[k + 1]:.4f} s"
             lines.append(
                 f"   {k + 1}      {s['mean_force'][k]:10.4f}   {s['max_force'][k]:11.4f}"
                 f"   {s['max_force_time'][k]:8.4f}   {det}"
