@@ -80,3 +80,13 @@ def test_divergence_exits_1(tmp_path):
     assert out.returncode == 1, out.stderr
     assert "diverged" in out.stderr and "smaller time step" in out.stderr
     assert "Traceback" not in out.stderr
+
+
+def test_backends_give_the_same_summary(tmp_path, capsys):
+    printed = {}
+    for backend in ("python", "auto"):
+        assert (
+            main(["simulate", *SHORT, "--backend", backend, "--out", str(tmp_path / "r.npz")]) == 0
+        )
+        printed[backend] = capsys.readouterr().out
+    assert printed["python"] == printed["auto"]

@@ -167,6 +167,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="stream the run live to a meshcat viewer on 127.0.0.1 (see `gripwalk view`)",
     )
     add_viewer_arguments(parser)
+    parser.add_argument(
+        "--backend",
+        choices=("auto", "python", "native"),
+        default="auto",
+        help="the step loop: native (compiled; `python -m gripwalk.native build`), python, "
+        "or auto (native when built; default)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -182,7 +189,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"meshcat viewer at {viewer.url}", flush=True)
             result, _ = simulate_live(scenario, viewer=viewer, robot=robot, realtime=args.realtime)
     else:
-        result = simulate(scenario, robot=robot)
+        result = simulate(scenario, robot=robot, backend=args.backend)
     print(result.format_summary())
     path = result.save(args.out)
     print(f"result written to {path}")
