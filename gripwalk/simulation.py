@@ -285,8 +285,7 @@ class _Loop:
                 if phi_des is not None:
                     close_block(row)
                 block_start, row = k, 0
-                times = (k + np.arange(min(PLAN_BLOCK, self.n_steps - k))) * dt
-                phi_des, rate_des = self.plan.joint_targets(self.robot, times)
+                phi_des, rate_des = self.targets(k)
             changes = self.schedule.get(k)
             if changes:
                 t = k * dt
@@ -355,6 +354,16 @@ class _Loop:
         log_every = max(1, round(self.sc.log_interval / self.dt)) if self.sc.log_interval > 0 else 1
         self._alloc(self.n_steps // log_every + 2, self.dyn.model)
         return _Run(self, q, log_every)
+
+    def targets(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """Desired joint angles and rates (rows, 12) of the block of steps from step k
+        on, by inverse kinematics (C-contiguous float64, as the native kernel takes)."""
+        times = (k + np.arange(min(PLAN_BLOCK, self.n_steps - k))) * self.dt
+        angles, rates = self.plan.joint_targets(self.robot, times)
+        return (
+            np.ascontiguousarray(angles, dtype=np.float64),
+            np.ascontiguousarray(rates, dtype=np.float64),
+        )
 
     def close_block(self, run: _Run, rows: int, block_start: int) -> None:
         """Fold a block of steps into the statistics and check it for collisions."""

@@ -103,10 +103,7 @@ def run(loop, kernel: NativeModel) -> SimulationResult:
             if phi_des is not None:
                 close_block(row)
             block_start, row = k, 0
-            times = (k + np.arange(min(PLAN_BLOCK, loop.n_steps - k))) * dt
-            phi_des, rate_des = loop.plan.joint_targets(loop.robot, times)
-            phi_des = np.ascontiguousarray(phi_des, dtype=np.float64)
-            rate_des = np.ascontiguousarray(rate_des, dtype=np.float64)
+            phi_des, rate_des = loop.targets(k)
         changes = loop.schedule.get(k)
         if changes:
             t = k * dt
