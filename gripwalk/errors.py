@@ -45,3 +45,22 @@ def require(condition: bool, message: str) -> None:
     """Raise :class:`ConfigurationError` with ``message`` unless ``condition``."""
     if not condition:
         raise ConfigurationError(message)
+
+
+def finite_number(name: str, value: object, unit: str = "") -> float:
+    """``value`` as a finite float, else a :class:`ConfigurationError` naming ``name``.
+
+    Args:
+        name: the parameter's name, for the message.
+        value: what was given.
+        unit: appended to "a real number" in the message, e.g. " [s]".
+    """
+    try:
+        number = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError, OverflowError):
+        raise ConfigurationError(f"{name} must be a real number{unit}, got {value!r}") from None
+    require(
+        bool(number == number and abs(number) != float("inf")),
+        f"{name} must be finite{unit}, got {number}",
+    )
+    return number

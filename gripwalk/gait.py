@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from gripwalk.errors import ConfigurationError, require
+from gripwalk.errors import ConfigurationError, finite_number, require
 
 LEGS: tuple[int, ...] = (1, 2, 3, 4)
 """Leg numbers; index 0 of an array over legs is leg 1."""
@@ -31,15 +31,6 @@ DEFAULT_SEQUENCE: tuple[int, int, int, int] = (1, 3, 4, 2)
 
 MIN_DUTY_RATIO = 0.75
 """The smallest duty ratio of a crawl gait: one leg in swing at a time."""
-
-
-def _finite(name: str, value: float, unit: str) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ConfigurationError(f"{name} must be a real number{unit}, got {value!r}") from None
-    require(np.isfinite(number), f"{name} must be finite{unit}, got {number}")
-    return number
 
 
 def _is_integer(value: object) -> bool:
@@ -74,16 +65,16 @@ class CrawlGait:
     direction: tuple[float, float] = (1.0, 0.0)
 
     def __post_init__(self) -> None:
-        period = _finite("period", self.period, " [s]")
+        period = finite_number("period", self.period, " [s]")
         require(period > 0.0, f"period must be > 0 [s], got {period}")
-        beta = _finite("duty_ratio", self.duty_ratio, "")
+        beta = finite_number("duty_ratio", self.duty_ratio, "")
         require(
             MIN_DUTY_RATIO <= beta < 1.0,
             f"duty_ratio must be in [0.75, 1) for a crawl gait, got {beta}",
         )
-        stride = _finite("stride", self.stride, " [m]")
+        stride = finite_number("stride", self.stride, " [m]")
         require(stride >= 0.0, f"stride must be >= 0 [m], got {stride}")
-        height = _finite("step_height", self.step_height, " [m]")
+        height = finite_number("step_height", self.step_height, " [m]")
         require(height >= 0.0, f"step_height must be >= 0 [m], got {height}")
         require(
             _is_integer(self.cycles) and self.cycles >= 1,

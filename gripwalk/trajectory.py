@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from gripwalk.errors import ConfigurationError, require
+from gripwalk.errors import ConfigurationError, finite_number, require
 
 TRAJECTORY_SHAPES: tuple[str, ...] = ("spline", "linear")
 """Trajectory shapes: smooth cubic splines, or straight lines at constant velocity."""
@@ -30,17 +30,8 @@ Array = NDArray[np.float64]
 Evaluation = tuple[Array, Array, Array]
 
 
-def _as_scalar(name: str, value: float, unit: str) -> float:
-    try:
-        scalar = float(value)
-    except (TypeError, ValueError):
-        raise ConfigurationError(f"{name} must be a real number {unit}, got {value!r}") from None
-    require(np.isfinite(scalar), f"{name} must be finite {unit}, got {scalar}")
-    return scalar
-
-
 def _check_times(t0: float, tf: float) -> tuple[float, float]:
-    t0, tf = _as_scalar("t0", t0, "[s]"), _as_scalar("tf", tf, "[s]")
+    t0, tf = finite_number("t0", t0, " [s]"), finite_number("tf", tf, " [s]")
     require(tf > t0, f"tf must be greater than t0, got t0={t0}, tf={tf}")
     return t0, tf
 
@@ -369,7 +360,7 @@ def swing_path(
     _check_shape(shape)
     t0, tf = _check_times(t0, tf)
     x0, xf = _as_points(x0, xf, size=3)
-    height = _as_scalar("step_height", step_height, "[m]")
+    height = finite_number("step_height", step_height, " [m]")
     require(height >= 0.0, f"step_height must be >= 0 [m], got {height}")
     ti = 0.5 * (t0 + tf)
     xi = 0.5 * (x0 + xf) + height * _E_Z
