@@ -11,6 +11,18 @@ gripper detaches when ``|F_e|`` exceeds the holding force (the paper's rule,
 the force pulls the gripper away from the surface: a gripper displaced away from
 the ground feels a reaction pointing into it, ``F_e . n < 0`` with ``n`` the
 terrain's upward normal. Pushing into the ground never detaches in that variant.
+
+A gripper that holds nothing (swinging, or detached) cannot pass through the rock:
+with ``ground_contact`` (the default) the ground pushes it out along the terrain's
+upward unit normal ``n`` at the gripper's (x, y) by a one-sided spring-damper with
+the same ``K_s`` and ``D_s`` (:func:`ground_force`), frictionless:
+
+    d = (h(x, y) - z) n_z,   F = max(0, K_s d - D_s xdot_e . n) n   where d > 0
+
+``d`` is the depth below the tangent plane of the surface. The paper's simulation
+leaves this out of Eq. (2) but names its effect ("collide with the surface,
+inducing higher reaction forces", Sec. 3.3); without it a lagging gripper sinks
+into the terrain before it grasps, and the grasp spring then snaps it back out.
 """
 
 from __future__ import annotations
@@ -53,6 +65,8 @@ class ContactModel:
             occurs"); "foothold": the planned grasp point on the terrain (x_c as the
             "contact point" of the paper's nomenclature), so that a gripper that
             arrives off its foothold is pulled onto it.
+        ground_contact: when True (default), a gripper that holds nothing is pushed
+            out of the ground (:func:`ground_force`); when False it passes through.
     """
 
     stiffness: float = 1000.0
@@ -61,6 +75,7 @@ class ContactModel:
     detachment: str = "norm"
     regrasp: bool = False
     anchor: str = "gripper"
+    ground_contact: bool = True
 
     def __post_init__(self) -> None:
         for name in ("stiffness", "damping", "holding_force"):
@@ -76,6 +91,10 @@ class ContactModel:
         require(
             isinstance(self.regrasp, (bool, np.bool_)),
             f"regrasp must be true or false, got {self.regrasp!r}",
+        )
+        require(
+            isinstance(self.ground_contact, (bool, np.bool_)),
+            f"ground_contact must be true or false, got {self.ground_contact!r}",
         )
         require(
             self.detachment in DETACHMENT_RULES,
@@ -107,6 +126,36 @@ def spring_damper_force(
     return -stiffness * (np.asarray(position_world) - anchor_world) - damping * np.asarray(
         velocity_world
     )
+
+
+def ground_force(
+    position_world: np.ndarray,
+    velocity_world: np.ndarray,
+    height: np.ndarray,
+    normal_world: np.ndarray,
+    stiffness: float,
+    damping: float,
+) -> np.ndarray:
+    """The ground's push on grippers that hold nothing [N], world frame (module doc).
+
+    One-sided: zero above the surface, and zero where the damping would pull the
+    gripper into the ground (a gripper leaving the surface fast). Broadcasts over
+    grippers.
+
+    Args:
+        position_world: gripper positions [m], (..., 3).
+        velocity_world: gripper velocities [m/s], (..., 3).
+        height: terrain height h(x, y) under each gripper [m], (...).
+        normal_world: upward unit terrain normals there, (..., 3).
+        stiffness: K_s [N/m].
+        damping: D_s [N s/m].
+    """
+    position = np.asarray(position_world, dtype=float)
+    normal = np.asarray(normal_world, dtype=float)
+    depth = (np.asarray(height, dtype=float) - position[..., 2]) * normal[..., 2]
+    speed = np.einsum("...i,...i->...", np.asarray(velocity_world, dtype=float), normal)
+    push = np.where(depth > 0.0, np.maximum(stiffness * depth - damping * speed, 0.0), 0.0)
+    return push[..., None] * normal
 
 
 def exceeds_holding(

@@ -99,6 +99,10 @@ class Scenario:
         anchor: the spring's rest point at a touch-down: "gripper" (where the gripper
             is) or "foothold" (the planned grasp point on the terrain); see
             :class:`~gripwalk.contact.ContactModel`.
+        ground_contact: whether a gripper that holds nothing (swinging or detached) is
+            pushed out of the ground by a one-sided spring-damper (K_s, D_s) along
+            the terrain normal (default), or passes through it; see
+            :func:`~gripwalk.contact.ground_force`.
         grasp_tolerance: a touch-down grasps only with the gripper this close to its
             planned foothold [m]; farther (a floating robot), it closes on nothing.
         gravity: gravity vector [m/s^2] (or a preset name when built in Python).
@@ -138,6 +142,7 @@ class Scenario:
     detachment: str = "norm"
     regrasp: bool = False
     anchor: str = "gripper"
+    ground_contact: bool = True
     grasp_tolerance: float = 0.01
     gravity: tuple[float, float, float] = field(default=GRAVITY_PRESETS["paper"])
     seed: int = 0
@@ -202,6 +207,10 @@ class Scenario:
         )
         require(
             isinstance(self.regrasp, bool), f"regrasp must be true or false, got {self.regrasp!r}"
+        )
+        require(
+            isinstance(self.ground_contact, bool),
+            f"ground_contact must be true or false, got {self.ground_contact!r}",
         )
         _finite("grasp_tolerance", self.grasp_tolerance, "m", 0.0, strict=True)
         require(

@@ -211,6 +211,7 @@ class _Loop:
             scenario.detachment,
             scenario.regrasp,
             scenario.anchor,
+            scenario.ground_contact,
         )
         self.step = STEPPERS[scenario.integrator]
         self.dt = scenario.dt
@@ -243,6 +244,7 @@ class _Loop:
         swing_tag = run.swing_tag
         K, D = self.contact.stiffness, self.contact.damping
         pulling = self.contact.detachment == "pulling"
+        ground = self.contact.ground_contact
         holding = self.contact.holding_force
         holding_sq = holding * holding
         kp, kd, limit = self.pd.kp, self.pd.kd, self.pd.torque_limit
@@ -267,6 +269,8 @@ class _Loop:
         def accel(q_s: np.ndarray, v_s: np.ndarray) -> np.ndarray:
             update(q_s, v_s)
             f_s = (-K * (dyn.positions - anchor) - D * dyn.velocities) * held
+            if ground:
+                self.ground_forces(dyn.positions, dyn.velocities, held, f_s)
             t_s = kp * (phi - q_s[jq]) + kd * (rate - v_s[jv])
             if limit is not None:
                 np.clip(t_s, -limit, limit, out=t_s)
@@ -301,6 +305,8 @@ class _Loop:
                 np.multiply(vel, D, out=scratch)
                 forces -= scratch
                 forces *= held
+                if ground:
+                    self.ground_forces(pos, vel, held, forces)
                 torques = kp * (phi - q[jq]) + kd * (rate - v[jv])
                 if limit is not None:
                     np.clip(torques, -limit, limit, out=torques)
@@ -341,10 +347,39 @@ class _Loop:
         close_block(steps - block_start)
         # final sample: the state after the last step
         update(q, v)
-        forces = (-K * (dyn.positions - anchor) - D * dyn.velocities) * held
+        forces = self.contact_forces(dyn.positions, dyn.velocities, anchor, held)
         self._log(steps * dt, q, v, phi, rate, dyn.positions, forces, state, tau[jv])
         self.events.sort(key=lambda event: event.time)
         return self._result(steps, stats, start_x, q, floating)
+
+    def ground_forces(self, positions, velocities, held, out) -> None:
+        """Add the ground's push on the grippers that hold nothing (``held`` 0) to
+        ``out`` (4, 3), in place: :func:`gripwalk.contact.ground_force`, in plain
+        floats per gripper (the operations of the native kernel, in its order)."""
+        terrain, c = self.terrain, self.contact
+        K, D = c.stiffness, c.damping
+        for leg, (h, (x, y, z)) in enumerate(zip(held[:, 0], positions.tolist(), strict=True)):
+            if h != 0.0 or not terrain.below_ceiling(x, y, z):
+                continue
+            height, normal = terrain.surface((x,), (y,))
+            nx, ny, nz = normal[0].tolist()
+            depth = (float(height[0]) - z) * nz
+            if not depth > 0.0:
+                continue
+            vx, vy, vz = velocities[leg].tolist()
+            push = max(K * depth - D * (vx * nx + vy * ny + vz * nz), 0.0)
+            out[leg, 0] += push * nx
+            out[leg, 1] += push * ny
+            out[leg, 2] += push * nz
+
+    def contact_forces(self, positions, velocities, anchor, held) -> np.ndarray:
+        """All gripper forces (4, 3) [N]: Eq. (2) on the held ones, the ground's push
+        on the others (with ``ground_contact``)."""
+        c = self.contact
+        forces = (-c.stiffness * (positions - anchor) - c.damping * velocities) * held
+        if c.ground_contact:
+            self.ground_forces(positions, velocities, held, forces)
+        return forces
 
     def start(self, q: np.ndarray, v: np.ndarray) -> _Run:
         """The per-run state both loops share, at the initial state (q, v): all four

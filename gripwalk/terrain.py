@@ -29,6 +29,8 @@ seed gives bit-identical heights for a given numpy installation.
 
 from __future__ import annotations
 
+import bisect
+import math
 import numbers
 from collections.abc import Sequence
 
@@ -126,6 +128,30 @@ def _bicubic(tck, x: NDArray, y: NDArray, dx: int = 0, dy: int = 0) -> NDArray:
     return out
 
 
+def _basis_and_slope(knots, x: float) -> tuple[int, list[float], list[float]]:
+    """:func:`_cubic_basis` for one point in plain floats: the first coefficient
+    index, the 4 basis values and their 4 first derivatives (one Cox-de Boor pass)."""
+    n_coef = len(knots) - 4
+    span = min(max(bisect.bisect_right(knots, x) - 1, 3), n_coef - 1)
+    left = [x - knots[span + 1 - j] for j in range(4)]
+    right = [knots[span + j] - x for j in range(4)]
+    basis = [1.0, 0.0, 0.0, 0.0]
+    slope = [0.0, 0.0, 0.0, 0.0]
+    for j in range(1, 4):
+        if j == 3:
+            for r in range(3):
+                temp = 3.0 * basis[r] / (right[r + 1] + left[3 - r])
+                slope[r] -= temp
+                slope[r + 1] += temp
+        saved = 0.0
+        for r in range(j):
+            temp = basis[r] / (right[r + 1] + left[j - r])
+            basis[r] = saved + right[r + 1] * temp
+            saved = left[j - r] * temp
+        basis[j] = saved
+    return span - 3, basis, slope
+
+
 #: Nodes per side of the blocks of :meth:`Terrain.ceiling`.
 CEILING_BLOCK = 8
 
@@ -185,7 +211,18 @@ class Terrain:
         ConfigurationError: if a grid or the heights break the rules above.
     """
 
-    __slots__ = ("_x", "_y", "_heights", "_seed", "_spline", "_extent", "_rms", "_ceiling", "_tck")
+    __slots__ = (
+        "_x",
+        "_y",
+        "_heights",
+        "_seed",
+        "_spline",
+        "_extent",
+        "_rms",
+        "_ceiling",
+        "_tck",
+        "_knots",
+    )
 
     def __init__(
         self, x: ArrayLike, y: ArrayLike, heights: ArrayLike, *, seed: int | None = None
@@ -206,6 +243,8 @@ class Terrain:
         self._ceiling = _ceiling_grid(z)
         tx, ty, c = self._spline.tck
         self._tck = (tx, ty, c.reshape(tx.size - 4, ty.size - 4))
+        # the same, as Python lists, for the per-point evaluation of surface()
+        self._knots = (tx.tolist(), ty.tolist(), self._tck[2].tolist())
 
     @classmethod
     def fractal(
@@ -383,6 +422,53 @@ class Terrain:
         hx, hy = self.gradient(x, y)
         n = np.stack(np.broadcast_arrays(-np.asarray(hx), -np.asarray(hy), 1.0), axis=-1)
         return n / np.linalg.norm(n, axis=-1, keepdims=True)
+
+    def below_ceiling(self, x: float, y: float, z: float) -> bool:
+        """Whether the point may be under the ground: ``z`` below :meth:`ceiling` at
+        ``(x, y)``, for one point in plain floats (the simulation loop's fast test)."""
+        grid = self._ceiling
+        i = int((x - self._extent[0]) / (self._x[1] - self._x[0]) / CEILING_BLOCK)
+        j = int((y - self._extent[2]) / (self._y[1] - self._y[0]) / CEILING_BLOCK)
+        i = min(max(i, 0), grid.shape[0] - 1)
+        j = min(max(j, 0), grid.shape[1] - 1)
+        return z < grid[i, j]
+
+    def surface(self, x: ArrayLike, y: ArrayLike) -> tuple[NDArray, NDArray]:
+        """Height [m] and upward unit normal at many points, for the simulation loop.
+
+        Unlike :meth:`height` and :meth:`normal`, points outside :attr:`extent` raise
+        nothing: they get height ``-inf`` (no ground there) and normal (0, 0, 1).
+
+        Args:
+            x, y: world coordinates [m], 1-D arrays of one length.
+
+        Returns:
+            ``(height (n,), normal (n, 3))``.
+        """
+        xs, ys = np.asarray(x, dtype=float).ravel(), np.asarray(y, dtype=float).ravel()
+        height = np.full(xs.shape, -np.inf)
+        normal = np.zeros((xs.size, 3))
+        normal[:, 2] = 1.0
+        x0, x1, y0, y1 = self._extent
+        tx, ty, coef = self._knots
+        for i, (px, py) in enumerate(zip(xs.tolist(), ys.tolist(), strict=True)):
+            if not (x0 <= px <= x1 and y0 <= py <= y1):
+                continue
+            ix, bx, sx = _basis_and_slope(tx, px)
+            iy, by, sy = _basis_and_slope(ty, py)
+            rows = [row[iy : iy + 4] for row in coef[ix : ix + 4]]
+            h = hx = hy = 0.0
+            for a in range(4):
+                row = rows[a]
+                inner = by[0] * row[0] + by[1] * row[1] + by[2] * row[2] + by[3] * row[3]
+                slope = sy[0] * row[0] + sy[1] * row[1] + sy[2] * row[2] + sy[3] * row[3]
+                h += bx[a] * inner
+                hx += sx[a] * inner
+                hy += bx[a] * slope
+            scale = 1.0 / math.sqrt(hx * hx + hy * hy + 1.0)
+            height[i] = h
+            normal[i] = (-hx * scale, -hy * scale, scale)
+        return height, normal
 
     def mesh(self, step: int = 1) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
         """Triangle mesh of the grid, for viewers.

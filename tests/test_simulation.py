@@ -13,7 +13,7 @@ import gripwalk as gw
 from gripwalk.contact import GripperState
 from gripwalk.results import ARRAY_FIELDS, SimulationResult
 from gripwalk.scenario import MAX_TIME_STEP, Scenario
-from gripwalk.simulation import make_gait, simulate
+from gripwalk.simulation import make_gait, make_terrain, simulate
 
 # max |base_position - base_position_desired| over a Comparison I run, as a 3-D
 # distance: measured 0.97 mm (spline) and 0.90 mm (linear); 3 mm leaves a margin.
@@ -83,9 +83,18 @@ def test_comparison_1_logs_are_consistent(comparison_1):
     assert np.all(np.diff(result.time) > 0)
     # logged forces never exceed the per-step maximum of the summary
     assert np.all(result.gripper_force_norm.max(axis=0) <= result.stats["max_force"] + 1e-12)
-    # a swinging gripper feels no force
+    # a swinging gripper feels no force above the ground, and only the ground's
+    # upward push below it (contact.ground_force)
     swinging = result.gripper_state == GripperState.SWING
-    assert np.all(result.gripper_force_norm[swinging] == 0.0)
+    position = result.gripper_position[swinging]
+    force = result.gripper_force[swinging]
+    terrain = make_terrain(Scenario.from_dict(result.scenario))
+    under = position[:, 2] < terrain.height(position[:, 0], position[:, 1])
+    assert np.all(force[~under] == 0.0)
+    assert under.any() and np.all(force[under][:, 2] >= 0.0)
+    normal = terrain.normal(position[under, 0], position[under, 1])
+    tangential = force[under] - np.einsum("ij,ij->i", force[under], normal)[:, None] * normal
+    assert np.abs(tangential).max() < 1e-12  # frictionless: along the normal only
 
 
 def test_spline_lowers_the_forces_on_gripper_2(comparison_1_both):

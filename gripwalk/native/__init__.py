@@ -32,7 +32,7 @@ from gripwalk.errors import GripwalkError
 
 SOURCE = Path(__file__).with_name("step.cpp")
 #: Must match ``gw_abi_version`` in step.cpp.
-ABI_VERSION = 2
+ABI_VERSION = 3
 #: The command that builds the kernel (named in error messages).
 BUILD_COMMAND = "python -m gripwalk.native build"
 
@@ -224,8 +224,10 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.gw_kinematics.restype = ctypes.c_int
     lib.gw_kinematics.argtypes = [ctypes.c_void_p, _D, _D, _D, _D]
     c_double, c_int = ctypes.c_double, ctypes.c_int
+    lib.gw_set_ground.restype = c_int
+    lib.gw_set_ground.argtypes = [ctypes.c_void_p, c_int, _D, c_int, _D, _D, _D]
     lib.gw_run.restype = c_int
-    lib.gw_run.argtypes = [ctypes.c_void_p, c_int, _D, _D, _D, _D, c_int, _I, _I, _D, _D]
+    lib.gw_run.argtypes = [ctypes.c_void_p, c_int, _D, _D, _D, _D, c_int, _I, _I, _D, _D, c_int]
     lib.gw_run.argtypes += [c_double] * 8 + [_D, _D, _D, _D, _D, _I]
 
 
@@ -374,7 +376,23 @@ class NativeModel:
             raise NativeError(f"native kinematics failed: {self._lib.gw_last_error()!r}")
         return pos, vel
 
-    def run(self, n, q, v, phi, rate, jq, jv, anchor, held, gains, out) -> tuple[int, int]:
+    def set_ground(self, terrain) -> None:
+        """The terrain (a :class:`gripwalk.terrain.Terrain`) whose surface pushes the
+        grippers that hold nothing, in :meth:`run` with ``ground`` true."""
+        tx, ty, coef = (_doubles(a) for a in terrain._tck)
+        extent = _doubles(terrain.extent)
+        self._ground = (tx, ty, coef, extent)  # kept alive beside the kernel's copy
+        code = self._lib.gw_set_ground(
+            self._handle, tx.size, _ptr(tx), ty.size, _ptr(ty), _ptr(coef), _ptr(extent)
+        )
+        if code != 0:
+            raise NativeError(
+                f"the native kernel rejected the terrain: {self._lib.gw_last_error()!r}"
+            )
+
+    def run(
+        self, n, q, v, phi, rate, jq, jv, anchor, held, gains, out, ground=False
+    ) -> tuple[int, int]:
         """Advance ``n`` Euler steps from (q, v) (float64 contiguous, updated in place).
 
         Args:
@@ -385,6 +403,8 @@ class NativeModel:
             anchor: (n_frames, 3) rest points; held: (n_frames,) 1.0 or 0.0.
             gains: (K, D, kp, kd, limit or 0, dt, holding_sq, divergence_sq).
             out: (q_out, v_out, positions, forces, torques) arrays of >= n rows.
+            ground: whether the grippers that hold nothing feel the ground's push
+                (of the terrain given to :meth:`set_ground`).
 
         Returns:
             (steps done, why it stopped: 0 all done, 1 force above the holding
@@ -419,6 +439,7 @@ class NativeModel:
             _ptr(jv, _I),
             _ptr(anchor),
             _ptr(held),
+            int(bool(ground)),
             *gains,
             *(_ptr(a) for a in out),
             ctypes.byref(stop),

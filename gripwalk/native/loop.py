@@ -50,6 +50,9 @@ def run(loop, kernel: NativeModel) -> SimulationResult:
     divergence_sq = DIVERGENCE_SPEED**2
     limit = 0.0 if pd.torque_limit is None else float(pd.torque_limit)
     gains = (float(K), float(D), float(pd.kp), float(pd.kd), limit, dt, holding_sq, divergence_sq)
+    ground = contact.ground_contact
+    if ground:
+        kernel.set_ground(loop.terrain)
     jq = np.ascontiguousarray(loop.jq, dtype=np.intc)
     jv = np.ascontiguousarray(loop.jv, dtype=np.intc)
     n_act = jv.size
@@ -117,6 +120,8 @@ def run(loop, kernel: NativeModel) -> SimulationResult:
             end = min(end, changes_at[i])
         if callback is not None:
             end = min(end, -(-k // every) * every + 1)
+        if floating and sc.stop_on_floating:
+            end = k + 1  # floating from a schedule change: this step, then stop
         done, _why = kernel.run(
             end - k,
             q,
@@ -129,6 +134,7 @@ def run(loop, kernel: NativeModel) -> SimulationResult:
             held_flat,
             gains,
             tuple(a[row:] for a in out),
+            ground,
         )
         r1 = row + done
         last, lr = k + done - 1, r1 - 1
@@ -175,7 +181,7 @@ def run(loop, kernel: NativeModel) -> SimulationResult:
     close_block(steps - block_start)
     # final sample: the state after the last step
     dyn.update(q, v)
-    forces = (-K * (dyn.positions - anchor) - D * dyn.velocities) * held
+    forces = loop.contact_forces(dyn.positions, dyn.velocities, anchor, held)
     loop._log(steps * dt, q, v, phi, rate, dyn.positions, forces, state, torques.copy())
     loop.events.sort(key=lambda event: event.time)
     return loop._result(steps, stats, start_x, q, floating)

@@ -3,7 +3,9 @@
 // One call advances a block of steps exactly as the Euler branch of
 // gripwalk.simulation._Loop.run does, per step:
 //   gripper positions and linear velocities (frame Jacobians, LOCAL_WORLD_ALIGNED rows)
-//   -> Eq. (2) forces masked by `held` -> PD torques (Eq. 5, optional clip)
+//   -> Eq. (2) forces masked by `held`, the ground's push on the others (when a
+//      terrain is set and `ground` is 1: gripwalk.contact.ground_force)
+//   -> PD torques (Eq. 5, optional clip)
 //   -> ABA with tau + J^T F -> v += a dt -> q = integrate(q, v dt).
 // It stops after the first step whose largest gripper force exceeds the holding
 // force, or whose new velocity leaves the divergence bound (or is NaN): Python
@@ -15,6 +17,7 @@
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/aba.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <exception>
 #include <string>
@@ -28,7 +31,82 @@ using Mat3 = Eigen::Matrix3d;
 using RowMat3 = Eigen::Matrix<double, 3, 3, Eigen::RowMajor>;
 using Jac = Eigen::Matrix<double, 6, Eigen::Dynamic>;
 
+// The terrain's tensor-product cubic B-spline (scipy's tck, as gripwalk.terrain's
+// _bicubic evaluates it: same operations in the same order).
+struct Surface {
+  std::vector<double> tx, ty, coef;  // coef row-major (tx.size() - 4) x (ty.size() - 4)
+  double x0 = 0, x1 = -1, y0 = 0, y1 = -1;  // extent; empty until set
+  bool set = false;
+};
+
+// The first of the 4 coefficients acting at x and the 4 non-zero cubic B-spline
+// basis values there, or their first derivatives (Cox-de Boor; terrain._cubic_basis).
+int cubic_basis(const std::vector<double>& t, double x, int derivative, double out[4]) {
+  const int n_coef = static_cast<int>(t.size()) - 4;
+  int span = static_cast<int>(std::upper_bound(t.begin(), t.end(), x) - t.begin()) - 1;
+  span = std::min(std::max(span, 3), n_coef - 1);
+  double left[4], right[4];
+  for (int j = 0; j < 4; ++j) {
+    left[j] = x - t[span + 1 - j];
+    right[j] = t[span + j] - x;
+  }
+  double basis[4] = {1.0, 0.0, 0.0, 0.0};
+  for (int j = 1; j < 4; ++j) {
+    if (j == 3 && derivative == 1) {
+      double d[4] = {0.0, 0.0, 0.0, 0.0};
+      for (int r = 0; r < 3; ++r) {
+        const double temp = 3.0 * basis[r] / (right[r + 1] + left[3 - r]);
+        d[r] -= temp;
+        d[r + 1] += temp;
+      }
+      std::copy(d, d + 4, out);
+      return span - 3;
+    }
+    double saved = 0.0;
+    for (int r = 0; r < j; ++r) {
+      const double temp = basis[r] / (right[r + 1] + left[j - r]);
+      basis[r] = saved + right[r + 1] * temp;
+      saved = left[j - r] * temp;
+    }
+    basis[j] = saved;
+  }
+  std::copy(basis, basis + 4, out);
+  return span - 3;
+}
+
+double bicubic(const Surface& g, double x, double y, int dx, int dy) {
+  double bx[4], by[4];
+  const int ix = cubic_basis(g.tx, x, dx, bx);
+  const int iy = cubic_basis(g.ty, y, dy, by);
+  const std::size_t ny = g.ty.size() - 4;
+  double out = 0.0;
+  for (int a = 0; a < 4; ++a) {
+    double inner = 0.0;
+    for (int b = 0; b < 4; ++b) inner += by[b] * g.coef[(ix + a) * ny + (iy + b)];
+    out += bx[a] * inner;
+  }
+  return out;
+}
+
+// The ground's push on a gripper that holds nothing (gripwalk.contact.ground_force):
+// added to f; nothing outside the terrain's extent.
+void add_ground_force(const Surface& g, const Vec3& p, const Vec3& vel, double K, double D,
+                      Vec3& f) {
+  if (!(p.x() >= g.x0 && p.x() <= g.x1 && p.y() >= g.y0 && p.y() <= g.y1)) return;
+  const double h = bicubic(g, p.x(), p.y(), 0, 0);
+  const double hx = bicubic(g, p.x(), p.y(), 1, 0);
+  const double hy = bicubic(g, p.x(), p.y(), 0, 1);
+  const double scale = 1.0 / std::sqrt(hx * hx + hy * hy + 1.0);
+  const Vec3 n(-hx * scale, -hy * scale, scale);
+  const double depth = (h - p.z()) * n.z();
+  if (!(depth > 0.0)) return;
+  const double speed = vel.x() * n.x() + vel.y() * n.y() + vel.z() * n.z();
+  const double push = std::max(K * depth - D * speed, 0.0);
+  f += push * n;
+}
+
 struct Kernel {
+  Surface ground;
   Model model;
   Data data;
   std::vector<FrameIndex> frames;
@@ -55,7 +133,7 @@ thread_local std::string last_error;
 // The message of the last failed call in this thread (empty if none).
 GW_API const char* gw_last_error() { return last_error.c_str(); }
 
-GW_API int gw_abi_version() { return 2; }
+GW_API int gw_abi_version() { return 3; }
 
 // A model from its joints (in Pinocchio's order, the universe excluded) and its
 // gripper frames. Joint types: 0 free flyer, 1 RX, 2 RY, 3 RZ, 4 revolute about
@@ -113,6 +191,28 @@ GW_API void* gw_create(int n_joints, const int* parents, const int* types, const
   }
 }
 
+// The terrain for the ground's push: knots tx (n_tx), ty (n_ty), coefficients
+// ((n_tx - 4) x (n_ty - 4), row-major) and the extent (x0, x1, y0, y1).
+// Returns 0, or -1 on bad sizes (see gw_last_error).
+GW_API int gw_set_ground(void* handle, int n_tx, const double* tx, int n_ty, const double* ty,
+                         const double* coef, const double* extent) {
+  last_error.clear();
+  if (n_tx < 8 || n_ty < 8) {
+    last_error = "the terrain spline needs at least 8 knots per axis";
+    return -1;
+  }
+  Surface& g = static_cast<Kernel*>(handle)->ground;
+  g.tx.assign(tx, tx + n_tx);
+  g.ty.assign(ty, ty + n_ty);
+  g.coef.assign(coef, coef + static_cast<std::ptrdiff_t>(n_tx - 4) * (n_ty - 4));
+  g.x0 = extent[0];
+  g.x1 = extent[1];
+  g.y0 = extent[2];
+  g.y1 = extent[3];
+  g.set = true;
+  return 0;
+}
+
 GW_API void gw_destroy(void* handle) { delete static_cast<Kernel*>(handle); }
 
 GW_API int gw_nq(void* handle) { return static_cast<Kernel*>(handle)->model.nq; }
@@ -148,7 +248,8 @@ GW_API int gw_kinematics(void* handle, const double* q_in, const double* v_in,
 // forces_out[s] ((n_frames, 3) each) and torques_out[s] (n_act). phi and rate
 // hold the joint targets of each step (n, n_act); jq, jv the actuated joints'
 // indices in q and v; anchor (n_frames, 3) the springs' rest points; held
-// (n_frames) 1.0 or 0.0. limit <= 0 means no torque limit.
+// (n_frames) 1.0 or 0.0. limit <= 0 means no torque limit. ground 1: the grippers
+// that hold nothing feel the ground's push (gw_set_ground must have been called).
 //
 // Returns the number of steps done; *stop is 0 (all n done), 1 (the last step's
 // largest force norm squared exceeded holding_sq) or 2 (the new v.v is not below
@@ -156,7 +257,8 @@ GW_API int gw_kinematics(void* handle, const double* q_in, const double* v_in,
 // Returns -1 if Pinocchio threw (see gw_last_error).
 GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double* phi,
                   const double* rate, int n_act, const int* jq, const int* jv,
-                  const double* anchor, const double* held, double K, double D, double kp,
+                  const double* anchor, const double* held, int ground, double K, double D,
+                  double kp,
                   double kd, double limit, double dt, double holding_sq, double divergence_sq,
                   double* q_out, double* v_out, double* positions_out, double* forces_out,
                   double* torques_out, int* stop) {
@@ -172,6 +274,7 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
     Eigen::VectorXd& dq = k.dq;
     Eigen::VectorXd& q_next = k.q_next;
     *stop = 0;
+    const bool push = ground != 0 && k.ground.set;
     for (int s = 0; s < n; ++s) {
       Eigen::Map<Eigen::VectorXd>(q_out + static_cast<std::ptrdiff_t>(s) * nq, nq) = q;
       Eigen::Map<Eigen::VectorXd>(v_out + static_cast<std::ptrdiff_t>(s) * nv, nv) = v;
@@ -191,9 +294,10 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
         Vec3 f = (p - Eigen::Map<const Vec3>(anchor + 3 * i)) * (-K);
         f -= vel * D;
         f *= held[i];
+        if (push && held[i] == 0.0) add_ground_force(k.ground, p, vel, K, D, f);
         Eigen::Map<Vec3>(pos + 3 * i) = p;
         Eigen::Map<Vec3>(frc + 3 * i) = f;
-        const double sq = f.squaredNorm();
+        const double sq = f.squaredNorm() * held[i];  // only a held grip can break
         if (sq > largest) largest = sq;
         gen.noalias() += J.topRows<3>().transpose() * f;
       }
