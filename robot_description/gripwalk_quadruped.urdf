@@ -9,8 +9,8 @@
   <link name="base">
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <mass value="0.74996"/>
-      <inertia ixx="0.0005504646417" ixy="0" ixz="0" iyy="0.0005515319807" iyz="0" izz="0.001025606907"/>
+      <mass value="0.723572"/>
+      <inertia ixx="0.0005310960608" ixy="0" ixz="0" iyy="0.0005321258445" iyz="0" izz="0.000989520029"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -32,8 +32,8 @@
   <link name="leg1_link1">
     <inertial>
       <origin xyz="0.0145 0 0.0085" rpy="0 0 0"/>
-      <mass value="0.07749"/>
-      <inertia ixx="3.518e-07" ixy="0" ixz="0" iyy="1.383e-06" iyz="0" izz="1.383e-06"/>
+      <mass value="0.037956"/>
+      <inertia ixx="1.723e-07" ixy="0" ixz="0" iyy="6.776e-07" iyz="0" izz="6.776e-07"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -59,9 +59,9 @@
   </joint>
   <link name="leg1_link2">
     <inertial>
-      <origin xyz="0.03212 0 0" rpy="0 0 0"/>
-      <mass value="0.1013"/>
-      <inertia ixx="1.984e-05" ixy="0" ixz="0" iyy="3.919e-05" iyz="0" izz="3.919e-05"/>
+      <origin xyz="0.0373 0 0" rpy="0 0 0"/>
+      <mass value="0.140121"/>
+      <inertia ixx="2.744e-05" ixy="0" ixz="0" iyy="5.421e-05" iyz="0" izz="5.421e-05"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
@@ -87,9 +87,9 @@
   </joint>
   <link name="leg1_link3">
     <inertial>
-      <origin xyz="0.08031 0 0" rpy="0 0 0"/>
-      <mass value="0.00942"/>
-      <inertia ixx="1.723e-07" ixy="0" ixz="0" iyy="4.678e-06" iyz="0" izz="4.678e-06"/>
+      <origin xyz="0.07542 0 0" rpy="0 0 0"/>
+      <mass value="0.03603"/>
+      <inertia ixx="6.592e-07" ixy="0" ixz="0" iyy="1.789e-05" iyz="0" izz="1.789e-05"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
@@ -114,8 +114,8 @@
   <link name="gripper_1">
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <mass value="0.0243"/>
-      <inertia ixx="1.39968e-06" ixy="0" ixz="0" iyy="1.39968e-06" iyz="0" izz="1.39968e-06"/>
+      <mass value="0.005"/>
+      <inertia ixx="2.88e-07" ixy="0" ixz="0" iyy="2.88e-07" iyz="0" izz="2.88e-07"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -137,8 +137,8 @@
   <link name="leg2_link1">
     <inertial>
       <origin xyz="0.0145 0 0.0085" rpy="0 0 0"/>
-      <mass value="0.07749"/>
-      <inertia ixx="3.518e-07" ixy="0" ixz="0" iyy="1.383e-06" iyz="0" izz="1.383e-06"/>
+      <mass value="0.037956"/>
+      <inertia ixx="1.723e-07" ixy="0" ixz="0" iyy="6.776e-07" iyz="0" izz="6.776e-07"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -164,9 +164,9 @@
   </joint>
   <link name="leg2_link2">
     <inertial>
-      <origin xyz="0.03212 0 0" rpy="0 0 0"/>
-      <mass value="0.1013"/>
-      <inertia ixx="1.984e-05" ixy="0" ixz="0" iyy="3.919e-05" iyz="0" izz="3.919e-05"/>
+      <origin xyz="0.0373 0 0" rpy="0 0 0"/>
+      <mass value="0.140121"/>
+      <inertia ixx="2.744e-05" ixy="0" ixz="0" iyy="5.421e-05" iyz="0" izz="5.421e-05"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
@@ -192,9 +192,9 @@
   </joint>
   <link name="leg2_link3">
     <inertial>
-      <origin xyz="0.08031 0 0" rpy="0 0 0"/>
-      <mass value="0.00942"/>
-      <inertia ixx="1.723e-07" ixy="0" ixz="0" iyy="4.678e-06" iyz="0" izz="4.678e-06"/>
+      <origin xyz="0.07542 0 0" rpy="0 0 0"/>
+      <mass value="0.03603"/>
+      <inertia ixx="6.592e-07" ixy="0" ixz="0" iyy="1.789e-05" iyz="0" izz="1.789e-05"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
@@ -219,8 +219,8 @@
   <link name="gripper_2">
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <mass value="0.0243"/>
-      <inertia ixx="1.39968e-06" ixy="0" ixz="0" iyy="1.39968e-06" iyz="0" izz="1.39968e-06"/>
+      <mass value="0.005"/>
+      <inertia ixx="2.88e-07" ixy="0" ixz="0" iyy="2.88e-07" iyz="0" izz="2.88e-07"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -242,8 +242,8 @@
   <link name="leg3_link1">
     <inertial>
       <origin xyz="0.0145 0 0.0085" rpy="0 0 0"/>
-      <mass value="0.07749"/>
-      <inertia ixx="3.518e-07" ixy="0" ixz="0" iyy="1.383e-06" iyz="0" izz="1.383e-06"/>
+      <mass value="0.037956"/>
+      <inertia ixx="1.723e-07" ixy="0" ixz="0" iyy="6.776e-07" iyz="0" izz="6.776e-07"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -269,9 +269,9 @@
   </joint>
   <link name="leg3_link2">
     <inertial>
-      <origin xyz="0.03212 0 0" rpy="0 0 0"/>
-      <mass value="0.1013"/>
-      <inertia ixx="1.984e-05" ixy="0" ixz="0" iyy="3.919e-05" iyz="0" izz="3.919e-05"/>
+      <origin xyz="0.0373 0 0" rpy="0 0 0"/>
+      <mass value="0.140121"/>
+      <inertia ixx="2.744e-05" ixy="0" ixz="0" iyy="5.421e-05" iyz="0" izz="5.421e-05"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
@@ -297,9 +297,9 @@
   </joint>
   <link name="leg3_link3">
     <inertial>
-      <origin xyz="0.08031 0 0" rpy="0 0 0"/>
-      <mass value="0.00942"/>
-      <inertia ixx="1.723e-07" ixy="0" ixz="0" iyy="4.678e-06" iyz="0" izz="4.678e-06"/>
+      <origin xyz="0.07542 0 0" rpy="0 0 0"/>
+      <mass value="0.03603"/>
+      <inertia ixx="6.592e-07" ixy="0" ixz="0" iyy="1.789e-05" iyz="0" izz="1.789e-05"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
@@ -324,8 +324,8 @@
   <link name="gripper_3">
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <mass value="0.0243"/>
-      <inertia ixx="1.39968e-06" ixy="0" ixz="0" iyy="1.39968e-06" iyz="0" izz="1.39968e-06"/>
+      <mass value="0.005"/>
+      <inertia ixx="2.88e-07" ixy="0" ixz="0" iyy="2.88e-07" iyz="0" izz="2.88e-07"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -347,8 +347,8 @@
   <link name="leg4_link1">
     <inertial>
       <origin xyz="0.0145 0 0.0085" rpy="0 0 0"/>
-      <mass value="0.07749"/>
-      <inertia ixx="3.518e-07" ixy="0" ixz="0" iyy="1.383e-06" iyz="0" izz="1.383e-06"/>
+      <mass value="0.037956"/>
+      <inertia ixx="1.723e-07" ixy="0" ixz="0" iyy="6.776e-07" iyz="0" izz="6.776e-07"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -374,9 +374,9 @@
   </joint>
   <link name="leg4_link2">
     <inertial>
-      <origin xyz="0.03212 0 0" rpy="0 0 0"/>
-      <mass value="0.1013"/>
-      <inertia ixx="1.984e-05" ixy="0" ixz="0" iyy="3.919e-05" iyz="0" izz="3.919e-05"/>
+      <origin xyz="0.0373 0 0" rpy="0 0 0"/>
+      <mass value="0.140121"/>
+      <inertia ixx="2.744e-05" ixy="0" ixz="0" iyy="5.421e-05" iyz="0" izz="5.421e-05"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
@@ -402,9 +402,9 @@
   </joint>
   <link name="leg4_link3">
     <inertial>
-      <origin xyz="0.08031 0 0" rpy="0 0 0"/>
-      <mass value="0.00942"/>
-      <inertia ixx="1.723e-07" ixy="0" ixz="0" iyy="4.678e-06" iyz="0" izz="4.678e-06"/>
+      <origin xyz="0.07542 0 0" rpy="0 0 0"/>
+      <mass value="0.03603"/>
+      <inertia ixx="6.592e-07" ixy="0" ixz="0" iyy="1.789e-05" iyz="0" izz="1.789e-05"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
@@ -429,8 +429,8 @@
   <link name="gripper_4">
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <mass value="0.0243"/>
-      <inertia ixx="1.39968e-06" ixy="0" ixz="0" iyy="1.39968e-06" iyz="0" izz="1.39968e-06"/>
+      <mass value="0.005"/>
+      <inertia ixx="2.88e-07" ixy="0" ixz="0" iyy="2.88e-07" iyz="0" izz="2.88e-07"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>

@@ -29,38 +29,30 @@ EXTRA_SEEDS = (1, 2, 3)
 
 #: The paper's six numbers [N] (source: paper Sections 5.2, 5.3 = reference.md), each with
 #: the band gripwalk's calibrated model (robot_description/README.md, "Calibration"; paper
-#: presets, anchor="foothold") is held to, as a ratio gripwalk / paper. The model gives,
-#: seed 0, dt = 2e-4 s: 0.0857, 0.0340, 0.556, 0.541, 2.554, 6.025 N (+2.0, +21.4, -55.5,
-#: +12.7, -11.6, -20.1 %); each band is that value with a margin of about 7 % either side.
+#: presets, anchor="foothold", ground contact) is held to, as a ratio gripwalk / paper. The
+#: model gives, seed 0, dt = 2e-4 s: 0.1267, 0.0475, 0.941, 0.430, 3.297, 6.029 N (+50.9,
+#: +69.6, -24.7, -10.5, +14.1, -20.0 %); each band is that value with a margin of about
+#: 7 % either side.
 REFERENCE = {
     # key: (run, quantity, paper value [N], source, band (low, high) on gripwalk / paper)
-    "I linear mean": ("comparison_1_linear", "mean", 0.084, "Sec. 5.2, Fig. 10", (0.95, 1.10)),
-    "I spline mean": ("comparison_1_spline", "mean", 0.028, "Sec. 5.2, Fig. 10", (1.12, 1.30)),
-    "I linear max": ("comparison_1_linear", "max", 1.25, "Sec. 5.2, Fig. 10", (0.41, 0.48)),
-    "I spline max": ("comparison_1_spline", "max", 0.48, "Sec. 5.2, Fig. 10", (1.04, 1.21)),
-    "II T=2 max": ("comparison_2_T2", "max", 2.89, "Sec. 5.3, Fig. 12", (0.82, 0.95)),
-    "II T=1 max": ("comparison_2_T1", "max", 7.54, "Sec. 5.3, Fig. 12, t = 1.5 s", (0.75, 0.86)),
+    "I linear mean": ("comparison_1_linear", "mean", 0.084, "Sec. 5.2, Fig. 10", (1.40, 1.62)),
+    "I spline mean": ("comparison_1_spline", "mean", 0.028, "Sec. 5.2, Fig. 10", (1.58, 1.82)),
+    "I linear max": ("comparison_1_linear", "max", 1.25, "Sec. 5.2, Fig. 10", (0.70, 0.81)),
+    "I spline max": ("comparison_1_spline", "max", 0.48, "Sec. 5.2, Fig. 10", (0.83, 0.96)),
+    "II T=2 max": ("comparison_2_T2", "max", 2.89, "Sec. 5.3, Fig. 12", (1.06, 1.22)),
+    "II T=1 max": ("comparison_2_T1", "max", 7.54, "Sec. 5.3, Fig. 12, t = 1.5 s", (0.74, 0.86)),
 }
 
 #: The issue's target band, +-25 % of the paper, and the numbers known not to reach it
 #: (why: robot_description/README.md, "Calibration").
 TARGET_BAND = 0.25
-OUTSIDE_TARGET = {"I linear max"}
+OUTSIDE_TARGET = {"I linear mean", "I spline mean"}
 
 #: Qualitative outcomes not reproduced on the default seed (none).
 NOT_REPRODUCED: set[str] = set()
 
-#: (seed, outcome) pairs not reproduced on the extra seeds, and why.
-_CLOSE_MAXIMA = (
-    "the spline's max force of gripper 2 exceeds the linear one's on this terrain: "
-    "under the foothold anchor both maxima are touch-down jumps of similar size "
-    "(robot_description/README.md, Calibration)"
-)
-SEED_FAILURES: dict[tuple[int, str], str] = {
-    (1, "spline_lowers_max"): _CLOSE_MAXIMA,
-    (2, "spline_lowers_max"): _CLOSE_MAXIMA,
-    (3, "spline_lowers_max"): _CLOSE_MAXIMA,
-}
+#: (seed, outcome) pairs not reproduced on the extra seeds, and why (none).
+SEED_FAILURES: dict[tuple[int, str], str] = {}
 
 
 @pytest.fixture(scope="module")

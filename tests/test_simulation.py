@@ -101,13 +101,12 @@ def test_spline_lowers_the_forces_on_gripper_2(comparison_1_both):
     """Paper Sec. 5.2: mean 0.084 -> 0.028 N, max 1.25 -> 0.48 N on gripper 2.
 
     Measured here (calibrated model, grippers grasping their footholds): mean
-    0.086 -> 0.034 N, max 0.556 -> 0.541 N. The max is a touch-down jump of about the
-    same size for both shapes, so only its order is asserted (robot_description/README.md).
+    0.127 -> 0.047 N, max 0.941 -> 0.430 N (robot_description/README.md).
     """
     spline = comparison_1_both["spline"].summary()
     linear = comparison_1_both["linear"].summary()
     assert spline["mean_force"][1] < 0.5 * linear["mean_force"][1]
-    assert spline["max_force"][1] < linear["max_force"][1]
+    assert spline["max_force"][1] < 0.6 * linear["max_force"][1]  # paper: 0.384
 
 
 def test_summary_keys_and_types(comparison_1):
