@@ -43,6 +43,14 @@ def test_simulate_writes_a_result_that_matches_the_summary(tmp_path, capsys):
     assert np.all(np.isfinite(result.q))
 
 
+def test_simulate_no_ground_contact_flag(tmp_path, capsys):
+    path = tmp_path / "through.npz"
+    assert main(["simulate", *SHORT, "--no-ground-contact", "--out", str(path)]) == 0
+    assert SimulationResult.load(path).scenario["ground_contact"] is False
+    assert main(["simulate", *SHORT, "--out", str(path)]) == 0
+    assert SimulationResult.load(path).scenario["ground_contact"] is True
+
+
 def test_configuration_error_exits_2_with_one_line():
     out = run_cli("simulate", "--duty-ratio", "0.5")
     assert out.returncode == 2

@@ -11,6 +11,7 @@ from gripwalk.contact import (
     ContactModel,
     GripperState,
     exceeds_holding,
+    ground_force,
     spring_damper_force,
 )
 from gripwalk.dynamics import FloatingDynamics, rk4_step
@@ -152,6 +153,51 @@ def test_contact_model_rejects_unknown_detachment_rule(rule):
 def test_contact_model_rejects_non_bool_regrasp():
     with pytest.raises(ConfigurationError, match="^regrasp .* got 'yes'$"):
         ContactModel(regrasp="yes")
+
+
+# --- the ground's push on grippers that hold nothing ------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("z", "vz", "expected_fz"),
+    [
+        (0.001, 0.0, 0.0),  # above the ground: nothing
+        (-0.002, 0.0, 2.0),  # 2 mm deep: K d = 1000 x 0.002
+        (-0.002, -0.5, 2.5),  # sinking at 0.5 m/s adds D v = 0.5 N
+        (-0.002, 1.0, 1.0),  # rising at 1 m/s: 2 - 1
+        (-0.002, 3.0, 0.0),  # rising faster than the spring pushes: one-sided, never pulls
+    ],
+)
+def test_ground_force_on_flat_ground_by_hand(z, vz, expected_fz):
+    force = ground_force([0.3, -0.1, z], [0.2, 0.1, vz], 0.0, UP, 1000.0, 1.0)
+    np.testing.assert_allclose(force, [0.0, 0.0, expected_fz], atol=1e-15)
+
+
+def test_ground_force_on_a_slope_is_the_distance_to_the_plane_along_its_normal():
+    """A plane z = 0.3 x: the depth (h - z) n_z is the Euclidean distance to the plane,
+    computed here independently by projecting the point onto it."""
+    slope = 0.3
+    normal = np.array([-slope, 0.0, 1.0]) / np.hypot(slope, 1.0)
+    point = np.array([0.2, 0.05, slope * 0.2 - 0.004])  # 4 mm below the surface, vertically
+    foot = point - np.dot(point - [0.0, 0.0, 0.0], normal) * normal  # projection on the plane
+    distance = np.linalg.norm(point - foot)
+    velocity = np.array([0.1, -0.2, 0.05])
+    force = ground_force(point, velocity, slope * point[0], normal, 800.0, 2.0)
+    expected = (800.0 * distance - 2.0 * velocity @ normal) * normal
+    np.testing.assert_allclose(force, expected, rtol=1e-12)
+    assert np.isclose(distance, 0.004 / np.hypot(slope, 1.0))
+
+
+def test_ground_force_broadcasts_and_treats_no_ground_as_above():
+    positions = np.array([[0.0, 0.0, -0.001], [0.0, 0.0, 0.5], [0.0, 0.0, -0.003]])
+    heights = np.array([0.0, 0.0, -np.inf])  # the last one is off the terrain
+    force = ground_force(positions, np.zeros((3, 3)), heights, np.tile(UP, (3, 1)), 1000.0, 1.0)
+    np.testing.assert_allclose(force, [[0.0, 0.0, 1.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+
+
+def test_contact_model_rejects_non_bool_ground_contact():
+    with pytest.raises(ConfigurationError, match="^ground_contact .* got 1$"):
+        ContactModel(ground_contact=1)
 
 
 def test_contact_model_accepts_valid_numbers():

@@ -96,6 +96,13 @@ CASES = {
     "comparison_2_T1_stop_on_floating": Scenario.paper_comparison_2(period=1.0).replace(
         stop_on_floating=True
     ),
+    # every grip lets go at once: the robot falls onto the rough ground (ground contact)
+    "falling_on_the_ground": Scenario.paper_comparison_2(period=2.0).replace(
+        gravity=(0.0, 0.0, -1.62), holding_force=1e-6, cycles=1, settle_time=0.5
+    ),
+    "no_ground_contact": Scenario.paper_comparison_1(trajectory="spline").replace(
+        ground_contact=False
+    ),
 }
 
 

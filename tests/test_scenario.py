@@ -136,6 +136,7 @@ BAD_VALUES = [
     ("settle_time", -1.0),
     ("log_interval", -1e-3),
     ("regrasp", 1),
+    ("ground_contact", "no"),
     ("stop_on_floating", "yes"),
 ]
 
@@ -181,6 +182,7 @@ ROUND_TRIP = [
         gravity="moon",
         sequence=(2, 4, 1, 3),
         regrasp=True,
+        ground_contact=False,
         stop_on_floating=True,
         integrator="rk4",
         detachment="pulling",
@@ -233,6 +235,7 @@ def test_toml_unknown_key_names_the_key_and_the_file(tmp_path):
         ("cycles = 2.0", "cycles", "an integer"),
         ("cycles = true", "cycles", "an integer"),
         ("regrasp = 1", "regrasp", "true or false"),
+        ("ground_contact = 0", "ground_contact", "true or false"),
         ("trajectory = 3", "trajectory", "a string"),
         ("gravity = 0.0", "gravity", "an array"),
         ('gravity = [0, 0, "down"]', "gravity", "an array of numbers"),

@@ -7,6 +7,7 @@ is 8.25 s of simulated time at dt = 2e-4 s.
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import gripwalk as gw
@@ -241,3 +242,54 @@ def test_grasp_tolerance_must_be_positive():
         r"> 0 \[m\], got 0\.0",
     ):
         SHORT.replace(grasp_tolerance=0.0)
+
+
+# --- the ground contact --------------------------------------------------------------------
+
+#: Every grip lets go at the first step (a holding force of 1 uN) under lunar gravity on
+#: flat ground: the robot falls onto its grippers and stands there.
+FALLING = Scenario.paper_comparison_2(period=2.0).replace(
+    terrain_roughness=0.0,
+    gravity="moon",
+    holding_force=1e-6,
+    cycles=1,
+    dt=1e-4,
+    log_interval=0.0,
+    settle_time=1.0,
+)
+
+
+@pytest.fixture(scope="module")
+def fallen():
+    return simulate(FALLING)
+
+
+def test_a_robot_that_lets_go_stands_on_the_ground_instead_of_falling_through(fallen):
+    assert fallen.summary()["floating"] and all(fallen.summary()["detached"][1:])
+    # measured: 2.4 mm at the deepest, the base ends 2 mm lower than it started
+    assert fallen.gripper_position[:, :, 2].min() > -0.005
+    assert fallen.q[-1, 2] > 0.07
+    through = simulate(FALLING.replace(ground_contact=False, settle_time=0.0))
+    assert through.gripper_position[-1, :, 2].max() < -1.0  # in free fall through the rock
+
+
+def test_ground_forces_balance_the_momentum_of_a_falling_robot(fallen):
+    """Newton: P(t) - P(0) = integral of (sum of gripper forces + M g) dt, with P from
+    Pinocchio's centroidal momentum (independent of the loop's forces)."""
+    robot = gw.load_robot()
+    model, data = robot.model, robot.model.createData()
+    momentum = np.array(
+        [
+            pin.computeCentroidalMomentum(model, data, q, v).linear.copy()
+            for q, v in zip(fallen.q, fallen.v, strict=True)
+        ]
+    )
+    weight = robot.mass * np.asarray(fallen.scenario["gravity"])
+    impulse = np.cumsum((fallen.gripper_force.sum(axis=1) + weight) * FALLING.dt, axis=0)
+    error = np.abs(momentum[1:] - momentum[0] - impulse[:-1]).max()
+    # measured 1.5e-5 N s (first order in dt) against a total impulse of 0.1 N s
+    assert error < 1e-3 * np.abs(impulse).max()
+    # at rest at the end, the ground carries the weight
+    settled = fallen.time > fallen.time[-1] - 0.3
+    lift = fallen.gripper_force[settled].sum(axis=1)[:, 2].mean()
+    assert lift == pytest.approx(-weight[2], rel=0.02)

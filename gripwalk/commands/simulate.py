@@ -54,6 +54,15 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
             metavar=metavar,
             help=text,
         )
+    parser.add_argument(
+        "--no-ground-contact",
+        dest="ground_contact",
+        action="store_const",
+        const=False,
+        default=None,
+        help="let grippers that hold nothing pass through the terrain (default: the "
+        "ground pushes them out)",
+    )
     parser.add_argument("--sequence", default=None, help="swing order, e.g. 1,3,4,2")
     parser.add_argument(
         "--gravity",
@@ -98,6 +107,8 @@ def scenario_from_args(args: argparse.Namespace):
             f"scenario must be a TOML file or one of {', '.join(presets)}, got {args.scenario!r}"
         )
     changes = {name: getattr(args, name) for name in _FLAGS if getattr(args, name) is not None}
+    if getattr(args, "ground_contact", None) is not None:
+        changes["ground_contact"] = args.ground_contact
     if args.sequence is not None:
         changes["sequence"] = tuple(_ints("--sequence", args.sequence))
     if args.gravity is not None:
