@@ -5,7 +5,8 @@ force statistics of the summary are accumulated at every step, so decimating
 the logs never changes them. Definitions used everywhere (report, CSV, tests):
 
 - mean force of a gripper: the time average of ``|F_e|`` over the whole run
-  (zero while it swings or after it detaches);
+  (Eq. (2) while it holds; while it swings or after it detaches, the ground
+  contact's push where it touches the terrain, else zero);
 - max force: the largest ``|F_e|`` at any step.
 """
 

@@ -483,7 +483,9 @@ class _Loop:
     def _collisions(self, positions, swing_tags, block_start, reported) -> None:
         """Collision events for swinging grippers below the ground, once per swing.
 
-        Checked once per block of steps, vectorised (collisions change no state).
+        Checked once per block of steps, vectorised. The event only reports the
+        touch: the ground contact (``Scenario.ground_contact``) is what pushes the
+        gripper back out, at every step.
         """
         rows, legs = np.nonzero(swing_tags >= 0)
         if rows.size == 0:

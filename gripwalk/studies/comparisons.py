@@ -31,9 +31,10 @@ from gripwalk.scenario import Scenario
 
 #: The metric definitions, written once (report, CSV, tests).
 DEFINITIONS = {
-    "mean": "mean force of a gripper: the time average of the ground reaction force's "
-    "norm |F_e| of Eq. (2) over the whole run, zero while the gripper swings or after "
-    "it detaches (statistics over every time step, not the decimated log)",
+    "mean": "mean force of a gripper: the time average of the norm |F_e| of the ground's "
+    "force on it over the whole run: Eq. (2) while it holds; while it swings or after it "
+    "detaches, the ground contact's push where it touches the terrain, else zero "
+    "(statistics over every time step, not the decimated log)",
     "max": "max force of a gripper: the largest |F_e| at any time step of the run",
 }
 
@@ -420,6 +421,13 @@ def report_markdown(
         f"(rule: {first.detachment}); k_p = {first.kp:g}, k_d = {first.kd:g}",
         f'- anchor rule: "{first.anchor}": '
         f"{ANCHOR_RULE_TEXT.get(first.anchor, 'see gripwalk.contact')}",
+        "- ground contact: "
+        + (
+            "on (a gripper that holds nothing is pushed out of the terrain along its "
+            "normal, one-sided K_s, D_s)"
+            if first.ground_contact
+            else "off (grippers that hold nothing pass through the terrain)"
+        ),
         f"- robot: {first.urdf or 'the calibrated quadruped of robot_description/'} "
         f"({robot_mass:.3f} kg)",
         f"- integration: {first.integrator}, dt = {first.dt:g} s",
