@@ -126,7 +126,8 @@ def simulate(
             :mod:`gripwalk.native`, built by ``python -m gripwalk.native build``) or
             "auto": native when it is built, the integrator is "euler" and the
             robot's joints are supported; else python. Both give the same result to
-            rounding (1e-13), each bit for bit from run to run.
+            rounding (below 1e-12 N in the forces of the paper's runs), each bit for bit
+            from run to run.
 
     Raises:
         ConfigurationError: the walk does not fit on the terrain, a bad
