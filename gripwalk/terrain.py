@@ -222,6 +222,7 @@ class Terrain:
         "_ceiling",
         "_tck",
         "_knots",
+        "_hull_top",
     )
 
     def __init__(
@@ -245,6 +246,11 @@ class Terrain:
         self._tck = (tx, ty, c.reshape(tx.size - 4, ty.size - 4))
         # the same, as Python lists, for the per-point evaluation of surface()
         self._knots = (tx.tolist(), ty.tolist(), self._tck[2].tolist())
+        # per knot span, the largest of the 4 x 4 coefficients acting there
+        coef = self._tck[2]
+        spans = (coef.shape[0] - 3, coef.shape[1] - 3)
+        windows = [coef[a : a + spans[0], b : b + spans[1]] for a in range(4) for b in range(4)]
+        self._hull_top = np.max(windows, axis=0)
 
     @classmethod
     def fractal(
@@ -424,14 +430,19 @@ class Terrain:
         return n / np.linalg.norm(n, axis=-1, keepdims=True)
 
     def below_ceiling(self, x: float, y: float, z: float) -> bool:
-        """Whether the point may be under the ground: ``z`` below :meth:`ceiling` at
-        ``(x, y)``, for one point in plain floats (the simulation loop's fast test)."""
-        grid = self._ceiling
-        i = int((x - self._extent[0]) / (self._x[1] - self._x[0]) / CEILING_BLOCK)
-        j = int((y - self._extent[2]) / (self._y[1] - self._y[0]) / CEILING_BLOCK)
-        i = min(max(i, 0), grid.shape[0] - 1)
-        j = min(max(j, 0), grid.shape[1] - 1)
-        return z < grid[i, j]
+        """Whether the point may be under the ground, for one point in plain floats
+        (the simulation loop's fast test): ``z`` below the largest of the 16 spline
+        coefficients acting at ``(x, y)``. A B-spline surface lies in the convex hull
+        of those coefficients (the basis is non-negative and sums to one), so a point
+        above that bound is surely above the ground. Outside the extent: False."""
+        x0, x1, y0, y1 = self._extent
+        if not (x0 <= x <= x1 and y0 <= y <= y1):
+            return False
+        tx, ty, _ = self._knots
+        n_x, n_y = self._hull_top.shape
+        i = min(max(bisect.bisect_right(tx, x) - 1, 3), n_x + 2) - 3
+        j = min(max(bisect.bisect_right(ty, y) - 1, 3), n_y + 2) - 3
+        return z < self._hull_top[i, j]
 
     def surface(self, x: ArrayLike, y: ArrayLike) -> tuple[NDArray, NDArray]:
         """Height [m] and upward unit normal at many points, for the simulation loop.

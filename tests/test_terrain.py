@@ -337,3 +337,30 @@ def test_fractal_property_invalid_raises_configuration_error(invalid: tuple) -> 
     kwargs = {"resolution": 8, name: value}  # small grid: fast when a check is missing
     with pytest.raises(ConfigurationError, match=name):
         Terrain.fractal(**kwargs)
+
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test_below_ceiling_never_misses_a_point_under_the_ground(seed):
+    """The loop's fast test (convex hull of the B-spline coefficients) is sound: every
+    point just under the surface is flagged; points far above and off the terrain are not."""
+    terrain = Terrain.fractal(seed=seed)
+    rng = np.random.default_rng(seed)
+    x0, x1, y0, y1 = terrain.extent
+    x, y = rng.uniform(x0, x1, 3000), rng.uniform(y0, y1, 3000)
+    h = terrain.height(x, y)
+    for depth in (1e-12, 1e-3):
+        assert all(terrain.below_ceiling(a, b, c - depth) for a, b, c in zip(x, y, h, strict=True))
+    assert not any(terrain.below_ceiling(a, b, c + 0.2) for a, b, c in zip(x, y, h, strict=True))
+    assert not terrain.below_ceiling(x1 + 0.01, 0.0, -1.0)
+
+
+def test_surface_agrees_with_height_and_normal():
+    terrain = Terrain.fractal(seed=5)
+    rng = np.random.default_rng(2)
+    x0, x1, y0, y1 = terrain.extent
+    x, y = rng.uniform(x0, x1, 200), rng.uniform(y0, y1, 200)
+    height, normal = terrain.surface(x, y)
+    np.testing.assert_allclose(height, terrain.height(x, y), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(normal, terrain.normal(x, y), rtol=0, atol=1e-15)
+    height, normal = terrain.surface([x1 + 1.0], [0.0])
+    assert height[0] == -np.inf and normal.tolist() == [[0.0, 0.0, 1.0]]
