@@ -201,6 +201,25 @@ def test_number_within_25_percent_of_the_paper(results, key):
     assert abs(value / paper - 1.0) <= TARGET_BAND, f"{key}: {value:.4f} N against {paper} N"
 
 
+#: The paper's relative reductions by the spline (Sec. 5.2, gripper 2: "a reduction of
+#: 66.4 %" of the mean, "61.6 %" of the max) and the band, in percentage points, that the
+#: calibrated model is held to (measured, seed 0: 62.5 % and 54.3 %).
+REDUCTIONS = {"mean": (0.664, 0.10), "max": (0.616, 0.10)}
+
+
+@pytest.mark.parametrize("quantity", list(REDUCTIONS))
+def test_spline_reduction_near_the_papers(results, quantity):
+    paper, band = REDUCTIONS[quantity]
+    spline = results["comparison_1_spline"].summary()[f"{quantity}_force"][1]
+    linear = results["comparison_1_linear"].summary()[f"{quantity}_force"][1]
+    reduction = 1.0 - spline / linear
+    assert abs(reduction - paper) <= band, (
+        f"{quantity}: the spline takes {100 * reduction:.1f} % off, the paper {100 * paper:.1f} %"
+    )
+    detail = {o.name: o.detail for o in outcomes(results)}[f"spline_lowers_{quantity}"]
+    assert f"{100 * reduction:.1f} % less; the paper: {100 * paper:.1f} % less" in detail
+
+
 def test_compare_rows_are_the_summaries(results):
     for row in compare(results):
         summary = results[row.run].summary()

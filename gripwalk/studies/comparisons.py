@@ -254,6 +254,17 @@ def compare(
     return rows
 
 
+#: The paper's reductions by the spline, Comparison I, gripper 2 (Sec. 5.2): -66.4 % of
+#: the mean force (0.084 -> 0.028 N), -61.6 % of the max force (1.25 -> 0.48 N).
+PAPER_REDUCTION = {"mean": -0.664, "max": -0.616}
+
+
+def _reduction(spline: float, linear: float, paper: float) -> str:
+    if not linear > 0:
+        return ""
+    return f", {100 * (linear - spline) / linear:.1f} % less; the paper: {-100 * paper:.1f} % less"
+
+
 def outcomes(
     results: Mapping[str, SimulationResult], runs: Sequence[PaperRun] | None = None
 ) -> list[Outcome]:
@@ -269,13 +280,17 @@ def outcomes(
             "spline_lowers_mean",
             "Comparison I: the spline lowers the mean force of gripper 2",
             spline["mean_force"][g1] < linear["mean_force"][g1],
-            f"{spline['mean_force'][g1]:.4f} N against {linear['mean_force'][g1]:.4f} N",
+            f"{spline['mean_force'][g1]:.4f} N against {linear['mean_force'][g1]:.4f} N"
+            + _reduction(
+                spline["mean_force"][g1], linear["mean_force"][g1], PAPER_REDUCTION["mean"]
+            ),
         ),
         Outcome(
             "spline_lowers_max",
             "Comparison I: the spline lowers the max force of gripper 2",
             spline["max_force"][g1] < linear["max_force"][g1],
-            f"{spline['max_force'][g1]:.4f} N against {linear['max_force'][g1]:.4f} N",
+            f"{spline['max_force'][g1]:.4f} N against {linear['max_force'][g1]:.4f} N"
+            + _reduction(spline["max_force"][g1], linear["max_force"][g1], PAPER_REDUCTION["max"]),
         ),
         Outcome(
             "both_reach_goal",
