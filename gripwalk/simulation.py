@@ -18,7 +18,7 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
-from gripwalk.contact import ContactModel, GripperState
+from gripwalk.contact import ContactModel, GripperState, ground_force
 from gripwalk.control import PDController
 from gripwalk.dynamics import STEPPERS, FloatingDynamics, gravity_vector
 from gripwalk.errors import ConfigurationError, SimulationDivergedError
@@ -354,24 +354,20 @@ class _Loop:
         return self._result(steps, stats, start_x, q, floating)
 
     def ground_forces(self, positions, velocities, held, out) -> None:
-        """Add the ground's push on the grippers that hold nothing (``held`` 0) to
-        ``out`` (4, 3), in place: :func:`gripwalk.contact.ground_force`, in plain
-        floats per gripper (the operations of the native kernel, in its order)."""
-        terrain, c = self.terrain, self.contact
-        K, D = c.stiffness, c.damping
-        for leg, (h, (x, y, z)) in enumerate(zip(held[:, 0], positions.tolist(), strict=True)):
-            if h != 0.0 or not terrain.below_ceiling(x, y, z):
-                continue
-            height, normal = terrain.surface((x,), (y,))
-            nx, ny, nz = normal[0].tolist()
-            depth = (float(height[0]) - z) * nz
-            if not depth > 0.0:
-                continue
-            vx, vy, vz = velocities[leg].tolist()
-            push = max(K * depth - D * (vx * nx + vy * ny + vz * nz), 0.0)
-            out[leg, 0] += push * nx
-            out[leg, 1] += push * ny
-            out[leg, 2] += push * nz
+        """Add the ground's push (:func:`gripwalk.contact.ground_force`) on the grippers
+        that hold nothing (``held`` 0) and may be under the ground to ``out`` (4, 3)."""
+        below = self.terrain.below_ceiling
+        legs = [
+            leg
+            for leg, (h, (x, y, z)) in enumerate(zip(held[:, 0], positions.tolist(), strict=True))
+            if h == 0.0 and below(x, y, z)
+        ]
+        if legs:
+            height, normal = self.terrain.surface(positions[legs, 0], positions[legs, 1])
+            c = self.contact
+            out[legs] += ground_force(
+                positions[legs], velocities[legs], height, normal, c.stiffness, c.damping
+            )
 
     def contact_forces(self, positions, velocities, anchor, held) -> np.ndarray:
         """All gripper forces (4, 3) [N]: Eq. (2) on the held ones, the ground's push
