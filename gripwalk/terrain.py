@@ -351,6 +351,15 @@ class Terrain:
         """The seed the terrain was generated from, or ``None``."""
         return self._seed
 
+    @property
+    def spline(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """The interpolating bicubic B-spline: knots along x, knots along y, and the
+        coefficients ``(len(tx) - 4, len(ty) - 4)`` (scipy's ``tck``), read-only."""
+        tx, ty, coef = (np.array(a) for a in self._tck)
+        for array in (tx, ty, coef):
+            array.flags.writeable = False
+        return tx, ty, coef
+
     def contains(self, x: ArrayLike, y: ArrayLike) -> NDArray[np.bool_]:
         """Whether points ``(x, y)`` [m] lie inside the extent (edges included)."""
         xa, ya = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))

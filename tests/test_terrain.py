@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.interpolate import RectBivariateSpline
 
 from gripwalk.errors import ConfigurationError
 from gripwalk.terrain import Terrain
@@ -364,3 +365,14 @@ def test_surface_agrees_with_height_and_normal():
     np.testing.assert_allclose(normal, terrain.normal(x, y), rtol=0, atol=1e-15)
     height, normal = terrain.surface([x1 + 1.0], [0.0])
     assert height[0] == -np.inf and normal.tolist() == [[0.0, 0.0, 1.0]]
+
+
+def test_spline_is_the_evaluated_one_and_read_only():
+    terrain = Terrain.fractal(seed=1)
+    tx, ty, coef = terrain.spline
+    assert coef.shape == (tx.size - 4, ty.size - 4)
+    x, y = 0.013, -0.021
+    reference = RectBivariateSpline(terrain.x, terrain.y, terrain.heights, kx=3, ky=3, s=0)
+    assert terrain.height(x, y) == pytest.approx(float(reference(x, y)[0, 0]), abs=1e-15)
+    with pytest.raises(ValueError):
+        coef[0, 0] = 1.0

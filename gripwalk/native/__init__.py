@@ -379,7 +379,7 @@ class NativeModel:
     def set_ground(self, terrain) -> None:
         """The terrain (a :class:`gripwalk.terrain.Terrain`) whose surface pushes the
         grippers that hold nothing, in :meth:`run` with ``ground`` true."""
-        tx, ty, coef = (_doubles(a) for a in terrain._tck)
+        tx, ty, coef = (_doubles(a) for a in terrain.spline)
         extent = _doubles(terrain.extent)
         self._ground = (tx, ty, coef, extent)  # kept alive beside the kernel's copy
         code = self._lib.gw_set_ground(
