@@ -286,6 +286,7 @@ def test_report_has_the_paper_numbers_definitions_and_outcomes(reproduced):
     assert report.count("time average") == 1, "mean is defined once"
     assert report.count("largest |F_e|") == 1, "max is defined once"
     assert 'anchor rule: "foothold"' in report, "the report states the anchor rule"
+    assert "- ground contact: on" in report, "the report states the ground contact"
     for statement in (
         "the spline lowers the mean force",
         "the spline lowers the max force",
@@ -305,6 +306,26 @@ def test_reproduce_prints_the_table(reproduce_run):
         assert f"{paper:.3f}" in text
     assert text.count("reproduced]") == 5
     assert text.count("[reproduced]") == 5 - len(NOT_REPRODUCED)
+
+
+def test_reproduce_without_ground_contact_raises_the_spline_max(tmp_path, reproduced):
+    """--no-ground-contact runs the same comparisons with grippers that pass through the
+    rock: the lagging spline gripper then sinks in before its touch-down and the grasp
+    spring snaps it out (measured, seed 0: max 0.637 N against 0.430 N with the contact)."""
+    with contextlib.redirect_stdout(io.StringIO()):
+        code = main(["reproduce", "--out", str(tmp_path), "--no-ground-contact", "--no-progress"])
+    assert code == 0
+    assert "- ground contact: off" in (tmp_path / "report.md").read_text()
+
+    def spline_max(folder):
+        rows = _csv(folder)
+        return next(
+            float(r["max_force"])
+            for r in rows
+            if r["run"] == "comparison_1_spline" and r["gripper"] == "2"
+        )
+
+    assert spline_max(tmp_path) > 1.3 * spline_max(reproduced)
 
 
 def test_reproduce_rejects_bad_workers(tmp_path, capsys):

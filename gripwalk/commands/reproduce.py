@@ -59,6 +59,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--urdf", default=None, help="a URDF file (default: the paper's robot)")
     parser.add_argument(
+        "--no-ground-contact",
+        dest="ground_contact",
+        action="store_const",
+        const=False,
+        default=None,
+        help="let grippers that hold nothing pass through the terrain, to see what the "
+        "ground contact changes (default: the ground pushes them out)",
+    )
+    parser.add_argument(
         "--workers", type=int, default=None, help="processes (default: one per CPU, up to 4)"
     )
     parser.add_argument(
@@ -78,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
 
     changes = {
         name: getattr(args, name)
-        for name in ("seed", "dt", "urdf")
+        for name in ("seed", "dt", "urdf", "ground_contact")
         if getattr(args, name) is not None
     }
     runs = cmp.paper_runs(**changes)
