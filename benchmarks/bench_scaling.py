@@ -11,7 +11,8 @@
   its imports and the robot's loading, before the run.
 
 Scaling points are run round-robin, one repetition of each in turn, so that
-drift on a shared machine affects all of them alike; each figure is the median.
+drift on a shared machine affects all of them alike, after one untimed warm-up
+round; each figure is the fastest repetition.
 
 Run ``python benchmarks/bench_scaling.py --memory-child`` to do only the 60 s run.
 """
@@ -20,7 +21,6 @@ from __future__ import annotations
 
 import json
 import os
-import statistics
 import subprocess
 import sys
 import time
@@ -48,7 +48,11 @@ def long_scenario(seconds: float = 60.0, dt: float = 1e-4) -> Scenario:
 
 
 def _interleaved(cases: dict, repeats: int, robot, terrains: dict) -> dict:
-    """Run the cases round-robin (so drift on a shared machine hits all alike)."""
+    """Run the cases round-robin (so drift on a shared machine hits all alike), after
+    one untimed round that warms caches and the kernel; each point's figure is its
+    fastest repetition (interference from other processes only ever adds time)."""
+    for key, sc in cases.items():
+        gripwalk_cost(sc, 1, robot=robot, terrain=terrains[key])
     runs: dict = {key: [] for key in cases}
     walls: dict = {key: [] for key in cases}
     steps: dict = {}
@@ -60,9 +64,9 @@ def _interleaved(cases: dict, repeats: int, robot, terrains: dict) -> dict:
             steps[key] = one["steps"]
     return {
         key: {
-            "us_per_step": statistics.median(runs[key]),
+            "us_per_step": min(runs[key]),
             "runs": runs[key],
-            "wall_us_per_step": statistics.median(walls[key]),
+            "wall_us_per_step": min(walls[key]),
             "steps": steps[key],
         }
         for key in cases

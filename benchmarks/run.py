@@ -242,7 +242,10 @@ def main(argv: list[str] | None = None) -> dict:
         print(f"  ratio {name:<48} {value:>8.1f}x   {note}")
     print()
     cy, te = out["cycles"], out["terrain"]
-    print(f"  scaling (median of {scaling_repeats}, round-robin; limit +/-{SCALING_TOLERANCE:.0%})")
+    print(
+        f"  scaling (fastest of {scaling_repeats} after a warm-up, round-robin; "
+        f"limit +/-{SCALING_TOLERANCE:.0%})"
+    )
     for n, r in cy["by_cycles"].items():
         print(
             _row(
