@@ -16,6 +16,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from gripwalk.commands.simulate import add_ground_contact_flag
+
 NAME = "reproduce"
 HELP = "run the paper's Comparisons I and II and write figures, summary.csv and report.md"
 ORDER = 10
@@ -58,15 +60,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--dt", type=float, default=None, help="time step [s] (default: the scenario's)"
     )
     parser.add_argument("--urdf", default=None, help="a URDF file (default: the paper's robot)")
-    parser.add_argument(
-        "--no-ground-contact",
-        dest="ground_contact",
-        action="store_const",
-        const=False,
-        default=None,
-        help="let grippers that hold nothing pass through the terrain, to see what the "
-        "ground contact changes (default: the ground pushes them out)",
-    )
+    add_ground_contact_flag(parser, ", to see what the ground contact changes")
     parser.add_argument(
         "--workers", type=int, default=None, help="processes (default: one per CPU, up to 4)"
     )

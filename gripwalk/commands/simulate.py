@@ -36,6 +36,19 @@ _FLAGS = {
 }
 
 
+def add_ground_contact_flag(parser: argparse.ArgumentParser, why: str = "") -> None:
+    """``--no-ground-contact``: ``args.ground_contact`` False when given, else None."""
+    parser.add_argument(
+        "--no-ground-contact",
+        dest="ground_contact",
+        action="store_const",
+        const=False,
+        default=None,
+        help=f"let grippers that hold nothing pass through the terrain{why} (default: the "
+        "ground pushes them out)",
+    )
+
+
 def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
     """Flags shared by commands that take a scenario."""
     parser.add_argument(
@@ -54,15 +67,7 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
             metavar=metavar,
             help=text,
         )
-    parser.add_argument(
-        "--no-ground-contact",
-        dest="ground_contact",
-        action="store_const",
-        const=False,
-        default=None,
-        help="let grippers that hold nothing pass through the terrain (default: the "
-        "ground pushes them out)",
-    )
+    add_ground_contact_flag(parser)
     parser.add_argument("--sequence", default=None, help="swing order, e.g. 1,3,4,2")
     parser.add_argument(
         "--gravity",
