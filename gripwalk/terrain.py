@@ -152,27 +152,6 @@ def _basis_and_slope(knots, x: float) -> tuple[int, list[float], list[float]]:
     return span - 3, basis, slope
 
 
-#: Nodes per side of the blocks of :meth:`Terrain.ceiling`.
-CEILING_BLOCK = 8
-
-
-def _ceiling_grid(z: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Per block of CEILING_BLOCK cells: the max over it and its neighbours, plus margin."""
-    b = CEILING_BLOCK
-    nx, ny = -(-(z.shape[0] - 1) // b), -(-(z.shape[1] - 1) // b)
-    hi = np.full((nx, ny), -np.inf)
-    lo = np.full((nx, ny), np.inf)
-    for i in range(nx):
-        for j in range(ny):
-            block = z[i * b : (i + 1) * b + 1, j * b : (j + 1) * b + 1]
-            hi[i, j], lo[i, j] = block.max(), block.min()
-    pad_hi = np.pad(hi, 1, mode="edge")
-    pad_lo = np.pad(lo, 1, mode="edge")
-    near_hi = np.max([pad_hi[a : a + nx, c : c + ny] for a in range(3) for c in range(3)], axis=0)
-    near_lo = np.min([pad_lo[a : a + nx, c : c + ny] for a in range(3) for c in range(3)], axis=0)
-    return near_hi + 0.5 * (near_hi - near_lo)
-
-
 def _check_grid(name: str, values: ArrayLike) -> NDArray[np.float64]:
     grid = _as_float_array(name, values)
     require(grid.ndim == 1, f"{name} must be a 1-D array, got shape {grid.shape}")
@@ -219,7 +198,6 @@ class Terrain:
         "_spline",
         "_extent",
         "_rms",
-        "_ceiling",
         "_tck",
         "_knots",
         "_hull_top",
@@ -241,7 +219,6 @@ class Terrain:
         self._spline = RectBivariateSpline(self._x, self._y, z, kx=3, ky=3, s=0)
         self._extent = tuple(float(v) for v in (self._x[0], self._x[-1], self._y[0], self._y[-1]))
         self._rms = float(np.sqrt(np.mean((z - z.mean()) ** 2)))
-        self._ceiling = _ceiling_grid(z)
         tx, ty, c = self._spline.tck
         self._tck = (tx, ty, c.reshape(tx.size - 4, ty.size - 4))
         # the same, as Python lists, for the per-point evaluation of surface()
@@ -396,20 +373,20 @@ class Terrain:
         return float(z) if scalar else z
 
     def ceiling(self, x: ArrayLike, y: ArrayLike) -> NDArray[np.float64]:
-        """An upper bound [m] of the height near world points ``(x, y)`` [m], cheaply.
+        """An upper bound [m] of the height at world points ``(x, y)`` [m], cheaply.
 
-        The largest node height over the block of :data:`CEILING_BLOCK` x
-        :data:`CEILING_BLOCK` cells around the point and its neighbour blocks, raised
-        by half the spread of heights there to cover the spline's overshoot between
-        nodes; points outside the extent get the bound of the nearest block. Its cost
-        does not depend on the resolution: it lets a caller skip the exact
-        :meth:`height` for points that are surely above the ground.
+        The largest of the 16 spline coefficients acting at the point: a B-spline
+        surface lies in the convex hull of those coefficients (the basis is
+        non-negative and sums to one), so a point above the bound is surely above
+        the ground. Points outside the extent get the bound of the nearest knot span.
+        It lets a caller skip the exact :meth:`height`.
         """
         xa, ya = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
-        grid = self._ceiling
-        i = ((xa - self._x[0]) / (self._x[1] - self._x[0]) / CEILING_BLOCK).astype(np.intp)
-        j = ((ya - self._y[0]) / (self._y[1] - self._y[0]) / CEILING_BLOCK).astype(np.intp)
-        return grid[np.clip(i, 0, grid.shape[0] - 1), np.clip(j, 0, grid.shape[1] - 1)]
+        tx, ty, _ = self._tck
+        n_x, n_y = self._hull_top.shape
+        i = np.clip(np.searchsorted(tx, xa, side="right") - 1, 3, n_x + 2) - 3
+        j = np.clip(np.searchsorted(ty, ya, side="right") - 1, 3, n_y + 2) - 3
+        return self._hull_top[i, j]
 
     def gradient(self, x: ArrayLike, y: ArrayLike) -> tuple[ArrayLike, ArrayLike]:
         """Analytic slopes ``(dh/dx, dh/dy)`` [m/m] at ``(x, y)`` [m].
@@ -439,11 +416,9 @@ class Terrain:
         return n / np.linalg.norm(n, axis=-1, keepdims=True)
 
     def below_ceiling(self, x: float, y: float, z: float) -> bool:
-        """Whether the point may be under the ground, for one point in plain floats
-        (the simulation loop's fast test): ``z`` below the largest of the 16 spline
-        coefficients acting at ``(x, y)``. A B-spline surface lies in the convex hull
-        of those coefficients (the basis is non-negative and sums to one), so a point
-        above that bound is surely above the ground. Outside the extent: False."""
+        """:meth:`ceiling` for one point in plain floats (the simulation loop's fast
+        test): whether ``z`` is below the bound, so the point may be under the
+        ground. Outside the extent: False (no ground there)."""
         x0, x1, y0, y1 = self._extent
         if not (x0 <= x <= x1 and y0 <= y <= y1):
             return False

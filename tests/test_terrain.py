@@ -353,6 +353,12 @@ def test_below_ceiling_never_misses_a_point_under_the_ground(seed):
         assert all(terrain.below_ceiling(a, b, c - depth) for a, b, c in zip(x, y, h, strict=True))
     assert not any(terrain.below_ceiling(a, b, c + 0.2) for a, b, c in zip(x, y, h, strict=True))
     assert not terrain.below_ceiling(x1 + 0.01, 0.0, -1.0)
+    # the scalar test is the vectorised bound, point by point
+    z = h + rng.uniform(-0.01, 0.01, h.size)
+    bound = terrain.ceiling(x, y)
+    assert [terrain.below_ceiling(a, b, c) for a, b, c in zip(x, y, z, strict=True)] == list(
+        z < bound
+    )
 
 
 def test_surface_agrees_with_height_and_normal():
