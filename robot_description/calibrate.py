@@ -40,6 +40,15 @@ Usage::
     python robot_description/calibrate.py --samples 8 --refine 0   # a quick look
     python robot_description/calibrate.py --evaluate     # the committed model only
     python robot_description/calibrate.py --convergence  # its time-step study
+    python robot_description/calibrate.py --frontier     # how close any candidate comes
+
+``--frontier`` answers another question: not the best model but how close any
+model within :data:`BOUNDS` comes to all six numbers at once. It runs a seeded
+differential evolution on the worst deviation (:func:`frontier_objective`) and
+prints what its candidates reach (:func:`format_frontier`): the smallest worst
+deviation, how close each number comes while the other five are within 25 %, and
+the mean-to-max ratios against the bound that all six within 25 % implies
+(:data:`RATIO_BOUND`).
 
 With ``--out FILE`` the result (best parameters, its table, the search history)
 is also written as JSON. Copy the printed parameters into ``PARAMETERS`` in
@@ -307,8 +316,8 @@ class Evaluator:
         path.write_text(generate.urdf_text(parameters_for(values)), encoding="utf-8")
         return str(path)
 
-    def many(self, candidates: list[dict[str, float]]) -> list[float]:
-        """Loss of each candidate (infeasible ones: 100 without simulating)."""
+    def entries(self, candidates: list[dict[str, float]]) -> list[dict | None]:
+        """The history entry of each candidate (None: below MIN_BASE_MASS, not simulated)."""
         jobs, owners = [], []
         for index, values in enumerate(candidates):
             if generate.base_mass(parameters_for(values)) < MIN_BASE_MASS:
@@ -321,23 +330,25 @@ class Evaluator:
         results: dict[int, dict[str, dict]] = {}
         for index, out in zip(owners, mapper(simulate_run, jobs), strict=True):
             results.setdefault(index, {})[out["run"]] = out
-        losses = []
+        entries: list[dict | None] = []
         for index, values in enumerate(candidates):
             if index not in results:
-                losses.append(100.0)
+                entries.append(None)
                 continue
-            value = loss(results[index])
-            losses.append(value)
-            self.history.append(
-                {
-                    "values": values,
-                    "loss": value,
-                    "numbers": numbers(results[index]),
-                    "outcomes": outcomes(results[index]),
-                    "margin_ok": margin_penalty(results[index]) == 0,
-                }
-            )
-        return losses
+            entry = {
+                "values": values,
+                "loss": loss(results[index]),
+                "numbers": numbers(results[index]),
+                "outcomes": outcomes(results[index]),
+                "margin_ok": margin_penalty(results[index]) == 0,
+            }
+            self.history.append(entry)
+            entries.append(entry)
+        return entries
+
+    def many(self, candidates: list[dict[str, float]]) -> list[float]:
+        """Loss of each candidate (infeasible ones: 100 without simulating)."""
+        return [100.0 if e is None else e["loss"] for e in self.entries(candidates)]
 
     def close(self) -> None:
         if self.pool is not None:
@@ -397,6 +408,158 @@ def rank_key(entry: dict) -> tuple:
     """Order of preference: the outcomes on every seed checked, numbers in band, loss."""
     robust = entry.get("robust", all(entry["outcomes"].values()) and entry["margin_ok"])
     return (not robust, -within_band(entry["numbers"]), entry["loss"])
+
+
+# --- the frontier: how close can the model family come at all? ---------------------
+
+
+def worst_deviation(entry_numbers: dict[str, float]) -> float:
+    """The largest ``|ln(gripwalk / paper)|`` over the six numbers (inf for a failed run).
+
+    All six are within 25 % exactly when this is at most ``ln 1.25`` for the numbers
+    above the paper's and ``-ln 0.75`` for those below; ``exp(worst) - 1`` is the
+    deviation in the symmetric (log) sense.
+    """
+    worst = 0.0
+    for key, (_, _, _, paper) in TARGETS.items():
+        value = entry_numbers[key]
+        if not value > 0:
+            return math.inf
+        worst = max(worst, abs(math.log(value / paper)))
+    return worst
+
+
+def frontier_objective(entry: dict | None) -> float:
+    """:func:`worst_deviation`, plus 1 per missed outcome and 1 for a failed hold margin."""
+    if entry is None:
+        return 100.0
+    penalty = sum(not ok for ok in entry["outcomes"].values()) + (not entry["margin_ok"])
+    return min(100.0, worst_deviation(entry["numbers"]) + penalty)
+
+
+#: A necessary condition for all six numbers within 25 %: the mean-to-max ratio of
+#: gripper 2 at most (1.25 x paper mean) / (0.75 x paper max), for each shape.
+RATIO_BOUND = {
+    shape: (1.0 + TARGET_BAND)
+    * TARGETS[f"{shape}_mean"][3]
+    / ((1.0 - TARGET_BAND) * TARGETS[f"{shape}_max"][3])
+    for shape in ("linear", "spline")
+}
+
+
+def _in_band(entry_numbers: dict[str, float], key: str) -> bool:
+    return abs(entry_numbers[key] / TARGETS[key][3] - 1.0) <= TARGET_BAND
+
+
+def frontier_summary(history: list[dict]) -> dict:
+    """What the candidates of a search reach, among those with the five outcomes and margin.
+
+    Returns ``candidates`` (how many qualify), ``best`` (the entry of the smallest
+    :func:`worst_deviation`, or None), ``most_in_band`` (the largest count of numbers
+    within 25 %), ``closest`` (per number: how many candidates have the other five
+    within 25 %, and the value of the one closest to the paper, or None) and
+    ``ratio`` (per shape: the smallest mean/max ratio of gripper 2, with
+    :data:`RATIO_BOUND`).
+    """
+    ok = [e for e in history if all(e["outcomes"].values()) and e["margin_ok"]]
+    ok = [e for e in ok if math.isfinite(worst_deviation(e["numbers"]))]
+    closest: dict[str, tuple[int, float | None]] = {}
+    for key in TARGETS:
+        others = [e for e in ok if all(_in_band(e["numbers"], k) for k in TARGETS if k != key)]
+        paper = TARGETS[key][3]
+        near = min(others, key=lambda e: abs(math.log(e["numbers"][key] / paper)), default=None)
+        closest[key] = (len(others), None if near is None else near["numbers"][key])
+    ratio = {
+        shape: (
+            min(
+                (e["numbers"][f"{shape}_mean"] / e["numbers"][f"{shape}_max"] for e in ok),
+                default=math.nan,
+            ),
+            RATIO_BOUND[shape],
+        )
+        for shape in ("linear", "spline")
+    }
+    return {
+        "candidates": len(ok),
+        "best": min(ok, key=lambda e: worst_deviation(e["numbers"]), default=None),
+        "most_in_band": max((within_band(e["numbers"]) for e in ok), default=0),
+        "closest": closest,
+        "ratio": ratio,
+    }
+
+
+def format_frontier(summary: dict) -> str:
+    """:func:`frontier_summary` as text."""
+    lines = [f"candidates with the five outcomes and the hold margin: {summary['candidates']}"]
+    best = summary["best"]
+    if best is None:
+        return "\n".join(lines)
+    worst = worst_deviation(best["numbers"])
+    key = max(TARGETS, key=lambda k: abs(math.log(best["numbers"][k] / TARGETS[k][3])))
+    lines += [
+        f"most numbers within 25 % in one candidate: {summary['most_in_band']} of 6",
+        f"smallest worst deviation: |ln r| = {worst:.4f}, {key} "
+        f"{100 * (best['numbers'][key] / TARGETS[key][3] - 1):+.1f} % (all six within 25 % "
+        f"needs |ln r| <= {math.log(1.25):.4f} above the paper, {-math.log(0.75):.4f} "
+        "below), at",
+        "  " + ", ".join(f"{n} {best['values'][n]:.5g}" for n in NAMES),
+        table(best["numbers"]),
+        "each number with the other five within 25 %:",
+    ]
+    for key, (count, value) in summary["closest"].items():
+        paper = TARGETS[key][3]
+        reach = (
+            "none"
+            if value is None
+            else f"closest {value:.3f} N ({100 * (value / paper - 1):+.1f} %)"
+        )
+        lines.append(f"  {key:<12} {count:5d} candidates, {reach}")
+    lines.append("mean/max ratio of gripper 2 (necessary for all six: at most the bound):")
+    for shape, (smallest, bound) in summary["ratio"].items():
+        lines.append(
+            f"  {shape:<7} smallest {smallest:.3f}, bound {bound:.3f}, paper "
+            f"{TARGETS[f'{shape}_mean'][3] / TARGETS[f'{shape}_max'][3]:.3f}"
+        )
+    return "\n".join(lines)
+
+
+def frontier(evaluator: Evaluator, generations: int, popsize: int, seed: int) -> dict:
+    """Differential evolution on :func:`frontier_objective` over the bounds (seeded).
+
+    The search answers a different question from :func:`search`: not the best model
+    but how close any model of the family comes to all six numbers at once. Returns
+    :func:`frontier_summary` of every candidate evaluated.
+    """
+    from scipy.optimize import differential_evolution
+
+    t0 = time.perf_counter()
+
+    def objective(units: np.ndarray) -> np.ndarray:
+        # vectorized: one column per candidate
+        entries = evaluator.entries([_values(u) for u in np.atleast_2d(units.T)])
+        return np.array([frontier_objective(e) for e in entries])
+
+    def report(*_: object) -> None:
+        values = [frontier_objective(e) for e in evaluator.history] or [math.inf]
+        print(
+            f"  {time.perf_counter() - t0:5.0f} s, {len(evaluator.history)} candidates, "
+            f"best objective {min(values):.4f}",
+            flush=True,
+        )
+
+    differential_evolution(
+        objective,
+        [(0.0, 1.0)] * len(NAMES),
+        popsize=popsize,
+        maxiter=generations,
+        seed=seed,
+        tol=0.0,
+        polish=False,
+        vectorized=True,
+        updating="deferred",
+        callback=report,
+    )
+    return frontier_summary(evaluator.history)
 
 
 #: Terrain seeds on which the robustness stage checks the five outcomes.
@@ -543,9 +706,37 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="only the time-step study of the committed model (dt = 1e-3 ... 1e-4 s)",
     )
+    parser.add_argument(
+        "--frontier",
+        action="store_true",
+        help="only the frontier: how close any candidate comes to all six numbers at once "
+        "(differential evolution on the worst deviation)",
+    )
+    parser.add_argument(
+        "--generations", type=int, default=20, help="frontier: differential-evolution generations"
+    )
+    parser.add_argument(
+        "--popsize", type=int, default=12, help="frontier: population per parameter"
+    )
     args = parser.parse_args(argv)
     if args.convergence:
         return convergence(args.workers, args.terrain_seed)
+    if args.frontier:
+        with tempfile.TemporaryDirectory(prefix="gripwalk-frontier-") as folder:
+            evaluator = Evaluator(args.workers, args.dt, args.terrain_seed, Path(folder))
+            try:
+                summary = frontier(evaluator, args.generations, args.popsize, args.seed)
+            finally:
+                evaluator.close()
+        print(f"\nfrontier at dt = {args.dt:g} s, terrain seed {args.terrain_seed}:")
+        print(format_frontier(summary))
+        if args.out is not None:
+            Path(args.out).write_text(
+                json.dumps({"summary": summary, "history": evaluator.history}, indent=1),
+                encoding="utf-8",
+            )
+            print(f"written {args.out}")
+        return 0
 
     with tempfile.TemporaryDirectory(prefix="gripwalk-calibrate-") as folder:
         evaluator = Evaluator(args.workers, args.dt, args.terrain_seed, Path(folder))
