@@ -49,7 +49,8 @@ NOTES = (
     "force at touch-down, which can exceed the holding force at once.",
     "The paper gives no link masses: the model is calibrated within Table 1 and physical "
     "bounds; `robot_description/README.md` (section Calibration) gives the search, what it "
-    "reaches and why some numbers stay outside 25 % of the paper's.",
+    "reaches, why some numbers stay outside 25 % of the paper's, and how close any model "
+    "within those bounds comes to all six numbers at once (`calibrate.py --frontier`).",
 )
 
 
