@@ -25,7 +25,9 @@ from gripwalk.errors import ConfigurationError
 from gripwalk.robot import load_robot
 from gripwalk.scenario import Scenario
 from gripwalk.simulation import simulate
+from gripwalk.viz import live as entry
 from gripwalk.viz import meshcat_viewer as mv
+from gripwalk.viz import pacing
 from gripwalk.viz.server import LOOPBACK
 
 ATTACHED, SWING, DETACHED = GripperState.ATTACHED, GripperState.SWING, GripperState.DETACHED
@@ -44,7 +46,7 @@ def robot():
 
 @pytest.fixture(scope="module")
 def scene(robot):
-    return mv.scene_for_scenario(ONE_CYCLE, robot)
+    return entry.scene_for_scenario(ONE_CYCLE, robot)
 
 
 @pytest.fixture(scope="module")
@@ -205,8 +207,8 @@ def test_goal_marker_is_at_the_goal_distance(robot, scene):
 
 # --- live ------------------------------------------------------------------------------------
 def test_live_callback_infers_states_from_the_plan(robot):
-    _, _, plan = mv.scene_for_scenario(SHORT, robot)
-    callback = mv.LiveCallback(mv.Viewer(robot, server=False), plan, realtime=0)
+    _, _, plan = entry.scene_for_scenario(SHORT, robot)
+    callback = pacing.LiveCallback(mv.Viewer(robot, server=False), plan, realtime=0)
     swing = plan.swings[0]
     mid = 0.5 * (swing.t_start + swing.t_end)
     forces = np.full((4, 3), 0.1)
@@ -219,9 +221,9 @@ def test_live_callback_infers_states_from_the_plan(robot):
 
 def test_realtime_pacing(monkeypatch):
     sleeps: list[float] = []
-    monkeypatch.setattr(mv.time, "sleep", sleeps.append)
+    monkeypatch.setattr(pacing.time, "sleep", sleeps.append)
     now = [100.0]
-    pace = mv._Pacer(2.0, clock=lambda: now[0])
+    pace = pacing._Pacer(2.0, clock=lambda: now[0])
     pace(0.0)  # the first frame sets the origin
     now[0] = 100.1
     pace(1.0)  # due at 100.5 (1 s of simulated time at twice real time)
@@ -229,7 +231,7 @@ def test_realtime_pacing(monkeypatch):
     now[0] = 101.0
     pace(1.2)  # late: no sleep
     assert len(sleeps) == 1
-    fast = mv._Pacer(0.0, clock=lambda: now[0])
+    fast = pacing._Pacer(0.0, clock=lambda: now[0])
     for t in (0.0, 1.0, 2.0):
         fast(t)
     assert len(sleeps) == 1
@@ -243,7 +245,7 @@ def test_realtime_must_be_a_factor(robot):
 
 def test_streaming_does_not_change_the_run_and_no_viewer_is_not_touched(robot):
     viewer = mv.Viewer(robot, server=False)
-    _, terrain, plan = mv.scene_for_scenario(SHORT, robot)
+    _, terrain, plan = entry.scene_for_scenario(SHORT, robot)
     before = viewer.record.commands_sent
     plain = simulate(SHORT, robot=robot, terrain=terrain)
     assert viewer.record.commands_sent == before  # no callback: the viewer is never called
@@ -257,7 +259,7 @@ def test_streaming_does_not_change_the_run_and_no_viewer_is_not_touched(robot):
 
 def test_simulate_live_streams_to_the_server(robot):
     with mv.Viewer(robot) as viewer:
-        result, _ = mv.simulate_live(SHORT, viewer=viewer, realtime=0)
+        result, _ = entry.simulate_live(SHORT, viewer=viewer, realtime=0)
         held = set(viewer.server_object_paths())
     assert result.summary()["simulated_time"] == pytest.approx(SHORT.duration)
     assert "/meshcat/trail/base" in held and "/meshcat/terrain" in held
@@ -273,7 +275,7 @@ def test_replay_of_a_loaded_result(robot, result_file):
     viewer = mv.Viewer(robot, server=False)
     viewer.show_result(loaded)
     frames = viewer.play(loaded, realtime=0, fps=10)
-    assert frames == len(mv._frame_indices(loaded.time, 10)) >= 10 * loaded.time[-1]
+    assert frames == len(pacing._frame_indices(loaded.time, 10)) >= 10 * loaded.time[-1]
     assert viewer.record.has("/meshcat/trail/base")
     animation = viewer.animation(loaded, fps=10).lower()
     clips = {entry["path"]: entry["clip"] for entry in animation}
@@ -289,7 +291,7 @@ def test_replay_of_a_loaded_result(robot, result_file):
 def test_export_html_is_standalone_with_the_animation(result_file, tmp_path):
     from gripwalk.results import SimulationResult
 
-    path = mv.export_html(SimulationResult.load(result_file), tmp_path / "run.html")
+    path = entry.export_html(SimulationResult.load(result_file), tmp_path / "run.html")
     page = path.read_text(encoding="utf-8")
     commands = embedded_commands(page)
     assert commands[-1]["type"] == "set_animation"
@@ -368,7 +370,7 @@ def test_exported_html_draws_and_plays_offline(result_file, tmp_path):
     from gripwalk.results import SimulationResult
 
     chromium = require_chromium()
-    page = mv.export_html(SimulationResult.load(result_file), tmp_path / "run.html")
+    page = entry.export_html(SimulationResult.load(result_file), tmp_path / "run.html")
     seen = {}
     for t in (1.5, 2.5):  # gripper 3 swings at 1.5 s, gripper 4 at 2.5 s
         shot = screenshot(

@@ -199,7 +199,8 @@ def run(args: argparse.Namespace) -> int:
     scenario = scenario_from_args(args)
     robot = load_robot(scenario.urdf, scenario.legs, robot=scenario.robot)
     if args.viewer:
-        from gripwalk.viz.meshcat_viewer import Viewer, simulate_live
+        from gripwalk.viz.live import simulate_live
+        from gripwalk.viz.meshcat_viewer import Viewer
 
         with Viewer(robot) as viewer:
             print(f"meshcat viewer at {viewer.url}", flush=True)

@@ -66,6 +66,7 @@ def add_viewer_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from gripwalk.viz import live
     from gripwalk.viz import meshcat_viewer as mv
 
     source = args.scenario
@@ -74,12 +75,12 @@ def run(args: argparse.Namespace) -> int:
 
         result = SimulationResult.load(source)
         if args.html is not None:
-            path = mv.export_html(result, args.html, fps=args.fps, force_scale=args.force_scale)
+            path = live.export_html(result, args.html, fps=args.fps, force_scale=args.force_scale)
             print(f"standalone HTML written to {path}")
             return 0
-        viewer = mv.Viewer(mv.load_result_robot(result), force_scale=args.force_scale)
+        viewer = mv.Viewer(live.load_result_robot(result), force_scale=args.force_scale)
         _announce(viewer, args)
-        mv.replay(result, realtime=args.realtime, fps=args.fps, viewer=viewer)
+        live.replay(result, realtime=args.realtime, fps=args.fps, viewer=viewer)
         print(f"replayed {Path(source).name}: {result.time[-1]:.3f} s simulated")
         _hold(viewer, args.hold)
         return 0
@@ -90,19 +91,19 @@ def run(args: argparse.Namespace) -> int:
     if args.html is not None:
         from gripwalk.simulation import simulate
 
-        robot = mv.load_scenario_robot(scenario)
+        robot = live.load_scenario_robot(scenario)
         result = simulate(scenario, robot=robot)
         print(result.format_summary())
         if args.out is not None:
             print(f"result written to {result.save(args.out)}")
-        path = mv.export_html(
+        path = live.export_html(
             result, args.html, fps=args.fps, force_scale=args.force_scale, robot=robot
         )
         print(f"standalone HTML written to {path}")
         return 0
-    viewer = mv.Viewer(mv.load_scenario_robot(scenario), force_scale=args.force_scale)
+    viewer = mv.Viewer(live.load_scenario_robot(scenario), force_scale=args.force_scale)
     _announce(viewer, args)
-    result, _ = mv.simulate_live(scenario, viewer=viewer, realtime=args.realtime, fps=args.fps)
+    result, _ = live.simulate_live(scenario, viewer=viewer, realtime=args.realtime, fps=args.fps)
     print(result.format_summary())
     if args.out is not None:
         print(f"result written to {result.save(args.out)}")

@@ -3,8 +3,10 @@
 Nothing heavy is imported here: ``from gripwalk.viz import Viewer`` imports
 meshcat and the viewer module on first use.
 
-- :mod:`gripwalk.viz.meshcat_viewer`: :class:`Viewer`, :func:`simulate_live`,
-  :func:`replay`, :func:`export_html`.
+- :mod:`gripwalk.viz.meshcat_viewer`: :class:`Viewer` (the scene, frames, animations).
+- :mod:`gripwalk.viz.live`: :func:`simulate_live`, :func:`replay`, :func:`export_html`.
+- :mod:`gripwalk.viz.scene`: :class:`SceneRecord` (the record of the scene, standalone HTML).
+- :mod:`gripwalk.viz.pacing`: :class:`LiveCallback` (a simulation streamed to a viewer).
 - :mod:`gripwalk.viz.server`: the meshcat server bound to 127.0.0.1 only.
 - :mod:`gripwalk.viz.figures`: matplotlib figures.
 """
@@ -16,11 +18,11 @@ from typing import Any
 
 _LAZY = {
     "Viewer": "gripwalk.viz.meshcat_viewer",
-    "LiveCallback": "gripwalk.viz.meshcat_viewer",
-    "SceneRecord": "gripwalk.viz.meshcat_viewer",
-    "simulate_live": "gripwalk.viz.meshcat_viewer",
-    "replay": "gripwalk.viz.meshcat_viewer",
-    "export_html": "gripwalk.viz.meshcat_viewer",
+    "LiveCallback": "gripwalk.viz.pacing",
+    "SceneRecord": "gripwalk.viz.scene",
+    "simulate_live": "gripwalk.viz.live",
+    "replay": "gripwalk.viz.live",
+    "export_html": "gripwalk.viz.live",
     "FORCE_SCALE": "gripwalk.viz.meshcat_viewer",
     "start_server": "gripwalk.viz.server",
 }

@@ -26,11 +26,14 @@ meshcat puts the object of ``set_object(path)`` at ``path/<object>`` and keeps
 shown or hidden (``visible``) at such a group. Animations bind to these groups,
 so they survive the order in which a page receives the scene.
 
-Live, the viewer is touched only in :class:`LiveCallback`, the ``callback`` of
-:func:`gripwalk.simulation.simulate`; a simulation without a viewer never sees
-it. The server is :mod:`gripwalk.viz.server` (loopback only).
+Live, the viewer is touched only in :class:`~gripwalk.viz.pacing.LiveCallback`,
+the ``callback`` of :func:`gripwalk.simulation.simulate`; a simulation without a
+viewer never sees it. The server is :mod:`gripwalk.viz.server` (loopback only);
+:mod:`gripwalk.viz.live` has the entry points (:func:`~gripwalk.viz.live.simulate_live`,
+:func:`~gripwalk.viz.live.replay`, :func:`~gripwalk.viz.live.export_html`).
 
-Every command the viewer sends is also kept in its :class:`SceneRecord`; the
+Every command the viewer sends is also kept in its
+:class:`~gripwalk.viz.scene.SceneRecord`; the
 record gives the standalone HTML file (:meth:`Viewer.static_html`) with the
 meshcat page, the scene and the animation inlined, and works with no server
 (``Viewer(server=False)``). The file plays the animation when opened; ``run.html#t=1.5``
@@ -40,14 +43,9 @@ opens it paused at t = 1.5 s of simulated time.
 from __future__ import annotations
 
 import base64
-import contextlib
 import html
-import json
-import time
 import warnings
-import webbrowser
-from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
@@ -56,6 +54,8 @@ import umsgpack
 
 from gripwalk.contact import GripperState
 from gripwalk.robot import N_LEGS, Robot
+from gripwalk.viz.pacing import LiveCallback, _check_realtime, _frame_indices, _Pacer
+from gripwalk.viz.scene import SceneRecord, _Window
 from gripwalk.viz.server import ServerProcess, ViewerError, start_server
 
 with warnings.catch_warnings():
@@ -72,16 +72,8 @@ __all__ = [
     "BACKGROUND",
     "FORCE_SCALE",
     "STATE_COLORS",
-    "LiveCallback",
-    "SceneRecord",
     "Viewer",
     "ViewerError",
-    "export_html",
-    "replay",
-    "load_result_robot",
-    "load_scenario_robot",
-    "scene_for_scenario",
-    "simulate_live",
 ]
 
 #: Length of a force arrow per newton of ground reaction force [m/N] (10 cm per N).
@@ -112,219 +104,17 @@ FORCE_EPSILON = 1e-9
 #: Default frame rate of animations and replays [frames/s].
 FPS = 30.0
 #: Seconds to wait for the server to answer one command.
-REPLY_TIMEOUT = 30.0
 
 _STATE_NAMES = {
     GripperState.ATTACHED: "attached",
     GripperState.SWING: "swing",
     GripperState.DETACHED: "detached",
 }
-_VIEWER_JS = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
 
 
 def _hex(rgb: Iterable[float]) -> int:
     r, g, b = (int(round(255 * min(max(c, 0.0), 1.0))) for c in rgb)
     return (r << 16) + (g << 8) + b
-
-
-# --- the record of the scene -----------------------------------------------------------
-@dataclass
-class _Node:
-    object: bytes | None = None
-    transform: bytes | None = None
-    properties: dict[str, bytes] = field(default_factory=dict)
-
-
-class SceneRecord:
-    """The viewer's own copy of the meshcat scene, command by command.
-
-    It keeps, per path, the latest object, transform and value of each property,
-    and the latest animation: what a page that opens the scene needs.
-    """
-
-    def __init__(self) -> None:
-        self._nodes: dict[tuple[str, ...], _Node] = {}
-        self.animation: bytes | None = None
-        self.commands_sent = 0
-
-    def apply(self, lowered: dict, packed: bytes) -> None:
-        """Record one lowered meshcat command (``packed`` is its msgpack bytes)."""
-        self.commands_sent += 1
-        kind = lowered["type"]
-        if kind == "set_animation":
-            self.animation = packed
-            return
-        path = tuple(p for p in lowered.get("path", "").split("/") if p)
-        if kind == "delete":
-            for key in [k for k in self._nodes if k[: len(path)] == path]:
-                del self._nodes[key]
-            return
-        node = self._nodes.setdefault(path, _Node())
-        if kind == "set_object":
-            node.object = packed
-        elif kind == "set_transform":
-            node.transform = packed
-        elif kind == "set_property":
-            node.properties[lowered["property"]] = packed
-
-    @property
-    def object_paths(self) -> list[str]:
-        """Paths that hold an object (``/meshcat/terrain``, ...), in the order they were set."""
-        return ["/" + "/".join(k) for k, node in self._nodes.items() if node.object is not None]
-
-    @property
-    def paths(self) -> list[str]:
-        """Every path the scene has touched."""
-        return ["/" + "/".join(k) for k in self._nodes]
-
-    def has(self, prefix: str) -> bool:
-        """Whether an object lies at ``prefix`` or below it."""
-        prefix = prefix.rstrip("/")
-        return any(p == prefix or p.startswith(prefix + "/") for p in self.object_paths)
-
-    def commands(self) -> list[bytes]:
-        """The scene as msgpack commands: objects (parents first), properties,
-        transforms, then the animation."""
-        keys = sorted(self._nodes, key=len)  # stable: parents before children
-        out = [self._nodes[k].object for k in keys if self._nodes[k].object is not None]
-        for k in keys:
-            out.extend(self._nodes[k].properties.values())
-        out.extend(self._nodes[k].transform for k in keys if self._nodes[k].transform is not None)
-        if self.animation is not None:
-            out.append(self.animation)
-        return out
-
-    def static_html(self, title: str = "gripwalk", legend: str = "") -> str:
-        """One standalone HTML file: meshcat's page script, the scene and the animation."""
-        js = _VIEWER_JS.read_text(encoding="utf-8")
-        payload = json.dumps([base64.b64encode(c).decode("ascii") for c in self.commands()])
-        legend_html = (
-            f'<div id="gripwalk-legend">{html.escape(legend).replace(chr(10), "<br>")}</div>'
-            if legend
-            else ""
-        )
-        return _HTML_TEMPLATE.format(
-            title=html.escape(title), js=js, commands=payload, legend=legend_html
-        )
-
-
-_HTML_TEMPLATE = """<!DOCTYPE html>
-<html>
-<head>
-<meta charset="utf-8">
-<title>{title}</title>
-<style>
-body {{ margin: 0; }}
-#meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}
-#gripwalk-legend {{ position: absolute; left: 8px; bottom: 8px; padding: 4px 8px;
-  font: 12px sans-serif; color: #222; background: rgba(255, 255, 255, 0.75); }}
-</style>
-</head>
-<body>
-<div id="meshcat-pane"></div>
-{legend}
-<script>
-{js}
-</script>
-<script>
-var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
-var gripwalkCommands = {commands};
-gripwalkCommands.forEach(function (text) {{
-  var raw = atob(text);
-  var bytes = new Uint8Array(raw.length);
-  for (var i = 0; i < raw.length; i++) {{ bytes[i] = raw.charCodeAt(i); }}
-  viewer.handle_command_bytearray(bytes);
-}});
-// "page.html#t=1.5": show the animation paused at t = 1.5 s of simulated time
-var gripwalkSeek = /[#&]t=([0-9.eE+-]+)/.exec(window.location.hash);
-if (gripwalkSeek && viewer.animator.actions.length > 0) {{
-  viewer.animator.pause();
-  viewer.animator.seek(parseFloat(gripwalkSeek[1]));
-}}
-</script>
-</body>
-</html>
-"""
-
-
-class _Window:
-    """What ``meshcat.Visualizer`` needs of a window: every command goes to the
-    record and, when there is a server, to the server.
-
-    meshcat's own window waits for the server's reply after every command (a
-    ZeroMQ REQ socket). This one talks to the same REP socket through a DEALER
-    socket, so the commands of a frame go out back to back and their replies are
-    collected once, by :meth:`flush`.
-    """
-
-    #: Commands in flight before the window waits for their replies.
-    MAX_IN_FLIGHT = 256
-
-    def __init__(self, record: SceneRecord, server: ServerProcess | None) -> None:
-        self.record = record
-        self.server = server
-        self.web_url = server.web_url if server is not None else None
-        self.zmq_socket = None
-        self._in_flight = 0
-        if server is not None:
-            import zmq
-
-            self.zmq_socket = zmq.Context.instance().socket(zmq.DEALER)
-            self.zmq_socket.setsockopt(zmq.LINGER, 0)
-            self.zmq_socket.connect(server.zmq_url)
-
-    def _reply(self, timeout: float | None) -> bytes:
-        if timeout is not None and not self.zmq_socket.poll(int(timeout * 1000)):
-            raise ViewerError(f"the meshcat server at {self.server.zmq_url} did not answer")
-        frames = self.zmq_socket.recv_multipart()
-        return frames[-1]
-
-    def flush(self, timeout: float = REPLY_TIMEOUT) -> None:
-        """Wait for the replies to every command sent."""
-        while self._in_flight:
-            reply = self._reply(timeout)
-            self._in_flight -= 1
-            if reply != b"ok":
-                raise ViewerError(f"the meshcat server refused a command: {reply[:200]!r}")
-
-    def _request(self, frames: list[bytes], timeout: float | None = REPLY_TIMEOUT) -> bytes:
-        self.flush()
-        self.zmq_socket.send_multipart([b"", *frames])
-        return self._reply(timeout)
-
-    def send(self, command) -> None:
-        lowered = command.lower()
-        packed = umsgpack.packb(lowered)
-        self.record.apply(lowered, packed)
-        if self.zmq_socket is not None:
-            kind = lowered["type"].encode("utf-8")
-            path = lowered.get("path", "").encode("utf-8")
-            self.zmq_socket.send_multipart([b"", kind, path, packed])
-            self._in_flight += 1
-            if self._in_flight >= self.MAX_IN_FLIGHT:
-                self.flush()
-
-    def get_scene(self) -> str:
-        """The server's own static HTML of its scene (needs a server)."""
-        if self.zmq_socket is None:
-            raise ViewerError("no meshcat server: this viewer was made with server=False")
-        return self._request([b"get_scene"]).decode("utf-8")
-
-    def wait(self, timeout: float | None = None) -> str:
-        if self.zmq_socket is None:
-            raise ViewerError("no meshcat server: this viewer was made with server=False")
-        return self._request([b"wait"], timeout=timeout).decode("utf-8")
-
-    def open(self) -> None:
-        if self.web_url is not None:
-            webbrowser.open(self.web_url, new=2)
-
-    def close(self) -> None:
-        if self.zmq_socket is not None:
-            with contextlib.suppress(ViewerError):
-                self.flush(timeout=5.0)
-            self.zmq_socket.close()
-            self.zmq_socket = None
 
 
 # --- the viewer ----------------------------------------------------------------------------
@@ -536,6 +326,8 @@ class Viewer:
             ``(terrain, plan)``.
         """
         if terrain is None or plan is None:
+            from gripwalk.viz.live import scene_for_scenario
+
             _, terrain, plan = scene_for_scenario(scenario, self.robot, terrain)
         self.title = f"gripwalk: {scenario.name}"
         self.show_terrain(terrain)
@@ -752,213 +544,3 @@ class Viewer:
 
     def _repr_html_(self) -> str:
         return self.jupyter_cell().data
-
-
-def _frame_indices(times: np.ndarray, fps: float) -> np.ndarray:
-    """Indices of the logged samples nearest to a 1 / fps grid over the run."""
-    from gripwalk.errors import require
-
-    require(np.isfinite(fps) and fps > 0, f"fps must be a number > 0 [1/s], got {fps!r}")
-    times = np.asarray(times, dtype=float)
-    if times.size == 0:
-        return np.zeros(0, dtype=int)
-    grid = np.arange(times[0], times[-1] + 0.5 / fps, 1.0 / fps)
-    indices = np.clip(np.searchsorted(times, grid), 0, times.size - 1)
-    before = np.clip(indices - 1, 0, times.size - 1)
-    nearer = np.abs(times[before] - grid) < np.abs(times[indices] - grid)
-    indices = np.where(nearer, before, indices)
-    indices = np.unique(np.append(indices, times.size - 1))
-    return indices
-
-
-def _check_realtime(realtime: float) -> None:
-    from gripwalk.errors import require
-
-    require(
-        np.isfinite(realtime) and realtime >= 0,
-        f"realtime must be a number >= 0 (a real-time factor; 0 for as fast as it runs), "
-        f"got {realtime!r}",
-    )
-
-
-class _Pacer:
-    """Sleeps so that simulated time t is shown at wall time start + t / realtime."""
-
-    def __init__(self, realtime: float, clock: Callable[[], float] = time.perf_counter) -> None:
-        self.realtime = float(realtime)
-        self.clock = clock
-        self.origin: float | None = None
-
-    def __call__(self, t: float) -> float:
-        """Wait until simulated time t is due; returns the seconds slept."""
-        if self.realtime <= 0:
-            return 0.0
-        now = self.clock()
-        if self.origin is None:
-            self.origin = now - t / self.realtime
-            return 0.0
-        delay = self.origin + t / self.realtime - now
-        if delay > 0:
-            time.sleep(delay)
-            return delay
-        return 0.0
-
-
-class LiveCallback:
-    """The ``callback(t, q, gripper_force)`` that streams a simulation to a :class:`Viewer`.
-
-    The simulation's callback carries no gripper states; they are inferred: a
-    gripper inside one of the plan's swing windows swings, else it is attached,
-    or detached when its force is exactly zero (a detached gripper has none).
-
-    Args:
-        viewer: the viewer.
-        plan: the walk plan (for the states); all attached if None.
-        realtime: real-time factor (1: simulated seconds take wall-clock seconds;
-            0: as fast as the simulation runs).
-
-    Attributes:
-        frames: how many frames were shown.
-    """
-
-    def __init__(self, viewer: Viewer, plan=None, realtime: float = 1.0) -> None:
-        _check_realtime(realtime)
-        self.viewer = viewer
-        self.realtime = float(realtime)
-        self.frames = 0
-        self._pace = _Pacer(realtime)
-        self._windows = [[] for _ in range(N_LEGS)]
-        if plan is not None:
-            for swing in plan.swings:
-                self._windows[swing.leg - 1].append((swing.t_start, swing.t_end))
-
-    def states(self, t: float, gripper_force: np.ndarray) -> list[GripperState]:
-        """The inferred gripper states at time t [s]."""
-        norms = np.linalg.norm(np.asarray(gripper_force, dtype=float), axis=1)
-        out = []
-        for k in range(N_LEGS):
-            if any(t0 <= t < t1 for t0, t1 in self._windows[k]):
-                out.append(GripperState.SWING)
-            elif norms[k] == 0.0 and self._windows[k]:
-                out.append(GripperState.DETACHED)
-            else:
-                out.append(GripperState.ATTACHED)
-        return out
-
-    def __call__(self, t: float, q: np.ndarray, gripper_force: np.ndarray) -> None:
-        self.viewer.display(q, gripper_force, self.states(t, gripper_force))
-        self.frames += 1
-        self._pace(t)
-
-
-# --- module-level helpers ----------------------------------------------------------------------
-def load_scenario_robot(scenario) -> Robot:
-    """The robot a scenario names (its URDF, leg mapping and robot name)."""
-    from gripwalk.robot import load_robot
-
-    return load_robot(
-        scenario.urdf, getattr(scenario, "legs", None), robot=getattr(scenario, "robot", None)
-    )
-
-
-def scene_for_scenario(scenario, robot: Robot | None = None, terrain=None):
-    """The robot, terrain and walk plan a scenario simulates.
-
-    Returns:
-        ``(robot, terrain, plan)``.
-    """
-    from gripwalk.simulation import make_terrain, plan_walk
-
-    robot = robot if robot is not None else load_scenario_robot(scenario)
-    terrain = terrain if terrain is not None else make_terrain(scenario)
-    return robot, terrain, plan_walk(scenario, robot, terrain)
-
-
-def simulate_live(
-    scenario,
-    viewer: Viewer | None = None,
-    robot: Robot | None = None,
-    realtime: float = 1.0,
-    fps: float = FPS,
-    animation: bool = True,
-):
-    """Simulate a scenario with the run streamed to a live viewer.
-
-    The viewer shows the terrain, plan and goal first, then every ``1 / fps`` s
-    of simulated time the robot, its forces and gripper states, paced at
-    ``realtime`` x real time (0: as fast as the simulation runs). Afterwards it
-    shows the base's path and, with ``animation``, gets the run's animation to
-    scrub in the page.
-
-    Returns:
-        ``(result, viewer)``.
-
-    Raises:
-        SimulationDivergedError: as :func:`gripwalk.simulation.simulate` (the
-            viewer then shows what was simulated).
-    """
-    from gripwalk.errors import SimulationDivergedError
-    from gripwalk.simulation import simulate
-
-    _check_realtime(realtime)
-    if viewer is None:
-        viewer = Viewer(robot)
-    robot = robot if robot is not None else viewer.robot
-    _, terrain, plan = scene_for_scenario(scenario, robot)
-    viewer.show_scenario(scenario, terrain, plan)
-    callback = viewer.live_callback(plan, realtime)
-    try:
-        result = simulate(
-            scenario, robot=robot, terrain=terrain, callback=callback, callback_interval=1.0 / fps
-        )
-    except SimulationDivergedError as exc:
-        if exc.result is not None:
-            viewer.show_trail(exc.result.base_position)
-        raise
-    viewer.show_trail(result.base_position)
-    viewer.show_result_frame(result, -1)
-    if animation:
-        viewer.set_animation(result, fps=fps, play=False)
-    return result, viewer
-
-
-def load_result_robot(result) -> Robot:
-    from gripwalk.scenario import Scenario
-
-    scenario = Scenario.from_dict(dict(result.scenario), source="result scenario")
-    return load_scenario_robot(scenario)
-
-
-def export_html(
-    result,
-    path: str | Path,
-    fps: float = FPS,
-    force_scale: float = FORCE_SCALE,
-    robot: Robot | None = None,
-) -> Path:
-    """Write a result as one standalone HTML file that plays its animation offline.
-
-    No server is started. Returns the path written.
-    """
-    viewer = Viewer(robot or load_result_robot(result), server=False, force_scale=force_scale)
-    viewer.show_result(result)
-    viewer.set_animation(result, fps=fps)
-    return viewer.export_html(path)
-
-
-def replay(
-    result,
-    realtime: float = 1.0,
-    fps: float = FPS,
-    viewer: Viewer | None = None,
-    open: bool = False,
-    animation: bool = True,
-) -> Viewer:
-    """Play a result back in a live viewer (started if not given), paced at ``realtime``;
-    with ``animation``, the page also gets the animation to scrub afterwards."""
-    viewer = viewer if viewer is not None else Viewer(load_result_robot(result), open=open)
-    viewer.show_result(result)
-    viewer.play(result, realtime=realtime, fps=fps)
-    if animation:
-        viewer.set_animation(result, fps=fps, play=False)
-    return viewer

@@ -1,0 +1,137 @@
+"""The viewer's entry points: a simulation streamed live, a replay, a standalone file.
+
+- :func:`simulate_live`: simulate a scenario with the run shown as it goes;
+- :func:`replay`: play a saved result back in a live viewer;
+- :func:`export_html`: write a result as one HTML file that plays offline;
+- :func:`scene_for_scenario`, :func:`load_scenario_robot`, :func:`load_result_robot`:
+  the robot, terrain and plan a scenario or a result file shows.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from gripwalk.robot import Robot
+from gripwalk.viz.meshcat_viewer import FORCE_SCALE, FPS, Viewer
+from gripwalk.viz.pacing import _check_realtime
+
+__all__ = [
+    "export_html",
+    "load_result_robot",
+    "load_scenario_robot",
+    "replay",
+    "scene_for_scenario",
+    "simulate_live",
+]
+
+
+def load_scenario_robot(scenario) -> Robot:
+    """The robot a scenario names (its URDF, leg mapping and robot name)."""
+    from gripwalk.robot import load_robot
+
+    return load_robot(
+        scenario.urdf, getattr(scenario, "legs", None), robot=getattr(scenario, "robot", None)
+    )
+
+
+def scene_for_scenario(scenario, robot: Robot | None = None, terrain=None):
+    """The robot, terrain and walk plan a scenario simulates.
+
+    Returns:
+        ``(robot, terrain, plan)``.
+    """
+    from gripwalk.simulation import make_terrain, plan_walk
+
+    robot = robot if robot is not None else load_scenario_robot(scenario)
+    terrain = terrain if terrain is not None else make_terrain(scenario)
+    return robot, terrain, plan_walk(scenario, robot, terrain)
+
+
+def simulate_live(
+    scenario,
+    viewer: Viewer | None = None,
+    robot: Robot | None = None,
+    realtime: float = 1.0,
+    fps: float = FPS,
+    animation: bool = True,
+):
+    """Simulate a scenario with the run streamed to a live viewer.
+
+    The viewer shows the terrain, plan and goal first, then every ``1 / fps`` s
+    of simulated time the robot, its forces and gripper states, paced at
+    ``realtime`` x real time (0: as fast as the simulation runs). Afterwards it
+    shows the base's path and, with ``animation``, gets the run's animation to
+    scrub in the page.
+
+    Returns:
+        ``(result, viewer)``.
+
+    Raises:
+        SimulationDivergedError: as :func:`gripwalk.simulation.simulate` (the
+            viewer then shows what was simulated).
+    """
+    from gripwalk.errors import SimulationDivergedError
+    from gripwalk.simulation import simulate
+
+    _check_realtime(realtime)
+    if viewer is None:
+        viewer = Viewer(robot)
+    robot = robot if robot is not None else viewer.robot
+    _, terrain, plan = scene_for_scenario(scenario, robot)
+    viewer.show_scenario(scenario, terrain, plan)
+    callback = viewer.live_callback(plan, realtime)
+    try:
+        result = simulate(
+            scenario, robot=robot, terrain=terrain, callback=callback, callback_interval=1.0 / fps
+        )
+    except SimulationDivergedError as exc:
+        if exc.result is not None:
+            viewer.show_trail(exc.result.base_position)
+        raise
+    viewer.show_trail(result.base_position)
+    viewer.show_result_frame(result, -1)
+    if animation:
+        viewer.set_animation(result, fps=fps, play=False)
+    return result, viewer
+
+
+def load_result_robot(result) -> Robot:
+    from gripwalk.scenario import Scenario
+
+    scenario = Scenario.from_dict(dict(result.scenario), source="result scenario")
+    return load_scenario_robot(scenario)
+
+
+def export_html(
+    result,
+    path: str | Path,
+    fps: float = FPS,
+    force_scale: float = FORCE_SCALE,
+    robot: Robot | None = None,
+) -> Path:
+    """Write a result as one standalone HTML file that plays its animation offline.
+
+    No server is started. Returns the path written.
+    """
+    viewer = Viewer(robot or load_result_robot(result), server=False, force_scale=force_scale)
+    viewer.show_result(result)
+    viewer.set_animation(result, fps=fps)
+    return viewer.export_html(path)
+
+
+def replay(
+    result,
+    realtime: float = 1.0,
+    fps: float = FPS,
+    viewer: Viewer | None = None,
+    open: bool = False,
+    animation: bool = True,
+) -> Viewer:
+    """Play a result back in a live viewer (started if not given), paced at ``realtime``;
+    with ``animation``, the page also gets the animation to scrub afterwards."""
+    viewer = viewer if viewer is not None else Viewer(load_result_robot(result), open=open)
+    viewer.show_result(result)
+    viewer.play(result, realtime=realtime, fps=fps)
+    if animation:
+        viewer.set_animation(result, fps=fps, play=False)
+    return viewer
