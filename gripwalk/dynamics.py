@@ -75,17 +75,52 @@ def gravity_vector(gravity: str | tuple[float, float, float] | np.ndarray) -> np
 class FloatingDynamics:
     """Forward dynamics of a free-floating robot with point forces at its grippers.
 
-    Holds its own copy of the model (with the requested gravity) and a data.
+    Holds its own copy of the model (with the requested gravity, joint damping and
+    armature) and a data.
+
+    The joints' passive dynamics are the model's: ``model.damping`` (viscous
+    friction, a generalised force ``-damping * v``; Pinocchio reads it from the
+    URDF's ``<dynamics damping="...">``) and ``model.armature`` (rotor inertia added
+    to the diagonal of the mass matrix, which Pinocchio's ABA and CRBA include).
+    ``joint_damping`` and ``armature`` replace them on the joints ``joints``.
 
     Args:
         model: a Pinocchio model with a free-flyer root.
         gripper_frame_ids: frames at which the contact forces act.
         gravity: gravity vector [m/s^2] or preset name.
+        joint_damping: viscous damping of each joint in ``joints`` [N m s/rad], or
+            None for the model's.
+        armature: rotor inertia of each joint in ``joints`` [kg m^2], or None for
+            the model's.
+        joints: velocity indices of the joints that ``joint_damping`` and
+            ``armature`` set (default: every joint after the free flyer).
     """
 
-    def __init__(self, model: pin.Model, gripper_frame_ids: list[int], gravity="paper") -> None:
+    def __init__(
+        self,
+        model: pin.Model,
+        gripper_frame_ids: list[int],
+        gravity="paper",
+        joint_damping: float | None = None,
+        armature: float | None = None,
+        joints=None,
+    ) -> None:
         self.model = pin.Model(model)
         self.model.gravity = pin.Motion(np.concatenate((gravity_vector(gravity), np.zeros(3))))
+        index = np.arange(6, self.model.nv) if joints is None else np.asarray(joints, dtype=int)
+        if joint_damping is not None:
+            damping = self.model.damping.copy()
+            damping[index] = float(joint_damping)
+            self.model.damping = damping
+        if armature is not None:
+            rotor = self.model.armature.copy()
+            rotor[index] = float(armature)
+            self.model.armature = rotor
+        #: The joints' viscous damping (nv,) [N m s/rad] (zero on the free flyer), and
+        #: whether any is non-zero (the loop skips the term otherwise).
+        self.damping = np.array(self.model.damping, dtype=float)
+        self.damping[:6] = 0.0
+        self.damped = bool(np.any(self.damping != 0.0))
         self.data = self.model.createData()
         self.frame_ids = list(gripper_frame_ids)
         n, nv = len(self.frame_ids), self.model.nv
@@ -138,10 +173,13 @@ class FloatingDynamics:
 
         Args:
             q, v: configuration and velocity.
-            tau: generalised joint forces (nv,), zero on the free flyer.
+            tau: generalised joint forces (nv,), zero on the free flyer (the
+                actuators'; the joints' damping is added here).
             forces_world: forces on the grippers (4, 3) [N], world frame.
         """
         generalised = tau + self.jacobian.T @ np.ravel(forces_world)
+        if self.damped:
+            generalised = generalised - self.damping * v
         return pin.aba(self.model, self.data, q, v, generalised)
 
 

@@ -92,6 +92,13 @@ class Scenario:
         gripper_distance: initial horizontal gripper distance from the CoM projection [m].
         kp, kd: PD gains of Eq. (5) [N m/rad], [N m s/rad].
         torque_limit: joint torque limit [N m], or None for no limit.
+        joint_damping: viscous damping of every actuated joint [N m s/rad], a
+            passive torque ``-joint_damping * phidot`` beside Eq. (5) (servo back-EMF,
+            gear friction); None: the URDF's ``<dynamics damping>`` (zero where it
+            has none, as on the paper's quadruped).
+        armature: rotor inertia added at every actuated joint [kg m^2] (a geared
+            servo's reflected rotor inertia, Pinocchio's ``model.armature``); None:
+            the robot model's (zero from a URDF).
         stiffness, damping: K_s [N/m], D_s [N s/m] of Eq. (2).
         holding_force: largest force a gripper holds [N].
         detachment: "norm" (the paper) or "pulling".
@@ -136,6 +143,8 @@ class Scenario:
     kp: float = 3.0
     kd: float = 0.02
     torque_limit: float | None = None
+    joint_damping: float | None = None
+    armature: float | None = None
     stiffness: float = 1000.0
     damping: float = 1.0
     holding_force: float = 5.9
@@ -197,6 +206,10 @@ class Scenario:
         _finite("kd", self.kd, "N m s/rad", 0.0)
         if self.torque_limit is not None:
             _finite("torque_limit", self.torque_limit, "N m", 0.0, strict=True)
+        if self.joint_damping is not None:
+            _finite("joint_damping", self.joint_damping, "N m s/rad", 0.0)
+        if self.armature is not None:
+            _finite("armature", self.armature, "kg m^2", 0.0)
         _finite("stiffness", self.stiffness, "N/m", 0.0)
         _finite("damping", self.damping, "N s/m", 0.0)
         _finite("holding_force", self.holding_force, "N", 0.0)

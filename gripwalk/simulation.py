@@ -150,9 +150,10 @@ def simulate(
                 f"initial_velocity must be {robot.model.nv} finite numbers, got "
                 f"{np.array2string(np.asarray(initial_velocity), precision=4)}"
             )
-    kernel = _native_kernel(backend, scenario, robot, callback)
+    _check_backend(backend)
     plan = plan_walk(scenario, robot, terrain)
     loop = _Loop(scenario, robot, terrain, plan, callback, callback_interval, v0)
+    kernel = _native_kernel(backend, scenario, loop.dyn.model, robot.gripper_frame_ids)
     if kernel is not None:
         from gripwalk.native.loop import run as run_native
 
@@ -163,12 +164,17 @@ def simulate(
 BACKENDS = ("auto", "python", "native")
 
 
-def _native_kernel(backend: str, scenario: Scenario, robot: Robot, callback):
-    """The native kernel for this run (a ``NativeModel``), or None for the Python loop."""
+def _check_backend(backend: str) -> None:
     if backend not in BACKENDS:
         raise ConfigurationError(
             f"backend must be one of {', '.join(map(repr, BACKENDS))}, got {backend!r}"
         )
+
+
+def _native_kernel(backend: str, scenario: Scenario, model, frame_ids):
+    """The native kernel for this run (a ``NativeModel`` of ``model``, the loop's own,
+    with its joint damping and armature), or None for the Python loop."""
+    _check_backend(backend)
     if backend == "python":
         return None
     from gripwalk import native
@@ -183,9 +189,7 @@ def _native_kernel(backend: str, scenario: Scenario, robot: Robot, callback):
     if backend == "auto" and not native.available():
         return None
     try:
-        return native.NativeModel(
-            robot.model, robot.gripper_frame_ids, gravity_vector(scenario.gravity)
-        )
+        return native.NativeModel(model, frame_ids, gravity_vector(scenario.gravity))
     except native.NativeError as exc:
         if backend == "auto":
             return None
@@ -203,7 +207,14 @@ class _Loop:
         self.plan = plan
         self.callback = callback
         self.callback_every = max(1, round(callback_interval / scenario.dt))
-        self.dyn = FloatingDynamics(robot.model, robot.gripper_frame_ids, scenario.gravity)
+        self.dyn = FloatingDynamics(
+            robot.model,
+            robot.gripper_frame_ids,
+            scenario.gravity,
+            scenario.joint_damping,
+            scenario.armature,
+            robot.joint_v_index,
+        )
         self.pd = PDController(scenario.kp, scenario.kd, scenario.torque_limit)
         self.contact = ContactModel(
             scenario.stiffness,
@@ -254,6 +265,7 @@ class _Loop:
         euler = sc.integrator == "euler"
         stepper, update, acceleration = self.step, dyn.update, dyn.acceleration
         jacobian_t = dyn.jacobian.T
+        damped, damping = dyn.damped, dyn.damping
         aba, integrate = pin.aba, pin.integrate
         forces = np.zeros((N_LEGS, 3))
         forces_flat = forces.reshape(-1)
@@ -312,7 +324,10 @@ class _Loop:
                 if limit is not None:
                     np.clip(torques, -limit, limit, out=torques)
                 tau[jv] = torques
-                a = aba(model, dyn.data, q, v, tau + jacobian_t @ forces_flat)
+                generalised = tau + jacobian_t @ forces_flat
+                if damped:  # the joints' viscous damping (passive, after the torque limit)
+                    generalised -= damping * v
+                a = aba(model, dyn.data, q, v, generalised)
                 v_next = v + a * dt
                 q_next = integrate(model, q, v_next * dt)
                 block_positions[row] = pos

@@ -8,6 +8,8 @@ matrix, the group's ``dexp^-1`` by ``pin.Jlog6``.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -355,3 +357,88 @@ def test_free_fall_com_acceleration_is_g(robot):
         np.testing.assert_allclose(
             com_acceleration, EARTH_G, rtol=0, atol=1e-9, err_msg=f"case {case}"
         )
+
+
+# --- joint damping and armature -------------------------------------------------------
+
+
+def test_joint_damping_dissipates_power_b_phidot_squared(robot):
+    """With zero gravity, torques and forces, dT/dt = -b |phidot|^2 (the free flyer undamped).
+
+    The rate of the kinetic energy (from CRBA's mass matrix) is a central difference
+    of RK4 steps; its error is O(h^2), far below the dissipated power.
+    """
+    model = robot.model
+    b = 0.01  # [N m s/rad]
+    dyn = FloatingDynamics(model, robot.gripper_frame_ids, gravity="zero", joint_damping=b)
+    assert dyn.damped and np.all(dyn.damping[:6] == 0.0) and np.all(dyn.damping[6:] == b)
+    data = model.createData()
+    accel = free_accel(dyn, model.nv)
+    q, v = spinning_state(robot, np.random.default_rng(5))
+
+    def kinetic(q, v):
+        return 0.5 * v @ mass_matrix(model, data, q) @ v
+
+    h = 1e-5
+    qf, vf = rk4_step(model, q, v, accel, h)
+    qb, vb = rk4_step(model, q, -v, lambda q_, v_: accel(q_, -v_), h)  # time reversed
+    rate = (kinetic(qf, vf) - kinetic(qb, -vb)) / (2 * h)
+    dissipated = -b * np.sum(v[6:] ** 2)
+    assert rate == pytest.approx(dissipated, rel=1e-5)
+    # undamped, the same state keeps its energy: the rate above is the damping's
+    still = free_accel(FloatingDynamics(model, robot.gripper_frame_ids, gravity="zero"), model.nv)
+    qf, vf = rk4_step(model, q, v, still, h)
+    qb, vb = rk4_step(model, q, -v, lambda q_, v_: still(q_, -v_), h)
+    assert abs((kinetic(qf, vf) - kinetic(qb, -vb)) / (2 * h)) < 1e-6 * abs(dissipated)
+
+
+def test_armature_adds_rotor_inertia_to_the_mass_matrix_diagonal(robot):
+    """H(q) + diag(armature) a + c = tau, with H from CRBA of the model *without* armature."""
+    model = robot.model
+    rotor = 2e-3  # [kg m^2]
+    dyn = FloatingDynamics(model, robot.gripper_frame_ids, gravity="zero", armature=rotor)
+    reference = pin.Model(model)
+    reference.gravity = pin.Motion(np.zeros(6))
+    reference.armature = np.zeros(model.nv)
+    data = reference.createData()
+    rng = np.random.default_rng(6)
+    for case in range(4):
+        q = random_configuration(model, rng)
+        v = rng.normal(scale=0.5, size=model.nv)
+        tau = np.zeros(model.nv)
+        tau[6:] = rng.normal(scale=0.2, size=model.nv - 6)
+        dyn.update(q, v)
+        a = dyn.acceleration(q, v, tau, NO_FORCES)
+        h = mass_matrix(reference, data, q)
+        h[6:, 6:] += rotor * np.eye(model.nv - 6)
+        c = pin.nonLinearEffects(reference, data, q, v)
+        np.testing.assert_allclose(h @ a + c, tau, rtol=0, atol=1e-10, err_msg=f"case {case}")
+        plain = FloatingDynamics(model, robot.gripper_frame_ids, gravity="zero")
+        plain.update(q, v)
+        assert np.linalg.norm(plain.acceleration(q, v, tau, NO_FORCES) - a) > 1e-2 * np.linalg.norm(
+            a
+        )
+
+
+def test_the_urdf_joint_damping_is_the_default(robot, tmp_path):
+    """``<dynamics damping>`` in the URDF reaches the loop as ``joint_damping`` would."""
+    from gripwalk.scenario import Scenario
+    from gripwalk.simulation import simulate
+
+    source = Path(robot.urdf_path)
+    damped = source.read_text().replace(
+        'type="revolute">', 'type="revolute">\n    <dynamics damping="0.015"/>'
+    )
+    assert damped.count("<dynamics damping") == 12
+    urdf = tmp_path / "damped.urdf"
+    urdf.write_text(damped)
+    (tmp_path / "legs.toml").write_text(source.with_name("legs.toml").read_text())
+    base = Scenario.paper_comparison_2(period=2.0).replace(cycles=1, dt=1e-3)
+    from_urdf = simulate(base.replace(urdf=str(urdf)), backend="python")
+    given = simulate(base.replace(joint_damping=0.015), backend="python")
+    plain = simulate(base, backend="python")
+    np.testing.assert_allclose(from_urdf.gripper_force, given.gripper_force, rtol=0, atol=1e-12)
+    assert np.abs(plain.gripper_force - given.gripper_force).max() > 1e-3
+    # joint_damping replaces the URDF's: 0 undoes it
+    undone = simulate(base.replace(urdf=str(urdf), joint_damping=0.0), backend="python")
+    np.testing.assert_allclose(undone.gripper_force, plain.gripper_force, rtol=0, atol=1e-12)

@@ -103,6 +103,10 @@ CASES = {
     "no_ground_contact": Scenario.paper_comparison_1(trajectory="spline").replace(
         ground_contact=False
     ),
+    # servo-like joints: viscous damping beside Eq. (5) and rotor armature
+    "joint_damping_and_armature": Scenario.paper_comparison_2(period=2.0).replace(
+        joint_damping=0.02, armature=1e-3, cycles=1, torque_limit=0.2
+    ),
 }
 
 
@@ -254,25 +258,23 @@ def test_build_command_reports_the_cached_kernel(kernel):
 
 
 def test_auto_falls_back_to_python_where_the_kernel_cannot_run(kernel, robot):
-    import types
 
     import pinocchio as pin
 
     from gripwalk.simulation import _native_kernel
 
     scenario = Scenario.paper_comparison_1()
-    assert _native_kernel("auto", scenario, robot, None) is not None
-    assert _native_kernel("auto", scenario, robot, lambda t, q, f: None) is not None
-    assert _native_kernel("auto", scenario.replace(integrator="rk4"), robot, None) is None
-    assert _native_kernel("python", scenario, robot, None) is None
+    frames = robot.gripper_frame_ids
+    assert _native_kernel("auto", scenario, robot.model, frames) is not None
+    assert _native_kernel("auto", scenario.replace(integrator="rk4"), robot.model, frames) is None
+    assert _native_kernel("python", scenario, robot.model, frames) is None
     model = pin.Model()
     root = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "root")
     slider = model.addJoint(root, pin.JointModelPX(), pin.SE3.Identity(), "slider")
     model.appendBodyToJoint(slider, pin.Inertia.Random(), pin.SE3.Identity())
     frame = model.addFrame(pin.Frame("tip", slider, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
-    other = types.SimpleNamespace(model=model, gripper_frame_ids=[frame])
     with pytest.raises(native.NativeError, match="'slider' \\(JointModelPX\\)"):
         native.check_model(model)
-    assert _native_kernel("auto", scenario, other, None) is None
+    assert _native_kernel("auto", scenario, model, [frame]) is None
     with pytest.raises(ConfigurationError, match="backend 'native' cannot run: .*'slider'"):
-        _native_kernel("native", scenario, other, None)
+        _native_kernel("native", scenario, model, [frame])

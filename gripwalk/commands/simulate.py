@@ -22,6 +22,8 @@ _FLAGS = {
     "kp": (float, "KP", "proportional gain of Eq. (5) [N m/rad]"),
     "kd": (float, "KD", "derivative gain of Eq. (5) [N m s/rad]"),
     "torque_limit": (float, "NM", "joint torque limit [N m]"),
+    "joint_damping": (float, "B", "viscous damping of every joint [N m s/rad] (default: URDF)"),
+    "armature": (float, "KGM2", "rotor inertia added at every joint [kg m^2] (default: 0)"),
     "stiffness": (float, "KS", "gripper spring stiffness K_s [N/m]"),
     "damping": (float, "DS", "gripper damping D_s [N s/m]"),
     "holding_force": (float, "N", "gripper holding force [N]"),

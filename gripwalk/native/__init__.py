@@ -32,7 +32,7 @@ from gripwalk.errors import GripwalkError
 
 SOURCE = Path(__file__).with_name("step.cpp")
 #: Must match ``gw_abi_version`` in step.cpp.
-ABI_VERSION = 3
+ABI_VERSION = 4
 #: The command that builds the kernel (named in error messages).
 BUILD_COMMAND = "python -m gripwalk.native build"
 
@@ -217,7 +217,7 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.gw_abi_version.restype = ctypes.c_int
     lib.gw_last_error.restype = ctypes.c_char_p
     lib.gw_create.restype = ctypes.c_void_p
-    lib.gw_create.argtypes = [ctypes.c_int, _I, _I, _D, _D, _D, _D, _D, _D, _D]
+    lib.gw_create.argtypes = [ctypes.c_int, _I, _I, _D, _D, _D, _D, _D, _D, _D, _D]
     lib.gw_create.argtypes += [ctypes.c_int, _I, _D, _D, _D]
     lib.gw_destroy.argtypes = [ctypes.c_void_p]
     lib.gw_nq.argtypes = lib.gw_nv.argtypes = [ctypes.c_void_p]
@@ -324,15 +324,16 @@ class NativeModel:
         f_parents = _ints([f.parentJoint for f in frames])
         f_rot = _doubles([f.placement.rotation for f in frames])
         f_trans = _doubles([f.placement.translation for f in frames])
-        armature = _doubles(model.armature)
+        armature, damping = _doubles(model.armature), _doubles(model.damping)
+        damping[:6] = 0.0  # the free flyer is not a joint
         grav = _doubles(gravity)
-        keep = (parents, types, axes, rot, trans, mass, lever, inertia, armature)
+        keep = (parents, types, axes, rot, trans, mass, lever, inertia, armature, damping)
         keep += (f_parents, f_rot, f_trans, grav)
         handle = lib.gw_create(
             n,
             _ptr(parents, _I),
             _ptr(types, _I),
-            *(_ptr(a) for a in keep[2:9]),
+            *(_ptr(a) for a in keep[2:10]),
             len(frames),
             _ptr(f_parents, _I),
             _ptr(f_rot),

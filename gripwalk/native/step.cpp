@@ -112,11 +112,12 @@ struct Kernel {
   std::vector<FrameIndex> frames;
   std::vector<Jac> jacobians;  // one 6 x nv per gripper (columns off its chain stay 0)
   Eigen::VectorXd tau, gen, dq, q_next;
+  bool damped;  // whether any joint has viscous damping (model.damping)
 
   explicit Kernel(const Model& m, const std::vector<FrameIndex>& f)
       : model(m), data(m), frames(f), tau(Eigen::VectorXd::Zero(m.nv)),
         gen(Eigen::VectorXd::Zero(m.nv)), dq(Eigen::VectorXd::Zero(m.nv)),
-        q_next(Eigen::VectorXd::Zero(m.nq)) {
+        q_next(Eigen::VectorXd::Zero(m.nq)), damped((m.damping.array() != 0.0).any()) {
     for (std::size_t i = 0; i < frames.size(); ++i) jacobians.emplace_back(Jac::Zero(6, m.nv));
   }
 };
@@ -133,17 +134,18 @@ thread_local std::string last_error;
 // The message of the last failed call in this thread (empty if none).
 GW_API const char* gw_last_error() { return last_error.c_str(); }
 
-GW_API int gw_abi_version() { return 3; }
+GW_API int gw_abi_version() { return 4; }
 
 // A model from its joints (in Pinocchio's order, the universe excluded) and its
 // gripper frames. Joint types: 0 free flyer, 1 RX, 2 RY, 3 RZ, 4 revolute about
 // `axes[3 j]` (unaligned). Placements: row-major rotations (9 per joint) and
-// translations (3); inertias: mass, lever (3), row-major rotational inertia (9).
+// translations (3); inertias: mass, lever (3), row-major rotational inertia (9);
+// armature and damping (nv each): the joints' rotor inertia and viscous damping.
 // Returns NULL on error (see gw_last_error).
 GW_API void* gw_create(int n_joints, const int* parents, const int* types, const double* axes,
                 const double* rotations, const double* translations, const double* masses,
                 const double* levers, const double* inertias, const double* armature,
-                int n_frames, const int* frame_parents, const double* frame_rotations,
+                const double* damping, int n_frames, const int* frame_parents, const double* frame_rotations,
                 const double* frame_translations, const double* gravity) {
   try {
     last_error.clear();
@@ -173,7 +175,10 @@ GW_API void* gw_create(int n_joints, const int* parents, const int* types, const
       const Mat3 I = Eigen::Map<const RowMat3>(inertias + 9 * j);
       model.inertias[id] = Inertia(masses[j], Eigen::Map<const Vec3>(levers + 3 * j), I);
     }
-    for (int i = 0; i < model.nv; ++i) model.armature[i] = armature[i];
+    for (int i = 0; i < model.nv; ++i) {
+      model.armature[i] = armature[i];
+      model.damping[i] = damping[i];
+    }
     std::vector<FrameIndex> frames;
     for (int i = 0; i < n_frames; ++i) {
       const Mat3 R = Eigen::Map<const RowMat3>(frame_rotations + 9 * i);
@@ -311,6 +316,8 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
         tau[jv[j]] = t;
       }
       gen += tau;
+      // the joints' viscous damping (passive, after the torque limit)
+      if (k.damped) gen.noalias() -= model.damping.cwiseProduct(v);
       // Eq. (1) by ABA, then semi-implicit Euler
       const Eigen::VectorXd& acc = aba(model, data, q, v, gen);
       v += acc * dt;
