@@ -9,6 +9,9 @@ gripper frames ``gripper_{i}``). The paper's robot uses the same mechanism
 
     urdf = "gripwalk_quadruped.urdf"  # optional: the URDF it belongs to (file name)
     ik = "auto"                       # "auto", "analytic" or "numeric"
+    armature = 0.0                    # optional: rotor inertia of every leg joint
+                                      # [kg m^2] (a URDF cannot carry it; its joints'
+                                      # <dynamics damping> is read from the URDF)
 
     [stance]                          # optional: the nominal stance
     base_height = 0.08                # base height above the ground [m]
@@ -126,6 +129,8 @@ class LegMapping:
             "analytic" or "numeric".
         source: where the mapping comes from (a file, or the naming convention).
         urdf: the URDF file name the mapping is meant for, or None.
+        armature: rotor inertia of every leg joint [kg m^2] (Pinocchio's
+            ``model.armature``; a geared servo's reflected rotor inertia).
     """
 
     legs: tuple[LegSpec, ...]
@@ -133,6 +138,7 @@ class LegMapping:
     ik: str = "auto"
     source: str = CONVENTION
     urdf: str | None = None
+    armature: float = 0.0
 
     @property
     def is_convention(self) -> bool:
@@ -202,9 +208,9 @@ def mapping_from_dict(values: dict[str, Any], source: str = "leg mapping") -> Le
     def fail(message: str) -> ModelError:
         return ModelError(f"{source}: {message}")
 
-    unknown = sorted(set(values) - {"urdf", "ik", "stance", "leg"})
+    unknown = sorted(set(values) - {"urdf", "ik", "armature", "stance", "leg"})
     if unknown:
-        raise fail(f"unknown key {unknown[0]!r}; known keys: urdf, ik, stance, leg")
+        raise fail(f"unknown key {unknown[0]!r}; known keys: urdf, ik, armature, stance, leg")
     urdf = values.get("urdf")
     if urdf is not None and not isinstance(urdf, str):
         raise fail(f"key 'urdf' must be a file name, got {urdf!r}")
@@ -226,8 +232,13 @@ def mapping_from_dict(values: dict[str, Any], source: str = "leg mapping") -> Le
     grippers = [leg.gripper for leg in legs]
     if len(set(grippers)) != N_LEGS:
         raise fail(f"the four legs need four different gripper frames, got {grippers}")
+    armature = values.get("armature", 0.0)
+    if not (_numbers([armature], 1) and armature >= 0):
+        raise fail(f"key 'armature' must be a finite number >= 0 [kg m^2], got {armature!r}")
     stance = _stance(values.get("stance", {}), fail)
-    return LegMapping(legs=legs, stance=stance, ik=ik, source=source, urdf=urdf)
+    return LegMapping(
+        legs=legs, stance=stance, ik=ik, source=source, urdf=urdf, armature=float(armature)
+    )
 
 
 def _leg(table: Any, number: int, fail) -> LegSpec:

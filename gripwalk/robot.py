@@ -249,6 +249,12 @@ def load_robot(
         raise ModelError(f"robot description {urdf}: not a valid URDF ({first})") from None
     found = tuple(_find_leg(model, spec, urdf, mapping, ik) for spec in mapping.legs)
     _check_no_other_joints(model, found, urdf, mapping)
+    if mapping.armature:
+        armature = model.armature.copy()
+        for leg in found:
+            for joint in leg.joint_ids:
+                armature[model.joints[joint].idx_v] = mapping.armature
+        model.armature = armature
     return Robot(
         model=model,
         data=model.createData(),

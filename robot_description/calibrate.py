@@ -44,7 +44,7 @@ Usage::
 
 ``--frontier`` answers another question: not the best model but how close any
 model within :data:`BOUNDS` comes to all six numbers at once. It runs a seeded
-differential evolution on the worst deviation (:func:`frontier_objective`) and
+differential evolution on the band use of the worst number (:func:`frontier_objective`) and
 prints what its candidates reach (:func:`format_frontier`): the smallest worst
 deviation, how close each number comes while the other five are within 25 %, and
 the mean-to-max ratios against the bound that all six within 25 % implies
@@ -159,6 +159,24 @@ NAMES = tuple(BOUNDS)
 LOWER = np.array([BOUNDS[n][0] for n in NAMES])
 UPPER = np.array([BOUNDS[n][1] for n in NAMES])
 
+#: Servo-like joints, which ``--frontier --servo`` adds to the search (Scenario fields,
+#: the same on every actuated joint; the committed model and the paper use neither).
+SERVO_BOUNDS: dict[str, tuple[float, float, str]] = {
+    "joint_damping": (
+        0.0,
+        0.05,
+        "viscous damping [N m s/rad]: 0 (the paper's ideal joint) to 0.05; a geared micro "
+        "servo's back-EMF damping is about stall torque / no-load speed, 0.4 N m / 12 rad/s "
+        "= 0.033",
+    ),
+    "armature": (
+        0.0,
+        5e-3,
+        "reflected rotor inertia [kg m^2]: 0 to 5e-3; a 5e-8 kg m^2 rotor through a 238:1 "
+        "gear gives 2.8e-3",
+    ),
+}
+
 
 def parameters_for(values: dict[str, float], base: dict | None = None) -> dict:
     """A copy of ``generate.PARAMETERS`` with the searched values put in."""
@@ -177,6 +195,9 @@ def parameters_for(values: dict[str, float], base: dict | None = None) -> dict:
         com[0] = round(fraction * links[key]["length"], 5)
         links[key]["com"] = tuple(com)
     params["gripper"]["mass"] = round(float(values["gripper_mass"]), 6)
+    joints = params["joints"]
+    joints["damping"] = float(values.get("joint_damping", joints["damping"]))
+    joints["armature"] = float(values.get("armature", joints["armature"]))
     return params
 
 
@@ -191,6 +212,8 @@ def current_values(params: dict | None = None) -> dict[str, float]:
         "link3_mass": links["link3"]["mass"],
         "link2_com": links["link2"]["com"][0] / links["link2"]["length"],
         "link3_com": links["link3"]["com"][0] / links["link3"]["length"],
+        "joint_damping": p["joints"]["damping"],
+        "armature": p["joints"]["armature"],
     }
 
 
@@ -213,8 +236,8 @@ def simulate_run(job: tuple[str, str, float | None, int]) -> dict:
     from gripwalk.errors import GripwalkError
     from gripwalk.simulation import simulate
 
-    run, urdf, dt, seed = job
-    changes = {"urdf": urdf, "seed": seed}
+    run, urdf, dt, seed, *servo = job
+    changes = {"urdf": urdf, "seed": seed, **(servo[0] if servo else {})}
     if dt is not None:
         changes["dt"] = dt
     scenario = _scenario(run).replace(**changes)
@@ -323,8 +346,12 @@ class Evaluator:
             if generate.base_mass(parameters_for(values)) < MIN_BASE_MASS:
                 continue
             urdf = self._urdf(values)
+            # the joints: the candidate's if searched, else the committed model's (the
+            # URDF carries the damping, legs.toml the armature, which a candidate lacks)
+            joints = parameters_for(values)["joints"]
+            servo = {"joint_damping": joints["damping"], "armature": joints["armature"]}
             for run in RUNS:
-                jobs.append((run, urdf, self.dt, self.seed))
+                jobs.append((run, urdf, self.dt, self.seed, servo))
                 owners.append(index)
         mapper = self.pool.map if self.pool is not None else map
         results: dict[int, dict[str, dict]] = {}
@@ -355,9 +382,12 @@ class Evaluator:
             self.pool.shutdown()
 
 
-def _values(unit: np.ndarray) -> dict[str, float]:
-    x = LOWER + np.clip(unit, 0.0, 1.0) * (UPPER - LOWER)
-    return dict(zip(NAMES, (float(v) for v in x), strict=True))
+def _values(unit: np.ndarray, names: tuple[str, ...] = NAMES) -> dict[str, float]:
+    bounds = {**BOUNDS, **SERVO_BOUNDS}
+    lower = np.array([bounds[n][0] for n in names])
+    upper = np.array([bounds[n][1] for n in names])
+    x = lower + np.clip(unit, 0.0, 1.0) * (upper - lower)
+    return dict(zip(names, (float(v) for v in x), strict=True))
 
 
 def search(evaluator: Evaluator, samples: int, refine: int, seed: int) -> dict:
@@ -413,28 +443,33 @@ def rank_key(entry: dict) -> tuple:
 # --- the frontier: how close can the model family come at all? ---------------------
 
 
-def worst_deviation(entry_numbers: dict[str, float]) -> float:
-    """The largest ``|ln(gripwalk / paper)|`` over the six numbers (inf for a failed run).
+def _band_use(value: float, paper: float) -> float:
+    ratio = value / paper
+    return math.log(ratio) / math.log(1.0 + TARGET_BAND if ratio >= 1.0 else 1.0 - TARGET_BAND)
 
-    All six are within 25 % exactly when this is at most ``ln 1.25`` for the numbers
-    above the paper's and ``-ln 0.75`` for those below; ``exp(worst) - 1`` is the
-    deviation in the symmetric (log) sense.
+
+def band_use(entry_numbers: dict[str, float]) -> float:
+    """The largest fraction of its 25 % band that any of the six numbers uses.
+
+    ``ln r / ln 1.25`` for a number above the paper's (``r = gripwalk / paper``),
+    ``ln r / ln 0.75`` below it: 0 on the paper's value, 1 on the band's edge, so
+    all six are within 25 % exactly when this is at most 1 (inf for a failed run).
     """
     worst = 0.0
     for key, (_, _, _, paper) in TARGETS.items():
         value = entry_numbers[key]
         if not value > 0:
             return math.inf
-        worst = max(worst, abs(math.log(value / paper)))
+        worst = max(worst, _band_use(value, paper))
     return worst
 
 
 def frontier_objective(entry: dict | None) -> float:
-    """:func:`worst_deviation`, plus 1 per missed outcome and 1 for a failed hold margin."""
+    """:func:`band_use`, plus 1 per missed outcome and 1 for a failed hold margin."""
     if entry is None:
         return 100.0
     penalty = sum(not ok for ok in entry["outcomes"].values()) + (not entry["margin_ok"])
-    return min(100.0, worst_deviation(entry["numbers"]) + penalty)
+    return min(100.0, band_use(entry["numbers"]) + penalty)
 
 
 #: A necessary condition for all six numbers within 25 %: the mean-to-max ratio of
@@ -455,14 +490,14 @@ def frontier_summary(history: list[dict]) -> dict:
     """What the candidates of a search reach, among those with the five outcomes and margin.
 
     Returns ``candidates`` (how many qualify), ``best`` (the entry of the smallest
-    :func:`worst_deviation`, or None), ``most_in_band`` (the largest count of numbers
+    :func:`band_use`, or None), ``most_in_band`` (the largest count of numbers
     within 25 %), ``closest`` (per number: how many candidates have the other five
     within 25 %, and the value of the one closest to the paper, or None) and
     ``ratio`` (per shape: the smallest mean/max ratio of gripper 2, with
     :data:`RATIO_BOUND`).
     """
     ok = [e for e in history if all(e["outcomes"].values()) and e["margin_ok"]]
-    ok = [e for e in ok if math.isfinite(worst_deviation(e["numbers"]))]
+    ok = [e for e in ok if math.isfinite(band_use(e["numbers"]))]
     closest: dict[str, tuple[int, float | None]] = {}
     for key in TARGETS:
         others = [e for e in ok if all(_in_band(e["numbers"], k) for k in TARGETS if k != key)]
@@ -481,7 +516,7 @@ def frontier_summary(history: list[dict]) -> dict:
     }
     return {
         "candidates": len(ok),
-        "best": min(ok, key=lambda e: worst_deviation(e["numbers"]), default=None),
+        "best": min(ok, key=lambda e: band_use(e["numbers"]), default=None),
         "most_in_band": max((within_band(e["numbers"]) for e in ok), default=0),
         "closest": closest,
         "ratio": ratio,
@@ -494,15 +529,14 @@ def format_frontier(summary: dict) -> str:
     best = summary["best"]
     if best is None:
         return "\n".join(lines)
-    worst = worst_deviation(best["numbers"])
-    key = max(TARGETS, key=lambda k: abs(math.log(best["numbers"][k] / TARGETS[k][3])))
+    worst = band_use(best["numbers"])
+    key = max(TARGETS, key=lambda k: _band_use(best["numbers"][k], TARGETS[k][3]))
     lines += [
         f"most numbers within 25 % in one candidate: {summary['most_in_band']} of 6",
-        f"smallest worst deviation: |ln r| = {worst:.4f}, {key} "
+        f"smallest band use: {worst:.3f} of the 25 % band, by {key} "
         f"{100 * (best['numbers'][key] / TARGETS[key][3] - 1):+.1f} % (all six within 25 % "
-        f"needs |ln r| <= {math.log(1.25):.4f} above the paper, {-math.log(0.75):.4f} "
-        "below), at",
-        "  " + ", ".join(f"{n} {best['values'][n]:.5g}" for n in NAMES),
+        "needs at most 1), at",
+        "  " + ", ".join(f"{n} {v:.5g}" for n, v in best["values"].items()),
         table(best["numbers"]),
         "each number with the other five within 25 %:",
     ]
@@ -523,20 +557,24 @@ def format_frontier(summary: dict) -> str:
     return "\n".join(lines)
 
 
-def frontier(evaluator: Evaluator, generations: int, popsize: int, seed: int) -> dict:
+def frontier(
+    evaluator: Evaluator, generations: int, popsize: int, seed: int, servo: bool = False
+) -> dict:
     """Differential evolution on :func:`frontier_objective` over the bounds (seeded).
 
     The search answers a different question from :func:`search`: not the best model
-    but how close any model of the family comes to all six numbers at once. Returns
+    but how close any model of the family comes to all six numbers at once; with
+    ``servo``, the family includes servo-like joints (:data:`SERVO_BOUNDS`). Returns
     :func:`frontier_summary` of every candidate evaluated.
     """
+    names = NAMES + (tuple(SERVO_BOUNDS) if servo else ())
     from scipy.optimize import differential_evolution
 
     t0 = time.perf_counter()
 
     def objective(units: np.ndarray) -> np.ndarray:
         # vectorized: one column per candidate
-        entries = evaluator.entries([_values(u) for u in np.atleast_2d(units.T)])
+        entries = evaluator.entries([_values(u, names) for u in np.atleast_2d(units.T)])
         return np.array([frontier_objective(e) for e in entries])
 
     def report(*_: object) -> None:
@@ -549,7 +587,7 @@ def frontier(evaluator: Evaluator, generations: int, popsize: int, seed: int) ->
 
     differential_evolution(
         objective,
-        [(0.0, 1.0)] * len(NAMES),
+        [(0.0, 1.0)] * len(names),
         popsize=popsize,
         maxiter=generations,
         seed=seed,
@@ -558,6 +596,38 @@ def frontier(evaluator: Evaluator, generations: int, popsize: int, seed: int) ->
         vectorized=True,
         updating="deferred",
         callback=report,
+    )
+    return frontier_summary(evaluator.history)
+
+
+def polish(evaluator: Evaluator, start: dict[str, float], evaluations: int) -> dict:
+    """Nelder-Mead on :func:`frontier_objective` from ``start``, in the unit cube of its
+    parameters (those of ``start``: :data:`BOUNDS`, and :data:`SERVO_BOUNDS` if given).
+
+    Runs at the evaluator's time step (the frontier polishes at the scenario's default);
+    returns :func:`frontier_summary` of the candidates it evaluated.
+    """
+    from scipy.optimize import minimize
+
+    names = tuple(start)
+    bounds = {**BOUNDS, **SERVO_BOUNDS}
+    lower = np.array([bounds[n][0] for n in names])
+    upper = np.array([bounds[n][1] for n in names])
+    unit = np.clip((np.array([start[n] for n in names]) - lower) / (upper - lower), 0.0, 1.0)
+
+    def objective(u: np.ndarray) -> float:
+        return frontier_objective(evaluator.entries([_values(u, names)])[0])
+
+    minimize(
+        objective,
+        unit,
+        method="Nelder-Mead",
+        options={
+            "maxfev": evaluations,
+            "initial_simplex": _simplex(unit, 0.04),
+            "xatol": 1e-4,
+            "fatol": 1e-5,
+        },
     )
     return frontier_summary(evaluator.history)
 
@@ -710,7 +780,7 @@ def main(argv: list[str] | None = None) -> int:
         "--frontier",
         action="store_true",
         help="only the frontier: how close any candidate comes to all six numbers at once "
-        "(differential evolution on the worst deviation)",
+        "(differential evolution on the worst number's use of its 25 % band)",
     )
     parser.add_argument(
         "--generations", type=int, default=20, help="frontier: differential-evolution generations"
@@ -718,23 +788,42 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--popsize", type=int, default=12, help="frontier: population per parameter"
     )
+    parser.add_argument(
+        "--servo",
+        action="store_true",
+        help="frontier: add servo-like joints (joint damping, armature) to the search",
+    )
+    parser.add_argument(
+        "--polish",
+        type=int,
+        default=0,
+        help="frontier: Nelder-Mead evaluations from its best candidate, at the "
+        "scenario's default time step (default 0: none)",
+    )
     args = parser.parse_args(argv)
     if args.convergence:
         return convergence(args.workers, args.terrain_seed)
     if args.frontier:
+        polished = None
         with tempfile.TemporaryDirectory(prefix="gripwalk-frontier-") as folder:
             evaluator = Evaluator(args.workers, args.dt, args.terrain_seed, Path(folder))
             try:
-                summary = frontier(evaluator, args.generations, args.popsize, args.seed)
+                summary = frontier(evaluator, args.generations, args.popsize, args.seed, args.servo)
             finally:
                 evaluator.close()
-        print(f"\nfrontier at dt = {args.dt:g} s, terrain seed {args.terrain_seed}:")
-        print(format_frontier(summary))
+            print(f"\nfrontier at dt = {args.dt:g} s, terrain seed {args.terrain_seed}:")
+            print(format_frontier(summary), flush=True)
+            if args.polish > 0 and summary["best"] is not None:
+                fine = Evaluator(args.workers, None, args.terrain_seed, Path(folder))
+                try:
+                    polished = polish(fine, summary["best"]["values"], args.polish)
+                finally:
+                    fine.close()
+                print(f"\npolished at the default time step ({args.polish} evaluations):")
+                print(format_frontier(polished))
         if args.out is not None:
-            Path(args.out).write_text(
-                json.dumps({"summary": summary, "history": evaluator.history}, indent=1),
-                encoding="utf-8",
-            )
+            out = {"summary": summary, "history": evaluator.history, "polished": polished}
+            Path(args.out).write_text(json.dumps(out, indent=1), encoding="utf-8")
             print(f"written {args.out}")
         return 0
 
@@ -769,8 +858,8 @@ def main(argv: list[str] | None = None) -> int:
                 f"outcomes missed on the other seeds: {best.get('seeds', 'not checked')}, "
                 f"change at the default dt: {100 * best.get('default_dt_change', math.nan):.1f} %"
             )
-            for name in NAMES:
-                print(f"  {name:<13} {best['values'][name]:.5g}")
+            for name, value in best["values"].items():
+                print(f"  {name:<13} {value:.5g}")
             print(table(best["numbers"]))
             print(
                 "outcomes:",

@@ -65,6 +65,9 @@ PARAMETERS: dict = {
     },
     "effort": 1.5,
     "velocity": 6.0,
+    # Every leg joint's viscous damping [N m s/rad] (the URDF's <dynamics damping>) and
+    # rotor inertia [kg m^2] (legs.toml's armature: a URDF cannot carry it).
+    "joints": {"damping": 0.0, "armature": 0.0},
 }
 
 URDF_NAME = "gripwalk_quadruped.urdf"
@@ -138,7 +141,7 @@ def _joint_hub(radius: float, axis_rpy, material: str) -> str:
     return _shape("visual", geometry, (0.0, 0.0, 0.0), axis_rpy, material)
 
 
-def _joint(name, kind, parent, child, xyz, rpy, axis=None, limit=None) -> str:
+def _joint(name, kind, parent, child, xyz, rpy, axis=None, limit=None, damping=0.0) -> str:
     text = f'  <joint name="{name}" type="{kind}">\n'
     text += f'    <parent link="{parent}"/>\n    <child link="{child}"/>\n'
     text += f'    <origin xyz="{_vec(xyz)}" rpy="{_vec(rpy)}"/>\n'
@@ -150,6 +153,8 @@ def _joint(name, kind, parent, child, xyz, rpy, axis=None, limit=None) -> str:
             f'    <limit lower="{_f(lower)}" upper="{_f(upper)}" '
             f'effort="{_f(effort)}" velocity="{_f(velocity)}"/>\n'
         )
+    if damping:
+        text += f'    <dynamics damping="{_f(damping)}"/>\n'
     return text + "  </joint>\n"
 
 
@@ -206,6 +211,7 @@ def urdf_text(params: dict = PARAMETERS) -> str:
                     rpy,
                     axis,
                     (lower, upper, effort, velocity),
+                    params["joints"]["damping"],
                 )
             )
             material = "link_orange" if index == 3 else "link_blue"

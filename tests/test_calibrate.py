@@ -1,7 +1,7 @@
 """The calibration script's loss and frontier (robot_description/calibrate.py).
 
 The simulations themselves are tested elsewhere; here the arithmetic that turns
-six numbers into a loss, a worst deviation and a frontier summary is checked on
+six numbers into a loss, a band use and a frontier summary is checked on
 hand-made numbers, and the frontier's search is driven by a stand-in evaluator.
 """
 
@@ -62,21 +62,25 @@ def test_targets_are_the_papers_numbers(calibrate):
     assert {k: v[3] for k, v in calibrate.TARGETS.items()} == PAPER
 
 
-def test_worst_deviation_is_the_largest_log_ratio(calibrate):
+def test_band_use_is_one_on_the_edge_of_the_band(calibrate):
+    # +25 % and -25 % are both the edge: 1; the paper's value: 0
+    assert calibrate.band_use(_entry({"spline_mean": 1.25})["numbers"]) == pytest.approx(1.0)
+    assert calibrate.band_use(_entry({"T1_max": 0.75})["numbers"]) == pytest.approx(1.0)
+    assert calibrate.band_use(_entry({})["numbers"]) == 0.0
     numbers = _entry({"spline_mean": 1.5, "T1_max": 0.8})["numbers"]
-    assert calibrate.worst_deviation(numbers) == pytest.approx(math.log(1.5))
-    numbers = _entry({"linear_max": 0.5, "T2_max": 1.9})["numbers"]
-    assert calibrate.worst_deviation(numbers) == pytest.approx(math.log(2.0))
-    assert calibrate.worst_deviation(_entry({})["numbers"]) == 0.0
+    assert calibrate.band_use(numbers) == pytest.approx(math.log(1.5) / math.log(1.25))
+    numbers = _entry({"linear_max": 0.5, "T2_max": 1.2})["numbers"]
+    assert calibrate.band_use(numbers) == pytest.approx(math.log(0.5) / math.log(0.75))
     failed = _entry({"T2_max": 0.0})["numbers"]
-    assert calibrate.worst_deviation(failed) == math.inf
+    assert calibrate.band_use(failed) == math.inf
 
 
 def test_frontier_objective_counts_outcomes_and_margin(calibrate):
+    use = math.log(1.2) / math.log(1.25)
     entry = _entry({"spline_mean": 1.2})
-    assert calibrate.frontier_objective(entry) == pytest.approx(math.log(1.2))
+    assert calibrate.frontier_objective(entry) == pytest.approx(use)
     missed = _entry({"spline_mean": 1.2}, outcomes={**ALL_OK, "T1_floats": False})
-    assert calibrate.frontier_objective(missed) == pytest.approx(1 + math.log(1.2))
+    assert calibrate.frontier_objective(missed) == pytest.approx(1 + use)
     no_margin = _entry({}, margin_ok=False)
     assert calibrate.frontier_objective(no_margin) == pytest.approx(1.0)
     assert calibrate.frontier_objective(None) == 100.0
@@ -121,7 +125,7 @@ def test_frontier_summary_of_a_made_up_history(calibrate):
     history = [
         _entry({"spline_mean": 1.6, "linear_mean": 1.1}),  # five in band, spline mean out
         _entry({"spline_mean": 1.4, "linear_max": 0.6}),  # two out
-        _entry({"spline_mean": 1.3, "T1_max": 1.3}),  # the smallest worst deviation
+        _entry({"spline_mean": 1.3, "T1_max": 1.3}),  # the smallest band use
         _entry({}, outcomes={**ALL_OK, "T1_floats": False}),  # not counted: an outcome
         _entry({}, margin_ok=False),  # not counted: the hold margin
     ]
@@ -175,3 +179,25 @@ def test_frontier_search_drives_the_evaluator(calibrate, tmp_path):
     assert evaluator.calls <= 31  # one call per generation: the population at once
     best = summary["best"]
     assert best["numbers"]["spline_mean"] / 0.028 - 1 < 0.05
+
+
+def test_servo_values_map_to_their_bounds_and_reach_the_scenario(calibrate, tmp_path):
+    names = calibrate.NAMES + tuple(calibrate.SERVO_BOUNDS)
+    values = calibrate._values(np.ones(len(names)), names)
+    for name, (lower, upper, _) in {**calibrate.BOUNDS, **calibrate.SERVO_BOUNDS}.items():
+        assert values[name] == pytest.approx(upper)
+        assert calibrate._values(np.zeros(len(names)), names)[name] == pytest.approx(lower)
+
+    from gripwalk.scenario import Scenario
+    from gripwalk.simulation import simulate
+
+    urdf = tmp_path / "model.urdf"
+    urdf.write_text(calibrate.generate.urdf_text(), encoding="utf-8")
+    servo = {"joint_damping": 0.02, "armature": 1e-3}
+    with_servo = calibrate.simulate_run(("T2", str(urdf), 1e-3, 0, servo))
+    plain = calibrate.simulate_run(("T2", str(urdf), 1e-3, 0))
+    direct = simulate(
+        Scenario.paper_comparison_2(2.0).replace(urdf=str(urdf), dt=1e-3, **servo)
+    ).summary()
+    assert with_servo["max"] == pytest.approx(direct["max_force"], rel=1e-12)
+    assert abs(with_servo["max"][2] - plain["max"][2]) > 0.01

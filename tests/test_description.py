@@ -47,7 +47,21 @@ def test_readme_documents_every_parameter():
     for key in ("link1", "link2", "link3"):
         assert f"{params['links'][key]['mass']:g}" in readme, f"{key} mass not documented"
     assert f"{params['gripper']['mass']:g}" in readme
+    for key in ("damping", "armature"):
+        assert f"{params['joints'][key]:g}" in readme, f"joint {key} not documented"
     assert "ClimbLab" in readme and "Table 1" in readme
+
+
+def test_the_joints_dynamics_reach_the_loaded_model():
+    """The joints' damping (URDF) and armature (legs.toml) are the parameter table's."""
+    from gripwalk.robot import load_robot
+
+    joints = _generator().PARAMETERS["joints"]
+    robot = load_robot()
+    np.testing.assert_allclose(robot.model.damping[robot.joint_v_index], joints["damping"])
+    np.testing.assert_allclose(robot.model.armature[robot.joint_v_index], joints["armature"])
+    np.testing.assert_array_equal(robot.model.damping[:6], 0.0)
+    np.testing.assert_array_equal(robot.model.armature[:6], 0.0)
 
 
 def _inertias(urdf: Path):

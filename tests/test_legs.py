@@ -134,6 +134,9 @@ def test_a_gripper_off_the_legs_chain_is_refused(tmp_path):
         (("base_height = 0.22", "base_height = 0.22\ngripper_distance = 0.2"), r"either"),
         (("foot_offsets = [[0.1946, 0.14745], ", "foot_offsets = ["), r"'foot_offsets' must be 4"),
         (("urdf = ", "urdf = = "), r"not valid TOML"),
+        (('ik = "auto"', 'ik = "auto"\narmature = -0.001'), r"key 'armature' must be a finite"),
+        (('ik = "auto"', 'ik = "auto"\narmature = "heavy"'), r"key 'armature' must be a finite"),
+        (('ik = "auto"', 'ik = "auto"\narmature = true'), r"key 'armature' must be a finite"),
     ],
 )
 def test_bad_mapping_files_name_the_file_and_key(tmp_path, change, message):
@@ -142,6 +145,25 @@ def test_bad_mapping_files_name_the_file_and_key(tmp_path, change, message):
     path = _write(tmp_path, "robot.legs.toml", SOLO12_LEGS_TOML.replace(old, new, 1))
     with pytest.raises(gw.ModelError, match=rf"leg mapping .*robot\.legs\.toml: .*{message}"):
         read_legs_file(path)
+
+
+def test_the_mapping_armature_reaches_every_leg_joint(tmp_path):
+    """``armature`` in the mapping file is each leg joint's rotor inertia (model.armature)."""
+    urdf = _write(tmp_path, "copy.urdf", default_urdf_path().read_text())
+    lines = [
+        line
+        for line in PAPER_LEGS.read_text().splitlines()
+        if not line.startswith(("armature", "urdf"))
+    ]
+    lines.insert(0, "armature = 0.0025")
+    _write(tmp_path, "copy.legs.toml", "\n".join(lines) + "\n")
+    robot = load_robot(urdf)
+    assert robot.mapping.armature == 0.0025
+    np.testing.assert_array_equal(robot.model.armature[:6], 0.0)
+    np.testing.assert_array_equal(robot.model.armature[robot.joint_v_index], 0.0025)
+    # without the key the model has no armature
+    assert convention_mapping().armature == 0.0
+    np.testing.assert_array_equal(load_robot(urdf, legs=convention_mapping()).model.armature, 0.0)
 
 
 def test_three_legs_are_not_enough(tmp_path):
