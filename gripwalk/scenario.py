@@ -42,9 +42,11 @@ else:  # pragma: no cover
 #: library's default for other scenarios.
 PAPER_ANCHOR = "foothold"
 
-#: Largest time step [s] accepted. Semi-implicit Euler on this robot's stiffest
-#: modes (the PD-driven distal joint and the gripper springs, about 250 rad/s)
-#: loses stability near 8e-3 s; the bound keeps a factor of four below that.
+#: Largest time step [s] accepted. Semi-implicit Euler on the paper robot's stiffest
+#: modes (the PD-driven distal joint and the gripper springs) loses stability between
+#: 3e-3 and 4e-3 s with ideal joints (``armature=0``, ``joint_damping=0``: the light
+#: shank and the spring) and near 1.5e-2 s with its calibrated servo joints (measured,
+#: spline walk at T = 2 s); the bound keeps a factor of 1.5 below the former.
 MAX_TIME_STEP = 2e-3
 
 

@@ -39,6 +39,7 @@ Usage::
     python robot_description/calibrate.py                # search, print the best
     python robot_description/calibrate.py --samples 8 --refine 0   # a quick look
     python robot_description/calibrate.py --evaluate     # the committed model only
+                                                         # (with its robustness check)
     python robot_description/calibrate.py --convergence  # its time-step study
     python robot_description/calibrate.py --frontier     # how close any candidate comes
 
@@ -833,7 +834,10 @@ def main(argv: list[str] | None = None) -> int:
             checked: list[dict] = []
             if args.evaluate:
                 evaluator.many([current_values()])
-                best = evaluator.history[0]
+                checked = robustness(
+                    evaluator.history, 1, args.workers, args.dt, Path(folder), args.terrain_seed
+                )
+                best = checked[0] if checked else evaluator.history[0]
             else:
                 search(evaluator, args.samples, args.refine, args.seed)
                 t0 = time.perf_counter()

@@ -32,32 +32,33 @@ PARAMETERS: dict = {
     },
     "leg_yaw": (45.0, 135.0, 225.0, 315.0),
     "links": {
-        # Masses, centres of mass and the gripper mass: calibrated by calibrate.py under
-        # the paper presets' anchor="foothold" (README.md); inertias: HubRobo's
-        # principal inertias scaled by the mass ratio.
+        # Masses, centres of mass and the gripper mass (and the joints below): calibrated
+        # by calibrate.py --frontier --servo --polish 150 under the paper presets'
+        # anchor="foothold" (README.md); inertias: HubRobo's principal inertias scaled
+        # by the mass ratio.
         "link1": {
             "length": 0.0296,
-            "mass": 0.037956,
+            "mass": 0.03,
             "com": (0.0145, 0.0, 0.0085),
-            "inertia": (1.723e-07, 6.776e-07, 6.776e-07),
+            "inertia": (1.362e-07, 5.356e-07, 5.356e-07),
             "radius": 0.012,
         },
         "link2": {
             "length": 0.0572,
-            "mass": 0.140121,
-            "com": (0.0373, 0.0, 0.0),
-            "inertia": (2.744e-05, 5.421e-05, 5.421e-05),
+            "mass": 0.030107,
+            "com": (0.01716, 0.0, 0.0),
+            "inertia": (5.896e-06, 1.165e-05, 1.165e-05),
             "radius": 0.010,
         },
         "link3": {
             "length": 0.1260,
-            "mass": 0.03603,
-            "com": (0.07542, 0.0, 0.0),
-            "inertia": (6.592e-07, 1.789e-05, 1.789e-05),
+            "mass": 0.005,
+            "com": (0.05986, 0.0, 0.0),
+            "inertia": (9.148e-08, 2.483e-06, 2.483e-06),
             "radius": 0.006,
         },
     },
-    "gripper": {"mass": 0.005, "radius": 0.012},
+    "gripper": {"mass": 0.042271, "radius": 0.012},
     "joint_limits": {
         "joint1": (-60.0, 60.0),
         "joint2": (-15.0, 90.0),
@@ -67,7 +68,7 @@ PARAMETERS: dict = {
     "velocity": 6.0,
     # Every leg joint's viscous damping [N m s/rad] (the URDF's <dynamics damping>) and
     # rotor inertia [kg m^2] (legs.toml's armature: a URDF cannot carry it).
-    "joints": {"damping": 0.0, "armature": 0.0},
+    "joints": {"damping": 0.049945, "armature": 0.0029587},
 }
 
 URDF_NAME = "gripwalk_quadruped.urdf"

@@ -9,8 +9,8 @@
   <link name="base">
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <mass value="0.723572"/>
-      <inertia ixx="0.0005310960608" ixy="0" ixz="0" iyy="0.0005321258445" iyz="0" izz="0.000989520029"/>
+      <mass value="1.170488"/>
+      <inertia ixx="0.0008591288303" ixy="0" ixz="0" iyy="0.0008607946624" iyz="0" izz="0.001600699474"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -28,12 +28,13 @@
     <origin xyz="0.054 0.054 0" rpy="0 0 0.7853981634"/>
     <axis xyz="0 0 1"/>
     <limit lower="-1.047197551" upper="1.047197551" effort="1.5" velocity="6"/>
+    <dynamics damping="0.049945"/>
   </joint>
   <link name="leg1_link1">
     <inertial>
       <origin xyz="0.0145 0 0.0085" rpy="0 0 0"/>
-      <mass value="0.037956"/>
-      <inertia ixx="1.723e-07" ixy="0" ixz="0" iyy="6.776e-07" iyz="0" izz="6.776e-07"/>
+      <mass value="0.03"/>
+      <inertia ixx="1.362e-07" ixy="0" ixz="0" iyy="5.356e-07" iyz="0" izz="5.356e-07"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -56,12 +57,13 @@
     <origin xyz="0.0296 0 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-0.2617993878" upper="1.570796327" effort="1.5" velocity="6"/>
+    <dynamics damping="0.049945"/>
   </joint>
   <link name="leg1_link2">
     <inertial>
-      <origin xyz="0.0373 0 0" rpy="0 0 0"/>
-      <mass value="0.140121"/>
-      <inertia ixx="2.744e-05" ixy="0" ixz="0" iyy="5.421e-05" iyz="0" izz="5.421e-05"/>
+      <origin xyz="0.01716 0 0" rpy="0 0 0"/>
+      <mass value="0.030107"/>
+      <inertia ixx="5.896e-06" ixy="0" ixz="0" iyy="1.165e-05" iyz="0" izz="1.165e-05"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
@@ -84,12 +86,13 @@
     <origin xyz="0.0572 0 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-2.35619449" upper="0" effort="1.5" velocity="6"/>
+    <dynamics damping="0.049945"/>
   </joint>
   <link name="leg1_link3">
     <inertial>
-      <origin xyz="0.07542 0 0" rpy="0 0 0"/>
-      <mass value="0.03603"/>
-      <inertia ixx="6.592e-07" ixy="0" ixz="0" iyy="1.789e-05" iyz="0" izz="1.789e-05"/>
+      <origin xyz="0.05986 0 0" rpy="0 0 0"/>
+      <mass value="0.005"/>
+      <inertia ixx="9.148e-08" ixy="0" ixz="0" iyy="2.483e-06" iyz="0" izz="2.483e-06"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
@@ -114,8 +117,8 @@
   <link name="gripper_1">
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <mass value="0.005"/>
-      <inertia ixx="2.88e-07" ixy="0" ixz="0" iyy="2.88e-07" iyz="0" izz="2.88e-07"/>
+      <mass value="0.042271"/>
+      <inertia ixx="2.4348096e-06" ixy="0" ixz="0" iyy="2.4348096e-06" iyz="0" izz="2.4348096e-06"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -133,12 +136,13 @@
     <origin xyz="-0.054 0.054 0" rpy="0 0 2.35619449"/>
     <axis xyz="0 0 1"/>
     <limit lower="-1.047197551" upper="1.047197551" effort="1.5" velocity="6"/>
+    <dynamics damping="0.049945"/>
   </joint>
   <link name="leg2_link1">
     <inertial>
       <origin xyz="0.0145 0 0.0085" rpy="0 0 0"/>
-      <mass value="0.037956"/>
-      <inertia ixx="1.723e-07" ixy="0" ixz="0" iyy="6.776e-07" iyz="0" izz="6.776e-07"/>
+      <mass value="0.03"/>
+      <inertia ixx="1.362e-07" ixy="0" ixz="0" iyy="5.356e-07" iyz="0" izz="5.356e-07"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -161,12 +165,13 @@
     <origin xyz="0.0296 0 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-0.2617993878" upper="1.570796327" effort="1.5" velocity="6"/>
+    <dynamics damping="0.049945"/>
   </joint>
   <link name="leg2_link2">
     <inertial>
-      <origin xyz="0.0373 0 0" rpy="0 0 0"/>
-      <mass value="0.140121"/>
-      <inertia ixx="2.744e-05" ixy="0" ixz="0" iyy="5.421e-05" iyz="0" izz="5.421e-05"/>
+      <origin xyz="0.01716 0 0" rpy="0 0 0"/>
+      <mass value="0.030107"/>
+      <inertia ixx="5.896e-06" ixy="0" ixz="0" iyy="1.165e-05" iyz="0" izz="1.165e-05"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
@@ -189,12 +194,13 @@
     <origin xyz="0.0572 0 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-2.35619449" upper="0" effort="1.5" velocity="6"/>
+    <dynamics damping="0.049945"/>
   </joint>
   <link name="leg2_link3">
     <inertial>
-      <origin xyz="0.07542 0 0" rpy="0 0 0"/>
-      <mass value="0.03603"/>
-      <inertia ixx="6.592e-07" ixy="0" ixz="0" iyy="1.789e-05" iyz="0" izz="1.789e-05"/>
+      <origin xyz="0.05986 0 0" rpy="0 0 0"/>
+      <mass value="0.005"/>
+      <inertia ixx="9.148e-08" ixy="0" ixz="0" iyy="2.483e-06" iyz="0" izz="2.483e-06"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
@@ -219,8 +225,8 @@
   <link name="gripper_2">
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <mass value="0.005"/>
-      <inertia ixx="2.88e-07" ixy="0" ixz="0" iyy="2.88e-07" iyz="0" izz="2.88e-07"/>
+      <mass value="0.042271"/>
+      <inertia ixx="2.4348096e-06" ixy="0" ixz="0" iyy="2.4348096e-06" iyz="0" izz="2.4348096e-06"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -238,12 +244,13 @@
     <origin xyz="-0.054 -0.054 0" rpy="0 0 3.926990817"/>
     <axis xyz="0 0 1"/>
     <limit lower="-1.047197551" upper="1.047197551" effort="1.5" velocity="6"/>
+    <dynamics damping="0.049945"/>
   </joint>
   <link name="leg3_link1">
     <inertial>
       <origin xyz="0.0145 0 0.0085" rpy="0 0 0"/>
-      <mass value="0.037956"/>
-      <inertia ixx="1.723e-07" ixy="0" ixz="0" iyy="6.776e-07" iyz="0" izz="6.776e-07"/>
+      <mass value="0.03"/>
+      <inertia ixx="1.362e-07" ixy="0" ixz="0" iyy="5.356e-07" iyz="0" izz="5.356e-07"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -266,12 +273,13 @@
     <origin xyz="0.0296 0 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-0.2617993878" upper="1.570796327" effort="1.5" velocity="6"/>
+    <dynamics damping="0.049945"/>
   </joint>
   <link name="leg3_link2">
     <inertial>
-      <origin xyz="0.0373 0 0" rpy="0 0 0"/>
-      <mass value="0.140121"/>
-      <inertia ixx="2.744e-05" ixy="0" ixz="0" iyy="5.421e-05" iyz="0" izz="5.421e-05"/>
+      <origin xyz="0.01716 0 0" rpy="0 0 0"/>
+      <mass value="0.030107"/>
+      <inertia ixx="5.896e-06" ixy="0" ixz="0" iyy="1.165e-05" iyz="0" izz="1.165e-05"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
@@ -294,12 +302,13 @@
     <origin xyz="0.0572 0 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-2.35619449" upper="0" effort="1.5" velocity="6"/>
+    <dynamics damping="0.049945"/>
   </joint>
   <link name="leg3_link3">
     <inertial>
-      <origin xyz="0.07542 0 0" rpy="0 0 0"/>
-      <mass value="0.03603"/>
-      <inertia ixx="6.592e-07" ixy="0" ixz="0" iyy="1.789e-05" iyz="0" izz="1.789e-05"/>
+      <origin xyz="0.05986 0 0" rpy="0 0 0"/>
+      <mass value="0.005"/>
+      <inertia ixx="9.148e-08" ixy="0" ixz="0" iyy="2.483e-06" iyz="0" izz="2.483e-06"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
@@ -324,8 +333,8 @@
   <link name="gripper_3">
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <mass value="0.005"/>
-      <inertia ixx="2.88e-07" ixy="0" ixz="0" iyy="2.88e-07" iyz="0" izz="2.88e-07"/>
+      <mass value="0.042271"/>
+      <inertia ixx="2.4348096e-06" ixy="0" ixz="0" iyy="2.4348096e-06" iyz="0" izz="2.4348096e-06"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -343,12 +352,13 @@
     <origin xyz="0.054 -0.054 0" rpy="0 0 5.497787144"/>
     <axis xyz="0 0 1"/>
     <limit lower="-1.047197551" upper="1.047197551" effort="1.5" velocity="6"/>
+    <dynamics damping="0.049945"/>
   </joint>
   <link name="leg4_link1">
     <inertial>
       <origin xyz="0.0145 0 0.0085" rpy="0 0 0"/>
-      <mass value="0.037956"/>
-      <inertia ixx="1.723e-07" ixy="0" ixz="0" iyy="6.776e-07" iyz="0" izz="6.776e-07"/>
+      <mass value="0.03"/>
+      <inertia ixx="1.362e-07" ixy="0" ixz="0" iyy="5.356e-07" iyz="0" izz="5.356e-07"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -371,12 +381,13 @@
     <origin xyz="0.0296 0 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-0.2617993878" upper="1.570796327" effort="1.5" velocity="6"/>
+    <dynamics damping="0.049945"/>
   </joint>
   <link name="leg4_link2">
     <inertial>
-      <origin xyz="0.0373 0 0" rpy="0 0 0"/>
-      <mass value="0.140121"/>
-      <inertia ixx="2.744e-05" ixy="0" ixz="0" iyy="5.421e-05" iyz="0" izz="5.421e-05"/>
+      <origin xyz="0.01716 0 0" rpy="0 0 0"/>
+      <mass value="0.030107"/>
+      <inertia ixx="5.896e-06" ixy="0" ixz="0" iyy="1.165e-05" iyz="0" izz="1.165e-05"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
@@ -399,12 +410,13 @@
     <origin xyz="0.0572 0 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-2.35619449" upper="0" effort="1.5" velocity="6"/>
+    <dynamics damping="0.049945"/>
   </joint>
   <link name="leg4_link3">
     <inertial>
-      <origin xyz="0.07542 0 0" rpy="0 0 0"/>
-      <mass value="0.03603"/>
-      <inertia ixx="6.592e-07" ixy="0" ixz="0" iyy="1.789e-05" iyz="0" izz="1.789e-05"/>
+      <origin xyz="0.05986 0 0" rpy="0 0 0"/>
+      <mass value="0.005"/>
+      <inertia ixx="9.148e-08" ixy="0" ixz="0" iyy="2.483e-06" iyz="0" izz="2.483e-06"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
@@ -429,8 +441,8 @@
   <link name="gripper_4">
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <mass value="0.005"/>
-      <inertia ixx="2.88e-07" ixy="0" ixz="0" iyy="2.88e-07" iyz="0" izz="2.88e-07"/>
+      <mass value="0.042271"/>
+      <inertia ixx="2.4348096e-06" ixy="0" ixz="0" iyy="2.4348096e-06" iyz="0" izz="2.4348096e-06"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>

@@ -94,7 +94,7 @@ def test_every_inertia_is_physically_valid():
 
 def test_generator_rejects_a_table_that_leaves_no_base_mass():
     generate = _generator()
-    params = {**generate.PARAMETERS, "total_mass": 0.5}
+    params = {**generate.PARAMETERS, "total_mass": 3.9 * generate.leg_mass()}
     assert generate.base_mass(params) < 0  # documents why the table must be consistent
     with pytest.raises(ValueError, match="base mass"):
         generate.urdf_text(params)

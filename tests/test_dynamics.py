@@ -115,8 +115,9 @@ def test_acceleration_satisfies_eq1(robot, gravity):
         )
         h = mass_matrix(reference, data, q)
         c = pin.nonLinearEffects(reference, data, q, v)
-        lhs = h @ a + c
-        rhs = tau + np.einsum("kin,ki->n", jacobians, forces)
+        lhs = h @ a + c  # h: CRBA, with the model's rotor armature on its diagonal
+        # the joints' viscous damping (the URDF's <dynamics damping>) acts beside tau
+        rhs = tau - reference.damping * v + np.einsum("kin,ki->n", jacobians, forces)
         scale = np.linalg.norm(h @ a) + np.linalg.norm(c) + np.linalg.norm(rhs)
         np.testing.assert_allclose(
             lhs, rhs, rtol=0, atol=1e-9 * scale, err_msg=f"{gravity}, case {case}"
@@ -214,8 +215,8 @@ def mechanical_energy(model, data, q, v, anchors, stiffness, dyn) -> float:
     ("attached", "dt"), [((), 2e-3), ((0, 2), 2e-4)], ids=["free", "two-springs"]
 )
 def test_energy_is_conserved_without_damping(robot, attached, dt):
-    model = robot.model
-    dyn = FloatingDynamics(model, robot.gripper_frame_ids, gravity="zero")
+    model = robot.model  # its armature is conservative: H(q) carries it
+    dyn = FloatingDynamics(model, robot.gripper_frame_ids, gravity="zero", joint_damping=0.0)
     data = model.createData()
     q, v = spinning_state(robot, np.random.default_rng(4))
     stiffness = 1000.0  # [N/m], the paper's K_s; no damping
@@ -386,7 +387,8 @@ def test_joint_damping_dissipates_power_b_phidot_squared(robot):
     dissipated = -b * np.sum(v[6:] ** 2)
     assert rate == pytest.approx(dissipated, rel=1e-5)
     # undamped, the same state keeps its energy: the rate above is the damping's
-    still = free_accel(FloatingDynamics(model, robot.gripper_frame_ids, gravity="zero"), model.nv)
+    undamped = FloatingDynamics(model, robot.gripper_frame_ids, gravity="zero", joint_damping=0.0)
+    still = free_accel(undamped, model.nv)
     qf, vf = rk4_step(model, q, v, still, h)
     qb, vb = rk4_step(model, q, -v, lambda q_, v_: still(q_, -v_), h)
     assert abs((kinetic(qf, vf) - kinetic(qb, -vb)) / (2 * h)) < 1e-6 * abs(dissipated)
@@ -396,7 +398,9 @@ def test_armature_adds_rotor_inertia_to_the_mass_matrix_diagonal(robot):
     """H(q) + diag(armature) a + c = tau, with H from CRBA of the model *without* armature."""
     model = robot.model
     rotor = 2e-3  # [kg m^2]
-    dyn = FloatingDynamics(model, robot.gripper_frame_ids, gravity="zero", armature=rotor)
+    dyn = FloatingDynamics(
+        model, robot.gripper_frame_ids, gravity="zero", joint_damping=0.0, armature=rotor
+    )
     reference = pin.Model(model)
     reference.gravity = pin.Motion(np.zeros(6))
     reference.armature = np.zeros(model.nv)
@@ -413,7 +417,9 @@ def test_armature_adds_rotor_inertia_to_the_mass_matrix_diagonal(robot):
         h[6:, 6:] += rotor * np.eye(model.nv - 6)
         c = pin.nonLinearEffects(reference, data, q, v)
         np.testing.assert_allclose(h @ a + c, tau, rtol=0, atol=1e-10, err_msg=f"case {case}")
-        plain = FloatingDynamics(model, robot.gripper_frame_ids, gravity="zero")
+        plain = FloatingDynamics(
+            model, robot.gripper_frame_ids, gravity="zero", joint_damping=0.0, armature=0.0
+        )
         plain.update(q, v)
         assert np.linalg.norm(plain.acceleration(q, v, tau, NO_FORCES) - a) > 1e-2 * np.linalg.norm(
             a
@@ -426,19 +432,24 @@ def test_the_urdf_joint_damping_is_the_default(robot, tmp_path):
     from gripwalk.simulation import simulate
 
     source = Path(robot.urdf_path)
-    damped = source.read_text().replace(
-        'type="revolute">', 'type="revolute">\n    <dynamics damping="0.015"/>'
+    ideal = "".join(
+        line for line in source.read_text().splitlines(keepends=True) if "<dynamics" not in line
     )
+    damped = ideal.replace('type="revolute">', 'type="revolute">\n    <dynamics damping="0.015"/>')
     assert damped.count("<dynamics damping") == 12
-    urdf = tmp_path / "damped.urdf"
-    urdf.write_text(damped)
-    (tmp_path / "legs.toml").write_text(source.with_name("legs.toml").read_text())
+    for name, text in (("ideal", ideal), ("damped", damped)):
+        (tmp_path / f"{name}.urdf").write_text(text)
+        (tmp_path / f"{name}.legs.toml").write_text(source.with_name("legs.toml").read_text())
     base = Scenario.paper_comparison_2(period=2.0).replace(cycles=1, dt=1e-3)
-    from_urdf = simulate(base.replace(urdf=str(urdf)), backend="python")
-    given = simulate(base.replace(joint_damping=0.015), backend="python")
-    plain = simulate(base, backend="python")
+    from_urdf = simulate(base.replace(urdf=str(tmp_path / "damped.urdf")), backend="python")
+    given = simulate(
+        base.replace(urdf=str(tmp_path / "ideal.urdf"), joint_damping=0.015), backend="python"
+    )
+    plain = simulate(base.replace(urdf=str(tmp_path / "ideal.urdf")), backend="python")
     np.testing.assert_allclose(from_urdf.gripper_force, given.gripper_force, rtol=0, atol=1e-12)
     assert np.abs(plain.gripper_force - given.gripper_force).max() > 1e-3
     # joint_damping replaces the URDF's: 0 undoes it
-    undone = simulate(base.replace(urdf=str(urdf), joint_damping=0.0), backend="python")
+    undone = simulate(
+        base.replace(urdf=str(tmp_path / "damped.urdf"), joint_damping=0.0), backend="python"
+    )
     np.testing.assert_allclose(undone.gripper_force, plain.gripper_force, rtol=0, atol=1e-12)

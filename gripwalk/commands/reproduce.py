@@ -47,10 +47,11 @@ NOTES = (
     "broke its grip. With the paper presets' anchor rule (the grippers grasp their planned "
     "footholds) a gripper that arrives off its foothold is pulled onto it by a jump of "
     "force at touch-down, which can exceed the holding force at once.",
-    "The paper gives no link masses: the model is calibrated within Table 1 and physical "
-    "bounds; `robot_description/README.md` (section Calibration) gives the search, what it "
-    "reaches, why some numbers stay outside 25 % of the paper's, and how close any model "
-    "within those bounds comes to all six numbers at once (`calibrate.py --frontier`).",
+    "The paper gives no link masses, inertias or joint dynamics: the model is calibrated "
+    "within Table 1 and physical bounds, with servo-like joints (viscous damping and rotor "
+    "armature; with the paper's ideal joints no model within the bounds brings the six "
+    "numbers within 25 %); `robot_description/README.md` (section Calibration) gives the "
+    "search (`calibrate.py --frontier`), its bounds and what it reaches.",
 )
 
 

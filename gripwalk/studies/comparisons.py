@@ -419,7 +419,7 @@ def report_markdown(
     """report.md: setup, definitions, the numbers table, the outcomes, the figures."""
     runs = list(runs) if runs is not None else paper_runs()
     first = runs[0].scenario
-    robot_mass = _robot_mass(first)
+    robot_mass, damping, armature = _robot_figures(first)
     lines = [
         "# gripwalk against the paper: Comparisons I and II",
         "",
@@ -445,6 +445,9 @@ def report_markdown(
         ),
         f"- robot: {first.urdf or 'the calibrated quadruped of robot_description/'} "
         f"({robot_mass:.3f} kg)",
+        f"- joints: viscous damping {damping:g} N m s/rad, rotor armature {armature:g} kg m^2 "
+        "(the leg joints', the largest if they differ; passive, beside the PD torque of "
+        "Eq. (5))",
         f"- integration: {first.integrator}, dt = {first.dt:g} s",
         "",
         "| run | study | trajectory | period [s] | cycles | goal [cm] |",
@@ -510,7 +513,19 @@ def report_markdown(
     return "\n".join(lines) + "\n"
 
 
-def _robot_mass(scenario: Scenario) -> float:
+def _robot_figures(scenario: Scenario) -> tuple[float, float, float]:
+    """The robot's mass [kg] and the damping and armature its leg joints run with."""
+    from gripwalk.dynamics import FloatingDynamics
     from gripwalk.robot import load_robot
 
-    return load_robot(scenario.urdf).mass
+    robot = load_robot(scenario.urdf, scenario.legs, robot=scenario.robot)
+    dyn = FloatingDynamics(
+        robot.model,
+        robot.gripper_frame_ids,
+        scenario.gravity,
+        scenario.joint_damping,
+        scenario.armature,
+        robot.joint_v_index,
+    )
+    joints = robot.joint_v_index
+    return robot.mass, float(dyn.damping[joints].max()), float(dyn.model.armature[joints].max())
