@@ -7,10 +7,18 @@ physically plausible bounds (:data:`BOUNDS`, each with its reason), so that
 gripwalk's Comparison I and II come as close as they can to the paper's six
 numbers (:data:`TARGETS`) and five qualitative outcomes.
 
+The committed model comes from ``--frontier --servo --polish 150`` (below): the
+six mass parameters and the joints' viscous damping and rotor armature
+(:data:`SERVO_BOUNDS`), searched for the smallest use of the 25 % band by the worst
+of the six numbers. The loss search (stages 1 to 4) is the older procedure over the
+masses alone, kept to reproduce the model calibrated before (ideal joints).
+
 What is searched and what is held:
 
 - searched: the gripper mass, the masses of links 1, 2 and 3, and the centres
-  of mass of links 2 and 3 along the link;
+  of mass of links 2 and 3 along the link; with ``--servo`` also the joint damping
+  and armature (the same on every leg joint); a search that does not search the
+  joints runs with the committed model's (``--ideal-joints``: none);
 - held: the link lengths (Table 1), the total mass (1.6 kg, Table 1: the base
   mass is derived as the rest), the joint layout and limits, the base inertia
   (HubRobo's, scaled by the derived base mass), every scenario parameter;
@@ -328,9 +336,13 @@ def margin_penalty(metrics: dict[str, dict]) -> float:
 class Evaluator:
     """Runs the four simulations of candidates on a process pool."""
 
-    def __init__(self, workers: int, dt: float | None, seed: int, folder: Path) -> None:
+    def __init__(
+        self, workers: int, dt: float | None, seed: int, folder: Path, fixed: dict | None = None
+    ) -> None:
         self.pool = ProcessPoolExecutor(workers) if workers > 1 else None
         self.dt, self.seed, self.folder = dt, seed, folder
+        #: values every candidate takes (e.g. ideal joints: joint_damping and armature 0)
+        self.fixed = dict(fixed or {})
         self.history: list[dict] = []
         self.count = 0
 
@@ -342,6 +354,7 @@ class Evaluator:
 
     def entries(self, candidates: list[dict[str, float]]) -> list[dict | None]:
         """The history entry of each candidate (None: below MIN_BASE_MASS, not simulated)."""
+        candidates = [{**values, **self.fixed} for values in candidates]
         jobs, owners = [], []
         for index, values in enumerate(candidates):
             if generate.base_mass(parameters_for(values)) < MIN_BASE_MASS:
@@ -795,6 +808,12 @@ def main(argv: list[str] | None = None) -> int:
         help="frontier: add servo-like joints (joint damping, armature) to the search",
     )
     parser.add_argument(
+        "--ideal-joints",
+        action="store_true",
+        help="frontier: the paper's ideal joints (no damping, no armature) instead of the "
+        "committed model's",
+    )
+    parser.add_argument(
         "--polish",
         type=int,
         default=0,
@@ -804,10 +823,13 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.convergence:
         return convergence(args.workers, args.terrain_seed)
+    if args.servo and args.ideal_joints:
+        parser.error("--servo searches the joints, --ideal-joints fixes them: give one")
     if args.frontier:
         polished = None
         with tempfile.TemporaryDirectory(prefix="gripwalk-frontier-") as folder:
-            evaluator = Evaluator(args.workers, args.dt, args.terrain_seed, Path(folder))
+            fixed = {"joint_damping": 0.0, "armature": 0.0} if args.ideal_joints else None
+            evaluator = Evaluator(args.workers, args.dt, args.terrain_seed, Path(folder), fixed)
             try:
                 summary = frontier(evaluator, args.generations, args.popsize, args.seed, args.servo)
             finally:
@@ -815,7 +837,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"\nfrontier at dt = {args.dt:g} s, terrain seed {args.terrain_seed}:")
             print(format_frontier(summary), flush=True)
             if args.polish > 0 and summary["best"] is not None:
-                fine = Evaluator(args.workers, None, args.terrain_seed, Path(folder))
+                fine = Evaluator(args.workers, None, args.terrain_seed, Path(folder), fixed)
                 try:
                     polished = polish(fine, summary["best"]["values"], args.polish)
                 finally:

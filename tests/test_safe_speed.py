@@ -174,9 +174,10 @@ def test_fastest_safe_period_of_the_paper_lies_between_1_and_2_s():
     """Comparison II (spline, 4 cycles): T = 1 s detaches, T = 2 s holds (2.89 N in the paper).
 
     The paper's question is whether a grip breaks, so the limit is the holding force
-    itself (safety factor 1): at T = 2 s the calibrated model's worst peak over seeds
-    0-2 is 5.2 N, above the default 0.8 x 5.9 N. dt = 5e-4 s instead of 2e-4 s: the
-    peak forces agree to 0.5 % and it runs 2.5 times faster.
+    itself (safety factor 1): at T = 2 s the calibrated model's largest force over
+    seeds 0-2 is 2.33 N, at T = 1 s a touch-down breaks a grip. dt = 5e-4 s instead of
+    2e-4 s: the peak forces agree to 2 % (robot_description/README.md) and it runs 2.5
+    times faster.
     """
     scenario = Scenario.paper_comparison_2(period=2.0).replace(dt=5e-4)
     found = fastest_safe_period(
