@@ -810,8 +810,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--ideal-joints",
         action="store_true",
-        help="frontier: the paper's ideal joints (no damping, no armature) instead of the "
-        "committed model's",
+        help="the paper's ideal joints (no damping, no armature) instead of the committed "
+        "model's (frontier and loss search)",
     )
     parser.add_argument(
         "--polish",
@@ -851,7 +851,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
 
     with tempfile.TemporaryDirectory(prefix="gripwalk-calibrate-") as folder:
-        evaluator = Evaluator(args.workers, args.dt, args.terrain_seed, Path(folder))
+        fixed = {"joint_damping": 0.0, "armature": 0.0} if args.ideal_joints else None
+        evaluator = Evaluator(args.workers, args.dt, args.terrain_seed, Path(folder), fixed)
         try:
             checked: list[dict] = []
             if args.evaluate:

@@ -30,6 +30,8 @@ def test_info_prints_the_robot():
     out = run_cli("info")
     assert out.returncode == 0
     assert "total mass   1.6000 kg" in out.stdout
+    # the calibrated joints (robot_description/README.md): URDF damping, legs.toml armature
+    assert "joints       viscous damping 0.049945 N m s/rad, rotor armature 0.0029587" in out.stdout
 
 
 def test_simulate_writes_a_result_that_matches_the_summary(tmp_path, capsys):

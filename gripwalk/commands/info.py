@@ -26,6 +26,12 @@ def run(args: argparse.Namespace) -> int:
         f"{robot.model.njoints - 2} leg joints, free-flyer root"
     )
     print(f"total mass   {robot.mass:.4f} kg")
+    joints = robot.joint_v_index
+    damping, armature = robot.model.damping[joints], robot.model.armature[joints]
+    print(
+        f"joints       viscous damping {_span(damping)} N m s/rad, "
+        f"rotor armature {_span(armature)} kg m^2"
+    )
     for leg in robot.legs:
         l1, l2, l3 = leg.ik.lengths
         angles = np.degrees(stance.q[leg.q_index])
@@ -41,3 +47,9 @@ def run(args: argparse.Namespace) -> int:
             f"{np.hypot(*(p[:2] - base[:2])):.4f} m from the base axis"
         )
     return 0
+
+
+def _span(values) -> str:
+    """One value, or the range of several."""
+    low, high = float(np.min(values)), float(np.max(values))
+    return f"{low:g}" if low == high else f"{low:g} to {high:g}"
