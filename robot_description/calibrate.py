@@ -11,7 +11,8 @@ The committed model comes from ``--frontier --servo --polish 150`` (below): the
 six mass parameters and the joints' viscous damping and rotor armature
 (:data:`SERVO_BOUNDS`), searched for the smallest use of the 25 % band by the worst
 of the six numbers. The loss search (stages 1 to 4) is the older procedure over the
-masses alone, kept to reproduce the model calibrated before (ideal joints).
+masses alone; ``--ideal-joints`` runs it with the paper's ideal joints and gives the
+model calibrated before exactly.
 
 What is searched and what is held:
 
