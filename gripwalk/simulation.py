@@ -164,6 +164,19 @@ def simulate(
 BACKENDS = ("auto", "python", "native")
 
 
+def scenario_dynamics(scenario: Scenario, robot: Robot) -> FloatingDynamics:
+    """The robot's dynamics as a scenario runs it: its gravity, and its joint damping
+    and armature on the leg joints where the scenario sets them (else the robot's)."""
+    return FloatingDynamics(
+        robot.model,
+        robot.gripper_frame_ids,
+        scenario.gravity,
+        scenario.joint_damping,
+        scenario.armature,
+        robot.joint_v_index,
+    )
+
+
 def _check_backend(backend: str) -> None:
     if backend not in BACKENDS:
         raise ConfigurationError(
@@ -207,14 +220,7 @@ class _Loop:
         self.plan = plan
         self.callback = callback
         self.callback_every = max(1, round(callback_interval / scenario.dt))
-        self.dyn = FloatingDynamics(
-            robot.model,
-            robot.gripper_frame_ids,
-            scenario.gravity,
-            scenario.joint_damping,
-            scenario.armature,
-            robot.joint_v_index,
-        )
+        self.dyn = scenario_dynamics(scenario, robot)
         self.pd = PDController(scenario.kp, scenario.kd, scenario.torque_limit)
         self.contact = ContactModel(
             scenario.stiffness,

@@ -515,17 +515,10 @@ def report_markdown(
 
 def _robot_figures(scenario: Scenario) -> tuple[float, float, float]:
     """The robot's mass [kg] and the damping and armature its leg joints run with."""
-    from gripwalk.dynamics import FloatingDynamics
     from gripwalk.robot import load_robot
+    from gripwalk.simulation import scenario_dynamics
 
     robot = load_robot(scenario.urdf, scenario.legs, robot=scenario.robot)
-    dyn = FloatingDynamics(
-        robot.model,
-        robot.gripper_frame_ids,
-        scenario.gravity,
-        scenario.joint_damping,
-        scenario.armature,
-        robot.joint_v_index,
-    )
+    dyn = scenario_dynamics(scenario, robot)
     joints = robot.joint_v_index
     return robot.mass, float(dyn.damping[joints].max()), float(dyn.model.armature[joints].max())
