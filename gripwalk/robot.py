@@ -14,6 +14,7 @@ Named robots: ``"paper"`` (the default, ``robot_description/``) and ``"solo12"``
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -249,6 +250,13 @@ def load_robot(
         raise ModelError(f"robot description {urdf}: not a valid URDF ({first})") from None
     found = tuple(_find_leg(model, spec, urdf, mapping, ik) for spec in mapping.legs)
     _check_no_other_joints(model, found, urdf, mapping)
+    if np.any(model.friction != 0.0):
+        warnings.warn(
+            f"robot description {urdf}: its joints' Coulomb friction (<dynamics friction>) "
+            "is not modelled; their viscous damping (<dynamics damping>) is",
+            UserWarning,
+            stacklevel=2,
+        )
     if mapping.armature:
         armature = model.armature.copy()
         for leg in found:

@@ -166,6 +166,19 @@ def test_the_mapping_armature_reaches_every_leg_joint(tmp_path):
     np.testing.assert_array_equal(load_robot(urdf, legs=convention_mapping()).model.armature, 0.0)
 
 
+def test_coulomb_friction_in_the_urdf_is_said_not_to_be_modelled(tmp_path):
+    text = (
+        default_urdf_path()
+        .read_text()
+        .replace('<dynamics damping="', '<dynamics friction="0.01" damping="')
+    )
+    assert text.count('friction="0.01"') == 12
+    urdf = _write(tmp_path, "rough.urdf", text)
+    with pytest.warns(UserWarning, match=r"rough\.urdf: .*Coulomb friction .* not modelled"):
+        robot = load_robot(urdf)
+    np.testing.assert_allclose(robot.model.damping[robot.joint_v_index], 0.049945)
+
+
 def test_three_legs_are_not_enough(tmp_path):
     text = SOLO12_LEGS_TOML[: SOLO12_LEGS_TOML.rindex("[[leg]]")]
     path = _write(tmp_path, "three.legs.toml", text)
