@@ -186,8 +186,8 @@ def _check_backend(backend: str) -> None:
 
 def _native_kernel(backend: str, scenario: Scenario, model, frame_ids):
     """The native kernel for this run (a ``NativeModel`` of ``model``, the loop's own,
-    with its joint damping and armature), or None for the Python loop."""
-    _check_backend(backend)
+    with its joint damping and armature), or None for the Python loop. ``backend`` is
+    one of :data:`BACKENDS` (:func:`simulate` checks it before planning)."""
     if backend == "python":
         return None
     from gripwalk import native

@@ -347,10 +347,10 @@ class Evaluator:
         self.history: list[dict] = []
         self.count = 0
 
-    def _urdf(self, values: dict[str, float]) -> str:
+    def _urdf(self, params: dict) -> str:
         self.count += 1
         path = self.folder / f"candidate_{self.count:04d}.urdf"
-        path.write_text(generate.urdf_text(parameters_for(values)), encoding="utf-8")
+        path.write_text(generate.urdf_text(params), encoding="utf-8")
         return str(path)
 
     def entries(self, candidates: list[dict[str, float]]) -> list[dict | None]:
@@ -358,12 +358,13 @@ class Evaluator:
         candidates = [{**values, **self.fixed} for values in candidates]
         jobs, owners = [], []
         for index, values in enumerate(candidates):
-            if generate.base_mass(parameters_for(values)) < MIN_BASE_MASS:
+            params = parameters_for(values)
+            if generate.base_mass(params) < MIN_BASE_MASS:
                 continue
-            urdf = self._urdf(values)
+            urdf = self._urdf(params)
             # the joints: the candidate's if searched, else the committed model's (the
             # URDF carries the damping, legs.toml the armature, which a candidate lacks)
-            joints = parameters_for(values)["joints"]
+            joints = params["joints"]
             servo = {"joint_damping": joints["damping"], "armature": joints["armature"]}
             for run in RUNS:
                 jobs.append((run, urdf, self.dt, self.seed, servo))
