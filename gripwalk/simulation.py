@@ -284,6 +284,7 @@ class _Loop:
         block_start, phi_des, rate_des = 0, None, None
         first: list = [None, None, None]  # RK4: the first stage's positions, forces, torques
         phi = rate = None
+        torques = np.zeros(len(self.jv))
 
         def accel(q_s: np.ndarray, v_s: np.ndarray) -> np.ndarray:
             update(q_s, v_s)
@@ -370,7 +371,8 @@ class _Loop:
         # final sample: the state after the last step
         update(q, v)
         forces = self.contact_forces(dyn.positions, dyn.velocities, anchor, held)
-        self._log(steps * dt, q, v, phi, rate, dyn.positions, forces, state, tau[jv])
+        # with the last step's targets and torques (RK4's: its first stage's, as logged)
+        self._log(steps * dt, q, v, phi, rate, dyn.positions, forces, state, torques)
         self.events.sort(key=lambda event: event.time)
         return self._result(steps, stats, start_x, q, floating)
 

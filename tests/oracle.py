@@ -100,6 +100,11 @@ class Replay:
     ambiguous: int = 0
     #: touch-downs that grasped: (step, leg, distance from the foothold [m])
     grasps: list[tuple[int, int, float]] = field(default_factory=list)
+    #: steps at which a held gripper was over the holding force but pushed into the
+    #: surface, and so held on under ``detachment="pulling"``
+    held_pushing: int = 0
+    #: detachments whose force pulled the gripper off the surface (F . n_c < 0)
+    pulled_off: int = 0
     #: torques (step, joint) that Eq. (5) asked above the torque limit
     clipped: int = 0
     #: the planned joint targets at every step (steps, 12)
@@ -139,7 +144,10 @@ class _Dynamics:
         pin.updateFramePlacements(model, data)
         pos = np.array([data.oMf[f].translation for f in self.frames])
         vel = np.array(
-            [pin.getFrameVelocity(model, data, f, pin.LOCAL_WORLD_ALIGNED).linear for f in self.frames]
+            [
+                pin.getFrameVelocity(model, data, f, pin.LOCAL_WORLD_ALIGNED).linear
+                for f in self.frames
+            ]
         )
         return pos, vel
 
@@ -166,7 +174,9 @@ class _Dynamics:
         upper = np.triu(np.ones((nv, nv), dtype=bool), 1)
         for start in range(0, steps, 4096):
             rows = range(start, min(steps, start + 4096))
-            systems = [self.equation_1(result.q[k], result.v[k], torques[k], forces[k]) for k in rows]
+            systems = [
+                self.equation_1(result.q[k], result.v[k], torques[k], forces[k]) for k in rows
+            ]
             M = np.array([m for m, _ in systems])
             M.transpose(0, 2, 1)[:, upper] = M[:, upper]  # the lower triangle from the upper
             b = np.array([b for _, b in systems])
@@ -306,9 +316,11 @@ def replay(result, scenario: Scenario, robot: Robot, terrain: Terrain) -> Replay
             if state[leg] != ATTACHED:
                 continue
             force = out.forces[k, leg]
-            if scenario.detachment == "pulling" and not float(force @ anchor_normal[leg]) < 0.0:
-                continue
             norm = float(np.sqrt(force @ force))
+            pulls = float(force @ anchor_normal[leg]) < 0.0
+            if scenario.detachment == "pulling" and not pulls:
+                out.held_pushing += norm > H
+                continue
             if abs(norm - H) < DECISION_TOL:
                 out.ambiguous += 1
                 breaks = logged_state[k + 1, leg] != ATTACHED
@@ -316,6 +328,7 @@ def replay(result, scenario: Scenario, robot: Robot, terrain: Terrain) -> Replay
                 breaks = norm > H
             if breaks:
                 state[leg] = DETACHED
+                out.pulled_off += pulls
                 event(k, "detach", leg, norm)
         no_grip(k)
         # 6. the goal, on the state after the step; the stop on floating
@@ -394,14 +407,20 @@ def check_run(case: str, result, scenario: Scenario, robot: Robot, terrain: Terr
         np.testing.assert_array_equal(result.q_desired[steps], result.q_desired[steps - 1])
     # the statistics
     stats = result.stats
-    np.testing.assert_allclose(stats["mean_force"], out.mean_force, rtol=STAT_RTOL, atol=1e-15,
-                               err_msg=f"{case}: mean_force")
-    np.testing.assert_allclose(stats["max_force"], out.max_force, rtol=STAT_RTOL, atol=1e-15,
-                               err_msg=f"{case}: max_force")
+    np.testing.assert_allclose(
+        stats["mean_force"],
+        out.mean_force,
+        rtol=STAT_RTOL,
+        atol=1e-15,
+        err_msg=f"{case}: mean_force",
+    )
+    np.testing.assert_allclose(
+        stats["max_force"], out.max_force, rtol=STAT_RTOL, atol=1e-15, err_msg=f"{case}: max_force"
+    )
     norms = np.sqrt(np.sum(out.forces[:steps] ** 2, axis=2))
     for leg in range(4):
         at = round(stats["max_force_time"][leg] / scenario.dt)
-        assert stats["max_force_time"][leg] == at * scenario.dt, (case, leg)
+        assert stats["max_force_time"][leg] == pytest.approx(at * scenario.dt, rel=1e-12), case
         # the first step at the max: the only step within rounding of it, or one of
         # several steps that tie to rounding
         ties = np.flatnonzero(norms[:, leg] >= out.max_force[leg] - FORCE_ATOL)
@@ -450,4 +469,6 @@ def plan_duration(scenario: Scenario) -> float:
 def _diff(got, want) -> str:
     only_got = [e for e in got if e not in want]
     only_want = [e for e in want if e not in got]
-    return f"  reported, not recomputed: {only_got[:10]}\n  recomputed, not reported: {only_want[:10]}"
+    return (
+        f"  reported, not recomputed: {only_got[:10]}\n  recomputed, not reported: {only_want[:10]}"
+    )

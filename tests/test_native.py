@@ -1,18 +1,19 @@
 """The compiled Euler step (gripwalk.native) against the Python loop.
 
-The kernel is built once for the module (about 1.5 minutes on 2 cores the first
-time, cached afterwards). Without a compiler the tests skip, except under
-``CI=true``, where a failed build fails them.
+The kernel is built once for the session (``kernel`` in conftest.py: about 1.5
+minutes on 2 cores the first time, cached afterwards). Without a compiler the
+tests skip, and the run's summary lists them; under ``CI=true`` a failed build
+fails them.
 """
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 
 import numpy as np
 import pytest
+from oracle import check_run
 
 from gripwalk import native
 from gripwalk.errors import ConfigurationError, SimulationDivergedError
@@ -25,22 +26,6 @@ Q_ATOL = 1e-10
 V_ATOL = 1e-8
 FORCE_RTOL = 1e-9
 FORCE_ATOL = 1e-8
-
-
-def _in_ci() -> bool:
-    return os.environ.get("CI", "").strip().lower() in ("1", "true", "yes")
-
-
-@pytest.fixture(scope="module")
-def kernel():
-    try:
-        info = native.build()
-    except native.NativeError as exc:
-        if _in_ci():
-            pytest.fail(f"CI=true: the native kernel must build: {exc}")
-        pytest.skip(f"the native kernel does not build here: {exc}")
-    assert native.available()
-    return info
 
 
 @pytest.fixture(scope="module")
@@ -83,15 +68,18 @@ CASES = {
     "comparison_1_linear": Scenario.paper_comparison_1(trajectory="linear"),
     "comparison_2_T2": Scenario.paper_comparison_2(period=2.0),
     "comparison_2_T1": Scenario.paper_comparison_2(period=1.0),
-    # torque clipping, regrasp, pulling detachment, anchor at the gripper, every step logged
+    # torque clipping, pulling detachment, regrasp (after a detachment and while the
+    # robot floats), anchor at the gripper, every step logged: each branch runs
+    # (test_native_matches_python asserts it through the oracle)
     "comparison_2_T1_variants": Scenario.paper_comparison_2(period=1.0).replace(
-        torque_limit=0.1,
-        holding_force=2.0,
+        torque_limit=0.3,
+        holding_force=4.0,
         regrasp=True,
         detachment="pulling",
         anchor="gripper",
+        grasp_tolerance=0.1,
         log_interval=0.0,
-        cycles=2,
+        cycles=3,
     ),
     "comparison_2_T1_stop_on_floating": Scenario.paper_comparison_2(period=1.0).replace(
         stop_on_floating=True
@@ -117,8 +105,27 @@ def test_native_matches_python(kernel, robot, case):
     python = simulate(scenario, robot=robot, terrain=terrain, backend="python")
     nat = simulate(scenario, robot=robot, terrain=terrain, backend="native")
     assert_same(case, python, nat, scenario.dt)
-    if case == "comparison_2_T1_variants":  # clips the torques
-        assert np.abs(nat.torque).max() <= 0.1, case
+    if case == "comparison_2_T1_variants":
+        for result in (python, nat):
+            assert_variants_ran(check_run(case, result, scenario, robot, terrain), result)
+
+
+def assert_variants_ran(replay, result) -> None:
+    """Every branch that the variants case is there for ran in it."""
+    assert np.abs(result.torque).max() == pytest.approx(0.3) and replay.clipped > 0  # clipping
+    assert replay.pulled_off > 0 and replay.held_pushing > 0  # pulling: breaks and holds
+    detach = [(k, g) for k, kind, g in replay.events if kind == "detach"]
+    floating = next(k for k, kind, _ in replay.events if kind == "floating")
+    regrasped = [
+        (k, g)
+        for k, kind, g in replay.events
+        if kind == "touchdown" and any(g == gd and k > kd for kd, gd in detach)
+    ]
+    assert regrasped, "regrasp: no gripper grasped again after its detachment"
+    assert any(k > floating for k, _ in regrasped), "regrasp: nothing grasped while floating"
+    # anchor "gripper" (the oracle checks each grasp's force with the anchor where the
+    # gripper is): touch-downs that arrive off their foothold
+    assert max(distance for _, _, distance in replay.grasps) > 1e-3
 
 
 @pytest.mark.parametrize("anchor", ["foothold", "gripper"])

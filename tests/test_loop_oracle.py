@@ -1,0 +1,265 @@
+"""The loop's bookkeeping against an independent oracle (tests/oracle.py), on both backends.
+
+Each case is simulated with every step logged; :func:`oracle.check_run` recomputes
+every step from the logged states (forces, torques, detachments, the schedule,
+events, statistics, the final sample, the Euler step of Eq. (1)) and asserts that
+the result reports exactly that. Each case's ``expect`` then asserts that the
+branch it is there for really ran: a comparison between backends, or a check of
+a function the loop does not call, cannot see a bug in the bookkeeping that both
+backends share.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+from oracle import ATTACHED, DETACHED, Replay, check_run
+
+from gripwalk.scenario import Scenario
+from gripwalk.simulation import make_gait, make_terrain, simulate
+
+EVERY_STEP = {"log_interval": 0.0}
+T1 = Scenario.paper_comparison_2(period=1.0).replace(**EVERY_STEP)
+#: Comparison II at T = 1 s with the anchor at the gripper and a wide grasp tolerance:
+#: gripper 1 breaks at 1.26 s while the three others hold the robot, and comes back
+#: to its next foothold at 2.25 s.
+T1_ONE_BREAKS = T1.replace(anchor="gripper", grasp_tolerance=0.1, cycles=3)
+
+
+def _events(replay: Replay, kind: str) -> list[tuple[int, int | None]]:
+    return [(k, g) for k, kind_, g in replay.events if kind_ == kind]
+
+
+def holds(replay: Replay, result, scenario: Scenario) -> None:
+    kinds = Counter(replay.kinds())
+    assert kinds["detach"] == kinds["miss"] == kinds["floating"] == 0
+    assert kinds["goal"] == 1 and result.summary()["goal_reached"]
+    assert kinds["touchdown"] == kinds["liftoff"] == 4 * scenario.cycles
+    assert replay.ambiguous == 0
+
+
+def floats(replay: Replay, result, scenario: Scenario) -> None:
+    """Comparison II at T = 1 s: grippers 1 and 3 break at their first touch-downs, the
+    robot floats, the others miss; a swing scrapes the ground for many steps and is
+    one collision event."""
+    assert [g for _, g in _events(replay, "detach")] == [1, 3]
+    assert len(_events(replay, "floating")) == 1 and _events(replay, "miss")
+    assert not result.summary()["goal_reached"] and _events(replay, "goal") == []
+    assert max(replay.steps_below.values()) > 100
+    assert len(_events(replay, "collision")) == len(replay.steps_below)
+    assert replay.ambiguous == 0
+
+
+def pulling(replay: Replay, result, scenario: Scenario) -> None:
+    """A gripper over the holding force that pushes into the rock holds on; one that
+    pulls off breaks."""
+    assert replay.pulled_off > 0 and replay.held_pushing > 0
+    assert all(g in (1, 3) for _, g in _events(replay, "detach"))
+    assert replay.ambiguous == 0
+
+
+def _after_its_detachment(replay: Replay, gripper: int) -> list[tuple[int, str]]:
+    broke = min(k for k, g in _events(replay, "detach") if g == gripper)
+    return [(k, kind) for k, kind, g in replay.events if g == gripper and k > broke]
+
+
+def regrasps(replay: Replay, result, scenario: Scenario) -> None:
+    """regrasp=True: gripper 1 grasps again at its next touch-down after it broke."""
+    assert [g for _, g in _events(replay, "detach")][:1] == [1]
+    assert _events(replay, "floating") == []
+    later = _after_its_detachment(replay, 1)
+    assert later and later[0][1] == "touchdown"
+    assert replay.states[later[0][0], 0] == ATTACHED
+
+
+def stays_detached(replay: Replay, result, scenario: Scenario) -> None:
+    """regrasp=False: after it broke, gripper 1 stays detached and silent at its later
+    lift-offs and touch-downs (the plan has some), and feels only the ground."""
+    broke = min(k for k, g in _events(replay, "detach") if g == 1)
+    assert _after_its_detachment(replay, 1) == []
+    swings = make_gait(scenario).swing_intervals()
+    assert any(leg == 1 and t_end / scenario.dt > broke for leg, _, _, t_end in swings)
+    assert np.all(replay.states[broke + 1 :, 0] == DETACHED)
+    assert np.all(result.gripper_state[broke + 1 :, 0] == DETACHED)
+
+
+def regrasps_while_floating(replay: Replay, result, scenario: Scenario) -> None:
+    """regrasp=True on a robot that floats: grippers grasp again, break again; the robot
+    floats once (a sticky state), and its grippers miss when they come back far."""
+    floating = _events(replay, "floating")
+    assert len(floating) == 1
+    after = [(k, g) for k, g in _events(replay, "touchdown") if k > floating[0][0]]
+    assert after
+    assert max(Counter(g for _, g in _events(replay, "detach")).values()) >= 2
+    assert _events(replay, "miss")
+
+
+def late_touchdowns(replay: Replay, result, scenario: Scenario) -> None:
+    """Touch-downs that arrive off their foothold (the anchor rule decides the force)."""
+    assert max(distance for _, _, distance in replay.grasps) > 2e-3
+
+
+def scrapes(replay: Replay, result, scenario: Scenario) -> None:
+    """Low swings scrape the rough ground: one collision event per swing, however many
+    steps it stays below."""
+    below = list(replay.steps_below.values())
+    assert len(below) >= 4 and max(below) > 100
+    per_leg = Counter(g for _, g in _events(replay, "collision"))
+    assert sum(per_leg.values()) == len(below)
+    assert max(per_leg.values()) == 2  # two swings of one leg, one event each
+
+
+def stops(replay: Replay, result, scenario: Scenario) -> None:
+    ((k, _),) = _events(replay, "floating")
+    assert replay.steps == k + 1
+
+
+def no_ground(replay: Replay, result, scenario: Scenario) -> None:
+    free = replay.states != ATTACHED
+    assert free.any() and np.all(result.gripper_force[free] == 0.0)
+    assert replay.steps_below  # the swings pass through the rock, unpushed
+
+
+def clips(replay: Replay, result, scenario: Scenario) -> None:
+    assert replay.clipped > 0
+    assert np.abs(result.torque).max() == pytest.approx(scenario.torque_limit)
+
+
+CASES: dict[str, tuple[Scenario, Callable]] = {
+    "comparison_1_spline": (Scenario.paper_comparison_1("spline").replace(**EVERY_STEP), holds),
+    "comparison_1_linear": (Scenario.paper_comparison_1("linear").replace(**EVERY_STEP), holds),
+    "comparison_2_T2": (Scenario.paper_comparison_2(period=2.0).replace(**EVERY_STEP), holds),
+    "comparison_2_T1": (T1, floats),
+    "pulling_detachment": (T1.replace(detachment="pulling", cycles=1), pulling),
+    "regrasp": (T1_ONE_BREAKS.replace(regrasp=True), regrasps),
+    "no_regrasp": (T1_ONE_BREAKS.replace(regrasp=False), stays_detached),
+    "regrasp_while_floating": (
+        T1.replace(regrasp=True, grasp_tolerance=0.1, cycles=2),
+        regrasps_while_floating,
+    ),
+    "late_touchdown_anchor_foothold": (T1.replace(cycles=1, anchor="foothold"), late_touchdowns),
+    "late_touchdown_anchor_gripper": (T1.replace(cycles=1, anchor="gripper"), late_touchdowns),
+    "scraping_swings": (
+        Scenario.paper_comparison_1("linear").replace(step_height=0.001, **EVERY_STEP),
+        scrapes,
+    ),
+    "stop_on_floating": (T1.replace(stop_on_floating=True), stops),
+    "no_ground_contact": (
+        Scenario.paper_comparison_1("spline").replace(ground_contact=False, cycles=1, **EVERY_STEP),
+        no_ground,
+    ),
+    "servo_joints_clipped": (
+        Scenario.paper_comparison_2(period=2.0).replace(
+            joint_damping=0.02, armature=1e-3, torque_limit=0.1, cycles=1, **EVERY_STEP
+        ),
+        clips,
+    ),
+}
+
+
+@pytest.fixture(params=["python", "native"])
+def backend(request) -> str:
+    if request.param == "native":
+        request.getfixturevalue("kernel")
+    return request.param
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_the_oracle_agrees(case, backend, paper_robot):
+    scenario, expect = CASES[case]
+    robot, terrain = paper_robot, make_terrain(scenario)
+    result = simulate(scenario, robot=robot, terrain=terrain, backend=backend)
+    replay = check_run(f"{case} ({backend})", result, scenario, robot, terrain)
+    expect(replay, result, scenario)
+
+
+def test_the_oracle_agrees_with_rk4(paper_robot):
+    """RK4 logs the forces and torques of its first stage, at the logged state."""
+    scenario = Scenario.paper_comparison_1("spline").replace(
+        period=2.0, cycles=1, integrator="rk4", **EVERY_STEP
+    )
+    robot, terrain = paper_robot, make_terrain(scenario)
+    result = simulate(scenario, robot=robot, terrain=terrain, backend="python")
+    holds(check_run("rk4", result, scenario, robot, terrain), result, scenario)
+
+
+def test_detachment_is_strictly_above_the_holding_force(backend, paper_robot):
+    """The loop breaks a grip only on |F| strictly above the holding force: at a holding
+    force equal to a run's peak nothing breaks; just below it, that gripper breaks at
+    that step."""
+    scenario = Scenario.paper_comparison_2(period=2.0).replace(cycles=1, **EVERY_STEP)
+    robot, terrain = paper_robot, make_terrain(scenario)
+    first = simulate(scenario, robot=robot, terrain=terrain, backend=backend)
+    peaks = first.stats["max_force"]
+    gripper = int(np.argmax(peaks))
+    step = round(first.stats["max_force_time"][gripper] / scenario.dt)
+    peak = float(peaks[gripper])
+
+    at_peak = scenario.replace(holding_force=peak)
+    same = simulate(at_peak, robot=robot, terrain=terrain, backend=backend)
+    assert same.events_of("detach") == []
+    np.testing.assert_array_equal(same.gripper_force, first.gripper_force)
+    check_run("holding force = peak", same, at_peak, robot, terrain)
+
+    below_peak = scenario.replace(holding_force=peak * (1.0 - 1e-12))
+    broken = simulate(below_peak, robot=robot, terrain=terrain, backend=backend)
+    detach = broken.events_of("detach")
+    assert detach and detach[0].gripper == gripper + 1
+    assert round(detach[0].time / scenario.dt) == step
+    check_run("holding force just below the peak", broken, below_peak, robot, terrain)
+
+
+# --- the oracle itself can fail ---------------------------------------------------
+@pytest.fixture(scope="module")
+def short_run(paper_robot):
+    scenario = T1.replace(cycles=1)
+    robot, terrain = paper_robot, make_terrain(scenario)
+    return scenario, robot, terrain, simulate(scenario, robot=robot, terrain=terrain)
+
+
+def _tampered(result, **changes):
+    from dataclasses import replace
+
+    return replace(result, **changes)
+
+
+TAMPERING = {
+    # the step of a max, one step late
+    "max_force_time": lambda r, dt: {
+        "stats": {**r.stats, "max_force_time": r.stats["max_force_time"] + np.array([dt, 0, 0, 0])}
+    },
+    "mean_force": lambda r, dt: {
+        "stats": {**r.stats, "mean_force": r.stats["mean_force"] * (1 + 1e-6)}
+    },
+    "an event dropped": lambda r, dt: {"events": r.events[1:]},
+    "an event one step late": lambda r, dt: {
+        "events": [type(e)(e.time + dt, e.kind, e.gripper, e.force, e.detail) for e in r.events[:1]]
+        + r.events[1:]
+    },
+    "a force in the final sample": lambda r, dt: {
+        "gripper_force": np.concatenate((r.gripper_force[:-1], r.gripper_force[-1:] * 1.001 + 1e-6))
+    },
+    "a torque": lambda r, dt: {
+        "torque": r.torque + (np.arange(r.torque.shape[0]) == 7)[:, None] * 1e-6
+    },
+    "a gripper state": lambda r, dt: {
+        "gripper_state": np.where(
+            np.arange(r.gripper_state.shape[0])[:, None] == 2000, 2, r.gripper_state
+        ).astype(r.gripper_state.dtype)
+    },
+    "a state after a step": lambda r, dt: {
+        "v": r.v + (np.arange(r.v.shape[0]) == 3000)[:, None] * 1e-6
+    },
+}
+
+
+@pytest.mark.parametrize("tampering", list(TAMPERING))
+def test_the_oracle_sees_a_tampered_result(short_run, tampering):
+    scenario, robot, terrain, result = short_run
+    check_run("untouched", result, scenario, robot, terrain)
+    bad = _tampered(result, **TAMPERING[tampering](result, scenario.dt))
+    with pytest.raises(AssertionError):
+        check_run(tampering, bad, scenario, robot, terrain)
