@@ -8,8 +8,10 @@ fails them.
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -285,3 +287,35 @@ def test_auto_falls_back_to_python_where_the_kernel_cannot_run(kernel, robot):
     assert _native_kernel("auto", scenario, model, [frame]) is None
     with pytest.raises(ConfigurationError, match="backend 'native' cannot run: .*'slider'"):
         _native_kernel("native", scenario, model, [frame])
+
+
+@pytest.mark.parametrize("ci", ["", "true"])
+def test_a_kernel_that_does_not_build_is_reported_not_silently_skipped(tmp_path, ci):
+    """Without a compiler (an empty cache, no C++ compiler on PATH), the native tests
+    are listed in the run's summary as not run, with the reason; under CI=true they
+    fail."""
+    env = {
+        **os.environ,
+        "GRIPWALK_NATIVE_CACHE": str(tmp_path / "cache"),
+        "PATH": str(tmp_path),  # no compiler there
+        "CXX": "",
+        "CI": ci,
+    }
+    test = "tests/test_native.py::test_build_command_reports_the_cached_kernel"
+    out = subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", test],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=Path(__file__).resolve().parent.parent,
+    )
+    if ci:
+        assert out.returncode == 1, out.stdout
+        assert "CI=true: the native kernel must build: no C++ compiler found" in out.stdout
+    else:
+        assert out.returncode == 0, out.stdout
+        assert "native kernel NOT tested" in out.stdout
+        assert "1 tests did not run because the native kernel does not build or load" in (
+            out.stdout
+        )
+        assert test in out.stdout.split("native kernel NOT tested")[1]

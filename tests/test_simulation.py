@@ -20,10 +20,11 @@ from gripwalk.simulation import make_gait, make_terrain, simulate
 # distance: measured 0.97 mm (spline) and 0.90 mm (linear); 3 mm leaves a margin.
 BASE_TRACKING_TOL = 3e-3  # [m]
 
-# A short walk (1 cycle, T = 1 s, 1.25 s simulated) on the same terrain: its peak
-# force is about 2.4 N, so no gripper detaches and both integrators follow the
-# same contact history. Measured euler vs rk4 (dt = 2e-4 s): base position
-# 2.1e-5 m, joint angles 8.9e-4 rad, per-gripper max force 3.9e-3 N.
+# A short walk (1 cycle, T = 1 s, 1.25 s simulated) on the same terrain: grippers 1
+# and 3 break at their first touch-downs (9.2 and 8.2 N). At T = 2 s (2.25 s) its peak
+# force is 2.1 N, no gripper detaches and both integrators follow the same contact
+# history; measured euler vs rk4 there (dt = 2e-4 s): base position 7.4e-6 m, joint
+# angles 5.8e-4 rad, per-gripper max force 4.4e-3 N.
 SHORT = Scenario.paper_comparison_1("spline").replace(name="short", period=1.0, cycles=1)
 RK4_BASE_TOL = 1e-4  # [m]
 RK4_JOINT_TOL = 5e-3  # [rad]
