@@ -30,10 +30,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import IntEnum
 from numbers import Real
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from gripwalk.errors import require
+
+if TYPE_CHECKING:
+    from gripwalk.terrain import Terrain
 
 DETACHMENT_RULES = ("norm", "pulling")
 ANCHOR_RULES = ("gripper", "foothold")
@@ -106,6 +110,94 @@ class ContactModel:
             f"anchor must be one of {', '.join(map(repr, ANCHOR_RULES))}, got {self.anchor!r}",
         )
 
+    # --- the gripper model: what the simulation loop calls ------------------------------
+    # A gripper law of one's own subclasses ContactModel and overrides what differs
+    # (most often :meth:`breaks`); the loop calls nothing else.
+    def forces(
+        self,
+        positions_world: np.ndarray,
+        velocities_world: np.ndarray,
+        anchors_world: np.ndarray,
+        held: np.ndarray,
+        terrain: Terrain,
+    ) -> np.ndarray:
+        """The ground reaction force on every gripper (n, 3) [N], world frame: Eq. (2)
+        (:meth:`grip_force`) on the held ones, the ground's push (:meth:`free_force`) on
+        the others, where they may be under the ground.
+
+        Args:
+            positions_world, velocities_world: gripper positions [m] and velocities
+                [m/s], (n, 3).
+            anchors_world: the held grippers' anchors x_c [m], (n, 3).
+            held: (n,) 1.0 where a gripper holds the rock, 0.0 where it does not.
+            terrain: the ground.
+        """
+        out = self.grip_force(positions_world, velocities_world, anchors_world)
+        out *= held[:, None]
+        if self.ground_contact:
+            below = terrain.below_ceiling
+            free = [
+                leg
+                for leg, (h, (x, y, z)) in enumerate(
+                    zip(held.tolist(), positions_world.tolist(), strict=True)
+                )
+                if h == 0.0 and below(x, y, z)
+            ]
+            if free:
+                height, normal = terrain.surface(positions_world[free, 0], positions_world[free, 1])
+                out[free] += self.free_force(
+                    positions_world[free], velocities_world[free], height, normal
+                )
+        return out
+
+    def grip_force(
+        self, position_world: np.ndarray, velocity_world: np.ndarray, anchor_world: np.ndarray
+    ) -> np.ndarray:
+        """The force on a held gripper (..., 3) [N]: Eq. (2), :func:`spring_damper_force`."""
+        return spring_damper_force(
+            position_world, velocity_world, anchor_world, self.stiffness, self.damping
+        )
+
+    def free_force(
+        self,
+        position_world: np.ndarray,
+        velocity_world: np.ndarray,
+        height: np.ndarray,
+        normal_world: np.ndarray,
+    ) -> np.ndarray:
+        """The ground's push on grippers that hold nothing (..., 3) [N]: :func:`ground_force`
+        with K_s and D_s, at the terrain's ``height`` [m] and upward unit ``normal_world``
+        under each gripper."""
+        return ground_force(
+            position_world, velocity_world, height, normal_world, self.stiffness, self.damping
+        )
+
+    def anchor_point(self, position_world: np.ndarray, foothold_world: np.ndarray) -> np.ndarray:
+        """The spring's rest point x_c [m] of a gripper that grasps at ``position_world``
+        with its planned foothold at ``foothold_world`` (the ``anchor`` rule)."""
+        return np.array(foothold_world if self.anchor == "foothold" else position_world, float)
+
+    def breaks(
+        self, forces_world: np.ndarray, normals_world: np.ndarray, held: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Which grippers (...) let go under these forces [N] (..., 3): the held ones
+        whose ``|F|`` is strictly above the holding force and, with
+        ``detachment="pulling"``, whose force pulls them off the surface (``F . n < 0``,
+        ``normals_world`` the upward unit normals at their anchors). ``held`` (...):
+        non-zero where a gripper holds (all of them if None)."""
+        force = np.asarray(forces_world, dtype=float)
+        over = np.sqrt(np.einsum("...i,...i->...", force, force)) > self.holding_force
+        if self.detachment == "pulling":
+            over &= np.einsum("...i,...i->...", force, normals_world) < 0.0
+        if held is not None:
+            over &= np.asarray(held) != 0
+        return over
+
+    def describe_break(self, force_world: np.ndarray, normal_world: np.ndarray) -> str:
+        """The detail of a "detach" event: why this force broke the grip."""
+        norm = float(np.sqrt(np.dot(force_world, force_world)))
+        return f"|F| = {norm:.3f} N > {self.holding_force:g} N"
+
 
 def spring_damper_force(
     position_world: np.ndarray,
@@ -156,20 +248,3 @@ def ground_force(
     speed = np.einsum("...i,...i->...", np.asarray(velocity_world, dtype=float), normal)
     push = np.where(depth > 0.0, np.maximum(stiffness * depth - damping * speed, 0.0), 0.0)
     return push[..., None] * normal
-
-
-def exceeds_holding(
-    force_world: np.ndarray, normal_world: np.ndarray, model: ContactModel
-) -> np.ndarray:
-    """Which forces (..., 3) break the grip under ``model``'s detachment rule.
-
-    Args:
-        force_world: ground reaction forces on the grippers [N].
-        normal_world: upward unit terrain normals at the anchors.
-        model: the contact model.
-    """
-    force = np.asarray(force_world)
-    over = np.linalg.norm(force, axis=-1) > model.holding_force
-    if model.detachment == "pulling":
-        over &= np.einsum("...i,...i->...", force, normal_world) < 0.0
-    return over

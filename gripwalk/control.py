@@ -7,6 +7,7 @@ with optional symmetric torque limits.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from numbers import Real
 
@@ -42,11 +43,27 @@ class PDController:
             f"torque_limit must be a finite number > 0 [N m] or None, got {limit!r}",
         )
 
-    def torque(self, angles_desired, angles, rates_desired, rates) -> np.ndarray:
-        """Joint torques [N m] for desired and actual angles [rad] and rates [rad/s]."""
-        tau = self.kp * (np.asarray(angles_desired) - angles) + self.kd * (
-            np.asarray(rates_desired) - rates
-        )
+    def torques(
+        self,
+        t: float,
+        angles: np.ndarray,
+        rates: np.ndarray,
+        angles_desired: np.ndarray,
+        rates_desired: np.ndarray,
+        gripper_state: Sequence[int],
+    ) -> np.ndarray:
+        """The actuated joints' torques [N m] at one step: Eq. (5), clipped to the limit.
+
+        This is the controller protocol, the one method the simulation loop calls each
+        step; a controller of one's own implements it (subclassing PDController or not).
+
+        Args:
+            t: time [s].
+            angles, rates: the joints' angles [rad] and rates [rad/s], (n,).
+            angles_desired, rates_desired: the plan's joint targets at ``t``, (n,).
+            gripper_state: each gripper's :class:`~gripwalk.contact.GripperState` value.
+        """
+        tau = self.kp * (angles_desired - angles) + self.kd * (rates_desired - rates)
         if self.torque_limit is not None:
             tau = np.clip(tau, -self.torque_limit, self.torque_limit)
         return tau

@@ -112,6 +112,39 @@ class WalkPlan:
         return angles, rates
 
 
+@dataclass(frozen=True)
+class CrawlPlanner:
+    """The default gait planner: the crawl gait with spline or linear swings.
+
+    A gait planner is any object with ``plan(robot, terrain) -> WalkPlan``; the loop
+    reads the plan's ``stance``, ``duration``, ``swings`` (the touch-down and lift-off
+    schedule with each swing's foothold, ``swing.path.end``) and ``joint_targets``,
+    and the result its ``base_targets`` and ``gripper_targets``.
+
+    Attributes:
+        gait: the crawl gait (period, duty ratio, stride, step height, cycles, sequence).
+        shape: the swing and base path shape, "spline" or "linear".
+        base_height: the base's height above the ground [m].
+        gripper_distance: the grippers' horizontal distance from the base [m].
+    """
+
+    gait: CrawlGait
+    shape: str = "spline"
+    base_height: float = 0.08
+    gripper_distance: float = 0.19
+
+    def plan(self, robot: Robot, terrain: Terrain) -> WalkPlan:
+        """The walk of ``robot`` over ``terrain`` (:func:`make_plan`)."""
+        return make_plan(
+            robot,
+            terrain,
+            self.gait,
+            shape=self.shape,
+            base_height=self.base_height,
+            gripper_distance=self.gripper_distance,
+        )
+
+
 def make_plan(
     robot: Robot,
     terrain: Terrain,

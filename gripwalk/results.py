@@ -81,7 +81,9 @@ class SimulationResult:
         base_position_desired: (N, 3) [m].
         events: the event list.
         stats: per-step statistics (mean_force, max_force, max_force_time, steps,
-            simulated_time, start_position, final_position, goal, ...).
+            simulated_time, distance, goal, goal_reached, dt).
+        backend: the stepper that ran: "python" or "native" (None in a file written
+            before it was recorded).
     """
 
     scenario: dict[str, Any]
@@ -98,6 +100,7 @@ class SimulationResult:
     base_position_desired: np.ndarray
     events: list[Event] = field(default_factory=list)
     stats: dict[str, Any] = field(default_factory=dict)
+    backend: str | None = None
 
     # --- derived views ------------------------------------------------------
     @property
@@ -192,6 +195,7 @@ class SimulationResult:
             "scenario": self.scenario,
             "events": [e.__dict__ for e in self.events],
             "stats": _jsonable(self.stats),
+            "backend": self.backend,
         }
         arrays = {name: getattr(self, name) for name in ARRAY_FIELDS}
         target.parent.mkdir(parents=True, exist_ok=True)
@@ -236,6 +240,7 @@ class SimulationResult:
                 scenario=meta["scenario"],
                 events=[Event(**e) for e in meta["events"]],
                 stats=stats,
+                backend=meta.get("backend"),
                 **arrays,
             )
         except ResultFileError:

@@ -90,8 +90,10 @@ class Scenario:
         robot: a robot known by name ("paper", "solo12"); the paper's quadruped if None.
         legs: a leg mapping TOML file (see :mod:`gripwalk.legs`); if None, the
             named robot's, else the one beside the URDF, else the naming convention.
-        base_height: initial base height above the ground [m].
-        gripper_distance: initial horizontal gripper distance from the CoM projection [m].
+        base_height: initial base height above the ground [m]; None: the robot's
+            nominal one (its leg mapping's; 0.08 m for the paper's quadruped).
+        gripper_distance: initial horizontal gripper distance from the CoM projection
+            [m]; None: the robot's nominal one (0.19 m for the paper's quadruped).
         kp, kd: PD gains of Eq. (5) [N m/rad], [N m s/rad].
         torque_limit: joint torque limit [N m], or None for no limit.
         joint_damping: viscous damping of every actuated joint [N m s/rad], a
@@ -140,8 +142,8 @@ class Scenario:
     urdf: str | None = None
     robot: str | None = None
     legs: str | None = None
-    base_height: float = 0.08
-    gripper_distance: float = 0.19
+    base_height: float | None = None
+    gripper_distance: float | None = None
     kp: float = 3.0
     kd: float = 0.02
     torque_limit: float | None = None
@@ -202,8 +204,9 @@ class Scenario:
             self.legs is None or (isinstance(self.legs, str) and self.legs != ""),
             f"legs must be a leg mapping file path or None, got {self.legs!r}",
         )
-        _finite("base_height", self.base_height, "m", 0.0, strict=True)
-        _finite("gripper_distance", self.gripper_distance, "m", 0.0, strict=True)
+        for name in ("base_height", "gripper_distance"):
+            if getattr(self, name) is not None:
+                _finite(name, getattr(self, name), "m", 0.0, strict=True)
         _finite("kp", self.kp, "N m/rad", 0.0)
         _finite("kd", self.kd, "N m s/rad", 0.0)
         if self.torque_limit is not None:

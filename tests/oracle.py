@@ -59,10 +59,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from gripwalk.driver import COLLISION_DEPTH
 from gripwalk.robot import Robot
 from gripwalk.scenario import Scenario
-from gripwalk.simulation import COLLISION_DEPTH, plan_walk
 from gripwalk.terrain import Terrain
+from gripwalk.world import plan_walk
 
 SWING, ATTACHED, DETACHED = 0, 1, 2
 

@@ -10,7 +10,6 @@ from gripwalk.contact import (
     DETACHMENT_RULES,
     ContactModel,
     GripperState,
-    exceeds_holding,
     ground_force,
     spring_damper_force,
 )
@@ -66,13 +65,13 @@ def test_detachment_over_a_ramp(rule):
     magnitudes = np.arange(100) / 10.0  # exact: magnitudes[59] == 5.9
     assert magnitudes[59] == 5.9
     forces = magnitudes[:, None] * -UP  # pulling the gripper off the ground, |F| exact
-    over = exceeds_holding(forces, UP, model)
+    over = model.breaks(forces, UP)
     assert over.shape == (100,)
     assert not over[:60].any(), f"detached at or below the holding force: {np.flatnonzero(over)}"
     assert over[60:].all()
     assert int(np.argmax(over)) == 60
     # One force at a time gives the same answers as the vectorised call.
-    assert [bool(exceeds_holding(f, UP, model)) for f in forces] == over.tolist()
+    assert [bool(model.breaks(f, UP)) for f in forces] == over.tolist()
 
 
 @pytest.mark.parametrize("rule", DETACHMENT_RULES)
@@ -82,9 +81,9 @@ def test_exactly_at_holding_force_holds(rule):
         force = np.array(force)  # all pulling (F . n < 0), so both rules apply the norm
         limit = float(np.linalg.norm(force))
         at_limit = ContactModel(holding_force=limit, detachment=rule)
-        assert not exceeds_holding(force, UP, at_limit), force
+        assert not at_limit.breaks(force, UP), force
         just_below = ContactModel(holding_force=float(np.nextafter(limit, 0.0)), detachment=rule)
-        assert exceeds_holding(force, UP, just_below), force
+        assert just_below.breaks(force, UP), force
 
 
 def test_pulling_rule_only_detaches_when_pulling():
@@ -98,13 +97,13 @@ def test_pulling_rule_only_detaches_when_pulling():
     normals = np.array([normal, normal])
 
     pull_rule = ContactModel(holding_force=5.9, detachment="pulling")
-    np.testing.assert_array_equal(exceeds_holding(forces, normals, pull_rule), [False, True])
+    np.testing.assert_array_equal(pull_rule.breaks(forces, normals), [False, True])
     norm_rule = ContactModel(holding_force=5.9, detachment="norm")
-    np.testing.assert_array_equal(exceeds_holding(forces, normals, norm_rule), [True, True])
+    np.testing.assert_array_equal(norm_rule.breaks(forces, normals), [True, True])
     # Under either rule a pulling force below the limit holds.
     small = 0.5 * pulling  # |F| = 3.16 N
-    assert not exceeds_holding(small, normal, pull_rule)
-    assert not exceeds_holding(small, normal, norm_rule)
+    assert not pull_rule.breaks(small, normal)
+    assert not norm_rule.breaks(small, normal)
 
 
 def test_pulling_rule_uses_each_grippers_normal():
@@ -112,9 +111,7 @@ def test_pulling_rule_uses_each_grippers_normal():
     force = np.tile([0.0, 0.0, -7.0], (4, 1))  # straight down, |F| = 7 N
     normals = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, -1.0], [0.8, 0.0, 0.6], [0.0, -0.6, -0.8]])
     model = ContactModel(holding_force=5.9, detachment="pulling")
-    np.testing.assert_array_equal(
-        exceeds_holding(force, normals, model), [True, False, True, False]
-    )
+    np.testing.assert_array_equal(model.breaks(force, normals), [True, False, True, False])
 
 
 def test_gripper_states_are_distinct():

@@ -12,6 +12,18 @@ import gripwalk as gw
 from gripwalk.control import PDController
 
 
+def eq5(pd, angles_desired, angles, rates_desired, rates):
+    """The controller's torques (the method the loop calls) for these targets and state."""
+    return pd.torques(
+        0.0,
+        np.asarray(angles, dtype=float),
+        np.asarray(rates, dtype=float),
+        np.asarray(angles_desired, dtype=float),
+        np.asarray(rates_desired, dtype=float),
+        [1, 1, 1, 1],
+    )
+
+
 def test_paper_gains_are_the_defaults():
     pd = PDController()
     assert (pd.kp, pd.kd, pd.torque_limit) == (3.0, 0.02, None)
@@ -19,7 +31,8 @@ def test_paper_gains_are_the_defaults():
 
 def test_eq5_on_hand_computed_numbers():
     pd = PDController(kp=3.0, kd=0.02)
-    tau = pd.torque(
+    tau = eq5(
+        pd,
         angles_desired=np.array([0.5, -0.2, 0.0]),
         angles=np.array([0.1, 0.3, 0.0]),
         rates_desired=np.array([1.0, 0.0, -0.5]),
@@ -32,22 +45,23 @@ def test_eq5_on_hand_computed_numbers():
 def test_eq5_is_linear_in_each_gain():
     rng = np.random.default_rng(5)
     phi_des, phi, rate_des, rate = rng.normal(size=(4, 12))
-    only_p = PDController(kp=2.5, kd=0.0).torque(phi_des, phi, rate_des, rate)
-    only_d = PDController(kp=0.0, kd=0.7).torque(phi_des, phi, rate_des, rate)
-    both = PDController(kp=2.5, kd=0.7).torque(phi_des, phi, rate_des, rate)
+    only_p = eq5(PDController(kp=2.5, kd=0.0), phi_des, phi, rate_des, rate)
+    only_d = eq5(PDController(kp=0.0, kd=0.7), phi_des, phi, rate_des, rate)
+    both = eq5(PDController(kp=2.5, kd=0.7), phi_des, phi, rate_des, rate)
     np.testing.assert_allclose(only_p, 2.5 * (phi_des - phi), rtol=1e-15)
     np.testing.assert_allclose(only_d, 0.7 * (rate_des - rate), rtol=1e-15)
     np.testing.assert_allclose(both, only_p + only_d, rtol=1e-14)
 
 
 def test_no_torque_on_target():
-    tau = PDController().torque(np.ones(12), np.ones(12), np.full(12, 0.3), np.full(12, 0.3))
+    tau = eq5(PDController(), np.ones(12), np.ones(12), np.full(12, 0.3), np.full(12, 0.3))
     np.testing.assert_array_equal(tau, np.zeros(12))
 
 
 def test_torque_limit_clips_symmetrically():
     pd = PDController(kp=3.0, kd=0.02, torque_limit=1.0)
-    tau = pd.torque(
+    tau = eq5(
+        pd,
         np.array([0.5, -0.2, 0.1]),
         np.array([0.1, 0.3, 0.0]),
         np.array([1.0, 0.0, 0.0]),
@@ -59,14 +73,14 @@ def test_torque_limit_clips_symmetrically():
 
 def test_torque_limit_on_scalars():
     pd = PDController(kp=10.0, kd=0.0, torque_limit=0.5)
-    assert float(pd.torque(1.0, 0.0, 0.0, 0.0)) == 0.5
-    assert float(pd.torque(0.0, 1.0, 0.0, 0.0)) == -0.5
+    assert float(eq5(pd, 1.0, 0.0, 0.0, 0.0)) == 0.5
+    assert float(eq5(pd, 0.0, 1.0, 0.0, 0.0)) == -0.5
 
 
 def test_torque_does_not_modify_its_inputs():
     desired = np.array([2.0, -2.0])
     actual = np.zeros(2)
-    PDController(torque_limit=0.1).torque(desired, actual, np.zeros(2), np.zeros(2))
+    eq5(PDController(torque_limit=0.1), desired, actual, np.zeros(2), np.zeros(2))
     np.testing.assert_array_equal(desired, [2.0, -2.0])
     np.testing.assert_array_equal(actual, [0.0, 0.0])
 

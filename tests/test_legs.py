@@ -22,6 +22,7 @@ from gripwalk.legs import (
 )
 from gripwalk.robot import default_urdf_path, description_dir, load_robot
 from gripwalk.scenario import Scenario
+from gripwalk.world import make_robot, stance_of
 
 PAPER_LEGS = description_dir() / "legs.toml"
 
@@ -218,13 +219,20 @@ def _cli(*argv):
 
 
 def test_command_line_flags_pick_the_robot_and_its_stance(tmp_path):
-    assert _cli().robot is None and _cli().base_height == 0.08
+    """The command line leaves the stance to the robot: the world takes its leg
+    mapping's (gripwalk.world.stance_of), for the library and the CLI alike."""
+    paper = _cli()
+    assert paper.robot is None and paper.base_height is None and paper.gripper_distance is None
+    assert stance_of(paper, load_robot()) == (0.08, 0.19)
     solo = _cli("--robot", "solo12")
+    solo_robot = load_robot(robot="solo12")
     assert solo.robot == "solo12"
-    assert solo.base_height == pytest.approx(0.22)
-    assert solo.gripper_distance == pytest.approx(
-        load_robot(robot="solo12").nominal.gripper_distance
-    )
+    base, reach = stance_of(solo, solo_robot)
+    assert base == pytest.approx(0.22)
+    assert reach == pytest.approx(solo_robot.nominal.gripper_distance)
     legs = _write(tmp_path, "solo.legs.toml", SOLO12_LEGS_TOML)
     other = _cli("--urdf", str(solo12_urdf_path()), "--legs", str(legs))
-    assert other.legs == str(legs) and other.base_height == pytest.approx(0.22)
+    assert other.legs == str(legs)
+    assert stance_of(other, make_robot(other))[0] == pytest.approx(0.22)
+    # a stance the scenario sets wins over the robot's
+    assert stance_of(solo.replace(base_height=0.2), solo_robot) == (0.2, reach)

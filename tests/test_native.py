@@ -231,13 +231,7 @@ def test_callback_with_the_native_backend(kernel, robot):
 
 def test_solo12_runs_native_and_agrees(kernel):
     solo = load_robot(robot="solo12")
-    scenario = Scenario.paper_comparison_1("spline").replace(
-        robot="solo12",
-        base_height=solo.nominal.base_height,
-        gripper_distance=solo.nominal.gripper_distance,
-        dt=5e-4,
-        cycles=1,
-    )
+    scenario = Scenario.paper_comparison_1("spline").replace(robot="solo12", dt=5e-4, cycles=1)
     terrain = make_terrain(scenario)
     python = simulate(scenario, robot=solo, terrain=terrain, backend="python")
     nat = simulate(scenario, robot=solo, terrain=terrain, backend="native")
@@ -267,16 +261,28 @@ def test_build_command_reports_the_cached_kernel(kernel):
 
 
 def test_auto_falls_back_to_python_where_the_kernel_cannot_run(kernel, robot):
+    from types import SimpleNamespace
 
     import pinocchio as pin
 
-    from gripwalk.simulation import _native_kernel
+    from gripwalk.simulation import native_kernel
+    from gripwalk.world import make_controller, make_gripper
+
+    def world(scenario, model, frames):
+        return SimpleNamespace(
+            scenario=scenario,
+            dynamics=SimpleNamespace(model=model),
+            robot=SimpleNamespace(gripper_frame_ids=frames),
+            gripper=make_gripper(scenario),
+            controller=make_controller(scenario),
+        )
 
     scenario = Scenario.paper_comparison_1()
     frames = robot.gripper_frame_ids
-    assert _native_kernel("auto", scenario, robot.model, frames) is not None
-    assert _native_kernel("auto", scenario.replace(integrator="rk4"), robot.model, frames) is None
-    assert _native_kernel("python", scenario, robot.model, frames) is None
+    assert native_kernel("auto", world(scenario, robot.model, frames)) is not None
+    rk4 = world(scenario.replace(integrator="rk4"), robot.model, frames)
+    assert native_kernel("auto", rk4) is None
+    assert native_kernel("python", world(scenario, robot.model, frames)) is None
     model = pin.Model()
     root = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "root")
     slider = model.addJoint(root, pin.JointModelPX(), pin.SE3.Identity(), "slider")
@@ -284,9 +290,9 @@ def test_auto_falls_back_to_python_where_the_kernel_cannot_run(kernel, robot):
     frame = model.addFrame(pin.Frame("tip", slider, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
     with pytest.raises(native.NativeError, match="'slider' \\(JointModelPX\\)"):
         native.check_model(model)
-    assert _native_kernel("auto", scenario, model, [frame]) is None
+    assert native_kernel("auto", world(scenario, model, [frame])) is None
     with pytest.raises(ConfigurationError, match="backend 'native' cannot run: .*'slider'"):
-        _native_kernel("native", scenario, model, [frame])
+        native_kernel("native", world(scenario, model, [frame]))
 
 
 @pytest.mark.parametrize("ci", ["", "true"])

@@ -6,6 +6,7 @@ The preset values are the paper's (Sections 4 and 5, and ``shared/reference.md``
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import re
@@ -16,6 +17,7 @@ from hypothesis import strategies as st
 
 import gripwalk as gw
 from gripwalk.scenario import MAX_TIME_STEP, Scenario
+from gripwalk.world import stance_of
 
 PAPER_COMMON = {
     "gravity": (0.0, 0.0, -9.81e-4),  # Earth's / 10,000 [m/s^2]
@@ -28,16 +30,25 @@ PAPER_COMMON = {
     "stride": 0.05,  # R [m]
     "step_height": 0.03,  # H [m]
     "sequence": (1, 3, 4, 2),
-    "base_height": 0.08,  # [m]
-    "gripper_distance": 0.19,  # [m]
 }
+#: The paper robot's stance [m], from its leg mapping: the presets leave it to the robot.
+PAPER_STANCE = (0.08, 0.19)
 
 FIELD_NAMES = [f.name for f in dataclasses.fields(Scenario)]
+
+
+@functools.lru_cache(maxsize=1)
+def _paper_robot():
+    from gripwalk.robot import load_robot
+
+    return load_robot()
 
 
 def assert_paper_common(sc: Scenario) -> None:
     for name, value in PAPER_COMMON.items():
         assert getattr(sc, name) == value, name
+    assert sc.base_height is None and sc.gripper_distance is None
+    assert stance_of(sc, _paper_robot()) == PAPER_STANCE
 
 
 @pytest.mark.parametrize("trajectory", ["spline", "linear"])

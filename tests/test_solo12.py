@@ -76,13 +76,8 @@ def test_nominal_stance_is_reachable_with_feet_under_the_hips(robot):
 
 
 def _scenario(robot, **changes):
-    return Scenario.paper_comparison_1("spline").replace(
-        robot="solo12",
-        base_height=robot.nominal.base_height,
-        gripper_distance=robot.nominal.gripper_distance,
-        dt=DT,
-        **changes,
-    )
+    """Solo12 on Comparison I: its stance is its leg mapping's (nothing to set by hand)."""
+    return Scenario.paper_comparison_1("spline").replace(robot="solo12", dt=DT, **changes)
 
 
 def test_two_crawl_cycles_on_fractal_terrain_reach_the_goal(robot):
@@ -91,6 +86,10 @@ def test_two_crawl_cycles_on_fractal_terrain_reach_the_goal(robot):
     assert scenario.gravity == (0.0, 0.0, -9.81e-4)  # the paper's microgravity
     result = simulate(scenario, robot=robot)
     summary = result.summary()
+    # the walk started from Solo12's nominal stance, and the result says so
+    assert result.scenario["base_height"] == robot.nominal.base_height == pytest.approx(0.22)
+    assert result.scenario["gripper_distance"] == robot.nominal.gripper_distance
+    assert result.q[0, 2] == pytest.approx(0.22, abs=0.02)
     assert summary["goal_reached"], result.format_summary()
     assert not any(summary["detached"]) and not summary["floating"]
     kinds = [event.kind for event in result.events]

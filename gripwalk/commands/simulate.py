@@ -127,29 +127,8 @@ def scenario_from_args(args: argparse.Namespace):
     for name in ("robot", "legs"):
         if getattr(args, name, None) is not None:
             changes[name] = getattr(args, name)
-    scenario = dataclasses.replace(scenario, **changes) if changes else scenario
-    return _robot_stance(scenario)
-
-
-def _robot_stance(scenario):
-    """Another robot than the paper's stands at its own nominal stance.
-
-    The scenario's base height and gripper distance are the paper's by default;
-    when they are left at those defaults and the robot's leg mapping gives
-    another nominal stance, the robot's one is used.
-    """
-    if scenario.robot in (None, "paper") and scenario.legs is None and scenario.urdf is None:
-        return scenario
-    from gripwalk.robot import load_robot
-    from gripwalk.scenario import Scenario
-
-    nominal = load_robot(scenario.urdf, scenario.legs, robot=scenario.robot).nominal
-    changes = {}
-    if scenario.base_height == Scenario.base_height:
-        changes["base_height"] = nominal.base_height
-    if scenario.gripper_distance == Scenario.gripper_distance:
-        changes["gripper_distance"] = nominal.gripper_distance
-    return dataclasses.replace(scenario, **changes)
+    # a robot's stance is its leg mapping's unless set (gripwalk.world.stance_of)
+    return dataclasses.replace(scenario, **changes) if changes else scenario
 
 
 def _ints(flag: str, text: str) -> list[int]:

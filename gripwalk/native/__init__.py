@@ -1,9 +1,11 @@
 """The compiled semi-implicit Euler step (issue 8): ``step.cpp`` through ctypes.
 
-The kernel is the Euler branch of :class:`gripwalk.simulation._Loop` in C++ on
-Pinocchio's headers (header-only, no Python headers, no pybind11): per step the
-gripper kinematics, Eq. (2) forces, PD torques, ABA and the integration. Python
-keeps everything else (schedule, detachment, logging, statistics, collisions).
+The kernel is the Euler stepper of the built-in parts in C++ on Pinocchio's
+headers (header-only, no Python headers, no pybind11): per step the gripper
+kinematics, Eq. (2) forces and the ground's push, PD torques, ABA and the
+integration. :class:`gripwalk.native.stepper.NativeStepper` runs it as a stepper of
+the one loop (:mod:`gripwalk.driver`), which keeps everything else (schedule,
+detachment, logging, statistics, collisions).
 
 It is compiled once per source, Pinocchio version and compiler into a cache
 folder (``$GRIPWALK_NATIVE_CACHE``, else ``$XDG_CACHE_HOME/gripwalk`` or

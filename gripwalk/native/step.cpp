@@ -1,7 +1,7 @@
 // gripwalk's semi-implicit Euler step, compiled (issue 8).
 //
-// One call advances a block of steps exactly as the Euler branch of
-// gripwalk.simulation._Loop.run does, per step:
+// One call advances a segment of steps exactly as gripwalk.steppers.PythonStepper
+// does with the "euler" integrator and the built-in parts, per step:
 //   gripper positions and linear velocities (frame Jacobians, LOCAL_WORLD_ALIGNED rows)
 //   -> Eq. (2) forces masked by `held`, the ground's push on the others (when a
 //      terrain is set and `ground` is 1: gripwalk.contact.ground_force)

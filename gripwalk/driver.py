@@ -1,0 +1,475 @@
+"""The one simulation loop: the bookkeeping of a run, around a stepper.
+
+Before the loop, everything that does not depend on the simulated state is
+planned (:mod:`gripwalk.world`). The driver then owns what every run shares,
+whatever advances its state (:mod:`gripwalk.steppers`):
+
+- the plan blocks: joint targets by inverse kinematics, :data:`PLAN_BLOCK` steps at
+  a time;
+- the touch-down / lift-off schedule, the grasp or miss of each touch-down, the
+  anchor rule (the gripper model's);
+- the detachments (the gripper model's ``breaks``), the flotation, the goal, the
+  divergence;
+- the events, the logs, the force statistics, the result.
+
+It cuts the run into segments, from one step to the next scheduled change, the
+end of a plan block or the next callback step; the stepper advances a segment
+and stops early after a step at which a grip may break or the state diverged.
+The driver then does that step's bookkeeping, in this order: detachment,
+divergence, goal, callback, the stop on floating.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from gripwalk.contact import GripperState
+from gripwalk.errors import SimulationDivergedError
+from gripwalk.results import Event, SimulationResult
+from gripwalk.robot import N_LEGS, Robot
+from gripwalk.world import World
+
+#: Joint targets are planned this many steps at a time.
+PLAN_BLOCK = 4096
+#: A generalised velocity above this [m/s or rad/s] counts as a divergence.
+DIVERGENCE_SPEED = 1e3
+#: A swinging gripper this far below the ground [m] is a collision.
+COLLISION_DEPTH = 1e-4
+
+# gripper states as plain ints (comparing with an IntEnum is slow)
+_ATTACHED, _SWING, _DETACHED = (
+    int(GripperState.ATTACHED),
+    int(GripperState.SWING),
+    int(GripperState.DETACHED),
+)
+
+
+class Run:
+    """The state of one run, shared by the driver and its stepper.
+
+    Attributes a stepper reads or writes: ``q``, ``v`` (the state, updated in place),
+    ``tau`` (nv,) scratch, ``dt``, ``jq``, ``jv`` (the actuated joints' indices),
+    ``phi_des``, ``rate_des`` (the block's joint targets), ``state`` (gripper states,
+    plain ints), ``held`` (4,) 1.0 where a gripper holds, ``anchor`` (4, 3),
+    ``normal`` (4, 3) (the terrain normals at the anchors), ``block`` (the block
+    buffers: state before each step, gripper positions, forces, torques),
+    ``dynamics``, ``gripper``, ``controller``, ``terrain``, ``divergence_sq``.
+    """
+
+    def __init__(self, world: World, v0: np.ndarray) -> None:
+        sc, robot, dyn = world.scenario, world.robot, world.dynamics
+        model = dyn.model
+        self.world, self.scenario, self.dt = world, sc, sc.dt
+        self.dynamics, self.terrain = dyn, world.terrain
+        self.gripper, self.controller, self.plan = world.gripper, world.controller, world.plan
+        self.q = np.array(world.plan.stance.q, dtype=np.float64)
+        self.v = np.array(v0, dtype=np.float64)
+        self.tau = np.zeros(model.nv)
+        self.jq = np.ascontiguousarray(robot.joint_q_index, dtype=np.intc)
+        self.jv = np.ascontiguousarray(robot.joint_v_index, dtype=np.intc)
+        self.divergence_sq = DIVERGENCE_SPEED**2
+        self.n_steps = int(math.ceil((world.plan.duration + sc.settle_time) / self.dt - 1e-9))
+        dyn.update(self.q, self.v)
+        # all four grippers hold where they stand
+        self.state = [_ATTACHED] * N_LEGS
+        self.held = np.ones(N_LEGS)
+        self.anchor = dyn.positions.copy()
+        self.normal = world.terrain.normal(self.anchor[:, 0], self.anchor[:, 1])
+        n_act = self.jv.size
+        self.block = (
+            np.zeros((PLAN_BLOCK, model.nq)),
+            np.zeros((PLAN_BLOCK, model.nv)),
+            np.zeros((PLAN_BLOCK, N_LEGS, 3)),
+            np.zeros((PLAN_BLOCK, N_LEGS, 3)),
+            np.zeros((PLAN_BLOCK, n_act)),
+        )
+        self.block_swing = np.full((PLAN_BLOCK, N_LEGS), -1, dtype=np.int32)
+        self.swing_tag = np.full(N_LEGS, -1, dtype=np.int32)  # swing number while swinging
+        self.swings_started = [0] * N_LEGS
+        self.reported: set[tuple[int, int]] = set()  # (leg, swing) with a collision event
+        self.phi_des = self.rate_des = None
+        self.block_start = 0
+        self.stats = _Stats(self.dt)
+        self.events: list[Event] = []
+        self.start_x = float(self.q[0])
+        self.goal_x = self.start_x + sc.goal - sc.goal_tolerance
+        self.floating = self.goal_event = False
+        self.any_held = True
+        # touch-downs and lift-offs at the step nearest to their planned time
+        # (leg, what happens, the planned foothold of a touch-down)
+        self.schedule: dict[int, list[tuple[int, int, np.ndarray]]] = {}
+        for swing in world.plan.swings:
+            for time, kind in ((swing.t_start, _SWING), (swing.t_end, _ATTACHED)):
+                self.schedule.setdefault(round(time / self.dt), []).append(
+                    (swing.leg - 1, kind, swing.path.end)
+                )
+        self.log_every = max(1, round(sc.log_interval / self.dt)) if sc.log_interval > 0 else 1
+        self.log = _Log(self.n_steps // self.log_every + 2, model.nq, model.nv, n_act)
+
+
+def run(
+    world: World,
+    stepper,
+    v0: np.ndarray,
+    callback: Callable[[float, np.ndarray, np.ndarray], None] | None = None,
+    callback_interval: float = 0.02,
+) -> SimulationResult:
+    """Simulate ``world``'s walk from its stance at velocity ``v0`` with ``stepper``.
+
+    Raises:
+        SimulationDivergedError: the state became non-finite or exploded; its
+            ``result`` holds what was simulated until then.
+    """
+    sc, dt = world.scenario, world.scenario.dt
+    r = Run(world, v0)
+    stepper.start(r)
+    every = max(1, round(callback_interval / dt))
+    changes_at = sorted(r.schedule)
+    steps = r.n_steps
+    k = 0
+    forces = torques = None
+    while k < r.n_steps:
+        row = k - r.block_start
+        if r.phi_des is None or row >= PLAN_BLOCK:
+            if r.phi_des is not None:
+                _close_block(r, row)
+            r.block_start, row = k, 0
+            r.phi_des, r.rate_des = _targets(r, k)
+        changes = r.schedule.get(k)
+        if changes:
+            r.dynamics.update(r.q, r.v)
+            _apply_changes(r, k * dt, changes)
+        # this segment: up to the next schedule step, the block's end, the next callback
+        end = min(r.block_start + r.phi_des.shape[0], r.n_steps)
+        i = bisect.bisect_right(changes_at, k)
+        if i < len(changes_at):
+            end = min(end, changes_at[i])
+        if callback is not None:
+            end = min(end, -(-k // every) * every + 1)
+        if r.floating and sc.stop_on_floating:
+            end = k + 1  # floating from a schedule change: this step, then stop
+        done, _why = stepper.advance(r, k, end - k, row)
+        r1 = row + done
+        last, lr = k + done - 1, r1 - 1
+        r.block_swing[row:r1] = r.swing_tag
+        _log_rows(r, k, last)
+        block_q, _, _, block_forces, block_torques = r.block
+        forces, torques = block_forces[lr], block_torques[lr]
+        # the goal, for the segment's steps but its last (no detachment or divergence there)
+        if not r.goal_event and not r.floating and done > 1:
+            x_after = block_q[row + 1 : r1, 0]
+            hits = np.flatnonzero(x_after >= r.goal_x)
+            if hits.size:
+                _goal(r, k + int(hits[0]) + 1, float(x_after[hits[0]]))
+        # the segment's last step: detachment, divergence, goal, callback, stop
+        if r.any_held:
+            _detach(r, last * dt, forces)
+        r.dynamics.update(r.q, r.v)
+        if not r.v.dot(r.v) < r.divergence_sq:  # also catches NaN
+            _close_block(r, r1)
+            _diverged(r, stepper, last + 1)
+        if not r.goal_event and not r.floating and r.q[0] >= r.goal_x:
+            _goal(r, last + 1, float(r.q[0]))
+        if callback is not None and last % every == 0:
+            callback(last * dt, r.q.copy(), forces.copy())
+        k = last + 1
+        if r.floating and sc.stop_on_floating:
+            steps = k
+            break
+    _close_block(r, steps - r.block_start)
+    # the final sample: the state after the last step, its forces, the last step's
+    # targets and torques
+    dyn = r.dynamics
+    final = r.gripper.forces(dyn.positions, dyn.velocities, r.anchor, r.held, r.terrain)
+    r.log.add(
+        steps * dt,
+        r.q,
+        r.v,
+        r.phi_des[lr],
+        r.rate_des[lr],
+        dyn.positions,
+        final,
+        r.state,
+        torques,
+    )
+    return _result(r, stepper, steps)
+
+
+# --- the bookkeeping --------------------------------------------------------------
+def _targets(r: Run, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Desired joint angles and rates (rows, n) of the block of steps from step k on,
+    by inverse kinematics (C-contiguous float64, as the native kernel takes)."""
+    times = (k + np.arange(min(PLAN_BLOCK, r.n_steps - k))) * r.dt
+    angles, rates = r.plan.joint_targets(r.world.robot, times)
+    return (
+        np.ascontiguousarray(angles, dtype=np.float64),
+        np.ascontiguousarray(rates, dtype=np.float64),
+    )
+
+
+def _apply_changes(r: Run, t: float, changes) -> None:
+    """Lift-offs and touch-downs scheduled at time t.
+
+    A touch-down grasps only when the gripper is within ``grasp_tolerance`` of its
+    planned foothold (a gripper far from it, e.g. on a floating robot, closes on
+    nothing: a "miss" event, and it counts as detached); the gripper model's
+    ``anchor_point`` puts the spring's rest point. A detached gripper grasps again
+    only with ``regrasp``.
+    """
+    sc, state, positions = r.scenario, r.state, r.dynamics.positions
+    regrasp = getattr(r.gripper, "regrasp", sc.regrasp)
+    for leg, kind, foothold in changes:
+        if kind == _SWING and state[leg] == _ATTACHED:
+            state[leg] = _SWING
+            r.swing_tag[leg] = r.swings_started[leg]
+            r.swings_started[leg] += 1
+            r.events.append(Event(t, "liftoff", leg + 1))
+        elif kind == _ATTACHED and (state[leg] == _SWING or (state[leg] == _DETACHED and regrasp)):
+            r.swing_tag[leg] = -1
+            miss = float(np.linalg.norm(positions[leg] - foothold))
+            if miss > sc.grasp_tolerance:
+                state[leg] = _DETACHED
+                r.events.append(
+                    Event(
+                        t,
+                        "miss",
+                        leg + 1,
+                        None,
+                        f"gripper {miss:.4f} m from its foothold > grasp_tolerance "
+                        f"{sc.grasp_tolerance:g} m: nothing to grasp",
+                    )
+                )
+                continue
+            state[leg] = _ATTACHED
+            r.anchor[leg] = r.gripper.anchor_point(positions[leg], foothold)
+            r.normal[leg] = r.terrain.normal(r.anchor[leg, 0], r.anchor[leg, 1])
+            r.events.append(Event(t, "touchdown", leg + 1))
+    _held_changed(r, t)
+
+
+def _detach(r: Run, t: float, forces: np.ndarray) -> None:
+    """Detach the held grippers whose force at time t breaks the grip (the gripper
+    model's ``breaks``)."""
+    broken = r.gripper.breaks(forces, r.normal, r.held)
+    if not broken.any():
+        return
+    for leg in np.flatnonzero(broken):
+        leg = int(leg)
+        r.state[leg] = _DETACHED
+        norm = float(np.sqrt(forces[leg] @ forces[leg]))
+        detail = r.gripper.describe_break(forces[leg], r.normal[leg])
+        r.events.append(Event(t, "detach", leg + 1, norm, detail))
+    _held_changed(r, t)
+
+
+def _held_changed(r: Run, t: float) -> None:
+    """Refresh ``held`` from the states; the robot floats (once, with an event) when
+    no gripper holds it any more."""
+    r.held[:] = [s == _ATTACHED for s in r.state]
+    r.any_held = _ATTACHED in r.state
+    if not r.any_held and not r.floating:
+        r.floating = True
+        r.events.append(Event(t, "floating", None, None, "no gripper holds the robot any more"))
+
+
+def _goal(r: Run, step: int, x: float) -> None:
+    r.goal_event = True
+    r.events.append(Event(step * r.dt, "goal", None, None, f"base {x - r.start_x:.4f} m ahead"))
+
+
+def _log_rows(r: Run, first: int, last: int) -> None:
+    """Log the steps first..last (inclusive) that fall on the log interval."""
+    every, start = r.log_every, r.block_start
+    j0 = -(-first // every) * every
+    if j0 <= last:
+        ks = np.arange(j0, last + 1, every)
+        rows = ks - start
+        block_q, block_v, positions, forces, torques = r.block
+        r.log.add_rows(
+            ks * r.dt,
+            block_q[rows],
+            block_v[rows],
+            r.phi_des[rows],
+            r.rate_des[rows],
+            positions[rows],
+            forces[rows],
+            r.state,
+            torques[rows],
+        )
+
+
+def _close_block(r: Run, rows: int) -> None:
+    """Fold a block of steps into the statistics and check it for collisions."""
+    _, _, positions, forces, _ = r.block
+    r.stats.add(forces[:rows], r.block_start * r.dt)
+    _collisions(r, positions[:rows], r.block_swing[:rows])
+
+
+def _collisions(r: Run, positions: np.ndarray, swing_tags: np.ndarray) -> None:
+    """Collision events for swinging grippers below the ground, once per swing.
+
+    Checked once per block of steps, vectorised. The event only reports the touch:
+    the ground's push (the gripper model's) is what pushes the gripper back out.
+    """
+    rows, legs = np.nonzero(swing_tags >= 0)
+    if rows.size == 0:
+        return
+    terrain = r.terrain
+    points = positions[rows, legs]
+    # the exact height only where the cheap upper bound does not clear the point
+    near = points[:, 2] < terrain.ceiling(points[:, 0], points[:, 1]) - COLLISION_DEPTH
+    near &= terrain.contains(points[:, 0], points[:, 1])
+    ground = np.full(rows.size, -np.inf)
+    ground[near] = terrain.height(points[near, 0], points[near, 1])
+    below = points[:, 2] < ground - COLLISION_DEPTH
+    for i in np.flatnonzero(below):
+        key = (int(legs[i]), int(swing_tags[rows[i], legs[i]]))
+        if key in r.reported:
+            continue
+        r.reported.add(key)
+        depth = points[i, 2] - ground[i]
+        r.events.append(
+            Event(
+                (r.block_start + int(rows[i])) * r.dt,
+                "collision",
+                key[0] + 1,
+                None,
+                f"gripper {depth:.4f} m below the ground",
+            )
+        )
+
+
+def _result(r: Run, stepper, steps: int) -> SimulationResult:
+    sc = r.scenario
+    arrays = r.log.arrays()
+    times = arrays["time"]
+    arrays["base_position_desired"], _ = r.plan.base_targets(times)
+    arrays["gripper_position_desired"], _ = r.plan.gripper_targets(times)
+    q = np.nan_to_num(r.q)
+    distance = float(q[0] - r.start_x)
+    summary = {
+        "mean_force": r.stats.sum / max(steps, 1),
+        "max_force": r.stats.max.copy(),
+        "max_force_time": r.stats.max_time.copy(),
+        "steps": int(steps),
+        "simulated_time": steps * r.dt,
+        "distance": distance,
+        "goal": float(sc.goal),
+        "goal_reached": bool(not r.floating and distance >= sc.goal - sc.goal_tolerance),
+        "dt": r.dt,
+    }
+    events = sorted(r.events, key=lambda event: event.time)
+    return SimulationResult(
+        scenario=sc.to_dict(), events=events, stats=summary, backend=stepper.name, **arrays
+    )
+
+
+def _diverged(r: Run, stepper, steps: int) -> None:
+    t = steps * r.dt
+    bad = ~np.isfinite(r.v)
+    index = int(np.flatnonzero(bad)[0]) if bad.any() else int(np.argmax(np.abs(r.v)))
+    where = _velocity_name(r.world.robot, index)
+    value = r.v[index]
+    result = _result(r, stepper, steps)
+    raise SimulationDivergedError(
+        f"simulation diverged at t = {t:.5f} s (step {steps}): velocity of {where} is "
+        f"{value!r}; try a smaller time step than dt = {r.dt:g} s "
+        f"(or integrator 'rk4'); the result up to here is in the exception's .result",
+        result=result,
+    )
+
+
+class _Stats:
+    """Force statistics accumulated block by block over every step."""
+
+    def __init__(self, dt: float) -> None:
+        self.dt = dt
+        self.sum = np.zeros(N_LEGS)
+        self.max = np.zeros(N_LEGS)
+        self.max_time = np.zeros(N_LEGS)
+
+    def add(self, forces: np.ndarray, t0: float) -> None:
+        """Add a block of forces (n, 4, 3) whose first step is at time t0 [s]."""
+        if forces.shape[0] == 0:
+            return
+        norms = np.sqrt(np.einsum("kij,kij->ki", forces, forces))
+        self.sum += norms.sum(axis=0)
+        at = norms.argmax(axis=0)
+        peak = norms[at, np.arange(N_LEGS)]
+        over = peak > self.max
+        self.max[over] = peak[over]
+        self.max_time[over] = t0 + at[over] * self.dt
+
+
+class _Log:
+    """The logged samples, preallocated."""
+
+    FIELDS = (
+        "time",
+        "q",
+        "v",
+        "q_desired",
+        "v_desired",
+        "gripper_position",
+        "gripper_force",
+        "gripper_state",
+        "torque",
+    )
+
+    def __init__(self, n: int, nq: int, nv: int, n_act: int) -> None:
+        self.n = 0
+        self.data = {
+            "time": np.zeros(n),
+            "q": np.zeros((n, nq)),
+            "v": np.zeros((n, nv)),
+            "q_desired": np.zeros((n, n_act)),
+            "v_desired": np.zeros((n, n_act)),
+            "gripper_position": np.zeros((n, N_LEGS, 3)),
+            "gripper_force": np.zeros((n, N_LEGS, 3)),
+            "gripper_state": np.zeros((n, N_LEGS), dtype=np.int8),
+            "torque": np.zeros((n, n_act)),
+        }
+
+    def add_rows(self, *columns) -> None:
+        cap = self.data["time"].shape[0]
+        rows = min(len(columns[0]), cap - self.n)
+        if rows <= 0:
+            return
+        i0, i1 = self.n, self.n + rows
+        for name, values in zip(self.FIELDS, columns, strict=True):
+            if name == "gripper_state":
+                self.data[name][i0:i1] = values
+            else:
+                self.data[name][i0:i1] = values[:rows]
+        self.n = i1
+
+    def add(self, t, q, v, phi, rate, positions, forces, state, torques) -> None:
+        self.add_rows(
+            [t],
+            q[None],
+            v[None],
+            phi[None],
+            rate[None],
+            positions[None],
+            forces[None],
+            state,
+            torques[None],
+        )
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        # views of the log buffers (no copy: a long run's logs are the largest arrays)
+        return {key: value[: self.n] for key, value in self.data.items()}
+
+
+def _velocity_name(robot: Robot, index: int) -> str:
+    if index < 6:
+        return f"the base ({'linear' if index < 3 else 'angular'} {'xyz'[index % 3]})"
+    for leg in robot.legs:
+        for name, vi in zip(leg.joint_names, leg.v_index, strict=True):
+            if vi == index:
+                return f"joint {name} (leg {leg.number})"
+    return f"velocity index {index}"

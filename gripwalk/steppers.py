@@ -1,0 +1,97 @@
+"""Steppers: what advances a run's state between the driver's bookkeeping.
+
+The driver (:mod:`gripwalk.driver`) cuts a run into segments (from one step to the
+next touch-down or lift-off, the end of a plan block or the next callback step)
+and hands each to a stepper. A stepper advances the state through the segment's
+steps, writes each step's state before the step, gripper positions, forces and
+torques into the run's block buffers, and stops early after a step at which a
+grip may break or the state diverged; the driver then does that step's
+bookkeeping. Three steppers share this interface:
+
+- :class:`PythonStepper`: any integrator of :data:`gripwalk.dynamics.STEPPERS`
+  (semi-implicit Euler, Runge-Kutta-Munthe-Kaas 4) in Python, calling the parts
+  (any gripper model, controller, planner);
+- :class:`gripwalk.native.stepper.NativeStepper`: the compiled Euler step of the
+  built-in parts.
+
+Per step (the paper's Fig. 6): forces from the gripper model (Eq. 2, the ground's
+push), torques from the controller (Eq. 5), forward dynamics (Eq. 1, ABA), the
+integration; then the checks. A new integrator is one function and one entry of
+:data:`gripwalk.dynamics.STEPPERS`; nothing here changes.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from gripwalk.dynamics import STEPPERS
+
+if TYPE_CHECKING:
+    from gripwalk.driver import Run
+
+#: Why a segment stopped.
+DONE, MAY_BREAK, DIVERGED = 0, 1, 2
+
+
+class PythonStepper:
+    """Advances a run in Python with an integrator of :data:`gripwalk.dynamics.STEPPERS`
+    (``step(model, q, v, accel, dt) -> (q, v)``), calling the run's parts: the
+    gripper model's forces, the controller's torques, Eq. (1) by ABA. The logged
+    positions, forces and torques of a step are those of its first stage, at the
+    state before the step."""
+
+    name = "python"
+
+    def __init__(self, integrator: str = "euler") -> None:
+        self.integrator = integrator
+        self.step = STEPPERS[integrator]
+
+    def start(self, run: Run) -> None:
+        """Called once before the first segment (nothing to prepare here)."""
+
+    def advance(self, run: Run, k: int, n: int, row: int) -> tuple[int, int]:
+        """Advance up to ``n`` steps from step ``k`` (row ``row`` of the block).
+
+        The state ``run.q``, ``run.v`` is updated in place; the run's kinematics
+        (``run.dynamics``' buffers) are left at the last stage evaluated (the driver
+        refreshes them).
+
+        Returns:
+            (steps done, why it stopped: DONE, MAY_BREAK or DIVERGED).
+        """
+        dyn, gripper, controller, terrain = run.dynamics, run.gripper, run.controller, run.terrain
+        model, dt, step = dyn.model, run.dt, self.step
+        q, v, tau = run.q, run.v, run.tau
+        held, anchor, normal, state = run.held, run.anchor, run.normal, run.state
+        jq, jv = run.jq, run.jv
+        out_q, out_v, out_pos, out_f, out_tau = run.block
+        update, acceleration = dyn.update, dyn.acceleration
+        divergence = run.divergence_sq
+        first: list = []  # the first stage's positions, forces, torques
+        t = phi = rate = None
+
+        def accel(q_s: np.ndarray, v_s: np.ndarray) -> np.ndarray:
+            """Eq. (1) at a stage (q_s, v_s): the parts' forces and torques, then ABA."""
+            update(q_s, v_s)
+            forces = gripper.forces(dyn.positions, dyn.velocities, anchor, held, terrain)
+            torques = controller.torques(t, q_s[jq], v_s[jv], phi, rate, state)
+            if not first:
+                first.extend((dyn.positions.copy(), forces, torques))
+            tau[jv] = torques
+            return acceleration(q_s, v_s, tau, forces)
+
+        for i in range(n):
+            r = row + i
+            t, phi, rate = (k + i) * dt, run.phi_des[r], run.rate_des[r]
+            first.clear()
+            q_next, v_next = step(model, q, v, accel, dt)
+            out_q[r], out_v[r] = q, v
+            out_pos[r], out_f[r], out_tau[r] = first
+            q[:], v[:] = q_next, v_next
+            if gripper.breaks(first[1], normal, held).any():
+                return i + 1, MAY_BREAK
+            if not v.dot(v) < divergence:  # also catches NaN
+                return i + 1, DIVERGED
+        return n, DONE

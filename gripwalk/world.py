@@ -1,0 +1,209 @@
+"""From a scenario to the world a run needs: robot, terrain, parts, plan (one place).
+
+The library (:func:`gripwalk.simulate`), the command line, the viewer and the
+studies all build a run's world here, so a scenario means the same everywhere:
+
+- the robot: ``scenario.urdf`` / ``scenario.robot`` with its leg mapping;
+- its stance: the scenario's ``base_height`` and ``gripper_distance`` where it sets
+  them, else the robot's nominal stance from its leg mapping (the paper robot's
+  8 cm and 19 cm; Solo12's own);
+- the terrain: seeded fractal, or flat when the roughness is 0;
+- the parts, each built from the scenario's fields and validating them: the gripper
+  model (:class:`~gripwalk.contact.ContactModel`), the controller
+  (:class:`~gripwalk.control.PDController`), the gait planner
+  (:class:`~gripwalk.plan.CrawlPlanner`); a user's own part replaces any of them;
+- the dynamics (gravity, joint damping, armature) and the walk plan, checked to fit
+  on the terrain.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from gripwalk.contact import ContactModel
+from gripwalk.control import PDController
+from gripwalk.dynamics import FloatingDynamics
+from gripwalk.errors import ConfigurationError
+from gripwalk.gait import CrawlGait
+from gripwalk.plan import CrawlPlanner, WalkPlan
+from gripwalk.robot import Robot, load_robot
+from gripwalk.scenario import Scenario
+from gripwalk.terrain import Terrain
+
+#: Margin [m] kept between the walk's footprint and the terrain's edges.
+TERRAIN_MARGIN = 0.02
+
+
+def make_robot(scenario: Scenario) -> Robot:
+    """The scenario's robot (its URDF or named robot, with its leg mapping)."""
+    return load_robot(scenario.urdf, scenario.legs, robot=scenario.robot)
+
+
+def make_terrain(scenario: Scenario) -> Terrain:
+    """The scenario's terrain: seeded fractal, or flat when the roughness is 0."""
+    if scenario.terrain_roughness == 0.0:
+        return Terrain.flat(size=scenario.terrain_size, resolution=8)
+    return Terrain.fractal(
+        seed=scenario.seed,
+        roughness=scenario.terrain_roughness,
+        hurst=scenario.terrain_hurst,
+        size=scenario.terrain_size,
+        resolution=scenario.terrain_resolution,
+    )
+
+
+def make_gait(scenario: Scenario) -> CrawlGait:
+    """The scenario's crawl gait."""
+    return CrawlGait(
+        period=scenario.period,
+        duty_ratio=scenario.duty_ratio,
+        stride=scenario.stride,
+        step_height=scenario.step_height,
+        cycles=scenario.cycles,
+        sequence=scenario.sequence,
+    )
+
+
+def stance_of(scenario: Scenario, robot: Robot) -> tuple[float, float]:
+    """``(base_height, gripper_distance)`` [m] the walk starts from: the scenario's
+    where it sets them, else the robot's nominal stance (its leg mapping's)."""
+    nominal = robot.nominal
+    base = nominal.base_height if scenario.base_height is None else scenario.base_height
+    reach = (
+        nominal.gripper_distance if scenario.gripper_distance is None else scenario.gripper_distance
+    )
+    return float(base), float(reach)
+
+
+def make_planner(scenario: Scenario, robot: Robot) -> CrawlPlanner:
+    """The scenario's gait planner: the crawl gait with its swing shape, from the
+    robot's stance (:func:`stance_of`)."""
+    base_height, gripper_distance = stance_of(scenario, robot)
+    return CrawlPlanner(
+        gait=make_gait(scenario),
+        shape=scenario.trajectory,
+        base_height=base_height,
+        gripper_distance=gripper_distance,
+    )
+
+
+def make_gripper(scenario: Scenario) -> ContactModel:
+    """The scenario's gripper model (Eq. 2, its anchor and detachment rules)."""
+    return ContactModel(
+        scenario.stiffness,
+        scenario.damping,
+        scenario.holding_force,
+        scenario.detachment,
+        scenario.regrasp,
+        scenario.anchor,
+        scenario.ground_contact,
+    )
+
+
+def make_controller(scenario: Scenario) -> PDController:
+    """The scenario's controller (the PD law of Eq. 5)."""
+    return PDController(scenario.kp, scenario.kd, scenario.torque_limit)
+
+
+def scenario_dynamics(scenario: Scenario, robot: Robot) -> FloatingDynamics:
+    """The robot's dynamics as a scenario runs it: its gravity, and its joint damping
+    and armature on the leg joints where the scenario sets them (else the robot's)."""
+    return FloatingDynamics(
+        robot.model,
+        robot.gripper_frame_ids,
+        scenario.gravity,
+        scenario.joint_damping,
+        scenario.armature,
+        robot.joint_v_index,
+    )
+
+
+def check_walk_fits(scenario: Scenario, terrain: Terrain, gripper_distance: float) -> None:
+    """Raise a ConfigurationError unless the whole walk lies on the terrain.
+
+    The footprint is bounded by ``gripper_distance`` [m] around the base, from the
+    start to ``cycles * stride`` ahead, plus :data:`TERRAIN_MARGIN`.
+    """
+    reach = gripper_distance + TERRAIN_MARGIN
+    need = (-reach, scenario.cycles * scenario.stride + reach, -reach, reach)
+    x_min, x_max, y_min, y_max = terrain.extent
+    if need[0] < x_min or need[1] > x_max or need[2] < y_min or need[3] > y_max:
+        raise ConfigurationError(
+            f"terrain_size {tuple(scenario.terrain_size)} m is too small for the walk: it needs "
+            f"x in [{need[0]:.3f}, {need[1]:.3f}] m and y in [{need[2]:.3f}, {need[3]:.3f}] m, "
+            f"the terrain covers x in [{x_min:.3f}, {x_max:.3f}] m, y in [{y_min:.3f}, "
+            f"{y_max:.3f}] m (the terrain is centred at x = 0.1 m); enlarge terrain_size or "
+            "walk fewer cycles"
+        )
+
+
+def plan_walk(scenario: Scenario, robot: Robot, terrain: Terrain, planner: Any = None) -> WalkPlan:
+    """The scenario's walk plan on ``terrain`` (checked to fit on it), by ``planner``
+    (the scenario's crawl planner if None)."""
+    planner = planner if planner is not None else make_planner(scenario, robot)
+    reach = getattr(planner, "gripper_distance", None)
+    check_walk_fits(scenario, terrain, stance_of(scenario, robot)[1] if reach is None else reach)
+    return planner.plan(robot, terrain)
+
+
+@dataclass(frozen=True)
+class World:
+    """Everything one run needs, built from a scenario (:func:`build_world`).
+
+    Attributes:
+        scenario: the scenario, with its stance filled in (:func:`stance_of`).
+        robot: the robot.
+        terrain: the ground.
+        gripper: the gripper model (the force law, anchor and break rules, the
+            ground's push; :class:`~gripwalk.contact.ContactModel` by default).
+        controller: the controller (``torques(t, angles, rates, angles_desired,
+            rates_desired, gripper_state)``; :class:`~gripwalk.control.PDController`
+            by default).
+        planner: the gait planner (``plan(robot, terrain) -> WalkPlan``;
+            :class:`~gripwalk.plan.CrawlPlanner` by default).
+        plan: the planned walk.
+        dynamics: the robot's dynamics with the scenario's gravity, damping, armature.
+    """
+
+    scenario: Scenario
+    robot: Robot
+    terrain: Terrain
+    gripper: Any
+    controller: Any
+    planner: Any
+    plan: WalkPlan
+    dynamics: FloatingDynamics
+
+
+def build_world(
+    scenario: Scenario,
+    robot: Robot | None = None,
+    terrain: Terrain | None = None,
+    *,
+    gripper: Any = None,
+    controller: Any = None,
+    planner: Any = None,
+) -> World:
+    """The run's world: the given robot, terrain and parts, the scenario's where None.
+
+    The world's scenario is ``scenario`` with the stance it starts from
+    (:func:`stance_of`) filled in where ``scenario`` leaves it to the robot.
+    """
+    robot = robot if robot is not None else make_robot(scenario)
+    # the stance the walk starts from, recorded in the run's scenario
+    base_height, gripper_distance = stance_of(scenario, robot)
+    if (scenario.base_height, scenario.gripper_distance) != (base_height, gripper_distance):
+        scenario = scenario.replace(base_height=base_height, gripper_distance=gripper_distance)
+    terrain = terrain if terrain is not None else make_terrain(scenario)
+    planner = planner if planner is not None else make_planner(scenario, robot)
+    return World(
+        scenario=scenario,
+        robot=robot,
+        terrain=terrain,
+        gripper=gripper if gripper is not None else make_gripper(scenario),
+        controller=controller if controller is not None else make_controller(scenario),
+        planner=planner,
+        plan=plan_walk(scenario, robot, terrain, planner),
+        dynamics=scenario_dynamics(scenario, robot),
+    )
