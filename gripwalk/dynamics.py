@@ -49,9 +49,6 @@ GRAVITY_SOURCES: dict[str, str] = {
     "zero": "no gravity",
 }
 
-INTEGRATORS = ("euler", "rk4")
-
-
 def gravity_vector(gravity: str | tuple[float, float, float] | np.ndarray) -> np.ndarray:
     """A gravity vector [m/s^2] from a preset name or three numbers."""
     if isinstance(gravity, str):
@@ -249,4 +246,9 @@ def rk4_step(
     return pin.integrate(model, q, u), v_next
 
 
+#: The integrators by name: ``step(model, q, v, accel, dt) -> (q_next, v_next)`` with
+#: ``accel(q, v) -> a``; a new one is a function here and an entry in this table.
 STEPPERS = {"euler": euler_step, "rk4": rk4_step}
+
+#: The integrators a scenario may name.
+INTEGRATORS = tuple(STEPPERS)

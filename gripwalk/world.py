@@ -18,6 +18,7 @@ studies all build a run's world here, so a scenario means the same everywhere:
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -53,16 +54,19 @@ def make_terrain(scenario: Scenario) -> Terrain:
     )
 
 
+def from_scenario(part: type, scenario: Scenario, **changes: Any) -> Any:
+    """A part (a dataclass) built from the scenario's fields of the same names, with
+    ``changes`` on top: a new parameter of a part is a field of the part and one of
+    the scenario, nothing else."""
+    names = [f.name for f in dataclasses.fields(part) if f.init]
+    values = {name: getattr(scenario, name) for name in names if hasattr(scenario, name)}
+    return part(**{**values, **changes})
+
+
 def make_gait(scenario: Scenario) -> CrawlGait:
-    """The scenario's crawl gait."""
-    return CrawlGait(
-        period=scenario.period,
-        duty_ratio=scenario.duty_ratio,
-        stride=scenario.stride,
-        step_height=scenario.step_height,
-        cycles=scenario.cycles,
-        sequence=scenario.sequence,
-    )
+    """The scenario's crawl gait (period, duty ratio, stride, step height, cycles,
+    sequence)."""
+    return from_scenario(CrawlGait, scenario)
 
 
 def stance_of(scenario: Scenario, robot: Robot) -> tuple[float, float]:
@@ -80,7 +84,9 @@ def make_planner(scenario: Scenario, robot: Robot) -> CrawlPlanner:
     """The scenario's gait planner: the crawl gait with its swing shape, from the
     robot's stance (:func:`stance_of`)."""
     base_height, gripper_distance = stance_of(scenario, robot)
-    return CrawlPlanner(
+    return from_scenario(
+        CrawlPlanner,
+        scenario,
         gait=make_gait(scenario),
         shape=scenario.trajectory,
         base_height=base_height,
@@ -90,20 +96,12 @@ def make_planner(scenario: Scenario, robot: Robot) -> CrawlPlanner:
 
 def make_gripper(scenario: Scenario) -> ContactModel:
     """The scenario's gripper model (Eq. 2, its anchor and detachment rules)."""
-    return ContactModel(
-        scenario.stiffness,
-        scenario.damping,
-        scenario.holding_force,
-        scenario.detachment,
-        scenario.regrasp,
-        scenario.anchor,
-        scenario.ground_contact,
-    )
+    return from_scenario(ContactModel, scenario)
 
 
 def make_controller(scenario: Scenario) -> PDController:
     """The scenario's controller (the PD law of Eq. 5)."""
-    return PDController(scenario.kp, scenario.kd, scenario.torque_limit)
+    return from_scenario(PDController, scenario)
 
 
 def scenario_dynamics(scenario: Scenario, robot: Robot) -> FloatingDynamics:
