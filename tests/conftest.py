@@ -1,4 +1,4 @@
-"""Shared fixtures: the paper's robot and the native kernel.
+"""Shared fixtures: the paper's robot (``robot``) and the native kernel (``kernel``).
 
 The native kernel is built once per test session. Where it does not build or
 load, the tests that need it are skipped with a line in the run's summary saying
@@ -39,8 +39,9 @@ def kernel():
 
 
 @pytest.fixture(scope="session")
-def paper_robot():
-    """The paper's quadruped (shared: tests must not change it)."""
+def robot():
+    """The paper's quadruped, loaded once for the session (tests must not change it;
+    tests/test_solo12.py overrides it with Solo12)."""
     return load_robot()
 
 

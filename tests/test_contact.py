@@ -15,14 +15,8 @@ from gripwalk.contact import (
 )
 from gripwalk.dynamics import FloatingDynamics, rk4_step
 from gripwalk.errors import ConfigurationError
-from gripwalk.robot import load_robot
 
 UP = np.array([0.0, 0.0, 1.0])
-
-
-@pytest.fixture(scope="module")
-def robot():
-    return load_robot()
 
 
 # --- Eq. (2) -----------------------------------------------------------------------------

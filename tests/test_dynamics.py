@@ -24,15 +24,9 @@ from gripwalk.dynamics import (
     rk4_step,
 )
 from gripwalk.errors import ConfigurationError
-from gripwalk.robot import load_robot
 
 EARTH_G = np.array([0.0, 0.0, -9.80665])  # [m/s^2], standard gravity (CGPM 1901)
 NO_FORCES = np.zeros((4, 3))
-
-
-@pytest.fixture(scope="module")
-def robot():
-    return load_robot()
 
 
 def random_configuration(model: pin.Model, rng: np.random.Generator) -> np.ndarray:

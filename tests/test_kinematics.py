@@ -22,11 +22,6 @@ ANGLE_TOL = 1e-9  # [rad]
 JACOBIAN_TOL = 1e-10  # [m/rad]
 
 
-@pytest.fixture(scope="module")
-def robot():
-    return load_robot()
-
-
 def sample_angles(leg, rng: np.random.Generator, n: int = N_SAMPLES) -> np.ndarray:
     """Joint angles (n, 3) uniform within the leg's limits, joint 3 in [-135, -5] deg."""
     lower, upper = leg.ik.lower.copy(), leg.ik.upper.copy()

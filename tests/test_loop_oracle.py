@@ -168,30 +168,30 @@ def backend(request) -> str:
 
 
 @pytest.mark.parametrize("case", list(CASES))
-def test_the_oracle_agrees(case, backend, paper_robot):
+def test_the_oracle_agrees(case, backend, robot):
     scenario, expect = CASES[case]
-    robot, terrain = paper_robot, make_terrain(scenario)
+    robot, terrain = robot, make_terrain(scenario)
     result = simulate(scenario, robot=robot, terrain=terrain, backend=backend)
     replay = check_run(f"{case} ({backend})", result, scenario, robot, terrain)
     expect(replay, result, scenario)
 
 
-def test_the_oracle_agrees_with_rk4(paper_robot):
+def test_the_oracle_agrees_with_rk4(robot):
     """RK4 logs the forces and torques of its first stage, at the logged state."""
     scenario = Scenario.paper_comparison_1("spline").replace(
         period=2.0, cycles=1, integrator="rk4", **EVERY_STEP
     )
-    robot, terrain = paper_robot, make_terrain(scenario)
+    robot, terrain = robot, make_terrain(scenario)
     result = simulate(scenario, robot=robot, terrain=terrain, backend="python")
     holds(check_run("rk4", result, scenario, robot, terrain), result, scenario)
 
 
-def test_detachment_is_strictly_above_the_holding_force(backend, paper_robot):
+def test_detachment_is_strictly_above_the_holding_force(backend, robot):
     """The loop breaks a grip only on |F| strictly above the holding force: at a holding
     force equal to a run's peak nothing breaks; just below it, that gripper breaks at
     that step."""
     scenario = Scenario.paper_comparison_2(period=2.0).replace(cycles=1, **EVERY_STEP)
-    robot, terrain = paper_robot, make_terrain(scenario)
+    robot, terrain = robot, make_terrain(scenario)
     first = simulate(scenario, robot=robot, terrain=terrain, backend=backend)
     peaks = first.stats["max_force"]
     gripper = int(np.argmax(peaks))
@@ -214,9 +214,9 @@ def test_detachment_is_strictly_above_the_holding_force(backend, paper_robot):
 
 # --- the oracle itself can fail ---------------------------------------------------
 @pytest.fixture(scope="module")
-def short_run(paper_robot):
+def short_run(robot):
     scenario = T1.replace(cycles=1)
-    robot, terrain = paper_robot, make_terrain(scenario)
+    robot, terrain = robot, make_terrain(scenario)
     return scenario, robot, terrain, simulate(scenario, robot=robot, terrain=terrain)
 
 

@@ -30,11 +30,6 @@ FORCE_RTOL = 1e-9
 FORCE_ATOL = 1e-8
 
 
-@pytest.fixture(scope="module")
-def robot():
-    return load_robot()
-
-
 def _events(result, dt):
     return [(e.kind, e.gripper, round(e.time / dt), e.detail) for e in result.events]
 

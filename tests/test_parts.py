@@ -65,11 +65,11 @@ SCENARIO = Scenario.paper_comparison_1("spline")
 
 
 @pytest.fixture(scope="module")
-def default_run(paper_robot):
-    return simulate(SCENARIO, robot=paper_robot, backend="python")
+def default_run(robot):
+    return simulate(SCENARIO, robot=robot, backend="python")
 
 
-def test_a_user_gripper_law_and_controller_walk_comparison_1(paper_robot, default_run):
+def test_a_user_gripper_law_and_controller_walk_comparison_1(robot, default_run):
     gripper = PullOffShearGripper(
         stiffness=SCENARIO.stiffness,
         damping=SCENARIO.damping,
@@ -78,7 +78,7 @@ def test_a_user_gripper_law_and_controller_walk_comparison_1(paper_robot, defaul
         shear=5.9,
     )
     controller = FeedforwardPD(make_controller(SCENARIO), gain=1e-4, dt=SCENARIO.dt)
-    result = simulate(SCENARIO, robot=paper_robot, gripper=gripper, controller=controller)
+    result = simulate(SCENARIO, robot=robot, gripper=gripper, controller=controller)
     assert result.backend == "python"  # "auto" runs a user's part on the Python stepper
     # the default run holds (max 0.63 N); a 0.3 N pull-off limit breaks grips
     assert default_run.events_of("detach") == []
@@ -90,38 +90,36 @@ def test_a_user_gripper_law_and_controller_walk_comparison_1(paper_robot, defaul
     assert np.isfinite(result.q).all()
 
 
-def test_a_user_controller_is_what_runs(paper_robot):
+def test_a_user_controller_is_what_runs(robot):
     """The oracle's Eq. (5) disagrees with a run whose controller adds a feedforward,
     and agrees with the same run at zero feedforward gain."""
     scenario = SCENARIO.replace(cycles=1, period=2.0, log_interval=0.0)
     terrain = make_terrain(scenario)
     zero = FeedforwardPD(make_controller(scenario), gain=0.0, dt=scenario.dt)
-    run = simulate(scenario, robot=paper_robot, terrain=terrain, controller=zero)
-    check_run("zero feedforward", run, scenario, paper_robot, terrain)
+    run = simulate(scenario, robot=robot, terrain=terrain, controller=zero)
+    check_run("zero feedforward", run, scenario, robot, terrain)
     some = FeedforwardPD(make_controller(scenario), gain=1e-4, dt=scenario.dt)
-    run = simulate(scenario, robot=paper_robot, terrain=terrain, controller=some)
+    run = simulate(scenario, robot=robot, terrain=terrain, controller=some)
     with pytest.raises(AssertionError, match="not the Euler step of Eq. .1.|torques"):
-        check_run("feedforward", run, scenario, paper_robot, terrain)
+        check_run("feedforward", run, scenario, robot, terrain)
 
 
 @pytest.mark.parametrize("backend", ["python", "native"])
 def test_the_default_parts_passed_explicitly_give_the_default_run(
-    request, paper_robot, default_run, backend
+    request, robot, default_run, backend
 ):
     if backend == "native":
         request.getfixturevalue("kernel")
     default = (
-        default_run
-        if backend == "python"
-        else simulate(SCENARIO, robot=paper_robot, backend=backend)
+        default_run if backend == "python" else simulate(SCENARIO, robot=robot, backend=backend)
     )
     explicit = simulate(
         SCENARIO,
-        robot=paper_robot,
+        robot=robot,
         backend=backend,
         gripper=make_gripper(SCENARIO),
         controller=make_controller(SCENARIO),
-        planner=make_planner(SCENARIO, paper_robot),
+        planner=make_planner(SCENARIO, robot),
     )
     assert explicit.backend == default.backend == backend
     for name in ARRAY_FIELDS:
@@ -130,14 +128,14 @@ def test_the_default_parts_passed_explicitly_give_the_default_run(
     assert explicit.summary() == default.summary()
 
 
-def test_native_refuses_a_user_part_by_name(paper_robot, kernel):
+def test_native_refuses_a_user_part_by_name(robot, kernel):
     scenario = SCENARIO.replace(cycles=1)
     with pytest.raises(ConfigurationError, match="not the user's gripper PullOffShearGripper"):
-        simulate(scenario, robot=paper_robot, backend="native", gripper=PullOffShearGripper())
+        simulate(scenario, robot=robot, backend="native", gripper=PullOffShearGripper())
     controller = FeedforwardPD(PDController(), gain=0.0, dt=scenario.dt)
     with pytest.raises(ConfigurationError, match="not the user's controller FeedforwardPD"):
-        simulate(scenario, robot=paper_robot, backend="native", controller=controller)
-    auto = simulate(scenario, robot=paper_robot, backend="auto")
+        simulate(scenario, robot=robot, backend="native", controller=controller)
+    auto = simulate(scenario, robot=robot, backend="auto")
     assert auto.backend == "native"
 
 
@@ -155,14 +153,14 @@ class ShiftedPlanner:
         return replace(self.crawl, base_height=self.crawl.base_height + 0.01).plan(robot, terrain)
 
 
-def test_a_user_planner_runs_on_every_backend(paper_robot):
+def test_a_user_planner_runs_on_every_backend(robot):
     scenario = SCENARIO.replace(cycles=1)
-    planner = ShiftedPlanner(make_planner(scenario, paper_robot))
+    planner = ShiftedPlanner(make_planner(scenario, robot))
     runs = {
-        backend: simulate(scenario, robot=paper_robot, planner=planner, backend=backend)
+        backend: simulate(scenario, robot=robot, planner=planner, backend=backend)
         for backend in ("python", "auto")
     }
     higher = scenario.replace(base_height=0.09)
-    expected = simulate(higher, robot=paper_robot, backend="python")
+    expected = simulate(higher, robot=robot, backend="python")
     np.testing.assert_allclose(runs["python"].q, expected.q, rtol=0, atol=1e-12)
     np.testing.assert_allclose(runs["auto"].q, expected.q, rtol=0, atol=1e-10)

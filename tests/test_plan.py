@@ -15,7 +15,7 @@ import pytest
 
 from gripwalk.gait import CrawlGait
 from gripwalk.plan import make_plan
-from gripwalk.robot import N_LEGS, load_robot
+from gripwalk.robot import N_LEGS
 from gripwalk.terrain import Terrain
 
 PERIOD = 4.0  # [s], the paper's Comparison I
@@ -24,11 +24,6 @@ STRIDE = 0.05  # [m]
 STEP_HEIGHT = 0.03  # [m]
 BASE_HEIGHT = 0.08  # [m]
 SEQUENCE = (1, 3, 4, 2)
-
-
-@pytest.fixture(scope="module")
-def robot():
-    return load_robot()
 
 
 @pytest.fixture(scope="module")

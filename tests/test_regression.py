@@ -83,9 +83,9 @@ def backend(request) -> str:
     return request.param
 
 
-def test_the_paper_runs_keep_every_number(backend, paper_robot):
+def test_the_paper_runs_keep_every_number(backend, robot):
     arrays, meta = load()
-    now = run_all(backend, robot=paper_robot)
+    now = run_all(backend, robot=robot)
     for key in ("comparison_1_spline", "comparison_1_linear", "comparison_2_T2", "comparison_2_T1"):
         for name in ("time", "gripper_force", "mean_force", "max_force", "distance"):
             np.testing.assert_allclose(

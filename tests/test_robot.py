@@ -15,11 +15,6 @@ TABLE_1_BASE = 0.108  # [m] side of the square base
 TABLE_1_MASS = 1.6  # [kg]
 
 
-@pytest.fixture(scope="module")
-def robot():
-    return load_robot()
-
-
 def test_free_flyer_model(robot):
     assert robot.model.nq == 19
     assert robot.model.nv == 18

@@ -22,7 +22,6 @@ from browser import classify, load_rgb, require_chromium, screenshot
 from gripwalk.cli import main
 from gripwalk.contact import GripperState
 from gripwalk.errors import ConfigurationError
-from gripwalk.robot import load_robot
 from gripwalk.scenario import Scenario
 from gripwalk.simulation import simulate
 from gripwalk.viz import live as entry
@@ -37,11 +36,6 @@ SHORT = Scenario.paper_comparison_1("spline").replace(
 #: Four seconds of the paper's first comparison, one cycle: leg 1 swings in [0, 1) s,
 #: leg 3 in [1, 2) s, leg 4 in [2, 3) s, leg 2 in [3, 4) s.
 ONE_CYCLE = Scenario.paper_comparison_1("spline").replace(cycles=1, log_interval=0.02)
-
-
-@pytest.fixture(scope="module")
-def robot():
-    return load_robot()
 
 
 @pytest.fixture(scope="module")
