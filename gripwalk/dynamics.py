@@ -49,6 +49,7 @@ GRAVITY_SOURCES: dict[str, str] = {
     "zero": "no gravity",
 }
 
+
 def gravity_vector(gravity: str | tuple[float, float, float] | np.ndarray) -> np.ndarray:
     """A gravity vector [m/s^2] from a preset name or three numbers."""
     if isinstance(gravity, str):
