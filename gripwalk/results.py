@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import tempfile
 import zipfile
 import zlib
@@ -125,18 +126,52 @@ class SimulationResult:
         return [e for e in self.events if e.kind == kind]
 
     def summary(self) -> dict[str, Any]:
-        """The run in a few numbers (forces in [N], times in [s], distance in [m]).
+        """The run in a few numbers (forces in [N], times in [s], distances in [m]).
 
-        Keys: mean_force, max_force, max_force_time (4 floats each), detached (4
-        bools), detach_time (4 floats or None, the first detachment), goal_reached,
-        floating (bools: floating means that at some time no gripper held the robot,
-        from floating_time on), floating_time, distance, goal, simulated_time,
-        collisions, missed (4 bools: a touch-down that found nothing to grasp).
+        The force statistics (mean_force, max_force, max_force_time) are accumulated
+        at *every step* of the simulation; the arrays (``gripper_force_norm`` ...) are
+        logged every ``scenario.log_interval`` only, so a statistic computed from the
+        arrays can differ from the summary (by a few per cent at the default 1 ms
+        log interval, most for the max force of a short peak). See the module's
+        docstring for the definitions.
+
+        Keys, per gripper (4 values, gripper 1 first):
+
+        - mean_force, max_force, max_force_time: the per-step statistics;
+        - detached (bools): a held grip broke (``|F|`` above the holding force);
+          detach_time, detach_force: when and at which ``|F|`` it first broke (None
+          when it did not);
+        - missed (bools): a touch-down found nothing to grasp (the gripper was
+          farther than ``grasp_tolerance`` from its foothold); miss_time,
+          miss_distance: when and how far from its foothold it first missed (None
+          when it did not);
+        - never_grasped_again (bools): the gripper lost its grip (detached or
+          missed) and no later touch-down grasped again, so it ended the run
+          holding nothing.
+
+        And for the run: goal_reached, floating (at some time no gripper held the
+        robot, from floating_time on), floating_time, distance, goal,
+        simulated_time, collisions, name.
         """
         detach_time: list[float | None] = [None] * 4
-        for event in self.events_of("detach"):
-            if detach_time[event.gripper - 1] is None:
-                detach_time[event.gripper - 1] = event.time
+        detach_force: list[float | None] = [None] * 4
+        miss_time: list[float | None] = [None] * 4
+        miss_distance: list[float | None] = [None] * 4
+        lost = [False] * 4  # holds nothing since its last detach or miss
+        for event in self.events:
+            if event.gripper is None:
+                continue
+            k = event.gripper - 1
+            if event.kind == "detach":
+                lost[k] = True
+                if detach_time[k] is None:
+                    detach_time[k], detach_force[k] = event.time, event.force
+            elif event.kind == "miss":
+                lost[k] = True
+                if miss_time[k] is None:
+                    miss_time[k], miss_distance[k] = event.time, miss_distance_of(event)
+            elif event.kind == "touchdown":
+                lost[k] = False
         floating = self.events_of("floating")
         return {
             "name": self.scenario.get("name", ""),
@@ -145,6 +180,7 @@ class SimulationResult:
             "max_force_time": [float(x) for x in self.stats["max_force_time"]],
             "detached": [t is not None for t in detach_time],
             "detach_time": detach_time,
+            "detach_force": [None if f is None else float(f) for f in detach_force],
             "goal_reached": bool(self.stats["goal_reached"]),
             "floating": bool(floating),
             "floating_time": floating[0].time if floating else None,
@@ -152,24 +188,23 @@ class SimulationResult:
             "goal": float(self.stats["goal"]),
             "simulated_time": float(self.stats["simulated_time"]),
             "collisions": len(self.events_of("collision")),
-            "missed": [any(e.gripper == k + 1 for e in self.events_of("miss")) for k in range(4)],
+            "missed": [t is not None for t in miss_time],
+            "miss_time": miss_time,
+            "miss_distance": miss_distance,
+            "never_grasped_again": lost,
         }
 
     def format_summary(self) -> str:
-        """The summary as a small human-readable table."""
+        """The summary as a small human-readable table, one line per gripper."""
         s = self.summary()
         lines = [
             f"run {s['name']}: simulated {s['simulated_time']:.3f} s",
-            "gripper   mean |F| [N]   max |F| [N]   at t [s]   detached",
+            "gripper   mean |F| [N]   max |F| [N]   at t [s]   grip",
         ]
-        misses = {e.gripper: e.time for e in reversed(self.events_of("miss"))}
         for k in range(4):
-            det = "no" if s["detach_time"][k] is None else f"at {s['detach_time'][k]:.4f} s"
-            if k + 1 in misses:
-                det += f"; missed its grasp at {misses[k + 1]:.4f} s"
             lines.append(
                 f"   {k + 1}      {s['mean_force'][k]:10.4f}   {s['max_force'][k]:11.4f}"
-                f"   {s['max_force_time'][k]:8.4f}   {det}"
+                f"   {s['max_force_time'][k]:8.4f}   {_grip_text(s, k)}"
             )
         lines.append(
             f"distance {s['distance'] * 100:.2f} cm of goal {s['goal'] * 100:.2f} cm: "
@@ -253,6 +288,38 @@ class SimulationResult:
             raise ResultFileError(
                 f"result file {source}: truncated or not a gripwalk result ({type(exc).__name__})"
             ) from None
+
+
+def miss_distance_of(event: Event) -> float | None:
+    """How far from its foothold a "miss" event's gripper was [m] (None if not said)."""
+    match = _MISS_DISTANCE.match(event.detail)
+    return float(match.group(1)) if match else None
+
+
+#: The start of a "miss" event's detail, as the simulation loop writes it.
+_MISS_DISTANCE = re.compile(r"gripper ([-+0-9.eE]+) m from its foothold")
+
+
+def _grip_text(s: dict[str, Any], k: int) -> str:
+    """What happened to gripper k's grip, in words (the summary's last column)."""
+    parts = []
+    if s["detached"][k]:
+        force = s["detach_force"][k]
+        parts.append(
+            f"detached at {s['detach_time'][k]:.4f} s"
+            + (f" (|F| = {force:.3f} N)" if force is not None else "")
+        )
+    if s["missed"][k]:
+        distance = s["miss_distance"][k]
+        parts.append(
+            f"missed its grasp at {s['miss_time'][k]:.4f} s"
+            + (f" ({distance * 1e3:.1f} mm from its foothold)" if distance is not None else "")
+        )
+    if not parts:
+        return "held"
+    if s["never_grasped_again"][k]:
+        parts.append("never grasped again")
+    return "; ".join(parts)
 
 
 def _jsonable(value: Any) -> Any:

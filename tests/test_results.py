@@ -82,6 +82,59 @@ def test_summary_keys_and_values(result):
     assert "gripper   mean |F| [N]" in result.format_summary()
 
 
+def test_summary_tells_detached_missed_and_never_grasped_again_apart():
+    """Per gripper: a broken grip (when, which force), a miss (when, how far) and
+    whether a later touch-down grasped again."""
+    result = make_result()
+    result.events = [
+        Event(0.5, "detach", 1, 6.5, "|F| = 6.500 N > 5.9 N"),
+        Event(
+            0.75,
+            "miss",
+            2,
+            None,
+            "gripper 0.0299 m from its foothold > grasp_tolerance 0.01 m: nothing to grasp",
+        ),
+        Event(
+            1.0,
+            "miss",
+            3,
+            None,
+            "gripper 0.0150 m from its foothold > grasp_tolerance 0.01 m: nothing to grasp",
+        ),
+        Event(1.5, "touchdown", 3),  # a regrasp: gripper 3 holds again
+        Event(2.0, "miss", 2, None, "gripper 0.0400 m from its foothold: the second miss"),
+    ]
+    s = result.summary()
+    assert s["detached"] == [True, False, False, False]
+    assert s["detach_time"] == [0.5, None, None, None]
+    assert s["detach_force"] == [6.5, None, None, None]
+    assert s["missed"] == [False, True, True, False]
+    assert s["miss_time"] == [None, 0.75, 1.0, None]  # the first miss
+    assert s["miss_distance"] == [None, 0.0299, 0.0150, None]
+    assert s["never_grasped_again"] == [True, True, False, False]
+    assert s["floating"] is False  # no "floating" event: floating keeps its meaning
+    lines = result.format_summary().splitlines()
+    assert lines[1].endswith("   grip")
+    assert lines[2].endswith("detached at 0.5000 s (|F| = 6.500 N); never grasped again")
+    assert lines[3].endswith(
+        "missed its grasp at 0.7500 s (29.9 mm from its foothold); never grasped again"
+    )
+    assert lines[4].endswith("missed its grasp at 1.0000 s (15.0 mm from its foothold)")
+    assert lines[5].endswith("   held")
+
+
+def test_summary_of_a_floating_walk_does_not_say_held():
+    """Comparison II at T = 0.5 s: every touch-down misses and the robot floats."""
+    result = gw.simulate(Scenario.paper_comparison_2(period=0.5).replace(cycles=1))
+    s = result.summary()
+    assert s["missed"] == [True] * 4 and s["never_grasped_again"] == [True] * 4
+    assert s["floating"] and not s["goal_reached"]
+    assert all(0.01 < d < 0.1 for d in s["miss_distance"])  # beyond the 1 cm grasp tolerance
+    text = result.format_summary()
+    assert " held" not in text and text.count("never grasped again") == 4
+
+
 def test_derived_views(result):
     np.testing.assert_array_equal(
         result.gripper_force_norm, np.linalg.norm(result.gripper_force, axis=-1)

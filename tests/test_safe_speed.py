@@ -10,7 +10,7 @@ from gripwalk.cli import main
 from gripwalk.errors import ConfigurationError, SimulationDivergedError
 from gripwalk.scenario import Scenario
 from gripwalk.simulation import simulate
-from gripwalk.studies.safe_speed import fastest_safe_period
+from gripwalk.studies.safe_speed import fastest_safe_period, run_is_safe
 
 BASE = Scenario.paper_comparison_2()
 LIMIT = 0.8 * BASE.holding_force  # 4.72 N
@@ -34,11 +34,15 @@ def test_bisection_brackets_the_known_threshold_to_the_tolerance():
     )
     assert found.status == "bracketed"
     assert found.lower.period < T_STAR < found.upper.period == found.period
-    assert found.period - found.lower.period <= 0.05
+    assert found.period - found.lower.period == pytest.approx(0.05)
     assert found.speed == BASE.stride / found.period
-    # two ends, then ceil(log2(3.5 / 0.05)) = 7 halvings, each on every seed
-    assert len(found.evaluations) == 2 + 7
-    assert len(found.runs) == 3 * 9 and set(found.runs["seed"]) == {0, 1, 2}
+    # the bracket's ends are neighbours on the grid 0.5 + 0.05 k that a sweep would try
+    k = round((found.period - 0.5) / 0.05)
+    assert found.period == round(0.5 + k * 0.05, 12) and k == math.ceil((T_STAR - 0.5) / 0.05)
+    # two ends, then at most ceil(log2(3.5 / 0.05)) = 7 halvings of the 70 grid steps
+    n = len(found.evaluations)
+    assert 2 + 6 <= n <= 2 + 7
+    assert len(found.runs) == 3 * n and set(found.runs["seed"]) == {0, 1, 2}
     for e in found.evaluations:
         assert e.safe == (e.period > T_STAR), e.period
         assert e.peak_force == pytest.approx(3.0 / e.period + 0.2)
@@ -59,6 +63,72 @@ def test_a_detached_gripper_is_unsafe_whatever_its_force():
     assert found.status == "bracketed"
     assert found.lower.period < 1.2 <= found.period <= found.lower.period + 0.01
     assert all(e.peak_force == 1.0 for e in found.evaluations)
+
+
+def floats_below_1_2(scenario):
+    """Low forces everywhere, but below T = 1.2 s every touch-down misses and the robot floats."""
+    fast = scenario.period < 1.2
+    return {
+        "max_force": [1.0] * 4,
+        "detached": [False] * 4,
+        "missed": [fast] * 4,
+        "floating": fast,
+        "goal_reached": not fast,
+    }
+
+
+def test_a_floating_robot_is_unsafe_however_low_its_forces():
+    found = fastest_safe_period(
+        BASE, t_min=0.5, t_max=2.0, tolerance=0.05, executor="serial", run_fn=floats_below_1_2
+    )
+    assert found.status == "bracketed"
+    assert found.lower.period == pytest.approx(1.15) and found.period == pytest.approx(1.2)
+    for e in found.evaluations:
+        assert e.peak_force == 1.0
+        assert e.safe == (e.period >= 1.2), e.period
+        expected = () if e.safe else ("missed grasp", "floating", "goal not reached")
+        assert e.why == expected and e.reasons == (expected,) * 3, e.period
+    row = next(line for line in found.format().splitlines() if line.startswith("  0.5000 "))
+    assert row.split()[:4] == ["0.5000", "100.00", "1.0000", "0"]
+    assert row.endswith("   no: missed grasp, floating, goal not reached"), row
+    table = found.table()
+    assert list(table["unsafe_because"])[0] == "missed grasp, floating, goal not reached"
+
+
+@pytest.mark.parametrize(
+    ("changes", "reasons"),
+    [
+        ({}, ()),
+        ({"any_detached": True}, ("detached",)),
+        ({"missed_3": True}, ("missed grasp",)),  # per-gripper columns of an older file
+        ({"any_missed": "True"}, ("missed grasp",)),  # a cell read back as text
+        ({"floating": True}, ("floating",)),
+        ({"goal_reached": False}, ("goal not reached",)),
+        ({"peak_force": 4.8}, ("peak force above the limit",)),
+        ({"peak_force": math.nan}, ("peak force above the limit",)),
+        (
+            {"status": "error", "error": "SimulationDivergedError: at t = 1 s"},
+            ("run failed (SimulationDivergedError)",),
+        ),
+    ],
+)
+def test_unsafe_reasons_name_each_failed_condition(changes, reasons):
+    from gripwalk.studies.safe_speed import REASONS, run_is_safe, unsafe_reasons
+
+    row = {
+        "status": "ok",
+        "peak_force": 4.0,
+        "any_detached": False,
+        "any_missed": False,
+        "floating": False,
+        "goal_reached": True,
+    }
+    if "missed_3" in changes:
+        del row["any_missed"]
+    row.update(changes)
+    assert unsafe_reasons(row, LIMIT) == reasons
+    assert run_is_safe(row, LIMIT) == (reasons == ())
+    assert all(r.split(" (")[0] in REASONS for r in reasons)
 
 
 def test_a_failed_run_is_unsafe():
@@ -195,7 +265,7 @@ def test_fastest_safe_period_of_the_paper_lies_between_1_and_2_s():
         f"against the limit {found.force_limit:.2f} N"
     )
     assert 1.0 < found.period <= 2.0
-    assert found.period - found.lower.period <= 0.05
+    assert found.period - found.lower.period <= 0.05 + 1e-12  # neighbours on the 0.05 s grid
     # the bracket's runs behave as claimed: just above is safe on every seed, just below not
     limit = found.force_limit
     above = found.runs[found.runs["period"] == found.period]
@@ -232,8 +302,74 @@ def test_search_on_the_real_simulation_brackets_a_limit_set_between_its_ends():
     )
     assert found.status == "bracketed" and 1.0 < found.period <= 2.0
     assert found.evaluations[1].peak_force == peak_slow
-    assert found.period - found.lower.period <= 0.1
+    assert found.period - found.lower.period <= 0.1 + 1e-12  # neighbours on the 0.1 s grid
     above = simulate(scenario.replace(period=found.period)).summary()
     below = simulate(scenario.replace(period=found.lower.period)).summary()
     assert max(above["max_force"]) < found.force_limit and not any(above["detached"])
     assert max(below["max_force"]) >= found.force_limit or any(below["detached"])
+
+
+def test_fastest_safe_period_of_comparison_2_agrees_with_a_sweep(tmp_path):
+    """The default bounds (0.5 to 4 s): T = 0.5 s misses every grasp and floats with a
+    low peak force, which must not pass for safe. The answer lies between the last
+    unsafe and the first safe period of a sweep with the search's step (0.05 s)."""
+    from gripwalk.studies.sweeps import sweep
+
+    scenario = Scenario.paper_comparison_2()
+    path = tmp_path / "runs.csv"  # the sweep reuses the search's runs
+    found = fastest_safe_period(
+        scenario, safety_factor=1.0, seeds=[0], executor="serial", results_path=path
+    )
+    fastest = min(found.evaluations, key=lambda e: e.period)
+    assert fastest.period == 0.5 and not fastest.safe
+    assert "missed grasp" in fastest.why and "floating" in fastest.why
+    assert fastest.peak_force < found.force_limit  # the peak alone would call it safe
+    row = next(line for line in found.format().splitlines() if line.startswith("  0.5000 "))
+    assert row.endswith("   no: missed grasp, floating, goal not reached"), row
+
+    periods = [round(0.5 + 0.05 * k, 12) for k in range(31)]  # 0.5 .. 2.0 s
+    table = sweep(scenario, {"period": periods, "seed": [0]}, executor="serial", results_path=path)
+    safe = {row["period"]: run_is_safe(row, found.force_limit) for _, row in table.iterrows()}
+    unsafe = [T for T in periods if not safe[T]]
+    last_unsafe = max(unsafe)
+    first_safe = min(T for T in periods if last_unsafe < T)
+    assert found.status == "bracketed"
+    assert last_unsafe < found.period <= first_safe, (last_unsafe, found.period, first_safe)
+    assert found.lower.period == pytest.approx(found.period - 0.05)
+    assert all(safe[T] for T in periods if found.period <= T)
+
+
+def test_safe_speed_command_reports_why_each_period_is_unsafe(tmp_path):
+    """The real command in a subprocess: the reason of each unsafe period is printed."""
+    import subprocess
+    import sys
+
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "gripwalk",
+            "safe-speed",
+            *SHORT_FLAGS[:8],  # --cycles 1 --dt 1e-3 --settle-time 0 --seeds 0
+            "--t-min",
+            "0.5",
+            "--t-max",
+            "2",
+            "--tolerance",
+            "0.5",
+            "--safety-factor",
+            "1",
+            "--executor",
+            "serial",
+            "--no-progress",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    row = next(line for line in lines if line.startswith("  0.5000"))
+    assert row.endswith("no: missed grasp, floating, goal not reached"), row
+    assert any(line.startswith("  2.0000") and line.endswith("yes") for line in lines)
+    assert "Traceback" not in out.stderr

@@ -1,4 +1,9 @@
-"""``gripwalk safe-speed``: the fastest gait whose grippers all stay attached.
+"""``gripwalk safe-speed``: the fastest gait that is safe on every terrain seed.
+
+Safe: no gripper detaches or misses its grasp, the robot never floats, it
+reaches its goal, and every gripper's peak force stays below the safety factor
+times the holding force (:mod:`gripwalk.studies.safe_speed`). The report gives,
+for every period tried, which of these failed.
 
 Example::
 
@@ -16,7 +21,10 @@ import argparse
 from gripwalk.commands.sweep import add_base_arguments, base_scenario
 
 NAME = "safe-speed"
-HELP = "find the shortest gait period (fastest walk) that keeps every gripper attached"
+HELP = (
+    "find the shortest gait period (fastest walk) that holds on every seed: no detachment, "
+    "no missed grasp, no floating, goal reached, peak force below the limit"
+)
 ORDER = 45
 
 
@@ -26,7 +34,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--safety-factor",
         type=float,
         default=0.8,
-        help="allowed fraction of the holding force (default: 0.8)",
+        help="a gripper's peak force must stay below this fraction of the holding force "
+        "(default: 0.8)",
     )
     parser.add_argument(
         "--seeds", default="0,1,2", help="terrain seeds, e.g. 0,1,2 or 0..4 (default: 0,1,2)"

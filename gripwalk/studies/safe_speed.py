@@ -1,10 +1,9 @@
-"""The fastest safe gait: the shortest period whose grippers all stay attached.
+"""The fastest safe gait: the shortest period whose walk is safe on every terrain seed.
 
 The paper ends by asking for the optimal velocity. Walking faster (a shorter
 period T, speed R / T) makes the ground reaction forces larger, until a gripper
-lets go. :func:`fastest_safe_period` finds the shortest T whose *peak gripper
-force* (the largest ``max_force`` over the four grippers) stays below
-``safety_factor`` times the holding force on every terrain seed::
+lets go. :func:`fastest_safe_period` finds the shortest T whose walk is *safe*
+on every terrain seed::
 
     from gripwalk.scenario import Scenario
     from gripwalk.studies.safe_speed import fastest_safe_period
@@ -13,17 +12,29 @@ force* (the largest ``max_force`` over the four grippers) stays below
     print(found.format())
     found.plot("safe_speed.png")
 
-A period is *safe* when every seed's run ends without error, no gripper
-detached and its peak force is below the limit. A detached run's peak force is
-at least the holding force (a gripper detaches when ``|F|`` exceeds it), so it is
-never safe for a safety factor up to 1.
+A run is *safe* (:func:`unsafe_reasons` says why not) when it ends without
+error and
 
-The search evaluates both ends of ``[t_min, t_max]`` and then bisects the
-bracket (the longest unsafe period, the shortest safe one) until it is at most
-``tolerance`` wide: the true threshold lies in ``(lower.period, period]``. It
-assumes that safety is monotonic in T within the range (slower never less
-safe), which is what the physics suggests but not a theorem; the evaluated
-periods are all in the result to check it.
+- no gripper detached (a held grip broke: ``|F|`` above the holding force),
+- no touch-down missed its foothold (a gripper that closes on nothing),
+- the robot never floated (some gripper held it at every time),
+- it reached its goal, and
+- every gripper's peak force (``max_force``) stayed below the limit,
+  ``safety_factor`` times the holding force.
+
+A low peak force alone proves nothing: a robot whose grippers hold nothing feels
+little force. A period is safe when its runs on every seed are.
+
+The search evaluates both ends of ``[t_min, t_max]`` and then bisects on the
+grid ``t_min, t_min + tolerance, t_min + 2 tolerance, ...`` (and ``t_max``): it
+ends on two neighbours of that grid, the longest unsafe period and the shortest
+safe one, so the answer is a period that a sweep with step ``tolerance`` from
+``t_min`` also tries, and the true threshold lies in ``(lower.period, period]``.
+It assumes that safety is monotonic in T within the range (slower never less
+safe), which is what the physics suggests but not a theorem; every evaluated
+period is in the result, with why it is unsafe, and the report warns when the
+worst peak force is not monotonic over them (a sweep of the range checks the
+assumption).
 """
 
 from __future__ import annotations
@@ -45,6 +56,17 @@ if TYPE_CHECKING:  # pragma: no cover
 #: The outcomes of a search.
 STATUSES = ("bracketed", "t_min_safe", "none_safe")
 
+#: Why a run is unsafe (see :func:`unsafe_reasons`), in the order they are reported;
+#: a failed run's reason is "run failed (ErrorName)".
+REASONS = (
+    "run failed",
+    "detached",
+    "missed grasp",
+    "floating",
+    "goal not reached",
+    "peak force above the limit",
+)
+
 
 @dataclass(frozen=True)
 class PeriodEvaluation:
@@ -54,12 +76,14 @@ class PeriodEvaluation:
         period: gait period T [s].
         peak_force: the worst peak gripper force over the seeds [N] (NaN if a run
             failed without a force history).
-        safe: every seed ran, held all its grippers and stayed below the limit.
+        safe: the run of every seed is safe (no reasons).
         seeds: the terrain seeds, in order.
         peak_forces: the peak gripper force of each seed [N].
         detached: whether a gripper detached, per seed.
         errors: the error message of each seed ("" when it ran).
         run_ids: the run id of each seed.
+        reasons: why each seed's run is unsafe (:func:`unsafe_reasons`; empty
+            when it is safe).
     """
 
     period: float
@@ -70,6 +94,12 @@ class PeriodEvaluation:
     detached: tuple[bool, ...]
     errors: tuple[str, ...]
     run_ids: tuple[str, ...]
+    reasons: tuple[tuple[str, ...], ...] = ()
+
+    @property
+    def why(self) -> tuple[str, ...]:
+        """Why the period is unsafe: every seed's reasons, each once (empty when safe)."""
+        return tuple(dict.fromkeys(r for seed in self.reasons for r in seed))
 
     @property
     def worst_seed(self) -> int:
@@ -121,6 +151,8 @@ class SafePeriodResult:
 
         The bisection assumes safety is monotonic in T; a False here means the
         force curve has bumps, and a safe period below an unsafe one may exist.
+        (A run whose grippers let go early may feel a low peak: its period is
+        unsafe all the same.)
         """
         peaks = [e.peak_force for e in sorted(self.evaluations, key=lambda e: e.period)]
         return all(b <= a for a, b in zip(peaks, peaks[1:], strict=False))
@@ -132,7 +164,7 @@ class SafePeriodResult:
         return self.runs[self.runs["period"].isin(periods)].reset_index(drop=True)
 
     def table(self) -> pd.DataFrame:
-        """One row per evaluated period, by period: T, speed, worst peak force, safe."""
+        """One row per evaluated period, by period: T, speed, worst peak force, safe, why not."""
         import pandas as pd
 
         rows = [
@@ -143,6 +175,7 @@ class SafePeriodResult:
                 "worst_seed": e.worst_seed,
                 "any_detached": any(e.detached),
                 "safe": e.safe,
+                "unsafe_because": ", ".join(e.why),
             }
             for e in sorted(self.evaluations, key=lambda e: e.period)
         ]
@@ -152,22 +185,22 @@ class SafePeriodResult:
         """The search as a small human-readable report."""
         lines = [
             f"fastest safe period of {self.scenario.name} on seeds "
-            f"{', '.join(map(str, self.seeds))}: peak gripper force below "
-            f"{self.safety_factor:g} x {self.holding_force:g} N = {self.force_limit:.3f} N",
+            f"{', '.join(map(str, self.seeds))}: no gripper detaches or misses its grasp, "
+            "the robot never floats and reaches its goal, and the peak gripper force stays "
+            f"below {self.safety_factor:g} x {self.holding_force:g} N = {self.force_limit:.3f} N",
             "   T [s]   speed [mm/s]   worst peak |F| [N]   seed   safe",
         ]
         for e in sorted(self.evaluations, key=lambda e: e.period):
-            why = "yes" if e.safe else ("no, detached" if any(e.detached) else "no")
-            if any(e.errors):
-                why = "no, " + next(m for m in e.errors if m).split(":")[0]
+            why = "yes" if e.safe else "no: " + ", ".join(e.why)
             lines.append(
                 f"  {e.period:6.4f}   {self.scenario.stride / e.period * 1e3:12.2f}"
                 f"   {e.peak_force:18.4f}   {e.worst_seed:4d}   {why}"
             )
         if not self.monotonic:
             lines.append(
-                "note: the worst peak force is not monotonic in T over these periods; "
-                "the bisection assumes it is"
+                "note: the worst peak force is not monotonic in T over these periods "
+                "(a walk whose grippers let go early feels little force); the bisection "
+                "assumes only that safety is"
             )
         if self.status == "bracketed":
             lines.append(
@@ -270,16 +303,19 @@ def fastest_safe_period(
 
     Args:
         scenario: the base scenario (its period and seed are replaced).
-        safety_factor: the fraction of ``scenario.holding_force`` allowed, in (0, 1].
+        safety_factor: the fraction of ``scenario.holding_force`` a gripper's peak
+            force must stay below, in (0, 1].
         seeds: the terrain seeds every period must be safe on.
         t_min, t_max: the period range searched [s], ``0 < t_min < t_max``.
-        tolerance: the search stops when the bracket is at most this wide [s].
+        tolerance: the step of the grid of periods bisected, ``t_min + k
+            tolerance`` (and ``t_max``): the final bracket is at most this wide [s].
         executor, workers, address, results_path, progress, on_result: as for
             :func:`~gripwalk.studies.sweeps.sweep` (the workers are started once
             for the whole search; a results file makes the search resumable).
         run_fn: a function ``scenario -> summary dict`` used instead of the
             simulation (tests inject cheap ones; it needs ``max_force`` and
-            ``detached``).
+            ``detached``; ``missed``, ``floating`` and ``goal_reached`` count
+            when it gives them).
 
     Returns:
         A :class:`SafePeriodResult`.
@@ -313,19 +349,22 @@ def fastest_safe_period(
             evaluations.extend(out)
             return out
 
-        lower, upper = evaluate([t_min, t_max])
+        grid = _period_grid(t_min, t_max, tolerance)
+        lower, upper = evaluate([grid(0), grid(grid.last)])
         if lower.safe:
             status, lower, upper = "t_min_safe", None, lower
         elif not upper.safe:
             status, lower, upper = "none_safe", upper, None
         else:
             status = "bracketed"
-            while upper.period - lower.period > tolerance:
-                (middle,) = evaluate([0.5 * (lower.period + upper.period)])
+            low, high = 0, grid.last
+            while high - low > 1:
+                middle_index = (low + high) // 2
+                (middle,) = evaluate([grid(middle_index)])
                 if middle.safe:
-                    upper = middle
+                    high, upper = middle_index, middle
                 else:
-                    lower = middle
+                    low, lower = middle_index, middle
 
     import pandas as pd
 
@@ -349,35 +388,82 @@ def fastest_safe_period(
     )
 
 
-def run_is_safe(row: Any, force_limit: float) -> bool:
-    """Whether one run (a sweep row) is safe: it ran, held every gripper, stayed below the limit."""
+def unsafe_reasons(row: Any, force_limit: float) -> tuple[str, ...]:
+    """Why one run (a sweep row) is unsafe, in the order of :data:`REASONS`; () when safe.
+
+    A run is safe when it ran without error, no gripper detached or missed its
+    grasp, the robot never floated, it reached its goal and its peak gripper force
+    stayed below ``force_limit`` [N]. A row without ``missed`` / ``floating`` /
+    ``goal_reached`` columns (a test's run function) is not judged on them.
+    """
+    if row.get("status") != "ok":
+        error = str(row.get("error", "") or "")
+        return (f"run failed ({error.split(':')[0]})" if error else "run failed",)
+    reasons = []
+    if _any(row, "detached"):
+        reasons.append("detached")
+    if _any(row, "missed"):
+        reasons.append("missed grasp")
+    if _flag(row.get("floating", False)):
+        reasons.append("floating")
+    if not _flag(row.get("goal_reached", True)):
+        reasons.append("goal not reached")
     peak = row.get("peak_force", math.nan)
-    return bool(
-        row.get("status") == "ok"
-        and not _flag(row.get("any_detached", True))
-        and peak == peak  # not NaN
-        and peak < force_limit
-    )
+    if not peak < force_limit:  # NaN included
+        reasons.append("peak force above the limit")
+    return tuple(reasons)
+
+
+def run_is_safe(row: Any, force_limit: float) -> bool:
+    """Whether one run (a sweep row) is safe: :func:`unsafe_reasons` finds nothing."""
+    return not unsafe_reasons(row, force_limit)
+
+
+class _period_grid:  # noqa: N801 - used as a function: grid(k) is the k-th period
+    """The periods bisected: ``t_min + k tolerance`` below ``t_max``, then ``t_max``."""
+
+    def __init__(self, t_min: float, t_max: float, tolerance: float) -> None:
+        self.t_min, self.t_max, self.tolerance = t_min, t_max, tolerance
+        # the last index, t_max: the grid points below it are t_min + k tolerance < t_max
+        self.last = max(1, math.ceil((t_max - t_min) / tolerance - 1e-9))
+
+    def __call__(self, k: int) -> float:
+        if k >= self.last:
+            return float(self.t_max)
+        return round(self.t_min + k * self.tolerance, 12)  # 1.1, not 1.1000000000000001
 
 
 def _evaluation(period, seeds, frame, limit) -> PeriodEvaluation:
     rows = frame[frame["period"] == float(period)].set_index("seed")
     picked = [rows.loc[s] for s in seeds]
     peaks = tuple(float(r.get("peak_force", math.nan)) for r in picked)
+    reasons = tuple(unsafe_reasons(r, limit) for r in picked)
     return PeriodEvaluation(
         period=float(period),
         peak_force=max(peaks, key=lambda f: math.inf if math.isnan(f) else f),
-        safe=all(run_is_safe(r, limit) for r in picked),
+        safe=not any(reasons),
         seeds=tuple(seeds),
         peak_forces=peaks,
-        detached=tuple(_flag(r.get("any_detached", False)) for r in picked),
+        detached=tuple(_any(r, "detached") for r in picked),
         errors=tuple(str(r.get("error", "")) for r in picked),
         run_ids=tuple(str(r["run_id"]) for r in picked),
+        reasons=reasons,
     )
 
 
+def _any(row: Any, key: str) -> bool:
+    """Whether any gripper's ``key`` (detached, missed) is true in a row: its
+    ``any_<key>`` column, else the per-gripper columns ``<key>_1`` .. ``<key>_4``."""
+    if f"any_{key}" in row:
+        return _flag(row[f"any_{key}"])
+    return any(_flag(row.get(f"{key}_{k}", False)) for k in range(1, 5))
+
+
 def _flag(value: Any) -> bool:
-    """A boolean cell that may be missing (NaN) in a failed run's row."""
+    """A boolean cell that may be missing (NaN) in a failed run's row, or read from a
+    file as text."""
+    if isinstance(value, str):
+        return value.strip().lower() == "true"
     return bool(value) if not (isinstance(value, float) and math.isnan(value)) else False
 
 

@@ -26,7 +26,7 @@ file after changing the model.
 
 Besides the summary keys of :meth:`~gripwalk.results.SimulationResult.summary`,
 each row has ``peak_force`` (the largest ``max_force`` over the grippers [N]),
-``any_detached``, ``status`` (``"ok"`` or ``"error"``) and ``error`` (the
+``any_detached``, ``any_missed``, ``status`` (``"ok"`` or ``"error"``) and ``error`` (the
 message of a :class:`~gripwalk.errors.GripwalkError` raised by the run, such as
 a divergence; the row then holds what was simulated until then, if anything).
 
@@ -181,8 +181,8 @@ def run_record(scenario: Scenario, run_fn: RunFunction | None = None) -> dict[st
 def flatten_summary(summary: Mapping[str, Any]) -> dict[str, Any]:
     """A summary dict as flat columns: lists become ``key_1 .. key_n``, None becomes NaN.
 
-    Adds ``peak_force`` (max over grippers of ``max_force`` [N]) and
-    ``any_detached`` when the summary has ``max_force`` and ``detached``.
+    Adds ``peak_force`` (max over grippers of ``max_force`` [N]), ``any_detached``
+    and ``any_missed`` when the summary has ``max_force``, ``detached`` and ``missed``.
     """
     out: dict[str, Any] = {}
     for key, value in summary.items():
@@ -196,6 +196,8 @@ def flatten_summary(summary: Mapping[str, Any]) -> dict[str, Any]:
         out["peak_force"] = max(forces) if forces else math.nan
     if "detached" in summary:
         out["any_detached"] = bool(any(summary["detached"]))
+    if "missed" in summary:
+        out["any_missed"] = bool(any(summary["missed"]))
     return out
 
 
