@@ -21,6 +21,8 @@ the same call runs on a cluster), or an existing
 With ``results_path`` (``.csv`` or ``.parquet``) each finished run is written as
 soon as it finishes, and a later sweep with the same path skips the runs already
 there (by run id): an interrupted sweep loses only the runs that were in flight.
+Several sweeps may share one results file at once: each write is locked, and
+the file keeps the union of their rows, every run once (:class:`ResultStore`).
 The run id depends on the scenario only, not on the code: start a new results
 file after changing the model.
 
@@ -37,6 +39,7 @@ the ``"dask"`` executor.
 from __future__ import annotations
 
 import concurrent.futures
+import contextlib
 import csv
 import hashlib
 import io
@@ -47,6 +50,7 @@ import multiprocessing
 import os
 import signal
 import sys
+import tempfile
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import fields
 from pathlib import Path
@@ -407,6 +411,13 @@ class ResultStore:
     (to a temporary file, then renamed) after each run, which costs more as the
     table grows: prefer CSV for sweeps of many thousand runs. A last CSV line cut short
     by an interruption is dropped when the file is opened again.
+
+    Several sweeps (processes, machines sharing a folder with working locks) may
+    write to one file at once: every write holds a lock on the file (a hidden
+    ``.NAME.lock`` file beside it, :mod:`filelock`), first reads the rows the
+    others added since, writes nothing for a run already there, and rewrites the
+    file through a temporary file of a unique name. The file ends with the union
+    of the rows, each run once.
     """
 
     def __init__(self, path: str | Path | None = None) -> None:
@@ -414,6 +425,7 @@ class ResultStore:
         self.format = None
         self.records: dict[str, dict[str, Any]] = {}
         self.columns: list[str] = []
+        self._seen: tuple[int, int, int] | None = None  # the file as last read or written
         if self.path is not None:
             self.format = RESULT_FORMATS.get(self.path.suffix.lower())
             if self.format is None:
@@ -421,7 +433,8 @@ class ResultStore:
                     f"results_path must end in {', '.join(RESULT_FORMATS)}, got {str(path)!r}"
                 )
             if self.path.exists():
-                self._load()
+                with self._locked(create=False):
+                    self._sync()
 
     def __contains__(self, rid: str) -> bool:
         return rid in self.records
@@ -430,49 +443,78 @@ class ResultStore:
         return len(self.records)
 
     def add(self, record: dict[str, Any]) -> None:
-        """Store one row (it must have a ``run_id``) and write it to the file."""
-        self.records[record["run_id"]] = record
-        new = [key for key in record if key not in self.columns]
+        """Store one row (it must have a ``run_id``) and write it to the file.
+
+        A row whose run is already in the file (another sweep on the same file
+        wrote it meanwhile) is not written again; the stored row is kept.
+        """
         if self.path is None:
-            self.columns += new
+            self.records[record["run_id"]] = record
+            self.columns += [key for key in record if key not in self.columns]
             return
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        if self.format == "csv" and not new:
-            with self.path.open("a", newline="", encoding="utf-8") as handle:
-                handle.write(_csv_line([record.get(c) for c in self.columns]))
-                handle.flush()
-            return
-        self.columns += new
-        self._rewrite()
-
-    def _rewrite(self) -> None:
-        tmp = self.path.with_name(f".{self.path.name}.tmp")
-        if self.format == "csv":
-            with tmp.open("w", newline="", encoding="utf-8") as handle:
-                handle.write(_csv_line(self.columns))
-                for record in self.records.values():
-                    handle.write(_csv_line([record.get(c) for c in self.columns]))
-        else:
-            pd = _pandas()
-            frame = pd.DataFrame(list(self.records.values()), columns=self.columns)
-            frame.to_parquet(tmp, index=False)
-        os.replace(tmp, self.path)
-
-    def _load(self) -> None:
-        pd = _pandas()
-        if self.format == "csv":
-            data = self.path.read_bytes()
-            if data and not data.endswith(b"\n"):  # a line cut short by an interruption
-                data = data[: data.rfind(b"\n") + 1]
-                self.path.write_bytes(data)
-            if not data.strip():
+        with self._locked():
+            self._sync()
+            if record["run_id"] in self.records:
                 return
+            self.records[record["run_id"]] = record
+            new = [key for key in record if key not in self.columns]
+            if self.format == "csv" and not new and self._seen is not None:
+                with self.path.open("a", newline="", encoding="utf-8") as handle:
+                    handle.write(_csv_line([record.get(c) for c in self.columns]))
+                    handle.flush()
+            else:
+                self.columns += new
+                self._rewrite()
+            self._seen = _identity(self.path)
+
+    @contextlib.contextmanager
+    def _locked(self, create: bool = True) -> Iterator[None]:
+        """Hold the file's lock (a folder where no lock file can be made is read unlocked)."""
+        from filelock import FileLock
+
+        if create:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        lock = FileLock(str(self.path.with_name(f".{self.path.name}.lock")))
+        try:
+            lock.acquire()
+        except OSError:
+            if create:
+                raise
+            yield  # a read-only folder: nobody can write there either
+            return
+        try:
+            yield
+        finally:
+            lock.release()
+
+    def _sync(self) -> None:
+        """Take in the rows that other writers added to the file since it was last seen."""
+        seen = _identity(self.path)
+        if seen is None or seen == self._seen:
+            return
+        if self.format == "csv":
+            before = self._seen
+            data = _whole_lines(self.path)
+            if before is not None and seen[0] == before[0] and before[1] <= len(data):
+                tail = data[before[1] :]  # only rows were appended since
+                if tail:
+                    self._take(_csv_line(self.columns).encode("utf-8") + tail)
+            elif data.strip():
+                self._take(data, replace_columns=True)
+        else:
+            self._take(None, replace_columns=True)
+        self._seen = _identity(self.path)
+
+    def _take(self, data: bytes | None, replace_columns: bool = False) -> None:
+        """Add the rows of CSV ``data`` (or of the Parquet file when None) to the records."""
+        pd = _pandas()
+        if data is not None:
             # pandas 3 parses floats exactly by default (and deprecates the option)
             exact = (
                 {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
             )
             frame = pd.read_csv(
-                self.path, dtype={"run_id": str, "status": str, "error": str}, **exact
+                io.BytesIO(data), dtype={"run_id": str, "status": str, "error": str}, **exact
             )
         else:
             try:
@@ -483,13 +525,57 @@ class ResultStore:
                 ) from None
         if "run_id" not in frame.columns:
             raise ConfigurationError(f"results file {self.path}: no run_id column")
-        self.columns = list(frame.columns)
+        if replace_columns:
+            self.columns = list(frame.columns) + [c for c in self.columns if c not in frame.columns]
         for record in frame.to_dict("records"):
             record = {k: math.nan if v is None else v for k, v in record.items()}
             if isinstance(record["run_id"], str) and record.get("status") in ("ok", "error"):
                 if not isinstance(record.get("error"), str):
                     record["error"] = ""
                 self.records[record["run_id"]] = record
+
+    def _rewrite(self) -> None:
+        fd, name = tempfile.mkstemp(
+            prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent
+        )
+        tmp = Path(name)
+        try:
+            if self.format == "csv":
+                with os.fdopen(fd, "w", newline="", encoding="utf-8") as handle:
+                    handle.write(_csv_line(self.columns))
+                    for record in self.records.values():
+                        handle.write(_csv_line([record.get(c) for c in self.columns]))
+            else:
+                os.close(fd)
+                pd = _pandas()
+                frame = pd.DataFrame(list(self.records.values()), columns=self.columns)
+                frame.to_parquet(tmp, index=False)
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file the usual mode
+            os.replace(tmp, self.path)
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
+
+
+def _identity(path: Path) -> tuple[int, int, int] | None:
+    """(inode, size, mtime) of a file, None when there is none: whether it changed."""
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        return None
+    return (st.st_ino, st.st_size, st.st_mtime_ns)
+
+
+def _whole_lines(path: Path) -> bytes:
+    """A CSV file's bytes up to its last newline; a line cut short is cut off the file."""
+    data = path.read_bytes()
+    if data and not data.endswith(b"\n"):  # a line cut short by an interruption
+        data = data[: data.rfind(b"\n") + 1]
+        with path.open("r+b") as handle:
+            handle.truncate(len(data))
+    return data
 
 
 def _csv_line(values: Sequence[Any]) -> str:
