@@ -4,7 +4,8 @@ Each sub-command is a module of :mod:`gripwalk.commands` with ``NAME``, ``HELP``
 ``add_arguments(parser)`` and ``run(args) -> int``; they are found automatically.
 
 Exit codes: 0 success; 2 a usage or configuration error (one line, no
-traceback); 1 a simulation failure.
+traceback), found before any work; 1 a simulation failure, or an output that
+could not be written at the end (the message says where a copy went).
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import sys
 from collections.abc import Sequence
 
 from gripwalk import commands
-from gripwalk.errors import GripwalkError, SimulationDivergedError
+from gripwalk.errors import GripwalkError, OutputError, SimulationDivergedError
 
 
 def _command_modules():
@@ -48,6 +49,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.func(args))
     except SimulationDivergedError as exc:
         print(f"gripwalk: simulation failed: {exc}", file=sys.stderr)
+        return 1
+    except OutputError as exc:
+        print(f"gripwalk: error: {exc}", file=sys.stderr)
         return 1
     except GripwalkError as exc:
         print(f"gripwalk: error: {exc}", file=sys.stderr)

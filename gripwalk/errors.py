@@ -41,6 +41,11 @@ class ResultFileError(GripwalkError):
     """A result file is missing, truncated or not a gripwalk result."""
 
 
+class OutputError(GripwalkError):
+    """An output file could not be written after the work was done (the message says
+    where a copy was saved instead)."""
+
+
 def require(condition: bool, message: str) -> None:
     """Raise :class:`ConfigurationError` with ``message`` unless ``condition``."""
     if not condition:

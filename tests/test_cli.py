@@ -99,4 +99,5 @@ def test_backends_give_the_same_summary(tmp_path, capsys):
             main(["simulate", *SHORT, "--backend", backend, "--out", str(tmp_path / "r.npz")]) == 0
         )
         printed[backend] = capsys.readouterr().out
+        (tmp_path / "r.npz").unlink()  # a replaced file would add a notice to the output
     assert printed["python"] == printed["auto"]

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 from gripwalk.commands.simulate import add_ground_contact_flag
 
@@ -76,6 +75,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from gripwalk.errors import ConfigurationError
+    from gripwalk.outputs import check_folder
     from gripwalk.robot import load_robot
     from gripwalk.simulation import make_terrain
     from gripwalk.studies import comparisons as cmp
@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
     runs = cmp.paper_runs(**changes)
     if args.workers is not None and args.workers < 1:
         raise ConfigurationError(f"--workers must be an integer >= 1, got {args.workers}")
-    out = Path(args.out)
+    out = check_folder(args.out, "--out")
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

@@ -27,6 +27,9 @@ HELP = (
 )
 ORDER = 45
 
+#: The suffixes of ``--plot`` (formats matplotlib writes without extra packages).
+PLOT_FORMATS = (".png", ".pdf", ".svg")
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_base_arguments(parser)
@@ -50,13 +53,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="a .csv or .parquet file for the runs (makes the search resumable)",
     )
-    parser.add_argument("--plot", default=None, help="save the peak force plot to this PNG")
+    parser.add_argument(
+        "--plot", default=None, help="save the peak force plot to this file (.png, .pdf, .svg)"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
+    from gripwalk.commands.simulate import written
     from gripwalk.commands.sweep import parse_grid
     from gripwalk.errors import ConfigurationError
+    from gripwalk.outputs import check_output
     from gripwalk.studies.safe_speed import fastest_safe_period
+    from gripwalk.studies.sweeps import RESULT_FORMATS
 
     scenario = base_scenario(args, default="comparison-2-T2")
     try:
@@ -65,6 +73,9 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigurationError(
             f"--seeds must be integers or ranges A..B separated by commas, got {args.seeds!r}"
         ) from None
+    if args.results is not None:
+        check_output(args.results, tuple(RESULT_FORMATS), "--results", "results table")
+    plot = None if args.plot is None else check_output(args.plot, PLOT_FORMATS, "--plot", "plot")
     found = fastest_safe_period(
         scenario,
         safety_factor=args.safety_factor,
@@ -79,7 +90,6 @@ def run(args: argparse.Namespace) -> int:
         progress=args.progress,
     )
     print(found.format())
-    if args.plot:
-        found.plot(args.plot)
-        print(f"plot written to {args.plot}")
+    if plot is not None:
+        print(written(found.plot, plot, "--plot", "plot"))
     return 0 if found.period is not None else 1

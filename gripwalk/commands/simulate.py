@@ -178,7 +178,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from gripwalk.commands.view import add_viewer_arguments
 
     add_scenario_arguments(parser)
-    parser.add_argument("--out", "-o", default="result.npz", help="result file (.npz)")
+    parser.add_argument(
+        "--out", "-o", default="result.npz", help="result file (.npz; default: result.npz)"
+    )
     parser.add_argument(
         "--viewer",
         action="store_true",
@@ -195,10 +197,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from gripwalk.outputs import check_output
     from gripwalk.robot import load_robot
     from gripwalk.simulation import simulate
 
     scenario = scenario_from_args(args)
+    out = check_output(args.out, (".npz",), "--out", "result file")
     robot = load_robot(scenario.urdf, scenario.legs, robot=scenario.robot)
     if args.viewer:
         from gripwalk.viz.live import simulate_live
@@ -210,6 +214,13 @@ def run(args: argparse.Namespace) -> int:
     else:
         result = simulate(scenario, robot=robot, backend=args.backend)
     print(result.format_summary())
-    path = result.save(args.out)
-    print(f"result written to {path}")
+    print(written(result.save, out, "--out", "result"))
     return 0
+
+
+def written(write, path, flag: str, what: str) -> str:
+    """Write an output checked before the work; the line that says where it went."""
+    from gripwalk.outputs import write_output
+
+    path, note = write_output(write, path, flag)
+    return f"{what} written to {path}" + (f" {note}" if note else "")

@@ -176,11 +176,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import sys
 
-    from gripwalk.studies.sweeps import ResultStore, grid_scenarios, run_id, sweep
+    from gripwalk.outputs import check_output
+    from gripwalk.studies.sweeps import (
+        RESULT_FORMATS,
+        ResultStore,
+        grid_scenarios,
+        run_id,
+        sweep,
+    )
 
     base = base_scenario(args)
     grid = parse_grid(args.grid)
     scenarios = grid_scenarios(base, grid)
+    check_output(args.out, tuple(RESULT_FORMATS), "--out", "results table")
     done = ResultStore(args.out)
     already = sum(rid in done for rid in {run_id(sc) for sc in scenarios})
     try:

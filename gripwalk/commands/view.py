@@ -66,17 +66,41 @@ def add_viewer_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from gripwalk.commands.simulate import written
+    from gripwalk.errors import ConfigurationError
+    from gripwalk.outputs import check_output
     from gripwalk.viz import live
     from gripwalk.viz import meshcat_viewer as mv
 
     source = args.scenario
-    if source is not None and source.endswith(".npz"):
+    replaying = source is not None and source.endswith(".npz")
+    html = out = None
+    if replaying and args.out is not None:
+        raise ConfigurationError(
+            f"--out saves a simulated result; a replay of {source!r} simulates nothing"
+        )
+    if replaying:  # a bad result file is reported before the outputs are
         from gripwalk.results import SimulationResult
 
         result = SimulationResult.load(source)
-        if args.html is not None:
-            path = live.export_html(result, args.html, fps=args.fps, force_scale=args.force_scale)
-            print(f"standalone HTML written to {path}")
+    else:
+        from gripwalk.commands.simulate import scenario_from_args
+
+        scenario = scenario_from_args(args)
+    if args.html is not None:
+        html = check_output(args.html, (".html",), "--html", "standalone HTML file")
+    if args.out is not None:
+        out = check_output(args.out, (".npz",), "--out", "result file")
+
+    def export(result, robot=None):
+        def write(path):
+            live.export_html(result, path, fps=args.fps, force_scale=args.force_scale, robot=robot)
+
+        return written(write, html, "--html", "standalone HTML")
+
+    if replaying:
+        if html is not None:
+            print(export(result))
             return 0
         viewer = mv.Viewer(live.load_result_robot(result), force_scale=args.force_scale)
         _announce(viewer, args)
@@ -85,28 +109,22 @@ def run(args: argparse.Namespace) -> int:
         _hold(viewer, args.hold)
         return 0
 
-    from gripwalk.commands.simulate import scenario_from_args
-
-    scenario = scenario_from_args(args)
-    if args.html is not None:
+    if html is not None:
         from gripwalk.simulation import simulate
 
         robot = live.load_scenario_robot(scenario)
         result = simulate(scenario, robot=robot)
         print(result.format_summary())
-        if args.out is not None:
-            print(f"result written to {result.save(args.out)}")
-        path = live.export_html(
-            result, args.html, fps=args.fps, force_scale=args.force_scale, robot=robot
-        )
-        print(f"standalone HTML written to {path}")
+        if out is not None:
+            print(written(result.save, out, "--out", "result"))
+        print(export(result, robot))
         return 0
     viewer = mv.Viewer(live.load_scenario_robot(scenario), force_scale=args.force_scale)
     _announce(viewer, args)
     result, _ = live.simulate_live(scenario, viewer=viewer, realtime=args.realtime, fps=args.fps)
     print(result.format_summary())
-    if args.out is not None:
-        print(f"result written to {result.save(args.out)}")
+    if out is not None:
+        print(written(result.save, out, "--out", "result"))
     _hold(viewer, args.hold)
     return 0
 
