@@ -56,8 +56,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except GripwalkError as exc:
         print(f"gripwalk: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("gripwalk: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as exc:  # a command may say what was kept
+        print(f"gripwalk: interrupted{f': {exc}' if str(exc) else ''}", file=sys.stderr)
         return 130
 
 

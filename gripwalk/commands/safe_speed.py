@@ -63,7 +63,6 @@ def run(args: argparse.Namespace) -> int:
     from gripwalk.commands.sweep import parse_grid
     from gripwalk.errors import ConfigurationError
     from gripwalk.outputs import check_output
-    from gripwalk.studies.safe_speed import fastest_safe_period
     from gripwalk.studies.sweeps import RESULT_FORMATS
 
     scenario = base_scenario(args, default="comparison-2-T2")
@@ -76,7 +75,25 @@ def run(args: argparse.Namespace) -> int:
     if args.results is not None:
         check_output(args.results, tuple(RESULT_FORMATS), "--results", "results table")
     plot = None if args.plot is None else check_output(args.plot, PLOT_FORMATS, "--plot", "plot")
-    found = fastest_safe_period(
+    try:
+        found = search(scenario, seeds, args)
+    except KeyboardInterrupt:
+        raise KeyboardInterrupt(
+            f"the finished runs are in {args.results}; run the same command again to resume"
+            if args.results is not None
+            else "no run was kept (with --results FILE an interrupted search resumes)"
+        ) from None
+    print(found.format())
+    if plot is not None:
+        print(written(found.plot, plot, "--plot", "plot"))
+    return 0 if found.period is not None else 1
+
+
+def search(scenario, seeds, args: argparse.Namespace):
+    """The search the command line asks for."""
+    from gripwalk.studies.safe_speed import fastest_safe_period
+
+    return fastest_safe_period(
         scenario,
         safety_factor=args.safety_factor,
         seeds=seeds,
@@ -89,7 +106,3 @@ def run(args: argparse.Namespace) -> int:
         results_path=args.results,
         progress=args.progress,
     )
-    print(found.format())
-    if plot is not None:
-        print(written(found.plot, plot, "--plot", "plot"))
-    return 0 if found.period is not None else 1

@@ -174,7 +174,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import sys
 
     from gripwalk.outputs import check_output
     from gripwalk.studies.sweeps import (
@@ -202,12 +201,9 @@ def run(args: argparse.Namespace) -> int:
             progress=args.progress,
         )
     except KeyboardInterrupt:
-        print(
-            f"sweep interrupted: the finished runs are in {args.out}; "
-            "run the same command again to resume",
-            file=sys.stderr,
-        )
-        raise
+        raise KeyboardInterrupt(
+            f"the finished runs are in {args.out}; run the same command again to resume"
+        ) from None
     print(format_table(frame, list(grid)))
     failed = int((frame["status"] != "ok").sum())
     print(

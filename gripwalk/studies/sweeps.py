@@ -45,12 +45,14 @@ import hashlib
 import io
 import itertools
 import json
+import logging
 import math
 import multiprocessing
 import os
 import signal
 import sys
 import tempfile
+import threading
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import fields
 from pathlib import Path
@@ -64,6 +66,8 @@ if TYPE_CHECKING:  # pragma: no cover
 
 #: The executors known by name.
 EXECUTORS = ("serial", "processes", "dask")
+#: How long a Dask scheduler given by address has to answer [s].
+DASK_CONNECT_TIMEOUT = 5.0
 #: Suffixes of the results files.
 RESULT_FORMATS = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet"}
 
@@ -294,8 +298,9 @@ class Runner:
         For an interruption: the pool's pending calls fail (they are not waited for).
         """
         if self._pool is not None:
-            _terminate_workers(self._pool)
-            self._pool.shutdown(wait=True)  # the workers are gone: this returns at once
+            with _quiet_cancelled_futures():
+                _terminate_workers(self._pool)
+                self._pool.shutdown(wait=True)  # the workers are gone: this returns at once
             self._owned.remove(self._pool)
             self._pool = None
 
@@ -359,19 +364,42 @@ class Runner:
         if isinstance(self.executor, Client):
             self._client = self.executor
         elif self.address is not None:
-            self._client = Client(self.address)
+            try:
+                self._client = Client(self.address, timeout=DASK_CONNECT_TIMEOUT)
+            except (OSError, TimeoutError) as exc:  # distributed raises both kinds
+                raise ConfigurationError(
+                    f"address {self.address!r}: no Dask scheduler answered within "
+                    f"{DASK_CONNECT_TIMEOUT:g} s ({type(exc).__name__}); start one "
+                    "(`dask scheduler`) or check the address"
+                ) from None
             self._owned.append(self._client)
         else:
-            cluster = LocalCluster(
-                n_workers=self.workers,
-                threads_per_worker=1,
-                processes=True,
-                dashboard_address=None,
-            )
+            with _interrupts_ignored():  # the workers inherit it: Ctrl-C is the parent's
+                cluster = LocalCluster(
+                    n_workers=self.workers,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=None,
+                    silence_logs=logging.ERROR,  # no warnings of cancelled runs on Ctrl-C
+                )
             self._owned.append(cluster)
             self._client = Client(cluster)
             self._owned.append(self._client)
         return self._client
+
+
+@contextlib.contextmanager
+def _interrupts_ignored() -> Iterator[None]:
+    """SIGINT ignored while processes are started (a Ctrl-C at a terminal reaches the whole
+    process group: the parent alone handles it, and stops the workers it started)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield  # only the main thread may set signal handlers
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _ignore_interrupts() -> None:
@@ -388,6 +416,27 @@ def _worker_context() -> multiprocessing.context.BaseContext:
     context = multiprocessing.get_context("forkserver")
     context.set_forkserver_preload(["gripwalk.simulation", "gripwalk.studies.sweeps"])
     return context
+
+
+@contextlib.contextmanager
+def _quiet_cancelled_futures() -> Iterator[None]:
+    """No traceback from a process pool's manager thread when its workers are stopped.
+
+    It marks every call still queued as failed, and a call already cancelled (by
+    the interruption) refuses that with ``InvalidStateError`` in the thread, which
+    Python prints. Those calls are abandoned on purpose: nothing is lost.
+    """
+    previous = threading.excepthook
+
+    def hook(args: threading.ExceptHookArgs) -> None:
+        if not issubclass(args.exc_type, concurrent.futures.InvalidStateError):
+            previous(args)
+
+    threading.excepthook = hook
+    try:
+        yield
+    finally:
+        threading.excepthook = previous
 
 
 def _terminate_workers(pool: concurrent.futures.ProcessPoolExecutor) -> None:
