@@ -14,10 +14,11 @@ import argparse
 import importlib
 import pkgutil
 import sys
+import warnings
 from collections.abc import Sequence
 
 from gripwalk import commands
-from gripwalk.errors import GripwalkError, OutputError, SimulationDivergedError
+from gripwalk.errors import GripwalkError, GripwalkWarning, OutputError, SimulationDivergedError
 
 
 def _command_modules():
@@ -45,6 +46,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    with warnings.catch_warnings():
+        warnings.showwarning = _one_line_warning
+        return _run(args)
+
+
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """gripwalk's own warnings as one line on stderr, without the source line."""
+    if issubclass(category, GripwalkWarning):
+        print(f"gripwalk: warning: {message}", file=sys.stderr, flush=True)
+    else:
+        sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         return int(args.func(args))
     except SimulationDivergedError as exc:

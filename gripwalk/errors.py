@@ -12,6 +12,10 @@ class GripwalkError(Exception):
     """Base class of every error gripwalk raises on purpose."""
 
 
+class GripwalkWarning(UserWarning):
+    """A value that is allowed but surely not meant (the message names it and why)."""
+
+
 class ConfigurationError(GripwalkError, ValueError):
     """A parameter has a value that is not allowed (the message names it)."""
 

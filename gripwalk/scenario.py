@@ -17,13 +17,14 @@ from __future__ import annotations
 import dataclasses
 import math
 import sys
+import warnings
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 from gripwalk.contact import ANCHOR_RULES, DETACHMENT_RULES
 from gripwalk.dynamics import GRAVITY_PRESETS, INTEGRATORS, gravity_vector
-from gripwalk.errors import ConfigurationError, require
+from gripwalk.errors import ConfigurationError, GripwalkWarning, require
 from gripwalk.legs import ROBOT_NAMES
 from gripwalk.trajectory import TRAJECTORY_SHAPES
 
@@ -49,6 +50,10 @@ PAPER_ANCHOR = "foothold"
 #: spline walk at T = 2 s); the bound keeps a factor of 1.5 below the former.
 MAX_TIME_STEP = 2e-3
 
+#: A run of more steps than this is announced with a warning before it starts (at
+#: about 9 us a step natively and 45 us in Python, 10^7 steps are minutes to hours).
+MANY_STEPS = 10_000_000
+
 
 def _finite(
     name: str, value: Any, unit: str, minimum: float | None = None, strict: bool = False
@@ -62,6 +67,11 @@ def _finite(
         else:
             allowed = f"a finite number {'>' if strict else '>='} {minimum:g}"
         raise ConfigurationError(f"{name} must be {allowed} [{unit}], got {value!r}")
+
+
+def _count(number: float) -> str:
+    """A large count for a message: 82,500,000, or 1.2e+15 beyond a trillion."""
+    return f"{number:,.0f}" if number < 1e12 else f"{number:.2g}"
 
 
 def _isfinite(value: float) -> bool:
@@ -214,7 +224,12 @@ class Scenario:
             _finite("armature", self.armature, "kg m^2", 0.0)
         _finite("stiffness", self.stiffness, "N/m", 0.0)
         _finite("damping", self.damping, "N s/m", 0.0)
-        _finite("holding_force", self.holding_force, "N", 0.0)
+        require(
+            self.stiffness > 0.0 or self.damping > 0.0,
+            "stiffness and damping must not both be 0 (a grip with neither spring nor "
+            f"damper holds nothing), got stiffness={self.stiffness!r}, damping={self.damping!r}",
+        )
+        _finite("holding_force", self.holding_force, "N", 0.0, strict=True)
         require(
             self.detachment in DETACHMENT_RULES,
             f"detachment must be one of {', '.join(map(repr, DETACHMENT_RULES))}, "
@@ -274,6 +289,27 @@ class Scenario:
             f"stop_on_floating must be true or false, got {self.stop_on_floating!r}",
         )
         _finite("log_interval", self.log_interval, "s", 0.0)
+        self._warn_if_surely_not_meant()
+
+    def _warn_if_surely_not_meant(self) -> None:
+        """A :class:`~gripwalk.errors.GripwalkWarning` for legal values that make no walk."""
+        notes = []
+        if self.stiffness == 0.0:
+            notes.append(
+                "stiffness = 0: the grippers hold by their damping alone and the robot "
+                "drifts off its footholds"
+            )
+        if self.kp == 0.0 and self.kd == 0.0:
+            notes.append("kp = kd = 0: the joints are limp and do not follow the gait")
+        steps = (self.duration + self.settle_time) / self.dt
+        if steps > MANY_STEPS:
+            notes.append(
+                f"dt = {self.dt:g} s makes {_count(steps)} steps of simulation (more than "
+                f"{MANY_STEPS:,}: minutes to hours of computing); the presets use dt = "
+                f"{Scenario.dt:g} s"
+            )
+        for note in notes:
+            warnings.warn(note, GripwalkWarning, stacklevel=4)
 
     # --- derived quantities -------------------------------------------------------
     @property

@@ -119,6 +119,7 @@ BAD_VALUES = [
     ("stiffness", -1000.0),
     ("damping", -1.0),
     ("holding_force", -5.9),
+    ("holding_force", 0.0),  # a gripper that holds nothing lets go at once
     ("holding_force", float("inf")),
     ("gravity", (float("nan"), 0.0, -9.81e-4)),
     ("gravity", (0.0, 0.0, float("-inf"))),
@@ -163,6 +164,72 @@ def test_time_step_above_the_bound_states_the_bound(dt):
     ):
         Scenario(dt=dt)
     assert Scenario(dt=MAX_TIME_STEP).dt == MAX_TIME_STEP  # the bound itself is allowed
+
+
+def test_a_grip_with_neither_spring_nor_damper_is_refused_naming_both():
+    with pytest.raises(gw.ConfigurationError) as info:
+        Scenario(stiffness=0.0, damping=0.0)
+    assert str(info.value) == (
+        "stiffness and damping must not both be 0 (a grip with neither spring nor damper "
+        "holds nothing), got stiffness=0.0, damping=0.0"
+    )
+    with pytest.raises(gw.ConfigurationError, match="^stiffness and damping must not both"):
+        Scenario.paper_comparison_2().replace(stiffness=0, damping=0)
+
+
+@pytest.mark.parametrize(
+    ("changes", "warning"),
+    [
+        ({"stiffness": 0.0}, "stiffness = 0: the grippers hold by their damping alone"),
+        ({"kp": 0.0, "kd": 0.0}, "kp = kd = 0: the joints are limp"),
+        (
+            {"dt": 1e-7},
+            "dt = 1e-07 s makes 82,500,000 steps of simulation (more than 10,000,000: ",
+        ),
+    ],
+)
+def test_legal_values_surely_not_meant_warn_naming_the_parameter(changes, warning):
+    with pytest.warns(gw.errors.GripwalkWarning) as record:
+        Scenario(**changes)
+    assert [str(w.message)[: len(warning)] for w in record] == [warning]
+
+
+def test_an_ordinary_scenario_does_not_warn():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        Scenario.paper_comparison_2(period=1.0).replace(kd=0.0, damping=0.0, dt=1e-5)
+
+
+def test_cli_prints_a_warning_as_one_line_and_refuses_nonsense_before_work(tmp_path):
+    import subprocess
+    import sys
+
+    def gripwalk(*args):
+        return subprocess.run(
+            [sys.executable, "-m", "gripwalk", *args],
+            capture_output=True,
+            text=True,
+            timeout=300,
+            cwd=tmp_path,
+        )
+
+    zero = gripwalk("simulate", "--holding-force", "0")
+    assert zero.returncode == 2 and zero.stdout == ""
+    assert zero.stderr.splitlines() == [
+        "gripwalk: error: holding_force must be a finite number > 0 [N], got 0.0"
+    ]
+    neither = gripwalk("simulate", "--stiffness", "0", "--damping", "0")
+    assert neither.returncode == 2 and "Traceback" not in neither.stderr
+    assert neither.stderr.startswith("gripwalk: error: stiffness and damping must not both be 0")
+    limp = gripwalk(
+        "simulate", "--kp", "0", "--kd", "0", "--cycles", "1", "--dt", "1e-3", "-o", "x.npz"
+    )
+    assert limp.returncode == 0, limp.stderr
+    assert limp.stderr.splitlines() == [
+        "gripwalk: warning: kp = kd = 0: the joints are limp and do not follow the gait"
+    ]
 
 
 def test_configuration_errors_are_value_errors_and_gripwalk_errors():
