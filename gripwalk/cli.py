@@ -12,12 +12,13 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
 import warnings
 from collections.abc import Sequence
 
-from gripwalk import commands
+from gripwalk import __version__, commands
 from gripwalk.errors import GripwalkError, GripwalkWarning, OutputError, SimulationDivergedError
 
 
@@ -34,6 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="gripwalk",
         description="Simulate ground-gripping legged robots walking on small bodies.",
     )
+    parser.add_argument("--version", action="version", version=f"gripwalk {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for module in sorted(_command_modules(), key=lambda m: getattr(m, "ORDER", 50)):
         command = sub.add_parser(module.NAME, help=module.HELP, description=module.HELP)
@@ -71,6 +73,10 @@ def _run(args: argparse.Namespace) -> int:
     except GripwalkError as exc:
         print(f"gripwalk: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # `gripwalk ... | head`: the reader has gone, say nothing
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # and no error when Python flushes at exit
+        return 1
     except KeyboardInterrupt as exc:  # a command may say what was kept
         print(f"gripwalk: interrupted{f': {exc}' if str(exc) else ''}", file=sys.stderr)
         return 130

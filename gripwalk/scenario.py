@@ -1,12 +1,15 @@
 """`Scenario`: every parameter of one simulation, in SI units, validated.
 
-A scenario is a frozen dataclass: build one from the paper's presets,
-change it with :meth:`Scenario.replace`, or read it from a TOML file whose keys
-are the field names::
+A scenario is a frozen dataclass: build one from the paper's presets
+(:meth:`Scenario.preset`, by the names of :data:`PRESET_NAMES`, the ones every
+command takes), change it with :meth:`Scenario.replace`, or read it from a TOML
+file whose keys are the field names (or the command line's spellings,
+``duty-ratio``)::
 
     period = 2.0          # [s]
     trajectory = "spline"
-    gravity = [0.0, 0.0, -9.81e-4]
+    gravity = [0.0, 0.0, -9.81e-4]   # or a preset, "moon", or "0,0,-1.62" as on the command line
+    sequence = [1, 3, 4, 2]          # or "1,3,4,2"
 
 Every bad value raises :class:`~gripwalk.errors.ConfigurationError` naming the
 parameter, the value and what is allowed.
@@ -49,6 +52,30 @@ PAPER_ANCHOR = "foothold"
 #: shank and the spring) and near 1.5e-2 s with its calibrated servo joints (measured,
 #: spline walk at T = 2 s); the bound keeps a factor of 1.5 below the former.
 MAX_TIME_STEP = 2e-3
+
+#: The paper's presets by name: the one list that every command, file and function
+#: takes (:meth:`Scenario.preset`). Underscores and capitals are accepted too
+#: ("comparison_2_T1", a preset scenario's own ``name``).
+PRESET_NAMES = ("comparison-1-spline", "comparison-1-linear", "comparison-2-T2", "comparison-2-T1")
+#: Short names: the first preset of each comparison.
+PRESET_ALIASES = {"comparison-1": "comparison-1-spline", "comparison-2": "comparison-2-T2"}
+
+
+def preset_name(name: str) -> str | None:
+    """The canonical preset name that ``name`` spells (None when it names no preset)."""
+    if not isinstance(name, str):
+        return None
+    key = name.strip().lower().replace("_", "-")
+    canonical = {n.lower(): n for n in PRESET_NAMES}
+    canonical.update({alias: target for alias, target in PRESET_ALIASES.items()})
+    return canonical.get(key)
+
+
+def preset_choices() -> str:
+    """The preset names for a message: "comparison-1-spline, ..., comparison-1 (= ...)"."""
+    aliases = [f"{alias} (= {target})" for alias, target in PRESET_ALIASES.items()]
+    return ", ".join([*PRESET_NAMES, *aliases])
+
 
 #: A run of more steps than this is announced with a warning before it starts (at
 #: about 9 us a step natively and 45 us in Python, 10^7 steps are minutes to hours).
@@ -357,6 +384,8 @@ class Scenario:
         known = {f.name: f for f in fields(cls)}
         kwargs: dict[str, Any] = {}
         for key, value in values.items():
+            if isinstance(key, str) and key.replace("-", "_") in known:
+                key = key.replace("-", "_")  # the command line's spelling
             if key not in known:
                 raise ConfigurationError(
                     f"{source}: unknown key {key!r}; known keys: " + ", ".join(known)
@@ -394,6 +423,21 @@ class Scenario:
         return "\n".join(lines) + "\n"
 
     # --- the paper's presets ------------------------------------------------------
+    @classmethod
+    def preset(cls, name: str) -> Scenario:
+        """A paper preset by name (:data:`PRESET_NAMES`, :data:`PRESET_ALIASES`).
+
+        Raises:
+            ConfigurationError: not a preset name (the message lists them).
+        """
+        canonical = preset_name(name)
+        if canonical is None:
+            raise ConfigurationError(f"preset must be one of {preset_choices()}, got {name!r}")
+        study, variant = canonical.split("-")[1:]
+        if study == "1":
+            return cls.paper_comparison_1(variant)
+        return cls.paper_comparison_2(float(variant[1:]))
+
     @classmethod
     def paper_comparison_1(cls, trajectory: str = "spline", **changes: Any) -> Scenario:
         """Comparison I (paper Section 5.2): trajectory shape, T = 4 s, 2 cycles, goal 10 cm.
@@ -465,7 +509,14 @@ def _coerce(key: str, value: Any, annotation: str, source: str) -> Any:
     if value is None and "None" in text:  # an optional field left unset (to_dict writes None)
         return None
     if text.startswith("tuple"):
-        if not isinstance(value, (list, tuple)) or isinstance(value, str):
+        if isinstance(value, str):  # as on the command line: "moon", "1,3,4,2"
+            parsed = numbers_from_text(value)
+            if parsed is None and key == "gravity":
+                return value  # a preset name: the scenario checks it and lists them
+            if parsed is None:
+                raise wrong("an array, or numbers separated by commas")
+            value = parsed
+        if not isinstance(value, (list, tuple)):
             raise wrong("an array")
         if "int" in text and not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
             raise wrong("an array of integers")
@@ -493,6 +544,26 @@ def _coerce(key: str, value: Any, annotation: str, source: str) -> Any:
             raise wrong("a string")
         return value
     return value
+
+
+def numbers_from_text(text: str) -> list[int | float] | None:
+    """Numbers separated by commas, as the command line writes them ("1,3,4,2",
+    "0,0,-1.62", or the TOML array "[0, 0, -1.62]"); None when that is not what it is.
+    Integers stay integers."""
+    body = text.strip()
+    if body.startswith("[") and body.endswith("]"):
+        body = body[1:-1]
+    out: list[int | float] = []
+    for part in body.split(","):
+        part = part.strip()
+        try:
+            out.append(int(part))
+        except ValueError:
+            try:
+                out.append(float(part))
+            except ValueError:
+                return None
+    return out
 
 
 def _toml_value(value: Any) -> str:

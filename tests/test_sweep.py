@@ -268,7 +268,11 @@ def test_sweep_command_writes_the_table_and_resumes(tmp_path, capsys, serial_fra
     assert main(argv) == 0
     assert "4 runs (4 computed, 0 already in" in capsys.readouterr().out
     table = pd.read_csv(out, dtype={"run_id": str})
-    assert list(table["run_id"]) == list(serial_frame["run_id"])
+    # the flags' scenario is SHORT, named after what the flags changed in the preset
+    name = "comparison_2_T1 with cycles=1, dt=0.001, settle_time=0"
+    assert (table["name"] == name).all()
+    named = grid_scenarios(SHORT.replace(name=name), GRID)
+    assert list(table["run_id"]) == [run_id(sc) for sc in named]
     assert list(table["max_force_3"]) == list(serial_frame["max_force_3"])
     assert main(argv) == 0
     assert "4 runs (0 computed, 4 already in" in capsys.readouterr().out

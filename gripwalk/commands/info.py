@@ -12,13 +12,30 @@ ORDER = 90
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--urdf", default=None, help="a URDF file (default: the paper's quadruped)")
+    from gripwalk.legs import ROBOT_NAMES
+
+    parser.add_argument(
+        "--urdf",
+        default=None,
+        help="a URDF file (default: the paper's quadruped; not with --robot)",
+    )
+    parser.add_argument(
+        "--robot",
+        default=None,
+        metavar="NAME",
+        help=f"a robot known by name: {', '.join(ROBOT_NAMES)} (default: paper; not with --urdf)",
+    )
+    parser.add_argument(
+        "--legs", default=None, metavar="FILE", help="the leg mapping TOML file of --urdf"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
+    from gripwalk.commands.simulate import check_robot_flags
     from gripwalk.robot import load_robot
 
-    robot = load_robot(args.urdf)
+    check_robot_flags(args)
+    robot = load_robot(args.urdf, args.legs, robot=args.robot)
     stance = robot.stance()
     print(f"robot        {robot.name}  ({robot.urdf_path})")
     print(

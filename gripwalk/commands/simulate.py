@@ -53,12 +53,27 @@ def add_ground_contact_flag(parser: argparse.ArgumentParser, why: str = "") -> N
 
 def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
     """Flags shared by commands that take a scenario."""
+    from gripwalk.dynamics import GRAVITY_PRESETS
+    from gripwalk.legs import ROBOT_NAMES
+    from gripwalk.scenario import preset_choices
+
     parser.add_argument(
         "scenario",
         nargs="?",
         default=None,
-        help="a TOML scenario file, or a preset: comparison-1-spline, "
-        "comparison-1-linear, comparison-2-T2, comparison-2-T1",
+        help=f"a TOML scenario file, or a preset: {preset_choices()}",
+    )
+    parser.add_argument(
+        "--preset",
+        default=None,
+        metavar="NAME",
+        help="a paper preset as the base scenario (instead of SCENARIO), as above",
+    )
+    parser.add_argument(
+        "--name",
+        default=None,
+        help="the run's name in tables, plots and titles (default: the scenario's, with "
+        "the flags that change it)",
     )
     for name, (kind, metavar, text) in _FLAGS.items():
         parser.add_argument(
@@ -74,14 +89,17 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--gravity",
         default=None,
-        help="a preset (paper, earth, moon, mars, ceres, ryugu, zero) or gx,gy,gz",
+        help=f"a preset ({', '.join(GRAVITY_PRESETS)}) or gx,gy,gz [m/s^2]",
     )
-    parser.add_argument("--urdf", default=None, help="a URDF file (default: the paper's robot)")
+    parser.add_argument(
+        "--urdf", default=None, help="a URDF file (default: the paper's robot; not with --robot)"
+    )
     parser.add_argument(
         "--robot",
         default=None,
         metavar="NAME",
-        help="a robot known by name: paper (default), solo12 (example-robot-data)",
+        help=f"a robot known by name: {', '.join(ROBOT_NAMES)} (default: paper; "
+        "solo12 from example-robot-data; not with --urdf)",
     )
     parser.add_argument(
         "--legs",
@@ -92,43 +110,95 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def scenario_from_args(args: argparse.Namespace):
-    """Build the scenario a command line asks for."""
+def scenario_from_args(args: argparse.Namespace, default: str = "comparison-1-spline"):
+    """Build the scenario a command line asks for: a preset or a TOML file (SCENARIO or
+    ``--preset``, else ``default``), changed by the flags; its name says what changed."""
     from gripwalk.errors import ConfigurationError
-    from gripwalk.scenario import Scenario
+    from gripwalk.scenario import Scenario, numbers_from_text, preset_choices, preset_name
 
-    presets = {
-        "comparison-1-spline": lambda: Scenario.paper_comparison_1("spline"),
-        "comparison-1-linear": lambda: Scenario.paper_comparison_1("linear"),
-        "comparison-2-T2": lambda: Scenario.paper_comparison_2(2.0),
-        "comparison-2-T1": lambda: Scenario.paper_comparison_2(1.0),
-    }
-    if args.scenario is None:
-        scenario = Scenario.paper_comparison_1("spline")
-    elif args.scenario in presets:
-        scenario = presets[args.scenario]()
-    elif args.scenario.endswith(".toml") or Path(args.scenario).exists():
-        scenario = Scenario.from_toml(args.scenario)
+    source = args.scenario
+    if getattr(args, "preset", None) is not None:
+        if source is not None:
+            raise ConfigurationError(
+                f"give a SCENARIO or --preset, not both (got {source!r} and --preset {args.preset})"
+            )
+        if preset_name(args.preset) is None:
+            raise ConfigurationError(
+                f"--preset must be one of {preset_choices()}, got {args.preset!r}"
+            )
+        source = args.preset
+    if source is None:
+        base = Scenario.preset(default)
+    elif preset_name(source) is not None:
+        base = Scenario.preset(source)
+    elif source.endswith(".toml") or Path(source).exists():
+        base = Scenario.from_toml(source)
     else:
         raise ConfigurationError(
-            f"scenario must be a TOML file or one of {', '.join(presets)}, got {args.scenario!r}"
+            f"scenario must be a TOML file or a preset ({preset_choices()}), got {source!r}"
         )
+    check_robot_flags(args)
     changes = {name: getattr(args, name) for name in _FLAGS if getattr(args, name) is not None}
     if getattr(args, "ground_contact", None) is not None:
         changes["ground_contact"] = args.ground_contact
-    if args.sequence is not None:
-        changes["sequence"] = tuple(_ints("--sequence", args.sequence))
-    if args.gravity is not None:
-        changes["gravity"] = (
-            args.gravity if "," not in args.gravity else tuple(_floats("--gravity", args.gravity))
-        )
-    if args.urdf is not None:
-        changes["urdf"] = args.urdf
-    for name in ("robot", "legs"):
+    for flag, field in (("--sequence", "sequence"), ("--gravity", "gravity")):
+        text = getattr(args, field)
+        if text is None:
+            continue
+        numbers = numbers_from_text(text)
+        if field == "gravity" and numbers is None:
+            changes[field] = text.strip()  # a preset name, checked by the scenario
+        elif numbers is None:
+            raise ConfigurationError(f"{flag} must be numbers separated by commas, got {text!r}")
+        else:
+            changes[field] = tuple(numbers)
+    for name in ("urdf", "robot", "legs"):
         if getattr(args, name, None) is not None:
             changes[name] = getattr(args, name)
-    scenario = dataclasses.replace(scenario, **changes) if changes else scenario
+    scenario = dataclasses.replace(base, **changes) if changes else base
+    if getattr(args, "name", None) is not None:
+        scenario = dataclasses.replace(scenario, name=args.name)
+    elif scenario != base:
+        scenario = dataclasses.replace(scenario, name=changed_name(base, scenario))
     return _robot_stance(scenario)
+
+
+def check_robot_flags(args: argparse.Namespace) -> None:
+    from gripwalk.errors import ConfigurationError
+    from gripwalk.legs import ROBOT_NAMES
+
+    robot, urdf = getattr(args, "robot", None), getattr(args, "urdf", None)
+    if robot is not None and robot not in ROBOT_NAMES:
+        raise ConfigurationError(
+            f"--robot must be one of {', '.join(ROBOT_NAMES)}, got {robot!r} (or give a URDF "
+            "file with --urdf)"
+        )
+    if robot is not None and urdf is not None:
+        raise ConfigurationError(
+            f"--robot and --urdf exclude each other: --robot {robot} is a robot whose URDF "
+            f"gripwalk knows, --urdf {urdf} another one; give one of them"
+        )
+
+
+def changed_name(base, scenario) -> str:
+    """The base's name and the fields that differ from it: "comparison_1_spline with
+    period=2, cycles=1, trajectory=linear"."""
+    changed = []
+    for field in dataclasses.fields(scenario):
+        old, new = getattr(base, field.name), getattr(scenario, field.name)
+        if field.name != "name" and old != new:
+            changed.append(f"{field.name}={_shown(field.name, new)}")
+    return f"{base.name} with {', '.join(changed)}" if changed else base.name
+
+
+def _shown(name: str, value) -> str:
+    if isinstance(value, float):
+        return f"{value:g}"
+    if isinstance(value, tuple):
+        return ",".join(_shown(name, v) for v in value)
+    if name in ("urdf", "legs") and value is not None:
+        return Path(value).name
+    return str(value)
 
 
 def _robot_stance(scenario):
@@ -150,28 +220,6 @@ def _robot_stance(scenario):
     if scenario.gripper_distance == Scenario.gripper_distance:
         changes["gripper_distance"] = nominal.gripper_distance
     return dataclasses.replace(scenario, **changes)
-
-
-def _ints(flag: str, text: str) -> list[int]:
-    from gripwalk.errors import ConfigurationError
-
-    try:
-        return [int(x) for x in text.split(",")]
-    except ValueError:
-        raise ConfigurationError(
-            f"{flag} must be integers separated by commas, got {text!r}"
-        ) from None
-
-
-def _floats(flag: str, text: str) -> list[float]:
-    from gripwalk.errors import ConfigurationError
-
-    try:
-        return [float(x) for x in text.split(",")]
-    except ValueError:
-        raise ConfigurationError(
-            f"{flag} must be numbers separated by commas, got {text!r}"
-        ) from None
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -213,8 +261,11 @@ def run(args: argparse.Namespace) -> int:
             result, _ = simulate_live(scenario, viewer=viewer, robot=robot, realtime=args.realtime)
     else:
         result = simulate(scenario, robot=robot, backend=args.backend)
-    print(result.format_summary())
-    print(written(result.save, out, "--out", "result"))
+    try:  # the result first: a closed pipe or a failed print must not lose it
+        line = written(result.save, out, "--out", "result")
+    finally:
+        print(result.format_summary(), flush=True)
+    print(line)
     return 0
 
 

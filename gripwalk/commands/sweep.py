@@ -20,26 +20,10 @@ NAME = "sweep"
 HELP = "simulate a grid of scenarios (serial, local processes or Dask) into one table"
 ORDER = 40
 
-#: ``--preset`` names and the scenario presets they stand for.
-PRESETS = {
-    "comparison-1": "comparison-1-spline",
-    "comparison-1-spline": "comparison-1-spline",
-    "comparison-1-linear": "comparison-1-linear",
-    "comparison-2": "comparison-2-T2",
-    "comparison-2-T2": "comparison-2-T2",
-    "comparison-2-T1": "comparison-2-T1",
-}
-
 
 def add_base_arguments(parser: argparse.ArgumentParser) -> None:
     """The base scenario (a file, a preset and flags) and the executor flags."""
     add_scenario_arguments(parser)
-    parser.add_argument(
-        "--preset",
-        choices=sorted(PRESETS),
-        default=None,
-        help="a paper preset as the base scenario (instead of SCENARIO)",
-    )
     parser.add_argument(
         "--executor",
         choices=("serial", "processes", "dask"),
@@ -63,20 +47,9 @@ def add_base_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def base_scenario(args: argparse.Namespace, default: str | None = None):
+def base_scenario(args: argparse.Namespace, default: str = "comparison-1-spline"):
     """The base scenario of the command line (``--preset`` or SCENARIO, then flags)."""
-    from gripwalk.errors import ConfigurationError
-
-    if args.preset is not None:
-        if args.scenario is not None:
-            raise ConfigurationError(
-                f"give a SCENARIO or --preset, not both (got {args.scenario!r} and "
-                f"--preset {args.preset})"
-            )
-        args.scenario = PRESETS[args.preset]
-    elif args.scenario is None and default is not None:
-        args.scenario = default
-    return scenario_from_args(args)
+    return scenario_from_args(args, default=default)
 
 
 def parse_grid(items: list[str]) -> dict[str, list]:

@@ -1,0 +1,189 @@
+"""Words that agree: one list of presets for every command, the command line's spellings
+legal in TOML files, --version, info --robot, names that say what changed."""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import tomllib
+
+import gripwalk as gw
+from gripwalk.cli import build_parser
+from gripwalk.commands.simulate import scenario_from_args
+from gripwalk.scenario import PRESET_ALIASES, PRESET_NAMES, Scenario
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def run_cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "gripwalk", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=cwd,
+    )
+
+
+def parsed(*argv: str) -> argparse.Namespace:
+    return build_parser().parse_args(list(argv))
+
+
+#: Every spelling of every preset, and the preset it names.
+SPELLINGS = [
+    *((name, name) for name in PRESET_NAMES),
+    *PRESET_ALIASES.items(),
+    ("comparison_2_T1", "comparison-2-T1"),  # a preset scenario's own name
+    ("COMPARISON-1-LINEAR", "comparison-1-linear"),
+]
+
+
+@pytest.mark.parametrize("command", ["simulate", "view", "sweep", "safe-speed"])
+@pytest.mark.parametrize(("spelling", "preset"), SPELLINGS)
+def test_every_command_takes_every_preset_name_positionally_and_by_flag(command, spelling, preset):
+    expected = Scenario.preset(preset)
+    assert scenario_from_args(parsed(command, spelling)) == expected
+    assert scenario_from_args(parsed(command, "--preset", spelling)) == expected
+
+
+def test_presets_are_the_papers_scenarios():
+    assert Scenario.preset("comparison-1-linear") == Scenario.paper_comparison_1("linear")
+    assert Scenario.preset("comparison-2") == Scenario.paper_comparison_2(2.0)
+    assert Scenario.preset("comparison-2-T1") == Scenario.paper_comparison_2(1.0)
+    with pytest.raises(gw.ConfigurationError) as info:
+        Scenario.preset("comparison-3")
+    assert str(info.value) == (
+        "preset must be one of comparison-1-spline, comparison-1-linear, comparison-2-T2, "
+        "comparison-2-T1, comparison-1 (= comparison-1-spline), comparison-2 (= "
+        "comparison-2-T2), got 'comparison-3'"
+    )
+
+
+def test_an_unknown_preset_is_one_line_naming_the_presets():
+    out = run_cli("sweep", "--preset", "comparison-3", "--out", "unused.csv")
+    assert out.returncode == 2
+    lines = out.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(
+        "gripwalk: error: --preset must be one of comparison-1-spline, comparison-1-linear, "
+    )
+
+
+def test_command_line_spellings_are_legal_in_toml_files(tmp_path):
+    path = tmp_path / "moon.toml"
+    path.write_text(
+        'gravity = "moon"\nsequence = "1,4,3,2"\nterrain-size = "1.0, 0.8"\nduty-ratio = 0.8\n'
+    )
+    from_file = Scenario.from_toml(path)
+    assert from_file.gravity == (0.0, 0.0, -1.62)
+    assert from_file.sequence == (1, 4, 3, 2)
+    assert from_file.terrain_size == (1.0, 0.8)
+    assert from_file.duty_ratio == 0.8
+    # the same words on the command line give the same scenario
+    flags = ("--gravity", "moon", "--sequence", "1,4,3,2", "--duty-ratio", "0.8")
+    from_flags = scenario_from_args(parsed("simulate", *flags))
+    assert from_flags.gravity == from_file.gravity and from_flags.sequence == from_file.sequence
+    # and TOML's array spelling on the command line
+    array = scenario_from_args(parsed("simulate", "--gravity", "[0, 0, -1.62]"))
+    assert array.gravity == (0.0, 0.0, -1.62)
+    bad = tmp_path / "bad.toml"
+    bad.write_text('gravity = "jupiter"\n')
+    with pytest.raises(gw.ConfigurationError) as info:
+        Scenario.from_toml(bad)
+    assert str(info.value) == (
+        f"scenario file {bad}: gravity must be one of 'paper', 'earth', 'moon', 'mars', "
+        "'ceres', 'ryugu', 'zero' or three numbers [m/s^2], got 'jupiter'"
+    )
+
+
+def test_the_name_says_what_the_flags_changed():
+    changed = scenario_from_args(
+        parsed("simulate", "--period", "2", "--cycles", "1", "--trajectory", "linear")
+    )
+    assert changed.name == "comparison_1_spline with period=2, cycles=1, trajectory=linear"
+    same = scenario_from_args(parsed("simulate", "comparison-2", "--period", "2"))
+    assert same.name == "comparison_2_T2"  # the preset's own value: nothing changed
+    named = scenario_from_args(parsed("simulate", "--period", "2", "--name", "mine"))
+    assert named.name == "mine" and named.period == 2.0
+
+
+def test_the_run_header_and_the_safe_speed_title_carry_the_new_name(tmp_path):
+    out = run_cli(
+        "simulate",
+        "--period",
+        "2",
+        "--cycles",
+        "1",
+        "--trajectory",
+        "linear",
+        "-o",
+        "r.npz",
+        cwd=tmp_path,
+    )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.splitlines()[0].startswith(
+        "run comparison_1_spline with period=2, cycles=1, trajectory=linear: simulated"
+    )
+    assert (
+        gw.SimulationResult.load(tmp_path / "r.npz").scenario["name"].endswith("trajectory=linear")
+    )
+    found = run_cli(
+        "safe-speed",
+        "--cycles",
+        "1",
+        "--dt",
+        "1e-3",
+        "--seeds",
+        "0",
+        "--t-min",
+        "1",
+        "--t-max",
+        "2",
+        "--executor",
+        "serial",
+        "--holding-force",
+        "100",
+    )
+    assert found.returncode == 0, found.stderr
+    assert found.stdout.startswith(
+        "fastest safe period of comparison_2_T2 with cycles=1, holding_force=100, dt=0.001 on "
+    )
+
+
+def test_version_is_the_package_version():
+    version = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
+    out = run_cli("--version")
+    assert out.returncode == 0
+    assert out.stdout.strip() == f"gripwalk {version}" == f"gripwalk {gw.__version__}"
+
+
+def test_info_shows_a_named_robot():
+    out = run_cli("info", "--robot", "solo12")
+    assert out.returncode == 0, out.stderr
+    assert "solo12.urdf" in out.stdout and "12 leg joints" in out.stdout
+    assert "total mass   1.6000 kg" not in out.stdout  # not the paper's robot
+
+
+@pytest.mark.parametrize("command", ["simulate", "info"])
+def test_robot_and_urdf_exclude_each_other_and_an_unknown_robot_lists_the_robots(command, tmp_path):
+    both = run_cli(command, "--robot", "solo12", "--urdf", "X.urdf", cwd=tmp_path)
+    assert both.returncode == 2
+    assert both.stderr.splitlines() == [
+        "gripwalk: error: --robot and --urdf exclude each other: --robot solo12 is a robot "
+        "whose URDF gripwalk knows, --urdf X.urdf another one; give one of them"
+    ]
+    unknown = run_cli(command, "--robot", "unknownbot", cwd=tmp_path)
+    assert unknown.returncode == 2
+    assert unknown.stderr.splitlines() == [
+        "gripwalk: error: --robot must be one of paper, solo12, got 'unknownbot' (or give a "
+        "URDF file with --urdf)"
+    ]
+    assert "None" not in unknown.stderr
