@@ -151,7 +151,10 @@ class SimulationResult:
 
         And for the run: goal_reached, floating (at some time no gripper held the
         robot, from floating_time on), floating_time, distance, goal,
-        simulated_time, collisions, name.
+        simulated_time, collisions, name, and what the statistics and the arrays
+        count: steps (the simulation steps the force statistics cover, of dt
+        seconds) and logged_samples (the rows of the arrays, one every
+        ``scenario.log_interval``).
         """
         detach_time: list[float | None] = [None] * 4
         detach_force: list[float | None] = [None] * 4
@@ -192,6 +195,8 @@ class SimulationResult:
             "miss_time": miss_time,
             "miss_distance": miss_distance,
             "never_grasped_again": lost,
+            "steps": int(self.stats.get("steps", 0)),
+            "logged_samples": len(self.time),
         }
 
     def format_summary(self) -> str:
@@ -215,6 +220,7 @@ class SimulationResult:
                 else "robot held by its grippers"
             )
         )
+        lines.append(_counted(s, self.scenario))
         return "\n".join(lines)
 
     # --- files ----------------------------------------------------------------
@@ -298,6 +304,19 @@ def miss_distance_of(event: Event) -> float | None:
 
 #: The start of a "miss" event's detail, as the simulation loop writes it.
 _MISS_DISTANCE = re.compile(r"gripper ([-+0-9.eE]+) m from its foothold")
+
+
+def _counted(s: dict[str, Any], scenario: dict[str, Any]) -> str:
+    """The summary's last line: what the forces above count, and what the arrays hold."""
+    dt, interval = scenario.get("dt"), scenario.get("log_interval")
+    step = f" of {dt:g} s" if isinstance(dt, (int, float)) else ""
+    every = (
+        f"every {interval:g} s" if isinstance(interval, (int, float)) and interval else "every step"
+    )
+    return (
+        f"forces over all {s['steps']} steps{step}; the result's arrays are logged {every} "
+        f"({s['logged_samples']} samples), so a peak between two samples is only in this table"
+    )
 
 
 def _grip_text(s: dict[str, Any], k: int) -> str:

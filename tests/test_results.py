@@ -277,3 +277,22 @@ def test_save_replaces_an_existing_file(saved):
     other.save(saved)
     np.testing.assert_array_equal(SimulationResult.load(saved).q, other.q)
     assert sorted(os.listdir(saved.parent)) == ["run.npz"]
+
+
+def test_the_summary_says_what_it_counts_and_the_arrays_what_they_log():
+    """The statistics cover every step; the arrays are logged every log_interval."""
+    short = Scenario.paper_comparison_2(period=2.0).replace(cycles=1, settle_time=0.0)
+    logged = gw.simulate(short)
+    s = logged.summary()
+    assert s["steps"] == round(short.duration / short.dt) == 10000
+    assert s["logged_samples"] == len(logged.time) == round(short.duration / 1e-3) + 1
+    peaks = logged.gripper_force_norm.max(axis=0)
+    assert np.all(peaks <= np.array(s["max_force"]))  # a sample never beats every step
+    assert logged.format_summary().splitlines()[-1] == (
+        "forces over all 10000 steps of 0.0002 s; the result's arrays are logged every "
+        "0.001 s (2001 samples), so a peak between two samples is only in this table"
+    )
+    every = gw.simulate(short.replace(log_interval=0.0))
+    np.testing.assert_allclose(every.gripper_force_norm.max(axis=0), s["max_force"], rtol=1e-12)
+    assert every.summary()["logged_samples"] == 10001
+    assert "arrays are logged every step (10001 samples)" in every.format_summary()
