@@ -4,19 +4,22 @@ Each sub-command is a module of :mod:`gripwalk.commands` with ``NAME``, ``HELP``
 ``add_arguments(parser)`` and ``run(args) -> int``; they are found automatically.
 
 Exit codes: 0 success; 2 a usage or configuration error (one line, no
-traceback); 1 a simulation failure.
+traceback), found before any work; 1 a simulation failure, or an output that
+could not be written at the end (the message says where a copy went).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
+import warnings
 from collections.abc import Sequence
 
-from gripwalk import commands
-from gripwalk.errors import GripwalkError, SimulationDivergedError
+from gripwalk import __version__, commands
+from gripwalk.errors import GripwalkError, GripwalkWarning, OutputError, SimulationDivergedError
 
 
 def _command_modules():
@@ -32,6 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="gripwalk",
         description="Simulate ground-gripping legged robots walking on small bodies.",
     )
+    parser.add_argument("--version", action="version", version=f"gripwalk {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for module in sorted(_command_modules(), key=lambda m: getattr(m, "ORDER", 50)):
         command = sub.add_parser(module.NAME, help=module.HELP, description=module.HELP)
@@ -44,16 +48,37 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    with warnings.catch_warnings():
+        warnings.showwarning = _one_line_warning
+        return _run(args)
+
+
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """gripwalk's own warnings as one line on stderr, without the source line."""
+    if issubclass(category, GripwalkWarning):
+        print(f"gripwalk: warning: {message}", file=sys.stderr, flush=True)
+    else:
+        sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         return int(args.func(args))
     except SimulationDivergedError as exc:
         print(f"gripwalk: simulation failed: {exc}", file=sys.stderr)
         return 1
+    except OutputError as exc:
+        print(f"gripwalk: error: {exc}", file=sys.stderr)
+        return 1
     except GripwalkError as exc:
         print(f"gripwalk: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("gripwalk: interrupted", file=sys.stderr)
+    except BrokenPipeError:  # `gripwalk ... | head`: the reader has gone, say nothing
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # and no error when Python flushes at exit
+        return 1
+    except KeyboardInterrupt as exc:  # a command may say what was kept
+        print(f"gripwalk: interrupted{f': {exc}' if str(exc) else ''}", file=sys.stderr)
         return 130
 
 

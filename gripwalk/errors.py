@@ -12,6 +12,10 @@ class GripwalkError(Exception):
     """Base class of every error gripwalk raises on purpose."""
 
 
+class GripwalkWarning(UserWarning):
+    """A value that is allowed but surely not meant (the message names it and why)."""
+
+
 class ConfigurationError(GripwalkError, ValueError):
     """A parameter has a value that is not allowed (the message names it)."""
 
@@ -39,6 +43,11 @@ class SimulationDivergedError(GripwalkError):
 
 class ResultFileError(GripwalkError):
     """A result file is missing, truncated or not a gripwalk result."""
+
+
+class OutputError(GripwalkError):
+    """An output file could not be written after the work was done (the message says
+    where a copy was saved instead)."""
 
 
 def require(condition: bool, message: str) -> None:

@@ -1,12 +1,15 @@
 """`Scenario`: every parameter of one simulation, in SI units, validated.
 
-A scenario is a frozen dataclass: build one from the paper's presets,
-change it with :meth:`Scenario.replace`, or read it from a TOML file whose keys
-are the field names::
+A scenario is a frozen dataclass: build one from the paper's presets
+(:meth:`Scenario.preset`, by the names of :data:`PRESET_NAMES`, the ones every
+command takes), change it with :meth:`Scenario.replace`, or read it from a TOML
+file whose keys are the field names (or the command line's spellings,
+``duty-ratio``)::
 
     period = 2.0          # [s]
     trajectory = "spline"
-    gravity = [0.0, 0.0, -9.81e-4]
+    gravity = [0.0, 0.0, -9.81e-4]   # or a preset, "moon", or "0,0,-1.62" as on the command line
+    sequence = [1, 3, 4, 2]          # or "1,3,4,2"
 
 Every bad value raises :class:`~gripwalk.errors.ConfigurationError` naming the
 parameter, the value and what is allowed.
@@ -17,13 +20,14 @@ from __future__ import annotations
 import dataclasses
 import math
 import sys
+import warnings
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 from gripwalk.contact import ANCHOR_RULES, DETACHMENT_RULES
 from gripwalk.dynamics import GRAVITY_PRESETS, INTEGRATORS, gravity_vector
-from gripwalk.errors import ConfigurationError, require
+from gripwalk.errors import ConfigurationError, GripwalkWarning, require
 from gripwalk.legs import ROBOT_NAMES
 from gripwalk.trajectory import TRAJECTORY_SHAPES
 
@@ -49,6 +53,34 @@ PAPER_ANCHOR = "foothold"
 #: spline walk at T = 2 s); the bound keeps a factor of 1.5 below the former.
 MAX_TIME_STEP = 2e-3
 
+#: The paper's presets by name: the one list that every command, file and function
+#: takes (:meth:`Scenario.preset`). Underscores and capitals are accepted too
+#: ("comparison_2_T1", a preset scenario's own ``name``).
+PRESET_NAMES = ("comparison-1-spline", "comparison-1-linear", "comparison-2-T2", "comparison-2-T1")
+#: Short names: the first preset of each comparison.
+PRESET_ALIASES = {"comparison-1": "comparison-1-spline", "comparison-2": "comparison-2-T2"}
+
+
+def preset_name(name: str) -> str | None:
+    """The canonical preset name that ``name`` spells (None when it names no preset)."""
+    if not isinstance(name, str):
+        return None
+    key = name.strip().lower().replace("_", "-")
+    canonical = {n.lower(): n for n in PRESET_NAMES}
+    canonical.update({alias: target for alias, target in PRESET_ALIASES.items()})
+    return canonical.get(key)
+
+
+def preset_choices() -> str:
+    """The preset names for a message: "comparison-1-spline, ..., comparison-1 (= ...)"."""
+    aliases = [f"{alias} (= {target})" for alias, target in PRESET_ALIASES.items()]
+    return ", ".join([*PRESET_NAMES, *aliases])
+
+
+#: A run of more steps than this is announced with a warning before it starts (at
+#: about 9 us a step natively and 45 us in Python, 10^7 steps are minutes to hours).
+MANY_STEPS = 10_000_000
+
 
 def _finite(
     name: str, value: Any, unit: str, minimum: float | None = None, strict: bool = False
@@ -62,6 +94,11 @@ def _finite(
         else:
             allowed = f"a finite number {'>' if strict else '>='} {minimum:g}"
         raise ConfigurationError(f"{name} must be {allowed} [{unit}], got {value!r}")
+
+
+def _count(number: float) -> str:
+    """A large count for a message: 82,500,000, or 1.2e+15 beyond a trillion."""
+    return f"{number:,.0f}" if number < 1e12 else f"{number:.2g}"
 
 
 def _isfinite(value: float) -> bool:
@@ -217,7 +254,12 @@ class Scenario:
             _finite("armature", self.armature, "kg m^2", 0.0)
         _finite("stiffness", self.stiffness, "N/m", 0.0)
         _finite("damping", self.damping, "N s/m", 0.0)
-        _finite("holding_force", self.holding_force, "N", 0.0)
+        require(
+            self.stiffness > 0.0 or self.damping > 0.0,
+            "stiffness and damping must not both be 0 (a grip with neither spring nor "
+            f"damper holds nothing), got stiffness={self.stiffness!r}, damping={self.damping!r}",
+        )
+        _finite("holding_force", self.holding_force, "N", 0.0, strict=True)
         require(
             self.detachment in DETACHMENT_RULES,
             f"detachment must be one of {', '.join(map(repr, DETACHMENT_RULES))}, "
@@ -277,6 +319,27 @@ class Scenario:
             f"stop_on_floating must be true or false, got {self.stop_on_floating!r}",
         )
         _finite("log_interval", self.log_interval, "s", 0.0)
+        self._warn_if_surely_not_meant()
+
+    def _warn_if_surely_not_meant(self) -> None:
+        """A :class:`~gripwalk.errors.GripwalkWarning` for legal values that make no walk."""
+        notes = []
+        if self.stiffness == 0.0:
+            notes.append(
+                "stiffness = 0: the grippers hold by their damping alone and the robot "
+                "drifts off its footholds"
+            )
+        if self.kp == 0.0 and self.kd == 0.0:
+            notes.append("kp = kd = 0: the joints are limp and do not follow the gait")
+        steps = (self.duration + self.settle_time) / self.dt
+        if steps > MANY_STEPS:
+            notes.append(
+                f"dt = {self.dt:g} s makes {_count(steps)} steps of simulation (more than "
+                f"{MANY_STEPS:,}: minutes to hours of computing); the presets use dt = "
+                f"{Scenario.dt:g} s"
+            )
+        for note in notes:
+            warnings.warn(note, GripwalkWarning, stacklevel=4)
 
     # --- derived quantities -------------------------------------------------------
     @property
@@ -324,6 +387,8 @@ class Scenario:
         known = {f.name: f for f in fields(cls)}
         kwargs: dict[str, Any] = {}
         for key, value in values.items():
+            if isinstance(key, str) and key.replace("-", "_") in known:
+                key = key.replace("-", "_")  # the command line's spelling
             if key not in known:
                 raise ConfigurationError(
                     f"{source}: unknown key {key!r}; known keys: " + ", ".join(known)
@@ -361,6 +426,21 @@ class Scenario:
         return "\n".join(lines) + "\n"
 
     # --- the paper's presets ------------------------------------------------------
+    @classmethod
+    def preset(cls, name: str) -> Scenario:
+        """A paper preset by name (:data:`PRESET_NAMES`, :data:`PRESET_ALIASES`).
+
+        Raises:
+            ConfigurationError: not a preset name (the message lists them).
+        """
+        canonical = preset_name(name)
+        if canonical is None:
+            raise ConfigurationError(f"preset must be one of {preset_choices()}, got {name!r}")
+        study, variant = canonical.split("-")[1:]
+        if study == "1":
+            return cls.paper_comparison_1(variant)
+        return cls.paper_comparison_2(float(variant[1:]))
+
     @classmethod
     def paper_comparison_1(cls, trajectory: str = "spline", **changes: Any) -> Scenario:
         """Comparison I (paper Section 5.2): trajectory shape, T = 4 s, 2 cycles, goal 10 cm.
@@ -432,7 +512,14 @@ def _coerce(key: str, value: Any, annotation: str, source: str) -> Any:
     if value is None and "None" in text:  # an optional field left unset (to_dict writes None)
         return None
     if text.startswith("tuple"):
-        if not isinstance(value, (list, tuple)) or isinstance(value, str):
+        if isinstance(value, str):  # as on the command line: "moon", "1,3,4,2"
+            parsed = numbers_from_text(value)
+            if parsed is None and key == "gravity":
+                return value  # a preset name: the scenario checks it and lists them
+            if parsed is None:
+                raise wrong("an array, or numbers separated by commas")
+            value = parsed
+        if not isinstance(value, (list, tuple)):
             raise wrong("an array")
         if "int" in text and not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
             raise wrong("an array of integers")
@@ -460,6 +547,26 @@ def _coerce(key: str, value: Any, annotation: str, source: str) -> Any:
             raise wrong("a string")
         return value
     return value
+
+
+def numbers_from_text(text: str) -> list[int | float] | None:
+    """Numbers separated by commas, as the command line writes them ("1,3,4,2",
+    "0,0,-1.62", or the TOML array "[0, 0, -1.62]"); None when that is not what it is.
+    Integers stay integers."""
+    body = text.strip()
+    if body.startswith("[") and body.endswith("]"):
+        body = body[1:-1]
+    out: list[int | float] = []
+    for part in body.split(","):
+        part = part.strip()
+        try:
+            out.append(int(part))
+        except ValueError:
+            try:
+                out.append(float(part))
+            except ValueError:
+                return None
+    return out
 
 
 def _toml_value(value: Any) -> str:

@@ -82,6 +82,59 @@ def test_summary_keys_and_values(result):
     assert "gripper   mean |F| [N]" in result.format_summary()
 
 
+def test_summary_tells_detached_missed_and_never_grasped_again_apart():
+    """Per gripper: a broken grip (when, which force), a miss (when, how far) and
+    whether a later touch-down grasped again."""
+    result = make_result()
+    result.events = [
+        Event(0.5, "detach", 1, 6.5, "|F| = 6.500 N > 5.9 N"),
+        Event(
+            0.75,
+            "miss",
+            2,
+            None,
+            "gripper 0.0299 m from its foothold > grasp_tolerance 0.01 m: nothing to grasp",
+        ),
+        Event(
+            1.0,
+            "miss",
+            3,
+            None,
+            "gripper 0.0150 m from its foothold > grasp_tolerance 0.01 m: nothing to grasp",
+        ),
+        Event(1.5, "touchdown", 3),  # a regrasp: gripper 3 holds again
+        Event(2.0, "miss", 2, None, "gripper 0.0400 m from its foothold: the second miss"),
+    ]
+    s = result.summary()
+    assert s["detached"] == [True, False, False, False]
+    assert s["detach_time"] == [0.5, None, None, None]
+    assert s["detach_force"] == [6.5, None, None, None]
+    assert s["missed"] == [False, True, True, False]
+    assert s["miss_time"] == [None, 0.75, 1.0, None]  # the first miss
+    assert s["miss_distance"] == [None, 0.0299, 0.0150, None]
+    assert s["never_grasped_again"] == [True, True, False, False]
+    assert s["floating"] is False  # no "floating" event: floating keeps its meaning
+    lines = result.format_summary().splitlines()
+    assert lines[1].endswith("   grip")
+    assert lines[2].endswith("detached at 0.5000 s (|F| = 6.500 N); never grasped again")
+    assert lines[3].endswith(
+        "missed its grasp at 0.7500 s (29.9 mm from its foothold); never grasped again"
+    )
+    assert lines[4].endswith("missed its grasp at 1.0000 s (15.0 mm from its foothold)")
+    assert lines[5].endswith("   held")
+
+
+def test_summary_of_a_floating_walk_does_not_say_held():
+    """Comparison II at T = 0.5 s: every touch-down misses and the robot floats."""
+    result = gw.simulate(Scenario.paper_comparison_2(period=0.5).replace(cycles=1))
+    s = result.summary()
+    assert s["missed"] == [True] * 4 and s["never_grasped_again"] == [True] * 4
+    assert s["floating"] and not s["goal_reached"]
+    assert all(0.01 < d < 0.1 for d in s["miss_distance"])  # beyond the 1 cm grasp tolerance
+    text = result.format_summary()
+    assert " held" not in text and text.count("never grasped again") == 4
+
+
 def test_derived_views(result):
     np.testing.assert_array_equal(
         result.gripper_force_norm, np.linalg.norm(result.gripper_force, axis=-1)
@@ -224,3 +277,22 @@ def test_save_replaces_an_existing_file(saved):
     other.save(saved)
     np.testing.assert_array_equal(SimulationResult.load(saved).q, other.q)
     assert sorted(os.listdir(saved.parent)) == ["run.npz"]
+
+
+def test_the_summary_says_what_it_counts_and_the_arrays_what_they_log():
+    """The statistics cover every step; the arrays are logged every log_interval."""
+    short = Scenario.paper_comparison_2(period=2.0).replace(cycles=1, settle_time=0.0)
+    logged = gw.simulate(short)
+    s = logged.summary()
+    assert s["steps"] == round(short.duration / short.dt) == 10000
+    assert s["logged_samples"] == len(logged.time) == round(short.duration / 1e-3) + 1
+    peaks = logged.gripper_force_norm.max(axis=0)
+    assert np.all(peaks <= np.array(s["max_force"]))  # a sample never beats every step
+    assert logged.format_summary().splitlines()[-1] == (
+        "forces over all 10000 steps of 0.0002 s; the result's arrays are logged every "
+        "0.001 s (2001 samples), so a peak between two samples is only in this table"
+    )
+    every = gw.simulate(short.replace(log_interval=0.0))
+    np.testing.assert_allclose(every.gripper_force_norm.max(axis=0), s["max_force"], rtol=1e-12)
+    assert every.summary()["logged_samples"] == 10001
+    assert "arrays are logged every step (10001 samples)" in every.format_summary()

@@ -1,4 +1,9 @@
-"""``gripwalk safe-speed``: the fastest gait whose grippers all stay attached.
+"""``gripwalk safe-speed``: the fastest gait that is safe on every terrain seed.
+
+Safe: no gripper detaches or misses its grasp, the robot never floats, it
+reaches its goal, and every gripper's peak force stays below the safety factor
+times the holding force (:mod:`gripwalk.studies.safe_speed`). The report gives,
+for every period tried, which of these failed.
 
 Example::
 
@@ -16,8 +21,14 @@ import argparse
 from gripwalk.commands.sweep import add_base_arguments, base_scenario
 
 NAME = "safe-speed"
-HELP = "find the shortest gait period (fastest walk) that keeps every gripper attached"
+HELP = (
+    "find the shortest gait period (fastest walk) that holds on every seed: no detachment, "
+    "no missed grasp, no floating, goal reached, peak force below the limit"
+)
 ORDER = 45
+
+#: The suffixes of ``--plot`` (formats matplotlib writes without extra packages).
+PLOT_FORMATS = (".png", ".pdf", ".svg")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -26,7 +37,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--safety-factor",
         type=float,
         default=0.8,
-        help="allowed fraction of the holding force (default: 0.8)",
+        help="a gripper's peak force must stay below this fraction of the holding force "
+        "(default: 0.8)",
     )
     parser.add_argument(
         "--seeds", default="0,1,2", help="terrain seeds, e.g. 0,1,2 or 0..4 (default: 0,1,2)"
@@ -41,13 +53,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="a .csv or .parquet file for the runs (makes the search resumable)",
     )
-    parser.add_argument("--plot", default=None, help="save the peak force plot to this PNG")
+    parser.add_argument(
+        "--plot", default=None, help="save the peak force plot to this file (.png, .pdf, .svg)"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
+    from gripwalk.commands.simulate import written
     from gripwalk.commands.sweep import parse_grid
     from gripwalk.errors import ConfigurationError
-    from gripwalk.studies.safe_speed import fastest_safe_period
+    from gripwalk.outputs import check_output
+    from gripwalk.studies.sweeps import RESULT_FORMATS
 
     scenario = base_scenario(args, default="comparison-2-T2")
     try:
@@ -56,7 +72,28 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigurationError(
             f"--seeds must be integers or ranges A..B separated by commas, got {args.seeds!r}"
         ) from None
-    found = fastest_safe_period(
+    if args.results is not None:
+        check_output(args.results, tuple(RESULT_FORMATS), "--results", "results table")
+    plot = None if args.plot is None else check_output(args.plot, PLOT_FORMATS, "--plot", "plot")
+    try:
+        found = search(scenario, seeds, args)
+    except KeyboardInterrupt:
+        raise KeyboardInterrupt(
+            f"the finished runs are in {args.results}; run the same command again to resume"
+            if args.results is not None
+            else "no run was kept (with --results FILE an interrupted search resumes)"
+        ) from None
+    print(found.format())
+    if plot is not None:
+        print(written(found.plot, plot, "--plot", "plot"))
+    return 0 if found.period is not None else 1
+
+
+def search(scenario, seeds, args: argparse.Namespace):
+    """The search the command line asks for."""
+    from gripwalk.studies.safe_speed import fastest_safe_period
+
+    return fastest_safe_period(
         scenario,
         safety_factor=args.safety_factor,
         seeds=seeds,
@@ -69,8 +106,3 @@ def run(args: argparse.Namespace) -> int:
         results_path=args.results,
         progress=args.progress,
     )
-    print(found.format())
-    if args.plot:
-        found.plot(args.plot)
-        print(f"plot written to {args.plot}")
-    return 0 if found.period is not None else 1

@@ -20,26 +20,10 @@ NAME = "sweep"
 HELP = "simulate a grid of scenarios (serial, local processes or Dask) into one table"
 ORDER = 40
 
-#: ``--preset`` names and the scenario presets they stand for.
-PRESETS = {
-    "comparison-1": "comparison-1-spline",
-    "comparison-1-spline": "comparison-1-spline",
-    "comparison-1-linear": "comparison-1-linear",
-    "comparison-2": "comparison-2-T2",
-    "comparison-2-T2": "comparison-2-T2",
-    "comparison-2-T1": "comparison-2-T1",
-}
-
 
 def add_base_arguments(parser: argparse.ArgumentParser) -> None:
     """The base scenario (a file, a preset and flags) and the executor flags."""
     add_scenario_arguments(parser)
-    parser.add_argument(
-        "--preset",
-        choices=sorted(PRESETS),
-        default=None,
-        help="a paper preset as the base scenario (instead of SCENARIO)",
-    )
     parser.add_argument(
         "--executor",
         choices=("serial", "processes", "dask"),
@@ -63,20 +47,9 @@ def add_base_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def base_scenario(args: argparse.Namespace, default: str | None = None):
+def base_scenario(args: argparse.Namespace, default: str = "comparison-1-spline"):
     """The base scenario of the command line (``--preset`` or SCENARIO, then flags)."""
-    from gripwalk.errors import ConfigurationError
-
-    if args.preset is not None:
-        if args.scenario is not None:
-            raise ConfigurationError(
-                f"give a SCENARIO or --preset, not both (got {args.scenario!r} and "
-                f"--preset {args.preset})"
-            )
-        args.scenario = PRESETS[args.preset]
-    elif args.scenario is None and default is not None:
-        args.scenario = default
-    return scenario_from_args(args)
+    return scenario_from_args(args, default=default)
 
 
 def parse_grid(items: list[str]) -> dict[str, list]:
@@ -174,13 +147,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import sys
 
-    from gripwalk.studies.sweeps import ResultStore, grid_scenarios, run_id, sweep
+    from gripwalk.outputs import check_output
+    from gripwalk.studies.sweeps import (
+        RESULT_FORMATS,
+        ResultStore,
+        grid_scenarios,
+        run_id,
+        sweep,
+    )
 
     base = base_scenario(args)
     grid = parse_grid(args.grid)
     scenarios = grid_scenarios(base, grid)
+    check_output(args.out, tuple(RESULT_FORMATS), "--out", "results table")
     done = ResultStore(args.out)
     already = sum(rid in done for rid in {run_id(sc) for sc in scenarios})
     try:
@@ -194,12 +174,9 @@ def run(args: argparse.Namespace) -> int:
             progress=args.progress,
         )
     except KeyboardInterrupt:
-        print(
-            f"sweep interrupted: the finished runs are in {args.out}; "
-            "run the same command again to resume",
-            file=sys.stderr,
-        )
-        raise
+        raise KeyboardInterrupt(
+            f"the finished runs are in {args.out}; run the same command again to resume"
+        ) from None
     print(format_table(frame, list(grid)))
     failed = int((frame["status"] != "ok").sum())
     print(

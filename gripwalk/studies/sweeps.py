@@ -21,12 +21,14 @@ the same call runs on a cluster), or an existing
 With ``results_path`` (``.csv`` or ``.parquet``) each finished run is written as
 soon as it finishes, and a later sweep with the same path skips the runs already
 there (by run id): an interrupted sweep loses only the runs that were in flight.
+Several sweeps may share one results file at once: each write is locked, and
+the file keeps the union of their rows, every run once (:class:`ResultStore`).
 The run id depends on the scenario only, not on the code: start a new results
 file after changing the model.
 
 Besides the summary keys of :meth:`~gripwalk.results.SimulationResult.summary`,
 each row has ``peak_force`` (the largest ``max_force`` over the grippers [N]),
-``any_detached``, ``status`` (``"ok"`` or ``"error"``) and ``error`` (the
+``any_detached``, ``any_missed``, ``status`` (``"ok"`` or ``"error"``) and ``error`` (the
 message of a :class:`~gripwalk.errors.GripwalkError` raised by the run, such as
 a divergence; the row then holds what was simulated until then, if anything).
 
@@ -37,16 +39,20 @@ the ``"dask"`` executor.
 from __future__ import annotations
 
 import concurrent.futures
+import contextlib
 import csv
 import hashlib
 import io
 import itertools
 import json
+import logging
 import math
 import multiprocessing
 import os
 import signal
 import sys
+import tempfile
+import threading
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import fields
 from pathlib import Path
@@ -60,6 +66,8 @@ if TYPE_CHECKING:  # pragma: no cover
 
 #: The executors known by name.
 EXECUTORS = ("serial", "processes", "dask")
+#: How long a Dask scheduler given by address has to answer [s].
+DASK_CONNECT_TIMEOUT = 5.0
 #: Suffixes of the results files.
 RESULT_FORMATS = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet"}
 
@@ -181,8 +189,8 @@ def run_record(scenario: Scenario, run_fn: RunFunction | None = None) -> dict[st
 def flatten_summary(summary: Mapping[str, Any]) -> dict[str, Any]:
     """A summary dict as flat columns: lists become ``key_1 .. key_n``, None becomes NaN.
 
-    Adds ``peak_force`` (max over grippers of ``max_force`` [N]) and
-    ``any_detached`` when the summary has ``max_force`` and ``detached``.
+    Adds ``peak_force`` (max over grippers of ``max_force`` [N]), ``any_detached``
+    and ``any_missed`` when the summary has ``max_force``, ``detached`` and ``missed``.
     """
     out: dict[str, Any] = {}
     for key, value in summary.items():
@@ -196,6 +204,8 @@ def flatten_summary(summary: Mapping[str, Any]) -> dict[str, Any]:
         out["peak_force"] = max(forces) if forces else math.nan
     if "detached" in summary:
         out["any_detached"] = bool(any(summary["detached"]))
+    if "missed" in summary:
+        out["any_missed"] = bool(any(summary["missed"]))
     return out
 
 
@@ -288,8 +298,9 @@ class Runner:
         For an interruption: the pool's pending calls fail (they are not waited for).
         """
         if self._pool is not None:
-            _terminate_workers(self._pool)
-            self._pool.shutdown(wait=True)  # the workers are gone: this returns at once
+            with _quiet_cancelled_futures():
+                _terminate_workers(self._pool)
+                self._pool.shutdown(wait=True)  # the workers are gone: this returns at once
             self._owned.remove(self._pool)
             self._pool = None
 
@@ -353,19 +364,42 @@ class Runner:
         if isinstance(self.executor, Client):
             self._client = self.executor
         elif self.address is not None:
-            self._client = Client(self.address)
+            try:
+                self._client = Client(self.address, timeout=DASK_CONNECT_TIMEOUT)
+            except (OSError, TimeoutError) as exc:  # distributed raises both kinds
+                raise ConfigurationError(
+                    f"address {self.address!r}: no Dask scheduler answered within "
+                    f"{DASK_CONNECT_TIMEOUT:g} s ({type(exc).__name__}); start one "
+                    "(`dask scheduler`) or check the address"
+                ) from None
             self._owned.append(self._client)
         else:
-            cluster = LocalCluster(
-                n_workers=self.workers,
-                threads_per_worker=1,
-                processes=True,
-                dashboard_address=None,
-            )
+            with _interrupts_ignored():  # the workers inherit it: Ctrl-C is the parent's
+                cluster = LocalCluster(
+                    n_workers=self.workers,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=None,
+                    silence_logs=logging.ERROR,  # no warnings of cancelled runs on Ctrl-C
+                )
             self._owned.append(cluster)
             self._client = Client(cluster)
             self._owned.append(self._client)
         return self._client
+
+
+@contextlib.contextmanager
+def _interrupts_ignored() -> Iterator[None]:
+    """SIGINT ignored while processes are started (a Ctrl-C at a terminal reaches the whole
+    process group: the parent alone handles it, and stops the workers it started)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield  # only the main thread may set signal handlers
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _ignore_interrupts() -> None:
@@ -382,6 +416,27 @@ def _worker_context() -> multiprocessing.context.BaseContext:
     context = multiprocessing.get_context("forkserver")
     context.set_forkserver_preload(["gripwalk.simulation", "gripwalk.studies.sweeps"])
     return context
+
+
+@contextlib.contextmanager
+def _quiet_cancelled_futures() -> Iterator[None]:
+    """No traceback from a process pool's manager thread when its workers are stopped.
+
+    It marks every call still queued as failed, and a call already cancelled (by
+    the interruption) refuses that with ``InvalidStateError`` in the thread, which
+    Python prints. Those calls are abandoned on purpose: nothing is lost.
+    """
+    previous = threading.excepthook
+
+    def hook(args: threading.ExceptHookArgs) -> None:
+        if not issubclass(args.exc_type, concurrent.futures.InvalidStateError):
+            previous(args)
+
+    threading.excepthook = hook
+    try:
+        yield
+    finally:
+        threading.excepthook = previous
 
 
 def _terminate_workers(pool: concurrent.futures.ProcessPoolExecutor) -> None:
@@ -405,6 +460,13 @@ class ResultStore:
     (to a temporary file, then renamed) after each run, which costs more as the
     table grows: prefer CSV for sweeps of many thousand runs. A last CSV line cut short
     by an interruption is dropped when the file is opened again.
+
+    Several sweeps (processes, machines sharing a folder with working locks) may
+    write to one file at once: every write holds a lock on the file (a hidden
+    ``.NAME.lock`` file beside it, :mod:`filelock`), first reads the rows the
+    others added since, writes nothing for a run already there, and rewrites the
+    file through a temporary file of a unique name. The file ends with the union
+    of the rows, each run once.
     """
 
     def __init__(self, path: str | Path | None = None) -> None:
@@ -412,6 +474,7 @@ class ResultStore:
         self.format = None
         self.records: dict[str, dict[str, Any]] = {}
         self.columns: list[str] = []
+        self._seen: tuple[int, int, int] | None = None  # the file as last read or written
         if self.path is not None:
             self.format = RESULT_FORMATS.get(self.path.suffix.lower())
             if self.format is None:
@@ -419,7 +482,8 @@ class ResultStore:
                     f"results_path must end in {', '.join(RESULT_FORMATS)}, got {str(path)!r}"
                 )
             if self.path.exists():
-                self._load()
+                with self._locked(create=False):
+                    self._sync()
 
     def __contains__(self, rid: str) -> bool:
         return rid in self.records
@@ -428,49 +492,78 @@ class ResultStore:
         return len(self.records)
 
     def add(self, record: dict[str, Any]) -> None:
-        """Store one row (it must have a ``run_id``) and write it to the file."""
-        self.records[record["run_id"]] = record
-        new = [key for key in record if key not in self.columns]
+        """Store one row (it must have a ``run_id``) and write it to the file.
+
+        A row whose run is already in the file (another sweep on the same file
+        wrote it meanwhile) is not written again; the stored row is kept.
+        """
         if self.path is None:
-            self.columns += new
+            self.records[record["run_id"]] = record
+            self.columns += [key for key in record if key not in self.columns]
             return
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        if self.format == "csv" and not new:
-            with self.path.open("a", newline="", encoding="utf-8") as handle:
-                handle.write(_csv_line([record.get(c) for c in self.columns]))
-                handle.flush()
-            return
-        self.columns += new
-        self._rewrite()
-
-    def _rewrite(self) -> None:
-        tmp = self.path.with_name(f".{self.path.name}.tmp")
-        if self.format == "csv":
-            with tmp.open("w", newline="", encoding="utf-8") as handle:
-                handle.write(_csv_line(self.columns))
-                for record in self.records.values():
-                    handle.write(_csv_line([record.get(c) for c in self.columns]))
-        else:
-            pd = _pandas()
-            frame = pd.DataFrame(list(self.records.values()), columns=self.columns)
-            frame.to_parquet(tmp, index=False)
-        os.replace(tmp, self.path)
-
-    def _load(self) -> None:
-        pd = _pandas()
-        if self.format == "csv":
-            data = self.path.read_bytes()
-            if data and not data.endswith(b"\n"):  # a line cut short by an interruption
-                data = data[: data.rfind(b"\n") + 1]
-                self.path.write_bytes(data)
-            if not data.strip():
+        with self._locked():
+            self._sync()
+            if record["run_id"] in self.records:
                 return
+            self.records[record["run_id"]] = record
+            new = [key for key in record if key not in self.columns]
+            if self.format == "csv" and not new and self._seen is not None:
+                with self.path.open("a", newline="", encoding="utf-8") as handle:
+                    handle.write(_csv_line([record.get(c) for c in self.columns]))
+                    handle.flush()
+            else:
+                self.columns += new
+                self._rewrite()
+            self._seen = _identity(self.path)
+
+    @contextlib.contextmanager
+    def _locked(self, create: bool = True) -> Iterator[None]:
+        """Hold the file's lock (a folder where no lock file can be made is read unlocked)."""
+        from filelock import FileLock
+
+        if create:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        lock = FileLock(str(self.path.with_name(f".{self.path.name}.lock")))
+        try:
+            lock.acquire()
+        except OSError:
+            if create:
+                raise
+            yield  # a read-only folder: nobody can write there either
+            return
+        try:
+            yield
+        finally:
+            lock.release()
+
+    def _sync(self) -> None:
+        """Take in the rows that other writers added to the file since it was last seen."""
+        seen = _identity(self.path)
+        if seen is None or seen == self._seen:
+            return
+        if self.format == "csv":
+            before = self._seen
+            data = _whole_lines(self.path)
+            if before is not None and seen[0] == before[0] and before[1] <= len(data):
+                tail = data[before[1] :]  # only rows were appended since
+                if tail:
+                    self._take(_csv_line(self.columns).encode("utf-8") + tail)
+            elif data.strip():
+                self._take(data, replace_columns=True)
+        else:
+            self._take(None, replace_columns=True)
+        self._seen = _identity(self.path)
+
+    def _take(self, data: bytes | None, replace_columns: bool = False) -> None:
+        """Add the rows of CSV ``data`` (or of the Parquet file when None) to the records."""
+        pd = _pandas()
+        if data is not None:
             # pandas 3 parses floats exactly by default (and deprecates the option)
             exact = (
                 {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
             )
             frame = pd.read_csv(
-                self.path, dtype={"run_id": str, "status": str, "error": str}, **exact
+                io.BytesIO(data), dtype={"run_id": str, "status": str, "error": str}, **exact
             )
         else:
             try:
@@ -481,13 +574,57 @@ class ResultStore:
                 ) from None
         if "run_id" not in frame.columns:
             raise ConfigurationError(f"results file {self.path}: no run_id column")
-        self.columns = list(frame.columns)
+        if replace_columns:
+            self.columns = list(frame.columns) + [c for c in self.columns if c not in frame.columns]
         for record in frame.to_dict("records"):
             record = {k: math.nan if v is None else v for k, v in record.items()}
             if isinstance(record["run_id"], str) and record.get("status") in ("ok", "error"):
                 if not isinstance(record.get("error"), str):
                     record["error"] = ""
                 self.records[record["run_id"]] = record
+
+    def _rewrite(self) -> None:
+        fd, name = tempfile.mkstemp(
+            prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent
+        )
+        tmp = Path(name)
+        try:
+            if self.format == "csv":
+                with os.fdopen(fd, "w", newline="", encoding="utf-8") as handle:
+                    handle.write(_csv_line(self.columns))
+                    for record in self.records.values():
+                        handle.write(_csv_line([record.get(c) for c in self.columns]))
+            else:
+                os.close(fd)
+                pd = _pandas()
+                frame = pd.DataFrame(list(self.records.values()), columns=self.columns)
+                frame.to_parquet(tmp, index=False)
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file the usual mode
+            os.replace(tmp, self.path)
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
+
+
+def _identity(path: Path) -> tuple[int, int, int] | None:
+    """(inode, size, mtime) of a file, None when there is none: whether it changed."""
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        return None
+    return (st.st_ino, st.st_size, st.st_mtime_ns)
+
+
+def _whole_lines(path: Path) -> bytes:
+    """A CSV file's bytes up to its last newline; a line cut short is cut off the file."""
+    data = path.read_bytes()
+    if data and not data.endswith(b"\n"):  # a line cut short by an interruption
+        data = data[: data.rfind(b"\n") + 1]
+        with path.open("r+b") as handle:
+            handle.truncate(len(data))
+    return data
 
 
 def _csv_line(values: Sequence[Any]) -> str:
