@@ -29,12 +29,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import IntEnum
-from numbers import Real
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from gripwalk.errors import require
+from gripwalk.errors import check_choice, check_flag, check_number, require
 
 if TYPE_CHECKING:
     from gripwalk.terrain import Terrain
@@ -82,32 +81,24 @@ class ContactModel:
     ground_contact: bool = True
 
     def __post_init__(self) -> None:
-        for name in ("stiffness", "damping", "holding_force"):
-            value = getattr(self, name)
-            # Any real number (NumPy scalars included), but not a bool.
-            require(
-                isinstance(value, Real)
-                and not isinstance(value, (bool, np.bool_))
-                and np.isfinite(value)
-                and value >= 0,
-                f"{name} must be a finite number >= 0, got {value!r}",
-            )
+        # every rule of these parameters, for the scenario too (it builds this part)
+        for name, unit, strict in (
+            ("stiffness", "N/m", False),
+            ("damping", "N s/m", False),
+            ("holding_force", "N", True),
+        ):
+            value = check_number(name, getattr(self, name), unit, minimum=0.0, strict=strict)
+            object.__setattr__(self, name, value)
         require(
-            isinstance(self.regrasp, (bool, np.bool_)),
-            f"regrasp must be true or false, got {self.regrasp!r}",
+            self.stiffness > 0.0 or self.damping > 0.0,
+            "stiffness and damping must not both be 0 (a grip with neither spring nor "
+            f"damper holds nothing), got stiffness={self.stiffness!r}, damping={self.damping!r}",
         )
-        require(
-            isinstance(self.ground_contact, (bool, np.bool_)),
-            f"ground_contact must be true or false, got {self.ground_contact!r}",
-        )
-        require(
-            self.detachment in DETACHMENT_RULES,
-            f"detachment must be one of {', '.join(map(repr, DETACHMENT_RULES))}, "
-            f"got {self.detachment!r}",
-        )
-        require(
-            self.anchor in ANCHOR_RULES,
-            f"anchor must be one of {', '.join(map(repr, ANCHOR_RULES))}, got {self.anchor!r}",
+        check_choice("detachment", self.detachment, DETACHMENT_RULES)
+        object.__setattr__(self, "regrasp", check_flag("regrasp", self.regrasp))
+        check_choice("anchor", self.anchor, ANCHOR_RULES)
+        object.__setattr__(
+            self, "ground_contact", check_flag("ground_contact", self.ground_contact)
         )
 
     # --- the gripper model: what the simulation loop calls ------------------------------

@@ -9,11 +9,10 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from numbers import Real
 
 import numpy as np
 
-from gripwalk.errors import require
+from gripwalk.errors import check_number, check_optional_number
 
 
 @dataclass(frozen=True)
@@ -31,17 +30,13 @@ class PDController:
     torque_limit: float | None = None
 
     def __post_init__(self) -> None:
-        for name in ("kp", "kd"):
-            value = getattr(self, name)
-            require(
-                _is_real(value) and np.isfinite(value) and value >= 0,
-                f"{name} must be a finite number >= 0, got {value!r}",
-            )
-        limit = self.torque_limit
-        require(
-            limit is None or (_is_real(limit) and np.isfinite(limit) and limit > 0),
-            f"torque_limit must be a finite number > 0 [N m] or None, got {limit!r}",
+        # every rule of these parameters, for the scenario too (it builds this part)
+        object.__setattr__(self, "kp", check_number("kp", self.kp, "N m/rad", minimum=0.0))
+        object.__setattr__(self, "kd", check_number("kd", self.kd, "N m s/rad", minimum=0.0))
+        limit = check_optional_number(
+            "torque_limit", self.torque_limit, "N m", minimum=0.0, strict=True
         )
+        object.__setattr__(self, "torque_limit", limit)
 
     def torques(
         self,
@@ -67,8 +62,3 @@ class PDController:
         if self.torque_limit is not None:
             tau = np.clip(tau, -self.torque_limit, self.torque_limit)
         return tau
-
-
-def _is_real(value: object) -> bool:
-    """A real number (NumPy scalars included), but not a bool."""
-    return isinstance(value, Real) and not isinstance(value, (bool, np.bool_))

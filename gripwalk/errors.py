@@ -7,6 +7,12 @@ are also ``ValueError`` so that generic code that expects one still works.
 
 from __future__ import annotations
 
+import math
+import numbers
+from collections.abc import Sequence
+
+import numpy as np
+
 
 class GripwalkError(Exception):
     """Base class of every error gripwalk raises on purpose."""
@@ -56,20 +62,99 @@ def require(condition: bool, message: str) -> None:
         raise ConfigurationError(message)
 
 
-def finite_number(name: str, value: object, unit: str = "") -> float:
-    """``value`` as a finite float, else a :class:`ConfigurationError` naming ``name``.
+def _real(value: object) -> float | None:
+    """``value`` as a float when it is a real number (NumPy scalars included, not a bool
+    nor a string), else None; an integer too large for a float is None too."""
+    if not isinstance(value, numbers.Real) or isinstance(value, (bool, np.bool_)):
+        return None
+    try:
+        return float(value)
+    except OverflowError:
+        return None
+
+
+def check_number(
+    name: str,
+    value: object,
+    unit: str = "",
+    *,
+    minimum: float | None = None,
+    strict: bool = False,
+    below: float | None = None,
+) -> float:
+    """``value`` as a float, or a :class:`ConfigurationError` naming ``name``: the one
+    rule for a number parameter everywhere in gripwalk.
+
+    A real number (Python or NumPy, not a bool nor a string), finite, ``>= minimum``
+    (``> minimum`` with ``strict``) and ``< below`` where given. The message says
+    all of it: "period must be a finite number > 0 [s], got 0.0".
 
     Args:
-        name: the parameter's name, for the message.
+        name: the parameter's name.
         value: what was given.
-        unit: appended to "a real number" in the message, e.g. " [s]".
+        unit: the unit for the message, e.g. "s" ("" for none).
+        minimum, strict, below: the allowed range.
     """
+    number = _real(value)
+    ok = number is not None and math.isfinite(number)
+    if ok and minimum is not None:
+        ok = number > minimum if strict else number >= minimum
+    if ok and below is not None:
+        ok = number < below
+    if not ok:
+        allowed = "a finite number"
+        if minimum is not None and below is not None:
+            allowed += f" in {'(' if strict else '['}{minimum:g}, {below:g})"
+        elif minimum is not None:
+            allowed += f" {'>' if strict else '>='} {minimum:g}"
+        elif below is not None:
+            allowed += f" < {below:g}"
+        raise ConfigurationError(
+            f"{name} must be {allowed}{f' [{unit}]' if unit else ''}, got {value!r}"
+        )
+    return number  # type: ignore[return-value]
+
+
+def check_optional_number(name: str, value: object, unit: str = "", **limits) -> float | None:
+    """None, or :func:`check_number` of ``value`` (the message adds "or None")."""
+    if value is None:
+        return None
     try:
-        number = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError, OverflowError):
-        raise ConfigurationError(f"{name} must be a real number{unit}, got {value!r}") from None
+        return check_number(name, value, unit, **limits)
+    except ConfigurationError as error:
+        text = str(error)
+        where = text.index(", got ")
+        raise ConfigurationError(text[:where] + " or None" + text[where:]) from None
+
+
+def is_integer(value: object) -> bool:
+    """Whether ``value`` is an integer (Python or NumPy), not a bool."""
+    return isinstance(value, numbers.Integral) and not isinstance(value, (bool, np.bool_))
+
+
+def check_integer(name: str, value: object, minimum: int | None = None, detail: str = "") -> int:
+    """``value`` as an int (Python or NumPy integer, not a bool) ``>= minimum``, else a
+    :class:`ConfigurationError`: "cycles must be an integer >= 1, got 1.5"."""
+    ok = is_integer(value)
+    if ok and minimum is not None:
+        ok = value >= minimum  # type: ignore[operator]
+    if not ok:
+        allowed = "an integer" + (f" >= {minimum}" if minimum is not None else "")
+        raise ConfigurationError(f"{name} must be {allowed}{detail}, got {value!r}")
+    return int(value)  # type: ignore[call-overload]
+
+
+def check_flag(name: str, value: object) -> bool:
+    """``value`` as a bool (Python or NumPy), else "regrasp must be true or false, got 1"."""
+    require(isinstance(value, (bool, np.bool_)), f"{name} must be true or false, got {value!r}")
+    return bool(value)
+
+
+def check_choice(name: str, value: object, choices: Sequence[object]) -> object:
+    """``value`` when it is one of ``choices``, else "anchor must be one of 'gripper',
+    'foothold', got 'x'"."""
     require(
-        bool(number == number and abs(number) != float("inf")),
-        f"{name} must be finite{unit}, got {number}",
+        isinstance(value, str) and value in choices,
+        f"{name} must be one of {', '.join(map(repr, choices))}, got {value!r}",
     )
-    return number
+    return value

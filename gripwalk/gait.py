@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from gripwalk.errors import ConfigurationError, finite_number, require
+from gripwalk.errors import ConfigurationError, check_integer, check_number, is_integer, require
 
 LEGS: tuple[int, ...] = (1, 2, 3, 4)
 """Leg numbers; index 0 of an array over legs is leg 1."""
@@ -31,10 +31,6 @@ DEFAULT_SEQUENCE: tuple[int, int, int, int] = (1, 3, 4, 2)
 
 MIN_DUTY_RATIO = 0.75
 """The smallest duty ratio of a crawl gait: one leg in swing at a time."""
-
-
-def _is_integer(value: object) -> bool:
-    return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
 
 
 @dataclass(frozen=True)
@@ -65,27 +61,21 @@ class CrawlGait:
     direction: tuple[float, float] = (1.0, 0.0)
 
     def __post_init__(self) -> None:
-        period = finite_number("period", self.period, " [s]")
-        require(period > 0.0, f"period must be > 0 [s], got {period}")
-        beta = finite_number("duty_ratio", self.duty_ratio, "")
+        period = check_number("period", self.period, "s", minimum=0.0, strict=True)
+        beta = check_number("duty_ratio", self.duty_ratio)
         require(
             MIN_DUTY_RATIO <= beta < 1.0,
-            f"duty_ratio must be in [0.75, 1) for a crawl gait, got {beta}",
+            f"duty_ratio must be in [0.75, 1) for a crawl gait, got {self.duty_ratio!r}",
         )
-        stride = finite_number("stride", self.stride, " [m]")
-        require(stride >= 0.0, f"stride must be >= 0 [m], got {stride}")
-        height = finite_number("step_height", self.step_height, " [m]")
-        require(height >= 0.0, f"step_height must be >= 0 [m], got {height}")
-        require(
-            _is_integer(self.cycles) and self.cycles >= 1,
-            f"cycles must be an integer >= 1, got {self.cycles!r}",
-        )
+        stride = check_number("stride", self.stride, "m", minimum=0.0)
+        height = check_number("step_height", self.step_height, "m", minimum=0.0)
+        cycles = check_integer("cycles", self.cycles, minimum=1)
         for name, value in (
             ("period", period),
             ("duty_ratio", beta),
             ("stride", stride),
             ("step_height", height),
-            ("cycles", int(self.cycles)),
+            ("cycles", cycles),
             ("sequence", self._check_sequence(self.sequence)),
             ("direction", self._check_direction(self.direction)),
         ):
@@ -98,7 +88,7 @@ class CrawlGait:
             legs = tuple(sequence)  # type: ignore[call-overload]
         except TypeError:
             raise ConfigurationError(message) from None
-        require(all(_is_integer(leg) for leg in legs) and sorted(legs) == list(LEGS), message)
+        require(all(is_integer(leg) for leg in legs) and sorted(legs) == list(LEGS), message)
         return tuple(int(leg) for leg in legs)  # type: ignore[return-value]
 
     @staticmethod
@@ -129,7 +119,7 @@ class CrawlGait:
         return self.stride / self.period
 
     def _check_leg(self, leg: int) -> int:
-        require(_is_integer(leg) and leg in LEGS, f"leg must be one of 1, 2, 3, 4, got {leg!r}")
+        require(is_integer(leg) and leg in LEGS, f"leg must be one of 1, 2, 3, 4, got {leg!r}")
         return int(leg)
 
     def _swing_table(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -150,7 +140,7 @@ class CrawlGait:
         """The swing ``[t_start, t_end)`` [s] of a leg (1 to 4) in a cycle (0-based)."""
         leg = self._check_leg(leg)
         require(
-            _is_integer(cycle) and 0 <= cycle < self.cycles,
+            is_integer(cycle) and 0 <= cycle < self.cycles,
             f"cycle must be an integer in [0, {self.cycles}), got {cycle!r}",
         )
         starts, ends = self._swing_table()

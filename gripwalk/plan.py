@@ -14,14 +14,15 @@ terrain, through the intermediary point ``step_height`` above their midpoint.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from gripwalk.errors import check_choice, check_optional_number, require
 from gripwalk.gait import CrawlGait
 from gripwalk.robot import N_LEGS, Robot, Stance
 from gripwalk.terrain import Terrain
-from gripwalk.trajectory import Path, base_path, concatenate, swing_path
+from gripwalk.trajectory import TRAJECTORY_SHAPES, Path, base_path, concatenate, swing_path
 
 
 @dataclass(frozen=True)
@@ -123,25 +124,45 @@ class CrawlPlanner:
 
     Attributes:
         gait: the crawl gait (period, duty ratio, stride, step height, cycles, sequence).
-        shape: the swing and base path shape, "spline" or "linear".
-        base_height: the base's height above the ground [m].
-        gripper_distance: the grippers' horizontal distance from the base [m].
+        trajectory: the swing and base path shape, one of
+            :data:`~gripwalk.trajectory.TRAJECTORY_SHAPES`.
+        base_height: the base's height above the ground [m]; None: the robot's
+            nominal one.
+        gripper_distance: the grippers' horizontal distance from the base [m]; None:
+            the robot's nominal one.
     """
 
-    gait: CrawlGait
-    shape: str = "spline"
-    base_height: float = 0.08
-    gripper_distance: float = 0.19
+    gait: CrawlGait = field(default_factory=CrawlGait)
+    trajectory: str = "spline"
+    base_height: float | None = None
+    gripper_distance: float | None = None
+
+    def __post_init__(self) -> None:
+        # every rule of these parameters, for the scenario too (it builds this part)
+        require(isinstance(self.gait, CrawlGait), f"gait must be a CrawlGait, got {self.gait!r}")
+        check_choice("trajectory", self.trajectory, TRAJECTORY_SHAPES)
+        for name in ("base_height", "gripper_distance"):
+            value = check_optional_number(name, getattr(self, name), "m", minimum=0.0, strict=True)
+            object.__setattr__(self, name, value)
+
+    def stance(self, robot: Robot) -> tuple[float, float]:
+        """``(base_height, gripper_distance)`` [m]: the planner's, else the robot's nominal."""
+        nominal = robot.nominal
+        return (
+            nominal.base_height if self.base_height is None else self.base_height,
+            nominal.gripper_distance if self.gripper_distance is None else self.gripper_distance,
+        )
 
     def plan(self, robot: Robot, terrain: Terrain) -> WalkPlan:
         """The walk of ``robot`` over ``terrain`` (:func:`make_plan`)."""
+        base_height, gripper_distance = self.stance(robot)
         return make_plan(
             robot,
             terrain,
             self.gait,
-            shape=self.shape,
-            base_height=self.base_height,
-            gripper_distance=self.gripper_distance,
+            shape=self.trajectory,
+            base_height=base_height,
+            gripper_distance=gripper_distance,
         )
 
 

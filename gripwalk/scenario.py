@@ -25,11 +25,22 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from gripwalk.contact import ANCHOR_RULES, DETACHMENT_RULES
+from gripwalk.contact import ContactModel
+from gripwalk.control import PDController
 from gripwalk.dynamics import GRAVITY_PRESETS, INTEGRATORS, gravity_vector
-from gripwalk.errors import ConfigurationError, GripwalkWarning, require
+from gripwalk.errors import (
+    ConfigurationError,
+    GripwalkWarning,
+    check_choice,
+    check_flag,
+    check_integer,
+    check_number,
+    check_optional_number,
+    require,
+)
+from gripwalk.gait import CrawlGait
 from gripwalk.legs import ROBOT_NAMES
-from gripwalk.trajectory import TRAJECTORY_SHAPES
+from gripwalk.plan import CrawlPlanner
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -82,30 +93,9 @@ def preset_choices() -> str:
 MANY_STEPS = 10_000_000
 
 
-def _finite(
-    name: str, value: Any, unit: str, minimum: float | None = None, strict: bool = False
-) -> None:
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and _isfinite(value)
-    if ok and minimum is not None:
-        ok = value > minimum if strict else value >= minimum
-    if not ok:
-        if minimum is None:
-            allowed = "a finite number"
-        else:
-            allowed = f"a finite number {'>' if strict else '>='} {minimum:g}"
-        raise ConfigurationError(f"{name} must be {allowed} [{unit}], got {value!r}")
-
-
 def _count(number: float) -> str:
     """A large count for a message: 82,500,000, or 1.2e+15 beyond a trillion."""
     return f"{number:,.0f}" if number < 1e12 else f"{number:.2g}"
-
-
-def _isfinite(value: float) -> bool:
-    try:
-        return math.isfinite(value)
-    except OverflowError:  # an integer too large for a float
-        return False
 
 
 @dataclass(frozen=True)
@@ -208,27 +198,23 @@ class Scenario:
 
     def __post_init__(self) -> None:
         require(isinstance(self.name, str), f"name must be a string, got {self.name!r}")
-        _finite("period", self.period, "s", 0.0, strict=True)
-        _finite("duty_ratio", self.duty_ratio, "-")
-        require(
-            0.75 <= self.duty_ratio < 1.0,
-            f"duty_ratio must be in [0.75, 1) for a crawl gait, got {self.duty_ratio!r}",
+        # the parts' parameters: each part checks its own (one rule and one message per
+        # parameter); the scenario keeps what they made of them
+        gait = self.part(CrawlGait)
+        for part in (
+            gait,
+            self.part(CrawlPlanner, gait=gait),
+            self.part(ContactModel),
+            self.part(PDController),
+        ):
+            for name in _PART_FIELDS[type(part)]:
+                object.__setattr__(self, name, getattr(part, name))
+        number, optional = check_number, check_optional_number
+        self._set("goal_distance", optional("goal_distance", self.goal_distance, "m", minimum=0))
+        self._set(
+            "goal_tolerance",
+            number("goal_tolerance", self.goal_tolerance, "m", minimum=0, strict=True),
         )
-        _finite("stride", self.stride, "m", 0.0)
-        _finite("step_height", self.step_height, "m", 0.0)
-        require(
-            isinstance(self.cycles, int) and not isinstance(self.cycles, bool) and self.cycles >= 1,
-            f"cycles must be an integer >= 1, got {self.cycles!r}",
-        )
-        object.__setattr__(self, "sequence", _sequence(self.sequence))
-        require(
-            self.trajectory in TRAJECTORY_SHAPES,
-            f"trajectory must be one of {', '.join(map(repr, TRAJECTORY_SHAPES))}, "
-            f"got {self.trajectory!r}",
-        )
-        if self.goal_distance is not None:
-            _finite("goal_distance", self.goal_distance, "m", 0.0)
-        _finite("goal_tolerance", self.goal_tolerance, "m", 0.0, strict=True)
         require(
             self.urdf is None or isinstance(self.urdf, str),
             f"urdf must be a file path or None, got {self.urdf!r}",
@@ -241,41 +227,13 @@ class Scenario:
             self.legs is None or (isinstance(self.legs, str) and self.legs != ""),
             f"legs must be a leg mapping file path or None, got {self.legs!r}",
         )
-        for name in ("base_height", "gripper_distance"):
-            if getattr(self, name) is not None:
-                _finite(name, getattr(self, name), "m", 0.0, strict=True)
-        _finite("kp", self.kp, "N m/rad", 0.0)
-        _finite("kd", self.kd, "N m s/rad", 0.0)
-        if self.torque_limit is not None:
-            _finite("torque_limit", self.torque_limit, "N m", 0.0, strict=True)
-        if self.joint_damping is not None:
-            _finite("joint_damping", self.joint_damping, "N m s/rad", 0.0)
-        if self.armature is not None:
-            _finite("armature", self.armature, "kg m^2", 0.0)
-        _finite("stiffness", self.stiffness, "N/m", 0.0)
-        _finite("damping", self.damping, "N s/m", 0.0)
-        require(
-            self.stiffness > 0.0 or self.damping > 0.0,
-            "stiffness and damping must not both be 0 (a grip with neither spring nor "
-            f"damper holds nothing), got stiffness={self.stiffness!r}, damping={self.damping!r}",
+        self._set(
+            "joint_damping", optional("joint_damping", self.joint_damping, "N m s/rad", minimum=0)
         )
-        _finite("holding_force", self.holding_force, "N", 0.0, strict=True)
-        require(
-            self.detachment in DETACHMENT_RULES,
-            f"detachment must be one of {', '.join(map(repr, DETACHMENT_RULES))}, "
-            f"got {self.detachment!r}",
-        )
-        require(
-            isinstance(self.regrasp, bool), f"regrasp must be true or false, got {self.regrasp!r}"
-        )
-        require(
-            isinstance(self.ground_contact, bool),
-            f"ground_contact must be true or false, got {self.ground_contact!r}",
-        )
-        _finite("grasp_tolerance", self.grasp_tolerance, "m", 0.0, strict=True)
-        require(
-            self.anchor in ANCHOR_RULES,
-            f"anchor must be one of {', '.join(map(repr, ANCHOR_RULES))}, got {self.anchor!r}",
+        self._set("armature", optional("armature", self.armature, "kg m^2", minimum=0))
+        self._set(
+            "grasp_tolerance",
+            number("grasp_tolerance", self.grasp_tolerance, "m", minimum=0, strict=True),
         )
         try:
             gravity = gravity_vector(self.gravity)
@@ -284,42 +242,53 @@ class Scenario:
                 f"gravity must be a preset name or three finite numbers [m/s^2], "
                 f"got {self.gravity!r}"
             ) from None
-        object.__setattr__(self, "gravity", tuple(float(g) for g in gravity))
-        require(
-            isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0,
-            f"seed must be an integer >= 0, got {self.seed!r}",
+        self._set("gravity", tuple(float(g) for g in gravity))
+        self._set("seed", check_integer("seed", self.seed, minimum=0))
+        self._set(
+            "terrain_roughness",
+            number("terrain_roughness", self.terrain_roughness, "m", minimum=0),
         )
-        _finite("terrain_roughness", self.terrain_roughness, "m", 0.0)
-        _finite("terrain_hurst", self.terrain_hurst, "-")
-        require(
-            0.0 < self.terrain_hurst < 1.0,
-            f"terrain_hurst must be in (0, 1), got {self.terrain_hurst!r}",
+        self._set(
+            "terrain_hurst",
+            number("terrain_hurst", self.terrain_hurst, minimum=0, strict=True, below=1),
         )
-        size = _pair("terrain_size", self.terrain_size)
-        object.__setattr__(self, "terrain_size", size)
-        require(
-            isinstance(self.terrain_resolution, int) and self.terrain_resolution >= 8,
-            f"terrain_resolution must be an integer >= 8 (grid nodes per axis), "
-            f"got {self.terrain_resolution!r}",
+        self._set("terrain_size", _pair("terrain_size", self.terrain_size))
+        self._set(
+            "terrain_resolution",
+            check_integer(
+                "terrain_resolution",
+                self.terrain_resolution,
+                minimum=8,
+                detail=" (grid nodes per axis)",
+            ),
         )
-        _finite("dt", self.dt, "s", 0.0, strict=True)
+        self._set("dt", number("dt", self.dt, "s", minimum=0, strict=True))
         require(
             self.dt <= MAX_TIME_STEP,
             f"dt must be in (0, {MAX_TIME_STEP:g}] s (above that the explicit integration "
             f"of the stiff joint and contact modes is unstable), got {self.dt!r}",
         )
-        require(
-            self.integrator in INTEGRATORS,
-            f"integrator must be one of {', '.join(map(repr, INTEGRATORS))}, "
-            f"got {self.integrator!r}",
-        )
-        _finite("settle_time", self.settle_time, "s", 0.0)
-        require(
-            isinstance(self.stop_on_floating, bool),
-            f"stop_on_floating must be true or false, got {self.stop_on_floating!r}",
-        )
-        _finite("log_interval", self.log_interval, "s", 0.0)
+        check_choice("integrator", self.integrator, INTEGRATORS)
+        self._set("settle_time", number("settle_time", self.settle_time, "s", minimum=0))
+        self._set("stop_on_floating", check_flag("stop_on_floating", self.stop_on_floating))
+        self._set("log_interval", number("log_interval", self.log_interval, "s", minimum=0))
         self._warn_if_surely_not_meant()
+
+    def _set(self, name: str, value: Any) -> None:
+        object.__setattr__(self, name, value)
+
+    def part(self, part: type, **changes: Any) -> Any:
+        """A part (a dataclass: gripwalk's or one's own) built from this scenario's
+        fields of the same names, with ``changes`` on top; the part checks them. A new
+        parameter of a part is a field of the part and one of the scenario, nothing
+        else.
+
+        Raises:
+            ConfigurationError: a value the part does not accept (the message names it).
+        """
+        names = [f.name for f in fields(part) if f.init]
+        values = {name: getattr(self, name) for name in names if name in _FIELD_NAMES}
+        return part(**{**values, **changes})
 
     def _warn_if_surely_not_meant(self) -> None:
         """A :class:`~gripwalk.errors.GripwalkWarning` for legal values that make no walk."""
@@ -477,17 +446,12 @@ class Scenario:
         return base.replace(**changes) if changes else base
 
 
-def _sequence(value: Any) -> tuple[int, ...]:
-    try:
-        seq = tuple(int(v) for v in value)
-        ok = sorted(seq) == [1, 2, 3, 4] and all(float(v) == int(v) for v in value)
-    except (TypeError, ValueError, OverflowError):
-        ok = False
-    if not ok:
-        raise ConfigurationError(
-            f"sequence must be a permutation of the four legs (1, 2, 3, 4), got {value!r}"
-        )
-    return seq
+_FIELD_NAMES = frozenset(f.name for f in fields(Scenario))
+#: Per part, the scenario's fields that it checks.
+_PART_FIELDS = {
+    part: tuple(f.name for f in fields(part) if f.init and f.name in _FIELD_NAMES)
+    for part in (CrawlGait, CrawlPlanner, ContactModel, PDController)
+}
 
 
 def _pair(name: str, value: Any) -> tuple[float, float]:
@@ -539,9 +503,10 @@ def _coerce(key: str, value: Any, annotation: str, source: str) -> Any:
     if text.startswith("float"):
         if not isinstance(value, (int, float)) or isinstance(value, bool):
             raise wrong("a number")
-        if isinstance(value, int) and not _isfinite(value):
-            raise wrong("a number in the range of a float")
-        return float(value)
+        try:
+            return float(value)
+        except OverflowError:  # an integer too large for a float
+            raise wrong("a number in the range of a float") from None
     if text.startswith("str"):
         if not isinstance(value, str):
             raise wrong("a string")

@@ -31,39 +31,19 @@ from __future__ import annotations
 
 import bisect
 import math
-import numbers
 from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import RectBivariateSpline
 
-from gripwalk.errors import ConfigurationError, require
+from gripwalk.errors import ConfigurationError, check_integer, check_number, require
 
 __all__ = ["Terrain"]
 
 _MIN_NODES = 4  # a cubic interpolating spline needs at least 4 nodes per axis
 _MIN_FRACTAL_RESOLUTION = 8
 Pair = tuple[float, float]
-
-
-def _is_int(value: object) -> bool:
-    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
-
-
-def _require_int(name: str, value: object, minimum: int) -> int:
-    ok = _is_int(value) and value >= minimum  # type: ignore[operator]
-    require(ok, f"{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)  # type: ignore[call-overload]
-
-
-def _is_finite_real(value: object) -> bool:
-    if not isinstance(value, numbers.Real) or isinstance(value, bool):
-        return False
-    try:
-        return bool(np.isfinite(float(value)))
-    except OverflowError:
-        return False
 
 
 def _as_float_array(name: str, values: ArrayLike) -> NDArray[np.float64]:
@@ -215,7 +195,7 @@ class Terrain:
         require(bool(np.all(np.isfinite(z))), "heights must be finite, got non-finite values")
         z.flags.writeable = False
         self._heights = z
-        self._seed = None if seed is None else _require_int("seed", seed, 0)
+        self._seed = None if seed is None else check_integer("seed", seed, minimum=0)
         self._spline = RectBivariateSpline(self._x, self._y, z, kx=3, ky=3, s=0)
         self._extent = tuple(float(v) for v in (self._x[0], self._x[-1], self._y[0], self._y[-1]))
         self._rms = float(np.sqrt(np.mean((z - z.mean()) ** 2)))
@@ -253,15 +233,10 @@ class Terrain:
         Raises:
             ConfigurationError: if a parameter is out of range.
         """
-        seed = _require_int("seed", seed, 0)
-        n = _require_int("resolution", resolution, _MIN_FRACTAL_RESOLUTION)
-        require(
-            _is_finite_real(roughness) and roughness >= 0,
-            f"roughness must be >= 0 [m] and finite, got {roughness!r}",
-        )
-        require(
-            _is_finite_real(hurst) and 0.0 < hurst < 1.0, f"hurst must be in (0, 1), got {hurst!r}"
-        )
+        seed = check_integer("seed", seed, minimum=0)
+        n = check_integer("resolution", resolution, minimum=_MIN_FRACTAL_RESOLUTION)
+        roughness = check_number("roughness", roughness, "m", minimum=0.0)
+        hurst = check_number("hurst", hurst, minimum=0.0, strict=True, below=1.0)
         x, y = _axes(size, center, n)
         m = 2 * n  # synthesise on a periodic grid twice as large, then crop
         kx = np.fft.fftfreq(m, d=x[1] - x[0])[:, None]
@@ -294,8 +269,8 @@ class Terrain:
         Raises:
             ConfigurationError: if a parameter is out of range.
         """
-        require(_is_finite_real(height), f"height must be a finite number [m], got {height!r}")
-        x, y = _axes(size, center, _require_int("resolution", resolution, _MIN_NODES))
+        height = check_number("height", height, "m")
+        x, y = _axes(size, center, check_integer("resolution", resolution, minimum=_MIN_NODES))
         return cls(x, y, np.full((x.size, y.size), float(height)))
 
     @property
@@ -480,7 +455,7 @@ class Terrain:
         Raises:
             ConfigurationError: if ``step`` is not an integer >= 1.
         """
-        step = _require_int("step", step, 1)
+        step = check_integer("step", step, minimum=1)
 
         def kept(n: int) -> NDArray[np.int64]:
             idx = np.arange(0, n, step)

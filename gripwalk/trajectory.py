@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from gripwalk.errors import ConfigurationError, finite_number, require
+from gripwalk.errors import ConfigurationError, check_number, require
 
 TRAJECTORY_SHAPES: tuple[str, ...] = ("spline", "linear")
 """Trajectory shapes: smooth cubic splines, or straight lines at constant velocity."""
@@ -31,7 +31,7 @@ Evaluation = tuple[Array, Array, Array]
 
 
 def _check_times(t0: float, tf: float) -> tuple[float, float]:
-    t0, tf = finite_number("t0", t0, " [s]"), finite_number("tf", tf, " [s]")
+    t0, tf = check_number("t0", t0, "s"), check_number("tf", tf, "s")
     require(tf > t0, f"tf must be greater than t0, got t0={t0}, tf={tf}")
     return t0, tf
 
@@ -360,8 +360,7 @@ def swing_path(
     _check_shape(shape)
     t0, tf = _check_times(t0, tf)
     x0, xf = _as_points(x0, xf, size=3)
-    height = finite_number("step_height", step_height, " [m]")
-    require(height >= 0.0, f"step_height must be >= 0 [m], got {height}")
+    height = check_number("step_height", step_height, "m", minimum=0.0)
     ti = 0.5 * (t0 + tf)
     xi = 0.5 * (x0 + xf) + height * _E_Z
     if shape == "linear":

@@ -54,54 +54,38 @@ def make_terrain(scenario: Scenario) -> Terrain:
     )
 
 
-def from_scenario(part: type, scenario: Scenario, **changes: Any) -> Any:
-    """A part (a dataclass) built from the scenario's fields of the same names, with
-    ``changes`` on top: a new parameter of a part is a field of the part and one of
-    the scenario, nothing else."""
-    names = [f.name for f in dataclasses.fields(part) if f.init]
-    values = {name: getattr(scenario, name) for name in names if hasattr(scenario, name)}
-    return part(**{**values, **changes})
-
-
 def make_gait(scenario: Scenario) -> CrawlGait:
     """The scenario's crawl gait (period, duty ratio, stride, step height, cycles,
     sequence)."""
-    return from_scenario(CrawlGait, scenario)
+    return scenario.part(CrawlGait)
 
 
 def stance_of(scenario: Scenario, robot: Robot) -> tuple[float, float]:
     """``(base_height, gripper_distance)`` [m] the walk starts from: the scenario's
     where it sets them, else the robot's nominal stance (its leg mapping's)."""
-    nominal = robot.nominal
-    base = nominal.base_height if scenario.base_height is None else scenario.base_height
-    reach = (
-        nominal.gripper_distance if scenario.gripper_distance is None else scenario.gripper_distance
-    )
+    base, reach = scenario.part(CrawlPlanner, gait=make_gait(scenario)).stance(robot)
     return float(base), float(reach)
 
 
-def make_planner(scenario: Scenario, robot: Robot) -> CrawlPlanner:
+def make_planner(scenario: Scenario, robot: Robot | None = None) -> CrawlPlanner:
     """The scenario's gait planner: the crawl gait with its swing shape, from the
-    robot's stance (:func:`stance_of`)."""
-    base_height, gripper_distance = stance_of(scenario, robot)
-    return from_scenario(
-        CrawlPlanner,
-        scenario,
-        gait=make_gait(scenario),
-        shape=scenario.trajectory,
-        base_height=base_height,
-        gripper_distance=gripper_distance,
-    )
+    scenario's stance, or the robot's where the scenario leaves it (None) and
+    ``robot`` is given."""
+    planner = scenario.part(CrawlPlanner, gait=make_gait(scenario))
+    if robot is None:
+        return planner
+    base_height, gripper_distance = planner.stance(robot)
+    return dataclasses.replace(planner, base_height=base_height, gripper_distance=gripper_distance)
 
 
 def make_gripper(scenario: Scenario) -> ContactModel:
     """The scenario's gripper model (Eq. 2, its anchor and detachment rules)."""
-    return from_scenario(ContactModel, scenario)
+    return scenario.part(ContactModel)
 
 
 def make_controller(scenario: Scenario) -> PDController:
     """The scenario's controller (the PD law of Eq. 5)."""
-    return from_scenario(PDController, scenario)
+    return scenario.part(PDController)
 
 
 def scenario_dynamics(scenario: Scenario, robot: Robot) -> FloatingDynamics:

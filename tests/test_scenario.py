@@ -11,11 +11,16 @@ import json
 import math
 import re
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import gripwalk as gw
+from gripwalk.contact import ContactModel
+from gripwalk.control import PDController
+from gripwalk.gait import CrawlGait
+from gripwalk.plan import CrawlPlanner
 from gripwalk.scenario import MAX_TIME_STEP, Scenario
 from gripwalk.world import stance_of
 
@@ -513,3 +518,37 @@ def test_random_bytes_load_or_raise_gripwalk_errors(toml_dir, data):
     path = toml_dir / "bytes.toml"
     path.write_bytes(data)
     loads_or_gripwalk_error(lambda: Scenario.from_toml(path))
+
+
+AGREEMENT = [
+    (CrawlGait, "sequence", (1.0, 3.0, 4.0, 2.0)),
+    (CrawlGait, "sequence", np.array([1, 3, 4, 2])),
+    (CrawlGait, "cycles", np.int64(3)),
+    (CrawlGait, "period", np.float32(2.0)),
+    (CrawlGait, "duty_ratio", 0.7),
+    (ContactModel, "stiffness", np.float32(1000.0)),
+    (ContactModel, "holding_force", 0.0),
+    (ContactModel, "regrasp", np.True_),
+    (ContactModel, "anchor", "elsewhere"),
+    (PDController, "kp", np.float64(2.5)),
+    (PDController, "torque_limit", 0.0),
+    (CrawlPlanner, "trajectory", "cubic"),
+    (CrawlPlanner, "base_height", -0.01),
+]
+
+
+@pytest.mark.parametrize(
+    ("part", "name", "value"), AGREEMENT, ids=[f"{n}={v!r}" for _, n, v in AGREEMENT]
+)
+def test_a_scenario_accepts_what_its_parts_accept_with_their_messages(part, name, value):
+    """The scenario delegates its parts' parameters to the parts: one rule each."""
+    try:
+        made = part(**{name: value})
+    except gw.ConfigurationError as error:
+        with pytest.raises(gw.ConfigurationError) as info:
+            Scenario(**{name: value})
+        assert str(info.value) == str(error)
+    else:
+        scenario = Scenario(**{name: value})
+        assert getattr(scenario, name) == getattr(made, name)
+        assert type(getattr(scenario, name)) is type(getattr(made, name))

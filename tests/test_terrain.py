@@ -229,11 +229,11 @@ def test_mesh_counts_heights_and_upward_faces(rough: Terrain, step: int) -> None
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"roughness": -0.01}, r"roughness must be >= 0 \[m\] and finite, got -0\.01"),
-        ({"roughness": math.inf}, r"roughness must be >= 0 \[m\] and finite, got inf"),
+        ({"roughness": -0.01}, r"roughness must be a finite number >= 0 \[m\], got -0\.01"),
+        ({"roughness": math.inf}, r"roughness must be a finite number >= 0 \[m\], got inf"),
         ({"roughness": math.nan}, r"roughness must be .* got nan"),
-        ({"hurst": 0.0}, r"hurst must be in \(0, 1\), got 0\.0"),
-        ({"hurst": 1.0}, r"hurst must be in \(0, 1\), got 1\.0"),
+        ({"hurst": 0.0}, r"hurst must be a finite number in \(0, 1\), got 0\.0"),
+        ({"hurst": 1.0}, r"hurst must be a finite number in \(0, 1\), got 1\.0"),
         ({"resolution": 7}, r"resolution must be an integer >= 8, got 7"),
         ({"resolution": 64.0}, r"resolution must be an integer >= 8, got 64\.0"),
         ({"seed": -1}, r"seed must be an integer >= 0, got -1"),
