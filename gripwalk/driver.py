@@ -29,7 +29,7 @@ import numpy as np
 
 from gripwalk.contact import GripperState
 from gripwalk.errors import SimulationDivergedError
-from gripwalk.results import Event, SimulationResult
+from gripwalk.results import ARRAY_FIELDS, Event, SimulationResult
 from gripwalk.robot import N_LEGS, Robot
 from gripwalk.world import World
 
@@ -39,6 +39,9 @@ PLAN_BLOCK = 4096
 DIVERGENCE_SPEED = 1e3
 #: A swinging gripper this far below the ground [m] is a collision.
 COLLISION_DEPTH = 1e-4
+
+#: The result's arrays that the plan gives (at the logged times), not the log.
+PLANNED_FIELDS = ("gripper_position_desired", "base_position_desired")
 
 # gripper states as plain ints (comparing with an IntEnum is slow)
 _ATTACHED, _SWING, _DETACHED = (
@@ -408,17 +411,9 @@ class _Stats:
 class _Log:
     """The logged samples, preallocated."""
 
-    FIELDS = (
-        "time",
-        "q",
-        "v",
-        "q_desired",
-        "v_desired",
-        "gripper_position",
-        "gripper_force",
-        "gripper_state",
-        "torque",
-    )
+    #: the logged arrays, in the order add_rows takes them (the result's arrays but the
+    #: plan's targets, which the result evaluates at the logged times)
+    FIELDS = tuple(f for f in ARRAY_FIELDS if f not in PLANNED_FIELDS)
 
     def __init__(self, n: int, nq: int, nv: int, n_act: int) -> None:
         self.n = 0
