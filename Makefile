@@ -30,8 +30,8 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 lint: $(STAMP)
-	$(BIN)/ruff check gripwalk tests robot_description benchmarks
-	$(BIN)/ruff format --check gripwalk tests robot_description benchmarks
+	$(BIN)/ruff check gripwalk tests robot_description benchmarks scripts
+	$(BIN)/ruff format --check gripwalk tests robot_description benchmarks scripts
 
 bench: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e ".[bench]"

@@ -1,4 +1,4 @@
-"""The calibration script's loss and frontier (robot_description/calibrate.py).
+"""The calibration script's loss and frontier (scripts/calibrate.py).
 
 The simulations themselves are tested elsewhere; here the arithmetic that turns
 six numbers into a loss, a band use and a frontier summary is checked on
@@ -21,7 +21,7 @@ ROOT = Path(__file__).resolve().parent.parent
 @pytest.fixture(scope="module")
 def calibrate():
     spec = importlib.util.spec_from_file_location(
-        "calibrate", ROOT / "robot_description" / "calibrate.py"
+        "calibrate", ROOT / "scripts" / "calibrate.py"
     )
     module = importlib.util.module_from_spec(spec)
     sys.modules.setdefault("calibrate", module)
@@ -41,8 +41,8 @@ ALL_OK = {
     "spline_lowers_mean": True,
     "spline_lowers_max": True,
     "both_reach_goal": True,
-    "T2_holds": True,
-    "T1_floats": True,
+    "slow_holds": True,
+    "fast_floats": True,
 }
 
 
@@ -79,7 +79,7 @@ def test_frontier_objective_counts_outcomes_and_margin(calibrate):
     use = math.log(1.2) / math.log(1.25)
     entry = _entry({"spline_mean": 1.2})
     assert calibrate.frontier_objective(entry) == pytest.approx(use)
-    missed = _entry({"spline_mean": 1.2}, outcomes={**ALL_OK, "T1_floats": False})
+    missed = _entry({"spline_mean": 1.2}, outcomes={**ALL_OK, "fast_floats": False})
     assert calibrate.frontier_objective(missed) == pytest.approx(1 + use)
     no_margin = _entry({}, margin_ok=False)
     assert calibrate.frontier_objective(no_margin) == pytest.approx(1.0)
@@ -89,19 +89,33 @@ def test_frontier_objective_counts_outcomes_and_margin(calibrate):
 def test_loss_has_no_hinge_inside_the_band(calibrate):
     def metrics(factor):
         # four runs whose gripper 2 / gripper 3 numbers are the paper's times factor
-        run = lambda mean, mx, g: {  # noqa: E731
-            "mean": [mean if k == g else 0.0 for k in range(4)],
-            "max": [mx if k == g else 0.0 for k in range(4)],
-            "detached": [False] * 4,
-            "goal_reached": True,
-            "floating": False,
-        }
+        def run(mean, mx, g, detached=(False,) * 4, floating=False):
+            summary = {
+                "mean_force": [mean if k == g else 0.0 for k in range(4)],
+                "max_force": [mx if k == g else 0.0 for k in range(4)],
+                "detached": list(detached),
+                "detach_time": [1.0 if d else None for d in detached],
+                "goal_reached": not floating,
+                "distance": 0.1,
+                "floating": floating,
+                "floating_time": 1.0 if floating else None,
+            }
+            return {
+                "summary": summary,
+                "mean": summary["mean_force"],
+                "max": summary["max_force"],
+                "detached": summary["detached"],
+                "goal_reached": summary["goal_reached"],
+                "floating": floating,
+            }
+
         lin = run(0.084 * factor, 1.25 * factor, 1)
         spl = run(0.028 * factor, 0.48 * factor, 1)
         t2 = run(0.0, 2.89 * factor, 2)
-        t1 = dict(run(0.0, 7.54 * factor, 2), detached=[False, False, True, True], floating=True)
+        t1 = run(0.0, 7.54 * factor, 2, detached=(False, False, True, True), floating=True)
         return {"linear": lin, "spline": spl, "T2": t2, "T1": t1}
 
+    assert calibrate.outcomes(metrics(1.2)) == ALL_OK  # the names of studies.comparisons
     inside = calibrate.loss(metrics(1.2))
     assert inside == pytest.approx(6 * math.log(1.2) ** 2)
     outside = calibrate.loss(metrics(1.5))
@@ -126,7 +140,7 @@ def test_frontier_summary_of_a_made_up_history(calibrate):
         _entry({"spline_mean": 1.6, "linear_mean": 1.1}),  # five in band, spline mean out
         _entry({"spline_mean": 1.4, "linear_max": 0.6}),  # two out
         _entry({"spline_mean": 1.3, "T1_max": 1.3}),  # the smallest band use
-        _entry({}, outcomes={**ALL_OK, "T1_floats": False}),  # not counted: an outcome
+        _entry({}, outcomes={**ALL_OK, "fast_floats": False}),  # not counted: an outcome
         _entry({}, margin_ok=False),  # not counted: the hold margin
     ]
     for entry in history:

@@ -58,6 +58,8 @@ def test_wheel_holds_the_description_and_all_packages(wheel):
         assert f"gripwalk/robot_description/{name}" in names
     for package in ("commands", "studies", "viz"):
         assert f"gripwalk/{package}/__init__.py" in names
+    # the calibration is a script of the source tree, not part of the package
+    assert not any(name.endswith("calibrate.py") for name in names)
 
 
 def test_installed_wheel_loads_the_robot_outside_the_source_tree(wheel, tmp_path):

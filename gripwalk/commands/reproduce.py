@@ -50,7 +50,7 @@ NOTES = (
     "within Table 1 and physical bounds, with servo-like joints (viscous damping and rotor "
     "armature; with the paper's ideal joints no model within the bounds brings the six "
     "numbers within 25 %); `robot_description/README.md` (section Calibration) gives the "
-    "search (`calibrate.py --frontier`), its bounds and what it reaches.",
+    "search (`scripts/calibrate.py --frontier`), its bounds and what it reaches.",
 )
 
 

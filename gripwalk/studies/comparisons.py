@@ -265,12 +265,30 @@ def _reduction(spline: float, linear: float, paper: float) -> str:
     return f", {100 * (linear - spline) / linear:.1f} % less; the paper: {-100 * paper:.1f} % less"
 
 
+#: The names of the paper's five qualitative outcomes, in the order of :func:`outcomes`.
+OUTCOME_NAMES = (
+    "spline_lowers_mean",
+    "spline_lowers_max",
+    "both_reach_goal",
+    "slow_holds",
+    "fast_floats",
+)
+
+
 def outcomes(
     results: Mapping[str, SimulationResult], runs: Sequence[PaperRun] | None = None
 ) -> list[Outcome]:
     """The paper's five qualitative outcomes, reproduced or not."""
+    return outcomes_of({key: results[key].summary() for key in RUN_KEYS}, runs)
+
+
+def outcomes_of(
+    summaries: Mapping[str, Mapping[str, Any]], runs: Sequence[PaperRun] | None = None
+) -> list[Outcome]:
+    """:func:`outcomes` from the runs' summaries (``SimulationResult.summary()``), keyed
+    by run key."""
     by_key = _runs_by_key(runs)
-    s = {key: results[key].summary() for key in RUN_KEYS}
+    s = summaries
     g1 = by_key["comparison_1_spline"].gripper - 1
     spline, linear = s["comparison_1_spline"], s["comparison_1_linear"]
     slow, fast = s["comparison_2_T2"], s["comparison_2_T1"]

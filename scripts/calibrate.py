@@ -45,12 +45,12 @@ by default, converged to within 1 % for this robot, see README.md).
 
 Usage::
 
-    python robot_description/calibrate.py                # search, print the best
-    python robot_description/calibrate.py --samples 8 --refine 0   # a quick look
-    python robot_description/calibrate.py --evaluate     # the committed model only
+    python scripts/calibrate.py                # search, print the best
+    python scripts/calibrate.py --samples 8 --refine 0   # a quick look
+    python scripts/calibrate.py --evaluate     # the committed model only
                                                          # (with its robustness check)
-    python robot_description/calibrate.py --convergence  # its time-step study
-    python robot_description/calibrate.py --frontier     # how close any candidate comes
+    python scripts/calibrate.py --convergence  # its time-step study
+    python scripts/calibrate.py --frontier     # how close any candidate comes
 
 ``--frontier`` answers another question: not the best model but how close any
 model within :data:`BOUNDS` comes to all six numbers at once. It runs a seeded
@@ -62,7 +62,10 @@ the mean-to-max ratios against the bound that all six within 25 % implies
 
 With ``--out FILE`` the result (best parameters, its table, the search history)
 is also written as JSON. Copy the printed parameters into ``PARAMETERS`` in
-``generate.py`` and run ``python robot_description/generate.py``.
+``robot_description/generate.py`` and run ``python robot_description/generate.py``.
+
+It is a script of the source tree (not shipped with the package): run it from a
+checkout with gripwalk installed (``make install``).
 """
 
 from __future__ import annotations
@@ -78,22 +81,29 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
+from gripwalk.robot_description import generate  # the parameter table of the URDF
 
-HERE = Path(__file__).resolve().parent
-if str(HERE) not in sys.path:
-    sys.path.insert(0, str(HERE))
+from gripwalk.studies.comparisons import OUTCOME_NAMES, PAPER_VALUES, outcomes_of, paper_runs
 
-import generate  # noqa: E402  (the parameter table beside this script)
+#: The paper's four runs (gripwalk.studies.comparisons) by their short names here.
+SHORT = {
+    "comparison_1_linear": "linear",
+    "comparison_1_spline": "spline",
+    "comparison_2_T2": "T2",
+    "comparison_2_T1": "T1",
+}
+PAPER_RUNS = {SHORT[run.key]: run for run in paper_runs()}
 
-#: The paper's results (reference.md, from Sections 5.2 and 5.3): run, gripper,
-#: quantity, value [N].
+#: The paper's results (gripwalk.studies.comparisons.PAPER_VALUES): run, the gripper
+#: the paper reports, quantity, value [N].
 TARGETS: dict[str, tuple[str, int, str, float]] = {
-    "linear_mean": ("linear", 2, "mean", 0.084),
-    "spline_mean": ("spline", 2, "mean", 0.028),
-    "linear_max": ("linear", 2, "max", 1.25),
-    "spline_max": ("spline", 2, "max", 0.48),
-    "T2_max": ("T2", 3, "max", 2.89),
-    "T1_max": ("T1", 3, "max", 7.54),
+    f"{SHORT[v.run]}_{v.quantity}": (
+        SHORT[v.run],
+        PAPER_RUNS[SHORT[v.run]].gripper,
+        v.quantity,
+        v.value,
+    )
+    for v in PAPER_VALUES
 }
 
 #: Searched parameters: name, (lower, upper), and why these bounds.
@@ -231,11 +241,8 @@ def current_values(params: dict | None = None) -> dict[str, float]:
 
 
 def _scenario(run: str):
-    from gripwalk.scenario import Scenario
-
-    if run in ("linear", "spline"):
-        return Scenario.paper_comparison_1(run)
-    return Scenario.paper_comparison_2(2.0 if run == "T2" else 1.0)
+    """The paper's scenario of a run (its short name)."""
+    return PAPER_RUNS[run].scenario
 
 
 RUNS = ("linear", "spline", "T2", "T1")
@@ -257,6 +264,7 @@ def simulate_run(job: tuple[str, str, float | None, int]) -> dict:
         return {"run": run, "error": str(exc).splitlines()[0]}
     return {
         "run": run,
+        "summary": summary,
         "mean": summary["mean_force"],
         "max": summary["max_force"],
         "max_time": summary["max_force_time"],
@@ -267,20 +275,12 @@ def simulate_run(job: tuple[str, str, float | None, int]) -> dict:
 
 
 def outcomes(metrics: dict[str, dict]) -> dict[str, bool]:
-    """The paper's five qualitative outcomes, reproduced or not."""
-    lin, spl, t2, t1 = (metrics[r] for r in RUNS)
-    if any("error" in m for m in (lin, spl, t2, t1)):
-        return dict.fromkeys(
-            ("spline_lowers_mean", "spline_lowers_max", "both_reach_goal", "T2_holds", "T1_floats"),
-            False,
-        )
-    return {
-        "spline_lowers_mean": spl["mean"][1] < lin["mean"][1],
-        "spline_lowers_max": spl["max"][1] < lin["max"][1],
-        "both_reach_goal": lin["goal_reached"] and spl["goal_reached"],
-        "T2_holds": not any(t2["detached"]) and t2["goal_reached"] and not t2["floating"],
-        "T1_floats": any(t1["detached"]) and t1["floating"],
-    }
+    """The paper's five qualitative outcomes, reproduced or not
+    (gripwalk.studies.comparisons.outcomes_of, on the four runs' summaries)."""
+    if any("error" in metrics[run] for run in RUNS):
+        return dict.fromkeys(OUTCOME_NAMES, False)
+    summaries = {key: metrics[short]["summary"] for key, short in SHORT.items()}
+    return {o.name: bool(o.reproduced) for o in outcomes_of(summaries)}
 
 
 def numbers(metrics: dict[str, dict]) -> dict[str, float]:
@@ -321,7 +321,7 @@ def loss(metrics: dict[str, dict]) -> float:
 #: largest force below this fraction of the 5.9 N holding force: a grip that holds by
 #: less is a knife edge that a smaller time step or another terrain breaks.
 HOLD_MARGIN = 0.9
-HOLDING_FORCE = 5.9
+HOLDING_FORCE = PAPER_RUNS["T2"].scenario.holding_force
 
 
 def margin_penalty(metrics: dict[str, dict]) -> float:
