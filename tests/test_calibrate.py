@@ -20,9 +20,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 @pytest.fixture(scope="module")
 def calibrate():
-    spec = importlib.util.spec_from_file_location(
-        "calibrate", ROOT / "scripts" / "calibrate.py"
-    )
+    spec = importlib.util.spec_from_file_location("calibrate", ROOT / "scripts" / "calibrate.py")
     module = importlib.util.module_from_spec(spec)
     sys.modules.setdefault("calibrate", module)
     spec.loader.exec_module(module)
