@@ -177,11 +177,15 @@ class ContactModel:
         ``normals_world`` the upward unit normals at their anchors). ``held`` (...):
         non-zero where a gripper holds (all of them if None)."""
         force = np.asarray(forces_world, dtype=float)
-        over = np.sqrt(np.einsum("...i,...i->...", force, force)) > self.holding_force
-        if self.detachment == "pulling":
-            over &= np.einsum("...i,...i->...", force, normals_world) < 0.0
+        squared = np.einsum("...i,...i->...", force, force)
+        over = squared > self.holding_force * self.holding_force  # cheap: most steps stop here
         if held is not None:
             over &= np.asarray(held) != 0
+        if not over.any():
+            return over
+        over &= np.sqrt(squared) > self.holding_force
+        if self.detachment == "pulling":
+            over &= np.einsum("...i,...i->...", force, normals_world) < 0.0
         return over
 
     def describe_break(self, force_world: np.ndarray, normal_world: np.ndarray) -> str:

@@ -31,6 +31,14 @@ from gripwalk.dynamics import STEPPERS
 if TYPE_CHECKING:
     from gripwalk.driver import Run
 
+def _as_slice(index: np.ndarray) -> slice | np.ndarray:
+    """A slice for contiguous indices (cheaper to apply than fancy indexing)."""
+    index = np.asarray(index)
+    if index.size and np.array_equal(index, np.arange(index[0], index[0] + index.size)):
+        return slice(int(index[0]), int(index[0]) + index.size)
+    return index
+
+
 #: Why a segment stopped.
 DONE, MAY_BREAK, DIVERGED = 0, 1, 2
 
@@ -65,7 +73,7 @@ class PythonStepper:
         model, dt, step = dyn.model, run.dt, self.step
         q, v, tau = run.q, run.v, run.tau
         held, anchor, normal, state = run.held, run.anchor, run.normal, run.state
-        jq, jv = run.jq, run.jv
+        jq, jv = _as_slice(run.jq), _as_slice(run.jv)  # slices index faster
         out_q, out_v, out_pos, out_f, out_tau = run.block
         update, acceleration = dyn.update, dyn.acceleration
         divergence = run.divergence_sq
