@@ -31,6 +31,7 @@ from gripwalk.dynamics import STEPPERS
 if TYPE_CHECKING:
     from gripwalk.driver import Run
 
+
 def _as_slice(index: np.ndarray) -> slice | np.ndarray:
     """A slice for contiguous indices (cheaper to apply than fancy indexing)."""
     index = np.asarray(index)
