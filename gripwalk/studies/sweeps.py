@@ -13,9 +13,13 @@ run, with the run's summary metrics flattened into columns (``max_force_1`` ..
                   executor="processes", workers=2, results_path="sweep.csv")
 
 Executors: ``"serial"`` (this process), ``"processes"`` (local worker processes,
-the default), ``"dask"`` (:mod:`dask.distributed`: a ``LocalCluster`` when no
-``address`` is given, else the scheduler at ``address="tcp://host:8786"``, so
-the same call runs on a cluster), or an existing
+the default; a job of less than :data:`SERIAL_BELOW_STEPS` simulation steps in
+all runs in this process when no ``workers`` count is given, as starting the
+workers would cost more; the workers never re-run the caller's main script, so
+a script without an ``if __name__ == "__main__":`` guard, standard input,
+``python -c`` and notebooks all work), ``"dask"`` (:mod:`dask.distributed`: a
+``LocalCluster`` when no ``address`` is given, else the scheduler at
+``address="tcp://host:8786"``, so the same call runs on a cluster), or an existing
 :class:`concurrent.futures.Executor` or :class:`distributed.Client`.
 
 With ``results_path`` (``.csv`` or ``.parquet``) each finished run is written as
@@ -68,6 +72,9 @@ if TYPE_CHECKING:  # pragma: no cover
 EXECUTORS = ("serial", "processes", "dask")
 #: How long a Dask scheduler given by address has to answer [s].
 DASK_CONNECT_TIMEOUT = 5.0
+#: A "processes" job of fewer simulation steps than this (all runs together; about a
+#: second of computing natively) runs in this process, unless ``workers`` is given.
+SERIAL_BELOW_STEPS = 100_000
 #: Suffixes of the results files.
 RESULT_FORMATS = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet"}
 
@@ -261,6 +268,7 @@ class Runner:
                 f"with executor={executor!r}"
             )
         self.executor = executor
+        self.workers_given = workers is not None
         self.workers = workers or os.cpu_count() or 1
         self.address = address
         self._pool: Any = None
@@ -332,10 +340,16 @@ class Runner:
                 )
                 self._owned.append(self._pool)
             pool = self._pool
-        futures = {pool.submit(fn, item): i for i, item in enumerate(items)}
+        with _main_script_kept_from_workers(fn):  # the workers start in submit
+            futures = {pool.submit(fn, item): i for i, item in enumerate(items)}
         try:
             for future in concurrent.futures.as_completed(futures):
-                yield futures[future], future.result()
+                try:
+                    result = future.result()
+                except concurrent.futures.process.BrokenProcessPool:
+                    _explain_broken_pool(fn)
+                    raise
+                yield futures[future], result
         finally:
             for future in futures:
                 future.cancel()
@@ -400,6 +414,62 @@ def _interrupts_ignored() -> Iterator[None]:
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+def _defined_in_main(fn: Callable) -> bool:
+    """Whether ``fn`` (or a function bound in a ``functools.partial``) lives in ``__main__``:
+    the workers then need the caller's main script to find it."""
+    import functools
+
+    parts: list[Any] = [fn]
+    if isinstance(fn, functools.partial):
+        parts = [fn.func, *fn.args, *fn.keywords.values()]
+    return any(getattr(part, "__module__", None) == "__main__" for part in parts)
+
+
+@contextlib.contextmanager
+def _main_script_kept_from_workers(fn: Callable) -> Iterator[None]:
+    """Worker processes started meanwhile do not re-run the caller's main script.
+
+    "forkserver" and "spawn" workers run the parent's ``__main__`` file again (as
+    ``__mp_main__``) to find functions defined there. A script without an ``if
+    __name__ == "__main__":`` guard then starts its study again in every worker,
+    and a script read from standard input cannot be run again at all. The default
+    run function lives in gripwalk, so the workers need no main script: it is
+    hidden from them while they start (unless ``fn`` comes from ``__main__``).
+    """
+    main = sys.modules.get("__main__")
+    if main is None or _defined_in_main(fn):
+        yield
+        return
+    names = ("__file__", "__spec__")
+    saved = {name: main.__dict__[name] for name in names if name in main.__dict__}
+    main.__dict__.pop("__file__", None)
+    main.__dict__["__spec__"] = None
+    try:
+        yield
+    finally:
+        for name in names:
+            main.__dict__.pop(name, None)
+        main.__dict__.update(saved)
+
+
+def _explain_broken_pool(fn: Callable) -> None:
+    """A pool whose workers died at start because they re-ran a guard-less main script."""
+    main = sys.modules.get("__main__")
+    script = getattr(main, "__file__", None)
+    if _defined_in_main(fn) and script is not None:
+        raise ConfigurationError(
+            f"the worker processes could not start: the run function is defined in "
+            f"{script}, which every worker runs again; put the study under "
+            '`if __name__ == "__main__":` or define the function in a module, or use '
+            "executor='serial'"
+        ) from None
+
+
+def total_steps(scenarios: Sequence[Scenario]) -> float:
+    """The simulation steps of all the scenarios together (their duration and settling)."""
+    return sum((sc.duration + sc.settle_time) / sc.dt for sc in scenarios)
 
 
 def _ignore_interrupts() -> None:
@@ -740,7 +810,16 @@ def execute(
     )
     try:
         work = partial(run_record, run_fn=run_fn)
-        results = runner.map_unordered(work, [unique[rid] for rid in todo])
+        pending = [unique[rid] for rid in todo]
+        if (
+            runner.executor == "processes"
+            and not runner.workers_given
+            and run_fn is None
+            and total_steps(pending) < SERIAL_BELOW_STEPS
+        ):  # a small job: starting the workers would cost more than the runs
+            results = Runner("serial").map_unordered(work, pending)
+        else:
+            results = runner.map_unordered(work, pending)
         try:
             for i, metrics in results:
                 rid = todo[i]
