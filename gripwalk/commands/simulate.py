@@ -236,6 +236,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     add_viewer_arguments(parser)
     parser.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="show the steps done and an estimate of the time left (default: on a terminal, "
+        "once a run has taken 2 s; never in a pipe)",
+    )
+    parser.add_argument(
         "--backend",
         choices=("auto", "python", "native"),
         default="auto",
@@ -260,7 +267,16 @@ def run(args: argparse.Namespace) -> int:
             print(f"meshcat viewer at {viewer.url}", flush=True)
             result, _ = simulate_live(scenario, viewer=viewer, robot=robot, realtime=args.realtime)
     else:
-        result = simulate(scenario, robot=robot, backend=args.backend)
+        from gripwalk.progress import run_progress
+
+        with run_progress(scenario, args.progress) as progress:
+            result = simulate(
+                scenario,
+                robot=robot,
+                backend=args.backend,
+                callback=progress.callback,
+                callback_interval=progress.interval or 1.0,
+            )
     try:  # the result first: a closed pipe or a failed print must not lose it
         line = written(result.save, out, "--out", "result")
     finally:

@@ -1,0 +1,80 @@
+"""A progress bar for one long simulation: the step count and an estimate of the time left.
+
+:func:`run_progress` gives a callback for :func:`gripwalk.simulation.simulate`
+(and the interval to call it at), shown on standard error::
+
+    with run_progress(scenario, wanted=None) as progress:
+        result = simulate(scenario, callback=progress.callback,
+                          callback_interval=progress.interval)
+
+``wanted=None`` (the command line's default) shows the bar only on a terminal
+and only once the run has taken :data:`SHOW_AFTER` seconds; ``True`` shows it
+at once, in a pipe too; ``False`` never.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Any, TextIO
+
+#: A run that has taken this long [s] (wall-clock) shows its bar, when not asked.
+SHOW_AFTER = 2.0
+#: The bar moves this many times over a run.
+UPDATES = 200
+
+
+class RunProgress:
+    """A tqdm bar of simulation steps, moved by the simulation's callback.
+
+    Attributes:
+        interval: the simulated time between two callbacks [s] (None: no bar).
+        bar: the tqdm bar, or None when it is not shown.
+    """
+
+    def __init__(self, scenario: Any, wanted: bool | None, stream: TextIO | None = None) -> None:
+        stream = stream if stream is not None else sys.stderr
+        self.dt = scenario.dt
+        self.steps = round((scenario.duration + scenario.settle_time) / scenario.dt)
+        self.bar = None
+        self.interval: float | None = None
+        if wanted is False or (wanted is None and not _is_terminal(stream)):
+            return
+        from tqdm.auto import tqdm
+
+        self.bar = tqdm(
+            total=self.steps,
+            desc=f"run {scenario.name}",
+            unit="step",
+            unit_scale=True,
+            delay=0.0 if wanted else SHOW_AFTER,
+            file=stream,
+            leave=False,
+        )
+        self.interval = max(scenario.dt, self.steps * scenario.dt / UPDATES)
+
+    @property
+    def callback(self):
+        """The ``callback(t, q, forces)`` to give the simulation (None: no bar)."""
+        return None if self.bar is None else self._moved
+
+    def _moved(self, t: float, q: Any, forces: Any) -> None:
+        self.bar.update(round(t / self.dt) - self.bar.n)
+
+    def __enter__(self) -> RunProgress:
+        return self
+
+    def __exit__(self, *exc_info: Any) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def run_progress(scenario: Any, wanted: bool | None, stream: TextIO | None = None) -> RunProgress:
+    """The progress of one run (see the module's docstring)."""
+    return RunProgress(scenario, wanted, stream)
+
+
+def _is_terminal(stream: TextIO) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):  # a closed or a fake stream
+        return False
