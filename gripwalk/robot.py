@@ -213,6 +213,28 @@ class Robot:
         return Stance(q=q, gripper_positions_world=grippers, base_position_world=base)
 
 
+def mesh_package_dirs(urdf: str | Path) -> list[str]:
+    """The folders where a URDF's ``package://NAME/...`` meshes are looked for.
+
+    Every folder above the URDF (a robot package keeps its URDF in a subfolder
+    of the folder that holds ``NAME``: example-robot-data's Solo12 four levels
+    down), then the folder of the robot packages whose loaders gripwalk knows
+    (example-robot-data's ``getModelPath``, when it is installed).
+    """
+    here = Path(urdf).resolve()
+    dirs = [str(p) for p in here.parents]
+    try:
+        import example_robot_data as erd
+    except ImportError:  # pragma: no cover - a dependency, but optional for this
+        return dirs
+    try:
+        # getModelPath finds the folder that holds "robots/"; package:// names its parent
+        robots = Path(erd.getModelPath("solo_description/robots/solo12.urdf")).resolve()
+    except OSError:  # pragma: no cover - an example-robot-data without Solo12
+        return dirs
+    return dirs + [str(p) for p in (robots.parent, robots.parent.parent) if str(p) not in dirs]
+
+
 def load_robot(
     path: str | Path | None = None,
     legs: str | Path | LegMapping | None = None,

@@ -53,7 +53,8 @@ import pinocchio as pin
 import umsgpack
 
 from gripwalk.contact import GripperState
-from gripwalk.robot import N_LEGS, Robot
+from gripwalk.errors import ModelError
+from gripwalk.robot import N_LEGS, Robot, mesh_package_dirs
 from gripwalk.viz.pacing import LiveCallback, _check_realtime, _frame_indices, _Pacer
 from gripwalk.viz.scene import SceneRecord, _Window
 from gripwalk.viz.server import ServerProcess, ViewerError, start_server
@@ -163,10 +164,16 @@ class Viewer:
         self._window = _Window(self.record, self._server)
         self.vis = meshcat.Visualizer(window=self._window)
         urdf = Path(robot.urdf_path)
-        package_dirs = [str(p) for p in (urdf.parent, *list(urdf.parents)[1:3])]
-        self.model, self.collision_model, self.visual_model = pin.buildModelsFromUrdf(
-            str(urdf), package_dirs, pin.JointModelFreeFlyer()
-        )
+        try:
+            self.model, self.collision_model, self.visual_model = pin.buildModelsFromUrdf(
+                str(urdf), mesh_package_dirs(urdf), pin.JointModelFreeFlyer()
+            )
+        except ValueError as exc:  # a mesh that is nowhere to be found
+            raise ModelError(
+                f"robot description {urdf}: cannot load its visuals ({exc}); put the "
+                "package its package:// paths name in a folder above the URDF or in "
+                "ROS_PACKAGE_PATH"
+            ) from None
         self.data = self.model.createData()
         self.visual_data = self.visual_model.createData()
         self.visualizer = MeshcatVisualizer(
