@@ -187,3 +187,22 @@ def test_robot_and_urdf_exclude_each_other_and_an_unknown_robot_lists_the_robots
         "URDF file with --urdf)"
     ]
     assert "None" not in unknown.stderr
+
+
+def test_every_scenario_field_has_a_command_line_flag():
+    from dataclasses import fields
+
+    options = {
+        option
+        for action in build_parser()._subparsers._group_actions[0].choices["simulate"]._actions
+        for option in action.option_strings
+    }
+    for field in fields(Scenario):
+        flag = f"--{field.name.replace('_', '-')}"
+        assert flag in options or f"--no-{flag[2:]}" in options, field.name
+    flags = ["--terrain-size", "1.0,0.9", "--regrasp", "--stop-on-floating", "--grasp-tolerance"]
+    changed = scenario_from_args(parsed("simulate", *flags, "0.02", "--terrain-resolution", "64"))
+    assert changed.terrain_size == (1.0, 0.9) and changed.terrain_resolution == 64
+    assert changed.regrasp is True and changed.stop_on_floating is True
+    assert changed.grasp_tolerance == 0.02
+    assert scenario_from_args(parsed("simulate", "--no-regrasp")).regrasp is False

@@ -19,6 +19,9 @@ _FLAGS = {
     "cycles": (int, "N", "number of gait cycles"),
     "trajectory": (str, "SHAPE", "spline or linear"),
     "goal_distance": (float, "M", "goal distance [m] (default: cycles x stride)"),
+    "goal_tolerance": (float, "M", "how close to the goal counts as reaching it [m]"),
+    "base_height": (float, "M", "initial base height above the ground [m]"),
+    "gripper_distance": (float, "M", "initial gripper distance from the base's axis [m]"),
     "kp": (float, "KP", "proportional gain of Eq. (5) [N m/rad]"),
     "kd": (float, "KD", "derivative gain of Eq. (5) [N m s/rad]"),
     "torque_limit": (float, "NM", "joint torque limit [N m]"),
@@ -29,12 +32,22 @@ _FLAGS = {
     "holding_force": (float, "N", "gripper holding force [N]"),
     "detachment": (str, "RULE", "norm (the paper) or pulling"),
     "anchor": (str, "RULE", "spring rest point at touch-down: gripper or foothold"),
+    "grasp_tolerance": (float, "M", "a touch-down this close to its foothold grasps [m]"),
     "seed": (int, "SEED", "terrain seed"),
     "terrain_roughness": (float, "M", "RMS terrain roughness [m] (0: flat)"),
+    "terrain_hurst": (float, "H", "Hurst exponent of the fractal terrain, in (0, 1)"),
+    "terrain_resolution": (int, "N", "terrain grid nodes per axis"),
     "dt": (float, "S", "time step [s]"),
     "integrator": (str, "NAME", "euler (semi-implicit) or rk4"),
     "settle_time": (float, "S", "time simulated after the last cycle [s]"),
     "log_interval": (float, "S", "time between logged samples [s] (0: every step)"),
+}
+
+
+#: Scenario switches offered as --NAME / --no-NAME.
+_SWITCHES = {
+    "regrasp": "a detached gripper grasps again at its next touch-down (default: no)",
+    "stop_on_floating": "end the run when the robot floats (default: no)",
 }
 
 
@@ -85,7 +98,18 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
             help=text,
         )
     add_ground_contact_flag(parser)
+    for name, text in _SWITCHES.items():
+        parser.add_argument(
+            f"--{name.replace('_', '-')}",
+            dest=name,
+            action=argparse.BooleanOptionalAction,
+            default=None,
+            help=text,
+        )
     parser.add_argument("--sequence", default=None, help="swing order, e.g. 1,3,4,2")
+    parser.add_argument(
+        "--terrain-size", default=None, metavar="LX,LY", help="terrain extent along x, y [m]"
+    )
     parser.add_argument(
         "--gravity",
         default=None,
@@ -141,7 +165,14 @@ def scenario_from_args(args: argparse.Namespace, default: str = "comparison-1-sp
     changes = {name: getattr(args, name) for name in _FLAGS if getattr(args, name) is not None}
     if getattr(args, "ground_contact", None) is not None:
         changes["ground_contact"] = args.ground_contact
-    for flag, field in (("--sequence", "sequence"), ("--gravity", "gravity")):
+    for name in _SWITCHES:
+        if getattr(args, name, None) is not None:
+            changes[name] = getattr(args, name)
+    for flag, field in (
+        ("--sequence", "sequence"),
+        ("--gravity", "gravity"),
+        ("--terrain-size", "terrain_size"),
+    ):
         text = getattr(args, field)
         if text is None:
             continue

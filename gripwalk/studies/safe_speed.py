@@ -349,7 +349,7 @@ def fastest_safe_period(
             evaluations.extend(out)
             return out
 
-        grid = _period_grid(t_min, t_max, tolerance)
+        grid = _PeriodGrid(t_min, t_max, tolerance)
         lower, upper = evaluate([grid(0), grid(grid.last)])
         if lower.safe:
             status, lower, upper = "t_min_safe", None, lower
@@ -419,7 +419,7 @@ def run_is_safe(row: Any, force_limit: float) -> bool:
     return not unsafe_reasons(row, force_limit)
 
 
-class _period_grid:  # noqa: N801 - used as a function: grid(k) is the k-th period
+class _PeriodGrid:
     """The periods bisected: ``t_min + k tolerance`` below ``t_max``, then ``t_max``."""
 
     def __init__(self, t_min: float, t_max: float, tolerance: float) -> None:
