@@ -85,3 +85,37 @@ def test_two_sweep_commands_on_one_file_keep_every_row_once(tmp_path):
     assert sorted(table["seed"]) == list(range(9))
     assert table["run_id"].is_unique and (table["status"] == "ok").all()
     assert leftovers(tmp_path) == []
+
+
+def test_a_results_path_that_cannot_be_written_is_refused_before_any_run(tmp_path):
+    from gripwalk.errors import ConfigurationError
+    from gripwalk.scenario import Scenario
+    from gripwalk.studies.sweeps import sweep
+
+    (tmp_path / "notes.txt").write_text("a file, not a folder\n")
+    (tmp_path / "runs.csv").mkdir()
+    runs = []
+
+    def counted(scenario):
+        runs.append(scenario)
+        return {"max_force": [1.0] * 4, "detached": [False] * 4}
+
+    in_a_file = tmp_path / "notes.txt" / "t.csv"
+    folder = tmp_path / "runs.csv"
+    for path, message in [
+        (
+            in_a_file,
+            f"results_path '{in_a_file}': '{tmp_path / 'notes.txt'}' is a file, not a folder",
+        ),
+        (
+            folder,
+            f"results_path '{folder}' is a folder; give a results table name ending in "
+            ".csv, .parquet or .pq",
+        ),
+    ]:
+        with pytest.raises(ConfigurationError) as info:
+            sweep(
+                Scenario(), {"seed": [0, 1]}, executor="serial", results_path=path, run_fn=counted
+            )
+        assert str(info.value) == message
+    assert runs == []

@@ -551,6 +551,9 @@ class ResultStore:
                 raise ConfigurationError(
                     f"results_path must end in {', '.join(RESULT_FORMATS)}, got {str(path)!r}"
                 )
+            from gripwalk.outputs import check_output
+
+            check_output(self.path, tuple(RESULT_FORMATS), "results_path", "results table")
             if self.path.exists():
                 with self._locked(create=False):
                     self._sync()
