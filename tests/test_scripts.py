@@ -74,12 +74,13 @@ def test_a_run_function_of_a_guardless_script_is_explained_in_one_line(tmp_path)
         [sys.executable, str(script)], capture_output=True, text=True, timeout=300, cwd=tmp_path
     )
     assert out.returncode != 0
-    assert out.stderr.splitlines()[-1] == (
+    # the line of the error the script ends with (the dying workers may add warnings)
+    assert (
         "gripwalk.errors.ConfigurationError: the worker processes could not start: the run "
         f"function is defined in {script}, which every worker runs again; put the study "
         'under `if __name__ == "__main__":` or define the function in a module, or use '
         "executor='serial'"
-    )
+    ) in out.stderr.splitlines()
 
 
 def test_a_small_job_starts_no_process_pool(monkeypatch):
