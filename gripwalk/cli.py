@@ -23,10 +23,13 @@ from gripwalk.errors import GripwalkError, GripwalkWarning, OutputError, Simulat
 
 
 def _command_modules():
+    """The modules of :mod:`gripwalk.commands` that are commands (they define ``NAME``;
+    ``options`` holds what several share)."""
     names = sorted(
         m.name for m in pkgutil.iter_modules(commands.__path__) if not m.name.startswith("_")
     )
-    return [importlib.import_module(f"gripwalk.commands.{name}") for name in names]
+    modules = [importlib.import_module(f"gripwalk.commands.{name}") for name in names]
+    return [module for module in modules if hasattr(module, "NAME")]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -129,6 +129,16 @@ def plan_walk(scenario: Scenario, robot: Robot, terrain: Terrain, planner: Any =
     return planner.plan(robot, terrain)
 
 
+def scene(
+    scenario: Scenario, robot: Robot | None = None, terrain: Terrain | None = None
+) -> tuple[Robot, Terrain, WalkPlan]:
+    """``(robot, terrain, plan)`` of a scenario, as :func:`build_world` makes them (for
+    viewers, which need no dynamics)."""
+    robot = robot if robot is not None else make_robot(scenario)
+    terrain = terrain if terrain is not None else make_terrain(scenario)
+    return robot, terrain, plan_walk(scenario, robot, terrain)
+
+
 @dataclass(frozen=True)
 class World:
     """Everything one run needs, built from a scenario (:func:`build_world`).

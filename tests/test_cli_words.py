@@ -13,7 +13,7 @@ import tomllib
 
 import gripwalk as gw
 from gripwalk.cli import build_parser
-from gripwalk.commands.simulate import scenario_from_args
+from gripwalk.commands.options import scenario_from_args
 from gripwalk.scenario import PRESET_ALIASES, PRESET_NAMES, Scenario
 
 if sys.version_info >= (3, 11):
@@ -206,3 +206,39 @@ def test_every_scenario_field_has_a_command_line_flag():
     assert changed.regrasp is True and changed.stop_on_floating is True
     assert changed.grasp_tolerance == 0.02
     assert scenario_from_args(parsed("simulate", "--no-regrasp")).regrasp is False
+
+
+def test_a_new_scenario_field_gets_its_flag_from_the_docstring():
+    """A parameter added to the scenario (and its part) needs no edit of the command line:
+    its flag and help come from the field and the Scenario docstring."""
+    from dataclasses import dataclass
+
+    from gripwalk.commands.options import attribute_docs, scenario_flags, scenario_switches
+
+    @dataclass(frozen=True)
+    class Extended(Scenario):
+        """A scenario with two more parameters.
+
+        Attributes:
+            pull_off: the grip's pull-off limit [N], beside
+                its shear limit.
+            shear_only: whether only the shear limit counts.
+        """
+
+        pull_off: float = 2.0
+        shear_only: bool = False
+
+    assert (
+        attribute_docs(Extended)["pull_off"]
+        == "the grip's pull-off limit [N], beside its shear limit."
+    )
+    assert scenario_flags(Extended)["pull_off"] == (
+        float,
+        "OFF",
+        attribute_docs(Extended)["pull_off"],
+    )
+    assert scenario_switches(Extended)["shear_only"] == "whether only the shear limit counts."
+    # the real scenario: every plain field has its flag, with the curated help where given
+    flags = scenario_flags()
+    assert flags["period"][2] == "gait period [s]"
+    assert {"sequence", "gravity", "name"}.isdisjoint(flags)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import gripwalk as gw
-from gripwalk.commands.simulate import add_scenario_arguments, scenario_from_args
+from gripwalk.commands.options import add_scenario_arguments, scenario_from_args
 from gripwalk.legs import (
     CONVENTION,
     PAPER_GRIPPER_DIRECTIONS_DEG,

@@ -217,7 +217,7 @@ def test_realtime_pacing(monkeypatch):
     sleeps: list[float] = []
     monkeypatch.setattr(pacing.time, "sleep", sleeps.append)
     now = [100.0]
-    pace = pacing._Pacer(2.0, clock=lambda: now[0])
+    pace = pacing.Pacer(2.0, clock=lambda: now[0])
     pace(0.0)  # the first frame sets the origin
     now[0] = 100.1
     pace(1.0)  # due at 100.5 (1 s of simulated time at twice real time)
@@ -225,7 +225,7 @@ def test_realtime_pacing(monkeypatch):
     now[0] = 101.0
     pace(1.2)  # late: no sleep
     assert len(sleeps) == 1
-    fast = pacing._Pacer(0.0, clock=lambda: now[0])
+    fast = pacing.Pacer(0.0, clock=lambda: now[0])
     for t in (0.0, 1.0, 2.0):
         fast(t)
     assert len(sleeps) == 1
@@ -269,7 +269,7 @@ def test_replay_of_a_loaded_result(robot, result_file):
     viewer = mv.Viewer(robot, server=False)
     viewer.show_result(loaded)
     frames = viewer.play(loaded, realtime=0, fps=10)
-    assert frames == len(pacing._frame_indices(loaded.time, 10)) >= 10 * loaded.time[-1]
+    assert frames == len(pacing.frame_indices(loaded.time, 10)) >= 10 * loaded.time[-1]
     assert viewer.record.has("/meshcat/trail/base")
     animation = viewer.animation(loaded, fps=10).lower()
     clips = {entry["path"]: entry["clip"] for entry in animation}

@@ -31,7 +31,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from gripwalk.commands.simulate import check_robot_flags
+    from gripwalk.commands.options import check_robot_flags
     from gripwalk.robot import load_robot
 
     check_robot_flags(args)

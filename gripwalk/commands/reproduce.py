@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from gripwalk.commands.simulate import add_ground_contact_flag
+from gripwalk.commands.options import add_ground_contact_flag
 
 NAME = "reproduce"
 HELP = "run the paper's Comparisons I and II and write figures, summary.csv and report.md"

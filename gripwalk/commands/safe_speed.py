@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import argparse
 
-from gripwalk.commands.sweep import add_base_arguments, base_scenario
+from gripwalk.commands.options import add_base_arguments, base_scenario
 
 NAME = "safe-speed"
 HELP = (
@@ -59,8 +59,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from gripwalk.commands.simulate import written
-    from gripwalk.commands.sweep import parse_grid
+    from gripwalk.commands.options import parse_grid, written
     from gripwalk.errors import ConfigurationError
     from gripwalk.outputs import check_output
     from gripwalk.studies.sweeps import RESULT_FORMATS

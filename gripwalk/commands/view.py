@@ -22,7 +22,7 @@ ORDER = 30
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from gripwalk.commands.simulate import add_scenario_arguments
+    from gripwalk.commands.options import add_scenario_arguments, add_viewer_arguments
 
     add_scenario_arguments(parser)
     for action in parser._actions:
@@ -54,19 +54,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def add_viewer_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--realtime``, shared with ``simulate --viewer``."""
-    parser.add_argument(
-        "--realtime",
-        type=float,
-        default=1.0,
-        metavar="FACTOR",
-        help="real-time factor of the live view (1: real time; 0: as fast as it runs)",
-    )
-
-
 def run(args: argparse.Namespace) -> int:
-    from gripwalk.commands.simulate import written
+    from gripwalk.commands.options import written
     from gripwalk.errors import ConfigurationError
     from gripwalk.outputs import check_output
     from gripwalk.viz import live
@@ -84,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
 
         result = SimulationResult.load(source)
     else:
-        from gripwalk.commands.simulate import scenario_from_args
+        from gripwalk.commands.options import scenario_from_args
 
         scenario = scenario_from_args(args)
     if args.html is not None:

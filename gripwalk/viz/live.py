@@ -13,7 +13,9 @@ from pathlib import Path
 
 from gripwalk.robot import Robot
 from gripwalk.viz.meshcat_viewer import FORCE_SCALE, FPS, Viewer
-from gripwalk.viz.pacing import _check_realtime
+from gripwalk.viz.pacing import check_realtime
+from gripwalk.world import make_robot as load_scenario_robot
+from gripwalk.world import scene as scene_for_scenario
 
 __all__ = [
     "export_html",
@@ -23,28 +25,6 @@ __all__ = [
     "scene_for_scenario",
     "simulate_live",
 ]
-
-
-def load_scenario_robot(scenario) -> Robot:
-    """The robot a scenario names (its URDF, leg mapping and robot name)."""
-    from gripwalk.robot import load_robot
-
-    return load_robot(
-        scenario.urdf, getattr(scenario, "legs", None), robot=getattr(scenario, "robot", None)
-    )
-
-
-def scene_for_scenario(scenario, robot: Robot | None = None, terrain=None):
-    """The robot, terrain and walk plan a scenario simulates.
-
-    Returns:
-        ``(robot, terrain, plan)``.
-    """
-    from gripwalk.simulation import make_terrain, plan_walk
-
-    robot = robot if robot is not None else load_scenario_robot(scenario)
-    terrain = terrain if terrain is not None else make_terrain(scenario)
-    return robot, terrain, plan_walk(scenario, robot, terrain)
 
 
 def simulate_live(
@@ -73,7 +53,7 @@ def simulate_live(
     from gripwalk.errors import SimulationDivergedError
     from gripwalk.simulation import simulate
 
-    _check_realtime(realtime)
+    check_realtime(realtime)
     if viewer is None:
         viewer = Viewer(robot)
     robot = robot if robot is not None else viewer.robot

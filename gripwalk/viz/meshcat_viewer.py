@@ -55,8 +55,8 @@ import umsgpack
 from gripwalk.contact import GripperState
 from gripwalk.errors import ModelError
 from gripwalk.robot import N_LEGS, Robot, mesh_package_dirs
-from gripwalk.viz.pacing import LiveCallback, _check_realtime, _frame_indices, _Pacer
-from gripwalk.viz.scene import SceneRecord, _Window
+from gripwalk.viz.pacing import LiveCallback, Pacer, check_realtime, frame_indices
+from gripwalk.viz.scene import SceneRecord, Window
 from gripwalk.viz.server import ServerProcess, ViewerError, start_server
 
 with warnings.catch_warnings():
@@ -161,7 +161,7 @@ class Viewer:
         self.force_scale = float(force_scale)
         self.record = SceneRecord()
         self._server = start_server() if server else None
-        self._window = _Window(self.record, self._server)
+        self._window = Window(self.record, self._server)
         self.vis = meshcat.Visualizer(window=self._window)
         urdf = Path(robot.urdf_path)
         try:
@@ -333,9 +333,9 @@ class Viewer:
             ``(terrain, plan)``.
         """
         if terrain is None or plan is None:
-            from gripwalk.viz.live import scene_for_scenario
+            from gripwalk.world import scene
 
-            _, terrain, plan = scene_for_scenario(scenario, self.robot, terrain)
+            _, terrain, plan = scene(scenario, self.robot, terrain)
         self.title = f"gripwalk: {scenario.name}"
         self.show_terrain(terrain)
         self.show_plan(plan)
@@ -466,9 +466,9 @@ class Viewer:
     def play(self, result, realtime: float = 1.0, fps: float = FPS) -> int:
         """Stream a result's frames to the viewer, paced at ``realtime`` x real time
         (0: as fast as they go). Returns the number of frames shown."""
-        _check_realtime(realtime)
-        indices = _frame_indices(result.time, fps)
-        pace = _Pacer(realtime)
+        check_realtime(realtime)
+        indices = frame_indices(result.time, fps)
+        pace = Pacer(realtime)
         for i in indices:
             self.show_result_frame(result, int(i))
             pace(float(result.time[i]))
@@ -477,7 +477,7 @@ class Viewer:
     def animation(self, result, fps: float = FPS) -> Animation:
         """A meshcat animation of a result, one keyframe every 1 / fps s of simulated time."""
         anim = Animation(default_framerate=fps)
-        indices = _frame_indices(result.time, fps)
+        indices = frame_indices(result.time, fps)
         for i in indices:
             frame = int(round(float(result.time[i] - result.time[0]) * fps))
             cmds = self.frame_commands(

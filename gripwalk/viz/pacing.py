@@ -2,8 +2,8 @@
 
 :class:`LiveCallback` is the ``callback(t, q, gripper_force)`` of
 :func:`gripwalk.simulation.simulate` that streams a run to a
-:class:`~gripwalk.viz.meshcat_viewer.Viewer`; :class:`_Pacer` sleeps so that
-simulated time is shown at a real-time factor; :func:`_frame_indices` picks the
+:class:`~gripwalk.viz.meshcat_viewer.Viewer`; :class:`Pacer` sleeps so that
+simulated time is shown at a real-time factor; :func:`frame_indices` picks the
 logged samples of a replay at a frame rate.
 """
 
@@ -24,7 +24,7 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["LiveCallback"]
 
 
-def _frame_indices(times: np.ndarray, fps: float) -> np.ndarray:
+def frame_indices(times: np.ndarray, fps: float) -> np.ndarray:
     """Indices of the logged samples nearest to a 1 / fps grid over the run."""
     from gripwalk.errors import require
 
@@ -41,7 +41,7 @@ def _frame_indices(times: np.ndarray, fps: float) -> np.ndarray:
     return indices
 
 
-def _check_realtime(realtime: float) -> None:
+def check_realtime(realtime: float) -> None:
     from gripwalk.errors import require
 
     require(
@@ -51,7 +51,7 @@ def _check_realtime(realtime: float) -> None:
     )
 
 
-class _Pacer:
+class Pacer:
     """Sleeps so that simulated time t is shown at wall time start + t / realtime."""
 
     def __init__(self, realtime: float, clock: Callable[[], float] = time.perf_counter) -> None:
@@ -92,11 +92,11 @@ class LiveCallback:
     """
 
     def __init__(self, viewer: Viewer, plan=None, realtime: float = 1.0) -> None:
-        _check_realtime(realtime)
+        check_realtime(realtime)
         self.viewer = viewer
         self.realtime = float(realtime)
         self.frames = 0
-        self._pace = _Pacer(realtime)
+        self._pace = Pacer(realtime)
         self._windows = [[] for _ in range(N_LEGS)]
         if plan is not None:
             for swing in plan.swings:

@@ -3,7 +3,7 @@
 :class:`SceneRecord` keeps every command sent, per path, so a page opened later,
 or a file written with no server at all, gets the whole scene; its
 :meth:`SceneRecord.static_html` inlines meshcat's page script, the scene and the
-animation in one file. :class:`_Window` is what ``meshcat.Visualizer`` writes
+animation in one file. :class:`Window` is what ``meshcat.Visualizer`` writes
 to: every command goes to the record and, with a server, to the server.
 """
 
@@ -154,7 +154,7 @@ if (gripwalkSeek && viewer.animator.actions.length > 0) {{
 """
 
 
-class _Window:
+class Window:
     """What ``meshcat.Visualizer`` needs of a window: every command goes to the
     record and, when there is a server, to the server.
 

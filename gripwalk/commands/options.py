@@ -1,0 +1,434 @@
+"""The command-line options that several ``gripwalk`` commands share, in one place.
+
+The scenario flags (one per scenario field: ``--period 2``, ``--no-regrasp``, ...), the
+preset or TOML file they change, the robot flags, the executor flags of the studies,
+``--realtime``, the parsing of ``--grid``, and the line that says where an output went.
+Not a command itself (it has no ``NAME``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from dataclasses import fields
+from pathlib import Path
+
+#: Scenario fields offered as flags (``--period 2`` ...): type, metavar, help.
+_FLAGS = {
+    "period": (float, "T", "gait period [s]"),
+    "duty_ratio": (float, "BETA", "duty ratio, in [0.75, 1)"),
+    "stride": (float, "R", "distance per cycle [m]"),
+    "step_height": (float, "H", "swing height above the footholds' midpoint [m]"),
+    "cycles": (int, "N", "number of gait cycles"),
+    "trajectory": (str, "SHAPE", "spline or linear"),
+    "goal_distance": (float, "M", "goal distance [m] (default: cycles x stride)"),
+    "goal_tolerance": (float, "M", "how close to the goal counts as reaching it [m]"),
+    "base_height": (float, "M", "initial base height above the ground [m]"),
+    "gripper_distance": (float, "M", "initial gripper distance from the base's axis [m]"),
+    "kp": (float, "KP", "proportional gain of Eq. (5) [N m/rad]"),
+    "kd": (float, "KD", "derivative gain of Eq. (5) [N m s/rad]"),
+    "torque_limit": (float, "NM", "joint torque limit [N m]"),
+    "joint_damping": (float, "B", "viscous damping of every joint [N m s/rad] (default: URDF)"),
+    "armature": (float, "KGM2", "rotor inertia added at every joint [kg m^2] (default: 0)"),
+    "stiffness": (float, "KS", "gripper spring stiffness K_s [N/m]"),
+    "damping": (float, "DS", "gripper damping D_s [N s/m]"),
+    "holding_force": (float, "N", "gripper holding force [N]"),
+    "detachment": (str, "RULE", "norm (the paper) or pulling"),
+    "anchor": (str, "RULE", "spring rest point at touch-down: gripper or foothold"),
+    "grasp_tolerance": (float, "M", "a touch-down this close to its foothold grasps [m]"),
+    "seed": (int, "SEED", "terrain seed"),
+    "terrain_roughness": (float, "M", "RMS terrain roughness [m] (0: flat)"),
+    "terrain_hurst": (float, "H", "Hurst exponent of the fractal terrain, in (0, 1)"),
+    "terrain_resolution": (int, "N", "terrain grid nodes per axis"),
+    "dt": (float, "S", "time step [s]"),
+    "integrator": (str, "NAME", "euler (semi-implicit) or rk4"),
+    "settle_time": (float, "S", "time simulated after the last cycle [s]"),
+    "log_interval": (float, "S", "time between logged samples [s] (0: every step)"),
+}
+
+#: Scenario switches offered as --NAME / --no-NAME.
+_SWITCHES = {
+    "regrasp": "a detached gripper grasps again at its next touch-down (default: no)",
+    "stop_on_floating": "end the run when the robot floats (default: no)",
+}
+
+
+#: Scenario fields with flags of their own below (or none: ``name`` is ``--name``).
+_SPECIAL = (
+    "name",
+    "ground_contact",
+    "sequence",
+    "terrain_size",
+    "gravity",
+    "urdf",
+    "robot",
+    "legs",
+)
+
+
+def scenario_flags(scenario_class: type | None = None) -> dict[str, tuple[type, str, str]]:
+    """Every scenario field of one number or word, as ``--field-name VALUE``: the help
+    of :data:`_FLAGS`, else the field's line in the Scenario docstring (so a new
+    field of the scenario has its flag without an edit here): ``{field: (type,
+    metavar, help)}``."""
+    from gripwalk.scenario import Scenario
+
+    scenario_class = scenario_class or Scenario
+    flags = dict(_FLAGS)
+    docs = attribute_docs(scenario_class)
+    kinds = {"float": float, "int": int, "str": str}
+    for field in fields(scenario_class):
+        kind = kinds.get(str(field.type).split(" ")[0].split("[")[0])
+        if field.name in flags or field.name in _SPECIAL or kind is None:
+            continue
+        flags[field.name] = (kind, field.name.split("_")[-1].upper(), docs.get(field.name, ""))
+    return flags
+
+
+def scenario_switches(scenario_class: type | None = None) -> dict[str, str]:
+    """Every true-or-false scenario field, as ``--field-name`` / ``--no-field-name``:
+    ``{field: help}``."""
+    from gripwalk.scenario import Scenario
+
+    scenario_class = scenario_class or Scenario
+    docs = attribute_docs(scenario_class)
+    switches = dict(_SWITCHES)
+    for field in fields(scenario_class):
+        if str(field.type) == "bool" and field.name not in (*switches, *_SPECIAL):
+            switches[field.name] = docs.get(field.name, "")
+    return switches
+
+
+def attribute_docs(cls: type) -> dict[str, str]:
+    """The ``Attributes:`` section of a Google-style class docstring, by attribute
+    (``"kp, kd: PD gains"`` gives both the text)."""
+    doc = cls.__doc__ or ""
+    if "Attributes:" not in doc:
+        return {}
+    out: dict[str, str] = {}
+    names: list[str] = []
+    indent = None  # of the attribute lines; deeper lines continue the one above
+    for line in doc.split("Attributes:", 1)[1].splitlines()[1:]:
+        stripped = line.strip()
+        if not stripped:
+            break
+        depth = len(line) - len(line.lstrip())
+        indent = depth if indent is None else indent
+        head, colon, text = stripped.partition(": ")
+        if depth <= indent and colon and all(n.strip().isidentifier() for n in head.split(",")):
+            names = [n.strip() for n in head.split(",")]
+            for name in names:
+                out[name] = text
+        else:
+            for name in names:
+                out[name] += " " + stripped
+    return out
+
+
+def add_ground_contact_flag(parser: argparse.ArgumentParser, why: str = "") -> None:
+    """``--no-ground-contact``: ``args.ground_contact`` False when given, else None."""
+    parser.add_argument(
+        "--no-ground-contact",
+        dest="ground_contact",
+        action="store_const",
+        const=False,
+        default=None,
+        help=f"let grippers that hold nothing pass through the terrain{why} (default: the "
+        "ground pushes them out)",
+    )
+
+
+def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
+    """Flags shared by commands that take a scenario."""
+    from gripwalk.dynamics import GRAVITY_PRESETS
+    from gripwalk.legs import ROBOT_NAMES
+    from gripwalk.scenario import preset_choices
+
+    parser.add_argument(
+        "scenario",
+        nargs="?",
+        default=None,
+        help=f"a TOML scenario file, or a preset: {preset_choices()}",
+    )
+    parser.add_argument(
+        "--preset",
+        default=None,
+        metavar="NAME",
+        help="a paper preset as the base scenario (instead of SCENARIO), as above",
+    )
+    parser.add_argument(
+        "--name",
+        default=None,
+        help="the run's name in tables, plots and titles (default: the scenario's, with "
+        "the flags that change it)",
+    )
+    for name, (kind, metavar, text) in scenario_flags().items():
+        parser.add_argument(
+            f"--{name.replace('_', '-')}",
+            dest=name,
+            type=kind,
+            default=None,
+            metavar=metavar,
+            help=text,
+        )
+    add_ground_contact_flag(parser)
+    for name, text in scenario_switches().items():
+        parser.add_argument(
+            f"--{name.replace('_', '-')}",
+            dest=name,
+            action=argparse.BooleanOptionalAction,
+            default=None,
+            help=text,
+        )
+    parser.add_argument("--sequence", default=None, help="swing order, e.g. 1,3,4,2")
+    parser.add_argument(
+        "--terrain-size", default=None, metavar="LX,LY", help="terrain extent along x, y [m]"
+    )
+    parser.add_argument(
+        "--gravity",
+        default=None,
+        help=f"a preset ({', '.join(GRAVITY_PRESETS)}) or gx,gy,gz [m/s^2]",
+    )
+    parser.add_argument(
+        "--urdf", default=None, help="a URDF file (default: the paper's robot; not with --robot)"
+    )
+    parser.add_argument(
+        "--robot",
+        default=None,
+        metavar="NAME",
+        help=f"a robot known by name: {', '.join(ROBOT_NAMES)} (default: paper; "
+        "solo12 from example-robot-data; not with --urdf)",
+    )
+    parser.add_argument(
+        "--legs",
+        default=None,
+        metavar="FILE",
+        help="the leg mapping TOML file of --urdf (default: <urdf>.legs.toml or legs.toml "
+        "beside it, else the leg{i}_joint1..3 / gripper_{i} naming convention)",
+    )
+
+
+def scenario_from_args(args: argparse.Namespace, default: str = "comparison-1-spline"):
+    """Build the scenario a command line asks for: a preset or a TOML file (SCENARIO or
+    ``--preset``, else ``default``), changed by the flags; its name says what changed."""
+    from gripwalk.errors import ConfigurationError
+    from gripwalk.scenario import Scenario, numbers_from_text, preset_choices, preset_name
+
+    source = args.scenario
+    if getattr(args, "preset", None) is not None:
+        if source is not None:
+            raise ConfigurationError(
+                f"give a SCENARIO or --preset, not both (got {source!r} and --preset {args.preset})"
+            )
+        if preset_name(args.preset) is None:
+            raise ConfigurationError(
+                f"--preset must be one of {preset_choices()}, got {args.preset!r}"
+            )
+        source = args.preset
+    if source is None:
+        base = Scenario.preset(default)
+    elif preset_name(source) is not None:
+        base = Scenario.preset(source)
+    elif source.endswith(".toml") or Path(source).exists():
+        base = Scenario.from_toml(source)
+    else:
+        raise ConfigurationError(
+            f"scenario must be a TOML file or a preset ({preset_choices()}), got {source!r}"
+        )
+    check_robot_flags(args)
+    changes = {
+        name: getattr(args, name) for name in scenario_flags() if getattr(args, name) is not None
+    }
+    if getattr(args, "ground_contact", None) is not None:
+        changes["ground_contact"] = args.ground_contact
+    for name in scenario_switches():
+        if getattr(args, name, None) is not None:
+            changes[name] = getattr(args, name)
+    for flag, field in (
+        ("--sequence", "sequence"),
+        ("--gravity", "gravity"),
+        ("--terrain-size", "terrain_size"),
+    ):
+        text = getattr(args, field)
+        if text is None:
+            continue
+        numbers = numbers_from_text(text)
+        if field == "gravity" and numbers is None:
+            changes[field] = text.strip()  # a preset name, checked by the scenario
+        elif numbers is None:
+            raise ConfigurationError(f"{flag} must be numbers separated by commas, got {text!r}")
+        else:
+            changes[field] = tuple(numbers)
+    for name in ("urdf", "robot", "legs"):
+        if getattr(args, name, None) is not None:
+            changes[name] = getattr(args, name)
+    scenario = dataclasses.replace(base, **changes) if changes else base
+    if getattr(args, "name", None) is not None:
+        scenario = dataclasses.replace(scenario, name=args.name)
+    elif scenario != base:
+        scenario = dataclasses.replace(scenario, name=changed_name(base, scenario))
+    # a robot's stance is its leg mapping's unless set (gripwalk.world.stance_of)
+    return scenario
+
+
+def check_robot_flags(args: argparse.Namespace) -> None:
+    from gripwalk.errors import ConfigurationError
+    from gripwalk.legs import ROBOT_NAMES
+
+    robot, urdf = getattr(args, "robot", None), getattr(args, "urdf", None)
+    if robot is not None and robot not in ROBOT_NAMES:
+        raise ConfigurationError(
+            f"--robot must be one of {', '.join(ROBOT_NAMES)}, got {robot!r} (or give a URDF "
+            "file with --urdf)"
+        )
+    if robot is not None and urdf is not None:
+        raise ConfigurationError(
+            f"--robot and --urdf exclude each other: --robot {robot} is a robot whose URDF "
+            f"gripwalk knows, --urdf {urdf} another one; give one of them"
+        )
+
+
+def changed_name(base, scenario) -> str:
+    """The base's name and the fields that differ from it: "comparison_1_spline with
+    period=2, cycles=1, trajectory=linear"."""
+    changed = []
+    for field in dataclasses.fields(scenario):
+        old, new = getattr(base, field.name), getattr(scenario, field.name)
+        if field.name != "name" and old != new:
+            changed.append(f"{field.name}={_shown(field.name, new)}")
+    return f"{base.name} with {', '.join(changed)}" if changed else base.name
+
+
+def _shown(name: str, value) -> str:
+    if isinstance(value, float):
+        return f"{value:g}"
+    if isinstance(value, tuple):
+        return ",".join(_shown(name, v) for v in value)
+    if name in ("urdf", "legs") and value is not None:
+        return Path(value).name
+    return str(value)
+
+
+def written(write, path, flag: str, what: str) -> str:
+    """Write an output checked before the work; the line that says where it went."""
+    from gripwalk.outputs import write_output
+
+    path, note = write_output(write, path, flag)
+    return f"{what} written to {path}" + (f" {note}" if note else "")
+
+
+def add_viewer_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--realtime``, shared with ``simulate --viewer``."""
+    parser.add_argument(
+        "--realtime",
+        type=float,
+        default=1.0,
+        metavar="FACTOR",
+        help="real-time factor of the live view (1: real time; 0: as fast as it runs)",
+    )
+
+
+def add_base_arguments(parser: argparse.ArgumentParser) -> None:
+    """The base scenario (a file, a preset and flags) and the executor flags."""
+    add_scenario_arguments(parser)
+    parser.add_argument(
+        "--executor",
+        choices=("serial", "processes", "dask"),
+        default="processes",
+        help="where the runs go (default: processes)",
+    )
+    parser.add_argument(
+        "--workers", type=int, default=None, help="worker processes (default: the CPUs)"
+    )
+    parser.add_argument(
+        "--address",
+        default=None,
+        help="a Dask scheduler, e.g. tcp://host:8786 (with --executor dask; "
+        "default: a LocalCluster)",
+    )
+    parser.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="show a progress bar (default: on a terminal)",
+    )
+
+
+def base_scenario(args: argparse.Namespace, default: str = "comparison-1-spline"):
+    """The base scenario of the command line (``--preset`` or SCENARIO, then flags)."""
+    return scenario_from_args(args, default=default)
+
+
+def parse_grid(items: list[str]) -> dict[str, list]:
+    """``["period=1,1.5", "seed=0..3"]`` -> ``{"period": [1.0, 1.5], "seed": [0, 1, 2, 3]}``.
+
+    Values are typed after the scenario field: integers accept ranges ``A..B``
+    (inclusive); tuple fields (``sequence``, ``gravity``) separate values with
+    ``;`` and components with ``,``; ``none`` is None for optional fields.
+    """
+    from gripwalk.errors import ConfigurationError
+    from gripwalk.scenario import Scenario
+
+    types = {f.name: str(f.type) for f in fields(Scenario)}
+    grid: dict[str, list] = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        key = key.strip().replace("-", "_")
+        if not sep or not key or not text.strip():
+            raise ConfigurationError(f"--grid must be FIELD=V1,V2,..., got {item!r}")
+        if key not in types:
+            raise ConfigurationError(
+                f"--grid {item!r}: {key!r} is not a scenario parameter; known: "
+                + ", ".join(sorted(types))
+            )
+        if key in grid:
+            raise ConfigurationError(f"--grid {key} given twice")
+        grid[key] = _values(key, types[key], text.strip(), item)
+    return grid
+
+
+def _values(key: str, annotation: str, text: str, item: str) -> list:
+    from gripwalk.errors import ConfigurationError
+
+    def bad(expected: str) -> ConfigurationError:
+        return ConfigurationError(f"--grid {item!r}: {key} values must be {expected}")
+
+    if annotation.startswith("tuple"):
+        out = []
+        for part in text.split(";"):
+            if "," in part:
+                try:
+                    numbers = [float(x) for x in part.split(",")]
+                except ValueError:
+                    raise bad("numbers separated by ',' (values by ';')") from None
+                out.append(
+                    tuple(int(x) for x in numbers) if "int" in annotation else tuple(numbers)
+                )
+            else:
+                out.append(part.strip())
+        return out
+    values: list = []
+    for part in (p.strip() for p in text.split(",")):
+        if part.lower() == "none" and "None" in annotation:
+            values.append(None)
+        elif annotation.startswith("bool"):
+            if part.lower() not in ("true", "false"):
+                raise bad("true or false")
+            values.append(part.lower() == "true")
+        elif annotation.startswith("int"):
+            try:
+                if ".." in part:
+                    start, stop = (int(x) for x in part.split(".."))
+                    values.extend(range(start, stop + 1))
+                else:
+                    values.append(int(part))
+            except ValueError:
+                raise bad("integers or ranges A..B") from None
+        elif annotation.startswith("float"):
+            try:
+                values.append(float(part))
+            except ValueError:
+                raise bad("numbers") from None
+        else:
+            values.append(part)
+    return values
