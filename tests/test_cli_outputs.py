@@ -74,8 +74,8 @@ BAD_OUTPUTS = [
         "gripwalk: error: --plot 'safe.jpg': a plot must end in .png, .pdf or .svg, got '.jpg'",
     ),
     (
-        ["safe-speed", *SHORT[:2], "--seeds", "0", "--results", "."],
-        "gripwalk: error: --results '.' is a folder; give a results table name ending in "
+        ["safe-speed", *SHORT[:2], "--seeds", "0", "--out", "."],
+        "gripwalk: error: --out '.' is a folder; give a results table name ending in "
         ".csv, .parquet or .pq",
     ),
     (

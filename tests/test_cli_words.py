@@ -242,3 +242,14 @@ def test_a_new_scenario_field_gets_its_flag_from_the_docstring():
     flags = scenario_flags()
     assert flags["period"][2] == "gait period [s]"
     assert {"sequence", "gravity", "name"}.isdisjoint(flags)
+
+
+def test_every_command_writes_its_table_or_result_with_out():
+    """--out names the output of simulate, sweep, safe-speed (its former --results still
+    reads) and reproduce."""
+    parser = build_parser()
+    assert parser.parse_args(["simulate", "--out", "r.npz"]).out == "r.npz"
+    assert parser.parse_args(["sweep", "--out", "s.csv"]).out == "s.csv"
+    assert parser.parse_args(["safe-speed", "--out", "t.csv"]).out == "t.csv"
+    assert parser.parse_args(["safe-speed", "--results", "t.csv"]).out == "t.csv"
+    assert parser.parse_args(["reproduce", "--out", "folder"]).out == "folder"

@@ -82,7 +82,7 @@ def test_ctrl_c_in_a_process_sweep_is_one_line_and_keeps_the_rows(tmp_path):
 def test_ctrl_c_in_a_safe_speed_search_is_one_line_and_keeps_the_rows(tmp_path):
     table = tmp_path / "safe.csv"
     done = interrupt_when_rows_appear(
-        ["safe-speed", "--seeds", "0..99", "--results", str(table), "--executor", "serial"]
+        ["safe-speed", "--seeds", "0..99", "--out", str(table), "--executor", "serial"]
         + ["--no-progress"],
         table,
     )

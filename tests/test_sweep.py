@@ -360,3 +360,41 @@ def test_grid_values_may_be_numpy_arrays_and_ranges():
     scenarios = grid_scenarios(SHORT, {"period": np.array([1.0, 2.0]), "seed": range(2)})
     assert [(sc.period, sc.seed) for sc in scenarios] == [(1.0, 0), (1.0, 1), (2.0, 0), (2.0, 1)]
     assert all(type(sc.period) is float and type(sc.seed) is int for sc in scenarios)
+
+
+def test_one_execution_object_for_every_study(tmp_path, serial_frame):
+    """sweep, monte_carlo and fastest_safe_period take the same Execution, or its fields
+    as keywords; an unknown option is refused with the known ones."""
+    from gripwalk.studies.safe_speed import fastest_safe_period
+    from gripwalk.studies.sweeps import Execution
+
+    serial = Execution(executor="serial")
+    pd.testing.assert_frame_equal(sweep(SHORT, GRID, execution=serial), serial_frame)
+    path = tmp_path / "runs.csv"
+    # the object with a keyword on top: the keyword wins
+    frame = sweep(SHORT, GRID, execution=serial, results_path=path)
+    pd.testing.assert_frame_equal(frame, serial_frame)
+    assert len(ResultStore(path)) == len(serial_frame)
+    by_object = monte_carlo(
+        SHORT, periods=[1.0], trajectories=["spline"], seeds=[0, 1], execution=serial
+    )
+    by_keywords = monte_carlo(
+        SHORT, periods=[1.0], trajectories=["spline"], seeds=[0, 1], executor="serial"
+    )
+    pd.testing.assert_frame_equal(by_object, by_keywords)
+    found = fastest_safe_period(SHORT, 1.0, [0], 1.0, 2.0, 0.5, execution=serial)
+    again = fastest_safe_period(SHORT, 1.0, [0], 1.0, 2.0, 0.5, executor="serial")
+    assert (found.period, found.status) == (again.period, again.status)
+    pd.testing.assert_frame_equal(found.runs, again.runs)
+    for study in (
+        lambda: sweep(SHORT, GRID, executer="serial"),
+        lambda: monte_carlo(SHORT, periods=[1.0], executer="serial"),
+        lambda: fastest_safe_period(SHORT, executer="serial"),
+    ):
+        with pytest.raises(
+            TypeError,
+            match="unknown execution option 'executer'; the options "
+            "are: executor, workers, address, results_path, progress, run_fn, "
+            "on_result",
+        ):
+            study()

@@ -49,9 +49,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--tolerance", type=float, default=0.05, help="bracket width to stop at [s] (0.05)"
     )
     parser.add_argument(
-        "--results",
+        "--out",
+        "-o",
+        "--results",  # its former name
+        dest="out",
         default=None,
-        help="a .csv or .parquet file for the runs (makes the search resumable)",
+        help="a .csv or .parquet file for the runs (makes the search resumable), as for "
+        "`gripwalk sweep --out`",
     )
     parser.add_argument(
         "--plot", default=None, help="save the peak force plot to this file (.png, .pdf, .svg)"
@@ -71,16 +75,16 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigurationError(
             f"--seeds must be integers or ranges A..B separated by commas, got {args.seeds!r}"
         ) from None
-    if args.results is not None:
-        check_output(args.results, tuple(RESULT_FORMATS), "--results", "results table")
+    if args.out is not None:
+        check_output(args.out, tuple(RESULT_FORMATS), "--out", "results table")
     plot = None if args.plot is None else check_output(args.plot, PLOT_FORMATS, "--plot", "plot")
     try:
         found = search(scenario, seeds, args)
     except KeyboardInterrupt:
         raise KeyboardInterrupt(
-            f"the finished runs are in {args.results}; run the same command again to resume"
-            if args.results is not None
-            else "no run was kept (with --results FILE an interrupted search resumes)"
+            f"the finished runs are in {args.out}; run the same command again to resume"
+            if args.out is not None
+            else "no run was kept (with --out FILE an interrupted search resumes)"
         ) from None
     print(found.format())
     if plot is not None:
@@ -102,6 +106,6 @@ def search(scenario, seeds, args: argparse.Namespace):
         executor=args.executor,
         workers=args.workers,
         address=args.address,
-        results_path=args.results,
+        results_path=args.out,
         progress=args.progress,
     )

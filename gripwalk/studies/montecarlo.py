@@ -19,13 +19,13 @@ holds); :func:`detachment_statistics` turns such a table into the statistics.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from gripwalk.errors import ConfigurationError
 from gripwalk.scenario import Scenario
-from gripwalk.studies.sweeps import RunFunction, sweep
+from gripwalk.studies.sweeps import Execution, sweep
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
@@ -41,13 +41,8 @@ def monte_carlo(
     trajectories: Sequence[str] = ("spline", "linear"),
     seeds: Iterable[int] = range(10),
     *,
-    executor: Any = "processes",
-    workers: int | None = None,
-    address: str | None = None,
-    results_path: str | Path | None = None,
-    progress: bool | None = None,
-    run_fn: RunFunction | None = None,
-    on_result: Callable[[dict[str, Any]], None] | None = None,
+    execution: Execution | None = None,
+    **options: Any,
 ) -> pd.DataFrame:
     """Detachment probability and force statistics against the period and trajectory shape.
 
@@ -56,8 +51,8 @@ def monte_carlo(
         periods: gait periods T [s].
         trajectories: trajectory shapes ("spline", "linear").
         seeds: terrain seeds (one run per seed per pair).
-        executor, workers, address, results_path, progress, run_fn, on_result:
-            as for :func:`~gripwalk.studies.sweeps.sweep`.
+        execution: where and how the runs go (:class:`~gripwalk.studies.sweeps.Execution`),
+            or its fields as keywords, as for :func:`~gripwalk.studies.sweeps.sweep`.
 
     Returns:
         The :func:`detachment_statistics` of the runs: one row per trajectory and
@@ -69,13 +64,7 @@ def monte_carlo(
     runs = sweep(
         scenario,
         {"trajectory": list(trajectories), "period": list(periods), "seed": seeds},
-        executor=executor,
-        workers=workers,
-        address=address,
-        results_path=results_path,
-        progress=progress,
-        run_fn=run_fn,
-        on_result=on_result,
+        execution=Execution.of(execution, **options),
     )
     return detachment_statistics(runs, holding_force=scenario.holding_force, stride=scenario.stride)
 

@@ -40,14 +40,14 @@ assumption).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from gripwalk.errors import ConfigurationError
 from gripwalk.scenario import Scenario
-from gripwalk.studies.sweeps import ResultStore, RunFunction, Runner, execute
+from gripwalk.studies.sweeps import Execution, execute
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
@@ -290,14 +290,9 @@ def fastest_safe_period(
     t_min: float = 0.5,
     t_max: float = 4.0,
     tolerance: float = 0.05,
-    executor: Any = "processes",
     *,
-    workers: int | None = None,
-    address: str | None = None,
-    results_path: str | Path | None = None,
-    progress: bool | None = None,
-    run_fn: RunFunction | None = None,
-    on_result: Callable[[dict[str, Any]], None] | None = None,
+    execution: Execution | None = None,
+    **options: Any,
 ) -> SafePeriodResult:
     """The shortest gait period whose peak gripper force stays below the safety limit.
 
@@ -309,13 +304,12 @@ def fastest_safe_period(
         t_min, t_max: the period range searched [s], ``0 < t_min < t_max``.
         tolerance: the step of the grid of periods bisected, ``t_min + k
             tolerance`` (and ``t_max``): the final bracket is at most this wide [s].
-        executor, workers, address, results_path, progress, on_result: as for
-            :func:`~gripwalk.studies.sweeps.sweep` (the workers are started once
-            for the whole search; a results file makes the search resumable).
-        run_fn: a function ``scenario -> summary dict`` used instead of the
-            simulation (tests inject cheap ones; it needs ``max_force`` and
-            ``detached``; ``missed``, ``floating`` and ``goal_reached`` count
-            when it gives them).
+        execution: where and how the runs go (:class:`~gripwalk.studies.sweeps.Execution`),
+            or its fields as keywords, as for :func:`~gripwalk.studies.sweeps.sweep`:
+            the workers are started once for the whole search, and a results file
+            makes it resumable. Its ``run_fn`` (used instead of the simulation; tests
+            inject cheap ones) must give ``max_force`` and ``detached``; ``missed``,
+            ``floating`` and ``goal_reached`` count when it gives them.
 
     Returns:
         A :class:`SafePeriodResult`.
@@ -326,11 +320,12 @@ def fastest_safe_period(
     _check(safety_factor, seeds, t_min, t_max, tolerance)
     seeds = tuple(seeds)
     limit = safety_factor * scenario.holding_force
-    store = ResultStore(results_path)
+    run = Execution.of(execution, **options)
+    store = run.store()
     frames = []
     evaluations: list[PeriodEvaluation] = []
 
-    with Runner(executor, workers, address) as runner:
+    with run.runner() as runner:
 
         def evaluate(periods: Sequence[float]) -> list[PeriodEvaluation]:
             scenarios = [scenario.replace(period=float(T), seed=s) for T in periods for s in seeds]
@@ -339,9 +334,7 @@ def fastest_safe_period(
                 runner,
                 store,
                 ["period", "seed"],
-                progress=progress,
-                run_fn=run_fn,
-                on_result=on_result,
+                run,
                 description="T = " + ", ".join(f"{T:.4g}" for T in periods) + " s",
             )
             frames.append(frame)

@@ -45,6 +45,7 @@ from __future__ import annotations
 import concurrent.futures
 import contextlib
 import csv
+import dataclasses
 import hashlib
 import io
 import itertools
@@ -58,7 +59,7 @@ import sys
 import tempfile
 import threading
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from dataclasses import fields
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -725,24 +726,16 @@ def _pandas():
 # --- the sweep ------------------------------------------------------------------------
 
 
-def sweep(
-    scenario: Scenario | Sequence[Scenario],
-    grid: Mapping[str, Sequence[Any]] | None = None,
-    *,
-    executor: Any = "processes",
-    workers: int | None = None,
-    address: str | None = None,
-    results_path: str | Path | None = None,
-    progress: bool | None = None,
-    run_fn: RunFunction | None = None,
-    on_result: Callable[[dict[str, Any]], None] | None = None,
-) -> pd.DataFrame:
-    """Simulate every scenario of a grid (or a list) and tabulate the summaries.
+@dataclass(frozen=True)
+class Execution:
+    """Where and how a study runs its simulations: the options that :func:`sweep`,
+    :func:`~gripwalk.studies.montecarlo.monte_carlo` and
+    :func:`~gripwalk.studies.safe_speed.fastest_safe_period` share, written once.
 
-    Args:
-        scenario: a base scenario, or a list of scenarios.
-        grid: scenario field -> values; the cartesian product is applied to each
-            base scenario with :meth:`~gripwalk.scenario.Scenario.replace`.
+    Each of them takes ``execution=Execution(...)``, or the same fields as keywords
+    (``sweep(base, grid, executor="dask", workers=4)``).
+
+    Attributes:
         executor: "serial", "processes" (default), "dask", a
             :class:`concurrent.futures.Executor` or a :class:`distributed.Client`.
         workers: processes for "processes" and a Dask ``LocalCluster`` (default:
@@ -756,6 +749,57 @@ def sweep(
             the simulation (it must be importable by the workers).
         on_result: called in this process with each newly computed row, after it
             is written.
+    """
+
+    executor: Any = "processes"
+    workers: int | None = None
+    address: str | None = None
+    results_path: str | Path | None = None
+    progress: bool | None = None
+    run_fn: RunFunction | None = None
+    on_result: Callable[[dict[str, Any]], None] | None = None
+
+    @classmethod
+    def of(cls, execution: Execution | None = None, **options: Any) -> Execution:
+        """``execution`` (the defaults if None) with ``options`` (its fields) on top.
+
+        Raises:
+            TypeError: an option that is not a field, named with the known ones.
+        """
+        known = [f.name for f in dataclasses.fields(cls)]
+        unknown = sorted(set(options) - set(known))
+        if unknown:
+            raise TypeError(
+                f"unknown execution option {unknown[0]!r}; the options are: {', '.join(known)}"
+            )
+        base = execution if execution is not None else cls()
+        return dataclasses.replace(base, **options) if options else base
+
+    def runner(self) -> Runner:
+        """The workers (a context manager; started on entry, stopped on exit)."""
+        return Runner(self.executor, self.workers, self.address)
+
+    def store(self) -> ResultStore:
+        """The results file (or none)."""
+        return ResultStore(self.results_path)
+
+
+def sweep(
+    scenario: Scenario | Sequence[Scenario],
+    grid: Mapping[str, Sequence[Any]] | None = None,
+    *,
+    execution: Execution | None = None,
+    **options: Any,
+) -> pd.DataFrame:
+    """Simulate every scenario of a grid (or a list) and tabulate the summaries.
+
+    Args:
+        scenario: a base scenario, or a list of scenarios.
+        grid: scenario field -> values; the cartesian product is applied to each
+            base scenario with :meth:`~gripwalk.scenario.Scenario.replace`.
+        execution: where and how the runs go (:class:`Execution`); its fields may
+            be given as keywords instead (``executor``, ``workers``, ``address``,
+            ``results_path``, ``progress``, ``run_fn``, ``on_result``).
 
     Returns:
         One row per distinct scenario (in grid order): ``run_id``, the swept
@@ -765,13 +809,12 @@ def sweep(
     Raises:
         ConfigurationError: a bad grid, executor, worker count or results path.
     """
+    run = Execution.of(execution, **options)
     scenarios = grid_scenarios(scenario, grid)
     params = swept_parameters(scenarios, grid)
-    store = ResultStore(results_path)
-    with Runner(executor, workers, address) as runner:
-        return execute(
-            scenarios, runner, store, params, progress=progress, run_fn=run_fn, on_result=on_result
-        )
+    store = run.store()
+    with run.runner() as runner:
+        return execute(scenarios, runner, store, params, run)
 
 
 def execute(
@@ -779,17 +822,16 @@ def execute(
     runner: Runner,
     store: ResultStore,
     params: Sequence[str],
-    *,
-    progress: bool | None = None,
-    run_fn: RunFunction | None = None,
-    on_result: Callable[[dict[str, Any]], None] | None = None,
+    execution: Execution,
     description: str = "sweep",
 ) -> pd.DataFrame:
     """Run the scenarios not yet in ``store`` on ``runner``; the table of all of them.
 
     The building block of :func:`sweep`, for studies that run several rounds on
-    the same workers and results file.
+    the same workers and results file (``execution``'s progress, run function and
+    result callback apply).
     """
+    progress, run_fn, on_result = execution.progress, execution.run_fn, execution.on_result
     from functools import partial
 
     from tqdm.auto import tqdm
