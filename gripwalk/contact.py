@@ -12,6 +12,19 @@ the force pulls the gripper away from the surface: a gripper displaced away from
 the ground feels a reaction pointing into it, ``F_e . n < 0`` with ``n`` the
 terrain's upward normal. Pushing into the ground never detaches in that variant.
 
+With ``detachment="envelope"`` the grip holds within a holding envelope in the
+frame of the terrain's normal ``n`` at its anchor: the force's pull-off part
+``P = max(0, -F . n)``, its push ``C = max(0, F . n)`` and its shear
+``S = |F - (F . n) n|`` use
+
+    u = sqrt((S / F_t)^2 + (P / F_n)^2 + (C / F_c)^2)
+
+of it (an ellipse in (shear, pull-off), the compression term absent when no
+compression limit ``F_c`` is set: pushing then never breaks a grip), and the grip
+breaks when ``u > 1``. The paper's rule is the sphere ``F_n = F_t = F_c =`` the
+holding force: ``u = |F| / 5.9 N``. Every rule reports its use ``u`` of the grip
+per gripper and step (:meth:`ContactModel.grip_use`, 1 = breaks).
+
 A gripper that holds nothing (swinging, or detached) cannot pass through the rock:
 with ``ground_contact`` (the default) the ground pushes it out along the terrain's
 upward unit normal ``n`` at the gripper's (x, y) by a one-sided spring-damper with
@@ -27,18 +40,25 @@ into the terrain before it grasps, and the grasp spring then snaps it back out.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from enum import IntEnum
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from gripwalk.errors import check_choice, check_flag, check_number, require
+from gripwalk.errors import (
+    check_choice,
+    check_flag,
+    check_number,
+    check_optional_number,
+    require,
+)
 
 if TYPE_CHECKING:
     from gripwalk.terrain import Terrain
 
-DETACHMENT_RULES = ("norm", "pulling")
+DETACHMENT_RULES = ("norm", "pulling", "envelope")
 ANCHOR_RULES = ("gripper", "foothold")
 
 
@@ -58,8 +78,9 @@ class ContactModel:
         stiffness: K_s of Eq. (2) [N/m].
         damping: D_s of Eq. (2) [N s/m].
         holding_force: largest ground reaction force a gripper holds [N].
-        detachment: "norm" (the paper: |F| > holding force) or "pulling"
-            (|F| > holding force and F pulls away from the surface).
+        detachment: "norm" (the paper: |F| > holding force), "pulling" (|F| >
+            holding force and F pulls away from the surface) or "envelope" (the
+            holding envelope of ``pull_off``, ``shear`` and ``compression``; module doc).
         regrasp: when True, a detached gripper grasps again at its next planned
             touch-down; when False (default), it never grasps again.
         anchor: where the spring's rest point x_c is put at a touch-down:
@@ -70,6 +91,11 @@ class ContactModel:
             arrives off its foothold is pulled onto it.
         ground_contact: when True (default), a gripper that holds nothing is pushed
             out of the ground (:func:`ground_force`); when False it passes through.
+        pull_off: the envelope's pull-off limit F_n [N] (``detachment="envelope"``);
+            None: the holding force.
+        shear: the envelope's shear limit F_t [N]; None: the holding force.
+        compression: the envelope's compression limit F_c [N]; None: pushing into the
+            rock never breaks the grip.
     """
 
     stiffness: float = 1000.0
@@ -79,6 +105,9 @@ class ContactModel:
     regrasp: bool = False
     anchor: str = "gripper"
     ground_contact: bool = True
+    pull_off: float | None = None
+    shear: float | None = None
+    compression: float | None = None
 
     def __post_init__(self) -> None:
         # every rule of these parameters, for the scenario too (it builds this part)
@@ -100,6 +129,26 @@ class ContactModel:
         object.__setattr__(
             self, "ground_contact", check_flag("ground_contact", self.ground_contact)
         )
+        for name in ("pull_off", "shear", "compression"):
+            limit = check_optional_number(name, getattr(self, name), "N", minimum=0.0, strict=True)
+            object.__setattr__(self, name, limit)
+
+    def limits(self) -> tuple[float, float, float | None]:
+        """The envelope's ``(pull_off, shear, compression)`` limits [N] (compression None:
+        pushing never breaks): the holding force where ``pull_off`` or ``shear`` is None."""
+        return (
+            self.holding_force if self.pull_off is None else self.pull_off,
+            self.holding_force if self.shear is None else self.shear,
+            self.compression,
+        )
+
+    def safe_radius(self) -> float:
+        """The largest ``|F|`` [N] that never breaks a grip under this rule, in any
+        direction (a compiled stepper stops above it and lets :meth:`breaks` decide)."""
+        if self.detachment != "envelope":
+            return self.holding_force
+        pull_off, shear, compression = self.limits()
+        return min(pull_off, shear, math.inf if compression is None else compression)
 
     # --- the gripper model: what the simulation loop calls ------------------------------
     # A gripper law of one's own subclasses ContactModel and overrides what differs
@@ -178,20 +227,73 @@ class ContactModel:
         non-zero where a gripper holds (all of them if None)."""
         force = np.asarray(forces_world, dtype=float)
         squared = np.einsum("...i,...i->...", force, force)
-        over = squared > self.holding_force * self.holding_force  # cheap: most steps stop here
+        radius = self.safe_radius()
+        over = squared > radius * radius  # cheap: most steps stop here
         if held is not None:
             over &= np.asarray(held) != 0
         if not over.any():
             return over
+        if self.detachment == "envelope":
+            return over & (self.grip_use(force, normals_world) > 1.0)
         over &= np.sqrt(squared) > self.holding_force
         if self.detachment == "pulling":
             over &= np.einsum("...i,...i->...", force, normals_world) < 0.0
         return over
 
+    def grip_use(self, forces_world: np.ndarray, normals_world: np.ndarray) -> np.ndarray:
+        """How much of its grip each force (..., 3) [N] uses (...), 1 = it breaks: ``|F|``
+        over the holding force ("norm"; "pulling": while it pulls, else 0), or the
+        envelope's ``u`` ("envelope", module doc). ``normals_world``: the upward unit
+        normals at the anchors."""
+        force = np.asarray(forces_world, dtype=float)
+        normal = np.asarray(normals_world, dtype=float)
+        if self.detachment != "envelope":
+            use = np.sqrt(np.einsum("...i,...i->...", force, force)) / self.holding_force
+            if self.detachment == "pulling":
+                use = np.where(np.einsum("...i,...i->...", force, normal) < 0.0, use, 0.0)
+            return use
+        pull, shear, push = _envelope_parts(force, normal)
+        pull_off, shear_limit, compression = self.limits()
+        squared = (shear / shear_limit) ** 2 + (pull / pull_off) ** 2
+        if compression is not None:
+            squared = squared + (push / compression) ** 2
+        return np.sqrt(squared)
+
+    def use_direction(self, force_world: np.ndarray, normal_world: np.ndarray) -> str:
+        """Which part of a force (3,) uses most of the grip: "pull-off", "shear" or
+        "compression" ("any" under the paper's rule, which has no direction)."""
+        if self.detachment == "norm":
+            return "any"
+        pull, shear, push = (float(x) for x in _envelope_parts(force_world, normal_world))
+        pull_off, shear_limit, compression = self.limits()
+        if self.detachment == "pulling":
+            pull_off = shear_limit = self.holding_force
+        parts = {"pull-off": pull / pull_off, "shear": shear / shear_limit}
+        if compression is not None:
+            parts["compression"] = push / compression
+        direction = max(parts, key=parts.get)
+        return direction if parts[direction] > 0.0 else "none"
+
     def describe_break(self, force_world: np.ndarray, normal_world: np.ndarray) -> str:
         """The detail of a "detach" event: why this force broke the grip."""
         norm = float(np.sqrt(np.dot(force_world, force_world)))
-        return f"|F| = {norm:.3f} N > {self.holding_force:g} N"
+        if self.detachment != "envelope":
+            return f"|F| = {norm:.3f} N > {self.holding_force:g} N"
+        pull, shear, push = (float(x) for x in _envelope_parts(force_world, normal_world))
+        use = float(self.grip_use(force_world, normal_world))
+        return (
+            f"pull-off {pull:.3f} N, shear {shear:.3f} N, push {push:.3f} N: {use:.3f} of "
+            f"the envelope ({self.use_direction(force_world, normal_world)})"
+        )
+
+
+def _envelope_parts(force: np.ndarray, normal: np.ndarray) -> tuple[np.ndarray, ...]:
+    """``(pull-off, shear, push)`` parts [N] of forces (..., 3) at unit normals (..., 3)."""
+    force, normal = np.asarray(force, dtype=float), np.asarray(normal, dtype=float)
+    along = np.einsum("...i,...i->...", force, normal)
+    tangential = force - along[..., None] * normal
+    shear = np.sqrt(np.einsum("...i,...i->...", tangential, tangential))
+    return np.maximum(-along, 0.0), shear, np.maximum(along, 0.0)
 
 
 def spring_damper_force(

@@ -90,6 +90,7 @@ class Run:
             np.zeros((PLAN_BLOCK, N_LEGS, 3)),
             np.zeros((PLAN_BLOCK, n_act)),
         )
+        self.block_use = np.zeros((PLAN_BLOCK, N_LEGS))  # each step's grip use
         self.block_swing = np.full((PLAN_BLOCK, N_LEGS), -1, dtype=np.int32)
         self.swing_tag = np.full(N_LEGS, -1, dtype=np.int32)  # swing number while swinging
         self.swings_started = [0] * N_LEGS
@@ -159,8 +160,9 @@ def run(
         r1 = row + done
         last, lr = k + done - 1, r1 - 1
         r.block_swing[row:r1] = r.swing_tag
-        _log_rows(r, k, last)
         block_q, _, _, block_forces, block_torques = r.block
+        _grip_use(r, row, r1, k)
+        _log_rows(r, k, last)
         forces, torques = block_forces[lr], block_torques[lr]
         # the goal, for the segment's steps but its last (no detachment or divergence there)
         if not r.goal_event and not r.floating and done > 1:
@@ -198,6 +200,7 @@ def run(
         final,
         r.state,
         torques,
+        r.gripper.grip_use(final, r.normal) * r.held,
     )
     return _result(r, stepper, steps)
 
@@ -284,6 +287,21 @@ def _goal(r: Run, step: int, x: float) -> None:
     r.events.append(Event(step * r.dt, "goal", None, None, f"base {x - r.start_x:.4f} m ahead"))
 
 
+def _grip_use(r: Run, row: int, r1: int, k: int) -> None:
+    """Each step's use of each held grip in the segment (rows row..r1 of the block,
+    from step k on): the gripper model's ``grip_use`` of its force at its anchor's
+    normal (held and normals are the segment's); and its largest so far."""
+    forces = r.block[3][row:r1]
+    use = r.gripper.grip_use(forces, r.normal) * r.held
+    r.block_use[row:r1] = use
+    at = use.argmax(axis=0)
+    peak = use[at, np.arange(N_LEGS)]
+    for leg in np.flatnonzero(peak > r.stats.max_use):
+        r.stats.max_use[leg] = peak[leg]
+        r.stats.max_use_time[leg] = (k + int(at[leg])) * r.dt
+        r.stats.use_direction[leg] = r.gripper.use_direction(forces[at[leg], leg], r.normal[leg])
+
+
 def _log_rows(r: Run, first: int, last: int) -> None:
     """Log the steps first..last (inclusive) that fall on the log interval."""
     every, start = r.log_every, r.block_start
@@ -302,6 +320,7 @@ def _log_rows(r: Run, first: int, last: int) -> None:
             forces[rows],
             r.state,
             torques[rows],
+            r.block_use[rows],
         )
 
 
@@ -358,6 +377,9 @@ def _result(r: Run, stepper, steps: int) -> SimulationResult:
         "mean_force": r.stats.sum / max(steps, 1),
         "max_force": r.stats.max.copy(),
         "max_force_time": r.stats.max_time.copy(),
+        "max_grip_use": r.stats.max_use.copy(),
+        "max_grip_use_time": r.stats.max_use_time.copy(),
+        "grip_use_direction": list(r.stats.use_direction),
         "steps": int(steps),
         "simulated_time": steps * r.dt,
         "distance": distance,
@@ -394,6 +416,9 @@ class _Stats:
         self.sum = np.zeros(N_LEGS)
         self.max = np.zeros(N_LEGS)
         self.max_time = np.zeros(N_LEGS)
+        self.max_use = np.zeros(N_LEGS)  # the largest grip use, when, in which direction
+        self.max_use_time = np.zeros(N_LEGS)
+        self.use_direction = ["none"] * N_LEGS
 
     def add(self, forces: np.ndarray, t0: float) -> None:
         """Add a block of forces (n, 4, 3) whose first step is at time t0 [s]."""
@@ -427,6 +452,7 @@ class _Log:
             "gripper_force": np.zeros((n, N_LEGS, 3)),
             "gripper_state": np.zeros((n, N_LEGS), dtype=np.int8),
             "torque": np.zeros((n, n_act)),
+            "grip_use": np.zeros((n, N_LEGS)),
         }
 
     def add_rows(self, *columns) -> None:
@@ -442,7 +468,7 @@ class _Log:
                 self.data[name][i0:i1] = values[:rows]
         self.n = i1
 
-    def add(self, t, q, v, phi, rate, positions, forces, state, torques) -> None:
+    def add(self, t, q, v, phi, rate, positions, forces, state, torques, use) -> None:
         self.add_rows(
             [t],
             q[None],
@@ -453,6 +479,7 @@ class _Log:
             forces[None],
             state,
             torques[None],
+            use[None],
         )
 
     def arrays(self) -> dict[str, np.ndarray]:

@@ -13,6 +13,7 @@ the logs never changes them. Definitions used everywhere (report, CSV, tests):
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 import tempfile
@@ -40,6 +41,7 @@ ARRAY_FIELDS = (
     "gripper_force",
     "gripper_state",
     "torque",
+    "grip_use",
     "base_position_desired",
 )
 
@@ -79,6 +81,9 @@ class SimulationResult:
         gripper_force: (N, 4, 3) ground reaction on each gripper, world frame [N].
         gripper_state: (N, 4) :class:`~gripwalk.contact.GripperState` values.
         torque: (N, 12) joint torques [N m].
+        grip_use: (N, 4) how much of its grip each held gripper's force uses (1: it
+            breaks; the gripper model's ``grip_use``; 0 while it holds nothing; NaN in
+            a file written before it was recorded).
         base_position_desired: (N, 3) [m].
         events: the event list.
         stats: per-step statistics (mean_force, max_force, max_force_time, steps,
@@ -98,6 +103,7 @@ class SimulationResult:
     gripper_force: np.ndarray
     gripper_state: np.ndarray
     torque: np.ndarray
+    grip_use: np.ndarray
     base_position_desired: np.ndarray
     events: list[Event] = field(default_factory=list)
     stats: dict[str, Any] = field(default_factory=dict)
@@ -141,6 +147,10 @@ class SimulationResult:
         Keys, per gripper (4 values, gripper 1 first):
 
         - mean_force, max_force, max_force_time: the per-step statistics;
+        - max_grip_use, max_grip_use_time, grip_use_direction: the largest use of its
+          grip at any step while it held (1: it breaks; the gripper model's
+          ``grip_use``), when, and which part of the force used most of it there
+          ("pull-off", "shear", "compression", or "any" under the paper's rule);
         - detached (bools): a held grip broke (``|F|`` above the holding force);
           detach_time, detach_force: when and at which ``|F|`` it first broke (None
           when it did not);
@@ -184,6 +194,11 @@ class SimulationResult:
             "mean_force": [float(x) for x in self.stats["mean_force"]],
             "max_force": [float(x) for x in self.stats["max_force"]],
             "max_force_time": [float(x) for x in self.stats["max_force_time"]],
+            "max_grip_use": [float(x) for x in self.stats.get("max_grip_use", [math.nan] * 4)],
+            "max_grip_use_time": [
+                float(x) for x in self.stats.get("max_grip_use_time", [math.nan] * 4)
+            ],
+            "grip_use_direction": list(self.stats.get("grip_use_direction", ["?"] * 4)),
             "detached": [t is not None for t in detach_time],
             "detach_time": detach_time,
             "detach_force": [None if f is None else float(f) for f in detach_force],
@@ -207,12 +222,13 @@ class SimulationResult:
         s = self.summary()
         lines = [
             f"run {s['name']}: simulated {s['simulated_time']:.3f} s",
-            "gripper   mean |F| [N]   max |F| [N]   at t [s]   grip",
+            "gripper   mean |F| [N]   max |F| [N]   at t [s]   max use   grip",
         ]
         for k in range(4):
             lines.append(
                 f"   {k + 1}      {s['mean_force'][k]:10.4f}   {s['max_force'][k]:11.4f}"
-                f"   {s['max_force_time'][k]:8.4f}   {_grip_text(s, k)}"
+                f"   {s['max_force_time'][k]:8.4f}   {s['max_grip_use'][k]:7.3f}"
+                f"   {_grip_text(s, k)}"
             )
         lines.append(
             f"distance {s['distance'] * 100:.2f} cm of goal {s['goal'] * 100:.2f} cm: "
@@ -273,7 +289,9 @@ class SimulationResult:
                 meta = json.loads(str(archive["meta"]))
                 if not isinstance(meta, dict) or meta.get("format") != FORMAT:
                     raise ResultFileError(f"result file {source}: not a gripwalk result")
-                arrays = {name: archive[name] for name in ARRAY_FIELDS}
+                arrays = {name: archive[name] for name in ARRAY_FIELDS if name in archive.files}
+                if "grip_use" not in arrays:  # a file from before grip use was recorded
+                    arrays["grip_use"] = np.full(archive["gripper_state"].shape, np.nan)
             stats = meta["stats"]
             for key in ("mean_force", "max_force", "max_force_time"):
                 stats[key] = np.asarray(stats[key], dtype=float)

@@ -132,7 +132,8 @@ class Scenario:
             the robot model's (zero from a URDF).
         stiffness, damping: K_s [N/m], D_s [N s/m] of Eq. (2).
         holding_force: largest force a gripper holds [N].
-        detachment: "norm" (the paper) or "pulling".
+        detachment: "norm" (the paper), "pulling" or "envelope" (the holding envelope
+            of pull_off, shear and compression; see :mod:`gripwalk.contact`).
         regrasp: whether a detached gripper grasps again at its next touch-down.
         anchor: the spring's rest point at a touch-down: "gripper" (where the gripper
             is) or "foothold" (the planned grasp point on the terrain); see
@@ -141,6 +142,11 @@ class Scenario:
             pushed out of the ground by a one-sided spring-damper (K_s, D_s) along
             the terrain normal (default), or passes through it; see
             :func:`~gripwalk.contact.ground_force`.
+        pull_off: the holding envelope's pull-off limit [N] (detachment "envelope");
+            None: the holding force.
+        shear: the holding envelope's shear limit [N]; None: the holding force.
+        compression: the holding envelope's compression limit [N]; None: pushing into
+            the rock never breaks a grip.
         grasp_tolerance: a touch-down grasps only with the gripper this close to its
             planned foothold [m]; farther (a floating robot), it closes on nothing.
         gravity: gravity vector [m/s^2] (or a preset name when built in Python).
@@ -183,6 +189,9 @@ class Scenario:
     regrasp: bool = False
     anchor: str = "gripper"
     ground_contact: bool = True
+    pull_off: float | None = None
+    shear: float | None = None
+    compression: float | None = None
     grasp_tolerance: float = 0.01
     gravity: tuple[float, float, float] = field(default=GRAVITY_PRESETS["paper"])
     seed: int = 0

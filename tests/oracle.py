@@ -87,6 +87,8 @@ class Replay:
     final sample), and how many of its decisions were within rounding of a threshold."""
 
     steps: int
+    #: each held gripper's use of its grip (1: it breaks), 0 for the others
+    uses: np.ndarray
     forces: np.ndarray
     torques: np.ndarray
     states: np.ndarray
@@ -106,6 +108,9 @@ class Replay:
     held_pushing: int = 0
     #: detachments whose force pulled the gripper off the surface (F . n_c < 0)
     pulled_off: int = 0
+    #: steps at which a held gripper's |F| was above the holding force (or the
+    #: envelope's smallest limit) and its grip held all the same
+    held_over_limit: int = 0
     #: torques (step, joint) that Eq. (5) asked above the torque limit
     clipped: int = 0
     #: the planned joint targets at every step (steps, 12)
@@ -114,6 +119,27 @@ class Replay:
 
     def kinds(self) -> list[str]:
         return [kind for _, kind, _ in self.events]
+
+
+def grip_use(scenario: Scenario, force: np.ndarray, normal: np.ndarray) -> float:
+    """How much of its grip a force uses under the scenario's rule (1: it breaks): the
+    paper's ``|F| / H``; "pulling": that while the force pulls off the surface, else 0;
+    "envelope": ``sqrt((S / F_t)^2 + (P / F_n)^2 + (C / F_c)^2)`` of the shear, pull-off
+    and push parts in the frame of the anchor's normal."""
+    H = scenario.holding_force
+    norm = float(np.sqrt(force @ force))
+    along = float(force @ normal)
+    if scenario.detachment == "norm":
+        return norm / H
+    if scenario.detachment == "pulling":
+        return norm / H if along < 0.0 else 0.0
+    pull_off = H if scenario.pull_off is None else scenario.pull_off
+    shear_limit = H if scenario.shear is None else scenario.shear
+    shear = float(np.linalg.norm(force - along * normal))
+    total = (shear / shear_limit) ** 2 + (max(-along, 0.0) / pull_off) ** 2
+    if scenario.compression is not None:
+        total += (max(along, 0.0) / scenario.compression) ** 2
+    return float(np.sqrt(total))
 
 
 class _Dynamics:
@@ -240,6 +266,7 @@ def replay(result, scenario: Scenario, robot: Robot, terrain: Terrain) -> Replay
 
     out = Replay(
         steps=steps,
+        uses=np.zeros((n, 4)),
         forces=np.zeros((n, 4, 3)),
         torques=np.zeros((n, jv.size)),
         states=np.zeros((n, 4), dtype=int),
@@ -310,6 +337,7 @@ def replay(result, scenario: Scenario, robot: Robot, terrain: Terrain) -> Replay
         for leg in range(4):
             if state[leg] == ATTACHED:
                 out.forces[k, leg] = -K * (pos[leg] - anchor[leg]) - D * vel[leg]
+                out.uses[k, leg] = grip_use(scenario, out.forces[k, leg], anchor_normal[leg])
         if final:
             break
         # 5. detachment, on this step's force
@@ -319,14 +347,20 @@ def replay(result, scenario: Scenario, robot: Robot, terrain: Terrain) -> Replay
             force = out.forces[k, leg]
             norm = float(np.sqrt(force @ force))
             pulls = float(force @ anchor_normal[leg]) < 0.0
+            use = out.uses[k, leg]
             if scenario.detachment == "pulling" and not pulls:
                 out.held_pushing += norm > H
                 continue
-            if abs(norm - H) < DECISION_TOL:
+            if abs(use - 1.0) < DECISION_TOL / H:
                 out.ambiguous += 1
                 breaks = logged_state[k + 1, leg] != ATTACHED
             else:
-                breaks = norm > H
+                breaks = use > 1.0
+            radius = H
+            if scenario.detachment == "envelope":
+                limits = [scenario.pull_off or H, scenario.shear or H, scenario.compression]
+                radius = min(x for x in limits if x is not None)
+            out.held_over_limit += (not breaks) and norm > radius
             if breaks:
                 state[leg] = DETACHED
                 out.pulled_off += pulls
@@ -406,8 +440,23 @@ def check_run(case: str, result, scenario: Scenario, robot: Robot, terrain: Terr
     )
     if steps:  # the final sample keeps the last step's targets
         np.testing.assert_array_equal(result.q_desired[steps], result.q_desired[steps - 1])
+    np.testing.assert_allclose(
+        result.grip_use, out.uses, rtol=1e-9, atol=1e-12, err_msg=f"{case}: grip_use"
+    )
     # the statistics
     stats = result.stats
+    uses = out.uses[:steps]
+    np.testing.assert_allclose(
+        stats["max_grip_use"],
+        uses.max(axis=0),
+        rtol=STAT_RTOL,
+        atol=1e-15,
+        err_msg=f"{case}: max_grip_use",
+    )
+    for leg in range(4):
+        at = round(stats["max_grip_use_time"][leg] / scenario.dt)
+        ties = np.flatnonzero(uses[:, leg] >= uses[:, leg].max() - 1e-12)
+        assert uses[:, leg].max() == 0.0 or at in ties, (case, "max_grip_use_time", leg)
     np.testing.assert_allclose(
         stats["mean_force"],
         out.mean_force,

@@ -234,7 +234,7 @@ def test_a_new_scenario_field_gets_its_flag_from_the_docstring():
     )
     assert scenario_flags(Extended)["pull_off"] == (
         float,
-        "OFF",
+        "N",
         attribute_docs(Extended)["pull_off"],
     )
     assert scenario_switches(Extended)["shear_only"] == "whether only the shear limit counts."

@@ -52,7 +52,12 @@ def test_spring_damper_force_broadcasts_over_grippers():
 # --- detachment --------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("rule", DETACHMENT_RULES)
+#: The rules that compare |F| itself with the holding force (the envelope compares its
+#: use of the ellipse with 1: tested below on its own forces).
+NORM_RULES = [rule for rule in DETACHMENT_RULES if rule != "envelope"]
+
+
+@pytest.mark.parametrize("rule", NORM_RULES)
 def test_detachment_over_a_ramp(rule):
     """A pulling force ramping 0 -> 9.9 N by 0.1 N against the paper's 5.9 N holding force."""
     model = ContactModel(holding_force=5.9, detachment=rule)
@@ -68,7 +73,7 @@ def test_detachment_over_a_ramp(rule):
     assert [bool(model.breaks(f, UP)) for f in forces] == over.tolist()
 
 
-@pytest.mark.parametrize("rule", DETACHMENT_RULES)
+@pytest.mark.parametrize("rule", NORM_RULES)
 def test_exactly_at_holding_force_holds(rule):
     """Strict >: a force whose norm is the holding force holds; one ulp less detaches."""
     for force in ([0.0, 0.0, -5.9], [3.0, 0.0, -4.0], [1.3, -2.2, -4.7], [-0.1, 0.2, -9.0]):
@@ -273,3 +278,76 @@ def test_newton_second_law_with_four_attached_grippers(robot, twist):
     assert largest_fz > 0.05, f"total vertical force stayed at {largest_fz:.3g} N"
     if twist == "tumbling":
         assert largest_torque > 1e-3, f"total moment stayed at {largest_torque:.3g} N m"
+
+
+# --- the holding envelope (detachment="envelope") ------------------------------------
+SPINE = ContactModel(detachment="envelope", pull_off=2.0, shear=6.0)
+TILTED = np.array([0.0, np.sin(0.3), np.cos(0.3)])  # a slope's upward normal
+
+
+@pytest.mark.parametrize(
+    ("force", "use"),
+    [
+        ([0.0, 0.0, -2.0], 1.0),  # pulled straight off at the pull-off limit
+        ([0.0, 0.0, -1.0], 0.5),
+        ([6.0, 0.0, 0.0], 1.0),  # dragged along the surface at the shear limit
+        ([3.0, 0.0, 0.0], 0.5),
+        ([0.0, 0.0, 100.0], 0.0),  # pressed into the rock: never breaks without F_c
+        ([3.0, 0.0, -np.sqrt(3.0)], 1.0),  # on the ellipse: (3/6)^2 + (sqrt3/2)^2 = 1
+        ([3.0, 4.0, 50.0], 5.0 / 6.0),  # shear 5 N while pressed in
+    ],
+)
+def test_envelope_use_on_hand_computed_forces(force, use):
+    assert SPINE.grip_use(np.array(force), UP) == pytest.approx(use, rel=1e-12)
+    # the same in the frame of a tilted normal: rotate the force with the frame
+    c, s = np.cos(0.3), np.sin(0.3)
+    rotation = np.array([[1.0, 0.0, 0.0], [0.0, c, s], [0.0, -s, c]])  # z -> TILTED
+    tilted = rotation @ np.array(force)
+    assert rotation @ UP == pytest.approx(TILTED)
+    assert SPINE.grip_use(tilted, TILTED) == pytest.approx(use, rel=1e-12, abs=1e-12)
+
+
+def test_envelope_breaks_strictly_outside_and_names_the_direction():
+    inside = np.array([[0.0, 0.0, -1.999], [5.999, 0.0, 0.0], [0.0, 0.0, 1e3]])
+    outside = np.array([[0.0, 0.0, -2.001], [6.001, 0.0, 0.0], [3.0, 0.0, -1.8]])
+    assert not SPINE.breaks(inside, UP).any()
+    on_the_edge = np.array([[0.0, 0.0, -2.0], [6.0, 0.0, 0.0]])  # use exactly 1: holds
+    assert not SPINE.breaks(on_the_edge, UP).any()
+    assert SPINE.breaks(outside, UP).all()
+    assert not SPINE.breaks(outside, UP, held=np.array([1.0, 0.0, 0.0]))[1:].any()
+    assert [SPINE.use_direction(f, UP) for f in outside] == ["pull-off", "shear", "pull-off"]
+    assert SPINE.use_direction(np.array([0.0, 0.0, 5.0]), UP) == "none"
+    assert SPINE.describe_break(outside[0], UP).startswith("pull-off 2.001 N, shear 0.000 N")
+
+
+def test_a_compression_limit_counts_the_push():
+    pressed = ContactModel(detachment="envelope", pull_off=2.0, shear=6.0, compression=10.0)
+    assert pressed.grip_use(np.array([0.0, 0.0, 10.0]), UP) == pytest.approx(1.0)
+    assert pressed.breaks(np.array([0.0, 0.0, 10.5]), UP)
+    assert pressed.use_direction(np.array([0.0, 0.0, 10.5]), UP) == "compression"
+    assert pressed.safe_radius() == 2.0 and SPINE.safe_radius() == 2.0
+
+
+def test_the_papers_rule_is_the_sphere_of_the_holding_force():
+    """ "norm" = the envelope F_n = F_t = F_c = 5.9 N: the same use of every force."""
+    paper = ContactModel(holding_force=5.9)
+    sphere = ContactModel(detachment="envelope", pull_off=5.9, shear=5.9, compression=5.9)
+    forces = np.random.default_rng(3).normal(scale=4.0, size=(200, 3))
+    normals = np.random.default_rng(4).normal(size=(200, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    np.testing.assert_allclose(
+        paper.grip_use(forces, normals), sphere.grip_use(forces, normals), rtol=1e-12
+    )
+    np.testing.assert_array_equal(paper.breaks(forces, normals), sphere.breaks(forces, normals))
+    assert paper.use_direction(forces[0], normals[0]) == "any"
+    assert paper.safe_radius() == 5.9
+
+
+@pytest.mark.parametrize(
+    ("name", "value"), [("pull_off", 0.0), ("shear", -1.0), ("compression", float("nan"))]
+)
+def test_envelope_limits_must_be_positive(name, value):
+    with pytest.raises(
+        ConfigurationError, match=rf"^{name} must be a finite number > 0 \[N\] or None"
+    ):
+        ContactModel(detachment="envelope", **{name: value})

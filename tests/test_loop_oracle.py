@@ -97,6 +97,20 @@ def regrasps_while_floating(replay: Replay, result, scenario: Scenario) -> None:
     assert _events(replay, "miss")
 
 
+def envelope(replay: Replay, result, scenario: Scenario) -> None:
+    """A holding envelope (3 N pull-off, 8 N shear, pushing never breaks): grips break
+    on their pull-off, and hold under forces above 3 N that do not pull them off (the
+    native kernel stops there and the driver lets the envelope decide)."""
+    detach = result.events_of("detach")
+    assert detach and all(e.detail.startswith("pull-off") for e in detach)
+    assert replay.held_over_limit > 0
+    summary = result.summary()
+    broken = [e.gripper - 1 for e in detach]
+    assert all(summary["max_grip_use"][k] > 1.0 for k in broken)
+    assert set(summary["grip_use_direction"]) <= {"pull-off", "shear", "none"}
+    assert replay.ambiguous == 0
+
+
 def late_touchdowns(replay: Replay, result, scenario: Scenario) -> None:
     """Touch-downs that arrive off their foothold (the anchor rule decides the force)."""
     assert max(distance for _, _, distance in replay.grasps) > 2e-3
@@ -140,6 +154,7 @@ CASES: dict[str, tuple[Scenario, Callable]] = {
         T1.replace(regrasp=True, grasp_tolerance=0.1, cycles=2),
         regrasps_while_floating,
     ),
+    "envelope": (T1.replace(detachment="envelope", pull_off=3.0, shear=8.0, cycles=2), envelope),
     "late_touchdown_anchor_foothold": (T1.replace(cycles=1, anchor="foothold"), late_touchdowns),
     "late_touchdown_anchor_gripper": (T1.replace(cycles=1, anchor="gripper"), late_touchdowns),
     "scraping_swings": (

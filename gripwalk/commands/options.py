@@ -33,7 +33,11 @@ _FLAGS = {
     "stiffness": (float, "KS", "gripper spring stiffness K_s [N/m]"),
     "damping": (float, "DS", "gripper damping D_s [N s/m]"),
     "holding_force": (float, "N", "gripper holding force [N]"),
-    "detachment": (str, "RULE", "norm (the paper) or pulling"),
+    "detachment": (
+        str,
+        "RULE",
+        "norm (the paper), pulling, or envelope (--pull-off, --shear, --compression)",
+    ),
     "anchor": (str, "RULE", "spring rest point at touch-down: gripper or foothold"),
     "grasp_tolerance": (float, "M", "a touch-down this close to its foothold grasps [m]"),
     "seed": (int, "SEED", "terrain seed"),
@@ -81,7 +85,10 @@ def scenario_flags(scenario_class: type | None = None) -> dict[str, tuple[type, 
         kind = kinds.get(str(field.type).split(" ")[0].split("[")[0])
         if field.name in flags or field.name in _SPECIAL or kind is None:
             continue
-        flags[field.name] = (kind, field.name.split("_")[-1].upper(), docs.get(field.name, ""))
+        text = docs.get(field.name, "")
+        unit = text.split("[", 1)[1].split("]", 1)[0] if "[" in text else ""
+        metavar = unit.split("/")[0].strip().upper() or field.name.upper()
+        flags[field.name] = (kind, metavar if metavar.isalpha() else "X", text)
     return flags
 
 

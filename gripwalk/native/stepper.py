@@ -38,7 +38,7 @@ class NativeStepper:
             float(pd.kd),
             limit,
             run.dt,
-            float(gripper.holding_force) ** 2,
+            float(gripper.safe_radius()) ** 2,  # above it the driver asks gripper.breaks
             run.divergence_sq,
         )
         self.ground = bool(gripper.ground_contact)
