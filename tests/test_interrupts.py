@@ -39,6 +39,9 @@ def interrupt_when_rows_appear(argv: list[str], table) -> subprocess.CompletedPr
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=True,
+        # as at a terminal: a test run started in the background (a non-interactive
+        # shell's `&`, some CI runners) has SIGINT ignored, and children inherit that
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     try:
         for _ in range(6000):  # at most 10 minutes of polling
