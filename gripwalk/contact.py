@@ -96,6 +96,9 @@ class ContactModel:
         shear: the envelope's shear limit F_t [N]; None: the holding force.
         compression: the envelope's compression limit F_c [N]; None: pushing into the
             rock never breaks the grip.
+        ground_stiffness: the ground's push on a free gripper, its stiffness [N/m];
+            None: the grasp spring's K_s (the paper presets').
+        ground_damping: its damping [N s/m]; None: the grasp spring's D_s.
     """
 
     stiffness: float = 1000.0
@@ -108,6 +111,8 @@ class ContactModel:
     pull_off: float | None = None
     shear: float | None = None
     compression: float | None = None
+    ground_stiffness: float | None = None
+    ground_damping: float | None = None
 
     def __post_init__(self) -> None:
         # every rule of these parameters, for the scenario too (it builds this part)
@@ -132,6 +137,17 @@ class ContactModel:
         for name in ("pull_off", "shear", "compression"):
             limit = check_optional_number(name, getattr(self, name), "N", minimum=0.0, strict=True)
             object.__setattr__(self, name, limit)
+        for name, unit in (("ground_stiffness", "N/m"), ("ground_damping", "N s/m")):
+            value = check_optional_number(name, getattr(self, name), unit, minimum=0.0)
+            object.__setattr__(self, name, value)
+
+    def ground_gains(self) -> tuple[float, float]:
+        """The ground push's ``(stiffness [N/m], damping [N s/m])``: its own, else the
+        grasp spring's K_s and D_s."""
+        return (
+            self.stiffness if self.ground_stiffness is None else self.ground_stiffness,
+            self.damping if self.ground_damping is None else self.ground_damping,
+        )
 
     def limits(self) -> tuple[float, float, float | None]:
         """The envelope's ``(pull_off, shear, compression)`` limits [N] (compression None:
@@ -206,10 +222,10 @@ class ContactModel:
         normal_world: np.ndarray,
     ) -> np.ndarray:
         """The ground's push on grippers that hold nothing (..., 3) [N]: :func:`ground_force`
-        with K_s and D_s, at the terrain's ``height`` [m] and upward unit ``normal_world``
-        under each gripper."""
+        with :meth:`ground_gains`, at the terrain's ``height`` [m] and upward unit
+        ``normal_world`` under each gripper."""
         return ground_force(
-            position_world, velocity_world, height, normal_world, self.stiffness, self.damping
+            position_world, velocity_world, height, normal_world, *self.ground_gains()
         )
 
     def anchor_point(self, position_world: np.ndarray, foothold_world: np.ndarray) -> np.ndarray:

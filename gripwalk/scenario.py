@@ -147,6 +147,9 @@ class Scenario:
         shear: the holding envelope's shear limit [N]; None: the holding force.
         compression: the holding envelope's compression limit [N]; None: pushing into
             the rock never breaks a grip.
+        ground_stiffness: the stiffness of the ground's push on a gripper that holds
+            nothing [N/m]; None: the grasp spring's (stiffness).
+        ground_damping: the damping of that push [N s/m]; None: the grasp spring's.
         grasp_tolerance: a touch-down grasps only with the gripper this close to its
             planned foothold [m]; farther (a floating robot), it closes on nothing.
         gravity: gravity vector [m/s^2] (or a preset name when built in Python).
@@ -192,6 +195,8 @@ class Scenario:
     pull_off: float | None = None
     shear: float | None = None
     compression: float | None = None
+    ground_stiffness: float | None = None
+    ground_damping: float | None = None
     grasp_tolerance: float = 0.01
     gravity: tuple[float, float, float] = field(default=GRAVITY_PRESETS["paper"])
     seed: int = 0

@@ -376,7 +376,9 @@ def replay(result, scenario: Scenario, robot: Robot, terrain: Terrain) -> Replay
     # 2. the ground's push on the grippers that hold nothing
     if scenario.ground_contact:
         free = out.states != ATTACHED
-        out.forces[free] = ground_push(terrain, out.positions[free], velocities[free], K, D)
+        K_g = K if scenario.ground_stiffness is None else scenario.ground_stiffness
+        D_g = D if scenario.ground_damping is None else scenario.ground_damping
+        out.forces[free] = ground_push(terrain, out.positions[free], velocities[free], K_g, D_g)
     norms = np.sqrt(np.sum(out.forces[:steps] ** 2, axis=2))
     # the statistics count the steps, not the final sample
     out.mean_force = norms.sum(axis=0) / max(steps, 1)

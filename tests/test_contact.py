@@ -351,3 +351,17 @@ def test_envelope_limits_must_be_positive(name, value):
         ConfigurationError, match=rf"^{name} must be a finite number > 0 \[N\] or None"
     ):
         ContactModel(detachment="envelope", **{name: value})
+
+
+def test_the_ground_push_has_its_own_gains_or_the_grasp_springs():
+    """ground_stiffness / ground_damping set the push on free grippers; None: K_s, D_s."""
+    position, velocity = np.array([[0.0, 0.0, -0.001]]), np.array([[0.0, 0.0, -0.01]])
+    height, normal = np.array([0.0]), UP[None]
+    default = ContactModel(stiffness=1000.0, damping=1.0)
+    stiff = ContactModel(stiffness=1000.0, damping=1.0, ground_stiffness=2e4, ground_damping=20.0)
+    assert default.ground_gains() == (1000.0, 1.0) and stiff.ground_gains() == (2e4, 20.0)
+    # 1 mm deep, sinking at 1 cm/s: K d + D v
+    np.testing.assert_allclose(default.free_force(position, velocity, height, normal)[0, 2], 1.01)
+    np.testing.assert_allclose(stiff.free_force(position, velocity, height, normal)[0, 2], 20.2)
+    with pytest.raises(ConfigurationError, match="^ground_stiffness must be a finite number >= 0"):
+        ContactModel(ground_stiffness=-1.0)

@@ -126,6 +126,16 @@ def scrapes(replay: Replay, result, scenario: Scenario) -> None:
     assert max(per_leg.values()) == 2  # two swings of one leg, one event each
 
 
+def pushed_harder(replay: Replay, result, scenario: Scenario) -> None:
+    """Low swings on a 20x stiffer ground (the oracle checks the push against the
+    scenario's ground gains): the ground pushes the swinging grippers, and none sinks
+    deeper than the collision depth, where the grasp spring's K_s let them (the
+    "scraping_swings" case: a swing 913 steps below)."""
+    free = (replay.states != ATTACHED) & (np.linalg.norm(replay.forces, axis=2) > 0)
+    assert free.sum() > 100
+    assert replay.steps_below == {}
+
+
 def stops(replay: Replay, result, scenario: Scenario) -> None:
     ((k, _),) = _events(replay, "floating")
     assert replay.steps == k + 1
@@ -162,6 +172,13 @@ CASES: dict[str, tuple[Scenario, Callable]] = {
         scrapes,
     ),
     "stop_on_floating": (T1.replace(stop_on_floating=True), stops),
+    # the ground's push with its own stiffness and damping, not the grasp spring's
+    "stiff_ground": (
+        Scenario.paper_comparison_1("linear").replace(
+            step_height=0.001, cycles=1, ground_stiffness=2e4, ground_damping=20.0, **EVERY_STEP
+        ),
+        pushed_harder,
+    ),
     "no_ground_contact": (
         Scenario.paper_comparison_1("spline").replace(ground_contact=False, cycles=1, **EVERY_STEP),
         no_ground,

@@ -34,7 +34,7 @@ from gripwalk.errors import GripwalkError
 
 SOURCE = Path(__file__).with_name("step.cpp")
 #: Must match ``gw_abi_version`` in step.cpp.
-ABI_VERSION = 4
+ABI_VERSION = 5
 #: The command that builds the kernel (named in error messages).
 BUILD_COMMAND = "python -m gripwalk.native build"
 
@@ -227,7 +227,7 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.gw_kinematics.argtypes = [ctypes.c_void_p, _D, _D, _D, _D]
     c_double, c_int = ctypes.c_double, ctypes.c_int
     lib.gw_set_ground.restype = c_int
-    lib.gw_set_ground.argtypes = [ctypes.c_void_p, c_int, _D, c_int, _D, _D, _D]
+    lib.gw_set_ground.argtypes = [ctypes.c_void_p, c_int, _D, c_int, _D, _D, _D, c_double, c_double]
     lib.gw_run.restype = c_int
     lib.gw_run.argtypes = [ctypes.c_void_p, c_int, _D, _D, _D, _D, c_int, _I, _I, _D, _D, c_int]
     lib.gw_run.argtypes += [c_double] * 8 + [_D, _D, _D, _D, _D, _I]
@@ -379,14 +379,23 @@ class NativeModel:
             raise NativeError(f"native kinematics failed: {self._lib.gw_last_error()!r}")
         return pos, vel
 
-    def set_ground(self, terrain) -> None:
+    def set_ground(self, terrain, stiffness: float, damping: float) -> None:
         """The terrain (a :class:`gripwalk.terrain.Terrain`) whose surface pushes the
-        grippers that hold nothing, in :meth:`run` with ``ground`` true."""
+        grippers that hold nothing, in :meth:`run` with ``ground`` true, with the push's
+        ``stiffness`` [N/m] and ``damping`` [N s/m]."""
         tx, ty, coef = (_doubles(a) for a in terrain.spline)
         extent = _doubles(terrain.extent)
         self._ground = (tx, ty, coef, extent)  # kept alive beside the kernel's copy
         code = self._lib.gw_set_ground(
-            self._handle, tx.size, _ptr(tx), ty.size, _ptr(ty), _ptr(coef), _ptr(extent)
+            self._handle,
+            tx.size,
+            _ptr(tx),
+            ty.size,
+            _ptr(ty),
+            _ptr(coef),
+            _ptr(extent),
+            float(stiffness),
+            float(damping),
         )
         if code != 0:
             raise NativeError(

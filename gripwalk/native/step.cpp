@@ -36,6 +36,7 @@ using Jac = Eigen::Matrix<double, 6, Eigen::Dynamic>;
 struct Surface {
   std::vector<double> tx, ty, coef;  // coef row-major (tx.size() - 4) x (ty.size() - 4)
   double x0 = 0, x1 = -1, y0 = 0, y1 = -1;  // extent; empty until set
+  double K = 0, D = 0;  // the push's stiffness [N/m] and damping [N s/m]
   bool set = false;
 };
 
@@ -134,7 +135,7 @@ thread_local std::string last_error;
 // The message of the last failed call in this thread (empty if none).
 GW_API const char* gw_last_error() { return last_error.c_str(); }
 
-GW_API int gw_abi_version() { return 4; }
+GW_API int gw_abi_version() { return 5; }
 
 // A model from its joints (in Pinocchio's order, the universe excluded) and its
 // gripper frames. Joint types: 0 free flyer, 1 RX, 2 RY, 3 RZ, 4 revolute about
@@ -197,10 +198,11 @@ GW_API void* gw_create(int n_joints, const int* parents, const int* types, const
 }
 
 // The terrain for the ground's push: knots tx (n_tx), ty (n_ty), coefficients
-// ((n_tx - 4) x (n_ty - 4), row-major) and the extent (x0, x1, y0, y1).
+// ((n_tx - 4) x (n_ty - 4), row-major), the extent (x0, x1, y0, y1), and the push's
+// stiffness K [N/m] and damping D [N s/m].
 // Returns 0, or -1 on bad sizes (see gw_last_error).
 GW_API int gw_set_ground(void* handle, int n_tx, const double* tx, int n_ty, const double* ty,
-                         const double* coef, const double* extent) {
+                         const double* coef, const double* extent, double K, double D) {
   last_error.clear();
   if (n_tx < 8 || n_ty < 8) {
     last_error = "the terrain spline needs at least 8 knots per axis";
@@ -210,6 +212,8 @@ GW_API int gw_set_ground(void* handle, int n_tx, const double* tx, int n_ty, con
   g.tx.assign(tx, tx + n_tx);
   g.ty.assign(ty, ty + n_ty);
   g.coef.assign(coef, coef + static_cast<std::ptrdiff_t>(n_tx - 4) * (n_ty - 4));
+  g.K = K;
+  g.D = D;
   g.x0 = extent[0];
   g.x1 = extent[1];
   g.y0 = extent[2];
@@ -299,7 +303,7 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
         Vec3 f = (p - Eigen::Map<const Vec3>(anchor + 3 * i)) * (-K);
         f -= vel * D;
         f *= held[i];
-        if (push && held[i] == 0.0) add_ground_force(k.ground, p, vel, K, D, f);
+        if (push && held[i] == 0.0) add_ground_force(k.ground, p, vel, k.ground.K, k.ground.D, f);
         Eigen::Map<Vec3>(pos + 3 * i) = p;
         Eigen::Map<Vec3>(frc + 3 * i) = f;
         const double sq = f.squaredNorm() * held[i];  // only a held grip can break

@@ -43,7 +43,7 @@ class NativeStepper:
         )
         self.ground = bool(gripper.ground_contact)
         if self.ground:
-            self.kernel.set_ground(run.terrain)
+            self.kernel.set_ground(run.terrain, *gripper.ground_gains())
 
     def advance(self, run: Run, k: int, n: int, row: int) -> tuple[int, int]:
         """Advance up to ``n`` steps from step ``k``, as the Python stepper does."""
