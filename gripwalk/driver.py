@@ -157,6 +157,7 @@ def run(
         if r.floating and sc.stop_on_floating:
             end = k + 1  # floating from a schedule change: this step, then stop
         done, _why = stepper.advance(r, k, end - k, row)
+        done, left = _on_terrain(r, row, done)
         r1 = row + done
         last, lr = k + done - 1, r1 - 1
         r.block_swing[row:r1] = r.swing_tag
@@ -182,6 +183,21 @@ def run(
         if callback is not None and last % every == 0:
             callback(last * dt, r.q.copy(), forces.copy())
         k = last + 1
+        if left:
+            x, y = float(r.q[0]), float(r.q[1])
+            x0, x1, y0, y1 = r.terrain.extent
+            r.events.append(
+                Event(
+                    k * dt,
+                    "left_terrain",
+                    None,
+                    None,
+                    f"the base left the terrain at (x, y) = ({x:.3f}, {y:.3f}) m; it covers "
+                    f"x in [{x0:.3f}, {x1:.3f}] m, y in [{y0:.3f}, {y1:.3f}] m: the run ends",
+                )
+            )
+            steps = k
+            break
         if r.floating and sc.stop_on_floating:
             steps = k
             break
@@ -285,6 +301,23 @@ def _held_changed(r: Run, t: float) -> None:
 def _goal(r: Run, step: int, x: float) -> None:
     r.goal_event = True
     r.events.append(Event(step * r.dt, "goal", None, None, f"base {x - r.start_x:.4f} m ahead"))
+
+
+def _on_terrain(r: Run, row: int, done: int) -> tuple[int, bool]:
+    """The steps of the segment to keep, and whether the base left the terrain: the run
+    ends on the first state after a step with the base's (x, y) outside the terrain's
+    extent (the state is put back to it; the steps after it are dropped)."""
+    x0, x1, y0, y1 = r.terrain.extent
+    x, y = float(r.q[0]), float(r.q[1])
+    if x0 <= x <= x1 and y0 <= y <= y1:
+        return done, False
+    after = r.block[0][row + 1 : row + done, :2]  # the states after each step but the last
+    outside = (after[:, 0] < x0) | (after[:, 0] > x1) | (after[:, 1] < y0) | (after[:, 1] > y1)
+    first = int(np.argmax(outside)) if outside.any() else done - 1
+    if first < done - 1:
+        r.q[:] = r.block[0][row + first + 1]
+        r.v[:] = r.block[1][row + first + 1]
+    return first + 1, True
 
 
 def _grip_use(r: Run, row: int, r1: int, k: int) -> None:

@@ -53,7 +53,8 @@ class Event:
     Attributes:
         time: when [s].
         kind: "touchdown", "liftoff", "detach", "miss" (a touch-down too far from the
-            foothold to grasp), "collision", "floating" or "goal".
+            foothold to grasp), "collision", "floating", "goal" or "left_terrain" (the
+            base left the terrain's extent: the run ends there).
         gripper: gripper number (1..4) or None.
         force: force norm at the event [N] or None.
         detail: free text.
@@ -163,7 +164,8 @@ class SimulationResult:
           holding nothing.
 
         And for the run: goal_reached, floating (at some time no gripper held the
-        robot, from floating_time on), floating_time, distance, goal,
+        robot, from floating_time on), floating_time, left_terrain (the base left the
+        terrain's extent, which ended the run), distance, goal,
         simulated_time, collisions, name, and what the statistics and the arrays
         count: steps (the simulation steps the force statistics cover, of dt
         seconds) and logged_samples (the rows of the arrays, one every
@@ -209,6 +211,7 @@ class SimulationResult:
             "goal": float(self.stats["goal"]),
             "simulated_time": float(self.stats["simulated_time"]),
             "collisions": len(self.events_of("collision")),
+            "left_terrain": bool(self.events_of("left_terrain")),
             "missed": [t is not None for t in miss_time],
             "miss_time": miss_time,
             "miss_distance": miss_distance,
@@ -239,6 +242,8 @@ class SimulationResult:
                 else "robot held by its grippers"
             )
         )
+        for event in self.events_of("left_terrain"):
+            lines.append(f"LEFT THE TERRAIN at t = {event.time:.4f} s: {event.detail}")
         lines.append(_counted(s, self.scenario))
         return "\n".join(lines)
 

@@ -370,6 +370,11 @@ def replay(result, scenario: Scenario, robot: Robot, terrain: Terrain) -> Replay
         if not goal and not floating and result.q[k + 1, 0] >= goal_x:
             goal = True
             event(k + 1, "goal", None)
+        x0, x1, y0, y1 = terrain.extent
+        bx, by = result.q[k + 1, 0], result.q[k + 1, 1]
+        if not (x0 <= bx <= x1 and y0 <= by <= y1):  # the base left the terrain: the end
+            event(k + 1, "left_terrain", None)
+            assert k + 1 == steps, f"the run must end after step {k}, which left the terrain"
         if floating and scenario.stop_on_floating:
             assert k + 1 == steps, f"the run must stop after step {k}, the first that floats"
 
@@ -482,7 +487,9 @@ def check_run(case: str, result, scenario: Scenario, robot: Robot, terrain: Terr
         )
     expected = math.ceil((plan_duration(scenario) + scenario.settle_time) / scenario.dt - 1e-9)
     floats = "floating" in out.kinds()
-    if scenario.stop_on_floating and floats:
+    if "left_terrain" in out.kinds():
+        expected = next(k for k, kind, _ in out.events if kind == "left_terrain")
+    elif scenario.stop_on_floating and floats:
         first = next(k for k, kind, _ in out.events if kind == "floating")
         expected = first + 1
     assert steps == expected, f"{case}: {steps} steps, expected {expected}"

@@ -136,6 +136,17 @@ def pushed_harder(replay: Replay, result, scenario: Scenario) -> None:
     assert replay.steps_below == {}
 
 
+def leaves(replay: Replay, result, scenario: Scenario) -> None:
+    """Under Earth gravity the paper's rule breaks the grips the weight presses in; the
+    robot slides off the patch and the run ends the step its base leaves the terrain."""
+    ((k, _, _),) = [e for e in replay.events if e[1] == "left_terrain"]
+    assert replay.steps == k < make_gait(scenario).duration / scenario.dt
+    assert result.summary()["left_terrain"] and not result.summary()["goal_reached"]
+    x0, x1, y0, y1 = make_terrain(scenario).extent
+    assert not (x0 <= result.q[-1, 0] <= x1 and y0 <= result.q[-1, 1] <= y1)
+    assert x0 <= result.q[-2, 0] <= x1 and y0 <= result.q[-2, 1] <= y1
+
+
 def stops(replay: Replay, result, scenario: Scenario) -> None:
     ((k, _),) = _events(replay, "floating")
     assert replay.steps == k + 1
@@ -172,6 +183,10 @@ CASES: dict[str, tuple[Scenario, Callable]] = {
         scrapes,
     ),
     "stop_on_floating": (T1.replace(stop_on_floating=True), stops),
+    "leaves_the_terrain": (
+        Scenario.paper_comparison_1("spline").replace(gravity="earth", cycles=1, **EVERY_STEP),
+        leaves,
+    ),
     # the ground's push with its own stiffness and damping, not the grasp spring's
     "stiff_ground": (
         Scenario.paper_comparison_1("linear").replace(
