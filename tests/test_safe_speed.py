@@ -373,3 +373,20 @@ def test_safe_speed_command_reports_why_each_period_is_unsafe(tmp_path):
     assert row.endswith("no: missed grasp, floating, goal not reached"), row
     assert any(line.startswith("  2.0000") and line.endswith("yes") for line in lines)
     assert "Traceback" not in out.stderr
+
+
+def test_an_envelope_is_judged_by_its_grip_use_not_a_force():
+    """With a holding envelope a run is safe when every gripper's largest use of its
+    envelope stays below the safety factor, whatever its force."""
+    from gripwalk.studies.safe_speed import unsafe_reasons
+
+    row = {
+        "status": "ok",
+        "peak_force": 9.0,  # far above 5.9 N, but a spine gripper may hold it in shear
+        **{f"max_grip_use_{k}": u for k, u in enumerate([0.2, 0.79, 0.1, 0.3], start=1)},
+    }
+    assert unsafe_reasons(row, 0.8 * 5.9) == ("peak force above the limit",)
+    assert unsafe_reasons(row, 0.8 * 5.9, use_limit=0.8) == ()
+    assert unsafe_reasons({**row, "max_grip_use_2": 0.81}, 4.72, use_limit=0.8) == (
+        "grip use above the limit",
+    )

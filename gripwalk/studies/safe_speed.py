@@ -65,6 +65,7 @@ REASONS = (
     "floating",
     "goal not reached",
     "peak force above the limit",
+    "grip use above the limit",
 )
 
 
@@ -299,7 +300,9 @@ def fastest_safe_period(
     Args:
         scenario: the base scenario (its period and seed are replaced).
         safety_factor: the fraction of ``scenario.holding_force`` a gripper's peak
-            force must stay below, in (0, 1].
+            force must stay below, in (0, 1]; with a holding envelope
+            (``detachment="envelope"``), the largest use of its envelope
+            (``max_grip_use``) each gripper must stay below.
         seeds: the terrain seeds every period must be safe on.
         t_min, t_max: the period range searched [s], ``0 < t_min < t_max``.
         tolerance: the step of the grid of periods bisected, ``t_min + k
@@ -320,6 +323,8 @@ def fastest_safe_period(
     _check(safety_factor, seeds, t_min, t_max, tolerance)
     seeds = tuple(seeds)
     limit = safety_factor * scenario.holding_force
+    # a holding envelope is judged by its use (1: breaks), not by a force limit
+    use_limit = safety_factor if scenario.detachment == "envelope" else None
     run = Execution.of(execution, **options)
     store = run.store()
     frames = []
@@ -338,7 +343,7 @@ def fastest_safe_period(
                 description="T = " + ", ".join(f"{T:.4g}" for T in periods) + " s",
             )
             frames.append(frame)
-            out = [_evaluation(T, seeds, frame, limit) for T in periods]
+            out = [_evaluation(T, seeds, frame, limit, use_limit) for T in periods]
             evaluations.extend(out)
             return out
 
@@ -381,12 +386,14 @@ def fastest_safe_period(
     )
 
 
-def unsafe_reasons(row: Any, force_limit: float) -> tuple[str, ...]:
+def unsafe_reasons(row: Any, force_limit: float, use_limit: float | None = None) -> tuple[str, ...]:
     """Why one run (a sweep row) is unsafe, in the order of :data:`REASONS`; () when safe.
 
     A run is safe when it ran without error, no gripper detached or missed its
     grasp, the robot never floated, it reached its goal and its peak gripper force
-    stayed below ``force_limit`` [N]. A row without ``missed`` / ``floating`` /
+    stayed below ``force_limit`` [N], or, with ``use_limit``, every gripper's largest
+    use of its holding envelope (``max_grip_use``) stayed below it (a holding
+    envelope has no single force limit). A row without ``missed`` / ``floating`` /
     ``goal_reached`` columns (a test's run function) is not judged on them.
     """
     if row.get("status") != "ok":
@@ -401,15 +408,20 @@ def unsafe_reasons(row: Any, force_limit: float) -> tuple[str, ...]:
         reasons.append("floating")
     if not _flag(row.get("goal_reached", True)):
         reasons.append("goal not reached")
+    if use_limit is not None:
+        use = max(float(row.get(f"max_grip_use_{k}", math.nan)) for k in range(1, 5))
+        if not use < use_limit:  # NaN included
+            reasons.append("grip use above the limit")
+        return tuple(reasons)
     peak = row.get("peak_force", math.nan)
     if not peak < force_limit:  # NaN included
         reasons.append("peak force above the limit")
     return tuple(reasons)
 
 
-def run_is_safe(row: Any, force_limit: float) -> bool:
+def run_is_safe(row: Any, force_limit: float, use_limit: float | None = None) -> bool:
     """Whether one run (a sweep row) is safe: :func:`unsafe_reasons` finds nothing."""
-    return not unsafe_reasons(row, force_limit)
+    return not unsafe_reasons(row, force_limit, use_limit)
 
 
 class _PeriodGrid:
@@ -426,11 +438,11 @@ class _PeriodGrid:
         return round(self.t_min + k * self.tolerance, 12)  # 1.1, not 1.1000000000000001
 
 
-def _evaluation(period, seeds, frame, limit) -> PeriodEvaluation:
+def _evaluation(period, seeds, frame, limit, use_limit=None) -> PeriodEvaluation:
     rows = frame[frame["period"] == float(period)].set_index("seed")
     picked = [rows.loc[s] for s in seeds]
     peaks = tuple(float(r.get("peak_force", math.nan)) for r in picked)
-    reasons = tuple(unsafe_reasons(r, limit) for r in picked)
+    reasons = tuple(unsafe_reasons(r, limit, use_limit) for r in picked)
     return PeriodEvaluation(
         period=float(period),
         peak_force=max(peaks, key=lambda f: math.inf if math.isnan(f) else f),
