@@ -6,27 +6,16 @@ still cannot be written at the end is saved in the temporary folder instead.
 
 from __future__ import annotations
 
-import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
 import pytest
+from commandline import run_cli
 
 from gripwalk.cli import main
 from gripwalk.results import SimulationResult
 
 SHORT = ["--cycles", "1", "--period", "1", "--dt", "1e-3", "--settle-time", "0"]
-
-
-def run_cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "gripwalk", *args],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        cwd=cwd,
-    )
 
 
 #: (command line, the one line it must print); in a folder holding the file ``notes.txt``.

@@ -4,12 +4,12 @@ legal in TOML files, --version, info --robot, names that say what changed."""
 from __future__ import annotations
 
 import argparse
-import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 import tomllib
+from commandline import run_cli
 
 import gripwalk as gw
 from gripwalk.cli import build_parser
@@ -22,16 +22,6 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def run_cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "gripwalk", *args],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        cwd=cwd,
-    )
 
 
 def parsed(*argv: str) -> argparse.Namespace:

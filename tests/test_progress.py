@@ -8,6 +8,7 @@ import subprocess
 import sys
 
 import numpy as np
+from commandline import run_cli
 
 from gripwalk.progress import SHOW_AFTER, run_progress
 from gripwalk.scenario import Scenario
@@ -19,16 +20,6 @@ SHORT = Scenario.paper_comparison_2(period=1.0).replace(cycles=1, settle_time=0.
 class Terminal(io.StringIO):
     def isatty(self) -> bool:
         return True
-
-
-def gripwalk(*args: str, cwd) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "gripwalk", *args],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        cwd=cwd,
-    )
 
 
 def test_the_bar_shows_on_a_terminal_after_a_while_and_in_a_pipe_only_when_asked():
@@ -57,10 +48,10 @@ def test_the_bar_counts_the_steps_and_changes_nothing_in_the_run():
 
 def test_simulate_command_shows_the_bar_when_asked_and_never_in_a_pipe_otherwise(tmp_path):
     flags = ["--cycles", "1", "--settle-time", "0", "-o", "run.npz"]
-    asked = gripwalk("simulate", *flags, "--progress", cwd=tmp_path)
+    asked = run_cli("simulate", *flags, "--progress", cwd=tmp_path)
     assert asked.returncode == 0, asked.stderr
     assert "/20.0k" in asked.stderr and "step/s" in asked.stderr  # 4 s in steps of 2e-4 s
-    quiet = gripwalk("simulate", *flags, cwd=tmp_path)
+    quiet = run_cli("simulate", *flags, cwd=tmp_path)
     assert quiet.returncode == 0 and quiet.stderr == ""
     assert quiet.stdout.splitlines()[-1] == "result written to run.npz (replaced an older file)"
 

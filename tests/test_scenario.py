@@ -219,17 +219,10 @@ def test_an_ordinary_scenario_does_not_warn():
 
 
 def test_cli_prints_a_warning_as_one_line_and_refuses_nonsense_before_work(tmp_path):
-    import subprocess
-    import sys
+    from commandline import run_cli
 
     def gripwalk(*args):
-        return subprocess.run(
-            [sys.executable, "-m", "gripwalk", *args],
-            capture_output=True,
-            text=True,
-            timeout=300,
-            cwd=tmp_path,
-        )
+        return run_cli(*args, cwd=tmp_path)
 
     zero = gripwalk("simulate", "--holding-force", "0")
     assert zero.returncode == 2 and zero.stdout == ""

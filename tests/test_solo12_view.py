@@ -3,27 +3,16 @@ replays and HTML export, and it renders in a real browser."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 from browser import load_rgb, require_chromium, screenshot
+from commandline import run_cli
 
 from gripwalk.legs import solo12_urdf_path
 from gripwalk.robot import load_robot, mesh_package_dirs
 from gripwalk.viz import meshcat_viewer as mv
-
-
-def gripwalk(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "gripwalk", *args],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        cwd=cwd,
-    )
 
 
 def test_the_package_folders_of_solo12_hold_its_meshes():
@@ -49,13 +38,13 @@ def test_the_viewer_loads_solo12_with_its_meshes():
 def solo12_run(tmp_path_factory) -> Path:
     folder = tmp_path_factory.mktemp("solo12")
     flags = ["--robot", "solo12", "--cycles", "1", "--dt", "1e-3", "--settle-time", "0"]
-    out = gripwalk("simulate", *flags, "-o", "solo.npz", cwd=folder)
+    out = run_cli("simulate", *flags, "-o", "solo.npz", cwd=folder)
     assert out.returncode == 0, out.stderr
     return folder / "solo.npz"
 
 
 def test_a_solo12_result_exports_as_html(solo12_run):
-    out = gripwalk("view", solo12_run.name, "--html", "solo.html", cwd=solo12_run.parent)
+    out = run_cli("view", solo12_run.name, "--html", "solo.html", cwd=solo12_run.parent)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "standalone HTML written to solo.html"
     assert (solo12_run.parent / "solo.html").stat().st_size > 1_000_000  # the meshes are in
@@ -77,7 +66,7 @@ def robot_grey(rgb: np.ndarray) -> int:
 def test_solo12_renders_in_the_browser(solo12_run, tmp_path):
     chromium = require_chromium()
     page = tmp_path / "solo.html"
-    out = gripwalk("view", str(solo12_run), "--html", str(page), cwd=tmp_path)
+    out = run_cli("view", str(solo12_run), "--html", str(page), cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     shot = screenshot(chromium, f"{page.as_uri()}#t=1.0", tmp_path / "solo.png", budget_ms=1500)
     grey = robot_grey(load_rgb(shot))
