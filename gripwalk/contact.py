@@ -62,6 +62,44 @@ DETACHMENT_RULES = ("norm", "pulling", "envelope")
 ANCHOR_RULES = ("gripper", "foothold")
 
 
+#: Grippers with published holding figures: the ContactModel parameters of each, and
+#: where they come from (an assumption is said as one).
+GRIPPER_PRESETS: dict[str, tuple[dict[str, object], str]] = {
+    "paper": (
+        {"holding_force": 5.9, "detachment": "norm"},
+        "Ribeiro et al., Sec. 4: 5.9 N, the smallest holding force of their passive "
+        "spine gripper over all pulling directions, applied in every direction",
+    ),
+    "climblab": (
+        {"holding_force": 5.9, "detachment": "pulling"},
+        "ClimbLab's rule (Uno, Ribeiro et al., CLAWAR 2021): |F| above the grip force "
+        "while the force pulls the gripper off the surface; the paper's 5.9 N",
+    ),
+    "hubrobo-v2.2": (
+        {"holding_force": 3.2, "detachment": "pulling"},
+        "ClimbLab's HubRobo v2.2 gripper: grip force 3.2 N, with ClimbLab's pulling "
+        "rule; its dependence on direction is not published (assumed the same in every "
+        "pulling direction)",
+    ),
+    "hubrobo-v3.2": (
+        {"holding_force": 9.0, "detachment": "pulling"},
+        "ClimbLab's HubRobo v3.2 gripper: grip force 9 N, with ClimbLab's pulling rule "
+        "(direction dependence not published, assumed uniform)",
+    ),
+}
+
+
+def gripper_preset(name: str) -> dict[str, object]:
+    """The ContactModel (and Scenario) parameters of a gripper of
+    :data:`GRIPPER_PRESETS`.
+
+    Raises:
+        ConfigurationError: an unknown name (the message lists the known ones).
+    """
+    check_choice("gripper", name, tuple(GRIPPER_PRESETS))
+    return dict(GRIPPER_PRESETS[name][0])
+
+
 class GripperState(IntEnum):
     """What a gripper is doing."""
 

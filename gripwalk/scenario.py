@@ -291,6 +291,14 @@ class Scenario:
     def _set(self, name: str, value: Any) -> None:
         object.__setattr__(self, name, value)
 
+    def with_gripper(self, name: str) -> Scenario:
+        """This scenario with a gripper of :data:`~gripwalk.contact.GRIPPER_PRESETS`
+        (its holding force and detachment rule; the envelope's limits cleared)."""
+        from gripwalk.contact import gripper_preset
+
+        cleared = {"pull_off": None, "shear": None, "compression": None}
+        return self.replace(**{**cleared, **gripper_preset(name)})
+
     def part(self, part: type, **changes: Any) -> Any:
         """A part (a dataclass: gripwalk's or one's own) built from this scenario's
         fields of the same names, with ``changes`` on top; the part checks them. A new

@@ -243,3 +243,17 @@ def test_every_command_writes_its_table_or_result_with_out():
     assert parser.parse_args(["safe-speed", "--out", "t.csv"]).out == "t.csv"
     assert parser.parse_args(["safe-speed", "--results", "t.csv"]).out == "t.csv"
     assert parser.parse_args(["reproduce", "--out", "folder"]).out == "folder"
+
+
+def test_a_gripper_preset_on_the_command_line_then_the_flags_on_top():
+    hubrobo = scenario_from_args(parsed("simulate", "--gripper", "hubrobo-v2.2"))
+    assert (hubrobo.holding_force, hubrobo.detachment) == (3.2, "pulling")
+    assert "holding_force=3.2, detachment=pulling" in hubrobo.name
+    stronger = scenario_from_args(
+        parsed("simulate", "--gripper", "hubrobo-v2.2", "--holding-force", "4")
+    )
+    assert (stronger.holding_force, stronger.detachment) == (4.0, "pulling")
+    sources = run_cli("info", "--grippers")
+    assert sources.returncode == 0 and "hubrobo-v2.2   holding_force = 3.2" in sources.stdout
+    unknown = run_cli("simulate", "--gripper", "velcro", "--cycles", "1")
+    assert unknown.returncode == 2 and unknown.stderr.startswith("gripwalk: error: gripper must be")

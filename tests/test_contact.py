@@ -365,3 +365,16 @@ def test_the_ground_push_has_its_own_gains_or_the_grasp_springs():
     np.testing.assert_allclose(stiff.free_force(position, velocity, height, normal)[0, 2], 20.2)
     with pytest.raises(ConfigurationError, match="^ground_stiffness must be a finite number >= 0"):
         ContactModel(ground_stiffness=-1.0)
+
+
+def test_gripper_presets_are_valid_parts_with_their_sources():
+    from gripwalk.contact import GRIPPER_PRESETS, gripper_preset
+
+    for name, (values, source) in GRIPPER_PRESETS.items():
+        model = ContactModel(**gripper_preset(name))
+        assert model.holding_force == values["holding_force"] and len(source) > 40, name
+    # the paper's is the paper presets' rule; ClimbLab's grippers use its pulling rule
+    assert gripper_preset("paper") == {"holding_force": 5.9, "detachment": "norm"}
+    assert gripper_preset("hubrobo-v2.2")["holding_force"] == 3.2  # reference.md (ClimbLab)
+    with pytest.raises(ConfigurationError, match="^gripper must be one of 'paper', 'climblab'"):
+        gripper_preset("velcro")

@@ -176,6 +176,14 @@ CASES: dict[str, tuple[Scenario, Callable]] = {
         regrasps_while_floating,
     ),
     "envelope": (T1.replace(detachment="envelope", pull_off=3.0, shear=8.0, cycles=2), envelope),
+    # the Moon's gravity presses the grippers in: the envelope (pushing never breaks)
+    # walks the crawl to its goal with every grip held
+    "envelope_on_the_moon": (
+        Scenario.paper_comparison_1("spline").replace(
+            gravity="moon", detachment="envelope", cycles=1, **EVERY_STEP
+        ),
+        holds,
+    ),
     "late_touchdown_anchor_foothold": (T1.replace(cycles=1, anchor="foothold"), late_touchdowns),
     "late_touchdown_anchor_gripper": (T1.replace(cycles=1, anchor="gripper"), late_touchdowns),
     "scraping_swings": (

@@ -28,12 +28,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--legs", default=None, metavar="FILE", help="the leg mapping TOML file of --urdf"
     )
+    parser.add_argument(
+        "--grippers",
+        action="store_true",
+        help="list the gripper presets (--gripper NAME of simulate, sweep, ...) and their sources",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
     from gripwalk.commands.options import check_robot_flags
     from gripwalk.robot import load_robot
 
+    if args.grippers:
+        from gripwalk.contact import GRIPPER_PRESETS
+
+        for name, (values, source) in GRIPPER_PRESETS.items():
+            shown = ", ".join(f"{k} = {v}" for k, v in values.items())
+            print(f"{name:14s} {shown}\n{'':14s} {source}")
+        return 0
     check_robot_flags(args)
     robot = load_robot(args.urdf, args.legs, robot=args.robot)
     stance = robot.stance()

@@ -179,6 +179,16 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
             help=text,
         )
     add_ground_contact_flag(parser)
+    from gripwalk.contact import GRIPPER_PRESETS
+
+    parser.add_argument(
+        "--gripper",
+        default=None,
+        metavar="NAME",
+        help=f"a gripper with published figures: {', '.join(GRIPPER_PRESETS)} (its holding "
+        "force and detachment rule, before the other flags; `gripwalk info --grippers` "
+        "gives the sources)",
+    )
     for name, text in scenario_switches().items():
         parser.add_argument(
             f"--{name.replace('_', '-')}",
@@ -269,6 +279,10 @@ def scenario_from_args(args: argparse.Namespace, default: str = "comparison-1-sp
     for name in ("urdf", "robot", "legs"):
         if getattr(args, name, None) is not None:
             changes[name] = getattr(args, name)
+    if getattr(args, "gripper", None) is not None:  # the preset first, the flags on top
+        preset = dataclasses.asdict(base.with_gripper(args.gripper))
+        names = ("holding_force", "detachment", "pull_off", "shear", "compression")
+        changes = {**{name: preset[name] for name in names}, **changes}
     scenario = dataclasses.replace(base, **changes) if changes else base
     if getattr(args, "name", None) is not None:
         scenario = dataclasses.replace(scenario, name=args.name)
