@@ -111,6 +111,14 @@ def envelope(replay: Replay, result, scenario: Scenario) -> None:
     assert replay.ambiguous == 0
 
 
+def held_in_shear(replay: Replay, result, scenario: Scenario) -> None:
+    """Gravity tilted 40 degrees across the walk (a slope): every grip holds, the crawl
+    reaches its goal, and the envelope, in the frame of the terrain's normal, sees the
+    weight as shear."""
+    holds(replay, result, scenario)
+    assert result.summary()["grip_use_direction"] == ["shear"] * 4
+
+
 def late_touchdowns(replay: Replay, result, scenario: Scenario) -> None:
     """Touch-downs that arrive off their foothold (the anchor rule decides the force)."""
     assert max(distance for _, _, distance in replay.grasps) > 2e-3
@@ -183,6 +191,12 @@ CASES: dict[str, tuple[Scenario, Callable]] = {
             gravity="moon", detachment="envelope", cycles=1, **EVERY_STEP
         ),
         holds,
+    ),
+    "envelope_under_tilted_gravity": (
+        Scenario.paper_comparison_1("spline").replace(
+            gravity=(0.0, 1.0, -1.2), detachment="envelope", cycles=1, **EVERY_STEP
+        ),
+        held_in_shear,
     ),
     "late_touchdown_anchor_foothold": (T1.replace(cycles=1, anchor="foothold"), late_touchdowns),
     "late_touchdown_anchor_gripper": (T1.replace(cycles=1, anchor="gripper"), late_touchdowns),
