@@ -168,6 +168,71 @@ class World:
     dynamics: FloatingDynamics
 
 
+#: A stance whose joints sag more than this [rad] under the robot's weight with the
+#: controller's proportional gain is announced (the walk will lag its plan).
+SAG_LIMIT = 0.05
+
+
+def stance_sag(world: World) -> tuple[float, int, float]:
+    """How far [rad] the PD joints sag under the robot's weight at its stance:
+    ``(largest sag, its velocity index, the weight's torque there [N m])``.
+
+    Static balance with the grippers holding: the base rows of ``g(q) = tau + J^T F``
+    give the gripper forces ``F`` (least norm), the joint rows the torques
+    ``tau = g_j - J_j^T F`` the joints must hold, and a PD joint of gain k_p holds
+    ``tau`` by lagging ``tau / k_p``.
+    """
+    import numpy as np
+    import pinocchio as pin
+
+    dyn, q = world.dynamics, world.plan.stance.q
+    model = dyn.model
+    gravity_torques = pin.rnea(model, model.createData(), q, np.zeros(model.nv), np.zeros(model.nv))
+    dyn.update(q, np.zeros(model.nv))
+    jacobian = dyn.jacobian
+    forces, *_ = np.linalg.lstsq(jacobian[:, :6].T, gravity_torques[:6], rcond=None)
+    tau = gravity_torques[6:] - jacobian[:, 6:].T @ forces
+    kp = float(getattr(world.controller, "kp", 0.0))
+    worst = int(np.argmax(np.abs(tau)))
+    sag = abs(float(tau[worst])) / kp if kp > 0 else float("inf")
+    return sag, 6 + worst, float(tau[worst])
+
+
+def _warn_if_the_joints_sag(world: World) -> None:
+    """A :class:`~gripwalk.errors.GripwalkWarning` when the PD gain holds the stance only
+    by sagging more than :data:`SAG_LIMIT` (e.g. the paper robot under Earth gravity)."""
+    import warnings
+
+    import numpy as np
+
+    from gripwalk.errors import GripwalkWarning
+
+    kp = getattr(world.controller, "kp", None)
+    if kp is None or kp <= 0 or not np.any(world.scenario.gravity):
+        return  # a user's controller, or limp joints (the scenario warns of those)
+    sag, index, torque = stance_sag(world)
+    if sag <= SAG_LIMIT:
+        return
+    name = next(
+        (
+            joint
+            for leg in world.robot.legs
+            for joint, vi in zip(leg.joint_names, leg.v_index, strict=True)
+            if vi == index
+        ),
+        f"velocity index {index}",
+    )
+    g = float(np.linalg.norm(world.scenario.gravity))
+    warnings.warn(
+        f"under gravity {g:.3g} m/s^2 the joints hold the stance only by sagging "
+        f"{sag:.3f} rad at {name} (the weight's torque there is {abs(torque):.3g} N m, "
+        f"kp = {world.controller.kp:g} N m/rad): the walk will lag its plan; raise kp to "
+        f"about {abs(torque) / SAG_LIMIT:.3g} N m/rad or more for a sag below {SAG_LIMIT:g} rad",
+        GripwalkWarning,
+        stacklevel=4,
+    )
+
+
 def build_world(
     scenario: Scenario,
     robot: Robot | None = None,
@@ -189,7 +254,7 @@ def build_world(
         scenario = scenario.replace(base_height=base_height, gripper_distance=gripper_distance)
     terrain = terrain if terrain is not None else make_terrain(scenario)
     planner = planner if planner is not None else make_planner(scenario, robot)
-    return World(
+    world = World(
         scenario=scenario,
         robot=robot,
         terrain=terrain,
@@ -199,3 +264,5 @@ def build_world(
         plan=plan_walk(scenario, robot, terrain, planner),
         dynamics=scenario_dynamics(scenario, robot),
     )
+    _warn_if_the_joints_sag(world)
+    return world

@@ -11,6 +11,7 @@ backends share.
 
 from __future__ import annotations
 
+import warnings
 from collections import Counter
 from collections.abc import Callable
 
@@ -18,6 +19,7 @@ import numpy as np
 import pytest
 from oracle import ATTACHED, DETACHED, Replay, check_run
 
+from gripwalk.errors import GripwalkWarning
 from gripwalk.scenario import Scenario
 from gripwalk.simulation import make_gait, make_terrain, simulate
 
@@ -240,7 +242,12 @@ def backend(request) -> str:
 def test_the_oracle_agrees(case, backend, robot):
     scenario, expect = CASES[case]
     robot, terrain = robot, make_terrain(scenario)
-    result = simulate(scenario, robot=robot, terrain=terrain, backend=backend)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", GripwalkWarning)
+        result = simulate(scenario, robot=robot, terrain=terrain, backend=backend)
+    # a stance the PD gains cannot hold (Earth gravity) is announced; no other warns
+    sags = np.linalg.norm(scenario.gravity) > 5.0
+    assert [("sagging" in str(w.message)) for w in caught] == ([True] if sags else []), case
     replay = check_run(f"{case} ({backend})", result, scenario, robot, terrain)
     expect(replay, result, scenario)
 

@@ -300,3 +300,27 @@ def test_ground_forces_balance_the_momentum_of_a_falling_robot(fallen):
     settled = fallen.time > fallen.time[-1] - 0.3
     lift = fallen.gripper_force[settled].sum(axis=1)[:, 2].mean()
     assert lift == pytest.approx(-weight[2], rel=0.02)
+
+
+def test_a_stance_the_pd_gains_cannot_hold_is_announced(robot):
+    """Under Earth gravity the paper's kp = 3 N m/rad holds the paper robot's stance only
+    by sagging about 0.1 rad: a one-line warning says so, with the gain that would do.
+    The sag is the weight's joint torque over kp: linear in g, inverse in kp."""
+    import warnings
+
+    from gripwalk.errors import GripwalkWarning
+    from gripwalk.world import SAG_LIMIT, build_world, stance_sag
+
+    earth = Scenario.paper_comparison_1().replace(gravity="earth", cycles=1)
+    with pytest.warns(GripwalkWarning, match=r"sagging 0\.09\d rad at leg\d_joint2 .*raise kp"):
+        world = build_world(earth, robot)
+    sag, _, torque = stance_sag(world)
+    assert sag == pytest.approx(abs(torque) / earth.kp) and sag > SAG_LIMIT
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the Moon, a stiffer PD, the paper's gravity: silent
+        moon = build_world(earth.replace(gravity="moon"), robot)
+        stiff = build_world(earth.replace(kp=6.0), robot) if sag / 2 <= SAG_LIMIT else None
+        build_world(earth.replace(gravity="paper"), robot)
+    assert stance_sag(moon)[0] == pytest.approx(sag * 1.62 / 9.80665, rel=1e-6)
+    if stiff is not None:
+        assert stance_sag(stiff)[0] == pytest.approx(sag / 2, rel=1e-9)
