@@ -144,8 +144,7 @@ def run(
             r.block_start, row = k, 0
             r.phi_des, r.rate_des = _targets(r, k)
         changes = r.schedule.get(k)
-        if changes:
-            r.dynamics.update(r.q, r.v)
+        if changes:  # the kinematics are at (q, v): Run() and each segment's end put them there
             _apply_changes(r, k * dt, changes)
         # this segment: up to the next schedule step, the block's end, the next callback
         end = min(r.block_start + r.phi_des.shape[0], r.n_steps)

@@ -156,11 +156,11 @@ def native_kernel(backend: str, world: World):
     from gripwalk import native
 
     scenario = world.scenario
-    reason = None
+    reason, user_parts = None, _user_parts(world)
     if scenario.integrator != "euler":
         reason = f"runs the 'euler' integrator only, got integrator {scenario.integrator!r}"
-    elif _user_parts(world):
-        reason = f"runs the built-in parts only, not the user's {', '.join(_user_parts(world))}"
+    elif user_parts:
+        reason = f"runs the built-in parts only, not the user's {', '.join(user_parts)}"
     if reason is not None:
         if backend == "auto":
             return None

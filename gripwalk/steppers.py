@@ -58,7 +58,9 @@ class PythonStepper:
         self.step = STEPPERS[integrator]
 
     def start(self, run: Run) -> None:
-        """Called once before the first segment (nothing to prepare here)."""
+        """Called once before the first segment: the joints' indices as slices (they
+        index faster than the run's index arrays)."""
+        self.jq, self.jv = _as_slice(run.jq), _as_slice(run.jv)
 
     def advance(self, run: Run, k: int, n: int, row: int) -> tuple[int, int]:
         """Advance up to ``n`` steps from step ``k`` (row ``row`` of the block).
@@ -74,7 +76,7 @@ class PythonStepper:
         model, dt, step = dyn.model, run.dt, self.step
         q, v, tau = run.q, run.v, run.tau
         held, anchor, normal, state = run.held, run.anchor, run.normal, run.state
-        jq, jv = _as_slice(run.jq), _as_slice(run.jv)  # slices index faster
+        jq, jv = self.jq, self.jv
         out_q, out_v, out_pos, out_f, out_tau = run.block
         update, acceleration = dyn.update, dyn.acceleration
         divergence = run.divergence_sq

@@ -6,6 +6,24 @@ import subprocess
 import sys
 from pathlib import Path
 
+#: A short safe-speed search: one cycle, a coarse step, one seed, T in [1, 2] s, serially.
+SAFE_SPEED_SHORT = [
+    "--cycles",
+    "1",
+    "--dt",
+    "1e-3",
+    "--settle-time",
+    "0",
+    "--seeds",
+    "0",
+    "--t-min",
+    "1",
+    "--t-max",
+    "2",
+    "--executor",
+    "serial",
+]
+
 
 def run_cli(
     *args: str, cwd: Path | str | None = None, timeout: float = 300

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 import tomllib
-from commandline import run_cli
+from commandline import SAFE_SPEED_SHORT, run_cli
 
 import gripwalk as gw
 from gripwalk.cli import build_parser
@@ -125,26 +125,11 @@ def test_the_run_header_and_the_safe_speed_title_carry_the_new_name(tmp_path):
     assert (
         gw.SimulationResult.load(tmp_path / "r.npz").scenario["name"].endswith("trajectory=linear")
     )
-    found = run_cli(
-        "safe-speed",
-        "--cycles",
-        "1",
-        "--dt",
-        "1e-3",
-        "--seeds",
-        "0",
-        "--t-min",
-        "1",
-        "--t-max",
-        "2",
-        "--executor",
-        "serial",
-        "--holding-force",
-        "100",
-    )
+    found = run_cli("safe-speed", *SAFE_SPEED_SHORT, "--holding-force", "100")
     assert found.returncode == 0, found.stderr
     assert found.stdout.startswith(
-        "fastest safe period of comparison_2_T2 with cycles=1, holding_force=100, dt=0.001 on "
+        "fastest safe period of comparison_2_T2 with cycles=1, holding_force=100, dt=0.001, "
+        "settle_time=0 on "
     )
 
 

@@ -17,6 +17,7 @@ from gripwalk.cli import main
 from gripwalk.scenario import Scenario
 from gripwalk.simulation import simulate
 from gripwalk.studies.comparisons import (
+    OUTCOME_NAMES,
     PAPER_VALUES,
     compare,
     outcomes,
@@ -106,13 +107,7 @@ def _value(results, key):
         )
         if n in NOT_REPRODUCED
         else n
-        for n in (
-            "spline_lowers_mean",
-            "spline_lowers_max",
-            "both_reach_goal",
-            "slow_holds",
-            "fast_floats",
-        )
+        for n in OUTCOME_NAMES
     ],
 )
 def test_outcome_on_default_seed(results, name):
@@ -120,13 +115,17 @@ def test_outcome_on_default_seed(results, name):
     assert outcome.reproduced, f"seed 0: {outcome.statement}: {outcome.detail}"
 
 
-OUTCOME_NAMES = (
-    "spline_lowers_mean",
-    "spline_lowers_max",
-    "both_reach_goal",
-    "slow_holds",
-    "fast_floats",
-)
+def test_outcomes_are_the_five_named_ones(results):
+    """outcomes() gives the five of OUTCOME_NAMES, in that order (the parametrizations
+    here and scripts/calibrate.py rely on them)."""
+    assert [o.name for o in outcomes(results)] == list(OUTCOME_NAMES)
+    assert OUTCOME_NAMES == (
+        "spline_lowers_mean",
+        "spline_lowers_max",
+        "both_reach_goal",
+        "slow_holds",
+        "fast_floats",
+    )
 
 
 @pytest.mark.parametrize(

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
+from commandline import SAFE_SPEED_SHORT
 
 from gripwalk.cli import main
 from gripwalk.errors import ConfigurationError, SimulationDivergedError
@@ -207,22 +208,7 @@ def test_bad_arguments_raise_configuration_errors(kwargs, message):
     assert str(info.value) == message
 
 
-SHORT_FLAGS = [
-    "--cycles",
-    "1",
-    "--dt",
-    "1e-3",
-    "--settle-time",
-    "0",
-    "--seeds",
-    "0",
-    "--t-min",
-    "1",
-    "--t-max",
-    "2",
-    "--executor",
-    "serial",
-]
+SHORT_FLAGS = SAFE_SPEED_SHORT
 
 
 def test_safe_speed_command(tmp_path, capsys):
