@@ -62,6 +62,17 @@ DETACHMENT_RULES = ("norm", "pulling", "envelope")
 ANCHOR_RULES = ("gripper", "foothold")
 
 
+#: The rock's push on a gripper of the presets but the paper's: stiff enough that the
+#: paper robot's weight under Earth gravity (about 5.5 N a gripper) presses a gripper
+#: 0.1 mm in, damped near critically for the gripper's 42 g (an assumption: rock is
+#: far stiffer still; the explicit step at 0.2 ms bounds how stiff it can be), and it
+#: pushes held grippers too.
+PHYSICAL_GROUND: dict[str, object] = {
+    "ground_stiffness": 5.0e4,
+    "ground_damping": 50.0,
+    "ground_under_grip": True,
+}
+
 #: Grippers with published holding figures: the ContactModel parameters of each, and
 #: where they come from (an assumption is said as one).
 GRIPPER_PRESETS: dict[str, tuple[dict[str, object], str]] = {
@@ -71,20 +82,33 @@ GRIPPER_PRESETS: dict[str, tuple[dict[str, object], str]] = {
         "spine gripper over all pulling directions, applied in every direction",
     ),
     "climblab": (
-        {"holding_force": 5.9, "detachment": "pulling"},
+        {"holding_force": 5.9, "detachment": "pulling", **PHYSICAL_GROUND},
         "ClimbLab's rule (Uno, Ribeiro et al., CLAWAR 2021): |F| above the grip force "
         "while the force pulls the gripper off the surface; the paper's 5.9 N",
     ),
     "hubrobo-v2.2": (
-        {"holding_force": 3.2, "detachment": "pulling"},
+        {"holding_force": 3.2, "detachment": "pulling", **PHYSICAL_GROUND},
         "ClimbLab's HubRobo v2.2 gripper: grip force 3.2 N, with ClimbLab's pulling "
         "rule; its dependence on direction is not published (assumed the same in every "
         "pulling direction)",
     ),
     "hubrobo-v3.2": (
-        {"holding_force": 9.0, "detachment": "pulling"},
+        {"holding_force": 9.0, "detachment": "pulling", **PHYSICAL_GROUND},
         "ClimbLab's HubRobo v3.2 gripper: grip force 9 N, with ClimbLab's pulling rule "
         "(direction dependence not published, assumed uniform)",
+    ),
+    "spine": (
+        {
+            "holding_force": 5.9,
+            "detachment": "envelope",
+            "pull_off": 5.9,
+            "shear": 12.0,
+            **PHYSICAL_GROUND,
+        },
+        "a spine gripper's envelope: the paper's 5.9 N in pull-off (its smallest over all "
+        "pulling directions), 12 N in shear and no compression limit; the shear limit is "
+        "an assumption (spine grippers hold about twice as much in shear as in pull-off), "
+        "not a measurement",
     ),
 }
 
@@ -137,6 +161,10 @@ class ContactModel:
         ground_stiffness: the ground's push on a free gripper, its stiffness [N/m];
             None: the grasp spring's K_s (the paper presets').
         ground_damping: its damping [N s/m]; None: the grasp spring's D_s.
+        ground_under_grip: when True, the ground pushes a held gripper too where it is
+            pressed below the rock (the rock carries the push, the grip the pull and
+            the shear; the force the grip feels and reports is their sum); when False
+            (the paper's), a held gripper feels Eq. (2) alone.
     """
 
     stiffness: float = 1000.0
@@ -151,6 +179,7 @@ class ContactModel:
     compression: float | None = None
     ground_stiffness: float | None = None
     ground_damping: float | None = None
+    ground_under_grip: bool = False
 
     def __post_init__(self) -> None:
         # every rule of these parameters, for the scenario too (it builds this part)
@@ -171,6 +200,9 @@ class ContactModel:
         check_choice("anchor", self.anchor, ANCHOR_RULES)
         object.__setattr__(
             self, "ground_contact", check_flag("ground_contact", self.ground_contact)
+        )
+        object.__setattr__(
+            self, "ground_under_grip", check_flag("ground_under_grip", self.ground_under_grip)
         )
         for name in ("pull_off", "shear", "compression"):
             limit = check_optional_number(name, getattr(self, name), "N", minimum=0.0, strict=True)
@@ -217,7 +249,8 @@ class ContactModel:
     ) -> np.ndarray:
         """The ground reaction force on every gripper (n, 3) [N], world frame: Eq. (2)
         (:meth:`grip_force`) on the held ones, the ground's push (:meth:`free_force`) on
-        the others, where they may be under the ground.
+        the others (and on the held ones too with ``ground_under_grip``), where they may
+        be under the ground.
 
         Args:
             positions_world, velocities_world: gripper positions [m] and velocities
@@ -229,13 +262,13 @@ class ContactModel:
         out = self.grip_force(positions_world, velocities_world, anchors_world)
         out *= held[:, None]
         if self.ground_contact:
-            below = terrain.below_ceiling
+            below, every = terrain.below_ceiling, self.ground_under_grip
             free = [
                 leg
                 for leg, (h, (x, y, z)) in enumerate(
                     zip(held.tolist(), positions_world.tolist(), strict=True)
                 )
-                if h == 0.0 and below(x, y, z)
+                if (every or h == 0.0) and below(x, y, z)
             ]
             if free:
                 height, normal = terrain.surface(positions_world[free, 0], positions_world[free, 1])

@@ -27,6 +27,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from gripwalk.bodies import BodyTouch
 from gripwalk.contact import GripperState
 from gripwalk.errors import SimulationDivergedError
 from gripwalk.results import ARRAY_FIELDS, Event, SimulationResult
@@ -113,6 +114,28 @@ class Run:
                 )
         self.log_every = max(1, round(sc.log_interval / self.dt)) if sc.log_interval > 0 else 1
         self.log = _Log(self.n_steps // self.log_every + 2, model.nq, model.nv, n_act)
+        # the bodies' contact with the rock (None without body_contact): per step the
+        # rock's total force on them, the deepest sphere and its depth, which bodies touch
+        touch = world.body_contact is not None
+        self.touch = BodyTouch(world.body_contact, world.spheres, world.terrain) if touch else None
+        self.body_names = world.spheres.names if touch else ()
+        self.block_body = np.zeros((PLAN_BLOCK, 3))
+        self.block_depth = np.zeros(PLAN_BLOCK)
+        self.block_deep = np.full(PLAN_BLOCK, -1)
+        self.block_touch = np.zeros((PLAN_BLOCK, len(self.body_names)), dtype=bool)
+        self.body_touching = np.zeros(len(self.body_names), dtype=bool)
+
+    def record_bodies(self, row: int, stage) -> None:
+        """Keep a step's body contacts (a stepper calls it after each step with its
+        first stage's :meth:`~gripwalk.bodies.BodyTouch.stage`) in row ``row``."""
+        touching, anchors, total, deepest, sphere = stage
+        self.touch.commit(touching, anchors)
+        self.block_body[row] = total
+        self.block_depth[row] = deepest
+        self.block_deep[row] = sphere
+        self.block_touch[row] = False
+        if sphere >= 0:
+            self.block_touch[row, self.touch.spheres.bodies[touching]] = True
 
 
 def run(
@@ -162,6 +185,8 @@ def run(
         r.block_swing[row:r1] = r.swing_tag
         block_q, _, _, block_forces, block_torques = r.block
         _grip_use(r, row, r1, k)
+        if r.touch is not None:
+            _body_events(r, row, r1, k)
         _log_rows(r, k, last)
         forces, torques = block_forces[lr], block_torques[lr]
         # the goal, for the segment's steps but its last (no detachment or divergence there)
@@ -205,6 +230,10 @@ def run(
     # targets and torques
     dyn = r.dynamics
     final = r.gripper.forces(dyn.positions, dyn.velocities, r.anchor, r.held, r.terrain)
+    body = np.zeros(3)
+    if r.touch is not None:
+        r.touch.generalised(dyn.model, dyn.data, r.v)
+        body = r.touch.total
     r.log.add(
         steps * dt,
         r.q,
@@ -216,6 +245,7 @@ def run(
         r.state,
         torques,
         r.gripper.grip_use(final, r.normal) * r.held,
+        body,
     )
     return _result(r, stepper, steps)
 
@@ -353,6 +383,7 @@ def _log_rows(r: Run, first: int, last: int) -> None:
             r.state,
             torques[rows],
             r.block_use[rows],
+            r.block_body[rows],
         )
 
 
@@ -361,6 +392,51 @@ def _close_block(r: Run, rows: int) -> None:
     _, _, positions, forces, _ = r.block
     r.stats.add(forces[:rows], r.block_start * r.dt)
     _collisions(r, positions[:rows], r.block_swing[:rows])
+    _depths(r, positions[:rows], rows)
+
+
+def _depths(r: Run, positions: np.ndarray, rows: int) -> None:
+    """The deepest any part went below the rock in a block: the grippers (their
+    point's height below the ground) and the bodies (their spheres' depth)."""
+    if rows == 0:
+        return
+    terrain, stats = r.terrain, r.stats
+    points = positions.reshape(-1, 3)
+    near = points[:, 2] < terrain.ceiling(points[:, 0], points[:, 1])
+    near &= terrain.contains(points[:, 0], points[:, 1])
+    if near.any():
+        depth = np.zeros(points.shape[0])
+        depth[near] = terrain.height(points[near, 0], points[near, 1]) - points[near, 2]
+        i = int(np.argmax(depth))
+        if depth[i] > stats.max_depth:
+            stats.max_depth = float(depth[i])
+            stats.max_depth_time = (r.block_start + i // N_LEGS) * r.dt
+            stats.max_depth_part = f"gripper {i % N_LEGS + 1}"
+    if r.touch is not None:
+        i = int(np.argmax(r.block_depth[:rows]))
+        if r.block_depth[i] > stats.max_depth:
+            stats.max_depth = float(r.block_depth[i])
+            stats.max_depth_time = (r.block_start + i) * r.dt
+            body = r.touch.spheres.bodies[r.block_deep[i]]
+            stats.max_depth_part = r.body_names[body]
+
+
+def _body_events(r: Run, row: int, r1: int, k: int) -> None:
+    """A "body_contact" event each time a body starts touching the rock."""
+    touch = r.block_touch[row:r1]
+    before = np.vstack((r.body_touching[None], touch[:-1]))
+    for i, body in zip(*np.nonzero(touch & ~before), strict=True):
+        depth = r.block_depth[row + i]
+        r.events.append(
+            Event(
+                (k + int(i)) * r.dt,
+                "body_contact",
+                None,
+                None,
+                f"{r.body_names[body]} touches the rock (deepest sphere {depth * 1000:.2f} mm in)",
+            )
+        )
+    r.body_touching = touch[-1].copy()
 
 
 def _collisions(r: Run, positions: np.ndarray, swing_tags: np.ndarray) -> None:
@@ -410,6 +486,9 @@ def _result(r: Run, stepper, steps: int) -> SimulationResult:
         "max_force": r.stats.max.copy(),
         "max_force_time": r.stats.max_time.copy(),
         "max_grip_use": r.stats.max_use.copy(),
+        "max_depth": r.stats.max_depth,
+        "max_depth_time": r.stats.max_depth_time,
+        "max_depth_part": r.stats.max_depth_part,
         "max_grip_use_time": r.stats.max_use_time.copy(),
         "grip_use_direction": list(r.stats.use_direction),
         "steps": int(steps),
@@ -451,6 +530,7 @@ class _Stats:
         self.max_use = np.zeros(N_LEGS)  # the largest grip use, when, in which direction
         self.max_use_time = np.zeros(N_LEGS)
         self.use_direction = ["none"] * N_LEGS
+        self.max_depth, self.max_depth_time, self.max_depth_part = 0.0, 0.0, "none"
 
     def add(self, forces: np.ndarray, t0: float) -> None:
         """Add a block of forces (n, 4, 3) whose first step is at time t0 [s]."""
@@ -485,6 +565,7 @@ class _Log:
             "gripper_state": np.zeros((n, N_LEGS), dtype=np.int8),
             "torque": np.zeros((n, n_act)),
             "grip_use": np.zeros((n, N_LEGS)),
+            "body_force": np.zeros((n, 3)),
         }
 
     def add_rows(self, *columns) -> None:
@@ -500,7 +581,7 @@ class _Log:
                 self.data[name][i0:i1] = values[:rows]
         self.n = i1
 
-    def add(self, t, q, v, phi, rate, positions, forces, state, torques, use) -> None:
+    def add(self, t, q, v, phi, rate, positions, forces, state, torques, use, body) -> None:
         self.add_rows(
             [t],
             q[None],
@@ -512,6 +593,7 @@ class _Log:
             state,
             torques[None],
             use[None],
+            body[None],
         )
 
     def arrays(self) -> dict[str, np.ndarray]:

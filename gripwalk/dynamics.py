@@ -162,6 +162,7 @@ class FloatingDynamics:
         v: np.ndarray,
         tau: np.ndarray,
         forces_world: np.ndarray,
+        extra: np.ndarray | None = None,
     ) -> np.ndarray:
         """Generalised acceleration a (nv,) from Eq. (1) by ABA.
 
@@ -174,8 +175,11 @@ class FloatingDynamics:
             tau: generalised joint forces (nv,), zero on the free flyer (the
                 actuators'; the joints' damping is added here).
             forces_world: forces on the grippers (4, 3) [N], world frame.
+            extra: a further generalised force (nv,) (the bodies' contacts), or None.
         """
         generalised = tau + self.jacobian.T @ np.ravel(forces_world)
+        if extra is not None:
+            generalised = generalised + extra
         if self.damped:
             generalised = generalised - self.damping * v
         return pin.aba(self.model, self.data, q, v, generalised)

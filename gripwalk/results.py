@@ -42,6 +42,7 @@ ARRAY_FIELDS = (
     "gripper_state",
     "torque",
     "grip_use",
+    "body_force",
     "base_position_desired",
 )
 
@@ -53,8 +54,9 @@ class Event:
     Attributes:
         time: when [s].
         kind: "touchdown", "liftoff", "detach", "miss" (a touch-down too far from the
-            foothold to grasp), "collision", "floating", "goal" or "left_terrain" (the
-            base left the terrain's extent: the run ends there).
+            foothold to grasp), "collision", "body_contact" (a body, not a gripper,
+            touches the rock: the ``detail`` names it), "floating", "goal" or
+            "left_terrain" (the base left the terrain's extent: the run ends there).
         gripper: gripper number (1..4) or None.
         force: force norm at the event [N] or None.
         detail: free text.
@@ -85,6 +87,9 @@ class SimulationResult:
         grip_use: (N, 4) how much of its grip each held gripper's force uses (1: it
             breaks; the gripper model's ``grip_use``; 0 while it holds nothing; NaN in
             a file written before it was recorded).
+        body_force: (N, 3) the rock's force on the robot's bodies (not its grippers),
+            world frame [N]: zero without ``body_contact`` (NaN in a file written
+            before it was recorded).
         base_position_desired: (N, 3) [m].
         events: the event list.
         stats: per-step statistics (mean_force, max_force, max_force_time, steps,
@@ -105,6 +110,7 @@ class SimulationResult:
     gripper_state: np.ndarray
     torque: np.ndarray
     grip_use: np.ndarray
+    body_force: np.ndarray
     base_position_desired: np.ndarray
     events: list[Event] = field(default_factory=list)
     stats: dict[str, Any] = field(default_factory=dict)
@@ -165,7 +171,10 @@ class SimulationResult:
 
         And for the run: goal_reached, floating (at some time no gripper held the
         robot, from floating_time on), floating_time, left_terrain (the base left the
-        terrain's extent, which ended the run), distance, goal,
+        terrain's extent, which ended the run), max_depth, max_depth_time,
+        max_depth_part (how deep [m] any part of the robot, a gripper or a body, went
+        below the rock at any step, when, and which part: NaN and "?" in files written
+        before it was recorded), body_contacts (the "body_contact" events), distance, goal,
         simulated_time, collisions, name, and what the statistics and the arrays
         count: steps (the simulation steps the force statistics cover, of dt
         seconds) and logged_samples (the rows of the arrays, one every
@@ -212,6 +221,10 @@ class SimulationResult:
             "simulated_time": float(self.stats["simulated_time"]),
             "collisions": len(self.events_of("collision")),
             "left_terrain": bool(self.events_of("left_terrain")),
+            "max_depth": float(self.stats.get("max_depth", math.nan)),
+            "max_depth_time": float(self.stats.get("max_depth_time", math.nan)),
+            "max_depth_part": str(self.stats.get("max_depth_part", "?")),
+            "body_contacts": len(self.events_of("body_contact")),
             "missed": [t is not None for t in miss_time],
             "miss_time": miss_time,
             "miss_distance": miss_distance,
@@ -244,6 +257,12 @@ class SimulationResult:
         )
         for event in self.events_of("left_terrain"):
             lines.append(f"LEFT THE TERRAIN at t = {event.time:.4f} s: {event.detail}")
+        if s["max_depth"] > 0.0:
+            lines.append(
+                f"deepest below the rock: {s['max_depth'] * 1000:.2f} mm ({s['max_depth_part']}, "
+                f"t = {s['max_depth_time']:.4f} s)"
+                + (f"; {s['body_contacts']} body contact(s)" if s["body_contacts"] else "")
+            )
         lines.append(_counted(s, self.scenario))
         return "\n".join(lines)
 
@@ -297,6 +316,8 @@ class SimulationResult:
                 arrays = {name: archive[name] for name in ARRAY_FIELDS if name in archive.files}
                 if "grip_use" not in arrays:  # a file from before grip use was recorded
                     arrays["grip_use"] = np.full(archive["gripper_state"].shape, np.nan)
+                if "body_force" not in arrays:  # from before body contact
+                    arrays["body_force"] = np.full((archive["time"].shape[0], 3), np.nan)
             stats = meta["stats"]
             for key in ("mean_force", "max_force", "max_force_time"):
                 stats[key] = np.asarray(stats[key], dtype=float)

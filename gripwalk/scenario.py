@@ -25,6 +25,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+from gripwalk.bodies import BodyContact
 from gripwalk.contact import ContactModel
 from gripwalk.control import PDController
 from gripwalk.dynamics import GRAVITY_PRESETS, INTEGRATORS, gravity_vector
@@ -150,6 +151,14 @@ class Scenario:
         ground_stiffness: the stiffness of the ground's push on a gripper that holds
             nothing [N/m]; None: the grasp spring's (stiffness).
         ground_damping: the damping of that push [N s/m]; None: the grasp spring's.
+        ground_under_grip: whether the ground also pushes a held gripper that is
+            pressed below the rock (the rock carries the push, the grip the pull and
+            the shear); False: Eq. (2) alone, the paper's.
+        body_contact: whether the base and the links are pushed out of the rock, with
+            friction, on their URDF collision geometry (:mod:`gripwalk.bodies`).
+        body_stiffness: the stiffness of each body contact sphere [N/m].
+        body_damping: its damping [N s/m].
+        body_friction: the Coulomb friction coefficient of the body contacts.
         grasp_tolerance: a touch-down grasps only with the gripper this close to its
             planned foothold [m]; farther (a floating robot), it closes on nothing.
         gravity: gravity vector [m/s^2] (or a preset name when built in Python).
@@ -197,6 +206,11 @@ class Scenario:
     compression: float | None = None
     ground_stiffness: float | None = None
     ground_damping: float | None = None
+    ground_under_grip: bool = False
+    body_contact: bool = False
+    body_stiffness: float = 5.0e4
+    body_damping: float = 50.0
+    body_friction: float = 0.8
     grasp_tolerance: float = 0.01
     gravity: tuple[float, float, float] = field(default=GRAVITY_PRESETS["paper"])
     seed: int = 0
@@ -220,6 +234,7 @@ class Scenario:
             self.part(CrawlPlanner, gait=gait),
             self.part(ContactModel),
             self.part(PDController),
+            self.part(BodyContact),
         ):
             for name in _PART_FIELDS[type(part)]:
                 object.__setattr__(self, name, getattr(part, name))
@@ -285,6 +300,7 @@ class Scenario:
         check_choice("integrator", self.integrator, INTEGRATORS)
         self._set("settle_time", number("settle_time", self.settle_time, "s", minimum=0))
         self._set("stop_on_floating", check_flag("stop_on_floating", self.stop_on_floating))
+        self._set("body_contact", check_flag("body_contact", self.body_contact))
         self._set("log_interval", number("log_interval", self.log_interval, "s", minimum=0))
         self._warn_if_surely_not_meant()
 
@@ -293,10 +309,11 @@ class Scenario:
 
     def with_gripper(self, name: str) -> Scenario:
         """This scenario with a gripper of :data:`~gripwalk.contact.GRIPPER_PRESETS`
-        (its holding force and detachment rule; the envelope's limits cleared)."""
+        (its holding force, detachment rule, envelope and ground; what it does not set
+        back to the defaults)."""
         from gripwalk.contact import gripper_preset
 
-        cleared = {"pull_off": None, "shear": None, "compression": None}
+        cleared = {name: _DEFAULTS[name] for name in GRIPPER_FIELDS}
         return self.replace(**{**cleared, **gripper_preset(name)})
 
     def part(self, part: type, **changes: Any) -> Any:
@@ -469,10 +486,23 @@ class Scenario:
 
 
 _FIELD_NAMES = frozenset(f.name for f in fields(Scenario))
+_DEFAULTS = {f.name: f.default for f in fields(Scenario)}
+#: The fields a gripper preset (:data:`~gripwalk.contact.GRIPPER_PRESETS`) sets; those it
+#: does not set go back to their defaults in :meth:`Scenario.with_gripper`.
+GRIPPER_FIELDS = (
+    "holding_force",
+    "detachment",
+    "pull_off",
+    "shear",
+    "compression",
+    "ground_stiffness",
+    "ground_damping",
+    "ground_under_grip",
+)
 #: Per part, the scenario's fields that it checks.
 _PART_FIELDS = {
     part: tuple(f.name for f in fields(part) if f.init and f.name in _FIELD_NAMES)
-    for part in (CrawlGait, CrawlPlanner, ContactModel, PDController)
+    for part in (CrawlGait, CrawlPlanner, ContactModel, PDController, BodyContact)
 }
 
 

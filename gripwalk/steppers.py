@@ -47,9 +47,10 @@ DONE, MAY_BREAK, DIVERGED = 0, 1, 2
 class PythonStepper:
     """Advances a run in Python with an integrator of :data:`gripwalk.dynamics.STEPPERS`
     (``step(model, q, v, accel, dt) -> (q, v)``), calling the run's parts: the
-    gripper model's forces, the controller's torques, Eq. (1) by ABA. The logged
-    positions, forces and torques of a step are those of its first stage, at the
-    state before the step."""
+    gripper model's forces, the controller's torques, the bodies' contacts (with
+    ``body_contact``), Eq. (1) by ABA. The logged positions, forces and torques of a
+    step are those of its first stage, at the state before the step, and so are the
+    body contacts' anchors it keeps."""
 
     name = "python"
 
@@ -73,14 +74,15 @@ class PythonStepper:
             (steps done, why it stopped: DONE, MAY_BREAK or DIVERGED).
         """
         dyn, gripper, controller, terrain = run.dynamics, run.gripper, run.controller, run.terrain
-        model, dt, step = dyn.model, run.dt, self.step
+        model, data, dt, step = dyn.model, dyn.data, run.dt, self.step
         q, v, tau = run.q, run.v, run.tau
         held, anchor, normal, state = run.held, run.anchor, run.normal, run.state
         jq, jv = self.jq, self.jv
         out_q, out_v, out_pos, out_f, out_tau = run.block
         update, acceleration = dyn.update, dyn.acceleration
         divergence = run.divergence_sq
-        first: list = []  # the first stage's positions, forces, torques
+        touch = run.touch
+        first: list = []  # the first stage's positions, forces, torques (and bodies')
         t = phi = rate = None
 
         def accel(q_s: np.ndarray, v_s: np.ndarray) -> np.ndarray:
@@ -88,10 +90,13 @@ class PythonStepper:
             update(q_s, v_s)
             forces = gripper.forces(dyn.positions, dyn.velocities, anchor, held, terrain)
             torques = controller.torques(t, q_s[jq], v_s[jv], phi, rate, state)
+            extra = None if touch is None else touch.generalised(model, data, v_s)
             if not first:
                 first.extend((dyn.positions.copy(), forces, torques))
+                if touch is not None:
+                    first.append(touch.stage())
             tau[jv] = torques
-            return acceleration(q_s, v_s, tau, forces)
+            return acceleration(q_s, v_s, tau, forces, extra)
 
         for i in range(n):
             r = row + i
@@ -99,7 +104,9 @@ class PythonStepper:
             first.clear()
             q_next, v_next = step(model, q, v, accel, dt)
             out_q[r], out_v[r] = q, v
-            out_pos[r], out_f[r], out_tau[r] = first
+            out_pos[r], out_f[r], out_tau[r] = first[:3]
+            if touch is not None:
+                run.record_bodies(r, first[3])
             q[:], v[:] = q_next, v_next
             if gripper.breaks(first[1], normal, held).any():
                 return i + 1, MAY_BREAK

@@ -312,6 +312,11 @@ class Terrain:
             array.flags.writeable = False
         return tx, ty, coef
 
+    @property
+    def top(self) -> float:
+        """An upper bound [m] of the height anywhere (the largest spline coefficient)."""
+        return float(self._hull_top.max())
+
     def contains(self, x: ArrayLike, y: ArrayLike) -> NDArray[np.bool_]:
         """Whether points ``(x, y)`` [m] lie inside the extent (edges included)."""
         xa, ya = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))

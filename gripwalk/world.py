@@ -22,6 +22,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
+from gripwalk.bodies import BodyContact, ContactSpheres, robot_spheres
 from gripwalk.contact import ContactModel
 from gripwalk.control import PDController
 from gripwalk.dynamics import FloatingDynamics
@@ -156,6 +157,10 @@ class World:
             :class:`~gripwalk.plan.CrawlPlanner` by default).
         plan: the planned walk.
         dynamics: the robot's dynamics with the scenario's gravity, damping, armature.
+        body_contact: the body contact law (:class:`~gripwalk.bodies.BodyContact`), or
+            None when the bodies pass through the rock (``scenario.body_contact`` off).
+        spheres: the robot's contact spheres (:func:`~gripwalk.bodies.robot_spheres`),
+            or None without body contact.
     """
 
     scenario: Scenario
@@ -166,6 +171,8 @@ class World:
     planner: Any
     plan: WalkPlan
     dynamics: FloatingDynamics
+    body_contact: BodyContact | None = None
+    spheres: ContactSpheres | None = None
 
 
 #: A stance whose joints sag more than this [rad] under the robot's weight with the
@@ -263,6 +270,8 @@ def build_world(
         planner=planner,
         plan=plan_walk(scenario, robot, terrain, planner),
         dynamics=scenario_dynamics(scenario, robot),
+        body_contact=scenario.part(BodyContact) if scenario.body_contact else None,
+        spheres=robot_spheres(robot) if scenario.body_contact else None,
     )
     _warn_if_the_joints_sag(world)
     return world

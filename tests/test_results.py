@@ -51,6 +51,7 @@ def make_result(seed: int = 0) -> SimulationResult:
         gripper_state=rng.integers(0, 3, size=(N, 4)).astype(np.int8),
         torque=rng.normal(size=(N, 12)),
         grip_use=rng.uniform(0, 1, size=(N, 4)),
+        body_force=rng.normal(size=(N, 3)),
         base_position_desired=rng.normal(size=(N, 3)),
         events=events,
         stats=stats,

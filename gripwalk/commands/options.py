@@ -229,7 +229,13 @@ def scenario_from_args(args: argparse.Namespace, default: str = "comparison-1-sp
     """Build the scenario a command line asks for: a preset or a TOML file (SCENARIO or
     ``--preset``, else ``default``), changed by the flags; its name says what changed."""
     from gripwalk.errors import ConfigurationError
-    from gripwalk.scenario import Scenario, numbers_from_text, preset_choices, preset_name
+    from gripwalk.scenario import (
+        GRIPPER_FIELDS,
+        Scenario,
+        numbers_from_text,
+        preset_choices,
+        preset_name,
+    )
 
     source = args.scenario
     if getattr(args, "preset", None) is not None:
@@ -281,8 +287,7 @@ def scenario_from_args(args: argparse.Namespace, default: str = "comparison-1-sp
             changes[name] = getattr(args, name)
     if getattr(args, "gripper", None) is not None:  # the preset first, the flags on top
         preset = dataclasses.asdict(base.with_gripper(args.gripper))
-        names = ("holding_force", "detachment", "pull_off", "shear", "compression")
-        changes = {**{name: preset[name] for name in names}, **changes}
+        changes = {**{name: preset[name] for name in GRIPPER_FIELDS}, **changes}
     scenario = dataclasses.replace(base, **changes) if changes else base
     if getattr(args, "name", None) is not None:
         scenario = dataclasses.replace(scenario, name=args.name)
