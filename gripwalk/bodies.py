@@ -315,32 +315,32 @@ class BodyTouch:
         :attr:`new_anchors`, :attr:`total` (the world force on the robot [N]) and
         :attr:`deepest` (the largest depth [m])."""
         sp, top = self.spheres, self.top
-        candidates = []
-        for joint in self._joints:
-            if data.oMi[joint].translation[2] - sp.reach[joint] < top:
-                candidates.append(joint)
+        placements = [data.oMi[joint] for joint in self._joints]
+        chosen = [
+            (joint, placement)
+            for joint, placement in zip(self._joints, placements, strict=True)
+            if placement.translation[2] - sp.reach[joint] < top
+        ]
         self.touching = np.zeros(len(sp), dtype=bool)
         self.total = np.zeros(3)
         self.deepest, self.deepest_sphere = 0.0, -1
-        if not candidates:
-            self.new_anchors = self.anchors
+        self.new_anchors = self.anchors
+        if not chosen:
             return None
-        rows = np.concatenate([self._rows[j] for j in candidates])
-        placements = {j: data.oMi[j] for j in candidates}
-        rotation = np.array([placements[j].rotation for j in sp.joints[rows]])
-        origin = np.array([placements[j].translation for j in sp.joints[rows]])
+        rows = np.concatenate([self._rows[joint] for joint, _ in chosen])
+        counts = [self._rows[joint].size for joint, _ in chosen]
+        rotation = np.repeat(np.array([p.rotation for _, p in chosen]), counts, axis=0)
+        origin = np.repeat(np.array([p.translation for _, p in chosen]), counts, axis=0)
         centers = np.einsum("nij,nj->ni", rotation, sp.centers[rows]) + origin
         radii = sp.radii[rows]
         near = centers[:, 2] - radii < self.terrain.ceiling(centers[:, 0], centers[:, 1])
         if not near.any():
-            self.new_anchors = self.anchors
             return None
         rows, centers, radii, origin = rows[near], centers[near], radii[near], origin[near]
         height, normal = self.terrain.surface(centers[:, 0], centers[:, 1])
         depth = radii - (centers[:, 2] - height) * normal[:, 2]
         inside = depth > 0.0
         if not inside.any():
-            self.new_anchors = self.anchors
             return None
         rows, centers, radii, origin = rows[inside], centers[inside], radii[inside], origin[inside]
         depth, normal = depth[inside], normal[inside]

@@ -23,7 +23,7 @@ What one step of the loop must do, in order (the paper's Fig. 6):
 2. the forces: Eq. (2) on held grippers, ``F = -K_s (x - x_c) - D_s xdot``; on the
    others (with ``ground_contact``) the ground's one-sided push along the terrain's
    upward normal ``n``, ``max(0, K_s d - D_s xdot . n) n`` with ``d = (h - z) n_z``
-   where ``d > 0``;
+   where ``d > 0`` (with ``ground_under_grip``, on the held ones too, added to Eq. (2));
 3. the torques of Eq. (5), ``tau = k_p (phi_des - phi) + k_d (phidot_des - phidot)``,
    clipped to the torque limit;
 4. the forward dynamics of Eq. (1) and the semi-implicit Euler step (checked for
@@ -111,6 +111,8 @@ class Replay:
     #: steps at which a held gripper's |F| was above the holding force (or the
     #: envelope's smallest limit) and its grip held all the same
     held_over_limit: int = 0
+    #: held grippers' steps with the rock pushing them too (``ground_under_grip``)
+    pressed: int = 0
     #: torques (step, joint) that Eq. (5) asked above the torque limit
     clipped: int = 0
     #: the planned joint targets at every step (steps, 12)
@@ -256,6 +258,11 @@ def replay(result, scenario: Scenario, robot: Robot, terrain: Terrain) -> Replay
     dyn = _Dynamics(scenario, robot)
     jq, jv = np.asarray(robot.joint_q_index), np.asarray(robot.joint_v_index)
     K, D, H = scenario.stiffness, scenario.damping, scenario.holding_force
+    K_g = K if scenario.ground_stiffness is None else scenario.ground_stiffness
+    D_g = D if scenario.ground_damping is None else scenario.ground_damping
+    pressed = scenario.ground_contact and scenario.ground_under_grip
+    # the oracle writes out the grippers' forces, not the bodies': no body may touch
+    assert not np.any(result.body_force), "the oracle does not cover body contact"
 
     # the plan's touch-downs and lift-offs, at the step nearest to each planned time
     schedule: dict[int, list[tuple[int, str, np.ndarray | None]]] = {}
@@ -337,6 +344,10 @@ def replay(result, scenario: Scenario, robot: Robot, terrain: Terrain) -> Replay
         for leg in range(4):
             if state[leg] == ATTACHED:
                 out.forces[k, leg] = -K * (pos[leg] - anchor[leg]) - D * vel[leg]
+                if pressed:  # the rock's push on a held gripper pressed into it
+                    push = ground_push(terrain, pos[leg : leg + 1], vel[leg : leg + 1], K_g, D_g)
+                    out.forces[k, leg] += push[0]
+                    out.pressed += bool(push.any())
                 out.uses[k, leg] = grip_use(scenario, out.forces[k, leg], anchor_normal[leg])
         if final:
             break
@@ -381,8 +392,6 @@ def replay(result, scenario: Scenario, robot: Robot, terrain: Terrain) -> Replay
     # 2. the ground's push on the grippers that hold nothing
     if scenario.ground_contact:
         free = out.states != ATTACHED
-        K_g = K if scenario.ground_stiffness is None else scenario.ground_stiffness
-        D_g = D if scenario.ground_damping is None else scenario.ground_damping
         out.forces[free] = ground_push(terrain, out.positions[free], velocities[free], K_g, D_g)
     norms = np.sqrt(np.sum(out.forces[:steps] ** 2, axis=2))
     # the statistics count the steps, not the final sample

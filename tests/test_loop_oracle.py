@@ -121,6 +121,15 @@ def held_in_shear(replay: Replay, result, scenario: Scenario) -> None:
     assert result.summary()["grip_use_direction"] == ["shear"] * 4
 
 
+def pressed_in(replay: Replay, result, scenario: Scenario) -> None:
+    """The spine preset under Earth gravity (kp = 10 lifts the robot): the weight presses
+    the held grippers into the rock, which pushes them back (``ground_under_grip``); every
+    grip holds and the robot reaches its goal, less than 1 mm deep."""
+    holds(replay, result, scenario)
+    assert replay.pressed > 1000
+    assert result.summary()["max_depth"] < 1e-3
+
+
 def late_touchdowns(replay: Replay, result, scenario: Scenario) -> None:
     """Touch-downs that arrive off their foothold (the anchor rule decides the force)."""
     assert max(distance for _, _, distance in replay.grasps) > 2e-3
@@ -200,6 +209,12 @@ CASES: dict[str, tuple[Scenario, Callable]] = {
         ),
         held_in_shear,
     ),
+    "spine_on_earth": (
+        Scenario.paper_comparison_1("spline", cycles=1, kp=10.0, **EVERY_STEP)
+        .with_gripper("spine")
+        .replace(gravity="earth"),
+        pressed_in,
+    ),
     "late_touchdown_anchor_foothold": (T1.replace(cycles=1, anchor="foothold"), late_touchdowns),
     "late_touchdown_anchor_gripper": (T1.replace(cycles=1, anchor="gripper"), late_touchdowns),
     "scraping_swings": (
@@ -245,8 +260,8 @@ def test_the_oracle_agrees(case, backend, robot):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", GripwalkWarning)
         result = simulate(scenario, robot=robot, terrain=terrain, backend=backend)
-    # a stance the PD gains cannot hold (Earth gravity) is announced; no other warns
-    sags = np.linalg.norm(scenario.gravity) > 5.0
+    # a stance the PD gains cannot hold (Earth gravity, kp = 3) is announced; no other warns
+    sags = np.linalg.norm(scenario.gravity) > 5.0 and scenario.kp < 5.8
     assert [("sagging" in str(w.message)) for w in caught] == ([True] if sags else []), case
     replay = check_run(f"{case} ({backend})", result, scenario, robot, terrain)
     expect(replay, result, scenario)
