@@ -51,6 +51,9 @@ from gripwalk.errors import ModelError, check_number
 
 #: At most this many vertices of a mesh become contact points.
 MAX_MESH_POINTS = 64
+#: [m] without a gripper sphere in the URDF, a gripper's own link's samples this close to
+#: the gripper point are the gripper's (Solo12's foot, about 1.6 cm, is in its leg mesh).
+FOOT_CLEARANCE = 0.02
 
 
 @dataclass(frozen=True)
@@ -196,9 +199,10 @@ def contact_spheres(
 def robot_spheres(robot, tip_clearance: float | None = None) -> ContactSpheres:
     """The contact spheres of a :class:`gripwalk.robot.Robot`, from its URDF's
     collision geometry; ``tip_clearance`` (default: the radius of the gripper's own
-    collision sphere, else 5 mm)."""
+    collision sphere, else :data:`FOOT_CLEARANCE`: a foot that is part of its lower
+    leg's mesh, as Solo12's, is left to the gripper model that way)."""
     urdf = Path(robot.urdf_path)
-    dirs = [str(urdf.parent), str(urdf.parent.parent), str(urdf.parent.parent.parent)]
+    dirs = [str(folder) for folder in list(urdf.parents)[:6]]  # where package:// may point
     try:
         geometry = pin.buildGeomFromUrdf(robot.model, str(urdf), pin.COLLISION, package_dirs=dirs)
     except (RuntimeError, ValueError) as error:
@@ -210,7 +214,7 @@ def robot_spheres(robot, tip_clearance: float | None = None) -> ContactSpheres:
             for obj in geometry.geometryObjects
             if int(obj.parentFrame) in frames and type(obj.geometry).__name__ == "Sphere"
         ]
-        tip_clearance = max(own) if own else 0.005
+        tip_clearance = max(own) if own else FOOT_CLEARANCE
     return contact_spheres(robot.model, geometry, frames, tip_clearance)
 
 

@@ -152,6 +152,26 @@ def test_the_paper_robot_leaves_its_grippers_to_the_gripper_model(robot):
         assert gap.min() >= 0.012 - 1e-12
 
 
+def test_a_robot_of_meshes_touches_by_their_vertices():
+    """Solo12 (example-robot-data) has only meshes: its contact points are their
+    vertices (at most MAX_MESH_POINTS a mesh, read through coal), its feet (in the lower
+    legs' meshes) are left to the gripper model, and nothing touches at its stance."""
+    from gripwalk.bodies import FOOT_CLEARANCE, MAX_MESH_POINTS
+    from gripwalk.world import make_robot
+
+    robot = make_robot(gw.Scenario(robot="solo12"))
+    spheres = robot_spheres(robot)
+    assert len(spheres.names) == 13 and np.all(spheres.radii == 0.0)
+    assert np.bincount(spheres.bodies).max() <= MAX_MESH_POINTS
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, robot.stance().q)
+    points = spheres.world(data)
+    assert points[:, 2].min() > 0.0
+    for frame in robot.gripper_frame_ids:
+        gap = np.linalg.norm(points - data.oMf[frame].translation, axis=1)
+        assert gap.min() >= FOOT_CLEARANCE - 1e-12
+
+
 def test_bad_body_contact_parameters_name_themselves():
     with pytest.raises(ConfigurationError, match="body_stiffness"):
         BodyContact(body_stiffness=0.0)
