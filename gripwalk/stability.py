@@ -1,0 +1,227 @@
+"""Stability margins of a gripping stance: tumble stability and the gravito-inertial
+acceleration margin.
+
+The support polygon is the polygon of the grasping grippers, in leg order; each of
+its edges (consecutive grasping grippers, the last back to the first) is an axis the
+robot can tumble about. Distances are in 3-D (the ground is uneven). For an edge from
+gripper A to gripper B, with unit axis ``u``, the CoM ``c`` and the gravito-inertial
+force ``f = m (g - a)`` at the CoM (``a`` the CoM's acceleration):
+
+- ``w`` is the unit vector perpendicular to ``u`` from the edge towards the other
+  grasping grippers (their centroid), ``r`` the CoM's offset from the edge's line
+  (perpendicular to ``u``), and ``N`` the unit vector perpendicular to ``u`` and ``w``
+  on the CoM's side;
+- the moment of ``f`` about the edge, positive when it presses the robot onto the
+  edge's inner side, is ``M = f_w r_N - f_N r_w`` (components along ``w`` and ``N``);
+  on flat ground under plain gravity it is the weight times the horizontal distance
+  of the CoM's projection inside the edge;
+- every *other* grasping gripper ``j`` resists tumbling about the edge with at most
+  its holding force ``H_j`` times its distance ``d_j`` from the edge's line (the grip
+  holds it down).
+
+**Tumble stability margin** (Uno et al., "Gait Planning for a Free-Climbing Robot
+Based on Tumble Stability", IEEE/SICE SII 2019; the paper's refs. 12-13): the
+smallest over the edges of ``(M + sum_j H_j d_j) / (m |g - a|)`` [m]. Without grip
+(``H = 0``) it is the classic distance of the CoM's projection from the polygon's
+edge, negative outside it.
+
+**Gravito-inertial acceleration margin** (Ribeiro et al., "Dynamic Equilibrium of
+Climbing Robots based on Stability Polyhedron for Gravito-Inertial Acceleration",
+CLAWAR 2020): for each edge, the face of the stability polyhedron is the plane
+through the CoM and the edge, with unit normal ``n`` (perpendicular to ``u`` and
+``r``) pointing away from the polygon. The grips resist an acceleration along ``n``
+of at most ``sum_j H_j d_j / (m |r|)``; the face's margin is that limit minus
+``(g - a) . n``, and the margin is the smallest face margin [m/s^2]. Per edge the two
+margins have the same sign: ``face margin * m |r| = M + sum_j H_j d_j``.
+
+The margin's weakest edge is that of the acceleration margin.
+
+**Limits.** In microgravity the grips' moments dwarf the weight's: the tumble margin,
+divided by a tiny ``m |g - a|``, becomes huge (hundreds of metres for the paper's
+robot under the paper's gravity) and says little; read the acceleration margin
+there, which stays in m/s^2. With fewer than two grasping grippers the robot can
+tumble freely: both margins are ``-inf`` and the edge is ``(0, 0)``. Where ``g - a``
+vanishes the tumble margin is ``+inf`` when grips resist and 0 when none do. The
+grippers' holding force is one number per gripper, however the force is directed
+(for a holding envelope, its pull-off limit: tumbling pulls the far grippers off).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gripwalk.errors import ConfigurationError
+
+
+@dataclass(frozen=True)
+class Margins:
+    """The stability margins of one stance (module doc).
+
+    Attributes:
+        tumble: the tumble stability margin [m].
+        acceleration: the gravito-inertial acceleration margin [m/s^2].
+        edge: the gripper numbers (1-based, leg order) of the weakest edge of the
+            acceleration margin, ``(0, 0)`` with fewer than two grasping grippers.
+    """
+
+    tumble: float
+    acceleration: float
+    edge: tuple[int, int]
+
+
+def _vectors(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        array = np.array([np.nan])
+    if array.shape != shape or not np.all(np.isfinite(array)):
+        wanted = " x ".join(map(str, shape)) if shape else "a number"
+        raise ConfigurationError(
+            f"{name} must be finite numbers of shape {wanted}, got {value!r:.80}"
+        )
+    return array
+
+
+def support_margins(
+    com,
+    grippers,
+    grasping,
+    mass: float,
+    gravity,
+    holding_force,
+    acceleration=(0.0, 0.0, 0.0),
+) -> Margins:
+    """The tumble and gravito-inertial acceleration margins of one stance (module doc).
+
+    Args:
+        com: the centre of mass (3,) [m].
+        grippers: (n, 3) gripper positions [m], in leg order.
+        grasping: (n,) which grippers hold the rock.
+        mass: the robot's mass [kg], > 0.
+        gravity: the gravity vector (3,) [m/s^2].
+        holding_force: each grasping gripper's holding force [N]: a number or (n,).
+        acceleration: the CoM's acceleration (3,) [m/s^2].
+
+    Raises:
+        ConfigurationError: a value of the wrong shape, not finite, a mass <= 0 or a
+            negative holding force.
+    """
+    points = np.asarray(grippers, dtype=float)
+    n = points.shape[0] if points.ndim == 2 else -1
+    points = _vectors("grippers", grippers, (max(n, 0), 3))
+    held = np.asarray(grasping, dtype=bool)
+    if held.shape != (n,):
+        raise ConfigurationError(
+            f"grasping must be {n} booleans (one per gripper), got {grasping!r}"
+        )
+    tumble, margin, edge = margin_series(
+        _vectors("com", com, (3,))[None],
+        points[None],
+        held[None],
+        mass,
+        _vectors("gravity", gravity, (3,)),
+        holding_force,
+        _vectors("acceleration", acceleration, (3,))[None],
+    )
+    return Margins(float(tumble[0]), float(margin[0]), (int(edge[0, 0]), int(edge[0, 1])))
+
+
+def margin_series(com, grippers, grasping, mass, gravity, holding_force, acceleration):
+    """:func:`support_margins` of many stances at once, vectorised.
+
+    Args:
+        com: (N, 3) [m]; grippers: (N, n, 3) [m]; grasping: (N, n) bools;
+        mass: [kg]; gravity: (3,) [m/s^2]; holding_force: [N], a number or (n,);
+        acceleration: (N, 3) the CoM's accelerations [m/s^2].
+
+    Returns:
+        ``(tumble (N,) [m], acceleration margin (N,) [m/s^2], weakest edge (N, 2))``.
+    """
+    com = np.asarray(com, dtype=float)
+    points = np.asarray(grippers, dtype=float)
+    held = np.asarray(grasping, dtype=bool)
+    samples, n = held.shape
+    if not (np.isfinite(mass) and mass > 0):
+        raise ConfigurationError(f"mass must be a finite number > 0 [kg], got {mass!r}")
+    holding = np.broadcast_to(np.asarray(holding_force, dtype=float), (n,))
+    if not np.all(np.isfinite(holding)) or np.any(holding < 0):
+        raise ConfigurationError(
+            f"holding_force must be finite numbers >= 0 [N], one or {n}, got {holding_force!r}"
+        )
+    gia = np.asarray(gravity, dtype=float)[None] - np.asarray(acceleration, dtype=float)
+    tumble = np.full(samples, -np.inf)
+    margin = np.full(samples, -np.inf)
+    edges = np.zeros((samples, 2), dtype=int)
+    # stances with the same grasping grippers share their polygon's edges
+    patterns, which = np.unique(held, axis=0, return_inverse=True)
+    for p, pattern in enumerate(patterns):
+        legs = np.flatnonzero(pattern)
+        if legs.size < 2:
+            continue
+        rows = np.flatnonzero(which.ravel() == p)
+        t, m, e = _margins(com[rows], points[rows][:, legs], gia[rows], mass, holding[legs])
+        tumble[rows], margin[rows] = t, m
+        edges[rows] = legs[np.stack(((e), (e + 1) % legs.size), axis=1)] + 1
+    return tumble, margin, edges
+
+
+def _perpendicular(x: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """x's part perpendicular to the unit vectors u (broadcast over (..., 3))."""
+    return x - np.einsum("...i,...i->...", x, u)[..., None] * u
+
+
+def _unit(x: np.ndarray) -> np.ndarray:
+    size = np.linalg.norm(x, axis=-1, keepdims=True)
+    return x / np.where(size > 0.0, size, 1.0)
+
+
+def _margins(com, points, gia, mass, holding):
+    """The margins of stances (S,) on k >= 2 grasping grippers each (S, k, 3): the
+    tumble margin, the acceleration margin and the index of the weakest edge."""
+    k = points.shape[1]
+    a = points
+    b = np.roll(points, -1, axis=1)  # edge e: gripper e to gripper e + 1
+    u = _unit(b - a)  # (S, k, 3)
+    r = _perpendicular(com[:, None] - a, u)  # the CoM's offset from each edge's line
+    if k == 2:
+        # a segment: the line both ways, with opposite inner sides
+        side = _unit(np.cross(u[:, :1], gia[:, None]))
+        side = side * np.array([1.0, -1.0])[None, :, None]
+        w = _unit(_perpendicular(side, u))
+    else:
+        w = _unit(_perpendicular(points.mean(axis=1, keepdims=True) - a, u))
+    normal = np.cross(u, w)
+    normal = normal * np.where(np.einsum("sei,sei->se", normal, r) < 0.0, -1.0, 1.0)[..., None]
+    force = mass * gia[:, None]  # (S, 1, 3)
+    moment = np.einsum("sei,sei->se", force, w) * np.einsum("sei,sei->se", r, normal) - (
+        np.einsum("sei,sei->se", force, normal) * np.einsum("sei,sei->se", r, w)
+    )
+    # each other grasping gripper's distance from each edge's line, times its grip
+    offsets = points[:, None, :, :] - a[:, :, None, :]  # (S, edge, gripper, 3)
+    distance = np.linalg.norm(_perpendicular(offsets, u[:, :, None, :]), axis=-1)
+    others = np.ones((k, k), dtype=bool)
+    others[np.arange(k), np.arange(k)] = False
+    others[np.arange(k), (np.arange(k) + 1) % k] = False
+    grip = np.einsum("seg,g,eg->se", distance, holding, others.astype(float))
+    resisted = moment + grip
+    weight = mass * np.linalg.norm(gia, axis=-1)[:, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tumble = np.where(
+            weight > 0.0,
+            resisted / np.where(weight > 0.0, weight, 1.0),
+            np.where(grip > 0, np.inf, 0.0),
+        )
+    lever = np.linalg.norm(r, axis=-1)
+    # the face's normal: perpendicular to the edge and to r, away from the polygon
+    face = _unit(np.cross(u, r))
+    face = face * np.where(np.einsum("sei,sei->se", face, w) > 0.0, -1.0, 1.0)[..., None]
+    on_edge = lever <= 1e-12
+    face = np.where(on_edge[..., None], -w, face)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        limit = np.where(on_edge, np.where(grip > 0, np.inf, 0.0), grip / (mass * lever))
+    faces = limit - np.einsum("sei,sei->se", gia[:, None], face)
+    weakest = faces.argmin(axis=1)
+    rows = np.arange(points.shape[0])
+    return tumble.min(axis=1), faces[rows, weakest], weakest

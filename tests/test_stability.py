@@ -1,0 +1,186 @@
+"""The stability margins (gripwalk.stability) against cases computed by hand here,
+and their invariances."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from gripwalk.errors import ConfigurationError
+from gripwalk.stability import margin_series, support_margins
+
+L, HEIGHT, MASS = 0.14, 0.11, 2.25
+#: a square stance in leg order (the paper robot's legs go round: +x+y, -x+y, -x-y, +x-y)
+SQUARE = [(L, L, 0.0), (-L, L, 0.0), (-L, -L, 0.0), (L, -L, 0.0)]
+CENTRE = (0.0, 0.0, HEIGHT)
+ALL = [True] * 4
+
+
+def margins(gravity, holding=0.0, grasping=ALL, com=CENTRE, acceleration=(0, 0, 0), feet=SQUARE):
+    return support_margins(
+        com=com,
+        grippers=feet,
+        grasping=grasping,
+        mass=MASS,
+        gravity=gravity,
+        holding_force=holding,
+        acceleration=acceleration,
+    )
+
+
+@pytest.mark.parametrize("g", [9.81e-4, 1.62, 9.80665])
+def test_a_square_stance_without_grip_is_the_distance_to_its_edge(g):
+    m = margins((0.0, 0.0, -g))
+    assert m.tumble == pytest.approx(L)
+    # the face through the CoM and an edge: its normal makes the angle atan(h / L)
+    assert m.acceleration == pytest.approx(g * L / math.hypot(L, HEIGHT))
+
+
+@pytest.mark.parametrize("g", [9.81e-4, 1.62])
+def test_grip_on_four_grippers(g):
+    """About each edge the two far grippers, 2 L from it, hold with 5.9 N each."""
+    H = 5.9
+    m = margins((0.0, 0.0, -g), holding=H)
+    assert m.tumble == pytest.approx(L + 2 * H * 2 * L / (MASS * g))
+    lever = math.hypot(L, HEIGHT)
+    assert m.acceleration == pytest.approx(2 * H * 2 * L / (MASS * lever) + g * L / lever)
+
+
+@pytest.mark.parametrize("g", [9.81e-4, 1.62])
+def test_grip_on_three_grippers_the_diagonal_is_the_weakest(g):
+    """Grippers 1, 2, 3 hold: the edge 3-1 is the diagonal under the CoM (no moment of
+    the weight about it); gripper 2 resists from sqrt(2) L away."""
+    H = 5.9
+    m = margins((0.0, 0.0, -g), holding=H, grasping=[True, True, True, False])
+    # tumbling: sqrt(2) L H against the side edges' m g L + 2 L H
+    assert m.tumble == pytest.approx(math.sqrt(2) * L * H / (MASS * g))
+    # the face through the CoM and the diagonal is vertical: gravity has no part along
+    # its normal, and the grip holds an acceleration of sqrt(2) L H / (m h); a side
+    # edge's face holds 2 L H / (m |r|) plus gravity's g L / |r|
+    lever = math.hypot(L, HEIGHT)
+    diagonal = math.sqrt(2) * L * H / (MASS * HEIGHT)
+    side = 2 * L * H / (MASS * lever) + g * L / lever
+    assert m.acceleration == pytest.approx(min(diagonal, side))
+    assert m.edge == ((3, 1) if diagonal < side else (1, 2))  # 1-2 and 2-3 tie: the first
+
+
+@pytest.mark.parametrize("g", [9.81e-4, 1.62])
+def test_a_sideways_acceleration_tips_the_robot_where_the_hand_says(g):
+    """Accelerating along +x, the inertial force m (-a) tips the robot over the edge
+    x = -L: the margin is (g L - a h) / |g - a| and changes sign at a = g L / h."""
+    tip = g * L / HEIGHT
+    for a in (0.5 * tip, 0.99 * tip, 1.01 * tip, 2.0 * tip):
+        m = margins((0.0, 0.0, -g), acceleration=(a, 0.0, 0.0))
+        assert m.edge == (2, 3)
+        assert m.tumble == pytest.approx((g * L - a * HEIGHT) / math.hypot(a, g))
+        assert (m.acceleration > 0) == (a < tip) and (m.tumble > 0) == (a < tip)
+        lever = math.hypot(L, HEIGHT)
+        assert m.acceleration == pytest.approx((g * L - a * HEIGHT) / lever)
+
+
+def test_a_com_outside_the_polygon_is_negative():
+    m = margins((0.0, 0.0, -1.62), com=(2 * L, 0.0, HEIGHT))
+    assert m.tumble == pytest.approx(-L) and m.edge == (4, 1)
+    assert m.acceleration < 0
+
+
+def test_two_grippers_tumble_about_their_line_and_fewer_freely():
+    # grippers 1 and 3 on the diagonal, the CoM 1 cm beside it
+    m = margins(
+        (0.0, 0.0, -1.62),
+        holding=5.9,
+        grasping=[True, False, True, False],
+        com=(0.01, -0.01, HEIGHT),
+    )
+    assert m.tumble == pytest.approx(-0.01 * math.sqrt(2))
+    assert m.acceleration < 0 and set(m.edge) == {1, 3}
+    for grasping in ([True, False, False, False], [False] * 4):
+        m = margins((0.0, 0.0, -1.62), holding=5.9, grasping=grasping)
+        assert m.tumble == -math.inf and m.acceleration == -math.inf and m.edge == (0, 0)
+
+
+def test_in_microgravity_the_tumble_margin_is_huge_and_the_acceleration_margin_is_not():
+    m = margins((0.0, 0.0, -9.81e-4), holding=5.9)
+    assert m.tumble > 100.0  # metres: the limitation the module doc states
+    assert 1.0 < m.acceleration < 100.0  # m/s^2
+
+
+def _rotation_about(axis, angle):
+    axis = np.asarray(axis, float) / np.linalg.norm(axis)
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * k @ k
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_margins_do_not_depend_on_the_frame_nor_the_numbering(seed):
+    rng = np.random.default_rng(seed)
+    feet = np.array(SQUARE) + rng.normal(scale=[0.02, 0.02, 0.01], size=(4, 3))
+    com = np.array(CENTRE) + rng.normal(scale=0.02, size=3)
+    gravity = np.array([0.3, -0.2, -1.62]) * rng.uniform(0.5, 2.0)
+    acceleration = rng.normal(scale=0.2, size=3)
+    holding = rng.uniform(1.0, 6.0, size=4)
+    grasping = [True, True, True, bool(seed % 2)]
+    base = margins(gravity, holding, grasping, com, acceleration, feet)
+    # the world's origin
+    shift = rng.normal(size=3)
+    moved = margins(gravity, holding, grasping, com + shift, acceleration, feet + shift)
+    assert (moved.tumble, moved.acceleration) == pytest.approx((base.tumble, base.acceleration))
+    # a rotation about the gravity axis
+    rotation = _rotation_about(gravity, rng.uniform(0, 2 * math.pi))
+    turned = margins(
+        gravity, holding, grasping, rotation @ com, rotation @ acceleration, feet @ rotation.T
+    )
+    assert (turned.tumble, turned.acceleration) == pytest.approx((base.tumble, base.acceleration))
+    assert turned.edge == base.edge
+    # the leg numbering's starting point
+    s = int(rng.integers(1, 4))
+    rolled = margins(
+        gravity,
+        np.roll(holding, s),
+        np.roll(grasping, s),
+        com,
+        acceleration,
+        np.roll(feet, s, axis=0),
+    )
+    assert (rolled.tumble, rolled.acceleration) == pytest.approx((base.tumble, base.acceleration))
+    assert {(g - 1 - s) % 4 for g in rolled.edge} == {g - 1 for g in base.edge}
+
+
+def test_the_series_is_the_function_stance_by_stance():
+    rng = np.random.default_rng(7)
+    n = 20
+    feet = np.array(SQUARE)[None] + rng.normal(scale=0.01, size=(n, 4, 3))
+    com = np.array(CENTRE) + rng.normal(scale=0.03, size=(n, 3))
+    grasping = rng.uniform(size=(n, 4)) > 0.3
+    acceleration = rng.normal(scale=0.5, size=(n, 3))
+    gravity = (0.0, 0.0, -1.62)
+    tumble, margin, edges = margin_series(com, feet, grasping, MASS, gravity, 5.9, acceleration)
+    for i in range(n):
+        m = margins(gravity, 5.9, grasping[i], com[i], acceleration[i], feet[i])
+        assert (tumble[i], margin[i]) == pytest.approx((m.tumble, m.acceleration))
+        assert tuple(edges[i]) == m.edge
+
+
+@pytest.mark.parametrize(
+    ("change", "words"),
+    [
+        ({"mass": 0.0}, "mass"),
+        ({"holding_force": -1.0}, "holding_force"),
+        ({"com": (0.0, 0.0)}, "com"),
+        ({"grippers": [(0, 0, 0)] * 3}, "grasping"),
+        ({"gravity": (0.0, 0.0, math.nan)}, "gravity"),
+    ],
+)
+def test_bad_input_names_the_parameter(change, words):
+    arguments = {
+        "com": CENTRE,
+        "grippers": SQUARE,
+        "grasping": ALL,
+        "mass": MASS,
+        "gravity": (0, 0, -1.62),
+        "holding_force": 5.9,
+    }
+    with pytest.raises(ConfigurationError, match=words):
+        support_margins(**{**arguments, **change})
