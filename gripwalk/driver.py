@@ -26,12 +26,14 @@ import math
 from collections.abc import Callable
 
 import numpy as np
+import pinocchio as pin
 
 from gripwalk.bodies import BodyTouch
 from gripwalk.contact import GripperState
 from gripwalk.errors import SimulationDivergedError
-from gripwalk.results import ARRAY_FIELDS, Event, SimulationResult
+from gripwalk.results import ARRAY_FIELDS, MARGIN_FIELDS, Event, SimulationResult
 from gripwalk.robot import N_LEGS, Robot
+from gripwalk.stability import margin_series
 from gripwalk.world import World
 
 #: Joint targets are planned this many steps at a time.
@@ -479,6 +481,7 @@ def _result(r: Run, stepper, steps: int) -> SimulationResult:
     times = arrays["time"]
     arrays["base_position_desired"], _ = r.plan.base_targets(times)
     arrays["gripper_position_desired"], _ = r.plan.gripper_targets(times)
+    arrays.update(_margins(r, arrays))
     q = np.nan_to_num(r.q)
     distance = float(q[0] - r.start_x)
     summary = {
@@ -502,6 +505,34 @@ def _result(r: Run, stepper, steps: int) -> SimulationResult:
     return SimulationResult(
         scenario=sc.to_dict(), events=events, stats=summary, backend=stepper.name, **arrays
     )
+
+
+def _margins(r: Run, arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The stability margins of the logged samples (:mod:`gripwalk.stability`): the CoM
+    by Pinocchio, its acceleration by Newton from the logged forces (the grippers', the
+    bodies', the weight), each gripper's pull-off limit as its holding force."""
+    dyn = r.dynamics
+    model, data = dyn.model, dyn.model.createData()
+    com = np.array([pin.centerOfMass(model, data, q) for q in arrays["q"]]).reshape(-1, 3)
+    mass = float(sum(inertia.mass for inertia in model.inertias))
+    gravity = np.asarray(r.scenario.gravity, dtype=float)
+    external = arrays["gripper_force"].sum(axis=1) + arrays["body_force"]
+    limits = getattr(r.gripper, "limits", None)
+    holding = limits()[0] if limits is not None else r.gripper.holding_force
+    tumble, margin, edge = margin_series(
+        com,
+        arrays["gripper_position"],
+        arrays["gripper_state"] == _ATTACHED,
+        mass,
+        gravity,
+        holding,
+        external / mass + gravity,
+    )
+    return {
+        "tumble_margin": tumble,
+        "acceleration_margin": margin,
+        "weakest_edge": edge.astype(np.int8),
+    }
 
 
 def _diverged(r: Run, stepper, steps: int) -> None:
@@ -550,7 +581,7 @@ class _Log:
 
     #: the logged arrays, in the order add_rows takes them (the result's arrays but the
     #: plan's targets, which the result evaluates at the logged times)
-    FIELDS = tuple(f for f in ARRAY_FIELDS if f not in PLANNED_FIELDS)
+    FIELDS = tuple(f for f in ARRAY_FIELDS if f not in PLANNED_FIELDS + MARGIN_FIELDS)
 
     def __init__(self, n: int, nq: int, nv: int, n_act: int) -> None:
         self.n = 0

@@ -44,7 +44,12 @@ ARRAY_FIELDS = (
     "grip_use",
     "body_force",
     "base_position_desired",
+    "tumble_margin",
+    "acceleration_margin",
+    "weakest_edge",
 )
+#: The arrays computed from the others (the stability margins of the logged samples).
+MARGIN_FIELDS = ("tumble_margin", "acceleration_margin", "weakest_edge")
 
 
 @dataclass(frozen=True)
@@ -91,6 +96,12 @@ class SimulationResult:
             world frame [N]: zero without ``body_contact`` (NaN in a file written
             before it was recorded).
         base_position_desired: (N, 3) [m].
+        tumble_margin: (N,) the tumble stability margin of each logged state [m]
+            (:mod:`gripwalk.stability`; -inf with fewer than two grippers holding).
+        acceleration_margin: (N,) the gravito-inertial acceleration margin [m/s^2].
+        weakest_edge: (N, 2) the grippers (1-based) of its weakest edge ((0, 0) when
+            fewer than two hold). NaN margins and (0, 0) in a file written before
+            the margins were recorded.
         events: the event list.
         stats: per-step statistics (mean_force, max_force, max_force_time, steps,
             simulated_time, distance, goal, goal_reached, dt).
@@ -112,6 +123,9 @@ class SimulationResult:
     grip_use: np.ndarray
     body_force: np.ndarray
     base_position_desired: np.ndarray
+    tumble_margin: np.ndarray
+    acceleration_margin: np.ndarray
+    weakest_edge: np.ndarray
     events: list[Event] = field(default_factory=list)
     stats: dict[str, Any] = field(default_factory=dict)
     backend: str | None = None
@@ -174,7 +188,11 @@ class SimulationResult:
         terrain's extent, which ended the run), max_depth, max_depth_time,
         max_depth_part (how deep [m] any part of the robot, a gripper or a body, went
         below the rock at any step, when, and which part: NaN and "?" in files written
-        before it was recorded), body_contacts (the "body_contact" events), distance, goal,
+        before it was recorded), body_contacts (the "body_contact" events),
+        min_acceleration_margin, min_acceleration_time, weakest_edge,
+        min_tumble_margin, min_tumble_time (the smallest stability margins over the
+        logged samples, when, and the acceleration margin's weakest edge there; -inf
+        once fewer than two grippers hold), distance, goal,
         simulated_time, collisions, name, and what the statistics and the arrays
         count: steps (the simulation steps the force statistics cover, of dt
         seconds) and logged_samples (the rows of the arrays, one every
@@ -225,6 +243,7 @@ class SimulationResult:
             "max_depth_time": float(self.stats.get("max_depth_time", math.nan)),
             "max_depth_part": str(self.stats.get("max_depth_part", "?")),
             "body_contacts": len(self.events_of("body_contact")),
+            **self._smallest_margins(),
             "missed": [t is not None for t in miss_time],
             "miss_time": miss_time,
             "miss_distance": miss_distance,
@@ -232,6 +251,23 @@ class SimulationResult:
             "steps": int(self.stats.get("steps", 0)),
             "logged_samples": len(self.time),
         }
+
+    def _smallest_margins(self) -> dict[str, Any]:
+        """The smallest margins over the logged samples, when, and the weakest edge."""
+        out: dict[str, Any] = {}
+        for name in ("tumble_margin", "acceleration_margin"):
+            values = np.asarray(getattr(self, name), dtype=float)
+            key = name.removesuffix("_margin")
+            if values.size == 0 or np.all(np.isnan(values)):
+                out[f"min_{key}_margin"], out[f"min_{key}_time"] = math.nan, math.nan
+                if key == "acceleration":
+                    out["weakest_edge"] = (0, 0)
+                continue
+            i = int(np.nanargmin(values))
+            out[f"min_{key}_margin"], out[f"min_{key}_time"] = float(values[i]), float(self.time[i])
+            if key == "acceleration":
+                out["weakest_edge"] = tuple(int(g) for g in self.weakest_edge[i])
+        return out
 
     def format_summary(self) -> str:
         """The summary as a small human-readable table, one line per gripper."""
@@ -263,6 +299,7 @@ class SimulationResult:
                 f"t = {s['max_depth_time']:.4f} s)"
                 + (f"; {s['body_contacts']} body contact(s)" if s["body_contacts"] else "")
             )
+        lines.append(_margin_text(s))
         lines.append(_counted(s, self.scenario))
         return "\n".join(lines)
 
@@ -316,8 +353,14 @@ class SimulationResult:
                 arrays = {name: archive[name] for name in ARRAY_FIELDS if name in archive.files}
                 if "grip_use" not in arrays:  # a file from before grip use was recorded
                     arrays["grip_use"] = np.full(archive["gripper_state"].shape, np.nan)
+                samples = archive["time"].shape[0]
                 if "body_force" not in arrays:  # from before body contact
-                    arrays["body_force"] = np.full((archive["time"].shape[0], 3), np.nan)
+                    arrays["body_force"] = np.full((samples, 3), np.nan)
+                for name in ("tumble_margin", "acceleration_margin"):
+                    if name not in arrays:  # from before the margins
+                        arrays[name] = np.full(samples, np.nan)
+                if "weakest_edge" not in arrays:
+                    arrays["weakest_edge"] = np.zeros((samples, 2), dtype=np.int8)
             stats = meta["stats"]
             for key in ("mean_force", "max_force", "max_force_time"):
                 stats[key] = np.asarray(stats[key], dtype=float)
@@ -365,6 +408,21 @@ def _counted(s: dict[str, Any], scenario: dict[str, Any]) -> str:
     return (
         f"forces over all {s['steps']} steps{step}; the result's arrays are logged {every} "
         f"({s['logged_samples']} samples), so a peak between two samples is only in this table"
+    )
+
+
+def _margin_text(s: dict[str, Any]) -> str:
+    """The summary's line on the stability margins."""
+    margin, when = s["min_acceleration_margin"], s["min_acceleration_time"]
+    if math.isnan(margin):
+        return "stability margins: not recorded"
+    if margin == -math.inf:
+        return f"stability margins: none from t = {when:.4f} s (fewer than two grippers hold)"
+    a, b = s["weakest_edge"]
+    return (
+        f"smallest stability margins: acceleration {margin:.4g} m/s^2 at t = {when:.4f} s "
+        f"(edge {a}-{b}); tumble {s['min_tumble_margin']:.4g} m at t = "
+        f"{s['min_tumble_time']:.4f} s"
     )
 
 

@@ -184,3 +184,44 @@ def test_bad_input_names_the_parameter(change, words):
     }
     with pytest.raises(ConfigurationError, match=words):
         support_margins(**{**arguments, **change})
+
+
+def test_a_runs_margins_are_the_function_on_its_logged_states(robot):
+    """Every logged sample of a paper run: support_margins on the logged gripper
+    positions and states, the CoM and its acceleration from Pinocchio
+    (centerOfMass with the step's acceleration (v[k+1] - v[k]) / dt, exact for the
+    semi-implicit Euler step), the paper's 5.9 N."""
+    import pinocchio as pin
+
+    import gripwalk as gw
+
+    scenario = gw.Scenario.paper_comparison_1(cycles=1, log_interval=0.0)
+    result = gw.simulate(scenario, robot)
+    model, data = robot.model, robot.model.createData()
+    dt, gravity = scenario.dt, scenario.gravity
+    checked = 0
+    for k in range(0, len(result.time) - 1, 97):
+        a = (result.v[k + 1] - result.v[k]) / dt
+        pin.centerOfMass(model, data, result.q[k], result.v[k], a)
+        m = support_margins(
+            com=data.com[0],
+            grippers=result.gripper_position[k],
+            grasping=result.gripper_state[k] == 1,
+            mass=robot.mass,
+            gravity=gravity,
+            holding_force=5.9,
+            acceleration=data.acom[0],
+        )
+        if math.isinf(result.tumble_margin[k]):  # g - a = 0 to the last bit: weightless
+            assert m.tumble > 1e12
+        else:
+            assert result.tumble_margin[k] == pytest.approx(m.tumble, rel=1e-7)
+        assert result.acceleration_margin[k] == pytest.approx(m.acceleration, rel=1e-7)
+        assert tuple(result.weakest_edge[k]) == m.edge
+        checked += 1
+    assert checked > 200
+    s = result.summary()
+    i = int(np.argmin(result.acceleration_margin))
+    assert s["min_acceleration_margin"] == result.acceleration_margin[i] > 0
+    assert s["min_acceleration_time"] == result.time[i]
+    assert s["weakest_edge"] == tuple(result.weakest_edge[i])
