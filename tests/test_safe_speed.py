@@ -376,3 +376,34 @@ def test_an_envelope_is_judged_by_its_grip_use_not_a_force():
     assert unsafe_reasons({**row, "max_grip_use_2": 0.81}, 4.72, use_limit=0.8) == (
         "grip use above the limit",
     )
+
+
+def test_a_smallest_margin_is_a_criterion_beside_the_force():
+    """min_margin: a run whose smallest acceleration margin falls below it is unsafe.
+    On Comparison II (two cycles, seed 0) the margins measured: 5.03 m/s^2 at T = 2 s,
+    5.65 at T = 3 s; asking 5.5 moves the fastest safe period from 2 s to 3 s."""
+    from gripwalk.studies.safe_speed import fastest_safe_period, unsafe_reasons
+
+    row = {"status": "ok", "peak_force": 1.0, "min_acceleration_margin": 4.0}
+    assert unsafe_reasons(row, 4.72) == ()
+    assert unsafe_reasons(row, 4.72, min_margin=4.5) == ("margin below the minimum",)
+    assert unsafe_reasons({**row, "min_acceleration_margin": -math.inf}, 4.72, min_margin=0.0)
+    base = Scenario.paper_comparison_2(cycles=2)
+    search = {"seeds": [0], "t_min": 1.0, "t_max": 4.0, "tolerance": 1.0, "safety_factor": 1.0}
+    plain = fastest_safe_period(base, executor="serial", progress=False, **search)
+    firm = fastest_safe_period(base, min_margin=5.5, executor="serial", progress=False, **search)
+    assert plain.period == 2.0 and firm.period == 3.0
+    assert firm.lower.why == ("margin below the minimum",)
+    assert "acceleration margin stays at or above 5.5 m/s^2" in firm.format()
+    with pytest.raises(ConfigurationError, match="min_margin"):
+        fastest_safe_period(base, min_margin=math.nan, **search)
+
+
+def test_safe_speed_min_margin_on_the_command_line():
+    from commandline import run_cli
+
+    out = run_cli("safe-speed", *SAFE_SPEED_SHORT, "--min-margin", "100", "--no-progress")
+    assert out.returncode == 1, out.stderr
+    assert "margin below the minimum" in out.stdout and "Traceback" not in out.stderr
+    bad = run_cli("safe-speed", *SAFE_SPEED_SHORT, "--min-margin", "inf")
+    assert bad.returncode == 2 and "min_margin" in bad.stderr and "Traceback" not in bad.stderr

@@ -41,6 +41,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "(default: 0.8)",
     )
     parser.add_argument(
+        "--min-margin",
+        type=float,
+        default=None,
+        metavar="A",
+        help="also require every run's smallest gravito-inertial acceleration margin to "
+        "stay at or above A [m/s^2] (gripwalk.stability)",
+    )
+    parser.add_argument(
         "--seeds", default="0,1,2", help="terrain seeds, e.g. 0,1,2 or 0..4 (default: 0,1,2)"
     )
     parser.add_argument("--t-min", type=float, default=0.5, help="shortest period [s] (0.5)")
@@ -103,6 +111,7 @@ def search(scenario, seeds, args: argparse.Namespace):
         t_min=args.t_min,
         t_max=args.t_max,
         tolerance=args.tolerance,
+        min_margin=args.min_margin,
         executor=args.executor,
         workers=args.workers,
         address=args.address,

@@ -45,7 +45,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from gripwalk.errors import ConfigurationError
+from gripwalk.errors import ConfigurationError, check_number
 from gripwalk.scenario import Scenario
 from gripwalk.studies.sweeps import Execution, execute
 
@@ -66,6 +66,7 @@ REASONS = (
     "goal not reached",
     "peak force above the limit",
     "grip use above the limit",
+    "margin below the minimum",
 )
 
 
@@ -123,6 +124,7 @@ class SafePeriodResult:
         safety_factor: the fraction of the holding force allowed.
         holding_force: the grippers' holding force [N].
         force_limit: ``safety_factor * holding_force`` [N].
+        min_margin: the smallest acceleration margin required [m/s^2], or None.
         seeds: the terrain seeds.
         evaluations: every evaluated period, in the order evaluated.
         lower: the longest unsafe period evaluated below ``period`` (None if none).
@@ -139,6 +141,7 @@ class SafePeriodResult:
     safety_factor: float
     holding_force: float
     force_limit: float
+    min_margin: float | None
     seeds: tuple[int, ...]
     evaluations: tuple[PeriodEvaluation, ...]
     lower: PeriodEvaluation | None
@@ -188,7 +191,12 @@ class SafePeriodResult:
             f"fastest safe period of {self.scenario.name} on seeds "
             f"{', '.join(map(str, self.seeds))}: no gripper detaches or misses its grasp, "
             "the robot never floats and reaches its goal, and the peak gripper force stays "
-            f"below {self.safety_factor:g} x {self.holding_force:g} N = {self.force_limit:.3f} N",
+            f"below {self.safety_factor:g} x {self.holding_force:g} N = {self.force_limit:.3f} N"
+            + (
+                ""
+                if self.min_margin is None
+                else f"; the acceleration margin stays at or above {self.min_margin:g} m/s^2"
+            ),
             "   T [s]   speed [mm/s]   worst peak |F| [N]   seed   safe",
         ]
         for e in sorted(self.evaluations, key=lambda e: e.period):
@@ -292,6 +300,7 @@ def fastest_safe_period(
     t_max: float = 4.0,
     tolerance: float = 0.05,
     *,
+    min_margin: float | None = None,
     execution: Execution | None = None,
     **options: Any,
 ) -> SafePeriodResult:
@@ -307,6 +316,9 @@ def fastest_safe_period(
         t_min, t_max: the period range searched [s], ``0 < t_min < t_max``.
         tolerance: the step of the grid of periods bisected, ``t_min + k
             tolerance`` (and ``t_max``): the final bracket is at most this wide [s].
+        min_margin: when given, every run's smallest gravito-inertial acceleration
+            margin (``min_acceleration_margin``, :mod:`gripwalk.stability`) must stay
+            at or above it too [m/s^2].
         execution: where and how the runs go (:class:`~gripwalk.studies.sweeps.Execution`),
             or its fields as keywords, as for :func:`~gripwalk.studies.sweeps.sweep`:
             the workers are started once for the whole search, and a results file
@@ -321,6 +333,8 @@ def fastest_safe_period(
         ConfigurationError: a bad safety factor, range, tolerance or seed list.
     """
     _check(safety_factor, seeds, t_min, t_max, tolerance)
+    if min_margin is not None:
+        min_margin = check_number("min_margin", min_margin, "m/s^2")
     seeds = tuple(seeds)
     limit = safety_factor * scenario.holding_force
     # a holding envelope is judged by its use (1: breaks), not by a force limit
@@ -343,7 +357,7 @@ def fastest_safe_period(
                 description="T = " + ", ".join(f"{T:.4g}" for T in periods) + " s",
             )
             frames.append(frame)
-            out = [_evaluation(T, seeds, frame, limit, use_limit) for T in periods]
+            out = [_evaluation(T, seeds, frame, limit, use_limit, min_margin) for T in periods]
             evaluations.extend(out)
             return out
 
@@ -377,6 +391,7 @@ def fastest_safe_period(
         safety_factor=safety_factor,
         holding_force=scenario.holding_force,
         force_limit=limit,
+        min_margin=min_margin,
         seeds=seeds,
         evaluations=tuple(evaluations),
         lower=lower,
@@ -386,15 +401,19 @@ def fastest_safe_period(
     )
 
 
-def unsafe_reasons(row: Any, force_limit: float, use_limit: float | None = None) -> tuple[str, ...]:
+def unsafe_reasons(
+    row: Any, force_limit: float, use_limit: float | None = None, min_margin: float | None = None
+) -> tuple[str, ...]:
     """Why one run (a sweep row) is unsafe, in the order of :data:`REASONS`; () when safe.
 
     A run is safe when it ran without error, no gripper detached or missed its
     grasp, the robot never floated, it reached its goal and its peak gripper force
     stayed below ``force_limit`` [N], or, with ``use_limit``, every gripper's largest
     use of its holding envelope (``max_grip_use``) stayed below it (a holding
-    envelope has no single force limit). A row without ``missed`` / ``floating`` /
-    ``goal_reached`` columns (a test's run function) is not judged on them.
+    envelope has no single force limit), and, with ``min_margin`` [m/s^2], its
+    smallest acceleration margin (``min_acceleration_margin``) stayed at or above
+    it. A row without ``missed`` / ``floating`` / ``goal_reached`` columns (a test's
+    run function) is not judged on them.
     """
     if row.get("status") != "ok":
         error = str(row.get("error", "") or "")
@@ -412,16 +431,20 @@ def unsafe_reasons(row: Any, force_limit: float, use_limit: float | None = None)
         use = max(float(row.get(f"max_grip_use_{k}", math.nan)) for k in range(1, 5))
         if not use < use_limit:  # NaN included
             reasons.append("grip use above the limit")
-        return tuple(reasons)
-    peak = row.get("peak_force", math.nan)
-    if not peak < force_limit:  # NaN included
+    elif not row.get("peak_force", math.nan) < force_limit:  # NaN included
         reasons.append("peak force above the limit")
+    if min_margin is not None and not (
+        float(row.get("min_acceleration_margin", math.nan)) >= min_margin
+    ):
+        reasons.append("margin below the minimum")
     return tuple(reasons)
 
 
-def run_is_safe(row: Any, force_limit: float, use_limit: float | None = None) -> bool:
+def run_is_safe(
+    row: Any, force_limit: float, use_limit: float | None = None, min_margin: float | None = None
+) -> bool:
     """Whether one run (a sweep row) is safe: :func:`unsafe_reasons` finds nothing."""
-    return not unsafe_reasons(row, force_limit, use_limit)
+    return not unsafe_reasons(row, force_limit, use_limit, min_margin)
 
 
 class _PeriodGrid:
@@ -438,11 +461,11 @@ class _PeriodGrid:
         return round(self.t_min + k * self.tolerance, 12)  # 1.1, not 1.1000000000000001
 
 
-def _evaluation(period, seeds, frame, limit, use_limit=None) -> PeriodEvaluation:
+def _evaluation(period, seeds, frame, limit, use_limit=None, min_margin=None) -> PeriodEvaluation:
     rows = frame[frame["period"] == float(period)].set_index("seed")
     picked = [rows.loc[s] for s in seeds]
     peaks = tuple(float(r.get("peak_force", math.nan)) for r in picked)
-    reasons = tuple(unsafe_reasons(r, limit, use_limit) for r in picked)
+    reasons = tuple(unsafe_reasons(r, limit, use_limit, min_margin) for r in picked)
     return PeriodEvaluation(
         period=float(period),
         peak_force=max(peaks, key=lambda f: math.inf if math.isnan(f) else f),

@@ -54,7 +54,9 @@ def force_history_figure(
     holding_force: float | None = None,
     path: str | Path | None = None,
 ) -> Figure:
-    """Ground reaction force |F_e| [N] of one gripper against time [s], run by run.
+    """Ground reaction force |F_e| [N] of one gripper against time [s], run by run,
+    above the runs' gravito-inertial acceleration margins [m/s^2]
+    (:mod:`gripwalk.stability`; a gap where fewer than two grippers hold).
 
     Each run is a solid line; its mean force (the summary's, over every step) is a
     dotted line of the same colour.
@@ -67,7 +69,14 @@ def force_history_figure(
         holding_force: drawn as a grey dashed line if given [N].
         path: a PNG file to write.
     """
-    fig, ax = plt.subplots(figsize=(8.0, 4.2), layout="constrained")
+    fig, (ax, low) = plt.subplots(
+        2,
+        1,
+        figsize=(8.0, 5.4),
+        layout="constrained",
+        sharex=True,
+        gridspec_kw={"height_ratios": (3, 1.2)},
+    )
     for k, (result, label) in enumerate(zip(results, labels, strict=True)):
         colour = RUN_COLOURS[k % len(RUN_COLOURS)]
         force = result.gripper_force_norm[:, gripper - 1]
@@ -79,6 +88,12 @@ def force_history_figure(
         for event in result.events_of("detach"):
             if event.gripper == gripper:
                 ax.plot(event.time, event.force, "x", color=colour, ms=8)
+        margin = np.asarray(result.acceleration_margin, dtype=float)
+        low.plot(result.time, np.where(np.isfinite(margin), margin, np.nan), color=colour, lw=1.0)
+    low.axhline(0.0, color="0.4", ls="--", lw=0.8)
+    low.set_ylabel("accel. margin\n[m/s$^2$]")
+    low.set_xlabel("time [s]")
+    low.grid(True, alpha=0.3)
     if holding_force is not None:
         ax.axhline(
             holding_force,
@@ -87,7 +102,6 @@ def force_history_figure(
             lw=1.0,
             label=f"holding force ({holding_force:g} N)",
         )
-    ax.set_xlabel("time [s]")
     ax.set_ylabel(f"ground reaction force, gripper {gripper} [N]")
     ax.set_xlim(0.0, max(float(r.time[-1]) for r in results))
     ax.set_ylim(bottom=0.0)
