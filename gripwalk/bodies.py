@@ -47,7 +47,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from gripwalk.errors import ModelError, check_number
+from gripwalk.errors import ModelError, check_fields
 
 #: At most this many vertices of a mesh become contact points.
 MAX_MESH_POINTS = 64
@@ -236,13 +236,14 @@ class BodyContact:
     body_friction: float = 0.8
 
     def __post_init__(self) -> None:
-        for name, unit, strict in (
-            ("body_stiffness", "N/m", True),
-            ("body_damping", "N s/m", False),
-            ("body_friction", "", False),
-        ):
-            value = check_number(name, getattr(self, name), unit, minimum=0.0, strict=strict)
-            object.__setattr__(self, name, value)
+        check_fields(
+            self,
+            (
+                ("body_stiffness", "N/m", True),
+                ("body_damping", "N s/m", False),
+                ("body_friction", "", False),
+            ),
+        )
 
     def forces(
         self,

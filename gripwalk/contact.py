@@ -49,8 +49,8 @@ import numpy as np
 
 from gripwalk.errors import (
     check_choice,
+    check_fields,
     check_flag,
-    check_number,
     check_optional_number,
     require,
 )
@@ -183,13 +183,14 @@ class ContactModel:
 
     def __post_init__(self) -> None:
         # every rule of these parameters, for the scenario too (it builds this part)
-        for name, unit, strict in (
-            ("stiffness", "N/m", False),
-            ("damping", "N s/m", False),
-            ("holding_force", "N", True),
-        ):
-            value = check_number(name, getattr(self, name), unit, minimum=0.0, strict=strict)
-            object.__setattr__(self, name, value)
+        check_fields(
+            self,
+            (
+                ("stiffness", "N/m", False),
+                ("damping", "N s/m", False),
+                ("holding_force", "N", True),
+            ),
+        )
         require(
             self.stiffness > 0.0 or self.damping > 0.0,
             "stiffness and damping must not both be 0 (a grip with neither spring nor "

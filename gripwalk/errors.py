@@ -115,6 +115,14 @@ def check_number(
     return number  # type: ignore[return-value]
 
 
+def check_fields(part: object, rules: tuple[tuple[str, str, bool], ...]) -> None:
+    """Check the number fields ``(name, unit, strict)`` of a frozen dataclass ``part``
+    (each a :func:`check_number` ``>= 0``, ``> 0`` when ``strict``) and keep the floats."""
+    for name, unit, strict in rules:
+        value = check_number(name, getattr(part, name), unit, minimum=0.0, strict=strict)
+        object.__setattr__(part, name, value)
+
+
 def check_optional_number(name: str, value: object, unit: str = "", **limits) -> float | None:
     """None, or :func:`check_number` of ``value`` (the message adds "or None")."""
     if value is None:
