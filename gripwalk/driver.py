@@ -121,7 +121,7 @@ class Run:
         self.body_names = world.spheres.names if touch else ()
         self.block_body = np.zeros((PLAN_BLOCK, 3))
         self.block_depth = np.zeros(PLAN_BLOCK)
-        self.block_deep = np.full(PLAN_BLOCK, -1)
+        self.block_deep = np.full(PLAN_BLOCK, -1, dtype=np.int64)
         self.block_touch = np.zeros((PLAN_BLOCK, len(self.body_names)), dtype=bool)
         self.body_touching = np.zeros(len(self.body_names), dtype=bool)
 

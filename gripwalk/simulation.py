@@ -161,10 +161,6 @@ def native_kernel(backend: str, world: World):
         reason = f"runs the 'euler' integrator only, got integrator {scenario.integrator!r}"
     elif user_parts:
         reason = f"runs the built-in parts only, not the user's {', '.join(user_parts)}"
-    elif scenario.body_contact:
-        reason = "does not run the bodies' contact with the rock (body_contact)"
-    elif getattr(world.gripper, "ground_under_grip", False):
-        reason = "does not push held grippers out of the rock (ground_under_grip)"
     if reason is not None:
         if backend == "auto":
             return None

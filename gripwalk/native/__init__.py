@@ -2,7 +2,9 @@
 
 The kernel is the Euler stepper of the built-in parts in C++ on Pinocchio's
 headers (header-only, no Python headers, no pybind11): per step the gripper
-kinematics, Eq. (2) forces and the ground's push, PD torques, ABA and the
+kinematics, Eq. (2) forces and the ground's push (on the free grippers, or on every
+one with ``ground_under_grip``), the bodies' contact with the rock
+(:mod:`gripwalk.bodies`, with its stick anchors), PD torques, ABA and the
 integration. :class:`gripwalk.native.stepper.NativeStepper` runs it as a stepper of
 the one loop (:mod:`gripwalk.driver`), which keeps everything else (schedule,
 detachment, logging, statistics, collisions).
@@ -34,7 +36,7 @@ from gripwalk.errors import GripwalkError
 
 SOURCE = Path(__file__).with_name("step.cpp")
 #: Must match ``gw_abi_version`` in step.cpp.
-ABI_VERSION = 5
+ABI_VERSION = 6
 #: The command that builds the kernel (named in error messages).
 BUILD_COMMAND = "python -m gripwalk.native build"
 
@@ -213,6 +215,8 @@ _LIB: dict[Path, ctypes.CDLL] = {}
 
 _D = ctypes.POINTER(ctypes.c_double)
 _I = ctypes.POINTER(ctypes.c_int)
+_L = ctypes.POINTER(ctypes.c_longlong)
+_B = ctypes.POINTER(ctypes.c_ubyte)
 
 
 def _declare(lib: ctypes.CDLL) -> None:
@@ -228,9 +232,13 @@ def _declare(lib: ctypes.CDLL) -> None:
     c_double, c_int = ctypes.c_double, ctypes.c_int
     lib.gw_set_ground.restype = c_int
     lib.gw_set_ground.argtypes = [ctypes.c_void_p, c_int, _D, c_int, _D, _D, _D, c_double, c_double]
+    lib.gw_set_bodies.restype = c_int
+    lib.gw_set_bodies.argtypes = [ctypes.c_void_p, c_int, _I, _D, _D, _I, c_int, c_int, _I, _D]
+    lib.gw_set_bodies.argtypes += [c_int, c_int, _D] + [c_double] * 4
     lib.gw_run.restype = c_int
     lib.gw_run.argtypes = [ctypes.c_void_p, c_int, _D, _D, _D, _D, c_int, _I, _I, _D, _D, c_int]
-    lib.gw_run.argtypes += [c_double] * 8 + [_D, _D, _D, _D, _D, _I]
+    lib.gw_run.argtypes += [c_double] * 8 + [_D, _D, _D, _D, _D]
+    lib.gw_run.argtypes += [c_int, _D, _B, _D, _D, _L, _B, _I]
 
 
 def load() -> ctypes.CDLL:
@@ -402,8 +410,51 @@ class NativeModel:
                 f"the native kernel rejected the terrain: {self._lib.gw_last_error()!r}"
             )
 
+    def set_bodies(self, spheres, law, terrain) -> None:
+        """The bodies' contact spheres (a :class:`gripwalk.bodies.ContactSpheres` of
+        this model) and their law (:class:`gripwalk.bodies.BodyContact`) on ``terrain``
+        (which :meth:`set_ground` must have been given), for :meth:`run` with
+        ``bodies``."""
+        used = sorted(spheres.reach)
+        hull = _doubles(terrain._hull_top)
+        arrays = (
+            _ints(spheres.joints),
+            _doubles(spheres.centers).reshape(-1, 3),
+            _doubles(spheres.radii),
+            _ints(spheres.bodies),
+            _ints(used),
+            _doubles([spheres.reach[j] for j in used]),
+            hull,
+        )
+        joints, centers, radii, bodies, used_a, reach, hull = arrays
+        self._bodies = arrays  # kept alive beside the kernel's copy
+        self.n_spheres, self.n_bodies = len(spheres), len(spheres.names)
+        code = self._lib.gw_set_bodies(
+            self._handle,
+            self.n_spheres,
+            _ptr(joints, _I),
+            _ptr(centers),
+            _ptr(radii),
+            _ptr(bodies, _I),
+            self.n_bodies,
+            len(used),
+            _ptr(used_a, _I),
+            _ptr(reach),
+            hull.shape[0],
+            hull.shape[1],
+            _ptr(hull),
+            float(terrain.top),
+            float(law.body_stiffness),
+            float(law.body_damping),
+            float(law.body_friction),
+        )
+        if code != 0:
+            raise NativeError(
+                f"the native kernel rejected the bodies: {self._lib.gw_last_error()!r}"
+            )
+
     def run(
-        self, n, q, v, phi, rate, jq, jv, anchor, held, gains, out, ground=False
+        self, n, q, v, phi, rate, jq, jv, anchor, held, gains, out, ground=0, bodies=None
     ) -> tuple[int, int]:
         """Advance ``n`` Euler steps from (q, v) (float64 contiguous, updated in place).
 
@@ -415,8 +466,13 @@ class NativeModel:
             anchor: (n_frames, 3) rest points; held: (n_frames,) 1.0 or 0.0.
             gains: (K, D, kp, kd, limit or 0, dt, holding_sq, divergence_sq).
             out: (q_out, v_out, positions, forces, torques) arrays of >= n rows.
-            ground: whether the grippers that hold nothing feel the ground's push
-                (of the terrain given to :meth:`set_ground`).
+            ground: 0 no ground's push, 1 on the grippers that hold nothing, 2 on
+                every gripper (the push of the terrain given to :meth:`set_ground`).
+            bodies: None, or the bodies' contact (:meth:`set_bodies`): its state
+                ``(anchors (n_spheres, 3) float64, sticking (n_spheres,) bool)``,
+                updated in place after each step, and each step's rows ``(total
+                force (>= n, 3), largest depth (>= n,), deepest sphere (>= n,) int64,
+                touching bodies (>= n, n_bodies) bool)``: six arrays.
 
         Returns:
             (steps done, why it stopped: 0 all done, 1 force above the holding
@@ -438,6 +494,27 @@ class NativeModel:
             _check(name, array, shape, rows=n)
         if not (np.all((jq >= 0) & (jq < self.nq)) and np.all((jv >= 0) & (jv < self.nv))):
             raise NativeError("jq, jv must index q and v")
+        if bodies is None:
+            body_args = (0, None, None, None, None, None, None)
+        else:
+            if not hasattr(self, "n_spheres"):
+                raise NativeError("bodies given to run() before set_bodies()")
+            anchors, sticking, total, depth, deep, touch = bodies
+            _check("anchors", anchors, (self.n_spheres, 3))
+            _check("sticking", sticking, (self.n_spheres,), np.bool_)
+            _check("body force", total, (3,), rows=n)
+            _check("depth", depth, (), rows=n)
+            _check("deep", deep, (), np.int64, rows=n)
+            _check("touch", touch, (self.n_bodies,), np.bool_, rows=n)
+            body_args = (
+                1,
+                _ptr(anchors),
+                _ptr(sticking, _B),
+                _ptr(total),
+                _ptr(depth),
+                _ptr(deep, _L),
+                _ptr(touch, _B),
+            )
         stop = ctypes.c_int(0)
         done = self._lib.gw_run(
             self._handle,
@@ -451,9 +528,10 @@ class NativeModel:
             _ptr(jv, _I),
             _ptr(anchor),
             _ptr(held),
-            int(bool(ground)),
+            int(ground),
             *gains,
             *(_ptr(a) for a in out),
+            *body_args,
             ctypes.byref(stop),
         )
         if done < 0:

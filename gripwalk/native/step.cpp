@@ -4,7 +4,10 @@
 // does with the "euler" integrator and the built-in parts, per step:
 //   gripper positions and linear velocities (frame Jacobians, LOCAL_WORLD_ALIGNED rows)
 //   -> Eq. (2) forces masked by `held`, the ground's push on the others (when a
-//      terrain is set and `ground` is 1: gripwalk.contact.ground_force)
+//      terrain is set and `ground` is 1: gripwalk.contact.ground_force), or on every
+//      gripper (`ground` 2: ContactModel.ground_under_grip)
+//   -> the bodies' contact with the rock (when gw_set_bodies was called and `bodies`
+//      is 1: gripwalk.bodies.BodyTouch.generalised, its stick anchors committed)
 //   -> PD torques (Eq. 5, optional clip)
 //   -> ABA with tau + J^T F -> v += a dt -> q = integrate(q, v dt).
 // It stops after the first step whose largest gripper force exceeds the holding
@@ -106,22 +109,161 @@ void add_ground_force(const Surface& g, const Vec3& p, const Vec3& vel, double K
   f += push * n;
 }
 
+// The contact spheres of the bodies (gripwalk.bodies.ContactSpheres) and their law
+// (BodyContact), with the terrain's hull-top table (Terrain.ceiling).
+struct Bodies {
+  std::vector<int> joints, body;      // per sphere: its joint, its body
+  std::vector<double> centers, radii;  // per sphere: local centre (3), radius
+  std::vector<int> used;               // the joints with spheres, ascending
+  std::vector<double> reach;           // per used joint
+  std::vector<std::vector<int>> rows;  // per used joint: its spheres, ascending
+  std::vector<double> hull;            // hull_nx x hull_ny, row-major
+  int hull_nx = 0, hull_ny = 0, n_bodies = 0;
+  double top = 0, k = 0, c = 0, mu = 0;
+  bool set = false;
+  std::vector<unsigned char> touching;  // per sphere, this step
+};
+
+// Terrain.ceiling at (x, y): the largest coefficient of the knot span there (the
+// nearest span off the extent).
+double ceiling(const Surface& g, const Bodies& b, double x, double y) {
+  int i = static_cast<int>(std::upper_bound(g.tx.begin(), g.tx.end(), x) - g.tx.begin()) - 1;
+  int j = static_cast<int>(std::upper_bound(g.ty.begin(), g.ty.end(), y) - g.ty.begin()) - 1;
+  i = std::min(std::max(i, 3), b.hull_nx + 2) - 3;
+  j = std::min(std::max(j, 3), b.hull_ny + 2) - 3;
+  return b.hull[static_cast<std::size_t>(i) * b.hull_ny + j];
+}
+
 struct Kernel {
   Surface ground;
+  Bodies bodies;
   Model model;
   Data data;
   std::vector<FrameIndex> frames;
   std::vector<Jac> jacobians;  // one 6 x nv per gripper (columns off its chain stay 0)
-  Eigen::VectorXd tau, gen, dq, q_next;
+  Jac joint_jacobian;                           // one joint's, for the bodies
+  Eigen::Matrix<double, 3, Eigen::Dynamic> jp;  // a contact point's linear Jacobian
+  Eigen::VectorXd tau, gen, dq, q_next, extra;
   bool damped;  // whether any joint has viscous damping (model.damping)
 
   explicit Kernel(const Model& m, const std::vector<FrameIndex>& f)
-      : model(m), data(m), frames(f), tau(Eigen::VectorXd::Zero(m.nv)),
-        gen(Eigen::VectorXd::Zero(m.nv)), dq(Eigen::VectorXd::Zero(m.nv)),
-        q_next(Eigen::VectorXd::Zero(m.nq)), damped((m.damping.array() != 0.0).any()) {
+      : model(m), data(m), frames(f), joint_jacobian(Jac::Zero(6, m.nv)),
+        jp(Eigen::Matrix<double, 3, Eigen::Dynamic>::Zero(3, m.nv)),
+        tau(Eigen::VectorXd::Zero(m.nv)), gen(Eigen::VectorXd::Zero(m.nv)),
+        dq(Eigen::VectorXd::Zero(m.nv)), q_next(Eigen::VectorXd::Zero(m.nq)),
+        extra(Eigen::VectorXd::Zero(m.nv)), damped((m.damping.array() != 0.0).any()) {
     for (std::size_t i = 0; i < frames.size(); ++i) jacobians.emplace_back(Jac::Zero(6, m.nv));
   }
 };
+
+// The bodies' contact at the state whose joint placements and Jacobians k.data holds
+// (computeJointJacobians at q) and velocity v, as gripwalk.bodies.BodyTouch.generalised
+// and BodyContact.forces (same operations in the same order per sphere): adds the
+// generalised force to k.extra (zeroed here) and returns whether any sphere touches.
+// Commits the step's state: anchors (n, 3) and sticking (n) updated in place; the
+// total force (3), the largest depth, the deepest sphere (or -1) and the touching
+// bodies (n_bodies, 0 or 1) written to the step's rows.
+bool body_contact(Kernel& k, const Eigen::Map<Eigen::VectorXd>& v, double* anchors,
+                  unsigned char* sticking, double* total, double* deepest, long long* deep,
+                  unsigned char* touch) {
+  Bodies& b = k.bodies;
+  const Surface& g = k.ground;
+  const Data& data = k.data;
+  std::fill(b.touching.begin(), b.touching.end(), 0);
+  std::fill(touch, touch + b.n_bodies, 0);
+  Vec3 sum = Vec3::Zero();
+  double depth_max = 0.0;
+  long long sphere_max = -1;
+  bool any = false;
+  for (std::size_t u = 0; u < b.used.size(); ++u) {
+    const int joint = b.used[u];
+    const SE3& placement = data.oMi[joint];
+    if (!(placement.translation()[2] - b.reach[u] < b.top)) continue;
+    const Mat3& R = placement.rotation();
+    const Vec3& o = placement.translation();
+    bool jacobian = false;
+    for (const int row : b.rows[u]) {
+      const double* local = &b.centers[3 * static_cast<std::size_t>(row)];
+      const double r = b.radii[row];
+      Vec3 centre;
+      for (int i = 0; i < 3; ++i)
+        centre[i] = R(i, 0) * local[0] + R(i, 1) * local[1] + R(i, 2) * local[2];
+      centre += o;
+      if (!(centre.z() - r < ceiling(g, b, centre.x(), centre.y()))) continue;
+      // Terrain.surface: no ground off the extent
+      if (!(centre.x() >= g.x0 && centre.x() <= g.x1 && centre.y() >= g.y0 &&
+            centre.y() <= g.y1))
+        continue;
+      const double h = bicubic(g, centre.x(), centre.y(), 0, 0);
+      const double hx = bicubic(g, centre.x(), centre.y(), 1, 0);
+      const double hy = bicubic(g, centre.x(), centre.y(), 0, 1);
+      const double scale = 1.0 / std::sqrt(hx * hx + hy * hy + 1.0);
+      const Vec3 normal(-hx * scale, -hy * scale, scale);
+      const double depth = r - (centre.z() - h) * normal.z();
+      if (!(depth > 0.0)) continue;
+      if (!any) k.extra.setZero();
+      any = true;
+      // the contact point and its velocity: the joint's Jacobian shifted to it
+      const Vec3 point = centre - r * normal;
+      if (!jacobian) {
+        k.joint_jacobian.setZero();
+        getJointJacobian(k.model, data, joint, LOCAL_WORLD_ALIGNED, k.joint_jacobian);
+        jacobian = true;
+      }
+      const Vec3 a = point - o;
+      for (int col = 0; col < k.model.nv; ++col) {
+        const double w0 = k.joint_jacobian(3, col), w1 = k.joint_jacobian(4, col),
+                     w2 = k.joint_jacobian(5, col);
+        k.jp(0, col) = k.joint_jacobian(0, col) - (-a[2] * w1 + a[1] * w2);
+        k.jp(1, col) = k.joint_jacobian(1, col) - (a[2] * w0 - a[0] * w2);
+        k.jp(2, col) = k.joint_jacobian(2, col) - (-a[1] * w0 + a[0] * w1);
+      }
+      const Vec3 vel = k.jp * v;
+      // BodyContact.forces
+      const double speed_n = vel.x() * normal.x() + vel.y() * normal.y() + vel.z() * normal.z();
+      const double push = std::max(b.k * depth - b.c * speed_n, 0.0);
+      double* anchor = anchors + 3 * static_cast<std::size_t>(row);
+      Vec3 keep = sticking[row] ? Vec3(anchor[0], anchor[1], anchor[2]) : point;
+      Vec3 f = push * normal;
+      if (b.mu != 0.0) {
+        Vec3 offset = point - keep;
+        const double along =
+            offset.x() * normal.x() + offset.y() * normal.y() + offset.z() * normal.z();
+        offset -= along * normal;
+        const Vec3 slide = vel - speed_n * normal;
+        Vec3 tangential = (-b.k) * offset - b.c * slide;
+        const double size = std::sqrt(tangential.x() * tangential.x() +
+                                      tangential.y() * tangential.y() +
+                                      tangential.z() * tangential.z());
+        const double limit = b.mu * push;
+        if (size > limit) {
+          const double s = limit / (size > 0.0 ? size : 1.0);
+          tangential = tangential * s;
+          keep = point + tangential / b.k;  // the anchor follows a sliding contact
+        }
+        f += tangential;
+      }
+      anchor[0] = keep.x();
+      anchor[1] = keep.y();
+      anchor[2] = keep.z();
+      b.touching[row] = 1;
+      touch[b.body[row]] = 1;
+      sum += f;
+      if (depth > depth_max) {
+        depth_max = depth;
+        sphere_max = row;
+      }
+      k.extra.noalias() += k.jp.transpose() * f;
+    }
+  }
+  std::copy(b.touching.begin(), b.touching.end(), sticking);
+  total[0] = sum.x();
+  total[1] = sum.y();
+  total[2] = sum.z();
+  *deepest = depth_max;
+  *deep = sphere_max;
+  return any;
+}
 
 thread_local std::string last_error;
 
@@ -135,7 +277,7 @@ thread_local std::string last_error;
 // The message of the last failed call in this thread (empty if none).
 GW_API const char* gw_last_error() { return last_error.c_str(); }
 
-GW_API int gw_abi_version() { return 5; }
+GW_API int gw_abi_version() { return 6; }
 
 // A model from its joints (in Pinocchio's order, the universe excluded) and its
 // gripper frames. Joint types: 0 free flyer, 1 RX, 2 RY, 3 RZ, 4 revolute about
@@ -222,6 +364,62 @@ GW_API int gw_set_ground(void* handle, int n_tx, const double* tx, int n_ty, con
   return 0;
 }
 
+// The bodies' contact spheres (gripwalk.bodies.ContactSpheres): n spheres with their
+// joints, local centres (n, 3), radii and bodies (of n_bodies); the n_used joints that
+// have spheres (ascending) and their reach; the terrain's hull-top table (hull_nx x
+// hull_ny, row-major) and top; the law's stiffness k, damping c and friction mu.
+// gw_set_ground must have been called (its spline is the surface). Returns 0, or -1
+// on bad input (see gw_last_error).
+GW_API int gw_set_bodies(void* handle, int n, const int* joints, const double* centers,
+                         const double* radii, const int* bodies, int n_bodies, int n_used,
+                         const int* used, const double* reach, int hull_nx, int hull_ny,
+                         const double* hull, double top, double k, double c, double mu) {
+  last_error.clear();
+  Kernel& kernel = *static_cast<Kernel*>(handle);
+  if (!kernel.ground.set) {
+    last_error = "the bodies' contact needs the terrain (gw_set_ground) first";
+    return -1;
+  }
+  const Surface& g = kernel.ground;
+  if (hull_nx != static_cast<int>(g.tx.size()) - 7 || hull_ny != static_cast<int>(g.ty.size()) - 7) {
+    last_error = "the hull-top table does not match the terrain's spline";
+    return -1;
+  }
+  Bodies b;
+  b.joints.assign(joints, joints + n);
+  b.centers.assign(centers, centers + 3 * static_cast<std::ptrdiff_t>(n));
+  b.radii.assign(radii, radii + n);
+  b.body.assign(bodies, bodies + n);
+  b.used.assign(used, used + n_used);
+  b.reach.assign(reach, reach + n_used);
+  b.rows.resize(n_used);
+  for (int i = 0; i < n; ++i) {
+    if (joints[i] < 1 || joints[i] >= kernel.model.njoints || bodies[i] < 0 ||
+        bodies[i] >= n_bodies) {
+      last_error = "sphere " + std::to_string(i) + ": bad joint or body";
+      return -1;
+    }
+    const auto at = std::find(b.used.begin(), b.used.end(), joints[i]);
+    if (at == b.used.end()) {
+      last_error = "sphere " + std::to_string(i) + ": its joint is not among the used ones";
+      return -1;
+    }
+    b.rows[at - b.used.begin()].push_back(i);
+  }
+  b.hull.assign(hull, hull + static_cast<std::ptrdiff_t>(hull_nx) * hull_ny);
+  b.hull_nx = hull_nx;
+  b.hull_ny = hull_ny;
+  b.n_bodies = n_bodies;
+  b.top = top;
+  b.k = k;
+  b.c = c;
+  b.mu = mu;
+  b.touching.assign(n, 0);
+  b.set = true;
+  kernel.bodies = std::move(b);
+  return 0;
+}
+
 GW_API void gw_destroy(void* handle) { delete static_cast<Kernel*>(handle); }
 
 GW_API int gw_nq(void* handle) { return static_cast<Kernel*>(handle)->model.nq; }
@@ -258,7 +456,12 @@ GW_API int gw_kinematics(void* handle, const double* q_in, const double* v_in,
 // hold the joint targets of each step (n, n_act); jq, jv the actuated joints'
 // indices in q and v; anchor (n_frames, 3) the springs' rest points; held
 // (n_frames) 1.0 or 0.0. limit <= 0 means no torque limit. ground 1: the grippers
-// that hold nothing feel the ground's push (gw_set_ground must have been called).
+// that hold nothing feel the ground's push, 2: every gripper does (gw_set_ground must
+// have been called). bodies 1: the bodies' contact (gw_set_bodies must have been
+// called), its state sphere_anchors (n_spheres, 3) and sticking (n_spheres) updated
+// in place after each step, each step's total force, largest depth, deepest sphere
+// and touching bodies to body_out[s] (3), depth_out[s], deep_out[s], touch_out[s]
+// (n_bodies); all four may be NULL with bodies 0.
 //
 // Returns the number of steps done; *stop is 0 (all n done), 1 (the last step's
 // largest force norm squared exceeded holding_sq) or 2 (the new v.v is not below
@@ -270,7 +473,9 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
                   double kp,
                   double kd, double limit, double dt, double holding_sq, double divergence_sq,
                   double* q_out, double* v_out, double* positions_out, double* forces_out,
-                  double* torques_out, int* stop) {
+                  double* torques_out, int bodies, double* sphere_anchors,
+                  unsigned char* sticking, double* body_out, double* depth_out,
+                  long long* deep_out, unsigned char* touch_out, int* stop) {
   try {
     Kernel& k = *static_cast<Kernel*>(handle);
     const Model& model = k.model;
@@ -284,6 +489,9 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
     Eigen::VectorXd& q_next = k.q_next;
     *stop = 0;
     const bool push = ground != 0 && k.ground.set;
+    const bool every = ground == 2;
+    const bool touching = bodies != 0 && k.bodies.set;
+    const int n_bodies = k.bodies.n_bodies;
     for (int s = 0; s < n; ++s) {
       Eigen::Map<Eigen::VectorXd>(q_out + static_cast<std::ptrdiff_t>(s) * nq, nq) = q;
       Eigen::Map<Eigen::VectorXd>(v_out + static_cast<std::ptrdiff_t>(s) * nv, nv) = v;
@@ -303,7 +511,7 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
         Vec3 f = (p - Eigen::Map<const Vec3>(anchor + 3 * i)) * (-K);
         f -= vel * D;
         f *= held[i];
-        if (push && held[i] == 0.0) add_ground_force(k.ground, p, vel, k.ground.K, k.ground.D, f);
+        if (push && (every || held[i] == 0.0)) add_ground_force(k.ground, p, vel, k.ground.K, k.ground.D, f);
         Eigen::Map<Vec3>(pos + 3 * i) = p;
         Eigen::Map<Vec3>(frc + 3 * i) = f;
         const double sq = f.squaredNorm() * held[i];  // only a held grip can break
@@ -319,7 +527,13 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
         trq[j] = t;
         tau[jv[j]] = t;
       }
+      // the bodies' contact (after the grippers, as the Python stepper's stage)
+      const bool extra =
+          touching && body_contact(k, v, sphere_anchors, sticking, body_out + 3 * static_cast<std::ptrdiff_t>(s),
+                                   depth_out + s, deep_out + s,
+                                   touch_out + static_cast<std::ptrdiff_t>(s) * n_bodies);
       gen += tau;
+      if (extra) gen += k.extra;
       // the joints' viscous damping (passive, after the torque limit)
       if (k.damped) gen.noalias() -= model.damping.cwiseProduct(v);
       // Eq. (1) by ABA, then semi-implicit Euler

@@ -1,17 +1,24 @@
 """The compiled Euler step as a stepper of the one loop (``backend="native"``).
 
 The kernel runs a segment of steps of the built-in parts (Eq. (2) and the ground's
-push of :class:`~gripwalk.contact.ContactModel`, the PD law of
+push of :class:`~gripwalk.contact.ContactModel`, on the free grippers or, with
+``ground_under_grip``, on every one; the bodies' contact with the rock of
+:class:`~gripwalk.bodies.BodyTouch` with ``body_contact``; the PD law of
 :class:`~gripwalk.control.PDController`, ABA, semi-implicit Euler) and stops early
 after a step at which a held gripper's ``|F|`` is above the holding force or the
 state diverged; the driver (:mod:`gripwalk.driver`) does the rest, as for every
-stepper. ``tests/test_native.py`` holds it equal to the Python stepper
+stepper. The bodies' stick anchors live in the run's ``BodyTouch`` (its
+``anchors`` and ``sticking``, which the kernel updates in place after each step,
+as the driver's ``record_bodies`` would), and each step's body rows go to the
+run's ``block_body``, ``block_depth``, ``block_deep`` and ``block_touch``. ``tests/test_native.py`` holds it equal to the Python stepper
 (:class:`gripwalk.steppers.PythonStepper`).
 """
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING
+
+import numpy as np
 
 from gripwalk.native import NativeModel
 
@@ -41,12 +48,27 @@ class NativeStepper:
             float(gripper.safe_radius()) ** 2,  # above it the driver asks gripper.breaks
             run.divergence_sq,
         )
-        self.ground = bool(gripper.ground_contact)
-        if self.ground:
+        # 0: no push, 1: on the free grippers, 2: on every gripper
+        self.ground = 0
+        if gripper.ground_contact:
+            self.ground = 2 if gripper.ground_under_grip else 1
+        touch = run.touch
+        if self.ground or touch is not None:
             self.kernel.set_ground(run.terrain, *gripper.ground_gains())
+        self.bodies = None
+        if touch is not None:
+            self.kernel.set_bodies(touch.spheres, touch.law, run.terrain)
+            # the kernel updates the contact state in place: arrays of its own
+            touch.anchors = np.array(touch.anchors, dtype=np.float64, order="C")
+            touch.sticking = np.array(touch.sticking, dtype=np.bool_)
+            self.bodies = (run.block_body, run.block_depth, run.block_deep, run.block_touch)
 
     def advance(self, run: Run, k: int, n: int, row: int) -> tuple[int, int]:
         """Advance up to ``n`` steps from step ``k``, as the Python stepper does."""
+        bodies = None
+        if self.bodies is not None:
+            touch = run.touch
+            bodies = (touch.anchors, touch.sticking, *(a[row:] for a in self.bodies))
         return self.kernel.run(
             n,
             run.q,
@@ -60,4 +82,5 @@ class NativeStepper:
             self.gains,
             tuple(a[row:] for a in run.block),
             self.ground,
+            bodies,
         )
