@@ -5,7 +5,9 @@ Prints one table from one run on one core:
 1. gripwalk: the cost per simulated step of ``simulate(Scenario.paper_comparison_1())``
    and of a Comparison II run (T = 2 s), as a user calls it (default logging), with
    the Python loop (``backend="python"``) and with the compiled Euler step
-   (``backend="native"``, ``gripwalk.native``; "not built" when it is not);
+   (``backend="native"``, ``gripwalk.native``; "not built" when it is not); and
+   Comparison I with the bodies' contact with the rock on (``body_contact=True``),
+   with each backend;
 2. the same robot in MuJoCo, compiled from the same URDF (``bench_mujoco.py``),
    ``mj_step`` in a Python loop with the controls set every step;
 3. the floor: a bare Pinocchio loop of forward kinematics, four frame Jacobians,
@@ -128,11 +130,15 @@ def main(argv: list[str] | None = None) -> dict:
     with one_core() as cpu:
         sc1 = Scenario.paper_comparison_1()
         sc2 = Scenario.paper_comparison_2(period=2.0)
+        sc1b = Scenario.paper_comparison_1(trajectory="spline").replace(body_contact=True)
+        few = max(1, min(repeats, 3))
         out["comparison_1"] = gripwalk_cost(sc1, repeats, backend="python")
-        out["comparison_2"] = gripwalk_cost(sc2, max(1, min(repeats, 3)), backend="python")
+        out["comparison_2"] = gripwalk_cost(sc2, few, backend="python")
+        out["bodies_1"] = gripwalk_cost(sc1b, few, backend="python")
         if native.available():
             out["native_1"] = gripwalk_cost(sc1, repeats, backend="native")
-            out["native_2"] = gripwalk_cost(sc2, max(1, min(repeats, 3)), backend="native")
+            out["native_2"] = gripwalk_cost(sc2, few, backend="native")
+            out["native_bodies_1"] = gripwalk_cost(sc1b, repeats, backend="native")
         out["mujoco"] = _mujoco(out["comparison_1"]["steps"], repeats)
         out["floor"] = floor_cost(n_steps=20000, repeats=repeats)
         out["cycles"] = cycles_scaling(repeats=scaling_repeats)
@@ -176,8 +182,19 @@ def main(argv: list[str] | None = None) -> dict:
             f"setup {g2['setup_s']:.2f} s of {g2['wall_s']:.2f} s",
         )
     )
-    n1, n2 = out.get("native_1"), out.get("native_2")
-    for label, r in (("1()", n1), ("2(T=2)", n2)):
+    b1 = out["bodies_1"]
+    print(
+        _row(
+            "gripwalk simulate(paper_comparison_1(), bodies), python",
+            b1["steps"],
+            b1["us_per_step"],
+            b1["wall_us_per_step"],
+            _runs(b1["runs"]),
+            f"body_contact=True; setup {b1['setup_s']:.2f} s of {b1['wall_s']:.2f} s",
+        )
+    )
+    n1, n2, nb = out.get("native_1"), out.get("native_2"), out.get("native_bodies_1")
+    for label, r in (("1()", n1), ("2(T=2)", n2), ("1(), bodies", nb)):
         if r is None:
             continue
         print(
@@ -228,6 +245,9 @@ def main(argv: list[str] | None = None) -> dict:
     if n1:
         ratios["gripwalk native/floor"] = n1["us_per_step"] / fl["us_per_step"]
         ratios["gripwalk python/native"] = g1["us_per_step"] / n1["us_per_step"]
+    if nb:
+        ratios["gripwalk python/native, bodies"] = b1["us_per_step"] / nb["us_per_step"]
+        ratios["gripwalk native bodies/native"] = nb["us_per_step"] / n1["us_per_step"]
     if mj:
         ratios["gripwalk python/MuJoCo"] = g1["us_per_step"] / mj["us_per_step"]
         if n1:

@@ -12,12 +12,17 @@ bookkeeping. Three steppers share this interface:
   (semi-implicit Euler, Runge-Kutta-Munthe-Kaas 4) in Python, calling the parts
   (any gripper model, controller, planner);
 - :class:`gripwalk.native.stepper.NativeStepper`: the compiled Euler step of the
-  built-in parts.
+  built-in parts, the ground's push (``ground_under_grip`` too) and the bodies'
+  contact with the rock (``body_contact``) included, equal to this one's Euler
+  step to rounding (``tests/test_native.py``).
 
 Per step (the paper's Fig. 6): forces from the gripper model (Eq. 2, the ground's
-push), torques from the controller (Eq. 5), forward dynamics (Eq. 1, ABA), the
-integration; then the checks. A new integrator is one function and one entry of
-:data:`gripwalk.dynamics.STEPPERS`; nothing here changes.
+push), torques from the controller (Eq. 5), the bodies' contact forces (with
+``body_contact``), forward dynamics (Eq. 1, ABA), the integration; then the checks.
+A stepper with body contact keeps each step's contact state (the stick anchors)
+and writes its body rows (``run.record_bodies`` does both). A new integrator is
+one function and one entry of :data:`gripwalk.dynamics.STEPPERS`; nothing here
+changes.
 """
 
 from __future__ import annotations

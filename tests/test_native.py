@@ -18,6 +18,7 @@ import pytest
 from oracle import check_run
 
 from gripwalk import native
+from gripwalk.contact import PHYSICAL_GROUND
 from gripwalk.errors import ConfigurationError, SimulationDivergedError
 from gripwalk.robot import load_robot
 from gripwalk.scenario import Scenario
@@ -54,10 +55,14 @@ def assert_same(case: str, python, nat, dt: float) -> None:
     np.testing.assert_array_equal(nat.q_desired, python.q_desired, err_msg=case)
     np.testing.assert_allclose(nat.q, python.q, rtol=0, atol=Q_ATOL, err_msg=case)
     np.testing.assert_allclose(nat.v, python.v, rtol=0, atol=V_ATOL, err_msg=case)
-    for key in ("gripper_force", "torque"):
+    for key in ("gripper_force", "torque", "body_force"):
         np.testing.assert_allclose(
             getattr(nat, key), getattr(python, key), rtol=0, atol=FORCE_ATOL, err_msg=case
         )
+    for key in ("body_contacts", "max_depth_part"):
+        assert sp[key] == sn[key], (case, key)
+    for key in ("max_depth", "max_depth_time"):
+        np.testing.assert_allclose(sn[key], sp[key], rtol=FORCE_RTOL, err_msg=f"{case}: {key}")
 
 
 CASES = {
@@ -123,6 +128,84 @@ def assert_variants_ran(replay, result) -> None:
     # anchor "gripper" (the oracle checks each grasp's force with the anchor where the
     # gripper is): touch-downs that arrive off their foothold
     assert max(distance for _, _, distance in replay.grasps) > 1e-3
+
+
+#: The bodies' contact with the rock (body_contact) and the ground's push under held
+#: grippers (ground_under_grip), in the kernel since ABI 6.
+BODY_CASES = {
+    # the spine envelope (its physical ground pushes held grippers too) on Earth
+    "spine_earth": Scenario.paper_comparison_1(cycles=1)
+    .with_gripper("spine")
+    .replace(gravity="earth", kp=10.0, body_contact=True),
+    # a low stance on Earth: the grips break, the robot falls and its links land on
+    # the rock (about 15 body contacts from 0.11 s on), sticking and sliding
+    "bodies_land_earth": Scenario.paper_comparison_2(
+        period=1.0, cycles=1, body_contact=True, gravity="earth", base_height=0.05
+    ),
+    # the same without friction (the law's frictionless branch), with the presets'
+    # physical ground (held grippers pushed too)
+    "bodies_land_frictionless": Scenario.paper_comparison_2(
+        period=1.0, cycles=1, body_contact=True, gravity="earth", base_height=0.05
+    ).replace(body_friction=0.0, **PHYSICAL_GROUND),
+}
+
+
+@pytest.mark.filterwarnings("ignore:under gravity .* sagging")  # kp = 3 on Earth, on purpose
+@pytest.mark.parametrize("case", list(BODY_CASES))
+def test_native_matches_python_with_body_contact(kernel, robot, case):
+    scenario = BODY_CASES[case]
+    terrain = make_terrain(scenario)
+    python = simulate(scenario, robot=robot, terrain=terrain, backend="python")
+    nat = simulate(scenario, robot=robot, terrain=terrain)
+    assert nat.backend == "native" and python.backend == "python"
+    assert_same(case, python, nat, scenario.dt)
+    if case != "spine_earth":
+        assert python.summary()["body_contacts"] > 0
+        assert np.abs(python.body_force).max() > 1.0
+        assert python.time[-1] > 0.5
+
+
+def test_the_kernel_keeps_the_body_anchors_as_python_does(kernel, robot):
+    """Segment by segment, from a stance whose links touch the rock at once: the
+    BodyTouch's anchors and sticking, and the block's body rows, equal the Python
+    stepper's after each segment (the kernel's early stops included)."""
+    from gripwalk import driver
+    from gripwalk.native.stepper import NativeStepper
+    from gripwalk.simulation import native_kernel
+    from gripwalk.steppers import PythonStepper
+    from gripwalk.world import build_world
+
+    scenario = Scenario.paper_comparison_2(
+        period=1.0, cycles=1, body_contact=True, gravity="moon", base_height=0.02
+    )
+    world = build_world(scenario, robot, make_terrain(scenario))
+    runs = {}
+    for name, stepper in (
+        ("python", PythonStepper()),
+        ("native", NativeStepper(native_kernel("native", world))),
+    ):
+        run = driver.Run(world, np.zeros(robot.model.nv))
+        stepper.start(run)
+        run.phi_des, run.rate_des = driver._targets(run, 0)
+        runs[name] = (run, stepper)
+    touched, k = 0, 0
+    while k < 2000:
+        done = {}
+        for name, (run, stepper) in runs.items():
+            done[name] = stepper.advance(run, k, min(300, 2000 - k), k)
+        assert done["python"] == done["native"], k
+        (p, _), (n, _) = runs["python"], runs["native"]
+        rows = slice(k, k + done["python"][0])
+        np.testing.assert_array_equal(n.touch.sticking, p.touch.sticking, err_msg=str(k))
+        np.testing.assert_allclose(n.touch.anchors, p.touch.anchors, rtol=0, atol=Q_ATOL)
+        np.testing.assert_allclose(n.q, p.q, rtol=0, atol=Q_ATOL)
+        np.testing.assert_array_equal(n.block_deep[rows], p.block_deep[rows])
+        np.testing.assert_array_equal(n.block_touch[rows], p.block_touch[rows])
+        np.testing.assert_allclose(n.block_depth[rows], p.block_depth[rows], rtol=FORCE_RTOL)
+        np.testing.assert_allclose(n.block_body[rows], p.block_body[rows], atol=FORCE_ATOL)
+        touched += int(p.touch.sticking.sum())
+        k += done["python"][0]
+    assert touched > 0
 
 
 @pytest.mark.parametrize("anchor", ["foothold", "gripper"])

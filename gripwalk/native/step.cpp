@@ -381,7 +381,8 @@ GW_API int gw_set_bodies(void* handle, int n, const int* joints, const double* c
     return -1;
   }
   const Surface& g = kernel.ground;
-  if (hull_nx != static_cast<int>(g.tx.size()) - 7 || hull_ny != static_cast<int>(g.ty.size()) - 7) {
+  if (hull_nx != static_cast<int>(g.tx.size()) - 7 ||
+      hull_ny != static_cast<int>(g.ty.size()) - 7) {
     last_error = "the hull-top table does not match the terrain's spline";
     return -1;
   }
@@ -511,7 +512,8 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
         Vec3 f = (p - Eigen::Map<const Vec3>(anchor + 3 * i)) * (-K);
         f -= vel * D;
         f *= held[i];
-        if (push && (every || held[i] == 0.0)) add_ground_force(k.ground, p, vel, k.ground.K, k.ground.D, f);
+        if (push && (every || held[i] == 0.0))
+          add_ground_force(k.ground, p, vel, k.ground.K, k.ground.D, f);
         Eigen::Map<Vec3>(pos + 3 * i) = p;
         Eigen::Map<Vec3>(frc + 3 * i) = f;
         const double sq = f.squaredNorm() * held[i];  // only a held grip can break
@@ -528,10 +530,10 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
         tau[jv[j]] = t;
       }
       // the bodies' contact (after the grippers, as the Python stepper's stage)
+      const std::ptrdiff_t row = s;
       const bool extra =
-          touching && body_contact(k, v, sphere_anchors, sticking, body_out + 3 * static_cast<std::ptrdiff_t>(s),
-                                   depth_out + s, deep_out + s,
-                                   touch_out + static_cast<std::ptrdiff_t>(s) * n_bodies);
+          touching && body_contact(k, v, sphere_anchors, sticking, body_out + 3 * row,
+                                   depth_out + row, deep_out + row, touch_out + row * n_bodies);
       gen += tau;
       if (extra) gen += k.extra;
       // the joints' viscous damping (passive, after the torque limit)

@@ -10,8 +10,9 @@ state diverged; the driver (:mod:`gripwalk.driver`) does the rest, as for every
 stepper. The bodies' stick anchors live in the run's ``BodyTouch`` (its
 ``anchors`` and ``sticking``, which the kernel updates in place after each step,
 as the driver's ``record_bodies`` would), and each step's body rows go to the
-run's ``block_body``, ``block_depth``, ``block_deep`` and ``block_touch``. ``tests/test_native.py`` holds it equal to the Python stepper
-(:class:`gripwalk.steppers.PythonStepper`).
+run's ``block_body``, ``block_depth``, ``block_deep`` and ``block_touch``.
+``tests/test_native.py`` holds it equal to the Python stepper
+(:class:`gripwalk.steppers.PythonStepper`), body contact included.
 """
 
 from __future__ import annotations
