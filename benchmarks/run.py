@@ -185,7 +185,7 @@ def main(argv: list[str] | None = None) -> dict:
     b1 = out["bodies_1"]
     print(
         _row(
-            "gripwalk simulate(paper_comparison_1(), bodies), python",
+            "gripwalk simulate(comparison_1, bodies), python",
             b1["steps"],
             b1["us_per_step"],
             b1["wall_us_per_step"],
@@ -194,12 +194,16 @@ def main(argv: list[str] | None = None) -> dict:
         )
     )
     n1, n2, nb = out.get("native_1"), out.get("native_2"), out.get("native_bodies_1")
-    for label, r in (("1()", n1), ("2(T=2)", n2), ("1(), bodies", nb)):
+    for label, r in (
+        ("paper_comparison_1()", n1),
+        ("paper_comparison_2(T=2)", n2),
+        ("comparison_1, bodies", nb),
+    ):
         if r is None:
             continue
         print(
             _row(
-                f"gripwalk simulate(paper_comparison_{label}), native",
+                f"gripwalk simulate({label}), native",
                 r["steps"],
                 r["us_per_step"],
                 r["wall_us_per_step"],
