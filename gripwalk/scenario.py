@@ -155,7 +155,8 @@ class Scenario:
             pressed below the rock (the rock carries the push, the grip the pull and
             the shear); False: Eq. (2) alone, the paper's.
         body_contact: whether the base and the links are pushed out of the rock, with
-            friction, on their URDF collision geometry (:mod:`gripwalk.bodies`).
+            friction, on their URDF collision geometry (:mod:`gripwalk.bodies`; the
+            default; False: they pass through it).
         body_stiffness: the stiffness of each body contact sphere [N/m].
         body_damping: its damping [N s/m].
         body_friction: the Coulomb friction coefficient of the body contacts.
@@ -207,7 +208,7 @@ class Scenario:
     ground_stiffness: float | None = None
     ground_damping: float | None = None
     ground_under_grip: bool = False
-    body_contact: bool = False
+    body_contact: bool = True
     body_stiffness: float = 5.0e4
     body_damping: float = 50.0
     body_friction: float = 0.8

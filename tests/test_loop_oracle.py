@@ -222,8 +222,12 @@ CASES: dict[str, tuple[Scenario, Callable]] = {
         scrapes,
     ),
     "stop_on_floating": (T1.replace(stop_on_floating=True), stops),
+    # (the bodies pass through the rock here: the oracle does not write out their contact,
+    # and their friction would hold the sliding robot on the patch)
     "leaves_the_terrain": (
-        Scenario.paper_comparison_1("spline").replace(gravity="earth", cycles=1, **EVERY_STEP),
+        Scenario.paper_comparison_1("spline").replace(
+            gravity="earth", cycles=1, body_contact=False, **EVERY_STEP
+        ),
         leaves,
     ),
     # the ground's push with its own stiffness and damping, not the grasp spring's
