@@ -19,6 +19,7 @@ studies all build a run's world here, so a scenario means the same everywhere:
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -175,6 +176,10 @@ class World:
     spheres: ContactSpheres | None = None
 
 
+#: A ground that lets a gripper sink more than this [m] under its share of the weight is
+#: announced.
+SINK_LIMIT = 1e-3
+
 #: A stance whose joints sag more than this [rad] under the robot's weight with the
 #: controller's proportional gain is announced (the walk will lag its plan).
 SAG_LIMIT = 0.05
@@ -240,6 +245,50 @@ def _warn_if_the_joints_sag(world: World) -> None:
     )
 
 
+def stance_sink(world: World) -> tuple[float, float]:
+    """How deep [m] a gripper sinks into the rock under a quarter of the robot's weight:
+    ``(free, held)``, a free one on the ground's push alone, a held one on its grasp
+    spring (and the ground's push with ``ground_under_grip``). 0 where the gripper
+    model has no ground gains (a user's)."""
+    import numpy as np
+
+    gripper = world.gripper
+    gains = getattr(gripper, "ground_gains", None)
+    if gains is None:
+        return 0.0, 0.0
+    share = world.robot.mass * float(np.linalg.norm(world.scenario.gravity)) / 4.0
+    ground = gains()[0] if getattr(gripper, "ground_contact", False) else 0.0
+    held = float(gripper.stiffness) + (
+        ground if getattr(gripper, "ground_under_grip", False) else 0.0
+    )
+    depth = [share / k if k > 0.0 else float("inf") for k in (ground, held)]
+    return depth[0], depth[1]
+
+
+def _warn_if_the_ground_is_soft(world: World) -> None:
+    """A :class:`~gripwalk.errors.GripwalkWarning` when the scenario's gravity presses a
+    gripper more than :data:`SINK_LIMIT` into the rock (the paper's ground, K_s = 1000
+    N/m, under Earth gravity)."""
+    import warnings
+
+    from gripwalk.contact import PHYSICAL_GROUND
+    from gripwalk.errors import GripwalkWarning
+
+    free, held = stance_sink(world)
+    if max(free, held) <= SINK_LIMIT or math.isinf(max(free, held)):
+        return
+    which = "a free gripper" if free >= held else "a held gripper"
+    warnings.warn(
+        f"under this gravity {which} sinks about {max(free, held) * 1000:.1f} mm into the "
+        f"rock under its share of the weight: a softer ground than rock; a physical one: "
+        f"ground_stiffness {PHYSICAL_GROUND['ground_stiffness']:g} N/m, ground_damping "
+        f"{PHYSICAL_GROUND['ground_damping']:g} N s/m, ground_under_grip (the gripper "
+        f"presets but the paper's have it: --gripper spine)",
+        GripwalkWarning,
+        stacklevel=4,
+    )
+
+
 def build_world(
     scenario: Scenario,
     robot: Robot | None = None,
@@ -274,4 +323,5 @@ def build_world(
         spheres=robot_spheres(robot) if scenario.body_contact else None,
     )
     _warn_if_the_joints_sag(world)
+    _warn_if_the_ground_is_soft(world)
     return world

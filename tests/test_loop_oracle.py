@@ -264,9 +264,14 @@ def test_the_oracle_agrees(case, backend, robot):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", GripwalkWarning)
         result = simulate(scenario, robot=robot, terrain=terrain, backend=backend)
-    # a stance the PD gains cannot hold (Earth gravity, kp = 3) is announced; no other warns
-    sags = np.linalg.norm(scenario.gravity) > 5.0 and scenario.kp < 5.8
-    assert [("sagging" in str(w.message)) for w in caught] == ([True] if sags else []), case
+    # a stance the PD gains cannot hold (Earth gravity, kp = 3) is announced, and a ground
+    # softer than rock (the paper's K_s under Earth gravity); nothing else warns
+    earth = np.linalg.norm(scenario.gravity) > 5.0
+    sags, sinks = earth and scenario.kp < 5.8, earth and scenario.ground_stiffness is None
+    messages = [str(w.message) for w in caught]
+    assert [m for m in messages if "sagging" in m] == messages[: int(sags)], case
+    assert len([m for m in messages if "sinks" in m]) == int(sinks), case
+    assert len(messages) == int(sags) + int(sinks), case
     replay = check_run(f"{case} ({backend})", result, scenario, robot, terrain)
     expect(replay, result, scenario)
 

@@ -151,6 +151,7 @@ BODY_CASES = {
 
 
 @pytest.mark.filterwarnings("ignore:under gravity .* sagging")  # kp = 3 on Earth, on purpose
+@pytest.mark.filterwarnings("ignore:under this gravity .* sinks")  # the paper's soft ground
 @pytest.mark.parametrize("case", list(BODY_CASES))
 def test_native_matches_python_with_body_contact(kernel, robot, case):
     scenario = BODY_CASES[case]

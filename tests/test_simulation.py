@@ -302,6 +302,30 @@ def test_ground_forces_balance_the_momentum_of_a_falling_robot(fallen):
     assert lift == pytest.approx(-weight[2], rel=0.02)
 
 
+def test_a_ground_softer_than_rock_is_announced(robot):
+    """The paper's ground (K_s = 1000 N/m) under Earth gravity lets a gripper sink m g / 4
+    / K_s, about 4 mm: a one-line warning names the physical ground; the presets' ground
+    (50 kN/m, pushing held grippers too) keeps it below 0.1 mm, silently."""
+    import warnings
+
+    from gripwalk.errors import GripwalkWarning
+    from gripwalk.world import SINK_LIMIT, build_world, stance_sink
+
+    earth = Scenario.paper_comparison_1(gravity="earth", cycles=1, kp=10.0)
+    with pytest.warns(
+        GripwalkWarning, match=r"a free gripper sinks about 3\.\d mm .*--gripper spine"
+    ):
+        world = build_world(earth, robot)
+    share = robot.mass * 9.80665 / 4
+    assert stance_sink(world) == pytest.approx((share / 1000.0, share / 1000.0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        spine = build_world(earth.with_gripper("spine"), robot)
+        build_world(earth.replace(gravity="moon"), robot)  # 0.6 mm: silent
+    assert stance_sink(spine) == pytest.approx((share / 5e4, share / 5.1e4))
+    assert max(stance_sink(spine)) < 0.1 * SINK_LIMIT
+
+
 def test_a_stance_the_pd_gains_cannot_hold_is_announced(robot):
     """Under Earth gravity the paper's kp = 3 N m/rad holds the paper robot's stance only
     by sagging about 0.1 rad: a one-line warning says so, with the gain that would do.
@@ -311,7 +335,7 @@ def test_a_stance_the_pd_gains_cannot_hold_is_announced(robot):
     from gripwalk.errors import GripwalkWarning
     from gripwalk.world import SAG_LIMIT, build_world, stance_sag
 
-    earth = Scenario.paper_comparison_1().replace(gravity="earth", cycles=1)
+    earth = Scenario.paper_comparison_1(gravity="earth", cycles=1).with_gripper("spine")
     with pytest.warns(GripwalkWarning, match=r"sagging 0\.09\d rad at leg\d_joint2 .*raise kp"):
         world = build_world(earth, robot)
     sag, _, torque = stance_sag(world)
