@@ -36,7 +36,7 @@ from gripwalk.errors import GripwalkError
 
 SOURCE = Path(__file__).with_name("step.cpp")
 #: Must match ``gw_abi_version`` in step.cpp.
-ABI_VERSION = 6
+ABI_VERSION = 7
 #: The command that builds the kernel (named in error messages).
 BUILD_COMMAND = "python -m gripwalk.native build"
 
@@ -235,6 +235,8 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.gw_set_bodies.restype = c_int
     lib.gw_set_bodies.argtypes = [ctypes.c_void_p, c_int, _I, _D, _D, _I, c_int, c_int, _I, _D]
     lib.gw_set_bodies.argtypes += [c_int, c_int, _D] + [c_double] * 4
+    lib.gw_set_grip.restype = c_int
+    lib.gw_set_grip.argtypes = [ctypes.c_void_p, c_int, c_double, c_double, c_double, _D]
     lib.gw_run.restype = c_int
     lib.gw_run.argtypes = [ctypes.c_void_p, c_int, _D, _D, _D, _D, c_int, _I, _I, _D, _D, c_int]
     lib.gw_run.argtypes += [c_double] * 8 + [_D, _D, _D, _D, _D]
@@ -409,6 +411,29 @@ class NativeModel:
             raise NativeError(
                 f"the native kernel rejected the terrain: {self._lib.gw_last_error()!r}"
             )
+
+    def set_grip(self, rule: str, limits=(0.0, 0.0, None), normals=None) -> None:
+        """When a held grip may break (:meth:`run` stops there): ``rule`` "norm" (its
+        ``|F|`` above the safe radius), "pulling" (that, and the force pulls it off its
+        anchor's upward unit normal) or "envelope" (its use of the envelope of
+        ``limits`` = (pull-off, shear, compression or None) [N] above 1). ``normals``
+        (n_frames, 3) float64, the anchors' normals, is read at every step: the caller
+        keeps it alive and updates it in place."""
+        code = {"norm": 0, "pulling": 1, "envelope": 2}[rule]
+        pull_off, shear, compression = limits
+        if code:
+            _check("normals", normals, (self.n_frames, 3))
+            self._normals = normals  # the kernel reads it: keep it alive
+        code = self._lib.gw_set_grip(
+            self._handle,
+            code,
+            float(pull_off),
+            float(shear),
+            0.0 if compression is None else float(compression),
+            _ptr(normals) if code else None,
+        )
+        if code != 0:
+            raise NativeError(f"the native kernel rejected the grip: {self._lib.gw_last_error()!r}")
 
     def set_bodies(self, spheres, law, terrain) -> None:
         """The bodies' contact spheres (a :class:`gripwalk.bodies.ContactSpheres` of

@@ -134,7 +134,19 @@ double ceiling(const Surface& g, const Bodies& b, double x, double y) {
   return b.hull[static_cast<std::size_t>(i) * b.hull_ny + j];
 }
 
+// The grip rule that decides when a held grip may break (gw_set_grip): 0 |F| above
+// the holding force (the paper's), 1 that and F . n < 0 (pulling), 2 the holding
+// envelope's use above 1 (contact.ContactModel.grip_use). Rules 1 and 2 stop a hair
+// early (MAY_MARGIN) so that rounding never hides a break from the driver, which decides.
+struct Grip {
+  int rule = 0;
+  double pull_off = 0.0, shear = 0.0, compression = 0.0;  // compression <= 0: none
+  const double* normals = nullptr;                          // (n_frames, 3), the caller's
+};
+constexpr double MAY_MARGIN = 1e-9;
+
 struct Kernel {
+  Grip grip;
   Surface ground;
   Bodies bodies;
   Model model;
@@ -277,7 +289,7 @@ thread_local std::string last_error;
 // The message of the last failed call in this thread (empty if none).
 GW_API const char* gw_last_error() { return last_error.c_str(); }
 
-GW_API int gw_abi_version() { return 6; }
+GW_API int gw_abi_version() { return 7; }
 
 // A model from its joints (in Pinocchio's order, the universe excluded) and its
 // gripper frames. Joint types: 0 free flyer, 1 RX, 2 RY, 3 RZ, 4 revolute about
@@ -421,6 +433,38 @@ GW_API int gw_set_bodies(void* handle, int n, const int* joints, const double* c
   return 0;
 }
 
+// The grip rule (struct Grip); normals (n_frames, 3), the upward unit terrain normals
+// at the anchors, stay the caller's and are read at every step.
+GW_API int gw_set_grip(void* handle, int rule, double pull_off, double shear,
+                       double compression, const double* normals) {
+  Kernel& k = *static_cast<Kernel*>(handle);
+  if (rule < 0 || rule > 2 || (rule > 0 && normals == nullptr)) {
+    last_error = "gw_set_grip: rule must be 0, 1 or 2, with normals for 1 and 2";
+    return -1;
+  }
+  k.grip.rule = rule;
+  k.grip.pull_off = pull_off;
+  k.grip.shear = shear;
+  k.grip.compression = compression;
+  k.grip.normals = normals;
+  return 0;
+}
+
+// Whether a held grip under force f (its |f|^2 above the safe radius's square) may
+// break under the grip rule, at its anchor's normal n.
+inline bool may_break(const Grip& g, const Vec3& f, const double* n) {
+  if (g.rule == 0) return true;
+  const Vec3 normal(n[0], n[1], n[2]);
+  const double along = f.dot(normal);
+  if (g.rule == 1) return along < MAY_MARGIN * f.norm();
+  const double pull = along < 0.0 ? -along : 0.0;
+  const double push = along > 0.0 ? along : 0.0;
+  const double shear_sq = (f - along * normal).squaredNorm();
+  double use_sq = shear_sq / (g.shear * g.shear) + (pull * pull) / (g.pull_off * g.pull_off);
+  if (g.compression > 0.0) use_sq += (push * push) / (g.compression * g.compression);
+  return use_sq > (1.0 - MAY_MARGIN) * (1.0 - MAY_MARGIN);
+}
+
 GW_API void gw_destroy(void* handle) { delete static_cast<Kernel*>(handle); }
 
 GW_API int gw_nq(void* handle) { return static_cast<Kernel*>(handle)->model.nq; }
@@ -464,8 +508,9 @@ GW_API int gw_kinematics(void* handle, const double* q_in, const double* v_in,
 // and touching bodies to body_out[s] (3), depth_out[s], deep_out[s], touch_out[s]
 // (n_bodies); all four may be NULL with bodies 0.
 //
-// Returns the number of steps done; *stop is 0 (all n done), 1 (the last step's
-// largest force norm squared exceeded holding_sq) or 2 (the new v.v is not below
+// Returns the number of steps done; *stop is 0 (all n done), 1 (at the last step a
+// held gripper's force norm squared exceeded holding_sq and the grip rule of
+// gw_set_grip says it may break) or 2 (the new v.v is not below
 // divergence_sq; q, v hold the diverged state). Both stops include the step.
 // Returns -1 if Pinocchio threw (see gw_last_error).
 GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double* phi,
@@ -501,7 +546,7 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
       double* trq = torques_out + static_cast<std::ptrdiff_t>(s) * n_act;
       // gripper kinematics (as FloatingDynamics.update)
       computeJointJacobians(model, data, q);
-      double largest = 0.0;
+      bool over = false;
       gen.setZero();
       for (int i = 0; i < nf; ++i) {
         const Jac& J = k.jacobians[i];
@@ -516,8 +561,9 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
           add_ground_force(k.ground, p, vel, k.ground.K, k.ground.D, f);
         Eigen::Map<Vec3>(pos + 3 * i) = p;
         Eigen::Map<Vec3>(frc + 3 * i) = f;
-        const double sq = f.squaredNorm() * held[i];  // only a held grip can break
-        if (sq > largest) largest = sq;
+        // only a held grip can break; above the safe radius the grip rule decides
+        if (held[i] != 0.0 && !over && f.squaredNorm() > holding_sq)
+          over = may_break(k.grip, f, k.grip.normals + 3 * i);
         gen.noalias() += J.topRows<3>().transpose() * f;
       }
       // Eq. (5)
@@ -544,7 +590,6 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
       dq = v * dt;
       integrate(model, q, dq, q_next);
       q = q_next;
-      const bool over = largest > holding_sq;
       const double vv = v.dot(v);
       if (!(vv < divergence_sq)) {
         *stop = 2;

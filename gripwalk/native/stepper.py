@@ -49,6 +49,8 @@ class NativeStepper:
             float(gripper.safe_radius()) ** 2,  # above it the driver asks gripper.breaks
             run.divergence_sq,
         )
+        # the grip rule: the kernel stops where a held grip may break (the driver decides)
+        self.kernel.set_grip(gripper.detachment, gripper.limits(), run.normal)
         # 0: no push, 1: on the free grippers, 2: on every gripper
         self.ground = 0
         if gripper.ground_contact:
