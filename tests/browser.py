@@ -113,6 +113,7 @@ class Pixels:
     yellow: int
     red: int
     magenta: int
+    cyan: int
     yellow_centroid: tuple[float, float] | None
 
     @property
@@ -129,7 +130,8 @@ def classify(rgb: np.ndarray, background: tuple[float, float, float]) -> Pixels:
 
     The meshcat control bar (top right, dark) is left out. Classes: the terrain's
     greys and browns (R > G > B, a little saturated); the URDF's blue and orange
-    links; the gripper markers' green, yellow and red; the force arrows' magenta.
+    links; the gripper markers' green, yellow and red; the force arrows' magenta; the
+    support polygon's cyan.
     """
     rgb = rgb.copy()
     h, w, _ = rgb.shape
@@ -152,5 +154,6 @@ def classify(rgb: np.ndarray, background: tuple[float, float, float]) -> Pixels:
         yellow=int(yellow.sum()),
         red=int(((r > 150) & (g < 60) & (b < 60)).sum()),
         magenta=int(((r > 130) & (b > 90) & (g < 80) & (r > b)).sum()),
+        cyan=int(((r < 80) & (g > 170) & (b > 180)).sum()),
         yellow_centroid=(float(xs.mean()), float(ys.mean())) if xs.size else None,
     )

@@ -8,6 +8,7 @@ Chromium and check the screenshots' pixels (see ``tests/browser.py``); with
 from __future__ import annotations
 
 import base64
+import copy
 import json
 import re
 import socket
@@ -15,6 +16,7 @@ import urllib.request
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 import umsgpack
 from browser import classify, load_rgb, require_chromium, screenshot
@@ -24,6 +26,7 @@ from gripwalk.contact import GripperState
 from gripwalk.errors import ConfigurationError
 from gripwalk.scenario import Scenario
 from gripwalk.simulation import simulate
+from gripwalk.stability import Margins, support_margins
 from gripwalk.viz import live as entry
 from gripwalk.viz import meshcat_viewer as mv
 from gripwalk.viz import pacing
@@ -69,6 +72,8 @@ def expected_object_paths(viewer, plan) -> list[str]:
     for k in range(1, 5):
         paths += [f"/meshcat/grippers/{k}/{s}" for s in ("attached", "swing", "detached")]
         paths += [f"/meshcat/forces/{k}/shaft", f"/meshcat/forces/{k}/head"]
+        paths += [f"/meshcat/support/edges/{k}"]
+    paths += [f"/meshcat/support/weakest/{name}" for name, _, _ in mv.MARGIN_LEVELS]
     return paths
 
 
@@ -197,6 +202,186 @@ def test_goal_marker_is_at_the_goal_distance(robot, scene):
     np.testing.assert_allclose(xyz[:, 0], 0.1, atol=1e-6)
     assert np.ptp(xyz[:, 1]) == pytest.approx(0.4)
     assert viewer.record.has("/meshcat/goal/flag")
+
+
+# --- the support polygon and its weakest edge -----------------------------------------------
+LIFT = np.array([0.0, 0.0, mv.SUPPORT_LIFT])
+
+
+def segment_ends(command) -> np.ndarray:
+    """The two ends (2, 3) of a unit segment along local y posed by a ("pose", path, T,
+    scale) command, as the viewer applies it (T @ diag(scale))."""
+    _, _, matrix, scale = command
+    applied = matrix @ np.diag([*scale, 1.0])
+    return np.array([(applied @ [0.0, y, 0.0, 1.0])[:3] for y in (-0.5, 0.5)])
+
+
+def support(commands) -> dict:
+    """What a frame's commands show of the support polygon: the visible edges' ends (in
+    order), the weakest edge's ends and its level (None when hidden)."""
+    by = {(c[0], c[1]): c for c in commands}
+    edges = []
+    for i in range(1, 5):
+        path = f"support/edges/{i}"
+        if by[("visible", path)][2]:
+            edges.append(segment_ends(by[("pose", path)]))
+    weakest, level = None, None
+    if by[("visible", "support/weakest")][2]:
+        weakest = segment_ends(by[("pose", "support/weakest")])
+        shown = [n for n, _, _ in mv.MARGIN_LEVELS if by[("visible", f"support/weakest/{n}")][2]]
+        assert len(shown) == 1, shown
+        level = shown[0]
+    return {"edges": edges, "weakest": weakest, "level": level}
+
+
+def assert_same_segment(ends, a, b) -> None:
+    np.testing.assert_allclose(ends, [a, b], atol=1e-9)
+
+
+def test_margin_levels_go_from_green_through_orange_to_red():
+    level = mv.margin_level
+    assert [level(a) for a in (5.0, 1.0, 0.99, 0.5, 0.49, 1e-9, 0.0, -0.1, -np.inf)] == [
+        "green", "green", "yellow", "yellow", "orange", "orange", "red", "red", "red",
+    ]  # fmt: skip
+    colors = {name: rgb for name, _, rgb in mv.MARGIN_LEVELS}
+    assert colors["green"][1] > 0.5 > colors["green"][0]
+    assert colors["orange"][0] > 0.9 and 0.3 < colors["orange"][1] < 0.7 > colors["orange"][2]
+    assert colors["red"][0] > 0.5 > colors["red"][1]
+    legend = mv.Viewer(server=False).legend()
+    assert "cyan" in legend and "green a >= 1 m/s^2" in legend and "red a <= 0" in legend
+
+
+def test_frame_draws_the_support_polygon_and_its_weakest_edge(robot):
+    viewer = mv.Viewer(robot, server=False)
+    q = robot.stance().q
+    p = robot.gripper_positions(q) + LIFT
+    # grippers 1, 3 and 4 hold: the triangle 1-3-4 in leg order, closed
+    states = [ATTACHED, SWING, ATTACHED, ATTACHED]
+    shown = support(viewer.frame_commands(q, None, states, Margins(0.1, 0.7, (3, 4))))
+    assert len(shown["edges"]) == 3
+    for ends, (a, b) in zip(shown["edges"], ((0, 2), (2, 3), (3, 0)), strict=True):
+        assert_same_segment(ends, p[a], p[b])
+    assert_same_segment(shown["weakest"], p[2], p[3])
+    assert shown["level"] == "yellow"
+    # four: the quadrilateral; the colour follows the margin
+    for margin, level in ((3.0, "green"), (0.2, "orange"), (0.0, "red"), (-1.0, "red")):
+        shown = support(viewer.frame_commands(q, None, None, Margins(0.0, margin, (4, 1))))
+        assert len(shown["edges"]) == 4
+        for k, ends in enumerate(shown["edges"]):
+            assert_same_segment(ends, p[k], p[(k + 1) % 4])
+        assert_same_segment(shown["weakest"], p[3], p[0])
+        assert shown["level"] == level, margin
+    # two: one edge, still a weakest edge
+    states = [DETACHED, ATTACHED, SWING, ATTACHED]
+    shown = support(viewer.frame_commands(q, None, states, Margins(0.0, -0.5, (2, 4))))
+    assert len(shown["edges"]) == 1
+    assert_same_segment(shown["edges"][0], p[1], p[3])
+    assert_same_segment(shown["weakest"], p[1], p[3])
+    assert shown["level"] == "red"
+    # fewer than two: nothing, whatever the margins say
+    for states in ([SWING, ATTACHED, SWING, DETACHED], [SWING] * 4):
+        margins = Margins(-np.inf, -np.inf, (0, 0))
+        shown = support(viewer.frame_commands(q, None, states, margins))
+        assert shown == {"edges": [], "weakest": None, "level": None}
+    # no margins (or NaN ones, from an old file): the polygon, no weakest edge
+    for margins in (None, Margins(np.nan, np.nan, (0, 0))):
+        shown = support(viewer.frame_commands(q, None, None, margins))
+        assert len(shown["edges"]) == 4 and shown["weakest"] is None
+
+
+def test_every_frame_has_the_same_commands(robot):
+    viewer = mv.Viewer(robot, server=False)
+    q = robot.stance().q
+    keys = {
+        tuple((c[0], c[1]) for c in viewer.frame_commands(q, None, states, margins))
+        for states, margins in (
+            (None, Margins(0.1, 2.0, (1, 2))),
+            ([SWING, ATTACHED, SWING, DETACHED], Margins(-np.inf, -np.inf, (0, 0))),
+            ([SWING, ATTACHED, ATTACHED, ATTACHED], None),
+        )
+    }
+    assert len(keys) == 1  # the animations key the same tracks every frame
+
+
+def test_a_result_frame_shows_its_logged_margins(robot, result):
+    viewer = mv.Viewer(robot, server=False)
+    i = int(np.searchsorted(result.time, 1.5))  # gripper 3 swings in [1, 2) s
+    assert result.gripper_state[i].tolist() == [ATTACHED, ATTACHED, SWING, ATTACHED]
+    p = result.gripper_position[i] + LIFT
+    shown = support(viewer.result_frame_commands(result, i))
+    for ends, (a, b) in zip(shown["edges"], ((0, 1), (1, 3), (3, 0)), strict=True):
+        assert_same_segment(ends, p[a], p[b])
+    first, second = result.weakest_edge[i]
+    assert_same_segment(shown["weakest"], p[first - 1], p[second - 1])
+    assert result.acceleration_margin[i] > 1.0 and shown["level"] == "green"
+    # what show_result_frame sends is that: the edge's pose as the viewer applied it
+    viewer.show_result_frame(result, i)
+    applied = viewer._sent[("pose", "support/weakest")]
+    ends = np.array([(applied @ [0.0, y, 0.0, 1.0])[:3] for y in (-0.5, 0.5)])
+    assert_same_segment(ends, p[first - 1], p[second - 1])
+    assert viewer._sent[("visible", "support/weakest/green")] is True
+    # the same for the sample with a known margin in the frame's own colour
+    red = copy.copy(result)
+    red.acceleration_margin = np.full_like(result.acceleration_margin, -0.2)
+    assert support(viewer.result_frame_commands(red, i))["level"] == "red"
+
+
+def test_the_animation_keys_the_polygon_and_the_weakest_edge(robot, result):
+    viewer = mv.Viewer(robot, server=False)
+    clips = {e["path"]: e["clip"] for e in viewer.animation(result, fps=10).lower()}
+    for path in ["support/edges/1", "support/edges/4", "support/weakest", "support/weakest/red"]:
+        assert f"/meshcat/{path}" in clips, path
+
+    def shown(path: str) -> dict[float, bool]:
+        tracks = clips[f"/meshcat/{path}"]["tracks"]
+        keys = next(t for t in tracks if t["name"] == ".visible")["keys"]
+        return {k["time"] / 10: k["value"] for k in keys}
+
+    # three grasp while a gripper swings (edges 1 to 3), four at the end
+    assert shown("support/edges/3")[1.5] is True and shown("support/edges/4")[1.5] is False
+    last = shown("support/edges/4")
+    assert last[max(last)] is True
+    assert shown("support/weakest/green")[1.5] is True
+
+
+def test_live_margins_are_the_quasi_static_ones_of_the_stance(robot, result):
+    _, _, plan = entry.scene_for_scenario(ONE_CYCLE, robot)
+    viewer = mv.Viewer(robot, server=False)
+    callback = viewer.live_callback(plan, realtime=0, scenario=ONE_CYCLE)
+    no_margins = viewer.live_callback(plan, realtime=0)
+    from gripwalk.world import make_gripper
+
+    pull_off = make_gripper(ONE_CYCLE).limits()[0]
+    for i in (25, 75, 125, 175, len(result.time) - 1):
+        t, q, forces = result.time[i], result.q[i], result.gripper_force[i]
+        states = callback.states(t, forces)
+        data = robot.model.createData()
+        expected = support_margins(
+            pin.centerOfMass(robot.model, data, q),
+            robot.gripper_positions(q),
+            [s == ATTACHED for s in states],
+            robot.mass,
+            ONE_CYCLE.gravity,
+            pull_off,
+            (0.0, 0.0, 0.0),
+        )
+        callback(t, q, forces)
+        got = callback.last_margins
+        assert got.edge == expected.edge
+        assert got.acceleration == pytest.approx(expected.acceleration, rel=1e-9)
+        assert got.tumble == pytest.approx(expected.tumble, rel=1e-9)
+        # the run's logged margin has the CoM's acceleration; quasi-static is close here
+        assert got.acceleration == pytest.approx(result.acceleration_margin[i], abs=0.5)
+        first, second = got.edge
+        grippers = robot.gripper_positions(q) + LIFT
+        applied = viewer._sent[("pose", "support/weakest")]
+        ends = np.array([(applied @ [0.0, y, 0.0, 1.0])[:3] for y in (-0.5, 0.5)])
+        assert_same_segment(ends, grippers[first - 1], grippers[second - 1])
+        level = mv.margin_level(got.acceleration)
+        assert viewer._sent[("visible", f"support/weakest/{level}")] is True
+        no_margins(t, q, forces)
+        assert no_margins.last_margins is None
+        assert viewer._sent[("visible", "support/weakest")] is False
 
 
 # --- live ------------------------------------------------------------------------------------
@@ -331,7 +516,7 @@ def test_cli_view_and_simulate_stream_live(tmp_path, capsys):
 def test_classifier_sees_a_blank_page_as_blank():
     blank = np.zeros((60, 80, 3), dtype=int) + np.round(np.asarray(mv.BACKGROUND) * 255).astype(int)
     pixels = classify(blank, mv.BACKGROUND)
-    assert pixels.not_background == pixels.terrain == pixels.robot_blue == 0
+    assert pixels.not_background == pixels.terrain == pixels.robot_blue == pixels.cyan == 0
 
 
 # --- in a real browser -------------------------------------------------------------------------
@@ -357,6 +542,13 @@ def test_live_page_draws_robot_terrain_states_and_forces(live, robot, tmp_path):
     assert pixels.yellow > 30, f"no swinging (yellow) gripper: {pixels}"
     assert pixels.red > 30, f"no detached (red) gripper: {pixels}"
     assert pixels.magenta > 30, f"no force arrows: {pixels}"
+    # grippers 1 and 4 hold: the support polygon is the cyan segment between them
+    assert pixels.cyan > 30, f"no support polygon (cyan): {pixels}"
+    live.display(q, forces, [SWING, SWING, DETACHED, ATTACHED])  # one holds: no polygon
+    shot = screenshot(chromium, live.url, tmp_path / "live_one.png", budget_ms=3000)
+    alone = classify(load_rgb(shot), mv.BACKGROUND)
+    print(f"screenshot {shot}: {alone}")
+    assert alone.cyan < 5 and alone.robot_blue > 300, f"a polygon on one gripper: {alone}"
 
 
 @pytest.mark.browser
@@ -374,5 +566,9 @@ def test_exported_html_draws_and_plays_offline(result_file, tmp_path):
         print(f"screenshot {shot}: {seen[t]}")
         assert_robot_on_terrain(seen[t], f"{page.name} at t = {t} s")
         assert seen[t].yellow > 30, f"no swinging gripper at t = {t} s: {seen[t]}"
+        assert seen[t].cyan > 30, f"no support polygon (cyan) at t = {t} s: {seen[t]}"
+        # three grippers' markers make ~200 green pixels; the weakest edge's bar (margin
+        # ~6 m/s^2 in this run: green) makes several hundred more
+        assert seen[t].green > 400, f"no green weakest edge at t = {t} s: {seen[t]}"
     (x1, y1), (x2, y2) = seen[1.5].yellow_centroid, seen[2.5].yellow_centroid
     assert np.hypot(x2 - x1, y2 - y1) > 20, "the animation did not move the swinging gripper"

@@ -38,7 +38,9 @@ def simulate_live(
     """Simulate a scenario with the run streamed to a live viewer.
 
     The viewer shows the terrain, plan and goal first, then every ``1 / fps`` s
-    of simulated time the robot, its forces and gripper states, paced at
+    of simulated time the robot, its forces and gripper states, the support
+    polygon and its weakest edge (the quasi-static margin, see
+    :class:`~gripwalk.viz.pacing.LiveCallback`), paced at
     ``realtime`` x real time (0: as fast as the simulation runs). Afterwards it
     shows the base's path and, with ``animation``, gets the run's animation to
     scrub in the page.
@@ -59,7 +61,7 @@ def simulate_live(
     robot = robot if robot is not None else viewer.robot
     _, terrain, plan = scene_for_scenario(scenario, robot)
     viewer.show_scenario(scenario, terrain, plan)
-    callback = viewer.live_callback(plan, realtime)
+    callback = viewer.live_callback(plan, realtime, scenario=scenario)
     try:
         result = simulate(
             scenario, robot=robot, terrain=terrain, callback=callback, callback_interval=1.0 / fps

@@ -14,6 +14,18 @@ path                                what
                                     ``force_scale * |F|`` (:data:`FORCE_SCALE`, 0.1 m per N),
                                     drawn over the scene (the force of a gripper that
                                     holds on points into the ground)
+``support/edges/<i>``               edge i (1..4) of the support polygon: a line through the
+                                    grasping (attached) grippers in leg order, closed,
+                                    :data:`SUPPORT_LIFT` above them, in
+                                    :data:`SUPPORT_COLOR`, drawn over the scene; an edge the
+                                    stance lacks is hidden (two grippers: one edge; fewer:
+                                    none)
+``support/weakest/<level>``         the weakest edge of the gravito-inertial acceleration
+                                    margin (:mod:`gripwalk.stability`), a thicker bar,
+                                    shown in its level's colour (:data:`MARGIN_LEVELS`:
+                                    ``green`` >= 1 m/s^2, ``yellow``, ``orange``, ``red`` at
+                                    or below 0); hidden with fewer than two grasping
+                                    grippers or without a margin
 ``plan/swings/<i>``                 the planned swing paths (lines)
 ``plan/base``                       the planned base path (line)
 ``trail/base``                      the base's actual path (line; after a run and in replays)
@@ -25,6 +37,18 @@ meshcat puts the object of ``set_object(path)`` at ``path/<object>`` and keeps
 ``path`` a plain group; every moving part here is posed (``set_transform``) and
 shown or hidden (``visible``) at such a group. Animations bind to these groups,
 so they survive the order in which a page receives the scene.
+
+Every moving part is a fixed object posed per frame, never re-created: a force
+arrow is a unit shaft and head, a polygon edge a unit line and the weakest edge a
+unit bar, each scaled to its length by its group's transform. A frame thus costs
+a few ``set_transform`` and ``visible`` commands (those that changed), and the
+same commands key the animations of replays and HTML files (meshcat animates
+transforms and properties, not geometry).
+
+The margins come with the frame: a result's logged ``acceleration_margin`` and
+``weakest_edge`` in replays and animations (:meth:`Viewer.show_result_frame`,
+:meth:`Viewer.animation`); computed live by
+:class:`~gripwalk.viz.pacing.LiveCallback` from the stance (see there).
 
 Live, the viewer is touched only in :class:`~gripwalk.viz.pacing.LiveCallback`,
 the ``callback`` of :func:`gripwalk.simulation.simulate`; a simulation without a
@@ -55,6 +79,7 @@ import umsgpack
 from gripwalk.contact import GripperState
 from gripwalk.errors import ModelError
 from gripwalk.robot import N_LEGS, Robot, mesh_package_dirs
+from gripwalk.stability import Margins
 from gripwalk.viz.pacing import LiveCallback, Pacer, check_realtime, frame_indices
 from gripwalk.viz.scene import SceneRecord, Window
 from gripwalk.viz.server import ServerProcess, ViewerError, start_server
@@ -72,6 +97,7 @@ with warnings.catch_warnings():
 __all__ = [
     "BACKGROUND",
     "FORCE_SCALE",
+    "MARGIN_LEVELS",
     "STATE_COLORS",
     "Viewer",
     "ViewerError",
@@ -104,7 +130,21 @@ ARROW_HEAD_RADIUS = 0.005
 FORCE_EPSILON = 1e-9
 #: Default frame rate of animations and replays [frames/s].
 FPS = 30.0
-#: Seconds to wait for the server to answer one command.
+#: Colour of the support polygon (cyan: no other part of the scene has it).
+SUPPORT_COLOR = (0.00, 0.80, 0.90)
+#: Height of the support polygon above the grippers [m] (world z).
+SUPPORT_LIFT = 0.01
+#: Radius of the weakest edge's bar [m].
+WEAKEST_RADIUS = 0.003
+#: The weakest edge's colour by the acceleration margin a [m/s^2]: ``(name, lowest a,
+#: colour)``, the first level whose lowest a the margin reaches (red: a <= 0, the
+#: stance tips or pulls its grips off; green: a >= 1 m/s^2).
+MARGIN_LEVELS: tuple[tuple[str, float, tuple[float, float, float]], ...] = (
+    ("green", 1.0, (0.10, 0.72, 0.22)),
+    ("yellow", 0.5, (0.95, 0.80, 0.05)),
+    ("orange", 0.0, (1.00, 0.50, 0.00)),
+    ("red", -np.inf, (0.90, 0.08, 0.08)),
+)
 
 _STATE_NAMES = {
     GripperState.ATTACHED: "attached",
@@ -113,9 +153,45 @@ _STATE_NAMES = {
 }
 
 
+def margin_level(margin: float) -> str:
+    """The name of the :data:`MARGIN_LEVELS` level of an acceleration margin [m/s^2]:
+    the first whose lowest margin it reaches, ``orange`` only above 0 (``red`` at or
+    below 0, and for NaN)."""
+    if not margin > 0.0:
+        return MARGIN_LEVELS[-1][0]
+    return next(name for name, lowest, _ in MARGIN_LEVELS if margin >= lowest)
+
+
+def _segment(path: str, a: np.ndarray | None, b: np.ndarray | None) -> list[tuple]:
+    """The commands posing a unit segment along local y (centred at the origin) from
+    a to b; hidden (and shrunk) when a or b is None or they coincide."""
+    length = 0.0 if a is None or b is None else float(np.linalg.norm(b - a))
+    if length <= 1e-9:
+        tiny = 1e-6
+        return [("visible", path, False), ("pose", path, np.eye(4), (tiny, tiny, tiny))]
+    placement = tf.translation_matrix(0.5 * (a + b))
+    rotation = pin.Quaternion.FromTwoVectors(np.array([0.0, 1.0, 0.0]), (b - a) / length)
+    placement[:3, :3] = rotation.matrix()
+    return [("visible", path, True), ("pose", path, placement, (1.0, length, 1.0))]
+
+
 def _hex(rgb: Iterable[float]) -> int:
     r, g, b = (int(round(255 * min(max(c, 0.0), 1.0))) for c in rgb)
     return (r << 16) + (g << 8) + b
+
+
+def result_margins(result, index: int) -> Margins | None:
+    """The logged margins of a result's sample (None in a result without them)."""
+    acceleration = getattr(result, "acceleration_margin", None)
+    edge = getattr(result, "weakest_edge", None)
+    if acceleration is None or edge is None:
+        return None
+    tumble = getattr(result, "tumble_margin", None)
+    return Margins(
+        float("nan") if tumble is None else float(tumble[index]),
+        float(acceleration[index]),
+        (int(edge[index][0]), int(edge[index][1])),
+    )
 
 
 # --- the viewer ----------------------------------------------------------------------------
@@ -255,6 +331,18 @@ class Viewer:
                 mg.Cylinder(ARROW_HEAD_LENGTH, radiusTop=0.0, radiusBottom=ARROW_HEAD_RADIUS),
                 material,
             )
+            # edge k + 1 of the support polygon: a unit line along y, posed per frame
+            # (over the scene: no depth test, and "transparent" so that three.js draws
+            # it after the opaque robot and terrain)
+            unit = mg.PointsGeometry(np.array([[0.0, 0.0], [-0.5, 0.5], [0.0, 0.0]], np.float32))
+            material = mg.LineBasicMaterial(
+                color=_hex(SUPPORT_COLOR), transparent=True, depthTest=False
+            )
+            self.vis[f"support/edges/{k + 1}"].set_object(mg.Line(unit, material))
+        weakest = vis["support/weakest"]
+        for name, _, color in MARGIN_LEVELS:
+            material = mg.MeshLambertMaterial(color=_hex(color), transparent=True, depthTest=False)
+            weakest[name].set_object(mg.Cylinder(1.0, WEAKEST_RADIUS), material)
         self.set_camera()
 
     def set_camera(
@@ -351,15 +439,20 @@ class Viewer:
         q: np.ndarray,
         gripper_force: np.ndarray | None = None,
         gripper_state: Iterable[int] | None = None,
+        margins: Margins | None = None,
     ) -> list[tuple]:
         """What one frame changes: ``("pose", path, T (4, 4), scale or None)`` and
-        ``("visible", path, bool)`` items, paths relative to ``/meshcat``.
+        ``("visible", path, bool)`` items, paths relative to ``/meshcat``. Every frame
+        has the same items (paths and kinds), whatever it shows.
 
         Args:
             q: configuration (nq,).
             gripper_force: (4, 3) ground reaction forces, world frame [N] (no arrows if None).
             gripper_state: 4 :class:`~gripwalk.contact.GripperState` values (all
-                attached if None).
+                attached if None); the attached ones make the support polygon.
+            margins: the stance's :class:`~gripwalk.stability.Margins` (only
+                ``acceleration`` and ``edge`` are read): the weakest edge and its
+                colour; no weakest edge if None, NaN or ``edge == (0, 0)``.
         """
         q = np.asarray(q, dtype=float)
         pin.forwardKinematics(self.model, self.data, q)
@@ -374,12 +467,40 @@ class Viewer:
             else [GripperState(int(s)) for s in gripper_state]
         )
         forces = None if gripper_force is None else np.asarray(gripper_force, dtype=float)
+        positions = []
         for k, frame in enumerate(self._gripper_frames):
             position = self.data.oMf[frame].translation.copy()
+            positions.append(position)
             out.append(("pose", f"grippers/{k + 1}", tf.translation_matrix(position), None))
             for state, name in _STATE_NAMES.items():
                 out.append(("visible", f"grippers/{k + 1}/{name}", states[k] == state))
             out.extend(self._arrow(k, position, None if forces is None else forces[k]))
+        out.extend(self._support(positions, states, margins))
+        return out
+
+    def _support(self, positions, states, margins: Margins | None) -> list[tuple]:
+        """The support polygon's edges and the weakest edge (module doc)."""
+        lift = np.array([0.0, 0.0, SUPPORT_LIFT])
+        held = [k for k in range(N_LEGS) if states[k] == GripperState.ATTACHED]
+        corners = [positions[k] + lift for k in held]
+        if len(corners) > 2:
+            edges = list(zip(corners, corners[1:] + corners[:1], strict=True))
+        else:  # two grippers: one edge (the polygon is a segment); fewer: none
+            edges = [(corners[0], corners[1])] if len(corners) == 2 else []
+        out: list[tuple] = []
+        for i in range(N_LEGS):
+            a, b = edges[i] if i < len(edges) else (None, None)
+            out.extend(_segment(f"support/edges/{i + 1}", a, b))
+        a = b = None
+        level = None
+        if margins is not None and len(held) >= 2 and np.isfinite(margins.acceleration):
+            first, second = (int(g) for g in margins.edge)
+            if 1 <= first <= N_LEGS and 1 <= second <= N_LEGS:
+                a, b = positions[first - 1] + lift, positions[second - 1] + lift
+                level = margin_level(float(margins.acceleration))
+        out.extend(_segment("support/weakest", a, b))
+        for name, _, _ in MARGIN_LEVELS:
+            out.append(("visible", f"support/weakest/{name}", name == level))
         return out
 
     def _arrow(self, k: int, position: np.ndarray, force: np.ndarray | None) -> list[tuple]:
@@ -441,18 +562,33 @@ class Viewer:
         self._window.flush()
         return sent
 
-    def display(self, q, gripper_force=None, gripper_state=None) -> None:
-        """Show the robot at ``q`` with its gripper forces (4, 3) [N] and states."""
-        self.apply(self.frame_commands(q, gripper_force, gripper_state))
+    def display(self, q, gripper_force=None, gripper_state=None, margins=None) -> None:
+        """Show the robot at ``q`` with its gripper forces (4, 3) [N], states and the
+        support polygon (its weakest edge from ``margins``, see :meth:`frame_commands`)."""
+        self.apply(self.frame_commands(q, gripper_force, gripper_state, margins))
+
+    def result_frame_commands(self, result, index: int) -> list[tuple]:
+        """:meth:`frame_commands` of one logged sample of a result, with its logged margins."""
+        return self.frame_commands(
+            result.q[index],
+            result.gripper_force[index],
+            result.gripper_state[index],
+            result_margins(result, index),
+        )
 
     def show_result_frame(self, result, index: int = -1) -> None:
-        """Show one logged sample of a :class:`~gripwalk.results.SimulationResult`."""
-        self.display(result.q[index], result.gripper_force[index], result.gripper_state[index])
+        """Show one logged sample of a :class:`~gripwalk.results.SimulationResult`, with
+        the support polygon and the weakest edge of its logged margins."""
+        self.apply(self.result_frame_commands(result, index))
 
     # --- live and replay ---------------------------------------------------------------
-    def live_callback(self, plan=None, realtime: float = 1.0) -> LiveCallback:
-        """A ``callback(t, q, gripper_force)`` for :func:`gripwalk.simulation.simulate`."""
-        return LiveCallback(self, plan, realtime)
+    def live_callback(
+        self, plan=None, realtime: float = 1.0, scenario=None, gripper=None
+    ) -> LiveCallback:
+        """A ``callback(t, q, gripper_force)`` for :func:`gripwalk.simulation.simulate`
+        (with ``scenario``, it computes the stability margins it shows; see
+        :class:`~gripwalk.viz.pacing.LiveCallback`)."""
+        return LiveCallback(self, plan, realtime, scenario=scenario, gripper=gripper)
 
     def show_result(self, result) -> None:
         """Terrain, plan and goal of a result's scenario, its base path and last frame."""
@@ -480,9 +616,7 @@ class Viewer:
         indices = frame_indices(result.time, fps)
         for i in indices:
             frame = int(round(float(result.time[i] - result.time[0]) * fps))
-            cmds = self.frame_commands(
-                result.q[i], result.gripper_force[i], result.gripper_state[i]
-            )
+            cmds = self.result_frame_commands(result, int(i))
             at = anim.at_frame(self.vis, frame)
             for kind, path, *value in cmds:  # every frame keys the same tracks
                 node = at[path]
@@ -509,7 +643,10 @@ class Viewer:
             f"grippers: green attached, yellow swing, red detached; "
             f"arrows: ground reaction force, {self.force_scale * 100:g} cm per N\n"
             "lines: planned swing paths (amber), planned base path (teal), "
-            "actual base path (black); goal: purple flag"
+            "actual base path (black); goal: purple flag\n"
+            "support polygon of the grasping grippers: cyan; its weakest edge (thick) by "
+            "the acceleration margin a: green a >= 1 m/s^2, yellow 0.5 to 1, "
+            "orange 0 to 0.5, red a <= 0 (hidden with fewer than two grasping)"
         )
 
     def static_html(self) -> str:

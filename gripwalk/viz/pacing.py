@@ -14,9 +14,11 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
+import pinocchio as pin
 
 from gripwalk.contact import GripperState
 from gripwalk.robot import N_LEGS
+from gripwalk.stability import Margins, support_margins
 
 if TYPE_CHECKING:  # pragma: no cover
     from gripwalk.viz.meshcat_viewer import Viewer
@@ -81,26 +83,70 @@ class LiveCallback:
     gripper inside one of the plan's swing windows swings, else it is attached,
     or detached when its force is exactly zero (a detached gripper has none).
 
+    Each frame also shows the support polygon of the attached grippers and, given
+    the scenario, its weakest edge coloured by the gravito-inertial acceleration
+    margin (:meth:`margins`): :func:`gripwalk.stability.support_margins` of the
+    robot's CoM (``pinocchio.centerOfMass`` on the viewer's model at q), the
+    grippers' positions, the inferred states, the scenario's gravity, the robot's
+    mass and the gripper model's pull-off limit (``gripper.limits()[0]``) as each
+    grip's holding force. The callback carries no accelerations, so the CoM's
+    acceleration is taken as 0: the live margin is the quasi-static one (a
+    result's logged ``acceleration_margin``, shown in replays, has the CoM's
+    acceleration from the logged forces).
+
     Args:
         viewer: the viewer.
         plan: the walk plan (for the states); all attached if None.
         realtime: real-time factor (1: simulated seconds take wall-clock seconds;
             0: as fast as the simulation runs).
+        scenario: the simulated scenario (gravity, and its gripper model unless
+            ``gripper`` is given); no margins (no weakest edge) if None.
+        gripper: the gripper model (:class:`~gripwalk.contact.ContactModel`); the
+            scenario's if None.
 
     Attributes:
         frames: how many frames were shown.
+        last_margins: the margins of the last frame shown (None without a scenario).
     """
 
-    def __init__(self, viewer: Viewer, plan=None, realtime: float = 1.0) -> None:
+    def __init__(
+        self, viewer: Viewer, plan=None, realtime: float = 1.0, scenario=None, gripper=None
+    ) -> None:
         check_realtime(realtime)
         self.viewer = viewer
         self.realtime = float(realtime)
         self.frames = 0
+        self.last_margins: Margins | None = None
         self._pace = Pacer(realtime)
         self._windows = [[] for _ in range(N_LEGS)]
         if plan is not None:
             for swing in plan.swings:
                 self._windows[swing.leg - 1].append((swing.t_start, swing.t_end))
+        self._stability = None
+        if scenario is not None:
+            if gripper is None:
+                from gripwalk.world import make_gripper
+
+                gripper = make_gripper(scenario)
+            limits = getattr(gripper, "limits", None)
+            holding = limits()[0] if limits is not None else gripper.holding_force
+            model = viewer.model
+            mass = float(sum(inertia.mass for inertia in model.inertias))
+            gravity = np.asarray(scenario.gravity, dtype=float)
+            self._stability = (model.createData(), mass, gravity, float(holding))
+
+    def margins(self, q: np.ndarray, states) -> Margins | None:
+        """The stability margins of the stance at q with the gripper states (class
+        doc; the CoM's acceleration taken as 0), None without a scenario."""
+        if self._stability is None:
+            return None
+        data, mass, gravity, holding = self._stability
+        model = self.viewer.model
+        com = pin.centerOfMass(model, data, np.asarray(q, dtype=float))  # and the placements
+        pin.updateFramePlacements(model, data)
+        grippers = np.array([data.oMf[f].translation for f in self.viewer._gripper_frames])
+        grasping = [s == GripperState.ATTACHED for s in states]
+        return support_margins(com, grippers, grasping, mass, gravity, holding)
 
     def states(self, t: float, gripper_force: np.ndarray) -> list[GripperState]:
         """The inferred gripper states at time t [s]."""
@@ -116,6 +162,8 @@ class LiveCallback:
         return out
 
     def __call__(self, t: float, q: np.ndarray, gripper_force: np.ndarray) -> None:
-        self.viewer.display(q, gripper_force, self.states(t, gripper_force))
+        states = self.states(t, gripper_force)
+        self.last_margins = self.margins(q, states)
+        self.viewer.display(q, gripper_force, states, self.last_margins)
         self.frames += 1
         self._pace(t)
