@@ -10,6 +10,7 @@ from gripwalk.commands.options import (
     scenario_from_args,
     written,
 )
+from gripwalk.commands.plot import PLOT_FORMATS, add_plot_arguments, checked_plot_options
 
 NAME = "simulate"
 HELP = "simulate one walk and write its result file"
@@ -21,6 +22,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--out", "-o", default="result.npz", help="result file (.npz; default: result.npz)"
     )
+    parser.add_argument(
+        "--plot",
+        default=None,
+        metavar="FIG",
+        help="also draw the run's figure (.png, .svg or .pdf; see `gripwalk plot`)",
+    )
+    add_plot_arguments(parser, prefix="plot-")
     parser.add_argument(
         "--viewer",
         action="store_true",
@@ -50,6 +58,8 @@ def run(args: argparse.Namespace) -> int:
 
     scenario = scenario_from_args(args)
     out = check_output(args.out, (".npz",), "--out", "result file")
+    plot = None if args.plot is None else check_output(args.plot, PLOT_FORMATS, "--plot", "figure")
+    panels, grippers = checked_plot_options(args.plot_panels, args.plot_grippers, "plot-")
     robot = load_robot(scenario.urdf, scenario.legs, robot=scenario.robot)
     if args.viewer:
         from gripwalk.viz.live import simulate_live
@@ -74,4 +84,8 @@ def run(args: argparse.Namespace) -> int:
     finally:
         print(result.format_summary(), flush=True)
     print(line)
+    if plot is not None:
+        from gripwalk.commands.plot import draw
+
+        print(written(lambda p: draw(result, panels, grippers, p), plot, "--plot", "figure"))
     return 0
