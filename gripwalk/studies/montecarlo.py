@@ -157,17 +157,23 @@ def plot_monte_carlo(stats: pd.DataFrame, path: str | Path | None = None) -> Fig
 
     Args:
         stats: the table of :func:`monte_carlo` / :func:`detachment_statistics`.
-        path: a PNG file to save the figure to, if given.
+        path: a file to save the figure to (.png, .svg or .pdf), if given.
 
     Returns:
-        The matplotlib figure (made without pyplot, Agg canvas).
+        The matplotlib figure (made without pyplot, Agg canvas), the width of a
+        two-column paper's page (:mod:`gripwalk.viz.style`).
     """
-    import numpy as np
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+    from gripwalk.viz.style import styled
 
-    fig = Figure(figsize=(10.0, 4.0), layout="constrained")
-    FigureCanvasAgg(fig)
+    return styled(_plot_monte_carlo)(stats, path=path)
+
+
+def _plot_monte_carlo(stats: pd.DataFrame, path: str | Path | None = None) -> Figure:
+    import numpy as np
+
+    from gripwalk.viz.style import PAGE_WIDTH, new_figure, save
+
+    fig = new_figure(PAGE_WIDTH, 3.0)
     ax_p, ax_f = fig.subplots(1, 2)
     groups = stats.groupby("trajectory", sort=False) if "trajectory" in stats else [("", stats)]
     for name, group in groups:
@@ -194,15 +200,14 @@ def plot_monte_carlo(stats: pd.DataFrame, path: str | Path | None = None) -> Fig
             float(stats["holding_force"].iloc[0]), color="tab:red", lw=1, label="holding force"
         )
     ax_p.set_xlabel("gait period T [s]")
-    ax_p.set_ylabel("detachment probability (95 % Wilson interval)")
+    ax_p.set_ylabel("P(detach), 95 % Wilson interval [-]")
     ax_p.set_ylim(-0.05, 1.05)
     ax_f.set_xlabel("gait period T [s]")
-    ax_f.set_ylabel("peak gripper force [N] (mean ± std, max)")
+    ax_f.set_ylabel("peak force, mean ± std, max [N]")
     for ax in (ax_p, ax_f):
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize="small")
+        ax.legend()
     runs = int(stats["runs"].max()) if "runs" in stats and len(stats) else 0
     fig.suptitle(f"Monte Carlo over terrain seeds ({runs} runs per point)")
     if path is not None:
-        fig.savefig(path, dpi=120)
+        save(fig, path)
     return fig

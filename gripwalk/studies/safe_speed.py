@@ -230,19 +230,25 @@ class SafePeriodResult:
         return "\n".join(lines)
 
     def plot(self, path: str | Path | None = None) -> Figure:
-        """Peak gripper force against T, with the holding force and the safety limit.
+        """Peak gripper force against T, with the holding force and the safety limit,
+        one column of a two-column paper wide (:mod:`gripwalk.viz.style`).
 
         Args:
-            path: a PNG file to save the figure to, if given.
+            path: a file to save the figure to (.png, .svg or .pdf), if given.
 
         Returns:
             The matplotlib figure (made without pyplot, Agg canvas).
         """
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
-        from matplotlib.figure import Figure
+        from gripwalk.viz.style import styled
 
-        fig = Figure(figsize=(6.4, 4.2), layout="constrained")
-        FigureCanvasAgg(fig)
+        return styled(self._plot)(path=path)
+
+    def _plot(self, path: str | Path | None = None) -> Figure:
+        import textwrap
+
+        from gripwalk.viz.style import COLUMN_WIDTH, new_figure, save
+
+        fig = new_figure(COLUMN_WIDTH, 3.6)
         ax = fig.add_subplot()
         evals = sorted(self.evaluations, key=lambda e: e.period)
         for e in evals:
@@ -284,11 +290,11 @@ class SafePeriodResult:
             )
         ax.set_xlabel("gait period T [s]")
         ax.set_ylabel("peak gripper force [N]")
-        ax.set_title(f"fastest safe gait: {self.scenario.name}, seeds {list(self.seeds)}")
-        ax.legend(fontsize="small")
-        ax.grid(alpha=0.3)
+        title = f"fastest safe gait: {self.scenario.name}, seeds {list(self.seeds)}"
+        ax.set_title(textwrap.fill(title, 50))
+        fig.legend(loc="outside lower center", ncols=2)
         if path is not None:
-            fig.savefig(path, dpi=120)
+            save(fig, path)
         return fig
 
 

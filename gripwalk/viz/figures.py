@@ -7,7 +7,9 @@
   positions from Pinocchio's forward kinematics on ``result.q``, grippers as dots
   coloured by their state, the terrain as a wireframe.
 
-Figures are returned (and written when a path is given); nothing is shown.
+Figures are returned (and written when a path is given, in the format of its
+suffix); nothing is shown. Both are drawn in the style of :mod:`gripwalk.viz.style`,
+the width of a two-column paper's page.
 """
 
 from __future__ import annotations
@@ -24,11 +26,13 @@ import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from gripwalk.contact import GripperState  # noqa: E402
 from gripwalk.results import SimulationResult  # noqa: E402
 from gripwalk.robot import Robot  # noqa: E402
 from gripwalk.terrain import Terrain  # noqa: E402
+from gripwalk.viz.style import PAGE_WIDTH, save, styled  # noqa: E402
 
 #: Colours of the paper's force figures: red for the first run, blue for the second.
 RUN_COLOURS = ("tab:red", "tab:blue")
@@ -46,6 +50,7 @@ STATE_NAMES = {
 }
 
 
+@styled
 def force_history_figure(
     results: Sequence[SimulationResult],
     labels: Sequence[str],
@@ -67,12 +72,12 @@ def force_history_figure(
         gripper: gripper number (1..4).
         title: the figure title.
         holding_force: drawn as a grey dashed line if given [N].
-        path: a PNG file to write.
+        path: a file to write (.png, .svg or .pdf).
     """
     fig, (ax, low) = plt.subplots(
         2,
         1,
-        figsize=(8.0, 5.4),
+        figsize=(PAGE_WIDTH, 3.9),
         layout="constrained",
         sharex=True,
         gridspec_kw={"height_ratios": (3, 1.2)},
@@ -83,17 +88,16 @@ def force_history_figure(
         summary = result.summary()
         mean = summary["mean_force"][gripper - 1]
         peak = summary["max_force"][gripper - 1]
-        ax.plot(result.time, force, color=colour, lw=1.0, label=f"{label} (max {peak:.2f} N)")
-        ax.axhline(mean, color=colour, ls=":", lw=1.6, label=f"{label} mean ({mean:.3f} N)")
+        ax.plot(result.time, force, color=colour, lw=0.9, label=f"{label} (max {peak:.2f} N)")
+        ax.axhline(mean, color=colour, ls=":", lw=1.4, label=f"{label} mean ({mean:.3f} N)")
         for event in result.events_of("detach"):
             if event.gripper == gripper:
-                ax.plot(event.time, event.force, "x", color=colour, ms=8)
+                ax.plot(event.time, event.force, "x", color=colour, ms=6)
         margin = np.asarray(result.acceleration_margin, dtype=float)
         low.plot(result.time, np.where(np.isfinite(margin), margin, np.nan), color=colour, lw=1.0)
     low.axhline(0.0, color="0.4", ls="--", lw=0.8)
-    low.set_ylabel("accel. margin\n[m/s$^2$]")
+    low.set_ylabel("margin [m/s$^2$]")
     low.set_xlabel("time [s]")
-    low.grid(True, alpha=0.3)
     if holding_force is not None:
         ax.axhline(
             holding_force,
@@ -102,15 +106,20 @@ def force_history_figure(
             lw=1.0,
             label=f"holding force ({holding_force:g} N)",
         )
-    ax.set_ylabel(f"ground reaction force, gripper {gripper} [N]")
+    ax.set_ylabel(f"|F_e|, gripper {gripper} [N]")
     ax.set_xlim(0.0, max(float(r.time[-1]) for r in results))
     ax.set_ylim(bottom=0.0)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="upper right")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.005, 1.0))
+    low.legend(
+        handles=[Line2D([], [], color="0.4", ls="--", lw=0.8)],
+        labels=["tumbles below 0"],
+        loc="upper left",
+        bbox_to_anchor=(1.005, 1.0),
+    )
     if title:
-        ax.set_title(title)
+        fig.suptitle(title)
     if path is not None:
-        fig.savefig(path, dpi=120)
+        save(fig, path)
     return fig
 
 
@@ -138,6 +147,7 @@ def snapshot_times(result: SimulationResult, count: int = 6) -> np.ndarray:
     return np.linspace(float(result.time[0]), float(result.time[-1]), count)
 
 
+@styled
 def snapshot_figure(
     result: SimulationResult,
     robot: Robot,
@@ -148,6 +158,10 @@ def snapshot_figure(
 ) -> Figure:
     """The robot on the terrain at several instants, one 3-D panel each.
 
+    Each panel's camera follows the robot: it is centred on the base at that
+    instant, over the same span in every panel (so a robot that floats away stays
+    in view, the rock falling out of the frame below it).
+
     Args:
         result: a run.
         robot: the robot it simulated (for the forward kinematics).
@@ -155,34 +169,41 @@ def snapshot_figure(
         times: the instants [s] (six evenly spread if None); each is drawn at the
             nearest logged sample.
         title: the figure title.
-        path: a PNG file to write.
+        path: a file to write (.png, .svg or .pdf).
     """
     times = snapshot_times(result) if times is None else np.asarray(times, dtype=float)
     indices = [int(np.argmin(np.abs(result.time - t))) for t in times]
     base = result.q[:, :3]
-    x_lo, x_hi = float(base[:, 0].min()) - 0.17, float(base[:, 0].max()) + 0.17
-    y_lo, y_hi = float(base[:, 1].min()) - 0.17, float(base[:, 1].max()) + 0.17
-    gx = np.linspace(x_lo, x_hi, 26)
-    gy = np.linspace(y_lo, y_hi, 18)
-    grid_x, grid_y = np.meshgrid(gx, gy)
-    grid_z = np.asarray(terrain.height(grid_x.ravel(), grid_y.ravel())).reshape(grid_x.shape)
-    z_lo = float(grid_z.min()) - 0.01
-    z_hi = max(float(base[:, 2].max()), float(result.gripper_position[..., 2].max())) + 0.03
+    reach = float(np.max(np.linalg.norm(result.gripper_position - base[:, None, :], axis=-1)))
+    half = max(0.1, reach + 0.01)  # half the span of a panel [m]
+    height = max(0.12, 2.0 * float(np.max(base[:, 2] - result.gripper_position[..., 2].min(1))))
     columns = 3 if len(indices) > 4 else len(indices)
     rows = int(np.ceil(len(indices) / columns))
     # A fixed layout: constrained layout costs seconds on 3-D axes.
-    fig = plt.figure(figsize=(4.2 * columns, 3.6 * rows + 0.6))
-    fig.subplots_adjust(left=0.0, right=0.97, bottom=0.07, top=0.92, wspace=0.04, hspace=0.08)
-    span = max(x_hi - x_lo, y_hi - y_lo)
-    for panel, index in enumerate(indices, start=1):
-        ax = fig.add_subplot(rows, columns, panel, projection="3d")
-        ax.plot_wireframe(grid_x, grid_y, grid_z, color="0.55", lw=0.4, rstride=1, cstride=1)
+    width = PAGE_WIDTH
+    panel = width / columns
+    fig = plt.figure(figsize=(width, panel * rows + 0.55))
+    top = 1.0 - (0.32 if title else 0.1) / (panel * rows + 0.55)
+    bottom = 0.3 / (panel * rows + 0.55)
+    fig.subplots_adjust(left=0.0, right=0.93, bottom=bottom, top=top, wspace=0.18, hspace=0.12)
+    for number_, index in enumerate(indices, start=1):
+        ax = fig.add_subplot(rows, columns, number_, projection="3d")
+        cx, cy, cz = (float(c) for c in base[index])
+        gx = np.linspace(cx - half, cx + half, 17)
+        gy = np.linspace(cy - half, cy + half, 17)
+        grid_x, grid_y = np.meshgrid(gx, gy)
+        grid_z = np.asarray(terrain.height(grid_x.ravel(), grid_y.ravel())).reshape(grid_x.shape)
+        z_lo = cz - 0.75 * height
+        z_hi = cz + 0.25 * height
+        shown = (grid_z >= z_lo) & (grid_z <= z_hi)
+        if shown.any():
+            ax.plot_wireframe(grid_x, grid_y, np.where(shown, grid_z, np.nan), color="0.6", lw=0.3)
         hips, legs = skeleton(robot, result.q[index])
         ring = np.vstack((hips, hips[:1]))
-        ax.plot(ring[:, 0], ring[:, 1], ring[:, 2], color="0.15", lw=2.2)
+        ax.plot(ring[:, 0], ring[:, 1], ring[:, 2], color="0.15", lw=1.6)
         for points in legs:
-            ax.plot(points[:, 0], points[:, 1], points[:, 2], color="tab:blue", lw=1.8)
-            ax.scatter(*points[:-1].T, color="0.15", s=6, depthshade=False)
+            ax.plot(points[:, 0], points[:, 1], points[:, 2], color="tab:blue", lw=1.2)
+            ax.scatter(*points[:-1].T, color="0.15", s=3, depthshade=False)
         states = result.gripper_state[index]
         tips = np.array([points[-1] for points in legs])
         ax.scatter(
@@ -190,30 +211,29 @@ def snapshot_figure(
             tips[:, 1],
             tips[:, 2],
             c=[STATE_COLOURS[int(s)] for s in states],
-            s=28,
+            s=14,
             depthshade=False,
             edgecolors="k",
-            linewidths=0.4,
+            linewidths=0.3,
         )
-        for number, tip in enumerate(tips, start=1):
-            ax.text(tip[0], tip[1], tip[2] + 0.012, str(number), fontsize=7)
-        ax.set_title(f"t = {result.time[index]:.2f} s", fontsize=9)
-        ax.set_xlim(x_lo, x_lo + span)
-        ax.set_ylim(y_lo, y_lo + span)
+        ax.set_title(f"t = {result.time[index]:.2f} s", pad=0.0)
+        ax.set_xlim(cx - half, cx + half)
+        ax.set_ylim(cy - half, cy + half)
         ax.set_zlim(z_lo, z_hi)
-        ax.set_box_aspect((1.0, 1.0, max(0.25, (z_hi - z_lo) / span)), zoom=1.1)
+        ax.set_box_aspect((1.0, 1.0, height / (2.0 * half)), zoom=0.9)
         ax.view_init(elev=22.0, azim=-60.0)
-        ax.set_xlabel("x [m]", fontsize=7)
-        ax.set_ylabel("y [m]", fontsize=7)
-        ax.set_zlabel("z [m]", fontsize=7)
-        ax.tick_params(labelsize=6)
+        for axis, name in ((ax.xaxis, "x"), (ax.yaxis, "y"), (ax.zaxis, "z")):
+            axis.set_major_locator(MaxNLocator(2 if name == "z" else 3))
+            axis.set_label_text(f"{name} [m]")
+            axis.labelpad = -3.0 if name == "z" else 1.5
+        ax.tick_params(labelsize=6.5, pad=-2.0)
     handles = [
         Line2D([], [], color=STATE_COLOURS[s], marker="o", ls="", label=STATE_NAMES[s])
         for s in STATE_COLOURS
     ]
-    fig.legend(handles=handles, loc="lower center", ncols=3, fontsize=8, frameon=False)
+    fig.legend(handles=handles, loc="lower center", ncols=3, frameon=False)
     if title:
-        fig.suptitle(title)
+        fig.suptitle(title, y=1.0 - 0.08 / (panel * rows + 0.55), va="top")
     if path is not None:
-        fig.savefig(path, dpi=100)
+        save(fig, path)
     return fig
