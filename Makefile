@@ -5,14 +5,14 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= out
 
-.PHONY: demo test lint bench install native clean
+.PHONY: demo test lint bench install native docs clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
 $(STAMP): $(BIN)/python pyproject.toml
-	$(BIN)/python -m pip install --quiet -e ".[test,dev,dask]"
+	$(BIN)/python -m pip install --quiet -e ".[test,dev,dask,docs]"
 	@# the compiled Euler step (1-2 minutes, cached); gripwalk runs without it
 	$(BIN)/python -m gripwalk.native build || echo "warning: the native kernel did not build; gripwalk will use its Python loop"
 	touch $(STAMP)
@@ -29,6 +29,11 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
+# the documentation site into site/, warnings as errors, the notebooks executed
+# (GRIPWALK_QUICK=1 make docs: their short horizons; tests/test_docs.py builds it unexecuted)
+docs: $(STAMP)
+	GRIPWALK_DOCS_EXECUTE=true MPLBACKEND=Agg NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
+
 lint: $(STAMP)
 	$(BIN)/ruff check gripwalk tests robot_description benchmarks scripts
 	$(BIN)/ruff format --check gripwalk tests robot_description benchmarks scripts
@@ -38,4 +43,4 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py
 
 clean:
-	rm -rf $(VENV) $(OUT) build *.egg-info
+	rm -rf $(VENV) $(OUT) build site *.egg-info

@@ -76,6 +76,7 @@ def simulate_live(
 
 
 def load_result_robot(result) -> Robot:
+    """The robot a result was simulated with (from the scenario it carries)."""
     from gripwalk.scenario import Scenario
 
     scenario = Scenario.from_dict(dict(result.scenario), source="result scenario")

@@ -42,6 +42,8 @@ def frame_indices(times: np.ndarray, fps: float) -> np.ndarray:
 
 
 def check_realtime(realtime: float) -> None:
+    """Raise a :class:`~gripwalk.errors.ConfigurationError` unless ``realtime`` (a
+    real-time factor: 1 real time, 0 as fast as it runs) is a number >= 0."""
     from gripwalk.errors import require
 
     require(

@@ -200,6 +200,7 @@ class Window:
         return self._reply(timeout)
 
     def send(self, command) -> None:
+        """Record one meshcat command and pass it to the server, if there is one."""
         lowered = command.lower()
         packed = umsgpack.packb(lowered)
         self.record.apply(lowered, packed)
@@ -218,15 +219,18 @@ class Window:
         return self._request([b"get_scene"]).decode("utf-8")
 
     def wait(self, timeout: float | None = None) -> str:
+        """Wait until a browser is connected to the server (``timeout`` in [s])."""
         if self.zmq_socket is None:
             raise ViewerError("no meshcat server: this viewer was made with server=False")
         return self._request([b"wait"], timeout=timeout).decode("utf-8")
 
     def open(self) -> None:
+        """Open the viewer's page in the web browser."""
         if self.web_url is not None:
             webbrowser.open(self.web_url, new=2)
 
     def close(self) -> None:
+        """Send what is pending and close the connection to the server."""
         if self.zmq_socket is not None:
             with contextlib.suppress(ViewerError):
                 self.flush(timeout=5.0)
