@@ -276,7 +276,7 @@ def test_a_robot_that_lets_go_stands_on_the_ground_instead_of_falling_through(fa
     # measured: 2.4 mm at the deepest, the base ends 2 mm lower than it started
     assert fallen.gripper_position[:, :, 2].min() > -0.005
     assert fallen.q[-1, 2] > 0.07
-    through = simulate(FALLING.replace(ground_contact=False, settle_time=0.0))
+    through = simulate(FALLING.replace(ground_contact=False, body_contact=False, settle_time=0.0))
     assert through.gripper_position[-1, :, 2].max() < -1.0  # in free fall through the rock
 
 
