@@ -103,8 +103,10 @@ class SimulationResult:
             fewer than two hold). NaN margins and (0, 0) in a file written before
             the margins were recorded.
         events: the event list.
-        stats: per-step statistics (mean_force, max_force, max_force_time, steps,
-            simulated_time, distance, goal, goal_reached, dt).
+        stats: per-step statistics (mean_force, max_force, max_force_time,
+            max_grip_use, max_grip_use_time, grip_use_direction, max_depth,
+            max_depth_time, max_depth_part, steps, simulated_time, distance, goal,
+            goal_reached, dt); :meth:`summary` reads them.
         backend: the stepper that ran: "python" or "native" (None in a file written
             before it was recorded).
     """

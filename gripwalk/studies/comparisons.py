@@ -69,7 +69,7 @@ class PaperRun:
 
 @dataclass(frozen=True)
 class PaperValue:
-    """A number of the paper's Section 5 (reference.md).
+    """A number of the paper's Section 5 (its text and Figs. 8-10).
 
     Attributes:
         run: key of the run.
@@ -119,7 +119,7 @@ class Outcome:
     detail: str
 
 
-#: The paper's six numbers (reference.md; paper Sections 5.2 and 5.3).
+#: The paper's six numbers (paper Sections 5.2 and 5.3).
 PAPER_VALUES: tuple[PaperValue, ...] = (
     PaperValue("comparison_1_linear", "mean", 0.084, "Sec. 5.2, Fig. 10"),
     PaperValue("comparison_1_spline", "mean", 0.028, "Sec. 5.2, Fig. 10 (-66.4 %)"),
@@ -442,8 +442,8 @@ def report_markdown(
         "# gripwalk against the paper: Comparisons I and II",
         "",
         "Ribeiro et al., *Analysis of Motion Control for a Quadruped Ground-Gripping Robot "
-        "for Minor Body Exploration on Uneven Terrain*, Section 5. Paper values from "
-        "`reference.md`.",
+        "for Minor Body Exploration on Uneven Terrain*, Section 5 (its text and Figs. 8-10; "
+        "the values are in `gripwalk/studies/comparisons.py`, `PAPER_VALUES`).",
         "",
         "## Setup",
         "",
