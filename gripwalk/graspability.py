@@ -99,8 +99,8 @@ class GripperShape:
     Attributes:
         kind: ``"spine"`` (holds convex bumps and ridges) or ``"palm"`` (holds flat
             ground).
-        palm_diameter: diameter of the palm's footprint [m], > 0; it should span at
-            least 3 grid cells of the terrain.
+        palm_diameter: diameter of the palm's footprint [m], > 0; on a terrain it
+            must span at least 2.83 grid cells (the 3 x 3 nodes about a node).
         spine_length: length of the spine fingers [m], > 0 (spine kind).
         spine_depth: the least bump height the spines hook [m], > 0 (spine kind).
         opening_angle: the angle between opposite fingers when open [deg], in
@@ -284,8 +284,9 @@ def _disc(gripper: GripperShape, dx: float, dy: float):
     if min(hi, hj) < 1 or np.linalg.matrix_rank(design) < 6:
         raise ConfigurationError(
             f"palm_diameter {gripper.palm_diameter:g} m spans too few terrain cells "
-            f"({dx:.3g} x {dy:.3g} m) to fit the ground under it: it must be at least 2 "
-            "cells across; use a finer terrain or a larger palm"
+            f"({dx:.3g} x {dy:.3g} m) to fit the ground under it: the nodes within its "
+            "radius must hold a 3 x 3 block (a diameter of >= 2.83 cells); use a finer "
+            "terrain or a larger palm"
         )
     return di, dj, u, v, hi, hj, np.linalg.pinv(design)
 

@@ -31,6 +31,11 @@ path                                what
 ``trail/base``                      the base's actual path (line; after a run and in replays)
 ``goal``                            the goal: a flag and a line across the terrain, at
                                     ``goal_distance`` ahead of the start
+``graspability``                    the graspable nodes of a
+                                    :class:`~gripwalk.graspability.GraspMap`: one points
+                                    object, :data:`GRASP_LIFT` above the ground, coloured
+                                    by score from :data:`GRASP_RAMP`'s first colour (0) to
+                                    its last (1) (:meth:`Viewer.show_graspability`)
 ==================================  ==========================================================
 
 meshcat puts the object of ``set_object(path)`` at ``path/<object>`` and keeps
@@ -120,6 +125,11 @@ SWING_PATH_COLOR = (0.80, 0.55, 0.00)
 BASE_PATH_COLOR = (0.00, 0.55, 0.70)
 TRAIL_COLOR = (0.10, 0.10, 0.10)
 GOAL_COLOR = (0.50, 0.20, 0.85)
+#: Colours of graspable nodes from score 0 to 1 (mint to emerald green: unlit points,
+#: a hue no other part of the scene has).
+GRASP_RAMP = ((0.55, 1.00, 0.75), (0.00, 0.85, 0.45))
+#: Height of the graspability points above the ground [m] (world z).
+GRASP_LIFT = 0.002
 #: Radius of the gripper state markers [m] (the URDF's gripper sphere is 0.012 m).
 MARKER_RADIUS = 0.015
 #: Arrow dimensions [m]: shaft radius, head length, head radius.
@@ -370,6 +380,34 @@ class Viewer:
         self.vis["terrain"].set_object(
             geometry, mg.MeshLambertMaterial(color=0xFFFFFF, vertexColors=True)
         )
+
+    def show_graspability(self, grasp_map, size: float | None = None) -> int:
+        """The graspable nodes of a :class:`~gripwalk.graspability.GraspMap` as one
+        points object (``graspability``), coloured by score (:data:`GRASP_RAMP`),
+        :data:`GRASP_LIFT` above the ground; an empty map hides it.
+
+        Args:
+            grasp_map: the map.
+            size: the points' size [m] (default: 0.8 grid cells).
+
+        Returns:
+            the number of points drawn.
+        """
+        xyz, score = grasp_map.points(lift=GRASP_LIFT)
+        node = self.vis["graspability"]
+        node.delete()
+        if xyz.shape[0] == 0:
+            return 0
+        if size is None:
+            size = 0.8 * float(grasp_map.x[1] - grasp_map.x[0])
+        low, high = (np.asarray(c, dtype=float) for c in GRASP_RAMP)
+        colors = low + np.clip(score, 0.0, 1.0)[:, None] * (high - low)
+        geometry = mg.PointsGeometry(
+            np.ascontiguousarray(xyz.T, dtype=np.float32),
+            color=np.ascontiguousarray(colors.T, dtype=np.float32),
+        )
+        node.set_object(mg.Points(geometry, mg.PointsMaterial(size=float(size))))
+        return int(xyz.shape[0])
 
     def show_plan(self, plan, samples_per_swing: int = 40) -> None:
         """The planned swing paths and base path (lines)."""
@@ -646,7 +684,8 @@ class Viewer:
             "actual base path (black); goal: purple flag\n"
             "support polygon of the grasping grippers: cyan; its weakest edge (thick) by "
             "the acceleration margin a: green a >= 1 m/s^2, yellow 0.5 to 1, "
-            "orange 0 to 0.5, red a <= 0 (hidden with fewer than two grasping)"
+            "orange 0 to 0.5, red a <= 0 (hidden with fewer than two grasping)\n"
+            "graspable ground (if shown): green points, light (score 0) to deep (score 1)"
         )
 
     def static_html(self) -> str:
