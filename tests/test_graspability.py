@@ -19,6 +19,7 @@ from figure_checks import text_problems
 from gripwalk.errors import ConfigurationError
 from gripwalk.graspability import REASONS, GraspMap, GripperShape, graspability
 from gripwalk.terrain import Terrain
+from gripwalk.viz import grasp_plot
 from gripwalk.viz import meshcat_viewer as mv
 
 #: A 0.4 m square patch of 5 mm cells: the 40 mm palm covers a disc of 4 cells radius.
@@ -216,6 +217,7 @@ def test_the_figure_marks_the_graspable_nodes_with_units(tmp_path):
     legend = [t.get_text() for t in right.get_legend().get_texts()]
     assert f"graspable ({m.graspable.sum()})" in legend
     assert not text_problems(fig)
+    assert len(grasp_plot.REASON_COLOURS) == len(REASONS)
 
 
 def ridge_map() -> tuple[Terrain, GraspMap]:

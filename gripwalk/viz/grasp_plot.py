@@ -4,6 +4,7 @@ Two panels over world x, y [m], one aspect: on the left the terrain's heights
 [mm] (grey shades, holes white) with the graspable nodes marked as dots coloured
 by their score; on the right why each node is or is not graspable
 (:data:`gripwalk.graspability.REASONS`, one colour each, with the node counts).
+It reads the map only (no import of :mod:`gripwalk.graspability` at run time).
 """
 
 from __future__ import annotations
@@ -46,9 +47,9 @@ def grasp_map_figure(
         path: a file to write (.png, .svg or .pdf), or None.
         title: the figure title (default: the gripper and the graspable fraction).
     """
-    from gripwalk.graspability import REASONS
-
     m = grasp_map
+    counts = m.counts()  # by reason, in the order of REASONS
+    reasons = list(counts)
     fig = new_figure(PAGE_WIDTH, 3.2)
     left, right = fig.subplots(1, 2, sharex=True, sharey=True)
     dx = 0.5 * (m.x[-1] - m.x[0]) / (m.x.size - 1)
@@ -75,13 +76,12 @@ def grasp_map_figure(
         extent=extent,
         cmap=ListedColormap(REASON_COLOURS),
         vmin=-0.5,
-        vmax=len(REASONS) - 0.5,
+        vmax=len(reasons) - 0.5,
         interpolation="nearest",
     )
-    counts = m.counts()
     handles = [
         Patch(color=colour, label=f"{name} ({counts[name]})")
-        for name, colour in zip(REASONS, REASON_COLOURS, strict=True)
+        for name, colour in zip(reasons, REASON_COLOURS, strict=True)
         if counts[name]
     ]
     right.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0))
