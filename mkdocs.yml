@@ -82,6 +82,7 @@ nav:
       - contact: api/contact.md
       - bodies: api/bodies.md
       - stability: api/stability.md
+      - graspability: api/graspability.md
       - dynamics: api/dynamics.md
       - gait, trajectory, plan: api/plan.md
       - kinematics: api/kinematics.md

@@ -273,3 +273,17 @@ def test_the_map_shows_in_the_browser(robot, tmp_path):
     print(f"graspability pixels: {without} without the map, {seen} with it ({shot})")
     assert without < 10, f"the scene has the map's green without it: {without} pixels"
     assert seen > 300, f"the graspable points do not show: {seen} pixels"
+
+
+# --- the command line ------------------------------------------------------------------------
+def test_cli_grasp_map_writes_the_figure_and_the_page(tmp_path, capsys):
+    from gripwalk.cli import main
+
+    out, page = tmp_path / "map.png", tmp_path / "map.html"
+    flags = ["--terrain-resolution", "96", "--grip-kind", "palm", "--flatness", "0.003"]
+    assert main(["grasp-map", *flags, "-o", str(out), "--html", str(page)]) == 0
+    text = capsys.readouterr().out
+    assert "GraspMap(96x96 nodes, palm gripper 40 mm" in text and "  graspable " in text
+    assert out.stat().st_size > 10_000 and "graspability" in page.read_text()
+    assert main(["grasp-map", "--spine-depth", "0", "-o", str(out)]) == 2
+    assert "spine_depth must be a finite number > 0 [m], got 0.0" in capsys.readouterr().err
