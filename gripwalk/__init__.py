@@ -13,7 +13,7 @@ from gripwalk.errors import (
 from gripwalk.results import Event, SimulationResult
 from gripwalk.robot import Robot, load_robot
 from gripwalk.scenario import Scenario
-from gripwalk.simulation import simulate
+from gripwalk.simulation import simulate, simulate_many
 from gripwalk.terrain import Terrain
 
 __version__ = "0.1.0"
@@ -33,4 +33,5 @@ __all__ = [
     "__version__",
     "load_robot",
     "simulate",
+    "simulate_many",
 ]

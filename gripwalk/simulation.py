@@ -17,7 +17,7 @@ what each must provide).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from typing import Any
 
 import numpy as np
@@ -26,7 +26,7 @@ from gripwalk import driver
 from gripwalk.contact import ContactModel
 from gripwalk.control import PDController
 from gripwalk.dynamics import gravity_vector
-from gripwalk.errors import ConfigurationError
+from gripwalk.errors import ConfigurationError, GripwalkWarning
 from gripwalk.results import SimulationResult
 from gripwalk.robot import Robot
 from gripwalk.scenario import Scenario
@@ -76,9 +76,12 @@ def simulate(
         callback_interval: [s].
         initial_velocity: generalised velocity (nv,) at t = 0 (at rest if None).
         backend: "python" (the Python steppers), "native" (the compiled Euler step of
-            :mod:`gripwalk.native`, built by ``python -m gripwalk.native build``) or
-            "auto": native when it is built, the integrator is "euler", the parts are
-            the built-in ones and the robot's joints are supported; else python. Both
+            :mod:`gripwalk.native`, compiled on first use into a cache, with one line
+            on stderr, or beforehand by ``python -m gripwalk.native build``) or
+            "auto": native when the integrator is "euler", the parts are the built-in
+            ones and the robot's joints are supported; else python. When "auto"
+            falls back because the kernel cannot be built or loaded here, a
+            :class:`~gripwalk.errors.GripwalkWarning` says so once per process. Both
             give the same result to rounding (below 1e-12 N in the forces of the
             paper's runs), each bit for bit from run to run. ``result.backend`` says
             which ran.
@@ -113,6 +116,74 @@ def simulate(
 
 
 BACKENDS = ("auto", "python", "native")
+
+
+def simulate_many(
+    scenarios: Iterable[Scenario],
+    workers: int | None = None,
+    *,
+    backend: str = "auto",
+) -> list[SimulationResult]:
+    """Simulate many walks on threads of this process; the results in input order.
+
+    The native kernel releases the GIL while it steps (ctypes does, for each
+    segment of steps between two events), so native runs on ``workers`` threads
+    use as many cores, with no process to start and nothing to pickle. Runs on the
+    Python loop (``backend="python"``, another integrator) hold the GIL and gain
+    little from threads: use :func:`gripwalk.studies.sweep` with
+    ``executor="processes"`` for them, and its ``"dask"`` executor to go past one
+    machine. Each result is the one ``simulate(scenario, backend=backend)`` gives,
+    bit for bit.
+
+    Args:
+        scenarios: the scenarios to run.
+        workers: threads (default: the number of CPUs; never more than the runs).
+        backend: as for :func:`simulate`.
+
+    Returns:
+        One :class:`~gripwalk.results.SimulationResult` per scenario, in order.
+
+    Raises:
+        ConfigurationError: ``workers`` not a positive integer, an item that is
+            not a :class:`~gripwalk.scenario.Scenario`, a bad backend.
+        GripwalkError: the first error (in input order) that a run raised, such
+            as :class:`~gripwalk.errors.SimulationDivergedError`, once the runs in
+            progress have finished (the runs not yet started are cancelled).
+    """
+    import contextlib
+    import os
+    from concurrent.futures import ThreadPoolExecutor
+
+    if workers is not None and (
+        not isinstance(workers, int) or isinstance(workers, bool) or workers < 1
+    ):
+        raise ConfigurationError(f"workers must be an integer >= 1, got {workers!r}")
+    _check_backend(backend)
+    if isinstance(scenarios, Scenario):
+        raise ConfigurationError("simulate_many takes a list of scenarios; for one, use simulate")
+    items = list(scenarios)
+    for i, sc in enumerate(items):
+        if not isinstance(sc, Scenario):
+            raise ConfigurationError(f"scenarios[{i}] must be a Scenario, got {sc!r}")
+    if not items:
+        return []
+    if backend != "python" and any(sc.integrator == "euler" for sc in items):
+        from gripwalk import native
+
+        # compile the kernel (if it must be) before the threads start; if it cannot
+        # be, each run falls back (or raises) as simulate says
+        with contextlib.suppress(native.NativeError):
+            native.ensure()
+    n = min(workers or os.cpu_count() or 1, len(items))
+    if n == 1:
+        return [simulate(sc, backend=backend) for sc in items]
+    with ThreadPoolExecutor(max_workers=n, thread_name_prefix="gripwalk") as pool:
+        futures = [pool.submit(simulate, sc, backend=backend) for sc in items]
+        try:
+            return [future.result() for future in futures]
+        finally:
+            for future in futures:
+                future.cancel()
 
 
 def _check_backend(backend: str) -> None:
@@ -165,8 +236,15 @@ def native_kernel(backend: str, world: World):
         if backend == "auto":
             return None
         raise ConfigurationError(f"backend 'native' {reason}; use backend 'python' or 'auto'")
-    if backend == "auto" and not native.available():
-        return None
+    try:
+        native.ensure()  # compiled on first use
+    except native.NativeError as exc:
+        if backend == "auto":
+            _warn_python_fallback(str(exc))
+            return None
+        raise ConfigurationError(
+            f"backend 'native' cannot run: {exc} (`{native.BUILD_COMMAND}` says why)"
+        ) from exc
     try:
         return native.NativeModel(
             world.dynamics.model, world.robot.gripper_frame_ids, gravity_vector(scenario.gravity)
@@ -175,3 +253,24 @@ def native_kernel(backend: str, world: World):
         if backend == "auto":
             return None
         raise ConfigurationError(f"backend 'native' cannot run: {exc}") from exc
+
+
+#: Whether this process has said that "auto" runs the Python loop for want of a kernel.
+_FALLBACK_SAID = False
+
+
+def _warn_python_fallback(reason: str) -> None:
+    """One warning per process: "auto" runs the Python loop, the kernel being unavailable."""
+    global _FALLBACK_SAID
+    if _FALLBACK_SAID:
+        return
+    _FALLBACK_SAID = True
+    import warnings
+
+    first = reason.splitlines()[0] if reason else "unknown reason"
+    warnings.warn(
+        f"the native kernel is unavailable ({first}); backend 'auto' runs the Python loop, "
+        "about 5x slower (`python -m gripwalk.native build` says why)",
+        GripwalkWarning,
+        stacklevel=5,
+    )

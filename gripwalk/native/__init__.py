@@ -11,9 +11,23 @@ detachment, logging, statistics, collisions).
 
 It is compiled once per source, Pinocchio version and compiler into a cache
 folder (``$GRIPWALK_NATIVE_CACHE``, else ``$XDG_CACHE_HOME/gripwalk`` or
-``~/.cache/gripwalk``) by :func:`build` or ``python -m gripwalk.native build``
-(``make install`` runs it). Nothing compiles implicitly: :func:`available` only
-says whether a built kernel loads.
+``~/.cache/gripwalk``): on first use (:func:`ensure`, which ``simulate`` calls;
+one line on stderr says so, and a lock makes concurrent processes and threads
+compile it once), or beforehand by :func:`build` or ``python -m gripwalk.native
+build`` (``make install`` runs it). ``GRIPWALK_NATIVE_BUILD=0`` keeps it from
+compiling on first use. :func:`available` only says whether a built kernel loads
+(it never compiles).
+
+Why on first use and not at install time: the kernel is a plain shared library
+loaded by ctypes (no Python headers), compiled against the headers of the
+Pinocchio that is installed where it runs, so the wheel stays pure Python
+(``py3-none-any``, one wheel for every platform and Python), ``pip install``
+never fails for want of a compiler (the Python loop is the fallback), and a
+Pinocchio upgrade after the install gets a matching kernel by itself (the cache
+key has its version). An install-time extension would be compiled in pip's
+isolated build environment against whatever Pinocchio pip downloads there, not
+the one installed beside it, and would make a compiler a requirement of every
+install.
 """
 
 from __future__ import annotations
@@ -26,6 +40,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,6 +54,9 @@ SOURCE = Path(__file__).with_name("step.cpp")
 ABI_VERSION = 6
 #: The command that builds the kernel (named in error messages).
 BUILD_COMMAND = "python -m gripwalk.native build"
+#: The environment variable that, set to 0 (or no, false, off), keeps :func:`ensure`
+#: from compiling the kernel on first use.
+BUILD_ENV = "GRIPWALK_NATIVE_BUILD"
 
 #: Compiler flags. No -march=native (the kernel must match the Python loop
 #: bit for bit where it can, and run on any machine sharing the cache); no
@@ -208,6 +226,7 @@ def build(force: bool = False, verbose: bool = False) -> BuildInfo:
     finally:
         tmp.unlink(missing_ok=True)
     _LIB.clear()
+    _FAILED.pop(path, None)
     return BuildInfo(path, True, seconds, cmd)
 
 
@@ -270,6 +289,68 @@ def available() -> bool:
     except NativeError:
         return False
     return True
+
+
+#: Why the kernel could not be built, by library path (a build is tried once per process).
+_FAILED: dict[Path, str] = {}
+_ENSURE_LOCK = threading.Lock()
+
+
+def auto_build() -> bool:
+    """Whether :func:`ensure` may compile the kernel (``$GRIPWALK_NATIVE_BUILD`` is not 0)."""
+    return os.environ.get(BUILD_ENV, "1").strip().lower() not in ("0", "no", "false", "off")
+
+
+def ensure() -> ctypes.CDLL:
+    """The kernel, compiled into :func:`cache_dir` first if it is not there.
+
+    The first compile prints one line on stderr (it takes 1-2 minutes; later runs
+    load the cached library). Threads of this process and other processes sharing
+    the cache compile it once: the others wait for it (a file lock in the cache
+    folder). A failed build is not tried again in this process.
+
+    Raises:
+        NativeError: no compiler or headers, the compiler failed, ``$GRIPWALK_NATIVE_BUILD``
+            is 0 and the kernel is not built, or it does not load.
+    """
+    with _ENSURE_LOCK:
+        path = library_path()
+        if path is None:
+            raise NativeError("no C++ compiler found (set CXX, or install g++)")
+        if path in _FAILED:
+            raise NativeError(_FAILED[path])
+        if not path.is_file():
+            if not auto_build():
+                raise NativeError(
+                    f"the native kernel is not built and {BUILD_ENV}=0 keeps it from being "
+                    f"compiled on first use; run `{BUILD_COMMAND}`"
+                )
+            print(
+                f"gripwalk: compiling the native kernel once (1-2 minutes) into {path.parent}",
+                file=sys.stderr,
+                flush=True,
+            )
+            try:
+                with _build_lock(path):
+                    build()  # nothing to do when another process built it meanwhile
+            except OSError as exc:  # a cache folder that cannot be written
+                _FAILED[path] = (
+                    f"the kernel cache {path.parent} cannot be written ({exc}); set "
+                    "GRIPWALK_NATIVE_CACHE to a writable folder"
+                )
+                raise NativeError(_FAILED[path]) from None
+            except NativeError as exc:
+                _FAILED[path] = str(exc)
+                raise
+        return load()
+
+
+def _build_lock(path: Path):
+    """An inter-process lock for compiling ``path`` (beside it in the cache folder)."""
+    from filelock import FileLock
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return FileLock(str(path.with_name(f".{path.name}.lock")))
 
 
 # --- a model in the kernel ---------------------------------------------------------
