@@ -9,6 +9,7 @@ fails them.
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -324,9 +325,49 @@ def test_backend_errors(kernel, robot, tmp_path, monkeypatch):
     with pytest.raises(ConfigurationError, match="runs the 'euler' integrator only"):
         simulate(scenario.replace(integrator="rk4"), robot, backend="native")
     monkeypatch.setenv("GRIPWALK_NATIVE_CACHE", str(tmp_path))  # nothing built there
+    monkeypatch.setenv("GRIPWALK_NATIVE_BUILD", "0")  # and nothing compiled on first use
     assert not native.available()
     with pytest.raises(ConfigurationError, match="python -m gripwalk.native build"):
         simulate(scenario, robot, backend="native")
+
+
+@pytest.mark.parametrize("why", ["opted out", "no compiler"])
+def test_auto_without_a_kernel_says_once_that_it_runs_the_python_loop(
+    kernel, robot, tmp_path, monkeypatch, why
+):
+    import warnings
+
+    from gripwalk import simulation
+    from gripwalk.errors import GripwalkWarning
+
+    monkeypatch.setenv("GRIPWALK_NATIVE_CACHE", str(tmp_path))  # nothing built there
+    if why == "opted out":
+        monkeypatch.setenv("GRIPWALK_NATIVE_BUILD", "0")
+        reason = "GRIPWALK_NATIVE_BUILD=0 keeps it from being compiled on first use"
+    else:
+        monkeypatch.setenv("PATH", str(tmp_path))
+        monkeypatch.setenv("CXX", "")
+        reason = "no C++ compiler found"
+    monkeypatch.setattr(simulation, "_FALLBACK_SAID", False)
+    scenario = Scenario.paper_comparison_1().replace(cycles=1, dt=1e-3, settle_time=0.0)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        first = simulate(scenario, robot)
+        second = simulate(scenario, robot)
+    said = [w for w in caught if issubclass(w.category, GripwalkWarning)]
+    assert first.backend == second.backend == "python"
+    assert len(said) == 1, [str(w.message) for w in said]
+    message = str(said[0].message)
+    assert reason in message and "backend 'auto' runs the Python loop" in message
+    assert "\n" not in message
+    assert not list(tmp_path.glob("native-*.so"))
+    with pytest.raises(native.NativeError, match=re.escape(reason)):
+        native.ensure()
+
+
+def test_ensure_loads_the_cached_kernel_without_a_word(kernel, capfd):
+    assert native.ensure() is native.load()
+    assert capfd.readouterr().err == ""
 
 
 def test_build_command_reports_the_cached_kernel(kernel):

@@ -228,7 +228,10 @@ def test_a_failed_run_is_a_row_with_its_error_and_is_not_rerun(tmp_path):
         ({"grid": {"perod": [1.0]}}, "grid parameter 'perod' is not a scenario parameter"),
         ({"grid": {"period": []}}, "grid['period'] must be a non-empty list of values, got []"),
         ({"grid": {"period": [-1.0]}}, "period must be a finite number > 0 [s], got -1.0"),
-        ({"executor": "threads"}, "executor must be one of 'serial', 'processes', 'dask'"),
+        (
+            {"executor": "fibers"},
+            "executor must be one of 'local', 'serial', 'threads', 'processes', 'dask'",
+        ),
         ({"workers": 0}, "workers must be an integer >= 1, got 0"),
         ({"executor": "serial", "address": "tcp://x:1"}, "address is for the 'dask' executor"),
         ({"results_path": "out.json"}, "results_path must end in .csv, .parquet, .pq"),

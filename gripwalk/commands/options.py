@@ -359,12 +359,16 @@ def add_base_arguments(parser: argparse.ArgumentParser) -> None:
     add_scenario_arguments(parser)
     parser.add_argument(
         "--executor",
-        choices=("serial", "processes", "dask"),
-        default="processes",
-        help="where the runs go (default: processes)",
+        choices=("local", "serial", "threads", "processes", "dask"),
+        default="local",
+        help="where the runs go (default: local, threads of this process for native runs, "
+        "else worker processes)",
     )
     parser.add_argument(
-        "--workers", type=int, default=None, help="worker processes (default: the CPUs)"
+        "--workers",
+        type=int,
+        default=None,
+        help="threads or worker processes (default: the CPUs)",
     )
     parser.add_argument(
         "--address",

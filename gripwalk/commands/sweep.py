@@ -16,7 +16,7 @@ import argparse
 from gripwalk.commands.options import add_base_arguments, base_scenario, parse_grid
 
 NAME = "sweep"
-HELP = "simulate a grid of scenarios (serial, local processes or Dask) into one table"
+HELP = "simulate a grid of scenarios (serial, local threads or processes, or Dask) into one table"
 ORDER = 40
 
 

@@ -1,6 +1,6 @@
 """Studies built on many simulations: comparisons, sweeps, Monte Carlo, the fastest safe gait.
 
-- :func:`sweep`: a grid or a list of scenarios on serial, local processes or Dask,
+- :func:`sweep`: a grid or a list of scenarios, serially, on local threads or processes, or Dask,
   resumable (:mod:`gripwalk.studies.sweeps`);
 - :func:`monte_carlo`, :func:`detachment_statistics`, :func:`plot_monte_carlo`:
   detachment probability and force statistics over terrain seeds

@@ -1,4 +1,5 @@
-"""Sweeps: many simulations over a grid of scenarios, serially, on local processes or on Dask.
+"""Sweeps: many simulations over a grid of scenarios, serially, on local threads or
+processes, or on Dask.
 
 A sweep turns scenarios into one table (a :class:`pandas.DataFrame`), one row per
 run, with the run's summary metrics flattened into columns (``max_force_1`` ..
@@ -12,12 +13,17 @@ run, with the run's summary metrics flattened into columns (``max_force_1`` ..
     frame = sweep(base, {"period": [1.0, 1.5, 2.0], "seed": [0, 1, 2]},
                   executor="processes", workers=2, results_path="sweep.csv")
 
-Executors: ``"serial"`` (this process), ``"processes"`` (local worker processes,
-the default; a job of less than :data:`SERIAL_BELOW_STEPS` simulation steps in
-all runs in this process when no ``workers`` count is given, as starting the
-workers would cost more; the workers never re-run the caller's main script, so
-a script without an ``if __name__ == "__main__":`` guard, standard input,
-``python -c`` and notebooks all work), ``"dask"`` (:mod:`dask.distributed`: a
+Executors: ``"local"`` (the default: ``"threads"`` when the runs are native, that
+is the default run function, the Euler integrator and a native kernel that builds
+here, else ``"processes"``), ``"serial"`` (this process), ``"threads"`` (threads of
+this process: the native kernel releases the GIL while it steps, so native runs use
+every core with nothing to start or pickle; runs on the Python loop or a user's
+``run_fn`` hold the GIL and gain little), ``"processes"`` (local worker processes; a
+job of less than :data:`SERIAL_BELOW_STEPS` simulation steps in all runs in this
+process when no ``workers`` count is given, as starting the workers would cost
+more; the workers never re-run the caller's main script, so a script without an
+``if __name__ == "__main__":`` guard, standard input, ``python -c`` and notebooks
+all work), ``"dask"`` (:mod:`dask.distributed`: a
 ``LocalCluster`` when no ``address`` is given, else the scheduler at
 ``address="tcp://host:8786"``, so the same call runs on a cluster), or an existing
 :class:`concurrent.futures.Executor` or :class:`distributed.Client`.
@@ -70,7 +76,7 @@ if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
 
 #: The executors known by name.
-EXECUTORS = ("serial", "processes", "dask")
+EXECUTORS = ("local", "serial", "threads", "processes", "dask")
 #: How long a Dask scheduler given by address has to answer [s].
 DASK_CONNECT_TIMEOUT = 5.0
 #: A "processes" job of fewer simulation steps than this (all runs together; about a
@@ -245,15 +251,17 @@ class Runner:
     many rounds (a bisection) starts its workers once.
 
     Args:
-        executor: "serial", "processes", "dask", a :class:`concurrent.futures.Executor`
-            or a :class:`distributed.Client` (the last two are not closed).
-        workers: worker processes for "processes" and a Dask ``LocalCluster``
-            (default: the number of CPUs).
+        executor: "local", "serial", "threads", "processes", "dask", a
+            :class:`concurrent.futures.Executor` or a :class:`distributed.Client`
+            (the last two are not closed). "local" is "threads" or "processes" as
+            :func:`execute` decides for each round's runs (:func:`local_executor`).
+        workers: threads for "threads", worker processes for "processes" and a Dask
+            ``LocalCluster`` (default: the number of CPUs).
         address: a Dask scheduler address (``"tcp://host:8786"``) for "dask";
             a ``LocalCluster`` is started when None.
     """
 
-    def __init__(self, executor: Any = "processes", workers: int | None = None, address=None):
+    def __init__(self, executor: Any = "local", workers: int | None = None, address=None):
         if isinstance(executor, str) and executor not in EXECUTORS:
             raise ConfigurationError(
                 f"executor must be one of {', '.join(map(repr, EXECUTORS))} (or an Executor "
@@ -273,6 +281,7 @@ class Runner:
         self.workers = workers or os.cpu_count() or 1
         self.address = address
         self._pool: Any = None
+        self._threads: concurrent.futures.ThreadPoolExecutor | None = None
         self._client: Any = None
         self._owned: list[Any] = []
 
@@ -284,10 +293,12 @@ class Runner:
 
     @property
     def kind(self) -> str:
-        """ "serial", "futures" or "dask"."""
+        """ "serial", "futures" or "dask" ("local" is "futures")."""
         if self.executor == "serial":
             return "serial"
-        if self.executor == "processes" or isinstance(self.executor, concurrent.futures.Executor):
+        if self.executor in ("local", "threads", "processes") or isinstance(
+            self.executor, concurrent.futures.Executor
+        ):
             return "futures"
         return "dask"
 
@@ -299,13 +310,19 @@ class Runner:
                 thing.shutdown(wait=True, cancel_futures=True)
             else:
                 thing.close()
-        self._pool = self._client = None
+        self._pool = self._threads = self._client = None
 
     def abort(self) -> None:
         """Stop the worker processes this runner started now, runs in progress included.
 
         For an interruption: the pool's pending calls fail (they are not waited for).
+        Threads cannot be stopped: their calls not yet started are cancelled, and
+        the runs in progress finish in the background.
         """
+        if self._threads is not None:
+            self._threads.shutdown(wait=False, cancel_futures=True)
+            self._owned.remove(self._threads)
+            self._threads = None
         if self._pool is not None:
             with _quiet_cancelled_futures():
                 _terminate_workers(self._pool)
@@ -313,25 +330,36 @@ class Runner:
             self._owned.remove(self._pool)
             self._pool = None
 
-    def map_unordered(self, fn: Callable, items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+    def map_unordered(
+        self, fn: Callable, items: Sequence[Any], local: str = "processes"
+    ) -> Iterator[tuple[int, Any]]:
         """Yield ``(index, fn(item))`` as each call finishes (completion order).
 
-        Closing the iterator early (an exception in the loop that consumes it, a
+        ``local`` ("threads" or "processes") is where the calls of a "local" runner
+        go. Closing the iterator early (an exception in the loop that consumes it, a
         ``KeyboardInterrupt``) cancels the calls not yet started.
         """
         if not items:
             return
-        if self.kind == "serial" or (self.executor == "processes" and len(items) == 1):
+        mode = local if self.executor == "local" else self.executor
+        if mode == "serial" or (mode in ("threads", "processes") and len(items) == 1):
             for i, item in enumerate(items):
                 yield i, fn(item)
         elif self.kind == "futures":
-            yield from self._map_futures(fn, items)
+            yield from self._map_futures(fn, items, mode)
         else:
             yield from self._map_dask(fn, items)
 
-    def _map_futures(self, fn, items):
+    def _map_futures(self, fn, items, mode: Any = "processes"):
         if isinstance(self.executor, concurrent.futures.Executor):
             pool = self.executor
+        elif mode == "threads":
+            if self._threads is None:
+                self._threads = concurrent.futures.ThreadPoolExecutor(
+                    max_workers=self.workers, thread_name_prefix="gripwalk-run"
+                )
+                self._owned.append(self._threads)
+            pool = self._threads
         else:
             if self._pool is None:
                 self._pool = concurrent.futures.ProcessPoolExecutor(
@@ -466,6 +494,21 @@ def _explain_broken_pool(fn: Callable) -> None:
             '`if __name__ == "__main__":` or define the function in a module, or use '
             "executor='serial'"
         ) from None
+
+
+def local_executor(scenarios: Sequence[Scenario], run_fn: RunFunction | None = None) -> str:
+    """Where the "local" executor runs ``scenarios``: "threads" when every run is native
+    (the default run function, the Euler integrator, a native kernel that builds and
+    loads here: it is compiled on first use), else "processes"."""
+    if run_fn is not None or any(sc.integrator != "euler" for sc in scenarios):
+        return "processes"
+    from gripwalk import native
+
+    try:
+        native.ensure()
+    except native.NativeError:
+        return "processes"
+    return "threads"
 
 
 def total_steps(scenarios: Sequence[Scenario]) -> float:
@@ -736,10 +779,11 @@ class Execution:
     (``sweep(base, grid, executor="dask", workers=4)``).
 
     Attributes:
-        executor: "serial", "processes" (default), "dask", a
+        executor: "local" (default: "threads" for native runs, else "processes";
+            :func:`local_executor`), "serial", "threads", "processes", "dask", a
             :class:`concurrent.futures.Executor` or a :class:`distributed.Client`.
-        workers: processes for "processes" and a Dask ``LocalCluster`` (default:
-            the number of CPUs).
+        workers: threads for "threads", processes for "processes" and a Dask
+            ``LocalCluster`` (default: the number of CPUs).
         address: the Dask scheduler (``"tcp://host:8786"``); a ``LocalCluster``
             on this machine when None.
         results_path: a ``.csv`` or ``.parquet`` file; each finished run is written
@@ -751,7 +795,7 @@ class Execution:
             is written.
     """
 
-    executor: Any = "processes"
+    executor: Any = "local"
     workers: int | None = None
     address: str | None = None
     results_path: str | Path | None = None
@@ -856,15 +900,19 @@ def execute(
     try:
         work = partial(run_record, run_fn=run_fn)
         pending = [unique[rid] for rid in todo]
+        local = "processes"
+        if runner.executor == "local" and pending:
+            local = local_executor(pending, run_fn)
         if (
-            runner.executor == "processes"
+            runner.executor in ("local", "processes")
+            and local == "processes"
             and not runner.workers_given
             and run_fn is None
             and total_steps(pending) < SERIAL_BELOW_STEPS
         ):  # a small job: starting the workers would cost more than the runs
             results = Runner("serial").map_unordered(work, pending)
         else:
-            results = runner.map_unordered(work, pending)
+            results = runner.map_unordered(work, pending, local)
         try:
             for i, metrics in results:
                 rid = todo[i]
