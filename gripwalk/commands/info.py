@@ -1,4 +1,4 @@
-"""``gripwalk info``: the robot model and its nominal stance."""
+"""``gripwalk info``: the robot model, its nominal stance and the backend that runs it."""
 
 from __future__ import annotations
 
@@ -75,7 +75,35 @@ def run(args: argparse.Namespace) -> int:
             f"             {leg.number}: ({p[0]: .4f}, {p[1]: .4f}, {p[2]: .4f}) m, "
             f"{np.hypot(*(p[:2] - base[:2])):.4f} m from the base axis"
         )
+    print(f"backend      {backend_line(robot)}")
     return 0
+
+
+def backend_line(robot) -> str:
+    """Which stepper ``simulate(..., backend="auto")`` runs for ``robot`` with the
+    built-in parts and the Euler integrator, and why (never compiles)."""
+    from gripwalk import native
+
+    try:
+        native.check_model(robot.model)
+    except native.NativeError as exc:
+        return f"python (the Python loop: {exc})"
+    path = native.library_path()
+    if path is None:
+        return "python (the Python loop: no C++ compiler found for the native kernel)"
+    if native.available():
+        return f"native (the compiled kernel {path})"
+    if path.is_file():
+        return f"python (the Python loop: the native kernel {path} does not load)"
+    if not native.auto_build():
+        return (
+            f"python (the Python loop: the native kernel is not built and "
+            f"{native.BUILD_ENV}=0; run `{native.BUILD_COMMAND}`)"
+        )
+    return (
+        f"native (the kernel compiles once on the first run, 1-2 minutes, into {path.parent}; "
+        f"or now: `{native.BUILD_COMMAND}`)"
+    )
 
 
 def _span(values) -> str:
