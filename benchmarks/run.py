@@ -15,7 +15,9 @@ Prints one table from one run on one core:
 4. the ratios gripwalk / MuJoCo and gripwalk / floor (medians of the repetitions);
 5. scaling (``bench_scaling.py``): 1, 2, 4 cycles; a 64^2 and a 1024^2 terrain; the
    peak memory of a 60 s walk at dt = 1e-4 s in a subprocess;
-6. the speed-up of ``benchmarks/sweep_speedup.py`` when that file exists.
+6. the speed-up of ``benchmarks/sweep_speedup.py`` when that file exists;
+7. the throughput of ``gripwalk.simulate_many`` on 2 threads against serial
+   (``benchmarks/threads_speedup.py``, target >= 1.8x).
 
 Usage::
 
@@ -82,6 +84,10 @@ def _runs(values) -> str:
     return f"{min(values):.1f}..{max(values):.1f}" if len(values) > 1 else "-"
 
 
+def _seconds(values) -> str:
+    return ", ".join(f"{v:.1f}" for v in values) + " s"
+
+
 def _row(name: str, steps, us: float, wall, runs: str = "-", note: str = "") -> str:
     steps_text = f"{steps:>9,d}" if isinstance(steps, int) else f"{steps:>9}"
     wall_text = f"{wall:>9.2f}" if wall is not None else f"{'-':>9}"
@@ -105,6 +111,17 @@ def _sweep(n_runs: int):
         return None
     try:
         return sweep_speedup(n_runs=n_runs, workers=2)
+    except Exception as exc:  # report, do not lose the rest of the table
+        return {"error": f"{type(exc).__name__}: {exc}"}
+
+
+def _threads(n_runs: int, repeats: int):
+    if not native.available():
+        return None
+    from threads_speedup import threads_speedup
+
+    try:
+        return threads_speedup(n_runs=n_runs, workers=2, repeats=repeats)
     except Exception as exc:  # report, do not lose the rest of the table
         return {"error": f"{type(exc).__name__}: {exc}"}
 
@@ -146,6 +163,7 @@ def main(argv: list[str] | None = None) -> dict:
         if not (args.quick or args.no_memory):
             out["memory"] = memory_peak()
     out["sweep"] = _sweep(args.sweep_runs)
+    out["threads"] = _threads(args.sweep_runs, 1 if args.quick else 2)
     out["elapsed_s"] = time.perf_counter() - t0
 
     # --- the table ---------------------------------------------------------------
@@ -336,6 +354,28 @@ def main(argv: list[str] | None = None) -> dict:
         print(
             f"  sweep speed-up (benchmarks/sweep_speedup.py, n_runs={args.sweep_runs}, "
             f"workers=2): {text}"
+        )
+    th = out["threads"]
+    if th is None:
+        print(f"  threads speed-up: native backend not built ({native.BUILD_COMMAND})")
+    elif "error" in th:
+        print(f"  threads speed-up: failed ({th['error']})")
+    else:
+        verdict = "MET" if th["meets_target"] else "NOT MET"
+        print(
+            f"  ratio {'simulate_many(workers=2)/serial':<48} {th['speedup']:>8.2f}x   "
+            f"target >= {th['target']:g}x: {verdict}"
+        )
+        print(
+            f"    {th['n_runs']} native runs, serial {_seconds(th['serial_s'])}, 2 threads "
+            f"{_seconds(th['threads_s'])} (each of {len(th['speedups'])} repetitions: "
+            f"{', '.join(f'{x:.2f}x' for x in th['speedups'])}); results identical: "
+            f"{th['identical']}; load average {', '.join(map(str, th['load_average']))} "
+            f"on {th['cpu_count']} CPUs"
+        )
+        print(
+            f"    a run spends {th['gil_share']:.0%} of its CPU time in Python (holding the "
+            f"GIL) and the rest in the kernel: at most {th['bound']:.2f}x on 2 threads"
         )
     print(f"\n  total {out['elapsed_s']:.0f} s")
     if args.json:

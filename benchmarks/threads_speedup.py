@@ -1,0 +1,131 @@
+"""Throughput of ``gripwalk.simulate_many`` on threads against the same runs serially.
+
+Runs ``n_runs`` short native simulations (the paper's Comparison I, one terrain
+seed each: about 0.7 s each, 41,250 steps) one after the other, then with
+``simulate_many(scenarios, workers=workers)`` (threads of this process: the native
+kernel releases the GIL while it steps; nothing to start, nothing to pickle),
+round-robin ``repeats`` times, and checks the results are the same bit for bit.
+Target: at least 1.8x on 2 threads on an otherwise idle 2-core machine. The
+1-minute load average before each timing is reported: a load above the CPU count
+means other work shares the cores, and no parallel speed-up can then reach its
+ideal.
+
+Run standalone::
+
+    python benchmarks/threads_speedup.py --n-runs 32 --workers 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import time
+
+#: The speed-up 2 threads should reach (issue 20, goal 3).
+TARGET_SPEEDUP = 1.8
+
+
+def _same(a, b) -> bool:
+    import numpy as np
+
+    return (
+        a.backend == b.backend
+        and a.summary() == b.summary()
+        and all(
+            np.array_equal(getattr(a, k), getattr(b, k))
+            for k in ("time", "q", "v", "gripper_force", "torque")
+        )
+    )
+
+
+def gil_share(scenario) -> float:
+    """The share of a native run's CPU time spent outside the kernel's calls (in Python,
+    holding the GIL): with it, ``workers`` threads can be at most ``1 / share`` times
+    faster than serial (and at most ``workers`` times)."""
+    from gripwalk import native
+    from gripwalk.simulation import simulate
+
+    inside = [0.0]
+    run = native.NativeModel.run
+
+    def timed(self, *args, **kwargs):
+        start = time.thread_time()
+        try:
+            return run(self, *args, **kwargs)
+        finally:
+            inside[0] += time.thread_time() - start
+
+    native.NativeModel.run = timed
+    try:
+        start = time.thread_time()
+        simulate(scenario)
+        total = time.thread_time() - start
+    finally:
+        native.NativeModel.run = run
+    return 1.0 - inside[0] / total
+
+
+def threads_speedup(n_runs: int = 32, workers: int = 2, repeats: int = 2) -> dict:
+    """Time ``n_runs`` short runs serially and with ``simulate_many`` on ``workers`` threads.
+
+    Returns:
+        A dict: n_runs, workers, cpu_count, backend, serial_s and threads_s (wall
+        clock of each repetition [s]), speedups (serial / threaded, each
+        repetition), speedup (their median), target, meets_target, identical (the
+        threaded results equal the serial ones bit for bit), load_average (the
+        1-minute load average before each repetition), gil_share (:func:`gil_share`)
+        and bound (the speed-up it allows on ``workers`` threads).
+    """
+    from gripwalk.scenario import Scenario
+    from gripwalk.simulation import simulate, simulate_many
+
+    base = Scenario.paper_comparison_1()
+    scenarios = [base.replace(seed=seed) for seed in range(n_runs)]
+    simulate(base.replace(seed=n_runs))  # warm this process (imports, the kernel)
+    share = gil_share(base.replace(seed=n_runs))
+    serial_s, threads_s, loads, identical, backend = [], [], [], True, None
+    for _ in range(repeats):
+        loads.append(round(os.getloadavg()[0], 2))
+        start = time.perf_counter()
+        serial = [simulate(sc) for sc in scenarios]
+        serial_s.append(time.perf_counter() - start)
+        start = time.perf_counter()
+        threaded = simulate_many(scenarios, workers=workers)
+        threads_s.append(time.perf_counter() - start)
+        identical = identical and all(_same(a, b) for a, b in zip(serial, threaded, strict=True))
+        backend = serial[0].backend
+        del serial, threaded
+    speedups = [s / t for s, t in zip(serial_s, threads_s, strict=True)]
+    speedup = statistics.median(speedups)
+    return {
+        "n_runs": n_runs,
+        "workers": workers,
+        "cpu_count": os.cpu_count(),
+        "backend": backend,
+        "serial_s": [round(s, 3) for s in serial_s],
+        "threads_s": [round(t, 3) for t in threads_s],
+        "speedups": [round(s, 3) for s in speedups],
+        "speedup": round(speedup, 3),
+        "target": TARGET_SPEEDUP,
+        "meets_target": speedup >= TARGET_SPEEDUP,
+        "identical": identical,
+        "load_average": loads,
+        "gil_share": round(share, 3),
+        "bound": round(min(workers, 1.0 / share), 2),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--n-runs", type=int, default=32)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--repeats", type=int, default=2)
+    args = parser.parse_args()
+    result = threads_speedup(args.n_runs, args.workers, args.repeats)
+    print(json.dumps(result, indent=2))
+
+
+if __name__ == "__main__":
+    main()
