@@ -13,7 +13,7 @@ $(BIN)/python:
 
 $(STAMP): $(BIN)/python pyproject.toml
 	$(BIN)/python -m pip install --quiet -e ".[test,dev,dask]"
-	@# the compiled Euler step (1-2 minutes, cached); gripwalk runs without it
+	@# the compiled Euler step (1-2 minutes, cached); else the first native run compiles it
 	$(BIN)/python -m gripwalk.native build || echo "warning: the native kernel did not build; gripwalk will use its Python loop"
 	touch $(STAMP)
 
