@@ -16,7 +16,14 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.action == "status":
         path = native.library_path()
-        state = "built and loads" if native.available() else "not built"
+        if native.available():
+            state = "built and loads"
+        elif path is not None and path.is_file():
+            state = "built but does not load"
+        elif path is not None and native.auto_build():
+            state = "not built yet (the first native run compiles it)"
+        else:
+            state = "not built"
         print(f"gripwalk native kernel: {state} ({path})")
         return 0
     path = native.library_path()
