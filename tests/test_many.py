@@ -10,7 +10,7 @@ import gripwalk
 from gripwalk.errors import ConfigurationError, GripwalkError
 from gripwalk.scenario import Scenario
 from gripwalk.simulation import simulate, simulate_many
-from gripwalk.studies.sweeps import Runner, local_executor, sweep
+from gripwalk.studies.sweeps import LOCAL_THREADS_BELOW_STEPS, Runner, local_executor, sweep
 
 #: A short walk (one cycle, coarse step, no settling): a fraction of a second.
 SHORT = Scenario.paper_comparison_2(period=1.0).replace(cycles=1, dt=1e-3, settle_time=0.0)
@@ -79,6 +79,8 @@ def test_sweeps_run_native_runs_on_threads_with_the_serial_table(kernel):
     pd.testing.assert_frame_equal(sweep(SHORT, grid, executor="threads", workers=2), serial)
     pd.testing.assert_frame_equal(sweep(SHORT, grid), serial)  # the default: "local"
     assert local_executor([SHORT]) == "threads"
+    long = [SHORT.replace(seed=s) for s in range(LOCAL_THREADS_BELOW_STEPS // 1000)]
+    assert local_executor(long) == "processes"  # processes repay their start-up
     assert local_executor([SHORT.replace(integrator="rk4")]) == "processes"
     assert local_executor([SHORT], run_fn=dict) == "processes"
     with Runner("threads", workers=2) as runner:

@@ -15,7 +15,9 @@ run, with the run's summary metrics flattened into columns (``max_force_1`` ..
 
 Executors: ``"local"`` (the default: ``"threads"`` when the runs are native, that
 is the default run function, the Euler integrator and a native kernel that builds
-here, else ``"processes"``), ``"serial"`` (this process), ``"threads"`` (threads of
+here, and the job is below :data:`LOCAL_THREADS_BELOW_STEPS` steps; else
+``"processes"``, whose start-up a longer job repays, as they do not share the GIL
+for the Python part of each run), ``"serial"`` (this process), ``"threads"`` (threads of
 this process: the native kernel releases the GIL while it steps, so native runs use
 every core with nothing to start or pickle; runs on the Python loop or a user's
 ``run_fn`` hold the GIL and gain little), ``"processes"`` (local worker processes; a
@@ -82,6 +84,12 @@ DASK_CONNECT_TIMEOUT = 5.0
 #: A "processes" job of fewer simulation steps than this (all runs together; about a
 #: second of computing natively) runs in this process, unless ``workers`` is given.
 SERIAL_BELOW_STEPS = 100_000
+#: A "local" job of native runs with fewer simulation steps than this (all runs
+#: together; about 20 s of computing natively) runs on threads; a longer one on worker
+#: processes. Each native run still spends about 40 % of its time in Python, holding
+#: the GIL, so threads reach about 1.5-1.7x on 2 cores and processes about 1.9x once
+#: started (about 1 s): beyond about this many steps the start-up is repaid.
+LOCAL_THREADS_BELOW_STEPS = 2_000_000
 #: Suffixes of the results files.
 RESULT_FORMATS = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet"}
 
@@ -499,8 +507,11 @@ def _explain_broken_pool(fn: Callable) -> None:
 def local_executor(scenarios: Sequence[Scenario], run_fn: RunFunction | None = None) -> str:
     """Where the "local" executor runs ``scenarios``: "threads" when every run is native
     (the default run function, the Euler integrator, a native kernel that builds and
-    loads here: it is compiled on first use), else "processes"."""
+    loads here: it is compiled on first use) and they have fewer than
+    :data:`LOCAL_THREADS_BELOW_STEPS` steps together, else "processes"."""
     if run_fn is not None or any(sc.integrator != "euler" for sc in scenarios):
+        return "processes"
+    if total_steps(scenarios) >= LOCAL_THREADS_BELOW_STEPS:
         return "processes"
     from gripwalk import native
 
@@ -779,7 +790,8 @@ class Execution:
     (``sweep(base, grid, executor="dask", workers=4)``).
 
     Attributes:
-        executor: "local" (default: "threads" for native runs, else "processes";
+        executor: "local" (default: "threads" for native runs of less than
+            :data:`LOCAL_THREADS_BELOW_STEPS` steps, else "processes";
             :func:`local_executor`), "serial", "threads", "processes", "dask", a
             :class:`concurrent.futures.Executor` or a :class:`distributed.Client`.
         workers: threads for "threads", processes for "processes" and a Dask
