@@ -165,15 +165,21 @@ class Terrain:
         heights: node heights [m], shape ``(nx, ny)``, ``heights[i, j]`` at
             ``(x[i], y[j])``; finite.
         seed: the seed the heights were generated from, or ``None``.
+        holes: which nodes have no measured ground, shape ``(nx, ny)``, booleans
+            (``None``: none). A hole still has a height (a file reader interpolates
+            it from the measured nodes around it, :mod:`gripwalk.terrain_files`), so
+            the spline is defined everywhere, but it is ground nobody saw: never a
+            foothold to grasp.
 
     Raises:
-        ConfigurationError: if a grid or the heights break the rules above.
+        ConfigurationError: if a grid, the heights or the holes break the rules above.
     """
 
     __slots__ = (
         "_x",
         "_y",
         "_heights",
+        "_holes",
         "_seed",
         "_spline",
         "_extent",
@@ -184,7 +190,13 @@ class Terrain:
     )
 
     def __init__(
-        self, x: ArrayLike, y: ArrayLike, heights: ArrayLike, *, seed: int | None = None
+        self,
+        x: ArrayLike,
+        y: ArrayLike,
+        heights: ArrayLike,
+        *,
+        seed: int | None = None,
+        holes: ArrayLike | None = None,
     ) -> None:
         self._x, self._y = _check_grid("x", x), _check_grid("y", y)
         z = _as_float_array("heights", heights)
@@ -195,6 +207,14 @@ class Terrain:
         require(bool(np.all(np.isfinite(z))), "heights must be finite, got non-finite values")
         z.flags.writeable = False
         self._heights = z
+        mask = np.zeros(shape, dtype=bool) if holes is None else np.array(holes)
+        require(
+            mask.shape == shape and mask.dtype == np.bool_,
+            f"holes must be booleans of shape (len(x), len(y)) = {shape}, got "
+            f"{mask.dtype} of shape {mask.shape}",
+        )
+        mask.flags.writeable = False
+        self._holes = mask
         self._seed = None if seed is None else check_integer("seed", seed, minimum=0)
         self._spline = RectBivariateSpline(self._x, self._y, z, kx=3, ky=3, s=0)
         self._extent = tuple(float(v) for v in (self._x[0], self._x[-1], self._y[0], self._y[-1]))
@@ -287,6 +307,21 @@ class Terrain:
     def heights(self) -> NDArray[np.float64]:
         """Node heights [m], shape ``(nx, ny)``, read-only."""
         return self._heights
+
+    @property
+    def holes(self) -> NDArray[np.bool_]:
+        """Nodes with no measured ground, shape ``(nx, ny)``, read-only (all False for
+        a synthetic terrain); never graspable."""
+        return self._holes
+
+    @classmethod
+    def from_file(cls, path, **options) -> Terrain:
+        """A terrain read from a height map, point cloud or triangle mesh file:
+        :func:`gripwalk.terrain_files.load_terrain` (its options: ``cell_size``,
+        ``origin``, ``down``)."""
+        from gripwalk.terrain_files import load_terrain
+
+        return load_terrain(path, **options)
 
     @property
     def extent(self) -> tuple[float, float, float, float]:
@@ -479,5 +514,6 @@ class Terrain:
         x0, x1, y0, y1 = self._extent
         return (
             f"Terrain({self._x.size}x{self._y.size} nodes, x in [{x0:.4g}, {x1:.4g}] m, "
-            f"y in [{y0:.4g}, {y1:.4g}] m, rms={self._rms:.4g} m, seed={self._seed})"
+            f"y in [{y0:.4g}, {y1:.4g}] m, rms={self._rms:.4g} m, seed={self._seed}"
+            + (f", {int(self._holes.sum())} holes)" if self._holes.any() else ")")
         )
