@@ -515,7 +515,7 @@ def _margins(r: Run, arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     model, data = dyn.model, dyn.model.createData()
     com = np.array([pin.centerOfMass(model, data, q) for q in arrays["q"]]).reshape(-1, 3)
     mass = float(sum(inertia.mass for inertia in model.inertias))
-    gravity = np.asarray(r.scenario.gravity, dtype=float)
+    gravity = np.asarray(r.scenario.gravity_terrain, dtype=float)
     external = arrays["gripper_force"].sum(axis=1) + arrays["body_force"]
     limits = getattr(r.gripper, "limits", None)
     holding = limits()[0] if limits is not None else r.gripper.holding_force

@@ -168,6 +168,18 @@ class Scenario:
         terrain_hurst: Hurst exponent of the fractal terrain, in (0, 1).
         terrain_size: terrain extent along x and y [m].
         terrain_resolution: grid nodes per axis.
+        terrain: a terrain file (:mod:`gripwalk.terrain_files`): a height map (.npy,
+            .npz, .csv, .tif), a point cloud (.ply, .pcd, .xyz) or a triangle mesh
+            (.obj, .stl, .ply); relative to the working folder (to its own folder in a
+            TOML file); None: the seeded fractal of seed, terrain_roughness,
+            terrain_hurst, terrain_size and terrain_resolution.
+        terrain_cell: the grid spacing of the terrain file [m]: a .npy or .csv height
+            map's (required), another height map's instead of its own, the grid a point
+            cloud or a mesh is sampled on (None: its mean point spacing or edge length).
+        terrain_tilt: (roll, pitch) [deg] of the terrain against the level frame the
+            gravity is given in: pitch > 0 makes the walk along +x climb, roll > 0
+            raises the +y side; (0, 90) is a wall. The terrain keeps its own frame (the
+            walk's) and the gravity turns into it (:attr:`gravity_terrain`).
         dt: time step [s].
         integrator: "euler" (semi-implicit) or "rk4".
         settle_time: time simulated after the last cycle [s].
@@ -219,6 +231,9 @@ class Scenario:
     terrain_hurst: float = 0.8
     terrain_size: tuple[float, float] = (1.2, 1.2)
     terrain_resolution: int = 128
+    terrain: str | None = None
+    terrain_cell: float | None = None
+    terrain_tilt: tuple[float, float] = (0.0, 0.0)
     dt: float = 2e-4
     integrator: str = "euler"
     settle_time: float = 0.25
@@ -292,6 +307,14 @@ class Scenario:
                 detail=" (grid nodes per axis)",
             ),
         )
+        require(
+            self.terrain is None or (isinstance(self.terrain, str) and self.terrain.strip() != ""),
+            f"terrain must be a terrain file path or None, got {self.terrain!r}",
+        )
+        self._set(
+            "terrain_cell", optional("terrain_cell", self.terrain_cell, "m", minimum=0, strict=True)
+        )
+        self._set("terrain_tilt", _tilt(self.terrain_tilt))
         self._set("dt", number("dt", self.dt, "s", minimum=0, strict=True))
         require(
             self.dt <= MAX_TIME_STEP,
@@ -355,6 +378,20 @@ class Scenario:
     def goal(self) -> float:
         """Distance to the goal along x [m]."""
         return self.cycles * self.stride if self.goal_distance is None else self.goal_distance
+
+    @property
+    def gravity_terrain(self) -> tuple[float, float, float]:
+        """The gravity vector in the terrain's (the walk's) frame [m/s^2]: ``gravity``
+        (given in the level frame) turned by ``terrain_tilt``, ``R^T g`` with ``R =
+        Rx(roll) Ry(-pitch)`` the terrain's axes in the level frame. No tilt: ``gravity``."""
+        roll, pitch = (math.radians(a) for a in self.terrain_tilt)
+        if roll == 0.0 and pitch == 0.0:
+            return self.gravity
+        cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+        # columns: the terrain's x, y, z axes in the level frame, Rx(roll) @ Ry(-pitch)
+        axes = ((cp, -sr * sp, cr * sp), (0.0, cr, sr), (-sp, -sr * cp, cr * cp))
+        g = self.gravity
+        return tuple(sum(a * b for a, b in zip(axis, g, strict=True)) for axis in axes)
 
     @property
     def duration(self) -> float:
@@ -423,6 +460,9 @@ class Scenario:
         except (ValueError, RecursionError) as exc:  # a huge integer, arrays nested too deep
             reason = f"{type(exc).__name__}: {str(exc)[:80]}"
             raise ConfigurationError(f"scenario file {file}: not valid TOML ({reason})") from None
+        terrain = values.get("terrain")
+        if isinstance(terrain, str) and terrain.strip() and not Path(terrain).is_absolute():
+            values["terrain"] = str(file.parent / terrain)  # beside the scenario file
         return cls.from_dict(values, source=f"scenario file {file}")
 
     def to_toml(self) -> str:
@@ -514,6 +554,18 @@ def _pair(name: str, value: Any) -> tuple[float, float]:
         pair = ()
     if len(pair) != 2 or not all(math.isfinite(v) and v > 0 for v in pair):
         raise ConfigurationError(f"{name} must be two finite numbers > 0 [m], got {value!r}")
+    return pair
+
+
+def _tilt(value: Any) -> tuple[float, float]:
+    try:
+        pair = tuple(float(v) for v in value)
+    except (TypeError, ValueError, OverflowError):
+        pair = ()
+    if len(pair) != 2 or not all(math.isfinite(v) and abs(v) <= 180 for v in pair):
+        raise ConfigurationError(
+            f"terrain_tilt must be two numbers (roll, pitch) in [-180, 180] [deg], got {value!r}"
+        )
     return pair
 
 

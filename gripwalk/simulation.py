@@ -169,7 +169,9 @@ def native_kernel(backend: str, world: World):
         return None
     try:
         return native.NativeModel(
-            world.dynamics.model, world.robot.gripper_frame_ids, gravity_vector(scenario.gravity)
+            world.dynamics.model,
+            world.robot.gripper_frame_ids,
+            gravity_vector(scenario.gravity_terrain),
         )
     except native.NativeError as exc:
         if backend == "auto":

@@ -232,7 +232,10 @@ def _height_map(file: Path, suffix: str, cells, origin) -> Terrain:
             _fail(f"key 'holes' must be booleans of the heights' shape {heights.shape}")
     cells = cells or stored_cells
     if cells is None:
-        _fail(f"a {suffix} height map stores no cell size: give cell_size [m]")
+        _fail(
+            f"a {suffix} height map stores no cell size: give cell_size [m] (a scenario's "
+            "terrain_cell, --terrain-cell)"
+        )
     nx, ny = heights.shape
     if origin is None and stored_origin is not None:
         origin = np.asarray(stored_origin, dtype=float).ravel().tolist()

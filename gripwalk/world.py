@@ -7,7 +7,8 @@ studies all build a run's world here, so a scenario means the same everywhere:
 - its stance: the scenario's ``base_height`` and ``gripper_distance`` where it sets
   them, else the robot's nominal stance from its leg mapping (the paper robot's
   8 cm and 19 cm; Solo12's own);
-- the terrain: seeded fractal, or flat when the roughness is 0;
+- the terrain: the scenario's terrain file, else seeded fractal, or flat when the
+  roughness is 0; the gravity turned into its frame by ``terrain_tilt``;
 - the parts, each built from the scenario's fields and validating them: the gripper
   model (:class:`~gripwalk.contact.ContactModel`), the controller
   (:class:`~gripwalk.control.PDController`), the gait planner
@@ -19,8 +20,10 @@ studies all build a run's world here, so a scenario means the same everywhere:
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from gripwalk.bodies import BodyContact, ContactSpheres, robot_spheres
@@ -33,6 +36,7 @@ from gripwalk.plan import CrawlPlanner, WalkPlan
 from gripwalk.robot import Robot, load_robot
 from gripwalk.scenario import Scenario
 from gripwalk.terrain import Terrain
+from gripwalk.terrain_files import load_terrain
 
 #: Margin [m] kept between the walk's footprint and the terrain's edges.
 TERRAIN_MARGIN = 0.02
@@ -44,7 +48,11 @@ def make_robot(scenario: Scenario) -> Robot:
 
 
 def make_terrain(scenario: Scenario) -> Terrain:
-    """The scenario's terrain: seeded fractal, or flat when the roughness is 0."""
+    """The scenario's terrain: its file (``scenario.terrain``, read by
+    :func:`~gripwalk.terrain_files.load_terrain` with ``terrain_cell``), else the
+    seeded fractal, or flat when the roughness is 0."""
+    if scenario.terrain is not None:
+        return _terrain_file(scenario.terrain, scenario.terrain_cell)
     if scenario.terrain_roughness == 0.0:
         return Terrain.flat(size=scenario.terrain_size, resolution=8)
     return Terrain.fractal(
@@ -54,6 +62,23 @@ def make_terrain(scenario: Scenario) -> Terrain:
         size=scenario.terrain_size,
         resolution=scenario.terrain_resolution,
     )
+
+
+def _terrain_file(path: str, cell: float | None) -> Terrain:
+    """The terrain of a file, read once per content (a sweep's runs share it; a Terrain
+    is immutable): keyed by the resolved path, its size and modification time."""
+    file = Path(path)
+    try:
+        stat = file.stat()
+        key = (str(file.resolve()), stat.st_size, stat.st_mtime_ns, cell)
+    except OSError:  # missing: load_terrain says so
+        return load_terrain(file, cell_size=cell)
+    return _cached_terrain(key, path)
+
+
+@functools.lru_cache(maxsize=8)
+def _cached_terrain(key: tuple, path: str) -> Terrain:
+    return load_terrain(path, cell_size=key[3])
 
 
 def make_gait(scenario: Scenario) -> CrawlGait:
@@ -96,7 +121,7 @@ def scenario_dynamics(scenario: Scenario, robot: Robot) -> FloatingDynamics:
     return FloatingDynamics(
         robot.model,
         robot.gripper_frame_ids,
-        scenario.gravity,
+        scenario.gravity_terrain,
         scenario.joint_damping,
         scenario.armature,
         robot.joint_v_index,
@@ -112,6 +137,15 @@ def check_walk_fits(scenario: Scenario, terrain: Terrain, gripper_distance: floa
     reach = gripper_distance + TERRAIN_MARGIN
     need = (-reach, scenario.cycles * scenario.stride + reach, -reach, reach)
     x_min, x_max, y_min, y_max = terrain.extent
+    outside = need[0] < x_min or need[1] > x_max or need[2] < y_min or need[3] > y_max
+    if outside and scenario.terrain is not None:
+        raise ConfigurationError(
+            f"terrain file {scenario.terrain}: the walk does not fit on it: it needs x in "
+            f"[{need[0]:.3f}, {need[1]:.3f}] m and y in [{need[2]:.3f}, {need[3]:.3f}] m (it "
+            f"starts at the origin and goes along +x), the terrain covers x in [{x_min:.3f}, "
+            f"{x_max:.3f}] m, y in [{y_min:.3f}, {y_max:.3f}] m; walk fewer cycles or map a "
+            "larger site"
+        )
     if need[0] < x_min or need[1] > x_max or need[2] < y_min or need[3] > y_max:
         raise ConfigurationError(
             f"terrain_size {tuple(scenario.terrain_size)} m is too small for the walk: it needs "

@@ -44,6 +44,18 @@ _FLAGS = {
     "terrain_roughness": (float, "M", "RMS terrain roughness [m] (0: flat)"),
     "terrain_hurst": (float, "H", "Hurst exponent of the fractal terrain, in (0, 1)"),
     "terrain_resolution": (int, "N", "terrain grid nodes per axis"),
+    "terrain": (
+        str,
+        "FILE",
+        "a terrain file: height map (.npy .npz .csv .tif), point cloud (.ply .pcd .xyz) or "
+        "mesh (.obj .stl .ply) (default: the seeded fractal)",
+    ),
+    "terrain_cell": (
+        float,
+        "M",
+        "grid spacing of --terrain [m]: a .npy/.csv map's (required), a cloud's or mesh's "
+        "sampling grid (default: its point spacing)",
+    ),
     "dt": (float, "S", "time step [s]"),
     "integrator": (str, "NAME", "euler (semi-implicit) or rk4"),
     "settle_time": (float, "S", "time simulated after the last cycle [s]"),
@@ -63,6 +75,7 @@ _SPECIAL = (
     "ground_contact",
     "sequence",
     "terrain_size",
+    "terrain_tilt",
     "gravity",
     "urdf",
     "robot",
@@ -202,6 +215,14 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
         "--terrain-size", default=None, metavar="LX,LY", help="terrain extent along x, y [m]"
     )
     parser.add_argument(
+        "--terrain-tilt",
+        default=None,
+        metavar="ROLL,PITCH",
+        help="tilt of the terrain against the gravity's level frame [deg]: pitch > 0 climbs "
+        "along +x, roll > 0 raises +y; 0,90 is a wall (the gravity turns, the walk stays in "
+        "the terrain's frame)",
+    )
+    parser.add_argument(
         "--gravity",
         default=None,
         help=f"a preset ({', '.join(GRAVITY_PRESETS)}) or gx,gy,gz [m/s^2]",
@@ -271,6 +292,7 @@ def scenario_from_args(args: argparse.Namespace, default: str = "comparison-1-sp
         ("--sequence", "sequence"),
         ("--gravity", "gravity"),
         ("--terrain-size", "terrain_size"),
+        ("--terrain-tilt", "terrain_tilt"),
     ):
         text = getattr(args, field)
         if text is None:
@@ -330,7 +352,7 @@ def _shown(name: str, value) -> str:
         return f"{value:g}"
     if isinstance(value, tuple):
         return ",".join(_shown(name, v) for v in value)
-    if name in ("urdf", "legs") and value is not None:
+    if name in ("urdf", "legs", "terrain") and value is not None:
         return Path(value).name
     return str(value)
 

@@ -134,7 +134,7 @@ class LiveCallback:
             holding = limits()[0] if limits is not None else gripper.holding_force
             model = viewer.model
             mass = float(sum(inertia.mass for inertia in model.inertias))
-            gravity = np.asarray(scenario.gravity, dtype=float)
+            gravity = np.asarray(scenario.gravity_terrain, dtype=float)
             self._stability = (model.createData(), mass, gravity, float(holding))
 
     def margins(self, q: np.ndarray, states) -> Margins | None:
