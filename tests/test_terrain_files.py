@@ -340,3 +340,61 @@ def test_the_shipped_samples_match_their_procedure() -> None:
     assert np.array_equal(field.heights, make_samples.boulder_field()["heights"].astype(float))
     total = sum(f.stat().st_size for f in SAMPLES.iterdir() if f.is_file())
     assert total < 300_000
+
+
+# ------------------------------------------------------------------ slopes and walls
+@pytest.mark.parametrize(
+    ("tilt", "expected"),
+    [
+        ((0.0, 0.0), (0.0, 0.0, -1.0)),
+        ((0.0, 30.0), (-0.5, 0.0, -np.sqrt(3) / 2)),  # the walk along +x climbs
+        ((30.0, 0.0), (0.0, -0.5, -np.sqrt(3) / 2)),  # the +y side is higher
+        ((0.0, 90.0), (-1.0, 0.0, 0.0)),  # a wall: up is +x
+        ((0.0, 180.0), (0.0, 0.0, 1.0)),  # a ceiling
+    ],
+)
+def test_terrain_tilt_turns_the_gravity_into_the_terrain_frame(tilt, expected) -> None:
+    scenario = Scenario(gravity=(0.0, 0.0, -1.0), terrain_tilt=tilt)
+    assert np.allclose(scenario.gravity_terrain, expected, atol=1e-12)
+    both = Scenario(gravity=(0.3, -0.2, -1.0), terrain_tilt=(25.0, -40.0)).gravity_terrain
+    assert np.linalg.norm(both) == pytest.approx(np.linalg.norm((0.3, -0.2, -1.0)))
+    one_line_error(lambda: Scenario(terrain_tilt=(0.0, 200.0)), "terrain_tilt", "[-180, 180]")
+
+
+def test_terrain_tilt_from_the_command_line_and_toml(tmp_path: Path) -> None:
+    import argparse
+
+    from gripwalk.commands.options import add_scenario_arguments, scenario_from_args
+
+    parser = argparse.ArgumentParser()
+    add_scenario_arguments(parser)
+    args = parser.parse_args(["--terrain-tilt", "10,90", "--terrain", "a.ply"])
+    scenario = scenario_from_args(args)
+    assert scenario.terrain_tilt == (10.0, 90.0) and scenario.terrain == "a.ply"
+    (tmp_path / "wall.toml").write_text("terrain_tilt = [0, 90]\n")
+    assert Scenario.from_toml(tmp_path / "wall.toml").terrain_tilt == (0.0, 90.0)
+
+
+@pytest.mark.filterwarnings("ignore::gripwalk.errors.GripwalkWarning")
+def test_the_paper_robot_climbs_a_wall_under_moon_gravity_with_spine_grippers() -> None:
+    """terrain_tilt (0, 90): the ground is a wall and the walk along +x goes straight up.
+    Measured (1 cycle of the paper's crawl, the spine preset, lunar 1.62 m/s^2): the
+    goal is reached (4.7 of 5 cm, within the 5 mm tolerance: the stance sags under the
+    weight now along the walk), no gripper lets go (largest force 6.6 N, inside the
+    spine envelope's shear), and over the run the ground carries the weight along +x:
+    the mean of the gripper and body forces is -m g in the terrain's frame."""
+    import gripwalk as gw
+
+    scenario = (
+        Scenario.paper_comparison_1(cycles=1)
+        .with_gripper("spine")
+        .replace(gravity="moon", terrain_tilt=(0.0, 90.0))
+    )
+    assert np.allclose(scenario.gravity_terrain, (-1.62, 0.0, 0.0), atol=1e-12)
+    result = gw.simulate(scenario)
+    summary = result.summary()
+    assert summary["goal_reached"] and not summary["floating"]
+    assert not any(summary["detached"])
+    carried = (result.gripper_force.sum(axis=1) + result.body_force).mean(axis=0)
+    weight = gw.load_robot().mass * np.array((-1.62, 0.0, 0.0))
+    assert np.allclose(carried, -weight, atol=0.01 * np.linalg.norm(weight)), carried
