@@ -62,6 +62,7 @@ nav:
       - The fastest safe gait: guide/safe-speed.md
       - Your own robot: guide/own-robot.md
       - Your own part: guide/own-part.md
+      - Your own site: guide/terrain-files.md
   - Notebooks:
       - Quickstart: notebooks/01_quickstart.ipynb
       - "Comparison I: the trajectory's shape": notebooks/02_comparison_1_shape.ipynb

@@ -15,6 +15,7 @@ from gripwalk.robot import Robot, load_robot
 from gripwalk.scenario import Scenario
 from gripwalk.simulation import simulate
 from gripwalk.terrain import Terrain
+from gripwalk.terrain_files import load_terrain
 
 __version__ = "0.1.0"
 
@@ -32,5 +33,6 @@ __all__ = [
     "UnreachableTargetError",
     "__version__",
     "load_robot",
+    "load_terrain",
     "simulate",
 ]

@@ -3,7 +3,9 @@
 A :class:`Terrain` is an immutable height field ``z = h(x, y)`` [m] on a regular
 grid in the world frame (z up), interpolated by a bicubic interpolating spline
 (``scipy.interpolate.RectBivariateSpline``, ``kx = ky = 3``, ``s = 0``): exact at
-the nodes, C2 inside the extent, with analytic gradients and normals.
+the nodes, C2 inside the extent, with analytic gradients and normals. Terrains read
+from height maps, point clouds and meshes (:mod:`gripwalk.terrain_files`) are the
+same type, with a :attr:`Terrain.holes` mask of the nodes nobody measured.
 
 The paper's terrain is "based on the fractal surfaces theory" with a roughness of
 about one centimetre. :meth:`Terrain.fractal` builds one by spectral synthesis of
@@ -313,15 +315,6 @@ class Terrain:
         """Nodes with no measured ground, shape ``(nx, ny)``, read-only (all False for
         a synthetic terrain); never graspable."""
         return self._holes
-
-    @classmethod
-    def from_file(cls, path, **options) -> Terrain:
-        """A terrain read from a height map, point cloud or triangle mesh file:
-        :func:`gripwalk.terrain_files.load_terrain` (its options: ``cell_size``,
-        ``origin``, ``down``)."""
-        from gripwalk.terrain_files import load_terrain
-
-        return load_terrain(path, **options)
 
     @property
     def extent(self) -> tuple[float, float, float, float]:
