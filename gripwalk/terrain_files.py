@@ -1,8 +1,9 @@
 """Terrain from files: height maps, point clouds and triangle meshes, into one :class:`Terrain`.
 
 :func:`load_terrain` (also ``gripwalk.load_terrain``) reads a file by its suffix and
-returns the same :class:`~gripwalk.terrain.Terrain` every part of gripwalk uses (a height field ``z = h(x, y)`` on a regular grid, its
-bicubic spline, and a ``holes`` mask of the nodes with no measured ground):
+returns the same :class:`~gripwalk.terrain.Terrain` every part of gripwalk uses (a
+height field ``z = h(x, y)`` on a regular grid, its bicubic spline, and a ``holes``
+mask of the nodes with no measured ground):
 
 **Height maps** (the node heights given directly):
 
