@@ -33,12 +33,9 @@ def terrain(heights) -> Terrain:
     return Terrain(AXIS, AXIS, heights)
 
 
-class HoledTerrain(Terrain):
+def HoledTerrain(x, y, heights, holes):  # noqa: N802 (reads as the type it makes)
     """A terrain with a ``holes`` mask, as the terrain readers give (nodes with no data)."""
-
-    def __init__(self, x, y, heights, holes):
-        super().__init__(x, y, heights)
-        self.holes = np.asarray(holes, dtype=bool)
+    return Terrain(x, y, heights, holes=holes)
 
 
 def reason_at(grasp_map: GraspMap, i: int, j: int) -> str:
@@ -83,8 +80,8 @@ def test_bad_gravity_and_holes_are_refused():
     flat = terrain(np.zeros_like(X))
     with pytest.raises(ConfigurationError, match="gravity must be"):
         graspability(flat, gravity=(0.0, 0.0, 0.0))
-    with pytest.raises(ConfigurationError, match="holes must have shape"):
-        graspability(HoledTerrain(AXIS, AXIS, np.zeros_like(X), np.zeros((3, 3))))
+    with pytest.raises(ConfigurationError, match="holes must"):
+        graspability(HoledTerrain(AXIS, AXIS, np.zeros_like(X), np.zeros((3, 3), dtype=bool)))
 
 
 # --- the known shapes ------------------------------------------------------------------------
