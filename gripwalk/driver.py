@@ -102,6 +102,11 @@ class Run:
         self.block_start = 0
         self.stats = _Stats(self.dt)
         self.events: list[Event] = []
+        # where a touch-down can grasp (None: anywhere), and a plan's early stop
+        self.grasp_map = getattr(world, "grasp_map", None)
+        stop = getattr(world.plan, "stop", None)
+        if stop is not None:
+            self.events.append(Event(stop.time, "plan_stop", stop.leg, None, stop.detail))
         self.start_x = float(self.q[0])
         self.goal_x = self.start_x + sc.goal - sc.goal_tolerance
         self.floating = self.goal_event = False
@@ -269,9 +274,11 @@ def _apply_changes(r: Run, t: float, changes) -> None:
 
     A touch-down grasps only when the gripper is within ``grasp_tolerance`` of its
     planned foothold (a gripper far from it, e.g. on a floating robot, closes on
-    nothing: a "miss" event, and it counts as detached); the gripper model's
-    ``anchor_point`` puts the spring's rest point. A detached gripper grasps again
-    only with ``regrasp``.
+    nothing: a "miss" event, and it counts as detached) and, with a grasp map (the
+    world's ``grasp_map``, ``scenario.graspability``), where the map says the rock
+    is graspable under the gripper (else a "miss", not graspable); the gripper
+    model's ``anchor_point`` puts the spring's rest point. A detached gripper grasps
+    again only with ``regrasp``.
     """
     sc, state, positions = r.scenario, r.state, r.dynamics.positions
     regrasp = getattr(r.gripper, "regrasp", sc.regrasp)
@@ -294,6 +301,21 @@ def _apply_changes(r: Run, t: float, changes) -> None:
                         None,
                         f"gripper {miss:.4f} m from its foothold > grasp_tolerance "
                         f"{sc.grasp_tolerance:g} m: nothing to grasp",
+                    )
+                )
+                continue
+            x, y = float(positions[leg, 0]), float(positions[leg, 1])
+            if r.grasp_map is not None and not r.grasp_map.graspable_at(x, y):
+                state[leg] = _DETACHED
+                r.events.append(
+                    Event(
+                        t,
+                        "miss",
+                        leg + 1,
+                        None,
+                        f"gripper {miss:.4f} m from its foothold, on rock that is not "
+                        f"graspable ({r.grasp_map.reason_at(x, y)}) at ({x:.3f}, {y:.3f}) m: "
+                        "nothing to grasp",
                     )
                 )
                 continue

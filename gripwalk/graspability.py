@@ -230,6 +230,12 @@ class GraspMap:
         out = np.where(inside, self.score[i, j], 0.0)
         return float(out) if scalar else out
 
+    def reason_at(self, x: float, y: float) -> str:
+        """Why the gripper holds or not at the world point ``(x, y)`` [m]: the nearest
+        node's entry of :data:`REASONS` ("edge" beyond half a cell outside the map)."""
+        i, j, inside, _ = self._nearest(x, y)
+        return REASONS[int(self.reason[i, j])] if bool(inside) else REASONS[_EDGE]
+
     def points(self, lift: float = 0.0) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The graspable nodes as points ``(N, 3)`` [m] (``lift`` [m] above the ground
         along world z) and their scores ``(N,)``."""

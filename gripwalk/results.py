@@ -59,9 +59,12 @@ class Event:
     Attributes:
         time: when [s].
         kind: "touchdown", "liftoff", "detach", "miss" (a touch-down too far from the
-            foothold to grasp), "collision", "body_contact" (a body, not a gripper,
-            touches the rock: the ``detail`` names it), "floating", "goal" or
-            "left_terrain" (the base left the terrain's extent: the run ends there).
+            foothold to grasp, or, with a grasp map, on rock that is not graspable),
+            "collision", "body_contact" (a body, not a gripper, touches the rock: the
+            ``detail`` names it), "floating", "goal", "left_terrain" (the base left
+            the terrain's extent: the run ends there) or "plan_stop" (the planner
+            stopped short of its goal: the leg that found no foothold, when and why,
+            and how far the plan goes; :class:`~gripwalk.free_gait.FreeGaitStop`).
         gripper: gripper number (1..4) or None.
         force: force norm at the event [N] or None.
         detail: free text.
@@ -178,7 +181,8 @@ class SimulationResult:
           detach_time, detach_force: when and at which ``|F|`` it first broke (None
           when it did not);
         - missed (bools): a touch-down found nothing to grasp (the gripper was
-          farther than ``grasp_tolerance`` from its foothold); miss_time,
+          farther than ``grasp_tolerance`` from its foothold, or on rock the run's
+          grasp map says is not graspable); miss_time,
           miss_distance: when and how far from its foothold it first missed (None
           when it did not);
         - never_grasped_again (bools): the gripper lost its grip (detached or

@@ -58,6 +58,9 @@ else:  # pragma: no cover
 #: library's default for other scenarios.
 PAPER_ANCHOR = "foothold"
 
+#: The gait planners a scenario names (``gait_planner``): the crawl and the free gait.
+GAIT_PLANNERS = ("crawl", "free")
+
 #: Largest time step [s] accepted. Semi-implicit Euler on the paper robot's stiffest
 #: modes (the PD-driven distal joint and the gripper springs) loses stability between
 #: 3e-3 and 4e-3 s with ideal joints (``armature=0``, ``joint_damping=0``: the light
@@ -112,6 +115,9 @@ class Scenario:
         cycles: number of gait cycles.
         sequence: swing order of the legs (a permutation of 1, 2, 3, 4).
         trajectory: "spline" (the paper's cubic splines) or "linear".
+        gait_planner: "crawl" (the paper's fixed-stride crawl) or "free" (the free
+            gait of :mod:`gripwalk.free_gait`: the crawl's timing, each foothold on a
+            graspable point of the default spine gripper's grasp map within reach).
         goal_distance: distance to the goal along x [m]; cycles * stride if None.
         goal_tolerance: how close to the goal counts as reaching it [m].
         urdf: a URDF file; the named ``robot``'s (the paper's quadruped) if None.
@@ -162,6 +168,10 @@ class Scenario:
         body_friction: the Coulomb friction coefficient of the body contacts.
         grasp_tolerance: a touch-down grasps only with the gripper this close to its
             planned foothold [m]; farther (a floating robot), it closes on nothing.
+        graspability: whether a touch-down grasps only where the rock is graspable for
+            the default spine gripper (:mod:`gripwalk.graspability`, the planner's
+            gripper for the free gait); elsewhere it closes on nothing (a "miss", not
+            graspable); False: it grasps anywhere (the paper's).
         gravity: gravity vector [m/s^2] (or a preset name when built in Python).
         seed: terrain seed.
         terrain_roughness: RMS height of the fractal terrain [m] (0 for flat).
@@ -183,6 +193,7 @@ class Scenario:
     cycles: int = 2
     sequence: tuple[int, ...] = (1, 3, 4, 2)
     trajectory: str = "spline"
+    gait_planner: str = "crawl"
     goal_distance: float | None = None
     goal_tolerance: float = 0.005
     urdf: str | None = None
@@ -213,6 +224,7 @@ class Scenario:
     body_damping: float = 50.0
     body_friction: float = 0.8
     grasp_tolerance: float = 0.01
+    graspability: bool = False
     gravity: tuple[float, float, float] = field(default=GRAVITY_PRESETS["paper"])
     seed: int = 0
     terrain_roughness: float = 0.01
@@ -265,6 +277,8 @@ class Scenario:
             "grasp_tolerance",
             number("grasp_tolerance", self.grasp_tolerance, "m", minimum=0, strict=True),
         )
+        check_choice("gait_planner", self.gait_planner, GAIT_PLANNERS)
+        self._set("graspability", check_flag("graspability", self.graspability))
         try:
             gravity = gravity_vector(self.gravity)
         except OverflowError:

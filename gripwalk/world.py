@@ -69,11 +69,17 @@ def stance_of(scenario: Scenario, robot: Robot) -> tuple[float, float]:
     return float(base), float(reach)
 
 
-def make_planner(scenario: Scenario, robot: Robot | None = None) -> CrawlPlanner:
-    """The scenario's gait planner: the crawl gait with its swing shape, from the
-    scenario's stance, or the robot's where the scenario leaves it (None) and
-    ``robot`` is given."""
-    planner = scenario.part(CrawlPlanner, gait=make_gait(scenario))
+def make_planner(scenario: Scenario, robot: Robot | None = None) -> Any:
+    """The scenario's gait planner: the crawl gait with its swing shape (or, with
+    ``gait_planner = "free"``, the free gait of :mod:`gripwalk.free_gait` with the
+    crawl's timing, to the scenario's goal), from the scenario's stance, or the robot's
+    where the scenario leaves it (None) and ``robot`` is given."""
+    if scenario.gait_planner == "free":
+        from gripwalk.free_gait import FreeGaitPlanner
+
+        planner = scenario.part(FreeGaitPlanner, gait=make_gait(scenario), goal=scenario.goal)
+    else:
+        planner = scenario.part(CrawlPlanner, gait=make_gait(scenario))
     if robot is None:
         return planner
     base_height, gripper_distance = planner.stance(robot)
@@ -162,6 +168,9 @@ class World:
             None when the bodies pass through the rock (``scenario.body_contact`` off).
         spheres: the robot's contact spheres (:func:`~gripwalk.bodies.robot_spheres`),
             or None without body contact.
+        grasp_map: where a touch-down can grasp (a
+            :class:`~gripwalk.graspability.GraspMap`: elsewhere it misses, "not
+            graspable"), or None: anywhere (``scenario.graspability`` off).
     """
 
     scenario: Scenario
@@ -174,6 +183,7 @@ class World:
     dynamics: FloatingDynamics
     body_contact: BodyContact | None = None
     spheres: ContactSpheres | None = None
+    grasp_map: Any = None
 
 
 #: A ground that lets a gripper sink more than this [m] under its share of the weight is
@@ -297,11 +307,15 @@ def build_world(
     gripper: Any = None,
     controller: Any = None,
     planner: Any = None,
+    grasp_map: Any = None,
 ) -> World:
     """The run's world: the given robot, terrain and parts, the scenario's where None.
 
     The world's scenario is ``scenario`` with the stance it starts from
-    (:func:`stance_of`) filled in where ``scenario`` leaves it to the robot.
+    (:func:`stance_of`) filled in where ``scenario`` leaves it to the robot. With
+    ``scenario.graspability``, its grasp map is ``grasp_map``, else the map the
+    planner stepped on (a free gait's), else the default spine gripper's on the
+    terrain under the scenario's gravity.
     """
     robot = robot if robot is not None else make_robot(scenario)
     # the stance the walk starts from, recorded in the run's scenario
@@ -310,6 +324,13 @@ def build_world(
         scenario = scenario.replace(base_height=base_height, gripper_distance=gripper_distance)
     terrain = terrain if terrain is not None else make_terrain(scenario)
     planner = planner if planner is not None else make_planner(scenario, robot)
+    plan = plan_walk(scenario, robot, terrain, planner)
+    if scenario.graspability and grasp_map is None:
+        grasp_map = getattr(plan, "grasp_map", None)
+        if grasp_map is None:
+            from gripwalk.graspability import graspability
+
+            grasp_map = graspability(terrain, gravity=scenario.gravity)
     world = World(
         scenario=scenario,
         robot=robot,
@@ -317,10 +338,11 @@ def build_world(
         gripper=gripper if gripper is not None else make_gripper(scenario),
         controller=controller if controller is not None else make_controller(scenario),
         planner=planner,
-        plan=plan_walk(scenario, robot, terrain, planner),
+        plan=plan,
         dynamics=scenario_dynamics(scenario, robot),
         body_contact=scenario.part(BodyContact) if scenario.body_contact else None,
         spheres=robot_spheres(robot) if scenario.body_contact else None,
+        grasp_map=grasp_map if scenario.graspability else None,
     )
     _warn_if_the_joints_sag(world)
     _warn_if_the_ground_is_soft(world)
