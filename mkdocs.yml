@@ -70,6 +70,7 @@ nav:
       - Your own parts: notebooks/05_your_own_parts.ipynb
       - A holding envelope: notebooks/06_holding_envelope.ipynb
       - Stability margins: notebooks/07_stability_margins.ipynb
+      - A free gait on sparse graspable rock: notebooks/08_free_gait.ipynb
   - Command line: cli.md
   - API reference:
       - Overview: api/index.md
@@ -83,6 +84,7 @@ nav:
       - bodies: api/bodies.md
       - stability: api/stability.md
       - graspability: api/graspability.md
+      - free gait: api/free_gait.md
       - dynamics: api/dynamics.md
       - gait, trajectory, plan: api/plan.md
       - kinematics: api/kinematics.md
