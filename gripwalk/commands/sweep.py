@@ -81,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
 
 def format_table(frame, params: list[str], limit: int = 40) -> str:
     """The key columns of a sweep table as text (the first ``limit`` rows)."""
-    columns = ["run_id", *params, "peak_force", "any_detached", "goal_reached", "status"]
+    columns = ["run_id", *params, "peak_force_N", "any_detached", "goal_reached", "status"]
     shown = frame[[c for c in columns if c in frame.columns]]
     text = shown.head(limit).to_string(index=False, float_format=lambda x: f"{x:.4g}")
     if len(frame) > limit:

@@ -78,26 +78,39 @@ def detachment_statistics(
     """Per-group statistics of a sweep's runs (a tidy table, one row per group).
 
     Args:
-        runs: a :func:`~gripwalk.studies.sweeps.sweep` table with ``peak_force``,
+        runs: a :func:`~gripwalk.studies.sweeps.sweep` table with ``peak_force_N``,
             ``any_detached``, ``detached_1..4``, ``floating``, ``goal_reached``,
-            ``mean_force_1..4`` and ``status``.
+            ``mean_force_N_1..4`` and ``status`` (a table of a file written before
+            the units were in the names, with ``peak_force`` and ``mean_force_1..4``,
+            is read too).
         holding_force: the grippers' holding force [N] (a column, for plots).
         stride: the stride R [m]; adds ``speed`` = R / T [m/s] when given.
         by: the grouping columns.
 
     Returns:
-        Columns: the ``by`` columns, ``speed`` [m/s], ``runs``, ``errors``,
+        Columns: the ``by`` columns, ``speed_m_per_s`` [m/s], ``runs``, ``errors``,
         ``detached_runs``, ``detach_probability`` with its 95 % Wilson interval
         ``detach_ci_low`` / ``detach_ci_high``, ``detach_probability_1..4`` (per
         gripper), ``floating_probability``, ``goal_probability``, the peak gripper
-        force ``peak_force_mean``, ``_std``, ``_min``, ``_median``, ``_max`` [N],
-        ``mean_force_mean`` [N] (over grippers and runs) and ``holding_force`` [N].
+        force ``peak_force_mean_N``, ``peak_force_std_N``, ``_min_N``, ``_median_N``,
+        ``_max_N`` [N], ``mean_force_mean_N`` [N] (over grippers and runs),
+        ``holding_force`` [N], then the columns that are the same in every run of
+        the group (the other scenario fields, ``gripwalk_version``, ``model_hash``).
         Probabilities and forces are over the runs that did not fail.
     """
     import numpy as np
     import pandas as pd
 
+    from gripwalk.studies.columns import PROVENANCE, upgrade_column
+    from gripwalk.studies.sweeps import _PARAMETER_COLUMNS
+
     by = list(by)
+    runs = runs.rename(columns=upgrade_column)  # a table read from an older file
+    constant = [
+        c
+        for c in runs.columns
+        if (c in _PARAMETER_COLUMNS or c in PROVENANCE) and c not in by and c != "holding_force"
+    ]
     rows = []
     for key, group in runs.groupby(by, sort=False):
         key = key if isinstance(key, tuple) else (key,)
@@ -105,12 +118,12 @@ def detachment_statistics(
         n = len(ok)
         row: dict[str, Any] = dict(zip(by, key, strict=True))
         if stride is not None and "period" in row:
-            row["speed"] = stride / float(row["period"])
+            row["speed_m_per_s"] = stride / float(row["period"])
         detached = ok["any_detached"].astype(bool) if n else pd.Series(dtype=bool)
         k = int(detached.sum())
         low, high = wilson_interval(k, n)
-        peaks = ok["peak_force"].to_numpy(dtype=float)
-        grip_means = ok[[c for c in ok.columns if c.startswith("mean_force_")]].to_numpy(float)
+        peaks = ok["peak_force_N"].to_numpy(dtype=float)
+        grip_means = ok[[c for c in ok.columns if c.startswith("mean_force_N_")]].to_numpy(float)
         row.update(
             runs=n,
             errors=len(group) - n,
@@ -128,14 +141,17 @@ def detachment_statistics(
         row.update(
             floating_probability=float(ok["floating"].astype(bool).mean()) if n else math.nan,
             goal_probability=float(ok["goal_reached"].astype(bool).mean()) if n else math.nan,
-            peak_force_mean=float(np.mean(peaks)) if n else math.nan,
-            peak_force_std=float(np.std(peaks, ddof=1)) if n > 1 else math.nan,
-            peak_force_min=float(np.min(peaks)) if n else math.nan,
-            peak_force_median=float(np.median(peaks)) if n else math.nan,
-            peak_force_max=float(np.max(peaks)) if n else math.nan,
-            mean_force_mean=float(np.mean(grip_means)) if grip_means.size else math.nan,
+            peak_force_mean_N=float(np.mean(peaks)) if n else math.nan,
+            peak_force_std_N=float(np.std(peaks, ddof=1)) if n > 1 else math.nan,
+            peak_force_min_N=float(np.min(peaks)) if n else math.nan,
+            peak_force_median_N=float(np.median(peaks)) if n else math.nan,
+            peak_force_max_N=float(np.max(peaks)) if n else math.nan,
+            mean_force_mean_N=float(np.mean(grip_means)) if grip_means.size else math.nan,
             holding_force=float(holding_force),
         )
+        for column in constant:  # the same in every run of the group (NaN counts as a value)
+            if group[column].nunique(dropna=False) == 1:
+                row[column] = group[column].iloc[0]
         rows.append(row)
     return pd.DataFrame(rows)
 
@@ -183,13 +199,13 @@ def _plot_monte_carlo(stats: pd.DataFrame, path: str | Path | None = None) -> Fi
         low, high = group["detach_ci_low"].to_numpy(float), group["detach_ci_high"].to_numpy(float)
         err = np.clip([p - low, high - p], 0.0, None)
         ax_p.errorbar(T, p, yerr=err, marker="o", capsize=3, label=str(name))
-        mean = group["peak_force_mean"].to_numpy(float)
-        std = group["peak_force_std"].fillna(0.0).to_numpy(float)
+        mean = group["peak_force_mean_N"].to_numpy(float)
+        std = group["peak_force_std_N"].fillna(0.0).to_numpy(float)
         (line,) = ax_f.plot(T, mean, marker="o", label=f"{name} mean")
         ax_f.fill_between(T, mean - std, mean + std, color=line.get_color(), alpha=0.2)
         ax_f.plot(
             T,
-            group["peak_force_max"],
+            group["peak_force_max_N"],
             ls="--",
             marker="^",
             color=line.get_color(),

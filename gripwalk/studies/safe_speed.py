@@ -414,12 +414,13 @@ def unsafe_reasons(
 
     A run is safe when it ran without error, no gripper detached or missed its
     grasp, the robot never floated, it reached its goal and its peak gripper force
-    stayed below ``force_limit`` [N], or, with ``use_limit``, every gripper's largest
-    use of its holding envelope (``max_grip_use``) stayed below it (a holding
-    envelope has no single force limit), and, with ``min_margin`` [m/s^2], its
-    smallest acceleration margin (``min_acceleration_margin``) stayed at or above
-    it. A row without ``missed`` / ``floating`` / ``goal_reached`` columns (a test's
-    run function) is not judged on them.
+    (``peak_force_N``) stayed below ``force_limit`` [N], or, with ``use_limit``,
+    every gripper's largest use of its holding envelope (``max_grip_use``) stayed
+    below it (a holding envelope has no single force limit), and, with
+    ``min_margin`` [m/s^2], its smallest acceleration margin
+    (``min_acceleration_margin_m_per_s2``) stayed at or above it. A row without
+    ``missed`` / ``floating`` / ``goal_reached`` columns (a test's run function) is
+    not judged on them.
     """
     if row.get("status") != "ok":
         error = str(row.get("error", "") or "")
@@ -437,10 +438,11 @@ def unsafe_reasons(
         use = max(float(row.get(f"max_grip_use_{k}", math.nan)) for k in range(1, 5))
         if not use < use_limit:  # NaN included
             reasons.append("grip use above the limit")
-    elif not row.get("peak_force", math.nan) < force_limit:  # NaN included
+    elif not _cell(row, "peak_force_N", "peak_force") < force_limit:  # NaN included
         reasons.append("peak force above the limit")
     if min_margin is not None and not (
-        float(row.get("min_acceleration_margin", math.nan)) >= min_margin
+        float(_cell(row, "min_acceleration_margin_m_per_s2", "min_acceleration_margin"))
+        >= min_margin
     ):
         reasons.append("margin below the minimum")
     return tuple(reasons)
@@ -470,7 +472,7 @@ class _PeriodGrid:
 def _evaluation(period, seeds, frame, limit, use_limit=None, min_margin=None) -> PeriodEvaluation:
     rows = frame[frame["period"] == float(period)].set_index("seed")
     picked = [rows.loc[s] for s in seeds]
-    peaks = tuple(float(r.get("peak_force", math.nan)) for r in picked)
+    peaks = tuple(float(_cell(r, "peak_force_N", "peak_force")) for r in picked)
     reasons = tuple(unsafe_reasons(r, limit, use_limit, min_margin) for r in picked)
     return PeriodEvaluation(
         period=float(period),
@@ -483,6 +485,14 @@ def _evaluation(period, seeds, frame, limit, use_limit=None, min_margin=None) ->
         run_ids=tuple(str(r["run_id"]) for r in picked),
         reasons=reasons,
     )
+
+
+def _cell(row: Any, name: str, old: str) -> Any:
+    """A row's ``name`` column, else its name before the units were in the names
+    (``old``: a row built by hand or a test's run function), else NaN."""
+    if name in row:
+        return row[name]
+    return row.get(old, math.nan)
 
 
 def _any(row: Any, key: str) -> bool:

@@ -2,9 +2,13 @@
 processes, or on Dask.
 
 A sweep turns scenarios into one table (a :class:`pandas.DataFrame`), one row per
-run, with the run's summary metrics flattened into columns (``max_force_1`` ..
-``max_force_4``, ``detached_1`` ..), the swept parameters, and a stable
-``run_id`` (a hash of the scenario's fields, :func:`run_id`)::
+run: a stable ``run_id`` (a hash of the scenario's fields, :func:`run_id`), the
+swept parameters, the run's summary metrics flattened into columns with their
+units in the names (``max_force_N_1`` .. ``max_force_N_4``, ``detached_1`` ..;
+:mod:`gripwalk.studies.columns`), ``status`` and ``error``, then every other
+scenario parameter (a ``kp`` sweep's rows still say which ``seed``, ``dt`` and
+robot they ran) and the provenance: ``gripwalk_version`` and ``model_hash`` (a
+hash of the robot description's files, :func:`~gripwalk.studies.columns.model_hash`)::
 
     from gripwalk.scenario import Scenario
     from gripwalk.studies.sweeps import sweep
@@ -36,10 +40,14 @@ there (by run id): an interrupted sweep loses only the runs that were in flight.
 Several sweeps may share one results file at once: each write is locked, and
 the file keeps the union of their rows, every run once (:class:`ResultStore`).
 The run id depends on the scenario only, not on the code: start a new results
-file after changing the model.
+file after changing the model (the ``gripwalk_version`` and ``model_hash`` columns
+say which rows were computed by what). Files written before the units were in the
+column names (``peak_force``, ``max_force_1``) resume as well: their columns are
+renamed when read, and the file is rewritten with the new names and columns at
+the next finished run (the old rows' provenance left blank: it is unknown).
 
 Besides the summary keys of :meth:`~gripwalk.results.SimulationResult.summary`,
-each row has ``peak_force`` (the largest ``max_force`` over the grippers [N]),
+each row has ``peak_force_N`` (the largest ``max_force`` over the grippers [N]),
 ``any_detached``, ``any_missed``, ``status`` (``"ok"`` or ``"error"``) and ``error`` (the
 message of a :class:`~gripwalk.errors.GripwalkError` raised by the run, such as
 a divergence; the row then holds what was simulated until then, if anything).
@@ -189,9 +197,14 @@ def run_record(scenario: Scenario, run_fn: RunFunction | None = None) -> dict[st
     A :class:`~gripwalk.errors.GripwalkError` raised by the run gives a row with
     ``status = "error"`` and its message (plus the partial summary a
     :class:`~gripwalk.errors.SimulationDivergedError` carries); any other
-    exception propagates. This is the top-level function that worker processes
-    and Dask workers import.
+    exception propagates. The row ends with the provenance of the worker that ran
+    it: ``gripwalk_version`` and ``model_hash``
+    (:func:`~gripwalk.studies.columns.model_hash`). This is the top-level function
+    that worker processes and Dask workers import.
     """
+    from gripwalk import __version__
+    from gripwalk.studies.columns import model_hash
+
     run_fn = run_fn or simulate_summary
     try:
         record = flatten_summary(run_fn(scenario))
@@ -205,17 +218,24 @@ def run_record(scenario: Scenario, run_fn: RunFunction | None = None) -> dict[st
             except Exception:  # a partial result is a bonus, never required
                 record = {}
         record["status"], record["error"] = "error", f"{type(exc).__name__}: {exc}"
+    record["gripwalk_version"] = __version__
+    record["model_hash"] = model_hash(scenario)
     return record
 
 
 def flatten_summary(summary: Mapping[str, Any]) -> dict[str, Any]:
-    """A summary dict as flat columns: lists become ``key_1 .. key_n``, None becomes NaN.
+    """A summary dict as flat columns: a key with a unit gets it in its name
+    (:func:`~gripwalk.studies.columns.metric_name`: ``max_force`` -> ``max_force_N``),
+    lists become ``key_1 .. key_n`` (``max_force_N_1`` ..), None becomes NaN.
 
-    Adds ``peak_force`` (max over grippers of ``max_force`` [N]), ``any_detached``
+    Adds ``peak_force_N`` (max over grippers of ``max_force`` [N]), ``any_detached``
     and ``any_missed`` when the summary has ``max_force``, ``detached`` and ``missed``.
     """
+    from gripwalk.studies.columns import metric_name
+
     out: dict[str, Any] = {}
     for key, value in summary.items():
+        key = metric_name(key)
         if isinstance(value, (list, tuple)):
             for i, item in enumerate(value, start=1):
                 out[f"{key}_{i}"] = _scalar(item)
@@ -223,7 +243,7 @@ def flatten_summary(summary: Mapping[str, Any]) -> dict[str, Any]:
             out[key] = _scalar(value)
     if "max_force" in summary:
         forces = [float(f) for f in summary["max_force"]]
-        out["peak_force"] = max(forces) if forces else math.nan
+        out["peak_force_N"] = max(forces) if forces else math.nan
     if "detached" in summary:
         out["any_detached"] = bool(any(summary["detached"]))
     if "missed" in summary:
@@ -600,6 +620,7 @@ class ResultStore:
         self.records: dict[str, dict[str, Any]] = {}
         self.columns: list[str] = []
         self._seen: tuple[int, int, int] | None = None  # the file as last read or written
+        self._stale = False  # the file's header has old column names: rewrite, not append
         if self.path is not None:
             self.format = RESULT_FORMATS.get(self.path.suffix.lower())
             if self.format is None:
@@ -635,13 +656,14 @@ class ResultStore:
                 return
             self.records[record["run_id"]] = record
             new = [key for key in record if key not in self.columns]
-            if self.format == "csv" and not new and self._seen is not None:
+            if self.format == "csv" and not new and self._seen is not None and not self._stale:
                 with self.path.open("a", newline="", encoding="utf-8") as handle:
                     handle.write(_csv_line([record.get(c) for c in self.columns]))
                     handle.flush()
             else:
                 self.columns += new
                 self._rewrite()
+                self._stale = False
             self._seen = _identity(self.path)
 
     @contextlib.contextmanager
@@ -702,6 +724,13 @@ class ResultStore:
                 ) from None
         if "run_id" not in frame.columns:
             raise ConfigurationError(f"results file {self.path}: no run_id column")
+        from gripwalk.studies.columns import upgrade_column
+
+        upgraded = {c: upgrade_column(c) for c in frame.columns}
+        if any(old != new for old, new in upgraded.items()):
+            # a file from before the units were in the names: rewrite it at the next add
+            frame = frame.rename(columns=upgraded)
+            self._stale = True
         if replace_columns:
             self.columns = list(frame.columns) + [c for c in self.columns if c not in frame.columns]
         for record in frame.to_dict("records"):
@@ -859,8 +888,9 @@ def sweep(
 
     Returns:
         One row per distinct scenario (in grid order): ``run_id``, the swept
-        parameters, the flattened summary, ``peak_force``, ``any_detached``,
-        ``status`` and ``error``.
+        parameters, the flattened summary (units in the names: ``peak_force_N``
+        ..), ``any_detached``, ``status``, ``error``, every other scenario field,
+        ``gripwalk_version`` and ``model_hash``.
 
     Raises:
         ConfigurationError: a bad grid, executor, worker count or results path.
@@ -897,10 +927,7 @@ def execute(
     for rid, sc in zip(ids, scenarios, strict=True):
         unique.setdefault(rid, sc)
     todo = [rid for rid in unique if rid not in store]
-    rows_params = {
-        rid: {name: _parameter_value(getattr(sc, name)) for name in params}
-        for rid, sc in unique.items()
-    }
+    rows_params = {rid: scenario_columns(sc, params) for rid, sc in unique.items()}
     bar = tqdm(
         total=len(unique),
         initial=len(unique) - len(todo),
@@ -928,7 +955,7 @@ def execute(
         try:
             for i, metrics in results:
                 rid = todo[i]
-                record = {"run_id": rid, **rows_params[rid], **metrics}
+                record = _ordered({"run_id": rid, **rows_params[rid], **metrics}, params)
                 store.add(record)
                 bar.update(1)
                 if on_result is not None:
@@ -943,25 +970,45 @@ def execute(
     return _frame(unique, store, rows_params, params)
 
 
-#: Columns of a stored row that are parameters, not metrics (the summary's "name" is a metric).
-_PARAMETER_COLUMNS = frozenset(f.name for f in fields(Scenario)) - {"name"}
+#: Columns of a stored row that are parameters, not metrics (the scenario's fields).
+_PARAMETER_COLUMNS = frozenset(f.name for f in fields(Scenario))
+
+
+def scenario_columns(scenario: Scenario, params: Sequence[str] = ()) -> dict[str, Any]:
+    """Every field of a scenario as table cells (tuples as "a,b,c", None as NaN), the
+    fields of ``params`` first, then the others in the scenario's order."""
+    names = [*params, *(f.name for f in fields(Scenario) if f.name not in params)]
+    return {name: _parameter_value(getattr(scenario, name)) for name in names}
+
+
+def _ordered(row: Mapping[str, Any], params: Sequence[str]) -> dict[str, Any]:
+    """A row's columns in table order: ``run_id``, the swept parameters, the metrics,
+    ``status``, ``error``, the other scenario fields, the provenance."""
+    from gripwalk.studies.columns import PROVENANCE
+
+    tail = ("status", "error")
+    head = ["run_id", *params]
+    others = [f.name for f in fields(Scenario) if f.name not in params]
+    metrics = [k for k in row if k not in (*head, *tail, *others, *PROVENANCE)]
+    order = [*head, *metrics, *tail, *others, *PROVENANCE]
+    return {k: row[k] for k in order if k in row}
 
 
 def _frame(unique, store, rows_params, params) -> pd.DataFrame:
+    from gripwalk.studies.columns import PROVENANCE
+
     pd = _pandas()
     rows = []
     for rid in unique:
         stored = store.records[rid]
-        metrics = {
-            k: v
-            for k, v in stored.items()
-            if k != "run_id" and k not in params and k not in _PARAMETER_COLUMNS
-        }
-        rows.append({"run_id": rid, **rows_params[rid], **metrics})
-    columns = ["run_id", *params]
+        # the parameters come from the scenario (the run id is its hash), the rest from
+        # the store; a row of an older file has no provenance (NaN: unknown)
+        rest = {k: v for k, v in stored.items() if k != "run_id" and k not in _PARAMETER_COLUMNS}
+        rest.update({k: stored.get(k, math.nan) for k in PROVENANCE})
+        rows.append(_ordered({"run_id": rid, **rows_params[rid], **rest}, params))
+    columns: list[str] = []
     for row in rows:
-        columns += [k for k in row if k not in columns and k not in ("status", "error")]
-    columns += ["status", "error"]
-    frame = pd.DataFrame(rows, columns=columns)
+        columns += [k for k in row if k not in columns]
+    frame = pd.DataFrame(rows, columns=list(_ordered(dict.fromkeys(columns), params)))
     frame["error"] = frame["error"].fillna("").astype(str)
     return frame
