@@ -256,9 +256,9 @@ def test_fastest_safe_period_of_the_paper_lies_between_1_and_2_s():
     limit = found.force_limit
     above = found.runs[found.runs["period"] == found.period]
     below = found.runs[found.runs["period"] == found.lower.period]
-    assert len(above) == 3 and (above["peak_force"] < limit).all()
+    assert len(above) == 3 and (above["peak_force_N"] < limit).all()
     assert not above["any_detached"].any()
-    assert ((below["peak_force"] >= limit) | below["any_detached"]).any()
+    assert ((below["peak_force_N"] >= limit) | below["any_detached"]).any()
     # and an independent simulation of the worst seed on each side agrees
     worst_below = simulate(scenario.replace(period=found.lower.period, seed=found.lower.worst_seed))
     assert max(worst_below.summary()["max_force"]) >= limit
@@ -279,7 +279,7 @@ def test_search_on_the_real_simulation_brackets_a_limit_set_between_its_ends():
     short = Scenario.paper_comparison_2(period=1.0).replace(cycles=1, dt=1e-3, settle_time=0.0)
     # the ends' peak forces with grippers that never let go
     ends = sweep(short.replace(holding_force=1e6), {"period": [1.0, 2.0]}, executor="serial")
-    peak_fast, peak_slow = ends["peak_force"]
+    peak_fast, peak_slow = ends["peak_force_N"]
     assert peak_fast > peak_slow
     holding = 0.5 * (peak_fast + peak_slow) / 0.8
     scenario = short.replace(holding_force=holding)

@@ -80,17 +80,20 @@ def test_run_id_is_a_stable_hash_of_the_scenario():
 def test_sweep_table_columns_and_values_match_simulate(serial_frame):
     frame = serial_frame
     assert list(frame.columns[:3]) == ["run_id", "period", "seed"]
-    for name in ("max_force_1", "max_force_4", "detached_1", "detached_4", "mean_force_2"):
+    for name in ("max_force_N_1", "max_force_N_4", "detached_1", "detached_4", "mean_force_N_2"):
         assert name in frame.columns, name
-    assert list(frame.columns[-2:]) == ["status", "error"]
+    # after the metrics: status, error, the other scenario fields, then the provenance
+    status = list(frame.columns).index("status")
+    assert list(frame.columns[status : status + 3]) == ["status", "error", "name"]
+    assert list(frame.columns[-2:]) == ["gripwalk_version", "model_hash"]
     assert list(frame["run_id"]) == [run_id(sc) for sc in grid_scenarios(SHORT, GRID)]
     assert (frame["status"] == "ok").all()
     summary = simulate(SHORT.replace(period=1.5, seed=1)).summary()
     row = frame.iloc[3]
-    assert [row[f"max_force_{g}"] for g in range(1, 5)] == summary["max_force"]
+    assert [row[f"max_force_N_{g}"] for g in range(1, 5)] == summary["max_force"]
     assert [bool(row[f"detached_{g}"]) for g in range(1, 5)] == summary["detached"]
-    assert row["peak_force"] == max(summary["max_force"])
-    assert row["distance"] == summary["distance"]
+    assert row["peak_force_N"] == max(summary["max_force"])
+    assert row["distance_m"] == summary["distance"]
 
 
 def test_serial_processes_and_dask_give_identical_tables(serial_frame):
@@ -208,7 +211,7 @@ def test_a_failed_run_is_a_row_with_its_error_and_is_not_rerun(tmp_path):
     assert (
         frame["error"].iloc[0] == "SimulationDivergedError: simulation diverged at t = 0.1 s (test)"
     )
-    assert math.isnan(frame["peak_force"].iloc[0]) and frame["peak_force"].iloc[2] == 4.0
+    assert math.isnan(frame["peak_force_N"].iloc[0]) and frame["peak_force_N"].iloc[2] == 4.0
     computed = Counter()
     again = sweep(
         SHORT,
@@ -276,7 +279,7 @@ def test_sweep_command_writes_the_table_and_resumes(tmp_path, capsys, serial_fra
     assert (table["name"] == name).all()
     named = grid_scenarios(SHORT.replace(name=name), GRID)
     assert list(table["run_id"]) == [run_id(sc) for sc in named]
-    assert list(table["max_force_3"]) == list(serial_frame["max_force_3"])
+    assert list(table["max_force_N_3"]) == list(serial_frame["max_force_N_3"])
     assert main(argv) == 0
     assert "4 runs (0 computed, 4 already in" in capsys.readouterr().out
 
@@ -318,12 +321,13 @@ def test_monte_carlo_statistics_are_exact_on_a_known_model(tmp_path):
     assert row["runs"] == 4 and row["detached_runs"] == 2 and row["detach_probability"] == 0.5
     assert row["detach_probability_3"] == 0.5 and row["detach_probability_1"] == 0.0
     assert (row["detach_ci_low"], row["detach_ci_high"]) == wilson_interval(2, 4)
-    assert row["goal_probability"] == 0.5 and row["peak_force_max"] == 6.0
+    assert row["goal_probability"] == 0.5 and row["peak_force_max_N"] == 6.0
     spline_1 = stats.iloc[0]
     assert spline_1["detach_probability"] == 0.0
-    assert spline_1["peak_force_mean"] == pytest.approx(1.15)
-    assert spline_1["peak_force_min"] == 1.0 and spline_1["peak_force_max"] == pytest.approx(1.3)
-    assert stats["speed"].tolist() == [0.05, 0.025, 0.05, 0.025]
+    assert spline_1["peak_force_mean_N"] == pytest.approx(1.15)
+    assert spline_1["peak_force_min_N"] == 1.0
+    assert spline_1["peak_force_max_N"] == pytest.approx(1.3)
+    assert stats["speed_m_per_s"].tolist() == [0.05, 0.025, 0.05, 0.025]
     assert (stats["holding_force"] == SHORT.holding_force).all()
     png = tmp_path / "montecarlo.png"
     plot_monte_carlo(stats, png)
@@ -347,8 +351,8 @@ def test_monte_carlo_runs_the_real_simulation(serial_frame):
         SHORT, periods=[1.0], trajectories=("spline",), seeds=[0, 1], executor="serial"
     )
     assert stats["runs"].tolist() == [2]
-    peaks = serial_frame.loc[serial_frame["period"] == 1.0, "peak_force"]
-    assert stats["peak_force_max"].iloc[0] == peaks.max()
+    peaks = serial_frame.loc[serial_frame["period"] == 1.0, "peak_force_N"]
+    assert stats["peak_force_max_N"].iloc[0] == peaks.max()
     runs = sweep(
         SHORT, {"trajectory": ["spline"], "period": [1.0], "seed": [0, 1]}, executor="serial"
     )

@@ -47,8 +47,8 @@ def test_two_stores_on_one_file_keep_the_union_of_their_rows_once(tmp_path, suff
     assert sorted(stored.records) == [f"id{s:02d}" for s in (0, 1, 3, 4, 5, 6)]
     frame = pd.read_csv(path) if suffix == "csv" else pd.read_parquet(path)
     assert sorted(frame["seed"]) == [0, 1, 3, 4, 5, 6]  # each run once in the file
-    assert frame.set_index("seed").loc[5, "detach_force_1"] == 6.5
-    assert stored.records["id03"]["peak_force"] == 1.0 + 3 / 8
+    assert frame.set_index("seed").loc[5, "detach_force_N_1"] == 6.5
+    assert stored.records["id03"]["peak_force_N"] == 1.0 + 3 / 8
     assert leftovers(tmp_path) == []
 
 

@@ -644,8 +644,13 @@ class ResultStore:
         """Store one row (it must have a ``run_id``) and write it to the file.
 
         A row whose run is already in the file (another sweep on the same file
-        wrote it meanwhile) is not written again; the stored row is kept.
+        wrote it meanwhile) is not written again; the stored row is kept. Columns
+        of the names from before the units were in them (``peak_force``) are
+        stored under their names of now (``peak_force_N``).
         """
+        from gripwalk.studies.columns import upgrade_column
+
+        record = {upgrade_column(key): value for key, value in record.items()}
         if self.path is None:
             self.records[record["run_id"]] = record
             self.columns += [key for key in record if key not in self.columns]
