@@ -9,7 +9,9 @@ joint velocities come from the analytic leg Jacobian, never from differences.
 
 Any other three-joint leg of a URDF gets :class:`NumericLegIK`: damped least
 squares on Pinocchio's frame Jacobian of the leg alone (the rest of the robot
-locked, the base at the identity), warm-started from the previous solution.
+locked, the base at the identity), warm-started from the previous solution;
+its kinematics and a whole trajectory's solve are vectorised in numpy (the
+chain's joint placements and axes read once from the leg's Pinocchio model).
 Both solvers share one interface (:data:`LegIK`): ``inverse``, ``forward``,
 ``jacobian``, ``joint_velocities``, ``lower``, ``upper``, ``reach``, ``lengths``.
 
@@ -207,6 +209,17 @@ class NumericLegIK:
     trajectory stays on the seed's branch (knee up or down); the result depends
     only on the arguments. Not thread-safe: each instance owns one Pinocchio data.
 
+    Vectorised (the default, when the leg's joints are revolute or prismatic
+    and form one chain), the kinematics is numpy over all samples
+    (:class:`_ChainGeometry`) and ``inverse`` gives the sequential answers
+    (within ``tolerance``) without solving each target in turn: every
+    ``_ANCHOR_STRIDE``-th target is solved in order as above, each from the
+    previous one; the targets between two of them start from the interpolation
+    of their solutions and are iterated together; a stretch between two such
+    targets where one does not converge, leaves the limits by more than the
+    slack or jumps more than ``_JUMP`` from its neighbour (another branch) is
+    solved again in order, as the sequential solver does.
+
     Args:
         model: the robot's Pinocchio model.
         leg: leg number (1..4), for messages.
@@ -216,10 +229,15 @@ class NumericLegIK:
             the middle of the joint limits (clipped to [-pi, pi]) if None.
         tolerance: position residual at which a solve stops [m].
         max_iterations: iterations per target before it counts as unreachable.
+        vectorised: numpy kinematics and the batched solve (True), or Pinocchio
+            per sample and the sequential solve (False: the reference).
 
     Attributes:
         lower, upper: joint limits [rad] (3 each).
         seed: the initial guess [rad].
+        vectorised: as the argument; True has no effect when the chain is not
+            one of revolute and prismatic joints (``geometry`` is None).
+        geometry: the chain's numpy kinematics, or None.
     """
 
     def __init__(
@@ -231,8 +249,10 @@ class NumericLegIK:
         seed: np.ndarray | None = None,
         tolerance: float = 1e-12,
         max_iterations: int = 200,
+        vectorised: bool = True,
     ) -> None:
         self.leg = int(leg)
+        self.vectorised = bool(vectorised)
         self.tolerance = float(tolerance)
         self.max_iterations = int(max_iterations)
         ids = [int(j) for j in joint_ids]
@@ -260,6 +280,9 @@ class NumericLegIK:
         self.seed = np.asarray(seed, dtype=float).reshape(3).copy()
         self._q = np.zeros(reduced.nq)
         self._revolute = np.array([_joint_axis(model, j) is not None for j in ids], dtype=float)
+        self.geometry = _ChainGeometry.from_model(
+            reduced, self._chain.joint_ids, self._chain.frame_id
+        )
         self.lengths = self._segment_lengths()
         self._reach = self._joint3_reach()
 
@@ -272,6 +295,8 @@ class NumericLegIK:
     def forward(self, angles: np.ndarray) -> np.ndarray:
         """Gripper position in the base frame [m] for joint angles (..., 3) [rad]."""
         angles = np.asarray(angles, dtype=float)
+        if self._fast:
+            return self.geometry.forward(angles.reshape(-1, 3)).reshape(angles.shape)
         flat = angles.reshape(-1, 3)
         out = np.empty_like(flat)
         chain = self._chain
@@ -288,6 +313,9 @@ class NumericLegIK:
         so world-aligned is base-aligned), linear rows, the leg's columns.
         """
         angles = np.asarray(angles, dtype=float)
+        if self._fast:
+            jac = self.geometry.kinematics(angles.reshape(-1, 3))[1]
+            return jac.reshape(angles.shape[:-1] + (3, 3))
         flat = angles.reshape(-1, 3)
         out = np.empty((flat.shape[0], 3, 3))
         for i, a in enumerate(flat):
@@ -296,6 +324,13 @@ class NumericLegIK:
 
     def joint_velocities(self, angles: np.ndarray, velocities_base: np.ndarray) -> np.ndarray:
         """Joint velocities (..., 3) [rad/s] for gripper velocities in the base frame [m/s]."""
+        if self._fast:
+            velocities = np.asarray(velocities_base, dtype=float)
+            jac = self.jacobian(angles)
+            shape = np.broadcast_shapes(jac.shape[:-1], velocities.shape)
+            jac = np.broadcast_to(jac, shape + (3,)).reshape(-1, 3, 3)
+            rhs = np.broadcast_to(velocities, shape).reshape(-1, 3)
+            return _solve3(jac, rhs).reshape(shape)
         return np.linalg.solve(self.jacobian(angles), np.asarray(velocities_base)[..., None])[
             ..., 0
         ]
@@ -320,23 +355,120 @@ class NumericLegIK:
         """
         targets = np.asarray(targets_base, dtype=float)
         flat = targets.reshape(-1, 3)
-        out = np.empty_like(flat)
         guess = self.seed if initial is None else np.asarray(initial, dtype=float).reshape(3)
-        for i, target in enumerate(flat):
-            angles, residual, ok = self._solve(target, guess)
-            if (not ok or self._violation(angles) > _LIMIT_SLACK) and guess is not self.seed:
-                # lost from the warm start, or wandered onto a branch beyond the
-                # limits: start again from the seed, keep the better answer
-                retry = self._solve(target, self.seed)
-                if retry[2] and (not ok or self._violation(retry[0]) < self._violation(angles)):
-                    angles, residual, ok = retry
-            if not ok:
-                self._raise_unreachable(target, residual, i, times)
-            out[i] = angles
-            guess = angles
+        if self._fast and flat.shape[0] >= _MIN_BATCH:
+            out = self._inverse_batched(flat, guess, times)
+        else:
+            out = np.empty_like(flat)
+            self._inverse_in_order(flat, guess, times, out, 0, flat.shape[0])
         return out.reshape(targets.shape)
 
     # --- internals --------------------------------------------------------------
+    @property
+    def _fast(self) -> bool:
+        return self.vectorised and self.geometry is not None
+
+    def _solve_warm(
+        self, target: np.ndarray, guess: np.ndarray, from_seed: bool
+    ) -> tuple[np.ndarray, float, bool]:
+        """One target from ``guess``, again from the seed when that fails or leaves the limits."""
+        angles, residual, ok = self._solve(target, guess)
+        if (not ok or self._violation(angles) > _LIMIT_SLACK) and not from_seed:
+            # lost from the warm start, or wandered onto a branch beyond the
+            # limits: start again from the seed, keep the better answer
+            retry = self._solve(target, self.seed)
+            if retry[2] and (not ok or self._violation(retry[0]) < self._violation(angles)):
+                angles, residual, ok = retry
+        return angles, residual, ok
+
+    def _inverse_in_order(self, flat, guess, times, out, start, stop) -> None:
+        """The sequential solve of targets ``start:stop`` into ``out``, the first from ``guess``."""
+        from_seed = guess is self.seed
+        for i in range(start, stop):
+            angles, residual, ok = self._solve_warm(flat[i], guess, from_seed)
+            if not ok:
+                self._raise_unreachable(flat[i], residual, i, times)
+            out[i] = angles
+            guess, from_seed = angles, False
+
+    def _inverse_batched(self, flat, guess, times) -> np.ndarray:
+        """The sequential solver's answers: anchors in order, the rest together (class doc)."""
+        n = flat.shape[0]
+        anchors = np.unique(np.r_[np.arange(0, n, _ANCHOR_STRIDE), n - 1])
+        out = np.empty_like(flat)
+        solved = np.ones(anchors.size, dtype=bool)
+        from_seed = guess is self.seed
+        for k, i in enumerate(anchors):
+            angles, residual, ok = self._solve_warm(flat[i], guess, from_seed)
+            if not ok and k == 0:  # the sequential solver's first target exactly
+                self._raise_unreachable(flat[i], residual, i, times)
+            solved[k] = ok
+            if ok:
+                out[i] = angles
+                guess, from_seed = angles, False
+            else:
+                out[i] = guess  # solved again in order below, which raises
+        # target i > 0 belongs to the stretch (anchors[k], anchors[k + 1]]
+        owner = np.searchsorted(anchors, np.arange(1, n), side="left") - 1
+        inner = np.ones(n, dtype=bool)
+        inner[anchors] = False
+        k_in = owner[inner[1:]]
+        lo, hi = anchors[k_in], anchors[k_in + 1]
+        weight = ((np.flatnonzero(inner) - lo) / (hi - lo))[:, None]
+        start = out[lo] + weight * (out[hi] - out[lo])
+        angles, ok = self._solve_batch(flat[inner], start)
+        out[inner] = angles
+        good = np.ones(n, dtype=bool)
+        good[inner] = ok
+        good[anchors] = solved
+        good &= np.maximum(self.lower - out, out - self.upper).max(axis=1) <= _LIMIT_SLACK
+        good[1:] &= np.abs(np.diff(out, axis=0)).max(axis=1) <= _JUMP
+        redo = np.zeros(anchors.size - 1, dtype=bool)
+        redo[owner[~good[1:]]] = True
+        moved = False
+        for k in range(anchors.size - 1):
+            if not (redo[k] or moved):
+                continue
+            a, b = anchors[k], anchors[k + 1]
+            old = out[b].copy()
+            self._inverse_in_order(flat, out[a], times, out, a + 1, b + 1)
+            moved = not solved[k + 1] or bool(np.abs(out[b] - old).max() > _ANCHOR_AGREEMENT)
+        return out
+
+    def _solve_batch(self, targets: np.ndarray, start: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Damped least squares on all targets at once, as :meth:`_solve` does on one.
+
+        Returns the angles (the turn of each revolute joint nearest ``start``) and
+        whether each converged within ``max_iterations``.
+        """
+        angles = np.array(start, dtype=float)
+        ok = np.zeros(angles.shape[0], dtype=bool)
+        active = np.arange(angles.shape[0])
+        q, goal = angles, targets
+        for _ in range(self.max_iterations):
+            position, jac = self.geometry.kinematics(q)
+            error = goal - position
+            residual_sq = np.einsum("ij,ij->i", error, error)
+            done = residual_sq < self.tolerance**2
+            if np.any(done):
+                angles[active[done]] = q[done]
+                ok[active[done]] = True
+                keep = ~done
+                active, q, goal = active[keep], q[keep], goal[keep]
+                error, jac, residual_sq = error[keep], jac[keep], residual_sq[keep]
+            if active.size == 0:
+                break
+            system = np.einsum("nij,nkj->nik", jac, jac)
+            system[:, (0, 1, 2), (0, 1, 2)] += (residual_sq + _DAMPING_FLOOR)[:, None]
+            step = np.einsum("nji,nj->ni", jac, _solve3(system, error))
+            norm = np.abs(step).max(axis=1)
+            big = norm > _MAX_STEP
+            step[big] *= (_MAX_STEP / norm[big])[:, None]
+            q = q + step
+        angles[active] = q
+        turns = np.round((angles - start) / (2.0 * np.pi)) * self._revolute
+        return angles - 2.0 * np.pi * turns, ok
+
     def _set(self, angles: np.ndarray) -> None:
         self._q[self._chain.q_order] = angles
 
@@ -410,6 +542,124 @@ class NumericLegIK:
         )
 
 
+class _ChainGeometry:
+    """Forward kinematics and Jacobian of a 3-joint chain in numpy, over many samples.
+
+    Read once from the leg's reduced Pinocchio model: each joint's fixed placement
+    in its parent joint's frame (``R_k``, ``p_k``), its axis ``a_k`` (unit, in its
+    own frame) and kind (revolute or prismatic), and the gripper's position in
+    joint 3's frame. A point ``x`` of joint k's frame is ``p_k + R_k Rot(a_k, q) x``
+    (revolute, Rodrigues' formula) or ``p_k + R_k (x + q a_k)`` (prismatic) in its
+    parent's; the base is joint 1's parent. The Jacobian columns are
+    ``w_k x (tip - o_k)`` (revolute) and ``w_k`` (prismatic), with ``o_k`` and ``w_k``
+    joint k's origin and axis in the base frame: Pinocchio's LOCAL_WORLD_ALIGNED
+    frame Jacobian, linear rows.
+    """
+
+    def __init__(self, rotations, translations, axes, revolute, tip) -> None:
+        self.translations = [np.asarray(p, dtype=float) for p in translations]
+        self.revolute = tuple(bool(r) for r in revolute)
+        self.tip = np.asarray(tip, dtype=float)
+        self.axes_parent = []  # R_k a_k: joint k's axis in its parent's frame
+        self.maps = []  # x -> [R_k x | R_k (a_k x x) | R_k a_k (a_k . x)], as one (3, 9) product
+        for rotation, axis, rev in zip(rotations, axes, self.revolute, strict=True):
+            rotation = np.asarray(rotation, dtype=float)
+            axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+            cross = np.array(
+                [[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]]
+            )
+            self.axes_parent.append(rotation @ axis)
+            if rev:
+                parts = (rotation, rotation @ cross, rotation @ np.outer(axis, axis))
+                self.maps.append(np.hstack([m.T for m in parts]))
+            else:
+                self.maps.append(rotation.T.copy())
+
+    @classmethod
+    def from_model(
+        cls, model: pin.Model, joint_ids: tuple[int, int, int], frame_id: int
+    ) -> _ChainGeometry | None:
+        """The geometry of ``model``'s chain, or None when it is not one of
+        revolute and prismatic joints from the root to ``frame_id``."""
+        parents = (0,) + tuple(joint_ids[:2])
+        if any(model.parents[j] != p for j, p in zip(joint_ids, parents, strict=True)):
+            return None
+        if model.frames[frame_id].parentJoint != joint_ids[2]:
+            return None
+        motions = [_joint_motion(model, j) for j in joint_ids]
+        if any(m is None for m in motions):
+            return None
+        placements = [model.jointPlacements[j] for j in joint_ids]
+        return cls(
+            rotations=[m.rotation.copy() for m in placements],
+            translations=[m.translation.copy() for m in placements],
+            axes=[m[0] for m in motions],
+            revolute=[m[1] for m in motions],
+            tip=model.frames[frame_id].placement.translation.copy(),
+        )
+
+    def forward(self, angles: np.ndarray) -> np.ndarray:
+        """Gripper positions (N, 3) in the base frame [m] for angles (N, 3) [rad]."""
+        return self._propagate(angles, with_axes=False)[:, 0]
+
+    def kinematics(self, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Gripper positions (N, 3) [m] and their Jacobians (N, 3, 3) for angles (N, 3)."""
+        v = self._propagate(angles, with_axes=True)  # tip, then (o_k, w_k) for k = 3, 2, 1
+        tip = v[:, 0]
+        jac = np.empty(tip.shape + (3,))
+        for k in range(3):
+            origin, axis = v[:, 5 - 2 * k], v[:, 6 - 2 * k]
+            jac[:, :, k] = np.cross(axis, tip - origin) if self.revolute[k] else axis
+        return tip, jac
+
+    def _propagate(self, angles: np.ndarray, with_axes: bool) -> np.ndarray:
+        """The tip (and joint origins and axes) from joint 3's frame down to the base's:
+        (N, 1 or 7, 3), the tip first, then (origin, axis) of joints 3, 2, 1."""
+        angles = np.asarray(angles, dtype=float)
+        n = angles.shape[0]
+        v = np.broadcast_to(self.tip, (n, 1, 3))
+        is_point = np.array([True])
+        for k in (2, 1, 0):
+            q = angles[:, k, None, None]
+            m = v.shape[1]
+            flat = v.reshape(-1, 3)
+            if self.revolute[k]:
+                parts = (flat @ self.maps[k]).reshape(n, m, 9)
+                c, s = np.cos(q), np.sin(q)
+                v = parts[..., 0:3] * c + parts[..., 3:6] * s + parts[..., 6:9] * (1.0 - c)
+            else:
+                v = (flat @ self.maps[k]).reshape(n, m, 3)
+                v[:, is_point] += q * self.axes_parent[k]
+            v[:, is_point] += self.translations[k]
+            if with_axes:
+                joint = np.broadcast_to(
+                    np.stack((self.translations[k], self.axes_parent[k])), (n, 2, 3)
+                )
+                v = np.concatenate((v, joint), axis=1)
+                is_point = np.r_[is_point, True, False]
+        return v
+
+
+def _solve3(matrices: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """x with ``matrices @ x = rhs`` for (N, 3, 3) and (N, 3): Cramer's rule, vectorised
+    (``np.linalg.solve`` costs about 0.3 us per 3 x 3 system; this a tenth)."""
+    a = matrices
+    c0 = np.cross(a[:, :, 1], a[:, :, 2])
+    c1 = np.cross(a[:, :, 2], a[:, :, 0])
+    c2 = np.cross(a[:, :, 0], a[:, :, 1])
+    det = np.einsum("ij,ij->i", a[:, :, 0], c0)
+    # the inverse's rows are the cofactor columns over the determinant
+    x = np.stack(
+        (
+            np.einsum("ij,ij->i", c0, rhs),
+            np.einsum("ij,ij->i", c1, rhs),
+            np.einsum("ij,ij->i", c2, rhs),
+        ),
+        axis=-1,
+    )
+    return x / det[:, None]
+
+
 #: Either solver: what a :class:`~gripwalk.robot.Leg` holds as ``ik``.
 LegIK = AnalyticLegIK | NumericLegIK
 
@@ -419,6 +669,15 @@ _MAX_STEP = 0.5
 #: A warm-started solution this far beyond the joint limits [rad] is solved again
 #: from the seed (the plan may graze the limits, as the analytic solver allows).
 _LIMIT_SLACK = 0.05
+#: The vectorised solve: every this many targets one is solved in order (an
+#: anchor); fewer targets than _MIN_BATCH are all solved in order; consecutive
+#: answers further apart than _JUMP [rad] (in any joint) may be on another branch
+#: than the sequential solver's, and are solved again in order; an anchor moved by
+#: more than _ANCHOR_AGREEMENT [rad] when solved again in order spoils the next stretch.
+_ANCHOR_STRIDE = 256
+_MIN_BATCH = 16
+_JUMP = 0.1
+_ANCHOR_AGREEMENT = 1e-9
 
 
 def _joint_axis(model: pin.Model, joint_id: int) -> tuple[float, float, float] | None:
@@ -429,6 +688,22 @@ def _joint_axis(model: pin.Model, joint_id: int) -> tuple[float, float, float] |
         return tuple(float(a) for a in simple[name])
     if name == "JointModelRevoluteUnaligned":
         return tuple(float(a) for a in joint.extract().axis)
+    return None
+
+
+def _joint_motion(model: pin.Model, joint_id: int) -> tuple[np.ndarray, bool] | None:
+    """A joint's axis (its own frame) and whether it is revolute (else prismatic);
+    None for any other joint (unbounded revolute, spherical, ...)."""
+    axis = _joint_axis(model, joint_id)
+    if axis is not None:
+        return np.array(axis), True
+    joint = model.joints[joint_id]
+    name = joint.shortname()
+    simple = {"JointModelPX": (1, 0, 0), "JointModelPY": (0, 1, 0), "JointModelPZ": (0, 0, 1)}
+    if name in simple:
+        return np.array(simple[name], dtype=float), False
+    if name == "JointModelPrismaticUnaligned":
+        return np.array(joint.extract().axis, dtype=float), False
     return None
 
 
