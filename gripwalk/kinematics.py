@@ -314,7 +314,7 @@ class NumericLegIK:
         """
         angles = np.asarray(angles, dtype=float)
         if self._fast:
-            jac = self.geometry.kinematics(angles.reshape(-1, 3))[1]
+            jac = self.geometry.jacobian(angles.reshape(-1, 3))
             return jac.reshape(angles.shape[:-1] + (3, 3))
         flat = angles.reshape(-1, 3)
         out = np.empty((flat.shape[0], 3, 3))
@@ -325,12 +325,13 @@ class NumericLegIK:
     def joint_velocities(self, angles: np.ndarray, velocities_base: np.ndarray) -> np.ndarray:
         """Joint velocities (..., 3) [rad/s] for gripper velocities in the base frame [m/s]."""
         if self._fast:
+            angles = np.asarray(angles, dtype=float)
             velocities = np.asarray(velocities_base, dtype=float)
-            jac = self.jacobian(angles)
-            shape = np.broadcast_shapes(jac.shape[:-1], velocities.shape)
-            jac = np.broadcast_to(jac, shape + (3,)).reshape(-1, 3, 3)
-            rhs = np.broadcast_to(velocities, shape).reshape(-1, 3)
-            return _solve3(jac, rhs).reshape(shape)
+            shape = np.broadcast_shapes(angles.shape, velocities.shape)
+            q = np.broadcast_to(angles, shape).reshape(-1, 3).T
+            rhs = np.broadcast_to(velocities, shape).reshape(-1, 3).T
+            jac = self.geometry.kinematics_t(np.ascontiguousarray(q))[1]
+            return _solve3(jac, rhs).T.reshape(shape)
         return np.linalg.solve(self.jacobian(angles), np.asarray(velocities_base)[..., None])[
             ..., 0
         ]
@@ -441,31 +442,35 @@ class NumericLegIK:
         Returns the angles (the turn of each revolute joint nearest ``start``) and
         whether each converged within ``max_iterations``.
         """
-        angles = np.array(start, dtype=float)
-        ok = np.zeros(angles.shape[0], dtype=bool)
-        active = np.arange(angles.shape[0])
-        q, goal = angles, targets
+        angles = np.array(start, dtype=float).T  # (3, N): samples last
+        ok = np.zeros(angles.shape[1], dtype=bool)
+        active = np.arange(angles.shape[1])
+        q, goal = angles, np.ascontiguousarray(targets.T)
         for _ in range(self.max_iterations):
-            position, jac = self.geometry.kinematics(q)
+            position, jac = self.geometry.kinematics_t(q)
             error = goal - position
-            residual_sq = np.einsum("ij,ij->i", error, error)
+            residual_sq = (error * error).sum(axis=0)
             done = residual_sq < self.tolerance**2
             if np.any(done):
-                angles[active[done]] = q[done]
+                angles[:, active[done]] = q[:, done]
                 ok[active[done]] = True
                 keep = ~done
-                active, q, goal = active[keep], q[keep], goal[keep]
-                error, jac, residual_sq = error[keep], jac[keep], residual_sq[keep]
+                active, q, goal = active[keep], q[:, keep], goal[:, keep]
+                error, jac, residual_sq = error[:, keep], jac[..., keep], residual_sq[keep]
             if active.size == 0:
                 break
-            system = np.einsum("nij,nkj->nik", jac, jac)
-            system[:, (0, 1, 2), (0, 1, 2)] += (residual_sq + _DAMPING_FLOOR)[:, None]
-            step = np.einsum("nji,nj->ni", jac, _solve3(system, error))
-            norm = np.abs(step).max(axis=1)
+            system = (jac[:, None] * jac[None, :]).sum(axis=2)  # J J^T
+            damping = residual_sq + _DAMPING_FLOOR
+            for i in range(3):
+                system[i, i] += damping
+            step = (jac * _solve3(system, error)[:, None]).sum(axis=0)  # J^T y
+            norm = np.abs(step).max(axis=0)
             big = norm > _MAX_STEP
-            step[big] *= (_MAX_STEP / norm[big])[:, None]
+            if np.any(big):
+                step[:, big] *= _MAX_STEP / norm[big]
             q = q + step
-        angles[active] = q
+        angles[:, active] = q
+        angles = angles.T
         turns = np.round((angles - start) / (2.0 * np.pi)) * self._revolute
         return angles - 2.0 * np.pi * turns, ok
 
@@ -561,7 +566,7 @@ class _ChainGeometry:
         self.revolute = tuple(bool(r) for r in revolute)
         self.tip = np.asarray(tip, dtype=float)
         self.axes_parent = []  # R_k a_k: joint k's axis in its parent's frame
-        self.maps = []  # x -> [R_k x | R_k (a_k x x) | R_k a_k (a_k . x)], as one (3, 9) product
+        self.maps = []  # x -> [R_k x; R_k (a_k x x); R_k a_k (a_k . x)], as one (9, 3) product
         for rotation, axis, rev in zip(rotations, axes, self.revolute, strict=True):
             rotation = np.asarray(rotation, dtype=float)
             axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
@@ -571,9 +576,9 @@ class _ChainGeometry:
             self.axes_parent.append(rotation @ axis)
             if rev:
                 parts = (rotation, rotation @ cross, rotation @ np.outer(axis, axis))
-                self.maps.append(np.hstack([m.T for m in parts]))
+                self.maps.append(np.vstack(parts))
             else:
-                self.maps.append(rotation.T.copy())
+                self.maps.append(rotation.copy())
 
     @classmethod
     def from_model(
@@ -600,64 +605,71 @@ class _ChainGeometry:
 
     def forward(self, angles: np.ndarray) -> np.ndarray:
         """Gripper positions (N, 3) in the base frame [m] for angles (N, 3) [rad]."""
-        return self._propagate(angles, with_axes=False)[:, 0]
+        return self.kinematics_t(np.ascontiguousarray(np.asarray(angles, dtype=float).T))[0].T
 
-    def kinematics(self, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Gripper positions (N, 3) [m] and their Jacobians (N, 3, 3) for angles (N, 3)."""
-        v = self._propagate(angles, with_axes=True)  # tip, then (o_k, w_k) for k = 3, 2, 1
-        tip = v[:, 0]
-        jac = np.empty(tip.shape + (3,))
-        for k in range(3):
-            origin, axis = v[:, 5 - 2 * k], v[:, 6 - 2 * k]
-            jac[:, :, k] = np.cross(axis, tip - origin) if self.revolute[k] else axis
+    def jacobian(self, angles: np.ndarray) -> np.ndarray:
+        """The Jacobians (N, 3, 3) for angles (N, 3) [rad]."""
+        jac = self.kinematics_t(np.ascontiguousarray(np.asarray(angles, dtype=float).T))[1]
+        return np.ascontiguousarray(jac.transpose(2, 0, 1))
+
+    def kinematics_t(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Gripper positions (3, N) [m] and Jacobians (3, 3, N) (row, column, sample)
+        for angles (3, N) [rad]: samples last, so that every operation runs on rows."""
+        n = q.shape[1]
+        c, s = np.cos(q), np.sin(q)
+        tip = self._move(2, np.broadcast_to(self.tip[:, None, None], (3, 1, n)), c, s, q)
+        # frame 2: [w3, tip, o3]; the points are slots 1..2
+        x = np.empty((3, 3, n))
+        x[:, 0] = self.axes_parent[2][:, None]
+        x[:, 1] = tip[:, 0]
+        x[:, 2] = self.translations[2][:, None]
+        y = self._move(1, x, c, s, q, slice(1, 3))
+        # frame 1: [w3, tip, o3, o2, w2]; the points are slots 1..3
+        x = np.empty((3, 5, n))
+        x[:, :3] = y
+        x[:, 3] = self.translations[1][:, None]
+        x[:, 4] = self.axes_parent[1][:, None]
+        z = self._move(0, x, c, s, q, slice(1, 4))
+        tip = z[:, 1]
+        joints = (
+            (self.axes_parent[0][:, None], self.translations[0][:, None]),
+            (z[:, 4], z[:, 3]),
+            (z[:, 0], z[:, 2]),
+        )
+        jac = np.empty((3, 3, n))
+        for k, (axis, origin) in enumerate(joints):
+            jac[:, k] = _cross(axis, tip - origin) if self.revolute[k] else axis
         return tip, jac
 
-    def _propagate(self, angles: np.ndarray, with_axes: bool) -> np.ndarray:
-        """The tip (and joint origins and axes) from joint 3's frame down to the base's:
-        (N, 1 or 7, 3), the tip first, then (origin, axis) of joints 3, 2, 1."""
-        angles = np.asarray(angles, dtype=float)
-        n = angles.shape[0]
-        v = np.broadcast_to(self.tip, (n, 1, 3))
-        is_point = np.array([True])
-        for k in (2, 1, 0):
-            q = angles[:, k, None, None]
-            m = v.shape[1]
-            flat = v.reshape(-1, 3)
-            if self.revolute[k]:
-                parts = (flat @ self.maps[k]).reshape(n, m, 9)
-                c, s = np.cos(q), np.sin(q)
-                v = parts[..., 0:3] * c + parts[..., 3:6] * s + parts[..., 6:9] * (1.0 - c)
-            else:
-                v = (flat @ self.maps[k]).reshape(n, m, 3)
-                v[:, is_point] += q * self.axes_parent[k]
-            v[:, is_point] += self.translations[k]
-            if with_axes:
-                joint = np.broadcast_to(
-                    np.stack((self.translations[k], self.axes_parent[k])), (n, 2, 3)
-                )
-                v = np.concatenate((v, joint), axis=1)
-                is_point = np.r_[is_point, True, False]
-        return v
+    def _move(self, k, x, c, s, q, points=slice(0, 1)) -> np.ndarray:
+        """Vectors x (3, m, N) of joint k's frame in its parent's; ``points`` (the
+        slots that are points, the others directions) get the translations."""
+        m, n = x.shape[1], x.shape[2]
+        flat = (self.maps[k] @ x.reshape(3, -1)).reshape(-1, 3, m, n)
+        if self.revolute[k]:
+            out = flat[0] * c[k] + flat[1] * s[k] + flat[2] * (1.0 - c[k])
+        else:
+            out = flat[0]
+            out[:, points] += self.axes_parent[k][:, None, None] * q[k]
+        out[:, points] += self.translations[k][:, None, None]
+        return out
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross products of the columns of a and b (3, N)."""
+    return np.stack(
+        (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+    )
 
 
 def _solve3(matrices: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """x with ``matrices @ x = rhs`` for (N, 3, 3) and (N, 3): Cramer's rule, vectorised
-    (``np.linalg.solve`` costs about 0.3 us per 3 x 3 system; this a tenth)."""
-    a = matrices
-    c0 = np.cross(a[:, :, 1], a[:, :, 2])
-    c1 = np.cross(a[:, :, 2], a[:, :, 0])
-    c2 = np.cross(a[:, :, 0], a[:, :, 1])
-    det = np.einsum("ij,ij->i", a[:, :, 0], c0)
-    # the inverse's rows are the cofactor columns over the determinant
-    x = np.stack(
-        (
-            np.einsum("ij,ij->i", c0, rhs),
-            np.einsum("ij,ij->i", c1, rhs),
-            np.einsum("ij,ij->i", c2, rhs),
-        ),
-        axis=-1,
-    )
-    return x / det[:, None]
+    """x (3, N) with ``matrices[:, :, n] @ x[:, n] = rhs[:, n]``, matrices (3, 3, N): Cramer's
+    rule on rows (``np.linalg.solve`` on (N, 3, 3) costs several times more)."""
+    a0, a1, a2 = matrices[:, 0], matrices[:, 1], matrices[:, 2]
+    # the inverse's rows are the cross products of the columns, over the determinant
+    c0, c1, c2 = _cross(a1, a2), _cross(a2, a0), _cross(a0, a1)
+    det = (a0 * c0).sum(axis=0)
+    return np.stack(((c0 * rhs).sum(axis=0), (c1 * rhs).sum(axis=0), (c2 * rhs).sum(axis=0))) / det
 
 
 #: Either solver: what a :class:`~gripwalk.robot.Leg` holds as ``ik``.
