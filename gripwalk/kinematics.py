@@ -280,6 +280,7 @@ class NumericLegIK:
         self.seed = np.asarray(seed, dtype=float).reshape(3).copy()
         self._q = np.zeros(reduced.nq)
         self._revolute = np.array([_joint_axis(model, j) is not None for j in ids], dtype=float)
+        self._last = None  # the last batched inverse's (answers, Jacobians)
         self.geometry = _ChainGeometry.from_model(
             reduced, self._chain.joint_ids, self._chain.frame_id
         )
@@ -328,9 +329,13 @@ class NumericLegIK:
             angles = np.asarray(angles, dtype=float)
             velocities = np.asarray(velocities_base, dtype=float)
             shape = np.broadcast_shapes(angles.shape, velocities.shape)
-            q = np.broadcast_to(angles, shape).reshape(-1, 3).T
+            q = np.broadcast_to(angles, shape).reshape(-1, 3)
             rhs = np.broadcast_to(velocities, shape).reshape(-1, 3).T
-            jac = self.geometry.kinematics_t(np.ascontiguousarray(q))[1]
+            last = self._last
+            if last is not None and last[0].shape == q.shape and np.array_equal(last[0], q):
+                jac = last[1]  # the last inverse's answers: its Jacobians are at hand
+            else:
+                jac = self.geometry.kinematics_t(np.ascontiguousarray(q.T))[1]
             return _solve3(jac, rhs).T.reshape(shape)
         return np.linalg.solve(self.jacobian(angles), np.asarray(velocities_base)[..., None])[
             ..., 0
@@ -399,13 +404,17 @@ class NumericLegIK:
         out = np.empty_like(flat)
         solved = np.ones(anchors.size, dtype=bool)
         from_seed = guess is self.seed
+        previous = None
         for k, i in enumerate(anchors):
-            angles, residual, ok = self._solve_warm(flat[i], guess, from_seed)
+            # from the previous anchor's answer, extrapolated along the last two
+            start = guess if previous is None else 2.0 * guess - previous
+            angles, residual, ok = self._solve_warm(flat[i], start, from_seed)
             if not ok and k == 0:  # the sequential solver's first target exactly
                 self._raise_unreachable(flat[i], residual, i, times)
             solved[k] = ok
             if ok:
                 out[i] = angles
+                previous = None if from_seed or k == 0 else guess
                 guess, from_seed = angles, False
             else:
                 out[i] = guess  # solved again in order below, which raises
@@ -417,7 +426,7 @@ class NumericLegIK:
         lo, hi = anchors[k_in], anchors[k_in + 1]
         weight = ((np.flatnonzero(inner) - lo) / (hi - lo))[:, None]
         start = out[lo] + weight * (out[hi] - out[lo])
-        angles, ok = self._solve_batch(flat[inner], start)
+        angles, ok, jac_inner = self._solve_batch(flat[inner], start)
         out[inner] = angles
         good = np.ones(n, dtype=bool)
         good[inner] = ok
@@ -427,22 +436,32 @@ class NumericLegIK:
         redo = np.zeros(anchors.size - 1, dtype=bool)
         redo[owner[~good[1:]]] = True
         moved = False
+        exact = inner & good  # the batch's Jacobians hold there
         for k in range(anchors.size - 1):
             if not (redo[k] or moved):
                 continue
             a, b = anchors[k], anchors[k + 1]
             old = out[b].copy()
             self._inverse_in_order(flat, out[a], times, out, a + 1, b + 1)
+            exact[a + 1 : b + 1] = False
             moved = not solved[k + 1] or bool(np.abs(out[b] - old).max() > _ANCHOR_AGREEMENT)
+        # keep the Jacobians at the answers for joint_velocities (the rates' solve)
+        jac = np.empty((3, 3, n))
+        jac[:, :, inner] = jac_inner
+        rest = np.flatnonzero(~exact)
+        jac[:, :, rest] = self.geometry.kinematics_t(np.ascontiguousarray(out[rest].T))[1]
+        self._last = (out.copy(), jac)
         return out
 
     def _solve_batch(self, targets: np.ndarray, start: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Damped least squares on all targets at once, as :meth:`_solve` does on one.
 
-        Returns the angles (the turn of each revolute joint nearest ``start``) and
-        whether each converged within ``max_iterations``.
+        Returns the angles (the turn of each revolute joint nearest ``start``),
+        whether each converged within ``max_iterations``, and the Jacobians
+        (3, 3, N) at the converged ones.
         """
         angles = np.array(start, dtype=float).T  # (3, N): samples last
+        jac_out = np.empty((3, 3, angles.shape[1]))
         ok = np.zeros(angles.shape[1], dtype=bool)
         active = np.arange(angles.shape[1])
         q, goal = angles, np.ascontiguousarray(targets.T)
@@ -453,6 +472,7 @@ class NumericLegIK:
             done = residual_sq < self.tolerance**2
             if np.any(done):
                 angles[:, active[done]] = q[:, done]
+                jac_out[:, :, active[done]] = jac[..., done]
                 ok[active[done]] = True
                 keep = ~done
                 active, q, goal = active[keep], q[:, keep], goal[:, keep]
@@ -472,7 +492,7 @@ class NumericLegIK:
         angles[:, active] = q
         angles = angles.T
         turns = np.round((angles - start) / (2.0 * np.pi)) * self._revolute
-        return angles - 2.0 * np.pi * turns, ok
+        return angles - 2.0 * np.pi * turns, ok, jac_out
 
     def _set(self, angles: np.ndarray) -> None:
         self._q[self._chain.q_order] = angles
@@ -614,36 +634,48 @@ class _ChainGeometry:
 
     def kinematics_t(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Gripper positions (3, N) [m] and Jacobians (3, 3, N) (row, column, sample)
-        for angles (3, N) [rad]: samples last, so that every operation runs on rows."""
+        for angles (3, N) [rad]: samples last, so that every operation runs on rows.
+
+        Each Jacobian column is formed in its joint's parent frame, where the axis
+        is constant, and carried down with the tip (a rotation keeps cross products).
+        """
         n = q.shape[1]
         c, s = np.cos(q), np.sin(q)
-        tip = self._move(2, np.broadcast_to(self.tip[:, None, None], (3, 1, n)), c, s, q)
-        # frame 2: [w3, tip, o3]; the points are slots 1..2
-        x = np.empty((3, 3, n))
-        x[:, 0] = self.axes_parent[2][:, None]
-        x[:, 1] = tip[:, 0]
-        x[:, 2] = self.translations[2][:, None]
-        y = self._move(1, x, c, s, q, slice(1, 3))
-        # frame 1: [w3, tip, o3, o2, w2]; the points are slots 1..3
-        x = np.empty((3, 5, n))
-        x[:, :3] = y
-        x[:, 3] = self.translations[1][:, None]
-        x[:, 4] = self.axes_parent[1][:, None]
-        z = self._move(0, x, c, s, q, slice(1, 4))
-        tip = z[:, 1]
-        joints = (
-            (self.axes_parent[0][:, None], self.translations[0][:, None]),
-            (z[:, 4], z[:, 3]),
-            (z[:, 0], z[:, 2]),
-        )
+        x = self._move(2, np.broadcast_to(self.tip[:, None, None], (3, 1, n)), c, s, q)[:, 0]
+        for k in (1, 0):
+            # frame k + 1 (joint k + 2's parent): [tip, columns k + 2, ..., 3]
+            column = self._column(k + 1, x[:, 0] if x.ndim == 3 else x)
+            joined = np.empty((3, 3 - k, n))
+            joined[:, 0] = x[:, 0] if x.ndim == 3 else x
+            joined[:, 1] = column
+            if x.ndim == 3:
+                joined[:, 2:] = x[:, 1:]
+            x = self._move(k, joined, c, s, q)
+        tip = x[:, 0]
         jac = np.empty((3, 3, n))
-        for k, (axis, origin) in enumerate(joints):
-            jac[:, k] = _cross(axis, tip - origin) if self.revolute[k] else axis
+        jac[:, 0] = self._column(0, tip)
+        jac[:, 1] = x[:, 1]
+        jac[:, 2] = x[:, 2]
         return tip, jac
+
+    def _column(self, k: int, tip: np.ndarray) -> np.ndarray:
+        """Joint k's Jacobian column (3, N) in its parent's frame, the tip (3, N) there."""
+        axis = self.axes_parent[k]
+        if not self.revolute[k]:
+            return np.broadcast_to(axis[:, None], tip.shape)
+        r = tip - self.translations[k][:, None]
+        return np.stack(
+            (
+                axis[1] * r[2] - axis[2] * r[1],
+                axis[2] * r[0] - axis[0] * r[2],
+                axis[0] * r[1] - axis[1] * r[0],
+            )
+        )
 
     def _move(self, k, x, c, s, q, points=slice(0, 1)) -> np.ndarray:
         """Vectors x (3, m, N) of joint k's frame in its parent's; ``points`` (the
-        slots that are points, the others directions) get the translations."""
+        slots that are points, the others directions: the tip alone) get the
+        translations."""
         m, n = x.shape[1], x.shape[2]
         flat = (self.maps[k] @ x.reshape(3, -1)).reshape(-1, 3, m, n)
         if self.revolute[k]:
