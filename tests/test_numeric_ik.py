@@ -185,3 +185,135 @@ def test_solo12_reach_and_lengths(solo12):
     assert l3 == pytest.approx(np.hypot(0.008, 0.16), abs=1e-12)  # KFE to the foot
     low, high = leg.ik.reach
     assert 0.0 < low < high <= l2 + l3 + 1e-12
+
+
+# --- the vectorised solver (numpy kinematics, batched solve) ----------------------
+def _sequential(robot):
+    """The same robot with the sequential, Pinocchio-per-sample solver on every leg."""
+    other = load_robot(robot=robot)
+    for leg in other.legs:
+        leg.ik.vectorised = False
+    return other
+
+
+@pytest.mark.parametrize("name", ["solo12", "paper_numeric"])
+def test_vectorised_kinematics_is_pinocchios(name, solo12, paper_numeric):
+    robot = {"solo12": solo12, "paper_numeric": paper_numeric}[name]
+    data = robot.model.createData()
+    rng = np.random.default_rng(11)
+    for leg in robot.legs:
+        assert leg.ik.geometry is not None
+        angles = rng.uniform(-np.pi, np.pi, (25, 3))
+        positions, jacobians = leg.ik.forward(angles), leg.ik.jacobian(angles)
+        for a, position, jac in zip(angles, positions, jacobians, strict=True):
+            q = pin.neutral(robot.model)
+            q[leg.q_index] = a
+            pin.forwardKinematics(robot.model, data, q)
+            want = pin.updateFramePlacement(robot.model, data, leg.gripper_frame_id).translation
+            np.testing.assert_allclose(position, want, rtol=0, atol=1e-12)
+            full = pin.computeFrameJacobian(
+                robot.model, data, q, leg.gripper_frame_id, pin.LOCAL_WORLD_ALIGNED
+            )
+            np.testing.assert_allclose(jac, full[:3, leg.v_index], rtol=0, atol=1e-12)
+
+
+def _chain_model():
+    """A 3-joint chain of every supported kind: an unaligned revolute, a prismatic
+    along x, an unaligned prismatic; rotated and offset placements."""
+    model = pin.Model()
+    rotation = pin.rpy.rpyToMatrix(0.3, -0.2, 0.5)
+    joints = (
+        pin.JointModelRevoluteUnaligned(np.array([0.6, 0.0, 0.8])),
+        pin.JointModelPX(),
+        pin.JointModelPrismaticUnaligned(np.array([0.0, 0.6, -0.8])),
+    )
+    parent = 0
+    for k, joint in enumerate(joints):
+        placement = pin.SE3(rotation, np.array([0.1, -0.05 * k, 0.02]))
+        parent = model.addJoint(parent, joint, placement, f"j{k + 1}")
+        model.lowerPositionLimit[k], model.upperPositionLimit[k] = -1.0, 1.0
+    frame = pin.Frame("tip", parent, 0, pin.SE3(rotation, np.array([0.0, 0.03, 0.2])), pin.OP_FRAME)
+    return model, model.addFrame(frame)
+
+
+def test_vectorised_kinematics_of_revolute_and_prismatic_joints():
+    model, frame_id = _chain_model()
+    ik = NumericLegIK(model, 1, (1, 2, 3), frame_id)
+    assert ik.geometry is not None
+    data = model.createData()
+    angles = np.random.default_rng(3).uniform(-1.0, 1.0, (30, 3))
+    positions, jacobians = ik.forward(angles), ik.jacobian(angles)
+    for a, position, jac in zip(angles, positions, jacobians, strict=True):
+        pin.forwardKinematics(model, data, a)
+        want = pin.updateFramePlacement(model, data, frame_id).translation
+        np.testing.assert_allclose(position, want, rtol=0, atol=1e-12)
+        full = pin.computeFrameJacobian(model, data, a, frame_id, pin.LOCAL_WORLD_ALIGNED)
+        np.testing.assert_allclose(jac, full[:3], rtol=0, atol=1e-12)
+    sequential = NumericLegIK(model, 1, (1, 2, 3), frame_id, vectorised=False)
+    path = np.linspace((-0.5, -0.2, 0.1), (0.6, 0.3, -0.2), 400)
+    targets = sequential.forward(path)
+    np.testing.assert_allclose(ik.inverse(targets), sequential.inverse(targets), atol=1e-9)
+
+
+@pytest.fixture(scope="module")
+def solo12_walk():
+    """Solo12's whole planned walk (one cycle), in the driver's blocks, both solvers."""
+    from gripwalk.driver import PLAN_BLOCK
+    from gripwalk.world import build_world
+
+    world = build_world(Scenario(robot="solo12", cycles=1))
+    times = np.arange(round(world.plan.duration / world.scenario.dt)) * world.scenario.dt
+    blocks = [times[k : k + PLAN_BLOCK] for k in range(0, times.size, PLAN_BLOCK)]
+    fast = [world.plan.joint_targets(world.robot, t) for t in blocks]
+    sequential = _sequential("solo12")
+    slow = [world.plan.joint_targets(sequential, t) for t in blocks]
+    return fast, slow
+
+
+def test_batched_inverse_is_the_sequential_one_on_a_solo12_walk(solo12_walk):
+    fast, slow = solo12_walk
+    angles, want = np.concatenate([f[0] for f in fast]), np.concatenate([s[0] for s in slow])
+    worst = np.abs(angles - want).max()
+    assert worst < 1e-9, f"batched and sequential answers differ by {worst:.3g} rad"
+    np.testing.assert_array_equal(np.sign(angles[:, 2::3]), np.sign(want[:, 2::3]))  # knees
+    rates, want_rates = np.concatenate([f[1] for f in fast]), np.concatenate([s[1] for s in slow])
+    np.testing.assert_allclose(rates, want_rates, rtol=0, atol=1e-9)
+
+
+def test_batched_inverse_is_the_sequential_one_on_scattered_targets(solo12):
+    # consecutive targets far apart: every stretch between anchors is solved again in order
+    leg = solo12.legs[0]
+    targets = leg.ik.forward(_sample(_solo12_ranges(leg), np.random.default_rng(21), 300))
+    reference = _sequential("solo12").legs[0].ik
+    np.testing.assert_allclose(leg.ik.inverse(targets), reference.inverse(targets), atol=1e-9)
+    warm = np.array([0.1, 0.5, -1.0])
+    np.testing.assert_allclose(
+        leg.ik.inverse(targets, initial=warm), reference.inverse(targets, initial=warm), atol=1e-9
+    )
+
+
+def test_batched_unreachable_target_names_the_leg_and_time(solo12):
+    leg = solo12.legs[1]
+    start, end = np.array([-0.2, 0.15, -0.2]), np.array([-0.2, 0.15, -0.3])
+    targets = np.linspace(start, end, 600)
+    targets[437] = (-0.2, 0.15, -0.6)  # 0.6 m down: out of reach, between two anchors
+    times = np.arange(600) * 1e-3
+    with pytest.raises(
+        gw.UnreachableTargetError, match=r"leg 2 at t = 0\.4370 s: target \[-0\.2, 0\.15, -0\.6\]"
+    ):
+        leg.ik.inverse(targets, times=times)
+
+
+def test_solo12_run_is_unchanged_by_the_batched_solver():
+    # both solvers stop within 1e-12 m of each target, so their answers differ by
+    # about 1e-11 rad; the run carries that into forces as about 1e-9 relative
+    # (1.2e-9 in leg 2's peak force): hence the absolute floor of 1e-9 (N, m, s)
+    scenario = Scenario(robot="solo12", cycles=1)
+    fast = gw.simulate(scenario).summary()
+    slow = gw.simulate(scenario, robot=_sequential("solo12")).summary()
+    assert fast.keys() == slow.keys()
+    for key, value in slow.items():
+        if isinstance(value, str | bool | type(None)):
+            assert fast[key] == value, key
+        else:  # numbers and lists of numbers
+            np.testing.assert_allclose(fast[key], value, rtol=1e-9, atol=1e-9, err_msg=key)
