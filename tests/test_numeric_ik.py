@@ -313,7 +313,19 @@ def test_solo12_run_is_unchanged_by_the_batched_solver():
     slow = gw.simulate(scenario, robot=_sequential("solo12")).summary()
     assert fast.keys() == slow.keys()
     for key, value in slow.items():
-        if isinstance(value, str | bool | type(None)):
-            assert fast[key] == value, key
-        else:  # numbers and lists of numbers
-            np.testing.assert_allclose(fast[key], value, rtol=1e-9, atol=1e-9, err_msg=key)
+        _assert_close(fast[key], value, key)
+
+
+def _assert_close(got, want, where):
+    if isinstance(want, dict):
+        assert got.keys() == want.keys(), where
+        for key in want:
+            _assert_close(got[key], want[key], f"{where}.{key}")
+    elif isinstance(want, list | tuple):
+        assert len(got) == len(want), where
+        for k, (a, b) in enumerate(zip(got, want, strict=True)):
+            _assert_close(a, b, f"{where}[{k}]")
+    elif isinstance(want, float):
+        assert got == pytest.approx(want, rel=1e-9, abs=1e-9), where
+    else:
+        assert got == want, where
