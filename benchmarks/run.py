@@ -59,6 +59,8 @@ from gripwalk.scenario import Scenario  # noqa: E402
 
 #: The issue's target: a gripwalk step at most this many MuJoCo steps.
 TARGET_RATIO = 2.0
+#: Issue 20, goal 2: Solo12's cost per step at most this many of the paper robot's.
+TARGET_SOLO12 = 1.5
 #: Linear scaling: cost per step within this fraction across cycles and terrain sizes.
 SCALING_TOLERANCE = 0.10
 #: Peak memory limit of the 60 s run [MB].
@@ -156,6 +158,10 @@ def main(argv: list[str] | None = None) -> dict:
             out["native_1"] = gripwalk_cost(sc1, repeats, backend="native")
             out["native_2"] = gripwalk_cost(sc2, few, backend="native")
             out["native_bodies_1"] = gripwalk_cost(sc1b, repeats, backend="native")
+        # Solo12 (numeric IK) against the paper robot (analytic IK), the same default
+        # scenario otherwise, the default backend, as `gripwalk simulate [--robot solo12]`
+        out["paper_default"] = gripwalk_cost(Scenario(), few)
+        out["solo12"] = gripwalk_cost(Scenario(robot="solo12"), few)
         out["mujoco"] = _mujoco(out["comparison_1"]["steps"], repeats)
         out["floor"] = floor_cost(n_steps=20000, repeats=repeats)
         out["cycles"] = cycles_scaling(repeats=scaling_repeats)
@@ -253,6 +259,18 @@ def main(argv: list[str] | None = None) -> dict:
         )
     else:
         print("  MuJoCo: not installed (pip install -e '.[bench]')")
+    defaults = (("Scenario()", "paper_default"), ("Scenario(robot='solo12')", "solo12"))
+    for label, r in ((label, out[key]) for label, key in defaults):
+        print(
+            _row(
+                f"gripwalk simulate({label})",
+                r["steps"],
+                r["us_per_step"],
+                r["wall_us_per_step"],
+                _runs(r["runs"]),
+                f"setup {r['setup_s']:.2f} s of {r['wall_s']:.2f} s",
+            )
+        )
     print(
         _row(
             "floor: Pinocchio FK + 4 J + ABA + integrate",
@@ -276,11 +294,17 @@ def main(argv: list[str] | None = None) -> dict:
             ratios["gripwalk native/MuJoCo"] = n1["us_per_step"] / mj["us_per_step"]
             ratios["gripwalk native/MuJoCo(nstep=N)"] = n1["us_per_step"] / mj["bulk_us"]
         ratios["floor/MuJoCo"] = fl["us_per_step"] / mj["us_per_step"]
+    ratios["Solo12 / paper robot per step"] = (
+        out["solo12"]["us_per_step"] / out["paper_default"]["us_per_step"]
+    )
     out["ratios"] = ratios
     for name, value in ratios.items():
         note = ""
         if name in ("gripwalk python/MuJoCo", "gripwalk native/MuJoCo"):
             note = f"target <= {TARGET_RATIO:g}x: {'MET' if value <= TARGET_RATIO else 'NOT MET'}"
+        elif name == "Solo12 / paper robot per step":
+            met = "MET" if value <= TARGET_SOLO12 else "NOT MET"
+            note = f"target <= {TARGET_SOLO12:g}x: {met}"
         print(f"  ratio {name:<48} {value:>8.1f}x   {note}")
     print()
     cy, te = out["cycles"], out["terrain"]
