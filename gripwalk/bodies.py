@@ -196,12 +196,34 @@ def contact_spheres(
     )
 
 
+#: robot_spheres' answers by (URDF, its modification time, gripper frames, clearance):
+#: reading a robot's collision meshes costs a fifth of a second, a sweep reads them once.
+_SPHERES: dict[tuple, ContactSpheres] = {}
+
+
 def robot_spheres(robot, tip_clearance: float | None = None) -> ContactSpheres:
     """The contact spheres of a :class:`gripwalk.robot.Robot`, from its URDF's
     collision geometry; ``tip_clearance`` (default: the radius of the gripper's own
     collision sphere, else :data:`FOOT_CLEARANCE`: a foot that is part of its lower
-    leg's mesh, as Solo12's, is left to the gripper model that way)."""
+    leg's mesh, as Solo12's, is left to the gripper model that way). Cached per URDF
+    file (and its modification time), gripper frames and clearance."""
     urdf = Path(robot.urdf_path)
+    try:
+        stamp = urdf.stat().st_mtime_ns
+    except OSError:
+        stamp = None
+    key = (str(urdf), stamp, tuple(robot.gripper_frame_ids), tip_clearance, robot.model.nq)
+    if stamp is not None and key in _SPHERES:
+        return _SPHERES[key]
+    spheres = _read_spheres(robot, urdf, tip_clearance)
+    if stamp is not None:
+        if len(_SPHERES) >= 16:
+            _SPHERES.pop(next(iter(_SPHERES)))
+        _SPHERES[key] = spheres
+    return spheres
+
+
+def _read_spheres(robot, urdf: Path, tip_clearance: float | None) -> ContactSpheres:
     dirs = [str(folder) for folder in list(urdf.parents)[:6]]  # where package:// may point
     try:
         geometry = pin.buildGeomFromUrdf(robot.model, str(urdf), pin.COLLISION, package_dirs=dirs)
