@@ -259,7 +259,7 @@ def load_robot(
             gripper frames the mapping names (the message names the file, the
             mapping and what is missing), or the robot name is unknown.
     """
-    urdf, mapping = _resolve(path, legs, robot)
+    urdf, mapping = resolve_description(path, legs, robot)
     ik = mapping.ik if ik is None else ik
     if ik not in IK_CHOICES:
         raise ModelError(f"ik must be one of {', '.join(map(repr, IK_CHOICES))}, got {ik!r}")
@@ -296,8 +296,14 @@ def load_robot(
     )
 
 
-def _resolve(path, legs, robot) -> tuple[Path, LegMapping]:
-    """The URDF and the leg mapping that the arguments of :func:`load_robot` ask for."""
+def resolve_description(path, legs, robot) -> tuple[Path, LegMapping]:
+    """The URDF and the leg mapping that the arguments of :func:`load_robot` ask for
+    (``path`` a URDF file or None, ``legs`` a leg mapping file or None, ``robot`` a
+    name of :data:`~gripwalk.legs.ROBOT_NAMES` or None).
+
+    Raises:
+        ModelError: an unknown robot, or files that do not exist.
+    """
     if robot is not None and robot not in ROBOT_NAMES:
         raise ModelError(f"unknown robot {robot!r}; known robots: {', '.join(ROBOT_NAMES)}")
     if robot == "solo12":

@@ -91,7 +91,9 @@ def test_a_small_job_starts_no_process_pool(monkeypatch):
     small = Scenario.paper_comparison_2(period=1.0).replace(cycles=1, dt=1e-3, settle_time=0.0)
     grid = {"seed": [0, 1, 2]}
     assert total_steps(grid_scenarios(small, grid)) < SERIAL_BELOW_STEPS
-    frame = sweep(small, grid)  # the default executor, "processes", without a worker count
+    frame = sweep(small, grid)  # the default executor, "local", without a worker count
     assert list(frame["seed"]) == [0, 1, 2] and (frame["status"] == "ok").all()
+    frame = sweep(small, grid, workers=2)  # "local" runs a small native job on threads
+    assert (frame["status"] == "ok").all()
     with pytest.raises(AssertionError, match="a process pool was started"):
-        sweep(small, grid, workers=2)  # a worker count asks for the pool
+        sweep(small, grid, executor="processes", workers=2)  # a worker count asks for the pool

@@ -170,9 +170,9 @@ def model_hash(scenario: Scenario) -> str:
     from gripwalk.errors import GripwalkError
 
     try:
-        from gripwalk.robot import _resolve
+        from gripwalk.robot import resolve_description
 
-        urdf, mapping = _resolve(scenario.urdf, scenario.legs, scenario.robot)
+        urdf, mapping = resolve_description(scenario.urdf, scenario.legs, scenario.robot)
         legs = _legs_source(scenario, urdf)
         return _hash_files(str(urdf.resolve()), legs, *_stamps(urdf, legs))
     except (GripwalkError, OSError):

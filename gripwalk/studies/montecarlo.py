@@ -102,14 +102,14 @@ def detachment_statistics(
     import pandas as pd
 
     from gripwalk.studies.columns import PROVENANCE, upgrade_column
-    from gripwalk.studies.sweeps import _PARAMETER_COLUMNS
+    from gripwalk.studies.sweeps import PARAMETER_COLUMNS
 
     by = list(by)
     runs = runs.rename(columns=upgrade_column)  # a table read from an older file
     constant = [
         c
         for c in runs.columns
-        if (c in _PARAMETER_COLUMNS or c in PROVENANCE) and c not in by and c != "holding_force"
+        if (c in PARAMETER_COLUMNS or c in PROVENANCE) and c not in by and c != "holding_force"
     ]
     rows = []
     for key, group in runs.groupby(by, sort=False):

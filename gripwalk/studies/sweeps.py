@@ -976,7 +976,7 @@ def execute(
 
 
 #: Columns of a stored row that are parameters, not metrics (the scenario's fields).
-_PARAMETER_COLUMNS = frozenset(f.name for f in fields(Scenario))
+PARAMETER_COLUMNS = frozenset(f.name for f in fields(Scenario))
 
 
 def scenario_columns(scenario: Scenario, params: Sequence[str] = ()) -> dict[str, Any]:
@@ -1008,7 +1008,7 @@ def _frame(unique, store, rows_params, params) -> pd.DataFrame:
         stored = store.records[rid]
         # the parameters come from the scenario (the run id is its hash), the rest from
         # the store; a row of an older file has no provenance (NaN: unknown)
-        rest = {k: v for k, v in stored.items() if k != "run_id" and k not in _PARAMETER_COLUMNS}
+        rest = {k: v for k, v in stored.items() if k != "run_id" and k not in PARAMETER_COLUMNS}
         rest.update({k: stored.get(k, math.nan) for k in PROVENANCE})
         rows.append(_ordered({"run_id": rid, **rows_params[rid], **rest}, params))
     columns: list[str] = []
