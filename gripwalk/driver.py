@@ -291,33 +291,19 @@ def _apply_changes(r: Run, t: float, changes) -> None:
         elif kind == _ATTACHED and (state[leg] == _SWING or (state[leg] == _DETACHED and regrasp)):
             r.swing_tag[leg] = -1
             miss = float(np.linalg.norm(positions[leg] - foothold))
-            if miss > sc.grasp_tolerance:
-                state[leg] = _DETACHED
-                r.events.append(
-                    Event(
-                        t,
-                        "miss",
-                        leg + 1,
-                        None,
-                        f"gripper {miss:.4f} m from its foothold > grasp_tolerance "
-                        f"{sc.grasp_tolerance:g} m: nothing to grasp",
-                    )
-                )
-                continue
             x, y = float(positions[leg, 0]), float(positions[leg, 1])
-            if r.grasp_map is not None and not r.grasp_map.graspable_at(x, y):
-                state[leg] = _DETACHED
-                r.events.append(
-                    Event(
-                        t,
-                        "miss",
-                        leg + 1,
-                        None,
-                        f"gripper {miss:.4f} m from its foothold, on rock that is not "
-                        f"graspable ({r.grasp_map.reason_at(x, y)}) at ({x:.3f}, {y:.3f}) m: "
-                        "nothing to grasp",
-                    )
+            why = None
+            if miss > sc.grasp_tolerance:
+                why = f"> grasp_tolerance {sc.grasp_tolerance:g} m"
+            elif r.grasp_map is not None and not r.grasp_map.graspable_at(x, y):
+                why = (
+                    f"on rock that is not graspable ({r.grasp_map.reason_at(x, y)}) at "
+                    f"({x:.3f}, {y:.3f}) m"
                 )
+            if why is not None:
+                state[leg] = _DETACHED
+                detail = f"gripper {miss:.4f} m from its foothold {why}: nothing to grasp"
+                r.events.append(Event(t, "miss", leg + 1, None, detail))
                 continue
             state[leg] = _ATTACHED
             r.anchor[leg] = r.gripper.anchor_point(positions[leg], foothold)

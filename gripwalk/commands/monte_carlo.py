@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import argparse
 
-from gripwalk.commands.options import add_base_arguments, base_scenario
+from gripwalk.commands.options import add_base_arguments, base_scenario, execution_options
 
 NAME = "monte-carlo"
 HELP = (
@@ -105,11 +105,7 @@ def run(args: argparse.Namespace) -> int:
             periods=periods,
             trajectories=list(dict.fromkeys(shapes)),
             seeds=seeds,
-            executor=args.executor,
-            workers=args.workers,
-            address=args.address,
-            results_path=args.out,
-            progress=args.progress,
+            **execution_options(args, args.out),
         )
     except KeyboardInterrupt:
         raise KeyboardInterrupt(

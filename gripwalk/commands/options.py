@@ -484,3 +484,15 @@ def _values(key: str, annotation: str, text: str, item: str) -> list:
         else:
             values.append(part)
     return values
+
+
+def execution_options(args: argparse.Namespace, results: str | None = None) -> dict:
+    """The keywords of :class:`~gripwalk.studies.sweeps.Execution` that the executor
+    flags give (``add_base_arguments``), with ``results`` as the results file."""
+    return {
+        "executor": args.executor,
+        "workers": args.workers,
+        "address": args.address,
+        "results_path": results,
+        "progress": args.progress,
+    }

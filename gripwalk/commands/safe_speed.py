@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import argparse
 
-from gripwalk.commands.options import add_base_arguments, base_scenario
+from gripwalk.commands.options import add_base_arguments, base_scenario, execution_options
 
 NAME = "safe-speed"
 HELP = (
@@ -112,9 +112,5 @@ def search(scenario, seeds, args: argparse.Namespace):
         t_max=args.t_max,
         tolerance=args.tolerance,
         min_margin=args.min_margin,
-        executor=args.executor,
-        workers=args.workers,
-        address=args.address,
-        results_path=args.out,
-        progress=args.progress,
+        **execution_options(args, args.out),
     )

@@ -13,7 +13,12 @@ from __future__ import annotations
 
 import argparse
 
-from gripwalk.commands.options import add_base_arguments, base_scenario, parse_grid
+from gripwalk.commands.options import (
+    add_base_arguments,
+    base_scenario,
+    execution_options,
+    parse_grid,
+)
 
 NAME = "sweep"
 HELP = "simulate a grid of scenarios (serial, local threads or processes, or Dask) into one table"
@@ -60,11 +65,7 @@ def run(args: argparse.Namespace) -> int:
         frame = sweep(
             base,
             grid,
-            executor=args.executor,
-            workers=args.workers,
-            address=args.address,
-            results_path=args.out,
-            progress=args.progress,
+            **execution_options(args, args.out),
         )
     except KeyboardInterrupt:
         raise KeyboardInterrupt(
