@@ -210,7 +210,7 @@ CASES: dict[str, tuple[Scenario, Callable]] = {
         held_in_shear,
     ),
     "spine_on_earth": (
-        Scenario.paper_comparison_1("spline", cycles=1, kp=10.0, **EVERY_STEP)
+        Scenario.paper_comparison_1("spline", cycles=1, period=2.0, kp=10.0, **EVERY_STEP)
         .with_gripper("spine")
         .replace(gravity="earth"),
         pressed_in,
