@@ -497,11 +497,11 @@ def _result(r: Run, stepper, steps: int) -> SimulationResult:
         "max_force": r.stats.max.copy(),
         "max_force_time": r.stats.max_time.copy(),
         "max_grip_use": r.stats.max_use.copy(),
+        "max_grip_use_time": r.stats.max_use_time.copy(),
+        "grip_use_direction": list(r.stats.use_direction),
         "max_depth": r.stats.max_depth,
         "max_depth_time": r.stats.max_depth_time,
         "max_depth_part": r.stats.max_depth_part,
-        "max_grip_use_time": r.stats.max_use_time.copy(),
-        "grip_use_direction": list(r.stats.use_direction),
         "steps": int(steps),
         "simulated_time": steps * r.dt,
         "distance": distance,
@@ -522,7 +522,7 @@ def _margins(r: Run, arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     dyn = r.dynamics
     model, data = dyn.model, dyn.model.createData()
     com = np.array([pin.centerOfMass(model, data, q) for q in arrays["q"]]).reshape(-1, 3)
-    mass = float(sum(inertia.mass for inertia in model.inertias))
+    mass = r.world.robot.mass
     gravity = np.asarray(r.scenario.gravity_terrain, dtype=float)
     external = arrays["gripper_force"].sum(axis=1) + arrays["body_force"]
     limits = getattr(r.gripper, "limits", None)

@@ -47,18 +47,16 @@ import pinocchio as pin
 from gripwalk.errors import (
     ConfigurationError,
     UnreachableTargetError,
-    check_choice,
     check_number,
     check_optional_number,
     require,
 )
-from gripwalk.gait import CrawlGait
 from gripwalk.graspability import GraspMap, GripperShape, graspability
-from gripwalk.plan import Swing, WalkPlan
+from gripwalk.plan import CrawlPlanner, Swing, WalkPlan
 from gripwalk.robot import N_LEGS, Robot
 from gripwalk.stability import support_margins
 from gripwalk.terrain import Terrain
-from gripwalk.trajectory import TRAJECTORY_SHAPES, base_path, concatenate, swing_path
+from gripwalk.trajectory import base_path, concatenate, swing_path
 
 __all__ = ["FreeGaitPlan", "FreeGaitPlanner", "FreeGaitStop", "NoFootholdError"]
 
@@ -135,18 +133,17 @@ class FreeGaitPlan(WalkPlan):
 
 
 @dataclass(frozen=True)
-class FreeGaitPlanner:
+class FreeGaitPlanner(CrawlPlanner):
     """The free gait (module doc): the crawl's timing, footholds on graspable rock.
+
+    It is a :class:`~gripwalk.plan.CrawlPlanner` (its ``gait``, ``trajectory``,
+    ``base_height``, ``gripper_distance`` and their checks, its ``stance``) whose
+    ``plan`` chooses the footholds.
 
     Attributes:
         gait: the crawl gait whose period, duty ratio, sequence, step height and
             direction it keeps; its ``stride`` is the base's advance per cycle [m] and
             its ``cycles`` the most cycles walked.
-        trajectory: the swing and base path shape, one of
-            :data:`~gripwalk.trajectory.TRAJECTORY_SHAPES`.
-        base_height: the base's height above the ground [m]; None: the robot's.
-        gripper_distance: the grippers' initial horizontal distance from the base
-            [m]; None: the robot's nominal one.
         goal: the distance to walk along the direction [m]; None: ``cycles * stride``.
         gripper: the gripper's shape for the grasp map.
         gravity: the gravity vector [m/s^2] (the grasp map's "down" and the margins').
@@ -155,10 +152,6 @@ class FreeGaitPlanner:
         grasp_map: a grasp map to use; None: computed on the terrain in ``plan``.
     """
 
-    gait: CrawlGait = field(default_factory=CrawlGait)
-    trajectory: str = "spline"
-    base_height: float | None = None
-    gripper_distance: float | None = None
     goal: float | None = None
     gripper: GripperShape = field(default_factory=GripperShape)
     gravity: tuple[float, float, float] = (0.0, 0.0, -9.81e-4)
@@ -167,11 +160,7 @@ class FreeGaitPlanner:
     grasp_map: GraspMap | None = None
 
     def __post_init__(self) -> None:
-        require(isinstance(self.gait, CrawlGait), f"gait must be a CrawlGait, got {self.gait!r}")
-        check_choice("trajectory", self.trajectory, TRAJECTORY_SHAPES)
-        for name in ("base_height", "gripper_distance"):
-            value = check_optional_number(name, getattr(self, name), "m", minimum=0.0, strict=True)
-            object.__setattr__(self, name, value)
+        super().__post_init__()
         goal = check_optional_number("goal", self.goal, "m", minimum=0.0)
         object.__setattr__(self, "goal", goal)
         require(
@@ -191,14 +180,6 @@ class FreeGaitPlanner:
         require(
             self.grasp_map is None or isinstance(self.grasp_map, GraspMap),
             f"grasp_map must be a GraspMap or None, got {type(self.grasp_map).__name__}",
-        )
-
-    def stance(self, robot: Robot) -> tuple[float, float]:
-        """``(base_height, gripper_distance)`` [m]: the planner's, else the robot's nominal."""
-        nominal = robot.nominal
-        return (
-            nominal.base_height if self.base_height is None else self.base_height,
-            nominal.gripper_distance if self.gripper_distance is None else self.gripper_distance,
         )
 
     def grasp_map_on(self, terrain: Terrain) -> GraspMap:

@@ -102,7 +102,14 @@ def make_planner(scenario: Scenario, robot: Robot | None = None) -> Any:
     if scenario.gait_planner == "free":
         from gripwalk.free_gait import FreeGaitPlanner
 
-        planner = scenario.part(FreeGaitPlanner, gait=make_gait(scenario), goal=scenario.goal)
+        # its grasp map and margins in the terrain's frame, with the grips' pull-off limit
+        planner = scenario.part(
+            FreeGaitPlanner,
+            gait=make_gait(scenario),
+            goal=scenario.goal,
+            gravity=scenario.gravity_terrain,
+            holding_force=make_gripper(scenario).limits()[0],
+        )
     else:
         planner = scenario.part(CrawlPlanner, gait=make_gait(scenario))
     if robot is None:
@@ -364,7 +371,7 @@ def build_world(
         if grasp_map is None:
             from gripwalk.graspability import graspability
 
-            grasp_map = graspability(terrain, gravity=scenario.gravity)
+            grasp_map = graspability(terrain, gravity=scenario.gravity_terrain)
     world = World(
         scenario=scenario,
         robot=robot,

@@ -194,3 +194,22 @@ def test_the_free_gait_reaches_the_goal_the_crawl_misses(robot, sparse):
     assert not any(f["missed"]) and not any(f["detached"]) and not f["floating"]
     assert f["goal_reached"] and f["distance"] >= GOAL - 0.005
     assert f["min_acceleration_margin"] > 0
+
+
+def test_the_scenario_s_free_gait_works_in_the_terrain_s_frame():
+    """On a tilted terrain the free gait's grasp map and margins see the gravity turned
+    into the terrain's frame, and its grips hold what the gripper's pull-off limit says;
+    the free gait is a crawl planner with its own footholds (its stance is the crawl's)."""
+    from gripwalk.world import make_planner
+
+    scenario = gw.Scenario(
+        gait_planner="free", terrain_tilt=(0.0, 30.0), gravity="moon", detachment="envelope"
+    ).replace(pull_off=2.5, shear=8.0)
+    planner = make_planner(scenario)
+    assert isinstance(planner, CrawlPlanner)
+    assert planner.gravity == pytest.approx(scenario.gravity_terrain)
+    assert planner.gravity != pytest.approx(scenario.gravity)
+    assert planner.holding_force == 2.5
+    crawl = make_planner(scenario.replace(gait_planner="crawl"))
+    robot = gw.load_robot()
+    assert planner.stance(robot) == crawl.stance(robot)
