@@ -66,7 +66,7 @@ class Run:
     ``dynamics``, ``gripper``, ``controller``, ``terrain``, ``divergence_sq``.
     """
 
-    def __init__(self, world: World, v0: np.ndarray) -> None:
+    def __init__(self, world: World, v0: np.ndarray, stepper=None) -> None:
         sc, robot, dyn = world.scenario, world.robot, world.dynamics
         model = dyn.model
         self.world, self.scenario, self.dt = world, sc, sc.dt
@@ -94,6 +94,12 @@ class Run:
             np.zeros((PLAN_BLOCK, n_act)),
         )
         self.block_use = np.zeros((PLAN_BLOCK, N_LEGS))  # each step's grip use
+        # each step's gripper depths below the ground (Terrain.depth_below) and centre
+        # of mass: a stepper with ``writes_gaps_and_com`` writes them, else the driver
+        self.block_gap = np.full((PLAN_BLOCK, N_LEGS), -np.inf)
+        self.block_com = np.zeros((PLAN_BLOCK, 3))
+        self.own_rows = not getattr(stepper, "writes_gaps_and_com", False)
+        self.com_data = model.createData()  # the driver's CoM, apart from the stepper's
         self.block_swing = np.full((PLAN_BLOCK, N_LEGS), -1, dtype=np.int32)
         self.swing_tag = np.full(N_LEGS, -1, dtype=np.int32)  # swing number while swinging
         self.swings_started = [0] * N_LEGS
@@ -159,7 +165,7 @@ def run(
             ``result`` holds what was simulated until then.
     """
     sc, dt = world.scenario, world.scenario.dt
-    r = Run(world, v0)
+    r = Run(world, v0, stepper)
     stepper.start(r)
     every = max(1, round(callback_interval / dt))
     changes_at = sorted(r.schedule)
@@ -188,6 +194,8 @@ def run(
         done, _why = stepper.advance(r, k, end - k, row)
         done, left = _on_terrain(r, row, done)
         r1 = row + done
+        if r.own_rows:
+            _gaps(r, row, r1)
         last, lr = k + done - 1, r1 - 1
         r.block_swing[row:r1] = r.swing_tag
         block_q, _, _, block_forces, block_torques = r.block
@@ -242,6 +250,7 @@ def run(
         r.touch.generalised(dyn.model, dyn.data, r.v)
         body = r.touch.total
     r.log.add(
+        pin.centerOfMass(dyn.model, r.com_data, r.q),
         steps * dt,
         r.q,
         r.v,
@@ -382,7 +391,12 @@ def _log_rows(r: Run, first: int, last: int) -> None:
         ks = np.arange(j0, last + 1, every)
         rows = ks - start
         block_q, block_v, positions, forces, torques = r.block
+        if r.own_rows:
+            model, data = r.dynamics.model, r.com_data
+            for row in rows:
+                r.block_com[row] = pin.centerOfMass(model, data, block_q[row])
         r.log.add_rows(
+            r.block_com[rows],
             ks * r.dt,
             block_q[rows],
             block_v[rows],
@@ -397,31 +411,34 @@ def _log_rows(r: Run, first: int, last: int) -> None:
         )
 
 
+def _gaps(r: Run, row: int, r1: int) -> None:
+    """Each step's gripper depths below the ground in rows row..r1 of the block (the
+    terrain's :meth:`~gripwalk.terrain.Terrain.depth_below` of the logged positions),
+    for a stepper that does not write them."""
+    points = r.block[2][row:r1]
+    r.block_gap[row:r1] = r.terrain.depth_below(points[..., 0], points[..., 1], points[..., 2])
+
+
 def _close_block(r: Run, rows: int) -> None:
     """Fold a block of steps into the statistics and check it for collisions."""
-    _, _, positions, forces, _ = r.block
+    forces = r.block[3]
     r.stats.add(forces[:rows], r.block_start * r.dt)
-    _collisions(r, positions[:rows], r.block_swing[:rows])
-    _depths(r, positions[:rows], rows)
+    _collisions(r, r.block_gap[:rows], r.block_swing[:rows])
+    _depths(r, rows)
 
 
-def _depths(r: Run, positions: np.ndarray, rows: int) -> None:
+def _depths(r: Run, rows: int) -> None:
     """The deepest any part went below the rock in a block: the grippers (their
     point's height below the ground) and the bodies (their spheres' depth)."""
     if rows == 0:
         return
-    terrain, stats = r.terrain, r.stats
-    points = positions.reshape(-1, 3)
-    near = points[:, 2] < terrain.ceiling(points[:, 0], points[:, 1])
-    near &= terrain.contains(points[:, 0], points[:, 1])
-    if near.any():
-        depth = np.zeros(points.shape[0])
-        depth[near] = terrain.height(points[near, 0], points[near, 1]) - points[near, 2]
-        i = int(np.argmax(depth))
-        if depth[i] > stats.max_depth:
-            stats.max_depth = float(depth[i])
-            stats.max_depth_time = (r.block_start + i // N_LEGS) * r.dt
-            stats.max_depth_part = f"gripper {i % N_LEGS + 1}"
+    stats = r.stats
+    gaps = r.block_gap[:rows].ravel()
+    i = int(np.argmax(gaps))
+    if gaps[i] > stats.max_depth:
+        stats.max_depth = float(gaps[i])
+        stats.max_depth_time = (r.block_start + i // N_LEGS) * r.dt
+        stats.max_depth_part = f"gripper {i % N_LEGS + 1}"
     if r.touch is not None:
         i = int(np.argmax(r.block_depth[:rows]))
         if r.block_depth[i] > stats.max_depth:
@@ -449,8 +466,9 @@ def _body_events(r: Run, row: int, r1: int, k: int) -> None:
     r.body_touching = touch[-1].copy()
 
 
-def _collisions(r: Run, positions: np.ndarray, swing_tags: np.ndarray) -> None:
-    """Collision events for swinging grippers below the ground, once per swing.
+def _collisions(r: Run, gaps: np.ndarray, swing_tags: np.ndarray) -> None:
+    """Collision events for swinging grippers more than :data:`COLLISION_DEPTH` below
+    the ground (``gaps``: the block's depths below it), once per swing.
 
     Checked once per block of steps, vectorised. The event only reports the touch:
     the ground's push (the gripper model's) is what pushes the gripper back out.
@@ -458,20 +476,13 @@ def _collisions(r: Run, positions: np.ndarray, swing_tags: np.ndarray) -> None:
     rows, legs = np.nonzero(swing_tags >= 0)
     if rows.size == 0:
         return
-    terrain = r.terrain
-    points = positions[rows, legs]
-    # the exact height only where the cheap upper bound does not clear the point
-    near = points[:, 2] < terrain.ceiling(points[:, 0], points[:, 1]) - COLLISION_DEPTH
-    near &= terrain.contains(points[:, 0], points[:, 1])
-    ground = np.full(rows.size, -np.inf)
-    ground[near] = terrain.height(points[near, 0], points[near, 1])
-    below = points[:, 2] < ground - COLLISION_DEPTH
-    for i in np.flatnonzero(below):
+    depths = gaps[rows, legs]
+    for i in np.flatnonzero(depths > COLLISION_DEPTH):
         key = (int(legs[i]), int(swing_tags[rows[i], legs[i]]))
         if key in r.reported:
             continue
         r.reported.add(key)
-        depth = points[i, 2] - ground[i]
+        depth = -depths[i]
         r.events.append(
             Event(
                 (r.block_start + int(rows[i])) * r.dt,
@@ -516,12 +527,11 @@ def _result(r: Run, stepper, steps: int) -> SimulationResult:
 
 
 def _margins(r: Run, arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """The stability margins of the logged samples (:mod:`gripwalk.stability`): the CoM
-    by Pinocchio, its acceleration by Newton from the logged forces (the grippers', the
+    """The stability margins of the logged samples (:mod:`gripwalk.stability`): the
+    logged CoM (the stepper's, else Pinocchio's), its acceleration by Newton from the logged forces (the grippers', the
     bodies', the weight), each gripper's pull-off limit as its holding force."""
     dyn = r.dynamics
-    model, data = dyn.model, dyn.model.createData()
-    com = np.array([pin.centerOfMass(model, data, q) for q in arrays["q"]]).reshape(-1, 3)
+    com = r.log.com[: r.log.n]
     mass = r.world.robot.mass
     gravity = np.asarray(r.scenario.gravity_terrain, dtype=float)
     external = arrays["gripper_force"].sum(axis=1) + arrays["body_force"]
@@ -593,6 +603,7 @@ class _Log:
 
     def __init__(self, n: int, nq: int, nv: int, n_act: int) -> None:
         self.n = 0
+        self.com = np.zeros((n, 3))  # the centre of mass (the margins need it)
         self.data = {
             "time": np.zeros(n),
             "q": np.zeros((n, nq)),
@@ -607,12 +618,13 @@ class _Log:
             "body_force": np.zeros((n, 3)),
         }
 
-    def add_rows(self, *columns) -> None:
+    def add_rows(self, com, *columns) -> None:
         cap = self.data["time"].shape[0]
         rows = min(len(columns[0]), cap - self.n)
         if rows <= 0:
             return
         i0, i1 = self.n, self.n + rows
+        self.com[i0:i1] = com[:rows]
         for name, values in zip(self.FIELDS, columns, strict=True):
             if name == "gripper_state":
                 self.data[name][i0:i1] = values
@@ -620,8 +632,9 @@ class _Log:
                 self.data[name][i0:i1] = values[:rows]
         self.n = i1
 
-    def add(self, t, q, v, phi, rate, positions, forces, state, torques, use, body) -> None:
+    def add(self, com, t, q, v, phi, rate, positions, forces, state, torques, use, body) -> None:
         self.add_rows(
+            com[None],
             [t],
             q[None],
             v[None],

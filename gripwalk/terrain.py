@@ -341,6 +341,14 @@ class Terrain:
         return tx, ty, coef
 
     @property
+    def hull_top(self) -> NDArray[np.float64]:
+        """The table of :meth:`ceiling` ``(len(tx) - 7, len(ty) - 7)``: per knot span,
+        the largest of the 16 spline coefficients acting there [m], read-only."""
+        table = np.array(self._hull_top)
+        table.flags.writeable = False
+        return table
+
+    @property
     def top(self) -> float:
         """An upper bound [m] of the height anywhere (the largest spline coefficient)."""
         return float(self._hull_top.max())
@@ -395,6 +403,19 @@ class Terrain:
         i = np.clip(np.searchsorted(tx, xa, side="right") - 1, 3, n_x + 2) - 3
         j = np.clip(np.searchsorted(ty, ya, side="right") - 1, 3, n_y + 2) - 3
         return self._hull_top[i, j]
+
+    def depth_below(self, x: ArrayLike, y: ArrayLike, z: ArrayLike) -> NDArray[np.float64]:
+        """How far points ``(x, y, z)`` [m] are below the ground: ``height(x, y) - z``
+        [m] (positive under the ground), and -inf where the point is off the extent or
+        above :meth:`ceiling` (surely above the ground; the exact height is skipped)."""
+        xa, ya, za = np.broadcast_arrays(
+            np.asarray(x, dtype=float), np.asarray(y, dtype=float), np.asarray(z, dtype=float)
+        )
+        out = np.full(xa.shape, -np.inf)
+        near = (za < self.ceiling(xa, ya)) & self.contains(xa, ya)
+        if near.any():
+            out[near] = _bicubic(self._tck, xa[near], ya[near]) - za[near]
+        return out
 
     def gradient(self, x: ArrayLike, y: ArrayLike) -> tuple[ArrayLike, ArrayLike]:
         """Analytic slopes ``(dh/dx, dh/dy)`` [m/m] at ``(x, y)`` [m].

@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from oracle import check_run
 
@@ -186,11 +187,12 @@ def test_the_kernel_keeps_the_body_anchors_as_python_does(kernel, robot):
         ("python", PythonStepper()),
         ("native", NativeStepper(native_kernel("native", world))),
     ):
-        run = driver.Run(world, np.zeros(robot.model.nv))
+        run = driver.Run(world, np.zeros(robot.model.nv), stepper)
         stepper.start(run)
         run.phi_des, run.rate_des = driver._targets(run, 0)
         runs[name] = (run, stepper)
-    touched, k = 0, 0
+    touched, near, k = 0, 0, 0
+    data = robot.model.createData()
     while k < 2000:
         done = {}
         for name, (run, stepper) in runs.items():
@@ -205,9 +207,17 @@ def test_the_kernel_keeps_the_body_anchors_as_python_does(kernel, robot):
         np.testing.assert_array_equal(n.block_touch[rows], p.block_touch[rows])
         np.testing.assert_allclose(n.block_depth[rows], p.block_depth[rows], rtol=FORCE_RTOL)
         np.testing.assert_allclose(n.block_body[rows], p.block_body[rows], atol=FORCE_ATOL)
+        # the kernel's own rows: the grippers' depths below the ground and the CoM, as
+        # the terrain (Terrain.depth_below) and Pinocchio compute them
+        points = n.block[2][rows]
+        gaps = world.terrain.depth_below(points[..., 0], points[..., 1], points[..., 2])
+        np.testing.assert_allclose(n.block_gap[rows], gaps, rtol=0, atol=1e-15)
+        com = [pin.centerOfMass(robot.model, data, q) for q in n.block[0][rows]]
+        np.testing.assert_allclose(n.block_com[rows], com, rtol=0, atol=1e-15)
+        near += int(np.isfinite(gaps).sum())
         touched += int(p.touch.sticking.sum())
         k += done["python"][0]
-    assert touched > 0
+    assert touched > 0 and near > 0
 
 
 @pytest.mark.parametrize("anchor", ["foothold", "gripper"])
@@ -252,12 +262,14 @@ def test_kernel_stops_at_the_first_step_over_the_holding_force(kernel, robot):
     held = np.ones(4)
     out = (np.zeros((n, 19)), np.zeros((n, 18)), np.zeros((n, 4, 3)), np.zeros((n, 4, 3)))
     out += (np.zeros((n, n_act)),)
+    gaps, com = np.zeros((n, 4)), np.zeros((n, 3))
     K, D, dt = scenario.stiffness, scenario.damping, scenario.dt
 
     def run(holding, divergence=1e6, held=held):
         qq, vv = q.copy(), v.copy()
         gains = (K, D, scenario.kp, scenario.kd, 0.0, dt, holding**2, divergence)
-        return (*model.run(n, qq, vv, phi, rate, jq, jv, anchor, held, gains, out), qq, vv)
+        done = model.run(n, qq, vv, phi, rate, jq, jv, anchor, held, gains, out, gaps, com)
+        return (*done, qq, vv)
 
     done, why, q1, _ = run(holding=3.9)
     assert (done, why) == (1, 1)

@@ -51,7 +51,7 @@ from gripwalk.errors import GripwalkError
 
 SOURCE = Path(__file__).with_name("step.cpp")
 #: Must match ``gw_abi_version`` in step.cpp.
-ABI_VERSION = 7
+ABI_VERSION = 8
 #: The command that builds the kernel (named in error messages).
 BUILD_COMMAND = "python -m gripwalk.native build"
 #: The environment variable that, set to 0 (or no, false, off), keeps :func:`ensure`
@@ -250,15 +250,16 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.gw_kinematics.argtypes = [ctypes.c_void_p, _D, _D, _D, _D]
     c_double, c_int = ctypes.c_double, ctypes.c_int
     lib.gw_set_ground.restype = c_int
-    lib.gw_set_ground.argtypes = [ctypes.c_void_p, c_int, _D, c_int, _D, _D, _D, c_double, c_double]
+    lib.gw_set_ground.argtypes = [ctypes.c_void_p, c_int, _D, c_int, _D, _D, _D, _D]
+    lib.gw_set_ground.argtypes += [c_double] * 3
     lib.gw_set_bodies.restype = c_int
     lib.gw_set_bodies.argtypes = [ctypes.c_void_p, c_int, _I, _D, _D, _I, c_int, c_int, _I, _D]
-    lib.gw_set_bodies.argtypes += [c_int, c_int, _D] + [c_double] * 4
+    lib.gw_set_bodies.argtypes += [c_double] * 3
     lib.gw_set_grip.restype = c_int
     lib.gw_set_grip.argtypes = [ctypes.c_void_p, c_int, c_double, c_double, c_double, _D]
     lib.gw_run.restype = c_int
     lib.gw_run.argtypes = [ctypes.c_void_p, c_int, _D, _D, _D, _D, c_int, _I, _I, _D, _D, c_int]
-    lib.gw_run.argtypes += [c_double] * 8 + [_D, _D, _D, _D, _D]
+    lib.gw_run.argtypes += [c_double] * 8 + [_D, _D, _D, _D, _D, _D, _D]
     lib.gw_run.argtypes += [c_int, _D, _B, _D, _D, _L, _B, _I]
 
 
@@ -471,12 +472,16 @@ class NativeModel:
         return pos, vel
 
     def set_ground(self, terrain, stiffness: float, damping: float) -> None:
-        """The terrain (a :class:`gripwalk.terrain.Terrain`) whose surface pushes the
-        grippers that hold nothing, in :meth:`run` with ``ground`` true, with the push's
+        """The terrain (a :class:`gripwalk.terrain.Terrain`): how far the grippers are
+        below it (:meth:`run`'s ``gaps``), the bodies' ground, and the surface that
+        pushes the grippers, in :meth:`run` with ``ground`` 1 or 2, with the push's
         ``stiffness`` [N/m] and ``damping`` [N s/m]."""
         tx, ty, coef = (_doubles(a) for a in terrain.spline)
         extent = _doubles(terrain.extent)
-        self._ground = (tx, ty, coef, extent)  # kept alive beside the kernel's copy
+        hull = _doubles(terrain.hull_top)
+        if hull.shape != (tx.size - 7, ty.size - 7):
+            raise NativeError("the terrain's hull-top table does not match its spline")
+        self._ground = (tx, ty, coef, extent, hull)  # kept alive beside the kernel's copy
         code = self._lib.gw_set_ground(
             self._handle,
             tx.size,
@@ -485,6 +490,8 @@ class NativeModel:
             _ptr(ty),
             _ptr(coef),
             _ptr(extent),
+            _ptr(hull),
+            float(terrain.top),
             float(stiffness),
             float(damping),
         )
@@ -522,7 +529,6 @@ class NativeModel:
         (which :meth:`set_ground` must have been given), for :meth:`run` with
         ``bodies``."""
         used = sorted(spheres.reach)
-        hull = _doubles(terrain._hull_top)
         arrays = (
             _ints(spheres.joints),
             _doubles(spheres.centers).reshape(-1, 3),
@@ -530,9 +536,8 @@ class NativeModel:
             _ints(spheres.bodies),
             _ints(used),
             _doubles([spheres.reach[j] for j in used]),
-            hull,
         )
-        joints, centers, radii, bodies, used_a, reach, hull = arrays
+        joints, centers, radii, bodies, used_a, reach = arrays
         self._bodies = arrays  # kept alive beside the kernel's copy
         self.n_spheres, self.n_bodies = len(spheres), len(spheres.names)
         code = self._lib.gw_set_bodies(
@@ -546,10 +551,6 @@ class NativeModel:
             len(used),
             _ptr(used_a, _I),
             _ptr(reach),
-            hull.shape[0],
-            hull.shape[1],
-            _ptr(hull),
-            float(terrain.top),
             float(law.body_stiffness),
             float(law.body_damping),
             float(law.body_friction),
@@ -560,7 +561,22 @@ class NativeModel:
             )
 
     def run(
-        self, n, q, v, phi, rate, jq, jv, anchor, held, gains, out, ground=0, bodies=None
+        self,
+        n,
+        q,
+        v,
+        phi,
+        rate,
+        jq,
+        jv,
+        anchor,
+        held,
+        gains,
+        out,
+        gaps,
+        com,
+        ground=0,
+        bodies=None,
     ) -> tuple[int, int]:
         """Advance ``n`` Euler steps from (q, v) (float64 contiguous, updated in place).
 
@@ -572,6 +588,10 @@ class NativeModel:
             anchor: (n_frames, 3) rest points; held: (n_frames,) 1.0 or 0.0.
             gains: (K, D, kp, kd, limit or 0, dt, holding_sq, divergence_sq).
             out: (q_out, v_out, positions, forces, torques) arrays of >= n rows.
+            gaps: (>= n, n_frames) each step's gripper depths below the ground
+                (:meth:`gripwalk.terrain.Terrain.depth_below`; -inf everywhere before
+                :meth:`set_ground`).
+            com: (>= n, 3) each step's centre of mass (at the state before the step).
             ground: 0 no ground's push, 1 on the grippers that hold nothing, 2 on
                 every gripper (the push of the terrain given to :meth:`set_ground`).
             bodies: None, or the bodies' contact (:meth:`set_bodies`): its state
@@ -598,6 +618,8 @@ class NativeModel:
             ("q_out", "v_out", "positions", "forces", "torques"), out, shapes, strict=True
         ):
             _check(name, array, shape, rows=n)
+        _check("gaps", gaps, (self.n_frames,), rows=n)
+        _check("com", com, (3,), rows=n)
         if not (np.all((jq >= 0) & (jq < self.nq)) and np.all((jv >= 0) & (jv < self.nv))):
             raise NativeError("jq, jv must index q and v")
         if bodies is None:
@@ -637,6 +659,8 @@ class NativeModel:
             int(ground),
             *gains,
             *(_ptr(a) for a in out),
+            _ptr(gaps),
+            _ptr(com),
             *body_args,
             ctypes.byref(stop),
         )

@@ -23,6 +23,7 @@
 #include <algorithm>
 #include <cmath>
 #include <exception>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -40,6 +41,11 @@ struct Surface {
   std::vector<double> tx, ty, coef;  // coef row-major (tx.size() - 4) x (ty.size() - 4)
   double x0 = 0, x1 = -1, y0 = 0, y1 = -1;  // extent; empty until set
   double K = 0, D = 0;  // the push's stiffness [N/m] and damping [N s/m]
+  std::vector<double> hull;  // Terrain.ceiling's table, hull_nx x hull_ny, row-major
+  int hull_nx = 0, hull_ny = 0;
+  std::vector<double> coarse;  // its maxima over blocks of COARSE x COARSE entries
+  int coarse_ny = 0;
+  double top = 0;  // its largest entry (Terrain.top)
   bool set = false;
 };
 
@@ -92,12 +98,10 @@ double bicubic(const Surface& g, double x, double y, int dx, int dy) {
   return out;
 }
 
-// The ground's push on a gripper that holds nothing (gripwalk.contact.ground_force):
-// added to f; nothing outside the terrain's extent.
-void add_ground_force(const Surface& g, const Vec3& p, const Vec3& vel, double K, double D,
-                      Vec3& f) {
-  if (!(p.x() >= g.x0 && p.x() <= g.x1 && p.y() >= g.y0 && p.y() <= g.y1)) return;
-  const double h = bicubic(g, p.x(), p.y(), 0, 0);
+// The ground's push on a gripper (gripwalk.contact.ground_force) at p, whose ground
+// height h is above it (h - p.z > 0: the depth along the normal is positive too):
+// added to f.
+void add_ground_force(const Surface& g, const Vec3& p, const Vec3& vel, double h, Vec3& f) {
   const double hx = bicubic(g, p.x(), p.y(), 1, 0);
   const double hy = bicubic(g, p.x(), p.y(), 0, 1);
   const double scale = 1.0 / std::sqrt(hx * hx + hy * hy + 1.0);
@@ -105,8 +109,45 @@ void add_ground_force(const Surface& g, const Vec3& p, const Vec3& vel, double K
   const double depth = (h - p.z()) * n.z();
   if (!(depth > 0.0)) return;
   const double speed = vel.x() * n.x() + vel.y() * n.y() + vel.z() * n.z();
-  const double push = std::max(K * depth - D * speed, 0.0);
+  const double push = std::max(g.K * depth - g.D * speed, 0.0);
   f += push * n;
+}
+
+inline bool inside(const Surface& g, double x, double y) {
+  return x >= g.x0 && x <= g.x1 && y >= g.y0 && y <= g.y1;
+}
+
+// The knot span of x (the last knot <= x), clamped to the spans that carry the hull
+// table's rows (as Terrain.ceiling clamps), 0-based in the table.
+inline int hull_row(const std::vector<double>& t, double x, int n) {
+  const int i = static_cast<int>(std::upper_bound(t.begin(), t.end(), x) - t.begin()) - 1;
+  return std::min(std::max(i, 3), n + 2) - 3;
+}
+
+// Terrain.ceiling at (x, y): the largest coefficient of the knot span there (the
+// nearest span off the extent).
+inline double ceiling(const Surface& g, double x, double y) {
+  return g.hull[static_cast<std::size_t>(hull_row(g.tx, x, g.hull_nx)) * g.hull_ny +
+                hull_row(g.ty, y, g.hull_ny)];
+}
+
+// The hull table's blocks for ceiling_over: COARSE x COARSE entries each.
+constexpr int COARSE = 16;
+
+// An upper bound of Terrain.ceiling over the rectangle [x0, x1] x [y0, y1]: the
+// largest entry of the coarse blocks that hold its spans (the clamped spans are
+// monotonic in x and y, so every point of the rectangle has its span among them).
+double ceiling_over(const Surface& g, double x0, double x1, double y0, double y1) {
+  const int i0 = hull_row(g.tx, x0, g.hull_nx) / COARSE;
+  const int i1 = hull_row(g.tx, x1, g.hull_nx) / COARSE;
+  const int j0 = hull_row(g.ty, y0, g.hull_ny) / COARSE;
+  const int j1 = hull_row(g.ty, y1, g.hull_ny) / COARSE;
+  double top = -std::numeric_limits<double>::infinity();
+  for (int i = i0; i <= i1; ++i) {
+    const double* row = &g.coarse[static_cast<std::size_t>(i) * g.coarse_ny];
+    for (int j = j0; j <= j1; ++j) top = std::max(top, row[j]);
+  }
+  return top;
 }
 
 // The contact spheres of the bodies (gripwalk.bodies.ContactSpheres) and their law
@@ -117,22 +158,12 @@ struct Bodies {
   std::vector<int> used;               // the joints with spheres, ascending
   std::vector<double> reach;           // per used joint
   std::vector<std::vector<int>> rows;  // per used joint: its spheres, ascending
-  std::vector<double> hull;            // hull_nx x hull_ny, row-major
-  int hull_nx = 0, hull_ny = 0, n_bodies = 0;
-  double top = 0, k = 0, c = 0, mu = 0;
+  int n_bodies = 0;
+  double k = 0, c = 0, mu = 0;
   bool set = false;
   std::vector<unsigned char> touching;  // per sphere, this step
 };
 
-// Terrain.ceiling at (x, y): the largest coefficient of the knot span there (the
-// nearest span off the extent).
-double ceiling(const Surface& g, const Bodies& b, double x, double y) {
-  int i = static_cast<int>(std::upper_bound(g.tx.begin(), g.tx.end(), x) - g.tx.begin()) - 1;
-  int j = static_cast<int>(std::upper_bound(g.ty.begin(), g.ty.end(), y) - g.ty.begin()) - 1;
-  i = std::min(std::max(i, 3), b.hull_nx + 2) - 3;
-  j = std::min(std::max(j, 3), b.hull_ny + 2) - 3;
-  return b.hull[static_cast<std::size_t>(i) * b.hull_ny + j];
-}
 
 // The grip rule that decides when a held grip may break (gw_set_grip): 0 |F| above
 // the holding force (the paper's), 1 that and F . n < 0 (pulling), 2 the holding
@@ -152,32 +183,49 @@ struct Kernel {
   Model model;
   Data data;
   std::vector<FrameIndex> frames;
-  std::vector<Jac> jacobians;  // one 6 x nv per gripper (columns off its chain stay 0)
-  Jac joint_jacobian;                           // one joint's, for the bodies
-  Eigen::Matrix<double, 3, Eigen::Dynamic> jp;  // a contact point's linear Jacobian
-  Eigen::VectorXd tau, gen, dq, q_next, extra;
-  bool damped;  // whether any joint has viscous damping (model.damping)
+  std::vector<JointIndex> frame_joint;  // per gripper: its joint
+  std::vector<Vec3> frame_point;        // per gripper: its point in its joint's frame
+  std::vector<Jac> jacobians;  // one 6 x nv per gripper (gw_kinematics only)
+  PINOCCHIO_ALIGNED_STD_VECTOR(Force) fext;  // per joint: the external forces, local
+  Eigen::VectorXd tau, gen, dq, q_next;
+  double mass = 0.0;  // the robot's total mass
+  bool damped;        // whether any joint has viscous damping (model.damping)
 
   explicit Kernel(const Model& m, const std::vector<FrameIndex>& f)
-      : model(m), data(m), frames(f), joint_jacobian(Jac::Zero(6, m.nv)),
-        jp(Eigen::Matrix<double, 3, Eigen::Dynamic>::Zero(3, m.nv)),
+      : model(m), data(m), frames(f), fext(m.njoints, Force::Zero()),
         tau(Eigen::VectorXd::Zero(m.nv)), gen(Eigen::VectorXd::Zero(m.nv)),
         dq(Eigen::VectorXd::Zero(m.nv)), q_next(Eigen::VectorXd::Zero(m.nq)),
-        extra(Eigen::VectorXd::Zero(m.nv)), damped((m.damping.array() != 0.0).any()) {
-    for (std::size_t i = 0; i < frames.size(); ++i) jacobians.emplace_back(Jac::Zero(6, m.nv));
+        damped((m.damping.array() != 0.0).any()) {
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      jacobians.emplace_back(Jac::Zero(6, m.nv));
+      frame_joint.push_back(model.frames[frames[i]].parentJoint);
+      frame_point.push_back(model.frames[frames[i]].placement.translation());
+    }
+    for (JointIndex j = 1; j < static_cast<JointIndex>(model.njoints); ++j)
+      mass += model.inertias[j].mass();
   }
 };
 
-// The bodies' contact at the state whose joint placements and Jacobians k.data holds
-// (computeJointJacobians at q) and velocity v, as gripwalk.bodies.BodyTouch.generalised
-// and BodyContact.forces (same operations in the same order per sphere): adds the
-// generalised force to k.extra (zeroed here) and returns whether any sphere touches.
-// Commits the step's state: anchors (n, 3) and sticking (n) updated in place; the
-// total force (3), the largest depth, the deepest sphere (or -1) and the touching
-// bodies (n_bodies, 0 or 1) written to the step's rows.
-bool body_contact(Kernel& k, const Eigen::Map<Eigen::VectorXd>& v, double* anchors,
-                  unsigned char* sticking, double* total, double* deepest, long long* deep,
-                  unsigned char* touch) {
+// A world force f applied at the point whose offset from joint j's origin is `offset`
+// in the joint's frame, added to fext[j] (in the joint's frame, about its origin): ABA
+// then applies J^T f, the generalised force of the Python steppers.
+inline void apply(Kernel& k, JointIndex j, const Vec3& offset, const Vec3& f) {
+  const Vec3 local = k.data.oMi[j].rotation().transpose() * f;
+  k.fext[j].linear() += local;
+  k.fext[j].angular() += offset.cross(local);
+}
+
+// The bodies' contact at the state whose joint placements and velocities k.data holds
+// (forwardKinematics at q, v), as gripwalk.bodies.BodyTouch.generalised and
+// BodyContact.forces (same operations in the same order per sphere, the velocity of
+// a contact point from its joint's spatial velocity): adds each contact's force to
+// k.fext and returns whether any sphere touches. Commits the step's state: anchors
+// (n, 3) and sticking (n) updated in place; the total force (3), the largest depth,
+// the deepest sphere (or -1) and the touching bodies (n_bodies, 0 or 1) written to
+// the step's rows. A joint whose spheres' reach keeps them above the largest ceiling
+// under it is skipped whole, and a sphere above that bound needs no exact ceiling.
+bool body_contact(Kernel& k, double* anchors, unsigned char* sticking, double* total,
+                  double* deepest, long long* deep, unsigned char* touch) {
   Bodies& b = k.bodies;
   const Surface& g = k.ground;
   const Data& data = k.data;
@@ -190,10 +238,14 @@ bool body_contact(Kernel& k, const Eigen::Map<Eigen::VectorXd>& v, double* ancho
   for (std::size_t u = 0; u < b.used.size(); ++u) {
     const int joint = b.used[u];
     const SE3& placement = data.oMi[joint];
-    if (!(placement.translation()[2] - b.reach[u] < b.top)) continue;
-    const Mat3& R = placement.rotation();
     const Vec3& o = placement.translation();
-    bool jacobian = false;
+    const double reach = b.reach[u];
+    if (!(o.z() - reach < g.top)) continue;
+    const double local_top = ceiling_over(g, o.x() - reach, o.x() + reach, o.y() - reach,
+                                          o.y() + reach);
+    if (!(o.z() - reach < local_top)) continue;
+    const Mat3& R = placement.rotation();
+    const Motion& vj = data.v[joint];
     for (const int row : b.rows[u]) {
       const double* local = &b.centers[3 * static_cast<std::size_t>(row)];
       const double r = b.radii[row];
@@ -201,11 +253,10 @@ bool body_contact(Kernel& k, const Eigen::Map<Eigen::VectorXd>& v, double* ancho
       for (int i = 0; i < 3; ++i)
         centre[i] = R(i, 0) * local[0] + R(i, 1) * local[1] + R(i, 2) * local[2];
       centre += o;
-      if (!(centre.z() - r < ceiling(g, b, centre.x(), centre.y()))) continue;
+      if (!(centre.z() - r < local_top)) continue;
+      if (!(centre.z() - r < ceiling(g, centre.x(), centre.y()))) continue;
       // Terrain.surface: no ground off the extent
-      if (!(centre.x() >= g.x0 && centre.x() <= g.x1 && centre.y() >= g.y0 &&
-            centre.y() <= g.y1))
-        continue;
+      if (!inside(g, centre.x(), centre.y())) continue;
       const double h = bicubic(g, centre.x(), centre.y(), 0, 0);
       const double hx = bicubic(g, centre.x(), centre.y(), 1, 0);
       const double hy = bicubic(g, centre.x(), centre.y(), 0, 1);
@@ -213,24 +264,11 @@ bool body_contact(Kernel& k, const Eigen::Map<Eigen::VectorXd>& v, double* ancho
       const Vec3 normal(-hx * scale, -hy * scale, scale);
       const double depth = r - (centre.z() - h) * normal.z();
       if (!(depth > 0.0)) continue;
-      if (!any) k.extra.setZero();
       any = true;
-      // the contact point and its velocity: the joint's Jacobian shifted to it
+      // the contact point and its velocity, from the joint's spatial velocity
       const Vec3 point = centre - r * normal;
-      if (!jacobian) {
-        k.joint_jacobian.setZero();
-        getJointJacobian(k.model, data, joint, LOCAL_WORLD_ALIGNED, k.joint_jacobian);
-        jacobian = true;
-      }
-      const Vec3 a = point - o;
-      for (int col = 0; col < k.model.nv; ++col) {
-        const double w0 = k.joint_jacobian(3, col), w1 = k.joint_jacobian(4, col),
-                     w2 = k.joint_jacobian(5, col);
-        k.jp(0, col) = k.joint_jacobian(0, col) - (-a[2] * w1 + a[1] * w2);
-        k.jp(1, col) = k.joint_jacobian(1, col) - (a[2] * w0 - a[0] * w2);
-        k.jp(2, col) = k.joint_jacobian(2, col) - (-a[1] * w0 + a[0] * w1);
-      }
-      const Vec3 vel = k.jp * v;
+      const Vec3 offset = R.transpose() * (point - o);
+      const Vec3 vel = R * (vj.linear() + vj.angular().cross(offset));
       // BodyContact.forces
       const double speed_n = vel.x() * normal.x() + vel.y() * normal.y() + vel.z() * normal.z();
       const double push = std::max(b.k * depth - b.c * speed_n, 0.0);
@@ -238,12 +276,11 @@ bool body_contact(Kernel& k, const Eigen::Map<Eigen::VectorXd>& v, double* ancho
       Vec3 keep = sticking[row] ? Vec3(anchor[0], anchor[1], anchor[2]) : point;
       Vec3 f = push * normal;
       if (b.mu != 0.0) {
-        Vec3 offset = point - keep;
-        const double along =
-            offset.x() * normal.x() + offset.y() * normal.y() + offset.z() * normal.z();
-        offset -= along * normal;
+        Vec3 gap = point - keep;
+        const double along = gap.x() * normal.x() + gap.y() * normal.y() + gap.z() * normal.z();
+        gap -= along * normal;
         const Vec3 slide = vel - speed_n * normal;
-        Vec3 tangential = (-b.k) * offset - b.c * slide;
+        Vec3 tangential = (-b.k) * gap - b.c * slide;
         const double size = std::sqrt(tangential.x() * tangential.x() +
                                       tangential.y() * tangential.y() +
                                       tangential.z() * tangential.z());
@@ -265,7 +302,7 @@ bool body_contact(Kernel& k, const Eigen::Map<Eigen::VectorXd>& v, double* ancho
         depth_max = depth;
         sphere_max = row;
       }
-      k.extra.noalias() += k.jp.transpose() * f;
+      apply(k, joint, offset, f);
     }
   }
   std::copy(b.touching.begin(), b.touching.end(), sticking);
@@ -275,6 +312,30 @@ bool body_contact(Kernel& k, const Eigen::Map<Eigen::VectorXd>& v, double* ancho
   *deepest = depth_max;
   *deep = sphere_max;
   return any;
+}
+
+using MapVec = Eigen::Map<Eigen::VectorXd>;
+using AbaPass1 = impl::AbaLocalConventionForwardStep1<double, 0, JointCollectionDefaultTpl,
+                                                      MapVec, MapVec>;
+
+// pinocchio::aba(model, data, q, v, tau, fext) (local convention) after its first pass,
+// which gw_run runs itself (AbaPass1) so as to compute the forces at the state it
+// gives: the external forces k.fext taken off the bias forces, the backward pass and
+// the second forward pass; data.ddq, the acceleration, is returned. (The last loop of
+// pinocchio's aba, the joints' total forces, is not needed for it.)
+const Eigen::VectorXd& aba_rest(Kernel& k, const Eigen::VectorXd& tau) {
+  const Model& model = k.model;
+  Data& data = k.data;
+  const int nj = model.njoints;
+  data.u = tau;
+  for (int j = 1; j < nj; ++j) data.f[j] -= k.fext[j];
+  using Pass2 = impl::AbaLocalConventionBackwardStep<double, 0, JointCollectionDefaultTpl>;
+  for (int j = nj - 1; j > 0; --j)
+    Pass2::run(model.joints[j], data.joints[j], Pass2::ArgsType(model, data));
+  using Pass3 = impl::AbaLocalConventionForwardStep2<double, 0, JointCollectionDefaultTpl>;
+  for (int j = 1; j < nj; ++j)
+    Pass3::run(model.joints[j], data.joints[j], Pass3::ArgsType(model, data));
+  return data.ddq;
 }
 
 thread_local std::string last_error;
@@ -289,7 +350,7 @@ thread_local std::string last_error;
 // The message of the last failed call in this thread (empty if none).
 GW_API const char* gw_last_error() { return last_error.c_str(); }
 
-GW_API int gw_abi_version() { return 7; }
+GW_API int gw_abi_version() { return 8; }
 
 // A model from its joints (in Pinocchio's order, the universe excluded) and its
 // gripper frames. Joint types: 0 free flyer, 1 RX, 2 RY, 3 RZ, 4 revolute about
@@ -351,12 +412,14 @@ GW_API void* gw_create(int n_joints, const int* parents, const int* types, const
   }
 }
 
-// The terrain for the ground's push: knots tx (n_tx), ty (n_ty), coefficients
-// ((n_tx - 4) x (n_ty - 4), row-major), the extent (x0, x1, y0, y1), and the push's
-// stiffness K [N/m] and damping D [N s/m].
+// The terrain: knots tx (n_tx), ty (n_ty), coefficients ((n_tx - 4) x (n_ty - 4),
+// row-major), the extent (x0, x1, y0, y1), its hull-top table (Terrain.ceiling:
+// (n_tx - 7) x (n_ty - 7), row-major) and its largest entry top (Terrain.top), and
+// the ground's push: stiffness K [N/m], damping D [N s/m].
 // Returns 0, or -1 on bad sizes (see gw_last_error).
 GW_API int gw_set_ground(void* handle, int n_tx, const double* tx, int n_ty, const double* ty,
-                         const double* coef, const double* extent, double K, double D) {
+                         const double* coef, const double* extent, const double* hull,
+                         double top, double K, double D) {
   last_error.clear();
   if (n_tx < 8 || n_ty < 8) {
     last_error = "the terrain spline needs at least 8 knots per axis";
@@ -366,6 +429,19 @@ GW_API int gw_set_ground(void* handle, int n_tx, const double* tx, int n_ty, con
   g.tx.assign(tx, tx + n_tx);
   g.ty.assign(ty, ty + n_ty);
   g.coef.assign(coef, coef + static_cast<std::ptrdiff_t>(n_tx - 4) * (n_ty - 4));
+  g.hull_nx = n_tx - 7;
+  g.hull_ny = n_ty - 7;
+  g.hull.assign(hull, hull + static_cast<std::ptrdiff_t>(g.hull_nx) * g.hull_ny);
+  const int coarse_nx = (g.hull_nx + COARSE - 1) / COARSE;
+  g.coarse_ny = (g.hull_ny + COARSE - 1) / COARSE;
+  g.coarse.assign(static_cast<std::size_t>(coarse_nx) * g.coarse_ny,
+                  -std::numeric_limits<double>::infinity());
+  for (int i = 0; i < g.hull_nx; ++i)
+    for (int j = 0; j < g.hull_ny; ++j) {
+      double& block = g.coarse[static_cast<std::size_t>(i / COARSE) * g.coarse_ny + j / COARSE];
+      block = std::max(block, g.hull[static_cast<std::size_t>(i) * g.hull_ny + j]);
+    }
+  g.top = top;
   g.K = K;
   g.D = D;
   g.x0 = extent[0];
@@ -378,24 +454,18 @@ GW_API int gw_set_ground(void* handle, int n_tx, const double* tx, int n_ty, con
 
 // The bodies' contact spheres (gripwalk.bodies.ContactSpheres): n spheres with their
 // joints, local centres (n, 3), radii and bodies (of n_bodies); the n_used joints that
-// have spheres (ascending) and their reach; the terrain's hull-top table (hull_nx x
-// hull_ny, row-major) and top; the law's stiffness k, damping c and friction mu.
+// have spheres (ascending) and their reach; the law's stiffness k, damping c and
+// friction mu.
 // gw_set_ground must have been called (its spline is the surface). Returns 0, or -1
 // on bad input (see gw_last_error).
 GW_API int gw_set_bodies(void* handle, int n, const int* joints, const double* centers,
                          const double* radii, const int* bodies, int n_bodies, int n_used,
-                         const int* used, const double* reach, int hull_nx, int hull_ny,
-                         const double* hull, double top, double k, double c, double mu) {
+                         const int* used, const double* reach, double k, double c,
+                         double mu) {
   last_error.clear();
   Kernel& kernel = *static_cast<Kernel*>(handle);
   if (!kernel.ground.set) {
     last_error = "the bodies' contact needs the terrain (gw_set_ground) first";
-    return -1;
-  }
-  const Surface& g = kernel.ground;
-  if (hull_nx != static_cast<int>(g.tx.size()) - 7 ||
-      hull_ny != static_cast<int>(g.ty.size()) - 7) {
-    last_error = "the hull-top table does not match the terrain's spline";
     return -1;
   }
   Bodies b;
@@ -419,11 +489,7 @@ GW_API int gw_set_bodies(void* handle, int n, const int* joints, const double* c
     }
     b.rows[at - b.used.begin()].push_back(i);
   }
-  b.hull.assign(hull, hull + static_cast<std::ptrdiff_t>(hull_nx) * hull_ny);
-  b.hull_nx = hull_nx;
-  b.hull_ny = hull_ny;
   b.n_bodies = n_bodies;
-  b.top = top;
   b.k = k;
   b.c = c;
   b.mu = mu;
@@ -497,16 +563,24 @@ GW_API int gw_kinematics(void* handle, const double* q_in, const double* v_in,
 //
 // Per step s (0-based), the state *before* the step goes to q_out[s], v_out[s];
 // that step's gripper positions, forces and joint torques to positions_out[s],
-// forces_out[s] ((n_frames, 3) each) and torques_out[s] (n_act). phi and rate
-// hold the joint targets of each step (n, n_act); jq, jv the actuated joints'
-// indices in q and v; anchor (n_frames, 3) the springs' rest points; held
-// (n_frames) 1.0 or 0.0. limit <= 0 means no torque limit. ground 1: the grippers
-// that hold nothing feel the ground's push, 2: every gripper does (gw_set_ground must
-// have been called). bodies 1: the bodies' contact (gw_set_bodies must have been
-// called), its state sphere_anchors (n_spheres, 3) and sticking (n_spheres) updated
-// in place after each step, each step's total force, largest depth, deepest sphere
-// and touching bodies to body_out[s] (3), depth_out[s], deep_out[s], touch_out[s]
+// forces_out[s] ((n_frames, 3) each) and torques_out[s] (n_act); how far each
+// gripper is below the ground to gaps_out[s] (n_frames: Terrain.depth_below, the
+// height minus the gripper's z, -inf where the ceiling clears it or off the extent
+// or with no terrain set); the centre of mass to com_out[s] (3). phi and rate hold
+// the joint targets of each step (n, n_act); jq, jv the actuated joints' indices in
+// q and v; anchor (n_frames, 3) the springs' rest points; held (n_frames) 1.0 or
+// 0.0. limit <= 0 means no torque limit. ground 1: the grippers that hold nothing
+// feel the ground's push, 2: every gripper does (gw_set_ground must have been
+// called). bodies 1: the bodies' contact (gw_set_bodies must have been called), its
+// state sphere_anchors (n_spheres, 3) and sticking (n_spheres) updated in place
+// after each step, each step's total force, largest depth, deepest sphere and
+// touching bodies to body_out[s] (3), depth_out[s], deep_out[s], touch_out[s]
 // (n_bodies); all four may be NULL with bodies 0.
+//
+// The forces enter ABA as external forces on their joints (fext, in the joints'
+// frames), which is J^T F of the Python steppers (tests/test_native.py holds the two
+// equal to rounding); the gripper and contact point velocities come from the joints'
+// spatial velocities of ABA's first pass (at the state before the step).
 //
 // Returns the number of steps done; *stop is 0 (all n done), 1 (at the last step a
 // held gripper's force norm squared exceeded holding_sq and the grip rule of
@@ -516,76 +590,104 @@ GW_API int gw_kinematics(void* handle, const double* q_in, const double* v_in,
 GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double* phi,
                   const double* rate, int n_act, const int* jq, const int* jv,
                   const double* anchor, const double* held, int ground, double K, double D,
-                  double kp,
-                  double kd, double limit, double dt, double holding_sq, double divergence_sq,
-                  double* q_out, double* v_out, double* positions_out, double* forces_out,
-                  double* torques_out, int bodies, double* sphere_anchors,
-                  unsigned char* sticking, double* body_out, double* depth_out,
-                  long long* deep_out, unsigned char* touch_out, int* stop) {
+                  double kp, double kd, double limit, double dt, double holding_sq,
+                  double divergence_sq, double* q_out, double* v_out, double* positions_out,
+                  double* forces_out, double* torques_out, double* gaps_out, double* com_out,
+                  int bodies, double* sphere_anchors, unsigned char* sticking,
+                  double* body_out, double* depth_out, long long* deep_out,
+                  unsigned char* touch_out, int* stop) {
   try {
     Kernel& k = *static_cast<Kernel*>(handle);
     const Model& model = k.model;
     Data& data = k.data;
     const int nq = model.nq, nv = model.nv;
     const int nf = static_cast<int>(k.frames.size());
+    const int nj = model.njoints;
     Eigen::Map<Eigen::VectorXd> q(q_io, nq), v(v_io, nv);
-    Eigen::VectorXd& tau = k.tau;
     Eigen::VectorXd& gen = k.gen;
     Eigen::VectorXd& dq = k.dq;
     Eigen::VectorXd& q_next = k.q_next;
+    const Surface& g = k.ground;
     *stop = 0;
-    const bool push = ground != 0 && k.ground.set;
+    const bool terrain = g.set;
+    const bool push = ground != 0 && terrain;
     const bool every = ground == 2;
-    const bool touching = bodies != 0 && k.bodies.set;
+    const bool touching = bodies != 0 && k.bodies.set && terrain;
     const int n_bodies = k.bodies.n_bodies;
+    const double below_none = -std::numeric_limits<double>::infinity();
     for (int s = 0; s < n; ++s) {
       Eigen::Map<Eigen::VectorXd>(q_out + static_cast<std::ptrdiff_t>(s) * nq, nq) = q;
       Eigen::Map<Eigen::VectorXd>(v_out + static_cast<std::ptrdiff_t>(s) * nv, nv) = v;
       double* pos = positions_out + static_cast<std::ptrdiff_t>(s) * 3 * nf;
       double* frc = forces_out + static_cast<std::ptrdiff_t>(s) * 3 * nf;
+      double* gap = gaps_out + static_cast<std::ptrdiff_t>(s) * nf;
       double* trq = torques_out + static_cast<std::ptrdiff_t>(s) * n_act;
-      // gripper kinematics (as FloatingDynamics.update)
-      computeJointJacobians(model, data, q);
+      // ABA's first pass (pinocchio's aba with fext, split open): the joints'
+      // placements and spatial velocities, then their placements in the world
+      data.v[0].setZero();
+      data.a_gf[0] = -model.gravity;
+      data.f[0].setZero();
+      for (int j = 1; j < nj; ++j)
+        AbaPass1::run(model.joints[j], data.joints[j], AbaPass1::ArgsType(model, data, q, v));
+      for (int j = 1; j < nj; ++j) {
+        const JointIndex parent = model.parents[j];
+        data.oMi[j] = parent > 0 ? data.oMi[parent] * data.liMi[j] : data.liMi[j];
+      }
+      for (int j = 0; j < nj; ++j) k.fext[j].setZero();
+      // the centre of mass (pinocchio::centerOfMass at q)
+      Vec3 com = Vec3::Zero();
+      for (int j = 1; j < nj; ++j) {
+        const Inertia& body = model.inertias[j];
+        com += body.mass() * data.oMi[j].act(body.lever());
+      }
+      Eigen::Map<Vec3>(com_out + 3 * static_cast<std::ptrdiff_t>(s)) = com / k.mass;
       bool over = false;
-      gen.setZero();
       for (int i = 0; i < nf; ++i) {
-        const Jac& J = k.jacobians[i];
-        getFrameJacobian(model, data, k.frames[i], LOCAL_WORLD_ALIGNED, k.jacobians[i]);
-        const Vec3 p = updateFramePlacement(model, data, k.frames[i]).translation();
-        const Vec3 vel = J.topRows<3>() * v;
+        const JointIndex j = k.frame_joint[i];
+        const SE3& M = data.oMi[j];
+        const Vec3& t = k.frame_point[i];
+        const Vec3 p = M.rotation() * t + M.translation();
+        const Vec3 vel = M.rotation() * (data.v[j].linear() + data.v[j].angular().cross(t));
         // Eq. (2), in the Python loop's order of operations
         Vec3 f = (p - Eigen::Map<const Vec3>(anchor + 3 * i)) * (-K);
         f -= vel * D;
         f *= held[i];
-        if (push && (every || held[i] == 0.0))
-          add_ground_force(k.ground, p, vel, k.ground.K, k.ground.D, f);
+        // how far below the ground (Terrain.depth_below), and the ground's push there
+        double below = below_none;
+        if (terrain && inside(g, p.x(), p.y()) && p.z() < ceiling(g, p.x(), p.y())) {
+          const double h = bicubic(g, p.x(), p.y(), 0, 0);
+          below = h - p.z();
+          if (push && (every || held[i] == 0.0) && below > 0.0)
+            add_ground_force(g, p, vel, h, f);
+        }
+        gap[i] = below;
         Eigen::Map<Vec3>(pos + 3 * i) = p;
         Eigen::Map<Vec3>(frc + 3 * i) = f;
         // only a held grip can break; above the safe radius the grip rule decides
         if (held[i] != 0.0 && !over && f.squaredNorm() > holding_sq)
           over = may_break(k.grip, f, k.grip.normals + 3 * i);
-        gen.noalias() += J.topRows<3>().transpose() * f;
+        apply(k, j, t, f);
       }
       // Eq. (5)
       const double* phi_s = phi + static_cast<std::ptrdiff_t>(s) * n_act;
       const double* rate_s = rate + static_cast<std::ptrdiff_t>(s) * n_act;
+      gen.setZero();
       for (int j = 0; j < n_act; ++j) {
         double t = kp * (phi_s[j] - q[jq[j]]) + kd * (rate_s[j] - v[jv[j]]);
         if (limit > 0.0) t = t < -limit ? -limit : (t > limit ? limit : t);
         trq[j] = t;
-        tau[jv[j]] = t;
+        gen[jv[j]] = t;
       }
       // the bodies' contact (after the grippers, as the Python stepper's stage)
       const std::ptrdiff_t row = s;
-      const bool extra =
-          touching && body_contact(k, v, sphere_anchors, sticking, body_out + 3 * row,
-                                   depth_out + row, deep_out + row, touch_out + row * n_bodies);
-      gen += tau;
-      if (extra) gen += k.extra;
+      if (touching)
+        body_contact(k, sphere_anchors, sticking, body_out + 3 * row, depth_out + row,
+                     deep_out + row, touch_out + row * n_bodies);
       // the joints' viscous damping (passive, after the torque limit)
       if (k.damped) gen.noalias() -= model.damping.cwiseProduct(v);
-      // Eq. (1) by ABA, then semi-implicit Euler
-      const Eigen::VectorXd& acc = aba(model, data, q, v, gen);
+      // Eq. (1): the rest of ABA (its passes 2 and 3, with the external forces),
+      // then semi-implicit Euler
+      const Eigen::VectorXd& acc = aba_rest(k, gen);
       v += acc * dt;
       dq = v * dt;
       integrate(model, q, dq, q_next);

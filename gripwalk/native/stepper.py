@@ -32,6 +32,8 @@ class NativeStepper:
     run's model, with its joint damping and armature)."""
 
     name = "native"
+    #: The kernel writes each step's gripper depths below the ground and CoM rows.
+    writes_gaps_and_com = True
 
     def __init__(self, kernel: NativeModel) -> None:
         self.kernel = kernel
@@ -56,8 +58,8 @@ class NativeStepper:
         if gripper.ground_contact:
             self.ground = 2 if gripper.ground_under_grip else 1
         touch = run.touch
-        if self.ground or touch is not None:
-            self.kernel.set_ground(run.terrain, *gripper.ground_gains())
+        # the terrain: the grippers' depths below it, the bodies' ground, the push
+        self.kernel.set_ground(run.terrain, *gripper.ground_gains())
         self.bodies = None
         if touch is not None:
             self.kernel.set_bodies(touch.spheres, touch.law, run.terrain)
@@ -84,6 +86,8 @@ class NativeStepper:
             run.held,
             self.gains,
             tuple(a[row:] for a in run.block),
+            run.block_gap[row:],
+            run.block_com[row:],
             self.ground,
             bodies,
         )
