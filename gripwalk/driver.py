@@ -528,9 +528,9 @@ def _result(r: Run, stepper, steps: int) -> SimulationResult:
 
 def _margins(r: Run, arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """The stability margins of the logged samples (:mod:`gripwalk.stability`): the
-    logged CoM (the stepper's, else Pinocchio's), its acceleration by Newton from the logged forces (the grippers', the
-    bodies', the weight), each gripper's pull-off limit as its holding force."""
-    dyn = r.dynamics
+    logged CoM (the stepper's, else Pinocchio's), its acceleration by Newton from the
+    logged forces (the grippers', the bodies', the weight), each gripper's pull-off
+    limit as its holding force."""
     com = r.log.com[: r.log.n]
     mass = r.world.robot.mass
     gravity = np.asarray(r.scenario.gravity_terrain, dtype=float)
