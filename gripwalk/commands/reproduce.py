@@ -3,11 +3,14 @@
 Writes to ``--out``:
 
 - ``comparison_1_forces.png``: gripper 2, spline against linear (the paper's Fig. 10);
-- ``comparison_2_forces.png``: gripper 3, T = 2 s against T = 1 s (Fig. 12);
+- ``comparison_2_forces.png``: gripper 3, T = 2 s against T = 1 s (Fig. 12), with the
+  paper's peak (7.54 N at 1.5 s) marked;
 - ``snapshots_<run>.png``: the robot on the terrain at six instants of each run
   (Figs. 9 and 11);
-- ``summary.csv``: one row per run and gripper;
-- ``report.md``: the paper's numbers beside gripwalk's, and the outcomes.
+- ``summary.csv``: one row per run and gripper (with the paper's max force and, for
+  T = 1 s, its time beside gripwalk's, and every detachment and floating time);
+- ``report.md``: the paper's numbers beside gripwalk's, the outcomes and the T = 1 s
+  timeline (when gripper 3 peaks and each gripper detaches, against the paper's 1.5 s).
 """
 
 from __future__ import annotations
@@ -108,6 +111,9 @@ def run(args: argparse.Namespace) -> int:
             title=title,
             holding_force=holding if keys[0].startswith("comparison_2") else None,
             path=out / name,
+            paper_peak=(cmp.PAPER_PEAK_TIME, cmp.PAPER_PEAK_FORCE)
+            if cmp.PAPER_PEAK_RUN in keys
+            else None,
         )
         figures.plt.close(fig)
         written[title] = name

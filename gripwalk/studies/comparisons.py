@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from gripwalk.gait import CrawlGait
 from gripwalk.results import SimulationResult
 from gripwalk.scenario import Scenario
 
@@ -130,6 +131,88 @@ PAPER_VALUES: tuple[PaperValue, ...] = (
 )
 
 RUN_KEYS = ("comparison_1_spline", "comparison_1_linear", "comparison_2_T2", "comparison_2_T1")
+
+#: The paper's T = 1 s timeline (Sec. 5.3): "the peak ground reaction force is observed as
+#: 7.54 N at 1.5 s" (gripper 3, Fig. 12), then "all grippers presented a similar behavior
+#: with high external forces, gradually detaching the robot from the ground". With the
+#: sequence 1-3-4-2 and T = 1 s, gripper 3 touches down at 0.5, 1.5, 2.5 and 3.5 s: the
+#: paper's peak is its second touch-down. The paper gives no detachment times.
+PAPER_PEAK_RUN = "comparison_2_T1"
+PAPER_PEAK_GRIPPER = 3
+PAPER_PEAK_FORCE = 7.54
+PAPER_PEAK_TIME = 1.5
+#: How close to the paper's 1.5 s gripwalk's peak must fall to count as on its timeline [s].
+PEAK_TIME_TOLERANCE = 0.1
+
+
+@dataclass(frozen=True)
+class Timeline:
+    """When the T = 1 s walk fails, gripwalk's against the paper's (:func:`timeline`).
+
+    Attributes:
+        gripper: the gripper the paper reports (3).
+        paper_time: the paper's time of its largest force [s] (1.5).
+        paper_force: the paper's largest force [N] (7.54).
+        peak_time: gripwalk's time of that gripper's largest force [s].
+        peak_force: gripwalk's largest force of that gripper [N].
+        touchdowns: the planned touch-down times of that gripper [s].
+        detach_times: per gripper (1 to 4), when it detached [s] (None: it held).
+        floating_time: when the robot floated [s] (None: it did not).
+    """
+
+    gripper: int
+    paper_time: float
+    paper_force: float
+    peak_time: float
+    peak_force: float
+    touchdowns: tuple[float, ...]
+    detach_times: tuple[float | None, ...]
+    floating_time: float | None
+
+    @property
+    def offset(self) -> float:
+        """gripwalk's peak time less the paper's [s]."""
+        return self.peak_time - self.paper_time
+
+    @property
+    def on_time(self) -> bool:
+        """Whether gripwalk's peak is within :data:`PEAK_TIME_TOLERANCE` of the paper's."""
+        return abs(self.offset) <= PEAK_TIME_TOLERANCE
+
+    def touchdown_of(self, time: float) -> int | None:
+        """Which touch-down (1-based) of the gripper ``time`` [s] falls on (within a
+        hundredth of a period after it), None if none."""
+        period = self.touchdowns[1] - self.touchdowns[0] if len(self.touchdowns) > 1 else 1.0
+        for k, t in enumerate(self.touchdowns):
+            if t - 1e-9 <= time <= t + 0.01 * period + 1e-9:
+                return k + 1
+        return None
+
+
+def timeline(
+    results: Mapping[str, SimulationResult], runs: Sequence[PaperRun] | None = None
+) -> Timeline:
+    """The T = 1 s run's timeline beside the paper's: the time of gripper 3's largest
+    force, its touch-downs, every gripper's detachment and the floating."""
+    run = _runs_by_key(runs)[PAPER_PEAK_RUN]
+    result = results[PAPER_PEAK_RUN]
+    s = result.summary()
+    k = run.gripper - 1
+    touchdowns = tuple(
+        float(t_end)
+        for leg, _, _, t_end in run.scenario.part(CrawlGait).swing_intervals()
+        if leg == run.gripper
+    )
+    return Timeline(
+        gripper=run.gripper,
+        paper_time=PAPER_PEAK_TIME,
+        paper_force=PAPER_PEAK_FORCE,
+        peak_time=float(s["max_force_time"][k]),
+        peak_force=float(s["max_force"][k]),
+        touchdowns=touchdowns,
+        detach_times=tuple(None if t is None else float(t) for t in s["detach_time"]),
+        floating_time=None if s["floating_time"] is None else float(s["floating_time"]),
+    )
 
 
 def paper_runs(**changes: Any) -> list[PaperRun]:
@@ -357,7 +440,21 @@ CSV_COLUMNS = (
     "detach_time",
     "goal_reached",
     "floating",
+    "floating_time",
+    "paper_max_force",
+    "paper_max_force_time",
 )
+
+
+def _paper_max(run_key: str, gripper: int, runs: Mapping[str, PaperRun]) -> tuple[Any, Any]:
+    """The paper's max force [N] and its time [s] for a run's row of a gripper (None
+    where the paper gives none: other grippers, or no time)."""
+    run = runs.get(run_key)
+    if run is None or gripper != run.gripper:
+        return None, None
+    force = next((v.value for v in PAPER_VALUES if v.run == run_key and v.quantity == "max"), None)
+    time = PAPER_PEAK_TIME if run_key == PAPER_PEAK_RUN and gripper == PAPER_PEAK_GRIPPER else None
+    return force, time
 
 
 def summary_rows(
@@ -370,6 +467,7 @@ def summary_rows(
         s = result.summary()
         run = by_key.get(key)
         for k in range(4):
+            paper = _paper_max(key, k + 1, by_key)
             rows.append(
                 {
                     "run": key,
@@ -383,6 +481,9 @@ def summary_rows(
                     "detach_time": s["detach_time"][k],
                     "goal_reached": s["goal_reached"],
                     "floating": s["floating"],
+                    "floating_time": s["floating_time"],
+                    "paper_max_force": paper[0],
+                    "paper_max_force_time": paper[1],
                 }
             )
     return rows
@@ -393,7 +494,12 @@ def write_summary_csv(
     path: str | Path,
     runs: Sequence[PaperRun] | None = None,
 ) -> Path:
-    """Write summary.csv: one row per run and gripper (empty detach_time: none)."""
+    """Write summary.csv: one row per run and gripper (empty detach_time: none).
+
+    ``floating_time`` is when the robot floated (empty: it did not); ``paper_max_force``
+    and ``paper_max_force_time`` are the paper's max force [N] and its time [s] on the
+    row of the gripper the paper reports (gripper 2 in Comparison I, 3 in II; the time
+    only for T = 1 s, 1.5 s), empty elsewhere."""
     target = Path(path)
     buffer = io.StringIO()
     writer = csv.DictWriter(buffer, fieldnames=CSV_COLUMNS, lineterminator="\n")
@@ -402,7 +508,8 @@ def write_summary_csv(
         out = dict(row)
         for name in ("mean_force", "max_force", "max_force_time"):
             out[name] = repr(float(row[name]))
-        out["detach_time"] = "" if row["detach_time"] is None else repr(float(row["detach_time"]))
+        for name in ("detach_time", "floating_time", "paper_max_force", "paper_max_force_time"):
+            out[name] = "" if row[name] is None else repr(float(row[name]))
         for name in ("detached", "goal_reached", "floating"):
             out[name] = "true" if row[name] else "false"
         writer.writerow(out)
@@ -507,6 +614,7 @@ def report_markdown(
             f"| {outcome.statement} | {'yes' if outcome.reproduced else '**no**'} | "
             f"{outcome.detail} |"
         )
+    lines += ["", *timeline_markdown(timeline(results, runs))]
     lines += [
         "",
         "## Every gripper",
@@ -529,6 +637,50 @@ def report_markdown(
         lines += ["", "## Notes", ""]
         lines += [f"- {note}" for note in notes]
     return "\n".join(lines) + "\n"
+
+
+def _seconds(t: float | None) -> str:
+    return "no" if t is None else f"{t:.3f} s"
+
+
+def timeline_markdown(tl: Timeline) -> list[str]:
+    """The report's section on the T = 1 s timeline (:func:`timeline`), as lines."""
+    touch = ", ".join(f"{t:g}" for t in tl.touchdowns)
+    which = tl.touchdown_of(tl.peak_time)
+    paper_which = tl.touchdown_of(tl.paper_time)
+    on = "its " + _ordinal(which) + " touch-down" if which else "no touch-down"
+    lines = [
+        "## The T = 1 s timeline",
+        "",
+        f"Gripper {tl.gripper} touches down at {touch} s. The paper's peak, "
+        f"{tl.paper_force:g} N at {tl.paper_time:g} s (Sec. 5.3), is its "
+        f"{_ordinal(paper_which)} touch-down; the paper gives no detachment times "
+        '("all grippers presented a similar behavior with high external forces, gradually '
+        'detaching the robot from the ground").',
+        "",
+        "| event | paper | gripwalk |",
+        "| --- | --- | --- |",
+        f"| largest force of gripper {tl.gripper} | {tl.paper_force:g} N at "
+        f"{tl.paper_time:g} s | {tl.peak_force:.3f} N at {tl.peak_time:.3f} s ({on}; "
+        f"{tl.offset:+.3f} s from the paper's) |",
+    ]
+    for k, t in enumerate(tl.detach_times):
+        lines.append(f'| gripper {k + 1} detaches | not given ("gradually") | {_seconds(t)} |')
+    lines.append(f"| the robot floats | yes, time not given | {_seconds(tl.floating_time)} |")
+    verdict = "within" if tl.on_time else "not within"
+    lines += [
+        "",
+        f"gripwalk's peak is {verdict} {PEAK_TIME_TOLERANCE:g} s of the paper's "
+        f'{tl.paper_time:g} s. `robot_description/README.md` (section "The T = 1 s '
+        'timeline") gives why, with the runs (`scripts/timeline.py`).',
+    ]
+    return lines
+
+
+def _ordinal(n: int | None) -> str:
+    if n is None:
+        return "no"
+    return {1: "first", 2: "second", 3: "third", 4: "fourth"}.get(n, f"{n}th")
 
 
 def _robot_figures(scenario: Scenario) -> tuple[float, float, float]:

@@ -58,6 +58,7 @@ def force_history_figure(
     title: str = "",
     holding_force: float | None = None,
     path: str | Path | None = None,
+    paper_peak: tuple[float, float] | None = None,
 ) -> Figure:
     """Ground reaction force |F_e| [N] of one gripper against time [s], run by run,
     above the runs' gravito-inertial acceleration margins [m/s^2]
@@ -73,6 +74,9 @@ def force_history_figure(
         title: the figure title.
         holding_force: drawn as a grey dashed line if given [N].
         path: a file to write (.png, .svg or .pdf).
+        paper_peak: ``(time [s], force [N])`` of the paper's reported peak, drawn as a
+            black star with a thin vertical line at its time (Comparison II: 7.54 N at
+            1.5 s), if given.
     """
     fig, (ax, low) = plt.subplots(
         2,
@@ -105,6 +109,17 @@ def force_history_figure(
             ls="--",
             lw=1.0,
             label=f"holding force ({holding_force:g} N)",
+        )
+    if paper_peak is not None:
+        t_peak, f_peak = (float(v) for v in paper_peak)
+        ax.axvline(t_peak, color="0.2", ls=(0, (1, 2)), lw=0.8)
+        ax.plot(
+            t_peak,
+            f_peak,
+            "*",
+            color="0.1",
+            ms=9,
+            label=f"paper's peak ({f_peak:g} N at {t_peak:g} s)",
         )
     ax.set_ylabel(f"|F_e|, gripper {gripper} [N]")
     ax.set_xlim(0.0, max(float(r.time[-1]) for r in results))
