@@ -172,6 +172,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--committed", action="store_true", help="the committed model only")
     parser.add_argument("--out", type=Path)
     parser.add_argument(
+        "--start",
+        type=json.loads,
+        default=None,
+        help="polish from these values (a JSON object of the searched names) instead of "
+        "the best sample",
+    )
+    parser.add_argument(
         "--polish",
         type=int,
         default=0,
@@ -210,19 +217,20 @@ def main(argv: list[str] | None = None) -> int:
     near = [e for e in entries if e["peak_near_paper"]]
     holds = [e for e in entries if e["first_cycle_holds"]]
     both = [e for e in holds if e["g3_later_breaks"]]
-    times = np.array([e["g3_max_time"] for e in entries])
-    print(f"gripper 3's largest force at t in [{times.min():.3f}, {times.max():.3f}] s")
-    for lo, hi in ((0.0, 0.45), (0.45, 0.55), (0.55, 1.4), (1.4, 1.6), (1.6, 5.0)):
-        count = int(((times >= lo) & (times < hi)).sum())
-        print(f"  [{lo:.2f}, {hi:.2f}) s: {count}")
-    first = np.array([e["first_cycle_max"] for e in entries])
-    print(
-        f"first cycle's largest touch-down force (grips unbreakable): "
-        f"min {first.min():.2f} N, median {np.median(first):.2f} N; "
-        f"{len(holds)} candidates hold it below {HOLDING} N, "
-        f"{len(both)} of them with a later gripper 3 touch-down above it"
-    )
-    print(f"gripper 3 peaks within {PEAK_TOLERANCE} s of {PAPER_PEAK_TIME} s: {len(near)}")
+    if entries:
+        times = np.array([e["g3_max_time"] for e in entries])
+        print(f"gripper 3's largest force at t in [{times.min():.3f}, {times.max():.3f}] s")
+        for lo, hi in ((0.0, 0.45), (0.45, 0.55), (0.55, 1.4), (1.4, 1.6), (1.6, 5.0)):
+            count = int(((times >= lo) & (times < hi)).sum())
+            print(f"  [{lo:.2f}, {hi:.2f}) s: {count}")
+        first = np.array([e["first_cycle_max"] for e in entries])
+        print(
+            f"first cycle's largest touch-down force (grips unbreakable): "
+            f"min {first.min():.2f} N, median {np.median(first):.2f} N; "
+            f"{len(holds)} candidates hold it below {HOLDING} N, "
+            f"{len(both)} of them with a later gripper 3 touch-down above it"
+        )
+        print(f"gripper 3 peaks within {PEAK_TOLERANCE} s of {PAPER_PEAK_TIME} s: {len(near)}")
     for e in near:  # the six numbers and the five outcomes of the candidates that time it
         metrics = {
             run: calibrate.simulate_run((run, e["urdf"], args.dt, 0, e["servo"]))
@@ -236,9 +244,13 @@ def main(argv: list[str] | None = None) -> int:
             f"{e['band_use']:.3f}, outcomes {sum(e['outcomes'].values())}/5, numbers "
             + ", ".join(f"{k} {v:.3f}" for k, v in e["numbers"].items())
         )
-    if args.polish and near:
-        best = min(near, key=lambda e: e["band_use"] + (5 - sum(e["outcomes"].values())))
-        history = polish(best["values"], names, fixed, args.polish, args.dt, folder)
+    if args.polish and (near or args.start):
+        if args.start:
+            start = args.start
+        else:
+            best = min(near, key=lambda e: e["band_use"] + (5 - sum(e["outcomes"].values())))
+            start = best["values"]
+        history = polish(start, names, fixed, args.polish, args.dt, folder)
         top = min(history, key=lambda e: e["objective"])
         print(
             f"polish ({len(history)} evaluations): objective {top['objective']:.3f}, band use "

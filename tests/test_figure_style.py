@@ -7,7 +7,7 @@ import matplotlib.pyplot as plt
 import pytest
 from figure_checks import drawn_texts, text_problems
 
-from gripwalk.commands.reproduce import FORCE_FIGURES
+from gripwalk.commands.reproduce import FORCE_FIGURES, paper_peak
 from gripwalk.robot import load_robot
 from gripwalk.scenario import Scenario
 from gripwalk.simulation import make_terrain, simulate
@@ -43,9 +43,14 @@ def _figures(runs):
     out = {}
     for name, (keys, labels, gripper, title) in FORCE_FIGURES.items():
         names = [key.replace("_", "-").replace("comparison-2-t", "comparison-2-T") for key in keys]
-        out[name] = lambda names=names, labels=labels, gripper=gripper, title=title: (
+        out[name] = lambda names=names, labels=labels, gripper=gripper, title=title, keys=keys: (
             figures.force_history_figure(
-                [runs[n] for n in names], labels, gripper, title=title, holding_force=5.9
+                [runs[n] for n in names],
+                labels,
+                gripper,
+                title=title,
+                holding_force=5.9,
+                paper_peak=paper_peak(keys),
             )
         )
     robot = load_robot()
@@ -123,3 +128,22 @@ def test_the_checks_see_an_overlap_and_a_cut():
     assert "overlap: 'first text' and 'second text'" in problems
     assert any(p.startswith("cut off: 'runs off the edge'") for p in problems)
     plt.close(fig)
+
+
+def test_comparison_2_figure_marks_the_papers_peak(runs):
+    """The reproduce command's Comparison II figure draws the paper's peak, 7.54 N at
+    1.5 s, as a star with a vertical line at its time (Comparison I's has none)."""
+    figs = _figures(runs)
+    for name, expected in (("comparison_2_forces.png", True), ("comparison_1_forces.png", False)):
+        fig = figs[name]()
+        ax = fig.axes[0]
+        stars = [line for line in ax.get_lines() if line.get_marker() == "*"]
+        labels = [t.get_text() for t in ax.get_legend().get_texts()]
+        if expected:
+            assert len(stars) == 1
+            assert list(stars[0].get_xdata()) == [1.5] and list(stars[0].get_ydata()) == [7.54]
+            assert "paper's peak (7.54 N at 1.5 s)" in labels
+            assert any(list(line.get_xdata()) == [1.5, 1.5] for line in ax.get_lines())
+        else:
+            assert not stars and not any("paper's peak" in label for label in labels)
+        plt.close(fig)

@@ -18,11 +18,15 @@ from gripwalk.scenario import Scenario
 from gripwalk.simulation import simulate
 from gripwalk.studies.comparisons import (
     OUTCOME_NAMES,
+    PAPER_PEAK_FORCE,
+    PAPER_PEAK_TIME,
     PAPER_VALUES,
+    PEAK_TIME_TOLERANCE,
     compare,
     outcomes,
     paper_runs,
     run_comparisons,
+    timeline,
 )
 
 #: Terrain seeds checked besides the default one.
@@ -298,6 +302,75 @@ def test_report_has_the_paper_numbers_definitions_and_outcomes(reproduced):
         assert statement in report, statement
     for name in EXPECTED_FILES[:6]:
         assert f"({name})" in report, f"report does not show {name}"
+
+
+# --- the T = 1 s timeline ------------------------------------------------------------------
+
+
+def test_timeline_is_the_fast_runs(results):
+    """timeline(): gripper 3's planned touch-downs (sequence 1-3-4-2, T = 1 s), its largest
+    force and when, every detachment and the floating, as the T = 1 s summary has them."""
+    tl = timeline(results)
+    s = results["comparison_2_T1"].summary()
+    assert tl.gripper == 3
+    assert tl.touchdowns == (0.5, 1.5, 2.5, 3.5)
+    assert (tl.paper_time, tl.paper_force) == (1.5, 7.54) == (PAPER_PEAK_TIME, PAPER_PEAK_FORCE)
+    assert tl.touchdown_of(PAPER_PEAK_TIME) == 2, "the paper's peak is the second touch-down"
+    assert tl.touchdown_of(1.0) is None
+    assert (tl.peak_time, tl.peak_force) == (s["max_force_time"][2], s["max_force"][2])
+    assert list(tl.detach_times) == s["detach_time"]
+    assert tl.floating_time == s["floating_time"]
+    assert tl.offset == pytest.approx(tl.peak_time - 1.5)
+    assert tl.on_time == (abs(tl.peak_time - 1.5) <= PEAK_TIME_TOLERANCE)
+
+
+#: The calibrated model's T = 1 s timeline (seed 0; robot_description/README.md, "The
+#: T = 1 s timeline"): gripper 1 breaks at its first touch-down, gripper 3 at its first,
+#: the robot floats from 0.75 s; the paper's gripper 3 peaks at its second, 1.5 s.
+KNOWN_TIMELINE = {"peak_time": 0.5, "detach_times": (0.25, None, 0.5, None), "floating": 0.75}
+
+
+def test_timeline_of_the_calibrated_model(results):
+    tl = timeline(results)
+    assert tl.peak_time == pytest.approx(KNOWN_TIMELINE["peak_time"], abs=2e-3)
+    assert tl.detach_times == pytest.approx(KNOWN_TIMELINE["detach_times"], abs=2e-3)
+    assert tl.floating_time == pytest.approx(KNOWN_TIMELINE["floating"], abs=2e-3)
+    assert not tl.on_time
+
+
+def test_summary_csv_has_the_timeline_columns(reproduced, results, direct_fast_run):
+    """summary.csv: the paper's max force on the row of the gripper it reports, its
+    1.5 s beside gripwalk's time on the T = 1 s gripper 3 row only, and the floating time."""
+    rows = _csv(reproduced)
+    for column in ("max_force_time", "detach_time", "floating_time"):
+        assert column in rows[0], column
+    paper = {(v.run, v.quantity): v.value for v in PAPER_VALUES}
+    for row in rows:
+        run, gripper = row["run"], int(row["gripper"])
+        reported = gripper == (2 if run.startswith("comparison_1") else 3)
+        s = direct_fast_run if run == "comparison_2_T1" else results[run].summary()
+        assert float(row["max_force_time"]) == s["max_force_time"][gripper - 1], row
+        floating = s["floating_time"]
+        assert row["floating_time"] == ("" if floating is None else repr(float(floating))), row
+        assert row["paper_max_force"] == (repr(paper[run, "max"]) if reported else ""), row
+        on_peak = run == "comparison_2_T1" and gripper == 3
+        assert row["paper_max_force_time"] == ("1.5" if on_peak else ""), row
+
+
+def test_report_has_the_timeline(reproduced, direct_fast_run):
+    report = (reproduced / "report.md").read_text()
+    section = report.split("## The T = 1 s timeline", 1)[1].split("\n## ", 1)[0]
+    s = direct_fast_run
+    assert "touches down at 0.5, 1.5, 2.5, 3.5 s" in section
+    assert "7.54 N at 1.5 s" in section and "second touch-down" in section
+    assert f"{s['max_force'][2]:.3f} N at {s['max_force_time'][2]:.3f} s" in section
+    for k, t in enumerate(s["detach_time"]):
+        when = "no" if t is None else f"{t:.3f} s"
+        assert f"| gripper {k + 1} detaches | not given" in section
+        assert f'("gradually") | {when} |' in section.split(f"gripper {k + 1} detaches")[1]
+    floating = s["floating_time"]
+    assert f"| the robot floats | yes, time not given | {floating:.3f} s |" in section
+    assert "not within 0.1 s" in section
 
 
 def test_reproduce_prints_the_table(reproduce_run):

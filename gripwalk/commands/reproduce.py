@@ -57,6 +57,16 @@ NOTES = (
 )
 
 
+def paper_peak(keys) -> tuple[float, float] | None:
+    """``(time [s], force [N])`` of the paper's peak for a force figure of the runs
+    ``keys`` (Comparison II: 7.54 N at 1.5 s, T = 1 s), None for the others."""
+    from gripwalk.studies import comparisons as cmp
+
+    if cmp.PAPER_PEAK_RUN not in keys:
+        return None
+    return cmp.PAPER_PEAK_TIME, cmp.PAPER_PEAK_FORCE
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", "-o", default="out", help="output folder (default: out)")
     parser.add_argument("--seed", type=int, default=None, help="terrain seed (default: 0)")
@@ -111,9 +121,7 @@ def run(args: argparse.Namespace) -> int:
             title=title,
             holding_force=holding if keys[0].startswith("comparison_2") else None,
             path=out / name,
-            paper_peak=(cmp.PAPER_PEAK_TIME, cmp.PAPER_PEAK_FORCE)
-            if cmp.PAPER_PEAK_RUN in keys
-            else None,
+            paper_peak=paper_peak(keys),
         )
         figures.plt.close(fig)
         written[title] = name
