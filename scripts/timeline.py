@@ -266,7 +266,7 @@ def main(argv: list[str] | None = None) -> int:
             least = min(on_time, key=lambda e: e["band_use"])
             print(f"  smallest band use on the paper's timeline: {least['band_use']:.3f}")
         entries.append({"polish": history})
-    if args.committed or len(entries) <= 3:
+    if args.committed:
         for e in entries:
             print(json.dumps({k: v for k, v in e.items() if k != "values"}, default=float))
     if args.out:
