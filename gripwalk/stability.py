@@ -154,13 +154,14 @@ def margin_series(com, grippers, grasping, mass, gravity, holding_force, acceler
     tumble = np.full(samples, -np.inf)
     margin = np.full(samples, -np.inf)
     edges = np.zeros((samples, 2), dtype=int)
-    # stances with the same grasping grippers share their polygon's edges
-    patterns, which = np.unique(held, axis=0, return_inverse=True)
-    for p, pattern in enumerate(patterns):
-        legs = np.flatnonzero(pattern)
+    # stances with the same grasping grippers share their polygon's edges (a pattern
+    # as the integer whose bit i is gripper i)
+    codes = held.astype(np.int64) @ (np.int64(1) << np.arange(n, dtype=np.int64))
+    for code in np.unique(codes):
+        legs = np.flatnonzero((int(code) >> np.arange(n)) & 1)
         if legs.size < 2:
             continue
-        rows = np.flatnonzero(which.ravel() == p)
+        rows = np.flatnonzero(codes == code)
         t, m, e = _margins(com[rows], points[rows][:, legs], gia[rows], mass, holding[legs])
         tumble[rows], margin[rows] = t, m
         edges[rows] = legs[np.stack(((e), (e + 1) % legs.size), axis=1)] + 1

@@ -59,8 +59,10 @@ BUILD_COMMAND = "python -m gripwalk.native build"
 BUILD_ENV = "GRIPWALK_NATIVE_BUILD"
 
 #: Compiler flags. No -march=native (the kernel must match the Python loop
-#: bit for bit where it can, and run on any machine sharing the cache); no
-#: floating-point contraction (numpy does not fuse a * b + c); hidden symbols
+#: bit for bit where it can, and run on any machine sharing the cache; measured, it
+#: was no faster here); no floating-point contraction (numpy does not fuse a * b +
+#: c); no errno from the math functions (sqrt inlined; the results are the same);
+#: hidden symbols
 #: (only the C API is exported, so the header-only Pinocchio here and the
 #: libpinocchio of the Python bindings never bind to each other).
 CXXFLAGS = (
@@ -70,6 +72,7 @@ CXXFLAGS = (
     "-fPIC",
     "-shared",
     "-ffp-contract=off",
+    "-fno-math-errno",
     "-fvisibility=hidden",
     "-fvisibility-inlines-hidden",
     "-DBOOST_MPL_LIMIT_LIST_SIZE=30",

@@ -35,10 +35,49 @@ using Mat3 = Eigen::Matrix3d;
 using RowMat3 = Eigen::Matrix<double, 3, 3, Eigen::RowMajor>;
 using Jac = Eigen::Matrix<double, 6, Eigen::Dynamic>;
 
+// A spline's knots along one axis, with a guess of where x falls among them: the
+// knots of a regular grid's spline are evenly spaced inside, so the index
+// (x - front) / step is within a knot or two of the answer, which a short walk then
+// finds exactly (std::upper_bound's answer, for any knots: far off, it is used).
+struct Knots {
+  std::vector<double> t;
+  double front = 0.0, inverse_step = 0.0;
+
+  void assign(const double* values, int n) {
+    t.assign(values, values + n);
+    front = t.front();
+    const double span = t.back() - t.front();
+    inverse_step = span > 0.0 ? (n - 7) / span : 0.0;
+  }
+  std::size_t size() const { return t.size(); }
+  double operator[](std::size_t i) const { return t[i]; }
+
+  // The last knot index i with t[i] <= x (-1 if none): upper_bound(x) - 1.
+  int last_at_or_below(double x) const {
+    const int n = static_cast<int>(t.size());
+    const double guess = (x - front) * inverse_step + 3.0;
+    if (guess >= 0.0 && guess < n) {  // false for NaN
+      int i = static_cast<int>(guess);
+      for (int walk = 0; walk < 8; ++walk) {
+        if (t[i] > x) {
+          if (i == 0) return -1;
+          --i;
+        } else if (i + 1 < n && t[i + 1] <= x) {
+          ++i;
+        } else {
+          return i;
+        }
+      }
+    }
+    return static_cast<int>(std::upper_bound(t.begin(), t.end(), x) - t.begin()) - 1;
+  }
+};
+
 // The terrain's tensor-product cubic B-spline (scipy's tck, as gripwalk.terrain's
 // _bicubic evaluates it: same operations in the same order).
 struct Surface {
-  std::vector<double> tx, ty, coef;  // coef row-major (tx.size() - 4) x (ty.size() - 4)
+  Knots tx, ty;
+  std::vector<double> coef;  // row-major (tx.size() - 4) x (ty.size() - 4)
   double x0 = 0, x1 = -1, y0 = 0, y1 = -1;  // extent; empty until set
   double K = 0, D = 0;  // the push's stiffness [N/m] and damping [N s/m]
   std::vector<double> hull;  // Terrain.ceiling's table, hull_nx x hull_ny, row-major
@@ -51,9 +90,9 @@ struct Surface {
 
 // The first of the 4 coefficients acting at x and the 4 non-zero cubic B-spline
 // basis values there, or their first derivatives (Cox-de Boor; terrain._cubic_basis).
-int cubic_basis(const std::vector<double>& t, double x, int derivative, double out[4]) {
+int cubic_basis(const Knots& t, double x, int derivative, double out[4]) {
   const int n_coef = static_cast<int>(t.size()) - 4;
-  int span = static_cast<int>(std::upper_bound(t.begin(), t.end(), x) - t.begin()) - 1;
+  int span = t.last_at_or_below(x);
   span = std::min(std::max(span, 3), n_coef - 1);
   double left[4], right[4];
   for (int j = 0; j < 4; ++j) {
@@ -119,8 +158,8 @@ inline bool inside(const Surface& g, double x, double y) {
 
 // The knot span of x (the last knot <= x), clamped to the spans that carry the hull
 // table's rows (as Terrain.ceiling clamps), 0-based in the table.
-inline int hull_row(const std::vector<double>& t, double x, int n) {
-  const int i = static_cast<int>(std::upper_bound(t.begin(), t.end(), x) - t.begin()) - 1;
+inline int hull_row(const Knots& t, double x, int n) {
+  const int i = t.last_at_or_below(x);
   return std::min(std::max(i, 3), n + 2) - 3;
 }
 
@@ -426,8 +465,8 @@ GW_API int gw_set_ground(void* handle, int n_tx, const double* tx, int n_ty, con
     return -1;
   }
   Surface& g = static_cast<Kernel*>(handle)->ground;
-  g.tx.assign(tx, tx + n_tx);
-  g.ty.assign(ty, ty + n_ty);
+  g.tx.assign(tx, n_tx);
+  g.ty.assign(ty, n_ty);
   g.coef.assign(coef, coef + static_cast<std::ptrdiff_t>(n_tx - 4) * (n_ty - 4));
   g.hull_nx = n_tx - 7;
   g.hull_ny = n_ty - 7;
