@@ -57,10 +57,12 @@ from bench_step import floor_cost, gripwalk_cost  # noqa: E402
 from gripwalk import native  # noqa: E402
 from gripwalk.scenario import Scenario  # noqa: E402
 
-#: The issue's target: a gripwalk step at most this many MuJoCo steps.
-TARGET_RATIO = 2.0
+#: Issue 20, goal 1: a native gripwalk step at most this many MuJoCo mj_step loop steps.
+TARGET_MUJOCO = 0.8
 #: Issue 20, goal 2: Solo12's cost per step at most this many of the paper robot's.
 TARGET_SOLO12 = 1.5
+#: Issue 20, goal 5: the backends' gripper forces agree to this [N].
+TARGET_AGREEMENT_N = 1e-12
 #: Linear scaling: cost per step within this fraction across cycles and terrain sizes.
 SCALING_TOLERANCE = 0.10
 #: Peak memory limit of the 60 s run [MB].
@@ -104,6 +106,28 @@ def _mujoco(n_steps, repeats):
     from bench_mujoco import mujoco_cost
 
     return mujoco_cost(Scenario.paper_comparison_1(), n_steps=n_steps, repeats=repeats)
+
+
+def _agreement() -> dict:
+    """The largest difference [N] between the native and the Python backends'
+    gripper forces (every logged sample) on both paper comparisons."""
+    from gripwalk.simulation import simulate
+
+    out = {}
+    for name, scenario in (
+        ("comparison_1", Scenario.paper_comparison_1()),
+        ("comparison_2", Scenario.paper_comparison_2(period=2.0)),
+    ):
+        python = simulate(scenario, backend="python")
+        nat = simulate(scenario, backend="native")
+        same_shape = python.gripper_force.shape == nat.gripper_force.shape
+        diff = np.abs(python.gripper_force - nat.gripper_force).max() if same_shape else np.inf
+        out[name] = float(diff)
+    return out
+
+
+def _verdict(ok: bool) -> str:
+    return "MET" if ok else "NOT MET"
 
 
 def _sweep(n_runs: int):
@@ -168,6 +192,8 @@ def main(argv: list[str] | None = None) -> dict:
         out["terrain"] = terrain_scaling(repeats=scaling_repeats)
         if not (args.quick or args.no_memory):
             out["memory"] = memory_peak()
+    if native.available():
+        out["agreement"] = _agreement()
     out["sweep"] = _sweep(args.sweep_runs)
     out["threads"] = _threads(args.sweep_runs, 1 if args.quick else 2)
     out["elapsed_s"] = time.perf_counter() - t0
@@ -298,14 +324,10 @@ def main(argv: list[str] | None = None) -> dict:
         out["solo12"]["us_per_step"] / out["paper_default"]["us_per_step"]
     )
     out["ratios"] = ratios
+    if mj and n2:
+        ratios["gripwalk native/MuJoCo, Comparison II"] = n2["us_per_step"] / mj["us_per_step"]
     for name, value in ratios.items():
-        note = ""
-        if name in ("gripwalk python/MuJoCo", "gripwalk native/MuJoCo"):
-            note = f"target <= {TARGET_RATIO:g}x: {'MET' if value <= TARGET_RATIO else 'NOT MET'}"
-        elif name == "Solo12 / paper robot per step":
-            met = "MET" if value <= TARGET_SOLO12 else "NOT MET"
-            note = f"target <= {TARGET_SOLO12:g}x: {met}"
-        print(f"  ratio {name:<48} {value:>8.1f}x   {note}")
+        print(f"  ratio {name:<48} {value:>8.2f}x")
     print()
     cy, te = out["cycles"], out["terrain"]
     print(
@@ -401,10 +423,82 @@ def main(argv: list[str] | None = None) -> dict:
             f"    a run spends {th['gil_share']:.0%} of its CPU time in Python (holding the "
             f"GIL) and the rest in the kernel: at most {th['bound']:.2f}x on 2 threads"
         )
+    out["targets"] = _targets_table(out, ratios)
     print(f"\n  total {out['elapsed_s']:.0f} s")
     if args.json:
         args.json.write_text(json.dumps(out, indent=2, default=float))
     return out
+
+
+def _targets_table(out: dict, ratios: dict) -> list[dict]:
+    """Print issue 20's targets, each measured in this run, with MET / NOT MET."""
+    rows = []
+
+    def add(name, value, text, target, ok):
+        rows.append({"goal": name, "value": value, "target": target, "met": bool(ok)})
+        print(f"  {name:<58} {text:>12}   {target:<12} {_verdict(ok)}")
+
+    print()
+    print(f"  issue 20's targets (this run){'':<30} {'value':>12}   {'target':<12} verdict")
+    for label, key in (
+        ("I", "gripwalk native/MuJoCo"),
+        ("II", "gripwalk native/MuJoCo, Comparison II"),
+    ):
+        if key in ratios:
+            value = ratios[key]
+            add(
+                f"1. native / MuJoCo mj_step loop, Comparison {label}",
+                value,
+                f"{value:.2f}x",
+                f"<= {TARGET_MUJOCO:g}x",
+                value <= TARGET_MUJOCO,
+            )
+    value = ratios["Solo12 / paper robot per step"]
+    add(
+        "2. Solo12 / paper robot, per step",
+        value,
+        f"{value:.2f}x",
+        f"<= {TARGET_SOLO12:g}x",
+        value <= TARGET_SOLO12,
+    )
+    th = out.get("threads")
+    if th and "error" not in th:
+        add(
+            "3. simulate_many(workers=2) / serial, 32 runs",
+            th["speedup"],
+            f"{th['speedup']:.2f}x",
+            f">= {th['target']:g}x",
+            th["meets_target"],
+        )
+    mem = out.get("memory")
+    if mem:
+        add(
+            "5. peak memory, 60 s walk at dt = 1e-4 s",
+            mem["peak_mb"],
+            f"{mem['peak_mb']:.0f} MB",
+            f"<= {MEMORY_LIMIT_MB:g} MB",
+            mem["peak_mb"] <= MEMORY_LIMIT_MB,
+        )
+    agreement = out.get("agreement")
+    if agreement:
+        worst = max(agreement.values())
+        add(
+            "5. native vs python gripper forces, both comparisons",
+            worst,
+            f"{worst:.1e} N",
+            f"<= {TARGET_AGREEMENT_N:g} N",
+            worst <= TARGET_AGREEMENT_N,
+        )
+    for name, key in (("cycles", "cycles"), ("terrain resolutions", "terrain")):
+        spread = out[key]["spread"]
+        add(
+            f"5. cost per step across {name}",
+            spread,
+            f"{spread:.1%}",
+            f"<= {SCALING_TOLERANCE:.0%}",
+            spread <= SCALING_TOLERANCE,
+        )
+    return rows
 
 
 if __name__ == "__main__":

@@ -357,6 +357,26 @@ using MapVec = Eigen::Map<Eigen::VectorXd>;
 using AbaPass1 = impl::AbaLocalConventionForwardStep1<double, 0, JointCollectionDefaultTpl,
                                                       MapVec, MapVec>;
 
+// pinocchio's AbaLocalConventionForwardStep2 without what the acceleration does not
+// need (the joints' spatial accelerations with gravity, data.a, and their forces,
+// data.f): the same operations for data.ddq.
+struct AbaPass3 : public fusion::JointUnaryVisitorBase<AbaPass3> {
+  typedef boost::fusion::vector<const Model&, Data&> ArgsType;
+
+  template <typename JointModel>
+  static void algo(const JointModelBase<JointModel>& jmodel,
+                   JointDataBase<typename JointModel::JointDataDerived>& jdata,
+                   const Model& model, Data& data) {
+    const JointIndex i = jmodel.id();
+    const JointIndex parent = model.parents[i];
+    data.a_gf[i] += data.liMi[i].actInv(data.a_gf[parent]);
+    jmodel.jointVelocitySelector(data.ddq).noalias() =
+        jdata.Dinv() * jmodel.jointVelocitySelector(data.u) -
+        jdata.UDinv().transpose() * data.a_gf[i].toVector();
+    data.a_gf[i] += jdata.S() * jmodel.jointVelocitySelector(data.ddq);
+  }
+};
+
 // pinocchio::aba(model, data, q, v, tau, fext) (local convention) after its first pass,
 // which gw_run runs itself (AbaPass1) so as to compute the forces at the state it
 // gives: the external forces k.fext taken off the bias forces, the backward pass and
@@ -371,9 +391,8 @@ const Eigen::VectorXd& aba_rest(Kernel& k, const Eigen::VectorXd& tau) {
   using Pass2 = impl::AbaLocalConventionBackwardStep<double, 0, JointCollectionDefaultTpl>;
   for (int j = nj - 1; j > 0; --j)
     Pass2::run(model.joints[j], data.joints[j], Pass2::ArgsType(model, data));
-  using Pass3 = impl::AbaLocalConventionForwardStep2<double, 0, JointCollectionDefaultTpl>;
   for (int j = 1; j < nj; ++j)
-    Pass3::run(model.joints[j], data.joints[j], Pass3::ArgsType(model, data));
+    AbaPass3::run(model.joints[j], data.joints[j], AbaPass3::ArgsType(model, data));
   return data.ddq;
 }
 
