@@ -93,3 +93,35 @@ def test_memory_peak_of_a_short_run():
     assert out["steps"] > 0
     _positive_finite(out["peak_mb"], "peak_mb")
     assert out["peak_mb"] >= out["baseline_mb"] > 0
+
+
+def test_the_targets_table_says_met_and_not_met(capsys):
+    """`make bench`'s table of issue 20's targets: each goal against its target, from
+    the numbers of the run (here made up, one on each side of every target)."""
+    import run
+
+    out = {
+        "threads": {"speedup": 1.85, "target": 1.8, "meets_target": True},
+        "memory": {"peak_mb": 310.0},
+        "agreement": {"comparison_1": 3e-13, "comparison_2": 2e-12},
+        "cycles": {"spread": 0.05},
+        "terrain": {"spread": 0.12},
+    }
+    ratios = {
+        "gripwalk native/MuJoCo": 0.79,
+        "gripwalk native/MuJoCo, Comparison II": 1.1,
+        "Solo12 / paper robot per step": 1.4,
+    }
+    rows = {row["goal"]: row["met"] for row in run._targets_table(out, ratios)}
+    assert rows == {
+        "1. native / MuJoCo mj_step loop, Comparison I": True,
+        "1. native / MuJoCo mj_step loop, Comparison II": False,
+        "2. Solo12 / paper robot, per step": True,
+        "3. simulate_many(workers=2) / serial, 32 runs": True,
+        "5. peak memory, 60 s walk at dt = 1e-4 s": False,
+        "5. native vs python gripper forces, both comparisons": False,
+        "5. cost per step across cycles": True,
+        "5. cost per step across terrain resolutions": False,
+    }
+    printed = capsys.readouterr().out
+    assert printed.count("NOT MET") == 4 and printed.count("MET") == 8
