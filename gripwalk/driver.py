@@ -172,7 +172,7 @@ def run(
             if r.phi_des is not None:
                 _close_block(r, row)
             r.block_start, row = k, 0
-            r.phi_des, r.rate_des = _targets(r, k)
+            r.phi_des, r.rate_des = _targets(r, k, stepper)
         changes = r.schedule.get(k)
         if changes:  # the kinematics are at (q, v): Run() and each segment's end put them there
             _apply_changes(r, k * dt, changes)
@@ -258,10 +258,17 @@ def run(
 
 
 # --- the bookkeeping --------------------------------------------------------------
-def _targets(r: Run, k: int) -> tuple[np.ndarray, np.ndarray]:
+def _targets(r: Run, k: int, stepper) -> tuple[np.ndarray, np.ndarray]:
     """Desired joint angles and rates (rows, n) of the block of steps from step k on,
-    by inverse kinematics (C-contiguous float64, as the native kernel takes)."""
-    times = (k + np.arange(min(PLAN_BLOCK, r.n_steps - k))) * r.dt
+    by inverse kinematics (C-contiguous float64, as the native kernel takes): the
+    stepper's compiled ones when it has them (``joint_targets``, None when it does
+    not support the plan or a target is out of reach), else the plan's."""
+    rows = min(PLAN_BLOCK, r.n_steps - k)
+    compiled = getattr(stepper, "joint_targets", None)
+    targets = None if compiled is None else compiled(r, k, rows)
+    if targets is not None:
+        return targets
+    times = (k + np.arange(rows)) * r.dt
     angles, rates = r.plan.joint_targets(r.world.robot, times)
     return (
         np.ascontiguousarray(angles, dtype=np.float64),

@@ -50,8 +50,14 @@ import numpy as np
 from gripwalk.errors import GripwalkError
 
 SOURCE = Path(__file__).with_name("step.cpp")
+#: The joint targets of a walk plan (:class:`NativePlan`), linked into the same library.
+TARGETS_SOURCE = Path(__file__).with_name("targets.cpp")
+#: Every source of the kernel, compiled in one command (the cache key hashes them all).
+SOURCES = (SOURCE, TARGETS_SOURCE)
 #: Must match ``gw_abi_version`` in step.cpp.
 ABI_VERSION = 7
+#: Must match ``gw_targets_version`` in targets.cpp.
+TARGETS_VERSION = 1
 #: The command that builds the kernel (named in error messages).
 BUILD_COMMAND = "python -m gripwalk.native build"
 #: The environment variable that, set to 0 (or no, false, off), keeps :func:`ensure`
@@ -161,7 +167,7 @@ def _pin_version() -> str:
 
 def _command(cxx: str, out: Path) -> list[str]:
     incs = include_dirs()
-    return [cxx, *CXXFLAGS, *(f"-I{p}" for p in incs), str(SOURCE), "-o", str(out)]
+    return [cxx, *CXXFLAGS, *(f"-I{p}" for p in incs), *map(str, SOURCES), "-o", str(out)]
 
 
 def library_path() -> Path | None:
@@ -169,14 +175,17 @@ def library_path() -> Path | None:
     cxx = _compiler()
     if cxx is None:
         return None
-    return cache_dir() / f"native-{_key(cxx, SOURCE.stat().st_mtime_ns)}.so"
+    mtimes = tuple(source.stat().st_mtime_ns for source in SOURCES)
+    return cache_dir() / f"native-{_key(cxx, mtimes)}.so"
 
 
 @functools.lru_cache(maxsize=8)
-def _key(cxx: str, _mtime: int) -> str:
-    """The kernel's cache key: source, Pinocchio version, compiler, flags, platform."""
+def _key(cxx: str, _mtimes: tuple[int, ...]) -> str:
+    """The kernel's cache key: sources, Pinocchio version, compiler, flags, platform."""
     key = hashlib.sha256()
-    key.update(SOURCE.read_bytes())
+    for source in SOURCES:
+        key.update(source.name.encode())
+        key.update(source.read_bytes())
     key.update(_pin_version().encode())
     key.update(_compiler_version(cxx).encode())
     key.update(" ".join(CXXFLAGS).encode())
@@ -220,7 +229,8 @@ def build(force: bool = False, verbose: bool = False) -> BuildInfo:
         if proc.returncode != 0:
             tail = "\n".join((proc.stderr or proc.stdout).splitlines()[-30:])
             raise NativeError(
-                f"compiling {SOURCE.name} failed ({cxx}, exit status {proc.returncode}):\n{tail}"
+                f"compiling {' and '.join(s.name for s in SOURCES)} failed ({cxx}, exit status "
+                f"{proc.returncode}):\n{tail}"
             )
         os.replace(tmp, path)
     finally:
@@ -260,6 +270,21 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.gw_run.argtypes = [ctypes.c_void_p, c_int, _D, _D, _D, _D, c_int, _I, _I, _D, _D, c_int]
     lib.gw_run.argtypes += [c_double] * 8 + [_D, _D, _D, _D, _D]
     lib.gw_run.argtypes += [c_int, _D, _B, _D, _D, _L, _B, _I]
+    # targets.cpp: the joint targets of a walk plan
+    lib.gw_targets_version.restype = c_int
+    lib.gw_plan_last_error.restype = ctypes.c_char_p
+    lib.gw_plan_create.restype = ctypes.c_void_p
+    lib.gw_plan_create.argtypes = [c_int, c_int, _D, _D, _D, c_int, _I, _D, _I, _D, _D, _D]
+    lib.gw_plan_create.argtypes += [c_int, _D]
+    lib.gw_plan_destroy.argtypes = [ctypes.c_void_p]
+    lib.gw_plan_set_analytic.restype = c_int
+    lib.gw_plan_set_analytic.argtypes = [ctypes.c_void_p, c_int, _D, c_double, _D]
+    lib.gw_plan_set_numeric.restype = c_int
+    lib.gw_plan_set_numeric.argtypes = [ctypes.c_void_p, c_int, _D, _D, _D, _I, _D, _D, _D, _D]
+    lib.gw_plan_set_numeric.argtypes += [c_double, c_int]
+    lib.gw_plan_targets.restype = c_int
+    lib.gw_plan_targets.argtypes = [ctypes.c_void_p, ctypes.c_longlong, c_int, c_double, _D, _D]
+    lib.gw_plan_targets.argtypes += [_I]
 
 
 def load() -> ctypes.CDLL:
@@ -278,7 +303,7 @@ def load() -> ctypes.CDLL:
             _declare(lib)
         except (OSError, AttributeError) as exc:
             raise NativeError(f"the native kernel {path} does not load: {exc}") from exc
-        if lib.gw_abi_version() != ABI_VERSION:
+        if lib.gw_abi_version() != ABI_VERSION or lib.gw_targets_version() != TARGETS_VERSION:
             raise NativeError(f"the native kernel {path} is stale; run `{BUILD_COMMAND}`")
         _LIB[path] = lib
     return _LIB[path]
@@ -659,3 +684,152 @@ def _check(name, array, shape, dtype=np.float64, rows=None) -> None:
         raise NativeError(
             f"{name} must be a C-contiguous {np.dtype(dtype)} array {want}, got {got}"
         )
+
+
+# --- a walk plan's joint targets in the kernel (targets.cpp) ---------------------------
+class NativePlan:
+    """A :class:`~gripwalk.plan.WalkPlan` and its robot's leg IK in the kernel: the
+    joint targets of blocks of steps, as ``plan.joint_targets`` gives them (to
+    rounding), in compiled code that releases the GIL.
+
+    Build it with :meth:`of`, which returns None for what the kernel does not
+    mirror (a plan that is not a WalkPlan or overrides its targets, a path that is
+    not a :class:`~gripwalk.trajectory.Path`, overlapping swings of one leg, a leg
+    IK that is neither :class:`~gripwalk.kinematics.AnalyticLegIK` nor a
+    :class:`~gripwalk.kinematics.NumericLegIK` with its numpy chain geometry).
+    """
+
+    def __init__(self, lib: ctypes.CDLL, handle: int, n_act: int) -> None:
+        self._lib, self._handle, self.n_act = lib, ctypes.c_void_p(handle), n_act
+
+    @classmethod
+    def of(cls, plan, robot) -> NativePlan | None:
+        """The plan in the kernel, or None when the kernel does not support it.
+
+        Raises:
+            NativeError: the kernel is not built or does not load.
+        """
+        from gripwalk.kinematics import AnalyticLegIK, NumericLegIK
+        from gripwalk.plan import WalkPlan
+        from gripwalk.trajectory import Path as TimePath
+
+        methods = ("joint_targets", "gripper_targets", "base_targets")
+        if not isinstance(plan, WalkPlan) or any(
+            getattr(type(plan), m) is not getattr(WalkPlan, m) for m in methods
+        ):
+            return None
+        n_legs = len(robot.legs)
+        paths = [plan.base, *(s.path for s in plan.swings)]
+        if any(type(p) is not TimePath or p.dimension != 3 for p in paths):
+            return None
+        footholds = _doubles(plan.footholds_world)
+        if footholds.ndim != 3 or footholds.shape[1:] != (n_legs, 3):
+            return None
+        legs = _ints([s.leg - 1 for s in plan.swings])
+        if np.any((legs < 0) | (legs >= n_legs)):
+            return None
+        for k in range(n_legs):  # each leg's swings in order, one at a time
+            times = np.array([(s.t_start, s.t_end) for s in plan.swings if s.leg == k + 1])
+            if times.size and (
+                np.any(times[:, 1] < times[:, 0])
+                or np.any(times[1:, 0] < times[:-1, 1])
+                or len(times) >= footholds.shape[0]
+            ):
+                return None
+        iks = [leg.ik for leg in robot.legs]
+        for ik in iks:
+            if type(ik) is AnalyticLegIK:
+                continue
+            if type(ik) is not NumericLegIK or ik.geometry is None:
+                return None
+        n_act = 3 * n_legs
+        if len(robot.joint_v_index) != n_act:
+            return None
+        lib = load()
+
+        def flat(path):
+            segments = path.segments
+            t0s = _doubles([s.t0 for s in segments])
+            coef = _doubles([s.polynomial() for s in segments])
+            ends = _doubles([*path.start, *path.end, path.t0, path.tf])
+            return t0s, coef, ends
+
+        base_t0s, base_coef, base_ends = flat(plan.base)
+        swing_parts = [flat(s.path) for s in plan.swings]
+        counts = _ints([len(s.path) for s in plan.swings])
+        swing_t0s = _doubles(np.concatenate([p[0] for p in swing_parts] or [np.zeros(0)]))
+        swing_coef = _doubles(np.concatenate([p[1] for p in swing_parts] or [np.zeros((0, 4, 3))]))
+        swing_ends = _doubles([p[2] for p in swing_parts] or np.zeros((0, 8)))
+        swing_times = _doubles([(s.t_start, s.t_end) for s in plan.swings] or np.zeros((0, 2)))
+        handle = lib.gw_plan_create(
+            n_legs,
+            len(plan.base),
+            _ptr(base_t0s),
+            _ptr(base_coef),
+            _ptr(base_ends),
+            len(plan.swings),
+            _ptr(legs, _I),
+            _ptr(swing_times),
+            _ptr(counts, _I),
+            _ptr(swing_t0s),
+            _ptr(swing_coef),
+            _ptr(swing_ends),
+            footholds.shape[0],
+            _ptr(footholds),
+        )
+        if not handle:
+            return None  # a plan it does not take (gw_plan_last_error says why)
+        out = cls(lib, handle, n_act)
+        for k, ik in enumerate(iks):
+            if type(ik) is AnalyticLegIK:
+                hip, lengths = _doubles(ik.hip_position_base), _doubles(ik.lengths)
+                code = lib.gw_plan_set_analytic(
+                    out._handle, k, _ptr(hip), float(ik.hip_yaw), _ptr(lengths)
+                )
+            else:
+                g = ik.geometry
+                maps = np.zeros((3, 27))
+                for j, m in enumerate(g.maps):
+                    maps[j, : m.size] = np.ravel(m)
+                arrays = (
+                    maps,
+                    _doubles(g.axes_parent),
+                    _doubles(g.translations),
+                    _doubles(g.tip),
+                    _doubles(ik.lower),
+                    _doubles(ik.upper),
+                    _doubles(ik.seed),
+                )
+                revolute = _ints(g.revolute)
+                code = lib.gw_plan_set_numeric(
+                    out._handle,
+                    k,
+                    *(_ptr(a) for a in arrays[:3]),
+                    _ptr(revolute, _I),
+                    *(_ptr(a) for a in arrays[3:]),
+                    float(ik.tolerance),
+                    int(ik.max_iterations),
+                )
+            if code != 0:
+                raise NativeError(f"the native kernel rejected leg {k + 1}'s IK")
+        return out
+
+    def __del__(self) -> None:
+        handle = getattr(self, "_handle", None)
+        if handle is not None and handle.value:
+            self._lib.gw_plan_destroy(handle)
+            self._handle = None
+
+    def joint_targets(self, k: int, rows: int, dt: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """Joint angles [rad] and rates [rad/s] (rows, n_act), C-contiguous float64, at
+        the times ``(k + i) dt`` [s] for i < rows; None when a target is out of reach
+        or a numeric solve does not converge (the Python reference then says which).
+        """
+        angles, rates = np.empty((rows, self.n_act)), np.empty((rows, self.n_act))
+        failed = _ints([0, 0])
+        code = self._lib.gw_plan_targets(
+            self._handle, int(k), int(rows), float(dt), _ptr(angles), _ptr(rates), _ptr(failed, _I)
+        )
+        if code < 0:
+            raise NativeError(f"the native targets failed: {self._lib.gw_plan_last_error()!r}")
+        return None if code else (angles, rates)

@@ -28,7 +28,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     path = native.library_path()
     if args.force or path is None or not path.is_file():
-        print(f"gripwalk native kernel: compiling {native.SOURCE.name} (1-2 minutes)", flush=True)
+        names = " and ".join(source.name for source in native.SOURCES)
+        print(f"gripwalk native kernel: compiling {names} (1-2 minutes)", flush=True)
     try:
         info = native.build(force=args.force, verbose=args.verbose)
     except native.NativeError as exc:

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from gripwalk.native import NativeModel
+from gripwalk.native import NativeModel, NativePlan
 
 if TYPE_CHECKING:
     from gripwalk.driver import Run
@@ -65,6 +65,17 @@ class NativeStepper:
             touch.anchors = np.array(touch.anchors, dtype=np.float64, order="C")
             touch.sticking = np.array(touch.sticking, dtype=np.bool_)
             self.bodies = (run.block_body, run.block_depth, run.block_deep, run.block_touch)
+        # the plan's joint targets in compiled code (None: the plan's own, in numpy)
+        self.plan = NativePlan.of(run.plan, run.world.robot)
+
+    def joint_targets(self, run: Run, k: int, rows: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """The joint angles [rad] and rates [rad/s] (rows, n_act) of steps k .. k + rows - 1
+        in compiled code, as ``run.plan.joint_targets`` gives them; None when the kernel
+        does not support the plan or a target is out of reach (the driver then asks the
+        plan, which raises the proper error)."""
+        if self.plan is None:
+            return None
+        return self.plan.joint_targets(k, rows, run.dt)
 
     def advance(self, run: Run, k: int, n: int, row: int) -> tuple[int, int]:
         """Advance up to ``n`` steps from step ``k``, as the Python stepper does."""
