@@ -30,6 +30,8 @@ Q_ATOL = 1e-10
 V_ATOL = 1e-8
 FORCE_RTOL = 1e-9
 FORCE_ATOL = 1e-8
+#: Joint targets [rad]: compiled against numpy (tests/test_native_targets.py).
+TARGETS_ATOL = 1e-12
 
 
 def _events(result, dt):
@@ -53,7 +55,11 @@ def assert_same(case: str, python, nat, dt: float) -> None:
     assert python.q.shape == nat.q.shape, case
     np.testing.assert_array_equal(nat.time, python.time, err_msg=case)
     np.testing.assert_array_equal(nat.gripper_state, python.gripper_state, err_msg=case)
-    np.testing.assert_array_equal(nat.q_desired, python.q_desired, err_msg=case)
+    # the native backend's joint targets come from compiled code (targets.cpp), the
+    # Python stepper's from numpy: equal to rounding, not bit for bit
+    np.testing.assert_allclose(
+        nat.q_desired, python.q_desired, rtol=0, atol=TARGETS_ATOL, err_msg=case
+    )
     np.testing.assert_allclose(nat.q, python.q, rtol=0, atol=Q_ATOL, err_msg=case)
     np.testing.assert_allclose(nat.v, python.v, rtol=0, atol=V_ATOL, err_msg=case)
     for key in ("gripper_force", "torque", "body_force"):
@@ -313,7 +319,13 @@ def test_solo12_runs_native_and_agrees(kernel):
     solo = load_robot(robot="solo12")
     scenario = Scenario.paper_comparison_1("spline").replace(robot="solo12", dt=5e-4, cycles=1)
     terrain = make_terrain(scenario)
-    python = simulate(scenario, robot=solo, terrain=terrain, backend="python")
+    # the Python loop with the sequential numeric IK, which the compiled one mirrors
+    # (the vectorised one agrees with both to about 1e-11 rad only: both stop within
+    # 1e-12 m of each target; tests/test_native_targets.py)
+    sequential = load_robot(robot="solo12")
+    for leg in sequential.legs:
+        leg.ik.vectorised = False
+    python = simulate(scenario, robot=sequential, terrain=terrain, backend="python")
     nat = simulate(scenario, robot=solo, terrain=terrain, backend="native")
     assert_same("solo12", python, nat, scenario.dt)
 

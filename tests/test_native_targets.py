@@ -1,0 +1,210 @@
+"""The native backend's joint targets (gripwalk/native/targets.cpp, issue 20) equal
+the Python reference ``WalkPlan.joint_targets`` to rounding.
+
+For a numeric leg IK (Solo12) the compiled solve mirrors the sequential one
+(``NumericLegIK(vectorised=False)``), to rounding; the vectorised numpy solver
+(the default) starts most targets elsewhere and stops, like the sequential one,
+within 1e-12 m of each target, so it agrees with both to about 1e-11 rad only.
+
+Each case prints its largest errors (``pytest -s`` shows them).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import gripwalk as gw
+from gripwalk import native
+from gripwalk.driver import PLAN_BLOCK
+from gripwalk.errors import UnreachableTargetError
+from gripwalk.free_gait import FreeGaitPlan, FreeGaitPlanner
+from gripwalk.gait import CrawlGait
+from gripwalk.kinematics import AnalyticLegIK, NumericLegIK
+from gripwalk.robot import load_robot
+from gripwalk.studies.sparse_grasps import sparse_bump_terrain
+from gripwalk.world import scene
+
+#: Largest difference allowed [rad], [rad/s].
+ANGLE_ATOL = RATE_ATOL = 1e-12
+#: The vectorised numeric solver against the sequential one, which both stop within
+#: 1e-12 m of each target (about 9e-12 rad seen on Solo12's walk) [rad], [rad/s].
+VECTORISED_ATOL = 2e-11
+
+PAPER_CASES = {
+    "comparison I spline": gw.Scenario.paper_comparison_1("spline"),
+    "comparison I linear": gw.Scenario.paper_comparison_1("linear"),
+    "comparison II T=1": gw.Scenario.paper_comparison_2(period=1.0),
+    "rough terrain": gw.Scenario.paper_comparison_1("spline").replace(
+        terrain_roughness=0.01, seed=3
+    ),
+}
+
+
+def n_steps(scenario: gw.Scenario, plan) -> int:
+    """The run's steps, as the driver counts them."""
+    return int(np.ceil((plan.duration + scenario.settle_time) / scenario.dt - 1e-9))
+
+
+def assert_block_equal(
+    case: str, plan, robot, k: int, rows: int, dt: float, reference=None, atol=ANGLE_ATOL
+) -> tuple[float, float]:
+    """The compiled targets of steps k .. k + rows - 1 equal the plan's (its targets
+    for ``reference``, another robot with the same legs, if given) within ``atol``;
+    the largest errors [rad], [rad/s]."""
+    compiled = native.NativePlan.of(plan, robot)
+    assert compiled is not None, f"{case}: the kernel does not take the plan"
+    got = compiled.joint_targets(k, rows, dt)
+    assert got is not None, f"{case}: the compiled IK failed at step {k}"
+    angles, rates = got
+    assert angles.shape == rates.shape == (rows, 3 * len(robot.legs))
+    assert angles.flags.c_contiguous and rates.flags.c_contiguous and angles.dtype == np.float64
+    times = (k + np.arange(rows)) * dt
+    want_angles, want_rates = plan.joint_targets(reference or robot, times)
+    error_angles = float(np.abs(angles - want_angles).max())
+    error_rates = float(np.abs(rates - want_rates).max())
+    where = f"{case}, steps {k}..{k + rows - 1}"
+    np.testing.assert_allclose(angles, want_angles, rtol=0, atol=atol, err_msg=where)
+    np.testing.assert_allclose(rates, want_rates, rtol=0, atol=atol, err_msg=where)
+    return error_angles, error_rates
+
+
+def report(case: str, errors) -> None:
+    angles, rates = np.max(np.atleast_2d(errors), axis=0)
+    print(f"\n{case}: max error {angles:.2e} rad, {rates:.2e} rad/s", end="")
+
+
+def assert_run_equal(case: str, scenario: gw.Scenario, robot, plan, **options) -> None:
+    """Every block of the driver's run (PLAN_BLOCK steps from 0) agrees."""
+    total = n_steps(scenario, plan)
+    errors = [
+        assert_block_equal(case, plan, robot, k, min(PLAN_BLOCK, total - k), scenario.dt, **options)
+        for k in range(0, total, PLAN_BLOCK)
+    ]
+    report(f"{case} ({total} steps)", errors)
+
+
+@pytest.mark.parametrize("case", list(PAPER_CASES))
+def test_paper_robot_targets_equal_the_plan(kernel, robot, case):
+    scenario = PAPER_CASES[case]
+    _, _, plan = scene(scenario, robot)
+    assert all(type(leg.ik) is AnalyticLegIK for leg in robot.legs)
+    assert_run_equal(case, scenario, robot, plan)
+
+
+def test_blocks_starting_mid_swing_and_spanning_a_touch_down(kernel, robot):
+    scenario = PAPER_CASES["comparison I spline"]
+    _, _, plan = scene(scenario, robot)
+    dt = scenario.dt
+    swing = plan.swings[1]
+    mid = round(0.5 * (swing.t_start + swing.t_end) / dt)
+    report("mid-swing", assert_block_equal("mid-swing", plan, robot, mid, 500, dt))
+    touch_down = round(swing.t_end / dt)
+    report("touch-down", assert_block_equal("touch-down", plan, robot, touch_down - 200, 400, dt))
+    # one step, and the settling after the plan (every path held at its end)
+    report("one step", assert_block_equal("one step", plan, robot, mid + 7, 1, dt))
+    end = round(plan.duration / dt) - 5
+    report("after the plan", assert_block_equal("after the plan", plan, robot, end, 50, dt))
+
+
+@pytest.fixture(scope="module")
+def solo12():
+    return load_robot(robot="solo12")
+
+
+@pytest.fixture(scope="module")
+def solo12_sequential():
+    """Solo12 with the sequential numeric IK (Pinocchio per sample) on every leg."""
+    robot = load_robot(robot="solo12")
+    for leg in robot.legs:
+        leg.ik.vectorised = False
+    return robot
+
+
+def test_solo12_targets_equal_the_plan(kernel, solo12, solo12_sequential):
+    scenario = gw.Scenario(robot="solo12")
+    _, _, plan = scene(scenario, solo12)
+    assert all(type(leg.ik) is NumericLegIK for leg in solo12.legs)
+    # the sequential solve, to rounding
+    assert_run_equal("solo12 (sequential IK)", scenario, solo12, plan, reference=solo12_sequential)
+    # the default (vectorised) one, to its own agreement with the sequential one
+    assert_run_equal("solo12 (vectorised IK)", scenario, solo12, plan, atol=VECTORISED_ATOL)
+    # a block that starts mid-swing warm-starts from the seed, as the plan does
+    swing = plan.swings[2]
+    mid = round(0.5 * (swing.t_start + swing.t_end) / scenario.dt)
+    errors = assert_block_equal(
+        "solo12 mid-swing", plan, solo12, mid, 300, scenario.dt, reference=solo12_sequential
+    )
+    report("solo12 mid-swing (sequential IK)", errors)
+
+
+def test_free_gait_targets_equal_the_plan(kernel, robot):
+    terrain = sparse_bump_terrain(robot, goal=0.3, seed=0)
+    plan = FreeGaitPlanner(gait=CrawlGait(cycles=6), goal=0.3).plan(robot, terrain)
+    assert isinstance(plan, FreeGaitPlan)
+    scenario = gw.Scenario.paper_comparison_1().replace(cycles=6)
+    assert_run_equal("free gait", scenario, robot, plan)
+
+
+class _FixedPlanner:
+    """A gait planner that returns a given plan."""
+
+    def __init__(self, plan) -> None:
+        self._plan = plan
+
+    def plan(self, robot, terrain):
+        return self._plan
+
+
+def _unreachable(scenario, robot):
+    """The scenario's plan with leg 1's first foothold 0.5 m further out."""
+    _, terrain, plan = scene(scenario, robot)
+    footholds = plan.footholds_world.copy()
+    footholds[1, 0, 0] += 0.5
+    return terrain, dataclasses.replace(plan, footholds_world=footholds)
+
+
+@pytest.mark.parametrize("which", ["paper", "solo12"])
+def test_unreachable_target_raises_the_python_error(kernel, robot, solo12, which):
+    scenario = PAPER_CASES["comparison I spline"]
+    if which == "solo12":
+        scenario, robot = gw.Scenario(robot="solo12"), solo12
+    terrain, plan = _unreachable(scenario, robot)
+    swing = next(s for s in plan.swings if s.leg == 1)
+    k = round(swing.t_end / scenario.dt) + 10  # leg 1 stands on its moved foothold
+    compiled = native.NativePlan.of(plan, robot)
+    assert compiled.joint_targets(k, 100, scenario.dt) is None
+    with pytest.raises(UnreachableTargetError) as python:
+        plan.joint_targets(robot, (k + np.arange(100)) * scenario.dt)
+    assert str(python.value).startswith("leg 1 at t = ")
+    with pytest.raises(UnreachableTargetError) as run:
+        gw.simulate(
+            scenario, robot=robot, terrain=terrain, backend="native", planner=_FixedPlanner(plan)
+        )
+    # the driver's block starts earlier: the same message as the plan's for that block
+    block = (round(swing.t_end / scenario.dt) // PLAN_BLOCK) * PLAN_BLOCK
+    rows = min(PLAN_BLOCK, n_steps(scenario, plan) - block)
+    with pytest.raises(UnreachableTargetError) as reference:
+        plan.joint_targets(robot, (block + np.arange(rows)) * scenario.dt)
+    assert str(run.value) == str(reference.value)
+
+
+class _UsersIK(AnalyticLegIK):
+    """A user's leg IK (here the analytic one under another type)."""
+
+
+def test_an_unsupported_leg_ik_or_plan_falls_back_to_python(kernel, robot):
+    scenario = PAPER_CASES["comparison I spline"].replace(cycles=1)
+    legs = tuple(
+        dataclasses.replace(leg, ik=_UsersIK(**dataclasses.asdict(leg.ik))) for leg in robot.legs
+    )
+    users = dataclasses.replace(robot, legs=legs)
+    _, _, plan = scene(scenario, users)
+    assert native.NativePlan.of(plan, users) is None
+    assert native.NativePlan.of(object(), robot) is None
+    nat = gw.simulate(scenario, robot=users, backend="native")
+    python = gw.simulate(scenario, robot=users, backend="python")
+    assert nat.backend == "native"
+    np.testing.assert_array_equal(nat.q_desired, python.q_desired)
