@@ -258,7 +258,7 @@ def run(
 
 
 # --- the bookkeeping --------------------------------------------------------------
-def _targets(r: Run, k: int, stepper) -> tuple[np.ndarray, np.ndarray]:
+def _targets(r: Run, k: int, stepper=None) -> tuple[np.ndarray, np.ndarray]:
     """Desired joint angles and rates (rows, n) of the block of steps from step k on,
     by inverse kinematics (C-contiguous float64, as the native kernel takes): the
     stepper's compiled ones when it has them (``joint_targets``, None when it does

@@ -194,7 +194,7 @@ def test_the_kernel_keeps_the_body_anchors_as_python_does(kernel, robot):
     ):
         run = driver.Run(world, np.zeros(robot.model.nv))
         stepper.start(run)
-        run.phi_des, run.rate_des = driver._targets(run, 0)
+        run.phi_des, run.rate_des = driver._targets(run, 0, stepper)
         runs[name] = (run, stepper)
     touched, k = 0, 0
     while k < 2000:

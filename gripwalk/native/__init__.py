@@ -7,7 +7,10 @@ one with ``ground_under_grip``), the bodies' contact with the rock
 (:mod:`gripwalk.bodies`, with its stick anchors), PD torques, ABA and the
 integration. :class:`gripwalk.native.stepper.NativeStepper` runs it as a stepper of
 the one loop (:mod:`gripwalk.driver`), which keeps everything else (schedule,
-detachment, logging, statistics, collisions).
+detachment, logging, statistics, collisions). ``targets.cpp`` (plain C++, linked into
+the same library) computes a walk plan's joint targets (:class:`NativePlan`: the base
+and swing paths, the footholds, the legs' analytic or numeric IK and the rates, as
+``WalkPlan.joint_targets`` does), so that the driver's plan blocks do not run numpy.
 
 It is compiled once per source, Pinocchio version and compiler into a cache
 folder (``$GRIPWALK_NATIVE_CACHE``, else ``$XDG_CACHE_HOME/gripwalk`` or
