@@ -307,17 +307,20 @@ bool chain_solve(const Chain& g, const double* target, const double* guess, doub
       return true;
     }
     double system[9];
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j)
-        system[3 * i + j] =
-            jac[3 * i] * jac[3 * j] + jac[3 * i + 1] * jac[3 * j + 1] + jac[3 * i + 2] * jac[3 * j + 2];
+    for (int i = 0; i < 3; ++i)  // J J^T
+      for (int j = 0; j < 3; ++j) {
+        const double* a = jac + 3 * i;
+        const double* b = jac + 3 * j;
+        system[3 * i + j] = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+      }
     const double damping = residual_sq + kDampingFloor;
     for (int i = 0; i < 3; ++i) system[4 * i] += damping;
     double y[3];
     cramer_solve3(system, e, y);
     double step[3];
     for (int k = 0; k < 3; ++k) step[k] = jac[k] * y[0] + jac[3 + k] * y[1] + jac[6 + k] * y[2];
-    const double norm = std::max(std::max(std::fabs(step[0]), std::fabs(step[1])), std::fabs(step[2]));
+    const double norm =
+        std::max(std::max(std::fabs(step[0]), std::fabs(step[1])), std::fabs(step[2]));
     if (norm > kMaxStep) {
       const double scale = kMaxStep / norm;
       for (int k = 0; k < 3; ++k) step[k] *= scale;
@@ -331,7 +334,8 @@ bool chain_solve(const Chain& g, const double* target, const double* guess, doub
 // NumericLegIK._violation
 double violation(const Chain& g, const double* a) {
   double worst = 0.0;
-  for (int i = 0; i < 3; ++i) worst = std::max(worst, std::max(g.lower[i] - a[i], a[i] - g.upper[i]));
+  for (int i = 0; i < 3; ++i)
+    worst = std::max(worst, std::max(g.lower[i] - a[i], a[i] - g.upper[i]));
   return worst;
 }
 
