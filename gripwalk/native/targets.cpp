@@ -148,11 +148,14 @@ bool analytic_inverse(const Analytic& ik, const double* target, double* angles) 
 void analytic_jacobian(const Analytic& ik, const double* angles, double* jac) {
   const double l1 = ik.l1, l2 = ik.l2, l3 = ik.l3;
   const double t1 = angles[0], t2 = angles[1], t3 = angles[2];
-  const double radial = l1 + l2 * std::cos(t2) + l3 * std::cos(t2 + t3);
-  const double d_radial_2 = -l2 * std::sin(t2) - l3 * std::sin(t2 + t3);
-  const double d_radial_3 = -l3 * std::sin(t2 + t3);
-  const double d_up_2 = l2 * std::cos(t2) + l3 * std::cos(t2 + t3);
-  const double d_up_3 = l3 * std::cos(t2 + t3);
+  // each sine and cosine once (libm's errno keeps the compiler from merging the calls)
+  const double c2 = std::cos(t2), s2 = std::sin(t2), c23 = std::cos(t2 + t3),
+               s23 = std::sin(t2 + t3);
+  const double radial = l1 + l2 * c2 + l3 * c23;
+  const double d_radial_2 = -l2 * s2 - l3 * s23;
+  const double d_radial_3 = -l3 * s23;
+  const double d_up_2 = l2 * c2 + l3 * c23;
+  const double d_up_3 = l3 * c23;
   const double c = std::cos(ik.yaw + t1), s = std::sin(ik.yaw + t1);
   jac[0] = -radial * s;
   jac[3] = radial * c;
