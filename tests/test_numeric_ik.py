@@ -308,9 +308,11 @@ def test_solo12_run_is_unchanged_by_the_batched_solver():
     # both solvers stop within 1e-12 m of each target, so their answers differ by
     # about 1e-11 rad; the run carries that into forces as about 1e-9 relative
     # (1.2e-9 in leg 2's peak force): hence the absolute floor of 1e-9 (N, m, s)
-    scenario = Scenario(robot="solo12", cycles=1)
-    fast = gw.simulate(scenario).summary()
-    slow = gw.simulate(scenario, robot=_sequential("solo12")).summary()
+    # on the Python stepper: the native one computes both robots' targets in compiled
+    # code (the sequential solve, tests/test_native_targets.py), not by these solvers
+    scenario = Scenario(robot="solo12", cycles=1, dt=5e-4)  # dt: a shorter Python run
+    fast = gw.simulate(scenario, backend="python").summary()
+    slow = gw.simulate(scenario, robot=_sequential("solo12"), backend="python").summary()
     assert fast.keys() == slow.keys()
     for key, value in slow.items():
         _assert_close(fast[key], value, key)
