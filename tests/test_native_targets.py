@@ -86,6 +86,11 @@ def assert_run_equal(case: str, scenario: gw.Scenario, robot, plan, **options) -
     report(f"{case} ({total} steps)", errors)
 
 
+def test_the_kernel_is_built_from_both_sources(kernel):
+    assert native.SOURCES == (native.SOURCE, native.TARGETS_SOURCE)
+    assert all(str(source) in kernel.command for source in native.SOURCES)
+
+
 @pytest.mark.parametrize("case", list(PAPER_CASES))
 def test_paper_robot_targets_equal_the_plan(kernel, robot, case):
     scenario = PAPER_CASES[case]
