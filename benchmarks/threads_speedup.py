@@ -25,6 +25,8 @@ import time
 
 #: The speed-up 2 threads should reach (issue 20, goal 3).
 TARGET_SPEEDUP = 1.8
+#: The kernel's calls, (class of gripwalk.native, method): both release the GIL.
+KERNEL_CALLS = (("NativeModel", "run"), ("NativePlan", "joint_targets"))
 
 
 def _same(a, b) -> bool:
@@ -43,27 +45,35 @@ def _same(a, b) -> bool:
 def gil_share(scenario) -> float:
     """The share of a native run's CPU time spent outside the kernel's calls (in Python,
     holding the GIL): with it, ``workers`` threads can be at most ``1 / share`` times
-    faster than serial (and at most ``workers`` times)."""
+    faster than serial (and at most ``workers`` times). The kernel's calls are its
+    steps (``NativeModel.run``) and its joint targets (``NativePlan.joint_targets``),
+    both of which release the GIL."""
     from gripwalk import native
     from gripwalk.simulation import simulate
 
     inside = [0.0]
-    run = native.NativeModel.run
+    calls = [(getattr(native, cls), name) for cls, name in KERNEL_CALLS]
+    originals = [cls.__dict__[name] for cls, name in calls]
 
-    def timed(self, *args, **kwargs):
-        start = time.thread_time()
-        try:
-            return run(self, *args, **kwargs)
-        finally:
-            inside[0] += time.thread_time() - start
+    def timed(call):
+        def wrapper(self, *args, **kwargs):
+            start = time.thread_time()
+            try:
+                return call(self, *args, **kwargs)
+            finally:
+                inside[0] += time.thread_time() - start
 
-    native.NativeModel.run = timed
+        return wrapper
+
+    for (cls, name), call in zip(calls, originals, strict=True):
+        setattr(cls, name, timed(call))
     try:
         start = time.thread_time()
         simulate(scenario)
         total = time.thread_time() - start
     finally:
-        native.NativeModel.run = run
+        for (cls, name), call in zip(calls, originals, strict=True):
+            setattr(cls, name, call)
     return 1.0 - inside[0] / total
 
 
