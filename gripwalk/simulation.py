@@ -17,6 +17,9 @@ what each must provide).
 
 from __future__ import annotations
 
+import contextlib
+import sys
+import threading
 from collections.abc import Callable, Iterable
 from typing import Any
 
@@ -150,7 +153,6 @@ def simulate_many(
             as :class:`~gripwalk.errors.SimulationDivergedError`, once the runs in
             progress have finished (the runs not yet started are cancelled).
     """
-    import contextlib
     import os
     from concurrent.futures import ThreadPoolExecutor
 
@@ -177,13 +179,45 @@ def simulate_many(
     n = min(workers or os.cpu_count() or 1, len(items))
     if n == 1:
         return [simulate(sc, backend=backend) for sc in items]
-    with ThreadPoolExecutor(max_workers=n, thread_name_prefix="gripwalk") as pool:
+    with (
+        _short_switch_interval(),
+        ThreadPoolExecutor(max_workers=n, thread_name_prefix="gripwalk") as pool,
+    ):
         futures = [pool.submit(simulate, sc, backend=backend) for sc in items]
         try:
             return [future.result() for future in futures]
         finally:
             for future in futures:
                 future.cancel()
+
+
+#: The interpreter's thread switch interval [s] while :func:`simulate_many` runs
+#: threads (Python's default is 5 ms). A thread back from the kernel waits for the
+#: GIL until the thread holding it lets go, at the latest after this interval: with
+#: the default, a run waits milliseconds at each of its events while the other is in
+#: a stretch of Python (its setup, its result), the larger part of what keeps 2
+#: threads from 2x.
+THREAD_SWITCH_INTERVAL = 2e-4
+_SWITCH_LOCK = threading.Lock()
+_SWITCH_USERS = [0, 0.0]  # the simulate_many calls under way, the interval before them
+
+
+@contextlib.contextmanager
+def _short_switch_interval():
+    """:data:`THREAD_SWITCH_INTERVAL` while any simulate_many call runs its threads;
+    the interval that was set before, after the last one."""
+    with _SWITCH_LOCK:
+        if _SWITCH_USERS[0] == 0:
+            _SWITCH_USERS[1] = sys.getswitchinterval()
+            sys.setswitchinterval(min(_SWITCH_USERS[1], THREAD_SWITCH_INTERVAL))
+        _SWITCH_USERS[0] += 1
+    try:
+        yield
+    finally:
+        with _SWITCH_LOCK:
+            _SWITCH_USERS[0] -= 1
+            if _SWITCH_USERS[0] == 0:
+                sys.setswitchinterval(_SWITCH_USERS[1])
 
 
 def _check_backend(backend: str) -> None:

@@ -88,3 +88,25 @@ def test_sweeps_run_native_runs_on_threads_with_the_serial_table(kernel):
         assert got == {0: 1, 1: 2, 2: 3}
         assert runner._threads is not None
     assert runner._threads is None
+
+
+def test_threads_switch_the_gil_often_while_they_run(monkeypatch):
+    """While simulate_many's threads run, the interpreter switches threads every
+    THREAD_SWITCH_INTERVAL (a run back from the kernel does not wait 5 ms for the
+    GIL); afterwards the interval is the one set before."""
+    import sys
+
+    from gripwalk import simulation
+
+    seen = []
+
+    def fake(scenario, backend="auto"):
+        seen.append(sys.getswitchinterval())
+        return scenario.seed
+
+    before = sys.getswitchinterval()
+    monkeypatch.setattr(simulation, "simulate", fake)
+    scenarios = [Scenario().replace(seed=s) for s in range(4)]
+    assert simulation.simulate_many(scenarios, workers=2, backend="python") == [0, 1, 2, 3]
+    assert seen == [pytest.approx(simulation.THREAD_SWITCH_INTERVAL)] * 4
+    assert sys.getswitchinterval() == before
