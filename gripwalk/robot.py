@@ -188,7 +188,9 @@ class Robot:
         so the placement is refined by fixed-point iteration.
 
         Args:
-            height_fn: ground height [m] as a function of (x, y) [m]; flat z = 0 if None.
+            height_fn: ground height [m] as a function of (x, y) [m], called with
+                arrays of points (as :meth:`gripwalk.terrain.Terrain.height`); flat
+                z = 0 if None.
             base_xy: horizontal position of the base centre [m].
             base_height: base height above the ground [m]; the nominal one if None.
             gripper_distance: horizontal distance of the grippers from the CoM
@@ -206,7 +208,7 @@ class Robot:
         for _ in range(max(1, iterations)):
             grippers = np.zeros((N_LEGS, 3))
             grippers[:, :2] = com_xy + offsets
-            grippers[:, 2] = [float(ground(x, y)) for x, y in grippers[:, :2]]
+            grippers[:, 2] = ground(grippers[:, 0], grippers[:, 1])
             q = self.configuration(base, grippers)
             com = pin.centerOfMass(self.model, data, q)
             com_xy = np.array(com[:2])
