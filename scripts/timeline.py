@@ -17,11 +17,31 @@ paper's T = 1 s preset twice:
 Candidates whose gripper 3 peaks within 0.1 s of 1.5 s get the other three paper
 runs too (the six numbers and the five outcomes, as ``calibrate.py`` scores them).
 
+``--optimise`` is the constrained optimisation of issue 23 (:func:`optimise`):
+minimise the worst of the six numbers' use of its 25 % band (``calibrate.band_use``)
+subject to gripper 3's T = 1 s peak within 0.1 s of 1.5 s, the five outcomes and the
+hold margin, within the bounds. A penalty method (:func:`constrained_objective`): 1 per
+missed outcome or hold margin, and off the timeline 1 plus the first cycle's excess over
+5.9 N (the largest force of the first touch-downs of grippers 1, 3 and 4 with grips
+that never break, :func:`first_cycle_force`: a continuous measure of how far a
+candidate is from a first cycle that holds). A seeded differential evolution over the
+unit cube of the bounds (its first member the ``--start`` point if given), then
+Nelder-Mead restarts from its best distinct candidates; every evaluation (dt
+``--dt``, terrain seed 0) is kept. Then the best few candidates on the timeline are
+rechecked at the presets' time step on terrain seeds 0 to 3 (:func:`recheck`), and
+the trade-off is printed (:func:`tradeoff`: the smallest band use among candidates
+with the five outcomes whose first-cycle force is at most each of a few limits, and
+on the timeline). ``--widen F`` multiplies each bound's width by ``F`` about its
+middle (physical floors kept: masses at least 1 g, centres of mass within the link,
+damping and armature at least 0): which bounds the data asks to move, and how far.
+
 Usage::
 
     python scripts/timeline.py --samples 400 --out timeline.json
     python scripts/timeline.py --committed      # the committed model only
     python scripts/timeline.py --samples 200 --ideal-joints
+    python scripts/timeline.py --optimise --generations 20 --popsize 10 --restarts 2 \
+        --polish 150 --recheck 4 --workers 2 --out optimise.json
 
 It is a script of the source tree (not shipped with the package).
 """
@@ -30,6 +50,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import tempfile
 import time
@@ -162,6 +183,395 @@ def polish(start: dict[str, float], names, fixed, evaluations: int, dt, folder) 
     return history
 
 
+# --- the constrained optimisation (--optimise) -------------------------------------------
+
+#: Every calibrated parameter and its documented bounds (calibrate.py).
+ALL_BOUNDS = {n: b[:2] for n, b in {**calibrate.BOUNDS, **calibrate.SERVO_BOUNDS}.items()}
+#: The physical floor and ceiling that ``--widen`` keeps: a mass of at least 1 g, a centre
+#: of mass within its link, no negative damping or armature (None: no ceiling).
+FLOORS = {
+    "gripper_mass": (0.001, None),
+    "link1_mass": (0.001, None),
+    "link2_mass": (0.001, None),
+    "link3_mass": (0.001, None),
+    "link2_com": (0.0, 1.0),
+    "link3_com": (0.0, 1.0),
+    "joint_damping": (0.0, None),
+    "armature": (0.0, None),
+}
+#: The grippers whose first touch-down comes before gripper 3's second (1, 3, 4 at 0.25,
+#: 0.5, 0.75 s); gripper 2's first (1.0 s) may break on the paper's timeline.
+FIRST_CYCLE = (1, 3, 4)
+#: First-cycle force limits [N] of the trade-off table (:func:`tradeoff`).
+LIMITS = (HOLDING, 6.5, 7.0, 7.5, 8.0, 8.5, 9.0, 10.0, math.inf)
+
+
+def widened(factor: float) -> dict[str, tuple[float, float]]:
+    """The bounds with each width multiplied by ``factor`` about its middle (FLOORS kept)."""
+    out = {}
+    for name, (lo, hi) in ALL_BOUNDS.items():
+        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo) * factor
+        floor, ceiling = FLOORS[name]
+        out[name] = (
+            max(floor, mid - half),
+            mid + half if ceiling is None else min(ceiling, mid + half),
+        )
+    return out
+
+
+def values_of(unit: np.ndarray, names, bounds: dict) -> dict[str, float]:
+    """Parameter values of a point of the unit cube of ``bounds``."""
+    unit = np.clip(np.asarray(unit, dtype=float), 0.0, 1.0)
+    return {
+        n: float(bounds[n][0] + u * (bounds[n][1] - bounds[n][0]))
+        for n, u in zip(names, unit, strict=True)
+    }
+
+
+def unit_of(values: dict[str, float], names, bounds: dict) -> np.ndarray:
+    """The unit-cube point of parameter values (clipped to the bounds)."""
+    return np.clip(
+        [(values[n] - bounds[n][0]) / (bounds[n][1] - bounds[n][0]) for n in names], 0.0, 1.0
+    )
+
+
+def first_cycle_force(peaks: dict[int, list[float]]) -> float:
+    """The largest first touch-down force of grippers 1, 3 and 4 (grips unbreakable) [N]."""
+    return max(peaks[g][0] for g in FIRST_CYCLE)
+
+
+def evaluate(job: tuple) -> dict:
+    """One candidate: the four paper runs (``calibrate.simulate_run``) and the T = 1 s run
+    with unbreakable grips, at time step ``dt`` (None: the presets') on terrain ``seed``."""
+    from gripwalk.simulation import simulate
+
+    values, dt, seed, folder, name = job
+    entry = {"values": values, "dt": dt, "seed": seed}
+    params = calibrate.parameters_for(values)
+    if calibrate.generate.base_mass(params) < calibrate.MIN_BASE_MASS:
+        return {**entry, "feasible": False, "objective": 100.0}
+    urdf, servo = _urdf_and_joints(values, Path(folder), name)
+    metrics = {r: calibrate.simulate_run((r, urdf, dt, seed, servo)) for r in calibrate.RUNS}
+    entry["numbers"] = calibrate.numbers(metrics)
+    entry["outcomes"] = calibrate.outcomes(metrics)
+    entry["margin_ok"] = calibrate.margin_penalty(metrics) == 0
+    entry["band_use"] = calibrate.band_use(entry["numbers"])
+    t1 = metrics["T1"]
+    entry["peak_time"] = float(t1["max_time"][2]) if "error" not in t1 else 99.0
+    entry["on_time"] = abs(entry["peak_time"] - PAPER_PEAK_TIME) <= PEAK_TOLERANCE
+    entry["detach_time"] = None if "error" in t1 else t1["summary"]["detach_time"]
+    entry["floating_time"] = None if "error" in t1 else t1["summary"]["floating_time"]
+    changes = {"urdf": urdf, "seed": seed, "holding_force": 1e6, **servo}
+    if dt is not None:
+        changes["dt"] = dt
+    try:
+        scenario = calibrate._scenario("T1").replace(**changes)
+        entry["peaks"] = touchdown_peaks(simulate(scenario), 1.0, scenario.cycles)
+        entry["first_cycle"] = first_cycle_force(entry["peaks"])
+    except Exception as exc:  # noqa: BLE001  (a diverging candidate is scored, not fatal)
+        entry["first_cycle"], entry["error"] = math.inf, str(exc).splitlines()[0]
+    entry["feasible"] = True
+    entry["objective"] = constrained_objective(entry)
+    Path(urdf).unlink(missing_ok=True)
+    return entry
+
+
+def constrained_objective(entry: dict) -> float:
+    """Band use of the worst number (capped at 10), plus 1 per missed outcome and failed
+    hold margin, plus, off the paper's timeline, 1 + max(0, first-cycle force - 5.9 N) / 5.9 N."""
+    if not entry.get("feasible", False):
+        return 100.0
+    penalty = sum(not ok for ok in entry["outcomes"].values()) + (not entry["margin_ok"])
+    late = 0.0
+    if not entry["on_time"]:
+        late = 1.0 + max(0.0, min(entry["first_cycle"], 50.0) - HOLDING) / HOLDING
+    return min(entry["band_use"], 10.0) + penalty + late
+
+
+def _nelder_mead(job: tuple) -> list[dict]:
+    """A Nelder-Mead run (in one process) on :func:`constrained_objective`."""
+    from scipy.optimize import minimize
+
+    start, names, bounds, fixed, evaluations, dt, folder, tag = job
+    history: list[dict] = []
+
+    def objective(unit: np.ndarray) -> float:
+        values = {**values_of(unit, names, bounds), **fixed}
+        entry = evaluate((values, dt, 0, folder, f"{tag}_{len(history):04d}"))
+        history.append(entry)
+        return entry["objective"]
+
+    x0 = unit_of(start, names, bounds)
+    minimize(
+        objective,
+        x0,
+        method="Nelder-Mead",
+        options={
+            "maxfev": evaluations,
+            "initial_simplex": calibrate._simplex(x0, 0.05),
+            "xatol": 1e-4,
+            "fatol": 1e-4,
+        },
+    )
+    return history
+
+
+def distinct_best(history: list[dict], names, bounds, count: int, key, distance=0.05):
+    """The ``count`` best entries by ``key``, at least ``distance`` apart in the unit cube."""
+    chosen, seen = [], []
+    for entry in sorted((e for e in history if e.get("feasible")), key=key):
+        unit = unit_of(entry["values"], names, bounds)
+        if any(np.max(np.abs(unit - other)) < distance for other in seen):
+            continue
+        seen.append(unit)
+        chosen.append(entry)
+        if len(chosen) == count:
+            break
+    return chosen
+
+
+def optimise(
+    names,
+    fixed: dict,
+    bounds: dict,
+    generations: int,
+    popsize: int,
+    seed: int,
+    restarts: int,
+    evaluations: int,
+    dt,
+    workers: int,
+    folder: Path,
+    start: dict | None,
+) -> list[dict]:
+    """Differential evolution, then Nelder-Mead restarts, on :func:`constrained_objective`;
+    returns every evaluation (dt ``dt``, terrain seed 0), each tagged with its ``stage``."""
+    from scipy.optimize import differential_evolution
+
+    pool = ProcessPoolExecutor(workers) if workers > 1 else None
+    mapper = pool.map if pool is not None else map
+    history: list[dict] = []
+    t0 = time.perf_counter()
+
+    def population(units: np.ndarray) -> np.ndarray:
+        units = np.atleast_2d(units.T)
+        base = len(history)
+        jobs = [
+            ({**values_of(u, names, bounds), **fixed}, dt, 0, str(folder), f"de_{base + i:05d}")
+            for i, u in enumerate(units)
+        ]
+        entries = list(mapper(evaluate, jobs))
+        for e in entries:
+            e["stage"] = "de"
+        history.extend(entries)
+        return np.array([e["objective"] for e in entries])
+
+    def report(*_: object) -> None:
+        best = min(history, key=lambda e: e["objective"])
+        on = [e for e in history if e.get("on_time") and all(e["outcomes"].values())]
+        least = min((e["band_use"] for e in on), default=math.inf)
+        print(
+            f"  {time.perf_counter() - t0:5.0f} s, {len(history)} evaluations, best objective "
+            f"{best['objective']:.4f}; on the timeline with the five outcomes: {len(on)}, "
+            f"least band use {least:.3f}",
+            flush=True,
+        )
+
+    if generations > 0:
+        x0 = None if start is None else unit_of(start, names, bounds)
+        differential_evolution(
+            population,
+            [(0.0, 1.0)] * len(names),
+            popsize=popsize,
+            maxiter=generations,
+            seed=seed,
+            tol=0.0,
+            polish=False,
+            vectorized=True,
+            updating="deferred",
+            init="latinhypercube",
+            x0=x0,
+            callback=report,
+        )
+    if restarts > 0 and evaluations > 0:
+        starts = distinct_best(history, names, bounds, restarts, lambda e: e["objective"])
+        if not starts and start is not None:
+            starts = [{"values": start}]
+        jobs = [
+            (e["values"], names, bounds, fixed, evaluations, dt, str(folder), f"nm{i}")
+            for i, e in enumerate(starts)
+        ]
+        for i, part in enumerate(mapper(_nelder_mead, jobs)):
+            for e in part:
+                e["stage"] = f"nelder-mead {i}"
+            history.extend(part)
+        print(f"  Nelder-Mead restarts done, {len(history)} evaluations", flush=True)
+        report()
+    if pool is not None:
+        pool.shutdown()
+    return history
+
+
+def recheck(
+    history: list[dict], names, bounds, count: int, workers: int, folder: Path, seeds=(0, 1, 2, 3)
+) -> list[dict]:
+    """The ``count`` best distinct candidates on the timeline with the five outcomes (by
+    band use), rerun at the presets' time step on terrain ``seeds``."""
+    ok = [e for e in history if e.get("on_time") and all(e["outcomes"].values()) and e["margin_ok"]]
+    chosen = distinct_best(ok, names, bounds, count, lambda e: e["band_use"], 0.02)
+    jobs = [
+        (e["values"], None, s, str(folder), f"recheck_{i}_{s}")
+        for i, e in enumerate(chosen)
+        for s in seeds
+    ]
+    pool = ProcessPoolExecutor(workers) if workers > 1 and len(jobs) > 1 else None
+    runs = list((pool.map if pool is not None else map)(evaluate, jobs))
+    if pool is not None:
+        pool.shutdown()
+    out = []
+    for i, e in enumerate(chosen):
+        mine = runs[i * len(seeds) : (i + 1) * len(seeds)]
+        seed0 = mine[0]
+        out.append(
+            {
+                "values": e["values"],
+                "search": {k: e[k] for k in ("band_use", "numbers", "peak_time", "first_cycle")},
+                "runs": mine,
+                "meets": bool(
+                    seed0.get("feasible")
+                    and seed0["band_use"] <= 1.0
+                    and seed0["on_time"]
+                    and all(all(r["outcomes"].values()) and r["margin_ok"] for r in mine)
+                ),
+            }
+        )
+    return out
+
+
+def tradeoff(history: list[dict], limits=LIMITS) -> list[dict]:
+    """The smallest band use among candidates with the five outcomes and the hold margin,
+    for each first-cycle force limit, and on the paper's timeline."""
+    ok = [
+        e
+        for e in history
+        if e.get("feasible")
+        and all(e["outcomes"].values())
+        and e["margin_ok"]
+        and math.isfinite(e["band_use"])
+    ]
+    rows = []
+    for limit in limits:
+        inside = [e for e in ok if e["first_cycle"] <= limit]
+        best = min(inside, key=lambda e: e["band_use"], default=None)
+        rows.append({"limit": limit, "count": len(inside), "best": best})
+    on = [e for e in ok if e["on_time"]]
+    rows.append(
+        {
+            "limit": "on time",
+            "count": len(on),
+            "best": min(on, key=lambda e: e["band_use"], default=None),
+        }
+    )
+    return rows
+
+
+def describe(entry: dict, bounds: dict) -> str:
+    """One candidate as text: values (and which sit on a bound), numbers, timeline."""
+    lines = []
+    for n, v in entry["values"].items():
+        lo, hi = bounds.get(n, (math.nan, math.nan))
+        where = " (lower bound)" if abs(v - lo) <= 1e-3 * (hi - lo) else ""
+        where = " (upper bound)" if abs(v - hi) <= 1e-3 * (hi - lo) else where
+        lines.append(f"    {n:<13} {v:.5g} in [{lo:g}, {hi:g}]{where}")
+    if "numbers" in entry:
+        lines.append(
+            "    numbers "
+            + ", ".join(
+                f"{k} {v:.4g} ({100 * (v / calibrate.TARGETS[k][3] - 1):+.1f} %)"
+                for k, v in entry["numbers"].items()
+            )
+        )
+        lines.append(
+            f"    band use {entry['band_use']:.3f}, outcomes {sum(entry['outcomes'].values())}/5, "
+            f"margin {'ok' if entry['margin_ok'] else 'NO'}, gripper 3 peak at "
+            f"{entry['peak_time']:.3f} s, first cycle {entry.get('first_cycle', math.nan):.2f} N, "
+            f"detach {entry.get('detach_time')}"
+        )
+    return "\n".join(lines)
+
+
+def run_optimise(args, names, fixed) -> int:
+    """``--optimise``: the search, its trade-off and the recheck, printed (and ``--out``)."""
+    bounds = widened(args.widen) if args.widen != 1.0 else dict(ALL_BOUNDS)
+    for n, v in fixed.items():
+        bounds.setdefault(n, (v, v))
+    folder = Path(tempfile.mkdtemp(prefix="gripwalk_optimise_"))
+    t0 = time.perf_counter()
+    print(
+        f"bounds (widen {args.widen:g}): "
+        + ", ".join(f"{n} [{bounds[n][0]:.4g}, {bounds[n][1]:.4g}]" for n in names)
+    )
+    history = optimise(
+        names,
+        fixed,
+        bounds,
+        args.generations,
+        args.popsize,
+        args.seed,
+        args.restarts,
+        args.polish,
+        args.dt,
+        args.workers,
+        folder,
+        args.start,
+    )
+    print(f"{len(history)} evaluations in {time.perf_counter() - t0:.0f} s (dt {args.dt:g} s)")
+    print(
+        "trade-off: smallest band use with the five outcomes and the hold margin, by the "
+        "first cycle's largest touch-down force (grippers 1, 3, 4; grips unbreakable)"
+    )
+    rows = tradeoff(history)
+    for row in rows:
+        best = row["best"]
+        limit = row["limit"] if isinstance(row["limit"], str) else f"<= {row['limit']:g} N"
+        text = (
+            "none"
+            if best is None
+            else (
+                f"{best['band_use']:.3f} (peak at {best['peak_time']:.3f} s, first cycle "
+                f"{best['first_cycle']:.2f} N)"
+            )
+        )
+        print(f"  {limit:>10}: {row['count']:5d} candidates, least band use {text}")
+    on = rows[-1]["best"]
+    if on is not None:
+        print("best on the paper's timeline:")
+        print(describe(on, bounds))
+    checked = (
+        recheck(history, names, bounds, args.recheck, args.workers, folder) if args.recheck else []
+    )
+    for i, c in enumerate(checked):
+        print(f"recheck {i} at the presets' dt, seeds 0-3 (meets everything: {c['meets']}):")
+        print(describe(c["runs"][0], bounds))
+        for r in c["runs"][1:]:
+            missed = [k for k, ok in r["outcomes"].items() if not ok] + (
+                [] if r["margin_ok"] else ["hold_margin"]
+            )
+            print(
+                f"    seed {r['seed']}: band use {r['band_use']:.3f}, peak at "
+                f"{r['peak_time']:.3f} s, missed {missed or 'none'}"
+            )
+    if args.out:
+        args.out.write_text(
+            json.dumps(
+                {"bounds": bounds, "history": history, "tradeoff": rows, "recheck": checked},
+                default=float,
+            ),
+            encoding="utf-8",
+        )
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=400)
@@ -185,11 +595,27 @@ def main(argv: list[str] | None = None) -> int:
         help="then a Nelder-Mead of this many evaluations from the best candidate on the "
         "paper's timeline, on band use + outcomes + timeline",
     )
+    parser.add_argument(
+        "--optimise",
+        action="store_true",
+        help="the constrained optimisation: differential evolution then Nelder-Mead restarts "
+        "on band use subject to the timeline and the outcomes (--polish: evaluations per "
+        "restart), then --recheck candidates at the presets' dt on seeds 0-3",
+    )
+    parser.add_argument("--generations", type=int, default=20, help="--optimise: DE generations")
+    parser.add_argument(
+        "--popsize", type=int, default=10, help="--optimise: DE population per parameter"
+    )
+    parser.add_argument("--restarts", type=int, default=2, help="--optimise: Nelder-Mead restarts")
+    parser.add_argument("--recheck", type=int, default=4, help="--optimise: candidates rechecked")
+    parser.add_argument("--widen", type=float, default=1.0, help="--optimise: bound width factor")
     args = parser.parse_args(argv)
     from scipy.stats import qmc
 
     names = calibrate.NAMES if args.ideal_joints else (*calibrate.NAMES, *calibrate.SERVO_BOUNDS)
     fixed = {"joint_damping": 0.0, "armature": 0.0} if args.ideal_joints else {}
+    if args.optimise:
+        return run_optimise(args, names, fixed)
     if args.committed:
         candidates = [calibrate.current_values()]
     else:
