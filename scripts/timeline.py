@@ -208,6 +208,8 @@ LIMITS = (HOLDING, 6.5, 7.0, 7.5, 8.0, 8.5, 9.0, 10.0, math.inf)
 
 def widened(factor: float) -> dict[str, tuple[float, float]]:
     """The bounds with each width multiplied by ``factor`` about its middle (FLOORS kept)."""
+    if factor == 1.0:
+        return dict(ALL_BOUNDS)
     out = {}
     for name, (lo, hi) in ALL_BOUNDS.items():
         mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo) * factor
@@ -502,7 +504,7 @@ def describe(entry: dict, bounds: dict) -> str:
 
 def run_optimise(args, names, fixed) -> int:
     """``--optimise``: the search, its trade-off and the recheck, printed (and ``--out``)."""
-    bounds = widened(args.widen) if args.widen != 1.0 else dict(ALL_BOUNDS)
+    bounds = widened(args.widen)
     for n, v in fixed.items():
         bounds.setdefault(n, (v, v))
     folder = Path(tempfile.mkdtemp(prefix="gripwalk_optimise_"))
