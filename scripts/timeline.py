@@ -34,6 +34,9 @@ with the five outcomes whose first-cycle force is at most each of a few limits, 
 on the timeline). ``--widen F`` multiplies each bound's width by ``F`` about its
 middle (physical floors kept: masses at least 1 g, centres of mass within the link,
 damping and armature at least 0): which bounds the data asks to move, and how far.
+``--limit C`` replaces the timeline constraint by the first cycle's force at most
+``C`` [N] (an epsilon constraint): a few limits trace the trade-off between the first
+cycle that the timeline needs and the six numbers.
 
 Usage::
 
@@ -278,15 +281,22 @@ def evaluate(job: tuple) -> dict:
     return entry
 
 
-def constrained_objective(entry: dict) -> float:
+def constrained_objective(entry: dict, limit: float | None = None) -> float:
     """Band use of the worst number (capped at 10), plus 1 per missed outcome and failed
-    hold margin, plus, off the paper's timeline, 1 + max(0, first-cycle force - 5.9 N) / 5.9 N."""
+    hold margin, plus, off the paper's timeline, 1 + max(0, first-cycle force - 5.9 N) / 5.9 N.
+
+    With a ``limit`` [N] the constraint is the first cycle's force at most ``limit``
+    instead of the timeline (the trade-off's epsilon constraint): above it, 1 plus the
+    excess / 5.9 N."""
     if not entry.get("feasible", False):
         return 100.0
     penalty = sum(not ok for ok in entry["outcomes"].values()) + (not entry["margin_ok"])
+    force = min(entry["first_cycle"], 50.0)
     late = 0.0
-    if not entry["on_time"]:
-        late = 1.0 + max(0.0, min(entry["first_cycle"], 50.0) - HOLDING) / HOLDING
+    if limit is not None:
+        late = 0.0 if force <= limit else 1.0 + (force - limit) / HOLDING
+    elif not entry["on_time"]:
+        late = 1.0 + max(0.0, force - HOLDING) / HOLDING
     return min(entry["band_use"], 10.0) + penalty + late
 
 
@@ -294,12 +304,13 @@ def _nelder_mead(job: tuple) -> list[dict]:
     """A Nelder-Mead run (in one process) on :func:`constrained_objective`."""
     from scipy.optimize import minimize
 
-    start, names, bounds, fixed, evaluations, dt, folder, tag = job
+    start, names, bounds, fixed, evaluations, dt, folder, tag, limit = job
     history: list[dict] = []
 
     def objective(unit: np.ndarray) -> float:
         values = {**values_of(unit, names, bounds), **fixed}
         entry = evaluate((values, dt, 0, folder, f"{tag}_{len(history):04d}"))
+        entry["objective"] = constrained_objective(entry, limit)
         history.append(entry)
         return entry["objective"]
 
@@ -345,9 +356,11 @@ def optimise(
     workers: int,
     folder: Path,
     start: dict | None,
+    limit: float | None = None,
 ) -> list[dict]:
-    """Differential evolution, then Nelder-Mead restarts, on :func:`constrained_objective`;
-    returns every evaluation (dt ``dt``, terrain seed 0), each tagged with its ``stage``."""
+    """Differential evolution, then Nelder-Mead restarts, on :func:`constrained_objective`
+    (with ``limit``); returns every evaluation (dt ``dt``, terrain seed 0), each tagged
+    with its ``stage``."""
     from scipy.optimize import differential_evolution
 
     pool = ProcessPoolExecutor(workers) if workers > 1 else None
@@ -365,6 +378,7 @@ def optimise(
         entries = list(mapper(evaluate, jobs))
         for e in entries:
             e["stage"] = "de"
+            e["objective"] = constrained_objective(e, limit)
         history.extend(entries)
         return np.array([e["objective"] for e in entries])
 
@@ -400,7 +414,7 @@ def optimise(
         if not starts and start is not None:
             starts = [{"values": start}]
         jobs = [
-            (e["values"], names, bounds, fixed, evaluations, dt, str(folder), f"nm{i}")
+            (e["values"], names, bounds, fixed, evaluations, dt, str(folder), f"nm{i}", limit)
             for i, e in enumerate(starts)
         ]
         for i, part in enumerate(mapper(_nelder_mead, jobs)):
@@ -477,6 +491,13 @@ def tradeoff(history: list[dict], limits=LIMITS) -> list[dict]:
     return rows
 
 
+def deviations(entry: dict) -> str:
+    """The six numbers' deviations from the paper's [%], in one line."""
+    return ", ".join(
+        f"{k} {100 * (v / calibrate.TARGETS[k][3] - 1):+.1f}" for k, v in entry["numbers"].items()
+    )
+
+
 def describe(entry: dict, bounds: dict) -> str:
     """One candidate as text: values (and which sit on a bound), numbers, timeline."""
     lines = []
@@ -510,7 +531,7 @@ def run_optimise(args, names, fixed) -> int:
     folder = Path(tempfile.mkdtemp(prefix="gripwalk_optimise_"))
     t0 = time.perf_counter()
     print(
-        f"bounds (widen {args.widen:g}): "
+        f"limit {args.limit}, bounds (widen {args.widen:g}): "
         + ", ".join(f"{n} [{bounds[n][0]:.4g}, {bounds[n][1]:.4g}]" for n in names)
     )
     history = optimise(
@@ -526,6 +547,7 @@ def run_optimise(args, names, fixed) -> int:
         args.workers,
         folder,
         args.start,
+        args.limit,
     )
     print(f"{len(history)} evaluations in {time.perf_counter() - t0:.0f} s (dt {args.dt:g} s)")
     print(
@@ -541,7 +563,7 @@ def run_optimise(args, names, fixed) -> int:
             if best is None
             else (
                 f"{best['band_use']:.3f} (peak at {best['peak_time']:.3f} s, first cycle "
-                f"{best['first_cycle']:.2f} N)"
+                f"{best['first_cycle']:.2f} N; " + deviations(best) + ")"
             )
         )
         print(f"  {limit:>10}: {row['count']:5d} candidates, least band use {text}")
@@ -610,6 +632,13 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--restarts", type=int, default=2, help="--optimise: Nelder-Mead restarts")
     parser.add_argument("--recheck", type=int, default=4, help="--optimise: candidates rechecked")
+    parser.add_argument(
+        "--limit",
+        type=float,
+        default=None,
+        help="--optimise: constrain the first cycle's force to at most this [N] instead of "
+        "the timeline (a point of the trade-off)",
+    )
     parser.add_argument("--widen", type=float, default=1.0, help="--optimise: bound width factor")
     args = parser.parse_args(argv)
     from scipy.stats import qmc

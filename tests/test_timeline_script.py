@@ -79,6 +79,9 @@ def test_the_penalty_of_the_timeline_the_outcomes_and_the_margin(timeline):
     assert objective(_entry(0.8, on_time=False, first_cycle=5.0)) == pytest.approx(1.8)
     assert objective(_entry(0.8, on_time=False, first_cycle=8.85)) == pytest.approx(2.3)
     assert objective({"feasible": False}) == 100.0
+    # an epsilon constraint on the first cycle's force instead of the timeline
+    assert objective(_entry(0.8, on_time=False, first_cycle=6.9), limit=7.0) == pytest.approx(0.8)
+    assert objective(_entry(0.8, on_time=True, first_cycle=7.59), limit=7.0) == pytest.approx(1.9)
 
 
 def test_the_trade_off_is_the_least_band_use_under_each_first_cycle_limit(timeline):
