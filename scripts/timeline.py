@@ -36,15 +36,20 @@ middle (physical floors kept: masses at least 1 g, centres of mass within the li
 damping and armature at least 0): which bounds the data asks to move, and how far.
 ``--limit C`` replaces the timeline constraint by the first cycle's force at most
 ``C`` [N] (an epsilon constraint): a few limits trace the trade-off between the first
-cycle that the timeline needs and the six numbers.
+cycle that the timeline needs and the six numbers; ``--tradeoff FILE ...`` prints the
+table of the evaluations of several ``--out`` files together.
 
 Usage::
 
     python scripts/timeline.py --samples 400 --out timeline.json
     python scripts/timeline.py --committed      # the committed model only
     python scripts/timeline.py --samples 200 --ideal-joints
-    python scripts/timeline.py --optimise --generations 20 --popsize 10 --restarts 2 \
-        --polish 150 --recheck 4 --workers 2 --out optimise.json
+    python scripts/timeline.py --optimise --generations 24 --popsize 10 --restarts 2 \\
+        --polish 250 --recheck 4 --workers 2 --start '{...}' --out bounded.json
+    python scripts/timeline.py --optimise --widen 2 ... --out widen2.json
+    python scripts/timeline.py --optimise --limit 7.0 --generations 10 --popsize 6 \\
+        --restarts 2 --polish 150 --recheck 0 --start '{...}' --out limit_7.0.json
+    python scripts/timeline.py --tradeoff bounded.json limit_*.json
 
 It is a script of the source tree (not shipped with the package).
 """
@@ -523,6 +528,28 @@ def describe(entry: dict, bounds: dict) -> str:
     return "\n".join(lines)
 
 
+def print_tradeoff(history: list[dict]) -> list[dict]:
+    """Print :func:`tradeoff` of ``history``; returns its rows."""
+    print(
+        "trade-off: smallest band use with the five outcomes and the hold margin, by the "
+        "first cycle's largest touch-down force (grippers 1, 3, 4; grips unbreakable)"
+    )
+    rows = tradeoff(history)
+    for row in rows:
+        best = row["best"]
+        limit = row["limit"] if isinstance(row["limit"], str) else f"<= {row['limit']:g} N"
+        text = (
+            "none"
+            if best is None
+            else (
+                f"{best['band_use']:.3f} (peak at {best['peak_time']:.3f} s, first cycle "
+                f"{best['first_cycle']:.2f} N; " + deviations(best) + ")"
+            )
+        )
+        print(f"  {limit:>10}: {row['count']:5d} candidates, least band use {text}")
+    return rows
+
+
 def run_optimise(args, names, fixed) -> int:
     """``--optimise``: the search, its trade-off and the recheck, printed (and ``--out``)."""
     bounds = widened(args.widen)
@@ -550,23 +577,7 @@ def run_optimise(args, names, fixed) -> int:
         args.limit,
     )
     print(f"{len(history)} evaluations in {time.perf_counter() - t0:.0f} s (dt {args.dt:g} s)")
-    print(
-        "trade-off: smallest band use with the five outcomes and the hold margin, by the "
-        "first cycle's largest touch-down force (grippers 1, 3, 4; grips unbreakable)"
-    )
-    rows = tradeoff(history)
-    for row in rows:
-        best = row["best"]
-        limit = row["limit"] if isinstance(row["limit"], str) else f"<= {row['limit']:g} N"
-        text = (
-            "none"
-            if best is None
-            else (
-                f"{best['band_use']:.3f} (peak at {best['peak_time']:.3f} s, first cycle "
-                f"{best['first_cycle']:.2f} N; " + deviations(best) + ")"
-            )
-        )
-        print(f"  {limit:>10}: {row['count']:5d} candidates, least band use {text}")
+    rows = print_tradeoff(history)
     on = rows[-1]["best"]
     if on is not None:
         print("best on the paper's timeline:")
@@ -639,12 +650,26 @@ def main(argv: list[str] | None = None) -> int:
         help="--optimise: constrain the first cycle's force to at most this [N] instead of "
         "the timeline (a point of the trade-off)",
     )
+    parser.add_argument(
+        "--tradeoff",
+        type=Path,
+        nargs="+",
+        default=None,
+        help="only the trade-off table of the evaluations in these --optimise --out files",
+    )
     parser.add_argument("--widen", type=float, default=1.0, help="--optimise: bound width factor")
     args = parser.parse_args(argv)
     from scipy.stats import qmc
 
     names = calibrate.NAMES if args.ideal_joints else (*calibrate.NAMES, *calibrate.SERVO_BOUNDS)
     fixed = {"joint_damping": 0.0, "armature": 0.0} if args.ideal_joints else {}
+    if args.tradeoff:
+        history = []
+        for path in args.tradeoff:
+            history += json.loads(path.read_text(encoding="utf-8"))["history"]
+        print(f"{len(history)} evaluations from {len(args.tradeoff)} files")
+        print_tradeoff(history)
+        return 0
     if args.optimise:
         return run_optimise(args, names, fixed)
     if args.committed:

@@ -122,3 +122,23 @@ def test_optimise_runs_the_evolution_the_restarts_and_the_recheck(timeline, monk
     (checked,) = data["recheck"]
     assert [r["seed"] for r in checked["runs"]] == [0, 1, 2, 3]
     assert all(r["dt"] is None for r in checked["runs"])  # the presets' time step
+
+
+def test_the_trade_off_of_several_files(timeline, tmp_path, capsys):
+    numbers = dict.fromkeys(timeline.calibrate.TARGETS, 1.0)
+    first = [{**_entry(0.9, on_time=False, first_cycle=9.2), "numbers": numbers}]
+    second = [{**_entry(1.2, first_cycle=4.3), "numbers": numbers}]
+    files = []
+    for i, history in enumerate((first, second)):
+        files.append(tmp_path / f"run{i}.json")
+        files[-1].write_text(json.dumps({"history": history}))
+    assert timeline.main(["--tradeoff", *map(str, files)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == "2 evaluations from 2 files"
+    assert lines[2].startswith(
+        "    <= 5.9 N:     1 candidates, least band use 1.200 (peak at 1.500 s"
+    )
+    assert lines[-2].startswith(
+        "    <= inf N:     2 candidates, least band use 0.900 (peak at 0.500"
+    )
+    assert lines[-1].startswith("     on time:     1 candidates, least band use 1.200")
