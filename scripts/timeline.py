@@ -37,7 +37,9 @@ damping and armature at least 0): which bounds the data asks to move, and how fa
 ``--limit C`` replaces the timeline constraint by the first cycle's force at most
 ``C`` [N] (an epsilon constraint): a few limits trace the trade-off between the first
 cycle that the timeline needs and the six numbers; ``--tradeoff FILE ...`` prints the
-table of the evaluations of several ``--out`` files together.
+table of the evaluations of several ``--out`` files together. ``--anchor gripper``
+runs every simulation of the search with the spring's rest point where the gripper is
+at touch-down instead of the presets' planned foothold.
 
 Usage::
 
@@ -210,6 +212,8 @@ FLOORS = {
 #: The grippers whose first touch-down comes before gripper 3's second (1, 3, 4 at 0.25,
 #: 0.5, 0.75 s); gripper 2's first (1.0 s) may break on the paper's timeline.
 FIRST_CYCLE = (1, 3, 4)
+#: Scenario changes of every run of ``--optimise`` (``--anchor``; empty: the presets).
+SCENARIO: dict = {}
 #: First-cycle force limits [N] of the trade-off table (:func:`tradeoff`).
 LIMITS = (HOLDING, 6.5, 7.0, 7.5, 8.0, 8.5, 9.0, 10.0, math.inf)
 
@@ -255,12 +259,13 @@ def evaluate(job: tuple) -> dict:
     with unbreakable grips, at time step ``dt`` (None: the presets') on terrain ``seed``."""
     from gripwalk.simulation import simulate
 
-    values, dt, seed, folder, name = job
+    values, dt, seed, folder, name, *extra = job
     entry = {"values": values, "dt": dt, "seed": seed}
     params = calibrate.parameters_for(values)
     if calibrate.generate.base_mass(params) < calibrate.MIN_BASE_MASS:
         return {**entry, "feasible": False, "objective": 100.0}
     urdf, servo = _urdf_and_joints(values, Path(folder), name)
+    servo = {**servo, **(extra[0] if extra else {})}  # and the scenario changes (--anchor)
     metrics = {r: calibrate.simulate_run((r, urdf, dt, seed, servo)) for r in calibrate.RUNS}
     entry["numbers"] = calibrate.numbers(metrics)
     entry["outcomes"] = calibrate.outcomes(metrics)
@@ -309,12 +314,12 @@ def _nelder_mead(job: tuple) -> list[dict]:
     """A Nelder-Mead run (in one process) on :func:`constrained_objective`."""
     from scipy.optimize import minimize
 
-    start, names, bounds, fixed, evaluations, dt, folder, tag, limit = job
+    start, names, bounds, fixed, evaluations, dt, folder, tag, limit, changes = job
     history: list[dict] = []
 
     def objective(unit: np.ndarray) -> float:
         values = {**values_of(unit, names, bounds), **fixed}
-        entry = evaluate((values, dt, 0, folder, f"{tag}_{len(history):04d}"))
+        entry = evaluate((values, dt, 0, folder, f"{tag}_{len(history):04d}", changes))
         entry["objective"] = constrained_objective(entry, limit)
         history.append(entry)
         return entry["objective"]
@@ -377,7 +382,14 @@ def optimise(
         units = np.atleast_2d(units.T)
         base = len(history)
         jobs = [
-            ({**values_of(u, names, bounds), **fixed}, dt, 0, str(folder), f"de_{base + i:05d}")
+            (
+                {**values_of(u, names, bounds), **fixed},
+                dt,
+                0,
+                str(folder),
+                f"de_{base + i:05d}",
+                SCENARIO,
+            )
             for i, u in enumerate(units)
         ]
         entries = list(mapper(evaluate, jobs))
@@ -419,7 +431,18 @@ def optimise(
         if not starts and start is not None:
             starts = [{"values": start}]
         jobs = [
-            (e["values"], names, bounds, fixed, evaluations, dt, str(folder), f"nm{i}", limit)
+            (
+                e["values"],
+                names,
+                bounds,
+                fixed,
+                evaluations,
+                dt,
+                str(folder),
+                f"nm{i}",
+                limit,
+                SCENARIO,
+            )
             for i, e in enumerate(starts)
         ]
         for i, part in enumerate(mapper(_nelder_mead, jobs)):
@@ -441,7 +464,7 @@ def recheck(
     ok = [e for e in history if e.get("on_time") and all(e["outcomes"].values()) and e["margin_ok"]]
     chosen = distinct_best(ok, names, bounds, count, lambda e: e["band_use"], 0.02)
     jobs = [
-        (e["values"], None, s, str(folder), f"recheck_{i}_{s}")
+        (e["values"], None, s, str(folder), f"recheck_{i}_{s}", SCENARIO)
         for i, e in enumerate(chosen)
         for s in seeds
     ]
@@ -553,12 +576,15 @@ def print_tradeoff(history: list[dict]) -> list[dict]:
 def run_optimise(args, names, fixed) -> int:
     """``--optimise``: the search, its trade-off and the recheck, printed (and ``--out``)."""
     bounds = widened(args.widen)
+    if args.anchor is not None:
+        SCENARIO["anchor"] = args.anchor
     for n, v in fixed.items():
         bounds.setdefault(n, (v, v))
     folder = Path(tempfile.mkdtemp(prefix="gripwalk_optimise_"))
     t0 = time.perf_counter()
     print(
-        f"limit {args.limit}, bounds (widen {args.widen:g}): "
+        f"anchor {SCENARIO.get('anchor', 'foothold')}, limit {args.limit}, "
+        f"bounds (widen {args.widen:g}): "
         + ", ".join(f"{n} [{bounds[n][0]:.4g}, {bounds[n][1]:.4g}]" for n in names)
     )
     history = optimise(
@@ -656,6 +682,12 @@ def main(argv: list[str] | None = None) -> int:
         nargs="+",
         default=None,
         help="only the trade-off table of the evaluations in these --optimise --out files",
+    )
+    parser.add_argument(
+        "--anchor",
+        choices=("foothold", "gripper"),
+        default=None,
+        help="--optimise: the anchor rule of every run (default: the presets', foothold)",
     )
     parser.add_argument("--widen", type=float, default=1.0, help="--optimise: bound width factor")
     args = parser.parse_args(argv)

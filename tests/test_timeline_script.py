@@ -103,7 +103,7 @@ def test_optimise_runs_the_evolution_the_restarts_and_the_recheck(timeline, monk
     target = {"gripper_mass": 0.02, "link2_com": 0.5}
 
     def fake(job):
-        values, dt, seed, folder, name = job
+        values, dt, seed, folder, name, *_ = job
         d = sum(((values[k] - v) / v) ** 2 for k, v in target.items())
         entry = _entry(0.5 + d, on_time=values["gripper_mass"] < 0.05, first_cycle=5.0)
         entry.update(values=values, dt=dt, seed=seed, numbers={}, detach_time=None)
