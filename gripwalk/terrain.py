@@ -134,6 +134,12 @@ def _basis_and_slope(knots, x: float) -> tuple[int, list[float], list[float]]:
     return span - 3, basis, slope
 
 
+def _read_only_view(array: NDArray) -> NDArray:
+    view = array.view()
+    view.flags.writeable = False
+    return view
+
+
 def _check_grid(name: str, values: ArrayLike) -> NDArray[np.float64]:
     grid = _as_float_array(name, values)
     require(grid.ndim == 1, f"{name} must be a 1-D array, got shape {grid.shape}")
@@ -189,6 +195,7 @@ class Terrain:
         "_tck",
         "_knots",
         "_hull_top",
+        "_top",
     )
 
     def __init__(
@@ -230,6 +237,7 @@ class Terrain:
         spans = (coef.shape[0] - 3, coef.shape[1] - 3)
         windows = [coef[a : a + spans[0], b : b + spans[1]] for a in range(4) for b in range(4)]
         self._hull_top = np.max(windows, axis=0)
+        self._top = float(self._hull_top.max())
 
     @classmethod
     def fractal(
@@ -334,24 +342,20 @@ class Terrain:
     @property
     def spline(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """The interpolating bicubic B-spline: knots along x, knots along y, and the
-        coefficients ``(len(tx) - 4, len(ty) - 4)`` (scipy's ``tck``), read-only."""
-        tx, ty, coef = (np.array(a) for a in self._tck)
-        for array in (tx, ty, coef):
-            array.flags.writeable = False
-        return tx, ty, coef
+        coefficients ``(len(tx) - 4, len(ty) - 4)`` (scipy's ``tck``), read-only views
+        (no copy: a fine grid's coefficients are megabytes)."""
+        return tuple(_read_only_view(a) for a in self._tck)
 
     @property
     def hull_top(self) -> NDArray[np.float64]:
         """The table of :meth:`ceiling` ``(len(tx) - 7, len(ty) - 7)``: per knot span,
-        the largest of the 16 spline coefficients acting there [m], read-only."""
-        table = np.array(self._hull_top)
-        table.flags.writeable = False
-        return table
+        the largest of the 16 spline coefficients acting there [m], a read-only view."""
+        return _read_only_view(self._hull_top)
 
     @property
     def top(self) -> float:
         """An upper bound [m] of the height anywhere (the largest spline coefficient)."""
-        return float(self._hull_top.max())
+        return self._top
 
     def contains(self, x: ArrayLike, y: ArrayLike) -> NDArray[np.bool_]:
         """Whether points ``(x, y)`` [m] lie inside the extent (edges included)."""

@@ -512,7 +512,7 @@ class NativeModel:
         hull = _doubles(terrain.hull_top)
         if hull.shape != (tx.size - 7, ty.size - 7):
             raise NativeError("the terrain's hull-top table does not match its spline")
-        self._ground = (tx, ty, coef, extent, hull)  # kept alive beside the kernel's copy
+        self._ground = (tx, ty, coef, extent, hull)  # the kernel reads coef and hull in place
         code = self._lib.gw_set_ground(
             self._handle,
             tx.size,

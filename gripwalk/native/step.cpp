@@ -77,13 +77,15 @@ struct Knots {
 // _bicubic evaluates it: same operations in the same order).
 struct Surface {
   Knots tx, ty;
-  std::vector<double> coef;  // row-major (tx.size() - 4) x (ty.size() - 4)
+  const double* coef = nullptr;  // row-major (tx.size() - 4) x (ty.size() - 4), the caller's
   double x0 = 0, x1 = -1, y0 = 0, y1 = -1;  // extent; empty until set
   double K = 0, D = 0;  // the push's stiffness [N/m] and damping [N s/m]
-  std::vector<double> hull;  // Terrain.ceiling's table, hull_nx x hull_ny, row-major
+  const double* hull = nullptr;  // Terrain.ceiling's table, hull_nx x hull_ny, the caller's
   int hull_nx = 0, hull_ny = 0;
-  std::vector<double> coarse;  // its maxima over blocks of COARSE x COARSE entries
-  int coarse_ny = 0;
+  // the table's maxima over blocks of 2^k x 2^k entries, k = 1, 2, ... (level k - 1),
+  // each level row-major with ceil(hull_ny / 2^k) columns
+  std::vector<std::vector<double>> levels;
+  std::vector<int> level_ny;
   double top = 0;  // its largest entry (Terrain.top)
   bool set = false;
 };
@@ -170,23 +172,49 @@ inline double ceiling(const Surface& g, double x, double y) {
                 hull_row(g.ty, y, g.hull_ny)];
 }
 
-// The hull table's blocks for ceiling_over: COARSE x COARSE entries each.
-constexpr int COARSE = 16;
-
 // An upper bound of Terrain.ceiling over the rectangle [x0, x1] x [y0, y1]: the
-// largest entry of the coarse blocks that hold its spans (the clamped spans are
-// monotonic in x and y, so every point of the rectangle has its span among them).
+// largest entry of the blocks that hold its spans (the clamped spans are monotonic in
+// x and y, so every point of the rectangle has its span among them), at the level of
+// the pyramid whose blocks it spans at most 2 x 2 of (a handful of reads whatever the
+// terrain's resolution).
 double ceiling_over(const Surface& g, double x0, double x1, double y0, double y1) {
-  const int i0 = hull_row(g.tx, x0, g.hull_nx) / COARSE;
-  const int i1 = hull_row(g.tx, x1, g.hull_nx) / COARSE;
-  const int j0 = hull_row(g.ty, y0, g.hull_ny) / COARSE;
-  const int j1 = hull_row(g.ty, y1, g.hull_ny) / COARSE;
-  double top = -std::numeric_limits<double>::infinity();
-  for (int i = i0; i <= i1; ++i) {
-    const double* row = &g.coarse[static_cast<std::size_t>(i) * g.coarse_ny];
-    for (int j = j0; j <= j1; ++j) top = std::max(top, row[j]);
+  int i0 = hull_row(g.tx, x0, g.hull_nx), i1 = hull_row(g.tx, x1, g.hull_nx);
+  int j0 = hull_row(g.ty, y0, g.hull_ny), j1 = hull_row(g.ty, y1, g.hull_ny);
+  const double* table = g.hull;
+  int ny = g.hull_ny;
+  for (std::size_t level = 0; level < g.levels.size() && (i1 - i0 > 1 || j1 - j0 > 1);
+       ++level) {
+    i0 /= 2, i1 /= 2, j0 /= 2, j1 /= 2;
+    table = g.levels[level].data();
+    ny = g.level_ny[level];
   }
+  double top = -std::numeric_limits<double>::infinity();
+  for (int i = i0; i <= i1; ++i)
+    for (int j = j0; j <= j1; ++j) top = std::max(top, table[static_cast<std::size_t>(i) * ny + j]);
   return top;
+}
+
+// The pyramid of the hull table's maxima (Surface::levels), down to one entry.
+void build_levels(Surface& g) {
+  g.levels.clear();
+  g.level_ny.clear();
+  const double* below = g.hull;
+  int nx = g.hull_nx, ny = g.hull_ny;
+  while (nx > 1 || ny > 1) {
+    const int mx = (nx + 1) / 2, my = (ny + 1) / 2;
+    std::vector<double> level(static_cast<std::size_t>(mx) * my,
+                              -std::numeric_limits<double>::infinity());
+    for (int i = 0; i < nx; ++i)
+      for (int j = 0; j < ny; ++j) {
+        double& block = level[static_cast<std::size_t>(i / 2) * my + j / 2];
+        block = std::max(block, below[static_cast<std::size_t>(i) * ny + j]);
+      }
+    g.levels.push_back(std::move(level));
+    g.level_ny.push_back(my);
+    below = g.levels.back().data();
+    nx = mx;
+    ny = my;
+  }
 }
 
 // The contact spheres of the bodies (gripwalk.bodies.ContactSpheres) and their law
@@ -473,7 +501,8 @@ GW_API void* gw_create(int n_joints, const int* parents, const int* types, const
 // The terrain: knots tx (n_tx), ty (n_ty), coefficients ((n_tx - 4) x (n_ty - 4),
 // row-major), the extent (x0, x1, y0, y1), its hull-top table (Terrain.ceiling:
 // (n_tx - 7) x (n_ty - 7), row-major) and its largest entry top (Terrain.top), and
-// the ground's push: stiffness K [N/m], damping D [N s/m].
+// the ground's push: stiffness K [N/m], damping D [N s/m]. The coefficients and the
+// hull table stay the caller's (not copied): they must outlive the kernel's use.
 // Returns 0, or -1 on bad sizes (see gw_last_error).
 GW_API int gw_set_ground(void* handle, int n_tx, const double* tx, int n_ty, const double* ty,
                          const double* coef, const double* extent, const double* hull,
@@ -486,19 +515,11 @@ GW_API int gw_set_ground(void* handle, int n_tx, const double* tx, int n_ty, con
   Surface& g = static_cast<Kernel*>(handle)->ground;
   g.tx.assign(tx, n_tx);
   g.ty.assign(ty, n_ty);
-  g.coef.assign(coef, coef + static_cast<std::ptrdiff_t>(n_tx - 4) * (n_ty - 4));
+  g.coef = coef;
   g.hull_nx = n_tx - 7;
   g.hull_ny = n_ty - 7;
-  g.hull.assign(hull, hull + static_cast<std::ptrdiff_t>(g.hull_nx) * g.hull_ny);
-  const int coarse_nx = (g.hull_nx + COARSE - 1) / COARSE;
-  g.coarse_ny = (g.hull_ny + COARSE - 1) / COARSE;
-  g.coarse.assign(static_cast<std::size_t>(coarse_nx) * g.coarse_ny,
-                  -std::numeric_limits<double>::infinity());
-  for (int i = 0; i < g.hull_nx; ++i)
-    for (int j = 0; j < g.hull_ny; ++j) {
-      double& block = g.coarse[static_cast<std::size_t>(i / COARSE) * g.coarse_ny + j / COARSE];
-      block = std::max(block, g.hull[static_cast<std::size_t>(i) * g.hull_ny + j]);
-    }
+  g.hull = hull;
+  build_levels(g);
   g.top = top;
   g.K = K;
   g.D = D;
