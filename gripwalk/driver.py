@@ -5,7 +5,10 @@ planned (:mod:`gripwalk.world`). The driver then owns what every run shares,
 whatever advances its state (:mod:`gripwalk.steppers`):
 
 - the plan blocks: joint targets by inverse kinematics, :data:`PLAN_BLOCK` steps at
-  a time;
+  a time (the stepper's ``joint_targets`` when it has one: the native stepper's are
+  compiled; else the plan's);
+- each step's gripper depths below the ground and centre of mass, for a stepper
+  that does not write them (``writes_gaps_and_com``);
 - the touch-down / lift-off schedule, the grasp or miss of each touch-down, the
   anchor rule (the gripper model's);
 - the detachments (the gripper model's ``breaks``), the flotation, the goal, the

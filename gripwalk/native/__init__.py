@@ -3,11 +3,13 @@
 The kernel is the Euler stepper of the built-in parts in C++ on Pinocchio's
 headers (header-only, no Python headers, no pybind11): per step the gripper
 kinematics, Eq. (2) forces and the ground's push (on the free grippers, or on every
-one with ``ground_under_grip``), the bodies' contact with the rock
-(:mod:`gripwalk.bodies`, with its stick anchors), PD torques, ABA and the
-integration. :class:`gripwalk.native.stepper.NativeStepper` runs it as a stepper of
-the one loop (:mod:`gripwalk.driver`), which keeps everything else (schedule,
-detachment, logging, statistics, collisions). ``targets.cpp`` (plain C++, linked into
+one with ``ground_under_grip``), the grippers' depths below the ground and the
+centre of mass, the bodies' contact with the rock (:mod:`gripwalk.bodies`, with its
+stick anchors), PD torques, ABA (the forces enter it as external forces on their
+joints, its first pass giving the kinematics) and the integration.
+:class:`gripwalk.native.stepper.NativeStepper` runs it as a stepper of the one loop
+(:mod:`gripwalk.driver`), which keeps everything else (schedule, detachment,
+logging, statistics, collision events). ``targets.cpp`` (plain C++, linked into
 the same library) computes a walk plan's joint targets (:class:`NativePlan`: the base
 and swing paths, the footholds, the legs' analytic or numeric IK and the rates, as
 ``WalkPlan.joint_targets`` does), so that the driver's plan blocks do not run numpy.
