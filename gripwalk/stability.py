@@ -173,8 +173,21 @@ def _perpendicular(x: np.ndarray, u: np.ndarray) -> np.ndarray:
     return x - np.einsum("...i,...i->...", x, u)[..., None] * u
 
 
+def _norm(x: np.ndarray) -> np.ndarray:
+    """The lengths of the vectors x (..., 3) (np.linalg.norm over the last axis, in
+    fewer passes)."""
+    return np.sqrt(np.einsum("...i,...i->...", x, x))
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b over the last axis (broadcast), as np.cross, without its axis shuffles."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=-1)
+
+
 def _unit(x: np.ndarray) -> np.ndarray:
-    size = np.linalg.norm(x, axis=-1, keepdims=True)
+    size = _norm(x)[..., None]
     return x / np.where(size > 0.0, size, 1.0)
 
 
@@ -188,12 +201,12 @@ def _margins(com, points, gia, mass, holding):
     r = _perpendicular(com[:, None] - a, u)  # the CoM's offset from each edge's line
     if k == 2:
         # a segment: the line both ways, with opposite inner sides
-        side = _unit(np.cross(u[:, :1], gia[:, None]))
+        side = _unit(_cross(u[:, :1], gia[:, None]))
         side = side * np.array([1.0, -1.0])[None, :, None]
         w = _unit(_perpendicular(side, u))
     else:
         w = _unit(_perpendicular(points.mean(axis=1, keepdims=True) - a, u))
-    normal = np.cross(u, w)
+    normal = _cross(u, w)
     normal = normal * np.where(np.einsum("sei,sei->se", normal, r) < 0.0, -1.0, 1.0)[..., None]
     force = mass * gia[:, None]  # (S, 1, 3)
     moment = np.einsum("sei,sei->se", force, w) * np.einsum("sei,sei->se", r, normal) - (
@@ -201,22 +214,22 @@ def _margins(com, points, gia, mass, holding):
     )
     # each other grasping gripper's distance from each edge's line, times its grip
     offsets = points[:, None, :, :] - a[:, :, None, :]  # (S, edge, gripper, 3)
-    distance = np.linalg.norm(_perpendicular(offsets, u[:, :, None, :]), axis=-1)
+    distance = _norm(_perpendicular(offsets, u[:, :, None, :]))
     others = np.ones((k, k), dtype=bool)
     others[np.arange(k), np.arange(k)] = False
     others[np.arange(k), (np.arange(k) + 1) % k] = False
     grip = np.einsum("seg,g,eg->se", distance, holding, others.astype(float))
     resisted = moment + grip
-    weight = mass * np.linalg.norm(gia, axis=-1)[:, None]
+    weight = mass * _norm(gia)[:, None]
     with np.errstate(divide="ignore", invalid="ignore"):
         tumble = np.where(
             weight > 0.0,
             resisted / np.where(weight > 0.0, weight, 1.0),
             np.where(grip > 0, np.inf, 0.0),
         )
-    lever = np.linalg.norm(r, axis=-1)
+    lever = _norm(r)
     # the face's normal: perpendicular to the edge and to r, away from the polygon
-    face = _unit(np.cross(u, r))
+    face = _unit(_cross(u, r))
     face = face * np.where(np.einsum("sei,sei->se", face, w) > 0.0, -1.0, 1.0)[..., None]
     on_edge = lever <= 1e-12
     face = np.where(on_edge[..., None], -w, face)
