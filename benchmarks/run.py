@@ -195,7 +195,7 @@ def main(argv: list[str] | None = None) -> dict:
     if native.available():
         out["agreement"] = _agreement()
     out["sweep"] = _sweep(args.sweep_runs)
-    out["threads"] = _threads(args.sweep_runs, 1 if args.quick else 2)
+    out["threads"] = _threads(args.sweep_runs, 1 if args.quick else 3)
     out["elapsed_s"] = time.perf_counter() - t0
 
     # --- the table ---------------------------------------------------------------
