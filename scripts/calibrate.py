@@ -398,8 +398,12 @@ class Evaluator:
             self.pool.shutdown()
 
 
-def _values(unit: np.ndarray, names: tuple[str, ...] = NAMES) -> dict[str, float]:
-    bounds = {**BOUNDS, **SERVO_BOUNDS}
+def values_of(
+    unit: np.ndarray, names: tuple[str, ...] = NAMES, bounds: dict | None = None
+) -> dict[str, float]:
+    """Parameter values of a point of the unit cube of ``bounds`` (default: the
+    calibration's, :data:`BOUNDS` and :data:`SERVO_BOUNDS`), clipped to it."""
+    bounds = {**BOUNDS, **SERVO_BOUNDS} if bounds is None else bounds
     lower = np.array([bounds[n][0] for n in names])
     upper = np.array([bounds[n][1] for n in names])
     x = lower + np.clip(unit, 0.0, 1.0) * (upper - lower)
@@ -422,7 +426,7 @@ def search(evaluator: Evaluator, samples: int, refine: int, seed: int) -> dict:
     if samples > 0:
         units += list(qmc.LatinHypercube(d=len(NAMES), seed=seed).random(samples))
     t0 = time.perf_counter()
-    losses = evaluator.many([_values(u) for u in units])
+    losses = evaluator.many([values_of(u) for u in units])
     best = int(np.argmin(losses))
     print(
         f"stage 1: {len(units)} candidates in {time.perf_counter() - t0:.0f} s, "
@@ -433,13 +437,13 @@ def search(evaluator: Evaluator, samples: int, refine: int, seed: int) -> dict:
         t0 = time.perf_counter()
 
         def objective(unit: np.ndarray) -> float:
-            return evaluator.many([_values(unit)])[0]
+            return evaluator.many([values_of(unit)])[0]
 
         minimize(
             objective,
             units[best],
             method="Nelder-Mead",
-            options={"maxfev": refine, "initial_simplex": _simplex(units[best]), "xatol": 1e-3},
+            options={"maxfev": refine, "initial_simplex": simplex(units[best]), "xatol": 1e-3},
         )
         print(f"stage 2: {refine} evaluations in {time.perf_counter() - t0:.0f} s", flush=True)
     return min(evaluator.history, key=lambda entry: entry["loss"])
@@ -584,13 +588,11 @@ def frontier(
     :func:`frontier_summary` of every candidate evaluated.
     """
     names = NAMES + (tuple(SERVO_BOUNDS) if servo else ())
-    from scipy.optimize import differential_evolution
-
     t0 = time.perf_counter()
 
     def objective(units: np.ndarray) -> np.ndarray:
         # vectorized: one column per candidate
-        entries = evaluator.entries([_values(u, names) for u in np.atleast_2d(units.T)])
+        entries = evaluator.entries([values_of(u, names) for u in np.atleast_2d(units.T)])
         return np.array([frontier_objective(e) for e in entries])
 
     def report(*_: object) -> None:
@@ -601,9 +603,28 @@ def frontier(
             flush=True,
         )
 
+    evolve(objective, len(names), generations, popsize, seed, report)
+    return frontier_summary(evaluator.history)
+
+
+def evolve(
+    objective,
+    dimensions: int,
+    generations: int,
+    popsize: int,
+    seed: int,
+    callback,
+    x0: np.ndarray | None = None,
+) -> None:
+    """scipy's differential evolution over the unit cube of ``dimensions`` parameters,
+    as the searches here run it: seeded, vectorised (``objective`` takes the
+    candidates as columns), every generation evaluated together, no tolerance stop and
+    no polish; ``callback`` after each generation, ``x0`` an optional first member."""
+    from scipy.optimize import differential_evolution
+
     differential_evolution(
         objective,
-        [(0.0, 1.0)] * len(names),
+        [(0.0, 1.0)] * dimensions,
         popsize=popsize,
         maxiter=generations,
         seed=seed,
@@ -611,9 +632,9 @@ def frontier(
         polish=False,
         vectorized=True,
         updating="deferred",
-        callback=report,
+        x0=x0,
+        callback=callback,
     )
-    return frontier_summary(evaluator.history)
 
 
 def polish(evaluator: Evaluator, start: dict[str, float], evaluations: int) -> dict:
@@ -632,7 +653,7 @@ def polish(evaluator: Evaluator, start: dict[str, float], evaluations: int) -> d
     unit = np.clip((np.array([start[n] for n in names]) - lower) / (upper - lower), 0.0, 1.0)
 
     def objective(u: np.ndarray) -> float:
-        return frontier_objective(evaluator.entries([_values(u, names)])[0])
+        return frontier_objective(evaluator.entries([values_of(u, names)])[0])
 
     minimize(
         objective,
@@ -640,7 +661,7 @@ def polish(evaluator: Evaluator, start: dict[str, float], evaluations: int) -> d
         method="Nelder-Mead",
         options={
             "maxfev": evaluations,
-            "initial_simplex": _simplex(unit, 0.04),
+            "initial_simplex": simplex(unit, 0.04),
             "xatol": 1e-4,
             "fatol": 1e-5,
         },
@@ -723,7 +744,7 @@ def robustness(
     return chosen
 
 
-def _simplex(center: np.ndarray, step: float = 0.08) -> np.ndarray:
+def simplex(center: np.ndarray, step: float = 0.08) -> np.ndarray:
     points = [center]
     for i in range(center.size):
         p = center.copy()

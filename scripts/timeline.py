@@ -173,22 +173,20 @@ def polish(start: dict[str, float], names, fixed, evaluations: int, dt, folder) 
     from scipy.optimize import minimize
 
     bounds = {**calibrate.BOUNDS, **calibrate.SERVO_BOUNDS}
-    lower = np.array([bounds[n][0] for n in names])
-    upper = np.array([bounds[n][1] for n in names])
     history: list[dict] = []
 
     def objective(unit: np.ndarray) -> float:
-        values = {**calibrate._values(unit, names), **fixed}
+        values = {**calibrate.values_of(unit, names), **fixed}
         entry = score(values, dt, folder, f"polish_{len(history):04d}")
         history.append(entry)
         return entry["objective"]
 
-    x0 = np.array([(start[n] - lower[i]) / (upper[i] - lower[i]) for i, n in enumerate(names)])
+    x0 = unit_of(start, names, bounds)
     minimize(
         objective,
-        np.clip(x0, 0.0, 1.0),
+        x0,
         method="Nelder-Mead",
-        options={"maxfev": evaluations, "initial_simplex": calibrate._simplex(x0), "xatol": 1e-3},
+        options={"maxfev": evaluations, "initial_simplex": calibrate.simplex(x0), "xatol": 1e-3},
     )
     return history
 
@@ -231,15 +229,6 @@ def widened(factor: float) -> dict[str, tuple[float, float]]:
             mid + half if ceiling is None else min(ceiling, mid + half),
         )
     return out
-
-
-def values_of(unit: np.ndarray, names, bounds: dict) -> dict[str, float]:
-    """Parameter values of a point of the unit cube of ``bounds``."""
-    unit = np.clip(np.asarray(unit, dtype=float), 0.0, 1.0)
-    return {
-        n: float(bounds[n][0] + u * (bounds[n][1] - bounds[n][0]))
-        for n, u in zip(names, unit, strict=True)
-    }
 
 
 def unit_of(values: dict[str, float], names, bounds: dict) -> np.ndarray:
@@ -318,7 +307,7 @@ def _nelder_mead(job: tuple) -> list[dict]:
     history: list[dict] = []
 
     def objective(unit: np.ndarray) -> float:
-        values = {**values_of(unit, names, bounds), **fixed}
+        values = {**calibrate.values_of(unit, names, bounds), **fixed}
         entry = evaluate((values, dt, 0, folder, f"{tag}_{len(history):04d}", changes))
         entry["objective"] = constrained_objective(entry, limit)
         history.append(entry)
@@ -331,7 +320,7 @@ def _nelder_mead(job: tuple) -> list[dict]:
         method="Nelder-Mead",
         options={
             "maxfev": evaluations,
-            "initial_simplex": calibrate._simplex(x0, 0.05),
+            "initial_simplex": calibrate.simplex(x0, 0.05),
             "xatol": 1e-4,
             "fatol": 1e-4,
         },
@@ -371,8 +360,6 @@ def optimise(
     """Differential evolution, then Nelder-Mead restarts, on :func:`constrained_objective`
     (with ``limit``); returns every evaluation (dt ``dt``, terrain seed 0), each tagged
     with its ``stage``."""
-    from scipy.optimize import differential_evolution
-
     pool = ProcessPoolExecutor(workers) if workers > 1 else None
     mapper = pool.map if pool is not None else map
     history: list[dict] = []
@@ -383,7 +370,7 @@ def optimise(
         base = len(history)
         jobs = [
             (
-                {**values_of(u, names, bounds), **fixed},
+                {**calibrate.values_of(u, names, bounds), **fixed},
                 dt,
                 0,
                 str(folder),
@@ -412,20 +399,7 @@ def optimise(
 
     if generations > 0:
         x0 = None if start is None else unit_of(start, names, bounds)
-        differential_evolution(
-            population,
-            [(0.0, 1.0)] * len(names),
-            popsize=popsize,
-            maxiter=generations,
-            seed=seed,
-            tol=0.0,
-            polish=False,
-            vectorized=True,
-            updating="deferred",
-            init="latinhypercube",
-            x0=x0,
-            callback=report,
-        )
+        calibrate.evolve(population, len(names), generations, popsize, seed, report, x0=x0)
     if restarts > 0 and evaluations > 0:
         starts = distinct_best(history, names, bounds, restarts, lambda e: e["objective"])
         if not starts and start is not None:
@@ -708,7 +682,7 @@ def main(argv: list[str] | None = None) -> int:
         candidates = [calibrate.current_values()]
     else:
         units = qmc.LatinHypercube(d=len(names), seed=args.seed).random(args.samples)
-        candidates = [{**calibrate._values(u, names), **fixed} for u in units]
+        candidates = [{**calibrate.values_of(u, names), **fixed} for u in units]
     folder = Path(tempfile.mkdtemp(prefix="gripwalk_timeline_"))
     jobs, kept = [], []
     for index, values in enumerate(candidates):

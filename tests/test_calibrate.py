@@ -195,10 +195,10 @@ def test_frontier_search_drives_the_evaluator(calibrate, tmp_path):
 
 def test_servo_values_map_to_their_bounds_and_reach_the_scenario(calibrate, tmp_path):
     names = calibrate.NAMES + tuple(calibrate.SERVO_BOUNDS)
-    values = calibrate._values(np.ones(len(names)), names)
+    values = calibrate.values_of(np.ones(len(names)), names)
     for name, (lower, upper, _) in {**calibrate.BOUNDS, **calibrate.SERVO_BOUNDS}.items():
         assert values[name] == pytest.approx(upper)
-        assert calibrate._values(np.zeros(len(names)), names)[name] == pytest.approx(lower)
+        assert calibrate.values_of(np.zeros(len(names)), names)[name] == pytest.approx(lower)
 
     from gripwalk.scenario import Scenario
     from gripwalk.simulation import simulate

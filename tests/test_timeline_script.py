@@ -64,7 +64,7 @@ def test_the_bounds_are_calibrate_s_and_widen_keeps_the_physical_floors(timeline
 def test_unit_cube_round_trip(timeline):
     names = tuple(timeline.ALL_BOUNDS)
     unit = np.linspace(0.0, 1.0, len(names))
-    values = timeline.values_of(unit, names, timeline.ALL_BOUNDS)
+    values = timeline.calibrate.values_of(unit, names, timeline.ALL_BOUNDS)
     assert values["gripper_mass"] == timeline.ALL_BOUNDS["gripper_mass"][0]
     assert values["armature"] == timeline.ALL_BOUNDS["armature"][1]
     assert timeline.unit_of(values, names, timeline.ALL_BOUNDS) == pytest.approx(unit)

@@ -254,13 +254,13 @@ struct Kernel {
   std::vector<Vec3> frame_point;        // per gripper: its point in its joint's frame
   std::vector<Jac> jacobians;  // one 6 x nv per gripper (gw_kinematics only)
   PINOCCHIO_ALIGNED_STD_VECTOR(Force) fext;  // per joint: the external forces, local
-  Eigen::VectorXd tau, gen, dq, q_next;
+  Eigen::VectorXd gen, dq, q_next;  // the generalised forces, the step, the next q
   double mass = 0.0;  // the robot's total mass
   bool damped;        // whether any joint has viscous damping (model.damping)
 
   explicit Kernel(const Model& m, const std::vector<FrameIndex>& f)
       : model(m), data(m), frames(f), fext(m.njoints, Force::Zero()),
-        tau(Eigen::VectorXd::Zero(m.nv)), gen(Eigen::VectorXd::Zero(m.nv)),
+        gen(Eigen::VectorXd::Zero(m.nv)),
         dq(Eigen::VectorXd::Zero(m.nv)), q_next(Eigen::VectorXd::Zero(m.nq)),
         damped((m.damping.array() != 0.0).any()) {
     for (std::size_t i = 0; i < frames.size(); ++i) {
