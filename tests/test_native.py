@@ -469,3 +469,85 @@ def test_a_kernel_that_does_not_build_is_reported_not_silently_skipped(tmp_path,
             out.stdout
         )
         assert test in out.stdout.split("native kernel NOT tested")[1]
+
+
+def _tree_model() -> tuple[pin.Model, list[int]]:
+    """A free flyer with two chains of every revolute kind the kernel knows (RX, RY,
+    RZ, unaligned), random placements, inertias and armature: nothing aligned."""
+    rng = np.random.default_rng(7)
+    model = pin.Model()
+    kinds = [pin.JointModelRX, pin.JointModelRY, pin.JointModelRZ, None]
+
+    def placement():
+        return pin.SE3(pin.exp3(rng.normal(size=3)), rng.normal(size=3) * 0.2)
+
+    def body():
+        a = rng.normal(size=(3, 3))
+        return pin.Inertia(rng.uniform(0.1, 2.0), rng.normal(size=3) * 0.1, a @ a.T + np.eye(3))
+
+    root = model.addJoint(0, pin.JointModelFreeFlyer(), placement(), "root")
+    model.appendBodyToJoint(root, body(), pin.SE3.Identity())
+    frames = []
+    for chain in range(2):
+        parent = root
+        for k, kind in enumerate(kinds):
+            axis = rng.normal(size=3)
+            joint = kind() if kind else pin.JointModelRevoluteUnaligned(axis / np.linalg.norm(axis))
+            parent = model.addJoint(parent, joint, placement(), f"j{chain}{k}")
+            model.appendBodyToJoint(parent, body(), pin.SE3.Identity())
+        frames.append(
+            model.addFrame(pin.Frame(f"tip{chain}", parent, placement(), pin.FrameType.OP_FRAME))
+        )
+    model.armature[6:] = rng.uniform(0.0, 0.05, model.nv - 6)
+    return model, frames
+
+
+def _random_state(model, rng):
+    q = pin.neutral(model)
+    q[:3] = rng.normal(size=3)
+    quat = rng.normal(size=4)
+    q[3:7] = quat / np.linalg.norm(quat)
+    q[7:] = rng.uniform(-3.0, 3.0, model.nq - 7)
+    return q, rng.normal(size=model.nv), rng.normal(size=model.nv)
+
+
+@pytest.mark.parametrize("which", ["paper", "solo12", "tree"])
+def test_the_kernels_aba_is_pinocchios(kernel, robot, which):
+    """The kernel's own articulated-body algorithm (aba.hpp) against pinocchio.aba
+    with external forces, at random states, forces and torques."""
+    if which == "tree":
+        model, frames = _tree_model()
+    else:
+        r = robot if which == "paper" else load_robot(robot="solo12")
+        model, frames = pin.Model(r.model), list(r.gripper_frame_ids)
+    gravity = np.array([0.3, -0.2, -1.62])
+    model.gravity = pin.Motion(np.concatenate((gravity, np.zeros(3))))
+    kernel_model = native.NativeModel(model, frames, gravity)
+    data = model.createData()
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        q, v, tau = _random_state(model, rng)
+        fext = rng.normal(size=(model.njoints - 1, 6))
+        forces = [pin.Force.Zero()] + [pin.Force(f) for f in fext]
+        expected = pin.aba(model, data, q, v, tau, forces)
+        got = kernel_model.aba(q, v, tau, fext)
+        scale = np.abs(expected).max()
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-13 * scale)
+        # without external forces, and at rest under gravity alone
+        np.testing.assert_allclose(
+            kernel_model.aba(q, v, tau), pin.aba(model, data, q, v, tau), rtol=0, atol=1e-13 * scale
+        )
+    zero = np.zeros(model.nv)
+    q, _, _ = _random_state(model, rng)
+    np.testing.assert_allclose(
+        kernel_model.aba(q, zero, zero), pin.aba(model, data, q, zero, zero), rtol=0, atol=1e-14
+    )
+
+
+def test_the_kernels_aba_checks_its_arguments(kernel, robot):
+    kernel_model = native.NativeModel(robot.model, robot.gripper_frame_ids, np.zeros(3))
+    nq, nv = robot.model.nq, robot.model.nv
+    with pytest.raises(native.NativeError, match="fext must have shape"):
+        kernel_model.aba(np.zeros(nq), np.zeros(nv), np.zeros(nv), np.zeros((2, 6)))
+    with pytest.raises(native.NativeError, match="q, v, tau must have"):
+        kernel_model.aba(np.zeros(nq - 1), np.zeros(nv), np.zeros(nv))

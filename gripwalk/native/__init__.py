@@ -59,8 +59,10 @@ SOURCE = Path(__file__).with_name("step.cpp")
 TARGETS_SOURCE = Path(__file__).with_name("targets.cpp")
 #: Every source of the kernel, compiled in one command (the cache key hashes them all).
 SOURCES = (SOURCE, TARGETS_SOURCE)
+#: The headers the sources include (hashed into the cache key with them).
+HEADERS = (Path(__file__).with_name("aba.hpp"),)
 #: Must match ``gw_abi_version`` in step.cpp.
-ABI_VERSION = 8
+ABI_VERSION = 9
 #: Must match ``gw_targets_version`` in targets.cpp.
 TARGETS_VERSION = 1
 #: The command that builds the kernel (named in error messages).
@@ -183,7 +185,7 @@ def library_path() -> Path | None:
     cxx = _compiler()
     if cxx is None:
         return None
-    mtimes = tuple(source.stat().st_mtime_ns for source in SOURCES)
+    mtimes = tuple(source.stat().st_mtime_ns for source in SOURCES + HEADERS)
     return cache_dir() / f"native-{_key(cxx, mtimes)}.so"
 
 
@@ -191,7 +193,7 @@ def library_path() -> Path | None:
 def _key(cxx: str, _mtimes: tuple[int, ...]) -> str:
     """The kernel's cache key: sources, Pinocchio version, compiler, flags, platform."""
     key = hashlib.sha256()
-    for source in SOURCES:
+    for source in SOURCES + HEADERS:
         key.update(source.name.encode())
         key.update(source.read_bytes())
     key.update(_pin_version().encode())
@@ -266,6 +268,8 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.gw_nq.argtypes = lib.gw_nv.argtypes = [ctypes.c_void_p]
     lib.gw_kinematics.restype = ctypes.c_int
     lib.gw_kinematics.argtypes = [ctypes.c_void_p, _D, _D, _D, _D]
+    lib.gw_aba.restype = ctypes.c_int
+    lib.gw_aba.argtypes = [ctypes.c_void_p, _D, _D, _D, _D, _D]
     c_double, c_int = ctypes.c_double, ctypes.c_int
     lib.gw_set_ground.restype = c_int
     lib.gw_set_ground.argtypes = [ctypes.c_void_p, c_int, _D, c_int, _D, _D, _D, _D]
@@ -472,6 +476,7 @@ class NativeModel:
         self._lib, self._handle = lib, ctypes.c_void_p(handle)
         self.nq, self.nv = lib.gw_nq(self._handle), lib.gw_nv(self._handle)
         self.n_frames = len(frames)
+        self._n_joints = n
         if (self.nq, self.nv) != (model.nq, model.nv):
             raise NativeError(f"native model has nq, nv = {self.nq}, {self.nv}")
         # the rebuilt model must place the grippers where Pinocchio does
@@ -503,6 +508,27 @@ class NativeModel:
         if self._lib.gw_kinematics(self._handle, _ptr(q), _ptr(v), _ptr(pos), _ptr(vel)) != 0:
             raise NativeError(f"native kinematics failed: {self._lib.gw_last_error()!r}")
         return pos, vel
+
+    def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, fext=None) -> np.ndarray:
+        """The kernel's own ABA (``aba.hpp``): the acceleration (nv,) at (q, v) under ``tau``.
+
+        ``fext`` (n_joints, 6), the universe excluded: each joint's external force in
+        its frame about its origin, linear then angular, as ``pinocchio.aba``'s ``fext``
+        (default none). It is the step's; this call exists so that tests can hold it to
+        ``pinocchio.aba``.
+        """
+        q, v, tau = _doubles(q), _doubles(v), _doubles(tau)
+        n_joints = self._n_joints
+        fext = np.zeros((n_joints, 6)) if fext is None else _doubles(fext)
+        if q.shape != (self.nq,) or v.shape != (self.nv,) or tau.shape != (self.nv,):
+            raise NativeError(f"q, v, tau must have {self.nq}, {self.nv}, {self.nv} entries")
+        if fext.shape != (n_joints, 6):
+            raise NativeError(f"fext must have shape ({n_joints}, 6), not {fext.shape}")
+        out = np.zeros(self.nv)
+        code = self._lib.gw_aba(self._handle, _ptr(q), _ptr(v), _ptr(tau), _ptr(fext), _ptr(out))
+        if code != 0:
+            raise NativeError(f"native ABA failed: {self._lib.gw_last_error()!r}")
+        return out
 
     def set_ground(self, terrain, stiffness: float, damping: float) -> None:
         """The terrain (a :class:`gripwalk.terrain.Terrain`): how far the grippers are

@@ -18,7 +18,8 @@
 #include <pinocchio/algorithm/joint-configuration.hpp>
 #include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/frames.hpp>
-#include <pinocchio/algorithm/aba.hpp>
+
+#include "aba.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -249,6 +250,7 @@ struct Kernel {
   Bodies bodies;
   Model model;
   Data data;
+  articulated::Aba aba;  // ABA for this model's joints (aba.hpp)
   std::vector<FrameIndex> frames;
   std::vector<JointIndex> frame_joint;  // per gripper: its joint
   std::vector<Vec3> frame_point;        // per gripper: its point in its joint's frame
@@ -259,7 +261,7 @@ struct Kernel {
   bool damped;        // whether any joint has viscous damping (model.damping)
 
   explicit Kernel(const Model& m, const std::vector<FrameIndex>& f)
-      : model(m), data(m), frames(f), fext(m.njoints, Force::Zero()),
+      : model(m), data(m), aba(m), frames(f), fext(m.njoints, Force::Zero()),
         gen(Eigen::VectorXd::Zero(m.nv)),
         dq(Eigen::VectorXd::Zero(m.nv)), q_next(Eigen::VectorXd::Zero(m.nq)),
         damped((m.damping.array() != 0.0).any()) {
@@ -381,49 +383,6 @@ bool body_contact(Kernel& k, double* anchors, unsigned char* sticking, double* t
   return any;
 }
 
-using MapVec = Eigen::Map<Eigen::VectorXd>;
-using AbaPass1 = impl::AbaLocalConventionForwardStep1<double, 0, JointCollectionDefaultTpl,
-                                                      MapVec, MapVec>;
-
-// pinocchio's AbaLocalConventionForwardStep2 without what the acceleration does not
-// need (the joints' spatial accelerations with gravity, data.a, and their forces,
-// data.f): the same operations for data.ddq.
-struct AbaPass3 : public fusion::JointUnaryVisitorBase<AbaPass3> {
-  typedef boost::fusion::vector<const Model&, Data&> ArgsType;
-
-  template <typename JointModel>
-  static void algo(const JointModelBase<JointModel>& jmodel,
-                   JointDataBase<typename JointModel::JointDataDerived>& jdata,
-                   const Model& model, Data& data) {
-    const JointIndex i = jmodel.id();
-    const JointIndex parent = model.parents[i];
-    data.a_gf[i] += data.liMi[i].actInv(data.a_gf[parent]);
-    jmodel.jointVelocitySelector(data.ddq).noalias() =
-        jdata.Dinv() * jmodel.jointVelocitySelector(data.u) -
-        jdata.UDinv().transpose() * data.a_gf[i].toVector();
-    data.a_gf[i] += jdata.S() * jmodel.jointVelocitySelector(data.ddq);
-  }
-};
-
-// pinocchio::aba(model, data, q, v, tau, fext) (local convention) after its first pass,
-// which gw_run runs itself (AbaPass1) so as to compute the forces at the state it
-// gives: the external forces k.fext taken off the bias forces, the backward pass and
-// the second forward pass; data.ddq, the acceleration, is returned. (The last loop of
-// pinocchio's aba, the joints' total forces, is not needed for it.)
-const Eigen::VectorXd& aba_rest(Kernel& k, const Eigen::VectorXd& tau) {
-  const Model& model = k.model;
-  Data& data = k.data;
-  const int nj = model.njoints;
-  data.u = tau;
-  for (int j = 1; j < nj; ++j) data.f[j] -= k.fext[j];
-  using Pass2 = impl::AbaLocalConventionBackwardStep<double, 0, JointCollectionDefaultTpl>;
-  for (int j = nj - 1; j > 0; --j)
-    Pass2::run(model.joints[j], data.joints[j], Pass2::ArgsType(model, data));
-  for (int j = 1; j < nj; ++j)
-    AbaPass3::run(model.joints[j], data.joints[j], AbaPass3::ArgsType(model, data));
-  return data.ddq;
-}
-
 thread_local std::string last_error;
 
 }  // namespace
@@ -436,7 +395,7 @@ thread_local std::string last_error;
 // The message of the last failed call in this thread (empty if none).
 GW_API const char* gw_last_error() { return last_error.c_str(); }
 
-GW_API int gw_abi_version() { return 8; }
+GW_API int gw_abi_version() { return 9; }
 
 // A model from its joints (in Pinocchio's order, the universe excluded) and its
 // gripper frames. Joint types: 0 free flyer, 1 RX, 2 RY, 3 RZ, 4 revolute about
@@ -638,6 +597,29 @@ GW_API int gw_kinematics(void* handle, const double* q_in, const double* v_in,
   }
 }
 
+// The kernel's ABA (aba.hpp) alone: the acceleration ddq (nv) at (q, v) under the
+// generalised forces tau (nv) and the external forces fext ((n_joints, 6): each
+// joint's, the universe excluded, in its frame about its origin, linear then
+// angular), as pinocchio.aba(model, data, q, v, tau, fext). For the tests.
+// Returns 0, or -1 (see gw_last_error).
+GW_API int gw_aba(void* handle, const double* q, const double* v, const double* tau,
+                  const double* fext, double* ddq) {
+  try {
+    Kernel& k = *static_cast<Kernel*>(handle);
+    const Model& model = k.model;
+    for (int j = 1; j < model.njoints; ++j)
+      k.fext[j].toVector() = Eigen::Map<const Eigen::Matrix<double, 6, 1>>(fext + 6 * (j - 1));
+    k.aba.forward(model, k.data, q, v);
+    const Eigen::VectorXd& acc =
+        k.aba.rest(model, k.data, k.fext, Eigen::Map<const Eigen::VectorXd>(tau, model.nv));
+    Eigen::Map<Eigen::VectorXd>(ddq, model.nv) = acc;
+    return 0;
+  } catch (const std::exception& e) {
+    last_error = e.what();
+    return -1;
+  }
+}
+
 // Advance up to n steps of semi-implicit Euler from (q, v) (updated in place).
 //
 // Per step s (0-based), the state *before* the step goes to q_out[s], v_out[s];
@@ -701,17 +683,9 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
       double* frc = forces_out + static_cast<std::ptrdiff_t>(s) * 3 * nf;
       double* gap = gaps_out + static_cast<std::ptrdiff_t>(s) * nf;
       double* trq = torques_out + static_cast<std::ptrdiff_t>(s) * n_act;
-      // ABA's first pass (pinocchio's aba with fext, split open): the joints'
-      // placements and spatial velocities, then their placements in the world
-      data.v[0].setZero();
-      data.a_gf[0] = -model.gravity;
-      data.f[0].setZero();
-      for (int j = 1; j < nj; ++j)
-        AbaPass1::run(model.joints[j], data.joints[j], AbaPass1::ArgsType(model, data, q, v));
-      for (int j = 1; j < nj; ++j) {
-        const JointIndex parent = model.parents[j];
-        data.oMi[j] = parent > 0 ? data.oMi[parent] * data.liMi[j] : data.liMi[j];
-      }
+      // ABA's first pass (aba.hpp): the joints' placements (in their parents' frames
+      // and in the world) and spatial velocities
+      k.aba.forward(model, data, q_io, v_io);
       for (int j = 0; j < nj; ++j) k.fext[j].setZero();
       // the centre of mass (pinocchio::centerOfMass at q)
       Vec3 com = Vec3::Zero();
@@ -766,7 +740,7 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
       if (k.damped) gen.noalias() -= model.damping.cwiseProduct(v);
       // Eq. (1): the rest of ABA (its passes 2 and 3, with the external forces),
       // then semi-implicit Euler
-      const Eigen::VectorXd& acc = aba_rest(k, gen);
+      const Eigen::VectorXd& acc = k.aba.rest(model, data, k.fext, gen);
       v += acc * dt;
       dq = v * dt;
       integrate(model, q, dq, q_next);
