@@ -3,16 +3,20 @@
 //
 // Plain C++17 and <cmath> (no Pinocchio, no Eigen: it compiles in a second); linked
 // into the kernel's shared library beside step.cpp, with a C API of its own
-// (gw_plan_*). Each formula mirrors the Python reference operation by operation, in
-// the same order, so that the two agree to rounding (tests/test_native_targets.py):
+// (gw_plan_*). Each formula mirrors the Python reference, operation by operation and
+// in the same order where the text below does not say otherwise, so that the two
+// agree to rounding (tests/test_native_targets.py):
 //
 //   - paths: gripwalk.trajectory.Path.evaluate and _evaluate_polynomial (the
 //     segment whose t0 is the last <= t, its ends held before and after the path);
 //   - gripper targets: WalkPlan.gripper_targets (a standing leg at its foothold
 //     after the swings it has ended, a swinging one on its swing's path for
 //     t_start <= t < t_end), relative to WalkPlan.base_targets (level base);
-//   - the paper's leg: AnalyticLegIK.inverse, .jacobian and .joint_velocities (an
-//     LU solve with partial pivoting, as LAPACK's dgesv does);
+//   - the paper's leg: AnalyticLegIK.inverse (its operations), then .jacobian and
+//     .joint_velocities fused: the Jacobian's sines and cosines from the inverse's
+//     triangle instead of sin and cos of the angles, its block structure solved
+//     directly instead of numpy's LU (the same rates to rounding, a third of the
+//     transcendental calls);
 //   - any other leg: NumericLegIK's sequential solve (_inverse_in_order,
 //     _solve_warm, _solve with the damping, step limit and stop rule of
 //     _solve_batch), its kinematics _ChainGeometry.kinematics_t, the rates by
@@ -125,8 +129,15 @@ struct Plan {
   std::vector<Leg> legs;
 };
 
-// AnalyticLegIK.inverse for one target; false when it is out of reach.
-bool analytic_inverse(const Analytic& ik, const double* target, double* angles) {
+// AnalyticLegIK.inverse for one target (the angles, in its operations), false when
+// it is out of reach; and the rates for the target's velocity, AnalyticLegIK's
+// Jacobian solved for it: the Jacobian's sines and cosines come from the inverse's
+// own triangle (the hip's yaw plus joint 1 is the target's bearing; joint 2 is the
+// angle to the target less the knee triangle's), not from sin and cos of the
+// angles, and its structure (joint 1 alone moves the gripper across the leg's
+// plane) leaves a 2 x 2 solve. tests/test_native_targets.py holds both to numpy.
+bool analytic_inverse(const Analytic& ik, const double* target, const double* velocity,
+                      double* angles, double* rates) {
   const double rel[3] = {target[0] - ik.hip[0], target[1] - ik.hip[1], target[2] - ik.hip[2]};
   const double l1 = ik.l1, l2 = ik.l2, l3 = ik.l3;
   const double horizontal = std::hypot(rel[0], rel[1]);
@@ -136,71 +147,30 @@ bool analytic_inverse(const Analytic& ik, const double* target, double* angles) 
   const double cos3 = (dist_sq - l2 * l2 - l3 * l3) / (2.0 * l2 * l3);
   if (std::fabs(cos3) > 1.0 + 1e-12 || horizontal < 1e-9 || !std::isfinite(cos3)) return false;
   const double t3 = -std::acos(std::min(std::max(cos3, -1.0), 1.0));
-  const double t2 = std::atan2(up, radial) - std::atan2(l3 * std::sin(t3), l2 + l3 * std::cos(t3));
+  const double s3 = std::sin(t3), c3 = std::cos(t3);
+  const double knee_x = l2 + l3 * c3, knee_y = l3 * s3;
+  const double t2 = std::atan2(up, radial) - std::atan2(knee_y, knee_x);
   const double t1 = wrap(std::atan2(rel[1], rel[0]) - ik.yaw);
   angles[0] = t1;
   angles[1] = t2;
   angles[2] = t3;
+  // cos and sin of t2 = atan2(up, radial) - atan2(knee_y, knee_x): the knee's
+  // vector is as long as the target's, |(knee_x, knee_y)|^2 = dist_sq
+  const double c2 = (radial * knee_x + up * knee_y) / dist_sq;
+  const double s2 = (up * knee_x - radial * knee_y) / dist_sq;
+  const double c23 = c2 * c3 - s2 * s3, s23 = s2 * c3 + c2 * s3;
+  const double c = rel[0] / horizontal, s = rel[1] / horizontal;  // of yaw + t1
+  const double reach = l1 + l2 * c2 + l3 * c23;
+  const double d_radial_2 = -l2 * s2 - l3 * s23, d_radial_3 = -l3 * s23;
+  const double d_up_2 = l2 * c2 + l3 * c23, d_up_3 = l3 * c23;
+  // the velocity across the leg's plane and along it
+  const double across = c * velocity[1] - s * velocity[0];
+  const double along = c * velocity[0] + s * velocity[1];
+  const double det = d_radial_2 * d_up_3 - d_radial_3 * d_up_2;
+  rates[0] = across / reach;
+  rates[1] = (along * d_up_3 - d_radial_3 * velocity[2]) / det;
+  rates[2] = (d_radial_2 * velocity[2] - d_up_2 * along) / det;
   return true;
-}
-
-// AnalyticLegIK.jacobian (row-major 3 x 3)
-void analytic_jacobian(const Analytic& ik, const double* angles, double* jac) {
-  const double l1 = ik.l1, l2 = ik.l2, l3 = ik.l3;
-  const double t1 = angles[0], t2 = angles[1], t3 = angles[2];
-  // each sine and cosine once (libm's errno keeps the compiler from merging the calls)
-  const double c2 = std::cos(t2), s2 = std::sin(t2), c23 = std::cos(t2 + t3),
-               s23 = std::sin(t2 + t3);
-  const double radial = l1 + l2 * c2 + l3 * c23;
-  const double d_radial_2 = -l2 * s2 - l3 * s23;
-  const double d_radial_3 = -l3 * s23;
-  const double d_up_2 = l2 * c2 + l3 * c23;
-  const double d_up_3 = l3 * c23;
-  const double c = std::cos(ik.yaw + t1), s = std::sin(ik.yaw + t1);
-  jac[0] = -radial * s;
-  jac[3] = radial * c;
-  jac[6] = 0.0;
-  jac[1] = d_radial_2 * c;
-  jac[4] = d_radial_2 * s;
-  jac[7] = d_up_2;
-  jac[2] = d_radial_3 * c;
-  jac[5] = d_radial_3 * s;
-  jac[8] = d_up_3;
-}
-
-// x with a x = b, a row-major 3 x 3: LU with partial pivoting (LAPACK's dgetf2, the
-// pivot column scaled by the pivot's reciprocal) and the two triangular solves.
-void lu_solve3(const double* a_in, const double* b_in, double* x) {
-  double a[9], b[3];
-  std::memcpy(a, a_in, sizeof a);
-  std::memcpy(b, b_in, sizeof b);
-  int piv[3];
-  for (int j = 0; j < 3; ++j) {
-    int p = j;
-    for (int i = j + 1; i < 3; ++i)
-      if (std::fabs(a[3 * i + j]) > std::fabs(a[3 * p + j])) p = i;
-    piv[j] = p;
-    if (p != j)
-      for (int k = 0; k < 3; ++k) std::swap(a[3 * j + k], a[3 * p + k]);
-    if (a[3 * j + j] != 0.0) {
-      const double inv = 1.0 / a[3 * j + j];
-      for (int i = j + 1; i < 3; ++i) a[3 * i + j] *= inv;
-    }
-    for (int i = j + 1; i < 3; ++i)
-      for (int k = j + 1; k < 3; ++k) a[3 * i + k] -= a[3 * i + j] * a[3 * j + k];
-  }
-  for (int j = 0; j < 3; ++j)
-    if (piv[j] != j) std::swap(b[j], b[piv[j]]);
-  for (int k = 0; k < 3; ++k)  // L (unit diagonal)
-    if (b[k] != 0.0)
-      for (int i = k + 1; i < 3; ++i) b[i] -= b[k] * a[3 * i + k];
-  for (int k = 2; k >= 0; --k) {  // U
-    if (b[k] != 0.0) {
-      b[k] /= a[3 * k + k];
-      for (int i = 0; i < k; ++i) b[i] -= b[k] * a[3 * i + k];
-    }
-  }
-  std::memcpy(x, b, sizeof b);
 }
 
 // kinematics._cross: a x b
@@ -537,11 +507,7 @@ GW_TARGETS_API int gw_plan_targets(void* handle, long long k0, int n, double dt,
       double jac[9];
       bool ok;
       if (l.kind == 1) {
-        ok = analytic_inverse(l.analytic, rel_pos, phi);
-        if (ok) {
-          analytic_jacobian(l.analytic, phi, jac);
-          lu_solve3(jac, rel_vel, rate);
-        }
+        ok = analytic_inverse(l.analytic, rel_pos, rel_vel, phi, rate);
       } else {
         const Chain& g = l.chain;
         const bool from_seed = i == 0;
