@@ -537,6 +537,13 @@ def test_the_kernels_aba_is_pinocchios(kernel, robot, which):
         np.testing.assert_allclose(
             kernel_model.aba(q, v, tau), pin.aba(model, data, q, v, tau), rtol=0, atol=1e-13 * scale
         )
+    # far from the world's origin: the kernel's spatial quantities are taken about
+    # the root, so no lever arm grows with the distance walked
+    q, v, tau = _random_state(model, rng)
+    q[:3] += [250.0, -120.0, 40.0]
+    expected = pin.aba(model, data, q, v, tau)
+    scale = np.abs(expected).max()
+    np.testing.assert_allclose(kernel_model.aba(q, v, tau), expected, rtol=0, atol=1e-13 * scale)
     zero = np.zeros(model.nv)
     q, _, _ = _random_state(model, rng)
     np.testing.assert_allclose(

@@ -1,13 +1,18 @@
 // The articulated-body algorithm (ABA, Featherstone) for the kernel's models only:
 // a free-flying root and 1-dof revolute joints (RX, RY, RZ, or about any unit
-// axis), each joint's parent before it. It is Pinocchio's local-convention
-// aba(model, data, q, v, tau, fext) with the joint types known at compile time:
-// no variant dispatch, the bodies' inertia matrices built once, each joint's
-// passes inlined, and a revolute joint's motion subspace used as the axis it is.
-// It reads and writes the pinocchio::Data it is given (liMi, oMi, v, a_gf as the
-// bias then the total acceleration without gravity's, Yaba, f, u, ddq), so the
-// rest of the kernel reads the joints' placements and velocities where it did.
-// tests/test_native.py holds it to pinocchio.aba with external forces to rounding.
+// axis), each joint's parent before it. It is Pinocchio's aba(model, data, q, v,
+// tau, fext) in the world convention (every spatial quantity in the world's axes,
+// so that an articulated inertia is added to its parent's as it is, with no change
+// of frame) with the joint types known at compile time: no variant dispatch, each
+// joint's passes inlined, a revolute joint's motion subspace its world axis. The
+// spatial quantities are taken about the root joint's position at the state
+// (origin()), not the world's origin: a fixed point for the instant, as good as
+// any for ABA, and near the bodies, so that no lever arm grows with the distance
+// walked (about the world's origin the accelerations lost three digits at 1 m).
+// The external forces are world forces about origin(). It writes the joints'
+// placements to data.oMi for the rest of the kernel and keeps the bodies'
+// spatial velocities (point_velocity).
+// tests/test_native.py holds it to pinocchio.aba to rounding.
 #pragma once
 
 #include <pinocchio/multibody.hpp>
@@ -32,68 +37,37 @@ struct Joint {
   int parent = 0;  // 0: the universe
   int iq = 0, iv = 0;
   int kind = FREE;
-  Vec3 axis = Vec3::Zero();
+  Vec3 axis = Vec3::Zero();  // in the joint's frame
   Mat3 R0 = Mat3::Identity();  // the joint's placement in its parent's frame
   Vec3 p0 = Vec3::Zero();
   bool R0_identity = true;
-  Mat6 inertia = Mat6::Zero();  // the body's spatial inertia (Inertia::matrix())
+  Vec3 axis_parent = Vec3::Zero();  // R0 axis: the axis in the parent's frame
   double mass = 0.0;
   Vec3 lever = Vec3::Zero();
   Mat3 rotational = Mat3::Zero();  // about the centre of mass
   double armature = 0.0;           // revolute joints
-  Vec6 armature6 = Vec6::Zero();   // the free flyer
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
 
-// The motion m (in the parent's frame) in the frame of the placement (R, p):
-// SE3::actInv on a Motion (linear first, angular second).
-inline void act_inv(const Mat3& R, const Vec3& p, const Vec6& m, Vec6& out) {
-  const Vec3 w = m.tail<3>();
-  const Vec3 lin = m.head<3>() - p.cross(w);
-  out.head<3>().noalias() = R.transpose() * lin;
-  out.tail<3>().noalias() = R.transpose() * w;
+// v x* f, the spatial cross product of a motion and a force (linear first).
+inline void cross_force(const Vec6& v, const Vec6& f, Vec6& out) {
+  const Vec3 w = v.tail<3>();
+  out.head<3>() = w.cross(f.head<3>());
+  out.tail<3>() = w.cross(f.tail<3>()) + v.head<3>().cross(f.head<3>());
 }
 
-// The force f (in the child's frame (R, p)) in the parent's frame, added to out.
-inline void act_add(const Mat3& R, const Vec3& p, const Vec6& f, Vec6& out) {
-  const Vec3 lin = R * f.head<3>();
-  const Vec3 ang = R * f.tail<3>();
-  out.head<3>() += lin;
-  out.tail<3>() += ang + p.cross(lin);
-}
-
-// out += the inertia I (in the child's frame (R, p)) in the parent's frame
-// (pinocchio's internal::SE3actOn, the same operations).
-inline void inertia_act_add(const Mat3& R, const Vec3& t, const Mat6& I, Mat6& out) {
-  Mat3 Ao, Bo, Co, Do, tmp;
-  tmp.noalias() = R * I.topLeftCorner<3, 3>();
-  Ao.noalias() = tmp * R.transpose();
-  tmp.noalias() = R * I.topRightCorner<3, 3>();
-  Bo.noalias() = tmp * R.transpose();
-  tmp.noalias() = R * I.bottomRightCorner<3, 3>();
-  Do.noalias() = tmp * R.transpose();
-  Do.row(0) += t.cross(Bo.col(0)).transpose();
-  Do.row(1) += t.cross(Bo.col(1)).transpose();
-  Do.row(2) += t.cross(Bo.col(2)).transpose();
-  Co.col(0) = t.cross(Ao.col(0));
-  Co.col(1) = t.cross(Ao.col(1));
-  Co.col(2) = t.cross(Ao.col(2));
-  Co += Bo.transpose();
-  Bo = Co.transpose();
-  Do.col(0) += t.cross(Bo.col(0));
-  Do.col(1) += t.cross(Bo.col(1));
-  Do.col(2) += t.cross(Bo.col(2));
-  out.topLeftCorner<3, 3>() += Ao;
-  out.topRightCorner<3, 3>() += Bo;
-  out.bottomLeftCorner<3, 3>() += Co;
-  out.bottomRightCorner<3, 3>() += Do;
-}
+// a . b of a motion and a force
+inline double dot(const Vec6& a, const Vec6& b) { return a.dot(b); }
 
 class Aba {
  public:
   // Raises std::invalid_argument for a model it does not cover.
-  explicit Aba(const pinocchio::Model& model) : joints_(model.njoints), U_(model.njoints),
-      Dinv_(model.njoints, 0.0), c_(model.njoints) {
+  explicit Aba(const pinocchio::Model& model)
+      : joints_(model.njoints), S_(model.njoints), ov_(model.njoints), c_(model.njoints),
+        pA_(model.njoints), U_(model.njoints), a_(model.njoints), r_(model.njoints),
+        Ia_(model.njoints),
+        Dinv_(model.njoints, 0.0), u_(Eigen::VectorXd::Zero(model.nv)),
+        ddq_(Eigen::VectorXd::Zero(model.nv)) {
     using namespace pinocchio;
     for (int j = 1; j < model.njoints; ++j) {
       Joint& J = joints_[j];
@@ -104,8 +78,9 @@ class Aba {
       if (name == "JointModelFreeFlyer") {
         if (J.parent != 0)
           throw std::invalid_argument("a free flyer is supported as the root joint only");
+        if (model.armature.segment<6>(J.iv).any())
+          throw std::invalid_argument("the free flyer has no armature");
         J.kind = FREE;
-        J.armature6 = model.armature.segment<6>(J.iv);
       } else if (name == "JointModelRX" || name == "JointModelRY" || name == "JointModelRZ") {
         J.kind = name == "JointModelRX" ? AXIS_X : (name == "JointModelRY" ? AXIS_Y : AXIS_Z);
         J.axis = Vec3::Unit(J.kind);
@@ -121,32 +96,47 @@ class Aba {
       J.R0 = model.jointPlacements[j].rotation();
       J.p0 = model.jointPlacements[j].translation();
       J.R0_identity = J.R0 == Mat3::Identity();
+      J.axis_parent = J.R0 * J.axis;
       const Inertia& body = model.inertias[j];
-      J.inertia = body.matrix();
       J.mass = body.mass();
       J.lever = body.lever();
       J.rotational = body.inertia().matrix();
     }
   }
 
-  // ABA's first pass at (q, v): data.liMi, data.oMi (the joints' placements in
-  // their parents' frames and in the world), data.v (their spatial velocities, in
-  // their frames); the bias accelerations and forces for the rest.
+  // The point about which the spatial quantities of the last forward() are taken
+  // (the root joint's position then; world frame).
+  const Vec3& origin() const { return origin_; }
+
+  // The velocity of the world point x moving with joint j's body (last forward()).
+  Vec3 point_velocity(int j, const Vec3& x) const {
+    const Vec6& v = ov_[j];
+    return v.head<3>() + v.tail<3>().cross(x - origin_);
+  }
+
+  // ABA's first pass at (q, v): data.oMi (the joints' placements in the world), the
+  // bodies' spatial velocities, and the bias accelerations and forces for rest().
   void forward(const pinocchio::Model& model, pinocchio::Data& data, const double* q,
                const double* v) {
     const int nj = model.njoints;
     for (int j = 1; j < nj; ++j) {
       const Joint& J = joints_[j];
-      pinocchio::SE3& M = data.liMi[j];
-      Vec6& vj = data.v[j].toVector();
+      pinocchio::SE3& M = data.oMi[j];
+      Mat3& oR = M.rotation();
+      Vec3& op = r_[j];  // the joint's position less origin()
+      Vec6& ov = ov_[j];
       Vec6& c = c_[j];
       if (J.kind == FREE) {
         const Eigen::Map<const Eigen::Quaterniond> quat(q + J.iq + 3);
         const Mat3 R = quat.toRotationMatrix();
         const Vec3 t = Eigen::Map<const Vec3>(q + J.iq);
-        M.rotation().noalias() = J.R0 * R;
-        M.translation() = J.p0 + J.R0 * t;
-        vj = Eigen::Map<const Vec6>(v + J.iv);
+        oR.noalias() = J.R0 * R;
+        origin_ = J.p0 + J.R0 * t;
+        op.setZero();
+        // the body's velocity (local, Pinocchio's free-flyer v) in the world's axes
+        const Eigen::Map<const Vec3> lin(v + J.iv), ang(v + J.iv + 3);
+        ov.tail<3>().noalias() = oR * ang;
+        ov.head<3>().noalias() = oR * lin;
         c.setZero();  // v x v
       } else {
         double s, co;
@@ -158,105 +148,123 @@ class Aba {
           case AXIS_Z: R << co, -s, 0.0, s, co, 0.0, 0.0, 0.0, 1.0; break;
           default: pinocchio::toRotationMatrix(J.axis, co, s, R);
         }
-        if (J.R0_identity)
-          M.rotation() = R;
-        else
-          M.rotation().noalias() = J.R0 * R;
-        M.translation() = J.p0;
+        Vec6& S = S_[j];
         const double qd = v[J.iv];
-        if (J.parent > 0)
-          act_inv(M.rotation(), M.translation(), data.v[J.parent].toVector(), vj);
-        else
-          vj.setZero();
-        const Vec3 w = J.axis * qd;
-        vj.tail<3>() += w;
-        // the bias acceleration v_j x (S qd)
-        c.head<3>() = vj.head<3>().cross(w);
-        c.tail<3>() = vj.tail<3>().cross(w);
+        if (J.parent > 0) {
+          const pinocchio::SE3& P = data.oMi[J.parent];
+          const Mat3 PR0 = J.R0_identity ? P.rotation() : Mat3(P.rotation() * J.R0);
+          oR.noalias() = PR0 * R;
+          op.noalias() = P.rotation() * J.p0;
+          op += r_[J.parent];
+          S.tail<3>().noalias() = P.rotation() * J.axis_parent;
+          ov = ov_[J.parent];
+        } else {
+          oR.noalias() = J.R0 * R;
+          op = J.p0 - origin_;
+          S.tail<3>() = J.axis_parent;
+          ov.setZero();
+        }
+        S.head<3>() = op.cross(S.tail<3>());
+        const Vec6 vJ = S * qd;
+        ov += vJ;
+        // the bias acceleration v x vJ (motion cross product)
+        c.head<3>() = ov.tail<3>().cross(vJ.head<3>()) + ov.head<3>().cross(vJ.tail<3>());
+        c.tail<3>() = ov.tail<3>().cross(vJ.tail<3>());
       }
-      if (J.parent > 0) {
-        const pinocchio::SE3& P = data.oMi[J.parent];
-        data.oMi[j].rotation().noalias() = P.rotation() * M.rotation();
-        data.oMi[j].translation().noalias() = P.rotation() * M.translation();
-        data.oMi[j].translation() += P.translation();
-      } else {
-        data.oMi[j] = M;
-      }
-      data.Yaba[j] = J.inertia;
-      // the bias force v x* (I v) (pinocchio: Inertia * v, then Motion::cross)
-      const Vec3 lin = vj.head<3>(), ang = vj.tail<3>();
-      const Vec3 hl = J.mass * (lin - J.lever.cross(ang));
-      const Vec3 ha = J.rotational * ang + J.lever.cross(hl);
-      Vec6& f = data.f[j].toVector();
-      f.head<3>() = ang.cross(hl);
-      f.tail<3>() = ang.cross(ha) + lin.cross(hl);
+      M.translation() = op + origin_;
+      // the body's inertia in the world, as a 6 x 6 matrix (Inertia::matrix) for the
+      // backward pass, and its bias force v x* (I v)
+      const Vec3 cw = oR * J.lever + op;
+      const Mat3 Iw = oR * J.rotational * oR.transpose();
+      const double m = J.mass;
+      Mat6& Y = Ia_[j];
+      Mat3 cx;
+      cx << 0.0, -cw.z(), cw.y(), cw.z(), 0.0, -cw.x(), -cw.y(), cw.x(), 0.0;
+      Y.topLeftCorner<3, 3>() = m * Mat3::Identity();
+      Y.topRightCorner<3, 3>() = -m * cx;
+      Y.bottomLeftCorner<3, 3>() = m * cx;
+      Y.bottomRightCorner<3, 3>() = Iw - m * (cx * cx);
+      const Vec3 lin = ov.head<3>(), ang = ov.tail<3>();
+      Vec6 h;
+      h.head<3>() = m * (lin - cw.cross(ang));
+      h.tail<3>() = Iw * ang + cw.cross(h.head<3>());
+      cross_force(ov, h, pA_[j]);
     }
   }
 
-  // The rest of ABA after forward(): the external forces fext (per joint, in its
-  // frame, about its origin) taken off the bias forces, the backward pass with the
-  // generalised forces tau, the second forward pass. Returns data.ddq.
+  // The rest of ABA after forward(): the external forces fext (per joint, world
+  // forces about origin()) taken off the bias forces, the backward pass with the
+  // generalised forces tau, the second forward pass. Returns the acceleration (nv).
   template <typename Forces>
-  const Eigen::VectorXd& rest(const pinocchio::Model& model, pinocchio::Data& data,
+  const Eigen::VectorXd& rest(const pinocchio::Model& model, const pinocchio::Data& data,
                               const Forces& fext, const Eigen::VectorXd& tau) {
     const int nj = model.njoints;
-    for (int j = 1; j < nj; ++j) data.f[j].toVector() -= fext[j].toVector();
-    data.u = tau;
+    u_ = tau;
     for (int j = nj - 1; j > 0; --j) {
       const Joint& J = joints_[j];
-      Mat6& Ia = data.Yaba[j];
-      Vec6& f = data.f[j].toVector();
-      if (J.kind == FREE) {
-        data.u.segment<6>(J.iv) -= f;
-        Mat6 D = Ia;
-        D.diagonal() += J.armature6;
-        root_llt_.compute(D);
-        continue;  // the root (its parent is the universe)
-      }
-      const double u = data.u[J.iv] - J.axis.dot(f.tail<3>());
-      data.u[J.iv] = u;
+      Vec6& pA = pA_[j];
+      pA -= fext[j].toVector();
+      if (J.kind == FREE) continue;  // the root, solved in the second forward pass
+      Mat6& Ia = Ia_[j];
+      const Vec6& S = S_[j];
+      const double u = u_[J.iv] - dot(S, pA);
+      u_[J.iv] = u;
       Vec6& U = U_[j];
-      U.noalias() = Ia.rightCols<3>() * J.axis;
-      const double dinv = 1.0 / (J.axis.dot(U.tail<3>()) + J.armature);
+      U.noalias() = Ia * S;
+      const double dinv = 1.0 / (dot(S, U) + J.armature);
       Dinv_[j] = dinv;
       if (J.parent > 0) {
         const Vec6 UDinv = U * dinv;
         Ia.noalias() -= UDinv * U.transpose();
-        Vec6 pa = f;
+        Ia_[J.parent] += Ia;
+        Vec6& pa = pA_[J.parent];
+        pa += pA;
         pa.noalias() += Ia * c_[j];
         pa += UDinv * u;
-        const pinocchio::SE3& M = data.liMi[j];
-        inertia_act_add(M.rotation(), M.translation(), Ia, data.Yaba[J.parent]);
-        act_add(M.rotation(), M.translation(), pa, data.f[J.parent].toVector());
       }
     }
-    Vec6 a0 = -model.gravity.toVector();
+    const Vec6 a0 = -model.gravity.toVector();
     for (int j = 1; j < nj; ++j) {
       const Joint& J = joints_[j];
-      const pinocchio::SE3& M = data.liMi[j];
-      Vec6& a = data.a_gf[j].toVector();
-      act_inv(M.rotation(), M.translation(), J.parent > 0 ? data.a_gf[J.parent].toVector() : a0,
-              a);
-      a += c_[j];
+      Vec6& a = a_[j];
       if (J.kind == FREE) {
-        const Vec6 rhs = data.u.segment<6>(J.iv) - data.Yaba[j] * a;
-        data.ddq.segment<6>(J.iv) = root_llt_.solve(rhs);
-        a += data.ddq.segment<6>(J.iv);
+        // Ia a = f_tau - pA with f_tau the root's generalised force (a local force)
+        // in the world; its acceleration a - a0 back in its frame is its ddq
+        const pinocchio::SE3& M = data.oMi[j];
+        const Mat3& R = M.rotation();
+        Vec6 rhs;
+        rhs.head<3>().noalias() = R * u_.segment<3>(J.iv);
+        rhs.tail<3>().noalias() = R * u_.segment<3>(J.iv + 3);
+        rhs.tail<3>() += r_[j].cross(rhs.head<3>());
+        rhs -= pA_[j];
+        llt_.compute(Ia_[j]);
+        a = llt_.solve(rhs);
+        const Vec6 rel = a - a0;
+        const Vec3 w = rel.tail<3>();
+        const Vec3 lin = rel.head<3>() - r_[j].cross(w);
+        ddq_.segment<3>(J.iv).noalias() = R.transpose() * lin;
+        ddq_.segment<3>(J.iv + 3).noalias() = R.transpose() * w;
       } else {
-        const double ddq = Dinv_[j] * (data.u[J.iv] - U_[j].dot(a));
-        data.ddq[J.iv] = ddq;
-        a.tail<3>() += J.axis * ddq;
+        a = (J.parent > 0 ? a_[J.parent] : a0) + c_[j];
+        const double ddq = Dinv_[j] * (u_[J.iv] - U_[j].dot(a));
+        ddq_[J.iv] = ddq;
+        a += S_[j] * ddq;
       }
     }
-    return data.ddq;
+    return ddq_;
   }
 
  private:
-  std::vector<Joint, Eigen::aligned_allocator<Joint>> joints_;
-  std::vector<Vec6, Eigen::aligned_allocator<Vec6>> U_;
+  template <typename T>
+  using Aligned = std::vector<T, Eigen::aligned_allocator<T>>;
+  Aligned<Joint> joints_;
+  Aligned<Vec6> S_, ov_, c_, pA_, U_, a_;
+  Aligned<Vec3> r_;  // the joints' positions less origin_
+  Vec3 origin_ = Vec3::Zero();
+  Aligned<Mat6> Ia_;
   std::vector<double> Dinv_;
-  std::vector<Vec6, Eigen::aligned_allocator<Vec6>> c_;
-  Eigen::LLT<Mat6> root_llt_;
+  Eigen::VectorXd u_, ddq_;
+  Eigen::LLT<Mat6> llt_;
 };
 
 }  // namespace articulated

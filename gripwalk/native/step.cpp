@@ -255,7 +255,7 @@ struct Kernel {
   std::vector<JointIndex> frame_joint;  // per gripper: its joint
   std::vector<Vec3> frame_point;        // per gripper: its point in its joint's frame
   std::vector<Jac> jacobians;  // one 6 x nv per gripper (gw_kinematics only)
-  PINOCCHIO_ALIGNED_STD_VECTOR(Force) fext;  // per joint: the external forces, local
+  std::vector<Force> fext;  // per joint: the external forces (world, about the origin)
   Eigen::VectorXd gen, dq, q_next;  // the generalised forces, the step, the next q
   double mass = 0.0;  // the robot's total mass
   bool damped;        // whether any joint has viscous damping (model.damping)
@@ -275,13 +275,12 @@ struct Kernel {
   }
 };
 
-// A world force f applied at the point whose offset from joint j's origin is `offset`
-// in the joint's frame, added to fext[j] (in the joint's frame, about its origin): ABA
-// then applies J^T f, the generalised force of the Python steppers.
-inline void apply(Kernel& k, JointIndex j, const Vec3& offset, const Vec3& f) {
-  const Vec3 local = k.data.oMi[j].rotation().transpose() * f;
-  k.fext[j].linear() += local;
-  k.fext[j].angular() += offset.cross(local);
+// A world force f applied at the world point x of joint j's body, added to fext[j]
+// (a world force about the ABA's origin(), as it takes them): ABA then applies
+// J^T f, the generalised force of the Python steppers.
+inline void apply(Kernel& k, JointIndex j, const Vec3& x, const Vec3& f) {
+  k.fext[j].linear() += f;
+  k.fext[j].angular() += (x - k.aba.origin()).cross(f);
 }
 
 // The bodies' contact at the state whose joint placements and velocities k.data holds
@@ -314,7 +313,6 @@ bool body_contact(Kernel& k, double* anchors, unsigned char* sticking, double* t
                                           o.y() + reach);
     if (!(o.z() - reach < local_top)) continue;
     const Mat3& R = placement.rotation();
-    const Motion& vj = data.v[joint];
     for (const int row : b.rows[u]) {
       const double* local = &b.centers[3 * static_cast<std::size_t>(row)];
       const double r = b.radii[row];
@@ -336,8 +334,7 @@ bool body_contact(Kernel& k, double* anchors, unsigned char* sticking, double* t
       any = true;
       // the contact point and its velocity, from the joint's spatial velocity
       const Vec3 point = centre - r * normal;
-      const Vec3 offset = R.transpose() * (point - o);
-      const Vec3 vel = R * (vj.linear() + vj.angular().cross(offset));
+      const Vec3 vel = k.aba.point_velocity(joint, point);
       // BodyContact.forces
       const double speed_n = vel.x() * normal.x() + vel.y() * normal.y() + vel.z() * normal.z();
       const double push = std::max(b.k * depth - b.c * speed_n, 0.0);
@@ -371,7 +368,7 @@ bool body_contact(Kernel& k, double* anchors, unsigned char* sticking, double* t
         depth_max = depth;
         sphere_max = row;
       }
-      apply(k, joint, offset, f);
+      apply(k, joint, point, f);
     }
   }
   std::copy(b.touching.begin(), b.touching.end(), sticking);
@@ -607,9 +604,12 @@ GW_API int gw_aba(void* handle, const double* q, const double* v, const double* 
   try {
     Kernel& k = *static_cast<Kernel*>(handle);
     const Model& model = k.model;
-    for (int j = 1; j < model.njoints; ++j)
-      k.fext[j].toVector() = Eigen::Map<const Eigen::Matrix<double, 6, 1>>(fext + 6 * (j - 1));
     k.aba.forward(model, k.data, q, v);
+    for (int j = 1; j < model.njoints; ++j) {  // local, about the joint's origin -> world
+      k.fext[j] = k.data.oMi[j].act(
+          Force(Eigen::Map<const Eigen::Matrix<double, 6, 1>>(fext + 6 * (j - 1))));
+      k.fext[j].angular() -= k.aba.origin().cross(k.fext[j].linear());
+    }
     const Eigen::VectorXd& acc =
         k.aba.rest(model, k.data, k.fext, Eigen::Map<const Eigen::VectorXd>(tau, model.nv));
     Eigen::Map<Eigen::VectorXd>(ddq, model.nv) = acc;
@@ -638,10 +638,10 @@ GW_API int gw_aba(void* handle, const double* q, const double* v, const double* 
 // touching bodies to body_out[s] (3), depth_out[s], deep_out[s], touch_out[s]
 // (n_bodies); all four may be NULL with bodies 0.
 //
-// The forces enter ABA as external forces on their joints (fext, in the joints'
-// frames), which is J^T F of the Python steppers (tests/test_native.py holds the two
-// equal to rounding); the gripper and contact point velocities come from the joints'
-// spatial velocities of ABA's first pass (at the state before the step).
+// The forces enter ABA as external forces on their bodies (fext, world forces about
+// the ABA's origin()), which is J^T F of the Python steppers (tests/test_native.py holds the
+// two equal to rounding); the gripper and contact point velocities come from the
+// bodies' spatial velocities of ABA's first pass (at the state before the step).
 //
 // Returns the number of steps done; *stop is 0 (all n done), 1 (at the last step a
 // held gripper's force norm squared exceeded holding_sq and the grip rule of
@@ -683,8 +683,8 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
       double* frc = forces_out + static_cast<std::ptrdiff_t>(s) * 3 * nf;
       double* gap = gaps_out + static_cast<std::ptrdiff_t>(s) * nf;
       double* trq = torques_out + static_cast<std::ptrdiff_t>(s) * n_act;
-      // ABA's first pass (aba.hpp): the joints' placements (in their parents' frames
-      // and in the world) and spatial velocities
+      // ABA's first pass (aba.hpp): the joints' placements and the bodies' spatial
+      // velocities, in the world
       k.aba.forward(model, data, q_io, v_io);
       for (int j = 0; j < nj; ++j) k.fext[j].setZero();
       // the centre of mass (pinocchio::centerOfMass at q)
@@ -700,7 +700,7 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
         const SE3& M = data.oMi[j];
         const Vec3& t = k.frame_point[i];
         const Vec3 p = M.rotation() * t + M.translation();
-        const Vec3 vel = M.rotation() * (data.v[j].linear() + data.v[j].angular().cross(t));
+        const Vec3 vel = k.aba.point_velocity(j, p);
         // Eq. (2), in the Python loop's order of operations
         Vec3 f = (p - Eigen::Map<const Vec3>(anchor + 3 * i)) * (-K);
         f -= vel * D;
@@ -719,7 +719,7 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
         // only a held grip can break; above the safe radius the grip rule decides
         if (held[i] != 0.0 && !over && f.squaredNorm() > holding_sq)
           over = may_break(k.grip, f, k.grip.normals + 3 * i);
-        apply(k, j, t, f);
+        apply(k, j, p, f);
       }
       // Eq. (5)
       const double* phi_s = phi + static_cast<std::ptrdiff_t>(s) * n_act;
