@@ -56,6 +56,36 @@ inline void cross_force(const Vec6& v, const Vec6& f, Vec6& out) {
   out.tail<3>() = w.cross(f.tail<3>()) + v.head<3>().cross(f.head<3>());
 }
 
+// x with A x = b, A 6 x 6 symmetric positive definite: Cholesky (A = L L^T) and the
+// two triangular solves, unrolled (Eigen's LLT is written for any size).
+inline Vec6 spd_solve(const Mat6& A, const Vec6& b) {
+  double L[6][6];
+  for (int j = 0; j < 6; ++j) {
+    double d = A(j, j);
+    for (int k = 0; k < j; ++k) d -= L[j][k] * L[j][k];
+    const double ljj = std::sqrt(d), inv = 1.0 / ljj;
+    L[j][j] = ljj;
+    for (int i = j + 1; i < 6; ++i) {
+      double x = A(i, j);
+      for (int k = 0; k < j; ++k) x -= L[i][k] * L[j][k];
+      L[i][j] = x * inv;
+    }
+  }
+  double y[6];
+  for (int i = 0; i < 6; ++i) {
+    double x = b[i];
+    for (int k = 0; k < i; ++k) x -= L[i][k] * y[k];
+    y[i] = x / L[i][i];
+  }
+  Vec6 out;
+  for (int i = 5; i >= 0; --i) {
+    double x = y[i];
+    for (int k = i + 1; k < 6; ++k) x -= L[k][i] * out[k];
+    out[i] = x / L[i][i];
+  }
+  return out;
+}
+
 // a . b of a motion and a force
 inline double dot(const Vec6& a, const Vec6& b) { return a.dot(b); }
 
@@ -101,6 +131,21 @@ class Aba {
       J.mass = body.mass();
       J.lever = body.lever();
       J.rotational = body.inertia().matrix();
+    }
+  }
+
+  // q_next = q (+) dq, pinocchio::integrate for these joints (the free flyer's SE(3)
+  // exponential, a revolute joint's sum) without its per-joint dispatch.
+  template <typename Q, typename D, typename Out>
+  void integrate(const Q& q, const D& dq, Out& q_next) const {
+    for (std::size_t j = 1; j < joints_.size(); ++j) {
+      const Joint& J = joints_[j];
+      if (J.kind == FREE)
+        pinocchio::SpecialEuclideanOperationTpl<3, double>().integrate(
+            q.template segment<7>(J.iq), dq.template segment<6>(J.iv),
+            q_next.template segment<7>(J.iq));
+      else
+        q_next[J.iq] = q[J.iq] + dq[J.iv];
     }
   }
 
@@ -178,12 +223,15 @@ class Aba {
       const Mat3 Iw = oR * J.rotational * oR.transpose();
       const double m = J.mass;
       Mat6& Y = Ia_[j];
-      Mat3 cx;
-      cx << 0.0, -cw.z(), cw.y(), cw.z(), 0.0, -cw.x(), -cw.y(), cw.x(), 0.0;
+      const Vec3 mc = m * cw;
+      Mat3 mcx;  // m [c]x
+      mcx << 0.0, -mc.z(), mc.y(), mc.z(), 0.0, -mc.x(), -mc.y(), mc.x(), 0.0;
       Y.topLeftCorner<3, 3>() = m * Mat3::Identity();
-      Y.topRightCorner<3, 3>() = -m * cx;
-      Y.bottomLeftCorner<3, 3>() = m * cx;
-      Y.bottomRightCorner<3, 3>() = Iw - m * (cx * cx);
+      Y.topRightCorner<3, 3>() = -mcx;
+      Y.bottomLeftCorner<3, 3>() = mcx;
+      // I - m [c]x [c]x = I + m (|c|^2 1 - c c^T)
+      Y.bottomRightCorner<3, 3>().noalias() = Iw - mc * cw.transpose();
+      Y.bottomRightCorner<3, 3>().diagonal().array() += mc.dot(cw);
       const Vec3 lin = ov.head<3>(), ang = ov.tail<3>();
       Vec6 h;
       h.head<3>() = m * (lin - cw.cross(ang));
@@ -237,8 +285,7 @@ class Aba {
         rhs.tail<3>().noalias() = R * u_.segment<3>(J.iv + 3);
         rhs.tail<3>() += r_[j].cross(rhs.head<3>());
         rhs -= pA_[j];
-        llt_.compute(Ia_[j]);
-        a = llt_.solve(rhs);
+        a = spd_solve(Ia_[j], rhs);
         const Vec6 rel = a - a0;
         const Vec3 w = rel.tail<3>();
         const Vec3 lin = rel.head<3>() - r_[j].cross(w);
@@ -264,7 +311,6 @@ class Aba {
   Aligned<Mat6> Ia_;
   std::vector<double> Dinv_;
   Eigen::VectorXd u_, ddq_;
-  Eigen::LLT<Mat6> llt_;
 };
 
 }  // namespace articulated

@@ -743,7 +743,7 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
       const Eigen::VectorXd& acc = k.aba.rest(model, data, k.fext, gen);
       v += acc * dt;
       dq = v * dt;
-      integrate(model, q, dq, q_next);
+      k.aba.integrate(q, dq, q_next);
       q = q_next;
       const double vv = v.dot(v);
       if (!(vv < divergence_sq)) {
