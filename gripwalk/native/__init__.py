@@ -128,7 +128,14 @@ def cache_dir() -> Path:
 
 
 def _compiler() -> str | None:
-    for name in (os.environ.get("CXX"), "c++", "g++", "clang++"):
+    return _find_compiler(os.environ.get("CXX"), os.environ.get("PATH"))
+
+
+@functools.lru_cache(maxsize=8)
+def _find_compiler(cxx: str | None, _path: str | None) -> str | None:
+    """The first C++ compiler on the PATH (looked up once per $CXX and $PATH: a run
+    asks for the kernel's path several times)."""
+    for name in (cxx, "c++", "g++", "clang++"):
         if name and shutil.which(name):
             return name
     return None
