@@ -134,6 +134,27 @@ def _basis_and_slope(knots, x: float) -> tuple[int, list[float], list[float]]:
     return span - 3, basis, slope
 
 
+def _point_spline(knots, x: float, y: float) -> tuple[float, float, float]:
+    """The height and the two slopes ``(h, dh/dx, dh/dy)`` at one point (x, y) inside
+    the extent, in plain floats: :func:`_bicubic` of ``knots`` (the spline as Python
+    lists, ``Terrain._knots``) with the same operations in the same order, so the same
+    numbers bit for bit, without numpy's cost per call on one point."""
+    tx, ty, coef = knots
+    ix, bx, sx = _basis_and_slope(tx, float(x))  # Python floats, not numpy scalars
+    iy, by, sy = _basis_and_slope(ty, float(y))
+    h = hx = hy = 0.0
+    for a in range(4):
+        row = coef[ix + a]
+        c0, c1, c2, c3 = row[iy], row[iy + 1], row[iy + 2], row[iy + 3]
+        # each sum starts from 0.0 as _bicubic's does (the same signed zeros)
+        inner = 0.0 + by[0] * c0 + by[1] * c1 + by[2] * c2 + by[3] * c3
+        slope = 0.0 + sy[0] * c0 + sy[1] * c1 + sy[2] * c2 + sy[3] * c3
+        h += bx[a] * inner
+        hx += sx[a] * inner
+        hy += bx[a] * slope
+    return h, hx, hy
+
+
 def _read_only_view(array: NDArray) -> NDArray:
     view = array.view()
     view.flags.writeable = False
@@ -230,7 +251,8 @@ class Terrain:
         self._rms = float(np.sqrt(np.mean((z - z.mean()) ** 2)))
         tx, ty, c = self._spline.tck
         self._tck = (tx, ty, c.reshape(tx.size - 4, ty.size - 4))
-        # the same, as Python lists, for the per-point evaluation of surface()
+        # the same, as Python lists, for the per-point evaluation of surface() and of
+        # one point's height, gradient and normal
         self._knots = (tx.tolist(), ty.tolist(), self._tck[2].tolist())
         # per knot span, the largest of the 4 x 4 coefficients acting there
         coef = self._tck[2]
@@ -388,9 +410,22 @@ class Terrain:
         Raises:
             ConfigurationError: if a point lies outside :attr:`extent`.
         """
+        if self._inside(x, y):  # one point: in plain floats
+            return _point_spline(self._knots, x, y)[0]
         xa, ya, scalar = self._points(x, y)
         z = _bicubic(self._tck, xa.ravel(), ya.ravel()).reshape(xa.shape)
         return float(z) if scalar else z
+
+    def _inside(self, x, y) -> bool:
+        """Whether (x, y) is one point given as two floats (numpy's float64 is one)
+        inside the extent: what :meth:`height`, :meth:`gradient` and :meth:`normal`
+        evaluate in plain floats (:func:`_point_spline`, the same numbers as their
+        vectorised path). Anything else, a point outside included, takes that path,
+        which also raises for a point outside."""
+        if not (isinstance(x, float) and isinstance(y, float)):
+            return False
+        x0, x1, y0, y1 = self._extent
+        return x0 <= x <= x1 and y0 <= y <= y1
 
     def ceiling(self, x: ArrayLike, y: ArrayLike) -> NDArray[np.float64]:
         """An upper bound [m] of the height at world points ``(x, y)`` [m], cheaply.
@@ -429,6 +464,9 @@ class Terrain:
         Raises:
             ConfigurationError: if a point lies outside :attr:`extent`.
         """
+        if self._inside(x, y):  # one point: in plain floats
+            _, hx, hy = _point_spline(self._knots, x, y)
+            return hx, hy
         xa, ya, scalar = self._points(x, y)
         xs, ys = xa.ravel(), ya.ravel()
         hx = _bicubic(self._tck, xs, ys, dx=1).reshape(xa.shape)
@@ -444,6 +482,10 @@ class Terrain:
         Raises:
             ConfigurationError: if a point lies outside :attr:`extent`.
         """
+        if self._inside(x, y):  # one point: in plain floats, as np.linalg.norm sums
+            _, hx, hy = _point_spline(self._knots, x, y)
+            size = math.sqrt(hx * hx + hy * hy + 1.0)
+            return np.array((-hx / size, -hy / size, 1.0 / size))
         hx, hy = self.gradient(x, y)
         n = np.stack(np.broadcast_arrays(-np.asarray(hx), -np.asarray(hy), 1.0), axis=-1)
         return n / np.linalg.norm(n, axis=-1, keepdims=True)

@@ -373,6 +373,42 @@ def test_surface_agrees_with_height_and_normal():
     assert height[0] == -np.inf and normal.tolist() == [[0.0, 0.0, 1.0]]
 
 
+@pytest.mark.parametrize("resolution", [8, 64, 300])
+def test_one_point_equals_the_vectorised_evaluation(resolution: int) -> None:
+    """height, gradient and normal of one point (two floats) are evaluated in plain
+    floats: the same numbers as the vectorised path of an array of points, bit for bit
+    for the height and slopes (the same operations in the same order), and the normal
+    to rounding; at random points, the nodes, the extent's corners and edges."""
+    terrain = Terrain.fractal(seed=7, resolution=resolution)
+    x0, x1, y0, y1 = terrain.extent
+    rng = np.random.default_rng(resolution)
+    x = np.concatenate((rng.uniform(x0, x1, 300), terrain.x[[0, 1, 3, -4, -1]], [x0, x1, x1]))
+    y = np.concatenate((rng.uniform(y0, y1, 300), terrain.y[[0, 2, 4, -3, -1]], [y1, y0, y1]))
+    heights = terrain.height(x, y)
+    hx, hy = terrain.gradient(x, y)
+    normals = terrain.normal(x, y)
+    for i, (px, py) in enumerate(zip(x.tolist(), y.tolist(), strict=True)):
+        for point in ((px, py), (np.float64(px), np.float64(py))):
+            height = terrain.height(*point)
+            assert type(height) is float and height == heights[i]
+            slopes = terrain.gradient(*point)
+            assert all(type(s) is float for s in slopes) and slopes == (hx[i], hy[i])
+            normal = terrain.normal(*point)
+            assert normal.shape == (3,) and normal.dtype == np.float64
+            np.testing.assert_allclose(normal, normals[i], rtol=0, atol=1e-15)
+    flat = Terrain.flat(height=0.25)
+    assert flat.height(0.1, 0.2) == flat.height(np.array([0.1]), np.array([0.2]))[0]
+    assert flat.height(0.1, 0.2) == pytest.approx(0.25, abs=1e-15)
+    np.testing.assert_array_equal(flat.normal(0.1, 0.2), flat.normal([0.1], [0.2])[0])
+
+
+@pytest.mark.parametrize("query", ["height", "gradient", "normal"])
+@pytest.mark.parametrize("point", [(0.8, 0.0), (0.1, math.nan), (np.float64(0.8), 0.0)])
+def test_one_point_outside_extent_raises(rough: Terrain, query: str, point: tuple) -> None:
+    with pytest.raises(ConfigurationError, match=r"lies outside the terrain extent"):
+        getattr(rough, query)(*point)
+
+
 def test_spline_is_the_evaluated_one_and_read_only():
     terrain = Terrain.fractal(seed=1)
     tx, ty, coef = terrain.spline
