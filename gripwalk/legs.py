@@ -33,6 +33,7 @@ Legs are listed in gripwalk's numbering (the paper's Fig. 4): 1 left-front,
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 from dataclasses import dataclass
@@ -167,12 +168,19 @@ def find_legs_file(urdf: str | Path) -> Path | None:
     shared = urdf.with_name("legs.toml")
     if shared.is_file():
         try:
-            meant = tomllib.loads(shared.read_text(encoding="utf-8")).get("urdf")
+            meant = _urdf_key(shared.read_text(encoding="utf-8"))
         except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
             return shared  # read_legs_file reports the problem
         if meant is None or meant == urdf.name:
             return shared
     return None
+
+
+@functools.lru_cache(maxsize=32)
+def _urdf_key(text: str) -> Any:
+    """The ``urdf`` key of a mapping file's text (None without one), parsed once per
+    text (every load of a robot looks at the file beside its URDF)."""
+    return tomllib.loads(text).get("urdf")
 
 
 def read_legs_file(path: str | Path) -> LegMapping:
@@ -194,7 +202,16 @@ def read_legs_file(path: str | Path) -> LegMapping:
 
 
 def parse_legs(text: str, source: str = "leg mapping") -> LegMapping:
-    """Parse the text of a leg mapping file (``source`` names it in messages)."""
+    """Parse the text of a leg mapping file (``source`` names it in messages).
+
+    A mapping is immutable (frozen, of tuples): the mapping of a text is parsed once
+    and kept for the next time (every load of a robot reads its mapping file).
+    """
+    return _parse_legs(text, source)
+
+
+@functools.lru_cache(maxsize=32)
+def _parse_legs(text: str, source: str) -> LegMapping:
     try:
         values = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -14,6 +14,9 @@ Named robots: ``"paper"`` (the default, ``robot_description/``) and ``"solo12"``
 
 from __future__ import annotations
 
+import copy
+import functools
+import hashlib
 import warnings
 from dataclasses import dataclass, field
 from importlib import resources
@@ -267,13 +270,7 @@ def load_robot(
         raise ModelError(f"ik must be one of {', '.join(map(repr, IK_CHOICES))}, got {ik!r}")
     if not urdf.is_file():
         raise ModelError(f"robot description {urdf}: no such file")
-    try:
-        model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
-    except (RuntimeError, ValueError, OSError) as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise ModelError(f"robot description {urdf}: not a valid URDF ({first})") from None
-    found = tuple(_find_leg(model, spec, urdf, mapping, ik) for spec in mapping.legs)
-    _check_no_other_joints(model, found, urdf, mapping)
+    model, found = _description(urdf, mapping, ik)
     if np.any(model.friction != 0.0):
         warnings.warn(
             f"robot description {urdf}: its joints' Coulomb friction (<dynamics friction>) "
@@ -281,12 +278,6 @@ def load_robot(
             UserWarning,
             stacklevel=2,
         )
-    if mapping.armature:
-        armature = model.armature.copy()
-        for leg in found:
-            for joint in leg.joint_ids:
-                armature[model.joints[joint].idx_v] = mapping.armature
-        model.armature = armature
     return Robot(
         model=model,
         data=model.createData(),
@@ -296,6 +287,53 @@ def load_robot(
         nominal=mapping.stance,
         mapping=mapping,
     )
+
+
+def _description(urdf: Path, mapping: LegMapping, ik: str) -> tuple[pin.Model, tuple[Leg, ...]]:
+    """The Pinocchio model of a URDF (its leg joints' armature set from the mapping)
+    and its legs, each call its own copies: they are built once per file content,
+    mapping and IK choice (:func:`_parsed`) and copied, so that no two robots share
+    anything a caller or a thread could change (the model, the legs' index arrays,
+    a numeric IK's Pinocchio data and last answers)."""
+    try:
+        key = (str(urdf), hashlib.sha256(urdf.read_bytes()).hexdigest(), mapping, ik)
+        hash(key)
+    except (OSError, TypeError):  # unreadable (the build says why), or an unhashable mapping
+        return _build(urdf, mapping, ik)
+    model, found = _parsed(*key)
+    return pin.Model(model), copy.deepcopy(found)
+
+
+@functools.lru_cache(maxsize=16)
+def _parsed(
+    urdf: str, _digest: str, mapping: LegMapping, ik: str
+) -> tuple[pin.Model, tuple[Leg, ...]]:
+    """:func:`_build` of a URDF whose content has the SHA-256 ``_digest``, kept (never
+    handed out: :func:`_description` copies it)."""
+    return _build(Path(urdf), mapping, ik)
+
+
+def _build(urdf: Path, mapping: LegMapping, ik: str) -> tuple[pin.Model, tuple[Leg, ...]]:
+    """The Pinocchio model of a URDF with a free-flyer root and its legs (the armature of
+    the mapping on the legs' joints).
+
+    Raises:
+        ModelError: as :func:`load_robot`.
+    """
+    try:
+        model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
+    except (RuntimeError, ValueError, OSError) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise ModelError(f"robot description {urdf}: not a valid URDF ({first})") from None
+    found = tuple(_find_leg(model, spec, urdf, mapping, ik) for spec in mapping.legs)
+    _check_no_other_joints(model, found, urdf, mapping)
+    if mapping.armature:
+        armature = model.armature.copy()
+        for leg in found:
+            for joint in leg.joint_ids:
+                armature[model.joints[joint].idx_v] = mapping.armature
+        model.armature = armature
+    return model, found
 
 
 def resolve_description(path, legs, robot) -> tuple[Path, LegMapping]:

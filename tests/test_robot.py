@@ -129,3 +129,43 @@ def test_load_robot_accepts_a_copy_elsewhere(tmp_path):
     path.write_text(default_urdf_path().read_text())
     robot = load_robot(path)
     assert robot.urdf_path == path and robot.model.nq == 19
+
+
+@pytest.mark.parametrize("ik", ["auto", "numeric"])
+def test_each_load_is_its_own_robot_built_once_per_content(tmp_path, ik):
+    """load_robot parses a URDF once per content (and mapping, IK choice) and hands out
+    copies: each robot equals a fresh build (the uncached path), shares nothing a
+    caller can change with any other, and a changed file is parsed again."""
+    from gripwalk.kinematics import AnalyticLegIK, NumericLegIK
+    from gripwalk.robot import _build, resolve_description
+
+    path = tmp_path / "copy.urdf"
+    text = default_urdf_path().read_text()
+    path.write_text(text)
+    first, second = load_robot(path, ik=ik), load_robot(path, ik=ik)
+    fresh_model, fresh_legs = _build(path, resolve_description(path, None, None)[1], ik)
+    assert first.model is not second.model and first.data is not second.data
+    assert first.model == second.model == fresh_model
+    angles = np.array([[0.1, 0.7, -1.9], [-0.2, 0.8, -2.0], [0.0, 0.75, -2.1]])
+    for a, b, fresh in zip(first.legs, second.legs, fresh_legs, strict=True):
+        assert a.ik is not b.ik and a.q_index is not b.q_index
+        assert type(a.ik) is type(fresh.ik) is (NumericLegIK if ik == "numeric" else AnalyticLegIK)
+        assert (a.number, a.joint_ids, a.gripper_frame_id) == (
+            fresh.number,
+            fresh.joint_ids,
+            fresh.gripper_frame_id,
+        )
+        np.testing.assert_array_equal(a.q_index, fresh.q_index)
+        np.testing.assert_array_equal(a.v_index, fresh.v_index)
+        targets = fresh.ik.forward(angles)
+        np.testing.assert_array_equal(a.ik.inverse(targets), fresh.ik.inverse(targets))
+    # what one robot changes, the next load does not see
+    first.model.armature = np.full(first.model.nv, 0.5)
+    first.legs[0].q_index[0] = 99
+    first.legs[0].ik.lower[:] = 0.0
+    third = load_robot(path, ik=ik)
+    assert third.model == fresh_model and third.legs[0].q_index[0] == fresh_legs[0].q_index[0]
+    np.testing.assert_array_equal(third.legs[0].ik.lower, fresh_legs[0].ik.lower)
+    # a new content is a new robot
+    path.write_text(text.replace('<mass value="1.170488"/>', '<mass value="2.170488"/>', 1))
+    assert load_robot(path, ik=ik).mass == pytest.approx(first.mass + 1.0, abs=1e-12)
