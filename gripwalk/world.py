@@ -50,17 +50,27 @@ def make_robot(scenario: Scenario) -> Robot:
 def make_terrain(scenario: Scenario) -> Terrain:
     """The scenario's terrain: its file (``scenario.terrain``, read by
     :func:`~gripwalk.terrain_files.load_terrain` with ``terrain_cell``), else the
-    seeded fractal, or flat when the roughness is 0."""
+    seeded fractal, or flat when the roughness is 0 (:func:`_synthetic`)."""
     if scenario.terrain is not None:
         return _terrain_file(scenario.terrain, scenario.terrain_cell)
-    if scenario.terrain_roughness == 0.0:
-        return Terrain.flat(size=scenario.terrain_size, resolution=8)
+    return _synthetic(
+        scenario.seed,
+        scenario.terrain_roughness,
+        scenario.terrain_hurst,
+        tuple(scenario.terrain_size),
+        scenario.terrain_resolution,
+    )
+
+
+@functools.lru_cache(maxsize=4)
+def _synthetic(seed, roughness, hurst, size, resolution) -> Terrain:
+    """The seeded fractal terrain of these parameters, or flat when the roughness is 0,
+    made once per parameters: repeated runs and a sweep's runs on one terrain share it
+    (a Terrain is immutable, and the same parameters give the same heights bit for bit)."""
+    if roughness == 0.0:
+        return Terrain.flat(size=size, resolution=8)
     return Terrain.fractal(
-        seed=scenario.seed,
-        roughness=scenario.terrain_roughness,
-        hurst=scenario.terrain_hurst,
-        size=scenario.terrain_size,
-        resolution=scenario.terrain_resolution,
+        seed=seed, roughness=roughness, hurst=hurst, size=size, resolution=resolution
     )
 
 

@@ -418,3 +418,26 @@ def test_spline_is_the_evaluated_one_and_read_only():
     assert terrain.height(x, y) == pytest.approx(float(reference(x, y)[0, 0]), abs=1e-15)
     with pytest.raises(ValueError):
         coef[0, 0] = 1.0
+
+
+def test_a_scenarios_synthetic_terrain_is_made_once_per_parameters() -> None:
+    """make_terrain keeps a scenario's fractal (a Terrain is immutable): the same
+    parameters give the same object, equal bit for bit to a fresh synthesis; other
+    parameters give another terrain, roughness 0 the flat one."""
+    from gripwalk.scenario import Scenario
+    from gripwalk.world import make_terrain
+
+    scenario = Scenario(seed=11, terrain_resolution=48, terrain_size=(1.0, 0.9))
+    terrain = make_terrain(scenario)
+    assert make_terrain(scenario.replace()) is terrain
+    fresh = Terrain.fractal(seed=11, roughness=0.01, hurst=0.8, size=(1.0, 0.9), resolution=48)
+    np.testing.assert_array_equal(terrain.heights, fresh.heights)
+    for mine, theirs in zip(terrain.spline, fresh.spline, strict=True):
+        np.testing.assert_array_equal(mine, theirs)
+    assert terrain.extent == fresh.extent and terrain.seed == 11
+    other = make_terrain(scenario.replace(seed=12))
+    assert other is not terrain and not np.array_equal(other.heights, terrain.heights)
+    rougher = make_terrain(scenario.replace(terrain_roughness=0.02))
+    np.testing.assert_allclose(rougher.heights, 2.0 * terrain.heights, rtol=1e-12, atol=0)
+    flat = make_terrain(scenario.replace(terrain_roughness=0.0))
+    np.testing.assert_array_equal(flat.heights, Terrain.flat(size=(1.0, 0.9)).heights)
