@@ -212,13 +212,7 @@ def _margins(com, points, gia, mass, holding):
     moment = np.einsum("sei,sei->se", force, w) * np.einsum("sei,sei->se", r, normal) - (
         np.einsum("sei,sei->se", force, normal) * np.einsum("sei,sei->se", r, w)
     )
-    # each other grasping gripper's distance from each edge's line, times its grip
-    offsets = points[:, None, :, :] - a[:, :, None, :]  # (S, edge, gripper, 3)
-    distance = _norm(_perpendicular(offsets, u[:, :, None, :]))
-    others = np.ones((k, k), dtype=bool)
-    others[np.arange(k), np.arange(k)] = False
-    others[np.arange(k), (np.arange(k) + 1) % k] = False
-    grip = np.einsum("seg,g,eg->se", distance, holding, others.astype(float))
+    grip = _grip(points, a, u, holding)
     resisted = moment + grip
     weight = mass * _norm(gia)[:, None]
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -239,3 +233,35 @@ def _margins(com, points, gia, mass, holding):
     weakest = faces.argmin(axis=1)
     rows = np.arange(points.shape[0])
     return tumble.min(axis=1), faces[rows, weakest], weakest
+
+
+def _grip(points, a, u, holding):
+    """Each edge's resistance to tumbling (S, k): the sum over the other grasping
+    grippers (not the edge's ends) of their distance from the edge's line times their
+    holding force.
+
+    Up to four grippers, only the distances that count are computed (one or two other
+    grippers per edge, the grippers rolled onto the edges): the same numbers as
+    :func:`_grip_all`, which every gripper's distance from every edge multiplies by a
+    0/1 mask (the same distances, bit for bit; a sum of one or two terms does not
+    depend on their order)."""
+    k = points.shape[1]
+    if k not in (3, 4):
+        return _grip_all(points, a, u, holding)
+    grip = 0.0  # einsum's sum starts from 0 (the same signed zeros)
+    for shift in range(2, k):  # edge e's other gripper e + shift
+        distance = _norm(_perpendicular(np.roll(points, -shift, axis=1) - a, u))
+        grip = grip + distance * np.roll(holding, -shift)
+    return grip
+
+
+def _grip_all(points, a, u, holding):
+    """:func:`_grip` for any number of grippers: every gripper's distance from every
+    edge's line, the edge's ends masked out."""
+    k = points.shape[1]
+    offsets = points[:, None, :, :] - a[:, :, None, :]  # (S, edge, gripper, 3)
+    distance = _norm(_perpendicular(offsets, u[:, :, None, :]))
+    others = np.ones((k, k), dtype=bool)
+    others[np.arange(k), np.arange(k)] = False
+    others[np.arange(k), (np.arange(k) + 1) % k] = False
+    return np.einsum("seg,g,eg->se", distance, holding, others.astype(float))

@@ -163,6 +163,29 @@ def test_the_series_is_the_function_stance_by_stance():
         assert tuple(edges[i]) == m.edge
 
 
+@pytest.mark.parametrize("k", [3, 4])
+def test_the_grips_of_three_or_four_grippers_are_the_masked_sum_bit_for_bit(k):
+    """Up to four grasping grippers only the distances that count are computed
+    (stability._grip): the same numbers, signed zeros included, as the general path
+    that masks every gripper's distance from every edge (stability._grip_all)."""
+    from gripwalk.stability import _grip, _grip_all, _unit
+
+    rng = np.random.default_rng(k)
+    for trial in range(60):
+        samples = int(rng.integers(1, 200))
+        points = rng.normal(size=(samples, k, 3)) * 10.0 ** rng.uniform(-3, 1)
+        if trial % 5 == 0:
+            points[:, 1] = points[:, 0]  # a degenerate edge
+        edges = _unit(np.roll(points, -1, axis=1) - points)
+        holding = [rng.uniform(0.0, 10.0, k), np.full(k, 5.9), np.zeros(k)][trial % 3]
+        fast, general = (
+            _grip(points, points, edges, holding),
+            _grip_all(points, points, edges, holding),
+        )
+        np.testing.assert_array_equal(fast, general)
+        np.testing.assert_array_equal(np.signbit(fast), np.signbit(general))
+
+
 @pytest.mark.parametrize(
     ("change", "words"),
     [
