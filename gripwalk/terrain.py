@@ -45,6 +45,10 @@ __all__ = ["Terrain"]
 
 _MIN_NODES = 4  # a cubic interpolating spline needs at least 4 nodes per axis
 _MIN_FRACTAL_RESOLUTION = 8
+#: Up to this many points, height and gradient evaluate them one by one in plain floats
+#: (:func:`_point_spline`, the same numbers): numpy's cost per call outweighs its speed
+#: per point below it (measured: about 13 us a point against 0.3 ms a call).
+_FEW_POINTS = 16
 Pair = tuple[float, float]
 
 
@@ -413,8 +417,19 @@ class Terrain:
         if self._inside(x, y):  # one point: in plain floats
             return _point_spline(self._knots, x, y)[0]
         xa, ya, scalar = self._points(x, y)
-        z = _bicubic(self._tck, xa.ravel(), ya.ravel()).reshape(xa.shape)
+        if xa.size <= _FEW_POINTS:
+            z = self._point_by_point(xa, ya)[0]
+        else:
+            z = _bicubic(self._tck, xa.ravel(), ya.ravel()).reshape(xa.shape)
         return float(z) if scalar else z
+
+    def _point_by_point(self, xa: NDArray, ya: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+        """Heights and slopes ``(h, dh/dx, dh/dy)`` at a few points inside the extent
+        (arrays of one shape), each by :func:`_point_spline`: the vectorised path's
+        numbers, without its cost per call that few points do not pay back."""
+        points = zip(xa.ravel().tolist(), ya.ravel().tolist(), strict=True)
+        values = np.array([_point_spline(self._knots, px, py) for px, py in points])
+        return tuple(values.reshape(-1, 3)[:, i].reshape(xa.shape) for i in range(3))
 
     def _inside(self, x, y) -> bool:
         """Whether (x, y) is one point given as two floats (numpy's float64 is one)
@@ -468,9 +483,12 @@ class Terrain:
             _, hx, hy = _point_spline(self._knots, x, y)
             return hx, hy
         xa, ya, scalar = self._points(x, y)
-        xs, ys = xa.ravel(), ya.ravel()
-        hx = _bicubic(self._tck, xs, ys, dx=1).reshape(xa.shape)
-        hy = _bicubic(self._tck, xs, ys, dy=1).reshape(xa.shape)
+        if xa.size <= _FEW_POINTS:
+            _, hx, hy = self._point_by_point(xa, ya)
+        else:
+            xs, ys = xa.ravel(), ya.ravel()
+            hx = _bicubic(self._tck, xs, ys, dx=1).reshape(xa.shape)
+            hy = _bicubic(self._tck, xs, ys, dy=1).reshape(xa.shape)
         return (float(hx), float(hy)) if scalar else (hx, hy)
 
     def normal(self, x: ArrayLike, y: ArrayLike) -> NDArray[np.float64]:

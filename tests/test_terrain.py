@@ -375,10 +375,10 @@ def test_surface_agrees_with_height_and_normal():
 
 @pytest.mark.parametrize("resolution", [8, 64, 300])
 def test_one_point_equals_the_vectorised_evaluation(resolution: int) -> None:
-    """height, gradient and normal of one point (two floats) are evaluated in plain
-    floats: the same numbers as the vectorised path of an array of points, bit for bit
-    for the height and slopes (the same operations in the same order), and the normal
-    to rounding; at random points, the nodes, the extent's corners and edges."""
+    """height, gradient and normal of one point (two floats), or of a few points, are
+    evaluated in plain floats: the same numbers as the vectorised path of many points,
+    bit for bit for the height and slopes (the same operations in the same order), and
+    the normal to rounding; at random points, the nodes, the extent's corners and edges."""
     terrain = Terrain.fractal(seed=7, resolution=resolution)
     x0, x1, y0, y1 = terrain.extent
     rng = np.random.default_rng(resolution)
@@ -396,6 +396,17 @@ def test_one_point_equals_the_vectorised_evaluation(resolution: int) -> None:
             normal = terrain.normal(*point)
             assert normal.shape == (3,) and normal.dtype == np.float64
             np.testing.assert_allclose(normal, normals[i], rtol=0, atol=1e-15)
+    # a few points (up to 16) are evaluated one by one too: the same numbers
+    for start, count in ((0, 1), (5, 4), (300, 8), (40, 16)):
+        part = slice(start, start + count)
+        np.testing.assert_array_equal(terrain.height(x[part], y[part]), heights[part])
+        few = terrain.gradient(x[part], y[part])
+        np.testing.assert_array_equal(few[0], hx[part])
+        np.testing.assert_array_equal(few[1], hy[part])
+        np.testing.assert_allclose(terrain.normal(x[part], y[part]), normals[part], atol=1e-15)
+    grid = terrain.height(x[:16].reshape(4, 4), y[:16].reshape(4, 4))
+    np.testing.assert_array_equal(grid, heights[:16].reshape(4, 4))
+    assert terrain.height(x[:0], y[:0]).shape == (0,)
     flat = Terrain.flat(height=0.25)
     assert flat.height(0.1, 0.2) == flat.height(np.array([0.1]), np.array([0.2]))[0]
     assert flat.height(0.1, 0.2) == pytest.approx(0.25, abs=1e-15)
