@@ -399,11 +399,12 @@ def _log_rows(r: Run, first: int, last: int) -> None:
     j0 = -(-first // every) * every
     if j0 <= last:
         ks = np.arange(j0, last + 1, every)
-        rows = ks - start
+        # the block's rows ks - start, as a strided view (no copy before the log's)
+        rows = slice(j0 - start, last + 1 - start, every)
         block_q, block_v, positions, forces, torques = r.block
         if r.own_rows:
             model, data = r.dynamics.model, r.com_data
-            for row in rows:
+            for row in range(rows.start, rows.stop, every):
                 r.block_com[row] = pin.centerOfMass(model, data, block_q[row])
         r.log.add_rows(
             r.block_com[rows],
@@ -483,19 +484,17 @@ def _collisions(r: Run, gaps: np.ndarray, swing_tags: np.ndarray) -> None:
     Checked once per block of steps, vectorised. The event only reports the touch:
     the ground's push (the gripper model's) is what pushes the gripper back out.
     """
-    rows, legs = np.nonzero(swing_tags >= 0)
-    if rows.size == 0:
-        return
-    depths = gaps[rows, legs]
-    for i in np.flatnonzero(depths > COLLISION_DEPTH):
-        key = (int(legs[i]), int(swing_tags[rows[i], legs[i]]))
+    # the swinging grippers that deep, in step then leg order
+    rows, legs = np.nonzero((gaps > COLLISION_DEPTH) & (swing_tags >= 0))
+    for row, leg in zip(rows.tolist(), legs.tolist(), strict=True):
+        key = (leg, int(swing_tags[row, leg]))
         if key in r.reported:
             continue
         r.reported.add(key)
-        depth = -depths[i]
+        depth = -gaps[row, leg]
         r.events.append(
             Event(
-                (r.block_start + int(rows[i])) * r.dt,
+                (r.block_start + row) * r.dt,
                 "collision",
                 key[0] + 1,
                 None,
