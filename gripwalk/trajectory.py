@@ -32,7 +32,8 @@ Evaluation = tuple[Array, Array, Array]
 
 def _check_times(t0: float, tf: float) -> tuple[float, float]:
     t0, tf = check_number("t0", t0, "s"), check_number("tf", tf, "s")
-    require(tf > t0, f"tf must be greater than t0, got t0={t0}, tf={tf}")
+    if not tf > t0:  # (the messages here are built only when they are raised)
+        raise ConfigurationError(f"tf must be greater than t0, got t0={t0}, tf={tf}")
     return t0, tf
 
 
@@ -41,7 +42,8 @@ def _as_array(name: str, value: ArrayLike) -> Array:
         array = np.array(value, dtype=float)
     except (TypeError, ValueError):
         raise ConfigurationError(f"{name} must be real numbers, got {value!r}") from None
-    require(bool(np.all(np.isfinite(array))), f"{name} must be finite, got {array.tolist()}")
+    if not np.isfinite(array).all():
+        raise ConfigurationError(f"{name} must be finite, got {array.tolist()}")
     return array
 
 
@@ -49,11 +51,13 @@ def _as_points(x0: ArrayLike, xf: ArrayLike, size: int | None = None) -> tuple[A
     """Validate two positions: 1-D (scalars become (1,)), equal shapes, ``size`` long if given."""
     points = tuple(np.atleast_1d(_as_array(n, x)) for n, x in (("x0", x0), ("xf", xf)))
     for name, point in zip(("x0", "xf"), points, strict=True):
-        wanted = f"a {size}-vector" if size else "a scalar or a 1-D vector"
         ok = point.shape == (size,) if size else point.ndim == 1
-        require(ok, f"{name} must be {wanted}, got shape {point.shape}")
+        if not ok:
+            wanted = f"a {size}-vector" if size else "a scalar or a 1-D vector"
+            raise ConfigurationError(f"{name} must be {wanted}, got shape {point.shape}")
     x0, xf = points
-    require(x0.shape == xf.shape, f"x0 and xf must have one shape, got {x0.shape}, {xf.shape}")
+    if x0.shape != xf.shape:
+        raise ConfigurationError(f"x0 and xf must have one shape, got {x0.shape}, {xf.shape}")
     return x0, xf
 
 
@@ -171,10 +175,10 @@ class CubicSegment(Segment):
         t0, tf = _check_times(self.t0, self.tf)
         a = _as_array("coefficients", self.coefficients)
         a = a.reshape(4, 1) if a.shape == (4,) else a
-        require(
-            a.ndim == 2 and a.shape[0] == 4 and a.shape[1] >= 1,
-            f"coefficients must have shape (4, D) with D >= 1, got shape {a.shape}",
-        )
+        if not (a.ndim == 2 and a.shape[0] == 4 and a.shape[1] >= 1):
+            raise ConfigurationError(
+                f"coefficients must have shape (4, D) with D >= 1, got shape {a.shape}"
+            )
         object.__setattr__(self, "t0", t0)
         object.__setattr__(self, "tf", tf)
         object.__setattr__(self, "coefficients", _read_only(a))
@@ -188,7 +192,8 @@ class CubicSegment(Segment):
         Arguments as in :func:`cubic_coefficients`; they must broadcast to a vector.
         """
         a = cubic_coefficients(x0, xf, v0, vf, t0, tf)
-        require(a[0].ndim <= 1, f"x0, xf, v0, vf must broadcast to a vector, got {a[0].shape}")
+        if a[0].ndim > 1:
+            raise ConfigurationError(f"x0, xf, v0, vf must broadcast to a vector, got {a[0].shape}")
         return cls(t0, tf, np.stack([np.atleast_1d(ak) for ak in a]))
 
     def polynomial(self) -> Array:
@@ -248,20 +253,22 @@ class Path:
         segments = tuple(segments)
         require(len(segments) > 0, "segments must contain at least one segment, got 0")
         for i, segment in enumerate(segments):
-            kind = type(segment).__name__
-            require(isinstance(segment, Segment), f"segments[{i}] must be a Segment, got {kind}")
+            if not isinstance(segment, Segment):
+                kind = type(segment).__name__
+                raise ConfigurationError(f"segments[{i}] must be a Segment, got {kind}")
+        dimensions = [segment.dimension for segment in segments]
         for i in range(1, len(segments)):
             before, segment = segments[i - 1], segments[i]
-            require(
-                segment.dimension == before.dimension,
-                f"segments must share one dimension, segment {i - 1} has {before.dimension} "
-                f"and segment {i} has {segment.dimension}",
-            )
-            require(
-                _contiguous(before.tf, segment.t0),
-                f"segments must be contiguous in time: segment {i} starts at t0={segment.t0} s "
-                f"but segment {i - 1} ends at tf={before.tf} s",
-            )
+            if dimensions[i] != dimensions[i - 1]:
+                raise ConfigurationError(
+                    f"segments must share one dimension, segment {i - 1} has "
+                    f"{dimensions[i - 1]} and segment {i} has {dimensions[i]}"
+                )
+            if not _contiguous(before.tf, segment.t0):
+                raise ConfigurationError(
+                    f"segments must be contiguous in time: segment {i} starts at "
+                    f"t0={segment.t0} s but segment {i - 1} ends at tf={before.tf} s"
+                )
         self._segments = segments
         self._t0s = np.array([segment.t0 for segment in segments])
         self._coefficients = np.stack([segment.polynomial() for segment in segments])
@@ -413,14 +420,14 @@ def concatenate(paths: Sequence[Path]) -> Path:
     require(len(paths) > 0, "paths must contain at least one path, got 0")
     for k in range(1, len(paths)):
         before, path = paths[k - 1], paths[k]
-        require(
-            _contiguous(before.tf, path.t0),
-            f"paths must be contiguous in time: path {k} starts at t0={path.t0} s "
-            f"but path {k - 1} ends at tf={before.tf} s",
-        )
-        require(
-            path.dimension == before.dimension,
-            f"paths must share one dimension, path {k - 1} has {before.dimension} "
-            f"and path {k} has {path.dimension}",
-        )
+        if not _contiguous(before.tf, path.t0):
+            raise ConfigurationError(
+                f"paths must be contiguous in time: path {k} starts at t0={path.t0} s "
+                f"but path {k - 1} ends at tf={before.tf} s"
+            )
+        if path.dimension != before.dimension:
+            raise ConfigurationError(
+                f"paths must share one dimension, path {k - 1} has {before.dimension} "
+                f"and path {k} has {path.dimension}"
+            )
     return Path([segment for path in paths for segment in path.segments])
