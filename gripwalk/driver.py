@@ -462,6 +462,8 @@ def _depths(r: Run, rows: int) -> None:
 def _body_events(r: Run, row: int, r1: int, k: int) -> None:
     """A "body_contact" event each time a body starts touching the rock."""
     touch = r.block_touch[row:r1]
+    if not (touch.any() or r.body_touching.any()):  # no body touches, before nor during
+        return
     before = np.vstack((r.body_touching[None], touch[:-1]))
     for i, body in zip(*np.nonzero(touch & ~before), strict=True):
         depth = r.block_depth[row + i]

@@ -82,11 +82,18 @@ class WalkPlan:
         if t.size == 0:
             return pos, vel
         t_lo, t_hi = t.min(), t.max()
+        # in time order (a run's logged times), each swing's times are one slice
+        ordered = bool(np.all(t[1:] >= t[:-1]))
         for swing in self.swings:
             if swing.t_end < t_lo or swing.t_start > t_hi:
                 continue
-            inside = (t >= swing.t_start) & (t < swing.t_end)
-            if np.any(inside):
+            if ordered:
+                first, stop = np.searchsorted(t, (swing.t_start, swing.t_end), side="left")
+                inside, some = slice(int(first), int(stop)), stop > first
+            else:
+                inside = (t >= swing.t_start) & (t < swing.t_end)
+                some = np.any(inside)
+            if some:
                 p, v, _ = swing.path.evaluate(t[inside])
                 pos[inside, swing.leg - 1] = p
                 vel[inside, swing.leg - 1] = v

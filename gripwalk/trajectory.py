@@ -323,6 +323,8 @@ class Path:
             self._coefficients[index], t - self._t0s[index]
         )
         before, after = (t < self.t0)[..., None], (t > self.tf)[..., None]
+        if not (before.any() or after.any()):  # every time on the path: nothing to hold
+            return position, velocity, acceleration
         position = np.where(before, self._start, np.where(after, self._end, position))
         velocity = np.where(before | after, 0.0, velocity)
         acceleration = np.where(before | after, 0.0, acceleration)

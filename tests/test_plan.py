@@ -243,3 +243,15 @@ def test_targets_do_not_depend_on_the_order_of_the_times(plan, robot):
         np.testing.assert_array_equal(shuffled_velocity, velocity[order])
     angles, _ = plan.joint_targets(robot, t)
     np.testing.assert_array_equal(plan.joint_targets(robot, t[order])[0], angles[order])
+
+
+def test_gripper_targets_in_time_order_are_those_in_any_order(plan):
+    """Times in order (a run's logged times) take each swing's times as one slice: the
+    same targets as the same times shuffled (each swing's by a mask)."""
+    swing_times = [t for swing in plan.swings for t in (swing.t_start, swing.t_end)]
+    t = np.sort(np.concatenate((np.linspace(-0.5, plan.duration + 0.5, 3001), swing_times)))
+    order = np.random.default_rng(0).permutation(t.size)
+    position, velocity = plan.gripper_targets(t)
+    shuffled = plan.gripper_targets(t[order])
+    np.testing.assert_array_equal(position[order], shuffled[0])
+    np.testing.assert_array_equal(velocity[order], shuffled[1])

@@ -164,6 +164,18 @@ def test_path_holds_before_start_and_after_end(shape: str) -> None:
 
 
 @pytest.mark.parametrize("shape", TRAJECTORY_SHAPES)
+def test_times_on_the_path_evaluate_as_among_times_off_it(shape: str) -> None:
+    """Times all on the path skip the holds before and after it: the same numbers as
+    the same times evaluated with others off the path."""
+    path = swing_path(X0, XF, T0, TF, H, shape=shape)
+    on = np.linspace(T0, TF, 101)
+    alone = path.evaluate(on)
+    mixed = path.evaluate(np.concatenate(([T0 - 1.0], on, [TF + 1.0])))
+    for values, among in zip(alone, mixed, strict=True):
+        np.testing.assert_array_equal(values, among[1:-1])
+
+
+@pytest.mark.parametrize("shape", TRAJECTORY_SHAPES)
 def test_base_path_endpoints(shape: str) -> None:
     x0, xf = np.array([0.0, 0.0, 0.08]), np.array([0.05, 0.0, 0.085])
     path = base_path(x0, xf, 0.0, 4.0, shape=shape)
