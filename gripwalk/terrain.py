@@ -45,6 +45,10 @@ __all__ = ["Terrain"]
 
 _MIN_NODES = 4  # a cubic interpolating spline needs at least 4 nodes per axis
 _MIN_FRACTAL_RESOLUTION = 8
+#: Up to this many points, height and gradient evaluate them one by one in plain floats
+#: (:func:`_point_spline`, the same numbers): numpy's cost per call outweighs its speed
+#: per point below it (measured: about 13 us a point against 0.3 ms a call).
+_FEW_POINTS = 16
 Pair = tuple[float, float]
 
 
@@ -132,6 +136,27 @@ def _basis_and_slope(knots, x: float) -> tuple[int, list[float], list[float]]:
             saved = left[j - r] * temp
         basis[j] = saved
     return span - 3, basis, slope
+
+
+def _point_spline(knots, x: float, y: float) -> tuple[float, float, float]:
+    """The height and the two slopes ``(h, dh/dx, dh/dy)`` at one point (x, y) inside
+    the extent, in plain floats: :func:`_bicubic` of ``knots`` (the spline as Python
+    lists, ``Terrain._knots``) with the same operations in the same order, so the same
+    numbers bit for bit, without numpy's cost per call on one point."""
+    tx, ty, coef = knots
+    ix, bx, sx = _basis_and_slope(tx, float(x))  # Python floats, not numpy scalars
+    iy, by, sy = _basis_and_slope(ty, float(y))
+    h = hx = hy = 0.0
+    for a in range(4):
+        row = coef[ix + a]
+        c0, c1, c2, c3 = row[iy], row[iy + 1], row[iy + 2], row[iy + 3]
+        # each sum starts from 0.0 as _bicubic's does (the same signed zeros)
+        inner = 0.0 + by[0] * c0 + by[1] * c1 + by[2] * c2 + by[3] * c3
+        slope = 0.0 + sy[0] * c0 + sy[1] * c1 + sy[2] * c2 + sy[3] * c3
+        h += bx[a] * inner
+        hx += sx[a] * inner
+        hy += bx[a] * slope
+    return h, hx, hy
 
 
 def _read_only_view(array: NDArray) -> NDArray:
@@ -230,7 +255,8 @@ class Terrain:
         self._rms = float(np.sqrt(np.mean((z - z.mean()) ** 2)))
         tx, ty, c = self._spline.tck
         self._tck = (tx, ty, c.reshape(tx.size - 4, ty.size - 4))
-        # the same, as Python lists, for the per-point evaluation of surface()
+        # the same, as Python lists, for the per-point evaluation of surface() and of
+        # one point's height, gradient and normal
         self._knots = (tx.tolist(), ty.tolist(), self._tck[2].tolist())
         # per knot span, the largest of the 4 x 4 coefficients acting there
         coef = self._tck[2]
@@ -388,9 +414,33 @@ class Terrain:
         Raises:
             ConfigurationError: if a point lies outside :attr:`extent`.
         """
+        if self._inside(x, y):  # one point: in plain floats
+            return _point_spline(self._knots, x, y)[0]
         xa, ya, scalar = self._points(x, y)
-        z = _bicubic(self._tck, xa.ravel(), ya.ravel()).reshape(xa.shape)
+        if xa.size <= _FEW_POINTS:
+            z = self._point_by_point(xa, ya)[0]
+        else:
+            z = _bicubic(self._tck, xa.ravel(), ya.ravel()).reshape(xa.shape)
         return float(z) if scalar else z
+
+    def _point_by_point(self, xa: NDArray, ya: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+        """Heights and slopes ``(h, dh/dx, dh/dy)`` at a few points inside the extent
+        (arrays of one shape), each by :func:`_point_spline`: the vectorised path's
+        numbers, without its cost per call that few points do not pay back."""
+        points = zip(xa.ravel().tolist(), ya.ravel().tolist(), strict=True)
+        values = np.array([_point_spline(self._knots, px, py) for px, py in points])
+        return tuple(values.reshape(-1, 3)[:, i].reshape(xa.shape) for i in range(3))
+
+    def _inside(self, x, y) -> bool:
+        """Whether (x, y) is one point given as two floats (numpy's float64 is one)
+        inside the extent: what :meth:`height`, :meth:`gradient` and :meth:`normal`
+        evaluate in plain floats (:func:`_point_spline`, the same numbers as their
+        vectorised path). Anything else, a point outside included, takes that path,
+        which also raises for a point outside."""
+        if not (isinstance(x, float) and isinstance(y, float)):
+            return False
+        x0, x1, y0, y1 = self._extent
+        return x0 <= x <= x1 and y0 <= y <= y1
 
     def ceiling(self, x: ArrayLike, y: ArrayLike) -> NDArray[np.float64]:
         """An upper bound [m] of the height at world points ``(x, y)`` [m], cheaply.
@@ -429,10 +479,16 @@ class Terrain:
         Raises:
             ConfigurationError: if a point lies outside :attr:`extent`.
         """
+        if self._inside(x, y):  # one point: in plain floats
+            _, hx, hy = _point_spline(self._knots, x, y)
+            return hx, hy
         xa, ya, scalar = self._points(x, y)
-        xs, ys = xa.ravel(), ya.ravel()
-        hx = _bicubic(self._tck, xs, ys, dx=1).reshape(xa.shape)
-        hy = _bicubic(self._tck, xs, ys, dy=1).reshape(xa.shape)
+        if xa.size <= _FEW_POINTS:
+            _, hx, hy = self._point_by_point(xa, ya)
+        else:
+            xs, ys = xa.ravel(), ya.ravel()
+            hx = _bicubic(self._tck, xs, ys, dx=1).reshape(xa.shape)
+            hy = _bicubic(self._tck, xs, ys, dy=1).reshape(xa.shape)
         return (float(hx), float(hy)) if scalar else (hx, hy)
 
     def normal(self, x: ArrayLike, y: ArrayLike) -> NDArray[np.float64]:
@@ -444,6 +500,10 @@ class Terrain:
         Raises:
             ConfigurationError: if a point lies outside :attr:`extent`.
         """
+        if self._inside(x, y):  # one point: in plain floats, as np.linalg.norm sums
+            _, hx, hy = _point_spline(self._knots, x, y)
+            size = math.sqrt(hx * hx + hy * hy + 1.0)
+            return np.array((-hx / size, -hy / size, 1.0 / size))
         hx, hy = self.gradient(x, y)
         n = np.stack(np.broadcast_arrays(-np.asarray(hx), -np.asarray(hy), 1.0), axis=-1)
         return n / np.linalg.norm(n, axis=-1, keepdims=True)

@@ -373,6 +373,53 @@ def test_surface_agrees_with_height_and_normal():
     assert height[0] == -np.inf and normal.tolist() == [[0.0, 0.0, 1.0]]
 
 
+@pytest.mark.parametrize("resolution", [8, 64, 300])
+def test_one_point_equals_the_vectorised_evaluation(resolution: int) -> None:
+    """height, gradient and normal of one point (two floats), or of a few points, are
+    evaluated in plain floats: the same numbers as the vectorised path of many points,
+    bit for bit for the height and slopes (the same operations in the same order), and
+    the normal to rounding; at random points, the nodes, the extent's corners and edges."""
+    terrain = Terrain.fractal(seed=7, resolution=resolution)
+    x0, x1, y0, y1 = terrain.extent
+    rng = np.random.default_rng(resolution)
+    x = np.concatenate((rng.uniform(x0, x1, 300), terrain.x[[0, 1, 3, -4, -1]], [x0, x1, x1]))
+    y = np.concatenate((rng.uniform(y0, y1, 300), terrain.y[[0, 2, 4, -3, -1]], [y1, y0, y1]))
+    heights = terrain.height(x, y)
+    hx, hy = terrain.gradient(x, y)
+    normals = terrain.normal(x, y)
+    for i, (px, py) in enumerate(zip(x.tolist(), y.tolist(), strict=True)):
+        for point in ((px, py), (np.float64(px), np.float64(py))):
+            height = terrain.height(*point)
+            assert type(height) is float and height == heights[i]
+            slopes = terrain.gradient(*point)
+            assert all(type(s) is float for s in slopes) and slopes == (hx[i], hy[i])
+            normal = terrain.normal(*point)
+            assert normal.shape == (3,) and normal.dtype == np.float64
+            np.testing.assert_allclose(normal, normals[i], rtol=0, atol=1e-15)
+    # a few points (up to 16) are evaluated one by one too: the same numbers
+    for start, count in ((0, 1), (5, 4), (300, 8), (40, 16)):
+        part = slice(start, start + count)
+        np.testing.assert_array_equal(terrain.height(x[part], y[part]), heights[part])
+        few = terrain.gradient(x[part], y[part])
+        np.testing.assert_array_equal(few[0], hx[part])
+        np.testing.assert_array_equal(few[1], hy[part])
+        np.testing.assert_allclose(terrain.normal(x[part], y[part]), normals[part], atol=1e-15)
+    grid = terrain.height(x[:16].reshape(4, 4), y[:16].reshape(4, 4))
+    np.testing.assert_array_equal(grid, heights[:16].reshape(4, 4))
+    assert terrain.height(x[:0], y[:0]).shape == (0,)
+    flat = Terrain.flat(height=0.25)
+    assert flat.height(0.1, 0.2) == flat.height(np.array([0.1]), np.array([0.2]))[0]
+    assert flat.height(0.1, 0.2) == pytest.approx(0.25, abs=1e-15)
+    np.testing.assert_array_equal(flat.normal(0.1, 0.2), flat.normal([0.1], [0.2])[0])
+
+
+@pytest.mark.parametrize("query", ["height", "gradient", "normal"])
+@pytest.mark.parametrize("point", [(0.8, 0.0), (0.1, math.nan), (np.float64(0.8), 0.0)])
+def test_one_point_outside_extent_raises(rough: Terrain, query: str, point: tuple) -> None:
+    with pytest.raises(ConfigurationError, match=r"lies outside the terrain extent"):
+        getattr(rough, query)(*point)
+
+
 def test_spline_is_the_evaluated_one_and_read_only():
     terrain = Terrain.fractal(seed=1)
     tx, ty, coef = terrain.spline
@@ -382,3 +429,26 @@ def test_spline_is_the_evaluated_one_and_read_only():
     assert terrain.height(x, y) == pytest.approx(float(reference(x, y)[0, 0]), abs=1e-15)
     with pytest.raises(ValueError):
         coef[0, 0] = 1.0
+
+
+def test_a_scenarios_synthetic_terrain_is_made_once_per_parameters() -> None:
+    """make_terrain keeps a scenario's fractal (a Terrain is immutable): the same
+    parameters give the same object, equal bit for bit to a fresh synthesis; other
+    parameters give another terrain, roughness 0 the flat one."""
+    from gripwalk.scenario import Scenario
+    from gripwalk.world import make_terrain
+
+    scenario = Scenario(seed=11, terrain_resolution=48, terrain_size=(1.0, 0.9))
+    terrain = make_terrain(scenario)
+    assert make_terrain(scenario.replace()) is terrain
+    fresh = Terrain.fractal(seed=11, roughness=0.01, hurst=0.8, size=(1.0, 0.9), resolution=48)
+    np.testing.assert_array_equal(terrain.heights, fresh.heights)
+    for mine, theirs in zip(terrain.spline, fresh.spline, strict=True):
+        np.testing.assert_array_equal(mine, theirs)
+    assert terrain.extent == fresh.extent and terrain.seed == 11
+    other = make_terrain(scenario.replace(seed=12))
+    assert other is not terrain and not np.array_equal(other.heights, terrain.heights)
+    rougher = make_terrain(scenario.replace(terrain_roughness=0.02))
+    np.testing.assert_allclose(rougher.heights, 2.0 * terrain.heights, rtol=1e-12, atol=0)
+    flat = make_terrain(scenario.replace(terrain_roughness=0.0))
+    np.testing.assert_array_equal(flat.heights, Terrain.flat(size=(1.0, 0.9)).heights)
