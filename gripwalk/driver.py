@@ -34,7 +34,7 @@ import pinocchio as pin
 from gripwalk.bodies import BodyTouch
 from gripwalk.contact import GripperState
 from gripwalk.errors import SimulationDivergedError
-from gripwalk.results import ARRAY_FIELDS, MARGIN_FIELDS, Event, SimulationResult
+from gripwalk.results import ARRAY_FIELDS, MARGIN_FIELDS, Event, SimulationResult, force_norms
 from gripwalk.robot import N_LEGS, Robot
 from gripwalk.stability import margin_series
 from gripwalk.world import World
@@ -596,7 +596,7 @@ class _Stats:
         """Add a block of forces (n, 4, 3) whose first step is at time t0 [s]."""
         if forces.shape[0] == 0:
             return
-        norms = np.sqrt(np.einsum("kij,kij->ki", forces, forces))
+        norms = force_norms(forces)
         self.sum += norms.sum(axis=0)
         at = norms.argmax(axis=0)
         peak = norms[at, np.arange(N_LEGS)]

@@ -52,6 +52,13 @@ ARRAY_FIELDS = (
 MARGIN_FIELDS = ("tumble_margin", "acceleration_margin", "weakest_edge")
 
 
+def force_norms(forces: np.ndarray) -> np.ndarray:
+    """The lengths of forces (..., 3) [N], as the run's statistics take them (the
+    driver's max_force and mean_force), so that a logged sample and the statistics
+    of every step agree to the last bit."""
+    return np.sqrt(np.einsum("...i,...i->...", forces, forces))
+
+
 @dataclass(frozen=True)
 class Event:
     """Something that happened during a run.
@@ -139,7 +146,7 @@ class SimulationResult:
     @property
     def gripper_force_norm(self) -> np.ndarray:
         """(N, 4) norm of each gripper's ground reaction force [N]."""
-        return np.linalg.norm(self.gripper_force, axis=-1)
+        return force_norms(self.gripper_force)
 
     @property
     def base_position(self) -> np.ndarray:

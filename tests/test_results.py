@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import gripwalk as gw
-from gripwalk.results import ARRAY_FIELDS, Event, SimulationResult
+from gripwalk.results import ARRAY_FIELDS, Event, SimulationResult, force_norms
 from gripwalk.scenario import Scenario
 
 N = 25  # logged samples
@@ -141,8 +141,11 @@ def test_summary_of_a_floating_walk_does_not_say_held():
 
 
 def test_derived_views(result):
-    np.testing.assert_array_equal(
-        result.gripper_force_norm, np.linalg.norm(result.gripper_force, axis=-1)
+    # the lengths, as the statistics take them (to the bit) and as numpy's norm does
+    # (to rounding: it sums the squares in another order)
+    np.testing.assert_array_equal(result.gripper_force_norm, force_norms(result.gripper_force))
+    np.testing.assert_allclose(
+        result.gripper_force_norm, np.linalg.norm(result.gripper_force, axis=-1), rtol=1e-15
     )
     assert result.gripper_force_norm.shape == (N, 4)
     np.testing.assert_array_equal(result.base_position, result.q[:, :3])
