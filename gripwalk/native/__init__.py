@@ -5,8 +5,10 @@ headers (header-only, no Python headers, no pybind11): per step the gripper
 kinematics, Eq. (2) forces and the ground's push (on the free grippers, or on every
 one with ``ground_under_grip``), the grippers' depths below the ground and the
 centre of mass, the bodies' contact with the rock (:mod:`gripwalk.bodies`, with its
-stick anchors), PD torques, ABA (the forces enter it as external forces on their
-joints, its first pass giving the kinematics) and the integration.
+stick anchors), PD torques, ABA (``aba.hpp``: the kernel's own articulated-body
+algorithm for a free-flying root and revolute joints, in the world convention about
+the root, held to ``pinocchio.aba``; the forces enter it as external forces on
+their bodies, its first pass giving the kinematics) and the integration.
 :class:`gripwalk.native.stepper.NativeStepper` runs it as a stepper of the one loop
 (:mod:`gripwalk.driver`), which keeps everything else (schedule, detachment,
 logging, statistics, collision events). ``targets.cpp`` (plain C++, linked into

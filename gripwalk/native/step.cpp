@@ -2,14 +2,15 @@
 //
 // One call advances a segment of steps exactly as gripwalk.steppers.PythonStepper
 // does with the "euler" integrator and the built-in parts, per step:
-//   gripper positions and linear velocities (frame Jacobians, LOCAL_WORLD_ALIGNED rows)
+//   gripper positions and linear velocities (from ABA's first pass, aba.hpp)
 //   -> Eq. (2) forces masked by `held`, the ground's push on the others (when a
 //      terrain is set and `ground` is 1: gripwalk.contact.ground_force), or on every
 //      gripper (`ground` 2: ContactModel.ground_under_grip)
 //   -> the bodies' contact with the rock (when gw_set_bodies was called and `bodies`
 //      is 1: gripwalk.bodies.BodyTouch.generalised, its stick anchors committed)
 //   -> PD torques (Eq. 5, optional clip)
-//   -> ABA with tau + J^T F -> v += a dt -> q = integrate(q, v dt).
+//   -> ABA (aba.hpp) with tau and the forces F as external forces (J^T F)
+//   -> v += a dt -> q = integrate(q, v dt).
 // It stops after the first step whose largest gripper force exceeds the holding
 // force, or whose new velocity leaves the divergence bound (or is NaN): Python
 // runs the detachment logic and everything else. Header-only Pinocchio; called
