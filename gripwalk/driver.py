@@ -13,7 +13,9 @@ whatever advances its state (:mod:`gripwalk.steppers`):
   anchor rule (the gripper model's);
 - the detachments (the gripper model's ``breaks``), the flotation, the goal, the
   divergence;
-- the events, the logs, the force statistics, the result.
+- the events, the logs, the force statistics, the result and its stability margins
+  (the stepper's ``margins`` when it has them: the native stepper's are compiled;
+  else :func:`~gripwalk.stability.margin_series`).
 
 It cuts the run into segments, from one step to the next scheduled change, the
 end of a plan block or the next callback step; the stepper advances a segment
@@ -511,7 +513,7 @@ def _result(r: Run, stepper, steps: int) -> SimulationResult:
     times = arrays["time"]
     arrays["base_position_desired"], _ = r.plan.base_targets(times)
     arrays["gripper_position_desired"], _ = r.plan.gripper_targets(times)
-    arrays.update(_margins(r, arrays))
+    arrays.update(_margins(r, arrays, stepper))
     q = np.nan_to_num(r.q)
     distance = float(q[0] - r.start_x)
     summary = {
@@ -537,18 +539,20 @@ def _result(r: Run, stepper, steps: int) -> SimulationResult:
     )
 
 
-def _margins(r: Run, arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+def _margins(r: Run, arrays: dict[str, np.ndarray], stepper=None) -> dict[str, np.ndarray]:
     """The stability margins of the logged samples (:mod:`gripwalk.stability`): the
     logged CoM (the stepper's, else Pinocchio's), its acceleration by Newton from the
     logged forces (the grippers', the bodies', the weight), each gripper's pull-off
-    limit as its holding force."""
+    limit as its holding force. The stepper's compiled margins when it has them
+    (``margins``, None for arguments it does not take), else
+    :func:`~gripwalk.stability.margin_series`."""
     com = r.log.com[: r.log.n]
     mass = r.world.robot.mass
     gravity = np.asarray(r.scenario.gravity_terrain, dtype=float)
     external = arrays["gripper_force"].sum(axis=1) + arrays["body_force"]
     limits = getattr(r.gripper, "limits", None)
     holding = limits()[0] if limits is not None else r.gripper.holding_force
-    tumble, margin, edge = margin_series(
+    arguments = (
         com,
         arrays["gripper_position"],
         arrays["gripper_state"] == _ATTACHED,
@@ -557,6 +561,9 @@ def _margins(r: Run, arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         holding,
         external / mass + gravity,
     )
+    compiled = getattr(stepper, "margins", None)
+    series = None if compiled is None else compiled(*arguments)
+    tumble, margin, edge = margin_series(*arguments) if series is None else series
     return {
         "tumble_margin": tumble,
         "acceleration_margin": margin,

@@ -138,18 +138,16 @@ def margin_series(com, grippers, grasping, mass, gravity, holding_force, acceler
 
     Returns:
         ``(tumble (N,) [m], acceleration margin (N,) [m/s^2], weakest edge (N, 2))``.
+
+    Raises:
+        ConfigurationError: as :func:`series_arguments`.
+
+    The native backend's runs compute it in compiled code
+    (:func:`gripwalk.native.margin_series`, ``gripwalk/native/margins.cpp``: the same
+    operations in the same order, the same numbers).
     """
-    com = np.asarray(com, dtype=float)
-    points = np.asarray(grippers, dtype=float)
-    held = np.asarray(grasping, dtype=bool)
+    com, points, held, holding = series_arguments(com, grippers, grasping, mass, holding_force)
     samples, n = held.shape
-    if not (np.isfinite(mass) and mass > 0):
-        raise ConfigurationError(f"mass must be a finite number > 0 [kg], got {mass!r}")
-    holding = np.broadcast_to(np.asarray(holding_force, dtype=float), (n,))
-    if not np.all(np.isfinite(holding)) or np.any(holding < 0):
-        raise ConfigurationError(
-            f"holding_force must be finite numbers >= 0 [N], one or {n}, got {holding_force!r}"
-        )
     gia = np.asarray(gravity, dtype=float)[None] - np.asarray(acceleration, dtype=float)
     tumble = np.full(samples, -np.inf)
     margin = np.full(samples, -np.inf)
@@ -166,6 +164,30 @@ def margin_series(com, grippers, grasping, mass, gravity, holding_force, acceler
         tumble[rows], margin[rows] = t, m
         edges[rows] = legs[np.stack(((e), (e + 1) % legs.size), axis=1)] + 1
     return tumble, margin, edges
+
+
+def series_arguments(com, grippers, grasping, mass, holding_force):
+    """:func:`margin_series`'s arguments as arrays, checked (the native kernel's
+    margins, :func:`gripwalk.native.margin_series`, check them here too).
+
+    Returns:
+        ``(com, grippers, grasping (N, n) bools, holding force (n,))``.
+
+    Raises:
+        ConfigurationError: a mass <= 0 or not finite, a holding force < 0 or not finite.
+    """
+    com = np.asarray(com, dtype=float)
+    points = np.asarray(grippers, dtype=float)
+    held = np.asarray(grasping, dtype=bool)
+    _, n = held.shape
+    if not (np.isfinite(mass) and mass > 0):
+        raise ConfigurationError(f"mass must be a finite number > 0 [kg], got {mass!r}")
+    holding = np.broadcast_to(np.asarray(holding_force, dtype=float), (n,))
+    if not np.all(np.isfinite(holding)) or np.any(holding < 0):
+        raise ConfigurationError(
+            f"holding_force must be finite numbers >= 0 [N], one or {n}, got {holding_force!r}"
+        )
+    return com, points, held, holding
 
 
 def _perpendicular(x: np.ndarray, u: np.ndarray) -> np.ndarray:

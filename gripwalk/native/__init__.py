@@ -12,7 +12,10 @@ joints, its first pass giving the kinematics) and the integration.
 logging, statistics, collision events). ``targets.cpp`` (plain C++, linked into
 the same library) computes a walk plan's joint targets (:class:`NativePlan`: the base
 and swing paths, the footholds, the legs' analytic or numeric IK and the rates, as
-``WalkPlan.joint_targets`` does), so that the driver's plan blocks do not run numpy.
+``WalkPlan.joint_targets`` does), so that the driver's plan blocks do not run numpy;
+``margins.cpp`` (plain C++ too) the stability margins of a run's logged samples
+(:func:`margin_series`, as :func:`gripwalk.stability.margin_series` does), which the
+driver computes after the loop.
 
 It is compiled once per source, Pinocchio version and compiler into a cache
 folder (``$GRIPWALK_NATIVE_CACHE``, else ``$XDG_CACHE_HOME/gripwalk`` or
@@ -53,18 +56,23 @@ from pathlib import Path
 import numpy as np
 
 from gripwalk.errors import GripwalkError
+from gripwalk.stability import series_arguments
 
 SOURCE = Path(__file__).with_name("step.cpp")
 #: The joint targets of a walk plan (:class:`NativePlan`), linked into the same library.
 TARGETS_SOURCE = Path(__file__).with_name("targets.cpp")
+#: The stability margins of logged samples (:func:`margin_series`), in the same library.
+MARGINS_SOURCE = Path(__file__).with_name("margins.cpp")
 #: Every source of the kernel, compiled in one command (the cache key hashes them all).
-SOURCES = (SOURCE, TARGETS_SOURCE)
+SOURCES = (SOURCE, TARGETS_SOURCE, MARGINS_SOURCE)
 #: The headers the sources include (hashed into the cache key with them).
 HEADERS = (Path(__file__).with_name("aba.hpp"),)
 #: Must match ``gw_abi_version`` in step.cpp.
 ABI_VERSION = 9
 #: Must match ``gw_targets_version`` in targets.cpp.
 TARGETS_VERSION = 1
+#: Must match ``gw_margins_version`` in margins.cpp.
+MARGINS_VERSION = 1
 #: The command that builds the kernel (named in error messages).
 BUILD_COMMAND = "python -m gripwalk.native build"
 #: The environment variable that, set to 0 (or no, false, off), keeps :func:`ensure`
@@ -305,6 +313,11 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.gw_plan_targets.restype = c_int
     lib.gw_plan_targets.argtypes = [ctypes.c_void_p, ctypes.c_longlong, c_int, c_double, _D, _D]
     lib.gw_plan_targets.argtypes += [_I]
+    # margins.cpp: the stability margins of logged samples
+    lib.gw_margins_version.restype = c_int
+    lib.gw_margins.restype = c_int
+    lib.gw_margins.argtypes = [ctypes.c_longlong, c_int, _D, _D, _B, c_double, _D, _D, _D]
+    lib.gw_margins.argtypes += [_D, _D, _L]
 
 
 def load() -> ctypes.CDLL:
@@ -323,7 +336,8 @@ def load() -> ctypes.CDLL:
             _declare(lib)
         except (OSError, AttributeError) as exc:
             raise NativeError(f"the native kernel {path} does not load: {exc}") from exc
-        if lib.gw_abi_version() != ABI_VERSION or lib.gw_targets_version() != TARGETS_VERSION:
+        versions = (lib.gw_abi_version(), lib.gw_targets_version(), lib.gw_margins_version())
+        if versions != (ABI_VERSION, TARGETS_VERSION, MARGINS_VERSION):
             raise NativeError(f"the native kernel {path} is stale; run `{BUILD_COMMAND}`")
         _LIB[path] = lib
     return _LIB[path]
@@ -898,3 +912,57 @@ class NativePlan:
         if code < 0:
             raise NativeError(f"the native targets failed: {self._lib.gw_plan_last_error()!r}")
         return None if code else (angles, rates)
+
+
+# --- the stability margins of logged samples in the kernel (margins.cpp) ---------------
+def margin_series(
+    com, grippers, grasping, mass, gravity, holding_force, acceleration
+) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """:func:`gripwalk.stability.margin_series` in compiled code (``margins.cpp``): its
+    arguments, its checks and errors, its numbers (its operations in its order; bit
+    for bit with numpy on x86-64), in arrays of its dtypes.
+
+    Returns:
+        ``(tumble (N,) [m], acceleration margin (N,) [m/s^2], weakest edge (N, 2))``,
+        or None for arguments of other shapes than com (N, 3), grippers (N, n, 3),
+        grasping (N, n), gravity (3,), acceleration (N, 3) and a mass of one number
+        (margin_series broadcasts those, or raises, as numpy does).
+
+    Raises:
+        ConfigurationError: as margin_series (:func:`gripwalk.stability.series_arguments`).
+        NativeError: the kernel is not built or does not load.
+    """
+    com, points, held, holding = series_arguments(com, grippers, grasping, mass, holding_force)
+    samples, n = held.shape
+    gravity = np.asarray(gravity, dtype=float)
+    acceleration = np.asarray(acceleration, dtype=float)
+    if (
+        com.shape != (samples, 3)
+        or points.shape != (samples, n, 3)
+        or gravity.shape != (3,)
+        or acceleration.shape != (samples, 3)
+        or np.ndim(mass) != 0
+    ):
+        return None
+    lib = load()
+    com, points, gravity, acceleration = map(_doubles, (com, points, gravity, acceleration))
+    holding, held = _doubles(holding), np.ascontiguousarray(held).view(np.uint8)
+    tumble, margin = np.empty(samples), np.empty(samples)
+    edges = np.empty((samples, 2), dtype=np.int64)  # margin_series's dtype=int
+    code = lib.gw_margins(
+        samples,
+        n,
+        _ptr(com),
+        _ptr(points),
+        _ptr(held, _B),
+        float(mass),
+        _ptr(gravity),
+        _ptr(holding),
+        _ptr(acceleration),
+        _ptr(tumble),
+        _ptr(margin),
+        _ptr(edges, _L),
+    )
+    if code != 0:
+        raise NativeError("the native margins failed (out of memory)")
+    return tumble, margin, edges

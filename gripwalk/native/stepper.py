@@ -10,7 +10,8 @@ state diverged; the driver (:mod:`gripwalk.driver`) does the rest, as for every
 stepper. The bodies' stick anchors live in the run's ``BodyTouch`` (its
 ``anchors`` and ``sticking``, which the kernel updates in place after each step,
 as the driver's ``record_bodies`` would), and each step's body rows go to the
-run's ``block_body``, ``block_depth``, ``block_deep`` and ``block_touch``.
+run's ``block_body``, ``block_depth``, ``block_deep`` and ``block_touch``. After the
+loop it computes the run's stability margins (:meth:`NativeStepper.margins`).
 ``tests/test_native.py`` holds it equal to the Python stepper
 (:class:`gripwalk.steppers.PythonStepper`), body contact included.
 """
@@ -21,7 +22,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from gripwalk.native import NativeModel, NativePlan
+from gripwalk.native import NativeModel, NativePlan, margin_series
 
 if TYPE_CHECKING:
     from gripwalk.driver import Run
@@ -78,6 +79,15 @@ class NativeStepper:
         if self.plan is None:
             return None
         return self.plan.joint_targets(k, rows, run.dt)
+
+    def margins(
+        self, com, grippers, grasping, mass, gravity, holding_force, acceleration
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """The stability margins of the logged samples in compiled code, as
+        :func:`gripwalk.stability.margin_series` gives them (its arguments, checks and
+        numbers: :func:`gripwalk.native.margin_series`); None for arguments of shapes
+        the kernel does not take (the driver then asks margin_series)."""
+        return margin_series(com, grippers, grasping, mass, gravity, holding_force, acceleration)
 
     def advance(self, run: Run, k: int, n: int, row: int) -> tuple[int, int]:
         """Advance up to ``n`` steps from step ``k``, as the Python stepper does."""
