@@ -97,13 +97,13 @@ double grip(const Stance& st, int k, int e) {
   if (k == 3 || k == 4) {
     double total = 0.0;  // _grip's grip = 0.0, then grip + distance * holding
     for (int shift = 2; shift < k; ++shift) {
-      const int j = (e + shift) % k;
+      const int j = e + shift < k ? e + shift : e + shift - k;  // (e + shift) % k
       total = total + distance(&st.points[3 * j], a, u) * st.holding[j];
     }
     return total;
   }
   // einsum("seg,g,eg->se", distance, holding, others): from 0, (d h) m in leg order
-  const int next = (e + 1) % k;
+  const int next = e + 1 < k ? e + 1 : 0;
   double total = 0.0;
   for (int j = 0; j < k; ++j) {
     const double others = (j == e || j == next) ? 0.0 : 1.0;
@@ -119,7 +119,7 @@ void stance_margins(Stance& st, int k, const double* com, const double* gia, dou
   const double* p = st.points.data();
   for (int e = 0; e < k; ++e) {  // edge e: gripper e to gripper e + 1
     const double* a = p + 3 * e;
-    const double* b = p + 3 * ((e + 1) % k);
+    const double* b = p + 3 * (e + 1 < k ? e + 1 : 0);
     const double along[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
     unit(along, &st.u[3 * e]);
     const double offset[3] = {com[0] - a[0], com[1] - a[1], com[2] - a[2]};
