@@ -71,6 +71,35 @@ def assert_same(case: str, python, nat, dt: float) -> None:
         assert sp[key] == sn[key], (case, key)
     for key in ("max_depth", "max_depth_time"):
         np.testing.assert_allclose(sn[key], sp[key], rtol=FORCE_RTOL, err_msg=f"{case}: {key}")
+    assert_same_margins(case, python, nat)
+
+
+def assert_same_margins(case: str, python, nat) -> None:
+    """The two backends' stability margins (the native's compiled, margins.cpp; each
+    from its own run's states and forces) agree to the forces' tolerances: the weakest
+    edges equal, the acceleration margins [m/s^2] as forces. The tumble margin is a
+    moment divided by the net external force ``m |g - a|``, tiny in microgravity (it
+    then reaches 1e5 m, and the forces' rounding differences make relative differences
+    of up to 6e-9): its moment, the margin times that force [N m], is held to them."""
+    np.testing.assert_array_equal(nat.weakest_edge, python.weakest_edge, err_msg=case)
+    np.testing.assert_allclose(
+        nat.acceleration_margin,
+        python.acceleration_margin,
+        rtol=FORCE_RTOL,
+        atol=FORCE_ATOL,
+        err_msg=f"{case}: acceleration margin",
+    )
+    tumble_moments = []
+    for result in (python, nat):
+        external = result.gripper_force.sum(axis=1) + result.body_force
+        with np.errstate(invalid="ignore"):  # an infinite margin where no force acts
+            tumble_moments.append(result.tumble_margin * np.linalg.norm(external, axis=1))
+    np.testing.assert_array_equal(
+        np.isinf(nat.tumble_margin), np.isinf(python.tumble_margin), err_msg=case
+    )
+    np.testing.assert_allclose(
+        *tumble_moments[::-1], rtol=FORCE_RTOL, atol=FORCE_ATOL, err_msg=f"{case}: tumble margin"
+    )
 
 
 CASES = {

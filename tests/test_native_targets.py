@@ -86,8 +86,8 @@ def assert_run_equal(case: str, scenario: gw.Scenario, robot, plan, **options) -
     report(f"{case} ({total} steps)", errors)
 
 
-def test_the_kernel_is_built_from_both_sources(kernel):
-    assert native.SOURCES == (native.SOURCE, native.TARGETS_SOURCE)
+def test_the_kernel_is_built_from_all_its_sources(kernel):
+    assert native.SOURCES == (native.SOURCE, native.TARGETS_SOURCE, native.MARGINS_SOURCE)
     assert all(str(source) in kernel.command for source in native.SOURCES)
 
 
