@@ -80,7 +80,9 @@ def assert_same_margins(case: str, python, nat) -> None:
     edges equal, the acceleration margins [m/s^2] as forces. The tumble margin is a
     moment divided by the net external force ``m |g - a|``, tiny in microgravity (it
     then reaches 1e5 m, and the forces' rounding differences make relative differences
-    of up to 6e-9): its moment, the margin times that force [N m], is held to them."""
+    of up to 6e-9): its moment, the margin times that force [N m], is held to them.
+    Where that force is 0 to the last bit in one run (an infinite margin, as at the
+    start of Solo12's run), it must be within the forces' tolerance of 0 in the other."""
     np.testing.assert_array_equal(nat.weakest_edge, python.weakest_edge, err_msg=case)
     np.testing.assert_allclose(
         nat.acceleration_margin,
@@ -89,16 +91,23 @@ def assert_same_margins(case: str, python, nat) -> None:
         atol=FORCE_ATOL,
         err_msg=f"{case}: acceleration margin",
     )
-    tumble_moments = []
-    for result in (python, nat):
-        external = result.gripper_force.sum(axis=1) + result.body_force
-        with np.errstate(invalid="ignore"):  # an infinite margin where no force acts
-            tumble_moments.append(result.tumble_margin * np.linalg.norm(external, axis=1))
+    tumble = [result.tumble_margin for result in (python, nat)]
+    weights = [
+        np.linalg.norm(result.gripper_force.sum(axis=1) + result.body_force, axis=1)
+        for result in (python, nat)
+    ]
+    finite = np.isfinite(tumble[0]) & np.isfinite(tumble[1])
+    weightless = np.isinf(tumble[0]) != np.isinf(tumble[1])
+    assert np.all(np.maximum(*weights)[weightless] <= FORCE_ATOL), case
     np.testing.assert_array_equal(
-        np.isinf(nat.tumble_margin), np.isinf(python.tumble_margin), err_msg=case
+        tumble[1][~finite & ~weightless], tumble[0][~finite & ~weightless]
     )
     np.testing.assert_allclose(
-        *tumble_moments[::-1], rtol=FORCE_RTOL, atol=FORCE_ATOL, err_msg=f"{case}: tumble margin"
+        (tumble[1] * weights[1])[finite],
+        (tumble[0] * weights[0])[finite],
+        rtol=FORCE_RTOL,
+        atol=FORCE_ATOL,
+        err_msg=f"{case}: tumble margin",
     )
 
 
