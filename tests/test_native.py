@@ -103,8 +103,8 @@ def assert_same_margins(case: str, python, nat) -> None:
         tumble[1][~finite & ~weightless], tumble[0][~finite & ~weightless]
     )
     np.testing.assert_allclose(
-        (tumble[1] * weights[1])[finite],
-        (tumble[0] * weights[0])[finite],
+        tumble[1][finite] * weights[1][finite],
+        tumble[0][finite] * weights[0][finite],
         rtol=FORCE_RTOL,
         atol=FORCE_ATOL,
         err_msg=f"{case}: tumble margin",
