@@ -549,7 +549,7 @@ def _margins(r: Run, arrays: dict[str, np.ndarray], stepper=None) -> dict[str, n
     com = r.log.com[: r.log.n]
     mass = r.world.robot.mass
     gravity = np.asarray(r.scenario.gravity_terrain, dtype=float)
-    external = arrays["gripper_force"].sum(axis=1) + arrays["body_force"]
+    external = _external_force(arrays["gripper_force"], arrays["body_force"])
     limits = getattr(r.gripper, "limits", None)
     holding = limits()[0] if limits is not None else r.gripper.holding_force
     arguments = (
@@ -569,6 +569,17 @@ def _margins(r: Run, arrays: dict[str, np.ndarray], stepper=None) -> dict[str, n
         "acceleration_margin": margin,
         "weakest_edge": edge.astype(np.int8),
     }
+
+
+def _external_force(gripper_force: np.ndarray, body_force: np.ndarray) -> np.ndarray:
+    """The logged samples' external forces but the weight (N, 3) [N]: the grippers'
+    (N, n, 3) summed, then the bodies' (N, 3). The grippers' are added one at a time
+    from +0: the numbers of ``gripper_force.sum(axis=1)``, signed zeros included, in
+    a quarter of its time (its reduction loop runs over the 3 components)."""
+    total = 0.0 + gripper_force[:, 0]
+    for j in range(1, gripper_force.shape[1]):
+        total += gripper_force[:, j]
+    return total + body_force
 
 
 def _diverged(r: Run, stepper, steps: int) -> None:

@@ -248,3 +248,23 @@ def test_a_runs_margins_are_the_function_on_its_logged_states(robot):
     assert s["min_acceleration_margin"] == result.acceleration_margin[i] > 0
     assert s["min_acceleration_time"] == result.time[i]
     assert s["weakest_edge"] == tuple(result.weakest_edge[i])
+
+
+def test_the_drivers_external_force_is_numpys_sum_bit_for_bit():
+    """The driver adds the grippers' forces one at a time from +0 (driver._external_force):
+    the numbers of sum(axis=1), signed zeros and non-finite forces included."""
+    from gripwalk.driver import _external_force
+
+    rng = np.random.default_rng(5)
+    for n in (1, 2, 4, 6):
+        forces = rng.normal(size=(500, n, 3)) * 10.0 ** rng.uniform(-5, 5, size=(500, n, 3))
+        forces[rng.uniform(size=forces.shape) < 0.3] = 0.0
+        forces[rng.uniform(size=forces.shape) < 0.3] = -0.0
+        forces[::37, 0], forces[::41, -1, 2] = np.inf, -np.inf
+        forces[::43, 0, 1] = np.nan
+        body = np.where(rng.uniform(size=(500, 3)) < 0.5, -0.0, rng.normal(size=(500, 3)))
+        with np.errstate(invalid="ignore"):
+            got, want = _external_force(forces, body), forces.sum(axis=1) + body
+        np.testing.assert_array_equal(got, want)
+        numbers = ~np.isnan(want)
+        np.testing.assert_array_equal(np.signbit(got[numbers]), np.signbit(want[numbers]))
