@@ -131,6 +131,10 @@ def support_margins(
 def margin_series(com, grippers, grasping, mass, gravity, holding_force, acceleration):
     """:func:`support_margins` of many stances at once, vectorised.
 
+    The native backend's runs compute it in compiled code
+    (:func:`gripwalk.native.margin_series`, ``gripwalk/native/margins.cpp``: the same
+    operations in the same order, the same numbers).
+
     Args:
         com: (N, 3) [m]; grippers: (N, n, 3) [m]; grasping: (N, n) bools;
         mass: [kg]; gravity: (3,) [m/s^2]; holding_force: [N], a number or (n,);
@@ -141,10 +145,6 @@ def margin_series(com, grippers, grasping, mass, gravity, holding_force, acceler
 
     Raises:
         ConfigurationError: as :func:`series_arguments`.
-
-    The native backend's runs compute it in compiled code
-    (:func:`gripwalk.native.margin_series`, ``gripwalk/native/margins.cpp``: the same
-    operations in the same order, the same numbers).
     """
     com, points, held, holding = series_arguments(com, grippers, grasping, mass, holding_force)
     samples, n = held.shape
