@@ -71,6 +71,44 @@ def assert_same(case: str, python, nat, dt: float) -> None:
         assert sp[key] == sn[key], (case, key)
     for key in ("max_depth", "max_depth_time"):
         np.testing.assert_allclose(sn[key], sp[key], rtol=FORCE_RTOL, err_msg=f"{case}: {key}")
+    assert_same_margins(case, python, nat)
+
+
+def assert_same_margins(case: str, python, nat) -> None:
+    """The two backends' stability margins (the native's compiled, margins.cpp; each
+    from its own run's states and forces) agree to the forces' tolerances: the weakest
+    edges equal, the acceleration margins [m/s^2] as forces. The tumble margin is a
+    moment divided by the net external force ``m |g - a|``, tiny in microgravity (it
+    then reaches 1e5 m, and the forces' rounding differences make relative differences
+    of up to 6e-9): its moment, the margin times that force [N m], is held to them.
+    Where that force is 0 to the last bit in one run (an infinite margin, as at the
+    start of Solo12's run), it must be within the forces' tolerance of 0 in the other."""
+    np.testing.assert_array_equal(nat.weakest_edge, python.weakest_edge, err_msg=case)
+    np.testing.assert_allclose(
+        nat.acceleration_margin,
+        python.acceleration_margin,
+        rtol=FORCE_RTOL,
+        atol=FORCE_ATOL,
+        err_msg=f"{case}: acceleration margin",
+    )
+    tumble = [result.tumble_margin for result in (python, nat)]
+    weights = [
+        np.linalg.norm(result.gripper_force.sum(axis=1) + result.body_force, axis=1)
+        for result in (python, nat)
+    ]
+    finite = np.isfinite(tumble[0]) & np.isfinite(tumble[1])
+    weightless = np.isinf(tumble[0]) != np.isinf(tumble[1])
+    assert np.all(np.maximum(*weights)[weightless] <= FORCE_ATOL), case
+    np.testing.assert_array_equal(
+        tumble[1][~finite & ~weightless], tumble[0][~finite & ~weightless]
+    )
+    np.testing.assert_allclose(
+        tumble[1][finite] * weights[1][finite],
+        tumble[0][finite] * weights[0][finite],
+        rtol=FORCE_RTOL,
+        atol=FORCE_ATOL,
+        err_msg=f"{case}: tumble margin",
+    )
 
 
 CASES = {
