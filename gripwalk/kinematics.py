@@ -375,10 +375,11 @@ class NumericLegIK:
         return self.vectorised and self.geometry is not None
 
     def _solve_warm(
-        self, target: np.ndarray, guess: np.ndarray, from_seed: bool
+        self, target: np.ndarray, guess: np.ndarray, from_seed: bool, step_first: bool = False
     ) -> tuple[np.ndarray, float, bool]:
-        """One target from ``guess``, again from the seed when that fails or leaves the limits."""
-        angles, residual, ok = self._solve(target, guess)
+        """One target from ``guess``, again from the seed when that fails or leaves the
+        limits (``step_first``: :meth:`_solve`'s, for the guess)."""
+        angles, residual, ok = self._solve(target, guess, step_first)
         if (not ok or self._violation(angles) > _LIMIT_SLACK) and not from_seed:
             # lost from the warm start, or wandered onto a branch beyond the
             # limits: start again from the seed, keep the better answer
@@ -388,13 +389,24 @@ class NumericLegIK:
         return angles, residual, ok
 
     def _inverse_in_order(self, flat, guess, times, out, start, stop) -> None:
-        """The sequential solve of targets ``start:stop`` into ``out``, the first from ``guess``."""
+        """The sequential solve of targets ``start:stop`` into ``out``, the first from
+        ``guess``, the second from the first's answer, each later one from the last two
+        answers extrapolated (``2 a[i-1] - a[i-2]``: along a finely sampled path that
+        start is a step's square closer than the last answer, one Newton iteration
+        fewer) when they differ by less than ``_EXTRAPOLATE_BELOW`` in every joint, else
+        from the last answer."""
         from_seed = guess is self.seed
+        previous = None
         for i in range(start, stop):
-            angles, residual, ok = self._solve_warm(flat[i], guess, from_seed)
+            # along a finely sampled path only (scattered targets start from the last
+            # answer, as a path's first two do)
+            smooth = previous is not None and np.max(np.abs(guess - previous)) < _EXTRAPOLATE_BELOW
+            start_at = 2.0 * guess - previous if smooth else guess
+            angles, residual, ok = self._solve_warm(flat[i], start_at, from_seed, step_first=smooth)
             if not ok:
                 self._raise_unreachable(flat[i], residual, i, times)
             out[i] = angles
+            previous = None if i == start else guess
             guess, from_seed = angles, False
 
     def _inverse_batched(self, flat, guess, times) -> np.ndarray:
@@ -510,14 +522,20 @@ class NumericLegIK:
         """How far [rad] the angles lie outside the joint limits (0 inside)."""
         return float(np.max(np.maximum(self.lower - angles, angles - self.upper).clip(min=0.0)))
 
-    def _solve(self, target: np.ndarray, guess: np.ndarray) -> tuple[np.ndarray, float, bool]:
+    def _solve(
+        self, target: np.ndarray, guess: np.ndarray, step_first: bool = False
+    ) -> tuple[np.ndarray, float, bool]:
+        """Damped Newton from ``guess`` until the residual is below the tolerance.
+        ``step_first``: at least one step, even from a guess within the tolerance (an
+        extrapolated guess is not an answer: the step takes it to the answer to
+        rounding, so that the extrapolations do not drift within the tolerance)."""
         angles = np.array(guess, dtype=float)
         residual = np.inf
-        for _ in range(self.max_iterations):
+        for iteration in range(self.max_iterations):
             position, jac = self._position_and_jacobian(angles)
             error = target - position
             residual = float(np.sqrt(error @ error))
-            if residual < self.tolerance:
+            if residual < self.tolerance and (iteration > 0 or not step_first):
                 # a revolute joint's angle is defined modulo 2 pi: the turn nearest the guess
                 turns = np.round((angles - guess) / (2.0 * np.pi)) * self._revolute
                 return angles - 2.0 * np.pi * turns, residual, True
@@ -709,6 +727,10 @@ LegIK = AnalyticLegIK | NumericLegIK
 
 #: Levenberg-Marquardt damping floor [m^2] and largest step per iteration [rad].
 _DAMPING_FLOOR = 1e-10
+#: The sequential solve extrapolates the last two answers into the next start only
+#: while they differ by less than this in every joint [rad] (a walk's targets a step
+#: apart move its joints by about 1e-4 rad; scattered targets start from the last).
+_EXTRAPOLATE_BELOW = 1e-2
 _MAX_STEP = 0.5
 #: A warm-started solution this far beyond the joint limits [rad] is solved again
 #: from the seed (the plan may graze the limits, as the analytic solver allows).

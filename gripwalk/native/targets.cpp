@@ -22,7 +22,8 @@
 //     _solve_batch), its kinematics _ChainGeometry.kinematics_t, the rates by
 //     _solve3 (Cramer's rule) on the Jacobian at the answer. Each block's first
 //     target starts from the seed, as WalkPlan.joint_targets (which passes no
-//     ``initial``) does; the others from the previous answer.
+//     ``initial``) does; the second from the first's answer, the others from the
+//     last two answers extrapolated while they are close (_inverse_in_order).
 //
 // A target out of reach (or a solve that does not converge) makes gw_plan_targets
 // return 1 with the leg and the row: the Python side then computes that block with
@@ -80,6 +81,7 @@ constexpr double kTwoPi = 2.0 * kPi;
 constexpr double kDampingFloor = 1e-10;  // kinematics._DAMPING_FLOOR [m^2]
 constexpr double kMaxStep = 0.5;         // kinematics._MAX_STEP [rad]
 constexpr double kLimitSlack = 0.05;     // kinematics._LIMIT_SLACK [rad]
+constexpr double kExtrapolateBelow = 1e-2;  // kinematics._EXTRAPOLATE_BELOW [rad]
 
 // numpy's float remainder (Python's %: the sign of the divisor), for b > 0.
 double py_mod(double a, double b) {
@@ -259,10 +261,10 @@ void chain_kinematics(const Chain& g, const double* q, double* tip, double* jac)
   }
 }
 
-// NumericLegIK._solve (the iteration of _solve_batch): from ``guess``; the answer, the
-// Jacobian at it and whether it converged.
+// NumericLegIK._solve (the iteration of _solve_batch): from ``guess`` (at least one
+// step with step_first); the answer, the Jacobian at it and whether it converged.
 bool chain_solve(const Chain& g, const double* target, const double* guess, double* angles,
-                 double* jac) {
+                 double* jac, bool step_first = false) {
   double q[3] = {guess[0], guess[1], guess[2]};
   const double tol_sq = g.tolerance * g.tolerance;
   for (int it = 0; it < g.max_iterations; ++it) {
@@ -270,7 +272,7 @@ bool chain_solve(const Chain& g, const double* target, const double* guess, doub
     chain_kinematics(g, q, pos, jac);
     const double e[3] = {target[0] - pos[0], target[1] - pos[1], target[2] - pos[2]};
     const double residual_sq = e[0] * e[0] + e[1] * e[1] + e[2] * e[2];
-    if (residual_sq < tol_sq) {
+    if (residual_sq < tol_sq && (it > 0 || !step_first)) {
       // a revolute joint's angle is defined modulo 2 pi: the turn nearest the guess
       for (int i = 0; i < 3; ++i) {
         const double turns =
@@ -315,8 +317,8 @@ double violation(const Chain& g, const double* a) {
 // NumericLegIK._solve_warm: from ``guess``, again from the seed when that fails or
 // leaves the limits (unless the guess is the seed).
 bool chain_solve_warm(const Chain& g, const double* target, const double* guess, bool from_seed,
-                      double* angles, double* jac) {
-  bool ok = chain_solve(g, target, guess, angles, jac);
+                      double* angles, double* jac, bool step_first = false) {
+  bool ok = chain_solve(g, target, guess, angles, jac, step_first);
   if ((!ok || violation(g, angles) > kLimitSlack) && !from_seed) {
     double retry[3], retry_jac[9];
     if (chain_solve(g, target, g.seed, retry, retry_jac) &&
@@ -476,7 +478,8 @@ GW_TARGETS_API int gw_plan_targets(void* handle, long long k0, int n, double dt,
       targets_error = "a leg's IK is not set";
       return -1;
     }
-  std::vector<double> guess(width);  // each numeric leg's previous answer
+  // each numeric leg's last answer and the one before it
+  std::vector<double> guess(width), before(width);
   for (int i = 0; i < n; ++i) {
     const double t = static_cast<double>(k0 + i) * dt;
     double base_pos[3], base_vel[3];
@@ -511,9 +514,22 @@ GW_TARGETS_API int gw_plan_targets(void* handle, long long k0, int n, double dt,
       } else {
         const Chain& g = l.chain;
         const bool from_seed = i == 0;
-        ok = chain_solve_warm(g, rel_pos, from_seed ? g.seed : &guess[3 * k], from_seed, phi, jac);
+        // NumericLegIK._inverse_in_order's start: the seed, the last answer, then the
+        // last two extrapolated while they differ by less than kExtrapolateBelow
+        bool smooth = i >= 2;
+        for (int j = 0; j < 3 && smooth; ++j)
+          smooth = std::fabs(guess[3 * k + j] - before[3 * k + j]) < kExtrapolateBelow;
+        double start[3];
+        for (int j = 0; j < 3; ++j)
+          start[j] = from_seed ? g.seed[j]
+                     : smooth  ? 2.0 * guess[3 * k + j] - before[3 * k + j]
+                               : guess[3 * k + j];
+        ok = chain_solve_warm(g, rel_pos, start, from_seed, phi, jac, smooth);
         if (ok) {
-          for (int j = 0; j < 3; ++j) guess[3 * k + j] = phi[j];
+          for (int j = 0; j < 3; ++j) {
+            before[3 * k + j] = guess[3 * k + j];
+            guess[3 * k + j] = phi[j];
+          }
           cramer_solve3(jac, rel_vel, rate);
         }
       }
