@@ -52,13 +52,13 @@ def _interleaved(cases: dict, repeats: int, robot, terrains: dict) -> dict:
     one untimed round that warms caches and the kernel; each point's figure is its
     fastest repetition (interference from other processes only ever adds time)."""
     for key, sc in cases.items():
-        gripwalk_cost(sc, 1, robot=robot, terrain=terrains[key])
+        gripwalk_cost(sc, 1, robot=robot, terrain=terrains[key], warm_up=False)
     runs: dict = {key: [] for key in cases}
     walls: dict = {key: [] for key in cases}
     steps: dict = {}
     for _ in range(repeats):
         for key, sc in cases.items():
-            one = gripwalk_cost(sc, 1, robot=robot, terrain=terrains[key])
+            one = gripwalk_cost(sc, 1, robot=robot, terrain=terrains[key], warm_up=False)
             runs[key].append(one["us_per_step"])
             walls[key].append(one["wall_us_per_step"])
             steps[key] = one["steps"]

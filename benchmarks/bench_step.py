@@ -35,12 +35,16 @@ def gripwalk_cost(
     robot: Robot | None = None,
     terrain=None,
     backend: str = "auto",
+    warm_up: bool = True,
 ) -> dict:
     """Cost per step [us] of ``simulate(scenario, robot, terrain)``, median of ``repeats``.
 
     With ``robot`` and ``terrain`` None this is the user's call ``simulate(scenario)``,
     setup included; pass them to time the plan and the loop alone. ``backend`` is
     simulate's ("auto": the native kernel when it is built, else the Python loop).
+    ``warm_up``: one untimed call first, which fills what a process computes once for
+    all its runs (the URDF's model, a robot's contact spheres from its meshes, the
+    scenario's terrain); ``first_s`` is that call's CPU time.
 
     Returns:
         dict with ``us_per_step`` (median CPU time), ``runs`` (each run's), ``steps``,
@@ -48,6 +52,11 @@ def gripwalk_cost(
         plan, timed once apart; included in ``wall_s``).
     """
     runs, wall_runs, walls, steps = [], [], [], 0
+    first = None
+    if warm_up:
+        cpu = time.process_time()
+        simulate(scenario, robot=robot, terrain=terrain, backend=backend)
+        first = time.process_time() - cpu
     for _ in range(repeats):
         start, cpu = time.perf_counter(), time.process_time()
         result = simulate(scenario, robot=robot, terrain=terrain, backend=backend)
@@ -71,6 +80,7 @@ def gripwalk_cost(
         "setup_s": setup,
         "finite": bool(np.isfinite(result.q).all()),
         "backend": backend,
+        "first_s": first,
     }
 
 

@@ -175,9 +175,10 @@ def main(argv: list[str] | None = None) -> dict:
         sc2 = Scenario.paper_comparison_2(period=2.0)
         sc1b = Scenario.paper_comparison_1(trajectory="spline").replace(body_contact=True)
         few = max(1, min(repeats, 3))
-        out["comparison_1"] = gripwalk_cost(sc1, repeats, backend="python")
-        out["comparison_2"] = gripwalk_cost(sc2, few, backend="python")
-        out["bodies_1"] = gripwalk_cost(sc1b, few, backend="python")
+        # the Python loop's runs (10 s each) need no warm-up run
+        out["comparison_1"] = gripwalk_cost(sc1, repeats, backend="python", warm_up=False)
+        out["comparison_2"] = gripwalk_cost(sc2, few, backend="python", warm_up=False)
+        out["bodies_1"] = gripwalk_cost(sc1b, few, backend="python", warm_up=False)
         if native.available():
             out["native_1"] = gripwalk_cost(sc1, repeats, backend="native")
             out["native_2"] = gripwalk_cost(sc2, few, backend="native")
