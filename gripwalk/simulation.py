@@ -306,7 +306,7 @@ def _warn_python_fallback(reason: str) -> None:
     first = reason.splitlines()[0] if reason else "unknown reason"
     warnings.warn(
         f"the native kernel is unavailable ({first}); backend 'auto' runs the Python loop, "
-        "about 20x slower (`python -m gripwalk.native build` says why)",
+        "about 50x slower (`python -m gripwalk.native build` says why)",
         GripwalkWarning,
         stacklevel=5,
     )
