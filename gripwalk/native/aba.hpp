@@ -131,6 +131,7 @@ class Aba {
       J.mass = body.mass();
       J.lever = body.lever();
       J.rotational = body.inertia().matrix();
+      mass_ += J.mass;
     }
   }
 
@@ -153,6 +154,10 @@ class Aba {
   // (the root joint's position then; world frame).
   const Vec3& origin() const { return origin_; }
 
+  // The robot's centre of mass at the state of the last forward() (world frame;
+  // pinocchio::centerOfMass), from the bodies' centres of mass that it placed.
+  Vec3 centre_of_mass() const { return origin_ + moment_ / mass_; }
+
   // The velocity of the world point x moving with joint j's body (last forward()).
   Vec3 point_velocity(int j, const Vec3& x) const {
     const Vec6& v = ov_[j];
@@ -164,6 +169,7 @@ class Aba {
   void forward(const pinocchio::Model& model, pinocchio::Data& data, const double* q,
                const double* v) {
     const int nj = model.njoints;
+    moment_.setZero();
     for (int j = 1; j < nj; ++j) {
       const Joint& J = joints_[j];
       pinocchio::SE3& M = data.oMi[j];
@@ -222,6 +228,7 @@ class Aba {
       const Vec3 cw = oR * J.lever + op;
       const Mat3 Iw = oR * J.rotational * oR.transpose();
       const double m = J.mass;
+      moment_ += m * cw;
       Mat6& Y = Ia_[j];
       const Vec3 mc = m * cw;
       Mat3 mcx;  // m [c]x
@@ -307,6 +314,8 @@ class Aba {
   Aligned<Joint> joints_;
   Aligned<Vec6> S_, ov_, c_, pA_, U_, a_;
   Aligned<Vec3> r_;  // the joints' positions less origin_
+  Vec3 moment_ = Vec3::Zero();  // the bodies' masses times their CoMs less origin_
+  double mass_ = 0.0;
   Vec3 origin_ = Vec3::Zero();
   Aligned<Mat6> Ia_;
   std::vector<double> Dinv_;

@@ -258,7 +258,6 @@ struct Kernel {
   std::vector<Jac> jacobians;  // one 6 x nv per gripper (gw_kinematics only)
   std::vector<Force> fext;  // per joint: the external forces (world, about the origin)
   Eigen::VectorXd gen, dq, q_next;  // the generalised forces, the step, the next q
-  double mass = 0.0;  // the robot's total mass
   bool damped;        // whether any joint has viscous damping (model.damping)
 
   explicit Kernel(const Model& m, const std::vector<FrameIndex>& f)
@@ -271,8 +270,6 @@ struct Kernel {
       frame_joint.push_back(model.frames[frames[i]].parentJoint);
       frame_point.push_back(model.frames[frames[i]].placement.translation());
     }
-    for (JointIndex j = 1; j < static_cast<JointIndex>(model.njoints); ++j)
-      mass += model.inertias[j].mass();
   }
 };
 
@@ -284,8 +281,8 @@ inline void apply(Kernel& k, JointIndex j, const Vec3& x, const Vec3& f) {
   k.fext[j].angular() += (x - k.aba.origin()).cross(f);
 }
 
-// The bodies' contact at the state whose joint placements and velocities k.data holds
-// (forwardKinematics at q, v), as gripwalk.bodies.BodyTouch.generalised and
+// The bodies' contact at the state of ABA's last first pass (k.data's placements,
+// k.aba's velocities), as gripwalk.bodies.BodyTouch.generalised and
 // BodyContact.forces (same operations in the same order per sphere, the velocity of
 // a contact point from its joint's spatial velocity): adds each contact's force to
 // k.fext and returns whether any sphere touches. Commits the step's state: anchors
@@ -688,13 +685,8 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
       // velocities, in the world
       k.aba.forward(model, data, q_io, v_io);
       for (int j = 0; j < nj; ++j) k.fext[j].setZero();
-      // the centre of mass (pinocchio::centerOfMass at q)
-      Vec3 com = Vec3::Zero();
-      for (int j = 1; j < nj; ++j) {
-        const Inertia& body = model.inertias[j];
-        com += body.mass() * data.oMi[j].act(body.lever());
-      }
-      Eigen::Map<Vec3>(com_out + 3 * static_cast<std::ptrdiff_t>(s)) = com / k.mass;
+      // the centre of mass (pinocchio::centerOfMass at q), from ABA's first pass
+      Eigen::Map<Vec3>(com_out + 3 * static_cast<std::ptrdiff_t>(s)) = k.aba.centre_of_mass();
       bool over = false;
       for (int i = 0; i < nf; ++i) {
         const JointIndex j = k.frame_joint[i];
