@@ -221,6 +221,7 @@ class Terrain:
         "_knots",
         "_hull_top",
         "_top",
+        "_hull_levels",
     )
 
     def __init__(
@@ -264,6 +265,7 @@ class Terrain:
         windows = [coef[a : a + spans[0], b : b + spans[1]] for a in range(4) for b in range(4)]
         self._hull_top = np.max(windows, axis=0)
         self._top = float(self._hull_top.max())
+        self._hull_levels = None  # hull_levels(), made on first use
 
     @classmethod
     def fractal(
@@ -377,6 +379,28 @@ class Terrain:
         """The table of :meth:`ceiling` ``(len(tx) - 7, len(ty) - 7)``: per knot span,
         the largest of the 16 spline coefficients acting there [m], a read-only view."""
         return _read_only_view(self._hull_top)
+
+    @property
+    def hull_levels(self) -> tuple[NDArray[np.float64], ...]:
+        """The pyramid of :attr:`hull_top`'s maxima: level ``k`` (from 0) holds, per
+        block of ``2**(k+1) x 2**(k+1)`` entries of the table (the blocks at its far
+        edges may be smaller), their largest; shapes ``ceil(n / 2**(k+1))`` per axis,
+        down to ``(1, 1)``; read-only views (none for a ``(1, 1)`` table).
+
+        An upper bound of :meth:`ceiling` over a rectangle is then the largest of the
+        few blocks that cover its knot spans, at the level where they are at most 2 x 2,
+        whatever the terrain's resolution (the native kernel's culling of the bodies'
+        contact spheres). Made on first use and kept."""
+        if self._hull_levels is None:
+            levels, table = [], self._hull_top
+            while table.shape != (1, 1):
+                (n_x, n_y), m_x, m_y = table.shape, -(-table.shape[0] // 2), -(-table.shape[1] // 2)
+                padded = np.full((2 * m_x, 2 * m_y), -np.inf)
+                padded[:n_x, :n_y] = table
+                table = padded.reshape(m_x, 2, m_y, 2).max(axis=(1, 3))
+                levels.append(table)
+            self._hull_levels = tuple(levels)
+        return tuple(_read_only_view(a) for a in self._hull_levels)
 
     @property
     def top(self) -> float:

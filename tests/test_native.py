@@ -25,6 +25,7 @@ from gripwalk.errors import ConfigurationError, SimulationDivergedError
 from gripwalk.robot import load_robot
 from gripwalk.scenario import Scenario
 from gripwalk.simulation import make_terrain, simulate
+from gripwalk.terrain import Terrain
 
 #: Tolerances of native against python (rounding differences only).
 Q_ATOL = 1e-10
@@ -596,3 +597,20 @@ def test_the_kernels_aba_checks_its_arguments(kernel, robot):
         kernel_model.aba(np.zeros(nq), np.zeros(nv), np.zeros(nv), np.zeros((2, 6)))
     with pytest.raises(native.NativeError, match="q, v, tau must have"):
         kernel_model.aba(np.zeros(nq - 1), np.zeros(nv), np.zeros(nv))
+
+
+def test_the_kernel_checks_the_terrains_pyramid(kernel, robot):
+    from types import SimpleNamespace
+
+    terrain = Terrain.fractal(seed=3, resolution=40)
+    kernel_model = native.NativeModel(robot.model, robot.gripper_frame_ids, np.zeros(3))
+    kernel_model.set_ground(terrain, 1e4, 10.0)  # the terrain's own pyramid passes
+    fields = ("spline", "extent", "hull_top", "top")
+    for levels, why in [
+        (terrain.hull_levels[:-1], "does not match"),  # no 1 x 1 level
+        (terrain.hull_levels[1:], "does not match"),  # a level left out
+        (terrain.hull_levels + (terrain.hull_levels[-1],), "past 1 x 1"),
+    ]:
+        fake = SimpleNamespace(**{f: getattr(terrain, f) for f in fields}, hull_levels=levels)
+        with pytest.raises(native.NativeError, match=why):
+            kernel_model.set_ground(fake, 1e4, 10.0)

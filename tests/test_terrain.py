@@ -188,6 +188,25 @@ def test_ceiling_bounds_the_height_from_above() -> None:
         assert np.all(ceiling <= terrain.heights.max() + np.ptp(terrain.heights))
 
 
+@pytest.mark.parametrize(("nx", "ny"), [(64, 64), (33, 90), (8, 8)])
+def test_hull_levels_hold_the_largest_entry_of_each_block(nx: int, ny: int) -> None:
+    x, y = np.linspace(0.0, 1.0, nx), np.linspace(0.0, 0.5, ny)
+    rng = np.random.default_rng(nx * ny)
+    terrain = Terrain(x, y, rng.normal(0.0, 0.01, (nx, ny)))
+    table, levels = terrain.hull_top, terrain.hull_levels
+    assert levels[-1].shape == (1, 1) and levels[-1][0, 0] == terrain.top
+    for k, level in enumerate(levels):
+        b = 2 ** (k + 1)  # each entry: the largest of a b x b block of the table
+        expected = [
+            [table[i : i + b, j : j + b].max() for j in range(0, table.shape[1], b)]
+            for i in range(0, table.shape[0], b)
+        ]
+        np.testing.assert_array_equal(level, expected)
+        assert not level.flags.writeable
+    assert terrain.hull_levels[0] is not levels[0]  # views of the one pyramid made
+    assert np.shares_memory(terrain.hull_levels[0], levels[0])
+
+
 def test_contains(rough: Terrain) -> None:
     x0, x1, y0, y1 = rough.extent
     inside = rough.contains([x0, x1, 0.1, x1 + 1e-9, 0.1], [y0, y1, 0.0, 0.0, math.nan])

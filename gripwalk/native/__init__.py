@@ -70,7 +70,7 @@ SOURCES = (SOURCE, TARGETS_SOURCE, MARGINS_SOURCE)
 #: The headers the sources include (hashed into the cache key with them).
 HEADERS = (Path(__file__).with_name("aba.hpp"),)
 #: Must match ``gw_abi_version`` in step.cpp.
-ABI_VERSION = 9
+ABI_VERSION = 10
 #: Must match ``gw_targets_version`` in targets.cpp.
 TARGETS_VERSION = 1
 #: Must match ``gw_margins_version`` in margins.cpp.
@@ -290,7 +290,7 @@ def _declare(lib: ctypes.CDLL) -> None:
     c_double, c_int = ctypes.c_double, ctypes.c_int
     lib.gw_set_ground.restype = c_int
     lib.gw_set_ground.argtypes = [ctypes.c_void_p, c_int, _D, c_int, _D, _D, _D, _D]
-    lib.gw_set_ground.argtypes += [c_double] * 3
+    lib.gw_set_ground.argtypes += [c_double] * 3 + [c_int, _I, ctypes.POINTER(_D)]
     lib.gw_set_bodies.restype = c_int
     lib.gw_set_bodies.argtypes = [ctypes.c_void_p, c_int, _I, _D, _D, _I, c_int, c_int, _I, _D]
     lib.gw_set_bodies.argtypes += [c_double] * 3
@@ -563,7 +563,11 @@ class NativeModel:
         hull = _doubles(terrain.hull_top)
         if hull.shape != (tx.size - 7, ty.size - 7):
             raise NativeError("the terrain's hull-top table does not match its spline")
-        self._ground = (tx, ty, coef, extent, hull)  # the kernel reads coef and hull in place
+        levels = [_doubles(a) for a in terrain.hull_levels]
+        shapes = _ints([a.shape for a in levels])
+        pointers = (_D * max(len(levels), 1))(*(_ptr(a) for a in levels))
+        # the kernel reads coef, hull and the levels in place
+        self._ground = (tx, ty, coef, extent, hull, levels, shapes, pointers)
         code = self._lib.gw_set_ground(
             self._handle,
             tx.size,
@@ -576,6 +580,9 @@ class NativeModel:
             float(terrain.top),
             float(stiffness),
             float(damping),
+            len(levels),
+            _ptr(shapes, _I),
+            pointers,
         )
         if code != 0:
             raise NativeError(

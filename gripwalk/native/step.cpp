@@ -85,8 +85,9 @@ struct Surface {
   const double* hull = nullptr;  // Terrain.ceiling's table, hull_nx x hull_ny, the caller's
   int hull_nx = 0, hull_ny = 0;
   // the table's maxima over blocks of 2^k x 2^k entries, k = 1, 2, ... (level k - 1),
-  // each level row-major with ceil(hull_ny / 2^k) columns
-  std::vector<std::vector<double>> levels;
+  // each level row-major with ceil(hull_ny / 2^k) columns (Terrain.hull_levels, the
+  // caller's)
+  std::vector<const double*> levels;
   std::vector<int> level_ny;
   double top = 0;  // its largest entry (Terrain.top)
   bool set = false;
@@ -187,36 +188,13 @@ double ceiling_over(const Surface& g, double x0, double x1, double y0, double y1
   for (std::size_t level = 0; level < g.levels.size() && (i1 - i0 > 1 || j1 - j0 > 1);
        ++level) {
     i0 /= 2, i1 /= 2, j0 /= 2, j1 /= 2;
-    table = g.levels[level].data();
+    table = g.levels[level];
     ny = g.level_ny[level];
   }
   double top = -std::numeric_limits<double>::infinity();
   for (int i = i0; i <= i1; ++i)
     for (int j = j0; j <= j1; ++j) top = std::max(top, table[static_cast<std::size_t>(i) * ny + j]);
   return top;
-}
-
-// The pyramid of the hull table's maxima (Surface::levels), down to one entry.
-void build_levels(Surface& g) {
-  g.levels.clear();
-  g.level_ny.clear();
-  const double* below = g.hull;
-  int nx = g.hull_nx, ny = g.hull_ny;
-  while (nx > 1 || ny > 1) {
-    const int mx = (nx + 1) / 2, my = (ny + 1) / 2;
-    std::vector<double> level(static_cast<std::size_t>(mx) * my,
-                              -std::numeric_limits<double>::infinity());
-    for (int i = 0; i < nx; ++i)
-      for (int j = 0; j < ny; ++j) {
-        double& block = level[static_cast<std::size_t>(i / 2) * my + j / 2];
-        block = std::max(block, below[static_cast<std::size_t>(i) * ny + j]);
-      }
-    g.levels.push_back(std::move(level));
-    g.level_ny.push_back(my);
-    below = g.levels.back().data();
-    nx = mx;
-    ny = my;
-  }
 }
 
 // The contact spheres of the bodies (gripwalk.bodies.ContactSpheres) and their law
@@ -390,7 +368,7 @@ thread_local std::string last_error;
 // The message of the last failed call in this thread (empty if none).
 GW_API const char* gw_last_error() { return last_error.c_str(); }
 
-GW_API int gw_abi_version() { return 9; }
+GW_API int gw_abi_version() { return 10; }
 
 // A model from its joints (in Pinocchio's order, the universe excluded) and its
 // gripper frames. Joint types: 0 free flyer, 1 RX, 2 RY, 3 RZ, 4 revolute about
@@ -455,25 +433,43 @@ GW_API void* gw_create(int n_joints, const int* parents, const int* types, const
 // The terrain: knots tx (n_tx), ty (n_ty), coefficients ((n_tx - 4) x (n_ty - 4),
 // row-major), the extent (x0, x1, y0, y1), its hull-top table (Terrain.ceiling:
 // (n_tx - 7) x (n_ty - 7), row-major) and its largest entry top (Terrain.top), and
-// the ground's push: stiffness K [N/m], damping D [N s/m]. The coefficients and the
-// hull table stay the caller's (not copied): they must outlive the kernel's use.
-// Returns 0, or -1 on bad sizes (see gw_last_error).
+// the ground's push: stiffness K [N/m], damping D [N s/m]; the n_levels levels of the
+// hull table's pyramid of maxima (Terrain.hull_levels), each row-major, of shapes
+// level_shape (n_levels x 2): each halves the one below, rounded up, down to 1 x 1.
+// The coefficients, the hull table and the levels stay the caller's (not copied):
+// they must outlive the kernel's use. Returns 0, or -1 on bad sizes (see
+// gw_last_error).
 GW_API int gw_set_ground(void* handle, int n_tx, const double* tx, int n_ty, const double* ty,
                          const double* coef, const double* extent, const double* hull,
-                         double top, double K, double D) {
+                         double top, double K, double D, int n_levels, const int* level_shape,
+                         const double* const* levels) {
   last_error.clear();
   if (n_tx < 8 || n_ty < 8) {
     last_error = "the terrain spline needs at least 8 knots per axis";
     return -1;
   }
+  int nx = n_tx - 7, ny = n_ty - 7, k = 0;
+  for (; nx > 1 || ny > 1; ++k) {
+    nx = (nx + 1) / 2, ny = (ny + 1) / 2;
+    if (k >= n_levels || level_shape[2 * k] != nx || level_shape[2 * k + 1] != ny) {
+      last_error = "the hull table's pyramid does not match the terrain's spline";
+      return -1;
+    }
+  }
+  if (k != n_levels) {
+    last_error = "the hull table's pyramid has levels past 1 x 1";
+    return -1;
+  }
   Surface& g = static_cast<Kernel*>(handle)->ground;
+  g.levels.assign(levels, levels + n_levels);
+  g.level_ny.resize(n_levels);
+  for (int i = 0; i < n_levels; ++i) g.level_ny[i] = level_shape[2 * i + 1];
   g.tx.assign(tx, n_tx);
   g.ty.assign(ty, n_ty);
   g.coef = coef;
   g.hull_nx = n_tx - 7;
   g.hull_ny = n_ty - 7;
   g.hull = hull;
-  build_levels(g);
   g.top = top;
   g.K = K;
   g.D = D;
