@@ -614,3 +614,46 @@ def test_the_kernel_checks_the_terrains_pyramid(kernel, robot):
         fake = SimpleNamespace(**{f: getattr(terrain, f) for f in fields}, hull_levels=levels)
         with pytest.raises(native.NativeError, match=why):
             kernel_model.set_ground(fake, 1e4, 10.0)
+
+
+def test_the_kernels_run_checks_its_arrays_at_every_call(kernel, robot):
+    """run() keeps the arrays it checked (a run passes the same ones at every segment),
+    yet a short array, a row past the end or an array reshaped in place since is
+    still refused, and a segment from a row writes that row on."""
+    model = native.NativeModel(robot.model, robot.gripper_frame_ids, np.zeros(3))
+    q = np.array(robot.stance().q, dtype=float)
+    v = np.zeros(robot.model.nv)
+    n, n_act = 20, len(robot.joint_v_index)
+    phi, rate = np.tile(q[robot.joint_q_index], (n, 1)), np.zeros((n, n_act))
+    jq = np.ascontiguousarray(robot.joint_q_index, dtype=np.intc)
+    jv = np.ascontiguousarray(robot.joint_v_index, dtype=np.intc)
+    anchor, _ = model.kinematics(q, v)
+    held = np.ones(4)
+    out = (np.zeros((n, 19)), np.zeros((n, 18)), np.zeros((n, 4, 3)), np.zeros((n, 4, 3)))
+    out += (np.zeros((n, n_act)),)
+    gaps, com = np.zeros((n, 4)), np.zeros((n, 3))
+    gains = (1e3, 10.0, 3.0, 0.1, 0.0, 1e-3, 1e6, 1e6)
+
+    def run(steps, row=0, **arrays):
+        a = dict(phi=phi, rate=rate, out=out, gaps=gaps, com=com) | arrays
+        qq, vv = q.copy(), v.copy()
+        return model.run(
+            steps, qq, vv, a["phi"], a["rate"], jq, jv, anchor, held, gains,
+            a["out"], a["gaps"], a["com"], row=row,
+        )  # fmt: skip
+
+    assert run(5, row=15) == (5, 0)
+    assert np.all(out[0][:15] == 0.0) and np.all(out[0][15:, 6] != 0.0)  # rows 15..19 only
+    np.testing.assert_array_equal(out[0][15], q)  # the state before the segment's first step
+    with pytest.raises(native.NativeError, match=r"phi must be .*>= 21"):
+        run(6, row=15)  # one row past the end
+    with pytest.raises(native.NativeError, match=r"gaps must be .*\('>= 1', 4\), got \(20, 3\)"):
+        run(1, gaps=np.zeros((n, 3)))
+    with pytest.raises(native.NativeError, match="com must be a C-contiguous float64"):
+        run(1, com=np.zeros((n, 3), dtype=np.float32))
+    with pytest.raises(native.NativeError, match="n and row must be >= 0"):
+        run(1, row=-1)
+    assert run(n) == (n, 0)
+    gaps.shape = (n, 2, 2)  # the same array object, reshaped in place
+    with pytest.raises(native.NativeError, match="gaps must be"):
+        run(1)

@@ -297,9 +297,12 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.gw_set_grip.restype = c_int
     lib.gw_set_grip.argtypes = [ctypes.c_void_p, c_int, c_double, c_double, c_double, _D]
     lib.gw_run.restype = c_int
-    lib.gw_run.argtypes = [ctypes.c_void_p, c_int, _D, _D, _D, _D, c_int, _I, _I, _D, _D, c_int]
-    lib.gw_run.argtypes += [c_double] * 8 + [_D, _D, _D, _D, _D, _D, _D]
-    lib.gw_run.argtypes += [c_int, _D, _B, _D, _D, _L, _B, _I]
+    # gw_run's arrays go as addresses (NativeModel.run checks them): no ctypes object
+    # per array and call
+    address = ctypes.c_void_p
+    lib.gw_run.argtypes = [address, c_int] + [address] * 4 + [c_int] + [address] * 4 + [c_int]
+    lib.gw_run.argtypes += [c_double] * 8 + [address] * 7
+    lib.gw_run.argtypes += [c_int] + [address] * 6 + [_I]
     # targets.cpp: the joint targets of a walk plan
     lib.gw_targets_version.restype = c_int
     lib.gw_plan_last_error.restype = ctypes.c_char_p
@@ -500,6 +503,10 @@ class NativeModel:
         self.nq, self.nv = lib.gw_nq(self._handle), lib.gw_nv(self._handle)
         self.n_frames = len(frames)
         self._n_joints = n
+        self._addresses: dict = {}  # run()'s checked arrays and their addresses
+        self._indices_checked = None
+        self._stop = ctypes.c_int(0)
+        self._stop_ref = ctypes.byref(self._stop)
         if (self.nq, self.nv) != (model.nq, model.nv):
             raise NativeError(f"native model has nq, nv = {self.nq}, {self.nv}")
         # the rebuilt model must place the grippers where Pinocchio does
@@ -666,96 +673,134 @@ class NativeModel:
         com,
         ground=0,
         bodies=None,
+        row=0,
     ) -> tuple[int, int]:
         """Advance ``n`` Euler steps from (q, v) (float64 contiguous, updated in place).
+
+        The arrays of rows (phi, rate, out, gaps, com, the bodies' rows) are read and
+        written from their row ``row`` on, rows ``row`` .. ``row + n - 1`` for the
+        steps (a driver passes its blocks whole, with the segment's first row).
 
         Args:
             n: steps at most.
             q, v: the state, overwritten by the state after the last step done.
-            phi, rate: (>= n, n_act) joint targets per step, C-contiguous.
+            phi, rate: (>= row + n, n_act) joint targets per step, C-contiguous.
             jq, jv: actuated joints' indices in q and v (intc arrays).
             anchor: (n_frames, 3) rest points; held: (n_frames,) 1.0 or 0.0.
             gains: (K, D, kp, kd, limit or 0, dt, holding_sq, divergence_sq).
-            out: (q_out, v_out, positions, forces, torques) arrays of >= n rows.
-            gaps: (>= n, n_frames) each step's gripper depths below the ground
+            out: (q_out, v_out, positions, forces, torques) arrays of >= row + n rows.
+            gaps: (>= row + n, n_frames) each step's gripper depths below the ground
                 (:meth:`gripwalk.terrain.Terrain.depth_below`; -inf everywhere before
                 :meth:`set_ground`).
-            com: (>= n, 3) each step's centre of mass (at the state before the step).
+            com: (>= row + n, 3) each step's centre of mass (at the state before the
+                step).
             ground: 0 no ground's push, 1 on the grippers that hold nothing, 2 on
                 every gripper (the push of the terrain given to :meth:`set_ground`).
             bodies: None, or the bodies' contact (:meth:`set_bodies`): its state
                 ``(anchors (n_spheres, 3) float64, sticking (n_spheres,) bool)``,
                 updated in place after each step, and each step's rows ``(total
-                force (>= n, 3), largest depth (>= n,), deepest sphere (>= n,) int64,
-                touching bodies (>= n, n_bodies) bool)``: six arrays.
+                force (>= row + n, 3), largest depth (>= row + n,), deepest sphere
+                (>= row + n,) int64, touching bodies (>= row + n, n_bodies) bool)``:
+                six arrays.
+            row: the first row of the arrays of rows for the first step.
 
         Returns:
             (steps done, why it stopped: 0 all done, 1 force above the holding
             force, 2 divergence).
         """
-        n = int(n)
-        _check("q", q, (self.nq,))
-        _check("v", v, (self.nv,))
-        _check("jq", jq, (jv.size,), np.intc)
-        _check("jv", jv, (jq.size,), np.intc)
-        _check("anchor", anchor, (self.n_frames, 3))
-        _check("held", held, (self.n_frames,))
-        for name, array in (("phi", phi), ("rate", rate)):
-            _check(name, array, (jv.size,), rows=n)
-        shapes = ((self.nq,), (self.nv,), (self.n_frames, 3), (self.n_frames, 3), (jv.size,))
-        for name, array, shape in zip(
-            ("q_out", "v_out", "positions", "forces", "torques"), out, shapes, strict=True
-        ):
-            _check(name, array, shape, rows=n)
-        _check("gaps", gaps, (self.n_frames,), rows=n)
-        _check("com", com, (3,), rows=n)
-        if not (np.all((jq >= 0) & (jq < self.nq)) and np.all((jv >= 0) & (jv < self.nv))):
-            raise NativeError("jq, jv must index q and v")
+        n, row = int(n), int(row)
+        if n < 0 or row < 0:
+            raise NativeError(f"n and row must be >= 0, got n = {n}, row = {row}")
+        need = row + n
+        at = self._address
+        n_act, nf = jv.size if isinstance(jv, np.ndarray) else -1, self.n_frames
+        addresses = [
+            at("q", q, (self.nq,)),
+            at("v", v, (self.nv,)),
+            at("phi", phi, (n_act,), rows=need, row=row),
+            at("rate", rate, (n_act,), rows=need, row=row),
+            at("jq", jq, (n_act,), np.intc),
+            at("jv", jv, (n_act,), np.intc),
+            at("anchor", anchor, (nf, 3)),
+            at("held", held, (nf,)),
+        ]
+        if jq is not self._indices_checked:  # jq and jv are the run's: checked once
+            if not (np.all((jq >= 0) & (jq < self.nq)) and np.all((jv >= 0) & (jv < self.nv))):
+                raise NativeError("jq, jv must index q and v")
+            self._indices_checked = jq
+        shapes = ((self.nq,), (self.nv,), (nf, 3), (nf, 3), (n_act,))
+        names = ("q_out", "v_out", "positions", "forces", "torques")
+        rows_out = [
+            at(name, array, shape, rows=need, row=row)
+            for name, array, shape in zip(names, out, shapes, strict=True)
+        ]
+        rows_out.append(at("gaps", gaps, (nf,), rows=need, row=row))
+        rows_out.append(at("com", com, (3,), rows=need, row=row))
         if bodies is None:
             body_args = (0, None, None, None, None, None, None)
         else:
             if not hasattr(self, "n_spheres"):
                 raise NativeError("bodies given to run() before set_bodies()")
             anchors, sticking, total, depth, deep, touch = bodies
-            _check("anchors", anchors, (self.n_spheres, 3))
-            _check("sticking", sticking, (self.n_spheres,), np.bool_)
-            _check("body force", total, (3,), rows=n)
-            _check("depth", depth, (), rows=n)
-            _check("deep", deep, (), np.int64, rows=n)
-            _check("touch", touch, (self.n_bodies,), np.bool_, rows=n)
             body_args = (
                 1,
-                _ptr(anchors),
-                _ptr(sticking, _B),
-                _ptr(total),
-                _ptr(depth),
-                _ptr(deep, _L),
-                _ptr(touch, _B),
+                at("anchors", anchors, (self.n_spheres, 3)),
+                at("sticking", sticking, (self.n_spheres,), np.bool_),
+                at("body force", total, (3,), rows=need, row=row),
+                at("depth", depth, (), rows=need, row=row),
+                at("deep", deep, (), np.int64, rows=need, row=row),
+                at("touch", touch, (self.n_bodies,), np.bool_, rows=need, row=row),
             )
-        stop = ctypes.c_int(0)
+        q_a, v_a, phi_a, rate_a, jq_a, jv_a, anchor_a, held_a = addresses
         done = self._lib.gw_run(
             self._handle,
-            int(n),
-            _ptr(q),
-            _ptr(v),
-            _ptr(phi),
-            _ptr(rate),
-            int(jq.size),
-            _ptr(jq, _I),
-            _ptr(jv, _I),
-            _ptr(anchor),
-            _ptr(held),
+            n,
+            q_a,
+            v_a,
+            phi_a,
+            rate_a,
+            n_act,
+            jq_a,
+            jv_a,
+            anchor_a,
+            held_a,
             int(ground),
             *gains,
-            *(_ptr(a) for a in out),
-            _ptr(gaps),
-            _ptr(com),
+            *rows_out,
             *body_args,
-            ctypes.byref(stop),
+            self._stop_ref,
         )
         if done < 0:
             raise NativeError(f"the native step failed: {self._lib.gw_last_error()!r}")
-        return int(done), int(stop.value)
+        return int(done), int(self._stop.value)
+
+    #: At most this many arrays' addresses are kept (:meth:`_address`).
+    _ADDRESSES_KEPT = 32
+
+    def _address(self, name, array, shape, dtype=np.float64, rows=None, row=0) -> int:
+        """The address of ``array``'s row ``row`` (its start without ``rows``), once
+        :func:`_check` has passed it (shape ``shape``, or ``(>= rows, *shape)``).
+
+        The check and the address are made once per array object and kept (with the
+        array, so that its id is not reused) for the calls after: a run passes the
+        same arrays at every segment. Only the number of rows is checked again."""
+        seen = self._addresses.get(id(array))
+        wanted = (shape, dtype, rows is None)
+        if (
+            seen is None
+            or seen[1] != wanted
+            or array.shape != seen[4]  # (its shape or dtype set in place since)
+            or array.dtype != seen[5]
+        ):
+            _check(name, array, shape, dtype, rows=rows)
+            if len(self._addresses) >= self._ADDRESSES_KEPT:
+                self._addresses.clear()
+            row_bytes = array.strides[0] if rows is not None else 0
+            seen = (array, wanted, array.ctypes.data, row_bytes, array.shape, array.dtype)
+            self._addresses[id(array)] = seen
+        if rows is not None and array.shape[0] < rows:
+            _check(name, array, shape, dtype, rows=rows)  # raises: too few rows
+        return seen[2] + row * seen[3]
 
 
 def _check(name, array, shape, dtype=np.float64, rows=None) -> None:

@@ -94,21 +94,22 @@ class NativeStepper:
         bodies = None
         if self.bodies is not None:
             touch = run.touch
-            bodies = (touch.anchors, touch.sticking, *(a[row:] for a in self.bodies))
+            bodies = (touch.anchors, touch.sticking, *self.bodies)
         return self.kernel.run(
             n,
             run.q,
             run.v,
-            run.phi_des[row:],
-            run.rate_des[row:],
+            run.phi_des,
+            run.rate_des,
             run.jq,
             run.jv,
             run.anchor,
             run.held,
             self.gains,
-            tuple(a[row:] for a in run.block),
-            run.block_gap[row:],
-            run.block_com[row:],
+            run.block,
+            run.block_gap,
+            run.block_com,
             self.ground,
             bodies,
+            row,
         )
