@@ -156,7 +156,10 @@ def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5, help="repetitions of the main timings")
     parser.add_argument(
-        "--scaling-repeats", type=int, default=3, help="repetitions of each scaling point"
+        "--scaling-repeats", type=int, default=7, help="repetitions of each scaling point"
+    )
+    parser.add_argument(
+        "--thread-repeats", type=int, default=5, help="repetitions of the threads' speed-up"
     )
     parser.add_argument("--quick", action="store_true", help="one repetition, no memory run")
     parser.add_argument("--no-memory", action="store_true", help="skip the 60 s memory run")
@@ -196,7 +199,7 @@ def main(argv: list[str] | None = None) -> dict:
     if native.available():
         out["agreement"] = _agreement()
     out["sweep"] = _sweep(args.sweep_runs)
-    out["threads"] = _threads(args.sweep_runs, 1 if args.quick else 3)
+    out["threads"] = _threads(args.sweep_runs, 1 if args.quick else args.thread_repeats)
     out["elapsed_s"] = time.perf_counter() - t0
 
     # --- the table ---------------------------------------------------------------
