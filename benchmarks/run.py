@@ -41,6 +41,7 @@ for _var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
 import argparse  # noqa: E402
 import json  # noqa: E402
 import platform  # noqa: E402
+import statistics  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from contextlib import contextmanager  # noqa: E402
@@ -106,6 +107,39 @@ def _mujoco(n_steps, repeats):
     from bench_mujoco import mujoco_cost
 
     return mujoco_cost(Scenario.paper_comparison_1(), n_steps=n_steps, repeats=repeats)
+
+
+def _native_case(scenario: Scenario, backend: str = "native"):
+    """A case of :func:`round_robin`: ``simulate(scenario)`` on ``backend``, an untimed
+    warm-up call before the first repetition."""
+    return lambda repeats, first: gripwalk_cost(scenario, repeats, backend=backend, warm_up=first)
+
+
+def round_robin(cases: dict, repeats: int) -> dict:
+    """Time the cases one repetition each in turn, ``repeats`` rounds, so that drift of
+    the machine's speed affects them alike (their ratios are the targets).
+
+    ``cases`` maps a name to ``f(repeats, first)`` that returns a cost dict of
+    ``repeats`` repetitions (``first``: its first call, which may warm up). The
+    rounds' dicts are merged: ``runs`` concatenated and ``us_per_step`` their median,
+    the other per-repetition figures (``wall_us_per_step``, ``wall_s``,
+    ``bulk_us``) their medians, ``finite`` all of them, the rest the first round's."""
+    rounds: dict[str, list[dict]] = {name: [] for name in cases}
+    for i in range(max(1, repeats)):
+        for name, case in cases.items():
+            rounds[name].append(case(1, i == 0))
+    merged = {}
+    for name, results in rounds.items():
+        one = dict(results[0])
+        one["runs"] = [run for result in results for run in result["runs"]]
+        one["us_per_step"] = statistics.median(one["runs"])
+        for key in ("wall_us_per_step", "wall_s", "bulk_us"):
+            if key in one:
+                one[key] = statistics.median(result[key] for result in results)
+        if "finite" in one:
+            one["finite"] = all(result["finite"] for result in results)
+        merged[name] = one
+    return merged
 
 
 def _agreement() -> dict:
@@ -182,15 +216,23 @@ def main(argv: list[str] | None = None) -> dict:
         out["comparison_1"] = gripwalk_cost(sc1, repeats, backend="python", warm_up=False)
         out["comparison_2"] = gripwalk_cost(sc2, few, backend="python", warm_up=False)
         out["bodies_1"] = gripwalk_cost(sc1b, few, backend="python", warm_up=False)
+        # the rows whose ratios are targets, round-robin (one repetition of each in
+        # turn, so that a slow spell of the machine hits them alike): the native
+        # comparisons against MuJoCo; Solo12 (numeric IK) against the paper robot
+        # (analytic IK), the same default scenario otherwise, the default backend, as
+        # `gripwalk simulate [--robot solo12]`
+        cases = {}
         if native.available():
-            out["native_1"] = gripwalk_cost(sc1, repeats, backend="native")
-            out["native_2"] = gripwalk_cost(sc2, few, backend="native")
-            out["native_bodies_1"] = gripwalk_cost(sc1b, repeats, backend="native")
-        # Solo12 (numeric IK) against the paper robot (analytic IK), the same default
-        # scenario otherwise, the default backend, as `gripwalk simulate [--robot solo12]`
-        out["paper_default"] = gripwalk_cost(Scenario(), few)
-        out["solo12"] = gripwalk_cost(Scenario(robot="solo12"), few)
-        out["mujoco"] = _mujoco(out["comparison_1"]["steps"], repeats)
+            cases["native_1"] = _native_case(sc1)
+            cases["native_2"] = _native_case(sc2)
+            cases["native_bodies_1"] = _native_case(sc1b)
+        cases["paper_default"] = _native_case(Scenario(), backend="auto")
+        cases["solo12"] = _native_case(Scenario(robot="solo12"), backend="auto")
+        if _mujoco(100, 1) is not None:  # installed (a short warm-up call)
+            n_mujoco = out["comparison_1"]["steps"]
+            cases["mujoco"] = lambda r, first: _mujoco(n_mujoco, r)
+        out.update(round_robin(cases, repeats if native.available() else few))
+        out.setdefault("mujoco", None)
         out["floor"] = floor_cost(n_steps=20000, repeats=repeats)
         out["cycles"] = cycles_scaling(repeats=scaling_repeats)
         out["terrain"] = terrain_scaling(repeats=scaling_repeats)

@@ -125,3 +125,25 @@ def test_the_targets_table_says_met_and_not_met(capsys):
     }
     printed = capsys.readouterr().out
     assert printed.count("NOT MET") == 4 and printed.count("MET") == 8
+
+
+def test_round_robin_interleaves_the_cases_and_merges_their_repetitions():
+    import run
+
+    calls = []
+
+    def case(name, cost):
+        def f(repeats, first):
+            calls.append((name, repeats, first))
+            cost["i"] += 1
+            us = cost["base"] + cost["i"]
+            return {"us_per_step": us, "runs": [us], "wall_us_per_step": 2 * us, "finite": True}
+
+        return f
+
+    a, b = {"base": 10.0, "i": 0}, {"base": 20.0, "i": 0}
+    out = run.round_robin({"a": case("a", a), "b": case("b", b)}, 3)
+    assert calls == [("a", 1, True), ("b", 1, True)] + [("a", 1, False), ("b", 1, False)] * 2
+    assert out["a"]["runs"] == [11.0, 12.0, 13.0] and out["a"]["us_per_step"] == 12.0
+    assert out["b"]["us_per_step"] == 22.0 and out["b"]["wall_us_per_step"] == 44.0
+    assert out["a"]["finite"]
