@@ -434,11 +434,16 @@ def main(argv: list[str] | None = None) -> dict:
         value = sweep.get("speedup", sweep.get("speed_up"))
         if isinstance(value, (int, float)) and "serial_s" in sweep:
             text = (
-                f"{value:.2f}x (serial {sweep['serial_s']:.2f} s, parallel "
+                f"{value:.2f}x (serial {sweep['serial_s']:.2f} s, default executor "
                 f"{sweep['parallel_s']:.2f} s on {sweep.get('cpu_count')} CPUs; target "
                 f"{sweep.get('target')}x: {'met' if sweep.get('meets_target') else 'NOT met'}; "
                 f"tables identical: {sweep.get('identical')})"
             )
+            if "processes_s" in sweep:
+                text += (
+                    f"; on 2 processes {sweep['processes_speedup']:.2f}x "
+                    f"({sweep['processes_s']:.2f} s, their start-up included)"
+                )
         elif isinstance(value, (int, float)):
             text = f"{value:.2f}x"
         else:

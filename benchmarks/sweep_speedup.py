@@ -1,12 +1,16 @@
-"""Speed-up of a sweep on local worker processes against the same sweep run serially.
+"""Speed-up of a sweep on 2 workers against the same sweep run serially.
 
 Runs ``n_runs`` real simulations (the paper's Comparison I, spline, 8.25 s
-simulated at dt = 2e-4 s: about half a second each with the native backend, one
-terrain seed each) once with ``executor="serial"`` and once with
-``executor="processes"`` on ``workers`` processes, checks that both give the same
-table, and reports the wall-clock times. The parallel time includes starting the
+simulated at dt = 2e-4 s: about 0.2 s each with the native backend, one terrain
+seed each) with ``executor="serial"``, with the default executor ``"local"``
+(native jobs on threads of this process, :func:`gripwalk.simulate_many`) and with
+``executor="processes"`` (worker processes, for the Python loop's jobs that hold
+the GIL), each on ``workers`` workers, checks that all give the same table, and
+reports the wall-clock times. Target: the default executor at least 1.7x on 2
+workers, on an otherwise idle machine. The processes' time includes starting the
 workers (forked from a server that imports gripwalk, Pinocchio and SciPy once:
-about a second). Target: at least 1.7x on 2 workers, on an otherwise idle machine.
+about a second, a sixth of the serial sweep's time now that a run takes 0.2 s),
+which keeps them below it; it is reported beside.
 
 Run standalone::
 
@@ -48,12 +52,17 @@ def sweep_speedup(n_runs: int = 32, workers: int = 2) -> dict:
     serial = sweep(base, grid, executor="serial", progress=False)
     serial_s = time.perf_counter() - start
 
-    start = time.perf_counter()  # the workers' start-up counts
-    parallel = sweep(base, grid, executor="processes", workers=workers, progress=False)
+    start = time.perf_counter()
+    parallel = sweep(base, grid, workers=workers, progress=False)  # executor "local"
     parallel_s = time.perf_counter() - start
+
+    start = time.perf_counter()  # the workers' start-up counts
+    processes = sweep(base, grid, executor="processes", workers=workers, progress=False)
+    processes_s = time.perf_counter() - start
 
     try:
         pd.testing.assert_frame_equal(serial, parallel)
+        pd.testing.assert_frame_equal(serial, processes)
         identical = True
     except AssertionError:
         identical = False
@@ -64,8 +73,10 @@ def sweep_speedup(n_runs: int = 32, workers: int = 2) -> dict:
         "cpu_count": os.cpu_count(),
         "serial_s": round(serial_s, 3),
         "parallel_s": round(parallel_s, 3),
+        "processes_s": round(processes_s, 3),
         "per_run_s": round(serial_s / n_runs, 4),
         "speedup": round(speedup, 3),
+        "processes_speedup": round(serial_s / processes_s, 3),
         "efficiency": round(speedup / workers, 3),
         "target": TARGET_SPEEDUP,
         "meets_target": speedup >= TARGET_SPEEDUP,
@@ -85,6 +96,8 @@ def main() -> None:
         f"{result['n_runs']} runs: serial {result['serial_s']:.2f} s, {result['workers']} "
         f"workers {result['parallel_s']:.2f} s -> speed-up {result['speedup']:.2f}x "
         f"(target {TARGET_SPEEDUP}x: {'met' if result['meets_target'] else 'NOT met'}); "
+        f"{result['workers']} processes {result['processes_s']:.2f} s -> "
+        f"{result['processes_speedup']:.2f}x; "
         f"load average "
         f"{result['load_average_before']:.1f} on {result['cpu_count']} CPUs"
     )
