@@ -38,18 +38,22 @@ using RowMat3 = Eigen::Matrix<double, 3, 3, Eigen::RowMajor>;
 using Jac = Eigen::Matrix<double, 6, Eigen::Dynamic>;
 
 // A spline's knots along one axis, with a guess of where x falls among them: the
-// knots of a regular grid's spline are evenly spaced inside, so the index
-// (x - front) / step is within a knot or two of the answer, which a short walk then
-// finds exactly (std::upper_bound's answer, for any knots: far off, it is used).
+// interior knots of a regular grid's spline are its nodes but the second and the
+// second-last (t[i] = x[i - 2] for 4 <= i <= n - 5, evenly spaced), so the index
+// (x - t[4]) / step + 4 is the answer or next to it, which a short walk then finds
+// exactly (std::upper_bound's answer, for any knots: far off, it is used).
 struct Knots {
   std::vector<double> t;
-  double front = 0.0, inverse_step = 0.0;
+  double front = 0.0, inverse_step = 0.0, offset = 0.0;
 
   void assign(const double* values, int n) {
     t.assign(values, values + n);
-    front = t.front();
-    const double span = t.back() - t.front();
-    inverse_step = span > 0.0 ? (n - 7) / span : 0.0;
+    // (with fewer than 10 knots, the ends of the repeated end knots)
+    const int first = n >= 10 ? 4 : 3, last = n >= 10 ? n - 5 : n - 4;
+    front = t[first];
+    offset = first;
+    const double span = t[last] - t[first];
+    inverse_step = span > 0.0 ? (last - first) / span : 0.0;
   }
   std::size_t size() const { return t.size(); }
   double operator[](std::size_t i) const { return t[i]; }
@@ -57,7 +61,7 @@ struct Knots {
   // The last knot index i with t[i] <= x (-1 if none): upper_bound(x) - 1.
   int last_at_or_below(double x) const {
     const int n = static_cast<int>(t.size());
-    const double guess = (x - front) * inverse_step + 3.0;
+    const double guess = (x - front) * inverse_step + offset;
     if (guess >= 0.0 && guess < n) {  // false for NaN
       int i = static_cast<int>(guess);
       for (int walk = 0; walk < 8; ++walk) {
@@ -175,6 +179,16 @@ inline double ceiling(const Surface& g, double x, double y) {
                 hull_row(g.ty, y, g.hull_ny)];
 }
 
+// The fewest halvings L of the indices 0 <= a <= b after which (b >> L) - (a >> L) <= 1:
+// with d = b - a >= 2 and 2^m <= d < 2^(m+1), it is m or m + 1 (fewer leave a gap of 2
+// or more; after m + 1 the gap is at most 1).
+inline int halvings(int a, int b) {
+  const int d = b - a;
+  if (d <= 1) return 0;
+  const int m = 31 - __builtin_clz(static_cast<unsigned>(d));
+  return ((b >> m) - (a >> m) > 1) ? m + 1 : m;
+}
+
 // An upper bound of Terrain.ceiling over the rectangle [x0, x1] x [y0, y1]: the
 // largest entry of the blocks that hold its spans (the clamped spans are monotonic in
 // x and y, so every point of the rectangle has its span among them), at the level of
@@ -183,14 +197,12 @@ inline double ceiling(const Surface& g, double x, double y) {
 double ceiling_over(const Surface& g, double x0, double x1, double y0, double y1) {
   int i0 = hull_row(g.tx, x0, g.hull_nx), i1 = hull_row(g.tx, x1, g.hull_nx);
   int j0 = hull_row(g.ty, y0, g.hull_ny), j1 = hull_row(g.ty, y1, g.hull_ny);
-  const double* table = g.hull;
-  int ny = g.hull_ny;
-  for (std::size_t level = 0; level < g.levels.size() && (i1 - i0 > 1 || j1 - j0 > 1);
-       ++level) {
-    i0 /= 2, i1 /= 2, j0 /= 2, j1 /= 2;
-    table = g.levels[level];
-    ny = g.level_ny[level];
-  }
+  // the level: the first L with i1 >> L - i0 >> L <= 1 on both axes (at most the top)
+  const int level = std::min(std::max(halvings(i0, i1), halvings(j0, j1)),
+                             static_cast<int>(g.levels.size()));
+  const double* table = level == 0 ? g.hull : g.levels[level - 1];
+  const int ny = level == 0 ? g.hull_ny : g.level_ny[level - 1];
+  i0 >>= level, i1 >>= level, j0 >>= level, j1 >>= level;
   double top = -std::numeric_limits<double>::infinity();
   for (int i = i0; i <= i1; ++i)
     for (int j = j0; j <= j1; ++j) top = std::max(top, table[static_cast<std::size_t>(i) * ny + j]);
