@@ -193,7 +193,7 @@ def main(argv: list[str] | None = None) -> dict:
         "--scaling-repeats", type=int, default=7, help="repetitions of each scaling point"
     )
     parser.add_argument(
-        "--thread-repeats", type=int, default=5, help="repetitions of the threads' speed-up"
+        "--thread-repeats", type=int, default=7, help="repetitions of the threads' speed-up"
     )
     parser.add_argument("--quick", action="store_true", help="one repetition, no memory run")
     parser.add_argument("--no-memory", action="store_true", help="skip the 60 s memory run")

@@ -1,10 +1,11 @@
 """Throughput of ``gripwalk.simulate_many`` on threads against the same runs serially.
 
 Runs ``n_runs`` short native simulations (the paper's Comparison I, one terrain
-seed each: about 0.7 s each, 41,250 steps) one after the other, then with
+seed each: about 0.2 s each, 41,250 steps) one after the other, then with
 ``simulate_many(scenarios, workers=workers)`` (threads of this process: the native
 kernel releases the GIL while it steps; nothing to start, nothing to pickle),
-round-robin ``repeats`` times, and checks the results are the same bit for bit.
+round-robin ``repeats`` times (serial first in even repetitions, threads first
+in odd ones), and checks the results are the same bit for bit.
 Target: at least 1.8x on 2 threads on an otherwise idle 2-core machine. The
 1-minute load average before each timing is reported: a load above the CPU count
 means other work shares the cores, and no parallel speed-up can then reach its
@@ -96,14 +97,18 @@ def threads_speedup(n_runs: int = 32, workers: int = 2, repeats: int = 2) -> dic
     simulate(base.replace(seed=n_runs))  # warm this process (imports, the kernel)
     share = gil_share(base.replace(seed=n_runs))
     serial_s, threads_s, loads, identical, backend = [], [], [], True, None
-    for _ in range(repeats):
+    for i in range(repeats):
         loads.append(round(os.getloadavg()[0], 2))
-        start = time.perf_counter()
-        serial = [simulate(sc) for sc in scenarios]
-        serial_s.append(time.perf_counter() - start)
-        start = time.perf_counter()
-        threaded = simulate_many(scenarios, workers=workers)
-        threads_s.append(time.perf_counter() - start)
+        # serial first in even repetitions, threads first in odd ones: a drift of the
+        # machine's speed during a repetition favours neither
+        for threads_now in (False, True) if i % 2 == 0 else (True, False):
+            start = time.perf_counter()
+            if threads_now:
+                threaded = simulate_many(scenarios, workers=workers)
+                threads_s.append(time.perf_counter() - start)
+            else:
+                serial = [simulate(sc) for sc in scenarios]
+                serial_s.append(time.perf_counter() - start)
         identical = identical and all(_same(a, b) for a, b in zip(serial, threaded, strict=True))
         backend = serial[0].backend
         del serial, threaded
