@@ -471,8 +471,9 @@ def main(argv: list[str] | None = None) -> dict:
             f"on {th['cpu_count']} CPUs"
         )
         print(
-            f"    a run spends {th['gil_share']:.0%} of its CPU time in Python (holding the "
-            f"GIL) and the rest in the kernel: at most {th['bound']:.2f}x on 2 threads"
+            f"    a run spends {th['gil_share']:.0%} of its CPU time outside the kernel (Python, "
+            f"which holds the GIL, and numpy, which lets go of it in its larger loops) and the "
+            f"rest in the kernel: at most {th['bound']:.2f}x on 2 threads"
         )
     out["targets"] = _targets_table(out, ratios)
     print(f"\n  total {out['elapsed_s']:.0f} s")

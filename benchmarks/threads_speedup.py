@@ -45,10 +45,11 @@ def _same(a, b) -> bool:
 
 def gil_share(scenario) -> float:
     """The share of a native run's CPU time spent outside the kernel's calls (in Python,
-    holding the GIL): with it, ``workers`` threads can be at most ``1 / share`` times
-    faster than serial (and at most ``workers`` times). The kernel's calls are its
-    steps (``NativeModel.run``) and its joint targets (``NativePlan.joint_targets``),
-    both of which release the GIL."""
+    holding the GIL, and in numpy, which lets go of it in its larger loops): an upper
+    bound of the GIL's share, with which ``workers`` threads can be at most
+    ``1 / share`` times faster than serial (and at most ``workers`` times). The
+    kernel's calls are its steps (``NativeModel.run``) and its joint targets
+    (``NativePlan.joint_targets``), both of which release the GIL."""
     from gripwalk import native
     from gripwalk.simulation import simulate
 
