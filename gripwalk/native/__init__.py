@@ -72,7 +72,7 @@ HEADERS = (Path(__file__).with_name("aba.hpp"),)
 #: Must match ``gw_abi_version`` in step.cpp.
 ABI_VERSION = 10
 #: Must match ``gw_targets_version`` in targets.cpp.
-TARGETS_VERSION = 1
+TARGETS_VERSION = 2
 #: Must match ``gw_margins_version`` in margins.cpp.
 MARGINS_VERSION = 1
 #: The command that builds the kernel (named in error messages).
@@ -314,7 +314,7 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.gw_plan_set_analytic.argtypes = [ctypes.c_void_p, c_int, _D, c_double, _D]
     lib.gw_plan_set_numeric.restype = c_int
     lib.gw_plan_set_numeric.argtypes = [ctypes.c_void_p, c_int, _D, _D, _D, _I, _D, _D, _D, _D]
-    lib.gw_plan_set_numeric.argtypes += [c_double, c_int]
+    lib.gw_plan_set_numeric.argtypes += [c_double, c_int, _D]
     lib.gw_plan_targets.restype = c_int
     lib.gw_plan_targets.argtypes = [ctypes.c_void_p, ctypes.c_longlong, c_int, c_double, _D, _D]
     lib.gw_plan_targets.argtypes += [_I]
@@ -842,6 +842,7 @@ class NativePlan:
         Raises:
             NativeError: the kernel is not built or does not load.
         """
+        from gripwalk import kinematics
         from gripwalk.kinematics import AnalyticLegIK, NumericLegIK
         from gripwalk.plan import WalkPlan
         from gripwalk.trajectory import Path as TimePath
@@ -934,6 +935,14 @@ class NativePlan:
                     _doubles(ik.seed),
                 )
                 revolute = _ints(g.revolute)
+                constants = _doubles(
+                    [
+                        kinematics._DAMPING_FLOOR,
+                        kinematics._MAX_STEP,
+                        kinematics._LIMIT_SLACK,
+                        kinematics._EXTRAPOLATE_BELOW,
+                    ]
+                )
                 code = lib.gw_plan_set_numeric(
                     out._handle,
                     k,
@@ -942,6 +951,7 @@ class NativePlan:
                     *(_ptr(a) for a in arrays[3:]),
                     float(ik.tolerance),
                     int(ik.max_iterations),
+                    _ptr(constants),
                 )
             if code != 0:
                 raise NativeError(f"the native kernel rejected leg {k + 1}'s IK")

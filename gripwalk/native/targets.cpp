@@ -78,10 +78,6 @@ void evaluate(const PathData& path, double t, double* pos, double* vel) {
 // --- the legs' inverse kinematics ---------------------------------------------------
 constexpr double kPi = 3.141592653589793;
 constexpr double kTwoPi = 2.0 * kPi;
-constexpr double kDampingFloor = 1e-10;  // kinematics._DAMPING_FLOOR [m^2]
-constexpr double kMaxStep = 0.5;         // kinematics._MAX_STEP [rad]
-constexpr double kLimitSlack = 0.05;     // kinematics._LIMIT_SLACK [rad]
-constexpr double kExtrapolateBelow = 1e-2;  // kinematics._EXTRAPOLATE_BELOW [rad]
 
 // numpy's float remainder (Python's %: the sign of the divisor), for b > 0.
 double py_mod(double a, double b) {
@@ -110,6 +106,9 @@ struct Chain {  // NumericLegIK with its _ChainGeometry
   double lower[3], upper[3], seed[3];
   double tolerance;
   int max_iterations;
+  // the solver's constants, kinematics' (gw_plan_set_numeric): _DAMPING_FLOOR [m^2],
+  // _MAX_STEP [rad], _LIMIT_SLACK [rad], _EXTRAPOLATE_BELOW [rad]
+  double damping_floor, max_step, limit_slack, extrapolate_below;
 };
 
 struct Leg {
@@ -288,7 +287,7 @@ bool chain_solve(const Chain& g, const double* target, const double* guess, doub
         const double* b = jac + 3 * j;
         system[3 * i + j] = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
       }
-    const double damping = residual_sq + kDampingFloor;
+    const double damping = residual_sq + g.damping_floor;
     for (int i = 0; i < 3; ++i) system[4 * i] += damping;
     double y[3];
     cramer_solve3(system, e, y);
@@ -296,8 +295,8 @@ bool chain_solve(const Chain& g, const double* target, const double* guess, doub
     for (int k = 0; k < 3; ++k) step[k] = jac[k] * y[0] + jac[3 + k] * y[1] + jac[6 + k] * y[2];
     const double norm =
         std::max(std::max(std::fabs(step[0]), std::fabs(step[1])), std::fabs(step[2]));
-    if (norm > kMaxStep) {
-      const double scale = kMaxStep / norm;
+    if (norm > g.max_step) {
+      const double scale = g.max_step / norm;
       for (int k = 0; k < 3; ++k) step[k] *= scale;
     }
     for (int k = 0; k < 3; ++k) q[k] = q[k] + step[k];
@@ -319,7 +318,7 @@ double violation(const Chain& g, const double* a) {
 bool chain_solve_warm(const Chain& g, const double* target, const double* guess, bool from_seed,
                       double* angles, double* jac, bool step_first = false) {
   bool ok = chain_solve(g, target, guess, angles, jac, step_first);
-  if ((!ok || violation(g, angles) > kLimitSlack) && !from_seed) {
+  if ((!ok || violation(g, angles) > g.limit_slack) && !from_seed) {
     double retry[3], retry_jac[9];
     if (chain_solve(g, target, g.seed, retry, retry_jac) &&
         (!ok || violation(g, retry) < violation(g, angles))) {
@@ -347,7 +346,7 @@ bool read_path(PathData& path, int n, const double* t0s, const double* coef, con
 
 }  // namespace
 
-GW_TARGETS_API int gw_targets_version() { return 1; }
+GW_TARGETS_API int gw_targets_version() { return 2; }
 
 GW_TARGETS_API const char* gw_plan_last_error() { return targets_error.c_str(); }
 
@@ -437,12 +436,13 @@ GW_TARGETS_API int gw_plan_set_analytic(void* handle, int leg, const double* hip
 // Any other leg: per joint its map (27 doubles: the (9, 3) rows for a revolute joint,
 // else the (3, 3) rotation and zeros), its axis in its parent's frame (3), its
 // translation (3), revolute (1 or 0); the tip (3); lower, upper, seed (3 each);
-// the tolerance [m] and the iterations per target.
+// the tolerance [m] and the iterations per target; the solver's constants (4:
+// kinematics' _DAMPING_FLOOR, _MAX_STEP, _LIMIT_SLACK, _EXTRAPOLATE_BELOW).
 GW_TARGETS_API int gw_plan_set_numeric(void* handle, int leg, const double* maps,
                                        const double* axes_parent, const double* translations,
                                        const int* revolute, const double* tip, const double* lower,
                                        const double* upper, const double* seed, double tolerance,
-                                       int max_iterations) {
+                                       int max_iterations, const double* constants) {
   auto plan = static_cast<Plan*>(handle);
   if (leg < 0 || leg >= plan->n_legs) return -1;
   Leg& l = plan->legs[leg];
@@ -461,6 +461,10 @@ GW_TARGETS_API int gw_plan_set_numeric(void* handle, int leg, const double* maps
   }
   g.tolerance = tolerance;
   g.max_iterations = max_iterations;
+  g.damping_floor = constants[0];
+  g.max_step = constants[1];
+  g.limit_slack = constants[2];
+  g.extrapolate_below = constants[3];
   l.kind = 2;
   return 0;
 }
@@ -515,10 +519,10 @@ GW_TARGETS_API int gw_plan_targets(void* handle, long long k0, int n, double dt,
         const Chain& g = l.chain;
         const bool from_seed = i == 0;
         // NumericLegIK._inverse_in_order's start: the seed, the last answer, then the
-        // last two extrapolated while they differ by less than kExtrapolateBelow
+        // last two extrapolated while they differ by less than extrapolate_below
         bool smooth = i >= 2;
         for (int j = 0; j < 3 && smooth; ++j)
-          smooth = std::fabs(guess[3 * k + j] - before[3 * k + j]) < kExtrapolateBelow;
+          smooth = std::fabs(guess[3 * k + j] - before[3 * k + j]) < g.extrapolate_below;
         double start[3];
         for (int j = 0; j < 3; ++j)
           start[j] = from_seed ? g.seed[j]
