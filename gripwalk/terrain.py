@@ -394,7 +394,8 @@ class Terrain:
         if self._hull_levels is None:
             levels, table = [], self._hull_top
             while table.shape != (1, 1):
-                (n_x, n_y), m_x, m_y = table.shape, -(-table.shape[0] // 2), -(-table.shape[1] // 2)
+                n_x, n_y = table.shape
+                m_x, m_y = -(-n_x // 2), -(-n_y // 2)  # halves, rounded up
                 padded = np.full((2 * m_x, 2 * m_y), -np.inf)
                 padded[:n_x, :n_y] = table
                 table = padded.reshape(m_x, 2, m_y, 2).max(axis=(1, 3))
