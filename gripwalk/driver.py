@@ -15,7 +15,10 @@ whatever advances its state (:mod:`gripwalk.steppers`):
   divergence;
 - the events, the logs, the force statistics, the result and its stability margins
   (the stepper's ``margins`` when it has them: the native stepper's are compiled;
-  else :func:`~gripwalk.stability.margin_series`).
+  else :func:`~gripwalk.stability.margin_series`). A stepper that ``keeps_record``
+  (the native one) writes the log rows and the statistics of its steps itself, as
+  the driver would (its ``record`` gives the statistics after the loop); the driver
+  then only logs the final sample.
 
 It cuts the run into segments, from one step to the next scheduled change, the
 end of a plan block or the next callback step; the stepper advances a segment
@@ -105,7 +108,8 @@ class Run:
         self.block_com = np.zeros((PLAN_BLOCK, 3))
         self.own_rows = not getattr(stepper, "writes_gaps_and_com", False)
         self.com_data = model.createData()  # the driver's CoM, apart from the stepper's
-        self.block_swing = np.full((PLAN_BLOCK, N_LEGS), -1, dtype=np.int32)
+        # the stepper logs its steps and keeps their statistics (the driver, else)
+        self.keeps_record = getattr(stepper, "keeps_record", False)
         self.swing_tag = np.full(N_LEGS, -1, dtype=np.int32)  # swing number while swinging
         self.swings_started = [0] * N_LEGS
         self.reported: set[tuple[int, int]] = set()  # (leg, swing) with a collision event
@@ -142,6 +146,13 @@ class Run:
         self.block_deep = np.full(PLAN_BLOCK, -1, dtype=np.int64)
         self.block_touch = np.zeros((PLAN_BLOCK, len(self.body_names)), dtype=bool)
         self.body_touching = np.zeros(len(self.body_names), dtype=bool)
+
+    def part_name(self, part: int) -> str:
+        """The name of a part that went below the rock: gripper ``part`` (0-based) below
+        :data:`N_LEGS`, else the body of the contact sphere ``part - N_LEGS``."""
+        if part < N_LEGS:
+            return f"gripper {part + 1}"
+        return self.body_names[self.touch.spheres.bodies[part - N_LEGS]]
 
     def record_bodies(self, row: int, stage) -> None:
         """Keep a step's body contacts (a stepper calls it after each step with its
@@ -202,12 +213,12 @@ def run(
         if r.own_rows:
             _gaps(r, row, r1)
         last, lr = k + done - 1, r1 - 1
-        r.block_swing[row:r1] = r.swing_tag
         block_q, _, _, block_forces, block_torques = r.block
-        _grip_use(r, row, r1, k)
+        if not r.keeps_record:
+            _grip_use(r, row, r1, k)
+            _log_rows(r, k, last)
         if r.touch is not None:
             _body_events(r, row, r1, k)
-        _log_rows(r, k, last)
         forces, torques = block_forces[lr], block_torques[lr]
         # the goal, for the segment's steps but its last (no detachment or divergence there)
         if not r.goal_event and not r.floating and done > 1:
@@ -219,11 +230,14 @@ def run(
         if r.any_held:
             _detach(r, last * dt, forces)
         r.dynamics.update(r.q, r.v)
-        if not r.v.dot(r.v) < r.divergence_sq:  # also catches NaN
+        diverged = not r.v.dot(r.v) < r.divergence_sq  # also catches NaN
+        if not diverged and not r.goal_event and not r.floating and r.q[0] >= r.goal_x:
+            _goal(r, last + 1, float(r.q[0]))
+        # (after the segment's other events: a collision comes after those at its time)
+        _collisions(r, row, r1)
+        if diverged:
             _close_block(r, r1)
             _diverged(r, stepper, last + 1)
-        if not r.goal_event and not r.floating and r.q[0] >= r.goal_x:
-            _goal(r, last + 1, float(r.q[0]))
         if callback is not None and last % every == 0:
             callback(last * dt, r.q.copy(), forces.copy())
         k = last + 1
@@ -433,10 +447,11 @@ def _gaps(r: Run, row: int, r1: int) -> None:
 
 
 def _close_block(r: Run, rows: int) -> None:
-    """Fold a block of steps into the statistics and check it for collisions."""
+    """Fold a block of steps into the statistics (unless the stepper keeps them)."""
+    if r.keeps_record:
+        return
     forces = r.block[3]
-    r.stats.add(forces[:rows], r.block_start * r.dt)
-    _collisions(r, r.block_gap[:rows], r.block_swing[:rows])
+    r.stats.add(forces[:rows], r.block_start)
     _depths(r, rows)
 
 
@@ -451,14 +466,13 @@ def _depths(r: Run, rows: int) -> None:
     if gaps[i] > stats.max_depth:
         stats.max_depth = float(gaps[i])
         stats.max_depth_time = (r.block_start + i // N_LEGS) * r.dt
-        stats.max_depth_part = f"gripper {i % N_LEGS + 1}"
+        stats.max_depth_part = r.part_name(i % N_LEGS)
     if r.touch is not None:
         i = int(np.argmax(r.block_depth[:rows]))
         if r.block_depth[i] > stats.max_depth:
             stats.max_depth = float(r.block_depth[i])
             stats.max_depth_time = (r.block_start + i) * r.dt
-            body = r.touch.spheres.bodies[r.block_deep[i]]
-            stats.max_depth_part = r.body_names[body]
+            stats.max_depth_part = r.part_name(N_LEGS + int(r.block_deep[i]))
 
 
 def _body_events(r: Run, row: int, r1: int, k: int) -> None:
@@ -481,24 +495,34 @@ def _body_events(r: Run, row: int, r1: int, k: int) -> None:
     r.body_touching = touch[-1].copy()
 
 
-def _collisions(r: Run, gaps: np.ndarray, swing_tags: np.ndarray) -> None:
+def _collisions(r: Run, row: int, r1: int) -> None:
     """Collision events for swinging grippers more than :data:`COLLISION_DEPTH` below
-    the ground (``gaps``: the block's depths below it), once per swing.
+    the ground in a segment (rows row..r1 of the block: their depths below it), once
+    per swing.
 
-    Checked once per block of steps, vectorised. The event only reports the touch:
-    the ground's push (the gripper model's) is what pushes the gripper back out.
+    The event only reports the touch: the ground's push (the gripper model's) is what
+    pushes the gripper back out.
     """
-    # the swinging grippers that deep, in step then leg order
-    rows, legs = np.nonzero((gaps > COLLISION_DEPTH) & (swing_tags >= 0))
-    for row, leg in zip(rows.tolist(), legs.tolist(), strict=True):
-        key = (leg, int(swing_tags[row, leg]))
-        if key in r.reported:
-            continue
+    tags = r.swing_tag  # the segment's (the schedule changes at segments' ends)
+    legs = [
+        leg for leg in range(N_LEGS) if tags[leg] >= 0 and (leg, int(tags[leg])) not in r.reported
+    ]
+    if not legs:
+        return
+    deep = r.block_gap[row:r1, legs] > COLLISION_DEPTH
+    if not deep.any():
+        return
+    # each leg's first step that deep, in step then leg order
+    hits = sorted(
+        (int(np.argmax(deep[:, i])), leg) for i, leg in enumerate(legs) if deep[:, i].any()
+    )
+    for i, leg in hits:
+        key = (leg, int(tags[leg]))
         r.reported.add(key)
-        depth = -gaps[row, leg]
+        depth = r.block_gap[row + i, leg]
         r.events.append(
             Event(
-                (r.block_start + row) * r.dt,
+                (r.block_start + row + i) * r.dt,
                 "collision",
                 key[0] + 1,
                 None,
@@ -509,6 +533,8 @@ def _collisions(r: Run, gaps: np.ndarray, swing_tags: np.ndarray) -> None:
 
 def _result(r: Run, stepper, steps: int) -> SimulationResult:
     sc = r.scenario
+    if r.keeps_record:
+        r.stats.fold(stepper.record(), r.gripper, r.part_name)
     arrays = r.log.arrays()
     times = arrays["time"]
     arrays["base_position_desired"], _ = r.plan.base_targets(times)
@@ -610,8 +636,8 @@ class _Stats:
         self.use_direction = ["none"] * N_LEGS
         self.max_depth, self.max_depth_time, self.max_depth_part = 0.0, 0.0, "none"
 
-    def add(self, forces: np.ndarray, t0: float) -> None:
-        """Add a block of forces (n, 4, 3) whose first step is at time t0 [s]."""
+    def add(self, forces: np.ndarray, start: int) -> None:
+        """Add a block of forces (n, 4, 3) whose first step is step ``start``."""
         if forces.shape[0] == 0:
             return
         norms = force_norms(forces)
@@ -620,7 +646,36 @@ class _Stats:
         peak = norms[at, np.arange(N_LEGS)]
         over = peak > self.max
         self.max[over] = peak[over]
-        self.max_time[over] = t0 + at[over] * self.dt
+        self.max_time[over] = self.force_time(start, at[over])
+
+    def force_time(self, start, offset):
+        """The time [s] of a block's step ``offset`` (the block from step ``start``)."""
+        return start * self.dt + offset * self.dt
+
+    def fold(self, record: dict, gripper, part_name: Callable[[int], str]) -> None:
+        """The statistics of a stepper that keeps them (its ``record()``: per gripper
+        the sum and the largest of its ``|F|`` and the step of the largest, its
+        largest grip use, the step, force and normal there; the deepest depth below
+        the rock, its step and part, which ``part_name`` names); ``gripper`` the
+        gripper model (it names the use's direction)."""
+        self.sum = np.array(record["force_sum"], dtype=float)
+        self.max = np.array(record["force_max"], dtype=float)
+        steps = np.asarray(record["force_step"])
+        self.max_time = np.where(
+            steps >= 0, self.force_time(steps - steps % PLAN_BLOCK, steps % PLAN_BLOCK), 0.0
+        )
+        self.max_use = np.array(record["use_max"], dtype=float)
+        self.max_use_time = np.where(record["use_step"] >= 0, record["use_step"] * self.dt, 0.0)
+        self.use_direction = [
+            gripper.use_direction(force, normal) if use > 0.0 else "none"
+            for use, force, normal in zip(
+                self.max_use, record["use_force"], record["use_normal"], strict=True
+            )
+        ]
+        if record["depth_step"] >= 0:
+            self.max_depth = float(record["depth"])
+            self.max_depth_time = int(record["depth_step"]) * self.dt
+            self.max_depth_part = part_name(int(record["depth_part"]))
 
 
 class _Log:
@@ -631,7 +686,8 @@ class _Log:
     FIELDS = tuple(f for f in ARRAY_FIELDS if f not in PLANNED_FIELDS + MARGIN_FIELDS)
 
     def __init__(self, n: int, nq: int, nv: int, n_act: int) -> None:
-        self.n = 0
+        # the rows written (an array: a stepper that keeps the record writes it)
+        self.count = np.zeros(1, dtype=np.int64)
         self.com = np.zeros((n, 3))  # the centre of mass (the margins need it)
         self.data = {
             "time": np.zeros(n),
@@ -646,6 +702,14 @@ class _Log:
             "grip_use": np.zeros((n, N_LEGS)),
             "body_force": np.zeros((n, 3)),
         }
+
+    @property
+    def n(self) -> int:
+        return int(self.count[0])
+
+    @n.setter
+    def n(self, rows: int) -> None:
+        self.count[0] = rows
 
     def add_rows(self, com, *columns) -> None:
         cap = self.data["time"].shape[0]

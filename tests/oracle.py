@@ -53,6 +53,7 @@ on the threshold on purpose.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -518,6 +519,11 @@ def check_run(case: str, result, scenario: Scenario, robot: Robot, terrain: Terr
         key = (round(e.time / scenario.dt), e.kind, e.gripper)
         if key in out.event_forces:
             assert e.force == pytest.approx(out.event_forces[key], rel=1e-9), (case, e)
+        if e.kind == "collision":  # its detail: how deep the gripper was at that step
+            p = out.positions[key[0], e.gripper - 1]
+            depth = float(terrain.height(p[:1], p[1:2])[0] - p[2])
+            said = re.fullmatch(r"gripper (\S+) m below the ground", e.detail or "")
+            assert said and float(said[1]) == pytest.approx(depth, abs=5.1e-5), (case, e, depth)
     # the summary, from the events
     summary = result.summary()
     assert summary["floating"] is floats, case

@@ -68,6 +68,13 @@ def assert_same(case: str, python, nat, dt: float) -> None:
         np.testing.assert_allclose(
             getattr(nat, key), getattr(python, key), rtol=0, atol=FORCE_ATOL, err_msg=case
         )
+    # the record (the kernel's, record.hpp): the grip use and its statistics
+    np.testing.assert_allclose(nat.grip_use, python.grip_use, rtol=FORCE_RTOL, atol=1e-12)
+    np.testing.assert_allclose(
+        nat.stats["max_grip_use"], python.stats["max_grip_use"], rtol=FORCE_RTOL, err_msg=case
+    )
+    for key in ("max_grip_use_time", "grip_use_direction"):
+        assert list(nat.stats[key]) == list(python.stats[key]), (case, key)
     for key in ("body_contacts", "max_depth_part"):
         assert sp[key] == sn[key], (case, key)
     for key in ("max_depth", "max_depth_time"):

@@ -68,9 +68,9 @@ MARGINS_SOURCE = Path(__file__).with_name("margins.cpp")
 #: Every source of the kernel, compiled in one command (the cache key hashes them all).
 SOURCES = (SOURCE, TARGETS_SOURCE, MARGINS_SOURCE)
 #: The headers the sources include (hashed into the cache key with them).
-HEADERS = (Path(__file__).with_name("aba.hpp"),)
+HEADERS = (Path(__file__).with_name("aba.hpp"), Path(__file__).with_name("record.hpp"))
 #: Must match ``gw_abi_version`` in step.cpp.
-ABI_VERSION = 10
+ABI_VERSION = 11
 #: Must match ``gw_targets_version`` in targets.cpp.
 TARGETS_VERSION = 2
 #: Must match ``gw_margins_version`` in margins.cpp.
@@ -102,6 +102,26 @@ CXXFLAGS = (
     "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
     "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS",
 )
+
+#: One gripper's statistics in a run's record (:meth:`NativeModel.set_record`; the
+#: layout of ``record::GripStats`` in record.hpp): the sum and the largest of its
+#: ``|F|`` [N] and the step of the largest, its largest grip use while it holds, the
+#: step of it and the force [N] and anchor normal there.
+GRIP_STATS = np.dtype(
+    [
+        ("force_sum", np.float64),
+        ("force_max", np.float64),
+        ("force_step", np.int64),
+        ("use_max", np.float64),
+        ("use_step", np.int64),
+        ("use_force", np.float64, (3,)),
+        ("use_normal", np.float64, (3,)),
+    ],
+    align=True,
+)
+#: The deepest any part went below the rock in a run's record (``record::DepthStats``):
+#: the depth [m], its step, the part (gripper i, or n_frames + s for the bodies' sphere s).
+DEPTH_STATS = np.dtype([("depth", np.float64), ("step", np.int64), ("part", np.int64)], align=True)
 
 #: Pinocchio joint types the kernel knows, by ``shortname()``.
 JOINT_TYPES = {
@@ -295,14 +315,17 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.gw_set_bodies.argtypes = [ctypes.c_void_p, c_int, _I, _D, _D, _I, c_int, c_int, _I, _D]
     lib.gw_set_bodies.argtypes += [c_double] * 3
     lib.gw_set_grip.restype = c_int
-    lib.gw_set_grip.argtypes = [ctypes.c_void_p, c_int, c_double, c_double, c_double, _D]
+    lib.gw_set_grip.argtypes = [ctypes.c_void_p, c_int] + [c_double] * 4 + [_D]
+    lib.gw_set_record.restype = c_int
+    lib.gw_set_record.argtypes = [ctypes.c_void_p, ctypes.c_longlong, ctypes.c_longlong]
+    lib.gw_set_record.argtypes += [ctypes.c_void_p] * 15
     lib.gw_run.restype = c_int
     # gw_run's arrays go as addresses (NativeModel.run checks them): no ctypes object
     # per array and call
     address = ctypes.c_void_p
     lib.gw_run.argtypes = [address, c_int] + [address] * 4 + [c_int] + [address] * 4 + [c_int]
     lib.gw_run.argtypes += [c_double] * 8 + [address] * 7
-    lib.gw_run.argtypes += [c_int] + [address] * 6 + [_I]
+    lib.gw_run.argtypes += [c_int] + [address] * 6 + [ctypes.c_longlong, address, _I]
     # targets.cpp: the joint targets of a walk plan
     lib.gw_targets_version.restype = c_int
     lib.gw_plan_last_error.restype = ctypes.c_char_p
@@ -505,6 +528,7 @@ class NativeModel:
         self._n_joints = n
         self._addresses: dict = {}  # run()'s checked arrays and their addresses
         self._indices_checked = None
+        self._recording = False  # set_record was called
         self._stop = ctypes.c_int(0)
         self._stop_ref = ctypes.byref(self._stop)
         if (self.nq, self.nv) != (model.nq, model.nv):
@@ -596,13 +620,16 @@ class NativeModel:
                 f"the native kernel rejected the terrain: {self._lib.gw_last_error()!r}"
             )
 
-    def set_grip(self, rule: str, limits=(0.0, 0.0, None), normals=None) -> None:
+    def set_grip(
+        self, rule: str, limits=(0.0, 0.0, None), normals=None, holding_force: float = 1.0
+    ) -> None:
         """When a held grip may break (:meth:`run` stops there): ``rule`` "norm" (its
         ``|F|`` above the safe radius), "pulling" (that, and the force pulls it off its
         anchor's upward unit normal) or "envelope" (its use of the envelope of
         ``limits`` = (pull-off, shear, compression or None) [N] above 1). ``normals``
         (n_frames, 3) float64, the anchors' normals, is read at every step: the caller
-        keeps it alive and updates it in place."""
+        keeps it alive and updates it in place. ``holding_force`` [N] is the grip use's
+        scale under "norm" and "pulling" (the record's, :meth:`set_record`)."""
         code = {"norm": 0, "pulling": 1, "envelope": 2}[rule]
         pull_off, shear, compression = limits
         if code:
@@ -611,6 +638,7 @@ class NativeModel:
         code = self._lib.gw_set_grip(
             self._handle,
             code,
+            float(holding_force),
             float(pull_off),
             float(shear),
             0.0 if compression is None else float(compression),
@@ -618,6 +646,57 @@ class NativeModel:
         )
         if code != 0:
             raise NativeError(f"the native kernel rejected the grip: {self._lib.gw_last_error()!r}")
+
+    #: The log's arrays that :meth:`set_record` takes, with each row's shape and dtype
+    #: (n: the frames, a: the actuated joints).
+    LOG_ARRAYS = (
+        ("time", (), np.float64),
+        ("q", ("nq",), np.float64),
+        ("v", ("nv",), np.float64),
+        ("q_desired", ("a",), np.float64),
+        ("v_desired", ("a",), np.float64),
+        ("gripper_position", ("n", 3), np.float64),
+        ("gripper_force", ("n", 3), np.float64),
+        ("gripper_state", ("n",), np.int8),
+        ("torque", ("a",), np.float64),
+        ("grip_use", ("n",), np.float64),
+        ("body_force", (3,), np.float64),
+        ("com", (3,), np.float64),
+    )
+
+    def set_record(self, every: int, count, grips, depth, log) -> None:
+        """Keep a run's record from the next :meth:`run` on (record.hpp): each step's
+        statistics into ``grips`` ((n_frames,) of :data:`GRIP_STATS`) and ``depth``
+        (() of :data:`DEPTH_STATS`), and a log row for each step whose number is a
+        multiple of ``every``: ``log`` maps each name of :data:`LOG_ARRAYS` to an array
+        of ``capacity`` rows (the same for all), ``count`` ((1,) int64) the rows written
+        so far. The kernel writes all of them in place: the caller keeps them alive.
+        :meth:`run` then takes each segment's first step number and the grippers'
+        states (``step``, ``states``)."""
+        every = int(every)
+        if every < 1:
+            raise NativeError(f"every must be >= 1, got {every}")
+        _check("count", count, (1,), np.int64)
+        _check("grips", grips, (self.n_frames,), GRIP_STATS)
+        _check("depth", depth, (), DEPTH_STATS)
+        capacity = log["time"].shape[0] if isinstance(log.get("time"), np.ndarray) else -1
+        n_act = log["q_desired"].shape[-1] if isinstance(log.get("q_desired"), np.ndarray) else -1
+        sizes = {"nq": self.nq, "nv": self.nv, "n": self.n_frames, "a": n_act}
+        arrays = []
+        for name, row, dtype in self.LOG_ARRAYS:
+            shape = tuple(sizes.get(d, d) for d in row)
+            _check(f"log[{name!r}]", log.get(name), (capacity, *shape), dtype)
+            arrays.append(log[name])
+        self._record = (count, grips, depth, arrays)  # the kernel writes them: keep them
+        pointers = [a.ctypes.data for a in (count, *arrays)]
+        code = self._lib.gw_set_record(
+            self._handle, every, capacity, *pointers, grips.ctypes.data, depth.ctypes.data
+        )
+        if code != 0:
+            raise NativeError(
+                f"the native kernel rejected the record: {self._lib.gw_last_error()!r}"
+            )
+        self._recording = True
 
     def set_bodies(self, spheres, law, terrain) -> None:
         """The bodies' contact spheres (a :class:`gripwalk.bodies.ContactSpheres` of
@@ -674,6 +753,8 @@ class NativeModel:
         ground=0,
         bodies=None,
         row=0,
+        step=0,
+        states=None,
     ) -> tuple[int, int]:
         """Advance ``n`` Euler steps from (q, v) (float64 contiguous, updated in place).
 
@@ -703,10 +784,14 @@ class NativeModel:
                 (>= row + n,) int64, touching bodies (>= row + n, n_bodies) bool)``:
                 six arrays.
             row: the first row of the arrays of rows for the first step.
+            step: the first step's number in the run (for the record of
+                :meth:`set_record`).
+            states: (n_frames,) int8, the grippers' states (0 holding, 1 swinging, 2
+                detached), logged in the record (needed with one).
 
         Returns:
             (steps done, why it stopped: 0 all done, 1 force above the holding
-            force, 2 divergence).
+            force, 2 divergence, 3 the base's (x, y) left the terrain's extent).
         """
         n, row = int(n), int(row)
         if n < 0 or row < 0:
@@ -751,6 +836,9 @@ class NativeModel:
                 at("deep", deep, (), np.int64, rows=need, row=row),
                 at("touch", touch, (self.n_bodies,), np.bool_, rows=need, row=row),
             )
+        states_a = None
+        if self._recording:
+            states_a = at("states", states, (nf,), np.int8)
         q_a, v_a, phi_a, rate_a, jq_a, jv_a, anchor_a, held_a = addresses
         done = self._lib.gw_run(
             self._handle,
@@ -768,6 +856,8 @@ class NativeModel:
             *gains,
             *rows_out,
             *body_args,
+            int(step),
+            states_a,
             self._stop_ref,
         )
         if done < 0:

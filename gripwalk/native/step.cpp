@@ -21,6 +21,7 @@
 #include <pinocchio/algorithm/frames.hpp>
 
 #include "aba.hpp"
+#include "record.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -224,19 +225,12 @@ struct Bodies {
 };
 
 
-// The grip rule that decides when a held grip may break (gw_set_grip): 0 |F| above
-// the holding force (the paper's), 1 that and F . n < 0 (pulling), 2 the holding
-// envelope's use above 1 (contact.ContactModel.grip_use). Rules 1 and 2 stop a hair
-// early (MAY_MARGIN) so that rounding never hides a break from the driver, which decides.
-struct Grip {
-  int rule = 0;
-  double pull_off = 0.0, shear = 0.0, compression = 0.0;  // compression <= 0: none
-  const double* normals = nullptr;                          // (n_frames, 3), the caller's
-};
-constexpr double MAY_MARGIN = 1e-9;
+using record::Grip;
+using record::may_break;
 
 struct Kernel {
   Grip grip;
+  record::Record record;  // gw_set_record
   Surface ground;
   Bodies bodies;
   Model model;
@@ -248,13 +242,14 @@ struct Kernel {
   std::vector<Jac> jacobians;  // one 6 x nv per gripper (gw_kinematics only)
   std::vector<Force> fext;  // per joint: the external forces (world, about the origin)
   Eigen::VectorXd gen, dq, q_next;  // the generalised forces, the step, the next q
+  std::vector<double> use;  // per gripper: its grip use this step (with a record)
   bool damped;        // whether any joint has viscous damping (model.damping)
 
   explicit Kernel(const Model& m, const std::vector<FrameIndex>& f)
       : model(m), data(m), aba(m), frames(f), fext(m.njoints, Force::Zero()),
         gen(Eigen::VectorXd::Zero(m.nv)),
         dq(Eigen::VectorXd::Zero(m.nv)), q_next(Eigen::VectorXd::Zero(m.nq)),
-        damped((m.damping.array() != 0.0).any()) {
+        damped((m.damping.array() != 0.0).any()), use(f.size(), 0.0) {
     for (std::size_t i = 0; i < frames.size(); ++i) {
       jacobians.emplace_back(Jac::Zero(6, m.nv));
       frame_joint.push_back(model.frames[frames[i]].parentJoint);
@@ -380,7 +375,7 @@ thread_local std::string last_error;
 // The message of the last failed call in this thread (empty if none).
 GW_API const char* gw_last_error() { return last_error.c_str(); }
 
-GW_API int gw_abi_version() { return 10; }
+GW_API int gw_abi_version() { return 11; }
 
 // A model from its joints (in Pinocchio's order, the universe excluded) and its
 // gripper frames. Joint types: 0 free flyer, 1 RX, 2 RY, 3 RZ, 4 revolute about
@@ -540,16 +535,19 @@ GW_API int gw_set_bodies(void* handle, int n, const int* joints, const double* c
   return 0;
 }
 
-// The grip rule (struct Grip); normals (n_frames, 3), the upward unit terrain normals
-// at the anchors, stay the caller's and are read at every step.
-GW_API int gw_set_grip(void* handle, int rule, double pull_off, double shear,
+// The grip rule (record::Grip) with the holding force [N] (the grip use's scale
+// under rules 0 and 1); normals (n_frames, 3), the upward unit terrain normals at the
+// anchors, stay the caller's and are read at every step.
+GW_API int gw_set_grip(void* handle, int rule, double holding, double pull_off, double shear,
                        double compression, const double* normals) {
   Kernel& k = *static_cast<Kernel*>(handle);
-  if (rule < 0 || rule > 2 || (rule > 0 && normals == nullptr)) {
-    last_error = "gw_set_grip: rule must be 0, 1 or 2, with normals for 1 and 2";
+  if (rule < 0 || rule > 2 || (rule > 0 && normals == nullptr) || !(holding > 0.0)) {
+    last_error = "gw_set_grip: rule must be 0, 1 or 2, with normals for 1 and 2, and the "
+                 "holding force > 0";
     return -1;
   }
   k.grip.rule = rule;
+  k.grip.holding = holding;
   k.grip.pull_off = pull_off;
   k.grip.shear = shear;
   k.grip.compression = compression;
@@ -557,19 +555,29 @@ GW_API int gw_set_grip(void* handle, int rule, double pull_off, double shear,
   return 0;
 }
 
-// Whether a held grip under force f (its |f|^2 above the safe radius's square) may
-// break under the grip rule, at its anchor's normal n.
-inline bool may_break(const Grip& g, const Vec3& f, const double* n) {
-  if (g.rule == 0) return true;
-  const Vec3 normal(n[0], n[1], n[2]);
-  const double along = f.dot(normal);
-  if (g.rule == 1) return along < MAY_MARGIN * f.norm();
-  const double pull = along < 0.0 ? -along : 0.0;
-  const double push = along > 0.0 ? along : 0.0;
-  const double shear_sq = (f - along * normal).squaredNorm();
-  double use_sq = shear_sq / (g.shear * g.shear) + (pull * pull) / (g.pull_off * g.pull_off);
-  if (g.compression > 0.0) use_sq += (push * push) / (g.compression * g.compression);
-  return use_sq > (1.0 - MAY_MARGIN) * (1.0 - MAY_MARGIN);
+// The run's record (record.hpp), which gw_run keeps from then on: the statistics
+// grips (n_frames) and depth, and the log (every, capacity, its rows written so far
+// *count; its arrays of `capacity` rows, the caller's: time, q (nq), v (nv), q_des
+// and v_des (n_act), positions and forces (n_frames, 3), states (n_frames), torques
+// (n_act), use (n_frames), body (3), com (3)). gw_run then takes each step's number
+// and the grippers' states.
+GW_API int gw_set_record(void* handle, long long every, long long capacity, long long* count,
+                         double* time, double* q, double* v, double* q_des, double* v_des,
+                         double* positions, double* forces, signed char* states,
+                         double* torques, double* use, double* body, double* com,
+                         void* grips, void* depth) {
+  Kernel& k = *static_cast<Kernel*>(handle);
+  if (every < 1 || capacity < 0 || count == nullptr || grips == nullptr || depth == nullptr) {
+    last_error = "gw_set_record: every >= 1, capacity >= 0, count, grips and depth";
+    return -1;
+  }
+  record::Record& r = k.record;
+  r.grips = static_cast<record::GripStats*>(grips);
+  r.depth = static_cast<record::DepthStats*>(depth);
+  r.log = record::Log{every, capacity, count, time, q, v, q_des, v_des, positions, forces,
+                      torques, use, body, com, states};
+  r.set = true;
+  return 0;
 }
 
 GW_API void gw_destroy(void* handle) { delete static_cast<Kernel*>(handle); }
@@ -642,7 +650,10 @@ GW_API int gw_aba(void* handle, const double* q, const double* v, const double* 
 // state sphere_anchors (n_spheres, 3) and sticking (n_spheres) updated in place
 // after each step, each step's total force, largest depth, deepest sphere and
 // touching bodies to body_out[s] (3), depth_out[s], deep_out[s], touch_out[s]
-// (n_bodies); all four may be NULL with bodies 0.
+// (n_bodies); all four may be NULL with bodies 0. With a record (gw_set_record),
+// step s is step step0 + s of the run, and the grippers' states (n_frames, the
+// driver's: 0 holding, 1 swinging, 2 detached) are logged with it: its statistics
+// and, on the log interval, its log row (record.hpp).
 //
 // The forces enter ABA as external forces on their bodies (fext, world forces about
 // the ABA's origin()), which is J^T F of the Python steppers (tests/test_native.py holds the
@@ -651,8 +662,9 @@ GW_API int gw_aba(void* handle, const double* q, const double* v, const double* 
 //
 // Returns the number of steps done; *stop is 0 (all n done), 1 (at the last step a
 // held gripper's force norm squared exceeded holding_sq and the grip rule of
-// gw_set_grip says it may break) or 2 (the new v.v is not below
-// divergence_sq; q, v hold the diverged state). Both stops include the step.
+// gw_set_grip says it may break), 2 (the new v.v is not below
+// divergence_sq; q, v hold the diverged state) or 3 (the base's new (x, y) is off
+// the terrain's extent, with a terrain set). The stops include the step.
 // Returns -1 if Pinocchio threw (see gw_last_error).
 GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double* phi,
                   const double* rate, int n_act, const int* jq, const int* jv,
@@ -662,7 +674,8 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
                   double* forces_out, double* torques_out, double* gaps_out, double* com_out,
                   int bodies, double* sphere_anchors, unsigned char* sticking,
                   double* body_out, double* depth_out, long long* deep_out,
-                  unsigned char* touch_out, int* stop) {
+                  unsigned char* touch_out, long long step0, const signed char* states,
+                  int* stop) {
   try {
     Kernel& k = *static_cast<Kernel*>(handle);
     const Model& model = k.model;
@@ -682,6 +695,13 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
     const bool touching = bodies != 0 && k.bodies.set && terrain;
     const int n_bodies = k.bodies.n_bodies;
     const double below_none = -std::numeric_limits<double>::infinity();
+    record::Record& rec = k.record;
+    const bool recording = rec.set;
+    if (recording && states == nullptr) {
+      last_error = "gw_run: the grippers' states are needed with a record";
+      return -1;
+    }
+    double* use = k.use.data();
     for (int s = 0; s < n; ++s) {
       Eigen::Map<Eigen::VectorXd>(q_out + static_cast<std::ptrdiff_t>(s) * nq, nq) = q;
       Eigen::Map<Eigen::VectorXd>(v_out + static_cast<std::ptrdiff_t>(s) * nv, nv) = v;
@@ -689,6 +709,7 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
       double* frc = forces_out + static_cast<std::ptrdiff_t>(s) * 3 * nf;
       double* gap = gaps_out + static_cast<std::ptrdiff_t>(s) * nf;
       double* trq = torques_out + static_cast<std::ptrdiff_t>(s) * n_act;
+      const long long step = step0 + s;
       // ABA's first pass (aba.hpp): the joints' placements and the bodies' spatial
       // velocities, in the world
       k.aba.forward(model, data, q_io, v_io);
@@ -720,6 +741,10 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
         // only a held grip can break; above the safe radius the grip rule decides
         if (held[i] != 0.0 && !over && f.squaredNorm() > holding_sq)
           over = may_break(k.grip, f, k.grip.normals + 3 * i);
+        if (recording)
+          use[i] = rec.gripper(k.grip, i, step, f, held[i],
+                               k.grip.normals == nullptr ? nullptr : k.grip.normals + 3 * i,
+                               below);
         apply(k, j, p, f);
       }
       // Eq. (5)
@@ -734,9 +759,29 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
       }
       // the bodies' contact (after the grippers, as the Python stepper's stage)
       const std::ptrdiff_t row = s;
-      if (touching)
+      if (touching) {
         body_contact(k, sphere_anchors, sticking, body_out + 3 * row, depth_out + row,
                      deep_out + row, touch_out + row * n_bodies);
+        if (recording && deep_out[row] >= 0) rec.deeper(depth_out[row], step, nf + deep_out[row]);
+      }
+      if (recording && rec.logs(step)) {
+        record::Log& log = rec.log;
+        const std::ptrdiff_t at = *log.count;
+        log.time[at] = static_cast<double>(step) * dt;
+        std::copy(q_io, q_io + nq, log.q + at * nq);
+        std::copy(v_io, v_io + nv, log.v + at * nv);
+        std::copy(phi_s, phi_s + n_act, log.q_des + at * n_act);
+        std::copy(rate_s, rate_s + n_act, log.v_des + at * n_act);
+        std::copy(pos, pos + 3 * nf, log.positions + at * 3 * nf);
+        std::copy(frc, frc + 3 * nf, log.forces + at * 3 * nf);
+        std::copy(states, states + nf, log.states + at * nf);
+        std::copy(trq, trq + n_act, log.torques + at * n_act);
+        std::copy(use, use + nf, log.use + at * nf);
+        const double* com_s = com_out + 3 * row;
+        std::copy(com_s, com_s + 3, log.com + at * 3);
+        for (int j = 0; j < 3; ++j) log.body[at * 3 + j] = touching ? body_out[3 * row + j] : 0.0;
+        *log.count = at + 1;
+      }
       // the joints' viscous damping (passive, after the torque limit)
       if (k.damped) gen.noalias() -= model.damping.cwiseProduct(v);
       // Eq. (1): the rest of ABA (its passes 2 and 3, with the external forces),
@@ -753,6 +798,10 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
       }
       if (over) {
         *stop = 1;
+        return s + 1;
+      }
+      if (terrain && !inside(g, q[0], q[1])) {
+        *stop = 3;
         return s + 1;
       }
     }

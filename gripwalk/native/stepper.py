@@ -10,8 +10,12 @@ state diverged; the driver (:mod:`gripwalk.driver`) does the rest, as for every
 stepper. The bodies' stick anchors live in the run's ``BodyTouch`` (its
 ``anchors`` and ``sticking``, which the kernel updates in place after each step,
 as the driver's ``record_bodies`` would), and each step's body rows go to the
-run's ``block_body``, ``block_depth``, ``block_deep`` and ``block_touch``. After the
-loop it computes the run's stability margins (:meth:`NativeStepper.margins`).
+run's ``block_body``, ``block_depth``, ``block_deep`` and ``block_touch``. It keeps
+the run's record (``keeps_record``): the kernel writes the log rows of its steps into
+the run's log and their statistics (the forces, the grip use, the deepest point
+below the rock) into arrays of its own (:meth:`NativeStepper.record`), as the driver
+does for the Python stepper. After the loop it computes the run's stability margins
+(:meth:`NativeStepper.margins`).
 ``tests/test_native.py`` holds it equal to the Python stepper
 (:class:`gripwalk.steppers.PythonStepper`), body contact included.
 """
@@ -22,7 +26,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from gripwalk.native import NativeModel, NativePlan, margin_series
+from gripwalk.native import DEPTH_STATS, GRIP_STATS, NativeModel, NativePlan, margin_series
 
 if TYPE_CHECKING:
     from gripwalk.driver import Run
@@ -35,6 +39,8 @@ class NativeStepper:
     name = "native"
     #: The kernel writes each step's gripper depths below the ground and CoM rows.
     writes_gaps_and_com = True
+    #: The kernel logs the steps and keeps their statistics (:meth:`record`).
+    keeps_record = True
 
     def __init__(self, kernel: NativeModel) -> None:
         self.kernel = kernel
@@ -53,7 +59,19 @@ class NativeStepper:
             run.divergence_sq,
         )
         # the grip rule: the kernel stops where a held grip may break (the driver decides)
-        self.kernel.set_grip(gripper.detachment, gripper.limits(), run.normal)
+        self.kernel.set_grip(
+            gripper.detachment, gripper.limits(), run.normal, gripper.holding_force
+        )
+        # the record: the log rows and the statistics of every step
+        self.grips = np.zeros(len(run.state), dtype=GRIP_STATS)
+        self.grips["force_step"] = self.grips["use_step"] = -1
+        self.depth = np.zeros((), dtype=DEPTH_STATS)
+        self.depth["step"] = self.depth["part"] = -1
+        log = run.log
+        self.kernel.set_record(
+            run.log_every, log.count, self.grips, self.depth, {**log.data, "com": log.com}
+        )
+        self.states = np.zeros(len(run.state), dtype=np.int8)
         # 0: no push, 1: on the free grippers, 2: on every gripper
         self.ground = 0
         if gripper.ground_contact:
@@ -89,8 +107,20 @@ class NativeStepper:
         the kernel does not take (the driver then asks margin_series)."""
         return margin_series(com, grippers, grasping, mass, gravity, holding_force, acceleration)
 
+    def record(self) -> dict[str, np.ndarray]:
+        """The statistics of the steps so far (the driver's ``_Stats.fold`` takes them):
+        per gripper ``force_sum``, ``force_max``, ``force_step``, ``use_max``,
+        ``use_step``, ``use_force``, ``use_normal``; ``depth``, ``depth_step``,
+        ``depth_part`` (:data:`gripwalk.native.GRIP_STATS`, ``DEPTH_STATS``)."""
+        out = {name: self.grips[name].copy() for name in GRIP_STATS.names}
+        out["depth"] = float(self.depth["depth"])
+        out["depth_step"] = int(self.depth["step"])
+        out["depth_part"] = int(self.depth["part"])
+        return out
+
     def advance(self, run: Run, k: int, n: int, row: int) -> tuple[int, int]:
         """Advance up to ``n`` steps from step ``k``, as the Python stepper does."""
+        self.states[:] = run.state
         bodies = None
         if self.bodies is not None:
             touch = run.touch
@@ -112,4 +142,6 @@ class NativeStepper:
             self.ground,
             bodies,
             row,
+            k,
+            self.states,
         )
