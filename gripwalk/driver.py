@@ -13,9 +13,11 @@ whatever advances its state (:mod:`gripwalk.steppers`):
   anchor rule (the gripper model's);
 - the detachments (the gripper model's ``breaks``), the flotation, the goal, the
   divergence;
-- the events, the logs, the force statistics, the result and its stability margins
-  (the stepper's ``margins`` when it has them: the native stepper's are compiled;
-  else :func:`~gripwalk.stability.margin_series`). A stepper that ``keeps_record``
+- the events, the logs, the force statistics, the result, its planned positions at
+  the logged times (the stepper's ``planned_positions`` when it has them: the native
+  stepper's are compiled; else the plan's) and its stability margins (the stepper's
+  ``margins`` when it has them: the native stepper's are compiled; else
+  :func:`~gripwalk.stability.margin_series`). A stepper that ``keeps_record``
   (the native one) writes the log rows and the statistics of its steps itself, as
   the driver would (its ``record`` gives the statistics after the loop); the driver
   then only logs the final sample.
@@ -537,8 +539,11 @@ def _result(r: Run, stepper, steps: int) -> SimulationResult:
         r.stats.fold(stepper.record(), r.gripper, r.part_name)
     arrays = r.log.arrays()
     times = arrays["time"]
-    arrays["base_position_desired"], _ = r.plan.base_targets(times)
-    arrays["gripper_position_desired"], _ = r.plan.gripper_targets(times)
+    compiled = getattr(stepper, "planned_positions", None)
+    planned = None if compiled is None else compiled(times)
+    if planned is None:
+        planned = r.plan.base_targets(times)[0], r.plan.gripper_targets(times)[0]
+    arrays["base_position_desired"], arrays["gripper_position_desired"] = planned
     arrays.update(_margins(r, arrays, stepper))
     q = np.nan_to_num(r.q)
     distance = float(q[0] - r.start_x)

@@ -114,6 +114,31 @@ def test_blocks_starting_mid_swing_and_spanning_a_touch_down(kernel, robot):
     report("after the plan", assert_block_equal("after the plan", plan, robot, end, 50, dt))
 
 
+@pytest.mark.parametrize("case", ["comparison I spline", "comparison II T=1"])
+def test_the_planned_positions_equal_the_plan(kernel, robot, case):
+    """The compiled base and gripper positions (the result's desired positions at the
+    logged times) equal the plan's: at a run's logged times, at each swing's start and
+    end and a step either side, after the plan, and in shuffled order."""
+    scenario = PAPER_CASES[case]
+    _, _, plan = scene(scenario, robot)
+    dt = scenario.dt
+    logged = np.arange(0, n_steps(scenario, plan) + 1, 25) * dt
+    edges = [s.t_start + d for s in plan.swings for d in (-dt, 0.0, dt)]
+    edges += [s.t_end + d for s in plan.swings for d in (-dt, 0.0, dt)]
+    times = np.concatenate([logged, edges, [-1.0, plan.duration + 5.0]])
+    shuffled = np.random.default_rng(0).permutation(times)
+    compiled = native.NativePlan.of(plan, robot)
+    for t in (times, shuffled, times[:0]):
+        base, grippers = compiled.positions(t)
+        assert base.shape == (t.size, 3) and grippers.shape == (t.size, 4, 3)
+        np.testing.assert_allclose(base, plan.base_targets(t)[0], rtol=0, atol=1e-15)
+        np.testing.assert_allclose(grippers, plan.gripper_targets(t)[0], rtol=0, atol=1e-15)
+    # a swing's path is used from its start (inclusive) to its end (exclusive)
+    swing = plan.swings[0]
+    _, at = compiled.positions(np.array([swing.t_start - 1e-9, swing.t_end]))
+    np.testing.assert_array_equal(at[:, swing.leg - 1], plan.footholds_world[:2, swing.leg - 1])
+
+
 @pytest.fixture(scope="module")
 def solo12():
     return load_robot(robot="solo12")

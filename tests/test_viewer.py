@@ -527,6 +527,21 @@ def assert_robot_on_terrain(pixels, where: str) -> None:
     assert pixels.robot_blue > 300 and pixels.robot_orange > 300, f"{where}: no robot ({pixels})"
 
 
+def live_shot(chromium: str, url: str, out: Path):
+    """The live page's screenshot, classified. The page gets its scene over a websocket
+    in real time, which Chromium's virtual time budget does not wait for: on a loaded
+    machine the first screenshot can come before the scene (a close-up of the robot,
+    no terrain), so it is taken again with a longer budget, up to three times, until
+    the terrain is drawn; the callers then check the last one."""
+    for budget in (3000, 6000, 12000):
+        shot = screenshot(chromium, url, out, budget_ms=budget)
+        pixels = classify(load_rgb(shot), mv.BACKGROUND)
+        print(f"screenshot {shot} ({budget} ms): {pixels}")
+        if pixels.terrain_fraction > 0.15:
+            break
+    return pixels
+
+
 @pytest.mark.browser
 def test_live_page_draws_robot_terrain_states_and_forces(live, robot, tmp_path):
     chromium = require_chromium()
@@ -534,9 +549,7 @@ def test_live_page_draws_robot_terrain_states_and_forces(live, robot, tmp_path):
     # gripper 4 holds on: its force points into the ground, and the arrow still shows
     forces = np.array([[0.0, 0.0, 1.0], [0.3, 0.0, 0.8], [0.0, 0.0, 0.0], [0.0, 0.0, -1.2]])
     live.display(q, forces, [ATTACHED, SWING, DETACHED, ATTACHED])
-    shot = screenshot(chromium, live.url, tmp_path / "live.png", budget_ms=3000)
-    pixels = classify(load_rgb(shot), mv.BACKGROUND)
-    print(f"screenshot {shot}: {pixels}")
+    pixels = live_shot(chromium, live.url, tmp_path / "live.png")
     assert_robot_on_terrain(pixels, "live page")
     assert pixels.green > 30, f"no attached (green) gripper: {pixels}"
     assert pixels.yellow > 30, f"no swinging (yellow) gripper: {pixels}"
@@ -545,9 +558,7 @@ def test_live_page_draws_robot_terrain_states_and_forces(live, robot, tmp_path):
     # grippers 1 and 4 hold: the support polygon is the cyan segment between them
     assert pixels.cyan > 30, f"no support polygon (cyan): {pixels}"
     live.display(q, forces, [SWING, SWING, DETACHED, ATTACHED])  # one holds: no polygon
-    shot = screenshot(chromium, live.url, tmp_path / "live_one.png", budget_ms=3000)
-    alone = classify(load_rgb(shot), mv.BACKGROUND)
-    print(f"screenshot {shot}: {alone}")
+    alone = live_shot(chromium, live.url, tmp_path / "live_one.png")
     assert alone.cyan < 5 and alone.robot_blue > 300, f"a polygon on one gripper: {alone}"
 
 

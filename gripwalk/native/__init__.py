@@ -72,7 +72,7 @@ HEADERS = (Path(__file__).with_name("aba.hpp"), Path(__file__).with_name("record
 #: Must match ``gw_abi_version`` in step.cpp.
 ABI_VERSION = 11
 #: Must match ``gw_targets_version`` in targets.cpp.
-TARGETS_VERSION = 2
+TARGETS_VERSION = 3
 #: Must match ``gw_margins_version`` in margins.cpp.
 MARGINS_VERSION = 1
 #: The command that builds the kernel (named in error messages).
@@ -341,6 +341,8 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.gw_plan_targets.restype = c_int
     lib.gw_plan_targets.argtypes = [ctypes.c_void_p, ctypes.c_longlong, c_int, c_double, _D, _D]
     lib.gw_plan_targets.argtypes += [_I]
+    lib.gw_plan_positions.restype = None
+    lib.gw_plan_positions.argtypes = [ctypes.c_void_p, ctypes.c_longlong, _D, _D, _D]
     # margins.cpp: the stability margins of logged samples
     lib.gw_margins_version.restype = c_int
     lib.gw_margins.restype = c_int
@@ -1066,6 +1068,18 @@ class NativePlan:
         if code < 0:
             raise NativeError(f"the native targets failed: {self._lib.gw_plan_last_error()!r}")
         return None if code else (angles, rates)
+
+    def positions(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The planned base positions (N, 3) and gripper positions (N, n_legs, 3) [m] at
+        ``times`` (N,) [s], in any order: ``plan.base_targets(times)[0]`` and
+        ``plan.gripper_targets(times)[0]`` (to rounding)."""
+        times = _doubles(times)
+        if times.ndim != 1:
+            raise NativeError(f"times must be one-dimensional, got shape {times.shape}")
+        n = times.size
+        base, grippers = np.empty((n, 3)), np.empty((n, self.n_act // 3, 3))
+        self._lib.gw_plan_positions(self._handle, n, _ptr(times), _ptr(base), _ptr(grippers))
+        return base, grippers
 
 
 # --- the stability margins of logged samples in the kernel (margins.cpp) ---------------

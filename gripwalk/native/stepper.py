@@ -98,6 +98,12 @@ class NativeStepper:
             return None
         return self.plan.joint_targets(k, rows, run.dt)
 
+    def planned_positions(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """The plan's base and gripper positions at ``times`` in compiled code, as
+        ``run.plan.base_targets`` and ``gripper_targets`` give them; None when the
+        kernel does not support the plan (the driver then asks the plan)."""
+        return None if self.plan is None else self.plan.positions(times)
+
     def margins(
         self, com, grippers, grasping, mass, gravity, holding_force, acceleration
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:

@@ -346,7 +346,7 @@ bool read_path(PathData& path, int n, const double* t0s, const double* coef, con
 
 }  // namespace
 
-GW_TARGETS_API int gw_targets_version() { return 2; }
+GW_TARGETS_API int gw_targets_version() { return 3; }
 
 GW_TARGETS_API const char* gw_plan_last_error() { return targets_error.c_str(); }
 
@@ -469,6 +469,43 @@ GW_TARGETS_API int gw_plan_set_numeric(void* handle, int leg, const double* maps
   return 0;
 }
 
+// WalkPlan.gripper_targets of leg k at time t: position [m] and velocity [m/s] (3
+// each): at its foothold after the swings it has ended, on its swing's path for
+// t_start <= t < t_end.
+static void gripper_target(const Plan& plan, int k, double t, double* pos, double* vel) {
+  const Leg& l = plan.legs[k];
+  // the swings ended by t: searchsorted(ends, t, side="right")
+  const int done =
+      static_cast<int>(std::upper_bound(l.ends.begin(), l.ends.end(), t) - l.ends.begin());
+  const double* foothold = &plan.footholds[(done * plan.n_legs + k) * 3];
+  for (int j = 0; j < 3; ++j) {
+    pos[j] = foothold[j];
+    vel[j] = 0.0;
+  }
+  // the swing that started last by t, if t is before its end
+  const int started = static_cast<int>(
+      std::upper_bound(l.swing_starts.begin(), l.swing_starts.end(), t) - l.swing_starts.begin());
+  if (started > 0) {
+    const int s = l.swings[started - 1];
+    if (t >= plan.swing_start[s] && t < plan.swing_end[s])
+      evaluate(plan.swing_paths[s], t, pos, vel);
+  }
+}
+
+// The planned base and gripper positions [m] at n times [s] (any order):
+// WalkPlan.base_targets (base (n, 3)) and .gripper_targets (grippers (n, n_legs, 3)).
+GW_TARGETS_API void gw_plan_positions(void* handle, long long n, const double* times,
+                                      double* base, double* grippers) {
+  const Plan& plan = *static_cast<Plan*>(handle);
+  double vel[3];
+  for (long long i = 0; i < n; ++i) {
+    const double t = times[i];
+    evaluate(plan.base, t, base + 3 * i, vel);
+    for (int k = 0; k < plan.n_legs; ++k)
+      gripper_target(plan, k, t, grippers + 3 * (i * plan.n_legs + k), vel);
+  }
+}
+
 // The joint targets of steps k0 .. k0 + n - 1 (times (k0 + i) dt [s]): angles [rad]
 // and rates [rad/s], (n, 3 n_legs) row-major, leg by leg. Returns 0, 1 when a target is
 // out of reach or a solve does not converge (``failed``: its leg 0-based and row), -1
@@ -490,21 +527,8 @@ GW_TARGETS_API int gw_plan_targets(void* handle, long long k0, int n, double dt,
     evaluate(plan.base, t, base_pos, base_vel);
     for (int k = 0; k < n_legs; ++k) {
       const Leg& l = plan.legs[k];
-      double grip_pos[3], grip_vel[3] = {0.0, 0.0, 0.0};
-      // the swings ended by t: searchsorted(ends, t, side="right")
-      const int done = static_cast<int>(std::upper_bound(l.ends.begin(), l.ends.end(), t) -
-                                        l.ends.begin());
-      const double* foothold = &plan.footholds[(done * n_legs + k) * 3];
-      for (int j = 0; j < 3; ++j) grip_pos[j] = foothold[j];
-      // the swing that started last by t, if t is before its end
-      const int started = static_cast<int>(
-          std::upper_bound(l.swing_starts.begin(), l.swing_starts.end(), t) -
-          l.swing_starts.begin());
-      if (started > 0) {
-        const int s = l.swings[started - 1];
-        if (t >= plan.swing_start[s] && t < plan.swing_end[s])
-          evaluate(plan.swing_paths[s], t, grip_pos, grip_vel);
-      }
+      double grip_pos[3], grip_vel[3];
+      gripper_target(plan, k, t, grip_pos, grip_vel);
       const double rel_pos[3] = {grip_pos[0] - base_pos[0], grip_pos[1] - base_pos[1],
                                  grip_pos[2] - base_pos[2]};
       const double rel_vel[3] = {grip_vel[0] - base_vel[0], grip_vel[1] - base_vel[1],
