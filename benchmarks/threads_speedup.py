@@ -26,8 +26,12 @@ import time
 
 #: The speed-up 2 threads should reach (issue 20, goal 3).
 TARGET_SPEEDUP = 1.8
-#: The kernel's calls, (class of gripwalk.native, method): both release the GIL.
-KERNEL_CALLS = (("NativeModel", "run"), ("NativePlan", "joint_targets"))
+#: The kernel's calls, (class of gripwalk.native, method): all release the GIL.
+KERNEL_CALLS = (
+    ("NativeModel", "run"),
+    ("NativePlan", "joint_targets"),
+    ("NativePlan", "positions"),
+)
 
 
 def _same(a, b) -> bool:
@@ -48,8 +52,9 @@ def gil_share(scenario) -> float:
     holding the GIL, and in numpy, which lets go of it in its larger loops): an upper
     bound of the GIL's share, with which ``workers`` threads can be at most
     ``1 / share`` times faster than serial (and at most ``workers`` times). The
-    kernel's calls are its steps (``NativeModel.run``) and its joint targets
-    (``NativePlan.joint_targets``), both of which release the GIL."""
+    kernel's calls are its steps (``NativeModel.run``), its joint targets
+    (``NativePlan.joint_targets``) and the planned positions at the logged times
+    (``NativePlan.positions``), all of which release the GIL."""
     from gripwalk import native
     from gripwalk.simulation import simulate
 
