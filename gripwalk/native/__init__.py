@@ -8,13 +8,17 @@ centre of mass, the bodies' contact with the rock (:mod:`gripwalk.bodies`, with 
 stick anchors), PD torques, ABA (``aba.hpp``: the kernel's own articulated-body
 algorithm for a free-flying root and revolute joints, in the world convention about
 the root, held to ``pinocchio.aba``; the forces enter it as external forces on
-their bodies, its first pass giving the kinematics) and the integration.
+their bodies, its first pass giving the kinematics) and the integration, and the
+run's record (``record.hpp``: each step's force statistics, grip use and their
+peaks, the deepest point below the rock, the log rows on the log interval).
 :class:`gripwalk.native.stepper.NativeStepper` runs it as a stepper of the one loop
-(:mod:`gripwalk.driver`), which keeps everything else (schedule, detachment,
-logging, statistics, collision events). ``targets.cpp`` (plain C++, linked into
-the same library) computes a walk plan's joint targets (:class:`NativePlan`: the base
-and swing paths, the footholds, the legs' analytic or numeric IK and the rates, as
-``WalkPlan.joint_targets`` does), so that the driver's plan blocks do not run numpy;
+(:mod:`gripwalk.driver`), which keeps what happens at events (the schedule, the
+detachments, the collision and contact events, the goal, the final sample).
+``targets.cpp`` (plain C++, linked into the same library) computes a walk plan's
+joint targets (:class:`NativePlan`: the base and swing paths, the footholds, the
+legs' analytic or numeric IK and the rates, as ``WalkPlan.joint_targets`` does), so
+that the driver's plan blocks do not run numpy, and the planned positions at the
+logged times;
 ``margins.cpp`` (plain C++ too) the stability margins of a run's logged samples
 (:func:`margin_series`, as :func:`gripwalk.stability.margin_series` does), which the
 driver computes after the loop.

@@ -11,9 +11,11 @@
 //   -> PD torques (Eq. 5, optional clip)
 //   -> ABA (aba.hpp) with tau and the forces F as external forces (J^T F)
 //   -> v += a dt -> q = integrate(q, v dt).
-// It stops after the first step whose largest gripper force exceeds the holding
-// force, or whose new velocity leaves the divergence bound (or is NaN): Python
-// runs the detachment logic and everything else. Header-only Pinocchio; called
+// With a record (record.hpp), each step's statistics and, on the log interval, its
+// log row. It stops after the first step whose largest gripper force exceeds the
+// holding force, whose new velocity leaves the divergence bound (or is NaN), or
+// whose base leaves the terrain: Python runs the detachment logic and what else
+// happens at events. Header-only Pinocchio; called
 // through ctypes (extern "C"), no Python headers.
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>
