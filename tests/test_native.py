@@ -664,3 +664,64 @@ def test_the_kernels_run_checks_its_arrays_at_every_call(kernel, robot):
     gaps.shape = (n, 2, 2)  # the same array object, reshaped in place
     with pytest.raises(native.NativeError, match="gaps must be"):
         run(1)
+
+
+def test_the_kernels_record_logs_every_nth_step_and_keeps_the_statistics(kernel, robot):
+    """NativeModel.set_record: a segment from step 7 with a log every 3 steps logs
+    steps 9, 12, ..., and the statistics are those of the segment's rows (numpy's);
+    the record's arrays and the states are checked, naming what is wrong."""
+    from gripwalk.driver import _Log
+
+    model = native.NativeModel(robot.model, robot.gripper_frame_ids, np.array([0, 0, -1.62]))
+    q = np.array(robot.stance().q, dtype=float)
+    v = np.zeros(robot.model.nv)
+    n, n_act = 20, len(robot.joint_v_index)
+    phi, rate = np.tile(q[robot.joint_q_index], (n, 1)), np.zeros((n, n_act))
+    jq = np.ascontiguousarray(robot.joint_q_index, dtype=np.intc)
+    jv = np.ascontiguousarray(robot.joint_v_index, dtype=np.intc)
+    anchor, _ = model.kinematics(q, v)
+    anchor = anchor + [0.0, 0.0, 0.002]  # the springs stretched: forces from step 0
+    held = np.array([1.0, 1.0, 0.0, 1.0])
+    out = (np.zeros((n, 19)), np.zeros((n, 18)), np.zeros((n, 4, 3)), np.zeros((n, 4, 3)))
+    out += (np.zeros((n, n_act)),)
+    gaps, com = np.zeros((n, 4)), np.zeros((n, 3))
+    gains = (1e3, 10.0, 3.0, 0.1, 0.0, 1e-3, 1e6, 1e6)
+    log = _Log(10, robot.model.nq, robot.model.nv, n_act)
+    grips = np.zeros(4, dtype=native.GRIP_STATS)
+    grips["force_step"] = grips["use_step"] = -1
+    depth = np.zeros((), dtype=native.DEPTH_STATS)
+    model.set_grip("norm", (0.0, 0.0, None), None, holding_force=2.0)
+    arrays = {**log.data, "com": log.com}
+    with pytest.raises(native.NativeError, match=r"log\['grip_use'\] must be"):
+        model.set_record(3, log.count, grips, depth, {**arrays, "grip_use": np.zeros((10, 3))})
+    with pytest.raises(native.NativeError, match="grips must be"):
+        model.set_record(3, log.count, grips[:3], depth, arrays)
+    with pytest.raises(native.NativeError, match="every must be >= 1"):
+        model.set_record(0, log.count, grips, depth, arrays)
+    model.set_record(3, log.count, grips, depth, arrays)
+    states = np.array([0, 0, 1, 0], dtype=np.int8)
+    args = (q.copy(), v.copy(), phi, rate, jq, jv, anchor, held, gains, out, gaps, com)
+    with pytest.raises(native.NativeError, match="states must be"):
+        model.run(n, *args, step=7)
+    assert model.run(n, *args, step=7, states=states) == (n, 0)
+    logged = np.flatnonzero((7 + np.arange(n)) % 3 == 0)  # rows of steps 9, 12, .., 24
+    assert log.n == logged.size == 6
+    data = log.arrays()
+    np.testing.assert_array_equal(data["time"], (7 + logged) * 1e-3)
+    np.testing.assert_array_equal(data["q"], out[0][logged])
+    np.testing.assert_array_equal(data["gripper_force"], out[3][logged])
+    np.testing.assert_array_equal(data["torque"], out[4][logged])
+    np.testing.assert_array_equal(data["q_desired"], phi[logged])
+    np.testing.assert_array_equal(log.com[: log.n], com[logged])
+    np.testing.assert_array_equal(data["gripper_state"], np.tile(states, (6, 1)))
+    norms = np.linalg.norm(out[3], axis=2)
+    np.testing.assert_allclose(data["grip_use"], norms[logged] / 2.0 * held, rtol=1e-15)
+    np.testing.assert_allclose(grips["force_sum"], norms.sum(axis=0), rtol=1e-13)
+    np.testing.assert_array_equal(grips["force_max"], norms.max(axis=0))
+    assert list(grips["force_step"][[0, 1, 3]]) == list(7 + norms[:, [0, 1, 3]].argmax(axis=0))
+    assert grips["use_max"][2] == 0.0 and grips["use_step"][2] == -1  # gripper 3 holds nothing
+    np.testing.assert_array_equal(grips["use_force"][0], out[3][grips["use_step"][0] - 7, 0])
+    # a log that is full takes no more rows, and the statistics go on
+    before = grips["force_sum"].copy()
+    model.run(n, *args, step=27, states=states)
+    assert log.n == 10 and np.all(grips["force_sum"][held == 1.0] > before[held == 1.0])
