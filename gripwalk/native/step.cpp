@@ -301,11 +301,13 @@ bool body_contact(Kernel& k, double* anchors, unsigned char* sticking, double* t
     for (const int row : b.rows[u]) {
       const double* local = &b.centers[3 * static_cast<std::size_t>(row)];
       const double r = b.radii[row];
-      Vec3 centre;
-      for (int i = 0; i < 3; ++i)
-        centre[i] = R(i, 0) * local[0] + R(i, 1) * local[1] + R(i, 2) * local[2];
-      centre += o;
-      if (!(centre.z() - r < local_top)) continue;
+      // the centre's height first (most spheres stop there), then x and y: each
+      // coordinate R(i, :) . local + o[i], as BodyTouch computes it
+      const double z = (R(2, 0) * local[0] + R(2, 1) * local[1] + R(2, 2) * local[2]) + o.z();
+      if (!(z - r < local_top)) continue;
+      const Vec3 centre((R(0, 0) * local[0] + R(0, 1) * local[1] + R(0, 2) * local[2]) + o.x(),
+                        (R(1, 0) * local[0] + R(1, 1) * local[1] + R(1, 2) * local[2]) + o.y(),
+                        z);
       if (!(centre.z() - r < ceiling(g, centre.x(), centre.y()))) continue;
       // Terrain.surface: no ground off the extent
       if (!inside(g, centre.x(), centre.y())) continue;
