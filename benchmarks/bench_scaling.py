@@ -2,7 +2,12 @@
 
 - ``cycles_scaling``: cost per step of Comparison I with 1, 2 and 4 gait cycles
   (robot and terrain built once and passed in, so the per-step figure is the
-  plan and the loop); linear cost means a constant cost per step.
+  plan and the loop). A run costs a fixed part (its world, plan and result: about
+  10 ms) and a part per step; linear cost means a constant cost per added step:
+  ``spread`` compares the cost per step added from 1 to 2 cycles with that from 2
+  to 4 (a cost per step that grew with the run's length would make the second
+  larger), and ``whole_run_spread`` the whole runs' cost per step, in which the
+  fixed part weighs more on the shorter runs.
 - ``terrain_scaling``: cost per step on a 64^2 and a 1024^2 terrain grid, the
   terrain generated beforehand (``terrain_s`` reports its generation time apart).
 - ``memory_peak``: peak resident memory of a fresh Python process that runs a
@@ -83,7 +88,17 @@ def cycles_scaling(
     cases = {n: base.replace(cycles=n) for n in cycles}
     out = _interleaved(cases, repeats, robot, dict.fromkeys(cases, terrain))
     costs = [r["us_per_step"] for r in out.values()]
-    return {"by_cycles": out, "spread": max(costs) / min(costs) - 1.0}
+    steps = [r["steps"] for r in out.values()]
+    totals = [cost * n for cost, n in zip(costs, steps, strict=True)]  # [us] per run
+    added = [(totals[i + 1] - totals[i]) / (steps[i + 1] - steps[i]) for i in range(len(steps) - 1)]
+    fixed_us = totals[0] - added[0] * steps[0] if added else 0.0
+    return {
+        "by_cycles": out,
+        "added_us_per_step": added,
+        "fixed_ms": fixed_us / 1e3,
+        "spread": max(added) / min(added) - 1.0 if added else 0.0,
+        "whole_run_spread": max(costs) / min(costs) - 1.0,
+    }
 
 
 def terrain_scaling(

@@ -391,7 +391,17 @@ def main(argv: list[str] | None = None) -> dict:
             )
         )
     ok = "OK" if cy["spread"] <= SCALING_TOLERANCE else "NOT OK"
-    print(f"    cost per step across cycles: spread {cy['spread']:.1%} [{ok}]")
+    pairs = ", ".join(
+        f"{a}->{b} cycles {cost:.2f} us"
+        for (a, b), cost in zip(
+            zip(list(cy["by_cycles"]), list(cy["by_cycles"])[1:]), cy["added_us_per_step"]
+        )
+    )
+    print(f"    cost per added step across cycles ({pairs}): spread {cy['spread']:.1%} [{ok}]")
+    print(
+        f"    (a run's fixed cost, its world, plan and result: {cy['fixed_ms']:.1f} ms; the "
+        f"whole runs' cost per step: spread {cy['whole_run_spread']:.1%})"
+    )
     for n, r in te["by_resolution"].items():
         print(
             _row(
@@ -541,10 +551,11 @@ def _targets_table(out: dict, ratios: dict) -> list[dict]:
             f"<= {TARGET_AGREEMENT_N:g} N",
             worst <= TARGET_AGREEMENT_N,
         )
-    for name, key in (("cycles", "cycles"), ("terrain resolutions", "terrain")):
+    names = (("added step across cycles", "cycles"), ("step across terrain resolutions", "terrain"))
+    for name, key in names:
         spread = out[key]["spread"]
         add(
-            f"5. cost per step across {name}",
+            f"5. cost per {name}",
             spread,
             f"{spread:.1%}",
             f"<= {SCALING_TOLERANCE:.0%}",

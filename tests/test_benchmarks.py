@@ -85,7 +85,32 @@ def test_cycles_scaling_reports_each_point():
     assert set(out["by_cycles"]) == {1, 2}
     for n, result in out["by_cycles"].items():
         _positive_finite(result["us_per_step"], f"{n} cycles")
-    assert out["spread"] >= 0.0
+    assert out["spread"] >= 0.0 and out["whole_run_spread"] >= 0.0
+    assert len(out["added_us_per_step"]) == 1
+
+
+def test_cycles_scaling_separates_the_fixed_cost_from_the_cost_per_step(monkeypatch):
+    """A run of n steps costing a + b n: the cost per added step is b at every length
+    (spread 0) and the fixed cost a, though the whole runs' cost per step falls with
+    n; a cost per step that grows with the run's length shows in the spread."""
+    import bench_scaling
+
+    def fake(cost):
+        def interleaved(cases, repeats, robot, terrains):
+            return {
+                n: {"us_per_step": cost(10_000 * n) / (10_000 * n), "steps": 10_000 * n}
+                for n in cases
+            }
+
+        return interleaved
+
+    monkeypatch.setattr(bench_scaling, "_interleaved", fake(lambda n: 10_000.0 + 4.0 * n))
+    out = cycles_scaling(cycles=(1, 2, 4), repeats=1, base=TINY)
+    assert out["added_us_per_step"] == pytest.approx([4.0, 4.0])
+    assert out["fixed_ms"] == pytest.approx(10.0) and out["spread"] == pytest.approx(0.0)
+    assert out["whole_run_spread"] == pytest.approx(5.0 / 4.25 - 1.0)  # 5, 4.5, 4.25 us
+    monkeypatch.setattr(bench_scaling, "_interleaved", fake(lambda n: 4.0 * n + 1e-4 * n**2))
+    assert cycles_scaling(cycles=(1, 2, 4), repeats=1, base=TINY)["spread"] > 0.1
 
 
 def test_memory_peak_of_a_short_run():
@@ -120,7 +145,7 @@ def test_the_targets_table_says_met_and_not_met(capsys):
         "3. simulate_many(workers=2) / serial, 32 runs": True,
         "5. peak memory, 60 s walk at dt = 1e-4 s": False,
         "5. native vs python gripper forces, both comparisons": False,
-        "5. cost per step across cycles": True,
+        "5. cost per added step across cycles": True,
         "5. cost per step across terrain resolutions": False,
     }
     printed = capsys.readouterr().out
