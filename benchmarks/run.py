@@ -391,11 +391,10 @@ def main(argv: list[str] | None = None) -> dict:
             )
         )
     ok = "OK" if cy["spread"] <= SCALING_TOLERANCE else "NOT OK"
+    points = list(cy["by_cycles"])
     pairs = ", ".join(
-        f"{a}->{b} cycles {cost:.2f} us"
-        for (a, b), cost in zip(
-            zip(list(cy["by_cycles"]), list(cy["by_cycles"])[1:]), cy["added_us_per_step"]
-        )
+        f"{points[i]}->{points[i + 1]} cycles {cost:.2f} us"
+        for i, cost in enumerate(cy["added_us_per_step"])
     )
     print(f"    cost per added step across cycles ({pairs}): spread {cy['spread']:.1%} [{ok}]")
     print(
