@@ -6,7 +6,7 @@ and hands each to a stepper. A stepper advances the state through the segment's
 steps, writes each step's state before the step, gripper positions, forces and
 torques into the run's block buffers, and stops early after a step at which a
 grip may break or the state diverged; the driver then does that step's
-bookkeeping. Three steppers share this interface:
+bookkeeping. Two steppers share this interface:
 
 - :class:`PythonStepper`: any integrator of :data:`gripwalk.dynamics.STEPPERS`
   (semi-implicit Euler, Runge-Kutta-Munthe-Kaas 4) in Python, calling the parts
@@ -15,6 +15,16 @@ bookkeeping. Three steppers share this interface:
   built-in parts, the ground's push (``ground_under_grip`` too) and the bodies'
   contact with the rock (``body_contact``) included, equal to this one's Euler
   step to rounding (``tests/test_native.py``).
+
+A stepper may also take over parts of the driver's bookkeeping, each optional (the
+driver does it where the stepper does not), each held equal to the driver's by
+``tests/test_native.py`` and ``tests/test_native_targets.py``:
+``joint_targets(run, k, rows)`` (a plan block's joint targets),
+``writes_gaps_and_com`` (it writes each step's gripper depths and centre of mass
+rows), ``keeps_record`` with ``record()`` (it logs its steps into the run's log and
+keeps their statistics), ``planned_positions(times)`` (the plan's positions at the
+logged times) and ``margins(...)`` (the stability margins of the logged samples).
+The native stepper has them all, in compiled code.
 
 Per step (the paper's Fig. 6): forces from the gripper model (Eq. 2, the ground's
 push), torques from the controller (Eq. 5), the bodies' contact forces (with
