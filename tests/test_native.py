@@ -623,22 +623,30 @@ def test_the_kernel_checks_the_terrains_pyramid(kernel, robot):
             kernel_model.set_ground(fake, 1e4, 10.0)
 
 
-def test_the_kernels_run_checks_its_arrays_at_every_call(kernel, robot):
-    """run() keeps the arrays it checked (a run passes the same ones at every segment),
-    yet a short array, a row past the end or an array reshaped in place since is
-    still refused, and a segment from a row writes that row on."""
-    model = native.NativeModel(robot.model, robot.gripper_frame_ids, np.zeros(3))
+def _segment(robot, gravity, n: int = 20):
+    """A kernel of the paper robot and the arrays of a segment of ``n`` steps from its
+    stance: (model, q, v, phi, rate, jq, jv, anchor (the grippers' positions), out,
+    gaps, com)."""
+    model = native.NativeModel(robot.model, robot.gripper_frame_ids, np.asarray(gravity))
     q = np.array(robot.stance().q, dtype=float)
     v = np.zeros(robot.model.nv)
-    n, n_act = 20, len(robot.joint_v_index)
+    n_act = len(robot.joint_v_index)
     phi, rate = np.tile(q[robot.joint_q_index], (n, 1)), np.zeros((n, n_act))
     jq = np.ascontiguousarray(robot.joint_q_index, dtype=np.intc)
     jv = np.ascontiguousarray(robot.joint_v_index, dtype=np.intc)
     anchor, _ = model.kinematics(q, v)
-    held = np.ones(4)
     out = (np.zeros((n, 19)), np.zeros((n, 18)), np.zeros((n, 4, 3)), np.zeros((n, 4, 3)))
     out += (np.zeros((n, n_act)),)
-    gaps, com = np.zeros((n, 4)), np.zeros((n, 3))
+    return model, q, v, phi, rate, jq, jv, anchor, out, np.zeros((n, 4)), np.zeros((n, 3))
+
+
+def test_the_kernels_run_checks_its_arrays_at_every_call(kernel, robot):
+    """run() keeps the arrays it checked (a run passes the same ones at every segment),
+    yet a short array, a row past the end or an array reshaped in place since is
+    still refused, and a segment from a row writes that row on."""
+    n = 20
+    model, q, v, phi, rate, jq, jv, anchor, out, gaps, com = _segment(robot, np.zeros(3), n)
+    held = np.ones(4)
     gains = (1e3, 10.0, 3.0, 0.1, 0.0, 1e-3, 1e6, 1e6)
 
     def run(steps, row=0, **arrays):
@@ -672,19 +680,10 @@ def test_the_kernels_record_logs_every_nth_step_and_keeps_the_statistics(kernel,
     the record's arrays and the states are checked, naming what is wrong."""
     from gripwalk.driver import _Log
 
-    model = native.NativeModel(robot.model, robot.gripper_frame_ids, np.array([0, 0, -1.62]))
-    q = np.array(robot.stance().q, dtype=float)
-    v = np.zeros(robot.model.nv)
     n, n_act = 20, len(robot.joint_v_index)
-    phi, rate = np.tile(q[robot.joint_q_index], (n, 1)), np.zeros((n, n_act))
-    jq = np.ascontiguousarray(robot.joint_q_index, dtype=np.intc)
-    jv = np.ascontiguousarray(robot.joint_v_index, dtype=np.intc)
-    anchor, _ = model.kinematics(q, v)
+    model, q, v, phi, rate, jq, jv, anchor, out, gaps, com = _segment(robot, [0, 0, -1.62], n)
     anchor = anchor + [0.0, 0.0, 0.002]  # the springs stretched: forces from step 0
     held = np.array([1.0, 1.0, 0.0, 1.0])
-    out = (np.zeros((n, 19)), np.zeros((n, 18)), np.zeros((n, 4, 3)), np.zeros((n, 4, 3)))
-    out += (np.zeros((n, n_act)),)
-    gaps, com = np.zeros((n, 4)), np.zeros((n, 3))
     gains = (1e3, 10.0, 3.0, 0.1, 0.0, 1e-3, 1e6, 1e6)
     log = _Log(10, robot.model.nq, robot.model.nv, n_act)
     grips = np.zeros(4, dtype=native.GRIP_STATS)
