@@ -27,6 +27,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <numeric>
 #include <exception>
 #include <limits>
 #include <string>
@@ -214,18 +216,74 @@ double ceiling_over(const Surface& g, double x0, double x1, double y0, double y1
 
 // The contact spheres of the bodies (gripwalk.bodies.ContactSpheres) and their law
 // (BodyContact), with the terrain's hull-top table (Terrain.ceiling).
+// A group of a joint's spheres that lie close together: a bound of them all (a
+// local centre and a reach: no sphere's surface is farther from it), and which of
+// the joint's spheres it holds (bit i of the mask words: the joint's i-th sphere).
+struct SphereGroup {
+  double centre[3];
+  double reach;
+  std::vector<std::uint64_t> mask;
+};
+
 struct Bodies {
   std::vector<int> joints, body;      // per sphere: its joint, its body
   std::vector<double> centers, radii;  // per sphere: local centre (3), radius
   std::vector<int> used;               // the joints with spheres, ascending
   std::vector<double> reach;           // per used joint
   std::vector<std::vector<int>> rows;  // per used joint: its spheres, ascending
+  std::vector<std::vector<SphereGroup>> groups;  // per used joint (group_spheres)
+  std::vector<std::uint64_t> candidates;         // scratch: the spheres a step looks at
   int n_bodies = 0;
   double k = 0, c = 0, mu = 0;
   bool set = false;
   std::vector<unsigned char> touching;  // per sphere, this step
 };
 
+
+// The spheres of a joint in groups of at most GROUP_SIZE that lie close together
+// (the indices `members` into the joint's rows, split in two at the median of their
+// centres along the axis of their largest extent, until small enough), so that a
+// step can pass over a group whose bound is clear of the rock without looking at
+// its spheres. The bound's reach has a margin far above rounding: a group is passed
+// over only where each of its spheres would be.
+constexpr std::size_t GROUP_SIZE = 8;
+
+void group_spheres(const Bodies& b, const std::vector<int>& rows, std::vector<int> members,
+                   std::vector<SphereGroup>& out) {
+  auto local = [&](int m, int axis) {
+    return b.centers[3 * static_cast<std::size_t>(rows[m]) + axis];
+  };
+  if (members.size() > GROUP_SIZE) {
+    int axis = 0;
+    double widest = -1.0;
+    for (int a = 0; a < 3; ++a) {
+      double lo = local(members[0], a), hi = lo;
+      for (const int m : members) lo = std::min(lo, local(m, a)), hi = std::max(hi, local(m, a));
+      if (hi - lo > widest) widest = hi - lo, axis = a;
+    }
+    const auto middle = members.begin() + static_cast<std::ptrdiff_t>(members.size() / 2);
+    std::nth_element(members.begin(), middle, members.end(),
+                     [&](int p, int q) { return local(p, axis) < local(q, axis); });
+    group_spheres(b, rows, std::vector<int>(members.begin(), middle), out);
+    group_spheres(b, rows, std::vector<int>(middle, members.end()), out);
+    return;
+  }
+  SphereGroup group{{0.0, 0.0, 0.0}, 0.0, std::vector<std::uint64_t>((rows.size() + 63) / 64, 0)};
+  const double share = 1.0 / static_cast<double>(members.size());
+  for (const int m : members)
+    for (int a = 0; a < 3; ++a) group.centre[a] += local(m, a) * share;
+  for (const int m : members) {
+    double d = 0.0;
+    for (int a = 0; a < 3; ++a) {
+      const double gap = local(m, a) - group.centre[a];
+      d += gap * gap;
+    }
+    group.reach = std::max(group.reach, std::sqrt(d) + b.radii[rows[m]]);
+    group.mask[m / 64] |= std::uint64_t{1} << (m % 64);
+  }
+  group.reach += 1e-9 * (1.0 + group.reach);
+  out.push_back(std::move(group));
+}
 
 using record::Grip;
 using record::may_break;
@@ -298,7 +356,27 @@ bool body_contact(Kernel& k, double* anchors, unsigned char* sticking, double* t
                                           o.y() + reach);
     if (!(o.z() - reach < local_top)) continue;
     const Mat3& R = placement.rotation();
-    for (const int row : b.rows[u]) {
+    // the groups whose bound reaches below the local ceiling: their spheres, in order
+    const std::vector<int>& rows = b.rows[u];
+    std::vector<std::uint64_t>& look = b.candidates;
+    look.assign((rows.size() + 63) / 64, 0);
+    bool any_group = false;
+    for (const SphereGroup& group : b.groups[u]) {
+      const double* c = group.centre;
+      const double z = (R(2, 0) * c[0] + R(2, 1) * c[1] + R(2, 2) * c[2]) + o.z();
+      if (!(z - group.reach < local_top)) continue;
+      for (std::size_t w = 0; w < look.size(); ++w) look[w] |= group.mask[w];
+      any_group = true;
+    }
+    if (!any_group) continue;
+    for (std::size_t at = 0; at < 64 * look.size(); ++at) {
+      const std::uint64_t bits = look[at / 64] >> (at % 64);
+      if (bits == 0) {  // none left in this word
+        at |= 63;
+        continue;
+      }
+      at += static_cast<std::size_t>(__builtin_ctzll(bits));  // the next sphere to look at
+      const int row = rows[at];
       const double* local = &b.centers[3 * static_cast<std::size_t>(row)];
       const double r = b.radii[row];
       // the centre's height first (most spheres stop there), then x and y: each
@@ -528,6 +606,12 @@ GW_API int gw_set_bodies(void* handle, int n, const int* joints, const double* c
       return -1;
     }
     b.rows[at - b.used.begin()].push_back(i);
+  }
+  b.groups.resize(n_used);
+  for (int u = 0; u < n_used; ++u) {
+    std::vector<int> members(b.rows[u].size());
+    std::iota(members.begin(), members.end(), 0);
+    if (!members.empty()) group_spheres(b, b.rows[u], std::move(members), b.groups[u]);
   }
   b.n_bodies = n_bodies;
   b.k = k;
