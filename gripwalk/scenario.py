@@ -377,12 +377,19 @@ class Scenario:
             )
         if self.kp == 0.0 and self.kd == 0.0:
             notes.append("kp = kd = 0: the joints are limp and do not follow the gait")
-        steps = (self.duration + self.settle_time) / self.dt
+        seconds = self.duration + self.settle_time
+        steps = seconds / self.dt
         if steps > MANY_STEPS:
+            # the cause: a time step below the presets', else the walk's length
+            cause = f"the presets use dt = {Scenario.dt:g} s"
+            if self.dt >= Scenario.dt:
+                cause = (
+                    f"the walk lasts {seconds:.10g} s (cycles = {self.cycles} of period = "
+                    f"{self.period:g} s, settle_time = {self.settle_time:g} s)"
+                )
             notes.append(
                 f"dt = {self.dt:g} s makes {_count(steps)} steps of simulation (more than "
-                f"{MANY_STEPS:,}: minutes to hours of computing); the presets use dt = "
-                f"{Scenario.dt:g} s"
+                f"{MANY_STEPS:,}: minutes to hours of computing); {cause}"
             )
         for note in notes:
             warnings.warn(note, GripwalkWarning, stacklevel=4)

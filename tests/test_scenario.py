@@ -200,7 +200,14 @@ def test_a_grip_with_neither_spring_nor_damper_is_refused_naming_both():
         ({"kp": 0.0, "kd": 0.0}, "kp = kd = 0: the joints are limp"),
         (
             {"dt": 1e-7},
-            "dt = 1e-07 s makes 82,500,000 steps of simulation (more than 10,000,000: ",
+            "dt = 1e-07 s makes 82,500,000 steps of simulation (more than 10,000,000: "
+            "minutes to hours of computing); the presets use dt = 0.0002 s",
+        ),
+        (  # at the presets' time step the walk's length is the cause, and it says so
+            {"cycles": 2000, "period": 10.0},
+            "dt = 0.0002 s makes 100,001,250 steps of simulation (more than 10,000,000: "
+            "minutes to hours of computing); the walk lasts 20000.25 s (cycles = 2000 of "
+            "period = 10 s, settle_time = 0.25 s)",
         ),
     ],
 )
