@@ -695,6 +695,8 @@ def test_the_kernels_record_logs_every_nth_step_and_keeps_the_statistics(kernel,
         model.set_record(3, log.count, grips, depth, {**arrays, "grip_use": np.zeros((10, 3))})
     with pytest.raises(native.NativeError, match="grips must be"):
         model.set_record(3, log.count, grips[:3], depth, arrays)
+    with pytest.raises(native.NativeError, match="log must have the arrays time, q, v"):
+        model.set_record(3, log.count, grips, depth, {**arrays, "margin": np.zeros(10)})
     with pytest.raises(native.NativeError, match="every must be >= 1"):
         model.set_record(0, log.count, grips, depth, arrays)
     model.set_record(3, log.count, grips, depth, arrays)

@@ -685,6 +685,9 @@ class NativeModel:
         _check("count", count, (1,), np.int64)
         _check("grips", grips, (self.n_frames,), GRIP_STATS)
         _check("depth", depth, (), DEPTH_STATS)
+        names = [name for name, _, _ in self.LOG_ARRAYS]
+        if sorted(log) != sorted(names):  # a log array the kernel would not write
+            raise NativeError(f"log must have the arrays {', '.join(names)}; got {', '.join(log)}")
         capacity = log["time"].shape[0] if isinstance(log.get("time"), np.ndarray) else -1
         n_act = log["q_desired"].shape[-1] if isinstance(log.get("q_desired"), np.ndarray) else -1
         sizes = {"nq": self.nq, "nv": self.nv, "n": self.n_frames, "a": n_act}
