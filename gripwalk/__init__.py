@@ -7,6 +7,7 @@ from gripwalk.errors import (
     GripwalkError,
     ModelError,
     ResultFileError,
+    PartError,
     SimulationDivergedError,
     UnreachableTargetError,
 )
@@ -29,6 +30,7 @@ __all__ = [
     "GripwalkError",
     "ModelError",
     "ResultFileError",
+    "PartError",
     "SimulationDivergedError",
     "UnreachableTargetError",
     "__version__",

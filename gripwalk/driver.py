@@ -40,10 +40,11 @@ import pinocchio as pin
 
 from gripwalk.bodies import BodyTouch
 from gripwalk.contact import GripperState
-from gripwalk.errors import SimulationDivergedError
+from gripwalk.errors import PartError, SimulationDivergedError
 from gripwalk.results import ARRAY_FIELDS, MARGIN_FIELDS, Event, SimulationResult, force_norms
 from gripwalk.robot import N_LEGS, Robot
 from gripwalk.stability import margin_series
+from gripwalk.steppers import PART_FAILED
 from gripwalk.world import World
 
 #: Joint targets are planned this many steps at a time.
@@ -181,6 +182,8 @@ def run(
     Raises:
         SimulationDivergedError: the state became non-finite or exploded; its
             ``result`` holds what was simulated until then.
+        PartError: a part of one's own raised or returned a wrong or non-finite
+            output; its ``result`` holds what was simulated until then.
     """
     sc, dt = world.scenario, world.scenario.dt
     r = Run(world, v0, stepper)
@@ -209,7 +212,10 @@ def run(
             end = min(end, -(-k // every) * every + 1)
         if r.floating and sc.stop_on_floating:
             end = k + 1  # floating from a schedule change: this step, then stop
-        done, _why = stepper.advance(r, k, end - k, row)
+        done, why = stepper.advance(r, k, end - k, row)
+        if done == 0 and why == PART_FAILED:  # at the segment's first step
+            _close_block(r, row)
+            _part_failed(r, stepper, k)
         done, left = _on_terrain(r, row, done)
         r1 = row + done
         if r.own_rows:
@@ -240,6 +246,9 @@ def run(
         if diverged:
             _close_block(r, r1)
             _diverged(r, stepper, last + 1)
+        if why == PART_FAILED and not left:
+            _close_block(r, r1)
+            _part_failed(r, stepper, last + 1)
         if callback is not None and last % every == 0:
             callback(last * dt, r.q.copy(), forces.copy())
         k = last + 1
@@ -626,6 +635,16 @@ def _diverged(r: Run, stepper, steps: int) -> None:
         f"(or integrator 'rk4'); the result up to here is in the exception's .result",
         result=result,
     )
+
+
+def _part_failed(r: Run, stepper, step: int) -> None:
+    """A part of one's own failed at ``step`` (not done): raise PartError with the
+    stepper's one line and the result up to the step before."""
+    message, exc = stepper.failure(step)
+    result = _result(r, stepper, step)
+    raise PartError(
+        f"{message}; the result up to here is in the exception's .result", result, exc
+    ) from exc
 
 
 class _Stats:

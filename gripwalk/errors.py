@@ -47,6 +47,46 @@ class SimulationDivergedError(GripwalkError):
         self.result = result
 
 
+class PartError(SimulationDivergedError):
+    """A part of one's own (a gripper model, a controller) raised, or returned an array
+    of the wrong shape or a non-finite value, inside the loop: the run stopped at that
+    step. A :class:`SimulationDivergedError` too, so that whatever handles a run that
+    stopped early (the command line, the sweeps, the viewer) handles this one alike.
+
+    Attributes:
+        result: the :class:`~gripwalk.results.SimulationResult` of the steps before.
+        exception: what the part raised (None for a wrong or non-finite value).
+    """
+
+    def __init__(
+        self, message: str, result: object | None = None, exception: BaseException | None = None
+    ) -> None:
+        super().__init__(message, result)
+        self.exception = exception
+
+
+def describe_part(part: object, method: str) -> str:
+    """A part's method as a message names it: ``FrictionGripper.grip_force``."""
+    return f"{type(part).__name__}.{method}"
+
+
+def wrong_output(value: object, shape: tuple[int, ...]) -> str | None:
+    """What is wrong with a part's output that must be a finite float array of
+    ``shape`` (None: nothing)."""
+    got = np.shape(value)
+    if got != shape:
+        return f"returned an array of shape {got}, not {shape}"
+    if not np.isfinite(value).all():
+        return f"returned a non-finite value (output {int(np.argmin(np.isfinite(value).ravel()))})"
+    return None
+
+
+def part_raised(exc: BaseException) -> str:
+    """A part's exception in a few words: ``raised ValueError: its message's first line``."""
+    text = str(exc).splitlines()[0] if str(exc) else ""
+    return f"raised {type(exc).__name__}" + (f": {text}" if text else "")
+
+
 class ResultFileError(GripwalkError):
     """A result file is missing, truncated or not a gripwalk result."""
 

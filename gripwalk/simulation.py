@@ -26,8 +26,6 @@ from typing import Any
 import numpy as np
 
 from gripwalk import driver
-from gripwalk.contact import ContactModel
-from gripwalk.control import PDController
 from gripwalk.dynamics import gravity_vector
 from gripwalk.errors import ConfigurationError, GripwalkWarning
 from gripwalk.results import SimulationResult
@@ -81,10 +79,11 @@ def simulate(
         backend: "python" (the Python steppers), "native" (the compiled Euler step of
             :mod:`gripwalk.native`, compiled on first use into a cache, with one line
             on stderr, or beforehand by ``python -m gripwalk.native build``) or
-            "auto": native when the integrator is "euler", the parts are the built-in
-            ones and the robot's joints are supported; else python. When "auto"
-            falls back because the kernel cannot be built or loaded here, a
-            :class:`~gripwalk.errors.GripwalkWarning` says so once per process. Both
+            "auto": native when the integrator is "euler" and the robot's joints are
+            supported, with any parts (a part of one's own is called from the
+            kernel's loop, :mod:`gripwalk.native.parts`); else python, with a
+            :class:`~gripwalk.errors.GripwalkWarning` once per process and reason
+            (another integrator, a joint the kernel lacks, no kernel built). Both
             give the same result to rounding (below 1e-12 N in the forces of the
             paper's runs), each bit for bit from run to run. ``result.backend`` says
             which ran.
@@ -98,7 +97,9 @@ def simulate(
     Raises:
         ConfigurationError: the walk does not fit on the terrain, a bad
             initial velocity or backend, or backend "native" when it cannot run
-            (a user's part, another integrator, an unsupported joint, no kernel).
+            (another integrator, an unsupported joint, no kernel).
+        PartError: a part of one's own raised, or returned a wrong or non-finite
+            output; its ``result`` holds the run up to the step before.
         SimulationDivergedError: the state became non-finite or exploded; its
             ``result`` holds what was simulated until then.
         UnreachableTargetError: the plan asks a leg for a point out of reach.
@@ -227,31 +228,25 @@ def _check_backend(backend: str) -> None:
         )
 
 
-def _user_parts(world: World) -> list[str]:
-    """The parts of ``world`` that are not the built-in ones the native kernel runs."""
-    parts = []
-    if type(world.gripper) is not ContactModel:
-        parts.append(f"gripper {type(world.gripper).__name__}")
-    if type(world.controller) is not PDController:
-        parts.append(f"controller {type(world.controller).__name__}")
-    return parts
-
-
 def _stepper(backend: str, world: World):
-    """The stepper of this run: the native one, or the Python stepper of the
-    scenario's integrator."""
+    """The stepper of this run: the native one (the built-in parts compiled, a part of
+    one's own called from its loop), or the Python stepper of the scenario's integrator
+    where the kernel cannot run."""
     kernel = native_kernel(backend, world)
     if kernel is not None:
         from gripwalk.native.stepper import NativeStepper
 
-        return NativeStepper(kernel)
+        return NativeStepper(kernel, world)
     return PythonStepper(world.scenario.integrator)
 
 
 def native_kernel(backend: str, world: World):
     """The native kernel for this run (a ``NativeModel`` of the world's dynamics
     model, with its joint damping and armature), or None for a Python stepper.
-    ``backend`` is one of :data:`BACKENDS`.
+    ``backend`` is one of :data:`BACKENDS`. Parts of one's own run in the kernel's
+    loop; the kernel cannot run another integrator than "euler" or a joint it lacks,
+    nor run where it cannot be built: "auto" then runs the Python stepper and says so
+    once per process and reason (a :class:`~gripwalk.errors.GripwalkWarning`).
 
     Raises:
         ConfigurationError: backend "native" and the kernel cannot run this world.
@@ -261,20 +256,27 @@ def native_kernel(backend: str, world: World):
     from gripwalk import native
 
     scenario = world.scenario
-    reason, user_parts = None, _user_parts(world)
+    reason = None
     if scenario.integrator != "euler":
         reason = f"runs the 'euler' integrator only, got integrator {scenario.integrator!r}"
-    elif user_parts:
-        reason = f"runs the built-in parts only, not the user's {', '.join(user_parts)}"
+    else:
+        try:
+            native.check_model(world.dynamics.model)
+        except native.NativeError as exc:
+            reason = f"cannot run this robot: {exc}"
     if reason is not None:
         if backend == "auto":
+            _warn_python_fallback(f"the native kernel {reason}")
             return None
         raise ConfigurationError(f"backend 'native' {reason}; use backend 'python' or 'auto'")
     try:
         native.ensure()  # compiled on first use
     except native.NativeError as exc:
         if backend == "auto":
-            _warn_python_fallback(str(exc))
+            first = str(exc).splitlines()[0] if str(exc) else "unknown reason"
+            _warn_python_fallback(
+                f"the native kernel is unavailable ({first}; `{native.BUILD_COMMAND}` says why)"
+            )
             return None
         raise ConfigurationError(
             f"backend 'native' cannot run: {exc} (`{native.BUILD_COMMAND}` says why)"
@@ -287,26 +289,26 @@ def native_kernel(backend: str, world: World):
         )
     except native.NativeError as exc:
         if backend == "auto":
+            _warn_python_fallback(f"the native kernel cannot run this robot: {exc}")
             return None
         raise ConfigurationError(f"backend 'native' cannot run: {exc}") from exc
 
 
-#: Whether this process has said that "auto" runs the Python loop for want of a kernel.
-_FALLBACK_SAID = False
+#: The reasons this process has said that "auto" runs the Python stepper.
+_FALLBACKS_SAID: set[str] = set()
+_FALLBACK_LOCK = threading.Lock()
 
 
 def _warn_python_fallback(reason: str) -> None:
-    """One warning per process: "auto" runs the Python loop, the kernel being unavailable."""
-    global _FALLBACK_SAID
-    if _FALLBACK_SAID:
-        return
-    _FALLBACK_SAID = True
+    """One warning per process and reason: "auto" runs the Python stepper."""
+    with _FALLBACK_LOCK:
+        if reason in _FALLBACKS_SAID:
+            return
+        _FALLBACKS_SAID.add(reason)
     import warnings
 
-    first = reason.splitlines()[0] if reason else "unknown reason"
     warnings.warn(
-        f"the native kernel is unavailable ({first}); backend 'auto' runs the Python loop, "
-        "about 50x slower (`python -m gripwalk.native build` says why)",
+        f"{reason}: backend 'auto' runs the Python stepper, about 50x slower",
         GripwalkWarning,
         stacklevel=5,
     )

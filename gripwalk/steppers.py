@@ -41,13 +41,48 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from gripwalk.contact import ContactModel
+from gripwalk.control import PDController
 from gripwalk.dynamics import STEPPERS
+from gripwalk.errors import describe_part, part_raised, wrong_output
 
 if TYPE_CHECKING:
     from gripwalk.driver import Run
 
 
-def _as_slice(index: np.ndarray) -> slice | np.ndarray:
+def overrides(part: object, base: type, name: str) -> bool:
+    """Whether ``part``'s class has its own ``name`` rather than ``base``'s (a part not
+    derived from ``base`` has all its methods of its own)."""
+    if not isinstance(part, base):
+        return True
+    return getattr(type(part), name) is not getattr(base, name)
+
+
+def gripper_methods(gripper: object) -> tuple[str | None, bool]:
+    """The methods of a gripper model that are its own and that the loop calls at every
+    step: its force method (None: the built-in Eq. (2) and ground's push; else
+    "grip_force", or "forces" where ``forces`` or ``free_force`` is its own) and
+    whether its ``breaks`` is its own."""
+    force = None
+    if overrides(gripper, ContactModel, "forces") or overrides(gripper, ContactModel, "free_force"):
+        force = "forces"
+    elif overrides(gripper, ContactModel, "grip_force"):
+        force = "grip_force"
+    return force, overrides(gripper, ContactModel, "breaks")
+
+
+def own_torques(controller: object) -> bool:
+    """Whether the controller's ``torques`` is its own, not the PD law of Eq. (5)."""
+    return overrides(controller, PDController, "torques")
+
+
+def part_failure(kind: str, part: object, method: str, why: str, step: int, dt: float) -> str:
+    """The one line of a part's failure inside the loop, as every stepper says it:
+    ``gripper Cubic.grip_force raised ValueError: ... at step 12 (t = 0.00240 s)``."""
+    return f"{kind} {describe_part(part, method)} {why} at step {step} (t = {step * dt:.5f} s)"
+
+
+def as_slice(index: np.ndarray) -> slice | np.ndarray:
     """A slice for contiguous indices (cheaper to apply than fancy indexing)."""
     index = np.asarray(index)
     if index.size and np.array_equal(index, np.arange(index[0], index[0] + index.size)):
@@ -55,8 +90,10 @@ def _as_slice(index: np.ndarray) -> slice | np.ndarray:
     return index
 
 
-#: Why a segment stopped.
-DONE, MAY_BREAK, DIVERGED = 0, 1, 2
+#: Why a segment stopped: all its steps done, a grip may break, the state diverged, a
+#: part of one's own failed (the stepper's ``failure()`` says how; the step it failed
+#: at is not done).
+DONE, MAY_BREAK, DIVERGED, PART_FAILED = 0, 1, 2, 3
 
 
 class PythonStepper:
@@ -72,11 +109,24 @@ class PythonStepper:
     def __init__(self, integrator: str = "euler") -> None:
         self.integrator = integrator
         self.step = STEPPERS[integrator]
+        self.error: tuple | None = None
 
     def start(self, run: Run) -> None:
         """Called once before the first segment: the joints' indices as slices (they
-        index faster than the run's index arrays)."""
-        self.jq, self.jv = _as_slice(run.jq), _as_slice(run.jv)
+        index faster than the run's index arrays), and which parts are one's own (their
+        outputs are checked at every call)."""
+        self.jq, self.jv = as_slice(run.jq), as_slice(run.jv)
+        force, breaks = gripper_methods(run.gripper)
+        # the gripper's forces are checked where a force method is its own
+        self.check_forces = force is not None
+        self.own = (force or "forces", breaks, own_torques(run.controller))
+        self.dt = run.dt
+
+    def failure(self, step: int) -> tuple[str, BaseException | None]:
+        """The one line of the part's failure at ``step`` (PART_FAILED), and what it
+        raised."""
+        kind, part, method, why, exc = self.error
+        return part_failure(kind, part, method, why, step, self.dt), exc
 
     def advance(self, run: Run, k: int, n: int, row: int) -> tuple[int, int]:
         """Advance up to ``n`` steps from step ``k`` (row ``row`` of the block).
@@ -86,7 +136,7 @@ class PythonStepper:
         refreshes them).
 
         Returns:
-            (steps done, why it stopped: DONE, MAY_BREAK or DIVERGED).
+            (steps done, why it stopped: DONE, MAY_BREAK, DIVERGED or PART_FAILED).
         """
         dyn, gripper, controller, terrain = run.dynamics, run.gripper, run.controller, run.terrain
         model, data, dt, step = dyn.model, dyn.data, run.dt, self.step
@@ -97,14 +147,23 @@ class PythonStepper:
         update, acceleration = dyn.update, dyn.acceleration
         divergence = run.divergence_sq
         touch = run.touch
+        force_method, own_breaks, own_controller = self.own
+        check_forces, check_torques = self.check_forces, own_controller
+        where = [0]  # the call under way: 0 forces, 1 torques, 2 breaks
         first: list = []  # the first stage's positions, forces, torques (and bodies')
         t = phi = rate = None
 
         def accel(q_s: np.ndarray, v_s: np.ndarray) -> np.ndarray:
             """Eq. (1) at a stage (q_s, v_s): the parts' forces and torques, then ABA."""
             update(q_s, v_s)
+            where[0] = 0
             forces = gripper.forces(dyn.positions, dyn.velocities, anchor, held, terrain)
+            if check_forces:
+                self._output("gripper", gripper, force_method, forces, anchor.shape)
+            where[0] = 1
             torques = controller.torques(t, q_s[jq], v_s[jv], phi, rate, state)
+            if check_torques:
+                self._output("controller", controller, "torques", torques, (jv_size,))
             extra = None if touch is None else touch.generalised(model, data, v_s)
             if not first:
                 first.extend((dyn.positions.copy(), forces, torques))
@@ -113,18 +172,52 @@ class PythonStepper:
             tau[jv] = torques
             return acceleration(q_s, v_s, tau, forces, extra)
 
+        jv_size = run.jv.size
         for i in range(n):
             r = row + i
             t, phi, rate = (k + i) * dt, run.phi_des[r], run.rate_des[r]
             first.clear()
-            q_next, v_next = step(model, q, v, accel, dt)
+            try:
+                q_next, v_next = step(model, q, v, accel, dt)
+                where[0] = 2
+                broken = gripper.breaks(first[1], normal, held)
+                if own_breaks:
+                    self._output("gripper", gripper, "breaks", broken, held.shape, finite=False)
+            except _PartFailed:
+                return i, PART_FAILED
+            except Exception as exc:
+                kind, part, method, own = (
+                    ("gripper", gripper, force_method, check_forces),
+                    ("controller", controller, "torques", own_controller),
+                    ("gripper", gripper, "breaks", own_breaks),
+                )[where[0]]
+                if not own:
+                    raise
+                self.error = (kind, part, method, part_raised(exc), exc)
+                return i, PART_FAILED
             out_q[r], out_v[r] = q, v
             out_pos[r], out_f[r], out_tau[r] = first[:3]
             if touch is not None:
                 run.record_bodies(r, first[3])
             q[:], v[:] = q_next, v_next
-            if gripper.breaks(first[1], normal, held).any():
+            if broken.any():
                 return i + 1, MAY_BREAK
             if not v.dot(v) < divergence:  # also catches NaN
                 return i + 1, DIVERGED
         return n, DONE
+
+    def _output(self, kind, part, method, value, shape, finite=True) -> None:
+        """Raise _PartFailed (the failure kept) unless a part's output has ``shape``
+        (and is finite, with ``finite``)."""
+        if finite:
+            why = wrong_output(value, shape)
+        else:
+            got = np.shape(value)
+            why = None if got == shape else f"returned an array of shape {got}, not {shape}"
+        if why is not None:
+            self.error = (kind, part, method, why, None)
+            raise _PartFailed
+
+
+class _PartFailed(Exception):
+    """A part's output was wrong (the stepper's ``error`` says how)."""

@@ -74,7 +74,7 @@ SOURCES = (SOURCE, TARGETS_SOURCE, MARGINS_SOURCE)
 #: The headers the sources include (hashed into the cache key with them).
 HEADERS = (Path(__file__).with_name("aba.hpp"), Path(__file__).with_name("record.hpp"))
 #: Must match ``gw_abi_version`` in step.cpp.
-ABI_VERSION = 11
+ABI_VERSION = 12
 #: Must match ``gw_targets_version`` in targets.cpp.
 TARGETS_VERSION = 3
 #: Must match ``gw_margins_version`` in margins.cpp.
@@ -323,6 +323,11 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.gw_set_record.restype = c_int
     lib.gw_set_record.argtypes = [ctypes.c_void_p, ctypes.c_longlong, ctypes.c_longlong]
     lib.gw_set_record.argtypes += [ctypes.c_void_p] * 15
+    lib.gw_set_parts.restype = c_int
+    lib.gw_set_parts.argtypes = [ctypes.c_void_p, c_int] + [ctypes.c_void_p] * 6 + [c_int]
+    lib.gw_set_parts.argtypes += [ctypes.c_void_p] * 9
+    lib.gw_part_failure.restype = None
+    lib.gw_part_failure.argtypes = [ctypes.c_void_p, _I, _I, _I]
     lib.gw_run.restype = c_int
     # gw_run's arrays go as addresses (NativeModel.run checks them): no ctypes object
     # per array and call
@@ -707,6 +712,64 @@ class NativeModel:
             )
         self._recording = True
 
+    def set_parts(
+        self,
+        grip_kind: int,
+        grip,
+        breaks,
+        torques,
+        positions,
+        velocities,
+        forces,
+        total,
+        normals,
+        broken,
+        angles,
+        rates,
+        out_torques,
+    ) -> None:
+        """The parts of one's own that :meth:`run` calls at every step
+        (:mod:`gripwalk.native.parts`, which makes them): ``grip``, ``breaks`` and
+        ``torques`` are each ``(C function address or None, context address or None)``;
+        ``grip_kind`` 0 (the built-in Eq. (2)), 1 (``grip`` gives Eq. (2)'s force) or 2
+        (the whole force). The arrays (float64, ``broken`` uint8, C-contiguous) are the
+        functions' inputs and outputs: each gripper's position, velocity, the grip's
+        force and the step's total force (n_frames, 3), the anchors' normals (n_frames,
+        3), broken (n_frames,), the joints' angles, rates and torques (n_act,). They
+        must outlive the run (the caller keeps them)."""
+        nf = self.n_frames
+        checks = (
+            ("positions", positions, (nf, 3), np.float64),
+            ("velocities", velocities, (nf, 3), np.float64),
+            ("forces", forces, (nf, 3), np.float64),
+            ("total", total, (nf, 3), np.float64),
+            ("normals", normals, (nf, 3), np.float64),
+            ("broken", broken, (nf,), np.uint8),
+        )
+        for name, array, shape, dtype in checks:
+            _check(name, array, shape, dtype)
+        n_act = int(np.size(out_torques))
+        for name, array in (("angles", angles), ("rates", rates), ("out_torques", out_torques)):
+            _check(name, array, (n_act,))
+        arrays = [a.ctypes.data for _, a, _, _ in checks[:4]]
+        arrays += [normals.ctypes.data, broken.ctypes.data]
+        arrays += [angles.ctypes.data, rates.ctypes.data, out_torques.ctypes.data]
+        code = self._lib.gw_set_parts(
+            self._handle, int(grip_kind), *grip, *breaks, *torques, n_act, *arrays
+        )
+        if code != 0:
+            raise NativeError(f"the native kernel rejected the parts: {self._lib.gw_last_error()!r}")
+
+    def part_failure(self) -> tuple[int, int, int]:
+        """The last failure of a part in :meth:`run` (its stop 4): which function (1 the
+        grip, 2 the break rule, 3 the torques), the code it returned (-1: an output not
+        finite) and that output's index."""
+        which, code, index = ctypes.c_int(0), ctypes.c_int(0), ctypes.c_int(0)
+        self._lib.gw_part_failure(
+            self._handle, ctypes.byref(which), ctypes.byref(code), ctypes.byref(index)
+        )
+        return which.value, code.value, index.value
+
     def set_bodies(self, spheres, law, terrain) -> None:
         """The bodies' contact spheres (a :class:`gripwalk.bodies.ContactSpheres` of
         this model) and their law (:class:`gripwalk.bodies.BodyContact`) on ``terrain``
@@ -800,7 +863,9 @@ class NativeModel:
 
         Returns:
             (steps done, why it stopped: 0 all done, 1 force above the holding
-            force, 2 divergence, 3 the base's (x, y) left the terrain's extent).
+            force, 2 divergence, 3 the base's (x, y) left the terrain's extent, 4 a
+            part of :meth:`set_parts` failed at the step after the last one done:
+            :meth:`part_failure` says how).
         """
         n, row = int(n), int(row)
         if n < 0 or row < 0:
@@ -846,7 +911,7 @@ class NativeModel:
                 at("touch", touch, (self.n_bodies,), np.bool_, rows=need, row=row),
             )
         states_a = None
-        if self._recording:
+        if self._recording or states is not None:  # (a controller of one's own gets them)
             states_a = at("states", states, (nf,), np.int8)
         q_a, v_a, phi_a, rate_a, jq_a, jv_a, anchor_a, held_a = addresses
         done = self._lib.gw_run(

@@ -288,8 +288,65 @@ void group_spheres(const Bodies& b, const std::vector<int>& rows, std::vector<in
 using record::Grip;
 using record::may_break;
 
+// Parts of one's own (gw_set_parts): C functions the loop calls once per step, each
+// with the step's number and time, its inputs and an output array, all pointers into
+// arrays of the caller's that stay the same for the whole run (a Python part's
+// ctypes trampoline reads and writes them as numpy arrays; a compiled part, a
+// numba cfunc, through the pointers). A function returns 0, or non-zero to stop the
+// run (the caller then says why). Signatures:
+//   grip:    (ctx, step, t, n_frames, positions (n, 3), velocities (n, 3),
+//             anchors (n, 3), held (n), out forces (n, 3))
+//   breaks:  (ctx, step, t, n_frames, forces (n, 3), normals (n, 3), held (n),
+//             out broken (n, 0 or 1))
+//   torques: (ctx, step, t, n_act, angles, rates, angles_desired, rates_desired
+//             (n_act each), states (n_frames, int8), out torques (n_act))
+typedef int (*GripFn)(void*, long long, double, int, const double*, const double*,
+                      const double*, const double*, double*);
+typedef int (*BreaksFn)(void*, long long, double, int, const double*, const double*,
+                        const double*, unsigned char*);
+typedef int (*TorquesFn)(void*, long long, double, int, const double*, const double*,
+                         const double*, const double*, const signed char*, double*);
+
+struct Parts {
+  // 0: the built-in Eq. (2); 1: the part's grip force (Eq. (2)'s place: the kernel
+  // masks it by `held` and adds the ground's push); 2: the part's whole forces
+  int grip_kind = 0;
+  GripFn grip = nullptr;
+  BreaksFn breaks = nullptr;
+  TorquesFn torques = nullptr;
+  void *grip_ctx = nullptr, *breaks_ctx = nullptr, *torques_ctx = nullptr;
+  double *positions = nullptr, *velocities = nullptr, *forces = nullptr, *total = nullptr;
+  const double* normals = nullptr;
+  unsigned char* broken = nullptr;
+  double *angles = nullptr, *rates = nullptr, *out_torques = nullptr;
+  int n_act = 0;
+  // the last failure: which function (1 grip, 2 breaks, 3 torques), the code it
+  // returned (or -1: a non-finite output, -2: `states` missing) and the output's index
+  int failed = 0, code = 0, index = -1;
+  bool set = false;
+};
+
+// Whether the n values are finite; else the index of the first that is not.
+inline int first_non_finite(const double* x, int n) {
+  for (int i = 0; i < n; ++i)
+    if (!std::isfinite(x[i])) return i;
+  return -1;
+}
+
+// Whether part function `which` failed: it returned `code` != 0, or one of its n
+// outputs `out` is not finite; the failure is kept in `parts`.
+inline bool failed(Parts& parts, int which, int code, const double* out, int n) {
+  const int bad = code != 0 ? -1 : first_non_finite(out, n);
+  if (code == 0 && bad < 0) return false;
+  parts.failed = which;
+  parts.code = code != 0 ? code : -1;
+  parts.index = bad;
+  return true;
+}
+
 struct Kernel {
   Grip grip;
+  Parts parts;  // gw_set_parts
   record::Record record;  // gw_set_record
   Surface ground;
   Bodies bodies;
@@ -303,13 +360,15 @@ struct Kernel {
   std::vector<Force> fext;  // per joint: the external forces (world, about the origin)
   Eigen::VectorXd gen, dq, q_next;  // the generalised forces, the step, the next q
   std::vector<double> use;  // per gripper: its grip use this step (with a record)
+  std::vector<Vec3> p, vel;  // per gripper: its position and velocity this step
   bool damped;        // whether any joint has viscous damping (model.damping)
 
   explicit Kernel(const Model& m, const std::vector<FrameIndex>& f)
       : model(m), data(m), aba(m), frames(f), fext(m.njoints, Force::Zero()),
         gen(Eigen::VectorXd::Zero(m.nv)),
         dq(Eigen::VectorXd::Zero(m.nv)), q_next(Eigen::VectorXd::Zero(m.nq)),
-        damped((m.damping.array() != 0.0).any()), use(f.size(), 0.0) {
+        damped((m.damping.array() != 0.0).any()), use(f.size(), 0.0),
+        p(f.size(), Vec3::Zero()), vel(f.size(), Vec3::Zero()) {
     for (std::size_t i = 0; i < frames.size(); ++i) {
       jacobians.emplace_back(Jac::Zero(6, m.nv));
       frame_joint.push_back(model.frames[frames[i]].parentJoint);
@@ -457,7 +516,7 @@ thread_local std::string last_error;
 // The message of the last failed call in this thread (empty if none).
 GW_API const char* gw_last_error() { return last_error.c_str(); }
 
-GW_API int gw_abi_version() { return 11; }
+GW_API int gw_abi_version() { return 12; }
 
 // A model from its joints (in Pinocchio's order, the universe excluded) and its
 // gripper frames. Joint types: 0 free flyer, 1 RX, 2 RY, 3 RZ, 4 revolute about
@@ -668,6 +727,61 @@ GW_API int gw_set_record(void* handle, long long every, long long capacity, long
   return 0;
 }
 
+// Parts of one's own (Parts, above): grip_kind 0 (the built-in Eq. (2)), 1 (grip(...)
+// gives Eq. (2)'s force) or 2 (grip(...) gives the whole force); breaks and torques
+// NULL for the built-in rule and PD law. The arrays stay the caller's: the grip's
+// inputs positions and velocities (n_frames, 3) and its output forces (n_frames, 3);
+// the break rule's input total (n_frames, 3), normals (n_frames, 3) and output broken
+// (n_frames); the controller's inputs angles and rates (n_act) and output torques
+// (n_act). Each may be NULL where its function is. Returns 0, or -1 (gw_last_error).
+GW_API int gw_set_parts(void* handle, int grip_kind, void* grip, void* grip_ctx, void* breaks,
+                        void* breaks_ctx, void* torques, void* torques_ctx, int n_act,
+                        double* positions, double* velocities, double* forces, double* total,
+                        const double* normals, unsigned char* broken, double* angles,
+                        double* rates, double* out_torques) {
+  Kernel& k = *static_cast<Kernel*>(handle);
+  const bool grip_ok = grip_kind == 0 ? grip == nullptr
+                                      : (grip_kind <= 2 && grip != nullptr && positions &&
+                                         velocities && forces);
+  const bool breaks_ok = breaks == nullptr || (total && normals && broken);
+  const bool torques_ok = torques == nullptr || (n_act >= 0 && angles && rates && out_torques);
+  if (!grip_ok || !breaks_ok || !torques_ok) {
+    last_error = "gw_set_parts: grip_kind 0 without a grip function, 1 or 2 with one and "
+                 "its arrays; each function with its arrays";
+    return -1;
+  }
+  Parts& p = k.parts;
+  p = Parts{};
+  p.grip_kind = grip_kind;
+  p.grip = reinterpret_cast<GripFn>(grip);
+  p.breaks = reinterpret_cast<BreaksFn>(breaks);
+  p.torques = reinterpret_cast<TorquesFn>(torques);
+  p.grip_ctx = grip_ctx;
+  p.breaks_ctx = breaks_ctx;
+  p.torques_ctx = torques_ctx;
+  p.positions = positions;
+  p.velocities = velocities;
+  p.forces = forces;
+  p.total = total;
+  p.normals = normals;
+  p.broken = broken;
+  p.angles = angles;
+  p.rates = rates;
+  p.out_torques = out_torques;
+  p.n_act = n_act;
+  p.set = grip != nullptr || breaks != nullptr || torques != nullptr;
+  return 0;
+}
+
+// The last failure of a part in gw_run (stop 4): which (1 grip, 2 breaks, 3 torques),
+// the code it returned (-1: an output not finite, at index *index).
+GW_API void gw_part_failure(void* handle, int* which, int* code, int* index) {
+  const Parts& p = static_cast<Kernel*>(handle)->parts;
+  *which = p.failed;
+  *code = p.code;
+  *index = p.index;
+}
+
 GW_API void gw_destroy(void* handle) { delete static_cast<Kernel*>(handle); }
 
 GW_API int gw_nq(void* handle) { return static_cast<Kernel*>(handle)->model.nq; }
@@ -752,7 +866,9 @@ GW_API int gw_aba(void* handle, const double* q, const double* v, const double* 
 // held gripper's force norm squared exceeded holding_sq and the grip rule of
 // gw_set_grip says it may break), 2 (the new v.v is not below
 // divergence_sq; q, v hold the diverged state) or 3 (the base's new (x, y) is off
-// the terrain's extent, with a terrain set). The stops include the step.
+// the terrain's extent, with a terrain set) or 4 (a part of one's own failed at the
+// step after the last one done: gw_part_failure says which; that step left no trace).
+// The stops 1 to 3 include the step.
 // Returns -1 if Pinocchio threw (see gw_last_error).
 GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double* phi,
                   const double* rate, int n_act, const int* jq, const int* jv,
@@ -789,6 +905,12 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
       last_error = "gw_run: the grippers' states are needed with a record";
       return -1;
     }
+    Parts& parts = k.parts;
+    if (parts.torques != nullptr && (states == nullptr || parts.n_act != n_act)) {
+      last_error = "gw_run: a controller of one's own needs the grippers' states and the "
+                   "number of joints it was set for";
+      return -1;
+    }
     double* use = k.use.data();
     for (int s = 0; s < n; ++s) {
       Eigen::Map<Eigen::VectorXd>(q_out + static_cast<std::ptrdiff_t>(s) * nq, nq) = q;
@@ -804,46 +926,102 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
       for (int j = 0; j < nj; ++j) k.fext[j].setZero();
       // the centre of mass (pinocchio::centerOfMass at q), from ABA's first pass
       Eigen::Map<Vec3>(com_out + 3 * static_cast<std::ptrdiff_t>(s)) = k.aba.centre_of_mass();
-      bool over = false;
+      // the grippers' positions and velocities (for the parts of one's own: into
+      // their input arrays)
       for (int i = 0; i < nf; ++i) {
         const JointIndex j = k.frame_joint[i];
         const SE3& M = data.oMi[j];
-        const Vec3& t = k.frame_point[i];
-        const Vec3 p = M.rotation() * t + M.translation();
-        const Vec3 vel = k.aba.point_velocity(j, p);
-        // Eq. (2), in the Python loop's order of operations
-        Vec3 f = (p - Eigen::Map<const Vec3>(anchor + 3 * i)) * (-K);
-        f -= vel * D;
-        f *= held[i];
+        k.p[i] = M.rotation() * k.frame_point[i] + M.translation();
+        k.vel[i] = k.aba.point_velocity(j, k.p[i]);
+        Eigen::Map<Vec3>(pos + 3 * i) = k.p[i];
+      }
+      const double time = static_cast<double>(step) * dt;
+      if (parts.grip != nullptr) {
+        for (int i = 0; i < nf; ++i) {
+          Eigen::Map<Vec3>(parts.positions + 3 * i) = k.p[i];
+          Eigen::Map<Vec3>(parts.velocities + 3 * i) = k.vel[i];
+        }
+        const int code = parts.grip(parts.grip_ctx, step, time, nf, parts.positions,
+                                    parts.velocities, anchor, held, parts.forces);
+        if (failed(parts, 1, code, parts.forces, 3 * nf)) {
+          *stop = 4;
+          return s;
+        }
+      }
+      bool over = false;
+      for (int i = 0; i < nf; ++i) {
+        const Vec3& p = k.p[i];
+        const Vec3& vel = k.vel[i];
+        Vec3 f;
+        if (parts.grip_kind == 0) {
+          // Eq. (2), in the Python loop's order of operations
+          f = (p - Eigen::Map<const Vec3>(anchor + 3 * i)) * (-K);
+          f -= vel * D;
+          f *= held[i];
+        } else {  // the part's: its grip force masked by held, or its whole force
+          f = Eigen::Map<const Vec3>(parts.forces + 3 * i);
+          if (parts.grip_kind == 1) f *= held[i];
+        }
         // how far below the ground (Terrain.depth_below), and the ground's push there
         double below = below_none;
         if (terrain && inside(g, p.x(), p.y()) && p.z() < ceiling(g, p.x(), p.y())) {
           const double h = bicubic(g, p.x(), p.y(), 0, 0);
           below = h - p.z();
-          if (push && (every || held[i] == 0.0) && below > 0.0)
+          if (push && parts.grip_kind != 2 && (every || held[i] == 0.0) && below > 0.0)
             add_ground_force(g, p, vel, h, f);
         }
         gap[i] = below;
-        Eigen::Map<Vec3>(pos + 3 * i) = p;
         Eigen::Map<Vec3>(frc + 3 * i) = f;
         // only a held grip can break; above the safe radius the grip rule decides
-        if (held[i] != 0.0 && !over && f.squaredNorm() > holding_sq)
+        if (parts.breaks == nullptr && held[i] != 0.0 && !over && f.squaredNorm() > holding_sq)
           over = may_break(k.grip, f, k.grip.normals + 3 * i);
-        if (recording)
-          use[i] = rec.gripper(k.grip, i, step, f, held[i],
-                               k.grip.normals == nullptr ? nullptr : k.grip.normals + 3 * i,
-                               below);
-        apply(k, j, p, f);
       }
-      // Eq. (5)
+      if (parts.breaks != nullptr) {  // the part's rule, at every step
+        std::copy(frc, frc + 3 * nf, parts.total);
+        const int code = parts.breaks(parts.breaks_ctx, step, time, nf, parts.total,
+                                      parts.normals, held, parts.broken);
+        if (failed(parts, 2, code, nullptr, 0)) {
+          *stop = 4;
+          return s;
+        }
+        for (int i = 0; i < nf; ++i) over = over || parts.broken[i] != 0;
+      }
+      // Eq. (5), or the part's torques
       const double* phi_s = phi + static_cast<std::ptrdiff_t>(s) * n_act;
       const double* rate_s = rate + static_cast<std::ptrdiff_t>(s) * n_act;
       gen.setZero();
-      for (int j = 0; j < n_act; ++j) {
-        double t = kp * (phi_s[j] - q[jq[j]]) + kd * (rate_s[j] - v[jv[j]]);
-        if (limit > 0.0) t = t < -limit ? -limit : (t > limit ? limit : t);
-        trq[j] = t;
-        gen[jv[j]] = t;
+      if (parts.torques != nullptr) {
+        for (int j = 0; j < n_act; ++j) {
+          parts.angles[j] = q[jq[j]];
+          parts.rates[j] = v[jv[j]];
+        }
+        const int code = parts.torques(parts.torques_ctx, step, time, n_act, parts.angles,
+                                       parts.rates, phi_s, rate_s, states, parts.out_torques);
+        if (failed(parts, 3, code, parts.out_torques, n_act)) {
+          *stop = 4;
+          return s;
+        }
+        for (int j = 0; j < n_act; ++j) {
+          trq[j] = parts.out_torques[j];
+          gen[jv[j]] = trq[j];
+        }
+      } else {
+        for (int j = 0; j < n_act; ++j) {
+          double t = kp * (phi_s[j] - q[jq[j]]) + kd * (rate_s[j] - v[jv[j]]);
+          if (limit > 0.0) t = t < -limit ? -limit : (t > limit ? limit : t);
+          trq[j] = t;
+          gen[jv[j]] = t;
+        }
+      }
+      // the step's statistics and the forces on their bodies (after the parts: a step
+      // that a part stops leaves no trace)
+      for (int i = 0; i < nf; ++i) {
+        const Vec3 f = Eigen::Map<const Vec3>(frc + 3 * i);
+        if (recording)
+          use[i] = rec.gripper(k.grip, i, step, f, held[i],
+                               k.grip.normals == nullptr ? nullptr : k.grip.normals + 3 * i,
+                               gap[i]);
+        apply(k, k.frame_joint[i], k.p[i], f);
       }
       // the bodies' contact (after the grippers, as the Python stepper's stage)
       const std::ptrdiff_t row = s;

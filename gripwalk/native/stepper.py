@@ -26,59 +26,91 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from gripwalk.contact import ContactModel
+from gripwalk.control import PDController
 from gripwalk.native import DEPTH_STATS, GRIP_STATS, NativeModel, NativePlan, margin_series
+from gripwalk.native.parts import PartCalls, keeps_builtin_record
+from gripwalk.steppers import (
+    DIVERGED,
+    DONE,
+    MAY_BREAK,
+    PART_FAILED,
+    gripper_methods,
+    own_torques,
+)
 
 if TYPE_CHECKING:
     from gripwalk.driver import Run
+    from gripwalk.world import World
+
+#: The kernel's stops as the driver's (the driver sees for itself where the base left
+#: the terrain, the kernel's 3).
+_STOPS = {0: DONE, 1: MAY_BREAK, 2: DIVERGED, 3: DONE, 4: PART_FAILED}
 
 
 class NativeStepper:
     """Advances a run in the native kernel ``kernel`` (a :class:`NativeModel` of the
-    run's model, with its joint damping and armature)."""
+    run's model, with its joint damping and armature), with the parts of ``world``:
+    the built-in ones compiled, a part of one's own called from the kernel's loop
+    (:mod:`gripwalk.native.parts`)."""
 
     name = "native"
     #: The kernel writes each step's gripper depths below the ground and CoM rows.
     writes_gaps_and_com = True
-    #: The kernel logs the steps and keeps their statistics (:meth:`record`).
-    keeps_record = True
 
-    def __init__(self, kernel: NativeModel) -> None:
+    def __init__(self, kernel: NativeModel, world: World | None = None) -> None:
         self.kernel = kernel
+        #: The kernel logs the steps and keeps their statistics (:meth:`record`), unless
+        #: the gripper model has its own grip use (the driver then keeps them with it).
+        self.keeps_record = world is None or keeps_builtin_record(world.gripper)
+        self.parts: PartCalls | None = None
 
     def start(self, run: Run) -> None:
         gripper, pd = run.gripper, run.controller
+        built_in = isinstance(gripper, ContactModel)
+        if not isinstance(pd, PDController):  # (a controller of one's own: no PD gains)
+            pd = PDController()
         limit = 0.0 if pd.torque_limit is None else float(pd.torque_limit)
+        radius = float(gripper.safe_radius()) if built_in else 0.0
         self.gains = (
-            float(gripper.stiffness),
-            float(gripper.damping),
+            float(gripper.stiffness) if built_in else 0.0,
+            float(gripper.damping) if built_in else 0.0,
             float(pd.kp),
             float(pd.kd),
             limit,
             run.dt,
-            float(gripper.safe_radius()) ** 2,  # above it the driver asks gripper.breaks
+            radius**2,  # above it the driver asks gripper.breaks
             run.divergence_sq,
         )
-        # the grip rule: the kernel stops where a held grip may break (the driver decides)
-        self.kernel.set_grip(
-            gripper.detachment, gripper.limits(), run.normal, gripper.holding_force
-        )
+        # the grip rule: the kernel stops where a held grip may break (the driver
+        # decides), and the grip use of its record
+        if built_in:
+            self.kernel.set_grip(
+                gripper.detachment, gripper.limits(), run.normal, gripper.holding_force
+            )
         # the record: the log rows and the statistics of every step
         self.grips = np.zeros(len(run.state), dtype=GRIP_STATS)
         self.grips["force_step"] = self.grips["use_step"] = -1
         self.depth = np.zeros((), dtype=DEPTH_STATS)
         self.depth["step"] = self.depth["part"] = -1
-        log = run.log
-        self.kernel.set_record(
-            run.log_every, log.count, self.grips, self.depth, {**log.data, "com": log.com}
-        )
+        if self.keeps_record:
+            log = run.log
+            self.kernel.set_record(
+                run.log_every, log.count, self.grips, self.depth, {**log.data, "com": log.com}
+            )
         self.states = np.zeros(len(run.state), dtype=np.int8)
+        # the parts of one's own, called from the kernel's loop
+        force, breaks = gripper_methods(gripper)
+        if force is not None or breaks or own_torques(run.controller):
+            self.parts = PartCalls(run, self.kernel)
         # 0: no push, 1: on the free grippers, 2: on every gripper
         self.ground = 0
-        if gripper.ground_contact:
+        if built_in and gripper.ground_contact:
             self.ground = 2 if gripper.ground_under_grip else 1
         touch = run.touch
         # the terrain: the grippers' depths below it, the bodies' ground, the push
-        self.kernel.set_ground(run.terrain, *gripper.ground_gains())
+        gains = gripper.ground_gains() if built_in else (0.0, 0.0)
+        self.kernel.set_ground(run.terrain, *gains)
         self.bodies = None
         if touch is not None:
             self.kernel.set_bodies(touch.spheres, touch.law, run.terrain)
@@ -131,7 +163,9 @@ class NativeStepper:
         if self.bodies is not None:
             touch = run.touch
             bodies = (touch.anchors, touch.sticking, *self.bodies)
-        return self.kernel.run(
+        if self.parts is not None:
+            self.parts.segment(run, k, row)
+        done, stop = self.kernel.run(
             n,
             run.q,
             run.v,
@@ -151,3 +185,12 @@ class NativeStepper:
             k,
             self.states,
         )
+        return done, _STOPS[stop]
+
+    def failure(self, step: int) -> tuple[str, BaseException | None]:
+        """The one line of a part's failure at ``step`` (PART_FAILED), and what it
+        raised (an interrupt is raised again as it was)."""
+        message, exc = self.parts.failure(step)
+        if isinstance(exc, (KeyboardInterrupt, SystemExit)):
+            raise exc
+        return message, exc
