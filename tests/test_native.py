@@ -418,7 +418,7 @@ def test_auto_without_a_kernel_says_once_that_it_runs_the_python_loop(
         monkeypatch.setenv("PATH", str(tmp_path))
         monkeypatch.setenv("CXX", "")
         reason = "no C++ compiler found"
-    monkeypatch.setattr(simulation, "_FALLBACK_SAID", False)
+    monkeypatch.setattr(simulation, "_FALLBACKS_SAID", set())
     scenario = Scenario.paper_comparison_1().replace(cycles=1, dt=1e-3, settle_time=0.0)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -428,7 +428,7 @@ def test_auto_without_a_kernel_says_once_that_it_runs_the_python_loop(
     assert first.backend == second.backend == "python"
     assert len(said) == 1, [str(w.message) for w in said]
     message = str(said[0].message)
-    assert reason in message and "backend 'auto' runs the Python loop" in message
+    assert reason in message and "backend 'auto' runs the Python stepper" in message
     assert "\n" not in message
     assert not list(tmp_path.glob("native-*.so"))
     with pytest.raises(native.NativeError, match=re.escape(reason)):

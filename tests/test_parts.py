@@ -17,7 +17,6 @@ from oracle import check_run
 
 from gripwalk.contact import ContactModel
 from gripwalk.control import PDController
-from gripwalk.errors import ConfigurationError
 from gripwalk.results import ARRAY_FIELDS
 from gripwalk.scenario import Scenario
 from gripwalk.simulation import simulate
@@ -128,15 +127,15 @@ def test_the_default_parts_passed_explicitly_give_the_default_run(
     assert explicit.summary() == default.summary()
 
 
-def test_native_refuses_a_user_part_by_name(robot, kernel):
+def test_a_user_part_runs_on_the_native_backend_by_name(robot, kernel):
+    """A part of one's own no longer moves a run to the Python stepper: "native" and
+    "auto" run it in the kernel's loop (tests/test_native_parts.py holds the numbers)."""
     scenario = SCENARIO.replace(cycles=1)
-    with pytest.raises(ConfigurationError, match="not the user's gripper PullOffShearGripper"):
-        simulate(scenario, robot=robot, backend="native", gripper=PullOffShearGripper())
+    for backend in ("native", "auto"):
+        result = simulate(scenario, robot=robot, backend=backend, gripper=PullOffShearGripper())
+        assert result.backend == "native"
     controller = FeedforwardPD(PDController(), gain=0.0, dt=scenario.dt)
-    with pytest.raises(ConfigurationError, match="not the user's controller FeedforwardPD"):
-        simulate(scenario, robot=robot, backend="native", controller=controller)
-    auto = simulate(scenario, robot=robot, backend="auto")
-    assert auto.backend == "native"
+    assert simulate(scenario, robot=robot, controller=controller).backend == "native"
 
 
 class ShiftedPlanner:

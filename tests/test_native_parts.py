@@ -1,0 +1,296 @@
+"""Parts of one's own in the kernel's loop (gripwalk.native.parts) against the Python
+stepper, the reference: gripper laws (grip_force, forces, breaks, grip_use of one's
+own), controllers (a wrapped PD with a damping term, a stateful feedforward), and
+what a user gets from a part that fails.
+
+Each case runs the same scenario on both steppers; the native run must equal the
+Python one to rounding (forces within 1e-12 N), with the same events, and call the
+part as often.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, fields
+
+import numpy as np
+import pytest
+from oracle import check_run
+from test_native import assert_same
+
+from gripwalk.contact import ContactModel, ground_force
+from gripwalk.control import PDController
+from gripwalk.errors import GripwalkWarning, PartError
+from gripwalk.scenario import Scenario
+from gripwalk.simulation import simulate
+from gripwalk.world import make_controller, make_gripper
+
+#: Comparison II at T = 1 s, one cycle: touch-downs whose forces break the paper's grip.
+FAST = Scenario.paper_comparison_2(period=1.0, cycles=1)
+#: Comparison II at T = 2 s, one cycle: every grip holds.
+SLOW = Scenario.paper_comparison_2(period=2.0, cycles=1)
+#: Forces of the two steppers agree within this [N] (the issue's 1e-12 N).
+FORCE_TOLERANCE = 1e-12
+
+
+def gripper_like(cls, scenario, **extra):
+    """A gripper model of class ``cls`` with the scenario's gripper parameters."""
+    base = make_gripper(scenario)
+    return cls(**{f.name: getattr(base, f.name) for f in fields(base)}, **extra)
+
+
+@dataclass(frozen=True)
+class CopyOfEq2(ContactModel):
+    """Eq. (2) written out again, as a user would."""
+
+    def grip_force(self, position_world, velocity_world, anchor_world):
+        return -self.stiffness * (position_world - anchor_world) - self.damping * velocity_world
+
+
+@dataclass(frozen=True)
+class StiffeningSpring(ContactModel):
+    """Eq. (2) plus a cubic stiffening term ``-cubic (x - x_c)^3`` [N/m^3]."""
+
+    cubic: float = 3.0e6
+
+    def grip_force(self, position_world, velocity_world, anchor_world):
+        d = position_world - anchor_world
+        return -self.stiffness * d - self.cubic * d**3 - self.damping * velocity_world
+
+
+@dataclass(frozen=True)
+class SofterGround(ContactModel):
+    """Its own ``forces``: Eq. (2) on the held grippers and half the ground's push on
+    every gripper below the rock (the whole force method replaced)."""
+
+    def forces(self, positions_world, velocities_world, anchors_world, held, terrain):
+        out = self.grip_force(positions_world, velocities_world, anchors_world) * held[:, None]
+        height, normal = terrain.surface(positions_world[:, 0], positions_world[:, 1])
+        push = ground_force(
+            positions_world, velocities_world, height, normal, *self.ground_gains()
+        )
+        return out + 0.5 * push
+
+
+@dataclass(frozen=True)
+class PullOffShear(ContactModel):
+    """Its own break rule: pull-off above ``pull_off`` or shear above ``shear`` [N]."""
+
+    pull_off: float = 5.9
+    shear: float = 12.0
+
+    def breaks(self, forces_world, normals_world, held=None):
+        forces = np.asarray(forces_world)
+        normal = np.einsum("...i,...i->...", forces, normals_world)
+        tangential = forces - normal[..., None] * normals_world
+        shear = np.sqrt(np.einsum("...i,...i->...", tangential, tangential))
+        broken = (-normal > self.pull_off) | (shear > self.shear)
+        return broken if held is None else broken & (np.asarray(held) != 0)
+
+
+@dataclass(frozen=True)
+class HalfUse(ContactModel):
+    """Its own grip use (half the built-in one): the driver keeps the record with it."""
+
+    def grip_use(self, forces_world, normals_world):
+        return 0.5 * super().grip_use(forces_world, normals_world)
+
+
+class DampedPD:
+    """The scenario's PD law wrapped, plus a damping term ``-c rates`` [N m s/rad]."""
+
+    def __init__(self, pd: PDController, c: float) -> None:
+        self.pd, self.c = pd, c
+
+    def torques(self, t, angles, rates, angles_desired, rates_desired, gripper_state):
+        tau = self.pd.torques(t, angles, rates, angles_desired, rates_desired, gripper_state)
+        return tau - self.c * rates
+
+
+class Feedforward:
+    """Stateful: the PD law plus ``gain`` times the change of the planned rates since
+    the previous call, and the time of every call kept."""
+
+    def __init__(self, pd: PDController, gain: float) -> None:
+        self.pd, self.gain = pd, gain
+        self.previous = None
+        self.times: list[float] = []
+
+    def torques(self, t, angles, rates, angles_desired, rates_desired, gripper_state):
+        self.times.append(t)
+        before = rates_desired if self.previous is None else self.previous
+        self.previous = np.array(rates_desired)
+        tau = self.pd.torques(t, angles, rates, angles_desired, rates_desired, gripper_state)
+        return tau + self.gain * (rates_desired - before)
+
+
+def both(robot, scenario, **parts):
+    """The run on the Python stepper and on the native one, with fresh parts each
+    (``parts`` maps a part's name to a function of nothing that makes it)."""
+    runs = {}
+    for backend in ("python", "native"):
+        made = {name: make() for name, make in parts.items()}
+        runs[backend] = simulate(scenario, robot=robot, backend=backend, **made)
+        runs[backend + " parts"] = made
+    return runs
+
+
+def assert_equal_runs(case, runs, scenario):
+    python, nat = runs["python"], runs["native"]
+    assert python.backend == "python" and nat.backend == "native", case
+    assert_same(case, python, nat, scenario.dt)
+    gap = np.abs(nat.gripper_force - python.gripper_force).max()
+    assert gap <= FORCE_TOLERANCE, (case, gap)
+    check_run(nat, scenario)
+
+
+CASES = {
+    "copy of Eq. (2)": (SLOW, lambda: {"gripper": lambda: gripper_like(CopyOfEq2, SLOW)}),
+    "stiffening spring": (
+        FAST,
+        lambda: {"gripper": lambda: gripper_like(StiffeningSpring, FAST)},
+    ),
+    "own forces": (SLOW, lambda: {"gripper": lambda: gripper_like(SofterGround, SLOW)}),
+    "own break rule": (FAST, lambda: {"gripper": lambda: gripper_like(PullOffShear, FAST)}),
+    "own grip use": (FAST, lambda: {"gripper": lambda: gripper_like(HalfUse, FAST)}),
+    "damped PD": (SLOW, lambda: {"controller": lambda: DampedPD(make_controller(SLOW), 0.01)}),
+    "feedforward and stiffening": (
+        FAST,
+        lambda: {
+            "controller": lambda: Feedforward(make_controller(FAST), 0.05),
+            "gripper": lambda: gripper_like(StiffeningSpring, FAST, cubic=1e6),
+        },
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_a_part_of_ones_own_runs_in_the_kernel_as_on_the_python_stepper(kernel, robot, case):
+    scenario, parts = CASES[case]
+    runs = both(robot, scenario, **parts())
+    assert_equal_runs(case, runs, scenario)
+
+
+def test_the_parts_change_the_walk_where_they_should(kernel, robot):
+    """Not a run that ignores the part: the stiffening spring lowers the touch-down
+    peaks' travel, the break rule of one's own keeps grips the paper's rule breaks,
+    and a copy of Eq. (2) is the built-in law to rounding."""
+    built_in = simulate(FAST, robot=robot, backend="native")
+    assert any(built_in.summary()["detached"])
+    shear = simulate(FAST, robot=robot, backend="native", gripper=gripper_like(PullOffShear, FAST))
+    assert sum(shear.summary()["detached"]) < sum(built_in.summary()["detached"])
+    stiff = simulate(
+        FAST, robot=robot, backend="native", gripper=gripper_like(StiffeningSpring, FAST)
+    )
+    assert np.abs(stiff.gripper_force - built_in.gripper_force[: len(stiff.time)]).max() > 0.1
+    slow = simulate(SLOW, robot=robot, backend="native")
+    copy = simulate(SLOW, robot=robot, backend="native", gripper=gripper_like(CopyOfEq2, SLOW))
+    assert np.abs(copy.gripper_force - slow.gripper_force).max() <= FORCE_TOLERANCE
+
+
+def test_a_stateful_controller_is_called_once_a_step_at_the_steps_times(kernel, robot):
+    scenario = SLOW.replace(settle_time=0.0)
+    runs = both(robot, scenario, controller=lambda: Feedforward(make_controller(scenario), 0.05))
+    python, nat = runs["python parts"]["controller"], runs["native parts"]["controller"]
+    assert len(nat.times) == len(python.times) == runs["native"].stats["steps"]
+    assert nat.times == python.times
+    assert nat.times[:3] == [0.0, scenario.dt, 2 * scenario.dt]
+
+
+@dataclass(frozen=True)
+class Failing(ContactModel):
+    """Fails at step ``at`` in the way ``how`` says: "raise", "shape" or "nan"."""
+
+    how: str = "raise"
+    at: int = 300
+    calls: list = None
+
+    def grip_force(self, position_world, velocity_world, anchor_world):
+        self.calls.append(1)
+        force = super().grip_force(position_world, velocity_world, anchor_world)
+        if len(self.calls) > self.at:
+            if self.how == "raise":
+                raise ZeroDivisionError("the law's own bug\nits second line")
+            if self.how == "shape":
+                return force[:, :2]
+            force[1, 2] = np.nan
+        return force
+
+
+class FailingController:
+    def __init__(self, pd, at: int) -> None:
+        self.pd, self.at, self.calls = pd, at, 0
+
+    def torques(self, t, angles, rates, angles_desired, rates_desired, gripper_state):
+        self.calls += 1
+        if self.calls > self.at:
+            return np.zeros(3)
+        return self.pd.torques(t, angles, rates, angles_desired, rates_desired, gripper_state)
+
+
+FAILURES = {
+    "raise": "gripper Failing.grip_force raised ZeroDivisionError: the law's own bug at step 300 "
+    "(t = 0.06000 s)",
+    "shape": "gripper Failing.grip_force returned an array of shape (4, 2), not (4, 3) at step "
+    "300 (t = 0.06000 s)",
+    "nan": "gripper Failing.grip_force returned a non-finite value (output 5) at step 300 "
+    "(t = 0.06000 s)",
+}
+
+
+@pytest.mark.parametrize("how", list(FAILURES))
+def test_a_failing_part_stops_the_run_with_one_line_and_the_result_so_far(kernel, robot, how):
+    scenario = SLOW.replace(settle_time=0.0)
+    messages = {}
+    for backend in ("python", "native"):
+        gripper = gripper_like(Failing, scenario, how=how, calls=[])
+        with pytest.raises(PartError) as caught:
+            simulate(scenario, robot=robot, backend=backend, gripper=gripper)
+        message = str(caught.value)
+        messages[backend] = message
+        assert message.startswith(FAILURES[how]), (backend, message)
+        assert "\n" not in message
+        result = caught.value.result
+        assert result.backend == backend
+        assert result.stats["steps"] == 300
+        assert result.time[-1] <= 300 * scenario.dt
+        assert np.isfinite(result.gripper_force).all()
+        if how == "raise":
+            assert isinstance(caught.value.exception, ZeroDivisionError)
+    assert messages["python"] == messages["native"]
+
+
+def test_a_failing_controller_is_named(kernel, robot):
+    scenario = SLOW.replace(settle_time=0.0)
+    for backend in ("python", "native"):
+        controller = FailingController(make_controller(scenario), at=40)
+        with pytest.raises(PartError, match=r"^controller FailingController.torques returned an "
+                           r"array of shape \(3,\), not \(12,\) at step 40 \(t = 0.00800 s\)"):
+            simulate(scenario, robot=robot, backend=backend, controller=controller)
+
+
+class Interrupting(ContactModel):
+    def grip_force(self, position_world, velocity_world, anchor_world):
+        raise KeyboardInterrupt
+
+
+def test_an_interrupt_in_a_part_is_an_interrupt(kernel, robot):
+    with pytest.raises(KeyboardInterrupt):
+        simulate(SLOW, robot=robot, backend="native", gripper=Interrupting())
+
+
+def test_auto_says_once_why_it_runs_the_python_stepper(kernel, robot, monkeypatch):
+    from gripwalk import simulation
+
+    monkeypatch.setattr(simulation, "_FALLBACKS_SAID", set())
+    scenario = SLOW.replace(integrator="rk4", cycles=1, settle_time=0.0, period=0.2, dt=1e-3)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        first = simulate(scenario, robot=robot)
+        second = simulate(scenario, robot=robot)
+    said = [str(w.message) for w in caught if issubclass(w.category, GripwalkWarning)]
+    assert first.backend == second.backend == "python"
+    assert said == [
+        "the native kernel runs the 'euler' integrator only, got integrator 'rk4': backend "
+        "'auto' runs the Python stepper, about 50x slower"
+    ]
