@@ -12,7 +12,7 @@ $(BIN)/python:
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
 $(STAMP): $(BIN)/python pyproject.toml
-	$(BIN)/python -m pip install --quiet -e ".[test,dev,dask,docs,terrain]"
+	$(BIN)/python -m pip install --quiet -e ".[test,dev,dask,docs,terrain,compiled]"
 	@# the compiled Euler step (1-2 minutes, cached); else the first native run compiles it
 	$(BIN)/python -m gripwalk.native build || echo "warning: the native kernel did not build; gripwalk will use its Python loop"
 	touch $(STAMP)

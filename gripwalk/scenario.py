@@ -114,7 +114,8 @@ class Scenario:
         step_height: height H of the swing's intermediary point [m].
         cycles: number of gait cycles.
         sequence: swing order of the legs (a permutation of 1, 2, 3, 4).
-        trajectory: "spline" (the paper's cubic splines) or "linear".
+        trajectory: "spline" (the paper's cubic splines), "linear" or "quintic" (a
+            minimum-jerk swing: :data:`gripwalk.trajectory.TRAJECTORY_SHAPES`).
         gait_planner: "crawl" (the paper's fixed-stride crawl) or "free" (the free
             gait of :mod:`gripwalk.free_gait`: the crawl's timing, each foothold on a
             graspable point of the default spine gripper's grasp map within reach).

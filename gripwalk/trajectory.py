@@ -1,8 +1,12 @@
-"""Trajectories of the paper's Sec. 3.2: cubic splines (Eq. (3)-(4)) and linear paths.
+"""Trajectories of the paper's Sec. 3.2: cubic splines (Eq. (3)-(4)) and linear paths,
+and quintic (minimum-jerk) swings beyond the paper.
 
-A :class:`Path` is piecewise in time: contiguous segments, each a polynomial of
-degree <= 3 in ``t - t0`` (Eq. (3)); a :class:`CubicSegment` holds the
-coefficients of Eq. (4), a :class:`LinearSegment` moves at constant velocity.
+A :class:`Path` is piecewise in time: contiguous segments, each a polynomial in
+``t - t0`` (Eq. (3) is degree 3); a :class:`CubicSegment` holds the coefficients of
+Eq. (4), a :class:`LinearSegment` moves at constant velocity, a
+:class:`PolynomialSegment` has any degree (a :meth:`PolynomialSegment.quintic` meets
+a position, velocity and acceleration at each end). The native kernel follows paths
+of any degree (``gripwalk/native/targets.cpp``).
 Paths are evaluated for a whole array of times at once: every trajectory is
 planned for all time steps before the simulation loop.
 
@@ -20,10 +24,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from gripwalk.errors import ConfigurationError, check_number, require
 
-TRAJECTORY_SHAPES: tuple[str, ...] = ("spline", "linear")
-"""Trajectory shapes: smooth cubic splines, or straight lines at constant velocity."""
+TRAJECTORY_SHAPES: tuple[str, ...] = ("spline", "linear", "quintic")
+"""Trajectory shapes: the paper's smooth cubic splines, straight lines at constant
+velocity, or quintics that also start and end at rest in acceleration (a minimum-jerk
+swing: the gripper lands with no acceleration, where the spline's jumps)."""
 
 _E_Z = np.array([0.0, 0.0, 1.0])
+#: The highest degree of a segment's polynomial (the kernel's paths take the same).
+MAX_DEGREE = 15
 _TIME_TOLERANCE = 1e-9  # relative; segments closer than this in time are contiguous
 
 Array = NDArray[np.float64]
@@ -77,13 +85,32 @@ def _read_only(array: ArrayLike) -> Array:
 
 
 def _evaluate_polynomial(coefficients: Array, dt: Array) -> Evaluation:
-    """Eq. (3) and its derivatives; ``coefficients[..., k, :]`` multiplies ``dt**k``."""
-    a0, a1, a2, a3 = (coefficients[..., k, :] for k in range(4))
+    """Eq. (3) and its derivatives; ``coefficients[..., k, :]`` multiplies ``dt**k``.
+
+    Degree 3 (4 rows) as Eq. (3) is written; any other degree by Horner's rule, the
+    derivatives too (``targets.cpp``'s ``evaluate`` mirrors both, operation by
+    operation)."""
     h = dt[..., None]
-    position = a0 + h * (a1 + h * (a2 + h * a3))
-    velocity = a1 + h * (2.0 * a2 + 3.0 * h * a3)
-    acceleration = 2.0 * a2 + 6.0 * h * a3
-    return position, velocity, acceleration
+    rows = coefficients.shape[-2]
+    if rows == 4:
+        a0, a1, a2, a3 = (coefficients[..., k, :] for k in range(4))
+        position = a0 + h * (a1 + h * (a2 + h * a3))
+        velocity = a1 + h * (2.0 * a2 + 3.0 * h * a3)
+        acceleration = 2.0 * a2 + 6.0 * h * a3
+        return position, velocity, acceleration
+    a = [coefficients[..., k, :] for k in range(rows)]
+    degree = rows - 1
+    position = a[degree]
+    for k in range(degree - 1, -1, -1):
+        position = a[k] + h * position
+    velocity = degree * a[degree] if degree >= 1 else 0.0 * a[0]
+    for k in range(degree - 1, 0, -1):
+        velocity = k * a[k] + h * velocity
+    acceleration = degree * (degree - 1) * a[degree] if degree >= 2 else 0.0 * a[0]
+    for k in range(degree - 1, 1, -1):
+        acceleration = (k * (k - 1)) * a[k] + h * acceleration
+    shape = np.broadcast_shapes(np.shape(h), np.shape(a[0]))
+    return tuple(np.broadcast_to(x, shape).copy() for x in (position, velocity, acceleration))
 
 
 def cubic_coefficients(
@@ -120,8 +147,54 @@ def cubic_coefficients(
     return np.array(x0), np.array(v0), a2, a3
 
 
+def quintic_coefficients(
+    x0: ArrayLike,
+    xf: ArrayLike,
+    v0: ArrayLike,
+    vf: ArrayLike,
+    acc0: ArrayLike,
+    accf: ArrayLike,
+    t0: float,
+    tf: float,
+) -> tuple[Array, ...]:
+    """Coefficients ``(a0, ..., a5)`` of the quintic in ``t - t0`` with position,
+    velocity and acceleration given at both ends (the minimum-jerk polynomial between
+    them: the Euler-Lagrange equation of the integrated squared jerk is
+    ``x^(6) = 0``).
+
+    Args:
+        x0, xf: positions at ``t0`` and ``tf`` [m].
+        v0, vf: velocities [m/s].
+        acc0, accf: accelerations [m/s^2].
+        t0: initial time [s].
+        tf: final time [s], greater than ``t0``.
+
+    Returns:
+        Six arrays of the broadcast shape, in [m], [m/s], ..., [m/s^5].
+
+    Raises:
+        ConfigurationError: if ``tf <= t0``, or an input is not finite or does not broadcast.
+    """
+    t0, tf = _check_times(t0, tf)
+    names = ("x0", "xf", "v0", "vf", "acc0", "accf")
+    arrays = [_as_array(n, x) for n, x in zip(names, (x0, xf, v0, vf, acc0, accf))]
+    try:
+        x0, xf, v0, vf, acc0, accf = np.broadcast_arrays(*arrays)
+    except ValueError:
+        shapes = ", ".join(str(array.shape) for array in arrays)
+        raise ConfigurationError(f"{', '.join(names)} must broadcast together, got {shapes}") from None
+    h = tf - t0
+    d = xf - x0 - v0 * h - 0.5 * acc0 * h**2  # what the cubic and higher terms must add
+    e = vf - v0 - acc0 * h
+    f = accf - acc0
+    a3 = (10.0 * d - 4.0 * e * h + 0.5 * f * h**2) / h**3
+    a4 = (-15.0 * d + 7.0 * e * h - f * h**2) / h**4
+    a5 = (6.0 * d - 3.0 * e * h + 0.5 * f * h**2) / h**5
+    return np.array(x0), np.array(v0), 0.5 * acc0, a3, a4, a5
+
+
 class Segment(ABC):
-    """A piece of a path on ``[t0, tf]`` [s]: a polynomial of degree <= 3 in ``t - t0``.
+    """A piece of a path on ``[t0, tf]`` [s]: a polynomial in ``t - t0``.
 
     Subclasses provide ``t0``, ``tf`` and :meth:`polynomial`. :meth:`evaluate`
     extrapolates outside ``[t0, tf]``; a :class:`Path` holds its ends instead.
@@ -132,7 +205,8 @@ class Segment(ABC):
 
     @abstractmethod
     def polynomial(self) -> Array:
-        """The (4, D) coefficients of Eq. (3): row k multiplies ``(t - t0)**k``."""
+        """The (K + 1, D) coefficients of the degree-K polynomial (Eq. (3): K = 3, the
+        paper's segments give 4 rows): row k multiplies ``(t - t0)**k``."""
 
     @property
     def dimension(self) -> int:
@@ -198,6 +272,65 @@ class CubicSegment(Segment):
 
     def polynomial(self) -> Array:
         """The (4, D) coefficients of Eq. (3)."""
+        return self.coefficients
+
+
+@dataclass(frozen=True, eq=False)
+class PolynomialSegment(Segment):
+    """A polynomial of any degree K on ``[t0, tf]``: a planner's own swing shape, or the
+    quintic of :meth:`quintic`.
+
+    Attributes:
+        t0: initial time [s].
+        tf: final time [s], greater than ``t0``.
+        coefficients: (K + 1, D) array, row k multiplies ``(t - t0)**k``; a (K + 1,)
+            array means D = 1.
+    """
+
+    t0: float
+    tf: float
+    coefficients: Array
+
+    def __post_init__(self) -> None:
+        t0, tf = _check_times(self.t0, self.tf)
+        a = _as_array("coefficients", self.coefficients)
+        a = a.reshape(-1, 1) if a.ndim == 1 else a
+        if not (a.ndim == 2 and 1 <= a.shape[0] <= MAX_DEGREE + 1 and a.shape[1] >= 1):
+            raise ConfigurationError(
+                f"coefficients must have shape (K + 1, D) with 0 <= K <= {MAX_DEGREE} and "
+                f"D >= 1, got shape {a.shape}"
+            )
+        object.__setattr__(self, "t0", t0)
+        object.__setattr__(self, "tf", tf)
+        object.__setattr__(self, "coefficients", _read_only(a))
+
+    @classmethod
+    def quintic(
+        cls,
+        x0: ArrayLike,
+        xf: ArrayLike,
+        v0: ArrayLike,
+        vf: ArrayLike,
+        t0: float,
+        tf: float,
+        acc0: ArrayLike = 0.0,
+        accf: ArrayLike = 0.0,
+    ) -> PolynomialSegment:
+        """The quintic from ``x0`` [m], ``v0`` [m/s], ``acc0`` [m/s^2] at ``t0`` [s] to
+        ``xf``, ``vf``, ``accf`` at ``tf`` (:func:`quintic_coefficients`); the
+        accelerations default to rest."""
+        a = quintic_coefficients(x0, xf, v0, vf, acc0, accf, t0, tf)
+        if a[0].ndim > 1:
+            raise ConfigurationError(f"x0, xf, v0, vf must broadcast to a vector, got {a[0].shape}")
+        return cls(t0, tf, np.stack([np.atleast_1d(ak) for ak in a]))
+
+    @property
+    def degree(self) -> int:
+        """The polynomial's degree K (its number of rows less one)."""
+        return int(self.coefficients.shape[0]) - 1
+
+    def polynomial(self) -> Array:
+        """The (K + 1, D) coefficients."""
         return self.coefficients
 
 
@@ -271,7 +404,11 @@ class Path:
                 )
         self._segments = segments
         self._t0s = np.array([segment.t0 for segment in segments])
-        self._coefficients = np.stack([segment.polynomial() for segment in segments])
+        polynomials = [segment.polynomial() for segment in segments]
+        rows = max(4, *(len(a) for a in polynomials))  # degree 3 at least: Eq. (3)'s rows
+        self._coefficients = np.stack(
+            [np.pad(a, ((0, rows - len(a)), (0, 0))) for a in polynomials]
+        )
         self._start = _read_only(segments[0].start)
         self._end = _read_only(segments[-1].end)
 
@@ -290,6 +427,20 @@ class Path:
     def dimension(self) -> int:
         """Number D of coordinates."""
         return int(self._coefficients.shape[2])
+
+    @property
+    def degree(self) -> int:
+        """The degree of its segments' polynomials, 3 at least (the lower ones padded
+        with zeros, as the kernel evaluates them)."""
+        return int(self._coefficients.shape[1]) - 1
+
+    @property
+    def coefficients(self) -> Array:
+        """Every segment's coefficients, (n, degree + 1, D), row k multiplying
+        ``(t - t0)**k`` (read-only)."""
+        view = self._coefficients.view()
+        view.setflags(write=False)
+        return view
 
     @property
     def t0(self) -> float:
@@ -353,6 +504,10 @@ def swing_path(
     ``(xf - x0) / (tf - t0)``; position and velocity are continuous.
     ``shape="linear"``: two constant-velocity straight segments through the same
     three points (the velocity jumps at ``t0``, ``t_i`` and ``tf``).
+    ``shape="quintic"``: two quintics (:meth:`PolynomialSegment.quintic`) through the
+    same points with the spline's velocities and zero acceleration at ``t0``, ``t_i``
+    and ``tf``: position, velocity and acceleration continuous, the gripper lifting
+    off and landing at rest in acceleration (a minimum-jerk swing through ``x_i``).
 
     Args:
         x0: start position, 3-vector in the world frame [m].
@@ -375,6 +530,13 @@ def swing_path(
     if shape == "linear":
         return Path([LinearSegment(t0, ti, x0, xi), LinearSegment(ti, tf, xi, xf)])
     vi, rest = (xf - x0) / (tf - t0), np.zeros(3)
+    if shape == "quintic":
+        return Path(
+            [
+                PolynomialSegment.quintic(x0, xi, rest, vi, t0, ti),
+                PolynomialSegment.quintic(xi, xf, vi, rest, ti, tf),
+            ]
+        )
     return Path(
         [
             CubicSegment.from_boundary(x0, xi, rest, vi, t0, ti),
@@ -387,7 +549,8 @@ def base_path(x0: ArrayLike, xf: ArrayLike, t0: float, tf: float, shape: str = "
     """The base motion of one cycle, from ``x0`` at ``t0`` to ``xf`` at ``tf``.
 
     ``shape="spline"``: one cubic of Eq. (4) with zero velocity at both ends;
-    ``shape="linear"``: one constant-velocity segment.
+    ``shape="linear"``: one constant-velocity segment; ``shape="quintic"``: one
+    quintic at rest in velocity and acceleration at both ends (minimum jerk).
 
     Args:
         x0: start position [m], scalar or (D,).
@@ -405,6 +568,8 @@ def base_path(x0: ArrayLike, xf: ArrayLike, t0: float, tf: float, shape: str = "
     if shape == "linear":
         return Path([LinearSegment(t0, tf, x0, xf)])
     rest = np.zeros_like(x0)
+    if shape == "quintic":
+        return Path([PolynomialSegment.quintic(x0, xf, rest, rest, t0, tf)])
     return Path([CubicSegment.from_boundary(x0, xf, rest, rest, t0, tf)])
 
 

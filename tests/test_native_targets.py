@@ -40,6 +40,8 @@ PAPER_CASES = {
     "rough terrain": gw.Scenario.paper_comparison_1("spline").replace(
         terrain_roughness=0.01, seed=3
     ),
+    "comparison I quintic": gw.Scenario.paper_comparison_1("quintic"),
+    "comparison II T=1 quintic": gw.Scenario.paper_comparison_2(period=1.0, trajectory="quintic"),
 }
 
 
@@ -265,3 +267,33 @@ def test_an_unsupported_leg_ik_or_plan_falls_back_to_python(kernel, robot):
     python = gw.simulate(scenario, robot=users, backend="python")
     assert nat.backend == "native"
     np.testing.assert_array_equal(nat.q_desired, python.q_desired)
+
+
+def test_a_path_of_any_degree_is_followed_by_the_kernel(kernel, robot):
+    """A planner's own swing shape: each swing path replaced by one septic (degree 7)
+    through the same ends with a bump, the base by a quintic; the kernel takes the
+    plan and gives the reference's targets."""
+    from gripwalk.trajectory import Path, PolynomialSegment
+
+    scenario = gw.Scenario.paper_comparison_2(period=2.0, cycles=1)
+    _, _, plan = scene(scenario, robot)
+
+    def septic(path):
+        x0, xf, t0, tf = path.start, path.end, path.t0, path.tf
+        h = tf - t0
+        quintic = PolynomialSegment.quintic(x0, xf, 0.0 * x0, 0.0 * x0, t0, tf).coefficients
+        # + c s^3 (1 - s)^3 in z with s = (t - t0) / h: zero with its first two rates at the ends
+        bump = np.zeros((8, 3))
+        bump[3:7, 2] = 0.02 * np.array([1.0, -3.0, 3.0, -1.0]) / h ** np.arange(3, 7)
+        return Path([PolynomialSegment(t0, tf, np.pad(quintic, ((0, 2), (0, 0))) + bump)])
+
+    swings = tuple(dataclasses.replace(s, path=septic(s.path)) for s in plan.swings)
+    base = plan.base
+    own = dataclasses.replace(
+        plan,
+        swings=swings,
+        base=Path([PolynomialSegment.quintic(base.start, base.end, 0 * base.start,
+                                             0 * base.start, base.t0, base.tf)]),
+    )
+    assert own.swings[0].path.degree == 7 and own.base.degree == 5
+    assert_run_equal("degree 7 swings", scenario, robot, own)

@@ -15,10 +15,12 @@ from gripwalk.trajectory import (
     CubicSegment,
     LinearSegment,
     Path,
+    PolynomialSegment,
     Segment,
     base_path,
     concatenate,
     cubic_coefficients,
+    quintic_coefficients,
     swing_path,
 )
 
@@ -181,9 +183,10 @@ def test_base_path_endpoints(shape: str) -> None:
     path = base_path(x0, xf, 0.0, 4.0, shape=shape)
     position, velocity, _ = path.evaluate(np.array([0.0, 2.0, 4.0]))
     np.testing.assert_allclose(position, [x0, 0.5 * (x0 + xf), xf], atol=1e-15)
-    expected_mid = 1.5 * (xf - x0) / 4.0 if shape == "spline" else (xf - x0) / 4.0
-    np.testing.assert_allclose(velocity[1], expected_mid, atol=1e-15)
-    if shape == "spline":
+    # the mid-way speed over the mean one: 3/2 (cubic), 15/8 (minimum jerk), 1 (linear)
+    factor = {"spline": 1.5, "quintic": 1.875, "linear": 1.0}[shape]
+    np.testing.assert_allclose(velocity[1], factor * (xf - x0) / 4.0, atol=1e-15)
+    if shape != "linear":
         np.testing.assert_allclose(velocity[[0, 2]], 0.0, atol=1e-15)
 
 
@@ -202,9 +205,9 @@ def test_concatenate_base_paths_over_cycles() -> None:
 
 ERROR_CASES = [
     (lambda: swing_path(X0, XF, T0, TF, H, shape="foo"),
-     "trajectory must be one of 'spline', 'linear', got 'foo'"),
+     "trajectory must be one of 'spline', 'linear', 'quintic', got 'foo'"),
     (lambda: base_path(0.0, 1.0, 0.0, 1.0, shape="cubic"),
-     "trajectory must be one of 'spline', 'linear', got 'cubic'"),
+     "trajectory must be one of 'spline', 'linear', 'quintic', got 'cubic'"),
     (lambda: cubic_coefficients(0.0, 1.0, 0.0, 0.0, 1.0, 1.0),
      "tf must be greater than t0, got t0=1.0, tf=1.0"),
     (lambda: swing_path(X0, XF, 2.0, 1.0, H), "tf must be greater than t0, got t0=2.0, tf=1.0"),
@@ -261,3 +264,93 @@ def test_spline_meets_boundary_conditions_property(x0, xf, v0, vf, t0, duration)
     assert abs(position[1, 0] - xf) <= 1e-9 * scale
     assert abs(velocity[0, 0] - v0) <= 1e-9 * scale / h
     assert abs(velocity[1, 0] - vf) <= 1e-9 * scale / h
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_quintic_coefficients_equal_a_linear_solve_and_meet_their_ends(seed: int) -> None:
+    """Independent reference: the six boundary conditions solved as a linear system;
+    and the segment evaluated at its ends gives them back."""
+    rng = np.random.default_rng(seed)
+    x0, xf, v0, vf, acc0, accf = rng.normal(size=(6, 3))
+    t0 = rng.uniform(-5.0, 5.0)
+    tf = t0 + rng.uniform(0.1, 5.0)
+    h = tf - t0
+    powers = np.arange(6)
+
+    def row(derivative: int, at: float) -> np.ndarray:
+        factor = np.array([np.prod(np.arange(k - derivative + 1, k + 1)) for k in powers])
+        exponent = np.maximum(powers - derivative, 0)
+        return np.where(powers >= derivative, factor * at**exponent, 0.0)
+
+    matrix = np.array([row(d, at) for at in (0.0, h) for d in range(3)])
+    want = np.linalg.solve(matrix, np.stack([x0, v0, acc0, xf, vf, accf]))
+    got = np.stack(quintic_coefficients(x0, xf, v0, vf, acc0, accf, t0, tf))
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9)
+    segment = PolynomialSegment.quintic(x0, xf, v0, vf, t0, tf, acc0, accf)
+    assert segment.degree == 5
+    position, velocity, acceleration = segment.evaluate(np.array([t0, tf]))
+    np.testing.assert_allclose(position, [x0, xf], atol=1e-9)
+    np.testing.assert_allclose(velocity, [v0, vf], atol=1e-9)
+    np.testing.assert_allclose(acceleration, [acc0, accf], atol=1e-8)
+
+
+def test_a_polynomial_of_any_degree_evaluates_as_numpy_polyval() -> None:
+    rng = np.random.default_rng(7)
+    t = np.linspace(0.5, 2.0, 9)
+    for degree in (0, 1, 2, 4, 7):
+        a = rng.normal(size=(degree + 1, 2))
+        segment = PolynomialSegment(0.5, 2.0, a)
+        position, velocity, acceleration = segment.evaluate(t)
+        for d in range(2):
+            c = np.polynomial.Polynomial(a[:, d])
+            np.testing.assert_allclose(position[:, d], c(t - 0.5), rtol=1e-13, atol=1e-13)
+            np.testing.assert_allclose(velocity[:, d], c.deriv()(t - 0.5), rtol=1e-13, atol=1e-13)
+            np.testing.assert_allclose(
+                acceleration[:, d], c.deriv(2)(t - 0.5), rtol=1e-13, atol=1e-13
+            )
+
+
+def test_the_quintic_swing_lands_at_rest_in_acceleration_where_the_spline_does_not() -> None:
+    quintic = swing_path(X0, XF, T0, TF, H, shape="quintic")
+    spline = swing_path(X0, XF, T0, TF, H, shape="spline")
+    ti = 0.5 * (T0 + TF)
+    for path in (quintic, spline):
+        position, velocity, _ = path.evaluate(np.array([T0, ti, TF]))
+        np.testing.assert_allclose(position, [X0, 0.5 * (X0 + XF) + [0, 0, H], XF], atol=1e-15)
+        np.testing.assert_allclose(velocity[[0, 2]], 0.0, atol=1e-14)
+        np.testing.assert_allclose(velocity[1], (XF - X0) / (TF - T0), atol=1e-14)
+    _, _, acceleration = quintic.evaluate(np.array([T0, ti - 1e-12, ti, TF - 1e-12]))
+    np.testing.assert_allclose(acceleration, 0.0, atol=1e-9)
+    assert np.abs(spline.evaluate(np.array([TF - 1e-12]))[2]).max() > 0.1
+    assert quintic.degree == 5 and spline.degree == 3
+
+
+def test_the_quintic_has_the_least_jerk_of_the_paths_with_its_ends() -> None:
+    """Minimum jerk: adding any bump that keeps the ends' position, velocity and
+    acceleration (c s^3 (1 - s)^3 and its kin) raises the integrated squared jerk."""
+    segment = PolynomialSegment.quintic(X0, XF, 0 * X0, 0 * X0, T0, TF)
+    s = np.linspace(0.0, 1.0, 4001)
+    t = T0 + s * (TF - T0)
+
+    def squared_jerk(path_position: np.ndarray) -> float:
+        jerk = np.gradient(np.gradient(np.gradient(path_position, t), t), t)
+        return float(np.sum(jerk[5:-5] ** 2))
+
+    base = squared_jerk(segment.evaluate(t)[0][:, 2])
+    for c, m in ((1e-3, 0), (-2e-3, 0), (1e-3, 1), (5e-4, 2)):
+        bump = c * s**3 * (1 - s) ** 3 * (s - 0.5) ** m
+        assert squared_jerk(segment.evaluate(t)[0][:, 2] + bump) > base
+
+
+def test_a_path_pads_lower_degrees_and_keeps_the_cubic_numbers() -> None:
+    cubic = CubicSegment.from_boundary(X0, XF, 0 * X0, 0 * X0, T0, TF)
+    quintic = PolynomialSegment.quintic(XF, X0, 0 * X0, 0 * X0, TF, TF + 1.0)
+    mixed = Path([cubic, quintic])
+    assert mixed.degree == 5 and mixed.coefficients.shape == (2, 6, 3)
+    t = np.linspace(T0, TF - 1e-9, 7)
+    np.testing.assert_allclose(mixed.positions(t), cubic.evaluate(t)[0], rtol=0, atol=1e-15)
+    alone = Path([cubic])
+    assert alone.degree == 3
+    np.testing.assert_array_equal(alone.positions(t), cubic.evaluate(t)[0])
+    with pytest.raises(ConfigurationError, match="coefficients must have shape"):
+        PolynomialSegment(0.0, 1.0, np.zeros((17, 3)))

@@ -47,7 +47,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--trajectories",
         default="spline,linear",
         metavar="SHAPES",
-        help="trajectory shapes, spline and/or linear (default: spline,linear)",
+        help="trajectory shapes among spline, linear and quintic (default: spline,linear)",
     )
     parser.add_argument(
         "--seeds", default="0..9", help="terrain seeds, e.g. 0,1,2 or 0..19 (default: 0..9)"
@@ -77,6 +77,7 @@ def run(args: argparse.Namespace) -> int:
     from gripwalk.outputs import check_output
     from gripwalk.studies.montecarlo import monte_carlo
     from gripwalk.studies.sweeps import RESULT_FORMATS
+    from gripwalk.trajectory import TRAJECTORY_SHAPES
 
     scenario = base_scenario(args, default="comparison-2")
     seeds = _parsed("--seeds", f"seed={args.seeds}", "integers or ranges A..B")["seed"]
@@ -88,10 +89,10 @@ def run(args: argparse.Namespace) -> int:
     if not all(p > 0 for p in periods) or not all(p < float("inf") for p in periods):
         raise ConfigurationError(f"--periods must be finite numbers > 0 [s], got {args.periods!r}")
     shapes = [s.strip() for s in args.trajectories.split(",")]
-    if not shapes or any(s not in ("spline", "linear") for s in shapes):
+    if not shapes or any(s not in TRAJECTORY_SHAPES for s in shapes):
         raise ConfigurationError(
-            f"--trajectories must be spline and/or linear separated by commas, got "
-            f"{args.trajectories!r}"
+            f"--trajectories must be among {', '.join(TRAJECTORY_SHAPES)} separated by "
+            f"commas, got {args.trajectories!r}"
         )
     if args.out is not None:
         check_output(args.out, tuple(RESULT_FORMATS), "--out", "results table")

@@ -76,7 +76,7 @@ HEADERS = (Path(__file__).with_name("aba.hpp"), Path(__file__).with_name("record
 #: Must match ``gw_abi_version`` in step.cpp.
 ABI_VERSION = 12
 #: Must match ``gw_targets_version`` in targets.cpp.
-TARGETS_VERSION = 3
+TARGETS_VERSION = 4
 #: Must match ``gw_margins_version`` in margins.cpp.
 MARGINS_VERSION = 1
 #: The command that builds the kernel (named in error messages).
@@ -340,7 +340,7 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.gw_plan_last_error.restype = ctypes.c_char_p
     lib.gw_plan_create.restype = ctypes.c_void_p
     lib.gw_plan_create.argtypes = [c_int, c_int, _D, _D, _D, c_int, _I, _D, _I, _D, _D, _D]
-    lib.gw_plan_create.argtypes += [c_int, _D]
+    lib.gw_plan_create.argtypes += [c_int, _D, _I]
     lib.gw_plan_destroy.argtypes = [ctypes.c_void_p]
     lib.gw_plan_set_analytic.restype = c_int
     lib.gw_plan_set_analytic.argtypes = [ctypes.c_void_p, c_int, _D, c_double, _D]
@@ -1048,7 +1048,7 @@ class NativePlan:
         def flat(path):
             segments = path.segments
             t0s = _doubles([s.t0 for s in segments])
-            coef = _doubles([s.polynomial() for s in segments])
+            coef = _doubles(path.coefficients)
             ends = _doubles([*path.start, *path.end, path.t0, path.tf])
             return t0s, coef, ends
 
@@ -1056,7 +1056,10 @@ class NativePlan:
         swing_parts = [flat(s.path) for s in plan.swings]
         counts = _ints([len(s.path) for s in plan.swings])
         swing_t0s = _doubles(np.concatenate([p[0] for p in swing_parts] or [np.zeros(0)]))
-        swing_coef = _doubles(np.concatenate([p[1] for p in swing_parts] or [np.zeros((0, 4, 3))]))
+        swing_coef = _doubles(
+            np.concatenate([np.ravel(p[1]) for p in swing_parts] or [np.zeros(0)])
+        )
+        path_rows = _ints([path.degree + 1 for path in paths])
         swing_ends = _doubles([p[2] for p in swing_parts] or np.zeros((0, 8)))
         swing_times = _doubles([(s.t_start, s.t_end) for s in plan.swings] or np.zeros((0, 2)))
         handle = lib.gw_plan_create(
@@ -1074,6 +1077,7 @@ class NativePlan:
             _ptr(swing_ends),
             footholds.shape[0],
             _ptr(footholds),
+            _ptr(path_rows, _I),
         )
         if not handle:
             return None  # a plan it does not take (gw_plan_last_error says why)

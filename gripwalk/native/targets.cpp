@@ -8,7 +8,8 @@
 // agree to rounding (tests/test_native_targets.py):
 //
 //   - paths: gripwalk.trajectory.Path.evaluate and _evaluate_polynomial (the
-//     segment whose t0 is the last <= t, its ends held before and after the path);
+//     segment whose t0 is the last <= t, its ends held before and after the path;
+//     degree 3 as Eq. (3) is written, any other degree by Horner's rule);
 //   - gripper targets: WalkPlan.gripper_targets (a standing leg at its foothold
 //     after the swings it has ended, a swinging one on its swing's path for
 //     t_start <= t < t_end), relative to WalkPlan.base_targets (level base);
@@ -45,7 +46,8 @@ thread_local std::string targets_error;  // read by gw_plan_last_error
 // --- paths (gripwalk.trajectory.Path) -------------------------------------------------
 struct PathData {
   std::vector<double> t0s;   // (n) segments' start times [s]
-  std::vector<double> coef;  // (n, 4, 3): row k multiplies (t - t0)^k
+  std::vector<double> coef;  // (n, rows, 3): row k multiplies (t - t0)^k
+  int rows = 4;              // the polynomials' degree + 1, 4 at least
   double start[3], end[3];   // held before t0 and after tf
   double t0, tf;
 };
@@ -67,11 +69,24 @@ void evaluate(const PathData& path, double t, double* pos, double* vel) {
               1;
   index = std::min(std::max(index, 0), n - 1);
   const double h = t - path.t0s[index];
-  const double* a = &path.coef[12 * index];
+  const int rows = path.rows;
+  const double* a = &path.coef[3 * rows * index];
+  if (rows == 4) {
+    for (int i = 0; i < 3; ++i) {
+      const double a0 = a[i], a1 = a[3 + i], a2 = a[6 + i], a3 = a[9 + i];
+      pos[i] = a0 + h * (a1 + h * (a2 + h * a3));
+      vel[i] = a1 + h * (2.0 * a2 + 3.0 * h * a3);
+    }
+    return;
+  }
+  const int degree = rows - 1;
   for (int i = 0; i < 3; ++i) {
-    const double a0 = a[i], a1 = a[3 + i], a2 = a[6 + i], a3 = a[9 + i];
-    pos[i] = a0 + h * (a1 + h * (a2 + h * a3));
-    vel[i] = a1 + h * (2.0 * a2 + 3.0 * h * a3);
+    double p = a[3 * degree + i];
+    for (int k = degree - 1; k >= 0; --k) p = a[3 * k + i] + h * p;
+    double v = static_cast<double>(degree) * a[3 * degree + i];
+    for (int k = degree - 1; k >= 1; --k) v = static_cast<double>(k) * a[3 * k + i] + h * v;
+    pos[i] = p;
+    vel[i] = v;
   }
 }
 
@@ -330,11 +345,12 @@ bool chain_solve_warm(const Chain& g, const double* target, const double* guess,
   return ok;
 }
 
-bool read_path(PathData& path, int n, const double* t0s, const double* coef, const double* start,
-               const double* end, double t0, double tf) {
-  if (n < 1) return false;
+bool read_path(PathData& path, int n, int rows, const double* t0s, const double* coef,
+               const double* start, const double* end, double t0, double tf) {
+  if (n < 1 || rows < 4 || rows > 16) return false;
+  path.rows = rows;
   path.t0s.assign(t0s, t0s + n);
-  path.coef.assign(coef, coef + 12 * n);
+  path.coef.assign(coef, coef + 3 * rows * n);
   for (int i = 0; i < 3; ++i) {
     path.start[i] = start[i];
     path.end[i] = end[i];
@@ -346,21 +362,21 @@ bool read_path(PathData& path, int n, const double* t0s, const double* coef, con
 
 }  // namespace
 
-GW_TARGETS_API int gw_targets_version() { return 3; }
+GW_TARGETS_API int gw_targets_version() { return 4; }
 
 GW_TARGETS_API const char* gw_plan_last_error() { return targets_error.c_str(); }
 
 // A plan: its base path; its swings (leg 0-based, t_start, t_end, each path's number
-// of segments, then all segments' t0 and (4, 3) coefficients in swing order, each
-// path's start, end (3 each), t0 and tf); the footholds (rows, n_legs, 3). Paths are
-// 3-D. The legs' IK is set afterwards (gw_plan_set_analytic / gw_plan_set_numeric).
+// of segments, then all segments' t0 and (rows, 3) coefficients in swing order, each
+// path's start, end (3 each), t0 and tf); the footholds (rows, n_legs, 3); each
+// path's rows (its degree + 1, 4 to 16: the base's, then the swings'). Paths are 3-D. The legs' IK is set afterwards (gw_plan_set_analytic / gw_plan_set_numeric).
 GW_TARGETS_API void* gw_plan_create(int n_legs, int base_n, const double* base_t0s,
                                     const double* base_coef, const double* base_ends,
                                     int n_swings, const int* swing_leg,
                                     const double* swing_times, const int* swing_n,
                                     const double* swing_t0s, const double* swing_coef,
                                     const double* swing_ends, int foothold_rows,
-                                    const double* footholds) {
+                                    const double* footholds, const int* path_rows) {
   try {
     if (n_legs < 1 || foothold_rows < 1) {
       targets_error = "a plan needs legs and footholds";
@@ -370,25 +386,26 @@ GW_TARGETS_API void* gw_plan_create(int n_legs, int base_n, const double* base_t
     plan->n_legs = n_legs;
     plan->legs.resize(n_legs);
     // base_ends: start (3), end (3), t0, tf
-    if (!read_path(plan->base, base_n, base_t0s, base_coef, base_ends, base_ends + 3,
-                   base_ends[6], base_ends[7])) {
+    if (!read_path(plan->base, base_n, path_rows[0], base_t0s, base_coef, base_ends,
+                   base_ends + 3, base_ends[6], base_ends[7])) {
       delete plan;
       targets_error = "the base path has no segment";
       return nullptr;
     }
     plan->swing_paths.resize(n_swings);
-    int offset = 0;
+    int offset = 0, coef_offset = 0;
     for (int s = 0; s < n_swings; ++s) {
       const int leg = swing_leg[s];
       const double* ends = swing_ends + 8 * s;
       if (leg < 0 || leg >= n_legs ||
-          !read_path(plan->swing_paths[s], swing_n[s], swing_t0s + offset,
-                     swing_coef + 12 * offset, ends, ends + 3, ends[6], ends[7])) {
+          !read_path(plan->swing_paths[s], swing_n[s], path_rows[1 + s], swing_t0s + offset,
+                     swing_coef + coef_offset, ends, ends + 3, ends[6], ends[7])) {
         delete plan;
         targets_error = "swing " + std::to_string(s) + " has a bad leg or no segment";
         return nullptr;
       }
       offset += swing_n[s];
+      coef_offset += 3 * path_rows[1 + s] * swing_n[s];
       plan->swing_start.push_back(swing_times[2 * s]);
       plan->swing_end.push_back(swing_times[2 * s + 1]);
       Leg& l = plan->legs[leg];
