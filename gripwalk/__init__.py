@@ -6,8 +6,8 @@ from gripwalk.errors import (
     ConfigurationError,
     GripwalkError,
     ModelError,
-    ResultFileError,
     PartError,
+    ResultFileError,
     SimulationDivergedError,
     UnreachableTargetError,
 )

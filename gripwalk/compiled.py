@@ -47,8 +47,7 @@ from gripwalk.robot import N_LEGS
 #: ``params``.
 SIGNATURES = {
     "grip_force": "positions (n, 3), velocities (n, 3), anchors (n, 3), out (n, 3)",
-    "torques": "t, angles, rates, angles_desired, rates_desired (n,), states (4,) int8, "
-    "out (n,)",
+    "torques": "t, angles, rates, angles_desired, rates_desired (n,), states (4,) int8, out (n,)",
 }
 
 
@@ -74,12 +73,10 @@ class CompiledMethod:
             )
         params = tuple(params)
         if not all(isinstance(name, str) and name.isidentifier() for name in params):
-            raise ConfigurationError(
-                f"params must name the part's attributes, got {params!r}"
-            )
+            raise ConfigurationError(f"params must name the part's attributes, got {params!r}")
         self.function, self.method, self.params = function, method, params
         self.__doc__ = function.__doc__
-        self._lock = threading.Lock()
+        self._lock = threading.RLock()
         self._jit = self._cfunc = None
 
     def __set_name__(self, owner: type, name: str) -> None:
@@ -113,7 +110,10 @@ class CompiledMethod:
                 self.values(instance),
                 float(t),
                 *(np.ascontiguousarray(a, dtype=np.float64) for a in (angles, rates)),
-                *(np.ascontiguousarray(a, dtype=np.float64) for a in (angles_desired, rates_desired)),
+                *(
+                    np.ascontiguousarray(a, dtype=np.float64)
+                    for a in (angles_desired, rates_desired)
+                ),
                 np.asarray(gripper_state, dtype=np.int8),
                 out,
             )
@@ -157,7 +157,9 @@ class CompiledMethod:
         n_params = len(self.params)
         f64 = types.CPointer(types.float64)
         if self.method == "grip_force":
-            signature = types.intc(f64, types.int64, types.float64, types.intc, f64, f64, f64, f64, f64)
+            signature = types.intc(
+                f64, types.int64, types.float64, types.intc, f64, f64, f64, f64, f64
+            )
 
             def grip(ctx, step, t, n, positions, velocities, anchors, held, out):
                 law(

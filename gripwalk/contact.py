@@ -262,6 +262,19 @@ class ContactModel:
         """
         out = self.grip_force(positions_world, velocities_world, anchors_world)
         out *= held[:, None]
+        return self.add_ground_push(out, positions_world, velocities_world, held, terrain)
+
+    def add_ground_push(
+        self,
+        out: np.ndarray,
+        positions_world: np.ndarray,
+        velocities_world: np.ndarray,
+        held: np.ndarray,
+        terrain: Terrain,
+    ) -> np.ndarray:
+        """Add the ground's push (:meth:`free_force`) to ``out`` (n, 3) [N] in place, on
+        the grippers that do not hold (and the held ones too with ``ground_under_grip``)
+        where they may be under the ground, as :meth:`forces` does; returns ``out``."""
         if self.ground_contact:
             below, every = terrain.below_ceiling, self.ground_under_grip
             free = [

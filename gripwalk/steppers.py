@@ -149,6 +149,7 @@ class PythonStepper:
         touch = run.touch
         force_method, own_breaks, own_controller = self.own
         check_forces, check_torques = self.check_forces, own_controller
+        own_grip = force_method == "grip_force"
         where = [0]  # the call under way: 0 forces, 1 torques, 2 breaks
         first: list = []  # the first stage's positions, forces, torques (and bodies')
         t = phi = rate = None
@@ -157,9 +158,16 @@ class PythonStepper:
             """Eq. (1) at a stage (q_s, v_s): the parts' forces and torques, then ABA."""
             update(q_s, v_s)
             where[0] = 0
-            forces = gripper.forces(dyn.positions, dyn.velocities, anchor, held, terrain)
-            if check_forces:
-                self._output("gripper", gripper, force_method, forces, anchor.shape)
+            if own_grip:  # its grip_force checked, then ContactModel.forces' rest
+                grip = gripper.grip_force(dyn.positions, dyn.velocities, anchor)
+                self._output("gripper", gripper, "grip_force", grip, anchor.shape)
+                forces = gripper.add_ground_push(
+                    grip * held[:, None], dyn.positions, dyn.velocities, held, terrain
+                )
+            else:
+                forces = gripper.forces(dyn.positions, dyn.velocities, anchor, held, terrain)
+                if check_forces:
+                    self._output("gripper", gripper, force_method, forces, anchor.shape)
             where[0] = 1
             torques = controller.torques(t, q_s[jq], v_s[jv], phi, rate, state)
             if check_torques:
@@ -219,5 +227,5 @@ class PythonStepper:
             raise _PartFailed
 
 
-class _PartFailed(Exception):
+class _PartFailed(Exception):  # noqa: N818 (a signal inside the stepper, not an error)
     """A part's output was wrong (the stepper's ``error`` says how)."""

@@ -177,12 +177,14 @@ def quintic_coefficients(
     """
     t0, tf = _check_times(t0, tf)
     names = ("x0", "xf", "v0", "vf", "acc0", "accf")
-    arrays = [_as_array(n, x) for n, x in zip(names, (x0, xf, v0, vf, acc0, accf))]
+    arrays = [_as_array(n, x) for n, x in zip(names, (x0, xf, v0, vf, acc0, accf), strict=True)]
     try:
         x0, xf, v0, vf, acc0, accf = np.broadcast_arrays(*arrays)
     except ValueError:
         shapes = ", ".join(str(array.shape) for array in arrays)
-        raise ConfigurationError(f"{', '.join(names)} must broadcast together, got {shapes}") from None
+        raise ConfigurationError(
+            f"{', '.join(names)} must broadcast together, got {shapes}"
+        ) from None
     h = tf - t0
     d = xf - x0 - v0 * h - 0.5 * acc0 * h**2  # what the cubic and higher terms must add
     e = vf - v0 - acc0 * h

@@ -481,7 +481,9 @@ def test_auto_falls_back_to_python_where_the_kernel_cannot_run(kernel, robot):
     with pytest.raises(native.NativeError, match="'slider' \\(JointModelPX\\)"):
         native.check_model(model)
     assert native_kernel("auto", world(scenario, model, [frame])) is None
-    with pytest.raises(ConfigurationError, match="backend 'native' cannot run: .*'slider'"):
+    with pytest.raises(
+        ConfigurationError, match="backend 'native' cannot run this robot: .*'slider'"
+    ):
         native_kernel("native", world(scenario, model, [frame]))
 
 

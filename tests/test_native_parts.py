@@ -22,7 +22,7 @@ from gripwalk.contact import ContactModel, ground_force
 from gripwalk.control import PDController
 from gripwalk.errors import GripwalkWarning, PartError
 from gripwalk.scenario import Scenario
-from gripwalk.simulation import simulate
+from gripwalk.simulation import make_terrain, simulate
 from gripwalk.world import make_controller, make_gripper
 
 #: Comparison II at T = 1 s, one cycle: touch-downs whose forces break the paper's grip.
@@ -66,25 +66,24 @@ class SofterGround(ContactModel):
     def forces(self, positions_world, velocities_world, anchors_world, held, terrain):
         out = self.grip_force(positions_world, velocities_world, anchors_world) * held[:, None]
         height, normal = terrain.surface(positions_world[:, 0], positions_world[:, 1])
-        push = ground_force(
-            positions_world, velocities_world, height, normal, *self.ground_gains()
-        )
+        push = ground_force(positions_world, velocities_world, height, normal, *self.ground_gains())
         return out + 0.5 * push
 
 
 @dataclass(frozen=True)
 class PullOffShear(ContactModel):
-    """Its own break rule: pull-off above ``pull_off`` or shear above ``shear`` [N]."""
+    """Its own break rule: pull-off above ``limit_normal`` or shear above
+    ``limit_shear`` [N]."""
 
-    pull_off: float = 5.9
-    shear: float = 12.0
+    limit_normal: float = 4.0
+    limit_shear: float = 12.0
 
     def breaks(self, forces_world, normals_world, held=None):
         forces = np.asarray(forces_world)
         normal = np.einsum("...i,...i->...", forces, normals_world)
         tangential = forces - normal[..., None] * normals_world
         shear = np.sqrt(np.einsum("...i,...i->...", tangential, tangential))
-        broken = (-normal > self.pull_off) | (shear > self.shear)
+        broken = (-normal > self.limit_normal) | (shear > self.limit_shear)
         return broken if held is None else broken & (np.asarray(held) != 0)
 
 
@@ -141,7 +140,6 @@ def assert_equal_runs(case, runs, scenario):
     assert_same(case, python, nat, scenario.dt)
     gap = np.abs(nat.gripper_force - python.gripper_force).max()
     assert gap <= FORCE_TOLERANCE, (case, gap)
-    check_run(nat, scenario)
 
 
 CASES = {
@@ -171,13 +169,28 @@ def test_a_part_of_ones_own_runs_in_the_kernel_as_on_the_python_stepper(kernel, 
     assert_equal_runs(case, runs, scenario)
 
 
+def test_a_copy_of_eq2_in_the_kernel_is_what_the_loop_oracle_recomputes(kernel, robot):
+    """The oracle (tests/oracle.py) writes Eq. (2) out on its own, step by step."""
+    scenario = SLOW.replace(log_interval=0.0)
+    result = simulate(
+        scenario, robot=robot, backend="native", gripper=gripper_like(CopyOfEq2, scenario)
+    )
+    assert result.backend == "native"
+    check_run("copy of Eq. (2)", result, scenario, robot, make_terrain(scenario))
+
+
 def test_the_parts_change_the_walk_where_they_should(kernel, robot):
     """Not a run that ignores the part: the stiffening spring lowers the touch-down
     peaks' travel, the break rule of one's own keeps grips the paper's rule breaks,
     and a copy of Eq. (2) is the built-in law to rounding."""
     built_in = simulate(FAST, robot=robot, backend="native")
     assert any(built_in.summary()["detached"])
-    shear = simulate(FAST, robot=robot, backend="native", gripper=gripper_like(PullOffShear, FAST))
+    shear = simulate(
+        FAST,
+        robot=robot,
+        backend="native",
+        gripper=gripper_like(PullOffShear, FAST, limit_normal=5.9),
+    )
     assert sum(shear.summary()["detached"]) < sum(built_in.summary()["detached"])
     stiff = simulate(
         FAST, robot=robot, backend="native", gripper=gripper_like(StiffeningSpring, FAST)
@@ -264,8 +277,11 @@ def test_a_failing_controller_is_named(kernel, robot):
     scenario = SLOW.replace(settle_time=0.0)
     for backend in ("python", "native"):
         controller = FailingController(make_controller(scenario), at=40)
-        with pytest.raises(PartError, match=r"^controller FailingController.torques returned an "
-                           r"array of shape \(3,\), not \(12,\) at step 40 \(t = 0.00800 s\)"):
+        with pytest.raises(
+            PartError,
+            match=r"^controller FailingController.torques returned an "
+            r"array of shape \(3,\), not \(12,\) at step 40 \(t = 0.00800 s\)",
+        ):
             simulate(scenario, robot=robot, backend=backend, controller=controller)
 
 

@@ -292,8 +292,13 @@ def test_a_path_of_any_degree_is_followed_by_the_kernel(kernel, robot):
     own = dataclasses.replace(
         plan,
         swings=swings,
-        base=Path([PolynomialSegment.quintic(base.start, base.end, 0 * base.start,
-                                             0 * base.start, base.t0, base.tf)]),
+        base=Path(
+            [
+                PolynomialSegment.quintic(
+                    base.start, base.end, 0 * base.start, 0 * base.start, base.t0, base.tf
+                )
+            ]
+        ),
     )
     assert own.swings[0].path.degree == 7 and own.base.degree == 5
     assert_run_equal("degree 7 swings", scenario, robot, own)

@@ -78,7 +78,7 @@ def test_a_user_gripper_law_and_controller_walk_comparison_1(robot, default_run)
     )
     controller = FeedforwardPD(make_controller(SCENARIO), gain=1e-4, dt=SCENARIO.dt)
     result = simulate(SCENARIO, robot=robot, gripper=gripper, controller=controller)
-    assert result.backend == "python"  # "auto" runs a user's part on the Python stepper
+    assert result.backend == "native"  # a user's parts run in the kernel's loop
     # the default run holds (max 0.63 N); a 0.3 N pull-off limit breaks grips
     assert default_run.events_of("detach") == []
     detach = result.events_of("detach")

@@ -151,7 +151,10 @@ def test_monte_carlo_command_writes_its_tables(tmp_path):
         (["--seeds", "x"], "--seeds must be integers or ranges A..B"),
         (["--periods", "1,fast"], "--periods must be numbers"),
         (["--periods", "0"], "--periods must be finite numbers > 0 [s]"),
-        (["--trajectories", "spline,zigzag"], "--trajectories must be among spline, linear, quintic"),
+        (
+            ["--trajectories", "spline,zigzag"],
+            "--trajectories must be among spline, linear, quintic",
+        ),
         (["--stats", "stats.json"], "--stats 'stats.json': a table must end in .csv"),
         (["--out", "runs.txt"], "--out 'runs.txt': a results table must end in .csv"),
     ],

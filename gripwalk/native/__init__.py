@@ -758,7 +758,9 @@ class NativeModel:
             self._handle, int(grip_kind), *grip, *breaks, *torques, n_act, *arrays
         )
         if code != 0:
-            raise NativeError(f"the native kernel rejected the parts: {self._lib.gw_last_error()!r}")
+            raise NativeError(
+                f"the native kernel rejected the parts: {self._lib.gw_last_error()!r}"
+            )
 
     def part_failure(self) -> tuple[int, int, int]:
         """The last failure of a part in :meth:`run` (its stop 4): which function (1 the

@@ -64,9 +64,7 @@ def keeps_builtin_record(gripper: object) -> bool:
     gripper model's: else the driver keeps the record with the model's own methods."""
     if not isinstance(gripper, ContactModel):
         return False
-    return not any(
-        overrides(gripper, ContactModel, name) for name in ("grip_use", "use_direction")
-    )
+    return not any(overrides(gripper, ContactModel, name) for name in ("grip_use", "use_direction"))
 
 
 class PartCalls:
