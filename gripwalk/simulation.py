@@ -18,8 +18,10 @@ what each must provide).
 from __future__ import annotations
 
 import contextlib
+import functools
 import sys
 import threading
+import types
 from collections.abc import Callable, Iterable
 from typing import Any
 
@@ -127,6 +129,9 @@ def simulate_many(
     workers: int | None = None,
     *,
     backend: str = "auto",
+    gripper: Any = None,
+    controller: Any = None,
+    planner: Any = None,
 ) -> list[SimulationResult]:
     """Simulate many walks on threads of this process; the results in input order.
 
@@ -139,10 +144,23 @@ def simulate_many(
     machine. Each result is the one ``simulate(scenario, backend=backend)`` gives,
     bit for bit.
 
+    Parts of one's own (``gripper``, ``controller``, ``planner``) are given as for
+    :func:`simulate`, each either one part that every run shares (it must keep no
+    state between calls: runs on other threads call it too) or a function of the
+    scenario that makes each run's own (``controller=lambda sc: Filtered(...)``;
+    any part that keeps state, such as a filter or a log of its calls). A run with a
+    part of one's own in Python holds the GIL while the part runs, once a step: two
+    threads then gain less than with the built-in or compiled parts
+    (:mod:`gripwalk.compiled`), and processes (:func:`gripwalk.studies.sweep` with
+    ``executor="processes"``) are the faster route for a part whose own time is
+    larger than the kernel's step (docs/guide/own-part.md has the figures).
+
     Args:
         scenarios: the scenarios to run.
         workers: threads (default: the number of CPUs; never more than the runs).
         backend: as for :func:`simulate`.
+        gripper, controller, planner: a part for every run, or a function of the
+            scenario making each run's (None: the scenario's built-in part).
 
     Returns:
         One :class:`~gripwalk.results.SimulationResult` per scenario, in order.
@@ -168,6 +186,10 @@ def simulate_many(
     for i, sc in enumerate(items):
         if not isinstance(sc, Scenario):
             raise ConfigurationError(f"scenarios[{i}] must be a Scenario, got {sc!r}")
+    makers = {
+        name: _part_maker(name, part)
+        for name, part in (("gripper", gripper), ("controller", controller), ("planner", planner))
+    }
     if not items:
         return []
     if backend != "python" and any(sc.integrator == "euler" for sc in items):
@@ -178,13 +200,18 @@ def simulate_many(
         with contextlib.suppress(native.NativeError):
             native.ensure()
     n = min(workers or os.cpu_count() or 1, len(items))
+
+    def one(sc: Scenario) -> SimulationResult:
+        parts = {name: make(sc) for name, make in makers.items()}
+        return simulate(sc, backend=backend, **{k: v for k, v in parts.items() if v is not None})
+
     if n == 1:
-        return [simulate(sc, backend=backend) for sc in items]
+        return [one(sc) for sc in items]
     with (
         _short_switch_interval(),
         ThreadPoolExecutor(max_workers=n, thread_name_prefix="gripwalk") as pool,
     ):
-        futures = [pool.submit(simulate, sc, backend=backend) for sc in items]
+        futures = [pool.submit(one, sc) for sc in items]
         try:
             return [future.result() for future in futures]
         finally:
@@ -219,6 +246,25 @@ def _short_switch_interval():
             _SWITCH_USERS[0] -= 1
             if _SWITCH_USERS[0] == 0:
                 sys.setswitchinterval(_SWITCH_USERS[1])
+
+
+#: What :func:`simulate_many` takes for a function making each run's part.
+_MAKERS = (types.FunctionType, types.MethodType, types.BuiltinFunctionType, functools.partial)
+
+
+def _part_maker(name: str, part: Any) -> Callable[[Scenario], Any]:
+    """A function of the scenario giving the run's part ``name``: ``part`` itself if
+    it is such a function (a def, a lambda, a bound method, a partial), else one
+    returning ``part`` (or None) for every run."""
+    if isinstance(part, _MAKERS):
+        return part
+    if isinstance(part, type):
+        raise ConfigurationError(
+            f"{name} must be a part, or a function of the scenario that makes one, got "
+            f"the class {part.__name__} (pass {part.__name__}(...) or "
+            f"lambda scenario: {part.__name__}(...))"
+        )
+    return lambda _scenario: part
 
 
 def _check_backend(backend: str) -> None:

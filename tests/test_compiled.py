@@ -8,49 +8,16 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
-from test_native_parts import FAST, FORCE_TOLERANCE, SLOW, StiffeningSpring, gripper_like
+from test_native_parts import FAST, FORCE_TOLERANCE, SLOW, gripper_like
 
-from gripwalk.compiled import compiled_grip_force, compiled_torques
+from gripwalk.compiled import compiled_grip_force
 from gripwalk.contact import ContactModel
 from gripwalk.errors import ConfigurationError, PartError
+from gripwalk.own_parts import CompiledDampedPD, CompiledStiffening, DampedPD, StiffeningSpring
 from gripwalk.simulation import simulate
 from gripwalk.world import make_controller
 
 pytest.importorskip("numba", reason="the 'compiled' extra (make install has it)")
-
-
-@dataclass(frozen=True)
-class CompiledStiffening(ContactModel):
-    """tests/test_native_parts.py's StiffeningSpring, its grip_force compiled."""
-
-    cubic: float = 3.0e6
-
-    @compiled_grip_force(params=("stiffness", "damping", "cubic"))
-    def grip_force(params, positions, velocities, anchors, out):  # noqa: N805
-        k, d, k3 = params[0], params[1], params[2]
-        for i in range(positions.shape[0]):
-            for a in range(3):
-                x = positions[i, a] - anchors[i, a]
-                out[i, a] = -k * x - k3 * (x * x * x) - d * velocities[i, a]
-
-
-@dataclass(frozen=True)
-class CompiledDampedPD:
-    """The PD law (Kp, Kd) plus a damping term -c rates, compiled."""
-
-    kp: float
-    kd: float
-    c: float
-
-    @compiled_torques(params=("kp", "kd", "c"))
-    def torques(params, t, angles, rates, angles_desired, rates_desired, states, out):  # noqa: N805
-        kp, kd, c = params[0], params[1], params[2]
-        for j in range(angles.shape[0]):
-            out[j] = (
-                kp * (angles_desired[j] - angles[j])
-                + kd * (rates_desired[j] - rates[j])
-                - c * rates[j]
-            )
 
 
 @dataclass(frozen=True)
@@ -101,15 +68,13 @@ def test_a_compiled_controller_runs_in_the_kernel_as_on_the_python_stepper(kerne
     pd = make_controller(SLOW)
     runs = {
         backend: simulate(
-            SLOW, robot=robot, backend=backend, controller=CompiledDampedPD(pd.kp, pd.kd, 0.01)
+            SLOW, robot=robot, backend=backend, controller=CompiledDampedPD.wrapping(pd, 0.01)
         )
         for backend in ("python", "native")
     }
     gap = np.abs(runs["native"].gripper_force - runs["python"].gripper_force).max()
     assert gap <= FORCE_TOLERANCE, gap
     # and the same law as a wrapped PD in plain Python
-    from test_native_parts import DampedPD
-
     wrapped = simulate(SLOW, robot=robot, backend="native", controller=DampedPD(pd, 0.01))
     assert np.abs(wrapped.gripper_force - runs["native"].gripper_force).max() <= 1e-9
 

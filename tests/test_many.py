@@ -110,3 +110,57 @@ def test_threads_switch_the_gil_often_while_they_run(monkeypatch):
     assert simulation.simulate_many(scenarios, workers=2, backend="python") == [0, 1, 2, 3]
     assert seen == [pytest.approx(simulation.THREAD_SWITCH_INTERVAL)] * 4
     assert sys.getswitchinterval() == before
+
+
+class CountingPD:
+    """A stateful controller of one's own (the PD law; its calls counted): each run
+    needs its own."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        from gripwalk.world import make_controller
+
+        self.pd, self.calls = make_controller(scenario), 0
+
+    def torques(self, t, angles, rates, angles_desired, rates_desired, gripper_state):
+        self.calls += 1
+        return self.pd.torques(t, angles, rates, angles_desired, rates_desired, gripper_state) * (
+            1.0 - 0.05 * (rates != 0)
+        )
+
+
+def test_threads_with_parts_of_ones_own_give_the_serial_results(kernel):
+    from dataclasses import fields
+
+    from gripwalk.own_parts import StiffeningSpring
+    from gripwalk.world import make_gripper
+
+    def spring(scenario):
+        base = make_gripper(scenario)
+        return StiffeningSpring(**{f.name: getattr(base, f.name) for f in fields(base)})
+
+    scenarios = [SHORT.replace(seed=s, period=p) for s in (0, 1) for p in (1.0, 1.5)]
+    made = []
+
+    def controller(scenario):
+        made.append(CountingPD(scenario))
+        return made[-1]
+
+    serial = [simulate(sc, gripper=spring(sc), controller=CountingPD(sc)) for sc in scenarios]
+    shared = spring(SHORT)  # a part that keeps no state may be shared by every run
+    threaded = simulate_many(scenarios, workers=2, gripper=shared, controller=controller)
+    assert {r.backend for r in threaded} == {"native"}
+    for a, b in zip(serial, threaded, strict=True):
+        assert_identical(a, b)
+    assert len(made) == len(scenarios)
+    assert sorted(c.calls for c in made) == sorted(int(r.stats["steps"]) for r in threaded)
+    built_in = simulate(scenarios[0])
+    assert np.abs(built_in.torque - threaded[0].torque).max() > 1e-6  # the parts ran
+
+
+def test_a_class_given_for_a_part_is_refused_with_the_fix():
+    with pytest.raises(
+        ConfigurationError,
+        match=r"controller must be a part, or a function "
+        r"of the scenario that makes one, got the class CountingPD",
+    ):
+        simulate_many([SHORT], controller=CountingPD)

@@ -21,6 +21,7 @@ from test_native import assert_same
 from gripwalk.contact import ContactModel, ground_force
 from gripwalk.control import PDController
 from gripwalk.errors import GripwalkWarning, PartError
+from gripwalk.own_parts import CopyOfEq2, DampedPD, StiffeningSpring
 from gripwalk.scenario import Scenario
 from gripwalk.simulation import make_terrain, simulate
 from gripwalk.world import make_controller, make_gripper
@@ -37,25 +38,6 @@ def gripper_like(cls, scenario, **extra):
     """A gripper model of class ``cls`` with the scenario's gripper parameters."""
     base = make_gripper(scenario)
     return cls(**{f.name: getattr(base, f.name) for f in fields(base)}, **extra)
-
-
-@dataclass(frozen=True)
-class CopyOfEq2(ContactModel):
-    """Eq. (2) written out again, as a user would."""
-
-    def grip_force(self, position_world, velocity_world, anchor_world):
-        return -self.stiffness * (position_world - anchor_world) - self.damping * velocity_world
-
-
-@dataclass(frozen=True)
-class StiffeningSpring(ContactModel):
-    """Eq. (2) plus a cubic stiffening term ``-cubic (x - x_c)^3`` [N/m^3]."""
-
-    cubic: float = 3.0e6
-
-    def grip_force(self, position_world, velocity_world, anchor_world):
-        d = position_world - anchor_world
-        return -self.stiffness * d - self.cubic * d**3 - self.damping * velocity_world
 
 
 @dataclass(frozen=True)
@@ -93,17 +75,6 @@ class HalfUse(ContactModel):
 
     def grip_use(self, forces_world, normals_world):
         return 0.5 * super().grip_use(forces_world, normals_world)
-
-
-class DampedPD:
-    """The scenario's PD law wrapped, plus a damping term ``-c rates`` [N m s/rad]."""
-
-    def __init__(self, pd: PDController, c: float) -> None:
-        self.pd, self.c = pd, c
-
-    def torques(self, t, angles, rates, angles_desired, rates_desired, gripper_state):
-        tau = self.pd.torques(t, angles, rates, angles_desired, rates_desired, gripper_state)
-        return tau - self.c * rates
 
 
 class Feedforward:

@@ -74,7 +74,7 @@ SOURCES = (SOURCE, TARGETS_SOURCE, MARGINS_SOURCE)
 #: The headers the sources include (hashed into the cache key with them).
 HEADERS = (Path(__file__).with_name("aba.hpp"), Path(__file__).with_name("record.hpp"))
 #: Must match ``gw_abi_version`` in step.cpp.
-ABI_VERSION = 12
+ABI_VERSION = 13
 #: Must match ``gw_targets_version`` in targets.cpp.
 TARGETS_VERSION = 4
 #: Must match ``gw_margins_version`` in margins.cpp.
@@ -325,7 +325,7 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.gw_set_record.argtypes += [ctypes.c_void_p] * 15
     lib.gw_set_parts.restype = c_int
     lib.gw_set_parts.argtypes = [ctypes.c_void_p, c_int] + [ctypes.c_void_p] * 6 + [c_int]
-    lib.gw_set_parts.argtypes += [ctypes.c_void_p] * 9
+    lib.gw_set_parts.argtypes += [ctypes.c_void_p] * 9 + [c_int] + [ctypes.c_void_p] * 2
     lib.gw_part_failure.restype = None
     lib.gw_part_failure.argtypes = [ctypes.c_void_p, _I, _I, _I]
     lib.gw_run.restype = c_int
@@ -727,6 +727,8 @@ class NativeModel:
         angles,
         rates,
         out_torques,
+        light: int = 0,
+        targets: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
         """The parts of one's own that :meth:`run` calls at every step
         (:mod:`gripwalk.native.parts`, which makes them): ``grip``, ``breaks`` and
@@ -736,7 +738,11 @@ class NativeModel:
         functions' inputs and outputs: each gripper's position, velocity, the grip's
         force and the step's total force (n_frames, 3), the anchors' normals (n_frames,
         3), broken (n_frames,), the joints' angles, rates and torques (n_act,). They
-        must outlive the run (the caller keeps them)."""
+        must outlive the run (the caller keeps them). ``light``: bit 0 (grip), 1
+        (breaks), 2 (torques) set where the function is ``int f(long long step)``
+        (:data:`gripwalk.native.parts.STEP_FUNCTION`), which the kernel calls with the
+        step's number alone; a torques one reads the step's joint targets from
+        ``targets`` (two (n_act,) arrays the kernel fills before the call)."""
         nf = self.n_frames
         checks = (
             ("positions", positions, (nf, 3), np.float64),
@@ -751,11 +757,24 @@ class NativeModel:
         n_act = int(np.size(out_torques))
         for name, array in (("angles", angles), ("rates", rates), ("out_torques", out_torques)):
             _check(name, array, (n_act,))
+        if targets is None:
+            targets = (np.zeros(n_act), np.zeros(n_act))
+        for name, array in zip(("angles_desired", "rates_desired"), targets, strict=True):
+            _check(name, array, (n_act,))
+        self._targets = targets  # kept alive with the handle
         arrays = [a.ctypes.data for _, a, _, _ in checks[:4]]
         arrays += [normals.ctypes.data, broken.ctypes.data]
         arrays += [angles.ctypes.data, rates.ctypes.data, out_torques.ctypes.data]
         code = self._lib.gw_set_parts(
-            self._handle, int(grip_kind), *grip, *breaks, *torques, n_act, *arrays
+            self._handle,
+            int(grip_kind),
+            *grip,
+            *breaks,
+            *torques,
+            n_act,
+            *arrays,
+            int(light),
+            *(a.ctypes.data for a in targets),
         )
         if code != 0:
             raise NativeError(

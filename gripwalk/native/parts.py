@@ -46,6 +46,7 @@ if TYPE_CHECKING:
 
 _c = ctypes
 _P = _c.c_void_p
+ndarray = np.ndarray
 #: The C signatures of the kernel's part functions (step.cpp's ``Parts``): each takes
 #: a context pointer, the step's number and time [s], a count, its inputs and its
 #: output, and returns 0 (non-zero stops the run).
@@ -54,6 +55,10 @@ BREAKS_FUNCTION = _c.CFUNCTYPE(_c.c_int, _P, _c.c_longlong, _c.c_double, _c.c_in
 TORQUES_FUNCTION = _c.CFUNCTYPE(
     _c.c_int, _P, _c.c_longlong, _c.c_double, _c.c_int, _P, _P, _P, _P, _P, _P
 )
+#: A Python part's trampoline: called with the step's number alone (its arrays are
+#: this module's, fixed for the run; each argument ctypes converts would cost a
+#: Python object a call).
+STEP_FUNCTION = _c.CFUNCTYPE(_c.c_int, _c.c_longlong)
 
 #: grip_kind of the kernel: the built-in Eq. (2), the part's grip_force, its forces.
 BUILT_IN, GRIP_FORCE, FORCES = 0, 1, 2
@@ -81,7 +86,6 @@ class PartCalls:
         self.run = run
         self.kernel = kernel
         self.error: tuple | None = None  # (why, what it raised) of a Python part's failure
-        self.base = 0  # a segment's first row less its first step: row = step + base
         nf, n_act = kernel.n_frames, run.jv.size
         gripper, controller = run.gripper, run.controller
         force, breaks = gripper_methods(gripper)
@@ -97,21 +101,23 @@ class PartCalls:
         self.angles = np.zeros(n_act)
         self.rates = np.zeros(n_act)
         self.out_torques = np.zeros(n_act)
+        # the step's joint targets, which the kernel copies here for a Python controller
+        self.angles_desired = np.zeros(n_act)
+        self.rates_desired = np.zeros(n_act)
         self._keep: list = []  # the ctypes functions and contexts, alive for the run
+        self.light = 0  # the kernel's bits of the functions that are STEP_FUNCTIONs
         grip = breaks_fn = torques_fn = None
         grip_ctx = breaks_ctx = torques_ctx = None
         if force is not None:
             self.names.append(f"gripper {describe_part(gripper, force)}")
-            grip, grip_ctx = self._function(gripper, force, GRIP_FUNCTION, self._grip_trampoline)
+            grip, grip_ctx = self._function(gripper, force, 1, self._grip_trampoline)
         if breaks:
             self.names.append(f"gripper {describe_part(gripper, 'breaks')}")
-            breaks_fn, breaks_ctx = self._function(
-                gripper, "breaks", BREAKS_FUNCTION, self._breaks_trampoline
-            )
+            breaks_fn, breaks_ctx = self._function(gripper, "breaks", 2, self._breaks_trampoline)
         if torques:
             self.names.append(f"controller {describe_part(controller, 'torques')}")
             torques_fn, torques_ctx = self._function(
-                controller, "torques", TORQUES_FUNCTION, self._torques_trampoline
+                controller, "torques", 4, self._torques_trampoline
             )
         kind = {None: BUILT_IN, "grip_force": GRIP_FORCE, "forces": FORCES}[force]
         kernel.set_parts(
@@ -128,6 +134,8 @@ class PartCalls:
             self.angles,
             self.rates,
             self.out_torques,
+            self.light,
+            (self.angles_desired, self.rates_desired),
         )
 
     @property
@@ -135,17 +143,20 @@ class PartCalls:
         """Whether any part of one's own is called from the loop."""
         return bool(self.names)
 
-    def _function(self, part, method: str, signature, trampoline):
+    def _function(self, part, method: str, bit: int, trampoline):
         """The C function (its address) and context of ``part.method``: its compiled
-        one where it has one (:mod:`gripwalk.compiled`), else a trampoline into Python."""
+        one where it has one (:mod:`gripwalk.compiled`; of the signature of
+        GRIP_FUNCTION, BREAKS_FUNCTION or TORQUES_FUNCTION), else a trampoline into
+        Python (a STEP_FUNCTION, its ``bit`` set in :attr:`light`)."""
         compiled = getattr(type(part), method, None)
         native = getattr(compiled, "native", None)
         if native is not None:
             address, context = native(part)
             self._keep.append(context)
             return address, context.ctypes.data if context is not None else None
-        function = signature(trampoline(part, method))
+        function = STEP_FUNCTION(trampoline(part, method))
         self._keep.append(function)
+        self.light |= bit
         return _c.cast(function, _P).value, None
 
     # --- the trampolines: the Python stepper's calls, from the kernel -------------------
@@ -160,11 +171,12 @@ class PartCalls:
         if method == "forces":
             call = gripper.forces
 
-            def grip(_ctx, _step, _t, _n, _p, _v, _a, _h, _out) -> int:
+            def grip(_step) -> int:
                 try:
                     f = call(positions, velocities, anchor, held, terrain)
-                    if np.shape(f) != shape:
-                        return self._fail(_shape(f, shape))
+                    if type(f) is not ndarray or f.shape != shape:
+                        if np.shape(f) != shape:
+                            return self._fail(_shape(f, shape))
                     out[...] = f
                 except BaseException as exc:  # noqa: BLE001 (kept: the run stops and says it)
                     return self._fail(part_raised(exc), exc)
@@ -172,11 +184,12 @@ class PartCalls:
         else:
             call = gripper.grip_force
 
-            def grip(_ctx, _step, _t, _n, _p, _v, _a, _h, _out) -> int:
+            def grip(_step) -> int:
                 try:
                     f = call(positions, velocities, anchor)
-                    if np.shape(f) != shape:
-                        return self._fail(_shape(f, shape))
+                    if type(f) is not ndarray or f.shape != shape:
+                        if np.shape(f) != shape:
+                            return self._fail(_shape(f, shape))
                     out[...] = f
                 except BaseException as exc:  # noqa: BLE001
                     return self._fail(part_raised(exc), exc)
@@ -189,7 +202,7 @@ class PartCalls:
         normal, held, call = run.normal, run.held, gripper.breaks
         shape = out.shape
 
-        def breaks(_ctx, _step, _t, _n, _f, _nrm, _h, _out) -> int:
+        def breaks(_step) -> int:
             try:
                 # the Python stepper passes the step's forces as a new array
                 broken = call(total.copy(), normal, held)
@@ -212,31 +225,27 @@ class PartCalls:
         live = isinstance(jq, slice) and isinstance(jv, slice)
         angles, rates = (q[jq], v[jv]) if live else (None, None)
 
-        def torques(_ctx, step, _t, _n, _q, _v, _qd, _vd, _s, _out) -> int:
+        angles_desired, rates_desired = self.angles_desired, self.rates_desired
+
+        def torques(step) -> int:
             try:
-                r = step + self.base
-                t = step * dt
                 tau = call(
-                    t,
+                    step * dt,
                     angles if live else q[jq],
                     rates if live else v[jv],
-                    self.phi[r],
-                    self.rate[r],
+                    angles_desired,
+                    rates_desired,
                     run.state,
                 )
-                if np.shape(tau) != shape:
-                    return self._fail(_shape(tau, shape))
+                if type(tau) is not ndarray or tau.shape != shape:
+                    if np.shape(tau) != shape:
+                        return self._fail(_shape(tau, shape))
                 out[...] = tau
             except BaseException as exc:  # noqa: BLE001
                 return self._fail(part_raised(exc), exc)
             return 0
 
         return torques
-
-    def segment(self, run: Run, k: int, row: int) -> None:
-        """Before a segment from step ``k`` at row ``row``: the block's targets."""
-        self.base = row - k
-        self.phi, self.rate = run.phi_des, run.rate_des
 
     def failure(self, step: int) -> tuple[str, BaseException | None]:
         """The one line of a part's failure at ``step`` (the kernel's stop 4), and what

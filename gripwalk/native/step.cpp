@@ -306,6 +306,10 @@ typedef int (*BreaksFn)(void*, long long, double, int, const double*, const doub
                         const double*, unsigned char*);
 typedef int (*TorquesFn)(void*, long long, double, int, const double*, const double*,
                          const double*, const double*, const signed char*, double*);
+// A function of the step's number alone (a Python part's ctypes trampoline: its
+// arrays are the caller's, so it needs nothing else, and each argument ctypes
+// converts costs a Python object): the function's bit of `light` in gw_set_parts.
+typedef int (*StepFn)(long long);
 
 struct Parts {
   // 0: the built-in Eq. (2); 1: the part's grip force (Eq. (2)'s place: the kernel
@@ -319,7 +323,9 @@ struct Parts {
   const double* normals = nullptr;
   unsigned char* broken = nullptr;
   double *angles = nullptr, *rates = nullptr, *out_torques = nullptr;
+  double *angles_desired = nullptr, *rates_desired = nullptr;  // a StepFn's copies
   int n_act = 0;
+  int light = 0;  // bit 0 grip, 1 breaks, 2 torques: a StepFn
   // the last failure: which function (1 grip, 2 breaks, 3 torques), the code it
   // returned (or -1: a non-finite output, -2: `states` missing) and the output's index
   int failed = 0, code = 0, index = -1;
@@ -516,7 +522,7 @@ thread_local std::string last_error;
 // The message of the last failed call in this thread (empty if none).
 GW_API const char* gw_last_error() { return last_error.c_str(); }
 
-GW_API int gw_abi_version() { return 12; }
+GW_API int gw_abi_version() { return 13; }
 
 // A model from its joints (in Pinocchio's order, the universe excluded) and its
 // gripper frames. Joint types: 0 free flyer, 1 RX, 2 RY, 3 RZ, 4 revolute about
@@ -733,18 +739,25 @@ GW_API int gw_set_record(void* handle, long long every, long long capacity, long
 // inputs positions and velocities (n_frames, 3) and its output forces (n_frames, 3);
 // the break rule's input total (n_frames, 3), normals (n_frames, 3) and output broken
 // (n_frames); the controller's inputs angles and rates (n_act) and output torques
-// (n_act). Each may be NULL where its function is. Returns 0, or -1 (gw_last_error).
+// (n_act). Each may be NULL where its function is. A function whose bit is set in
+// `light` (1 grip, 2 breaks, 4 torques) is a StepFn, called with the step alone; a
+// torques StepFn reads the step's targets from angles_desired and rates_desired
+// (n_act), which the kernel fills before the call.
+// Returns 0, or -1 (gw_last_error).
 GW_API int gw_set_parts(void* handle, int grip_kind, void* grip, void* grip_ctx, void* breaks,
                         void* breaks_ctx, void* torques, void* torques_ctx, int n_act,
                         double* positions, double* velocities, double* forces, double* total,
                         const double* normals, unsigned char* broken, double* angles,
-                        double* rates, double* out_torques) {
+                        double* rates, double* out_torques, int light,
+                        double* angles_desired, double* rates_desired) {
   Kernel& k = *static_cast<Kernel*>(handle);
   const bool grip_ok = grip_kind == 0 ? grip == nullptr
                                       : (grip_kind <= 2 && grip != nullptr && positions &&
                                          velocities && forces);
   const bool breaks_ok = breaks == nullptr || (total && normals && broken);
-  const bool torques_ok = torques == nullptr || (n_act >= 0 && angles && rates && out_torques);
+  const bool torques_ok =
+      torques == nullptr || (n_act >= 0 && angles && rates && out_torques &&
+                             (!(light & 4) || (angles_desired && rates_desired)));
   if (!grip_ok || !breaks_ok || !torques_ok) {
     last_error = "gw_set_parts: grip_kind 0 without a grip function, 1 or 2 with one and "
                  "its arrays; each function with its arrays";
@@ -769,6 +782,9 @@ GW_API int gw_set_parts(void* handle, int grip_kind, void* grip, void* grip_ctx,
   p.rates = rates;
   p.out_torques = out_torques;
   p.n_act = n_act;
+  p.light = light;
+  p.angles_desired = angles_desired;
+  p.rates_desired = rates_desired;
   p.set = grip != nullptr || breaks != nullptr || torques != nullptr;
   return 0;
 }
@@ -941,8 +957,10 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
           Eigen::Map<Vec3>(parts.positions + 3 * i) = k.p[i];
           Eigen::Map<Vec3>(parts.velocities + 3 * i) = k.vel[i];
         }
-        const int code = parts.grip(parts.grip_ctx, step, time, nf, parts.positions,
-                                    parts.velocities, anchor, held, parts.forces);
+        const int code = (parts.light & 1)
+                             ? reinterpret_cast<StepFn>(parts.grip)(step)
+                             : parts.grip(parts.grip_ctx, step, time, nf, parts.positions,
+                                          parts.velocities, anchor, held, parts.forces);
         if (failed(parts, 1, code, parts.forces, 3 * nf)) {
           *stop = 4;
           return s;
@@ -978,8 +996,10 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
       }
       if (parts.breaks != nullptr) {  // the part's rule, at every step
         std::copy(frc, frc + 3 * nf, parts.total);
-        const int code = parts.breaks(parts.breaks_ctx, step, time, nf, parts.total,
-                                      parts.normals, held, parts.broken);
+        const int code = (parts.light & 2)
+                             ? reinterpret_cast<StepFn>(parts.breaks)(step)
+                             : parts.breaks(parts.breaks_ctx, step, time, nf, parts.total,
+                                            parts.normals, held, parts.broken);
         if (failed(parts, 2, code, nullptr, 0)) {
           *stop = 4;
           return s;
@@ -995,8 +1015,15 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
           parts.angles[j] = q[jq[j]];
           parts.rates[j] = v[jv[j]];
         }
-        const int code = parts.torques(parts.torques_ctx, step, time, n_act, parts.angles,
-                                       parts.rates, phi_s, rate_s, states, parts.out_torques);
+        if (parts.light & 4) {  // the step's targets, where the trampoline reads them
+          std::copy(phi_s, phi_s + n_act, parts.angles_desired);
+          std::copy(rate_s, rate_s + n_act, parts.rates_desired);
+        }
+        const int code =
+            (parts.light & 4)
+                ? reinterpret_cast<StepFn>(parts.torques)(step)
+                : parts.torques(parts.torques_ctx, step, time, n_act, parts.angles, parts.rates,
+                                phi_s, rate_s, states, parts.out_torques);
         if (failed(parts, 3, code, parts.out_torques, n_act)) {
           *stop = 4;
           return s;

@@ -163,8 +163,6 @@ class NativeStepper:
         if self.bodies is not None:
             touch = run.touch
             bodies = (touch.anchors, touch.sticking, *self.bodies)
-        if self.parts is not None:
-            self.parts.segment(run, k, row)
         done, stop = self.kernel.run(
             n,
             run.q,

@@ -1,0 +1,189 @@
+"""What a part of one's own costs in the native kernel's loop (issue 32).
+
+Comparison II (T = 2 s, one cycle) with the built-in parts, and with each part of
+:mod:`gripwalk.own_parts` in turn (a copy of Eq. (2), a stiffening spring, a wrapped
+PD with a damping term, the spring and the PD compiled by numba), and with the
+quintic swing instead of the paper's spline. Each case is ``simulate`` with the robot
+and terrain given (the plan and the loop), timed round-robin with the others (one
+repetition of each in turn) as CPU time per step, the least of the repetitions (this
+machine's speed comes in two levels about 1.5x apart from one run to the next; the
+least is each case's undisturbed cost, and the ratios compare like with like).
+
+A Python part's cost is split three ways: the built-in native cost, the part's own
+Python time (its method timed alone, on arrays of the run's shapes, as many calls as
+the run makes), and what is left, the engine's share per call (the C callback, the
+trampoline, the checks). Targets: the copy and the wrapped PD at most 3x the
+built-in cost, every Python part's engine share at most 2 us a call, a compiled part
+at most 1.3x, the quintic swing at most 1.1x the spline.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import fields
+
+import numpy as np
+
+from gripwalk.own_parts import (
+    CompiledDampedPD,
+    CompiledStiffening,
+    CopyOfEq2,
+    DampedPD,
+    StiffeningSpring,
+)
+from gripwalk.robot import load_robot
+from gripwalk.scenario import Scenario
+from gripwalk.simulation import make_terrain, simulate
+from gripwalk.world import make_controller, make_gripper
+
+#: The targets of issue 32 (ratios to the built-in native cost; us per call).
+COPY_TARGET, COMPILED_TARGET, QUINTIC_TARGET, ENGINE_TARGET_US = 3.0, 1.3, 1.1, 2.0
+
+
+def _gripper(cls, scenario):
+    base = make_gripper(scenario)
+    return cls(**{f.name: getattr(base, f.name) for f in fields(base)})
+
+
+def _cases(scenario: Scenario) -> dict:
+    """name -> (scenario, a function making the run's parts, the Python part timed
+    alone or None)."""
+    pd = make_controller(scenario)
+    return {
+        "built-in": (scenario, dict, None),
+        "copy of Eq. (2)": (
+            scenario,
+            lambda: {"gripper": _gripper(CopyOfEq2, scenario)},
+            ("grip_force", _gripper(CopyOfEq2, scenario)),
+        ),
+        "stiffening spring": (
+            scenario,
+            lambda: {"gripper": _gripper(StiffeningSpring, scenario)},
+            ("grip_force", _gripper(StiffeningSpring, scenario)),
+        ),
+        "wrapped PD + damping": (
+            scenario,
+            lambda: {"controller": DampedPD(pd, 0.01)},
+            ("torques", DampedPD(pd, 0.01)),
+        ),
+        "stiffening spring, compiled": (
+            scenario,
+            lambda: {"gripper": _gripper(CompiledStiffening, scenario)},
+            None,
+        ),
+        "wrapped PD + damping, compiled": (
+            scenario,
+            lambda: {"controller": CompiledDampedPD.wrapping(pd, 0.01)},
+            None,
+        ),
+        "quintic swing (built-in parts)": (scenario.replace(trajectory="quintic"), dict, None),
+    }
+
+
+def own_time_us(method: str, part, robot, calls: int = 4000, batches: int = 1) -> float:
+    """The part's method alone [us a call]: ``batches`` of ``calls`` calls on arrays of
+    the run's shapes (4 grippers, or the actuated joints), CPU time, the least batch."""
+    rng = np.random.default_rng(0)
+    if method == "grip_force":
+        p, v, a = rng.normal(scale=1e-3, size=(3, 4, 3))
+        call = part.grip_force
+        args = (p, v, a)
+    else:
+        n = len(robot.joint_v_index)
+        q, w, qd, wd = rng.normal(size=(4, n))
+        call = part.torques
+        args = (0.1, q, w, qd, wd, np.zeros(4, dtype=np.int8))
+    for _ in range(200):
+        call(*args)
+    best = np.inf
+    for _ in range(batches):
+        start = time.process_time()
+        for _ in range(calls):
+            call(*args)
+        best = min(best, (time.process_time() - start) / calls * 1e6)
+    return best
+
+
+def parts_costs(repeats: int = 9) -> dict:
+    """Each case's CPU time per step [us] (the least of ``repeats``, round-robin), its
+    ratio to the built-in parts', the Python part's own time and the engine's share
+    per call, and the targets' verdicts."""
+    scenario = Scenario.paper_comparison_2(period=2.0, cycles=1)
+    robot = load_robot(scenario.urdf)
+    terrain = make_terrain(scenario)
+    cases = _cases(scenario)
+    runs: dict[str, list[float]] = {name: [] for name in cases}
+    steps: dict[str, int] = {}
+    backends: dict[str, str] = {}
+    for name, (sc, parts, _) in cases.items():  # warm-up: numba compiles, caches fill
+        simulate(sc, robot=robot, terrain=terrain, backend="native", **parts())
+    own: dict[str, list[float]] = {name: [] for name, case in cases.items() if case[2]}
+    for _ in range(max(1, repeats)):
+        for name, (sc, parts, timed) in cases.items():
+            made = parts()
+            cpu = time.process_time()
+            result = simulate(sc, robot=robot, terrain=terrain, backend="native", **made)
+            cpu = time.process_time() - cpu
+            steps[name] = int(result.stats["steps"])
+            backends[name] = result.backend
+            runs[name].append(cpu / steps[name] * 1e6)
+            if timed is not None:  # in the same round: the machine at the same speed
+                own[name].append(own_time_us(*timed, robot))
+    built_in = min(runs["built-in"])
+    spline = built_in
+    out = {"scenario": scenario.name, "built_in_us": built_in, "rows": []}
+    for name, (_, _, timed) in cases.items():
+        us = min(runs[name])
+        row = {
+            "case": name,
+            "us_per_step": us,
+            "ratio": us / built_in,
+            "steps": steps[name],
+            "backend": backends[name],
+            "runs": runs[name],
+            "own_us": None,
+            "engine_us": None,
+        }
+        if timed is not None:
+            row["own_us"] = min(own[name])
+            row["engine_us"] = us - built_in - row["own_us"]  # one call a step
+        if name == "built-in":
+            row["target"], row["met"] = "-", None
+        elif "compiled" in name:
+            row["target"], row["met"] = f"<= {COMPILED_TARGET}x", row["ratio"] <= COMPILED_TARGET
+        elif name.startswith("quintic"):
+            ratio = us / spline
+            row["target"], row["met"] = f"<= {QUINTIC_TARGET}x", ratio <= QUINTIC_TARGET
+        elif name in ("copy of Eq. (2)", "wrapped PD + damping"):
+            ok = row["ratio"] <= COPY_TARGET and row["engine_us"] <= ENGINE_TARGET_US
+            row["target"], row["met"] = f"<= {COPY_TARGET}x, engine <= 2 us", ok
+        else:
+            row["target"], row["met"] = "engine <= 2 us", row["engine_us"] <= ENGINE_TARGET_US
+        out["rows"].append(row)
+    return out
+
+
+def print_parts(out: dict) -> None:
+    """The table of :func:`parts_costs`."""
+    print()
+    print(
+        f"  parts of one's own in the kernel's loop ({out['scenario']}, 1 cycle, "
+        f"built-in {out['built_in_us']:.2f} us/step; own = the part's method alone, "
+        f"engine = the rest, per call)"
+    )
+    print(
+        f"  {'case':<34} {'us/step':>8} {'ratio':>7} {'own us':>7} {'engine us':>9}   "
+        f"{'target':<22} verdict"
+    )
+    for row in out["rows"]:
+        own = "-" if row["own_us"] is None else f"{row['own_us']:.2f}"
+        engine = "-" if row["engine_us"] is None else f"{row['engine_us']:.2f}"
+        verdict = "" if row["met"] is None else ("MET" if row["met"] else "NOT MET")
+        print(
+            f"  {row['case']:<34} {row['us_per_step']:>8.2f} {row['ratio']:>6.2f}x {own:>7} "
+            f"{engine:>9}   {row['target']:<22} {verdict}"
+        )
+
+
+if __name__ == "__main__":
+    print_parts(parts_costs())
