@@ -104,18 +104,20 @@ def own_time_us(method: str, part, robot, calls: int = 4000, batches: int = 1) -
     return best
 
 
-def parts_costs(repeats: int = 9) -> dict:
+def parts_costs(repeats: int = 9, scenario: Scenario | None = None) -> dict:
     """Each case's CPU time per step [us] (the least of ``repeats``, round-robin), its
     ratio to the built-in parts', the Python part's own time and the engine's share
-    per call, and the targets' verdicts."""
-    scenario = Scenario.paper_comparison_2(period=2.0, cycles=1)
+    per call, and the targets' verdicts. ``scenario``: Comparison II, T = 2 s, one
+    cycle, unless given (a test's shorter walk)."""
+    if scenario is None:
+        scenario = Scenario.paper_comparison_2(period=2.0, cycles=1)
     robot = load_robot(scenario.urdf)
     terrain = make_terrain(scenario)
     cases = _cases(scenario)
     runs: dict[str, list[float]] = {name: [] for name in cases}
     steps: dict[str, int] = {}
     backends: dict[str, str] = {}
-    for name, (sc, parts, _) in cases.items():  # warm-up: numba compiles, caches fill
+    for sc, parts, _ in cases.values():  # warm-up: numba compiles, caches fill
         simulate(sc, robot=robot, terrain=terrain, backend="native", **parts())
     own: dict[str, list[float]] = {name: [] for name, case in cases.items() if case[2]}
     for _ in range(max(1, repeats)):

@@ -17,7 +17,11 @@ Prints one table from one run on one core:
    peak memory of a 60 s walk at dt = 1e-4 s in a subprocess;
 6. the speed-up of ``benchmarks/sweep_speedup.py`` when that file exists;
 7. the throughput of ``gripwalk.simulate_many`` on 2 threads against serial
-   (``benchmarks/threads_speedup.py``, target >= 1.8x).
+   (``benchmarks/threads_speedup.py``, target >= 1.8x);
+8. parts of one's own in the kernel's loop (``bench_parts.py``, issue 32): a copy of
+   Eq. (2), a stiffening spring, a wrapped PD, the spring and the PD compiled, the
+   quintic swing; each one's ratio to the built-in parts, its own Python time and
+   the engine's share per call, MET / NOT MET.
 
 Usage::
 
@@ -52,6 +56,7 @@ sys.path.insert(0, str(HERE))
 
 import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
+from bench_parts import parts_costs, print_parts  # noqa: E402
 from bench_scaling import cycles_scaling, memory_peak, terrain_scaling  # noqa: E402
 from bench_step import floor_cost, gripwalk_cost  # noqa: E402
 
@@ -238,6 +243,8 @@ def main(argv: list[str] | None = None) -> dict:
         out["terrain"] = terrain_scaling(repeats=scaling_repeats)
         if not (args.quick or args.no_memory):
             out["memory"] = memory_peak()
+        if native.available():
+            out["parts"] = parts_costs(repeats=3 if args.quick else 9)
     if native.available():
         out["agreement"] = _agreement()
     out["sweep"] = _sweep(args.sweep_runs)
@@ -485,6 +492,8 @@ def main(argv: list[str] | None = None) -> dict:
             f"rest in the kernel: at most {th['bound']:.2f}x on 2 threads"
         )
     out["targets"] = _targets_table(out, ratios)
+    if out.get("parts"):
+        print_parts(out["parts"])
     print(f"\n  total {out['elapsed_s']:.0f} s")
     if args.json:
         args.json.write_text(json.dumps(out, indent=2, default=float))

@@ -8,13 +8,19 @@ torques into the run's block buffers, and stops early after a step at which a
 grip may break or the state diverged; the driver then does that step's
 bookkeeping. Two steppers share this interface:
 
-- :class:`PythonStepper`: any integrator of :data:`gripwalk.dynamics.STEPPERS`
-  (semi-implicit Euler, Runge-Kutta-Munthe-Kaas 4) in Python, calling the parts
-  (any gripper model, controller, planner);
-- :class:`gripwalk.native.stepper.NativeStepper`: the compiled Euler step of the
-  built-in parts, the ground's push (``ground_under_grip`` too) and the bodies'
-  contact with the rock (``body_contact``) included, equal to this one's Euler
-  step to rounding (``tests/test_native.py``).
+- :class:`gripwalk.native.stepper.NativeStepper`: the engine. The compiled Euler
+  step, the ground's push (``ground_under_grip`` too) and the bodies' contact with
+  the rock (``body_contact``) included, with the built-in parts compiled and a part
+  of one's own (a gripper law, a break rule, a controller) called from its loop
+  once a step (:mod:`gripwalk.native.parts`), or compiled too
+  (:mod:`gripwalk.compiled`);
+- :class:`PythonStepper`: the reference, and the fallback where the kernel cannot
+  run (another integrator of :data:`gripwalk.dynamics.STEPPERS`, such as
+  Runge-Kutta-Munthe-Kaas 4; a joint the kernel lacks; no C++ compiler), with a
+  warning that names the reason. The tests hold the engine to it to rounding
+  (``tests/test_native.py``, ``tests/test_native_parts.py``), and the loop oracle
+  (``tests/oracle.py``) recomputes every step of both. It is not tuned for speed
+  (about 300 us a step on the paper's runs, some 50x the engine).
 
 A stepper may also take over parts of the driver's bookkeeping, each optional (the
 driver does it where the stepper does not), each held equal to the driver's by

@@ -15,6 +15,7 @@ import pytest
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 sys.path.insert(0, str(BENCHMARKS))
 
+from bench_parts import parts_costs, print_parts  # noqa: E402
 from bench_scaling import cycles_scaling, memory_peak  # noqa: E402
 from bench_step import floor_cost, gripwalk_cost  # noqa: E402
 
@@ -172,3 +173,19 @@ def test_round_robin_interleaves_the_cases_and_merges_their_repetitions():
     assert out["a"]["runs"] == [11.0, 12.0, 13.0] and out["a"]["us_per_step"] == 12.0
     assert out["b"]["us_per_step"] == 22.0 and out["b"]["wall_us_per_step"] == 44.0
     assert out["a"]["finite"]
+
+
+def test_the_parts_rows_run_each_part_in_the_kernel(kernel, capsys):
+    pytest.importorskip("numba")
+    out = parts_costs(repeats=1, scenario=TINY)
+    rows = {row["case"]: row for row in out["rows"]}
+    assert len(rows) == 7 and {row["backend"] for row in rows.values()} == {"native"}
+    for name, row in rows.items():
+        _positive_finite(row["us_per_step"], name)
+        assert row["steps"] == 500
+    for name in ("copy of Eq. (2)", "stiffening spring", "wrapped PD + damping"):
+        _positive_finite(rows[name]["own_us"], name)
+        assert math.isfinite(rows[name]["engine_us"])
+    assert rows["built-in"]["ratio"] == 1.0 and rows["built-in"]["met"] is None
+    print_parts(out)
+    assert "MET" in capsys.readouterr().out

@@ -174,9 +174,8 @@ class PartCalls:
             def grip(_step) -> int:
                 try:
                     f = call(positions, velocities, anchor, held, terrain)
-                    if type(f) is not ndarray or f.shape != shape:
-                        if np.shape(f) != shape:
-                            return self._fail(_shape(f, shape))
+                    if (type(f) is not ndarray or f.shape != shape) and np.shape(f) != shape:
+                        return self._fail(_shape(f, shape))
                     out[...] = f
                 except BaseException as exc:  # noqa: BLE001 (kept: the run stops and says it)
                     return self._fail(part_raised(exc), exc)
@@ -187,9 +186,8 @@ class PartCalls:
             def grip(_step) -> int:
                 try:
                     f = call(positions, velocities, anchor)
-                    if type(f) is not ndarray or f.shape != shape:
-                        if np.shape(f) != shape:
-                            return self._fail(_shape(f, shape))
+                    if (type(f) is not ndarray or f.shape != shape) and np.shape(f) != shape:
+                        return self._fail(_shape(f, shape))
                     out[...] = f
                 except BaseException as exc:  # noqa: BLE001
                     return self._fail(part_raised(exc), exc)
@@ -237,9 +235,8 @@ class PartCalls:
                     rates_desired,
                     run.state,
                 )
-                if type(tau) is not ndarray or tau.shape != shape:
-                    if np.shape(tau) != shape:
-                        return self._fail(_shape(tau, shape))
+                if (type(tau) is not ndarray or tau.shape != shape) and np.shape(tau) != shape:
+                    return self._fail(_shape(tau, shape))
                 out[...] = tau
             except BaseException as exc:  # noqa: BLE001
                 return self._fail(part_raised(exc), exc)
