@@ -90,6 +90,7 @@ nav:
       - gait, trajectory, plan: api/plan.md
       - kinematics: api/kinematics.md
       - control: api/control.md
+      - own parts, compiled: api/own_parts.md
       - world: api/world.md
       - driver and steppers: api/driver.md
       - errors, outputs, progress: api/errors.md

@@ -325,6 +325,7 @@ def _build(urdf: Path, mapping: LegMapping, ik: str) -> tuple[pin.Model, tuple[L
     except (RuntimeError, ValueError, OSError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise ModelError(f"robot description {urdf}: not a valid URDF ({first})") from None
+    model = continuous_as_revolute(model)
     found = tuple(_find_leg(model, spec, urdf, mapping, ik) for spec in mapping.legs)
     _check_no_other_joints(model, found, urdf, mapping)
     if mapping.armature:
@@ -334,6 +335,77 @@ def _build(urdf: Path, mapping: LegMapping, ik: str) -> tuple[pin.Model, tuple[L
                 armature[model.joints[joint].idx_v] = mapping.armature
         model.armature = armature
     return model, found
+
+
+#: Pinocchio's joints of a URDF's ``continuous`` joints (an angle as its cosine and
+#: sine, nq = 2) and the revolute joint each becomes.
+_UNBOUNDED = {
+    "JointModelRUBX": lambda joint: pin.JointModelRX(),
+    "JointModelRUBY": lambda joint: pin.JointModelRY(),
+    "JointModelRUBZ": lambda joint: pin.JointModelRZ(),
+    "JointModelRevoluteUnboundedUnaligned": None,  # its axis: _local_axis
+}
+
+
+def _local_axis(model: pin.Model, j: int) -> np.ndarray:
+    """Joint ``j``'s axis in its own frame: the angular part of its column of the
+    joint's local Jacobian (Pinocchio's Python has no accessor for an unbounded
+    unaligned joint's axis)."""
+    data = model.createData()
+    jacobian = pin.computeJointJacobian(model, data, pin.neutral(model), j)
+    return np.array(jacobian[3:, model.joints[j].idx_v])
+
+
+def continuous_as_revolute(model: pin.Model) -> pin.Model:
+    """``model`` with each continuous joint (Pinocchio's unbounded revolute joints,
+    whose configuration is the angle's cosine and sine) made a revolute joint about
+    the same axis with no limits, its angle one number: the same dynamics, and
+    ``nq == 7 + n_joints`` as gripwalk's loop and kernel take it. A model without such
+    a joint is returned as it is. Placements, inertias, frames (in their order),
+    armature, damping, friction and limits are kept.
+    """
+    kinds = [model.joints[j].shortname() for j in range(1, model.njoints)]
+    if not any(kind in _UNBOUNDED for kind in kinds):
+        return model
+    out = pin.Model()
+    out.name = model.name
+    out.gravity = model.gravity
+    lower, upper = [], []
+    for j in range(1, model.njoints):
+        joint = model.joints[j]
+        kind = joint.shortname()
+        make = kind in _UNBOUNDED
+        if kind == "JointModelRevoluteUnboundedUnaligned":
+            new = pin.JointModelRevoluteUnaligned(_local_axis(model, j))
+        else:
+            new = _UNBOUNDED[kind](joint) if make else joint
+        added = out.addJoint(int(model.parents[j]), new, model.jointPlacements[j], model.names[j])
+        out.appendBodyToJoint(added, model.inertias[j], pin.SE3.Identity())
+        q = slice(joint.idx_q, joint.idx_q + joint.nq)
+        if make:
+            lower.append([-np.inf])
+            upper.append([np.inf])
+        else:
+            lower.append(model.lowerPositionLimit[q])
+            upper.append(model.upperPositionLimit[q])
+    for f in range(1, len(model.frames)):  # frame 0 is the universe, in every model
+        out.addFrame(pin.Frame(model.frames[f]), False)  # the inertias are the joints'
+    out.lowerPositionLimit = np.concatenate(lower)
+    out.upperPositionLimit = np.concatenate(upper)
+    for name in ("armature", "damping", "friction", "rotorInertia", "rotorGearRatio"):
+        if hasattr(model, name):
+            setattr(out, name, getattr(model, name).copy())
+    for name in (
+        "effortLimit",
+        "velocityLimit",
+        "lowerEffortLimit",
+        "upperEffortLimit",
+        "lowerVelocityLimit",
+        "upperVelocityLimit",
+    ):
+        if hasattr(model, name):
+            setattr(out, name, getattr(model, name).copy())
+    return out
 
 
 def resolve_description(path, legs, robot) -> tuple[Path, LegMapping]:

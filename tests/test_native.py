@@ -475,10 +475,10 @@ def test_auto_falls_back_to_python_where_the_kernel_cannot_run(kernel, robot):
     assert native_kernel("python", world(scenario, robot.model, frames)) is None
     model = pin.Model()
     root = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "root")
-    slider = model.addJoint(root, pin.JointModelPX(), pin.SE3.Identity(), "slider")
+    slider = model.addJoint(root, pin.JointModelSpherical(), pin.SE3.Identity(), "slider")
     model.appendBodyToJoint(slider, pin.Inertia.Random(), pin.SE3.Identity())
     frame = model.addFrame(pin.Frame("tip", slider, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
-    with pytest.raises(native.NativeError, match="'slider' \\(JointModelPX\\)"):
+    with pytest.raises(native.NativeError, match="'slider' \\(JointModelSpherical\\)"):
         native.check_model(model)
     assert native_kernel("auto", world(scenario, model, [frame])) is None
     with pytest.raises(
@@ -520,11 +520,22 @@ def test_a_kernel_that_does_not_build_is_reported_not_silently_skipped(tmp_path,
 
 
 def _tree_model() -> tuple[pin.Model, list[int]]:
-    """A free flyer with two chains of every revolute kind the kernel knows (RX, RY,
-    RZ, unaligned), random placements, inertias and armature: nothing aligned."""
+    """A free flyer with three chains of every 1-dof kind the kernel knows (revolute
+    RX, RY, RZ, unaligned; prismatic PX, PY, PZ, unaligned), random placements,
+    inertias and armature: nothing aligned."""
     rng = np.random.default_rng(7)
     model = pin.Model()
-    kinds = [pin.JointModelRX, pin.JointModelRY, pin.JointModelRZ, None]
+    revolute = [pin.JointModelRX, pin.JointModelRY, pin.JointModelRZ, "R"]
+    mixed = [pin.JointModelPX, "R", pin.JointModelPY, "P", pin.JointModelPZ, pin.JointModelRY]
+    chains = [revolute, mixed, ["P", pin.JointModelRZ, "P"]]
+
+    def joint_of(kind):
+        if kind in ("R", "P"):
+            axis = rng.normal(size=3)
+            axis /= np.linalg.norm(axis)
+            unaligned = pin.JointModelRevoluteUnaligned if kind == "R" else None
+            return unaligned(axis) if unaligned else pin.JointModelPrismaticUnaligned(axis)
+        return kind()
 
     def placement():
         return pin.SE3(pin.exp3(rng.normal(size=3)), rng.normal(size=3) * 0.2)
@@ -536,12 +547,10 @@ def _tree_model() -> tuple[pin.Model, list[int]]:
     root = model.addJoint(0, pin.JointModelFreeFlyer(), placement(), "root")
     model.appendBodyToJoint(root, body(), pin.SE3.Identity())
     frames = []
-    for chain in range(2):
+    for chain, kinds in enumerate(chains):
         parent = root
         for k, kind in enumerate(kinds):
-            axis = rng.normal(size=3)
-            joint = kind() if kind else pin.JointModelRevoluteUnaligned(axis / np.linalg.norm(axis))
-            parent = model.addJoint(parent, joint, placement(), f"j{chain}{k}")
+            parent = model.addJoint(parent, joint_of(kind), placement(), f"j{chain}{k}")
             model.appendBodyToJoint(parent, body(), pin.SE3.Identity())
         frames.append(
             model.addFrame(pin.Frame(f"tip{chain}", parent, placement(), pin.FrameType.OP_FRAME))

@@ -22,5 +22,8 @@ def test_the_tour_runs(tmp_path, monkeypatch):
     for block in blocks:
         exec(compile(block, str(README), "exec"), namespace)  # noqa: S102
     assert (tmp_path / "run.npz").is_file()
-    assert namespace["res"].backend == "python"  # the last block's run, with its own parts
+    # the last block's run: its own parts in the kernel's loop, where there is a kernel
+    from gripwalk import native
+
+    assert namespace["res"].backend == ("native" if native.available() else "python")
     assert namespace["robot"].model.nv == 18

@@ -169,3 +169,36 @@ def test_each_load_is_its_own_robot_built_once_per_content(tmp_path, ik):
     # a new content is a new robot
     path.write_text(text.replace('<mass value="1.170488"/>', '<mass value="2.170488"/>', 1))
     assert load_robot(path, ik=ik).mass == pytest.approx(first.mass + 1.0, abs=1e-12)
+
+
+def test_continuous_joints_walk_as_revolute_joints_without_limits(tmp_path, robot, kernel):
+    """A URDF's continuous joints (Pinocchio's unbounded revolute joints, an angle as
+    its cosine and sine) load as revolute joints about the same axes with no limits:
+    the paper robot with its 12 joints made continuous walks as the original, on the
+    native kernel, to rounding."""
+    import re
+
+    source = default_urdf_path()
+    text = source.read_text()
+    assert len(re.findall(r'type="revolute"', text)) == 12
+    urdf = tmp_path / source.name
+    urdf.write_text(text.replace('type="revolute"', 'type="continuous"'))
+    (tmp_path / "legs.toml").write_bytes((source.parent / "legs.toml").read_bytes())
+    raw = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
+    assert raw.nq == 7 + 24  # cosine and sine of each angle
+    continuous = load_robot(urdf)
+    model = continuous.model
+    assert (model.nq, model.nv) == (robot.model.nq, robot.model.nv) == (19, 18)
+    assert np.isinf(model.upperPositionLimit[7:]).all()
+    assert [f.name for f in model.frames] == [f.name for f in robot.model.frames]
+    rng = np.random.default_rng(0)
+    q = robot.stance().q.copy()
+    q[7:] += rng.uniform(-0.5, 0.5, 12)
+    mass = [pin.crba(m, m.createData(), q) for m in (model, robot.model)]
+    np.testing.assert_allclose(mass[0], mass[1], rtol=0, atol=1e-14)
+    scenario = gw.Scenario.paper_comparison_2(period=2.0, cycles=1)
+    a = gw.simulate(scenario, robot=robot)
+    b = gw.simulate(scenario, robot=continuous)
+    assert a.backend == b.backend == "native"
+    assert np.abs(a.gripper_force - b.gripper_force).max() < 1e-11
+    assert np.abs(a.q - b.q).max() < 1e-12

@@ -134,6 +134,10 @@ JOINT_TYPES = {
     "JointModelRY": 2,
     "JointModelRZ": 3,
     "JointModelRevoluteUnaligned": 4,
+    "JointModelPX": 5,
+    "JointModelPY": 6,
+    "JointModelPZ": 7,
+    "JointModelPrismaticUnaligned": 8,
 }
 
 
@@ -505,7 +509,7 @@ class NativeModel:
             joint = model.joints[j]
             parents[i] = model.parents[j]
             types[i] = JOINT_TYPES[joint.shortname()]
-            if types[i] == 4:
+            if types[i] in (4, 8):
                 axes[i] = joint.extract().axis
             placement = model.jointPlacements[j]
             rot[i], trans[i] = placement.rotation, placement.translation

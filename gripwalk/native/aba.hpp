@@ -1,10 +1,11 @@
 // The articulated-body algorithm (ABA, Featherstone) for the kernel's models only:
-// a free-flying root and 1-dof revolute joints (RX, RY, RZ, or about any unit
-// axis), each joint's parent before it. It is Pinocchio's aba(model, data, q, v,
+// a free-flying root and 1-dof revolute and prismatic joints (about or along X, Y,
+// Z, or any unit axis), each joint's parent before it. It is Pinocchio's aba(model, data, q, v,
 // tau, fext) in the world convention (every spatial quantity in the world's axes,
 // so that an articulated inertia is added to its parent's as it is, with no change
 // of frame) with the joint types known at compile time: no variant dispatch, each
-// joint's passes inlined, a revolute joint's motion subspace its world axis. The
+// joint's passes inlined, a revolute joint's motion subspace its world axis (and
+// the lever of it about origin()), a prismatic joint's its world axis alone. The
 // spatial quantities are taken about the root joint's position at the state
 // (origin()), not the world's origin: a fixed point for the instant, as good as
 // any for ABA, and near the bodies, so that no lever arm grows with the distance
@@ -30,8 +31,9 @@ using Mat3 = Eigen::Matrix3d;
 using Mat6 = Eigen::Matrix<double, 6, 6>;
 
 // The joint kinds: the free flyer, a revolute joint about X, Y or Z of its frame
-// (its rotation as Pinocchio's JointModelRX/RY/RZ writes it), about another axis.
-enum Kind { FREE = -1, AXIS_X = 0, AXIS_Y = 1, AXIS_Z = 2, UNALIGNED = 3 };
+// (its rotation as Pinocchio's JointModelRX/RY/RZ writes it), about another axis, a
+// prismatic joint (along any axis: JointModelPX/PY/PZ/PrismaticUnaligned).
+enum Kind { FREE = -1, AXIS_X = 0, AXIS_Y = 1, AXIS_Z = 2, UNALIGNED = 3, PRISMATIC = 4 };
 
 struct Joint {
   int parent = 0;  // 0: the universe
@@ -45,7 +47,7 @@ struct Joint {
   double mass = 0.0;
   Vec3 lever = Vec3::Zero();
   Mat3 rotational = Mat3::Zero();  // about the centre of mass
-  double armature = 0.0;           // revolute joints
+  double armature = 0.0;           // the 1-dof joints
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
 
@@ -119,9 +121,17 @@ class Aba {
         J.kind = UNALIGNED;
         J.axis = boost::get<JointModelRevoluteUnaligned>(model.joints[j].toVariant()).axis;
         J.armature = model.armature[J.iv];
+      } else if (name == "JointModelPX" || name == "JointModelPY" || name == "JointModelPZ") {
+        J.kind = PRISMATIC;
+        J.axis = Vec3::Unit(name == "JointModelPX" ? 0 : (name == "JointModelPY" ? 1 : 2));
+        J.armature = model.armature[J.iv];
+      } else if (name == "JointModelPrismaticUnaligned") {
+        J.kind = PRISMATIC;
+        J.axis = boost::get<JointModelPrismaticUnaligned>(model.joints[j].toVariant()).axis;
+        J.armature = model.armature[J.iv];
       } else {
         throw std::invalid_argument("joint " + std::to_string(j) + " (" + name +
-                                    ") is not a free flyer or a revolute joint");
+                                    ") is not a free flyer, a revolute or a prismatic joint");
       }
       J.R0 = model.jointPlacements[j].rotation();
       J.p0 = model.jointPlacements[j].translation();
@@ -136,7 +146,7 @@ class Aba {
   }
 
   // q_next = q (+) dq, pinocchio::integrate for these joints (the free flyer's SE(3)
-  // exponential, a revolute joint's sum) without its per-joint dispatch.
+  // exponential, a 1-dof joint's sum) without its per-joint dispatch.
   template <typename Q, typename D, typename Out>
   void integrate(const Q& q, const D& dq, Out& q_next) const {
     for (std::size_t j = 1; j < joints_.size(); ++j) {
@@ -189,6 +199,31 @@ class Aba {
         ov.tail<3>().noalias() = oR * ang;
         ov.head<3>().noalias() = oR * lin;
         c.setZero();  // v x v
+      } else if (J.kind == PRISMATIC) {
+        // the joint's frame slides along its axis: rotation R0, translation
+        // p0 + R0 axis q in its parent's frame; S = (world axis, 0)
+        Vec6& S = S_[j];
+        const double qd = v[J.iv];
+        const Vec3 slide = J.p0 + J.axis_parent * q[J.iq];
+        if (J.parent > 0) {
+          const pinocchio::SE3& P = data.oMi[J.parent];
+          oR.noalias() = J.R0_identity ? P.rotation() : Mat3(P.rotation() * J.R0);
+          op.noalias() = P.rotation() * slide;
+          op += r_[J.parent];
+          S.head<3>().noalias() = P.rotation() * J.axis_parent;
+          ov = ov_[J.parent];
+        } else {
+          oR = J.R0;
+          op = slide - origin_;
+          S.head<3>() = J.axis_parent;
+          ov.setZero();
+        }
+        S.tail<3>().setZero();
+        const Vec6 vJ = S * qd;
+        ov += vJ;
+        // the bias acceleration v x vJ (vJ has no angular part)
+        c.head<3>() = ov.tail<3>().cross(vJ.head<3>());
+        c.tail<3>().setZero();
       } else {
         double s, co;
         pinocchio::SINCOS(q[J.iq], &s, &co);

@@ -555,6 +555,14 @@ GW_API void* gw_create(int n_joints, const int* parents, const int* types, const
           id = model.addJoint(parent, JointModelRevoluteUnaligned(axis), M, name);
           break;
         }
+        case 5: id = model.addJoint(parent, JointModelPX(), M, name); break;
+        case 6: id = model.addJoint(parent, JointModelPY(), M, name); break;
+        case 7: id = model.addJoint(parent, JointModelPZ(), M, name); break;
+        case 8: {
+          const Vec3 axis = Eigen::Map<const Vec3>(axes + 3 * j);
+          id = model.addJoint(parent, JointModelPrismaticUnaligned(axis), M, name);
+          break;
+        }
         default:
           last_error = "joint " + std::to_string(j + 1) + ": unknown type " +
                        std::to_string(types[j]);
