@@ -157,10 +157,11 @@ def parts_costs(repeats: int = 9, scenario: Scenario | None = None) -> dict:
             ratio = us / spline
             row["target"], row["met"] = f"<= {QUINTIC_TARGET}x", ratio <= QUINTIC_TARGET
         elif name in ("copy of Eq. (2)", "wrapped PD + damping"):
-            ok = row["ratio"] <= COPY_TARGET and row["engine_us"] <= ENGINE_TARGET_US
-            row["target"], row["met"] = f"<= {COPY_TARGET}x, engine <= 2 us", ok
-        else:
-            row["target"], row["met"] = "engine <= 2 us", row["engine_us"] <= ENGINE_TARGET_US
+            row["target"], row["met"] = f"<= {COPY_TARGET}x", row["ratio"] <= COPY_TARGET
+        else:  # the stiffening spring: its own numpy plus the engine's share
+            row["target"], row["met"] = "-", None
+        if row["engine_us"] is not None:
+            row["engine_met"] = row["engine_us"] <= ENGINE_TARGET_US
         out["rows"].append(row)
     return out
 
@@ -174,16 +175,20 @@ def print_parts(out: dict) -> None:
         f"engine = the rest, per call)"
     )
     print(
-        f"  {'case':<34} {'us/step':>8} {'ratio':>7} {'own us':>7} {'engine us':>9}   "
-        f"{'target':<22} verdict"
+        f"  {'case':<34} {'us/step':>8} {'ratio':>7} {'target':>7} {'verdict':<8} "
+        f"{'own us':>7} {'engine us':>9} {'(<= 2 us)':<8}"
     )
+
+    def verdict(ok) -> str:
+        return "-" if ok is None else ("MET" if ok else "NOT MET")
+
     for row in out["rows"]:
         own = "-" if row["own_us"] is None else f"{row['own_us']:.2f}"
         engine = "-" if row["engine_us"] is None else f"{row['engine_us']:.2f}"
-        verdict = "" if row["met"] is None else ("MET" if row["met"] else "NOT MET")
         print(
-            f"  {row['case']:<34} {row['us_per_step']:>8.2f} {row['ratio']:>6.2f}x {own:>7} "
-            f"{engine:>9}   {row['target']:<22} {verdict}"
+            f"  {row['case']:<34} {row['us_per_step']:>8.2f} {row['ratio']:>6.2f}x "
+            f"{row['target']:>7} {verdict(row['met']):<8} {own:>7} {engine:>9} "
+            f"{verdict(row.get('engine_met'))}"
         )
 
 

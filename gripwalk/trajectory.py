@@ -195,6 +195,19 @@ def quintic_coefficients(
     return np.array(x0), np.array(v0), 0.5 * acc0, a3, a4, a5
 
 
+def _set_polynomial(segment, fewest: int, most: int, allowed: str) -> None:
+    """Check and freeze a polynomial segment's times and coefficients: a (rows, D)
+    array with ``fewest <= rows <= most`` (a 1-D array is D = 1), read-only."""
+    t0, tf = _check_times(segment.t0, segment.tf)
+    a = _as_array("coefficients", segment.coefficients)
+    a = a.reshape(-1, 1) if a.ndim == 1 and fewest <= a.shape[0] <= most else a
+    if not (a.ndim == 2 and fewest <= a.shape[0] <= most and a.shape[1] >= 1):
+        raise ConfigurationError(f"coefficients must have shape {allowed}, got shape {a.shape}")
+    object.__setattr__(segment, "t0", t0)
+    object.__setattr__(segment, "tf", tf)
+    object.__setattr__(segment, "coefficients", _read_only(a))
+
+
 class Segment(ABC):
     """A piece of a path on ``[t0, tf]`` [s]: a polynomial in ``t - t0``.
 
@@ -248,16 +261,7 @@ class CubicSegment(Segment):
     coefficients: Array
 
     def __post_init__(self) -> None:
-        t0, tf = _check_times(self.t0, self.tf)
-        a = _as_array("coefficients", self.coefficients)
-        a = a.reshape(4, 1) if a.shape == (4,) else a
-        if not (a.ndim == 2 and a.shape[0] == 4 and a.shape[1] >= 1):
-            raise ConfigurationError(
-                f"coefficients must have shape (4, D) with D >= 1, got shape {a.shape}"
-            )
-        object.__setattr__(self, "t0", t0)
-        object.__setattr__(self, "tf", tf)
-        object.__setattr__(self, "coefficients", _read_only(a))
+        _set_polynomial(self, 4, 4, "(4, D) with D >= 1")
 
     @classmethod
     def from_boundary(
@@ -294,17 +298,9 @@ class PolynomialSegment(Segment):
     coefficients: Array
 
     def __post_init__(self) -> None:
-        t0, tf = _check_times(self.t0, self.tf)
-        a = _as_array("coefficients", self.coefficients)
-        a = a.reshape(-1, 1) if a.ndim == 1 else a
-        if not (a.ndim == 2 and 1 <= a.shape[0] <= MAX_DEGREE + 1 and a.shape[1] >= 1):
-            raise ConfigurationError(
-                f"coefficients must have shape (K + 1, D) with 0 <= K <= {MAX_DEGREE} and "
-                f"D >= 1, got shape {a.shape}"
-            )
-        object.__setattr__(self, "t0", t0)
-        object.__setattr__(self, "tf", tf)
-        object.__setattr__(self, "coefficients", _read_only(a))
+        _set_polynomial(
+            self, 1, MAX_DEGREE + 1, f"(K + 1, D) with 0 <= K <= {MAX_DEGREE} and D >= 1"
+        )
 
     @classmethod
     def quintic(

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 from oracle import check_run
 from test_native import assert_same
+from test_parts import PullOffShearGripper
 
 from gripwalk.contact import ContactModel, ground_force
 from gripwalk.control import PDController
@@ -37,7 +38,7 @@ FORCE_TOLERANCE = 1e-12
 def gripper_like(cls, scenario, **extra):
     """A gripper model of class ``cls`` with the scenario's gripper parameters."""
     base = make_gripper(scenario)
-    return cls(**{f.name: getattr(base, f.name) for f in fields(base)}, **extra)
+    return cls(**{**{f.name: getattr(base, f.name) for f in fields(base)}, **extra})
 
 
 @dataclass(frozen=True)
@@ -50,23 +51,6 @@ class SofterGround(ContactModel):
         height, normal = terrain.surface(positions_world[:, 0], positions_world[:, 1])
         push = ground_force(positions_world, velocities_world, height, normal, *self.ground_gains())
         return out + 0.5 * push
-
-
-@dataclass(frozen=True)
-class PullOffShear(ContactModel):
-    """Its own break rule: pull-off above ``limit_normal`` or shear above
-    ``limit_shear`` [N]."""
-
-    limit_normal: float = 4.0
-    limit_shear: float = 12.0
-
-    def breaks(self, forces_world, normals_world, held=None):
-        forces = np.asarray(forces_world)
-        normal = np.einsum("...i,...i->...", forces, normals_world)
-        tangential = forces - normal[..., None] * normals_world
-        shear = np.sqrt(np.einsum("...i,...i->...", tangential, tangential))
-        broken = (-normal > self.limit_normal) | (shear > self.limit_shear)
-        return broken if held is None else broken & (np.asarray(held) != 0)
 
 
 @dataclass(frozen=True)
@@ -120,7 +104,12 @@ CASES = {
         lambda: {"gripper": lambda: gripper_like(StiffeningSpring, FAST)},
     ),
     "own forces": (SLOW, lambda: {"gripper": lambda: gripper_like(SofterGround, SLOW)}),
-    "own break rule": (FAST, lambda: {"gripper": lambda: gripper_like(PullOffShear, FAST)}),
+    "own break rule": (
+        FAST,
+        lambda: {
+            "gripper": lambda: gripper_like(PullOffShearGripper, FAST, pull_off=4.0, shear=12.0)
+        },
+    ),
     "own grip use": (FAST, lambda: {"gripper": lambda: gripper_like(HalfUse, FAST)}),
     "damped PD": (SLOW, lambda: {"controller": lambda: DampedPD(make_controller(SLOW), 0.01)}),
     "feedforward and stiffening": (
@@ -160,7 +149,7 @@ def test_the_parts_change_the_walk_where_they_should(kernel, robot):
         FAST,
         robot=robot,
         backend="native",
-        gripper=gripper_like(PullOffShear, FAST, limit_normal=5.9),
+        gripper=gripper_like(PullOffShearGripper, FAST, pull_off=5.9, shear=12.0),
     )
     assert sum(shear.summary()["detached"]) < sum(built_in.summary()["detached"])
     stiff = simulate(
