@@ -24,6 +24,7 @@ class CopyOfEq2(ContactModel):
     rounding (the engine's cost of a gripper law in Python)."""
 
     def grip_force(self, position_world, velocity_world, anchor_world):
+        """Eq. (2): ``-K (x - x_c) - D v`` [N] per gripper."""
         return -self.stiffness * (position_world - anchor_world) - self.damping * velocity_world
 
 
@@ -38,6 +39,7 @@ class StiffeningSpring(ContactModel):
     cubic: float = 3.0e6
 
     def grip_force(self, position_world, velocity_world, anchor_world):
+        """``-K d - cubic d^3 - D v`` [N] per gripper, ``d = x - x_c`` per axis."""
         d = position_world - anchor_world
         return -self.stiffness * d - self.cubic * d**3 - self.damping * velocity_world
 
@@ -70,6 +72,7 @@ class DampedPD:
         self.pd, self.c = pd, c
 
     def torques(self, t, angles, rates, angles_desired, rates_desired, gripper_state):
+        """The wrapped law's torques less ``c`` times the rates [N m]."""
         tau = self.pd.torques(t, angles, rates, angles_desired, rates_desired, gripper_state)
         return tau - self.c * rates
 
@@ -79,8 +82,9 @@ class CompiledDampedPD:
     """:class:`DampedPD` compiled: ``kp (q_d - q) + kd (v_d - v) - c v``.
 
     Attributes:
-        kp: proportional gain [N m/rad]; kd: derivative gain [N m s/rad]; c: the added
-        damping [N m s/rad].
+        kp: proportional gain [N m/rad].
+        kd: derivative gain [N m s/rad].
+        c: the added damping [N m s/rad].
     """
 
     kp: float
