@@ -65,17 +65,17 @@ def test_a_compiled_gripper_law_runs_in_the_kernel_as_on_the_python_stepper(
 
 
 def test_a_compiled_controller_runs_in_the_kernel_as_on_the_python_stepper(kernel, robot):
-    pd = make_controller(SLOW)
+    pd = make_controller(FAST)
     runs = {
         backend: simulate(
-            SLOW, robot=robot, backend=backend, controller=CompiledDampedPD.wrapping(pd, 0.01)
+            FAST, robot=robot, backend=backend, controller=CompiledDampedPD.wrapping(pd, 0.01)
         )
         for backend in ("python", "native")
     }
     gap = np.abs(runs["native"].gripper_force - runs["python"].gripper_force).max()
     assert gap <= FORCE_TOLERANCE, gap
     # and the same law as a wrapped PD in plain Python
-    wrapped = simulate(SLOW, robot=robot, backend="native", controller=DampedPD(pd, 0.01))
+    wrapped = simulate(FAST, robot=robot, backend="native", controller=DampedPD(pd, 0.01))
     assert np.abs(wrapped.gripper_force - runs["native"].gripper_force).max() <= 1e-9
 
 

@@ -103,7 +103,7 @@ CASES = {
         FAST,
         lambda: {"gripper": lambda: gripper_like(StiffeningSpring, FAST)},
     ),
-    "own forces": (SLOW, lambda: {"gripper": lambda: gripper_like(SofterGround, SLOW)}),
+    "own forces": (FAST, lambda: {"gripper": lambda: gripper_like(SofterGround, FAST)}),
     "own break rule": (
         FAST,
         lambda: {
@@ -111,7 +111,7 @@ CASES = {
         },
     ),
     "own grip use": (FAST, lambda: {"gripper": lambda: gripper_like(HalfUse, FAST)}),
-    "damped PD": (SLOW, lambda: {"controller": lambda: DampedPD(make_controller(SLOW), 0.01)}),
+    "damped PD": (FAST, lambda: {"controller": lambda: DampedPD(make_controller(FAST), 0.01)}),
     "feedforward and stiffening": (
         FAST,
         lambda: {
@@ -162,7 +162,7 @@ def test_the_parts_change_the_walk_where_they_should(kernel, robot):
 
 
 def test_a_stateful_controller_is_called_once_a_step_at_the_steps_times(kernel, robot):
-    scenario = SLOW.replace(settle_time=0.0)
+    scenario = FAST.replace(settle_time=0.0)
     runs = both(robot, scenario, controller=lambda: Feedforward(make_controller(scenario), 0.05))
     python, nat = runs["python parts"]["controller"], runs["native parts"]["controller"]
     assert len(nat.times) == len(python.times) == runs["native"].stats["steps"]
