@@ -1,24 +1,55 @@
-"""gripwalk: simulate and plan ground-gripping legged robots walking on small bodies."""
+"""gripwalk: simulate and plan ground-gripping legged robots walking on small bodies.
+
+The names below are imported on first use (PEP 562), so that ``import gripwalk``
+and the command line (``gripwalk --help``) start without loading Pinocchio, SciPy
+and the simulation modules they do not need; ``gripwalk.simulate`` and
+``from gripwalk import Scenario`` work as with eager imports, and so does a
+submodule reached as an attribute (``gripwalk.native``).
+"""
 
 from __future__ import annotations
 
-from gripwalk.errors import (
-    ConfigurationError,
-    GripwalkError,
-    ModelError,
-    PartError,
-    ResultFileError,
-    SimulationDivergedError,
-    UnreachableTargetError,
-)
-from gripwalk.results import Event, SimulationResult
-from gripwalk.robot import Robot, load_robot
-from gripwalk.scenario import Scenario
-from gripwalk.simulation import simulate, simulate_many
-from gripwalk.terrain import Terrain
-from gripwalk.terrain_files import load_terrain
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from gripwalk.errors import (
+        ConfigurationError,
+        GripwalkError,
+        ModelError,
+        PartError,
+        ResultFileError,
+        SimulationDivergedError,
+        UnreachableTargetError,
+    )
+    from gripwalk.results import Event, SimulationResult
+    from gripwalk.robot import Robot, load_robot
+    from gripwalk.scenario import Scenario
+    from gripwalk.simulation import simulate, simulate_many
+    from gripwalk.terrain import Terrain
+    from gripwalk.terrain_files import load_terrain
 
 __version__ = "0.1.0"
+
+#: Each public name and the module that defines it.
+_HOMES = {
+    "ConfigurationError": "gripwalk.errors",
+    "GripwalkError": "gripwalk.errors",
+    "ModelError": "gripwalk.errors",
+    "PartError": "gripwalk.errors",
+    "ResultFileError": "gripwalk.errors",
+    "SimulationDivergedError": "gripwalk.errors",
+    "UnreachableTargetError": "gripwalk.errors",
+    "Event": "gripwalk.results",
+    "SimulationResult": "gripwalk.results",
+    "Robot": "gripwalk.robot",
+    "load_robot": "gripwalk.robot",
+    "Scenario": "gripwalk.scenario",
+    "simulate": "gripwalk.simulation",
+    "simulate_many": "gripwalk.simulation",
+    "Terrain": "gripwalk.terrain",
+    "load_terrain": "gripwalk.terrain_files",
+}
 
 __all__ = [
     "ConfigurationError",
@@ -39,3 +70,24 @@ __all__ = [
     "simulate",
     "simulate_many",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    home = _HOMES.get(name)
+    if home is not None:
+        value = getattr(importlib.import_module(home), name)
+    elif not name.startswith("__"):
+        try:
+            value = importlib.import_module(f"gripwalk.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"gripwalk.{name}":
+                raise
+            raise AttributeError(f"module 'gripwalk' has no attribute {name!r}") from None
+    else:
+        raise AttributeError(f"module 'gripwalk' has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -37,7 +37,6 @@ from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import RectBivariateSpline
 
 from gripwalk.errors import ConfigurationError, check_integer, check_number, require
 
@@ -251,6 +250,8 @@ class Terrain:
         mask.flags.writeable = False
         self._holes = mask
         self._seed = None if seed is None else check_integer("seed", seed, minimum=0)
+        from scipy.interpolate import RectBivariateSpline  # 0.6 s: only where a terrain is made
+
         self._spline = RectBivariateSpline(self._x, self._y, z, kx=3, ky=3, s=0)
         self._extent = tuple(float(v) for v in (self._x[0], self._x[-1], self._y[0], self._y[-1]))
         self._rms = float(np.sqrt(np.mean((z - z.mean()) ** 2)))

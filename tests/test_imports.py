@@ -141,3 +141,30 @@ def test_no_private_name_crosses_a_module():
 )
 def test_the_cycle_finder_finds_cycles(graph, expected):
     assert _cycles(graph) == expected
+
+
+def test_the_package_and_the_command_line_start_without_scipy_interpolate_or_matplotlib():
+    """``import gripwalk`` and ``gripwalk --help`` load neither scipy.interpolate (a
+    terrain imports it when it is made) nor matplotlib (a figure imports it): 0.6 s
+    and 0.6 s of a 1.2 s start-up (``python -X importtime``)."""
+    import subprocess
+    import sys
+
+    probe = (
+        "import sys, {what}; "
+        "print(sorted(m for m in ('scipy.interpolate', 'matplotlib') if m in sys.modules))"
+    )
+    for what in ("gripwalk", "gripwalk.cli"):
+        out = subprocess.run(
+            [sys.executable, "-c", probe.format(what=what)], capture_output=True, text=True
+        )
+        assert out.returncode == 0, out.stderr
+        assert out.stdout.strip() == "[]", (what, out.stdout)
+    code = (
+        "import sys\nfrom gripwalk import cli\n"
+        "try:\n    cli.main(['--help'])\nexcept SystemExit:\n    pass\n"
+        "print('matplotlib' in sys.modules, 'scipy.interpolate' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().splitlines()[-1] == "False False"

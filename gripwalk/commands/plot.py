@@ -24,7 +24,7 @@ PLOT_FORMATS = (".png", ".svg", ".pdf")
 
 def add_plot_arguments(parser: argparse.ArgumentParser, prefix: str = "") -> None:
     """``--panels`` and ``--grippers`` (``--plot-panels`` ... with ``prefix="plot-"``)."""
-    from gripwalk.viz.run_plot import PANELS
+    from gripwalk.viz.panels import PANELS
 
     parser.add_argument(
         f"--{prefix}panels",
@@ -56,7 +56,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def checked_plot_options(panels: str, grippers: str | None, prefix: str = ""):
     """The panels and grippers of the command line, checked (before any work)."""
-    from gripwalk.viz.run_plot import parse_grippers, parse_panels
+    from gripwalk.viz.panels import parse_grippers, parse_panels
 
     chosen = parse_panels(panels, f"--{prefix}panels")
     numbers = None if grippers is None else parse_grippers(grippers, 4, f"--{prefix}grippers")

@@ -24,12 +24,10 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from gripwalk.errors import ConfigurationError
 from gripwalk.results import SimulationResult
+from gripwalk.viz.panels import PANELS, parse_grippers, parse_panels  # noqa: F401 (re-exported)
 from gripwalk.viz.style import PAGE_WIDTH, new_figure, save, styled
 
-#: The panels, in the order they are drawn.
-PANELS = ("forces", "torques", "base", "tracking", "margin")
 #: One colour per gripper (1..4).
 GRIPPER_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple")
 #: The three joints of a leg, from the body outwards.
@@ -43,39 +41,6 @@ EVENT_STYLES = {
 }
 #: The height of each panel [in].
 PANEL_HEIGHT = 1.35
-
-
-def parse_panels(text: str, flag: str = "--panels") -> tuple[str, ...]:
-    """``"forces,base"`` -> ``("forces", "base")``, in the order given.
-
-    Raises:
-        ConfigurationError: a name that is not a panel, or none at all.
-    """
-    names = [word.strip() for word in text.split(",") if word.strip()]
-    unknown = [name for name in names if name not in PANELS]
-    if unknown or not names:
-        raise ConfigurationError(
-            f"{flag} must be panel names separated by commas, from {', '.join(PANELS)}; "
-            f"got {text!r}"
-        )
-    return tuple(dict.fromkeys(names))
-
-
-def parse_grippers(text: str, count: int = 4, flag: str = "--grippers") -> tuple[int, ...]:
-    """``"1,3"`` -> ``(1, 3)``: gripper numbers (1..count).
-
-    Raises:
-        ConfigurationError: not integers in 1..count.
-    """
-    try:
-        numbers = [int(word) for word in text.split(",") if word.strip()]
-    except ValueError:
-        numbers = []
-    if not numbers or any(not 1 <= n <= count for n in numbers):
-        raise ConfigurationError(
-            f"{flag} must be gripper numbers from 1 to {count} separated by commas, got {text!r}"
-        )
-    return tuple(dict.fromkeys(numbers))
 
 
 @styled
