@@ -376,8 +376,12 @@ class ContactModel:
         return direction if parts[direction] > 0.0 else "none"
 
     def describe_break(self, force_world: np.ndarray, normal_world: np.ndarray) -> str:
-        """The detail of a "detach" event: why this force broke the grip."""
+        """The detail of a "detach" event: why this force broke the grip (a model's
+        own ``breaks`` without its own ``describe_break`` is named, with the force:
+        the built-in limits did not decide)."""
         norm = float(np.sqrt(np.dot(force_world, force_world)))
+        if type(self).breaks is not ContactModel.breaks:
+            return f"{type(self).__name__}.breaks: |F| = {norm:.3f} N"
         if self.detachment != "envelope":
             return f"|F| = {norm:.3f} N > {self.holding_force:g} N"
         pull, shear, push = (float(x) for x in _envelope_parts(force_world, normal_world))

@@ -378,3 +378,20 @@ def test_gripper_presets_are_valid_parts_with_their_sources():
     assert gripper_preset("hubrobo-v2.2")["holding_force"] == 3.2  # reference.md (ClimbLab)
     with pytest.raises(ConfigurationError, match="^gripper must be one of 'paper', 'climblab'"):
         gripper_preset("velcro")
+
+
+def test_a_break_rule_of_ones_own_is_named_in_the_detach_detail():
+    """Its own ``breaks`` without its own ``describe_break``: the event does not claim
+    the built-in limit (a 1 N force is not above 5.9 N)."""
+    from dataclasses import dataclass
+
+    @dataclass(frozen=True)
+    class Brittle(ContactModel):
+        def breaks(self, forces_world, normals_world, held=None):
+            return np.ones(np.shape(forces_world)[:-1], dtype=bool)
+
+    detail = Brittle().describe_break(np.array([0.0, 0.6, 0.8]), np.array([0.0, 0.0, 1.0]))
+    assert detail == "Brittle.breaks: |F| = 1.000 N"
+    assert ContactModel().describe_break(np.array([0.0, 0.0, 7.0]), np.array([0.0, 0.0, 1.0])) == (
+        "|F| = 7.000 N > 5.9 N"
+    )
