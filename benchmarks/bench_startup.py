@@ -1,5 +1,5 @@
 """Start-up of the package and of the command line (issue 36, goal 3): the wall time
-of ``import gripwalk``, ``gripwalk --help`` and a refused flag, each a new process,
+of ``import gripwalk``, ``gripwalk --help`` and refused flags, each a new process,
 against ``python -c pass``; target 0.5 s wall each."""
 
 from __future__ import annotations
@@ -17,6 +17,15 @@ COMMANDS = {
     "import gripwalk": [sys.executable, "-c", "import gripwalk"],
     "gripwalk --help": [sys.executable, "-m", "gripwalk", "--help"],
     "gripwalk --no-such-flag (refused)": [sys.executable, "-m", "gripwalk", "--no-such-flag"],
+    # a typo'd flag of a command: its options (the scenario's fields) are built
+    "gripwalk simulate --perod 2 (refused)": [
+        sys.executable,
+        "-m",
+        "gripwalk",
+        "simulate",
+        "--perod",
+        "2",
+    ],
 }
 
 
@@ -49,7 +58,7 @@ def print_startup(out: dict) -> None:
     print(f"  start-up, a new process each (median wall time; target <= {out['target_s']} s)")
     for row in out["rows"]:
         verdict = "" if row["met"] is None else ("MET" if row["met"] else "NOT MET")
-        print(f"  {row['command']:<36} {row['wall_s']:>6.2f} s {row['ratio']:>6.1f}x   {verdict}")
+        print(f"  {row['command']:<40} {row['wall_s']:>6.2f} s {row['ratio']:>6.1f}x   {verdict}")
 
 
 if __name__ == "__main__":

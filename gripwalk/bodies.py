@@ -45,9 +45,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 
+from gripwalk.contact import coulomb_friction
 from gripwalk.errors import ModelError, check_fields
+from gripwalk.lazy import lazy_module
+
+pin = lazy_module("pinocchio")
 
 #: At most this many vertices of a mesh become contact points.
 MAX_MESH_POINTS = 64
@@ -290,24 +293,21 @@ class BodyContact:
             ``(forces (m, 3) [N], anchors (m, 3) [m])``: the anchors to keep if this
             state is the step's.
         """
-        k_t = self.body_stiffness
         speed_n = np.einsum("ij,ij->i", velocities, normals)
-        push = np.maximum(k_t * depth - self.body_damping * speed_n, 0.0)
-        anchors = np.where(sticking[:, None], anchors, points)
+        push = np.maximum(self.body_stiffness * depth - self.body_damping * speed_n, 0.0)
         if self.body_friction == 0.0:
-            return push[:, None] * normals, anchors
-        offset = points - anchors
-        offset -= np.einsum("ij,ij->i", offset, normals)[:, None] * normals
-        slide = velocities - speed_n[:, None] * normals
-        tangential = -k_t * offset - self.body_damping * slide
-        size = np.sqrt(np.einsum("ij,ij->i", tangential, tangential))
-        limit = self.body_friction * push
-        slip = size > limit
-        if slip.any():
-            scale = np.where(slip, limit / np.where(size > 0.0, size, 1.0), 1.0)
-            tangential = tangential * scale[:, None]
-            # the anchor follows a sliding contact: the spring alone carries mu F_n
-            anchors = np.where(slip[:, None], points + tangential / k_t, anchors)
+            return push[:, None] * normals, np.where(sticking[:, None], anchors, points)
+        tangential, anchors = coulomb_friction(
+            points,
+            velocities,
+            normals,
+            push,
+            anchors,
+            sticking,
+            self.body_stiffness,
+            self.body_damping,
+            self.body_friction,
+        )
         return push[:, None] * normals + tangential, anchors
 
 

@@ -36,6 +36,18 @@ the same ``K_s`` and ``D_s`` (:func:`ground_force`), frictionless:
 leaves this out of Eq. (2) but names its effect ("collide with the surface,
 inducing higher reaction forces", Sec. 3.3); without it a lagging gripper sinks
 into the terrain before it grasps, and the grasp spring then snaps it back out.
+
+The rock under a free gripper also resists its sliding, with the bodies' Coulomb
+law (:func:`coulomb_friction`, :mod:`gripwalk.bodies`): a tangential spring-damper
+of the push's gains from a stick anchor set where the contact began, clipped at
+``mu |F . n|`` (``ground_friction``, 0.8 as the bodies' by default; 0: frictionless):
+
+    F_t = -K_s s - D_s v_t,   |F_t| <= mu F_n
+
+so that a robot lying on its feet and belly on a slope below the friction angle
+stays, and slides at ``g (sin a - mu cos a)`` above it. The anchors are a run's
+state (:class:`FootContacts`), kept from each step's first stage as the bodies' are.
+A held gripper feels no such friction: its grip carries the shear.
 """
 
 from __future__ import annotations
@@ -165,6 +177,9 @@ class ContactModel:
             pressed below the rock (the rock carries the push, the grip the pull and
             the shear; the force the grip feels and reports is their sum); when False
             (the paper's), a held gripper feels Eq. (2) alone.
+        ground_friction: mu, the Coulomb friction of the rock on a gripper that holds
+            nothing, where it is pushed (module doc; the bodies' 0.8 by default; 0:
+            frictionless).
     """
 
     stiffness: float = 1000.0
@@ -180,6 +195,7 @@ class ContactModel:
     ground_stiffness: float | None = None
     ground_damping: float | None = None
     ground_under_grip: bool = False
+    ground_friction: float = 0.8
 
     def __post_init__(self) -> None:
         # every rule of these parameters, for the scenario too (it builds this part)
@@ -189,6 +205,7 @@ class ContactModel:
                 ("stiffness", "N/m", False),
                 ("damping", "N s/m", False),
                 ("holding_force", "N", True),
+                ("ground_friction", "", False),
             ),
         )
         require(
@@ -247,11 +264,12 @@ class ContactModel:
         anchors_world: np.ndarray,
         held: np.ndarray,
         terrain: Terrain,
+        feet: FootContacts | None = None,
     ) -> np.ndarray:
         """The ground reaction force on every gripper (n, 3) [N], world frame: Eq. (2)
         (:meth:`grip_force`) on the held ones, the ground's push (:meth:`free_force`) on
         the others (and on the held ones too with ``ground_under_grip``), where they may
-        be under the ground.
+        be under the ground, with the rock's friction on the free ones.
 
         Args:
             positions_world, velocities_world: gripper positions [m] and velocities
@@ -259,10 +277,12 @@ class ContactModel:
             anchors_world: the held grippers' anchors x_c [m], (n, 3).
             held: (n,) 1.0 where a gripper holds the rock, 0.0 where it does not.
             terrain: the ground.
+            feet: the free grippers' stick anchors on the rock (a run's state, which
+                this call stages); None: every contact begins now.
         """
         out = self.grip_force(positions_world, velocities_world, anchors_world)
         out *= held[:, None]
-        return self.add_ground_push(out, positions_world, velocities_world, held, terrain)
+        return self.add_ground_push(out, positions_world, velocities_world, held, terrain, feet)
 
     def add_ground_push(
         self,
@@ -271,10 +291,17 @@ class ContactModel:
         velocities_world: np.ndarray,
         held: np.ndarray,
         terrain: Terrain,
+        feet: FootContacts | None = None,
     ) -> np.ndarray:
         """Add the ground's push (:meth:`free_force`) to ``out`` (n, 3) [N] in place, on
         the grippers that do not hold (and the held ones too with ``ground_under_grip``)
-        where they may be under the ground, as :meth:`forces` does; returns ``out``."""
+        where they may be under the ground, and the rock's friction on those that do not
+        hold (:func:`coulomb_friction`, bounded by ``ground_friction`` times the push),
+        as :meth:`forces` does; returns ``out``. With ``feet``, the friction's anchors
+        are read from it and this state's are staged in it (:meth:`FootContacts.stage`).
+        """
+        n = len(held)
+        touching, anchors = np.zeros(n, dtype=bool), None
         if self.ground_contact:
             below, every = terrain.below_ceiling, self.ground_under_grip
             free = [
@@ -286,10 +313,49 @@ class ContactModel:
             ]
             if free:
                 height, normal = terrain.surface(positions_world[free, 0], positions_world[free, 1])
-                out[free] += self.free_force(
+                push = self.free_force(
                     positions_world[free], velocities_world[free], height, normal
                 )
+                out[free] += push
+                if self.ground_friction > 0.0:
+                    legs, anchors = self._friction(
+                        out, free, push, normal, positions_world, velocities_world, held, feet
+                    )
+                    touching[legs] = True
+        if feet is not None:
+            feet.stage(touching, feet.anchors if anchors is None else anchors)
         return out
+
+    def _friction(self, out, free, push, normal, positions, velocities, held, feet):
+        """Add the rock's friction on the free grippers among ``free`` that it pushes
+        (``push``, their rows of the ground's push) to ``out``; returns those grippers
+        (a list) and the anchors of every gripper after this state."""
+        new = positions.copy() if feet is None else feet.anchors.copy()
+        rows = [i for i, leg in enumerate(free) if held[leg] == 0.0]
+        if not rows:
+            return [], new
+        along = np.einsum("ij,ij->i", push[rows], normal[rows])
+        pressed = along > 0.0
+        rows = [i for i, p in zip(rows, pressed.tolist(), strict=True) if p]
+        if not rows:
+            return [], new
+        legs = [free[i] for i in rows]
+        sticking = np.zeros(len(legs), dtype=bool) if feet is None else feet.sticking[legs]
+        stiffness, damping = self.ground_gains()
+        tangential, anchors = coulomb_friction(
+            positions[legs],
+            velocities[legs],
+            normal[rows],
+            along[pressed],
+            new[legs],
+            sticking,
+            stiffness,
+            damping,
+            self.ground_friction,
+        )
+        out[legs] += tangential
+        new[legs] = anchors
+        return legs, new
 
     def grip_force(
         self, position_world: np.ndarray, velocity_world: np.ndarray, anchor_world: np.ndarray
@@ -399,6 +465,83 @@ def _envelope_parts(force: np.ndarray, normal: np.ndarray) -> tuple[np.ndarray, 
     tangential = force - along[..., None] * normal
     shear = np.sqrt(np.einsum("...i,...i->...", tangential, tangential))
     return np.maximum(-along, 0.0), shear, np.maximum(along, 0.0)
+
+
+def coulomb_friction(
+    points: np.ndarray,
+    velocities: np.ndarray,
+    normals: np.ndarray,
+    push: np.ndarray,
+    anchors: np.ndarray,
+    sticking: np.ndarray,
+    stiffness: float,
+    damping: float,
+    friction: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The rock's stick-slip (bristle) Coulomb friction on touching points, and their
+    stick anchors after this state (the bodies' and the free grippers' law, module
+    doc and :mod:`gripwalk.bodies`).
+
+    ``F_t = -k s - c v_t`` with ``s`` the tangential offset of a point from its anchor
+    (the point itself where a contact begins) and ``v_t`` its tangential velocity,
+    clipped at ``mu F_n``; where it is clipped (a slide) the anchor follows so that the
+    spring alone carries ``mu F_n``.
+
+    Args:
+        points: (m, 3) the contact points [m], world frame.
+        velocities: (m, 3) their velocities [m/s].
+        normals: (m, 3) the upward unit normals of the ground there.
+        push: (m,) the normal force F_n [N] (>= 0).
+        anchors: (m, 3) the stick anchors [m] (read where ``sticking``).
+        sticking: (m,) whether each point was already in contact.
+        stiffness, damping: k [N/m] and c [N s/m] of the tangential spring-damper.
+        friction: mu (> 0).
+
+    Returns:
+        ``(tangential forces (m, 3) [N], anchors (m, 3) [m])``.
+    """
+    anchors = np.where(sticking[:, None], anchors, points)
+    speed_n = np.einsum("ij,ij->i", velocities, normals)
+    offset = points - anchors
+    offset -= np.einsum("ij,ij->i", offset, normals)[:, None] * normals
+    slide = velocities - speed_n[:, None] * normals
+    tangential = -stiffness * offset - damping * slide
+    size = np.sqrt(np.einsum("ij,ij->i", tangential, tangential))
+    limit = friction * push
+    slip = size > limit
+    if slip.any():
+        scale = np.where(slip, limit / np.where(size > 0.0, size, 1.0), 1.0)
+        tangential = tangential * scale[:, None]
+        # the anchor follows a sliding contact: the spring alone carries mu F_n
+        follow = points + tangential / stiffness if stiffness > 0.0 else points
+        anchors = np.where(slip[:, None], follow, anchors)
+    return tangential, anchors
+
+
+class FootContacts:
+    """The free grippers' stick anchors on the rock over a run (the ground's friction,
+    module doc): a run's state, which :meth:`ContactModel.add_ground_push` reads and
+    stages and a stepper commits after each step (its first stage's values).
+
+    Args:
+        n: the number of grippers.
+    """
+
+    def __init__(self, n: int) -> None:
+        self.anchors = np.zeros((n, 3))
+        self.sticking = np.zeros(n, dtype=bool)
+        self.staged = (self.sticking, self.anchors)
+
+    def stage(self, touching: np.ndarray, anchors: np.ndarray) -> None:
+        """What a force evaluation found: the grippers the rock's friction acts on, and
+        every gripper's anchor after it."""
+        self.staged = (touching, anchors)
+
+    def commit(self, staged: tuple[np.ndarray, np.ndarray]) -> None:
+        """Keep a step's state (a :attr:`staged` pair), in place (a compiled stepper
+        holds these arrays)."""
+        self.sticking[:] = staged[0]
+        self.anchors[:] = staged[1]
 
 
 def spring_damper_force(

@@ -39,12 +39,12 @@ import numpy as np
 import pinocchio as pin
 
 from gripwalk.bodies import BodyTouch
-from gripwalk.contact import GripperState
+from gripwalk.contact import FootContacts, GripperState
 from gripwalk.errors import PartError, SimulationDivergedError
 from gripwalk.results import ARRAY_FIELDS, MARGIN_FIELDS, Event, SimulationResult, force_norms
 from gripwalk.robot import N_LEGS, Robot
 from gripwalk.stability import margin_series
-from gripwalk.steppers import PART_FAILED
+from gripwalk.steppers import PART_FAILED, gripper_forces
 from gripwalk.world import World
 
 #: Joint targets are planned this many steps at a time.
@@ -143,6 +143,8 @@ class Run:
         # rock's total force on them, the deepest sphere and its depth, which bodies touch
         touch = world.body_contact is not None
         self.touch = BodyTouch(world.body_contact, world.spheres, world.terrain) if touch else None
+        # the free grippers' stick anchors on the rock (the ground's friction)
+        self.feet = FootContacts(N_LEGS)
         self.body_names = world.spheres.names if touch else ()
         self.block_body = np.zeros((PLAN_BLOCK, 3))
         self.block_depth = np.zeros(PLAN_BLOCK)
@@ -274,7 +276,7 @@ def run(
     # the final sample: the state after the last step, its forces, the last step's
     # targets and torques
     dyn = r.dynamics
-    final = r.gripper.forces(dyn.positions, dyn.velocities, r.anchor, r.held, r.terrain)
+    final = gripper_forces(r.gripper, dyn, r.anchor, r.held, r.terrain, r.feet)
     body = np.zeros(3)
     if r.touch is not None:
         r.touch.generalised(dyn.model, dyn.data, r.v)
@@ -631,7 +633,7 @@ def _diverged(r: Run, stepper, steps: int) -> None:
     result = _result(r, stepper, steps)
     raise SimulationDivergedError(
         f"simulation diverged at t = {t:.5f} s (step {steps}): velocity of {where} is "
-        f"{value!r}; try a smaller time step than dt = {r.dt:g} s "
+        f"{float(value):.6g}; try a smaller time step than dt = {r.dt:g} s "
         f"(or integrator 'rk4'); the result up to here is in the exception's .result",
         result=result,
     )

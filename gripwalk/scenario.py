@@ -58,6 +58,15 @@ else:  # pragma: no cover
 #: library's default for other scenarios.
 PAPER_ANCHOR = "foothold"
 
+#: The paper's Comparisons run with no friction of the rock on a free gripper
+#: (``ground_friction=0``): its simulation has no ground under a free gripper at all
+#: (gripwalk's push only keeps it out of the rock), and its numbers are reproduced
+#: so. With the bodies' friction (0.8, every other scenario's default) the swing feet
+#: that brush the rock are held rather than slide: Comparison II's peak at T = 2 s is
+#: 1.73 N instead of 2.21 N and at T = 1 s 8.50 N instead of 8.21 N, every outcome
+#: the same.
+PAPER_GROUND_FRICTION = 0.0
+
 #: The gait planners a scenario names (``gait_planner``): the crawl and the free gait.
 GAIT_PLANNERS = ("crawl", "free")
 
@@ -161,6 +170,9 @@ class Scenario:
         ground_under_grip: whether the ground also pushes a held gripper that is
             pressed below the rock (the rock carries the push, the grip the pull and
             the shear); False: Eq. (2) alone, the paper's.
+        ground_friction: the Coulomb friction coefficient of the rock on a gripper that
+            holds nothing, where the ground pushes it (stick and slip, the bodies'
+            law; 0: frictionless).
         body_contact: whether the base and the links are pushed out of the rock, with
             friction, on their URDF collision geometry (:mod:`gripwalk.bodies`; the
             default; False: they pass through it).
@@ -232,6 +244,7 @@ class Scenario:
     ground_stiffness: float | None = None
     ground_damping: float | None = None
     ground_under_grip: bool = False
+    ground_friction: float = 0.8
     body_contact: bool = True
     body_stiffness: float = 5.0e4
     body_damping: float = 50.0
@@ -518,7 +531,8 @@ class Scenario:
 
         The goal is ``cycles * stride`` (10 cm) unless ``goal_distance`` is given.
         The grippers grasp their planned footholds (``anchor="foothold"``, see
-        :data:`PAPER_ANCHOR`).
+        :data:`PAPER_ANCHOR`), and the rock does not rub a free gripper
+        (:data:`PAPER_GROUND_FRICTION`).
         """
         base = cls(
             name=f"comparison_1_{trajectory}",
@@ -526,6 +540,7 @@ class Scenario:
             cycles=2,
             trajectory=trajectory,
             anchor=PAPER_ANCHOR,
+            ground_friction=PAPER_GROUND_FRICTION,
         )
         return base.replace(**changes) if changes else base
 
@@ -535,7 +550,8 @@ class Scenario:
 
         The goal is ``cycles * stride`` (20 cm) unless ``goal_distance`` is given.
         The grippers grasp their planned footholds (``anchor="foothold"``, see
-        :data:`PAPER_ANCHOR`).
+        :data:`PAPER_ANCHOR`), and the rock does not rub a free gripper
+        (:data:`PAPER_GROUND_FRICTION`).
         """
         label = f"{period:g}" if isinstance(period, (int, float)) else str(period)
         base = cls(
@@ -544,6 +560,7 @@ class Scenario:
             cycles=4,
             trajectory="spline",
             anchor=PAPER_ANCHOR,
+            ground_friction=PAPER_GROUND_FRICTION,
         )
         return base.replace(**changes) if changes else base
 

@@ -77,6 +77,16 @@ def gripper_methods(gripper: object) -> tuple[str | None, bool]:
     return force, overrides(gripper, ContactModel, "breaks")
 
 
+def gripper_forces(gripper, dyn, anchor, held, terrain, feet) -> np.ndarray:
+    """The gripper model's forces (n, 3) [N] at the state whose gripper positions and
+    velocities ``dyn`` holds, the free grippers' friction read from (and staged in)
+    ``feet``; a ``forces`` of one's own is called as the protocol says (without
+    ``feet``)."""
+    if gripper_methods(gripper)[0] == "forces":
+        return gripper.forces(dyn.positions, dyn.velocities, anchor, held, terrain)
+    return gripper.forces(dyn.positions, dyn.velocities, anchor, held, terrain, feet)
+
+
 def own_torques(controller: object) -> bool:
     """Whether the controller's ``torques`` is its own, not the PD law of Eq. (5)."""
     return overrides(controller, PDController, "torques")
@@ -152,7 +162,7 @@ class PythonStepper:
         out_q, out_v, out_pos, out_f, out_tau = run.block
         update, acceleration = dyn.update, dyn.acceleration
         divergence = run.divergence_sq
-        touch = run.touch
+        touch, feet = run.touch, run.feet
         force_method, own_breaks, own_controller = self.own
         check_forces, check_torques = self.check_forces, own_controller
         own_grip = force_method == "grip_force"
@@ -168,19 +178,20 @@ class PythonStepper:
                 grip = gripper.grip_force(dyn.positions, dyn.velocities, anchor)
                 self._output("gripper", gripper, "grip_force", grip, anchor.shape)
                 forces = gripper.add_ground_push(
-                    grip * held[:, None], dyn.positions, dyn.velocities, held, terrain
+                    grip * held[:, None], dyn.positions, dyn.velocities, held, terrain, feet
                 )
-            else:
+            elif check_forces:  # a forces of one's own, as the protocol calls it
                 forces = gripper.forces(dyn.positions, dyn.velocities, anchor, held, terrain)
-                if check_forces:
-                    self._output("gripper", gripper, force_method, forces, anchor.shape)
+                self._output("gripper", gripper, force_method, forces, anchor.shape)
+            else:
+                forces = gripper.forces(dyn.positions, dyn.velocities, anchor, held, terrain, feet)
             where[0] = 1
             torques = controller.torques(t, q_s[jq], v_s[jv], phi, rate, state)
             if check_torques:
                 self._output("controller", controller, "torques", torques, (jv_size,))
             extra = None if touch is None else touch.generalised(model, data, v_s)
             if not first:
-                first.extend((dyn.positions.copy(), forces, torques))
+                first.extend((dyn.positions.copy(), forces, torques, feet.staged))
                 if touch is not None:
                     first.append(touch.stage())
             tau[jv] = torques
@@ -211,8 +222,9 @@ class PythonStepper:
                 return i, PART_FAILED
             out_q[r], out_v[r] = q, v
             out_pos[r], out_f[r], out_tau[r] = first[:3]
+            feet.commit(first[3])
             if touch is not None:
-                run.record_bodies(r, first[3])
+                run.record_bodies(r, first[4])
             q[:], v[:] = q_next, v_next
             if broken.any():
                 return i + 1, MAY_BREAK

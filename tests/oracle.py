@@ -23,7 +23,9 @@ What one step of the loop must do, in order (the paper's Fig. 6):
 2. the forces: Eq. (2) on held grippers, ``F = -K_s (x - x_c) - D_s xdot``; on the
    others (with ``ground_contact``) the ground's one-sided push along the terrain's
    upward normal ``n``, ``max(0, K_s d - D_s xdot . n) n`` with ``d = (h - z) n_z``
-   where ``d > 0`` (with ``ground_under_grip``, on the held ones too, added to Eq. (2));
+   where ``d > 0`` (with ``ground_under_grip``, on the held ones too, added to Eq. (2)),
+   and on the free ones it pushes the rock's stick-slip Coulomb friction
+   (``ground_friction``; :func:`foot_friction`);
 3. the torques of Eq. (5), ``tau = k_p (phi_des - phi) + k_d (phidot_des - phidot)``,
    clipped to the torque limit;
 4. the forward dynamics of Eq. (1) and the semi-implicit Euler step (checked for
@@ -114,6 +116,8 @@ class Replay:
     held_over_limit: int = 0
     #: held grippers' steps with the rock pushing them too (``ground_under_grip``)
     pressed: int = 0
+    #: free grippers' steps with the rock's friction on them (``ground_friction``)
+    rubbed: int = 0
     #: torques (step, joint) that Eq. (5) asked above the torque limit
     clipped: int = 0
     #: the planned joint targets at every step (steps, 12)
@@ -245,6 +249,39 @@ def ground_push(terrain: Terrain, pos: np.ndarray, vel: np.ndarray, K: float, D:
     push = np.where(depth > 0.0, np.maximum(push, 0.0), 0.0)
     out[inside] = push[:, None] * normal
     return out
+
+
+def foot_friction(out, velocities, terrain, K: float, D: float, mu: float) -> int:
+    """Add the rock's Coulomb friction to the pushed free grippers' forces of ``out``,
+    step by step (it has a state): from an anchor set where a gripper's push began,
+    ``F_t = -K s - D v_t`` (``s`` the offset from the anchor and ``v_t`` the velocity,
+    both without their normal parts), at most ``mu F_n``; where it is more the
+    gripper slides and the anchor moves to where the spring alone carries
+    ``mu F_n``. Returns the number of gripper steps that felt it."""
+    anchors: list = [None] * 4
+    felt = 0
+    for k in range(out.forces.shape[0]):
+        for leg in range(4):
+            p, v, f = out.positions[k, leg], velocities[k, leg], out.forces[k, leg]
+            if out.states[k, leg] == ATTACHED or not np.any(f):
+                anchors[leg] = None
+                continue
+            n = terrain.normal(p[0:1], p[1:2])[0]
+            pushed = float(f @ n)
+            if not pushed > 0.0:
+                anchors[leg] = None
+                continue
+            a = p if anchors[leg] is None else anchors[leg]
+            s = (p - a) - float((p - a) @ n) * n
+            t = -K * s - D * (v - float(v @ n) * n)
+            size = math.sqrt(float(t @ t))
+            if size > mu * pushed:
+                t = t * (mu * pushed / size)
+                a = p + t / K
+            out.forces[k, leg] = f + t
+            anchors[leg] = a
+            felt += 1
+    return felt
 
 
 def replay(result, scenario: Scenario, robot: Robot, terrain: Terrain) -> Replay:
@@ -390,10 +427,12 @@ def replay(result, scenario: Scenario, robot: Robot, terrain: Terrain) -> Replay
         if floating and scenario.stop_on_floating:
             assert k + 1 == steps, f"the run must stop after step {k}, the first that floats"
 
-    # 2. the ground's push on the grippers that hold nothing
+    # 2. the ground's push on the grippers that hold nothing, and the rock's friction
     if scenario.ground_contact:
         free = out.states != ATTACHED
         out.forces[free] = ground_push(terrain, out.positions[free], velocities[free], K_g, D_g)
+        if scenario.ground_friction > 0.0:
+            out.rubbed = foot_friction(out, velocities, terrain, K_g, D_g, scenario.ground_friction)
     norms = np.sqrt(np.sum(out.forces[:steps] ** 2, axis=2))
     # the statistics count the steps, not the final sample
     out.mean_force = norms.sum(axis=0) / max(steps, 1)

@@ -183,11 +183,12 @@ def test_bad_body_contact_parameters_name_themselves():
 
 # --- the whole robot --------------------------------------------------------------
 #: Limp joints and grips that let go at once under Earth gravity: the robot collapses
-#: onto its base and links.
+#: onto its base and links (its feet, held by the rock's friction, splay slowly: it is
+#: at rest from about 1.2 s).
 COLLAPSE = (
     gw.Scenario.paper_comparison_1(
         cycles=1,
-        period=1.0,
+        period=2.0,
         gravity="earth",
         kp=0.3,
         kd=0.01,
@@ -209,7 +210,13 @@ def collapsed():
 def test_a_collapsing_robot_lands_on_the_rock(collapsed):
     s = collapsed.summary()
     assert s["floating"] and s["body_contacts"] > 0
-    assert s["max_depth_part"] == "base_0"
+    assert s["max_depth_part"] in {
+        "base_0",
+        "leg1_link1_0",
+        "leg2_link1_0",
+        "leg3_link1_0",
+        "leg4_link1_0",
+    }
     assert s["max_depth"] < 0.005  # the landing at Earth gravity: measured 2.4 mm
     assert collapsed.q[-1, 2] > SIZE[2] / 2 - 0.01  # on the rock, not through it
     kinds = {e.detail.split()[0] for e in collapsed.events if e.kind == "body_contact"}
@@ -264,3 +271,62 @@ def test_the_spine_gripper_walks_under_any_gravity_without_sinking(robot, gravit
     base = result.base_position
     assert (base[:, 2] - terrain.height(base[:, 0], base[:, 1])).min() > 0.05
     assert s["body_contacts"] == 0  # it walks on its grippers alone
+
+
+# --- the whole robot lying on a slope: the grippers' friction on the rock -------------
+def slope_run(slope_deg: float, mu: float, backend: str, seconds: float):
+    """The paper robot, limp (kp = kd = 0) with grips that let go at once, dropped on a
+    plane tilted by ``slope_deg`` under Earth gravity, with friction ``mu`` on its
+    bodies and its free grippers alike: the base's distance down the slope over time."""
+    scenario = (
+        gw.Scenario.paper_comparison_1(
+            cycles=1,
+            period=seconds,
+            gravity="earth",
+            kp=0.0,
+            kd=0.0,
+            settle_time=0.0,
+            terrain_roughness=0.0,
+            terrain_size=(4.0, 4.0),
+            terrain_tilt=(0.0, slope_deg),
+            body_friction=mu,
+            ground_friction=mu,
+            log_interval=0.0,
+        )
+        .with_gripper("spine")
+        .replace(holding_force=0.5, pull_off=0.5, shear=0.5)
+    )
+    result = gw.simulate(scenario, backend=backend)
+    g = np.asarray(scenario.gravity_terrain)
+    down = g * [1.0, 1.0, 0.0] / np.hypot(g[0], g[1])  # down the slope, in the plane
+    return result, result.time, result.q[:, :3] @ down
+
+
+@pytest.mark.filterwarnings("ignore:kp = kd = 0")  # limp joints, on purpose
+@pytest.mark.parametrize(
+    ("slope", "mu", "backend"),
+    [
+        (35.0, 0.8, "native"),  # below the friction angle, atan 0.8 = 38.7 deg: it stays
+        (45.0, 0.8, "native"),
+        (30.0, 0.3, "native"),
+        (45.0, 0.8, "python"),
+    ],
+)
+def test_a_limp_robot_on_a_slope_obeys_coulomb(slope, mu, backend):
+    """Lying on its belly and feet, the robot sticks below the friction angle and slides
+    at g (sin a - mu cos a) above it, within 2 %: the free grippers feel the bodies'
+    friction (without it they slide on the rock and drag the robot: 1.99 m/s^2 at
+    45 deg, 2.64 at 30 deg with mu = 0.3, and 0.25 m/s at 35 deg)."""
+    a = math.radians(slope)
+    expected = G * (math.sin(a) - mu * math.cos(a))
+    seconds = 1.2 if backend == "python" else 2.0
+    result, t, x = slope_run(slope, mu, backend, seconds)
+    feet = result.gripper_force[t > 0.6][:, :, 2].sum(axis=1)
+    assert feet.mean() > 0.05 * result.body_force[t > 0.6, 2].mean()  # the feet bear load
+    if expected <= 0.0:
+        late = t > t[-1] - 0.5
+        assert np.ptp(x[late]) < 1e-3  # at rest: under a millimetre in half a second
+        return
+    window = (t > 0.6) & (t <= seconds)
+    acceleration = 2.0 * np.polyfit(t[window], x[window], 2)[0]
+    assert acceleration == pytest.approx(expected, rel=0.02)

@@ -166,6 +166,20 @@ def leaves(replay: Replay, result, scenario: Scenario) -> None:
     assert x0 <= result.q[-2, 0] <= x1 and y0 <= result.q[-2, 1] <= y1
 
 
+def rubs(replay: Replay, result, scenario: Scenario) -> None:
+    """The scraping swings with the rock's friction: it acts on the swinging grippers
+    the ground pushes (the oracle adds it step by step), along the surface."""
+    assert replay.rubbed > 100
+    free = (replay.states != ATTACHED) & (np.linalg.norm(replay.forces, axis=2) > 0)
+    normals = make_terrain(scenario).normal(
+        replay.positions[free][:, 0], replay.positions[free][:, 1]
+    )
+    forces = replay.forces[free]
+    along = np.einsum("ij,ij->i", forces, normals)
+    shear = np.linalg.norm(forces - along[:, None] * normals, axis=1)
+    assert shear.max() > 0.05 and np.all(shear <= scenario.ground_friction * along + 1e-12)
+
+
 def stops(replay: Replay, result, scenario: Scenario) -> None:
     ((k, _),) = _events(replay, "floating")
     assert replay.steps == k + 1
@@ -220,6 +234,12 @@ CASES: dict[str, tuple[Scenario, Callable]] = {
     "scraping_swings": (
         Scenario.paper_comparison_1("linear").replace(step_height=0.001, **EVERY_STEP),
         scrapes,
+    ),
+    "scraping_swings_with_friction": (
+        Scenario.paper_comparison_1("linear").replace(
+            step_height=0.001, cycles=1, ground_friction=0.8, **EVERY_STEP
+        ),
+        rubs,
     ),
     "stop_on_floating": (T1.replace(stop_on_floating=True), stops),
     # (the bodies pass through the rock here: the oracle does not write out their contact,

@@ -201,6 +201,10 @@ BODY_CASES = {
     "bodies_land_frictionless": Scenario.paper_comparison_2(
         period=1.0, cycles=1, body_contact=True, gravity="earth", base_height=0.05
     ).replace(body_friction=0.0, **PHYSICAL_GROUND),
+    # the rock's friction on the free grippers too (the fallen robot's feet stick and slide)
+    "bodies_and_feet_land_earth": Scenario.paper_comparison_2(
+        period=1.0, cycles=1, body_contact=True, gravity="earth", base_height=0.05
+    ).replace(ground_friction=0.8),
 }
 
 
@@ -254,6 +258,9 @@ def test_the_kernel_keeps_the_body_anchors_as_python_does(kernel, robot):
         rows = slice(k, k + done["python"][0])
         np.testing.assert_array_equal(n.touch.sticking, p.touch.sticking, err_msg=str(k))
         np.testing.assert_allclose(n.touch.anchors, p.touch.anchors, rtol=0, atol=Q_ATOL)
+        # the free grippers' stick state on the rock (the ground's friction)
+        np.testing.assert_array_equal(n.feet.sticking, p.feet.sticking, err_msg=str(k))
+        np.testing.assert_allclose(n.feet.anchors, p.feet.anchors, rtol=0, atol=Q_ATOL)
         np.testing.assert_allclose(n.q, p.q, rtol=0, atol=Q_ATOL)
         np.testing.assert_array_equal(n.block_deep[rows], p.block_deep[rows])
         np.testing.assert_array_equal(n.block_touch[rows], p.block_touch[rows])

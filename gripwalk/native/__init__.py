@@ -74,7 +74,7 @@ SOURCES = (SOURCE, TARGETS_SOURCE, MARGINS_SOURCE)
 #: The headers the sources include (hashed into the cache key with them).
 HEADERS = (Path(__file__).with_name("aba.hpp"), Path(__file__).with_name("record.hpp"))
 #: Must match ``gw_abi_version`` in step.cpp.
-ABI_VERSION = 13
+ABI_VERSION = 14
 #: Must match ``gw_targets_version`` in targets.cpp.
 TARGETS_VERSION = 4
 #: Must match ``gw_margins_version`` in margins.cpp.
@@ -322,6 +322,8 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.gw_set_bodies.restype = c_int
     lib.gw_set_bodies.argtypes = [ctypes.c_void_p, c_int, _I, _D, _D, _I, c_int, c_int, _I, _D]
     lib.gw_set_bodies.argtypes += [c_double] * 3
+    lib.gw_set_feet.restype = c_int
+    lib.gw_set_feet.argtypes = [ctypes.c_void_p, c_double, _D, _B]
     lib.gw_set_grip.restype = c_int
     lib.gw_set_grip.argtypes = [ctypes.c_void_p, c_int] + [c_double] * 4 + [_D]
     lib.gw_set_record.restype = c_int
@@ -634,6 +636,35 @@ class NativeModel:
             raise NativeError(
                 f"the native kernel rejected the terrain: {self._lib.gw_last_error()!r}"
             )
+
+    def set_feet(self, friction: float, feet=None) -> None:
+        """The rock's friction ``mu`` on the grippers that hold nothing where the ground
+        pushes them, in :meth:`run` (0: none), with ``feet`` (a
+        :class:`gripwalk.contact.FootContacts`) whose stick anchors and sticking the
+        kernel reads and updates in place after each step (its arrays must outlive the
+        kernel's use)."""
+        if friction > 0.0:
+            if feet is None:
+                raise NativeError("the rock's friction on the grippers needs their FootContacts")
+            anchors, sticking = feet.anchors, feet.sticking
+            if not (
+                anchors.dtype == np.float64
+                and anchors.flags.c_contiguous
+                and anchors.shape == (self.n_frames, 3)
+                and sticking.dtype == np.bool_
+                and sticking.flags.c_contiguous
+                and sticking.shape == (self.n_frames,)
+            ):
+                raise NativeError("FootContacts' arrays must be (n, 3) float64 and (n,) bool")
+            self._feet = feet  # the kernel holds its arrays
+            code = self._lib.gw_set_feet(
+                self._handle, float(friction), _ptr(anchors), _ptr(sticking, _B)
+            )
+        else:
+            self._feet = None
+            code = self._lib.gw_set_feet(self._handle, 0.0, None, None)
+        if code != 0:
+            raise NativeError(f"gw_set_feet failed: {self._lib.gw_last_error()!r}")
 
     def set_grip(
         self, rule: str, limits=(0.0, 0.0, None), normals=None, holding_force: float = 1.0

@@ -5,7 +5,8 @@
 //   gripper positions and linear velocities (from ABA's first pass, aba.hpp)
 //   -> Eq. (2) forces masked by `held`, the ground's push on the others (when a
 //      terrain is set and `ground` is 1: gripwalk.contact.ground_force), or on every
-//      gripper (`ground` 2: ContactModel.ground_under_grip)
+//      gripper (`ground` 2: ContactModel.ground_under_grip), with the rock's friction
+//      on the free ones (gw_set_feet: coulomb_friction, their stick anchors committed)
 //   -> the bodies' contact with the rock (when gw_set_bodies was called and `bodies`
 //      is 1: gripwalk.bodies.BodyTouch.generalised, its stick anchors committed)
 //   -> PD torques (Eq. 5, optional clip)
@@ -151,19 +152,52 @@ double bicubic(const Surface& g, double x, double y, int dx, int dy) {
   return out;
 }
 
+inline double dot3(const Vec3& a, const Vec3& b) {
+  return a.x() * b.x() + a.y() * b.y() + a.z() * b.z();
+}
+
+// The rock's stick-slip Coulomb friction at a touching point (gripwalk.contact.
+// coulomb_friction, same operations in the same order): the tangential force of the
+// spring k and damper c from the anchor `keep` (the point itself where the contact
+// begins: not `sticking`), clipped at mu * push; `keep` is set to the anchor after
+// this state (it follows a slide).
+inline Vec3 coulomb_friction(const Vec3& point, const Vec3& vel, const Vec3& normal,
+                             double push, bool sticking, Vec3& keep, double k, double c,
+                             double mu) {
+  if (!sticking) keep = point;
+  const double speed_n = dot3(vel, normal);
+  Vec3 gap = point - keep;
+  const double along = dot3(gap, normal);
+  gap -= along * normal;
+  const Vec3 slide = vel - speed_n * normal;
+  Vec3 tangential = (-k) * gap - c * slide;
+  const double size = std::sqrt(dot3(tangential, tangential));
+  const double limit = mu * push;
+  if (size > limit) {
+    const double s = limit / (size > 0.0 ? size : 1.0);
+    tangential = tangential * s;
+    keep = k > 0.0 ? Vec3(point + tangential / k) : point;  // the anchor follows a slide
+  }
+  return tangential;
+}
+
 // The ground's push on a gripper (gripwalk.contact.ground_force) at p, whose ground
 // height h is above it (h - p.z > 0: the depth along the normal is positive too):
-// added to f.
-void add_ground_force(const Surface& g, const Vec3& p, const Vec3& vel, double h, Vec3& f) {
+// added to f. Returns the push's normal component (ContactModel._friction's `along`;
+// 0 where it does not push) and sets n to the ground's normal there.
+double add_ground_force(const Surface& g, const Vec3& p, const Vec3& vel, double h, Vec3& f,
+                        Vec3& n) {
   const double hx = bicubic(g, p.x(), p.y(), 1, 0);
   const double hy = bicubic(g, p.x(), p.y(), 0, 1);
   const double scale = 1.0 / std::sqrt(hx * hx + hy * hy + 1.0);
-  const Vec3 n(-hx * scale, -hy * scale, scale);
+  n = Vec3(-hx * scale, -hy * scale, scale);
   const double depth = (h - p.z()) * n.z();
-  if (!(depth > 0.0)) return;
+  if (!(depth > 0.0)) return 0.0;
   const double speed = vel.x() * n.x() + vel.y() * n.y() + vel.z() * n.z();
   const double push = std::max(g.K * depth - g.D * speed, 0.0);
-  f += push * n;
+  const Vec3 force = push * n;
+  f += force;
+  return dot3(force, n);
 }
 
 inline bool inside(const Surface& g, double x, double y) {
@@ -368,13 +402,22 @@ struct Kernel {
   std::vector<double> use;  // per gripper: its grip use this step (with a record)
   std::vector<Vec3> p, vel;  // per gripper: its position and velocity this step
   bool damped;        // whether any joint has viscous damping (model.damping)
+  // the rock's friction on the free grippers (gw_set_feet): mu, and the stick anchors
+  // (n_frames, 3) and sticking (n_frames) that stay the caller's (updated in place
+  // after each step); this step's, staged until the step is kept
+  double foot_mu = 0.0;
+  double* foot_anchors = nullptr;
+  unsigned char* foot_sticking = nullptr;
+  std::vector<Vec3> foot_keep;
+  std::vector<unsigned char> foot_touch;
 
   explicit Kernel(const Model& m, const std::vector<FrameIndex>& f)
       : model(m), data(m), aba(m), frames(f), fext(m.njoints, Force::Zero()),
         gen(Eigen::VectorXd::Zero(m.nv)),
         dq(Eigen::VectorXd::Zero(m.nv)), q_next(Eigen::VectorXd::Zero(m.nq)),
         damped((m.damping.array() != 0.0).any()), use(f.size(), 0.0),
-        p(f.size(), Vec3::Zero()), vel(f.size(), Vec3::Zero()) {
+        p(f.size(), Vec3::Zero()), vel(f.size(), Vec3::Zero()),
+        foot_keep(f.size(), Vec3::Zero()), foot_touch(f.size(), 0) {
     for (std::size_t i = 0; i < frames.size(); ++i) {
       jacobians.emplace_back(Jac::Zero(6, m.nv));
       frame_joint.push_back(model.frames[frames[i]].parentJoint);
@@ -471,23 +514,8 @@ bool body_contact(Kernel& k, double* anchors, unsigned char* sticking, double* t
       double* anchor = anchors + 3 * static_cast<std::size_t>(row);
       Vec3 keep = sticking[row] ? Vec3(anchor[0], anchor[1], anchor[2]) : point;
       Vec3 f = push * normal;
-      if (b.mu != 0.0) {
-        Vec3 gap = point - keep;
-        const double along = gap.x() * normal.x() + gap.y() * normal.y() + gap.z() * normal.z();
-        gap -= along * normal;
-        const Vec3 slide = vel - speed_n * normal;
-        Vec3 tangential = (-b.k) * gap - b.c * slide;
-        const double size = std::sqrt(tangential.x() * tangential.x() +
-                                      tangential.y() * tangential.y() +
-                                      tangential.z() * tangential.z());
-        const double limit = b.mu * push;
-        if (size > limit) {
-          const double s = limit / (size > 0.0 ? size : 1.0);
-          tangential = tangential * s;
-          keep = point + tangential / b.k;  // the anchor follows a sliding contact
-        }
-        f += tangential;
-      }
+      if (b.mu != 0.0)
+        f += coulomb_friction(point, vel, normal, push, sticking[row] != 0, keep, b.k, b.c, b.mu);
       anchor[0] = keep.x();
       anchor[1] = keep.y();
       anchor[2] = keep.z();
@@ -522,7 +550,7 @@ thread_local std::string last_error;
 // The message of the last failed call in this thread (empty if none).
 GW_API const char* gw_last_error() { return last_error.c_str(); }
 
-GW_API int gw_abi_version() { return 13; }
+GW_API int gw_abi_version() { return 14; }
 
 // A model from its joints (in Pinocchio's order, the universe excluded) and its
 // gripper frames. Joint types: 0 free flyer, 1 RX, 2 RY, 3 RZ, 4 revolute about
@@ -693,6 +721,22 @@ GW_API int gw_set_bodies(void* handle, int n, const int* joints, const double* c
   b.touching.assign(n, 0);
   b.set = true;
   kernel.bodies = std::move(b);
+  return 0;
+}
+
+// The rock's friction on the grippers that hold nothing where the ground pushes them
+// (gripwalk.contact.ContactModel.add_ground_push): its coefficient mu (0: none), and
+// the stick anchors (n_frames, 3) and sticking (n_frames) of gripwalk.contact.
+// FootContacts, which stay the caller's and are read and updated after each step.
+GW_API int gw_set_feet(void* handle, double mu, double* anchors, unsigned char* sticking) {
+  Kernel& k = *static_cast<Kernel*>(handle);
+  if (!(mu >= 0.0) || (mu > 0.0 && (anchors == nullptr || sticking == nullptr))) {
+    last_error = "gw_set_feet: mu must be >= 0, with the anchors and sticking for mu > 0";
+    return -1;
+  }
+  k.foot_mu = mu;
+  k.foot_anchors = anchors;
+  k.foot_sticking = sticking;
   return 0;
 }
 
@@ -872,7 +916,8 @@ GW_API int gw_aba(void* handle, const double* q, const double* v, const double* 
 // q and v; anchor (n_frames, 3) the springs' rest points; held (n_frames) 1.0 or
 // 0.0. limit <= 0 means no torque limit. ground 1: the grippers that hold nothing
 // feel the ground's push, 2: every gripper does (gw_set_ground must have been
-// called). bodies 1: the bodies' contact (gw_set_bodies must have been called), its
+// called); the free ones its friction too, with gw_set_feet's mu > 0 (their stick
+// anchors updated in place after each step). bodies 1: the bodies' contact (gw_set_bodies must have been called), its
 // state sphere_anchors (n_spheres, 3) and sticking (n_spheres) updated in place
 // after each step, each step's total force, largest depth, deepest sphere and
 // touching bodies to body_out[s] (3), depth_out[s], deep_out[s], touch_out[s]
@@ -920,6 +965,7 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
     const bool terrain = g.set;
     const bool push = ground != 0 && terrain;
     const bool every = ground == 2;
+    const bool foot_friction = push && k.foot_mu > 0.0;
     const bool touching = bodies != 0 && k.bodies.set && terrain;
     const int n_bodies = k.bodies.n_bodies;
     const double below_none = -std::numeric_limits<double>::infinity();
@@ -988,13 +1034,25 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
           f = Eigen::Map<const Vec3>(parts.forces + 3 * i);
           if (parts.grip_kind == 1) f *= held[i];
         }
-        // how far below the ground (Terrain.depth_below), and the ground's push there
+        // how far below the ground (Terrain.depth_below), the ground's push there and
+        // the rock's friction on a free gripper that it pushes
         double below = below_none;
+        k.foot_touch[i] = 0;
         if (terrain && inside(g, p.x(), p.y()) && p.z() < ceiling(g, p.x(), p.y())) {
           const double h = bicubic(g, p.x(), p.y(), 0, 0);
           below = h - p.z();
-          if (push && parts.grip_kind != 2 && (every || held[i] == 0.0) && below > 0.0)
-            add_ground_force(g, p, vel, h, f);
+          if (push && parts.grip_kind != 2 && (every || held[i] == 0.0) && below > 0.0) {
+            Vec3 n;
+            const double along = add_ground_force(g, p, vel, h, f, n);
+            if (foot_friction && held[i] == 0.0 && along > 0.0) {
+              const double* a = k.foot_anchors + 3 * i;
+              Vec3& keep = k.foot_keep[i];
+              keep = Vec3(a[0], a[1], a[2]);
+              f += coulomb_friction(p, vel, n, along, k.foot_sticking[i] != 0, keep, g.K, g.D,
+                                    k.foot_mu);
+              k.foot_touch[i] = 1;
+            }
+          }
         }
         gap[i] = below;
         Eigen::Map<Vec3>(frc + 3 * i) = f;
@@ -1048,8 +1106,14 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
           gen[jv[j]] = t;
         }
       }
-      // the step's statistics and the forces on their bodies (after the parts: a step
-      // that a part stops leaves no trace)
+      // the step's statistics, the free grippers' stick anchors and the forces on their
+      // bodies (after the parts: a step that a part stops leaves no trace)
+      if (foot_friction) {
+        for (int i = 0; i < nf; ++i) {
+          k.foot_sticking[i] = k.foot_touch[i];
+          if (k.foot_touch[i]) Eigen::Map<Vec3>(k.foot_anchors + 3 * i) = k.foot_keep[i];
+        }
+      }
       for (int i = 0; i < nf; ++i) {
         const Vec3 f = Eigen::Map<const Vec3>(frc + 3 * i);
         if (recording)

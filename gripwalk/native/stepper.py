@@ -111,6 +111,9 @@ class NativeStepper:
         # the terrain: the grippers' depths below it, the bodies' ground, the push
         gains = gripper.ground_gains() if built_in else (0.0, 0.0)
         self.kernel.set_ground(run.terrain, *gains)
+        # the rock's friction on the free grippers: the kernel updates run.feet in place
+        friction = float(gripper.ground_friction) if self.ground else 0.0
+        self.kernel.set_feet(friction, run.feet)
         self.bodies = None
         if touch is not None:
             self.kernel.set_bodies(touch.spheres, touch.law, run.terrain)
