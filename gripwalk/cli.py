@@ -32,8 +32,10 @@ def _command_modules():
     return [module for module in modules if hasattr(module, "NAME")]
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of the ``gripwalk`` command."""
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser of the ``gripwalk`` command: every command's options, or
+    those of the command ``only`` (the others then list their names and help only:
+    what ``gripwalk --help`` shows, with no scenario to load)."""
     parser = argparse.ArgumentParser(
         prog="gripwalk",
         description="Simulate ground-gripping legged robots walking on small bodies.",
@@ -42,26 +44,74 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for module in sorted(_command_modules(), key=lambda m: getattr(m, "ORDER", 50)):
         command = sub.add_parser(module.NAME, help=module.HELP, description=module.HELP)
-        module.add_arguments(command)
+        if only is None or only == module.NAME:
+            module.add_arguments(command)
         command.set_defaults(func=module.run)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    # the command's own options only (the first word that is not an option)
+    command = next((word for word in argv if not word.startswith("-")), "")
+    parser = build_parser(only=command)
+    args = parser.parse_args(negative_values(parser, argv))
     with warnings.catch_warnings():
         warnings.showwarning = _one_line_warning
         return _run(args)
 
 
+def negative_values(parser: argparse.ArgumentParser, argv: list[str]) -> list[str]:
+    """``--dt -1e-4`` as ``--dt=-1e-4``: a negative number after an option that takes a
+    value is that value (argparse reads ``-1e-4`` as an unknown option), so that the
+    option's own check refuses it with its one line."""
+    options: dict[str, argparse.Action] = {}
+    for action in _all_actions(parser):
+        for name in action.option_strings:
+            options[name] = action
+    out: list[str] = []
+    for token in argv:
+        previous = out[-1] if out else ""
+        action = options.get(previous)
+        if (
+            action is not None
+            and action.nargs is None
+            and action.type is not None
+            and token.startswith("-")
+            and _is_number(token)
+        ):
+            out[-1] = f"{previous}={token}"
+            continue
+        out.append(token)
+    return out
+
+
+def _all_actions(parser: argparse.ArgumentParser):
+    """Every action of a parser and of its sub-commands' parsers."""
+    for action in parser._actions:
+        yield action
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                yield from _all_actions(sub)
+
+
+def _is_number(token: str) -> bool:
+    try:
+        float(token)
+    except ValueError:
+        return False
+    return True
+
+
 def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    """gripwalk's own warnings as one line on stderr, without the source line."""
+    """Every warning as one line on stderr, without the source line: gripwalk's own as
+    ``gripwalk: warning: ...``, another library's with its category."""
     if issubclass(category, GripwalkWarning):
         print(f"gripwalk: warning: {message}", file=sys.stderr, flush=True)
     else:
-        sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
+        text = " ".join(str(message).split())
+        print(f"gripwalk: warning: {category.__name__}: {text}", file=sys.stderr, flush=True)
 
 
 def _run(args: argparse.Namespace) -> int:

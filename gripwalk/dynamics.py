@@ -17,9 +17,11 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-import pinocchio as pin
 
 from gripwalk.errors import ConfigurationError
+from gripwalk.lazy import lazy_module
+
+pin = lazy_module("pinocchio")
 
 #: Named gravity vectors [m/s^2], world frame (z up), with their sources.
 GRAVITY_PRESETS: dict[str, tuple[float, float, float]] = {
@@ -143,8 +145,9 @@ class FloatingDynamics:
         model, data = self.model, self.data
         pin.computeJointJacobians(model, data, q)
         jacobian, placement = pin.getFrameJacobian, pin.updateFramePlacement
+        lwa = pin.LOCAL_WORLD_ALIGNED
         for frame_id, rows, position in self._rows:
-            rows[:] = jacobian(model, data, frame_id, _LWA)[:3]
+            rows[:] = jacobian(model, data, frame_id, lwa)[:3]
             position[:] = placement(model, data, frame_id).translation
         np.dot(self.jacobian, v, out=self._velocities_flat)
 
@@ -183,9 +186,6 @@ class FloatingDynamics:
         if self.damped:
             generalised = generalised - self.damping * v
         return pin.aba(self.model, self.data, q, v, generalised)
-
-
-_LWA = pin.LOCAL_WORLD_ALIGNED
 
 
 StateDerivative = Callable[[np.ndarray, np.ndarray], np.ndarray]

@@ -7,11 +7,17 @@ are also ``ValueError`` so that generic code that expects one still works.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import numbers
+import os
+import tempfile
 from collections.abc import Sequence
 
-import numpy as np
+from gripwalk.lazy import lazy_module
+
+# numpy on first use: `gripwalk --help` loads none of it
+np = lazy_module("numpy")
 
 
 class GripwalkError(Exception):
@@ -94,6 +100,30 @@ class ResultFileError(GripwalkError):
 class OutputError(GripwalkError):
     """An output file could not be written after the work was done (the message says
     where a copy was saved instead)."""
+
+
+@contextlib.contextmanager
+def native_stderr():
+    """Capture what compiled code writes to the process's stderr (file descriptor 2:
+    urdfdom's "Error: ... at line ..." lines) while the block runs; yields the list of
+    its non-blank lines, filled when the block ends (an error raised in the block is
+    raised after). Python's own ``sys.stderr`` is not touched."""
+    lines: list[str] = []
+    try:
+        saved = os.dup(2)
+    except OSError:  # no stderr to capture
+        yield lines
+        return
+    with tempfile.TemporaryFile(mode="w+b") as sink:
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield lines
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            text = sink.read().decode("utf-8", "replace")
+            lines.extend(line for line in text.splitlines() if line.strip())
 
 
 def require(condition: bool, message: str) -> None:

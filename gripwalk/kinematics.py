@@ -23,9 +23,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 
 from gripwalk.errors import ModelError, UnreachableTargetError
+from gripwalk.lazy import lazy_module
+
+pin = lazy_module("pinocchio")
 
 _AXIS_TOL = 1e-9
 

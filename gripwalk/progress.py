@@ -73,6 +73,57 @@ def run_progress(scenario: Any, wanted: bool | None, stream: TextIO | None = Non
     return RunProgress(scenario, wanted, stream)
 
 
+class LineProgress:
+    """The progress of a few long stages where no one watches a bar (a log file, a
+    pipe): one line per finished stage, ``desc: postfix done (n/total unit, 4 s)``.
+    It takes tqdm's calls that :func:`stage_progress`'s users make."""
+
+    def __init__(self, total: float, desc: str, unit: str, stream: TextIO) -> None:
+        import time
+
+        self.total, self.desc, self.unit, self.stream = total, desc, unit, stream
+        self.n = 0.0
+        self.postfix = ""
+        self._clock = time.monotonic
+        self._start = self._clock()
+
+    def set_postfix_str(self, text: str = "", refresh: bool = True) -> None:
+        self.postfix = text
+
+    def update(self, n: float = 1) -> None:
+        self.n += n
+        what = f"{self.postfix} done" if self.postfix else "done"
+        took = self._clock() - self._start
+        print(
+            f"{self.desc}: {what} ({self.n:g}/{self.total:g} {self.unit}, {took:.0f} s)",
+            file=self.stream,
+            flush=True,
+        )
+
+    def close(self) -> None:
+        pass
+
+    def __enter__(self) -> LineProgress:
+        return self
+
+    def __exit__(self, *exc_info: Any) -> None:
+        self.close()
+
+
+def stage_progress(
+    total: float, desc: str, unit: str, enabled: bool = True, stream: TextIO | None = None, **bar
+):
+    """The progress of a few long stages: a tqdm bar on a terminal (``bar``: more of
+    tqdm's arguments), one line per stage elsewhere (:class:`LineProgress`), nothing
+    when not ``enabled``."""
+    stream = stream if stream is not None else sys.stderr
+    if enabled and not _is_terminal(stream):
+        return LineProgress(total, desc, unit, stream)
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit=unit, disable=not enabled, file=stream, **bar)
+
+
 def _is_terminal(stream: TextIO) -> bool:
     try:
         return bool(stream.isatty())

@@ -23,10 +23,10 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 
-from gripwalk.errors import ModelError
+from gripwalk.errors import GripwalkWarning, ModelError, native_stderr
 from gripwalk.kinematics import AnalyticLegIK, LegIK, NumericLegIK
+from gripwalk.lazy import lazy_module
 from gripwalk.legs import (
     IK_CHOICES,
     LEG_LABELS,
@@ -43,6 +43,8 @@ from gripwalk.legs import (
     solo12_mapping,
     solo12_urdf_path,
 )
+
+pin = lazy_module("pinocchio")
 
 N_LEGS = 4
 URDF_NAME = "gripwalk_quadruped.urdf"
@@ -321,10 +323,16 @@ def _build(urdf: Path, mapping: LegMapping, ik: str) -> tuple[pin.Model, tuple[L
         ModelError: as :func:`load_robot`.
     """
     try:
-        model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
+        # urdfdom's own lines (C++'s stderr) go into the one line of the error
+        with native_stderr() as said:
+            model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
     except (RuntimeError, ValueError, OSError) as exc:
+        why = [line.split(":", 1)[1].strip() for line in said if line.startswith("Error:")]
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise ModelError(f"robot description {urdf}: not a valid URDF ({first})") from None
+        reason = why[0] if why else first
+        raise ModelError(f"robot description {urdf}: not a valid URDF ({reason})") from None
+    for line in said:  # a warning of the parser's, as one line of gripwalk's
+        warnings.warn(f"robot description {urdf}: {line.strip()}", GripwalkWarning, stacklevel=2)
     model = continuous_as_revolute(model)
     found = tuple(_find_leg(model, spec, urdf, mapping, ik) for spec in mapping.legs)
     _check_no_other_joints(model, found, urdf, mapping)

@@ -83,13 +83,53 @@ def test_usage_error_exits_2():
     assert "invalid float value" in out.stderr
 
 
-def test_divergence_exits_1(tmp_path):
-    out = run_cli(
-        "simulate", *SHORT, "--kp", "1e5", "--dt", "2e-3", "--out", str(tmp_path / "x.npz")
-    )
+def test_divergence_exits_1_in_one_line_and_keeps_the_partial_result(tmp_path):
+    path = tmp_path / "x.npz"
+    out = run_cli("simulate", *SHORT, "--kp", "1e5", "--dt", "2e-3", "--out", str(path))
     assert out.returncode == 1, out.stderr
     assert "diverged" in out.stderr and "smaller time step" in out.stderr
-    assert "Traceback" not in out.stderr
+    assert "Traceback" not in out.stderr and "np.float64" not in out.stderr
+    assert out.stderr.count("\n") == 1  # one line
+    # the steps before the divergence, in the result file the line names
+    assert f"the result up to here is written to {path}" in out.stderr
+    partial = SimulationResult.load(path)
+    assert 0 < partial.time[-1] < 1.0
+
+
+def test_a_negative_number_is_read_as_the_options_value_and_refused():
+    out = run_cli("simulate", "--dt", "-1e-4")
+    assert out.returncode == 2
+    assert out.stderr == "gripwalk: error: dt must be a finite number > 0 [s], got -0.0001\n"
+
+
+def test_a_broken_urdf_is_one_line_without_the_parsers_own(tmp_path):
+    urdf = tmp_path / "broken.urdf"
+    urdf.write_text(
+        '<robot name="x"><link name="a"/><joint name="j" type="revolute">'
+        '<parent link="a"/><child link="b"/></joint></robot>'
+    )
+    out = run_cli("simulate", "--urdf", str(urdf))
+    assert out.returncode == 2
+    assert out.stderr.count("\n") == 1, out.stderr
+    assert out.stderr.startswith(f"gripwalk: error: robot description {urdf}: not a valid URDF")
+    assert "does not specify limits" in out.stderr  # urdfdom's reason, in gripwalk's line
+
+
+def test_every_warning_is_one_line(capsys):
+    import warnings
+
+    from gripwalk.cli import _one_line_warning
+    from gripwalk.errors import GripwalkWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("always")
+        warnings.showwarning = _one_line_warning
+        warnings.warn("the joints are limp", GripwalkWarning, stacklevel=1)
+        warnings.warn("invalid value\nencountered in divide", RuntimeWarning, stacklevel=1)
+    assert capsys.readouterr().err.splitlines() == [
+        "gripwalk: warning: the joints are limp",
+        "gripwalk: warning: RuntimeWarning: invalid value encountered in divide",
+    ]
 
 
 def test_backends_give_the_same_summary(tmp_path, capsys):

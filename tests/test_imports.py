@@ -168,3 +168,30 @@ def test_the_package_and_the_command_line_start_without_scipy_interpolate_or_mat
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().splitlines()[-1] == "False False"
+
+
+def test_help_loads_neither_numpy_nor_pinocchio_and_a_refused_flag_no_pinocchio():
+    """``gripwalk --help`` lists the commands without numpy (0.1 s) or Pinocchio (0.2 s),
+    and a refused flag of ``simulate`` builds its options (the scenario's fields) without
+    Pinocchio: they load on first use (:mod:`gripwalk.lazy`)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\nfrom gripwalk import cli\n"
+        "try:\n    cli.main({argv!r})\nexcept SystemExit:\n    pass\n"
+        "print('numpy.linalg' in sys.modules, 'pinocchio.pinocchio_pywrap_default' in sys.modules)"
+    )
+    said = {}
+    for argv in (["--help"], ["simulate", "--perod", "2"]):
+        out = subprocess.run(
+            [sys.executable, "-c", code.format(argv=argv)], capture_output=True, text=True
+        )
+        assert out.returncode == 0, out.stderr
+        said[argv[0]] = out.stdout.strip().splitlines()[-1]
+    assert said["--help"] == "False False"
+    assert said["simulate"].endswith(" False")
+    # and a simulation loads Pinocchio as it needs it
+    import gripwalk as gw
+
+    assert gw.load_robot().model.nv == 18

@@ -73,3 +73,43 @@ def test_a_run_of_more_than_ten_million_steps_says_so_before_it_starts(tmp_path)
         "gripwalk: warning: dt = 1e-07 s makes 82,500,000 steps of simulation (more than "
         "10,000,000: minutes to hours of computing); the presets use dt = 0.0002 s"
     )
+
+
+def test_stages_in_a_log_are_one_line_each_and_a_bar_on_a_terminal():
+    """`make demo` into a log file: one line per finished run, not a redrawn bar."""
+    import dataclasses
+
+    from gripwalk.progress import stage_progress
+    from gripwalk.studies.comparisons import paper_runs, run_comparisons
+
+    log = io.StringIO()
+    with stage_progress(3.0, "stages", "s", True, log) as progress:
+        for name in ("a", "b", "c"):
+            progress.set_postfix_str(name, refresh=False)
+            progress.update(1.0)
+    lines = log.getvalue().splitlines()
+    assert [line.split(" (")[0] for line in lines] == [f"stages: {n} done" for n in "abc"]
+    assert lines[-1].startswith("stages: c done (3/3 s, ")
+    assert "\r" not in log.getvalue()
+    quiet = io.StringIO()
+    with stage_progress(3.0, "stages", "s", False, quiet) as progress:
+        progress.update(1.0)
+    assert quiet.getvalue() == ""
+    terminal = Terminal()
+    with stage_progress(3.0, "stages", "s", True, terminal) as progress:
+        assert hasattr(progress, "format_dict")  # tqdm's
+    # the paper comparisons print one line per run into a log (stderr is not a terminal)
+    runs = [
+        dataclasses.replace(run, scenario=run.scenario.replace(cycles=1, settle_time=0.0, dt=1e-3))
+        for run in paper_runs()[:2]
+    ]
+    err = io.StringIO()
+    saved, sys.stderr = sys.stderr, err
+    try:
+        run_comparisons(runs, workers=1)
+    finally:
+        sys.stderr = saved
+    said = err.getvalue().splitlines()
+    assert [line.split(" (")[0] for line in said] == [
+        f"paper comparisons: {run.key} done" for run in runs
+    ]

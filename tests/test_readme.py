@@ -1,29 +1,44 @@
-"""The README's tour runs as written (its Python blocks, in order, in one namespace)."""
+"""The README's code runs as written: each of its Python blocks on its own (its imports
+included), in a fresh namespace and an empty folder, as a reader pastes it."""
 
 from __future__ import annotations
 
 import re
+import sys
+import types
 from pathlib import Path
+
+import pytest
 
 README = Path(__file__).resolve().parent.parent / "README.md"
 
 
-def _tour_blocks() -> list[str]:
-    text = README.read_text()
-    tour = text.split("## A short tour", 1)[1].split("\n## ", 1)[0]
-    return re.findall(r"```python\n(.*?)```", tour, flags=re.S)
+def _blocks() -> list[str]:
+    return re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
 
 
-def test_the_tour_runs(tmp_path, monkeypatch):
-    blocks = _tour_blocks()
-    assert len(blocks) >= 2, "the tour lost its examples"
-    monkeypatch.chdir(tmp_path)  # it writes run.npz
-    namespace: dict = {}
-    for block in blocks:
-        exec(compile(block, str(README), "exec"), namespace)  # noqa: S102
-    assert (tmp_path / "run.npz").is_file()
-    # the last block's run: its own parts in the kernel's loop, where there is a kernel
+def test_the_readme_has_its_examples():
+    blocks = _blocks()
+    assert len(blocks) >= 3, "the README lost its examples"
+    tour = README.read_text().split("## A short tour", 1)[1].split("\n## ", 1)[0]
+    assert len(re.findall(r"```python\n", tour)) >= 2
+
+
+@pytest.mark.parametrize("index", range(len(_blocks())))
+def test_each_block_runs_on_its_own(index, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # what a block writes (run.npz, sweep.csv) goes here
+    module = types.ModuleType(f"readme_block_{index + 1}")  # a module, as a pasted script
+    monkeypatch.setitem(sys.modules, module.__name__, module)  # (dataclasses look it up)
+    namespace = module.__dict__
+    block = _blocks()[index]
+    exec(compile(block, f"{README}, Python block {index + 1}", "exec"), namespace)  # noqa: S102
     from gripwalk import native
 
-    assert namespace["res"].backend == ("native" if native.available() else "python")
-    assert namespace["robot"].model.nv == 18
+    backend = "native" if native.available() else "python"
+    if "res.save(" in block:
+        assert (tmp_path / "run.npz").is_file()
+        assert namespace["robot"].model.nv == 18
+    if "FrictionGripper" in block:  # its own parts, in the kernel's loop where there is one
+        assert namespace["res"].backend == backend
+    if "sweep(" in block:
+        assert (tmp_path / "sweep.csv").is_file() and len(namespace["table"]) == 9

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
+from gripwalk.lazy import lazy_module
+
+np = lazy_module("numpy")  # on first use: `gripwalk --help` loads none of it
 
 NAME = "info"
 HELP = "summarise the robot model and its nominal stance"

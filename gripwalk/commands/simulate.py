@@ -11,6 +11,7 @@ from gripwalk.commands.options import (
     written,
 )
 from gripwalk.commands.plot import PLOT_FORMATS, add_plot_arguments, checked_plot_options
+from gripwalk.errors import OutputError, SimulationDivergedError
 
 NAME = "simulate"
 HELP = "simulate one walk and write its result file"
@@ -51,6 +52,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def kept_partial(exc: SimulationDivergedError, out) -> SimulationDivergedError:
+    """The failure of a run on the command line, its partial result written to the
+    result file: the same error, its line saying where the result went (or why not)."""
+    message = str(exc).replace("; the result up to here is in the exception's .result", "")
+    if exc.result is not None:
+        try:
+            message += "; " + written(exc.result.save, out, "--out", "the result up to here is")
+        except OutputError as error:
+            message += f"; the result up to here was not written: {error}"
+    return type(exc)(message, exc.result)
+
+
 def run(args: argparse.Namespace) -> int:
     from gripwalk.outputs import check_output
     from gripwalk.robot import load_robot
@@ -72,13 +85,16 @@ def run(args: argparse.Namespace) -> int:
         from gripwalk.progress import run_progress
 
         with run_progress(scenario, args.progress) as progress:
-            result = simulate(
-                scenario,
-                robot=robot,
-                backend=args.backend,
-                callback=progress.callback,
-                callback_interval=progress.interval or 1.0,
-            )
+            try:
+                result = simulate(
+                    scenario,
+                    robot=robot,
+                    backend=args.backend,
+                    callback=progress.callback,
+                    callback_interval=progress.interval or 1.0,
+                )
+            except SimulationDivergedError as exc:
+                raise kept_partial(exc, out) from None
     try:  # the result first: a closed pipe or a failed print must not lose it
         line = written(result.save, out, "--out", "result")
     finally:

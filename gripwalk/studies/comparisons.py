@@ -271,30 +271,31 @@ def run_comparisons(
         runs: the runs (the paper's four if None).
         workers: processes; one per CPU up to the number of runs if None; 1 runs
             everything in this process.
-        progress: show a tqdm progress bar (in simulated seconds).
+        progress: show the progress: a tqdm bar (in simulated seconds) on a terminal,
+            one line per finished run elsewhere (a log file).
         on_done: called with each run and its result as it finishes.
 
     Returns:
         The results keyed by run key, in the order of ``runs``.
     """
-    from tqdm import tqdm
+    from gripwalk.progress import stage_progress
 
     runs = list(runs) if runs is not None else paper_runs()
     workers = default_workers(len(runs)) if workers is None else max(1, int(workers))
     total = sum(r.scenario.duration + r.scenario.settle_time for r in runs)
     results: dict[str, SimulationResult] = {}
-    with tqdm(
-        total=round(total, 2),
-        unit="s sim",
-        desc="paper comparisons",
-        disable=not progress,
+    with stage_progress(
+        round(total, 2),
+        "paper comparisons",
+        "simulated s",
+        progress,
         bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} simulated s [{elapsed}<{remaining}]",
     ) as bar:
 
         def finished(run: PaperRun, result: SimulationResult) -> None:
             results[run.key] = result
+            bar.set_postfix_str(run.key, refresh=False)
             bar.update(round(run.scenario.duration + run.scenario.settle_time, 2))
-            bar.set_postfix_str(run.key)
             if on_done is not None:
                 on_done(run, result)
 
