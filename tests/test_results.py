@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -304,3 +305,102 @@ def test_the_summary_says_what_it_counts_and_the_arrays_what_they_log():
     np.testing.assert_allclose(every.gripper_force_norm.max(axis=0), s["max_force"], rtol=1e-12)
     assert every.summary()["logged_samples"] == 10001
     assert "arrays are logged every step (10001 samples)" in every.format_summary()
+
+
+# --- the file's size and its lossless packing (format version 2) ------------------------
+DATA = Path(__file__).parent / "data"
+
+
+def bits_equal(a: np.ndarray, b: np.ndarray) -> bool:
+    """The same dtype, shape and bytes (NaN payloads and the sign of zero included)."""
+    return a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+
+
+def test_round_trip_is_bit_for_bit_with_nan_inf_negative_zero_and_denormals(tmp_path):
+    result = make_result()
+    nan_payload = np.array([0x7FF8_DEAD_BEEF_0001, 0xFFF0_0000_0000_0001], np.uint64)
+    result.q[3, 0] = -0.0
+    result.v[:, 2] = -0.0
+    result.gripper_force[4, 1, :2] = nan_payload.view(np.float64)  # a quiet and a signalling NaN
+    result.torque[5, 3], result.torque[6, 3] = np.inf, -np.inf
+    result.tumble_margin[10:] = -np.inf
+    result.grip_use[:, 0] = 5e-324
+    result.body_force[:] = np.nan
+    result.acceleration_margin[:] = np.cumsum(result.acceleration_margin)  # smooth and not
+    path = result.save(tmp_path / "odd.npz")
+    loaded = SimulationResult.load(path)
+    for name in ARRAY_FIELDS:
+        assert bits_equal(getattr(loaded, name), getattr(result, name)), name
+
+
+@pytest.mark.parametrize("samples", [0, 1, 2, 9, 11, 40])
+def test_the_codec_gives_back_any_bits_at_any_length(samples):
+    """Random bit patterns (every kind of float64) and smooth columns, fewer samples
+    than the predictor's window, as many, and more."""
+    from gripwalk.results import _MAX_ORDER, _decode, _encode
+
+    rng = np.random.default_rng(samples)
+    t = np.linspace(0.0, 1.0, samples)
+    columns = np.column_stack(
+        [
+            rng.integers(0, 2**64, size=samples, dtype=np.uint64).view(np.float64),
+            np.sin(3.0 * t),
+            -np.cos(t) * 1e-300,
+            np.zeros(samples),
+            np.full(samples, -0.0),
+            t,
+        ]
+    )
+    stored, orders = _encode(columns)
+    assert stored.dtype == np.uint8 and stored.shape == (8, columns.size)
+    assert bits_equal(_decode(stored, orders, samples, _MAX_ORDER), columns)
+
+
+@pytest.fixture(scope="module")
+def one_cycle():
+    """The paper robot's default walk, one gait cycle (4.25 s, 4251 logged samples)."""
+    return gw.simulate(Scenario(cycles=1))
+
+
+def test_a_one_cycle_result_file_is_under_1_mb_and_loads_back_bit_for_bit(tmp_path, one_cycle):
+    path = one_cycle.save(tmp_path / "one_cycle.npz")
+    assert one_cycle.time.size == 4251
+    size = path.stat().st_size
+    assert size < 1_000_000, f"{size} bytes"
+    plain = tmp_path / "plain.npz"  # version 1's way: every array deflated as itself
+    np.savez_compressed(plain, **{name: getattr(one_cycle, name) for name in ARRAY_FIELDS})
+    assert size < plain.stat().st_size / 3
+    loaded = SimulationResult.load(path)
+    for name in ARRAY_FIELDS:
+        assert bits_equal(getattr(loaded, name), getattr(one_cycle, name)), name
+    assert loaded.summary() == one_cycle.summary()
+    with np.load(path) as archive:  # the logs in one member, the small integer arrays as such
+        assert sorted(archive.files) == ["gripper_state", "meta", "packed", "weakest_edge"]
+        assert json.loads(str(archive["meta"]))["version"] == 2
+
+
+def test_a_version_1_file_still_loads():
+    """tests/data/result_v1.npz was written by the version 1 save (every array as
+    itself); it loads to the arrays it holds, bit for bit."""
+    path = DATA / "result_v1.npz"
+    loaded = SimulationResult.load(path)
+    with np.load(path) as archive:
+        assert json.loads(str(archive["meta"]))["version"] == 1
+        for name in ARRAY_FIELDS:
+            assert bits_equal(getattr(loaded, name), archive[name]), name
+    assert loaded.backend == "python"
+    assert loaded.summary()["detached"] == [False, False, True, False]
+    assert loaded.scenario == Scenario.paper_comparison_1("linear").to_dict()
+
+
+def test_a_file_of_a_newer_format_version_is_refused(tmp_path, saved):
+    with np.load(saved) as archive:
+        members = {name: archive[name] for name in archive.files}
+    meta = json.loads(str(members.pop("meta")))
+    meta["version"] = 99
+    newer = tmp_path / "newer.npz"
+    np.savez_compressed(newer, meta=np.array(json.dumps(meta)), **members)
+    with pytest.raises(
+        gw.ResultFileError, match=r"newer\.npz: format version 99, written by a newer gripwalk"
+    ):
+        SimulationResult.load(newer)
