@@ -190,6 +190,53 @@ def _hex(rgb: Iterable[float]) -> int:
     return (r << 16) + (g << 8) + b
 
 
+def _shared_mesh_command(command: dict, mesh) -> dict | None:
+    """The ``set_object`` of a mesh visual with its geometry left to the page (a
+    :class:`~gripwalk.viz.meshes.ReplayMesh`): a Collada object (``_meshfile_object``)
+    becomes a plain mesh with the file's material (as meshcat's Collada loader makes
+    it); an STL or OBJ geometry (``_meshfile_geometry``) keeps the object's material.
+    None for any other object."""
+    import uuid
+
+    scene = command.get("object", {})
+    obj = scene.get("object", {})
+    flat = {"flatShading": True} if mesh.flat else {}
+    if obj.get("type") == "_meshfile_object" and mesh.material is not None:
+        material = {"uuid": str(uuid.uuid1()), **mesh.material}
+        geometry = str(uuid.uuid1())
+        body = {"uuid": obj.get("uuid", str(uuid.uuid1())), "type": "Mesh"}
+        body.update(geometry=geometry, material=material["uuid"])
+        if "matrix" in obj:
+            body["matrix"] = [float(x) for x in obj["matrix"]]
+        return {
+            "type": "set_object",
+            "path": command["path"],
+            "object": {
+                "metadata": {"version": 4.5, "type": "Object"},
+                "geometries": [],
+                "materials": [material],
+                "object": body,
+            },
+        }
+    geometries = scene.get("geometries", [])
+    if (
+        obj.get("type") == "Mesh"
+        and len(geometries) == 1
+        and geometries[0].get("type") == "_meshfile_geometry"
+        and obj.get("geometry") == geometries[0].get("uuid")
+    ):
+        materials = [{**m, **flat} for m in scene.get("materials", [])]
+        body = {k: v for k, v in obj.items()}
+        if "matrix" in body:
+            body["matrix"] = [float(x) for x in body["matrix"]]
+        return {
+            "type": "set_object",
+            "path": command["path"],
+            "object": {**scene, "geometries": [], "materials": materials, "object": body},
+        }
+    return None
+
+
 def result_margins(result, index: int) -> Margins | None:
     """The logged margins of a result's sample (None in a result without them)."""
     acceleration = getattr(result, "acceleration_margin", None)
@@ -277,6 +324,7 @@ class Viewer:
             for obj in self.visual_model.geometryObjects
         ]
         self._sent: dict[tuple[str, str], object] = {}
+        self._shared: set[str] = set()
         self.title = "gripwalk"
         self._setup_scene()
         self.display(robot.stance().q)
@@ -689,8 +737,48 @@ class Viewer:
         )
 
     def static_html(self) -> str:
-        """The scene (and animation, if set) as one standalone HTML page (no server needed)."""
+        """The scene (and animation, if set) as one standalone HTML page (no server
+        needed), each of the robot's mesh files embedded once
+        (:meth:`share_meshes`)."""
+        self.share_meshes()
         return self.record.static_html(title=self.title, legend=self.legend())
+
+    def share_meshes(self) -> int:
+        """Let the standalone page draw the robot's mesh visuals from shared meshes
+        (:mod:`gripwalk.viz.meshes`: each file's geometry once, compact); the live
+        server keeps meshcat's own objects. A file that cannot be read so stays as
+        meshcat embeds it.
+
+        Returns:
+            the number of visuals drawn from shared meshes.
+        """
+        from gripwalk.viz.meshes import MESH_SUFFIXES, replay_mesh
+
+        shared = 0
+        for obj, path in zip(self.visual_model.geometryObjects, self._visual_paths, strict=True):
+            full = self.vis[path].path.lower()
+            if full in self._shared or not obj.meshPath:
+                shared += full in self._shared
+                continue
+            if Path(obj.meshPath).suffix.lower() not in MESH_SUFFIXES:
+                continue
+            node = self.record._nodes.get(tuple(p for p in full.split("/") if p))
+            if node is None or node.object is None:
+                continue
+            try:
+                mesh = replay_mesh(obj.meshPath)
+            except Exception as exc:  # noqa: BLE001 - any reader's failure: keep meshcat's
+                warnings.warn(
+                    f"{obj.meshPath}: embedded as it is in the HTML page ({exc})", stacklevel=2
+                )
+                continue
+            command = _shared_mesh_command(umsgpack.unpackb(node.object), mesh)
+            if command is None:
+                continue
+            self.record.share_mesh(full, mesh, command)
+            self._shared.add(full)
+            shared += 1
+        return shared
 
     def export_html(self, path: str | Path) -> Path:
         """Write :meth:`static_html` to a file."""

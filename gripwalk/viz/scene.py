@@ -20,6 +20,7 @@ from pathlib import Path
 
 import umsgpack
 
+from gripwalk.viz.meshes import ReplayMesh
 from gripwalk.viz.server import ServerProcess, ViewerError
 
 with warnings.catch_warnings():
@@ -40,6 +41,9 @@ class _Node:
     object: bytes | None = None
     transform: bytes | None = None
     properties: dict[str, bytes] = field(default_factory=dict)
+    #: on the standalone page, the object as a shared mesh: (mesh, set_object command
+    #: whose geometry the page fills in from the mesh)
+    shared: tuple[ReplayMesh, dict] | None = None
 
 
 class SceneRecord:
@@ -69,6 +73,7 @@ class SceneRecord:
         node = self._nodes.setdefault(path, _Node())
         if kind == "set_object":
             node.object = packed
+            node.shared = None
         elif kind == "set_transform":
             node.transform = packed
         elif kind == "set_property":
@@ -89,29 +94,83 @@ class SceneRecord:
         prefix = prefix.rstrip("/")
         return any(p == prefix or p.startswith(prefix + "/") for p in self.object_paths)
 
+    def share_mesh(self, path: str, mesh: ReplayMesh, command: dict) -> None:
+        """Draw the object at ``path`` on the standalone page as ``command``, a
+        ``set_object`` whose geometry (``object.object.geometry``, its uuid) the page
+        makes from ``mesh``: the page embeds each mesh once, however many objects
+        show it. The live server keeps the object as it was sent.
+
+        Raises:
+            KeyError: no object at ``path``.
+        """
+        key = tuple(p for p in path.split("/") if p)
+        node = self._nodes[key]
+        if node.object is None:
+            raise KeyError(path)
+        node.shared = (mesh, command)
+
+    @property
+    def shared_paths(self) -> list[str]:
+        """The paths whose objects the standalone page draws from shared meshes."""
+        return ["/" + "/".join(k) for k, node in self._nodes.items() if node.shared is not None]
+
+    def page(self) -> tuple[list[ReplayMesh], list[str | dict]]:
+        """What the standalone page embeds: the shared meshes, each once, and the
+        scene's commands in the order of :meth:`commands`, each the base64 of its
+        msgpack bytes or, for an object of a shared mesh, ``{"mesh": i, "command":
+        set_object}`` (``i`` indexes the meshes)."""
+        meshes: list[ReplayMesh] = []
+        index: dict[int, int] = {}
+        items: list[str | dict] = []
+        for packed, node in self._ordered():
+            if node is not None and node.shared is not None:
+                mesh, command = node.shared
+                if id(mesh) not in index:
+                    index[id(mesh)] = len(meshes)
+                    meshes.append(mesh)
+                items.append({"mesh": index[id(mesh)], "command": command})
+            else:
+                items.append(base64.b64encode(packed).decode("ascii"))
+        return meshes, items
+
+    def _ordered(self) -> list[tuple[bytes, _Node | None]]:
+        """The commands of :meth:`commands`, each with its node if it sets an object."""
+        keys = sorted(self._nodes, key=len)  # stable: parents before children
+        out: list[tuple[bytes, _Node | None]] = [
+            (self._nodes[k].object, self._nodes[k]) for k in keys if self._nodes[k].object
+        ]
+        for k in keys:
+            out.extend((p, None) for p in self._nodes[k].properties.values())
+        out.extend(
+            (self._nodes[k].transform, None) for k in keys if self._nodes[k].transform is not None
+        )
+        if self.animation is not None:
+            out.append((self.animation, None))
+        return out
+
     def commands(self) -> list[bytes]:
         """The scene as msgpack commands: objects (parents first), properties,
         transforms, then the animation."""
-        keys = sorted(self._nodes, key=len)  # stable: parents before children
-        out = [self._nodes[k].object for k in keys if self._nodes[k].object is not None]
-        for k in keys:
-            out.extend(self._nodes[k].properties.values())
-        out.extend(self._nodes[k].transform for k in keys if self._nodes[k].transform is not None)
-        if self.animation is not None:
-            out.append(self.animation)
-        return out
+        return [packed for packed, _ in self._ordered()]
 
     def static_html(self, title: str = "gripwalk", legend: str = "") -> str:
-        """One standalone HTML file: meshcat's page script, the scene and the animation."""
+        """One standalone HTML file: meshcat's page script, the scene and the animation
+        (each shared mesh once, :meth:`page`)."""
         js = _VIEWER_JS.read_text(encoding="utf-8")
-        payload = json.dumps([base64.b64encode(c).decode("ascii") for c in self.commands()])
+        meshes, items = self.page()
+        payload = json.dumps(items, separators=(",", ":"))
+        mesh_payload = json.dumps([m.payload() for m in meshes], separators=(",", ":"))
         legend_html = (
             f'<div id="gripwalk-legend">{html.escape(legend).replace(chr(10), "<br>")}</div>'
             if legend
             else ""
         )
         return _HTML_TEMPLATE.format(
-            title=html.escape(title), js=js, commands=payload, legend=legend_html
+            title=html.escape(title),
+            js=js,
+            commands=payload,
+            meshes=mesh_payload,
+            legend=legend_html,
         )
 
 
@@ -135,12 +194,47 @@ body {{ margin: 0; }}
 </script>
 <script>
 var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
+// each mesh once (base64 of little-endian arrays); the objects that show it name it
+var gripwalkMeshes = {meshes};
 var gripwalkCommands = {commands};
-gripwalkCommands.forEach(function (text) {{
+function gripwalkBytes(text) {{
   var raw = atob(text);
   var bytes = new Uint8Array(raw.length);
   for (var i = 0; i < raw.length; i++) {{ bytes[i] = raw.charCodeAt(i); }}
-  viewer.handle_command_bytearray(bytes);
+  return bytes;
+}}
+var gripwalkArrays = [];
+function gripwalkGeometry(i, uuid) {{
+  var mesh = gripwalkMeshes[i];
+  if (!gripwalkArrays[i]) {{
+    gripwalkArrays[i] = {{
+      position: new Float32Array(gripwalkBytes(mesh.position).buffer),
+      index: new window[mesh.indexType](gripwalkBytes(mesh.index).buffer),
+      normal: mesh.normal ? new Int8Array(gripwalkBytes(mesh.normal).buffer) : null,
+      color: mesh.color ? new Uint8Array(gripwalkBytes(mesh.color).buffer) : null
+    }};
+  }}
+  var a = gripwalkArrays[i];
+  var attributes = {{
+    position: {{itemSize: 3, type: "Float32Array", array: a.position, normalized: false}}
+  }};
+  if (a.normal) {{
+    attributes.normal = {{itemSize: 3, type: "Int8Array", array: a.normal, normalized: true}};
+  }}
+  if (a.color) {{
+    attributes.color = {{itemSize: 3, type: "Uint8Array", array: a.color, normalized: true}};
+  }}
+  return {{uuid: uuid, type: "BufferGeometry",
+          data: {{attributes: attributes, index: {{type: mesh.indexType, array: a.index}}}}}};
+}}
+gripwalkCommands.forEach(function (item) {{
+  if (typeof item === "string") {{
+    viewer.handle_command_bytearray(gripwalkBytes(item));
+    return;
+  }}
+  var command = item.command;
+  command.object.geometries = [gripwalkGeometry(item.mesh, command.object.object.geometry)];
+  viewer.handle_command(command);
 }});
 // "page.html#t=1.5": show the animation paused at t = 1.5 s of simulated time
 var gripwalkSeek = /[#&]t=([0-9.eE+-]+)/.exec(window.location.hash);
