@@ -200,7 +200,6 @@ def _shared_mesh_command(command: dict, mesh) -> dict | None:
 
     scene = command.get("object", {})
     obj = scene.get("object", {})
-    flat = {"flatShading": True} if mesh.flat else {}
     if obj.get("type") == "_meshfile_object" and mesh.material is not None:
         material = {"uuid": str(uuid.uuid1()), **mesh.material}
         geometry = str(uuid.uuid1())
@@ -225,8 +224,8 @@ def _shared_mesh_command(command: dict, mesh) -> dict | None:
         and geometries[0].get("type") == "_meshfile_geometry"
         and obj.get("geometry") == geometries[0].get("uuid")
     ):
-        materials = [{**m, **flat} for m in scene.get("materials", [])]
-        body = {k: v for k, v in obj.items()}
+        materials = list(scene.get("materials", []))
+        body = dict(obj)
         if "matrix" in body:
             body["matrix"] = [float(x) for x in body["matrix"]]
         return {

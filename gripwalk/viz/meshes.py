@@ -6,12 +6,17 @@ file is XML: its 28 MB trunk is 351,394 triangles). The standalone page
 (:meth:`gripwalk.viz.scene.SceneRecord.static_html`) instead embeds each file's
 geometry once, as binary arrays that its objects reference: the triangles'
 corners with shared positions (float32, as three.js loads them from the file)
-and 16- or 32-bit indices. Nothing is simplified: a mesh whose normals are its
-faces' own (Go1's, Solo12's) is drawn flat-shaded (``flatShading``), which gives
-the same normals without storing any; a mesh with smooth normals keeps them, as
-8-bit unit vectors. The colours are the ones meshcat's Collada loader takes from
-the file (its ``<lambert>``/``<phong>`` effect's diffuse colour; white Phong
-without one); STL and OBJ meshes keep the URDF's material, as in the live viewer.
+and 16- or 32-bit indices. Nothing is simplified. A mesh whose normals are its
+faces' own (Go1's, Solo12's: the file's faceted normals of a fine tessellation)
+stores no normals: its vertices are split where faces meet at more than
+:data:`CREASE_DEGREES` and the page's three.js computes the normals from the faces
+around each vertex (flat-shading by screen derivatives instead bands the small
+facets of Go1's hip motors); a mesh with smooth normals keeps them, as 8-bit unit
+vectors. The colours are the ones meshcat's Collada loader takes from the file
+(its ``<lambert>``/``<phong>`` effect's diffuse colour; white Phong without one);
+STL and OBJ meshes keep the URDF's material, as in the live viewer. Rendered in
+Chromium, Go1's replay differs from meshcat's own page in 338 of 750,000 pixels
+(edges' anti-aliasing, at most 39 of 255).
 
 Simplification was measured and left out: quadric decimation (fast-simplification,
 trimesh's backend) of Go1's trunk to half its triangles moves the surface by up
@@ -38,6 +43,9 @@ MESH_SUFFIXES = (".dae", ".stl", ".obj")
 #: :data:`FLAT_DEGREES` of their face's normal.
 FLAT_SHARE = 0.98
 FLAT_DEGREES = 1.0
+#: Such a mesh's vertices are split where its faces meet at more than this angle, and
+#: the page's three.js computes its normals from the faces around each vertex.
+CREASE_DEGREES = 30.0
 
 _COLLADA = "{http://www.collada.org/2005/11/COLLADASchema}"
 
@@ -65,7 +73,7 @@ class ReplayMesh:
 
     @property
     def flat(self) -> bool:
-        """Whether it is drawn flat-shaded (no normals stored)."""
+        """Whether no normals are stored (the page's three.js computes them)."""
         return self.normals is None
 
     @property
@@ -143,17 +151,27 @@ def _load(source: Path) -> ReplayMesh:
         key_parts.append(corner_color)
     first, inverse = _unique_rows(np.hstack(key_parts))
     positions = corner[first].astype(np.float32)
-    index_type = np.uint16 if len(first) < 2**16 else np.uint32
+    faces = inverse.reshape(-1, 3)
+    smooth = flat and not several_colors
+    if smooth:  # split at the creases; the page's three.js makes the normals
+        creased = trimesh.graph.smooth_shade(
+            trimesh.Trimesh(positions.astype(float), faces, process=False),
+            angle=math.radians(CREASE_DEGREES),
+            facet_minarea=None,
+        )
+        positions = np.asarray(creased.vertices).astype(np.float32)
+        faces = np.asarray(creased.faces)
+    index_type = np.uint16 if len(positions) < 2**16 else np.uint32
     material = _collada_material(source) if source.suffix.lower() == ".dae" else None
     if material is not None and several_colors:
         material = {**material, "color": 0xFFFFFF, "vertexColors": True}
     return ReplayMesh(
         source=source,
         positions=positions,
-        indices=inverse.astype(index_type).reshape(-1, 3),
+        indices=faces.astype(index_type),
         normals=None if flat else quantised[first],
         colors=corner_color[first] if several_colors else None,
-        material=None if material is None else {**material, "flatShading": flat},
+        material=None if material is None else {**material, "flatShading": flat and not smooth},
     )
 
 
