@@ -221,7 +221,7 @@ def _shared_mesh_command(command: dict, mesh) -> dict | None:
     if (
         obj.get("type") == "Mesh"
         and len(geometries) == 1
-        and geometries[0].get("type") == "_meshfile_geometry"
+        and geometries[0].get("type") in ("_meshfile", "_meshfile_geometry")
         and obj.get("geometry") == geometries[0].get("uuid")
     ):
         materials = list(scene.get("materials", []))
