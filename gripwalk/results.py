@@ -33,7 +33,9 @@ FORMAT = "gripwalk-result"
 #: itself in a deflated ``.npz`` (``numpy.savez_compressed``). 2: the logged float64
 #: arrays in one member, ``packed``, each sample predicted from the ones before it
 #: and only the prediction's error stored (lossless; a one-cycle run of the paper
-#: robot: 3.2 MB in version 1, 0.88 MB in version 2); the other arrays as themselves.
+#: robot: 3.2 MB in version 1, 0.88 MB in version 2); the other arrays as themselves;
+#: and the scenario's ``ground_friction`` (a version 1 file's run had none: it loads
+#: as 0).
 FORMAT_VERSION = 2
 
 ARRAY_FIELDS = (
@@ -402,8 +404,11 @@ class SimulationResult:
             stats = meta["stats"]
             for key in ("mean_force", "max_force", "max_force_time"):
                 stats[key] = np.asarray(stats[key], dtype=float)
+            scenario = dict(meta["scenario"])
+            if version < 2:  # written before the rock's friction on free grippers
+                scenario.setdefault("ground_friction", 0.0)
             return cls(
-                scenario=meta["scenario"],
+                scenario=scenario,
                 events=[Event(**e) for e in meta["events"]],
                 stats=stats,
                 backend=meta.get("backend"),

@@ -1,14 +1,17 @@
 """Stability margins of a gripping stance: tumble stability and the gravito-inertial
 acceleration margin.
 
-The support polygon is the polygon of the grasping grippers, in leg order; each of
-its edges (consecutive grasping grippers, the last back to the first) is an axis the
-robot can tumble about. Distances are in 3-D (the ground is uneven). For an edge from
-gripper A to gripper B, with unit axis ``u``, the CoM ``c`` and the gravito-inertial
-force ``f = m (g - a)`` at the CoM (``a`` the CoM's acceleration):
+The support polygon is the convex hull of the grasping grippers seen from above the
+terrain (their x, y; :func:`support_hull`); each of its edges is an axis the robot
+can tumble about, and a gripper inside the hull is on no edge but holds the robot
+down about every one. Where the grippers in leg order already make a convex polygon
+(the crawl's stances), that polygon is the hull and its edges run in leg order.
+Distances are in 3-D (the ground is uneven). For an edge from gripper A to gripper B,
+with unit axis ``u``, the CoM ``c`` and the gravito-inertial force ``f = m (g - a)``
+at the CoM (``a`` the CoM's acceleration):
 
-- ``w`` is the unit vector perpendicular to ``u`` from the edge towards the other
-  grasping grippers (their centroid), ``r`` the CoM's offset from the edge's line
+- ``w`` is the unit vector perpendicular to ``u`` from the edge towards the
+  grasping grippers' centroid (inside the hull), ``r`` the CoM's offset from the edge's line
   (perpendicular to ``u``), and ``N`` the unit vector perpendicular to ``u`` and ``w``
   on the CoM's side;
 - the moment of ``f`` about the edge, positive when it presses the robot onto the
@@ -160,10 +163,80 @@ def margin_series(com, grippers, grasping, mass, gravity, holding_force, acceler
         if legs.size < 2:
             continue
         rows = np.flatnonzero(codes == code)
-        t, m, e = _margins(com[rows], points[rows][:, legs], gia[rows], mass, holding[legs])
-        tumble[rows], margin[rows] = t, m
-        edges[rows] = legs[np.stack(((e), (e + 1) % legs.size), axis=1)] + 1
+        stances = points[rows][:, legs]
+        # the rows' hulls: leg order where it is convex, else each row's own
+        own = np.flatnonzero(~_convex_in_order(stances))
+        hulls = {((), ()): rows[np.setdiff1d(np.arange(rows.size), own)]}
+        for i in own.tolist():
+            hull, inner = support_hull(stances[i])
+            hulls.setdefault((tuple(hull), tuple(inner)), []).append(rows[i])
+        for (hull, inner), chosen in hulls.items():
+            chosen = np.asarray(chosen, dtype=int)
+            if chosen.size == 0:
+                continue
+            order = np.arange(legs.size) if not hull else np.asarray(hull)
+            inside = np.asarray(inner, dtype=int)
+            t, m, e = _margins(
+                com[chosen],
+                points[chosen][:, legs[order]],
+                gia[chosen],
+                mass,
+                holding[legs[order]],
+                points[chosen][:, legs],
+                points[chosen][:, legs[inside]],
+                holding[legs[inside]],
+            )
+            tumble[chosen], margin[chosen] = t, m
+            corners = legs[order]
+            edges[chosen] = corners[np.stack((e, (e + 1) % order.size), axis=1)] + 1
     return tumble, margin, edges
+
+
+def _turns(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """The z component of (b - a) x (c - a) of points (..., >= 2) seen from above:
+    > 0 where a, b, c turn counter-clockwise."""
+    return (b[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1]) - (b[..., 1] - a[..., 1]) * (
+        c[..., 0] - a[..., 0]
+    )
+
+
+def _convex_in_order(stances: np.ndarray) -> np.ndarray:
+    """Which stances (S, k, 3) make a strictly convex polygon in their order, seen
+    from above: every stance of two or three grippers (any order of three is a
+    triangle); of four, where the four turns have one strict sign; of more, none
+    (their hull is always computed)."""
+    k = stances.shape[1]
+    if k <= 3:
+        return np.ones(stances.shape[0], dtype=bool)
+    if k > 4:
+        return np.zeros(stances.shape[0], dtype=bool)
+    turns = _turns(stances, np.roll(stances, -1, axis=1), np.roll(stances, -2, axis=1))
+    return np.all(turns > 0.0, axis=1) | np.all(turns < 0.0, axis=1)
+
+
+def support_hull(points) -> tuple[list[int], list[int]]:
+    """The support polygon of grasping grippers at ``points`` (k, >= 2): their convex
+    hull seen from above (x, y), by Andrew's monotone chain. Returns the indices of
+    the hull's corners, counter-clockwise from the leftmost (lowest x, then y), and
+    those of the grippers inside it or on an edge between two corners (in order).
+    Fewer than three grippers, or all on one line: the two ends of the line."""
+    xy = np.asarray(points, dtype=float)[:, :2]
+    order = sorted(range(len(xy)), key=lambda i: (xy[i, 0], xy[i, 1], i))
+
+    def chain(indices):
+        out: list[int] = []
+        for i in indices:
+            while len(out) >= 2 and _turns(xy[out[-2]], xy[out[-1]], xy[i]) <= 0.0:
+                out.pop()
+            out.append(i)
+        return out
+
+    lower, upper = chain(order), chain(order[::-1])
+    hull = lower[:-1] + upper[:-1]
+    if len(hull) < 3:  # on one line: its ends
+        hull = [order[0], order[-1]]
+    inner = [i for i in range(len(xy)) if i not in hull]
+    return hull, inner
 
 
 def series_arguments(com, grippers, grasping, mass, holding_force):
@@ -213,12 +286,15 @@ def _unit(x: np.ndarray) -> np.ndarray:
     return x / np.where(size > 0.0, size, 1.0)
 
 
-def _margins(com, points, gia, mass, holding):
-    """The margins of stances (S,) on k >= 2 grasping grippers each (S, k, 3): the
-    tumble margin, the acceleration margin and the index of the weakest edge."""
+def _margins(com, points, gia, mass, holding, every, inner, inner_holding):
+    """The margins of stances (S,) whose support polygons have k >= 2 corners each
+    (S, k, 3), in order, with ``every`` grasping gripper (S, g, 3, leg order: their
+    centroid is the inner side) and the grippers ``inner`` (S, m, 3) inside it (with
+    their holding forces, (m,)): the tumble margin, the acceleration margin and the
+    index of the weakest edge."""
     k = points.shape[1]
     a = points
-    b = np.roll(points, -1, axis=1)  # edge e: gripper e to gripper e + 1
+    b = np.roll(points, -1, axis=1)  # edge e: corner e to corner e + 1
     u = _unit(b - a)  # (S, k, 3)
     r = _perpendicular(com[:, None] - a, u)  # the CoM's offset from each edge's line
     if k == 2:
@@ -227,7 +303,7 @@ def _margins(com, points, gia, mass, holding):
         side = side * np.array([1.0, -1.0])[None, :, None]
         w = _unit(_perpendicular(side, u))
     else:
-        w = _unit(_perpendicular(points.mean(axis=1, keepdims=True) - a, u))
+        w = _unit(_perpendicular(every.mean(axis=1, keepdims=True) - a, u))
     normal = _cross(u, w)
     normal = normal * np.where(np.einsum("sei,sei->se", normal, r) < 0.0, -1.0, 1.0)[..., None]
     force = mass * gia[:, None]  # (S, 1, 3)
@@ -235,6 +311,8 @@ def _margins(com, points, gia, mass, holding):
         np.einsum("sei,sei->se", force, normal) * np.einsum("sei,sei->se", r, w)
     )
     grip = _grip(points, a, u, holding)
+    for j in range(inner.shape[1]):  # the grippers inside the hull hold about every edge
+        grip = grip + _norm(_perpendicular(inner[:, j : j + 1] - a, u)) * inner_holding[j]
     resisted = moment + grip
     weight = mass * _norm(gia)[:, None]
     with np.errstate(divide="ignore", invalid="ignore"):

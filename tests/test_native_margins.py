@@ -329,3 +329,30 @@ def test_bad_arguments_raise_numpys_error_before_any_work(kernel, monkeypatch, c
     with pytest.raises(error) as got:
         native.margin_series(**arguments)
     assert str(got.value) == str(want.value)
+
+
+@pytest.mark.parametrize("kind", ["concave", "crossed", "collinear"])
+def test_stances_whose_leg_order_is_not_their_hull(kernel, kind):
+    """The compiled support polygon is the reference's convex hull: stances with a
+    gripper inside the triangle of the others, stances whose leg order crosses itself,
+    and stances with three grippers on one line (a corner that the hull drops)."""
+    rng = np.random.default_rng(len(kind))
+    for trial in range(30):
+        samples = int(rng.integers(1, 200))
+        feet = SQUARE + rng.normal(scale=0.02, size=(samples, 4, 3))
+        if kind == "concave":  # one gripper well inside the others' triangle
+            i = rng.integers(4, size=samples)
+            rows = np.arange(samples)
+            others = feet.sum(axis=1) - feet[rows, i]
+            feet[rows, i] = 0.9 * others / 3.0 + 0.1 * feet[rows, i]
+        elif kind == "crossed":
+            feet[:, [1, 2]] = feet[:, [2, 1]]
+        else:  # gripper 2 halfway between 1 and 3 (seen from above), z apart
+            feet[:, 1, :2] = 0.5 * (feet[:, 0, :2] + feet[:, 2, :2])
+        com = np.array([0.0, 0.0, HEIGHT]) + rng.normal(scale=0.05, size=(samples, 3))
+        grasping = rng.uniform(size=(samples, 4)) > 0.1
+        gravity = rng.normal(size=3) * 10.0 ** rng.uniform(-4, 1)
+        acceleration = rng.normal(scale=0.3, size=(samples, 3))
+        holding = [rng.uniform(0.0, 10.0, 4), 5.9, 0.0][trial % 3]
+        arguments = (com, feet, grasping, MASS, gravity, holding, acceleration)
+        assert_margins_equal(f"{kind}, trial {trial}", *both(*arguments))

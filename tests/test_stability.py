@@ -268,3 +268,91 @@ def test_the_drivers_external_force_is_numpys_sum_bit_for_bit():
         np.testing.assert_array_equal(got, want)
         numbers = ~np.isnan(want)
         np.testing.assert_array_equal(np.signbit(got[numbers]), np.signbit(want[numbers]))
+
+
+# --- the support polygon is the convex hull of the grasping grippers ------------------
+def _stance(rng, kind: str) -> np.ndarray:
+    """Four grippers on flat ground: a convex quadrilateral in leg order ("convex"),
+    one gripper inside the triangle of the other three ("concave") or two of them
+    swapped so that leg order crosses itself ("crossed")."""
+    angles = np.sort(rng.uniform(0, 2 * np.pi, 4))
+    feet = np.stack((np.cos(angles), np.sin(angles), np.zeros(4)), axis=1)
+    feet[:, :2] *= rng.uniform(0.1, 0.25)  # on a circle: convex in leg order
+    if kind == "concave":
+        i = int(rng.integers(4))
+        others = np.delete(feet, i, axis=0)
+        weights = rng.dirichlet(np.ones(3))
+        feet[i] = weights @ others  # strictly inside their triangle
+    elif kind == "crossed":
+        feet[[1, 2]] = feet[[2, 1]]
+    return feet
+
+
+def _signed_distance_inside_hull(feet: np.ndarray, point) -> float:
+    """scipy's convex hull of the feet (x, y): the point's distance from the nearest
+    edge line, positive inside (its facets' equations are outward unit normals)."""
+    from scipy.spatial import ConvexHull
+
+    hull = ConvexHull(feet[:, :2])
+    return float(-np.max(hull.equations @ np.array([point[0], point[1], 1.0])))
+
+
+@pytest.mark.parametrize("kind", ["convex", "concave", "crossed"])
+def test_without_grip_the_tumble_margin_is_the_distance_to_the_convex_hull(kind):
+    """On flat ground under plain gravity and no grip, the tumble margin is the CoM's
+    horizontal distance from the edge of the grippers' convex hull (scipy), negative
+    outside it, whatever the leg order makes of the polygon."""
+    from scipy.spatial import ConvexHull
+
+    rng = np.random.default_rng({"convex": 1, "concave": 2, "crossed": 3}[kind])
+    wrong = 0
+    for _ in range(200):
+        feet = _stance(rng, kind)
+        com = np.append(rng.uniform(-0.15, 0.15, 2), HEIGHT)
+        m = margins((0.0, 0.0, -1.62), 0.0, ALL, com, (0, 0, 0), feet)
+        expected = _signed_distance_inside_hull(feet, com)
+        assert m.tumble == pytest.approx(expected, abs=1e-12)
+        corners = set(ConvexHull(feet[:, :2]).vertices.tolist())
+        assert {g - 1 for g in m.edge} <= corners  # the weakest edge is the hull's
+        # what leg order alone gives: the polygon through the grippers in order
+        ordered = min(
+            _line_distance(feet[e], feet[(e + 1) % 4], com, feet.mean(axis=0)) for e in range(4)
+        )
+        wrong += (ordered > 0) != (expected > 0)
+    if kind == "convex":
+        assert wrong == 0
+    else:  # the stances leg order calls stable that are not, or the reverse
+        assert wrong > 0
+
+
+def _line_distance(a, b, point, inside) -> float:
+    """The 2-D distance of ``point`` from the line a-b, positive on ``inside``'s side."""
+    ux, uy = (b[0] - a[0], b[1] - a[1])
+    size = math.hypot(ux, uy)
+    cross = (ux * (point[1] - a[1]) - uy * (point[0] - a[0])) / size
+    side = ux * (inside[1] - a[1]) - uy * (inside[0] - a[0])
+    return cross if side > 0 else -cross
+
+
+def test_a_gripper_inside_the_hull_holds_about_every_edge():
+    """A triangle with a fourth gripper inside it (leg order 1-4-2-3 makes a concave
+    polygon): each edge of the triangle is resisted by the far corner's and the inner
+    gripper's holding force times their distances from it (plane geometry by hand)."""
+    a, b, c = (0.2, 0.0, 0.0), (-0.1, 0.18, 0.0), (-0.12, -0.15, 0.0)
+    inner = (0.01, 0.02, 0.0)
+    feet = np.array([a, inner, b, c])
+    holding = np.array([2.0, 3.0, 4.0, 5.0])
+    g, com = 1.62, (0.02, -0.01, HEIGHT)
+    m = margins((0.0, 0.0, -g), holding, ALL, com, (0, 0, 0), feet)
+    corners = {0: a, 2: b, 3: c}
+    weight = MASS * g
+    expected = []
+    for i, j in ((0, 2), (2, 3), (3, 0)):
+        (far,) = set(corners) - {i, j}
+        p, q = corners[i], corners[j]
+        held = holding[far] * abs(_line_distance(p, q, corners[far], inner))
+        held += holding[1] * abs(_line_distance(p, q, inner, inner))
+        expected.append(_line_distance(p, q, com, inner) + held / weight)
+    assert m.tumble == pytest.approx(min(expected), rel=1e-12)
+    # leg order's polygon would have taken gripper 2 (inside) as two of its edges' ends
+    assert 2 not in m.edge

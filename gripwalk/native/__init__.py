@@ -78,7 +78,7 @@ ABI_VERSION = 14
 #: Must match ``gw_targets_version`` in targets.cpp.
 TARGETS_VERSION = 4
 #: Must match ``gw_margins_version`` in margins.cpp.
-MARGINS_VERSION = 1
+MARGINS_VERSION = 2
 #: The command that builds the kernel (named in error messages).
 BUILD_COMMAND = "python -m gripwalk.native build"
 #: The environment variable that, set to 0 (or no, false, off), keeps :func:`ensure`

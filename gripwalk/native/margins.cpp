@@ -10,7 +10,9 @@
 //     two grasping grippers give -inf, -inf and the edge (0, 0). The reference
 //     groups the samples by grasp pattern to vectorise them; every operation of
 //     _margins is per sample, so here each sample is computed on its own, its
-//     grasping grippers gathered in leg order;
+//     grasping grippers gathered in leg order; its support polygon is the grippers
+//     in leg order where they make a convex polygon (_convex_in_order), else their
+//     convex hull (support_hull), the others inside it;
 //   - _margins: the edges' unit axes, the CoM's offsets from their lines, the inner
 //     sides (the segment case for two grippers, the centroid's side for three or
 //     more), the moments, the tumble margins, the faces of the stability polyhedron
@@ -27,6 +29,7 @@
 // from +0. dot() below sums in that order. numpy built for another platform (a
 // fused multiply-add, other lanes) can differ from it in the last bits.
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <new>
@@ -84,9 +87,75 @@ inline double distance(const double* p, const double* a, const double* u) {
 struct Stance {
   std::vector<double> points, holding, u, r, w;
   std::vector<double> tumble, faces;
+  // every grasping gripper in leg order (its centroid is the inner side), and those
+  // inside the support polygon with their holding forces
+  std::vector<double> every, inner, inner_holding;
+  int n_every = 0, n_inner = 0;
+  std::vector<int> order, hull;  // support_hull's scratch
   explicit Stance(int n)
-      : points(3 * n), holding(n), u(3 * n), r(3 * n), w(3 * n), tumble(n), faces(n) {}
+      : points(3 * n), holding(n), u(3 * n), r(3 * n), w(3 * n), tumble(n), faces(n),
+        every(3 * n), inner(3 * n), inner_holding(n), order(n), hull(2 * n + 2) {}
 };
+
+// stability._turns: the z of (b - a) x (c - a) seen from above
+inline double turns(const double* a, const double* b, const double* c) {
+  return (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
+}
+
+// stability._convex_in_order for one stance of k grasping grippers (st.every)
+bool convex_in_order(const Stance& st, int k) {
+  if (k <= 3) return true;
+  if (k > 4) return false;
+  bool positive = true, negative = true;
+  const double* p = st.every.data();
+  for (int e = 0; e < k; ++e) {
+    const double t = turns(p + 3 * e, p + 3 * ((e + 1) % k), p + 3 * ((e + 2) % k));
+    positive = positive && t > 0.0;
+    negative = negative && t < 0.0;
+  }
+  return positive || negative;
+}
+
+// stability.support_hull of the k grasping grippers st.every: the corners' indices
+// into st.hull (returns their count), Andrew's monotone chain on (x, y, index).
+int support_hull(Stance& st, int k) {
+  const double* p = st.every.data();
+  std::vector<int>& order = st.order;
+  for (int i = 0; i < k; ++i) order[i] = i;
+  std::sort(order.begin(), order.begin() + k, [p](int i, int j) {
+    if (p[3 * i] != p[3 * j]) return p[3 * i] < p[3 * j];
+    if (p[3 * i + 1] != p[3 * j + 1]) return p[3 * i + 1] < p[3 * j + 1];
+    return i < j;
+  });
+  std::vector<int>& hull = st.hull;
+  int size = 0;
+  auto chain = [&](int from, int step, int count) {
+    const int start = size;
+    for (int c = 0; c < count; ++c) {
+      const int i = order[from + step * c];
+      while (size - start >= 2 &&
+             turns(p + 3 * hull[size - 2], p + 3 * hull[size - 1], p + 3 * i) <= 0.0)
+        --size;
+      hull[size++] = i;
+    }
+    --size;  // the chain's last point starts the other chain
+  };
+  chain(0, 1, k);
+  chain(k - 1, -1, k);
+  if (size < 3) {  // on one line: its ends
+    hull[0] = order[0];
+    hull[1] = order[k - 1];
+    size = 2;
+  }
+  return size;
+}
+
+// _margins' grip of the grippers inside the support polygon, added to an edge's
+inline double inner_grip(const Stance& st, double total, const double* a, const double* u) {
+  for (int j = 0; j < st.n_inner; ++j)
+    total = total + distance(&st.inner[3 * j], a, u) * st.inner_holding[j];
+  return total;
+}
 
 // _grip: edge e's resistance to tumbling, for three or four grippers the one or two
 // other grippers (e + 2, e + 3), for any other number _grip_all's masked sum over
@@ -100,7 +169,7 @@ double grip(const Stance& st, int k, int e) {
       const int j = e + shift < k ? e + shift : e + shift - k;  // (e + shift) % k
       total = total + distance(&st.points[3 * j], a, u) * st.holding[j];
     }
-    return total;
+    return inner_grip(st, total, a, u);
   }
   // einsum("seg,g,eg->se", distance, holding, others): from 0, (d h) m in leg order
   const int next = e + 1 < k ? e + 1 : 0;
@@ -109,7 +178,7 @@ double grip(const Stance& st, int k, int e) {
     const double others = (j == e || j == next) ? 0.0 : 1.0;
     total += distance(&st.points[3 * j], a, u) * st.holding[j] * others;
   }
-  return total + 0.0;
+  return inner_grip(st, total + 0.0, a, u);
 }
 
 // _margins for one stance of k >= 2 grasping grippers (st.points, st.holding):
@@ -139,11 +208,13 @@ void stance_margins(Stance& st, int k, const double* com, const double* gia, dou
       unit(across, &st.w[3 * e]);
     }
   } else {
-    // towards the centroid: points.mean(axis=1), the sum in leg order, then / k
-    double centre[3] = {p[0], p[1], p[2]};
-    for (int j = 1; j < k; ++j)
-      for (int i = 0; i < 3; ++i) centre[i] = centre[i] + p[3 * j + i];
-    for (int i = 0; i < 3; ++i) centre[i] = centre[i] / static_cast<double>(k);
+    // towards the centroid: every.mean(axis=1), the sum in leg order, then / g
+    const double* all = st.every.data();
+    const int g = st.n_every;
+    double centre[3] = {all[0], all[1], all[2]};
+    for (int j = 1; j < g; ++j)
+      for (int i = 0; i < 3; ++i) centre[i] = centre[i] + all[3 * j + i];
+    for (int i = 0; i < 3; ++i) centre[i] = centre[i] / static_cast<double>(g);
     for (int e = 0; e < k; ++e) {
       const double* a = p + 3 * e;
       const double inward[3] = {centre[0] - a[0], centre[1] - a[1], centre[2] - a[2]};
@@ -199,7 +270,7 @@ void stance_margins(Stance& st, int k, const double* com, const double* gia, dou
 
 }  // namespace
 
-GW_MARGINS_API int gw_margins_version() { return 1; }
+GW_MARGINS_API int gw_margins_version() { return 2; }
 
 // margin_series for ``samples`` stances on ``n`` grippers: com (samples, 3) [m],
 // grippers (samples, n, 3) [m], grasping (samples, n) 0 or 1, mass [kg] > 0, gravity
@@ -216,7 +287,7 @@ GW_MARGINS_API int gw_margins(long long samples, int n, const double* com,
   if (samples < 0 || n < 0) return -1;
   try {
     Stance st(n);
-    std::vector<int> legs(n);
+    std::vector<int> legs(n), corner(n);
     for (long long s = 0; s < samples; ++s) {
       const unsigned char* held = grasping + s * n;
       int k = 0;
@@ -229,17 +300,38 @@ GW_MARGINS_API int gw_margins(long long samples, int n, const double* com,
         continue;
       }
       const double* points = grippers + s * n * 3;
-      for (int e = 0; e < k; ++e) {
-        for (int i = 0; i < 3; ++i) st.points[3 * e + i] = points[3 * legs[e] + i];
-        st.holding[e] = holding[legs[e]];
+      for (int e = 0; e < k; ++e)
+        for (int i = 0; i < 3; ++i) st.every[3 * e + i] = points[3 * legs[e] + i];
+      st.n_every = k;
+      // the support polygon: leg order where it is convex, else the convex hull
+      int corners = k;
+      st.n_inner = 0;
+      if (convex_in_order(st, k)) {
+        for (int e = 0; e < k; ++e) corner[e] = e;
+      } else {
+        corners = support_hull(st, k);
+        std::vector<bool> on(k, false);
+        for (int e = 0; e < corners; ++e) {
+          corner[e] = st.hull[e];
+          on[st.hull[e]] = true;
+        }
+        for (int j = 0; j < k; ++j) {
+          if (on[j]) continue;
+          for (int i = 0; i < 3; ++i) st.inner[3 * st.n_inner + i] = st.every[3 * j + i];
+          st.inner_holding[st.n_inner++] = holding[legs[j]];
+        }
+      }
+      for (int e = 0; e < corners; ++e) {
+        for (int i = 0; i < 3; ++i) st.points[3 * e + i] = st.every[3 * corner[e] + i];
+        st.holding[e] = holding[legs[corner[e]]];
       }
       // gia = gravity[None] - acceleration
       const double* a = acceleration + 3 * s;
       const double gia[3] = {gravity[0] - a[0], gravity[1] - a[1], gravity[2] - a[2]};
       int weakest = 0;
-      stance_margins(st, k, com + 3 * s, gia, mass, &tumble[s], &margin[s], &weakest);
-      edges[2 * s] = legs[weakest] + 1;
-      edges[2 * s + 1] = legs[(weakest + 1) % k] + 1;
+      stance_margins(st, corners, com + 3 * s, gia, mass, &tumble[s], &margin[s], &weakest);
+      edges[2 * s] = legs[corner[weakest]] + 1;
+      edges[2 * s + 1] = legs[corner[(weakest + 1) % corners]] + 1;
     }
     return 0;
   } catch (const std::bad_alloc&) {
