@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= out
 
-.PHONY: demo test lint bench install native docs clean
+.PHONY: demo test coverage lint bench install native docs clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -34,6 +34,10 @@ test: $(STAMP)
 # (GRIPWALK_QUICK=1 make docs: their short horizons; tests/test_docs.py builds it unexecuted)
 docs: $(STAMP)
 	GRIPWALK_DOCS_EXECUTE=true MPLBACKEND=Agg NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
+
+# the suite's branch coverage of gripwalk/ (a table in the terminal, coverage.json)
+coverage: $(STAMP)
+	$(BIN)/python -m pytest -q -n auto --cov --cov-report=term --cov-report=json
 
 lint: $(STAMP)
 	$(BIN)/ruff check gripwalk tests robot_description benchmarks scripts

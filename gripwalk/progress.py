@@ -88,9 +88,11 @@ class LineProgress:
         self._start = self._clock()
 
     def set_postfix_str(self, text: str = "", refresh: bool = True) -> None:
+        """Name the stage that the next :meth:`update` finishes (tqdm's call)."""
         self.postfix = text
 
     def update(self, n: float = 1) -> None:
+        """A stage of ``n`` units finished: its line."""
         self.n += n
         what = f"{self.postfix} done" if self.postfix else "done"
         took = self._clock() - self._start
@@ -101,7 +103,7 @@ class LineProgress:
         )
 
     def close(self) -> None:
-        pass
+        """Nothing to clear (tqdm's call): the lines stay."""
 
     def __enter__(self) -> LineProgress:
         return self
