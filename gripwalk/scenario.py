@@ -18,6 +18,7 @@ parameter, the value and what is allowed.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import sys
 import warnings
@@ -41,7 +42,6 @@ from gripwalk.errors import (
 )
 from gripwalk.gait import CrawlGait
 from gripwalk.legs import ROBOT_NAMES
-from gripwalk.plan import CrawlPlanner
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -270,6 +270,8 @@ class Scenario:
         require(isinstance(self.name, str), f"name must be a string, got {self.name!r}")
         # the parts' parameters: each part checks its own (one rule and one message per
         # parameter); the scenario keeps what they made of them
+        from gripwalk.plan import CrawlPlanner  # (the robot and the IK: not at import)
+
         gait = self.part(CrawlGait)
         for part in (
             gait,
@@ -278,7 +280,7 @@ class Scenario:
             self.part(PDController),
             self.part(BodyContact),
         ):
-            for name in _PART_FIELDS[type(part)]:
+            for name in _part_fields(type(part)):
                 object.__setattr__(self, name, getattr(part, name))
         number, optional = check_number, check_optional_number
         self._set("goal_distance", optional("goal_distance", self.goal_distance, "m", minimum=0))
@@ -579,11 +581,12 @@ GRIPPER_FIELDS = (
     "ground_damping",
     "ground_under_grip",
 )
-#: Per part, the scenario's fields that it checks.
-_PART_FIELDS = {
-    part: tuple(f.name for f in fields(part) if f.init and f.name in _FIELD_NAMES)
-    for part in (CrawlGait, CrawlPlanner, ContactModel, PDController, BodyContact)
-}
+
+
+@functools.cache
+def _part_fields(part: type) -> tuple[str, ...]:
+    """The scenario's fields that a part (a dataclass) checks."""
+    return tuple(f.name for f in fields(part) if f.init and f.name in _FIELD_NAMES)
 
 
 def _pair(name: str, value: Any) -> tuple[float, float]:
