@@ -71,7 +71,9 @@ def negative_values(parser: argparse.ArgumentParser, argv: list[str]) -> list[st
         for name in action.option_strings:
             options[name] = action
     out: list[str] = []
-    for token in argv:
+    for at, token in enumerate(argv):
+        if token == "--":  # the rest is positional
+            return out + argv[at:]
         previous = out[-1] if out else ""
         action = options.get(previous)
         if (

@@ -11,6 +11,7 @@ import contextlib
 import math
 import numbers
 import os
+import sys
 import tempfile
 from collections.abc import Sequence
 
@@ -107,18 +108,27 @@ def native_stderr():
     """Capture what compiled code writes to the process's stderr (file descriptor 2:
     urdfdom's "Error: ... at line ..." lines) while the block runs; yields the list of
     its non-blank lines, filled when the block ends (an error raised in the block is
-    raised after). Python's own ``sys.stderr`` is not touched."""
+    raised after). What Python writes to ``sys.stderr`` in the block is captured too
+    (the blocks are single calls into compiled code); where no temporary file can be
+    made, nothing is captured."""
     lines: list[str] = []
     try:
-        saved = os.dup(2)
-    except OSError:  # no stderr to capture
+        sink = tempfile.TemporaryFile(mode="w+b")  # noqa: SIM115 (closed by the with below)
+    except OSError:  # no room for it (a full or read-only temporary folder): no capture
         yield lines
         return
-    with tempfile.TemporaryFile(mode="w+b") as sink:
+    with sink:
+        try:
+            saved = os.dup(2)
+        except OSError:  # no stderr to capture
+            yield lines
+            return
+        sys.stderr.flush()  # what Python wrote before goes where it was going
         os.dup2(sink.fileno(), 2)
         try:
             yield lines
         finally:
+            sys.stderr.flush()
             os.dup2(saved, 2)
             os.close(saved)
             sink.seek(0)

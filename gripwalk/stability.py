@@ -51,6 +51,7 @@ grippers' holding force is one number per gripper, however the force is directed
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -211,7 +212,9 @@ def _convex_in_order(stances: np.ndarray) -> np.ndarray:
     if k > 4:
         return np.zeros(stances.shape[0], dtype=bool)
     turns = _turns(stances, np.roll(stances, -1, axis=1), np.roll(stances, -2, axis=1))
-    return np.all(turns > 0.0, axis=1) | np.all(turns < 0.0, axis=1)
+    # (a turn that is not a number, of coordinates not finite or too large: leg order)
+    lost = ~np.all(np.isfinite(turns), axis=1)
+    return np.all(turns > 0.0, axis=1) | np.all(turns < 0.0, axis=1) | lost
 
 
 def support_hull(points) -> tuple[list[int], list[int]]:
@@ -219,19 +222,28 @@ def support_hull(points) -> tuple[list[int], list[int]]:
     hull seen from above (x, y), by Andrew's monotone chain. Returns the indices of
     the hull's corners, counter-clockwise from the leftmost (lowest x, then y), and
     those of the grippers inside it or on an edge between two corners (in order).
-    Fewer than three grippers, or all on one line: the two ends of the line."""
+    Fewer than three grippers, or all on one line: the two ends of the line. Where a
+    turn is not a number (coordinates not finite, or so large that it overflows), the
+    grippers in leg order, none inside."""
     xy = np.asarray(points, dtype=float)[:, :2]
     order = sorted(range(len(xy)), key=lambda i: (xy[i, 0], xy[i, 1], i))
+    lost = [False]
 
     def chain(indices):
         out: list[int] = []
         for i in indices:
-            while len(out) >= 2 and _turns(xy[out[-2]], xy[out[-1]], xy[i]) <= 0.0:
+            while len(out) >= 2:
+                turn = _turns(xy[out[-2]], xy[out[-1]], xy[i])
+                lost[0] = lost[0] or not math.isfinite(turn)
+                if not turn <= 0.0:
+                    break
                 out.pop()
             out.append(i)
         return out
 
     lower, upper = chain(order), chain(order[::-1])
+    if lost[0] or not np.all(np.isfinite(xy)):
+        return list(range(len(xy))), []
     hull = lower[:-1] + upper[:-1]
     if len(hull) < 3:  # on one line: its ends
         hull = [order[0], order[-1]]

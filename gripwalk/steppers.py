@@ -77,12 +77,18 @@ def gripper_methods(gripper: object) -> tuple[str | None, bool]:
     return force, overrides(gripper, ContactModel, "breaks")
 
 
+def forces_take_feet(gripper: object) -> bool:
+    """Whether the gripper model's ``forces`` is ContactModel's, which takes the free
+    grippers' stick state (``feet``); a ``forces`` of one's own is called as the
+    protocol says, without it."""
+    return not overrides(gripper, ContactModel, "forces")
+
+
 def gripper_forces(gripper, dyn, anchor, held, terrain, feet) -> np.ndarray:
     """The gripper model's forces (n, 3) [N] at the state whose gripper positions and
     velocities ``dyn`` holds, the free grippers' friction read from (and staged in)
-    ``feet``; a ``forces`` of one's own is called as the protocol says (without
-    ``feet``)."""
-    if gripper_methods(gripper)[0] == "forces":
+    ``feet`` where the model's ``forces`` takes them (:func:`forces_take_feet`)."""
+    if not forces_take_feet(gripper):
         return gripper.forces(dyn.positions, dyn.velocities, anchor, held, terrain)
     return gripper.forces(dyn.positions, dyn.velocities, anchor, held, terrain, feet)
 
@@ -166,6 +172,7 @@ class PythonStepper:
         force_method, own_breaks, own_controller = self.own
         check_forces, check_torques = self.check_forces, own_controller
         own_grip = force_method == "grip_force"
+        takes_feet = forces_take_feet(gripper)
         where = [0]  # the call under way: 0 forces, 1 torques, 2 breaks
         first: list = []  # the first stage's positions, forces, torques (and bodies')
         t = phi = rate = None
@@ -180,8 +187,13 @@ class PythonStepper:
                 forces = gripper.add_ground_push(
                     grip * held[:, None], dyn.positions, dyn.velocities, held, terrain, feet
                 )
-            elif check_forces:  # a forces of one's own, as the protocol calls it
-                forces = gripper.forces(dyn.positions, dyn.velocities, anchor, held, terrain)
+            elif check_forces:  # a forces (or free_force) of one's own
+                if takes_feet:
+                    forces = gripper.forces(
+                        dyn.positions, dyn.velocities, anchor, held, terrain, feet
+                    )
+                else:  # as the protocol calls it
+                    forces = gripper.forces(dyn.positions, dyn.velocities, anchor, held, terrain)
                 self._output("gripper", gripper, force_method, forces, anchor.shape)
             else:
                 forces = gripper.forces(dyn.positions, dyn.velocities, anchor, held, terrain, feet)

@@ -13,6 +13,7 @@ geometry, and the contact law against first principles.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import coal
 import numpy as np
@@ -21,6 +22,7 @@ import pytest
 
 import gripwalk as gw
 from gripwalk.bodies import BodyContact, BodyTouch, contact_spheres, robot_spheres
+from gripwalk.contact import ContactModel, ground_force
 from gripwalk.errors import ConfigurationError, GripwalkWarning
 from gripwalk.terrain import Terrain
 from gripwalk.world import make_terrain
@@ -183,12 +185,11 @@ def test_bad_body_contact_parameters_name_themselves():
 
 # --- the whole robot --------------------------------------------------------------
 #: Limp joints and grips that let go at once under Earth gravity: the robot collapses
-#: onto its base and links (its feet, held by the rock's friction, splay slowly: it is
-#: at rest from about 1.2 s).
+#: onto its base and links.
 COLLAPSE = (
     gw.Scenario.paper_comparison_1(
         cycles=1,
-        period=2.0,
+        period=1.0,
         gravity="earth",
         kp=0.3,
         kd=0.01,
@@ -210,13 +211,7 @@ def collapsed():
 def test_a_collapsing_robot_lands_on_the_rock(collapsed):
     s = collapsed.summary()
     assert s["floating"] and s["body_contacts"] > 0
-    assert s["max_depth_part"] in {
-        "base_0",
-        "leg1_link1_0",
-        "leg2_link1_0",
-        "leg3_link1_0",
-        "leg4_link1_0",
-    }
+    assert s["max_depth_part"] == "base_0"
     assert s["max_depth"] < 0.005  # the landing at Earth gravity: measured 2.4 mm
     assert collapsed.q[-1, 2] > SIZE[2] / 2 - 0.01  # on the rock, not through it
     kinds = {e.detail.split()[0] for e in collapsed.events if e.kind == "body_contact"}
@@ -274,7 +269,7 @@ def test_the_spine_gripper_walks_under_any_gravity_without_sinking(robot, gravit
 
 
 # --- the whole robot lying on a slope: the grippers' friction on the rock -------------
-def slope_run(slope_deg: float, mu: float, backend: str, seconds: float):
+def slope_run(slope_deg: float, mu: float, backend: str, seconds: float, scenario_only=False):
     """The paper robot, limp (kp = kd = 0) with grips that let go at once, dropped on a
     plane tilted by ``slope_deg`` under Earth gravity, with friction ``mu`` on its
     bodies and its free grippers alike: the base's distance down the slope over time."""
@@ -296,10 +291,51 @@ def slope_run(slope_deg: float, mu: float, backend: str, seconds: float):
         .with_gripper("spine")
         .replace(holding_force=0.5, pull_off=0.5, shear=0.5)
     )
+    if scenario_only:
+        return scenario
     result = gw.simulate(scenario, backend=backend)
+    return result, result.time, result.q[:, :3] @ _down(scenario)
+
+
+@dataclass(frozen=True)
+class SofterPush(ContactModel):
+    """A ground's push of one's own (half the stiffness): ContactModel's forces add the
+    rock's friction to it."""
+
+    def free_force(self, position_world, velocity_world, height, normal_world):
+        stiffness, damping = self.ground_gains()
+        return ground_force(
+            position_world, velocity_world, height, normal_world, stiffness / 2, damping
+        )
+
+
+@pytest.mark.filterwarnings("ignore:kp = kd = 0")  # limp joints, on purpose
+def test_a_push_of_ones_own_keeps_the_rocks_friction(kernel):
+    """A gripper model whose free_force is its own (ContactModel's forces around it):
+    the free grippers keep their stick anchors, and the robot stays at 35 deg (without
+    them the friction is a clipped damper and it creeps); the Python loop agrees."""
+    scenario = slope_run(35.0, 0.8, "native", 2.0, scenario_only=True)
+    gripper = SofterPush(**{f: getattr(scenario, f) for f in _gripper_fields()})
+    result = gw.simulate(scenario, gripper=gripper, backend="native")
+    t = result.time
+    x = result.q[:, :3] @ _down(scenario)
+    assert np.ptp(x[t > t[-1] - 0.5]) < 1e-3
+    short = scenario.replace(period=0.6)
+    python, native = (gw.simulate(short, gripper=gripper, backend=b) for b in ("python", "native"))
+    assert native.backend == "native"
+    np.testing.assert_allclose(native.q, python.q, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(native.gripper_force, python.gripper_force, rtol=0, atol=1e-7)
+
+
+def _gripper_fields() -> list[str]:
+    import dataclasses
+
+    return [f.name for f in dataclasses.fields(ContactModel)]
+
+
+def _down(scenario) -> np.ndarray:
     g = np.asarray(scenario.gravity_terrain)
-    down = g * [1.0, 1.0, 0.0] / np.hypot(g[0], g[1])  # down the slope, in the plane
-    return result, result.time, result.q[:, :3] @ down
+    return g * [1.0, 1.0, 0.0] / np.hypot(g[0], g[1])  # down the slope, in the plane
 
 
 @pytest.mark.filterwarnings("ignore:kp = kd = 0")  # limp joints, on purpose

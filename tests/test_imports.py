@@ -195,3 +195,27 @@ def test_help_loads_neither_numpy_nor_pinocchio_and_a_refused_flag_no_pinocchio(
     import gripwalk as gw
 
     assert gw.load_robot().model.nv == 18
+
+
+def test_a_lazy_module_loads_once_for_threads_that_touch_it_together():
+    """Eight threads read a name of a lazy module at once (in a new process, where it is
+    not loaded yet): every one gets it, none finds it missing."""
+    import subprocess
+    import sys
+
+    code = (
+        "import threading, sys\n"
+        "from gripwalk.lazy import lazy_module\n"
+        "assert 'fractions' not in sys.modules\n"
+        "m = lazy_module('fractions')\n"
+        "got, start = [], threading.Barrier(8)\n"
+        "def read():\n"
+        "    start.wait()\n"
+        "    got.append(m.Fraction(1, 3) + m.Fraction(1, 6))\n"
+        "threads = [threading.Thread(target=read) for _ in range(8)]\n"
+        "[t.start() for t in threads]; [t.join() for t in threads]\n"
+        "print(len(got), set(map(str, got)), m.Fraction is sys.modules['fractions'].Fraction)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["8", "{'1/2'}", "True"]

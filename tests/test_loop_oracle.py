@@ -306,6 +306,18 @@ def test_the_oracle_agrees_with_rk4(robot):
     holds(check_run("rk4", result, scenario, robot, terrain), result, scenario)
 
 
+def test_the_oracle_agrees_with_rk4_and_the_rocks_friction(robot):
+    """RK4's four stages read the free grippers' stick anchors of the step's start and
+    keep those of its first stage (the oracle adds the friction step by step)."""
+    scenario = Scenario.paper_comparison_1("linear").replace(
+        period=2.0, step_height=0.001, cycles=1, ground_friction=0.8, integrator="rk4"
+    )
+    scenario = scenario.replace(**EVERY_STEP)
+    terrain = make_terrain(scenario)
+    result = simulate(scenario, robot=robot, terrain=terrain, backend="python")
+    rubs(check_run("rk4, friction", result, scenario, robot, terrain), result, scenario)
+
+
 def test_detachment_is_strictly_above_the_holding_force(backend, robot):
     """The loop breaks a grip only on |F| strictly above the holding force: at a holding
     force equal to a run's peak nothing breaks; just below it, that gripper breaks at

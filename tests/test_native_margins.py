@@ -356,3 +356,18 @@ def test_stances_whose_leg_order_is_not_their_hull(kernel, kind):
         holding = [rng.uniform(0.0, 10.0, 4), 5.9, 0.0][trial % 3]
         arguments = (com, feet, grasping, MASS, gravity, holding, acceleration)
         assert_margins_equal(f"{kind}, trial {trial}", *both(*arguments))
+
+
+def test_stances_whose_hull_cannot_be_taken(kernel):
+    """Grippers at coordinates that are not numbers, or so large that the hull's turns
+    overflow: leg order in both (no hull of repeated corners), the same numbers."""
+    rng = np.random.default_rng(3)
+    feet = SQUARE + rng.normal(scale=0.02, size=(12, 4, 3))
+    feet[:, [1, 2]] = feet[:, [2, 1]]  # crossed: the hull would be taken
+    feet[0:4, 0, 0] = np.nan
+    feet[4:8, 1, 1] = np.inf
+    feet[8:12, :, :2] *= 1e200  # every turn overflows
+    com = np.array([0.0, 0.0, HEIGHT]) + rng.normal(scale=0.05, size=(12, 3))
+    grasping = np.ones((12, 4), dtype=bool)
+    arguments = (com, feet, grasping, MASS, np.array([0.0, 0.0, -1.62]), 5.9, np.zeros((12, 3)))
+    assert_margins_equal("not finite", *both(*arguments))

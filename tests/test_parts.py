@@ -73,6 +73,7 @@ def test_a_user_gripper_law_and_controller_walk_comparison_1(robot, default_run)
         stiffness=SCENARIO.stiffness,
         damping=SCENARIO.damping,
         anchor=SCENARIO.anchor,
+        ground_friction=SCENARIO.ground_friction,
         pull_off=0.3,
         shear=5.9,
     )

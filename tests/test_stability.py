@@ -356,3 +356,29 @@ def test_a_gripper_inside_the_hull_holds_about_every_edge():
     assert m.tumble == pytest.approx(min(expected), rel=1e-12)
     # leg order's polygon would have taken gripper 2 (inside) as two of its edges' ends
     assert 2 not in m.edge
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, 1e200])
+def test_a_stance_whose_hull_cannot_be_taken_keeps_leg_order(bad):
+    """A gripper at a coordinate that is not a number (or so large that the hull's
+    turns overflow) gives the leg order's polygon, its margins not numbers (or those of
+    leg order), never a hull with repeated corners."""
+    from gripwalk.stability import support_hull
+
+    feet = np.array(SQUARE, dtype=float)
+    feet[[1, 2]] = feet[[2, 1]]  # crossed: the hull would be taken
+    if bad == 1e200:
+        feet[:, :2] *= bad  # every turn overflows: inf - inf
+    else:
+        feet[0, 0] = bad
+    assert support_hull(feet) == ([0, 1, 2, 3], [])
+    tumble, margin, edges = margin_series(
+        np.array([CENTRE]),
+        feet[None],
+        np.ones((1, 4), bool),
+        MASS,
+        (0, 0, -1.62),
+        5.9,
+        np.zeros((1, 3)),
+    )
+    assert edges.shape == (1, 2) and set(edges[0]) <= {1, 2, 3, 4}

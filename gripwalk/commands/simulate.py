@@ -11,7 +11,7 @@ from gripwalk.commands.options import (
     written,
 )
 from gripwalk.commands.plot import PLOT_FORMATS, add_plot_arguments, checked_plot_options
-from gripwalk.errors import OutputError, SimulationDivergedError
+from gripwalk.errors import OutputError, PartError, SimulationDivergedError
 
 NAME = "simulate"
 HELP = "simulate one walk and write its result file"
@@ -61,7 +61,9 @@ def kept_partial(exc: SimulationDivergedError, out) -> SimulationDivergedError:
             message += "; " + written(exc.result.save, out, "--out", "the result up to here is")
         except OutputError as error:
             message += f"; the result up to here was not written: {error}"
-    return type(exc)(message, exc.result)
+    if isinstance(exc, PartError):
+        return PartError(message, exc.result, exc.exception)
+    return SimulationDivergedError(message, exc.result)
 
 
 def run(args: argparse.Namespace) -> int:

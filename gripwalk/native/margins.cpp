@@ -106,14 +106,15 @@ inline double turns(const double* a, const double* b, const double* c) {
 bool convex_in_order(const Stance& st, int k) {
   if (k <= 3) return true;
   if (k > 4) return false;
-  bool positive = true, negative = true;
+  bool positive = true, negative = true, lost = false;
   const double* p = st.every.data();
   for (int e = 0; e < k; ++e) {
     const double t = turns(p + 3 * e, p + 3 * ((e + 1) % k), p + 3 * ((e + 2) % k));
     positive = positive && t > 0.0;
     negative = negative && t < 0.0;
+    lost = lost || !std::isfinite(t);  // not finite or overflowing: leg order
   }
-  return positive || negative;
+  return positive || negative || lost;
 }
 
 // stability.support_hull of the k grasping grippers st.every: the corners' indices
@@ -129,19 +130,30 @@ int support_hull(Stance& st, int k) {
   });
   std::vector<int>& hull = st.hull;
   int size = 0;
+  bool lost = false;
   auto chain = [&](int from, int step, int count) {
     const int start = size;
     for (int c = 0; c < count; ++c) {
       const int i = order[from + step * c];
-      while (size - start >= 2 &&
-             turns(p + 3 * hull[size - 2], p + 3 * hull[size - 1], p + 3 * i) <= 0.0)
+      while (size - start >= 2) {
+        const double turn = turns(p + 3 * hull[size - 2], p + 3 * hull[size - 1], p + 3 * i);
+        lost = lost || !std::isfinite(turn);
+        if (!(turn <= 0.0)) break;
         --size;
+      }
       hull[size++] = i;
     }
     --size;  // the chain's last point starts the other chain
   };
   chain(0, 1, k);
   chain(k - 1, -1, k);
+  bool finite = true;
+  for (int i = 0; i < k; ++i)
+    finite = finite && std::isfinite(p[3 * i]) && std::isfinite(p[3 * i + 1]);
+  if (lost || !finite) {  // leg order, none inside
+    for (int i = 0; i < k; ++i) hull[i] = i;
+    return k;
+  }
   if (size < 3) {  // on one line: its ends
     hull[0] = order[0];
     hull[1] = order[k - 1];

@@ -39,7 +39,14 @@ import numpy as np
 
 from gripwalk.contact import ContactModel
 from gripwalk.errors import describe_part, part_raised
-from gripwalk.steppers import as_slice, gripper_methods, overrides, own_torques, part_failure
+from gripwalk.steppers import (
+    as_slice,
+    forces_take_feet,
+    gripper_methods,
+    overrides,
+    own_torques,
+    part_failure,
+)
 
 if TYPE_CHECKING:
     from gripwalk.driver import Run
@@ -170,13 +177,20 @@ class PartCalls:
         shape = out.shape
         if method == "forces":
             call = gripper.forces
+            # ContactModel's forces on a free_force of one's own: the free grippers'
+            # friction state, kept after the call (a part that fails later in the step
+            # ends the run, so the state of that step does not matter)
+            feet = run.feet if forces_take_feet(gripper) else None
+            extra = () if feet is None else (feet,)
 
             def grip(_step) -> int:
                 try:
-                    f = call(positions, velocities, anchor, held, terrain)
+                    f = call(positions, velocities, anchor, held, terrain, *extra)
                     if (type(f) is not ndarray or f.shape != shape) and np.shape(f) != shape:
                         return self._fail(_shape(f, shape))
                     out[...] = f
+                    if feet is not None:
+                        feet.commit(feet.staged)
                 except BaseException as exc:  # noqa: BLE001 (kept: the run stops and says it)
                     return self._fail(part_raised(exc), exc)
                 return 0
