@@ -222,6 +222,47 @@ def test_a_collapsing_robot_lands_on_the_rock(collapsed):
     assert collapsed.body_force[late, 2].mean() > 0.3 * robot.mass * G  # the bodies carry it
 
 
+def test_each_body_contact_event_is_a_body_starting_to_touch(collapsed, robot):
+    """The "body_contact" events, recomputed from the logged states (every step):
+    at each step's state, Pinocchio's forward kinematics put the contact spheres in
+    the world, a body touches where one of its spheres is below the tangent plane
+    (d = r - (c_z - h) n_z > 0); an event is a step at which a body touches and did
+    not at the step before. The run is cut into segments (the plan's lift-offs and
+    touch-downs, the end of a plan block at step 4096): a body resting on the rock
+    across a cut starts no new contact."""
+    model, data = robot.model, robot.model.createData()
+    spheres = robot_spheres(robot)
+    terrain = make_terrain(COLLAPSE)
+    steps = collapsed.summary()["steps"]
+    assert steps > 4096  # the run crosses a plan block's end (and the plan's changes)
+    joints = np.unique(spheres.joints).tolist()
+    rotations = np.empty((steps, len(joints), 3, 3))
+    origins = np.empty((steps, len(joints), 3))
+    for k in range(steps):  # row k: the state before step k
+        pin.forwardKinematics(model, data, collapsed.q[k])
+        for j, joint in enumerate(joints):
+            rotations[k, j], origins[k, j] = data.oMi[joint].rotation, data.oMi[joint].translation
+    which = np.searchsorted(joints, spheres.joints)
+    centres = np.einsum("knij,nj->kni", rotations[:, which], spheres.centers) + origins[:, which]
+    x, y = centres[..., 0].ravel(), centres[..., 1].ravel()
+    height = terrain.height(x, y).reshape(steps, -1)
+    normal_z = terrain.normal(x, y)[:, 2].reshape(steps, -1)
+    inside = spheres.radii - (centres[..., 2] - height) * normal_z > 0.0
+    touching = np.zeros((steps + 1, len(spheres.names)), dtype=bool)  # row 0: before
+    for body in range(len(spheres.names)):
+        touching[1:, body] = inside[:, spheres.bodies == body].any(axis=1)
+    starts = touching[1:] & ~touching[:-1]
+    expected = [(int(k), spheres.names[b]) for k, b in zip(*np.nonzero(starts), strict=True)]
+    events = [
+        (round(e.time / COLLAPSE.dt), e.detail.split()[0])
+        for e in collapsed.events
+        if e.kind == "body_contact"
+    ]
+    assert collapsed.time[steps - 1] == pytest.approx((steps - 1) * COLLAPSE.dt)
+    assert expected and touching[-1, spheres.names.index("base_0")]  # it rests at the end
+    assert events == expected
+
+
 def test_body_forces_balance_the_momentum_of_the_whole_robot(collapsed):
     """Newton for the whole robot at each step: the rate of Pinocchio's centroidal
     momentum (computeCentroidalMomentumTimeVariation, at the step's state and its
