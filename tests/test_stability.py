@@ -250,6 +250,44 @@ def test_a_runs_margins_are_the_function_on_its_logged_states(robot):
     assert s["weakest_edge"] == tuple(result.weakest_edge[i])
 
 
+@pytest.mark.parametrize(("pull_off", "shear"), [(3.0, 8.0), (8.0, 3.0)])
+def test_under_an_envelope_a_runs_margins_hold_with_the_pull_off_limit(robot, pull_off, shear):
+    """A run under an envelope whose two limits differ: tumbling pulls the far grippers
+    off, so its margins take the pull-off limit as their holding force, not the shear.
+    At the first sample (gripper 1 has just lifted off, grippers 2, 3, 4 hold: a
+    triangle, whatever the polygon's construction) no gripper pulls yet (F = 0, the
+    robot at rest), the CoM's acceleration is g and g - a = 0: the tumble margin is
+    +inf and each face holds, by hand, the acceleration H d / (m |r|) (d the third
+    gripper's distance from the edge's line, r the CoM's offset from it)."""
+    import pinocchio as pin
+
+    import gripwalk as gw
+
+    scenario = gw.Scenario.paper_comparison_1(cycles=1).replace(
+        detachment="envelope", pull_off=pull_off, shear=shear
+    )
+    result = gw.simulate(scenario, robot)
+    assert result.gripper_state[0].tolist() == [0, 1, 1, 1]  # gripper 1 swings
+    assert not np.any(result.gripper_force[0]) and not np.any(result.v[0])
+    feet = result.gripper_position[0]
+    com = pin.centerOfMass(robot.model, robot.model.createData(), result.q[0])
+
+    def off_line(point, a, b):
+        u = (b - a) / np.linalg.norm(b - a)
+        x = point - a
+        return np.linalg.norm(x - x.dot(u) * u)
+
+    faces = {}
+    for edge in ((1, 2), (2, 3), (3, 1)):
+        a, b = feet[edge[0]], feet[edge[1]]
+        third = feet[6 - edge[0] - edge[1]]
+        faces[edge] = pull_off * off_line(third, a, b) / (robot.mass * off_line(com, a, b))
+    weakest = min(faces, key=faces.get)
+    assert result.tumble_margin[0] == math.inf
+    assert result.acceleration_margin[0] == pytest.approx(faces[weakest], rel=1e-9)
+    assert {int(g) - 1 for g in result.weakest_edge[0]} == set(weakest)
+
+
 def test_the_drivers_external_force_is_numpys_sum_bit_for_bit():
     """The driver adds the grippers' forces one at a time from +0 (driver._external_force):
     the numbers of sum(axis=1), signed zeros and non-finite forces included."""
