@@ -378,6 +378,72 @@ def test_an_envelope_is_judged_by_its_grip_use_not_a_force():
     )
 
 
+@pytest.mark.parametrize("gripper", [1, 2, 4])
+@pytest.mark.parametrize("use", [0.8, math.nan, math.inf, None])
+def test_an_envelope_use_at_the_limit_or_not_a_number_is_unsafe(gripper, use):
+    """A grip use must stay strictly below the limit (0.8, the safety factor): one
+    exactly at it is unsafe, and so is one that is NaN or missing (None: no column),
+    whichever gripper's it is (a NaN is not the largest of the four, nor the
+    smallest)."""
+    from gripwalk.studies.safe_speed import run_is_safe, unsafe_reasons
+
+    row = {
+        "status": "ok",
+        "peak_force": 1.0,
+        **{f"max_grip_use_{k}": u for k, u in enumerate([0.2, 0.79, 0.1, 0.3], start=1)},
+    }
+    assert unsafe_reasons(row, 4.72, use_limit=0.8) == ()
+    if use is None:
+        del row[f"max_grip_use_{gripper}"]
+    else:
+        row[f"max_grip_use_{gripper}"] = use
+    assert unsafe_reasons(row, 4.72, use_limit=0.8) == ("grip use above the limit",)
+    assert not run_is_safe(row, 4.72, use_limit=0.8)
+
+
+def test_the_search_under_an_envelope_calls_a_use_at_the_limit_or_nan_unsafe():
+    """The search under an envelope (the 'spine' gripper) by the grip use alone: below
+    T = 1.2 s gripper 2's use is exactly the safety factor, below 1.1 s NaN (gripper 3's
+    too: not the first), above 1.2 s 0.5; the forces are far above the holding force
+    throughout. The shortest safe period is the grid's first at or above 1.2 s."""
+    envelope = BASE.with_gripper("spine")
+    assert envelope.detachment == "envelope"
+
+    def uses(scenario):
+        T = scenario.period
+        second = math.nan if T < 1.1 else 0.8 if T < 1.2 else 0.5
+        return {
+            "max_force": [50.0] * 4,
+            "detached": [False] * 4,
+            "max_grip_use": [0.1, second, second if T < 1.1 else 0.2, 0.3],
+        }
+
+    found = fastest_safe_period(
+        envelope,
+        safety_factor=0.8,
+        t_min=1.0,
+        t_max=2.0,
+        tolerance=0.05,
+        executor="serial",
+        run_fn=uses,
+    )
+    assert found.status == "bracketed"
+    assert found.lower.period < 1.2 <= found.period == pytest.approx(1.2)
+    for e in found.evaluations:
+        assert e.safe == (e.period >= 1.2), e.period
+        assert e.why == (() if e.safe else ("grip use above the limit",))
+
+
+def test_a_peak_force_at_the_limit_is_unsafe():
+    """The peak force must stay strictly below the limit: at it, the run is unsafe;
+    a hair below, safe."""
+    from gripwalk.studies.safe_speed import unsafe_reasons
+
+    row = {"status": "ok", "peak_force": LIMIT}
+    assert unsafe_reasons(row, LIMIT) == ("peak force above the limit",)
+    assert unsafe_reasons({**row, "peak_force": math.nextafter(LIMIT, 0.0)}, LIMIT) == ()
+
+
 def test_a_smallest_margin_is_a_criterion_beside_the_force():
     """min_margin: a run whose smallest acceleration margin falls below it is unsafe.
     On Comparison II (two cycles, seed 0) the margins measured: 5.03 m/s^2 at T = 2 s,

@@ -435,8 +435,8 @@ def unsafe_reasons(
     if not _flag(row.get("goal_reached", True)):
         reasons.append("goal not reached")
     if use_limit is not None:
-        use = max(float(row.get(f"max_grip_use_{k}", math.nan)) for k in range(1, 5))
-        if not use < use_limit:  # NaN included
+        uses = [float(row.get(f"max_grip_use_{k}", math.nan)) for k in range(1, 5)]
+        if not all(use < use_limit for use in uses):  # NaN included (max() would skip it)
             reasons.append("grip use above the limit")
     elif not _cell(row, "peak_force_N", "peak_force") < force_limit:  # NaN included
         reasons.append("peak force above the limit")
