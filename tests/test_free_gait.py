@@ -89,6 +89,32 @@ def test_it_keeps_the_crawl_timing_and_reaches_its_goal(free_plan):
     assert np.all(free_plan.candidates >= 1)
 
 
+def test_each_margin_is_that_of_the_support_at_the_next_lift_off(robot, free_plan):
+    """Each swing's margin, recomputed from the plan alone: the grippers where the
+    swings so far put them, the next swing's leg lifted, the base where the plan has
+    it at that lift-off (the next swing's start, in every cycle), the CoM of that
+    configuration, the quasi-static acceleration margin of the three grips (a
+    triangle) holding the planner's 5.9 N under its gravity."""
+    import pinocchio as pin
+
+    from gripwalk.stability import support_margins
+
+    planner = FreeGaitPlanner(gait=CrawlGait(cycles=CYCLES), goal=GOAL)
+    data = robot.model.createData()
+    grippers = free_plan.stance.gripper_positions_world.copy()
+    swings = free_plan.swings
+    assert swings[-1].cycle == CYCLES - 1  # lift-offs of the second and later cycles
+    for i, (swing, following) in enumerate(zip(swings, swings[1:], strict=False)):
+        grippers[swing.leg - 1] = swing.path.end
+        base = free_plan.base.evaluate(following.t_start)[0]
+        com = pin.centerOfMass(robot.model, data, robot.configuration(base, grippers))
+        grasping = np.arange(1, 5) != following.leg
+        margin = support_margins(
+            com, grippers, grasping, robot.mass, planner.gravity, planner.holding_force
+        ).acceleration
+        assert free_plan.margins[i] == pytest.approx(margin, rel=1e-9), (swing.cycle, swing.leg)
+
+
 def test_the_margin_is_the_objective(robot, sparse, free_plan):
     """No other reachable candidate of the first swing gives a larger margin: with a
     search radius so small that only the chosen bump's nodes are left, the margin
