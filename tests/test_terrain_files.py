@@ -153,13 +153,74 @@ def _write_pcd(path: Path, points: np.ndarray, mode: str) -> None:
         body = "\n".join(" ".join(repr(float(v)) for v in row) for row in table).encode()
     elif mode == "binary":
         body = table.tobytes()
-    else:  # binary_compressed: one field after another, LZF as literal runs only
+    else:  # binary_compressed: one field after another, LZF (the test's own encoder)
         raw = table.T.copy().tobytes()
-        packed = b"".join(
-            bytes([len(raw[i : i + 32]) - 1]) + raw[i : i + 32] for i in range(0, len(raw), 32)
-        )
+        packed = _lzf_compress(raw)
+        assert len(packed) < 0.9 * len(raw)  # back-references (the intensity's 1.0s)
         body = struct.pack("<II", len(packed), len(raw)) + packed
     path.write_bytes(header.encode() + body)
+
+
+def _lzf_compress(raw: bytes, chain: int = 16, copies: list | None = None) -> bytes:
+    """liblzf's format, by a greedy search of the longest earlier match among the last
+    ``chain`` places its first three bytes occur (the test's own encoder, apart from
+    the reader's decoder): literal runs of 1 to 32 bytes (ctrl = run - 1, then the
+    run) and back-references of 3 to 264 bytes at most 8192 back (ctrl = (length - 2)
+    << 5 | (distance - 1) >> 8, and from length 9 on ctrl's length 7 and length - 9
+    in a byte of its own, then (distance - 1) & 255); a copy may overlap what it
+    writes (distance < length). ``copies`` gets each back-reference's (length,
+    distance)."""
+    out, literal, seen = bytearray(), bytearray(), {}
+
+    def flush() -> None:
+        for i in range(0, len(literal), 32):
+            out.append(len(literal[i : i + 32]) - 1)
+            out.extend(literal[i : i + 32])
+        literal.clear()
+
+    def remember(start: int, stop: int) -> None:
+        for p in range(start, min(stop, len(raw) - 2)):
+            seen.setdefault(raw[p : p + 3], []).append(p)
+
+    i = 0
+    while i < len(raw):
+        best, distance = 0, 0
+        for j in reversed(seen.get(raw[i : i + 3], [])[-chain:]):
+            if i - j > 8192:
+                break
+            length = 0
+            while length < 264 and i + length < len(raw) and raw[j + length] == raw[i + length]:
+                length += 1
+            if length > best:
+                best, distance = length, i - j
+        if best < 3:
+            literal.append(raw[i])
+            remember(i, i + 1)
+            i += 1
+            continue
+        flush()
+        if copies is not None:
+            copies.append((best, distance))
+        d = distance - 1
+        if best < 9:
+            out.extend(((best - 2) << 5 | d >> 8, d & 255))
+        else:
+            out.extend((7 << 5 | d >> 8, best - 9, d & 255))
+        remember(i, i + best)
+        i += best
+    flush()
+    return bytes(out)
+
+
+def _compressed_pcd(path: Path, n: int, kind: str, packed: bytes, size: int) -> Path:
+    """A PCD of n points, fields x y z of 4-byte ``kind`` (F or U), whose data is
+    ``packed``, LZF of ``size`` bytes."""
+    header = (
+        f"VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE {kind} {kind} {kind}\nCOUNT 1 1 1\n"
+        f"WIDTH {n}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {n}\nDATA binary_compressed\n"
+    )
+    path.write_bytes(header.encode() + struct.pack("<II", len(packed), size) + packed)
+    return path
 
 
 def _check_cloud_terrain(terrain: Terrain, points: np.ndarray, hole=((0.1, 0.0), 0.04)) -> None:
@@ -190,6 +251,32 @@ def test_point_clouds_give_heights_at_the_points_and_holes(tmp_path: Path, suffi
     terrain = load_terrain(path, cell_size=CELL)
     assert terrain.x[0] == pytest.approx(points[:, 0].min())
     _check_cloud_terrain(terrain, points)
+
+
+def test_compressed_pcd_back_references_decode_exactly(tmp_path: Path) -> None:
+    """LZF back-references by hand, then the test's own encoder's at their limits.
+
+    By hand: the point (1, 1, 1) in float32 is 00 00 80 3f three times: a literal run
+    of 4 bytes (ctrl 3) and a copy of 8 bytes from 4 back (ctrl (8 - 2) << 5 = 0xc0,
+    then 4 - 1): it overlaps what it writes. Three such points: a copy of 32 bytes (ctrl
+    7 << 5 = 0xe0, then 32 - 9 = 23, then 3). Then data that the encoder packs into
+    copies from exactly 8192 bytes back and of 264 bytes (the longest), read back as
+    uint32 fields bit for bit."""
+    one = b"\x03\x00\x00\x80\x3f"
+    path = _compressed_pcd(tmp_path / "one.pcd", 1, "F", one + b"\xc0\x03", 12)
+    assert read_points(path).tolist() == [[1.0, 1.0, 1.0]]
+    path = _compressed_pcd(tmp_path / "three.pcd", 3, "F", one + b"\xe0\x17\x03", 36)
+    assert read_points(path).tolist() == [[1.0, 1.0, 1.0]] * 3
+    rng = np.random.default_rng(3)
+    head = rng.bytes(600)
+    raw = head + rng.bytes(8192 - 600) + head + head + rng.bytes(12 * 50 - 8)  # 12 n bytes
+    copies = []
+    packed = _lzf_compress(raw, copies=copies)
+    assert {(264, 8192), (264, 600)} <= set(copies)  # the longest, from the farthest
+    n = len(raw) // 12
+    path = _compressed_pcd(tmp_path / "far.pcd", n, "U", packed, len(raw))
+    fields = np.frombuffer(raw, "<u4").reshape(3, n).T  # one field after another
+    assert np.array_equal(read_points(path), fields.astype(float))
 
 
 def test_cloud_default_cell_is_twice_the_mean_spacing(tmp_path: Path) -> None:
