@@ -392,6 +392,37 @@ def test_surface_agrees_with_height_and_normal():
     assert height[0] == -np.inf and normal.tolist() == [[0.0, 0.0, 1.0]]
 
 
+def test_depth_below_is_the_height_less_z_on_the_terrain_and_minus_inf_off_it():
+    """On a tilted plane (its bicubic spline is the plane, h = 0.02 + 0.3 x - 0.2 y,
+    and extrapolates it): a point under the ground is h - z below it, on the extent's
+    edges too; a point off the extent (just beyond an edge, on each side, or at a NaN
+    coordinate) is off the terrain however deep below the plane's extension (-inf, not
+    the spline's extrapolation); one far above the ground is -inf (surely above)."""
+    x, y = np.linspace(-0.5, 0.5, 11), np.linspace(-0.4, 0.4, 9)
+    terrain = Terrain(x, y, 0.02 + 0.3 * x[:, None] - 0.2 * y[None, :])
+
+    def plane(px, py):
+        return 0.02 + 0.3 * np.asarray(px) - 0.2 * np.asarray(py)
+
+    px = np.array([0.13, -0.5, 0.5, 0.5, -0.5, 0.21])
+    py = np.array([0.07, -0.4, 0.4, -0.4, 0.4, -0.33])
+    dz = np.array([0.01, 0.002, 0.3, 1e-6, 0.05, -0.004])  # below the ground (< 0: above)
+    depth = terrain.depth_below(px, py, plane(px, py) - dz)
+    np.testing.assert_allclose(depth, dz, rtol=0, atol=1e-12)
+    ox = np.array([0.5 + 1e-9, -0.5 - 1e-9, 0.2, 0.2, 0.9, math.nan, 0.1])
+    oy = np.array([0.1, 0.1, 0.4 + 1e-9, -0.4 - 1e-9, 0.5, 0.0, math.nan])
+    off = terrain.depth_below(ox, oy, np.full(ox.size, -5.0))
+    assert off.tolist() == [-math.inf] * ox.size
+    assert terrain.depth_below(0.13, 0.07, plane(0.13, 0.07) + 0.5) == -math.inf
+    grid = terrain.depth_below(ox[:4, None], oy[None, :4], -5.0)  # broadcast: a 4 x 4 grid
+    inside = terrain.contains(ox[:4, None], oy[None, :4])
+    assert inside.any() and not inside.all()
+    np.testing.assert_allclose(
+        grid[inside], plane(*np.broadcast_arrays(ox[:4, None], oy[None, :4]))[inside] + 5.0
+    )
+    assert np.all(grid[~inside] == -math.inf)
+
+
 @pytest.mark.parametrize("resolution", [8, 64, 300])
 def test_one_point_equals_the_vectorised_evaluation(resolution: int) -> None:
     """height, gradient and normal of one point (two floats), or of a few points, are
