@@ -147,6 +147,16 @@ CASES = {
     "no_ground_contact": Scenario.paper_comparison_1(trajectory="spline").replace(
         ground_contact=False
     ),
+    # gravity along +y breaks the grips and slides the robot off the side of a narrow
+    # patch: the base leaves the terrain along y alone (its x within the extent, its z
+    # within the extent's y range), every step logged (the oracle checks the end)
+    "leaves_the_terrain_sideways": Scenario.paper_comparison_1(trajectory="spline").replace(
+        gravity=(0.0, 6.0, -9.8),
+        cycles=1,
+        body_contact=False,
+        log_interval=0.0,
+        terrain_size=(1.2, 0.5),
+    ),
     # servo-like joints: viscous damping beside Eq. (5) and rotor armature
     "joint_damping_and_armature": Scenario.paper_comparison_2(period=2.0).replace(
         joint_damping=0.02, armature=1e-3, cycles=1, torque_limit=0.2
@@ -164,6 +174,12 @@ def test_native_matches_python(kernel, robot, case):
     if case == "comparison_2_T1_variants":
         for result in (python, nat):
             assert_variants_ran(check_run(case, result, scenario, robot, terrain), result)
+    if case == "leaves_the_terrain_sideways":
+        x0, x1, y0, y1 = terrain.extent
+        x, y, z = nat.q[-1, :3]
+        assert nat.summary()["left_terrain"] and x0 < x < x1 and y > y1 and y0 < z < y1
+        for result in (python, nat):
+            check_run(case, result, scenario, robot, terrain)
 
 
 def assert_variants_ran(replay, result) -> None:
