@@ -434,14 +434,20 @@ def test_the_search_under_an_envelope_calls_a_use_at_the_limit_or_nan_unsafe():
         assert e.why == (() if e.safe else ("grip use above the limit",))
 
 
-def test_a_peak_force_at_the_limit_is_unsafe():
+def test_a_peak_force_at_the_limit_is_unsafe_a_margin_at_the_minimum_safe():
     """The peak force must stay strictly below the limit: at it, the run is unsafe;
-    a hair below, safe."""
+    a hair below, safe. The smallest margin must stay at or above the minimum: at it,
+    safe; a hair below or NaN, unsafe."""
     from gripwalk.studies.safe_speed import unsafe_reasons
 
     row = {"status": "ok", "peak_force": LIMIT}
     assert unsafe_reasons(row, LIMIT) == ("peak force above the limit",)
     assert unsafe_reasons({**row, "peak_force": math.nextafter(LIMIT, 0.0)}, LIMIT) == ()
+    row = {"status": "ok", "peak_force": 1.0, "min_acceleration_margin_m_per_s2": 2.5}
+    assert unsafe_reasons(row, LIMIT, min_margin=2.5) == ()
+    for margin in (math.nextafter(2.5, 0.0), math.nan):
+        below = {**row, "min_acceleration_margin_m_per_s2": margin}
+        assert unsafe_reasons(below, LIMIT, min_margin=2.5) == ("margin below the minimum",)
 
 
 def test_a_smallest_margin_is_a_criterion_beside_the_force():
