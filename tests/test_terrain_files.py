@@ -279,6 +279,31 @@ def test_compressed_pcd_back_references_decode_exactly(tmp_path: Path) -> None:
     assert np.array_equal(read_points(path), fields.astype(float))
 
 
+@pytest.mark.parametrize(
+    ("packed", "size", "n", "words"),
+    [
+        # a copy from 6 bytes back after 4 bytes: before the start (not a wrap-around)
+        (b"\x03\x00\x00\x80\x3f\x20\x05", 7, 1, "PCD compressed data is corrupt"),
+        # the stream ends inside a copy: its offset byte, or its length byte, missing
+        (b"\x03\x00\x00\x80\x3f\xc0", 12, 1, "PCD compressed data is corrupt"),
+        (b"\x03\x00\x00\x80\x3f\xe0", 36, 3, "PCD compressed data is corrupt"),
+        # a literal run of 12 bytes with 2 left, and a stream shorter than its header says
+        (b"\x0b\x00\x00", 12, 1, "gives 2 bytes, the header says 12"),
+        (b"\x03\x00\x00\x80\x3f", 12, 1, "gives 4 bytes, the header says 12"),
+        # whole, but too short for its points
+        (b"\x03\x00\x00\x80\x3f\xc0\x03", 12, 2, "truncated (12 bytes for 2 points)"),
+    ],
+)
+def test_corrupt_compressed_pcd_files_give_one_line_errors(
+    tmp_path: Path, packed: bytes, size: int, n: int, words: str
+) -> None:
+    path = _compressed_pcd(tmp_path / "bad.pcd", n, "F", packed, size)
+    one_line_error(lambda: read_points(path), "bad.pcd", words)
+    sizes = path.read_bytes()
+    path.write_bytes(sizes[: sizes.index(b"DATA binary_compressed\n") + 23] + b"\x07\x00")
+    one_line_error(lambda: read_points(path), "bad.pcd", "no compressed sizes")
+
+
 def test_cloud_default_cell_is_twice_the_mean_spacing(tmp_path: Path) -> None:
     points = cloud(holes=())
     np.savetxt(tmp_path / "cloud.xyz", points)
