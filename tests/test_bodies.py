@@ -222,24 +222,21 @@ def test_a_collapsing_robot_lands_on_the_rock(collapsed):
     assert collapsed.body_force[late, 2].mean() > 0.3 * robot.mass * G  # the bodies carry it
 
 
-def test_each_body_contact_event_is_a_body_starting_to_touch(collapsed, robot):
-    """The "body_contact" events, recomputed from the logged states (every step):
-    at each step's state, Pinocchio's forward kinematics put the contact spheres in
-    the world, a body touches where one of its spheres is below the tangent plane
-    (d = r - (c_z - h) n_z > 0); an event is a step at which a body touches and did
-    not at the step before. The run is cut into segments (the plan's lift-offs and
-    touch-downs, the end of a plan block at step 4096): a body resting on the rock
-    across a cut starts no new contact."""
+def _touch_starts(result, robot, terrain) -> tuple[list, np.ndarray]:
+    """The (step, body) at which each body starts touching the rock, from a run's
+    states logged at every step: at each step's state, Pinocchio's forward kinematics
+    put the contact spheres in the world, and a body touches where one of its spheres
+    is below the tangent plane (d = r - (c_z - h) n_z > 0); also which bodies touch
+    at the last step."""
     model, data = robot.model, robot.model.createData()
     spheres = robot_spheres(robot)
-    terrain = make_terrain(COLLAPSE)
-    steps = collapsed.summary()["steps"]
-    assert steps > 4096  # the run crosses a plan block's end (and the plan's changes)
+    steps = result.summary()["steps"]
+    assert result.time[steps - 1] == pytest.approx((steps - 1) * COLLAPSE.dt)
     joints = np.unique(spheres.joints).tolist()
     rotations = np.empty((steps, len(joints), 3, 3))
     origins = np.empty((steps, len(joints), 3))
     for k in range(steps):  # row k: the state before step k
-        pin.forwardKinematics(model, data, collapsed.q[k])
+        pin.forwardKinematics(model, data, result.q[k])
         for j, joint in enumerate(joints):
             rotations[k, j], origins[k, j] = data.oMi[joint].rotation, data.oMi[joint].translation
     which = np.searchsorted(joints, spheres.joints)
@@ -252,14 +249,37 @@ def test_each_body_contact_event_is_a_body_starting_to_touch(collapsed, robot):
     for body in range(len(spheres.names)):
         touching[1:, body] = inside[:, spheres.bodies == body].any(axis=1)
     starts = touching[1:] & ~touching[:-1]
-    expected = [(int(k), spheres.names[b]) for k, b in zip(*np.nonzero(starts), strict=True)]
+    found = [(int(k), spheres.names[b]) for k, b in zip(*np.nonzero(starts), strict=True)]
+    return found, touching[-1]
+
+
+@pytest.mark.parametrize("segments", ["the plan's", "one step each"])
+def test_each_body_contact_event_is_a_body_starting_to_touch(collapsed, robot, segments):
+    """The "body_contact" events are the steps at which a body starts touching the
+    rock (:func:`_touch_starts`, from the logged states), however the loop cuts the
+    run into segments: at the plan's lift-offs and touch-downs and the end of a plan
+    block (step 4096), or, with a callback at every step, one step each (natively):
+    a body resting on the rock across a cut starts no new contact, and one that left
+    it during a segment and touches again at the next one's first step does."""
+    if segments == "one step each":
+        with pytest.warns(GripwalkWarning, match="sagging"):
+            result = gw.simulate(
+                COLLAPSE,
+                robot,
+                backend="native",
+                callback=lambda *_: None,
+                callback_interval=COLLAPSE.dt,
+            )
+    else:
+        result = collapsed
+        assert result.summary()["steps"] > 4096  # the run crosses a plan block's end
+    expected, last = _touch_starts(result, robot, make_terrain(COLLAPSE))
     events = [
         (round(e.time / COLLAPSE.dt), e.detail.split()[0])
-        for e in collapsed.events
+        for e in result.events
         if e.kind == "body_contact"
     ]
-    assert collapsed.time[steps - 1] == pytest.approx((steps - 1) * COLLAPSE.dt)
-    assert expected and touching[-1, spheres.names.index("base_0")]  # it rests at the end
+    assert len(expected) > 5 and last[robot_spheres(robot).names.index("base_0")]  # it rests
     assert events == expected
 
 
