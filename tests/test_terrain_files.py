@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import struct
 import sys
 from pathlib import Path
@@ -95,26 +96,42 @@ def test_csv_grid(tmp_path: Path) -> None:
     assert np.allclose(terrain.heights, z, atol=1e-15)
 
 
-def _geotiff(path: Path, z: np.ndarray, x0: float, y_top: float, nodata=None) -> None:
+def _geotiff(
+    path: Path, z: np.ndarray, x0: float, y_top: float, nodata=None, pixel: str = "area"
+) -> None:
+    """A GeoTIFF of heights z [i along x, j along y] whose node (0, ny - 1) is at (x0,
+    y_top): a PixelIsArea raster ties the north-west corner of pixel (0, 0), half a
+    cell beyond that node; a PixelIsPoint raster (GTRasterTypeGeoKey 1025 = 2) ties
+    its centre, the node."""
     tifffile = pytest.importorskip("tifffile")
     raster = z[:, ::-1].T.astype(np.float32)  # rows north (largest y) first, columns along x
+    half = CELL / 2 if pixel == "area" else 0.0
+    keys = (1, 1, 0, 1, 1024, 0, 1, 1)  # GTModelType: projected
+    if pixel == "point":
+        keys = (1, 1, 0, 2, 1024, 0, 1, 1, 1025, 0, 1, 2)
     tags = [
         (33550, "d", 3, (CELL, CELL, 0.0), False),
-        # PixelIsArea: the tie point is the north-west corner of pixel (0, 0)
-        (33922, "d", 6, (0.0, 0.0, 0.0, x0 - CELL / 2, y_top + CELL / 2, 0.0), False),
-        (34735, "H", 8, (1, 1, 0, 1, 1024, 0, 1, 1), False),  # GTModelType: projected
+        (33922, "d", 6, (0.0, 0.0, 0.0, x0 - half, y_top + half, 0.0), False),
+        (34735, "H", len(keys), keys, False),
     ]
     if nodata is not None:
         tags.append((42113, "s", 0, str(nodata), False))
     tifffile.imwrite(path, raster, extratags=tags)
 
 
-def test_geotiff_cell_size_origin_and_nodata(tmp_path: Path) -> None:
+@pytest.mark.parametrize(
+    ("pixel", "nodata"), [("area", -9999.0), ("point", math.nan), ("area", None)]
+)
+def test_geotiff_cell_size_origin_and_nodata(tmp_path: Path, pixel: str, nodata) -> None:
+    """The nodes where the file's tie point and pixel type put them (PixelIsArea: half
+    a cell inside its corner; PixelIsPoint: at it), the no-data value's cells holes
+    (a NaN one too: NaN equals nothing), none without it."""
     x, y, z = grid()
     z = z.astype(np.float32).astype(float)
     holes = np.zeros(z.shape, dtype=bool)
-    holes[30:33, 5:9] = True
-    _geotiff(tmp_path / "dem.tif", np.where(holes, -9999.0, z), x[0], y[-1], nodata=-9999)
+    if nodata is not None:
+        holes[30:33, 5:9] = True
+    _geotiff(tmp_path / "dem.tif", np.where(holes, nodata, z), x[0], y[-1], nodata, pixel)
     terrain = load_terrain(tmp_path / "dem.tif")
     assert np.allclose(terrain.x, x, atol=1e-9) and np.allclose(terrain.y, y, atol=1e-9)
     assert np.array_equal(terrain.holes, holes)
