@@ -175,6 +175,27 @@ def test_the_plan_stops_where_the_bumps_end_and_says_how_far_it_got(robot, spars
     assert s["distance"] == pytest.approx(plan.distance, abs=0.005)
 
 
+def test_the_plan_walks_the_cycles_its_goal_needs_the_last_one_short(robot, sparse):
+    """A goal of 0.17 m with 0.05 m strides and 8 cycles to spare: 4 cycles, the base
+    advancing 0.05, 0.05, 0.05 and 0.02 m (the last cycle stops at the goal), no
+    stop; with 2 cycles only, the plan ends at 0.1 m and says its cycles ran out."""
+    plan = FreeGaitPlanner(gait=CrawlGait(cycles=8), goal=0.17).plan(robot, sparse)
+    assert plan.gait.cycles == 4 and len(plan.swings) == 16 and plan.stop is None
+    period = plan.gait.period
+    ends = plan.base.evaluate(period * np.arange(5))[0][:, :2] @ np.asarray(plan.gait.direction)
+    np.testing.assert_allclose(np.diff(ends), [0.05, 0.05, 0.05, 0.02], rtol=0, atol=1e-12)
+    assert plan.duration == pytest.approx(4 * period) and plan.distance == pytest.approx(0.17)
+    short = FreeGaitPlanner(gait=CrawlGait(cycles=2), goal=0.17).plan(robot, sparse)
+    stop = short.stop
+    assert short.gait.cycles == 2 and short.distance == pytest.approx(0.1)
+    assert (stop.leg, stop.time, stop.goal) == (None, 2 * period, 0.17)
+    assert stop.distance == pytest.approx(0.1)
+    assert stop.detail == (
+        "the gait's 2 cycles of 0.05 m end before the goal; the plan stops after 0.100 m "
+        "of its 0.170 m goal"
+    )
+
+
 def test_graspable_points_out_of_reach_are_refused_by_the_ik(robot):
     # one bump, far ahead of leg 1: graspable, within the search radius, out of reach
     planner = FreeGaitPlanner(gait=CrawlGait(cycles=1), search_radius=0.3)
