@@ -144,6 +144,25 @@ def test_every_planned_swing_has_a_liftoff_and_a_touchdown(comparison_1):
         assert np.all(result.gripper_state[np.ix_(inside, others)] == GripperState.ATTACHED)
 
 
+def test_the_goal_is_the_first_state_past_it_wherever_a_segment_ends(robot):
+    """The goal event is at the first logged state whose base is goal - tolerance
+    ahead of its start (every step logged), also when that state is the one after a
+    segment's last step (a callback every k - 1 steps ends a segment there)."""
+    scenario = Scenario.paper_comparison_1("spline").replace(cycles=1, log_interval=0.0)
+    dt, reach = scenario.dt, scenario.goal - scenario.goal_tolerance
+    plain = simulate(scenario, robot)
+    k = int(np.flatnonzero(plain.q[:, 0] >= plain.q[0, 0] + reach)[0])
+    assert plain.time[k] == pytest.approx(k * dt) and 1 < k < plain.summary()["steps"]
+    calls = []
+    cut = simulate(
+        scenario, robot, callback=lambda t, q, f: calls.append(t), callback_interval=(k - 1) * dt
+    )
+    assert calls[:2] == [0.0, (k - 1) * dt]  # a segment ends after step k - 1
+    for result in (plain, cut):
+        (goal,) = result.events_of("goal")
+        assert round(goal.time / dt) == k
+
+
 def test_absurdly_low_holding_force_detaches_and_floats():
     scenario = Scenario.paper_comparison_1("spline").replace(
         holding_force=1e-3, stop_on_floating=True
