@@ -296,6 +296,52 @@ def test_compressed_pcd_back_references_decode_exactly(tmp_path: Path) -> None:
     assert np.array_equal(read_points(path), fields.astype(float))
 
 
+@pytest.mark.parametrize("mode", ["ascii", "binary", "binary_compressed"])
+def test_pcd_fields_of_other_sizes_and_counts_before_x_y_z(tmp_path: Path, mode: str) -> None:
+    """A PCD whose x, y, z come among fields of other sizes and counts: a label of two
+    bytes, x (float32), a normal of three float32, y (float64), z (float32). Each
+    mode finds x, y, z where their offsets put them: in an ascii row after the counts
+    of the fields before (2 + 1 + 3 numbers before y), in a packed binary record, in
+    the compressed data after all points' earlier fields."""
+    rng = np.random.default_rng(4)
+    n = 40
+    points = rng.integers(-800, 800, (n, 3)) / 8.0  # exact in float32
+    points[:, 1] += 1e-3  # y: float64 only
+    dtype = np.dtype(
+        [("label", "u1", (2,)), ("x", "<f4"), ("normal", "<f4", (3,)), ("y", "<f8"), ("z", "<f4")]
+    )
+    records = np.zeros(n, dtype=dtype)
+    records["label"] = rng.integers(0, 255, (n, 2))
+    records["normal"] = rng.normal(size=(n, 3))
+    records["x"], records["y"], records["z"] = points.T
+    header = (
+        "VERSION 0.7\nFIELDS label x normal y z\nSIZE 1 4 4 8 4\nTYPE U F F F F\n"
+        f"COUNT 2 1 3 1 1\nWIDTH {n}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {n}\n"
+        f"DATA {mode}\n"
+    )
+    if mode == "ascii":
+        rows = [
+            [
+                *r["label"].tolist(),
+                float(r["x"]),
+                *r["normal"].tolist(),
+                float(r["y"]),
+                float(r["z"]),
+            ]
+            for r in records
+        ]
+        body = "\n".join(" ".join(repr(v) for v in row) for row in rows).encode()
+    elif mode == "binary":
+        assert dtype.itemsize == 2 + 4 + 12 + 8 + 4  # packed
+        body = records.tobytes()
+    else:
+        raw = b"".join(np.ascontiguousarray(records[name]).tobytes() for name in dtype.names)
+        packed = _lzf_compress(raw)
+        body = struct.pack("<II", len(packed), len(raw)) + packed
+    (tmp_path / "fields.pcd").write_bytes(header.encode() + body)
+    np.testing.assert_array_equal(read_points(tmp_path / "fields.pcd"), points)
+
+
 @pytest.mark.parametrize(
     ("packed", "size", "n", "words"),
     [
