@@ -439,7 +439,11 @@ def _read_pcd(file: Path) -> NDArray[np.float64]:
         sizes = [int(v) for v in header["SIZE"]]
         kinds = header["TYPE"]
         counts = [int(v) for v in header.get("COUNT", ["1"] * len(names))]
-        n = int(header["POINTS"][0]) if "POINTS" in header else int(header["WIDTH"][0])
+        n = (
+            int(header["POINTS"][0])
+            if "POINTS" in header
+            else int(header["WIDTH"][0]) * int(header.get("HEIGHT", ["1"])[0])
+        )
         dtype = np.dtype(
             [
                 (name, _PCD_TYPES[(kind.upper(), size)], (count,))

@@ -342,6 +342,29 @@ def test_pcd_fields_of_other_sizes_and_counts_before_x_y_z(tmp_path: Path, mode:
     np.testing.assert_array_equal(read_points(tmp_path / "fields.pcd"), points)
 
 
+@pytest.mark.parametrize("mode", ["ascii", "binary", "binary_compressed"])
+def test_an_organized_pcd_without_a_points_line_has_width_times_height(
+    tmp_path: Path, mode: str
+) -> None:
+    """An organized cloud (WIDTH 5, HEIGHT 4) whose header has no POINTS line (it is
+    redundant in the format): its 20 points, not its first row's 5."""
+    points = np.arange(60, dtype=float).reshape(20, 3) / 8.0
+    table = points.astype("<f4")
+    if mode == "ascii":
+        body = "\n".join(" ".join(repr(float(v)) for v in row) for row in table).encode()
+    elif mode == "binary":
+        body = table.tobytes()
+    else:
+        raw = table.T.copy().tobytes()
+        body = struct.pack("<II", len(_lzf_compress(raw)), len(raw)) + _lzf_compress(raw)
+    header = (
+        "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 5\nHEIGHT 4\n"
+        f"DATA {mode}\n"
+    )
+    (tmp_path / "organized.pcd").write_bytes(header.encode() + body)
+    np.testing.assert_array_equal(read_points(tmp_path / "organized.pcd"), points)
+
+
 @pytest.mark.parametrize(
     ("packed", "size", "n", "words"),
     [
