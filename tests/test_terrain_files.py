@@ -347,7 +347,8 @@ def test_an_organized_pcd_without_a_points_line_has_width_times_height(
     tmp_path: Path, mode: str
 ) -> None:
     """An organized cloud (WIDTH 5, HEIGHT 4) whose header has no POINTS line (it is
-    redundant in the format): its 20 points, not its first row's 5."""
+    redundant in the format): its 20 points, not its first row's 5 (and binary data
+    a byte short of them is truncated)."""
     points = np.arange(60, dtype=float).reshape(20, 3) / 8.0
     table = points.astype("<f4")
     if mode == "ascii":
@@ -363,6 +364,11 @@ def test_an_organized_pcd_without_a_points_line_has_width_times_height(
     )
     (tmp_path / "organized.pcd").write_bytes(header.encode() + body)
     np.testing.assert_array_equal(read_points(tmp_path / "organized.pcd"), points)
+    if mode == "binary":  # one byte short of its 20 points of 12 bytes
+        (tmp_path / "organized.pcd").write_bytes(header.encode() + body[:-1])
+        one_line_error(
+            lambda: read_points(tmp_path / "organized.pcd"), "truncated (239 bytes for 20 points)"
+        )
 
 
 @pytest.mark.parametrize(
