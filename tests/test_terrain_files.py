@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import struct
 import sys
 from pathlib import Path
@@ -95,26 +96,42 @@ def test_csv_grid(tmp_path: Path) -> None:
     assert np.allclose(terrain.heights, z, atol=1e-15)
 
 
-def _geotiff(path: Path, z: np.ndarray, x0: float, y_top: float, nodata=None) -> None:
+def _geotiff(
+    path: Path, z: np.ndarray, x0: float, y_top: float, nodata=None, pixel: str = "area"
+) -> None:
+    """A GeoTIFF of heights z [i along x, j along y] whose node (0, ny - 1) is at (x0,
+    y_top): a PixelIsArea raster ties the north-west corner of pixel (0, 0), half a
+    cell beyond that node; a PixelIsPoint raster (GTRasterTypeGeoKey 1025 = 2) ties
+    its centre, the node."""
     tifffile = pytest.importorskip("tifffile")
     raster = z[:, ::-1].T.astype(np.float32)  # rows north (largest y) first, columns along x
+    half = CELL / 2 if pixel == "area" else 0.0
+    keys = (1, 1, 0, 1, 1024, 0, 1, 1)  # GTModelType: projected
+    if pixel == "point":
+        keys = (1, 1, 0, 2, 1024, 0, 1, 1, 1025, 0, 1, 2)
     tags = [
         (33550, "d", 3, (CELL, CELL, 0.0), False),
-        # PixelIsArea: the tie point is the north-west corner of pixel (0, 0)
-        (33922, "d", 6, (0.0, 0.0, 0.0, x0 - CELL / 2, y_top + CELL / 2, 0.0), False),
-        (34735, "H", 8, (1, 1, 0, 1, 1024, 0, 1, 1), False),  # GTModelType: projected
+        (33922, "d", 6, (0.0, 0.0, 0.0, x0 - half, y_top + half, 0.0), False),
+        (34735, "H", len(keys), keys, False),
     ]
     if nodata is not None:
         tags.append((42113, "s", 0, str(nodata), False))
     tifffile.imwrite(path, raster, extratags=tags)
 
 
-def test_geotiff_cell_size_origin_and_nodata(tmp_path: Path) -> None:
+@pytest.mark.parametrize(
+    ("pixel", "nodata"), [("area", -9999.0), ("point", math.nan), ("area", None)]
+)
+def test_geotiff_cell_size_origin_and_nodata(tmp_path: Path, pixel: str, nodata) -> None:
+    """The nodes where the file's tie point and pixel type put them (PixelIsArea: half
+    a cell inside its corner; PixelIsPoint: at it), the no-data value's cells holes
+    (a NaN one too: NaN equals nothing), none without it."""
     x, y, z = grid()
     z = z.astype(np.float32).astype(float)
     holes = np.zeros(z.shape, dtype=bool)
-    holes[30:33, 5:9] = True
-    _geotiff(tmp_path / "dem.tif", np.where(holes, -9999.0, z), x[0], y[-1], nodata=-9999)
+    if nodata is not None:
+        holes[30:33, 5:9] = True
+    _geotiff(tmp_path / "dem.tif", np.where(holes, nodata, z), x[0], y[-1], nodata, pixel)
     terrain = load_terrain(tmp_path / "dem.tif")
     assert np.allclose(terrain.x, x, atol=1e-9) and np.allclose(terrain.y, y, atol=1e-9)
     assert np.array_equal(terrain.holes, holes)
@@ -277,6 +294,81 @@ def test_compressed_pcd_back_references_decode_exactly(tmp_path: Path) -> None:
     path = _compressed_pcd(tmp_path / "far.pcd", n, "U", packed, len(raw))
     fields = np.frombuffer(raw, "<u4").reshape(3, n).T  # one field after another
     assert np.array_equal(read_points(path), fields.astype(float))
+
+
+@pytest.mark.parametrize("mode", ["ascii", "binary", "binary_compressed"])
+def test_pcd_fields_of_other_sizes_and_counts_before_x_y_z(tmp_path: Path, mode: str) -> None:
+    """A PCD whose x, y, z come among fields of other sizes and counts: a label of two
+    bytes, x (float32), a normal of three float32, y (float64), z (float32). Each
+    mode finds x, y, z where their offsets put them: in an ascii row after the counts
+    of the fields before (2 + 1 + 3 numbers before y), in a packed binary record, in
+    the compressed data after all points' earlier fields."""
+    rng = np.random.default_rng(4)
+    n = 40
+    points = rng.integers(-800, 800, (n, 3)) / 8.0  # exact in float32
+    points[:, 1] += 1e-3  # y: float64 only
+    dtype = np.dtype(
+        [("label", "u1", (2,)), ("x", "<f4"), ("normal", "<f4", (3,)), ("y", "<f8"), ("z", "<f4")]
+    )
+    records = np.zeros(n, dtype=dtype)
+    records["label"] = rng.integers(0, 255, (n, 2))
+    records["normal"] = rng.normal(size=(n, 3))
+    records["x"], records["y"], records["z"] = points.T
+    header = (
+        "VERSION 0.7\nFIELDS label x normal y z\nSIZE 1 4 4 8 4\nTYPE U F F F F\n"
+        f"COUNT 2 1 3 1 1\nWIDTH {n}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {n}\n"
+        f"DATA {mode}\n"
+    )
+    if mode == "ascii":
+        rows = [
+            [
+                *r["label"].tolist(),
+                float(r["x"]),
+                *r["normal"].tolist(),
+                float(r["y"]),
+                float(r["z"]),
+            ]
+            for r in records
+        ]
+        body = "\n".join(" ".join(repr(v) for v in row) for row in rows).encode()
+    elif mode == "binary":
+        assert dtype.itemsize == 2 + 4 + 12 + 8 + 4  # packed
+        body = records.tobytes()
+    else:
+        raw = b"".join(np.ascontiguousarray(records[name]).tobytes() for name in dtype.names)
+        packed = _lzf_compress(raw)
+        body = struct.pack("<II", len(packed), len(raw)) + packed
+    (tmp_path / "fields.pcd").write_bytes(header.encode() + body)
+    np.testing.assert_array_equal(read_points(tmp_path / "fields.pcd"), points)
+
+
+@pytest.mark.parametrize("mode", ["ascii", "binary", "binary_compressed"])
+def test_an_organized_pcd_without_a_points_line_has_width_times_height(
+    tmp_path: Path, mode: str
+) -> None:
+    """An organized cloud (WIDTH 5, HEIGHT 4) whose header has no POINTS line (it is
+    redundant in the format): its 20 points, not its first row's 5 (and binary data
+    a byte short of them is truncated)."""
+    points = np.arange(60, dtype=float).reshape(20, 3) / 8.0
+    table = points.astype("<f4")
+    if mode == "ascii":
+        body = "\n".join(" ".join(repr(float(v)) for v in row) for row in table).encode()
+    elif mode == "binary":
+        body = table.tobytes()
+    else:
+        raw = table.T.copy().tobytes()
+        body = struct.pack("<II", len(_lzf_compress(raw)), len(raw)) + _lzf_compress(raw)
+    header = (
+        "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 5\nHEIGHT 4\n"
+        f"DATA {mode}\n"
+    )
+    (tmp_path / "organized.pcd").write_bytes(header.encode() + body)
+    np.testing.assert_array_equal(read_points(tmp_path / "organized.pcd"), points)
+    if mode == "binary":  # one byte short of its 20 points of 12 bytes
+        (tmp_path / "organized.pcd").write_bytes(header.encode() + body[:-1])
+        one_line_error(
+            lambda: read_points(tmp_path / "organized.pcd"), "truncated (239 bytes for 20 points)"
+        )
 
 
 @pytest.mark.parametrize(
