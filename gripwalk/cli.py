@@ -11,6 +11,7 @@ could not be written at the end (the message says where a copy went).
 from __future__ import annotations
 
 import argparse
+import difflib
 import importlib
 import os
 import pkgutil
@@ -32,11 +33,31 @@ def _command_modules():
     return [module for module in modules if hasattr(module, "NAME")]
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser whose usage errors are one line, ``gripwalk: error: ...``, with
+    the nearest option for an unknown one (not the usage's lines above it)."""
+
+    #: the command whose options were built (its --help is the one to read)
+    command_prog: str | None = None
+
+    def error(self, message: str):
+        hint = []
+        if message.startswith("unrecognized arguments:"):
+            known = [name for action in _all_actions(self) for name in action.option_strings]
+            for word in message.split(":", 1)[1].split():
+                near = difflib.get_close_matches(word.split("=")[0], known, n=1)
+                if word.startswith("-") and near:
+                    hint.append(f"{word}: did you mean {near[0]}?")
+        said = f" ({'; '.join(hint)})" if hint else ""
+        where = self.command_prog or self.prog
+        self.exit(2, f"gripwalk: error: {message}{said}; '{where} --help' lists them\n")
+
+
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     """The argument parser of the ``gripwalk`` command: every command's options, or
     those of the command ``only`` (the others then list their names and help only:
     what ``gripwalk --help`` shows, with no scenario to load)."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="gripwalk",
         description="Simulate ground-gripping legged robots walking on small bodies.",
     )
@@ -56,6 +77,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     # the command's own options only (the first word that is not an option)
     command = next((word for word in argv if not word.startswith("-")), "")
     parser = build_parser(only=command)
+    if command in {m.NAME for m in _command_modules()}:
+        parser.command_prog = f"gripwalk {command}"
     args = parser.parse_args(negative_values(parser, argv))
     with warnings.catch_warnings():
         warnings.showwarning = _one_line_warning

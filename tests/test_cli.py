@@ -141,3 +141,15 @@ def test_backends_give_the_same_summary(tmp_path, capsys):
         printed[backend] = capsys.readouterr().out
         (tmp_path / "r.npz").unlink()  # a replaced file would add a notice to the output
     assert printed["python"] == printed["auto"]
+
+
+def test_a_typo_in_a_flag_is_one_line_with_the_nearest_flag():
+    out = run_cli("simulate", "--perod", "2", "--cyles", "1")
+    assert out.returncode == 2
+    assert out.stderr == (
+        "gripwalk: error: unrecognized arguments: --perod --cyles 1 (--perod: did you mean "
+        "--period?; --cyles: did you mean --cycles?); 'gripwalk simulate --help' lists them\n"
+    )
+    out = run_cli("simulat")
+    assert out.returncode == 2 and out.stderr.count("\n") == 1
+    assert "invalid choice: 'simulat'" in out.stderr
