@@ -172,7 +172,7 @@ class PythonStepper:
         force_method, own_breaks, own_controller = self.own
         check_forces, check_torques = self.check_forces, own_controller
         own_grip = force_method == "grip_force"
-        takes_feet = forces_take_feet(gripper)
+        feet_argument = (feet,) if forces_take_feet(gripper) else ()
         where = [0]  # the call under way: 0 forces, 1 torques, 2 breaks
         first: list = []  # the first stage's positions, forces, torques (and bodies')
         t = phi = rate = None
@@ -187,16 +187,12 @@ class PythonStepper:
                 forces = gripper.add_ground_push(
                     grip * held[:, None], dyn.positions, dyn.velocities, held, terrain, feet
                 )
-            elif check_forces:  # a forces (or free_force) of one's own
-                if takes_feet:
-                    forces = gripper.forces(
-                        dyn.positions, dyn.velocities, anchor, held, terrain, feet
-                    )
-                else:  # as the protocol calls it
-                    forces = gripper.forces(dyn.positions, dyn.velocities, anchor, held, terrain)
-                self._output("gripper", gripper, force_method, forces, anchor.shape)
-            else:
-                forces = gripper.forces(dyn.positions, dyn.velocities, anchor, held, terrain, feet)
+            else:  # (a forces of one's own as the protocol calls it: without feet)
+                forces = gripper.forces(
+                    dyn.positions, dyn.velocities, anchor, held, terrain, *feet_argument
+                )
+                if check_forces:
+                    self._output("gripper", gripper, force_method, forces, anchor.shape)
             where[0] = 1
             torques = controller.torques(t, q_s[jq], v_s[jv], phi, rate, state)
             if check_torques:
