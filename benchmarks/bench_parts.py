@@ -166,6 +166,54 @@ def parts_costs(repeats: int = 9, scenario: Scenario | None = None) -> dict:
     return out
 
 
+def aba_costs(robots: tuple[str, ...] = ("paper", "solo12")) -> list[dict]:
+    """What one ABA costs on each robot's kernel model, timed inside the kernel: its
+    own (aba.hpp, as the step runs it) against ``pinocchio::aba`` on the same model
+    (issue 32's choice), at a random state far from the origin with external forces
+    on every joint; and the two accelerations' largest difference."""
+    import pinocchio as pin
+
+    from gripwalk import native
+
+    rows = []
+    for name in robots:
+        robot = load_robot(robot=name)
+        model = robot.model
+        kernel = native.NativeModel(model, robot.gripper_frame_ids, np.zeros(3))
+        rng = np.random.default_rng(0)
+        q = pin.randomConfiguration(model, -np.ones(model.nq), np.ones(model.nq))
+        q[:3] = (3.0, -2.0, 1.0)  # the base 3.7 m from the origin
+        v, tau = rng.normal(size=(2, model.nv))
+        fext = rng.normal(size=(model.njoints - 1, 6))
+        own, theirs, gap = kernel.time_aba(q, v, tau, fext)
+        rows.append(
+            {
+                "robot": name,
+                "own_us": own * 1e6,
+                "pinocchio_us": theirs * 1e6,
+                "nv": model.nv,
+                "gap": gap,
+            }
+        )
+    return rows
+
+
+def print_aba(rows: list[dict]) -> None:
+    """The table of :func:`aba_costs`."""
+    print()
+    print("  ABA in the kernel: its own (aba.hpp) against pinocchio::aba on the same model")
+    print(
+        f"  {'robot':<8} {'nv':>3} {'own us':>7} {'pinocchio us':>12} {'own faster':>10} "
+        f"{'|a - a_pin|':>11}"
+    )
+    for row in rows:
+        print(
+            f"  {row['robot']:<8} {row['nv']:>3} {row['own_us']:>7.2f} "
+            f"{row['pinocchio_us']:>12.2f} {row['pinocchio_us'] / row['own_us']:>9.2f}x "
+            f"{row['gap']:>11.1e}"
+        )
+
+
 def print_parts(out: dict) -> None:
     """The table of :func:`parts_costs`."""
     print()
@@ -194,3 +242,4 @@ def print_parts(out: dict) -> None:
 
 if __name__ == "__main__":
     print_parts(parts_costs())
+    print_aba(aba_costs())

@@ -21,7 +21,8 @@ Prints one table from one run on one core:
 8. parts of one's own in the kernel's loop (``bench_parts.py``, issue 32): a copy of
    Eq. (2), a stiffening spring, a wrapped PD, the spring and the PD compiled, the
    quintic swing; each one's ratio to the built-in parts, its own Python time and
-   the engine's share per call, MET / NOT MET;
+   the engine's share per call, MET / NOT MET; and one ABA, the kernel's own against
+   ``pinocchio::aba`` on the same model, timed inside the kernel;
 9. start-up (``bench_startup.py``, issue 36): ``import gripwalk``, ``gripwalk --help``
    and a refused flag, new processes, against ``python -c pass``.
 
@@ -58,7 +59,7 @@ sys.path.insert(0, str(HERE))
 
 import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
-from bench_parts import parts_costs, print_parts  # noqa: E402
+from bench_parts import aba_costs, parts_costs, print_aba, print_parts  # noqa: E402
 from bench_scaling import cycles_scaling, memory_peak, terrain_scaling  # noqa: E402
 from bench_startup import print_startup, startup_times  # noqa: E402
 from bench_step import floor_cost, gripwalk_cost  # noqa: E402
@@ -248,6 +249,7 @@ def main(argv: list[str] | None = None) -> dict:
             out["memory"] = memory_peak()
         if native.available():
             out["parts"] = parts_costs(repeats=3 if args.quick else 9)
+            out["aba"] = aba_costs()
     out["startup"] = startup_times(repeats=3 if args.quick else 7)
     if native.available():
         out["agreement"] = _agreement()
@@ -498,6 +500,8 @@ def main(argv: list[str] | None = None) -> dict:
     out["targets"] = _targets_table(out, ratios)
     if out.get("parts"):
         print_parts(out["parts"])
+    if out.get("aba"):
+        print_aba(out["aba"])
     print_startup(out["startup"])
     print(f"\n  total {out['elapsed_s']:.0f} s")
     if args.json:

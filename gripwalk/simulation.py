@@ -316,7 +316,7 @@ def native_kernel(backend: str, world: World):
             return None
         raise ConfigurationError(f"backend 'native' {reason}; use backend 'python' or 'auto'")
     try:
-        native.ensure()  # compiled on first use
+        lib = native.ensure()  # compiled on first use
     except native.NativeError as exc:
         if backend == "auto":
             first = str(exc).splitlines()[0] if str(exc) else "unknown reason"
@@ -327,6 +327,19 @@ def native_kernel(backend: str, world: World):
         raise ConfigurationError(
             f"backend 'native' cannot run: {exc} (`{native.BUILD_COMMAND}` says why)"
         ) from exc
+    from gripwalk.native.parts import python_methods, python_parts_available
+
+    own = python_methods(world.gripper, world.controller)
+    if own and not python_parts_available(lib):
+        reason = (
+            f"cannot call the Python part {own[0]} from its loop: it was built without "
+            f"Python's headers (Python.h; install python3-dev, then "
+            f"`{native.BUILD_COMMAND} --force`)"
+        )
+        if backend == "auto":
+            _warn_python_fallback(f"the native kernel {reason}")
+            return None
+        raise ConfigurationError(f"backend 'native' {reason}; use backend 'python' or 'auto'")
     try:
         return native.NativeModel(
             world.dynamics.model,

@@ -15,7 +15,7 @@ import pytest
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 sys.path.insert(0, str(BENCHMARKS))
 
-from bench_parts import parts_costs, print_parts  # noqa: E402
+from bench_parts import aba_costs, parts_costs, print_aba, print_parts  # noqa: E402
 from bench_scaling import cycles_scaling, memory_peak  # noqa: E402
 from bench_step import floor_cost, gripwalk_cost  # noqa: E402
 
@@ -189,3 +189,14 @@ def test_the_parts_rows_run_each_part_in_the_kernel(kernel, capsys):
     assert rows["built-in"]["ratio"] == 1.0 and rows["built-in"]["met"] is None
     print_parts(out)
     assert "MET" in capsys.readouterr().out
+
+
+def test_the_aba_rows_time_both_abas_of_the_kernel_and_they_agree(kernel, capsys):
+    rows = aba_costs(("paper",))
+    assert [row["robot"] for row in rows] == ["paper"] and rows[0]["nv"] == 18
+    _positive_finite(rows[0]["own_us"], "own ABA")
+    _positive_finite(rows[0]["pinocchio_us"], "pinocchio::aba")
+    # the two algorithms' accelerations at a state far from the origin, with forces
+    assert rows[0]["gap"] < 1e-9
+    print_aba(rows)
+    assert "pinocchio::aba" in capsys.readouterr().out

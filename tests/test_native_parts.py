@@ -21,7 +21,7 @@ from test_parts import PullOffShearGripper
 
 from gripwalk.contact import ContactModel, ground_force
 from gripwalk.control import PDController
-from gripwalk.errors import GripwalkWarning, PartError
+from gripwalk.errors import ConfigurationError, GripwalkWarning, PartError
 from gripwalk.own_parts import CopyOfEq2, DampedPD, StiffeningSpring
 from gripwalk.scenario import Scenario
 from gripwalk.simulation import make_terrain, simulate
@@ -270,3 +270,61 @@ def test_auto_says_once_why_it_runs_the_python_stepper(kernel, robot, monkeypatc
         "the native kernel runs the 'euler' integrator only, got integrator 'rk4': backend "
         "'auto' runs the Python stepper, about 50x slower"
     ]
+
+
+@dataclass(frozen=True)
+class Returns(ContactModel):
+    """Eq. (2)'s grip force handed back as ``kind`` says: a list of lists, float32, a
+    non-contiguous view, or an int array of the break rule's, none of which pycall.cpp
+    copies itself (its converter casts them, as the Python stepper's assignment does)."""
+
+    kind: str = "list"
+
+    def grip_force(self, position_world, velocity_world, anchor_world):
+        f = super().grip_force(position_world, velocity_world, anchor_world)
+        if self.kind == "list":
+            return f.tolist()
+        if self.kind == "float32":
+            return f.astype(np.float32)
+        if self.kind == "strided":
+            return np.asfortranarray(f)
+        return f
+
+    def breaks(self, forces_world, normals_world, held):
+        broken = super().breaks(forces_world, normals_world, held)
+        return broken.astype(np.int64) if self.kind == "int breaks" else broken
+
+
+@pytest.mark.parametrize("kind", ["list", "float32", "strided", "int breaks"])
+def test_a_result_of_another_type_is_cast_as_on_the_python_stepper(kernel, robot, kind):
+    scenario = FAST.replace(cycles=1)
+    runs = both(robot, scenario, gripper=lambda: gripper_like(Returns, scenario, kind=kind))
+    if kind == "float32":  # the cast rounds the forces to float32's 1e-7 of them
+        python, nat = runs["python"], runs["native"]
+        assert nat.backend == "native" and python.events == nat.events
+        assert np.abs(nat.gripper_force - python.gripper_force).max() <= 1e-5
+    else:
+        assert_equal_runs(kind, runs, scenario)
+
+
+def test_without_pythons_headers_a_python_part_runs_on_the_python_stepper(
+    kernel, robot, monkeypatch
+):
+    """A kernel built without Python.h cannot call a Python part: "auto" says so once
+    and runs the Python stepper, "native" refuses; a compiled part still runs native."""
+    from gripwalk import simulation
+    from gripwalk.native import parts
+
+    monkeypatch.setattr(simulation, "_FALLBACKS_SAID", set())
+    monkeypatch.setattr(parts, "python_parts_available", lambda lib: False)
+    scenario = SLOW.replace(cycles=1, period=0.2, settle_time=0.0)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = simulate(scenario, robot=robot, gripper=gripper_like(CopyOfEq2, scenario))
+    said = [str(w.message) for w in caught if issubclass(w.category, GripwalkWarning)]
+    assert result.backend == "python"
+    assert len(said) == 1 and "cannot call the Python part CopyOfEq2.grip_force" in said[0]
+    assert "Python.h" in said[0] and "50x slower" in said[0]
+    with pytest.raises(ConfigurationError, match=r"backend 'native' cannot call the Python part"):
+        simulate(scenario, robot=robot, backend="native", gripper=gripper_like(CopyOfEq2, scenario))
+    assert simulate(scenario, robot=robot).backend == "native"  # the built-in parts

@@ -89,7 +89,12 @@ def assert_run_equal(case: str, scenario: gw.Scenario, robot, plan, **options) -
 
 
 def test_the_kernel_is_built_from_all_its_sources(kernel):
-    assert native.SOURCES == (native.SOURCE, native.TARGETS_SOURCE, native.MARGINS_SOURCE)
+    assert native.SOURCES == (
+        native.SOURCE,
+        native.TARGETS_SOURCE,
+        native.MARGINS_SOURCE,
+        native.PYCALL_SOURCE,
+    )
     assert all(str(source) in kernel.command for source in native.SOURCES)
 
 

@@ -69,12 +69,15 @@ SOURCE = Path(__file__).with_name("step.cpp")
 TARGETS_SOURCE = Path(__file__).with_name("targets.cpp")
 #: The stability margins of logged samples (:func:`margin_series`), in the same library.
 MARGINS_SOURCE = Path(__file__).with_name("margins.cpp")
+#: The calls of a Python part of one's own from the loop (through CPython's stable C
+#: API), in the same library.
+PYCALL_SOURCE = Path(__file__).with_name("pycall.cpp")
 #: Every source of the kernel, compiled in one command (the cache key hashes them all).
-SOURCES = (SOURCE, TARGETS_SOURCE, MARGINS_SOURCE)
+SOURCES = (SOURCE, TARGETS_SOURCE, MARGINS_SOURCE, PYCALL_SOURCE)
 #: The headers the sources include (hashed into the cache key with them).
 HEADERS = (Path(__file__).with_name("aba.hpp"), Path(__file__).with_name("record.hpp"))
 #: Must match ``gw_abi_version`` in step.cpp.
-ABI_VERSION = 14
+ABI_VERSION = 15
 #: Must match ``gw_targets_version`` in targets.cpp.
 TARGETS_VERSION = 4
 #: Must match ``gw_margins_version`` in margins.cpp.
@@ -188,9 +191,21 @@ def _compiler_version(cxx: str) -> str:
     return out.stdout.splitlines()[0] if out.stdout else "unknown"
 
 
+def python_include() -> Path | None:
+    """The folder of this Python's ``Python.h`` (for pycall.cpp), or None if it has none
+    (the kernel is then built without Python parts in its loop)."""
+    import sysconfig
+
+    for key in ("include", "platinclude"):
+        folder = sysconfig.get_paths().get(key)
+        if folder and (Path(folder) / "Python.h").is_file():
+            return Path(folder)
+    return None
+
+
 def include_dirs() -> list[Path]:
     """Pinocchio's and Eigen's header folders (the ``pin`` wheel's cmeel prefix and
-    ``cmeel-eigen``'s, else the system's Eigen)."""
+    ``cmeel-eigen``'s, else the system's Eigen), and Python's (:func:`python_include`)."""
     found: list[Path] = []
     roots: list[Path] = []
     try:
@@ -211,6 +226,9 @@ def include_dirs() -> list[Path]:
         if (inc / "Eigen" / "Core").is_file():
             found.append(inc)
             break
+    python = python_include()
+    if python is not None:
+        found.append(python)
     return found
 
 
@@ -245,6 +263,8 @@ def _key(cxx: str, _mtimes: tuple[int, ...]) -> str:
     key.update(_compiler_version(cxx).encode())
     key.update(" ".join(CXXFLAGS).encode())
     key.update(sys.platform.encode())
+    # with or without Python parts (pycall.cpp's stable ABI serves any Python >= 3.11)
+    key.update(b"python" if python_include() is not None else b"no python")
     return key.hexdigest()[:16]
 
 
@@ -315,6 +335,8 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.gw_kinematics.argtypes = [ctypes.c_void_p, _D, _D, _D, _D]
     lib.gw_aba.restype = ctypes.c_int
     lib.gw_aba.argtypes = [ctypes.c_void_p, _D, _D, _D, _D, _D]
+    lib.gw_time_aba.restype = ctypes.c_int
+    lib.gw_time_aba.argtypes = [ctypes.c_void_p, _D, _D, _D, _D, ctypes.c_int, ctypes.c_int, _D]
     c_double, c_int = ctypes.c_double, ctypes.c_int
     lib.gw_set_ground.restype = c_int
     lib.gw_set_ground.argtypes = [ctypes.c_void_p, c_int, _D, c_int, _D, _D, _D, _D]
@@ -331,7 +353,17 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.gw_set_record.argtypes += [ctypes.c_void_p] * 15
     lib.gw_set_parts.restype = c_int
     lib.gw_set_parts.argtypes = [ctypes.c_void_p, c_int] + [ctypes.c_void_p] * 6 + [c_int]
-    lib.gw_set_parts.argtypes += [ctypes.c_void_p] * 9 + [c_int] + [ctypes.c_void_p] * 2
+    lib.gw_set_parts.argtypes += [ctypes.c_void_p] * 9
+    # pycall.cpp: Python parts' calls
+    lib.gw_py_available.restype = c_int
+    if lib.gw_py_available():
+        obj = ctypes.py_object
+        lib.gw_py_part.restype = ctypes.c_void_p
+        lib.gw_py_part.argtypes = [obj, obj, obj, c_int, ctypes.c_void_p, c_int]
+        lib.gw_py_part.argtypes += [ctypes.c_longlong] * 2 + [c_int, obj, obj, obj]
+        lib.gw_py_part.argtypes += [ctypes.c_void_p] * 2
+        lib.gw_py_part_free.restype = None
+        lib.gw_py_part_free.argtypes = [ctypes.c_void_p]
     lib.gw_part_failure.restype = None
     lib.gw_part_failure.argtypes = [ctypes.c_void_p, _I, _I, _I]
     lib.gw_run.restype = c_int
@@ -601,6 +633,27 @@ class NativeModel:
             raise NativeError(f"native ABA failed: {self._lib.gw_last_error()!r}")
         return out
 
+    def time_aba(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, fext=None, calls=2000, batches=7
+    ) -> tuple[float, float, float]:
+        """What one ABA costs [s] at the arguments of :meth:`aba`, timed in the kernel:
+        its own (aba.hpp, as the step runs it) and ``pinocchio::aba`` on the same model,
+        each the least over ``batches`` of the mean of ``calls`` calls, in turn; and the
+        largest difference of the two accelerations (to rounding)."""
+        q, v, tau = _doubles(q), _doubles(v), _doubles(tau)
+        fext = np.zeros((self._n_joints, 6)) if fext is None else _doubles(fext)
+        if q.shape != (self.nq,) or v.shape != (self.nv,) or tau.shape != (self.nv,):
+            raise NativeError(f"q, v, tau must have {self.nq}, {self.nv}, {self.nv} entries")
+        if fext.shape != (self._n_joints, 6):
+            raise NativeError(f"fext must have shape ({self._n_joints}, 6), not {fext.shape}")
+        out = np.zeros(3)
+        code = self._lib.gw_time_aba(
+            self._handle, _ptr(q), _ptr(v), _ptr(tau), _ptr(fext), calls, batches, _ptr(out)
+        )
+        if code != 0:
+            raise NativeError(f"native ABA failed: {self._lib.gw_last_error()!r}")
+        return float(out[0]), float(out[1]), float(out[2])
+
     def set_ground(self, terrain, stiffness: float, damping: float) -> None:
         """The terrain (a :class:`gripwalk.terrain.Terrain`): how far the grippers are
         below it (:meth:`run`'s ``gaps``), the bodies' ground, and the surface that
@@ -762,8 +815,6 @@ class NativeModel:
         angles,
         rates,
         out_torques,
-        light: int = 0,
-        targets: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
         """The parts of one's own that :meth:`run` calls at every step
         (:mod:`gripwalk.native.parts`, which makes them): ``grip``, ``breaks`` and
@@ -773,11 +824,7 @@ class NativeModel:
         functions' inputs and outputs: each gripper's position, velocity, the grip's
         force and the step's total force (n_frames, 3), the anchors' normals (n_frames,
         3), broken (n_frames,), the joints' angles, rates and torques (n_act,). They
-        must outlive the run (the caller keeps them). ``light``: bit 0 (grip), 1
-        (breaks), 2 (torques) set where the function is ``int f(long long step)``
-        (:data:`gripwalk.native.parts.STEP_FUNCTION`), which the kernel calls with the
-        step's number alone; a torques one reads the step's joint targets from
-        ``targets`` (two (n_act,) arrays the kernel fills before the call)."""
+        must outlive the run (the caller keeps them)."""
         nf = self.n_frames
         checks = (
             ("positions", positions, (nf, 3), np.float64),
@@ -792,11 +839,6 @@ class NativeModel:
         n_act = int(np.size(out_torques))
         for name, array in (("angles", angles), ("rates", rates), ("out_torques", out_torques)):
             _check(name, array, (n_act,))
-        if targets is None:
-            targets = (np.zeros(n_act), np.zeros(n_act))
-        for name, array in zip(("angles_desired", "rates_desired"), targets, strict=True):
-            _check(name, array, (n_act,))
-        self._targets = targets  # kept alive with the handle
         arrays = [a.ctypes.data for _, a, _, _ in checks[:4]]
         arrays += [normals.ctypes.data, broken.ctypes.data]
         arrays += [angles.ctypes.data, rates.ctypes.data, out_torques.ctypes.data]
@@ -808,8 +850,6 @@ class NativeModel:
             *torques,
             n_act,
             *arrays,
-            int(light),
-            *(a.ctypes.data for a in targets),
         )
         if code != 0:
             raise NativeError(

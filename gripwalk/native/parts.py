@@ -4,8 +4,10 @@ A gripper law or a controller of one's own runs in the native kernel's loop: the
 kernel calls it once per step through a C function pointer, with the step's inputs
 in arrays that stay the same for the whole run, and does everything else of the
 step (the kinematics, the ground's push, the bodies' contact, ABA, the integration,
-the record) in compiled code. The methods called, each only where the part's class
-overrides the built-in one:
+the record) in compiled code. A method written in Python is called by pycall.cpp
+through CPython's C API (the GIL taken for the call, its result copied straight
+from the array it returns), with no Python of gripwalk's own between the two. The
+methods called, each only where the part's class overrides the built-in one:
 
 - a gripper model (a :class:`~gripwalk.contact.ContactModel` subclass):
   ``grip_force`` (Eq. (2)'s place: the kernel masks it by ``held`` and adds the
@@ -33,12 +35,13 @@ step and the time; its ``result`` holds the run up to the step before.
 from __future__ import annotations
 
 import ctypes
+import weakref
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from gripwalk.contact import ContactModel
-from gripwalk.errors import describe_part, part_raised
+from gripwalk.errors import describe_part, part_raised, wrong_output
 from gripwalk.steppers import (
     as_slice,
     forces_take_feet,
@@ -62,13 +65,30 @@ BREAKS_FUNCTION = _c.CFUNCTYPE(_c.c_int, _P, _c.c_longlong, _c.c_double, _c.c_in
 TORQUES_FUNCTION = _c.CFUNCTYPE(
     _c.c_int, _P, _c.c_longlong, _c.c_double, _c.c_int, _P, _P, _P, _P, _P, _P
 )
-#: A Python part's trampoline: called with the step's number alone (its arrays are
-#: this module's, fixed for the run; each argument ctypes converts would cost a
-#: Python object a call).
-STEP_FUNCTION = _c.CFUNCTYPE(_c.c_int, _c.c_longlong)
+#: A Python method's C function in pycall.cpp, by the kernel's part (same signatures).
+_PY_FUNCTIONS = {"grip": "gw_py_grip", "breaks": "gw_py_breaks", "torques": "gw_py_torques"}
 
 #: grip_kind of the kernel: the built-in Eq. (2), the part's grip_force, its forces.
 BUILT_IN, GRIP_FORCE, FORCES = 0, 1, 2
+
+
+def python_parts_available(lib) -> bool:
+    """Whether the kernel ``lib`` calls Python parts from its loop (it was built with
+    Python's headers: pycall.cpp)."""
+    return bool(lib.gw_py_available())
+
+
+def python_methods(gripper: object, controller: object) -> list[str]:
+    """The methods of the run's parts that are their own and written in Python (not
+    compiled: :mod:`gripwalk.compiled`), which the kernel calls through pycall.cpp."""
+    force, breaks = gripper_methods(gripper)
+    named = [(gripper, force), (gripper, "breaks" if breaks else None)]
+    named.append((controller, "torques" if own_torques(controller) else None))
+    return [
+        describe_part(part, method)
+        for part, method in named
+        if method is not None and getattr(getattr(type(part), method, None), "native", None) is None
+    ]
 
 
 def keeps_builtin_record(gripper: object) -> bool:
@@ -81,7 +101,8 @@ def keeps_builtin_record(gripper: object) -> bool:
 
 class PartCalls:
     """The calls of one run's parts of one's own from the kernel: their input and
-    output arrays, their trampolines (a Python method) or C functions (a compiled one),
+    output arrays, their C functions (pycall.cpp's for a Python method, its own for a
+    compiled one),
     and, after a failure, what failed.
 
     Args:
@@ -92,7 +113,9 @@ class PartCalls:
     def __init__(self, run: Run, kernel) -> None:
         self.run = run
         self.kernel = kernel
-        self.error: tuple | None = None  # (why, what it raised) of a Python part's failure
+        # a Python part's failures (pycall.cpp appends what it raised, the converter why
+        # its result would not do)
+        self.errors: list = []
         nf, n_act = kernel.n_frames, run.jv.size
         gripper, controller = run.gripper, run.controller
         force, breaks = gripper_methods(gripper)
@@ -111,20 +134,19 @@ class PartCalls:
         # the step's joint targets, which the kernel copies here for a Python controller
         self.angles_desired = np.zeros(n_act)
         self.rates_desired = np.zeros(n_act)
-        self._keep: list = []  # the ctypes functions and contexts, alive for the run
-        self.light = 0  # the kernel's bits of the functions that are STEP_FUNCTIONs
+        self._keep: list = []  # compiled parts' contexts, alive for the run
         grip = breaks_fn = torques_fn = None
         grip_ctx = breaks_ctx = torques_ctx = None
         if force is not None:
             self.names.append(f"gripper {describe_part(gripper, force)}")
-            grip, grip_ctx = self._function(gripper, force, 1, self._grip_trampoline)
+            grip, grip_ctx = self._function(gripper, force, "grip", self._grip_call)
         if breaks:
             self.names.append(f"gripper {describe_part(gripper, 'breaks')}")
-            breaks_fn, breaks_ctx = self._function(gripper, "breaks", 2, self._breaks_trampoline)
+            breaks_fn, breaks_ctx = self._function(gripper, "breaks", "breaks", self._breaks_call)
         if torques:
             self.names.append(f"controller {describe_part(controller, 'torques')}")
             torques_fn, torques_ctx = self._function(
-                controller, "torques", 4, self._torques_trampoline
+                controller, "torques", "torques", self._torques_call
             )
         kind = {None: BUILT_IN, "grip_force": GRIP_FORCE, "forces": FORCES}[force]
         kernel.set_parts(
@@ -141,8 +163,6 @@ class PartCalls:
             self.angles,
             self.rates,
             self.out_torques,
-            self.light,
-            (self.angles_desired, self.rates_desired),
         )
 
     @property
@@ -150,113 +170,84 @@ class PartCalls:
         """Whether any part of one's own is called from the loop."""
         return bool(self.names)
 
-    def _function(self, part, method: str, bit: int, trampoline):
-        """The C function (its address) and context of ``part.method``: its compiled
-        one where it has one (:mod:`gripwalk.compiled`; of the signature of
-        GRIP_FUNCTION, BREAKS_FUNCTION or TORQUES_FUNCTION), else a trampoline into
-        Python (a STEP_FUNCTION, its ``bit`` set in :attr:`light`)."""
+    def _function(self, part, method: str, slot: str, call):
+        """The C function (its address) and context of ``part.method`` at the kernel's
+        ``slot`` ("grip", "breaks", "torques"): its compiled one where it has one
+        (:mod:`gripwalk.compiled`; of the signature of GRIP_FUNCTION, BREAKS_FUNCTION
+        or TORQUES_FUNCTION), else pycall.cpp's call of the Python method, with what
+        ``call(part, method)`` says: the arguments (None where made anew or the time),
+        their makers (None, or a function making that argument for each call), the
+        time's slot (or -1), the output array, what to call after it is written (or
+        None) and, for a controller, the arrays of the step's targets."""
         compiled = getattr(type(part), method, None)
         native = getattr(compiled, "native", None)
         if native is not None:
             address, context = native(part)
             self._keep.append(context)
             return address, context.ctypes.data if context is not None else None
-        function = STEP_FUNCTION(trampoline(part, method))
-        self._keep.append(function)
-        self.light |= bit
-        return _c.cast(function, _P).value, None
+        return self._python_call(getattr(part, method), slot, *call(part, method))
 
-    # --- the trampolines: the Python stepper's calls, from the kernel -------------------
-    def _fail(self, why: str, exc: BaseException | None = None) -> int:
-        self.error = (why, exc)
-        return 1
+    def _python_call(self, method, slot, args, makers, time_slot, out, after, targets):
+        lib = self.kernel._lib
+        context = lib.gw_py_part(
+            method,
+            tuple(args),
+            tuple(makers),
+            time_slot,
+            out.ctypes.data,
+            out.ndim,
+            out.shape[0],
+            out.shape[1] if out.ndim == 2 else 1,
+            int(out.dtype == np.uint8),
+            _converter(out, self.errors),
+            after,
+            self.errors,
+            *(None if t is None else t.ctypes.data for t in targets),
+        )
+        if not context:
+            raise RuntimeError(f"pycall.cpp refused the part {method!r}")  # a bug of ours
+        weakref.finalize(self, lib.gw_py_part_free, context)
+        return _c.cast(getattr(lib, _PY_FUNCTIONS[slot]), _P).value, context
 
-    def _grip_trampoline(self, gripper, method: str):
-        run, positions, velocities, out = self.run, self.positions, self.velocities, self.forces
-        anchor, held, terrain = run.anchor, run.held, run.terrain
-        shape = out.shape
+    # --- a Python part's calls: the Python stepper's, from the kernel ---------------
+    def _grip_call(self, gripper, method: str) -> tuple:
+        run = self.run
+        args = [self.positions, self.velocities, run.anchor]
+        after = None
         if method == "forces":
-            call = gripper.forces
+            args += [run.held, run.terrain]
             # ContactModel's forces on a free_force of one's own: the free grippers'
             # friction state, kept after the call (a part that fails later in the step
             # ends the run, so the state of that step does not matter)
             feet = run.feet if forces_take_feet(gripper) else None
-            extra = () if feet is None else (feet,)
+            if feet is not None:
+                args.append(feet)
 
-            def grip(_step) -> int:
-                try:
-                    f = call(positions, velocities, anchor, held, terrain, *extra)
-                    if (type(f) is not ndarray or f.shape != shape) and np.shape(f) != shape:
-                        return self._fail(_shape(f, shape))
-                    out[...] = f
-                    if feet is not None:
-                        feet.commit(feet.staged)
-                except BaseException as exc:  # noqa: BLE001 (kept: the run stops and says it)
-                    return self._fail(part_raised(exc), exc)
-                return 0
-        else:
-            call = gripper.grip_force
+                def after() -> None:
+                    feet.commit(feet.staged)
 
-            def grip(_step) -> int:
-                try:
-                    f = call(positions, velocities, anchor)
-                    if (type(f) is not ndarray or f.shape != shape) and np.shape(f) != shape:
-                        return self._fail(_shape(f, shape))
-                    out[...] = f
-                except BaseException as exc:  # noqa: BLE001
-                    return self._fail(part_raised(exc), exc)
-                return 0
+        return args, [None] * len(args), -1, self.forces, after, (None, None)
 
-        return grip
+    def _breaks_call(self, _gripper, _method) -> tuple:
+        run = self.run
+        # the Python stepper passes the step's forces as a new array
+        makers = [self.total.copy, None, None]
+        return [None, run.normal, run.held], makers, -1, self.broken, None, (None, None)
 
-    def _breaks_trampoline(self, gripper, method: str):
-        run, total, out = self.run, self.total, self.broken
-        normal, held, call = run.normal, run.held, gripper.breaks
-        shape = out.shape
-
-        def breaks(_step) -> int:
-            try:
-                # the Python stepper passes the step's forces as a new array
-                broken = call(total.copy(), normal, held)
-                if np.shape(broken) != shape:
-                    return self._fail(_shape(broken, shape))
-                out[...] = broken
-            except BaseException as exc:  # noqa: BLE001
-                return self._fail(part_raised(exc), exc)
-            return 0
-
-        return breaks
-
-    def _torques_trampoline(self, controller, method: str):
-        run, out, call = self.run, self.out_torques, controller.torques
+    def _torques_call(self, _controller, _method) -> tuple:
+        run = self.run
         jq, jv = as_slice(run.jq), as_slice(run.jv)
-        shape, dt = out.shape, run.dt
         # the state's joint parts as the Python stepper passes them: views of the run's
         # state, which the kernel updates in place (indexed anew if not a slice)
         q, v = run.q, run.v
-        live = isinstance(jq, slice) and isinstance(jv, slice)
-        angles, rates = (q[jq], v[jv]) if live else (None, None)
-
-        angles_desired, rates_desired = self.angles_desired, self.rates_desired
-
-        def torques(step) -> int:
-            try:
-                tau = call(
-                    step * dt,
-                    angles if live else q[jq],
-                    rates if live else v[jv],
-                    angles_desired,
-                    rates_desired,
-                    run.state,
-                )
-                if (type(tau) is not ndarray or tau.shape != shape) and np.shape(tau) != shape:
-                    return self._fail(_shape(tau, shape))
-                out[...] = tau
-            except BaseException as exc:  # noqa: BLE001
-                return self._fail(part_raised(exc), exc)
-            return 0
-
-        return torques
+        if isinstance(jq, slice) and isinstance(jv, slice):
+            angles, rates, makers = q[jq], v[jv], [None, None]
+        else:
+            angles, rates = None, None
+            makers = [lambda: q[jq], lambda: v[jv]]
+        args = [None, angles, rates, self.angles_desired, self.rates_desired, run.state]
+        targets = (self.angles_desired, self.rates_desired)
+        return args, [None, *makers, None, None, None], 0, self.out_torques, None, targets
 
     def failure(self, step: int) -> tuple[str, BaseException | None]:
         """The one line of a part's failure at ``step`` (the kernel's stop 4), and what
@@ -266,8 +257,10 @@ class PartCalls:
         part, kind = (run.controller, "controller") if which == 3 else (run.gripper, "gripper")
         method = {1: self.force, 2: "breaks", 3: "torques"}[which]
         exc = None
-        if self.error is not None:
-            why, exc = self.error
+        if self.errors:  # a Python part's: what it raised, or why its result would not do
+            said = self.errors[0]
+            raised = isinstance(said, BaseException)
+            why, exc = (part_raised(said), said) if raised else (said, None)
         elif code == -1:  # the kernel checked the output
             why = f"returned a non-finite value (output {index})"
         else:  # a compiled part's own code
@@ -275,5 +268,21 @@ class PartCalls:
         return part_failure(kind, part, method, why, step, run.dt), exc
 
 
-def _shape(value, shape: tuple[int, ...]) -> str:
-    return f"returned an array of shape {np.shape(value)}, not {shape}"
+def _converter(out: np.ndarray, errors: list):
+    """What pycall.cpp calls with a Python part's result that is not an array of
+    ``out``'s type and shape, C-contiguous (which it copies itself): the Python
+    stepper's casting into ``out`` where the result has ``out``'s shape and is finite
+    (0), else why not appended to ``errors`` (1)."""
+    shape = out.shape
+
+    def convert(result) -> int:
+        why = wrong_output(result, shape) if out.dtype == np.float64 else None
+        if why is None and np.shape(result) != shape:
+            why = f"returned an array of shape {np.shape(result)}, not {shape}"
+        if why is not None:
+            errors.append(why)
+            return 1
+        out[...] = result
+        return 0
+
+    return convert

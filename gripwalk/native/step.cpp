@@ -17,16 +17,19 @@
 // holding force, whose new velocity leaves the divergence bound (or is NaN), or
 // whose base leaves the terrain: Python runs the detachment logic and what else
 // happens at events. Header-only Pinocchio; called
-// through ctypes (extern "C"), no Python headers.
+// through ctypes (extern "C"), no Python headers (a Python part's calls are
+// pycall.cpp's).
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>
 #include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/aba.hpp>
 
 #include "aba.hpp"
 #include "record.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <numeric>
@@ -324,10 +327,11 @@ using record::may_break;
 
 // Parts of one's own (gw_set_parts): C functions the loop calls once per step, each
 // with the step's number and time, its inputs and an output array, all pointers into
-// arrays of the caller's that stay the same for the whole run (a Python part's
-// ctypes trampoline reads and writes them as numpy arrays; a compiled part, a
-// numba cfunc, through the pointers). A function returns 0, or non-zero to stop the
-// run (the caller then says why). Signatures:
+// arrays of the caller's that stay the same for the whole run (a compiled part, a
+// numba cfunc, reads and writes them through the pointers; a Python part's function
+// is pycall.cpp's, which calls the part's method on numpy arrays over the same
+// memory). A function returns 0, or non-zero to stop the run (the caller then says
+// why). Signatures:
 //   grip:    (ctx, step, t, n_frames, positions (n, 3), velocities (n, 3),
 //             anchors (n, 3), held (n), out forces (n, 3))
 //   breaks:  (ctx, step, t, n_frames, forces (n, 3), normals (n, 3), held (n),
@@ -340,10 +344,6 @@ typedef int (*BreaksFn)(void*, long long, double, int, const double*, const doub
                         const double*, unsigned char*);
 typedef int (*TorquesFn)(void*, long long, double, int, const double*, const double*,
                          const double*, const double*, const signed char*, double*);
-// A function of the step's number alone (a Python part's ctypes trampoline: its
-// arrays are the caller's, so it needs nothing else, and each argument ctypes
-// converts costs a Python object): the function's bit of `light` in gw_set_parts.
-typedef int (*StepFn)(long long);
 
 struct Parts {
   // 0: the built-in Eq. (2); 1: the part's grip force (Eq. (2)'s place: the kernel
@@ -357,9 +357,7 @@ struct Parts {
   const double* normals = nullptr;
   unsigned char* broken = nullptr;
   double *angles = nullptr, *rates = nullptr, *out_torques = nullptr;
-  double *angles_desired = nullptr, *rates_desired = nullptr;  // a StepFn's copies
   int n_act = 0;
-  int light = 0;  // bit 0 grip, 1 breaks, 2 torques: a StepFn
   // the last failure: which function (1 grip, 2 breaks, 3 torques), the code it
   // returned (or -1: a non-finite output, -2: `states` missing) and the output's index
   int failed = 0, code = 0, index = -1;
@@ -550,7 +548,7 @@ thread_local std::string last_error;
 // The message of the last failed call in this thread (empty if none).
 GW_API const char* gw_last_error() { return last_error.c_str(); }
 
-GW_API int gw_abi_version() { return 14; }
+GW_API int gw_abi_version() { return 15; }
 
 // A model from its joints (in Pinocchio's order, the universe excluded) and its
 // gripper frames. Joint types: 0 free flyer, 1 RX, 2 RY, 3 RZ, 4 revolute about
@@ -791,25 +789,20 @@ GW_API int gw_set_record(void* handle, long long every, long long capacity, long
 // inputs positions and velocities (n_frames, 3) and its output forces (n_frames, 3);
 // the break rule's input total (n_frames, 3), normals (n_frames, 3) and output broken
 // (n_frames); the controller's inputs angles and rates (n_act) and output torques
-// (n_act). Each may be NULL where its function is. A function whose bit is set in
-// `light` (1 grip, 2 breaks, 4 torques) is a StepFn, called with the step alone; a
-// torques StepFn reads the step's targets from angles_desired and rates_desired
-// (n_act), which the kernel fills before the call.
+// (n_act). Each may be NULL where its function is.
 // Returns 0, or -1 (gw_last_error).
 GW_API int gw_set_parts(void* handle, int grip_kind, void* grip, void* grip_ctx, void* breaks,
                         void* breaks_ctx, void* torques, void* torques_ctx, int n_act,
                         double* positions, double* velocities, double* forces, double* total,
                         const double* normals, unsigned char* broken, double* angles,
-                        double* rates, double* out_torques, int light,
-                        double* angles_desired, double* rates_desired) {
+                        double* rates, double* out_torques) {
   Kernel& k = *static_cast<Kernel*>(handle);
   const bool grip_ok = grip_kind == 0 ? grip == nullptr
                                       : (grip_kind <= 2 && grip != nullptr && positions &&
                                          velocities && forces);
   const bool breaks_ok = breaks == nullptr || (total && normals && broken);
   const bool torques_ok =
-      torques == nullptr || (n_act >= 0 && angles && rates && out_torques &&
-                             (!(light & 4) || (angles_desired && rates_desired)));
+      torques == nullptr || (n_act >= 0 && angles && rates && out_torques);
   if (!grip_ok || !breaks_ok || !torques_ok) {
     last_error = "gw_set_parts: grip_kind 0 without a grip function, 1 or 2 with one and "
                  "its arrays; each function with its arrays";
@@ -834,9 +827,6 @@ GW_API int gw_set_parts(void* handle, int grip_kind, void* grip, void* grip_ctx,
   p.rates = rates;
   p.out_torques = out_torques;
   p.n_act = n_act;
-  p.light = light;
-  p.angles_desired = angles_desired;
-  p.rates_desired = rates_desired;
   p.set = grip != nullptr || breaks != nullptr || torques != nullptr;
   return 0;
 }
@@ -897,6 +887,61 @@ GW_API int gw_aba(void* handle, const double* q, const double* v, const double* 
     const Eigen::VectorXd& acc =
         k.aba.rest(model, k.data, k.fext, Eigen::Map<const Eigen::VectorXd>(tau, model.nv));
     Eigen::Map<Eigen::VectorXd>(ddq, model.nv) = acc;
+    return 0;
+  } catch (const std::exception& e) {
+    last_error = e.what();
+    return -1;
+  }
+}
+
+// What one ABA costs [s] on this model at (q, v, tau, fext as gw_aba's): out[0] the
+// kernel's own (aba.hpp: its first pass, the forces to the world, the rest, as
+// gw_aba and the step run it), out[1] pinocchio::aba(model, data, q, v, tau, fext)
+// on the same model (the kernel's reduced joint collection), each the least over
+// `batches` of the mean of `calls` calls, the two in turn (issue 32's choice of
+// ABA; make bench prints it). out[2] the largest difference of their accelerations.
+// Returns 0, or -1 if Pinocchio threw (see gw_last_error).
+GW_API int gw_time_aba(void* handle, const double* q, const double* v, const double* tau,
+                       const double* fext, int calls, int batches, double* out) {
+  try {
+    Kernel& k = *static_cast<Kernel*>(handle);
+    const Model& model = k.model;
+    Data data(model);
+    const Eigen::Map<const Eigen::VectorXd> qv(q, model.nq), vv(v, model.nv), tv(tau, model.nv);
+    std::vector<Force> local(model.njoints, Force::Zero());
+    for (int j = 1; j < model.njoints; ++j)
+      local[j] = Force(Eigen::Map<const Eigen::Matrix<double, 6, 1>>(fext + 6 * (j - 1)));
+    using Clock = std::chrono::steady_clock;
+    double best[2] = {std::numeric_limits<double>::infinity(),
+                      std::numeric_limits<double>::infinity()};
+    double sink = 0.0;
+    for (int b = 0; b < std::max(1, batches); ++b) {
+      Clock::time_point start = Clock::now();
+      for (int c = 0; c < calls; ++c) {
+        k.aba.forward(model, k.data, q, v);
+        for (int j = 1; j < model.njoints; ++j) {
+          k.fext[j] = k.data.oMi[j].act(local[j]);
+          k.fext[j].angular() -= k.aba.origin().cross(k.fext[j].linear());
+        }
+        sink += k.aba.rest(model, k.data, k.fext, tv)[0];
+      }
+      Clock::time_point middle = Clock::now();
+      for (int c = 0; c < calls; ++c) sink += pinocchio::aba(model, data, qv, vv, tv, local)[0];
+      Clock::time_point end = Clock::now();
+      const double n = static_cast<double>(std::max(1, calls));
+      best[0] = std::min(best[0], std::chrono::duration<double>(middle - start).count() / n);
+      best[1] = std::min(best[1], std::chrono::duration<double>(end - middle).count() / n);
+    }
+    k.aba.forward(model, k.data, q, v);
+    for (int j = 1; j < model.njoints; ++j) {
+      k.fext[j] = k.data.oMi[j].act(local[j]);
+      k.fext[j].angular() -= k.aba.origin().cross(k.fext[j].linear());
+    }
+    const Eigen::VectorXd own = k.aba.rest(model, k.data, k.fext, tv);
+    const Eigen::VectorXd theirs = pinocchio::aba(model, data, qv, vv, tv, local);
+    out[0] = best[0];
+    out[1] = best[1];
+    out[2] = (own - theirs).cwiseAbs().maxCoeff() + 0.0 * sink;
     return 0;
   } catch (const std::exception& e) {
     last_error = e.what();
@@ -1011,10 +1056,8 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
           Eigen::Map<Vec3>(parts.positions + 3 * i) = k.p[i];
           Eigen::Map<Vec3>(parts.velocities + 3 * i) = k.vel[i];
         }
-        const int code = (parts.light & 1)
-                             ? reinterpret_cast<StepFn>(parts.grip)(step)
-                             : parts.grip(parts.grip_ctx, step, time, nf, parts.positions,
-                                          parts.velocities, anchor, held, parts.forces);
+        const int code = parts.grip(parts.grip_ctx, step, time, nf, parts.positions,
+                                    parts.velocities, anchor, held, parts.forces);
         if (failed(parts, 1, code, parts.forces, 3 * nf)) {
           *stop = 4;
           return s;
@@ -1062,10 +1105,8 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
       }
       if (parts.breaks != nullptr) {  // the part's rule, at every step
         std::copy(frc, frc + 3 * nf, parts.total);
-        const int code = (parts.light & 2)
-                             ? reinterpret_cast<StepFn>(parts.breaks)(step)
-                             : parts.breaks(parts.breaks_ctx, step, time, nf, parts.total,
-                                            parts.normals, held, parts.broken);
+        const int code = parts.breaks(parts.breaks_ctx, step, time, nf, parts.total,
+                                      parts.normals, held, parts.broken);
         if (failed(parts, 2, code, nullptr, 0)) {
           *stop = 4;
           return s;
@@ -1081,15 +1122,8 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
           parts.angles[j] = q[jq[j]];
           parts.rates[j] = v[jv[j]];
         }
-        if (parts.light & 4) {  // the step's targets, where the trampoline reads them
-          std::copy(phi_s, phi_s + n_act, parts.angles_desired);
-          std::copy(rate_s, rate_s + n_act, parts.rates_desired);
-        }
-        const int code =
-            (parts.light & 4)
-                ? reinterpret_cast<StepFn>(parts.torques)(step)
-                : parts.torques(parts.torques_ctx, step, time, n_act, parts.angles, parts.rates,
-                                phi_s, rate_s, states, parts.out_torques);
+        const int code = parts.torques(parts.torques_ctx, step, time, n_act, parts.angles,
+                                       parts.rates, phi_s, rate_s, states, parts.out_torques);
         if (failed(parts, 3, code, parts.out_torques, n_act)) {
           *stop = 4;
           return s;

@@ -1,0 +1,218 @@
+// Python parts of one's own in the kernel's loop (issue 32; gripwalk/native/parts.py).
+//
+// A part's method written in Python (a gripper law's grip_force, forces or breaks, a
+// controller's torques) becomes a C function of the signature step.cpp calls a
+// compiled part with (GripFn, BreaksFn, TorquesFn): its context holds the method, the
+// arrays it is called with (the engine's, the same for the whole run), and where its
+// result goes. A call takes the GIL (the kernel runs without it), builds the argument
+// tuple (the step's time where the method takes it, a fresh object where the Python
+// stepper passes one), calls the method through the C API, and copies a float64 (or,
+// for breaks, bool) array of the expected shape straight into the output. Anything
+// else the method returns goes to the part's `convert` (Python: the Python stepper's
+// casting and its shape check); an exception is kept in the part's `errors` list and
+// the call returns 1, which stops the run (step.cpp's stop 4). No Python frame of
+// gripwalk's own runs between the kernel and the method.
+//
+// Only the stable ABI of CPython 3.11 (Py_LIMITED_API), so that a kernel in a shared
+// cache serves any Python from 3.11 on. Built without Python's headers (Python.h not
+// found), gw_py_available() is 0 and Python parts run on the Python stepper.
+#if defined(__has_include)
+#if __has_include(<Python.h>)
+#define Py_LIMITED_API 0x030B0000
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#define GW_HAVE_PYTHON 1
+#endif
+#endif
+
+#include <cstring>
+
+#define GW_API extern "C" __attribute__((visibility("default")))
+
+#ifdef GW_HAVE_PYTHON
+namespace {
+
+// What a Python part's call needs (gw_py_part): the method; its arguments, each a
+// fixed object, a maker called anew for each call (a zero-argument callable), or the
+// step's time; the output and its expected shape; convert and after (callables or
+// NULL); errors (a list); for a controller, where the step's targets are copied.
+struct PyPart {
+  PyObject* method = nullptr;
+  PyObject* fixed = nullptr;   // tuple: the arguments (None where made or the time)
+  PyObject* makers = nullptr;  // tuple: None, or the callable making that argument
+  int time_slot = -1;
+  void* out = nullptr;
+  Py_ssize_t shape[2] = {0, 0};
+  int ndim = 0;
+  int boolean = 0;  // the output: 1 bytes (0 or 1) of a bool array, 0 doubles
+  PyObject* convert = nullptr;  // convert(result) -> 0, or 1 (it said why in errors)
+  PyObject* after = nullptr;    // after() once the output is written
+  PyObject* errors = nullptr;
+  double* targets[2] = {nullptr, nullptr};  // the step's angles and rates wanted
+};
+
+// Keep the exception raised (normalised, with its traceback) in the part's errors.
+int keep_exception(const PyPart& p) {
+  PyObject *type = nullptr, *value = nullptr, *trace = nullptr;
+  PyErr_Fetch(&type, &value, &trace);
+  PyErr_NormalizeException(&type, &value, &trace);
+  if (value != nullptr) {
+    if (trace != nullptr) PyException_SetTraceback(value, trace);
+    if (PyList_Append(p.errors, value) != 0) PyErr_Clear();
+  }
+  Py_XDECREF(type);
+  Py_XDECREF(value);
+  Py_XDECREF(trace);
+  return 1;
+}
+
+// Copy `result` into the output if it is a C-contiguous array of the output's type
+// and shape (true), else leave it to convert (false).
+bool copy_fast(const PyPart& p, PyObject* result) {
+  Py_buffer view;
+  if (PyObject_GetBuffer(result, &view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) != 0) {
+    PyErr_Clear();
+    return false;
+  }
+  const char* f = view.format != nullptr ? view.format : "B";
+  if (*f == '<' || *f == '=' || *f == '@') ++f;
+  bool ok = view.ndim == p.ndim && std::strlen(f) == 1 &&
+            (p.boolean ? (*f == '?' && view.itemsize == 1) : (*f == 'd' && view.itemsize == 8));
+  for (int d = 0; ok && d < p.ndim; ++d) ok = view.shape[d] == p.shape[d];
+  if (ok) std::memcpy(p.out, view.buf, static_cast<size_t>(view.len));
+  PyBuffer_Release(&view);
+  return ok;
+}
+
+int call(const PyPart& p, double t) {
+  PyGILState_STATE gil = PyGILState_Ensure();
+  const Py_ssize_t n = PyTuple_Size(p.fixed);
+  PyObject* args = PyTuple_New(n);
+  int code = args == nullptr ? keep_exception(p) : 0;
+  for (Py_ssize_t i = 0; code == 0 && i < n; ++i) {
+    PyObject* item;
+    PyObject* maker = PyTuple_GetItem(p.makers, i);
+    if (i == p.time_slot) {
+      item = PyFloat_FromDouble(t);
+    } else if (maker != Py_None) {
+      item = PyObject_CallNoArgs(maker);
+    } else {
+      item = PyTuple_GetItem(p.fixed, i);
+      Py_INCREF(item);
+    }
+    if (item == nullptr)
+      code = keep_exception(p);
+    else
+      PyTuple_SetItem(args, i, item);  // steals item
+  }
+  PyObject* result = code == 0 ? PyObject_Call(p.method, args, nullptr) : nullptr;
+  Py_XDECREF(args);
+  if (code == 0 && result == nullptr) code = keep_exception(p);
+  if (result != nullptr && !copy_fast(p, result)) {
+    PyObject* said = PyObject_CallFunctionObjArgs(p.convert, result, nullptr);
+    if (said == nullptr) {
+      code = keep_exception(p);
+    } else {
+      code = PyLong_AsLong(said) != 0 ? 1 : 0;
+      Py_DECREF(said);
+    }
+  }
+  Py_XDECREF(result);
+  if (code == 0 && p.after != nullptr) {
+    PyObject* done = PyObject_CallNoArgs(p.after);
+    if (done == nullptr)
+      code = keep_exception(p);
+    else
+      Py_DECREF(done);
+  }
+  PyGILState_Release(gil);
+  return code;
+}
+
+}  // namespace
+
+GW_API int gw_py_available() { return 1; }
+
+// A Python part's context for gw_py_grip, gw_py_breaks or gw_py_torques: `method`
+// called with the tuple `fixed`, where `makers` (a tuple as long, None or a
+// zero-argument callable) makes an argument anew and `time_slot` (or -1) takes the
+// step's time; its result copied to `out` (ndim 1 or 2 of `shape`; `boolean`: bytes
+// of a bool array, else doubles) or given to `convert`; `after` (or None) called
+// once it is; exceptions appended to the list `errors`; `angles_desired` and
+// `rates_desired` (or NULL: not a controller) take the step's targets. Returns NULL
+// (a Python exception set) on bad arguments. Free it with gw_py_part_free.
+GW_API void* gw_py_part(PyObject* method, PyObject* fixed, PyObject* makers, int time_slot,
+                        void* out, int ndim, long long rows, long long columns, int boolean,
+                        PyObject* convert, PyObject* after, PyObject* errors,
+                        double* angles_desired, double* rates_desired) {
+  PyGILState_STATE gil = PyGILState_Ensure();
+  PyPart* p = nullptr;
+  if (PyTuple_Check(fixed) && PyTuple_Check(makers) && PyList_Check(errors) &&
+      PyTuple_Size(fixed) == PyTuple_Size(makers) && out != nullptr && (ndim == 1 || ndim == 2) &&
+      PyCallable_Check(method) && PyCallable_Check(convert) &&
+      (after == Py_None || PyCallable_Check(after))) {
+    p = new PyPart;
+    PyObject* held[] = {method, fixed, makers, convert, errors};
+    for (PyObject* o : held) Py_INCREF(o);
+    p->method = method;
+    p->fixed = fixed;
+    p->makers = makers;
+    p->convert = convert;
+    p->errors = errors;
+    if (after != Py_None) {
+      Py_INCREF(after);
+      p->after = after;
+    }
+    p->time_slot = time_slot;
+    p->out = out;
+    p->ndim = ndim;
+    p->shape[0] = static_cast<Py_ssize_t>(rows);
+    p->shape[1] = static_cast<Py_ssize_t>(columns);
+    p->boolean = boolean;
+    p->targets[0] = angles_desired;
+    p->targets[1] = rates_desired;
+  }
+  PyGILState_Release(gil);
+  return p;
+}
+
+GW_API void gw_py_part_free(void* context) {
+  if (context == nullptr) return;
+  PyGILState_STATE gil = PyGILState_Ensure();
+  PyPart* p = static_cast<PyPart*>(context);
+  Py_XDECREF(p->method);
+  Py_XDECREF(p->fixed);
+  Py_XDECREF(p->makers);
+  Py_XDECREF(p->convert);
+  Py_XDECREF(p->after);
+  Py_XDECREF(p->errors);
+  delete p;
+  PyGILState_Release(gil);
+}
+
+// The three signatures of step.cpp's parts; their arrays are the context's already
+// (the kernel writes a part's inputs into them), but for a controller's targets.
+GW_API int gw_py_grip(void* context, long long, double t, int, const double*, const double*,
+                      const double*, const double*, double*) {
+  return call(*static_cast<PyPart*>(context), t);
+}
+
+GW_API int gw_py_breaks(void* context, long long, double t, int, const double*, const double*,
+                        const double*, unsigned char*) {
+  return call(*static_cast<PyPart*>(context), t);
+}
+
+GW_API int gw_py_torques(void* context, long long, double t, int n_act, const double*,
+                         const double*, const double* angles_desired, const double* rates_desired,
+                         const signed char*, double*) {
+  PyPart& p = *static_cast<PyPart*>(context);
+  if (p.targets[0] != nullptr) std::memcpy(p.targets[0], angles_desired, sizeof(double) * n_act);
+  if (p.targets[1] != nullptr) std::memcpy(p.targets[1], rates_desired, sizeof(double) * n_act);
+  return call(p, t);
+}
+
+#else  // no Python headers: no Python parts in the loop
+
+GW_API int gw_py_available() { return 0; }
+
+#endif
