@@ -311,17 +311,46 @@ class BodyContact:
         return push[:, None] * normals + tangential, anchors
 
 
+def own_body_law(law: object) -> bool:
+    """Whether a body-contact law's ``forces`` is its own (not
+    :meth:`BodyContact.forces`): its outputs are then checked at every call."""
+    return not isinstance(law, BodyContact) or type(law).forces is not BodyContact.forces
+
+
+def wrong_body_forces(value: object, rows: int) -> str | None:
+    """What is wrong with a body law's output, which must be a pair ``(forces,
+    anchors)`` of finite float arrays of shape (rows, 3) (None: nothing); a non-finite
+    value is named by its index in the two flattened one after the other, as the
+    native kernel names it."""
+    if not isinstance(value, tuple) or len(value) != 2:
+        return f"returned {type(value).__name__}, not a pair (forces, anchors)"
+    for name, array in zip(("forces", "anchors"), value, strict=True):
+        if np.shape(array) != (rows, 3):
+            return f"returned {name} of shape {np.shape(array)}, not {(rows, 3)}"
+    finite = np.isfinite(np.concatenate([np.ravel(value[0]), np.ravel(value[1])]))
+    if not finite.all():
+        return f"returned a non-finite value (output {int(np.argmin(finite))})"
+    return None
+
+
+class BodyLawOutputError(Exception):
+    """A body law of one's own returned a wrong output (the message says how)."""
+
+
 class BodyTouch:
     """The body contact of one run: the spheres, their anchors, the per-stage force.
 
     Args:
-        law: the contact law.
+        law: the contact law (a :class:`BodyContact`, or any object with its
+            ``forces`` method: its outputs are then checked at every call, and a wrong
+            one raises :class:`BodyLawOutputError`).
         spheres: the robot's contact spheres.
         terrain: the ground.
     """
 
     def __init__(self, law: BodyContact, spheres: ContactSpheres, terrain) -> None:
         self.law, self.spheres, self.terrain = law, spheres, terrain
+        self.own = own_body_law(law)
         n = len(spheres)
         self.anchors = np.zeros((n, 3))
         self.sticking = np.zeros(n, dtype=bool)
@@ -379,9 +408,15 @@ class BodyTouch:
             j = pin.getJointJacobian(model, data, joint, pin.LOCAL_WORLD_ALIGNED)
             jacobians[i] = j[:3] - _skew(point - o) @ j[3:]
         velocities = jacobians @ v
-        forces, anchors = self.law.forces(
+        out = self.law.forces(
             points, velocities, depth, normal, self.anchors[rows], self.sticking[rows]
         )
+        if self.own:
+            why = wrong_body_forces(out, rows.size)
+            if why is not None:
+                raise BodyLawOutputError(why)
+            out = tuple(np.asarray(a, dtype=np.float64) for a in out)
+        forces, anchors = out
         self.touching[rows] = True
         new = self.anchors.copy()
         new[rows] = anchors

@@ -66,6 +66,7 @@ def simulate(
     controller: Any = None,
     gripper: Any = None,
     planner: Any = None,
+    body_contact: Any = None,
 ) -> SimulationResult:
     """Simulate one walk.
 
@@ -95,6 +96,9 @@ def simulate(
             if None); a subclass of it with its own force law or break rule.
         planner: the gait planner (the scenario's crawl gait if None); any object with
             ``plan(robot, terrain) -> WalkPlan`` (:class:`~gripwalk.plan.CrawlPlanner`).
+        body_contact: the bodies' contact law (the scenario's
+            :class:`~gripwalk.bodies.BodyContact` if None); any object with its
+            ``forces``. It needs the scenario's ``body_contact`` on.
 
     Raises:
         ConfigurationError: the walk does not fit on the terrain, a bad
@@ -108,7 +112,13 @@ def simulate(
     """
     _check_backend(backend)
     world = build_world(
-        scenario, robot, terrain, controller=controller, gripper=gripper, planner=planner
+        scenario,
+        robot,
+        terrain,
+        controller=controller,
+        gripper=gripper,
+        planner=planner,
+        body_contact=body_contact,
     )
     v0 = np.zeros(world.robot.model.nv)
     if initial_velocity is not None:
@@ -132,6 +142,7 @@ def simulate_many(
     gripper: Any = None,
     controller: Any = None,
     planner: Any = None,
+    body_contact: Any = None,
 ) -> list[SimulationResult]:
     """Simulate many walks on threads of this process; the results in input order.
 
@@ -144,7 +155,7 @@ def simulate_many(
     machine. Each result is the one ``simulate(scenario, backend=backend)`` gives,
     bit for bit.
 
-    Parts of one's own (``gripper``, ``controller``, ``planner``) are given as for
+    Parts of one's own (``gripper``, ``controller``, ``planner``, ``body_contact``) are given as for
     :func:`simulate`, each either one part that every run shares (it must keep no
     state between calls: runs on other threads call it too) or a function of the
     scenario that makes each run's own (``controller=lambda sc: Filtered(...)``;
@@ -159,8 +170,9 @@ def simulate_many(
         scenarios: the scenarios to run.
         workers: threads (default: the number of CPUs; never more than the runs).
         backend: as for :func:`simulate`.
-        gripper, controller, planner: a part for every run, or a function of the
-            scenario making each run's (None: the scenario's built-in part).
+        gripper, controller, planner, body_contact: a part for every run, or a
+            function of the scenario making each run's (None: the scenario's built-in
+            part).
 
     Returns:
         One :class:`~gripwalk.results.SimulationResult` per scenario, in order.
@@ -188,7 +200,12 @@ def simulate_many(
             raise ConfigurationError(f"scenarios[{i}] must be a Scenario, got {sc!r}")
     makers = {
         name: _part_maker(name, part)
-        for name, part in (("gripper", gripper), ("controller", controller), ("planner", planner))
+        for name, part in (
+            ("gripper", gripper),
+            ("controller", controller),
+            ("planner", planner),
+            ("body_contact", body_contact),
+        )
     }
     if not items:
         return []
@@ -329,7 +346,7 @@ def native_kernel(backend: str, world: World):
         ) from exc
     from gripwalk.native.parts import python_methods, python_parts_available
 
-    own = python_methods(world.gripper, world.controller)
+    own = python_methods(world.gripper, world.controller, world.body_contact)
     if own and not python_parts_available(lib):
         reason = (
             f"cannot call the Python part {own[0]} from its loop: it was built without "

@@ -47,6 +47,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from gripwalk.bodies import BodyLawOutputError
 from gripwalk.contact import ContactModel
 from gripwalk.control import PDController
 from gripwalk.dynamics import STEPPERS
@@ -142,6 +143,7 @@ class PythonStepper:
         # the gripper's forces are checked where a force method is its own
         self.check_forces = force is not None
         self.own = (force or "forces", breaks, own_torques(run.controller))
+        self.own_bodies = run.touch is not None and run.touch.own
         self.dt = run.dt
 
     def failure(self, step: int) -> tuple[str, BaseException | None]:
@@ -173,7 +175,7 @@ class PythonStepper:
         check_forces, check_torques = self.check_forces, own_controller
         own_grip = force_method == "grip_force"
         feet_argument = (feet,) if forces_take_feet(gripper) else ()
-        where = [0]  # the call under way: 0 forces, 1 torques, 2 breaks
+        where = [0]  # the call under way: 0 forces, 1 torques, 2 breaks, 3 bodies
         first: list = []  # the first stage's positions, forces, torques (and bodies')
         t = phi = rate = None
 
@@ -197,6 +199,7 @@ class PythonStepper:
             torques = controller.torques(t, q_s[jq], v_s[jv], phi, rate, state)
             if check_torques:
                 self._output("controller", controller, "torques", torques, (jv_size,))
+            where[0] = 3
             extra = None if touch is None else touch.generalised(model, data, v_s)
             if not first:
                 first.extend((dyn.positions.copy(), forces, torques, feet.staged))
@@ -223,10 +226,14 @@ class PythonStepper:
                     ("gripper", gripper, force_method, check_forces),
                     ("controller", controller, "torques", own_controller),
                     ("gripper", gripper, "breaks", own_breaks),
+                    ("body contact", touch and touch.law, "forces", self.own_bodies),
                 )[where[0]]
                 if not own:
                     raise
-                self.error = (kind, part, method, part_raised(exc), exc)
+                if isinstance(exc, BodyLawOutputError):  # its output checked (bodies.py)
+                    self.error = (kind, part, method, str(exc), None)
+                else:
+                    self.error = (kind, part, method, part_raised(exc), exc)
                 return i, PART_FAILED
             out_q[r], out_v[r] = q, v
             out_pos[r], out_f[r], out_tau[r] = first[:3]

@@ -215,8 +215,9 @@ class World:
             :class:`~gripwalk.plan.CrawlPlanner` by default).
         plan: the planned walk.
         dynamics: the robot's dynamics with the scenario's gravity, damping, armature.
-        body_contact: the body contact law (:class:`~gripwalk.bodies.BodyContact`), or
-            None when the bodies pass through the rock (``scenario.body_contact`` off).
+        body_contact: the body contact law (:class:`~gripwalk.bodies.BodyContact`, or
+            one of one's own with its ``forces``), or None when the bodies pass through
+            the rock (``scenario.body_contact`` off).
         spheres: the robot's contact spheres (:func:`~gripwalk.bodies.robot_spheres`),
             or None without body contact.
         grasp_map: where a touch-down can grasp (a
@@ -232,7 +233,7 @@ class World:
     planner: Any
     plan: WalkPlan
     dynamics: FloatingDynamics
-    body_contact: BodyContact | None = None
+    body_contact: Any = None
     spheres: ContactSpheres | None = None
     grasp_map: Any = None
 
@@ -359,6 +360,7 @@ def build_world(
     controller: Any = None,
     planner: Any = None,
     grasp_map: Any = None,
+    body_contact: Any = None,
 ) -> World:
     """The run's world: the given robot, terrain and parts, the scenario's where None.
 
@@ -382,6 +384,13 @@ def build_world(
             from gripwalk.graspability import graspability
 
             grasp_map = graspability(terrain, gravity=scenario.gravity_terrain)
+    if body_contact is not None and not scenario.body_contact:
+        raise ConfigurationError(
+            "body_contact: a body-contact law needs the scenario's body_contact on (its "
+            "bodies pass through the rock); set body_contact=True in the scenario"
+        )
+    law = body_contact if body_contact is not None else scenario.part(BodyContact)
+    law = law if scenario.body_contact else None
     world = World(
         scenario=scenario,
         robot=robot,
@@ -391,7 +400,7 @@ def build_world(
         planner=planner,
         plan=plan,
         dynamics=scenario_dynamics(scenario, robot),
-        body_contact=scenario.part(BodyContact) if scenario.body_contact else None,
+        body_contact=law,
         spheres=robot_spheres(robot) if scenario.body_contact else None,
         grasp_map=grasp_map if scenario.graspability else None,
     )

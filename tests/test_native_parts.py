@@ -11,7 +11,7 @@ part as often.
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 import pytest
@@ -19,6 +19,7 @@ from oracle import check_run
 from test_native import assert_same
 from test_parts import PullOffShearGripper
 
+from gripwalk.bodies import BodyContact
 from gripwalk.contact import ContactModel, ground_force
 from gripwalk.control import PDController
 from gripwalk.errors import ConfigurationError, GripwalkWarning, PartError
@@ -33,6 +34,7 @@ FAST = Scenario.paper_comparison_2(period=1.0, cycles=1)
 SLOW = Scenario.paper_comparison_2(period=2.0, cycles=1)
 #: Forces of the two steppers agree within this [N] (the issue's 1e-12 N).
 FORCE_TOLERANCE = 1e-12
+BACKENDS = ("python", "native")
 
 
 def gripper_like(cls, scenario, **extra):
@@ -328,3 +330,113 @@ def test_without_pythons_headers_a_python_part_runs_on_the_python_stepper(
     with pytest.raises(ConfigurationError, match=r"backend 'native' cannot call the Python part"):
         simulate(scenario, robot=robot, backend="native", gripper=gripper_like(CopyOfEq2, scenario))
     assert simulate(scenario, robot=robot).backend == "native"  # the built-in parts
+
+
+# --- a body-contact law of one's own -------------------------------------------------
+@dataclass(frozen=True)
+class CopyOfBodyLaw(BodyContact):
+    """BodyContact.forces as a law of one's own: its outputs checked, called from the
+    kernel's loop through pycall.cpp; the built-in law's forces to rounding."""
+
+    calls: list = field(default_factory=list, compare=False)
+
+    def forces(self, points, velocities, depth, normals, anchors, sticking):
+        self.calls.append(len(depth))
+        return BodyContact.forces(self, points, velocities, depth, normals, anchors, sticking)
+
+
+@dataclass(frozen=True)
+class HertzBodies(BodyContact):
+    """A Hertzian push, k depth^1.5 / sqrt(1 mm), no friction, and a log of how many
+    spheres each call had."""
+
+    calls: list = field(default_factory=list, compare=False)
+
+    def forces(self, points, velocities, depth, normals, anchors, sticking):
+        self.calls.append(len(depth))
+        speed = np.einsum("ij,ij->i", velocities, normals)
+        push = self.body_stiffness * depth**1.5 / np.sqrt(1e-3) - self.body_damping * speed
+        push = np.maximum(push, 0.0)
+        return push[:, None] * normals, np.where(sticking[:, None], anchors, points)
+
+
+@dataclass(frozen=True)
+class BadBodies(BodyContact):
+    """Returns ``how`` ("shape": forces of 2 columns; "nan"; "raise") at its 3rd call."""
+
+    how: str = "shape"
+    calls: list = field(default_factory=list, compare=False)
+
+    def forces(self, points, velocities, depth, normals, anchors, sticking):
+        self.calls.append(len(depth))
+        forces, anchors = BodyContact.forces(
+            self, points, velocities, depth, normals, anchors, sticking
+        )
+        if len(self.calls) == 3:
+            if self.how == "raise":
+                raise ZeroDivisionError("the rock is too hard")
+            if self.how == "shape":
+                return forces[:, :2], anchors
+            forces = forces.copy()
+            forces[-1, 2] = np.nan
+        return forces, anchors
+
+
+def _collapse():
+    from test_bodies import COLLAPSE
+
+    return COLLAPSE.replace(period=0.5)
+
+
+@pytest.mark.filterwarnings("ignore::gripwalk.errors.GripwalkWarning")  # limp, on purpose
+def test_a_body_law_of_ones_own_runs_in_the_kernel_as_on_the_python_stepper(kernel, robot):
+    scenario = _collapse()
+    law = scenario.part(BodyContact)
+    copies = {
+        b: CopyOfBodyLaw(**{f.name: getattr(law, f.name) for f in fields(law)}) for b in BACKENDS
+    }
+    built_in = simulate(scenario, robot=robot, backend="native")
+    assert built_in.summary()["body_contacts"] > 0  # the bodies land on the rock
+    runs = {b: simulate(scenario, robot=robot, backend=b, body_contact=copies[b]) for b in BACKENDS}
+    assert copies["native"].calls == copies["python"].calls and len(copies["native"].calls) > 10
+    for backend, run in runs.items():  # (the bodies' forces to test_native's FORCE_ATOL)
+        assert run.backend == backend
+        assert_same(f"copy of the body law, {backend}", built_in, run, scenario.dt)
+    # (the copy's numpy and the built-in law's C++ differ at rounding, which the
+    # collapse's stiff contacts grow to 1e-11 N over the run: within FORCE_ATOL)
+    hertz = {
+        b: HertzBodies(**{f.name: getattr(law, f.name) for f in fields(law)}) for b in BACKENDS
+    }
+    runs = {b: simulate(scenario, robot=robot, backend=b, body_contact=hertz[b]) for b in BACKENDS}
+    assert_same("Hertzian bodies", runs["python"], runs["native"], scenario.dt)
+    # called at the same steps with the same spheres, and a law of its own: not the built-in
+    assert hertz["native"].calls == hertz["python"].calls and len(hertz["native"].calls) > 10
+    assert np.abs(runs["native"].body_force - built_in.body_force).max() > 1.0
+
+
+BODY_FAILURES = {
+    "shape": r"body contact BadBodies.forces returned forces of shape \(\d+, 2\), not \(\d+, 3\)",
+    "nan": r"body contact BadBodies.forces returned a non-finite value \(output \d+\)",
+    "raise": r"body contact BadBodies.forces raised ZeroDivisionError: the rock is too hard",
+}
+
+
+@pytest.mark.filterwarnings("ignore::gripwalk.errors.GripwalkWarning")
+@pytest.mark.parametrize("how", list(BODY_FAILURES))
+def test_a_failing_body_law_stops_the_run_with_one_line_on_both_steppers(kernel, robot, how):
+    scenario = _collapse()
+    law = scenario.part(BodyContact)
+    said = {}
+    for backend in BACKENDS:
+        bad = BadBodies(**{f.name: getattr(law, f.name) for f in fields(law)}, how=how)
+        with pytest.raises(PartError, match=BODY_FAILURES[how] + r" at step \d+") as caught:
+            simulate(scenario, robot=robot, backend=backend, body_contact=bad)
+        said[backend] = str(caught.value)
+        assert caught.value.result.time.size > 0  # the run up to the step before
+        assert len(bad.calls) == 3
+    assert said["python"] == said["native"]
+
+
+def test_a_body_law_needs_the_bodies_to_touch(robot):
+    with pytest.raises(ConfigurationError, match="body_contact: a body-contact law needs"):
+        simulate(SLOW.replace(body_contact=False), robot=robot, body_contact=CopyOfBodyLaw())

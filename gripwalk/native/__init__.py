@@ -77,7 +77,7 @@ SOURCES = (SOURCE, TARGETS_SOURCE, MARGINS_SOURCE, PYCALL_SOURCE)
 #: The headers the sources include (hashed into the cache key with them).
 HEADERS = (Path(__file__).with_name("aba.hpp"), Path(__file__).with_name("record.hpp"))
 #: Must match ``gw_abi_version`` in step.cpp.
-ABI_VERSION = 15
+ABI_VERSION = 16
 #: Must match ``gw_targets_version`` in targets.cpp.
 TARGETS_VERSION = 4
 #: Must match ``gw_margins_version`` in margins.cpp.
@@ -129,6 +129,9 @@ GRIP_STATS = np.dtype(
 #: The deepest any part went below the rock in a run's record (``record::DepthStats``):
 #: the depth [m], its step, the part (gripper i, or n_frames + s for the bodies' sphere s).
 DEPTH_STATS = np.dtype([("depth", np.float64), ("step", np.int64), ("part", np.int64)], align=True)
+
+#: The built-in body law's gains the kernel takes (gripwalk.bodies.BodyContact's).
+BODY_LAW_GAINS = ("body_stiffness", "body_damping", "body_friction")
 
 #: Pinocchio joint types the kernel knows, by ``shortname()``.
 JOINT_TYPES = {
@@ -354,6 +357,8 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.gw_set_parts.restype = c_int
     lib.gw_set_parts.argtypes = [ctypes.c_void_p, c_int] + [ctypes.c_void_p] * 6 + [c_int]
     lib.gw_set_parts.argtypes += [ctypes.c_void_p] * 9
+    lib.gw_set_body_law.restype = c_int
+    lib.gw_set_body_law.argtypes = [ctypes.c_void_p] * 3 + [c_int] + [ctypes.c_void_p] * 8
     # pycall.cpp: Python parts' calls
     lib.gw_py_available.restype = c_int
     if lib.gw_py_available():
@@ -361,7 +366,7 @@ def _declare(lib: ctypes.CDLL) -> None:
         lib.gw_py_part.restype = ctypes.c_void_p
         lib.gw_py_part.argtypes = [obj, obj, obj, c_int, ctypes.c_void_p, c_int]
         lib.gw_py_part.argtypes += [ctypes.c_longlong] * 2 + [c_int, obj, obj, obj]
-        lib.gw_py_part.argtypes += [ctypes.c_void_p] * 2
+        lib.gw_py_part.argtypes += [ctypes.c_void_p] * 3
         lib.gw_py_part_free.restype = None
         lib.gw_py_part_free.argtypes = [ctypes.c_void_p]
     lib.gw_part_failure.restype = None
@@ -856,10 +861,32 @@ class NativeModel:
                 f"the native kernel rejected the parts: {self._lib.gw_last_error()!r}"
             )
 
+    def set_body_law(self, law, arrays) -> None:
+        """A body-contact law of one's own (after :meth:`set_parts`, which clears it):
+        ``law`` is ``(C function address, context address or None)`` of the kernel's
+        BodiesFn, ``arrays`` its arrays (a dict): ``points``, ``velocities``,
+        ``normals``, ``anchors``, ``forces``, ``new_anchors`` (rows, 3) float64,
+        ``depth`` (rows,) float64, ``sticking`` (rows,) bool, with as many rows as the
+        robot has contact spheres (the first rows of a step's call are its touching
+        spheres). The caller keeps them for the run."""
+        rows = int(np.shape(arrays["depth"])[0])
+        order = ("points", "velocities", "depth", "normals", "anchors")
+        for name in (*order, "forces", "new_anchors"):
+            _check(name, arrays[name], (rows, 3) if name != "depth" else (rows,))
+        _check("sticking", arrays["sticking"], (rows,), np.bool_)
+        pointers = [arrays[name].ctypes.data for name in order]
+        pointers.append(arrays["sticking"].ctypes.data)
+        pointers += [arrays["forces"].ctypes.data, arrays["new_anchors"].ctypes.data]
+        code = self._lib.gw_set_body_law(self._handle, *law, rows, *pointers)
+        if code != 0:
+            raise NativeError(
+                f"the native kernel rejected the body law: {self._lib.gw_last_error()!r}"
+            )
+
     def part_failure(self) -> tuple[int, int, int]:
         """The last failure of a part in :meth:`run` (its stop 4): which function (1 the
-        grip, 2 the break rule, 3 the torques), the code it returned (-1: an output not
-        finite) and that output's index."""
+        grip, 2 the break rule, 3 the torques, 4 the body law), the code it returned
+        (-1: an output not finite) and that output's index."""
         which, code, index = ctypes.c_int(0), ctypes.c_int(0), ctypes.c_int(0)
         self._lib.gw_part_failure(
             self._handle, ctypes.byref(which), ctypes.byref(code), ctypes.byref(index)
@@ -894,9 +921,8 @@ class NativeModel:
             len(used),
             _ptr(used_a, _I),
             _ptr(reach),
-            float(law.body_stiffness),
-            float(law.body_damping),
-            float(law.body_friction),
+            # (a law of one's own, which set_body_law gives the loop, needs none of them)
+            *(float(getattr(law, name, 0.0)) for name in BODY_LAW_GAINS),
         )
         if code != 0:
             raise NativeError(

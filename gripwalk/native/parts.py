@@ -15,7 +15,10 @@ methods called, each only where the part's class overrides the built-in one:
   ``forces`` or ``free_force`` is its own), and ``breaks`` (at every step, as the
   Python stepper calls it); ``anchor_point``, ``describe_break`` and the rest run
   at the driver's events, as on every stepper;
-- a controller: ``torques``.
+- a controller: ``torques``;
+- a body-contact law (a :class:`~gripwalk.bodies.BodyContact` subclass or any object
+  with its ``forces``): ``forces``, at every step with spheres in the rock, with
+  those spheres' rows (as :class:`~gripwalk.bodies.BodyTouch` calls it).
 
 A part's method is called as on the Python stepper
 (:class:`gripwalk.steppers.PythonStepper`), with the same arguments in the same order
@@ -40,6 +43,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from gripwalk.bodies import own_body_law, wrong_body_forces
 from gripwalk.contact import ContactModel
 from gripwalk.errors import describe_part, part_raised, wrong_output
 from gripwalk.steppers import (
@@ -65,8 +69,16 @@ BREAKS_FUNCTION = _c.CFUNCTYPE(_c.c_int, _P, _c.c_longlong, _c.c_double, _c.c_in
 TORQUES_FUNCTION = _c.CFUNCTYPE(
     _c.c_int, _P, _c.c_longlong, _c.c_double, _c.c_int, _P, _P, _P, _P, _P, _P
 )
+BODIES_FUNCTION = _c.CFUNCTYPE(
+    _c.c_int, _P, _c.c_longlong, _c.c_double, _c.c_int, _P, _P, _P, _P, _P, _P, _P, _P
+)
 #: A Python method's C function in pycall.cpp, by the kernel's part (same signatures).
-_PY_FUNCTIONS = {"grip": "gw_py_grip", "breaks": "gw_py_breaks", "torques": "gw_py_torques"}
+_PY_FUNCTIONS = {
+    "grip": "gw_py_grip",
+    "breaks": "gw_py_breaks",
+    "torques": "gw_py_torques",
+    "bodies": "gw_py_bodies",
+}
 
 #: grip_kind of the kernel: the built-in Eq. (2), the part's grip_force, its forces.
 BUILT_IN, GRIP_FORCE, FORCES = 0, 1, 2
@@ -78,12 +90,14 @@ def python_parts_available(lib) -> bool:
     return bool(lib.gw_py_available())
 
 
-def python_methods(gripper: object, controller: object) -> list[str]:
+def python_methods(gripper: object, controller: object, body_contact: object = None) -> list[str]:
     """The methods of the run's parts that are their own and written in Python (not
     compiled: :mod:`gripwalk.compiled`), which the kernel calls through pycall.cpp."""
     force, breaks = gripper_methods(gripper)
     named = [(gripper, force), (gripper, "breaks" if breaks else None)]
     named.append((controller, "torques" if own_torques(controller) else None))
+    own_law = body_contact is not None and own_body_law(body_contact)
+    named.append((body_contact, "forces" if own_law else None))
     return [
         describe_part(part, method)
         for part, method in named
@@ -148,6 +162,8 @@ class PartCalls:
             torques_fn, torques_ctx = self._function(
                 controller, "torques", "torques", self._torques_call
             )
+        touch = run.touch
+        self.law = touch.law if touch is not None and touch.own else None
         kind = {None: BUILT_IN, "grip_force": GRIP_FORCE, "forces": FORCES}[force]
         kernel.set_parts(
             kind,
@@ -164,6 +180,17 @@ class PartCalls:
             self.rates,
             self.out_torques,
         )
+        if self.law is not None:  # the touching spheres' rows: at most every sphere
+            rows = len(touch.spheres)
+            self.body = {
+                name: np.zeros((rows, 3))
+                for name in ("points", "velocities", "normals", "anchors", "forces", "new_anchors")
+            }
+            self.body["depth"] = np.zeros(rows)
+            self.body["sticking"] = np.zeros(rows, dtype=np.bool_)
+            self.names.append(f"body contact {describe_part(self.law, 'forces')}")
+            law = self._function(self.law, "forces", "bodies", self._bodies_call)
+            kernel.set_body_law(law, self.body)
 
     @property
     def any(self) -> bool:
@@ -187,8 +214,10 @@ class PartCalls:
             return address, context.ctypes.data if context is not None else None
         return self._python_call(getattr(part, method), slot, *call(part, method))
 
-    def _python_call(self, method, slot, args, makers, time_slot, out, after, targets):
+    def _python_call(self, method, slot, args, makers, time_slot, out, after, targets, second=None):
         lib = self.kernel._lib
+        errors = self.errors
+        convert = _converter(out, errors) if second is None else _pair(out, second, errors)
         context = lib.gw_py_part(
             method,
             tuple(args),
@@ -199,10 +228,11 @@ class PartCalls:
             out.shape[0],
             out.shape[1] if out.ndim == 2 else 1,
             int(out.dtype == np.uint8),
-            _converter(out, self.errors),
+            convert,
             after,
             self.errors,
             *(None if t is None else t.ctypes.data for t in targets),
+            None if second is None else second.ctypes.data,
         )
         if not context:
             raise RuntimeError(f"pycall.cpp refused the part {method!r}")  # a bug of ours
@@ -249,13 +279,23 @@ class PartCalls:
         targets = (self.angles_desired, self.rates_desired)
         return args, [None, *makers, None, None, None], 0, self.out_torques, None, targets
 
+    def _bodies_call(self, _law, _method) -> tuple:
+        # the law's arguments: the first rows of each (pycall.cpp slices them by the
+        # number of spheres in the rock), as BodyTouch passes them
+        b = self.body
+        args = [b[name] for name in ("points", "velocities", "depth", "normals", "anchors")]
+        args.append(b["sticking"])
+        return args, [None] * 6, -1, b["forces"], None, (None, None), b["new_anchors"]
+
     def failure(self, step: int) -> tuple[str, BaseException | None]:
         """The one line of a part's failure at ``step`` (the kernel's stop 4), and what
         it raised."""
         which, code, index = self.kernel.part_failure()
         run = self.run
-        part, kind = (run.controller, "controller") if which == 3 else (run.gripper, "gripper")
-        method = {1: self.force, 2: "breaks", 3: "torques"}[which]
+        part, kind = {3: (run.controller, "controller"), 4: (self.law, "body contact")}.get(
+            which, (run.gripper, "gripper")
+        )
+        method = {1: self.force, 2: "breaks", 3: "torques", 4: "forces"}[which]
         exc = None
         if self.errors:  # a Python part's: what it raised, or why its result would not do
             said = self.errors[0]
@@ -275,7 +315,7 @@ def _converter(out: np.ndarray, errors: list):
     (0), else why not appended to ``errors`` (1)."""
     shape = out.shape
 
-    def convert(result) -> int:
+    def convert(result, _rows) -> int:
         why = wrong_output(result, shape) if out.dtype == np.float64 else None
         if why is None and np.shape(result) != shape:
             why = f"returned an array of shape {np.shape(result)}, not {shape}"
@@ -283,6 +323,21 @@ def _converter(out: np.ndarray, errors: list):
             errors.append(why)
             return 1
         out[...] = result
+        return 0
+
+    return convert
+
+
+def _pair(forces: np.ndarray, anchors: np.ndarray, errors: list):
+    """:func:`_converter` of a body law's result: a pair of (rows, 3) arrays, to the
+    first rows of ``forces`` and ``anchors``."""
+
+    def convert(result, rows) -> int:
+        why = wrong_body_forces(result, rows)
+        if why is not None:
+            errors.append(why)
+            return 1
+        forces[:rows], anchors[:rows] = result
         return 0
 
     return convert

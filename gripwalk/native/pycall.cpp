@@ -9,7 +9,9 @@
 // stepper passes one), calls the method through the C API, and copies a float64 (or,
 // for breaks, bool) array of the expected shape straight into the output. Anything
 // else the method returns goes to the part's `convert` (Python: the Python stepper's
-// casting and its shape check); an exception is kept in the part's `errors` list and
+// casting and its shape check). A body law's call has as many rows as spheres touch:
+// its arrays go as their first rows, and it returns two arrays (the forces and the
+// anchors). An exception is kept in the part's `errors` list and
 // the call returns 1, which stops the run (step.cpp's stop 4). No Python frame of
 // gripwalk's own runs between the kernel and the method.
 //
@@ -34,16 +36,20 @@ namespace {
 
 // What a Python part's call needs (gw_py_part): the method; its arguments, each a
 // fixed object, a maker called anew for each call (a zero-argument callable), or the
-// step's time; the output and its expected shape; convert and after (callables or
-// NULL); errors (a list); for a controller, where the step's targets are copied.
+// step's time; the output (or two) and its expected shape; convert and after
+// (callables or NULL); errors (a list); for a controller, where the step's targets
+// are copied; for a body law (rows 1), that the call's count is the number of rows
+// of its arguments and outputs.
 struct PyPart {
   PyObject* method = nullptr;
   PyObject* fixed = nullptr;   // tuple: the arguments (None where made or the time)
   PyObject* makers = nullptr;  // tuple: None, or the callable making that argument
   int time_slot = -1;
   void* out = nullptr;
+  void* second = nullptr;  // a body law's anchors, or NULL: one output
   Py_ssize_t shape[2] = {0, 0};
   int ndim = 0;
+  int rows = 0;  // 1: the count of the call is the rows' (a body law)
   int boolean = 0;  // the output: 1 bytes (0 or 1) of a bool array, 0 doubles
   PyObject* convert = nullptr;  // convert(result) -> 0, or 1 (it said why in errors)
   PyObject* after = nullptr;    // after() once the output is written
@@ -66,9 +72,9 @@ int keep_exception(const PyPart& p) {
   return 1;
 }
 
-// Copy `result` into the output if it is a C-contiguous array of the output's type
-// and shape (true), else leave it to convert (false).
-bool copy_fast(const PyPart& p, PyObject* result) {
+// Copy `result` into `out` if it is a C-contiguous array of the output's type and
+// shape, with `rows` rows (true), else leave it to convert (false).
+bool copy_fast(const PyPart& p, PyObject* result, void* out, Py_ssize_t rows) {
   Py_buffer view;
   if (PyObject_GetBuffer(result, &view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) != 0) {
     PyErr_Clear();
@@ -78,14 +84,22 @@ bool copy_fast(const PyPart& p, PyObject* result) {
   if (*f == '<' || *f == '=' || *f == '@') ++f;
   bool ok = view.ndim == p.ndim && std::strlen(f) == 1 &&
             (p.boolean ? (*f == '?' && view.itemsize == 1) : (*f == 'd' && view.itemsize == 8));
-  for (int d = 0; ok && d < p.ndim; ++d) ok = view.shape[d] == p.shape[d];
-  if (ok) std::memcpy(p.out, view.buf, static_cast<size_t>(view.len));
+  for (int d = 0; ok && d < p.ndim; ++d) ok = view.shape[d] == (d == 0 ? rows : p.shape[d]);
+  if (ok) std::memcpy(out, view.buf, static_cast<size_t>(view.len));
   PyBuffer_Release(&view);
   return ok;
 }
 
-int call(const PyPart& p, double t) {
+// Both outputs of a body law: a tuple of two arrays, each copied (true).
+bool copy_pair(const PyPart& p, PyObject* result, Py_ssize_t rows) {
+  if (!PyTuple_Check(result) || PyTuple_Size(result) != 2) return false;
+  return copy_fast(p, PyTuple_GetItem(result, 0), p.out, rows) &&
+         copy_fast(p, PyTuple_GetItem(result, 1), p.second, rows);
+}
+
+int call(const PyPart& p, double t, int count) {
   PyGILState_STATE gil = PyGILState_Ensure();
+  const Py_ssize_t rows = p.rows ? count : p.shape[0];
   const Py_ssize_t n = PyTuple_Size(p.fixed);
   PyObject* args = PyTuple_New(n);
   int code = args == nullptr ? keep_exception(p) : 0;
@@ -96,6 +110,8 @@ int call(const PyPart& p, double t) {
       item = PyFloat_FromDouble(t);
     } else if (maker != Py_None) {
       item = PyObject_CallNoArgs(maker);
+    } else if (p.rows) {  // the first rows of the argument
+      item = PySequence_GetSlice(PyTuple_GetItem(p.fixed, i), 0, rows);
     } else {
       item = PyTuple_GetItem(p.fixed, i);
       Py_INCREF(item);
@@ -108,8 +124,13 @@ int call(const PyPart& p, double t) {
   PyObject* result = code == 0 ? PyObject_Call(p.method, args, nullptr) : nullptr;
   Py_XDECREF(args);
   if (code == 0 && result == nullptr) code = keep_exception(p);
-  if (result != nullptr && !copy_fast(p, result)) {
-    PyObject* said = PyObject_CallFunctionObjArgs(p.convert, result, nullptr);
+  const bool copied = result != nullptr && (p.second != nullptr ? copy_pair(p, result, rows)
+                                                                 : copy_fast(p, result, p.out, rows));
+  if (result != nullptr && !copied) {
+    PyObject* n = PyLong_FromSsize_t(rows);
+    PyObject* said = n == nullptr ? nullptr
+                                  : PyObject_CallFunctionObjArgs(p.convert, result, n, nullptr);
+    Py_XDECREF(n);
     if (said == nullptr) {
       code = keep_exception(p);
     } else {
@@ -133,18 +154,20 @@ int call(const PyPart& p, double t) {
 
 GW_API int gw_py_available() { return 1; }
 
-// A Python part's context for gw_py_grip, gw_py_breaks or gw_py_torques: `method`
-// called with the tuple `fixed`, where `makers` (a tuple as long, None or a
-// zero-argument callable) makes an argument anew and `time_slot` (or -1) takes the
-// step's time; its result copied to `out` (ndim 1 or 2 of `shape`; `boolean`: bytes
-// of a bool array, else doubles) or given to `convert`; `after` (or None) called
-// once it is; exceptions appended to the list `errors`; `angles_desired` and
-// `rates_desired` (or NULL: not a controller) take the step's targets. Returns NULL
-// (a Python exception set) on bad arguments. Free it with gw_py_part_free.
+// A Python part's context for gw_py_grip, gw_py_breaks, gw_py_torques or
+// gw_py_bodies: `method` called with the tuple `fixed`, where `makers` (a tuple as
+// long, None or a zero-argument callable) makes an argument anew and `time_slot` (or
+// -1) takes the step's time; its result copied to `out` (ndim 1 or 2 of `shape`;
+// `boolean`: bytes of a bool array, else doubles) or given to `convert(result,
+// rows)`; `after` (or None) called once it is; exceptions appended to the list
+// `errors`; `angles_desired` and `rates_desired` (or NULL: not a controller) take the
+// step's targets. A body law (`second` not NULL): its arguments' first rows (as many
+// as the call's count), and a pair of results, to `out` and `second`. Returns NULL
+// on bad arguments. Free it with gw_py_part_free.
 GW_API void* gw_py_part(PyObject* method, PyObject* fixed, PyObject* makers, int time_slot,
                         void* out, int ndim, long long rows, long long columns, int boolean,
                         PyObject* convert, PyObject* after, PyObject* errors,
-                        double* angles_desired, double* rates_desired) {
+                        double* angles_desired, double* rates_desired, void* second) {
   PyGILState_STATE gil = PyGILState_Ensure();
   PyPart* p = nullptr;
   if (PyTuple_Check(fixed) && PyTuple_Check(makers) && PyList_Check(errors) &&
@@ -171,6 +194,8 @@ GW_API void* gw_py_part(PyObject* method, PyObject* fixed, PyObject* makers, int
     p->boolean = boolean;
     p->targets[0] = angles_desired;
     p->targets[1] = rates_desired;
+    p->second = second;
+    p->rows = second != nullptr;
   }
   PyGILState_Release(gil);
   return p;
@@ -192,14 +217,20 @@ GW_API void gw_py_part_free(void* context) {
 
 // The three signatures of step.cpp's parts; their arrays are the context's already
 // (the kernel writes a part's inputs into them), but for a controller's targets.
-GW_API int gw_py_grip(void* context, long long, double t, int, const double*, const double*,
+GW_API int gw_py_grip(void* context, long long, double t, int n, const double*, const double*,
                       const double*, const double*, double*) {
-  return call(*static_cast<PyPart*>(context), t);
+  return call(*static_cast<PyPart*>(context), t, n);
 }
 
-GW_API int gw_py_breaks(void* context, long long, double t, int, const double*, const double*,
+GW_API int gw_py_breaks(void* context, long long, double t, int n, const double*, const double*,
                         const double*, unsigned char*) {
-  return call(*static_cast<PyPart*>(context), t);
+  return call(*static_cast<PyPart*>(context), t, n);
+}
+
+GW_API int gw_py_bodies(void* context, long long, double t, int m, const double*, const double*,
+                        const double*, const double*, const double*, const unsigned char*,
+                        double*, double*) {
+  return call(*static_cast<PyPart*>(context), t, m);
 }
 
 GW_API int gw_py_torques(void* context, long long, double t, int n_act, const double*,
@@ -208,7 +239,7 @@ GW_API int gw_py_torques(void* context, long long, double t, int n_act, const do
   PyPart& p = *static_cast<PyPart*>(context);
   if (p.targets[0] != nullptr) std::memcpy(p.targets[0], angles_desired, sizeof(double) * n_act);
   if (p.targets[1] != nullptr) std::memcpy(p.targets[1], rates_desired, sizeof(double) * n_act);
-  return call(p, t);
+  return call(p, t, n_act);
 }
 
 #else  // no Python headers: no Python parts in the loop

@@ -274,6 +274,16 @@ struct Bodies {
   double k = 0, c = 0, mu = 0;
   bool set = false;
   std::vector<unsigned char> touching;  // per sphere, this step
+  // the step's touching spheres (find_touching), in the Python stepper's order: m of
+  // them, their rows and joints, and the law's inputs and outputs, m rows each (in
+  // the arrays below, or a body law of one's own's: Parts)
+  int m = 0;
+  std::vector<int> hit_row, hit_joint;
+  std::vector<double> storage;  // the arrays' memory when the law is the built-in one
+  double *points = nullptr, *velocities = nullptr, *depth = nullptr, *normals = nullptr;
+  double *anchors = nullptr, *forces = nullptr, *new_anchors = nullptr;
+  unsigned char* sticking = nullptr;
+  std::vector<unsigned char> sticking_storage;
 };
 
 
@@ -344,6 +354,12 @@ typedef int (*BreaksFn)(void*, long long, double, int, const double*, const doub
                         const double*, unsigned char*);
 typedef int (*TorquesFn)(void*, long long, double, int, const double*, const double*,
                          const double*, const double*, const signed char*, double*);
+//   bodies:  (ctx, step, t, m touching spheres, points (m, 3), velocities (m, 3),
+//             depth (m), normals (m, 3), anchors (m, 3), sticking (m, 0 or 1),
+//             out forces (m, 3), out anchors (m, 3)): BodyContact.forces
+typedef int (*BodiesFn)(void*, long long, double, int, const double*, const double*,
+                        const double*, const double*, const double*, const unsigned char*,
+                        double*, double*);
 
 struct Parts {
   // 0: the built-in Eq. (2); 1: the part's grip force (Eq. (2)'s place: the kernel
@@ -352,13 +368,20 @@ struct Parts {
   GripFn grip = nullptr;
   BreaksFn breaks = nullptr;
   TorquesFn torques = nullptr;
+  BodiesFn bodies = nullptr;
   void *grip_ctx = nullptr, *breaks_ctx = nullptr, *torques_ctx = nullptr;
+  void* bodies_ctx = nullptr;
+  // a body law's arrays (gw_set_body_law): points, velocities, depth, normals,
+  // anchors, forces, new anchors; sticking
+  int body_capacity = 0;
+  double* body_arrays[7] = {nullptr, nullptr, nullptr, nullptr, nullptr, nullptr, nullptr};
+  unsigned char* body_sticking = nullptr;
   double *positions = nullptr, *velocities = nullptr, *forces = nullptr, *total = nullptr;
   const double* normals = nullptr;
   unsigned char* broken = nullptr;
   double *angles = nullptr, *rates = nullptr, *out_torques = nullptr;
   int n_act = 0;
-  // the last failure: which function (1 grip, 2 breaks, 3 torques), the code it
+  // the last failure: which function (1 grip, 2 breaks, 3 torques, 4 bodies), the code it
   // returned (or -1: a non-finite output, -2: `states` missing) and the output's index
   int failed = 0, code = 0, index = -1;
   bool set = false;
@@ -432,26 +455,18 @@ inline void apply(Kernel& k, JointIndex j, const Vec3& x, const Vec3& f) {
   k.fext[j].angular() += (x - k.aba.origin()).cross(f);
 }
 
-// The bodies' contact at the state of ABA's last first pass (k.data's placements,
-// k.aba's velocities), as gripwalk.bodies.BodyTouch.generalised and
-// BodyContact.forces (same operations in the same order per sphere, the velocity of
-// a contact point from its joint's spatial velocity): adds each contact's force to
-// k.fext and returns whether any sphere touches. Commits the step's state: anchors
-// (n, 3) and sticking (n) updated in place; the total force (3), the largest depth,
-// the deepest sphere (or -1) and the touching bodies (n_bodies, 0 or 1) written to
-// the step's rows. A joint whose spheres' reach keeps them above the largest ceiling
-// under it is skipped whole, and a sphere above that bound needs no exact ceiling.
-bool body_contact(Kernel& k, double* anchors, unsigned char* sticking, double* total,
-                  double* deepest, long long* deep, unsigned char* touch) {
+// The spheres in the rock at the state of ABA's last first pass (k.data's
+// placements, k.aba's velocities), as gripwalk.bodies.BodyTouch.generalised finds
+// them, in its order: their rows and joints, contact points, velocities (from the
+// joint's spatial velocity), depths, normals, and the run's anchors (n, 3) and
+// sticking (n) of them, into b's arrays (b.m rows). Commits nothing. A joint whose
+// spheres' reach keeps them above the largest ceiling under it is skipped whole, and
+// a sphere above that bound needs no exact ceiling.
+void find_touching(Kernel& k, const double* anchors, const unsigned char* sticking) {
   Bodies& b = k.bodies;
   const Surface& g = k.ground;
   const Data& data = k.data;
-  std::fill(b.touching.begin(), b.touching.end(), 0);
-  std::fill(touch, touch + b.n_bodies, 0);
-  Vec3 sum = Vec3::Zero();
-  double depth_max = 0.0;
-  long long sphere_max = -1;
-  bool any = false;
+  b.m = 0;
   for (std::size_t u = 0; u < b.used.size(); ++u) {
     const int joint = b.used[u];
     const SE3& placement = data.oMi[joint];
@@ -502,30 +517,66 @@ bool body_contact(Kernel& k, double* anchors, unsigned char* sticking, double* t
       const Vec3 normal(-hx * scale, -hy * scale, scale);
       const double depth = r - (centre.z() - h) * normal.z();
       if (!(depth > 0.0)) continue;
-      any = true;
       // the contact point and its velocity, from the joint's spatial velocity
       const Vec3 point = centre - r * normal;
       const Vec3 vel = k.aba.point_velocity(joint, point);
-      // BodyContact.forces
-      const double speed_n = vel.x() * normal.x() + vel.y() * normal.y() + vel.z() * normal.z();
-      const double push = std::max(b.k * depth - b.c * speed_n, 0.0);
-      double* anchor = anchors + 3 * static_cast<std::size_t>(row);
-      Vec3 keep = sticking[row] ? Vec3(anchor[0], anchor[1], anchor[2]) : point;
-      Vec3 f = push * normal;
-      if (b.mu != 0.0)
-        f += coulomb_friction(point, vel, normal, push, sticking[row] != 0, keep, b.k, b.c, b.mu);
-      anchor[0] = keep.x();
-      anchor[1] = keep.y();
-      anchor[2] = keep.z();
-      b.touching[row] = 1;
-      touch[b.body[row]] = 1;
-      sum += f;
-      if (depth > depth_max) {
-        depth_max = depth;
-        sphere_max = row;
-      }
-      apply(k, joint, point, f);
+      const int i = b.m++;
+      b.hit_row[i] = row;
+      b.hit_joint[i] = joint;
+      Eigen::Map<Vec3>(b.points + 3 * i) = point;
+      Eigen::Map<Vec3>(b.velocities + 3 * i) = vel;
+      b.depth[i] = depth;
+      Eigen::Map<Vec3>(b.normals + 3 * i) = normal;
+      std::copy(anchors + 3 * row, anchors + 3 * row + 3, b.anchors + 3 * i);
+      b.sticking[i] = sticking[row];
     }
+  }
+}
+
+// The built-in law on the touching spheres (gripwalk.bodies.BodyContact.forces, the
+// same operations in the same order per sphere): each one's force and its anchor to
+// keep, into b.forces and b.new_anchors.
+void body_law(Bodies& b) {
+  for (int i = 0; i < b.m; ++i) {
+    const Vec3 point = Eigen::Map<const Vec3>(b.points + 3 * i);
+    const Vec3 vel = Eigen::Map<const Vec3>(b.velocities + 3 * i);
+    const Vec3 normal = Eigen::Map<const Vec3>(b.normals + 3 * i);
+    const double speed_n = vel.x() * normal.x() + vel.y() * normal.y() + vel.z() * normal.z();
+    const double push = std::max(b.k * b.depth[i] - b.c * speed_n, 0.0);
+    const bool stuck = b.sticking[i] != 0;
+    Vec3 keep = stuck ? Vec3(Eigen::Map<const Vec3>(b.anchors + 3 * i)) : point;
+    Vec3 f = push * normal;
+    if (b.mu != 0.0) f += coulomb_friction(point, vel, normal, push, stuck, keep, b.k, b.c, b.mu);
+    Eigen::Map<Vec3>(b.forces + 3 * i) = f;
+    Eigen::Map<Vec3>(b.new_anchors + 3 * i) = keep;
+  }
+}
+
+// The step's body contact (find_touching and a law's forces): each force added to
+// k.fext, the run's anchors (n, 3) and sticking (n) updated in place; the total force
+// (3), the largest depth, the deepest sphere (or -1) and the touching bodies
+// (n_bodies, 0 or 1) written to the step's rows.
+void commit_touching(Kernel& k, double* anchors, unsigned char* sticking, double* total,
+                     double* deepest, long long* deep, unsigned char* touch) {
+  Bodies& b = k.bodies;
+  std::fill(b.touching.begin(), b.touching.end(), 0);
+  std::fill(touch, touch + b.n_bodies, 0);
+  Vec3 sum = Vec3::Zero();
+  double depth_max = 0.0;
+  long long sphere_max = -1;
+  for (int i = 0; i < b.m; ++i) {
+    const int row = b.hit_row[i];
+    const Vec3 f = Eigen::Map<const Vec3>(b.forces + 3 * i);
+    std::copy(b.new_anchors + 3 * i, b.new_anchors + 3 * i + 3,
+              anchors + 3 * static_cast<std::size_t>(row));
+    b.touching[row] = 1;
+    touch[b.body[row]] = 1;
+    sum += f;
+    if (b.depth[i] > depth_max) {
+      depth_max = b.depth[i];
+      sphere_max = row;
+    }
+    apply(k, b.hit_joint[i], Eigen::Map<const Vec3>(b.points + 3 * i), f);
   }
   std::copy(b.touching.begin(), b.touching.end(), sticking);
   total[0] = sum.x();
@@ -533,7 +584,6 @@ bool body_contact(Kernel& k, double* anchors, unsigned char* sticking, double* t
   total[2] = sum.z();
   *deepest = depth_max;
   *deep = sphere_max;
-  return any;
 }
 
 thread_local std::string last_error;
@@ -548,7 +598,7 @@ thread_local std::string last_error;
 // The message of the last failed call in this thread (empty if none).
 GW_API const char* gw_last_error() { return last_error.c_str(); }
 
-GW_API int gw_abi_version() { return 15; }
+GW_API int gw_abi_version() { return 16; }
 
 // A model from its joints (in Pinocchio's order, the universe excluded) and its
 // gripper frames. Joint types: 0 free flyer, 1 RX, 2 RY, 3 RZ, 4 revolute about
@@ -717,8 +767,43 @@ GW_API int gw_set_bodies(void* handle, int n, const int* joints, const double* c
   b.c = c;
   b.mu = mu;
   b.touching.assign(n, 0);
+  b.hit_row.assign(n, 0);
+  b.hit_joint.assign(n, 0);
+  b.storage.assign(19 * static_cast<std::size_t>(n), 0.0);
+  b.sticking_storage.assign(n, 0);
   b.set = true;
   kernel.bodies = std::move(b);
+  return 0;
+}
+
+// A body law of one's own (after gw_set_parts, which clears it): the function
+// (BodiesFn, or NULL for the built-in BodyContact.forces) and its context, and its
+// arrays, `capacity` rows each (at least the number of spheres): the touching
+// spheres' points, velocities, normals (capacity, 3), depth (capacity), anchors
+// (capacity, 3) and sticking (capacity), its output forces and anchors (capacity, 3).
+// They stay the caller's. Returns 0, or -1 (gw_last_error).
+GW_API int gw_set_body_law(void* handle, void* law, void* context, int capacity, double* points,
+                           double* velocities, double* depth, double* normals, double* anchors,
+                           unsigned char* sticking, double* forces, double* new_anchors) {
+  Kernel& k = *static_cast<Kernel*>(handle);
+  if (law != nullptr && (capacity < 0 || !points || !velocities || !depth || !normals ||
+                         !anchors || !sticking || !forces || !new_anchors)) {
+    last_error = "gw_set_body_law: a law needs its eight arrays";
+    return -1;
+  }
+  Parts& p = k.parts;
+  p.bodies = reinterpret_cast<BodiesFn>(law);
+  p.bodies_ctx = context;
+  p.body_capacity = capacity;
+  p.body_arrays[0] = points;
+  p.body_arrays[1] = velocities;
+  p.body_arrays[2] = depth;
+  p.body_arrays[3] = normals;
+  p.body_arrays[4] = anchors;
+  p.body_arrays[5] = forces;
+  p.body_arrays[6] = new_anchors;
+  p.body_sticking = sticking;
+  p.set = p.set || law != nullptr;
   return 0;
 }
 
@@ -1026,6 +1111,24 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
                    "number of joints it was set for";
       return -1;
     }
+    if (touching) {  // the touching spheres' rows: a law of one's own's arrays, or ours
+      Bodies& b = k.bodies;
+      const std::size_t n_spheres = b.radii.size();
+      if (parts.bodies != nullptr && parts.body_capacity < static_cast<int>(n_spheres)) {
+        last_error = "gw_run: the body law's arrays are shorter than the spheres";
+        return -1;
+      }
+      double* own = b.storage.data();
+      double* const* arrays = parts.bodies != nullptr ? parts.body_arrays : nullptr;
+      const std::size_t widths[7] = {3, 3, 1, 3, 3, 3, 3};
+      double** into[7] = {&b.points,  &b.velocities, &b.depth,      &b.normals,
+                          &b.anchors, &b.forces,     &b.new_anchors};
+      for (int a = 0; a < 7; ++a) {
+        *into[a] = arrays != nullptr ? arrays[a] : own;
+        own += widths[a] * n_spheres;
+      }
+      b.sticking = parts.bodies != nullptr ? parts.body_sticking : b.sticking_storage.data();
+    }
     double* use = k.use.data();
     for (int s = 0; s < n; ++s) {
       Eigen::Map<Eigen::VectorXd>(q_out + static_cast<std::ptrdiff_t>(s) * nq, nq) = q;
@@ -1140,6 +1243,27 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
           gen[jv[j]] = t;
         }
       }
+      // the bodies in the rock and the law's forces on them (the built-in one, or the
+      // part's: committed below with the rest)
+      if (touching) {
+        Bodies& b = k.bodies;
+        find_touching(k, sphere_anchors, sticking);
+        if (b.m > 0 && parts.bodies != nullptr) {
+          const int code = parts.bodies(parts.bodies_ctx, step, time, b.m, b.points,
+                                        b.velocities, b.depth, b.normals, b.anchors, b.sticking,
+                                        b.forces, b.new_anchors);
+          // the outputs' finiteness: the forces, then the anchors (indices 3 m on)
+          if (failed(parts, 4, code, b.forces, 3 * b.m) ||
+              failed(parts, 4, 0, b.new_anchors, 3 * b.m)) {
+            if (code == 0 && parts.index >= 0 && first_non_finite(b.forces, 3 * b.m) < 0)
+              parts.index += 3 * b.m;
+            *stop = 4;
+            return s;
+          }
+        } else if (b.m > 0) {
+          body_law(b);
+        }
+      }
       // the step's statistics, the free grippers' stick anchors and the forces on their
       // bodies (after the parts: a step that a part stops leaves no trace)
       if (foot_friction) {
@@ -1159,8 +1283,8 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
       // the bodies' contact (after the grippers, as the Python stepper's stage)
       const std::ptrdiff_t row = s;
       if (touching) {
-        body_contact(k, sphere_anchors, sticking, body_out + 3 * row, depth_out + row,
-                     deep_out + row, touch_out + row * n_bodies);
+        commit_touching(k, sphere_anchors, sticking, body_out + 3 * row, depth_out + row,
+                        deep_out + row, touch_out + row * n_bodies);
         if (recording && deep_out[row] >= 0) rec.deeper(depth_out[row], step, nf + deep_out[row]);
       }
       if (recording && rec.logs(step)) {

@@ -101,7 +101,8 @@ class NativeStepper:
         self.states = np.zeros(len(run.state), dtype=np.int8)
         # the parts of one's own, called from the kernel's loop
         force, breaks = gripper_methods(gripper)
-        if force is not None or breaks or own_torques(run.controller):
+        own_law = run.touch is not None and run.touch.own
+        if force is not None or breaks or own_torques(run.controller) or own_law:
             self.parts = PartCalls(run, self.kernel)
         # 0: no push, 1: on the free grippers, 2: on every gripper
         self.ground = 0
