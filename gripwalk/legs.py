@@ -13,6 +13,10 @@ gripper frames ``gripper_{i}``). The paper's robot uses the same mechanism
                                       # [kg m^2] (a URDF cannot carry it; its joints'
                                       # <dynamics damping> is read from the URDF)
 
+    [gains]                           # optional: the PD gains of Eq. (5)
+    kp = 3.0                          # [N m/rad]
+    kd = 0.02                         # [N m s/rad]
+
     [stance]                          # optional: the nominal stance
     base_height = 0.08                # base height above the ground [m]
     gripper_distance = 0.19           # gripper distance from the CoM projection [m]
@@ -27,7 +31,9 @@ gripper frames ``gripper_{i}``). The paper's robot uses the same mechanism
     seed = [0.0, 0.75, -2.0]          # optional: numeric IK initial guess [rad]
 
 Legs are listed in gripwalk's numbering (the paper's Fig. 4): 1 left-front,
-2 left-rear, 3 right-rear, 4 right-front. Every mistake raises
+2 left-rear, 3 right-rear, 4 right-front. Without ``[stance]`` or ``[gains]``, the
+robot's own are derived (:mod:`gripwalk.sizing`: its SRDF's standing posture, or its
+legs' geometry and inertia). Every mistake raises
 :class:`~gripwalk.errors.ModelError` naming the file and the key.
 """
 
@@ -61,6 +67,8 @@ CONVENTION = "the naming convention leg{i}_joint1..3 / gripper_{i}"
 PAPER_BASE_HEIGHT = 0.08
 PAPER_GRIPPER_DISTANCE = 0.19
 PAPER_GRIPPER_DIRECTIONS_DEG = (45.0, 135.0, 225.0, 315.0)
+#: The paper's PD gains (Section 5.1).
+PAPER_KP, PAPER_KD = 3.0, 0.02
 
 
 @dataclass(frozen=True)
@@ -132,6 +140,10 @@ class LegMapping:
         urdf: the URDF file name the mapping is meant for, or None.
         armature: rotor inertia of every leg joint [kg m^2] (Pinocchio's
             ``model.armature``; a geared servo's reflected rotor inertia).
+        has_stance: whether the mapping gives the stance (its ``[stance]``, or the
+            paper robot's naming convention); else :mod:`gripwalk.sizing` derives it.
+        kp, kd: the PD gains of its ``[gains]`` [N m/rad], [N m s/rad], or None
+            (:mod:`gripwalk.sizing` derives them).
     """
 
     legs: tuple[LegSpec, ...]
@@ -140,6 +152,9 @@ class LegMapping:
     source: str = CONVENTION
     urdf: str | None = None
     armature: float = 0.0
+    has_stance: bool = True
+    kp: float | None = None
+    kd: float | None = None
 
     @property
     def is_convention(self) -> bool:
@@ -153,7 +168,7 @@ def convention_mapping() -> LegMapping:
         LegSpec(i, (f"leg{i}_joint1", f"leg{i}_joint2", f"leg{i}_joint3"), f"gripper_{i}")
         for i in range(1, N_LEGS + 1)
     )
-    return LegMapping(legs=legs)
+    return LegMapping(legs=legs, kp=PAPER_KP, kd=PAPER_KD)
 
 
 def find_legs_file(urdf: str | Path) -> Path | None:
@@ -225,9 +240,11 @@ def mapping_from_dict(values: dict[str, Any], source: str = "leg mapping") -> Le
     def fail(message: str) -> ModelError:
         return ModelError(f"{source}: {message}")
 
-    unknown = sorted(set(values) - {"urdf", "ik", "armature", "stance", "leg"})
+    unknown = sorted(set(values) - {"urdf", "ik", "armature", "gains", "stance", "leg"})
     if unknown:
-        raise fail(f"unknown key {unknown[0]!r}; known keys: urdf, ik, armature, stance, leg")
+        raise fail(
+            f"unknown key {unknown[0]!r}; known keys: urdf, ik, armature, gains, stance, leg"
+        )
     urdf = values.get("urdf")
     if urdf is not None and not isinstance(urdf, str):
         raise fail(f"key 'urdf' must be a file name, got {urdf!r}")
@@ -253,9 +270,29 @@ def mapping_from_dict(values: dict[str, Any], source: str = "leg mapping") -> Le
     if not (_numbers([armature], 1) and armature >= 0):
         raise fail(f"key 'armature' must be a finite number >= 0 [kg m^2], got {armature!r}")
     stance = _stance(values.get("stance", {}), fail)
+    kp, kd = _gains(values.get("gains"), fail)
     return LegMapping(
-        legs=legs, stance=stance, ik=ik, source=source, urdf=urdf, armature=float(armature)
+        legs=legs,
+        stance=stance,
+        ik=ik,
+        source=source,
+        urdf=urdf,
+        armature=float(armature),
+        has_stance="stance" in values,
+        kp=kp,
+        kd=kd,
     )
+
+
+def _gains(table: Any, fail) -> tuple[float | None, float | None]:
+    if table is None:
+        return None, None
+    if not isinstance(table, dict) or set(table) != {"kp", "kd"}:
+        raise fail(f"'gains' must be a table of kp and kd [N m/rad, N m s/rad], got {table!r}")
+    for key in ("kp", "kd"):
+        if not (_numbers([table[key]], 1) and table[key] >= 0):
+            raise fail(f"gains: {key!r} must be a finite number >= 0, got {table[key]!r}")
+    return float(table["kp"]), float(table["kd"])
 
 
 def _leg(table: Any, number: int, fail) -> LegSpec:

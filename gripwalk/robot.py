@@ -21,6 +21,7 @@ import warnings
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -124,8 +125,11 @@ class Robot:
         legs: the four legs, index 0 is leg 1.
         urdf_path: the URDF it was loaded from.
         name: the model's name.
-        nominal: the nominal stance (the paper's unless the leg mapping gives one).
+        nominal: the nominal stance (the leg mapping's, else the robot's own:
+            :mod:`gripwalk.sizing`).
         mapping: the leg mapping the legs were found with.
+        sizing: the stance and PD gains and where each came from
+            (:class:`gripwalk.sizing.Sizing`; None for a robot built by hand).
     """
 
     model: pin.Model
@@ -135,6 +139,7 @@ class Robot:
     name: str = field(default="")
     nominal: NominalStance = field(default_factory=NominalStance)
     mapping: LegMapping | None = None
+    sizing: Any = None
 
     @property
     def mass(self) -> float:
@@ -280,7 +285,7 @@ def load_robot(
             UserWarning,
             stacklevel=2,
         )
-    return Robot(
+    robot = Robot(
         model=model,
         data=model.createData(),
         legs=found,
@@ -289,6 +294,12 @@ def load_robot(
         nominal=mapping.stance,
         mapping=mapping,
     )
+    from gripwalk.sizing import size_robot
+
+    # the robot's own stance and gains where the mapping gives none (gripwalk.sizing)
+    robot.sizing = size_robot(robot)
+    robot.nominal = robot.sizing.stance
+    return robot
 
 
 def _description(urdf: Path, mapping: LegMapping, ik: str) -> tuple[pin.Model, tuple[Leg, ...]]:

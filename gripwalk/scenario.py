@@ -138,7 +138,9 @@ class Scenario:
             nominal one (its leg mapping's; 0.08 m for the paper's quadruped).
         gripper_distance: initial horizontal gripper distance from the CoM projection
             [m]; None: the robot's nominal one (0.19 m for the paper's quadruped).
-        kp, kd: PD gains of Eq. (5) [N m/rad], [N m s/rad].
+        kp, kd: PD gains of Eq. (5) [N m/rad], [N m s/rad]; None: the robot's (its
+            leg mapping's, 3 and 0.02 for the paper's quadruped, else derived from its
+            legs' inertia: :mod:`gripwalk.sizing`).
         torque_limit: joint torque limit [N m], or None for no limit.
         joint_damping: viscous damping of every actuated joint [N m s/rad], a
             passive torque ``-joint_damping * phidot`` beside Eq. (5) (servo back-EMF,
@@ -226,8 +228,8 @@ class Scenario:
     legs: str | None = None
     base_height: float | None = None
     gripper_distance: float | None = None
-    kp: float = 3.0
-    kd: float = 0.02
+    kp: float | None = None
+    kd: float | None = None
     torque_limit: float | None = None
     joint_damping: float | None = None
     armature: float | None = None
@@ -273,15 +275,19 @@ class Scenario:
         from gripwalk.plan import CrawlPlanner  # (the robot and the IK: not at import)
 
         gait = self.part(CrawlGait)
+        # gains left to the robot (None: gripwalk.sizing) stay None
+        robots = [name for name in ("kp", "kd") if getattr(self, name) is None]
         for part in (
             gait,
             self.part(CrawlPlanner, gait=gait),
             self.part(ContactModel),
-            self.part(PDController),
+            self.part(PDController, **dict.fromkeys(robots, 0.0)),
             self.part(BodyContact),
         ):
             for name in _part_fields(type(part)):
                 object.__setattr__(self, name, getattr(part, name))
+        for name in robots:
+            object.__setattr__(self, name, None)
         number, optional = check_number, check_optional_number
         self._set("goal_distance", optional("goal_distance", self.goal_distance, "m", minimum=0))
         self._set(

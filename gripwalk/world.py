@@ -133,9 +133,28 @@ def make_gripper(scenario: Scenario) -> ContactModel:
     return scenario.part(ContactModel)
 
 
-def make_controller(scenario: Scenario) -> PDController:
-    """The scenario's controller (the PD law of Eq. 5)."""
+def make_controller(scenario: Scenario, robot: Robot | None = None) -> PDController:
+    """The scenario's controller (the PD law of Eq. 5), with the gains of
+    :func:`gains_of` where the scenario leaves them to the robot."""
+    if scenario.kp is None or scenario.kd is None:
+        kp, kd = gains_of(scenario, robot if robot is not None else make_robot(scenario))
+        scenario = scenario.replace(kp=kp, kd=kd)
     return scenario.part(PDController)
+
+
+def gains_of(scenario: Scenario, robot: Robot) -> tuple[float, float]:
+    """``(kp, kd)`` of the walk: the scenario's where it sets them, else the robot's
+    (its leg mapping's ``[gains]``, else :mod:`gripwalk.sizing`'s rule)."""
+    sizing = getattr(robot, "sizing", None)
+    if sizing is None:  # a robot built by hand: the paper's gains
+        from gripwalk.legs import PAPER_KD, PAPER_KP
+
+        own = (PAPER_KP, PAPER_KD)
+    else:
+        own = (sizing.kp, sizing.kd)
+    kp = own[0] if scenario.kp is None else scenario.kp
+    kd = own[1] if scenario.kd is None else scenario.kd
+    return float(kp), float(kd)
 
 
 def scenario_dynamics(scenario: Scenario, robot: Robot) -> FloatingDynamics:
@@ -371,10 +390,14 @@ def build_world(
     terrain under the scenario's gravity.
     """
     robot = robot if robot is not None else make_robot(scenario)
-    # the stance the walk starts from, recorded in the run's scenario
+    # the stance the walk starts from and its gains, recorded in the run's scenario
     base_height, gripper_distance = stance_of(scenario, robot)
     if (scenario.base_height, scenario.gripper_distance) != (base_height, gripper_distance):
         scenario = scenario.replace(base_height=base_height, gripper_distance=gripper_distance)
+    own_gains = scenario.kp is None and scenario.kd is None and controller is None
+    if scenario.kp is None or scenario.kd is None:
+        kp, kd = gains_of(scenario, robot)
+        scenario = scenario.replace(kp=kp, kd=kd)
     terrain = terrain if terrain is not None else make_terrain(scenario)
     planner = planner if planner is not None else make_planner(scenario, robot)
     plan = plan_walk(scenario, robot, terrain, planner)
@@ -404,6 +427,23 @@ def build_world(
         spheres=robot_spheres(robot) if scenario.body_contact else None,
         grasp_map=grasp_map if scenario.graspability else None,
     )
+    if own_gains and getattr(robot, "sizing", None) is not None and robot.mapping.kp is None:
+        world = _stiff_enough(world)
     _warn_if_the_joints_sag(world)
     _warn_if_the_ground_is_soft(world)
     return world
+
+
+def _stiff_enough(world: World) -> World:
+    """The world with its derived gains (:func:`gripwalk.sizing.rule_gains`) raised
+    where the stance's weight would make the joints sag more than
+    :data:`gripwalk.sizing.GRAVITY_SAG`: kp to the weight's torque over it, kd with it
+    at the same damping ratio."""
+    from gripwalk.sizing import GRAVITY_SAG, rule_gains
+
+    sag, _, torque = stance_sag(world)
+    if not sag > GRAVITY_SAG:
+        return world
+    kp, kd = rule_gains(world.robot.sizing.inertia, kp=abs(torque) / GRAVITY_SAG)
+    scenario = world.scenario.replace(kp=kp, kd=kd)
+    return dataclasses.replace(world, scenario=scenario, controller=make_controller(scenario))

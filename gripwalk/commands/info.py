@@ -77,6 +77,12 @@ def run(args: argparse.Namespace) -> int:
             f"             {leg.number}: ({p[0]: .4f}, {p[1]: .4f}, {p[2]: .4f}) m, "
             f"{np.hypot(*(p[:2] - base[:2])):.4f} m from the base axis"
         )
+    sizing = robot.sizing
+    print(f"             from the {sizing.stance_source}")
+    print(
+        f"gains        kp = {sizing.kp:.4g} N m/rad, kd = {sizing.kd:.4g} N m s/rad "
+        f"(a scenario's --kp and --kd win), from the {sizing.gains_source}"
+    )
     print(f"backend      {backend_line(robot)}")
     return 0
 
