@@ -92,6 +92,24 @@ class ContactSpheres:
         return out
 
 
+def sphere_depths(centers: np.ndarray, radii: np.ndarray, terrain) -> tuple[np.ndarray, np.ndarray]:
+    """How deep spheres of ``centers`` (m, 3) [m] and ``radii`` (m,) are in the rock
+    (m,) [m] (> 0 inside; along the ground's normal under each centre), and those
+    normals (m, 3): the depth of :class:`BodyTouch`'s contacts."""
+    height, normal = terrain.surface(centers[:, 0], centers[:, 1])
+    return radii - (centers[:, 2] - height) * normal[:, 2], normal
+
+
+def deepest_sphere(spheres: ContactSpheres, model: pin.Model, q: np.ndarray, terrain):
+    """``(depth [m], body name)`` of the sphere deepest in the rock at configuration
+    ``q`` (depth <= 0: none touches), for the checks before a run."""
+    data = model.createData()
+    pin.forwardKinematics(model, data, np.asarray(q, dtype=float))
+    depth, _ = sphere_depths(spheres.world(data), spheres.radii, terrain)
+    i = int(np.argmax(depth))
+    return float(depth[i]), spheres.names[int(spheres.bodies[i])]
+
+
 def _farthest_points(points: np.ndarray, count: int) -> np.ndarray:
     """``count`` of ``points`` (m, 3) spread by farthest-point sampling (deterministic:
     it starts at the point farthest from the centroid)."""
@@ -393,8 +411,7 @@ class BodyTouch:
         if not near.any():
             return None
         rows, centers, radii, origin = rows[near], centers[near], radii[near], origin[near]
-        height, normal = self.terrain.surface(centers[:, 0], centers[:, 1])
-        depth = radii - (centers[:, 2] - height) * normal[:, 2]
+        depth, normal = sphere_depths(centers, radii, self.terrain)
         inside = depth > 0.0
         if not inside.any():
             return None

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import bisect
 import math
+import warnings
 from collections.abc import Callable
 
 import numpy as np
@@ -40,7 +41,12 @@ import pinocchio as pin
 
 from gripwalk.bodies import BodyTouch
 from gripwalk.contact import FootContacts, GripperState
-from gripwalk.errors import PartError, SimulationDivergedError
+from gripwalk.errors import (
+    ConfigurationError,
+    GripwalkWarning,
+    PartError,
+    SimulationDivergedError,
+)
 from gripwalk.results import ARRAY_FIELDS, MARGIN_FIELDS, Event, SimulationResult, force_norms
 from gripwalk.robot import N_LEGS, Robot
 from gripwalk.stability import margin_series
@@ -383,6 +389,38 @@ def _held_changed(r: Run, t: float) -> None:
     if not r.any_held and not r.floating:
         r.floating = True
         r.events.append(Event(t, "floating", None, None, "no gripper holds the robot any more"))
+        _early_floating(r, t)
+
+
+#: Every grip broken within this share of the walk says that the stance or the gains
+#: do not fit the robot.
+EARLY_SHARE = 0.01
+
+
+def _early_floating(r: Run, t: float) -> None:
+    """No grip holds within :data:`EARLY_SHARE` of the walk, the grips having broken
+    (not a swing's lift-off or a missed grasp alone): where gripwalk chose
+    the stance or the gains (``world.derived``), a ConfigurationError that says to set
+    them; where the user set them all, a warning (the run goes on)."""
+    duration = r.n_steps * r.dt
+    broke = {e.gripper for e in r.events if e.kind == "detach"}
+    if not (t < EARLY_SHARE * duration and broke):
+        return
+    sc = r.scenario
+    line = (
+        f"every grip broke within the first {100 * EARLY_SHARE:g} % of the walk (the last at "
+        f"t = {t:.4f} s "
+        f"of {duration:.3f} s; kp = {sc.kp:g} N m/rad, kd = {sc.kd:g} N m s/rad, base height "
+        f"{sc.base_height:.3f} m)"
+    )
+    derived = r.world.derived
+    if derived:
+        raise ConfigurationError(
+            f"{line}: the {' and the '.join(derived)} that gripwalk chose do not fit this "
+            f"robot; set them (--kp, --kd, --base-height, or the leg file's [gains] and "
+            f"[stance])"
+        )
+    warnings.warn(f"{line}: the robot floats from the start", GripwalkWarning, stacklevel=4)
 
 
 def _goal(r: Run, step: int, x: float) -> None:

@@ -239,6 +239,8 @@ class World:
             the rock (``scenario.body_contact`` off).
         spheres: the robot's contact spheres (:func:`~gripwalk.bodies.robot_spheres`),
             or None without body contact.
+        derived: what of the walk gripwalk chose for the robot, neither the scenario
+            nor the leg mapping: "stance", "gains" (:mod:`gripwalk.sizing`).
         grasp_map: where a touch-down can grasp (a
             :class:`~gripwalk.graspability.GraspMap`: elsewhere it misses, "not
             graspable"), or None: anywhere (``scenario.graspability`` off).
@@ -255,6 +257,7 @@ class World:
     body_contact: Any = None
     spheres: ContactSpheres | None = None
     grasp_map: Any = None
+    derived: tuple[str, ...] = ()
 
 
 #: A ground that lets a gripper sink more than this [m] under its share of the weight is
@@ -390,11 +393,25 @@ def build_world(
     terrain under the scenario's gravity.
     """
     robot = robot if robot is not None else make_robot(scenario)
+    mapping = getattr(robot, "mapping", None)
+    derived = tuple(
+        name
+        for name, chosen in (
+            ("stance", scenario.base_height is None and not getattr(mapping, "has_stance", True)),
+            (
+                "gains",
+                scenario.kp is None
+                and controller is None
+                and mapping is not None
+                and mapping.kp is None,
+            ),
+        )
+        if chosen
+    )
     # the stance the walk starts from and its gains, recorded in the run's scenario
     base_height, gripper_distance = stance_of(scenario, robot)
     if (scenario.base_height, scenario.gripper_distance) != (base_height, gripper_distance):
         scenario = scenario.replace(base_height=base_height, gripper_distance=gripper_distance)
-    own_gains = scenario.kp is None and scenario.kd is None and controller is None
     if scenario.kp is None or scenario.kd is None:
         kp, kd = gains_of(scenario, robot)
         scenario = scenario.replace(kp=kp, kd=kd)
@@ -426,12 +443,48 @@ def build_world(
         body_contact=law,
         spheres=robot_spheres(robot) if scenario.body_contact else None,
         grasp_map=grasp_map if scenario.graspability else None,
+        derived=derived,
     )
-    if own_gains and getattr(robot, "sizing", None) is not None and robot.mapping.kp is None:
+    _refuse_a_body_in_the_rock(world)
+    if "gains" in derived and getattr(robot, "sizing", None) is not None:
         world = _stiff_enough(world)
     _warn_if_the_joints_sag(world)
     _warn_if_the_ground_is_soft(world)
     return world
+
+
+#: A body deeper than this in the rock at t = 0 [m] is refused (the bodies' spring
+#: would push it out with 250 N at the default stiffness); one deeper than
+#: :data:`BODY_NEAR` is warned of.
+BODY_DEPTH_LIMIT, BODY_NEAR = 0.005, 0.001
+
+
+def _refuse_a_body_in_the_rock(world: World) -> None:
+    """Raise a ConfigurationError when the stance the walk starts from puts a body of
+    the robot (a link's contact sphere, the grippers' own left out) more than
+    :data:`BODY_DEPTH_LIMIT` inside the rock; warn beyond :data:`BODY_NEAR`."""
+    import warnings
+
+    from gripwalk.bodies import deepest_sphere
+    from gripwalk.errors import GripwalkWarning
+
+    spheres = world.spheres if world.spheres is not None else robot_spheres(world.robot)
+    if not len(spheres):
+        return
+    depth, name = deepest_sphere(spheres, world.robot.model, world.plan.stance.q, world.terrain)
+    if not depth > BODY_NEAR:
+        return
+    sc = world.scenario
+    where = (
+        f"the stance puts {name} {1000 * depth:.1f} mm inside the rock at t = 0 (base height "
+        f"{sc.base_height:.3f} m, gripper distance {sc.gripper_distance:.3f} m)"
+    )
+    if depth > BODY_DEPTH_LIMIT:
+        raise ConfigurationError(
+            f"{where}: raise base_height (--base-height), or give the robot's stance in its "
+            f"leg file's [stance]"
+        )
+    warnings.warn(f"{where}: its contact pushes at once", GripwalkWarning, stacklevel=4)
 
 
 def _stiff_enough(world: World) -> World:

@@ -22,22 +22,22 @@ from gripwalk.control import PDController
 from gripwalk.gait import CrawlGait
 from gripwalk.plan import CrawlPlanner
 from gripwalk.scenario import MAX_TIME_STEP, Scenario
-from gripwalk.world import stance_of
+from gripwalk.world import gains_of, stance_of
 
 PAPER_COMMON = {
     "gravity": (0.0, 0.0, -9.81e-4),  # Earth's / 10,000 [m/s^2]
     "stiffness": 1000.0,  # K_s [N/m]
     "damping": 1.0,  # D_s [N s/m]
     "holding_force": 5.9,  # [N]
-    "kp": 3.0,
-    "kd": 0.02,
     "duty_ratio": 0.75,
     "stride": 0.05,  # R [m]
     "step_height": 0.03,  # H [m]
     "sequence": (1, 3, 4, 2),
 }
-#: The paper robot's stance [m], from its leg mapping: the presets leave it to the robot.
+#: The paper robot's stance [m] and PD gains, from its leg mapping: the presets leave
+#: them to the robot.
 PAPER_STANCE = (0.08, 0.19)
+PAPER_GAINS = (3.0, 0.02)
 
 FIELD_NAMES = [f.name for f in dataclasses.fields(Scenario)]
 
@@ -54,6 +54,8 @@ def assert_paper_common(sc: Scenario) -> None:
         assert getattr(sc, name) == value, name
     assert sc.base_height is None and sc.gripper_distance is None
     assert stance_of(sc, _paper_robot()) == PAPER_STANCE
+    assert sc.kp is None and sc.kd is None
+    assert gains_of(sc, _paper_robot()) == PAPER_GAINS
 
 
 @pytest.mark.parametrize("trajectory", ["spline", "linear"])
