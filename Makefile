@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= out
 
-.PHONY: demo test coverage lint bench install native docs clean
+.PHONY: demo test coverage lint bench robots install native docs clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -46,6 +46,10 @@ lint: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e ".[bench]"
 	$(BIN)/python benchmarks/run.py
+
+# every quadruped of example-robot-data from its URDF alone (issue 34)
+robots: $(STAMP)
+	$(BIN)/python benchmarks/robots.py
 
 clean:
 	rm -rf $(VENV) $(OUT) build site *.egg-info

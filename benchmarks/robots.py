@@ -1,0 +1,129 @@
+"""Every quadruped of example-robot-data walks from its URDF alone (issue 34).
+
+``make robots``: each robot loaded by its URDF path only (its legs found from its
+kinematic tree, its stance and gains derived: :mod:`gripwalk.sizing`), one cycle of
+the paper's crawl gait under the paper's microgravity with the paper's gripper, and
+the same under the Moon's gravity with the spine gripper and its physical ground.
+A row: the grips that held to the end, floating or not, the goal reached, the peak
+grip use, the CPU time per step and its ratio to the paper robot's (target: at most
+1.5x), and the stance's and gains' sources.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+import warnings
+from pathlib import Path
+
+#: example-robot-data's quadrupeds, by their loaders' names.
+LOADERS = {
+    "go1": "Go1Loader",
+    "go2": "Go2Loader",
+    "a1": "A1Loader",
+    "b1": "B1Loader",
+    "anymal": "ANYmalLoader",
+    "anymal_c": "ANYmalCLoader",
+    "hyq": "HyQLoader",
+    "laikago": "LaikagoLoader",
+    "solo8": "Solo8Loader",
+    "solo12": "Solo12Loader",
+}
+#: The cost target: CPU time per step at most this many times the paper robot's.
+COST_TARGET = 1.5
+
+
+def urdf_of(name: str) -> Path:
+    """The URDF of example-robot-data's robot ``name`` (a key of :data:`LOADERS`)."""
+    import example_robot_data as erd
+    from example_robot_data import robots_loader
+
+    loader = getattr(robots_loader, LOADERS[name])
+    sub = f"{loader.path}/{loader.urdf_subpath}/{loader.urdf_filename}"
+    return (Path(erd.getModelPath(sub)) / sub).resolve()
+
+
+def walk(urdf: Path | None, gravity: str) -> dict:
+    """One cycle of the robot of ``urdf`` (the paper robot if None) under ``gravity``
+    ("paper": the paper's microgravity and gripper; "moon": the Moon's, with the spine
+    gripper and its ground): the row of the table, or the one line that refused it."""
+    import gripwalk as gw
+
+    scenario = gw.Scenario.paper_comparison_2(period=2.0, cycles=1)
+    if urdf is not None:
+        scenario = scenario.replace(urdf=str(urdf))
+    if gravity == "moon":
+        scenario = scenario.replace(gravity="moon").with_gripper("spine")
+    row = {"gravity": gravity}
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            robot = gw.load_robot(scenario.urdf)
+            cpu = time.process_time()
+            result = gw.simulate(scenario, robot=robot)
+            cpu = time.process_time() - cpu
+    except gw.GripwalkError as exc:
+        return {**row, "refused": str(exc).splitlines()[0]}
+    s = result.summary()
+    # the grips that never let go nor missed a grasp
+    holding = sum(not (s["detached"][k] or s["missed"][k]) for k in range(4))
+    return {
+        **row,
+        "robot": robot.name,
+        "held": holding,
+        "floating": bool(s["floating"]),
+        "goal": bool(s["goal_reached"]),
+        "use": float(max(result.stats["max_grip_use"])),
+        "us_per_step": cpu / result.stats["steps"] * 1e6,
+        "kp": float(result.scenario["kp"]),
+        "stance": robot.sizing.stance_source.split(" (")[0],
+        "gains": robot.sizing.gains_source.split(":")[0],
+    }
+
+
+def table(names: list[str]) -> list[dict]:
+    """The rows of :func:`walk` for the paper robot and each robot of ``names``,
+    under both gravities."""
+    rows = []
+    for gravity in ("paper", "moon"):
+        base = walk(None, gravity)
+        rows.append({**base, "name": "paper", "ratio": 1.0})
+        for name in names:
+            row = walk(urdf_of(name), gravity)
+            row["name"] = name
+            if "us_per_step" in row and "us_per_step" in base:
+                row["ratio"] = row["us_per_step"] / base["us_per_step"]
+            rows.append(row)
+    return rows
+
+
+def print_table(rows: list[dict]) -> None:
+    print(
+        f"  {'robot':<9} {'gravity':<7} {'held':>4} {'float':>5} {'goal':>5} {'use':>5} "
+        f"{'us/step':>8} {'ratio':>6} {'(<=1.5)':<7} {'kp':>7}  stance, gains"
+    )
+    for row in rows:
+        if "refused" in row:
+            print(f"  {row['name']:<9} {row['gravity']:<7} refused: {row['refused']}")
+            continue
+        met = "MET" if row["ratio"] <= COST_TARGET else "NOT MET"
+        print(
+            f"  {row['name']:<9} {row['gravity']:<7} {row['held']:>2}/4 "
+            f"{'yes' if row['floating'] else 'no':>5} {'yes' if row['goal'] else 'no':>5} "
+            f"{row['use']:>5.2f} {row['us_per_step']:>8.2f} {row['ratio']:>5.2f}x {met:<7} "
+            f"{row['kp']:>7.3g}  {row['stance']}, {row['gains']}"
+        )
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("robots", nargs="*", default=list(LOADERS), help="robot names")
+    args = parser.parse_args(argv)
+    unknown = sorted(set(args.robots) - set(LOADERS))
+    if unknown:
+        parser.error(f"unknown robot {unknown[0]!r}; known: {', '.join(LOADERS)}")
+    print_table(table(args.robots))
+
+
+if __name__ == "__main__":
+    main()
