@@ -263,8 +263,9 @@ class NumericLegIK:
         self.upper = np.array(model.upperPositionLimit[idx], dtype=float)
         keep = set(ids)
         lock = [j for j in range(1, model.njoints) if j not in keep]
-        reduced = pin.buildReducedModel(model, lock, pin.neutral(model))
-        frame = model.frames[gripper_frame_id]
+        unique = unique_frame_names(model)
+        reduced = pin.buildReducedModel(unique, lock, pin.neutral(model))
+        frame = unique.frames[gripper_frame_id]
         if not reduced.existFrame(frame.name):
             raise ModelError(f"leg {leg}: gripper frame {frame.name} lost in the leg's model")
         names = [model.names[j] for j in ids]
@@ -746,6 +747,45 @@ _ANCHOR_STRIDE = 256
 _MIN_BATCH = 16
 _JUMP = 0.1
 _ANCHOR_AGREEMENT = 1e-9
+
+
+def frame_id(model: pin.Model, name: str) -> int:
+    """The id of the frame called ``name``: the one frame of that name, or, where a
+    joint or another frame shares it (ANYmal C names links after their joints), the
+    link's (BODY) frame; else the first of them.
+
+    Raises:
+        ModelError: no frame has that name.
+    """
+    ids = [i for i, frame in enumerate(model.frames) if frame.name == name]
+    if not ids:
+        raise ModelError(f"no frame {name!r} in the model {model.name!r}")
+    bodies = [i for i in ids if model.frames[i].type == pin.FrameType.BODY]
+    return (bodies or ids)[0]
+
+
+def unique_frame_names(model: pin.Model) -> pin.Model:
+    """``model`` itself when its frames' names are unique, else a copy whose frames
+    sharing a name are renamed ``NAME@TYPE`` (``LF_HAA@body``; joint frames keep
+    theirs), the same frames at the same indices: Pinocchio's ``buildReducedModel``
+    looks frames up by name and refuses a name several frames share."""
+    names = [frame.name for frame in model.frames]
+    shared = {name for name in names if names.count(name) > 1}
+    if not shared:
+        return model
+    out = pin.Model(model)
+    taken = set(names)
+    for i, frame in enumerate(model.frames):
+        if frame.name not in shared or frame.type == pin.FrameType.JOINT:
+            continue
+        new = f"{frame.name}@{str(frame.type).rsplit('.', 1)[-1].lower()}"
+        while new in taken:
+            new += "'"
+        taken.add(new)
+        renamed = pin.Frame(frame)
+        renamed.name = new
+        out.frames[i] = renamed
+    return out
 
 
 def _joint_axis(model: pin.Model, joint_id: int) -> tuple[float, float, float] | None:

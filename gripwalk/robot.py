@@ -3,10 +3,11 @@
 The URDF is the single source of truth. :func:`load_robot` builds the Pinocchio
 model (root joint: free flyer, so ``nq == 7 + n_joints`` and ``nv == 6 + n_joints``),
 finds the four legs from a leg mapping (:mod:`gripwalk.legs`: a TOML file beside
-the URDF, or the naming convention ``leg{i}_joint{1,2,3}`` / ``gripper_{i}``; legs
-numbered as in the paper's Fig. 4), gives each leg the analytic IK when its
-layout allows and the numeric one else, and computes the nominal stance (the
-paper's, or the one the mapping gives).
+the URDF, or the naming convention ``leg{i}_joint{1,2,3}`` / ``gripper_{i}`` when the
+URDF uses it, or else the legs found in its kinematic tree,
+:func:`gripwalk.leg_finder.find_legs`; legs numbered as in the paper's Fig. 4),
+gives each leg the analytic IK when its layout allows and the numeric one else,
+and computes the nominal stance (the paper's, or the one the mapping gives).
 
 Named robots: ``"paper"`` (the default, ``robot_description/``) and ``"solo12"``
 (example-robot-data's Solo12, feet as grippers).
@@ -25,8 +26,9 @@ from pathlib import Path
 import numpy as np
 
 from gripwalk.errors import GripwalkWarning, ModelError, native_stderr
-from gripwalk.kinematics import AnalyticLegIK, LegIK, NumericLegIK
+from gripwalk.kinematics import AnalyticLegIK, LegIK, NumericLegIK, frame_id
 from gripwalk.lazy import lazy_module
+from gripwalk.leg_finder import find_legs, joint_names
 from gripwalk.legs import (
     IK_CHOICES,
     LEG_LABELS,
@@ -256,7 +258,9 @@ def load_robot(
         legs: the leg mapping: a TOML file (:mod:`gripwalk.legs`) or a
             :class:`~gripwalk.legs.LegMapping`; if None, the named robot's, else
             ``<urdf stem>.legs.toml`` or ``legs.toml`` beside the URDF, else the
-            naming convention ``leg{i}_joint{1,2,3}`` / ``gripper_{i}``.
+            naming convention ``leg{i}_joint{1,2,3}`` / ``gripper_{i}`` when the URDF
+            has such joints, else the legs found in the URDF's kinematic tree
+            (:func:`~gripwalk.leg_finder.find_legs`).
         robot: a robot name, one of :data:`ROBOT_NAMES` ("paper" if None).
         ik: "auto" (analytic where the leg's layout allows, numeric else),
             "analytic" or "numeric"; the mapping's choice if None.
@@ -264,7 +268,8 @@ def load_robot(
     Raises:
         ModelError: the file is missing or malformed, or lacks the four legs and
             gripper frames the mapping names (the message names the file, the
-            mapping and what is missing), or the robot name is unknown.
+            mapping and what is missing), or its tree is not four legs of three
+            joints (without a mapping), or the robot name is unknown.
     """
     urdf, mapping = resolve_description(path, legs, robot)
     ik = mapping.ik if ik is None else ik
@@ -438,8 +443,26 @@ def resolve_description(path, legs, robot) -> tuple[Path, LegMapping]:
         return urdf, read_legs_file(legs)
     if named is not None:
         return urdf, named
-    beside = find_legs_file(urdf) if urdf.is_file() else None
-    return urdf, read_legs_file(beside) if beside is not None else convention_mapping()
+    if not urdf.is_file():
+        return urdf, convention_mapping()  # load_robot says the file is missing
+    beside = find_legs_file(urdf)
+    if beside is not None:
+        return urdf, read_legs_file(beside)
+    return urdf, _unmapped(urdf)
+
+
+def _unmapped(urdf: Path) -> LegMapping:
+    """The mapping of a URDF without a mapping file: the naming convention where the
+    URDF uses its joint names (or cannot be read as XML: the build then says why), else
+    the legs found in its kinematic tree (:func:`~gripwalk.leg_finder.find_legs`)."""
+    try:
+        names = joint_names(urdf.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ModelError):
+        return convention_mapping()
+    convention = convention_mapping()
+    if any(name in names for spec in convention.legs for name in spec.joints):
+        return convention
+    return find_legs(urdf)
 
 
 def _find_leg(model: pin.Model, spec: LegSpec, urdf: Path, mapping: LegMapping, ik: str) -> Leg:
@@ -454,7 +477,7 @@ def _find_leg(model: pin.Model, spec: LegSpec, urdf: Path, mapping: LegMapping, 
         else:
             where = f"leg {number} ({LEG_LABELS[number - 1]})"
             missing = [m if m.startswith("frame ") else f"joint {m}" for m in missing]
-            hint = f" (named in {mapping.source})"
+            hint = f" ({'' if mapping.source.startswith('found') else 'named in '}{mapping.source})"
         raise ModelError(
             f"robot description {urdf}: {where} is incomplete, missing " + ", ".join(missing) + hint
         )
@@ -462,15 +485,15 @@ def _find_leg(model: pin.Model, spec: LegSpec, urdf: Path, mapping: LegMapping, 
     for name, jid in zip(names, joint_ids, strict=True):
         if model.joints[jid].nq != 1 or model.joints[jid].nv != 1:
             raise ModelError(f"robot description {urdf}: joint {name} is not a 1-dof joint")
-    frame_id = int(model.getFrameId(gripper))
-    chain = list(model.supports[model.frames[frame_id].parentJoint])  # root ... frame's joint
+    gripper_id = frame_id(model, gripper)
+    chain = list(model.supports[model.frames[gripper_id].parentJoint])  # root ... frame's joint
     depth = [chain.index(j) if j in chain else -1 for j in joint_ids]
     if min(depth) < 0 or not depth[0] < depth[1] < depth[2]:
         raise ModelError(
             f"robot description {urdf}: leg {number}: joints {', '.join(names)} and frame "
             f"{gripper} ({mapping.source}) are not one chain from the body out to the gripper"
         )
-    leg_ik = _make_ik(model, spec, joint_ids, frame_id, urdf, ik)
+    leg_ik = _make_ik(model, spec, joint_ids, gripper_id, urdf, ik)
     return Leg(
         number=number,
         joint_names=tuple(names),
@@ -478,19 +501,19 @@ def _find_leg(model: pin.Model, spec: LegSpec, urdf: Path, mapping: LegMapping, 
         q_index=np.array([model.joints[j].idx_q for j in joint_ids]),
         v_index=np.array([model.joints[j].idx_v for j in joint_ids]),
         gripper_frame=gripper,
-        gripper_frame_id=frame_id,
+        gripper_frame_id=gripper_id,
         ik=leg_ik,
     )
 
 
-def _make_ik(model, spec: LegSpec, joint_ids, frame_id, urdf: Path, ik: str) -> LegIK:
+def _make_ik(model, spec: LegSpec, joint_ids, gripper_id, urdf: Path, ik: str) -> LegIK:
     if ik != "numeric":
         try:
-            return AnalyticLegIK.from_model(model, spec.number, joint_ids, frame_id)
+            return AnalyticLegIK.from_model(model, spec.number, joint_ids, gripper_id)
         except ModelError as exc:
             if ik == "analytic":
                 raise ModelError(f"robot description {urdf}: {exc}") from None
-    return NumericLegIK(model, spec.number, joint_ids, frame_id, seed=spec.seed)
+    return NumericLegIK(model, spec.number, joint_ids, gripper_id, seed=spec.seed)
 
 
 def _check_no_other_joints(model: pin.Model, legs, urdf: Path, mapping: LegMapping) -> None:
