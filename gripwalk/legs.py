@@ -258,6 +258,57 @@ def mapping_from_dict(values: dict[str, Any], source: str = "leg mapping") -> Le
     )
 
 
+def mapping_toml(mapping: LegMapping) -> str:
+    """A mapping as the text of a mapping file (the format above), which
+    :func:`parse_legs` reads back to an equal mapping (all but its ``source``).
+
+    Every key with its value: ``urdf`` (when the mapping has one), ``ik``,
+    ``armature``, the ``[stance]`` table when it is not the default one, and the four
+    ``[[leg]]`` tables with their ``name`` (the leg's label) and ``seed`` where given.
+    The first line is a comment naming ``mapping.source``.
+    """
+    lines = ["# " + " ".join(mapping.source.splitlines())]
+    if mapping.urdf is not None:
+        lines.append(f"urdf = {_toml_string(mapping.urdf)}")
+    lines += [f"ik = {_toml_string(mapping.ik)}", f"armature = {mapping.armature!r}"]
+    stance = mapping.stance
+    if stance != NominalStance():
+        lines += ["", "[stance]", f"base_height = {stance.base_height!r}"]
+        if stance.foot_offsets is not None:
+            pairs = ", ".join(f"[{x!r}, {y!r}]" for x, y in stance.foot_offsets)
+            lines.append(f"foot_offsets = [{pairs}]")
+        else:
+            directions = ", ".join(repr(d) for d in stance.gripper_directions_deg)
+            lines += [
+                f"gripper_distance = {stance.gripper_distance!r}",
+                f"gripper_directions_deg = [{directions}]",
+            ]
+    for leg in mapping.legs:
+        lines += [
+            "",
+            "[[leg]]",
+            f"name = {_toml_string(LEG_LABELS[leg.number - 1])}",
+            f"joints = [{', '.join(_toml_string(j) for j in leg.joints)}]",
+            f"gripper = {_toml_string(leg.gripper)}",
+        ]
+        if leg.seed is not None:
+            lines.append(f"seed = [{', '.join(repr(float(a)) for a in leg.seed)}]")
+    return "\n".join(lines) + "\n"
+
+
+def _toml_string(text: str) -> str:
+    """A TOML basic string: quotes, backslashes and control characters escaped."""
+    out = []
+    for char in text:
+        if char in '"\\':
+            out.append("\\" + char)
+        elif ord(char) < 0x20 or ord(char) == 0x7F:
+            out.append(f"\\u{ord(char):04x}")
+        else:
+            out.append(char)
+    return '"' + "".join(out) + '"'
+
+
 def _leg(table: Any, number: int, fail) -> LegSpec:
     where = f"leg {number} ({LEG_LABELS[number - 1]})"
     if not isinstance(table, dict):
