@@ -291,9 +291,15 @@ def test_links_named_as_their_joints_load(tmp_path):
             child = text.split(f'<joint name="{joint}"', 1)[1].split('<child link="', 1)[1]
             child = child.split('"', 1)[0]
             text = text.replace(f'"{child}"', f'"{joint}"')
+    for _, foot in legs:  # and each foot takes the name of the fixed joint above it
+        above = text.split(f'<child link="{foot}"/>', 1)[0].rsplit('<joint name="', 1)[1]
+        text = text.replace(f'"{above.split(chr(34), 1)[0]}"', f'"{foot}"')
     robot = load_robot(_write(tmp_path, text))
     names = [frame.name for frame in robot.model.frames]
     assert names.count(legs[0][0][0]) == 2  # a joint frame and a body frame
+    assert names.count(legs[0][1]) == 2  # a fixed joint's frame and a body frame
+    for leg in robot.legs:  # the gripper is the foot link's frame
+        assert robot.model.frames[leg.gripper_frame_id].type == pin.FrameType.BODY
     _check_ik(robot)
 
 
