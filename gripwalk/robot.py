@@ -327,6 +327,25 @@ def _build(urdf: Path, mapping: LegMapping, ik: str) -> tuple[pin.Model, tuple[L
     Raises:
         ModelError: as :func:`load_robot`.
     """
+    model = continuous_as_revolute(_urdf_model(urdf))
+    found = tuple(_find_leg(model, spec, urdf, mapping, ik) for spec in mapping.legs)
+    _check_no_other_joints(model, found, urdf, mapping)
+    if mapping.armature:
+        armature = model.armature.copy()
+        for leg in found:
+            for joint in leg.joint_ids:
+                armature[model.joints[joint].idx_v] = mapping.armature
+        model.armature = armature
+    return model, found
+
+
+def _urdf_model(urdf: Path) -> pin.Model:
+    """Pinocchio's model of a URDF with a free-flyer root, urdfdom's complaints as
+    gripwalk's one line (an error) or warnings.
+
+    Raises:
+        ModelError: Pinocchio (urdfdom) refuses the file; the message has its reason.
+    """
     try:
         # urdfdom's own lines (C++'s stderr) go into the one line of the error
         with native_stderr() as said:
@@ -337,17 +356,8 @@ def _build(urdf: Path, mapping: LegMapping, ik: str) -> tuple[pin.Model, tuple[L
         reason = why[0] if why else first
         raise ModelError(f"robot description {urdf}: not a valid URDF ({reason})") from None
     for line in said:  # a warning of the parser's, as one line of gripwalk's
-        warnings.warn(f"robot description {urdf}: {line.strip()}", GripwalkWarning, stacklevel=2)
-    model = continuous_as_revolute(model)
-    found = tuple(_find_leg(model, spec, urdf, mapping, ik) for spec in mapping.legs)
-    _check_no_other_joints(model, found, urdf, mapping)
-    if mapping.armature:
-        armature = model.armature.copy()
-        for leg in found:
-            for joint in leg.joint_ids:
-                armature[model.joints[joint].idx_v] = mapping.armature
-        model.armature = armature
-    return model, found
+        warnings.warn(f"robot description {urdf}: {line.strip()}", GripwalkWarning, stacklevel=3)
+    return model
 
 
 #: Pinocchio's joints of a URDF's ``continuous`` joints (an angle as its cosine and
@@ -454,7 +464,12 @@ def resolve_description(path, legs, robot) -> tuple[Path, LegMapping]:
 def _unmapped(urdf: Path) -> LegMapping:
     """The mapping of a URDF without a mapping file: the naming convention where the
     URDF uses its joint names (or cannot be read as XML: the build then says why), else
-    the legs found in its kinematic tree (:func:`~gripwalk.leg_finder.find_legs`)."""
+    the legs found in its kinematic tree (:func:`~gripwalk.leg_finder.find_legs`).
+
+    Raises:
+        ModelError: the tree is not four legs of three joints; or, for a file that
+            Pinocchio refuses too, Pinocchio's (urdfdom's) reason.
+    """
     try:
         names = joint_names(urdf.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, ModelError):
@@ -462,7 +477,13 @@ def _unmapped(urdf: Path) -> LegMapping:
     convention = convention_mapping()
     if any(name in names for spec in convention.legs for name in spec.joints):
         return convention
-    return find_legs(urdf)
+    try:
+        return find_legs(urdf)
+    except ModelError:
+        with warnings.catch_warnings():  # a file Pinocchio refuses: its reason, not the tree's
+            warnings.simplefilter("ignore")
+            _urdf_model(urdf)
+        raise
 
 
 def _find_leg(model: pin.Model, spec: LegSpec, urdf: Path, mapping: LegMapping, ik: str) -> Leg:
