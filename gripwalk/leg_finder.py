@@ -173,6 +173,9 @@ def tree_legs(text: str, where: str = "robot description") -> list[FoundLeg]:
             pose[joint.child] = pose[link] @ joint.origin
             chain[joint.child] = chain[link] + ((joint,) if joint.kind in ACTUATED else ())
             order.append(joint.child)
+    if len(order) != len(links):
+        lost = sorted(set(links) - set(order))
+        raise ModelError(f"{where}: links {', '.join(lost)} are not below the root {roots[0]}")
     moving_below = {name: False for name in links}
     for link in reversed(order):
         for joint in below[link]:
