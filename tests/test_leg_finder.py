@@ -405,3 +405,14 @@ def test_a_written_file_of_a_named_mapping_reads_back_equal():
     mapping = solo12_mapping()  # a stance and seeds too
     back = parse_legs(mapping_toml(mapping), "again")
     assert back == dataclasses.replace(mapping, source="again")
+
+
+def test_the_model_hash_of_a_robot_found_in_its_tree(tmp_path):
+    from gripwalk.scenario import Scenario
+    from gripwalk.studies.columns import model_hash
+
+    urdf = _write(tmp_path, quadruped_urdf()[0])
+    found = model_hash(Scenario(urdf=str(urdf)))
+    assert len(found) == 16 and found != "unknown"
+    assert main(["legs", str(urdf)]) == 0  # the same legs, now from a file beside it
+    assert model_hash(Scenario(urdf=str(urdf))) not in (found, "unknown")

@@ -158,7 +158,7 @@ def model_hash(scenario: Scenario) -> str:
     """A hash of the scenario's robot description: 16 hex digits of the SHA-256 of
     its URDF file's bytes and its leg mapping's (the ``legs`` file, or the text
     gripwalk holds for a robot known by name; "convention" when the joints' names
-    give the mapping).
+    give the mapping, "found" when the legs are found in the URDF's tree).
 
     The files, not the built Pinocchio model: reading two files costs nothing in
     the process that writes the table (no model is built there), and the hash does
@@ -173,14 +173,14 @@ def model_hash(scenario: Scenario) -> str:
         from gripwalk.robot import resolve_description
 
         urdf, mapping = resolve_description(scenario.urdf, scenario.legs, scenario.robot)
-        legs = _legs_source(scenario, urdf)
+        legs = _legs_source(scenario, urdf, mapping)
         return _hash_files(str(urdf.resolve()), legs, *_stamps(urdf, legs))
     except (GripwalkError, OSError):
         return "unknown"
 
 
-def _legs_source(scenario: Scenario, urdf: Path) -> str:
-    """The leg mapping's file, or ``"text:NAME"`` for one gripwalk holds."""
+def _legs_source(scenario: Scenario, urdf: Path, mapping) -> str:
+    """The leg mapping's file, or ``"text:NAME"`` for one gripwalk holds or finds."""
     from gripwalk.legs import find_legs_file
 
     if scenario.legs is not None:
@@ -188,7 +188,9 @@ def _legs_source(scenario: Scenario, urdf: Path) -> str:
     if scenario.robot == "solo12":
         return "text:solo12"
     beside = find_legs_file(urdf) if urdf.is_file() else None
-    return str(beside.resolve()) if beside is not None else "text:convention"
+    if beside is not None:
+        return str(beside.resolve())
+    return "text:convention" if mapping.is_convention else "text:found"
 
 
 def _stamps(urdf: Path, legs: str) -> tuple:
@@ -212,8 +214,8 @@ def _hash_files(urdf: str, legs: str, *stamps: Any) -> str:
     digest.update(b"\0legs\0")
     if legs == "text:solo12":
         digest.update(SOLO12_LEGS_TOML.encode("utf-8"))
-    elif legs == "text:convention":
-        digest.update(b"convention")
+    elif legs in ("text:convention", "text:found"):
+        digest.update(legs[5:].encode("ascii"))
     else:
         digest.update(Path(legs).read_bytes())
     return digest.hexdigest()[:16]
