@@ -85,6 +85,7 @@ def table(names: list[str]) -> list[dict]:
     """The rows of :func:`walk` for the paper robot and each robot of ``names``,
     under both gravities."""
     rows = []
+    walk(None, "paper")  # warm-up: the kernel loaded, the caches filled
     for gravity in ("paper", "moon"):
         base = walk(None, gravity)
         rows.append({**base, "name": "paper", "ratio": 1.0})
