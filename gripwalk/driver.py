@@ -43,6 +43,7 @@ from gripwalk.contact import FootContacts, GripperState
 from gripwalk.errors import PartError, SimulationDivergedError
 from gripwalk.results import ARRAY_FIELDS, MARGIN_FIELDS, Event, SimulationResult, force_norms
 from gripwalk.robot import N_LEGS, Robot
+from gripwalk.scenario import absolute_paths
 from gripwalk.stability import margin_series
 from gripwalk.steppers import PART_FAILED, gripper_forces
 from gripwalk.world import World
@@ -577,7 +578,11 @@ def _result(r: Run, stepper, steps: int) -> SimulationResult:
     }
     events = sorted(r.events, key=lambda event: event.time)
     return SimulationResult(
-        scenario=sc.to_dict(), events=events, stats=summary, backend=stepper.name, **arrays
+        scenario=absolute_paths(sc.to_dict()),
+        events=events,
+        stats=summary,
+        backend=stepper.name,
+        **arrays,
     )
 
 

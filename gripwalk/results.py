@@ -35,7 +35,11 @@ FORMAT = "gripwalk-result"
 #: and only the prediction's error stored (lossless; a one-cycle run of the paper
 #: robot: 3.2 MB in version 1, 0.88 MB in version 2); the other arrays as themselves;
 #: and the scenario's ``ground_friction`` (a version 1 file's run had none: it loads
-#: as 0).
+#: as 0). The scenario's files (:data:`~gripwalk.scenario.PATH_FIELDS`: URDF, leg
+#: mapping, terrain) are stored absolute, so a result replays from any folder
+#: (:func:`~gripwalk.world.result_scenario` finds them, or names the one that is
+#: gone); a relative path in a file saved before that is read as it was, against the
+#: working directory.
 FORMAT_VERSION = 2
 
 ARRAY_FIELDS = (
@@ -330,13 +334,17 @@ class SimulationResult:
 
         The file is of :data:`FORMAT_VERSION`: the logged float64 arrays are packed
         losslessly (every array loads back bit for bit), the rest as in a plain
-        ``.npz``; read it with :meth:`load`.
+        ``.npz``; read it with :meth:`load`. The scenario's files (URDF, leg mapping,
+        terrain) are stored absolute: a relative one is taken against the working
+        directory (:func:`~gripwalk.scenario.absolute_paths`).
         """
+        from gripwalk.scenario import absolute_paths
+
         target = Path(path)
         meta = {
             "format": FORMAT,
             "version": FORMAT_VERSION,
-            "scenario": self.scenario,
+            "scenario": absolute_paths(self.scenario),
             "events": [e.__dict__ for e in self.events],
             "stats": _jsonable(self.stats),
             "backend": self.backend,

@@ -20,6 +20,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import os
 import sys
 import warnings
 from dataclasses import dataclass, field, fields
@@ -99,6 +100,25 @@ def preset_choices() -> str:
     """The preset names for a message: "comparison-1-spline, ..., comparison-1 (= ...)"."""
     aliases = [f"{alias} (= {target})" for alias, target in PRESET_ALIASES.items()]
     return ", ".join([*PRESET_NAMES, *aliases])
+
+
+#: The fields that name a file: the URDF, the leg mapping and the terrain file. A
+#: result stores them absolute (:func:`absolute_paths`), so that it replays from any
+#: working directory.
+PATH_FIELDS = ("urdf", "legs", "terrain")
+
+
+def absolute_paths(values: dict[str, Any]) -> dict[str, Any]:
+    """A copy of a scenario's fields (:meth:`Scenario.to_dict`) with each file of
+    :data:`PATH_FIELDS` made absolute against the current working directory (``~``
+    expanded; symbolic links kept as they are, not followed); None stays None and
+    an absolute path is kept as it is."""
+    out = dict(values)
+    for name in PATH_FIELDS:
+        path = out.get(name)
+        if isinstance(path, str) and path.strip():
+            out[name] = os.path.abspath(os.path.expanduser(path))
+    return out
 
 
 #: A run of more steps than this is announced with a warning before it starts (at

@@ -14,7 +14,9 @@ studies all build a run's world here, so a scenario means the same everywhere:
   (:class:`~gripwalk.control.PDController`), the gait planner
   (:class:`~gripwalk.plan.CrawlPlanner`); a user's own part replaces any of them;
 - the dynamics (gravity, joint damping, armature) and the walk plan, checked to fit
-  on the terrain.
+  on the terrain;
+- and back from a result: the scenario it was simulated with, its files found where
+  they are now (:func:`result_scenario`).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -30,11 +33,11 @@ from gripwalk.bodies import BodyContact, ContactSpheres, robot_spheres
 from gripwalk.contact import ContactModel
 from gripwalk.control import PDController
 from gripwalk.dynamics import FloatingDynamics
-from gripwalk.errors import ConfigurationError
+from gripwalk.errors import ConfigurationError, ResultFileError
 from gripwalk.gait import CrawlGait
 from gripwalk.plan import CrawlPlanner, WalkPlan
 from gripwalk.robot import Robot, load_robot
-from gripwalk.scenario import Scenario
+from gripwalk.scenario import PATH_FIELDS, Scenario
 from gripwalk.terrain import Terrain
 from gripwalk.terrain_files import load_terrain
 
@@ -45,6 +48,61 @@ TERRAIN_MARGIN = 0.02
 def make_robot(scenario: Scenario) -> Robot:
     """The scenario's robot (its URDF or named robot, with its leg mapping)."""
     return load_robot(scenario.urdf, scenario.legs, robot=scenario.robot)
+
+
+#: What each file of a scenario (:data:`~gripwalk.scenario.PATH_FIELDS`) is, in words,
+#: and the command line's flag that gives its new place.
+FILE_WORDS = {
+    "urdf": ("URDF", "--urdf"),
+    "legs": ("leg mapping", "--legs"),
+    "terrain": ("terrain file", "--terrain"),
+}
+
+
+def result_scenario(result: Any, source: str | Path | None = None, **moved: Any) -> Scenario:
+    """The scenario a result was simulated with, every file it names checked to be
+    there, so that its robot and terrain load again from any working directory.
+
+    Args:
+        result: a :class:`~gripwalk.results.SimulationResult` (its ``scenario`` dict;
+            a file saved so far holds its files absolute, an older one as typed).
+        source: the result's file, named in the error (None: "result").
+        **moved: the new place of a file that moved since the run, by its field
+            (``urdf=``, ``legs=``, ``terrain=``; None: where the result says).
+
+    Raises:
+        ResultFileError: a file the scenario names is not there (the one line names
+            the file, what it is, and what to do: put it back, or give its new place
+            with the flag of :data:`FILE_WORDS`).
+        ConfigurationError: ``moved`` names a field that is not a file, or the
+            scenario is not valid.
+    """
+    from gripwalk.scenario import absolute_paths
+
+    unknown = sorted(set(moved) - set(PATH_FIELDS))
+    if unknown:
+        raise ConfigurationError(
+            f"moved files must be among {', '.join(PATH_FIELDS)}, got {', '.join(unknown)}"
+        )
+    values = dict(result.scenario)
+    values.update({name: str(path) for name, path in moved.items() if path is not None})
+    values = absolute_paths(values)
+    where = "result" if source is None else f"result file {source}"
+    for name in PATH_FIELDS:
+        path = values.get(name)
+        if isinstance(path, str) and not Path(path).is_file():
+            what, flag = FILE_WORDS[name]
+            stored = result.scenario.get(name)
+            older = (
+                f" (stored as {stored!r} by an older gripwalk: taken in the working directory)"
+                if moved.get(name) is None and not os.path.isabs(os.path.expanduser(stored))
+                else " (moved or deleted since the run)"
+            )
+            raise ResultFileError(
+                f"{where}: its {what} {path} is missing{older}; "
+                f"put it back there, or give its new place with {flag} FILE"
+            )
+    return Scenario.from_dict(values, source=f"{where}'s scenario")
 
 
 def make_terrain(scenario: Scenario) -> Terrain:

@@ -2,7 +2,10 @@
 
 - ``gripwalk view [SCENARIO] [scenario flags]``: simulate and stream the run live
   to the viewer, paced by ``--realtime`` (1: real time, 0: as fast as it runs).
-- ``gripwalk view result.npz``: replay a result file.
+- ``gripwalk view result.npz``: replay a result file, from any folder (it holds its
+  robot's and terrain's files absolute); a file that moved since the run is given
+  its new place with ``--urdf``, ``--legs`` or ``--terrain``, and a missing one is
+  one line naming it.
 - ``--html out.html``: write one standalone HTML file that plays the run's
   animation offline (no server is started).
 
@@ -28,6 +31,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     for action in parser._actions:
         if action.dest == "scenario":
             action.help = "a result file (.npz) to replay, or a scenario as for `simulate`"
+        elif action.dest in ("urdf", "legs", "terrain"):
+            action.help = (action.help or "") + "; with a result file: its new place, if it moved"
     add_viewer_arguments(parser)
     parser.add_argument(
         "--html", default=None, metavar="FILE", help="write a standalone HTML file and exit"
@@ -70,8 +75,11 @@ def run(args: argparse.Namespace) -> int:
         )
     if replaying:  # a bad result file is reported before the outputs are
         from gripwalk.results import SimulationResult
+        from gripwalk.world import result_scenario
 
         result = SimulationResult.load(source)
+        moved = {name: getattr(args, name) for name in ("urdf", "legs", "terrain")}
+        scenario = result_scenario(result, source, **moved)
     else:
         from gripwalk.commands.options import scenario_from_args
 
@@ -83,7 +91,14 @@ def run(args: argparse.Namespace) -> int:
 
     def export(result, robot=None):
         def write(path):
-            live.export_html(result, path, fps=args.fps, force_scale=args.force_scale, robot=robot)
+            live.export_html(
+                result,
+                path,
+                fps=args.fps,
+                force_scale=args.force_scale,
+                robot=robot,
+                scenario=scenario,
+            )
 
         return written(write, html, "--html", "standalone HTML")
 
@@ -91,9 +106,9 @@ def run(args: argparse.Namespace) -> int:
         if html is not None:
             print(export(result))
             return 0
-        viewer = mv.Viewer(live.load_result_robot(result), force_scale=args.force_scale)
+        viewer = mv.Viewer(live.load_result_robot(result, scenario), force_scale=args.force_scale)
         _announce(viewer, args)
-        live.replay(result, realtime=args.realtime, fps=args.fps, viewer=viewer)
+        live.replay(result, realtime=args.realtime, fps=args.fps, viewer=viewer, scenario=scenario)
         print(f"replayed {Path(source).name}: {result.time[-1]:.3f} s simulated")
         _hold(viewer, args.hold)
         return 0

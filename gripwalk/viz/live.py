@@ -15,6 +15,7 @@ from gripwalk.robot import Robot
 from gripwalk.viz.meshcat_viewer import FORCE_SCALE, FPS, Viewer
 from gripwalk.viz.pacing import check_realtime
 from gripwalk.world import make_robot as load_scenario_robot
+from gripwalk.world import result_scenario
 from gripwalk.world import scene as scene_for_scenario
 
 __all__ = [
@@ -77,12 +78,16 @@ def simulate_live(
     return result, viewer
 
 
-def load_result_robot(result) -> Robot:
-    """The robot a result was simulated with (from the scenario it carries)."""
-    from gripwalk.scenario import Scenario
+def load_result_robot(result, scenario=None) -> Robot:
+    """The robot a result was simulated with: of ``scenario`` if given (the result's,
+    its moved files found: :func:`~gripwalk.world.result_scenario`), else of the
+    scenario the result carries.
 
-    scenario = Scenario.from_dict(dict(result.scenario), source="result scenario")
-    return load_scenario_robot(scenario)
+    Raises:
+        ResultFileError: a file the result's scenario names is missing (one line
+            naming it and what to do).
+    """
+    return load_scenario_robot(result_scenario(result) if scenario is None else scenario)
 
 
 def export_html(
@@ -91,13 +96,18 @@ def export_html(
     fps: float = FPS,
     force_scale: float = FORCE_SCALE,
     robot: Robot | None = None,
+    scenario=None,
 ) -> Path:
     """Write a result as one standalone HTML file that plays its animation offline.
 
-    No server is started. Returns the path written.
+    No server is started. ``robot`` and ``scenario``: the result's, if already loaded
+    (:func:`load_result_robot`, :func:`~gripwalk.world.result_scenario`). Returns the
+    path written.
     """
-    viewer = Viewer(robot or load_result_robot(result), server=False, force_scale=force_scale)
-    viewer.show_result(result)
+    scenario = result_scenario(result) if scenario is None else scenario
+    robot = robot or load_result_robot(result, scenario)
+    viewer = Viewer(robot, server=False, force_scale=force_scale)
+    viewer.show_result(result, scenario)
     viewer.set_animation(result, fps=fps)
     return viewer.export_html(path)
 
@@ -109,11 +119,16 @@ def replay(
     viewer: Viewer | None = None,
     open: bool = False,
     animation: bool = True,
+    scenario=None,
 ) -> Viewer:
     """Play a result back in a live viewer (started if not given), paced at ``realtime``;
-    with ``animation``, the page also gets the animation to scrub afterwards."""
-    viewer = viewer if viewer is not None else Viewer(load_result_robot(result), open=open)
-    viewer.show_result(result)
+    with ``animation``, the page also gets the animation to scrub afterwards.
+    ``scenario``: the result's, if already found (:func:`~gripwalk.world.result_scenario`).
+    """
+    scenario = result_scenario(result) if scenario is None else scenario
+    if viewer is None:
+        viewer = Viewer(load_result_robot(result, scenario), open=open)
+    viewer.show_result(result, scenario)
     viewer.play(result, realtime=realtime, fps=fps)
     if animation:
         viewer.set_animation(result, fps=fps, play=False)

@@ -675,11 +675,13 @@ class Viewer:
         :class:`~gripwalk.viz.pacing.LiveCallback`)."""
         return LiveCallback(self, plan, realtime, scenario=scenario, gripper=gripper)
 
-    def show_result(self, result) -> None:
-        """Terrain, plan and goal of a result's scenario, its base path and last frame."""
-        from gripwalk.scenario import Scenario
+    def show_result(self, result, scenario=None) -> None:
+        """Terrain, plan and goal of a result's scenario (``scenario`` if given: the
+        result's with its moved files, :func:`~gripwalk.world.result_scenario`), its
+        base path and last frame."""
+        from gripwalk.world import result_scenario
 
-        scenario = Scenario.from_dict(dict(result.scenario), source="result scenario")
+        scenario = result_scenario(result) if scenario is None else scenario
         self.show_scenario(scenario)
         self.show_trail(result.base_position)
         self.show_result_frame(result, -1)
