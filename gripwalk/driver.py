@@ -41,7 +41,16 @@ import pinocchio as pin
 from gripwalk.bodies import BodyTouch
 from gripwalk.contact import FootContacts, GripperState
 from gripwalk.errors import PartError, SimulationDivergedError
-from gripwalk.results import ARRAY_FIELDS, MARGIN_FIELDS, Event, SimulationResult, force_norms
+from gripwalk.results import (
+    ARRAY_FIELDS,
+    MARGIN_FIELDS,
+    MIN_HOLDING,
+    Event,
+    SimulationResult,
+    force_norms,
+    grippers_holding,
+    reaches_goal,
+)
 from gripwalk.robot import N_LEGS, Robot
 from gripwalk.scenario import absolute_paths
 from gripwalk.stability import margin_series
@@ -559,6 +568,7 @@ def _result(r: Run, stepper, steps: int) -> SimulationResult:
     arrays.update(_margins(r, arrays, stepper))
     q = np.nan_to_num(r.q)
     distance = float(q[0] - r.start_x)
+    holding = grippers_holding(arrays["gripper_state"])  # at the end of the run
     summary = {
         "mean_force": r.stats.sum / max(steps, 1),
         "max_force": r.stats.max.copy(),
@@ -573,7 +583,12 @@ def _result(r: Run, stepper, steps: int) -> SimulationResult:
         "simulated_time": steps * r.dt,
         "distance": distance,
         "goal": float(sc.goal),
-        "goal_reached": bool(not r.floating and distance >= sc.goal - sc.goal_tolerance),
+        "goal_reached": reaches_goal(
+            distance,
+            float(sc.goal),
+            sc.goal_tolerance,
+            r.floating or (holding is not None and holding < MIN_HOLDING),
+        ),
         "dt": r.dt,
     }
     events = sorted(r.events, key=lambda event: event.time)

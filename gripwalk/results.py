@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from gripwalk.contact import GripperState
 from gripwalk.errors import ResultFileError
 
 FORMAT = "gripwalk-result"
@@ -62,6 +63,31 @@ ARRAY_FIELDS = (
 )
 #: The arrays computed from the others (the stability margins of the logged samples).
 MARGIN_FIELDS = ("tumble_margin", "acceleration_margin", "weakest_edge")
+
+
+#: The fewest grippers that hold the robot: with fewer, it pivots on one gripper or
+#: floats free (and its stability margins are -inf, :mod:`gripwalk.stability`).
+MIN_HOLDING = 2
+#: The :class:`~gripwalk.contact.GripperState` value of a gripper that holds.
+_ATTACHED = int(GripperState.ATTACHED)
+
+
+def grippers_holding(gripper_state: np.ndarray) -> int | None:
+    """How many grippers hold at the last logged sample of ``gripper_state`` (N, 4)
+    (:class:`~gripwalk.contact.GripperState` values): the end of the run; None
+    without a sample."""
+    states = np.asarray(gripper_state)
+    if states.ndim != 2 or states.shape[0] == 0:
+        return None
+    return int(np.count_nonzero(states[-1] == _ATTACHED))
+
+
+def reaches_goal(distance: float, goal: float, tolerance: float, floating: bool) -> bool:
+    """Whether a run reached its goal: the robot did not float and the distance walked
+    is within the goal's tolerance on both sides, ``|distance - goal| <= tolerance``
+    (all in [m]): a run that walks past the goal by more than the tolerance overshot
+    it, one that stops short of it by more missed it."""
+    return bool(not floating and abs(distance - goal) <= tolerance)
 
 
 def force_norms(forces: np.ndarray) -> np.ndarray:
@@ -208,20 +234,24 @@ class SimulationResult:
           missed) and no later touch-down grasped again, so it ended the run
           holding nothing.
 
-        And for the run: goal_reached, floating (at some time no gripper held the
-        robot, from floating_time on), floating_time, left_terrain (the base left the
-        terrain's extent, which ended the run), max_depth, max_depth_time,
-        max_depth_part (how deep [m] any part of the robot, a gripper or a body, went
-        below the rock at any step, when, and which part: NaN and "?" in files written
-        before it was recorded), body_contacts (the "body_contact" events),
-        min_acceleration_margin, min_acceleration_time, weakest_edge,
-        min_tumble_margin, min_tumble_time (the smallest stability margins over the
-        logged samples, when, and the acceleration margin's weakest edge there; -inf
-        once fewer than two grippers hold), distance, goal,
-        simulated_time, collisions, name, and what the statistics and the arrays
-        count: steps (the simulation steps the force statistics cover, of dt
-        seconds) and logged_samples (the rows of the arrays, one every
-        ``scenario.log_interval``).
+        And for the run: grippers_holding (how many hold at the end of the run, the
+        last logged sample; None without one), floating (at some time no gripper
+        held the robot, or fewer than :data:`MIN_HOLDING` hold at the end),
+        floating_time (from when: the "floating" event's time, else the first sample
+        of the last stretch with fewer than two holding), goal_reached (the robot
+        does not float and ``|distance - goal| <= goal_tolerance``:
+        :func:`reaches_goal`), left_terrain (the base left the terrain's extent,
+        which ended the run), max_depth, max_depth_time, max_depth_part (how deep [m]
+        any part of the robot, a gripper or a body, went below the rock at any step,
+        when, and which part: NaN and "?" in files written before it was recorded),
+        body_contacts (the "body_contact" events), min_acceleration_margin,
+        min_acceleration_time, weakest_edge, min_tumble_margin, min_tumble_time (the
+        smallest stability margins over the logged samples, when, and the
+        acceleration margin's weakest edge there; -inf once fewer than two grippers
+        hold), distance, goal, simulated_time, collisions, name, and what the
+        statistics and the arrays count: steps (the simulation steps the force
+        statistics cover, of dt seconds) and logged_samples (the rows of the arrays,
+        one every ``scenario.log_interval``).
         """
         detach_time: list[float | None] = [None] * 4
         detach_force: list[float | None] = [None] * 4
@@ -242,7 +272,14 @@ class SimulationResult:
                     miss_time[k], miss_distance[k] = event.time, miss_distance_of(event)
             elif event.kind == "touchdown":
                 lost[k] = False
-        floating = self.events_of("floating")
+        floating_time = self._floating_time()
+        floating = floating_time is not None
+        distance, goal = float(self.stats["distance"]), float(self.stats["goal"])
+        tolerance = self.scenario.get("goal_tolerance")
+        if isinstance(tolerance, (int, float)):
+            goal_reached = reaches_goal(distance, goal, float(tolerance), floating)
+        else:  # a scenario without it (not written by gripwalk): the run's own verdict
+            goal_reached = bool(self.stats["goal_reached"]) and not floating
         return {
             "name": self.scenario.get("name", ""),
             "mean_force": [float(x) for x in self.stats["mean_force"]],
@@ -256,11 +293,12 @@ class SimulationResult:
             "detached": [t is not None for t in detach_time],
             "detach_time": detach_time,
             "detach_force": [None if f is None else float(f) for f in detach_force],
-            "goal_reached": bool(self.stats["goal_reached"]),
-            "floating": bool(floating),
-            "floating_time": floating[0].time if floating else None,
-            "distance": float(self.stats["distance"]),
-            "goal": float(self.stats["goal"]),
+            "goal_reached": goal_reached,
+            "floating": floating,
+            "floating_time": floating_time,
+            "grippers_holding": grippers_holding(self.gripper_state),
+            "distance": distance,
+            "goal": goal,
             "simulated_time": float(self.stats["simulated_time"]),
             "collisions": len(self.events_of("collision")),
             "left_terrain": bool(self.events_of("left_terrain")),
@@ -276,6 +314,21 @@ class SimulationResult:
             "steps": int(self.stats.get("steps", 0)),
             "logged_samples": len(self.time),
         }
+
+    def _floating_time(self) -> float | None:
+        """Since when the robot floats: the "floating" event's time (no gripper held
+        it), else, with fewer than :data:`MIN_HOLDING` grippers holding at the end,
+        the first logged sample of the last stretch with fewer than that; None when
+        it is held."""
+        event = self.events_of("floating")
+        if event:
+            return event[0].time
+        holding = grippers_holding(self.gripper_state)
+        if holding is None or holding >= MIN_HOLDING:
+            return None
+        counts = np.count_nonzero(np.asarray(self.gripper_state) == _ATTACHED, axis=1)
+        held = np.flatnonzero(counts >= MIN_HOLDING)
+        return float(self.time[held[-1] + 1] if held.size else self.time[0])
 
     def _smallest_margins(self) -> dict[str, Any]:
         """The smallest margins over the logged samples, when, and the weakest edge."""
@@ -307,15 +360,7 @@ class SimulationResult:
                 f"   {s['max_force_time'][k]:8.4f}   {s['max_grip_use'][k]:7.3f}"
                 f"   {_grip_text(s, k)}"
             )
-        lines.append(
-            f"distance {s['distance'] * 100:.2f} cm of goal {s['goal'] * 100:.2f} cm: "
-            f"goal {'reached' if s['goal_reached'] else 'NOT reached'}; "
-            + (
-                f"FLOATING from t = {s['floating_time']:.4f} s"
-                if s["floating"]
-                else "robot held by its grippers"
-            )
-        )
+        lines.append(_goal_text(s, self.scenario.get("goal_tolerance")) + "; " + _held_text(s))
         for event in self.events_of("left_terrain"):
             lines.append(f"LEFT THE TERRAIN at t = {event.time:.4f} s: {event.detail}")
         if s["max_depth"] > 0.0:
@@ -460,6 +505,33 @@ def _counted(s: dict[str, Any], scenario: dict[str, Any]) -> str:
         f"forces over all {s['steps']} steps{step}; the result's arrays are logged {every} "
         f"({s['logged_samples']} samples), so a peak between two samples is only in this table"
     )
+
+
+def _goal_text(s: dict[str, Any], tolerance: Any) -> str:
+    """The summary's verdict on the goal: reached only within its tolerance on both
+    sides (:func:`reaches_goal`), else missed or overshot, by how much."""
+    distance, goal = s["distance"], s["goal"]
+    walked = f"walked {distance * 1e3:.1f} mm of {goal * 1e3:.1f} mm" + (
+        f", tolerance {tolerance * 1e3:g} mm" if isinstance(tolerance, (int, float)) else ""
+    )
+    if s["goal_reached"]:
+        return f"goal reached ({walked})"
+    if isinstance(tolerance, (int, float)) and abs(distance - goal) <= tolerance:
+        return f"goal NOT reached: the robot floats ({walked})"
+    if distance > goal:
+        return f"overshot the goal by {(distance - goal) * 1e3:.1f} mm ({walked})"
+    return f"goal missed by {(goal - distance) * 1e3:.1f} mm ({walked})"
+
+
+def _held_text(s: dict[str, Any]) -> str:
+    """The summary's verdict on the grip: held only with at least :data:`MIN_HOLDING`
+    grippers holding at the end of the run, else floating, and how many hold."""
+    holding = s["grippers_holding"]
+    count = "" if holding is None else f"{holding} of 4 grippers hold{'s' if holding == 1 else ''}"
+    if not s["floating"]:
+        return "robot held by its grippers" + (f" ({count} at the end)" if count else "")
+    since = f" from t = {s['floating_time']:.4f} s"
+    return f"FLOATING{since}" + (f": {count} at the end" if count else "")
 
 
 def _margin_text(s: dict[str, Any]) -> str:

@@ -111,6 +111,7 @@ def test_summary_tells_detached_missed_and_never_grasped_again_apart():
         Event(1.5, "touchdown", 3),  # a regrasp: gripper 3 holds again
         Event(2.0, "miss", 2, None, "gripper 0.0400 m from its foothold: the second miss"),
     ]
+    result.gripper_state[-1] = [2, 2, 1, 1]  # at the end: 3 (grasped again) and 4 hold
     s = result.summary()
     assert s["detached"] == [True, False, False, False]
     assert s["detach_time"] == [0.5, None, None, None]
@@ -119,7 +120,8 @@ def test_summary_tells_detached_missed_and_never_grasped_again_apart():
     assert s["miss_time"] == [None, 0.75, 1.0, None]  # the first miss
     assert s["miss_distance"] == [None, 0.0299, 0.0150, None]
     assert s["never_grasped_again"] == [True, True, False, False]
-    assert s["floating"] is False  # no "floating" event: floating keeps its meaning
+    assert s["floating"] is False  # no "floating" event, and two grippers hold at the end
+    assert s["grippers_holding"] == 2
     lines = result.format_summary().splitlines()
     assert lines[1].endswith("   grip")
     assert lines[2].endswith("detached at 0.5000 s (|F| = 6.500 N); never grasped again")
