@@ -84,6 +84,20 @@ def test_view_replays_a_moved_result_from_another_folder(moved, tmp_path):
     assert (tmp_path / "page.html").stat().st_size > 0
 
 
+def test_plot_draws_a_moved_result_from_another_folder(moved, tmp_path):
+    """``gripwalk plot`` reads no robot file: it draws a moved result, even with the
+    robot's files gone."""
+    root, result_file = moved
+    hidden = tmp_path / "hidden"
+    shutil.move(root / "robot", hidden)
+    try:
+        out = run_cli("plot", str(result_file), "-o", "run.png", cwd=tmp_path)
+    finally:
+        shutil.move(hidden, root / "robot")
+    assert out.returncode == 0, out.stderr
+    assert (tmp_path / "run.png").stat().st_size > 0
+
+
 def test_a_missing_file_stops_the_replay_with_one_line(moved, tmp_path):
     root, result_file = moved
     mapping = root / "robot" / "mapping.toml"
