@@ -488,6 +488,7 @@ def test_auto_falls_back_to_python_where_the_kernel_cannot_run(kernel, robot):
             robot=SimpleNamespace(gripper_frame_ids=frames),
             gripper=make_gripper(scenario),
             controller=make_controller(scenario),
+            body_contact=None,
         )
 
     scenario = Scenario.paper_comparison_1()
