@@ -86,16 +86,23 @@ class Sizing:
 
 
 def srdf_path(urdf: str | Path) -> Path | None:
-    """The SRDF beside a URDF: ``<stem>.srdf`` in its folder or in ``../srdf/`` (as
-    example-robot-data lays them out), or None."""
+    """The SRDF beside a URDF, in its folder or in ``../srdf/`` (as example-robot-data
+    lays them out): ``<stem>.srdf``, else the one whose name begins the URDF's
+    (``solo.srdf`` for ``solo12.urdf``, ``hyq.srdf`` for ``hyq_no_sensors.urdf``), the
+    longest such; or None."""
     urdf = Path(urdf)
-    for candidate in (
-        urdf.with_suffix(".srdf"),
-        urdf.parent.parent / "srdf" / f"{urdf.stem}.srdf",
-    ):
-        if candidate.is_file():
-            return candidate
-    return None
+    folders = (urdf.parent, urdf.parent.parent / "srdf")
+    for folder in folders:
+        if (folder / f"{urdf.stem}.srdf").is_file():
+            return folder / f"{urdf.stem}.srdf"
+    found = [
+        path
+        for folder in folders
+        if folder.is_dir()
+        for path in sorted(folder.glob("*.srdf"))
+        if urdf.stem.startswith(path.stem)
+    ]
+    return max(found, key=lambda path: len(path.stem)) if found else None
 
 
 def srdf_standing(robot: Robot, srdf: Path) -> tuple[np.ndarray, str] | None:
@@ -113,6 +120,16 @@ def srdf_standing(robot: Robot, srdf: Path) -> tuple[np.ndarray, str] | None:
         if q is not None and np.shape(q) == (model.nq,) and np.isfinite(q).all():
             return np.array(q, dtype=float), name
     return None
+
+
+def _seed_from(robot: Robot, q: np.ndarray) -> None:
+    """Seed each leg's numeric IK that has no seed of its mapping's with the leg's
+    angles at ``q`` (an SRDF's standing posture: its knee branch)."""
+    specs = {spec.number: spec for spec in robot.mapping.legs} if robot.mapping else {}
+    for leg in robot.legs:
+        spec = specs.get(leg.number)
+        if hasattr(leg.ik, "seed") and (spec is None or spec.seed is None):
+            leg.ik.seed = np.array(q[leg.q_index], dtype=float)
 
 
 def stance_from_configuration(robot: Robot, q: np.ndarray) -> NominalStance:
@@ -195,20 +212,9 @@ def size_robot(robot: Robot) -> Sizing:
     urdf = Path(robot.urdf_path)
     if mapping is not None and mapping.has_stance:
         stance, stance_source = mapping.stance, mapping.source
+        standing_q = _stance_q(robot, stance)
     else:
-        stance, stance_source = None, ""
-        srdf = srdf_path(urdf)
-        standing = srdf_standing(robot, srdf) if srdf is not None else None
-        if standing is not None:
-            stance = stance_from_configuration(robot, standing[0])
-            stance_source = f"srdf {srdf.name}, reference configuration {standing[1]!r}"
-        else:
-            stance = geometric_stance(robot)
-            stance_source = (
-                f"leg geometry (feet under the hips, each leg's second joint {KNEE_REACH:.0%} "
-                f"of its reach from its foot)"
-            )
-    standing_q = _stance_q(robot, stance)
+        stance, standing_q, stance_source = _own_stance(robot, urdf)
     inertia = leg_inertia(robot, standing_q)
     if mapping is not None and mapping.kp is not None:
         kp, kd = mapping.kp, mapping.kd
@@ -220,6 +226,31 @@ def size_robot(robot: Robot) -> Sizing:
             f"{BANDWIDTH_HZ:g} Hz, damping ratio {DAMPING_RATIO:g}"
         )
     return Sizing(stance, stance_source, float(kp), float(kd), gains_source, inertia)
+
+
+def _own_stance(robot: Robot, urdf: Path) -> tuple[NominalStance, np.ndarray, str]:
+    """The stance of the robot's SRDF, else of its legs' geometry (module doc), its
+    configuration and its source; an SRDF posture that the legs' IK cannot stand on
+    (beyond the joints' limits) gives way to the geometry."""
+    from gripwalk.errors import UnreachableTargetError
+
+    srdf = srdf_path(urdf)
+    standing = srdf_standing(robot, srdf) if srdf is not None else None
+    if standing is not None:
+        _seed_from(robot, standing[0])
+        stance = stance_from_configuration(robot, standing[0])
+        try:
+            q = _stance_q(robot, stance)
+        except UnreachableTargetError:
+            pass
+        else:
+            return stance, q, f"srdf {srdf.name}, reference configuration {standing[1]!r}"
+    stance = geometric_stance(robot)
+    source = (
+        f"leg geometry (feet under the hips, each leg's second joint {KNEE_REACH:.0%} of its "
+        f"reach from its foot)"
+    )
+    return stance, _stance_q(robot, stance), source
 
 
 def _stance_q(robot: Robot, stance: NominalStance) -> np.ndarray:

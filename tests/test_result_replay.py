@@ -179,7 +179,8 @@ def test_an_old_file_with_relative_paths_still_loads(tmp_path, monkeypatch):
 def test_a_version_1_file_reloads_its_robot(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     result = gw.SimulationResult.load(DATA / "result_v1.npz")
-    assert result_scenario(result) == Scenario.paper_comparison_1("linear")
+    # (a version 1 file keeps the gains it ran with; the presets leave them to the robot)
+    assert result_scenario(result) == Scenario.paper_comparison_1("linear").replace(kp=3.0, kd=0.02)
     assert load_result_robot(result).urdf_path == URDF
 
 
