@@ -4,7 +4,9 @@
 kinematic tree, its stance and gains derived: :mod:`gripwalk.sizing`), one cycle of
 the paper's crawl gait under the paper's microgravity with the paper's gripper, and
 the same under the Moon's gravity with the spine gripper and its physical ground.
-A row: the grips that held to the end, floating or not, the goal reached, the peak
+On a 2 m x 2 m terrain of the preset's roughness and grid spacing (the larger robots
+need more than the preset's 1.2 m). A row: the grips that held to the end, floating
+or not, the goal reached, the peak
 grip use, the CPU time per step and its ratio to the paper robot's (target: at most
 1.5x), and the stance's and gains' sources.
 """
@@ -49,7 +51,11 @@ def walk(urdf: Path | None, gravity: str) -> dict:
     gripper and its ground): the row of the table, or the one line that refused it."""
     import gripwalk as gw
 
-    scenario = gw.Scenario.paper_comparison_2(period=2.0, cycles=1)
+    # (on a terrain of 2 m x 2 m: the larger robots' stances need more than the
+    # preset's 1.2 m)
+    scenario = gw.Scenario.paper_comparison_2(period=2.0, cycles=1).replace(
+        terrain_size=(2.0, 2.0), terrain_resolution=213
+    )
     if urdf is not None:
         scenario = scenario.replace(urdf=str(urdf))
     if gravity == "moon":
