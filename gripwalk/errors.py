@@ -72,6 +72,19 @@ class PartError(SimulationDivergedError):
         self.exception = exception
 
 
+def read_text(path, source: str, error: type[GripwalkError]) -> str:
+    """The UTF-8 text of the file at ``path``; else ``error`` with one line:
+    ``<source>: no such file`` or ``<source>: cannot be read (why)``."""
+    from pathlib import Path
+
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise error(f"{source}: no such file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise error(f"{source}: cannot be read ({exc})") from None
+
+
 def describe_part(part: object, method: str) -> str:
     """A part's method as a message names it: ``FrictionGripper.grip_force``."""
     return f"{type(part).__name__}.{method}"

@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gripwalk.errors import ModelError
+from gripwalk.errors import ModelError, read_text
 from gripwalk.legs import LEG_LABELS, N_LEGS, LegMapping, LegSpec
 
 #: URDF joint types that move a leg (each one degree of freedom).
@@ -98,13 +98,7 @@ def find_legs(urdf: str | Path) -> LegMapping:
             was found and what is allowed).
     """
     path = Path(urdf)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ModelError(f"robot description {path}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ModelError(f"robot description {path}: cannot be read ({exc})") from None
-    return _found(str(path), text)
+    return _found(str(path), read_text(path, f"robot description {path}", ModelError))
 
 
 @functools.lru_cache(maxsize=16)

@@ -48,7 +48,7 @@ from typing import Any
 
 import numpy as np
 
-from gripwalk.errors import ModelError
+from gripwalk.errors import ModelError, read_text
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -205,15 +205,8 @@ def read_legs_file(path: str | Path) -> LegMapping:
         ModelError: missing or unreadable file, bad TOML, or a bad key (the
             message names the file and the key).
     """
-    file = Path(path)
-    source = f"leg mapping {file}"
-    try:
-        text = file.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ModelError(f"{source}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ModelError(f"{source}: cannot be read ({exc})") from None
-    return parse_legs(text, source)
+    source = f"leg mapping {Path(path)}"
+    return parse_legs(read_text(path, source, ModelError), source)
 
 
 def parse_legs(text: str, source: str = "leg mapping") -> LegMapping:

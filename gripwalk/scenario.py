@@ -39,6 +39,7 @@ from gripwalk.errors import (
     check_integer,
     check_number,
     check_optional_number,
+    read_text,
     require,
 )
 from gripwalk.gait import CrawlGait
@@ -512,12 +513,9 @@ class Scenario:
     def from_toml(cls, path: str | Path) -> Scenario:
         """Read a scenario from a TOML file (keys are the field names)."""
         file = Path(path)
+        text = read_text(file, f"scenario file {file}", ConfigurationError)
         try:
-            values = tomllib.loads(file.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise ConfigurationError(f"scenario file {file}: no such file") from None
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ConfigurationError(f"scenario file {file}: cannot be read ({exc})") from None
+            values = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise ConfigurationError(f"scenario file {file}: not valid TOML ({exc})") from None
         except (ValueError, RecursionError) as exc:  # a huge integer, arrays nested too deep

@@ -33,20 +33,11 @@ erd = pytest.importorskip("example_robot_data")
 
 #: Go1's legs in gripwalk's order (1 left-front, 2 left-rear, 3 right-rear, 4
 #: right-front), with no [stance] and no [gains]: the robot's own are derived.
-GO1_LEGS = """\
-[[leg]]
-joints = ["FL_hip_joint", "FL_thigh_joint", "FL_calf_joint"]
-gripper = "FL_foot"
-[[leg]]
-joints = ["RL_hip_joint", "RL_thigh_joint", "RL_calf_joint"]
-gripper = "RL_foot"
-[[leg]]
-joints = ["RR_hip_joint", "RR_thigh_joint", "RR_calf_joint"]
-gripper = "RR_foot"
-[[leg]]
-joints = ["FR_hip_joint", "FR_thigh_joint", "FR_calf_joint"]
-gripper = "FR_foot"
-"""
+GO1_LEGS = "\n".join(
+    f'[[leg]]\njoints = ["{p}_hip_joint", "{p}_thigh_joint", "{p}_calf_joint"]\n'
+    f'gripper = "{p}_foot"'
+    for p in ("FL", "RL", "RR", "FR")
+)
 
 
 def go1_urdf() -> Path:
