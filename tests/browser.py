@@ -73,7 +73,11 @@ def screenshot(
     """Render ``url`` in headless Chromium (fresh profile) and write a PNG screenshot."""
     out = Path(out)
     out.unlink(missing_ok=True)
-    with tempfile.TemporaryDirectory(prefix="gripwalk-chromium-") as profile:
+    # (Chromium's helper processes may still write to the profile as it exits: the
+    # folder goes when they are done, not as a failure of the test)
+    with tempfile.TemporaryDirectory(
+        prefix="gripwalk-chromium-", ignore_cleanup_errors=True
+    ) as profile:
         args = [
             chromium,
             *FLAGS,
