@@ -32,6 +32,7 @@ import numpy as np
 from gripwalk.robot import N_LEGS, Robot, load_robot
 from gripwalk.scenario import Scenario
 from gripwalk.simulation import make_terrain, plan_walk
+from gripwalk.world import gains_of
 
 
 def _pin_to_mj_qpos(q: np.ndarray) -> np.ndarray:
@@ -75,11 +76,12 @@ def build_model(scenario: Scenario, robot: Robot, q0: np.ndarray):
         tendon.wrap_site(f"anchor_{leg.number}")
 
     joint_names = [name for leg in robot.legs for name in leg.joint_names]
+    kp, kd = gains_of(scenario, robot)  # the scenario's, or the robot's
     for name in joint_names:
         actuator = spec.add_actuator(
             name=f"{name}_act", target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT
         )
-        actuator.set_to_position(kp=scenario.kp, kv=scenario.kd)
+        actuator.set_to_position(kp=kp, kv=kd)
     model = spec.compile()
     data = mujoco.MjData(model)
 
@@ -98,7 +100,8 @@ def controls(scenario: Scenario, robot: Robot, n_steps: int, plan) -> np.ndarray
     times = np.arange(n_steps) * scenario.dt
     times = np.minimum(times, plan.duration)
     phi, rate = plan.joint_targets(robot, times)
-    return phi + (scenario.kd / scenario.kp) * rate if scenario.kp > 0 else phi
+    kp, kd = gains_of(scenario, robot)
+    return phi + (kd / kp) * rate if kp > 0 else phi
 
 
 def setup(scenario: Scenario | None = None, n_steps: int | None = None):

@@ -66,7 +66,7 @@ from gripwalk.driver import COLLISION_DEPTH
 from gripwalk.robot import Robot
 from gripwalk.scenario import Scenario
 from gripwalk.terrain import Terrain
-from gripwalk.world import plan_walk
+from gripwalk.world import gains_of, plan_walk
 
 SWING, ATTACHED, DETACHED = 0, 1, 2
 
@@ -442,9 +442,8 @@ def replay(result, scenario: Scenario, robot: Robot, terrain: Terrain) -> Replay
     times = np.arange(steps) * dt
     phi_des, rate_des = plan.joint_targets(robot, times)
     out.phi_des, out.rate_des = phi_des, rate_des
-    torques = scenario.kp * (phi_des - result.q[:steps, jq]) + scenario.kd * (
-        rate_des - result.v[:steps, jv]
-    )
+    kp, kd = gains_of(scenario, robot)  # the scenario's, or the robot's (None)
+    torques = kp * (phi_des - result.q[:steps, jq]) + kd * (rate_des - result.v[:steps, jv])
     if scenario.torque_limit is not None:
         out.clipped = int(np.sum(np.abs(torques) > scenario.torque_limit))
         torques = np.clip(torques, -scenario.torque_limit, scenario.torque_limit)
@@ -565,11 +564,15 @@ def check_run(case: str, result, scenario: Scenario, robot: Robot, terrain: Terr
             assert said and float(said[1]) == pytest.approx(depth, abs=5.1e-5), (case, e, depth)
     # the summary, from the events
     summary = result.summary()
+    # floating: no gripper holds at some point, or fewer than two hold at the end
+    holding = int(np.sum(out.states[-1] == ATTACHED)) if len(out.states) else 4
+    floats = floats or holding < 2
     assert summary["floating"] is floats, case
     detached = {g for _, kind, g in out.events if kind == "detach"}
     assert summary["detached"] == [g in detached for g in (1, 2, 3, 4)], case
+    # reached: within the goal's tolerance on both sides
     assert summary["goal_reached"] is (
-        not floats and distance >= scenario.goal - scenario.goal_tolerance
+        not floats and abs(distance - scenario.goal) <= scenario.goal_tolerance
     ), case
     return out
 

@@ -20,6 +20,7 @@ from bench_scaling import cycles_scaling, memory_peak  # noqa: E402
 from bench_step import floor_cost, gripwalk_cost  # noqa: E402
 
 from gripwalk.scenario import Scenario  # noqa: E402
+from gripwalk.world import make_controller  # noqa: E402
 
 #: About 500 steps: one 1 s cycle at the largest time step, no settling.
 TINY = Scenario.paper_comparison_1().replace(period=1.0, cycles=1, dt=2e-3, settle_time=0.0)
@@ -76,7 +77,7 @@ def test_mujoco_model_matches_the_urdf():
     sites = [data.site(f"gripper_{i}_site").xpos for i in range(1, 5)]
     np.testing.assert_allclose(sites, robot.gripper_positions(q0), atol=1e-9)
     assert joints == [name for leg in robot.legs for name in leg.joint_names]
-    assert model.actuator_gainprm[0, 0] == TINY.kp
+    assert model.actuator_gainprm[0, 0] == make_controller(TINY).kp
     mujoco.mj_step(model, data)
     assert np.isfinite(data.qacc).all()
 

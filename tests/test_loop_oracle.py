@@ -22,6 +22,7 @@ from oracle import ATTACHED, DETACHED, Replay, check_run
 from gripwalk.errors import GripwalkWarning
 from gripwalk.scenario import Scenario
 from gripwalk.simulation import make_gait, make_terrain, simulate
+from gripwalk.world import gains_of
 
 EVERY_STEP = {"log_interval": 0.0}
 T1 = Scenario.paper_comparison_2(period=1.0).replace(**EVERY_STEP)
@@ -287,7 +288,8 @@ def test_the_oracle_agrees(case, backend, robot):
     # a stance the PD gains cannot hold (Earth gravity, kp = 3) is announced, and a ground
     # softer than rock (the paper's K_s under Earth gravity); nothing else warns
     earth = np.linalg.norm(scenario.gravity) > 5.0
-    sags, sinks = earth and scenario.kp < 5.8, earth and scenario.ground_stiffness is None
+    kp = gains_of(scenario, robot)[0]
+    sags, sinks = earth and kp < 5.8, earth and scenario.ground_stiffness is None
     messages = [str(w.message) for w in caught]
     assert [m for m in messages if "sagging" in m] == messages[: int(sags)], case
     assert len([m for m in messages if "sinks" in m]) == int(sinks), case

@@ -26,6 +26,7 @@ from gripwalk.robot import load_robot
 from gripwalk.scenario import Scenario
 from gripwalk.simulation import make_terrain, simulate
 from gripwalk.terrain import Terrain
+from gripwalk.world import make_controller
 
 #: Tolerances of native against python (rounding differences only).
 Q_ATOL = 1e-10
@@ -342,7 +343,8 @@ def test_kernel_stops_at_the_first_step_over_the_holding_force(kernel, robot):
 
     def run(holding, divergence=1e6, held=held):
         qq, vv = q.copy(), v.copy()
-        gains = (K, D, scenario.kp, scenario.kd, 0.0, dt, holding**2, divergence)
+        pd = make_controller(scenario)
+        gains = (K, D, pd.kp, pd.kd, 0.0, dt, holding**2, divergence)
         done = model.run(n, qq, vv, phi, rate, jq, jv, anchor, held, gains, out, gaps, com)
         return (*done, qq, vv)
 

@@ -392,7 +392,10 @@ def test_a_version_1_file_still_loads():
             assert bits_equal(getattr(loaded, name), archive[name]), name
     assert loaded.backend == "python"
     assert loaded.summary()["detached"] == [False, False, True, False]
-    assert loaded.scenario == Scenario.paper_comparison_1("linear").to_dict()
+    # (it keeps the gains it ran with; the presets leave them to the robot now)
+    assert (
+        loaded.scenario == Scenario.paper_comparison_1("linear").replace(kp=3.0, kd=0.02).to_dict()
+    )
 
 
 def test_a_file_of_a_newer_format_version_is_refused(tmp_path, saved):

@@ -15,6 +15,7 @@ from gripwalk.contact import GripperState
 from gripwalk.results import ARRAY_FIELDS, SimulationResult
 from gripwalk.scenario import MAX_TIME_STEP, Scenario
 from gripwalk.simulation import make_gait, make_terrain, simulate
+from gripwalk.world import make_controller
 
 # max |base_position - base_position_desired| over a Comparison I run, as a 3-D
 # distance: measured 0.97 mm (spline) and 0.90 mm (linear); 3 mm leaves a margin.
@@ -358,7 +359,7 @@ def test_a_stance_the_pd_gains_cannot_hold_is_announced(robot):
     with pytest.warns(GripwalkWarning, match=r"sagging 0\.09\d rad at leg\d_joint2 .*raise kp"):
         world = build_world(earth, robot)
     sag, _, torque = stance_sag(world)
-    assert sag == pytest.approx(abs(torque) / earth.kp) and sag > SAG_LIMIT
+    assert sag == pytest.approx(abs(torque) / make_controller(earth).kp) and sag > SAG_LIMIT
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # the Moon, a stiffer PD, the paper's gravity: silent
         moon = build_world(earth.replace(gravity="moon"), robot)

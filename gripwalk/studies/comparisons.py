@@ -546,6 +546,9 @@ def report_markdown(
     runs = list(runs) if runs is not None else paper_runs()
     first = runs[0].scenario
     robot_mass, damping, armature = _robot_figures(first)
+    from gripwalk.world import make_controller
+
+    pd = make_controller(first)  # the gains: the scenario's, or its robot's
     lines = [
         "# gripwalk against the paper: Comparisons I and II",
         "",
@@ -559,7 +562,7 @@ def report_markdown(
         f"{100 * first.terrain_roughness:g} cm, Hurst exponent {first.terrain_hurst:g}",
         f"- gravity {first.gravity[2]:g} m/s^2; K_s = {first.stiffness:g} N/m, "
         f"D_s = {first.damping:g} N s/m; holding force {first.holding_force:g} N "
-        f"(rule: {first.detachment}); k_p = {first.kp:g}, k_d = {first.kd:g}",
+        f"(rule: {first.detachment}); k_p = {pd.kp:g}, k_d = {pd.kd:g}",
         f'- anchor rule: "{first.anchor}": '
         f"{ANCHOR_RULE_TEXT.get(first.anchor, 'see gripwalk.contact')}",
         "- ground contact: "
