@@ -83,6 +83,7 @@ import umsgpack
 
 from gripwalk.contact import GripperState
 from gripwalk.errors import ModelError
+from gripwalk.kinematics import frame_id
 from gripwalk.robot import N_LEGS, Robot, mesh_package_dirs
 from gripwalk.stability import Margins
 from gripwalk.viz.pacing import LiveCallback, Pacer, check_realtime, frame_indices
@@ -313,7 +314,9 @@ class Viewer:
         )
         self.visualizer.initViewer(viewer=self.vis)
         self.visualizer.loadViewerModel(rootNodeName="robot")
-        self._gripper_frames = [self.model.getFrameId(leg.gripper_frame) for leg in robot.legs]
+        # (by kinematics.frame_id: a name that a joint's frame shares, as ANYmal C's, is
+        # the link's)
+        self._gripper_frames = [frame_id(self.model, leg.gripper_frame) for leg in robot.legs]
         self._visual_paths = [
             self.visualizer.getViewerNodeName(obj, pin.GeometryType.VISUAL)
             for obj in self.visual_model.geometryObjects
