@@ -35,10 +35,12 @@ the same damping ratio): Go1 on the Moon gets kp = 330 N m/rad.
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -74,7 +76,8 @@ class Sizing:
         stance_source: where it came from ("leg mapping ...", "srdf ...", "leg geometry").
         kp, kd: the PD gains [N m/rad], [N m s/rad].
         gains_source: where they came from.
-        inertia: the largest joint inertia of the legs at the stance [kg m^2].
+        robot: the robot sized (for :attr:`inertia`, the legs' largest joint inertia
+            at the stance [kg m^2]).
     """
 
     stance: NominalStance
@@ -82,7 +85,13 @@ class Sizing:
     kp: float
     kd: float
     gains_source: str
-    inertia: float
+    robot: Any = field(repr=False, compare=False, default=None)
+
+    @cached_property
+    def inertia(self) -> float:
+        """The legs' largest joint inertia at the stance [kg m^2], computed when first
+        asked for (a robot whose leg file gives its gains needs none to load)."""
+        return leg_inertia(self.robot, _stance_q(self.robot, self.stance))
 
 
 def srdf_path(urdf: str | Path) -> Path | None:
@@ -212,20 +221,18 @@ def size_robot(robot: Robot) -> Sizing:
     urdf = Path(robot.urdf_path)
     if mapping is not None and mapping.has_stance:
         stance, stance_source = mapping.stance, mapping.source
-        standing_q = _stance_q(robot, stance)
     else:
-        stance, standing_q, stance_source = _own_stance(robot, urdf)
-    inertia = leg_inertia(robot, standing_q)
+        stance, _, stance_source = _own_stance(robot, urdf)
     if mapping is not None and mapping.kp is not None:
-        kp, kd = mapping.kp, mapping.kd
-        gains_source = mapping.source
-    else:
-        kp, kd = rule_gains(inertia)
-        gains_source = (
-            f"rule: the legs' largest joint inertia {inertia:.3g} kg m^2 closed-loop at "
-            f"{BANDWIDTH_HZ:g} Hz, damping ratio {DAMPING_RATIO:g}"
-        )
-    return Sizing(stance, stance_source, float(kp), float(kd), gains_source, inertia)
+        return Sizing(stance, stance_source, mapping.kp, mapping.kd, mapping.source, robot)
+    sizing = Sizing(stance, stance_source, 0.0, 0.0, "", robot)
+    inertia = sizing.inertia
+    kp, kd = rule_gains(inertia)
+    source = (
+        f"rule: the legs' largest joint inertia {inertia:.3g} kg m^2 closed-loop at "
+        f"{BANDWIDTH_HZ:g} Hz, damping ratio {DAMPING_RATIO:g}"
+    )
+    return dataclasses.replace(sizing, kp=float(kp), kd=float(kd), gains_source=source)
 
 
 def _own_stance(robot: Robot, urdf: Path) -> tuple[NominalStance, np.ndarray, str]:
