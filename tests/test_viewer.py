@@ -19,7 +19,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import umsgpack
-from browser import classify, load_rgb, require_chromium, screenshot
+from browser import classify, live_screenshot, load_rgb, require_chromium, screenshot
 
 from gripwalk.cli import main
 from gripwalk.contact import GripperState
@@ -528,17 +528,17 @@ def assert_robot_on_terrain(pixels, where: str) -> None:
 
 
 def live_shot(chromium: str, url: str, out: Path):
-    """The live page's screenshot, classified. The page gets its scene over a websocket
-    in real time, which Chromium's virtual time budget does not wait for: on a loaded
-    machine the first screenshot can come before the scene (a close-up of the robot,
-    no terrain), so it is taken again with a longer budget, up to three times, until
-    the terrain is drawn; the callers then check the last one."""
-    for budget in (3000, 6000, 12000):
-        shot = screenshot(chromium, url, out, budget_ms=budget)
-        pixels = classify(load_rgb(shot), mv.BACKGROUND)
-        print(f"screenshot {shot} ({budget} ms): {pixels}")
-        if pixels.terrain_fraction > 0.15:
-            break
+    """The live page's screenshot, classified. The page gets its scene over a websocket,
+    so it is captured on the clock (:func:`browser.live_screenshot`) until the terrain
+    is drawn (the first captures come before the scene: a close-up of the robot), for
+    up to a minute on a loaded machine; the callers then check the last capture."""
+
+    def drawn(png: Path) -> bool:
+        return classify(load_rgb(png), mv.BACKGROUND).terrain_fraction > 0.15
+
+    shot = live_screenshot(chromium, url, out, until=drawn)
+    pixels = classify(load_rgb(shot), mv.BACKGROUND)
+    print(f"screenshot {shot}: {pixels}")
     return pixels
 
 
