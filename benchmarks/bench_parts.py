@@ -10,11 +10,17 @@ machine's speed comes in two levels about 1.5x apart from one run to the next; t
 least is each case's undisturbed cost, and the ratios compare like with like).
 
 A Python part's cost is split three ways: the built-in native cost, the part's own
-Python time (its method timed alone, on arrays of the run's shapes, as many calls as
-the run makes), and what is left, the engine's share per call (the C callback, the
-trampoline, the checks). Targets: the copy and the wrapped PD at most 3x the
-built-in cost, every Python part's engine share at most 2 us a call, a compiled part
-at most 1.3x, the quintic swing at most 1.1x the spline.
+Python time, and what is left, the engine's share per call (taking the GIL, the
+argument tuple, the copy of the result). The part's own time is given twice: its
+method timed alone in a warm loop on arrays of the run's shapes ("alone"), and the
+time the kernel measured inside the method during the run ("in run",
+``result.stats["part_time"]``), which is longer: in the run the method meets caches
+the compiled step has just filled with its own data. The engine's share is what is
+left after the in-run time (the run's per-step cost less the built-in cost less the
+in-run time of the same run, the least over the repetitions). Targets: the copy and
+the wrapped PD at most 3x the built-in cost, every Python part's engine share at
+most 2 us a call, a compiled part at most 1.3x, the quintic swing at most 1.1x the
+spline.
 """
 
 from __future__ import annotations
@@ -120,6 +126,9 @@ def parts_costs(repeats: int = 9, scenario: Scenario | None = None) -> dict:
     for sc, parts, _ in cases.values():  # warm-up: numba compiles, caches fill
         simulate(sc, robot=robot, terrain=terrain, backend="native", **parts())
     own: dict[str, list[float]] = {name: [] for name, case in cases.items() if case[2]}
+    # the run's cost per step less the time inside the part's method, per repetition
+    rest: dict[str, list[float]] = {name: [] for name in own}
+    in_run: dict[str, list[float]] = {name: [] for name in own}
     for _ in range(max(1, repeats)):
         for name, (sc, parts, timed) in cases.items():
             made = parts()
@@ -131,6 +140,11 @@ def parts_costs(repeats: int = 9, scenario: Scenario | None = None) -> dict:
             runs[name].append(cpu / steps[name] * 1e6)
             if timed is not None:  # in the same round: the machine at the same speed
                 own[name].append(own_time_us(*timed, robot))
+                inside = result.stats["part_time"]
+                seconds = sum(t["seconds"] for t in inside.values())
+                calls = sum(t["calls"] for t in inside.values())
+                in_run[name].append(seconds / calls * 1e6)
+                rest[name].append(runs[name][-1] - seconds / steps[name] * 1e6)
     built_in = min(runs["built-in"])
     spline = built_in
     out = {"scenario": scenario.name, "built_in_us": built_in, "rows": []}
@@ -144,11 +158,13 @@ def parts_costs(repeats: int = 9, scenario: Scenario | None = None) -> dict:
             "backend": backends[name],
             "runs": runs[name],
             "own_us": None,
+            "own_in_run_us": None,
             "engine_us": None,
         }
         if timed is not None:
             row["own_us"] = min(own[name])
-            row["engine_us"] = us - built_in - row["own_us"]  # one call a step
+            row["own_in_run_us"] = min(in_run[name])
+            row["engine_us"] = min(rest[name]) - built_in  # one call a step
         if name == "built-in":
             row["target"], row["met"] = "-", None
         elif "compiled" in name:
@@ -219,12 +235,12 @@ def print_parts(out: dict) -> None:
     print()
     print(
         f"  parts of one's own in the kernel's loop ({out['scenario']}, 1 cycle, "
-        f"built-in {out['built_in_us']:.2f} us/step; own = the part's method alone, "
-        f"engine = the rest, per call)"
+        f"built-in {out['built_in_us']:.2f} us/step; own = the part's method alone "
+        f"and inside the run, engine = the rest, per call)"
     )
     print(
         f"  {'case':<34} {'us/step':>8} {'ratio':>7} {'target':>7} {'verdict':<8} "
-        f"{'own us':>7} {'engine us':>9} {'(<= 2 us)':<8}"
+        f"{'own us':>7} {'in run':>7} {'engine us':>9} {'(<= 2 us)':<8}"
     )
 
     def verdict(ok) -> str:
@@ -232,10 +248,11 @@ def print_parts(out: dict) -> None:
 
     for row in out["rows"]:
         own = "-" if row["own_us"] is None else f"{row['own_us']:.2f}"
+        inside = "-" if row["own_in_run_us"] is None else f"{row['own_in_run_us']:.2f}"
         engine = "-" if row["engine_us"] is None else f"{row['engine_us']:.2f}"
         print(
             f"  {row['case']:<34} {row['us_per_step']:>8.2f} {row['ratio']:>6.2f}x "
-            f"{row['target']:>7} {verdict(row['met']):<8} {own:>7} {engine:>9} "
+            f"{row['target']:>7} {verdict(row['met']):<8} {own:>7} {inside:>7} {engine:>9} "
             f"{verdict(row.get('engine_met'))}"
         )
 

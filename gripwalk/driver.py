@@ -629,6 +629,9 @@ def _result(r: Run, stepper, steps: int) -> SimulationResult:
         ),
         "dt": r.dt,
     }
+    timed = getattr(stepper, "part_times", None)
+    if timed is not None and (times := timed()):
+        summary["part_time"] = times
     events = sorted(r.events, key=lambda event: event.time)
     return SimulationResult(
         scenario=absolute_paths(sc.to_dict()),

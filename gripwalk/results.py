@@ -154,7 +154,10 @@ class SimulationResult:
         stats: per-step statistics (mean_force, max_force, max_force_time,
             max_grip_use, max_grip_use_time, grip_use_direction, max_depth,
             max_depth_time, max_depth_part, steps, simulated_time, distance, goal,
-            goal_reached, dt); :meth:`summary` reads them.
+            goal_reached, dt); :meth:`summary` reads them. A native run with Python
+            parts of one's own also has ``part_time``: each part's method ("gripper
+            StiffeningSpring.grip_force") with its ``calls`` and the ``seconds`` on
+            the clock spent inside it, the part's own share of the run's time.
         backend: the stepper that ran: "python" or "native" (None in a file written
             before it was recorded).
     """

@@ -186,6 +186,7 @@ def test_the_parts_rows_run_each_part_in_the_kernel(kernel, capsys):
         assert row["steps"] == 500
     for name in ("copy of Eq. (2)", "stiffening spring", "wrapped PD + damping"):
         _positive_finite(rows[name]["own_us"], name)
+        _positive_finite(rows[name]["own_in_run_us"], name)
         assert math.isfinite(rows[name]["engine_us"])
     assert rows["built-in"]["ratio"] == 1.0 and rows["built-in"]["met"] is None
     print_parts(out)

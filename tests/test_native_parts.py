@@ -10,6 +10,7 @@ part as often.
 
 from __future__ import annotations
 
+import time
 import warnings
 from dataclasses import dataclass, field, fields
 
@@ -24,6 +25,7 @@ from gripwalk.contact import ContactModel, ground_force
 from gripwalk.control import PDController
 from gripwalk.errors import ConfigurationError, GripwalkWarning, PartError
 from gripwalk.own_parts import CopyOfEq2, DampedPD, StiffeningSpring
+from gripwalk.results import SimulationResult
 from gripwalk.scenario import Scenario
 from gripwalk.simulation import make_terrain, simulate
 from gripwalk.world import make_controller, make_gripper
@@ -170,6 +172,43 @@ def test_a_stateful_controller_is_called_once_a_step_at_the_steps_times(kernel, 
     assert len(nat.times) == len(python.times) == runs["native"].stats["steps"]
     assert nat.times == python.times
     assert nat.times[:3] == [0.0, scenario.dt, 2 * scenario.dt]
+
+
+@dataclass(frozen=True)
+class Slow(ContactModel):
+    """Eq. (2), taking at least ``wait`` seconds on the clock a call."""
+
+    wait: float = 50e-6
+
+    def grip_force(self, position_world, velocity_world, anchor_world):
+        until = time.perf_counter() + self.wait
+        while time.perf_counter() < until:
+            pass
+        return super().grip_force(position_world, velocity_world, anchor_world)
+
+
+def test_the_run_says_how_long_each_python_part_took(kernel, robot, tmp_path):
+    scenario = FAST.replace(settle_time=0.0, cycles=1, period=0.5)
+    pd = make_controller(scenario)
+    start = time.perf_counter()
+    run = simulate(
+        scenario,
+        robot=robot,
+        backend="native",
+        gripper=gripper_like(Slow, scenario),
+        controller=DampedPD(pd, 0.01),
+    )
+    wall = time.perf_counter() - start
+    steps = run.stats["steps"]
+    timed = run.stats["part_time"]
+    assert set(timed) == {"gripper Slow.grip_force", "controller DampedPD.torques"}
+    assert {t["calls"] for t in timed.values()} == {steps}  # each once a step
+    grip = timed["gripper Slow.grip_force"]["seconds"]
+    # at least the law's own wait a call; less than the whole run's time on the clock
+    assert steps * Slow.wait <= grip < wall
+    assert 0 < timed["controller DampedPD.torques"]["seconds"] < wall - grip
+    assert SimulationResult.load(run.save(tmp_path / "slow.npz")).stats["part_time"] == timed
+    assert "part_time" not in simulate(scenario, robot=robot, backend="native").stats
 
 
 @dataclass(frozen=True)

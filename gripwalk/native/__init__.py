@@ -369,6 +369,8 @@ def _declare(lib: ctypes.CDLL) -> None:
         lib.gw_py_part.argtypes += [ctypes.c_void_p] * 3
         lib.gw_py_part_free.restype = None
         lib.gw_py_part_free.argtypes = [ctypes.c_void_p]
+        lib.gw_py_part_time.restype = None
+        lib.gw_py_part_time.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
     lib.gw_part_failure.restype = None
     lib.gw_part_failure.argtypes = [ctypes.c_void_p, _I, _I, _I]
     lib.gw_run.restype = c_int

@@ -149,18 +149,29 @@ class PartCalls:
         self.angles_desired = np.zeros(n_act)
         self.rates_desired = np.zeros(n_act)
         self._keep: list = []  # compiled parts' contexts, alive for the run
+        # the Python methods' contexts (name, context), whose calls pycall.cpp times
+        self._timed: list[tuple[str, int]] = []
         grip = breaks_fn = torques_fn = None
         grip_ctx = breaks_ctx = torques_ctx = None
         if force is not None:
-            self.names.append(f"gripper {describe_part(gripper, force)}")
-            grip, grip_ctx = self._function(gripper, force, "grip", self._grip_call)
+            grip, grip_ctx = self._function(
+                f"gripper {describe_part(gripper, force)}", gripper, force, "grip", self._grip_call
+            )
         if breaks:
-            self.names.append(f"gripper {describe_part(gripper, 'breaks')}")
-            breaks_fn, breaks_ctx = self._function(gripper, "breaks", "breaks", self._breaks_call)
+            breaks_fn, breaks_ctx = self._function(
+                f"gripper {describe_part(gripper, 'breaks')}",
+                gripper,
+                "breaks",
+                "breaks",
+                self._breaks_call,
+            )
         if torques:
-            self.names.append(f"controller {describe_part(controller, 'torques')}")
             torques_fn, torques_ctx = self._function(
-                controller, "torques", "torques", self._torques_call
+                f"controller {describe_part(controller, 'torques')}",
+                controller,
+                "torques",
+                "torques",
+                self._torques_call,
             )
         touch = run.touch
         self.law = touch.law if touch is not None and touch.own else None
@@ -188,8 +199,13 @@ class PartCalls:
             }
             self.body["depth"] = np.zeros(rows)
             self.body["sticking"] = np.zeros(rows, dtype=np.bool_)
-            self.names.append(f"body contact {describe_part(self.law, 'forces')}")
-            law = self._function(self.law, "forces", "bodies", self._bodies_call)
+            law = self._function(
+                f"body contact {describe_part(self.law, 'forces')}",
+                self.law,
+                "forces",
+                "bodies",
+                self._bodies_call,
+            )
             kernel.set_body_law(law, self.body)
 
     @property
@@ -197,7 +213,20 @@ class PartCalls:
         """Whether any part of one's own is called from the loop."""
         return bool(self.names)
 
-    def _function(self, part, method: str, slot: str, call):
+    def times(self) -> dict[str, dict[str, float]]:
+        """Each Python method's calls so far and the seconds on the clock spent inside
+        it (pycall.cpp times the method's call alone: not the GIL, the arguments or the
+        copy of its result, which are the engine's), by name ("gripper
+        StiffeningSpring.grip_force"); compiled parts are not timed."""
+        out = {}
+        lib = self.kernel._lib
+        got = np.zeros(2)
+        for name, context in self._timed:
+            lib.gw_py_part_time(context, got.ctypes.data)
+            out[name] = {"calls": int(got[0]), "seconds": float(got[1])}
+        return out
+
+    def _function(self, name: str, part, method: str, slot: str, call):
         """The C function (its address) and context of ``part.method`` at the kernel's
         ``slot`` ("grip", "breaks", "torques"): its compiled one where it has one
         (:mod:`gripwalk.compiled`; of the signature of GRIP_FUNCTION, BREAKS_FUNCTION
@@ -205,14 +234,18 @@ class PartCalls:
         ``call(part, method)`` says: the arguments (None where made anew or the time),
         their makers (None, or a function making that argument for each call), the
         time's slot (or -1), the output array, what to call after it is written (or
-        None) and, for a controller, the arrays of the step's targets."""
+        None) and, for a controller, the arrays of the step's targets. ``name`` (the
+        part's kind and its method) goes to :attr:`names`."""
+        self.names.append(name)
         compiled = getattr(type(part), method, None)
         native = getattr(compiled, "native", None)
         if native is not None:
             address, context = native(part)
             self._keep.append(context)
             return address, context.ctypes.data if context is not None else None
-        return self._python_call(getattr(part, method), slot, *call(part, method))
+        function, context = self._python_call(getattr(part, method), slot, *call(part, method))
+        self._timed.append((name, context))
+        return function, context
 
     def _python_call(self, method, slot, args, makers, time_slot, out, after, targets, second=None):
         lib = self.kernel._lib

@@ -13,7 +13,9 @@
 // its arrays go as their first rows, and it returns two arrays (the forces and the
 // anchors). An exception is kept in the part's `errors` list and
 // the call returns 1, which stops the run (step.cpp's stop 4). No Python frame of
-// gripwalk's own runs between the kernel and the method.
+// gripwalk's own runs between the kernel and the method. Each context counts its calls
+// and the time on the clock spent inside the method (gw_py_part_time): the part's own
+// share of the run, told apart from the engine's.
 //
 // Only the stable ABI of CPython 3.11 (Py_LIMITED_API), so that a kernel in a shared
 // cache serves any Python from 3.11 on. Built without Python's headers (Python.h not
@@ -27,6 +29,7 @@
 #endif
 #endif
 
+#include <chrono>
 #include <cstring>
 
 #define GW_API extern "C" __attribute__((visibility("default")))
@@ -55,6 +58,8 @@ struct PyPart {
   PyObject* after = nullptr;    // after() once the output is written
   PyObject* errors = nullptr;
   double* targets[2] = {nullptr, nullptr};  // the step's angles and rates wanted
+  double seconds = 0.0;  // on the clock inside the method, over the calls so far
+  long long calls = 0;
 };
 
 // Keep the exception raised (normalised, with its traceback) in the part's errors.
@@ -97,7 +102,7 @@ bool copy_pair(const PyPart& p, PyObject* result, Py_ssize_t rows) {
          copy_fast(p, PyTuple_GetItem(result, 1), p.second, rows);
 }
 
-int call(const PyPart& p, double t, int count) {
+int call(PyPart& p, double t, int count) {
   PyGILState_STATE gil = PyGILState_Ensure();
   const Py_ssize_t rows = p.rows ? count : p.shape[0];
   const Py_ssize_t n = PyTuple_Size(p.fixed);
@@ -121,7 +126,13 @@ int call(const PyPart& p, double t, int count) {
     else
       PyTuple_SetItem(args, i, item);  // steals item
   }
-  PyObject* result = code == 0 ? PyObject_Call(p.method, args, nullptr) : nullptr;
+  PyObject* result = nullptr;
+  if (code == 0) {
+    const auto start = std::chrono::steady_clock::now();
+    result = PyObject_Call(p.method, args, nullptr);
+    p.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    ++p.calls;
+  }
   Py_XDECREF(args);
   if (code == 0 && result == nullptr) code = keep_exception(p);
   const bool copied = result != nullptr && (p.second != nullptr ? copy_pair(p, result, rows)
@@ -199,6 +210,14 @@ GW_API void* gw_py_part(PyObject* method, PyObject* fixed, PyObject* makers, int
   }
   PyGILState_Release(gil);
   return p;
+}
+
+// The calls of a Python part's method so far and the seconds on the clock spent in them
+// (out[0] calls, out[1] seconds).
+GW_API void gw_py_part_time(void* context, double* out) {
+  const PyPart* p = static_cast<const PyPart*>(context);
+  out[0] = static_cast<double>(p->calls);
+  out[1] = p->seconds;
 }
 
 GW_API void gw_py_part_free(void* context) {

@@ -150,6 +150,11 @@ class NativeStepper:
         the kernel does not take (the driver then asks margin_series)."""
         return margin_series(com, grippers, grasping, mass, gravity, holding_force, acceleration)
 
+    def part_times(self) -> dict[str, dict[str, float]]:
+        """The Python parts' calls and seconds spent inside their methods
+        (:meth:`PartCalls.times`; empty without a Python part)."""
+        return {} if self.parts is None else self.parts.times()
+
     def record(self) -> dict[str, np.ndarray]:
         """The statistics of the steps so far (the driver's ``_Stats.fold`` takes them):
         per gripper ``force_sum``, ``force_max``, ``force_step``, ``use_max``,
