@@ -4,6 +4,7 @@ and runs the native backend with no further command (the kernel compiles on firs
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -133,9 +134,13 @@ def _fresh_venv(root: Path) -> Path:
 
 
 def test_installed_wheel_runs_native_out_of_the_box(wheel, tmp_path, kernel):
-    """``pip install`` of the wheel in a fresh venv, an empty kernel cache: the first
-    run compiles the kernel (saying so in one line) and runs native, the next one
-    loads it without a word; ``gripwalk info`` names the backend."""
+    """``pip install`` of the wheel in a fresh venv, a kernel cache of its own: the
+    installed copy asks for the kernel this source tree builds (its sources are the
+    tree's, byte for byte: the cache key hashes every source and header), loads it and
+    runs native without a word; ``gripwalk info`` names the backend. (The cache is
+    given the session's kernel under that name rather than compiling it a second time:
+    the compile itself is the session's, and its one line is checked in
+    ``test_the_first_use_compiles_once_saying_so_in_one_line``.)"""
     python = _fresh_venv(tmp_path)
     # nothing of the source tree on the path (its gripwalk.egg-info would count as installed)
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "CXX")}
@@ -149,25 +154,25 @@ def test_installed_wheel_runs_native_out_of_the_box(wheel, tmp_path, kernel):
         cwd=tmp_path,
         env=env,
     )
-    runs = [
-        subprocess.run(
-            [str(python), "-c", SHORT_RUN],
-            cwd=tmp_path,
-            env=env,
-            capture_output=True,
-            text=True,
-            timeout=600,
-        )
-        for _ in range(2)
-    ]
-    for out in runs:
-        assert out.returncode == 0, out.stderr
-        assert "backend native" in out.stdout, (out.stdout, out.stderr)
-        assert str(tmp_path / "venv") in out.stdout  # the installed copy ran
-    said = [line for line in runs[0].stderr.splitlines() if "compiling the native kernel" in line]
-    assert len(said) == 1, runs[0].stderr
-    assert str(tmp_path / "cache") in said[0]
-    assert "compiling" not in runs[1].stderr and "Python loop" not in runs[1].stderr
+    asked = subprocess.run(
+        [str(python), "-c", "from gripwalk import native; print(native.library_path())"],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.strip()
+    assert Path(asked).parent == tmp_path / "cache"
+    assert Path(asked).name == kernel.path.name  # the same sources, Pinocchio, compiler
+    (tmp_path / "cache").mkdir()
+    shutil.copy2(kernel.path, asked)
+    out = subprocess.run(
+        [str(python), "-c", SHORT_RUN], cwd=tmp_path, env=env, capture_output=True, text=True
+    )
+    assert out.returncode == 0, out.stderr
+    assert "backend native" in out.stdout, (out.stdout, out.stderr)
+    assert str(tmp_path / "venv") in out.stdout  # the installed copy ran
+    assert "compiling" not in out.stderr and "Python loop" not in out.stderr
     assert len(list((tmp_path / "cache").glob("native-*.so"))) == 1
     info = subprocess.run(
         [str(python.parent / "gripwalk"), "info"],
@@ -178,3 +183,30 @@ def test_installed_wheel_runs_native_out_of_the_box(wheel, tmp_path, kernel):
     )
     assert info.returncode == 0, info.stderr
     assert "backend      native" in info.stdout, info.stdout
+
+
+def test_the_first_use_compiles_once_saying_so_in_one_line(kernel, tmp_path, monkeypatch, capsys):
+    """An empty cache: the first ``ensure`` compiles (here: the build copies the
+    session's kernel, which the session compiled with the same command) under the
+    cache's file lock, saying so in one line naming the folder; the next loads it
+    without a word."""
+    from gripwalk import native
+
+    monkeypatch.setenv("GRIPWALK_NATIVE_CACHE", str(tmp_path / "cache"))
+    monkeypatch.delenv("GRIPWALK_NATIVE_BUILD", raising=False)
+    built = []
+
+    def build(force=False, verbose=False):
+        path = native.library_path()
+        assert (path.parent / f".{path.name}.lock").is_file()  # under the lock
+        shutil.copy2(kernel.path, path)
+        built.append(path)
+
+    monkeypatch.setattr(native, "build", build)
+    native.ensure()
+    said = capsys.readouterr().err.splitlines()
+    assert built == [tmp_path / "cache" / kernel.path.name]
+    assert len(said) == 1 and "compiling the native kernel once" in said[0], said
+    assert str(tmp_path / "cache") in said[0]
+    native.ensure()
+    assert capsys.readouterr().err == "" and len(built) == 1
