@@ -278,7 +278,19 @@ def backend(request) -> str:
     return request.param
 
 
-@pytest.mark.parametrize("case", list(CASES))
+#: Cases whose Python-stepper run tests/test_native.py::test_native_matches_python holds
+#: to the kernel's run of the same scenario to rounding (states, forces, events): the
+#: oracle checks them on the kernel alone (the Python stepper's copy would take minutes
+#: to check the same numbers again).
+NATIVE_ONLY = ("comparison_1_spline", "comparison_1_linear", "comparison_2_T2", "comparison_2_T1")
+BOTH = [(case, backend) for case in CASES for backend in ("python", "native")]
+
+
+@pytest.mark.parametrize(
+    ("case", "backend"),
+    [(c, b) for c, b in BOTH if not (b == "python" and c in NATIVE_ONLY)],
+    indirect=["backend"],
+)
 def test_the_oracle_agrees(case, backend, robot):
     scenario, expect = CASES[case]
     robot, terrain = robot, make_terrain(scenario)

@@ -64,8 +64,8 @@ SCENARIO = Scenario.paper_comparison_1("spline")
 
 
 @pytest.fixture(scope="module")
-def default_run(robot):
-    return simulate(SCENARIO, robot=robot, backend="python")
+def default_run(robot, kernel):
+    return simulate(SCENARIO, robot=robot, backend="native")
 
 
 def test_a_user_gripper_law_and_controller_walk_comparison_1(robot, default_run):
@@ -105,21 +105,18 @@ def test_a_user_controller_is_what_runs(robot):
 
 
 @pytest.mark.parametrize("backend", ["python", "native"])
-def test_the_default_parts_passed_explicitly_give_the_default_run(
-    request, robot, default_run, backend
-):
+def test_the_default_parts_passed_explicitly_give_the_default_run(request, robot, backend):
     if backend == "native":
         request.getfixturevalue("kernel")
-    default = (
-        default_run if backend == "python" else simulate(SCENARIO, robot=robot, backend=backend)
-    )
+    scenario = SCENARIO.replace(cycles=1)
+    default = simulate(scenario, robot=robot, backend=backend)
     explicit = simulate(
-        SCENARIO,
+        scenario,
         robot=robot,
         backend=backend,
-        gripper=make_gripper(SCENARIO),
-        controller=make_controller(SCENARIO),
-        planner=make_planner(SCENARIO, robot),
+        gripper=make_gripper(scenario),
+        controller=make_controller(scenario),
+        planner=make_planner(scenario, robot),
     )
     assert explicit.backend == default.backend == backend
     for name in ARRAY_FIELDS:

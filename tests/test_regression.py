@@ -4,7 +4,12 @@
 (every logged sample), the per-step statistics and the events, and the
 reproduction's six numbers and five outcomes, as the code stood when it was
 written. Both backends must give the same numbers to 1e-9 relative and the same
-events. A change that means to change the numbers rewrites the file on purpose::
+events: the native kernel's runs are held to the saved numbers here, and the Python
+stepper's runs of the same four scenarios are held to the kernel's, to rounding, by
+``tests/test_native.py::test_native_matches_python`` (its first four cases), so the
+Python stepper keeps the saved numbers too without two minutes more of its steps
+here. (``--write`` writes them from the Python stepper, the reference.) A change
+that means to change the numbers rewrites the file on purpose::
 
     python tests/test_regression.py --write
 
@@ -76,16 +81,9 @@ def load(path: Path = SAVED) -> tuple[dict[str, np.ndarray], dict]:
     return arrays, meta
 
 
-@pytest.fixture(params=["python", "native"])
-def backend(request) -> str:
-    if request.param == "native":
-        request.getfixturevalue("kernel")
-    return request.param
-
-
-def test_the_paper_runs_keep_every_number(backend, robot):
+def test_the_paper_runs_keep_every_number(kernel, robot):
     arrays, meta = load()
-    now = run_all(backend, robot=robot)
+    now = run_all("native", robot=robot)
     for key in ("comparison_1_spline", "comparison_1_linear", "comparison_2_T2", "comparison_2_T1"):
         for name in ("time", "gripper_force", "mean_force", "max_force", "distance"):
             np.testing.assert_allclose(
