@@ -384,7 +384,7 @@ def _warn_python_fallback(reason: str) -> None:
     import warnings
 
     warnings.warn(
-        f"{reason}: backend 'auto' runs the Python stepper, about 50x slower",
+        f"{reason}: backend 'auto' runs the Python stepper, about 80x slower",
         GripwalkWarning,
         stacklevel=5,
     )

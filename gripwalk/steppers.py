@@ -19,8 +19,9 @@ bookkeeping. Two steppers share this interface:
   Runge-Kutta-Munthe-Kaas 4; a joint the kernel lacks; no C++ compiler), with a
   warning that names the reason. The tests hold the engine to it to rounding
   (``tests/test_native.py``, ``tests/test_native_parts.py``), and the loop oracle
-  (``tests/oracle.py``) recomputes every step of both. It is not tuned for speed
-  (about 300 us a step on the paper's runs, some 50x the engine).
+  (``tests/oracle.py``) recomputes every step of both. It is the reference, not
+  tuned for speed: about 660 us a step on Comparison I with the bodies' contact
+  (8 us on the kernel, some 80x; measured 2026-12-24).
 
 A stepper may also take over parts of the driver's bookkeeping, each optional (the
 driver does it where the stepper does not), each held equal to the driver's by

@@ -309,7 +309,7 @@ def test_auto_says_once_why_it_runs_the_python_stepper(kernel, robot, monkeypatc
     assert first.backend == second.backend == "python"
     assert said == [
         "the native kernel runs the 'euler' integrator only, got integrator 'rk4': backend "
-        "'auto' runs the Python stepper, about 50x slower"
+        "'auto' runs the Python stepper, about 80x slower"
     ]
 
 
@@ -365,7 +365,7 @@ def test_without_pythons_headers_a_python_part_runs_on_the_python_stepper(
     said = [str(w.message) for w in caught if issubclass(w.category, GripwalkWarning)]
     assert result.backend == "python"
     assert len(said) == 1 and "cannot call the Python part CopyOfEq2.grip_force" in said[0]
-    assert "Python.h" in said[0] and "50x slower" in said[0]
+    assert "Python.h" in said[0] and "80x slower" in said[0]
     with pytest.raises(ConfigurationError, match=r"backend 'native' cannot call the Python part"):
         simulate(scenario, robot=robot, backend="native", gripper=gripper_like(CopyOfEq2, scenario))
     assert simulate(scenario, robot=robot).backend == "native"  # the built-in parts
