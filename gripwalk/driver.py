@@ -46,6 +46,7 @@ from gripwalk.errors import (
     GripwalkWarning,
     PartError,
     SimulationDivergedError,
+    UnreachableTargetError,
 )
 from gripwalk.results import (
     ARRAY_FIELDS,
@@ -61,7 +62,7 @@ from gripwalk.robot import N_LEGS, Robot
 from gripwalk.scenario import absolute_paths
 from gripwalk.stability import margin_series
 from gripwalk.steppers import PART_FAILED, gripper_forces
-from gripwalk.world import World
+from gripwalk.world import REACH_ADVICE, World
 
 #: Joint targets are planned this many steps at a time.
 PLAN_BLOCK = 4096
@@ -326,7 +327,10 @@ def _targets(r: Run, k: int, stepper=None) -> tuple[np.ndarray, np.ndarray]:
     if targets is not None:
         return targets
     times = (k + np.arange(rows)) * r.dt
-    angles, rates = r.plan.joint_targets(r.world.robot, times)
+    try:
+        angles, rates = r.plan.joint_targets(r.world.robot, times)
+    except UnreachableTargetError as exc:  # a point between the samples build_world checks
+        raise UnreachableTargetError(f"{exc}; {REACH_ADVICE}") from None
     return (
         np.ascontiguousarray(angles, dtype=np.float64),
         np.ascontiguousarray(rates, dtype=np.float64),

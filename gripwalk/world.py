@@ -33,7 +33,7 @@ from gripwalk.bodies import BodyContact, ContactSpheres, robot_spheres
 from gripwalk.contact import ContactModel
 from gripwalk.control import PDController
 from gripwalk.dynamics import FloatingDynamics
-from gripwalk.errors import ConfigurationError, ResultFileError
+from gripwalk.errors import ConfigurationError, ResultFileError, UnreachableTargetError
 from gripwalk.gait import CrawlGait
 from gripwalk.plan import CrawlPlanner, WalkPlan
 from gripwalk.robot import Robot, load_robot
@@ -504,6 +504,7 @@ def build_world(
         derived=derived,
     )
     _refuse_a_body_in_the_rock(world)
+    _refuse_an_unreachable_plan(world)
     if "gains" in derived and getattr(robot, "sizing", None) is not None:
         world = _stiff_enough(world)
     _warn_if_the_joints_sag(world)
@@ -543,6 +544,36 @@ def _refuse_a_body_in_the_rock(world: World) -> None:
             f"leg file's [stance]"
         )
     warnings.warn(f"{where}: its contact pushes at once", GripwalkWarning, stacklevel=4)
+
+
+#: Samples of each swing (its ends included) that the plan's reach is checked at before
+#: the run (:func:`_refuse_an_unreachable_plan`).
+REACH_SAMPLES = 17
+#: What to set when the plan asks a leg for a point out of its reach.
+REACH_ADVICE = (
+    "lower step_height (--step-height) or stride (--stride), or give a stance the legs "
+    "reach (--base-height, --gripper-distance, or the leg file's [stance])"
+)
+
+
+def _refuse_an_unreachable_plan(world: World) -> None:
+    """Raise an UnreachableTargetError before the run when the plan asks a leg for a
+    point out of its reach, naming the leg, the time and what to set.
+
+    The joint targets are solved at :data:`REACH_SAMPLES` times of each swing (a
+    swing's ends are the grippers' stance ends too, where a gripper held on the rock
+    is farthest from its hip as the base moves past it), at t = 0 and at the end;
+    the run solves every step's and stops at a point this misses, with the same
+    message."""
+    import numpy as np
+
+    plan = world.plan
+    times = [np.linspace(s.t_start, s.t_end, REACH_SAMPLES) for s in plan.swings]
+    times = np.unique(np.concatenate([[0.0, plan.duration], *times]))
+    try:
+        plan.joint_targets(world.robot, times)
+    except UnreachableTargetError as exc:
+        raise UnreachableTargetError(f"{exc}; {REACH_ADVICE}") from None
 
 
 def _stiff_enough(world: World) -> World:

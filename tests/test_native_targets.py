@@ -25,7 +25,7 @@ from gripwalk.gait import CrawlGait
 from gripwalk.kinematics import AnalyticLegIK, NumericLegIK
 from gripwalk.robot import load_robot
 from gripwalk.studies.sparse_grasps import sparse_bump_terrain
-from gripwalk.world import scene
+from gripwalk.world import REACH_ADVICE, scene
 
 #: Largest difference allowed [rad], [rad/s].
 ANGLE_ATOL = RATE_ATOL = 1e-12
@@ -247,12 +247,10 @@ def test_unreachable_target_raises_the_python_error(kernel, robot, solo12, which
         gw.simulate(
             scenario, robot=robot, terrain=terrain, backend="native", planner=_FixedPlanner(plan)
         )
-    # the driver's block starts earlier: the same message as the plan's for that block
-    block = (round(swing.t_end / scenario.dt) // PLAN_BLOCK) * PLAN_BLOCK
-    rows = min(PLAN_BLOCK, n_steps(scenario, plan) - block)
-    with pytest.raises(UnreachableTargetError) as reference:
-        plan.joint_targets(robot, (block + np.arange(rows)) * scenario.dt)
-    assert str(run.value) == str(reference.value)
+    # refused before the run (the world's check of the plan's reach), with what to set
+    said = str(run.value)
+    assert said.startswith("leg 1 at t = ") and "out of reach" in said, said
+    assert said.endswith(f"; {REACH_ADVICE}"), said
 
 
 class _UsersIK(AnalyticLegIK):

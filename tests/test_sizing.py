@@ -200,6 +200,27 @@ def test_a_body_touching_the_rock_at_the_start_is_warned_of():
         build_world(scenario)
 
 
+def test_a_swing_out_of_reach_is_refused_before_the_run(monkeypatch, capsys):
+    """A swing 0.5 m high leaves the paper robot's legs (0.183 m of reach): refused
+    when the world is built, naming the leg, the time and what to set; a point between
+    the samples the check takes stops the run at its first step, with the same words."""
+    from gripwalk import world as worlds
+    from gripwalk.cli import main
+
+    high = gw.Scenario.paper_comparison_1(cycles=1, step_height=0.5)
+    advice = r"; lower step_height \(--step-height\) or stride \(--stride\), or give a stance"
+    with pytest.raises(gw.UnreachableTargetError, match=r"leg 1 at t = 0\.2500 s: .*" + advice):
+        build_world(high)
+    assert main(["simulate", "--step-height", "0.5", "--cycles", "1"]) == 2
+    said = capsys.readouterr().err.strip().splitlines()
+    assert len(said) == 1 and "out of reach" in said[0] and "--step-height" in said[0]
+    # the swings' ends alone are reachable: the run meets the first point out of reach
+    monkeypatch.setattr(worlds, "REACH_SAMPLES", 2)
+    build_world(high)
+    with pytest.raises(gw.UnreachableTargetError, match=r"leg 1 at t = 0\.2388 s: .*" + advice):
+        gw.simulate(high)
+
+
 @pytest.mark.filterwarnings("ignore::UserWarning")
 def test_every_grip_broken_at_once_is_refused_where_gripwalk_chose_and_said_elsewhere(
     go1_alone,

@@ -20,7 +20,7 @@ _FLAGS = {
     "stride": (float, "R", "distance per cycle [m]"),
     "step_height": (float, "H", "swing height above the footholds' midpoint [m]"),
     "cycles": (int, "N", "number of gait cycles"),
-    "trajectory": (str, "SHAPE", "spline or linear"),
+    "trajectory": (str, "SHAPE", "spline, linear or quintic"),
     "goal_distance": (float, "M", "goal distance [m] (default: cycles x stride)"),
     "goal_tolerance": (float, "M", "how close to the goal counts as reaching it [m]"),
     "base_height": (float, "M", "initial base height above the ground [m]"),
