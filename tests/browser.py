@@ -95,6 +95,17 @@ def screenshot(
     raise AssertionError(f"chromium wrote no screenshot of {url} in {attempts} attempts")
 
 
+def _command(chromium: str, profile: str, size: tuple[int, int], *rest: str) -> list[str]:
+    """Chromium's command line: the flags, a fresh profile, the window's size, ``rest``."""
+    return [
+        chromium,
+        *FLAGS,
+        f"--user-data-dir={profile}",
+        f"--window-size={size[0]},{size[1]}",
+        *rest,
+    ]
+
+
 def _screenshot_once(
     chromium: str, url: str, out: Path, size: tuple[int, int], budget_ms: int, timeout: float
 ) -> Path:
@@ -104,15 +115,14 @@ def _screenshot_once(
     with tempfile.TemporaryDirectory(
         prefix="gripwalk-chromium-", ignore_cleanup_errors=True
     ) as profile:
-        args = [
+        args = _command(
             chromium,
-            *FLAGS,
-            f"--user-data-dir={profile}",
-            f"--window-size={size[0]},{size[1]}",
+            profile,
+            size,
             f"--virtual-time-budget={budget_ms}",
             f"--screenshot={out}",
             url,
-        ]
+        )
         proc = subprocess.run(args, capture_output=True, text=True, timeout=timeout)
     if proc.returncode != 0 or not out.is_file():
         raise AssertionError(
@@ -145,14 +155,7 @@ def live_screenshot(
     with tempfile.TemporaryDirectory(
         prefix="gripwalk-chromium-", ignore_cleanup_errors=True
     ) as profile:
-        args = [
-            chromium,
-            *FLAGS,
-            f"--user-data-dir={profile}",
-            f"--window-size={size[0]},{size[1]}",
-            "--remote-debugging-port=0",
-            "about:blank",
-        ]
+        args = _command(chromium, profile, size, "--remote-debugging-port=0", "about:blank")
         proc = subprocess.Popen(
             args, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
         )
