@@ -62,7 +62,7 @@ from gripwalk.robot import N_LEGS, Robot
 from gripwalk.scenario import absolute_paths
 from gripwalk.stability import margin_series
 from gripwalk.steppers import PART_FAILED, gripper_forces
-from gripwalk.world import REACH_ADVICE, World
+from gripwalk.world import World, with_reach_advice
 
 #: Joint targets are planned this many steps at a time.
 PLAN_BLOCK = 4096
@@ -330,7 +330,7 @@ def _targets(r: Run, k: int, stepper=None) -> tuple[np.ndarray, np.ndarray]:
     try:
         angles, rates = r.plan.joint_targets(r.world.robot, times)
     except UnreachableTargetError as exc:  # a point between the samples build_world checks
-        raise UnreachableTargetError(f"{exc}; {REACH_ADVICE}") from None
+        raise with_reach_advice(exc) from None
     return (
         np.ascontiguousarray(angles, dtype=np.float64),
         np.ascontiguousarray(rates, dtype=np.float64),

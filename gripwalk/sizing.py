@@ -35,7 +35,6 @@ the same damping ratio): Go1 on the Moon gets kp = 330 N m/rad.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -219,20 +218,22 @@ def size_robot(robot: Robot) -> Sizing:
     """The robot's stance and gains (module doc), each with its source."""
     mapping = robot.mapping
     urdf = Path(robot.urdf_path)
+    q = None  # the stance's configuration, where finding the stance solved it
     if mapping is not None and mapping.has_stance:
         stance, stance_source = mapping.stance, mapping.source
     else:
-        stance, _, stance_source = _own_stance(robot, urdf)
+        stance, q, stance_source = _own_stance(robot, urdf)
     if mapping is not None and mapping.kp is not None:
         return Sizing(stance, stance_source, mapping.kp, mapping.kd, mapping.source, robot)
-    sizing = Sizing(stance, stance_source, 0.0, 0.0, "", robot)
-    inertia = sizing.inertia
+    inertia = leg_inertia(robot, q if q is not None else _stance_q(robot, stance))
     kp, kd = rule_gains(inertia)
     source = (
         f"rule: the legs' largest joint inertia {inertia:.3g} kg m^2 closed-loop at "
         f"{BANDWIDTH_HZ:g} Hz, damping ratio {DAMPING_RATIO:g}"
     )
-    return dataclasses.replace(sizing, kp=float(kp), kd=float(kd), gains_source=source)
+    sizing = Sizing(stance, stance_source, float(kp), float(kd), source, robot)
+    sizing.__dict__["inertia"] = inertia  # Sizing.inertia's cache: not solved again
+    return sizing
 
 
 def _own_stance(robot: Robot, urdf: Path) -> tuple[NominalStance, np.ndarray, str]:

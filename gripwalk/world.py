@@ -573,7 +573,12 @@ def _refuse_an_unreachable_plan(world: World) -> None:
     try:
         plan.joint_targets(world.robot, times)
     except UnreachableTargetError as exc:
-        raise UnreachableTargetError(f"{exc}; {REACH_ADVICE}") from None
+        raise with_reach_advice(exc) from None
+
+
+def with_reach_advice(exc: UnreachableTargetError) -> UnreachableTargetError:
+    """The plan's out-of-reach error with what to set (:data:`REACH_ADVICE`) added."""
+    return UnreachableTargetError(f"{exc}; {REACH_ADVICE}")
 
 
 def _stiff_enough(world: World) -> World:
