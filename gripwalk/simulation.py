@@ -160,7 +160,9 @@ def simulate_many(
     state between calls: runs on other threads call it too) or a function of the
     scenario that makes each run's own (``controller=lambda sc: Filtered(...)``;
     any part that keeps state, such as a filter or a log of its calls). A run with a
-    part of one's own in Python holds the GIL while the part runs, once a step: two
+    part of one's own in Python holds the GIL while the part runs, once a step (a run
+    on the main thread holds it throughout, which makes each call cheaper; the
+    threads here take it for each call, so that they overlap the compiled steps): two
     threads then gain less than with the built-in or compiled parts
     (:mod:`gripwalk.compiled`), and processes (:func:`gripwalk.studies.sweep` with
     ``executor="processes"``) are the faster route for a part whose own time is

@@ -10,6 +10,7 @@ part as often.
 
 from __future__ import annotations
 
+import threading
 import time
 import warnings
 from dataclasses import dataclass, field, fields
@@ -209,6 +210,44 @@ def test_the_run_says_how_long_each_python_part_took(kernel, robot, tmp_path):
     assert 0 < timed["controller DampedPD.torques"]["seconds"] < wall - grip
     assert SimulationResult.load(run.save(tmp_path / "slow.npz")).stats["part_time"] == timed
     assert "part_time" not in simulate(scenario, robot=robot, backend="native").stats
+
+
+@dataclass(frozen=True)
+class CompiledWhere(ContactModel):
+    """A grip_force that is C code (numpy's where): no Python bytecode runs in its
+    calls, so the interpreter never offers the GIL to another thread during them."""
+
+    grip_force = staticmethod(np.where)
+
+
+def test_a_run_with_python_parts_lets_other_threads_run(kernel, robot):
+    """A run on the main thread holds the GIL for its whole length (pycall.cpp's calls
+    take it at no cost) and lets other threads have it every 5 ms, even where the part
+    is C code that never hands it over itself: a thread that wakes every millisecond
+    keeps ticking through the run."""
+    scenario = SLOW.replace(settle_time=0.0)
+    ticks: list[float] = []
+    stop = threading.Event()
+
+    def tick() -> None:
+        while not stop.is_set():
+            time.sleep(0.001)
+            ticks.append(time.perf_counter())
+
+    thread = threading.Thread(target=tick)
+    thread.start()
+    try:
+        while not ticks:  # the thread runs before the run starts
+            time.sleep(0.001)
+        start = time.perf_counter()
+        run = simulate(scenario, robot=robot, backend="native", gripper=CompiledWhere())
+        end = time.perf_counter()
+    finally:
+        stop.set()
+        thread.join()
+    assert run.backend == "native" and run.stats["steps"] == 10000
+    assert run.stats["part_time"]["gripper CompiledWhere.grip_force"]["calls"] == 10000
+    assert sum(start < t < end for t in ticks) >= 10
 
 
 @dataclass(frozen=True)

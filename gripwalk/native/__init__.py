@@ -427,6 +427,21 @@ def load() -> ctypes.CDLL:
     return _LIB[path]
 
 
+#: The kernels' gw_run called with the GIL held (a ctypes.PyDLL of the same library), by
+#: library path: a run with Python parts (:meth:`NativeModel.hold_gil`).
+_HELD_RUN: dict[str, object] = {}
+
+
+def _held_run(lib: ctypes.CDLL):
+    """``lib``'s gw_run, called with the GIL held and Python's error indicator checked
+    after (pycall.cpp never leaves one set)."""
+    if lib._name not in _HELD_RUN:
+        function = ctypes.PyDLL(lib._name).gw_run
+        function.restype, function.argtypes = lib.gw_run.restype, lib.gw_run.argtypes
+        _HELD_RUN[lib._name] = function
+    return _HELD_RUN[lib._name]
+
+
 def available() -> bool:
     """True when the kernel is built and loads (never compiles)."""
     try:
@@ -587,6 +602,7 @@ class NativeModel:
         self._recording = False  # set_record was called
         self._stop = ctypes.c_int(0)
         self._stop_ref = ctypes.byref(self._stop)
+        self._run = lib.gw_run  # (hold_gil: the same, called with the GIL held)
         if (self.nq, self.nv) != (model.nq, model.nv):
             raise NativeError(f"native model has nq, nv = {self.nq}, {self.nv}")
         # the rebuilt model must place the grippers where Pinocchio does
@@ -885,6 +901,14 @@ class NativeModel:
                 f"the native kernel rejected the body law: {self._lib.gw_last_error()!r}"
             )
 
+    def hold_gil(self) -> None:
+        """Let :meth:`run` call the kernel with the GIL held: a run with parts written in
+        Python (pycall.cpp), each of whose calls would otherwise take the GIL and let it
+        go again (most of the engine's share of a call). pycall.cpp lets other threads
+        have it once every 5 ms, as CPython's own switch interval does: a run with
+        Python parts is bound to the GIL either way."""
+        self._run = _held_run(self._lib)
+
     def part_failure(self) -> tuple[int, int, int]:
         """The last failure of a part in :meth:`run` (its stop 4): which function (1 the
         grip, 2 the break rule, 3 the torques, 4 the body law), the code it returned
@@ -1038,7 +1062,7 @@ class NativeModel:
         if self._recording or states is not None:  # (a controller of one's own gets them)
             states_a = at("states", states, (nf,), np.int8)
         q_a, v_a, phi_a, rate_a, jq_a, jv_a, anchor_a, held_a = addresses
-        done = self._lib.gw_run(
+        done = self._run(
             self._handle,
             n,
             q_a,

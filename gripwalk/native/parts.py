@@ -38,6 +38,7 @@ step and the time; its ``result`` holds the run up to the step before.
 from __future__ import annotations
 
 import ctypes
+import threading
 import weakref
 from typing import TYPE_CHECKING
 
@@ -207,6 +208,11 @@ class PartCalls:
                 self._bodies_call,
             )
             kernel.set_body_law(law, self.body)
+        # Python methods: a run on the main thread holds the GIL (pycall.cpp lets other
+        # threads have it every 5 ms); on other threads (simulate_many's, a sweep's)
+        # each call takes it, so that the threads overlap the compiled steps
+        if self._timed and threading.current_thread() is threading.main_thread():
+            kernel.hold_gil()
 
     @property
     def any(self) -> bool:

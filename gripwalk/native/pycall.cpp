@@ -4,18 +4,19 @@
 // controller's torques) becomes a C function of the signature step.cpp calls a
 // compiled part with (GripFn, BreaksFn, TorquesFn): its context holds the method, the
 // arrays it is called with (the engine's, the same for the whole run), and where its
-// result goes. A call takes the GIL (the kernel runs without it), builds the argument
-// tuple (the step's time where the method takes it, a fresh object where the Python
-// stepper passes one), calls the method through the C API, and copies a float64 (or,
-// for breaks, bool) array of the expected shape straight into the output. Anything
-// else the method returns goes to the part's `convert` (Python: the Python stepper's
-// casting and its shape check). A body law's call has as many rows as spheres touch:
-// its arrays go as their first rows, and it returns two arrays (the forces and the
-// anchors). An exception is kept in the part's `errors` list and
-// the call returns 1, which stops the run (step.cpp's stop 4). No Python frame of
-// gripwalk's own runs between the kernel and the method. Each context counts its calls
-// and the time on the clock spent inside the method (gw_py_part_time): the part's own
-// share of the run, told apart from the engine's.
+// result goes. A call takes the GIL (at no cost where the run holds it: a run on the
+// main thread, NativeModel.hold_gil, which this file lets other threads have every
+// 5 ms), sets the argument tuple (kept from call to call, with the step's time put in
+// place, unless the Python stepper passes a fresh object), calls the method through
+// the C API, and copies a float64 (or, for breaks, bool) array of the expected shape
+// straight into the output. Anything else the method returns goes to the part's
+// `convert` (Python: the Python stepper's casting and its shape check). A body law's
+// call has as many rows as spheres touch: its arrays go as their first rows, and it
+// returns two arrays (the forces and the anchors). An exception is kept in the part's
+// `errors` list and the call returns 1, which stops the run (step.cpp's stop 4). No
+// Python frame of gripwalk's own runs between the kernel and the method. Each context
+// counts its calls and the time on the clock spent inside the method
+// (gw_py_part_time): the part's own share of the run, told apart from the engine's.
 //
 // Only the stable ABI of CPython 3.11 (Py_LIMITED_API), so that a kernel in a shared
 // cache serves any Python from 3.11 on. Built without Python's headers (Python.h not
@@ -60,7 +61,14 @@ struct PyPart {
   double* targets[2] = {nullptr, nullptr};  // the step's angles and rates wanted
   double seconds = 0.0;  // on the clock inside the method, over the calls so far
   long long calls = 0;
+  PyObject* args = nullptr;  // the argument tuple, kept across calls where it may be
 };
+
+// A run called with the GIL held (NativeModel.hold_gil: a run with Python parts) lets
+// other threads have it once every this many seconds, as CPython's own switch
+// interval does, so that a thread of the same process is not kept waiting for a run.
+constexpr double YIELD_SECONDS = 0.005;
+thread_local std::chrono::steady_clock::time_point last_yield = std::chrono::steady_clock::now();
 
 // Keep the exception raised (normalised, with its traceback) in the part's errors.
 int keep_exception(const PyPart& p) {
@@ -102,12 +110,33 @@ bool copy_pair(const PyPart& p, PyObject* result, Py_ssize_t rows) {
          copy_fast(p, PyTuple_GetItem(result, 1), p.second, rows);
 }
 
-int call(PyPart& p, double t, int count) {
-  PyGILState_STATE gil = PyGILState_Ensure();
-  const Py_ssize_t rows = p.rows ? count : p.shape[0];
+// Whether the part's argument tuple may be kept from one call to the next: every
+// argument fixed but the time (which goes in place while only the part holds it).
+bool reusable(const PyPart& p) {
+  if (p.rows) return false;
+  const Py_ssize_t n = PyTuple_Size(p.makers);
+  for (Py_ssize_t i = 0; i < n; ++i)
+    if (i != p.time_slot && PyTuple_GetItem(p.makers, i) != Py_None) return false;
+  return true;
+}
+
+// The call's argument tuple: the kept one (its time set) where it may be, else new.
+PyObject* arguments(PyPart& p, double t, Py_ssize_t rows, int& code) {
+  if (p.args != nullptr && Py_REFCNT(p.args) == 1) {
+    if (p.time_slot >= 0) {
+      PyObject* now = PyFloat_FromDouble(t);
+      if (now == nullptr) {
+        code = keep_exception(p);
+        return nullptr;
+      }
+      PyTuple_SetItem(p.args, p.time_slot, now);  // steals now, drops the last time
+    }
+    Py_INCREF(p.args);
+    return p.args;
+  }
   const Py_ssize_t n = PyTuple_Size(p.fixed);
   PyObject* args = PyTuple_New(n);
-  int code = args == nullptr ? keep_exception(p) : 0;
+  code = args == nullptr ? keep_exception(p) : 0;
   for (Py_ssize_t i = 0; code == 0 && i < n; ++i) {
     PyObject* item;
     PyObject* maker = PyTuple_GetItem(p.makers, i);
@@ -126,11 +155,40 @@ int call(PyPart& p, double t, int count) {
     else
       PyTuple_SetItem(args, i, item);  // steals item
   }
+  if (code != 0) {
+    Py_XDECREF(args);
+    return nullptr;
+  }
+  if (p.args == nullptr && reusable(p)) {
+    p.args = args;  // kept for the next calls
+    Py_INCREF(args);
+  }
+  return args;
+}
+
+// Let other threads have the GIL if this run holds it (`gil`: it was held on entry)
+// and has not let it go for YIELD_SECONDS.
+void yield_gil(PyGILState_STATE gil, std::chrono::steady_clock::time_point now) {
+  if (gil != PyGILState_LOCKED ||
+      std::chrono::duration<double>(now - last_yield).count() < YIELD_SECONDS)
+    return;
+  PyThreadState* state = PyEval_SaveThread();
+  PyEval_RestoreThread(state);
+  last_yield = std::chrono::steady_clock::now();
+}
+
+int call(PyPart& p, double t, int count) {
+  PyGILState_STATE gil = PyGILState_Ensure();
+  const Py_ssize_t rows = p.rows ? count : p.shape[0];
+  int code = 0;
+  PyObject* args = arguments(p, t, rows, code);
   PyObject* result = nullptr;
+  auto end = last_yield;
   if (code == 0) {
     const auto start = std::chrono::steady_clock::now();
     result = PyObject_Call(p.method, args, nullptr);
-    p.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    end = std::chrono::steady_clock::now();
+    p.seconds += std::chrono::duration<double>(end - start).count();
     ++p.calls;
   }
   Py_XDECREF(args);
@@ -157,6 +215,7 @@ int call(PyPart& p, double t, int count) {
     else
       Py_DECREF(done);
   }
+  yield_gil(gil, end);
   PyGILState_Release(gil);
   return code;
 }
@@ -230,6 +289,7 @@ GW_API void gw_py_part_free(void* context) {
   Py_XDECREF(p->convert);
   Py_XDECREF(p->after);
   Py_XDECREF(p->errors);
+  Py_XDECREF(p->args);
   delete p;
   PyGILState_Release(gil);
 }
