@@ -1,14 +1,16 @@
 """Every quadruped of example-robot-data walks from its URDF alone (issue 34).
 
 ``make robots``: each robot loaded by its URDF path only (its legs found from its
-kinematic tree, its stance and gains derived: :mod:`gripwalk.sizing`), one cycle of
-the paper's crawl gait under the paper's microgravity with the paper's gripper, and
-the same under the Moon's gravity with the spine gripper and its physical ground.
-On a 2 m x 2 m terrain of the preset's roughness and grid spacing (the larger robots
-need more than the preset's 1.2 m). A row: the grips that held to the end, floating
-or not, the goal reached, the peak
-grip use, the CPU time per step and its ratio to the paper robot's (target: at most
-1.5x), and the stance's and gains' sources.
+kinematic tree, its stance and gains derived: :mod:`gripwalk.sizing`) and walked as
+``gripwalk simulate --urdf ROBOT.urdf`` walks it with nothing else given: the
+command's default scenario (Comparison I: two cycles of the paper's crawl gait at
+T = 4 s, the grippers grasping their planned footholds) under the paper's
+microgravity with the paper's gripper, and the same under the Moon's gravity with
+the spine gripper and its physical ground; the terrain grows to fit the larger
+robots' walks (:func:`gripwalk.world.fit_terrain`). Then Comparison II at T = 2 s
+(one cycle), the faster walk. A row: the grips that held to the end, floating or
+not, the goal reached, the peak grip use, the CPU time per step and its ratio to
+the paper robot's (target: at most 1.5x), and the stance's and gains' sources.
 """
 
 from __future__ import annotations
@@ -45,17 +47,24 @@ def urdf_of(name: str) -> Path:
     return (Path(erd.getModelPath(sub)) / sub).resolve()
 
 
-def walk(urdf: Path | None, gravity: str) -> dict:
-    """One cycle of the robot of ``urdf`` (the paper robot if None) under ``gravity``
-    ("paper": the paper's microgravity and gripper; "moon": the Moon's, with the spine
-    gripper and its ground): the row of the table, or the one line that refused it."""
+#: The walks of the tables: the command line's default scenario, and the faster one.
+WALKS = {
+    "comparison I (T = 4 s, 2 cycles): gripwalk simulate --urdf ROBOT.urdf": (
+        "paper_comparison_1",
+        {},
+    ),
+    "comparison II (T = 2 s, 1 cycle)": ("paper_comparison_2", {"period": 2.0, "cycles": 1}),
+}
+
+
+def walk(urdf: Path | None, gravity: str, preset: str = "paper_comparison_1", **changes) -> dict:
+    """The walk of the robot of ``urdf`` (the paper robot if None) in the scenario
+    ``preset`` with ``changes``, under ``gravity`` ("paper": the paper's microgravity
+    and gripper; "moon": the Moon's, with the spine gripper and its ground): the row of
+    the table, or the one line that refused it."""
     import gripwalk as gw
 
-    # (on a terrain of 2 m x 2 m: the larger robots' stances need more than the
-    # preset's 1.2 m)
-    scenario = gw.Scenario.paper_comparison_2(period=2.0, cycles=1).replace(
-        terrain_size=(2.0, 2.0), terrain_resolution=213
-    )
+    scenario = getattr(gw.Scenario, preset)().replace(**changes)
     if urdf is not None:
         scenario = scenario.replace(urdf=str(urdf))
     if gravity == "moon":
@@ -87,16 +96,16 @@ def walk(urdf: Path | None, gravity: str) -> dict:
     }
 
 
-def table(names: list[str]) -> list[dict]:
+def table(names: list[str], preset: str = "paper_comparison_1", **changes) -> list[dict]:
     """The rows of :func:`walk` for the paper robot and each robot of ``names``,
     under both gravities."""
     rows = []
-    walk(None, "paper")  # warm-up: the kernel loaded, the caches filled
+    walk(None, "paper", preset, **changes)  # warm-up: the kernel loaded, the caches filled
     for gravity in ("paper", "moon"):
-        base = walk(None, gravity)
+        base = walk(None, gravity, preset, **changes)
         rows.append({**base, "name": "paper", "ratio": 1.0})
         for name in names:
-            row = walk(urdf_of(name), gravity)
+            row = walk(urdf_of(name), gravity, preset, **changes)
             row["name"] = name
             if "us_per_step" in row and "us_per_step" in base:
                 row["ratio"] = row["us_per_step"] / base["us_per_step"]
@@ -129,7 +138,9 @@ def main(argv: list[str] | None = None) -> None:
     unknown = sorted(set(args.robots) - set(LOADERS))
     if unknown:
         parser.error(f"unknown robot {unknown[0]!r}; known: {', '.join(LOADERS)}")
-    print_table(table(args.robots))
+    for title, (preset, changes) in WALKS.items():
+        print(f"  {title}")
+        print_table(table(args.robots, preset, **changes))
 
 
 if __name__ == "__main__":

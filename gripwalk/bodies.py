@@ -225,8 +225,10 @@ _SPHERES: dict[tuple, ContactSpheres] = {}
 def robot_spheres(robot, tip_clearance: float | None = None) -> ContactSpheres:
     """The contact spheres of a :class:`gripwalk.robot.Robot`, from its URDF's
     collision geometry; ``tip_clearance`` (default: the radius of the gripper's own
-    collision sphere, else :data:`FOOT_CLEARANCE`: a foot that is part of its lower
-    leg's mesh, as Solo12's, is left to the gripper model that way). Cached per URDF
+    collision sphere, else the reach of its own mesh, at least :data:`FOOT_CLEARANCE`:
+    a foot that is part of its lower leg's mesh, as Solo12's, or a lower leg reaching
+    down beside a foot's mesh, as Go2's, is left to the gripper model that way;
+    :func:`_gripper_clearance`). Cached per URDF
     file (and its modification time), gripper frames and clearance."""
     urdf = Path(robot.urdf_path)
     try:
@@ -252,13 +254,29 @@ def _read_spheres(robot, urdf: Path, tip_clearance: float | None) -> ContactSphe
         raise ModelError(f"robot description {urdf}: its collision geometry: {error}") from None
     frames = tuple(robot.gripper_frame_ids)
     if tip_clearance is None:
-        own = [
-            float(obj.geometry.radius)
-            for obj in geometry.geometryObjects
-            if int(obj.parentFrame) in frames and type(obj.geometry).__name__ == "Sphere"
-        ]
-        tip_clearance = max(own) if own else FOOT_CLEARANCE
+        tip_clearance = _gripper_clearance(robot.model, geometry, frames)
     return contact_spheres(robot.model, geometry, frames, tip_clearance)
+
+
+def _gripper_clearance(model: pin.Model, geometry: pin.GeometryModel, frames) -> float:
+    """The default ``tip_clearance`` of :func:`robot_spheres`: the radius of the
+    grippers' own collision sphere (Go1's foot); else, for a gripper whose own geometry
+    is a mesh (Go2's foot shell, whose lower leg's mesh reaches down beside it), the
+    farthest point of that mesh from the gripper point, at least
+    :data:`FOOT_CLEARANCE`; else :data:`FOOT_CLEARANCE`."""
+    own = [obj for obj in geometry.geometryObjects if int(obj.parentFrame) in frames]
+    spheres = [float(obj.geometry.radius) for obj in own if type(obj.geometry).__name__ == "Sphere"]
+    if spheres:
+        return max(spheres)
+    extent = FOOT_CLEARANCE
+    for obj in own:
+        if type(obj.geometry).__name__ != "BVHModelOBBRSS":  # a mesh
+            continue
+        local, radius = _samples(obj.geometry, obj.name)
+        local = local @ np.asarray(obj.placement.rotation).T + obj.placement.translation
+        tip = np.asarray(model.frames[int(obj.parentFrame)].placement.translation)
+        extent = max(extent, float(np.max(np.linalg.norm(local - tip, axis=1) + radius)))
+    return extent
 
 
 @dataclass(frozen=True)

@@ -49,6 +49,9 @@ _MIN_FRACTAL_RESOLUTION = 8
 #: per point below it (measured: about 13 us a point against 0.3 ms a call).
 _FEW_POINTS = 16
 Pair = tuple[float, float]
+#: The centre of a synthetic terrain's patch in the world x-y plane [m] (the walks start
+#: at the origin and go along +x).
+CENTER: Pair = (0.1, 0.0)
 
 
 def _as_float_array(name: str, values: ArrayLike) -> NDArray[np.float64]:
@@ -275,7 +278,7 @@ class Terrain:
         roughness: float = 0.01,
         hurst: float = 0.8,
         size: Pair = (1.2, 1.2),
-        center: Pair = (0.1, 0.0),
+        center: Pair = CENTER,
         resolution: int = 128,
     ) -> Terrain:
         """A seeded fBm terrain, synthesised as the module docstring describes.
@@ -317,7 +320,7 @@ class Terrain:
         cls,
         height: float = 0.0,
         size: Pair = (1.2, 1.2),
-        center: Pair = (0.1, 0.0),
+        center: Pair = CENTER,
         resolution: int = 8,
     ) -> Terrain:
         """A flat terrain at constant ``height`` [m] (finite).

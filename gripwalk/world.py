@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from gripwalk import terrain as terrain_module
 from gripwalk.bodies import BodyContact, ContactSpheres, robot_spheres
 from gripwalk.contact import ContactModel
 from gripwalk.control import PDController
@@ -256,6 +257,31 @@ def check_walk_fits(scenario: Scenario, terrain: Terrain, gripper_distance: floa
         )
 
 
+#: A terrain grown to fit the walk (:func:`fit_terrain`) grows by steps of this [m].
+TERRAIN_SIZE_STEP = 0.1
+
+
+def fit_terrain(scenario: Scenario, gripper_distance: float) -> Scenario:
+    """``scenario`` with its synthetic terrain grown to fit the walk where it has the
+    default ``terrain_size`` and the walk needs more (a larger robot's stance, more
+    cycles): a square the walk's footprint (:func:`check_walk_fits`) fits on, in steps
+    of :data:`TERRAIN_SIZE_STEP`, with the scenario's grid spacing kept (its
+    ``terrain_resolution`` raised with it). A terrain file, or a size of one's own, is
+    kept as it is (and a walk that does not fit on it is refused)."""
+    default = Scenario.__dataclass_fields__["terrain_size"].default
+    if scenario.terrain is not None or tuple(scenario.terrain_size) != tuple(default):
+        return scenario
+    reach = gripper_distance + TERRAIN_MARGIN
+    center = terrain_module.CENTER[0]
+    half = max(center + reach, scenario.cycles * scenario.stride + reach - center, reach)
+    size = math.ceil(2.0 * half / TERRAIN_SIZE_STEP - 1e-9) * TERRAIN_SIZE_STEP
+    if size <= max(default):
+        return scenario
+    spacing = default[0] / (scenario.terrain_resolution - 1)
+    resolution = math.ceil(size / spacing - 1e-9) + 1
+    return scenario.replace(terrain_size=(size, size), terrain_resolution=resolution)
+
+
 def plan_walk(scenario: Scenario, robot: Robot, terrain: Terrain, planner: Any = None) -> WalkPlan:
     """The scenario's walk plan on ``terrain`` (checked to fit on it), by ``planner``
     (the scenario's crawl planner if None)."""
@@ -271,7 +297,8 @@ def scene(
     """``(robot, terrain, plan)`` of a scenario, as :func:`build_world` makes them (for
     viewers, which need no dynamics)."""
     robot = robot if robot is not None else make_robot(scenario)
-    terrain = terrain if terrain is not None else make_terrain(scenario)
+    if terrain is None:
+        terrain = make_terrain(fit_terrain(scenario, stance_of(scenario, robot)[1]))
     return robot, terrain, plan_walk(scenario, robot, terrain)
 
 
@@ -473,7 +500,9 @@ def build_world(
     if scenario.kp is None or scenario.kd is None:
         kp, kd = gains_of(scenario, robot)
         scenario = scenario.replace(kp=kp, kd=kd)
-    terrain = terrain if terrain is not None else make_terrain(scenario)
+    if terrain is None:  # (grown to fit the walk at the default size: recorded)
+        scenario = fit_terrain(scenario, gripper_distance)
+        terrain = make_terrain(scenario)
     planner = planner if planner is not None else make_planner(scenario, robot)
     plan = plan_walk(scenario, robot, terrain, planner)
     if scenario.graspability and grasp_map is None:

@@ -235,3 +235,70 @@ def test_every_grip_broken_at_once_is_refused_where_gripwalk_chose_and_said_else
     with pytest.warns(GripwalkWarning, match="every grip broke .* floats from the start"):
         result = gw.simulate(chosen)
     assert result.summary()["floating"]
+
+
+def test_the_default_terrain_grows_to_fit_a_larger_robots_walk():
+    """HyQ's stance (feet 0.49 m from its base) does not fit on the default 1.2 m
+    terrain: at the default size the terrain grows to a square the walk fits on, by
+    0.1 m, at the default grid spacing; a size of one's own is kept and refused."""
+    from example_robot_data.robots_loader import HyQLoader as Loader
+
+    from gripwalk.world import TERRAIN_MARGIN, check_walk_fits, fit_terrain, make_terrain
+
+    sub = f"{Loader.path}/{Loader.urdf_subpath}/{Loader.urdf_filename}"
+    urdf = (Path(erd.getModelPath(sub)) / sub).resolve()
+    scenario = gw.Scenario(urdf=str(urdf), cycles=2)
+    world = build_world(scenario)
+    reach = world.scenario.gripper_distance
+    assert reach > 0.45
+    size = world.scenario.terrain_size
+    # the footprint: x in [-reach, 2 stride + reach], y in [-reach, reach], + margin,
+    # about the synthetic terrain's centre at x = 0.1 m
+    far = reach + TERRAIN_MARGIN
+    need = 2 * max(0.1 + far, 2 * scenario.stride + far - 0.1)
+    assert size[0] == size[1] == pytest.approx(math.ceil(need / 0.1) * 0.1)
+    x_min, x_max, y_min, y_max = world.terrain.extent
+    assert (x_max - x_min, y_max - y_min) == pytest.approx(size)
+    spacing = 1.2 / 127
+    assert size[0] / (world.scenario.terrain_resolution - 1) <= spacing
+    assert size[0] / (world.scenario.terrain_resolution - 2) > spacing
+    check_walk_fits(world.scenario, world.terrain, reach)
+    # the paper robot's walk fits on the default: nothing changes
+    assert fit_terrain(gw.Scenario(), 0.19) == gw.Scenario()
+    own = scenario.replace(terrain_size=(1.2, 1.3))
+    assert fit_terrain(own, reach) is own
+    with pytest.raises(ConfigurationError, match="terrain_size .* is too small for the walk"):
+        check_walk_fits(own, make_terrain(own), reach)
+
+
+def test_a_mesh_foot_and_the_lower_leg_beside_it_are_the_grippers():
+    """Go2's foot is a mesh (a shell about 2.6 cm around the gripper point) and its
+    lower leg's mesh reaches down beside it: both are the gripper's, so at its stance
+    no body of Go2 is in the rock (before, the calves' samples 1-6 mm above the foot
+    pushed the robot 10 cm up at the first step and broke a grip at the first
+    touch-down)."""
+    from example_robot_data.robots_loader import Go2Loader as Loader
+
+    from gripwalk.bodies import FOOT_CLEARANCE, deepest_sphere, robot_spheres
+
+    sub = f"{Loader.path}/{Loader.urdf_subpath}/{Loader.urdf_filename}"
+    robot = quiet_load((Path(erd.getModelPath(sub)) / sub).resolve())
+    spheres = robot_spheres(robot)
+    data = robot.model.createData()
+    q = robot.stance().q
+    pin.framesForwardKinematics(robot.model, data, q)
+    nearest = np.inf
+    for leg in robot.legs:
+        tip = data.oMf[leg.gripper_frame_id].translation
+        for j, centre, radius in zip(spheres.joints, spheres.centers, spheres.radii, strict=True):
+            if j == leg.joint_ids[-1]:
+                placed = data.oMi[int(j)].act(np.asarray(centre))
+                nearest = min(nearest, np.linalg.norm(placed - tip) - radius)
+    assert nearest > 0.025  # past the foot shell's 2.6 cm, not FOOT_CLEARANCE's 2 cm
+    assert FOOT_CLEARANCE < 0.025
+    scenario = gw.Scenario(urdf=str(robot.urdf_path))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        world = build_world(scenario, robot=robot)
+    depth, _ = deepest_sphere(spheres, robot.model, world.plan.stance.q, world.terrain)
+    assert depth <= 0.0
