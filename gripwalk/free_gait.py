@@ -56,7 +56,7 @@ from gripwalk.plan import CrawlPlanner, Swing, WalkPlan
 from gripwalk.robot import N_LEGS, Robot
 from gripwalk.stability import support_margins
 from gripwalk.terrain import Terrain
-from gripwalk.trajectory import base_path, concatenate, swing_path
+from gripwalk.trajectory import base_path, concatenate
 
 __all__ = ["FreeGaitPlan", "FreeGaitPlanner", "FreeGaitStop", "NoFootholdError"]
 
@@ -324,7 +324,7 @@ class _Planner:
                 why = f"{found} (the base advancing {advance:.3f} m in cycle {cycle + 1})"
                 return FreeGaitStop(leg, t_start, why, 0.0, 0.0)
             foothold, margin, count = found
-            path = swing_path(footholds[k], foothold, t_start, t_end, gait.step_height, shape)
+            path = p.swing(footholds[k], foothold, t_start, t_end)
             swings.append(Swing(leg, cycle, t_start, t_end, path))
             footholds[k] = foothold
             margins.append(margin)

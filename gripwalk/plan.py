@@ -22,7 +22,14 @@ from gripwalk.errors import check_choice, check_optional_number, require
 from gripwalk.gait import CrawlGait
 from gripwalk.robot import N_LEGS, Robot, Stance
 from gripwalk.terrain import Terrain
-from gripwalk.trajectory import TRAJECTORY_SHAPES, Path, base_path, concatenate, swing_path
+from gripwalk.trajectory import (
+    TRAJECTORY_SHAPES,
+    Path,
+    SwingShape,
+    base_path,
+    concatenate,
+    swing_path,
+)
 
 
 @dataclass(frozen=True)
@@ -137,12 +144,18 @@ class CrawlPlanner:
             nominal one.
         gripper_distance: the grippers' horizontal distance from the base [m]; None:
             the robot's nominal one.
+        swing_shape: the swings' shape of one's own: the 12 numbers of a
+            :class:`~gripwalk.trajectory.SwingShape` (its
+            :attr:`~gripwalk.trajectory.SwingShape.vector`; a SwingShape is taken too),
+            or None: the ``trajectory``'s (the base follows the ``trajectory`` either
+            way).
     """
 
     gait: CrawlGait = field(default_factory=CrawlGait)
     trajectory: str = "spline"
     base_height: float | None = None
     gripper_distance: float | None = None
+    swing_shape: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         # every rule of these parameters, for the scenario too (it builds this part)
@@ -151,6 +164,22 @@ class CrawlPlanner:
         for name in ("base_height", "gripper_distance"):
             value = check_optional_number(name, getattr(self, name), "m", minimum=0.0, strict=True)
             object.__setattr__(self, name, value)
+        shape = self.swing_shape
+        if shape is not None:  # (checked by the shape; kept as its numbers)
+            shape = shape if isinstance(shape, SwingShape) else SwingShape.from_vector(shape)
+            object.__setattr__(self, "swing_shape", tuple(float(x) for x in shape.vector))
+
+    @property
+    def shape(self) -> SwingShape | None:
+        """The swings' :class:`~gripwalk.trajectory.SwingShape` (None: the trajectory's)."""
+        return None if self.swing_shape is None else SwingShape.from_vector(self.swing_shape)
+
+    def swing(self, x0, xf, t_start: float, t_end: float) -> Path:
+        """The swing from foothold ``x0`` at ``t_start`` to ``xf`` at ``t_end`` [m, s]:
+        of :attr:`swing_shape`, else of the ``trajectory`` (:func:`swing_path`), through
+        the gait's step height."""
+        height = self.gait.step_height
+        return _swing(x0, xf, t_start, t_end, height, self.trajectory, self.shape)
 
     def stance(self, robot: Robot) -> tuple[float, float]:
         """``(base_height, gripper_distance)`` [m]: the planner's, else the robot's nominal."""
@@ -170,6 +199,7 @@ class CrawlPlanner:
             shape=self.trajectory,
             base_height=base_height,
             gripper_distance=gripper_distance,
+            swing=self.shape,
         )
 
 
@@ -180,8 +210,10 @@ def make_plan(
     shape: str = "spline",
     base_height: float = 0.08,
     gripper_distance: float = 0.19,
+    swing: SwingShape | None = None,
 ) -> WalkPlan:
-    """Plan a crawl walk of ``robot`` over ``terrain`` from its nominal stance at the origin."""
+    """Plan a crawl walk of ``robot`` over ``terrain`` from its nominal stance at the
+    origin; its swings of ``swing``'s shape where given, else of ``shape``."""
     stance = robot.stance(
         terrain.height,
         base_xy=(0.0, 0.0),
@@ -214,14 +246,8 @@ def make_plan(
     )
     swings = []
     for leg, cycle, t_start, t_end in gait.swing_intervals():
-        path = swing_path(
-            footholds[cycle, leg - 1],
-            footholds[cycle + 1, leg - 1],
-            t_start,
-            t_end,
-            gait.step_height,
-            shape=shape,
-        )
+        x0, xf = footholds[cycle, leg - 1], footholds[cycle + 1, leg - 1]
+        path = _swing(x0, xf, t_start, t_end, gait.step_height, shape, swing)
         swings.append(Swing(leg, cycle, t_start, t_end, path))
     return WalkPlan(
         gait=gait,
@@ -231,3 +257,10 @@ def make_plan(
         swings=tuple(swings),
         shape=shape,
     )
+
+
+def _swing(x0, xf, t_start, t_end, height, shape: str, swing: SwingShape | None) -> Path:
+    """A swing of ``swing``'s shape where given, else of the trajectory ``shape``."""
+    if swing is not None:
+        return swing.path(x0, xf, t_start, t_end, height)
+    return swing_path(x0, xf, t_start, t_end, height, shape=shape)

@@ -146,6 +146,10 @@ class Scenario:
         sequence: swing order of the legs (a permutation of 1, 2, 3, 4).
         trajectory: "spline" (the paper's cubic splines), "linear" or "quintic" (a
             minimum-jerk swing: :data:`gripwalk.trajectory.TRAJECTORY_SHAPES`).
+        swing_shape: the swings' shape of one's own, instead of the trajectory's (the
+            base keeps the trajectory's): the 12 numbers of a
+            :class:`gripwalk.trajectory.SwingShape` (its ``vector``, in the order of
+            :data:`gripwalk.trajectory.SWING_PARAMETERS`), or None.
         gait_planner: "crawl" (the paper's fixed-stride crawl) or "free" (the free
             gait of :mod:`gripwalk.free_gait`: the crawl's timing, each foothold on a
             graspable point of the default spine gripper's grasp map within reach).
@@ -241,6 +245,7 @@ class Scenario:
     cycles: int = 2
     sequence: tuple[int, ...] = (1, 3, 4, 2)
     trajectory: str = "spline"
+    swing_shape: tuple[float, ...] | None = None
     gait_planner: str = "crawl"
     goal_distance: float | None = None
     goal_tolerance: float = 0.005
@@ -532,7 +537,7 @@ class Scenario:
         for key, value in self.to_dict().items():
             if value is None:
                 continue
-            lines.append(f"{key} = {_toml_value(value)}")
+            lines.append(f"{key} = {toml_value(value)}")
         return "\n".join(lines) + "\n"
 
     # --- the paper's presets ------------------------------------------------------
@@ -705,13 +710,13 @@ def numbers_from_text(text: str) -> list[int | float] | None:
     return out
 
 
-def _toml_value(value: Any) -> str:
+def toml_value(value: Any) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, str):
         return '"' + "".join(_toml_char(c) for c in value) + '"'
     if isinstance(value, list):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
     if isinstance(value, float):  # numpy floats too, whose repr is not TOML
         return repr(float(value))
     if isinstance(value, int):

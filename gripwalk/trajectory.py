@@ -543,6 +543,135 @@ def swing_path(
     )
 
 
+@dataclass(frozen=True)
+class SwingShape:
+    """A swing's shape of one's own: two quintics through an apex (issue 33).
+
+    In the swing's own units, the gripper is at ``x0 + u d + w H e_z`` at the fraction
+    ``tau = (t - t0) / Ts`` of the swing (``d = xf - x0`` the step, ``H`` the step
+    height, ``Ts = tf - t0``): ``u`` runs from 0 to 1 and ``w`` from 0 to 0 and back.
+    The path starts and ends at rest and passes the apex ``(u, w) = (apex_advance,
+    apex_height)`` at ``tau = apex_time`` with the speed ``u' = apex_speed`` (in
+    ``d / Ts``) and ``w' = 0``; each half is the quintic (the minimum-jerk polynomial)
+    of its end positions, velocities and accelerations (``u''`` in ``d / Ts^2``,
+    ``w''`` in ``H / Ts^2``), so that the shape's parameters are its boundary values.
+    The apex is at least ``H`` above the line between the footholds while
+    ``apex_height >= 1`` (the swing's clearance kept).
+
+    The paper's spline is one point of it (:meth:`spline`: a cubic is the quintic of
+    its own boundary values), the quintic shape of :func:`swing_path` another
+    (:meth:`quintic`: every acceleration 0); :attr:`vector` and :meth:`from_vector`
+    give the parameters as an array in :data:`SWING_PARAMETERS`' order (an
+    optimiser's). Accelerations are ``(along, up)`` pairs; the apex's two (before
+    and after) may differ, as the spline's do.
+    """
+
+    apex_time: float = 0.5
+    apex_advance: float = 0.5
+    apex_height: float = 1.0
+    apex_speed: float = 1.0
+    lift_acceleration: tuple[float, float] = (8.0, 24.0)
+    apex_acceleration_before: tuple[float, float] = (-4.0, -24.0)
+    apex_acceleration_after: tuple[float, float] = (4.0, -24.0)
+    land_acceleration: tuple[float, float] = (-8.0, 24.0)
+
+    def __post_init__(self) -> None:
+        for name in ("apex_time", "apex_advance", "apex_height", "apex_speed"):
+            object.__setattr__(self, name, check_number(name, getattr(self, name)))
+        require(0.0 < self.apex_time < 1.0, f"apex_time must be in (0, 1), got {self.apex_time!r}")
+        for name in _ACCELERATIONS:
+            pair = _as_array(name, getattr(self, name))
+            require(pair.shape == (2,), f"{name} must be an (along, up) pair, got {pair.tolist()}")
+            object.__setattr__(self, name, (float(pair[0]), float(pair[1])))
+
+    @classmethod
+    def spline(cls) -> SwingShape:
+        """The paper's spline (:func:`swing_path` with ``shape="spline"``)."""
+        return cls()
+
+    @classmethod
+    def quintic(cls) -> SwingShape:
+        """The quintic shape of :func:`swing_path`: at rest in acceleration at the
+        lift-off, the apex and the touch-down."""
+        rest = (0.0, 0.0)
+        return cls(
+            lift_acceleration=rest,
+            apex_acceleration_before=rest,
+            apex_acceleration_after=rest,
+            land_acceleration=rest,
+        )
+
+    @property
+    def vector(self) -> Array:
+        """The parameters as one array, in :data:`SWING_PARAMETERS`' order."""
+        values = [getattr(self, name) for name in SWING_FIELDS]
+        return np.array(values[:4] + [v for pair in values[4:] for v in pair], dtype=float)
+
+    @classmethod
+    def from_vector(cls, vector: ArrayLike) -> SwingShape:
+        """The shape of :attr:`vector`'s array (12 numbers)."""
+        v = _as_array("vector", vector).ravel()
+        require(v.size == len(SWING_PARAMETERS), f"vector must have 12 numbers, got {v.size}")
+        pairs = [tuple(v[4 + 2 * k : 6 + 2 * k]) for k in range(4)]
+        return cls(*v[:4], *pairs)
+
+    def path(self, x0: ArrayLike, xf: ArrayLike, t0: float, tf: float, step_height: float) -> Path:
+        """The swing from ``x0`` at ``t0`` to ``xf`` at ``tf`` [m, s] with the step
+        height ``step_height`` [m] (the arguments of :func:`swing_path`)."""
+        t0, tf = _check_times(t0, tf)
+        x0, xf = _as_points(x0, xf, size=3)
+        height = check_number("step_height", step_height, "m", minimum=0.0)
+        d, up, ts = xf - x0, height * _E_Z, tf - t0
+
+        def point(u: float, w: float) -> Array:
+            return x0 + u * d + w * up
+
+        def acceleration(pair: tuple[float, float]) -> Array:
+            return (pair[0] * d + pair[1] * up) / ts**2
+
+        ta = t0 + self.apex_time * ts
+        xa, va, rest = point(self.apex_advance, self.apex_height), self.apex_speed * d / ts, 0 * d
+        lift = PolynomialSegment.quintic(
+            x0,
+            xa,
+            rest,
+            va,
+            t0,
+            ta,
+            acceleration(self.lift_acceleration),
+            acceleration(self.apex_acceleration_before),
+        )
+        land = PolynomialSegment.quintic(
+            xa,
+            xf,
+            va,
+            rest,
+            ta,
+            tf,
+            acceleration(self.apex_acceleration_after),
+            acceleration(self.land_acceleration),
+        )
+        return Path([lift, land])
+
+
+#: :class:`SwingShape`'s fields, in order.
+SWING_FIELDS: tuple[str, ...] = (
+    "apex_time",
+    "apex_advance",
+    "apex_height",
+    "apex_speed",
+    "lift_acceleration",
+    "apex_acceleration_before",
+    "apex_acceleration_after",
+    "land_acceleration",
+)
+_ACCELERATIONS = SWING_FIELDS[4:]
+#: The 12 numbers of :attr:`SwingShape.vector`, by name.
+SWING_PARAMETERS: tuple[str, ...] = SWING_FIELDS[:4] + tuple(
+    f"{name}_{axis}" for name in _ACCELERATIONS for axis in ("along", "up")
+)
+
+
 def base_path(x0: ArrayLike, xf: ArrayLike, t0: float, tf: float, shape: str = "spline") -> Path:
     """The base motion of one cycle, from ``x0`` at ``t0`` to ``xf`` at ``tf``.
 

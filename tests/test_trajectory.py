@@ -11,12 +11,14 @@ from hypothesis import strategies as st
 
 from gripwalk.errors import ConfigurationError
 from gripwalk.trajectory import (
+    SWING_PARAMETERS,
     TRAJECTORY_SHAPES,
     CubicSegment,
     LinearSegment,
     Path,
     PolynomialSegment,
     Segment,
+    SwingShape,
     base_path,
     concatenate,
     cubic_coefficients,
@@ -354,3 +356,65 @@ def test_a_path_pads_lower_degrees_and_keeps_the_cubic_numbers() -> None:
     np.testing.assert_array_equal(alone.positions(t), cubic.evaluate(t)[0])
     with pytest.raises(ConfigurationError, match="coefficients must have shape"):
         PolynomialSegment(0.0, 1.0, np.zeros((17, 3)))
+
+
+SWING_X0, SWING_XF = np.array([0.1, 0.2, 0.01]), np.array([0.15, 0.21, -0.005])
+
+
+@pytest.mark.parametrize("shape", ["spline", "quintic"])
+def test_the_swing_shapes_include_the_spline_and_the_quintic(shape: str) -> None:
+    """A cubic is the quintic of its own boundary values: the spline's point of the
+    parameterisation is the spline to rounding, the quintic's is the quintic."""
+    point = getattr(SwingShape, shape)()
+    t = np.linspace(1.0, 1.5, 1001)
+    ours = point.path(SWING_X0, SWING_XF, 1.0, 1.5, 0.03).evaluate(t)
+    theirs = swing_path(SWING_X0, SWING_XF, 1.0, 1.5, 0.03, shape).evaluate(t)
+    for got, want, scale in zip(ours, theirs, (1e-15, 1e-14, 1e-12), strict=True):
+        assert np.abs(got - want).max() < scale * 100
+
+
+def test_a_swing_shape_meets_its_boundary_values() -> None:
+    """Positions, velocities and accelerations at lift-off, apex (either side) and
+    touch-down are the parameters', in the swing's own units."""
+    shape = SwingShape(
+        apex_time=0.4,
+        apex_advance=0.3,
+        apex_height=1.5,
+        apex_speed=0.7,
+        lift_acceleration=(3.0, 10.0),
+        apex_acceleration_before=(-1.0, -30.0),
+        apex_acceleration_after=(2.0, -20.0),
+        land_acceleration=(-5.0, 15.0),
+    )
+    t0, tf, height = 2.0, 2.5, 0.03
+    ts, d, up = tf - t0, SWING_XF - SWING_X0, np.array([0.0, 0.0, height])
+    path = shape.path(SWING_X0, SWING_XF, t0, tf, height)
+    lift, land = path.segments
+    ta = t0 + 0.4 * ts
+    x, v, a = lift.evaluate(np.array([t0, ta]))
+    np.testing.assert_allclose(x, [SWING_X0, SWING_X0 + 0.3 * d + 1.5 * up], atol=1e-15)
+    np.testing.assert_allclose(v, [np.zeros(3), 0.7 * d / ts], atol=1e-13)
+    np.testing.assert_allclose(a, [(3 * d + 10 * up) / ts**2, (-d - 30 * up) / ts**2], atol=1e-11)
+    x, v, a = land.evaluate(np.array([ta, tf]))
+    np.testing.assert_allclose(x, [SWING_X0 + 0.3 * d + 1.5 * up, SWING_XF], atol=1e-15)
+    np.testing.assert_allclose(v, [0.7 * d / ts, np.zeros(3)], atol=1e-13)
+    np.testing.assert_allclose(
+        a, [(2 * d - 20 * up) / ts**2, (-5 * d + 15 * up) / ts**2], atol=1e-11
+    )
+    assert SwingShape.from_vector(shape.vector) == shape
+    assert len(shape.vector) == len(SWING_PARAMETERS) == 12
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"apex_time": 1.0}, r"apex_time must be in \(0, 1\), got 1.0"),
+        ({"apex_height": float("nan")}, "apex_height must be"),
+        ({"lift_acceleration": (1.0, 2.0, 3.0)}, "lift_acceleration must be an .along, up. pair"),
+    ],
+)
+def test_a_bad_swing_shape_is_named(changes: dict, message: str) -> None:
+    with pytest.raises(ConfigurationError, match=message):
+        SwingShape(**changes)
+    with pytest.raises(ConfigurationError, match="vector must have 12 numbers, got 3"):
+        SwingShape.from_vector([1.0, 2.0, 3.0])

@@ -80,6 +80,7 @@ _SPECIAL = (
     "urdf",
     "robot",
     "legs",
+    "swing_shape",
 )
 
 
@@ -212,6 +213,20 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
         )
     parser.add_argument("--sequence", default=None, help="swing order, e.g. 1,3,4,2")
     parser.add_argument(
+        "--gait",
+        default=None,
+        metavar="FILE",
+        help="a gait file (gripwalk optimize writes them): its swing shape and period, "
+        "before the other flags",
+    )
+    parser.add_argument(
+        "--swing-shape",
+        default=None,
+        metavar="P1,...,P12",
+        help="the swings' shape of one's own: the 12 numbers of a SwingShape, in the order "
+        "of gripwalk.trajectory.SWING_PARAMETERS (default: the trajectory's)",
+    )
+    parser.add_argument(
         "--terrain-size", default=None, metavar="LX,LY", help="terrain extent along x, y [m]"
     )
     parser.add_argument(
@@ -293,6 +308,7 @@ def scenario_from_args(args: argparse.Namespace, default: str = "comparison-1-sp
         ("--gravity", "gravity"),
         ("--terrain-size", "terrain_size"),
         ("--terrain-tilt", "terrain_tilt"),
+        ("--swing-shape", "swing_shape"),
     ):
         text = getattr(args, field)
         if text is None:
@@ -310,6 +326,12 @@ def scenario_from_args(args: argparse.Namespace, default: str = "comparison-1-sp
     if getattr(args, "gripper", None) is not None:  # the preset first, the flags on top
         preset = dataclasses.asdict(base.with_gripper(args.gripper))
         changes = {**{name: preset[name] for name in GRIPPER_FIELDS}, **changes}
+    if getattr(args, "gait", None) is not None:  # the gait first, the flags on top
+        from gripwalk.gait_files import apply_gait, load_gait
+
+        source = f"gait file {args.gait}"
+        gaited = apply_gait(dataclasses.replace(base, **changes), load_gait(args.gait), source)
+        changes = {"swing_shape": gaited.swing_shape, "period": gaited.period, **changes}
     scenario = dataclasses.replace(base, **changes) if changes else base
     if getattr(args, "name", None) is not None:
         scenario = dataclasses.replace(scenario, name=args.name)
