@@ -23,7 +23,7 @@ training seeds, the budget, its value and the spline's, the package versions)::
     ...
 
 ``gripwalk simulate --gait FILE`` and :func:`apply_gait` give a scenario the file's
-swing shape and period (the flags on top); the scenario then carries the shape's 12
+swing shape and period (the flags on top); the scenario then carries the shape's 13
 numbers (``swing_shape``), so that its runs, their result files and sweeps replay it
 bit for bit. :func:`save_gait` writes one, :func:`load_gait` reads one back.
 """

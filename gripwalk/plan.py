@@ -144,7 +144,7 @@ class CrawlPlanner:
             nominal one.
         gripper_distance: the grippers' horizontal distance from the base [m]; None:
             the robot's nominal one.
-        swing_shape: the swings' shape of one's own: the 12 numbers of a
+        swing_shape: the swings' shape of one's own: the 13 numbers of a
             :class:`~gripwalk.trajectory.SwingShape` (its
             :attr:`~gripwalk.trajectory.SwingShape.vector`; a SwingShape is taken too),
             or None: the ``trajectory``'s (the base follows the ``trajectory`` either

@@ -147,7 +147,7 @@ class Scenario:
         trajectory: "spline" (the paper's cubic splines), "linear" or "quintic" (a
             minimum-jerk swing: :data:`gripwalk.trajectory.TRAJECTORY_SHAPES`).
         swing_shape: the swings' shape of one's own, instead of the trajectory's (the
-            base keeps the trajectory's): the 12 numbers of a
+            base keeps the trajectory's): the 13 numbers of a
             :class:`gripwalk.trajectory.SwingShape` (its ``vector``, in the order of
             :data:`gripwalk.trajectory.SWING_PARAMETERS`), or None.
         gait_planner: "crawl" (the paper's fixed-stride crawl) or "free" (the free

@@ -550,7 +550,10 @@ class SwingShape:
     In the swing's own units, the gripper is at ``x0 + u d + w H e_z`` at the fraction
     ``tau = (t - t0) / Ts`` of the swing (``d = xf - x0`` the step, ``H`` the step
     height, ``Ts = tf - t0``): ``u`` runs from 0 to 1 and ``w`` from 0 to 0 and back.
-    The path starts and ends at rest and passes the apex ``(u, w) = (apex_advance,
+    The path takes the first ``duration`` of the swing's time (``Ts`` below is that
+    share; the gripper then waits at rest over its foothold until the touch-down: a
+    soft joint servo that lags its reference lands nearer the foothold), starts and
+    ends at rest and passes the apex ``(u, w) = (apex_advance,
     apex_height)`` at ``tau = apex_time`` with the speed ``u' = apex_speed`` (in
     ``d / Ts``) and ``w' = 0``; each half is the quintic (the minimum-jerk polynomial)
     of its end positions, velocities and accelerations (``u''`` in ``d / Ts^2``,
@@ -566,6 +569,7 @@ class SwingShape:
     and after) may differ, as the spline's do.
     """
 
+    duration: float = 1.0
     apex_time: float = 0.5
     apex_advance: float = 0.5
     apex_height: float = 1.0
@@ -576,8 +580,9 @@ class SwingShape:
     land_acceleration: tuple[float, float] = (-8.0, 24.0)
 
     def __post_init__(self) -> None:
-        for name in ("apex_time", "apex_advance", "apex_height", "apex_speed"):
+        for name in ("duration", "apex_time", "apex_advance", "apex_height", "apex_speed"):
             object.__setattr__(self, name, check_number(name, getattr(self, name)))
+        require(0.0 < self.duration <= 1.0, f"duration must be in (0, 1], got {self.duration!r}")
         require(0.0 < self.apex_time < 1.0, f"apex_time must be in (0, 1), got {self.apex_time!r}")
         for name in _ACCELERATIONS:
             pair = _as_array(name, getattr(self, name))
@@ -605,15 +610,17 @@ class SwingShape:
     def vector(self) -> Array:
         """The parameters as one array, in :data:`SWING_PARAMETERS`' order."""
         values = [getattr(self, name) for name in SWING_FIELDS]
-        return np.array(values[:4] + [v for pair in values[4:] for v in pair], dtype=float)
+        singles = values[:_SINGLES]
+        return np.array(singles + [v for pair in values[_SINGLES:] for v in pair], dtype=float)
 
     @classmethod
     def from_vector(cls, vector: ArrayLike) -> SwingShape:
-        """The shape of :attr:`vector`'s array (12 numbers)."""
+        """The shape of :attr:`vector`'s array (13 numbers)."""
         v = _as_array("vector", vector).ravel()
-        require(v.size == len(SWING_PARAMETERS), f"vector must have 12 numbers, got {v.size}")
-        pairs = [tuple(v[4 + 2 * k : 6 + 2 * k]) for k in range(4)]
-        return cls(*v[:4], *pairs)
+        n = len(SWING_PARAMETERS)
+        require(v.size == n, f"vector must have {n} numbers, got {v.size}")
+        pairs = [tuple(v[_SINGLES + 2 * k : _SINGLES + 2 + 2 * k]) for k in range(4)]
+        return cls(*v[:_SINGLES], *pairs)
 
     def path(self, x0: ArrayLike, xf: ArrayLike, t0: float, tf: float, step_height: float) -> Path:
         """The swing from ``x0`` at ``t0`` to ``xf`` at ``tf`` [m, s] with the step
@@ -621,7 +628,7 @@ class SwingShape:
         t0, tf = _check_times(t0, tf)
         x0, xf = _as_points(x0, xf, size=3)
         height = check_number("step_height", step_height, "m", minimum=0.0)
-        d, up, ts = xf - x0, height * _E_Z, tf - t0
+        d, up, ts = xf - x0, height * _E_Z, self.duration * (tf - t0)
 
         def point(u: float, w: float) -> Array:
             return x0 + u * d + w * up
@@ -641,21 +648,25 @@ class SwingShape:
             acceleration(self.lift_acceleration),
             acceleration(self.apex_acceleration_before),
         )
+        end = t0 + ts if self.duration < 1.0 else tf
         land = PolynomialSegment.quintic(
             xa,
             xf,
             va,
             rest,
             ta,
-            tf,
+            end,
             acceleration(self.apex_acceleration_after),
             acceleration(self.land_acceleration),
         )
-        return Path([lift, land])
+        if end >= tf:
+            return Path([lift, land])
+        return Path([lift, land, PolynomialSegment(end, tf, xf[None, :])])  # at rest
 
 
 #: :class:`SwingShape`'s fields, in order.
 SWING_FIELDS: tuple[str, ...] = (
+    "duration",
     "apex_time",
     "apex_advance",
     "apex_height",
@@ -665,9 +676,10 @@ SWING_FIELDS: tuple[str, ...] = (
     "apex_acceleration_after",
     "land_acceleration",
 )
-_ACCELERATIONS = SWING_FIELDS[4:]
-#: The 12 numbers of :attr:`SwingShape.vector`, by name.
-SWING_PARAMETERS: tuple[str, ...] = SWING_FIELDS[:4] + tuple(
+_SINGLES = 5  # the fields of one number; the rest are (along, up) pairs
+_ACCELERATIONS = SWING_FIELDS[_SINGLES:]
+#: The 13 numbers of :attr:`SwingShape.vector`, by name.
+SWING_PARAMETERS: tuple[str, ...] = SWING_FIELDS[:_SINGLES] + tuple(
     f"{name}_{axis}" for name in _ACCELERATIONS for axis in ("along", "up")
 )
 

@@ -402,7 +402,7 @@ def test_a_swing_shape_meets_its_boundary_values() -> None:
         a, [(2 * d - 20 * up) / ts**2, (-5 * d + 15 * up) / ts**2], atol=1e-11
     )
     assert SwingShape.from_vector(shape.vector) == shape
-    assert len(shape.vector) == len(SWING_PARAMETERS) == 12
+    assert len(shape.vector) == len(SWING_PARAMETERS) == 13
 
 
 @pytest.mark.parametrize(
@@ -416,5 +416,5 @@ def test_a_swing_shape_meets_its_boundary_values() -> None:
 def test_a_bad_swing_shape_is_named(changes: dict, message: str) -> None:
     with pytest.raises(ConfigurationError, match=message):
         SwingShape(**changes)
-    with pytest.raises(ConfigurationError, match="vector must have 12 numbers, got 3"):
+    with pytest.raises(ConfigurationError, match="vector must have 13 numbers, got 3"):
         SwingShape.from_vector([1.0, 2.0, 3.0])

@@ -222,8 +222,8 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--swing-shape",
         default=None,
-        metavar="P1,...,P12",
-        help="the swings' shape of one's own: the 12 numbers of a SwingShape, in the order "
+        metavar="P1,...,P13",
+        help="the swings' shape of one's own: the 13 numbers of a SwingShape, in the order "
         "of gripwalk.trajectory.SWING_PARAMETERS (default: the trajectory's)",
     )
     parser.add_argument(

@@ -1,0 +1,332 @@
+"""The fastest gait that holds: optimise the swing's shape (issue 33).
+
+:func:`optimize_gait` searches the swing shapes of
+:class:`~gripwalk.trajectory.SwingShape` (two quintics through an apex, the time the
+path takes of the swing, its accelerations at lift-off, apex and touch-down; the
+paper's spline is one point of it and the search starts there) for the one whose
+walk pulls least on its grippers: the objective is the largest use of any grip over
+the walk (``max_grip_use``: 1 breaks it) on every training seed, the worst seed's.
+The gait's order, duty ratio, period and PD law stay the scenario's, and so does
+the swing's clearance: its apex at least the scenario's step height above the line
+between the footholds (``apex_height >= 1``).
+
+A walk that does not hold scores above 1 whatever its use: each of a missed grasp,
+floating and the goal not reached adds 1 (a detachment already has a use >= 1), so
+that every walk that holds beats every walk that does not.
+
+The method is CMA-ES (the ``cma`` package, N. Hansen's reference implementation: a
+derivative-free method for a dozen continuous parameters whose objective is a
+simulation; bounds handled by the package), seeded, with the population's runs
+(candidates x seeds) on :func:`~gripwalk.simulation.simulate_many`'s threads. A
+checkpoint file (the search's state, pickled after every iteration) makes an
+interrupted search resume where it stopped; Ctrl-C returns the best so far.
+"""
+
+from __future__ import annotations
+
+import pickle
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gripwalk.errors import ConfigurationError, check_integer, check_number, require
+from gripwalk.scenario import Scenario
+from gripwalk.trajectory import SWING_PARAMETERS, SwingShape
+
+#: The objectives :func:`optimize_gait` knows.
+OBJECTIVES = ("max_grip_use",)
+#: The search's bounds of each parameter (:data:`~gripwalk.trajectory.SWING_PARAMETERS`'
+#: order) and its initial step (CMA-ES's standard deviation of that parameter).
+BOUNDS = {
+    "duration": (0.4, 1.0, 0.15),
+    "apex_time": (0.2, 0.8, 0.1),
+    "apex_advance": (0.1, 0.9, 0.1),
+    "apex_height": (1.0, 2.0, 0.25),
+    "apex_speed": (0.0, 3.0, 0.4),
+    "lift_acceleration_along": (-60.0, 60.0, 8.0),
+    "lift_acceleration_up": (-150.0, 150.0, 24.0),
+    "apex_acceleration_before_along": (-60.0, 60.0, 8.0),
+    "apex_acceleration_before_up": (-150.0, 150.0, 24.0),
+    "apex_acceleration_after_along": (-60.0, 60.0, 8.0),
+    "apex_acceleration_after_up": (-150.0, 150.0, 24.0),
+    "land_acceleration_along": (-60.0, 60.0, 8.0),
+    "land_acceleration_up": (-150.0, 150.0, 24.0),
+}
+#: What a walk that does not hold adds to its score, for each of these.
+FAILURE_PENALTY = 1.0
+
+
+@dataclass(frozen=True)
+class ShapeScore:
+    """A swing shape's score on the training seeds.
+
+    Attributes:
+        value: the objective (the worst seed's largest grip use, plus the penalties).
+        uses: each seed's largest grip use.
+        holds: each seed's walk held (no detachment, missed grasp or floating; the
+            goal reached).
+    """
+
+    value: float
+    uses: tuple[float, ...]
+    holds: tuple[bool, ...]
+
+
+@dataclass(frozen=True)
+class GaitOptimum:
+    """What :func:`optimize_gait` found.
+
+    Attributes:
+        shape: the best swing shape.
+        score: its :class:`ShapeScore`.
+        spline: the spline's score on the same seeds.
+        scenario: the scenario searched (its period the one optimised for).
+        seeds: the training seeds.
+        objective: the objective's name.
+        budget: the evaluations allowed (a shape on every seed is one).
+        evaluations: the evaluations done.
+        history: the best value after each iteration.
+        status: "budget" (spent), "converged" (CMA-ES stopped on its own) or
+            "interrupted" (Ctrl-C).
+    """
+
+    shape: SwingShape
+    score: ShapeScore
+    spline: ShapeScore
+    scenario: Scenario
+    seeds: tuple[int, ...]
+    objective: str
+    budget: int
+    evaluations: int
+    history: tuple[float, ...] = field(default_factory=tuple)
+    status: str = "budget"
+
+    def gait(self):
+        """The optimum as a :class:`~gripwalk.gait_files.Gait` (for
+        :func:`~gripwalk.gait_files.save_gait`), with how it was found."""
+        from gripwalk.gait_files import Gait, robot_of
+
+        return Gait(
+            self.shape,
+            self.scenario.period,
+            robot_of(self.scenario),
+            {
+                "objective": self.objective,
+                "seeds": list(self.seeds),
+                "budget": self.budget,
+                "evaluations": self.evaluations,
+                "status": self.status,
+                "value": self.score.value,
+                "spline_value": self.spline.value,
+                "scenario": self.scenario.name,
+                "method": "CMA-ES (cma)",
+                "versions": versions(),
+            },
+        )
+
+
+def versions() -> dict[str, str]:
+    """The versions of gripwalk and of the packages a gait's search depends on."""
+    import importlib.metadata as metadata
+
+    from gripwalk import __version__
+
+    out = {"gripwalk": __version__}
+    for name in ("pin", "numpy", "cma"):
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = "not installed"
+    return out
+
+
+def score_shapes(
+    scenario: Scenario,
+    shapes: Sequence[SwingShape | None],
+    seeds: Sequence[int],
+    workers: int | None = None,
+) -> list[ShapeScore]:
+    """Each shape's :class:`ShapeScore` on ``seeds`` (None: the scenario's own swings),
+    all runs at once on :func:`~gripwalk.simulation.simulate_many`'s threads."""
+    from gripwalk.simulation import simulate_many
+
+    scenarios = [
+        scenario.replace(seed=int(s), swing_shape=None if shape is None else shape.vector)
+        for shape in shapes
+        for s in seeds
+    ]
+    results = simulate_many(scenarios, workers=workers)
+    scores = []
+    n = len(seeds)
+    for k in range(len(shapes)):
+        uses, holds, values = [], [], []
+        for result in results[k * n : (k + 1) * n]:
+            summary = result.summary()
+            use = float(max(result.stats["max_grip_use"]))
+            failures = sum(
+                (
+                    any(summary["missed"]),
+                    bool(summary["floating"]),
+                    not summary["goal_reached"],
+                )
+            )
+            held = not any(summary["detached"]) and failures == 0
+            uses.append(use)
+            holds.append(held)
+            values.append(use + FAILURE_PENALTY * failures)
+        scores.append(ShapeScore(max(values), tuple(uses), tuple(holds)))
+    return scores
+
+
+def optimize_gait(
+    scenario: Scenario,
+    *,
+    seeds: Sequence[int] = (0, 1, 2, 3),
+    objective: str = "max_grip_use",
+    budget: int = 300,
+    population: int | None = None,
+    seed: int = 0,
+    workers: int | None = None,
+    checkpoint: str | Path | None = None,
+    progress: bool = False,
+) -> GaitOptimum:
+    """The swing shape whose walk of ``scenario`` pulls least on its grippers.
+
+    Args:
+        scenario: the walk (its period, gait, robot, terrain, gripper); its seed is
+            replaced by each of ``seeds``.
+        seeds: the training terrain seeds.
+        objective: one of :data:`OBJECTIVES`.
+        budget: the shapes evaluated at most (each on every seed), >= 1.
+        population: CMA-ES's population (default: the package's, 4 + 3 ln 13 = 11).
+        seed: CMA-ES's random seed (the search is reproducible).
+        workers: threads of the runs (default: the CPUs).
+        checkpoint: a file the search's state is saved to after each iteration, and
+            resumed from when it exists.
+        progress: a progress bar (tqdm) with the best value so far.
+
+    Returns:
+        A :class:`GaitOptimum`.
+
+    Raises:
+        ConfigurationError: an unknown objective, a bad budget, population or seed
+            list, or a checkpoint of another search (before any simulation).
+    """
+    import cma
+
+    require(
+        objective in OBJECTIVES,
+        f"objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}",
+    )
+    budget = check_integer("budget", budget, minimum=1)
+    if population is not None:
+        population = check_integer("population", population, minimum=2)
+    seed = check_integer("seed", seed, minimum=0)
+    seeds = tuple(check_integer("seeds", s, minimum=0) for s in seeds)
+    require(len(seeds) > 0, "seeds must name at least one terrain seed")
+    check_number("period", scenario.period, "s", minimum=0, strict=True)
+    names = SWING_PARAMETERS
+    lower = np.array([BOUNDS[n][0] for n in names])
+    upper = np.array([BOUNDS[n][1] for n in names])
+    steps = np.array([BOUNDS[n][2] for n in names])
+    start = SwingShape.spline().vector
+    key = (scenario.to_dict(), seeds, objective, budget, population, seed)
+    path = Path(checkpoint) if checkpoint is not None else None
+    state = _resume(path, key)
+    if state is None:
+        options = {
+            "bounds": [list(lower), list(upper)],
+            "CMA_stds": list(steps),
+            "seed": seed + 1,  # (cma takes 0 as "from the clock")
+            "maxfevals": budget,
+            "verbose": -9,
+        }
+        if population is not None:
+            options["popsize"] = population
+        es = cma.CMAEvolutionStrategy(list(start), 1.0, options)
+        spline = score_shapes(scenario, [SwingShape.spline()], seeds, workers)[0]
+        state = {
+            "key": key,
+            "es": es,
+            "spline": spline,
+            "best": (spline.value, start, spline),
+            "history": [],
+            "evaluations": 1,
+        }
+    bar = _bar(progress, budget, state["evaluations"])
+    status = "budget"
+    try:
+        while state["evaluations"] < budget:
+            es = state["es"]
+            if es.stop() and not set(es.stop()) <= {"maxfevals"}:
+                status = "converged"
+                break
+            asked = es.ask()
+            shapes = [SwingShape.from_vector(np.clip(x, lower, upper)) for x in asked]
+            scores = score_shapes(scenario, shapes, seeds, workers)
+            es.tell(asked, [s.value for s in scores])
+            state["evaluations"] += len(shapes)
+            for shape, score in zip(shapes, scores, strict=True):
+                if score.value < state["best"][0]:
+                    state["best"] = (score.value, shape.vector, score)
+            state["history"].append(state["best"][0])
+            _save(path, state)
+            if bar is not None:
+                bar.update(len(shapes))
+                bar.set_postfix(best=f"{state['best'][0]:.3f}")
+    except KeyboardInterrupt:
+        status = "interrupted"
+    finally:
+        if bar is not None:
+            bar.close()
+    value, vector, score = state["best"]
+    return GaitOptimum(
+        shape=SwingShape.from_vector(vector),
+        score=score,
+        spline=state["spline"],
+        scenario=scenario,
+        seeds=seeds,
+        objective=objective,
+        budget=budget,
+        evaluations=state["evaluations"],
+        history=tuple(state["history"]),
+        status=status,
+    )
+
+
+def _resume(path: Path | None, key: Any) -> dict | None:
+    """The search state saved at ``path`` (None: none there)."""
+    if path is None or not path.exists():
+        return None
+    try:
+        with path.open("rb") as f:
+            state = pickle.load(f)
+    except (OSError, pickle.UnpicklingError, EOFError, AttributeError) as exc:
+        raise ConfigurationError(f"checkpoint {path}: cannot be read ({exc})") from None
+    if not isinstance(state, dict) or state.get("key") != key:
+        raise ConfigurationError(
+            f"checkpoint {path} is of another search (its scenario, seeds, objective, "
+            "budget, population or seed differ); remove it or give another file"
+        )
+    return state
+
+
+def _save(path: Path | None, state: dict) -> None:
+    """Save the search state to ``path`` (written aside, then moved: never half)."""
+    if path is None:
+        return
+    aside = path.with_name(path.name + ".part")
+    with aside.open("wb") as f:
+        pickle.dump(state, f)
+    aside.replace(path)
+
+
+def _bar(progress: bool, budget: int, done: int):
+    if not progress:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=budget, initial=done, desc="optimize", unit="shape")
