@@ -68,11 +68,13 @@ class ShapeScore:
         uses: each seed's largest grip use.
         holds: each seed's walk held (no detachment, missed grasp or floating; the
             goal reached).
+        peak_forces: each gripper's peak force over the seeds [N].
     """
 
     value: float
     uses: tuple[float, ...]
     holds: tuple[bool, ...]
+    peak_forces: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -162,8 +164,9 @@ def score_shapes(
     scores = []
     n = len(seeds)
     for k in range(len(shapes)):
-        uses, holds, values = [], [], []
+        uses, holds, values, peaks = [], [], [], []
         for result in results[k * n : (k + 1) * n]:
+            peaks.append(result.stats["max_force"])
             summary = result.summary()
             use = float(max(result.stats["max_grip_use"]))
             failures = sum(
@@ -177,7 +180,8 @@ def score_shapes(
             uses.append(use)
             holds.append(held)
             values.append(use + FAILURE_PENALTY * failures)
-        scores.append(ShapeScore(max(values), tuple(uses), tuple(holds)))
+        peak = tuple(float(f) for f in np.max(np.array(peaks, dtype=float), axis=0))
+        scores.append(ShapeScore(max(values), tuple(uses), tuple(holds), peak))
     return scores
 
 

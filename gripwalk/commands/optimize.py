@@ -1,0 +1,149 @@
+"""``gripwalk optimize``: the swing shape whose walk pulls least on its grippers.
+
+CMA-ES over the swing's shape (:mod:`gripwalk.studies.gait_optimisation`) at the
+scenario's period, on the training seeds; the result re-simulated on held-out seeds
+the search never saw, against the spline, and written as a gait file that
+``gripwalk simulate --gait FILE`` replays. The verdict: the optimised walk holds on
+every seed (no detachment, missed grasp or floating; the goal reached) with the
+peak use of every grip at most the safety factor.
+
+Example::
+
+    gripwalk optimize --preset comparison-2-T1 --seeds 0..3 --held-out 10..13 \\
+        --budget 240 --out gait.toml
+
+Exit code 0 when the optimised walk holds within the safety factor on every seed,
+1 when not.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from gripwalk.commands.options import add_scenario_arguments, scenario_from_args
+
+NAME = "optimize"
+HELP = (
+    "optimise the swing's shape so that the walk pulls least on its grippers (CMA-ES), "
+    "checked on held-out seeds, written as a gait file"
+)
+ORDER = 46
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_scenario_arguments(parser)
+    parser.add_argument(
+        "--seeds", default="0..3", help="training terrain seeds, e.g. 0..3 (default: 0..3)"
+    )
+    parser.add_argument(
+        "--held-out",
+        default="10..13",
+        metavar="SEEDS",
+        help="terrain seeds the search never sees, the result checked on (default: 10..13)",
+    )
+    parser.add_argument(
+        "--budget", type=int, default=240, help="swing shapes evaluated at most (240)"
+    )
+    parser.add_argument(
+        "--population", type=int, default=12, help="CMA-ES's population (default: 12)"
+    )
+    parser.add_argument(
+        "--search-seed", type=int, default=0, help="the search's random seed (default: 0)"
+    )
+    parser.add_argument(
+        "--safety-factor",
+        type=float,
+        default=0.8,
+        help="the peak use of every grip the verdict allows (default: 0.8)",
+    )
+    parser.add_argument(
+        "--checkpoint",
+        default=None,
+        metavar="FILE",
+        help="the search's state after each iteration; an interrupted search resumes from it",
+    )
+    parser.add_argument(
+        "--out", "-o", default="gait.toml", help="the gait file written (default: gait.toml)"
+    )
+    parser.add_argument(
+        "--workers", type=int, default=None, help="threads of the runs (default: the CPUs)"
+    )
+    parser.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="show a progress bar with the best value so far (default: on a terminal)",
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    import sys
+    import time
+
+    from gripwalk.commands.options import written
+    from gripwalk.errors import ConfigurationError, check_number
+    from gripwalk.gait_files import save_gait
+    from gripwalk.outputs import check_output
+    from gripwalk.studies.gait_optimisation import optimize_gait, score_shapes
+
+    if args.seed is not None:  # (the scenario's terrain seed flag: the seeds say them)
+        raise ConfigurationError("give the terrain seeds with --seeds and --held-out, not --seed")
+    scenario = scenario_from_args(args, default="comparison-2-T1")
+    seeds, held_out = _seeds("--seeds", args.seeds), _seeds("--held-out", args.held_out)
+    factor = check_number("--safety-factor", args.safety_factor, minimum=0, strict=True)
+    out = check_output(args.out, (".toml",), "--out", "gait file")
+    progress = sys.stderr.isatty() if args.progress is None else args.progress
+    start = time.perf_counter()
+    found = optimize_gait(
+        scenario,
+        seeds=seeds,
+        budget=args.budget,
+        population=args.population,
+        seed=args.search_seed,
+        workers=args.workers,
+        checkpoint=args.checkpoint,
+        progress=progress,
+    )
+    seconds = time.perf_counter() - start
+    optimised, spline = score_shapes(scenario, [found.shape, None], held_out, args.workers)
+    print(
+        f"optimised the swing shape of {scenario.name} (T = {scenario.period:g} s) by CMA-ES: "
+        f"{found.evaluations} shapes in {seconds:.0f} s ({found.status})"
+    )
+    rows = [
+        ("training", "spline", found.spline),
+        ("training", "optimised", found.score),
+        ("held-out", "spline", spline),
+        ("held-out", "optimised", optimised),
+    ]
+    print(
+        f"  {'seeds':<9} {'gait':<10} {'holds':>5} {'peak use':>8}  "
+        f"{'peak force per gripper [N]':<28} verdict (holds, use <= {factor:g})"
+    )
+    met = []
+    for which, gait, score in rows:
+        forces = " ".join(f"{f:6.3f}" for f in score.peak_forces)
+        ok = all(score.holds) and max(score.uses) <= factor
+        verdict = ("MET" if ok else "NOT MET") if gait == "optimised" else "-"
+        if gait == "optimised":
+            met.append(ok)
+        print(
+            f"  {which:<9} {gait:<10} {sum(score.holds):>3}/{len(score.holds)} "
+            f"{max(score.uses):>8.3f}  {forces:<28} {verdict}"
+        )
+    names = ", ".join(str(s) for s in seeds)
+    print(f"  (training seeds {names}; held-out seeds {', '.join(str(s) for s in held_out)})")
+    print(written(lambda path: save_gait(path, found.gait()), out, "--out", "gait file"))
+    return 0 if all(met) else 1
+
+
+def _seeds(flag: str, text: str) -> tuple[int, ...]:
+    from gripwalk.commands.options import parse_grid
+    from gripwalk.errors import ConfigurationError
+
+    try:
+        return tuple(parse_grid([f"seed={text}"])["seed"])
+    except ConfigurationError:
+        raise ConfigurationError(
+            f"{flag} must be integers or ranges A..B separated by commas, got {text!r}"
+        ) from None

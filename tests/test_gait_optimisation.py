@@ -1,0 +1,121 @@
+"""optimize_gait: the search over swing shapes (issue 33)."""
+
+from __future__ import annotations
+
+import pytest
+
+import gripwalk as gw
+from gripwalk.errors import ConfigurationError
+from gripwalk.studies import gait_optimisation
+from gripwalk.studies.gait_optimisation import optimize_gait, score_shapes
+from gripwalk.trajectory import SwingShape
+
+#: Comparison II at T = 1 s, one cycle: the spline detaches at its first touch-downs.
+FAST = gw.Scenario.paper_comparison_2(period=1.0, cycles=1)
+
+
+def test_the_spline_at_one_second_is_judged_unsafe_and_the_shape_is_its_point(kernel):
+    spline, same = score_shapes(FAST, [None, SwingShape.spline()], (0,), workers=1)
+    assert spline.holds == (False,) and spline.value > 1.0  # it detaches: use > 1
+    # the spline as a swing shape is the spline, to rounding
+    assert spline.holds == same.holds and same.uses == pytest.approx(spline.uses, rel=1e-12)
+    run = gw.simulate(FAST)
+    assert spline.uses[0] == max(run.stats["max_grip_use"])
+    # a missed grasp, floating and the goal not reached add 1 each
+    s = run.summary()
+    failures = any(s["missed"]) + bool(s["floating"]) + (not s["goal_reached"])
+    assert spline.value == pytest.approx(spline.uses[0] + failures)
+
+
+def test_the_search_starts_at_the_spline_and_is_reproducible(kernel):
+    a = optimize_gait(FAST, seeds=(0,), budget=13, population=6, workers=2)
+    b = optimize_gait(FAST, seeds=(0,), budget=13, population=6, workers=2)
+    assert a.spline == score_shapes(FAST, [SwingShape.spline()], (0,))[0]
+    assert a.evaluations == 13 and len(a.history) == 2  # the spline, then 2 x 6
+    assert a.score.value <= a.spline.value
+    assert list(a.history) == sorted(a.history, reverse=True)  # the best so far
+    assert a.shape == b.shape and a.score == b.score
+    gait = a.gait()
+    assert gait.period == 1.0 and gait.robot == "paper"
+    assert gait.found["seeds"] == [0] and gait.found["value"] == a.score.value
+    assert set(gait.found["versions"]) == {"gripwalk", "pin", "numpy", "cma"}
+
+
+def test_an_interrupted_search_resumes_from_its_checkpoint(kernel, tmp_path, monkeypatch):
+    whole = optimize_gait(FAST, seeds=(0,), budget=13, population=6, workers=2)
+    checkpoint = tmp_path / "search.pkl"
+    calls = []
+    real = gait_optimisation.score_shapes
+
+    def interrupted(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 3:  # the spline, the first population, then Ctrl-C
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(gait_optimisation, "score_shapes", interrupted)
+    stopped = optimize_gait(
+        FAST, seeds=(0,), budget=13, population=6, workers=2, checkpoint=checkpoint
+    )
+    assert stopped.status == "interrupted" and stopped.evaluations == 7
+    assert checkpoint.exists()
+    monkeypatch.setattr(gait_optimisation, "score_shapes", real)
+    resumed = optimize_gait(
+        FAST, seeds=(0,), budget=13, population=6, workers=2, checkpoint=checkpoint
+    )
+    assert resumed.status == "budget" and resumed.evaluations == 13
+    assert resumed.shape == whole.shape and resumed.history == whole.history
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"objective": "speed"}, "objective must be one of max_grip_use, got 'speed'"),
+        ({"budget": 0}, "budget must be"),
+        ({"population": 1}, "population must be"),
+        ({"seeds": ()}, "seeds must name at least one terrain seed"),
+    ],
+)
+def test_bad_input_is_named_before_any_simulation(kwargs, message, monkeypatch):
+    def never(*args, **kwargs):
+        raise AssertionError("simulated")
+
+    monkeypatch.setattr(gait_optimisation, "score_shapes", never)
+    with pytest.raises(ConfigurationError, match=message):
+        optimize_gait(FAST, **kwargs)
+
+
+def test_a_checkpoint_of_another_search_is_refused(kernel, tmp_path):
+    checkpoint = tmp_path / "search.pkl"
+    optimize_gait(FAST, seeds=(0,), budget=7, population=6, workers=2, checkpoint=checkpoint)
+    with pytest.raises(ConfigurationError, match="is of another search"):
+        optimize_gait(FAST, seeds=(1,), budget=7, population=6, checkpoint=checkpoint)
+
+
+def test_the_command_line_optimises_checks_held_out_seeds_and_writes_the_gait(kernel, tmp_path):
+    from commandline import run_cli
+
+    from gripwalk.gait_files import load_gait
+
+    out = tmp_path / "gait.toml"
+    args = ["--preset", "comparison-2-T1", "--seeds", "0", "--held-out", "10", "--budget", "13"]
+    done = run_cli("optimize", *args, "--population", "6", "--out", str(out), cwd=tmp_path)
+    assert done.returncode in (0, 1), done.stderr
+    lines = done.stdout.splitlines()
+    assert lines[0].startswith("optimised the swing shape of comparison_2_T1 (T = 1 s)")
+    rows = [line.split() for line in lines[2:6]]
+    assert [row[:2] for row in rows] == [
+        ["training", "spline"],
+        ["training", "optimised"],
+        ["held-out", "spline"],
+        ["held-out", "optimised"],
+    ]
+    assert rows[0][2] == "0/1"  # the spline detaches at T = 1 s
+    gait = load_gait(out)
+    assert gait.period == 1.0 and gait.found["seeds"] == [0] and gait.found["evaluations"] == 13
+    # the gait file replays: the held-out row is the optimum's walk on seed 10
+    replay = run_cli("simulate", "--preset", "comparison-2-T1", "--seed", "10", "--gait", str(out))
+    assert replay.returncode == 0, replay.stderr
+    bad = run_cli("optimize", "--preset", "comparison-2-T1", "--seed", "3", cwd=tmp_path)
+    assert bad.returncode == 2 and "give the terrain seeds with --seeds" in bad.stderr
+    assert "Traceback" not in bad.stderr
