@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= out
 
-.PHONY: demo test coverage lint bench robots install native docs clean
+.PHONY: demo test coverage lint bench robots gaits install native docs clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -50,6 +50,10 @@ bench: $(STAMP)
 # every quadruped of example-robot-data from its URDF alone (issue 34)
 robots: $(STAMP)
 	$(BIN)/python benchmarks/robots.py
+
+# issue 33's headline targets: the swing shape optimised (about 15 minutes on 2 cores)
+gaits: $(STAMP)
+	$(BIN)/python benchmarks/gaits.py
 
 clean:
 	rm -rf $(VENV) $(OUT) build site *.egg-info

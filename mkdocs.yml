@@ -60,6 +60,7 @@ nav:
       - Sweeps: guide/sweep.md
       - Monte Carlo: guide/monte-carlo.md
       - The fastest safe gait: guide/safe-speed.md
+      - Optimise the swing: guide/optimise-gait.md
       - Your own robot: guide/own-robot.md
       - Your own part: guide/own-part.md
       - Your own site: guide/terrain-files.md

@@ -26,8 +26,10 @@ if TYPE_CHECKING:
     from gripwalk.robot import Robot, load_robot
     from gripwalk.scenario import Scenario
     from gripwalk.simulation import simulate, simulate_many
+    from gripwalk.studies.gait_optimisation import optimize_gait
     from gripwalk.terrain import Terrain
     from gripwalk.terrain_files import load_terrain
+    from gripwalk.trajectory import SwingShape
 
 __version__ = "0.1.0"
 
@@ -49,6 +51,8 @@ _HOMES = {
     "simulate_many": "gripwalk.simulation",
     "Terrain": "gripwalk.terrain",
     "load_terrain": "gripwalk.terrain_files",
+    "optimize_gait": "gripwalk.studies.gait_optimisation",
+    "SwingShape": "gripwalk.trajectory",
 }
 
 __all__ = [
@@ -57,6 +61,7 @@ __all__ = [
     "Robot",
     "Scenario",
     "SimulationResult",
+    "SwingShape",
     "Terrain",
     "GripwalkError",
     "ModelError",
@@ -67,6 +72,7 @@ __all__ = [
     "__version__",
     "load_robot",
     "load_terrain",
+    "optimize_gait",
     "simulate",
     "simulate_many",
 ]

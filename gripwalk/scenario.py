@@ -711,6 +711,7 @@ def numbers_from_text(text: str) -> list[int | float] | None:
 
 
 def toml_value(value: Any) -> str:
+    """A value as TOML text: a bool, a string (escaped), a list, a number."""
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, str):

@@ -70,7 +70,7 @@ def test_an_interrupted_search_resumes_from_its_checkpoint(kernel, tmp_path, mon
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"objective": "speed"}, "objective must be one of max_grip_use, got 'speed'"),
+        ({"objective": "speed"}, "objective must be one of max_grip_use, force_ratio, got 'speed'"),
         ({"budget": 0}, "budget must be"),
         ({"population": 1}, "population must be"),
         ({"seeds": ()}, "seeds must name at least one terrain seed"),

@@ -5,7 +5,9 @@ scenario's period, on the training seeds; the result re-simulated on held-out se
 the search never saw, against the spline, and written as a gait file that
 ``gripwalk simulate --gait FILE`` replays. The verdict: the optimised walk holds on
 every seed (no detachment, missed grasp or floating; the goal reached) with the
-peak use of every grip at most the safety factor.
+peak use of every grip at most the safety factor (``--objective max_grip_use``), or
+with every gripper's peak force at most ``--force-target`` times the spline's
+(``--objective force_ratio``).
 
 Example::
 
@@ -40,6 +42,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="10..13",
         metavar="SEEDS",
         help="terrain seeds the search never sees, the result checked on (default: 10..13)",
+    )
+    parser.add_argument(
+        "--objective",
+        default="max_grip_use",
+        help="max_grip_use (the largest use of any grip; default) or force_ratio (the "
+        "largest of each gripper's peak force over the spline's)",
+    )
+    parser.add_argument(
+        "--force-target",
+        type=float,
+        default=0.5,
+        help="with force_ratio: each gripper's peak force at most this times the spline's "
+        "for the verdict (default: 0.5)",
     )
     parser.add_argument(
         "--budget", type=int, default=240, help="swing shapes evaluated at most (240)"
@@ -91,6 +106,7 @@ def run(args: argparse.Namespace) -> int:
     scenario = scenario_from_args(args, default="comparison-2-T1")
     seeds, held_out = _seeds("--seeds", args.seeds), _seeds("--held-out", args.held_out)
     factor = check_number("--safety-factor", args.safety_factor, minimum=0, strict=True)
+    target = check_number("--force-target", args.force_target, minimum=0, strict=True)
     out = check_output(args.out, (".toml",), "--out", "gait file")
     progress = sys.stderr.isatty() if args.progress is None else args.progress
     start = time.perf_counter()
@@ -100,6 +116,7 @@ def run(args: argparse.Namespace) -> int:
         budget=args.budget,
         population=args.population,
         seed=args.search_seed,
+        objective=args.objective,
         workers=args.workers,
         checkpoint=args.checkpoint,
         progress=progress,
@@ -116,14 +133,22 @@ def run(args: argparse.Namespace) -> int:
         ("held-out", "spline", spline),
         ("held-out", "optimised", optimised),
     ]
+    by_force = args.objective == "force_ratio"
+    rule = f"each force <= {target:g} x the spline's" if by_force else f"use <= {factor:g}"
     print(
         f"  {'seeds':<9} {'gait':<10} {'holds':>5} {'peak use':>8}  "
-        f"{'peak force per gripper [N]':<28} verdict (holds, use <= {factor:g})"
+        f"{'peak force per gripper [N]':<28} verdict (holds, {rule})"
     )
     met = []
-    for which, gait, score in rows:
+    for k, (which, gait, score) in enumerate(rows):
         forces = " ".join(f"{f:6.3f}" for f in score.peak_forces)
-        ok = all(score.holds) and max(score.uses) <= factor
+        if by_force:
+            spline = rows[k - 1][2] if gait == "optimised" else score
+            pairs = zip(score.peak_forces, spline.peak_forces, strict=True)
+            within = all(f <= target * g for f, g in pairs)
+        else:
+            within = max(score.uses) <= factor
+        ok = all(score.holds) and within
         verdict = ("MET" if ok else "NOT MET") if gait == "optimised" else "-"
         if gait == "optimised":
             met.append(ok)

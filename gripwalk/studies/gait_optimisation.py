@@ -5,7 +5,10 @@
 path takes of the swing, its accelerations at lift-off, apex and touch-down; the
 paper's spline is one point of it and the search starts there) for the one whose
 walk pulls least on its grippers: the objective is the largest use of any grip over
-the walk (``max_grip_use``: 1 breaks it) on every training seed, the worst seed's.
+the walk (``max_grip_use``: 1 breaks it) on every training seed, the worst seed's;
+or (``force_ratio``) the largest of each gripper's peak force over the spline's peak
+force of that gripper on the same seed (0.5: every gripper's peak force half the
+spline's).
 The gait's order, duty ratio, period and PD law stay the scenario's, and so does
 the swing's clearance: its apex at least the scenario's step height above the line
 between the footholds (``apex_height >= 1``).
@@ -37,7 +40,7 @@ from gripwalk.scenario import Scenario
 from gripwalk.trajectory import SWING_PARAMETERS, SwingShape
 
 #: The objectives :func:`optimize_gait` knows.
-OBJECTIVES = ("max_grip_use",)
+OBJECTIVES = ("max_grip_use", "force_ratio")
 #: The search's bounds of each parameter (:data:`~gripwalk.trajectory.SWING_PARAMETERS`'
 #: order) and its initial step (CMA-ES's standard deviation of that parameter).
 BOUNDS = {
@@ -64,17 +67,20 @@ class ShapeScore:
     """A swing shape's score on the training seeds.
 
     Attributes:
-        value: the objective (the worst seed's largest grip use, plus the penalties).
+        value: the objective (the worst seed's largest grip use, or largest force
+            ratio to the spline's, plus the penalties).
         uses: each seed's largest grip use.
         holds: each seed's walk held (no detachment, missed grasp or floating; the
             goal reached).
         peak_forces: each gripper's peak force over the seeds [N].
+        seed_forces: each seed's peak force of each gripper [N].
     """
 
     value: float
     uses: tuple[float, ...]
     holds: tuple[bool, ...]
     peak_forces: tuple[float, ...] = ()
+    seed_forces: tuple[tuple[float, ...], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -150,9 +156,13 @@ def score_shapes(
     shapes: Sequence[SwingShape | None],
     seeds: Sequence[int],
     workers: int | None = None,
+    objective: str = "max_grip_use",
+    reference: ShapeScore | None = None,
 ) -> list[ShapeScore]:
-    """Each shape's :class:`ShapeScore` on ``seeds`` (None: the scenario's own swings),
-    all runs at once on :func:`~gripwalk.simulation.simulate_many`'s threads."""
+    """Each shape's :class:`ShapeScore` on ``seeds`` (None: the scenario's own swings)
+    by ``objective`` (:data:`OBJECTIVES`; "force_ratio" against ``reference``'s peak
+    forces, seed by seed: the spline's score, else each shape its own), all runs at
+    once on :func:`~gripwalk.simulation.simulate_many`'s threads."""
     from gripwalk.simulation import simulate_many
 
     scenarios = [
@@ -165,8 +175,9 @@ def score_shapes(
     n = len(seeds)
     for k in range(len(shapes)):
         uses, holds, values, peaks = [], [], [], []
-        for result in results[k * n : (k + 1) * n]:
-            peaks.append(result.stats["max_force"])
+        for j, result in enumerate(results[k * n : (k + 1) * n]):
+            force = np.asarray(result.stats["max_force"], dtype=float)
+            peaks.append(force)
             summary = result.summary()
             use = float(max(result.stats["max_grip_use"]))
             failures = sum(
@@ -179,9 +190,15 @@ def score_shapes(
             held = not any(summary["detached"]) and failures == 0
             uses.append(use)
             holds.append(held)
-            values.append(use + FAILURE_PENALTY * failures)
-        peak = tuple(float(f) for f in np.max(np.array(peaks, dtype=float), axis=0))
-        scores.append(ShapeScore(max(values), tuple(uses), tuple(holds), peak))
+            if objective == "force_ratio":
+                base = force if reference is None else np.asarray(reference.seed_forces[j])
+                ratio = float(np.max(force / np.maximum(base, 1e-12)))
+                values.append(ratio + FAILURE_PENALTY * (failures + any(summary["detached"])))
+            else:
+                values.append(use + FAILURE_PENALTY * failures)
+        peak = tuple(float(f) for f in np.max(np.array(peaks), axis=0))
+        per_seed = tuple(tuple(float(f) for f in p) for p in peaks)
+        scores.append(ShapeScore(max(values), tuple(uses), tuple(holds), peak, per_seed))
     return scores
 
 
@@ -251,7 +268,7 @@ def optimize_gait(
         if population is not None:
             options["popsize"] = population
         es = cma.CMAEvolutionStrategy(list(start), 1.0, options)
-        spline = score_shapes(scenario, [SwingShape.spline()], seeds, workers)[0]
+        spline = score_shapes(scenario, [SwingShape.spline()], seeds, workers, objective)[0]
         state = {
             "key": key,
             "es": es,
@@ -270,7 +287,7 @@ def optimize_gait(
                 break
             asked = es.ask()
             shapes = [SwingShape.from_vector(np.clip(x, lower, upper)) for x in asked]
-            scores = score_shapes(scenario, shapes, seeds, workers)
+            scores = score_shapes(scenario, shapes, seeds, workers, objective, state["spline"])
             es.tell(asked, [s.value for s in scores])
             state["evaluations"] += len(shapes)
             for shape, score in zip(shapes, scores, strict=True):
