@@ -130,6 +130,9 @@ def load_gait(path) -> Gait:
     if not isinstance(swing, dict):
         raise ConfigurationError(f"{source}: no [swing] table")
     unknown = sorted(set(swing) - set(SWING_FIELDS))
+    missing = [name for name in SWING_FIELDS if name not in swing]
+    if missing:
+        raise ConfigurationError(f"{source}: [swing] lacks {', '.join(missing)}")
     if unknown:
         raise ConfigurationError(
             f"{source}: unknown swing parameter {unknown[0]!r}; known: {', '.join(SWING_FIELDS)}"
@@ -145,7 +148,9 @@ def load_gait(path) -> Gait:
     if not isinstance(robot, str) or not robot:
         raise ConfigurationError(f"{source}: robot must be a robot's name, got {robot!r}")
     found = values.get("found", {})
-    return Gait(shape, float(period), robot, dict(found) if isinstance(found, dict) else {})
+    if not isinstance(found, dict):
+        raise ConfigurationError(f"{source}: found must be a table, got {found!r}")
+    return Gait(shape, float(period), robot, dict(found))
 
 
 def apply_gait(scenario, gait: Gait, source: str = "the gait"):

@@ -29,7 +29,7 @@ import numpy as np
 
 from gripwalk import driver
 from gripwalk.dynamics import gravity_vector
-from gripwalk.errors import ConfigurationError, GripwalkWarning
+from gripwalk.errors import ConfigurationError, GripwalkError, GripwalkWarning
 from gripwalk.results import SimulationResult
 from gripwalk.robot import Robot
 from gripwalk.scenario import Scenario
@@ -143,6 +143,7 @@ def simulate_many(
     controller: Any = None,
     planner: Any = None,
     body_contact: Any = None,
+    errors: str = "raise",
 ) -> list[SimulationResult]:
     """Simulate many walks on threads of this process; the results in input order.
 
@@ -175,9 +176,14 @@ def simulate_many(
         gripper, controller, planner, body_contact: a part for every run, or a
             function of the scenario making each run's (None: the scenario's built-in
             part).
+        errors: "raise" (the first error a run raised, as below) or "return" (a run
+            that raised a :class:`~gripwalk.errors.GripwalkError` has it in its place
+            of the list, and the other runs go on: a search over many candidate walks,
+            some of which a planner refuses).
 
     Returns:
-        One :class:`~gripwalk.results.SimulationResult` per scenario, in order.
+        One :class:`~gripwalk.results.SimulationResult` per scenario (or, with
+        ``errors="return"``, its GripwalkError), in order.
 
     Raises:
         ConfigurationError: ``workers`` not a positive integer, an item that is
@@ -194,6 +200,8 @@ def simulate_many(
     ):
         raise ConfigurationError(f"workers must be an integer >= 1, got {workers!r}")
     _check_backend(backend)
+    if errors not in ("raise", "return"):
+        raise ConfigurationError(f"errors must be 'raise' or 'return', got {errors!r}")
     if isinstance(scenarios, Scenario):
         raise ConfigurationError("simulate_many takes a list of scenarios; for one, use simulate")
     items = list(scenarios)
@@ -222,7 +230,13 @@ def simulate_many(
 
     def one(sc: Scenario) -> SimulationResult:
         parts = {name: make(sc) for name, make in makers.items()}
-        return simulate(sc, backend=backend, **{k: v for k, v in parts.items() if v is not None})
+        given = {k: v for k, v in parts.items() if v is not None}
+        if errors == "raise":
+            return simulate(sc, backend=backend, **given)
+        try:
+            return simulate(sc, backend=backend, **given)
+        except GripwalkError as exc:
+            return exc
 
     if n == 1:
         return [one(sc) for sc in items]

@@ -59,20 +59,27 @@ def test_the_command_line_walks_a_gait_file(tmp_path, kernel):
     np.testing.assert_array_equal(result.gripper_force, want.gripper_force)
 
 
+#: A whole [swing] table (the spline's), for the bad files below.
+SWING = "".join(
+    f"{name} = {list(value) if isinstance(value, tuple) else value}\n"
+    for name, value in vars(SwingShape.spline()).items()
+)
+HEAD = "format = 1\nrobot = 'paper'\nperiod = 1.0\n"
+
+
 @pytest.mark.parametrize(
     ("text", "message"),
     [
-        ("format = 2\nrobot = 'paper'\nperiod = 1.0\n[swing]\n", "format 2 is of a newer gripwalk"),
-        ("format = 1\nrobot = 'paper'\nperiod = 1.0\n", r"no \[swing\] table"),
-        ("format = 1\nrobot = 'paper'\nperiod = 0\n[swing]\n", "period must be a number > 0"),
+        ("format = 2\nrobot = 'paper'\nperiod = 1.0\n[swing]\n" + SWING, "format 2 is of a newer"),
+        (HEAD, r"no \[swing\] table"),
+        (HEAD.replace("1.0", "0") + "[swing]\n" + SWING, "period must be a number > 0"),
+        (HEAD + "[swing]\n" + SWING + "apex = 1\n", "unknown swing parameter 'apex'"),
+        (HEAD + "[swing]\napex_time = 0.5\n", r"\[swing\] lacks duration, apex_advance"),
         (
-            "format = 1\nrobot = 'paper'\nperiod = 1.0\n[swing]\napex = 1\n",
-            "unknown swing parameter 'apex'",
-        ),
-        (
-            "format = 1\nrobot = 'paper'\nperiod = 1.0\n[swing]\napex_time = 2\n",
+            HEAD + "[swing]\n" + SWING.replace("apex_time = 0.5", "apex_time = 2"),
             r"apex_time must be in \(0, 1\)",
         ),
+        (HEAD + "found = 3\n[swing]\n" + SWING, "found must be a table, got 3"),
         ("format = [", "not TOML"),
     ],
 )
@@ -82,6 +89,13 @@ def test_a_bad_gait_file_is_named_in_one_line(tmp_path, text, message):
     with pytest.raises(ConfigurationError, match=message) as caught:
         load_gait(path)
     assert str(caught.value).startswith(f"gait file {path}") and "\n" not in str(caught.value)
+
+
+def test_a_gait_and_a_swing_shape_together_are_refused(tmp_path):
+    path = save_gait(tmp_path / "gait.toml", Gait(SHAPE, 2.0, "paper"))
+    shape = ",".join(str(x) for x in SHAPE.vector)
+    done = run_cli("simulate", "--gait", str(path), "--swing-shape", shape)
+    assert done.returncode == 2 and "--gait and --swing-shape both give" in done.stderr
 
 
 def test_a_gait_of_another_robot_is_refused(tmp_path):

@@ -41,6 +41,15 @@ def test_the_search_starts_at_the_spline_and_is_reproducible(kernel):
     assert set(gait.found["versions"]) == {"gripwalk", "pin", "numpy", "cma"}
 
 
+def test_the_budget_is_never_exceeded_and_a_failure_ranks_below_any_hold(kernel):
+    # the spline, then whole populations while one fits: 1 + 6 of a budget of 10
+    assert optimize_gait(FAST, seeds=(0,), budget=10, population=6).evaluations == 7
+    # by force_ratio a walk that lets go scores above any ratio of a walk that holds
+    (spline,) = score_shapes(FAST, [SwingShape.spline()], (0,), objective="force_ratio")
+    assert spline.holds == (False,)
+    assert spline.value >= gait_optimisation.FORCE_FAILURE_PENALTY
+
+
 def test_an_interrupted_search_resumes_from_its_checkpoint(kernel, tmp_path, monkeypatch):
     whole = optimize_gait(FAST, seeds=(0,), budget=13, population=6, workers=2)
     checkpoint = tmp_path / "search.pkl"
@@ -116,6 +125,11 @@ def test_the_command_line_optimises_checks_held_out_seeds_and_writes_the_gait(ke
     # the gait file replays: the held-out row is the optimum's walk on seed 10
     replay = run_cli("simulate", "--preset", "comparison-2-T1", "--seed", "10", "--gait", str(out))
     assert replay.returncode == 0, replay.stderr
+    brief = run_cli("optimize", *args, "--population", "6", "--brief", "--out", str(out))
+    assert brief.returncode in (0, 1), brief.stderr
+    (line,) = brief.stdout.splitlines()
+    assert line.startswith("comparison_2_T1 (T = 1 s) on held-out seeds: the optimised swing")
+    assert "the spline on 0/1" in line and str(out) in line
     bad = run_cli("optimize", "--preset", "comparison-2-T1", "--seed", "3", cwd=tmp_path)
     assert bad.returncode == 2 and "give the terrain seeds with --seeds" in bad.stderr
     assert "Traceback" not in bad.stderr

@@ -418,3 +418,21 @@ def test_a_bad_swing_shape_is_named(changes: dict, message: str) -> None:
         SwingShape(**changes)
     with pytest.raises(ConfigurationError, match="vector must have 13 numbers, got 3"):
         SwingShape.from_vector([1.0, 2.0, 3.0])
+
+
+def test_a_swing_of_a_shorter_duration_waits_at_rest_over_its_foothold() -> None:
+    shape = SwingShape(duration=0.6)
+    path = shape.path(SWING_X0, SWING_XF, 1.0, 1.5, 0.03)
+    assert len(path.segments) == 3 and path.segments[1].tf == pytest.approx(1.3)
+    x, v, a = path.evaluate(np.linspace(1.3, 1.5, 11))
+    np.testing.assert_allclose(x, np.tile(SWING_XF, (11, 1)), atol=1e-15)
+    assert not v.any() and not a.any()
+    # the path itself is the whole-swing shape compressed into 0.3 s
+    # (before its end: at 1.3 s the wait's acceleration, 0, is the path's)
+    times = np.linspace(1.0, 1.3, 7)[:-1]
+    whole = SwingShape().path(SWING_X0, SWING_XF, 1.0, 1.3, 0.03).evaluate(times)
+    ours = path.evaluate(times)
+    for got, want in zip(ours, whole, strict=True):
+        np.testing.assert_allclose(got, want, atol=1e-12)
+    with pytest.raises(ConfigurationError, match=r"duration must be in \(0, 1\], got 0.0"):
+        SwingShape(duration=0.0)

@@ -84,6 +84,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--workers", type=int, default=None, help="threads of the runs (default: the CPUs)"
     )
     parser.add_argument(
+        "--brief",
+        action="store_true",
+        help="print one line: the held-out verdict against the spline, and the gait file",
+    )
+    parser.add_argument(
         "--progress",
         action=argparse.BooleanOptionalAction,
         default=None,
@@ -100,6 +105,7 @@ def run(args: argparse.Namespace) -> int:
     from gripwalk.gait_files import save_gait
     from gripwalk.outputs import check_output
     from gripwalk.studies.gait_optimisation import optimize_gait, score_shapes
+    from gripwalk.trajectory import SwingShape
 
     if args.seed is not None:  # (the scenario's terrain seed flag: the seeds say them)
         raise ConfigurationError("give the terrain seeds with --seeds and --held-out, not --seed")
@@ -122,44 +128,70 @@ def run(args: argparse.Namespace) -> int:
         progress=progress,
     )
     seconds = time.perf_counter() - start
-    optimised, spline = score_shapes(scenario, [found.shape, None], held_out, args.workers)
+    saved = written(lambda path: save_gait(path, found.gait()), out, "--out", "gait file")
+    if found.status == "interrupted":
+        print(
+            f"interrupted after {found.evaluations} shapes: the best so far (worst training "
+            f"seed's value {found.score.value:.3f}, the spline's {found.spline.value:.3f}); "
+            f"{saved}" + (f"; resume from {args.checkpoint}" if args.checkpoint else "")
+        )
+        return 1
+    shapes = [found.shape, SwingShape.spline()]
+    optimised, spline = score_shapes(scenario, shapes, held_out, args.workers)
+    rows = [
+        ("training", "spline", found.spline, None),
+        ("training", "optimised", found.score, found.spline),
+        ("held-out", "spline", spline, None),
+        ("held-out", "optimised", optimised, spline),
+    ]
+    by_force = args.objective == "force_ratio"
+    met = [_met(score, base, by_force, factor, target) for _, _, score, base in rows[1::2]]
+    verdict = "MET" if all(met) else "NOT MET"
+    if args.brief:
+        print(
+            f"{scenario.name} (T = {scenario.period:g} s) on held-out seeds: the optimised "
+            f"swing holds on {sum(optimised.holds)}/{len(held_out)} with peak grip use "
+            f"{max(optimised.uses):.2f}, the spline on {sum(spline.holds)}/{len(held_out)} "
+            f"with {max(spline.uses):.2f}: {verdict} ({found.evaluations} shapes, "
+            f"{seconds:.0f} s; {saved})"
+        )
+        return 0 if all(met) else 1
     print(
         f"optimised the swing shape of {scenario.name} (T = {scenario.period:g} s) by CMA-ES: "
         f"{found.evaluations} shapes in {seconds:.0f} s ({found.status})"
     )
-    rows = [
-        ("training", "spline", found.spline),
-        ("training", "optimised", found.score),
-        ("held-out", "spline", spline),
-        ("held-out", "optimised", optimised),
-    ]
-    by_force = args.objective == "force_ratio"
     rule = f"each force <= {target:g} x the spline's" if by_force else f"use <= {factor:g}"
     print(
         f"  {'seeds':<9} {'gait':<10} {'holds':>5} {'peak use':>8}  "
         f"{'peak force per gripper [N]':<28} verdict (holds, {rule})"
     )
-    met = []
-    for k, (which, gait, score) in enumerate(rows):
+    for which, gait, score, base in rows:
         forces = " ".join(f"{f:6.3f}" for f in score.peak_forces)
-        if by_force:
-            spline = rows[k - 1][2] if gait == "optimised" else score
-            pairs = zip(score.peak_forces, spline.peak_forces, strict=True)
-            within = all(f <= target * g for f, g in pairs)
-        else:
-            within = max(score.uses) <= factor
-        ok = all(score.holds) and within
-        verdict = ("MET" if ok else "NOT MET") if gait == "optimised" else "-"
-        if gait == "optimised":
-            met.append(ok)
+        shown = (
+            "-"
+            if base is None
+            else ("MET" if _met(score, base, by_force, factor, target) else "NOT MET")
+        )
         print(
             f"  {which:<9} {gait:<10} {sum(score.holds):>3}/{len(score.holds)} "
-            f"{max(score.uses):>8.3f}  {forces:<28} {verdict}"
+            f"{max(score.uses):>8.3f}  {forces:<28} {shown}"
         )
     names = ", ".join(str(s) for s in seeds)
     print(f"  (training seeds {names}; held-out seeds {', '.join(str(s) for s in held_out)})")
-    print(written(lambda path: save_gait(path, found.gait()), out, "--out", "gait file"))
+    print(saved)
     return 0 if all(met) else 1
+
+
+def _met(score, spline, by_force: bool, factor: float, target: float) -> bool:
+    """Whether a walk holds on every seed, with every grip's peak use at most ``factor``
+    (or, ``by_force``, every gripper's peak force at most ``target`` times the
+    spline's)."""
+    if by_force:
+        pairs = zip(score.peak_forces, spline.peak_forces, strict=True)
+        within = all(f <= target * g for f, g in pairs)
+    else:
+        within = max(score.uses) <= factor
+    return all(score.holds) and within
 
 
 def _seeds(flag: str, text: str) -> tuple[int, ...]:

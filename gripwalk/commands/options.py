@@ -329,6 +329,10 @@ def scenario_from_args(args: argparse.Namespace, default: str = "comparison-1-sp
     if getattr(args, "gait", None) is not None:  # the gait first, the flags on top
         from gripwalk.gait_files import apply_gait, load_gait
 
+        if "swing_shape" in changes:
+            raise ConfigurationError(
+                "--gait and --swing-shape both give the swings' shape; give one of them"
+            )
         source = f"gait file {args.gait}"
         gaited = apply_gait(dataclasses.replace(base, **changes), load_gait(args.gait), source)
         changes = {"swing_shape": gaited.swing_shape, "period": gaited.period, **changes}

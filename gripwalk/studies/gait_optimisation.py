@@ -13,9 +13,11 @@ The gait's order, duty ratio, period and PD law stay the scenario's, and so does
 the swing's clearance: its apex at least the scenario's step height above the line
 between the footholds (``apex_height >= 1``).
 
-A walk that does not hold scores above 1 whatever its use: each of a missed grasp,
-floating and the goal not reached adds 1 (a detachment already has a use >= 1), so
-that every walk that holds beats every walk that does not.
+A walk that does not hold scores above every walk that holds: by ``max_grip_use``
+each of a missed grasp, floating and the goal not reached adds 1 (a detachment
+already has a use >= 1, and a walk that holds one below 1); by ``force_ratio``
+(whose ratios have no bound) each of them and a detachment adds
+:data:`FORCE_FAILURE_PENALTY`.
 
 The method is CMA-ES (the ``cma`` package, N. Hansen's reference implementation: a
 derivative-free method for a dozen continuous parameters whose objective is a
@@ -58,8 +60,16 @@ BOUNDS = {
     "land_acceleration_along": (-60.0, 60.0, 8.0),
     "land_acceleration_up": (-150.0, 150.0, 24.0),
 }
-#: What a walk that does not hold adds to its score, for each of these.
+#: What a walk that does not hold adds to its ``max_grip_use`` score, for each failure.
 FAILURE_PENALTY = 1.0
+#: ... and to its ``force_ratio`` score (above any ratio a walk that holds reaches).
+FORCE_FAILURE_PENALTY = 100.0
+#: The score of a walk that does not run (its plan out of the legs' reach, a
+#: divergence without a partial result): every failure's.
+REFUSED_SCORE = {
+    "max_grip_use": 2.0 + 3 * FAILURE_PENALTY,
+    "force_ratio": 5 * FORCE_FAILURE_PENALTY,
+}
 
 
 @dataclass(frozen=True)
@@ -170,12 +180,20 @@ def score_shapes(
         for shape in shapes
         for s in seeds
     ]
-    results = simulate_many(scenarios, workers=workers)
+    results = simulate_many(scenarios, workers=workers, errors="return")
     scores = []
     n = len(seeds)
     for k in range(len(shapes)):
         uses, holds, values, peaks = [], [], [], []
         for j, result in enumerate(results[k * n : (k + 1) * n]):
+            if isinstance(result, Exception):  # refused or diverged: fails on every count
+                result = getattr(result, "result", None) or result
+            if isinstance(result, Exception):
+                peaks.append(np.full(4, np.nan))
+                uses.append(np.nan)
+                holds.append(False)
+                values.append(REFUSED_SCORE[objective])
+                continue
             force = np.asarray(result.stats["max_force"], dtype=float)
             peaks.append(force)
             summary = result.summary()
@@ -193,10 +211,15 @@ def score_shapes(
             if objective == "force_ratio":
                 base = force if reference is None else np.asarray(reference.seed_forces[j])
                 ratio = float(np.max(force / np.maximum(base, 1e-12)))
-                values.append(ratio + FAILURE_PENALTY * (failures + any(summary["detached"])))
+                failed = failures + any(summary["detached"])
+                values.append(ratio + FORCE_FAILURE_PENALTY * failed)
             else:
                 values.append(use + FAILURE_PENALTY * failures)
-        peak = tuple(float(f) for f in np.max(np.array(peaks), axis=0))
+        peak = (
+            tuple(float(f) for f in np.nanmax(np.array(peaks), axis=0))
+            if any(np.isfinite(p).all() for p in peaks)
+            else (float("nan"),) * 4
+        )
         per_seed = tuple(tuple(float(f) for f in p) for p in peaks)
         scores.append(ShapeScore(max(values), tuple(uses), tuple(holds), peak, per_seed))
     return scores
@@ -221,7 +244,8 @@ def optimize_gait(
             replaced by each of ``seeds``.
         seeds: the training terrain seeds.
         objective: one of :data:`OBJECTIVES`.
-        budget: the shapes evaluated at most (each on every seed), >= 1.
+        budget: the shapes evaluated at most (each on every seed), >= 1: the spline,
+            then whole populations while one fits.
         population: CMA-ES's population (default: the package's, 4 + 3 ln 13 = 11).
         seed: CMA-ES's random seed (the search is reproducible).
         workers: threads of the runs (default: the CPUs).
@@ -256,12 +280,16 @@ def optimize_gait(
     start = SwingShape.spline().vector
     key = (scenario.to_dict(), seeds, objective, budget, population, seed)
     path = Path(checkpoint) if checkpoint is not None else None
+    if path is not None and not path.parent.is_dir():
+        raise ConfigurationError(f"checkpoint {path}: its folder {path.parent} does not exist")
     state = _resume(path, key)
     if state is None:
         options = {
             "bounds": [list(lower), list(upper)],
             "CMA_stds": list(steps),
             "seed": seed + 1,  # (cma takes 0 as "from the clock")
+            # the search's own generator (pickled with it: a resumed search draws on)
+            "randn": np.random.RandomState(seed + 1).randn,
             "maxfevals": budget,
             "verbose": -9,
         }
@@ -280,7 +308,7 @@ def optimize_gait(
     bar = _bar(progress, budget, state["evaluations"])
     status = "budget"
     try:
-        while state["evaluations"] < budget:
+        while state["evaluations"] + state["es"].popsize <= budget:
             es = state["es"]
             if es.stop() and not set(es.stop()) <= {"maxfevals"}:
                 status = "converged"
@@ -325,7 +353,7 @@ def _resume(path: Path | None, key: Any) -> dict | None:
     try:
         with path.open("rb") as f:
             state = pickle.load(f)
-    except (OSError, pickle.UnpicklingError, EOFError, AttributeError) as exc:
+    except Exception as exc:  # (a file of another program or of an older cma)
         raise ConfigurationError(f"checkpoint {path}: cannot be read ({exc})") from None
     if not isinstance(state, dict) or state.get("key") != key:
         raise ConfigurationError(
@@ -340,9 +368,12 @@ def _save(path: Path | None, state: dict) -> None:
     if path is None:
         return
     aside = path.with_name(path.name + ".part")
-    with aside.open("wb") as f:
-        pickle.dump(state, f)
-    aside.replace(path)
+    try:
+        with aside.open("wb") as f:
+            pickle.dump(state, f)
+        aside.replace(path)
+    except OSError as exc:
+        raise ConfigurationError(f"checkpoint {path}: cannot be written ({exc})") from None
 
 
 def _bar(progress: bool, budget: int, done: int):
