@@ -25,6 +25,7 @@ native: $(STAMP)
 
 demo: $(STAMP)
 	$(BIN)/gripwalk reproduce --out $(OUT)
+	$(BIN)/gripwalk optimize --preset comparison-2-T1 --budget 120 --brief --out $(OUT)/gait_T1.toml
 
 # the suite on every CPU (pytest-xdist; `.venv/bin/python -m pytest` runs it in one process)
 test: $(STAMP)
