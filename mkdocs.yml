@@ -73,6 +73,7 @@ nav:
       - A holding envelope: notebooks/06_holding_envelope.ipynb
       - Stability margins: notebooks/07_stability_margins.ipynb
       - A free gait on sparse graspable rock: notebooks/08_free_gait.ipynb
+      - Optimise the swing: notebooks/09_optimise_the_swing.ipynb
   - Command line: cli.md
   - API reference:
       - Overview: api/index.md
