@@ -14,31 +14,42 @@ on the training seeds 0-3 and every figure re-simulated on the held-out seeds
    held on the training and held-out seeds.
 
 Each optimisation: CMA-ES, population 12, budget ``--budget`` shapes (each on the
-four training seeds), search seed 0.
+four training seeds), search seed 0; each optimum is written as a gait file to
+``--out`` (``gripwalk simulate --preset comparison-2-T1 --gait out/gaits/...``).
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 #: The training and held-out terrain seeds.
 TRAINING, HELD_OUT = (0, 1, 2, 3), (10, 11, 12, 13)
-#: The periods tried for the fastest safe period, in order [s].
-PERIODS = (0.9, 0.8, 0.7, 0.6, 0.55)
+#: The periods tried for the fastest safe period, in order [s] (the spline's is 1.1 s).
+PERIODS = (1.0, 0.9, 0.8, 0.7, 0.6, 0.55)
 SAFETY_FACTOR, FORCE_TARGET, PERIOD_TARGET = 0.8, 0.5, 0.55
 
 
-def optimised(scenario, objective: str, budget: int):
+#: Where each optimum's gait file goes (``--out``).
+OUT = Path("out/gaits")
+
+
+def optimised(scenario, objective: str, budget: int, out: Path = OUT):
     """(the optimum, its held-out score, the spline's held-out score, seconds)."""
+    from gripwalk.gait_files import save_gait
     from gripwalk.studies.gait_optimisation import optimize_gait, score_shapes
+    from gripwalk.trajectory import SwingShape
 
     start = time.perf_counter()
     found = optimize_gait(
         scenario, seeds=TRAINING, objective=objective, budget=budget, population=12
     )
     seconds = time.perf_counter() - start
-    held, spline = score_shapes(scenario, [found.shape, None], HELD_OUT, objective=objective)
+    out.mkdir(parents=True, exist_ok=True)
+    save_gait(out / f"{scenario.anchor}_T{scenario.period:g}_{objective}.toml", found.gait())
+    shapes = [found.shape, SwingShape.spline()]
+    held, spline = score_shapes(scenario, shapes, HELD_OUT, objective=objective)
     return found, held, spline, seconds
 
 
@@ -46,7 +57,7 @@ def safe(score) -> bool:
     return all(score.holds) and max(score.uses) <= SAFETY_FACTOR
 
 
-def rows_of(anchor: str, budget: int) -> list[str]:
+def rows_of(anchor: str, budget: int, out: Path = OUT) -> list[str]:
     import gripwalk as gw
 
     lines = []
@@ -54,7 +65,7 @@ def rows_of(anchor: str, budget: int) -> list[str]:
     def preset(period: float):
         return gw.Scenario.paper_comparison_2(period=period).replace(anchor=anchor)
 
-    found, held, spline, seconds = optimised(preset(2.0), "force_ratio", budget)
+    found, held, spline, seconds = optimised(preset(2.0), "force_ratio", budget, out)
     ratios = [
         max(f / g for f, g in zip(a.peak_forces, b.peak_forces, strict=True))
         for a, b in ((found.score, found.spline), (held, spline))
@@ -65,7 +76,8 @@ def rows_of(anchor: str, budget: int) -> list[str]:
         f"held-out {ratios[1]:.3f}  (<= {FORCE_TARGET})  {'MET' if ok else 'NOT MET'}  "
         f"[{seconds:.0f} s]"
     )
-    found, held, spline, seconds = optimised(preset(1.0), "max_grip_use", budget)
+    at_one = optimised(preset(1.0), "max_grip_use", budget, out)
+    found, held, spline, seconds = at_one
     ok = safe(found.score) and safe(held)
     lines.append(
         f"  {anchor:<8} 2. T = 1 s, holds / peak use (spline {max(spline.uses):.2f}, "
@@ -75,7 +87,10 @@ def rows_of(anchor: str, budget: int) -> list[str]:
     )
     fastest, why = None, ""
     for period in PERIODS:
-        found, held, spline, seconds = optimised(preset(period), "max_grip_use", budget)
+        if period == 1.0:  # (row 2's)
+            found, held, spline, seconds = at_one
+        else:
+            found, held, spline, seconds = optimised(preset(period), "max_grip_use", budget, out)
         if not (safe(found.score) and safe(held)):
             why = f"T = {period:g} s: {_why(found.score)} (train), {_why(held)} (held-out)"
             break
@@ -101,13 +116,14 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--anchor", action="append", default=None, help="foothold, gripper (default: both)"
     )
+    parser.add_argument("--out", default=str(OUT), help="the folder of the gait files")
     args = parser.parse_args(argv)
     print(
         f"  issue 33: Comparison II, training seeds {TRAINING}, held-out {HELD_OUT}, "
         f"CMA-ES budget {args.budget}"
     )
     for anchor in args.anchor or ("foothold", "gripper"):
-        for line in rows_of(anchor, args.budget):
+        for line in rows_of(anchor, args.budget, Path(args.out)):
             print(line, flush=True)
 
 
