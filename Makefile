@@ -25,7 +25,7 @@ native: $(STAMP)
 
 demo: $(STAMP)
 	$(BIN)/gripwalk reproduce --out $(OUT)
-	$(BIN)/gripwalk optimize --preset comparison-2-T1 --budget 120 --brief --out $(OUT)/gait_T1.toml
+	$(BIN)/gripwalk optimize --preset comparison-2-T1 --brief --out $(OUT)/gait_T1.toml
 
 # the suite on every CPU (pytest-xdist; `.venv/bin/python -m pytest` runs it in one process)
 test: $(STAMP)
@@ -52,7 +52,7 @@ bench: $(STAMP)
 robots: $(STAMP)
 	$(BIN)/python benchmarks/robots.py
 
-# issue 33's headline targets: the swing shape optimised (about 15 minutes on 2 cores)
+# issue 33's headline targets: the swing shape optimised (about 35 minutes on 2 cores)
 gaits: $(STAMP)
 	$(BIN)/python benchmarks/gaits.py
 

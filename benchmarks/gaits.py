@@ -13,7 +13,7 @@ on the training seeds 0-3 and every figure re-simulated on the held-out seeds
    at each period of a descending grid until one does not hold; the shortest that
    held on the training and held-out seeds.
 
-Each optimisation: CMA-ES, population 12, budget ``--budget`` shapes (each on the
+Each optimisation: CMA-ES, population 16, budget ``--budget`` shapes (each on the
 four training seeds), search seed 0; each optimum is written as a gait file to
 ``--out`` (``gripwalk simulate --preset comparison-2-T1 --gait out/gaits/...``).
 """
@@ -43,7 +43,7 @@ def optimised(scenario, objective: str, budget: int, out: Path = OUT):
 
     start = time.perf_counter()
     found = optimize_gait(
-        scenario, seeds=TRAINING, objective=objective, budget=budget, population=12
+        scenario, seeds=TRAINING, objective=objective, budget=budget, population=16
     )
     seconds = time.perf_counter() - start
     out.mkdir(parents=True, exist_ok=True)
@@ -112,7 +112,7 @@ def _why(score) -> str:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--budget", type=int, default=240, help="shapes per optimisation")
+    parser.add_argument("--budget", type=int, default=480, help="shapes per optimisation")
     parser.add_argument(
         "--anchor", action="append", default=None, help="foothold, gripper (default: both)"
     )

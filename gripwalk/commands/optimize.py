@@ -12,7 +12,7 @@ with every gripper's peak force at most ``--force-target`` times the spline's
 Example::
 
     gripwalk optimize --preset comparison-2-T1 --seeds 0..3 --held-out 10..13 \\
-        --budget 240 --out gait.toml
+        --budget 480 --out gait.toml
 
 Exit code 0 when the optimised walk holds within the safety factor on every seed,
 1 when not.
@@ -57,10 +57,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "for the verdict (default: 0.5)",
     )
     parser.add_argument(
-        "--budget", type=int, default=240, help="swing shapes evaluated at most (240)"
+        "--budget", type=int, default=480, help="swing shapes evaluated at most (480)"
     )
     parser.add_argument(
-        "--population", type=int, default=12, help="CMA-ES's population (default: 12)"
+        "--population", type=int, default=16, help="CMA-ES's population (default: 16)"
     )
     parser.add_argument(
         "--search-seed", type=int, default=0, help="the search's random seed (default: 0)"
