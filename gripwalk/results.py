@@ -42,6 +42,10 @@ FORMAT = "gripwalk-result"
 #: gone); a relative path in a file saved before that is read as it was, against the
 #: working directory.
 FORMAT_VERSION = 2
+#: Scenario fields added since a file of this format may have been written, with the
+#: value that says what a run did before them (a file without ``swing_shape`` walked
+#: its trajectory's swings).
+ADDED_SCENARIO_FIELDS = {"swing_shape": None}
 
 ARRAY_FIELDS = (
     "time",
@@ -463,6 +467,8 @@ class SimulationResult:
             scenario = dict(meta["scenario"])
             if version < 2:  # written before the rock's friction on free grippers
                 scenario.setdefault("ground_friction", 0.0)
+            for name, value in ADDED_SCENARIO_FIELDS.items():  # what the run did then
+                scenario.setdefault(name, value)
             return cls(
                 scenario=scenario,
                 events=[Event(**e) for e in meta["events"]],

@@ -48,12 +48,14 @@ def test_same_scenario_is_bit_identical_in_this_and_other_processes():
 
 
 def test_walk_that_does_not_fit_on_the_terrain_is_refused():
+    """A terrain size of one's own is kept, and a walk that does not fit on it refused
+    (at the default size the terrain grows to fit: gripwalk.world.fit_terrain)."""
     with pytest.raises(
         gw.ConfigurationError,
-        match=r"terrain_size \(1\.2, 1\.2\) m is too "
+        match=r"terrain_size \(1\.3, 1\.3\) m is too "
         r"small for the walk: it needs x in \[-0\.210, 1\.210\] m",
     ):
-        simulate(Scenario(cycles=20))
+        simulate(Scenario(cycles=20, terrain_size=(1.3, 1.3)))
 
 
 def test_small_terrain_is_refused_naming_the_parameter():
