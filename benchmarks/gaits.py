@@ -54,11 +54,14 @@ def optimised(scenario, objective: str, budget: int, out: Path = OUT):
 
 
 def safe(score) -> bool:
-    return all(score.holds) and max(score.uses) <= SAFETY_FACTOR
+    from gripwalk.studies.gait_optimisation import meets
+
+    return meets(score, score, use_limit=SAFETY_FACTOR)
 
 
 def rows_of(anchor: str, budget: int, out: Path = OUT) -> list[str]:
     import gripwalk as gw
+    from gripwalk.studies.gait_optimisation import meets
 
     lines = []
 
@@ -70,7 +73,9 @@ def rows_of(anchor: str, budget: int, out: Path = OUT) -> list[str]:
         max(f / g for f, g in zip(a.peak_forces, b.peak_forces, strict=True))
         for a, b in ((found.score, found.spline), (held, spline))
     ]
-    ok = all(r <= FORCE_TARGET for r in ratios) and all(found.score.holds + held.holds)
+    ok = meets(found.score, found.spline, True, force_target=FORCE_TARGET) and meets(
+        held, spline, True, force_target=FORCE_TARGET
+    )
     lines.append(
         f"  {anchor:<8} 1. T = 2 s, largest peak force / spline's    train {ratios[0]:.3f}  "
         f"held-out {ratios[1]:.3f}  (<= {FORCE_TARGET})  {'MET' if ok else 'NOT MET'}  "

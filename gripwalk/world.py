@@ -229,14 +229,18 @@ def scenario_dynamics(scenario: Scenario, robot: Robot) -> FloatingDynamics:
     )
 
 
-def check_walk_fits(scenario: Scenario, terrain: Terrain, gripper_distance: float) -> None:
-    """Raise a ConfigurationError unless the whole walk lies on the terrain.
-
-    The footprint is bounded by ``gripper_distance`` [m] around the base, from the
-    start to ``cycles * stride`` ahead, plus :data:`TERRAIN_MARGIN`.
-    """
+def walk_footprint(scenario: Scenario, gripper_distance: float) -> tuple[float, ...]:
+    """``(x_min, x_max, y_min, y_max)`` [m] the walk needs on the terrain: within
+    ``gripper_distance`` [m] of the base, from the start at the origin to ``cycles *
+    stride`` ahead along +x, plus :data:`TERRAIN_MARGIN`."""
     reach = gripper_distance + TERRAIN_MARGIN
-    need = (-reach, scenario.cycles * scenario.stride + reach, -reach, reach)
+    return (-reach, scenario.cycles * scenario.stride + reach, -reach, reach)
+
+
+def check_walk_fits(scenario: Scenario, terrain: Terrain, gripper_distance: float) -> None:
+    """Raise a ConfigurationError unless the whole walk (:func:`walk_footprint`) lies
+    on the terrain."""
+    need = walk_footprint(scenario, gripper_distance)
     x_min, x_max, y_min, y_max = terrain.extent
     outside = need[0] < x_min or need[1] > x_max or need[2] < y_min or need[3] > y_max
     if outside and scenario.terrain is not None:
@@ -252,7 +256,8 @@ def check_walk_fits(scenario: Scenario, terrain: Terrain, gripper_distance: floa
             f"terrain_size {tuple(scenario.terrain_size)} m is too small for the walk: it needs "
             f"x in [{need[0]:.3f}, {need[1]:.3f}] m and y in [{need[2]:.3f}, {need[3]:.3f}] m, "
             f"the terrain covers x in [{x_min:.3f}, {x_max:.3f}] m, y in [{y_min:.3f}, "
-            f"{y_max:.3f}] m (the terrain is centred at x = 0.1 m); enlarge terrain_size or "
+            f"{y_max:.3f}] m (the terrain is centred at x = {terrain_module.CENTER[0]:g} m); "
+            "enlarge terrain_size or "
             "walk fewer cycles"
         )
 
@@ -264,16 +269,16 @@ TERRAIN_SIZE_STEP = 0.1
 def fit_terrain(scenario: Scenario, gripper_distance: float) -> Scenario:
     """``scenario`` with its synthetic terrain grown to fit the walk where it has the
     default ``terrain_size`` and the walk needs more (a larger robot's stance, more
-    cycles): a square the walk's footprint (:func:`check_walk_fits`) fits on, in steps
+    cycles): a square the walk's footprint (:func:`walk_footprint`) fits on, in steps
     of :data:`TERRAIN_SIZE_STEP`, with the scenario's grid spacing kept (its
     ``terrain_resolution`` raised with it). A terrain file, or a size of one's own, is
     kept as it is (and a walk that does not fit on it is refused)."""
     default = Scenario.__dataclass_fields__["terrain_size"].default
     if scenario.terrain is not None or tuple(scenario.terrain_size) != tuple(default):
         return scenario
-    reach = gripper_distance + TERRAIN_MARGIN
+    x_min, x_max, y_min, y_max = walk_footprint(scenario, gripper_distance)
     center = terrain_module.CENTER[0]
-    half = max(center + reach, scenario.cycles * scenario.stride + reach - center, reach)
+    half = max(center - x_min, x_max - center, -y_min, y_max)
     size = math.ceil(2.0 * half / TERRAIN_SIZE_STEP - 1e-9) * TERRAIN_SIZE_STEP
     if size <= max(default):
         return scenario

@@ -104,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
     from gripwalk.errors import ConfigurationError, check_number
     from gripwalk.gait_files import save_gait
     from gripwalk.outputs import check_output
-    from gripwalk.studies.gait_optimisation import optimize_gait, score_shapes
+    from gripwalk.studies.gait_optimisation import meets, optimize_gait, score_shapes
     from gripwalk.trajectory import SwingShape
 
     if args.seed is not None:  # (the scenario's terrain seed flag: the seeds say them)
@@ -145,7 +145,7 @@ def run(args: argparse.Namespace) -> int:
         ("held-out", "optimised", optimised, spline),
     ]
     by_force = args.objective == "force_ratio"
-    met = [_met(score, base, by_force, factor, target) for _, _, score, base in rows[1::2]]
+    met = [meets(score, base, by_force, factor, target) for _, _, score, base in rows[1::2]]
     verdict = "MET" if all(met) else "NOT MET"
     if args.brief:
         print(
@@ -170,7 +170,7 @@ def run(args: argparse.Namespace) -> int:
         shown = (
             "-"
             if base is None
-            else ("MET" if _met(score, base, by_force, factor, target) else "NOT MET")
+            else ("MET" if meets(score, base, by_force, factor, target) else "NOT MET")
         )
         print(
             f"  {which:<9} {gait:<10} {sum(score.holds):>3}/{len(score.holds)} "
@@ -180,18 +180,6 @@ def run(args: argparse.Namespace) -> int:
     print(f"  (training seeds {names}; held-out seeds {', '.join(str(s) for s in held_out)})")
     print(saved)
     return 0 if all(met) else 1
-
-
-def _met(score, spline, by_force: bool, factor: float, target: float) -> bool:
-    """Whether a walk holds on every seed, with every grip's peak use at most ``factor``
-    (or, ``by_force``, every gripper's peak force at most ``target`` times the
-    spline's)."""
-    if by_force:
-        pairs = zip(score.peak_forces, spline.peak_forces, strict=True)
-        within = all(f <= target * g for f, g in pairs)
-    else:
-        within = max(score.uses) <= factor
-    return all(score.holds) and within
 
 
 def _seeds(flag: str, text: str) -> tuple[int, ...]:

@@ -146,6 +146,24 @@ class GaitOptimum:
         )
 
 
+def meets(
+    score: ShapeScore,
+    spline: ShapeScore,
+    by_force: bool = False,
+    use_limit: float = 0.8,
+    force_target: float = 0.5,
+) -> bool:
+    """Whether a walk holds on every seed, with every grip's peak use at most
+    ``use_limit`` (or, ``by_force``, every gripper's peak force at most
+    ``force_target`` times the ``spline``'s)."""
+    if by_force:
+        pairs = zip(score.peak_forces, spline.peak_forces, strict=True)
+        within = all(f <= force_target * g for f, g in pairs)
+    else:
+        within = max(score.uses) <= use_limit
+    return all(score.holds) and within
+
+
 def versions() -> dict[str, str]:
     """The versions of gripwalk and of the packages a gait's search depends on."""
     import importlib.metadata as metadata
