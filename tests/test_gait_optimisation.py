@@ -76,6 +76,17 @@ def test_an_interrupted_search_resumes_from_its_checkpoint(kernel, tmp_path, mon
     assert resumed.shape == whole.shape and resumed.history == whole.history
 
 
+def test_the_population_runs_alike_on_worker_processes_and_a_dask_cluster(kernel):
+    # the search's result does not depend on where its runs go
+    threads = optimize_gait(FAST, seeds=(0, 1), budget=7, population=6, workers=2)
+    for executor in ("processes", "dask"):
+        found = optimize_gait(
+            FAST, seeds=(0, 1), budget=7, population=6, workers=2, executor=executor
+        )
+        assert found.shape == threads.shape, executor
+        assert found.score == threads.score and found.spline == threads.spline, executor
+
+
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
@@ -83,6 +94,8 @@ def test_an_interrupted_search_resumes_from_its_checkpoint(kernel, tmp_path, mon
         ({"budget": 0}, "budget must be"),
         ({"population": 1}, "population must be"),
         ({"seeds": ()}, "seeds must name at least one terrain seed"),
+        ({"executor": "gpu"}, "executor must be one of"),
+        ({"address": "tcp://host:8786"}, "address is for the 'dask' executor only"),
     ],
 )
 def test_bad_input_is_named_before_any_simulation(kwargs, message, monkeypatch):

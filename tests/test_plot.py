@@ -3,6 +3,7 @@ one-line error."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 from commandline import run_cli
 from figure_checks import text_problems
@@ -70,6 +71,40 @@ def test_every_panel_has_units_and_the_events_are_marked(short_run):
     assert text_problems(fig) == []
 
 
+def test_the_swing_panel_shows_each_grippers_height_and_its_plan(short_run):
+    result = SimulationResult.load(short_run)
+    (ax,) = run_figure(result, ("swing",), (3,)).get_axes()
+    assert ax.get_ylabel() == "gripper z [m]"
+    actual, planned = (line for line in ax.get_lines() if len(line.get_xdata()) > 2)
+    np.testing.assert_array_equal(actual.get_ydata(), result.gripper_position[:, 2, 2])
+    np.testing.assert_array_equal(planned.get_ydata(), result.gripper_position_desired[:, 2, 2])
+
+
+def test_a_run_beside_stands_in_a_second_column_on_the_same_scales(short_run, tmp_path):
+    result = SimulationResult.load(short_run)
+    other = run_cli("simulate", *SHORT, "--trajectory", "linear", "-o", str(tmp_path / "b.npz"))
+    assert other.returncode == 0, other.stderr
+    beside = SimulationResult.load(tmp_path / "b.npz")
+    fig = run_figure(result, ("forces", "swing"), beside=beside)
+    axes = fig.get_axes()
+    assert len(axes) == 4  # two rows, two columns
+    left, right = axes[0::2], axes[1::2]
+    assert [ax.get_title() for ax in (left[0], right[0])] == [
+        f"{result.scenario['name']}: spline, T = 1 s",
+        f"{beside.scenario['name']}: linear, T = 1 s",
+    ]
+    for a, b in zip(left, right, strict=True):
+        assert a.get_ylim() == b.get_ylim()  # each row on one scale
+        assert b.get_ylabel() == "" and b.get_legend() is not None and a.get_legend() is None
+    assert text_problems(fig) == []
+    figure = tmp_path / "both.png"
+    out = run_cli("plot", str(short_run), "--beside", str(tmp_path / "b.npz"), "-o", str(figure))
+    assert out.returncode == 0, out.stderr
+    assert figure.read_bytes()[:4] == MAGIC[".png"]
+    missing = run_cli("plot", str(short_run), "--beside", str(tmp_path / "none.npz"))
+    assert missing.returncode == 2 and "no such file" in missing.stderr
+
+
 def test_an_envelope_run_shows_the_grip_use():
     scenario = (
         Scenario.preset("comparison-2-T2")
@@ -88,7 +123,7 @@ def test_an_envelope_run_shows_the_grip_use():
         (
             ["--panels", "force"],
             "--panels must be panel names separated by commas, from "
-            "forces, torques, base, tracking, margin; got 'force'",
+            "forces, swing, torques, base, tracking, margin; got 'force'",
         ),
         (["--panels", ","], "--panels must be panel names"),
         (

@@ -482,6 +482,64 @@ def test_export_html_is_standalone_with_the_animation(result_file, tmp_path):
     assert "MeshCat.Viewer" in page and "10 cm per N" in page
 
 
+@pytest.fixture(scope="module")
+def other(robot, scene):
+    """The same walk with the linear swing: a second run to show beside the first."""
+    return simulate(ONE_CYCLE.replace(trajectory="linear"), robot=robot, terrain=scene[1])
+
+
+def test_a_run_beside_is_a_ghost_posed_at_each_frames_time(robot, result, other):
+    viewer = mv.Viewer(robot, server=False)
+    viewer.show_result(result)
+    viewer.show_beside(other, label="linear")
+    # each ghost visual stands where the robot of the other run stood at the same time
+    alone = mv.Viewer(robot, server=False)
+    for i in (0, 40, 130, len(result.time) - 1):
+        j = int(np.searchsorted(other.time, result.time[i], side="right") - 1)
+        ghost = {c[1]: c[2] for c in viewer.result_frame_commands(result, i)}
+        own = {c[1]: c[2] for c in alone.result_frame_commands(other, j) if c[0] == "pose"}
+        for path in alone._visual_paths:
+            twin = path.replace("robot/", "beside/", 1)
+            np.testing.assert_allclose(ghost[twin], own[path], atol=1e-12)
+    assert any(
+        not np.allclose(viewer._ghost.commands(1.5)[k][2], c[2])
+        for k, c in enumerate(viewer._ghost.commands(0.0))
+    ), "the ghost did not move"
+    # every frame keys the same tracks, the ghost's among them
+    keys = {tuple(c[:2] for c in viewer.result_frame_commands(result, i)) for i in (0, 99)}
+    assert len(keys) == 1
+    clips = {e["path"] for e in viewer.animation(result, fps=5).lower()}
+    assert f"/meshcat/{viewer._ghost.paths[0]}" in clips
+    assert "beside (translucent blue robot" in viewer.legend() and "linear" in viewer.legend()
+
+
+def test_a_run_of_another_robot_is_refused_beside(robot, other):
+    viewer = mv.Viewer(robot, server=False)
+    wrong = copy.copy(other)
+    wrong.q = np.asarray(other.q)[:, :-1]
+    with pytest.raises(ConfigurationError, match="another robot"):
+        viewer.show_beside(wrong, label="wrong")
+
+
+def test_cli_view_shows_a_run_beside_a_replayed_one(result_file, other, tmp_path, capsys):
+    beside = other.save(tmp_path / "linear.npz")
+    out = tmp_path / "both.html"
+    assert main(["view", str(result_file), "--beside", str(beside), "--html", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "standalone HTML written" in printed and "another terrain" not in printed
+    commands = embedded_commands(out.read_text(encoding="utf-8"))
+    objects = {c["path"] for c in commands if c["type"] == "set_object"}
+    assert "/meshcat/beside/visuals/base_0" in objects
+    assert "/meshcat/beside_plan/swings/0" in objects and "/meshcat/beside_trail/base" in objects
+    moved = copy.copy(other)
+    moved.scenario = {**other.scenario, "seed": 7}
+    elsewhere = moved.save(tmp_path / "elsewhere.npz")
+    assert main(["view", str(result_file), "--beside", str(elsewhere), "--html", str(out)]) == 0
+    assert "walked another terrain (seed differ)" in capsys.readouterr().out
+    assert main(["view", "--cycles", "1", "--beside", str(beside), "--html", str(out)]) == 2
+    assert "--beside shows a second result" in capsys.readouterr().err
+
+
 def test_jupyter_cell(robot, live):
     offline = mv.Viewer(robot, server=False)
     assert "srcdoc=" in offline.jupyter_cell().data

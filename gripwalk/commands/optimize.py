@@ -14,6 +14,10 @@ Example::
     gripwalk optimize --preset comparison-2-T1 --seeds 0..3 --held-out 10..13 \\
         --budget 480 --out gait.toml
 
+Each population's runs go on this process's threads (``--executor local``, the
+default), on worker processes (``processes``) or on a Dask cluster (``dask``, at
+``--address`` or a ``LocalCluster``), as the sweeps' runs do.
+
 Exit code 0 when the optimised walk holds within the safety factor on every seed,
 1 when not.
 """
@@ -22,7 +26,7 @@ from __future__ import annotations
 
 import argparse
 
-from gripwalk.commands.options import add_scenario_arguments, scenario_from_args
+from gripwalk.commands.options import add_base_arguments, scenario_from_args
 
 NAME = "optimize"
 HELP = (
@@ -33,7 +37,7 @@ ORDER = 46
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    add_scenario_arguments(parser)
+    add_base_arguments(parser)  # (the scenario, and --executor, --workers, --address, --progress)
     parser.add_argument(
         "--seeds", default="0..3", help="training terrain seeds, e.g. 0..3 (default: 0..3)"
     )
@@ -81,18 +85,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--out", "-o", default="gait.toml", help="the gait file written (default: gait.toml)"
     )
     parser.add_argument(
-        "--workers", type=int, default=None, help="threads of the runs (default: the CPUs)"
-    )
-    parser.add_argument(
         "--brief",
         action="store_true",
         help="print one line: the held-out verdict against the spline, and the gait file",
-    )
-    parser.add_argument(
-        "--progress",
-        action=argparse.BooleanOptionalAction,
-        default=None,
-        help="show a progress bar with the best value so far (default: on a terminal)",
     )
 
 
@@ -105,6 +100,7 @@ def run(args: argparse.Namespace) -> int:
     from gripwalk.gait_files import save_gait
     from gripwalk.outputs import check_output
     from gripwalk.studies.gait_optimisation import meets, optimize_gait, score_shapes
+    from gripwalk.studies.sweeps import Runner
     from gripwalk.trajectory import SwingShape
 
     if args.seed is not None:  # (the scenario's terrain seed flag: the seeds say them)
@@ -124,6 +120,8 @@ def run(args: argparse.Namespace) -> int:
         seed=args.search_seed,
         objective=args.objective,
         workers=args.workers,
+        executor=args.executor,
+        address=args.address,
         checkpoint=args.checkpoint,
         progress=progress,
     )
@@ -137,7 +135,8 @@ def run(args: argparse.Namespace) -> int:
         )
         return 1
     shapes = [found.shape, SwingShape.spline()]
-    optimised, spline = score_shapes(scenario, shapes, held_out, args.workers)
+    with Runner(args.executor, args.workers, args.address) as runner:
+        optimised, spline = score_shapes(scenario, shapes, held_out, args.workers, runner=runner)
     rows = [
         ("training", "spline", found.spline, None),
         ("training", "optimised", found.score, found.spline),

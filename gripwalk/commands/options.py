@@ -340,7 +340,8 @@ def scenario_from_args(args: argparse.Namespace, default: str = "comparison-1-sp
     if getattr(args, "name", None) is not None:
         scenario = dataclasses.replace(scenario, name=args.name)
     elif scenario != base:
-        scenario = dataclasses.replace(scenario, name=changed_name(base, scenario))
+        gait = getattr(args, "gait", None)
+        scenario = dataclasses.replace(scenario, name=changed_name(base, scenario, gait))
     # a robot's stance is its leg mapping's unless set (gripwalk.world.stance_of)
     return scenario
 
@@ -362,12 +363,15 @@ def check_robot_flags(args: argparse.Namespace) -> None:
         )
 
 
-def changed_name(base, scenario) -> str:
+def changed_name(base, scenario, gait: str | None = None) -> str:
     """The base's name and the fields that differ from it: "comparison_1_spline with
-    period=2, cycles=1, trajectory=linear"."""
-    changed = []
+    period=2, cycles=1, trajectory=linear"; a swing shape of a gait file is the file's
+    name ("comparison_2_T1 with gait gait.toml")."""
+    changed = [] if gait is None else [f"gait {Path(gait).name}"]
     for field in dataclasses.fields(scenario):
         old, new = getattr(base, field.name), getattr(scenario, field.name)
+        if gait is not None and field.name == "swing_shape":
+            continue
         if field.name != "name" and old != new:
             changed.append(f"{field.name}={_shown(field.name, new)}")
     return f"{base.name} with {', '.join(changed)}" if changed else base.name

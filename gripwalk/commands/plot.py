@@ -5,6 +5,13 @@ Example::
     gripwalk simulate --period 1 -o run.npz
     gripwalk plot run.npz -o run.pdf --panels forces,margin --grippers 1,3
 
+``--beside OTHER.npz`` draws a second run in a second column, each row on one
+scale: an optimised gait beside the spline::
+
+    gripwalk simulate --preset comparison-2-T1 --gait gait.toml -o optimised.npz
+    gripwalk simulate --preset comparison-2-T1 -o spline.npz
+    gripwalk plot optimised.npz --beside spline.npz --panels forces,swing
+
 The format follows the suffix of ``--out`` (.png, .svg or .pdf; default: the
 result's name with .png). :mod:`gripwalk.viz.run_plot` draws it.
 """
@@ -52,6 +59,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     add_plot_arguments(parser)
     parser.add_argument("--title", default=None, help="the title (default: the run's name)")
+    parser.add_argument(
+        "--beside",
+        default=None,
+        metavar="OTHER",
+        help="a second result file (.npz), drawn in a second column on the same scales",
+    )
 
 
 def checked_plot_options(panels: str, grippers: str | None, prefix: str = ""):
@@ -72,13 +85,19 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.result).with_suffix(".png") if args.out is None else args.out
     out = check_output(out, PLOT_FORMATS, "--out", "figure")
     result = SimulationResult.load(args.result)
-    print(written(lambda p: draw(result, panels, grippers, p, args.title), out, "--out", "figure"))
+    beside = None if args.beside is None else SimulationResult.load(args.beside)
+
+    def write(path):
+        draw(result, panels, grippers, path, args.title, beside)
+
+    print(written(write, out, "--out", "figure"))
     return 0
 
 
-def draw(result, panels, grippers, path, title=None) -> None:
-    """Write the figure of ``result`` to ``path`` (and free it)."""
+def draw(result, panels, grippers, path, title=None, beside=None) -> None:
+    """Write the figure of ``result`` (and ``beside`` in a second column) to ``path``
+    (and free it)."""
     from gripwalk.viz.run_plot import run_figure
 
-    fig = run_figure(result, panels, grippers, title=title, path=path)
+    fig = run_figure(result, panels, grippers, title=title, path=path, beside=beside)
     fig.clear()

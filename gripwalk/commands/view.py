@@ -8,6 +8,9 @@
   one line naming it.
 - ``--html out.html``: write one standalone HTML file that plays the run's
   animation offline (no server is started).
+- ``gripwalk view run.npz --beside other.npz``: a second run of the same robot beside
+  the replayed one, as a translucent ghost with its planned swings (an optimised
+  gait beside the spline; :mod:`gripwalk.viz.beside`).
 
 The server listens on 127.0.0.1 only; open the printed URL in a browser on
 this machine (or forward the port, e.g. ``ssh -L 7000:127.0.0.1:7000``).
@@ -36,6 +39,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_viewer_arguments(parser)
     parser.add_argument(
         "--html", default=None, metavar="FILE", help="write a standalone HTML file and exit"
+    )
+    parser.add_argument(
+        "--beside",
+        default=None,
+        metavar="OTHER",
+        help="with a result file: a second result of the same robot, shown beside it as a "
+        "translucent ghost",
     )
     parser.add_argument("--out", "-o", default=None, help="also save the simulated result (.npz)")
     parser.add_argument("--fps", type=float, default=30.0, help="frames per simulated second")
@@ -73,6 +83,12 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigurationError(
             f"--out saves a simulated result; a replay of {source!r} simulates nothing"
         )
+    if args.beside is not None and not replaying:
+        raise ConfigurationError(
+            "--beside shows a second result beside a replayed one; give a result file "
+            "(.npz) first: gripwalk view RUN.npz --beside OTHER.npz"
+        )
+    beside = beside_scenario = None
     if replaying:  # a bad result file is reported before the outputs are
         from gripwalk.results import SimulationResult
         from gripwalk.world import result_scenario
@@ -80,6 +96,10 @@ def run(args: argparse.Namespace) -> int:
         result = SimulationResult.load(source)
         moved = {name: getattr(args, name) for name in ("urdf", "legs", "terrain")}
         scenario = result_scenario(result, source, **moved)
+        if args.beside is not None:
+            beside = SimulationResult.load(args.beside)
+            beside_scenario = result_scenario(beside, args.beside, **moved)
+            _note_other_terrain(scenario, beside_scenario, args.beside)
     else:
         from gripwalk.commands.options import scenario_from_args
 
@@ -98,6 +118,8 @@ def run(args: argparse.Namespace) -> int:
                 force_scale=args.force_scale,
                 robot=robot,
                 scenario=scenario,
+                beside=beside,
+                beside_scenario=beside_scenario,
             )
 
         return written(write, html, "--html", "standalone HTML")
@@ -108,7 +130,15 @@ def run(args: argparse.Namespace) -> int:
             return 0
         viewer = mv.Viewer(live.load_result_robot(result, scenario), force_scale=args.force_scale)
         _announce(viewer, args)
-        live.replay(result, realtime=args.realtime, fps=args.fps, viewer=viewer, scenario=scenario)
+        live.replay(
+            result,
+            realtime=args.realtime,
+            fps=args.fps,
+            viewer=viewer,
+            scenario=scenario,
+            beside=beside,
+            beside_scenario=beside_scenario,
+        )
         print(f"replayed {Path(source).name}: {result.time[-1]:.3f} s simulated")
         _hold(viewer, args.hold)
         return 0
@@ -131,6 +161,19 @@ def run(args: argparse.Namespace) -> int:
         print(written(result.save, out, "--out", "result"))
     _hold(viewer, args.hold)
     return 0
+
+
+def _note_other_terrain(scenario, other, source: str) -> None:
+    """One line when the run beside walked another terrain than the one shown."""
+    import dataclasses
+
+    keys = ["seed"] + [f.name for f in dataclasses.fields(scenario) if f.name.startswith("terrain")]
+    differ = [k for k in keys if getattr(scenario, k) != getattr(other, k)]
+    if differ:
+        print(
+            f"note: {source} walked another terrain ({', '.join(differ)} differ); its "
+            "ghost is shown on this run's terrain"
+        )
 
 
 def _announce(viewer, args: argparse.Namespace) -> None:

@@ -22,9 +22,10 @@ already has a use >= 1, and a walk that holds one below 1); by ``force_ratio``
 The method is CMA-ES (the ``cma`` package, N. Hansen's reference implementation: a
 derivative-free method for a dozen continuous parameters whose objective is a
 simulation; bounds handled by the package), seeded, with the population's runs
-(candidates x seeds) on :func:`~gripwalk.simulation.simulate_many`'s threads. A
-checkpoint file (the search's state, pickled after every iteration) makes an
-interrupted search resume where it stopped; Ctrl-C returns the best so far.
+(candidates x seeds) on :func:`~gripwalk.simulation.simulate_many`'s threads, on
+worker processes or on a Dask cluster (the sweeps' executors). A checkpoint file
+(the search's state, pickled after every iteration) makes an interrupted search
+resume where it stopped; Ctrl-C returns the best so far.
 """
 
 from __future__ import annotations
@@ -84,6 +85,8 @@ class ShapeScore:
             goal reached).
         peak_forces: each gripper's peak force over the seeds [N].
         seed_forces: each seed's peak force of each gripper [N].
+        misses: each seed's largest distance of a missed grasp from its foothold [m]
+            (0: none missed; NaN: the walk did not run).
     """
 
     value: float
@@ -91,6 +94,7 @@ class ShapeScore:
     holds: tuple[bool, ...]
     peak_forces: tuple[float, ...] = ()
     seed_forces: tuple[tuple[float, ...], ...] = ()
+    misses: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -179,6 +183,40 @@ def versions() -> dict[str, str]:
     return out
 
 
+def shape_summary(scenario: Scenario) -> dict[str, Any] | None:
+    """One walk's :meth:`~gripwalk.results.SimulationResult.summary` (of what was
+    simulated, when it diverged), or None for a walk that did not run (its plan out
+    of the legs' reach, a divergence without a partial result). The top-level
+    function that worker processes and Dask workers import."""
+    from gripwalk.errors import GripwalkError
+    from gripwalk.simulation import simulate
+
+    try:
+        return simulate(scenario).summary()
+    except GripwalkError as exc:
+        partial = getattr(exc, "result", None)
+        return None if partial is None else partial.summary()
+
+
+def _summaries(scenarios: list[Scenario], workers: int | None, runner) -> list:
+    """:func:`shape_summary` of each scenario, in order: on
+    :func:`~gripwalk.simulation.simulate_many`'s threads (no ``runner``, or a "local"
+    or "threads" one), else on the runner's processes or Dask workers."""
+    if runner is None or runner.executor in ("local", "threads"):
+        from gripwalk.simulation import simulate_many
+
+        out = []
+        for result in simulate_many(scenarios, workers=workers, errors="return"):
+            if isinstance(result, Exception):  # refused or diverged
+                result = getattr(result, "result", None)
+            out.append(None if result is None else result.summary())
+        return out
+    out = [None] * len(scenarios)
+    for i, summary in runner.map_unordered(shape_summary, scenarios):
+        out[i] = summary
+    return out
+
+
 def score_shapes(
     scenario: Scenario,
     shapes: Sequence[SwingShape | None],
@@ -186,36 +224,35 @@ def score_shapes(
     workers: int | None = None,
     objective: str = "max_grip_use",
     reference: ShapeScore | None = None,
+    runner=None,
 ) -> list[ShapeScore]:
     """Each shape's :class:`ShapeScore` on ``seeds`` (None: the scenario's own swings)
     by ``objective`` (:data:`OBJECTIVES`; "force_ratio" against ``reference``'s peak
     forces, seed by seed: the spline's score, else each shape its own), all runs at
-    once on :func:`~gripwalk.simulation.simulate_many`'s threads."""
-    from gripwalk.simulation import simulate_many
-
+    once: on :func:`~gripwalk.simulation.simulate_many`'s threads, or on a
+    :class:`~gripwalk.studies.sweeps.Runner`'s worker processes or Dask cluster."""
     scenarios = [
         scenario.replace(seed=int(s), swing_shape=None if shape is None else shape.vector)
         for shape in shapes
         for s in seeds
     ]
-    results = simulate_many(scenarios, workers=workers, errors="return")
+    summaries = _summaries(scenarios, workers, runner)
     scores = []
     n = len(seeds)
     for k in range(len(shapes)):
-        uses, holds, values, peaks = [], [], [], []
-        for j, result in enumerate(results[k * n : (k + 1) * n]):
-            if isinstance(result, Exception):  # refused or diverged: fails on every count
-                result = getattr(result, "result", None) or result
-            if isinstance(result, Exception):
+        uses, holds, values, peaks, misses = [], [], [], [], []
+        for j, summary in enumerate(summaries[k * n : (k + 1) * n]):
+            if summary is None:  # refused or diverged: fails on every count
                 peaks.append(np.full(4, np.nan))
                 uses.append(np.nan)
+                misses.append(np.nan)
                 holds.append(False)
                 values.append(REFUSED_SCORE[objective])
                 continue
-            force = np.asarray(result.stats["max_force"], dtype=float)
+            force = np.asarray(summary["max_force"], dtype=float)
             peaks.append(force)
-            summary = result.summary()
-            use = float(max(result.stats["max_grip_use"]))
+            misses.append(max((d for d in summary["miss_distance"] if d is not None), default=0.0))
+            use = float(max(summary["max_grip_use"]))
             failures = sum(
                 (
                     any(summary["missed"]),
@@ -239,7 +276,9 @@ def score_shapes(
             else (float("nan"),) * 4
         )
         per_seed = tuple(tuple(float(f) for f in p) for p in peaks)
-        scores.append(ShapeScore(max(values), tuple(uses), tuple(holds), peak, per_seed))
+        scores.append(
+            ShapeScore(max(values), tuple(uses), tuple(holds), peak, per_seed, tuple(misses))
+        )
     return scores
 
 
@@ -252,6 +291,8 @@ def optimize_gait(
     population: int | None = None,
     seed: int = 0,
     workers: int | None = None,
+    executor: Any = "local",
+    address: str | None = None,
     checkpoint: str | Path | None = None,
     progress: bool = False,
 ) -> GaitOptimum:
@@ -266,7 +307,17 @@ def optimize_gait(
             then whole populations while one fits.
         population: CMA-ES's population (default: the package's, 4 + 3 ln 13 = 11).
         seed: CMA-ES's random seed (the search is reproducible).
-        workers: threads of the runs (default: the CPUs).
+        workers: threads, worker processes or Dask workers of the runs (default:
+            the CPUs).
+        executor: where each population's runs go: "local" or "threads"
+            (:func:`~gripwalk.simulation.simulate_many`'s threads of this process),
+            "serial", "processes", "dask" (a cluster at ``address``, else a
+            ``LocalCluster`` of ``workers`` processes), a
+            :class:`concurrent.futures.Executor` or a :class:`distributed.Client`:
+            the executors of the sweeps (:class:`~gripwalk.studies.sweeps.Runner`),
+            started once for the whole search. The search's result does not depend
+            on it.
+        address: the Dask scheduler (``"tcp://host:8786"``), with ``executor="dask"``.
         checkpoint: a file the search's state is saved to after each iteration, and
             resumed from when it exists.
         progress: a progress bar (tqdm) with the best value so far.
@@ -275,10 +326,13 @@ def optimize_gait(
         A :class:`GaitOptimum`.
 
     Raises:
-        ConfigurationError: an unknown objective, a bad budget, population or seed
-            list, or a checkpoint of another search (before any simulation).
+        ConfigurationError: an unknown objective or executor, a bad budget,
+            population or seed list, or a checkpoint of another search (before any
+            simulation).
     """
     import cma
+
+    from gripwalk.studies.sweeps import Runner
 
     require(
         objective in OBJECTIVES,
@@ -291,77 +345,79 @@ def optimize_gait(
     seeds = tuple(check_integer("seeds", s, minimum=0) for s in seeds)
     require(len(seeds) > 0, "seeds must name at least one terrain seed")
     check_number("period", scenario.period, "s", minimum=0, strict=True)
-    names = SWING_PARAMETERS
-    lower = np.array([BOUNDS[n][0] for n in names])
-    upper = np.array([BOUNDS[n][1] for n in names])
-    steps = np.array([BOUNDS[n][2] for n in names])
+    lower, upper, steps = (np.array([BOUNDS[n][i] for n in SWING_PARAMETERS]) for i in range(3))
     start = SwingShape.spline().vector
     key = (scenario.to_dict(), seeds, objective, budget, population, seed)
     path = Path(checkpoint) if checkpoint is not None else None
     if path is not None and not path.parent.is_dir():
         raise ConfigurationError(f"checkpoint {path}: its folder {path.parent} does not exist")
     state = _resume(path, key)
-    if state is None:
-        options = {
-            "bounds": [list(lower), list(upper)],
-            "CMA_stds": list(steps),
-            "seed": seed + 1,  # (cma takes 0 as "from the clock")
-            # the search's own generator (pickled with it: a resumed search draws on)
-            "randn": np.random.RandomState(seed + 1).randn,
-            "maxfevals": budget,
-            "verbose": -9,
-        }
-        if population is not None:
-            options["popsize"] = population
-        es = cma.CMAEvolutionStrategy(list(start), 1.0, options)
-        spline = score_shapes(scenario, [SwingShape.spline()], seeds, workers, objective)[0]
-        state = {
-            "key": key,
-            "es": es,
-            "spline": spline,
-            "best": (spline.value, start, spline),
-            "history": [],
-            "evaluations": 1,
-        }
-    bar = _bar(progress, budget, state["evaluations"])
-    status = "budget"
-    try:
-        while state["evaluations"] + state["es"].popsize <= budget:
-            es = state["es"]
-            if es.stop() and not set(es.stop()) <= {"maxfevals"}:
-                status = "converged"
-                break
-            asked = es.ask()
-            shapes = [SwingShape.from_vector(np.clip(x, lower, upper)) for x in asked]
-            scores = score_shapes(scenario, shapes, seeds, workers, objective, state["spline"])
-            es.tell(asked, [s.value for s in scores])
-            state["evaluations"] += len(shapes)
-            for shape, score in zip(shapes, scores, strict=True):
-                if score.value < state["best"][0]:
-                    state["best"] = (score.value, shape.vector, score)
-            state["history"].append(state["best"][0])
-            _save(path, state)
+    with Runner(executor, workers, address) as runner:  # (started once)
+        if state is None:
+            options = {
+                "bounds": [list(lower), list(upper)],
+                "CMA_stds": list(steps),
+                "seed": seed + 1,  # (cma takes 0 as "from the clock")
+                # the search's own generator (pickled with it: a resumed search draws on)
+                "randn": np.random.RandomState(seed + 1).randn,
+                "maxfevals": budget,
+                "verbose": -9,
+            }
+            if population is not None:
+                options["popsize"] = population
+            es = cma.CMAEvolutionStrategy(list(start), 1.0, options)
+            spline = score_shapes(
+                scenario, [SwingShape.spline()], seeds, workers, objective, runner=runner
+            )[0]
+            state = {
+                "key": key,
+                "es": es,
+                "spline": spline,
+                "best": (spline.value, start, spline),
+                "history": [],
+                "evaluations": 1,
+            }
+        bar = _bar(progress, budget, state["evaluations"])
+        status = "budget"
+        try:
+            while state["evaluations"] + state["es"].popsize <= budget:
+                es = state["es"]
+                if es.stop() and not set(es.stop()) <= {"maxfevals"}:
+                    status = "converged"
+                    break
+                asked = es.ask()
+                shapes = [SwingShape.from_vector(np.clip(x, lower, upper)) for x in asked]
+                scores = score_shapes(
+                    scenario, shapes, seeds, workers, objective, state["spline"], runner
+                )
+                es.tell(asked, [s.value for s in scores])
+                state["evaluations"] += len(shapes)
+                for shape, score in zip(shapes, scores, strict=True):
+                    if score.value < state["best"][0]:
+                        state["best"] = (score.value, shape.vector, score)
+                state["history"].append(state["best"][0])
+                _save(path, state)
+                if bar is not None:
+                    bar.update(len(shapes))
+                    bar.set_postfix(best=f"{state['best'][0]:.3f}")
+        except KeyboardInterrupt:
+            status = "interrupted"
+        finally:
             if bar is not None:
-                bar.update(len(shapes))
-                bar.set_postfix(best=f"{state['best'][0]:.3f}")
-    except KeyboardInterrupt:
-        status = "interrupted"
-    finally:
-        if bar is not None:
-            bar.close()
-    value, vector, score = state["best"]
-    return GaitOptimum(
-        shape=SwingShape.from_vector(vector),
-        score=score,
-        spline=state["spline"],
-        scenario=scenario,
-        seeds=seeds,
-        objective=objective,
-        budget=budget,
-        evaluations=state["evaluations"],
-        history=tuple(state["history"]),
-        status=status,
-    )
+                bar.close()
+        value, vector, score = state["best"]
+        return GaitOptimum(
+            shape=SwingShape.from_vector(vector),
+            score=score,
+            spline=state["spline"],
+            scenario=scenario,
+            seeds=seeds,
+            objective=objective,
+            budget=budget,
+            evaluations=state["evaluations"],
+            history=tuple(state["history"]),
+            status=status,
+        )
 
 
 def _resume(path: Path | None, key: Any) -> dict | None:

@@ -97,17 +97,22 @@ def export_html(
     force_scale: float = FORCE_SCALE,
     robot: Robot | None = None,
     scenario=None,
+    beside=None,
+    beside_scenario=None,
 ) -> Path:
     """Write a result as one standalone HTML file that plays its animation offline.
 
     No server is started. ``robot`` and ``scenario``: the result's, if already loaded
-    (:func:`load_result_robot`, :func:`~gripwalk.world.result_scenario`). Returns the
-    path written.
+    (:func:`load_result_robot`, :func:`~gripwalk.world.result_scenario`). ``beside``: a
+    second run of the robot shown beside it (:meth:`Viewer.show_beside`; its scenario
+    ``beside_scenario``, if already found). Returns the path written.
     """
     scenario = result_scenario(result) if scenario is None else scenario
     robot = robot or load_result_robot(result, scenario)
     viewer = Viewer(robot, server=False, force_scale=force_scale)
     viewer.show_result(result, scenario)
+    if beside is not None:
+        viewer.show_beside(beside, beside_scenario)
     viewer.set_animation(result, fps=fps)
     return viewer.export_html(path)
 
@@ -120,15 +125,20 @@ def replay(
     open: bool = False,
     animation: bool = True,
     scenario=None,
+    beside=None,
+    beside_scenario=None,
 ) -> Viewer:
     """Play a result back in a live viewer (started if not given), paced at ``realtime``;
     with ``animation``, the page also gets the animation to scrub afterwards.
     ``scenario``: the result's, if already found (:func:`~gripwalk.world.result_scenario`).
+    ``beside``: a second run of the robot shown beside it, as in :func:`export_html`.
     """
     scenario = result_scenario(result) if scenario is None else scenario
     if viewer is None:
         viewer = Viewer(load_result_robot(result, scenario), open=open)
     viewer.show_result(result, scenario)
+    if beside is not None:
+        viewer.show_beside(beside, beside_scenario)
     viewer.play(result, realtime=realtime, fps=fps)
     if animation:
         viewer.set_animation(result, fps=fps, play=False)

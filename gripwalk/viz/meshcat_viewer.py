@@ -31,6 +31,9 @@ path                                what
 ``trail/base``                      the base's actual path (line; after a run and in replays)
 ``goal``                            the goal: a flag and a line across the terrain, at
                                     ``goal_distance`` ahead of the start
+``beside``, ``beside_plan``,        a second run of the robot as a translucent ghost, its
+``beside_trail``                    planned swings and its base path
+                                    (:meth:`Viewer.show_beside`, :mod:`gripwalk.viz.beside`)
 ``graspability``                    the graspable nodes of a
                                     :class:`~gripwalk.graspability.GraspMap`: one points
                                     object, :data:`GRASP_LIFT` above the ground, coloured
@@ -327,6 +330,7 @@ class Viewer:
         ]
         self._sent: dict[tuple[str, str], object] = {}
         self._shared: set[str] = set()
+        self._ghost = None  # a second run beside this one (show_beside)
         self.title = "gripwalk"
         self._setup_scene()
         self.display(robot.stance().q)
@@ -656,13 +660,40 @@ class Viewer:
         self.apply(self.frame_commands(q, gripper_force, gripper_state, margins))
 
     def result_frame_commands(self, result, index: int) -> list[tuple]:
-        """:meth:`frame_commands` of one logged sample of a result, with its logged margins."""
-        return self.frame_commands(
+        """:meth:`frame_commands` of one logged sample of a result, with its logged
+        margins (and the run beside it at the same time, :meth:`show_beside`)."""
+        out = self.frame_commands(
             result.q[index],
             result.gripper_force[index],
             result.gripper_state[index],
             result_margins(result, index),
         )
+        if self._ghost is not None:
+            out.extend(self._ghost.commands(float(result.time[index])))
+        return out
+
+    def show_beside(self, result, scenario=None, label: str | None = None) -> None:
+        """Show a second run of this robot beside the one shown: a translucent ghost
+        posed at each frame's time, its planned swings and its base path
+        (:mod:`gripwalk.viz.beside`). ``scenario``: the run's, if already found
+        (:func:`~gripwalk.world.result_scenario`).
+
+        Raises:
+            ConfigurationError: a run of another robot.
+        """
+        from gripwalk.viz.beside import GHOST_PATH_COLOR, Ghost
+        from gripwalk.world import result_scenario, scene
+
+        scenario = result_scenario(result) if scenario is None else scenario
+        ghost = Ghost(self, result, label or scenario.name)
+        _, _, plan = scene(scenario, self.robot)
+        self.vis["beside_plan"].delete()
+        for i, swing in enumerate(plan.swings):
+            t = np.linspace(swing.t_start, swing.t_end, 40)
+            self._line(f"beside_plan/swings/{i}", swing.path.evaluate(t)[0], GHOST_PATH_COLOR)
+        self._line("beside_trail/base", np.asarray(result.base_position), GHOST_PATH_COLOR)
+        self._ghost = ghost
+        self.apply(ghost.commands(float(ghost.time[-1])))
 
     def show_result_frame(self, result, index: int = -1) -> None:
         """Show one logged sample of a :class:`~gripwalk.results.SimulationResult`, with
@@ -738,6 +769,12 @@ class Viewer:
             "the acceleration margin a: green a >= 1 m/s^2, yellow 0.5 to 1, "
             "orange 0 to 0.5, red a <= 0 (hidden with fewer than two grasping)\n"
             "graspable ground (if shown): green points, light (score 0) to deep (score 1)"
+            + (
+                ""
+                if self._ghost is None
+                else f"\nbeside (translucent blue robot, its swings and base path in blue): "
+                f"{self._ghost.label}"
+            )
         )
 
     def static_html(self) -> str:
@@ -759,7 +796,11 @@ class Viewer:
         from gripwalk.viz.meshes import MESH_SUFFIXES, replay_mesh
 
         shared = 0
-        for obj, path in zip(self.visual_model.geometryObjects, self._visual_paths, strict=True):
+        objects = list(self.visual_model.geometryObjects)
+        pairs = list(zip(objects, self._visual_paths, strict=True))
+        if self._ghost is not None:  # (its own copy of the visuals)
+            pairs += list(zip(objects, self._ghost.paths, strict=True))
+        for obj, path in pairs:
             full = self.vis[path].path.lower()
             if full in self._shared or not obj.meshPath:
                 shared += full in self._shared

@@ -7,7 +7,7 @@ from __future__ import annotations
 from gripwalk.errors import ConfigurationError
 
 #: The panels, in the order they are drawn.
-PANELS = ("forces", "torques", "base", "tracking", "margin")
+PANELS = ("forces", "swing", "torques", "base", "tracking", "margin")
 
 
 def parse_panels(text: str, flag: str = "--panels") -> tuple[str, ...]:

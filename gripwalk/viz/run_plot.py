@@ -5,6 +5,8 @@ Panels, top to bottom, on one time axis [s] (:data:`PANELS`):
 - ``forces``: each gripper's ground reaction force ``|F_e|`` [N] against the holding
   force (under a holding envelope, ``detachment="envelope"``: the use of its grip,
   1 = it breaks);
+- ``swing``: each gripper's height z [m] (solid) against its plan (dashed): the
+  swings' shapes;
 - ``torques``: the joint torques [N m] of the chosen grippers' legs, with the limit;
 - ``base``: the base position x, y, z [m] (solid) against its plan (dashed);
 - ``tracking``: each leg's joint tracking error ``|q - q_desired|`` [rad];
@@ -13,6 +15,10 @@ Panels, top to bottom, on one time axis [s] (:data:`PANELS`):
 
 Events are marked on every panel: a detachment (red), a missed grasp (orange), the
 robot floating (black, from then on shaded) and touch-downs (faint grey).
+
+With ``beside`` (``gripwalk plot RESULT.npz --beside OTHER.npz``), a second run's
+panels stand in a second column, each row on one scale: an optimised gait beside
+the spline, say.
 """
 
 from __future__ import annotations
@@ -24,6 +30,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
+from gripwalk.errors import ConfigurationError
 from gripwalk.results import SimulationResult
 from gripwalk.viz.panels import PANELS, parse_grippers, parse_panels  # noqa: F401 (re-exported)
 from gripwalk.viz.style import PAGE_WIDTH, new_figure, save, styled
@@ -50,6 +57,7 @@ def run_figure(
     grippers: Sequence[int] | None = None,
     title: str | None = None,
     path: str | Path | None = None,
+    beside: SimulationResult | None = None,
 ) -> Figure:
     """The chosen panels of one run, one above the other, events marked.
 
@@ -59,6 +67,8 @@ def run_figure(
         grippers: gripper numbers (1-based) to draw (default: all).
         title: the figure title (default: the scenario's name).
         path: a .png, .svg or .pdf file to write.
+        beside: a second run (of as many grippers), drawn in a second column, each
+            row's scale shared; each column is headed by its run's name and swing.
 
     Returns:
         The figure (Agg canvas, nothing shown).
@@ -70,29 +80,55 @@ def run_figure(
     count = result.gripper_force.shape[1]
     grippers = tuple(range(1, count + 1)) if grippers is None else tuple(grippers)
     parse_grippers(",".join(str(g) for g in grippers), count)
-    fig = new_figure(PAGE_WIDTH, 0.55 + PANEL_HEIGHT * len(panels))
-    axes = fig.subplots(len(panels), 1, sharex=True, squeeze=False)[:, 0]
-    time = np.asarray(result.time, dtype=float)
-    for ax, name in zip(axes, panels, strict=True):
-        _DRAW[name](ax, result, grippers)
-        _mark_events(ax, result, grippers)
-        ax.set_xlim(float(time[0]), float(time[-1]))
-        ax.legend(loc="upper left", bbox_to_anchor=(1.005, 1.0))
-    axes[-1].set_xlabel("time [s]")
+    runs = [result] if beside is None else [result, beside]
+    if beside is not None and beside.gripper_force.shape[1] != count:
+        raise ConfigurationError(
+            f"beside: a run of {beside.gripper_force.shape[1]} grippers cannot stand beside "
+            f"one of {count}"
+        )
+    width = PAGE_WIDTH * (1.0 if beside is None else 1.7)
+    fig = new_figure(width, 0.55 + PANEL_HEIGHT * len(panels))
+    axes = fig.subplots(len(panels), len(runs), sharex=True, sharey="row", squeeze=False)
+    for column, run in enumerate(runs):
+        time = np.asarray(run.time, dtype=float)
+        for ax, name in zip(axes[:, column], panels, strict=True):
+            _DRAW[name](ax, run, grippers)
+            _mark_events(ax, run, grippers)
+            ax.set_xlim(float(time[0]), float(time[-1]))
+            if column == len(runs) - 1:
+                ax.legend(loc="upper left", bbox_to_anchor=(1.005, 1.0))
+            if column > 0:
+                ax.set_ylabel("")
+        axes[-1, column].set_xlabel("time [s]")
+        if beside is not None:
+            axes[0, column].set_title(run_label(run), fontsize="medium")
     handles = [
         Line2D([], [], color=c, ls=ls, lw=lw, alpha=a, label=label)
         for c, ls, lw, a, label in EVENT_STYLES.values()
     ]
     fig.legend(handles=handles, loc="outside lower center", ncols=len(handles))
     name = result.scenario.get("name", "run")
-    fig.suptitle(
-        title
-        if title is not None
-        else f"{name}: gripper{'s' * (len(grippers) > 1)} {', '.join(map(str, grippers))}"
-    )
+    shown = f"gripper{'s' * (len(grippers) > 1)} {', '.join(map(str, grippers))}"
+    if beside is not None and beside.scenario.get("name", "run") != name:
+        name = "two runs"  # (each column's title names its run)
+    fig.suptitle(title if title is not None else f"{name}: {shown}")
     if path is not None:
         save(fig, path)
     return fig
+
+
+def run_label(result: SimulationResult) -> str:
+    """A run's name and the swing it walked: "comparison_2_T1, spline", or "..., swing
+    shape of one's own" (a ``swing_shape``), with its period."""
+    scenario = result.scenario
+    swing = (
+        "swing shape of one's own"
+        if scenario.get("swing_shape") is not None
+        else str(scenario.get("trajectory", "spline"))
+    )
+    period = scenario.get("period")
+    at = "" if period is None else f", T = {float(period):g} s"
+    return f"{scenario.get('name', 'run')}: {swing}{at}"
 
 
 def _forces(ax, result: SimulationResult, grippers) -> None:
@@ -114,6 +150,17 @@ def _forces(ax, result: SimulationResult, grippers) -> None:
             ax.axhline(holding, color="tab:red", ls="--", lw=0.8, label=f"holding {holding:g} N")
         ax.set_ylabel("|F| [N]")
     ax.set_ylim(bottom=0.0)
+
+
+def _swing(ax, result: SimulationResult, grippers) -> None:
+    actual = np.asarray(result.gripper_position, dtype=float)
+    plan = np.asarray(result.gripper_position_desired, dtype=float)
+    for g in grippers:
+        colour = GRIPPER_COLOURS[g - 1]
+        ax.plot(result.time, actual[:, g - 1, 2], color=colour, label=f"gripper {g}")
+        ax.plot(result.time, plan[:, g - 1, 2], color=colour, ls="--", lw=0.8)
+    ax.plot([], [], color="0.3", ls="--", lw=0.8, label="plan")
+    ax.set_ylabel("gripper z [m]")
 
 
 def _torques(ax, result: SimulationResult, grippers) -> None:
@@ -171,6 +218,7 @@ def _margin(ax, result: SimulationResult, grippers) -> None:
 
 _DRAW = {
     "forces": _forces,
+    "swing": _swing,
     "torques": _torques,
     "base": _base,
     "tracking": _tracking,
