@@ -253,7 +253,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.extras:
         for line in clearance_lines(args.budget, at_one.get("foothold"), out):
             print(line, flush=True)
-        for line in authority_lines(args.budget // 2, out):
+        for line in authority_lines(max(1, args.budget // 2), out):
             print(line, flush=True)
 
 

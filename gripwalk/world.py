@@ -296,14 +296,20 @@ def plan_walk(scenario: Scenario, robot: Robot, terrain: Terrain, planner: Any =
     return planner.plan(robot, terrain)
 
 
+def walk_terrain(scenario: Scenario, robot: Robot | None = None) -> Terrain:
+    """The terrain a run of ``scenario`` walks on, as :func:`build_world` makes it: the
+    synthetic terrain grown to fit the walk (:func:`fit_terrain`), or the file's."""
+    robot = robot if robot is not None else make_robot(scenario)
+    return make_terrain(fit_terrain(scenario, stance_of(scenario, robot)[1]))
+
+
 def scene(
     scenario: Scenario, robot: Robot | None = None, terrain: Terrain | None = None
 ) -> tuple[Robot, Terrain, WalkPlan]:
     """``(robot, terrain, plan)`` of a scenario, as :func:`build_world` makes them (for
     viewers, which need no dynamics)."""
     robot = robot if robot is not None else make_robot(scenario)
-    if terrain is None:
-        terrain = make_terrain(fit_terrain(scenario, stance_of(scenario, robot)[1]))
+    terrain = walk_terrain(scenario, robot) if terrain is None else terrain
     return robot, terrain, plan_walk(scenario, robot, terrain)
 
 

@@ -25,6 +25,9 @@ def test_the_spline_at_one_second_is_judged_unsafe_and_the_shape_is_its_point(ke
     s = run.summary()
     failures = any(s["missed"]) + bool(s["floating"]) + (not s["goal_reached"])
     assert spline.value == pytest.approx(spline.uses[0] + failures)
+    # its largest miss of a foothold, as the run's summary has it
+    assert any(s["missed"]) and spline.misses[0] > FAST.grasp_tolerance
+    assert spline.misses[0] == max(d for d in s["miss_distance"] if d is not None)
 
 
 def test_the_search_starts_at_the_spline_and_is_reproducible(kernel):

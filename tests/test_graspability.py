@@ -284,3 +284,19 @@ def test_cli_grasp_map_writes_the_figure_and_the_page(tmp_path, capsys):
     assert out.stat().st_size > 10_000 and "graspability" in page.read_text()
     assert main(["grasp-map", "--spine-depth", "0", "-o", str(out)]) == 2
     assert "spine_depth must be a finite number > 0 [m], got 0.0" in capsys.readouterr().err
+
+
+def test_cli_grasp_map_maps_the_terrain_the_run_walks(tmp_path, capsys):
+    # 20 cycles do not fit on the default 1.2 m patch: the run's terrain grows, and the
+    # map is of that terrain, not of the default one
+    from gripwalk.cli import main
+    from gripwalk.scenario import Scenario
+    from gripwalk.world import build_world, walk_terrain
+
+    scenario = Scenario.paper_comparison_1("spline").replace(cycles=20)
+    world = build_world(scenario)
+    n = world.scenario.terrain_resolution
+    assert n > scenario.terrain_resolution
+    np.testing.assert_array_equal(walk_terrain(scenario).heights, world.terrain.heights)
+    assert main(["grasp-map", "--cycles", "20", "-o", str(tmp_path / "map.png")]) == 0
+    assert f"GraspMap({n}x{n} nodes" in capsys.readouterr().out

@@ -70,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
     from gripwalk.commands.plot import PLOT_FORMATS
     from gripwalk.graspability import graspability
     from gripwalk.outputs import check_output
-    from gripwalk.world import make_terrain
+    from gripwalk.world import walk_terrain
 
     shape = shape_from_args(args)
     scenario = scenario_from_args(args)
@@ -79,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
     gravity = np.asarray(scenario.gravity, dtype=float)
     if not np.linalg.norm(gravity) > 0:  # no gravity: "up" is the terrain's z
         gravity = np.array([0.0, 0.0, -1.0])
-    terrain = make_terrain(scenario)
+    terrain = walk_terrain(scenario)  # (the run's: grown to fit the robot's walk)
     grasp_map = graspability(terrain, shape, gravity)
     print(f"{scenario.name}: {grasp_map!r}")
     print("  " + ", ".join(f"{k} {n}" for k, n in grasp_map.counts().items() if n))
