@@ -163,7 +163,9 @@ def simulate_many(
     any part that keeps state, such as a filter or a log of its calls). A run with a
     part of one's own in Python holds the GIL while the part runs, once a step (a run
     on the main thread holds it throughout, which makes each call cheaper; the
-    threads here take it for each call, so that they overlap the compiled steps): two
+    threads here take it for each call, so that they overlap the compiled steps; with
+    ``workers=1``, or a single run, the runs go on the calling thread and hold it
+    throughout, as there): two
     threads then gain less than with the built-in or compiled parts
     (:mod:`gripwalk.compiled`), and processes (:func:`gripwalk.studies.sweep` with
     ``executor="processes"``) are the faster route for a part whose own time is

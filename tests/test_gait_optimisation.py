@@ -90,15 +90,54 @@ def test_the_population_runs_alike_on_worker_processes_and_a_dask_cluster(kernel
         assert found.score == threads.score and found.spline == threads.spline, executor
 
 
+def test_by_fastest_period_a_safe_walk_scores_its_period_an_unsafe_one_above_all(kernel):
+    spline = SwingShape.spline()
+    slow, fast = score_shapes(
+        FAST, [spline, spline], (0,), objective="fastest_period", periods=[2.0, 1.0], slowest=2.5
+    )
+    # at T = 2 s the spline holds with a peak use of 0.35: safe, it scores its period
+    assert slow.period == 2.0 and slow.holds == (True,) and slow.uses[0] < 0.8
+    assert slow.value == 2.0
+    # at T = 1 s it lets go: above the slowest period searched, by how much and how
+    assert fast.period == 1.0 and fast.holds == (False,) and fast.value > 2.5 + 1.0
+    # a safety factor below the walk's peak use makes the same walk unsafe
+    (strict,) = score_shapes(
+        FAST, [spline], (0,), objective="fastest_period", periods=[2.0], safety_factor=0.3
+    )
+    assert strict.value == pytest.approx(gait_optimisation.PERIOD_RANGE[1] + slow.uses[0] - 0.3)
+
+
+def test_the_fastest_period_search_moves_the_period_and_records_it(kernel):
+    found = optimize_gait(
+        FAST, seeds=(0,), objective="fastest_period", budget=13, population=6, workers=2
+    )
+    period = found.scenario.period
+    assert found.score.period == period and 0.4 <= period <= 2.0
+    assert found.spline.period == 1.0 and found.spline.value > 2.0  # the spline: unsafe
+    assert found.score.value < found.spline.value
+    if all(found.score.holds) and max(found.score.uses) <= 0.8:
+        assert found.score.value == period  # safe: its period
+    assert found.gait().period == period
+
+
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"objective": "speed"}, "objective must be one of max_grip_use, force_ratio, got 'speed'"),
+        (
+            {"objective": "speed"},
+            "objective must be one of max_grip_use, force_ratio, fastest_period, got 'speed'",
+        ),
         ({"budget": 0}, "budget must be"),
         ({"population": 1}, "population must be"),
         ({"seeds": ()}, "seeds must name at least one terrain seed"),
         ({"executor": "gpu"}, "executor must be one of"),
         ({"address": "tcp://host:8786"}, "address is for the 'dask' executor only"),
+        ({"safety_factor": 1.5}, r"safety_factor must be in \(0, 1\], got 1.5"),
+        (
+            {"objective": "fastest_period", "period_range": (0.4, 0.9)},
+            r"period_range \(0.4, 0.9\) s excludes the scenario's period 1 s",
+        ),
+        ({"objective": "fastest_period", "period_range": (2.0, 1.0)}, "0 < shortest < longest"),
     ],
 )
 def test_bad_input_is_named_before_any_simulation(kwargs, message, monkeypatch):
@@ -135,7 +174,7 @@ def test_the_command_line_optimises_checks_held_out_seeds_and_writes_the_gait(ke
         ["held-out", "spline"],
         ["held-out", "optimised"],
     ]
-    assert rows[0][2] == "0/1"  # the spline detaches at T = 1 s
+    assert rows[0][2:4] == ["1.000", "0/1"]  # the spline detaches at T = 1 s
     gait = load_gait(out)
     assert gait.period == 1.0 and gait.found["seeds"] == [0] and gait.found["evaluations"] == 13
     # the gait file replays: the held-out row is the optimum's walk on seed 10
@@ -149,3 +188,30 @@ def test_the_command_line_optimises_checks_held_out_seeds_and_writes_the_gait(ke
     bad = run_cli("optimize", "--preset", "comparison-2-T1", "--seed", "3", cwd=tmp_path)
     assert bad.returncode == 2 and "give the terrain seeds with --seeds" in bad.stderr
     assert "Traceback" not in bad.stderr
+    # by fastest_period the period is searched too, and the line says where it ended
+    fastest = run_cli(
+        "optimize",
+        *args,
+        "--population",
+        "6",
+        "--brief",
+        "--objective",
+        "fastest_period",
+        "--out",
+        str(tmp_path / "fastest.toml"),
+    )
+    assert fastest.returncode in (0, 1), fastest.stderr
+    (line,) = fastest.stdout.splitlines()
+    assert line.startswith("comparison_2_T1: the fastest safe walk found is at T = ")
+    period = float(line.split("T = ")[1].split()[0])
+    assert load_gait(tmp_path / "fastest.toml").period == pytest.approx(period, abs=5e-4)
+    narrow = run_cli(
+        "optimize",
+        *args,
+        "--objective",
+        "fastest_period",
+        "--period-range",
+        "0.4,0.9",
+        cwd=tmp_path,
+    )
+    assert narrow.returncode == 2 and "--period-range 0.4,0.9 excludes" in narrow.stderr

@@ -50,8 +50,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--objective",
         default="max_grip_use",
-        help="max_grip_use (the largest use of any grip; default) or force_ratio (the "
-        "largest of each gripper's peak force over the spline's)",
+        help="max_grip_use (the largest use of any grip; default), force_ratio (the "
+        "largest of each gripper's peak force over the spline's) or fastest_period (the "
+        "shortest period whose walk is safe on every training seed: the period searched "
+        "too, in --period-range)",
+    )
+    parser.add_argument(
+        "--period-range",
+        default="0.4,2.0",
+        metavar="SHORTEST,LONGEST",
+        help="with fastest_period: the periods searched [s] (default: 0.4,2.0; the "
+        "scenario's period, where the search starts, inside it)",
     )
     parser.add_argument(
         "--force-target",
@@ -109,6 +118,19 @@ def run(args: argparse.Namespace) -> int:
     seeds, held_out = _seeds("--seeds", args.seeds), _seeds("--held-out", args.held_out)
     factor = check_number("--safety-factor", args.safety_factor, minimum=0, strict=True)
     target = check_number("--force-target", args.force_target, minimum=0, strict=True)
+    try:
+        period_range = tuple(float(t) for t in args.period_range.split(","))
+    except ValueError:
+        raise ConfigurationError(
+            f"--period-range must be two periods SHORTEST,LONGEST [s], got {args.period_range!r}"
+        ) from None
+    if args.objective == "fastest_period" and len(period_range) == 2:
+        shortest, longest = period_range
+        if not shortest <= scenario.period <= longest:
+            raise ConfigurationError(
+                f"--period-range {args.period_range} excludes the scenario's period "
+                f"{scenario.period:g} s, where the search starts; widen it or give --period"
+            )
     out = check_output(args.out, (".toml",), "--out", "gait file")
     progress = sys.stderr.isatty() if args.progress is None else args.progress
     start = time.perf_counter()
@@ -124,6 +146,8 @@ def run(args: argparse.Namespace) -> int:
         address=args.address,
         checkpoint=args.checkpoint,
         progress=progress,
+        safety_factor=min(factor, 1.0),
+        period_range=period_range,
     )
     seconds = time.perf_counter() - start
     saved = written(lambda path: save_gait(path, found.gait()), out, "--out", "gait file")
@@ -135,8 +159,9 @@ def run(args: argparse.Namespace) -> int:
         )
         return 1
     shapes = [found.shape, SwingShape.spline()]
+    walked = found.scenario  # (by fastest_period: at the period found)
     with Runner(args.executor, args.workers, args.address) as runner:
-        optimised, spline = score_shapes(scenario, shapes, held_out, args.workers, runner=runner)
+        optimised, spline = score_shapes(walked, shapes, held_out, args.workers, runner=runner)
     rows = [
         ("training", "spline", found.spline, None),
         ("training", "optimised", found.score, found.spline),
@@ -146,6 +171,16 @@ def run(args: argparse.Namespace) -> int:
     by_force = args.objective == "force_ratio"
     met = [meets(score, base, by_force, factor, target) for _, _, score, base in rows[1::2]]
     verdict = "MET" if all(met) else "NOT MET"
+    if args.brief and args.objective == "fastest_period":
+        print(
+            f"{scenario.name}: the fastest safe walk found is at T = {walked.period:.3f} s "
+            f"(from {scenario.period:g} s); on held-out seeds there the optimised swing "
+            f"holds on {sum(optimised.holds)}/{len(held_out)} with peak grip use "
+            f"{max(optimised.uses):.2f}, the spline on {sum(spline.holds)}/{len(held_out)} "
+            f"with {max(spline.uses):.2f}: {verdict} ({found.evaluations} shapes, "
+            f"{seconds:.0f} s; {saved})"
+        )
+        return 0 if all(met) else 1
     if args.brief:
         print(
             f"{scenario.name} (T = {scenario.period:g} s) on held-out seeds: the optimised "
@@ -155,13 +190,18 @@ def run(args: argparse.Namespace) -> int:
             f"{seconds:.0f} s; {saved})"
         )
         return 0 if all(met) else 1
+    what = (
+        f"and the period (from T = {scenario.period:g} s; found T = {walked.period:.3f} s)"
+        if args.objective == "fastest_period"
+        else f"(T = {scenario.period:g} s)"
+    )
     print(
-        f"optimised the swing shape of {scenario.name} (T = {scenario.period:g} s) by CMA-ES: "
+        f"optimised the swing shape of {scenario.name} {what} by CMA-ES: "
         f"{found.evaluations} shapes in {seconds:.0f} s ({found.status})"
     )
     rule = f"each force <= {target:g} x the spline's" if by_force else f"use <= {factor:g}"
     print(
-        f"  {'seeds':<9} {'gait':<10} {'holds':>5} {'peak use':>8}  "
+        f"  {'seeds':<9} {'gait':<10} {'T [s]':>6} {'holds':>5} {'peak use':>8}  "
         f"{'peak force per gripper [N]':<28} verdict (holds, {rule})"
     )
     for which, gait, score, base in rows:
@@ -172,8 +212,9 @@ def run(args: argparse.Namespace) -> int:
             else ("MET" if meets(score, base, by_force, factor, target) else "NOT MET")
         )
         print(
-            f"  {which:<9} {gait:<10} {sum(score.holds):>3}/{len(score.holds)} "
-            f"{max(score.uses):>8.3f}  {forces:<28} {shown}"
+            f"  {which:<9} {gait:<10} {score.period:>6.3f} "
+            f"{sum(score.holds):>3}/{len(score.holds)} {max(score.uses):>8.3f}  "
+            f"{forces:<28} {shown}"
         )
     names = ", ".join(str(s) for s in seeds)
     print(f"  (training seeds {names}; held-out seeds {', '.join(str(s) for s in held_out)})")

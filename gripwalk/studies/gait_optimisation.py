@@ -8,7 +8,13 @@ walk pulls least on its grippers: the objective is the largest use of any grip o
 the walk (``max_grip_use``: 1 breaks it) on every training seed, the worst seed's;
 or (``force_ratio``) the largest of each gripper's peak force over the spline's peak
 force of that gripper on the same seed (0.5: every gripper's peak force half the
-spline's).
+spline's); or (``fastest_period``) the shortest period whose walk is safe on every
+training seed by the criteria of
+:func:`~gripwalk.studies.safe_speed.fastest_safe_period` (it holds, and every grip's
+peak use stays at most the safety factor): the period is then a 14th parameter of
+the search, in ``period_range``, and a walk that is not safe scores above the
+slowest period of the range (by how much its peak use passes the safety factor and
+how it failed), so the search first finds safety, then speed.
 The gait's order, duty ratio, period and PD law stay the scenario's, and so does
 the swing's clearance: its apex at least the scenario's step height above the line
 between the footholds (``apex_height >= 1``).
@@ -43,7 +49,10 @@ from gripwalk.scenario import Scenario
 from gripwalk.trajectory import SWING_PARAMETERS, SwingShape
 
 #: The objectives :func:`optimize_gait` knows.
-OBJECTIVES = ("max_grip_use", "force_ratio")
+OBJECTIVES = ("max_grip_use", "force_ratio", "fastest_period")
+#: The periods the ``fastest_period`` objective searches by default [s], and its
+#: initial step there (the paper's spline is safe from 1.1 s on Comparison II).
+PERIOD_RANGE, PERIOD_STEP = (0.4, 2.0), 0.15
 #: The search's bounds of each parameter (:data:`~gripwalk.trajectory.SWING_PARAMETERS`'
 #: order) and its initial step (CMA-ES's standard deviation of that parameter).
 BOUNDS = {
@@ -63,6 +72,9 @@ BOUNDS = {
 }
 #: What a walk that does not hold adds to its ``max_grip_use`` score, for each failure.
 FAILURE_PENALTY = 1.0
+#: By ``fastest_period``, an unsafe walk's peak use above the safety factor counts up
+#: to this (a run that flies off has a use without bound).
+USE_EXCESS_CAP = 2.0
 #: ... and to its ``force_ratio`` score (above any ratio a walk that holds reaches).
 FORCE_FAILURE_PENALTY = 100.0
 #: The score of a walk that does not run (its plan out of the legs' reach, a
@@ -70,6 +82,7 @@ FORCE_FAILURE_PENALTY = 100.0
 REFUSED_SCORE = {
     "max_grip_use": 2.0 + 3 * FAILURE_PENALTY,
     "force_ratio": 5 * FORCE_FAILURE_PENALTY,
+    "fastest_period": USE_EXCESS_CAP + 3 * FAILURE_PENALTY,  # (above the range's slowest)
 }
 
 
@@ -87,6 +100,7 @@ class ShapeScore:
         seed_forces: each seed's peak force of each gripper [N].
         misses: each seed's largest distance of a missed grasp from its foothold [m]
             (0: none missed; NaN: the walk did not run).
+        period: the walk's period [s] (None: the scenario's).
     """
 
     value: float
@@ -95,6 +109,7 @@ class ShapeScore:
     peak_forces: tuple[float, ...] = ()
     seed_forces: tuple[tuple[float, ...], ...] = ()
     misses: tuple[float, ...] = ()
+    period: float | None = None
 
 
 @dataclass(frozen=True)
@@ -225,15 +240,25 @@ def score_shapes(
     objective: str = "max_grip_use",
     reference: ShapeScore | None = None,
     runner=None,
+    *,
+    periods: Sequence[float] | None = None,
+    safety_factor: float = 0.8,
+    slowest: float = PERIOD_RANGE[1],
 ) -> list[ShapeScore]:
     """Each shape's :class:`ShapeScore` on ``seeds`` (None: the scenario's own swings)
     by ``objective`` (:data:`OBJECTIVES`; "force_ratio" against ``reference``'s peak
-    forces, seed by seed: the spline's score, else each shape its own), all runs at
-    once: on :func:`~gripwalk.simulation.simulate_many`'s threads, or on a
-    :class:`~gripwalk.studies.sweeps.Runner`'s worker processes or Dask cluster."""
+    forces, seed by seed: the spline's score, else each shape its own;
+    "fastest_period": the period where the walk is safe within ``safety_factor``, else
+    above ``slowest``), all runs at once: on
+    :func:`~gripwalk.simulation.simulate_many`'s threads, or on a
+    :class:`~gripwalk.studies.sweeps.Runner`'s worker processes or Dask cluster.
+    ``periods``: each shape's period [s] (None: the scenario's)."""
+    periods = [scenario.period] * len(shapes) if periods is None else [float(t) for t in periods]
     scenarios = [
-        scenario.replace(seed=int(s), swing_shape=None if shape is None else shape.vector)
-        for shape in shapes
+        scenario.replace(
+            seed=int(s), period=period, swing_shape=None if shape is None else shape.vector
+        )
+        for shape, period in zip(shapes, periods, strict=True)
         for s in seeds
     ]
     summaries = _summaries(scenarios, workers, runner)
@@ -247,7 +272,8 @@ def score_shapes(
                 uses.append(np.nan)
                 misses.append(np.nan)
                 holds.append(False)
-                values.append(REFUSED_SCORE[objective])
+                refused = REFUSED_SCORE[objective]
+                values.append(refused + (slowest if objective == "fastest_period" else 0.0))
                 continue
             force = np.asarray(summary["max_force"], dtype=float)
             peaks.append(force)
@@ -268,6 +294,11 @@ def score_shapes(
                 ratio = float(np.max(force / np.maximum(base, 1e-12)))
                 failed = failures + any(summary["detached"])
                 values.append(ratio + FORCE_FAILURE_PENALTY * failed)
+            elif objective == "fastest_period":
+                excess = min(max(use - safety_factor, 0.0), USE_EXCESS_CAP)
+                safe = held and use <= safety_factor
+                penalty = slowest + excess + FAILURE_PENALTY * failures
+                values.append(periods[k] if safe else penalty)
             else:
                 values.append(use + FAILURE_PENALTY * failures)
         peak = (
@@ -277,7 +308,9 @@ def score_shapes(
         )
         per_seed = tuple(tuple(float(f) for f in p) for p in peaks)
         scores.append(
-            ShapeScore(max(values), tuple(uses), tuple(holds), peak, per_seed, tuple(misses))
+            ShapeScore(
+                max(values), tuple(uses), tuple(holds), peak, per_seed, tuple(misses), periods[k]
+            )
         )
     return scores
 
@@ -295,14 +328,21 @@ def optimize_gait(
     address: str | None = None,
     checkpoint: str | Path | None = None,
     progress: bool = False,
+    safety_factor: float = 0.8,
+    period_range: tuple[float, float] = PERIOD_RANGE,
 ) -> GaitOptimum:
-    """The swing shape whose walk of ``scenario`` pulls least on its grippers.
+    """The swing shape whose walk of ``scenario`` pulls least on its grippers (or, by
+    ``fastest_period``, the swing shape and period of the fastest safe walk).
 
     Args:
         scenario: the walk (its period, gait, robot, terrain, gripper); its seed is
             replaced by each of ``seeds``.
         seeds: the training terrain seeds.
         objective: one of :data:`OBJECTIVES`.
+        safety_factor: by ``fastest_period``: the peak use of every grip a safe walk
+            stays at or below, in (0, 1] (``fastest_safe_period``'s).
+        period_range: by ``fastest_period``: the periods searched ``(shortest,
+            longest)`` [s]; the search starts at the scenario's period, inside it.
         budget: the shapes evaluated at most (each on every seed), >= 1: the spline,
             then whole populations while one fits.
         population: CMA-ES's population (default: the package's, 4 + 3 ln 13 = 11).
@@ -327,8 +367,9 @@ def optimize_gait(
 
     Raises:
         ConfigurationError: an unknown objective or executor, a bad budget,
-            population or seed list, or a checkpoint of another search (before any
-            simulation).
+            population, seed list, safety factor or period range (one that excludes
+            the scenario's period, where the search starts), or a checkpoint of
+            another search (before any simulation).
     """
     import cma
 
@@ -345,9 +386,19 @@ def optimize_gait(
     seeds = tuple(check_integer("seeds", s, minimum=0) for s in seeds)
     require(len(seeds) > 0, "seeds must name at least one terrain seed")
     check_number("period", scenario.period, "s", minimum=0, strict=True)
+    factor = check_number("safety_factor", safety_factor, minimum=0, strict=True)
+    require(factor <= 1.0, f"safety_factor must be in (0, 1], got {safety_factor!r}")
     lower, upper, steps = (np.array([BOUNDS[n][i] for n in SWING_PARAMETERS]) for i in range(3))
     start = SwingShape.spline().vector
     key = (scenario.to_dict(), seeds, objective, budget, population, seed)
+    by_period = objective == "fastest_period"
+    shortest = longest = scenario.period
+    if by_period:  # the period is the search's 14th parameter
+        shortest, longest = _period_range(period_range, scenario.period)
+        lower, upper = np.append(lower, shortest), np.append(upper, longest)
+        steps, start = np.append(steps, PERIOD_STEP), np.append(start, scenario.period)
+        key = (*key, factor, (shortest, longest))
+    scoring = {"safety_factor": factor, "slowest": longest}
     path = Path(checkpoint) if checkpoint is not None else None
     if path is not None and not path.parent.is_dir():
         raise ConfigurationError(f"checkpoint {path}: its folder {path.parent} does not exist")
@@ -367,7 +418,7 @@ def optimize_gait(
                 options["popsize"] = population
             es = cma.CMAEvolutionStrategy(list(start), 1.0, options)
             spline = score_shapes(
-                scenario, [SwingShape.spline()], seeds, workers, objective, runner=runner
+                scenario, [SwingShape.spline()], seeds, workers, objective, runner=runner, **scoring
             )[0]
             state = {
                 "key": key,
@@ -386,15 +437,25 @@ def optimize_gait(
                     status = "converged"
                     break
                 asked = es.ask()
-                shapes = [SwingShape.from_vector(np.clip(x, lower, upper)) for x in asked]
+                points = [np.clip(x, lower, upper) for x in asked]
+                shapes = [SwingShape.from_vector(x[: len(SWING_PARAMETERS)]) for x in points]
+                periods = [float(x[-1]) for x in points] if by_period else None
                 scores = score_shapes(
-                    scenario, shapes, seeds, workers, objective, state["spline"], runner
+                    scenario,
+                    shapes,
+                    seeds,
+                    workers,
+                    objective,
+                    state["spline"],
+                    runner,
+                    periods=periods,
+                    **scoring,
                 )
                 es.tell(asked, [s.value for s in scores])
                 state["evaluations"] += len(shapes)
-                for shape, score in zip(shapes, scores, strict=True):
+                for point, score in zip(points, scores, strict=True):
                     if score.value < state["best"][0]:
-                        state["best"] = (score.value, shape.vector, score)
+                        state["best"] = (score.value, tuple(float(x) for x in point), score)
                 state["history"].append(state["best"][0])
                 _save(path, state)
                 if bar is not None:
@@ -407,10 +468,10 @@ def optimize_gait(
                 bar.close()
         value, vector, score = state["best"]
         return GaitOptimum(
-            shape=SwingShape.from_vector(vector),
+            shape=SwingShape.from_vector(vector[: len(SWING_PARAMETERS)]),
             score=score,
             spline=state["spline"],
-            scenario=scenario,
+            scenario=scenario.replace(period=float(vector[-1])) if by_period else scenario,
             seeds=seeds,
             objective=objective,
             budget=budget,
@@ -418,6 +479,27 @@ def optimize_gait(
             history=tuple(state["history"]),
             status=status,
         )
+
+
+def _period_range(period_range: Any, start: float) -> tuple[float, float]:
+    """``(shortest, longest)`` of ``period_range`` [s], checked to hold ``start``."""
+    try:
+        shortest, longest = (float(t) for t in period_range)
+    except (TypeError, ValueError):
+        raise ConfigurationError(
+            f"period_range must be two periods (shortest, longest) [s], got {period_range!r}"
+        ) from None
+    require(
+        np.isfinite([shortest, longest]).all() and 0 < shortest < longest,
+        f"period_range must be (shortest, longest) with 0 < shortest < longest [s], "
+        f"got {period_range!r}",
+    )
+    require(
+        shortest <= start <= longest,
+        f"period_range ({shortest:g}, {longest:g}) s excludes the scenario's period "
+        f"{start:g} s, where the search starts; widen it or set the period inside it",
+    )
+    return shortest, longest
 
 
 def _resume(path: Path | None, key: Any) -> dict | None:
