@@ -9,9 +9,10 @@ on the training seeds 0-3 and every figure re-simulated on the held-out seeds
    below the spline's on the same seeds;
 2. at T = 1 s, where the spline detaches (objective ``max_grip_use``): a walk that
    holds with the peak use of every grip at most 0.8;
-3. the fastest safe period (safety factor 0.8) at most 0.55 s: the shape optimised
-   at each period of a descending grid until one does not hold; the shortest that
-   held on the training and held-out seeds.
+3. the fastest safe period (safety factor 0.8) at most 0.55 s (objective
+   ``fastest_period``: the shape and the period searched together, from T = 1 s):
+   the shortest period found safe on the training seeds, re-simulated there on the
+   held-out seeds.
 
 Then, from those runs and a few more:
 
@@ -40,8 +41,6 @@ from pathlib import Path
 
 #: The training and held-out terrain seeds.
 TRAINING, HELD_OUT = (0, 1, 2, 3), (10, 11, 12, 13)
-#: The periods tried for the fastest safe period, in order [s] (the spline's is 1.1 s).
-PERIODS = (1.0, 0.9, 0.8, 0.7, 0.6, 0.55)
 SAFETY_FACTOR, FORCE_TARGET, PERIOD_TARGET = 0.8, 0.5, 0.55
 
 
@@ -65,7 +64,8 @@ def optimised(scenario, objective: str, budget: int, out: Path = OUT, tag: str =
     name = f"{scenario.anchor}_T{scenario.period:g}_{objective}{tag}.toml"
     save_gait(out / name, found.gait())
     shapes = [found.shape, SwingShape.spline()]
-    held, spline = score_shapes(scenario, shapes, HELD_OUT, objective=objective)
+    # (by fastest_period, at the period found)
+    held, spline = score_shapes(found.scenario, shapes, HELD_OUT, objective=objective)
     return found, held, spline, seconds
 
 
@@ -110,30 +110,21 @@ def rows_of(anchor: str, budget: int, out: Path = OUT) -> tuple[list[str], tuple
         f"held-out {sum(held.holds)}/4 {max(held.uses):.3f}  (<= {SAFETY_FACTOR})  "
         f"{'MET' if ok else 'NOT MET'}  [{seconds:.0f} s]"
     )
-    fastest, why = None, ""
-    for period in PERIODS:
-        if period == 1.0:  # (row 2's)
-            found, held, spline, seconds = at_one
-        else:
-            found, held, spline, seconds = optimised(
-                preset(period, anchor), "max_grip_use", budget, out
-            )
-        if not (safe(found.score) and safe(held)):
-            why = f"T = {period:g} s: {_why(found.score)} (train), {_why(held)} (held-out)"
-            break
-        fastest = period
-    shown = "none of the grid" if fastest is None else f"{fastest:g} s"
-    met = fastest is not None and fastest <= PERIOD_TARGET
+    found, held, spline, seconds = optimised(preset(1.0, anchor), "fastest_period", budget, out)
+    period = found.scenario.period
+    met = safe(found.score) and safe(held) and period <= PERIOD_TARGET
+    shown = f"{period:.3f} s" if safe(found.score) else "none safe in (0.4, 2) s"
     lines.append(
-        f"  {anchor:<8} 3. fastest safe period (factor {SAFETY_FACTOR}): {shown}  "
-        f"(<= {PERIOD_TARGET} s)  {'MET' if met else 'NOT MET'}; first unsafe {why}"
+        f"  {anchor:<8} 3. fastest safe period (factor {SAFETY_FACTOR}; shape and period "
+        f"searched): train {shown} ({_why(found.score)}); held-out at that period: "
+        f"{_why(held)}  (<= {PERIOD_TARGET} s)  {'MET' if met else 'NOT MET'}  [{seconds:.0f} s]"
     )
     return lines, at_one
 
 
 def _why(score) -> str:
     if all(score.holds):
-        return f"peak use {max(score.uses):.2f}"
+        return f"{len(score.holds)}/{len(score.holds)} hold, peak use {max(score.uses):.2f}"
     import numpy as np
 
     text = f"{len(score.holds) - sum(score.holds)}/{len(score.holds)} let go or missed"

@@ -56,6 +56,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "too, in --period-range)",
     )
     parser.add_argument(
+        "--period-target",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="with fastest_period: the verdict also asks the period found to be at most this",
+    )
+    parser.add_argument(
         "--period-range",
         default="0.4,2.0",
         metavar="SHORTEST,LONGEST",
@@ -118,6 +125,8 @@ def run(args: argparse.Namespace) -> int:
     seeds, held_out = _seeds("--seeds", args.seeds), _seeds("--held-out", args.held_out)
     factor = check_number("--safety-factor", args.safety_factor, minimum=0, strict=True)
     target = check_number("--force-target", args.force_target, minimum=0, strict=True)
+    if args.period_target is not None:
+        check_number("--period-target", args.period_target, "s", minimum=0, strict=True)
     try:
         period_range = tuple(float(t) for t in args.period_range.split(","))
     except ValueError:
@@ -170,6 +179,8 @@ def run(args: argparse.Namespace) -> int:
     ]
     by_force = args.objective == "force_ratio"
     met = [meets(score, base, by_force, factor, target) for _, _, score, base in rows[1::2]]
+    if args.objective == "fastest_period" and args.period_target is not None:
+        met.append(walked.period <= args.period_target)
     verdict = "MET" if all(met) else "NOT MET"
     if args.brief and args.objective == "fastest_period":
         print(
@@ -177,8 +188,9 @@ def run(args: argparse.Namespace) -> int:
             f"(from {scenario.period:g} s); on held-out seeds there the optimised swing "
             f"holds on {sum(optimised.holds)}/{len(held_out)} with peak grip use "
             f"{max(optimised.uses):.2f}, the spline on {sum(spline.holds)}/{len(held_out)} "
-            f"with {max(spline.uses):.2f}: {verdict} ({found.evaluations} shapes, "
-            f"{seconds:.0f} s; {saved})"
+            f"with {max(spline.uses):.2f}"
+            + ("" if args.period_target is None else f"; target T <= {args.period_target:g} s")
+            + f": {verdict} ({found.evaluations} shapes, {seconds:.0f} s; {saved})"
         )
         return 0 if all(met) else 1
     if args.brief:
@@ -215,6 +227,11 @@ def run(args: argparse.Namespace) -> int:
             f"  {which:<9} {gait:<10} {score.period:>6.3f} "
             f"{sum(score.holds):>3}/{len(score.holds)} {max(score.uses):>8.3f}  "
             f"{forces:<28} {shown}"
+        )
+    if args.objective == "fastest_period" and args.period_target is not None:
+        shown = "MET" if walked.period <= args.period_target else "NOT MET"
+        print(
+            f"  the period found {walked.period:.3f} s, target <= {args.period_target:g} s: {shown}"
         )
     names = ", ".join(str(s) for s in seeds)
     print(f"  (training seeds {names}; held-out seeds {', '.join(str(s) for s in held_out)})")
