@@ -109,17 +109,13 @@ def run(args: argparse.Namespace) -> int:
     if args.out is not None:
         out = check_output(args.out, (".npz",), "--out", "result file")
 
+    # what the page shows of the run's scenario and of a run beside it
+    shown = {"scenario": scenario, "beside": beside, "beside_scenario": beside_scenario}
+
     def export(result, robot=None):
         def write(path):
             live.export_html(
-                result,
-                path,
-                fps=args.fps,
-                force_scale=args.force_scale,
-                robot=robot,
-                scenario=scenario,
-                beside=beside,
-                beside_scenario=beside_scenario,
+                result, path, fps=args.fps, force_scale=args.force_scale, robot=robot, **shown
             )
 
         return written(write, html, "--html", "standalone HTML")
@@ -130,15 +126,7 @@ def run(args: argparse.Namespace) -> int:
             return 0
         viewer = mv.Viewer(live.load_result_robot(result, scenario), force_scale=args.force_scale)
         _announce(viewer, args)
-        live.replay(
-            result,
-            realtime=args.realtime,
-            fps=args.fps,
-            viewer=viewer,
-            scenario=scenario,
-            beside=beside,
-            beside_scenario=beside_scenario,
-        )
+        live.replay(result, realtime=args.realtime, fps=args.fps, viewer=viewer, **shown)
         print(f"replayed {Path(source).name}: {result.time[-1]:.3f} s simulated")
         _hold(viewer, args.hold)
         return 0
