@@ -109,15 +109,17 @@ def test_by_fastest_period_a_safe_walk_scores_its_period_an_unsafe_one_above_all
 
 def test_the_fastest_period_search_moves_the_period_and_records_it(kernel):
     found = optimize_gait(
-        FAST, seeds=(0,), objective="fastest_period", budget=13, population=6, workers=2
+        FAST, seeds=(0,), objective="fastest_period", budget=33, population=16, workers=2
     )
     period = found.scenario.period
-    assert found.score.period == period and 0.4 <= period <= 2.0
     assert found.spline.period == 1.0 and found.spline.value > 2.0  # the spline: unsafe
-    assert found.score.value < found.spline.value
-    if all(found.score.holds) and max(found.score.uses) <= 0.8:
-        assert found.score.value == period  # safe: its period
-    assert found.gait().period == period
+    # two populations find a safe walk (at 1.045 s): it scores its period
+    assert found.score.holds == (True,) and found.score.uses[0] <= 0.8
+    assert found.score.period == period == found.score.value and period != 1.0
+    assert 0.4 <= period <= 2.0 and found.gait().period == period
+    # the walk of the gait file at that period is the one scored
+    again = score_shapes(found.scenario, [found.shape], (0,), objective="fastest_period")[0]
+    assert again.uses == found.score.uses and again.value == period
 
 
 @pytest.mark.parametrize(
@@ -202,7 +204,8 @@ def test_the_command_line_optimises_checks_held_out_seeds_and_writes_the_gait(ke
     )
     assert fastest.returncode in (0, 1), fastest.stderr
     (line,) = fastest.stdout.splitlines()
-    assert line.startswith("comparison_2_T1: the fastest safe walk found is at T = ")
+    # (13 shapes find none safe: the line says so, and where the best one is)
+    assert line.startswith("comparison_2_T1: no walk found safe in (0.4, 2) s; the best is at T")
     period = float(line.split("T = ")[1].split()[0])
     assert load_gait(tmp_path / "fastest.toml").period == pytest.approx(period, abs=5e-4)
     narrow = run_cli(
@@ -215,3 +218,12 @@ def test_the_command_line_optimises_checks_held_out_seeds_and_writes_the_gait(ke
         cwd=tmp_path,
     )
     assert narrow.returncode == 2 and "--period-range 0.4,0.9 excludes" in narrow.stderr
+    for flags, message in (
+        (["--objective", "fastest_period", "--period-range", "2,1"], "0 < SHORTEST < LONGEST"),
+        (["--period-range", "0.4,2"], "--period-range is for --objective fastest_period"),
+        (["--period-target", "0.5"], "--period-target is for --objective fastest_period"),
+        (["--safety-factor", "1.2"], "--safety-factor must be in (0, 1], got 1.2"),
+    ):
+        refused = run_cli("optimize", *args, *flags, cwd=tmp_path)
+        assert refused.returncode == 2 and message in refused.stderr, (flags, refused.stderr)
+        assert refused.stderr.count("\n") == 1

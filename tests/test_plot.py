@@ -82,7 +82,9 @@ def test_the_swing_panel_shows_each_grippers_height_and_its_plan(short_run):
 
 def test_a_run_beside_stands_in_a_second_column_on_the_same_scales(short_run, tmp_path):
     result = SimulationResult.load(short_run)
-    other = run_cli("simulate", *SHORT, "--trajectory", "linear", "-o", str(tmp_path / "b.npz"))
+    other = run_cli(
+        "simulate", *SHORT, "--trajectory", "linear", "--period", "2", "-o", str(tmp_path / "b.npz")
+    )
     assert other.returncode == 0, other.stderr
     beside = SimulationResult.load(tmp_path / "b.npz")
     fig = run_figure(result, ("forces", "swing"), beside=beside)
@@ -91,11 +93,15 @@ def test_a_run_beside_stands_in_a_second_column_on_the_same_scales(short_run, tm
     left, right = axes[0::2], axes[1::2]
     assert [ax.get_title() for ax in (left[0], right[0])] == [
         f"{result.scenario['name']}: spline, T = 1 s",
-        f"{beside.scenario['name']}: linear, T = 1 s",
+        f"{beside.scenario['name']}: linear, T = 2 s",
     ]
     for a, b in zip(left, right, strict=True):
         assert a.get_ylim() == b.get_ylim()  # each row on one scale
         assert b.get_ylabel() == "" and b.get_legend() is not None and a.get_legend() is None
+        # each column on its own run's time: the longer run is not cut to the shorter
+        assert a.get_xlim() == (result.time[0], result.time[-1])
+        assert b.get_xlim() == (beside.time[0], beside.time[-1])
+    assert beside.time[-1] > result.time[-1] + 0.5
     assert text_problems(fig) == []
     figure = tmp_path / "both.png"
     out = run_cli("plot", str(short_run), "--beside", str(tmp_path / "b.npz"), "-o", str(figure))

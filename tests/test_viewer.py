@@ -485,7 +485,8 @@ def test_export_html_is_standalone_with_the_animation(result_file, tmp_path):
 @pytest.fixture(scope="module")
 def other(robot, scene):
     """The same walk with the linear swing: a second run to show beside the first."""
-    return simulate(ONE_CYCLE.replace(trajectory="linear"), robot=robot, terrain=scene[1])
+    run = ONE_CYCLE.replace(trajectory="linear", log_interval=0.03)  # (another time grid)
+    return simulate(run, robot=robot, terrain=scene[1])
 
 
 def test_a_run_beside_is_a_ghost_posed_at_each_frames_time(robot, result, other):
@@ -494,8 +495,8 @@ def test_a_run_beside_is_a_ghost_posed_at_each_frames_time(robot, result, other)
     viewer.show_beside(other, label="linear")
     # each ghost visual stands where the robot of the other run stood at the same time
     alone = mv.Viewer(robot, server=False)
-    for i in (0, 40, 130, len(result.time) - 1):
-        j = int(np.searchsorted(other.time, result.time[i], side="right") - 1)
+    for i in (0, 40, 131, len(result.time) - 1):
+        j = int(np.flatnonzero(other.time <= result.time[i] + 1e-12)[-1])
         ghost = {c[1]: c[2] for c in viewer.result_frame_commands(result, i)}
         own = {c[1]: c[2] for c in alone.result_frame_commands(other, j) if c[0] == "pose"}
         for path in alone._visual_paths:
@@ -511,6 +512,35 @@ def test_a_run_beside_is_a_ghost_posed_at_each_frames_time(robot, result, other)
     clips = {e["path"] for e in viewer.animation(result, fps=5).lower()}
     assert f"/meshcat/{viewer._ghost.paths[0]}" in clips
     assert "beside (translucent blue robot" in viewer.legend() and "linear" in viewer.legend()
+
+
+def test_a_longer_run_beside_goes_on_with_the_first_held_at_its_end(robot, result, other):
+    half = len(result.time) // 2
+    short = copy.copy(result)
+    for name in ("time", "q", "gripper_force", "gripper_state", "acceleration_margin"):
+        setattr(short, name, np.asarray(getattr(result, name))[:half])
+    short.weakest_edge = np.asarray(result.weakest_edge)[:half]
+    viewer = mv.Viewer(robot, server=False)
+    viewer.show_beside(other, label="linear")
+    frames = viewer._frames(short, 10.0)
+    assert frames[-1][1] == pytest.approx(other.time[-1], abs=0.05)
+    later = [(i, t) for i, t in frames if t > short.time[-1] + 1e-9]
+    assert later and all(i == half - 1 for i, _ in later)  # the first run held
+    # the ghost keeps walking in those frames, to within a frame of its end
+    ghost = viewer._ghost
+    t_last = frames[-1][1]
+    assert ghost.index_at(t_last) >= len(other.time) - 1 - round(0.1 / 0.03)
+    assert ghost.index_at(t_last) > ghost.index_at(float(short.time[-1])) + 10
+    last = {c[1]: c[2] for c in viewer.result_frame_commands(short, *frames[-1])}
+    q = np.asarray(other.q[ghost.index_at(t_last)])
+    alone = mv.Viewer(robot, server=False)
+    own = {c[1]: c[2] for c in alone.frame_commands(q) if c[0] == "pose"}
+    for path in alone._visual_paths:
+        np.testing.assert_allclose(last[path.replace("robot/", "beside/", 1)], own[path])
+    clips = {e["path"]: e["clip"] for e in viewer.animation(short, fps=10).lower()}
+    ghost = clips[f"/meshcat/{viewer._ghost.paths[0]}"]["tracks"]
+    times = [k["time"] for t in ghost for k in t["keys"]]
+    assert max(times) / 10 == pytest.approx(other.time[-1] - short.time[0], abs=0.1)
 
 
 def test_a_run_of_another_robot_is_refused_beside(robot, other):
@@ -535,7 +565,7 @@ def test_cli_view_shows_a_run_beside_a_replayed_one(result_file, other, tmp_path
     moved.scenario = {**other.scenario, "seed": 7}
     elsewhere = moved.save(tmp_path / "elsewhere.npz")
     assert main(["view", str(result_file), "--beside", str(elsewhere), "--html", str(out)]) == 0
-    assert "walked another terrain (seed differ)" in capsys.readouterr().out
+    assert "walked another terrain (seed differs)" in capsys.readouterr().out
     assert main(["view", "--cycles", "1", "--beside", str(beside), "--html", str(out)]) == 2
     assert "--beside shows a second result" in capsys.readouterr().err
 

@@ -18,8 +18,9 @@ Each population's runs go on this process's threads (``--executor local``, the
 default), on worker processes (``processes``) or on a Dask cluster (``dask``, at
 ``--address`` or a ``LocalCluster``), as the sweeps' runs do.
 
-Exit code 0 when the optimised walk holds within the safety factor on every seed,
-1 when not.
+Exit code 0 when the optimised walk holds within the safety factor on every seed
+(by ``fastest_period``: at the period found, and that period at most
+``--period-target`` when given), 1 when not.
 """
 
 from __future__ import annotations
@@ -64,7 +65,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--period-range",
-        default="0.4,2.0",
+        default=None,
         metavar="SHORTEST,LONGEST",
         help="with fastest_period: the periods searched [s] (default: 0.4,2.0; the "
         "scenario's period, where the search starts, inside it)",
@@ -124,22 +125,14 @@ def run(args: argparse.Namespace) -> int:
     scenario = scenario_from_args(args, default="comparison-2-T1")
     seeds, held_out = _seeds("--seeds", args.seeds), _seeds("--held-out", args.held_out)
     factor = check_number("--safety-factor", args.safety_factor, minimum=0, strict=True)
+    if factor > 1.0:
+        raise ConfigurationError(f"--safety-factor must be in (0, 1], got {args.safety_factor!r}")
     target = check_number("--force-target", args.force_target, minimum=0, strict=True)
+    period_range = _period_range(args, scenario.period)
     if args.period_target is not None:
+        if args.objective != "fastest_period":
+            raise ConfigurationError("--period-target is for --objective fastest_period")
         check_number("--period-target", args.period_target, "s", minimum=0, strict=True)
-    try:
-        period_range = tuple(float(t) for t in args.period_range.split(","))
-    except ValueError:
-        raise ConfigurationError(
-            f"--period-range must be two periods SHORTEST,LONGEST [s], got {args.period_range!r}"
-        ) from None
-    if args.objective == "fastest_period" and len(period_range) == 2:
-        shortest, longest = period_range
-        if not shortest <= scenario.period <= longest:
-            raise ConfigurationError(
-                f"--period-range {args.period_range} excludes the scenario's period "
-                f"{scenario.period:g} s, where the search starts; widen it or give --period"
-            )
     out = check_output(args.out, (".toml",), "--out", "gait file")
     progress = sys.stderr.isatty() if args.progress is None else args.progress
     start = time.perf_counter()
@@ -155,7 +148,7 @@ def run(args: argparse.Namespace) -> int:
         address=args.address,
         checkpoint=args.checkpoint,
         progress=progress,
-        safety_factor=min(factor, 1.0),
+        safety_factor=factor,
         period_range=period_range,
     )
     seconds = time.perf_counter() - start
@@ -183,8 +176,15 @@ def run(args: argparse.Namespace) -> int:
         met.append(walked.period <= args.period_target)
     verdict = "MET" if all(met) else "NOT MET"
     if args.brief and args.objective == "fastest_period":
+        shortest, longest = period_range
+        where = (
+            f"the fastest safe walk found is at T = {walked.period:.3f} s"
+            if meets(found.score, found.spline, use_limit=factor)
+            else f"no walk found safe in ({shortest:g}, {longest:g}) s; the best is at "
+            f"T = {walked.period:.3f} s"
+        )
         print(
-            f"{scenario.name}: the fastest safe walk found is at T = {walked.period:.3f} s "
+            f"{scenario.name}: {where} "
             f"(from {scenario.period:g} s); on held-out seeds there the optimised swing "
             f"holds on {sum(optimised.holds)}/{len(held_out)} with peak grip use "
             f"{max(optimised.uses):.2f}, the spline on {sum(spline.holds)}/{len(held_out)} "
@@ -224,7 +224,7 @@ def run(args: argparse.Namespace) -> int:
             else ("MET" if meets(score, base, by_force, factor, target) else "NOT MET")
         )
         print(
-            f"  {which:<9} {gait:<10} {score.period:>6.3f} "
+            f"  {which:<9} {gait:<10} {score.period or walked.period:>6.3f} "
             f"{sum(score.holds):>3}/{len(score.holds)} {max(score.uses):>8.3f}  "
             f"{forces:<28} {shown}"
         )
@@ -237,6 +237,33 @@ def run(args: argparse.Namespace) -> int:
     print(f"  (training seeds {names}; held-out seeds {', '.join(str(s) for s in held_out)})")
     print(saved)
     return 0 if all(met) else 1
+
+
+def _period_range(args: argparse.Namespace, start: float) -> tuple[float, float]:
+    """``--period-range`` checked: two periods, shortest first, around ``start`` (the
+    scenario's period, where the search starts); the default without it."""
+    from gripwalk.errors import ConfigurationError
+    from gripwalk.studies.gait_optimisation import PERIOD_RANGE
+
+    text = args.period_range
+    if text is None:
+        return PERIOD_RANGE
+    if args.objective != "fastest_period":
+        raise ConfigurationError("--period-range is for --objective fastest_period")
+    try:
+        shortest, longest = (float(t) for t in text.split(","))
+    except ValueError:
+        shortest = longest = float("nan")
+    if not 0 < shortest < longest < float("inf"):
+        raise ConfigurationError(
+            f"--period-range must be SHORTEST,LONGEST with 0 < SHORTEST < LONGEST [s], got {text!r}"
+        )
+    if not shortest <= start <= longest:
+        raise ConfigurationError(
+            f"--period-range {text} excludes the scenario's period {start:g} s, where the "
+            "search starts; widen it or give --period"
+        )
+    return shortest, longest
 
 
 def _seeds(flag: str, text: str) -> tuple[int, ...]:

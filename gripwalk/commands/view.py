@@ -159,7 +159,8 @@ def _note_other_terrain(scenario, other, source: str) -> None:
     differ = [k for k in keys if getattr(scenario, k) != getattr(other, k)]
     if differ:
         print(
-            f"note: {source} walked another terrain ({', '.join(differ)} differ); its "
+            f"note: {source} walked another terrain ({', '.join(differ)} "
+            f"{'differs' if len(differ) == 1 else 'differ'}); its "
             "ghost is shown on this run's terrain"
         )
 

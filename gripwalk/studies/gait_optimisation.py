@@ -9,15 +9,15 @@ the walk (``max_grip_use``: 1 breaks it) on every training seed, the worst seed'
 or (``force_ratio``) the largest of each gripper's peak force over the spline's peak
 force of that gripper on the same seed (0.5: every gripper's peak force half the
 spline's); or (``fastest_period``) the shortest period whose walk is safe on every
-training seed by the criteria of
-:func:`~gripwalk.studies.safe_speed.fastest_safe_period` (it holds, and every grip's
-peak use stays at most the safety factor): the period is then a 14th parameter of
-the search, in ``period_range``, and a walk that is not safe scores above the
-slowest period of the range (by how much its peak use passes the safety factor and
-how it failed), so the search first finds safety, then speed.
-The gait's order, duty ratio, period and PD law stay the scenario's, and so does
-the swing's clearance: its apex at least the scenario's step height above the line
-between the footholds (``apex_height >= 1``).
+training seed (it holds, and every grip's peak use stays at most the safety factor:
+under the paper's rule ``|F|`` at most that share of the holding force, as
+:func:`~gripwalk.studies.safe_speed.fastest_safe_period` asks): the period is then
+a 14th parameter of the search, in ``period_range``, and a walk that is not safe
+scores above the slowest period of the range (by how much its peak use passes the
+safety factor and how it failed), so the search first finds safety, then speed.
+The gait's order, duty ratio, PD law and (but by ``fastest_period``) period stay the
+scenario's, and so does the swing's clearance: its apex at least the scenario's step
+height above the line between the footholds (``apex_height >= 1``).
 
 A walk that does not hold scores above every walk that holds: by ``max_grip_use``
 each of a missed grasp, floating and the goal not reached adds 1 (a detachment
@@ -82,7 +82,8 @@ FORCE_FAILURE_PENALTY = 100.0
 REFUSED_SCORE = {
     "max_grip_use": 2.0 + 3 * FAILURE_PENALTY,
     "force_ratio": 5 * FORCE_FAILURE_PENALTY,
-    "fastest_period": USE_EXCESS_CAP + 3 * FAILURE_PENALTY,  # (above the range's slowest)
+    # (above the range's slowest, and above every walk that ran)
+    "fastest_period": USE_EXCESS_CAP + 3 * FAILURE_PENALTY + 1.0,
 }
 
 
@@ -91,16 +92,18 @@ class ShapeScore:
     """A swing shape's score on the training seeds.
 
     Attributes:
-        value: the objective (the worst seed's largest grip use, or largest force
-            ratio to the spline's, plus the penalties).
+        value: the objective (the worst seed's largest grip use, largest force ratio
+            to the spline's, or by ``fastest_period`` the period of a safe walk; plus
+            the penalties).
         uses: each seed's largest grip use.
         holds: each seed's walk held (no detachment, missed grasp or floating; the
             goal reached).
         peak_forces: each gripper's peak force over the seeds [N].
         seed_forces: each seed's peak force of each gripper [N].
-        misses: each seed's largest distance of a missed grasp from its foothold [m]
-            (0: none missed; NaN: the walk did not run).
-        period: the walk's period [s] (None: the scenario's).
+        misses: each seed's largest distance from its foothold of a gripper's first
+            missed grasp [m] (0: none missed; NaN: the walk did not run).
+        period: the walk's period [s] (None in a checkpoint written before it was kept:
+            the scenario's).
     """
 
     value: float
@@ -243,17 +246,20 @@ def score_shapes(
     *,
     periods: Sequence[float] | None = None,
     safety_factor: float = 0.8,
-    slowest: float = PERIOD_RANGE[1],
+    slowest: float | None = None,
 ) -> list[ShapeScore]:
     """Each shape's :class:`ShapeScore` on ``seeds`` (None: the scenario's own swings)
     by ``objective`` (:data:`OBJECTIVES`; "force_ratio" against ``reference``'s peak
     forces, seed by seed: the spline's score, else each shape its own;
     "fastest_period": the period where the walk is safe within ``safety_factor``, else
-    above ``slowest``), all runs at once: on
+    above ``slowest``, the longest period searched: by default the longest of
+    ``periods`` and :data:`PERIOD_RANGE`'s), all runs at once: on
     :func:`~gripwalk.simulation.simulate_many`'s threads, or on a
     :class:`~gripwalk.studies.sweeps.Runner`'s worker processes or Dask cluster.
     ``periods``: each shape's period [s] (None: the scenario's)."""
     periods = [scenario.period] * len(shapes) if periods is None else [float(t) for t in periods]
+    if slowest is None:
+        slowest = max(PERIOD_RANGE[1], *periods) if periods else PERIOD_RANGE[1]
     scenarios = [
         scenario.replace(
             seed=int(s), period=period, swing_shape=None if shape is None else shape.vector
@@ -417,9 +423,19 @@ def optimize_gait(
             if population is not None:
                 options["popsize"] = population
             es = cma.CMAEvolutionStrategy(list(start), 1.0, options)
-            spline = score_shapes(
-                scenario, [SwingShape.spline()], seeds, workers, objective, runner=runner, **scoring
-            )[0]
+            try:
+                spline = score_shapes(
+                    scenario,
+                    [SwingShape.spline()],
+                    seeds,
+                    workers,
+                    objective,
+                    runner=runner,
+                    **scoring,
+                )[0]
+            except KeyboardInterrupt:  # (nothing to keep yet: stop the workers at once)
+                runner.abort()
+                raise
             state = {
                 "key": key,
                 "es": es,
@@ -463,6 +479,7 @@ def optimize_gait(
                     bar.set_postfix(best=f"{state['best'][0]:.3f}")
         except KeyboardInterrupt:
             status = "interrupted"
+            runner.abort()  # (worker processes stop now, not after their runs)
         finally:
             if bar is not None:
                 bar.close()
@@ -514,7 +531,8 @@ def _resume(path: Path | None, key: Any) -> dict | None:
     if not isinstance(state, dict) or state.get("key") != key:
         raise ConfigurationError(
             f"checkpoint {path} is of another search (its scenario, seeds, objective, "
-            "budget, population or seed differ); remove it or give another file"
+            "budget, population, seed, safety factor or period range differ); remove it "
+            "or give another file"
         )
     return state
 

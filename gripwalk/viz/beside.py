@@ -5,7 +5,8 @@ The second run is drawn as a translucent ghost of the robot (its own copy of the
 URDF's visuals, in :data:`GHOST_COLOR`), with its planned swing paths and its
 base's actual path in :data:`GHOST_PATH_COLOR`, on the first run's terrain. In
 every frame (live replay, animation, standalone file) the ghost stands where its
-run was at the same simulated time (its last sample once it ended).
+run was at the same simulated time (its last sample once it ended; a ghost that
+walks longer goes on, the first run held at its last sample).
 
 The scene's paths (under ``/meshcat``): ``beside/visuals/<geometry>`` the ghost,
 ``beside_plan/swings/<i>`` its planned swings, ``beside_trail/base`` its base path.
@@ -44,9 +45,9 @@ class Ghost:
         q = np.asarray(result.q, dtype=float)
         if q.ndim != 2 or q.shape[1] != viewer.model.nq:
             raise ConfigurationError(
-                f"--beside: {label} is a run of another robot ({q.shape[-1]} configuration "
-                f"values, the robot shown has {viewer.model.nq}); runs shown together must "
-                "be of one robot"
+                f"{label} is a run of another robot ({q.shape[-1]} configuration values, the "
+                f"robot shown has {viewer.model.nq}); runs shown beside each other must be "
+                "of one robot"
             )
         self.result = result
         self.label = label

@@ -659,9 +659,10 @@ class Viewer:
         support polygon (its weakest edge from ``margins``, see :meth:`frame_commands`)."""
         self.apply(self.frame_commands(q, gripper_force, gripper_state, margins))
 
-    def result_frame_commands(self, result, index: int) -> list[tuple]:
+    def result_frame_commands(self, result, index: int, t: float | None = None) -> list[tuple]:
         """:meth:`frame_commands` of one logged sample of a result, with its logged
-        margins (and the run beside it at the same time, :meth:`show_beside`)."""
+        margins, and the run beside it (:meth:`show_beside`) at time ``t`` [s] (the
+        sample's time if None)."""
         out = self.frame_commands(
             result.q[index],
             result.gripper_force[index],
@@ -669,8 +670,20 @@ class Viewer:
             result_margins(result, index),
         )
         if self._ghost is not None:
-            out.extend(self._ghost.commands(float(result.time[index])))
+            out.extend(self._ghost.commands(float(result.time[index] if t is None else t)))
         return out
+
+    def _frames(self, result, fps: float) -> list[tuple[int, float]]:
+        """``(sample index, time [s])`` of each frame: the result's samples nearest a
+        1 / fps grid, then, while a run beside it goes on longer, its last sample at
+        the later times of the grid."""
+        time = np.asarray(result.time, dtype=float)
+        frames = [(int(i), float(time[i])) for i in frame_indices(time, fps)]
+        if self._ghost is not None and len(time):
+            end, last = float(self._ghost.time[-1]), len(time) - 1
+            later = np.arange(time[-1] + 1.0 / fps, end + 0.5 / fps, 1.0 / fps)
+            frames += [(last, float(t)) for t in later]
+        return frames
 
     def show_beside(self, result, scenario=None, label: str | None = None) -> None:
         """Show a second run of this robot beside the one shown: a translucent ghost
@@ -722,22 +735,23 @@ class Viewer:
 
     def play(self, result, realtime: float = 1.0, fps: float = FPS) -> int:
         """Stream a result's frames to the viewer, paced at ``realtime`` x real time
-        (0: as fast as they go). Returns the number of frames shown."""
+        (0: as fast as they go), and on while a run beside it goes on longer. Returns
+        the number of frames shown."""
         check_realtime(realtime)
-        indices = frame_indices(result.time, fps)
+        frames = self._frames(result, fps)
         pace = Pacer(realtime)
-        for i in indices:
-            self.show_result_frame(result, int(i))
-            pace(float(result.time[i]))
-        return len(indices)
+        for i, t in frames:
+            self.apply(self.result_frame_commands(result, i, t))
+            pace(t)
+        return len(frames)
 
     def animation(self, result, fps: float = FPS) -> Animation:
         """A meshcat animation of a result, one keyframe every 1 / fps s of simulated time."""
         anim = Animation(default_framerate=fps)
-        indices = frame_indices(result.time, fps)
-        for i in indices:
-            frame = int(round(float(result.time[i] - result.time[0]) * fps))
-            cmds = self.result_frame_commands(result, int(i))
+        start = float(result.time[0])
+        for i, t in self._frames(result, fps):
+            frame = int(round((t - start) * fps))
+            cmds = self.result_frame_commands(result, i, t)
             at = anim.at_frame(self.vis, frame)
             for kind, path, *value in cmds:  # every frame keys the same tracks
                 node = at[path]

@@ -88,7 +88,8 @@ def run_figure(
         )
     width = PAGE_WIDTH * (1.0 if beside is None else 1.7)
     fig = new_figure(width, 0.55 + PANEL_HEIGHT * len(panels))
-    axes = fig.subplots(len(panels), len(runs), sharex=True, sharey="row", squeeze=False)
+    # (each column on its run's time axis, each row on one scale)
+    axes = fig.subplots(len(panels), len(runs), sharex="col", sharey="row", squeeze=False)
     for column, run in enumerate(runs):
         time = np.asarray(run.time, dtype=float)
         for ax, name in zip(axes[:, column], panels, strict=True):
@@ -118,8 +119,8 @@ def run_figure(
 
 
 def run_label(result: SimulationResult) -> str:
-    """A run's name and the swing it walked: "comparison_2_T1, spline", or "..., swing
-    shape of one's own" (a ``swing_shape``), with its period."""
+    """A run's name, the swing it walked and its period: "comparison_2_T1: spline, T = 1
+    s", or "...: swing shape of one's own, ..." (a ``swing_shape``)."""
     scenario = result.scenario
     swing = (
         "swing shape of one's own"
