@@ -10,7 +10,8 @@ on the training seeds 0-3 and every figure re-simulated on the held-out seeds
 2. at T = 1 s, where the spline detaches (objective ``max_grip_use``): a walk that
    holds with the peak use of every grip at most 0.8;
 3. the fastest safe period (safety factor 0.8) at most 0.55 s (objective
-   ``fastest_period``: the shape and the period searched together, from T = 1 s):
+   ``fastest_period``: the shape and the period searched together, from row 2's
+   optimum at T = 1 s):
    the shortest period found safe on the training seeds, re-simulated there on the
    held-out seeds.
 
@@ -48,7 +49,7 @@ SAFETY_FACTOR, FORCE_TARGET, PERIOD_TARGET = 0.8, 0.5, 0.55
 OUT = Path("out/gaits")
 
 
-def optimised(scenario, objective: str, budget: int, out: Path = OUT, tag: str = ""):
+def optimised(scenario, objective: str, budget: int, out: Path = OUT, tag: str = "", start=None):
     """(the optimum, its held-out score, the spline's held-out score, seconds); its gait
     file is ``out/<anchor>_T<period>_<objective><tag>.toml``."""
     from gripwalk.gait_files import save_gait
@@ -57,7 +58,7 @@ def optimised(scenario, objective: str, budget: int, out: Path = OUT, tag: str =
 
     start = time.perf_counter()
     found = optimize_gait(
-        scenario, seeds=TRAINING, objective=objective, budget=budget, population=16
+        scenario, seeds=TRAINING, objective=objective, budget=budget, population=16, start=start
     )
     seconds = time.perf_counter() - start
     out.mkdir(parents=True, exist_ok=True)
@@ -110,7 +111,10 @@ def rows_of(anchor: str, budget: int, out: Path = OUT) -> tuple[list[str], tuple
         f"held-out {sum(held.holds)}/4 {max(held.uses):.3f}  (<= {SAFETY_FACTOR})  "
         f"{'MET' if ok else 'NOT MET'}  [{seconds:.0f} s]"
     )
-    found, held, spline, seconds = optimised(preset(1.0, anchor), "fastest_period", budget, out)
+    # (from row 2's optimum: a walk known to hold at T = 1 s)
+    found, held, spline, seconds = optimised(
+        preset(1.0, anchor), "fastest_period", budget, out, start=at_one[0].shape
+    )
     period = found.scenario.period
     met = safe(found.score) and safe(held) and period <= PERIOD_TARGET
     shown = f"{period:.3f} s" if safe(found.score) else "none safe in (0.4, 2) s"

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
 import gripwalk as gw
@@ -122,6 +124,15 @@ def test_the_fastest_period_search_moves_the_period_and_records_it(kernel):
     assert again.uses == found.score.uses and again.value == period
 
 
+def test_a_search_from_a_start_of_ones_own_scores_it_and_the_spline(kernel):
+    begin = dataclasses.replace(SwingShape.spline(), duration=0.8)
+    found = optimize_gait(FAST, seeds=(0,), budget=8, population=6, start=begin, workers=2)
+    assert found.evaluations == 8  # the spline, the start, one population of 6
+    (first,) = score_shapes(FAST, [begin], (0,))
+    assert found.score.value <= first.value < found.spline.value
+    assert found.spline == score_shapes(FAST, [SwingShape.spline()], (0,))[0]
+
+
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
@@ -135,6 +146,14 @@ def test_the_fastest_period_search_moves_the_period_and_records_it(kernel):
         ({"executor": "gpu"}, "executor must be one of"),
         ({"address": "tcp://host:8786"}, "address is for the 'dask' executor only"),
         ({"safety_factor": 1.5}, r"safety_factor must be in \(0, 1\], got 1.5"),
+        (
+            {"start": dataclasses.replace(SwingShape.spline(), duration=0.2)},
+            r"the search's start is outside its bounds: duration = 0.2 \(bounds 0.4 to 1\)",
+        ),
+        (
+            {"budget": 1, "start": dataclasses.replace(SwingShape.spline(), duration=0.8)},
+            "budget must be >= 2 with a start of one's own",
+        ),
         (
             {"objective": "fastest_period", "period_range": (0.4, 0.9)},
             r"period_range \(0.4, 0.9\) s excludes the scenario's period 1 s",

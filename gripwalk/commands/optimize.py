@@ -93,6 +93,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="the peak use of every grip the verdict allows (default: 0.8)",
     )
     parser.add_argument(
+        "--start",
+        default=None,
+        metavar="GAIT",
+        help="a gait file whose swing shape the search starts from (default: the spline)",
+    )
+    parser.add_argument(
         "--checkpoint",
         default=None,
         metavar="FILE",
@@ -133,6 +139,12 @@ def run(args: argparse.Namespace) -> int:
         if args.objective != "fastest_period":
             raise ConfigurationError("--period-target is for --objective fastest_period")
         check_number("--period-target", args.period_target, "s", minimum=0, strict=True)
+    begin = None
+    if args.start is not None:  # (its robot checked; its period is not the search's)
+        from gripwalk.gait_files import apply_gait, load_gait
+
+        shaped = apply_gait(scenario, load_gait(args.start), f"--start {args.start}")
+        begin = SwingShape.from_vector(shaped.swing_shape)
     out = check_output(args.out, (".toml",), "--out", "gait file")
     progress = sys.stderr.isatty() if args.progress is None else args.progress
     start = time.perf_counter()
@@ -150,6 +162,7 @@ def run(args: argparse.Namespace) -> int:
         progress=progress,
         safety_factor=factor,
         period_range=period_range,
+        start=begin,
     )
     seconds = time.perf_counter() - start
     saved = written(lambda path: save_gait(path, found.gait()), out, "--out", "gait file")

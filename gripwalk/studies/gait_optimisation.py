@@ -336,6 +336,7 @@ def optimize_gait(
     progress: bool = False,
     safety_factor: float = 0.8,
     period_range: tuple[float, float] = PERIOD_RANGE,
+    start: SwingShape | None = None,
 ) -> GaitOptimum:
     """The swing shape whose walk of ``scenario`` pulls least on its grippers (or, by
     ``fastest_period``, the swing shape and period of the fastest safe walk).
@@ -349,6 +350,10 @@ def optimize_gait(
             stays at or below, in (0, 1] (``fastest_safe_period``'s).
         period_range: by ``fastest_period``: the periods searched ``(shortest,
             longest)`` [s]; the search starts at the scenario's period, inside it.
+        start: the shape the search starts from (default: the spline; for example
+            the optimum of another objective, a gait known to be safe), inside
+            :data:`BOUNDS`; it costs one evaluation more than the spline, which is
+            always scored (the reference of every verdict).
         budget: the shapes evaluated at most (each on every seed), >= 1: the spline,
             then whole populations while one fits.
         population: CMA-ES's population (default: the package's, 4 + 3 ln 13 = 11).
@@ -395,8 +400,28 @@ def optimize_gait(
     factor = check_number("safety_factor", safety_factor, minimum=0, strict=True)
     require(factor <= 1.0, f"safety_factor must be in (0, 1], got {safety_factor!r}")
     lower, upper, steps = (np.array([BOUNDS[n][i] for n in SWING_PARAMETERS]) for i in range(3))
-    start = SwingShape.spline().vector
+    begin = SwingShape.spline() if start is None else start
+    if not isinstance(begin, SwingShape):
+        raise ConfigurationError(f"start must be a SwingShape, got {type(start).__name__}")
+    start = np.asarray(begin.vector, dtype=float)
+    outside = [
+        f"{name} = {value:g} (bounds {low:g} to {high:g})"
+        for name, value, low, high in zip(SWING_PARAMETERS, start, lower, upper, strict=True)
+        if not low <= value <= high
+    ]
+    if outside:
+        raise ConfigurationError(
+            f"the search's start is outside its bounds: {', '.join(outside)} "
+            "(gait_optimisation.BOUNDS)"
+        )
+    own_start = begin != SwingShape.spline()
+    require(
+        budget >= 1 + own_start,
+        f"budget must be >= 2 with a start of one's own (the spline and the start), got {budget}",
+    )
     key = (scenario.to_dict(), seeds, objective, budget, population, seed)
+    if own_start:
+        key = (*key, tuple(start))
     by_period = objective == "fastest_period"
     shortest = longest = scenario.period
     if by_period:  # the period is the search's 14th parameter
@@ -433,6 +458,11 @@ def optimize_gait(
                     runner=runner,
                     **scoring,
                 )[0]
+                first = spline
+                if own_start:
+                    first = score_shapes(
+                        scenario, [begin], seeds, workers, objective, spline, runner, **scoring
+                    )[0]
             except KeyboardInterrupt:  # (nothing to keep yet: stop the workers at once)
                 runner.abort()
                 raise
@@ -440,9 +470,9 @@ def optimize_gait(
                 "key": key,
                 "es": es,
                 "spline": spline,
-                "best": (spline.value, start, spline),
+                "best": (first.value, start, first),
                 "history": [],
-                "evaluations": 1,
+                "evaluations": 1 + own_start,
             }
         bar = _bar(progress, budget, state["evaluations"])
         status = "budget"
