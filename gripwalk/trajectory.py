@@ -543,6 +543,13 @@ def swing_path(
     )
 
 
+#: How far under the line between its footholds a swing shape's path may go, in step
+#: heights H (:meth:`SwingShape.lowest`; 0.02 H is 0.6 mm at the presets' 3 cm): further
+#: is planned into the rock, and :func:`~gripwalk.studies.gait_optimisation.optimize_gait`
+#: refuses it.
+DIP_TOLERANCE = 0.02
+
+
 @dataclass(frozen=True)
 class SwingShape:
     """A swing's shape of one's own: two quintics through an apex (issue 33).
@@ -621,6 +628,18 @@ class SwingShape:
         require(v.size == n, f"vector must have {n} numbers, got {v.size}")
         pairs = [tuple(v[_SINGLES + 2 * k : _SINGLES + 2 + 2 * k]) for k in range(4)]
         return cls(*v[:_SINGLES], *pairs)
+
+    def lowest(self, samples: int = 2001) -> tuple[float, float]:
+        """The path's lowest point relative to the line between its footholds: ``(height
+        [in step heights H; below 0: under the line], phase [0 at lift-off, 1 at the
+        swing's end])``. The shape's height above the line scales with H and its time
+        with the swing's, so the pair is the shape's own (the spline's: 0 at the
+        footholds). A path under the line runs into the rock it was planned over,
+        unless the joints lag behind it."""
+        t = np.linspace(0.0, 1.0, int(samples))
+        height = self.path(np.zeros(3), np.array([1.0, 0.0, 0.0]), 0.0, 1.0, 1.0).positions(t)
+        k = int(np.argmin(height[:, 2]))
+        return float(height[k, 2]), float(t[k])
 
     def path(self, x0: ArrayLike, xf: ArrayLike, t0: float, tf: float, step_height: float) -> Path:
         """The swing from ``x0`` at ``t0`` to ``xf`` at ``tf`` [m, s] with the step

@@ -445,6 +445,31 @@ def stance_sink(world: World) -> tuple[float, float]:
     return depth[0], depth[1]
 
 
+def _warn_if_the_swing_dips(world: World) -> None:
+    """A :class:`~gripwalk.errors.GripwalkWarning` when the scenario's swing shape plans
+    its path more than :data:`~gripwalk.trajectory.DIP_TOLERANCE` step heights under the
+    line between its footholds (:meth:`~gripwalk.trajectory.SwingShape.lowest`)."""
+    import warnings
+
+    from gripwalk.errors import GripwalkWarning
+    from gripwalk.trajectory import DIP_TOLERANCE, SwingShape
+
+    if world.scenario.swing_shape is None:
+        return
+    height, phase = SwingShape.from_vector(world.scenario.swing_shape).lowest()
+    if height >= -DIP_TOLERANCE:
+        return
+    depth = -height * world.scenario.step_height * 1000.0
+    warnings.warn(
+        f"the swing shape plans its path {depth:.1f} mm ({-height:.2f} H) under the line "
+        f"between its footholds at {100 * phase:.0f} % of the swing: it runs into the rock "
+        "it was planned over unless the joints lag behind it; keep it above the line "
+        "(gripwalk optimize refuses such shapes)",
+        GripwalkWarning,
+        stacklevel=4,
+    )
+
+
 def _warn_if_the_ground_is_soft(world: World) -> None:
     """A :class:`~gripwalk.errors.GripwalkWarning` when the scenario's gravity presses a
     gripper more than :data:`SINK_LIMIT` into the rock (the paper's ground, K_s = 1000
@@ -549,6 +574,7 @@ def build_world(
         world = _stiff_enough(world)
     _warn_if_the_joints_sag(world)
     _warn_if_the_ground_is_soft(world)
+    _warn_if_the_swing_dips(world)
     return world
 
 

@@ -7,7 +7,7 @@ import dataclasses
 import pytest
 
 import gripwalk as gw
-from gripwalk.errors import ConfigurationError
+from gripwalk.errors import ConfigurationError, GripwalkWarning
 from gripwalk.studies import gait_optimisation
 from gripwalk.studies.gait_optimisation import optimize_gait, score_shapes
 from gripwalk.trajectory import SwingShape
@@ -122,6 +122,41 @@ def test_the_fastest_period_search_moves_the_period_and_records_it(kernel):
     # the walk of the gait file at that period is the one scored
     again = score_shapes(found.scenario, [found.shape], (0,), objective="fastest_period")[0]
     assert again.uses == found.score.uses and again.value == period
+
+
+#: A shape whose path dips a third of H under the line between its footholds after
+#: its apex (the T = 1 s optimum of a search without the rule).
+DIPPING = dataclasses.replace(
+    SwingShape.spline(),
+    duration=0.6463,
+    apex_time=0.2025,
+    apex_advance=0.6568,
+    apex_height=1.0203,
+    apex_speed=0.1608,
+    lift_acceleration=(-8.7129, -25.0611),
+    apex_acceleration_before=(-41.9966, -64.3784),
+    apex_acceleration_after=(0.3686, -144.587),
+    land_acceleration=(-4.7297, 74.5768),
+)
+
+
+def test_a_shape_planned_into_the_rock_is_not_run_and_scores_as_refused(monkeypatch):
+    assert DIPPING.lowest()[0] < -0.3
+    calls = []
+    real = gait_optimisation._summaries
+
+    def counted(scenarios, *args):
+        calls.append(len(scenarios))
+        return real(scenarios, *args)
+
+    monkeypatch.setattr(gait_optimisation, "_summaries", counted)
+    (refused,) = score_shapes(FAST, [DIPPING], (0, 1), under_line=0.02)
+    assert calls == [0] and refused.holds == (False, False)
+    assert refused.value == gait_optimisation.REFUSED_SCORE["max_grip_use"]
+    # without the rule it runs (and the run is told of it: see test_trajectory)
+    with pytest.warns(GripwalkWarning, match="under the line between its footholds"):
+        (ran,) = score_shapes(FAST, [DIPPING], (0,), workers=1)
+    assert calls[-1] == 1 and ran.holds == (True,)
 
 
 def test_a_search_from_a_start_of_ones_own_scores_it_and_the_spline(kernel):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import re
 
 import numpy as np
@@ -436,3 +437,18 @@ def test_a_swing_of_a_shorter_duration_waits_at_rest_over_its_foothold() -> None
         np.testing.assert_allclose(got, want, atol=1e-12)
     with pytest.raises(ConfigurationError, match=r"duration must be in \(0, 1\], got 0.0"):
         SwingShape(duration=0.0)
+
+
+def test_a_swing_shapes_lowest_point_is_its_own_in_step_heights() -> None:
+    from gripwalk.trajectory import SwingShape
+
+    assert SwingShape.spline().lowest() == (0.0, 0.0)  # never under the line
+    dips = dataclasses.replace(SwingShape.spline(), apex_acceleration_after=(0.0, -150.0))
+    height, phase = dips.lowest()
+    assert height < -0.01 and 0.0 < phase < 1.0
+    # the same fraction of H at the same phase whatever the step, height and time
+    for d, tau, h in ((0.05, 0.25, 0.03), (0.2, 2.0, 0.01)):
+        t = np.linspace(0.0, tau, 20001)
+        z = dips.path(np.zeros(3), np.array([d, 0.0, 0.0]), 0.0, tau, h).positions(t)[:, 2]
+        assert z.min() / h == pytest.approx(height, abs=1e-5)
+        assert t[np.argmin(z)] / tau == pytest.approx(phase, abs=1e-3)

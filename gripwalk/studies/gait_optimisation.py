@@ -46,7 +46,7 @@ import numpy as np
 
 from gripwalk.errors import ConfigurationError, check_integer, check_number, require
 from gripwalk.scenario import Scenario
-from gripwalk.trajectory import SWING_PARAMETERS, SwingShape
+from gripwalk.trajectory import DIP_TOLERANCE, SWING_PARAMETERS, SwingShape
 
 #: The objectives :func:`optimize_gait` knows.
 OBJECTIVES = ("max_grip_use", "force_ratio", "fastest_period")
@@ -220,6 +220,8 @@ def _summaries(scenarios: list[Scenario], workers: int | None, runner) -> list:
     """:func:`shape_summary` of each scenario, in order: on
     :func:`~gripwalk.simulation.simulate_many`'s threads (no ``runner``, or a "local"
     or "threads" one), else on the runner's processes or Dask workers."""
+    if not scenarios:
+        return []
     if runner is None or runner.executor in ("local", "threads"):
         from gripwalk.simulation import simulate_many
 
@@ -247,6 +249,7 @@ def score_shapes(
     periods: Sequence[float] | None = None,
     safety_factor: float = 0.8,
     slowest: float | None = None,
+    under_line: float | None = None,
 ) -> list[ShapeScore]:
     """Each shape's :class:`ShapeScore` on ``seeds`` (None: the scenario's own swings)
     by ``objective`` (:data:`OBJECTIVES`; "force_ratio" against ``reference``'s peak
@@ -256,7 +259,10 @@ def score_shapes(
     ``periods`` and :data:`PERIOD_RANGE`'s), all runs at once: on
     :func:`~gripwalk.simulation.simulate_many`'s threads, or on a
     :class:`~gripwalk.studies.sweeps.Runner`'s worker processes or Dask cluster.
-    ``periods``: each shape's period [s] (None: the scenario's)."""
+    ``periods``: each shape's period [s] (None: the scenario's). ``under_line``: a
+    shape whose path goes further than this under the line between its footholds [in
+    step heights; :meth:`~gripwalk.trajectory.SwingShape.lowest`] is not simulated and
+    scores as a walk that did not run (None: every shape runs)."""
     periods = [scenario.period] * len(shapes) if periods is None else [float(t) for t in periods]
     if slowest is None:
         slowest = max(PERIOD_RANGE[1], *periods) if periods else PERIOD_RANGE[1]
@@ -267,9 +273,17 @@ def score_shapes(
         for shape, period in zip(shapes, periods, strict=True)
         for s in seeds
     ]
-    summaries = _summaries(scenarios, workers, runner)
-    scores = []
     n = len(seeds)
+    if under_line is not None:  # (planned into the rock: not run)
+        runs = [
+            shape is None or shape.lowest()[0] >= -under_line for shape in shapes for _ in range(n)
+        ]
+        kept = [sc for sc, go in zip(scenarios, runs, strict=True) if go]
+        ran = iter(_summaries(kept, workers, runner))
+        summaries = [next(ran) if go else None for go in runs]
+    else:
+        summaries = _summaries(scenarios, workers, runner)
+    scores = []
     for k in range(len(shapes)):
         uses, holds, values, peaks, misses = [], [], [], [], []
         for j, summary in enumerate(summaries[k * n : (k + 1) * n]):
@@ -429,7 +443,7 @@ def optimize_gait(
         lower, upper = np.append(lower, shortest), np.append(upper, longest)
         steps, start = np.append(steps, PERIOD_STEP), np.append(start, scenario.period)
         key = (*key, factor, (shortest, longest))
-    scoring = {"safety_factor": factor, "slowest": longest}
+    scoring = {"safety_factor": factor, "slowest": longest, "under_line": DIP_TOLERANCE}
     path = Path(checkpoint) if checkpoint is not None else None
     if path is not None and not path.parent.is_dir():
         raise ConfigurationError(f"checkpoint {path}: its folder {path.parent} does not exist")
