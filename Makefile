@@ -52,7 +52,7 @@ bench: $(STAMP)
 robots: $(STAMP)
 	$(BIN)/python benchmarks/robots.py
 
-# issue 33's headline targets: the swing shape optimised (about 35 minutes on 2 cores)
+# issue 33's headline targets: the swing shape optimised (about an hour on 2 cores)
 gaits: $(STAMP)
 	$(BIN)/python benchmarks/gaits.py
 
