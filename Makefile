@@ -29,7 +29,7 @@ demo: $(STAMP)
 
 # the suite on every CPU (pytest-xdist; `.venv/bin/python -m pytest` runs it in one process)
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -n auto --dist worksteal
+	$(BIN)/python -m pytest -q -n auto
 
 # the documentation site into site/, warnings as errors, the notebooks executed
 # (GRIPWALK_QUICK=1 make docs: their short horizons; tests/test_docs.py builds it unexecuted)
