@@ -207,10 +207,10 @@ def shape_summary(scenario: Scenario) -> dict[str, Any] | None:
     of the legs' reach, a divergence without a partial result). The top-level
     function that worker processes and Dask workers import."""
     from gripwalk.errors import GripwalkError
-    from gripwalk.simulation import simulate
+    from gripwalk.studies.sweeps import simulate_summary
 
     try:
-        return simulate(scenario).summary()
+        return simulate_summary(scenario)
     except GripwalkError as exc:
         partial = getattr(exc, "result", None)
         return None if partial is None else partial.summary()
@@ -274,15 +274,15 @@ def score_shapes(
         for s in seeds
     ]
     n = len(seeds)
-    if under_line is not None:  # (planned into the rock: not run)
-        runs = [
-            shape is None or shape.lowest()[0] >= -under_line for shape in shapes for _ in range(n)
-        ]
-        kept = [sc for sc, go in zip(scenarios, runs, strict=True) if go]
-        ran = iter(_summaries(kept, workers, runner))
-        summaries = [next(ran) if go else None for go in runs]
-    else:
-        summaries = _summaries(scenarios, workers, runner)
+    runs = [  # (a shape planned into the rock is not run)
+        under_line is None or shape is None or shape.lowest()[0] >= -under_line
+        for shape in shapes
+        for _ in range(n)
+    ]
+    ran = iter(
+        _summaries([sc for sc, go in zip(scenarios, runs, strict=True) if go], workers, runner)
+    )
+    summaries = [next(ran) if go else None for go in runs]
     scores = []
     for k in range(len(shapes)):
         uses, holds, values, peaks, misses = [], [], [], [], []
