@@ -271,9 +271,12 @@ def test_the_command_line_optimises_checks_held_out_seeds_and_writes_the_gait(ke
         "0.4,0.9",
         cwd=tmp_path,
     )
-    assert narrow.returncode == 2 and "--period-range 0.4,0.9 excludes" in narrow.stderr
+    assert narrow.returncode == 2 and "--period-range (0.4, 0.9) s excludes" in narrow.stderr
     for flags, message in (
-        (["--objective", "fastest_period", "--period-range", "2,1"], "0 < SHORTEST < LONGEST"),
+        (
+            ["--objective", "fastest_period", "--period-range", "2,1"],
+            "--period-range must be (shortest, longest) with 0 < shortest",
+        ),
         (["--period-range", "0.4,2"], "--period-range is for --objective fastest_period"),
         (["--period-target", "0.5"], "--period-target is for --objective fastest_period"),
         (["--safety-factor", "1.2"], "--safety-factor must be in (0, 1], got 1.2"),

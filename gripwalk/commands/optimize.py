@@ -253,30 +253,19 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _period_range(args: argparse.Namespace, start: float) -> tuple[float, float]:
-    """``--period-range`` checked: two periods, shortest first, around ``start`` (the
-    scenario's period, where the search starts); the default without it."""
+    """``--period-range`` checked (only with fastest_period; the default without it)."""
     from gripwalk.errors import ConfigurationError
-    from gripwalk.studies.gait_optimisation import PERIOD_RANGE
+    from gripwalk.studies.gait_optimisation import PERIOD_RANGE, check_period_range
 
-    text = args.period_range
-    if text is None:
+    if args.period_range is None:
         return PERIOD_RANGE
     if args.objective != "fastest_period":
         raise ConfigurationError("--period-range is for --objective fastest_period")
     try:
-        shortest, longest = (float(t) for t in text.split(","))
+        values = tuple(float(t) for t in args.period_range.split(","))
     except ValueError:
-        shortest = longest = float("nan")
-    if not 0 < shortest < longest < float("inf"):
-        raise ConfigurationError(
-            f"--period-range must be SHORTEST,LONGEST with 0 < SHORTEST < LONGEST [s], got {text!r}"
-        )
-    if not shortest <= start <= longest:
-        raise ConfigurationError(
-            f"--period-range {text} excludes the scenario's period {start:g} s, where the "
-            "search starts; widen it or give --period"
-        )
-    return shortest, longest
+        values = args.period_range
+    return check_period_range(values, start, "--period-range")
 
 
 def _seeds(flag: str, text: str) -> tuple[int, ...]:

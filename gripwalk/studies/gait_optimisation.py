@@ -439,7 +439,7 @@ def optimize_gait(
     by_period = objective == "fastest_period"
     shortest = longest = scenario.period
     if by_period:  # the period is the search's 14th parameter
-        shortest, longest = _period_range(period_range, scenario.period)
+        shortest, longest = check_period_range(period_range, scenario.period)
         lower, upper = np.append(lower, shortest), np.append(upper, longest)
         steps, start = np.append(steps, PERIOD_STEP), np.append(start, scenario.period)
         key = (*key, factor, (shortest, longest))
@@ -542,22 +542,25 @@ def optimize_gait(
         )
 
 
-def _period_range(period_range: Any, start: float) -> tuple[float, float]:
-    """``(shortest, longest)`` of ``period_range`` [s], checked to hold ``start``."""
+def check_period_range(
+    period_range: Any, start: float, name: str = "period_range"
+) -> tuple[float, float]:
+    """``(shortest, longest)`` of ``period_range`` [s], checked to hold ``start`` (the
+    scenario's period, where the search starts); ``name``: the parameter (or flag) the
+    one-line error names."""
     try:
         shortest, longest = (float(t) for t in period_range)
     except (TypeError, ValueError):
         raise ConfigurationError(
-            f"period_range must be two periods (shortest, longest) [s], got {period_range!r}"
+            f"{name} must be two periods (shortest, longest) [s], got {period_range!r}"
         ) from None
     require(
         np.isfinite([shortest, longest]).all() and 0 < shortest < longest,
-        f"period_range must be (shortest, longest) with 0 < shortest < longest [s], "
-        f"got {period_range!r}",
+        f"{name} must be (shortest, longest) with 0 < shortest < longest [s], got {period_range!r}",
     )
     require(
         shortest <= start <= longest,
-        f"period_range ({shortest:g}, {longest:g}) s excludes the scenario's period "
+        f"{name} ({shortest:g}, {longest:g}) s excludes the scenario's period "
         f"{start:g} s, where the search starts; widen it or set the period inside it",
     )
     return shortest, longest
