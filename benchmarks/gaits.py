@@ -56,11 +56,11 @@ def optimised(scenario, objective: str, budget: int, out: Path = OUT, tag: str =
     from gripwalk.studies.gait_optimisation import optimize_gait, score_shapes
     from gripwalk.trajectory import SwingShape
 
-    start = time.perf_counter()
+    began = time.perf_counter()
     found = optimize_gait(
         scenario, seeds=TRAINING, objective=objective, budget=budget, population=16, start=start
     )
-    seconds = time.perf_counter() - start
+    seconds = time.perf_counter() - began
     out.mkdir(parents=True, exist_ok=True)
     name = f"{scenario.anchor}_T{scenario.period:g}_{objective}{tag}.toml"
     save_gait(out / name, found.gait())
