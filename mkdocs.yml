@@ -63,6 +63,7 @@ nav:
       - Optimise the swing: guide/optimise-gait.md
       - Your own robot: guide/own-robot.md
       - Your own part: guide/own-part.md
+      - Parts by name: guide/registries.md
       - Your own site: guide/terrain-files.md
   - Notebooks:
       - Quickstart: notebooks/01_quickstart.ipynb
@@ -92,6 +93,7 @@ nav:
       - gait, trajectory, plan: api/plan.md
       - kinematics: api/kinematics.md
       - control: api/control.md
+      - parts' protocols and registries: api/parts.md
       - own parts, compiled: api/own_parts.md
       - world: api/world.md
       - driver and steppers: api/driver.md

@@ -13,6 +13,9 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    from gripwalk.bodies import BodyContact
+    from gripwalk.contact import ContactModel
+    from gripwalk.control import PDController
     from gripwalk.errors import (
         ConfigurationError,
         GripwalkError,
@@ -22,6 +25,17 @@ if TYPE_CHECKING:
         SimulationDivergedError,
         UnreachableTargetError,
     )
+    from gripwalk.plan import CrawlPlanner
+    from gripwalk.protocols import (
+        BodyContactLaw,
+        Controller,
+        GripLaw,
+        Gripper,
+        Integrator,
+        Planner,
+        SwingPath,
+    )
+    from gripwalk.registry import register
     from gripwalk.results import Event, SimulationResult
     from gripwalk.robot import Robot, load_robot
     from gripwalk.scenario import Scenario
@@ -42,6 +56,18 @@ _HOMES = {
     "ResultFileError": "gripwalk.errors",
     "SimulationDivergedError": "gripwalk.errors",
     "UnreachableTargetError": "gripwalk.errors",
+    "register": "gripwalk.registry",
+    "BodyContactLaw": "gripwalk.protocols",
+    "Controller": "gripwalk.protocols",
+    "Gripper": "gripwalk.protocols",
+    "GripLaw": "gripwalk.protocols",
+    "Integrator": "gripwalk.protocols",
+    "Planner": "gripwalk.protocols",
+    "SwingPath": "gripwalk.protocols",
+    "BodyContact": "gripwalk.bodies",
+    "ContactModel": "gripwalk.contact",
+    "PDController": "gripwalk.control",
+    "CrawlPlanner": "gripwalk.plan",
     "Event": "gripwalk.results",
     "SimulationResult": "gripwalk.results",
     "Robot": "gripwalk.robot",
@@ -56,6 +82,18 @@ _HOMES = {
 }
 
 __all__ = [
+    # the extension API: the parts' protocols, the built-in parts, register
+    "BodyContact",
+    "BodyContactLaw",
+    "ContactModel",
+    "Controller",
+    "CrawlPlanner",
+    "GripLaw",
+    "Gripper",
+    "Integrator",
+    "PDController",
+    "Planner",
+    "SwingPath",
     "ConfigurationError",
     "Event",
     "Robot",
@@ -73,6 +111,7 @@ __all__ = [
     "load_robot",
     "load_terrain",
     "optimize_gait",
+    "register",
     "simulate",
     "simulate_many",
 ]

@@ -62,6 +62,15 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         description="Simulate ground-gripping legged robots walking on small bodies.",
     )
     parser.add_argument("--version", action="version", version=f"gripwalk {__version__}")
+    parser.add_argument(
+        "--plugin",
+        action="append",
+        metavar="FILE.py|MODULE",
+        help="run a Python file or module that registers parts of one's own "
+        "(gripwalk.register: integrators, swings, grippers, robots, controllers) before "
+        "the command; repeatable, anywhere on the line; its names are then valid in "
+        "flags and scenario files ('gripwalk info --parts' lists them)",
+    )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for module in sorted(_command_modules(), key=lambda m: getattr(m, "ORDER", 50)):
         command = sub.add_parser(module.NAME, help=module.HELP, description=module.HELP)
@@ -74,6 +83,15 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    argv, plugins = _plugins(argv)
+    if plugins:
+        from gripwalk.registry import use_plugins
+
+        try:  # (before the parser: a plugin's names are in its help)
+            use_plugins(plugins)
+        except GripwalkError as exc:
+            print(f"gripwalk: error: {exc}", file=sys.stderr)
+            return 2
     # the command's own options only (the first word that is not an option)
     command = next((word for word in argv if not word.startswith("-")), "")
     parser = build_parser(only=command)
@@ -83,6 +101,30 @@ def main(argv: Sequence[str] | None = None) -> int:
     with warnings.catch_warnings():
         warnings.showwarning = _one_line_warning
         return _run(args)
+
+
+def _plugins(argv: list[str]) -> tuple[list[str], list[str]]:
+    """``argv`` without its ``--plugin X`` / ``--plugin=X`` (anywhere before ``--``),
+    and the plugins they name."""
+    rest: list[str] = []
+    plugins: list[str] = []
+    words = iter(argv)
+    for word in words:
+        if word == "--":
+            rest.append(word)
+            rest.extend(words)
+            break
+        if word == "--plugin":
+            value = next(words, None)
+            if value is None:
+                rest.append(word)  # (argparse says it needs a value)
+                break
+            plugins.append(value)
+        elif word.startswith("--plugin="):
+            plugins.append(word.split("=", 1)[1])
+        else:
+            rest.append(word)
+    return rest, plugins
 
 
 def negative_values(parser: argparse.ArgumentParser, argv: list[str]) -> list[str]:

@@ -55,11 +55,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import IntEnum
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from gripwalk.errors import (
+    ConfigurationError,
     check_choice,
     check_fields,
     check_flag,
@@ -86,7 +87,8 @@ PHYSICAL_GROUND: dict[str, object] = {
 }
 
 #: Grippers with published holding figures: the ContactModel parameters of each, and
-#: where they come from (an assumption is said as one).
+#: where they come from (an assumption is said as one); one's own are added by
+#: ``gripwalk.register("gripper", name, {...})`` (:mod:`gripwalk.registry`).
 GRIPPER_PRESETS: dict[str, tuple[dict[str, object], str]] = {
     "paper": (
         {"holding_force": 5.9, "detachment": "norm"},
@@ -132,8 +134,9 @@ def gripper_preset(name: str) -> dict[str, object]:
     Raises:
         ConfigurationError: an unknown name (the message lists the known ones).
     """
-    check_choice("gripper", name, tuple(GRIPPER_PRESETS))
-    return dict(GRIPPER_PRESETS[name][0])
+    from gripwalk import registry
+
+    return dict(registry.lookup("gripper", name)[0])
 
 
 class GripperState(IntEnum):
@@ -198,6 +201,7 @@ class ContactModel:
     ground_friction: float = 0.8
 
     def __post_init__(self) -> None:
+        check_grip_rules(type(self))
         # every rule of these parameters, for the scenario too (it builds this part)
         check_fields(
             self,
@@ -228,6 +232,15 @@ class ContactModel:
         for name, unit in (("ground_stiffness", "N/m"), ("ground_damping", "N s/m")):
             value = check_optional_number(name, getattr(self, name), unit, minimum=0.0)
             object.__setattr__(self, name, value)
+
+    @classmethod
+    def from_scenario(cls, scenario: Any, **changes: Any) -> ContactModel:
+        """This model (a subclass too) with the scenario's values of its fields (its
+        stiffness, anchor, holding envelope, ...; :meth:`Scenario.part
+        <gripwalk.scenario.Scenario.part>`), ``changes`` on top: a part of one's own
+        made so drops none of them, where ``FrictionGripper()`` takes the class's
+        defaults."""
+        return scenario.part(cls, **changes)
 
     def ground_gains(self) -> tuple[float, float]:
         """The ground push's ``(stiffness [N/m], damping [N s/m])``: its own, else the
@@ -426,6 +439,29 @@ class ContactModel:
             squared = squared + (push / compression) ** 2
         return np.sqrt(squared)
 
+    def grip_use_from_breaks(
+        self, forces_world: np.ndarray, normals_world: np.ndarray
+    ) -> np.ndarray:
+        """A grip use consistent with this model's :meth:`breaks`, for a rule of one's
+        own that has no closed form: for each force (..., 3) [N], ``1 / c`` with ``c``
+        the scale at which ``breaks(c F)`` starts (found by bisection on ``log2 c`` in
+        [-20, 20], 2^-30 of it: about 50 calls of ``breaks``), so that the use passes 1
+        exactly where the grip breaks (for a rule that breaks more the harder it is
+        pulled along each direction). A model opts in with ``grip_use =
+        ContactModel.grip_use_from_breaks``."""
+        force = np.asarray(forces_world, dtype=float)
+        normal = np.broadcast_to(np.asarray(normals_world, dtype=float), force.shape)
+        low = np.full(force.shape[:-1], -20.0)
+        high = np.full(force.shape[:-1], 20.0)
+        held = np.ones(force.shape[:-1], dtype=bool)
+        never = ~np.asarray(self.breaks(force * 2.0**20, normal, held), dtype=bool)
+        for _ in range(46):  # (40 / 2^46 of log2 c: 1e-12 of the use)
+            middle = 0.5 * (low + high)
+            broken = np.asarray(self.breaks(force * np.exp2(middle)[..., None], normal, held))
+            high = np.where(broken, middle, high)
+            low = np.where(broken, low, middle)
+        return np.where(never, 0.0, np.exp2(-high))
+
     def use_direction(self, force_world: np.ndarray, normal_world: np.ndarray) -> str:
         """Which part of a force (3,) uses most of the grip: "pull-off", "shear" or
         "compression" ("any" under the paper's rule, which has no direction)."""
@@ -455,6 +491,31 @@ class ContactModel:
         return (
             f"pull-off {pull:.3f} N, shear {shear:.3f} N, push {push:.3f} N: {use:.3f} of "
             f"the envelope ({self.use_direction(force_world, normal_world)})"
+        )
+
+
+def check_grip_rules(model: type) -> None:
+    """Refuse a gripper model whose own :meth:`~ContactModel.breaks` comes with
+    :class:`ContactModel`'s :meth:`~ContactModel.grip_use` (|F| over the holding force,
+    or the envelope's): the records, ``max_grip_use`` and ``fastest_safe_period``
+    would judge it by a rule it no longer obeys.
+
+    Raises:
+        ConfigurationError: the model defines ``breaks`` below the class that defines
+            its ``grip_use`` (the message says the three ways to set it).
+    """
+
+    def definer(name: str) -> int:
+        return next(i for i, k in enumerate(model.__mro__) if name in vars(k))
+
+    if definer("breaks") < definer("grip_use"):
+        raise ConfigurationError(
+            f"gripper model {model.__name__} has its own breaks but ContactModel's "
+            "grip_use, by which the records and fastest_safe_period judge its grips: "
+            "define grip_use(forces_world, normals_world) (each force's use of its grip, "
+            "1 = it breaks) to match breaks, or set grip_use = "
+            "ContactModel.grip_use_from_breaks (derived from breaks; slower), or grip_use "
+            "= ContactModel.grip_use if breaks keeps the built-in limits"
         )
 
 

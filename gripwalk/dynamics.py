@@ -252,8 +252,11 @@ def rk4_step(
 
 
 #: The integrators by name: ``step(model, q, v, accel, dt) -> (q_next, v_next)`` with
-#: ``accel(q, v) -> a``; a new one is a function here and an entry in this table.
+#: ``accel(q, v) -> a``; a built-in one is a function here and an entry in this table,
+#: one of one's own is added by ``gripwalk.register("integrator", name, step)``
+#: (:mod:`gripwalk.registry`) and runs on the Python stepper.
 STEPPERS = {"euler": euler_step, "rk4": rk4_step}
 
-#: The integrators a scenario may name.
+#: gripwalk's own integrators (``gripwalk.registry.names("integrator")``: all of them,
+#: those registered too).
 INTEGRATORS = tuple(STEPPERS)

@@ -18,12 +18,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gripwalk.errors import check_choice, check_optional_number, require
+from gripwalk import registry
+from gripwalk.errors import check_optional_number, require
 from gripwalk.gait import CrawlGait
 from gripwalk.robot import N_LEGS, Robot, Stance
 from gripwalk.terrain import Terrain
 from gripwalk.trajectory import (
-    TRAJECTORY_SHAPES,
     Path,
     SwingShape,
     base_path,
@@ -139,7 +139,7 @@ class CrawlPlanner:
     Attributes:
         gait: the crawl gait (period, duty ratio, stride, step height, cycles, sequence).
         trajectory: the swing and base path shape, one of
-            :data:`~gripwalk.trajectory.TRAJECTORY_SHAPES`.
+            :data:`~gripwalk.trajectory.SWING_PATHS` (the built-ins, or one registered).
         base_height: the base's height above the ground [m]; None: the robot's
             nominal one.
         gripper_distance: the grippers' horizontal distance from the base [m]; None:
@@ -160,7 +160,7 @@ class CrawlPlanner:
     def __post_init__(self) -> None:
         # every rule of these parameters, for the scenario too (it builds this part)
         require(isinstance(self.gait, CrawlGait), f"gait must be a CrawlGait, got {self.gait!r}")
-        check_choice("trajectory", self.trajectory, TRAJECTORY_SHAPES)
+        registry.check("swing", self.trajectory, "trajectory")
         for name in ("base_height", "gripper_distance"):
             value = check_optional_number(name, getattr(self, name), "m", minimum=0.0, strict=True)
             object.__setattr__(self, name, value)

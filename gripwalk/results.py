@@ -40,12 +40,12 @@ FORMAT = "gripwalk-result"
 #: mapping, terrain) are stored absolute, so a result replays from any folder
 #: (:func:`~gripwalk.world.result_scenario` finds them, or names the one that is
 #: gone); a relative path in a file saved before that is read as it was, against the
-#: working directory.
-FORMAT_VERSION = 2
+#: working directory. 3: the scenario's ``controller`` (a file before it ran "pd").
+FORMAT_VERSION = 3
 #: Scenario fields added since a file of this format may have been written, with the
 #: value that says what a run did before them (a file without ``swing_shape`` walked
 #: its trajectory's swings).
-ADDED_SCENARIO_FIELDS = {"swing_shape": None}
+ADDED_SCENARIO_FIELDS = {"swing_shape": None, "controller": "pd"}
 
 ARRAY_FIELDS = (
     "time",

@@ -9,8 +9,9 @@ URDF uses it, or else the legs found in its kinematic tree,
 gives each leg the analytic IK when its layout allows and the numeric one else,
 and computes the nominal stance (the paper's, or the one the mapping gives).
 
-Named robots: ``"paper"`` (the default, ``robot_description/``) and ``"solo12"``
-(example-robot-data's Solo12, feet as grippers).
+Named robots (:data:`ROBOTS`): ``"paper"`` (the default, ``robot_description/``),
+``"solo12"`` (example-robot-data's Solo12, feet as grippers) and those registered by
+``gripwalk.register("robot", name, urdf)`` (:mod:`gripwalk.registry`).
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from gripwalk.errors import GripwalkWarning, ModelError, native_stderr
+from gripwalk.errors import ConfigurationError, GripwalkWarning, ModelError, native_stderr
 from gripwalk.kinematics import AnalyticLegIK, LegIK, NumericLegIK, frame_id
 from gripwalk.lazy import lazy_module
 from gripwalk.leg_finder import find_legs, joint_names
@@ -36,7 +37,6 @@ from gripwalk.legs import (
     PAPER_BASE_HEIGHT,
     PAPER_GRIPPER_DIRECTIONS_DEG,
     PAPER_GRIPPER_DISTANCE,
-    ROBOT_NAMES,
     LegMapping,
     LegSpec,
     NominalStance,
@@ -266,7 +266,7 @@ def load_robot(
             naming convention ``leg{i}_joint{1,2,3}`` / ``gripper_{i}`` when the URDF
             has such joints, else the legs found in the URDF's kinematic tree
             (:func:`~gripwalk.leg_finder.find_legs`).
-        robot: a robot name, one of :data:`ROBOT_NAMES` ("paper" if None).
+        robot: a robot name, one of :data:`ROBOTS` ("paper" if None).
         ik: "auto" (analytic where the leg's layout allows, numeric else),
             "analytic" or "numeric"; the mapping's choice if None.
 
@@ -445,19 +445,21 @@ def continuous_as_revolute(model: pin.Model) -> pin.Model:
 def resolve_description(path, legs, robot) -> tuple[Path, LegMapping]:
     """The URDF and the leg mapping that the arguments of :func:`load_robot` ask for
     (``path`` a URDF file or None, ``legs`` a leg mapping file or None, ``robot`` a
-    name of :data:`~gripwalk.legs.ROBOT_NAMES` or None).
+    name of :data:`ROBOTS` or None).
 
     Raises:
         ModelError: an unknown robot, or files that do not exist.
     """
-    if robot is not None and robot not in ROBOT_NAMES:
-        raise ModelError(f"unknown robot {robot!r}; known robots: {', '.join(ROBOT_NAMES)}")
-    if robot == "solo12":
-        urdf = Path(path) if path is not None else solo12_urdf_path()
-        named = solo12_mapping()
-    else:
-        urdf = Path(path) if path is not None else default_urdf_path()
-        named = None
+    from gripwalk import registry
+
+    try:
+        made = registry.lookup("robot", "paper" if robot is None else robot)()
+    except ConfigurationError as exc:
+        raise ModelError(str(exc)) from None
+    urdf = Path(path) if path is not None else Path(made[0])
+    named = made[1]
+    if isinstance(named, (str, Path)):  # a registered robot's leg file
+        named = read_legs_file(named)
     if isinstance(legs, LegMapping):
         return urdf, legs
     if legs is not None:
@@ -470,6 +472,16 @@ def resolve_description(path, legs, robot) -> tuple[Path, LegMapping]:
     if beside is not None:
         return urdf, read_legs_file(beside)
     return urdf, _unmapped(urdf)
+
+
+#: The robots by name (a scenario's ``robot``): a function of no argument returning
+#: ``(urdf, legs)``, ``legs`` a :class:`~gripwalk.legs.LegMapping`, a leg file or None
+#: (the URDF's own: :func:`resolve_description`); one's own are added by
+#: ``gripwalk.register("robot", name, ...)`` (:mod:`gripwalk.registry`).
+ROBOTS = {
+    "paper": lambda: (default_urdf_path(), None),
+    "solo12": lambda: (solo12_urdf_path(), solo12_mapping()),
+}
 
 
 def _unmapped(urdf: Path) -> LegMapping:

@@ -10,6 +10,7 @@ file whose keys are the field names (or the command line's spellings,
     trajectory = "spline"
     gravity = [0.0, 0.0, -9.81e-4]   # or a preset, "moon", or "0,0,-1.62" as on the command line
     sequence = [1, 3, 4, 2]          # or "1,3,4,2"
+    gripper = "spine"                # a gripper preset's values, the file's keys on top
 
 Every bad value raises :class:`~gripwalk.errors.ConfigurationError` naming the
 parameter, the value and what is allowed.
@@ -27,10 +28,11 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+from gripwalk import registry
 from gripwalk.bodies import BodyContact
 from gripwalk.contact import ContactModel
 from gripwalk.control import PDController
-from gripwalk.dynamics import GRAVITY_PRESETS, INTEGRATORS, gravity_vector
+from gripwalk.dynamics import GRAVITY_PRESETS, gravity_vector
 from gripwalk.errors import (
     ConfigurationError,
     GripwalkWarning,
@@ -43,7 +45,6 @@ from gripwalk.errors import (
     require,
 )
 from gripwalk.gait import CrawlGait
-from gripwalk.legs import ROBOT_NAMES
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -145,7 +146,8 @@ class Scenario:
         cycles: number of gait cycles.
         sequence: swing order of the legs (a permutation of 1, 2, 3, 4).
         trajectory: "spline" (the paper's cubic splines), "linear" or "quintic" (a
-            minimum-jerk swing: :data:`gripwalk.trajectory.TRAJECTORY_SHAPES`).
+            minimum-jerk swing), or a swing registered by name
+            (:data:`gripwalk.trajectory.SWING_PATHS`, :mod:`gripwalk.registry`).
         swing_shape: the swings' shape of one's own, instead of the trajectory's (the
             base keeps the trajectory's): the 13 numbers of a
             :class:`gripwalk.trajectory.SwingShape` (its ``vector``, in the order of
@@ -156,7 +158,8 @@ class Scenario:
         goal_distance: distance to the goal along x [m]; cycles * stride if None.
         goal_tolerance: how close to the goal counts as reaching it [m].
         urdf: a URDF file; the named ``robot``'s (the paper's quadruped) if None.
-        robot: a robot known by name ("paper", "solo12"); the paper's quadruped if None.
+        robot: a robot known by name ("paper", "solo12", or one registered:
+            :mod:`gripwalk.registry`); the paper's quadruped if None.
         legs: a leg mapping TOML file (see :mod:`gripwalk.legs`); if None, the
             named robot's, else the one beside the URDF, else the naming convention.
         base_height: initial base height above the ground [m]; None: the robot's
@@ -166,6 +169,9 @@ class Scenario:
         kp, kd: PD gains of Eq. (5) [N m/rad], [N m s/rad]; None: the robot's (its
             leg mapping's, 3 and 0.02 for the paper's quadruped, else derived from its
             legs' inertia: :mod:`gripwalk.sizing`).
+        controller: the joints' controller by name: "pd" (the PD law of Eq. (5) with
+            kp and kd) or one registered (:mod:`gripwalk.registry`, made from this
+            scenario and the robot).
         torque_limit: joint torque limit [N m], or None for no limit.
         joint_damping: viscous damping of every actuated joint [N m s/rad], a
             passive torque ``-joint_damping * phidot`` beside Eq. (5) (servo back-EMF,
@@ -231,7 +237,8 @@ class Scenario:
             raises the +y side; (0, 90) is a wall. The terrain keeps its own frame (the
             walk's) and the gravity turns into it (:attr:`gravity_terrain`).
         dt: time step [s].
-        integrator: "euler" (semi-implicit) or "rk4".
+        integrator: "euler" (semi-implicit), "rk4", or one registered
+            (:mod:`gripwalk.registry`; it runs on the Python stepper).
         settle_time: time simulated after the last cycle [s].
         stop_on_floating: end the run when the robot floats.
         log_interval: time between logged samples [s]; every step if 0.
@@ -256,6 +263,7 @@ class Scenario:
     gripper_distance: float | None = None
     kp: float | None = None
     kd: float | None = None
+    controller: str = "pd"
     torque_limit: float | None = None
     joint_damping: float | None = None
     armature: float | None = None
@@ -324,10 +332,8 @@ class Scenario:
             self.urdf is None or isinstance(self.urdf, str),
             f"urdf must be a file path or None, got {self.urdf!r}",
         )
-        require(
-            self.robot is None or self.robot in ROBOT_NAMES,
-            f"robot must be one of {', '.join(map(repr, ROBOT_NAMES))} or None, got {self.robot!r}",
-        )
+        if self.robot is not None:
+            registry.check("robot", self.robot)
         require(
             self.legs is None or (isinstance(self.legs, str) and self.legs != ""),
             f"legs must be a leg mapping file path or None, got {self.legs!r}",
@@ -383,7 +389,8 @@ class Scenario:
             f"dt must be in (0, {MAX_TIME_STEP:g}] s (above that the explicit integration "
             f"of the stiff joint and contact modes is unstable), got {self.dt!r}",
         )
-        check_choice("integrator", self.integrator, INTEGRATORS)
+        registry.check("integrator", self.integrator)
+        registry.check("controller", self.controller)
         self._set("settle_time", number("settle_time", self.settle_time, "s", minimum=0))
         self._set("stop_on_floating", check_flag("stop_on_floating", self.stop_on_floating))
         self._set("body_contact", check_flag("body_contact", self.body_contact))
@@ -493,7 +500,9 @@ class Scenario:
 
     @classmethod
     def from_dict(cls, values: dict[str, Any], source: str = "scenario") -> Scenario:
-        """Build a scenario from plain values, checking keys and types.
+        """Build a scenario from plain values, checking keys and types. The key
+        ``gripper`` names a gripper preset (:data:`~gripwalk.contact.GRIPPER_PRESETS`,
+        or one registered): its values, with the other keys on top.
 
         Raises:
             ConfigurationError: unknown key or wrong type (the message names the
@@ -501,6 +510,14 @@ class Scenario:
         """
         known = {f.name: f for f in fields(cls)}
         kwargs: dict[str, Any] = {}
+        values = dict(values)
+        gripper = values.pop("gripper", None)
+        if gripper is not None:  # a gripper preset: its values, the file's own on top
+            try:
+                preset = cls().with_gripper(gripper)
+            except ConfigurationError as exc:
+                raise ConfigurationError(f"{source}: {exc}") from None
+            kwargs.update({name: getattr(preset, name) for name in GRIPPER_FIELDS})
         for key, value in values.items():
             if isinstance(key, str) and key.replace("-", "_") in known:
                 key = key.replace("-", "_")  # the command line's spelling

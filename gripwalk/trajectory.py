@@ -70,8 +70,9 @@ def _as_points(x0: ArrayLike, xf: ArrayLike, size: int | None = None) -> tuple[A
 
 
 def _check_shape(shape: str) -> None:
-    allowed = ", ".join(repr(name) for name in TRAJECTORY_SHAPES)
-    require(shape in TRAJECTORY_SHAPES, f"trajectory must be one of {allowed}, got {shape!r}")
+    from gripwalk import registry
+
+    registry.check("swing", shape, "trajectory")
 
 
 def _contiguous(tf: float, t0: float) -> bool:
@@ -506,6 +507,7 @@ def swing_path(
     same points with the spline's velocities and zero acceleration at ``t0``, ``t_i``
     and ``tf``: position, velocity and acceleration continuous, the gripper lifting
     off and landing at rest in acceleration (a minimum-jerk swing through ``x_i``).
+    Another name: the swing of :data:`SWING_PATHS` registered under it.
 
     Args:
         x0: start position, 3-vector in the world frame [m].
@@ -523,24 +525,46 @@ def swing_path(
     t0, tf = _check_times(t0, tf)
     x0, xf = _as_points(x0, xf, size=3)
     height = check_number("step_height", step_height, "m", minimum=0.0)
-    ti = 0.5 * (t0 + tf)
-    xi = 0.5 * (x0 + xf) + height * _E_Z
-    if shape == "linear":
-        return Path([LinearSegment(t0, ti, x0, xi), LinearSegment(ti, tf, xi, xf)])
+    return SWING_PATHS[shape](x0, xf, t0, tf, height)
+
+
+def _apex(x0: Array, xf: Array, t0: float, tf: float, height: float):
+    """The intermediary point ``x_i`` and its time ``t_i`` (Fig. 5)."""
+    return 0.5 * (x0 + xf) + height * _E_Z, 0.5 * (t0 + tf)
+
+
+def _spline_swing(x0: Array, xf: Array, t0: float, tf: float, height: float) -> Path:
+    xi, ti = _apex(x0, xf, t0, tf, height)
     vi, rest = (xf - x0) / (tf - t0), np.zeros(3)
-    if shape == "quintic":
-        return Path(
-            [
-                PolynomialSegment.quintic(x0, xi, rest, vi, t0, ti),
-                PolynomialSegment.quintic(xi, xf, vi, rest, ti, tf),
-            ]
-        )
     return Path(
         [
             CubicSegment.from_boundary(x0, xi, rest, vi, t0, ti),
             CubicSegment.from_boundary(xi, xf, vi, rest, ti, tf),
         ]
     )
+
+
+def _linear_swing(x0: Array, xf: Array, t0: float, tf: float, height: float) -> Path:
+    xi, ti = _apex(x0, xf, t0, tf, height)
+    return Path([LinearSegment(t0, ti, x0, xi), LinearSegment(ti, tf, xi, xf)])
+
+
+def _quintic_swing(x0: Array, xf: Array, t0: float, tf: float, height: float) -> Path:
+    xi, ti = _apex(x0, xf, t0, tf, height)
+    vi, rest = (xf - x0) / (tf - t0), np.zeros(3)
+    return Path(
+        [
+            PolynomialSegment.quintic(x0, xi, rest, vi, t0, ti),
+            PolynomialSegment.quintic(xi, xf, vi, rest, ti, tf),
+        ]
+    )
+
+
+#: The swings by name (the ``trajectory`` a scenario names): ``path(x0, xf, t0, tf,
+#: step_height) -> Path`` with checked 3-vectors and times; one's own are added by
+#: ``gripwalk.register("swing", name, path)`` (:mod:`gripwalk.registry`). A path of
+#: polynomial segments runs in the compiled loop as the built-ins do.
+SWING_PATHS = {"spline": _spline_swing, "linear": _linear_swing, "quintic": _quintic_swing}
 
 
 #: How far under the line between its footholds a swing shape's path may go, in step
@@ -708,7 +732,8 @@ def base_path(x0: ArrayLike, xf: ArrayLike, t0: float, tf: float, shape: str = "
 
     ``shape="spline"``: one cubic of Eq. (4) with zero velocity at both ends;
     ``shape="linear"``: one constant-velocity segment; ``shape="quintic"``: one
-    quintic at rest in velocity and acceleration at both ends (minimum jerk).
+    quintic at rest in velocity and acceleration at both ends (minimum jerk);
+    a swing registered by a user (:data:`SWING_PATHS`): the spline's base.
 
     Args:
         x0: start position [m], scalar or (D,).
@@ -723,6 +748,8 @@ def base_path(x0: ArrayLike, xf: ArrayLike, t0: float, tf: float, shape: str = "
     _check_shape(shape)
     t0, tf = _check_times(t0, tf)
     x0, xf = _as_points(x0, xf)
+    if shape not in TRAJECTORY_SHAPES:
+        shape = "spline"
     if shape == "linear":
         return Path([LinearSegment(t0, tf, x0, xf)])
     rest = np.zeros_like(x0)

@@ -192,13 +192,33 @@ def make_gripper(scenario: Scenario) -> ContactModel:
     return scenario.part(ContactModel)
 
 
-def make_controller(scenario: Scenario, robot: Robot | None = None) -> PDController:
-    """The scenario's controller (the PD law of Eq. 5), with the gains of
-    :func:`gains_of` where the scenario leaves them to the robot."""
+def make_controller(scenario: Scenario, robot: Robot | None = None) -> Any:
+    """The scenario's controller: its ``controller`` of :data:`CONTROLLERS` (the PD law
+    of Eq. 5 by default), made from the scenario with the gains of :func:`gains_of`
+    where it leaves them to the robot."""
     if scenario.kp is None or scenario.kd is None:
-        kp, kd = gains_of(scenario, robot if robot is not None else make_robot(scenario))
+        robot = robot if robot is not None else make_robot(scenario)
+        kp, kd = gains_of(scenario, robot)
         scenario = scenario.replace(kp=kp, kd=kd)
+    if scenario.controller == "pd":
+        return _pd(scenario, robot)
+    return CONTROLLERS[scenario.controller](
+        scenario, robot if robot is not None else make_robot(scenario)
+    )
+
+
+def _pd(scenario: Scenario, robot: Robot | None) -> PDController:
+    """The PD law of Eq. (5) with the scenario's gains (and torque limit)."""
     return scenario.part(PDController)
+
+
+#: The controllers by name (a scenario's ``controller``): ``make(scenario, robot) ->``
+#: an object with ``torques(t, angles, rates, angles_desired, rates_desired,
+#: gripper_state)`` (:class:`~gripwalk.control.PDController`'s), made from the
+#: scenario's values (its gains filled in from the robot where it leaves them);
+#: one's own are added by ``gripwalk.register("controller", name, make)``
+#: (:mod:`gripwalk.registry`).
+CONTROLLERS = {"pd": _pd}
 
 
 def gains_of(scenario: Scenario, robot: Robot) -> tuple[float, float]:
@@ -559,7 +579,7 @@ def build_world(
         robot=robot,
         terrain=terrain,
         gripper=gripper if gripper is not None else make_gripper(scenario),
-        controller=controller if controller is not None else make_controller(scenario),
+        controller=controller if controller is not None else make_controller(scenario, robot),
         planner=planner,
         plan=plan,
         dynamics=scenario_dynamics(scenario, robot),
@@ -659,4 +679,5 @@ def _stiff_enough(world: World) -> World:
         return world
     kp, kd = rule_gains(world.robot.sizing.inertia, kp=abs(torque) / GRAVITY_SAG)
     scenario = world.scenario.replace(kp=kp, kd=kd)
-    return dataclasses.replace(world, scenario=scenario, controller=make_controller(scenario))
+    controller = make_controller(scenario, world.robot)
+    return dataclasses.replace(world, scenario=scenario, controller=controller)

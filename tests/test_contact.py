@@ -387,6 +387,8 @@ def test_a_break_rule_of_ones_own_is_named_in_the_detach_detail():
 
     @dataclass(frozen=True)
     class Brittle(ContactModel):
+        grip_use = ContactModel.grip_use_from_breaks
+
         def breaks(self, forces_world, normals_world, held=None):
             return np.ones(np.shape(forces_world)[:-1], dtype=bool)
 

@@ -370,6 +370,8 @@ class Returns(ContactModel):
             return np.asfortranarray(f)
         return f
 
+    grip_use = ContactModel.grip_use  # (breaks keeps the built-in limits)
+
     def breaks(self, forces_world, normals_world, held):
         broken = super().breaks(forces_world, normals_world, held)
         return broken.astype(np.int64) if self.kind == "int breaks" else broken

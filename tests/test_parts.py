@@ -30,6 +30,7 @@ class PullOffShearGripper(ContactModel):
 
     pull_off: float = 2.0
     shear: float = 6.0
+    grip_use = ContactModel.grip_use_from_breaks
 
     def breaks(self, forces_world, normals_world, held=None):
         forces = np.asarray(forces_world)

@@ -40,5 +40,13 @@ def test_each_block_runs_on_its_own(index, tmp_path, monkeypatch):
         assert namespace["robot"].model.nv == 18
     if "FrictionGripper" in block:  # its own parts, in the kernel's loop where there is one
         assert namespace["res"].backend == backend
+        # the scenario's values passed on (its anchor is the presets' foothold, not the
+        # class's default gripper), none dropped
+        sc, made = namespace["sc"], namespace["FrictionGripper"].from_scenario(namespace["sc"])
+        from dataclasses import fields
+
+        shared = [f.name for f in fields(made) if hasattr(sc, f.name)]
+        assert len(shared) >= 14 and made.anchor == "foothold"
+        assert all(getattr(made, name) == getattr(sc, name) for name in shared)
     if "sweep(" in block:
         assert (tmp_path / "sweep.csv").is_file() and len(namespace["table"]) == 9

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import gripwalk as gw
-from gripwalk.results import ARRAY_FIELDS, Event, SimulationResult, force_norms
+from gripwalk.results import ARRAY_FIELDS, FORMAT_VERSION, Event, SimulationResult, force_norms
 from gripwalk.scenario import Scenario
 
 N = 25  # logged samples
@@ -378,7 +378,7 @@ def test_a_one_cycle_result_file_is_under_1_mb_and_loads_back_bit_for_bit(tmp_pa
     assert loaded.summary() == one_cycle.summary()
     with np.load(path) as archive:  # the logs in one member, the small integer arrays as such
         assert sorted(archive.files) == ["gripper_state", "meta", "packed", "weakest_edge"]
-        assert json.loads(str(archive["meta"]))["version"] == 2
+        assert json.loads(str(archive["meta"]))["version"] == FORMAT_VERSION
 
 
 def test_a_version_1_file_still_loads():

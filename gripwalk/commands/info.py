@@ -14,7 +14,7 @@ ORDER = 90
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from gripwalk.legs import ROBOT_NAMES
+    from gripwalk import registry
 
     parser.add_argument(
         "--urdf",
@@ -25,7 +25,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--robot",
         default=None,
         metavar="NAME",
-        help=f"a robot known by name: {', '.join(ROBOT_NAMES)} (default: paper; not with --urdf)",
+        help=f"a robot known by name: {', '.join(registry.names('robot'))} (default: paper; "
+        "not with --urdf)",
     )
     parser.add_argument(
         "--legs", default=None, metavar="FILE", help="the leg mapping TOML file of --urdf"
@@ -34,6 +35,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--grippers",
         action="store_true",
         help="list the gripper presets (--gripper NAME of simulate, sweep, ...) and their sources",
+    )
+    parser.add_argument(
+        "--parts",
+        action="store_true",
+        help="list the parts by name (integrators, swings, grippers, robots, controllers): "
+        "gripwalk's and those a --plugin registers, with where each comes from",
     )
 
 
@@ -47,6 +54,10 @@ def run(args: argparse.Namespace) -> int:
         for name, (values, source) in GRIPPER_PRESETS.items():
             shown = ", ".join(f"{k} = {v}" for k, v in values.items())
             print(f"{name:14s} {shown}\n{'':14s} {source}")
+        return 0
+    if args.parts:
+        for line in parts_lines():
+            print(line)
         return 0
     check_robot_flags(args)
     robot = load_robot(args.urdf, args.legs, robot=args.robot)
@@ -84,7 +95,25 @@ def run(args: argparse.Namespace) -> int:
         f"(a scenario's --kp and --kd win), from the {sizing.gains_source}"
     )
     print(f"backend      {backend_line(robot)}")
+    for line in parts_lines():
+        print(line)
     return 0
+
+
+def parts_lines() -> list[str]:
+    """Each kind of part and its names (:mod:`gripwalk.registry`), a plugin's with the
+    file or module it came from."""
+    from gripwalk import registry
+
+    registry.registered()  # (an installed package's plugins too)
+    lines = []
+    for kind, spec in registry.KINDS.items():
+        shown = []
+        for name in registry.names(kind):
+            where = registry.origin(kind, name)
+            shown.append(name if where == "gripwalk" else f"{name} (from {where})")
+        lines.append(f"{kind + 's':12s} {', '.join(shown)}  [{spec.field}]")
+    return lines
 
 
 def backend_line(robot) -> str:

@@ -72,12 +72,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from gripwalk import registry
     from gripwalk.commands.options import written
     from gripwalk.errors import ConfigurationError
     from gripwalk.outputs import check_output
     from gripwalk.studies.montecarlo import monte_carlo
     from gripwalk.studies.sweeps import RESULT_FORMATS
-    from gripwalk.trajectory import TRAJECTORY_SHAPES
 
     scenario = base_scenario(args, default="comparison-2")
     seeds = _parsed("--seeds", f"seed={args.seeds}", "integers or ranges A..B")["seed"]
@@ -89,10 +89,11 @@ def run(args: argparse.Namespace) -> int:
     if not all(p > 0 for p in periods) or not all(p < float("inf") for p in periods):
         raise ConfigurationError(f"--periods must be finite numbers > 0 [s], got {args.periods!r}")
     shapes = [s.strip() for s in args.trajectories.split(",")]
-    if not shapes or any(s not in TRAJECTORY_SHAPES for s in shapes):
+    known = registry.names("swing")
+    if not shapes or any(s not in known for s in shapes):
         raise ConfigurationError(
-            f"--trajectories must be among {', '.join(TRAJECTORY_SHAPES)} separated by "
-            f"commas, got {args.trajectories!r}"
+            f"--trajectories must be among {', '.join(known)} (or swings registered by a "
+            f"--plugin) separated by commas, got {args.trajectories!r}"
         )
     if args.out is not None:
         check_output(args.out, tuple(RESULT_FORMATS), "--out", "results table")

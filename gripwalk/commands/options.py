@@ -20,13 +20,14 @@ _FLAGS = {
     "stride": (float, "R", "distance per cycle [m]"),
     "step_height": (float, "H", "swing height above the footholds' midpoint [m]"),
     "cycles": (int, "N", "number of gait cycles"),
-    "trajectory": (str, "SHAPE", "spline, linear or quintic"),
+    "trajectory": (str, "SHAPE", "spline, linear, quintic or a swing of a --plugin"),
     "goal_distance": (float, "M", "goal distance [m] (default: cycles x stride)"),
     "goal_tolerance": (float, "M", "how close to the goal counts as reaching it [m]"),
     "base_height": (float, "M", "initial base height above the ground [m]"),
     "gripper_distance": (float, "M", "initial gripper distance from the base's axis [m]"),
     "kp": (float, "KP", "proportional gain of Eq. (5) [N m/rad]"),
     "kd": (float, "KD", "derivative gain of Eq. (5) [N m s/rad]"),
+    "controller": (str, "NAME", "the joints' controller: pd (Eq. 5) or one of a --plugin"),
     "torque_limit": (float, "NM", "joint torque limit [N m]"),
     "joint_damping": (float, "B", "viscous damping of every joint [N m s/rad] (default: URDF)"),
     "armature": (float, "KGM2", "rotor inertia added at every joint [kg m^2] (default: 0)"),
@@ -57,7 +58,7 @@ _FLAGS = {
         "sampling grid (default: its point spacing)",
     ),
     "dt": (float, "S", "time step [s]"),
-    "integrator": (str, "NAME", "euler (semi-implicit) or rk4"),
+    "integrator": (str, "NAME", "euler (semi-implicit), rk4 or one of a --plugin"),
     "settle_time": (float, "S", "time simulated after the last cycle [s]"),
     "log_interval": (float, "S", "time between logged samples [s] (0: every step)"),
 }
@@ -161,8 +162,8 @@ def add_ground_contact_flag(parser: argparse.ArgumentParser, why: str = "") -> N
 
 def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
     """Flags shared by commands that take a scenario."""
+    from gripwalk import registry
     from gripwalk.dynamics import GRAVITY_PRESETS
-    from gripwalk.legs import ROBOT_NAMES
     from gripwalk.scenario import preset_choices
 
     parser.add_argument(
@@ -249,7 +250,7 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
         "--robot",
         default=None,
         metavar="NAME",
-        help=f"a robot known by name: {', '.join(ROBOT_NAMES)} (default: paper; "
+        help=f"a robot known by name: {', '.join(registry.names('robot'))} (default: paper; "
         "solo12 from example-robot-data; not with --urdf)",
     )
     parser.add_argument(
@@ -347,15 +348,12 @@ def scenario_from_args(args: argparse.Namespace, default: str = "comparison-1-sp
 
 
 def check_robot_flags(args: argparse.Namespace) -> None:
+    from gripwalk import registry
     from gripwalk.errors import ConfigurationError
-    from gripwalk.legs import ROBOT_NAMES
 
     robot, urdf = getattr(args, "robot", None), getattr(args, "urdf", None)
-    if robot is not None and robot not in ROBOT_NAMES:
-        raise ConfigurationError(
-            f"--robot must be one of {', '.join(ROBOT_NAMES)}, got {robot!r} (or give a URDF "
-            "file with --urdf)"
-        )
+    if robot is not None:
+        registry.check("robot", robot, "--robot")
     if robot is not None and urdf is not None:
         raise ConfigurationError(
             f"--robot and --urdf exclude each other: --robot {robot} is a robot whose URDF "

@@ -49,7 +49,8 @@ def monte_carlo(
     Args:
         scenario: the base scenario (its trajectory, period and seed are replaced).
         periods: gait periods T [s].
-        trajectories: trajectory shapes ("spline", "linear").
+        trajectories: trajectory shapes ("spline", "linear"; any name of
+            ``gripwalk.registry.names("swing")``).
         seeds: terrain seeds (one run per seed per pair).
         execution: where and how the runs go (:class:`~gripwalk.studies.sweeps.Execution`),
             or its fields as keywords, as for :func:`~gripwalk.studies.sweeps.sweep`.

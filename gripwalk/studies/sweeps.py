@@ -79,6 +79,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from gripwalk import registry
 from gripwalk.errors import ConfigurationError, GripwalkError
 from gripwalk.scenario import Scenario
 
@@ -393,7 +394,8 @@ class Runner:
                 self._pool = concurrent.futures.ProcessPoolExecutor(
                     max_workers=self.workers,
                     mp_context=_worker_context(),
-                    initializer=_ignore_interrupts,
+                    initializer=_start_worker,
+                    initargs=(registry.plugin_sources(),),
                 )
                 self._owned.append(self._pool)
             pool = self._pool
@@ -547,9 +549,13 @@ def total_steps(scenarios: Sequence[Scenario]) -> float:
     return sum((sc.duration + sc.settle_time) / sc.dt for sc in scenarios)
 
 
-def _ignore_interrupts() -> None:
-    """Worker processes leave Ctrl-C to the parent, which stops them (no tracebacks)."""
+def _start_worker(plugins: Sequence[str] = ()) -> None:
+    """A worker process leaves Ctrl-C to the parent, which stops it (no tracebacks),
+    and loads the parent's plugins (:func:`gripwalk.registry.plugin_sources`: their
+    names are valid in its scenarios)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for source in plugins:
+        registry.load_plugin(source)
 
 
 def _worker_context() -> multiprocessing.context.BaseContext:

@@ -1,0 +1,405 @@
+"""Open registries: a part of one's own, named, is valid wherever a built-in's name is.
+
+``gripwalk.register(kind, name, factory)`` adds ``name`` to the choices of one kind
+of part; from then on the name is valid in a :class:`~gripwalk.scenario.Scenario`,
+a TOML scenario file, a sweep axis and on the command line, and ``gripwalk info``
+lists it with the file it came from. The kinds, what each entry is, and the field
+or flag that names it:
+
+============  =====================================================  ====================
+kind          the entry                                              named by
+============  =====================================================  ====================
+integrator    ``step(model, q, v, accel, dt) -> (q_next, v_next)``   ``integrator``
+              (:data:`gripwalk.dynamics.STEPPERS`; Python stepper)
+swing         ``path(x0, xf, t0, tf, step_height) -> Path`` of       ``trajectory``
+              polynomial segments (:data:`gripwalk.trajectory.
+              SWING_PATHS`; the compiled loop runs it)
+gripper       a dict of the gripper's scenario fields (a preset of   ``gripper`` (TOML,
+              :data:`gripwalk.contact.GRIPPER_PRESETS`)              ``--gripper``)
+robot         a URDF path, a ``(urdf, legs)`` pair, or a function    ``robot``
+              returning one (:data:`gripwalk.robot.ROBOTS`)
+controller    ``make(scenario, robot) -> controller`` (its           ``controller``
+              ``torques(...)``; :data:`gripwalk.world.CONTROLLERS`)
+============  =====================================================  ====================
+
+Each table lives in the module that owns the part; this module only adds to them,
+checks what is added (before any run: a swing is evaluated once, a gripper's values
+build a gripper) and finds the names. A registration is made by running Python:
+a script's own ``import gripwalk; gripwalk.register(...)``; the command line's
+``--plugin FILE.py`` (or a module name), which also goes to worker processes
+through the environment variable ``GRIPWALK_PLUGINS`` (paths or module names
+separated by ``os.pathsep``); and an installed package's entry point in the group
+``gripwalk.plugins``, loaded the first time a name is not found.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import inspect
+import os
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from gripwalk.errors import ConfigurationError, require
+
+#: The environment variable of the plugins every gripwalk process loads (paths of
+#: Python files or module names, separated by ``os.pathsep``).
+PLUGINS_VARIABLE = "GRIPWALK_PLUGINS"
+#: The entry-point group of installed packages' plugins.
+ENTRY_POINT_GROUP = "gripwalk.plugins"
+
+
+@dataclass(frozen=True)
+class Kind:
+    """One kind of part: where its table is and what names it."""
+
+    #: the module and the name of the table (a dict name -> entry)
+    home: str
+    table: str
+    #: the scenario field (or TOML key) that names an entry
+    field: str
+    #: what an entry is, for messages
+    entry: str
+
+
+KINDS: dict[str, Kind] = {
+    "integrator": Kind(
+        "gripwalk.dynamics", "STEPPERS", "integrator", "a function step(model, q, v, accel, dt)"
+    ),
+    "swing": Kind(
+        "gripwalk.trajectory",
+        "SWING_PATHS",
+        "trajectory",
+        "a function path(x0, xf, t0, tf, step_height) -> gripwalk.trajectory.Path",
+    ),
+    "gripper": Kind(
+        "gripwalk.contact", "GRIPPER_PRESETS", "gripper", "a dict of the gripper's parameters"
+    ),
+    "robot": Kind(
+        "gripwalk.robot",
+        "ROBOTS",
+        "robot",
+        "a URDF path, a (urdf, legs) pair or a function returning one",
+    ),
+    "controller": Kind(
+        "gripwalk.world",
+        "CONTROLLERS",
+        "controller",
+        "a function make(scenario, robot) -> a controller with torques(...)",
+    ),
+}
+
+#: Where each entry registered here came from (kind, name) -> a file or module.
+_ORIGINS: dict[tuple[str, str], str] = {}
+_BUILT_IN: dict[str, frozenset[str]] = {}
+_LOCK = threading.RLock()
+#: the plugins run in this process, in order (a file's resolved path, or a module's name)
+_LOADED: dict[str, None] = {}
+_ENTRY_POINTS_LOADED = False
+
+
+def _table(kind: str) -> dict[str, Any]:
+    require(
+        kind in KINDS,
+        f"kind must be one of {', '.join(map(repr, KINDS))}, got {kind!r}",
+    )
+    spec = KINDS[kind]
+    table = getattr(importlib.import_module(spec.home), spec.table)
+    with _LOCK:
+        _BUILT_IN.setdefault(kind, frozenset(table) - {n for k, n in _ORIGINS if k == kind})
+    return table
+
+
+def register(kind: str, name: str, factory: Any, *, source: str = "", replace: bool = False):
+    """Make ``factory`` the part ``name`` of ``kind`` (one of :data:`KINDS`).
+
+    Args:
+        kind: "integrator", "swing", "gripper", "robot" or "controller".
+        name: the name a scenario, a file or a flag gives it (letters, digits, "-",
+            "_" and "."; not a built-in's).
+        factory: the entry (:data:`KINDS` says what each kind takes).
+        source: a line on where the part comes from, for ``gripwalk info`` (a gripper's
+            figures, a paper); the calling file if empty.
+        replace: whether ``name`` may already be registered (by this or another
+            plugin; a built-in name stays the built-in's).
+
+    Returns:
+        ``factory`` (so that ``register`` can be used as a decorator's body).
+
+    Raises:
+        ConfigurationError: an unknown kind, a bad or taken name, or an entry that is
+            not what the kind takes (a swing that is not a path from ``x0`` to ``xf``,
+            a gripper's parameter that does not exist or is out of its bounds), before
+            anything is registered.
+    """
+    table = _table(kind)
+    require(
+        isinstance(name, str) and name != "" and all(c.isalnum() or c in "-_." for c in name),
+        f"name must be a non-empty string of letters, digits, '-', '_' and '.', got {name!r}",
+    )
+    if name in _BUILT_IN[kind]:
+        raise ConfigurationError(f"name {name!r} is gripwalk's own {kind}; give yours another name")
+    if name in table and not replace:
+        raise ConfigurationError(
+            f"{kind} {name!r} is already registered (from {_ORIGINS.get((kind, name), '?')}); "
+            "pass replace=True to replace it"
+        )
+    entry = _CHECKS[kind](name, factory, source or _caller())
+    with _LOCK:
+        table[name] = entry
+        _ORIGINS[(kind, name)] = source or _caller()
+    return factory
+
+
+def names(kind: str) -> tuple[str, ...]:
+    """The names of ``kind``: the built-ins first, then those registered, in order."""
+    _load_environment()
+    return tuple(_table(kind))
+
+
+def lookup(kind: str, name: Any, parameter: str | None = None) -> Any:
+    """The entry ``name`` of ``kind``; an installed package's plugins are loaded the
+    first time a name is missing.
+
+    Raises:
+        ConfigurationError: an unknown name: the message names ``parameter`` (the
+            kind's field by default) and every known name.
+    """
+    check(kind, name, parameter)
+    return _table(kind)[name]
+
+
+def check(kind: str, name: Any, parameter: str | None = None) -> str:
+    """``name`` if it names a part of ``kind``, else the error of :func:`lookup`."""
+    table = _table(kind)
+    _load_environment()
+    if isinstance(name, str) and name not in table:
+        _load_entry_points()
+    if isinstance(name, str) and name in table:
+        return name
+    field = parameter or KINDS[kind].field
+    known = ", ".join(map(repr, table))
+    raise ConfigurationError(
+        f"{field} must be one of {known} (or a {kind} registered with "
+        f"gripwalk.register({kind!r}, name, ...)), got {name!r}"
+    )
+
+
+def origin(kind: str, name: str) -> str:
+    """Where the entry came from: "gripwalk" for a built-in, else the plugin's file or
+    module (or the ``source`` given to :func:`register`)."""
+    _table(kind)
+    return _ORIGINS.get((kind, name), "gripwalk")
+
+
+def registered() -> dict[str, tuple[str, ...]]:
+    """Each kind's names that plugins registered (not the built-ins)."""
+    _load_environment()
+    _load_entry_points()
+    return {kind: tuple(n for n in names(kind) if n not in _BUILT_IN[kind]) for kind in KINDS}
+
+
+def load_plugin(source: str | os.PathLike) -> None:
+    """Run a plugin once: a Python file (its path) or an importable module (its name).
+    The file's folder is not put on ``sys.path``.
+
+    Raises:
+        ConfigurationError: no such file or module, or the plugin raised (its error in
+            one line).
+    """
+    text = os.fspath(source)
+    key = str(Path(text).resolve()) if text.endswith(".py") else text
+    with _LOCK:
+        if key in _LOADED:
+            return
+        _LOADED[key] = None
+    try:
+        if text.endswith(".py"):
+            path = Path(key)
+            require(path.is_file(), f"plugin {text}: no such file")
+            spec = importlib.util.spec_from_file_location(f"gripwalk_plugin_{path.stem}", path)
+            module = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(module)
+        else:
+            importlib.import_module(text)
+    except ConfigurationError as exc:
+        _LOADED.pop(key, None)
+        message = str(exc)
+        raise ConfigurationError(
+            message if message.startswith("plugin ") else f"plugin {text}: {message}"
+        ) from None
+    except ModuleNotFoundError as exc:
+        _LOADED.pop(key, None)
+        raise ConfigurationError(f"plugin {text}: no such module ({exc.name})") from None
+    except Exception as exc:  # a user's code: its error in one line
+        _LOADED.pop(key, None)
+        raise ConfigurationError(f"plugin {text}: {type(exc).__name__}: {exc}") from None
+
+
+def plugin_sources() -> list[str]:
+    """The plugins this process has run (files resolved, modules by name), in order:
+    what a worker process loads to know the same names."""
+    with _LOCK:
+        return list(_LOADED)
+
+
+def use_plugins(sources: list[str]) -> None:
+    """Load ``sources`` (:func:`load_plugin`) and add them to :data:`PLUGINS_VARIABLE`
+    (absolute), so that the processes started from this one (a Dask ``LocalCluster``'s
+    workers, a command run from it) load them too; the worker processes of
+    :class:`~gripwalk.studies.sweeps.Runner` load every plugin this process has run."""
+    for source in sources:
+        load_plugin(source)
+    given = [str(Path(s).resolve()) if str(s).endswith(".py") else str(s) for s in sources]
+    present = [s for s in os.environ.get(PLUGINS_VARIABLE, "").split(os.pathsep) if s]
+    os.environ[PLUGINS_VARIABLE] = os.pathsep.join(dict.fromkeys([*present, *given]))
+
+
+def _load_environment() -> None:
+    for source in os.environ.get(PLUGINS_VARIABLE, "").split(os.pathsep):
+        if source.strip():
+            load_plugin(source.strip())
+
+
+def _load_entry_points() -> None:
+    global _ENTRY_POINTS_LOADED
+    if _ENTRY_POINTS_LOADED:
+        return
+    _ENTRY_POINTS_LOADED = True
+    from importlib.metadata import entry_points
+
+    for point in entry_points(group=ENTRY_POINT_GROUP):
+        try:
+            loaded = point.load()
+        except Exception as exc:  # an installed package's bug: named, not a traceback
+            raise ConfigurationError(
+                f"plugin {point.name} ({point.value}): {type(exc).__name__}: {exc}"
+            ) from None
+        if callable(loaded):
+            loaded()
+
+
+def _caller() -> str:
+    """The file that called :func:`register` (for ``gripwalk info``)."""
+    for frame in inspect.stack()[2:]:
+        if not frame.filename.endswith(os.path.join("gripwalk", "registry.py")):
+            return frame.filename
+    return "?"
+
+
+# --- what each kind takes -------------------------------------------------------------
+
+
+def _callable(kind: str, name: str, factory: Any, arguments: int) -> Callable:
+    if not callable(factory):
+        raise ConfigurationError(
+            f"{kind} {name!r} must be {KINDS[kind].entry}, got {type(factory).__name__}"
+        )
+    try:
+        inspect.signature(factory).bind(*range(arguments))
+    except TypeError:
+        raise ConfigurationError(
+            f"{kind} {name!r} must take {arguments} arguments: {KINDS[kind].entry}"
+        ) from None
+    except ValueError:  # (a builtin without a signature)
+        pass
+    return factory
+
+
+def _integrator(name: str, factory: Any, source: str) -> Callable:
+    return _callable("integrator", name, factory, 5)
+
+
+def _swing(name: str, factory: Any, source: str) -> Callable:
+    """A swing is evaluated once, on a step of 5 cm with H = 3 cm: it must be a Path
+    from x0 to xf over (t0, tf)."""
+    import numpy as np
+
+    from gripwalk.trajectory import Path as SwingPath
+
+    _callable("swing", name, factory, 5)
+    x0, xf = np.array([0.1, 0.2, 0.0]), np.array([0.15, 0.2, 0.0])
+    try:
+        path = factory(x0, xf, 1.0, 1.5, 0.03)
+    except Exception as exc:
+        raise ConfigurationError(
+            f"swing {name!r} raised on a 5 cm step: {type(exc).__name__}: {exc}"
+        ) from None
+    if not isinstance(path, SwingPath) or path.dimension != 3:
+        raise ConfigurationError(
+            f"swing {name!r} must return a gripwalk.trajectory.Path of 3-vectors, got "
+            f"{type(path).__name__}"
+        )
+    gaps = [
+        f"{what} {value:g} s instead of {want:g} s"
+        for what, value, want in (("starts at", path.t0, 1.0), ("ends at", path.tf, 1.5))
+        if abs(value - want) > 1e-9
+    ]
+    for what, value, want in (("start", path.start, x0), ("end", path.end, xf)):
+        if not np.allclose(value, want, atol=1e-9):
+            gaps.append(f"its {what} is {np.round(value, 6).tolist()} instead of {want.tolist()}")
+    if gaps:
+        raise ConfigurationError(
+            f"swing {name!r} must go from x0 at t0 to xf at tf; on a 5 cm step it "
+            + "; ".join(gaps)
+        )
+    return factory
+
+
+def _gripper(name: str, factory: Any, source: str) -> tuple[dict[str, object], str]:
+    from dataclasses import fields
+
+    from gripwalk.contact import ContactModel
+
+    if not isinstance(factory, dict):
+        raise ConfigurationError(
+            f"gripper {name!r} must be {KINDS['gripper'].entry}, got {type(factory).__name__}"
+        )
+    known = {f.name for f in fields(ContactModel) if f.init}
+    unknown = sorted(set(factory) - known)
+    if unknown:
+        raise ConfigurationError(
+            f"gripper {name!r}: unknown parameter {unknown[0]!r}; known: {', '.join(sorted(known))}"
+        )
+    try:
+        ContactModel(**factory)
+    except ConfigurationError as exc:
+        raise ConfigurationError(f"gripper {name!r}: {exc}") from None
+    return dict(factory), source
+
+
+def _robot(name: str, factory: Any, source: str) -> Callable:
+    """A robot entry is kept as a function returning ``(urdf, legs)``."""
+    if callable(factory):
+        return factory
+    if isinstance(factory, (str, os.PathLike)):
+        urdf, legs = factory, None
+    elif isinstance(factory, tuple) and len(factory) == 2:
+        urdf, legs = factory
+    else:
+        raise ConfigurationError(
+            f"robot {name!r} must be {KINDS['robot'].entry}, got {type(factory).__name__}"
+        )
+    path = Path(urdf).expanduser().resolve()
+    require(path.is_file(), f"robot {name!r}: {urdf}: no such URDF file")
+    if isinstance(legs, (str, os.PathLike)):
+        legs = str(Path(legs).expanduser().resolve())
+        require(Path(legs).is_file(), f"robot {name!r}: {factory[1]}: no such leg file")
+    return lambda: (path, legs)
+
+
+def _controller(name: str, factory: Any, source: str) -> Callable:
+    return _callable("controller", name, factory, 2)
+
+
+_CHECKS = {
+    "integrator": _integrator,
+    "swing": _swing,
+    "gripper": _gripper,
+    "robot": _robot,
+    "controller": _controller,
+}
