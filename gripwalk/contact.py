@@ -127,6 +127,37 @@ GRIPPER_PRESETS: dict[str, tuple[dict[str, object], str]] = {
 }
 
 
+def check_gripper_entry(
+    name: str, values: object, source: str = ""
+) -> tuple[dict[str, object], str]:
+    """A gripper preset of one's own (``gripwalk.register("gripper", name, values)``):
+    ``values`` a dict of :class:`ContactModel` parameters that build one; kept with
+    ``source`` as :data:`GRIPPER_PRESETS` keeps its own.
+
+    Raises:
+        ConfigurationError: not a dict, an unknown parameter, or a value the model
+            refuses (its message).
+    """
+    from dataclasses import fields
+
+    if not isinstance(values, dict):
+        raise ConfigurationError(
+            f"gripper {name!r} must be a dict of the gripper's parameters, got "
+            f"{type(values).__name__}"
+        )
+    known = {f.name for f in fields(ContactModel) if f.init}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise ConfigurationError(
+            f"gripper {name!r}: unknown parameter {unknown[0]!r}; known: {', '.join(sorted(known))}"
+        )
+    try:
+        ContactModel(**values)
+    except ConfigurationError as exc:
+        raise ConfigurationError(f"gripper {name!r}: {exc}") from None
+    return dict(values), source
+
+
 def gripper_preset(name: str) -> dict[str, object]:
     """The ContactModel (and Scenario) parameters of a gripper of
     :data:`GRIPPER_PRESETS`.

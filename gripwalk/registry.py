@@ -64,32 +64,47 @@ class Kind:
     field: str
     #: what an entry is, for messages
     entry: str
+    #: a function's number of arguments (checked here), else None and ``check``: the
+    #: function of the owner module that checks an entry and returns what to keep
+    arguments: int | None = None
+    check: str = ""
 
 
 KINDS: dict[str, Kind] = {
     "integrator": Kind(
-        "gripwalk.dynamics", "STEPPERS", "integrator", "a function step(model, q, v, accel, dt)"
+        "gripwalk.dynamics",
+        "STEPPERS",
+        "integrator",
+        "a function step(model, q, v, accel, dt)",
+        arguments=5,
     ),
     "swing": Kind(
         "gripwalk.trajectory",
         "SWING_PATHS",
         "trajectory",
         "a function path(x0, xf, t0, tf, step_height) -> gripwalk.trajectory.Path",
+        check="check_swing_entry",
     ),
     "gripper": Kind(
-        "gripwalk.contact", "GRIPPER_PRESETS", "gripper", "a dict of the gripper's parameters"
+        "gripwalk.contact",
+        "GRIPPER_PRESETS",
+        "gripper",
+        "a dict of the gripper's parameters",
+        check="check_gripper_entry",
     ),
     "robot": Kind(
         "gripwalk.robot",
         "ROBOTS",
         "robot",
         "a URDF path, a (urdf, legs) pair or a function returning one",
+        check="check_robot_entry",
     ),
     "controller": Kind(
         "gripwalk.world",
         "CONTROLLERS",
         "controller",
         "a function make(scenario, robot) -> a controller with torques(...)",
+        arguments=2,
     ),
 }
 
@@ -148,7 +163,7 @@ def register(kind: str, name: str, factory: Any, *, source: str = "", replace: b
             f"{kind} {name!r} is already registered (from {_ORIGINS.get((kind, name), '?')}); "
             "pass replace=True to replace it"
         )
-    entry = _CHECKS[kind](name, factory, source or _caller())
+    entry = _entry(kind, name, factory, source or _caller())
     with _LOCK:
         table[name] = entry
         _ORIGINS[(kind, name)] = source or _caller()
@@ -294,7 +309,13 @@ def _caller() -> str:
 # --- what each kind takes -------------------------------------------------------------
 
 
-def _callable(kind: str, name: str, factory: Any, arguments: int) -> Callable:
+def check_callable(kind: str, name: str, factory: Any, arguments: int) -> Callable:
+    """``factory`` if it is a function of ``arguments`` positional arguments.
+
+    Raises:
+        ConfigurationError: not a function, or one of other arguments (naming ``kind``
+            and ``name`` and what the kind takes).
+    """
     if not callable(factory):
         raise ConfigurationError(
             f"{kind} {name!r} must be {KINDS[kind].entry}, got {type(factory).__name__}"
@@ -310,96 +331,11 @@ def _callable(kind: str, name: str, factory: Any, arguments: int) -> Callable:
     return factory
 
 
-def _integrator(name: str, factory: Any, source: str) -> Callable:
-    return _callable("integrator", name, factory, 5)
-
-
-def _swing(name: str, factory: Any, source: str) -> Callable:
-    """A swing is evaluated once, on a step of 5 cm with H = 3 cm: it must be a Path
-    from x0 to xf over (t0, tf)."""
-    import numpy as np
-
-    from gripwalk.trajectory import Path as SwingPath
-
-    _callable("swing", name, factory, 5)
-    x0, xf = np.array([0.1, 0.2, 0.0]), np.array([0.15, 0.2, 0.0])
-    try:
-        path = factory(x0, xf, 1.0, 1.5, 0.03)
-    except Exception as exc:
-        raise ConfigurationError(
-            f"swing {name!r} raised on a 5 cm step: {type(exc).__name__}: {exc}"
-        ) from None
-    if not isinstance(path, SwingPath) or path.dimension != 3:
-        raise ConfigurationError(
-            f"swing {name!r} must return a gripwalk.trajectory.Path of 3-vectors, got "
-            f"{type(path).__name__}"
-        )
-    gaps = [
-        f"{what} {value:g} s instead of {want:g} s"
-        for what, value, want in (("starts at", path.t0, 1.0), ("ends at", path.tf, 1.5))
-        if abs(value - want) > 1e-9
-    ]
-    for what, value, want in (("start", path.start, x0), ("end", path.end, xf)):
-        if not np.allclose(value, want, atol=1e-9):
-            gaps.append(f"its {what} is {np.round(value, 6).tolist()} instead of {want.tolist()}")
-    if gaps:
-        raise ConfigurationError(
-            f"swing {name!r} must go from x0 at t0 to xf at tf; on a 5 cm step it "
-            + "; ".join(gaps)
-        )
-    return factory
-
-
-def _gripper(name: str, factory: Any, source: str) -> tuple[dict[str, object], str]:
-    from dataclasses import fields
-
-    from gripwalk.contact import ContactModel
-
-    if not isinstance(factory, dict):
-        raise ConfigurationError(
-            f"gripper {name!r} must be {KINDS['gripper'].entry}, got {type(factory).__name__}"
-        )
-    known = {f.name for f in fields(ContactModel) if f.init}
-    unknown = sorted(set(factory) - known)
-    if unknown:
-        raise ConfigurationError(
-            f"gripper {name!r}: unknown parameter {unknown[0]!r}; known: {', '.join(sorted(known))}"
-        )
-    try:
-        ContactModel(**factory)
-    except ConfigurationError as exc:
-        raise ConfigurationError(f"gripper {name!r}: {exc}") from None
-    return dict(factory), source
-
-
-def _robot(name: str, factory: Any, source: str) -> Callable:
-    """A robot entry is kept as a function returning ``(urdf, legs)``."""
-    if callable(factory):
-        return factory
-    if isinstance(factory, (str, os.PathLike)):
-        urdf, legs = factory, None
-    elif isinstance(factory, tuple) and len(factory) == 2:
-        urdf, legs = factory
-    else:
-        raise ConfigurationError(
-            f"robot {name!r} must be {KINDS['robot'].entry}, got {type(factory).__name__}"
-        )
-    path = Path(urdf).expanduser().resolve()
-    require(path.is_file(), f"robot {name!r}: {urdf}: no such URDF file")
-    if isinstance(legs, (str, os.PathLike)):
-        legs = str(Path(legs).expanduser().resolve())
-        require(Path(legs).is_file(), f"robot {name!r}: {factory[1]}: no such leg file")
-    return lambda: (path, legs)
-
-
-def _controller(name: str, factory: Any, source: str) -> Callable:
-    return _callable("controller", name, factory, 2)
-
-
-_CHECKS = {
-    "integrator": _integrator,
-    "swing": _swing,
-    "gripper": _gripper,
-    "robot": _robot,
-    "controller": _controller,
-}
+def _entry(kind: str, name: str, factory: Any, source: str) -> Any:
+    """The entry to keep: the kind's check in its owner module (``check_entry(name,
+    factory, source)``: the owner knows what its parts must be), or a function's arity."""
+    spec = KINDS[kind]
+    if spec.arguments is not None:
+        return check_callable(kind, name, factory, spec.arguments)
+    owner = importlib.import_module(spec.home)
+    return getattr(owner, spec.check)(name, factory, source)

@@ -567,6 +567,46 @@ def _quintic_swing(x0: Array, xf: Array, t0: float, tf: float, height: float) ->
 SWING_PATHS = {"spline": _spline_swing, "linear": _linear_swing, "quintic": _quintic_swing}
 
 
+def check_swing_entry(name: str, path: object, source: str = "") -> object:
+    """A swing of one's own (``gripwalk.register("swing", name, path)``), evaluated once
+    on a 5 cm step with H = 3 cm: it must be a function of ``(x0, xf, t0, tf,
+    step_height)`` returning a :class:`Path` of 3-vectors from ``x0`` at ``t0`` to
+    ``xf`` at ``tf``.
+
+    Raises:
+        ConfigurationError: the function fails that, or raises (its error named).
+    """
+    from gripwalk.registry import check_callable
+
+    check_callable("swing", name, path, 5)
+    x0, xf = np.array([0.1, 0.2, 0.0]), np.array([0.15, 0.2, 0.0])
+    try:
+        made = path(x0, xf, 1.0, 1.5, 0.03)
+    except Exception as exc:  # a user's code: its error in one line
+        raise ConfigurationError(
+            f"swing {name!r} raised on a 5 cm step: {type(exc).__name__}: {exc}"
+        ) from None
+    if not isinstance(made, Path) or made.dimension != 3:
+        raise ConfigurationError(
+            f"swing {name!r} must return a gripwalk.trajectory.Path of 3-vectors, got "
+            f"{type(made).__name__}"
+        )
+    gaps = [
+        f"{what} {value:g} s instead of {want:g} s"
+        for what, value, want in (("starts at", made.t0, 1.0), ("ends at", made.tf, 1.5))
+        if abs(value - want) > 1e-9
+    ]
+    for what, value, want in (("start", made.start, x0), ("end", made.end, xf)):
+        if not np.allclose(value, want, atol=1e-9):
+            gaps.append(f"its {what} is {np.round(value, 6).tolist()} instead of {want.tolist()}")
+    if gaps:
+        raise ConfigurationError(
+            f"swing {name!r} must go from x0 at t0 to xf at tf; on a 5 cm step it "
+            + "; ".join(gaps)
+        )
+    return path
+
+
 #: How far under the line between its footholds a swing shape's path may go, in step
 #: heights H (:meth:`SwingShape.lowest`; 0.02 H is 0.6 mm at the presets' 3 cm): further
 #: is planned into the rock, and :func:`~gripwalk.studies.gait_optimisation.optimize_gait`
