@@ -386,7 +386,7 @@ class Scenario:
         self._set("dt", number("dt", self.dt, "s", minimum=0, strict=True))
         require(
             self.dt <= MAX_TIME_STEP,
-            f"dt must be in (0, {MAX_TIME_STEP:g}] s (above that the explicit integration "
+            f"dt must be in (0, {MAX_TIME_STEP:g}] [s] (above that the explicit integration "
             f"of the stiff joint and contact modes is unstable), got {self.dt!r}",
         )
         registry.check("integrator", self.integrator)
@@ -508,9 +508,11 @@ class Scenario:
             ConfigurationError: unknown key or wrong type (the message names the
                 key and ``source``) or a value that is not allowed.
         """
+        from gripwalk.scenario_sections import flatten
+
         known = {f.name: f for f in fields(cls)}
         kwargs: dict[str, Any] = {}
-        values = dict(values)
+        values = flatten(dict(values), source)
         gripper = values.pop("gripper", None)
         if gripper is not None:  # a gripper preset: its values, the file's own on top
             try:
@@ -533,7 +535,8 @@ class Scenario:
 
     @classmethod
     def from_toml(cls, path: str | Path) -> Scenario:
-        """Read a scenario from a TOML file (keys are the field names)."""
+        """Read a scenario from a TOML file: keys are the field names, flat or in their
+        sections' tables (:mod:`gripwalk.scenario_sections`), mixed as one likes."""
         file = Path(path)
         text = read_text(file, f"scenario file {file}", ConfigurationError)
         try:
@@ -543,19 +546,39 @@ class Scenario:
         except (ValueError, RecursionError) as exc:  # a huge integer, arrays nested too deep
             reason = f"{type(exc).__name__}: {str(exc)[:80]}"
             raise ConfigurationError(f"scenario file {file}: not valid TOML ({reason})") from None
+        from gripwalk.scenario_sections import flatten
+
+        values = flatten(values, source=f"scenario file {file}")
         terrain = values.get("terrain")
         if isinstance(terrain, str) and terrain.strip() and not Path(terrain).is_absolute():
             values["terrain"] = str(file.parent / terrain)  # beside the scenario file
         return cls.from_dict(values, source=f"scenario file {file}")
 
     def to_toml(self) -> str:
-        """The scenario as TOML text (None fields are left out)."""
+        """The scenario as TOML text, by section
+        (:data:`~gripwalk.scenario_sections.SECTIONS`; None fields are left out)."""
+        from gripwalk.scenario_sections import SECTIONS
+
+        values = self.to_dict()
         lines = []
-        for key, value in self.to_dict().items():
-            if value is None:
-                continue
-            lines.append(f"{key} = {toml_value(value)}")
-        return "\n".join(lines) + "\n"
+        for section, names in SECTIONS.items():
+            given = [(n, values[n]) for n in names if values[n] is not None]
+            if given:
+                lines += [f"[{section}]", *(f"{n} = {toml_value(v)}" for n, v in given), ""]
+        return "\n".join(lines)
+
+    def section(self, name: str) -> dict[str, Any]:
+        """The fields of one section (:data:`~gripwalk.scenario_sections.SECTIONS`:
+        "gait", "robot", "control", "gripper", "ground", "bodies", "site",
+        "integration", "output") and their values.
+
+        Raises:
+            ConfigurationError: an unknown section (the message lists them).
+        """
+        from gripwalk.scenario_sections import SECTIONS
+
+        check_choice("section", name, tuple(SECTIONS))
+        return {field: getattr(self, field) for field in SECTIONS[name]}
 
     # --- the paper's presets ------------------------------------------------------
     @classmethod

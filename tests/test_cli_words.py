@@ -188,7 +188,8 @@ def test_a_new_scenario_field_gets_its_flag_from_the_docstring():
     its flag and help come from the field and the Scenario docstring."""
     from dataclasses import dataclass
 
-    from gripwalk.commands.options import attribute_docs, scenario_flags, scenario_switches
+    from gripwalk.commands.options import scenario_flags, scenario_switches
+    from gripwalk.scenario_sections import attribute_docs
 
     @dataclass(frozen=True)
     class Extended(Scenario):

@@ -91,6 +91,7 @@ def scenario_flags(scenario_class: type | None = None) -> dict[str, tuple[type, 
     field of the scenario has its flag without an edit here): ``{field: (type,
     metavar, help)}``."""
     from gripwalk.scenario import Scenario
+    from gripwalk.scenario_sections import attribute_docs
 
     scenario_class = scenario_class or Scenario
     flags = dict(_FLAGS)
@@ -111,6 +112,7 @@ def scenario_switches(scenario_class: type | None = None) -> dict[str, str]:
     """Every true-or-false scenario field, as ``--field-name`` / ``--no-field-name``:
     ``{field: help}``."""
     from gripwalk.scenario import Scenario
+    from gripwalk.scenario_sections import attribute_docs
 
     scenario_class = scenario_class or Scenario
     docs = attribute_docs(scenario_class)
@@ -119,32 +121,6 @@ def scenario_switches(scenario_class: type | None = None) -> dict[str, str]:
         if str(field.type) == "bool" and field.name not in (*switches, *_SPECIAL):
             switches[field.name] = docs.get(field.name, "")
     return switches
-
-
-def attribute_docs(cls: type) -> dict[str, str]:
-    """The ``Attributes:`` section of a Google-style class docstring, by attribute
-    (``"kp, kd: PD gains"`` gives both the text)."""
-    doc = cls.__doc__ or ""
-    if "Attributes:" not in doc:
-        return {}
-    out: dict[str, str] = {}
-    names: list[str] = []
-    indent = None  # of the attribute lines; deeper lines continue the one above
-    for line in doc.split("Attributes:", 1)[1].splitlines()[1:]:
-        stripped = line.strip()
-        if not stripped:
-            break
-        depth = len(line) - len(line.lstrip())
-        indent = depth if indent is None else indent
-        head, colon, text = stripped.partition(": ")
-        if depth <= indent and colon and all(n.strip().isidentifier() for n in head.split(",")):
-            names = [n.strip() for n in head.split(",")]
-            for name in names:
-                out[name] = text
-        else:
-            for name in names:
-                out[name] += " " + stripped
-    return out
 
 
 def add_ground_contact_flag(parser: argparse.ArgumentParser, why: str = "") -> None:

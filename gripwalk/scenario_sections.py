@@ -1,0 +1,323 @@
+"""The scenario in sections: each field's section, unit and allowed values.
+
+A :class:`~gripwalk.scenario.Scenario` keeps its fields flat (``sc.period``,
+``sc.replace(period=...)``, flat TOML files), and groups them here in the sections of a
+scenario file, as MuJoCo's model file has ``option``, ``default`` and ``actuator``::
+
+    [gait]
+    period = 1.0
+    trajectory = "quintic"
+
+    [gripper]
+    holding_force = 9.0
+
+    [site]
+    terrain = "itokawa.ply"
+    gravity = "itokawa"
+
+A section's table names its own fields only (and ``[gripper]``'s ``preset``, a flat
+file's ``gripper = "spine"``: the preset's values, the file's keys on top); a flat key
+and a section may be mixed in one file. :meth:`Scenario.section
+<gripwalk.scenario.Scenario.section>` gives a section's values,
+:meth:`Scenario.to_toml <gripwalk.scenario.Scenario.to_toml>` writes them by section,
+and :func:`sections_table` is the reference table of the docs
+(``docs/guide/scenario-file.md``), every field with its unit and what it allows.
+The scenario's own checks (and its parts', which own most of them) are what refuse a
+value; a test holds this table to them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class FieldInfo:
+    """One field's unit and allowed values.
+
+    Attributes:
+        unit: its SI unit ("" for a number without one, or a word).
+        low, high: the bounds of a number (None: none on that side).
+        open_low, open_high: whether the bound itself is excluded.
+        optional: whether None is allowed (and what it means is the field's doc).
+        allowed: the allowed values in words, where they are not a range.
+    """
+
+    unit: str = ""
+    low: float | None = None
+    high: float | None = None
+    open_low: bool = False
+    open_high: bool = False
+    optional: bool = False
+    allowed: str = ""
+
+    def text(self) -> str:
+        """The allowed values in words: "> 0", "[0.75, 1)", "one of ...", "or None"."""
+        if self.allowed:
+            words = self.allowed
+        elif self.low is not None and self.high is not None:
+            words = (
+                f"{'(' if self.open_low else '['}{self.low:g}, {self.high:g}"
+                f"{')' if self.open_high else ']'}"
+            )
+        elif self.low is not None:
+            words = f"{'>' if self.open_low else '>='} {self.low:g}"
+        elif self.high is not None:
+            words = f"{'<' if self.open_high else '<='} {self.high:g}"
+        else:
+            words = "any"
+        return f"{words}, or None" if self.optional else words
+
+
+_POSITIVE = {"low": 0.0, "open_low": True}
+_NON_NEGATIVE = {"low": 0.0}
+
+#: Each section's fields, in the order of the scenario file.
+SECTIONS: dict[str, tuple[str, ...]] = {
+    "gait": (
+        "period",
+        "duty_ratio",
+        "stride",
+        "step_height",
+        "cycles",
+        "sequence",
+        "trajectory",
+        "swing_shape",
+        "gait_planner",
+        "base_height",
+        "gripper_distance",
+        "goal_distance",
+        "goal_tolerance",
+    ),
+    "robot": ("robot", "urdf", "legs", "joint_damping", "armature"),
+    "control": ("controller", "kp", "kd", "torque_limit"),
+    "gripper": (
+        "stiffness",
+        "damping",
+        "holding_force",
+        "detachment",
+        "pull_off",
+        "shear",
+        "compression",
+        "anchor",
+        "regrasp",
+        "grasp_tolerance",
+        "graspability",
+    ),
+    "ground": (
+        "ground_contact",
+        "ground_stiffness",
+        "ground_damping",
+        "ground_under_grip",
+        "ground_friction",
+    ),
+    "bodies": ("body_contact", "body_stiffness", "body_damping", "body_friction"),
+    "site": (
+        "terrain",
+        "terrain_cell",
+        "seed",
+        "terrain_roughness",
+        "terrain_hurst",
+        "terrain_size",
+        "terrain_resolution",
+        "terrain_tilt",
+        "gravity",
+    ),
+    "integration": ("dt", "integrator", "settle_time", "stop_on_floating"),
+    "output": ("name", "log_interval"),
+}
+
+#: What each section is, for the docs.
+SECTION_TITLES = {
+    "gait": "the walk: its timing, its swings and its stance",
+    "robot": "the robot model and its joints' passive dynamics",
+    "control": "the joints' controller",
+    "gripper": "the grasp spring, its holding envelope and when a gripper grasps",
+    "ground": "the rock's push on a gripper that holds nothing",
+    "bodies": "the base's and the links' contact with the rock",
+    "site": "the terrain and its gravity",
+    "integration": "the time step and its integrator",
+    "output": "the run's name and its log",
+}
+
+_NAMES = "a name of gripwalk.registry.names({!r})"
+
+#: Each field's unit and allowed values.
+FIELDS: dict[str, FieldInfo] = {
+    "period": FieldInfo("s", **_POSITIVE),
+    "duty_ratio": FieldInfo("", low=0.75, high=1.0, open_high=True),
+    "stride": FieldInfo("m", **_NON_NEGATIVE),
+    "step_height": FieldInfo("m", **_NON_NEGATIVE),
+    "cycles": FieldInfo("", low=1, allowed="an integer >= 1"),
+    "sequence": FieldInfo("", allowed="a permutation of 1, 2, 3, 4"),
+    "trajectory": FieldInfo("", allowed=_NAMES.format("swing")),
+    "swing_shape": FieldInfo(
+        "", optional=True, allowed="the 13 numbers of a SwingShape, within its BOUNDS"
+    ),
+    "gait_planner": FieldInfo("", allowed='"crawl" or "free"'),
+    "base_height": FieldInfo("m", optional=True, **_POSITIVE),
+    "gripper_distance": FieldInfo("m", optional=True, **_POSITIVE),
+    "goal_distance": FieldInfo("m", optional=True, **_NON_NEGATIVE),
+    "goal_tolerance": FieldInfo("m", **_POSITIVE),
+    "robot": FieldInfo("", optional=True, allowed=_NAMES.format("robot")),
+    "urdf": FieldInfo("", optional=True, allowed="a URDF file"),
+    "legs": FieldInfo("", optional=True, allowed="a leg mapping TOML file"),
+    "joint_damping": FieldInfo("N m s/rad", optional=True, **_NON_NEGATIVE),
+    "armature": FieldInfo("kg m^2", optional=True, **_NON_NEGATIVE),
+    "controller": FieldInfo("", allowed=_NAMES.format("controller")),
+    "kp": FieldInfo("N m/rad", optional=True, **_NON_NEGATIVE),
+    "kd": FieldInfo("N m s/rad", optional=True, **_NON_NEGATIVE),
+    "torque_limit": FieldInfo("N m", optional=True, **_POSITIVE),
+    "stiffness": FieldInfo("N/m", **_NON_NEGATIVE),
+    "damping": FieldInfo("N s/m", **_NON_NEGATIVE),
+    "holding_force": FieldInfo("N", **_POSITIVE),
+    "detachment": FieldInfo("", allowed='"norm", "pulling" or "envelope"'),
+    "pull_off": FieldInfo("N", optional=True, **_POSITIVE),
+    "shear": FieldInfo("N", optional=True, **_POSITIVE),
+    "compression": FieldInfo("N", optional=True, **_POSITIVE),
+    "anchor": FieldInfo("", allowed='"gripper" or "foothold"'),
+    "regrasp": FieldInfo("", allowed="true or false"),
+    "grasp_tolerance": FieldInfo("m", **_POSITIVE),
+    "graspability": FieldInfo("", allowed="true or false"),
+    "ground_contact": FieldInfo("", allowed="true or false"),
+    "ground_stiffness": FieldInfo("N/m", optional=True, **_NON_NEGATIVE),
+    "ground_damping": FieldInfo("N s/m", optional=True, **_NON_NEGATIVE),
+    "ground_under_grip": FieldInfo("", allowed="true or false"),
+    "ground_friction": FieldInfo("", **_NON_NEGATIVE),
+    "body_contact": FieldInfo("", allowed="true or false"),
+    "body_stiffness": FieldInfo("N/m", **_POSITIVE),
+    "body_damping": FieldInfo("N s/m", **_NON_NEGATIVE),
+    "body_friction": FieldInfo("", **_NON_NEGATIVE),
+    "terrain": FieldInfo("", optional=True, allowed="a terrain file (height map, cloud, mesh)"),
+    "terrain_cell": FieldInfo("m", optional=True, **_POSITIVE),
+    "seed": FieldInfo("", low=0, allowed="an integer >= 0"),
+    "terrain_roughness": FieldInfo("m", **_NON_NEGATIVE),
+    "terrain_hurst": FieldInfo("", low=0.0, high=1.0, open_low=True, open_high=True),
+    "terrain_size": FieldInfo("m", allowed="two numbers > 0 (x, y)"),
+    "terrain_resolution": FieldInfo("", low=8, allowed="an integer >= 8"),
+    "terrain_tilt": FieldInfo("deg", allowed="two numbers (roll, pitch) in [-180, 180]"),
+    "gravity": FieldInfo("m/s^2", allowed="three finite numbers, or a preset's name"),
+    "dt": FieldInfo("s", low=0.0, high=2e-3, open_low=True),
+    "integrator": FieldInfo("", allowed=_NAMES.format("integrator")),
+    "settle_time": FieldInfo("s", **_NON_NEGATIVE),
+    "stop_on_floating": FieldInfo("", allowed="true or false"),
+    "name": FieldInfo("", allowed="a string"),
+    "log_interval": FieldInfo("s", allowed=">= 0 (0: every step)", **_NON_NEGATIVE),
+}
+
+#: Each field's section.
+SECTION_OF = {name: section for section, names in SECTIONS.items() for name in names}
+
+
+def flatten(values: dict, source: str = "scenario") -> dict:
+    """A scenario file's values with its section tables (``[gait]``, ...) flattened:
+    each table's keys must be fields of that section.
+
+    Raises:
+        ConfigurationError: a key of a table that is not a field of its section (the
+            message names its section, when it has one).
+    """
+    from gripwalk.errors import ConfigurationError
+
+    flat: dict = {}
+    for key, value in values.items():
+        if key not in SECTIONS or not isinstance(value, dict):
+            flat[key] = value
+            continue
+        for name, inner in value.items():
+            field = name.replace("-", "_") if isinstance(name, str) else name
+            if (key, field) == ("gripper", "preset"):  # (the flat file's gripper = "...")
+                field = "gripper"
+            elif field not in SECTIONS[key]:
+                home = SECTION_OF.get(field)
+                where = f"; it is in [{home}]" if home else ""
+                raise ConfigurationError(
+                    f"{source}: [{key}] has no field {name!r}{where}; [{key}] holds "
+                    + ", ".join(SECTIONS[key])
+                )
+            if field in flat:
+                raise ConfigurationError(f"{source}: {field!r} is given twice")
+            flat[field] = inner
+    return flat
+
+
+def sections_table(scenario_class: type) -> str:
+    """The docs' reference of the scenario file: one table a section, each field of
+    ``scenario_class`` (:class:`~gripwalk.scenario.Scenario`) with its default, unit and
+    allowed values (Markdown)."""
+    from dataclasses import fields
+
+    defaults = {f.name: f.default for f in fields(scenario_class)}
+    docs = attribute_docs(scenario_class)
+    out = []
+    for section, names in SECTIONS.items():
+        out += [f"### [{section}]: {SECTION_TITLES[section]}", ""]
+        out += [
+            "| field | default | unit | allowed | what it is |",
+            "| --- | --- | --- | --- | --- |",
+        ]
+        for name in names:
+            info = FIELDS[name]
+            what = _markdown(" ".join(docs.get(name, "").split())).replace("|", "\\|")
+            default = defaults[name]
+            shown = "None" if default is None else f"`{default!r}`".replace("|", "\\|")
+            out.append(f"| `{name}` | {shown} | {info.unit or '-'} | {info.text()} | {what} |")
+        out.append("")
+    return "\n".join(out)
+
+
+def attribute_docs(cls: type) -> dict[str, str]:
+    """The ``Attributes:`` section of a Google-style class docstring, by attribute
+    (``"kp, kd: PD gains"`` gives both the text)."""
+    doc = cls.__doc__ or ""
+    if "Attributes:" not in doc:
+        return {}
+    out: dict[str, str] = {}
+    names: list[str] = []
+    indent = None  # of the attribute lines; deeper lines continue the one above
+    for line in doc.split("Attributes:", 1)[1].splitlines()[1:]:
+        stripped = line.strip()
+        if not stripped:
+            break
+        depth = len(line) - len(line.lstrip())
+        indent = depth if indent is None else indent
+        head, colon, text = stripped.partition(": ")
+        if depth <= indent and colon and all(n.strip().isidentifier() for n in head.split(",")):
+            names = [n.strip() for n in head.split(",")]
+            for name in names:
+                out[name] = text
+        else:
+            for name in names:
+                out[name] += " " + stripped
+    return out
+
+
+def _markdown(text: str) -> str:
+    """A docstring's reST in Markdown: ``:data:`~a.b.C``` as ```C```, ````x```` as ```x```."""
+    import re
+
+    text = re.sub(r":\w+:`~?([^`]*)`", lambda m: f"`{m.group(1).split('.')[-1]}`", text)
+    return text.replace("``", "`")
+
+
+#: The markers between which ``docs/guide/scenario-file.md`` holds :func:`sections_table`.
+TABLE_MARKERS = ("<!-- the sections' table: begin -->", "<!-- the sections' table: end -->")
+
+
+def with_table(page: str, scenario_class: type) -> str:
+    """``page`` (Markdown) with :func:`sections_table` between :data:`TABLE_MARKERS`."""
+    begin, end = TABLE_MARKERS
+    head, _, rest = page.partition(begin)
+    _, _, tail = rest.partition(end)
+    return f"{head}{begin}\n\n{sections_table(scenario_class)}\n{end}{tail}"
+
+
+if __name__ == "__main__":  # python -m gripwalk.scenario_sections docs/guide/scenario-file.md
+    import sys
+    from pathlib import Path
+
+    from gripwalk.scenario import Scenario
+
+    for name in sys.argv[1:]:
+        page = Path(name)
+        page.write_text(with_table(page.read_text(), Scenario))
