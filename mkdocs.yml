@@ -55,6 +55,7 @@ nav:
   - The paper and how gripwalk reproduces it: paper.md
   - User guide:
       - One walk: guide/one-walk.md
+      - The scenario file: guide/scenario-file.md
       - Reproduce the paper: guide/reproduce.md
       - View a run: guide/view.md
       - Sweeps: guide/sweep.md
