@@ -371,7 +371,7 @@ def _apply_changes(r: Run, t: float, changes) -> None:
             if why is not None:
                 state[leg] = _DETACHED
                 detail = f"gripper {miss:.4f} m from its foothold {why}: nothing to grasp"
-                r.events.append(Event(t, "miss", leg + 1, None, detail))
+                r.events.append(Event(t, "miss", leg + 1, None, detail, distance=miss))
                 continue
             state[leg] = _ATTACHED
             r.anchor[leg] = r.gripper.anchor_point(positions[leg], foothold)

@@ -40,7 +40,8 @@ FORMAT = "gripwalk-result"
 #: mapping, terrain) are stored absolute, so a result replays from any folder
 #: (:func:`~gripwalk.world.result_scenario` finds them, or names the one that is
 #: gone); a relative path in a file saved before that is read as it was, against the
-#: working directory. 3: the scenario's ``controller`` (a file before it ran "pd").
+#: working directory. 3: the scenario's ``controller`` (a file before it ran "pd"), and a
+#: "miss" event's ``distance`` (before: in its text).
 FORMAT_VERSION = 3
 #: Scenario fields added since a file of this format may have been written, with the
 #: value that says what a run did before them (a file without ``swing_shape`` walked
@@ -117,6 +118,9 @@ class Event:
         gripper: gripper number (1..4) or None.
         force: force norm at the event [N] or None.
         detail: free text.
+        distance: a "miss" event's distance of the gripper from its foothold [m] (None
+            for other events, and in files before it was kept: :func:`miss_distance_of`
+            reads it from their text).
     """
 
     time: float
@@ -124,6 +128,7 @@ class Event:
     gripper: int | None = None
     force: float | None = None
     detail: str = ""
+    distance: float | None = None
 
 
 @dataclass
@@ -494,12 +499,17 @@ class SimulationResult:
 
 
 def miss_distance_of(event: Event) -> float | None:
-    """How far from its foothold a "miss" event's gripper was [m] (None if not said)."""
+    """How far from its foothold a "miss" event's gripper was [m]: its ``distance``;
+    for an event of a file saved before events kept it, read from its detail (None if
+    not said)."""
+    if event.distance is not None:
+        return float(event.distance)
     match = _MISS_DISTANCE.match(event.detail)
     return float(match.group(1)) if match else None
 
 
-#: The start of a "miss" event's detail, as the simulation loop writes it.
+#: The start of a "miss" event's detail, as the simulation loop wrote it (the files
+#: before events kept their ``distance``).
 _MISS_DISTANCE = re.compile(r"gripper ([-+0-9.eE]+) m from its foothold")
 
 

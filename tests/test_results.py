@@ -139,6 +139,17 @@ def test_summary_of_a_floating_walk_does_not_say_held():
     assert s["missed"] == [True] * 4 and s["never_grasped_again"] == [True] * 4
     assert s["floating"] and not s["goal_reached"]
     assert all(0.01 < d < 0.1 for d in s["miss_distance"])  # beyond the 1 cm grasp tolerance
+    # each miss's distance as the loop measured it (not read back from the text), and
+    # the same distance the logged gripper position and its planned foothold give
+    misses = [e for e in result.events if e.kind == "miss"]
+    for event in misses:
+        assert event.distance is not None
+        assert f"gripper {event.distance:.4f} m from its foothold" in event.detail
+        k = int(np.searchsorted(result.time, event.time))  # (touch-downs fall on the log)
+        assert result.time[k] == pytest.approx(event.time, abs=1e-12)
+        plan = result.gripper_position_desired[k, event.gripper - 1]
+        gap = np.linalg.norm(result.gripper_position[k, event.gripper - 1] - plan)
+        assert gap == pytest.approx(event.distance, abs=1e-9)
     text = result.format_summary()
     assert " held" not in text and text.count("never grasped again") == 4
 
