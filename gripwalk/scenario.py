@@ -45,6 +45,12 @@ from gripwalk.errors import (
     require,
 )
 from gripwalk.gait import CrawlGait
+from gripwalk.scenario_file import (  # (numbers_from_text, toml_value: read from here too)
+    SECTIONS,
+    coerce_value,
+    flatten,
+    toml_value,
+)
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -508,8 +514,6 @@ class Scenario:
             ConfigurationError: unknown key or wrong type (the message names the
                 key and ``source``) or a value that is not allowed.
         """
-        from gripwalk.scenario_sections import flatten
-
         known = {f.name: f for f in fields(cls)}
         kwargs: dict[str, Any] = {}
         values = flatten(dict(values), source)
@@ -527,7 +531,7 @@ class Scenario:
                 raise ConfigurationError(
                     f"{source}: unknown key {key!r}; known keys: " + ", ".join(known)
                 )
-            kwargs[key] = _coerce(key, value, cls.__dataclass_fields__[key].type, source)
+            kwargs[key] = coerce_value(key, value, cls.__dataclass_fields__[key].type, source)
         try:
             return cls(**kwargs)
         except ConfigurationError as exc:
@@ -536,7 +540,7 @@ class Scenario:
     @classmethod
     def from_toml(cls, path: str | Path) -> Scenario:
         """Read a scenario from a TOML file: keys are the field names, flat or in their
-        sections' tables (:mod:`gripwalk.scenario_sections`), mixed as one likes."""
+        sections' tables (:mod:`gripwalk.scenario_file`), mixed as one likes."""
         file = Path(path)
         text = read_text(file, f"scenario file {file}", ConfigurationError)
         try:
@@ -546,8 +550,6 @@ class Scenario:
         except (ValueError, RecursionError) as exc:  # a huge integer, arrays nested too deep
             reason = f"{type(exc).__name__}: {str(exc)[:80]}"
             raise ConfigurationError(f"scenario file {file}: not valid TOML ({reason})") from None
-        from gripwalk.scenario_sections import flatten
-
         values = flatten(values, source=f"scenario file {file}")
         terrain = values.get("terrain")
         if isinstance(terrain, str) and terrain.strip() and not Path(terrain).is_absolute():
@@ -556,9 +558,7 @@ class Scenario:
 
     def to_toml(self) -> str:
         """The scenario as TOML text, by section
-        (:data:`~gripwalk.scenario_sections.SECTIONS`; None fields are left out)."""
-        from gripwalk.scenario_sections import SECTIONS
-
+        (:data:`~gripwalk.scenario_file.SECTIONS`; None fields are left out)."""
         values = self.to_dict()
         lines = []
         for section, names in SECTIONS.items():
@@ -568,15 +568,13 @@ class Scenario:
         return "\n".join(lines)
 
     def section(self, name: str) -> dict[str, Any]:
-        """The fields of one section (:data:`~gripwalk.scenario_sections.SECTIONS`:
+        """The fields of one section (:data:`~gripwalk.scenario_file.SECTIONS`:
         "gait", "robot", "control", "gripper", "ground", "bodies", "site",
         "integration", "output") and their values.
 
         Raises:
             ConfigurationError: an unknown section (the message lists them).
         """
-        from gripwalk.scenario_sections import SECTIONS
-
         check_choice("section", name, tuple(SECTIONS))
         return {field: getattr(self, field) for field in SECTIONS[name]}
 
@@ -678,108 +676,3 @@ def _tilt(value: Any) -> tuple[float, float]:
             f"terrain_tilt must be two numbers (roll, pitch) in [-180, 180] [deg], got {value!r}"
         )
     return pair
-
-
-def _coerce(key: str, value: Any, annotation: str, source: str) -> Any:
-    """Check a value read from a file against the field's annotation."""
-
-    def wrong(expected: str) -> ConfigurationError:
-        return ConfigurationError(
-            f"{source}: key {key!r} must be {expected}, got {type(value).__name__} {value!r}"
-        )
-
-    text = str(annotation)
-    if value is None and "None" in text:  # an optional field left unset (to_dict writes None)
-        return None
-    if text.startswith("tuple"):
-        if isinstance(value, str):  # as on the command line: "moon", "1,3,4,2"
-            parsed = numbers_from_text(value)
-            if parsed is None and key == "gravity":
-                return value  # a preset name: the scenario checks it and lists them
-            if parsed is None:
-                raise wrong("an array, or numbers separated by commas")
-            value = parsed
-        if not isinstance(value, (list, tuple)):
-            raise wrong("an array")
-        if "int" in text and not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
-            raise wrong("an array of integers")
-        if "float" in text and not all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
-        ):
-            raise wrong("an array of numbers")
-        return tuple(value)
-    if text.startswith("bool"):
-        if not isinstance(value, bool):
-            raise wrong("true or false")
-        return value
-    if text.startswith("int"):
-        if not isinstance(value, int) or isinstance(value, bool):
-            raise wrong("an integer")
-        return value
-    if text.startswith("float"):
-        if not isinstance(value, (int, float)) or isinstance(value, bool):
-            raise wrong("a number")
-        try:
-            return float(value)
-        except OverflowError:  # an integer too large for a float
-            raise wrong("a number in the range of a float") from None
-    if text.startswith("str"):
-        if not isinstance(value, str):
-            raise wrong("a string")
-        return value
-    return value
-
-
-def numbers_from_text(text: str) -> list[int | float] | None:
-    """Numbers separated by commas, as the command line writes them ("1,3,4,2",
-    "0,0,-1.62", or the TOML array "[0, 0, -1.62]"); None when that is not what it is.
-    Integers stay integers."""
-    body = text.strip()
-    if body.startswith("[") and body.endswith("]"):
-        body = body[1:-1]
-    out: list[int | float] = []
-    for part in body.split(","):
-        part = part.strip()
-        try:
-            out.append(int(part))
-        except ValueError:
-            try:
-                out.append(float(part))
-            except ValueError:
-                return None
-    return out
-
-
-def toml_value(value: Any) -> str:
-    """A value as TOML text: a bool, a string (escaped), a list, a number."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return '"' + "".join(_toml_char(c) for c in value) + '"'
-    if isinstance(value, list):
-        return "[" + ", ".join(toml_value(v) for v in value) + "]"
-    if isinstance(value, float):  # numpy floats too, whose repr is not TOML
-        return repr(float(value))
-    if isinstance(value, int):
-        return repr(int(value))
-    return repr(value)
-
-
-_TOML_ESCAPES = {
-    '"': '\\"',
-    "\\": "\\\\",
-    "\b": "\\b",
-    "\t": "\\t",
-    "\n": "\\n",
-    "\f": "\\f",
-    "\r": "\\r",
-}
-
-
-def _toml_char(char: str) -> str:
-    """One character of a TOML basic string, escaped where TOML requires it."""
-    if char in _TOML_ESCAPES:
-        return _TOML_ESCAPES[char]
-    if ord(char) < 0x20 or ord(char) == 0x7F:
-        return f"\\u{ord(char):04X}"
-    return char

@@ -189,7 +189,7 @@ def test_a_new_scenario_field_gets_its_flag_from_the_docstring():
     from dataclasses import dataclass
 
     from gripwalk.commands.options import scenario_flags, scenario_switches
-    from gripwalk.scenario_sections import attribute_docs
+    from gripwalk.scenario_file import attribute_docs
 
     @dataclass(frozen=True)
     class Extended(Scenario):

@@ -219,3 +219,35 @@ def test_a_lazy_module_loads_once_for_threads_that_touch_it_together():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["8", "{'1/2'}", "True"]
+
+
+#: The longest a module may be [lines].
+MODULE_LINES = 600
+#: The modules still longer, each at most as long as it is today: the split into the
+#: layers' folders shortens them (issue 35), and this list only shrinks.
+LONGER_TODAY = {
+    "native/__init__.py": 1360,
+    "studies/sweeps.py": 1025,
+    "viz/meshcat_viewer.py": 876,
+    "driver.py": 847,
+    "trajectory.py": 825,
+    "kinematics.py": 819,
+    "scenario.py": 678,
+    "studies/comparisons.py": 698,
+    "contact.py": 687,
+    "world.py": 683,
+    "terrain.py": 626,
+    "terrain_files.py": 626,
+    "studies/gait_optimisation.py": 605,
+    "robot.py": 601,
+}
+
+
+def test_no_module_grows_past_600_lines():
+    lengths = {
+        str(p.relative_to(PACKAGE)): len(p.read_text().splitlines()) for p in PACKAGE.rglob("*.py")
+    }
+    over = {name: n for name, n in lengths.items() if n > LONGER_TODAY.get(name, MODULE_LINES)}
+    assert not over, f"modules over {MODULE_LINES} lines (or longer than today): {over}"
+    shorter = {n: lengths[n] for n in LONGER_TODAY if lengths.get(n, 0) <= MODULE_LINES}
+    assert not shorter, f"now short enough: take them off LONGER_TODAY: {shorter}"

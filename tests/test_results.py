@@ -350,7 +350,7 @@ def test_round_trip_is_bit_for_bit_with_nan_inf_negative_zero_and_denormals(tmp_
 def test_the_codec_gives_back_any_bits_at_any_length(samples):
     """Random bit patterns (every kind of float64) and smooth columns, fewer samples
     than the predictor's window, as many, and more."""
-    from gripwalk.results import _MAX_ORDER, _decode, _encode
+    from gripwalk.result_codec import MAX_ORDER, decode, encode
 
     rng = np.random.default_rng(samples)
     t = np.linspace(0.0, 1.0, samples)
@@ -364,9 +364,9 @@ def test_the_codec_gives_back_any_bits_at_any_length(samples):
             t,
         ]
     )
-    stored, orders = _encode(columns)
+    stored, orders = encode(columns)
     assert stored.dtype == np.uint8 and stored.shape == (8, columns.size)
-    assert bits_equal(_decode(stored, orders, samples, _MAX_ORDER), columns)
+    assert bits_equal(decode(stored, orders, samples, MAX_ORDER), columns)
 
 
 @pytest.fixture(scope="module")

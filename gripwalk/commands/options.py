@@ -91,7 +91,7 @@ def scenario_flags(scenario_class: type | None = None) -> dict[str, tuple[type, 
     field of the scenario has its flag without an edit here): ``{field: (type,
     metavar, help)}``."""
     from gripwalk.scenario import Scenario
-    from gripwalk.scenario_sections import attribute_docs
+    from gripwalk.scenario_file import attribute_docs
 
     scenario_class = scenario_class or Scenario
     flags = dict(_FLAGS)
@@ -112,7 +112,7 @@ def scenario_switches(scenario_class: type | None = None) -> dict[str, str]:
     """Every true-or-false scenario field, as ``--field-name`` / ``--no-field-name``:
     ``{field: help}``."""
     from gripwalk.scenario import Scenario
-    from gripwalk.scenario_sections import attribute_docs
+    from gripwalk.scenario_file import attribute_docs
 
     scenario_class = scenario_class or Scenario
     docs = attribute_docs(scenario_class)

@@ -1,4 +1,4 @@
-"""The scenario in sections (gripwalk.scenario_sections): every field in one section,
+"""The scenario in sections (gripwalk.scenario_file): every field in one section,
 its unit and bounds as the checks enforce them, sectioned files, and the docs' table."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import pytest
 
 import gripwalk as gw
 from gripwalk.errors import ConfigurationError
-from gripwalk.scenario_sections import (
+from gripwalk.scenario_file import (
     FIELDS,
     SECTION_OF,
     SECTIONS,
@@ -114,7 +114,7 @@ def test_the_docs_show_every_field_of_every_section():
     page = PAGE.read_text()
     assert with_table(page, gw.Scenario) == page, (
         "docs/guide/scenario-file.md is behind the scenario's fields: run "
-        "`python -m gripwalk.scenario_sections docs/guide/scenario-file.md`"
+        "`python scripts/scenario_table.py`"
     )
     table = page.split(TABLE_MARKERS[0], 1)[1]
     for section in SECTIONS:
@@ -122,3 +122,19 @@ def test_the_docs_show_every_field_of_every_section():
     for name in NAMES:
         assert f"| `{name}` |" in table
     assert sections_table(gw.Scenario) in page
+
+
+def test_the_script_writes_the_table(tmp_path):
+    """scripts/scenario_table.py on a page whose table is gone: the page as it is."""
+    import subprocess
+    import sys
+
+    page = PAGE.read_text()
+    begin, end = TABLE_MARKERS
+    bare = tmp_path / "page.md"
+    bare.write_text(page.split(begin)[0] + begin + "\n" + end + page.split(end)[1])
+    script = PAGE.parent.parent.parent / "scripts" / "scenario_table.py"
+    done = subprocess.run([sys.executable, str(script), str(bare)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert bare.read_text() == page
+    assert f"wrote the table of {len(NAMES)} fields" in done.stdout

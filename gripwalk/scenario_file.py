@@ -1,4 +1,5 @@
-"""The scenario in sections: each field's section, unit and allowed values.
+"""The scenario file: its sections, each field's unit and allowed values, and how a
+file's values are read and written.
 
 A :class:`~gripwalk.scenario.Scenario` keeps its fields flat (``sc.period``,
 ``sc.replace(period=...)``, flat TOML files), and groups them here in the sections of a
@@ -29,6 +30,9 @@ value; a test holds this table to them.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
+
+from gripwalk.errors import ConfigurationError
 
 
 @dataclass(frozen=True)
@@ -217,8 +221,6 @@ def flatten(values: dict, source: str = "scenario") -> dict:
         ConfigurationError: a key of a table that is not a field of its section (the
             message names its section, when it has one).
     """
-    from gripwalk.errors import ConfigurationError
-
     flat: dict = {}
     for key, value in values.items():
         if key not in SECTIONS or not isinstance(value, dict):
@@ -292,6 +294,117 @@ def attribute_docs(cls: type) -> dict[str, str]:
     return out
 
 
+def coerce_value(key: str, value: Any, annotation: str, source: str) -> Any:
+    """A value read from a scenario file, checked against its field's annotation
+    (``"float | None"``, ``"tuple[int, ...]"``, ...): a number, a flag, a string or
+    an array (or the command line's text of one, ``"1,3,4,2"``).
+
+    Raises:
+        ConfigurationError: a value of another type (naming ``key`` and ``source``).
+    """
+
+    def wrong(expected: str) -> ConfigurationError:
+        return ConfigurationError(
+            f"{source}: key {key!r} must be {expected}, got {type(value).__name__} {value!r}"
+        )
+
+    text = str(annotation)
+    if value is None and "None" in text:  # an optional field left unset (to_dict writes None)
+        return None
+    if text.startswith("tuple"):
+        if isinstance(value, str):  # as on the command line: "moon", "1,3,4,2"
+            parsed = numbers_from_text(value)
+            if parsed is None and key == "gravity":
+                return value  # a preset name: the scenario checks it and lists them
+            if parsed is None:
+                raise wrong("an array, or numbers separated by commas")
+            value = parsed
+        if not isinstance(value, (list, tuple)):
+            raise wrong("an array")
+        if "int" in text and not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
+            raise wrong("an array of integers")
+        if "float" in text and not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
+        ):
+            raise wrong("an array of numbers")
+        return tuple(value)
+    if text.startswith("bool"):
+        if not isinstance(value, bool):
+            raise wrong("true or false")
+        return value
+    if text.startswith("int"):
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise wrong("an integer")
+        return value
+    if text.startswith("float"):
+        if not isinstance(value, (int, float)) or isinstance(value, bool):
+            raise wrong("a number")
+        try:
+            return float(value)
+        except OverflowError:  # an integer too large for a float
+            raise wrong("a number in the range of a float") from None
+    if text.startswith("str"):
+        if not isinstance(value, str):
+            raise wrong("a string")
+        return value
+    return value
+
+
+def numbers_from_text(text: str) -> list[int | float] | None:
+    """Numbers separated by commas, as the command line writes them ("1,3,4,2",
+    "0,0,-1.62", or the TOML array "[0, 0, -1.62]"); None when that is not what it is.
+    Integers stay integers."""
+    body = text.strip()
+    if body.startswith("[") and body.endswith("]"):
+        body = body[1:-1]
+    out: list[int | float] = []
+    for part in body.split(","):
+        part = part.strip()
+        try:
+            out.append(int(part))
+        except ValueError:
+            try:
+                out.append(float(part))
+            except ValueError:
+                return None
+    return out
+
+
+def toml_value(value: Any) -> str:
+    """A value as TOML text: a bool, a string (escaped), a list, a number."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return '"' + "".join(_toml_char(c) for c in value) + '"'
+    if isinstance(value, list):
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
+    if isinstance(value, float):  # numpy floats too, whose repr is not TOML
+        return repr(float(value))
+    if isinstance(value, int):
+        return repr(int(value))
+    return repr(value)
+
+
+_TOML_ESCAPES = {
+    '"': '\\"',
+    "\\": "\\\\",
+    "\b": "\\b",
+    "\t": "\\t",
+    "\n": "\\n",
+    "\f": "\\f",
+    "\r": "\\r",
+}
+
+
+def _toml_char(char: str) -> str:
+    """One character of a TOML basic string, escaped where TOML requires it."""
+    if char in _TOML_ESCAPES:
+        return _TOML_ESCAPES[char]
+    if ord(char) < 0x20 or ord(char) == 0x7F:
+        return f"\\u{ord(char):04X}"
+    return char
+
+
 def _markdown(text: str) -> str:
     """A docstring's reST in Markdown: ``:data:`~a.b.C``` as ```C```, ````x```` as ```x```."""
     import re
@@ -310,14 +423,3 @@ def with_table(page: str, scenario_class: type) -> str:
     head, _, rest = page.partition(begin)
     _, _, tail = rest.partition(end)
     return f"{head}{begin}\n\n{sections_table(scenario_class)}\n{end}{tail}"
-
-
-if __name__ == "__main__":  # python -m gripwalk.scenario_sections docs/guide/scenario-file.md
-    import sys
-    from pathlib import Path
-
-    from gripwalk.scenario import Scenario
-
-    for name in sys.argv[1:]:
-        page = Path(name)
-        page.write_text(with_table(page.read_text(), Scenario))
