@@ -72,7 +72,7 @@ def robot_of(scenario) -> str:
 
 def save_gait(path, gait: Gait) -> Path:
     """Write ``gait`` to ``path`` (a .toml file) and return the path."""
-    from gripwalk.scenario import toml_value
+    from gripwalk.scenario_file import toml_value
 
     lines = [
         "# gripwalk gait file: a swing shape (gripwalk simulate --gait FILE)",

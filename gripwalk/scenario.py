@@ -45,7 +45,7 @@ from gripwalk.errors import (
     require,
 )
 from gripwalk.gait import CrawlGait
-from gripwalk.scenario_file import (  # (numbers_from_text, toml_value: read from here too)
+from gripwalk.scenario_file import (
     SECTIONS,
     coerce_value,
     flatten,

@@ -177,9 +177,8 @@ def test_bad_value_names_the_parameter_and_the_value(name, value):
 @pytest.mark.parametrize("dt", [2.5e-3, 1e-2, 1.0])
 def test_time_step_above_the_bound_states_the_bound(dt):
     assert MAX_TIME_STEP == 2e-3
-    with pytest.raises(
-        gw.ConfigurationError, match=rf"^dt must be in \(0, 0\.002\] s .*got {re.escape(repr(dt))}$"
-    ):
+    bound = r"^dt must be in \(0, 0\.002\] \[s\] "
+    with pytest.raises(gw.ConfigurationError, match=rf"{bound}.*got {re.escape(repr(dt))}$"):
         Scenario(dt=dt)
     assert Scenario(dt=MAX_TIME_STEP).dt == MAX_TIME_STEP  # the bound itself is allowed
 

@@ -245,10 +245,10 @@ def scenario_from_args(args: argparse.Namespace, default: str = "comparison-1-sp
     from gripwalk.scenario import (
         GRIPPER_FIELDS,
         Scenario,
-        numbers_from_text,
         preset_choices,
         preset_name,
     )
+    from gripwalk.scenario_file import numbers_from_text
 
     source = args.scenario
     if getattr(args, "preset", None) is not None:
