@@ -199,8 +199,8 @@ def check(kind: str, name: Any, parameter: str | None = None) -> str:
     field = parameter or KINDS[kind].field
     known = ", ".join(map(repr, table))
     raise ConfigurationError(
-        f"{field} must be one of {known} (or a {kind} registered with "
-        f"gripwalk.register({kind!r}, name, ...)), got {name!r}"
+        f"{field} must be one of {known}, got {name!r} (or a {kind} registered with "
+        f"gripwalk.register({kind!r}, name, ...))"
     )
 
 

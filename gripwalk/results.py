@@ -126,7 +126,7 @@ class Event:
     gripper: int | None = None
     force: float | None = None
     detail: str = ""
-    distance: float | None = None
+    distance: float | None = field(default=None, compare=False)  # (the detail says it)
 
 
 @dataclass

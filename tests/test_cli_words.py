@@ -158,8 +158,9 @@ def test_robot_and_urdf_exclude_each_other_and_an_unknown_robot_lists_the_robots
     unknown = run_cli(command, "--robot", "unknownbot", cwd=tmp_path)
     assert unknown.returncode == 2
     assert unknown.stderr.splitlines() == [
-        "gripwalk: error: --robot must be one of paper, solo12, got 'unknownbot' (or give a "
-        "URDF file with --urdf)"
+        "gripwalk: error: --robot must be one of 'paper', 'solo12', got 'unknownbot' (or a "
+        "robot registered with gripwalk.register('robot', name, ...)); or give a URDF file "
+        "with --urdf"
     ]
     assert "None" not in unknown.stderr
 

@@ -195,7 +195,7 @@ def test_missing_mapping_file(tmp_path):
 
 
 def test_unknown_robot_name():
-    with pytest.raises(gw.ModelError, match=r"robot must be one of 'paper', 'solo12' \(or a robot"):
+    with pytest.raises(gw.ModelError, match=r"robot must be one of 'paper', 'solo12', got 'spot'"):
         load_robot(robot="spot")
     with pytest.raises(gw.ConfigurationError, match=r"robot must be one of 'paper', 'solo12'"):
         Scenario(robot="spot")

@@ -222,7 +222,7 @@ def test_an_unknown_name_lists_every_known_one(clean_registry):
     with pytest.raises(ConfigurationError) as caught:
         gw.Scenario(trajectory="quintc")
     message = str(caught.value)
-    assert "trajectory must be one of 'spline', 'linear', 'quintic', 'quintic2'" in message
+    assert "trajectory must be one of 'spline', 'linear', 'quintic', 'quintic2', got" in message
     for field, value in (("integrator", "rk5"), ("controller", "lqr"), ("robot", "go1")):
         with pytest.raises(ConfigurationError, match=f"{field} must be one of"):
             gw.Scenario(**{field: value})

@@ -208,11 +208,9 @@ def test_concatenate_base_paths_over_cycles() -> None:
 
 ERROR_CASES = [
     (lambda: swing_path(X0, XF, T0, TF, H, shape="foo"),
-     "trajectory must be one of 'spline', 'linear', 'quintic' (or a swing registered "
-     "with gripwalk.register('swing', name, ...)), got 'foo'"),
+     "trajectory must be one of 'spline', 'linear', 'quintic', got 'foo'"),
     (lambda: base_path(0.0, 1.0, 0.0, 1.0, shape="cubic"),
-     "trajectory must be one of 'spline', 'linear', 'quintic' (or a swing registered "
-     "with gripwalk.register('swing', name, ...)), got 'cubic'"),
+     "trajectory must be one of 'spline', 'linear', 'quintic', got 'cubic'"),
     (lambda: cubic_coefficients(0.0, 1.0, 0.0, 0.0, 1.0, 1.0),
      "tf must be greater than t0, got t0=1.0, tf=1.0"),
     (lambda: swing_path(X0, XF, 2.0, 1.0, H), "tf must be greater than t0, got t0=2.0, tf=1.0"),

@@ -329,7 +329,10 @@ def check_robot_flags(args: argparse.Namespace) -> None:
 
     robot, urdf = getattr(args, "robot", None), getattr(args, "urdf", None)
     if robot is not None:
-        registry.check("robot", robot, "--robot")
+        try:
+            registry.check("robot", robot, "--robot")
+        except ConfigurationError as exc:
+            raise ConfigurationError(f"{exc}; or give a URDF file with --urdf") from None
     if robot is not None and urdf is not None:
         raise ConfigurationError(
             f"--robot and --urdf exclude each other: --robot {robot} is a robot whose URDF "
