@@ -38,6 +38,7 @@ import importlib
 import importlib.util
 import inspect
 import os
+import sys
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -137,8 +138,8 @@ def register(kind: str, name: str, factory: Any, *, source: str = "", replace: b
         name: the name a scenario, a file or a flag gives it (letters, digits, "-",
             "_" and "."; not a built-in's).
         factory: the entry (:data:`KINDS` says what each kind takes).
-        source: a line on where the part comes from, for ``gripwalk info`` (a gripper's
-            figures, a paper); the calling file if empty.
+        source: a gripper preset's line on where its figures come from (``gripwalk
+            info --grippers``); the registering file if empty.
         replace: whether ``name`` may already be registered (by this or another
             plugin; a built-in name stays the built-in's).
 
@@ -163,10 +164,11 @@ def register(kind: str, name: str, factory: Any, *, source: str = "", replace: b
             f"{kind} {name!r} is already registered (from {_ORIGINS.get((kind, name), '?')}); "
             "pass replace=True to replace it"
         )
-    entry = _entry(kind, name, factory, source or _caller())
+    where = _caller()
+    entry = _entry(kind, name, factory, source or where)
     with _LOCK:
         table[name] = entry
-        _ORIGINS[(kind, name)] = source or _caller()
+        _ORIGINS[(kind, name)] = where
     return factory
 
 
@@ -205,8 +207,8 @@ def check(kind: str, name: Any, parameter: str | None = None) -> str:
 
 
 def origin(kind: str, name: str) -> str:
-    """Where the entry came from: "gripwalk" for a built-in, else the plugin's file or
-    module (or the ``source`` given to :func:`register`)."""
+    """Where the entry came from: "gripwalk" for a built-in, else the file that
+    registered it (a plugin's, or a script's)."""
     _table(kind)
     return _ORIGINS.get((kind, name), "gripwalk")
 
@@ -236,9 +238,17 @@ def load_plugin(source: str | os.PathLike) -> None:
         if text.endswith(".py"):
             path = Path(key)
             require(path.is_file(), f"plugin {text}: no such file")
-            spec = importlib.util.spec_from_file_location(f"gripwalk_plugin_{path.stem}", path)
+            name = f"gripwalk_plugin_{path.stem}"
+            spec = importlib.util.spec_from_file_location(name, path)
             module = importlib.util.module_from_spec(spec)
-            spec.loader.exec_module(module)
+            # (in sys.modules: its dataclasses resolve their annotations, and its parts
+            # pickle to worker processes, which load the same plugin under this name)
+            sys.modules[name] = module
+            try:
+                spec.loader.exec_module(module)
+            except BaseException:
+                sys.modules.pop(name, None)
+                raise
         else:
             importlib.import_module(text)
     except ConfigurationError as exc:

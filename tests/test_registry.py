@@ -258,3 +258,30 @@ def test_the_registry_tables_are_the_owners():
         assert dataclasses.is_dataclass(gw.Scenario) and spec.field in (
             {f.name for f in dataclasses.fields(gw.Scenario)} | {"gripper"}
         )
+
+
+def test_a_plugins_dataclass_part(tmp_path, clean_registry, robot):
+    """A plugin file may define its parts as dataclasses (string annotations resolve:
+    the plugin is a module of sys.modules), made from the scenario by name."""
+    path = tmp_path / "softer.py"
+    path.write_text(
+        "from __future__ import annotations\n"
+        "from dataclasses import dataclass\n"
+        "import gripwalk as gw\n"
+        "from gripwalk.control import PDController\n\n\n"
+        "@dataclass(frozen=True)\n"
+        "class Softer(PDController):\n"
+        "    scale: float = 0.5\n\n"
+        "    def torques(self, t, angles, rates, angles_desired, rates_desired, state):\n"
+        "        tau = super().torques(t, angles, rates, angles_desired, rates_desired, state)\n"
+        "        return self.scale * tau\n\n\n"
+        "gw.register('controller', 'softer', lambda sc, robot: sc.part(Softer))\n"
+    )
+    registry.load_plugin(path)
+    from gripwalk.world import build_world
+
+    sc = gw.Scenario.paper_comparison_2().replace(controller="softer", kp=3.0, kd=0.02)
+    controller = build_world(sc, robot).controller
+    assert type(controller).__name__ == "Softer" and controller.scale == 0.5
+    assert (controller.kp, controller.kd) == (3.0, 0.02)
+    assert registry.origin("controller", "softer") == str(path)
