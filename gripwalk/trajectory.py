@@ -533,15 +533,16 @@ def _apex(x0: Array, xf: Array, t0: float, tf: float, height: float):
     return 0.5 * (x0 + xf) + height * _E_Z, 0.5 * (t0 + tf)
 
 
-def _spline_swing(x0: Array, xf: Array, t0: float, tf: float, height: float) -> Path:
-    xi, ti = _apex(x0, xf, t0, tf, height)
-    vi, rest = (xf - x0) / (tf - t0), np.zeros(3)
-    return Path(
-        [
-            CubicSegment.from_boundary(x0, xi, rest, vi, t0, ti),
-            CubicSegment.from_boundary(xi, xf, vi, rest, ti, tf),
-        ]
-    )
+def _smooth_swing(segment):
+    """The swing of two ``segment``s (a constructor of ``(x0, x1, v0, v1, t0, t1)``)
+    through the apex, at rest at both ends and at the average velocity there."""
+
+    def swing(x0: Array, xf: Array, t0: float, tf: float, height: float) -> Path:
+        xi, ti = _apex(x0, xf, t0, tf, height)
+        vi, rest = (xf - x0) / (tf - t0), np.zeros(3)
+        return Path([segment(x0, xi, rest, vi, t0, ti), segment(xi, xf, vi, rest, ti, tf)])
+
+    return swing
 
 
 def _linear_swing(x0: Array, xf: Array, t0: float, tf: float, height: float) -> Path:
@@ -549,22 +550,15 @@ def _linear_swing(x0: Array, xf: Array, t0: float, tf: float, height: float) -> 
     return Path([LinearSegment(t0, ti, x0, xi), LinearSegment(ti, tf, xi, xf)])
 
 
-def _quintic_swing(x0: Array, xf: Array, t0: float, tf: float, height: float) -> Path:
-    xi, ti = _apex(x0, xf, t0, tf, height)
-    vi, rest = (xf - x0) / (tf - t0), np.zeros(3)
-    return Path(
-        [
-            PolynomialSegment.quintic(x0, xi, rest, vi, t0, ti),
-            PolynomialSegment.quintic(xi, xf, vi, rest, ti, tf),
-        ]
-    )
-
-
 #: The swings by name (the ``trajectory`` a scenario names): ``path(x0, xf, t0, tf,
 #: step_height) -> Path`` with checked 3-vectors and times; one's own are added by
 #: ``gripwalk.register("swing", name, path)`` (:mod:`gripwalk.registry`). A path of
 #: polynomial segments runs in the compiled loop as the built-ins do.
-SWING_PATHS = {"spline": _spline_swing, "linear": _linear_swing, "quintic": _quintic_swing}
+SWING_PATHS = {
+    "spline": _smooth_swing(CubicSegment.from_boundary),
+    "linear": _linear_swing,
+    "quintic": _smooth_swing(PolynomialSegment.quintic),
+}
 
 
 def check_swing_entry(name: str, path: object, source: str = "") -> object:

@@ -230,7 +230,7 @@ LONGER_TODAY = {
     "studies/sweeps.py": 1025,
     "viz/meshcat_viewer.py": 876,
     "driver.py": 847,
-    "trajectory.py": 825,
+    "trajectory.py": 819,
     "kinematics.py": 819,
     "scenario.py": 678,
     "studies/comparisons.py": 698,
