@@ -87,7 +87,9 @@ def test_presets_accept_changes_and_validate_them():
     assert (sc.seed, sc.dt, sc.trajectory) == (7, 5e-4, "linear")
     with pytest.raises(gw.ConfigurationError, match=r"^period must be .*got -2\.0$"):
         Scenario.paper_comparison_2(-2.0)
-    with pytest.raises(gw.ConfigurationError, match=r"^trajectory must be .*got 'cubic'$"):
+    with pytest.raises(
+        gw.ConfigurationError, match=r"^trajectory must be .*got 'cubic' \(or a swing registered"
+    ):
         Scenario.paper_comparison_1("cubic")
 
 
