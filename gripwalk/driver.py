@@ -62,7 +62,8 @@ from gripwalk.robot import N_LEGS, Robot
 from gripwalk.scenario import absolute_paths
 from gripwalk.stability import margin_series
 from gripwalk.steppers import PART_FAILED, gripper_forces
-from gripwalk.world import World, with_reach_advice
+from gripwalk.world import World
+from gripwalk.world_checks import with_reach_advice
 
 #: Joint targets are planned this many steps at a time.
 PLAN_BLOCK = 4096

@@ -28,7 +28,7 @@ Applied to the paper robot (I = 0.00365 kg m^2), the rule gives kp = 3.6 N m/rad
 kd = 0.16 N m s/rad: 1.2 times its stiffness and 8 times its damping (the paper's
 joints are closed-loop at 4.6 Hz and ring, at a damping ratio of 0.096).
 Under a gravity whose weight the stance holds only by sagging more than
-:data:`GRAVITY_SAG` (:func:`gripwalk.world.stance_sag`),
+:data:`GRAVITY_SAG` (:func:`gripwalk.world_checks.stance_sag`),
 :func:`gripwalk.world.build_world` raises kp until it sags that much (kd with it, at
 the same damping ratio): Go1 on the Moon gets kp = 330 N m/rad.
 """

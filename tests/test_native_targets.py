@@ -25,7 +25,8 @@ from gripwalk.gait import CrawlGait
 from gripwalk.kinematics import AnalyticLegIK, NumericLegIK
 from gripwalk.robot import load_robot
 from gripwalk.studies.sparse_grasps import sparse_bump_terrain
-from gripwalk.world import REACH_ADVICE, scene
+from gripwalk.world import scene
+from gripwalk.world_checks import REACH_ADVICE
 
 #: Largest difference allowed [rad], [rad/s].
 ANGLE_ATOL = RATE_ATOL = 1e-12

@@ -122,3 +122,28 @@ def test_from_scenario_drops_none_of_the_scenarios_values():
     made = Slippery.from_scenario(sc, damping=2.0)
     assert (made.stiffness, made.holding_force, made.anchor) == (800.0, 4.0, "foothold")
     assert made.damping == 2.0 and made.ground_friction == sc.ground_friction == 0.0
+
+
+def test_a_part_made_by_hand_that_drops_the_scenarios_values_is_said(robot):
+    """A gripper made with the class's defaults on a preset (its anchor is the
+    foothold): one line naming each value that differs; from_scenario is silent."""
+    import warnings
+
+    from gripwalk.control import PDController
+    from gripwalk.errors import GripwalkWarning
+    from gripwalk.world import build_world
+
+    sc = gw.Scenario.paper_comparison_2().replace(kp=3.0, kd=0.02)
+    with pytest.warns(GripwalkWarning) as said:
+        build_world(sc, robot, gripper=Slippery(), controller=PDController(kp=5.0, kd=0.02))
+    lines = [str(w.message) for w in said]
+    assert any(
+        line.startswith("Slippery given by hand has anchor = 'gripper' (scenario: 'foothold')")
+        and "ground_friction = 0.8 (scenario: 0.0)" in line
+        and "Slippery.from_scenario(sc)" in line
+        for line in lines
+    ), lines
+    assert any("PDController given by hand has kp = 5.0 (scenario: 3.0)" in x for x in lines)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        build_world(sc, robot, gripper=Slippery.from_scenario(sc), controller=sc.part(PDController))

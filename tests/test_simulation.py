@@ -329,7 +329,8 @@ def test_a_ground_softer_than_rock_is_announced(robot):
     import warnings
 
     from gripwalk.errors import GripwalkWarning
-    from gripwalk.world import SINK_LIMIT, build_world, stance_sink
+    from gripwalk.world import build_world
+    from gripwalk.world_checks import SINK_LIMIT, stance_sink
 
     earth = Scenario.paper_comparison_1(gravity="earth", cycles=1, kp=10.0)
     with pytest.warns(
@@ -353,7 +354,8 @@ def test_a_stance_the_pd_gains_cannot_hold_is_announced(robot):
     import warnings
 
     from gripwalk.errors import GripwalkWarning
-    from gripwalk.world import SAG_LIMIT, build_world, stance_sag
+    from gripwalk.world import build_world
+    from gripwalk.world_checks import SAG_LIMIT, stance_sag
 
     earth = Scenario.paper_comparison_1(gravity="earth", cycles=1).with_gripper("spine")
     with pytest.warns(GripwalkWarning, match=r"sagging 0\.09\d rad at leg\d_joint2 .*raise kp"):

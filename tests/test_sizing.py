@@ -27,7 +27,8 @@ from gripwalk.sizing import (
     leg_inertia,
     rule_gains,
 )
-from gripwalk.world import build_world, stance_sag
+from gripwalk.world import build_world
+from gripwalk.world_checks import stance_sag
 
 erd = pytest.importorskip("example_robot_data")
 
@@ -204,7 +205,7 @@ def test_a_swing_out_of_reach_is_refused_before_the_run(monkeypatch, capsys):
     """A swing 0.5 m high leaves the paper robot's legs (0.183 m of reach): refused
     when the world is built, naming the leg, the time and what to set; a point between
     the samples the check takes stops the run at its first step, with the same words."""
-    from gripwalk import world as worlds
+    from gripwalk import world_checks as worlds
     from gripwalk.cli import main
 
     high = gw.Scenario.paper_comparison_1(cycles=1, step_height=0.5)
