@@ -91,8 +91,8 @@ def test_a_registered_swing_is_the_plans_and_runs_compiled(plugin, kernel, robot
 
 def test_a_registered_integrator_is_the_one_that_runs(clean_registry, tmp_path, robot):
     """Semi-implicit Euler written out again and registered: the Python stepper runs
-    it, to the bit of the built-in one; the guide's Heun step runs too, and lands
-    within 2 % of RK4's peak forces (a second-order step on the same walk)."""
+    it, to the bit of the built-in one. The guide's Heun step (second order) lands
+    within 0.4 % of RK4's peak forces at dt = 0.5 ms, closer than Euler (first order)."""
 
     def copy_of_euler(model, q, v, accel, dt):
         import pinocchio as pin
@@ -110,11 +110,11 @@ def test_a_registered_integrator_is_the_one_that_runs(clean_registry, tmp_path, 
     path = tmp_path / "parts.py"
     path.write_text(guide_block("python"))
     registry.load_plugin(path)
-    fine = sc.replace(dt=2e-4)
-    heun = gw.simulate(fine.replace(integrator="heun"), robot=robot)
-    rk4 = gw.simulate(fine.replace(integrator="rk4"), robot=robot)
-    peaks = [r.summary()["max_force"] for r in (heun, rk4)]
-    assert np.allclose(peaks[0], peaks[1], rtol=0.02), peaks
+    heun = gw.simulate(sc.replace(integrator="heun"), robot=robot)
+    rk4 = gw.simulate(sc.replace(integrator="rk4"), robot=robot)
+    peaks = [np.array(r.summary()["max_force"]) for r in (heun, rk4, built_in)]
+    assert np.allclose(peaks[0], peaks[1], rtol=0.004), peaks
+    assert np.abs(peaks[0] - peaks[1]).max() < 0.5 * np.abs(peaks[2] - peaks[1]).max(), peaks
 
 
 def test_a_gripper_preset_by_name_in_toml_and_on_the_command_line(plugin):
