@@ -84,10 +84,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
     argv, plugins = _plugins(argv)
-    if plugins:
-        from gripwalk.registry import use_plugins
+    if plugins or os.environ.get("GRIPWALK_PLUGINS", "").strip():
+        from gripwalk.registry import load_environment, use_plugins
 
         try:  # (before the parser: a plugin's names are in its help)
+            load_environment()
             use_plugins(plugins)
         except GripwalkError as exc:
             print(f"gripwalk: error: {exc}", file=sys.stderr)

@@ -48,7 +48,7 @@ from typing import Any
 
 import numpy as np
 
-from gripwalk.errors import ModelError, read_text
+from gripwalk.errors import ConfigurationError, ModelError, read_text
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -492,3 +492,51 @@ def solo12_urdf_path() -> Path:
 def solo12_mapping() -> LegMapping:
     """Solo12's leg mapping (gripwalk's legs 1..4 = FL, HL, HR, FR)."""
     return parse_legs(SOLO12_LEGS_TOML, source="leg mapping solo12 (gripwalk.legs)")
+
+
+def check_robot_entry(name: str, entry: Any, source: str = "") -> Any:
+    """A robot of one's own (``gripwalk.register("robot", name, entry)``): a URDF path,
+    a ``(urdf, legs)`` pair (``legs`` a leg file, a :class:`~gripwalk.legs.LegMapping`
+    or None) or a function returning one; kept as such a function (files resolved).
+
+    Raises:
+        ConfigurationError: another kind of entry, or a file that does not exist (for a
+            function: when the robot is loaded, with what the function raised).
+    """
+    if not callable(entry):
+        return _robot_files(name, entry)
+
+    def made():
+        try:
+            value = entry()
+        except Exception as exc:  # a user's code: its error in one line
+            raise ConfigurationError(
+                f"robot {name!r}: its function raised {type(exc).__name__}: {exc}"
+            ) from None
+        return _robot_files(name, value)()
+
+    return made
+
+
+def _robot_files(name: str, entry: Any) -> Any:
+    """``entry`` (a URDF path or a ``(urdf, legs)`` pair) checked, as a function of no
+    argument returning ``(urdf, legs)`` resolved."""
+    import os
+
+    if isinstance(entry, (str, os.PathLike)):
+        urdf, legs = entry, None
+    elif isinstance(entry, tuple) and len(entry) == 2:
+        urdf, legs = entry
+    else:
+        raise ConfigurationError(
+            f"robot {name!r} must be a URDF path, a (urdf, legs) pair or a function "
+            f"returning one, got {type(entry).__name__}"
+        )
+    path = Path(urdf).expanduser().resolve()
+    if not path.is_file():
+        raise ConfigurationError(f"robot {name!r}: {urdf}: no such URDF file")
+    if isinstance(legs, (str, os.PathLike)):
+        given, legs = legs, Path(legs).expanduser().resolve()
+        if not legs.is_file():
+            raise ConfigurationError(f"robot {name!r}: {given}: no such leg file")
+    return lambda: (path, legs)

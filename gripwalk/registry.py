@@ -15,7 +15,7 @@ swing         ``path(x0, xf, t0, tf, step_height) -> Path`` of       ``trajector
               polynomial segments (:data:`gripwalk.trajectory.
               SWING_PATHS`; the compiled loop runs it)
 gripper       a dict of the gripper's scenario fields (a preset of   ``gripper`` (TOML,
-              :data:`gripwalk.contact.GRIPPER_PRESETS`)              ``--gripper``)
+              :data:`gripwalk.gripper_presets.GRIPPER_PRESETS`)              ``--gripper``)
 robot         a URDF path, a ``(urdf, legs)`` pair, or a function    ``robot``
               returning one (:data:`gripwalk.robot.ROBOTS`)
 controller    ``make(scenario, robot) -> controller`` (its           ``controller``
@@ -34,6 +34,7 @@ separated by ``os.pathsep``); and an installed package's entry point in the grou
 
 from __future__ import annotations
 
+import hashlib
 import importlib
 import importlib.util
 import inspect
@@ -66,7 +67,8 @@ class Kind:
     #: what an entry is, for messages
     entry: str
     #: a function's number of arguments (checked here), else None and ``check``: the
-    #: function of the owner module that checks an entry and returns what to keep
+    #: function of the owner module (or a dotted path to one of another module) that
+    #: checks an entry and returns what to keep
     arguments: int | None = None
     check: str = ""
 
@@ -87,7 +89,7 @@ KINDS: dict[str, Kind] = {
         check="check_swing_entry",
     ),
     "gripper": Kind(
-        "gripwalk.contact",
+        "gripwalk.gripper_presets",
         "GRIPPER_PRESETS",
         "gripper",
         "a dict of the gripper's parameters",
@@ -98,7 +100,7 @@ KINDS: dict[str, Kind] = {
         "ROBOTS",
         "robot",
         "a URDF path, a (urdf, legs) pair or a function returning one",
-        check="check_robot_entry",
+        check="gripwalk.legs.check_robot_entry",
     ),
     "controller": Kind(
         "gripwalk.world",
@@ -167,14 +169,18 @@ def register(kind: str, name: str, factory: Any, *, source: str = "", replace: b
     where = _caller()
     entry = _entry(kind, name, factory, source or where)
     with _LOCK:
+        if name in table and not replace:  # (registered meanwhile, by another thread)
+            raise ConfigurationError(f"{kind} {name!r} is already registered; pass replace=True")
         table[name] = entry
         _ORIGINS[(kind, name)] = where
     return factory
 
 
 def names(kind: str) -> tuple[str, ...]:
-    """The names of ``kind``: the built-ins first, then those registered, in order."""
-    _load_environment()
+    """The names of ``kind``: the built-ins first, then those registered (installed
+    packages' too), in order."""
+    load_environment()
+    _load_entry_points()
     return tuple(_table(kind))
 
 
@@ -193,7 +199,7 @@ def lookup(kind: str, name: Any, parameter: str | None = None) -> Any:
 def check(kind: str, name: Any, parameter: str | None = None) -> str:
     """``name`` if it names a part of ``kind``, else the error of :func:`lookup`."""
     table = _table(kind)
-    _load_environment()
+    load_environment()
     if isinstance(name, str) and name not in table:
         _load_entry_points()
     if isinstance(name, str) and name in table:
@@ -215,14 +221,17 @@ def origin(kind: str, name: str) -> str:
 
 def registered() -> dict[str, tuple[str, ...]]:
     """Each kind's names that plugins registered (not the built-ins)."""
-    _load_environment()
+    load_environment()
     _load_entry_points()
     return {kind: tuple(n for n in names(kind) if n not in _BUILT_IN[kind]) for kind in KINDS}
 
 
 def load_plugin(source: str | os.PathLike) -> None:
-    """Run a plugin once: a Python file (its path) or an importable module (its name).
-    The file's folder is not put on ``sys.path``.
+    """Run a plugin once: a Python file (its path) or an importable module (its name),
+    under the registry's lock, and add it to :data:`PLUGINS_VARIABLE` (so that the
+    processes started from this one, a Dask ``LocalCluster``'s workers among them, load
+    it too). The file's folder is not put on ``sys.path``. A plugin that fails leaves
+    none of its names registered, and may be loaded again once mended.
 
     Raises:
         ConfigurationError: no such file or module, or the plugin raised (its error in
@@ -230,19 +239,35 @@ def load_plugin(source: str | os.PathLike) -> None:
     """
     text = os.fspath(source)
     key = str(Path(text).resolve()) if text.endswith(".py") else text
-    with _LOCK:
+    with _LOCK:  # (an RLock: the plugin's own register calls take it again)
         if key in _LOADED:
             return
+        before = set(_ORIGINS)
+        try:
+            _run_plugin(text, key)
+        except BaseException:
+            for kind, name in set(_ORIGINS) - before:  # its names go with it
+                _table(kind).pop(name, None)
+                _ORIGINS.pop((kind, name), None)
+            raise
         _LOADED[key] = None
+    present = [s for s in os.environ.get(PLUGINS_VARIABLE, "").split(os.pathsep) if s]
+    if key not in present:
+        os.environ[PLUGINS_VARIABLE] = os.pathsep.join([*present, key])
+
+
+def _run_plugin(text: str, key: str) -> None:
     try:
         if text.endswith(".py"):
             path = Path(key)
             require(path.is_file(), f"plugin {text}: no such file")
-            name = f"gripwalk_plugin_{path.stem}"
+            # (a module of sys.modules: its dataclasses resolve their annotations, and
+            # its parts pickle to worker processes, which load it under the same name)
+            stem = "".join(c if c.isalnum() else "_" for c in path.stem)
+            digest = hashlib.sha1(key.encode()).hexdigest()[:8]
+            name = f"gripwalk_plugin_{stem}_{digest}"
             spec = importlib.util.spec_from_file_location(name, path)
             module = importlib.util.module_from_spec(spec)
-            # (in sys.modules: its dataclasses resolve their annotations, and its parts
-            # pickle to worker processes, which load the same plugin under this name)
             sys.modules[name] = module
             try:
                 spec.loader.exec_module(module)
@@ -252,16 +277,13 @@ def load_plugin(source: str | os.PathLike) -> None:
         else:
             importlib.import_module(text)
     except ConfigurationError as exc:
-        _LOADED.pop(key, None)
         message = str(exc)
         raise ConfigurationError(
             message if message.startswith("plugin ") else f"plugin {text}: {message}"
         ) from None
     except ModuleNotFoundError as exc:
-        _LOADED.pop(key, None)
         raise ConfigurationError(f"plugin {text}: no such module ({exc.name})") from None
     except Exception as exc:  # a user's code: its error in one line
-        _LOADED.pop(key, None)
         raise ConfigurationError(f"plugin {text}: {type(exc).__name__}: {exc}") from None
 
 
@@ -273,39 +295,46 @@ def plugin_sources() -> list[str]:
 
 
 def use_plugins(sources: list[str]) -> None:
-    """Load ``sources`` (:func:`load_plugin`) and add them to :data:`PLUGINS_VARIABLE`
-    (absolute), so that the processes started from this one (a Dask ``LocalCluster``'s
-    workers, a command run from it) load them too; the worker processes of
-    :class:`~gripwalk.studies.sweeps.Runner` load every plugin this process has run."""
+    """Load each of ``sources`` (:func:`load_plugin`, which also puts it in
+    :data:`PLUGINS_VARIABLE`)."""
     for source in sources:
         load_plugin(source)
-    given = [str(Path(s).resolve()) if str(s).endswith(".py") else str(s) for s in sources]
-    present = [s for s in os.environ.get(PLUGINS_VARIABLE, "").split(os.pathsep) if s]
-    os.environ[PLUGINS_VARIABLE] = os.pathsep.join(dict.fromkeys([*present, *given]))
 
 
-def _load_environment() -> None:
+def load_environment() -> None:
+    """Load the plugins that :data:`PLUGINS_VARIABLE` names (each once).
+
+    Raises:
+        ConfigurationError: one of them fails (:func:`load_plugin`).
+    """
     for source in os.environ.get(PLUGINS_VARIABLE, "").split(os.pathsep):
         if source.strip():
             load_plugin(source.strip())
 
 
 def _load_entry_points() -> None:
+    """Run every installed package's plugin (the entry points of
+    :data:`ENTRY_POINT_GROUP`) once; one that fails does not keep the others from
+    loading, and its error is raised after them."""
     global _ENTRY_POINTS_LOADED
-    if _ENTRY_POINTS_LOADED:
-        return
-    _ENTRY_POINTS_LOADED = True
-    from importlib.metadata import entry_points
+    with _LOCK:
+        if _ENTRY_POINTS_LOADED:
+            return
+        _ENTRY_POINTS_LOADED = True
+        from importlib.metadata import entry_points
 
-    for point in entry_points(group=ENTRY_POINT_GROUP):
-        try:
-            loaded = point.load()
-        except Exception as exc:  # an installed package's bug: named, not a traceback
-            raise ConfigurationError(
-                f"plugin {point.name} ({point.value}): {type(exc).__name__}: {exc}"
-            ) from None
-        if callable(loaded):
-            loaded()
+        failed = None
+        for point in entry_points(group=ENTRY_POINT_GROUP):
+            try:
+                loaded = point.load()
+                if callable(loaded):
+                    loaded()
+            except Exception as exc:  # an installed package's bug: named, not a traceback
+                failed = failed or ConfigurationError(
+                    f"plugin {point.name} ({point.value}): {type(exc).__name__}: {exc}"
+                )
+        if failed is not None:
+            raise failed
 
 
 def _caller() -> str:
@@ -347,5 +376,6 @@ def _entry(kind: str, name: str, factory: Any, source: str) -> Any:
     spec = KINDS[kind]
     if spec.arguments is not None:
         return check_callable(kind, name, factory, spec.arguments)
-    owner = importlib.import_module(spec.home)
-    return getattr(owner, spec.check)(name, factory, source)
+    home, _, function = spec.check.rpartition(".")
+    owner = importlib.import_module(home or spec.home)
+    return getattr(owner, function)(name, factory, source)

@@ -484,37 +484,6 @@ ROBOTS = {
 }
 
 
-def check_robot_entry(name: str, entry: Any, source: str = "") -> Any:
-    """A robot of one's own (``gripwalk.register("robot", name, entry)``): a URDF path,
-    a ``(urdf, legs)`` pair (``legs`` a leg file, a :class:`~gripwalk.legs.LegMapping`
-    or None) or a function returning one; kept as such a function (files resolved).
-
-    Raises:
-        ConfigurationError: another kind of entry, or a file that does not exist.
-    """
-    import os
-
-    if callable(entry):
-        return entry
-    if isinstance(entry, (str, os.PathLike)):
-        urdf, legs = entry, None
-    elif isinstance(entry, tuple) and len(entry) == 2:
-        urdf, legs = entry
-    else:
-        raise ConfigurationError(
-            f"robot {name!r} must be a URDF path, a (urdf, legs) pair or a function "
-            f"returning one, got {type(entry).__name__}"
-        )
-    path = Path(urdf).expanduser().resolve()
-    if not path.is_file():
-        raise ConfigurationError(f"robot {name!r}: {urdf}: no such URDF file")
-    if isinstance(legs, (str, os.PathLike)):
-        given, legs = legs, Path(legs).expanduser().resolve()
-        if not legs.is_file():
-            raise ConfigurationError(f"robot {name!r}: {given}: no such leg file")
-    return lambda: (path, legs)
-
-
 def _unmapped(urdf: Path) -> LegMapping:
     """The mapping of a URDF without a mapping file: the naming convention where the
     URDF uses its joint names (or cannot be read as XML: the build then says why), else

@@ -45,6 +45,7 @@ from gripwalk.errors import (
     require,
 )
 from gripwalk.gait import CrawlGait
+from gripwalk.gripper_presets import GRIPPER_FIELDS
 from gripwalk.scenario_file import (
     SECTIONS,
     coerce_value,
@@ -339,7 +340,10 @@ class Scenario:
             f"urdf must be a file path or None, got {self.urdf!r}",
         )
         if self.robot is not None:
-            registry.check("robot", self.robot)
+            try:
+                registry.check("robot", self.robot)
+            except ConfigurationError as exc:
+                raise ConfigurationError(f"{exc}; or None (the paper's quadruped)") from None
         require(
             self.legs is None or (isinstance(self.legs, str) and self.legs != ""),
             f"legs must be a leg mapping file path or None, got {self.legs!r}",
@@ -407,10 +411,10 @@ class Scenario:
         object.__setattr__(self, name, value)
 
     def with_gripper(self, name: str) -> Scenario:
-        """This scenario with a gripper of :data:`~gripwalk.contact.GRIPPER_PRESETS`
+        """This scenario with a gripper of :data:`~gripwalk.gripper_presets.GRIPPER_PRESETS`
         (its holding force, detachment rule, envelope and ground; what it does not set
         back to the defaults)."""
-        from gripwalk.contact import gripper_preset
+        from gripwalk.gripper_presets import gripper_preset
 
         cleared = {name: _DEFAULTS[name] for name in GRIPPER_FIELDS}
         return self.replace(**{**cleared, **gripper_preset(name)})
@@ -507,7 +511,7 @@ class Scenario:
     @classmethod
     def from_dict(cls, values: dict[str, Any], source: str = "scenario") -> Scenario:
         """Build a scenario from plain values, checking keys and types. The key
-        ``gripper`` names a gripper preset (:data:`~gripwalk.contact.GRIPPER_PRESETS`,
+        ``gripper`` names a gripper preset (:data:`~gripwalk.gripper_presets.GRIPPER_PRESETS`,
         or one registered): its values, with the other keys on top.
 
         Raises:
@@ -560,7 +564,11 @@ class Scenario:
         """The scenario as TOML text, by section
         (:data:`~gripwalk.scenario_file.SECTIONS`; None fields are left out)."""
         values = self.to_dict()
-        lines = []
+        listed = {name for names in SECTIONS.values() for name in names}
+        # (fields of no section, a subclass's: flat, before the first table)
+        flat = {k: v for k, v in values.items() if k not in listed and v is not None}
+        lines = [f"{k} = {toml_value(v)}" for k, v in flat.items()]
+        lines += [""] if lines else []
         for section, names in SECTIONS.items():
             given = [(n, values[n]) for n in names if values[n] is not None]
             if given:
@@ -636,18 +644,6 @@ class Scenario:
 
 _FIELD_NAMES = frozenset(f.name for f in fields(Scenario))
 _DEFAULTS = {f.name: f.default for f in fields(Scenario)}
-#: The fields a gripper preset (:data:`~gripwalk.contact.GRIPPER_PRESETS`) sets; those it
-#: does not set go back to their defaults in :meth:`Scenario.with_gripper`.
-GRIPPER_FIELDS = (
-    "holding_force",
-    "detachment",
-    "pull_off",
-    "shear",
-    "compression",
-    "ground_stiffness",
-    "ground_damping",
-    "ground_under_grip",
-)
 
 
 @functools.cache

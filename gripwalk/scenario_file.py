@@ -222,9 +222,16 @@ def flatten(values: dict, source: str = "scenario") -> dict:
             message names its section, when it has one).
     """
     flat: dict = {}
+
+    def put(field, value):
+        spelled = field.replace("-", "_") if isinstance(field, str) else field
+        if spelled in {k.replace("-", "_") if isinstance(k, str) else k for k in flat}:
+            raise ConfigurationError(f"{source}: {spelled!r} is given twice")
+        flat[field] = value
+
     for key, value in values.items():
         if key not in SECTIONS or not isinstance(value, dict):
-            flat[key] = value
+            put(key, value)
             continue
         for name, inner in value.items():
             field = name.replace("-", "_") if isinstance(name, str) else name
@@ -237,9 +244,7 @@ def flatten(values: dict, source: str = "scenario") -> dict:
                     f"{source}: [{key}] has no field {name!r}{where}; [{key}] holds "
                     + ", ".join(SECTIONS[key])
                 )
-            if field in flat:
-                raise ConfigurationError(f"{source}: {field!r} is given twice")
-            flat[field] = inner
+            put(field, inner)
     return flat
 
 

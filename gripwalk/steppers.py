@@ -48,10 +48,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from gripwalk import registry
 from gripwalk.bodies import BodyLawOutputError
 from gripwalk.contact import ContactModel
 from gripwalk.control import PDController
-from gripwalk.dynamics import STEPPERS
 from gripwalk.errors import describe_part, part_raised, wrong_output
 
 if TYPE_CHECKING:
@@ -132,7 +132,7 @@ class PythonStepper:
 
     def __init__(self, integrator: str = "euler") -> None:
         self.integrator = integrator
-        self.step = STEPPERS[integrator]
+        self.step = registry.lookup("integrator", integrator)
         self.error: tuple | None = None
 
     def start(self, run: Run) -> None:

@@ -211,9 +211,10 @@ def make_controller(scenario: Scenario, robot: Robot | None = None) -> Any:
         scenario = scenario.replace(kp=kp, kd=kd)
     if scenario.controller == "pd":
         return _pd(scenario, robot)
-    return CONTROLLERS[scenario.controller](
-        scenario, robot if robot is not None else make_robot(scenario)
-    )
+    from gripwalk import registry
+
+    make = registry.lookup("controller", scenario.controller)  # (a worker loads plugins)
+    return make(scenario, robot if robot is not None else make_robot(scenario))
 
 
 def _pd(scenario: Scenario, robot: Robot | None) -> PDController:

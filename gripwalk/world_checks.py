@@ -137,8 +137,8 @@ def warn_if_the_ground_is_soft(world: World) -> None:
     N/m, under Earth gravity)."""
     import warnings
 
-    from gripwalk.contact import PHYSICAL_GROUND
     from gripwalk.errors import GripwalkWarning
+    from gripwalk.gripper_presets import PHYSICAL_GROUND
 
     free, held = stance_sink(world)
     if max(free, held) <= SINK_LIMIT or math.isinf(max(free, held)):
@@ -226,23 +226,37 @@ def with_reach_advice(exc: UnreachableTargetError) -> UnreachableTargetError:
 
 def warn_if_a_part_drops_the_scenarios_values(world: World, *parts: Any) -> None:
     """A :class:`~gripwalk.errors.GripwalkWarning` for each part given by hand (a
-    dataclass: a gripper model, a PD controller, a body-contact law) whose fields
-    differ from the scenario's of the same names: the run uses the part's, while the
-    result records the scenario's. ``MyPart.from_scenario(sc)`` (or
-    ``sc.part(MyPart)``) makes a part that takes them."""
+    gripper model, a PD controller or a body-contact law: one of the built-in classes
+    or a subclass) whose fields of the built-in class differ from the scenario's: the
+    run uses the part's, while the result records the scenario's.
+    ``MyPart.from_scenario(sc)`` (or ``sc.part(MyPart)``) makes a part that takes them."""
     import dataclasses
     import warnings
 
+    import numpy as np
+
+    from gripwalk.bodies import BodyContact
+    from gripwalk.contact import ContactModel
+    from gripwalk.control import PDController
     from gripwalk.errors import GripwalkWarning
 
     sc = world.scenario
+    fields = {f.name for f in dataclasses.fields(sc)}
     for part in parts:
-        if part is None or not dataclasses.is_dataclass(part) or isinstance(part, type):
+        # (the fields of the built-in part it is one of, that the scenario has too)
+        base = next(
+            (b for b in (ContactModel, PDController, BodyContact) if isinstance(part, b)), None
+        )
+        if base is None:
             continue
+        shared = [f.name for f in dataclasses.fields(base) if f.name in fields]
         differ = [
-            f"{f.name} = {getattr(part, f.name)!r} (scenario: {getattr(sc, f.name)!r})"
-            for f in dataclasses.fields(part)
-            if hasattr(sc, f.name) and getattr(part, f.name) != getattr(sc, f.name)
+            f"{name} = {getattr(part, name)!r} (scenario: {getattr(sc, name)!r})"
+            for name in shared
+            if not np.array_equal(
+                np.asarray(getattr(part, name), dtype=object),
+                np.asarray(getattr(sc, name), dtype=object),
+            )
         ]
         if differ:
             kind = type(part).__name__

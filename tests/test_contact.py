@@ -368,7 +368,7 @@ def test_the_ground_push_has_its_own_gains_or_the_grasp_springs():
 
 
 def test_gripper_presets_are_valid_parts_with_their_sources():
-    from gripwalk.contact import GRIPPER_PRESETS, gripper_preset
+    from gripwalk.gripper_presets import GRIPPER_PRESETS, gripper_preset
 
     for name, (values, source) in GRIPPER_PRESETS.items():
         model = ContactModel(**gripper_preset(name))

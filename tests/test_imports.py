@@ -232,13 +232,11 @@ LONGER_TODAY = {
     "driver.py": 848,
     "trajectory.py": 819,
     "kinematics.py": 819,
-    "scenario.py": 678,
+    "scenario.py": 674,
     "studies/comparisons.py": 698,
-    "contact.py": 687,
     "terrain.py": 626,
     "terrain_files.py": 626,
     "studies/gait_optimisation.py": 605,
-    "robot.py": 601,
 }
 
 

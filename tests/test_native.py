@@ -20,8 +20,8 @@ import pytest
 from oracle import check_run
 
 from gripwalk import native
-from gripwalk.contact import PHYSICAL_GROUND
 from gripwalk.errors import ConfigurationError, SimulationDivergedError
+from gripwalk.gripper_presets import PHYSICAL_GROUND
 from gripwalk.robot import load_robot
 from gripwalk.scenario import Scenario
 from gripwalk.simulation import make_terrain, simulate

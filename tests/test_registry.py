@@ -175,14 +175,14 @@ def test_a_sweep_on_worker_processes_knows_the_plugins_names(plugin, kernel):
     this one), and the sweep's worker processes load every plugin this one ran."""
     from gripwalk.studies.sweeps import sweep
 
-    registry.load_plugin(plugin)  # (not in the environment: the workers are told)
-    assert os.environ[registry.PLUGINS_VARIABLE] == ""
+    registry.load_plugin(plugin)
+    assert os.environ[registry.PLUGINS_VARIABLE] == str(plugin)  # (for Dask's workers)
     base = gw.Scenario.paper_comparison_2(period=2.0).replace(**SHORT)
     table = sweep(base, {"trajectory": ["spline", "box"]}, executor="processes", workers=2)
     assert list(table["trajectory"]) == ["spline", "box"]
     assert list(table["status"]) == ["ok", "ok"], list(table["error"])
     assert table["peak_force_N"].iloc[0] != table["peak_force_N"].iloc[1]
-    registry.use_plugins([str(plugin)])
+    registry.use_plugins([str(plugin)])  # (once)
     assert os.environ[registry.PLUGINS_VARIABLE] == str(plugin)
 
 
@@ -199,7 +199,8 @@ def test_bad_registrations_are_refused_before_anything_is_registered(clean_regis
         (("swing", "up", path), "must go from x0 at t0 to xf at tf"),
         (("swing", "one", lambda x0: x0), "must take 5 arguments"),
         (("swing", "none", lambda *a: None), "must return a gripwalk.trajectory.Path"),
-        (("gripper", "g", {"grip": 3.0}), "unknown parameter 'grip'"),
+        (("gripper", "g", {"grip": 3.0}), "'grip' is not a gripper preset's parameter"),
+        (("gripper", "g", {"stiffness": 3.0}), "'stiffness' is not a gripper preset's"),
         (("gripper", "g", {"holding_force": -1.0}), "holding_force"),
         (("gripper", "g", [1.0]), "must be a dict"),
         (("robot", "r", "/no/such.urdf"), "no such URDF file"),
@@ -242,6 +243,31 @@ def test_a_plugin_that_fails_is_one_line(tmp_path, clean_registry):
     )
     missing = run_cli("--plugin", "no_such_module_here", "info")
     assert missing.returncode == 2 and "no such module" in missing.stderr
+    # a plugin that fails half way leaves none of its names; mended, it loads
+    half = tmp_path / "half.py"
+    half.write_text("import gripwalk\ngripwalk.register('gripper', 'half', {})\n1 / 0\n")
+    with pytest.raises(ConfigurationError, match="ZeroDivisionError"):
+        registry.load_plugin(half)
+    assert "half" not in registry.names("gripper")
+    half.write_text("import gripwalk\ngripwalk.register('gripper', 'half', {})\n")
+    registry.load_plugin(half)
+    assert "half" in registry.names("gripper")
+
+
+def test_a_bad_plugin_in_the_environment_is_one_line(tmp_path):
+    import subprocess
+    import sys
+
+    env = {**os.environ, registry.PLUGINS_VARIABLE: str(tmp_path / "gone.py")}
+    done = subprocess.run(
+        [sys.executable, "-m", "gripwalk", "simulate", "--cycles", "1"],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
+    )
+    assert done.returncode == 2
+    assert done.stderr == f"gripwalk: error: plugin {tmp_path / 'gone.py'}: no such file\n"
 
 
 def test_an_old_result_file_ran_the_pd_controller():

@@ -49,9 +49,10 @@ def run(args: argparse.Namespace) -> int:
     from gripwalk.robot import load_robot
 
     if args.grippers:
-        from gripwalk.contact import GRIPPER_PRESETS
+        from gripwalk import registry
 
-        for name, (values, source) in GRIPPER_PRESETS.items():
+        for name in registry.names("gripper"):  # (those of plugins too)
+            values, source = registry.lookup("gripper", name)
             shown = ", ".join(f"{k} = {v}" for k, v in values.items())
             print(f"{name:14s} {shown}\n{'':14s} {source}")
         return 0

@@ -170,13 +170,11 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
             help=text,
         )
     add_ground_contact_flag(parser)
-    from gripwalk.contact import GRIPPER_PRESETS
-
     parser.add_argument(
         "--gripper",
         default=None,
         metavar="NAME",
-        help=f"a gripper with published figures: {', '.join(GRIPPER_PRESETS)} (its holding "
+        help=f"a gripper preset: {', '.join(registry.names('gripper'))} (its holding "
         "force and detachment rule, before the other flags; `gripwalk info --grippers` "
         "gives the sources)",
     )
@@ -242,8 +240,8 @@ def scenario_from_args(args: argparse.Namespace, default: str = "comparison-1-sp
     """Build the scenario a command line asks for: a preset or a TOML file (SCENARIO or
     ``--preset``, else ``default``), changed by the flags; its name says what changed."""
     from gripwalk.errors import ConfigurationError
+    from gripwalk.gripper_presets import GRIPPER_FIELDS
     from gripwalk.scenario import (
-        GRIPPER_FIELDS,
         Scenario,
         preset_choices,
         preset_name,
