@@ -256,7 +256,3 @@ def rk4_step(
 #: one of one's own is added by ``gripwalk.register("integrator", name, step)``
 #: (:mod:`gripwalk.registry`) and runs on the Python stepper.
 STEPPERS = {"euler": euler_step, "rk4": rk4_step}
-
-#: gripwalk's own integrators (``gripwalk.registry.names("integrator")``: all of them,
-#: those registered too).
-INTEGRATORS = tuple(STEPPERS)

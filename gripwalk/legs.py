@@ -59,8 +59,6 @@ N_LEGS = 4
 #: Names of gripwalk's legs 1 to 4 (the paper's Fig. 4).
 LEG_LABELS = ("left-front", "left-rear", "right-rear", "right-front")
 IK_CHOICES = ("auto", "analytic", "numeric")
-#: Robots known by name (``load_robot(robot=...)``, ``gripwalk simulate --robot``).
-ROBOT_NAMES = ("paper", "solo12")
 CONVENTION = "the naming convention leg{i}_joint1..3 / gripper_{i}"
 
 #: The paper's nominal stance (Section 5.1).

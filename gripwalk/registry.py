@@ -113,7 +113,6 @@ KINDS: dict[str, Kind] = {
 
 #: Where each entry registered here came from (kind, name) -> a file or module.
 _ORIGINS: dict[tuple[str, str], str] = {}
-_BUILT_IN: dict[str, frozenset[str]] = {}
 _LOCK = threading.RLock()
 #: the plugins run in this process, in order (a file's resolved path, or a module's name)
 _LOADED: dict[str, None] = {}
@@ -126,10 +125,7 @@ def _table(kind: str) -> dict[str, Any]:
         f"kind must be one of {', '.join(map(repr, KINDS))}, got {kind!r}",
     )
     spec = KINDS[kind]
-    table = getattr(importlib.import_module(spec.home), spec.table)
-    with _LOCK:
-        _BUILT_IN.setdefault(kind, frozenset(table) - {n for k, n in _ORIGINS if k == kind})
-    return table
+    return getattr(importlib.import_module(spec.home), spec.table)
 
 
 def register(kind: str, name: str, factory: Any, *, source: str = "", replace: bool = False):
@@ -159,7 +155,7 @@ def register(kind: str, name: str, factory: Any, *, source: str = "", replace: b
         isinstance(name, str) and name != "" and all(c.isalnum() or c in "-_." for c in name),
         f"name must be a non-empty string of letters, digits, '-', '_' and '.', got {name!r}",
     )
-    if name in _BUILT_IN[kind]:
+    if name in table and (kind, name) not in _ORIGINS:  # (a name nobody registered)
         raise ConfigurationError(f"name {name!r} is gripwalk's own {kind}; give yours another name")
     if name in table and not replace:
         raise ConfigurationError(
@@ -223,7 +219,7 @@ def registered() -> dict[str, tuple[str, ...]]:
     """Each kind's names that plugins registered (not the built-ins)."""
     load_environment()
     _load_entry_points()
-    return {kind: tuple(n for n in names(kind) if n not in _BUILT_IN[kind]) for kind in KINDS}
+    return {kind: tuple(n for n in names(kind) if (kind, n) in _ORIGINS) for kind in KINDS}
 
 
 def load_plugin(source: str | os.PathLike) -> None:
