@@ -311,3 +311,17 @@ def test_a_plugins_dataclass_part(tmp_path, clean_registry, robot):
     assert type(controller).__name__ == "Softer" and controller.scale == 0.5
     assert (controller.kp, controller.kd) == (3.0, 0.02)
     assert registry.origin("controller", "softer") == str(path)
+
+
+def test_the_flags_help_names_every_built_in_part():
+    """--robot and --gripper name gripwalk's own parts in their help (written out, so
+    that building the parser loads neither the robots nor installed plugins)."""
+    from gripwalk.cli import build_parser
+    from gripwalk.gripper_presets import GRIPPER_PRESETS
+    from gripwalk.robot import ROBOTS
+
+    parser = build_parser(only="simulate")
+    sub = next(a for a in parser._actions if a.dest == "command").choices["simulate"]
+    helps = {a.dest: a.help for a in sub._actions}
+    assert all(name in helps["gripper"] for name in GRIPPER_PRESETS)
+    assert all(name in helps["robot"] for name in ROBOTS)

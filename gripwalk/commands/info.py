@@ -14,7 +14,6 @@ ORDER = 90
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from gripwalk import registry
 
     parser.add_argument(
         "--urdf",
@@ -25,7 +24,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--robot",
         default=None,
         metavar="NAME",
-        help=f"a robot known by name: {', '.join(registry.names('robot'))} (default: paper; "
+        help="a robot known by name: paper, solo12 or one of a --plugin (default: paper; "
         "not with --urdf)",
     )
     parser.add_argument(

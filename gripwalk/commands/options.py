@@ -138,7 +138,6 @@ def add_ground_contact_flag(parser: argparse.ArgumentParser, why: str = "") -> N
 
 def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
     """Flags shared by commands that take a scenario."""
-    from gripwalk import registry
     from gripwalk.dynamics import GRAVITY_PRESETS
     from gripwalk.scenario import preset_choices
 
@@ -174,9 +173,9 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
         "--gripper",
         default=None,
         metavar="NAME",
-        help=f"a gripper preset: {', '.join(registry.names('gripper'))} (its holding "
-        "force and detachment rule, before the other flags; `gripwalk info --grippers` "
-        "gives the sources)",
+        help="a gripper preset: paper, climblab, hubrobo-v2.2, hubrobo-v3.2, spine or one of "
+        "a --plugin (its holding force and detachment rule, before the other flags; "
+        "`gripwalk info --grippers` lists them with their sources)",
     )
     for name, text in scenario_switches().items():
         parser.add_argument(
@@ -224,8 +223,8 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
         "--robot",
         default=None,
         metavar="NAME",
-        help=f"a robot known by name: {', '.join(registry.names('robot'))} (default: paper; "
-        "solo12 from example-robot-data; not with --urdf)",
+        help="a robot known by name: paper, solo12 (from example-robot-data) or one of a "
+        "--plugin (default: paper; not with --urdf; `gripwalk info --parts` lists them)",
     )
     parser.add_argument(
         "--legs",
