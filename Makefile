@@ -14,14 +14,14 @@ $(BIN)/python:
 $(STAMP): $(BIN)/python pyproject.toml
 	$(BIN)/python -m pip install --quiet -e ".[test,dev,dask,docs,terrain,compiled]"
 	@# the compiled Euler step (1-2 minutes, cached); else the first native run compiles it
-	$(BIN)/python -m gripwalk.native build || echo "warning: the native kernel did not build; gripwalk will use its Python loop"
+	$(BIN)/python -m gripwalk.engine.native build || echo "warning: the native kernel did not build; gripwalk will use its Python loop"
 	touch $(STAMP)
 
 install: $(STAMP)
 
-# rebuild the native kernel (after editing gripwalk/native/step.cpp)
+# rebuild the native kernel (after editing gripwalk/engine/native/step.cpp)
 native: $(STAMP)
-	$(BIN)/python -m gripwalk.native build
+	$(BIN)/python -m gripwalk.engine.native build
 
 demo: $(STAMP)
 	$(BIN)/gripwalk reproduce --out $(OUT)

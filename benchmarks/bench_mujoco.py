@@ -29,10 +29,10 @@ import time
 
 import numpy as np
 
-from gripwalk.robot import N_LEGS, Robot, load_robot
+from gripwalk.engine.assembly import gains_of
+from gripwalk.engine.simulation import make_terrain, plan_walk
+from gripwalk.model.robot import N_LEGS, Robot, load_robot
 from gripwalk.scenario import Scenario
-from gripwalk.simulation import make_terrain, plan_walk
-from gripwalk.world import gains_of
 
 
 def _pin_to_mj_qpos(q: np.ndarray) -> np.ndarray:

@@ -1,7 +1,7 @@
 """What a part of one's own costs in the native kernel's loop (issue 32).
 
 Comparison II (T = 2 s, one cycle) with the built-in parts, and with each part of
-:mod:`gripwalk.own_parts` in turn (a copy of Eq. (2), a stiffening spring, a wrapped
+:mod:`gripwalk.engine.own_parts` in turn (a copy of Eq. (2), a stiffening spring, a wrapped
 PD with a damping term, the spring and the PD compiled by numba), and with the
 quintic swing instead of the paper's spline. Each case is ``simulate`` with the robot
 and terrain given (the plan and the loop), timed round-robin with the others (one
@@ -30,17 +30,17 @@ from dataclasses import fields
 
 import numpy as np
 
-from gripwalk.own_parts import (
+from gripwalk.engine.assembly import make_controller, make_gripper
+from gripwalk.engine.own_parts import (
     CompiledDampedPD,
     CompiledStiffening,
     CopyOfEq2,
     DampedPD,
     StiffeningSpring,
 )
-from gripwalk.robot import load_robot
+from gripwalk.engine.simulation import make_terrain, simulate
+from gripwalk.model.robot import load_robot
 from gripwalk.scenario import Scenario
-from gripwalk.simulation import make_terrain, simulate
-from gripwalk.world import make_controller, make_gripper
 
 #: The targets of issue 32 (ratios to the built-in native cost; us per call).
 COPY_TARGET, COMPILED_TARGET, QUINTIC_TARGET, ENGINE_TARGET_US = 3.0, 1.3, 1.1, 2.0
@@ -189,7 +189,7 @@ def aba_costs(robots: tuple[str, ...] = ("paper", "solo12")) -> list[dict]:
     on every joint; and the two accelerations' largest difference."""
     import pinocchio as pin
 
-    from gripwalk import native
+    from gripwalk.engine import native
 
     rows = []
     for name in robots:

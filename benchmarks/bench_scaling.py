@@ -30,9 +30,9 @@ import subprocess
 import sys
 import time
 
-from gripwalk.robot import load_robot
+from gripwalk.engine.simulation import make_terrain
+from gripwalk.model.robot import load_robot
 from gripwalk.scenario import Scenario
-from gripwalk.simulation import make_terrain
 
 try:  # as a module of the benchmarks folder, or run as a script from it
     from bench_step import gripwalk_cost
@@ -144,7 +144,7 @@ def _peak_rss_mb() -> float:
 
 
 def _memory_child(seconds: float, dt: float) -> None:
-    from gripwalk.simulation import simulate
+    from gripwalk.engine.simulation import simulate
 
     sc = long_scenario(seconds, dt)
     robot = load_robot(sc.urdf)

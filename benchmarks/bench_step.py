@@ -23,10 +23,10 @@ import time
 import numpy as np
 import pinocchio as pin
 
-from gripwalk.dynamics import gravity_vector
-from gripwalk.robot import Robot, load_robot
+from gripwalk.engine.simulation import make_terrain, plan_walk, simulate
+from gripwalk.model.dynamics import gravity_vector
+from gripwalk.model.robot import Robot, load_robot
 from gripwalk.scenario import Scenario
-from gripwalk.simulation import make_terrain, plan_walk, simulate
 
 
 def gripwalk_cost(

@@ -52,9 +52,9 @@ OUT = Path("out/gaits")
 def optimised(scenario, objective: str, budget: int, out: Path = OUT, tag: str = "", start=None):
     """(the optimum, its held-out score, the spline's held-out score, seconds); its gait
     file is ``out/<anchor>_T<period>_<objective><tag>.toml``."""
-    from gripwalk.gait_files import save_gait
+    from gripwalk.plan.gait_files import save_gait
+    from gripwalk.plan.trajectory import SwingShape
     from gripwalk.studies.gait_optimisation import optimize_gait, score_shapes
-    from gripwalk.trajectory import SwingShape
 
     began = time.perf_counter()
     found = optimize_gait(

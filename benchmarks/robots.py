@@ -1,13 +1,13 @@
 """Every quadruped of example-robot-data walks from its URDF alone (issue 34).
 
 ``make robots``: each robot loaded by its URDF path only (its legs found from its
-kinematic tree, its stance and gains derived: :mod:`gripwalk.sizing`) and walked as
+kinematic tree, its stance and gains derived: :mod:`gripwalk.model.sizing`) and walked as
 ``gripwalk simulate --urdf ROBOT.urdf`` walks it with nothing else given: the
 command's default scenario (Comparison I: two cycles of the paper's crawl gait at
 T = 4 s, the grippers grasping their planned footholds) under the paper's
 microgravity with the paper's gripper, and the same under the Moon's gravity with
 the spine gripper and its physical ground; the terrain grows to fit the larger
-robots' walks (:func:`gripwalk.world.fit_terrain`). Then Comparison II at T = 2 s
+robots' walks (:func:`gripwalk.engine.assembly.fit_terrain`). Then Comparison II at T = 2 s
 (one cycle), the faster walk. A row: the grips that held to the end, floating or
 not, the goal reached, the peak grip use, the CPU time per step and its ratio to
 the paper robot's (target: at most 1.5x), and the stance's and gains' sources.

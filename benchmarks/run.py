@@ -5,7 +5,7 @@ Prints one table from one run on one core:
 1. gripwalk: the cost per simulated step of ``simulate(Scenario.paper_comparison_1())``
    and of a Comparison II run (T = 2 s), as a user calls it (default logging), with
    the Python loop (``backend="python"``) and with the compiled Euler step
-   (``backend="native"``, ``gripwalk.native``; "not built" when it is not); and
+   (``backend="native"``, ``gripwalk.engine.native``; "not built" when it is not); and
    Comparison I with the bodies' contact with the rock on (``body_contact=True``),
    with each backend;
 2. the same robot in MuJoCo, compiled from the same URDF (``bench_mujoco.py``),
@@ -64,7 +64,7 @@ from bench_scaling import cycles_scaling, memory_peak, terrain_scaling  # noqa: 
 from bench_startup import print_startup, startup_times  # noqa: E402
 from bench_step import floor_cost, gripwalk_cost  # noqa: E402
 
-from gripwalk import native  # noqa: E402
+from gripwalk.engine import native  # noqa: E402
 from gripwalk.scenario import Scenario  # noqa: E402
 
 #: Issue 20, goal 1: a native gripwalk step at most this many MuJoCo mj_step loop steps.
@@ -154,7 +154,7 @@ def round_robin(cases: dict, repeats: int) -> dict:
 def _agreement() -> dict:
     """The largest difference [N] between the native and the Python backends'
     gripper forces (every logged sample) on both paper comparisons."""
-    from gripwalk.simulation import simulate
+    from gripwalk.engine.simulation import simulate
 
     out = {}
     for name, scenario in (

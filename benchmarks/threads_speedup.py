@@ -26,7 +26,7 @@ import time
 
 #: The speed-up 2 threads should reach (issue 20, goal 3).
 TARGET_SPEEDUP = 1.8
-#: The kernel's calls, (class of gripwalk.native, method): all release the GIL.
+#: The kernel's calls, (class of gripwalk.engine.native, method): all release the GIL.
 KERNEL_CALLS = (
     ("NativeModel", "run"),
     ("NativePlan", "joint_targets"),
@@ -55,8 +55,8 @@ def gil_share(scenario) -> float:
     kernel's calls are its steps (``NativeModel.run``), its joint targets
     (``NativePlan.joint_targets``) and the planned positions at the logged times
     (``NativePlan.positions``), all of which release the GIL."""
-    from gripwalk import native
-    from gripwalk.simulation import simulate
+    from gripwalk.engine import native
+    from gripwalk.engine.simulation import simulate
 
     inside = [0.0]
     calls = [(getattr(native, cls), name) for cls, name in KERNEL_CALLS]
@@ -95,8 +95,8 @@ def threads_speedup(n_runs: int = 32, workers: int = 2, repeats: int = 2) -> dic
         1-minute load average before each repetition), gil_share (:func:`gil_share`)
         and bound (the speed-up it allows on ``workers`` threads).
     """
+    from gripwalk.engine.simulation import simulate, simulate_many
     from gripwalk.scenario import Scenario
-    from gripwalk.simulation import simulate, simulate_many
 
     base = Scenario.paper_comparison_1()
     scenarios = [base.replace(seed=seed) for seed in range(n_runs)]

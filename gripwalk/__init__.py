@@ -4,7 +4,7 @@ The names below are imported on first use (PEP 562), so that ``import gripwalk``
 and the command line (``gripwalk --help``) start without loading Pinocchio, SciPy
 and the simulation modules they do not need; ``gripwalk.simulate`` and
 ``from gripwalk import Scenario`` work as with eager imports, and so does a
-submodule reached as an attribute (``gripwalk.native``).
+submodule reached as an attribute (``gripwalk.engine.native``).
 """
 
 from __future__ import annotations
@@ -12,10 +12,14 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
+from gripwalk import moved
+
+moved.install()  # the module paths of 0.1's flat folder, for one release
+
 if TYPE_CHECKING:
-    from gripwalk.bodies import BodyContact
-    from gripwalk.contact import ContactModel
-    from gripwalk.control import PDController
+    from gripwalk.analysis.results import Event, SimulationResult
+    from gripwalk.engine.control import PDController
+    from gripwalk.engine.simulation import simulate, simulate_many
     from gripwalk.errors import (
         ConfigurationError,
         GripwalkError,
@@ -25,7 +29,9 @@ if TYPE_CHECKING:
         SimulationDivergedError,
         UnreachableTargetError,
     )
-    from gripwalk.plan import CrawlPlanner
+    from gripwalk.model.robot import Robot, load_robot
+    from gripwalk.plan.crawl import CrawlPlanner
+    from gripwalk.plan.trajectory import SwingShape
     from gripwalk.protocols import (
         BodyContactLaw,
         Controller,
@@ -36,16 +42,14 @@ if TYPE_CHECKING:
         SwingPath,
     )
     from gripwalk.registry import register
-    from gripwalk.results import Event, SimulationResult
-    from gripwalk.robot import Robot, load_robot
     from gripwalk.scenario import Scenario
-    from gripwalk.simulation import simulate, simulate_many
     from gripwalk.studies.gait_optimisation import optimize_gait
-    from gripwalk.terrain import Terrain
-    from gripwalk.terrain_files import load_terrain
-    from gripwalk.trajectory import SwingShape
+    from gripwalk.world.bodies import BodyContact
+    from gripwalk.world.contact import ContactModel
+    from gripwalk.world.terrain import Terrain
+    from gripwalk.world.terrain_files import load_terrain
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 #: Each public name and the module that defines it.
 _HOMES = {
@@ -64,21 +68,21 @@ _HOMES = {
     "Integrator": "gripwalk.protocols",
     "Planner": "gripwalk.protocols",
     "SwingPath": "gripwalk.protocols",
-    "BodyContact": "gripwalk.bodies",
-    "ContactModel": "gripwalk.contact",
-    "PDController": "gripwalk.control",
-    "CrawlPlanner": "gripwalk.plan",
-    "Event": "gripwalk.results",
-    "SimulationResult": "gripwalk.results",
-    "Robot": "gripwalk.robot",
-    "load_robot": "gripwalk.robot",
+    "BodyContact": "gripwalk.world.bodies",
+    "ContactModel": "gripwalk.world.contact",
+    "PDController": "gripwalk.engine.control",
+    "CrawlPlanner": "gripwalk.plan.crawl",
+    "Event": "gripwalk.analysis.results",
+    "SimulationResult": "gripwalk.analysis.results",
+    "Robot": "gripwalk.model.robot",
+    "load_robot": "gripwalk.model.robot",
     "Scenario": "gripwalk.scenario",
-    "simulate": "gripwalk.simulation",
-    "simulate_many": "gripwalk.simulation",
-    "Terrain": "gripwalk.terrain",
-    "load_terrain": "gripwalk.terrain_files",
+    "simulate": "gripwalk.engine.simulation",
+    "simulate_many": "gripwalk.engine.simulation",
+    "Terrain": "gripwalk.world.terrain",
+    "load_terrain": "gripwalk.world.terrain_files",
     "optimize_gait": "gripwalk.studies.gait_optimisation",
-    "SwingShape": "gripwalk.trajectory",
+    "SwingShape": "gripwalk.plan.trajectory",
 }
 
 __all__ = [

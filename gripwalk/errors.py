@@ -45,7 +45,7 @@ class SimulationDivergedError(GripwalkError):
     """The simulated state became non-finite or exploded.
 
     Attributes:
-        result: the :class:`~gripwalk.results.SimulationResult` of what was
+        result: the :class:`~gripwalk.analysis.results.SimulationResult` of what was
             simulated before the divergence (may be ``None``).
     """
 
@@ -61,7 +61,7 @@ class PartError(SimulationDivergedError):
     stopped early (the command line, the sweeps, the viewer) handles this one alike.
 
     Attributes:
-        result: the :class:`~gripwalk.results.SimulationResult` of the steps before.
+        result: the :class:`~gripwalk.analysis.results.SimulationResult` of the steps before.
         exception: what the part raised (None for a wrong or non-finite value).
     """
 

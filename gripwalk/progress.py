@@ -1,6 +1,6 @@
 """A progress bar for one long simulation: the step count and an estimate of the time left.
 
-:func:`run_progress` gives a callback for :func:`gripwalk.simulation.simulate`
+:func:`run_progress` gives a callback for :func:`gripwalk.engine.simulation.simulate`
 (and the interval to call it at), shown on standard error::
 
     with run_progress(scenario, wanted=None) as progress:

@@ -14,9 +14,9 @@ controllers).
 The gripper's rules come in pairs that must agree: :meth:`Gripper.breaks` decides
 when a grip lets go, :meth:`Gripper.grip_use` says how much of its grip a force uses
 (1 = it breaks), and the records (``max_grip_use``), ``fastest_safe_period`` and the
-optimiser judge a walk by the latter. A :class:`~gripwalk.contact.ContactModel`
+optimiser judge a walk by the latter. A :class:`~gripwalk.world.contact.ContactModel`
 subclass with its own ``breaks`` and the inherited ``grip_use`` is refused at
-construction (:func:`~gripwalk.contact.check_grip_rules`) with the three ways to set it.
+construction (:func:`~gripwalk.world.contact.check_grip_rules`) with the three ways to set it.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ import numpy as np
 
 @runtime_checkable
 class Gripper(Protocol):
-    """A gripper model (:class:`gripwalk.contact.ContactModel`)."""
+    """A gripper model (:class:`gripwalk.world.contact.ContactModel`)."""
 
     #: the grasp spring K_s [N/m] and damper D_s [N s/m] of Eq. (2) (the kernel's
     #: built-in law and the time-step checks read them)
@@ -86,9 +86,9 @@ class Gripper(Protocol):
 
 @runtime_checkable
 class GripLaw(Gripper, Protocol):
-    """What the loop calls of a :class:`~gripwalk.contact.ContactModel` subclass that
+    """What the loop calls of a :class:`~gripwalk.world.contact.ContactModel` subclass that
     overrides only the held gripper's law (``grip_force``, natively compiled with
-    :func:`gripwalk.compiled.compiled_grip_force` or in Python) or the free one's push
+    :func:`gripwalk.engine.compiled.compiled_grip_force` or in Python) or the free one's push
     (``free_force``): the loop then builds :meth:`Gripper.forces` from these."""
 
     def grip_force(
@@ -126,7 +126,7 @@ class GripLaw(Gripper, Protocol):
 
 @runtime_checkable
 class Controller(Protocol):
-    """The joints' controller (:class:`gripwalk.control.PDController`, Eq. 5)."""
+    """The joints' controller (:class:`gripwalk.engine.control.PDController`, Eq. 5)."""
 
     def torques(
         self,
@@ -139,17 +139,17 @@ class Controller(Protocol):
     ) -> np.ndarray:
         """The actuated joints' torques (n_joints,) [N m] at time ``t`` [s] from their
         angles [rad] and rates [rad/s] (n_joints,), the plan's targets at ``t`` and
-        each gripper's :class:`~gripwalk.contact.GripperState`. Called at every step.
+        each gripper's :class:`~gripwalk.world.contact.GripperState`. Called at every step.
         (A ``kp`` attribute [N m/rad], where there is one, is read by the warnings on
         sagging joints.)"""
 
 
 @runtime_checkable
 class Planner(Protocol):
-    """A gait planner (:class:`gripwalk.plan.CrawlPlanner`, the free gait's)."""
+    """A gait planner (:class:`gripwalk.plan.crawl.CrawlPlanner`, the free gait's)."""
 
     def plan(self, robot: Any, terrain: Any) -> Any:
-        """The walk (:class:`gripwalk.plan.WalkPlan`): its ``stance``, ``duration`` [s],
+        """The walk (:class:`gripwalk.plan.crawl.WalkPlan`): its ``stance``, ``duration`` [s],
         ``swings`` (each leg's lift-off and touch-down times and its foothold, the end
         of its ``path``), ``joint_targets(t)``, ``base`` and ``footholds_world``;
         computed once before the loop, so a planner runs on every backend."""
@@ -158,7 +158,7 @@ class Planner(Protocol):
 @runtime_checkable
 class BodyContactLaw(Protocol):
     """The law of the base's and links' contact spheres with the rock
-    (:class:`gripwalk.bodies.BodyContact`)."""
+    (:class:`gripwalk.world.bodies.BodyContact`)."""
 
     def forces(
         self,
@@ -177,7 +177,7 @@ class BodyContactLaw(Protocol):
 
 @runtime_checkable
 class Integrator(Protocol):
-    """One time step (:data:`gripwalk.dynamics.STEPPERS`; registered by name)."""
+    """One time step (:data:`gripwalk.model.dynamics.STEPPERS`; registered by name)."""
 
     def __call__(
         self, model: Any, q: np.ndarray, v: np.ndarray, accel: Any, dt: float
@@ -189,13 +189,13 @@ class Integrator(Protocol):
 
 @runtime_checkable
 class SwingPath(Protocol):
-    """A swing's shape (:data:`gripwalk.trajectory.SWING_PATHS`; registered by name,
+    """A swing's shape (:data:`gripwalk.plan.trajectory.SWING_PATHS`; registered by name,
     then a scenario's ``trajectory``)."""
 
     def __call__(
         self, x0: np.ndarray, xf: np.ndarray, t0: float, tf: float, step_height: float
     ) -> Any:
-        """The gripper's path (:class:`gripwalk.trajectory.Path` of 3-vectors, of
+        """The gripper's path (:class:`gripwalk.plan.trajectory.Path` of 3-vectors, of
         polynomial segments: the compiled loop runs them) from the foothold ``x0`` (3,)
         [m] at ``t0`` [s] to ``xf`` (3,) at ``tf``, clearing the line between them by
         the step height H [m]."""

@@ -10,16 +10,16 @@ or flag that names it:
 kind          the entry                                              named by
 ============  =====================================================  ====================
 integrator    ``step(model, q, v, accel, dt) -> (q_next, v_next)``   ``integrator``
-              (:data:`gripwalk.dynamics.STEPPERS`; Python stepper)
+              (:data:`gripwalk.model.dynamics.STEPPERS`; Python stepper)
 swing         ``path(x0, xf, t0, tf, step_height) -> Path`` of       ``trajectory``
-              polynomial segments (:data:`gripwalk.trajectory.
+              polynomial segments (:data:`gripwalk.plan.trajectory.
               SWING_PATHS`; the compiled loop runs it)
 gripper       a dict of the gripper's scenario fields (a preset of   ``gripper`` (TOML,
-              :data:`gripwalk.gripper_presets.GRIPPER_PRESETS`)              ``--gripper``)
+              :data:`gripwalk.world.gripper_presets.GRIPPER_PRESETS`)              ``--gripper``)
 robot         a URDF path, a ``(urdf, legs)`` pair, or a function    ``robot``
-              returning one (:data:`gripwalk.robot.ROBOTS`)
+              returning one (:data:`gripwalk.model.robot.ROBOTS`)
 controller    ``make(scenario, robot) -> controller`` (its           ``controller``
-              ``torques(...)``; :data:`gripwalk.world.CONTROLLERS`)
+              ``torques(...)``; :data:`gripwalk.engine.assembly.CONTROLLERS`)
 ============  =====================================================  ====================
 
 Each table lives in the module that owns the part; this module only adds to them,
@@ -75,35 +75,35 @@ class Kind:
 
 KINDS: dict[str, Kind] = {
     "integrator": Kind(
-        "gripwalk.dynamics",
+        "gripwalk.model.dynamics",
         "STEPPERS",
         "integrator",
         "a function step(model, q, v, accel, dt)",
         arguments=5,
     ),
     "swing": Kind(
-        "gripwalk.trajectory",
+        "gripwalk.plan.trajectory",
         "SWING_PATHS",
         "trajectory",
-        "a function path(x0, xf, t0, tf, step_height) -> gripwalk.trajectory.Path",
+        "a function path(x0, xf, t0, tf, step_height) -> gripwalk.plan.trajectory.Path",
         check="check_swing_entry",
     ),
     "gripper": Kind(
-        "gripwalk.gripper_presets",
+        "gripwalk.world.gripper_presets",
         "GRIPPER_PRESETS",
         "gripper",
         "a dict of the gripper's parameters",
         check="check_gripper_entry",
     ),
     "robot": Kind(
-        "gripwalk.robot",
+        "gripwalk.model.robot",
         "ROBOTS",
         "robot",
         "a URDF path, a (urdf, legs) pair or a function returning one",
-        check="gripwalk.legs.check_robot_entry",
+        check="gripwalk.model.legs.check_robot_entry",
     ),
     "controller": Kind(
-        "gripwalk.world",
+        "gripwalk.engine.assembly",
         "CONTROLLERS",
         "controller",
         "a function make(scenario, robot) -> a controller with torques(...)",

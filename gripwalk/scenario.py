@@ -29,10 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from gripwalk import registry
-from gripwalk.bodies import BodyContact
-from gripwalk.contact import ContactModel
-from gripwalk.control import PDController
-from gripwalk.dynamics import GRAVITY_PRESETS, gravity_vector
+from gripwalk.engine.control import PDController
 from gripwalk.errors import (
     ConfigurationError,
     GripwalkWarning,
@@ -44,14 +41,17 @@ from gripwalk.errors import (
     read_text,
     require,
 )
-from gripwalk.gait import CrawlGait
-from gripwalk.gripper_presets import GRIPPER_FIELDS
+from gripwalk.model.dynamics import GRAVITY_PRESETS, gravity_vector
+from gripwalk.plan.gait import CrawlGait
 from gripwalk.scenario_file import (
     SECTIONS,
     coerce_value,
     flatten,
     toml_value,
 )
+from gripwalk.world.bodies import BodyContact
+from gripwalk.world.contact import ContactModel
+from gripwalk.world.gripper_presets import GRIPPER_FIELDS
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -154,20 +154,20 @@ class Scenario:
         sequence: swing order of the legs (a permutation of 1, 2, 3, 4).
         trajectory: "spline" (the paper's cubic splines), "linear" or "quintic" (a
             minimum-jerk swing), or a swing registered by name
-            (:data:`gripwalk.trajectory.SWING_PATHS`, :mod:`gripwalk.registry`).
+            (:data:`gripwalk.plan.trajectory.SWING_PATHS`, :mod:`gripwalk.registry`).
         swing_shape: the swings' shape of one's own, instead of the trajectory's (the
             base keeps the trajectory's): the 13 numbers of a
-            :class:`gripwalk.trajectory.SwingShape` (its ``vector``, in the order of
-            :data:`gripwalk.trajectory.SWING_PARAMETERS`), or None.
+            :class:`gripwalk.plan.trajectory.SwingShape` (its ``vector``, in the order of
+            :data:`gripwalk.plan.trajectory.SWING_PARAMETERS`), or None.
         gait_planner: "crawl" (the paper's fixed-stride crawl) or "free" (the free
-            gait of :mod:`gripwalk.free_gait`: the crawl's timing, each foothold on a
+            gait of :mod:`gripwalk.plan.free_gait`: the crawl's timing, each foothold on a
             graspable point of the default spine gripper's grasp map within reach).
         goal_distance: distance to the goal along x [m]; cycles * stride if None.
         goal_tolerance: how close to the goal counts as reaching it [m].
         urdf: a URDF file; the named ``robot``'s (the paper's quadruped) if None.
         robot: a robot known by name ("paper", "solo12", or one registered:
             :mod:`gripwalk.registry`); the paper's quadruped if None.
-        legs: a leg mapping TOML file (see :mod:`gripwalk.legs`); if None, the
+        legs: a leg mapping TOML file (see :mod:`gripwalk.model.legs`); if None, the
             named robot's, else the one beside the URDF, else the naming convention.
         base_height: initial base height above the ground [m]; None: the robot's
             nominal one (its leg mapping's; 0.08 m for the paper's quadruped).
@@ -175,7 +175,7 @@ class Scenario:
             [m]; None: the robot's nominal one (0.19 m for the paper's quadruped).
         kp, kd: PD gains of Eq. (5) [N m/rad], [N m s/rad]; None: the robot's (its
             leg mapping's, 3 and 0.02 for the paper's quadruped, else derived from its
-            legs' inertia: :mod:`gripwalk.sizing`).
+            legs' inertia: :mod:`gripwalk.model.sizing`).
         controller: the joints' controller by name: "pd" (the PD law of Eq. (5) with
             kp and kd) or one registered (:mod:`gripwalk.registry`, made from this
             scenario and the robot).
@@ -190,15 +190,15 @@ class Scenario:
         stiffness, damping: K_s [N/m], D_s [N s/m] of Eq. (2).
         holding_force: largest force a gripper holds [N].
         detachment: "norm" (the paper), "pulling" or "envelope" (the holding envelope
-            of pull_off, shear and compression; see :mod:`gripwalk.contact`).
+            of pull_off, shear and compression; see :mod:`gripwalk.world.contact`).
         regrasp: whether a detached gripper grasps again at its next touch-down.
         anchor: the spring's rest point at a touch-down: "gripper" (where the gripper
             is) or "foothold" (the planned grasp point on the terrain); see
-            :class:`~gripwalk.contact.ContactModel`.
+            :class:`~gripwalk.world.contact.ContactModel`.
         ground_contact: whether a gripper that holds nothing (swinging or detached) is
             pushed out of the ground by a one-sided spring-damper (K_s, D_s) along
             the terrain normal (default), or passes through it; see
-            :func:`~gripwalk.contact.ground_force`.
+            :func:`~gripwalk.world.contact.ground_force`.
         pull_off: the holding envelope's pull-off limit [N] (detachment "envelope");
             None: the holding force.
         shear: the holding envelope's shear limit [N]; None: the holding force.
@@ -214,7 +214,7 @@ class Scenario:
             holds nothing, where the ground pushes it (stick and slip, the bodies'
             law; 0: frictionless).
         body_contact: whether the base and the links are pushed out of the rock, with
-            friction, on their URDF collision geometry (:mod:`gripwalk.bodies`; the
+            friction, on their URDF collision geometry (:mod:`gripwalk.world.bodies`; the
             default; False: they pass through it).
         body_stiffness: the stiffness of each body contact sphere [N/m].
         body_damping: its damping [N s/m].
@@ -222,7 +222,7 @@ class Scenario:
         grasp_tolerance: a touch-down grasps only with the gripper this close to its
             planned foothold [m]; farther (a floating robot), it closes on nothing.
         graspability: whether a touch-down grasps only where the rock is graspable for
-            the default spine gripper (:mod:`gripwalk.graspability`, the planner's
+            the default spine gripper (:mod:`gripwalk.world.graspability`, the planner's
             gripper for the free gait); elsewhere it closes on nothing (a "miss", not
             graspable); False: it grasps anywhere (the paper's).
         gravity: gravity vector [m/s^2] (or a preset name when built in Python).
@@ -231,7 +231,7 @@ class Scenario:
         terrain_hurst: Hurst exponent of the fractal terrain, in (0, 1).
         terrain_size: terrain extent along x and y [m].
         terrain_resolution: grid nodes per axis.
-        terrain: a terrain file (:mod:`gripwalk.terrain_files`): a height map (.npy,
+        terrain: a terrain file (:mod:`gripwalk.world.terrain_files`): a height map (.npy,
             .npz, .csv, .tif), a point cloud (.ply, .pcd, .xyz) or a triangle mesh
             (.obj, .stl, .ply); relative to the working folder (to its own folder in a
             TOML file); None: the seeded fractal of seed, terrain_roughness,
@@ -313,10 +313,10 @@ class Scenario:
         require(isinstance(self.name, str), f"name must be a string, got {self.name!r}")
         # the parts' parameters: each part checks its own (one rule and one message per
         # parameter); the scenario keeps what they made of them
-        from gripwalk.plan import CrawlPlanner  # (the robot and the IK: not at import)
+        from gripwalk.plan.crawl import CrawlPlanner  # (the robot and the IK: not at import)
 
         gait = self.part(CrawlGait)
-        # gains left to the robot (None: gripwalk.sizing) stay None
+        # gains left to the robot (None: gripwalk.model.sizing) stay None
         robots = [name for name in ("kp", "kd") if getattr(self, name) is None]
         for part in (
             gait,
@@ -411,10 +411,10 @@ class Scenario:
         object.__setattr__(self, name, value)
 
     def with_gripper(self, name: str) -> Scenario:
-        """This scenario with a gripper of :data:`~gripwalk.gripper_presets.GRIPPER_PRESETS`
+        """This scenario with a gripper of :data:`~gripwalk.world.gripper_presets.GRIPPER_PRESETS`
         (its holding force, detachment rule, envelope and ground; what it does not set
         back to the defaults)."""
-        from gripwalk.gripper_presets import gripper_preset
+        from gripwalk.world.gripper_presets import gripper_preset
 
         cleared = {name: _DEFAULTS[name] for name in GRIPPER_FIELDS}
         return self.replace(**{**cleared, **gripper_preset(name)})
@@ -511,7 +511,7 @@ class Scenario:
     @classmethod
     def from_dict(cls, values: dict[str, Any], source: str = "scenario") -> Scenario:
         """Build a scenario from plain values, checking keys and types. The key
-        ``gripper`` names a gripper preset (:data:`~gripwalk.gripper_presets.GRIPPER_PRESETS`,
+        ``gripper`` names a gripper preset (:data:`~gripwalk.world.gripper_presets.GRIPPER_PRESETS`,
         or one registered): its values, with the other keys on top.
 
         Raises:

@@ -250,8 +250,8 @@ RUNS = ("linear", "spline", "T2", "T1")
 
 def simulate_run(job: tuple[str, str, float | None, int]) -> dict:
     """One of the four runs for one URDF: the numbers the loss needs."""
+    from gripwalk.engine.simulation import simulate
     from gripwalk.errors import GripwalkError
-    from gripwalk.simulation import simulate
 
     run, urdf, dt, seed, *servo = job
     changes = {"urdf": urdf, "seed": seed, **(servo[0] if servo else {})}

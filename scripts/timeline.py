@@ -96,8 +96,8 @@ def touchdown_peaks(result, period: float, cycles: int) -> dict[int, list[float]
 
 def run_candidate(job: tuple[str, float | None, dict]) -> dict:
     """The two T = 1 s runs of one URDF."""
+    from gripwalk.engine.simulation import simulate
     from gripwalk.scenario import Scenario
-    from gripwalk.simulation import simulate
 
     urdf, dt, servo = job
     changes = {"urdf": urdf, **servo}
@@ -246,7 +246,7 @@ def first_cycle_force(peaks: dict[int, list[float]]) -> float:
 def evaluate(job: tuple) -> dict:
     """One candidate: the four paper runs (``calibrate.simulate_run``) and the T = 1 s run
     with unbreakable grips, at time step ``dt`` (None: the presets') on terrain ``seed``."""
-    from gripwalk.simulation import simulate
+    from gripwalk.engine.simulation import simulate
 
     values, dt, seed, folder, name, *extra = job
     entry = {"values": values, "dt": dt, "seed": seed}

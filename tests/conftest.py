@@ -11,8 +11,8 @@ import os
 
 import pytest
 
-from gripwalk import native
-from gripwalk.robot import load_robot
+from gripwalk.engine import native
+from gripwalk.model.robot import load_robot
 
 #: The start of the skip reason of every test that needs the native kernel.
 NATIVE_SKIP = "the native kernel does not build or load here"
@@ -56,7 +56,7 @@ def pytest_terminal_summary(terminalreporter) -> None:
     terminalreporter.section("native kernel NOT tested", sep="!", red=True, bold=True)
     terminalreporter.line(
         f"{len(_native_skipped)} tests did not run because {NATIVE_SKIP} "
-        "(`python -m gripwalk.native build` says why; a C++ compiler is needed):"
+        "(`python -m gripwalk.engine.native build` says why; a C++ compiler is needed):"
     )
     for nodeid in _native_skipped:
         terminalreporter.line(f"  {nodeid}")

@@ -3,8 +3,8 @@
 :func:`check_run` takes a run logged at every step (``log_interval=0``) and
 recomputes, from the logged states alone, what the loop must have done at each
 step, then asserts that the result reports exactly that. Nothing here calls the
-loop's code (``gripwalk.simulation``'s helpers, ``gripwalk.contact``'s force laws,
-``gripwalk.control``, ``gripwalk.dynamics``): the equations are written out below,
+loop's code (``gripwalk.engine.simulation``'s helpers, ``gripwalk.world.contact``'s force laws,
+``gripwalk.engine.control``, ``gripwalk.model.dynamics``): the equations are written out below,
 the kinematics come from another Pinocchio algorithm (``forwardKinematics`` and
 ``getFrameVelocity`` rather than the loop's frame Jacobians), the forward dynamics
 from CRBA and RNEA rather than ABA. What it takes from gripwalk is the input of
@@ -39,7 +39,7 @@ What one step of the loop must do, in order (the paper's Fig. 6):
 
 The statistics count every step (not the final sample): the mean and max of
 ``|F|`` and the time of the first step at the max. A swinging gripper more than
-:data:`~gripwalk.simulation.COLLISION_DEPTH` below the ground is one collision
+:data:`~gripwalk.engine.simulation.COLLISION_DEPTH` below the ground is one collision
 event per swing, at its first such step. The final logged sample is the state
 after the last step, with the forces of that state and the grippers' states
 after the last step's detachment.
@@ -62,11 +62,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from gripwalk.driver import COLLISION_DEPTH
-from gripwalk.robot import Robot
+from gripwalk.engine.assembly import gains_of, plan_walk
+from gripwalk.engine.driver import COLLISION_DEPTH
+from gripwalk.model.robot import Robot
 from gripwalk.scenario import Scenario
-from gripwalk.terrain import Terrain
-from gripwalk.world import gains_of, plan_walk
+from gripwalk.world.terrain import Terrain
 
 SWING, ATTACHED, DETACHED = 0, 1, 2
 

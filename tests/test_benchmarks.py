@@ -19,8 +19,8 @@ from bench_parts import aba_costs, parts_costs, print_aba, print_parts  # noqa: 
 from bench_scaling import cycles_scaling, memory_peak  # noqa: E402
 from bench_step import floor_cost, gripwalk_cost  # noqa: E402
 
+from gripwalk.engine.assembly import make_controller  # noqa: E402
 from gripwalk.scenario import Scenario  # noqa: E402
-from gripwalk.world import make_controller  # noqa: E402
 
 #: About 500 steps: one 1 s cycle at the largest time step, no settling.
 TINY = Scenario.paper_comparison_1().replace(period=1.0, cycles=1, dt=2e-3, settle_time=0.0)
@@ -64,7 +64,7 @@ def test_mujoco_model_matches_the_urdf():
     import numpy as np
     from bench_mujoco import build_model
 
-    from gripwalk.robot import load_robot
+    from gripwalk.model.robot import load_robot
 
     robot = load_robot()
     q0 = robot.stance().q

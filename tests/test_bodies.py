@@ -1,4 +1,4 @@
-"""Bodies that touch the rock (gripwalk.bodies): the sampling of the collision
+"""Bodies that touch the rock (gripwalk.world.bodies): the sampling of the collision
 geometry, and the contact law against first principles.
 
 - a block resting on the terrain under Earth gravity: the contact carries m g, the
@@ -21,11 +21,11 @@ import pinocchio as pin
 import pytest
 
 import gripwalk as gw
-from gripwalk.bodies import BodyContact, BodyTouch, contact_spheres, robot_spheres
-from gripwalk.contact import ContactModel, ground_force
+from gripwalk.engine.assembly import make_terrain
 from gripwalk.errors import ConfigurationError, GripwalkWarning
-from gripwalk.terrain import Terrain
-from gripwalk.world import make_terrain
+from gripwalk.world.bodies import BodyContact, BodyTouch, contact_spheres, robot_spheres
+from gripwalk.world.contact import ContactModel, ground_force
+from gripwalk.world.terrain import Terrain
 
 G = 9.80665
 SIZE, MASS = (0.1, 0.08, 0.04), 1.5
@@ -158,8 +158,8 @@ def test_a_robot_of_meshes_touches_by_their_vertices():
     """Solo12 (example-robot-data) has only meshes: its contact points are their
     vertices (at most MAX_MESH_POINTS a mesh, read through coal), its feet (in the lower
     legs' meshes) are left to the gripper model, and nothing touches at its stance."""
-    from gripwalk.bodies import FOOT_CLEARANCE, MAX_MESH_POINTS
-    from gripwalk.world import make_robot
+    from gripwalk.engine.assembly import make_robot
+    from gripwalk.world.bodies import FOOT_CLEARANCE, MAX_MESH_POINTS
 
     robot = make_robot(gw.Scenario(robot="solo12"))
     spheres = robot_spheres(robot)

@@ -200,8 +200,8 @@ def test_servo_values_map_to_their_bounds_and_reach_the_scenario(calibrate, tmp_
         assert values[name] == pytest.approx(upper)
         assert calibrate.values_of(np.zeros(len(names)), names)[name] == pytest.approx(lower)
 
+    from gripwalk.engine.simulation import simulate
     from gripwalk.scenario import Scenario
-    from gripwalk.simulation import simulate
 
     urdf = tmp_path / "model.urdf"
     urdf.write_text(calibrate.generate.urdf_text(), encoding="utf-8")

@@ -7,8 +7,8 @@ import sys
 
 import numpy as np
 
+from gripwalk.analysis.results import SimulationResult
 from gripwalk.cli import main
-from gripwalk.results import SimulationResult
 
 SHORT = ["--cycles", "1", "--period", "1", "--dt", "5e-4", "--settle-time", "0"]
 

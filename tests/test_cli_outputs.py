@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 from commandline import run_cli
 
+from gripwalk.analysis.results import SimulationResult
 from gripwalk.cli import main
-from gripwalk.results import SimulationResult
 
 SHORT = ["--cycles", "1", "--period", "1", "--dt", "1e-3", "--settle-time", "0"]
 

@@ -1,4 +1,4 @@
-"""Compiled parts of one's own (gripwalk.compiled): a numba-compiled grip_force and
+"""Compiled parts of one's own (gripwalk.engine.compiled): a numba-compiled grip_force and
 torques called by the kernel with no Python, held to the same part run on the Python
 stepper (its njit function) and to the same formula written in numpy."""
 
@@ -10,12 +10,17 @@ import numpy as np
 import pytest
 from test_native_parts import FAST, FORCE_TOLERANCE, SLOW, gripper_like
 
-from gripwalk.compiled import compiled_grip_force
-from gripwalk.contact import ContactModel
+from gripwalk.engine.assembly import make_controller
+from gripwalk.engine.compiled import compiled_grip_force
+from gripwalk.engine.own_parts import (
+    CompiledDampedPD,
+    CompiledStiffening,
+    DampedPD,
+    StiffeningSpring,
+)
+from gripwalk.engine.simulation import simulate
 from gripwalk.errors import ConfigurationError, PartError
-from gripwalk.own_parts import CompiledDampedPD, CompiledStiffening, DampedPD, StiffeningSpring
-from gripwalk.simulation import simulate
-from gripwalk.world import make_controller
+from gripwalk.world.contact import ContactModel
 
 pytest.importorskip("numba", reason="the 'compiled' extra (make install has it)")
 

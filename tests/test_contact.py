@@ -6,15 +6,15 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from gripwalk.contact import (
+from gripwalk.errors import ConfigurationError
+from gripwalk.model.dynamics import FloatingDynamics, rk4_step
+from gripwalk.world.contact import (
     DETACHMENT_RULES,
     ContactModel,
     GripperState,
     ground_force,
     spring_damper_force,
 )
-from gripwalk.dynamics import FloatingDynamics, rk4_step
-from gripwalk.errors import ConfigurationError
 
 UP = np.array([0.0, 0.0, 1.0])
 
@@ -368,7 +368,7 @@ def test_the_ground_push_has_its_own_gains_or_the_grasp_springs():
 
 
 def test_gripper_presets_are_valid_parts_with_their_sources():
-    from gripwalk.gripper_presets import GRIPPER_PRESETS, gripper_preset
+    from gripwalk.world.gripper_presets import GRIPPER_PRESETS, gripper_preset
 
     for name, (values, source) in GRIPPER_PRESETS.items():
         model = ContactModel(**gripper_preset(name))

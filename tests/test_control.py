@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import gripwalk as gw
-from gripwalk.control import PDController
+from gripwalk.engine.control import PDController
 
 
 def eq5(pd, angles_desired, angles, rates_desired, rates):

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gripwalk.robot import default_urdf_path, description_dir
+from gripwalk.model.robot import default_urdf_path, description_dir
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -54,7 +54,7 @@ def test_readme_documents_every_parameter():
 
 def test_the_joints_dynamics_reach_the_loaded_model():
     """The joints' damping (URDF) and armature (legs.toml) are the parameter table's."""
-    from gripwalk.robot import load_robot
+    from gripwalk.model.robot import load_robot
 
     joints = _generator().PARAMETERS["joints"]
     robot = load_robot()

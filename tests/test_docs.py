@@ -25,7 +25,7 @@ COMMAND_LINE = (
     "gripwalk.cli",
     "gripwalk.commands",
     "gripwalk.__main__",
-    "gripwalk.native.__main__",
+    "gripwalk.engine.native.__main__",
 )
 
 
@@ -36,8 +36,8 @@ def _modules() -> list[str]:
 
 #: Public names left without a docstring, and why (a name here is a debt, not a rule).
 UNDOCUMENTED = {
-    # gripwalk/native/ is another branch's to edit (issue 22 left it)
-    "gripwalk.native.stepper.NativeStepper.start",
+    # gripwalk/engine/native/ is another branch's to edit (issue 22 left it)
+    "gripwalk.engine.native.stepper.NativeStepper.start",
 }
 
 

@@ -1,6 +1,6 @@
 """Free-floating dynamics (paper Eq. (1)) and the integrators, against independent physics.
 
-Every reference is computed without ``gripwalk.dynamics``: the mass matrix and
+Every reference is computed without ``gripwalk.model.dynamics``: the mass matrix and
 bias forces by Pinocchio's CRBA and RNEA, the gripper Jacobians by Pinocchio's
 frame Jacobians, the momenta by the centroidal momentum, the energy by the mass
 matrix, the group's ``dexp^-1`` by ``pin.Jlog6``.
@@ -14,16 +14,16 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-import gripwalk.dynamics as dynamics
-from gripwalk.contact import spring_damper_force
-from gripwalk.dynamics import (
+import gripwalk.model.dynamics as dynamics
+from gripwalk.errors import ConfigurationError
+from gripwalk.model.dynamics import (
     GRAVITY_PRESETS,
     FloatingDynamics,
     euler_step,
     gravity_vector,
     rk4_step,
 )
-from gripwalk.errors import ConfigurationError
+from gripwalk.world.contact import spring_damper_force
 
 EARTH_G = np.array([0.0, 0.0, -9.80665])  # [m/s^2], standard gravity (CGPM 1901)
 NO_FORCES = np.zeros((4, 3))
@@ -422,8 +422,8 @@ def test_armature_adds_rotor_inertia_to_the_mass_matrix_diagonal(robot):
 
 def test_the_urdf_joint_damping_is_the_default(robot, tmp_path):
     """``<dynamics damping>`` in the URDF reaches the loop as ``joint_damping`` would."""
+    from gripwalk.engine.simulation import simulate
     from gripwalk.scenario import Scenario
-    from gripwalk.simulation import simulate
 
     source = Path(robot.urdf_path)
     ideal = "".join(

@@ -8,9 +8,9 @@ import pytest
 from figure_checks import drawn_texts, text_problems
 
 from gripwalk.commands.reproduce import FORCE_FIGURES, paper_peak
-from gripwalk.robot import load_robot
+from gripwalk.engine.simulation import make_terrain, simulate
+from gripwalk.model.robot import load_robot
 from gripwalk.scenario import Scenario
-from gripwalk.simulation import make_terrain, simulate
 from gripwalk.studies.montecarlo import monte_carlo, plot_monte_carlo
 from gripwalk.studies.safe_speed import fastest_safe_period
 from gripwalk.viz import figures

@@ -11,14 +11,14 @@ import numpy as np
 import pytest
 
 import gripwalk as gw
+from gripwalk.engine.assembly import make_planner
 from gripwalk.errors import ConfigurationError
-from gripwalk.free_gait import FreeGaitPlan, FreeGaitPlanner, NoFootholdError
-from gripwalk.gait import CrawlGait
-from gripwalk.graspability import graspability
-from gripwalk.plan import CrawlPlanner
+from gripwalk.plan.crawl import CrawlPlanner
+from gripwalk.plan.free_gait import FreeGaitPlan, FreeGaitPlanner, NoFootholdError
+from gripwalk.plan.gait import CrawlGait
 from gripwalk.studies.sparse_grasps import bump_centres, sparse_bump_terrain
-from gripwalk.terrain import Terrain
-from gripwalk.world import make_planner
+from gripwalk.world.graspability import graspability
+from gripwalk.world.terrain import Terrain
 
 CYCLES, GOAL = 6, 0.3
 
@@ -97,7 +97,7 @@ def test_each_margin_is_that_of_the_support_at_the_next_lift_off(robot, free_pla
     triangle) holding the planner's 5.9 N under its gravity."""
     import pinocchio as pin
 
-    from gripwalk.stability import support_margins
+    from gripwalk.analysis.stability import support_margins
 
     planner = FreeGaitPlanner(gait=CrawlGait(cycles=CYCLES), goal=GOAL)
     data = robot.model.createData()
@@ -247,7 +247,7 @@ def test_the_scenario_s_free_gait_works_in_the_terrain_s_frame():
     """On a tilted terrain the free gait's grasp map and margins see the gravity turned
     into the terrain's frame, and its grips hold what the gripper's pull-off limit says;
     the free gait is a crawl planner with its own footholds (its stance is the crawl's)."""
-    from gripwalk.world import make_planner
+    from gripwalk.engine.assembly import make_planner
 
     scenario = gw.Scenario(
         gait_planner="free", terrain_tilt=(0.0, 30.0), gravity="moon", detachment="envelope"

@@ -1,4 +1,4 @@
-"""Tests of gripwalk.gait: the crawl gait's schedule, footholds and validation."""
+"""Tests of gripwalk.plan.gait: the crawl gait's schedule, footholds and validation."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from gripwalk.errors import ConfigurationError
-from gripwalk.gait import DEFAULT_SEQUENCE, LEG_NAMES, CrawlGait
+from gripwalk.plan.gait import DEFAULT_SEQUENCE, LEG_NAMES, CrawlGait
 
 
 def swing_order(gait: CrawlGait, t: np.ndarray) -> list[int]:

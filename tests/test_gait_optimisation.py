@@ -8,9 +8,9 @@ import pytest
 
 import gripwalk as gw
 from gripwalk.errors import ConfigurationError, GripwalkWarning
+from gripwalk.plan.trajectory import SwingShape
 from gripwalk.studies import gait_optimisation
 from gripwalk.studies.gait_optimisation import optimize_gait, score_shapes
-from gripwalk.trajectory import SwingShape
 
 #: Comparison II at T = 1 s, one cycle: the spline detaches at its first touch-downs.
 FAST = gw.Scenario.paper_comparison_2(period=1.0, cycles=1)
@@ -215,7 +215,7 @@ def test_a_checkpoint_of_another_search_is_refused(kernel, tmp_path):
 def test_the_command_line_optimises_checks_held_out_seeds_and_writes_the_gait(kernel, tmp_path):
     from commandline import run_cli
 
-    from gripwalk.gait_files import load_gait
+    from gripwalk.plan.gait_files import load_gait
 
     out = tmp_path / "gait.toml"
     args = ["--preset", "comparison-2-T1", "--seeds", "0", "--held-out", "10", "--budget", "13"]

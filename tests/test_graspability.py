@@ -17,10 +17,10 @@ from browser import load_rgb, require_chromium, screenshot
 from figure_checks import text_problems
 
 from gripwalk.errors import ConfigurationError
-from gripwalk.graspability import REASONS, GraspMap, GripperShape, graspability
-from gripwalk.terrain import Terrain
 from gripwalk.viz import grasp_plot
 from gripwalk.viz import meshcat_viewer as mv
+from gripwalk.world.graspability import REASONS, GraspMap, GripperShape, graspability
+from gripwalk.world.terrain import Terrain
 
 #: A 0.4 m square patch of 5 mm cells: the 40 mm palm covers a disc of 4 cells radius.
 AXIS = np.linspace(-0.2, 0.2, 81)
@@ -290,8 +290,8 @@ def test_cli_grasp_map_maps_the_terrain_the_run_walks(tmp_path, capsys):
     # 20 cycles do not fit on the default 1.2 m patch: the run's terrain grows, and the
     # map is of that terrain, not of the default one
     from gripwalk.cli import main
+    from gripwalk.engine.assembly import build_world, walk_terrain
     from gripwalk.scenario import Scenario
-    from gripwalk.world import build_world, walk_terrain
 
     scenario = Scenario.paper_comparison_1("spline").replace(cycles=20)
     world = build_world(scenario)

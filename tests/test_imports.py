@@ -112,7 +112,7 @@ def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 
 
 def test_the_package_has_modules():
-    assert {"gripwalk", "gripwalk.driver", "gripwalk.native.stepper"} <= set(MODULES)
+    assert {"gripwalk", "gripwalk.engine.driver", "gripwalk.engine.native.stepper"} <= set(MODULES)
 
 
 def test_no_import_cycle():
@@ -226,16 +226,16 @@ MODULE_LINES = 600
 #: The modules still longer, each at most as long as it is today: the split into the
 #: layers' folders shortens them (issue 35), and this list only shrinks.
 LONGER_TODAY = {
-    "native/__init__.py": 1360,
+    "engine/native/__init__.py": 1360,
     "studies/sweeps.py": 1025,
     "viz/meshcat_viewer.py": 876,
-    "driver.py": 848,
-    "trajectory.py": 819,
-    "kinematics.py": 819,
+    "engine/driver.py": 848,
+    "plan/trajectory.py": 819,
+    "model/kinematics.py": 819,
     "scenario.py": 674,
     "studies/comparisons.py": 698,
-    "terrain.py": 626,
-    "terrain_files.py": 626,
+    "world/terrain.py": 626,
+    "world/terrain_files.py": 626,
     "studies/gait_optimisation.py": 605,
 }
 

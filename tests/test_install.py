@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parent.parent
 CHECK = """
 import pathlib, sys
 import gripwalk, yourdfpy
-from gripwalk.robot import default_urdf_path, load_robot
+from gripwalk.model.robot import default_urdf_path, load_robot
 from gripwalk.cli import build_parser
 target = pathlib.Path(sys.argv[1]).resolve()
 assert pathlib.Path(gripwalk.__file__).resolve().is_relative_to(target), gripwalk.__file__
@@ -190,7 +190,7 @@ def test_the_first_use_compiles_once_saying_so_in_one_line(kernel, tmp_path, mon
     session's kernel, which the session compiled with the same command) under the
     cache's file lock, saying so in one line naming the folder; the next loads it
     without a word."""
-    from gripwalk import native
+    from gripwalk.engine import native
 
     monkeypatch.setenv("GRIPWALK_NATIVE_CACHE", str(tmp_path / "cache"))
     monkeypatch.delenv("GRIPWALK_NATIVE_BUILD", raising=False)

@@ -12,8 +12,8 @@ import pinocchio as pin
 import pytest
 
 import gripwalk as gw
-from gripwalk.kinematics import AnalyticLegIK
-from gripwalk.robot import default_urdf_path, load_robot
+from gripwalk.model.kinematics import AnalyticLegIK
+from gripwalk.model.robot import default_urdf_path, load_robot
 
 N_SAMPLES = 300
 JOINT3_RANGE = np.radians((-135.0, -5.0))  # [rad], away from the straight-leg singularity

@@ -14,9 +14,9 @@ import pytest
 
 import gripwalk as gw
 from gripwalk.cli import main
-from gripwalk.leg_finder import find_legs
-from gripwalk.legs import CONVENTION, parse_legs, read_legs_file, solo12_mapping
-from gripwalk.robot import default_urdf_path, load_robot
+from gripwalk.model.leg_finder import find_legs
+from gripwalk.model.legs import CONVENTION, parse_legs, read_legs_file, solo12_mapping
+from gripwalk.model.robot import default_urdf_path, load_robot
 
 erd = pytest.importorskip("example_robot_data")
 from example_robot_data.robots_loader import ROBOTS  # noqa: E402
@@ -422,7 +422,7 @@ def test_the_command_refuses_a_robot_it_cannot_map_in_one_line(tmp_path, capsys)
 
 
 def test_a_written_file_of_a_named_mapping_reads_back_equal():
-    from gripwalk.legs import mapping_toml
+    from gripwalk.model.legs import mapping_toml
 
     mapping = solo12_mapping()  # a stance and seeds too
     back = parse_legs(mapping_toml(mapping), "again")

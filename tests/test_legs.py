@@ -9,7 +9,8 @@ import pytest
 
 import gripwalk as gw
 from gripwalk.commands.options import add_scenario_arguments, scenario_from_args
-from gripwalk.legs import (
+from gripwalk.engine.assembly import make_robot, stance_of
+from gripwalk.model.legs import (
     CONVENTION,
     PAPER_GRIPPER_DIRECTIONS_DEG,
     SOLO12_LEGS_TOML,
@@ -20,9 +21,8 @@ from gripwalk.legs import (
     read_legs_file,
     solo12_urdf_path,
 )
-from gripwalk.robot import default_urdf_path, description_dir, load_robot
+from gripwalk.model.robot import default_urdf_path, description_dir, load_robot
 from gripwalk.scenario import Scenario
-from gripwalk.world import make_robot, stance_of
 
 PAPER_LEGS = description_dir() / "legs.toml"
 
@@ -220,7 +220,7 @@ def _cli(*argv):
 
 def test_command_line_flags_pick_the_robot_and_its_stance(tmp_path):
     """The command line leaves the stance to the robot: the world takes its leg
-    mapping's (gripwalk.world.stance_of), for the library and the CLI alike."""
+    mapping's (gripwalk.engine.assembly.stance_of), for the library and the CLI alike."""
     paper = _cli()
     assert paper.robot is None and paper.base_height is None and paper.gripper_distance is None
     assert stance_of(paper, load_robot()) == (0.08, 0.19)

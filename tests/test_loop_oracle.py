@@ -19,10 +19,10 @@ import numpy as np
 import pytest
 from oracle import ATTACHED, DETACHED, Replay, check_run
 
+from gripwalk.engine.assembly import gains_of
+from gripwalk.engine.simulation import make_gait, make_terrain, simulate
 from gripwalk.errors import GripwalkWarning
 from gripwalk.scenario import Scenario
-from gripwalk.simulation import make_gait, make_terrain, simulate
-from gripwalk.world import gains_of
 
 EVERY_STEP = {"log_interval": 0.0}
 T1 = Scenario.paper_comparison_2(period=1.0).replace(**EVERY_STEP)

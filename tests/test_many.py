@@ -7,9 +7,9 @@ import pandas as pd
 import pytest
 
 import gripwalk
+from gripwalk.engine.simulation import simulate, simulate_many
 from gripwalk.errors import ConfigurationError, GripwalkError
 from gripwalk.scenario import Scenario
-from gripwalk.simulation import simulate, simulate_many
 from gripwalk.studies.sweeps import LOCAL_THREADS_BELOW_STEPS, Runner, local_executor, sweep
 
 #: A short walk (one cycle, coarse step, no settling): a fraction of a second.
@@ -96,7 +96,7 @@ def test_threads_switch_the_gil_often_while_they_run(monkeypatch):
     GIL); afterwards the interval is the one set before."""
     import sys
 
-    from gripwalk import simulation
+    from gripwalk.engine import simulation
 
     seen = []
 
@@ -117,7 +117,7 @@ class CountingPD:
     needs its own."""
 
     def __init__(self, scenario: Scenario) -> None:
-        from gripwalk.world import make_controller
+        from gripwalk.engine.assembly import make_controller
 
         self.pd, self.calls = make_controller(scenario), 0
 
@@ -131,8 +131,8 @@ class CountingPD:
 def test_threads_with_parts_of_ones_own_give_the_serial_results(kernel):
     from dataclasses import fields
 
-    from gripwalk.own_parts import StiffeningSpring
-    from gripwalk.world import make_gripper
+    from gripwalk.engine.assembly import make_gripper
+    from gripwalk.engine.own_parts import StiffeningSpring
 
     def spring(scenario):
         base = make_gripper(scenario)

@@ -1,4 +1,4 @@
-"""The compiled Euler step (gripwalk.native) against the Python loop.
+"""The compiled Euler step (gripwalk.engine.native) against the Python loop.
 
 The kernel is built once for the session (``kernel`` in conftest.py: about 1.5
 minutes on 2 cores the first time, cached afterwards). Without a compiler the
@@ -19,14 +19,14 @@ import pinocchio as pin
 import pytest
 from oracle import check_run
 
-from gripwalk import native
+from gripwalk.engine import native
+from gripwalk.engine.assembly import make_controller
+from gripwalk.engine.simulation import make_terrain, simulate
 from gripwalk.errors import ConfigurationError, SimulationDivergedError
-from gripwalk.gripper_presets import PHYSICAL_GROUND
-from gripwalk.robot import load_robot
+from gripwalk.model.robot import load_robot
 from gripwalk.scenario import Scenario
-from gripwalk.simulation import make_terrain, simulate
-from gripwalk.terrain import Terrain
-from gripwalk.world import make_controller
+from gripwalk.world.gripper_presets import PHYSICAL_GROUND
+from gripwalk.world.terrain import Terrain
 
 #: Tolerances of native against python (rounding differences only).
 Q_ATOL = 1e-10
@@ -245,11 +245,11 @@ def test_the_kernel_keeps_the_body_anchors_as_python_does(kernel, robot):
     """Segment by segment, from a stance whose links touch the rock at once: the
     BodyTouch's anchors and sticking, and the block's body rows, equal the Python
     stepper's after each segment (the kernel's early stops included)."""
-    from gripwalk import driver
-    from gripwalk.native.stepper import NativeStepper
-    from gripwalk.simulation import native_kernel
-    from gripwalk.steppers import PythonStepper
-    from gripwalk.world import build_world
+    from gripwalk.engine import driver
+    from gripwalk.engine.assembly import build_world
+    from gripwalk.engine.native.stepper import NativeStepper
+    from gripwalk.engine.simulation import native_kernel
+    from gripwalk.engine.steppers import PythonStepper
 
     scenario = Scenario.paper_comparison_2(
         period=1.0, cycles=1, body_contact=True, gravity="moon", base_height=0.02
@@ -319,7 +319,7 @@ def test_auto_uses_native_and_agrees(kernel, robot):
 
 
 def test_kernel_stops_at_the_first_step_over_the_holding_force(kernel, robot):
-    from gripwalk.dynamics import gravity_vector
+    from gripwalk.model.dynamics import gravity_vector
 
     scenario = Scenario.paper_comparison_1()
     model = native.NativeModel(
@@ -422,7 +422,7 @@ def test_backend_errors(kernel, robot, tmp_path, monkeypatch):
     monkeypatch.setenv("GRIPWALK_NATIVE_CACHE", str(tmp_path))  # nothing built there
     monkeypatch.setenv("GRIPWALK_NATIVE_BUILD", "0")  # and nothing compiled on first use
     assert not native.available()
-    with pytest.raises(ConfigurationError, match="python -m gripwalk.native build"):
+    with pytest.raises(ConfigurationError, match="python -m gripwalk.engine.native build"):
         simulate(scenario, robot, backend="native")
 
 
@@ -432,7 +432,7 @@ def test_auto_without_a_kernel_says_once_that_it_runs_the_python_loop(
 ):
     import warnings
 
-    from gripwalk import simulation
+    from gripwalk.engine import simulation
     from gripwalk.errors import GripwalkWarning
 
     monkeypatch.setenv("GRIPWALK_NATIVE_CACHE", str(tmp_path))  # nothing built there
@@ -467,7 +467,7 @@ def test_ensure_loads_the_cached_kernel_without_a_word(kernel, capfd):
 
 def test_build_command_reports_the_cached_kernel(kernel):
     out = subprocess.run(
-        [sys.executable, "-m", "gripwalk.native", "build"],
+        [sys.executable, "-m", "gripwalk.engine.native", "build"],
         capture_output=True,
         text=True,
         check=True,
@@ -480,8 +480,8 @@ def test_auto_falls_back_to_python_where_the_kernel_cannot_run(kernel, robot):
 
     import pinocchio as pin
 
-    from gripwalk.simulation import native_kernel
-    from gripwalk.world import make_controller, make_gripper
+    from gripwalk.engine.assembly import make_controller, make_gripper
+    from gripwalk.engine.simulation import native_kernel
 
     def world(scenario, model, frames):
         return SimpleNamespace(
@@ -715,7 +715,7 @@ def test_the_kernels_record_logs_every_nth_step_and_keeps_the_statistics(kernel,
     """NativeModel.set_record: a segment from step 7 with a log every 3 steps logs
     steps 9, 12, ..., and the statistics are those of the segment's rows (numpy's);
     the record's arrays and the states are checked, naming what is wrong."""
-    from gripwalk.driver import _Log
+    from gripwalk.engine.driver import _Log
 
     n, n_act = 20, len(robot.joint_v_index)
     model, q, v, phi, rate, jq, jv, anchor, out, gaps, com = _segment(robot, [0, 0, -1.62], n)

@@ -1,5 +1,5 @@
-"""The native backend's stability margins (gripwalk/native/margins.cpp) equal the
-Python reference ``gripwalk.stability.margin_series``: on random stances of 0 to 6
+"""The native backend's stability margins (gripwalk/engine/native/margins.cpp) equal the
+Python reference ``gripwalk.analysis.stability.margin_series``: on random stances of 0 to 6
 grasping grippers, on degenerate ones, and on the logged samples of real runs.
 
 margins.cpp mirrors margin_series operation by operation, in numpy's order (its
@@ -16,11 +16,11 @@ import numpy as np
 import pytest
 
 import gripwalk as gw
-from gripwalk import native
+from gripwalk.analysis.stability import margin_series
+from gripwalk.engine import native
+from gripwalk.engine.native.stepper import NativeStepper
 from gripwalk.errors import ConfigurationError
-from gripwalk.native.stepper import NativeStepper
-from gripwalk.robot import load_robot
-from gripwalk.stability import margin_series
+from gripwalk.model.robot import load_robot
 
 MASS = 2.25
 L, HEIGHT = 0.14, 0.11
@@ -253,7 +253,7 @@ def test_a_runs_logged_samples(kernel, robot, recorded, case):
 def test_without_the_kernels_margins_the_driver_asks_numpy(kernel, robot, monkeypatch):
     """A stepper whose margins say None (or that has none, as the Python stepper) gets
     margin_series's: the same numbers as the kernel's."""
-    import gripwalk.driver as driver
+    import gripwalk.engine.driver as driver
 
     scenario = gw.Scenario.paper_comparison_2(period=1.0).replace(cycles=1)
     nat = gw.simulate(scenario, robot=robot, backend="native")

@@ -1,4 +1,4 @@
-"""Parts of one's own in the kernel's loop (gripwalk.native.parts) against the Python
+"""Parts of one's own in the kernel's loop (gripwalk.engine.native.parts) against the Python
 stepper, the reference: gripper laws (grip_force, forces, breaks, grip_use of one's
 own), controllers (a wrapped PD with a damping term, a stateful feedforward), and
 what a user gets from a part that fails.
@@ -21,15 +21,15 @@ from oracle import check_run
 from test_native import assert_same
 from test_parts import PullOffShearGripper
 
-from gripwalk.bodies import BodyContact
-from gripwalk.contact import ContactModel, ground_force
-from gripwalk.control import PDController
+from gripwalk.analysis.results import SimulationResult
+from gripwalk.engine.assembly import make_controller, make_gripper
+from gripwalk.engine.control import PDController
+from gripwalk.engine.own_parts import CopyOfEq2, DampedPD, StiffeningSpring
+from gripwalk.engine.simulation import make_terrain, simulate
 from gripwalk.errors import ConfigurationError, GripwalkWarning, PartError
-from gripwalk.own_parts import CopyOfEq2, DampedPD, StiffeningSpring
-from gripwalk.results import SimulationResult
 from gripwalk.scenario import Scenario
-from gripwalk.simulation import make_terrain, simulate
-from gripwalk.world import make_controller, make_gripper
+from gripwalk.world.bodies import BodyContact
+from gripwalk.world.contact import ContactModel, ground_force
 
 #: Comparison II at T = 1 s, one cycle: touch-downs whose forces break the paper's grip.
 FAST = Scenario.paper_comparison_2(period=1.0, cycles=1)
@@ -336,7 +336,7 @@ def test_an_interrupt_in_a_part_is_an_interrupt(kernel, robot):
 
 
 def test_auto_says_once_why_it_runs_the_python_stepper(kernel, robot, monkeypatch):
-    from gripwalk import simulation
+    from gripwalk.engine import simulation
 
     monkeypatch.setattr(simulation, "_FALLBACKS_SAID", set())
     scenario = SLOW.replace(integrator="rk4", cycles=1, settle_time=0.0, period=0.2, dt=1e-3)
@@ -394,8 +394,8 @@ def test_without_pythons_headers_a_python_part_runs_on_the_python_stepper(
 ):
     """A kernel built without Python.h cannot call a Python part: "auto" says so once
     and runs the Python stepper, "native" refuses; a compiled part still runs native."""
-    from gripwalk import simulation
-    from gripwalk.native import parts
+    from gripwalk.engine import simulation
+    from gripwalk.engine.native import parts
 
     monkeypatch.setattr(simulation, "_FALLBACKS_SAID", set())
     monkeypatch.setattr(parts, "python_parts_available", lambda lib: False)

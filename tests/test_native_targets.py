@@ -1,4 +1,4 @@
-"""The native backend's joint targets (gripwalk/native/targets.cpp, issue 20) equal
+"""The native backend's joint targets (gripwalk/engine/native/targets.cpp, issue 20) equal
 the Python reference ``WalkPlan.joint_targets`` to rounding.
 
 For a numeric leg IK (Solo12) the compiled solve mirrors the sequential one
@@ -17,16 +17,16 @@ import numpy as np
 import pytest
 
 import gripwalk as gw
-from gripwalk import native
-from gripwalk.driver import PLAN_BLOCK
+from gripwalk.engine import native
+from gripwalk.engine.assembly import scene
+from gripwalk.engine.assembly_checks import REACH_ADVICE
+from gripwalk.engine.driver import PLAN_BLOCK
 from gripwalk.errors import UnreachableTargetError
-from gripwalk.free_gait import FreeGaitPlan, FreeGaitPlanner
-from gripwalk.gait import CrawlGait
-from gripwalk.kinematics import AnalyticLegIK, NumericLegIK
-from gripwalk.robot import load_robot
+from gripwalk.model.kinematics import AnalyticLegIK, NumericLegIK
+from gripwalk.model.robot import load_robot
+from gripwalk.plan.free_gait import FreeGaitPlan, FreeGaitPlanner
+from gripwalk.plan.gait import CrawlGait
 from gripwalk.studies.sparse_grasps import sparse_bump_terrain
-from gripwalk.world import scene
-from gripwalk.world_checks import REACH_ADVICE
 
 #: Largest difference allowed [rad], [rad/s].
 ANGLE_ATOL = RATE_ATOL = 1e-12
@@ -184,7 +184,7 @@ def test_the_compiled_ik_takes_the_solvers_constants_from_kinematics(
     """The compiled numeric IK has no constants of its own: the Python module's, when
     changed, change it alike (here: Newton steps clipped too short to converge, and no
     extrapolation of the last two answers)."""
-    from gripwalk import kinematics
+    from gripwalk.model import kinematics
 
     scenario = gw.Scenario(robot="solo12")
     _, _, plan = scene(scenario, solo12)
@@ -277,7 +277,7 @@ def test_a_path_of_any_degree_is_followed_by_the_kernel(kernel, robot):
     """A planner's own swing shape: each swing path replaced by one septic (degree 7)
     through the same ends with a bump, the base by a quintic; the kernel takes the
     plan and gives the reference's targets."""
-    from gripwalk.trajectory import Path, PolynomialSegment
+    from gripwalk.plan.trajectory import Path, PolynomialSegment
 
     scenario = gw.Scenario.paper_comparison_2(period=2.0, cycles=1)
     _, _, plan = scene(scenario, robot)

@@ -3,7 +3,7 @@
 References are computed without ``NumericLegIK.forward``: gripper positions by
 ``pin.framesForwardKinematics`` on the whole robot model (base at the identity),
 Jacobians by ``pin.computeFrameJacobian`` on the whole model, and the paper
-robot's angles by the closed-form :class:`~gripwalk.kinematics.AnalyticLegIK`.
+robot's angles by the closed-form :class:`~gripwalk.model.kinematics.AnalyticLegIK`.
 """
 
 from __future__ import annotations
@@ -13,10 +13,10 @@ import pinocchio as pin
 import pytest
 
 import gripwalk as gw
-from gripwalk.kinematics import AnalyticLegIK, NumericLegIK
-from gripwalk.robot import load_robot
+from gripwalk.engine.simulation import make_terrain, plan_walk
+from gripwalk.model.kinematics import AnalyticLegIK, NumericLegIK
+from gripwalk.model.robot import load_robot
 from gripwalk.scenario import Scenario
-from gripwalk.simulation import make_terrain, plan_walk
 
 N_SAMPLES = 200
 POSITION_TOL = 1e-10  # [m]; the solver stops below 1e-12 m
@@ -258,8 +258,8 @@ def test_vectorised_kinematics_of_revolute_and_prismatic_joints():
 @pytest.fixture(scope="module")
 def solo12_walk():
     """Solo12's whole planned walk (one cycle), in the driver's blocks, both solvers."""
-    from gripwalk.driver import PLAN_BLOCK
-    from gripwalk.world import build_world
+    from gripwalk.engine.assembly import build_world
+    from gripwalk.engine.driver import PLAN_BLOCK
 
     world = build_world(Scenario(robot="solo12", cycles=1))
     times = np.arange(round(world.plan.duration / world.scenario.dt)) * world.scenario.dt

@@ -15,12 +15,12 @@ import numpy as np
 import pytest
 from oracle import check_run
 
-from gripwalk.contact import ContactModel
-from gripwalk.control import PDController
-from gripwalk.results import ARRAY_FIELDS
+from gripwalk.analysis.results import ARRAY_FIELDS
+from gripwalk.engine.assembly import make_controller, make_gripper, make_planner, make_terrain
+from gripwalk.engine.control import PDController
+from gripwalk.engine.simulation import simulate
 from gripwalk.scenario import Scenario
-from gripwalk.simulation import simulate
-from gripwalk.world import make_controller, make_gripper, make_planner, make_terrain
+from gripwalk.world.contact import ContactModel
 
 
 @dataclass(frozen=True)

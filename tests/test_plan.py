@@ -13,10 +13,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from gripwalk.gait import CrawlGait
-from gripwalk.plan import make_plan
-from gripwalk.robot import N_LEGS
-from gripwalk.terrain import Terrain
+from gripwalk.model.robot import N_LEGS
+from gripwalk.plan.crawl import make_plan
+from gripwalk.plan.gait import CrawlGait
+from gripwalk.world.terrain import Terrain
 
 PERIOD = 4.0  # [s], the paper's Comparison I
 CYCLES = 2

@@ -8,9 +8,9 @@ import pytest
 from commandline import run_cli
 from figure_checks import text_problems
 
-from gripwalk.results import SimulationResult
+from gripwalk.analysis.results import SimulationResult
+from gripwalk.engine.simulation import simulate
 from gripwalk.scenario import Scenario
-from gripwalk.simulation import simulate
 from gripwalk.viz.run_plot import PANELS, run_figure
 
 SHORT = ["--cycles", "1", "--period", "1", "--dt", "1e-3", "--settle-time", "0"]

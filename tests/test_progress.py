@@ -10,9 +10,9 @@ import sys
 import numpy as np
 from commandline import run_cli
 
+from gripwalk.engine.simulation import simulate
 from gripwalk.progress import SHOW_AFTER, run_progress
 from gripwalk.scenario import Scenario
-from gripwalk.simulation import simulate
 
 SHORT = Scenario.paper_comparison_2(period=1.0).replace(cycles=1, settle_time=0.0)
 

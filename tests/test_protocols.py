@@ -13,8 +13,8 @@ import pytest
 
 import gripwalk as gw
 from gripwalk import protocols
-from gripwalk.contact import ContactModel
 from gripwalk.errors import ConfigurationError
+from gripwalk.world.contact import ContactModel
 
 PACKAGE = Path(gw.__file__).resolve().parent
 
@@ -26,10 +26,10 @@ def _members(protocol) -> set[str]:
 
 
 def test_the_built_in_parts_implement_their_protocols(robot):
-    from gripwalk.bodies import BodyContact
-    from gripwalk.dynamics import STEPPERS
-    from gripwalk.trajectory import SWING_PATHS
-    from gripwalk.world import make_controller, make_planner
+    from gripwalk.engine.assembly import make_controller, make_planner
+    from gripwalk.model.dynamics import STEPPERS
+    from gripwalk.plan.trajectory import SWING_PATHS
+    from gripwalk.world.bodies import BodyContact
 
     sc = gw.Scenario.paper_comparison_2()
     assert isinstance(ContactModel.from_scenario(sc), protocols.GripLaw)
@@ -129,9 +129,9 @@ def test_a_part_made_by_hand_that_drops_the_scenarios_values_is_said(robot):
     foothold): one line naming each value that differs; from_scenario is silent."""
     import warnings
 
-    from gripwalk.control import PDController
+    from gripwalk.engine.assembly import build_world
+    from gripwalk.engine.control import PDController
     from gripwalk.errors import GripwalkWarning
-    from gripwalk.world import build_world
 
     sc = gw.Scenario.paper_comparison_2().replace(kp=3.0, kd=0.02)
     with pytest.warns(GripwalkWarning) as said:

@@ -32,7 +32,7 @@ def test_each_block_runs_on_its_own(index, tmp_path, monkeypatch):
     namespace = module.__dict__
     block = _blocks()[index]
     exec(compile(block, f"{README}, Python block {index + 1}", "exec"), namespace)  # noqa: S102
-    from gripwalk import native
+    from gripwalk.engine import native
 
     backend = "native" if native.available() else "python"
     if "res.save(" in block:

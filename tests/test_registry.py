@@ -76,7 +76,7 @@ def test_a_registered_swing_is_the_plans_and_runs_compiled(plugin, kernel, robot
     sc = gw.Scenario.from_toml(toml)
     result = gw.simulate(sc, robot=robot)
     assert result.backend == "native"
-    from gripwalk.world import build_world
+    from gripwalk.engine.assembly import build_world
 
     plan = build_world(sc, robot).plan
     swing = plan.swings[0]
@@ -152,10 +152,10 @@ def test_the_command_line_runs_the_plugins_parts(plugin):
 def test_a_registered_robot_and_controller(clean_registry, robot, tmp_path):
     """A robot by name (its URDF and leg file) and a controller made from the scenario:
     the same walk as the objects given by hand."""
-    from gripwalk.control import PDController
-    from gripwalk.own_parts import DampedPD
-    from gripwalk.robot import default_urdf_path
-    from gripwalk.world import make_controller
+    from gripwalk.engine.assembly import make_controller
+    from gripwalk.engine.control import PDController
+    from gripwalk.engine.own_parts import DampedPD
+    from gripwalk.model.robot import default_urdf_path
 
     urdf = default_urdf_path()
     gw.register("robot", "paper-again", (urdf, urdf.parent / "legs.toml"))
@@ -188,7 +188,7 @@ def test_a_sweep_on_worker_processes_knows_the_plugins_names(plugin, kernel):
 
 def test_bad_registrations_are_refused_before_anything_is_registered(clean_registry):
     def path(x0, xf, t0, tf, h):
-        from gripwalk.trajectory import LinearSegment, Path
+        from gripwalk.plan.trajectory import LinearSegment, Path
 
         return Path([LinearSegment(t0, tf, x0, x0 + [0.0, 0.0, h])])  # ends above xf
 
@@ -198,7 +198,7 @@ def test_bad_registrations_are_refused_before_anything_is_registered(clean_regis
         (("swing", "bad name", path), "name must be"),
         (("swing", "up", path), "must go from x0 at t0 to xf at tf"),
         (("swing", "one", lambda x0: x0), "must take 5 arguments"),
-        (("swing", "none", lambda *a: None), "must return a gripwalk.trajectory.Path"),
+        (("swing", "none", lambda *a: None), "must return a gripwalk.plan.trajectory.Path"),
         (("gripper", "g", {"grip": 3.0}), "'grip' is not a gripper preset's parameter"),
         (("gripper", "g", {"stiffness": 3.0}), "'stiffness' is not a gripper preset's"),
         (("gripper", "g", {"holding_force": -1.0}), "holding_force"),
@@ -294,7 +294,7 @@ def test_a_plugins_dataclass_part(tmp_path, clean_registry, robot):
         "from __future__ import annotations\n"
         "from dataclasses import dataclass\n"
         "import gripwalk as gw\n"
-        "from gripwalk.control import PDController\n\n\n"
+        "from gripwalk.engine.control import PDController\n\n\n"
         "@dataclass(frozen=True)\n"
         "class Softer(PDController):\n"
         "    scale: float = 0.5\n\n"
@@ -304,7 +304,7 @@ def test_a_plugins_dataclass_part(tmp_path, clean_registry, robot):
         "gw.register('controller', 'softer', lambda sc, robot: sc.part(Softer))\n"
     )
     registry.load_plugin(path)
-    from gripwalk.world import build_world
+    from gripwalk.engine.assembly import build_world
 
     sc = gw.Scenario.paper_comparison_2().replace(controller="softer", kp=3.0, kd=0.02)
     controller = build_world(sc, robot).controller
@@ -317,8 +317,8 @@ def test_the_flags_help_names_every_built_in_part():
     """--robot and --gripper name gripwalk's own parts in their help (written out, so
     that building the parser loads neither the robots nor installed plugins)."""
     from gripwalk.cli import build_parser
-    from gripwalk.gripper_presets import GRIPPER_PRESETS
-    from gripwalk.robot import ROBOTS
+    from gripwalk.model.robot import ROBOTS
+    from gripwalk.world.gripper_presets import GRIPPER_PRESETS
 
     parser = build_parser(only="simulate")
     sub = next(a for a in parser._actions if a.dest == "command").choices["simulate"]

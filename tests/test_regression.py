@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gripwalk.simulation import simulate
+from gripwalk.engine.simulation import simulate
 from gripwalk.studies.comparisons import compare, outcomes, paper_runs
 
 SAVED = Path(__file__).resolve().parent / "data" / "paper_runs.npz"

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 import umsgpack
 
-from gripwalk.legs import solo12_urdf_path
-from gripwalk.robot import load_robot
+from gripwalk.model.legs import solo12_urdf_path
+from gripwalk.model.robot import load_robot
 from gripwalk.viz import meshcat_viewer as mv
 from gripwalk.viz.meshes import MESH_SUFFIXES, replay_mesh
 

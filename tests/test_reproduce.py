@@ -14,8 +14,8 @@ import math
 import pytest
 
 from gripwalk.cli import main
+from gripwalk.engine.simulation import simulate
 from gripwalk.scenario import Scenario
-from gripwalk.simulation import simulate
 from gripwalk.studies.comparisons import (
     OUTCOME_NAMES,
     PAPER_PEAK_FORCE,

@@ -1,6 +1,6 @@
 """A result replays from any folder: it stores its scenario's files (URDF, leg
 mapping, terrain) absolute, and a file that is gone stops the replay with one line
-naming it (:func:`gripwalk.world.result_scenario`)."""
+naming it (:func:`gripwalk.engine.assembly.result_scenario`)."""
 
 from __future__ import annotations
 
@@ -15,10 +15,10 @@ from commandline import run_cli
 from test_results import make_result
 
 import gripwalk as gw
-from gripwalk.robot import default_urdf_path
+from gripwalk.engine.assembly import result_scenario
+from gripwalk.model.robot import default_urdf_path
 from gripwalk.scenario import PATH_FIELDS, Scenario, absolute_paths
 from gripwalk.viz.live import load_result_robot
-from gripwalk.world import result_scenario
 
 DATA = Path(__file__).parent / "data"
 URDF = default_urdf_path()

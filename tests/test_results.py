@@ -10,7 +10,13 @@ import numpy as np
 import pytest
 
 import gripwalk as gw
-from gripwalk.results import ARRAY_FIELDS, FORMAT_VERSION, Event, SimulationResult, force_norms
+from gripwalk.analysis.results import (
+    ARRAY_FIELDS,
+    FORMAT_VERSION,
+    Event,
+    SimulationResult,
+    force_norms,
+)
 from gripwalk.scenario import Scenario
 
 N = 25  # logged samples
@@ -350,7 +356,7 @@ def test_round_trip_is_bit_for_bit_with_nan_inf_negative_zero_and_denormals(tmp_
 def test_the_codec_gives_back_any_bits_at_any_length(samples):
     """Random bit patterns (every kind of float64) and smooth columns, fewer samples
     than the predictor's window, as many, and more."""
-    from gripwalk.result_codec import MAX_ORDER, decode, encode
+    from gripwalk.analysis.result_codec import MAX_ORDER, decode, encode
 
     rng = np.random.default_rng(samples)
     t = np.linspace(0.0, 1.0, samples)

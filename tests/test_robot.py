@@ -8,7 +8,7 @@ import pytest
 import yourdfpy
 
 import gripwalk as gw
-from gripwalk.robot import default_urdf_path, load_robot
+from gripwalk.model.robot import default_urdf_path, load_robot
 
 TABLE_1_LINKS = (0.0296, 0.0572, 0.1260)  # [m], the paper's Table 1
 TABLE_1_BASE = 0.108  # [m] side of the square base
@@ -136,8 +136,8 @@ def test_each_load_is_its_own_robot_built_once_per_content(tmp_path, ik):
     """load_robot parses a URDF once per content (and mapping, IK choice) and hands out
     copies: each robot equals a fresh build (the uncached path), shares nothing a
     caller can change with any other, and a changed file is parsed again."""
-    from gripwalk.kinematics import AnalyticLegIK, NumericLegIK
-    from gripwalk.robot import _build, resolve_description
+    from gripwalk.model.kinematics import AnalyticLegIK, NumericLegIK
+    from gripwalk.model.robot import _build, resolve_description
 
     path = tmp_path / "copy.urdf"
     text = default_urdf_path().read_text()

@@ -10,15 +10,15 @@ import numpy as np
 import pytest
 
 import gripwalk as gw
+from gripwalk.engine.simulation import simulate
 from gripwalk.scenario import Scenario
-from gripwalk.simulation import simulate
 
 SHORT = Scenario.paper_comparison_2(period=1.0).replace(cycles=1, dt=5e-4, settle_time=0.0)
 
 DIGEST = """
 import hashlib, numpy as np
 from gripwalk.scenario import Scenario
-from gripwalk.simulation import simulate
+from gripwalk.engine.simulation import simulate
 sc = Scenario.paper_comparison_2(period=1.0).replace(cycles=1, dt=5e-4, settle_time=0.0)
 r = simulate(sc)
 h = hashlib.sha256()
@@ -49,7 +49,7 @@ def test_same_scenario_is_bit_identical_in_this_and_other_processes():
 
 def test_walk_that_does_not_fit_on_the_terrain_is_refused():
     """A terrain size of one's own is kept, and a walk that does not fit on it refused
-    (at the default size the terrain grows to fit: gripwalk.world.fit_terrain)."""
+    (at the default size the terrain grows to fit: gripwalk.engine.assembly.fit_terrain)."""
     with pytest.raises(
         gw.ConfigurationError,
         match=r"terrain_size \(1\.3, 1\.3\) m is too "

@@ -8,9 +8,9 @@ import pytest
 from commandline import SAFE_SPEED_SHORT
 
 from gripwalk.cli import main
+from gripwalk.engine.simulation import simulate
 from gripwalk.errors import ConfigurationError, SimulationDivergedError
 from gripwalk.scenario import Scenario
-from gripwalk.simulation import simulate
 from gripwalk.studies.safe_speed import fastest_safe_period, run_is_safe
 
 BASE = Scenario.paper_comparison_2()

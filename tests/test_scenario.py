@@ -17,12 +17,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import gripwalk as gw
-from gripwalk.contact import ContactModel
-from gripwalk.control import PDController
-from gripwalk.gait import CrawlGait
-from gripwalk.plan import CrawlPlanner
+from gripwalk.engine.assembly import gains_of, stance_of
+from gripwalk.engine.control import PDController
+from gripwalk.plan.crawl import CrawlPlanner
+from gripwalk.plan.gait import CrawlGait
 from gripwalk.scenario import MAX_TIME_STEP, Scenario
-from gripwalk.world import gains_of, stance_of
+from gripwalk.world.contact import ContactModel
 
 PAPER_COMMON = {
     "gravity": (0.0, 0.0, -9.81e-4),  # Earth's / 10,000 [m/s^2]
@@ -44,7 +44,7 @@ FIELD_NAMES = [f.name for f in dataclasses.fields(Scenario)]
 
 @functools.lru_cache(maxsize=1)
 def _paper_robot():
-    from gripwalk.robot import load_robot
+    from gripwalk.model.robot import load_robot
 
     return load_robot()
 

@@ -11,11 +11,11 @@ import pinocchio as pin
 import pytest
 
 import gripwalk as gw
-from gripwalk.contact import GripperState
-from gripwalk.results import ARRAY_FIELDS, SimulationResult
+from gripwalk.analysis.results import ARRAY_FIELDS, SimulationResult
+from gripwalk.engine.assembly import make_controller
+from gripwalk.engine.simulation import make_gait, make_terrain, simulate
 from gripwalk.scenario import MAX_TIME_STEP, Scenario
-from gripwalk.simulation import make_gait, make_terrain, simulate
-from gripwalk.world import make_controller
+from gripwalk.world.contact import GripperState
 
 # max |base_position - base_position_desired| over a Comparison I run, as a 3-D
 # distance: measured 0.97 mm (spline) and 0.90 mm (linear); 3 mm leaves a margin.
@@ -328,9 +328,9 @@ def test_a_ground_softer_than_rock_is_announced(robot):
     (50 kN/m, pushing held grippers too) keeps it below 0.1 mm, silently."""
     import warnings
 
+    from gripwalk.engine.assembly import build_world
+    from gripwalk.engine.assembly_checks import SINK_LIMIT, stance_sink
     from gripwalk.errors import GripwalkWarning
-    from gripwalk.world import build_world
-    from gripwalk.world_checks import SINK_LIMIT, stance_sink
 
     earth = Scenario.paper_comparison_1(gravity="earth", cycles=1, kp=10.0)
     with pytest.warns(
@@ -353,9 +353,9 @@ def test_a_stance_the_pd_gains_cannot_hold_is_announced(robot):
     The sag is the weight's joint torque over kp: linear in g, inverse in kp."""
     import warnings
 
+    from gripwalk.engine.assembly import build_world
+    from gripwalk.engine.assembly_checks import SAG_LIMIT, stance_sag
     from gripwalk.errors import GripwalkWarning
-    from gripwalk.world import build_world
-    from gripwalk.world_checks import SAG_LIMIT, stance_sag
 
     earth = Scenario.paper_comparison_1(gravity="earth", cycles=1).with_gripper("spine")
     with pytest.warns(GripwalkWarning, match=r"sagging 0\.09\d rad at leg\d_joint2 .*raise kp"):

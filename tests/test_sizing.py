@@ -1,5 +1,5 @@
-"""A robot's own stance and gains (gripwalk.sizing) and the checks before and at the
-start of a walk (gripwalk.world, gripwalk.driver): the paper robot keeps its own,
+"""A robot's own stance and gains (gripwalk.model.sizing) and the checks before and at the
+start of a walk (gripwalk.engine.assembly, gripwalk.engine.driver): the paper robot keeps its own,
 Go1 (example-robot-data) stands as its SRDF says or as its legs allow, its gains
 follow its legs' inertia and the gravity, and nonsense is refused in one line."""
 
@@ -17,9 +17,11 @@ import pinocchio as pin
 import pytest
 
 import gripwalk as gw
+from gripwalk.engine.assembly import build_world
+from gripwalk.engine.assembly_checks import stance_sag
 from gripwalk.errors import ConfigurationError, GripwalkWarning
-from gripwalk.robot import load_robot
-from gripwalk.sizing import (
+from gripwalk.model.robot import load_robot
+from gripwalk.model.sizing import (
     BANDWIDTH_HZ,
     DAMPING_RATIO,
     GRAVITY_SAG,
@@ -27,8 +29,6 @@ from gripwalk.sizing import (
     leg_inertia,
     rule_gains,
 )
-from gripwalk.world import build_world
-from gripwalk.world_checks import stance_sag
 
 erd = pytest.importorskip("example_robot_data")
 
@@ -205,8 +205,8 @@ def test_a_swing_out_of_reach_is_refused_before_the_run(monkeypatch, capsys):
     """A swing 0.5 m high leaves the paper robot's legs (0.183 m of reach): refused
     when the world is built, naming the leg, the time and what to set; a point between
     the samples the check takes stops the run at its first step, with the same words."""
-    from gripwalk import world_checks as worlds
     from gripwalk.cli import main
+    from gripwalk.engine import assembly_checks as worlds
 
     high = gw.Scenario.paper_comparison_1(cycles=1, step_height=0.5)
     advice = r"; lower step_height \(--step-height\) or stride \(--stride\), or give a stance"
@@ -244,7 +244,7 @@ def test_the_default_terrain_grows_to_fit_a_larger_robots_walk():
     0.1 m, at the default grid spacing; a size of one's own is kept and refused."""
     from example_robot_data.robots_loader import HyQLoader as Loader
 
-    from gripwalk.world import TERRAIN_MARGIN, check_walk_fits, fit_terrain, make_terrain
+    from gripwalk.engine.assembly import TERRAIN_MARGIN, check_walk_fits, fit_terrain, make_terrain
 
     sub = f"{Loader.path}/{Loader.urdf_subpath}/{Loader.urdf_filename}"
     urdf = (Path(erd.getModelPath(sub)) / sub).resolve()
@@ -280,7 +280,7 @@ def test_a_mesh_foot_and_the_lower_leg_beside_it_are_the_grippers():
     touch-down)."""
     from example_robot_data.robots_loader import Go2Loader as Loader
 
-    from gripwalk.bodies import FOOT_CLEARANCE, deepest_sphere, robot_spheres
+    from gripwalk.world.bodies import FOOT_CLEARANCE, deepest_sphere, robot_spheres
 
     sub = f"{Loader.path}/{Loader.urdf_subpath}/{Loader.urdf_filename}"
     robot = quiet_load((Path(erd.getModelPath(sub)) / sub).resolve())

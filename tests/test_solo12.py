@@ -10,13 +10,13 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from gripwalk.analysis.results import SimulationResult
 from gripwalk.cli import main
-from gripwalk.contact import GripperState
-from gripwalk.legs import SOLO12_LEGS_TOML, solo12_urdf_path
-from gripwalk.results import SimulationResult
-from gripwalk.robot import load_robot
+from gripwalk.engine.simulation import simulate
+from gripwalk.model.legs import SOLO12_LEGS_TOML, solo12_urdf_path
+from gripwalk.model.robot import load_robot
 from gripwalk.scenario import Scenario
-from gripwalk.simulation import simulate
+from gripwalk.world.contact import GripperState
 
 #: A coarser time step than the paper's 2e-4 s keeps the test short; stable on
 #: Solo12 with the paper's gains (kp = 3, kd = 0.02: no override needed).

@@ -10,8 +10,8 @@ import pytest
 from browser import load_rgb, require_chromium, screenshot
 from commandline import run_cli
 
-from gripwalk.legs import solo12_urdf_path
-from gripwalk.robot import load_robot, mesh_package_dirs
+from gripwalk.model.legs import solo12_urdf_path
+from gripwalk.model.robot import load_robot, mesh_package_dirs
 from gripwalk.viz import meshcat_viewer as mv
 
 

@@ -1,4 +1,4 @@
-"""The stability margins (gripwalk.stability) against cases computed by hand here,
+"""The stability margins (gripwalk.analysis.stability) against cases computed by hand here,
 and their invariances."""
 
 from __future__ import annotations
@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
+from gripwalk.analysis.stability import margin_series, support_margins
 from gripwalk.errors import ConfigurationError
-from gripwalk.stability import margin_series, support_margins
 
 L, HEIGHT, MASS = 0.14, 0.11, 2.25
 #: a square stance in leg order (the paper robot's legs go round: +x+y, -x+y, -x-y, +x-y)
@@ -168,7 +168,7 @@ def test_the_grips_of_three_or_four_grippers_are_the_masked_sum_bit_for_bit(k):
     """Up to four grasping grippers only the distances that count are computed
     (stability._grip): the same numbers, signed zeros included, as the general path
     that masks every gripper's distance from every edge (stability._grip_all)."""
-    from gripwalk.stability import _grip, _grip_all, _unit
+    from gripwalk.analysis.stability import _grip, _grip_all, _unit
 
     rng = np.random.default_rng(k)
     for trial in range(60):
@@ -291,7 +291,7 @@ def test_under_an_envelope_a_runs_margins_hold_with_the_pull_off_limit(robot, pu
 def test_the_drivers_external_force_is_numpys_sum_bit_for_bit():
     """The driver adds the grippers' forces one at a time from +0 (driver._external_force):
     the numbers of sum(axis=1), signed zeros and non-finite forces included."""
-    from gripwalk.driver import _external_force
+    from gripwalk.engine.driver import _external_force
 
     rng = np.random.default_rng(5)
     for n in (1, 2, 4, 6):
@@ -401,7 +401,7 @@ def test_a_stance_whose_hull_cannot_be_taken_keeps_leg_order(bad):
     """A gripper at a coordinate that is not a number (or so large that the hull's
     turns overflow) gives the leg order's polygon, its margins not numbers (or those of
     leg order), never a hull with repeated corners."""
-    from gripwalk.stability import support_hull
+    from gripwalk.analysis.stability import support_hull
 
     feet = np.array(SQUARE, dtype=float)
     feet[[1, 2]] = feet[[2, 1]]  # crossed: the hull would be taken

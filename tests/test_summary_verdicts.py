@@ -10,7 +10,7 @@ import pytest
 from test_results import make_result
 
 import gripwalk as gw
-from gripwalk.results import Event, reaches_goal
+from gripwalk.analysis.results import Event, reaches_goal
 from gripwalk.studies.safe_speed import unsafe_reasons
 from gripwalk.studies.sweeps import flatten_summary
 

@@ -8,9 +8,9 @@ import pandas as pd
 import pytest
 
 from gripwalk.cli import main
+from gripwalk.engine.simulation import simulate
 from gripwalk.errors import ConfigurationError, SimulationDivergedError
 from gripwalk.scenario import Scenario
-from gripwalk.simulation import simulate
 from gripwalk.studies.montecarlo import (
     detachment_statistics,
     monte_carlo,

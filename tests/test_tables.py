@@ -11,7 +11,7 @@ import pytest
 from commandline import run_cli
 
 from gripwalk import __version__
-from gripwalk.robot import default_urdf_path, description_dir
+from gripwalk.model.robot import default_urdf_path, description_dir
 from gripwalk.scenario import Scenario
 from gripwalk.studies.columns import (
     METRIC_UNITS,

@@ -1,4 +1,4 @@
-"""Tests of gripwalk.terrain: fractal synthesis, interpolation, queries, mesh, validation."""
+"""Tests of gripwalk.world.terrain: fractal synthesis, interpolation, queries, mesh, validation."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from scipy.interpolate import RectBivariateSpline
 
 from gripwalk.errors import ConfigurationError
-from gripwalk.terrain import Terrain
+from gripwalk.world.terrain import Terrain
 
 
 @pytest.fixture(scope="module")
@@ -485,8 +485,8 @@ def test_a_scenarios_synthetic_terrain_is_made_once_per_parameters() -> None:
     """make_terrain keeps a scenario's fractal (a Terrain is immutable): the same
     parameters give the same object, equal bit for bit to a fresh synthesis; other
     parameters give another terrain, roughness 0 the flat one."""
+    from gripwalk.engine.assembly import make_terrain
     from gripwalk.scenario import Scenario
-    from gripwalk.world import make_terrain
 
     scenario = Scenario(seed=11, terrain_resolution=48, terrain_size=(1.0, 0.9))
     terrain = make_terrain(scenario)

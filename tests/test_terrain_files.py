@@ -1,4 +1,4 @@
-"""Tests of gripwalk.terrain_files: each format in, holes, bad files, scenario and CLI."""
+"""Tests of gripwalk.world.terrain_files: each format in, holes, bad files, scenario and CLI."""
 
 from __future__ import annotations
 
@@ -12,11 +12,11 @@ import pytest
 import trimesh
 from commandline import run_cli
 
+from gripwalk.engine.assembly import build_world, make_terrain
 from gripwalk.errors import ConfigurationError
 from gripwalk.scenario import Scenario
-from gripwalk.terrain import Terrain
-from gripwalk.terrain_files import load_terrain, read_points
-from gripwalk.world import build_world, make_terrain
+from gripwalk.world.terrain import Terrain
+from gripwalk.world.terrain_files import load_terrain, read_points
 
 SAMPLES = Path(__file__).parent / "data" / "terrain"
 CELL = 0.01

@@ -1,4 +1,4 @@
-"""Tests of gripwalk.trajectory: Eq. (3)-(4), swing paths, base paths, concatenation."""
+"""Tests of gripwalk.plan.trajectory: Eq. (3)-(4), swing paths, base paths, concatenation."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gripwalk.errors import ConfigurationError
-from gripwalk.trajectory import (
+from gripwalk.plan.trajectory import (
     SWING_PARAMETERS,
     TRAJECTORY_SHAPES,
     CubicSegment,
@@ -440,7 +440,7 @@ def test_a_swing_of_a_shorter_duration_waits_at_rest_over_its_foothold() -> None
 
 
 def test_a_swing_shapes_lowest_point_is_its_own_in_step_heights() -> None:
-    from gripwalk.trajectory import SwingShape
+    from gripwalk.plan.trajectory import SwingShape
 
     assert SwingShape.spline().lowest() == (0.0, 0.0)  # never under the line
     dips = dataclasses.replace(SwingShape.spline(), apex_acceleration_after=(0.0, -150.0))

@@ -21,16 +21,16 @@ import pytest
 import umsgpack
 from browser import classify, live_screenshot, load_rgb, require_chromium, screenshot
 
+from gripwalk.analysis.stability import Margins, support_margins
 from gripwalk.cli import main
-from gripwalk.contact import GripperState
+from gripwalk.engine.simulation import simulate
 from gripwalk.errors import ConfigurationError
 from gripwalk.scenario import Scenario
-from gripwalk.simulation import simulate
-from gripwalk.stability import Margins, support_margins
 from gripwalk.viz import live as entry
 from gripwalk.viz import meshcat_viewer as mv
 from gripwalk.viz import pacing
 from gripwalk.viz.server import LOOPBACK
+from gripwalk.world.contact import GripperState
 
 ATTACHED, SWING, DETACHED = GripperState.ATTACHED, GripperState.SWING, GripperState.DETACHED
 SHORT = Scenario.paper_comparison_1("spline").replace(
@@ -349,7 +349,7 @@ def test_live_margins_are_the_quasi_static_ones_of_the_stance(robot, result):
     viewer = mv.Viewer(robot, server=False)
     callback = viewer.live_callback(plan, realtime=0, scenario=ONE_CYCLE)
     no_margins = viewer.live_callback(plan, realtime=0)
-    from gripwalk.world import make_gripper
+    from gripwalk.engine.assembly import make_gripper
 
     pull_off = make_gripper(ONE_CYCLE).limits()[0]
     for i in (25, 75, 125, 175, len(result.time) - 1):
@@ -448,7 +448,7 @@ def test_simulate_live_streams_to_the_server(robot):
 
 # --- replay and files ------------------------------------------------------------------------
 def test_replay_of_a_loaded_result(robot, result_file):
-    from gripwalk.results import SimulationResult
+    from gripwalk.analysis.results import SimulationResult
 
     loaded = SimulationResult.load(result_file)
     viewer = mv.Viewer(robot, server=False)
@@ -468,7 +468,7 @@ def test_replay_of_a_loaded_result(robot, result_file):
 
 
 def test_export_html_is_standalone_with_the_animation(result_file, tmp_path):
-    from gripwalk.results import SimulationResult
+    from gripwalk.analysis.results import SimulationResult
 
     path = entry.export_html(SimulationResult.load(result_file), tmp_path / "run.html")
     page = path.read_text(encoding="utf-8")
@@ -652,7 +652,7 @@ def test_live_page_draws_robot_terrain_states_and_forces(live, robot, tmp_path):
 
 @pytest.mark.browser
 def test_exported_html_draws_and_plays_offline(result_file, tmp_path):
-    from gripwalk.results import SimulationResult
+    from gripwalk.analysis.results import SimulationResult
 
     chromium = require_chromium()
     page = entry.export_html(SimulationResult.load(result_file), tmp_path / "run.html")

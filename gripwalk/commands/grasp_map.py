@@ -8,7 +8,7 @@ Example::
 The terrain and the gravity direction are the scenario's (a preset, a TOML file
 and the scenario flags, as for ``simulate``); the gripper's shape comes from the
 ``--grip-*`` flags on top of the paper-class spine gripper
-(:class:`gripwalk.graspability.GripperShape`). It prints the count of nodes per
+(:class:`gripwalk.world.graspability.GripperShape`). It prints the count of nodes per
 reason; ``--html FILE`` also writes the map in the meshcat viewer as one HTML file.
 """
 
@@ -34,7 +34,7 @@ SHAPE_FLAGS = (
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from gripwalk.commands.options import add_scenario_arguments
-    from gripwalk.graspability import GRIPPER_KINDS
+    from gripwalk.world.graspability import GRIPPER_KINDS
 
     add_scenario_arguments(parser)
     parser.add_argument(
@@ -55,8 +55,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def shape_from_args(args: argparse.Namespace):
-    """The :class:`~gripwalk.graspability.GripperShape` of the flags."""
-    from gripwalk.graspability import GripperShape
+    """The :class:`~gripwalk.world.graspability.GripperShape` of the flags."""
+    from gripwalk.world.graspability import GripperShape
 
     base = GripperShape() if args.grip_kind == "spine" else GripperShape.palm()
     changes = {n: getattr(args, n) for n, _, _ in SHAPE_FLAGS if getattr(args, n) is not None}
@@ -66,11 +66,11 @@ def shape_from_args(args: argparse.Namespace):
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
+    from gripwalk.analysis.outputs import check_output
     from gripwalk.commands.options import scenario_from_args, written
     from gripwalk.commands.plot import PLOT_FORMATS
-    from gripwalk.graspability import graspability
-    from gripwalk.outputs import check_output
-    from gripwalk.world import walk_terrain
+    from gripwalk.engine.assembly import walk_terrain
+    from gripwalk.world.graspability import graspability
 
     shape = shape_from_args(args)
     scenario = scenario_from_args(args)

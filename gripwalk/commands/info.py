@@ -45,7 +45,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from gripwalk.commands.options import check_robot_flags
-    from gripwalk.robot import load_robot
+    from gripwalk.model.robot import load_robot
 
     if args.grippers:
         from gripwalk import registry
@@ -119,7 +119,7 @@ def parts_lines() -> list[str]:
 def backend_line(robot) -> str:
     """Which stepper ``simulate(..., backend="auto")`` runs for ``robot`` with the
     built-in parts and the Euler integrator, and why (never compiles)."""
-    from gripwalk import native
+    from gripwalk.engine import native
 
     try:
         native.check_model(robot.model)

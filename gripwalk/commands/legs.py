@@ -1,7 +1,7 @@
 """``gripwalk legs ROBOT.urdf``: the four legs found in a URDF's kinematic tree, as a leg file.
 
 Prints each leg (gripwalk's number and label, its joints from the body outwards,
-its foot frame) and writes them as a leg mapping file (:mod:`gripwalk.legs`'s
+its foot frame) and writes them as a leg mapping file (:mod:`gripwalk.model.legs`'s
 format, read back by ``--legs FILE``) to ``-o FILE``, or to ``<urdf stem>.legs.toml``
 beside the URDF, where :func:`gripwalk.load_robot` finds it by itself. An existing
 file is kept unless ``--force`` is given.
@@ -32,11 +32,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from gripwalk.analysis.outputs import check_output
     from gripwalk.commands.options import written
     from gripwalk.errors import ConfigurationError
-    from gripwalk.leg_finder import find_legs
-    from gripwalk.legs import LEG_LABELS, mapping_toml
-    from gripwalk.outputs import check_output
+    from gripwalk.model.leg_finder import find_legs
+    from gripwalk.model.legs import LEG_LABELS, mapping_toml
 
     urdf = Path(args.urdf)
     if args.output is not None:
@@ -59,14 +59,14 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _sized(urdf: Path, mapping) -> str:
-    """The derived stance and gains (:mod:`gripwalk.sizing`) as comments to edit into
+    """The derived stance and gains (:mod:`gripwalk.model.sizing`) as comments to edit into
     the file: left out, the robot keeps deriving them (its gains then follow the
     scenario's gravity); one line saying why where the robot cannot be sized."""
     import dataclasses
     import warnings
 
     from gripwalk.errors import GripwalkError
-    from gripwalk.robot import load_robot
+    from gripwalk.model.robot import load_robot
 
     try:
         with warnings.catch_warnings():
@@ -74,13 +74,13 @@ def _sized(urdf: Path, mapping) -> str:
             sizing = load_robot(urdf, mapping).sizing
     except GripwalkError as exc:
         return f"\n# no stance derived: {str(exc).splitlines()[0]}\n"
-    from gripwalk.legs import mapping_toml as toml
+    from gripwalk.model.legs import mapping_toml as toml
 
     stance = dataclasses.replace(mapping, has_stance=True, stance=sizing.stance)
     stance_text = toml(stance).split("[stance]", 1)[1].split("[[leg]]", 1)[0].strip()
     lines = [
         "",
-        "# The stance and gains gripwalk derives for this robot (gripwalk.sizing); uncomment",
+        "# The stance and gains gripwalk derives for this robot (gripwalk.model.sizing); uncomment",
         "# to fix them (fixed gains no longer follow the scenario's gravity):",
         f"# stance from the {sizing.stance_source}",
         "# [stance]",

@@ -73,9 +73,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from gripwalk import registry
+    from gripwalk.analysis.outputs import check_output
     from gripwalk.commands.options import written
     from gripwalk.errors import ConfigurationError
-    from gripwalk.outputs import check_output
     from gripwalk.studies.montecarlo import monte_carlo
     from gripwalk.studies.sweeps import RESULT_FORMATS
 

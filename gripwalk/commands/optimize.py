@@ -118,13 +118,13 @@ def run(args: argparse.Namespace) -> int:
     import sys
     import time
 
+    from gripwalk.analysis.outputs import check_output
     from gripwalk.commands.options import written
     from gripwalk.errors import ConfigurationError, check_number
-    from gripwalk.gait_files import save_gait
-    from gripwalk.outputs import check_output
+    from gripwalk.plan.gait_files import save_gait
+    from gripwalk.plan.trajectory import SwingShape
     from gripwalk.studies.gait_optimisation import meets, optimize_gait, score_shapes
     from gripwalk.studies.sweeps import Runner
-    from gripwalk.trajectory import SwingShape
 
     if args.seed is not None:  # (the scenario's terrain seed flag: the seeds say them)
         raise ConfigurationError("give the terrain seeds with --seeds and --held-out, not --seed")
@@ -141,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
         check_number("--period-target", args.period_target, "s", minimum=0, strict=True)
     begin = None
     if args.start is not None:  # (its robot checked; its period is not the search's)
-        from gripwalk.gait_files import apply_gait, load_gait
+        from gripwalk.plan.gait_files import apply_gait, load_gait
 
         shaped = apply_gait(scenario, load_gait(args.start), f"--start {args.start}")
         begin = SwingShape.from_vector(shaped.swing_shape)

@@ -138,7 +138,7 @@ def add_ground_contact_flag(parser: argparse.ArgumentParser, why: str = "") -> N
 
 def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
     """Flags shared by commands that take a scenario."""
-    from gripwalk.dynamics import GRAVITY_PRESETS
+    from gripwalk.model.dynamics import GRAVITY_PRESETS
     from gripwalk.scenario import preset_choices
 
     parser.add_argument(
@@ -198,7 +198,7 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="P1,...,P13",
         help="the swings' shape of one's own: the 13 numbers of a SwingShape, in the order "
-        "of gripwalk.trajectory.SWING_PARAMETERS (default: the trajectory's)",
+        "of gripwalk.plan.trajectory.SWING_PARAMETERS (default: the trajectory's)",
     )
     parser.add_argument(
         "--terrain-size", default=None, metavar="LX,LY", help="terrain extent along x, y [m]"
@@ -239,13 +239,13 @@ def scenario_from_args(args: argparse.Namespace, default: str = "comparison-1-sp
     """Build the scenario a command line asks for: a preset or a TOML file (SCENARIO or
     ``--preset``, else ``default``), changed by the flags; its name says what changed."""
     from gripwalk.errors import ConfigurationError
-    from gripwalk.gripper_presets import GRIPPER_FIELDS
     from gripwalk.scenario import (
         Scenario,
         preset_choices,
         preset_name,
     )
     from gripwalk.scenario_file import numbers_from_text
+    from gripwalk.world.gripper_presets import GRIPPER_FIELDS
 
     source = args.scenario
     if getattr(args, "preset", None) is not None:
@@ -301,7 +301,7 @@ def scenario_from_args(args: argparse.Namespace, default: str = "comparison-1-sp
         preset = dataclasses.asdict(base.with_gripper(args.gripper))
         changes = {**{name: preset[name] for name in GRIPPER_FIELDS}, **changes}
     if getattr(args, "gait", None) is not None:  # the gait first, the flags on top
-        from gripwalk.gait_files import apply_gait, load_gait
+        from gripwalk.plan.gait_files import apply_gait, load_gait
 
         if "swing_shape" in changes:
             raise ConfigurationError(
@@ -316,7 +316,7 @@ def scenario_from_args(args: argparse.Namespace, default: str = "comparison-1-sp
     elif scenario != base:
         gait = getattr(args, "gait", None)
         scenario = dataclasses.replace(scenario, name=changed_name(base, scenario, gait))
-    # a robot's stance is its leg mapping's unless set (gripwalk.world.stance_of)
+    # a robot's stance is its leg mapping's unless set (gripwalk.engine.assembly.stance_of)
     return scenario
 
 
@@ -363,7 +363,7 @@ def _shown(name: str, value) -> str:
 
 def written(write, path, flag: str, what: str) -> str:
     """Write an output checked before the work; the line that says where it went."""
-    from gripwalk.outputs import write_output
+    from gripwalk.analysis.outputs import write_output
 
     path, note = write_output(write, path, flag)
     return f"{what} written to {path}" + (f" {note}" if note else "")

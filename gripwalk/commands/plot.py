@@ -77,9 +77,9 @@ def checked_plot_options(panels: str, grippers: str | None, prefix: str = ""):
 
 
 def run(args: argparse.Namespace) -> int:
+    from gripwalk.analysis.outputs import check_output
+    from gripwalk.analysis.results import SimulationResult
     from gripwalk.commands.options import written
-    from gripwalk.outputs import check_output
-    from gripwalk.results import SimulationResult
 
     panels, grippers = checked_plot_options(args.panels, args.grippers)
     out = Path(args.result).with_suffix(".png") if args.out is None else args.out

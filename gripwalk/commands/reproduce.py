@@ -87,10 +87,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from gripwalk.analysis.outputs import check_folder
+    from gripwalk.engine.simulation import make_terrain
     from gripwalk.errors import ConfigurationError
-    from gripwalk.outputs import check_folder
-    from gripwalk.robot import load_robot
-    from gripwalk.simulation import make_terrain
+    from gripwalk.model.robot import load_robot
     from gripwalk.studies import comparisons as cmp
     from gripwalk.viz import figures
 

@@ -46,7 +46,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="A",
         help="also require every run's smallest gravito-inertial acceleration margin to "
-        "stay at or above A [m/s^2] (gripwalk.stability)",
+        "stay at or above A [m/s^2] (gripwalk.analysis.stability)",
     )
     parser.add_argument(
         "--seeds", default="0,1,2", help="terrain seeds, e.g. 0,1,2 or 0..4 (default: 0,1,2)"
@@ -71,9 +71,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from gripwalk.analysis.outputs import check_output
     from gripwalk.commands.options import parse_grid, written
     from gripwalk.errors import ConfigurationError
-    from gripwalk.outputs import check_output
     from gripwalk.studies.sweeps import RESULT_FORMATS
 
     scenario = base_scenario(args, default="comparison-2-T2")

@@ -47,7 +47,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--backend",
         choices=("auto", "python", "native"),
         default="auto",
-        help="the step loop: native (compiled; `python -m gripwalk.native build`), python, "
+        help="the step loop: native (compiled; `python -m gripwalk.engine.native build`), python, "
         "or auto (native when built; default)",
     )
 
@@ -67,9 +67,9 @@ def kept_partial(exc: SimulationDivergedError, out) -> SimulationDivergedError:
 
 
 def run(args: argparse.Namespace) -> int:
-    from gripwalk.outputs import check_output
-    from gripwalk.robot import load_robot
-    from gripwalk.simulation import simulate
+    from gripwalk.analysis.outputs import check_output
+    from gripwalk.engine.simulation import simulate
+    from gripwalk.model.robot import load_robot
 
     scenario = scenario_from_args(args)
     out = check_output(args.out, (".npz",), "--out", "result file")

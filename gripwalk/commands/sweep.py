@@ -46,7 +46,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
 
-    from gripwalk.outputs import check_output
+    from gripwalk.analysis.outputs import check_output
     from gripwalk.studies.sweeps import (
         RESULT_FORMATS,
         ResultStore,

@@ -70,9 +70,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from gripwalk.analysis.outputs import check_output
     from gripwalk.commands.options import written
     from gripwalk.errors import ConfigurationError
-    from gripwalk.outputs import check_output
     from gripwalk.viz import live
     from gripwalk.viz import meshcat_viewer as mv
 
@@ -90,8 +90,8 @@ def run(args: argparse.Namespace) -> int:
         )
     beside = beside_scenario = None
     if replaying:  # a bad result file is reported before the outputs are
-        from gripwalk.results import SimulationResult
-        from gripwalk.world import result_scenario
+        from gripwalk.analysis.results import SimulationResult
+        from gripwalk.engine.assembly import result_scenario
 
         result = SimulationResult.load(source)
         moved = {name: getattr(args, name) for name in ("urdf", "legs", "terrain")}
@@ -132,7 +132,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
 
     if html is not None:
-        from gripwalk.simulation import simulate
+        from gripwalk.engine.simulation import simulate
 
         robot = live.load_scenario_robot(scenario)
         result = simulate(scenario, robot=robot)

@@ -38,7 +38,7 @@ from typing import Any
 
 from gripwalk.scenario import Scenario
 
-#: The unit of each summary key of :meth:`~gripwalk.results.SimulationResult.summary`
+#: The unit of each summary key of :meth:`~gripwalk.analysis.results.SimulationResult.summary`
 #: (and of ``peak_force``) that has one; the others are counts, flags or words.
 METRIC_UNITS = {
     "mean_force": "N",
@@ -170,7 +170,7 @@ def model_hash(scenario: Scenario) -> str:
     from gripwalk.errors import GripwalkError
 
     try:
-        from gripwalk.robot import resolve_description
+        from gripwalk.model.robot import resolve_description
 
         urdf, mapping = resolve_description(scenario.urdf, scenario.legs, scenario.robot)
         legs = _legs_source(scenario, urdf, mapping)
@@ -181,7 +181,7 @@ def model_hash(scenario: Scenario) -> str:
 
 def _legs_source(scenario: Scenario, urdf: Path, mapping) -> str:
     """The leg mapping's file, or ``"text:NAME"`` for one gripwalk holds or finds."""
-    from gripwalk.legs import find_legs_file
+    from gripwalk.model.legs import find_legs_file
 
     if scenario.legs is not None:
         return str(Path(scenario.legs).resolve())
@@ -207,7 +207,7 @@ def _stamps(urdf: Path, legs: str) -> tuple:
 
 @lru_cache(maxsize=64)
 def _hash_files(urdf: str, legs: str, *stamps: Any) -> str:
-    from gripwalk.legs import SOLO12_LEGS_TOML
+    from gripwalk.model.legs import SOLO12_LEGS_TOML
 
     digest = hashlib.sha256()
     digest.update(Path(urdf).read_bytes())

@@ -12,7 +12,7 @@ on the same seeded fractal terrain::
     for row in compare(results):
         print(row.label, row.paper, row.gripwalk, row.difference)
 
-The mean and max forces are those of :mod:`gripwalk.results` (:data:`DEFINITIONS`).
+The mean and max forces are those of :mod:`gripwalk.analysis.results` (:data:`DEFINITIONS`).
 """
 
 from __future__ import annotations
@@ -26,8 +26,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from gripwalk.gait import CrawlGait
-from gripwalk.results import SimulationResult
+from gripwalk.analysis.results import SimulationResult
+from gripwalk.plan.gait import CrawlGait
 from gripwalk.scenario import Scenario
 
 #: The metric definitions, written once (report, CSV, tests).
@@ -242,7 +242,7 @@ def paper_runs(**changes: Any) -> list[PaperRun]:
 
 
 def _simulate(scenario: Scenario) -> SimulationResult:
-    from gripwalk.simulation import simulate
+    from gripwalk.engine.simulation import simulate
 
     return simulate(scenario)
 
@@ -546,7 +546,7 @@ def report_markdown(
     runs = list(runs) if runs is not None else paper_runs()
     first = runs[0].scenario
     robot_mass, damping, armature = _robot_figures(first)
-    from gripwalk.world import make_controller
+    from gripwalk.engine.assembly import make_controller
 
     pd = make_controller(first)  # the gains: the scenario's, or its robot's
     lines = [
@@ -564,7 +564,7 @@ def report_markdown(
         f"D_s = {first.damping:g} N s/m; holding force {first.holding_force:g} N "
         f"(rule: {first.detachment}); k_p = {pd.kp:g}, k_d = {pd.kd:g}",
         f'- anchor rule: "{first.anchor}": '
-        f"{ANCHOR_RULE_TEXT.get(first.anchor, 'see gripwalk.contact')}",
+        f"{ANCHOR_RULE_TEXT.get(first.anchor, 'see gripwalk.world.contact')}",
         "- ground contact: "
         + (
             "on (a gripper that holds nothing is pushed out of the terrain along its "
@@ -689,8 +689,8 @@ def _ordinal(n: int | None) -> str:
 
 def _robot_figures(scenario: Scenario) -> tuple[float, float, float]:
     """The robot's mass [kg] and the damping and armature its leg joints run with."""
-    from gripwalk.robot import load_robot
-    from gripwalk.simulation import scenario_dynamics
+    from gripwalk.engine.simulation import scenario_dynamics
+    from gripwalk.model.robot import load_robot
 
     robot = load_robot(scenario.urdf, scenario.legs, robot=scenario.robot)
     dyn = scenario_dynamics(scenario, robot)

@@ -1,7 +1,7 @@
 """The fastest gait that holds: optimise the swing's shape (issue 33).
 
 :func:`optimize_gait` searches the swing shapes of
-:class:`~gripwalk.trajectory.SwingShape` (two quintics through an apex, the time the
+:class:`~gripwalk.plan.trajectory.SwingShape` (two quintics through an apex, the time the
 path takes of the swing, its accelerations at lift-off, apex and touch-down; the
 paper's spline is one point of it and the search starts there) for the one whose
 walk pulls least on its grippers: the objective is the largest use of any grip over
@@ -28,7 +28,7 @@ already has a use >= 1, and a walk that holds one below 1); by ``force_ratio``
 The method is CMA-ES (the ``cma`` package, N. Hansen's reference implementation: a
 derivative-free method for a dozen continuous parameters whose objective is a
 simulation; bounds handled by the package), seeded, with the population's runs
-(candidates x seeds) on :func:`~gripwalk.simulation.simulate_many`'s threads, on
+(candidates x seeds) on :func:`~gripwalk.engine.simulation.simulate_many`'s threads, on
 worker processes or on a Dask cluster (the sweeps' executors). A checkpoint file
 (the search's state, pickled after every iteration) makes an interrupted search
 resume where it stopped; Ctrl-C returns the best so far.
@@ -45,15 +45,15 @@ from typing import Any
 import numpy as np
 
 from gripwalk.errors import ConfigurationError, check_integer, check_number, require
+from gripwalk.plan.trajectory import DIP_TOLERANCE, SWING_PARAMETERS, SwingShape
 from gripwalk.scenario import Scenario
-from gripwalk.trajectory import DIP_TOLERANCE, SWING_PARAMETERS, SwingShape
 
 #: The objectives :func:`optimize_gait` knows.
 OBJECTIVES = ("max_grip_use", "force_ratio", "fastest_period")
 #: The periods the ``fastest_period`` objective searches by default [s], and its
 #: initial step there (the paper's spline is safe from 1.1 s on Comparison II).
 PERIOD_RANGE, PERIOD_STEP = (0.4, 2.0), 0.15
-#: The search's bounds of each parameter (:data:`~gripwalk.trajectory.SWING_PARAMETERS`'
+#: The search's bounds of each parameter (:data:`~gripwalk.plan.trajectory.SWING_PARAMETERS`'
 #: order) and its initial step (CMA-ES's standard deviation of that parameter).
 BOUNDS = {
     "duration": (0.4, 1.0, 0.15),
@@ -145,9 +145,9 @@ class GaitOptimum:
     status: str = "budget"
 
     def gait(self):
-        """The optimum as a :class:`~gripwalk.gait_files.Gait` (for
-        :func:`~gripwalk.gait_files.save_gait`), with how it was found."""
-        from gripwalk.gait_files import Gait, robot_of
+        """The optimum as a :class:`~gripwalk.plan.gait_files.Gait` (for
+        :func:`~gripwalk.plan.gait_files.save_gait`), with how it was found."""
+        from gripwalk.plan.gait_files import Gait, robot_of
 
         return Gait(
             self.shape,
@@ -202,7 +202,7 @@ def versions() -> dict[str, str]:
 
 
 def shape_summary(scenario: Scenario) -> dict[str, Any] | None:
-    """One walk's :meth:`~gripwalk.results.SimulationResult.summary` (of what was
+    """One walk's :meth:`~gripwalk.analysis.results.SimulationResult.summary` (of what was
     simulated, when it diverged), or None for a walk that did not run (its plan out
     of the legs' reach, a divergence without a partial result). The top-level
     function that worker processes and Dask workers import."""
@@ -218,12 +218,12 @@ def shape_summary(scenario: Scenario) -> dict[str, Any] | None:
 
 def _summaries(scenarios: list[Scenario], workers: int | None, runner) -> list:
     """:func:`shape_summary` of each scenario, in order: on
-    :func:`~gripwalk.simulation.simulate_many`'s threads (no ``runner``, or a "local"
+    :func:`~gripwalk.engine.simulation.simulate_many`'s threads (no ``runner``, or a "local"
     or "threads" one), else on the runner's processes or Dask workers."""
     if not scenarios:
         return []
     if runner is None or runner.executor in ("local", "threads"):
-        from gripwalk.simulation import simulate_many
+        from gripwalk.engine.simulation import simulate_many
 
         out = []
         for result in simulate_many(scenarios, workers=workers, errors="return"):
@@ -257,11 +257,11 @@ def score_shapes(
     "fastest_period": the period where the walk is safe within ``safety_factor``, else
     above ``slowest``, the longest period searched: by default the longest of
     ``periods`` and :data:`PERIOD_RANGE`'s), all runs at once: on
-    :func:`~gripwalk.simulation.simulate_many`'s threads, or on a
+    :func:`~gripwalk.engine.simulation.simulate_many`'s threads, or on a
     :class:`~gripwalk.studies.sweeps.Runner`'s worker processes or Dask cluster.
     ``periods``: each shape's period [s] (None: the scenario's). ``under_line``: a
     shape whose path goes further than this under the line between its footholds [in
-    step heights; :meth:`~gripwalk.trajectory.SwingShape.lowest`] is not simulated and
+    step heights; :meth:`~gripwalk.plan.trajectory.SwingShape.lowest`] is not simulated and
     scores as a walk that did not run (None: every shape runs)."""
     periods = [scenario.period] * len(shapes) if periods is None else [float(t) for t in periods]
     if slowest is None:
@@ -375,7 +375,7 @@ def optimize_gait(
         workers: threads, worker processes or Dask workers of the runs (default:
             the CPUs).
         executor: where each population's runs go: "local" or "threads"
-            (:func:`~gripwalk.simulation.simulate_many`'s threads of this process),
+            (:func:`~gripwalk.engine.simulation.simulate_many`'s threads of this process),
             "serial", "processes", "dask" (a cluster at ``address``, else a
             ``LocalCluster`` of ``workers`` processes), a
             :class:`concurrent.futures.Executor` or a :class:`distributed.Client`:

@@ -323,7 +323,7 @@ def fastest_safe_period(
         tolerance: the step of the grid of periods bisected, ``t_min + k
             tolerance`` (and ``t_max``): the final bracket is at most this wide [s].
         min_margin: when given, every run's smallest gravito-inertial acceleration
-            margin (``min_acceleration_margin``, :mod:`gripwalk.stability`) must stay
+            margin (``min_acceleration_margin``, :mod:`gripwalk.analysis.stability`) must stay
             at or above it too [m/s^2].
         execution: where and how the runs go (:class:`~gripwalk.studies.sweeps.Execution`),
             or its fields as keywords, as for :func:`~gripwalk.studies.sweeps.sweep`:

@@ -2,16 +2,16 @@
 
 :func:`sparse_bump_terrain` builds a flat rock plate with small round bumps (Gaussian
 caps, 8 mm tall, 20 mm wide by default) that the default spine gripper
-(:class:`~gripwalk.graspability.GripperShape`) holds on their tops, and nothing else
+(:class:`~gripwalk.world.graspability.GripperShape`) holds on their tops, and nothing else
 it can hold (the spines slide on the flat plate). The bumps are thrown at random
 (seeded) with a least spacing between them, one under each gripper of the robot's
 initial stance (so the walk starts holding) and none within ``clearance`` of the
 footholds the crawl would step on: a crawl of the same stride steps on flat plate at
-every touch-down, and a free gait (:mod:`gripwalk.free_gait`) has to find the bumps.
+every touch-down, and a free gait (:mod:`gripwalk.plan.free_gait`) has to find the bumps.
 
 The procedure is documented here so that the terrain can be rebuilt anywhere
 (``seed`` fixes it); it is a height field like any other
-:class:`~gripwalk.terrain.Terrain`.
+:class:`~gripwalk.world.terrain.Terrain`.
 """
 
 from __future__ import annotations
@@ -19,8 +19,8 @@ from __future__ import annotations
 import numpy as np
 
 from gripwalk.errors import check_integer, check_number
-from gripwalk.robot import Robot
-from gripwalk.terrain import Terrain
+from gripwalk.model.robot import Robot
+from gripwalk.world.terrain import Terrain
 
 __all__ = ["bump_centres", "sparse_bump_terrain"]
 

@@ -46,7 +46,7 @@ column names (``peak_force``, ``max_force_1``) resume as well: their columns are
 renamed when read, and the file is rewritten with the new names and columns at
 the next finished run (the old rows' provenance left blank: it is unknown).
 
-Besides the summary keys of :meth:`~gripwalk.results.SimulationResult.summary`,
+Besides the summary keys of :meth:`~gripwalk.analysis.results.SimulationResult.summary`,
 each row has ``peak_force_N`` (the largest ``max_force`` over the grippers [N]),
 ``any_detached``, ``any_missed``, ``status`` (``"ok"`` or ``"error"``) and ``error`` (the
 message of a :class:`~gripwalk.errors.GripwalkError` raised by the run, such as
@@ -187,7 +187,7 @@ def swept_parameters(
 
 def simulate_summary(scenario: Scenario) -> dict[str, Any]:
     """The default run function: ``simulate(scenario).summary()``."""
-    from gripwalk.simulation import simulate
+    from gripwalk.engine.simulation import simulate
 
     return simulate(scenario).summary()
 
@@ -535,7 +535,7 @@ def local_executor(scenarios: Sequence[Scenario], run_fn: RunFunction | None = N
         return "processes"
     if total_steps(scenarios) >= LOCAL_THREADS_BELOW_STEPS:
         return "processes"
-    from gripwalk import native
+    from gripwalk.engine import native
 
     try:
         native.ensure()
@@ -565,7 +565,7 @@ def _worker_context() -> multiprocessing.context.BaseContext:
     if "forkserver" not in multiprocessing.get_all_start_methods():
         return multiprocessing.get_context("spawn")
     context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload(["gripwalk.simulation", "gripwalk.studies.sweeps"])
+    context.set_forkserver_preload(["gripwalk.engine.simulation", "gripwalk.studies.sweeps"])
     return context
 
 
@@ -633,7 +633,7 @@ class ResultStore:
                 raise ConfigurationError(
                     f"results_path must end in {', '.join(RESULT_FORMATS)}, got {str(path)!r}"
                 )
-            from gripwalk.outputs import check_output
+            from gripwalk.analysis.outputs import check_output
 
             check_output(self.path, tuple(RESULT_FORMATS), "results_path", "results table")
             if self.path.exists():

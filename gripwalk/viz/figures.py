@@ -28,11 +28,11 @@ from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
-from gripwalk.contact import GripperState  # noqa: E402
-from gripwalk.results import SimulationResult  # noqa: E402
-from gripwalk.robot import Robot  # noqa: E402
-from gripwalk.terrain import Terrain  # noqa: E402
+from gripwalk.analysis.results import SimulationResult  # noqa: E402
+from gripwalk.model.robot import Robot  # noqa: E402
 from gripwalk.viz.style import PAGE_WIDTH, save, styled  # noqa: E402
+from gripwalk.world.contact import GripperState  # noqa: E402
+from gripwalk.world.terrain import Terrain  # noqa: E402
 
 #: Colours of the paper's force figures: red for the first run, blue for the second.
 RUN_COLOURS = ("tab:red", "tab:blue")
@@ -62,7 +62,7 @@ def force_history_figure(
 ) -> Figure:
     """Ground reaction force |F_e| [N] of one gripper against time [s], run by run,
     above the runs' gravito-inertial acceleration margins [m/s^2]
-    (:mod:`gripwalk.stability`; a gap where fewer than two grippers hold).
+    (:mod:`gripwalk.analysis.stability`; a gap where fewer than two grippers hold).
 
     Each run is a solid line; its mean force (the summary's, over every step) is a
     dotted line of the same colour.

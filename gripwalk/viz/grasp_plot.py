@@ -1,10 +1,10 @@
-"""The figure of a graspability map (:class:`gripwalk.graspability.GraspMap`).
+"""The figure of a graspability map (:class:`gripwalk.world.graspability.GraspMap`).
 
 Two panels over world x, y [m], one aspect: on the left the terrain's heights
 [mm] (grey shades, holes white) with the graspable nodes marked as dots coloured
 by their score; on the right why each node is or is not graspable
-(:data:`gripwalk.graspability.REASONS`, one colour each, with the node counts).
-It reads the map only (no import of :mod:`gripwalk.graspability` at run time).
+(:data:`gripwalk.world.graspability.REASONS`, one colour each, with the node counts).
+It reads the map only (no import of :mod:`gripwalk.world.graspability` at run time).
 """
 
 from __future__ import annotations
@@ -20,9 +20,9 @@ from matplotlib.patches import Patch
 from gripwalk.viz.style import PAGE_WIDTH, new_figure, save, styled
 
 if TYPE_CHECKING:
-    from gripwalk.graspability import GraspMap
+    from gripwalk.world.graspability import GraspMap
 
-#: One colour per reason of :data:`gripwalk.graspability.REASONS`, in its order.
+#: One colour per reason of :data:`gripwalk.world.graspability.REASONS`, in its order.
 REASON_COLOURS = (
     "tab:green",  # graspable
     "black",  # hole

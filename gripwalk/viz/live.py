@@ -11,12 +11,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from gripwalk.robot import Robot
+from gripwalk.engine.assembly import make_robot as load_scenario_robot
+from gripwalk.engine.assembly import result_scenario
+from gripwalk.engine.assembly import scene as scene_for_scenario
+from gripwalk.model.robot import Robot
 from gripwalk.viz.meshcat_viewer import FORCE_SCALE, FPS, Viewer
 from gripwalk.viz.pacing import check_realtime
-from gripwalk.world import make_robot as load_scenario_robot
-from gripwalk.world import result_scenario
-from gripwalk.world import scene as scene_for_scenario
 
 __all__ = [
     "export_html",
@@ -50,11 +50,11 @@ def simulate_live(
         ``(result, viewer)``.
 
     Raises:
-        SimulationDivergedError: as :func:`gripwalk.simulation.simulate` (the
+        SimulationDivergedError: as :func:`gripwalk.engine.simulation.simulate` (the
             viewer then shows what was simulated).
     """
+    from gripwalk.engine.simulation import simulate
     from gripwalk.errors import SimulationDivergedError
-    from gripwalk.simulation import simulate
 
     check_realtime(realtime)
     if viewer is None:
@@ -80,7 +80,7 @@ def simulate_live(
 
 def load_result_robot(result, scenario=None) -> Robot:
     """The robot a result was simulated with: of ``scenario`` if given (the result's,
-    its moved files found: :func:`~gripwalk.world.result_scenario`), else of the
+    its moved files found: :func:`~gripwalk.engine.assembly.result_scenario`), else of the
     scenario the result carries.
 
     Raises:
@@ -103,7 +103,7 @@ def export_html(
     """Write a result as one standalone HTML file that plays its animation offline.
 
     No server is started. ``robot`` and ``scenario``: the result's, if already loaded
-    (:func:`load_result_robot`, :func:`~gripwalk.world.result_scenario`). ``beside``: a
+    (:func:`load_result_robot`, :func:`~gripwalk.engine.assembly.result_scenario`). ``beside``: a
     second run of the robot shown beside it (:meth:`Viewer.show_beside`; its scenario
     ``beside_scenario``, if already found). Returns the path written.
     """
@@ -130,7 +130,8 @@ def replay(
 ) -> Viewer:
     """Play a result back in a live viewer (started if not given), paced at ``realtime``;
     with ``animation``, the page also gets the animation to scrub afterwards.
-    ``scenario``: the result's, if already found (:func:`~gripwalk.world.result_scenario`).
+    ``scenario``: the result's, if already found
+    (:func:`~gripwalk.engine.assembly.result_scenario`).
     ``beside``: a second run of the robot shown beside it, as in :func:`export_html`.
     """
     scenario = result_scenario(result) if scenario is None else scenario

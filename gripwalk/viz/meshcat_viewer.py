@@ -21,7 +21,7 @@ path                                what
                                     stance lacks is hidden (two grippers: one edge; fewer:
                                     none)
 ``support/weakest/<level>``         the weakest edge of the gravito-inertial acceleration
-                                    margin (:mod:`gripwalk.stability`), a thicker bar,
+                                    margin (:mod:`gripwalk.analysis.stability`), a thicker bar,
                                     shown in its level's colour (:data:`MARGIN_LEVELS`:
                                     ``green`` >= 1 m/s^2, ``yellow``, ``orange``, ``red`` at
                                     or below 0); hidden with fewer than two grasping
@@ -35,7 +35,7 @@ path                                what
 ``beside_trail``                    planned swings and its base path
                                     (:meth:`Viewer.show_beside`, :mod:`gripwalk.viz.beside`)
 ``graspability``                    the graspable nodes of a
-                                    :class:`~gripwalk.graspability.GraspMap`: one points
+                                    :class:`~gripwalk.world.graspability.GraspMap`: one points
                                     object, :data:`GRASP_LIFT` above the ground, coloured
                                     by score from :data:`GRASP_RAMP`'s first colour (0) to
                                     its last (1) (:meth:`Viewer.show_graspability`)
@@ -59,7 +59,7 @@ The margins come with the frame: a result's logged ``acceleration_margin`` and
 :class:`~gripwalk.viz.pacing.LiveCallback` from the stance (see there).
 
 Live, the viewer is touched only in :class:`~gripwalk.viz.pacing.LiveCallback`,
-the ``callback`` of :func:`gripwalk.simulation.simulate`; a simulation without a
+the ``callback`` of :func:`gripwalk.engine.simulation.simulate`; a simulation without a
 viewer never sees it. The server is :mod:`gripwalk.viz.server` (loopback only);
 :mod:`gripwalk.viz.live` has the entry points (:func:`~gripwalk.viz.live.simulate_live`,
 :func:`~gripwalk.viz.live.replay`, :func:`~gripwalk.viz.live.export_html`).
@@ -84,14 +84,14 @@ import numpy as np
 import pinocchio as pin
 import umsgpack
 
-from gripwalk.contact import GripperState
+from gripwalk.analysis.stability import Margins
 from gripwalk.errors import ModelError
-from gripwalk.kinematics import frame_id
-from gripwalk.robot import N_LEGS, Robot, mesh_package_dirs
-from gripwalk.stability import Margins
+from gripwalk.model.kinematics import frame_id
+from gripwalk.model.robot import N_LEGS, Robot, mesh_package_dirs
 from gripwalk.viz.pacing import LiveCallback, Pacer, check_realtime, frame_indices
 from gripwalk.viz.scene import SceneRecord, Window
 from gripwalk.viz.server import ServerProcess, ViewerError, start_server
+from gripwalk.world.contact import GripperState
 
 with warnings.catch_warnings():
     # meshcat 0.3.2 imports zmq.eventloop.ioloop, deprecated since pyzmq 17
@@ -290,7 +290,7 @@ class Viewer:
             f"force_scale must be a number > 0 [m/N], got {force_scale!r}",
         )
         if robot is None:
-            from gripwalk.robot import load_robot
+            from gripwalk.model.robot import load_robot
 
             robot = load_robot()
         self.robot = robot
@@ -436,7 +436,7 @@ class Viewer:
         )
 
     def show_graspability(self, grasp_map, size: float | None = None) -> int:
-        """The graspable nodes of a :class:`~gripwalk.graspability.GraspMap` as one
+        """The graspable nodes of a :class:`~gripwalk.world.graspability.GraspMap` as one
         points object (``graspability``), coloured by score (:data:`GRASP_RAMP`),
         :data:`GRASP_LIFT` above the ground; an empty map hides it.
 
@@ -513,7 +513,7 @@ class Viewer:
             ``(terrain, plan)``.
         """
         if terrain is None or plan is None:
-            from gripwalk.world import scene
+            from gripwalk.engine.assembly import scene
 
             _, terrain, plan = scene(scenario, self.robot, terrain)
         self.title = f"gripwalk: {scenario.name}"
@@ -540,9 +540,9 @@ class Viewer:
         Args:
             q: configuration (nq,).
             gripper_force: (4, 3) ground reaction forces, world frame [N] (no arrows if None).
-            gripper_state: 4 :class:`~gripwalk.contact.GripperState` values (all
+            gripper_state: 4 :class:`~gripwalk.world.contact.GripperState` values (all
                 attached if None); the attached ones make the support polygon.
-            margins: the stance's :class:`~gripwalk.stability.Margins` (only
+            margins: the stance's :class:`~gripwalk.analysis.stability.Margins` (only
                 ``acceleration`` and ``edge`` are read): the weakest edge and its
                 colour; no weakest edge if None, NaN or ``edge == (0, 0)``.
         """
@@ -689,13 +689,13 @@ class Viewer:
         """Show a second run of this robot beside the one shown: a translucent ghost
         posed at each frame's time, its planned swings and its base path
         (:mod:`gripwalk.viz.beside`). ``scenario``: the run's, if already found
-        (:func:`~gripwalk.world.result_scenario`).
+        (:func:`~gripwalk.engine.assembly.result_scenario`).
 
         Raises:
             ConfigurationError: a run of another robot.
         """
+        from gripwalk.engine.assembly import result_scenario, scene
         from gripwalk.viz.beside import GHOST_PATH_COLOR, Ghost
-        from gripwalk.world import result_scenario, scene
 
         scenario = result_scenario(result) if scenario is None else scenario
         ghost = Ghost(self, result, label or scenario.name)
@@ -709,7 +709,7 @@ class Viewer:
         self.apply(ghost.commands(float(ghost.time[-1])))
 
     def show_result_frame(self, result, index: int = -1) -> None:
-        """Show one logged sample of a :class:`~gripwalk.results.SimulationResult`, with
+        """Show one logged sample of a :class:`~gripwalk.analysis.results.SimulationResult`, with
         the support polygon and the weakest edge of its logged margins."""
         self.apply(self.result_frame_commands(result, index))
 
@@ -717,16 +717,16 @@ class Viewer:
     def live_callback(
         self, plan=None, realtime: float = 1.0, scenario=None, gripper=None
     ) -> LiveCallback:
-        """A ``callback(t, q, gripper_force)`` for :func:`gripwalk.simulation.simulate`
+        """A ``callback(t, q, gripper_force)`` for :func:`gripwalk.engine.simulation.simulate`
         (with ``scenario``, it computes the stability margins it shows; see
         :class:`~gripwalk.viz.pacing.LiveCallback`)."""
         return LiveCallback(self, plan, realtime, scenario=scenario, gripper=gripper)
 
     def show_result(self, result, scenario=None) -> None:
         """Terrain, plan and goal of a result's scenario (``scenario`` if given: the
-        result's with its moved files, :func:`~gripwalk.world.result_scenario`), its
+        result's with its moved files, :func:`~gripwalk.engine.assembly.result_scenario`), its
         base path and last frame."""
-        from gripwalk.world import result_scenario
+        from gripwalk.engine.assembly import result_scenario
 
         scenario = result_scenario(result) if scenario is None else scenario
         self.show_scenario(scenario)

@@ -1,7 +1,7 @@
 """Pacing a viewer to simulated time, and the live callback of a simulation.
 
 :class:`LiveCallback` is the ``callback(t, q, gripper_force)`` of
-:func:`gripwalk.simulation.simulate` that streams a run to a
+:func:`gripwalk.engine.simulation.simulate` that streams a run to a
 :class:`~gripwalk.viz.meshcat_viewer.Viewer`; :class:`Pacer` sleeps so that
 simulated time is shown at a real-time factor; :func:`frame_indices` picks the
 logged samples of a replay at a frame rate.
@@ -16,9 +16,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from gripwalk.contact import GripperState
-from gripwalk.robot import N_LEGS
-from gripwalk.stability import Margins, support_margins
+from gripwalk.analysis.stability import Margins, support_margins
+from gripwalk.model.robot import N_LEGS
+from gripwalk.world.contact import GripperState
 
 if TYPE_CHECKING:  # pragma: no cover
     from gripwalk.viz.meshcat_viewer import Viewer
@@ -87,7 +87,7 @@ class LiveCallback:
 
     Each frame also shows the support polygon of the attached grippers and, given
     the scenario, its weakest edge coloured by the gravito-inertial acceleration
-    margin (:meth:`margins`): :func:`gripwalk.stability.support_margins` of the
+    margin (:meth:`margins`): :func:`gripwalk.analysis.stability.support_margins` of the
     robot's CoM (``pinocchio.centerOfMass`` on the viewer's model at q), the
     grippers' positions, the inferred states, the scenario's gravity, the robot's
     mass and the gripper model's pull-off limit (``gripper.limits()[0]``) as each
@@ -103,7 +103,7 @@ class LiveCallback:
             0: as fast as the simulation runs).
         scenario: the simulated scenario (gravity, and its gripper model unless
             ``gripper`` is given); no margins (no weakest edge) if None.
-        gripper: the gripper model (:class:`~gripwalk.contact.ContactModel`); the
+        gripper: the gripper model (:class:`~gripwalk.world.contact.ContactModel`); the
             scenario's if None.
 
     Attributes:
@@ -127,7 +127,7 @@ class LiveCallback:
         self._stability = None
         if scenario is not None:
             if gripper is None:
-                from gripwalk.world import make_gripper
+                from gripwalk.engine.assembly import make_gripper
 
                 gripper = make_gripper(scenario)
             limits = getattr(gripper, "limits", None)

@@ -11,7 +11,7 @@ Panels, top to bottom, on one time axis [s] (:data:`PANELS`):
 - ``base``: the base position x, y, z [m] (solid) against its plan (dashed);
 - ``tracking``: each leg's joint tracking error ``|q - q_desired|`` [rad];
 - ``margin``: the gravito-inertial acceleration margin [m/s^2]
-  (:mod:`gripwalk.stability`; a gap where fewer than two grippers hold).
+  (:mod:`gripwalk.analysis.stability`; a gap where fewer than two grippers hold).
 
 Events are marked on every panel: a detachment (red), a missed grasp (orange), the
 robot floating (black, from then on shaded) and touch-downs (faint grey).
@@ -30,8 +30,8 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
+from gripwalk.analysis.results import SimulationResult
 from gripwalk.errors import ConfigurationError
-from gripwalk.results import SimulationResult
 from gripwalk.viz.panels import PANELS, parse_grippers, parse_panels  # noqa: F401 (re-exported)
 from gripwalk.viz.style import PAGE_WIDTH, new_figure, save, styled
 

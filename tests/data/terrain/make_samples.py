@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gripwalk.terrain import Terrain
+from gripwalk.world.terrain import Terrain
 
 HERE = Path(__file__).resolve().parent
 #: The patch: x from -0.30 to 0.55 m, y from -0.30 to 0.30 m (the paper robot's walk

@@ -1,0 +1,63 @@
+"""The module paths of gripwalk 0.1's flat folder still import, for one release, with a
+warning naming the new path, and give the very same module (so the same classes)."""
+
+from __future__ import annotations
+
+import importlib
+import subprocess
+import sys
+
+import pytest
+
+from gripwalk import moved
+
+
+@pytest.mark.parametrize("old", sorted(moved.MOVED))
+def test_an_old_path_is_the_new_module_with_a_warning(old):
+    new = moved.MOVED[old]
+    module = importlib.import_module(new)
+    sys.modules.pop(old, None)
+    with pytest.warns(DeprecationWarning, match=f"{old} is now {new}"):
+        assert importlib.import_module(old) is module
+
+
+def test_every_new_path_exists_and_no_old_one_is_a_file_any_more():
+    from pathlib import Path
+
+    package = Path(moved.__file__).parent
+    for old, new in moved.MOVED.items():
+        assert importlib.util.find_spec(new) is not None, new
+        rest = old.split(".")[1:]
+        assert not (package.joinpath(*rest).with_suffix(".py")).exists(), old
+
+
+def test_a_submodule_of_a_moved_package_and_a_name_of_a_module_that_became_a_folder():
+    from gripwalk.engine.assembly import build_world
+    from gripwalk.engine.native import stepper
+    from gripwalk.plan.crawl import CrawlPlanner
+
+    sys.modules.pop("gripwalk.native.stepper", None)
+    with pytest.warns(DeprecationWarning, match="gripwalk.native.stepper is now"):
+        assert importlib.import_module("gripwalk.native.stepper") is stepper
+    with pytest.warns(DeprecationWarning, match="gripwalk.world.build_world is now"):
+        from gripwalk.world import build_world as old_build
+
+    assert old_build is build_world
+    with pytest.warns(DeprecationWarning, match="gripwalk.plan.CrawlPlanner is now"):
+        from gripwalk.plan import CrawlPlanner as old_planner
+    assert old_planner is CrawlPlanner
+    with pytest.raises(AttributeError, match="no attribute 'nothing_here'"):
+        import gripwalk.world
+
+        _ = gripwalk.world.nothing_here
+
+
+def test_the_warning_points_at_the_users_line():
+    """A script of today sees the warning at its own import line (shown by default in
+    ``__main__``), not inside importlib."""
+    code = "import warnings\nwarnings.simplefilter('always')\nimport gripwalk.terrain\n"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stderr.startswith("<string>:3: DeprecationWarning: gripwalk.terrain is now"), (
+        out.stderr
+    )
