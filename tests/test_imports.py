@@ -234,7 +234,6 @@ LONGER_TODAY = {
     "model/kinematics.py": 819,
     "scenario.py": 674,
     "studies/comparisons.py": 698,
-    "world/terrain.py": 626,
     "world/terrain_files.py": 626,
     "studies/gait_optimisation.py": 605,
 }

@@ -45,7 +45,7 @@ __all__ = ["Terrain"]
 _MIN_NODES = 4  # a cubic interpolating spline needs at least 4 nodes per axis
 _MIN_FRACTAL_RESOLUTION = 8
 #: Up to this many points, height and gradient evaluate them one by one in plain floats
-#: (:func:`_point_spline`, the same numbers): numpy's cost per call outweighs its speed
+#: (:func:`_bicubic` of floats, the same numbers): numpy's cost per call outweighs its speed
 #: per point below it (measured: about 13 us a point against 0.3 ms a call).
 _FEW_POINTS = 16
 Pair = tuple[float, float]
@@ -73,91 +73,61 @@ def _check_pair(name: str, value: Sequence[float], positive: bool) -> Pair:
     return pair  # type: ignore[return-value]
 
 
-def _cubic_basis(knots: NDArray, x: NDArray, derivative: int = 0) -> tuple[NDArray, NDArray]:
-    """The first of the 4 coefficients acting at each x, and the 4 non-zero cubic
-    B-spline basis values there (or their first derivatives), by Cox-de Boor,
-    vectorised over x."""
-    n_coef = knots.size - 4
-    span = np.clip(np.searchsorted(knots, x, side="right") - 1, 3, n_coef - 1)
+def _cubic_basis(knots, x, span, zero, one) -> tuple[list, list]:
+    """The 4 non-zero cubic B-spline basis values at ``x`` and their first derivatives,
+    by Cox-de Boor, for one point in plain floats or many in arrays alike (the same
+    operations in the same order, so the same numbers bit for bit): ``knots`` a list
+    or an array, ``span`` the knot span (an int or an array of them), ``zero`` and
+    ``one`` of ``x``'s kind (0.0 and 1.0, or arrays of them)."""
     left = [x - knots[span + 1 - j] for j in range(4)]
     right = [knots[span + j] - x for j in range(4)]
-    basis = [np.ones_like(x)] + [np.zeros_like(x) for _ in range(3)]
+    basis = [one, zero, zero, zero]
+    slope = [zero, zero, zero, zero]
     for j in range(1, 4):
-        if j == 3 and derivative == 1:
-            # d/dx of the cubic basis from the quadratic one (de Boor)
-            out = [np.zeros_like(x) for _ in range(4)]
+        if j == 3:  # d/dx of the cubic basis from the quadratic one (de Boor)
             for r in range(3):
                 temp = 3.0 * basis[r] / (right[r + 1] + left[3 - r])
-                out[r] -= temp
-                out[r + 1] += temp
-            return span - 3, np.stack(out, axis=-1)
-        saved = np.zeros_like(x)
+                slope[r] = slope[r] - temp
+                slope[r + 1] = slope[r + 1] + temp
+        saved = zero
         for r in range(j):
             temp = basis[r] / (right[r + 1] + left[j - r])
             basis[r] = saved + right[r + 1] * temp
             saved = left[j - r] * temp
         basis[j] = saved
-    return span - 3, np.stack(basis, axis=-1)
+    return basis, slope
 
 
-def _bicubic(tck, x: NDArray, y: NDArray, dx: int = 0, dy: int = 0) -> NDArray:
-    """The tensor-product cubic spline ``tck`` (or its first partial derivative) at
-    points (x, y), at a cost per point that does not grow with the grid (scipy's
-    evaluator slows down on large grids)."""
-    tx, ty, coef = tck
-    ix, bx = _cubic_basis(tx, x, dx)
-    iy, by = _cubic_basis(ty, y, dy)
-    out = np.zeros_like(x)
+def _bicubic(spline, x, y, slopes: bool = True) -> tuple:
+    """The tensor-product cubic spline, ``(h, dh/dx, dh/dy)`` at points ``(x, y)``
+    inside the extent (the slopes 0 unless ``slopes``): the one evaluator of the
+    terrain, for one point given as two floats (``spline`` then the spline as Python
+    lists, ``Terrain._knots``: no numpy cost per call) or for arrays (``spline`` the
+    arrays, ``Terrain._tck``), at a cost per point that does not grow with the grid
+    (scipy's evaluator slows down on large grids). The native kernel's C++ does the
+    same operations in the same order."""
+    tx, ty, coef = spline
+    point = isinstance(x, float)
+    if point:  # Python floats, not numpy scalars
+        x, y, zero, one = float(x), float(y), 0.0, 1.0
+        span_x = min(max(bisect.bisect_right(tx, x) - 1, 3), len(tx) - 5)
+        span_y = min(max(bisect.bisect_right(ty, y) - 1, 3), len(ty) - 5)
+    else:
+        zero, one = np.zeros_like(x), np.ones_like(x)
+        span_x = np.clip(np.searchsorted(tx, x, side="right") - 1, 3, tx.size - 5)
+        span_y = np.clip(np.searchsorted(ty, y, side="right") - 1, 3, ty.size - 5)
+    bx, sx = _cubic_basis(tx, x, span_x, zero, one)
+    by, sy = _cubic_basis(ty, y, span_y, zero, one)
+    ix, iy = span_x - 3, span_y - 3
+    h = hx = hy = zero
     for a in range(4):
-        inner = np.zeros_like(x)
-        for b in range(4):
-            inner += by[:, b] * coef[ix + a, iy + b]
-        out += bx[:, a] * inner
-    return out
-
-
-def _basis_and_slope(knots, x: float) -> tuple[int, list[float], list[float]]:
-    """:func:`_cubic_basis` for one point in plain floats: the first coefficient
-    index, the 4 basis values and their 4 first derivatives (one Cox-de Boor pass)."""
-    n_coef = len(knots) - 4
-    span = min(max(bisect.bisect_right(knots, x) - 1, 3), n_coef - 1)
-    left = [x - knots[span + 1 - j] for j in range(4)]
-    right = [knots[span + j] - x for j in range(4)]
-    basis = [1.0, 0.0, 0.0, 0.0]
-    slope = [0.0, 0.0, 0.0, 0.0]
-    for j in range(1, 4):
-        if j == 3:
-            for r in range(3):
-                temp = 3.0 * basis[r] / (right[r + 1] + left[3 - r])
-                slope[r] -= temp
-                slope[r + 1] += temp
-        saved = 0.0
-        for r in range(j):
-            temp = basis[r] / (right[r + 1] + left[j - r])
-            basis[r] = saved + right[r + 1] * temp
-            saved = left[j - r] * temp
-        basis[j] = saved
-    return span - 3, basis, slope
-
-
-def _point_spline(knots, x: float, y: float) -> tuple[float, float, float]:
-    """The height and the two slopes ``(h, dh/dx, dh/dy)`` at one point (x, y) inside
-    the extent, in plain floats: :func:`_bicubic` of ``knots`` (the spline as Python
-    lists, ``Terrain._knots``) with the same operations in the same order, so the same
-    numbers bit for bit, without numpy's cost per call on one point."""
-    tx, ty, coef = knots
-    ix, bx, sx = _basis_and_slope(tx, float(x))  # Python floats, not numpy scalars
-    iy, by, sy = _basis_and_slope(ty, float(y))
-    h = hx = hy = 0.0
-    for a in range(4):
-        row = coef[ix + a]
-        c0, c1, c2, c3 = row[iy], row[iy + 1], row[iy + 2], row[iy + 3]
-        # each sum starts from 0.0 as _bicubic's does (the same signed zeros)
-        inner = 0.0 + by[0] * c0 + by[1] * c1 + by[2] * c2 + by[3] * c3
-        slope = 0.0 + sy[0] * c0 + sy[1] * c1 + sy[2] * c2 + sy[3] * c3
-        h += bx[a] * inner
-        hx += sx[a] * inner
-        hy += bx[a] * slope
+        c = coef[ix + a][iy : iy + 4] if point else [coef[ix + a, iy + b] for b in range(4)]
+        inner = zero + by[0] * c[0] + by[1] * c[1] + by[2] * c[2] + by[3] * c[3]
+        h = h + bx[a] * inner
+        if slopes:
+            slope = zero + sy[0] * c[0] + sy[1] * c[1] + sy[2] * c[2] + sy[3] * c[3]
+            hx = hx + sx[a] * inner
+            hy = hy + bx[a] * slope
     return h, hx, hy
 
 
@@ -444,26 +414,26 @@ class Terrain:
             ConfigurationError: if a point lies outside :attr:`extent`.
         """
         if self._inside(x, y):  # one point: in plain floats
-            return _point_spline(self._knots, x, y)[0]
+            return _bicubic(self._knots, x, y, slopes=False)[0]
         xa, ya, scalar = self._points(x, y)
         if xa.size <= _FEW_POINTS:
             z = self._point_by_point(xa, ya)[0]
         else:
-            z = _bicubic(self._tck, xa.ravel(), ya.ravel()).reshape(xa.shape)
+            z = _bicubic(self._tck, xa.ravel(), ya.ravel(), slopes=False)[0].reshape(xa.shape)
         return float(z) if scalar else z
 
     def _point_by_point(self, xa: NDArray, ya: NDArray) -> tuple[NDArray, NDArray, NDArray]:
         """Heights and slopes ``(h, dh/dx, dh/dy)`` at a few points inside the extent
-        (arrays of one shape), each by :func:`_point_spline`: the vectorised path's
+        (arrays of one shape), each by :func:`_bicubic` of floats: the vectorised path's
         numbers, without its cost per call that few points do not pay back."""
         points = zip(xa.ravel().tolist(), ya.ravel().tolist(), strict=True)
-        values = np.array([_point_spline(self._knots, px, py) for px, py in points])
+        values = np.array([_bicubic(self._knots, px, py) for px, py in points])
         return tuple(values.reshape(-1, 3)[:, i].reshape(xa.shape) for i in range(3))
 
     def _inside(self, x, y) -> bool:
         """Whether (x, y) is one point given as two floats (numpy's float64 is one)
         inside the extent: what :meth:`height`, :meth:`gradient` and :meth:`normal`
-        evaluate in plain floats (:func:`_point_spline`, the same numbers as their
+        evaluate in plain floats (:func:`_bicubic` of floats, the same numbers as their
         vectorised path). Anything else, a point outside included, takes that path,
         which also raises for a point outside."""
         if not (isinstance(x, float) and isinstance(y, float)):
@@ -497,7 +467,7 @@ class Terrain:
         out = np.full(xa.shape, -np.inf)
         near = (za < self.ceiling(xa, ya)) & self.contains(xa, ya)
         if near.any():
-            out[near] = _bicubic(self._tck, xa[near], ya[near]) - za[near]
+            out[near] = _bicubic(self._tck, xa[near], ya[near], slopes=False)[0] - za[near]
         return out
 
     def gradient(self, x: ArrayLike, y: ArrayLike) -> tuple[ArrayLike, ArrayLike]:
@@ -509,15 +479,14 @@ class Terrain:
             ConfigurationError: if a point lies outside :attr:`extent`.
         """
         if self._inside(x, y):  # one point: in plain floats
-            _, hx, hy = _point_spline(self._knots, x, y)
+            _, hx, hy = _bicubic(self._knots, x, y)
             return hx, hy
         xa, ya, scalar = self._points(x, y)
         if xa.size <= _FEW_POINTS:
             _, hx, hy = self._point_by_point(xa, ya)
         else:
-            xs, ys = xa.ravel(), ya.ravel()
-            hx = _bicubic(self._tck, xs, ys, dx=1).reshape(xa.shape)
-            hy = _bicubic(self._tck, xs, ys, dy=1).reshape(xa.shape)
+            _, hx, hy = _bicubic(self._tck, xa.ravel(), ya.ravel())
+            hx, hy = hx.reshape(xa.shape), hy.reshape(xa.shape)
         return (float(hx), float(hy)) if scalar else (hx, hy)
 
     def normal(self, x: ArrayLike, y: ArrayLike) -> NDArray[np.float64]:
@@ -530,7 +499,7 @@ class Terrain:
             ConfigurationError: if a point lies outside :attr:`extent`.
         """
         if self._inside(x, y):  # one point: in plain floats, as np.linalg.norm sums
-            _, hx, hy = _point_spline(self._knots, x, y)
+            _, hx, hy = _bicubic(self._knots, x, y)
             size = math.sqrt(hx * hx + hy * hy + 1.0)
             return np.array((-hx / size, -hy / size, 1.0 / size))
         hx, hy = self.gradient(x, y)
@@ -567,21 +536,10 @@ class Terrain:
         normal = np.zeros((xs.size, 3))
         normal[:, 2] = 1.0
         x0, x1, y0, y1 = self._extent
-        tx, ty, coef = self._knots
         for i, (px, py) in enumerate(zip(xs.tolist(), ys.tolist(), strict=True)):
             if not (x0 <= px <= x1 and y0 <= py <= y1):
                 continue
-            ix, bx, sx = _basis_and_slope(tx, px)
-            iy, by, sy = _basis_and_slope(ty, py)
-            rows = [row[iy : iy + 4] for row in coef[ix : ix + 4]]
-            h = hx = hy = 0.0
-            for a in range(4):
-                row = rows[a]
-                inner = by[0] * row[0] + by[1] * row[1] + by[2] * row[2] + by[3] * row[3]
-                slope = sy[0] * row[0] + sy[1] * row[1] + sy[2] * row[2] + sy[3] * row[3]
-                h += bx[a] * inner
-                hx += sx[a] * inner
-                hy += bx[a] * slope
+            h, hx, hy = _bicubic(self._knots, px, py)
             scale = 1.0 / math.sqrt(hx * hx + hy * hy + 1.0)
             height[i] = h
             normal[i] = (-hx * scale, -hy * scale, scale)
