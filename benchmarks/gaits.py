@@ -53,7 +53,7 @@ def optimised(scenario, objective: str, budget: int, out: Path = OUT, tag: str =
     """(the optimum, its held-out score, the spline's held-out score, seconds); its gait
     file is ``out/<anchor>_T<period>_<objective><tag>.toml``."""
     from gripwalk.plan.gait_files import save_gait
-    from gripwalk.plan.trajectory import SwingShape
+    from gripwalk.plan.swings import SwingShape
     from gripwalk.studies.gait_optimisation import optimize_gait, score_shapes
 
     began = time.perf_counter()

@@ -31,7 +31,7 @@ if TYPE_CHECKING:
     )
     from gripwalk.model.robot import Robot, load_robot
     from gripwalk.plan.crawl import CrawlPlanner
-    from gripwalk.plan.trajectory import SwingShape
+    from gripwalk.plan.swings import SwingShape
     from gripwalk.protocols import (
         BodyContactLaw,
         Controller,
@@ -82,7 +82,7 @@ _HOMES = {
     "Terrain": "gripwalk.world.terrain",
     "load_terrain": "gripwalk.world.terrain_files",
     "optimize_gait": "gripwalk.studies.gait_optimisation",
-    "SwingShape": "gripwalk.plan.trajectory",
+    "SwingShape": "gripwalk.plan.swings",
 }
 
 __all__ = [

@@ -58,6 +58,24 @@ MOVED_INTO_FOLDER = {
     "gripwalk.plan": "gripwalk.plan.crawl",
 }
 
+#: Names that a module split in two gave to the new one: module -> (new module, names).
+#: Read from the old module, they warn and give the new module's object.
+MOVED_NAMES: dict[str, tuple[str, tuple[str, ...]]] = {
+    "gripwalk.plan.trajectory": (
+        "gripwalk.plan.swings",
+        (
+            "DIP_TOLERANCE",
+            "SWING_FIELDS",
+            "SWING_PARAMETERS",
+            "SWING_PATHS",
+            "SwingShape",
+            "base_path",
+            "check_swing_entry",
+            "swing_path",
+        ),
+    ),
+}
+
 
 def new_path(old: str) -> str | None:
     """The new path of a module of the old layout (its submodules too), else None."""
@@ -137,3 +155,13 @@ def folder_attribute(folder: str, name: str) -> Any:
         raise AttributeError(f"module {folder!r} has no attribute {name!r}")
     _warn(f"{folder}.{name}", f"{home}.{name}")
     return getattr(module, name)
+
+
+def moved_name(module: str, name: str) -> Any:
+    """A name that ``module`` gave to another module when it was split (:data:`MOVED_NAMES`),
+    with a warning; an AttributeError for any other name (a module's ``__getattr__``)."""
+    home, names = MOVED_NAMES.get(module, ("", ()))
+    if name not in names:
+        raise AttributeError(f"module {module!r} has no attribute {name!r}")
+    _warn(f"{module}.{name}", f"{home}.{name}")
+    return getattr(importlib.import_module(home), name)

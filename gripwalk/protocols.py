@@ -189,7 +189,7 @@ class Integrator(Protocol):
 
 @runtime_checkable
 class SwingPath(Protocol):
-    """A swing's shape (:data:`gripwalk.plan.trajectory.SWING_PATHS`; registered by name,
+    """A swing's shape (:data:`gripwalk.plan.swings.SWING_PATHS`; registered by name,
     then a scenario's ``trajectory``)."""
 
     def __call__(

@@ -6,21 +6,24 @@ a TOML scenario file, a sweep axis and on the command line, and ``gripwalk info`
 lists it with the file it came from. The kinds, what each entry is, and the field
 or flag that names it:
 
-============  =====================================================  ====================
-kind          the entry                                              named by
-============  =====================================================  ====================
-integrator    ``step(model, q, v, accel, dt) -> (q_next, v_next)``   ``integrator``
+============  ==========================================================  ===============
+kind          the entry                                                   named by
+============  ==========================================================  ===============
+integrator    ``step(model, q, v, accel, dt) -> (q_next, v_next)``        ``integrator``
               (:data:`gripwalk.model.dynamics.STEPPERS`; Python stepper)
-swing         ``path(x0, xf, t0, tf, step_height) -> Path`` of       ``trajectory``
-              polynomial segments (:data:`gripwalk.plan.trajectory.
-              SWING_PATHS`; the compiled loop runs it)
-gripper       a dict of the gripper's scenario fields (a preset of   ``gripper`` (TOML,
-              :data:`gripwalk.world.gripper_presets.GRIPPER_PRESETS`)              ``--gripper``)
-robot         a URDF path, a ``(urdf, legs)`` pair, or a function    ``robot``
+swing         ``path(x0, xf, t0, tf, step_height) -> Path`` of            ``trajectory``
+              polynomial segments
+              (:data:`gripwalk.plan.swings.SWING_PATHS`; the compiled
+              loop runs it)
+gripper       a dict of the gripper's scenario fields (a preset of        ``gripper``
+              :data:`gripwalk.world.gripper_presets.GRIPPER_PRESETS`)     (TOML,
+                                                                          ``--gripper``)
+robot         a URDF path, a ``(urdf, legs)`` pair, or a function         ``robot``
               returning one (:data:`gripwalk.model.robot.ROBOTS`)
-controller    ``make(scenario, robot) -> controller`` (its           ``controller``
-              ``torques(...)``; :data:`gripwalk.engine.assembly.CONTROLLERS`)
-============  =====================================================  ====================
+controller    ``make(scenario, robot) -> controller`` (its                ``controller``
+              ``torques(...)``;
+              :data:`gripwalk.engine.assembly.CONTROLLERS`)
+============  ==========================================================  ===============
 
 Each table lives in the module that owns the part; this module only adds to them,
 checks what is added (before any run: a swing is evaluated once, a gripper's values
@@ -82,7 +85,7 @@ KINDS: dict[str, Kind] = {
         arguments=5,
     ),
     "swing": Kind(
-        "gripwalk.plan.trajectory",
+        "gripwalk.plan.swings",
         "SWING_PATHS",
         "trajectory",
         "a function path(x0, xf, t0, tf, step_height) -> gripwalk.plan.trajectory.Path",

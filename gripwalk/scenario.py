@@ -154,11 +154,11 @@ class Scenario:
         sequence: swing order of the legs (a permutation of 1, 2, 3, 4).
         trajectory: "spline" (the paper's cubic splines), "linear" or "quintic" (a
             minimum-jerk swing), or a swing registered by name
-            (:data:`gripwalk.plan.trajectory.SWING_PATHS`, :mod:`gripwalk.registry`).
+            (:data:`gripwalk.plan.swings.SWING_PATHS`, :mod:`gripwalk.registry`).
         swing_shape: the swings' shape of one's own, instead of the trajectory's (the
             base keeps the trajectory's): the 13 numbers of a
-            :class:`gripwalk.plan.trajectory.SwingShape` (its ``vector``, in the order of
-            :data:`gripwalk.plan.trajectory.SWING_PARAMETERS`), or None.
+            :class:`gripwalk.plan.swings.SwingShape` (its ``vector``, in the order of
+            :data:`gripwalk.plan.swings.SWING_PARAMETERS`), or None.
         gait_planner: "crawl" (the paper's fixed-stride crawl) or "free" (the free
             gait of :mod:`gripwalk.plan.free_gait`: the crawl's timing, each foothold on a
             graspable point of the default spine gripper's grasp map within reach).

@@ -9,7 +9,7 @@ from commandline import run_cli
 import gripwalk as gw
 from gripwalk.errors import ConfigurationError
 from gripwalk.plan.gait_files import Gait, apply_gait, load_gait, save_gait
-from gripwalk.plan.trajectory import SwingShape
+from gripwalk.plan.swings import SwingShape
 
 #: Comparison II at T = 2 s, one cycle, no settling.
 SHORT = gw.Scenario.paper_comparison_2(period=2.0, cycles=1).replace(settle_time=0.0)

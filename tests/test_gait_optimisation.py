@@ -8,7 +8,7 @@ import pytest
 
 import gripwalk as gw
 from gripwalk.errors import ConfigurationError, GripwalkWarning
-from gripwalk.plan.trajectory import SwingShape
+from gripwalk.plan.swings import SwingShape
 from gripwalk.studies import gait_optimisation
 from gripwalk.studies.gait_optimisation import optimize_gait, score_shapes
 

@@ -44,8 +44,8 @@ def test_a_submodule_of_a_moved_package_and_a_name_of_a_module_that_became_a_fol
 
     assert old_build is build_world
     with pytest.warns(DeprecationWarning, match="gripwalk.plan.CrawlPlanner is now"):
-        from gripwalk.plan import CrawlPlanner as old_planner
-    assert old_planner is CrawlPlanner
+        from gripwalk.plan import CrawlPlanner as OldPlanner
+    assert OldPlanner is CrawlPlanner
     with pytest.raises(AttributeError, match="no attribute 'nothing_here'"):
         import gripwalk.world
 
@@ -61,3 +61,15 @@ def test_the_warning_points_at_the_users_line():
     assert out.stderr.startswith("<string>:3: DeprecationWarning: gripwalk.terrain is now"), (
         out.stderr
     )
+
+
+@pytest.mark.parametrize("module", sorted(moved.MOVED_NAMES))
+def test_a_name_that_went_to_a_new_module_when_its_module_was_split(module):
+    home, names = moved.MOVED_NAMES[module]
+    old, new = importlib.import_module(module), importlib.import_module(home)
+    for name in names:
+        assert name not in vars(old), f"{module}.{name} is still defined there"
+        with pytest.warns(DeprecationWarning, match=f"{module}.{name} is now {home}.{name}"):
+            assert getattr(old, name) is getattr(new, name)
+    with pytest.raises(AttributeError, match="has no attribute 'no_such_name'"):
+        _ = old.no_such_name

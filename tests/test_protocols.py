@@ -28,7 +28,7 @@ def _members(protocol) -> set[str]:
 def test_the_built_in_parts_implement_their_protocols(robot):
     from gripwalk.engine.assembly import make_controller, make_planner
     from gripwalk.model.dynamics import STEPPERS
-    from gripwalk.plan.trajectory import SWING_PATHS
+    from gripwalk.plan.swings import SWING_PATHS
     from gripwalk.world.bodies import BodyContact
 
     sc = gw.Scenario.paper_comparison_2()

@@ -11,20 +11,17 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gripwalk.errors import ConfigurationError
+from gripwalk.plan.swings import SWING_PARAMETERS, SwingShape, base_path, swing_path
 from gripwalk.plan.trajectory import (
-    SWING_PARAMETERS,
     TRAJECTORY_SHAPES,
     CubicSegment,
     LinearSegment,
     Path,
     PolynomialSegment,
     Segment,
-    SwingShape,
-    base_path,
     concatenate,
     cubic_coefficients,
     quintic_coefficients,
-    swing_path,
 )
 
 X0 = np.array([0.19, 0.02, -0.004])
@@ -440,7 +437,7 @@ def test_a_swing_of_a_shorter_duration_waits_at_rest_over_its_foothold() -> None
 
 
 def test_a_swing_shapes_lowest_point_is_its_own_in_step_heights() -> None:
-    from gripwalk.plan.trajectory import SwingShape
+    from gripwalk.plan.swings import SwingShape
 
     assert SwingShape.spline().lowest() == (0.0, 0.0)  # never under the line
     dips = dataclasses.replace(SwingShape.spline(), apex_acceleration_after=(0.0, -150.0))

@@ -122,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
     from gripwalk.commands.options import written
     from gripwalk.errors import ConfigurationError, check_number
     from gripwalk.plan.gait_files import save_gait
-    from gripwalk.plan.trajectory import SwingShape
+    from gripwalk.plan.swings import SwingShape
     from gripwalk.studies.gait_optimisation import meets, optimize_gait, score_shapes
     from gripwalk.studies.sweeps import Runner
 

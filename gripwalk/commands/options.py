@@ -198,7 +198,7 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="P1,...,P13",
         help="the swings' shape of one's own: the 13 numbers of a SwingShape, in the order "
-        "of gripwalk.plan.trajectory.SWING_PARAMETERS (default: the trajectory's)",
+        "of gripwalk.plan.swings.SWING_PARAMETERS (default: the trajectory's)",
     )
     parser.add_argument(
         "--terrain-size", default=None, metavar="LX,LY", help="terrain extent along x, y [m]"

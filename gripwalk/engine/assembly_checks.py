@@ -108,12 +108,12 @@ def stance_sink(world: World) -> tuple[float, float]:
 
 def warn_if_the_swing_dips(world: World) -> None:
     """A :class:`~gripwalk.errors.GripwalkWarning` when the scenario's swing shape plans
-    its path more than :data:`~gripwalk.plan.trajectory.DIP_TOLERANCE` step heights under the
-    line between its footholds (:meth:`~gripwalk.plan.trajectory.SwingShape.lowest`)."""
+    its path more than :data:`~gripwalk.plan.swings.DIP_TOLERANCE` step heights under the
+    line between its footholds (:meth:`~gripwalk.plan.swings.SwingShape.lowest`)."""
     import warnings
 
     from gripwalk.errors import GripwalkWarning
-    from gripwalk.plan.trajectory import DIP_TOLERANCE, SwingShape
+    from gripwalk.plan.swings import DIP_TOLERANCE, SwingShape
 
     if world.scenario.swing_shape is None:
         return

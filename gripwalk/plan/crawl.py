@@ -22,13 +22,8 @@ from gripwalk import registry
 from gripwalk.errors import check_optional_number, require
 from gripwalk.model.robot import N_LEGS, Robot, Stance
 from gripwalk.plan.gait import CrawlGait
-from gripwalk.plan.trajectory import (
-    Path,
-    SwingShape,
-    base_path,
-    concatenate,
-    swing_path,
-)
+from gripwalk.plan.swings import SwingShape, base_path, swing_path
+from gripwalk.plan.trajectory import Path, concatenate
 from gripwalk.world.terrain import Terrain
 
 
@@ -139,14 +134,14 @@ class CrawlPlanner:
     Attributes:
         gait: the crawl gait (period, duty ratio, stride, step height, cycles, sequence).
         trajectory: the swing and base path shape, one of
-            :data:`~gripwalk.plan.trajectory.SWING_PATHS` (the built-ins, or one registered).
+            :data:`~gripwalk.plan.swings.SWING_PATHS` (the built-ins, or one registered).
         base_height: the base's height above the ground [m]; None: the robot's
             nominal one.
         gripper_distance: the grippers' horizontal distance from the base [m]; None:
             the robot's nominal one.
         swing_shape: the swings' shape of one's own: the 13 numbers of a
-            :class:`~gripwalk.plan.trajectory.SwingShape` (its
-            :attr:`~gripwalk.plan.trajectory.SwingShape.vector`; a SwingShape is taken too),
+            :class:`~gripwalk.plan.swings.SwingShape` (its
+            :attr:`~gripwalk.plan.swings.SwingShape.vector`; a SwingShape is taken too),
             or None: the ``trajectory``'s (the base follows the ``trajectory`` either
             way).
     """
@@ -171,7 +166,7 @@ class CrawlPlanner:
 
     @property
     def shape(self) -> SwingShape | None:
-        """The swings' :class:`~gripwalk.plan.trajectory.SwingShape` (None: the trajectory's)."""
+        """The swings' :class:`~gripwalk.plan.swings.SwingShape` (None: the trajectory's)."""
         return None if self.swing_shape is None else SwingShape.from_vector(self.swing_shape)
 
     def swing(self, x0, xf, t_start: float, t_end: float) -> Path:

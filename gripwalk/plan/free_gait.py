@@ -54,7 +54,8 @@ from gripwalk.errors import (
 )
 from gripwalk.model.robot import N_LEGS, Robot
 from gripwalk.plan.crawl import CrawlPlanner, Swing, WalkPlan
-from gripwalk.plan.trajectory import base_path, concatenate
+from gripwalk.plan.swings import base_path
+from gripwalk.plan.trajectory import concatenate
 from gripwalk.world.graspability import GraspMap, GripperShape, graspability
 from gripwalk.world.terrain import Terrain
 

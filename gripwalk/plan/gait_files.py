@@ -1,6 +1,6 @@
 """Gait files: a swing shape of one's own (an optimised one) as a small TOML file.
 
-A gait file holds a :class:`~gripwalk.plan.trajectory.SwingShape` by its named parameters,
+A gait file holds a :class:`~gripwalk.plan.swings.SwingShape` by its named parameters,
 the period and the robot it was made for, and how it was found (the objective, the
 training seeds, the budget, its value and the spline's, the package versions)::
 
@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from gripwalk.errors import ConfigurationError, read_text
-from gripwalk.plan.trajectory import SWING_FIELDS, SwingShape
+from gripwalk.plan.swings import SWING_FIELDS, SwingShape
 
 #: The gait file format this gripwalk writes (and the newest it reads).
 GAIT_FORMAT = 1

@@ -1,7 +1,7 @@
 """The fastest gait that holds: optimise the swing's shape (issue 33).
 
 :func:`optimize_gait` searches the swing shapes of
-:class:`~gripwalk.plan.trajectory.SwingShape` (two quintics through an apex, the time the
+:class:`~gripwalk.plan.swings.SwingShape` (two quintics through an apex, the time the
 path takes of the swing, its accelerations at lift-off, apex and touch-down; the
 paper's spline is one point of it and the search starts there) for the one whose
 walk pulls least on its grippers: the objective is the largest use of any grip over
@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from gripwalk.errors import ConfigurationError, check_integer, check_number, require
-from gripwalk.plan.trajectory import DIP_TOLERANCE, SWING_PARAMETERS, SwingShape
+from gripwalk.plan.swings import DIP_TOLERANCE, SWING_PARAMETERS, SwingShape
 from gripwalk.scenario import Scenario
 
 #: The objectives :func:`optimize_gait` knows.
@@ -53,7 +53,7 @@ OBJECTIVES = ("max_grip_use", "force_ratio", "fastest_period")
 #: The periods the ``fastest_period`` objective searches by default [s], and its
 #: initial step there (the paper's spline is safe from 1.1 s on Comparison II).
 PERIOD_RANGE, PERIOD_STEP = (0.4, 2.0), 0.15
-#: The search's bounds of each parameter (:data:`~gripwalk.plan.trajectory.SWING_PARAMETERS`'
+#: The search's bounds of each parameter (:data:`~gripwalk.plan.swings.SWING_PARAMETERS`'
 #: order) and its initial step (CMA-ES's standard deviation of that parameter).
 BOUNDS = {
     "duration": (0.4, 1.0, 0.15),
@@ -261,7 +261,7 @@ def score_shapes(
     :class:`~gripwalk.studies.sweeps.Runner`'s worker processes or Dask cluster.
     ``periods``: each shape's period [s] (None: the scenario's). ``under_line``: a
     shape whose path goes further than this under the line between its footholds [in
-    step heights; :meth:`~gripwalk.plan.trajectory.SwingShape.lowest`] is not simulated and
+    step heights; :meth:`~gripwalk.plan.swings.SwingShape.lowest`] is not simulated and
     scores as a walk that did not run (None: every shape runs)."""
     periods = [scenario.period] * len(shapes) if periods is None else [float(t) for t in periods]
     if slowest is None:
