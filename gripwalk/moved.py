@@ -58,11 +58,10 @@ MOVED_INTO_FOLDER = {
     "gripwalk.plan": "gripwalk.plan.crawl",
 }
 
-#: Names that a module split in two gave to the new one: module -> (new module, names).
+#: Names that a module split in two gave to a new one: module -> {name: new module}.
 #: Read from the old module, they warn and give the new module's object.
-MOVED_NAMES: dict[str, tuple[str, tuple[str, ...]]] = {
-    "gripwalk.plan.trajectory": (
-        "gripwalk.plan.swings",
+MOVED_NAMES: dict[str, dict[str, str]] = {
+    "gripwalk.plan.trajectory": dict.fromkeys(
         (
             "DIP_TOLERANCE",
             "SWING_FIELDS",
@@ -73,7 +72,12 @@ MOVED_NAMES: dict[str, tuple[str, tuple[str, ...]]] = {
             "check_swing_entry",
             "swing_path",
         ),
+        "gripwalk.plan.swings",
     ),
+    "gripwalk.model.kinematics": {
+        "frame_id": "gripwalk.model.frames",
+        "unique_frame_names": "gripwalk.model.frames",
+    },
 }
 
 
@@ -160,8 +164,8 @@ def folder_attribute(folder: str, name: str) -> Any:
 def moved_name(module: str, name: str) -> Any:
     """A name that ``module`` gave to another module when it was split (:data:`MOVED_NAMES`),
     with a warning; an AttributeError for any other name (a module's ``__getattr__``)."""
-    home, names = MOVED_NAMES.get(module, ("", ()))
-    if name not in names:
+    home = MOVED_NAMES.get(module, {}).get(name)
+    if home is None:
         raise AttributeError(f"module {module!r} has no attribute {name!r}")
     _warn(f"{module}.{name}", f"{home}.{name}")
     return getattr(importlib.import_module(home), name)

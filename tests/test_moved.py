@@ -65,11 +65,10 @@ def test_the_warning_points_at_the_users_line():
 
 @pytest.mark.parametrize("module", sorted(moved.MOVED_NAMES))
 def test_a_name_that_went_to_a_new_module_when_its_module_was_split(module):
-    home, names = moved.MOVED_NAMES[module]
-    old, new = importlib.import_module(module), importlib.import_module(home)
-    for name in names:
+    old = importlib.import_module(module)
+    for name, home in moved.MOVED_NAMES[module].items():
         assert name not in vars(old), f"{module}.{name} is still defined there"
         with pytest.warns(DeprecationWarning, match=f"{module}.{name} is now {home}.{name}"):
-            assert getattr(old, name) is getattr(new, name)
+            assert getattr(old, name) is getattr(importlib.import_module(home), name)
     with pytest.raises(AttributeError, match="has no attribute 'no_such_name'"):
         _ = old.no_such_name

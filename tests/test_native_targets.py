@@ -22,7 +22,8 @@ from gripwalk.engine.assembly import scene
 from gripwalk.engine.assembly_checks import REACH_ADVICE
 from gripwalk.engine.driver import PLAN_BLOCK
 from gripwalk.errors import UnreachableTargetError
-from gripwalk.model.kinematics import AnalyticLegIK, NumericLegIK
+from gripwalk.model.kinematics import AnalyticLegIK
+from gripwalk.model.numeric_ik import NumericLegIK
 from gripwalk.model.robot import load_robot
 from gripwalk.plan.free_gait import FreeGaitPlan, FreeGaitPlanner
 from gripwalk.plan.gait import CrawlGait

@@ -14,7 +14,8 @@ import pytest
 
 import gripwalk as gw
 from gripwalk.engine.simulation import make_terrain, plan_walk
-from gripwalk.model.kinematics import AnalyticLegIK, NumericLegIK
+from gripwalk.model.kinematics import AnalyticLegIK
+from gripwalk.model.numeric_ik import NumericLegIK
 from gripwalk.model.robot import load_robot
 from gripwalk.scenario import Scenario
 

@@ -136,7 +136,8 @@ def test_each_load_is_its_own_robot_built_once_per_content(tmp_path, ik):
     """load_robot parses a URDF once per content (and mapping, IK choice) and hands out
     copies: each robot equals a fresh build (the uncached path), shares nothing a
     caller can change with any other, and a changed file is parsed again."""
-    from gripwalk.model.kinematics import AnalyticLegIK, NumericLegIK
+    from gripwalk.model.kinematics import AnalyticLegIK
+    from gripwalk.model.numeric_ik import NumericLegIK
     from gripwalk.model.robot import _build, resolve_description
 
     path = tmp_path / "copy.urdf"

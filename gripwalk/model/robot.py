@@ -29,7 +29,8 @@ import numpy as np
 
 from gripwalk.errors import ConfigurationError, GripwalkWarning, ModelError, native_stderr
 from gripwalk.lazy import lazy_module
-from gripwalk.model.kinematics import AnalyticLegIK, LegIK, NumericLegIK, frame_id
+from gripwalk.model.frames import frame_id
+from gripwalk.model.kinematics import AnalyticLegIK, LegIK
 from gripwalk.model.leg_finder import find_legs, joint_names
 from gripwalk.model.legs import (
     IK_CHOICES,
@@ -46,6 +47,7 @@ from gripwalk.model.legs import (
     solo12_mapping,
     solo12_urdf_path,
 )
+from gripwalk.model.numeric_ik import NumericLegIK
 
 pin = lazy_module("pinocchio")
 
