@@ -74,6 +74,9 @@ MOVED_NAMES: dict[str, dict[str, str]] = {
         ),
         "gripwalk.plan.swings",
     ),
+    "gripwalk.scenario": dict.fromkeys(
+        ("GAIT_PLANNERS", "MANY_STEPS", "MAX_TIME_STEP"), "gripwalk.scenario_checks"
+    ),
     "gripwalk.model.kinematics": {
         "frame_id": "gripwalk.model.frames",
         "unique_frame_names": "gripwalk.model.frames",

@@ -23,26 +23,24 @@ import functools
 import math
 import os
 import sys
-import warnings
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from gripwalk import registry
+from gripwalk import moved
 from gripwalk.engine.control import PDController
 from gripwalk.errors import (
     ConfigurationError,
-    GripwalkWarning,
     check_choice,
-    check_flag,
-    check_integer,
-    check_number,
-    check_optional_number,
     read_text,
     require,
 )
-from gripwalk.model.dynamics import GRAVITY_PRESETS, gravity_vector
+from gripwalk.model.dynamics import GRAVITY_PRESETS
 from gripwalk.plan.gait import CrawlGait
+from gripwalk.scenario_checks import (
+    check_own_fields,
+    warn_if_surely_not_meant,
+)
 from gripwalk.scenario_file import (
     SECTIONS,
     coerce_value,
@@ -76,16 +74,6 @@ PAPER_ANCHOR = "foothold"
 #: 1.73 N instead of 2.21 N and at T = 1 s 8.50 N instead of 8.21 N, every outcome
 #: the same.
 PAPER_GROUND_FRICTION = 0.0
-
-#: The gait planners a scenario names (``gait_planner``): the crawl and the free gait.
-GAIT_PLANNERS = ("crawl", "free")
-
-#: Largest time step [s] accepted. Semi-implicit Euler on the paper robot's stiffest
-#: modes (the PD-driven distal joint and the gripper springs) loses stability between
-#: 3e-3 and 4e-3 s with ideal joints (``armature=0``, ``joint_damping=0``: the light
-#: shank and the spring) and near 1.5e-2 s with its calibrated servo joints (measured,
-#: spline walk at T = 2 s); the bound keeps a factor of 1.5 below the former.
-MAX_TIME_STEP = 2e-3
 
 #: The paper's presets by name: the one list that every command, file and function
 #: takes (:meth:`Scenario.preset`). Underscores and capitals are accepted too
@@ -128,16 +116,6 @@ def absolute_paths(values: dict[str, Any]) -> dict[str, Any]:
         if isinstance(path, str) and path.strip():
             out[name] = os.path.abspath(os.path.expanduser(path))
     return out
-
-
-#: A run of more steps than this is announced with a warning before it starts (at
-#: about 9 us a step natively and 45 us in Python, 10^7 steps are minutes to hours).
-MANY_STEPS = 10_000_000
-
-
-def _count(number: float) -> str:
-    """A large count for a message: 82,500,000, or 1.2e+15 beyond a trillion."""
-    return f"{number:,.0f}" if number < 1e12 else f"{number:.2g}"
 
 
 @dataclass(frozen=True)
@@ -329,83 +307,8 @@ class Scenario:
                 object.__setattr__(self, name, getattr(part, name))
         for name in robots:
             object.__setattr__(self, name, None)
-        number, optional = check_number, check_optional_number
-        self._set("goal_distance", optional("goal_distance", self.goal_distance, "m", minimum=0))
-        self._set(
-            "goal_tolerance",
-            number("goal_tolerance", self.goal_tolerance, "m", minimum=0, strict=True),
-        )
-        require(
-            self.urdf is None or isinstance(self.urdf, str),
-            f"urdf must be a file path or None, got {self.urdf!r}",
-        )
-        if self.robot is not None:
-            try:
-                registry.check("robot", self.robot)
-            except ConfigurationError as exc:
-                raise ConfigurationError(f"{exc}; or None (the paper's quadruped)") from None
-        require(
-            self.legs is None or (isinstance(self.legs, str) and self.legs != ""),
-            f"legs must be a leg mapping file path or None, got {self.legs!r}",
-        )
-        self._set(
-            "joint_damping", optional("joint_damping", self.joint_damping, "N m s/rad", minimum=0)
-        )
-        self._set("armature", optional("armature", self.armature, "kg m^2", minimum=0))
-        self._set(
-            "grasp_tolerance",
-            number("grasp_tolerance", self.grasp_tolerance, "m", minimum=0, strict=True),
-        )
-        check_choice("gait_planner", self.gait_planner, GAIT_PLANNERS)
-        self._set("graspability", check_flag("graspability", self.graspability))
-        try:
-            gravity = gravity_vector(self.gravity)
-        except OverflowError:
-            raise ConfigurationError(
-                f"gravity must be a preset name or three finite numbers [m/s^2], "
-                f"got {self.gravity!r}"
-            ) from None
-        self._set("gravity", tuple(float(g) for g in gravity))
-        self._set("seed", check_integer("seed", self.seed, minimum=0))
-        self._set(
-            "terrain_roughness",
-            number("terrain_roughness", self.terrain_roughness, "m", minimum=0),
-        )
-        self._set(
-            "terrain_hurst",
-            number("terrain_hurst", self.terrain_hurst, minimum=0, strict=True, below=1),
-        )
-        self._set("terrain_size", _pair("terrain_size", self.terrain_size))
-        self._set(
-            "terrain_resolution",
-            check_integer(
-                "terrain_resolution",
-                self.terrain_resolution,
-                minimum=8,
-                detail=" (grid nodes per axis)",
-            ),
-        )
-        require(
-            self.terrain is None or (isinstance(self.terrain, str) and self.terrain.strip() != ""),
-            f"terrain must be a terrain file path or None, got {self.terrain!r}",
-        )
-        self._set(
-            "terrain_cell", optional("terrain_cell", self.terrain_cell, "m", minimum=0, strict=True)
-        )
-        self._set("terrain_tilt", _tilt(self.terrain_tilt))
-        self._set("dt", number("dt", self.dt, "s", minimum=0, strict=True))
-        require(
-            self.dt <= MAX_TIME_STEP,
-            f"dt must be in (0, {MAX_TIME_STEP:g}] [s] (above that the explicit integration "
-            f"of the stiff joint and contact modes is unstable), got {self.dt!r}",
-        )
-        registry.check("integrator", self.integrator)
-        registry.check("controller", self.controller)
-        self._set("settle_time", number("settle_time", self.settle_time, "s", minimum=0))
-        self._set("stop_on_floating", check_flag("stop_on_floating", self.stop_on_floating))
-        self._set("body_contact", check_flag("body_contact", self.body_contact))
-        self._set("log_interval", number("log_interval", self.log_interval, "s", minimum=0))
-        self._warn_if_surely_not_meant()
+        check_own_fields(self)
+        warn_if_surely_not_meant(self)
 
     def _set(self, name: str, value: Any) -> None:
         object.__setattr__(self, name, value)
@@ -431,33 +334,6 @@ class Scenario:
         names = [f.name for f in fields(part) if f.init]
         values = {name: getattr(self, name) for name in names if name in _FIELD_NAMES}
         return part(**{**values, **changes})
-
-    def _warn_if_surely_not_meant(self) -> None:
-        """A :class:`~gripwalk.errors.GripwalkWarning` for legal values that make no walk."""
-        notes = []
-        if self.stiffness == 0.0:
-            notes.append(
-                "stiffness = 0: the grippers hold by their damping alone and the robot "
-                "drifts off its footholds"
-            )
-        if self.kp == 0.0 and self.kd == 0.0:
-            notes.append("kp = kd = 0: the joints are limp and do not follow the gait")
-        seconds = self.duration + self.settle_time
-        steps = seconds / self.dt
-        if steps > MANY_STEPS:
-            # the cause: a time step below the presets', else the walk's length
-            cause = f"the presets use dt = {Scenario.dt:g} s"
-            if self.dt >= Scenario.dt:
-                cause = (
-                    f"the walk lasts {seconds:.10g} s (cycles = {self.cycles} of period = "
-                    f"{self.period:g} s, settle_time = {self.settle_time:g} s)"
-                )
-            notes.append(
-                f"dt = {self.dt:g} s makes {_count(steps)} steps of simulation (more than "
-                f"{MANY_STEPS:,}: minutes to hours of computing); {cause}"
-            )
-        for note in notes:
-            warnings.warn(note, GripwalkWarning, stacklevel=4)
 
     # --- derived quantities -------------------------------------------------------
     @property
@@ -652,23 +528,6 @@ def _part_fields(part: type) -> tuple[str, ...]:
     return tuple(f.name for f in fields(part) if f.init and f.name in _FIELD_NAMES)
 
 
-def _pair(name: str, value: Any) -> tuple[float, float]:
-    try:
-        pair = tuple(float(v) for v in value)
-    except (TypeError, ValueError, OverflowError):
-        pair = ()
-    if len(pair) != 2 or not all(math.isfinite(v) and v > 0 for v in pair):
-        raise ConfigurationError(f"{name} must be two finite numbers > 0 [m], got {value!r}")
-    return pair
-
-
-def _tilt(value: Any) -> tuple[float, float]:
-    try:
-        pair = tuple(float(v) for v in value)
-    except (TypeError, ValueError, OverflowError):
-        pair = ()
-    if len(pair) != 2 or not all(math.isfinite(v) and abs(v) <= 180 for v in pair):
-        raise ConfigurationError(
-            f"terrain_tilt must be two numbers (roll, pitch) in [-180, 180] [deg], got {value!r}"
-        )
-    return pair
+def __getattr__(name: str) -> object:
+    # the bounds of the checks, in gripwalk.scenario_checks since 0.2 (gripwalk.moved)
+    return moved.moved_name(__name__, name)

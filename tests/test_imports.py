@@ -230,7 +230,6 @@ LONGER_TODAY = {
     "studies/sweeps.py": 1025,
     "viz/meshcat_viewer.py": 876,
     "engine/driver.py": 848,
-    "scenario.py": 674,
     "studies/comparisons.py": 698,
     "world/terrain_files.py": 626,
     "studies/gait_optimisation.py": 605,

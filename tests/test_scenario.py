@@ -21,7 +21,8 @@ from gripwalk.engine.assembly import gains_of, stance_of
 from gripwalk.engine.control import PDController
 from gripwalk.plan.crawl import CrawlPlanner
 from gripwalk.plan.gait import CrawlGait
-from gripwalk.scenario import MAX_TIME_STEP, Scenario
+from gripwalk.scenario import Scenario
+from gripwalk.scenario_checks import MAX_TIME_STEP
 from gripwalk.world.contact import ContactModel
 
 PAPER_COMMON = {

@@ -14,7 +14,8 @@ import gripwalk as gw
 from gripwalk.analysis.results import ARRAY_FIELDS, SimulationResult
 from gripwalk.engine.assembly import make_controller
 from gripwalk.engine.simulation import make_gait, make_terrain, simulate
-from gripwalk.scenario import MAX_TIME_STEP, Scenario
+from gripwalk.scenario import Scenario
+from gripwalk.scenario_checks import MAX_TIME_STEP
 from gripwalk.world.contact import GripperState
 
 # max |base_position - base_position_desired| over a Comparison I run, as a 3-D
