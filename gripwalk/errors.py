@@ -107,6 +107,16 @@ def part_raised(exc: BaseException) -> str:
     return f"raised {type(exc).__name__}" + (f": {text}" if text else "")
 
 
+class TerrainFileError(ConfigurationError):
+    """A problem with a terrain file (the reader prefixes the message with the file's name)."""
+
+
+def short_reason(exc: BaseException) -> str:
+    """An exception's message on one line, at most 100 characters (its type if empty)."""
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= 100 else text[:97] + "..."
+
+
 class ResultFileError(GripwalkError):
     """A result file is missing, truncated or not a gripwalk result."""
 

@@ -231,7 +231,6 @@ LONGER_TODAY = {
     "viz/meshcat_viewer.py": 876,
     "engine/driver.py": 848,
     "studies/comparisons.py": 698,
-    "world/terrain_files.py": 626,
     "studies/gait_optimisation.py": 605,
 }
 

@@ -73,7 +73,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from gripwalk.errors import ConfigurationError
+from gripwalk.errors import ConfigurationError, TerrainFileError, short_reason
+from gripwalk.world.pcd import read_pcd
 from gripwalk.world.terrain import Terrain
 
 __all__ = [
@@ -101,12 +102,8 @@ _EXTRA = "pip install 'gripwalk[terrain]' (or pip install tifffile)"
 _EXTRA_MESH = "pip install 'gripwalk[terrain]' (or pip install rtree)"
 
 
-class _FileError(ConfigurationError):
-    """A problem with a terrain file (the message is prefixed with the file's name)."""
-
-
 def _fail(message: str) -> None:
-    raise _FileError(message)
+    raise TerrainFileError(message)
 
 
 def load_terrain(
@@ -141,7 +138,7 @@ def load_terrain(
     file = Path(path)
     try:
         return _load(file, cell_size, origin, down)
-    except _FileError as exc:
+    except TerrainFileError as exc:
         raise ConfigurationError(f"terrain file {file}: {exc}") from None
     except ConfigurationError as exc:  # a rule of Terrain, broken by the file's content
         raise ConfigurationError(f"terrain file {file}: {exc}") from None
@@ -258,23 +255,18 @@ def _read_numpy(file: Path, what: str):
     try:
         return np.load(file, allow_pickle=False)
     except (ValueError, OSError, EOFError) as exc:
-        _fail(f"not {what} ({_reason(exc)})")
-
-
-def _reason(exc: BaseException) -> str:
-    text = " ".join(str(exc).split()) or type(exc).__name__
-    return text if len(text) <= 100 else text[:97] + "..."
+        _fail(f"not {what} ({short_reason(exc)})")
 
 
 def _read_text_grid(file: Path) -> NDArray:
     try:
         text = file.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
-        _fail(f"cannot be read as text ({_reason(exc)})")
+        _fail(f"cannot be read as text ({short_reason(exc)})")
     try:
         return np.loadtxt(io.StringIO(text.replace(",", " ")), ndmin=2, comments="#")
     except ValueError as exc:
-        _fail(f"not a grid of numbers ({_reason(exc)})")
+        _fail(f"not a grid of numbers ({short_reason(exc)})")
 
 
 def _check_heights(heights) -> NDArray[np.float64]:
@@ -311,7 +303,7 @@ def _read_geotiff(file: Path):
             raster = page.asarray()
             tags = {tag.code: tag.value for tag in page.tags.values()}
     except Exception as exc:  # tifffile raises several kinds on a file that is no TIFF
-        _fail(f"not a TIFF file ({_reason(exc)})")
+        _fail(f"not a TIFF file ({short_reason(exc)})")
     if raster.ndim == 3 and 1 in (raster.shape[0], raster.shape[-1]):
         raster = raster.reshape(raster.shape[1:] if raster.shape[0] == 1 else raster.shape[:2])
     if raster.ndim != 2:
@@ -394,7 +386,7 @@ def read_points(path: str | os.PathLike) -> NDArray[np.float64]:
         if suffix == ".xyz":
             points = _read_xyz(file)
         elif suffix == ".pcd":
-            points = _read_pcd(file)
+            points = read_pcd(file)
         elif suffix == ".ply":
             points = np.asarray(_trimesh_load(file).vertices, dtype=float)
         else:
@@ -403,7 +395,7 @@ def read_points(path: str | os.PathLike) -> NDArray[np.float64]:
         if len(points) == 0:
             _fail("has no finite points")
         return points
-    except _FileError as exc:
+    except TerrainFileError as exc:
         raise ConfigurationError(f"terrain file {file}: {exc}") from None
 
 
@@ -412,108 +404,6 @@ def _read_xyz(file: Path) -> NDArray[np.float64]:
     if data.shape[1] < 3:
         _fail(f"a .xyz file needs x y z columns, got {data.shape[1]}")
     return data[:, :3]
-
-
-_PCD_TYPES = {("F", 4): "f4", ("F", 8): "f8", ("I", 1): "i1", ("I", 2): "i2", ("I", 4): "i4"}
-_PCD_TYPES.update({("U", 1): "u1", ("U", 2): "u2", ("U", 4): "u4", ("I", 8): "i8"})
-_PCD_TYPES.update({("U", 8): "u8"})
-
-
-def _read_pcd(file: Path) -> NDArray[np.float64]:
-    """PCL's point cloud format (v0.6, v0.7): the header lines, then ``ascii``,
-    ``binary`` (packed records) or ``binary_compressed`` (LZF, one array per field)."""
-    raw = file.read_bytes()
-    header: dict[str, list[str]] = {}
-    offset = 0
-    while "DATA" not in header:
-        end = raw.find(b"\n", offset)
-        if end < 0:
-            _fail("not a PCD file (its header has no DATA line)")
-        line = raw[offset:end].decode("ascii", errors="replace").strip()
-        offset = end + 1
-        if line and not line.startswith("#"):
-            key, *values = line.split()
-            header[key.upper()] = values
-    try:
-        names = header["FIELDS"]
-        sizes = [int(v) for v in header["SIZE"]]
-        kinds = header["TYPE"]
-        counts = [int(v) for v in header.get("COUNT", ["1"] * len(names))]
-        n = (
-            int(header["POINTS"][0])
-            if "POINTS" in header
-            else int(header["WIDTH"][0]) * int(header.get("HEIGHT", ["1"])[0])
-        )
-        dtype = np.dtype(
-            [
-                (name, _PCD_TYPES[(kind.upper(), size)], (count,))
-                for name, size, kind, count in zip(names, sizes, kinds, counts, strict=True)
-            ]
-        )
-    except (KeyError, ValueError, IndexError) as exc:
-        _fail(f"not a PCD file (bad header: {_reason(exc)})")
-    if not {"x", "y", "z"} <= set(names):
-        _fail(f"a PCD file needs fields x y z, got {' '.join(names)}")
-    mode = header["DATA"][0].lower() if header["DATA"] else ""
-    body = raw[offset:]
-    if mode == "ascii":
-        try:
-            table = np.loadtxt(io.StringIO(body.decode("ascii")), ndmin=2)
-        except (ValueError, UnicodeDecodeError) as exc:
-            _fail(f"not a PCD file (bad ascii data: {_reason(exc)})")
-        columns = np.cumsum([0, *counts])
-        if table.shape[1] != columns[-1]:
-            _fail(f"PCD rows have {table.shape[1]} numbers, the header says {columns[-1]}")
-        return np.column_stack([table[:, columns[names.index(c)]] for c in "xyz"])
-    if mode == "binary":
-        if len(body) < n * dtype.itemsize:
-            _fail(f"PCD data is truncated ({len(body)} bytes for {n} points)")
-        records = np.frombuffer(body, dtype=dtype, count=n)
-    elif mode == "binary_compressed":
-        if len(body) < 8:
-            _fail("PCD data is truncated (no compressed sizes)")
-        packed, size = np.frombuffer(body[:8], dtype="<u4")
-        data = _lzf_decompress(body[8 : 8 + int(packed)], int(size))
-        if len(data) < n * dtype.itemsize:
-            _fail(f"PCD data is truncated ({len(data)} bytes for {n} points)")
-        records = np.zeros(n, dtype=dtype)
-        start = 0
-        for name in names:  # one field after another, all points each
-            field = dtype.fields[name][0]
-            records[name] = np.frombuffer(data, field, count=n, offset=start)
-            start += n * field.itemsize
-    else:
-        _fail(f"PCD DATA must be ascii, binary or binary_compressed, got {mode!r}")
-    return np.column_stack([records[c][:, 0].astype(float) for c in "xyz"])
-
-
-def _lzf_decompress(data: bytes, size: int) -> bytes:
-    """LZF decompression (liblzf's format, as PCL writes it)."""
-    out = bytearray()
-    i, n = 0, len(data)
-    try:
-        while i < n:
-            ctrl = data[i]
-            i += 1
-            if ctrl < 32:  # a literal run of ctrl + 1 bytes
-                out += data[i : i + ctrl + 1]
-                i += ctrl + 1
-                continue
-            length = ctrl >> 5
-            if length == 7:
-                length += data[i]
-                i += 1
-            ref = len(out) - ((ctrl & 0x1F) << 8) - data[i] - 1
-            i += 1
-            if ref < 0:
-                raise IndexError(ref)
-            for k in range(length + 2):  # the copy may overlap what it writes
-                out.append(out[ref + k])
-    except IndexError:
-        _fail("PCD compressed data is corrupt")
-    if len(out) != size:
-        _fail(f"PCD compressed data gives {len(out)} bytes, the header says {size}")
-    return bytes(out)
 
 
 def _grid_axes(low: NDArray, high: NDArray, cells) -> tuple[NDArray, NDArray]:
@@ -564,7 +454,7 @@ def _trimesh_load(file: Path):
     try:
         loaded = trimesh.load(file, process=False)
     except Exception as exc:  # trimesh raises many kinds on a malformed file
-        _fail(f"cannot be read by trimesh ({_reason(exc)})")
+        _fail(f"cannot be read by trimesh ({short_reason(exc)})")
     if isinstance(loaded, trimesh.Scene):
         geometry = list(loaded.dump()) if loaded.geometry else []
         meshes = [g for g in geometry if isinstance(g, trimesh.Trimesh)]
