@@ -54,7 +54,8 @@ def optimised(scenario, objective: str, budget: int, out: Path = OUT, tag: str =
     file is ``out/<anchor>_T<period>_<objective><tag>.toml``."""
     from gripwalk.plan.gait_files import save_gait
     from gripwalk.plan.trajectory import SwingShape
-    from gripwalk.studies.gait_optimisation import optimize_gait, score_shapes
+    from gripwalk.studies.gait_optimisation import optimize_gait
+    from gripwalk.studies.shape_scores import score_shapes
 
     began = time.perf_counter()
     found = optimize_gait(
@@ -71,7 +72,7 @@ def optimised(scenario, objective: str, budget: int, out: Path = OUT, tag: str =
 
 
 def safe(score) -> bool:
-    from gripwalk.studies.gait_optimisation import meets
+    from gripwalk.studies.shape_scores import meets
 
     return meets(score, score, use_limit=SAFETY_FACTOR)
 
@@ -85,7 +86,7 @@ def preset(period: float, anchor: str = "foothold"):
 def rows_of(anchor: str, budget: int, out: Path = OUT) -> tuple[list[str], tuple]:
     """The three targets' lines under ``anchor``, and T = 1 s's (optimum, held-out
     score, spline's held-out score, seconds)."""
-    from gripwalk.studies.gait_optimisation import meets
+    from gripwalk.studies.shape_scores import meets
 
     lines = []
 

@@ -41,7 +41,8 @@ def sweep_speedup(n_runs: int = 32, workers: int = 2) -> dict:
     import pandas as pd
 
     from gripwalk.scenario import Scenario
-    from gripwalk.studies.sweeps import simulate_summary, sweep
+    from gripwalk.studies.run_records import simulate_summary
+    from gripwalk.studies.sweeps import sweep
 
     base = Scenario.paper_comparison_1()
     grid = {"seed": list(range(n_runs))}

@@ -83,7 +83,7 @@ from pathlib import Path
 import numpy as np
 from gripwalk.robot_description import generate  # the parameter table of the URDF
 
-from gripwalk.studies.comparisons import OUTCOME_NAMES, PAPER_VALUES, outcomes_of, paper_runs
+from gripwalk.studies.paper_numbers import OUTCOME_NAMES, PAPER_VALUES, outcomes_of, paper_runs
 
 #: The paper's four runs (gripwalk.studies.comparisons) by their short names here.
 SHORT = {
@@ -94,7 +94,7 @@ SHORT = {
 }
 PAPER_RUNS = {SHORT[run.key]: run for run in paper_runs()}
 
-#: The paper's results (gripwalk.studies.comparisons.PAPER_VALUES): run, the gripper
+#: The paper's results (gripwalk.studies.paper_numbers.PAPER_VALUES): run, the gripper
 #: the paper reports, quantity, value [N].
 TARGETS: dict[str, tuple[str, int, str, float]] = {
     f"{SHORT[v.run]}_{v.quantity}": (
@@ -276,7 +276,7 @@ def simulate_run(job: tuple[str, str, float | None, int]) -> dict:
 
 def outcomes(metrics: dict[str, dict]) -> dict[str, bool]:
     """The paper's five qualitative outcomes, reproduced or not
-    (gripwalk.studies.comparisons.outcomes_of, on the four runs' summaries)."""
+    (gripwalk.studies.paper_numbers.outcomes_of, on the four runs' summaries)."""
     if any("error" in metrics[run] for run in RUNS):
         return dict.fromkeys(OUTCOME_NAMES, False)
     summaries = {key: metrics[short]["summary"] for key, short in SHORT.items()}

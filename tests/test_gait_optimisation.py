@@ -9,8 +9,9 @@ import pytest
 import gripwalk as gw
 from gripwalk.errors import ConfigurationError, GripwalkWarning
 from gripwalk.plan.trajectory import SwingShape
-from gripwalk.studies import gait_optimisation
-from gripwalk.studies.gait_optimisation import optimize_gait, score_shapes
+from gripwalk.studies import gait_optimisation, shape_scores
+from gripwalk.studies.gait_optimisation import optimize_gait
+from gripwalk.studies.shape_scores import score_shapes
 
 #: Comparison II at T = 1 s, one cycle: the spline detaches at its first touch-downs.
 FAST = gw.Scenario.paper_comparison_2(period=1.0, cycles=1)
@@ -52,7 +53,7 @@ def test_the_budget_is_never_exceeded_and_a_failure_ranks_below_any_hold(kernel)
     # by force_ratio a walk that lets go scores above any ratio of a walk that holds
     (spline,) = score_shapes(FAST, [SwingShape.spline()], (0,), objective="force_ratio")
     assert spline.holds == (False,)
-    assert spline.value >= gait_optimisation.FORCE_FAILURE_PENALTY
+    assert spline.value >= shape_scores.FORCE_FAILURE_PENALTY
 
 
 def test_an_interrupted_search_resumes_from_its_checkpoint(kernel, tmp_path, monkeypatch):
@@ -106,7 +107,7 @@ def test_by_fastest_period_a_safe_walk_scores_its_period_an_unsafe_one_above_all
     (strict,) = score_shapes(
         FAST, [spline], (0,), objective="fastest_period", periods=[2.0], safety_factor=0.3
     )
-    assert strict.value == pytest.approx(gait_optimisation.PERIOD_RANGE[1] + slow.uses[0] - 0.3)
+    assert strict.value == pytest.approx(shape_scores.PERIOD_RANGE[1] + slow.uses[0] - 0.3)
 
 
 def test_the_fastest_period_search_moves_the_period_and_records_it(kernel):
@@ -143,16 +144,16 @@ DIPPING = dataclasses.replace(
 def test_a_shape_planned_into_the_rock_is_not_run_and_scores_as_refused(monkeypatch):
     assert DIPPING.lowest()[0] < -0.3
     calls = []
-    real = gait_optimisation._summaries
+    real = shape_scores._summaries
 
     def counted(scenarios, *args):
         calls.append(len(scenarios))
         return real(scenarios, *args)
 
-    monkeypatch.setattr(gait_optimisation, "_summaries", counted)
+    monkeypatch.setattr(shape_scores, "_summaries", counted)
     (refused,) = score_shapes(FAST, [DIPPING], (0, 1), under_line=0.02)
     assert calls == [0] and refused.holds == (False, False)
-    assert refused.value == gait_optimisation.REFUSED_SCORE["max_grip_use"]
+    assert refused.value == shape_scores.REFUSED_SCORE["max_grip_use"]
     # without the rule it runs (and the run is told of it: see test_trajectory)
     with pytest.warns(GripwalkWarning, match="under the line between its footholds"):
         (ran,) = score_shapes(FAST, [DIPPING], (0,), workers=1)

@@ -19,6 +19,7 @@ from figure_checks import text_problems
 from gripwalk.errors import ConfigurationError
 from gripwalk.viz import grasp_plot
 from gripwalk.viz import meshcat_viewer as mv
+from gripwalk.viz import viewer_style as vs
 from gripwalk.world.graspability import REASONS, GraspMap, GripperShape, graspability
 from gripwalk.world.terrain import Terrain
 
@@ -236,8 +237,8 @@ def test_the_viewer_draws_the_map_as_one_points_object(robot):
     position = np.frombuffer(attributes["position"]["array"].data, np.float32).reshape(-1, 3)
     colour = np.frombuffer(attributes["color"]["array"].data, np.float32).reshape(-1, 3)
     assert position.shape == colour.shape == (m.graspable.sum(), 3)
-    assert np.allclose(position, m.points(mv.GRASP_LIFT)[0], atol=1e-6)
-    low, high = np.asarray(mv.GRASP_RAMP)
+    assert np.allclose(position, m.points(vs.GRASP_LIFT)[0], atol=1e-6)
+    low, high = np.asarray(vs.GRASP_RAMP)
     assert np.all(colour >= np.minimum(low, high) - 1e-6)
     assert np.all(colour <= np.maximum(low, high) + 1e-6)
     assert "graspable ground" in viewer.legend()
@@ -247,7 +248,7 @@ def grasp_green(rgb: np.ndarray, tolerance: float = 20.0) -> int:
     """Pixels within ``tolerance`` (RGB, 0..255) of the map's colour ramp: unlit points
     render their colour, and no other part of the scene has it (the antialiased rims
     of the green markers against the cyan polygon come within ~40)."""
-    low, high = (255.0 * np.asarray(c) for c in mv.GRASP_RAMP)
+    low, high = (255.0 * np.asarray(c) for c in vs.GRASP_RAMP)
     along = high - low
     t = np.clip(((rgb - low) @ along) / (along @ along), 0.0, 1.0)
     return int((np.linalg.norm(rgb - (low + t[..., None] * along), axis=-1) <= tolerance).sum())

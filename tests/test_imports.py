@@ -227,16 +227,12 @@ MODULE_LINES = 600
 #: layers' folders shortens them (issue 35), and this list only shrinks.
 LONGER_TODAY = {
     "engine/native/__init__.py": 1360,
-    "studies/sweeps.py": 1025,
-    "viz/meshcat_viewer.py": 876,
     "engine/driver.py": 848,
     "plan/trajectory.py": 819,
     "model/kinematics.py": 819,
     "scenario.py": 674,
-    "studies/comparisons.py": 698,
     "world/terrain.py": 626,
     "world/terrain_files.py": 626,
-    "studies/gait_optimisation.py": 605,
 }
 
 

@@ -12,7 +12,7 @@ import time
 
 import pandas as pd
 
-from gripwalk.studies.sweeps import DASK_CONNECT_TIMEOUT, Runner
+from gripwalk.studies.executors import DASK_CONNECT_TIMEOUT, Runner
 
 
 def test_stopping_a_process_pool_with_cancelled_calls_prints_nothing(capfd, monkeypatch):

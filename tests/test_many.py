@@ -10,7 +10,8 @@ import gripwalk
 from gripwalk.engine.simulation import simulate, simulate_many
 from gripwalk.errors import ConfigurationError, GripwalkError
 from gripwalk.scenario import Scenario
-from gripwalk.studies.sweeps import LOCAL_THREADS_BELOW_STEPS, Runner, local_executor, sweep
+from gripwalk.studies.executors import LOCAL_THREADS_BELOW_STEPS, Runner, local_executor
+from gripwalk.studies.sweeps import sweep
 
 #: A short walk (one cycle, coarse step, no settling): a fraction of a second.
 SHORT = Scenario.paper_comparison_2(period=1.0).replace(cycles=1, dt=1e-3, settle_time=0.0)

@@ -80,7 +80,8 @@ def test_stages_in_a_log_are_one_line_each_and_a_bar_on_a_terminal():
     import dataclasses
 
     from gripwalk.progress import stage_progress
-    from gripwalk.studies.comparisons import paper_runs, run_comparisons
+    from gripwalk.studies.comparisons import run_comparisons
+    from gripwalk.studies.paper_numbers import paper_runs
 
     log = io.StringIO()
     with stage_progress(3.0, "stages", "s", True, log) as progress:

@@ -26,7 +26,7 @@ import numpy as np
 import pytest
 
 from gripwalk.engine.simulation import simulate
-from gripwalk.studies.comparisons import compare, outcomes, paper_runs
+from gripwalk.studies.paper_numbers import compare, outcomes, paper_runs
 
 SAVED = Path(__file__).resolve().parent / "data" / "paper_runs.npz"
 RTOL = 1e-9

@@ -16,7 +16,8 @@ import pytest
 from gripwalk.cli import main
 from gripwalk.engine.simulation import simulate
 from gripwalk.scenario import Scenario
-from gripwalk.studies.comparisons import (
+from gripwalk.studies.comparisons import run_comparisons
+from gripwalk.studies.paper_numbers import (
     OUTCOME_NAMES,
     PAPER_PEAK_FORCE,
     PAPER_PEAK_TIME,
@@ -25,7 +26,6 @@ from gripwalk.studies.comparisons import (
     compare,
     outcomes,
     paper_runs,
-    run_comparisons,
     timeline,
 )
 

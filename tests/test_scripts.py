@@ -10,8 +10,10 @@ import textwrap
 import pytest
 
 from gripwalk.scenario import Scenario
-from gripwalk.studies import sweeps
-from gripwalk.studies.sweeps import SERIAL_BELOW_STEPS, grid_scenarios, sweep, total_steps
+from gripwalk.studies import executors
+from gripwalk.studies.executors import total_steps
+from gripwalk.studies.sweep_grid import grid_scenarios
+from gripwalk.studies.sweeps import SERIAL_BELOW_STEPS, sweep
 
 #: A study at the top level of a script, as a new user writes one (no main guard):
 #: a sweep big enough for the worker processes, and the fastest safe period on two workers.
@@ -87,7 +89,7 @@ def test_a_small_job_starts_no_process_pool(monkeypatch):
     def no_pool(*args, **kwargs):
         raise AssertionError("a process pool was started for a small job")
 
-    monkeypatch.setattr(sweeps.concurrent.futures, "ProcessPoolExecutor", no_pool)
+    monkeypatch.setattr(executors.concurrent.futures, "ProcessPoolExecutor", no_pool)
     small = Scenario.paper_comparison_2(period=1.0).replace(cycles=1, dt=1e-3, settle_time=0.0)
     grid = {"seed": [0, 1, 2]}
     assert total_steps(grid_scenarios(small, grid)) < SERIAL_BELOW_STEPS

@@ -13,6 +13,7 @@ from commandline import run_cli
 from gripwalk.model.legs import solo12_urdf_path
 from gripwalk.model.robot import load_robot, mesh_package_dirs
 from gripwalk.viz import meshcat_viewer as mv
+from gripwalk.viz import viewer_style as vs
 
 
 def test_the_package_folders_of_solo12_hold_its_meshes():
@@ -53,7 +54,7 @@ def test_a_solo12_result_exports_as_html(solo12_run):
 def robot_grey(rgb: np.ndarray) -> int:
     """Pixels of Solo12's light grey links (not the page's background, not the terrain),
     above the legend box at the bottom of the page."""
-    bg = np.round(np.asarray(mv.BACKGROUND) * 255).astype(int)
+    bg = np.round(np.asarray(vs.BACKGROUND) * 255).astype(int)
     rgb = rgb[: int(rgb.shape[0] * 0.85)].copy()
     rgb[:30, -260:] = bg  # meshcat's "Open Controls" bar
     r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]

@@ -11,8 +11,8 @@ from test_results import make_result
 
 import gripwalk as gw
 from gripwalk.analysis.results import Event, reaches_goal
+from gripwalk.studies.run_records import flatten_summary
 from gripwalk.studies.safe_speed import unsafe_reasons
-from gripwalk.studies.sweeps import flatten_summary
 
 HOLDS, LOST = 1, 2  # GripperState.ATTACHED, DETACHED
 

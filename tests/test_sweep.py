@@ -17,7 +17,9 @@ from gripwalk.studies.montecarlo import (
     plot_monte_carlo,
     wilson_interval,
 )
-from gripwalk.studies.sweeps import ResultStore, grid_scenarios, run_id, sweep
+from gripwalk.studies.result_store import ResultStore
+from gripwalk.studies.sweep_grid import grid_scenarios, run_id
+from gripwalk.studies.sweeps import sweep
 
 #: A short walk (one cycle, coarse step, no settling): a fraction of a second.
 SHORT = Scenario.paper_comparison_2(period=1.0).replace(cycles=1, dt=1e-3, settle_time=0.0)

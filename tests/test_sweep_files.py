@@ -9,7 +9,7 @@ import sys
 import pandas as pd
 import pytest
 
-from gripwalk.studies.sweeps import ResultStore
+from gripwalk.studies.result_store import ResultStore
 
 
 def row(seed: int, **extra) -> dict:

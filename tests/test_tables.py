@@ -21,7 +21,8 @@ from gripwalk.studies.columns import (
     scenario_of,
     upgrade_column,
 )
-from gripwalk.studies.sweeps import run_id, sweep
+from gripwalk.studies.sweep_grid import run_id
+from gripwalk.studies.sweeps import sweep
 
 #: A short walk (one cycle, coarse step, no settling): a fraction of a second.
 SHORT = Scenario.paper_comparison_2(period=1.0).replace(cycles=1, dt=1e-3, settle_time=0.0)

@@ -29,6 +29,7 @@ from gripwalk.scenario import Scenario
 from gripwalk.viz import live as entry
 from gripwalk.viz import meshcat_viewer as mv
 from gripwalk.viz import pacing
+from gripwalk.viz import viewer_style as vs
 from gripwalk.viz.server import LOOPBACK
 from gripwalk.world.contact import GripperState
 
@@ -73,7 +74,7 @@ def expected_object_paths(viewer, plan) -> list[str]:
         paths += [f"/meshcat/grippers/{k}/{s}" for s in ("attached", "swing", "detached")]
         paths += [f"/meshcat/forces/{k}/shaft", f"/meshcat/forces/{k}/head"]
         paths += [f"/meshcat/support/edges/{k}"]
-    paths += [f"/meshcat/support/weakest/{name}" for name, _, _ in mv.MARGIN_LEVELS]
+    paths += [f"/meshcat/support/weakest/{name}" for name, _, _ in vs.MARGIN_LEVELS]
     return paths
 
 
@@ -177,9 +178,9 @@ def test_force_arrow_is_scaled_and_points_along_the_force(robot):
         np.testing.assert_allclose(placement[:3, 3], grippers[k], atol=1e-9)
         np.testing.assert_allclose(placement[:3, 1], force / norm, atol=1e-9)  # local y
         shaft_scale = commands[("pose", f"{path}/shaft")][1][1]
-        head_top = commands[("pose", f"{path}/head")][0][1, 3] + mv.ARROW_HEAD_LENGTH / 2
+        head_top = commands[("pose", f"{path}/head")][0][1, 3] + vs.ARROW_HEAD_LENGTH / 2
         assert head_top == pytest.approx(0.05 * norm)  # 5 cm per N here
-        assert shaft_scale == pytest.approx(0.05 * norm - mv.ARROW_HEAD_LENGTH)
+        assert shaft_scale == pytest.approx(0.05 * norm - vs.ARROW_HEAD_LENGTH)
 
 
 def test_gripper_markers_show_the_state(robot):
@@ -189,8 +190,8 @@ def test_gripper_markers_show_the_state(robot):
     for k, state in enumerate(states):
         for other, name in ((ATTACHED, "attached"), (SWING, "swing"), (DETACHED, "detached")):
             assert commands[("visible", f"grippers/{k + 1}/{name}")] == (state == other,)
-    assert mv.STATE_COLORS[ATTACHED][1] > 0.5 > mv.STATE_COLORS[ATTACHED][0]  # green
-    assert mv.STATE_COLORS[DETACHED][0] > 0.5 > mv.STATE_COLORS[DETACHED][1]  # red
+    assert vs.STATE_COLORS[ATTACHED][1] > 0.5 > vs.STATE_COLORS[ATTACHED][0]  # green
+    assert vs.STATE_COLORS[DETACHED][0] > 0.5 > vs.STATE_COLORS[DETACHED][1]  # red
 
 
 def test_goal_marker_is_at_the_goal_distance(robot, scene):
@@ -205,7 +206,7 @@ def test_goal_marker_is_at_the_goal_distance(robot, scene):
 
 
 # --- the support polygon and its weakest edge -----------------------------------------------
-LIFT = np.array([0.0, 0.0, mv.SUPPORT_LIFT])
+LIFT = np.array([0.0, 0.0, vs.SUPPORT_LIFT])
 
 
 def segment_ends(command) -> np.ndarray:
@@ -228,7 +229,7 @@ def support(commands) -> dict:
     weakest, level = None, None
     if by[("visible", "support/weakest")][2]:
         weakest = segment_ends(by[("pose", "support/weakest")])
-        shown = [n for n, _, _ in mv.MARGIN_LEVELS if by[("visible", f"support/weakest/{n}")][2]]
+        shown = [n for n, _, _ in vs.MARGIN_LEVELS if by[("visible", f"support/weakest/{n}")][2]]
         assert len(shown) == 1, shown
         level = shown[0]
     return {"edges": edges, "weakest": weakest, "level": level}
@@ -239,11 +240,11 @@ def assert_same_segment(ends, a, b) -> None:
 
 
 def test_margin_levels_go_from_green_through_orange_to_red():
-    level = mv.margin_level
+    level = vs.margin_level
     assert [level(a) for a in (5.0, 1.0, 0.99, 0.5, 0.49, 1e-9, 0.0, -0.1, -np.inf)] == [
         "green", "green", "yellow", "yellow", "orange", "orange", "red", "red", "red",
     ]  # fmt: skip
-    colors = {name: rgb for name, _, rgb in mv.MARGIN_LEVELS}
+    colors = {name: rgb for name, _, rgb in vs.MARGIN_LEVELS}
     assert colors["green"][1] > 0.5 > colors["green"][0]
     assert colors["orange"][0] > 0.9 and 0.3 < colors["orange"][1] < 0.7 > colors["orange"][2]
     assert colors["red"][0] > 0.5 > colors["red"][1]
@@ -377,7 +378,7 @@ def test_live_margins_are_the_quasi_static_ones_of_the_stance(robot, result):
         applied = viewer._sent[("pose", "support/weakest")]
         ends = np.array([(applied @ [0.0, y, 0.0, 1.0])[:3] for y in (-0.5, 0.5)])
         assert_same_segment(ends, grippers[first - 1], grippers[second - 1])
-        level = mv.margin_level(got.acceleration)
+        level = vs.margin_level(got.acceleration)
         assert viewer._sent[("visible", f"support/weakest/{level}")] is True
         no_margins(t, q, forces)
         assert no_margins.last_margins is None
@@ -602,8 +603,8 @@ def test_cli_view_and_simulate_stream_live(tmp_path, capsys):
 
 
 def test_classifier_sees_a_blank_page_as_blank():
-    blank = np.zeros((60, 80, 3), dtype=int) + np.round(np.asarray(mv.BACKGROUND) * 255).astype(int)
-    pixels = classify(blank, mv.BACKGROUND)
+    blank = np.zeros((60, 80, 3), dtype=int) + np.round(np.asarray(vs.BACKGROUND) * 255).astype(int)
+    pixels = classify(blank, vs.BACKGROUND)
     assert pixels.not_background == pixels.terrain == pixels.robot_blue == pixels.cyan == 0
 
 
@@ -622,10 +623,10 @@ def live_shot(chromium: str, url: str, out: Path):
     up to a minute on a loaded machine; the callers then check the last capture."""
 
     def drawn(png: Path) -> bool:
-        return classify(load_rgb(png), mv.BACKGROUND).terrain_fraction > 0.15
+        return classify(load_rgb(png), vs.BACKGROUND).terrain_fraction > 0.15
 
     shot = live_screenshot(chromium, url, out, until=drawn)
-    pixels = classify(load_rgb(shot), mv.BACKGROUND)
+    pixels = classify(load_rgb(shot), vs.BACKGROUND)
     print(f"screenshot {shot}: {pixels}")
     return pixels
 
@@ -661,7 +662,7 @@ def test_exported_html_draws_and_plays_offline(result_file, tmp_path):
         shot = screenshot(
             chromium, f"{page.as_uri()}#t={t}", tmp_path / f"html_{t}.png", budget_ms=1500
         )
-        seen[t] = classify(load_rgb(shot), mv.BACKGROUND)
+        seen[t] = classify(load_rgb(shot), vs.BACKGROUND)
         print(f"screenshot {shot}: {seen[t]}")
         assert_robot_on_terrain(seen[t], f"{page.name} at t = {t} s")
         assert seen[t].yellow > 30, f"no swinging gripper at t = {t} s: {seen[t]}"

@@ -77,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
     from gripwalk.commands.options import written
     from gripwalk.errors import ConfigurationError
     from gripwalk.studies.montecarlo import monte_carlo
-    from gripwalk.studies.sweeps import RESULT_FORMATS
+    from gripwalk.studies.result_store import RESULT_FORMATS
 
     scenario = base_scenario(args, default="comparison-2")
     seeds = _parsed("--seeds", f"seed={args.seeds}", "integers or ranges A..B")["seed"]

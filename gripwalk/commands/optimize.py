@@ -123,8 +123,9 @@ def run(args: argparse.Namespace) -> int:
     from gripwalk.errors import ConfigurationError, check_number
     from gripwalk.plan.gait_files import save_gait
     from gripwalk.plan.trajectory import SwingShape
-    from gripwalk.studies.gait_optimisation import meets, optimize_gait, score_shapes
-    from gripwalk.studies.sweeps import Runner
+    from gripwalk.studies.executors import Runner
+    from gripwalk.studies.gait_optimisation import optimize_gait
+    from gripwalk.studies.shape_scores import meets, score_shapes
 
     if args.seed is not None:  # (the scenario's terrain seed flag: the seeds say them)
         raise ConfigurationError("give the terrain seeds with --seeds and --held-out, not --seed")
@@ -255,7 +256,8 @@ def run(args: argparse.Namespace) -> int:
 def _period_range(args: argparse.Namespace, start: float) -> tuple[float, float]:
     """``--period-range`` checked (only with fastest_period; the default without it)."""
     from gripwalk.errors import ConfigurationError
-    from gripwalk.studies.gait_optimisation import PERIOD_RANGE, check_period_range
+    from gripwalk.studies.gait_optimisation import check_period_range
+    from gripwalk.studies.shape_scores import PERIOD_RANGE
 
     if args.period_range is None:
         return PERIOD_RANGE

@@ -60,11 +60,11 @@ NOTES = (
 def paper_peak(keys) -> tuple[float, float] | None:
     """``(time [s], force [N])`` of the paper's peak for a force figure of the runs
     ``keys`` (Comparison II: 7.54 N at 1.5 s, T = 1 s), None for the others."""
-    from gripwalk.studies import comparisons as cmp
+    from gripwalk.studies.paper_numbers import PAPER_PEAK_FORCE, PAPER_PEAK_RUN, PAPER_PEAK_TIME
 
-    if cmp.PAPER_PEAK_RUN not in keys:
+    if PAPER_PEAK_RUN not in keys:
         return None
-    return cmp.PAPER_PEAK_TIME, cmp.PAPER_PEAK_FORCE
+    return PAPER_PEAK_TIME, PAPER_PEAK_FORCE
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -91,7 +91,13 @@ def run(args: argparse.Namespace) -> int:
     from gripwalk.engine.simulation import make_terrain
     from gripwalk.errors import ConfigurationError
     from gripwalk.model.robot import load_robot
-    from gripwalk.studies import comparisons as cmp
+    from gripwalk.studies.comparison_report import (
+        format_table,
+        report_markdown,
+        write_summary_csv,
+    )
+    from gripwalk.studies.comparisons import run_comparisons
+    from gripwalk.studies.paper_numbers import paper_runs
     from gripwalk.viz import figures
 
     changes = {
@@ -99,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
         for name in ("seed", "dt", "urdf", "ground_contact")
         if getattr(args, name) is not None
     }
-    runs = cmp.paper_runs(**changes)
+    runs = paper_runs(**changes)
     if args.workers is not None and args.workers < 1:
         raise ConfigurationError(f"--workers must be an integer >= 1, got {args.workers}")
     out = check_folder(args.out, "--out")
@@ -108,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise ConfigurationError(f"--out {out}: cannot create the folder ({exc})") from None
 
-    results = cmp.run_comparisons(runs, workers=args.workers, progress=args.progress)
+    results = run_comparisons(runs, workers=args.workers, progress=args.progress)
     by_key = {r.key: r for r in runs}
 
     written: dict[str, str] = {}
@@ -140,10 +146,10 @@ def run(args: argparse.Namespace) -> int:
         figures.plt.close(fig)
         written[f"snapshots, {key}"] = name
 
-    cmp.write_summary_csv(results, out / "summary.csv", runs)
-    report = cmp.report_markdown(results, runs, figures=written, notes=NOTES)
+    write_summary_csv(results, out / "summary.csv", runs)
+    report = report_markdown(results, runs, figures=written, notes=NOTES)
     (out / "report.md").write_text(report, encoding="utf-8")
-    print(cmp.format_table(results, runs))
+    print(format_table(results, runs))
     print(
         f"\nwritten to {out}: {', '.join(sorted([*written.values(), 'summary.csv', 'report.md']))}"
     )

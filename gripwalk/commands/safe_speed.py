@@ -74,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
     from gripwalk.analysis.outputs import check_output
     from gripwalk.commands.options import parse_grid, written
     from gripwalk.errors import ConfigurationError
-    from gripwalk.studies.sweeps import RESULT_FORMATS
+    from gripwalk.studies.result_store import RESULT_FORMATS
 
     scenario = base_scenario(args, default="comparison-2-T2")
     try:

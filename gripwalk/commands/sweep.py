@@ -47,13 +47,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
 
     from gripwalk.analysis.outputs import check_output
-    from gripwalk.studies.sweeps import (
-        RESULT_FORMATS,
-        ResultStore,
-        grid_scenarios,
-        run_id,
-        sweep,
-    )
+    from gripwalk.studies.result_store import RESULT_FORMATS, ResultStore
+    from gripwalk.studies.sweep_grid import grid_scenarios, run_id
+    from gripwalk.studies.sweeps import sweep
 
     base = base_scenario(args)
     grid = parse_grid(args.grid)

@@ -15,7 +15,8 @@
 from gripwalk.studies.gait_optimisation import GaitOptimum, optimize_gait
 from gripwalk.studies.montecarlo import detachment_statistics, monte_carlo, plot_monte_carlo
 from gripwalk.studies.safe_speed import SafePeriodResult, fastest_safe_period
-from gripwalk.studies.sweeps import grid_scenarios, run_id, sweep
+from gripwalk.studies.sweep_grid import grid_scenarios, run_id
+from gripwalk.studies.sweeps import sweep
 
 __all__ = [
     "GaitOptimum",

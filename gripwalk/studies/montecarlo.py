@@ -103,7 +103,7 @@ def detachment_statistics(
     import pandas as pd
 
     from gripwalk.studies.columns import PROVENANCE, upgrade_column
-    from gripwalk.studies.sweeps import PARAMETER_COLUMNS
+    from gripwalk.studies.sweep_grid import PARAMETER_COLUMNS
 
     by = list(by)
     runs = runs.rename(columns=upgrade_column)  # a table read from an older file

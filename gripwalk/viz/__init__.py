@@ -23,7 +23,7 @@ _LAZY = {
     "simulate_live": "gripwalk.viz.live",
     "replay": "gripwalk.viz.live",
     "export_html": "gripwalk.viz.live",
-    "FORCE_SCALE": "gripwalk.viz.meshcat_viewer",
+    "FORCE_SCALE": "gripwalk.viz.viewer_style",
     "start_server": "gripwalk.viz.server",
 }
 

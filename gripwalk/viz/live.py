@@ -15,8 +15,9 @@ from gripwalk.engine.assembly import make_robot as load_scenario_robot
 from gripwalk.engine.assembly import result_scenario
 from gripwalk.engine.assembly import scene as scene_for_scenario
 from gripwalk.model.robot import Robot
-from gripwalk.viz.meshcat_viewer import FORCE_SCALE, FPS, Viewer
+from gripwalk.viz.meshcat_viewer import FPS, Viewer
 from gripwalk.viz.pacing import check_realtime
+from gripwalk.viz.viewer_style import FORCE_SCALE
 
 __all__ = [
     "export_html",

@@ -70,19 +70,23 @@ record gives the standalone HTML file (:meth:`Viewer.static_html`) with the
 meshcat page, the scene and the animation inlined, and works with no server
 (``Viewer(server=False)``). The file plays the animation when opened; ``run.html#t=1.5``
 opens it paused at t = 1.5 s of simulated time.
+
+This module holds :class:`Viewer`'s life, frames, replays and animations; the static
+scene's methods are :class:`~gripwalk.viz.viewer_scene.SceneDrawing`'s, the standalone
+page's and the notebook cell's :class:`~gripwalk.viz.viewer_pages.ViewerPages`' (both
+bases of it), and the colours and sizes are :mod:`gripwalk.viz.viewer_style`'s
+(:data:`FORCE_SCALE`, :data:`STATE_COLORS`, :data:`BACKGROUND` and :data:`MARGIN_LEVELS`
+import from here too).
 """
 
 from __future__ import annotations
 
-import base64
-import html
 import warnings
 from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-import umsgpack
 
 from gripwalk.analysis.stability import Margins
 from gripwalk.errors import ModelError
@@ -91,13 +95,25 @@ from gripwalk.model.robot import N_LEGS, Robot, mesh_package_dirs
 from gripwalk.viz.pacing import LiveCallback, Pacer, check_realtime, frame_indices
 from gripwalk.viz.scene import SceneRecord, Window
 from gripwalk.viz.server import ServerProcess, ViewerError, start_server
+from gripwalk.viz.viewer_pages import ViewerPages
+from gripwalk.viz.viewer_scene import SceneDrawing
+from gripwalk.viz.viewer_style import (
+    ARROW_HEAD_LENGTH,
+    BACKGROUND,
+    FORCE_EPSILON,
+    FORCE_SCALE,
+    MARGIN_LEVELS,
+    STATE_COLORS,
+    STATE_NAMES,
+    SUPPORT_LIFT,
+    margin_level,
+)
 from gripwalk.world.contact import GripperState
 
 with warnings.catch_warnings():
     # meshcat 0.3.2 imports zmq.eventloop.ioloop, deprecated since pyzmq 17
     warnings.simplefilter("ignore", DeprecationWarning)
     import meshcat
-    import meshcat.geometry as mg
     import meshcat.transformations as tf
     from meshcat.animation import Animation
     from meshcat.commands import SetAnimation
@@ -112,68 +128,8 @@ __all__ = [
     "ViewerError",
 ]
 
-#: Length of a force arrow per newton of ground reaction force [m/N] (10 cm per N).
-FORCE_SCALE = 0.1
-#: Colour of a gripper's marker in each state (RGB in [0, 1]).
-STATE_COLORS: dict[GripperState, tuple[float, float, float]] = {
-    GripperState.ATTACHED: (0.10, 0.72, 0.22),
-    GripperState.SWING: (0.98, 0.84, 0.08),
-    GripperState.DETACHED: (0.90, 0.08, 0.08),
-}
-#: Uniform background colour of the page (RGB in [0, 1]).
-BACKGROUND = (0.96, 0.96, 0.97)
-#: Terrain colour ramp from the lowest to the highest point (regolith greys and browns).
-TERRAIN_RAMP = ((0.33, 0.29, 0.25), (0.58, 0.51, 0.43), (0.84, 0.77, 0.65))
-FORCE_COLOR = (0.80, 0.10, 0.65)
-SWING_PATH_COLOR = (0.80, 0.55, 0.00)
-BASE_PATH_COLOR = (0.00, 0.55, 0.70)
-TRAIL_COLOR = (0.10, 0.10, 0.10)
-GOAL_COLOR = (0.50, 0.20, 0.85)
-#: Colours of graspable nodes from score 0 to 1 (mint to emerald green: unlit points,
-#: a hue no other part of the scene has).
-GRASP_RAMP = ((0.55, 1.00, 0.75), (0.00, 0.85, 0.45))
-#: Height of the graspability points above the ground [m] (world z).
-GRASP_LIFT = 0.002
-#: Radius of the gripper state markers [m] (the URDF's gripper sphere is 0.012 m).
-MARKER_RADIUS = 0.015
-#: Arrow dimensions [m]: shaft radius, head length, head radius.
-ARROW_SHAFT_RADIUS = 0.002
-ARROW_HEAD_LENGTH = 0.012
-ARROW_HEAD_RADIUS = 0.005
-#: Forces below this [N] draw no arrow.
-FORCE_EPSILON = 1e-9
 #: Default frame rate of animations and replays [frames/s].
 FPS = 30.0
-#: Colour of the support polygon (cyan: no other part of the scene has it).
-SUPPORT_COLOR = (0.00, 0.80, 0.90)
-#: Height of the support polygon above the grippers [m] (world z).
-SUPPORT_LIFT = 0.01
-#: Radius of the weakest edge's bar [m].
-WEAKEST_RADIUS = 0.003
-#: The weakest edge's colour by the acceleration margin a [m/s^2]: ``(name, lowest a,
-#: colour)``, the first level whose lowest a the margin reaches (red: a <= 0, the
-#: stance tips or pulls its grips off; green: a >= 1 m/s^2).
-MARGIN_LEVELS: tuple[tuple[str, float, tuple[float, float, float]], ...] = (
-    ("green", 1.0, (0.10, 0.72, 0.22)),
-    ("yellow", 0.5, (0.95, 0.80, 0.05)),
-    ("orange", 0.0, (1.00, 0.50, 0.00)),
-    ("red", -np.inf, (0.90, 0.08, 0.08)),
-)
-
-_STATE_NAMES = {
-    GripperState.ATTACHED: "attached",
-    GripperState.SWING: "swing",
-    GripperState.DETACHED: "detached",
-}
-
-
-def margin_level(margin: float) -> str:
-    """The name of the :data:`MARGIN_LEVELS` level of an acceleration margin [m/s^2]:
-    the first whose lowest margin it reaches, ``orange`` only above 0 (``red`` at or
-    below 0, and for NaN)."""
-    if not margin > 0.0:
-        return MARGIN_LEVELS[-1][0]
-    return next(name for name, lowest, _ in MARGIN_LEVELS if margin >= lowest)
 
 
 def _segment(path: str, a: np.ndarray | None, b: np.ndarray | None) -> list[tuple]:
@@ -187,57 +143,6 @@ def _segment(path: str, a: np.ndarray | None, b: np.ndarray | None) -> list[tupl
     rotation = pin.Quaternion.FromTwoVectors(np.array([0.0, 1.0, 0.0]), (b - a) / length)
     placement[:3, :3] = rotation.matrix()
     return [("visible", path, True), ("pose", path, placement, (1.0, length, 1.0))]
-
-
-def _hex(rgb: Iterable[float]) -> int:
-    r, g, b = (int(round(255 * min(max(c, 0.0), 1.0))) for c in rgb)
-    return (r << 16) + (g << 8) + b
-
-
-def _shared_mesh_command(command: dict, mesh) -> dict | None:
-    """The ``set_object`` of a mesh visual with its geometry left to the page (a
-    :class:`~gripwalk.viz.meshes.ReplayMesh`): a Collada object (``_meshfile_object``)
-    becomes a plain mesh with the file's material (as meshcat's Collada loader makes
-    it); an STL or OBJ geometry (``_meshfile_geometry``) keeps the object's material.
-    None for any other object."""
-    import uuid
-
-    scene = command.get("object", {})
-    obj = scene.get("object", {})
-    if obj.get("type") == "_meshfile_object" and mesh.material is not None:
-        material = {"uuid": str(uuid.uuid1()), **mesh.material}
-        geometry = str(uuid.uuid1())
-        body = {"uuid": obj.get("uuid", str(uuid.uuid1())), "type": "Mesh"}
-        body.update(geometry=geometry, material=material["uuid"])
-        if "matrix" in obj:
-            body["matrix"] = [float(x) for x in obj["matrix"]]
-        return {
-            "type": "set_object",
-            "path": command["path"],
-            "object": {
-                "metadata": {"version": 4.5, "type": "Object"},
-                "geometries": [],
-                "materials": [material],
-                "object": body,
-            },
-        }
-    geometries = scene.get("geometries", [])
-    if (
-        obj.get("type") == "Mesh"
-        and len(geometries) == 1
-        and geometries[0].get("type") in ("_meshfile", "_meshfile_geometry")
-        and obj.get("geometry") == geometries[0].get("uuid")
-    ):
-        materials = list(scene.get("materials", []))
-        body = dict(obj)
-        if "matrix" in body:
-            body["matrix"] = [float(x) for x in body["matrix"]]
-        return {
-            "type": "set_object",
-            "path": command["path"],
-            "object": {**scene, "geometries": [], "materials": materials, "object": body},
-        }
-    return None
 
 
 def result_margins(result, index: int) -> Margins | None:
@@ -255,7 +160,7 @@ def result_margins(result, index: int) -> Margins | None:
 
 
 # --- the viewer ----------------------------------------------------------------------------
-class Viewer:
+class Viewer(SceneDrawing, ViewerPages):
     """The robot, its terrain, plan and forces in meshcat.
 
     Args:
@@ -373,158 +278,6 @@ class Viewer:
         where = self.url if self.url is not None else "no server"
         return f"Viewer({self.robot.name or 'robot'}, {where}, {len(self.record.paths)} paths)"
 
-    # --- the static scene ------------------------------------------------------------
-    def _setup_scene(self) -> None:
-        vis = self.vis
-        vis["/Background"].set_property("top_color", list(BACKGROUND))
-        vis["/Background"].set_property("bottom_color", list(BACKGROUND))
-        vis["/Grid"].set_property("visible", False)
-        vis["/Axes"].set_property("visible", False)
-        for k in range(N_LEGS):
-            marker = vis[f"grippers/{k + 1}"]
-            for state, name in _STATE_NAMES.items():
-                material = mg.MeshLambertMaterial(color=_hex(STATE_COLORS[state]))
-                marker[name].set_object(mg.Sphere(MARKER_RADIUS), material)
-            arrow = vis[f"forces/{k + 1}"]
-            # drawn over everything: a gripper's force often points into the ground
-            material = mg.MeshLambertMaterial(
-                color=_hex(FORCE_COLOR), opacity=0.9, transparent=True, depthTest=False
-            )
-            arrow["shaft"].set_object(mg.Cylinder(1.0, ARROW_SHAFT_RADIUS), material)
-            arrow["head"].set_object(
-                mg.Cylinder(ARROW_HEAD_LENGTH, radiusTop=0.0, radiusBottom=ARROW_HEAD_RADIUS),
-                material,
-            )
-            # edge k + 1 of the support polygon: a unit line along y, posed per frame
-            # (over the scene: no depth test, and "transparent" so that three.js draws
-            # it after the opaque robot and terrain)
-            unit = mg.PointsGeometry(np.array([[0.0, 0.0], [-0.5, 0.5], [0.0, 0.0]], np.float32))
-            material = mg.LineBasicMaterial(
-                color=_hex(SUPPORT_COLOR), transparent=True, depthTest=False
-            )
-            self.vis[f"support/edges/{k + 1}"].set_object(mg.Line(unit, material))
-        weakest = vis["support/weakest"]
-        for name, _, color in MARGIN_LEVELS:
-            material = mg.MeshLambertMaterial(color=_hex(color), transparent=True, depthTest=False)
-            weakest[name].set_object(mg.Cylinder(1.0, WEAKEST_RADIUS), material)
-        self.set_camera()
-
-    def set_camera(
-        self,
-        target: Iterable[float] = (0.0, 0.0, 0.0),
-        offset: Iterable[float] = (-0.32, -0.52, 0.34),
-    ) -> None:
-        """Point the camera at ``target`` from ``target + offset`` (world frame [m])."""
-        target = np.asarray(list(target), dtype=float)
-        dx, dy, dz = (float(c) for c in offset)
-        self.vis["/Cameras/default"].set_transform(tf.translation_matrix(target))
-        # the camera's parent is rotated (three.js is y-up): world (x, y, z) -> (x, z, -y)
-        self.vis["/Cameras/default/rotated/<object>"].set_property("position", [dx, dz, -dy])
-
-    def show_terrain(self, terrain, step: int = 1) -> None:
-        """The terrain as a mesh, coloured by height (:data:`TERRAIN_RAMP`)."""
-        vertices, faces = terrain.mesh(step)
-        z = vertices[:, 2]
-        span = float(z.max() - z.min())
-        u = (z - z.min()) / span if span > 0 else np.full_like(z, 0.5)
-        ramp = np.asarray(TERRAIN_RAMP)
-        knots = np.linspace(0.0, 1.0, len(ramp))
-        colors = np.column_stack([np.interp(u, knots, ramp[:, c]) for c in range(3)])
-        geometry = mg.TriangularMeshGeometry(vertices, faces, color=colors)
-        self.vis["terrain"].set_object(
-            geometry, mg.MeshLambertMaterial(color=0xFFFFFF, vertexColors=True)
-        )
-
-    def show_graspability(self, grasp_map, size: float | None = None) -> int:
-        """The graspable nodes of a :class:`~gripwalk.world.graspability.GraspMap` as one
-        points object (``graspability``), coloured by score (:data:`GRASP_RAMP`),
-        :data:`GRASP_LIFT` above the ground; an empty map hides it.
-
-        Args:
-            grasp_map: the map.
-            size: the points' size [m] (default: 0.8 grid cells).
-
-        Returns:
-            the number of points drawn.
-        """
-        xyz, score = grasp_map.points(lift=GRASP_LIFT)
-        node = self.vis["graspability"]
-        node.delete()
-        if xyz.shape[0] == 0:
-            return 0
-        if size is None:
-            size = 0.8 * float(grasp_map.x[1] - grasp_map.x[0])
-        low, high = (np.asarray(c, dtype=float) for c in GRASP_RAMP)
-        colors = low + np.clip(score, 0.0, 1.0)[:, None] * (high - low)
-        geometry = mg.PointsGeometry(
-            np.ascontiguousarray(xyz.T, dtype=np.float32),
-            color=np.ascontiguousarray(colors.T, dtype=np.float32),
-        )
-        node.set_object(mg.Points(geometry, mg.PointsMaterial(size=float(size))))
-        return int(xyz.shape[0])
-
-    def show_plan(self, plan, samples_per_swing: int = 40) -> None:
-        """The planned swing paths and base path (lines)."""
-        self.vis["plan"].delete()
-        for i, swing in enumerate(plan.swings):
-            t = np.linspace(swing.t_start, swing.t_end, samples_per_swing)
-            points = swing.path.evaluate(t)[0]
-            self._line(f"plan/swings/{i}", points, SWING_PATH_COLOR)
-        t = np.linspace(plan.base.t0, plan.base.tf, max(2, int(40 * plan.gait.cycles) + 1))
-        self._line("plan/base", plan.base.evaluate(t)[0], BASE_PATH_COLOR)
-
-    def show_goal(self, distance: float, start=(0.0, 0.0), terrain=None, width: float = 0.40):
-        """The goal marker: a flag and a line across the terrain at x = start_x + distance [m]."""
-        x = float(start[0]) + float(distance)
-        y0 = float(start[1])
-        ys = np.linspace(y0 - width / 2, y0 + width / 2, 41)
-        if terrain is not None:
-            zs = np.asarray(terrain.height(np.full_like(ys, x), ys), dtype=float) + 1e-3
-            ground = float(terrain.height(x, y0))
-        else:
-            zs = np.full_like(ys, 1e-3)
-            ground = 0.0
-        goal = self.vis["goal"]
-        goal.delete()
-        material = mg.MeshLambertMaterial(color=_hex(GOAL_COLOR))
-        post_height = 0.16
-        post = tf.translation_matrix([x, y0 + width / 2, ground + post_height / 2])
-        goal["post"].set_object(mg.Cylinder(post_height, 0.002), material)
-        goal["post"].set_transform(post @ tf.rotation_matrix(np.pi / 2, [1, 0, 0]))
-        goal["flag"].set_object(mg.Box([0.002, 0.05, 0.03]), material)
-        goal["flag"].set_transform(
-            tf.translation_matrix([x, y0 + width / 2 - 0.025, ground + post_height - 0.015])
-        )
-        self._line("goal/line", np.column_stack([np.full_like(ys, x), ys, zs]), GOAL_COLOR)
-
-    def show_trail(self, positions: np.ndarray, path: str = "trail/base") -> None:
-        """A line through ``positions`` (N, 3) [m] (the base's actual path)."""
-        self._line(path, np.asarray(positions, dtype=float), TRAIL_COLOR)
-
-    def _line(self, path: str, points: np.ndarray, color) -> None:
-        points = np.asarray(points, dtype=np.float32)
-        geometry = mg.PointsGeometry(np.ascontiguousarray(points.T))
-        self.vis[path].set_object(mg.Line(geometry, mg.LineBasicMaterial(color=_hex(color))))
-
-    def show_scenario(self, scenario, terrain=None, plan=None) -> tuple:
-        """Terrain, plan and goal of a scenario (made from it when not given).
-
-        Returns:
-            ``(terrain, plan)``.
-        """
-        if terrain is None or plan is None:
-            from gripwalk.engine.assembly import scene
-
-            _, terrain, plan = scene(scenario, self.robot, terrain)
-        self.title = f"gripwalk: {scenario.name}"
-        self.show_terrain(terrain)
-        self.show_plan(plan)
-        start = plan.stance.base_position_world
-        self.show_goal(scenario.goal, start[:2], terrain)
-        self.set_camera(target=(start[0] + scenario.goal / 2, start[1], start[2] - 0.05))
-        self.display(plan.stance.q)
-        return terrain, plan
-
     # --- one frame ---------------------------------------------------------------------
     def frame_commands(
         self,
@@ -564,7 +317,7 @@ class Viewer:
             position = self.data.oMf[frame].translation.copy()
             positions.append(position)
             out.append(("pose", f"grippers/{k + 1}", tf.translation_matrix(position), None))
-            for state, name in _STATE_NAMES.items():
+            for state, name in STATE_NAMES.items():
                 out.append(("visible", f"grippers/{k + 1}/{name}", states[k] == state))
             out.extend(self._arrow(k, position, None if forces is None else forces[k]))
         out.extend(self._support(positions, states, margins))
@@ -769,108 +522,3 @@ class Viewer:
         anim = self.animation(result, fps)
         self._window.send(SetAnimation(anim, play=play, repetitions=repetitions))
         return anim
-
-    # --- files and notebooks -------------------------------------------------------------
-    def legend(self) -> str:
-        """What the colours and arrows mean."""
-        return (
-            f"{self.title}\n"
-            f"grippers: green attached, yellow swing, red detached; "
-            f"arrows: ground reaction force, {self.force_scale * 100:g} cm per N\n"
-            "lines: planned swing paths (amber), planned base path (teal), "
-            "actual base path (black); goal: purple flag\n"
-            "support polygon of the grasping grippers: cyan; its weakest edge (thick) by "
-            "the acceleration margin a: green a >= 1 m/s^2, yellow 0.5 to 1, "
-            "orange 0 to 0.5, red a <= 0 (hidden with fewer than two grasping)\n"
-            "graspable ground (if shown): green points, light (score 0) to deep (score 1)"
-            + (
-                ""
-                if self._ghost is None
-                else f"\nbeside (translucent blue robot, its swings and base path in blue): "
-                f"{self._ghost.label}"
-            )
-        )
-
-    def static_html(self) -> str:
-        """The scene (and animation, if set) as one standalone HTML page (no server
-        needed), each of the robot's mesh files embedded once
-        (:meth:`share_meshes`)."""
-        self.share_meshes()
-        return self.record.static_html(title=self.title, legend=self.legend())
-
-    def share_meshes(self) -> int:
-        """Let the standalone page draw the robot's mesh visuals from shared meshes
-        (:mod:`gripwalk.viz.meshes`: each file's geometry once, compact); the live
-        server keeps meshcat's own objects. A file that cannot be read so stays as
-        meshcat embeds it.
-
-        Returns:
-            the number of visuals drawn from shared meshes.
-        """
-        from gripwalk.viz.meshes import MESH_SUFFIXES, replay_mesh
-
-        shared = 0
-        objects = list(self.visual_model.geometryObjects)
-        pairs = list(zip(objects, self._visual_paths, strict=True))
-        if self._ghost is not None:  # (its own copy of the visuals)
-            pairs += list(zip(objects, self._ghost.paths, strict=True))
-        for obj, path in pairs:
-            full = self.vis[path].path.lower()
-            if full in self._shared or not obj.meshPath:
-                shared += full in self._shared
-                continue
-            if Path(obj.meshPath).suffix.lower() not in MESH_SUFFIXES:
-                continue
-            node = self.record._nodes.get(tuple(p for p in full.split("/") if p))
-            if node is None or node.object is None:
-                continue
-            try:
-                mesh = replay_mesh(obj.meshPath)
-            except Exception as exc:  # noqa: BLE001 - any reader's failure: keep meshcat's
-                warnings.warn(
-                    f"{obj.meshPath}: embedded as it is in the HTML page ({exc})", stacklevel=2
-                )
-                continue
-            command = _shared_mesh_command(umsgpack.unpackb(node.object), mesh)
-            if command is None:
-                continue
-            self.record.share_mesh(full, mesh, command)
-            self._shared.add(full)
-            shared += 1
-        return shared
-
-    def export_html(self, path: str | Path) -> Path:
-        """Write :meth:`static_html` to a file."""
-        target = Path(path)
-        target.parent.mkdir(parents=True, exist_ok=True)
-        target.write_text(self.static_html(), encoding="utf-8")
-        return target
-
-    def server_object_paths(self) -> list[str]:
-        """The object paths of the scene the server holds (it is asked, not the record)."""
-        import re
-
-        page = self._window.get_scene()
-        paths = []
-        for blob in re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", page):
-            command = umsgpack.unpackb(base64.b64decode(blob))
-            if command.get("type") == "set_object":
-                paths.append(command["path"])
-        return paths
-
-    def jupyter_cell(self, height: int = 420):
-        """Show the viewer in a notebook cell: the live page when there is a server,
-        else the standalone scene (``IPython.display.HTML``)."""
-        from IPython.display import HTML
-
-        if self.url is not None:
-            return self.vis.jupyter_cell(height=height)
-        srcdoc = html.escape(self.static_html(), quote=True)
-        return HTML(
-            f'<div style="height: {int(height)}px; width: 100%; resize: both; overflow: hidden">'
-            f'<iframe srcdoc="{srcdoc}" style="width: 100%; height: 100%; border: none">'
-            "</iframe></div>"
-        )
-
-    def _repr_html_(self) -> str:
-        return self.jupyter_cell().data
