@@ -53,8 +53,14 @@ def optimised(scenario, objective: str, budget: int, out: Path = OUT, tag: str =
     """(the optimum, its held-out score, the spline's held-out score, seconds); its gait
     file is ``out/<anchor>_T<period>_<objective><tag>.toml``."""
     from gripwalk.plan.gait_files import save_gait
+<<<<<<< HEAD
     from gripwalk.plan.swings import SwingShape
     from gripwalk.studies.gait_optimisation import optimize_gait, score_shapes
+=======
+    from gripwalk.plan.trajectory import SwingShape
+    from gripwalk.studies.gait_optimisation import optimize_gait
+    from gripwalk.studies.shape_scores import score_shapes
+>>>>>>> split-studies
 
     began = time.perf_counter()
     found = optimize_gait(
@@ -71,7 +77,7 @@ def optimised(scenario, objective: str, budget: int, out: Path = OUT, tag: str =
 
 
 def safe(score) -> bool:
-    from gripwalk.studies.gait_optimisation import meets
+    from gripwalk.studies.shape_scores import meets
 
     return meets(score, score, use_limit=SAFETY_FACTOR)
 
@@ -85,7 +91,7 @@ def preset(period: float, anchor: str = "foothold"):
 def rows_of(anchor: str, budget: int, out: Path = OUT) -> tuple[list[str], tuple]:
     """The three targets' lines under ``anchor``, and T = 1 s's (optimum, held-out
     score, spline's held-out score, seconds)."""
-    from gripwalk.studies.gait_optimisation import meets
+    from gripwalk.studies.shape_scores import meets
 
     lines = []
 

@@ -227,11 +227,7 @@ MODULE_LINES = 600
 #: layers' folders shortens them (issue 35), and this list only shrinks.
 LONGER_TODAY = {
     "engine/native/__init__.py": 1360,
-    "studies/sweeps.py": 1025,
-    "viz/meshcat_viewer.py": 876,
     "engine/driver.py": 848,
-    "studies/comparisons.py": 698,
-    "studies/gait_optimisation.py": 605,
 }
 
 

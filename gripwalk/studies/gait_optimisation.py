@@ -32,6 +32,11 @@ simulation; bounds handled by the package), seeded, with the population's runs
 worker processes or on a Dask cluster (the sweeps' executors). A checkpoint file
 (the search's state, pickled after every iteration) makes an interrupted search
 resume where it stopped; Ctrl-C returns the best so far.
+
+This module holds the search (:func:`optimize_gait`, its bounds, checkpoint and
+result); a shape's score is :mod:`gripwalk.studies.shape_scores`' (:func:`score_shapes`,
+:class:`ShapeScore`, :func:`meets`, the objectives and penalties), whose names import
+from here too.
 """
 
 from __future__ import annotations
@@ -48,12 +53,33 @@ from gripwalk.errors import ConfigurationError, check_integer, check_number, req
 from gripwalk.plan.swings import DIP_TOLERANCE, SWING_PARAMETERS, SwingShape
 from gripwalk.scenario import Scenario
 
+<<<<<<< HEAD
 #: The objectives :func:`optimize_gait` knows.
 OBJECTIVES = ("max_grip_use", "force_ratio", "fastest_period")
 #: The periods the ``fastest_period`` objective searches by default [s], and its
 #: initial step there (the paper's spline is safe from 1.1 s on Comparison II).
 PERIOD_RANGE, PERIOD_STEP = (0.4, 2.0), 0.15
 #: The search's bounds of each parameter (:data:`~gripwalk.plan.swings.SWING_PARAMETERS`'
+=======
+# the score of a shape, here too for the scripts and commands that import it from here
+from gripwalk.studies.shape_scores import (  # noqa: F401
+    FAILURE_PENALTY,
+    FORCE_FAILURE_PENALTY,
+    OBJECTIVES,
+    PERIOD_RANGE,
+    REFUSED_SCORE,
+    USE_EXCESS_CAP,
+    ShapeScore,
+    meets,
+    score_shapes,
+    shape_summary,
+)
+
+#: The initial step of the period in the ``fastest_period`` objective's search [s]
+#: (the periods it searches by default: :data:`PERIOD_RANGE`).
+PERIOD_STEP = 0.15
+#: The search's bounds of each parameter (:data:`~gripwalk.plan.trajectory.SWING_PARAMETERS`'
+>>>>>>> split-studies
 #: order) and its initial step (CMA-ES's standard deviation of that parameter).
 BOUNDS = {
     "duration": (0.4, 1.0, 0.15),
@@ -70,49 +96,6 @@ BOUNDS = {
     "land_acceleration_along": (-60.0, 60.0, 8.0),
     "land_acceleration_up": (-150.0, 150.0, 24.0),
 }
-#: What a walk that does not hold adds to its ``max_grip_use`` score, for each failure.
-FAILURE_PENALTY = 1.0
-#: By ``fastest_period``, an unsafe walk's peak use above the safety factor counts up
-#: to this (a run that flies off has a use without bound).
-USE_EXCESS_CAP = 2.0
-#: ... and to its ``force_ratio`` score (above any ratio a walk that holds reaches).
-FORCE_FAILURE_PENALTY = 100.0
-#: The score of a walk that does not run (its plan out of the legs' reach, a
-#: divergence without a partial result): every failure's.
-REFUSED_SCORE = {
-    "max_grip_use": 2.0 + 3 * FAILURE_PENALTY,
-    "force_ratio": 5 * FORCE_FAILURE_PENALTY,
-    # (above the range's slowest, and above every walk that ran)
-    "fastest_period": USE_EXCESS_CAP + 3 * FAILURE_PENALTY + 1.0,
-}
-
-
-@dataclass(frozen=True)
-class ShapeScore:
-    """A swing shape's score on the training seeds.
-
-    Attributes:
-        value: the objective (the worst seed's largest grip use, largest force ratio
-            to the spline's, or by ``fastest_period`` the period of a safe walk; plus
-            the penalties).
-        uses: each seed's largest grip use.
-        holds: each seed's walk held (no detachment, missed grasp or floating; the
-            goal reached).
-        peak_forces: each gripper's peak force over the seeds [N].
-        seed_forces: each seed's peak force of each gripper [N].
-        misses: each seed's largest distance from its foothold of a gripper's first
-            missed grasp [m] (0: none missed; NaN: the walk did not run).
-        period: the walk's period [s] (None in a checkpoint written before it was kept:
-            the scenario's).
-    """
-
-    value: float
-    uses: tuple[float, ...]
-    holds: tuple[bool, ...]
-    peak_forces: tuple[float, ...] = ()
-    seed_forces: tuple[tuple[float, ...], ...] = ()
-    misses: tuple[float, ...] = ()
-    period: float | None = None
 
 
 @dataclass(frozen=True)
@@ -168,24 +151,6 @@ class GaitOptimum:
         )
 
 
-def meets(
-    score: ShapeScore,
-    spline: ShapeScore,
-    by_force: bool = False,
-    use_limit: float = 0.8,
-    force_target: float = 0.5,
-) -> bool:
-    """Whether a walk holds on every seed, with every grip's peak use at most
-    ``use_limit`` (or, ``by_force``, every gripper's peak force at most
-    ``force_target`` times the ``spline``'s)."""
-    if by_force:
-        pairs = zip(score.peak_forces, spline.peak_forces, strict=True)
-        within = all(f <= force_target * g for f, g in pairs)
-    else:
-        within = max(score.uses) <= use_limit
-    return all(score.holds) and within
-
-
 def versions() -> dict[str, str]:
     """The versions of gripwalk and of the packages a gait's search depends on."""
     import importlib.metadata as metadata
@@ -201,6 +166,7 @@ def versions() -> dict[str, str]:
     return out
 
 
+<<<<<<< HEAD
 def shape_summary(scenario: Scenario) -> dict[str, Any] | None:
     """One walk's :meth:`~gripwalk.analysis.results.SimulationResult.summary` (of what was
     simulated, when it diverged), or None for a walk that did not run (its plan out
@@ -335,6 +301,8 @@ def score_shapes(
     return scores
 
 
+=======
+>>>>>>> split-studies
 def optimize_gait(
     scenario: Scenario,
     *,
@@ -379,7 +347,7 @@ def optimize_gait(
             "serial", "processes", "dask" (a cluster at ``address``, else a
             ``LocalCluster`` of ``workers`` processes), a
             :class:`concurrent.futures.Executor` or a :class:`distributed.Client`:
-            the executors of the sweeps (:class:`~gripwalk.studies.sweeps.Runner`),
+            the executors of the sweeps (:class:`~gripwalk.studies.executors.Runner`),
             started once for the whole search. The search's result does not depend
             on it.
         address: the Dask scheduler (``"tcp://host:8786"``), with ``executor="dask"``.
@@ -398,7 +366,7 @@ def optimize_gait(
     """
     import cma
 
-    from gripwalk.studies.sweeps import Runner
+    from gripwalk.studies.executors import Runner
 
     require(
         objective in OBJECTIVES,
