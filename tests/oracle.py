@@ -63,7 +63,7 @@ import pinocchio as pin
 import pytest
 
 from gripwalk.engine.assembly import gains_of, plan_walk
-from gripwalk.engine.driver import COLLISION_DEPTH
+from gripwalk.engine.driver_state import COLLISION_DEPTH
 from gripwalk.model.robot import Robot
 from gripwalk.scenario import Scenario
 from gripwalk.world.terrain import Terrain

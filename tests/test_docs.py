@@ -38,6 +38,12 @@ def _modules() -> list[str]:
 UNDOCUMENTED = {
     # gripwalk/engine/native/ is another branch's to edit (issue 22 left it)
     "gripwalk.engine.native.stepper.NativeStepper.start",
+    # ctypes pointer types: classes that ctypes.POINTER makes (and caches for the whole
+    # process), without a docstring of their own; their #: comment documents them
+    "gripwalk.engine.native.library.DOUBLE_P",
+    "gripwalk.engine.native.library.INT_P",
+    "gripwalk.engine.native.library.LONGLONG_P",
+    "gripwalk.engine.native.library.UBYTE_P",
 }
 
 

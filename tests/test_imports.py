@@ -226,10 +226,8 @@ MODULE_LINES = 600
 #: The modules still longer, each at most as long as it is today: the split into the
 #: layers' folders shortens them (issue 35), and this list only shrinks.
 LONGER_TODAY = {
-    "engine/native/__init__.py": 1360,
     "studies/sweeps.py": 1025,
     "viz/meshcat_viewer.py": 876,
-    "engine/driver.py": 848,
     "plan/trajectory.py": 819,
     "model/kinematics.py": 819,
     "scenario.py": 674,

@@ -191,6 +191,7 @@ def test_the_first_use_compiles_once_saying_so_in_one_line(kernel, tmp_path, mon
     cache's file lock, saying so in one line naming the folder; the next loads it
     without a word."""
     from gripwalk.engine import native
+    from gripwalk.engine.native import library
 
     monkeypatch.setenv("GRIPWALK_NATIVE_CACHE", str(tmp_path / "cache"))
     monkeypatch.delenv("GRIPWALK_NATIVE_BUILD", raising=False)
@@ -202,7 +203,7 @@ def test_the_first_use_compiles_once_saying_so_in_one_line(kernel, tmp_path, mon
         shutil.copy2(kernel.path, path)
         built.append(path)
 
-    monkeypatch.setattr(native, "build", build)
+    monkeypatch.setattr(library, "build", build)  # ensure's build
     native.ensure()
     said = capsys.readouterr().err.splitlines()
     assert built == [tmp_path / "cache" / kernel.path.name]

@@ -247,6 +247,7 @@ def test_the_kernel_keeps_the_body_anchors_as_python_does(kernel, robot):
     stepper's after each segment (the kernel's early stops included)."""
     from gripwalk.engine import driver
     from gripwalk.engine.assembly import build_world
+    from gripwalk.engine.driver_state import Run
     from gripwalk.engine.native.stepper import NativeStepper
     from gripwalk.engine.simulation import native_kernel
     from gripwalk.engine.steppers import PythonStepper
@@ -260,7 +261,7 @@ def test_the_kernel_keeps_the_body_anchors_as_python_does(kernel, robot):
         ("python", PythonStepper()),
         ("native", NativeStepper(native_kernel("native", world))),
     ):
-        run = driver.Run(world, np.zeros(robot.model.nv), stepper)
+        run = Run(world, np.zeros(robot.model.nv), stepper)
         stepper.start(run)
         run.phi_des, run.rate_des = driver._targets(run, 0, stepper)
         runs[name] = (run, stepper)
@@ -715,7 +716,7 @@ def test_the_kernels_record_logs_every_nth_step_and_keeps_the_statistics(kernel,
     """NativeModel.set_record: a segment from step 7 with a log every 3 steps logs
     steps 9, 12, ..., and the statistics are those of the segment's rows (numpy's);
     the record's arrays and the states are checked, naming what is wrong."""
-    from gripwalk.engine.driver import _Log
+    from gripwalk.engine.driver_state import _Log
 
     n, n_act = 20, len(robot.joint_v_index)
     model, q, v, phi, rate, jq, jv, anchor, out, gaps, com = _segment(robot, [0, 0, -1.62], n)

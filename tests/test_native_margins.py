@@ -18,6 +18,7 @@ import pytest
 import gripwalk as gw
 from gripwalk.analysis.stability import margin_series
 from gripwalk.engine import native
+from gripwalk.engine.native import margins as kernel_margins
 from gripwalk.engine.native.stepper import NativeStepper
 from gripwalk.errors import ConfigurationError
 from gripwalk.model.robot import load_robot
@@ -325,7 +326,7 @@ def test_bad_arguments_raise_numpys_error_before_any_work(kernel, monkeypatch, c
     def no_kernel():
         raise AssertionError("the kernel was asked")
 
-    monkeypatch.setattr(native, "load", no_kernel)
+    monkeypatch.setattr(kernel_margins, "load", no_kernel)  # margin_series's load
     with pytest.raises(error) as got:
         native.margin_series(**arguments)
     assert str(got.value) == str(want.value)

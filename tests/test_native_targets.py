@@ -20,7 +20,7 @@ import gripwalk as gw
 from gripwalk.engine import native
 from gripwalk.engine.assembly import scene
 from gripwalk.engine.assembly_checks import REACH_ADVICE
-from gripwalk.engine.driver import PLAN_BLOCK
+from gripwalk.engine.driver_state import PLAN_BLOCK
 from gripwalk.errors import UnreachableTargetError
 from gripwalk.model.kinematics import AnalyticLegIK, NumericLegIK
 from gripwalk.model.robot import load_robot

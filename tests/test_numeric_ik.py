@@ -259,7 +259,7 @@ def test_vectorised_kinematics_of_revolute_and_prismatic_joints():
 def solo12_walk():
     """Solo12's whole planned walk (one cycle), in the driver's blocks, both solvers."""
     from gripwalk.engine.assembly import build_world
-    from gripwalk.engine.driver import PLAN_BLOCK
+    from gripwalk.engine.driver_state import PLAN_BLOCK
 
     world = build_world(Scenario(robot="solo12", cycles=1))
     times = np.arange(round(world.plan.duration / world.scenario.dt)) * world.scenario.dt

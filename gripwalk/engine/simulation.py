@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from gripwalk.analysis.results import SimulationResult
-from gripwalk.engine import driver
+from gripwalk.engine import driver, driver_state
 
 # the world-building helpers, here too for the scripts that import them from here
 from gripwalk.engine.assembly import (  # noqa: F401
@@ -50,9 +50,9 @@ from gripwalk.scenario import Scenario
 from gripwalk.world.terrain import Terrain
 
 #: The driver's constants, here too.
-PLAN_BLOCK = driver.PLAN_BLOCK
-DIVERGENCE_SPEED = driver.DIVERGENCE_SPEED
-COLLISION_DEPTH = driver.COLLISION_DEPTH
+PLAN_BLOCK = driver_state.PLAN_BLOCK
+DIVERGENCE_SPEED = driver_state.DIVERGENCE_SPEED
+COLLISION_DEPTH = driver_state.COLLISION_DEPTH
 
 
 def simulate(

@@ -55,7 +55,7 @@ from gripwalk.world.bodies import BodyLawOutputError
 from gripwalk.world.contact import ContactModel
 
 if TYPE_CHECKING:
-    from gripwalk.engine.driver import Run
+    from gripwalk.engine.driver_state import Run
 
 
 def overrides(part: object, base: type, name: str) -> bool:

@@ -57,7 +57,7 @@ from gripwalk.world.bodies import own_body_law, wrong_body_forces
 from gripwalk.world.contact import ContactModel
 
 if TYPE_CHECKING:
-    from gripwalk.engine.driver import Run
+    from gripwalk.engine.driver_state import Run
 
 _c = ctypes
 _P = _c.c_void_p
@@ -122,7 +122,7 @@ class PartCalls:
 
     Args:
         run: the run (its gripper, controller, state arrays).
-        kernel: its :class:`~gripwalk.engine.native.NativeModel`.
+        kernel: its :class:`~gripwalk.engine.native.model.NativeModel`.
     """
 
     def __init__(self, run: Run, kernel) -> None:

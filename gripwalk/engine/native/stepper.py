@@ -27,8 +27,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from gripwalk.engine.control import PDController
-from gripwalk.engine.native import DEPTH_STATS, GRIP_STATS, NativeModel, NativePlan, margin_series
+from gripwalk.engine.native.margins import margin_series
+from gripwalk.engine.native.model import NativeModel
 from gripwalk.engine.native.parts import PartCalls, keeps_builtin_record
+from gripwalk.engine.native.scenario import DEPTH_STATS, GRIP_STATS
+from gripwalk.engine.native.targets import NativePlan
 from gripwalk.engine.steppers import (
     DIVERGED,
     DONE,
@@ -41,7 +44,7 @@ from gripwalk.world.contact import ContactModel
 
 if TYPE_CHECKING:
     from gripwalk.engine.assembly import World
-    from gripwalk.engine.driver import Run
+    from gripwalk.engine.driver_state import Run
 
 #: The kernel's stops as the driver's (the driver sees for itself where the base left
 #: the terrain, the kernel's 3).
@@ -146,7 +149,7 @@ class NativeStepper:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """The stability margins of the logged samples in compiled code, as
         :func:`gripwalk.analysis.stability.margin_series` gives them (its arguments, checks and
-        numbers: :func:`gripwalk.engine.native.margin_series`); None for arguments of shapes
+        numbers: :func:`gripwalk.engine.native.margins.margin_series`); None for arguments of shapes
         the kernel does not take (the driver then asks margin_series)."""
         return margin_series(com, grippers, grasping, mass, gravity, holding_force, acceleration)
 
@@ -159,7 +162,7 @@ class NativeStepper:
         """The statistics of the steps so far (the driver's ``_Stats.fold`` takes them):
         per gripper ``force_sum``, ``force_max``, ``force_step``, ``use_max``,
         ``use_step``, ``use_force``, ``use_normal``; ``depth``, ``depth_step``,
-        ``depth_part`` (:data:`gripwalk.engine.native.GRIP_STATS`, ``DEPTH_STATS``)."""
+        ``depth_part`` (:data:`gripwalk.engine.native.scenario.GRIP_STATS`, ``DEPTH_STATS``)."""
         out = {name: self.grips[name].copy() for name in GRIP_STATS.names}
         out["depth"] = float(self.depth["depth"])
         out["depth_step"] = int(self.depth["step"])
