@@ -223,19 +223,12 @@ def test_a_lazy_module_loads_once_for_threads_that_touch_it_together():
 
 #: The longest a module may be [lines].
 MODULE_LINES = 600
-#: The modules still longer, each at most as long as it is today: the split into the
-#: layers' folders shortens them (issue 35), and this list only shrinks.
-LONGER_TODAY = {
-    "engine/native/__init__.py": 1360,
-    "engine/driver.py": 848,
-}
 
 
-def test_no_module_grows_past_600_lines():
+def test_no_module_passes_600_lines():
     lengths = {
         str(p.relative_to(PACKAGE)): len(p.read_text().splitlines()) for p in PACKAGE.rglob("*.py")
     }
-    over = {name: n for name, n in lengths.items() if n > LONGER_TODAY.get(name, MODULE_LINES)}
-    assert not over, f"modules over {MODULE_LINES} lines (or longer than today): {over}"
-    shorter = {n: lengths[n] for n in LONGER_TODAY if lengths.get(n, 0) <= MODULE_LINES}
-    assert not shorter, f"now short enough: take them off LONGER_TODAY: {shorter}"
+    assert len(lengths) > 100
+    over = {name: n for name, n in lengths.items() if n > MODULE_LINES}
+    assert not over, f"modules over {MODULE_LINES} lines: {over}"
