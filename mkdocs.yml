@@ -79,26 +79,36 @@ nav:
   - Command line: cli.md
   - API reference:
       - Overview: api/index.md
-      - gripwalk: api/gripwalk.md
-      - scenario: api/scenario.md
-      - simulation: api/simulation.md
-      - results: api/results.md
-      - robot and legs: api/robot.md
-      - terrain: api/terrain.md
-      - contact: api/contact.md
-      - bodies: api/bodies.md
-      - stability: api/stability.md
-      - graspability: api/graspability.md
-      - free gait: api/free_gait.md
-      - dynamics: api/dynamics.md
-      - gait, trajectory, plan: api/plan.md
-      - kinematics: api/kinematics.md
-      - control: api/control.md
-      - parts' protocols and registries: api/parts.md
-      - own parts, compiled: api/own_parts.md
-      - world: api/world.md
-      - driver and steppers: api/driver.md
-      - errors, outputs, progress: api/errors.md
-      - studies: api/studies.md
-      - viz: api/viz.md
-      - native: api/native.md
+      - "gripwalk/":
+          - "The package": api/gripwalk.md
+          - "Scenario": api/scenario.md
+          - "Parts: protocols and registries": api/parts.md
+          - "Errors, progress, lazy imports": api/errors.md
+      - "model/":
+          - "model/": api/model.md
+          - "Robot and legs": api/robot.md
+          - "Kinematics": api/kinematics.md
+          - "Dynamics": api/dynamics.md
+      - "world/":
+          - "world/": api/world.md
+          - "Terrain": api/terrain.md
+          - "Gripper model": api/contact.md
+          - "Body contact": api/bodies.md
+          - "Graspability maps": api/graspability.md
+      - "plan/":
+          - "plan/: gait, trajectories, plan": api/plan.md
+          - "The free gait": api/free_gait.md
+      - "engine/":
+          - "engine/": api/engine.md
+          - "simulate": api/simulation.md
+          - "Assembly": api/assembly.md
+          - "Driver and steppers": api/driver.md
+          - "Control": api/control.md
+          - "Parts of one's own": api/own_parts.md
+          - "Native kernel": api/native.md
+      - "analysis/":
+          - "analysis/": api/analysis.md
+          - "SimulationResult": api/results.md
+          - "Stability margins": api/stability.md
+      - "studies/": api/studies.md
+      - "viz/": api/viz.md

@@ -53,14 +53,9 @@ def optimised(scenario, objective: str, budget: int, out: Path = OUT, tag: str =
     """(the optimum, its held-out score, the spline's held-out score, seconds); its gait
     file is ``out/<anchor>_T<period>_<objective><tag>.toml``."""
     from gripwalk.plan.gait_files import save_gait
-<<<<<<< HEAD
     from gripwalk.plan.swings import SwingShape
-    from gripwalk.studies.gait_optimisation import optimize_gait, score_shapes
-=======
-    from gripwalk.plan.trajectory import SwingShape
     from gripwalk.studies.gait_optimisation import optimize_gait
     from gripwalk.studies.shape_scores import score_shapes
->>>>>>> split-studies
 
     began = time.perf_counter()
     found = optimize_gait(

@@ -137,6 +137,7 @@ class MovedFinder(importlib.abc.MetaPathFinder):
     """Finds a module of the old layout at its new path (:data:`MOVED`)."""
 
     def find_spec(self, fullname: str, path: Any = None, target: Any = None) -> Any:
+        """The spec of an old path's module (its loader imports the new one), else None."""
         new = new_path(fullname) if fullname.startswith("gripwalk.") else None
         if new is None:
             return None

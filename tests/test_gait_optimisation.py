@@ -8,16 +8,10 @@ import pytest
 
 import gripwalk as gw
 from gripwalk.errors import ConfigurationError, GripwalkWarning
-<<<<<<< HEAD
 from gripwalk.plan.swings import SwingShape
-from gripwalk.studies import gait_optimisation
-from gripwalk.studies.gait_optimisation import optimize_gait, score_shapes
-=======
-from gripwalk.plan.trajectory import SwingShape
 from gripwalk.studies import gait_optimisation, shape_scores
 from gripwalk.studies.gait_optimisation import optimize_gait
 from gripwalk.studies.shape_scores import score_shapes
->>>>>>> split-studies
 
 #: Comparison II at T = 1 s, one cycle: the spline detaches at its first touch-downs.
 FAST = gw.Scenario.paper_comparison_2(period=1.0, cycles=1)

@@ -122,16 +122,10 @@ def run(args: argparse.Namespace) -> int:
     from gripwalk.commands.options import written
     from gripwalk.errors import ConfigurationError, check_number
     from gripwalk.plan.gait_files import save_gait
-<<<<<<< HEAD
     from gripwalk.plan.swings import SwingShape
-    from gripwalk.studies.gait_optimisation import meets, optimize_gait, score_shapes
-    from gripwalk.studies.sweeps import Runner
-=======
-    from gripwalk.plan.trajectory import SwingShape
     from gripwalk.studies.executors import Runner
     from gripwalk.studies.gait_optimisation import optimize_gait
     from gripwalk.studies.shape_scores import meets, score_shapes
->>>>>>> split-studies
 
     if args.seed is not None:  # (the scenario's terrain seed flag: the seeds say them)
         raise ConfigurationError("give the terrain seeds with --seeds and --held-out, not --seed")

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from gripwalk.plan.trajectory import SwingShape
+from gripwalk.plan.swings import SwingShape
 from gripwalk.scenario import Scenario
 
 #: The objectives :func:`~gripwalk.studies.gait_optimisation.optimize_gait` knows.
@@ -147,7 +147,7 @@ def score_shapes(
     :class:`~gripwalk.studies.executors.Runner`'s worker processes or Dask cluster.
     ``periods``: each shape's period [s] (None: the scenario's). ``under_line``: a
     shape whose path goes further than this under the line between its footholds [in
-    step heights; :meth:`~gripwalk.plan.trajectory.SwingShape.lowest`] is not simulated and
+    step heights; :meth:`~gripwalk.plan.swings.SwingShape.lowest`] is not simulated and
     scores as a walk that did not run (None: every shape runs)."""
     periods = [scenario.period] * len(shapes) if periods is None else [float(t) for t in periods]
     if slowest is None:

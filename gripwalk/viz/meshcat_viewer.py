@@ -90,7 +90,7 @@ import pinocchio as pin
 
 from gripwalk.analysis.stability import Margins
 from gripwalk.errors import ModelError
-from gripwalk.model.kinematics import frame_id
+from gripwalk.model.frames import frame_id
 from gripwalk.model.robot import N_LEGS, Robot, mesh_package_dirs
 from gripwalk.viz.pacing import LiveCallback, Pacer, check_realtime, frame_indices
 from gripwalk.viz.scene import SceneRecord, Window
@@ -222,7 +222,7 @@ class Viewer(SceneDrawing, ViewerPages):
         )
         self.visualizer.initViewer(viewer=self.vis)
         self.visualizer.loadViewerModel(rootNodeName="robot")
-        # (by kinematics.frame_id: a name that a joint's frame shares, as ANYmal C's, is
+        # (by frames.frame_id: a name that a joint's frame shares, as ANYmal C's, is
         # the link's)
         self._gripper_frames = [frame_id(self.model, leg.gripper_frame) for leg in robot.legs]
         self._visual_paths = [

@@ -20,8 +20,8 @@
 //     transcendental calls);
 //   - any other leg: NumericLegIK's sequential solve (_inverse_in_order,
 //     _solve_warm, _solve with the damping, step limit and stop rule of
-//     _solve_batch), its kinematics _ChainGeometry.kinematics_t, the rates by
-//     _solve3 (Cramer's rule) on the Jacobian at the answer. Each block's first
+//     _solve_batch), its kinematics ChainGeometry.kinematics_t, the rates by
+//     chain.solve3 (Cramer's rule) on the Jacobian at the answer. Each block's first
 //     target starts from the seed, as WalkPlan.joint_targets (which passes no
 //     ``initial``) does; the second from the first's answer, the others from the
 //     last two answers extrapolated while they are close (_inverse_in_order).
@@ -112,7 +112,7 @@ struct Analytic {  // AnalyticLegIK
   double hip[3], yaw, l1, l2, l3;
 };
 
-struct Chain {  // NumericLegIK with its _ChainGeometry
+struct Chain {  // NumericLegIK with its ChainGeometry
   double maps[3][27];         // per joint: rows of [R; R [a]x; R a a^T] (revolute) or R
   double axes_parent[3][3];   // R_k a_k
   double translations[3][3];  // p_k
@@ -189,14 +189,14 @@ bool analytic_inverse(const Analytic& ik, const double* target, const double* ve
   return true;
 }
 
-// kinematics._cross: a x b
+// chain._cross: a x b
 inline void cross(const double* a, const double* b, double* out) {
   out[0] = a[1] * b[2] - a[2] * b[1];
   out[1] = a[2] * b[0] - a[0] * b[2];
   out[2] = a[0] * b[1] - a[1] * b[0];
 }
 
-// kinematics._solve3: Cramer's rule, m row-major 3 x 3
+// chain.solve3: Cramer's rule, m row-major 3 x 3
 void cramer_solve3(const double* m, const double* rhs, double* x) {
   const double a0[3] = {m[0], m[3], m[6]}, a1[3] = {m[1], m[4], m[7]}, a2[3] = {m[2], m[5], m[8]};
   double c0[3], c1[3], c2[3];
@@ -209,7 +209,7 @@ void cramer_solve3(const double* m, const double* rhs, double* x) {
   x[2] = (c2[0] * rhs[0] + c2[1] * rhs[1] + c2[2] * rhs[2]) / det;
 }
 
-// _ChainGeometry._column: joint k's Jacobian column in its parent's frame
+// ChainGeometry._column: joint k's Jacobian column in its parent's frame
 void column(const Chain& g, int k, const double* tip, double* out) {
   const double* axis = g.axes_parent[k];
   if (!g.revolute[k]) {
@@ -223,7 +223,7 @@ void column(const Chain& g, int k, const double* tip, double* out) {
   out[2] = axis[0] * r[1] - axis[1] * r[0];
 }
 
-// _ChainGeometry._move: m vectors x (m, 3) of joint k's frame in its parent's; slot 0
+// ChainGeometry._move: m vectors x (m, 3) of joint k's frame in its parent's; slot 0
 // (the tip) is a point, the others directions.
 void move(const Chain& g, int k, const double (*x)[3], int m, double c, double s, double q,
           double (*out)[3]) {
@@ -246,7 +246,7 @@ void move(const Chain& g, int k, const double (*x)[3], int m, double c, double s
   }
 }
 
-// _ChainGeometry.kinematics_t for one sample: the tip [m] and the Jacobian (row-major)
+// ChainGeometry.kinematics_t for one sample: the tip [m] and the Jacobian (row-major)
 void chain_kinematics(const Chain& g, const double* q, double* tip, double* jac) {
   double c[3], s[3];
   for (int k = 0; k < 3; ++k) {

@@ -26,7 +26,7 @@ class NativePlan:
     mirror (a plan that is not a WalkPlan or overrides its targets, a path that is
     not a :class:`~gripwalk.plan.trajectory.Path`, overlapping swings of one leg, a leg
     IK that is neither :class:`~gripwalk.model.kinematics.AnalyticLegIK` nor a
-    :class:`~gripwalk.model.kinematics.NumericLegIK` with its numpy chain geometry).
+    :class:`~gripwalk.model.numeric_ik.NumericLegIK` with its numpy chain geometry).
     """
 
     def __init__(self, lib: ctypes.CDLL, handle: int, n_act: int) -> None:
@@ -39,8 +39,9 @@ class NativePlan:
         Raises:
             NativeError: the kernel is not built or does not load.
         """
-        from gripwalk.model import kinematics
-        from gripwalk.model.kinematics import AnalyticLegIK, NumericLegIK
+        from gripwalk.model import numeric_ik
+        from gripwalk.model.kinematics import AnalyticLegIK
+        from gripwalk.model.numeric_ik import NumericLegIK
         from gripwalk.plan.crawl import WalkPlan
         from gripwalk.plan.trajectory import Path as TimePath
 
@@ -136,10 +137,10 @@ class NativePlan:
                 revolute = ints(g.revolute)
                 constants = doubles(
                     [
-                        kinematics._DAMPING_FLOOR,
-                        kinematics._MAX_STEP,
-                        kinematics._LIMIT_SLACK,
-                        kinematics._EXTRAPOLATE_BELOW,
+                        numeric_ik._DAMPING_FLOOR,
+                        numeric_ik._MAX_STEP,
+                        numeric_ik._LIMIT_SLACK,
+                        numeric_ik._EXTRAPOLATE_BELOW,
                     ]
                 )
                 code = lib.gw_plan_set_numeric(
