@@ -74,8 +74,15 @@ MOVED_NAMES: dict[str, dict[str, str]] = {
         ),
         "gripwalk.plan.swings",
     ),
-    "gripwalk.scenario": dict.fromkeys(
-        ("GAIT_PLANNERS", "MANY_STEPS", "MAX_TIME_STEP"), "gripwalk.scenario_checks"
+    "gripwalk.scenario": {
+        **dict.fromkeys(
+            ("GAIT_PLANNERS", "MANY_STEPS", "MAX_TIME_STEP"), "gripwalk.scenario_checks"
+        ),
+        **dict.fromkeys(("PRESET_ALIASES", "PRESET_NAMES"), "gripwalk.scenario_fields"),
+    },
+    "gripwalk.scenario_file": dict.fromkeys(
+        ("FieldInfo", "preset_choices", "preset_name"),
+        "gripwalk.scenario_fields",
     ),
     "gripwalk.model.kinematics": {
         "frame_id": "gripwalk.model.frames",

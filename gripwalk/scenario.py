@@ -1,7 +1,8 @@
 """`Scenario`: every parameter of one simulation, in SI units, validated.
 
 A scenario is a frozen dataclass: build one from the paper's presets
-(:meth:`Scenario.preset`, by the names of :data:`PRESET_NAMES`, the ones every
+(:meth:`Scenario.preset`, by the names of
+:data:`~gripwalk.scenario_fields.PRESET_NAMES`, the ones every
 command takes), change it with :meth:`Scenario.replace`, or read it from a TOML
 file whose keys are the field names (or the command line's spellings,
 ``duty-ratio``)::
@@ -41,12 +42,8 @@ from gripwalk.scenario_checks import (
     check_own_fields,
     warn_if_surely_not_meant,
 )
-from gripwalk.scenario_file import (
-    SECTIONS,
-    coerce_value,
-    flatten,
-    toml_value,
-)
+from gripwalk.scenario_fields import SECTIONS, preset_choices, preset_name
+from gripwalk.scenario_file import coerce_value, flatten, toml_value
 from gripwalk.world.bodies import BodyContact
 from gripwalk.world.contact import ContactModel
 from gripwalk.world.gripper_presets import GRIPPER_FIELDS
@@ -74,30 +71,6 @@ PAPER_ANCHOR = "foothold"
 #: 1.73 N instead of 2.21 N and at T = 1 s 8.50 N instead of 8.21 N, every outcome
 #: the same.
 PAPER_GROUND_FRICTION = 0.0
-
-#: The paper's presets by name: the one list that every command, file and function
-#: takes (:meth:`Scenario.preset`). Underscores and capitals are accepted too
-#: ("comparison_2_T1", a preset scenario's own ``name``).
-PRESET_NAMES = ("comparison-1-spline", "comparison-1-linear", "comparison-2-T2", "comparison-2-T1")
-#: Short names: the first preset of each comparison.
-PRESET_ALIASES = {"comparison-1": "comparison-1-spline", "comparison-2": "comparison-2-T2"}
-
-
-def preset_name(name: str) -> str | None:
-    """The canonical preset name that ``name`` spells (None when it names no preset)."""
-    if not isinstance(name, str):
-        return None
-    key = name.strip().lower().replace("_", "-")
-    canonical = {n.lower(): n for n in PRESET_NAMES}
-    canonical.update({alias: target for alias, target in PRESET_ALIASES.items()})
-    return canonical.get(key)
-
-
-def preset_choices() -> str:
-    """The preset names for a message: "comparison-1-spline, ..., comparison-1 (= ...)"."""
-    aliases = [f"{alias} (= {target})" for alias, target in PRESET_ALIASES.items()]
-    return ", ".join([*PRESET_NAMES, *aliases])
-
 
 #: The fields that name a file: the URDF, the leg mapping and the terrain file. A
 #: result stores them absolute (:func:`absolute_paths`), so that it replays from any
@@ -438,7 +411,7 @@ class Scenario:
 
     def to_toml(self) -> str:
         """The scenario as TOML text, by section
-        (:data:`~gripwalk.scenario_file.SECTIONS`; None fields are left out)."""
+        (:data:`~gripwalk.scenario_fields.SECTIONS`; None fields are left out)."""
         values = self.to_dict()
         listed = {name for names in SECTIONS.values() for name in names}
         # (fields of no section, a subclass's: flat, before the first table)
@@ -452,7 +425,7 @@ class Scenario:
         return "\n".join(lines)
 
     def section(self, name: str) -> dict[str, Any]:
-        """The fields of one section (:data:`~gripwalk.scenario_file.SECTIONS`:
+        """The fields of one section (:data:`~gripwalk.scenario_fields.SECTIONS`:
         "gait", "robot", "control", "gripper", "ground", "bodies", "site",
         "integration", "output") and their values.
 
@@ -465,7 +438,8 @@ class Scenario:
     # --- the paper's presets ------------------------------------------------------
     @classmethod
     def preset(cls, name: str) -> Scenario:
-        """A paper preset by name (:data:`PRESET_NAMES`, :data:`PRESET_ALIASES`).
+        """A paper preset by name (:data:`~gripwalk.scenario_fields.PRESET_NAMES`,
+        :data:`~gripwalk.scenario_fields.PRESET_ALIASES`).
 
         Raises:
             ConfigurationError: not a preset name (the message lists them).

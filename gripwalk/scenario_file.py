@@ -1,5 +1,5 @@
-"""The scenario file: its sections, each field's unit and allowed values, and how a
-file's values are read and written.
+"""The scenario file: how a file's values are read and written in its sections (each
+field's section, unit, allowed values and flag: :mod:`gripwalk.scenario_fields`).
 
 A :class:`~gripwalk.scenario.Scenario` keeps its fields flat (``sc.period``,
 ``sc.replace(period=...)``, flat TOML files), and groups them here in the sections of a
@@ -29,188 +29,11 @@ value; a test holds this table to them.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
+from gripwalk import moved
 from gripwalk.errors import ConfigurationError
-
-
-@dataclass(frozen=True)
-class FieldInfo:
-    """One field's unit and allowed values.
-
-    Attributes:
-        unit: its SI unit ("" for a number without one, or a word).
-        low, high: the bounds of a number (None: none on that side).
-        open_low, open_high: whether the bound itself is excluded.
-        optional: whether None is allowed (and what it means is the field's doc).
-        allowed: the allowed values in words, where they are not a range.
-    """
-
-    unit: str = ""
-    low: float | None = None
-    high: float | None = None
-    open_low: bool = False
-    open_high: bool = False
-    optional: bool = False
-    allowed: str = ""
-
-    def text(self) -> str:
-        """The allowed values in words: "> 0", "[0.75, 1)", "one of ...", "or None"."""
-        if self.allowed:
-            words = self.allowed
-        elif self.low is not None and self.high is not None:
-            words = (
-                f"{'(' if self.open_low else '['}{self.low:g}, {self.high:g}"
-                f"{')' if self.open_high else ']'}"
-            )
-        elif self.low is not None:
-            words = f"{'>' if self.open_low else '>='} {self.low:g}"
-        elif self.high is not None:
-            words = f"{'<' if self.open_high else '<='} {self.high:g}"
-        else:
-            words = "any"
-        return f"{words}, or None" if self.optional else words
-
-
-_POSITIVE = {"low": 0.0, "open_low": True}
-_NON_NEGATIVE = {"low": 0.0}
-
-#: Each section's fields, in the order of the scenario file.
-SECTIONS: dict[str, tuple[str, ...]] = {
-    "gait": (
-        "period",
-        "duty_ratio",
-        "stride",
-        "step_height",
-        "cycles",
-        "sequence",
-        "trajectory",
-        "swing_shape",
-        "gait_planner",
-        "base_height",
-        "gripper_distance",
-        "goal_distance",
-        "goal_tolerance",
-    ),
-    "robot": ("robot", "urdf", "legs", "joint_damping", "armature"),
-    "control": ("controller", "kp", "kd", "torque_limit"),
-    "gripper": (
-        "stiffness",
-        "damping",
-        "holding_force",
-        "detachment",
-        "pull_off",
-        "shear",
-        "compression",
-        "anchor",
-        "regrasp",
-        "grasp_tolerance",
-        "graspability",
-    ),
-    "ground": (
-        "ground_contact",
-        "ground_stiffness",
-        "ground_damping",
-        "ground_under_grip",
-        "ground_friction",
-    ),
-    "bodies": ("body_contact", "body_stiffness", "body_damping", "body_friction"),
-    "site": (
-        "terrain",
-        "terrain_cell",
-        "seed",
-        "terrain_roughness",
-        "terrain_hurst",
-        "terrain_size",
-        "terrain_resolution",
-        "terrain_tilt",
-        "gravity",
-    ),
-    "integration": ("dt", "integrator", "settle_time", "stop_on_floating"),
-    "output": ("name", "log_interval"),
-}
-
-#: What each section is, for the docs.
-SECTION_TITLES = {
-    "gait": "the walk: its timing, its swings and its stance",
-    "robot": "the robot model and its joints' passive dynamics",
-    "control": "the joints' controller",
-    "gripper": "the grasp spring, its holding envelope and when a gripper grasps",
-    "ground": "the rock's push on a gripper that holds nothing",
-    "bodies": "the base's and the links' contact with the rock",
-    "site": "the terrain and its gravity",
-    "integration": "the time step and its integrator",
-    "output": "the run's name and its log",
-}
-
-_NAMES = "a name of gripwalk.registry.names({!r})"
-
-#: Each field's unit and allowed values.
-FIELDS: dict[str, FieldInfo] = {
-    "period": FieldInfo("s", **_POSITIVE),
-    "duty_ratio": FieldInfo("", low=0.75, high=1.0, open_high=True),
-    "stride": FieldInfo("m", **_NON_NEGATIVE),
-    "step_height": FieldInfo("m", **_NON_NEGATIVE),
-    "cycles": FieldInfo("", low=1, allowed="an integer >= 1"),
-    "sequence": FieldInfo("", allowed="a permutation of 1, 2, 3, 4"),
-    "trajectory": FieldInfo("", allowed=_NAMES.format("swing")),
-    "swing_shape": FieldInfo(
-        "", optional=True, allowed="the 13 numbers of a SwingShape, within its BOUNDS"
-    ),
-    "gait_planner": FieldInfo("", allowed='"crawl" or "free"'),
-    "base_height": FieldInfo("m", optional=True, **_POSITIVE),
-    "gripper_distance": FieldInfo("m", optional=True, **_POSITIVE),
-    "goal_distance": FieldInfo("m", optional=True, **_NON_NEGATIVE),
-    "goal_tolerance": FieldInfo("m", **_POSITIVE),
-    "robot": FieldInfo("", optional=True, allowed=_NAMES.format("robot")),
-    "urdf": FieldInfo("", optional=True, allowed="a URDF file"),
-    "legs": FieldInfo("", optional=True, allowed="a leg mapping TOML file"),
-    "joint_damping": FieldInfo("N m s/rad", optional=True, **_NON_NEGATIVE),
-    "armature": FieldInfo("kg m^2", optional=True, **_NON_NEGATIVE),
-    "controller": FieldInfo("", allowed=_NAMES.format("controller")),
-    "kp": FieldInfo("N m/rad", optional=True, **_NON_NEGATIVE),
-    "kd": FieldInfo("N m s/rad", optional=True, **_NON_NEGATIVE),
-    "torque_limit": FieldInfo("N m", optional=True, **_POSITIVE),
-    "stiffness": FieldInfo("N/m", **_NON_NEGATIVE),
-    "damping": FieldInfo("N s/m", **_NON_NEGATIVE),
-    "holding_force": FieldInfo("N", **_POSITIVE),
-    "detachment": FieldInfo("", allowed='"norm", "pulling" or "envelope"'),
-    "pull_off": FieldInfo("N", optional=True, **_POSITIVE),
-    "shear": FieldInfo("N", optional=True, **_POSITIVE),
-    "compression": FieldInfo("N", optional=True, **_POSITIVE),
-    "anchor": FieldInfo("", allowed='"gripper" or "foothold"'),
-    "regrasp": FieldInfo("", allowed="true or false"),
-    "grasp_tolerance": FieldInfo("m", **_POSITIVE),
-    "graspability": FieldInfo("", allowed="true or false"),
-    "ground_contact": FieldInfo("", allowed="true or false"),
-    "ground_stiffness": FieldInfo("N/m", optional=True, **_NON_NEGATIVE),
-    "ground_damping": FieldInfo("N s/m", optional=True, **_NON_NEGATIVE),
-    "ground_under_grip": FieldInfo("", allowed="true or false"),
-    "ground_friction": FieldInfo("", **_NON_NEGATIVE),
-    "body_contact": FieldInfo("", allowed="true or false"),
-    "body_stiffness": FieldInfo("N/m", **_POSITIVE),
-    "body_damping": FieldInfo("N s/m", **_NON_NEGATIVE),
-    "body_friction": FieldInfo("", **_NON_NEGATIVE),
-    "terrain": FieldInfo("", optional=True, allowed="a terrain file (height map, cloud, mesh)"),
-    "terrain_cell": FieldInfo("m", optional=True, **_POSITIVE),
-    "seed": FieldInfo("", low=0, allowed="an integer >= 0"),
-    "terrain_roughness": FieldInfo("m", **_NON_NEGATIVE),
-    "terrain_hurst": FieldInfo("", low=0.0, high=1.0, open_low=True, open_high=True),
-    "terrain_size": FieldInfo("m", allowed="two numbers > 0 (x, y)"),
-    "terrain_resolution": FieldInfo("", low=8, allowed="an integer >= 8"),
-    "terrain_tilt": FieldInfo("deg", allowed="two numbers (roll, pitch) in [-180, 180]"),
-    "gravity": FieldInfo("m/s^2", allowed="three finite numbers, or a preset's name"),
-    "dt": FieldInfo("s", low=0.0, high=2e-3, open_low=True),
-    "integrator": FieldInfo("", allowed=_NAMES.format("integrator")),
-    "settle_time": FieldInfo("s", **_NON_NEGATIVE),
-    "stop_on_floating": FieldInfo("", allowed="true or false"),
-    "name": FieldInfo("", allowed="a string"),
-    "log_interval": FieldInfo("s", allowed=">= 0 (0: every step)", **_NON_NEGATIVE),
-}
-
-#: Each field's section.
-SECTION_OF = {name: section for section, names in SECTIONS.items() for name in names}
+from gripwalk.scenario_fields import FIELDS, SECTION_OF, SECTION_TITLES, SECTIONS
 
 
 def flatten(values: dict, source: str = "scenario") -> dict:
@@ -428,3 +251,8 @@ def with_table(page: str, scenario_class: type) -> str:
     head, _, rest = page.partition(begin)
     _, _, tail = rest.partition(end)
     return f"{head}{begin}\n\n{sections_table(scenario_class)}\n{end}{tail}"
+
+
+def __getattr__(name: str) -> object:
+    # the fields' table and the presets' names, in gripwalk.scenario_fields since 0.2
+    return moved.moved_name(__name__, name)

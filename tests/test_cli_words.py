@@ -14,7 +14,8 @@ from commandline import SAFE_SPEED_SHORT, run_cli
 import gripwalk as gw
 from gripwalk.cli import build_parser
 from gripwalk.commands.options import scenario_from_args
-from gripwalk.scenario import PRESET_ALIASES, PRESET_NAMES, Scenario
+from gripwalk.scenario import Scenario
+from gripwalk.scenario_fields import PRESET_ALIASES, PRESET_NAMES
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -185,8 +186,9 @@ def test_every_scenario_field_has_a_command_line_flag():
 
 
 def test_a_new_scenario_field_gets_its_flag_from_the_docstring():
-    """A parameter added to the scenario (and its part) needs no edit of the command line:
-    its flag and help come from the field and the Scenario docstring."""
+    """A parameter added to a subclass of the scenario (and its part) needs no edit of the
+    command line: its flag and help come from the field and the class docstring (the
+    scenario's own fields take theirs from gripwalk.scenario_fields.FIELDS)."""
     from dataclasses import dataclass
 
     from gripwalk.commands.options import scenario_flags, scenario_switches
@@ -197,22 +199,22 @@ def test_a_new_scenario_field_gets_its_flag_from_the_docstring():
         """A scenario with two more parameters.
 
         Attributes:
-            pull_off: the grip's pull-off limit [N], beside
-                its shear limit.
+            spine_wear: the spines' wear limit [N], beside
+                their holding force.
             shear_only: whether only the shear limit counts.
         """
 
-        pull_off: float = 2.0
+        spine_wear: float = 2.0
         shear_only: bool = False
 
     assert (
-        attribute_docs(Extended)["pull_off"]
-        == "the grip's pull-off limit [N], beside its shear limit."
+        attribute_docs(Extended)["spine_wear"]
+        == "the spines' wear limit [N], beside their holding force."
     )
-    assert scenario_flags(Extended)["pull_off"] == (
+    assert scenario_flags(Extended)["spine_wear"] == (
         float,
         "N",
-        attribute_docs(Extended)["pull_off"],
+        attribute_docs(Extended)["spine_wear"],
     )
     assert scenario_switches(Extended)["shear_only"] == "whether only the shear limit counts."
     # the real scenario: every plain field has its flag, with the curated help where given

@@ -172,8 +172,9 @@ def test_the_package_and_the_command_line_start_without_scipy_interpolate_or_mat
 
 def test_help_loads_neither_numpy_nor_pinocchio_and_a_refused_flag_no_pinocchio():
     """``gripwalk --help`` lists the commands without numpy (0.1 s) or Pinocchio (0.2 s),
-    and a refused flag of ``simulate`` builds its options (the scenario's fields) without
-    Pinocchio: they load on first use (:mod:`gripwalk.lazy`)."""
+    and a refused flag of ``simulate`` builds its options (the scenario's fields, from
+    :mod:`gripwalk.scenario_fields`) without either: they load on first use
+    (:mod:`gripwalk.lazy`)."""
     import subprocess
     import sys
 
@@ -190,7 +191,7 @@ def test_help_loads_neither_numpy_nor_pinocchio_and_a_refused_flag_no_pinocchio(
         assert out.returncode == 0, out.stderr
         said[argv[0]] = out.stdout.strip().splitlines()[-1]
     assert said["--help"] == "False False"
-    assert said["simulate"].endswith(" False")
+    assert said["simulate"] == "False False"  # its flags come from gripwalk.scenario_fields
     # and a simulation loads Pinocchio as it needs it
     import gripwalk as gw
 

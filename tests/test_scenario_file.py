@@ -12,14 +12,8 @@ import pytest
 
 import gripwalk as gw
 from gripwalk.errors import ConfigurationError
-from gripwalk.scenario_file import (
-    FIELDS,
-    SECTION_OF,
-    SECTIONS,
-    TABLE_MARKERS,
-    sections_table,
-    with_table,
-)
+from gripwalk.scenario_fields import FIELDS, SECTION_OF, SECTIONS
+from gripwalk.scenario_file import TABLE_MARKERS, sections_table, with_table
 
 PAGE = Path(__file__).resolve().parent.parent / "docs" / "guide" / "scenario-file.md"
 NAMES = [f.name for f in fields(gw.Scenario)]
@@ -138,3 +132,58 @@ def test_the_script_writes_the_table(tmp_path):
     assert done.returncode == 0, done.stderr
     assert bare.read_text() == page
     assert f"wrote the table of {len(NAMES)} fields" in done.stdout
+
+
+def test_every_field_has_its_flag_from_its_line_of_the_table():
+    """The commands' scenario flags are made from :data:`FIELDS` alone: one flag per
+    field, in its section's group, with the table's metavar and help, and a kind that
+    reads the field's type (a float flag for a float field, a switch for a flag...)."""
+    import argparse
+
+    from gripwalk.commands.options import add_scenario_arguments
+    from gripwalk.scenario_fields import FLAG_KINDS
+
+    parser = argparse.ArgumentParser()
+    add_scenario_arguments(parser)
+    actions = {a.dest: a for a in parser._actions}
+    groups = {a.dest: g.title for g in parser._action_groups for a in g._group_actions}
+    types = {f.name: str(f.type) for f in fields(gw.Scenario)}
+    for name, info in FIELDS.items():
+        assert info.kind in FLAG_KINDS and info.help, name
+        action = actions[name]
+        assert action.help == info.help, name
+        assert groups[name] == f"scenario [{SECTION_OF[name]}]", name
+        flag = f"--{name.replace('_', '-')}"
+        if info.kind == "bool":
+            assert types[name] == "bool", name
+            assert flag in action.option_strings or f"--no-{flag[2:]}" in action.option_strings
+        elif info.kind in ("numbers", "gravity"):
+            assert types[name].startswith("tuple"), name
+            assert action.metavar == info.metavar and action.type is None, name
+        else:
+            assert types[name].split(" ")[0].split("[")[0] == info.kind, name
+            assert action.type in (None, float, int, str), name
+            if name != "name":
+                assert action.type.__name__ == info.kind and action.metavar == info.metavar
+
+
+def test_a_list_flag_reads_numbers_and_says_which_flag_is_wrong():
+    from gripwalk.cli import build_parser
+    from gripwalk.commands.options import scenario_from_args
+
+    parser = build_parser()
+    sc = scenario_from_args(parser.parse_args(["simulate", "--terrain-size", "1.5,0.9"]))
+    assert sc.terrain_size == (1.5, 0.9)
+    assert scenario_from_args(parser.parse_args(["simulate", "--gravity", "moon"])).gravity[2] < 0
+    with pytest.raises(ConfigurationError, match="--terrain-tilt must be numbers"):
+        scenario_from_args(parser.parse_args(["simulate", "--terrain-tilt", "up"]))
+
+
+def test_the_gravity_flag_names_every_gravity_preset():
+    """Written out in the table (the parser loads no numpy), held to the presets."""
+    import re
+
+    from gripwalk.model.dynamics import GRAVITY_PRESETS
+
+    named = re.search(r"a preset \(([^)]*)\)", FIELDS["gravity"].help).group(1)
+    assert named.split(", ") == list(GRAVITY_PRESETS)

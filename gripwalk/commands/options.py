@@ -13,114 +13,76 @@ import dataclasses
 from dataclasses import fields
 from pathlib import Path
 
-#: Scenario fields offered as flags (``--period 2`` ...): type, metavar, help.
-_FLAGS = {
-    "period": (float, "T", "gait period [s]"),
-    "duty_ratio": (float, "BETA", "duty ratio, in [0.75, 1)"),
-    "stride": (float, "R", "distance per cycle [m]"),
-    "step_height": (float, "H", "swing height above the footholds' midpoint [m]"),
-    "cycles": (int, "N", "number of gait cycles"),
-    "trajectory": (str, "SHAPE", "spline, linear, quintic or a swing of a --plugin"),
-    "goal_distance": (float, "M", "goal distance [m] (default: cycles x stride)"),
-    "goal_tolerance": (float, "M", "how close to the goal counts as reaching it [m]"),
-    "base_height": (float, "M", "initial base height above the ground [m]"),
-    "gripper_distance": (float, "M", "initial gripper distance from the base's axis [m]"),
-    "kp": (float, "KP", "proportional gain of Eq. (5) [N m/rad]"),
-    "kd": (float, "KD", "derivative gain of Eq. (5) [N m s/rad]"),
-    "controller": (str, "NAME", "the joints' controller: pd (Eq. 5) or one of a --plugin"),
-    "torque_limit": (float, "NM", "joint torque limit [N m]"),
-    "joint_damping": (float, "B", "viscous damping of every joint [N m s/rad] (default: URDF)"),
-    "armature": (float, "KGM2", "rotor inertia added at every joint [kg m^2] (default: 0)"),
-    "stiffness": (float, "KS", "gripper spring stiffness K_s [N/m]"),
-    "damping": (float, "DS", "gripper damping D_s [N s/m]"),
-    "holding_force": (float, "N", "gripper holding force [N]"),
-    "detachment": (
-        str,
-        "RULE",
-        "norm (the paper), pulling, or envelope (--pull-off, --shear, --compression)",
-    ),
-    "anchor": (str, "RULE", "spring rest point at touch-down: gripper or foothold"),
-    "grasp_tolerance": (float, "M", "a touch-down this close to its foothold grasps [m]"),
-    "seed": (int, "SEED", "terrain seed"),
-    "terrain_roughness": (float, "M", "RMS terrain roughness [m] (0: flat)"),
-    "terrain_hurst": (float, "H", "Hurst exponent of the fractal terrain, in (0, 1)"),
-    "terrain_resolution": (int, "N", "terrain grid nodes per axis"),
-    "terrain": (
-        str,
-        "FILE",
-        "a terrain file: height map (.npy .npz .csv .tif), point cloud (.ply .pcd .xyz) or "
-        "mesh (.obj .stl .ply) (default: the seeded fractal)",
-    ),
-    "terrain_cell": (
-        float,
-        "M",
-        "grid spacing of --terrain [m]: a .npy/.csv map's (required), a cloud's or mesh's "
-        "sampling grid (default: its point spacing)",
-    ),
-    "dt": (float, "S", "time step [s]"),
-    "integrator": (str, "NAME", "euler (semi-implicit), rk4 or one of a --plugin"),
-    "settle_time": (float, "S", "time simulated after the last cycle [s]"),
-    "log_interval": (float, "S", "time between logged samples [s] (0: every step)"),
-}
-
-#: Scenario switches offered as --NAME / --no-NAME.
-_SWITCHES = {
-    "regrasp": "a detached gripper grasps again at its next touch-down (default: no)",
-    "stop_on_floating": "end the run when the robot floats (default: no)",
-}
-
-
-#: Scenario fields with flags of their own below (or none: ``name`` is ``--name``).
-_SPECIAL = (
-    "name",
-    "ground_contact",
-    "sequence",
-    "terrain_size",
-    "terrain_tilt",
-    "gravity",
-    "urdf",
-    "robot",
-    "legs",
-    "swing_shape",
-)
+#: The flag kinds of :data:`~gripwalk.scenario_fields.FIELDS` read as one value.
+_TYPES = {"float": float, "int": int, "str": str}
+#: Fields whose flag is written below: the run's name (set after the other changes)
+#: and the ground contact (only ``--no-ground-contact``, which ``reproduce`` takes too).
+_OWN_FLAG = ("name", "ground_contact")
 
 
 def scenario_flags(scenario_class: type | None = None) -> dict[str, tuple[type, str, str]]:
-    """Every scenario field of one number or word, as ``--field-name VALUE``: the help
-    of :data:`_FLAGS`, else the field's line in the Scenario docstring (so a new
-    field of the scenario has its flag without an edit here): ``{field: (type,
-    metavar, help)}``."""
-    from gripwalk.scenario import Scenario
-    from gripwalk.scenario_file import attribute_docs
+    """Every scenario field of one number or word, as ``--field-name VALUE``: its kind,
+    metavar and help from :data:`~gripwalk.scenario_fields.FIELDS` (a new field there is
+    its flag), and for a subclass of the scenario its fields that FIELDS lacks from
+    their line in the class docstring: ``{field: (type, metavar, help)}``."""
+    from gripwalk.scenario_fields import FIELDS
 
-    scenario_class = scenario_class or Scenario
-    flags = dict(_FLAGS)
-    docs = attribute_docs(scenario_class)
-    kinds = {"float": float, "int": int, "str": str}
-    for field in fields(scenario_class):
-        kind = kinds.get(str(field.type).split(" ")[0].split("[")[0])
-        if field.name in flags or field.name in _SPECIAL or kind is None:
-            continue
-        text = docs.get(field.name, "")
-        unit = text.split("[", 1)[1].split("]", 1)[0] if "[" in text else ""
-        metavar = unit.split("/")[0].strip().upper() or field.name.upper()
-        flags[field.name] = (kind, metavar if metavar.isalpha() else "X", text)
+    flags = {
+        name: (_TYPES[info.kind], info.metavar or name.upper(), info.help)
+        for name, info in FIELDS.items()
+        if info.kind in _TYPES and name not in _OWN_FLAG
+    }
+    for name, (kind, text) in _undescribed_fields(scenario_class).items():
+        if kind in _TYPES:
+            unit = text.split("[", 1)[1].split("]", 1)[0] if "[" in text else ""
+            metavar = unit.split("/")[0].strip().upper() or name.upper()
+            flags[name] = (_TYPES[kind], metavar if metavar.isalpha() else "X", text)
     return flags
 
 
 def scenario_switches(scenario_class: type | None = None) -> dict[str, str]:
     """Every true-or-false scenario field, as ``--field-name`` / ``--no-field-name``:
-    ``{field: help}``."""
-    from gripwalk.scenario import Scenario
+    ``{field: help}`` (as :func:`scenario_flags`)."""
+    from gripwalk.scenario_fields import FIELDS
+
+    switches = {
+        name: info.help
+        for name, info in FIELDS.items()
+        if info.kind == "bool" and name not in _OWN_FLAG
+    }
+    for name, (kind, text) in _undescribed_fields(scenario_class).items():
+        if kind == "bool":
+            switches[name] = text
+    return switches
+
+
+def scenario_lists() -> dict[str, tuple[str, str]]:
+    """Every scenario field of several numbers, as ``--field-name A,B,...`` (the gravity:
+    numbers or a preset's name): ``{field: (metavar, help)}``."""
+    from gripwalk.scenario_fields import FIELDS
+
+    return {
+        name: (info.metavar or name.upper(), info.help)
+        for name, info in FIELDS.items()
+        if info.kind in ("numbers", "gravity")
+    }
+
+
+def _undescribed_fields(scenario_class: type | None) -> dict[str, tuple[str, str]]:
+    """A scenario subclass's fields that :data:`~gripwalk.scenario_fields.FIELDS` lacks:
+    ``{field: (kind, its line of the class docstring)}``."""
+    if scenario_class is None:
+        return {}
+    from gripwalk.scenario_fields import FIELDS
     from gripwalk.scenario_file import attribute_docs
 
-    scenario_class = scenario_class or Scenario
     docs = attribute_docs(scenario_class)
-    switches = dict(_SWITCHES)
+    out = {}
     for field in fields(scenario_class):
-        if str(field.type) == "bool" and field.name not in (*switches, *_SPECIAL):
-            switches[field.name] = docs.get(field.name, "")
-    return switches
+        if field.name not in FIELDS:
+            kind = str(field.type).split(" ")[0].split("[")[0]
+            out[field.name] = (kind, docs.get(field.name, ""))
+    return out
 
 
 def add_ground_contact_flag(parser: argparse.ArgumentParser, why: str = "") -> None:
@@ -137,9 +99,11 @@ def add_ground_contact_flag(parser: argparse.ArgumentParser, why: str = "") -> N
 
 
 def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
-    """Flags shared by commands that take a scenario."""
-    from gripwalk.model.dynamics import GRAVITY_PRESETS
-    from gripwalk.scenario import preset_choices
+    """Flags shared by commands that take a scenario: SCENARIO or ``--preset``, then one
+    flag per scenario field, in a group per section of the scenario file
+    (:data:`~gripwalk.scenario_fields.SECTIONS`), each with its kind, metavar and help
+    from :data:`~gripwalk.scenario_fields.FIELDS`."""
+    from gripwalk.scenario_fields import SECTION_TITLES, SECTIONS, preset_choices
 
     parser.add_argument(
         "scenario",
@@ -153,97 +117,58 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="NAME",
         help="a paper preset as the base scenario (instead of SCENARIO), as above",
     )
-    parser.add_argument(
-        "--name",
-        default=None,
-        help="the run's name in tables, plots and titles (default: the scenario's, with "
-        "the flags that change it)",
-    )
-    for name, (kind, metavar, text) in scenario_flags().items():
-        parser.add_argument(
-            f"--{name.replace('_', '-')}",
-            dest=name,
-            type=kind,
-            default=None,
-            metavar=metavar,
-            help=text,
-        )
-    add_ground_contact_flag(parser)
-    parser.add_argument(
-        "--gripper",
-        default=None,
-        metavar="NAME",
-        help="a gripper preset: paper, climblab, hubrobo-v2.2, hubrobo-v3.2, spine or one of "
-        "a --plugin (its holding force and detachment rule, before the other flags; "
-        "`gripwalk info --grippers` lists them with their sources)",
-    )
-    for name, text in scenario_switches().items():
-        parser.add_argument(
-            f"--{name.replace('_', '-')}",
-            dest=name,
-            action=argparse.BooleanOptionalAction,
-            default=None,
-            help=text,
-        )
-    parser.add_argument("--sequence", default=None, help="swing order, e.g. 1,3,4,2")
-    parser.add_argument(
-        "--gait",
-        default=None,
-        metavar="FILE",
-        help="a gait file (gripwalk optimize writes them): its swing shape and period, "
-        "before the other flags",
-    )
-    parser.add_argument(
-        "--swing-shape",
-        default=None,
-        metavar="P1,...,P13",
-        help="the swings' shape of one's own: the 13 numbers of a SwingShape, in the order "
-        "of gripwalk.plan.swings.SWING_PARAMETERS (default: the trajectory's)",
-    )
-    parser.add_argument(
-        "--terrain-size", default=None, metavar="LX,LY", help="terrain extent along x, y [m]"
-    )
-    parser.add_argument(
-        "--terrain-tilt",
-        default=None,
-        metavar="ROLL,PITCH",
-        help="tilt of the terrain against the gravity's level frame [deg]: pitch > 0 climbs "
-        "along +x, roll > 0 raises +y; 0,90 is a wall (the gravity turns, the walk stays in "
-        "the terrain's frame)",
-    )
-    parser.add_argument(
-        "--gravity",
-        default=None,
-        help=f"a preset ({', '.join(GRAVITY_PRESETS)}) or gx,gy,gz [m/s^2]",
-    )
-    parser.add_argument(
-        "--urdf", default=None, help="a URDF file (default: the paper's robot; not with --robot)"
-    )
-    parser.add_argument(
-        "--robot",
-        default=None,
-        metavar="NAME",
-        help="a robot known by name: paper, solo12 (from example-robot-data) or one of a "
-        "--plugin (default: paper; not with --urdf; `gripwalk info --parts` lists them)",
-    )
-    parser.add_argument(
-        "--legs",
-        default=None,
-        metavar="FILE",
-        help="the leg mapping TOML file of --urdf (default: <urdf>.legs.toml or legs.toml "
-        "beside it, else the leg{i}_joint1..3 / gripper_{i} naming convention)",
-    )
+    flags, switches, lists = scenario_flags(), scenario_switches(), scenario_lists()
+    for section, names in SECTIONS.items():
+        group = parser.add_argument_group(f"scenario [{section}]", SECTION_TITLES[section])
+        if section == "gait":
+            group.add_argument(
+                "--gait",
+                default=None,
+                metavar="FILE",
+                help="a gait file (gripwalk optimize writes them): its swing shape and "
+                "period, before the other flags",
+            )
+        if section == "gripper":
+            group.add_argument(
+                "--gripper",
+                default=None,
+                metavar="NAME",
+                help="a gripper preset: paper, climblab, hubrobo-v2.2, hubrobo-v3.2, spine or "
+                "one of a --plugin (its holding force and detachment rule, before the other "
+                "flags; `gripwalk info --grippers` lists them with their sources)",
+            )
+        for name in names:
+            flag = f"--{name.replace('_', '-')}"
+            if name in flags:
+                kind, metavar, text = flags[name]
+                group.add_argument(
+                    flag, dest=name, type=kind, default=None, metavar=metavar, help=text
+                )
+            elif name in switches:
+                group.add_argument(
+                    flag,
+                    dest=name,
+                    action=argparse.BooleanOptionalAction,
+                    default=None,
+                    help=switches[name],
+                )
+            elif name in lists:
+                metavar, text = lists[name]
+                group.add_argument(flag, dest=name, default=None, metavar=metavar, help=text)
+            elif name == "ground_contact":
+                add_ground_contact_flag(group)
+            elif name == "name":
+                from gripwalk.scenario_fields import FIELDS
+
+                group.add_argument("--name", default=None, metavar="NAME", help=FIELDS["name"].help)
 
 
 def scenario_from_args(args: argparse.Namespace, default: str = "comparison-1-spline"):
     """Build the scenario a command line asks for: a preset or a TOML file (SCENARIO or
     ``--preset``, else ``default``), changed by the flags; its name says what changed."""
     from gripwalk.errors import ConfigurationError
-    from gripwalk.scenario import (
-        Scenario,
-        preset_choices,
-        preset_name,
-    )
+    from gripwalk.scenario import Scenario
+    from gripwalk.scenario_fields import preset_choices, preset_name
     from gripwalk.scenario_file import numbers_from_text
     from gripwalk.world.gripper_presets import GRIPPER_FIELDS
 
@@ -277,13 +202,7 @@ def scenario_from_args(args: argparse.Namespace, default: str = "comparison-1-sp
     for name in scenario_switches():
         if getattr(args, name, None) is not None:
             changes[name] = getattr(args, name)
-    for flag, field in (
-        ("--sequence", "sequence"),
-        ("--gravity", "gravity"),
-        ("--terrain-size", "terrain_size"),
-        ("--terrain-tilt", "terrain_tilt"),
-        ("--swing-shape", "swing_shape"),
-    ):
+    for field in scenario_lists():
         text = getattr(args, field)
         if text is None:
             continue
@@ -291,12 +210,10 @@ def scenario_from_args(args: argparse.Namespace, default: str = "comparison-1-sp
         if field == "gravity" and numbers is None:
             changes[field] = text.strip()  # a preset name, checked by the scenario
         elif numbers is None:
+            flag = f"--{field.replace('_', '-')}"
             raise ConfigurationError(f"{flag} must be numbers separated by commas, got {text!r}")
         else:
             changes[field] = tuple(numbers)
-    for name in ("urdf", "robot", "legs"):
-        if getattr(args, name, None) is not None:
-            changes[name] = getattr(args, name)
     if getattr(args, "gripper", None) is not None:  # the preset first, the flags on top
         preset = dataclasses.asdict(base.with_gripper(args.gripper))
         changes = {**{name: preset[name] for name in GRIPPER_FIELDS}, **changes}
