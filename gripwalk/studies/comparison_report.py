@@ -157,7 +157,7 @@ def report_markdown(
         "",
         "Ribeiro et al., *Analysis of Motion Control for a Quadruped Ground-Gripping Robot "
         "for Minor Body Exploration on Uneven Terrain*, Section 5 (its text and Figs. 8-10; "
-        "the values are in `gripwalk/studies/comparisons.py`, `PAPER_VALUES`).",
+        "the values are in `gripwalk/studies/paper_numbers.py`, `PAPER_VALUES`).",
         "",
         "## Setup",
         "",
