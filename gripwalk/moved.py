@@ -84,6 +84,24 @@ MOVED_NAMES: dict[str, dict[str, str]] = {
         ("FieldInfo", "preset_choices", "preset_name"),
         "gripwalk.scenario_fields",
     ),
+    "gripwalk.viz.meshcat_viewer": dict.fromkeys(
+        (
+            "ARROW_HEAD_RADIUS",
+            "ARROW_SHAFT_RADIUS",
+            "BASE_PATH_COLOR",
+            "FORCE_COLOR",
+            "GOAL_COLOR",
+            "GRASP_LIFT",
+            "GRASP_RAMP",
+            "MARKER_RADIUS",
+            "SUPPORT_COLOR",
+            "SWING_PATH_COLOR",
+            "TERRAIN_RAMP",
+            "TRAIL_COLOR",
+            "WEAKEST_RADIUS",
+        ),
+        "gripwalk.viz.viewer_style",
+    ),
     "gripwalk.model.kinematics": {
         "frame_id": "gripwalk.model.frames",
         "unique_frame_names": "gripwalk.model.frames",
@@ -102,13 +120,16 @@ def new_path(old: str) -> str | None:
 _HERE = Path(__file__).resolve().parent
 
 
-def _internal(filename: str) -> bool:
-    """A frame of importlib, this module or a gripwalk folder's ``__init__``."""
+def _internal(frame: Any) -> bool:
+    """A frame of importlib, this module, a gripwalk folder's ``__init__`` or a gripwalk
+    module's ``__getattr__`` (the ones that hand out moved names)."""
+    filename = frame.f_code.co_filename
     if filename.startswith("<frozen importlib") or filename == importlib.__file__:
         return True
     path = Path(filename).resolve()
-    return path.name in ("moved.py", "__init__.py") and (
-        path.parent == _HERE or _HERE in path.parents
+    inside = path.parent == _HERE or _HERE in path.parents
+    return inside and (
+        path.name in ("moved.py", "__init__.py") or frame.f_code.co_name == "__getattr__"
     )
 
 
@@ -116,7 +137,7 @@ def _warn(old: str, new: str) -> None:
     # the caller's frame: the first outside this module, the folders' __init__ and
     # importlib (warnings skips importlib's bootstrap frames itself)
     level, frame = 2, sys._getframe(1)
-    while frame is not None and _internal(frame.f_code.co_filename):
+    while frame is not None and _internal(frame):
         if not frame.f_code.co_filename.startswith("<frozen importlib"):
             level += 1
         frame = frame.f_back
@@ -139,6 +160,18 @@ class _Alias(importlib.abc.Loader):
     def exec_module(self, module: ModuleType) -> None:
         """The module ran under its new name already."""
 
+    def is_package(self, fullname: str) -> bool:
+        """Whether the new module is a package (``python -m gripwalk.native`` runs its
+        ``__main__``)."""
+        spec = importlib.util.find_spec(self.new)
+        return spec is not None and spec.submodule_search_locations is not None
+
+    def get_code(self, fullname: str) -> Any:
+        """The new module's code, for ``python -m`` of an old path (runpy runs it)."""
+        _warn(fullname, self.new)
+        spec = importlib.util.find_spec(self.new)
+        return spec.loader.get_code(self.new)
+
 
 class MovedFinder(importlib.abc.MetaPathFinder):
     """Finds a module of the old layout at its new path (:data:`MOVED`)."""
@@ -148,7 +181,8 @@ class MovedFinder(importlib.abc.MetaPathFinder):
         new = new_path(fullname) if fullname.startswith("gripwalk.") else None
         if new is None:
             return None
-        return importlib.util.spec_from_loader(fullname, _Alias(new))
+        loader = _Alias(new)
+        return importlib.util.spec_from_loader(fullname, loader, is_package=loader.is_package(new))
 
 
 def install() -> None:
@@ -169,7 +203,9 @@ def folder_attribute(folder: str, name: str) -> Any:
     if name.startswith("__") or not hasattr(module, name):
         raise AttributeError(f"module {folder!r} has no attribute {name!r}")
     _warn(f"{folder}.{name}", f"{home}.{name}")
-    return getattr(module, name)
+    value = getattr(module, name)
+    setattr(sys.modules[folder], name, value)  # once: the next reads find it
+    return value
 
 
 def moved_name(module: str, name: str) -> Any:

@@ -155,7 +155,7 @@ def test_installed_wheel_runs_native_out_of_the_box(wheel, tmp_path, kernel):
         env=env,
     )
     asked = subprocess.run(
-        [str(python), "-c", "from gripwalk import native; print(native.library_path())"],
+        [str(python), "-c", "from gripwalk.engine import native; print(native.library_path())"],
         cwd=tmp_path,
         env=env,
         capture_output=True,

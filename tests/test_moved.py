@@ -53,14 +53,30 @@ def test_a_submodule_of_a_moved_package_and_a_name_of_a_module_that_became_a_fol
 
 
 def test_the_warning_points_at_the_users_line():
-    """A script of today sees the warning at its own import line (shown by default in
-    ``__main__``), not inside importlib."""
-    code = "import warnings\nwarnings.simplefilter('always')\nimport gripwalk.terrain\n"
+    """A script of today sees each warning at its own import line, with Python's default
+    filters (a DeprecationWarning shows when it is attributed to ``__main__``): a moved
+    module, a name of a module that became a folder, a name a split module gave away."""
+    code = (
+        "import gripwalk.terrain\n"
+        "from gripwalk.world import build_world\n"
+        "from gripwalk.plan.trajectory import swing_path\n"
+        "from gripwalk.scenario import MAX_TIME_STEP\n"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
-    assert out.stderr.startswith("<string>:3: DeprecationWarning: gripwalk.terrain is now"), (
-        out.stderr
+    lines = [line for line in out.stderr.splitlines() if "DeprecationWarning" in line]
+    assert [line.split(": ")[0] for line in lines] == [f"<string>:{i}" for i in (1, 2, 3, 4)]
+    assert "gripwalk.terrain is now gripwalk.world.terrain" in lines[0]
+    assert "gripwalk.plan.trajectory.swing_path is now gripwalk.plan.swings" in lines[2]
+
+
+def test_python_m_of_an_old_package_runs_its_main():
+    """``python -m gripwalk.native status`` (0.1's README and Makefile) still runs."""
+    out = subprocess.run(
+        [sys.executable, "-m", "gripwalk.native", "status"], capture_output=True, text=True
     )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.startswith("gripwalk native kernel"), out.stdout
 
 
 @pytest.mark.parametrize("module", sorted(moved.MOVED_NAMES))

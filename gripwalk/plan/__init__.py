@@ -2,7 +2,8 @@
 
 - :mod:`~gripwalk.plan.gait`, :mod:`~gripwalk.plan.gait_files`: the crawl gait's
   timing, and gaits saved to files;
-- :mod:`~gripwalk.plan.trajectory`: the base and swing paths (every swing shape);
+- :mod:`~gripwalk.plan.trajectory`: paths of polynomial segments in time;
+- :mod:`~gripwalk.plan.swings`: the swings by name and of free shape, and the base path;
 - :mod:`~gripwalk.plan.crawl`: the crawl planner's walk plan (:class:`CrawlPlanner`);
 - :mod:`~gripwalk.plan.free_gait`: a free gait on sparse graspable rock.
 

@@ -88,6 +88,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from gripwalk import moved
 from gripwalk.analysis.stability import Margins
 from gripwalk.errors import ModelError
 from gripwalk.model.frames import frame_id
@@ -522,3 +523,8 @@ class Viewer(SceneDrawing, ViewerPages):
         anim = self.animation(result, fps)
         self._window.send(SetAnimation(anim, play=play, repetitions=repetitions))
         return anim
+
+
+def __getattr__(name: str) -> object:
+    # the viewer's colours and sizes, in gripwalk.viz.viewer_style since 0.2 (gripwalk.moved)
+    return moved.moved_name(__name__, name)

@@ -1,7 +1,8 @@
 """The ground and what holds on to it: terrain, grippers, bodies, graspability.
 
-- :mod:`~gripwalk.world.terrain`, :mod:`~gripwalk.world.terrain_files`: fractal and
-  real terrain (height maps, meshes, point clouds);
+- :mod:`~gripwalk.world.terrain`, :mod:`~gripwalk.world.terrain_files`,
+  :mod:`~gripwalk.world.pcd`: fractal and real terrain (height maps, meshes, point
+  clouds);
 - :mod:`~gripwalk.world.contact`, :mod:`~gripwalk.world.gripper_presets`: the
   spring-damper grippers and their holding envelopes;
 - :mod:`~gripwalk.world.bodies`: the robot's bodies touching the rock;

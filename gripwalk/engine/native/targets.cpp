@@ -121,7 +121,7 @@ struct Chain {  // NumericLegIK with its ChainGeometry
   double lower[3], upper[3], seed[3];
   double tolerance;
   int max_iterations;
-  // the solver's constants, kinematics' (gw_plan_set_numeric): _DAMPING_FLOOR [m^2],
+  // the solver's constants, numeric_ik's (gw_plan_set_numeric): _DAMPING_FLOOR [m^2],
   // _MAX_STEP [rad], _LIMIT_SLACK [rad], _EXTRAPOLATE_BELOW [rad]
   double damping_floor, max_step, limit_slack, extrapolate_below;
 };
@@ -454,7 +454,7 @@ GW_TARGETS_API int gw_plan_set_analytic(void* handle, int leg, const double* hip
 // else the (3, 3) rotation and zeros), its axis in its parent's frame (3), its
 // translation (3), revolute (1 or 0); the tip (3); lower, upper, seed (3 each);
 // the tolerance [m] and the iterations per target; the solver's constants (4:
-// kinematics' _DAMPING_FLOOR, _MAX_STEP, _LIMIT_SLACK, _EXTRAPOLATE_BELOW).
+// numeric_ik's _DAMPING_FLOOR, _MAX_STEP, _LIMIT_SLACK, _EXTRAPOLATE_BELOW).
 GW_TARGETS_API int gw_plan_set_numeric(void* handle, int leg, const double* maps,
                                        const double* axes_parent, const double* translations,
                                        const int* revolute, const double* tip, const double* lower,
