@@ -179,13 +179,13 @@ def test_solo12_targets_equal_the_plan(kernel, solo12, solo12_sequential):
     report("solo12 mid-swing (sequential IK)", errors)
 
 
-def test_the_compiled_ik_takes_the_solvers_constants_from_kinematics(
+def test_the_compiled_ik_takes_the_solvers_constants_from_numeric_ik(
     kernel, solo12, solo12_sequential, monkeypatch
 ):
     """The compiled numeric IK has no constants of its own: the Python module's, when
     changed, change it alike (here: Newton steps clipped too short to converge, and no
     extrapolation of the last two answers)."""
-    from gripwalk.model import kinematics
+    from gripwalk.model import numeric_ik
 
     scenario = gw.Scenario(robot="solo12")
     _, _, plan = scene(scenario, solo12)
@@ -193,12 +193,12 @@ def test_the_compiled_ik_takes_the_solvers_constants_from_kinematics(
     mid, rows = round(0.5 * (swing.t_start + swing.t_end) / scenario.dt), 300
     times = (mid + np.arange(rows)) * scenario.dt
     assert native.NativePlan.of(plan, solo12).joint_targets(mid, rows, scenario.dt) is not None
-    monkeypatch.setattr(kinematics, "_MAX_STEP", 1e-9)
+    monkeypatch.setattr(numeric_ik, "_MAX_STEP", 1e-9)
     assert native.NativePlan.of(plan, solo12).joint_targets(mid, rows, scenario.dt) is None
     with pytest.raises(UnreachableTargetError):
         plan.joint_targets(solo12_sequential, times)
     monkeypatch.undo()
-    monkeypatch.setattr(kinematics, "_EXTRAPOLATE_BELOW", 0.0)
+    monkeypatch.setattr(numeric_ik, "_EXTRAPOLATE_BELOW", 0.0)
     errors = assert_block_equal(
         "solo12, no extrapolation", plan, solo12, mid, rows, scenario.dt,
         reference=solo12_sequential,
