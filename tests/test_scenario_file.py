@@ -187,3 +187,24 @@ def test_the_gravity_flag_names_every_gravity_preset():
 
     named = re.search(r"a preset \(([^)]*)\)", FIELDS["gravity"].help).group(1)
     assert named.split(", ") == list(GRAVITY_PRESETS)
+
+
+def test_the_scenarios_copies_of_the_parts_fields_have_the_parts_defaults():
+    """A field both a part and the scenario have (the scenario's flat copy, issue 35) has
+    one default: the part's. kp and kd are None in the scenario on purpose (the robot's
+    own gains, gripwalk.model.sizing)."""
+    from gripwalk.engine.control import PDController
+    from gripwalk.plan.crawl import CrawlPlanner
+    from gripwalk.plan.gait import CrawlGait
+    from gripwalk.world.bodies import BodyContact
+    from gripwalk.world.contact import ContactModel
+
+    ours = {f.name: f.default for f in fields(gw.Scenario)}
+    shared = 0
+    for part in (CrawlGait, CrawlPlanner, ContactModel, PDController, BodyContact):
+        for f in fields(part):
+            if f.init and f.name in ours and f.name not in ("kp", "kd"):
+                assert ours[f.name] == f.default, (part.__name__, f.name)
+                shared += 1
+    assert shared == 28
+    assert (gw.Scenario.kp, gw.Scenario.kd) == (None, None)

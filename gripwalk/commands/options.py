@@ -103,7 +103,7 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
     flag per scenario field, in a group per section of the scenario file
     (:data:`~gripwalk.scenario_fields.SECTIONS`), each with its kind, metavar and help
     from :data:`~gripwalk.scenario_fields.FIELDS`."""
-    from gripwalk.scenario_fields import SECTION_TITLES, SECTIONS, preset_choices
+    from gripwalk.scenario_fields import FIELDS, SECTION_TITLES, SECTIONS, preset_choices
 
     parser.add_argument(
         "scenario",
@@ -158,9 +158,8 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
             elif name == "ground_contact":
                 add_ground_contact_flag(group)
             elif name == "name":
-                from gripwalk.scenario_fields import FIELDS
-
-                group.add_argument("--name", default=None, metavar="NAME", help=FIELDS["name"].help)
+                info = FIELDS["name"]
+                group.add_argument("--name", default=None, metavar=info.metavar, help=info.help)
 
 
 def scenario_from_args(args: argparse.Namespace, default: str = "comparison-1-spline"):
