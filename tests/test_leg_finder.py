@@ -15,7 +15,13 @@ import pytest
 import gripwalk as gw
 from gripwalk.cli import main
 from gripwalk.model.leg_finder import find_legs
-from gripwalk.model.legs import CONVENTION, parse_legs, read_legs_file, solo12_mapping
+from gripwalk.model.legs import (
+    CONVENTION,
+    NominalStance,
+    parse_legs,
+    read_legs_file,
+    solo12_mapping,
+)
 from gripwalk.model.robot import default_urdf_path, load_robot
 
 erd = pytest.importorskip("example_robot_data")
@@ -49,6 +55,8 @@ EXPECTED = {
     "anymal_c": [_anymal(p) for p in ("LF", "LH", "RH", "RF")],
     "hyq": [_hyq(p) for p in ("lf", "lh", "rh", "rf")],
     "solo12": [_anymal(p) for p in ("FL", "HL", "HR", "FR")],
+    # two joints a leg: hip and knee flexion
+    "solo8": [((f"{p}_HFE", f"{p}_KFE"), f"{p}_FOOT") for p in ("FL", "HL", "HR", "FR")],
 }
 
 
@@ -62,6 +70,11 @@ def _load(urdf: Path, legs=None):
 def _feet_at_rest(robot) -> np.ndarray:
     """The feet in the base frame with every joint at zero (the base at the origin)."""
     return robot.gripper_positions(pin.neutral(robot.model))
+
+
+def _feet(robot, q) -> np.ndarray:
+    """The feet at ``q`` in the base frame (4, 3) [m]."""
+    return robot.gripper_positions(q) - q[:3]
 
 
 def _reaches(robot, targets: np.ndarray) -> float:
@@ -79,7 +92,7 @@ def _check_ik(robot, seed: int = 0) -> None:
     low, high = np.clip(lower, -np.pi, np.pi), np.clip(upper, -np.pi, np.pi)
     for _ in range(3):
         q = pin.neutral(robot.model)
-        q[robot.joint_q_index] = low + (high - low) * rng.uniform(0.2, 0.8, size=12)
+        q[robot.joint_q_index] = low + (high - low) * rng.uniform(0.2, 0.8, size=lower.size)
         targets = robot.gripper_positions(q)
         assert _reaches(robot, targets) < 1e-9
     if np.all((lower <= 0.0) & (upper >= 0.0)) and not _stretched_at_rest(robot):
@@ -94,10 +107,10 @@ def _stretched_at_rest(robot) -> bool:
 
     def span(leg, knee: float) -> float:
         q = pin.neutral(robot.model)
-        q[leg.q_index[2]] = knee
+        q[leg.q_index[-1]] = knee
         data = robot.model.createData()
         pin.framesForwardKinematics(robot.model, data, q)
-        second = data.oMi[leg.joint_ids[1]].translation
+        second = data.oMi[leg.joint_ids[-2]].translation
         return float(np.linalg.norm(data.oMf[leg.gripper_frame_id].translation - second))
 
     return any(span(leg, 0.0) >= max(span(leg, -0.01), span(leg, 0.01)) for leg in robot.legs)
@@ -160,17 +173,16 @@ def test_the_naming_convention_still_wins_without_a_file(tmp_path):
     assert load_robot(urdf).mapping.source == CONVENTION
 
 
-def test_solo8_has_two_joints_a_leg():
-    urdf = erd_urdf("solo8")
-    message = (
-        r"solo\.urdf: found 4 legs of 2 joints \(FL_FOOT: FL_HFE, FL_KFE; .*\); "
-        r"gripwalk supports legs of exactly 3 joints$"
-    )
-    with pytest.raises(gw.ModelError, match=message) as found:
-        find_legs(urdf)
-    assert "\n" not in str(found.value)
-    with pytest.raises(gw.ModelError, match=message):
-        _load(urdf)
+def test_solo8_legs_of_two_joints_reach_their_planes_only():
+    robot = _load(erd_urdf("solo8"))
+    assert [len(leg.joint_ids) for leg in robot.legs] == [2, 2, 2, 2]
+    assert robot.joint_q_index.size == 8 and robot.model.nv == 6 + 8
+    leg = robot.legs[0]
+    foot = leg.ik.forward(leg.ik.seed)
+    assert leg.ik.out_of_plane(foot + [0.01, 0.0, -0.02]) == pytest.approx(0.0, abs=1e-12)
+    assert leg.ik.out_of_plane(foot + [0.0, 0.003, 0.0]) == pytest.approx(0.003, abs=1e-12)
+    with pytest.raises(gw.UnreachableTargetError, match=r"the target is 0\.003 m out of it$"):
+        leg.ik.inverse(foot + [0.0, 0.003, 0.0])
 
 
 # --- URDFs written here ------------------------------------------------------------
@@ -189,7 +201,7 @@ def quadruped_urdf(
 
     Every name is made up (no foot, leg or FL in it). Each leg: a fixed mount on
     the body, then ``joints`` revolute joints (abduction about the leg's direction,
-    then pitch joints), a fixed link with a sensor (a leaf, no collision) and the
+    then pitch joints; two: both pitch), a fixed link with a sensor (a leaf, no collision) and the
     foot (a leaf with a sphere collision) below it; with ``wheel``, a continuous
     joint after them holds a wheel at its axis. The body also carries a fixed
     camera. Joints and links are shuffled in the file.
@@ -250,7 +262,12 @@ def quadruped_urdf(
             names.append(fresh())
             xyz = "0 0 0" if k == 0 else ("0.05 0 0" if k == 1 else "0.15 0 0")
             joint(
-                names[-1], "revolute", parent, child, xyz=xyz, axis="1 0 0" if k == 0 else "0 1 0"
+                names[-1],
+                "revolute",
+                parent,
+                child,
+                xyz=xyz,
+                axis="1 0 0" if k == 0 and joints > 2 else "0 1 0",  # two: both pitch
             )
             parent = child
         shank_end, sensor, foot = fresh(), fresh(), fresh()
@@ -333,7 +350,7 @@ def test_three_or_five_legs_are_refused_in_one_line(tmp_path, angles, count):
         load_robot(urdf)
     said = str(found.value)
     head = f"robot description {urdf}: found {count} legs (chains of actuated joints ending in "
-    tail = "); gripwalk supports exactly 4 legs of 3 joints"
+    tail = "); gripwalk supports exactly 4 legs of 2 or 3 joints"
     assert said.startswith(head) and said.endswith(tail) and "\n" not in said
     feet = said[len(head) : -len(tail)].split(", ")  # in the file's order
     assert sorted(feet) == sorted(foot for _, foot in legs)
@@ -341,8 +358,24 @@ def test_three_or_five_legs_are_refused_in_one_line(tmp_path, angles, count):
 
 def test_four_joints_a_leg_are_refused(tmp_path):
     urdf = _write(tmp_path, quadruped_urdf(joints=4)[0])
-    with pytest.raises(gw.ModelError, match=r"found 4 legs of 4 joints .*exactly 3 joints$"):
+    message = r"found 4 legs of 4 joints .*four legs of 2 or 3 joints each, all alike$"
+    with pytest.raises(gw.ModelError, match=message):
         find_legs(urdf)
+
+
+def test_a_made_up_quadruped_of_two_joints_a_leg_is_found_and_reaches(tmp_path):
+    text, legs = quadruped_urdf(joints=2, seed=3)
+    urdf = _write(tmp_path, text)
+    mapping = find_legs(urdf)
+    assert [spec.joints for spec in mapping.legs] == [joints for joints, _ in legs]
+    # its legs swing in the vertical planes of the diagonals: a stance along them
+    stance = NominalStance(base_height=0.12, gripper_distance=0.3)
+    robot = _load(urdf, dataclasses.replace(mapping, stance=stance, has_stance=True))
+    _check_ik(robot)
+    q = robot.stance().q  # the feet onto the planes, wherever the CoM puts them first
+    assert all(
+        leg.ik.out_of_plane(p) < 1e-12 for leg, p in zip(robot.legs, _feet(robot, q), strict=True)
+    )
 
 
 def test_a_wheel_is_refused(tmp_path):

@@ -75,10 +75,10 @@ def run(args: argparse.Namespace) -> int:
         f"rotor armature {_span(armature)} kg m^2"
     )
     for leg in robot.legs:
-        l1, l2, l3 = leg.ik.lengths
+        links = " ".join(f"{length:.4f}" for length in leg.ik.lengths)
         angles = np.degrees(stance.q[leg.q_index])
         print(
-            f"leg {leg.number}        links {l1:.4f} {l2:.4f} {l3:.4f} m, gripper frame "
+            f"leg {leg.number}        links {links} m, gripper frame "
             f"{leg.gripper_frame}, nominal angles " + " ".join(f"{a:7.2f}" for a in angles) + " deg"
         )
     base = stance.base_position_world

@@ -1,6 +1,6 @@
-"""A three-joint chain's kinematics in numpy, over many samples at once: the numeric
-leg IK's fast path (:class:`~gripwalk.model.numeric_ik.NumericLegIK`), read once from
-the leg's Pinocchio model and held equal to Pinocchio's forward kinematics and frame
+"""A leg chain's kinematics in numpy (any number of joints), over many samples at
+once: the numeric leg IK's fast path (:class:`~gripwalk.model.numeric_ik.NumericLegIK`),
+read once from the leg's Pinocchio model and held equal to Pinocchio's forward kinematics and frame
 Jacobian by the tests."""
 
 from __future__ import annotations
@@ -14,12 +14,12 @@ pin = lazy_module("pinocchio")
 
 
 class ChainGeometry:
-    """Forward kinematics and Jacobian of a 3-joint chain in numpy, over many samples.
+    """Forward kinematics and Jacobian of an n-joint chain in numpy, over many samples.
 
     Read once from the leg's reduced Pinocchio model: each joint's fixed placement
     in its parent joint's frame (``R_k``, ``p_k``), its axis ``a_k`` (unit, in its
     own frame) and kind (revolute or prismatic), and the gripper's position in
-    joint 3's frame. A point ``x`` of joint k's frame is ``p_k + R_k Rot(a_k, q) x``
+    the last joint's frame. A point ``x`` of joint k's frame is ``p_k + R_k Rot(a_k, q) x``
     (revolute, Rodrigues' formula) or ``p_k + R_k (x + q a_k)`` (prismatic) in its
     parent's; the base is joint 1's parent. The Jacobian columns are
     ``w_k x (tip - o_k)`` (revolute) and ``w_k`` (prismatic), with ``o_k`` and ``w_k``
@@ -48,14 +48,14 @@ class ChainGeometry:
 
     @classmethod
     def from_model(
-        cls, model: pin.Model, joint_ids: tuple[int, int, int], frame_id: int
+        cls, model: pin.Model, joint_ids: tuple[int, ...], frame_id: int
     ) -> ChainGeometry | None:
         """The geometry of ``model``'s chain, or None when it is not one of
         revolute and prismatic joints from the root to ``frame_id``."""
-        parents = (0,) + tuple(joint_ids[:2])
+        parents = (0,) + tuple(joint_ids[:-1])
         if any(model.parents[j] != p for j, p in zip(joint_ids, parents, strict=True)):
             return None
-        if model.frames[frame_id].parentJoint != joint_ids[2]:
+        if model.frames[frame_id].parentJoint != joint_ids[-1]:
             return None
         motions = [joint_motion(model, j) for j in joint_ids]
         if any(m is None for m in motions):
@@ -69,39 +69,44 @@ class ChainGeometry:
             tip=model.frames[frame_id].placement.translation.copy(),
         )
 
+    @property
+    def n_joints(self) -> int:
+        """The chain's joints."""
+        return len(self.revolute)
+
     def forward(self, angles: np.ndarray) -> np.ndarray:
-        """Gripper positions (N, 3) in the base frame [m] for angles (N, 3) [rad]."""
+        """Gripper positions (N, 3) in the base frame [m] for angles (N, n) [rad]."""
         return self.kinematics_t(np.ascontiguousarray(np.asarray(angles, dtype=float).T))[0].T
 
     def jacobian(self, angles: np.ndarray) -> np.ndarray:
-        """The Jacobians (N, 3, 3) for angles (N, 3) [rad]."""
+        """The Jacobians (N, 3, n) for angles (N, n) [rad]."""
         jac = self.kinematics_t(np.ascontiguousarray(np.asarray(angles, dtype=float).T))[1]
         return np.ascontiguousarray(jac.transpose(2, 0, 1))
 
     def kinematics_t(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Gripper positions (3, N) [m] and Jacobians (3, 3, N) (row, column, sample)
-        for angles (3, N) [rad]: samples last, so that every operation runs on rows.
+        """Gripper positions (3, N) [m] and Jacobians (3, n, N) (row, column, sample)
+        for angles (n, N) [rad]: samples last, so that every operation runs on rows.
 
         Each Jacobian column is formed in its joint's parent frame, where the axis
         is constant, and carried down with the tip (a rotation keeps cross products).
         """
-        n = q.shape[1]
+        n_joints, n = self.n_joints, q.shape[1]
         c, s = np.cos(q), np.sin(q)
-        x = self._move(2, np.broadcast_to(self.tip[:, None, None], (3, 1, n)), c, s, q)[:, 0]
-        for k in (1, 0):
-            # frame k + 1 (joint k + 2's parent): [tip, columns k + 2, ..., 3]
+        last = n_joints - 1
+        x = self._move(last, np.broadcast_to(self.tip[:, None, None], (3, 1, n)), c, s, q)[:, 0]
+        for k in range(last - 1, -1, -1):
+            # frame k + 1 (joint k + 2's parent): [tip, columns k + 2, ..., n]
             column = self._column(k + 1, x[:, 0] if x.ndim == 3 else x)
-            joined = np.empty((3, 3 - k, n))
+            joined = np.empty((3, n_joints - k, n))
             joined[:, 0] = x[:, 0] if x.ndim == 3 else x
             joined[:, 1] = column
             if x.ndim == 3:
                 joined[:, 2:] = x[:, 1:]
             x = self._move(k, joined, c, s, q)
-        tip = x[:, 0]
-        jac = np.empty((3, 3, n))
+        tip = x[:, 0]  # two joints at least: x holds the tip and the columns 2 ... n
+        jac = np.empty((3, n_joints, n))
         jac[:, 0] = self._column(0, tip)
-        jac[:, 1] = x[:, 1]
-        jac[:, 2] = x[:, 2]
+        jac[:, 1:] = x[:, 1:]
         return tip, jac
 
     def _column(self, k: int, tip: np.ndarray) -> np.ndarray:
@@ -148,3 +153,11 @@ def solve3(matrices: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     c0, c1, c2 = _cross(a1, a2), _cross(a2, a0), _cross(a0, a1)
     det = (a0 * c0).sum(axis=0)
     return np.stack(((c0 * rhs).sum(axis=0), (c1 * rhs).sum(axis=0), (c2 * rhs).sum(axis=0))) / det
+
+
+def solve2(matrices: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """x (2, N) with ``matrices[:, :, n] @ x[:, n] = rhs[:, n]``, matrices (2, 2, N):
+    Cramer's rule on rows, as :func:`solve3`."""
+    a, b, c, d = matrices[0, 0], matrices[0, 1], matrices[1, 0], matrices[1, 1]
+    det = a * d - b * c
+    return np.stack((d * rhs[0] - b * rhs[1], a * rhs[1] - c * rhs[0])) / det

@@ -57,13 +57,19 @@ class AnalyticLegIK:
 
     @classmethod
     def from_model(
-        cls, model: pin.Model, leg: int, joint_ids: tuple[int, int, int], gripper_frame_id: int
+        cls, model: pin.Model, leg: int, joint_ids: tuple[int, ...], gripper_frame_id: int
     ) -> AnalyticLegIK:
         """Read the leg's geometry from a Pinocchio model and check its layout.
 
         Raises:
-            ModelError: the leg does not have the insect layout this solver assumes.
+            ModelError: the leg does not have the insect layout this solver assumes
+                (three joints among them).
         """
+        if len(joint_ids) != 3:
+            raise ModelError(
+                f"leg {leg} does not have the insect layout of the analytic IK: it has "
+                f"{len(joint_ids)} joints, the layout 3"
+            )
         j1, j2, j3 = joint_ids
         hip = model.jointPlacements[j1]
         p2 = model.jointPlacements[j2]

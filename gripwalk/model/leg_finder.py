@@ -19,8 +19,8 @@ model), and finds:
   neutral configuration), or from the hips' (the legs' first joints) when the
   feet do not tell the legs apart.
 
-Supported: four legs of three joints each, ending in a foot. Anything else
-(two or four joints a leg, three or five legs, a wheel) raises
+Supported: four legs of two or three joints each (all alike), ending in a foot.
+Anything else (one or four joints a leg, three or five legs, a wheel) raises
 :class:`~gripwalk.errors.ModelError` with one line naming what was found and
 what is allowed.
 """
@@ -36,12 +36,10 @@ from pathlib import Path
 import numpy as np
 
 from gripwalk.errors import ModelError, read_text
-from gripwalk.model.legs import LEG_LABELS, N_LEGS, LegMapping, LegSpec
+from gripwalk.model.legs import LEG_JOINT_COUNTS, LEG_LABELS, N_LEGS, LegMapping, LegSpec
 
 #: URDF joint types that move a leg (each one degree of freedom).
 ACTUATED = ("revolute", "continuous", "prismatic")
-#: Joints per leg gripwalk supports (hip abduction, hip flexion, knee).
-LEG_JOINTS = 3
 #: Link names that say "foot".
 FOOT_NAME = re.compile(r"foot|toe", re.IGNORECASE)
 #: Distances below this are zero [m] (a foot on a joint's axis, legs side by side).
@@ -87,15 +85,15 @@ def find_legs(urdf: str | Path) -> LegMapping:
 
     Returns:
         A :class:`~gripwalk.model.legs.LegMapping` with the legs in gripwalk's order (1
-        left-front, 2 left-rear, 3 right-rear, 4 right-front), each leg's three
-        joints from the body outwards and its foot link as the gripper frame; its
+        left-front, 2 left-rear, 3 right-rear, 4 right-front), each leg's joints
+        from the body outwards and its foot link as the gripper frame; its
         ``source`` says "found from the kinematic tree of <file>"; the stance and
         IK choice are the defaults.
 
     Raises:
         ModelError: the file is missing or not a URDF, or its tree is not four legs
-            of three joints each ending in a foot (the one-line message names what
-            was found and what is allowed).
+            of two or three joints each ending in a foot (the one-line message names
+            what was found and what is allowed).
     """
     path = Path(urdf)
     return _found(str(path), read_text(path, f"robot description {path}", ModelError))
@@ -129,8 +127,8 @@ def joint_names(text: str, where: str = "robot description") -> set[str]:
 
 
 def tree_legs(text: str, where: str = "robot description") -> list[FoundLeg]:
-    """The legs of a URDF's text in the order of the file, each checked to be three
-    joints ending in a foot, four of them.
+    """The legs of a URDF's text in the order of the file, each checked to be two or
+    three joints ending in a foot, four of them with as many joints each.
 
     Args:
         text: the URDF's XML.
@@ -190,17 +188,17 @@ def tree_legs(text: str, where: str = "robot description") -> list[FoundLeg]:
         raise ModelError(
             f"{where}: found {len(legs)} leg{'s' if len(legs) != 1 else ''} (chains of actuated "
             f"joints ending in {', '.join(feet) or 'nothing'}); gripwalk supports exactly "
-            f"{N_LEGS} legs of {LEG_JOINTS} joints"
+            f"{N_LEGS} legs of {' or '.join(map(str, LEG_JOINT_COUNTS))} joints"
         )
     for _, end, foot, joint_frame in legs:
         _check_foot_moves(end, foot, pose, joint_frame, where)
     counts = [len(leg_chain) for leg_chain, *_ in legs]
-    if any(count != LEG_JOINTS for count in counts):
+    if len(set(counts)) > 1 or counts[0] not in LEG_JOINT_COUNTS:
         shown = "; ".join(f"{foot}: {', '.join(j.name for j in c)}" for c, _, foot, _ in legs)
         kinds = " and ".join(map(str, sorted(set(counts))))
         raise ModelError(
             f"{where}: found {N_LEGS} legs of {kinds} joints ({shown}); gripwalk supports "
-            f"legs of exactly {LEG_JOINTS} joints"
+            f"four legs of {' or '.join(map(str, LEG_JOINT_COUNTS))} joints each, all alike"
         )
     return [
         FoundLeg(

@@ -56,6 +56,9 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 N_LEGS = 4
+#: Joints a leg may have: two (hip and knee flexion, feet in the legs' planes: Solo8)
+#: or three (hip abduction, hip flexion, knee: the paper robot, Go1, ANYmal, Solo12).
+LEG_JOINT_COUNTS = (2, 3)
 #: Names of gripwalk's legs 1 to 4 (the paper's Fig. 4).
 LEG_LABELS = ("left-front", "left-rear", "right-rear", "right-front")
 IK_CHOICES = ("auto", "analytic", "numeric")
@@ -114,15 +117,16 @@ class LegSpec:
 
     Attributes:
         number: gripwalk's leg number (1 left-front ... 4 right-front).
-        joints: the leg's three joint names, from the body outwards.
+        joints: the leg's joint names (two or three: :data:`LEG_JOINT_COUNTS`), from
+            the body outwards.
         gripper: the gripper frame's name.
-        seed: initial guess of the numeric IK [rad] (3), or None.
+        seed: initial guess of the numeric IK [rad] (one a joint), or None.
     """
 
     number: int
-    joints: tuple[str, str, str]
+    joints: tuple[str, ...]
     gripper: str
-    seed: tuple[float, float, float] | None = None
+    seed: tuple[float, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -349,17 +353,20 @@ def _leg(table: Any, number: int, fail) -> LegSpec:
     joints = table.get("joints")
     if (
         not isinstance(joints, list)
-        or len(joints) != 3
+        or len(joints) not in LEG_JOINT_COUNTS
         or not all(isinstance(j, str) and j for j in joints)
     ):
-        raise fail(f"{where}: 'joints' must be three joint names, got {joints!r}")
+        raise fail(f"{where}: 'joints' must be two or three joint names, got {joints!r}")
     gripper = table.get("gripper")
     if not isinstance(gripper, str) or not gripper:
         raise fail(f"{where}: 'gripper' must be a frame name, got {gripper!r}")
     seed = table.get("seed")
     if seed is not None:
-        if not _numbers(seed, 3):
-            raise fail(f"{where}: 'seed' must be three finite angles [rad], got {seed!r}")
+        if not _numbers(seed, len(joints)):
+            raise fail(
+                f"{where}: 'seed' must be {len(joints)} finite angles [rad] (one a joint), "
+                f"got {seed!r}"
+            )
         seed = tuple(float(a) for a in seed)
     return LegSpec(number=number, joints=tuple(joints), gripper=gripper, seed=seed)
 

@@ -1,4 +1,4 @@
-"""Numeric inverse kinematics of any three-joint leg of a URDF (damped least squares).
+"""Numeric inverse kinematics of any leg of two or three joints (damped least squares).
 
 Any leg that is not the paper's "insect" layout (:class:`~gripwalk.model.kinematics.
 AnalyticLegIK`, closed form) gets :class:`NumericLegIK`: damped least squares on
@@ -7,6 +7,15 @@ the identity), warm-started from the previous solution; its kinematics and a who
 trajectory's solve are vectorised in numpy (:class:`~gripwalk.model.chain.ChainGeometry`,
 the chain's joint placements and axes read once from the leg's Pinocchio model).
 Both solvers share one interface (:data:`~gripwalk.model.kinematics.LegIK`).
+
+A leg of two joints (hip and knee flexion about parallel axes, as Solo8's) reaches
+only the points of its plane: a target is reached when it lies in that plane (to
+the tolerance), and the plan puts its feet there (the stance's feet in the legs'
+planes, the crawl's base and strides along the base's x axis, the swings in the
+vertical plane of their start and end); elsewhere the solve says how far out of
+the plane the target is. Its step and rates are the least-squares ones of the two
+columns (``(J^T J + d I)^-1 J^T e``: the same step as three joints' ``J^T (J J^T +
+d I)^-1 e``, on a 2 x 2 system that stays regular in the plane).
 
 All positions here are in the base frame unless a name says otherwise.
 """
@@ -19,7 +28,7 @@ import numpy as np
 
 from gripwalk.errors import ModelError, UnreachableTargetError
 from gripwalk.lazy import lazy_module
-from gripwalk.model.chain import ChainGeometry, solve3
+from gripwalk.model.chain import ChainGeometry, solve2, solve3
 from gripwalk.model.frames import joint_axis, unique_frame_names
 
 pin = lazy_module("pinocchio")
@@ -47,18 +56,18 @@ _ANCHOR_AGREEMENT = 1e-9
 
 @dataclass(frozen=True)
 class _LegChain:
-    """The leg alone as a 3-dof Pinocchio model, its frame and its q order."""
+    """The leg alone as a Pinocchio model of its joints, its frame and its q order."""
 
     model: pin.Model
     data: pin.Data
     frame_id: int
-    joint_ids: tuple[int, int, int]  # leg joints 1, 2, 3 in the reduced model
+    joint_ids: tuple[int, ...]  # the leg's joints, body outwards, in the reduced model
     q_order: np.ndarray  # their q indices
     v_order: np.ndarray  # their v indices
 
 
 class NumericLegIK:
-    """Numeric inverse kinematics of any three-joint leg (damped least squares).
+    """Numeric inverse kinematics of any leg of two or three joints (damped least squares).
 
     The leg is cut out of the robot's model (every other joint, the free flyer
     included, locked at its neutral value, so the base sits at the identity and
@@ -87,9 +96,9 @@ class NumericLegIK:
     Args:
         model: the robot's Pinocchio model.
         leg: leg number (1..4), for messages.
-        joint_ids: the leg's three joint ids, from the body outwards.
+        joint_ids: the leg's joint ids (two or three), from the body outwards.
         gripper_frame_id: the gripper frame's id in ``model``.
-        seed: initial guess [rad] (3,), which picks the branch (knee up or down);
+        seed: initial guess [rad] (one a joint), which picks the branch (knee up or down);
             the middle of the joint limits (clipped to [-pi, pi]) if None.
         tolerance: position residual at which a solve stops [m].
         max_iterations: iterations per target before it counts as unreachable.
@@ -97,7 +106,7 @@ class NumericLegIK:
             per sample and the sequential solve (False: the reference).
 
     Attributes:
-        lower, upper: joint limits [rad] (3 each).
+        lower, upper: joint limits [rad] (one a joint each).
         seed: the initial guess [rad].
         vectorised: as the argument; True has no effect when the chain is not
             one of revolute and prismatic joints (``geometry`` is None).
@@ -108,7 +117,7 @@ class NumericLegIK:
         self,
         model: pin.Model,
         leg: int,
-        joint_ids: tuple[int, int, int],
+        joint_ids: tuple[int, ...],
         gripper_frame_id: int,
         seed: np.ndarray | None = None,
         tolerance: float = 1e-12,
@@ -142,7 +151,8 @@ class NumericLegIK:
         )
         if seed is None:
             seed = 0.5 * (np.clip(self.lower, -np.pi, np.pi) + np.clip(self.upper, -np.pi, np.pi))
-        self.seed = np.asarray(seed, dtype=float).reshape(3).copy()
+        self.n_joints = len(ids)
+        self.seed = np.asarray(seed, dtype=float).reshape(self.n_joints).copy()
         self._q = np.zeros(reduced.nq)
         self._revolute = np.array([joint_axis(model, j) is not None for j in ids], dtype=float)
         self._last = None  # the last batched inverse's (answers, Jacobians)
@@ -150,61 +160,72 @@ class NumericLegIK:
             reduced, self._chain.joint_ids, self._chain.frame_id
         )
         self.lengths = self._segment_lengths()
-        self._reach = self._joint3_reach()
+        self._reach = self._knee_reach()
 
     # --- kinematics -------------------------------------------------------------
     @property
     def reach(self) -> tuple[float, float]:
-        """Smallest and largest distance from joint 2 to the gripper over joint 3's range [m]."""
+        """Smallest and largest distance from the hip's flexion joint (the last but one:
+        joint 2 of three, 1 of two) to the gripper over the knee's (the last joint's)
+        range [m]."""
         return self._reach
 
     def forward(self, angles: np.ndarray) -> np.ndarray:
-        """Gripper position in the base frame [m] for joint angles (..., 3) [rad]."""
+        """Gripper position in the base frame [m] (..., 3) for joint angles (..., n) [rad]."""
         angles = np.asarray(angles, dtype=float)
+        shape = angles.shape[:-1] + (3,)
         if self._fast:
-            return self.geometry.forward(angles.reshape(-1, 3)).reshape(angles.shape)
-        flat = angles.reshape(-1, 3)
-        out = np.empty_like(flat)
+            return self.geometry.forward(angles.reshape(-1, self.n_joints)).reshape(shape)
+        flat = angles.reshape(-1, self.n_joints)
+        out = np.empty((flat.shape[0], 3))
         chain = self._chain
         for i, a in enumerate(flat):
             self._set(a)
             pin.forwardKinematics(chain.model, chain.data, self._q)
             out[i] = pin.updateFramePlacement(chain.model, chain.data, chain.frame_id).translation
-        return out.reshape(angles.shape)
+        return out.reshape(shape)
 
     def jacobian(self, angles: np.ndarray) -> np.ndarray:
-        """d(gripper position in base frame)/d(angles), shape (..., 3, 3).
+        """d(gripper position in base frame)/d(angles), shape (..., 3, n).
 
         Pinocchio's frame Jacobian in LOCAL_WORLD_ALIGNED (base at the identity,
         so world-aligned is base-aligned), linear rows, the leg's columns.
         """
         angles = np.asarray(angles, dtype=float)
+        n = self.n_joints
         if self._fast:
-            jac = self.geometry.jacobian(angles.reshape(-1, 3))
-            return jac.reshape(angles.shape[:-1] + (3, 3))
-        flat = angles.reshape(-1, 3)
-        out = np.empty((flat.shape[0], 3, 3))
+            jac = self.geometry.jacobian(angles.reshape(-1, n))
+            return jac.reshape(angles.shape[:-1] + (3, n))
+        flat = angles.reshape(-1, n)
+        out = np.empty((flat.shape[0], 3, n))
         for i, a in enumerate(flat):
             out[i] = self._position_and_jacobian(a)[1]
-        return out.reshape(angles.shape[:-1] + (3, 3))
+        return out.reshape(angles.shape[:-1] + (3, n))
 
     def joint_velocities(self, angles: np.ndarray, velocities_base: np.ndarray) -> np.ndarray:
-        """Joint velocities (..., 3) [rad/s] for gripper velocities in the base frame [m/s]."""
+        """Joint velocities (..., n) [rad/s] for gripper velocities (..., 3) in the base
+        frame [m/s] (two joints: the least-squares rates, exact for a velocity in the
+        leg's plane)."""
+        n = self.n_joints
+        angles = np.asarray(angles, dtype=float)
+        velocities = np.asarray(velocities_base, dtype=float)
+        lead = np.broadcast_shapes(angles.shape[:-1], velocities.shape[:-1])
         if self._fast:
-            angles = np.asarray(angles, dtype=float)
-            velocities = np.asarray(velocities_base, dtype=float)
-            shape = np.broadcast_shapes(angles.shape, velocities.shape)
-            q = np.broadcast_to(angles, shape).reshape(-1, 3)
-            rhs = np.broadcast_to(velocities, shape).reshape(-1, 3).T
+            q = np.broadcast_to(angles, lead + (n,)).reshape(-1, n)
+            rhs = np.broadcast_to(velocities, lead + (3,)).reshape(-1, 3).T
             last = self._last
             if last is not None and last[0].shape == q.shape and np.array_equal(last[0], q):
                 jac = last[1]  # the last inverse's answers: its Jacobians are at hand
             else:
                 jac = self.geometry.kinematics_t(np.ascontiguousarray(q.T))[1]
-            return solve3(jac, rhs).T.reshape(shape)
-        return np.linalg.solve(self.jacobian(angles), np.asarray(velocities_base)[..., None])[
-            ..., 0
-        ]
+            if n == 3:
+                return solve3(jac, rhs).T.reshape(lead + (n,))
+            return solve2(_normal(jac), _project(jac, rhs)).T.reshape(lead + (n,))
+        jac = self.jacobian(angles)
+        if n == 3:
+            return np.linalg.solve(jac, velocities[..., None])[..., 0]
+        jt = np.swapaxes(jac, -1, -2)
+        return np.linalg.solve(jt @ jac, jt @ velocities[..., None])[..., 0]
 
     def inverse(
         self,
@@ -212,12 +233,12 @@ class NumericLegIK:
         times: np.ndarray | None = None,
         initial: np.ndarray | None = None,
     ) -> np.ndarray:
-        """Joint angles (..., 3) [rad] that put the gripper at ``targets_base`` (..., 3) [m].
+        """Joint angles (..., n) [rad] that put the gripper at ``targets_base`` (..., 3) [m].
 
         Args:
             targets_base: gripper positions in the base frame [m].
             times: the targets' times [s], for error messages only.
-            initial: warm start of the first target [rad] (3,); the seed if None.
+            initial: warm start of the first target [rad] (n,); the seed if None.
 
         Raises:
             UnreachableTargetError: a target is not reached to ``tolerance``
@@ -226,13 +247,14 @@ class NumericLegIK:
         """
         targets = np.asarray(targets_base, dtype=float)
         flat = targets.reshape(-1, 3)
-        guess = self.seed if initial is None else np.asarray(initial, dtype=float).reshape(3)
+        n = self.n_joints
+        guess = self.seed if initial is None else np.asarray(initial, dtype=float).reshape(n)
         if self._fast and flat.shape[0] >= _MIN_BATCH:
             out = self._inverse_batched(flat, guess, times)
         else:
-            out = np.empty_like(flat)
+            out = np.empty((flat.shape[0], n))
             self._inverse_in_order(flat, guess, times, out, 0, flat.shape[0])
-        return out.reshape(targets.shape)
+        return out.reshape(targets.shape[:-1] + (n,))
 
     # --- internals --------------------------------------------------------------
     @property
@@ -278,7 +300,7 @@ class NumericLegIK:
         """The sequential solver's answers: anchors in order, the rest together (class doc)."""
         n = flat.shape[0]
         anchors = np.unique(np.r_[np.arange(0, n, _ANCHOR_STRIDE), n - 1])
-        out = np.empty_like(flat)
+        out = np.empty((n, self.n_joints))
         solved = np.ones(anchors.size, dtype=bool)
         from_seed = guess is self.seed
         previous = None
@@ -323,7 +345,7 @@ class NumericLegIK:
             exact[a + 1 : b + 1] = False
             moved = not solved[k + 1] or bool(np.abs(out[b] - old).max() > _ANCHOR_AGREEMENT)
         # keep the Jacobians at the answers for joint_velocities (the rates' solve)
-        jac = np.empty((3, 3, n))
+        jac = np.empty((3, self.n_joints, n))
         jac[:, :, inner] = jac_inner
         rest = np.flatnonzero(~exact)
         jac[:, :, rest] = self.geometry.kinematics_t(np.ascontiguousarray(out[rest].T))[1]
@@ -335,10 +357,10 @@ class NumericLegIK:
 
         Returns the angles (the turn of each revolute joint nearest ``start``),
         whether each converged within ``max_iterations``, and the Jacobians
-        (3, 3, N) at the converged ones.
+        (3, n, N) at the converged ones.
         """
-        angles = np.array(start, dtype=float).T  # (3, N): samples last
-        jac_out = np.empty((3, 3, angles.shape[1]))
+        angles = np.array(start, dtype=float).T  # (n, N): samples last
+        jac_out = np.empty((3, self.n_joints, angles.shape[1]))
         ok = np.zeros(angles.shape[1], dtype=bool)
         active = np.arange(angles.shape[1])
         q, goal = angles, np.ascontiguousarray(targets.T)
@@ -356,11 +378,17 @@ class NumericLegIK:
                 error, jac, residual_sq = error[:, keep], jac[..., keep], residual_sq[keep]
             if active.size == 0:
                 break
-            system = (jac[:, None] * jac[None, :]).sum(axis=2)  # J J^T
             damping = residual_sq + _DAMPING_FLOOR
-            for i in range(3):
-                system[i, i] += damping
-            step = (jac * solve3(system, error)[:, None]).sum(axis=0)  # J^T y
+            if self.n_joints == 3:
+                system = (jac[:, None] * jac[None, :]).sum(axis=2)  # J J^T
+                for i in range(3):
+                    system[i, i] += damping
+                step = (jac * solve3(system, error)[:, None]).sum(axis=0)  # J^T y
+            else:  # two joints: (J^T J + d I)^-1 J^T e (module doc)
+                system = _normal(jac)
+                for i in range(self.n_joints):
+                    system[i, i] += damping
+                step = solve2(system, _project(jac, error))
             norm = np.abs(step).max(axis=0)
             big = norm > _MAX_STEP
             if np.any(big):
@@ -405,46 +433,93 @@ class NumericLegIK:
                 turns = np.round((angles - guess) / (2.0 * np.pi)) * self._revolute
                 return angles - 2.0 * np.pi * turns, residual, True
             damping = residual**2 + _DAMPING_FLOOR
-            step = jac.T @ np.linalg.solve(jac @ jac.T + damping * np.eye(3), error)
+            if self.n_joints == 3:
+                step = jac.T @ np.linalg.solve(jac @ jac.T + damping * np.eye(3), error)
+            else:  # two joints (module doc)
+                step = np.linalg.solve(jac.T @ jac + damping * np.eye(self.n_joints), jac.T @ error)
             norm = float(np.max(np.abs(step)))
             if norm > _MAX_STEP:
                 step *= _MAX_STEP / norm
             angles = angles + step
         return angles, residual, False
 
-    def _segment_lengths(self) -> tuple[float, float, float]:
-        """Distances joint 1 to 2, 2 to 3, 3 to the gripper [m] (angle-independent)."""
+    def _segment_lengths(self) -> tuple[float, ...]:
+        """Distances between consecutive joints and from the last to the gripper [m]
+        (angle-independent): joint 1 to 2, 2 to 3, 3 to the gripper for three joints."""
         chain = self._chain
         self._set(self.seed)
         pin.forwardKinematics(chain.model, chain.data, self._q)
         tip = pin.updateFramePlacement(chain.model, chain.data, chain.frame_id).translation
         points = [chain.data.oMi[j].translation.copy() for j in chain.joint_ids] + [tip.copy()]
-        a, b, c = (
+        return tuple(
             float(np.linalg.norm(q - p)) for p, q in zip(points[:-1], points[1:], strict=True)
         )
-        return a, b, c
 
-    def _joint3_reach(self) -> tuple[float, float]:
+    def _knee_reach(self) -> tuple[float, float]:
         chain = self._chain
-        lo, hi = np.clip(self.lower[2], -np.pi, np.pi), np.clip(self.upper[2], -np.pi, np.pi)
+        lo, hi = np.clip(self.lower[-1], -np.pi, np.pi), np.clip(self.upper[-1], -np.pi, np.pi)
+        hip = chain.joint_ids[-2]
+        angles = self.seed.copy()
         distances = []
-        for t3 in np.linspace(lo, hi, 721):
-            self._set(np.array([self.seed[0], self.seed[1], t3]))
+        for knee in np.linspace(lo, hi, 721):
+            angles[-1] = knee
+            self._set(angles)
             pin.forwardKinematics(chain.model, chain.data, self._q)
             tip = pin.updateFramePlacement(chain.model, chain.data, chain.frame_id).translation
-            distances.append(
-                float(np.linalg.norm(tip - chain.data.oMi[chain.joint_ids[1]].translation))
-            )
+            distances.append(float(np.linalg.norm(tip - chain.data.oMi[hip].translation)))
         return min(distances), max(distances)
+
+    def plane(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The plane a leg of two revolute joints about parallel axes reaches: a point
+        of it (the foot at the seed) and its unit normal (the joints' axis), base frame;
+        None for any other leg."""
+        if self.n_joints != 2 or not np.all(self._revolute):
+            return None
+        chain = self._chain
+        self._set(self.seed)
+        pin.forwardKinematics(chain.model, chain.data, self._q)
+        axes = [
+            chain.data.oMi[j].rotation @ np.array(joint_axis(chain.model, j))
+            for j in chain.joint_ids
+        ]
+        if np.linalg.norm(np.cross(axes[0], axes[1])) > 1e-9:
+            return None
+        foot = pin.updateFramePlacement(chain.model, chain.data, chain.frame_id).translation
+        return foot.copy(), axes[0] / np.linalg.norm(axes[0])
+
+    def out_of_plane(self, target: np.ndarray) -> float | None:
+        """How far ``target`` (base frame) [m] lies from the leg's :meth:`plane`, or None
+        for a leg without one."""
+        plane = self.plane()
+        if plane is None:
+            return None
+        return float(abs((np.asarray(target, dtype=float) - plane[0]) @ plane[1]))
 
     def _raise_unreachable(self, target, residual, index, times) -> None:
         when = ""
         if times is not None:
             when = f" at t = {float(np.ravel(times)[index]):.4f} s"
         low, high = self.reach
+        off = self.out_of_plane(target)
+        plane = ""
+        if off is not None and off > 10.0 * self.tolerance:
+            plane = (
+                f"; the leg's two joints reach only their plane, and the target is "
+                f"{off:.3g} m out of it"
+            )
         raise UnreachableTargetError(
             f"leg {self.leg}{when}: target {np.round(target, 5).tolist()} m (base frame) is "
             f"out of reach: the numeric IK stops {residual:.3g} m away after "
             f"{self.max_iterations} iterations (the distance from "
-            f"joint 2 reaches [{low:.4f}, {high:.4f}] m)"
+            f"joint {self.n_joints - 1} reaches [{low:.4f}, {high:.4f}] m){plane}"
         )
+
+
+def _normal(jac: np.ndarray) -> np.ndarray:
+    """``J^T J`` (n, n, N) of Jacobians (3, n, N)."""
+    return (jac[:, :, None] * jac[:, None, :]).sum(axis=0)
+
+
+def _project(jac: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    """``J^T x`` (n, N) of Jacobians (3, n, N) and vectors (3, N)."""
+    return (jac * vectors[:, None]).sum(axis=0)

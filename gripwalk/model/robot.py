@@ -152,12 +152,12 @@ class Robot:
 
     @property
     def joint_q_index(self) -> np.ndarray:
-        """Indices of all leg joint angles in q, leg by leg (12,)."""
+        """Indices of all leg joint angles in q, leg by leg (8 or 12: two or three a leg)."""
         return np.concatenate([leg.q_index for leg in self.legs])
 
     @property
     def joint_v_index(self) -> np.ndarray:
-        """Indices of all leg joint velocities in v, leg by leg (12,)."""
+        """Indices of all leg joint velocities in v, leg by leg (8 or 12)."""
         return np.concatenate([leg.v_index for leg in self.legs])
 
     @property
@@ -183,6 +183,27 @@ class Robot:
             q[leg.q_index] = leg.ik.inverse(target - base)
         return q
 
+    def onto_leg_planes(
+        self, base_position_world: np.ndarray, gripper_positions_world: np.ndarray, ground=None
+    ) -> np.ndarray:
+        """The gripper positions (4, 3) [m] with each leg that reaches only a vertical
+        plane (two joints about parallel horizontal axes: Solo8's) moved horizontally to
+        the nearest point of its plane, a level base at ``base_position_world``; on the
+        ground ``ground(x, y)`` where given (a moved gripper's height there), else at its
+        own height. The other legs' grippers stay."""
+        base = np.asarray(base_position_world, dtype=float)
+        out = np.array(gripper_positions_world, dtype=float)
+        for k, leg in enumerate(self.legs):
+            plane = leg.ik.plane() if hasattr(leg.ik, "plane") else None
+            if plane is None or abs(plane[1][2]) > 1e-9:
+                continue
+            normal = plane[1][:2] / np.linalg.norm(plane[1][:2])
+            off = (out[k, :2] - base[:2] - plane[0][:2]) @ normal
+            out[k, :2] -= off * normal
+            if ground is not None:
+                out[k, 2] = float(ground(out[k, 0], out[k, 1]))
+        return out
+
     def stance(
         self,
         height_fn=None,
@@ -199,7 +220,9 @@ class Robot:
         the diagonals (diametrically opposed); for a mapping with per-leg foot
         offsets, at those offsets (scaled so that their mean length is
         ``gripper_distance``). The centre of mass depends on the legs' posture,
-        so the placement is refined by fixed-point iteration.
+        so the placement is refined by fixed-point iteration. A leg of two joints
+        puts its gripper at the point of its plane nearest that place
+        (:meth:`onto_leg_planes`).
 
         Args:
             height_fn: ground height [m] as a function of (x, y) [m], called with
@@ -223,6 +246,7 @@ class Robot:
             grippers = np.zeros((N_LEGS, 3))
             grippers[:, :2] = com_xy + offsets
             grippers[:, 2] = ground(grippers[:, 0], grippers[:, 1])
+            grippers = self.onto_leg_planes(base, grippers, ground)
             q = self.configuration(base, grippers)
             com = pin.centerOfMass(self.model, data, q)
             com_xy = np.array(com[:2])
@@ -492,7 +516,7 @@ def _unmapped(urdf: Path) -> LegMapping:
     the legs found in its kinematic tree (:func:`~gripwalk.model.leg_finder.find_legs`).
 
     Raises:
-        ModelError: the tree is not four legs of three joints; or, for a file that
+        ModelError: the tree is not four legs of two or three joints; or, for a file that
             Pinocchio refuses too, Pinocchio's (urdfdom's) reason.
     """
     try:
@@ -534,7 +558,7 @@ def _find_leg(model: pin.Model, spec: LegSpec, urdf: Path, mapping: LegMapping, 
     gripper_id = frame_id(model, gripper)
     chain = list(model.supports[model.frames[gripper_id].parentJoint])  # root ... frame's joint
     depth = [chain.index(j) if j in chain else -1 for j in joint_ids]
-    if min(depth) < 0 or not depth[0] < depth[1] < depth[2]:
+    if min(depth) < 0 or any(a >= b for a, b in zip(depth[:-1], depth[1:], strict=True)):
         raise ModelError(
             f"robot description {urdf}: leg {number}: joints {', '.join(names)} and frame "
             f"{gripper} ({mapping.source}) are not one chain from the body out to the gripper"
@@ -568,5 +592,5 @@ def _check_no_other_joints(model: pin.Model, legs, urdf: Path, mapping: LegMappi
     if others:
         raise ModelError(
             f"robot description {urdf}: joints {', '.join(others)} belong to no leg of "
-            f"{mapping.source}; gripwalk controls exactly the legs' 12 joints"
+            f"{mapping.source}; gripwalk controls exactly the legs' joints"
         )

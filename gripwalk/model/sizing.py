@@ -14,10 +14,13 @@ kp = 3 N m/rad by default. Each value comes with where it came from
    is the base's height above the feet at that posture, and the feet stand where
    that posture puts them about the centre of mass;
 3. the legs' geometry (:func:`geometric_stance`): each foot under its hip fore and
-   aft (at the hip's x in the base frame, the foot's y of the URDF's zero posture),
-   and the base at the height where each leg's second joint is
-   :data:`KNEE_REACH` of the leg's reach (its thigh and shank, straight) from its
-   foot: a knee bent well inside the workspace, with room for the swing's lift.
+   aft (at the hip's x in the base frame, the foot's y of the URDF's zero posture;
+   a leg of two joints, which reaches only its plane, at the point of the plane
+   nearest that), and the base at the height where
+   each leg's hip flexion joint (its last joint but one: the second of three, the
+   first of two) is :data:`KNEE_REACH` of the leg's reach (its thigh and shank,
+   straight) from its foot: a knee bent well inside the workspace, with room for the
+   swing's lift.
 
 **Gains** (:func:`rule_gains`): the leg mapping's ``[gains]`` where it gives them
 (the paper robot keeps the paper's kp = 3 N m/rad, kd = 0.02 N m s/rad); else a
@@ -59,8 +62,8 @@ DAMPING_RATIO = 0.7
 #: millimetre at a 0.2 m leg, well inside a gripper's few millimetres of grasp
 #: tolerance (Go1 on the Moon at 0.05 rad of sag misses its footholds by 1-7 cm).
 GRAVITY_SAG = 0.0025
-#: A leg's second joint is this fraction of the leg's reach from its foot at the
-#: derived stance.
+#: A leg's hip flexion joint (its last but one) is this fraction of the leg's reach
+#: from its foot at the derived stance.
 KNEE_REACH = 0.65
 #: The SRDF reference configurations a stance is taken from, in order.
 STANDING_NAMES = ("standing", "straight_standing", "half_sitting")
@@ -164,15 +167,16 @@ def stance_from_configuration(robot: Robot, q: np.ndarray) -> NominalStance:
 def geometric_stance(robot: Robot) -> NominalStance:
     """The stance of the legs' geometry (module doc, rule 3), at the URDF's zero
     posture: each foot under its hip's x at its own y, the base at the height that
-    puts the leg's second joint :data:`KNEE_REACH` of the thigh and shank's length
-    from the foot (the lowest of the four legs' heights, so that none is stretched)."""
+    puts the leg's hip flexion joint :data:`KNEE_REACH` of the thigh and shank's
+    length from the foot (the lowest of the four legs' heights, so that none is stretched)."""
     model = robot.model
     data = model.createData()
     q = pin.neutral(model)
     pin.framesForwardKinematics(model, data, q)
     heights, feet_xy = [], []
     for leg in robot.legs:
-        first, second, third = (data.oMi[j].translation for j in leg.joint_ids)
+        first = data.oMi[leg.joint_ids[0]].translation
+        second, third = (data.oMi[j].translation for j in leg.joint_ids[-2:])
         foot = data.oMf[leg.gripper_frame_id].translation
         reach = float(np.linalg.norm(third - second) + np.linalg.norm(foot - third))
         xy = np.array([first[0], foot[1]])
@@ -181,11 +185,12 @@ def geometric_stance(robot: Robot) -> NominalStance:
         down = math.sqrt(max(span**2 - across**2, (0.25 * span) ** 2))
         heights.append(down - float(second[2]))
         feet_xy.append(xy)
-    feet_xy = np.array(feet_xy)
     base_height = float(min(heights))
     stand = np.zeros((N_LEGS, 3))
     stand[:, :2] = feet_xy
     stand[:, 2] = -base_height
+    stand = robot.onto_leg_planes(np.zeros(3), stand)
+    feet_xy = stand[:, :2]
     com = pin.centerOfMass(model, data, robot.configuration(np.zeros(3), stand))
     offsets = feet_xy - com[:2]
     return NominalStance(
@@ -255,8 +260,8 @@ def _own_stance(robot: Robot, urdf: Path) -> tuple[NominalStance, np.ndarray, st
             return stance, q, f"srdf {srdf.name}, reference configuration {standing[1]!r}"
     stance = geometric_stance(robot)
     source = (
-        f"leg geometry (feet under the hips, each leg's second joint {KNEE_REACH:.0%} of its "
-        f"reach from its foot)"
+        f"leg geometry (feet under the hips, each leg's hip flexion joint {KNEE_REACH:.0%} of "
+        f"its reach from its foot)"
     )
     return stance, _stance_q(robot, stance), source
 
@@ -266,4 +271,4 @@ def _stance_q(robot: Robot, stance: NominalStance) -> np.ndarray:
     base = np.array([0.0, 0.0, stance.base_height])
     feet = np.zeros((N_LEGS, 3))
     feet[:, :2] = stance.gripper_offsets()
-    return robot.configuration(base, feet)
+    return robot.configuration(base, robot.onto_leg_planes(base, feet))

@@ -102,7 +102,8 @@ class WalkPlan:
         return pos, vel
 
     def joint_targets(self, robot: Robot, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Desired joint angles and velocities (N, 12) by inverse kinematics.
+        """Desired joint angles and velocities (N, the legs' joints), leg by leg, by
+        inverse kinematics.
 
         Raises:
             UnreachableTargetError: a target is out of a leg's reach (names the
@@ -111,14 +112,17 @@ class WalkPlan:
         t = np.atleast_1d(np.asarray(t, dtype=float))
         base_pos, base_vel = self.base_targets(t)
         grip_pos, grip_vel = self.gripper_targets(t)
-        angles = np.empty((t.size, 3 * N_LEGS))
-        rates = np.empty((t.size, 3 * N_LEGS))
+        width = sum(len(leg.q_index) for leg in robot.legs)
+        angles, rates = np.empty((t.size, width)), np.empty((t.size, width))
+        start = 0
         for k, leg in enumerate(robot.legs):
             rel_pos = grip_pos[:, k] - base_pos  # level base: world axes = base axes
             rel_vel = grip_vel[:, k] - base_vel
             phi = leg.ik.inverse(rel_pos, times=t)
-            angles[:, 3 * k : 3 * k + 3] = phi
-            rates[:, 3 * k : 3 * k + 3] = leg.ik.joint_velocities(phi, rel_vel)
+            columns = slice(start, start + phi.shape[1])
+            angles[:, columns] = phi
+            rates[:, columns] = leg.ik.joint_velocities(phi, rel_vel)
+            start = columns.stop
         return angles, rates
 
 

@@ -143,7 +143,7 @@ def skeleton(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]
 
     Returns:
         The four hip (joint 1) positions (4, 3), and for each leg the polyline
-        (4, 3): joints 1, 2, 3 and the gripper.
+        (n + 1, 3): its n joints and the gripper.
     """
     data = robot.model.createData()
     pin.forwardKinematics(robot.model, data, np.asarray(q, dtype=float))

@@ -37,7 +37,7 @@ from gripwalk.viz.style import PAGE_WIDTH, new_figure, save, styled
 
 #: One colour per gripper (1..4).
 GRIPPER_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple")
-#: The three joints of a leg, from the body outwards.
+#: The joints of a leg (two or three), from the body outwards.
 JOINT_STYLES = ("-", "--", ":")
 #: How each marked event is drawn: colour, line style, width, transparency, legend label.
 EVENT_STYLES = {
@@ -166,17 +166,19 @@ def _swing(ax, result: SimulationResult, grippers) -> None:
 
 def _torques(ax, result: SimulationResult, grippers) -> None:
     torque = np.asarray(result.torque, dtype=float)
+    per_leg = torque.shape[1] // 4  # the legs' joints alike (gripwalk.model.legs)
+    styles = JOINT_STYLES[:per_leg]
     for g in grippers:
-        for j, style in enumerate(JOINT_STYLES):
+        for j, style in enumerate(styles):
             ax.plot(
                 result.time,
-                torque[:, 3 * (g - 1) + j],
+                torque[:, per_leg * (g - 1) + j],
                 color=GRIPPER_COLOURS[g - 1],
                 ls=style,
                 lw=0.8,
                 label=f"leg {g}" if j == 0 else None,
             )
-    for j, style in enumerate(JOINT_STYLES):
+    for j, style in enumerate(styles):
         ax.plot([], [], color="0.3", ls=style, lw=0.8, label=f"joint {j + 1}")
     limit = result.scenario.get("torque_limit")
     if limit is not None and np.isfinite(limit):
@@ -201,8 +203,9 @@ def _base(ax, result: SimulationResult, grippers) -> None:
 
 def _tracking(ax, result: SimulationResult, grippers) -> None:
     error = np.asarray(result.joint_angles, dtype=float) - np.asarray(result.q_desired)
+    per_leg = error.shape[1] // 4
     for g in grippers:
-        leg = np.linalg.norm(error[:, 3 * (g - 1) : 3 * g], axis=1)
+        leg = np.linalg.norm(error[:, per_leg * (g - 1) : per_leg * g], axis=1)
         ax.plot(result.time, leg, color=GRIPPER_COLOURS[g - 1], label=f"leg {g}")
     ax.set_ylim(bottom=0.0)
     ax.set_ylabel("|q - q_d| [rad]")
