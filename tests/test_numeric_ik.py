@@ -332,3 +332,84 @@ def _assert_close(got, want, where):
         assert got == pytest.approx(want, rel=1e-9, abs=1e-9), where
     else:
         assert got == want, where
+
+
+# --- legs of two joints (Solo8) ------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def solo8():
+    """example-robot-data's Solo8: hip and knee flexion, its feet in the legs' planes."""
+    import warnings
+    from pathlib import Path
+
+    erd = pytest.importorskip("example_robot_data")
+    sub = "solo_description/robots/solo.urdf"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return load_robot((Path(erd.getModelPath(sub)) / sub).resolve())
+
+
+def test_solo8_vectorised_kinematics_is_pinocchios(solo8):
+    data = solo8.model.createData()
+    rng = np.random.default_rng(5)
+    for leg in solo8.legs:
+        assert leg.ik.n_joints == 2 and leg.ik.geometry is not None
+        angles = rng.uniform(-np.pi, np.pi, (25, 2))
+        positions, jacobians = leg.ik.forward(angles), leg.ik.jacobian(angles)
+        assert jacobians.shape == (25, 3, 2)
+        for a, position, jac in zip(angles, positions, jacobians, strict=True):
+            q = pin.neutral(solo8.model)
+            q[leg.q_index] = a
+            pin.forwardKinematics(solo8.model, data, q)
+            want = pin.updateFramePlacement(solo8.model, data, leg.gripper_frame_id).translation
+            np.testing.assert_allclose(position, want, rtol=0, atol=1e-12)
+            full = pin.computeFrameJacobian(
+                solo8.model, data, q, leg.gripper_frame_id, pin.LOCAL_WORLD_ALIGNED
+            )
+            np.testing.assert_allclose(jac, full[:3, leg.v_index], rtol=0, atol=1e-12)
+
+
+def test_solo8_inverse_reaches_its_plane_batched_as_in_order(solo8):
+    leg = solo8.legs[0]
+    rng = np.random.default_rng(8)
+    path = np.linspace((0.6, -1.4), (1.2, -0.6), 400) + rng.normal(0.0, 1e-3, (400, 2))
+    targets = leg.ik.forward(path)  # in the plane by construction
+    angles = leg.ik.inverse(targets)
+    np.testing.assert_allclose(_pinocchio_positions(solo8, leg, angles), targets, atol=1e-10)
+    sequential = _sequential_of(solo8, leg)
+    np.testing.assert_allclose(angles, sequential.inverse(targets), rtol=0, atol=1e-9)
+
+
+def test_solo8_rates_are_the_inverse_s_derivative(solo8):
+    # a foot path in the leg's plane: the rates equal the finite differences of the
+    # angles the inverse gives along it
+    leg = solo8.legs[3]
+    t = np.linspace(0.0, 1.0, 2001)
+    along = leg.ik.forward(leg.ik.seed)
+    path = along + np.stack((0.03 * np.sin(2 * t), 0 * t, 0.02 * t**2), axis=1)
+    velocity = np.stack((0.06 * np.cos(2 * t), 0 * t, 0.04 * t), axis=1)
+    angles = leg.ik.inverse(path)
+    rates = leg.ik.joint_velocities(angles, velocity)
+    np.testing.assert_allclose(rates[1:-1], np.gradient(angles, t, axis=0)[1:-1], atol=1e-5)
+    sequential = _sequential_of(solo8, leg)
+    np.testing.assert_allclose(sequential.joint_velocities(angles, velocity), rates, atol=1e-10)
+
+
+def test_solo8_walks_one_cycle_holding(solo8):
+    result = gw.simulate(Scenario(urdf=str(solo8.urdf_path), cycles=1), robot=solo8)
+    s = result.summary()
+    assert not any(s["detached"]) and not any(s["missed"]) and s["goal_reached"]
+    assert result.q_desired.shape[1] == 8
+
+
+def _sequential_of(robot, leg):
+    """A sequential (Pinocchio-per-sample) solver of ``leg``."""
+    return NumericLegIK(
+        robot.model,
+        leg.number,
+        leg.joint_ids,
+        leg.gripper_frame_id,
+        seed=leg.ik.seed,
+        vectorised=False,
+    )

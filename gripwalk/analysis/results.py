@@ -138,12 +138,12 @@ class SimulationResult:
             that made it).
         time: (N,) [s].
         q, v: (N, nq), (N, nv) Pinocchio configuration and velocity.
-        q_desired, v_desired: (N, 12), (N, 12) desired joint angles [rad] and rates [rad/s].
+        q_desired, v_desired: (N, n) desired joint angles [rad] and rates [rad/s], leg by leg.
         gripper_position: (N, 4, 3) world frame [m].
         gripper_position_desired: (N, 4, 3) world frame [m].
         gripper_force: (N, 4, 3) ground reaction on each gripper, world frame [N].
         gripper_state: (N, 4) :class:`~gripwalk.world.contact.GripperState` values.
-        torque: (N, 12) joint torques [N m].
+        torque: (N, n) joint torques [N m], leg by leg.
         grip_use: (N, 4) how much of its grip each held gripper's force uses (1: it
             breaks; the gripper model's ``grip_use``; 0 while it holds nothing; NaN in
             a file written before it was recorded).
@@ -155,16 +155,15 @@ class SimulationResult:
             (:mod:`gripwalk.analysis.stability`; -inf with fewer than two grippers holding).
         acceleration_margin: (N,) the gravito-inertial acceleration margin [m/s^2].
         weakest_edge: (N, 2) the grippers (1-based) of its weakest edge ((0, 0) when
-            fewer than two hold). NaN margins and (0, 0) in a file written before
-            the margins were recorded.
+            fewer than two hold). NaN margins and (0, 0) in files before them.
         events: the event list.
         stats: per-step statistics (mean_force, max_force, max_force_time,
             max_grip_use, max_grip_use_time, grip_use_direction, max_depth,
             max_depth_time, max_depth_part, steps, simulated_time, distance, goal,
-            goal_reached, dt); :meth:`summary` reads them. A native run with Python
-            parts of one's own also has ``part_time``: each part's method ("gripper
-            StiffeningSpring.grip_force") with its ``calls`` and the ``seconds`` on
-            the clock spent inside it, the part's own share of the run's time.
+            goal_reached, dt; joint_q_index: q's columns of the legs' joints, leg by
+            leg). A native run with Python parts of one's own also has ``part_time``:
+            each part's method ("gripper StiffeningSpring.grip_force") with its
+            ``calls`` and its ``seconds`` on the clock, its own share of the run's time.
         backend: the stepper that ran: "python" or "native" (None in a file written
             before it was recorded).
     """
@@ -208,8 +207,9 @@ class SimulationResult:
 
     @property
     def joint_angles(self) -> np.ndarray:
-        """(N, 12) joint angles [rad], leg by leg."""
-        return self.q[:, 7:]
+        """(N, n) joint angles [rad], leg by leg as ``q_desired`` (the model's order in a
+        file written before the order was recorded)."""
+        return self.q[:, self.stats.get("joint_q_index", slice(7, None))]
 
     def events_of(self, kind: str) -> list[Event]:
         """The events of one kind."""

@@ -271,6 +271,7 @@ def _result(r: Run, stepper, steps: int) -> SimulationResult:
             r.floating or (holding is not None and holding < MIN_HOLDING),
         ),
         "dt": r.dt,
+        "joint_q_index": [int(i) for i in r.jq],  # q's columns, leg by leg
     }
     timed = getattr(stepper, "part_times", None)
     if timed is not None and (times := timed()):
