@@ -350,15 +350,15 @@ def test_three_or_five_legs_are_refused_in_one_line(tmp_path, angles, count):
         load_robot(urdf)
     said = str(found.value)
     head = f"robot description {urdf}: found {count} legs (chains of actuated joints ending in "
-    tail = "); gripwalk supports exactly 4 legs of 2 or 3 joints"
+    tail = "); gripwalk supports exactly 4 legs of 2, 3 or 4 joints"
     assert said.startswith(head) and said.endswith(tail) and "\n" not in said
     feet = said[len(head) : -len(tail)].split(", ")  # in the file's order
     assert sorted(feet) == sorted(foot for _, foot in legs)
 
 
-def test_four_joints_a_leg_are_refused(tmp_path):
-    urdf = _write(tmp_path, quadruped_urdf(joints=4)[0])
-    message = r"found 4 legs of 4 joints .*four legs of 2 or 3 joints each, all alike$"
+def test_five_joints_a_leg_are_refused(tmp_path):
+    urdf = _write(tmp_path, quadruped_urdf(joints=5)[0])
+    message = r"found 4 legs of 5 joints .*four legs of 2, 3 or 4 joints each, all alike$"
     with pytest.raises(gw.ModelError, match=message):
         find_legs(urdf)
 

@@ -129,7 +129,7 @@ def test_a_gripper_off_the_legs_chain_is_refused(tmp_path):
         (("[[leg]]", "[[limb]]"), r"unknown key 'limb'"),
         (('ik = "auto"', 'ik = "magic"'), r"key 'ik' must be one of 'auto', 'analytic', 'numeric'"),
         (("seed = [0.0, 0.8, -1.6]", "seed = [0.0, 0.8]"), r"leg 1 \(left-front\): 'seed' must"),
-        (('"FL_HAA", "FL_HFE", "FL_KFE"]', '"FL_HAA"]'), r"'joints' must be two or three"),
+        (('"FL_HAA", "FL_HFE", "FL_KFE"]', '"FL_HAA"]'), r"'joints' must be two, three or four"),
         (('"FL_HFE", "FL_KFE"]', '"FL_HFE"]'), r"leg 1 \(left-front\): 'seed' must be 2 finite"),
         (('"HL_HAA"', '"FL_HAA"'), r"joint 'FL_HAA' belongs to more than one leg"),
         (("base_height = 0.22", "base_height = -1"), r"stance: 'base_height' must be"),

@@ -413,3 +413,90 @@ def _sequential_of(robot, leg):
         seed=leg.ik.seed,
         vectorised=False,
     )
+
+
+# --- legs of four joints: the posture nearest the seed ----------------------------------
+
+
+@pytest.fixture(scope="module")
+def four_joints(tmp_path_factory):
+    """A made-up quadruped of four joints a leg (abduction and three pitch joints),
+    its legs found in its tree, standing along its diagonals."""
+    import dataclasses
+    import warnings
+
+    from test_leg_finder import quadruped_urdf
+
+    from gripwalk.model.leg_finder import find_legs
+    from gripwalk.model.legs import NominalStance
+
+    urdf = tmp_path_factory.mktemp("four") / "four.urdf"
+    urdf.write_text(quadruped_urdf(joints=4, seed=4)[0])
+    stance = NominalStance(base_height=0.28, gripper_distance=0.3)
+    mapping = dataclasses.replace(find_legs(urdf), stance=stance, has_stance=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        robot = load_robot(urdf, mapping)
+    for leg in robot.legs:  # a bent seed: knee and ankle folded
+        leg.ik.seed = np.array([0.0, 0.5, 0.6, -0.4])
+    return robot
+
+
+def _kkt_gap(ik, angles):
+    """The part of (seed - q) in the Jacobian's null space (0 at the nearest posture)."""
+    jac = ik.jacobian(angles)
+    pull = ik.seed - angles
+    return pull - jac.T @ np.linalg.lstsq(jac.T, pull, rcond=None)[0]
+
+
+def test_four_joint_inverse_is_the_posture_nearest_the_seed(four_joints):
+    leg = four_joints.legs[0]
+    assert leg.ik.n_joints == 4
+    rng = np.random.default_rng(2)
+    postures = leg.ik.seed + rng.uniform(-0.3, 0.3, (50, 4))
+    targets = leg.ik.forward(postures)
+    angles = leg.ik.inverse(targets)
+    np.testing.assert_allclose(_pinocchio_positions(four_joints, leg, angles), targets, atol=1e-10)
+    for a in angles:
+        assert np.abs(_kkt_gap(leg.ik, a)).max() < 1e-8
+    # nearer the seed than the postures the targets came from
+    assert np.all(
+        np.linalg.norm(angles - leg.ik.seed, axis=1)
+        <= np.linalg.norm(postures - leg.ik.seed, axis=1) + 1e-9
+    )
+    sequential = _sequential_of(four_joints, leg)
+    np.testing.assert_allclose(sequential.inverse(targets), angles, rtol=0, atol=1e-8)
+
+
+def test_four_joint_rates_are_the_posture_s_derivative(four_joints):
+    leg = four_joints.legs[2]
+    t = np.linspace(0.0, 1.0, 2001)
+    foot = leg.ik.forward(leg.ik.seed)
+    path = foot + np.stack((0.03 * np.sin(2 * t), 0.01 * t, 0.02 * t**2), axis=1)
+    velocity = np.stack((0.06 * np.cos(2 * t), 0.01 + 0 * t, 0.04 * t), axis=1)
+    angles = leg.ik.inverse(path)
+    rates = leg.ik.joint_velocities(angles, velocity)
+    np.testing.assert_allclose(rates[1:-1], np.gradient(angles, t, axis=0)[1:-1], atol=1e-5)
+    assert np.abs(rates[:, 3]).max() > 1e-2  # the fourth joint moves with the others
+    np.testing.assert_allclose(
+        leg.ik.jacobian(angles) @ rates[..., None], velocity[..., None], atol=1e-9
+    )
+
+
+def test_four_joint_quadruped_walks_one_cycle_holding(four_joints):
+    scenario = Scenario(urdf=str(four_joints.urdf_path), cycles=1, terrain_roughness=0.0)
+    result = gw.simulate(scenario, robot=four_joints)
+    s = result.summary()
+    assert not any(s["detached"]) and not any(s["missed"]) and s["goal_reached"], s
+    assert result.q_desired.shape[1] == 16
+
+
+def test_four_joint_fold_is_named(four_joints):
+    # a seed far from every posture on the walk (the legs folded to their limits): the
+    # posture nearest it is a fold along the self-motion at some targets, refused so
+    leg = four_joints.legs[0]
+    ik = NumericLegIK(
+        four_joints.model, 1, leg.joint_ids, leg.gripper_frame_id, seed=[0, 1.0, -1.2, 0.4]
+    )
+    with pytest.raises(gw.UnreachableTargetError, match=r"does not settle there .* 'seed'\)$"):
+        ik.inverse(np.array([0.26023, 0.21213, -0.24301]))

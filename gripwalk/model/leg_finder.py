@@ -19,8 +19,8 @@ model), and finds:
   neutral configuration), or from the hips' (the legs' first joints) when the
   feet do not tell the legs apart.
 
-Supported: four legs of two or three joints each (all alike), ending in a foot.
-Anything else (one or four joints a leg, three or five legs, a wheel) raises
+Supported: four legs of two, three or four joints each (all alike), ending in a
+foot. Anything else (one or five joints a leg, three or five legs, a wheel) raises
 :class:`~gripwalk.errors.ModelError` with one line naming what was found and
 what is allowed.
 """
@@ -44,6 +44,12 @@ ACTUATED = ("revolute", "continuous", "prismatic")
 FOOT_NAME = re.compile(r"foot|toe", re.IGNORECASE)
 #: Distances below this are zero [m] (a foot on a joint's axis, legs side by side).
 TOLERANCE = 1e-6
+
+
+def _counts() -> str:
+    """The joints a leg may have, for messages: "2, 3 or 4"."""
+    counts = [str(n) for n in LEG_JOINT_COUNTS]
+    return ", ".join(counts[:-1]) + " or " + counts[-1]
 
 
 @dataclass(frozen=True)
@@ -92,7 +98,7 @@ def find_legs(urdf: str | Path) -> LegMapping:
 
     Raises:
         ModelError: the file is missing or not a URDF, or its tree is not four legs
-            of two or three joints each ending in a foot (the one-line message names
+            of two to four joints each ending in a foot (the one-line message names
             what was found and what is allowed).
     """
     path = Path(urdf)
@@ -127,8 +133,8 @@ def joint_names(text: str, where: str = "robot description") -> set[str]:
 
 
 def tree_legs(text: str, where: str = "robot description") -> list[FoundLeg]:
-    """The legs of a URDF's text in the order of the file, each checked to be two or
-    three joints ending in a foot, four of them with as many joints each.
+    """The legs of a URDF's text in the order of the file, each checked to be two to
+    four joints ending in a foot, four of them with as many joints each.
 
     Args:
         text: the URDF's XML.
@@ -188,7 +194,7 @@ def tree_legs(text: str, where: str = "robot description") -> list[FoundLeg]:
         raise ModelError(
             f"{where}: found {len(legs)} leg{'s' if len(legs) != 1 else ''} (chains of actuated "
             f"joints ending in {', '.join(feet) or 'nothing'}); gripwalk supports exactly "
-            f"{N_LEGS} legs of {' or '.join(map(str, LEG_JOINT_COUNTS))} joints"
+            f"{N_LEGS} legs of {_counts()} joints"
         )
     for _, end, foot, joint_frame in legs:
         _check_foot_moves(end, foot, pose, joint_frame, where)
@@ -198,7 +204,7 @@ def tree_legs(text: str, where: str = "robot description") -> list[FoundLeg]:
         kinds = " and ".join(map(str, sorted(set(counts))))
         raise ModelError(
             f"{where}: found {N_LEGS} legs of {kinds} joints ({shown}); gripwalk supports "
-            f"four legs of {' or '.join(map(str, LEG_JOINT_COUNTS))} joints each, all alike"
+            f"four legs of {_counts()} joints each, all alike"
         )
     return [
         FoundLeg(

@@ -56,9 +56,10 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 N_LEGS = 4
-#: Joints a leg may have: two (hip and knee flexion, feet in the legs' planes: Solo8)
-#: or three (hip abduction, hip flexion, knee: the paper robot, Go1, ANYmal, Solo12).
-LEG_JOINT_COUNTS = (2, 3)
+#: Joints a leg may have: two (hip and knee flexion, feet in the legs' planes: Solo8),
+#: three (hip abduction, hip flexion, knee: the paper robot, Go1, ANYmal, Solo12) or
+#: four (one more, an ankle: its posture nearest the standing one, numeric_ik).
+LEG_JOINT_COUNTS = (2, 3, 4)
 #: Names of gripwalk's legs 1 to 4 (the paper's Fig. 4).
 LEG_LABELS = ("left-front", "left-rear", "right-rear", "right-front")
 IK_CHOICES = ("auto", "analytic", "numeric")
@@ -117,7 +118,7 @@ class LegSpec:
 
     Attributes:
         number: gripwalk's leg number (1 left-front ... 4 right-front).
-        joints: the leg's joint names (two or three: :data:`LEG_JOINT_COUNTS`), from
+        joints: the leg's joint names (two to four: :data:`LEG_JOINT_COUNTS`), from
             the body outwards.
         gripper: the gripper frame's name.
         seed: initial guess of the numeric IK [rad] (one a joint), or None.
@@ -356,7 +357,7 @@ def _leg(table: Any, number: int, fail) -> LegSpec:
         or len(joints) not in LEG_JOINT_COUNTS
         or not all(isinstance(j, str) and j for j in joints)
     ):
-        raise fail(f"{where}: 'joints' must be two or three joint names, got {joints!r}")
+        raise fail(f"{where}: 'joints' must be two, three or four joint names, got {joints!r}")
     gripper = table.get("gripper")
     if not isinstance(gripper, str) or not gripper:
         raise fail(f"{where}: 'gripper' must be a frame name, got {gripper!r}")

@@ -152,7 +152,7 @@ class Robot:
 
     @property
     def joint_q_index(self) -> np.ndarray:
-        """Indices of all leg joint angles in q, leg by leg (8 or 12: two or three a leg)."""
+        """Indices of all leg joint angles in q, leg by leg (two to four a leg)."""
         return np.concatenate([leg.q_index for leg in self.legs])
 
     @property
@@ -516,7 +516,7 @@ def _unmapped(urdf: Path) -> LegMapping:
     the legs found in its kinematic tree (:func:`~gripwalk.model.leg_finder.find_legs`).
 
     Raises:
-        ModelError: the tree is not four legs of two or three joints; or, for a file that
+        ModelError: the tree is not four legs of two to four joints; or, for a file that
             Pinocchio refuses too, Pinocchio's (urdfdom's) reason.
     """
     try:

@@ -16,11 +16,10 @@ kp = 3 N m/rad by default. Each value comes with where it came from
 3. the legs' geometry (:func:`geometric_stance`): each foot under its hip fore and
    aft (at the hip's x in the base frame, the foot's y of the URDF's zero posture;
    a leg of two joints, which reaches only its plane, at the point of the plane
-   nearest that), and the base at the height where
-   each leg's hip flexion joint (its last joint but one: the second of three, the
-   first of two) is :data:`KNEE_REACH` of the leg's reach (its thigh and shank,
-   straight) from its foot: a knee bent well inside the workspace, with room for the
-   swing's lift.
+   nearest that), and the base at the height where each leg's hip flexion joint
+   (the first of two joints, else the second) is :data:`KNEE_REACH` of the leg's
+   reach (its links from that joint on, straight) from its foot: a knee bent well
+   inside the workspace, with room for the swing's lift.
 
 **Gains** (:func:`rule_gains`): the leg mapping's ``[gains]`` where it gives them
 (the paper robot keeps the paper's kp = 3 N m/rad, kd = 0.02 N m s/rad); else a
@@ -62,8 +61,9 @@ DAMPING_RATIO = 0.7
 #: millimetre at a 0.2 m leg, well inside a gripper's few millimetres of grasp
 #: tolerance (Go1 on the Moon at 0.05 rad of sag misses its footholds by 1-7 cm).
 GRAVITY_SAG = 0.0025
-#: A leg's hip flexion joint (its last but one) is this fraction of the leg's reach
-#: from its foot at the derived stance.
+#: A leg's hip flexion joint (the first of two, else the second) is this fraction of
+#: the leg's reach (its links from that joint on, straight) from its foot at the
+#: derived stance.
 KNEE_REACH = 0.65
 #: The SRDF reference configurations a stance is taken from, in order.
 STANDING_NAMES = ("standing", "straight_standing", "half_sitting")
@@ -176,9 +176,14 @@ def geometric_stance(robot: Robot) -> NominalStance:
     heights, feet_xy = [], []
     for leg in robot.legs:
         first = data.oMi[leg.joint_ids[0]].translation
-        second, third = (data.oMi[j].translation for j in leg.joint_ids[-2:])
-        foot = data.oMf[leg.gripper_frame_id].translation
-        reach = float(np.linalg.norm(third - second) + np.linalg.norm(foot - third))
+        # the hip flexion: the first of two joints, else the second (abduction first)
+        chain = [
+            data.oMi[j].translation for j in leg.joint_ids[0 if len(leg.joint_ids) == 2 else 1 :]
+        ]
+        second, foot = chain[0], data.oMf[leg.gripper_frame_id].translation
+        reach = float(
+            sum(np.linalg.norm(b - a) for a, b in zip(chain, chain[1:] + [foot], strict=True))
+        )
         xy = np.array([first[0], foot[1]])
         across = float(np.hypot(*(xy - second[:2])))
         span = KNEE_REACH * reach  # the second joint to the foot

@@ -37,8 +37,8 @@ from gripwalk.viz.style import PAGE_WIDTH, new_figure, save, styled
 
 #: One colour per gripper (1..4).
 GRIPPER_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple")
-#: The joints of a leg (two or three), from the body outwards.
-JOINT_STYLES = ("-", "--", ":")
+#: The joints of a leg (two to four), from the body outwards.
+JOINT_STYLES = ("-", "--", ":", "-.")
 #: How each marked event is drawn: colour, line style, width, transparency, legend label.
 EVENT_STYLES = {
     "detach": ("tab:red", "-", 1.0, 0.9, "detach"),
