@@ -63,7 +63,7 @@ def assert_block_equal(
     got = compiled.joint_targets(k, rows, dt)
     assert got is not None, f"{case}: the compiled IK failed at step {k}"
     angles, rates = got
-    assert angles.shape == rates.shape == (rows, 3 * len(robot.legs))
+    assert angles.shape == rates.shape == (rows, robot.joint_v_index.size)
     assert angles.flags.c_contiguous and rates.flags.c_contiguous and angles.dtype == np.float64
     times = (k + np.arange(rows)) * dt
     want_angles, want_rates = plan.joint_targets(reference or robot, times)
@@ -177,6 +177,39 @@ def test_solo12_targets_equal_the_plan(kernel, solo12, solo12_sequential):
         "solo12 mid-swing", plan, solo12, mid, 300, scenario.dt, reference=solo12_sequential
     )
     report("solo12 mid-swing (sequential IK)", errors)
+
+
+@pytest.fixture(scope="module")
+def solo8():
+    """example-robot-data's Solo8 (two joints a leg), from its URDF alone."""
+    import warnings
+    from pathlib import Path
+
+    erd = pytest.importorskip("example_robot_data")
+    sub = "solo_description/robots/solo.urdf"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return load_robot((Path(erd.getModelPath(sub)) / sub).resolve())
+
+
+def test_solo8_targets_of_two_joints_equal_the_plan(kernel, solo8):
+    scenario = gw.Scenario(urdf=str(solo8.urdf_path))
+    _, _, plan = scene(scenario, solo8)
+    assert all(leg.ik.n_joints == 2 for leg in solo8.legs)
+    sequential = load_robot(solo8.urdf_path)
+    for leg, other in zip(solo8.legs, sequential.legs, strict=True):
+        other.ik.vectorised = False
+        other.ik.seed = leg.ik.seed.copy()
+    assert_run_equal("solo8 (sequential IK)", scenario, solo8, plan, reference=sequential)
+    assert_run_equal("solo8 (vectorised IK)", scenario, solo8, plan, atol=VECTORISED_ATOL)
+
+
+def test_a_leg_of_four_joints_is_solved_in_numpy(kernel, robot):
+    from test_numeric_ik import four_joint_robot
+
+    four = four_joint_robot()
+    _, _, plan = scene(gw.Scenario(urdf=str(four.urdf_path), cycles=1), four)
+    assert native.NativePlan.of(plan, four) is None
 
 
 def test_the_compiled_ik_takes_the_solvers_constants_from_numeric_ik(

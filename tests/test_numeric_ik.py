@@ -418,19 +418,20 @@ def _sequential_of(robot, leg):
 # --- legs of four joints: the posture nearest the seed ----------------------------------
 
 
-@pytest.fixture(scope="module")
-def four_joints(tmp_path_factory):
+def four_joint_robot(folder=None):
     """A made-up quadruped of four joints a leg (abduction and three pitch joints),
-    its legs found in its tree, standing along its diagonals."""
+    its legs found in its tree, standing along its diagonals, its legs' seeds bent."""
     import dataclasses
+    import tempfile
     import warnings
+    from pathlib import Path
 
     from test_leg_finder import quadruped_urdf
 
     from gripwalk.model.leg_finder import find_legs
     from gripwalk.model.legs import NominalStance
 
-    urdf = tmp_path_factory.mktemp("four") / "four.urdf"
+    urdf = Path(folder or tempfile.mkdtemp()) / "four.urdf"
     urdf.write_text(quadruped_urdf(joints=4, seed=4)[0])
     stance = NominalStance(base_height=0.28, gripper_distance=0.3)
     mapping = dataclasses.replace(find_legs(urdf), stance=stance, has_stance=True)
@@ -440,6 +441,11 @@ def four_joints(tmp_path_factory):
     for leg in robot.legs:  # a bent seed: knee and ankle folded
         leg.ik.seed = np.array([0.0, 0.5, 0.6, -0.4])
     return robot
+
+
+@pytest.fixture(scope="module")
+def four_joints(tmp_path_factory):
+    return four_joint_robot(tmp_path_factory.mktemp("four"))
 
 
 def _kkt_gap(ik, angles):

@@ -345,7 +345,8 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.gw_plan_set_analytic.restype = c_int
     lib.gw_plan_set_analytic.argtypes = [ctypes.c_void_p, c_int, _D, c_double, _D]
     lib.gw_plan_set_numeric.restype = c_int
-    lib.gw_plan_set_numeric.argtypes = [ctypes.c_void_p, c_int, _D, _D, _D, _I, _D, _D, _D, _D]
+    lib.gw_plan_set_numeric.argtypes = [ctypes.c_void_p, c_int, c_int, _D, _D, _D, _I, _D, _D]
+    lib.gw_plan_set_numeric.argtypes += [_D, _D]
     lib.gw_plan_set_numeric.argtypes += [c_double, c_int, _D]
     lib.gw_plan_targets.restype = c_int
     lib.gw_plan_targets.argtypes = [ctypes.c_void_p, ctypes.c_longlong, c_int, c_double, _D, _D]

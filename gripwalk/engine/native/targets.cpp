@@ -112,12 +112,13 @@ struct Analytic {  // AnalyticLegIK
   double hip[3], yaw, l1, l2, l3;
 };
 
-struct Chain {  // NumericLegIK with its ChainGeometry
+struct Chain {  // NumericLegIK with its ChainGeometry: two or three joints (n)
+  int n = 3;
   double maps[3][27];         // per joint: rows of [R; R [a]x; R a a^T] (revolute) or R
   double axes_parent[3][3];   // R_k a_k
   double translations[3][3];  // p_k
   bool revolute[3];
-  double tip[3];  // the gripper in joint 3's frame
+  double tip[3];  // the gripper in the last joint's frame
   double lower[3], upper[3], seed[3];
   double tolerance;
   int max_iterations;
@@ -246,12 +247,28 @@ void move(const Chain& g, int k, const double (*x)[3], int m, double c, double s
   }
 }
 
-// ChainGeometry.kinematics_t for one sample: the tip [m] and the Jacobian (row-major)
+// ChainGeometry.kinematics_t for one sample: the tip [m] and the Jacobian (3 x n,
+// row-major)
 void chain_kinematics(const Chain& g, const double* q, double* tip, double* jac) {
   double c[3], s[3];
-  for (int k = 0; k < 3; ++k) {
+  for (int k = 0; k < g.n; ++k) {
     c[k] = std::cos(q[k]);
     s[k] = std::sin(q[k]);
+  }
+  if (g.n == 2) {  // the loop of kinematics_t for two joints
+    double x2[1][3], x1[2][3], joined[2][3], col0[3];
+    const double tip2[1][3] = {{g.tip[0], g.tip[1], g.tip[2]}};
+    move(g, 1, tip2, 1, c[1], s[1], q[1], x2);
+    std::memcpy(joined[0], x2[0], sizeof x2[0]);
+    column(g, 1, x2[0], joined[1]);
+    move(g, 0, joined, 2, c[0], s[0], q[0], x1);
+    column(g, 0, x1[0], col0);
+    for (int i = 0; i < 3; ++i) {
+      tip[i] = x1[0][i];
+      jac[2 * i + 0] = col0[i];
+      jac[2 * i + 1] = x1[1][i];
+    }
+    return;
   }
   double x3[1][3], x2[2][3], x1[3][3];
   const double tip3[1][3] = {{g.tip[0], g.tip[1], g.tip[2]}};
@@ -275,11 +292,46 @@ void chain_kinematics(const Chain& g, const double* q, double* tip, double* jac)
   }
 }
 
+// chain.solve2: Cramer's rule, m row-major 2 x 2
+void solve2(const double* m, const double* rhs, double* x) {
+  const double det = m[0] * m[3] - m[1] * m[2];
+  x[0] = (m[3] * rhs[0] - m[1] * rhs[1]) / det;
+  x[1] = (m[0] * rhs[1] - m[2] * rhs[0]) / det;
+}
+
+// The least-squares rates of two joints, (J^T J)^-1 J^T v (numeric_ik's joint_velocities)
+void two_joint_rates(const double* jac, const double* v, double* rates) {
+  double m[4], r[2];
+  for (int a = 0; a < 2; ++a) {
+    for (int b = 0; b < 2; ++b)
+      m[2 * a + b] = jac[a] * jac[b] + jac[2 + a] * jac[2 + b] + jac[4 + a] * jac[4 + b];
+    r[a] = jac[a] * v[0] + jac[2 + a] * v[1] + jac[4 + a] * v[2];
+  }
+  solve2(m, r, rates);
+}
+
+// The damped least-squares step of three joints, J^T (J J^T + d I)^-1 e
+void three_joint_step(const double* jac, const double* e, double damping, double* step) {
+  double system[9];
+  for (int i = 0; i < 3; ++i)  // J J^T
+    for (int j = 0; j < 3; ++j) {
+      const double* a = jac + 3 * i;
+      const double* b = jac + 3 * j;
+      system[3 * i + j] = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    }
+  for (int i = 0; i < 3; ++i) system[4 * i] += damping;
+  double y[3];
+  cramer_solve3(system, e, y);
+  for (int k = 0; k < 3; ++k) step[k] = jac[k] * y[0] + jac[3 + k] * y[1] + jac[6 + k] * y[2];
+}
+
+
 // NumericLegIK._solve (the iteration of _solve_batch): from ``guess`` (at least one
 // step with step_first); the answer, the Jacobian at it and whether it converged.
 bool chain_solve(const Chain& g, const double* target, const double* guess, double* angles,
                  double* jac, bool step_first = false) {
-  double q[3] = {guess[0], guess[1], guess[2]};
+  const int n = g.n;
+  double q[3] = {guess[0], guess[1], n > 2 ? guess[2] : 0.0};
   const double tol_sq = g.tolerance * g.tolerance;
   for (int it = 0; it < g.max_iterations; ++it) {
     double pos[3];
@@ -288,42 +340,44 @@ bool chain_solve(const Chain& g, const double* target, const double* guess, doub
     const double residual_sq = e[0] * e[0] + e[1] * e[1] + e[2] * e[2];
     if (residual_sq < tol_sq && (it > 0 || !step_first)) {
       // a revolute joint's angle is defined modulo 2 pi: the turn nearest the guess
-      for (int i = 0; i < 3; ++i) {
+      for (int i = 0; i < n; ++i) {
         const double turns =
             std::nearbyint((q[i] - guess[i]) / kTwoPi) * (g.revolute[i] ? 1.0 : 0.0);
         angles[i] = q[i] - kTwoPi * turns;
       }
       return true;
     }
-    double system[9];
-    for (int i = 0; i < 3; ++i)  // J J^T
-      for (int j = 0; j < 3; ++j) {
-        const double* a = jac + 3 * i;
-        const double* b = jac + 3 * j;
-        system[3 * i + j] = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-      }
     const double damping = residual_sq + g.damping_floor;
-    for (int i = 0; i < 3; ++i) system[4 * i] += damping;
-    double y[3];
-    cramer_solve3(system, e, y);
-    double step[3];
-    for (int k = 0; k < 3; ++k) step[k] = jac[k] * y[0] + jac[3 + k] * y[1] + jac[6 + k] * y[2];
-    const double norm =
-        std::max(std::max(std::fabs(step[0]), std::fabs(step[1])), std::fabs(step[2]));
+    double step[3] = {0.0, 0.0, 0.0};
+    if (n == 2) {  // (J^T J + d I)^-1 J^T e: numeric_ik's solve2 of _normal and _project
+      double m[4], r[2];
+      for (int a = 0; a < 2; ++a) {
+        for (int b = 0; b < 2; ++b)
+          m[2 * a + b] = jac[a] * jac[b] + jac[2 + a] * jac[2 + b] + jac[4 + a] * jac[4 + b];
+        r[a] = jac[a] * e[0] + jac[2 + a] * e[1] + jac[4 + a] * e[2];
+      }
+      m[0] += damping;
+      m[3] += damping;
+      solve2(m, r, step);
+    } else {
+      three_joint_step(jac, e, damping, step);
+    }
+    double norm = 0.0;
+    for (int k = 0; k < n; ++k) norm = std::max(norm, std::fabs(step[k]));
     if (norm > g.max_step) {
       const double scale = g.max_step / norm;
-      for (int k = 0; k < 3; ++k) step[k] *= scale;
+      for (int k = 0; k < n; ++k) step[k] *= scale;
     }
-    for (int k = 0; k < 3; ++k) q[k] = q[k] + step[k];
+    for (int k = 0; k < n; ++k) q[k] = q[k] + step[k];
   }
-  for (int k = 0; k < 3; ++k) angles[k] = q[k];
+  for (int k = 0; k < n; ++k) angles[k] = q[k];
   return false;
 }
 
 // NumericLegIK._violation
 double violation(const Chain& g, const double* a) {
   double worst = 0.0;
-  for (int i = 0; i < 3; ++i)
+  for (int i = 0; i < g.n; ++i)
     worst = std::max(worst, std::max(g.lower[i] - a[i], a[i] - g.upper[i]));
   return worst;
 }
@@ -337,7 +391,7 @@ bool chain_solve_warm(const Chain& g, const double* target, const double* guess,
     double retry[3], retry_jac[9];
     if (chain_solve(g, target, g.seed, retry, retry_jac) &&
         (!ok || violation(g, retry) < violation(g, angles))) {
-      std::memcpy(angles, retry, sizeof retry);
+      std::memcpy(angles, retry, sizeof(double) * g.n);
       std::memcpy(jac, retry_jac, sizeof retry_jac);
       ok = true;
     }
@@ -450,28 +504,30 @@ GW_TARGETS_API int gw_plan_set_analytic(void* handle, int leg, const double* hip
   return 0;
 }
 
-// Any other leg: per joint its map (27 doubles: the (9, 3) rows for a revolute joint,
+// Any other leg of n (2 or 3) joints: per joint its map (27 doubles: the (9, 3) rows for a revolute joint,
 // else the (3, 3) rotation and zeros), its axis in its parent's frame (3), its
-// translation (3), revolute (1 or 0); the tip (3); lower, upper, seed (3 each);
+// translation (3), revolute (1 or 0); the tip (3); lower, upper, seed (n each);
 // the tolerance [m] and the iterations per target; the solver's constants (4:
 // numeric_ik's _DAMPING_FLOOR, _MAX_STEP, _LIMIT_SLACK, _EXTRAPOLATE_BELOW).
-GW_TARGETS_API int gw_plan_set_numeric(void* handle, int leg, const double* maps,
+GW_TARGETS_API int gw_plan_set_numeric(void* handle, int leg, int n, const double* maps,
                                        const double* axes_parent, const double* translations,
                                        const int* revolute, const double* tip, const double* lower,
                                        const double* upper, const double* seed, double tolerance,
                                        int max_iterations, const double* constants) {
   auto plan = static_cast<Plan*>(handle);
   if (leg < 0 || leg >= plan->n_legs) return -1;
+  if (n < 2 || n > 3) return -1;
   Leg& l = plan->legs[leg];
   Chain& g = l.chain;
-  for (int k = 0; k < 3; ++k) {
+  g.n = n;
+  for (int k = 0; k < 3; ++k) g.tip[k] = tip[k];
+  for (int k = 0; k < n; ++k) {
     std::memcpy(g.maps[k], maps + 27 * k, sizeof g.maps[k]);
     for (int i = 0; i < 3; ++i) {
       g.axes_parent[k][i] = axes_parent[3 * k + i];
       g.translations[k][i] = translations[3 * k + i];
     }
     g.revolute[k] = revolute[k] != 0;
-    g.tip[k] = tip[k];
     g.lower[k] = lower[k];
     g.upper[k] = upper[k];
     g.seed[k] = seed[k];
@@ -524,18 +580,23 @@ GW_TARGETS_API void gw_plan_positions(void* handle, long long n, const double* t
 }
 
 // The joint targets of steps k0 .. k0 + n - 1 (times (k0 + i) dt [s]): angles [rad]
-// and rates [rad/s], (n, 3 n_legs) row-major, leg by leg. Returns 0, 1 when a target is
+// and rates [rad/s], (n, the legs' joints) row-major, leg by leg. Returns 0, 1 when a target is
 // out of reach or a solve does not converge (``failed``: its leg 0-based and row), -1
 // when a leg's IK is not set.
 GW_TARGETS_API int gw_plan_targets(void* handle, long long k0, int n, double dt, double* angles,
                                    double* rates, int* failed) {
   const Plan& plan = *static_cast<Plan*>(handle);
-  const int n_legs = plan.n_legs, width = 3 * n_legs;
-  for (const Leg& l : plan.legs)
+  const int n_legs = plan.n_legs;
+  std::vector<int> offset(n_legs + 1, 0);  // each leg's first column
+  for (int k = 0; k < n_legs; ++k) {
+    const Leg& l = plan.legs[k];
     if (l.kind == 0) {
       targets_error = "a leg's IK is not set";
       return -1;
     }
+    offset[k + 1] = offset[k] + (l.kind == 1 ? 3 : l.chain.n);
+  }
+  const int width = offset[n_legs];
   // each numeric leg's last answer and the one before it
   std::vector<double> guess(width), before(width);
   for (int i = 0; i < n; ++i) {
@@ -550,8 +611,9 @@ GW_TARGETS_API int gw_plan_targets(void* handle, long long k0, int n, double dt,
                                  grip_pos[2] - base_pos[2]};
       const double rel_vel[3] = {grip_vel[0] - base_vel[0], grip_vel[1] - base_vel[1],
                                  grip_vel[2] - base_vel[2]};
-      double* phi = angles + static_cast<long long>(i) * width + 3 * k;
-      double* rate = rates + static_cast<long long>(i) * width + 3 * k;
+      const int o = offset[k];
+      double* phi = angles + static_cast<long long>(i) * width + o;
+      double* rate = rates + static_cast<long long>(i) * width + o;
       double jac[9];
       bool ok;
       if (l.kind == 1) {
@@ -562,20 +624,23 @@ GW_TARGETS_API int gw_plan_targets(void* handle, long long k0, int n, double dt,
         // NumericLegIK._inverse_in_order's start: the seed, the last answer, then the
         // last two extrapolated while they differ by less than extrapolate_below
         bool smooth = i >= 2;
-        for (int j = 0; j < 3 && smooth; ++j)
-          smooth = std::fabs(guess[3 * k + j] - before[3 * k + j]) < g.extrapolate_below;
-        double start[3];
-        for (int j = 0; j < 3; ++j)
+        for (int j = 0; j < g.n && smooth; ++j)
+          smooth = std::fabs(guess[o + j] - before[o + j]) < g.extrapolate_below;
+        double start[3] = {0.0, 0.0, 0.0};
+        for (int j = 0; j < g.n; ++j)
           start[j] = from_seed ? g.seed[j]
-                     : smooth  ? 2.0 * guess[3 * k + j] - before[3 * k + j]
-                               : guess[3 * k + j];
+                     : smooth  ? 2.0 * guess[o + j] - before[o + j]
+                               : guess[o + j];
         ok = chain_solve_warm(g, rel_pos, start, from_seed, phi, jac, smooth);
         if (ok) {
-          for (int j = 0; j < 3; ++j) {
-            before[3 * k + j] = guess[3 * k + j];
-            guess[3 * k + j] = phi[j];
+          for (int j = 0; j < g.n; ++j) {
+            before[o + j] = guess[o + j];
+            guess[o + j] = phi[j];
           }
-          cramer_solve3(jac, rel_vel, rate);
+          if (g.n == 2)
+            two_joint_rates(jac, rel_vel, rate);
+          else
+            cramer_solve3(jac, rel_vel, rate);
         }
       }
       if (!ok) {

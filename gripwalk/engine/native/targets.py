@@ -26,11 +26,13 @@ class NativePlan:
     mirror (a plan that is not a WalkPlan or overrides its targets, a path that is
     not a :class:`~gripwalk.plan.trajectory.Path`, overlapping swings of one leg, a leg
     IK that is neither :class:`~gripwalk.model.kinematics.AnalyticLegIK` nor a
-    :class:`~gripwalk.model.numeric_ik.NumericLegIK` with its numpy chain geometry).
+    :class:`~gripwalk.model.numeric_ik.NumericLegIK` of two or three joints with its
+    numpy chain geometry: a leg of four joints is solved in numpy).
     """
 
-    def __init__(self, lib: ctypes.CDLL, handle: int, n_act: int) -> None:
+    def __init__(self, lib: ctypes.CDLL, handle: int, n_act: int, n_legs: int = 4) -> None:
         self._lib, self._handle, self.n_act = lib, ctypes.c_void_p(handle), n_act
+        self.n_legs = n_legs
 
     @classmethod
     def of(cls, plan, robot) -> NativePlan | None:
@@ -72,9 +74,9 @@ class NativePlan:
         for ik in iks:
             if type(ik) is AnalyticLegIK:
                 continue
-            if type(ik) is not NumericLegIK or ik.geometry is None:
+            if type(ik) is not NumericLegIK or ik.geometry is None or ik.n_joints not in (2, 3):
                 return None
-        n_act = 3 * n_legs
+        n_act = sum(3 if type(ik) is AnalyticLegIK else ik.n_joints for ik in iks)
         if len(robot.joint_v_index) != n_act:
             return None
         lib = load()
@@ -113,7 +115,7 @@ class NativePlan:
         )
         if not handle:
             return None  # a plan it does not take (gw_plan_last_error says why)
-        out = cls(lib, handle, n_act)
+        out = cls(lib, handle, n_act, n_legs)
         for k, ik in enumerate(iks):
             if type(ik) is AnalyticLegIK:
                 hip, lengths = doubles(ik.hip_position_base), doubles(ik.lengths)
@@ -122,7 +124,7 @@ class NativePlan:
                 )
             else:
                 g = ik.geometry
-                maps = np.zeros((3, 27))
+                maps = np.zeros((ik.n_joints, 27))
                 for j, m in enumerate(g.maps):
                     maps[j, : m.size] = np.ravel(m)
                 arrays = (
@@ -146,6 +148,7 @@ class NativePlan:
                 code = lib.gw_plan_set_numeric(
                     out._handle,
                     k,
+                    ik.n_joints,
                     *(ptr(a) for a in arrays[:3]),
                     ptr(revolute, INT_P),
                     *(ptr(a) for a in arrays[3:]),
@@ -185,6 +188,6 @@ class NativePlan:
         if times.ndim != 1:
             raise NativeError(f"times must be one-dimensional, got shape {times.shape}")
         n = times.size
-        base, grippers = np.empty((n, 3)), np.empty((n, self.n_act // 3, 3))
+        base, grippers = np.empty((n, 3)), np.empty((n, self.n_legs, 3))
         self._lib.gw_plan_positions(self._handle, n, ptr(times), ptr(base), ptr(grippers))
         return base, grippers
