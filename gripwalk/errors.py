@@ -38,7 +38,13 @@ class ModelError(GripwalkError):
 
 
 class UnreachableTargetError(GripwalkError):
-    """Inverse kinematics was asked for a point outside a leg's reach."""
+    """Inverse kinematics was asked for a point outside a leg's reach.
+
+    Attributes:
+        advised: the message says what to set (the run adds no advice of its own).
+    """
+
+    advised = False
 
 
 class SimulationDivergedError(GripwalkError):

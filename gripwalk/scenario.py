@@ -113,6 +113,12 @@ class Scenario:
         gait_planner: "crawl" (the paper's fixed-stride crawl) or "free" (the free
             gait of :mod:`gripwalk.plan.free_gait`: the crawl's timing, each foothold on a
             graspable point of the default spine gripper's grasp map within reach).
+        sway: the crawl's sideways sway of the base that keeps the centre of mass over
+            the holding grippers [m] (:mod:`gripwalk.plan.sway`); 0: none (the paper's
+            crawl); None: a sway where the robot's weight under the gravity exceeds
+            its gripper's pull-off force, each foot down 0.85 of the cycle where the
+            duty ratio is the paper's 0.75 (the run's scenario records the amplitude
+            and the duty ratio), else none.
         goal_distance: distance to the goal along x [m]; cycles * stride if None.
         goal_tolerance: how close to the goal counts as reaching it [m].
         urdf: a URDF file; the named ``robot``'s (the paper's quadruped) if None.
@@ -212,6 +218,7 @@ class Scenario:
     trajectory: str = "spline"
     swing_shape: tuple[float, ...] | None = None
     gait_planner: str = "crawl"
+    sway: float | None = None
     goal_distance: float | None = None
     goal_tolerance: float = 0.005
     urdf: str | None = None

@@ -102,6 +102,7 @@ SECTIONS: dict[str, tuple[str, ...]] = {
         "trajectory",
         "swing_shape",
         "gait_planner",
+        "sway",
         "base_height",
         "gripper_distance",
         "goal_distance",
@@ -207,6 +208,16 @@ FIELDS: dict[str, FieldInfo] = {
         help=(
             "crawl (the paper's fixed-stride crawl) or free (each foothold on "
             "graspable rock within reach)"
+        ),
+    ),
+    "sway": FieldInfo(
+        "m",
+        optional=True,
+        **_NON_NEGATIVE,
+        metavar="M",
+        help=(
+            "the crawl's sideways sway that keeps the CoM over the holding grippers [m]"
+            " (0: none; default: where the gripper cannot hold the robot's weight)"
         ),
     ),
     "base_height": FieldInfo(

@@ -181,7 +181,10 @@ def test_solo8_legs_of_two_joints_reach_their_planes_only():
     foot = leg.ik.forward(leg.ik.seed)
     assert leg.ik.out_of_plane(foot + [0.01, 0.0, -0.02]) == pytest.approx(0.0, abs=1e-12)
     assert leg.ik.out_of_plane(foot + [0.0, 0.003, 0.0]) == pytest.approx(0.003, abs=1e-12)
-    with pytest.raises(gw.UnreachableTargetError, match=r"the target is 0\.003 m out of it$"):
+    with pytest.raises(
+        gw.UnreachableTargetError,
+        match=r"the target is 0\.003 m out of it: walk along the legs. planes",
+    ):
         leg.ik.inverse(foot + [0.0, 0.003, 0.0])
 
 

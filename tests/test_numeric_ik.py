@@ -497,12 +497,15 @@ def test_four_joint_quadruped_walks_one_cycle_holding(four_joints):
     assert result.q_desired.shape[1] == 16
 
 
-def test_four_joint_fold_is_named(four_joints):
-    # a seed far from every posture on the walk (the legs folded to their limits): the
-    # posture nearest it is a fold along the self-motion at some targets, refused so
+def test_four_joint_inverse_leaves_a_maximum_for_the_nearest_posture(four_joints):
+    # from this seed, damped least squares lands near a maximum of the distance along
+    # the self-motion ([-0.139, 1.998, -2.285, 1.710], 1.977 rad from the seed); the
+    # solve goes downhill from it to the nearest posture (1.878 rad from the seed)
     leg = four_joints.legs[0]
-    ik = NumericLegIK(
-        four_joints.model, 1, leg.joint_ids, leg.gripper_frame_id, seed=[0, 1.0, -1.2, 0.4]
-    )
-    with pytest.raises(gw.UnreachableTargetError, match=r"does not settle there .* 'seed'\)$"):
-        ik.inverse(np.array([0.26023, 0.21213, -0.24301]))
+    seed = np.array([0.0, 1.0, -1.2, 0.4])
+    ik = NumericLegIK(four_joints.model, 1, leg.joint_ids, leg.gripper_frame_id, seed=seed)
+    target = np.array([0.26023, 0.21213, -0.24301])
+    angles = ik.inverse(target)
+    np.testing.assert_allclose(ik.forward(angles), target, atol=1e-11)
+    assert np.abs(_kkt_gap(ik, angles)).max() < 1e-8
+    assert np.linalg.norm(angles - seed) == pytest.approx(1.878, abs=2e-3)

@@ -192,7 +192,8 @@ def test_the_gravity_flag_names_every_gravity_preset():
 def test_the_scenarios_copies_of_the_parts_fields_have_the_parts_defaults():
     """A field both a part and the scenario have (the scenario's flat copy, issue 35) has
     one default: the part's. kp and kd are None in the scenario on purpose (the robot's
-    own gains, gripwalk.model.sizing)."""
+    own gains, gripwalk.model.sizing), and so is sway (derived from the robot's weight
+    and its gripper: gripwalk.engine.assembly.sway_of; the planner's default, none)."""
     from gripwalk.engine.control import PDController
     from gripwalk.plan.crawl import CrawlPlanner
     from gripwalk.plan.gait import CrawlGait
@@ -203,8 +204,9 @@ def test_the_scenarios_copies_of_the_parts_fields_have_the_parts_defaults():
     shared = 0
     for part in (CrawlGait, CrawlPlanner, ContactModel, PDController, BodyContact):
         for f in fields(part):
-            if f.init and f.name in ours and f.name not in ("kp", "kd"):
+            if f.init and f.name in ours and f.name not in ("kp", "kd", "sway"):
                 assert ours[f.name] == f.default, (part.__name__, f.name)
                 shared += 1
     assert shared == 28
-    assert (gw.Scenario.kp, gw.Scenario.kd) == (None, None)
+    assert (gw.Scenario.kp, gw.Scenario.kd, gw.Scenario.sway) == (None, None, None)
+    assert CrawlPlanner().sway == 0.0

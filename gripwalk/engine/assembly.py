@@ -37,6 +37,7 @@ from gripwalk.engine.assembly_checks import (
     warn_if_the_ground_is_soft,
     warn_if_the_joints_sag,
     warn_if_the_swing_dips,
+    warn_sway,
 )
 from gripwalk.engine.control import PDController
 from gripwalk.errors import ConfigurationError, ResultFileError
@@ -188,8 +189,9 @@ def make_planner(scenario: Scenario, robot: Robot | None = None) -> Any:
             gravity=scenario.gravity_terrain,
             holding_force=make_gripper(scenario).limits()[0],
         )
-    else:
-        planner = scenario.part(CrawlPlanner, gait=make_gait(scenario))
+    else:  # a sway the scenario leaves (None) is none here: build_world derives it
+        sway = 0.0 if scenario.sway is None else scenario.sway
+        planner = scenario.part(CrawlPlanner, gait=make_gait(scenario), sway=sway)
     if robot is None:
         return planner
     base_height, gripper_distance = planner.stance(robot)
@@ -244,6 +246,38 @@ def gains_of(scenario: Scenario, robot: Robot) -> tuple[float, float]:
     kp = own[0] if scenario.kp is None else scenario.kp
     kd = own[1] if scenario.kd is None else scenario.kd
     return float(kp), float(kd)
+
+
+def sway_of(scenario: Scenario, robot: Robot) -> tuple[Scenario, bool]:
+    """The scenario with its crawl's sway settled where it leaves it (None,
+    :mod:`gripwalk.plan.sway`), and whether the planner is to find it: none (0) where
+    the gripper's pull-off force holds the robot's weight under the scenario's gravity
+    (the paper's microgravity, or any robot the grippers carry alone); else the
+    planner's (the smallest sway that keeps the CoM over the holding grippers), each
+    foot down :data:`~gripwalk.plan.sway.SWAY_DUTY_RATIO` of the cycle where the
+    scenario keeps the paper's duty ratio of 0.75. A free gait does not sway, nor a robot whose legs
+    reach only their planes (two joints a leg)."""
+    if scenario.sway is not None:
+        return scenario, False
+    weight = robot.mass * math.hypot(*scenario.gravity_terrain)
+    planar = any(getattr(leg.ik, "plane", lambda: None)() is not None for leg in robot.legs)
+    held = weight <= make_gripper(scenario).limits()[0]
+    if scenario.gait_planner != "crawl" or held or planar:
+        return quietly_replaced(scenario, sway=0.0), False
+    from gripwalk.plan.sway import SWAY_DUTY_RATIO
+
+    duty = SWAY_DUTY_RATIO if scenario.duty_ratio == 0.75 else scenario.duty_ratio
+    return quietly_replaced(scenario, duty_ratio=duty), True
+
+
+def quietly_replaced(scenario: Scenario, **changes: Any) -> Scenario:
+    """``scenario.replace(**changes)`` without the warnings of its checks again (they
+    were given when the scenario was made; a value gripwalk derives adds none)."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return scenario.replace(**changes)
 
 
 def scenario_dynamics(scenario: Scenario, robot: Robot) -> FloatingDynamics:
@@ -431,8 +465,16 @@ def build_world(
     if terrain is None:  # (grown to fit the walk at the default size: recorded)
         scenario = fit_terrain(scenario, gripper_distance)
         terrain = make_terrain(scenario)
-    planner = planner if planner is not None else make_planner(scenario, robot)
+    swaying = False
+    if planner is None:
+        scenario, swaying = sway_of(scenario, robot)
+        planner = make_planner(scenario, robot)
+        if swaying:  # the planner finds the amplitude
+            planner = dataclasses.replace(planner, sway=None)
     plan = plan_walk(scenario, robot, terrain, planner)
+    if swaying:  # the sway the planner chose, recorded
+        scenario = quietly_replaced(scenario, sway=float(getattr(plan, "sway", 0.0)))
+        warn_sway(scenario, robot)
     if scenario.graspability and grasp_map is None:
         grasp_map = getattr(plan, "grasp_map", None)
         if grasp_map is None:

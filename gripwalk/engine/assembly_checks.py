@@ -131,6 +131,27 @@ def warn_if_the_swing_dips(world: World) -> None:
     )
 
 
+def warn_sway(scenario, robot) -> None:
+    """A :class:`~gripwalk.errors.GripwalkWarning` that the crawl sways
+    (:func:`gripwalk.engine.assembly.sway_of`): its amplitude, its duty ratio and why."""
+    import warnings
+
+    from gripwalk.errors import GripwalkWarning
+    from gripwalk.world.contact import ContactModel
+
+    weight = robot.mass * math.hypot(*scenario.gravity_terrain)
+    pull_off = scenario.part(ContactModel).limits()[0]
+    name = robot.name or "the robot"
+    warnings.warn(
+        f"the gripper's pull-off force ({pull_off:.3g} N) is below {name}'s weight "
+        f"({weight:.3g} N) under this gravity: the crawl keeps its centre of mass over the "
+        f"holding grippers (a sideways sway of {scenario.sway * 100:.1f} cm, each foot down "
+        f"{scenario.duty_ratio:g} of the cycle; --sway 0 for the paper's crawl)",
+        GripwalkWarning,
+        stacklevel=4,
+    )
+
+
 def warn_if_the_ground_is_soft(world: World) -> None:
     """A :class:`~gripwalk.errors.GripwalkWarning` when the scenario's gravity presses a
     gripper more than :data:`SINK_LIMIT` into the rock (the paper's ground, K_s = 1000
@@ -220,7 +241,10 @@ def refuse_an_unreachable_plan(world: World) -> None:
 
 
 def with_reach_advice(exc: UnreachableTargetError) -> UnreachableTargetError:
-    """The plan's out-of-reach error with what to set (:data:`REACH_ADVICE`) added."""
+    """The plan's out-of-reach error with what to set (:data:`REACH_ADVICE`) added,
+    unless it says what to set itself (a leg's plane, a four-joint leg's seed)."""
+    if exc.advised:
+        return exc
     return UnreachableTargetError(f"{exc}; {REACH_ADVICE}")
 
 

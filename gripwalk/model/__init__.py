@@ -4,8 +4,9 @@
 - :mod:`~gripwalk.model.legs`, :mod:`~gripwalk.model.leg_finder`: the leg mapping,
   written or found from the URDF alone;
 - :mod:`~gripwalk.model.kinematics`, :mod:`~gripwalk.model.numeric_ik`,
-  :mod:`~gripwalk.model.chain`: the legs' inverse kinematics (closed form, numeric)
-  and a chain's kinematics in numpy; :mod:`~gripwalk.model.frames`: a model's frames
+  :mod:`~gripwalk.model.redundancy`, :mod:`~gripwalk.model.chain`: the legs' inverse
+  kinematics (closed form, numeric for two to four joints, a four-joint leg's posture
+  nearest its seed) and a chain's kinematics in numpy; :mod:`~gripwalk.model.frames`: a model's frames
   and joints;
 - :mod:`~gripwalk.model.dynamics`: the free-floating dynamics on Pinocchio;
 - :mod:`~gripwalk.model.sizing`: a robot's own stance and PD gains.

@@ -255,6 +255,12 @@ def mapping_from_dict(values: dict[str, Any], source: str = "leg mapping") -> Le
             f"3 right-rear, 4 right-front), got {count}"
         )
     legs = tuple(_leg(table, number, fail) for number, table in enumerate(tables, start=1))
+    counts = [len(leg.joints) for leg in legs]
+    if len(set(counts)) > 1:
+        raise fail(
+            f"the legs have {', '.join(map(str, counts))} joints; gripwalk's four legs have "
+            "as many joints each"
+        )
     names = [name for leg in legs for name in leg.joints]
     repeated = sorted({name for name in names if names.count(name) > 1})
     if repeated:

@@ -17,19 +17,8 @@ the plane the target is. Its step and rates are the least-squares ones of the tw
 columns (``(J^T J + d I)^-1 J^T e``: the same step as three joints' ``J^T (J J^T +
 d I)^-1 e``, on a 2 x 2 system that stays regular in the plane).
 
-A leg of four joints reaches a point in many postures: it takes the one nearest its
-seed (the standing posture), ``min |q - seed|`` among the angles that put the foot on
-the target. Its conditions, ``q - seed = J^T nu`` and ``f(q) = target``, are solved by
-Newton's method once the foot is within :data:`_NEWTON_BELOW` of the target (before,
-damped least squares to the target alone; :meth:`NumericLegIK._redundant_step`: the
-Hessian ``H = d(J^T nu)/dq`` by central differences of the Jacobian, ``W = I - H``,
-and ``W = I`` where its
-curvature along the leg's self-motion is too small: the step to the target by least
-squares and to the seed in the Jacobian's null space); a solve stops when the
-residual is below the tolerance and the null-space pull to the seed below
-:data:`_NULL_TOLERANCE` in every joint.
-The rates are that posture's derivative along the foot's velocity (the same
-conditions differentiated), so the fourth joint moves with the others.
+A leg of four joints takes the posture nearest its seed among those that reach the
+target (:mod:`gripwalk.model.redundancy`: its step, its stopping rule and its rates).
 
 All positions here are in the base frame unless a name says otherwise.
 """
@@ -42,6 +31,7 @@ import numpy as np
 
 from gripwalk.errors import ModelError, UnreachableTargetError
 from gripwalk.lazy import lazy_module
+from gripwalk.model import redundancy
 from gripwalk.model.chain import ChainGeometry, solve2, solve3
 from gripwalk.model.frames import joint_axis, unique_frame_names
 
@@ -66,21 +56,6 @@ _ANCHOR_STRIDE = 256
 _MIN_BATCH = 16
 _JUMP = 0.1
 _ANCHOR_AGREEMENT = 1e-9
-#: A four-joint leg's solve stops when its null-space pull to the seed is below this
-#: in every joint [rad] (as well as the residual below the tolerance).
-_NULL_TOLERANCE = 1e-10
-#: The step [rad] of the central differences of a four-joint leg's Jacobian (its rates).
-_HESSIAN_STEP = 1e-5
-#: ``W = I - H`` whose curvature along the self-motion (unit) is below this is replaced
-#: by the identity (a Gauss-Newton step: where the distance to the seed is flat or
-#: curves down, Newton would head for a maximum or leap).
-_MIN_CURVATURE = 1e-3
-#: A four-joint leg's Newton step on its conditions starts this near its target [m]
-#: (farther, the step to the target alone).
-_NEWTON_BELOW = 1e-3
-#: and takes at most this in any joint [rad] (a step across the self-motion's curve
-#: that would leave the target: a leg near its limits).
-_NEWTON_STEP = 0.1
 
 
 @dataclass(frozen=True)
@@ -194,9 +169,8 @@ class NumericLegIK:
     # --- kinematics -------------------------------------------------------------
     @property
     def reach(self) -> tuple[float, float]:
-        """Smallest and largest distance from the hip's flexion joint (the last but one:
-        joint 2 of three, 1 of two) to the gripper over the knee's (the last joint's)
-        range [m]."""
+        """Smallest and largest distance from the hip's flexion joint (joint 1 of two,
+        else joint 2) to the gripper over the ranges of the joints after it [m]."""
         return self._reach
 
     def forward(self, angles: np.ndarray) -> np.ndarray:
@@ -242,7 +216,7 @@ class NumericLegIK:
         if n > 3:
             q = np.broadcast_to(angles, lead + (n,)).reshape(-1, n)
             v = np.broadcast_to(velocities, lead + (3,)).reshape(-1, 3)
-            return self._redundant_rates(q, v).reshape(lead + (n,))
+            return redundancy.rates(self, q, v).reshape(lead + (n,))
         if self._fast:
             q = np.broadcast_to(angles, lead + (n,)).reshape(-1, n)
             rhs = np.broadcast_to(velocities, lead + (3,)).reshape(-1, 3).T
@@ -405,9 +379,9 @@ class NumericLegIK:
             damping = residual_sq + _DAMPING_FLOOR
             done = residual_sq < self.tolerance**2
             if redundant:  # four joints: the posture nearest the seed (module doc)
-                newton, gap = self._redundant_step(q.T, np.moveaxis(jac, -1, 0), error.T, damping)
+                newton, gap = redundancy.step(self, q.T, np.moveaxis(jac, -1, 0), error.T, damping)
                 newton = newton.T
-                done &= np.abs(gap).max(axis=1) < _NULL_TOLERANCE
+                done &= np.abs(gap).max(axis=1) < redundancy.NULL_TOLERANCE
             if np.any(done):
                 angles[:, active[done]] = q[:, done]
                 jac_out[:, :, active[done]] = jac[..., done]
@@ -442,77 +416,6 @@ class NumericLegIK:
         turns = np.round((angles - start) / (2.0 * np.pi)) * self._revolute
         return angles - 2.0 * np.pi * turns, ok, jac_out
 
-    def _hessian(self, q: np.ndarray, nu: np.ndarray) -> np.ndarray:
-        """``d(J^T nu)/dq`` (N, n, n) at angles q (N, n) for fixed multipliers nu (N, 3):
-        central differences of the Jacobian (the vectorised one where there is one)."""
-        n = self.n_joints
-        out = np.empty((q.shape[0], n, n))
-        for k in range(n):
-            shift = np.zeros(n)
-            shift[k] = _HESSIAN_STEP
-            up = np.swapaxes(self.jacobian(q + shift), -1, -2) @ nu[..., None]
-            down = np.swapaxes(self.jacobian(q - shift), -1, -2) @ nu[..., None]
-            out[:, :, k] = (up - down)[..., 0] / (2.0 * _HESSIAN_STEP)
-        return out
-
-    def _redundant_metric(self, q: np.ndarray, jac: np.ndarray) -> np.ndarray:
-        """``W = I - H`` (N, n, n) of a four-joint leg at angles q (N, n) with their
-        Jacobians (N, 3, n), the multipliers of ``q - seed = J^T nu`` by least squares;
-        the identity where W's curvature along the leg's self-motion (the Jacobian's
-        null space) is below :data:`_MIN_CURVATURE` (module doc)."""
-        n = self.n_joints
-        nu = _least_squares(np.swapaxes(jac, -1, -2), q - self.seed)
-        metric = np.eye(n) - self._hessian(q, nu)
-        metric = 0.5 * (metric + np.swapaxes(metric, -1, -2))
-        self_motion = np.linalg.svd(jac)[2][:, -1, :]  # (N, n): J z = 0, |z| = 1
-        curvature = np.einsum("ni,nij,nj->n", self_motion, metric, self_motion)
-        metric[curvature < _MIN_CURVATURE] = np.eye(n)
-        return metric
-
-    def _redundant_system(self, q: np.ndarray, jac: np.ndarray, damping) -> np.ndarray:
-        """The optimality conditions' Newton matrix ``[[W, -J^T], [J, d I]]`` (N, n + 3,
-        n + 3): ``W dq - J^T nu = seed - q``, ``J dq + d nu = e``."""
-        n = self.n_joints
-        system = np.zeros((q.shape[0], n + 3, n + 3))
-        system[:, :n, :n] = self._redundant_metric(q, jac)
-        system[:, :n, n:] = -np.swapaxes(jac, -1, -2)
-        system[:, n:, :n] = jac
-        system[:, n:, n:] = np.asarray(damping)[:, None, None] * np.eye(3)
-        return system
-
-    def _redundant_step(self, q, jac, error, damping) -> tuple[np.ndarray, np.ndarray]:
-        """A four-joint leg's step (N, n) to the posture nearest the seed, and the
-        null-space pull to the seed (N, n) that says how far it is (module doc): angles
-        q (N, n), Jacobians (N, 3, n), position errors (N, 3), the damping of three
-        joints' step (N,). Farther than :data:`_NEWTON_BELOW` from the target, that step
-        (damped least squares, no pull); nearer, Newton's on the conditions, damped by
-        the residual's square alone (a floor would leave the foot ``floor * nu`` off its
-        target: the pull's multiplier ``nu`` does not vanish)."""
-        jt = np.swapaxes(jac, -1, -2)
-        pull = self.seed - q
-        gap = pull - (jt @ _least_squares(jt, pull)[..., None])[..., 0]
-        residual_sq = (error * error).sum(axis=-1)
-        system = jac @ jt + np.asarray(damping)[:, None, None] * np.eye(3)
-        step = (jt @ np.linalg.solve(system, error[..., None]))[..., 0]
-        near = residual_sq < _NEWTON_BELOW**2
-        if np.any(near):
-            kkt = self._redundant_system(q[near], jac[near], residual_sq[near])
-            rhs = np.concatenate((pull[near], error[near]), axis=-1)[..., None]
-            newton = np.linalg.solve(kkt, rhs)[:, : self.n_joints, 0]
-            size = np.abs(newton).max(axis=-1, keepdims=True)
-            step[near] = newton * np.minimum(1.0, _NEWTON_STEP / np.maximum(size, 1e-300))
-        gap[~near] = np.inf
-        return step, gap
-
-    def _redundant_rates(self, q: np.ndarray, velocities: np.ndarray) -> np.ndarray:
-        """The rates (N, n) of a four-joint leg's posture nearest the seed at angles q
-        (N, n) for foot velocities (N, 3): the derivative of its conditions,
-        ``W dq - J^T dnu = 0``, ``J dq = v`` (module doc)."""
-        n = self.n_joints
-        system = self._redundant_system(q, self.jacobian(q), np.zeros(q.shape[0]))
-        rhs = np.concatenate((np.zeros_like(q), velocities), axis=-1)[..., None]
-        return np.linalg.solve(system, rhs)[:, :n, 0]
-
     def _set(self, angles: np.ndarray) -> None:
         self._q[self._chain.q_order] = angles
 
@@ -545,11 +448,11 @@ class NumericLegIK:
             damping = residual**2 + _DAMPING_FLOOR
             newton = None
             if self.n_joints > 3:  # four joints: the posture nearest the seed (module doc)
-                newton, gap = self._redundant_step(
-                    angles[None], jac[None], error[None], np.array([damping])
+                newton, gap = redundancy.step(
+                    self, angles[None], jac[None], error[None], np.array([damping])
                 )
                 newton = newton[0]
-            settled = newton is None or float(np.max(np.abs(gap))) < _NULL_TOLERANCE
+            settled = newton is None or float(np.max(np.abs(gap))) < redundancy.NULL_TOLERANCE
             if residual < self.tolerance and settled and (iteration > 0 or not step_first):
                 # a revolute joint's angle is defined modulo 2 pi: the turn nearest the guess
                 turns = np.round((angles - guess) / (2.0 * np.pi)) * self._revolute
@@ -579,17 +482,30 @@ class NumericLegIK:
         )
 
     def _knee_reach(self) -> tuple[float, float]:
+        """:attr:`reach`: the joints after the hip flexion (the first of two joints, else
+        the second) over their ranges, the others at the seed."""
         chain = self._chain
-        lo, hi = np.clip(self.lower[-1], -np.pi, np.pi), np.clip(self.upper[-1], -np.pi, np.pi)
-        hip = chain.joint_ids[-2]
+        hip = 0 if self.n_joints == 2 else 1
+        ranges = [
+            np.linspace(np.clip(lo, -np.pi, np.pi), np.clip(hi, -np.pi, np.pi), count)
+            for lo, hi, count in zip(
+                self.lower[hip + 1 :],
+                self.upper[hip + 1 :],
+                (721,) if self.n_joints < 4 else (91, 91),
+                strict=True,
+            )
+        ]
         angles = self.seed.copy()
         distances = []
-        for knee in np.linspace(lo, hi, 721):
-            angles[-1] = knee
+        for values in np.stack(np.meshgrid(*ranges, indexing="ij"), axis=-1).reshape(
+            -1, len(ranges)
+        ):
+            angles[hip + 1 :] = values
             self._set(angles)
             pin.forwardKinematics(chain.model, chain.data, self._q)
             tip = pin.updateFramePlacement(chain.model, chain.data, chain.frame_id).translation
-            distances.append(float(np.linalg.norm(tip - chain.data.oMi[hip].translation)))
+            origin = chain.data.oMi[chain.joint_ids[hip]].translation
+            distances.append(float(np.linalg.norm(tip - origin)))
         return min(distances), max(distances)
 
     def plane(self) -> tuple[np.ndarray, np.ndarray] | None:
@@ -628,22 +544,28 @@ class NumericLegIK:
         if off is not None and off > 10.0 * self.tolerance:
             plane = (
                 f"; the leg's two joints reach only their plane, and the target is "
-                f"{off:.3g} m out of it"
+                f"{off:.3g} m out of it: walk along the legs' planes (the gait's "
+                f"direction), without a sway (--sway 0)"
             )
-        if self.n_joints > 3 and residual < _NEWTON_BELOW:
-            raise UnreachableTargetError(
+        if self.n_joints > 3 and residual < self.tolerance:
+            error = UnreachableTargetError(
                 f"leg {self.leg}{when}: target {np.round(target, 5).tolist()} m (base frame) "
-                f"is reached (to {residual:.2g} m), but the posture nearest the leg's seed "
-                f"{np.round(self.seed, 3).tolist()} rad does not settle there (the leg's "
-                f"self-motion brings it no nearer: a fold of its four joints' redundancy); "
-                f"give the leg a seed nearer its walking posture (its leg file's 'seed')"
+                f"is reached, but the posture nearest the leg's seed "
+                f"{np.round(self.seed, 3).tolist()} rad does not settle there within "
+                f"{self.max_iterations} iterations along the leg's self-motion; give the leg "
+                f"a seed nearer its walking posture (its leg file's 'seed')"
             )
-        raise UnreachableTargetError(
+            error.advised = True
+            raise error
+        hip = 1 if self.n_joints == 2 else 2
+        error = UnreachableTargetError(
             f"leg {self.leg}{when}: target {np.round(target, 5).tolist()} m (base frame) is "
             f"out of reach: the numeric IK stops {residual:.3g} m away after "
             f"{self.max_iterations} iterations (the distance from "
-            f"joint {self.n_joints - 1} reaches [{low:.4f}, {high:.4f}] m){plane}"
+            f"joint {hip} reaches [{low:.4f}, {high:.4f}] m){plane}"
         )
+        error.advised = bool(plane)
+        raise error
 
 
 def _normal(jac: np.ndarray) -> np.ndarray:
@@ -654,10 +576,3 @@ def _normal(jac: np.ndarray) -> np.ndarray:
 def _project(jac: np.ndarray, vectors: np.ndarray) -> np.ndarray:
     """``J^T x`` (n, N) of Jacobians (3, n, N) and vectors (3, N)."""
     return (jac * vectors[:, None]).sum(axis=0)
-
-
-def _least_squares(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """x (N, m) minimising ``|a x - b|`` for a (N, k, m) of full column rank and b (N, k):
-    the normal equations."""
-    at = np.swapaxes(a, -1, -2)
-    return np.linalg.solve(at @ a, (at @ b[..., None]))[..., 0]

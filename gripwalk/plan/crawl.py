@@ -50,6 +50,7 @@ class WalkPlan:
         base: the base position path (3-D) [m].
         swings: every swing, in time order.
         shape: "spline" or "linear".
+        sway: the base's sideways sway [m] (:mod:`gripwalk.plan.sway`; 0: none).
     """
 
     gait: CrawlGait
@@ -58,6 +59,7 @@ class WalkPlan:
     base: Path
     swings: tuple[Swing, ...]
     shape: str
+    sway: float = 0.0
 
     @property
     def duration(self) -> float:
@@ -148,6 +150,9 @@ class CrawlPlanner:
             :attr:`~gripwalk.plan.swings.SwingShape.vector`; a SwingShape is taken too),
             or None: the ``trajectory``'s (the base follows the ``trajectory`` either
             way).
+        sway: the base's sideways sway [m] that keeps the CoM over the holding
+            grippers (:mod:`gripwalk.plan.sway`): 0 none (the paper's crawl), None the
+            amplitude that maximises the walk's smallest static margin.
     """
 
     gait: CrawlGait = field(default_factory=CrawlGait)
@@ -155,10 +160,13 @@ class CrawlPlanner:
     base_height: float | None = None
     gripper_distance: float | None = None
     swing_shape: tuple[float, ...] | None = None
+    sway: float | None = 0.0
 
     def __post_init__(self) -> None:
         # every rule of these parameters, for the scenario too (it builds this part)
         require(isinstance(self.gait, CrawlGait), f"gait must be a CrawlGait, got {self.gait!r}")
+        sway = check_optional_number("sway", self.sway, "m", minimum=0.0)
+        object.__setattr__(self, "sway", sway)
         registry.check("swing", self.trajectory, "trajectory")
         for name in ("base_height", "gripper_distance"):
             value = check_optional_number(name, getattr(self, name), "m", minimum=0.0, strict=True)
@@ -191,7 +199,7 @@ class CrawlPlanner:
     def plan(self, robot: Robot, terrain: Terrain) -> WalkPlan:
         """The walk of ``robot`` over ``terrain`` (:func:`make_plan`)."""
         base_height, gripper_distance = self.stance(robot)
-        return make_plan(
+        plan = make_plan(
             robot,
             terrain,
             self.gait,
@@ -200,6 +208,12 @@ class CrawlPlanner:
             gripper_distance=gripper_distance,
             swing=self.shape,
         )
+        if self.sway == 0.0:
+            return plan
+        from gripwalk.plan.sway import best_sway, swayed
+
+        amplitude = best_sway(plan, robot)[0] if self.sway is None else self.sway
+        return swayed(plan, robot, amplitude)
 
 
 def make_plan(
