@@ -227,7 +227,7 @@ CASES: dict[str, tuple[Scenario, Callable]] = {
     "spine_on_earth": (
         Scenario.paper_comparison_1("spline", cycles=1, period=2.0, kp=10.0, **EVERY_STEP)
         .with_gripper("spine")
-        .replace(gravity="earth"),
+        .replace(gravity="earth", sway=0.0),  # (the plain crawl, pressed into the rock)
         pressed_in,
     ),
     "late_touchdown_anchor_foothold": (T1.replace(cycles=1, anchor="foothold"), late_touchdowns),
@@ -247,7 +247,7 @@ CASES: dict[str, tuple[Scenario, Callable]] = {
     # and their friction would hold the sliding robot on the patch)
     "leaves_the_terrain": (
         Scenario.paper_comparison_1("spline").replace(
-            gravity="earth", cycles=1, body_contact=False, **EVERY_STEP
+            gravity="earth", cycles=1, body_contact=False, sway=0.0, **EVERY_STEP
         ),
         leaves,
     ),

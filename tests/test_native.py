@@ -143,7 +143,7 @@ CASES = {
     ),
     # every grip lets go at once: the robot falls onto the rough ground (ground contact)
     "falling_on_the_ground": Scenario.paper_comparison_2(period=2.0).replace(
-        gravity=(0.0, 0.0, -1.62), holding_force=1e-6, cycles=1, settle_time=0.5
+        gravity=(0.0, 0.0, -1.62), holding_force=1e-6, cycles=1, settle_time=0.5, sway=0.0
     ),
     "no_ground_contact": Scenario.paper_comparison_1(trajectory="spline").replace(
         ground_contact=False
@@ -153,6 +153,7 @@ CASES = {
     # within the extent's y range), every step logged (the oracle checks the end)
     "leaves_the_terrain_sideways": Scenario.paper_comparison_1(trajectory="spline").replace(
         gravity=(0.0, 6.0, -9.8),
+        sway=0.0,  # (the plain crawl, whose grips break)
         cycles=1,
         body_contact=False,
         log_interval=0.0,
@@ -207,7 +208,7 @@ BODY_CASES = {
     # the spine envelope (its physical ground pushes held grippers too) on Earth
     "spine_earth": Scenario.paper_comparison_1(cycles=1)
     .with_gripper("spine")
-    .replace(gravity="earth", kp=10.0, body_contact=True),
+    .replace(gravity="earth", kp=10.0, body_contact=True, sway=0.0),
     # a low stance on Earth: the grips break, the robot falls and its links land on
     # the rock (about 15 body contacts from 0.11 s on), sticking and sliding
     "bodies_land_earth": Scenario.paper_comparison_2(
@@ -221,7 +222,7 @@ BODY_CASES = {
     # the rock's friction on the free grippers too (the fallen robot's feet stick and slide)
     "bodies_and_feet_land_earth": Scenario.paper_comparison_2(
         period=1.0, cycles=1, body_contact=True, gravity="earth", base_height=0.05
-    ).replace(ground_friction=0.8),
+    ).replace(ground_friction=0.8, sway=0.0),
 }
 
 

@@ -465,7 +465,7 @@ class BadBodies(BodyContact):
 def _collapse():
     from test_bodies import COLLAPSE
 
-    return COLLAPSE.replace(period=0.5)
+    return COLLAPSE.replace(period=0.5, sway=0.0)
 
 
 @pytest.mark.filterwarnings("ignore::gripwalk.errors.GripwalkWarning")  # limp, on purpose

@@ -409,10 +409,11 @@ def test_a_version_1_file_still_loads():
             assert bits_equal(getattr(loaded, name), archive[name]), name
     assert loaded.backend == "python"
     assert loaded.summary()["detached"] == [False, False, True, False]
-    # (it keeps the gains it ran with; the presets leave them to the robot now)
-    assert (
-        loaded.scenario == Scenario.paper_comparison_1("linear").replace(kp=3.0, kd=0.02).to_dict()
-    )
+    # (it keeps the gains it ran with; the presets leave them to the robot now; the sway
+    # came after it: a replay derives it, none for this microgravity walk)
+    now = Scenario.paper_comparison_1("linear").replace(kp=3.0, kd=0.02).to_dict()
+    assert now.pop("sway") is None
+    assert loaded.scenario == now
 
 
 def test_a_file_of_a_newer_format_version_is_refused(tmp_path, saved):

@@ -333,7 +333,7 @@ def test_a_ground_softer_than_rock_is_announced(robot):
     from gripwalk.engine.assembly_checks import SINK_LIMIT, stance_sink
     from gripwalk.errors import GripwalkWarning
 
-    earth = Scenario.paper_comparison_1(gravity="earth", cycles=1, kp=10.0)
+    earth = Scenario.paper_comparison_1(gravity="earth", cycles=1, kp=10.0, sway=0.0)
     with pytest.warns(
         GripwalkWarning, match=r"a free gripper sinks about 3\.\d mm .*--gripper spine"
     ):
@@ -358,7 +358,7 @@ def test_a_stance_the_pd_gains_cannot_hold_is_announced(robot):
     from gripwalk.engine.assembly_checks import SAG_LIMIT, stance_sag
     from gripwalk.errors import GripwalkWarning
 
-    earth = Scenario.paper_comparison_1(gravity="earth", cycles=1).with_gripper("spine")
+    earth = Scenario.paper_comparison_1(gravity="earth", cycles=1, sway=0.0).with_gripper("spine")
     with pytest.warns(GripwalkWarning, match=r"sagging 0\.09\d rad at leg\d_joint2 .*raise kp"):
         world = build_world(earth, robot)
     sag, _, torque = stance_sag(world)
