@@ -157,7 +157,7 @@ class Robot:
 
     @property
     def joint_v_index(self) -> np.ndarray:
-        """Indices of all leg joint velocities in v, leg by leg (8 or 12)."""
+        """Indices of all leg joint velocities in v, leg by leg (two to four a leg)."""
         return np.concatenate([leg.v_index for leg in self.legs])
 
     @property
