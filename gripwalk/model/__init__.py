@@ -6,8 +6,8 @@
 - :mod:`~gripwalk.model.kinematics`, :mod:`~gripwalk.model.numeric_ik`,
   :mod:`~gripwalk.model.redundancy`, :mod:`~gripwalk.model.chain`: the legs' inverse
   kinematics (closed form, numeric for two to four joints, a four-joint leg's posture
-  nearest its seed) and a chain's kinematics in numpy; :mod:`~gripwalk.model.frames`: a model's frames
-  and joints;
+  nearest its seed) and a chain's kinematics in numpy; :mod:`~gripwalk.model.frames`:
+  a model's frames and joints;
 - :mod:`~gripwalk.model.dynamics`: the free-floating dynamics on Pinocchio;
 - :mod:`~gripwalk.model.sizing`: a robot's own stance and PD gains.
 
