@@ -60,3 +60,17 @@ def pytest_terminal_summary(terminalreporter) -> None:
     )
     for nodeid in _native_skipped:
         terminalreporter.line(f"  {nodeid}")
+
+
+@pytest.fixture(scope="session")
+def solo8():
+    """example-robot-data's Solo8 (two joints a leg: hip and knee flexion, its feet in
+    the legs' planes), from its URDF alone."""
+    import warnings
+    from pathlib import Path
+
+    erd = pytest.importorskip("example_robot_data")
+    sub = "solo_description/robots/solo.urdf"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return load_robot((Path(erd.getModelPath(sub)) / sub).resolve())

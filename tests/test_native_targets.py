@@ -179,19 +179,6 @@ def test_solo12_targets_equal_the_plan(kernel, solo12, solo12_sequential):
     report("solo12 mid-swing (sequential IK)", errors)
 
 
-@pytest.fixture(scope="module")
-def solo8():
-    """example-robot-data's Solo8 (two joints a leg), from its URDF alone."""
-    import warnings
-    from pathlib import Path
-
-    erd = pytest.importorskip("example_robot_data")
-    sub = "solo_description/robots/solo.urdf"
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return load_robot((Path(erd.getModelPath(sub)) / sub).resolve())
-
-
 def test_solo8_targets_of_two_joints_equal_the_plan(kernel, solo8):
     scenario = gw.Scenario(urdf=str(solo8.urdf_path))
     _, _, plan = scene(scenario, solo8)

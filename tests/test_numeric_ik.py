@@ -197,15 +197,17 @@ def _sequential(robot):
     return other
 
 
-@pytest.mark.parametrize("name", ["solo12", "paper_numeric"])
-def test_vectorised_kinematics_is_pinocchios(name, solo12, paper_numeric):
-    robot = {"solo12": solo12, "paper_numeric": paper_numeric}[name]
+@pytest.mark.parametrize("name", ["solo12", "paper_numeric", "solo8", "four_joints"])
+def test_vectorised_kinematics_is_pinocchios(name, request):
+    robot = request.getfixturevalue(name)  # three joints a leg, two (Solo8), four
     data = robot.model.createData()
     rng = np.random.default_rng(11)
     for leg in robot.legs:
         assert leg.ik.geometry is not None
-        angles = rng.uniform(-np.pi, np.pi, (25, 3))
+        n = leg.ik.n_joints
+        angles = rng.uniform(-np.pi, np.pi, (25, n))
         positions, jacobians = leg.ik.forward(angles), leg.ik.jacobian(angles)
+        assert jacobians.shape == (25, 3, n)
         for a, position, jac in zip(angles, positions, jacobians, strict=True):
             q = pin.neutral(robot.model)
             q[leg.q_index] = a
@@ -335,39 +337,6 @@ def _assert_close(got, want, where):
 
 
 # --- legs of two joints (Solo8) ------------------------------------------------------
-
-
-@pytest.fixture(scope="module")
-def solo8():
-    """example-robot-data's Solo8: hip and knee flexion, its feet in the legs' planes."""
-    import warnings
-    from pathlib import Path
-
-    erd = pytest.importorskip("example_robot_data")
-    sub = "solo_description/robots/solo.urdf"
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return load_robot((Path(erd.getModelPath(sub)) / sub).resolve())
-
-
-def test_solo8_vectorised_kinematics_is_pinocchios(solo8):
-    data = solo8.model.createData()
-    rng = np.random.default_rng(5)
-    for leg in solo8.legs:
-        assert leg.ik.n_joints == 2 and leg.ik.geometry is not None
-        angles = rng.uniform(-np.pi, np.pi, (25, 2))
-        positions, jacobians = leg.ik.forward(angles), leg.ik.jacobian(angles)
-        assert jacobians.shape == (25, 3, 2)
-        for a, position, jac in zip(angles, positions, jacobians, strict=True):
-            q = pin.neutral(solo8.model)
-            q[leg.q_index] = a
-            pin.forwardKinematics(solo8.model, data, q)
-            want = pin.updateFramePlacement(solo8.model, data, leg.gripper_frame_id).translation
-            np.testing.assert_allclose(position, want, rtol=0, atol=1e-12)
-            full = pin.computeFrameJacobian(
-                solo8.model, data, q, leg.gripper_frame_id, pin.LOCAL_WORLD_ALIGNED
-            )
-            np.testing.assert_allclose(jac, full[:3, leg.v_index], rtol=0, atol=1e-12)
 
 
 def test_solo8_inverse_reaches_its_plane_batched_as_in_order(solo8):
