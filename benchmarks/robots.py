@@ -10,9 +10,10 @@ the spine gripper and its physical ground; the terrain grows to fit the larger
 robots' walks (:func:`gripwalk.engine.assembly.fit_terrain`); where a robot's weight
 exceeds its gripper's pull-off force (Go1 and the heavier robots on the Moon), the crawl
 sways to keep its CoM over the holding grippers, as the command derives it
-(:mod:`gripwalk.plan.sway`). Then Comparison II at T = 2 s (one cycle), the faster walk. A row: the grips that held to the end, floating or
-not, the goal reached, the peak grip use, the CPU time per step and its ratio to
-the paper robot's (target: at most 1.5x), and the stance's and gains' sources.
+(:mod:`gripwalk.plan.sway`). Then Comparison II at T = 2 s (one cycle), the faster
+walk. A row: the grips that held to the end, floating or not, the goal reached, the
+peak grip use, the CPU time per step and its ratio to the paper robot's (target: at
+most 1.5x), and the stance's and gains' sources.
 """
 
 from __future__ import annotations
