@@ -38,6 +38,7 @@ from gripwalk.engine.assembly_checks import (
     warn_if_the_joints_sag,
     warn_if_the_swing_dips,
     warn_sway,
+    weight_and_pull_off,
 )
 from gripwalk.engine.control import PDController
 from gripwalk.errors import ConfigurationError, ResultFileError
@@ -259,9 +260,9 @@ def sway_of(scenario: Scenario, robot: Robot) -> tuple[Scenario, bool]:
     reach only their planes (two joints a leg)."""
     if scenario.sway is not None:
         return scenario, False
-    weight = robot.mass * math.hypot(*scenario.gravity_terrain)
-    planar = any(getattr(leg.ik, "plane", lambda: None)() is not None for leg in robot.legs)
-    held = weight <= make_gripper(scenario).limits()[0]
+    weight, pull_off = weight_and_pull_off(scenario, robot)
+    planar = any(leg.plane is not None for leg in robot.legs)
+    held = weight <= pull_off
     if scenario.gait_planner != "crawl" or held or planar:
         return quietly_replaced(scenario, sway=0.0), False
     from gripwalk.plan.sway import SWAY_DUTY_RATIO
@@ -473,7 +474,7 @@ def build_world(
             planner = dataclasses.replace(planner, sway=None)
     plan = plan_walk(scenario, robot, terrain, planner)
     if swaying:  # the sway the planner chose, recorded
-        scenario = quietly_replaced(scenario, sway=float(getattr(plan, "sway", 0.0)))
+        scenario = quietly_replaced(scenario, sway=plan.sway)
         warn_sway(scenario, robot)
     if scenario.graspability and grasp_map is None:
         grasp_map = getattr(plan, "grasp_map", None)

@@ -131,16 +131,23 @@ def warn_if_the_swing_dips(world: World) -> None:
     )
 
 
+def weight_and_pull_off(scenario, robot) -> tuple[float, float]:
+    """The robot's weight under the scenario's gravity and its gripper's pull-off force
+    [N]: whether the grippers alone hold it (:func:`gripwalk.engine.assembly.sway_of`)."""
+    from gripwalk.world.contact import ContactModel
+
+    weight = robot.mass * math.hypot(*scenario.gravity_terrain)
+    return weight, scenario.part(ContactModel).limits()[0]
+
+
 def warn_sway(scenario, robot) -> None:
     """A :class:`~gripwalk.errors.GripwalkWarning` that the crawl sways
     (:func:`gripwalk.engine.assembly.sway_of`): its amplitude, its duty ratio and why."""
     import warnings
 
     from gripwalk.errors import GripwalkWarning
-    from gripwalk.world.contact import ContactModel
 
-    weight = robot.mass * math.hypot(*scenario.gravity_terrain)
-    pull_off = scenario.part(ContactModel).limits()[0]
+    weight, pull_off = weight_and_pull_off(scenario, robot)
     name = robot.name or "the robot"
     warnings.warn(
         f"the gripper's pull-off force ({pull_off:.3g} N) is below {name}'s weight "

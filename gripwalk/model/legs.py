@@ -60,6 +60,14 @@ N_LEGS = 4
 #: three (hip abduction, hip flexion, knee: the paper robot, Go1, ANYmal, Solo12) or
 #: four (one more, an ankle: its posture nearest the standing one, numeric_ik).
 LEG_JOINT_COUNTS = (2, 3, 4)
+
+
+def hip_flexion(n_joints: int) -> int:
+    """The index (0-based, body outwards) of the hip flexion joint of a leg of
+    ``n_joints``: the first of two (no abduction), else the second."""
+    return 0 if n_joints == 2 else 1
+
+
 #: Names of gripwalk's legs 1 to 4 (the paper's Fig. 4).
 LEG_LABELS = ("left-front", "left-rear", "right-rear", "right-front")
 IK_CHOICES = ("auto", "analytic", "numeric")

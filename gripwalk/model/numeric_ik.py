@@ -34,6 +34,7 @@ from gripwalk.lazy import lazy_module
 from gripwalk.model import redundancy
 from gripwalk.model.chain import ChainGeometry, solve2, solve3
 from gripwalk.model.frames import joint_axis, unique_frame_names
+from gripwalk.model.legs import hip_flexion
 
 pin = lazy_module("pinocchio")
 
@@ -165,6 +166,7 @@ class NumericLegIK:
         )
         self.lengths = self._segment_lengths()
         self._reach = self._knee_reach()
+        self._plane = self._find_plane()
 
     # --- kinematics -------------------------------------------------------------
     @property
@@ -379,7 +381,8 @@ class NumericLegIK:
             damping = residual_sq + _DAMPING_FLOOR
             done = residual_sq < self.tolerance**2
             if redundant:  # four joints: the posture nearest the seed (module doc)
-                newton, gap = redundancy.step(self, q.T, np.moveaxis(jac, -1, 0), error.T, damping)
+                dls = _least_squares_step(jac, error, damping).T
+                newton, gap = redundancy.step(self, q.T, np.moveaxis(jac, -1, 0), error.T, dls)
                 newton = newton.T
                 done &= np.abs(gap).max(axis=1) < redundancy.NULL_TOLERANCE
             if np.any(done):
@@ -397,10 +400,7 @@ class NumericLegIK:
             if redundant:
                 step = newton
             elif self.n_joints == 3:
-                system = (jac[:, None] * jac[None, :]).sum(axis=2)  # J J^T
-                for i in range(3):
-                    system[i, i] += damping
-                step = (jac * solve3(system, error)[:, None]).sum(axis=0)  # J^T y
+                step = _least_squares_step(jac, error, damping)
             else:  # two joints: (J^T J + d I)^-1 J^T e (module doc)
                 system = _normal(jac)
                 for i in range(self.n_joints):
@@ -448,9 +448,8 @@ class NumericLegIK:
             damping = residual**2 + _DAMPING_FLOOR
             newton = None
             if self.n_joints > 3:  # four joints: the posture nearest the seed (module doc)
-                newton, gap = redundancy.step(
-                    self, angles[None], jac[None], error[None], np.array([damping])
-                )
+                dls = jac.T @ np.linalg.solve(jac @ jac.T + damping * np.eye(3), error)
+                newton, gap = redundancy.step(self, angles[None], jac[None], error[None], dls[None])
                 newton = newton[0]
             settled = newton is None or float(np.max(np.abs(gap))) < redundancy.NULL_TOLERANCE
             if residual < self.tolerance and settled and (iteration > 0 or not step_first):
@@ -485,7 +484,7 @@ class NumericLegIK:
         """:attr:`reach`: the joints after the hip flexion (the first of two joints, else
         the second) over their ranges, the others at the seed."""
         chain = self._chain
-        hip = 0 if self.n_joints == 2 else 1
+        hip = hip_flexion(self.n_joints)
         ranges = [
             np.linspace(np.clip(lo, -np.pi, np.pi), np.clip(hi, -np.pi, np.pi), count)
             for lo, hi, count in zip(
@@ -510,8 +509,11 @@ class NumericLegIK:
 
     def plane(self) -> tuple[np.ndarray, np.ndarray] | None:
         """The plane a leg of two revolute joints about parallel axes reaches: a point
-        of it (the foot at the seed) and its unit normal (the joints' axis), base frame;
-        None for any other leg."""
+        of it and its unit normal (the joints' axis), base frame; None for any other
+        leg (the same plane at every posture: found once)."""
+        return self._plane
+
+    def _find_plane(self) -> tuple[np.ndarray, np.ndarray] | None:
         if self.n_joints != 2 or not np.all(self._revolute):
             return None
         chain = self._chain
@@ -557,7 +559,7 @@ class NumericLegIK:
             )
             error.advised = True
             raise error
-        hip = 1 if self.n_joints == 2 else 2
+        hip = hip_flexion(self.n_joints) + 1  # (1-based in the message)
         error = UnreachableTargetError(
             f"leg {self.leg}{when}: target {np.round(target, 5).tolist()} m (base frame) is "
             f"out of reach: the numeric IK stops {residual:.3g} m away after "
@@ -566,6 +568,15 @@ class NumericLegIK:
         )
         error.advised = bool(plane)
         raise error
+
+
+def _least_squares_step(jac: np.ndarray, error: np.ndarray, damping: np.ndarray) -> np.ndarray:
+    """The damped least-squares step ``J^T (J J^T + d I)^-1 e`` (n, N) of three or more
+    joints: Jacobians (3, n, N), errors (3, N), dampings (N,)."""
+    system = (jac[:, None] * jac[None, :]).sum(axis=2)  # J J^T
+    for i in range(3):
+        system[i, i] += damping
+    return (jac * solve3(system, error)[:, None]).sum(axis=0)  # J^T y
 
 
 def _normal(jac: np.ndarray) -> np.ndarray:

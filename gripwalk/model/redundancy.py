@@ -83,23 +83,21 @@ def newton_matrix(ik, q: np.ndarray, jac: np.ndarray, damping):
     return system, self_motion, curvature
 
 
-def step(ik, q, jac, error, damping) -> tuple[np.ndarray, np.ndarray]:
+def step(ik, q, jac, error, dls) -> tuple[np.ndarray, np.ndarray]:
     """A four-joint leg's step (N, n) to the posture nearest the seed, and the
     null-space pull to the seed (N, n) that says how far it is (module doc): angles
-    q (N, n), Jacobians (N, 3, n), position errors (N, 3), the damping of three
-    joints' step (N,). Farther than :data:`NEWTON_BELOW` from the target, that step
-    (damped least squares, no pull); nearer, Newton's on the conditions, damped by
+    q (N, n), Jacobians (N, 3, n), position errors (N, 3), the solver's damped
+    least-squares step to the target (N, n). Farther than :data:`NEWTON_BELOW` from the
+    target, that step (no pull); nearer, Newton's on the conditions, damped by
     the residual's square alone (a floor would leave the foot ``floor * nu`` off its
     target: the pull's multiplier ``nu`` does not vanish), at most
     :data:`NEWTON_STEP`; where the distance to the seed is flat or curves down
     along the self-motion (a maximum), the step to the target and
     :data:`NEWTON_STEP` along the self-motion, downhill."""
-    jt = np.swapaxes(jac, -1, -2)
     pull = ik.seed - q
     gap = np.full(q.shape, np.inf)
     residual_sq = (error * error).sum(axis=-1)
-    system = jac @ jt + np.asarray(damping)[:, None, None] * np.eye(3)
-    step = (jt @ np.linalg.solve(system, error[..., None]))[..., 0]
+    step = np.array(dls, dtype=float)
     near = residual_sq < NEWTON_BELOW**2
     if np.any(near):
         kkt, self_motion, curvature = newton_matrix(ik, q[near], jac[near], residual_sq[near])

@@ -85,7 +85,7 @@ class Leg:
 
     Attributes:
         number: leg number as in the paper's Fig. 4 (1 left-front ... 4 right-front).
-        joint_names: the leg's three joint names, from the body outwards.
+        joint_names: the leg's joint names (two to four), from the body outwards.
         joint_ids: their Pinocchio joint ids.
         q_index: indices of the leg's joint angles in the configuration q.
         v_index: indices of the leg's joint velocities in the velocity v.
@@ -95,13 +95,18 @@ class Leg:
     """
 
     number: int
-    joint_names: tuple[str, str, str]
-    joint_ids: tuple[int, int, int]
+    joint_names: tuple[str, ...]
+    joint_ids: tuple[int, ...]
     q_index: np.ndarray
     v_index: np.ndarray
     gripper_frame: str
     gripper_frame_id: int
     ik: LegIK
+
+    @property
+    def plane(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The only plane the foot reaches (two joints: ``NumericLegIK.plane``), or None."""
+        return self.ik.plane() if hasattr(self.ik, "plane") else None
 
 
 @dataclass(frozen=True)
@@ -186,15 +191,14 @@ class Robot:
     def onto_leg_planes(
         self, base_position_world: np.ndarray, gripper_positions_world: np.ndarray, ground=None
     ) -> np.ndarray:
-        """The gripper positions (4, 3) [m] with each leg that reaches only a vertical
-        plane (two joints about parallel horizontal axes: Solo8's) moved horizontally to
-        the nearest point of its plane, a level base at ``base_position_world``; on the
-        ground ``ground(x, y)`` where given (a moved gripper's height there), else at its
-        own height. The other legs' grippers stay."""
+        """The gripper positions (4, 3) [m], each of a leg that reaches only a vertical
+        plane (Solo8's) moved horizontally to its plane's nearest point, a level base at
+        ``base_position_world``; at the height of ``ground(x, y)`` where given, else at
+        its own. The other legs' grippers stay."""
         base = np.asarray(base_position_world, dtype=float)
         out = np.array(gripper_positions_world, dtype=float)
         for k, leg in enumerate(self.legs):
-            plane = leg.ik.plane() if hasattr(leg.ik, "plane") else None
+            plane = leg.plane
             if plane is None or abs(plane[1][2]) > 1e-9:
                 continue
             normal = plane[1][:2] / np.linalg.norm(plane[1][:2])

@@ -46,7 +46,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from gripwalk.lazy import lazy_module
-from gripwalk.model.legs import N_LEGS, NominalStance
+from gripwalk.model.legs import N_LEGS, NominalStance, hip_flexion
 
 if TYPE_CHECKING:
     from gripwalk.model.robot import Robot
@@ -176,10 +176,8 @@ def geometric_stance(robot: Robot) -> NominalStance:
     heights, feet_xy = [], []
     for leg in robot.legs:
         first = data.oMi[leg.joint_ids[0]].translation
-        # the hip flexion: the first of two joints, else the second (abduction first)
-        chain = [
-            data.oMi[j].translation for j in leg.joint_ids[0 if len(leg.joint_ids) == 2 else 1 :]
-        ]
+        hip = hip_flexion(len(leg.joint_ids))
+        chain = [data.oMi[j].translation for j in leg.joint_ids[hip:]]
         second, foot = chain[0], data.oMf[leg.gripper_frame_id].translation
         reach = float(
             sum(np.linalg.norm(b - a) for a, b in zip(chain, chain[1:] + [foot], strict=True))

@@ -299,15 +299,19 @@ void solve2(const double* m, const double* rhs, double* x) {
   x[1] = (m[0] * rhs[1] - m[2] * rhs[0]) / det;
 }
 
-// The least-squares rates of two joints, (J^T J)^-1 J^T v (numeric_ik's joint_velocities)
-void two_joint_rates(const double* jac, const double* v, double* rates) {
+// Two joints' least squares, (J^T J + d I)^-1 J^T x (J 3 x 2 row-major): numeric_ik's
+// solve2 of _normal and _project; the IK's step (x the error, d its damping) and the
+// rates (x the velocity, d = 0: joint_velocities)
+void two_joint_solve(const double* jac, const double* x, double damping, double* out) {
   double m[4], r[2];
   for (int a = 0; a < 2; ++a) {
     for (int b = 0; b < 2; ++b)
       m[2 * a + b] = jac[a] * jac[b] + jac[2 + a] * jac[2 + b] + jac[4 + a] * jac[4 + b];
-    r[a] = jac[a] * v[0] + jac[2 + a] * v[1] + jac[4 + a] * v[2];
+    r[a] = jac[a] * x[0] + jac[2 + a] * x[1] + jac[4 + a] * x[2];
   }
-  solve2(m, r, rates);
+  m[0] += damping;
+  m[3] += damping;
+  solve2(m, r, out);
 }
 
 // The damped least-squares step of three joints, J^T (J J^T + d I)^-1 e
@@ -324,7 +328,6 @@ void three_joint_step(const double* jac, const double* e, double damping, double
   cramer_solve3(system, e, y);
   for (int k = 0; k < 3; ++k) step[k] = jac[k] * y[0] + jac[3 + k] * y[1] + jac[6 + k] * y[2];
 }
-
 
 // NumericLegIK._solve (the iteration of _solve_batch): from ``guess`` (at least one
 // step with step_first); the answer, the Jacobian at it and whether it converged.
@@ -349,16 +352,8 @@ bool chain_solve(const Chain& g, const double* target, const double* guess, doub
     }
     const double damping = residual_sq + g.damping_floor;
     double step[3] = {0.0, 0.0, 0.0};
-    if (n == 2) {  // (J^T J + d I)^-1 J^T e: numeric_ik's solve2 of _normal and _project
-      double m[4], r[2];
-      for (int a = 0; a < 2; ++a) {
-        for (int b = 0; b < 2; ++b)
-          m[2 * a + b] = jac[a] * jac[b] + jac[2 + a] * jac[2 + b] + jac[4 + a] * jac[4 + b];
-        r[a] = jac[a] * e[0] + jac[2 + a] * e[1] + jac[4 + a] * e[2];
-      }
-      m[0] += damping;
-      m[3] += damping;
-      solve2(m, r, step);
+    if (n == 2) {
+      two_joint_solve(jac, e, damping, step);
     } else {
       three_joint_step(jac, e, damping, step);
     }
@@ -504,11 +499,11 @@ GW_TARGETS_API int gw_plan_set_analytic(void* handle, int leg, const double* hip
   return 0;
 }
 
-// Any other leg of n (2 or 3) joints: per joint its map (27 doubles: the (9, 3) rows for a revolute joint,
-// else the (3, 3) rotation and zeros), its axis in its parent's frame (3), its
-// translation (3), revolute (1 or 0); the tip (3); lower, upper, seed (n each);
-// the tolerance [m] and the iterations per target; the solver's constants (4:
-// numeric_ik's _DAMPING_FLOOR, _MAX_STEP, _LIMIT_SLACK, _EXTRAPOLATE_BELOW).
+// Any other leg of n (2 or 3) joints: per joint its map (27 doubles: the (9, 3) rows
+// for a revolute joint, else the (3, 3) rotation and zeros), its axis in its parent's
+// frame (3), its translation (3), revolute (1 or 0); the tip (3); lower, upper, seed
+// (n each); the tolerance [m] and the iterations per target; the solver's constants
+// (4: numeric_ik's _DAMPING_FLOOR, _MAX_STEP, _LIMIT_SLACK, _EXTRAPOLATE_BELOW).
 GW_TARGETS_API int gw_plan_set_numeric(void* handle, int leg, int n, const double* maps,
                                        const double* axes_parent, const double* translations,
                                        const int* revolute, const double* tip, const double* lower,
@@ -580,8 +575,8 @@ GW_TARGETS_API void gw_plan_positions(void* handle, long long n, const double* t
 }
 
 // The joint targets of steps k0 .. k0 + n - 1 (times (k0 + i) dt [s]): angles [rad]
-// and rates [rad/s], (n, the legs' joints) row-major, leg by leg. Returns 0, 1 when a target is
-// out of reach or a solve does not converge (``failed``: its leg 0-based and row), -1
+// and rates [rad/s], (n, the legs' joints) row-major, leg by leg. Returns 0, 1 when a
+// target is out of reach or a solve does not converge (``failed``: its leg 0-based and row), -1
 // when a leg's IK is not set.
 GW_TARGETS_API int gw_plan_targets(void* handle, long long k0, int n, double dt, double* angles,
                                    double* rates, int* failed) {
@@ -638,7 +633,7 @@ GW_TARGETS_API int gw_plan_targets(void* handle, long long k0, int n, double dt,
             guess[o + j] = phi[j];
           }
           if (g.n == 2)
-            two_joint_rates(jac, rel_vel, rate);
+            two_joint_solve(jac, rel_vel, 0.0, rate);
           else
             cramer_solve3(jac, rel_vel, rate);
         }
