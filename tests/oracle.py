@@ -132,7 +132,8 @@ def grip_use(scenario: Scenario, force: np.ndarray, normal: np.ndarray) -> float
     """How much of its grip a force uses under the scenario's rule (1: it breaks): the
     paper's ``|F| / H``; "pulling": that while the force pulls off the surface, else 0;
     "envelope": ``sqrt((S / F_t)^2 + (P / F_n)^2 + (C / F_c)^2)`` of the shear, pull-off
-    and push parts in the frame of the anchor's normal."""
+    and push parts in the frame of the anchor's normal, the shear less what the rock's
+    friction mu of the push holds."""
     H = scenario.holding_force
     norm = float(np.sqrt(force @ force))
     along = float(force @ normal)
@@ -142,7 +143,8 @@ def grip_use(scenario: Scenario, force: np.ndarray, normal: np.ndarray) -> float
         return norm / H if along < 0.0 else 0.0
     pull_off = H if scenario.pull_off is None else scenario.pull_off
     shear_limit = H if scenario.shear is None else scenario.shear
-    shear = float(np.linalg.norm(force - along * normal))
+    push = max(along, 0.0)
+    shear = max(float(np.linalg.norm(force - along * normal)) - scenario.ground_friction * push, 0.0)
     total = (shear / shear_limit) ** 2 + (max(-along, 0.0) / pull_off) ** 2
     if scenario.compression is not None:
         total += (max(along, 0.0) / scenario.compression) ** 2

@@ -281,7 +281,7 @@ def test_newton_second_law_with_four_attached_grippers(robot, twist):
 
 
 # --- the holding envelope (detachment="envelope") ------------------------------------
-SPINE = ContactModel(detachment="envelope", pull_off=2.0, shear=6.0)
+SPINE = ContactModel(detachment="envelope", pull_off=2.0, shear=6.0, ground_friction=0.0)
 TILTED = np.array([0.0, np.sin(0.3), np.cos(0.3)])  # a slope's upward normal
 
 
@@ -320,6 +320,41 @@ def test_envelope_breaks_strictly_outside_and_names_the_direction():
     assert SPINE.describe_break(outside[0], UP).startswith("pull-off 2.001 N, shear 0.000 N")
 
 
+@pytest.mark.parametrize(
+    ("force", "use"),
+    [
+        ([3.0, 4.0, 50.0], 0.0),  # shear 5 N, pressed in with 50 N: friction holds 25 N
+        ([3.0, 4.0, 4.0], 3.0 / 6.0),  # friction holds 2 N of 5: the spines 3 N
+        ([6.0, 8.0, 10.0], 5.0 / 6.0),  # 10 N of shear, 5 N by friction
+        ([3.0, 0.0, -np.sqrt(3.0)], 1.0),  # pulled: no push, no friction (the ellipse)
+    ],
+)
+def test_a_grip_pressed_into_the_rock_holds_by_friction(force, use):
+    """The envelope's shear is what mu C of the push C does not hold (mu = 0.5 here):
+    hand-computed, and the same in a tilted frame."""
+    rubbing = ContactModel(detachment="envelope", pull_off=2.0, shear=6.0, ground_friction=0.5)
+    assert rubbing.grip_use(np.array(force), UP) == pytest.approx(use, rel=1e-12, abs=1e-15)
+    c, s = np.cos(0.3), np.sin(0.3)
+    rotation = np.array([[1.0, 0.0, 0.0], [0.0, c, s], [0.0, -s, c]])
+    tilted = rubbing.grip_use(rotation @ np.array(force), TILTED)
+    assert tilted == pytest.approx(use, rel=1e-12, abs=1e-12)
+
+
+def test_friction_moves_the_break_to_the_shear_plus_mu_times_the_push():
+    """Pressed in with 10 N (mu = 0.5): a shear of 6 + 5 N is the envelope's edge; the
+    grip breaks just past it, holds just inside, and the break's detail names the
+    friction's share."""
+    rubbing = ContactModel(detachment="envelope", pull_off=2.0, shear=6.0, ground_friction=0.5)
+    inside, outside = np.array([10.999, 0.0, 10.0]), np.array([11.001, 0.0, 10.0])
+    assert not rubbing.breaks(inside, UP) and rubbing.breaks(outside, UP)
+    assert rubbing.use_direction(outside, UP) == "shear"
+    assert "(5.000 N of it held by friction)" in rubbing.describe_break(outside, UP)
+    # the paper's rule (the sphere of |F|) and the pulling rule take no friction
+    assert ContactModel(ground_friction=0.5).grip_use(outside, UP) == pytest.approx(
+        np.linalg.norm(outside) / 5.9
+    )
+
+
 def test_a_compression_limit_counts_the_push():
     pressed = ContactModel(detachment="envelope", pull_off=2.0, shear=6.0, compression=10.0)
     assert pressed.grip_use(np.array([0.0, 0.0, 10.0]), UP) == pytest.approx(1.0)
@@ -331,7 +366,9 @@ def test_a_compression_limit_counts_the_push():
 def test_the_papers_rule_is_the_sphere_of_the_holding_force():
     """ "norm" = the envelope F_n = F_t = F_c = 5.9 N: the same use of every force."""
     paper = ContactModel(holding_force=5.9)
-    sphere = ContactModel(detachment="envelope", pull_off=5.9, shear=5.9, compression=5.9)
+    sphere = ContactModel(
+        detachment="envelope", pull_off=5.9, shear=5.9, compression=5.9, ground_friction=0.0
+    )
     forces = np.random.default_rng(3).normal(scale=4.0, size=(200, 3))
     normals = np.random.default_rng(4).normal(size=(200, 3))
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)

@@ -131,6 +131,19 @@ def pressed_in(replay: Replay, result, scenario: Scenario) -> None:
     assert result.summary()["max_depth"] < 1e-3
 
 
+def held_by_friction(replay: Replay, result, scenario: Scenario) -> None:
+    """The spine preset under Earth gravity, its shear limit 5.5 N: a held grip's shear
+    passes the limit while the weight presses it into the rock, whose friction holds the
+    rest (the envelope counts what it does not hold); every grip holds to the goal."""
+    holds(replay, result, scenario)
+    held = result.gripper_state == 1
+    force, position = result.gripper_force[held], result.gripper_position[held]
+    normal = make_terrain(scenario).normal(position[:, 0], position[:, 1])
+    along = np.einsum("ij,ij->i", force, normal)
+    shear = np.linalg.norm(force - along[:, None] * normal, axis=1)
+    assert shear.max() > scenario.shear  # the spines alone would have let go
+
+
 def late_touchdowns(replay: Replay, result, scenario: Scenario) -> None:
     """Touch-downs that arrive off their foothold (the anchor rule decides the force)."""
     assert max(distance for _, _, distance in replay.grasps) > 2e-3
@@ -223,6 +236,14 @@ CASES: dict[str, tuple[Scenario, Callable]] = {
             gravity=(0.0, 1.0, -1.2), detachment="envelope", cycles=1, **EVERY_STEP
         ),
         held_in_shear,
+    ),
+    # the spine preset on Earth with the rock's friction: its push holds the shear past
+    # the spines' 5.5 N
+    "spine_held_by_friction": (
+        Scenario.paper_comparison_1("spline", cycles=1, period=2.0, kp=10.0, **EVERY_STEP)
+        .with_gripper("spine")
+        .replace(gravity="earth", sway=0.0, shear=5.5, ground_friction=0.8),
+        held_by_friction,
     ),
     "spine_on_earth": (
         Scenario.paper_comparison_1("spline", cycles=1, period=2.0, kp=10.0, **EVERY_STEP)

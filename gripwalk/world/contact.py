@@ -21,7 +21,11 @@ frame of the terrain's normal ``n`` at its anchor: the force's pull-off part
 
 of it (an ellipse in (shear, pull-off), the compression term absent when no
 compression limit ``F_c`` is set: pushing then never breaks a grip), and the grip
-breaks when ``u > 1``. The paper's rule is the sphere ``F_n = F_t = F_c =`` the
+breaks when ``u > 1``. A grip pressed into the rock also holds by the rock's
+friction (``ground_friction`` mu, the free grippers' below): the envelope's shear is
+what the friction of the push does not carry, ``S = max(0, |F_t| - mu C)`` with
+``F_t = F - (F . n) n`` (mu = 0: the spines carry all of it), so that a heavy robot
+standing on a sloped foothold is held by its weight's push as a foot on the rock is. The paper's rule is the sphere ``F_n = F_t = F_c =`` the
 holding force: ``u = |F| / 5.9 N``. Every rule reports its use ``u`` of the grip
 per gripper and step (:meth:`ContactModel.grip_use`, 1 = breaks).
 
@@ -47,7 +51,8 @@ of the push's gains from a stick anchor set where the contact began, clipped at
 so that a robot lying on its feet and belly on a slope below the friction angle
 stays, and slides at ``g (sin a - mu cos a)`` above it. The anchors are a run's
 state (:class:`FootContacts`), kept from each step's first stage as the bodies' are.
-A held gripper feels no such friction: its grip carries the shear.
+A held gripper feels no such friction force: its spring carries the shear, and the
+envelope rule counts the part of it the friction of its push holds (above).
 """
 
 from __future__ import annotations
@@ -118,7 +123,8 @@ class ContactModel:
             (the paper's), a held gripper feels Eq. (2) alone.
         ground_friction: mu, the Coulomb friction of the rock on a gripper that holds
             nothing, where it is pushed (module doc; the bodies' 0.8 by default; 0:
-            frictionless).
+            frictionless); under the envelope rule, also the shear ``mu C`` that a held
+            grip pushed into the rock with C holds by friction.
     """
 
     stiffness: float = 1000.0
@@ -368,7 +374,7 @@ class ContactModel:
             if self.detachment == "pulling":
                 use = np.where(np.einsum("...i,...i->...", force, normal) < 0.0, use, 0.0)
             return use
-        pull, shear, push = _envelope_parts(force, normal)
+        pull, shear, push = _envelope_parts(force, normal, self.ground_friction)
         pull_off, shear_limit, compression = self.limits()
         squared = (shear / shear_limit) ** 2 + (pull / pull_off) ** 2
         if compression is not None:
@@ -403,7 +409,9 @@ class ContactModel:
         "compression" ("any" under the paper's rule, which has no direction)."""
         if self.detachment == "norm":
             return "any"
-        pull, shear, push = (float(x) for x in _envelope_parts(force_world, normal_world))
+        friction = self.ground_friction if self.detachment == "envelope" else 0.0
+        parts = _envelope_parts(force_world, normal_world, friction)
+        pull, shear, push = (float(x) for x in parts)
         pull_off, shear_limit, compression = self.limits()
         if self.detachment == "pulling":
             pull_off = shear_limit = self.holding_force
@@ -424,9 +432,12 @@ class ContactModel:
             return f"|F| = {norm:.3f} N > {self.holding_force:g} N"
         pull, shear, push = (float(x) for x in _envelope_parts(force_world, normal_world))
         use = float(self.grip_use(force_world, normal_world))
+        held = ""
+        if self.ground_friction > 0.0 and push > 0.0:
+            held = f" ({min(shear, self.ground_friction * push):.3f} N of it held by friction)"
         return (
-            f"pull-off {pull:.3f} N, shear {shear:.3f} N, push {push:.3f} N: {use:.3f} of "
-            f"the envelope ({self.use_direction(force_world, normal_world)})"
+            f"pull-off {pull:.3f} N, shear {shear:.3f} N{held}, push {push:.3f} N: "
+            f"{use:.3f} of the envelope ({self.use_direction(force_world, normal_world)})"
         )
 
 
@@ -455,13 +466,20 @@ def check_grip_rules(model: type) -> None:
         )
 
 
-def _envelope_parts(force: np.ndarray, normal: np.ndarray) -> tuple[np.ndarray, ...]:
-    """``(pull-off, shear, push)`` parts [N] of forces (..., 3) at unit normals (..., 3)."""
+def _envelope_parts(
+    force: np.ndarray, normal: np.ndarray, friction: float = 0.0
+) -> tuple[np.ndarray, ...]:
+    """``(pull-off, shear, push)`` parts [N] of forces (..., 3) at unit normals (..., 3);
+    the shear less what the rock's ``friction`` (mu) of the push holds, ``max(0,
+    |F_t| - mu C)`` (module doc)."""
     force, normal = np.asarray(force, dtype=float), np.asarray(normal, dtype=float)
     along = np.einsum("...i,...i->...", force, normal)
     tangential = force - along[..., None] * normal
     shear = np.sqrt(np.einsum("...i,...i->...", tangential, tangential))
-    return np.maximum(-along, 0.0), shear, np.maximum(along, 0.0)
+    push = np.maximum(along, 0.0)
+    if friction > 0.0:
+        shear = np.maximum(shear - friction * push, 0.0)
+    return np.maximum(-along, 0.0), shear, push
 
 
 def coulomb_friction(

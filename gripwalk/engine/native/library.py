@@ -62,7 +62,7 @@ SOURCES = (SOURCE, TARGETS_SOURCE, MARGINS_SOURCE, PYCALL_SOURCE)
 #: The headers the sources include (hashed into the cache key with them).
 HEADERS = (Path(__file__).with_name("aba.hpp"), Path(__file__).with_name("record.hpp"))
 #: Must match ``gw_abi_version`` in step.cpp.
-ABI_VERSION = 16
+ABI_VERSION = 17
 #: Must match ``gw_targets_version`` in targets.cpp.
 TARGETS_VERSION = 4
 #: Must match ``gw_margins_version`` in margins.cpp.
@@ -305,7 +305,7 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.gw_set_feet.restype = c_int
     lib.gw_set_feet.argtypes = [ctypes.c_void_p, c_double, _D, _B]
     lib.gw_set_grip.restype = c_int
-    lib.gw_set_grip.argtypes = [ctypes.c_void_p, c_int] + [c_double] * 4 + [_D]
+    lib.gw_set_grip.argtypes = [ctypes.c_void_p, c_int] + [c_double] * 5 + [_D]
     lib.gw_set_record.restype = c_int
     lib.gw_set_record.argtypes = [ctypes.c_void_p, ctypes.c_longlong, ctypes.c_longlong]
     lib.gw_set_record.argtypes += [ctypes.c_void_p] * 15

@@ -31,8 +31,18 @@ struct Grip {
   int rule = 0;
   double holding = 1.0;                                   // the holding force [N]
   double pull_off = 0.0, shear = 0.0, compression = 0.0;  // compression <= 0: none
+  double friction = 0.0;  // mu: the shear a push holds by the rock's friction (rule 2)
   const double* normals = nullptr;                        // (n_frames, 3), the caller's
 };
+
+// The envelope's shear of a tangential part of squared norm tangential_sq under a push
+// (>= 0): what the rock's friction mu * push does not hold (contact._envelope_parts).
+inline double gripped_shear(const Grip& g, double tangential_sq, double push) {
+  const double shear = std::sqrt(tangential_sq);
+  if (!(g.friction > 0.0)) return shear;
+  const double rest = shear - g.friction * push;
+  return rest > 0.0 ? rest : 0.0;
+}
 constexpr double MAY_MARGIN = 1e-9;
 
 inline double dot(const Vec3& a, const double* b) {
@@ -48,8 +58,8 @@ inline bool may_break(const Grip& g, const Vec3& f, const double* n) {
   if (g.rule == 1) return along < MAY_MARGIN * f.norm();
   const double pull = along < 0.0 ? -along : 0.0;
   const double push = along > 0.0 ? along : 0.0;
-  const double shear_sq = (f - along * normal).squaredNorm();
-  double use_sq = shear_sq / (g.shear * g.shear) + (pull * pull) / (g.pull_off * g.pull_off);
+  const double shear = gripped_shear(g, (f - along * normal).squaredNorm(), push);
+  double use_sq = (shear * shear) / (g.shear * g.shear) + (pull * pull) / (g.pull_off * g.pull_off);
   if (g.compression > 0.0) use_sq += (push * push) / (g.compression * g.compression);
   return use_sq > (1.0 - MAY_MARGIN) * (1.0 - MAY_MARGIN);
 }
@@ -61,8 +71,8 @@ inline double grip_use(const Grip& g, const Vec3& f, double norm, const double* 
   const double along = dot(f, n);
   if (g.rule == 1) return along < 0.0 ? norm / g.holding : 0.0;
   const Vec3 t(f.x() - along * n[0], f.y() - along * n[1], f.z() - along * n[2]);
-  const double shear = std::sqrt(t.x() * t.x() + t.y() * t.y() + t.z() * t.z());
   const double pull = -along > 0.0 ? -along : 0.0, push = along > 0.0 ? along : 0.0;
+  const double shear = gripped_shear(g, t.x() * t.x() + t.y() * t.y() + t.z() * t.z(), push);
   const double a = shear / g.shear, b = pull / g.pull_off;
   double squared = a * a + b * b;
   if (g.compression > 0.0) {

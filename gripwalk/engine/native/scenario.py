@@ -123,7 +123,12 @@ class NativeScenario:
             raise NativeError(f"gw_set_feet failed: {self._lib.gw_last_error()!r}")
 
     def set_grip(
-        self, rule: str, limits=(0.0, 0.0, None), normals=None, holding_force: float = 1.0
+        self,
+        rule: str,
+        limits=(0.0, 0.0, None),
+        normals=None,
+        holding_force: float = 1.0,
+        friction: float = 0.0,
     ) -> None:
         """When a held grip may break (:meth:`run` stops there): ``rule`` "norm" (its
         ``|F|`` above the safe radius), "pulling" (that, and the force pulls it off its
@@ -131,7 +136,9 @@ class NativeScenario:
         ``limits`` = (pull-off, shear, compression or None) [N] above 1). ``normals``
         (n_frames, 3) float64, the anchors' normals, is read at every step: the caller
         keeps it alive and updates it in place. ``holding_force`` [N] is the grip use's
-        scale under "norm" and "pulling" (the record's, :meth:`set_record`)."""
+        scale under "norm" and "pulling" (the record's, :meth:`set_record`). ``friction``
+        (mu) is the rock's under the envelope: the shear a grip's push holds
+        (``ContactModel.ground_friction``)."""
         code = {"norm": 0, "pulling": 1, "envelope": 2}[rule]
         pull_off, shear, compression = limits
         if code:
@@ -144,6 +151,7 @@ class NativeScenario:
             float(pull_off),
             float(shear),
             0.0 if compression is None else float(compression),
+            float(friction),
             ptr(normals) if code else None,
         )
         if code != 0:

@@ -598,7 +598,7 @@ thread_local std::string last_error;
 // The message of the last failed call in this thread (empty if none).
 GW_API const char* gw_last_error() { return last_error.c_str(); }
 
-GW_API int gw_abi_version() { return 16; }
+GW_API int gw_abi_version() { return 17; }
 
 // A model from its joints (in Pinocchio's order, the universe excluded) and its
 // gripper frames. Joint types: 0 free flyer, 1 RX, 2 RY, 3 RZ, 4 revolute about
@@ -827,7 +827,7 @@ GW_API int gw_set_feet(void* handle, double mu, double* anchors, unsigned char* 
 // under rules 0 and 1); normals (n_frames, 3), the upward unit terrain normals at the
 // anchors, stay the caller's and are read at every step.
 GW_API int gw_set_grip(void* handle, int rule, double holding, double pull_off, double shear,
-                       double compression, const double* normals) {
+                       double compression, double friction, const double* normals) {
   Kernel& k = *static_cast<Kernel*>(handle);
   if (rule < 0 || rule > 2 || (rule > 0 && normals == nullptr) || !(holding > 0.0)) {
     last_error = "gw_set_grip: rule must be 0, 1 or 2, with normals for 1 and 2, and the "
@@ -839,6 +839,7 @@ GW_API int gw_set_grip(void* handle, int rule, double holding, double pull_off, 
   k.grip.pull_off = pull_off;
   k.grip.shear = shear;
   k.grip.compression = compression;
+  k.grip.friction = rule == 2 ? friction : 0.0;
   k.grip.normals = normals;
   return 0;
 }

@@ -89,7 +89,11 @@ class NativeStepper:
         # decides), and the grip use of its record
         if built_in:
             self.kernel.set_grip(
-                gripper.detachment, gripper.limits(), run.normal, gripper.holding_force
+                gripper.detachment,
+                gripper.limits(),
+                run.normal,
+                gripper.holding_force,
+                gripper.ground_friction,
             )
         # the record: the log rows and the statistics of every step
         self.grips = np.zeros(len(run.state), dtype=GRIP_STATS)
