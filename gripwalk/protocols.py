@@ -51,7 +51,7 @@ class Gripper(Protocol):
     ) -> np.ndarray:
         """Every gripper's ground reaction (n, 3) [N] from its position (n, 3) [m],
         velocity (n, 3) [m/s], anchor x_c (n, 3) [m], ``held`` (n,) 1.0/0.0, the
-        terrain and the free grippers' stick anchors (a run's state, staged here)."""
+        terrain and the grippers' stick anchors (a run's state, staged here)."""
 
     def anchor_point(self, position_world: np.ndarray, foothold_world: np.ndarray) -> np.ndarray:
         """The spring's rest point x_c (3,) [m] of a gripper that grasps at

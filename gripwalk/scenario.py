@@ -167,9 +167,11 @@ class Scenario:
         ground_under_grip: whether the ground also pushes a held gripper that is
             pressed below the rock (the rock carries the push, the grip the pull and
             the shear); False: Eq. (2) alone, the paper's.
-        ground_friction: the Coulomb friction coefficient of the rock on a gripper that
-            holds nothing, where the ground pushes it (stick and slip, the bodies'
-            law; 0: frictionless).
+        ground_friction: the Coulomb friction coefficient of the rock on a gripper
+            where the ground pushes it (one that holds nothing, and a held one pressed
+            into the rock with ground_under_grip; stick and slip, the bodies' law; 0:
+            frictionless); under the envelope rule it holds mu times a grip's push of
+            its shear.
         body_contact: whether the base and the links are pushed out of the rock, with
             friction, on their URDF collision geometry (:mod:`gripwalk.world.bodies`; the
             default; False: they pass through it).

@@ -416,7 +416,10 @@ FIELDS: dict[str, FieldInfo] = {
         "",
         **_NON_NEGATIVE,
         metavar="MU",
-        help="friction coefficient of the rock on a gripper that holds nothing (0: frictionless)",
+        help=(
+            "friction coefficient of the rock on a gripper it pushes (a free one, or a held"
+            " one pressed in with ground_under_grip; 0: frictionless)"
+        ),
     ),
     "body_contact": FieldInfo(
         "",

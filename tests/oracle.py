@@ -24,7 +24,7 @@ What one step of the loop must do, in order (the paper's Fig. 6):
    others (with ``ground_contact``) the ground's one-sided push along the terrain's
    upward normal ``n``, ``max(0, K_s d - D_s xdot . n) n`` with ``d = (h - z) n_z``
    where ``d > 0`` (with ``ground_under_grip``, on the held ones too, added to Eq. (2)),
-   and on the free ones it pushes the rock's stick-slip Coulomb friction
+   and on every gripper it pushes the rock's stick-slip Coulomb friction
    (``ground_friction``; :func:`foot_friction`);
 3. the torques of Eq. (5), ``tau = k_p (phi_des - phi) + k_d (phidot_des - phidot)``,
    clipped to the torque limit;
@@ -144,7 +144,8 @@ def grip_use(scenario: Scenario, force: np.ndarray, normal: np.ndarray) -> float
     pull_off = H if scenario.pull_off is None else scenario.pull_off
     shear_limit = H if scenario.shear is None else scenario.shear
     push = max(along, 0.0)
-    shear = max(float(np.linalg.norm(force - along * normal)) - scenario.ground_friction * push, 0.0)
+    tangential = float(np.linalg.norm(force - along * normal))
+    shear = max(tangential - scenario.ground_friction * push, 0.0)
     total = (shear / shear_limit) ** 2 + (max(-along, 0.0) / pull_off) ** 2
     if scenario.compression is not None:
         total += (max(along, 0.0) / scenario.compression) ** 2
@@ -253,37 +254,33 @@ def ground_push(terrain: Terrain, pos: np.ndarray, vel: np.ndarray, K: float, D:
     return out
 
 
-def foot_friction(out, velocities, terrain, K: float, D: float, mu: float) -> int:
-    """Add the rock's Coulomb friction to the pushed free grippers' forces of ``out``,
-    step by step (it has a state): from an anchor set where a gripper's push began,
-    ``F_t = -K s - D v_t`` (``s`` the offset from the anchor and ``v_t`` the velocity,
-    both without their normal parts), at most ``mu F_n``; where it is more the
-    gripper slides and the anchor moves to where the spring alone carries
-    ``mu F_n``. Returns the number of gripper steps that felt it."""
+def foot_friction(terrain, K: float, D: float, mu: float):
+    """The rock's Coulomb friction on a gripper it pushes, step by step (it has a
+    state): ``rub(leg, p, v, push)`` -> the tangential force [N] on gripper ``leg`` at
+    ``p`` moving at ``v`` under the ground's ``push``: from an anchor set where its push
+    began, ``F_t = -K s - D v_t`` (``s`` the offset from the anchor and ``v_t`` the
+    velocity, both without their normal parts), at most ``mu F_n``; where it is more
+    the gripper slides and the anchor moves to where the spring alone carries
+    ``mu F_n``. Call it once a step for each gripper the ground may push."""
     anchors: list = [None] * 4
-    felt = 0
-    for k in range(out.forces.shape[0]):
-        for leg in range(4):
-            p, v, f = out.positions[k, leg], velocities[k, leg], out.forces[k, leg]
-            if out.states[k, leg] == ATTACHED or not np.any(f):
-                anchors[leg] = None
-                continue
-            n = terrain.normal(p[0:1], p[1:2])[0]
-            pushed = float(f @ n)
-            if not pushed > 0.0:
-                anchors[leg] = None
-                continue
-            a = p if anchors[leg] is None else anchors[leg]
-            s = (p - a) - float((p - a) @ n) * n
-            t = -K * s - D * (v - float(v @ n) * n)
-            size = math.sqrt(float(t @ t))
-            if size > mu * pushed:
-                t = t * (mu * pushed / size)
-                a = p + t / K
-            out.forces[k, leg] = f + t
-            anchors[leg] = a
-            felt += 1
-    return felt
+
+    def rub(leg: int, p: np.ndarray, v: np.ndarray, push: np.ndarray) -> np.ndarray:
+        n = terrain.normal(p[0:1], p[1:2])[0]
+        pushed = float(push @ n)
+        if not (np.any(push) and pushed > 0.0):
+            anchors[leg] = None
+            return np.zeros(3)
+        a = p if anchors[leg] is None else anchors[leg]
+        s = (p - a) - float((p - a) @ n) * n
+        t = -K * s - D * (v - float(v @ n) * n)
+        size = math.sqrt(float(t @ t))
+        if size > mu * pushed:
+            t = t * (mu * pushed / size)
+            a = p + t / K
+        anchors[leg] = a
+        return t
+
+    return rub
 
 
 def replay(result, scenario: Scenario, robot: Robot, terrain: Terrain) -> Replay:
@@ -301,6 +298,7 @@ def replay(result, scenario: Scenario, robot: Robot, terrain: Terrain) -> Replay
     K_g = K if scenario.ground_stiffness is None else scenario.ground_stiffness
     D_g = D if scenario.ground_damping is None else scenario.ground_damping
     pressed = scenario.ground_contact and scenario.ground_under_grip
+    rub = foot_friction(terrain, K_g, D_g, scenario.ground_friction)
     # the oracle writes out the grippers' forces, not the bodies': no body may touch
     assert not np.any(result.body_force), "the oracle does not cover body contact"
 
@@ -380,15 +378,23 @@ def replay(result, scenario: Scenario, robot: Robot, terrain: Terrain) -> Replay
             no_grip(k)
         out.states[k] = state
         swing_numbers[k] = [s if state[i] == SWING else -1 for i, s in enumerate(swing_number)]
-        # 2. Eq. (2) on the held grippers (the ground's push on the others below)
+        # 2. Eq. (2) on the held grippers; the ground's push on the others, and on the
+        # held ones pressed into the rock (ground_under_grip); the rock's friction where
+        # it pushes
         for leg in range(4):
-            if state[leg] == ATTACHED:
-                out.forces[k, leg] = -K * (pos[leg] - anchor[leg]) - D * vel[leg]
-                if pressed:  # the rock's push on a held gripper pressed into it
-                    push = ground_push(terrain, pos[leg : leg + 1], vel[leg : leg + 1], K_g, D_g)
-                    out.forces[k, leg] += push[0]
-                    out.pressed += bool(push.any())
-                out.uses[k, leg] = grip_use(scenario, out.forces[k, leg], anchor_normal[leg])
+            held = state[leg] == ATTACHED
+            force = -K * (pos[leg] - anchor[leg]) - D * vel[leg] if held else np.zeros(3)
+            if scenario.ground_contact and (pressed or not held):
+                push = ground_push(terrain, pos[leg : leg + 1], vel[leg : leg + 1], K_g, D_g)[0]
+                force = force + push
+                out.pressed += held and bool(push.any())
+                if scenario.ground_friction > 0.0:
+                    rubbing = rub(leg, pos[leg], vel[leg], push)
+                    force = force + rubbing
+                    out.rubbed += (not held) and bool(rubbing.any() or push.any())
+            out.forces[k, leg] = force
+            if held:
+                out.uses[k, leg] = grip_use(scenario, force, anchor_normal[leg])
         if final:
             break
         # 5. detachment, on this step's force
@@ -429,12 +435,6 @@ def replay(result, scenario: Scenario, robot: Robot, terrain: Terrain) -> Replay
         if floating and scenario.stop_on_floating:
             assert k + 1 == steps, f"the run must stop after step {k}, the first that floats"
 
-    # 2. the ground's push on the grippers that hold nothing, and the rock's friction
-    if scenario.ground_contact:
-        free = out.states != ATTACHED
-        out.forces[free] = ground_push(terrain, out.positions[free], velocities[free], K_g, D_g)
-        if scenario.ground_friction > 0.0:
-            out.rubbed = foot_friction(out, velocities, terrain, K_g, D_g, scenario.ground_friction)
     norms = np.sqrt(np.sum(out.forces[:steps] ** 2, axis=2))
     # the statistics count the steps, not the final sample
     out.mean_force = norms.sum(axis=0) / max(steps, 1)

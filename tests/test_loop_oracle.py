@@ -342,7 +342,7 @@ def test_the_oracle_agrees_with_rk4(robot):
 
 
 def test_the_oracle_agrees_with_rk4_and_the_rocks_friction(robot):
-    """RK4's four stages read the free grippers' stick anchors of the step's start and
+    """RK4's four stages read the grippers' stick anchors of the step's start and
     keep those of its first stage (the oracle adds the friction step by step)."""
     scenario = Scenario.paper_comparison_1("linear").replace(
         period=2.0, step_height=0.001, cycles=1, ground_friction=0.8, integrator="rk4"

@@ -119,7 +119,7 @@ class Run:
         # rock's total force on them, the deepest sphere and its depth, which bodies touch
         touch = world.body_contact is not None
         self.touch = BodyTouch(world.body_contact, world.spheres, world.terrain) if touch else None
-        # the free grippers' stick anchors on the rock (the ground's friction)
+        # the grippers' stick anchors on the rock (the ground's friction)
         self.feet = FootContacts(N_LEGS)
         self.body_names = world.spheres.names if touch else ()
         self.block_body = np.zeros((PLAN_BLOCK, 3))

@@ -15,17 +15,14 @@ terrain's upward normal. Pushing into the ground never detaches in that variant.
 With ``detachment="envelope"`` the grip holds within a holding envelope in the
 frame of the terrain's normal ``n`` at its anchor: the force's pull-off part
 ``P = max(0, -F . n)``, its push ``C = max(0, F . n)`` and its shear
-``S = |F - (F . n) n|`` use
+``S = max(0, |F - (F . n) n| - mu C)`` (what the rock's friction of the push, mu =
+``ground_friction``, does not hold) use
 
     u = sqrt((S / F_t)^2 + (P / F_n)^2 + (C / F_c)^2)
 
 of it (an ellipse in (shear, pull-off), the compression term absent when no
 compression limit ``F_c`` is set: pushing then never breaks a grip), and the grip
-breaks when ``u > 1``. A grip pressed into the rock also holds by the rock's
-friction (``ground_friction`` mu, the free grippers' below): the envelope's shear is
-what the friction of the push does not carry, ``S = max(0, |F_t| - mu C)`` with
-``F_t = F - (F . n) n`` (mu = 0: the spines carry all of it), so that a heavy robot
-standing on a sloped foothold is held by its weight's push as a foot on the rock is. The paper's rule is the sphere ``F_n = F_t = F_c =`` the
+breaks when ``u > 1``. The paper's rule is the sphere ``F_n = F_t = F_c =`` the
 holding force: ``u = |F| / 5.9 N``. Every rule reports its use ``u`` of the grip
 per gripper and step (:meth:`ContactModel.grip_use`, 1 = breaks).
 
@@ -41,7 +38,7 @@ leaves this out of Eq. (2) but names its effect ("collide with the surface,
 inducing higher reaction forces", Sec. 3.3); without it a lagging gripper sinks
 into the terrain before it grasps, and the grasp spring then snaps it back out.
 
-The rock under a free gripper also resists its sliding, with the bodies' Coulomb
+The rock under a gripper it pushes also resists its sliding, with the bodies' Coulomb
 law (:func:`coulomb_friction`, :mod:`gripwalk.world.bodies`): a tangential spring-damper
 of the push's gains from a stick anchor set where the contact began, clipped at
 ``mu |F . n|`` (``ground_friction``, 0.8 as the bodies' by default; 0: frictionless):
@@ -51,8 +48,8 @@ of the push's gains from a stick anchor set where the contact began, clipped at
 so that a robot lying on its feet and belly on a slope below the friction angle
 stays, and slides at ``g (sin a - mu cos a)`` above it. The anchors are a run's
 state (:class:`FootContacts`), kept from each step's first stage as the bodies' are.
-A held gripper feels no such friction force: its spring carries the shear, and the
-envelope rule counts the part of it the friction of its push holds (above).
+A held gripper that the rock pushes too (``ground_under_grip``) feels it as well: a
+heavy robot stands on the rock's friction as a foot does, its grips carrying the rest.
 """
 
 from __future__ import annotations
@@ -118,13 +115,14 @@ class ContactModel:
             None: the grasp spring's K_s (the paper presets').
         ground_damping: its damping [N s/m]; None: the grasp spring's D_s.
         ground_under_grip: when True, the ground pushes a held gripper too where it is
-            pressed below the rock (the rock carries the push, the grip the pull and
-            the shear; the force the grip feels and reports is their sum); when False
+            pressed below the rock (the rock carries the push and, by its friction,
+            shear; the force the grip feels and reports is their sum); when False
             (the paper's), a held gripper feels Eq. (2) alone.
-        ground_friction: mu, the Coulomb friction of the rock on a gripper that holds
-            nothing, where it is pushed (module doc; the bodies' 0.8 by default; 0:
-            frictionless); under the envelope rule, also the shear ``mu C`` that a held
-            grip pushed into the rock with C holds by friction.
+        ground_friction: mu, the Coulomb friction of the rock on a gripper where it
+            pushes it (one that holds nothing, and a held one pressed into it with
+            ``ground_under_grip``; module doc; the bodies' 0.8 by default; 0:
+            frictionless); under the envelope rule, the shear ``mu C`` of a held grip's
+            push C is the rock's, not the grip's.
     """
 
     stiffness: float = 1000.0
@@ -224,7 +222,7 @@ class ContactModel:
         """The ground reaction force on every gripper (n, 3) [N], world frame: Eq. (2)
         (:meth:`grip_force`) on the held ones, the ground's push (:meth:`free_force`) on
         the others (and on the held ones too with ``ground_under_grip``), where they may
-        be under the ground, with the rock's friction on the free ones.
+        be under the ground, with the rock's friction where it pushes.
 
         Args:
             positions_world, velocities_world: gripper positions [m] and velocities
@@ -232,7 +230,7 @@ class ContactModel:
             anchors_world: the held grippers' anchors x_c [m], (n, 3).
             held: (n,) 1.0 where a gripper holds the rock, 0.0 where it does not.
             terrain: the ground.
-            feet: the free grippers' stick anchors on the rock (a run's state, which
+            feet: the grippers' stick anchors on the rock (a run's state, which
                 this call stages); None: every contact begins now.
         """
         out = self.grip_force(positions_world, velocities_world, anchors_world)
@@ -250,8 +248,8 @@ class ContactModel:
     ) -> np.ndarray:
         """Add the ground's push (:meth:`free_force`) to ``out`` (n, 3) [N] in place, on
         the grippers that do not hold (and the held ones too with ``ground_under_grip``)
-        where they may be under the ground, and the rock's friction on those that do not
-        hold (:func:`coulomb_friction`, bounded by ``ground_friction`` times the push),
+        where they may be under the ground, and the rock's friction on those it pushes
+        (:func:`coulomb_friction`, bounded by ``ground_friction`` times the push),
         as :meth:`forces` does; returns ``out``. With ``feet``, the friction's anchors
         are read from it and this state's are staged in it (:meth:`FootContacts.stage`).
         """
@@ -274,24 +272,22 @@ class ContactModel:
                 out[free] += push
                 if self.ground_friction > 0.0:
                     legs, anchors = self._friction(
-                        out, free, push, normal, positions_world, velocities_world, held, feet
+                        out, free, push, normal, positions_world, velocities_world, feet
                     )
                     touching[legs] = True
         if feet is not None:
             feet.stage(touching, feet.anchors if anchors is None else anchors)
         return out
 
-    def _friction(self, out, free, push, normal, positions, velocities, held, feet):
-        """Add the rock's friction on the free grippers among ``free`` that it pushes
-        (``push``, their rows of the ground's push) to ``out``; returns those grippers
-        (a list) and the anchors of every gripper after this state."""
+    def _friction(self, out, free, push, normal, positions, velocities, feet):
+        """Add the rock's friction on the grippers among ``free`` that it pushes (``push``,
+        their rows of the ground's push: the free ones, and the held ones pressed into
+        the rock with ``ground_under_grip``) to ``out``; returns those grippers (a list)
+        and the anchors of every gripper after this state."""
         new = positions.copy() if feet is None else feet.anchors.copy()
-        rows = [i for i, leg in enumerate(free) if held[leg] == 0.0]
-        if not rows:
-            return [], new
-        along = np.einsum("ij,ij->i", push[rows], normal[rows])
+        along = np.einsum("ij,ij->i", push, normal)
         pressed = along > 0.0
-        rows = [i for i, p in zip(rows, pressed.tolist(), strict=True) if p]
+        rows = [i for i, p in enumerate(pressed.tolist()) if p]
         if not rows:
             return [], new
         legs = [free[i] for i in rows]
@@ -409,9 +405,8 @@ class ContactModel:
         "compression" ("any" under the paper's rule, which has no direction)."""
         if self.detachment == "norm":
             return "any"
-        friction = self.ground_friction if self.detachment == "envelope" else 0.0
-        parts = _envelope_parts(force_world, normal_world, friction)
-        pull, shear, push = (float(x) for x in parts)
+        mu = self.ground_friction if self.detachment == "envelope" else 0.0
+        pull, shear, push = (float(x) for x in _envelope_parts(force_world, normal_world, mu))
         pull_off, shear_limit, compression = self.limits()
         if self.detachment == "pulling":
             pull_off = shear_limit = self.holding_force
@@ -432,9 +427,8 @@ class ContactModel:
             return f"|F| = {norm:.3f} N > {self.holding_force:g} N"
         pull, shear, push = (float(x) for x in _envelope_parts(force_world, normal_world))
         use = float(self.grip_use(force_world, normal_world))
-        held = ""
-        if self.ground_friction > 0.0 and push > 0.0:
-            held = f" ({min(shear, self.ground_friction * push):.3f} N of it held by friction)"
+        rubbed = min(shear, self.ground_friction * push)
+        held = f" ({rubbed:.3f} N of it held by friction)" if rubbed > 0.0 else ""
         return (
             f"pull-off {pull:.3f} N, shear {shear:.3f} N{held}, push {push:.3f} N: "
             f"{use:.3f} of the envelope ({self.use_direction(force_world, normal_world)})"
@@ -466,19 +460,15 @@ def check_grip_rules(model: type) -> None:
         )
 
 
-def _envelope_parts(
-    force: np.ndarray, normal: np.ndarray, friction: float = 0.0
-) -> tuple[np.ndarray, ...]:
-    """``(pull-off, shear, push)`` parts [N] of forces (..., 3) at unit normals (..., 3);
-    the shear less what the rock's ``friction`` (mu) of the push holds, ``max(0,
-    |F_t| - mu C)`` (module doc)."""
+def _envelope_parts(force: np.ndarray, normal: np.ndarray, mu: float = 0.0) -> tuple:
+    """``(pull-off, shear, push)`` parts [N] of forces (..., 3) at unit normals (..., 3),
+    the shear less what the rock's friction ``mu`` of the push holds (module doc)."""
     force, normal = np.asarray(force, dtype=float), np.asarray(normal, dtype=float)
     along = np.einsum("...i,...i->...", force, normal)
     tangential = force - along[..., None] * normal
     shear = np.sqrt(np.einsum("...i,...i->...", tangential, tangential))
     push = np.maximum(along, 0.0)
-    if friction > 0.0:
-        shear = np.maximum(shear - friction * push, 0.0)
+    shear = np.maximum(shear - mu * push, 0.0) if mu > 0.0 else shear
     return np.maximum(-along, 0.0), shear, push
 
 
@@ -534,7 +524,7 @@ def coulomb_friction(
 
 
 class FootContacts:
-    """The free grippers' stick anchors on the rock over a run (the ground's friction,
+    """The grippers' stick anchors on the rock over a run (the ground's friction,
     module doc): a run's state, which :meth:`ContactModel.add_ground_push` reads and
     stages and a stepper commits after each step (its first stage's values).
 

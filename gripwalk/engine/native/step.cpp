@@ -6,7 +6,7 @@
 //   -> Eq. (2) forces masked by `held`, the ground's push on the others (when a
 //      terrain is set and `ground` is 1: gripwalk.world.contact.ground_force), or on every
 //      gripper (`ground` 2: ContactModel.ground_under_grip), with the rock's friction
-//      on the free ones (gw_set_feet: coulomb_friction, their stick anchors committed)
+//      where it pushes (gw_set_feet: coulomb_friction, their stick anchors committed)
 //   -> the bodies' contact with the rock (when gw_set_bodies was called and `bodies`
 //      is 1: gripwalk.world.bodies.BodyTouch.generalised, its stick anchors committed)
 //   -> PD torques (Eq. 5, optional clip)
@@ -1182,7 +1182,7 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
           if (parts.grip_kind == 1) f *= held[i];
         }
         // how far below the ground (Terrain.depth_below), the ground's push there and
-        // the rock's friction on a free gripper that it pushes
+        // the rock's friction on a gripper that it pushes
         double below = below_none;
         k.foot_touch[i] = 0;
         if (terrain && inside(g, p.x(), p.y()) && p.z() < ceiling(g, p.x(), p.y())) {
@@ -1191,7 +1191,7 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
           if (push && parts.grip_kind != 2 && (every || held[i] == 0.0) && below > 0.0) {
             Vec3 n;
             const double along = add_ground_force(g, p, vel, h, f, n);
-            if (foot_friction && held[i] == 0.0 && along > 0.0) {
+            if (foot_friction && along > 0.0) {  // free, or held and pressed in (`every`)
               const double* a = k.foot_anchors + 3 * i;
               Vec3& keep = k.foot_keep[i];
               keep = Vec3(a[0], a[1], a[2]);

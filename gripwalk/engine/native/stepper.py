@@ -119,7 +119,7 @@ class NativeStepper:
         # the terrain: the grippers' depths below it, the bodies' ground, the push
         gains = gripper.ground_gains() if built_in else (0.0, 0.0)
         self.kernel.set_ground(run.terrain, *gains)
-        # the rock's friction on the free grippers: the kernel updates run.feet in place
+        # the rock's friction on the grippers it pushes: the kernel updates run.feet in place
         # (where its push is the kernel's: a forces of one's own keeps its own state)
         friction = float(gripper.ground_friction) if self.ground and force != "forces" else 0.0
         self.kernel.set_feet(friction, run.feet)
