@@ -56,6 +56,39 @@ def test_the_distance_inside_a_triangle_is_the_nearest_edge_s():
     np.testing.assert_allclose(sway._inside(points[:1], clockwise), [0.7], atol=1e-12)
 
 
+def test_the_centre_of_pressure_is_where_weight_and_inertia_have_no_moment():
+    """The cart-table model's point p: at rest under a tilted gravity, the CoM's
+    plumb line meets the ground there; accelerating, the moment about p of the force
+    m (g - a) at the CoM has no horizontal part (by the cross product)."""
+    com, height = np.array([[0.1, -0.2]]), 0.5
+    tilted = np.array([0.3, 0.0, -1.5])
+    at_rest = sway.centre_of_pressure(com, height, np.zeros((1, 3)), tilted)
+    np.testing.assert_allclose(at_rest, [[0.1 + 0.5 * 0.3 / 1.5, -0.2]], atol=1e-15)
+    rng = np.random.default_rng(7)
+    accelerations = rng.normal(scale=0.4, size=(20, 3))
+    moon = np.array([0.0, 0.0, -1.62])
+    points = sway.centre_of_pressure(np.repeat(com, 20, axis=0), height, accelerations, moon)
+    for p, a in zip(points, accelerations, strict=True):
+        arm = np.array([com[0, 0] - p[0], com[0, 1] - p[1], height])
+        moment = np.cross(arm, moon - a)
+        np.testing.assert_allclose(moment[:2], 0.0, atol=1e-12)
+
+
+def test_the_centre_of_pressure_asks_a_narrower_sway_than_the_com(go1, go1_moon_world):
+    """Under the Moon's gravity the sway's own acceleration (against its offset) carries
+    the centre of pressure further into the lean than the CoM (Go1: by h w^2 / g, about
+    0.5 of the sway): the same sway keeps it further in, and a narrower one will do."""
+    world = go1_moon_world
+    plain = plan_walk(world.scenario.replace(sway=0.0), go1, world.terrain)
+    shift = sway.forward_shift(go1, plain)
+    amplitudes = np.array([0.02, 0.05, 0.08])
+    gravity = world.scenario.gravity_terrain
+    with_inertia = sway.support_margins(plain, go1, amplitudes, shift, gravity)
+    com_only = sway.support_margins(plain, go1, amplitudes, shift)
+    assert np.all(with_inertia > com_only)
+    assert sway.best_sway(plain, go1, gravity)[0] < sway.best_sway(plain, go1)[0]
+
+
 def test_the_sway_leans_away_from_the_side_that_swings_two_legs_in_a_row():
     gait = CrawlGait(period=4.0, duty_ratio=0.85)
     # the sequence 1-3-4-2: legs 2 (at 3 s) and 1 (at 4 s) swing one after the other
@@ -88,8 +121,8 @@ def test_go1_on_the_moon_sways_as_little_as_its_margin_asks(go1, go1_moon_world)
     reach = float(np.min(np.abs(plain.footholds_world[0, :, 1] - com_y)))
     step = reach / (sway.AMPLITUDES - 1)
     tried = np.array([0.0, amplitude - step, amplitude])
-    margins = sway.static_margins(plain, go1, tried, shift)
-    assert margins[0] < 0.0  # the plain crawl's CoM leaves its triangles
+    margins = sway.support_margins(plain, go1, tried, shift, world.scenario.gravity_terrain)
+    assert margins[0] < 0.0  # the plain crawl's centre of pressure leaves its triangles
     assert margins[1] < sway.MARGIN * reach <= margins[2]  # the smallest that keeps it in
     # the swayed base: the crawl's plus the sway and the shift at the knots, at rest
     knots = np.linspace(0.0, plain.duration, sway.KNOTS_PER_CYCLE * plain.gait.cycles + 1)

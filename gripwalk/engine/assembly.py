@@ -192,7 +192,12 @@ def make_planner(scenario: Scenario, robot: Robot | None = None) -> Any:
         )
     else:  # a sway the scenario leaves (None) is none here: build_world derives it
         sway = 0.0 if scenario.sway is None else scenario.sway
-        planner = scenario.part(CrawlPlanner, gait=make_gait(scenario), sway=sway)
+        planner = scenario.part(
+            CrawlPlanner,
+            gait=make_gait(scenario),
+            sway=sway,
+            gravity_terrain=scenario.gravity_terrain,
+        )
     if robot is None:
         return planner
     base_height, gripper_distance = planner.stance(robot)

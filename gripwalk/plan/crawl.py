@@ -152,7 +152,11 @@ class CrawlPlanner:
             way).
         sway: the base's sideways sway [m] that keeps the CoM over the holding
             grippers (:mod:`gripwalk.plan.sway`): 0 none (the paper's crawl), None the
-            amplitude that maximises the walk's smallest static margin.
+            smallest amplitude that keeps the centre of pressure inside them
+            (:func:`~gripwalk.plan.sway.best_sway`).
+        gravity_terrain: the gravity vector [m/s^2] in the terrain's frame (the
+            scenario's ``gravity_terrain``), by which the sway finds the centre of
+            pressure; None: the CoM stands for it.
     """
 
     gait: CrawlGait = field(default_factory=CrawlGait)
@@ -161,6 +165,7 @@ class CrawlPlanner:
     gripper_distance: float | None = None
     swing_shape: tuple[float, ...] | None = None
     sway: float | None = 0.0
+    gravity_terrain: tuple[float, float, float] | None = None
 
     def __post_init__(self) -> None:
         # every rule of these parameters, for the scenario too (it builds this part)
@@ -168,6 +173,14 @@ class CrawlPlanner:
         sway = check_optional_number("sway", self.sway, "m", minimum=0.0)
         object.__setattr__(self, "sway", sway)
         registry.check("swing", self.trajectory, "trajectory")
+        gravity = self.gravity_terrain
+        if gravity is not None:
+            vector = np.asarray(gravity, dtype=float)
+            require(
+                vector.shape == (3,) and bool(np.all(np.isfinite(vector))),
+                f"gravity_terrain must be None or three finite numbers [m/s^2], got {gravity!r}",
+            )
+            object.__setattr__(self, "gravity_terrain", tuple(float(g) for g in vector))
         for name in ("base_height", "gripper_distance"):
             value = check_optional_number(name, getattr(self, name), "m", minimum=0.0, strict=True)
             object.__setattr__(self, name, value)
@@ -212,7 +225,9 @@ class CrawlPlanner:
             return plan
         from gripwalk.plan.sway import best_sway, swayed
 
-        amplitude = best_sway(plan, robot)[0] if self.sway is None else self.sway
+        amplitude = (
+            best_sway(plan, robot, self.gravity_terrain)[0] if self.sway is None else self.sway
+        )
         return swayed(plan, robot, amplitude)
 
 

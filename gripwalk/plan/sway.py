@@ -19,15 +19,23 @@ Frank's, with its four-grip phases) keeps the CoM inside instead:
   t_c) / T)`` across the direction of travel, away from the side whose two legs
   swing one after the other (with the sequence 1-3-4-2: the left legs 2 and 1
   around ``t_c``, the right legs 3 and 4 half a period later), with the smallest
-  amplitude A that keeps the CoM :data:`MARGIN` of the feet's lateral distance inside
-  the holding grippers all along the walk (:func:`best_sway`; a wider sway holds the
-  CoM further in but swings the body harder: Go1 on the Moon uses 0.32 of its grip at
-  A = 4 cm, 0.39 at 6 cm, 0.84 at the widest, 11 cm).
+  amplitude A that keeps the centre of pressure :data:`MARGIN` of the feet's lateral
+  distance inside the holding grippers all along the walk (:func:`best_sway`; a wider
+  sway swings the body harder: Go1 on the Moon with the rock's friction uses 0.18 of
+  its grip at A = 5 cm, 0.52 at 9 cm, and lets go at 11 cm).
 
-The static margin at a time of a swing is the distance of the CoM's projection
-inside the triangle of the three holding grippers (along the terrain's z; negative
-outside), the CoM taken as the base's position plus its offset at the stance (the
-legs' own motion moves it by millimetres). The swayed base path is a chain of
+The margin at a time of a swing is the distance of the centre of pressure inside the
+triangle of the three holding grippers (along the terrain's z; negative outside).
+The centre of pressure is the cart-table model's (Kajita's zero-moment point): the
+point where the weight and the body's inertia meet the ground, ``p = c - h (a -
+g)_xy / (a - g)_z`` for the CoM ``c`` at height ``h`` above the feet, accelerating at
+``a`` under the gravity ``g``. The CoM is taken as the base's position plus its offset
+at the stance, its acceleration as the base's (the legs' own motion moves it by
+millimetres). Under the Moon's gravity a sway's acceleration moves the centre of
+pressure 0.5-0.9 times as far again as the CoM (HyQ: h = 0.57 m, ``h w^2 / g`` =
+0.87 at T = 4 s), so that the CoM's own margin asks for twice the sway the robot can
+stand: HyQ let go at the 14 cm that it gave, and holds at 11 cm. Without a gravity
+(``gravity`` None) the centre of pressure is the CoM. The swayed base path is a chain of
 quintics through the crawl's base path plus the sway at :data:`KNOTS_PER_CYCLE`
 knots a cycle (exact for the crawl's cubics), at rest at its ends, so the compiled
 loop follows it as any path.
@@ -53,10 +61,13 @@ KNOTS_PER_CYCLE = 32
 #: The amplitudes :func:`best_sway` tries: this many, from 0 to the feet's smallest
 #: lateral distance from the CoM.
 AMPLITUDES = 41
-#: The static margin :func:`best_sway` asks for, as a fraction of the feet's smallest
-#: lateral distance from the CoM (5 mm of Go1's 11 cm).
-MARGIN = 0.05
-#: The static margin's samples a swing.
+#: The margin :func:`best_sway` asks of the centre of pressure, as a fraction of the
+#: feet's smallest lateral distance from the CoM (13 mm of Go1's 13 cm): the
+#: cart-table model leaves out the legs' swing and the body's rocking on its grips,
+#: and with 10 % every quadruped of example-robot-data holds on the Moon (with 5 %, B1
+#: sways 3 cm and lets go).
+MARGIN = 0.10
+#: The margin's samples a swing.
 SAMPLES_PER_SWING = 16
 #: Legs on the left (1 left-front, 2 left-rear: the paper's Fig. 4).
 LEFT = (1, 2)
@@ -108,9 +119,13 @@ def forward_shift(robot, plan) -> np.ndarray:
     return float((centroid - com) @ direction[:2]) * direction
 
 
-def static_margins(plan, robot, amplitudes: np.ndarray, shift: np.ndarray) -> np.ndarray:
-    """The smallest static margin [m] of the walk (module doc) for each sway amplitude
-    (A,) [m], the base shifted by ``shift`` (3,) [m]."""
+def support_margins(
+    plan, robot, amplitudes: np.ndarray, shift: np.ndarray, gravity=None
+) -> np.ndarray:
+    """The walk's smallest margin [m] of the centre of pressure (module doc) for each
+    sway amplitude (A,) [m], the base shifted by ``shift`` (3,) [m], under ``gravity``
+    (3,) [m/s^2] in the terrain's frame (None, or one that does not press the robot
+    onto the ground: the CoM's own margin)."""
     gait = plan.gait
     offset = com_offset(robot, plan)
     times, triangles = [], []
@@ -124,25 +139,45 @@ def static_margins(plan, robot, amplitudes: np.ndarray, shift: np.ndarray) -> np
             )
             times.append(t)
     times, triangles = np.array(times), np.array(triangles)  # (M,), (M, 3, 2)
-    base = plan.base.evaluate(times)[0][:, :2] + shift[:2] + offset
+    position, _, acceleration = plan.base.evaluate(times)
+    base = position[:, :2] + shift[:2] + offset
+    height = com_height(robot, plan)
     out = np.empty(len(amplitudes))
     for i, amplitude in enumerate(amplitudes):
-        com = base + sway_offset(gait, float(amplitude), times)[0][:, :2]
+        offset_i, _, swing = sway_offset(gait, float(amplitude), times)
+        com = base + offset_i[:, :2]
+        if gravity is not None and gravity[2] < 0.0:
+            com = centre_of_pressure(com, height, acceleration + swing, gravity)
         out[i] = float(np.min(_inside(com, triangles)))
     return out
 
 
-def best_sway(plan, robot) -> tuple[float, float]:
+def com_height(robot, plan) -> float:
+    """The CoM's height [m] above the mean of the four footholds at the start."""
+    com = pin.centerOfMass(robot.model, robot.model.createData(), plan.stance.q)
+    return float(com[2] - plan.footholds_world[0, :, 2].mean())
+
+
+def centre_of_pressure(com: np.ndarray, height: float, acceleration, gravity) -> np.ndarray:
+    """The cart-table model's centre of pressure (N, 2) [m] of a CoM at horizontal
+    positions ``com`` (N, 2) [m] and ``height`` [m] above the ground, accelerating at
+    ``acceleration`` (N, 3) [m/s^2] under ``gravity`` (3,) [m/s^2]: ``c - h (a - g)_xy
+    / (a - g)_z``, where the moment of the weight and the inertia about it vanishes."""
+    load = np.asarray(acceleration, dtype=float) - np.asarray(gravity, dtype=float)
+    return com - height * load[:, :2] / load[:, 2:3]
+
+
+def best_sway(plan, robot, gravity=None) -> tuple[float, float]:
     """The smallest amplitude [m] of :data:`AMPLITUDES` from 0 to the feet's smallest
-    lateral distance from the CoM whose walk keeps a static margin of :data:`MARGIN` of
-    that distance (else the one with the largest margin), and the walk's smallest
-    static margin [m] with it."""
+    lateral distance from the CoM whose walk keeps the centre of pressure under
+    ``gravity`` (:func:`support_margins`) :data:`MARGIN` of that distance inside (else
+    the one with the largest margin), and the walk's smallest margin [m] with it."""
     shift = forward_shift(robot, plan)
     across = np.array([-plan.gait.direction[1], plan.gait.direction[0]])
     com = plan.stance.base_position_world[:2] + com_offset(robot, plan)
     reach = float(np.min(np.abs((plan.footholds_world[0, :, :2] - com) @ across)))
     amplitudes = np.linspace(0.0, reach, AMPLITUDES)
-    margins = static_margins(plan, robot, amplitudes, shift)
+    margins = support_margins(plan, robot, amplitudes, shift, gravity)
     enough = np.flatnonzero(margins >= MARGIN * reach)
     best = int(enough[0]) if enough.size else int(np.argmax(margins))
     return float(amplitudes[best]), float(margins[best])
