@@ -6,14 +6,22 @@ kinematic tree, its stance and gains derived: :mod:`gripwalk.model.sizing`) and 
 command's default scenario (Comparison I: two cycles of the paper's crawl gait at
 T = 4 s, the grippers grasping their planned footholds) under the paper's
 microgravity with the paper's gripper, and the same under the Moon's gravity with
-the spine gripper and its physical ground; the terrain grows to fit the larger
+the spine gripper, its physical ground and the rock's friction (mu = 0.8, the
+scenario's default, which the paper's comparisons turn off to reproduce its
+microgravity numbers: ``--gravity moon --gripper spine --ground-friction 0.8``); the
+terrain grows to fit the larger
 robots' walks (:func:`gripwalk.engine.assembly.fit_terrain`); where a robot's weight
 exceeds its gripper's pull-off force (Go1 and the heavier robots on the Moon), the crawl
 sways to keep its CoM over the holding grippers, as the command derives it
 (:mod:`gripwalk.plan.sway`). Then Comparison II at T = 2 s (one cycle), the faster
-walk. A row: the grips that held to the end, floating or not, the goal reached, the
-peak grip use, the CPU time per step and its ratio to the paper robot's (target: at
-most 1.5x), and the stance's and gains' sources.
+walk; a robot whose grippers alone carry its planned motion walks slower where that
+motion pulls more than they hold (:mod:`gripwalk.plan.pace`: B1, ANYmal, ANYmal C and
+HyQ under the paper's microgravity). A row: the grips that held to the end, floating
+or not, the goal reached, the
+peak grip use, the CPU time per step of the whole ``simulate`` call (the world built,
+the plan checked, the walk run; the least of :data:`REPEATS` runs of the loaded robot,
+as ``timeit`` takes it) and its ratio to the paper robot's (target: at most 1.5x),
+the period walked, and the stance's and gains' sources.
 """
 
 from __future__ import annotations
@@ -38,6 +46,10 @@ LOADERS = {
 }
 #: The cost target: CPU time per step at most this many times the paper robot's.
 COST_TARGET = 1.5
+#: The runs of each walk whose least CPU time is its cost.
+REPEATS = 3
+#: The rock's friction on the Moon (the scenario's default; the paper presets' is 0).
+MOON_FRICTION = 0.8
 
 
 def urdf_of(name: str) -> Path:
@@ -72,14 +84,17 @@ def walk(urdf: Path | None, gravity: str, preset: str = "paper_comparison_1", **
         scenario = scenario.replace(urdf=str(urdf))
     if gravity == "moon":
         scenario = scenario.replace(gravity="moon").with_gripper("spine")
+        scenario = scenario.replace(ground_friction=MOON_FRICTION)
     row = {"gravity": gravity}
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             robot = gw.load_robot(scenario.urdf)
-            cpu = time.process_time()
-            result = gw.simulate(scenario, robot=robot)
-            cpu = time.process_time() - cpu
+            cpu = float("inf")
+            for _ in range(REPEATS):
+                start = time.process_time()
+                result = gw.simulate(scenario, robot=robot)
+                cpu = min(cpu, time.process_time() - start)
     except gw.GripwalkError as exc:
         return {**row, "refused": str(exc).splitlines()[0]}
     s = result.summary()
@@ -94,9 +109,16 @@ def walk(urdf: Path | None, gravity: str, preset: str = "paper_comparison_1", **
         "use": float(max(result.stats["max_grip_use"])),
         "us_per_step": cpu / result.stats["steps"] * 1e6,
         "kp": float(result.scenario["kp"]),
-        "stance": robot.sizing.stance_source.split(" (")[0],
-        "gains": robot.sizing.gains_source.split(":")[0],
+        "stance": _source(robot.sizing.stance_source.split(" (")[0]),
+        "gains": _source(robot.sizing.gains_source.split(":")[0]),
+        "period": float(result.scenario["period"]),
     }
+
+
+def _source(text: str) -> str:
+    """A stance's or gains' source, a leg mapping by its file's name (not its path)."""
+    head, _, path = text.partition("leg mapping ")
+    return f"{head}leg mapping {Path(path).name}" if path else text
 
 
 def table(names: list[str], preset: str = "paper_comparison_1", **changes) -> list[dict]:
@@ -119,7 +141,7 @@ def table(names: list[str], preset: str = "paper_comparison_1", **changes) -> li
 def print_table(rows: list[dict]) -> None:
     print(
         f"  {'robot':<9} {'gravity':<7} {'held':>4} {'float':>5} {'goal':>5} {'use':>5} "
-        f"{'us/step':>8} {'ratio':>6} {'(<=1.5)':<7} {'kp':>7}  stance, gains"
+        f"{'us/step':>8} {'ratio':>6} {'(<=1.5)':<7} {'kp':>7} {'T [s]':>5}  stance, gains"
     )
     for row in rows:
         if "refused" in row:
@@ -130,7 +152,7 @@ def print_table(rows: list[dict]) -> None:
             f"  {row['name']:<9} {row['gravity']:<7} {row['held']:>2}/4 "
             f"{'yes' if row['floating'] else 'no':>5} {'yes' if row['goal'] else 'no':>5} "
             f"{row['use']:>5.2f} {row['us_per_step']:>8.2f} {row['ratio']:>5.2f}x {met:<7} "
-            f"{row['kp']:>7.3g}  {row['stance']}, {row['gains']}"
+            f"{row['kp']:>7.3g} {row['period']:>5.2f}  {row['stance']}, {row['gains']}"
         )
 
 

@@ -119,6 +119,11 @@ class Scenario:
             its gripper's pull-off force, each foot down 0.85 of the cycle where the
             duty ratio is the paper's 0.75 (the run's scenario records the amplitude
             and the duty ratio), else none.
+        slowdown: the factor (>= 1) by which the crawl's period is lengthened; 1: the
+            period as it is; None: where the grippers alone hold the robot's weight and
+            its planned motion pulls more than a quarter of a grip's pull-off, the
+            factor that brings it there (:mod:`gripwalk.plan.pace`), else 1 (the run's
+            scenario records the period walked, and 1).
         goal_distance: distance to the goal along x [m]; cycles * stride if None.
         goal_tolerance: how close to the goal counts as reaching it [m].
         urdf: a URDF file; the named ``robot``'s (the paper's quadruped) if None.
@@ -221,6 +226,7 @@ class Scenario:
     swing_shape: tuple[float, ...] | None = None
     gait_planner: str = "crawl"
     sway: float | None = None
+    slowdown: float | None = None
     goal_distance: float | None = None
     goal_tolerance: float = 0.005
     urdf: str | None = None

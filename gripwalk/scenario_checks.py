@@ -60,6 +60,7 @@ def check_own_fields(sc: Any) -> None:
     """
     number, optional = check_number, check_optional_number
     _set(sc, "goal_distance", optional("goal_distance", sc.goal_distance, "m", minimum=0))
+    _set(sc, "slowdown", optional("slowdown", sc.slowdown, "", minimum=1))
     _set(
         sc,
         "goal_tolerance",

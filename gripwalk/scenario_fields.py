@@ -103,6 +103,7 @@ SECTIONS: dict[str, tuple[str, ...]] = {
         "swing_shape",
         "gait_planner",
         "sway",
+        "slowdown",
         "base_height",
         "gripper_distance",
         "goal_distance",
@@ -218,6 +219,16 @@ FIELDS: dict[str, FieldInfo] = {
         help=(
             "the crawl's sideways sway that keeps the CoM over the holding grippers [m]"
             " (0: none; default: where the gripper cannot hold the robot's weight)"
+        ),
+    ),
+    "slowdown": FieldInfo(
+        "",
+        optional=True,
+        low=1.0,
+        metavar="F",
+        help=(
+            "the factor the crawl's period is lengthened by (1: the period as it is; "
+            "default: where the grippers alone carry the robot's planned motion's pull)"
         ),
     ),
     "base_height": FieldInfo(

@@ -37,6 +37,7 @@ from gripwalk.engine.assembly_checks import (
     warn_if_the_ground_is_soft,
     warn_if_the_joints_sag,
     warn_if_the_swing_dips,
+    warn_slowdown,
     warn_sway,
     weight_and_pull_off,
 )
@@ -276,6 +277,46 @@ def sway_of(scenario: Scenario, robot: Robot) -> tuple[Scenario, bool]:
     return quietly_replaced(scenario, duty_ratio=duty), True
 
 
+def paced(
+    scenario: Scenario, robot: Robot, terrain: Terrain, planner: Any, plan: Any, own: bool
+) -> tuple[Scenario, Any, Any, bool]:
+    """The scenario, planner and plan with the crawl's period lengthened by the
+    scenario's ``slowdown``, or where it leaves it (None) by the factor of
+    :mod:`gripwalk.plan.pace` (``own``: gripwalk's own crawl planner on a robot whose
+    stance or gains gripwalk chose, not the paper robot's nor a leg file's with both;
+    and a weight that the grippers hold alone, as in the paper's microgravity; else
+    1); the scenario
+    records the period walked and ``slowdown = 1``; and whether gripwalk chose to slow
+    it (a one-line warning says so).
+
+    Raises:
+        ConfigurationError: a slowdown for a planner without a crawl gait of its own.
+    """
+    factor, chosen = scenario.slowdown, False
+    if factor is None:
+        weight, pull_off = weight_and_pull_off(scenario, robot)
+        factor = 1.0
+        if own and scenario.gait_planner == "crawl" and weight <= pull_off:
+            from gripwalk.plan.pace import planned_pull, slowdown
+
+            pull = planned_pull(plan, robot)
+            factor, chosen = slowdown(pull, pull_off), True
+    if factor == 1.0:
+        return quietly_replaced(scenario, slowdown=1.0), planner, plan, False
+    if not isinstance(getattr(planner, "gait", None), CrawlGait):
+        raise ConfigurationError(
+            f"slowdown = {factor:g} lengthens a crawl gait's period, and the planner "
+            f"{type(planner).__name__} has none; set the period instead, or slowdown = 1"
+        )
+    before = scenario.period
+    scenario = quietly_replaced(scenario, period=before * factor, slowdown=1.0)
+    planner = dataclasses.replace(planner, gait=make_gait(scenario))
+    plan = plan_walk(scenario, robot, terrain, planner)
+    if chosen:
+        warn_slowdown(scenario, robot, before, pull, pull_off)
+    return scenario, planner, plan, chosen
+
+
 def quietly_replaced(scenario: Scenario, **changes: Any) -> Scenario:
     """``scenario.replace(**changes)`` without the warnings of its checks again (they
     were given when the scenario was made; a value gripwalk derives adds none)."""
@@ -471,13 +512,16 @@ def build_world(
     if terrain is None:  # (grown to fit the walk at the default size: recorded)
         scenario = fit_terrain(scenario, gripper_distance)
         terrain = make_terrain(scenario)
-    swaying = False
+    swaying, own_planner = False, planner is None
     if planner is None:
         scenario, swaying = sway_of(scenario, robot)
         planner = make_planner(scenario, robot)
         if swaying:  # the planner finds the amplitude
             planner = dataclasses.replace(planner, sway=None)
     plan = plan_walk(scenario, robot, terrain, planner)
+    own = own_planner and bool(derived)  # (a robot's walk that gripwalk sizes)
+    scenario, planner, plan, slowed = paced(scenario, robot, terrain, planner, plan, own)
+    derived += ("period",) if slowed else ()
     if swaying:  # the sway the planner chose, recorded
         scenario = quietly_replaced(scenario, sway=plan.sway)
         warn_sway(scenario, robot)

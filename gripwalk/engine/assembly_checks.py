@@ -140,6 +140,26 @@ def weight_and_pull_off(scenario, robot) -> tuple[float, float]:
     return weight, scenario.part(ContactModel).limits()[0]
 
 
+def warn_slowdown(scenario, robot, period: float, pull: float, pull_off: float) -> None:
+    """A :class:`~gripwalk.errors.GripwalkWarning` that the crawl walks slower than the
+    scenario's ``period`` [s] (:func:`gripwalk.engine.assembly.paced`): the planned
+    pull [N] at that period against the grip's ``pull_off`` [N], and the period walked."""
+    import warnings
+
+    from gripwalk.errors import GripwalkWarning
+    from gripwalk.plan.pace import PULL_SHARE
+
+    name = robot.name or "the robot"
+    warnings.warn(
+        f"{name}'s own motion at T = {period:g} s pulls up to {pull:.3g} N on its "
+        f"grippers, {pull / pull_off:.0%} of a grip's {pull_off:.3g} N pull-off: the crawl "
+        f"walks at T = {scenario.period:.3g} s, where it pulls {PULL_SHARE:.0%} "
+        f"(--slowdown 1 keeps T = {period:g} s)",
+        GripwalkWarning,
+        stacklevel=4,
+    )
+
+
 def warn_sway(scenario, robot) -> None:
     """A :class:`~gripwalk.errors.GripwalkWarning` that the crawl sways
     (:func:`gripwalk.engine.assembly.sway_of`): its amplitude, its duty ratio and why."""
@@ -235,16 +255,37 @@ def refuse_an_unreachable_plan(world: World) -> None:
     swing's ends are the grippers' stance ends too, where a gripper held on the rock
     is farthest from its hip as the base moves past it), at t = 0 and at the end;
     the run solves every step's and stops at a point this misses, with the same
-    message."""
+    message. They are solved in the native kernel where it is built and takes the
+    plan (the plan's solves, to rounding), else by the plan; the plan's own solve
+    names what is out of reach."""
     import numpy as np
 
     plan = world.plan
     times = [np.linspace(s.t_start, s.t_end, REACH_SAMPLES) for s in plan.swings]
     times = np.unique(np.concatenate([[0.0, plan.duration], *times]))
+    compiled = _compiled_plan(world)
+    if compiled is not None and compiled.reaches(times):
+        return
     try:
         plan.joint_targets(world.robot, times)
     except UnreachableTargetError as exc:
         raise with_reach_advice(exc) from None
+
+
+def _compiled_plan(world: World):
+    """The world's plan in the native kernel (:class:`~gripwalk.engine.native.targets.
+    NativePlan`), or None where the kernel is not built (this never compiles it) or does
+    not take the plan."""
+    from gripwalk.engine import native
+
+    if not native.available():
+        return None
+    from gripwalk.engine.native.targets import NativePlan
+
+    try:
+        return NativePlan.of(world.plan, world.robot)
+    except native.NativeError:
+        return None
 
 
 def with_reach_advice(exc: UnreachableTargetError) -> UnreachableTargetError:

@@ -117,10 +117,11 @@ def _early_floating(r: Run, t: float) -> None:
     )
     derived = r.world.derived
     if derived:
+        flags = {"stance": "--base-height", "gains": "--kp, --kd", "period": "--period"}
         raise ConfigurationError(
             f"{line}: the {' and the '.join(derived)} that gripwalk chose do not fit this "
-            f"robot; set them (--kp, --kd, --base-height, or the leg file's [gains] and "
-            f"[stance])"
+            f"robot; set them ({', '.join(flags[d] for d in derived)}, or the leg file's "
+            "[gains] and [stance])"
         )
     warnings.warn(f"{line}: the robot floats from the start", GripwalkWarning, stacklevel=4)
 

@@ -64,7 +64,7 @@ HEADERS = (Path(__file__).with_name("aba.hpp"), Path(__file__).with_name("record
 #: Must match ``gw_abi_version`` in step.cpp.
 ABI_VERSION = 17
 #: Must match ``gw_targets_version`` in targets.cpp.
-TARGETS_VERSION = 4
+TARGETS_VERSION = 5
 #: Must match ``gw_margins_version`` in margins.cpp.
 MARGINS_VERSION = 2
 #: The command that builds the kernel (named in error messages).
@@ -350,7 +350,7 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.gw_plan_set_numeric.argtypes += [c_double, c_int, _D]
     lib.gw_plan_targets.restype = c_int
     lib.gw_plan_targets.argtypes = [ctypes.c_void_p, ctypes.c_longlong, c_int, c_double, _D, _D]
-    lib.gw_plan_targets.argtypes += [_I]
+    lib.gw_plan_targets.argtypes += [_I, _D]
     lib.gw_plan_positions.restype = None
     lib.gw_plan_positions.argtypes = [ctypes.c_void_p, ctypes.c_longlong, _D, _D, _D]
     # margins.cpp: the stability margins of logged samples

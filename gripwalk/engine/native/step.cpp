@@ -423,7 +423,7 @@ struct Kernel {
   std::vector<double> use;  // per gripper: its grip use this step (with a record)
   std::vector<Vec3> p, vel;  // per gripper: its position and velocity this step
   bool damped;        // whether any joint has viscous damping (model.damping)
-  // the rock's friction on the free grippers (gw_set_feet): mu, and the stick anchors
+  // the rock's friction on the grippers it pushes (gw_set_feet): mu, and the stick anchors
   // (n_frames, 3) and sticking (n_frames) that stay the caller's (updated in place
   // after each step); this step's, staged until the step is kept
   double foot_mu = 0.0;
@@ -1265,7 +1265,7 @@ GW_API int gw_run(void* handle, int n, double* q_io, double* v_io, const double*
           body_law(b);
         }
       }
-      // the step's statistics, the free grippers' stick anchors and the forces on their
+      // the step's statistics, the grippers' stick anchors and the forces on their
       // bodies (after the parts: a step that a part stops leaves no trace)
       if (foot_friction) {
         for (int i = 0; i < nf; ++i) {

@@ -411,7 +411,7 @@ bool read_path(PathData& path, int n, int rows, const double* t0s, const double*
 
 }  // namespace
 
-GW_TARGETS_API int gw_targets_version() { return 4; }
+GW_TARGETS_API int gw_targets_version() { return 5; }
 
 GW_TARGETS_API const char* gw_plan_last_error() { return targets_error.c_str(); }
 
@@ -574,12 +574,13 @@ GW_TARGETS_API void gw_plan_positions(void* handle, long long n, const double* t
   }
 }
 
-// The joint targets of steps k0 .. k0 + n - 1 (times (k0 + i) dt [s]): angles [rad]
-// and rates [rad/s], (n, the legs' joints) row-major, leg by leg. Returns 0, 1 when a
-// target is out of reach or a solve does not converge (``failed``: its leg 0-based and row), -1
-// when a leg's IK is not set.
+// The joint targets of steps k0 .. k0 + n - 1 (times (k0 + i) dt [s]; or, where
+// `times` is not NULL, at its n times [s], in order): angles [rad] and rates [rad/s],
+// (n, the legs' joints) row-major, leg by leg. Returns 0, 1 when a target is out of
+// reach or a solve does not converge (``failed``: its leg 0-based and row), -1 when a
+// leg's IK is not set.
 GW_TARGETS_API int gw_plan_targets(void* handle, long long k0, int n, double dt, double* angles,
-                                   double* rates, int* failed) {
+                                   double* rates, int* failed, const double* times) {
   const Plan& plan = *static_cast<Plan*>(handle);
   const int n_legs = plan.n_legs;
   std::vector<int> offset(n_legs + 1, 0);  // each leg's first column
@@ -595,7 +596,7 @@ GW_TARGETS_API int gw_plan_targets(void* handle, long long k0, int n, double dt,
   // each numeric leg's last answer and the one before it
   std::vector<double> guess(width), before(width);
   for (int i = 0; i < n; ++i) {
-    const double t = static_cast<double>(k0 + i) * dt;
+    const double t = times != nullptr ? times[i] : static_cast<double>(k0 + i) * dt;
     double base_pos[3], base_vel[3];
     evaluate(plan.base, t, base_pos, base_vel);
     for (int k = 0; k < n_legs; ++k) {

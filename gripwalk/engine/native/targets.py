@@ -174,11 +174,36 @@ class NativePlan:
         angles, rates = np.empty((rows, self.n_act)), np.empty((rows, self.n_act))
         failed = ints([0, 0])
         code = self._lib.gw_plan_targets(
-            self._handle, int(k), int(rows), float(dt), ptr(angles), ptr(rates), ptr(failed, INT_P)
+            self._handle,
+            int(k),
+            int(rows),
+            float(dt),
+            ptr(angles),
+            ptr(rates),
+            ptr(failed, INT_P),
+            None,
         )
         if code < 0:
             raise NativeError(f"the native targets failed: {self._lib.gw_plan_last_error()!r}")
         return None if code else (angles, rates)
+
+    def reaches(self, times: np.ndarray) -> bool:
+        """Whether every leg reaches its target at ``times`` (N,) [s], solved in their
+        order as ``plan.joint_targets(robot, times)`` solves them (the numeric legs
+        warm-started along them); False where one is out of reach or a solve does not
+        converge (the Python reference then says which)."""
+        times = doubles(times)
+        if times.ndim != 1:
+            raise NativeError(f"times must be one-dimensional, got shape {times.shape}")
+        rows = times.size
+        angles, rates = np.empty((rows, self.n_act)), np.empty((rows, self.n_act))
+        failed = ints([0, 0])
+        code = self._lib.gw_plan_targets(
+            self._handle, 0, rows, 0.0, ptr(angles), ptr(rates), ptr(failed, INT_P), ptr(times)
+        )
+        if code < 0:
+            raise NativeError(f"the native targets failed: {self._lib.gw_plan_last_error()!r}")
+        return code == 0
 
     def positions(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The planned base positions (N, 3) and gripper positions (N, n_legs, 3) [m] at

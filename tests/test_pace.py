@@ -1,0 +1,111 @@
+"""The crawl's period from the robot (gripwalk.plan.pace): the planned pull against
+Pinocchio's centroidal momentum, its scaling with the period, the rule, and ANYmal C
+slowed to hold under the paper's microgravity while the paper robot keeps its periods."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import gripwalk as gw
+from gripwalk.engine.assembly import build_world
+from gripwalk.errors import GripwalkWarning
+from gripwalk.plan import pace
+
+erd = pytest.importorskip("example_robot_data")
+pin = pytest.importorskip("pinocchio")
+
+
+def anymal_c_urdf() -> str:
+    sub = "anymal_c_simple_description/urdf/anymal.urdf"
+    return str((Path(erd.getModelPath(sub)) / sub).resolve())
+
+
+@pytest.fixture(scope="module")
+def anymal_c():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return gw.load_robot(anymal_c_urdf())
+
+
+def _world(robot, **changes):
+    scenario = gw.Scenario.paper_comparison_1().replace(urdf=anymal_c_urdf(), **changes)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", GripwalkWarning)
+        world = build_world(scenario, robot=robot)
+    return world, [str(w.message) for w in caught]
+
+
+def test_the_planned_pull_is_the_centroidal_momentums_rate(anymal_c):
+    """m |c''| by central differences of the CoM against Pinocchio's rate of the
+    centroidal momentum (dh/dt = m c''), from the plan's base velocity and acceleration
+    and joint rates (their accelerations by differences of the rates)."""
+    world, _ = _world(anymal_c, slowdown=1.0)
+    plan, robot = world.plan, world.robot
+    expected = pace.planned_pull(plan, robot)
+    times = np.linspace(0.0, plan.duration, pace.PULL_SAMPLES * plan.gait.cycles + 1)
+    base, base_v, base_a = plan.base.evaluate(times)
+    _, rates = plan.joint_targets(robot, times)
+    rates_dot = np.gradient(rates, times, axis=0)
+    angles, _ = plan.joint_targets(robot, times)
+    model, data = robot.model, robot.model.createData()
+    q_cols = np.concatenate([np.asarray(leg.q_index) for leg in robot.legs])
+    v_cols = np.concatenate([np.asarray(leg.v_index) for leg in robot.legs])
+    pulls = []
+    for i in range(1, times.size - 1):
+        q, v, a = pin.neutral(model), np.zeros(model.nv), np.zeros(model.nv)
+        q[:3], v[:3], a[:3] = base[i], base_v[i], base_a[i]  # a level base: world = local
+        q[q_cols], v[v_cols], a[v_cols] = angles[i], rates[i], rates_dot[i]
+        pin.computeCentroidalMomentumTimeVariation(model, data, q, v, a)
+        pulls.append(np.linalg.norm(data.dhg.linear))
+    assert max(pulls) == pytest.approx(expected, rel=0.02)
+    assert expected == pytest.approx(3.42, abs=0.05)  # 58 % of the paper's 5.9 N
+
+
+def test_the_pull_goes_as_one_over_the_period_squared(anymal_c):
+    slow, _ = _world(anymal_c, period=8.0, slowdown=1.0)
+    fast, _ = _world(anymal_c, period=4.0, slowdown=1.0)
+    ratio = pace.planned_pull(fast.plan, anymal_c) / pace.planned_pull(slow.plan, anymal_c)
+    assert ratio == pytest.approx(4.0, rel=1e-6)
+
+
+def test_the_rule_lengthens_the_period_to_the_share_and_never_shortens_it():
+    assert pace.slowdown(4.0 * pace.PULL_SHARE * 5.9, 5.9) == pytest.approx(2.0)
+    assert pace.slowdown(0.5 * pace.PULL_SHARE * 5.9, 5.9) == 1.0
+
+
+def test_anymal_c_is_slowed_to_what_its_grippers_hold_and_walks(anymal_c):
+    world, messages = _world(anymal_c)
+    period = world.scenario.period
+    assert period > 4.0 and world.scenario.slowdown == 1.0
+    assert "period" in world.derived
+    assert pace.planned_pull(world.plan, anymal_c) == pytest.approx(pace.PULL_SHARE * 5.9, rel=1e-6)
+    (line,) = [m for m in messages if "pulls up to" in m]
+    assert f"walks at T = {period:.3g} s" in line and "--slowdown 1 keeps T = 4 s" in line
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = gw.simulate(world.scenario, robot=anymal_c)
+    s = result.summary()
+    assert not any(s["detached"]) and not any(s["missed"]) and s["goal_reached"]
+    assert result.scenario["period"] == period  # the replay walks the same period
+    # kept as it is where the scenario says so
+    kept, messages = _world(anymal_c, slowdown=1.0)
+    assert kept.scenario.period == 4.0 and not [m for m in messages if "pulls up to" in m]
+
+
+def test_the_paper_robot_keeps_the_papers_periods_and_a_slowdown_of_ones_own_applies():
+    for scenario in (gw.Scenario.paper_comparison_1(), gw.Scenario.paper_comparison_2(1.0)):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", GripwalkWarning)
+            world = build_world(scenario)
+        assert world.scenario.period == scenario.period and world.scenario.slowdown == 1.0
+    world = build_world(gw.Scenario.paper_comparison_2(1.0).replace(slowdown=1.5))
+    assert world.scenario.period == pytest.approx(1.5) and world.plan.gait.period == 1.5
+
+
+def test_a_slowdown_below_one_is_refused():
+    with pytest.raises(gw.ConfigurationError, match="slowdown"):
+        gw.Scenario(slowdown=0.5)
