@@ -32,6 +32,11 @@ def test_info_prints_the_robot():
     assert "total mass   1.6000 kg" in out.stdout
     # the calibrated joints (robot_description/README.md): URDF damping, legs.toml armature
     assert "joints       viscous damping 0.049945 N m s/rad, rotor armature 0.0029587" in out.stdout
+    # the default walk's period, the scenario's: the paper robot's motion pulls 1 %
+    assert (
+        "period       T = 4 s for the default walk, the scenario's (its motion pulls 0.0555 N"
+        in (out.stdout)
+    )
 
 
 def test_simulate_writes_a_result_that_matches_the_summary(tmp_path, capsys):

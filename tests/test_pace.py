@@ -109,3 +109,14 @@ def test_the_paper_robot_keeps_the_papers_periods_and_a_slowdown_of_ones_own_app
 def test_a_slowdown_below_one_is_refused():
     with pytest.raises(gw.ConfigurationError, match="slowdown"):
         gw.Scenario(slowdown=0.5)
+
+
+def test_info_prints_the_period_and_where_it_came_from(capsys):
+    from gripwalk.cli import main
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert main(["info", "--urdf", anymal_c_urdf()]) == 0
+    (line,) = [x for x in capsys.readouterr().out.splitlines() if x.startswith("period")]
+    assert "for the default walk, from the rule of gripwalk.plan.pace" in line
+    assert "at T = 4 s would pull 3.42 N, 58% of a grip's pull-off" in line

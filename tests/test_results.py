@@ -410,9 +410,9 @@ def test_a_version_1_file_still_loads():
     assert loaded.backend == "python"
     assert loaded.summary()["detached"] == [False, False, True, False]
     # (it keeps the gains it ran with; the presets leave them to the robot now; the sway
-    # came after it: a replay derives it, none for this microgravity walk)
+    # and the slowdown came after it: a replay derives them, none for this walk)
     now = Scenario.paper_comparison_1("linear").replace(kp=3.0, kd=0.02).to_dict()
-    assert now.pop("sway") is None
+    assert now.pop("sway") is None and now.pop("slowdown") is None
     assert loaded.scenario == now
 
 

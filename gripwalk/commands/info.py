@@ -94,10 +94,39 @@ def run(args: argparse.Namespace) -> int:
         f"gains        kp = {sizing.kp:.4g} N m/rad, kd = {sizing.kd:.4g} N m s/rad "
         f"(a scenario's --kp and --kd win), from the {sizing.gains_source}"
     )
+    print(f"period       {period_line(robot)}")
     print(f"backend      {backend_line(robot)}")
     for line in parts_lines():
         print(line)
     return 0
+
+
+def period_line(robot) -> str:
+    """The period the command's default walk (Comparison I, the paper's microgravity)
+    takes for ``robot``, and where it came from (:mod:`gripwalk.plan.pace`)."""
+    import warnings
+
+    from gripwalk.engine.assembly import build_world
+    from gripwalk.errors import GripwalkError
+    from gripwalk.plan.pace import planned_pull
+    from gripwalk.scenario import Scenario
+
+    scenario = Scenario.paper_comparison_1()
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            world = build_world(scenario, robot=robot)
+    except GripwalkError as exc:
+        return f"(the default walk does not build: {str(exc).splitlines()[0]})"
+    period, asked = world.scenario.period, scenario.period
+    pull = planned_pull(world.plan, robot) * (period / asked) ** 2  # at the asked period
+    share = f"{pull:.3g} N, {pull / world.gripper.limits()[0]:.0%} of a grip's pull-off"
+    if "period" in world.derived:
+        return (
+            f"T = {period:.3g} s for the default walk, from the rule of gripwalk.plan.pace: "
+            f"its own motion at T = {asked:g} s would pull {share} (--slowdown 1 keeps it)"
+        )
+    return f"T = {period:g} s for the default walk, the scenario's (its motion pulls {share})"
 
 
 def parts_lines() -> list[str]:

@@ -171,7 +171,8 @@ def best_sway(plan, robot, gravity=None) -> tuple[float, float]:
     """The smallest amplitude [m] of :data:`AMPLITUDES` from 0 to the feet's smallest
     lateral distance from the CoM whose walk keeps the centre of pressure under
     ``gravity`` (:func:`support_margins`) :data:`MARGIN` of that distance inside (else
-    the one with the largest margin), and the walk's smallest margin [m] with it."""
+    the one with the largest margin; 0 where none keeps it inside at all, as on a
+    slope steep enough), and the walk's smallest margin [m] with it."""
     shift = forward_shift(robot, plan)
     across = np.array([-plan.gait.direction[1], plan.gait.direction[0]])
     com = plan.stance.base_position_world[:2] + com_offset(robot, plan)
@@ -180,6 +181,8 @@ def best_sway(plan, robot, gravity=None) -> tuple[float, float]:
     margins = support_margins(plan, robot, amplitudes, shift, gravity)
     enough = np.flatnonzero(margins >= MARGIN * reach)
     best = int(enough[0]) if enough.size else int(np.argmax(margins))
+    if margins[best] <= 0.0:  # no sway keeps it in (a slope's weight): none
+        best = 0
     return float(amplitudes[best]), float(margins[best])
 
 
