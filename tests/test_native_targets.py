@@ -179,6 +179,26 @@ def test_solo12_targets_equal_the_plan(kernel, solo12, solo12_sequential):
     report("solo12 mid-swing (sequential IK)", errors)
 
 
+def test_targets_at_any_times_equal_the_plan(kernel, robot, solo12, solo12_sequential):
+    """NativePlan.targets_at (the plan's reach check and planned pull): at irregular
+    times in order (the check's samples of each swing), the plan's targets at them,
+    the numeric legs warm-started along them as the plan does."""
+    for name, bot, reference, atol in (
+        ("paper", robot, robot, ANGLE_ATOL),
+        ("solo12", solo12, solo12_sequential, ANGLE_ATOL),
+    ):
+        scenario = (
+            gw.Scenario(robot="solo12") if name == "solo12" else PAPER_CASES["comparison I spline"]
+        )
+        _, _, plan = scene(scenario, bot)
+        times = [np.linspace(s.t_start, s.t_end, 17) for s in plan.swings]
+        times = np.unique(np.concatenate([[0.0, plan.duration], *times]))
+        angles, rates = native.NativePlan.of(plan, bot).targets_at(times)
+        want_angles, want_rates = plan.joint_targets(reference, times)
+        np.testing.assert_allclose(angles, want_angles, rtol=0, atol=atol, err_msg=name)
+        np.testing.assert_allclose(rates, want_rates, rtol=0, atol=atol, err_msg=name)
+
+
 def test_solo8_targets_of_two_joints_equal_the_plan(kernel, solo8):
     scenario = gw.Scenario(urdf=str(solo8.urdf_path))
     _, _, plan = scene(scenario, solo8)
@@ -262,6 +282,7 @@ def test_unreachable_target_raises_the_python_error(kernel, robot, solo12, which
     k = round(swing.t_end / scenario.dt) + 10  # leg 1 stands on its moved foothold
     compiled = native.NativePlan.of(plan, robot)
     assert compiled.joint_targets(k, 100, scenario.dt) is None
+    assert not compiled.reaches((k + np.arange(100)) * scenario.dt)
     with pytest.raises(UnreachableTargetError) as python:
         plan.joint_targets(robot, (k + np.arange(100)) * scenario.dt)
     assert str(python.value).startswith("leg 1 at t = ")

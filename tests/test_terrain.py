@@ -392,6 +392,24 @@ def test_surface_agrees_with_height_and_normal():
     assert height[0] == -np.inf and normal.tolist() == [[0.0, 0.0, 1.0]]
 
 
+def test_surface_of_many_points_is_the_one_by_one_surface_bit_for_bit(monkeypatch):
+    """Above SURFACE_LOOP_BELOW points (a robot's spheres) it evaluates them as arrays:
+    the same numbers as point by point, those off the extent too."""
+    from gripwalk.world import terrain as terrain_module
+
+    terrain = Terrain.fractal(seed=5)
+    rng = np.random.default_rng(3)
+    x0, x1, y0, y1 = terrain.extent
+    x, y = rng.uniform(x0 - 0.1, x1 + 0.1, 300), rng.uniform(y0 - 0.1, y1 + 0.1, 300)
+    assert x.size > terrain_module.SURFACE_LOOP_BELOW
+    many = terrain.surface(x, y)
+    monkeypatch.setattr(terrain_module, "SURFACE_LOOP_BELOW", 10**9)
+    one_by_one = terrain.surface(x, y)
+    assert np.isinf(one_by_one[0]).any()  # some off the extent
+    for a, b in zip(many, one_by_one, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
 def test_depth_below_is_the_height_less_z_on_the_terrain_and_minus_inf_off_it():
     """On a tilted plane (its bicubic spline is the plane, h = 0.02 + 0.3 x - 0.2 y,
     and extrapolates it): a point under the ground is h - z below it, on the extent's

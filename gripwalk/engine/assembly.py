@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from gripwalk.engine.assembly_checks import (
+    compiled_plan,
     refuse_a_body_in_the_rock,
     refuse_an_unreachable_plan,
     stance_sag,
@@ -299,7 +300,8 @@ def paced(
         if own and scenario.gait_planner == "crawl" and weight <= pull_off:
             from gripwalk.plan.pace import planned_pull, slowdown
 
-            pull = planned_pull(plan, robot)
+            compiled = compiled_plan(plan, robot)
+            pull = planned_pull(plan, robot, None if compiled is None else compiled.targets_at)
             factor, chosen = slowdown(pull, pull_off), True
     if factor == 1.0:
         return quietly_replaced(scenario, slowdown=1.0), planner, plan, False

@@ -263,7 +263,7 @@ def refuse_an_unreachable_plan(world: World) -> None:
     plan = world.plan
     times = [np.linspace(s.t_start, s.t_end, REACH_SAMPLES) for s in plan.swings]
     times = np.unique(np.concatenate([[0.0, plan.duration], *times]))
-    compiled = _compiled_plan(world)
+    compiled = compiled_plan(plan, world.robot)
     if compiled is not None and compiled.reaches(times):
         return
     try:
@@ -272,10 +272,10 @@ def refuse_an_unreachable_plan(world: World) -> None:
         raise with_reach_advice(exc) from None
 
 
-def _compiled_plan(world: World):
-    """The world's plan in the native kernel (:class:`~gripwalk.engine.native.targets.
-    NativePlan`), or None where the kernel is not built (this never compiles it) or does
-    not take the plan."""
+def compiled_plan(plan, robot):
+    """The plan of ``robot`` in the native kernel (:class:`~gripwalk.engine.native.
+    targets.NativePlan`), or None where the kernel is not built (this never compiles
+    it) or does not take the plan."""
     from gripwalk.engine import native
 
     if not native.available():
@@ -283,7 +283,7 @@ def _compiled_plan(world: World):
     from gripwalk.engine.native.targets import NativePlan
 
     try:
-        return NativePlan.of(world.plan, world.robot)
+        return NativePlan.of(plan, robot)
     except native.NativeError:
         return None
 

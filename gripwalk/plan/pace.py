@@ -50,14 +50,16 @@ PULL_SHARE = 0.15
 PULL_SAMPLES = 256
 
 
-def planned_pull(plan, robot) -> float:
+def planned_pull(plan, robot, targets=None) -> float:
     """The largest force [N] that the plan's own motion asks of the robot's grippers
     in all: its mass times the largest acceleration of its CoM along the plan
     (module doc), the base level at the planned position, the legs at the plan's
-    joint targets."""
+    joint targets (``targets(times) -> (angles, rates)``, the plan's compiled ones,
+    else ``plan.joint_targets``)."""
     cycles = max(1, round(plan.duration / plan.gait.period))
     times = np.linspace(0.0, plan.duration, PULL_SAMPLES * cycles + 1)
-    angles, _ = plan.joint_targets(robot, times)
+    solved = None if targets is None else targets(times)
+    angles = plan.joint_targets(robot, times)[0] if solved is None else solved[0]
     base, _ = plan.base_targets(times)
     model, data = robot.model, robot.model.createData()
     q = pin.neutral(model)

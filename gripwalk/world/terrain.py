@@ -131,6 +131,11 @@ def _bicubic(spline, x, y, slopes: bool = True) -> tuple:
     return h, hx, hy
 
 
+#: :meth:`Terrain.surface` evaluates up to this many points one by one (the loop's
+#: four grippers: no numpy cost per call), more as arrays (the same numbers).
+SURFACE_LOOP_BELOW = 16
+
+
 def _read_only_view(array: NDArray) -> NDArray:
     view = array.view()
     view.flags.writeable = False
@@ -536,6 +541,13 @@ class Terrain:
         normal = np.zeros((xs.size, 3))
         normal[:, 2] = 1.0
         x0, x1, y0, y1 = self._extent
+        if xs.size > SURFACE_LOOP_BELOW:  # many points (a robot's spheres): as arrays
+            inside = (x0 <= xs) & (xs <= x1) & (y0 <= ys) & (ys <= y1)
+            h, hx, hy = _bicubic(self._tck, xs[inside], ys[inside])
+            scale = 1.0 / np.sqrt(hx * hx + hy * hy + 1.0)
+            height[inside] = h
+            normal[inside] = np.stack([-hx * scale, -hy * scale, scale], axis=1)
+            return height, normal
         for i, (px, py) in enumerate(zip(xs.tolist(), ys.tolist(), strict=True)):
             if not (x0 <= px <= x1 and y0 <= py <= y1):
                 continue

@@ -188,10 +188,14 @@ class NativePlan:
         return None if code else (angles, rates)
 
     def reaches(self, times: np.ndarray) -> bool:
-        """Whether every leg reaches its target at ``times`` (N,) [s], solved in their
-        order as ``plan.joint_targets(robot, times)`` solves them (the numeric legs
-        warm-started along them); False where one is out of reach or a solve does not
-        converge (the Python reference then says which)."""
+        """Whether every leg reaches its target at ``times`` (N,) [s] (:meth:`targets_at`)."""
+        return self.targets_at(times) is not None
+
+    def targets_at(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """The joint angles [rad] and rates [rad/s] (N, n_act) at ``times`` (N,) [s],
+        solved in their order as ``plan.joint_targets(robot, times)`` solves them (the
+        numeric legs warm-started along them); None where one is out of reach or a solve
+        does not converge (the Python reference then says which)."""
         times = doubles(times)
         if times.ndim != 1:
             raise NativeError(f"times must be one-dimensional, got shape {times.shape}")
@@ -203,7 +207,7 @@ class NativePlan:
         )
         if code < 0:
             raise NativeError(f"the native targets failed: {self._lib.gw_plan_last_error()!r}")
-        return code == 0
+        return None if code else (angles, rates)
 
     def positions(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The planned base positions (N, 3) and gripper positions (N, n_legs, 3) [m] at
