@@ -145,7 +145,8 @@ def grip_use(scenario: Scenario, force: np.ndarray, normal: np.ndarray) -> float
     shear_limit = H if scenario.shear is None else scenario.shear
     push = max(along, 0.0)
     tangential = float(np.linalg.norm(force - along * normal))
-    shear = max(tangential - scenario.ground_friction * push, 0.0)
+    pressed = scenario.ground_contact and scenario.ground_under_grip  # the rock pushes it
+    shear = max(tangential - (scenario.ground_friction if pressed else 0.0) * push, 0.0)
     total = (shear / shear_limit) ** 2 + (max(-along, 0.0) / pull_off) ** 2
     if scenario.compression is not None:
         total += (max(along, 0.0) / scenario.compression) ** 2

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -320,6 +322,12 @@ def test_envelope_breaks_strictly_outside_and_names_the_direction():
     assert SPINE.describe_break(outside[0], UP).startswith("pull-off 2.001 N, shear 0.000 N")
 
 
+#: An envelope whose held grippers the rock pushes, with its friction mu = 0.5.
+RUBBING = ContactModel(
+    detachment="envelope", pull_off=2.0, shear=6.0, ground_friction=0.5, ground_under_grip=True
+)
+
+
 @pytest.mark.parametrize(
     ("force", "use"),
     [
@@ -332,7 +340,7 @@ def test_envelope_breaks_strictly_outside_and_names_the_direction():
 def test_a_grip_pressed_into_the_rock_holds_by_friction(force, use):
     """The envelope's shear is what mu C of the push C does not hold (mu = 0.5 here):
     hand-computed, and the same in a tilted frame."""
-    rubbing = ContactModel(detachment="envelope", pull_off=2.0, shear=6.0, ground_friction=0.5)
+    rubbing = RUBBING
     assert rubbing.grip_use(np.array(force), UP) == pytest.approx(use, rel=1e-12, abs=1e-15)
     c, s = np.cos(0.3), np.sin(0.3)
     rotation = np.array([[1.0, 0.0, 0.0], [0.0, c, s], [0.0, -s, c]])
@@ -344,15 +352,19 @@ def test_friction_moves_the_break_to_the_shear_plus_mu_times_the_push():
     """Pressed in with 10 N (mu = 0.5): a shear of 6 + 5 N is the envelope's edge; the
     grip breaks just past it, holds just inside, and the break's detail names the
     friction's share."""
-    rubbing = ContactModel(detachment="envelope", pull_off=2.0, shear=6.0, ground_friction=0.5)
+    rubbing = RUBBING
     inside, outside = np.array([10.999, 0.0, 10.0]), np.array([11.001, 0.0, 10.0])
     assert not rubbing.breaks(inside, UP) and rubbing.breaks(outside, UP)
     assert rubbing.use_direction(outside, UP) == "shear"
     assert "(5.000 N of it held by friction)" in rubbing.describe_break(outside, UP)
-    # the paper's rule (the sphere of |F|) and the pulling rule take no friction
+    # the paper's rule (the sphere of |F|) takes no friction, nor an envelope whose
+    # held grippers the rock does not push (Eq. 2 alone: no friction acts on them)
     assert ContactModel(ground_friction=0.5).grip_use(outside, UP) == pytest.approx(
         np.linalg.norm(outside) / 5.9
     )
+    alone = dataclasses.replace(RUBBING, ground_under_grip=False)
+    assert alone.grip_use(outside, UP) == pytest.approx(11.001 / 6.0)
+    assert alone.grip_friction() == 0.0 and RUBBING.grip_friction() == 0.5
 
 
 def test_a_compression_limit_counts_the_push():

@@ -410,9 +410,10 @@ def test_a_version_1_file_still_loads():
     assert loaded.backend == "python"
     assert loaded.summary()["detached"] == [False, False, True, False]
     # (it keeps the gains it ran with; the presets leave them to the robot now; the sway
-    # and the slowdown came after it: a replay derives them, none for this walk)
+    # and the slowdown came after it: it walked without a sway, at its own period)
     now = Scenario.paper_comparison_1("linear").replace(kp=3.0, kd=0.02).to_dict()
     assert now.pop("sway") is None and now.pop("slowdown") is None
+    now.update(sway=0.0, slowdown=1.0)
     assert loaded.scenario == now
 
 

@@ -41,10 +41,9 @@ FORMAT = "gripwalk-result"
 #: older file is read against the working directory. 3: the scenario's ``controller``
 #: (before: "pd") and a "miss" event's ``distance`` (before: in its text).
 FORMAT_VERSION = 3
-#: Scenario fields added since a file of this format may have been written, with the
-#: value that says what a run did before them (a file without ``swing_shape`` walked
-#: its trajectory's swings).
-ADDED_SCENARIO_FIELDS = {"swing_shape": None, "controller": "pd"}
+#: Scenario fields added since a file of this format may have been written, with what
+#: a run did before them (its trajectory's swings, no sway, its own period).
+ADDED_SCENARIO_FIELDS = {"swing_shape": None, "controller": "pd", "sway": 0.0, "slowdown": 1.0}
 
 ARRAY_FIELDS = (
     "time",

@@ -58,8 +58,13 @@ def grid_scenarios(
             )
     values = {key: _grid_values(key, grid[key]) for key in grid}
     keys = list(values)
+    # a grid over the period walks each period it names: none slowed to what the
+    # grippers hold (gripwalk.plan.pace) unless the base or the grid says otherwise
+    pinned = {"slowdown": 1.0} if "period" in values and "slowdown" not in values else {}
     return [
-        base.replace(**dict(zip(keys, combo, strict=True)))
+        base.replace(**{**pinned, **dict(zip(keys, combo, strict=True))})
+        if base.slowdown is None
+        else base.replace(**dict(zip(keys, combo, strict=True)))
         for base in bases
         for combo in itertools.product(*(values[k] for k in keys))
     ]

@@ -48,7 +48,7 @@ import numpy as np
 
 from gripwalk.errors import ModelError, check_fields
 from gripwalk.lazy import lazy_module
-from gripwalk.world.contact import coulomb_friction
+from gripwalk.world.friction import coulomb_friction
 
 pin = lazy_module("pinocchio")
 

@@ -16,7 +16,8 @@ With ``detachment="envelope"`` the grip holds within a holding envelope in the
 frame of the terrain's normal ``n`` at its anchor: the force's pull-off part
 ``P = max(0, -F . n)``, its push ``C = max(0, F . n)`` and its shear
 ``S = max(0, |F - (F . n) n| - mu C)`` (what the rock's friction of the push, mu =
-``ground_friction``, does not hold) use
+``ground_friction``, does not hold, where the rock pushes a held gripper:
+``ground_under_grip``; else mu = 0) use
 
     u = sqrt((S / F_t)^2 + (P / F_n)^2 + (C / F_c)^2)
 
@@ -39,7 +40,7 @@ inducing higher reaction forces", Sec. 3.3); without it a lagging gripper sinks
 into the terrain before it grasps, and the grasp spring then snaps it back out.
 
 The rock under a gripper it pushes also resists its sliding, with the bodies' Coulomb
-law (:func:`coulomb_friction`, :mod:`gripwalk.world.bodies`): a tangential spring-damper
+law (:func:`~gripwalk.world.friction.coulomb_friction`): a tangential spring-damper
 of the push's gains from a stick anchor set where the contact began, clipped at
 ``mu |F . n|`` (``ground_friction``, 0.8 as the bodies' by default; 0: frictionless):
 
@@ -47,7 +48,8 @@ of the push's gains from a stick anchor set where the contact began, clipped at
 
 so that a robot lying on its feet and belly on a slope below the friction angle
 stays, and slides at ``g (sin a - mu cos a)`` above it. The anchors are a run's
-state (:class:`FootContacts`), kept from each step's first stage as the bodies' are.
+state (:class:`~gripwalk.world.friction.FootContacts`), kept from each step's first
+stage as the bodies' are.
 A held gripper that the rock pushes too (``ground_under_grip``) feels it as well: a
 heavy robot stands on the rock's friction as a foot does, its grips carrying the rest.
 """
@@ -69,6 +71,7 @@ from gripwalk.errors import (
     check_optional_number,
     require,
 )
+from gripwalk.world.friction import FootContacts, coulomb_friction
 
 if TYPE_CHECKING:
     from gripwalk.world.terrain import Terrain
@@ -198,6 +201,13 @@ class ContactModel:
             self.holding_force if self.shear is None else self.shear,
             self.compression,
         )
+
+    def grip_friction(self) -> float:
+        """The mu by which the envelope's shear is relieved (module doc): the rock's
+        ``ground_friction`` where the rock pushes a held gripper (``ground_contact`` and
+        ``ground_under_grip``) under the envelope rule, else 0."""
+        pushed = self.ground_contact and self.ground_under_grip
+        return self.ground_friction if pushed and self.detachment == "envelope" else 0.0
 
     def safe_radius(self) -> float:
         """The largest ``|F|`` [N] that never breaks a grip under this rule, in any
@@ -370,7 +380,7 @@ class ContactModel:
             if self.detachment == "pulling":
                 use = np.where(np.einsum("...i,...i->...", force, normal) < 0.0, use, 0.0)
             return use
-        pull, shear, push = _envelope_parts(force, normal, self.ground_friction)
+        pull, shear, push = _envelope_parts(force, normal, self.grip_friction())
         pull_off, shear_limit, compression = self.limits()
         squared = (shear / shear_limit) ** 2 + (pull / pull_off) ** 2
         if compression is not None:
@@ -405,7 +415,7 @@ class ContactModel:
         "compression" ("any" under the paper's rule, which has no direction)."""
         if self.detachment == "norm":
             return "any"
-        mu = self.ground_friction if self.detachment == "envelope" else 0.0
+        mu = self.grip_friction()
         pull, shear, push = (float(x) for x in _envelope_parts(force_world, normal_world, mu))
         pull_off, shear_limit, compression = self.limits()
         if self.detachment == "pulling":
@@ -427,7 +437,7 @@ class ContactModel:
             return f"|F| = {norm:.3f} N > {self.holding_force:g} N"
         pull, shear, push = (float(x) for x in _envelope_parts(force_world, normal_world))
         use = float(self.grip_use(force_world, normal_world))
-        rubbed = min(shear, self.ground_friction * push)
+        rubbed = min(shear, self.grip_friction() * push)
         held = f" ({rubbed:.3f} N of it held by friction)" if rubbed > 0.0 else ""
         return (
             f"pull-off {pull:.3f} N, shear {shear:.3f} N{held}, push {push:.3f} N: "
@@ -470,83 +480,6 @@ def _envelope_parts(force: np.ndarray, normal: np.ndarray, mu: float = 0.0) -> t
     push = np.maximum(along, 0.0)
     shear = np.maximum(shear - mu * push, 0.0) if mu > 0.0 else shear
     return np.maximum(-along, 0.0), shear, push
-
-
-def coulomb_friction(
-    points: np.ndarray,
-    velocities: np.ndarray,
-    normals: np.ndarray,
-    push: np.ndarray,
-    anchors: np.ndarray,
-    sticking: np.ndarray,
-    stiffness: float,
-    damping: float,
-    friction: float,
-) -> tuple[np.ndarray, np.ndarray]:
-    """The rock's stick-slip (bristle) Coulomb friction on touching points, and their
-    stick anchors after this state (the bodies' and the free grippers' law, module
-    doc and :mod:`gripwalk.world.bodies`).
-
-    ``F_t = -k s - c v_t`` with ``s`` the tangential offset of a point from its anchor
-    (the point itself where a contact begins) and ``v_t`` its tangential velocity,
-    clipped at ``mu F_n``; where it is clipped (a slide) the anchor follows so that the
-    spring alone carries ``mu F_n``.
-
-    Args:
-        points: (m, 3) the contact points [m], world frame.
-        velocities: (m, 3) their velocities [m/s].
-        normals: (m, 3) the upward unit normals of the ground there.
-        push: (m,) the normal force F_n [N] (>= 0).
-        anchors: (m, 3) the stick anchors [m] (read where ``sticking``).
-        sticking: (m,) whether each point was already in contact.
-        stiffness, damping: k [N/m] and c [N s/m] of the tangential spring-damper.
-        friction: mu (> 0).
-
-    Returns:
-        ``(tangential forces (m, 3) [N], anchors (m, 3) [m])``.
-    """
-    anchors = np.where(sticking[:, None], anchors, points)
-    speed_n = np.einsum("ij,ij->i", velocities, normals)
-    offset = points - anchors
-    offset -= np.einsum("ij,ij->i", offset, normals)[:, None] * normals
-    slide = velocities - speed_n[:, None] * normals
-    tangential = -stiffness * offset - damping * slide
-    size = np.sqrt(np.einsum("ij,ij->i", tangential, tangential))
-    limit = friction * push
-    slip = size > limit
-    if slip.any():
-        scale = np.where(slip, limit / np.where(size > 0.0, size, 1.0), 1.0)
-        tangential = tangential * scale[:, None]
-        # the anchor follows a sliding contact: the spring alone carries mu F_n
-        follow = points + tangential / stiffness if stiffness > 0.0 else points
-        anchors = np.where(slip[:, None], follow, anchors)
-    return tangential, anchors
-
-
-class FootContacts:
-    """The grippers' stick anchors on the rock over a run (the ground's friction,
-    module doc): a run's state, which :meth:`ContactModel.add_ground_push` reads and
-    stages and a stepper commits after each step (its first stage's values).
-
-    Args:
-        n: the number of grippers.
-    """
-
-    def __init__(self, n: int) -> None:
-        self.anchors = np.zeros((n, 3))
-        self.sticking = np.zeros(n, dtype=bool)
-        self.staged = (self.sticking, self.anchors)
-
-    def stage(self, touching: np.ndarray, anchors: np.ndarray) -> None:
-        """What a force evaluation found: the grippers the rock's friction acts on, and
-        every gripper's anchor after it."""
-        self.staged = (touching, anchors)
-
-    def commit(self, staged: tuple[np.ndarray, np.ndarray]) -> None:
-        """Keep a step's state (a :attr:`staged` pair), in place (a compiled stepper
-        holds these arrays)."""
-        self.sticking[:] = staged[0]
-        self.anchors[:] = staged[1]
 
 
 def spring_damper_force(

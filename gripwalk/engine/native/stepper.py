@@ -93,7 +93,7 @@ class NativeStepper:
                 gripper.limits(),
                 run.normal,
                 gripper.holding_force,
-                gripper.ground_friction,
+                gripper.grip_friction(),
             )
         # the record: the log rows and the statistics of every step
         self.grips = np.zeros(len(run.state), dtype=GRIP_STATS)
