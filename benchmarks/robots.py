@@ -12,7 +12,7 @@ microgravity numbers: ``--gravity moon --gripper spine --ground-friction 0.8``);
 terrain grows to fit the larger
 robots' walks (:func:`gripwalk.engine.assembly.fit_terrain`); where a robot's weight
 exceeds its gripper's pull-off force (Go1 and the heavier robots on the Moon), the crawl
-sways to keep its CoM over the holding grippers, as the command derives it
+sways to keep its centre of pressure over the holding grippers, as the command derives it
 (:mod:`gripwalk.plan.sway`). Then Comparison II at T = 2 s (one cycle), the faster
 walk; a robot whose grippers alone carry its planned motion walks slower where that
 motion pulls more than they hold (:mod:`gripwalk.plan.pace`: B1, ANYmal, ANYmal C and

@@ -113,17 +113,18 @@ class Scenario:
         gait_planner: "crawl" (the paper's fixed-stride crawl) or "free" (the free
             gait of :mod:`gripwalk.plan.free_gait`: the crawl's timing, each foothold on a
             graspable point of the default spine gripper's grasp map within reach).
-        sway: the crawl's sideways sway of the base that keeps the centre of mass over
-            the holding grippers [m] (:mod:`gripwalk.plan.sway`); 0: none (the paper's
+        sway: the crawl's sideways sway of the base that keeps the centre of pressure
+            over the holding grippers [m] (:mod:`gripwalk.plan.sway`); 0: none (the paper's
             crawl); None: a sway where the robot's weight under the gravity exceeds
             its gripper's pull-off force, each foot down 0.85 of the cycle where the
             duty ratio is the paper's 0.75 (the run's scenario records the amplitude
             and the duty ratio), else none.
         slowdown: the factor (>= 1) by which the crawl's period is lengthened; 1: the
-            period as it is; None: where the grippers alone hold the robot's weight and
-            its planned motion pulls more than a quarter of a grip's pull-off, the
-            factor that brings it there (:mod:`gripwalk.plan.pace`), else 1 (the run's
-            scenario records the period walked, and 1).
+            period as it is; None: on a robot whose stance or gains gripwalk chose, where
+            the grippers alone hold its weight and its planned motion pulls more than
+            15 % of a grip's pull-off, the factor that brings it there
+            (:mod:`gripwalk.plan.pace`), else 1 (the run's scenario records the period
+            walked, and 1).
         goal_distance: distance to the goal along x [m]; cycles * stride if None.
         goal_tolerance: how close to the goal counts as reaching it [m].
         urdf: a URDF file; the named ``robot``'s (the paper's quadruped) if None.
@@ -170,8 +171,8 @@ class Scenario:
             nothing [N/m]; None: the grasp spring's (stiffness).
         ground_damping: the damping of that push [N s/m]; None: the grasp spring's.
         ground_under_grip: whether the ground also pushes a held gripper that is
-            pressed below the rock (the rock carries the push, the grip the pull and
-            the shear); False: Eq. (2) alone, the paper's.
+            pressed below the rock (the rock carries the push and, by its friction,
+            shear; the grip the rest); False: Eq. (2) alone, the paper's.
         ground_friction: the Coulomb friction coefficient of the rock on a gripper
             where the ground pushes it (one that holds nothing, and a held one pressed
             into the rock with ground_under_grip; stick and slip, the bodies' law; 0:

@@ -217,7 +217,8 @@ FIELDS: dict[str, FieldInfo] = {
         **_NON_NEGATIVE,
         metavar="M",
         help=(
-            "the crawl's sideways sway that keeps the CoM over the holding grippers [m]"
+            "the crawl's sideways sway that keeps the centre of pressure over the holding"
+            " grippers [m]"
             " (0: none; default: where the gripper cannot hold the robot's weight)"
         ),
     ),

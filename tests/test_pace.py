@@ -82,7 +82,10 @@ def test_anymal_c_is_slowed_to_what_its_grippers_hold_and_walks(anymal_c):
     period = world.scenario.period
     assert period > 4.0 and world.scenario.slowdown == 1.0
     assert "period" in world.derived
-    assert pace.planned_pull(world.plan, anymal_c) == pytest.approx(pace.PULL_SHARE * 5.9, rel=1e-6)
+    # (the period rounded up to the millisecond: the share, or a hair below it)
+    pull = pace.planned_pull(world.plan, anymal_c)
+    assert pace.PULL_SHARE * 5.9 * (1 - 1e-3) < pull <= pace.PULL_SHARE * 5.9
+    assert period == round(period, 3)
     (line,) = [m for m in messages if "pulls up to" in m]
     assert f"walks at T = {period:.3g} s" in line and "--slowdown 1 keeps T = 4 s" in line
     with warnings.catch_warnings():
@@ -120,3 +123,33 @@ def test_info_prints_the_period_and_where_it_came_from(capsys):
     (line,) = [x for x in capsys.readouterr().out.splitlines() if x.startswith("period")]
     assert "for the default walk, from the rule of gripwalk.plan.pace" in line
     assert "at T = 4 s would pull 3.42 N, 58% of a grip's pull-off" in line
+
+
+@pytest.mark.parametrize("trajectory", ["linear", "spline"])
+def test_the_pull_does_not_depend_on_the_sampling(anymal_c, monkeypatch, trajectory):
+    """A linear swing's corners (its velocity jumps) are not differenced across: the
+    pull at 256 and at 1024 samples a cycle agree within 5 %, and the linear walk's is
+    of the spline's order (it was 22.8 N at 256 and 91 N at 1024 samples)."""
+    world, _ = _world(anymal_c, slowdown=1.0, trajectory=trajectory)
+    coarse = pace.planned_pull(world.plan, anymal_c)
+    monkeypatch.setattr(pace, "PULL_SAMPLES", 1024)
+    fine = pace.planned_pull(world.plan, anymal_c)
+    assert fine == pytest.approx(coarse, rel=0.05)
+    assert coarse < 3.0 * 3.42
+
+
+def test_a_planner_of_ones_own_is_slowed_by_its_own_gait_or_refused():
+    from gripwalk.engine.assembly import make_planner
+
+    scenario = gw.Scenario.paper_comparison_1()
+    own = make_planner(scenario.replace(period=3.0))  # its gait's period, not the scenario's
+    world = build_world(scenario.replace(slowdown=2.0), planner=own)
+    assert world.plan.gait.period == 6.0 and world.scenario.period == 6.0
+
+    class Planner:  # a plan of one's own, with no crawl gait to lengthen
+        def plan(self, robot, terrain):
+            return own.plan(robot, terrain)
+
+    with pytest.raises(gw.ConfigurationError, match=r"slowdown = 2 lengthens .* Planner has no"):
+        build_world(scenario.replace(slowdown=2.0), planner=Planner())
+    assert build_world(scenario.replace(slowdown=1.0), planner=Planner()).scenario.period == 4.0

@@ -83,8 +83,8 @@ def test_the_centre_of_pressure_asks_a_narrower_sway_than_the_com(go1, go1_moon_
     shift = sway.forward_shift(go1, plain)
     amplitudes = np.array([0.02, 0.05, 0.08])
     gravity = world.scenario.gravity_terrain
-    with_inertia = sway.support_margins(plain, go1, amplitudes, shift, gravity)
-    com_only = sway.support_margins(plain, go1, amplitudes, shift)
+    with_inertia = sway.pressure_margins(plain, go1, amplitudes, shift, gravity)
+    com_only = sway.pressure_margins(plain, go1, amplitudes, shift)
     assert np.all(with_inertia > com_only)
     assert sway.best_sway(plain, go1, gravity)[0] < sway.best_sway(plain, go1)[0]
 
@@ -121,7 +121,7 @@ def test_go1_on_the_moon_sways_as_little_as_its_margin_asks(go1, go1_moon_world)
     reach = float(np.min(np.abs(plain.footholds_world[0, :, 1] - com_y)))
     step = reach / (sway.AMPLITUDES - 1)
     tried = np.array([0.0, amplitude - step, amplitude])
-    margins = sway.support_margins(plain, go1, tried, shift, world.scenario.gravity_terrain)
+    margins = sway.pressure_margins(plain, go1, tried, shift, world.scenario.gravity_terrain)
     assert margins[0] < 0.0  # the plain crawl's centre of pressure leaves its triangles
     assert margins[1] < sway.MARGIN * reach <= margins[2]  # the smallest that keeps it in
     # the swayed base: the crawl's plus the sway and the shift at the knots, at rest

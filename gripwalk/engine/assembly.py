@@ -41,9 +41,10 @@ from gripwalk.engine.assembly_checks import (
     warn_slowdown,
     warn_sway,
     weight_and_pull_off,
+    with_reach_advice,
 )
 from gripwalk.engine.control import PDController
-from gripwalk.errors import ConfigurationError, ResultFileError
+from gripwalk.errors import ConfigurationError, ResultFileError, UnreachableTargetError
 from gripwalk.model.dynamics import FloatingDynamics
 from gripwalk.model.robot import Robot, load_robot
 from gripwalk.plan.crawl import CrawlPlanner, WalkPlan
@@ -261,7 +262,8 @@ def sway_of(scenario: Scenario, robot: Robot) -> tuple[Scenario, bool]:
     :mod:`gripwalk.plan.sway`), and whether the planner is to find it: none (0) where
     the gripper's pull-off force holds the robot's weight under the scenario's gravity
     (the paper's microgravity, or any robot the grippers carry alone); else the
-    planner's (the smallest sway that keeps the CoM over the holding grippers), each
+    planner's (the smallest sway that keeps the centre of pressure over the holding
+    grippers), each
     foot down :data:`~gripwalk.plan.sway.SWAY_DUTY_RATIO` of the cycle where the
     scenario keeps the paper's duty ratio of 0.75. A free gait does not sway, nor a robot whose legs
     reach only their planes (two joints a leg)."""
@@ -285,34 +287,43 @@ def paced(
     scenario's ``slowdown``, or where it leaves it (None) by the factor of
     :mod:`gripwalk.plan.pace` (``own``: gripwalk's own crawl planner on a robot whose
     stance or gains gripwalk chose, not the paper robot's nor a leg file's with both;
-    and a weight that the grippers hold alone, as in the paper's microgravity; else
-    1); the scenario
-    records the period walked and ``slowdown = 1``; and whether gripwalk chose to slow
-    it (a one-line warning says so).
+    and a weight that the grippers hold alone, as in the paper's microgravity; else 1;
+    the period it gives rounded up to the millisecond); the scenario records the
+    period walked and ``slowdown = 1``; and whether gripwalk chose to slow it (a
+    one-line warning says so).
 
     Raises:
         ConfigurationError: a slowdown for a planner without a crawl gait of its own.
+        UnreachableTargetError: the plan asks a leg for a point out of its reach.
     """
-    factor, chosen = scenario.slowdown, False
+    factor, chosen, before = scenario.slowdown, False, scenario.period
+    period = before * (factor or 1.0)
     if factor is None:
         weight, pull_off = weight_and_pull_off(scenario, robot)
-        factor = 1.0
         if own and scenario.gait_planner == "crawl" and weight <= pull_off:
             from gripwalk.plan.pace import planned_pull, slowdown
 
             compiled = compiled_plan(plan, robot)
-            pull = planned_pull(plan, robot, None if compiled is None else compiled.targets_at)
-            factor, chosen = slowdown(pull, pull_off), True
-    if factor == 1.0:
+            try:
+                targets = None if compiled is None else compiled.targets_at
+                pull = planned_pull(plan, robot, targets)
+            except UnreachableTargetError as exc:
+                raise with_reach_advice(exc) from None
+            chosen = slowdown(pull, pull_off) > 1.0
+            period = math.ceil(before * slowdown(pull, pull_off) * 1e3) / 1e3 if chosen else before
+    if period == before:
         return quietly_replaced(scenario, slowdown=1.0), planner, plan, False
-    if not isinstance(getattr(planner, "gait", None), CrawlGait):
+    gait = getattr(planner, "gait", None)
+    try:
+        longer = dataclasses.replace(gait, period=gait.period * period / before)
+        planner = dataclasses.replace(planner, gait=longer)
+    except (TypeError, AttributeError):
         raise ConfigurationError(
-            f"slowdown = {factor:g} lengthens a crawl gait's period, and the planner "
-            f"{type(planner).__name__} has none; set the period instead, or slowdown = 1"
-        )
-    before = scenario.period
-    scenario = quietly_replaced(scenario, period=before * factor, slowdown=1.0)
-    planner = dataclasses.replace(planner, gait=make_gait(scenario))
+            f"slowdown = {period / before:g} lengthens a crawl gait's period, and the planner "
+            f"{type(planner).__name__} has no gait of its own to lengthen; set the period "
+            "instead, or slowdown = 1"
+        ) from None
+    scenario = quietly_replaced(scenario, period=planner.gait.period, slowdown=1.0)
     plan = plan_walk(scenario, robot, terrain, planner)
     if chosen:
         warn_slowdown(scenario, robot, before, pull, pull_off)

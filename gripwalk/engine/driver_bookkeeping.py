@@ -117,7 +117,7 @@ def _early_floating(r: Run, t: float) -> None:
     )
     derived = r.world.derived
     if derived:
-        flags = {"stance": "--base-height", "gains": "--kp, --kd", "period": "--period"}
+        flags = {"stance": "--base-height", "gains": "--kp, --kd", "period": "--slowdown"}
         raise ConfigurationError(
             f"{line}: the {' and the '.join(derived)} that gripwalk chose do not fit this "
             f"robot; set them ({', '.join(flags[d] for d in derived)}, or the leg file's "

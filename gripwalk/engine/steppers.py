@@ -88,7 +88,7 @@ def forces_take_feet(gripper: object) -> bool:
 
 def gripper_forces(gripper, dyn, anchor, held, terrain, feet) -> np.ndarray:
     """The gripper model's forces (n, 3) [N] at the state whose gripper positions and
-    velocities ``dyn`` holds, the free grippers' friction read from (and staged in)
+    velocities ``dyn`` holds, the grippers' friction read from (and staged in)
     ``feet`` where the model's ``forces`` takes them (:func:`forces_take_feet`)."""
     if not forces_take_feet(gripper):
         return gripper.forces(dyn.positions, dyn.velocities, anchor, held, terrain)

@@ -150,7 +150,7 @@ class CrawlPlanner:
             :attr:`~gripwalk.plan.swings.SwingShape.vector`; a SwingShape is taken too),
             or None: the ``trajectory``'s (the base follows the ``trajectory`` either
             way).
-        sway: the base's sideways sway [m] that keeps the CoM over the holding
+        sway: the base's sideways sway [m] that keeps the centre of pressure over the holding
             grippers (:mod:`gripwalk.plan.sway`): 0 none (the paper's crawl), None the
             smallest amplitude that keeps the centre of pressure inside them
             (:func:`~gripwalk.plan.sway.best_sway`).

@@ -10,7 +10,9 @@ grippers can carry is found from its plan:
 
 - **the planned pull** (:func:`planned_pull`): ``F = m max_t |c''(t)|``, the CoM ``c``
   at the plan's base position and joint targets (``pinocchio.centerOfMass``), its
-  acceleration by central differences at :data:`PULL_SAMPLES` times a cycle;
+  acceleration by central differences at :data:`PULL_SAMPLES` times a cycle, none
+  across a knot of the base's or a swing's path (the linear swing's corners, where
+  the planned velocity jumps: a difference across one measures the sampling step);
 - **the rule** (:func:`slowdown`): where ``F`` is above :data:`PULL_SHARE` (15 %) of
   one grip's pull-off force ``F_p``, the period is lengthened by ``sqrt(F / (share
   F_p))``, so that the slowed walk's planned pull is that share exactly; else it is
@@ -71,7 +73,16 @@ def planned_pull(plan, robot, targets=None) -> float:
         com[i] = pin.centerOfMass(model, data, q)
     step = times[1] - times[0]
     acceleration = (com[2:] - 2.0 * com[1:-1] + com[:-2]) / step**2
-    return float(robot.mass * np.max(np.linalg.norm(acceleration, axis=1)))
+    smooth = np.ones(times.size - 2, dtype=bool)  # the differences within one piece
+    for knot in _knots(plan):
+        smooth &= ~((times[:-2] < knot) & (knot < times[2:]))
+    return float(robot.mass * np.max(np.linalg.norm(acceleration[smooth], axis=1)))
+
+
+def _knots(plan) -> np.ndarray:
+    """The times [s] where the plan's base or a swing's path changes piece."""
+    paths = [plan.base, *(swing.path for swing in plan.swings)]
+    return np.unique([t for p in paths for t in (*(s.t0 for s in p.segments), p.tf)])
 
 
 def slowdown(pull: float, pull_off: float) -> float:

@@ -119,7 +119,7 @@ def forward_shift(robot, plan) -> np.ndarray:
     return float((centroid - com) @ direction[:2]) * direction
 
 
-def support_margins(
+def pressure_margins(
     plan, robot, amplitudes: np.ndarray, shift: np.ndarray, gravity=None
 ) -> np.ndarray:
     """The walk's smallest margin [m] of the centre of pressure (module doc) for each
@@ -170,7 +170,7 @@ def centre_of_pressure(com: np.ndarray, height: float, acceleration, gravity) ->
 def best_sway(plan, robot, gravity=None) -> tuple[float, float]:
     """The smallest amplitude [m] of :data:`AMPLITUDES` from 0 to the feet's smallest
     lateral distance from the CoM whose walk keeps the centre of pressure under
-    ``gravity`` (:func:`support_margins`) :data:`MARGIN` of that distance inside (else
+    ``gravity`` (:func:`pressure_margins`) :data:`MARGIN` of that distance inside (else
     the one with the largest margin; 0 where none keeps it inside at all, as on a
     slope steep enough), and the walk's smallest margin [m] with it."""
     shift = forward_shift(robot, plan)
@@ -178,7 +178,7 @@ def best_sway(plan, robot, gravity=None) -> tuple[float, float]:
     com = plan.stance.base_position_world[:2] + com_offset(robot, plan)
     reach = float(np.min(np.abs((plan.footholds_world[0, :, :2] - com) @ across)))
     amplitudes = np.linspace(0.0, reach, AMPLITUDES)
-    margins = support_margins(plan, robot, amplitudes, shift, gravity)
+    margins = pressure_margins(plan, robot, amplitudes, shift, gravity)
     enough = np.flatnonzero(margins >= MARGIN * reach)
     best = int(enough[0]) if enough.size else int(np.argmax(margins))
     if margins[best] <= 0.0:  # no sway keeps it in (a slope's weight): none
