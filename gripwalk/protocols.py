@@ -83,6 +83,10 @@ class Gripper(Protocol):
         """The largest ``|F|`` [N] that never breaks a grip in any direction: a
         compiled stepper asks :meth:`breaks` only above it (0 for a rule of one's own)."""
 
+    def grip_friction(self) -> float:
+        """The rock's friction coefficient by which a held grip's shear is relieved
+        under the envelope rule (0: none), for the compiled stepper's grip use."""
+
 
 @runtime_checkable
 class GripLaw(Gripper, Protocol):

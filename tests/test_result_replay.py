@@ -179,8 +179,11 @@ def test_an_old_file_with_relative_paths_still_loads(tmp_path, monkeypatch):
 def test_a_version_1_file_reloads_its_robot(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     result = gw.SimulationResult.load(DATA / "result_v1.npz")
-    # (a version 1 file keeps the gains it ran with; the presets leave them to the robot)
-    assert result_scenario(result) == Scenario.paper_comparison_1("linear").replace(kp=3.0, kd=0.02)
+    # (a version 1 file keeps the gains it ran with, the presets leave them to the robot;
+    # it walked without a sway, at its own period)
+    assert result_scenario(result) == Scenario.paper_comparison_1("linear").replace(
+        kp=3.0, kd=0.02, sway=0.0, slowdown=1.0
+    )
     assert load_result_robot(result).urdf_path == URDF
 
 
