@@ -20,7 +20,8 @@ HyQ under the paper's microgravity). A row: the grips that held to the end, floa
 or not, the goal reached, the
 peak grip use, the CPU time per step of the whole ``simulate`` call (the world built,
 the plan checked, the walk run; the least of :data:`REPEATS` runs of the loaded robot,
-as ``timeit`` takes it) and its ratio to the paper robot's (target: at most 1.5x),
+as ``timeit`` takes it) and its ratio to the paper robot's, timed in turns with it
+(target: at most 1.5x),
 the period walked, and the stance's and gains' sources.
 """
 
@@ -72,11 +73,11 @@ WALKS = {
 }
 
 
-def walk(urdf: Path | None, gravity: str, preset: str = "paper_comparison_1", **changes) -> dict:
-    """The walk of the robot of ``urdf`` (the paper robot if None) in the scenario
-    ``preset`` with ``changes``, under ``gravity`` ("paper": the paper's microgravity
-    and gripper; "moon": the Moon's, with the spine gripper and its ground): the row of
-    the table, or the one line that refused it."""
+def scenario_of(urdf: Path | None, gravity: str, preset: str, changes: dict):
+    """The walk's scenario: ``preset`` with ``changes`` for the robot of ``urdf`` (the
+    paper robot if None) under ``gravity`` ("paper": the paper's microgravity and
+    gripper; "moon": the Moon's, with the spine gripper, its ground and the rock's
+    friction)."""
     import gripwalk as gw
 
     scenario = getattr(gw.Scenario, preset)().replace(**changes)
@@ -85,21 +86,37 @@ def walk(urdf: Path | None, gravity: str, preset: str = "paper_comparison_1", **
     if gravity == "moon":
         scenario = scenario.replace(gravity="moon").with_gripper("spine")
         scenario = scenario.replace(ground_friction=MOON_FRICTION)
+    return scenario
+
+
+def walk(urdf: Path | None, gravity: str, preset: str = "paper_comparison_1", **changes) -> dict:
+    """The walk of the robot of ``urdf`` in the scenario of :func:`scenario_of`: the
+    row of the table, or the one line that refused it. Its cost is timed in turns with
+    the paper robot's walk of the same scenario (:data:`REPEATS` of each, the least of
+    each kept), so that the ratio of the two sees the machine at one speed."""
+    import gripwalk as gw
+
+    scenario = scenario_of(urdf, gravity, preset, changes)
+    paper = scenario_of(None, gravity, preset, changes)
     row = {"gravity": gravity}
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            robot = gw.load_robot(scenario.urdf)
-            cpu = float("inf")
+            robot, paper_robot = gw.load_robot(scenario.urdf), gw.load_robot(paper.urdf)
+            cpu, paper_cpu = float("inf"), float("inf")
             for _ in range(REPEATS):
                 start = time.process_time()
                 result = gw.simulate(scenario, robot=robot)
                 cpu = min(cpu, time.process_time() - start)
+                start = time.process_time()
+                base = gw.simulate(paper, robot=paper_robot)
+                paper_cpu = min(paper_cpu, time.process_time() - start)
     except gw.GripwalkError as exc:
         return {**row, "refused": str(exc).splitlines()[0]}
     s = result.summary()
     # the grips that never let go nor missed a grasp
     holding = sum(not (s["detached"][k] or s["missed"][k]) for k in range(4))
+    us = cpu / result.stats["steps"] * 1e6
     return {
         **row,
         "robot": robot.name,
@@ -107,7 +124,8 @@ def walk(urdf: Path | None, gravity: str, preset: str = "paper_comparison_1", **
         "floating": bool(s["floating"]),
         "goal": bool(s["goal_reached"]),
         "use": float(max(result.stats["max_grip_use"])),
-        "us_per_step": cpu / result.stats["steps"] * 1e6,
+        "us_per_step": us,
+        "ratio": us / (paper_cpu / base.stats["steps"] * 1e6),
         "kp": float(result.scenario["kp"]),
         "stance": _source(robot.sizing.stance_source.split(" (")[0]),
         "gains": _source(robot.sizing.gains_source.split(":")[0]),
@@ -127,14 +145,9 @@ def table(names: list[str], preset: str = "paper_comparison_1", **changes) -> li
     rows = []
     walk(None, "paper", preset, **changes)  # warm-up: the kernel loaded, the caches filled
     for gravity in ("paper", "moon"):
-        base = walk(None, gravity, preset, **changes)
-        rows.append({**base, "name": "paper", "ratio": 1.0})
-        for name in names:
-            row = walk(urdf_of(name), gravity, preset, **changes)
-            row["name"] = name
-            if "us_per_step" in row and "us_per_step" in base:
-                row["ratio"] = row["us_per_step"] / base["us_per_step"]
-            rows.append(row)
+        for name in ["paper", *names]:
+            row = walk(None if name == "paper" else urdf_of(name), gravity, preset, **changes)
+            rows.append({**row, "name": name})
     return rows
 
 
