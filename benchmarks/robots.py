@@ -21,13 +21,14 @@ or not, the goal reached, the
 peak grip use, the CPU time per step of the whole ``simulate`` call (the world built,
 the plan checked, the walk run; the least of :data:`REPEATS` runs of the loaded robot,
 as ``timeit`` takes it) and its ratio to the paper robot's, timed in turns with it
-(target: at most 1.5x),
+(the median of the runs' ratios; target: at most 1.5x),
 the period walked, and the stance's and gains' sources.
 """
 
 from __future__ import annotations
 
 import argparse
+import statistics
 import time
 import warnings
 from pathlib import Path
@@ -47,8 +48,9 @@ LOADERS = {
 }
 #: The cost target: CPU time per step at most this many times the paper robot's.
 COST_TARGET = 1.5
-#: The runs of each walk whose least CPU time is its cost.
-REPEATS = 3
+#: The runs of each walk, each in turn with one of the paper robot's: the least CPU
+#: time is its cost, the median of the pairs' ratios its ratio.
+REPEATS = 5
 #: The rock's friction on the Moon (the scenario's default; the paper presets' is 0).
 MOON_FRICTION = 0.8
 
@@ -92,8 +94,9 @@ def scenario_of(urdf: Path | None, gravity: str, preset: str, changes: dict):
 def walk(urdf: Path | None, gravity: str, preset: str = "paper_comparison_1", **changes) -> dict:
     """The walk of the robot of ``urdf`` in the scenario of :func:`scenario_of`: the
     row of the table, or the one line that refused it. Its cost is timed in turns with
-    the paper robot's walk of the same scenario (:data:`REPEATS` of each, the least of
-    each kept), so that the ratio of the two sees the machine at one speed."""
+    the paper robot's walk of the same scenario (:data:`REPEATS` of each): its cost the
+    least of its runs, its ratio the median of each run's against the paper robot's
+    next to it, so that a slower spell of the machine moves neither."""
     import gripwalk as gw
 
     scenario = scenario_of(urdf, gravity, preset, changes)
@@ -103,14 +106,16 @@ def walk(urdf: Path | None, gravity: str, preset: str = "paper_comparison_1", **
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             robot, paper_robot = gw.load_robot(scenario.urdf), gw.load_robot(paper.urdf)
-            cpu, paper_cpu = float("inf"), float("inf")
+            cpu, ratios = float("inf"), []
             for _ in range(REPEATS):
                 start = time.process_time()
                 result = gw.simulate(scenario, robot=robot)
-                cpu = min(cpu, time.process_time() - start)
+                own = time.process_time() - start
                 start = time.process_time()
                 base = gw.simulate(paper, robot=paper_robot)
-                paper_cpu = min(paper_cpu, time.process_time() - start)
+                theirs = time.process_time() - start
+                cpu = min(cpu, own)
+                ratios.append((own / result.stats["steps"]) / (theirs / base.stats["steps"]))
     except gw.GripwalkError as exc:
         return {**row, "refused": str(exc).splitlines()[0]}
     s = result.summary()
@@ -125,7 +130,7 @@ def walk(urdf: Path | None, gravity: str, preset: str = "paper_comparison_1", **
         "goal": bool(s["goal_reached"]),
         "use": float(max(result.stats["max_grip_use"])),
         "us_per_step": us,
-        "ratio": us / (paper_cpu / base.stats["steps"] * 1e6),
+        "ratio": float(statistics.median(ratios)),
         "kp": float(result.scenario["kp"]),
         "stance": _source(robot.sizing.stance_source.split(" (")[0]),
         "gains": _source(robot.sizing.gains_source.split(":")[0]),
