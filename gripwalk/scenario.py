@@ -365,6 +365,12 @@ class Scenario:
             )
         return dataclasses.replace(self, **changes)
 
+    def at_period(self, period: float, **changes: Any) -> Scenario:
+        """A copy walked at ``period`` [s] as it is (``slowdown = 1``: a study's or a
+        gait file's period, not lengthened to what the grippers hold,
+        :mod:`gripwalk.plan.pace`), with ``changes``."""
+        return self.replace(period=period, slowdown=1.0, **changes)
+
     def to_dict(self) -> dict[str, Any]:
         """The fields as plain Python values (lists for tuples), for files."""
         out = {}

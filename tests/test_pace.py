@@ -153,3 +153,18 @@ def test_a_planner_of_ones_own_is_slowed_by_its_own_gait_or_refused():
     with pytest.raises(gw.ConfigurationError, match=r"slowdown = 2 lengthens .* Planner has no"):
         build_world(scenario.replace(slowdown=2.0), planner=Planner())
     assert build_world(scenario.replace(slowdown=1.0), planner=Planner()).scenario.period == 4.0
+
+
+def test_a_period_chosen_by_a_study_is_walked_as_it_is():
+    """Scenario.at_period (the studies', the gait files') and a sweep over the period
+    pin slowdown = 1; a sweep keeps a base's own slowdown, and one over other fields
+    leaves it to the rule."""
+    from gripwalk.studies.sweep_grid import grid_scenarios
+
+    pinned = gw.Scenario().at_period(2.5, seed=3)
+    assert (pinned.period, pinned.slowdown, pinned.seed) == (2.5, 1.0, 3)
+    swept = grid_scenarios(gw.Scenario(), {"period": [1.0, 2.0]})
+    assert [(s.period, s.slowdown) for s in swept] == [(1.0, 1.0), (2.0, 1.0)]
+    own = grid_scenarios(gw.Scenario(slowdown=1.5), {"period": [1.0]})
+    assert own[0].slowdown == 1.5
+    assert grid_scenarios(gw.Scenario(), {"seed": [0, 1]})[0].slowdown is None

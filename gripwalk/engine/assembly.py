@@ -263,10 +263,9 @@ def sway_of(scenario: Scenario, robot: Robot) -> tuple[Scenario, bool]:
     the gripper's pull-off force holds the robot's weight under the scenario's gravity
     (the paper's microgravity, or any robot the grippers carry alone); else the
     planner's (the smallest sway that keeps the centre of pressure over the holding
-    grippers), each
-    foot down :data:`~gripwalk.plan.sway.SWAY_DUTY_RATIO` of the cycle where the
-    scenario keeps the paper's duty ratio of 0.75. A free gait does not sway, nor a robot whose legs
-    reach only their planes (two joints a leg)."""
+    grippers), each foot down :data:`~gripwalk.plan.sway.SWAY_DUTY_RATIO` of the cycle
+    where the scenario keeps the paper's duty ratio of 0.75. A free gait does not sway,
+    nor a robot whose legs reach only their planes (two joints a leg)."""
     if scenario.sway is not None:
         return scenario, False
     weight, pull_off = weight_and_pull_off(scenario, robot)
@@ -309,8 +308,9 @@ def paced(
                 pull = planned_pull(plan, robot, targets)
             except UnreachableTargetError as exc:
                 raise with_reach_advice(exc) from None
-            chosen = slowdown(pull, pull_off) > 1.0
-            period = math.ceil(before * slowdown(pull, pull_off) * 1e3) / 1e3 if chosen else before
+            factor = slowdown(pull, pull_off)
+            chosen = factor > 1.0
+            period = math.ceil(before * factor * 1e3) / 1e3 if chosen else before
     if period == before:
         return quietly_replaced(scenario, slowdown=1.0), planner, plan, False
     gait = getattr(planner, "gait", None)

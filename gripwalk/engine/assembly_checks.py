@@ -171,7 +171,7 @@ def warn_sway(scenario, robot) -> None:
     name = robot.name or "the robot"
     warnings.warn(
         f"the gripper's pull-off force ({pull_off:.3g} N) is below {name}'s weight "
-        f"({weight:.3g} N) under this gravity: the crawl keeps its centre of mass over the "
+        f"({weight:.3g} N) under this gravity: the crawl keeps its centre of pressure over the "
         f"holding grippers (a sideways sway of {scenario.sway * 100:.1f} cm, each foot down "
         f"{scenario.duty_ratio:g} of the cycle; --sway 0 for the paper's crawl)",
         GripwalkWarning,

@@ -165,8 +165,7 @@ def apply_gait(scenario, gait: Gait, source: str = "the gait"):
             f"{source} was made for the robot {gait.robot!r}, not this scenario's {robot!r}"
         )
     shape = tuple(float(x) for x in gait.shape.vector)
-    # (the period it was made for, not slowed: gripwalk.plan.pace)
-    return scenario.replace(swing_shape=shape, period=gait.period, slowdown=1.0)
+    return scenario.at_period(gait.period, swing_shape=shape)  # (the period it was made for)
 
 
 def _plain(value: Any) -> Any:

@@ -58,8 +58,7 @@ def planned_pull(plan, robot, targets=None) -> float:
     (module doc), the base level at the planned position, the legs at the plan's
     joint targets (``targets(times) -> (angles, rates)``, the plan's compiled ones,
     else ``plan.joint_targets``)."""
-    cycles = max(1, round(plan.duration / plan.gait.period))
-    times = np.linspace(0.0, plan.duration, PULL_SAMPLES * cycles + 1)
+    times = np.linspace(0.0, plan.duration, PULL_SAMPLES * plan.gait.cycles + 1)
     solved = None if targets is None else targets(times)
     angles = plan.joint_targets(robot, times)[0] if solved is None else solved[0]
     base, _ = plan.base_targets(times)

@@ -104,10 +104,14 @@ def sway_offset(gait, amplitude: float, times: np.ndarray):
     return np.outer(y, across), np.outer(v, across), np.outer(a, across)
 
 
+def stance_com(robot, plan) -> np.ndarray:
+    """The CoM (3,) [m] at the plan's stance."""
+    return np.array(pin.centerOfMass(robot.model, robot.model.createData(), plan.stance.q))
+
+
 def com_offset(robot, plan) -> np.ndarray:
     """The CoM's horizontal offset from the base (2,) [m] at the plan's stance."""
-    com = pin.centerOfMass(robot.model, robot.model.createData(), plan.stance.q)
-    return np.asarray(com[:2] - plan.stance.base_position_world[:2], dtype=float)
+    return stance_com(robot, plan)[:2] - plan.stance.base_position_world[:2]
 
 
 def forward_shift(robot, plan) -> np.ndarray:
@@ -154,8 +158,7 @@ def pressure_margins(
 
 def com_height(robot, plan) -> float:
     """The CoM's height [m] above the mean of the four footholds at the start."""
-    com = pin.centerOfMass(robot.model, robot.model.createData(), plan.stance.q)
-    return float(com[2] - plan.footholds_world[0, :, 2].mean())
+    return float(stance_com(robot, plan)[2] - plan.footholds_world[0, :, 2].mean())
 
 
 def centre_of_pressure(com: np.ndarray, height: float, acceleration, gravity) -> np.ndarray:

@@ -354,9 +354,7 @@ def optimize_gait(
             shape=SwingShape.from_vector(vector[: len(SWING_PARAMETERS)]),
             score=score,
             spline=state["spline"],
-            scenario=(
-                scenario.replace(period=float(vector[-1]), slowdown=1.0) if by_period else scenario
-            ),
+            scenario=scenario.at_period(float(vector[-1])) if by_period else scenario,
             seeds=seeds,
             objective=objective,
             budget=budget,

@@ -353,12 +353,7 @@ def fastest_safe_period(
     with run.runner() as runner:
 
         def evaluate(periods: Sequence[float]) -> list[PeriodEvaluation]:
-            # (each at its own period: none slowed to what its grippers hold, plan.pace)
-            scenarios = [
-                scenario.replace(period=float(T), seed=s, slowdown=1.0)
-                for T in periods
-                for s in seeds
-            ]
+            scenarios = [scenario.at_period(float(T), seed=s) for T in periods for s in seeds]
             frame = execute(
                 scenarios,
                 runner,

@@ -153,12 +153,7 @@ def score_shapes(
     if slowest is None:
         slowest = max(PERIOD_RANGE[1], *periods) if periods else PERIOD_RANGE[1]
     scenarios = [
-        scenario.replace(  # (each at its own period, none slowed: plan.pace)
-            seed=int(s),
-            period=period,
-            slowdown=1.0,
-            swing_shape=None if shape is None else shape.vector,
-        )
+        scenario.at_period(period, seed=int(s), swing_shape=None if shape is None else shape.vector)
         for shape, period in zip(shapes, periods, strict=True)
         for s in seeds
     ]

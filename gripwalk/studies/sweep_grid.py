@@ -62,9 +62,9 @@ def grid_scenarios(
     # grippers hold (gripwalk.plan.pace) unless the base or the grid says otherwise
     pinned = {"slowdown": 1.0} if "period" in values and "slowdown" not in values else {}
     return [
-        base.replace(**{**pinned, **dict(zip(keys, combo, strict=True))})
-        if base.slowdown is None
-        else base.replace(**dict(zip(keys, combo, strict=True)))
+        base.replace(
+            **(pinned if base.slowdown is None else {}), **dict(zip(keys, combo, strict=True))
+        )
         for base in bases
         for combo in itertools.product(*(values[k] for k in keys))
     ]
